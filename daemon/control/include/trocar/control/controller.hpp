@@ -1,0 +1,115 @@
+#pragma once
+/// @file
+/// The joint controller of trocar: per joint PD (eq 14 without N), PD + DRNN (eq 14) or computed
+/// torque (eqs 2–3), built once from its configuration and stepped allocation-free.
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "trocar/control/config.hpp"
+#include "trocar/control/drnn.hpp"
+#include "trocar/control/dynamics_model.hpp"
+
+namespace trocar::control {
+
+/// Desired state of one joint at this tick.
+struct JointReference {
+  double position = 0.0;
+  double velocity = 0.0;
+  double acceleration = 0.0;
+};
+
+/// Measured state of one joint at this tick (the motor side of a flexible joint).
+struct JointMeasurement {
+  double position = 0.0;
+  double velocity = 0.0;
+};
+
+/// Per-joint flags of one step (bitmask in JointCommand::flags).
+enum JointFlag : std::uint32_t {
+  kFlagNone = 0,
+  kFlagNnFallback = 1u << 0,         ///< the network tripped (non-finite); this joint runs PD.
+  kFlagInvalidMeasurement = 1u << 1, ///< non-finite reference or measurement; torque is 0.
+  kFlagNnClamped = 1u << 2,          ///< |N| hit output_limit this step.
+  kFlagNoModel = 1u << 3,            ///< computed torque requested without a model; PD used.
+};
+
+/// What the controller computed for one joint.
+struct JointCommand {
+  double torque = 0.0;     ///< U, the torque to apply (before the daemon's limits).
+  double pd_torque = 0.0;  ///< kp·e + kd·ė (also ε, the training signal).
+  double nn_torque = 0.0;  ///< N (0 unless adaptive).
+  double model_torque = 0.0;  ///< computed torque U (0 unless computed_torque).
+  double error = 0.0;         ///< e = θd − θ.
+  double error_rate = 0.0;    ///< ė = θ̇d − θ̇.
+  EffectiveRates rates;       ///< learning rates applied this step.
+  std::uint32_t flags = kFlagNone;
+};
+
+/// Summary status of one step.
+enum class StepStatus : std::uint8_t {
+  kOk = 0,
+  kDegraded,      ///< at least one joint fell back to PD (network tripped or no model).
+  kInvalidInput,  ///< at least one joint had a non-finite reference/measurement (torque 0).
+  kSizeMismatch,  ///< the spans do not have joint_count() entries; nothing computed.
+};
+
+/// n independent joint controllers (one DRNN each) plus the computed-torque baseline.
+class Controller {
+ public:
+  /// Builds every joint's network (preallocates all storage).
+  /// @throws ConfigError if config is invalid.
+  explicit Controller(const ControllerConfig& config);
+
+  /// Computes one tick for all joints. RT-safe: no allocation, lock, log or exception.
+  StepStatus step(std::span<const JointReference> reference,
+                  std::span<const JointMeasurement> measurement,
+                  std::span<JointCommand> command) noexcept;
+
+  /// Sets the law. Takes effect at the next step; the caller (the daemon) is responsible for
+  /// switching without a torque step. RT-safe.
+  void set_mode(ControlMode mode) noexcept { mode_ = mode; }
+  [[nodiscard]] ControlMode mode() const noexcept { return mode_; }
+
+  /// Turns online learning on/off for every joint. RT-safe.
+  void set_learning(bool on) noexcept;
+  /// Re-arms a joint whose network tripped. RT-safe.
+  void clear_fallback(int joint) noexcept;
+  /// Resets every network to its initial weights and state (and clears trips). RT-safe.
+  void reset_networks() noexcept;
+  /// Resets the per-joint recurrent/estimator history without touching weights. RT-safe.
+  void reset_history() noexcept;
+
+  /// The model used by computed-torque mode; not owned, must outlive the controller or be
+  /// replaced. nullptr disables the mode (PD is used with kFlagNoModel).
+  /// @throws ConfigError if the model's dof() differs from joint_count().
+  void set_model(DynamicsModel* model);
+
+  [[nodiscard]] int joint_count() const noexcept { return static_cast<int>(joints_.size()); }
+  [[nodiscard]] const ControllerConfig& config() const noexcept { return config_; }
+  [[nodiscard]] Drnn& network(int joint) noexcept { return networks_[static_cast<std::size_t>(joint)]; }
+  [[nodiscard]] const Drnn& network(int joint) const noexcept {
+    return networks_[static_cast<std::size_t>(joint)];
+  }
+
+ private:
+  struct JointState {
+    double last_velocity = 0.0;   // measured mode: previous θ̇ for the θ̈ estimate
+    double acceleration = 0.0;    // measured mode: filtered θ̈
+    bool primed = false;
+  };
+
+  ControllerConfig config_;
+  ControlMode mode_;
+  std::vector<JointControllerConfig> joints_;
+  std::vector<Drnn> networks_;
+  std::vector<JointState> history_;
+  std::vector<double> filter_gain_;  // per joint, of the measured-θ̈ low-pass
+  std::vector<double> inputs_;  // inputs_ scratch, max inputs of any joint
+  DynamicsModel* model_ = nullptr;
+  // computed-torque workspace
+  std::vector<double> q_, qd_, qdd_, tau_;
+};
+
+}  // namespace trocar::control

@@ -1,0 +1,126 @@
+#include "trocar/control/config.hpp"
+
+#include <cmath>
+#include <set>
+#include <sstream>
+
+namespace trocar::control {
+namespace {
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << v;
+  return s.str();
+}
+
+[[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& why) {
+  throw ConfigError(key + ": " + value + " " + why);
+}
+
+void require_positive(const std::string& key, double v) {
+  if (!std::isfinite(v) || v <= 0.0) fail(key, fmt(v), "must be a finite number > 0");
+}
+
+void require_non_negative(const std::string& key, double v) {
+  if (!std::isfinite(v) || v < 0.0) fail(key, fmt(v), "must be a finite number >= 0");
+}
+
+}  // namespace
+
+int input_count(const DrnnConfig& config) noexcept { return config.bias_input ? 4 : 3; }
+
+void validate(const DrnnConfig& c, const std::string& path) {
+  if (c.hidden < 1 || c.hidden > 256) {
+    fail(path + ".hidden", std::to_string(c.hidden), "must be in [1, 256]");
+  }
+  require_positive(path + ".position_scale", c.position_scale);
+  require_positive(path + ".velocity_scale", c.velocity_scale);
+  require_positive(path + ".acceleration_scale", c.acceleration_scale);
+  require_positive(path + ".acceleration_filter_hz", c.acceleration_filter_hz);
+  require_non_negative(path + ".delta1", c.delta1);
+  require_non_negative(path + ".delta2", c.delta2);
+  require_non_negative(path + ".delta3", c.delta3);
+  // Theorem 1, eq 38: with 0 < H_j < 1, ‖∂O/∂ω(3)‖² < h, so Lemma 1 needs δ3 < 2/h. The bound is
+  // tight (learning diverges right above it), so it is enforced here, not clipped.
+  const double bound3 = 2.0 / c.hidden;
+  if (c.delta3 >= bound3) {
+    fail(path + ".delta3", fmt(c.delta3),
+         "must be < 2/h = " + fmt(bound3) + " (h = " + std::to_string(c.hidden) +
+             ", Theorem 1 eq 38)");
+  }
+  if (!std::isfinite(c.rate_safety) || c.rate_safety <= 0.0 || c.rate_safety >= 1.0) {
+    fail(path + ".rate_safety", fmt(c.rate_safety), "must be in (0, 1)");
+  }
+  require_positive(path + ".output_limit", c.output_limit);
+  require_non_negative(path + ".init_input_weight", c.init_input_weight);
+  require_non_negative(path + ".init_feedback_weight", c.init_feedback_weight);
+  // Theorem 1 assumes 0 < |ω(3)_j| < 1.
+  if (!std::isfinite(c.init_output_weight) || c.init_output_weight < 0.0 ||
+      c.init_output_weight >= 1.0) {
+    fail(path + ".init_output_weight", fmt(c.init_output_weight),
+         "must be in [0, 1) (Theorem 1 assumes |w3| < 1)");
+  }
+}
+
+void validate(const ControllerConfig& c, const std::string& path) {
+  if (!std::isfinite(c.period_s) || c.period_s < 100e-6 || c.period_s > 0.1) {
+    fail(path + ".period_s", fmt(c.period_s), "must be in [0.0001, 0.1] s");
+  }
+  if (c.joints.empty()) fail(path + ".joints", "[]", "must list at least one joint");
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < c.joints.size(); ++i) {
+    const auto& j = c.joints[i];
+    const std::string jp = path + ".joints[" + std::to_string(i) + "]";
+    if (j.name.empty()) fail(jp + ".name", "\"\"", "must not be empty");
+    if (!names.insert(j.name).second) fail(jp + ".name", "\"" + j.name + "\"", "is a duplicate");
+    require_positive(jp + ".kp", j.kp);
+    require_positive(jp + ".kd", j.kd);
+    require_positive(jp + ".kw", j.kw);
+    require_positive(jp + ".kv", j.kv);
+    validate(j.drnn, jp + ".drnn");
+  }
+}
+
+const char* to_string(ControlMode mode) noexcept {
+  switch (mode) {
+    case ControlMode::kPd: return "pd";
+    case ControlMode::kAdaptive: return "adaptive";
+    case ControlMode::kComputedTorque: return "computed_torque";
+  }
+  return "invalid";
+}
+
+const char* to_string(NetworkInputs inputs) noexcept {
+  switch (inputs) {
+    case NetworkInputs::kDesired: return "desired";
+    case NetworkInputs::kMeasured: return "measured";
+  }
+  return "invalid";
+}
+
+bool parse(const std::string& text, ControlMode& out) noexcept {
+  if (text == "pd") {
+    out = ControlMode::kPd;
+  } else if (text == "adaptive") {
+    out = ControlMode::kAdaptive;
+  } else if (text == "computed_torque") {
+    out = ControlMode::kComputedTorque;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+bool parse(const std::string& text, NetworkInputs& out) noexcept {
+  if (text == "desired") {
+    out = NetworkInputs::kDesired;
+  } else if (text == "measured") {
+    out = NetworkInputs::kMeasured;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+}  // namespace trocar::control

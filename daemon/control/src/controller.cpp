@@ -1,0 +1,182 @@
+#include "trocar/control/controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <string>
+
+namespace trocar::control {
+namespace {
+
+inline bool finite2(double a, double b) noexcept { return std::isfinite(a) && std::isfinite(b); }
+
+inline StepStatus worse(StepStatus a, StepStatus b) noexcept {
+  return static_cast<std::uint8_t>(b) > static_cast<std::uint8_t>(a) ? b : a;
+}
+
+}  // namespace
+
+Controller::Controller(const ControllerConfig& config)
+    : config_(config), mode_(config.mode), joints_(config.joints) {
+  validate(config_);
+  networks_.reserve(joints_.size());
+  std::size_t max_inputs = 0;
+  for (const auto& j : joints_) {
+    networks_.emplace_back(j.drnn);
+    networks_.back().set_learning(config_.learning);
+    max_inputs = std::max(max_inputs, static_cast<std::size_t>(input_count(j.drnn)));
+  }
+  history_.assign(joints_.size(), JointState{});
+  for (const auto& j : joints_) {
+    // Discrete first-order low-pass at acceleration_filter_hz (exact for a step input).
+    filter_gain_.push_back(
+        1.0 - std::exp(-2.0 * std::numbers::pi * j.drnn.acceleration_filter_hz * config_.period_s));
+  }
+  inputs_.assign(max_inputs, 0.0);
+  q_.assign(joints_.size(), 0.0);
+  qd_.assign(joints_.size(), 0.0);
+  qdd_.assign(joints_.size(), 0.0);
+  tau_.assign(joints_.size(), 0.0);
+}
+
+void Controller::set_model(DynamicsModel* model) {
+  if (model != nullptr && model->dof() != joint_count()) {
+    throw ConfigError("computed torque model: dof " + std::to_string(model->dof()) +
+                      " does not match the controller's " + std::to_string(joint_count()) +
+                      " joints");
+  }
+  model_ = model;
+}
+
+void Controller::set_learning(bool on) noexcept {
+  for (auto& n : networks_) n.set_learning(on);
+}
+
+void Controller::clear_fallback(int joint) noexcept {
+  if (joint >= 0 && joint < joint_count()) network(joint).clear_fault();
+}
+
+void Controller::reset_networks() noexcept {
+  for (auto& n : networks_) n.reset();
+}
+
+void Controller::reset_history() noexcept {
+  for (auto& h : history_) h = JointState{};
+}
+
+StepStatus Controller::step(std::span<const JointReference> reference,
+                            std::span<const JointMeasurement> measurement,
+                            std::span<JointCommand> command) noexcept {
+  const std::size_t n = joints_.size();
+  if (reference.size() != n || measurement.size() != n || command.size() != n) {
+    return StepStatus::kSizeMismatch;
+  }
+  StepStatus status = StepStatus::kOk;
+  // First-order low-pass on the differentiated velocity (measured inputs only).
+  const double dt = config_.period_s;
+
+  for (std::size_t i = 0; i < n; ++i) {
+    const JointControllerConfig& jc = joints_[i];
+    const JointReference& r = reference[i];
+    const JointMeasurement& y = measurement[i];
+    JointCommand& c = command[i];
+    c = JointCommand{};
+    Drnn& net = networks_[i];
+    JointState& hist = history_[i];
+
+    if (!finite2(r.position, r.velocity) || !finite2(y.position, y.velocity)) {
+      // Nothing sensible can be computed; the supervisor faults on the flag.
+      c.flags |= kFlagInvalidMeasurement;
+      status = worse(status, StepStatus::kInvalidInput);
+      hist.primed = false;
+      continue;
+    }
+
+    // Measured θ̈ (paper's literal input x3): differentiated θ̇, first-order filtered.
+    if (hist.primed) {
+      const double raw = (y.velocity - hist.last_velocity) / dt;
+      hist.acceleration += filter_gain_[i] * (raw - hist.acceleration);
+    } else {
+      hist.acceleration = 0.0;
+      hist.primed = true;
+    }
+    hist.last_velocity = y.velocity;
+
+    // eq 14 without N: the PD law, also ε_i = kp·e + kd·ė of eq 19 (the training signal).
+    c.error = r.position - y.position;
+    c.error_rate = r.velocity - y.velocity;
+    c.pd_torque = jc.kp * c.error + jc.kd * c.error_rate;
+    c.torque = c.pd_torque;
+
+    if (mode_ == ControlMode::kAdaptive) {
+      const DrnnConfig& dc = jc.drnn;
+      double* x = inputs_.data();
+      if (dc.inputs == NetworkInputs::kDesired) {
+        x[0] = r.position / dc.position_scale;
+        x[1] = r.velocity / dc.velocity_scale;
+        x[2] = r.acceleration / dc.acceleration_scale;
+      } else {
+        x[0] = y.position / dc.position_scale;  // eq 23: [x1, x2, x3] = [θ, θ̇, θ̈]
+        x[1] = y.velocity / dc.velocity_scale;
+        x[2] = hist.acceleration / dc.acceleration_scale;
+      }
+      if (dc.bias_input) x[3] = 1.0;
+      double nn = net.forward(x);
+      if (!net.tripped()) {
+        net.learn(c.pd_torque);  // eqs 26–32 with ε = PD torque (feedback-error learning)
+        c.rates = net.rates();
+      }
+      if (net.tripped()) {
+        // A non-finite value anywhere in the network: it was reset to its initial weights,
+        // learning is frozen, and this joint runs on PD alone until cleared.
+        nn = 0.0;
+        c.flags |= kFlagNnFallback;
+        status = worse(status, StepStatus::kDegraded);
+      } else if (std::abs(net.raw_output()) > dc.output_limit) {
+        c.flags |= kFlagNnClamped;
+      }
+      c.nn_torque = nn;
+      c.torque = nn + c.pd_torque;  // eq 14: U = N + kp·e + kd·ė
+    }
+  }
+
+  if (mode_ == ControlMode::kComputedTorque) {
+    if (model_ == nullptr) {
+      for (std::size_t i = 0; i < n; ++i) command[i].flags |= kFlagNoModel;
+      return worse(status, StepStatus::kDegraded);
+    }
+    bool ok = true;
+    for (std::size_t i = 0; i < n; ++i) {
+      const JointControllerConfig& jc = joints_[i];
+      const JointReference& r = reference[i];
+      const JointCommand& c = command[i];
+      if ((c.flags & kFlagInvalidMeasurement) != 0 || !std::isfinite(r.acceleration)) {
+        ok = false;
+        break;
+      }
+      q_[i] = measurement[i].position;
+      qd_[i] = measurement[i].velocity;
+      // eq 3: u = θ̈d + Kv·ė + Kw·e
+      qdd_[i] = r.acceleration + jc.kv * c.error_rate + jc.kw * c.error;
+    }
+    if (ok) {
+      // eq 2: U = D̂(θ)·u + B̂(θ,θ̇)·θ̇ + Ĝ(θ) — the model's inverse dynamics at θ̈ = u.
+      model_->inverse_dynamics(q_, qd_, qdd_, tau_);
+      for (std::size_t i = 0; i < n; ++i) {
+        if (std::isfinite(tau_[i])) {
+          command[i].model_torque = tau_[i];
+          command[i].torque = tau_[i];
+        } else {
+          command[i].flags |= kFlagNoModel;  // keep PD for this joint
+          status = worse(status, StepStatus::kDegraded);
+        }
+      }
+    } else {
+      for (std::size_t i = 0; i < n; ++i) command[i].flags |= kFlagNoModel;
+      status = worse(status, StepStatus::kDegraded);
+    }
+  }
+  return status;
+}
+
+}  // namespace trocar::control

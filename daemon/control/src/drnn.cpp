@@ -1,0 +1,232 @@
+#include "trocar/control/drnn.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace trocar::control {
+namespace {
+
+// splitmix64: a tiny, portable generator so the initial weights are identical on every
+// platform and standard library (std::uniform_real_distribution is not).
+std::uint64_t splitmix64(std::uint64_t& s) noexcept {
+  std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+// Uniform in [−scale, scale).
+double uniform(std::uint64_t& s, double scale) noexcept {
+  const double unit = static_cast<double>(splitmix64(s) >> 11) * 0x1.0p-53;  // [0, 1)
+  return scale * (2.0 * unit - 1.0);
+}
+
+bool same_shape(const DrnnState& a, const DrnnState& b) noexcept {
+  return a.w1.rows() == b.w1.rows() && a.w1.cols() == b.w1.cols() && a.w2.size() == b.w2.size() &&
+         a.w3.size() == b.w3.size() && a.h_prev.size() == b.h_prev.size() &&
+         a.alpha.size() == b.alpha.size() && a.beta.rows() == b.beta.rows() &&
+         a.beta.cols() == b.beta.cols();
+}
+
+bool all_finite(const DrnnState& s) noexcept {
+  return s.w1.allFinite() && s.w2.allFinite() && s.w3.allFinite() && s.h_prev.allFinite() &&
+         s.alpha.allFinite() && s.beta.allFinite();
+}
+
+}  // namespace
+
+double sigmoid(double u) noexcept { return 1.0 / (1.0 + std::exp(-u)); }
+
+Drnn::Drnn(const DrnnConfig& config)
+    : config_(config), hidden_(config.hidden), inputs_(input_count(config)) {
+  validate(config_);
+  const Eigen::Index h = hidden_;
+  const Eigen::Index m = inputs_;
+  initial_.w1.resize(m, h);
+  initial_.w2.resize(h);
+  initial_.w3.resize(h);
+  std::uint64_t s = config_.seed;
+  for (Eigen::Index j = 0; j < h; ++j) {
+    for (Eigen::Index i = 0; i < m; ++i) initial_.w1(i, j) = uniform(s, config_.init_input_weight);
+    initial_.w2(j) = uniform(s, config_.init_feedback_weight);
+    initial_.w3(j) = uniform(s, config_.init_output_weight);
+  }
+  initial_.h_prev = Eigen::VectorXd::Zero(h);
+  initial_.alpha = Eigen::VectorXd::Zero(h);
+  initial_.beta = Eigen::MatrixXd::Zero(m, h);
+  state_ = initial_;
+  x_ = Eigen::VectorXd::Zero(m);
+  h_ = Eigen::VectorXd::Zero(h);
+  dfdu_ = Eigen::VectorXd::Zero(h);
+}
+
+double Drnn::forward(const double* x) noexcept {
+  if (tripped_) {
+    raw_output_ = 0.0;
+    return 0.0;
+  }
+  // The input count is 3 or 4: fixed at compile time so the inner loops unroll.
+  return inputs_ == 4 ? forward_fixed<4>(x) : forward_fixed<3>(x);
+}
+
+template <int M>
+double Drnn::forward_fixed(const double* x) noexcept {
+  constexpr int m_count = M;
+  double check = 0.0;
+  double norm2 = 0.0;
+  for (int m = 0; m < m_count; ++m) {
+    x_[m] = x[m];
+    check += x[m];
+    norm2 += x[m] * x[m];
+  }
+  if (!std::isfinite(check) || !std::isfinite(norm2)) {
+    trip();
+    return 0.0;
+  }
+  x_norm_ = std::sqrt(norm2);
+
+  double* alpha = state_.alpha.data();
+  double* beta = state_.beta.data();
+  const double* w1 = state_.w1.data();
+  const double* w2 = state_.w2.data();
+  const double* w3 = state_.w3.data();
+  double* h_prev = state_.h_prev.data();
+  double* u = dfdu_.data();  // holds u_j(k) until F'(u_j) replaces it below
+  for (int j = 0; j < hidden_; ++j) {
+    const double* w1j = w1 + static_cast<std::ptrdiff_t>(j) * m_count;
+    // eq 24: u_j(k) = ω(2)_j·H_j(k−1) + Σ_m ω(1)_mj·x_m(k)
+    double uj = w2[j] * h_prev[j];
+    for (int m = 0; m < m_count; ++m) uj += w1j[m] * x_[m];
+    u[j] = uj;
+  }
+  // eq 24: H_j(k) = F(u_j(k)), the logistic sigmoid; Eigen's vectorised exp over all units.
+  h_.array() = (1.0 + (-dfdu_.array()).exp()).inverse();
+  dfdu_.array() = h_.array() * (1.0 - h_.array());  // F'(u) = F(u)·(1 − F(u))
+
+  double out = 0.0;
+  double sens_check = 0.0;
+  for (int j = 0; j < hidden_; ++j) {
+    double* betaj = beta + static_cast<std::ptrdiff_t>(j) * m_count;
+    const double d = dfdu_[j];
+    // eq 29: α_j(k) = F'(u_j(k))·[H_j(k−1) + ω(2)_j·α_j(k−1)].
+    alpha[j] = d * (h_prev[j] + w2[j] * alpha[j]);
+    // eq 30: β_mj(k) = F'(u_j(k))·[x_m(k) + ω(2)_j·β_mj(k−1)].
+    for (int m = 0; m < m_count; ++m) {
+      betaj[m] = d * (x_[m] + w2[j] * betaj[m]);
+      sens_check += betaj[m];
+    }
+    sens_check += alpha[j];
+    out += w3[j] * h_[j];  // eq 25: O(k) = Σ_j ω(3)_j·H_j(k).
+  }
+  if (!std::isfinite(out) || !std::isfinite(sens_check)) {
+    trip();
+    return 0.0;
+  }
+  for (int j = 0; j < hidden_; ++j) h_prev[j] = h_[j];  // H(k) becomes H(k−1) of the next step
+  raw_output_ = out;
+  have_forward_ = true;
+  return std::clamp(out, -config_.output_limit, config_.output_limit);
+}
+
+void Drnn::learn(double epsilon) noexcept {
+  if (tripped_ || !learning_ || !have_forward_) {
+    rates_ = EffectiveRates{};
+    return;
+  }
+  if (!std::isfinite(epsilon)) {
+    trip();
+    return;
+  }
+  if (inputs_ == 4) {
+    learn_fixed<4>(epsilon);
+  } else {
+    learn_fixed<3>(epsilon);
+  }
+}
+
+template <int M>
+void Drnn::learn_fixed(double epsilon) noexcept {
+  constexpr int m_count = M;
+  double* w1 = state_.w1.data();
+  double* w2 = state_.w2.data();
+  double* w3 = state_.w3.data();
+  const double* alpha = state_.alpha.data();
+  const double* beta = state_.beta.data();
+
+  // Lemma 1 (eq 37) per layer, with the gradients of this step: ∂O/∂ω(2)_j = ω(3)_j·α_j and
+  // ∂O/∂ω(1)_mj = ω(3)_j·β_mj. With |α|, |β/x| bounded as in the proof of Theorem 1 this gives
+  // δ2 < (2/h)·(1/|ω3|max)² and δ1 < (2/h)·(1/(|ω3|max·‖x‖))² (the paper's eqs 40–41 drop
+  // factors; this is the form that follows from its own Lemma). Applied every step.
+  double w3max = 0.0;
+  for (int j = 0; j < hidden_; ++j) w3max = std::max(w3max, std::abs(w3[j]));
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const double two_over_h = 2.0 / hidden_;
+  rates_.bound2 = w3max > 0.0 ? two_over_h / (w3max * w3max) : kInf;
+  const double wx = w3max * x_norm_;
+  rates_.bound1 = wx > 0.0 ? two_over_h / (wx * wx) : kInf;
+  rates_.delta1 = std::min(config_.delta1, config_.rate_safety * rates_.bound1);
+  rates_.delta2 = std::min(config_.delta2, config_.rate_safety * rates_.bound2);
+  rates_.delta3 = config_.delta3;  // < 2/h by validate() (eq 38)
+
+  // eqs 26–28 and 31: ω(k+1) = ω(k) − δ·∇E = ω(k) + δ·ε·∂O/∂ω. The gradients use ω(3)(k).
+  double check = 0.0;
+  for (int j = 0; j < hidden_; ++j) {
+    const double w3j = w3[j];
+    const double g = epsilon * w3j;
+    double* w1j = w1 + static_cast<std::ptrdiff_t>(j) * m_count;
+    const double* betaj = beta + static_cast<std::ptrdiff_t>(j) * m_count;
+    for (int m = 0; m < m_count; ++m) {
+      w1j[m] += rates_.delta1 * g * betaj[m];  // eq 28
+      check += w1j[m];
+    }
+    w2[j] += rates_.delta2 * g * alpha[j];      // eq 27
+    w3[j] = w3j + rates_.delta3 * epsilon * h_[j];  // eq 26
+    check += w2[j] + w3[j];
+  }
+  if (!std::isfinite(check)) trip();
+}
+
+void Drnn::reset() noexcept {
+  // Same shapes: Eigen assigns in place, no allocation.
+  state_.w1 = initial_.w1;
+  state_.w2 = initial_.w2;
+  state_.w3 = initial_.w3;
+  state_.h_prev.setZero();
+  state_.alpha.setZero();
+  state_.beta.setZero();
+  h_.setZero();
+  dfdu_.setZero();
+  raw_output_ = 0.0;
+  have_forward_ = false;
+  rates_ = EffectiveRates{};
+  tripped_ = false;
+}
+
+void Drnn::trip() noexcept {
+  reset();
+  tripped_ = true;
+}
+
+void Drnn::set_state(const DrnnState& state) {
+  if (!same_shape(state, state_)) {
+    throw ConfigError("network state: shape (inputs " + std::to_string(state.w1.rows()) +
+                      ", hidden " + std::to_string(state.w1.cols()) +
+                      ") does not match the network (inputs " + std::to_string(inputs_) +
+                      ", hidden " + std::to_string(hidden_) + ")");
+  }
+  if (!all_finite(state)) throw ConfigError("network state: contains a non-finite value");
+  state_ = state;
+  for (int j = 0; j < hidden_; ++j) h_[j] = state_.h_prev[j];
+  have_forward_ = false;
+  tripped_ = false;
+}
+
+double Drnn::output_gradient_w2(int j) const noexcept { return state_.w3[j] * state_.alpha[j]; }
+
+double Drnn::output_gradient_w1(int m, int j) const noexcept {
+  return state_.w3[j] * state_.beta(m, j);
+}
+
+}  // namespace trocar::control

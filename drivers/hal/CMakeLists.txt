@@ -1,0 +1,1 @@
+trocar_add_library(hal SOURCES src/joint_bus.cpp)

@@ -1,0 +1,93 @@
+#pragma once
+/// @file
+/// The hardware abstraction layer: a bus of joints (motor drives) behind one interface, backed by
+/// the in-process simulated plant (drivers/sim) or CANopen CiA 402 drives over SocketCAN
+/// (drivers/canopen).
+///
+/// The API is split as ros2_control's hardware_interface: lifecycle calls may throw and log; the
+/// RT calls read()/write() return a small status enum and never allocate, lock, log or block.
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace trocar::hal {
+
+/// State of one drive, as the daemon needs it (CiA 402 states folded to what matters).
+enum class DriveState : std::uint8_t {
+  kUnknown = 0,   ///< no feedback yet (never heard from the drive).
+  kDisabled,      ///< power stage off (CiA 402: switch on disabled / ready / switched on).
+  kEnabled,       ///< torque follows commands (CiA 402: operation enabled).
+  kQuickStop,     ///< quick stop active.
+  kFault,         ///< fault or fault reaction active; needs a fault reset.
+};
+
+/// What the master asks of one drive this cycle.
+enum class DriveRequest : std::uint8_t {
+  kDisable = 0,  ///< power stage off (brake holds the joint).
+  kEnable,       ///< run through the state machine to operation enabled and follow torque.
+  kQuickStop,    ///< decelerate with the drive's own quick-stop ramp, then hold/disable.
+  kFaultReset,   ///< rising edge of fault reset; the drive returns to disabled.
+};
+
+/// Feedback of one joint for this cycle.
+struct JointFeedback {
+  double position = 0.0;  ///< motor-side joint position [rad] (or [m] for a prismatic joint).
+  double velocity = 0.0;  ///< [rad/s] or [m/s].
+  double effort = 0.0;    ///< actual torque [N·m] (or force [N]).
+  DriveState state = DriveState::kUnknown;
+  std::uint32_t age_cycles = 0;  ///< cycles since this sample was produced (0: fresh this cycle).
+  std::uint16_t fault_code = 0;  ///< drive error code (CiA 301 EMCY / 0x603F), 0 if none.
+};
+
+/// Command to one joint for this cycle.
+struct JointCommand {
+  double torque = 0.0;  ///< target torque [N·m] (force [N] for a prismatic joint).
+  DriveRequest request = DriveRequest::kDisable;
+};
+
+/// Result of an RT call.
+enum class HalStatus : std::uint8_t {
+  kOk = 0,
+  kStale,         ///< at least one joint's feedback is not fresh (see age_cycles).
+  kNotActive,     ///< read/write before activate() or after deactivate().
+  kBusError,      ///< transport problem (bus-off, send queue full, ...); counted by the backend.
+  kSizeMismatch,  ///< span sizes differ from joint_count(); nothing done.
+};
+
+const char* to_string(DriveState state) noexcept;
+const char* to_string(HalStatus status) noexcept;
+
+/// A bus of joints. One instance serves one arm; called from one RT thread.
+class JointBus {
+ public:
+  virtual ~JointBus() = default;
+  JointBus() = default;
+  JointBus(const JointBus&) = delete;
+  JointBus& operator=(const JointBus&) = delete;
+
+  // --- lifecycle (non-RT: may throw std::runtime_error with a clear message, may log) ---
+  /// Opens the transport, checks the joints exist and are configured as expected.
+  virtual void configure() = 0;
+  /// Starts cyclic exchange; afterwards read()/write() may be called every period.
+  virtual void activate() = 0;
+  /// Stops cyclic exchange with drives disabled.
+  virtual void deactivate() = 0;
+  /// Releases the transport. Safe to call more than once.
+  virtual void shutdown() = 0;
+
+  /// Names of the joints, in the order of every span below.
+  [[nodiscard]] virtual const std::vector<std::string>& joint_names() const noexcept = 0;
+  [[nodiscard]] int joint_count() const noexcept {
+    return static_cast<int>(joint_names().size());
+  }
+
+  // --- RT (never allocate, lock, log, throw or block) ---
+  /// Reads this cycle's feedback of every joint. RT-safe.
+  virtual HalStatus read(std::span<JointFeedback> feedback) noexcept = 0;
+  /// Sends this cycle's command to every joint. RT-safe.
+  virtual HalStatus write(std::span<const JointCommand> command) noexcept = 0;
+};
+
+}  // namespace trocar::hal

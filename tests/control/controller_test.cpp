@@ -1,0 +1,232 @@
+#include "trocar/control/controller.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <vector>
+
+#include "trocar/plant/single_joint.hpp"
+#include "trocar/testing/allocation_counter.hpp"
+
+namespace trocar::control {
+namespace {
+
+ControllerConfig one_joint(ControlMode mode) {
+  ControllerConfig c;
+  c.mode = mode;
+  JointControllerConfig j;
+  j.name = "wrist";
+  c.joints.push_back(j);
+  return c;
+}
+
+// The analytic 1-DOF model of the test plant, as a DynamicsModel.
+class SingleJointModel : public DynamicsModel {
+ public:
+  explicit SingleJointModel(const plant::SingleJointPlant& p) : plant_(p) {}
+  int dof() const noexcept override { return 1; }
+  void inverse_dynamics(std::span<const double> q, std::span<const double> qd,
+                        std::span<const double> qdd, std::span<double> tau) noexcept override {
+    tau[0] = plant_.inverse_dynamics(q[0], qd[0], qdd[0]);
+  }
+
+ private:
+  const plant::SingleJointPlant& plant_;
+};
+
+struct TrackingResult {
+  double rmse_steady = 0.0;
+  double max_torque = 0.0;
+};
+
+// Tracks θd = A·(1 − cos ωt) (smooth, starts at rest) for `seconds`; RMSE over the last 2 periods.
+TrackingResult track(Controller& ctl, plant::SingleJointPlant& joint, double seconds) {
+  const double dt = ctl.config().period_s;
+  const double a = 0.5, w = 2 * std::numbers::pi * 0.5;
+  const long steps = std::lround(seconds / dt);
+  const long steady_from = steps - std::lround(4.0 / dt);
+  std::vector<JointReference> ref(1);
+  std::vector<JointMeasurement> meas(1);
+  std::vector<JointCommand> cmd(1);
+  double sum = 0.0;
+  TrackingResult r;
+  for (long k = 0; k < steps; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    ref[0] = {a * (1 - std::cos(w * t)), a * w * std::sin(w * t), a * w * w * std::cos(w * t)};
+    meas[0] = {joint.position(), joint.velocity()};
+    EXPECT_EQ(ctl.step(ref, meas, cmd), StepStatus::kOk);
+    if (k >= steady_from) sum += cmd[0].error * cmd[0].error;
+    r.max_torque = std::max(r.max_torque, std::abs(cmd[0].torque));
+    joint.step(cmd[0].torque, dt);
+  }
+  r.rmse_steady = std::sqrt(sum / static_cast<double>(steps - steady_from));
+  return r;
+}
+
+class ControllerTest : public ::testing::Test {};
+
+TEST_F(ControllerTest, AdaptiveTracksSingleJointTenTimesBetterThanPdWithSameGains) {
+  plant::SingleJointPlant pd_joint, ad_joint;
+  Controller pd(one_joint(ControlMode::kPd));
+  Controller ad(one_joint(ControlMode::kAdaptive));
+  const auto r_pd = track(pd, pd_joint, 60.0);
+  const auto r_ad = track(ad, ad_joint, 60.0);
+  RecordProperty("pd_rmse", std::to_string(r_pd.rmse_steady));
+  RecordProperty("adaptive_rmse", std::to_string(r_ad.rmse_steady));
+  EXPECT_GT(r_pd.rmse_steady, 1e-3) << "the plant must be hard enough for PD to show an error";
+  EXPECT_LT(r_ad.rmse_steady * 10.0, r_pd.rmse_steady)
+      << "pd " << r_pd.rmse_steady << " adaptive " << r_ad.rmse_steady;
+  EXPECT_LT(r_ad.max_torque, 5.0);
+}
+
+TEST_F(ControllerTest, ComputedTorqueWithExactModelTracksNearlyPerfectly) {
+  plant::SingleJointPlant joint;
+  SingleJointModel model(joint);
+  Controller ct(one_joint(ControlMode::kComputedTorque));
+  ct.set_model(&model);
+  const auto r = track(ct, joint, 10.0);
+  // The residual is the zero-order hold: U is held for 1 ms while the state moves (PD: ~3e-3).
+  EXPECT_LT(r.rmse_steady, 2e-4);
+  EXPECT_GT(r.rmse_steady, 1e-7) << "suspiciously perfect: is the model the plant itself?";
+}
+
+TEST_F(ControllerTest, ComputedTorqueWithoutModelFallsBackToPdAndFlags) {
+  Controller ct(one_joint(ControlMode::kComputedTorque));
+  std::vector<JointReference> ref{{0.1, 0.0, 0.0}};
+  std::vector<JointMeasurement> meas{{0.0, 0.0}};
+  std::vector<JointCommand> cmd(1);
+  EXPECT_EQ(ct.step(ref, meas, cmd), StepStatus::kDegraded);
+  EXPECT_NE(cmd[0].flags & kFlagNoModel, 0u);
+  EXPECT_DOUBLE_EQ(cmd[0].torque, 90.0 * 0.1);
+}
+
+TEST_F(ControllerTest, RejectsModelOfWrongDof) {
+  class TwoDof : public DynamicsModel {
+    int dof() const noexcept override { return 2; }
+    void inverse_dynamics(std::span<const double>, std::span<const double>,
+                          std::span<const double>, std::span<double>) noexcept override {}
+  } model;
+  Controller ct(one_joint(ControlMode::kComputedTorque));
+  EXPECT_THROW(ct.set_model(&model), ConfigError);
+}
+
+TEST_F(ControllerTest, PdLawIsKpETimesPlusKdEdot) {
+  Controller pd(one_joint(ControlMode::kPd));
+  std::vector<JointReference> ref{{0.3, 0.2, 5.0}};
+  std::vector<JointMeasurement> meas{{0.1, -0.1}};
+  std::vector<JointCommand> cmd(1);
+  ASSERT_EQ(pd.step(ref, meas, cmd), StepStatus::kOk);
+  EXPECT_DOUBLE_EQ(cmd[0].pd_torque, 90.0 * 0.2 + 10.0 * 0.3);
+  EXPECT_DOUBLE_EQ(cmd[0].torque, cmd[0].pd_torque);
+  EXPECT_EQ(cmd[0].nn_torque, 0.0);
+}
+
+// Runs the adaptive controller and a PD twin on identical inputs; returns the adaptive command.
+class NanInjection : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    for (int k = 0; k < 200; ++k) step_both({0.2, 0.1, 1.0}, {0.15, 0.05});
+    ASSERT_NE(cmd_[0].nn_torque, 0.0) << "the network must have learned something";
+  }
+  void step_both(JointReference r, JointMeasurement y) {
+    ref_[0] = r;
+    meas_[0] = y;
+    status_ = ad_.step(ref_, meas_, cmd_);
+    pd_.step(ref_, meas_, pd_cmd_);
+  }
+  Controller ad_{one_joint(ControlMode::kAdaptive)};
+  Controller pd_{one_joint(ControlMode::kPd)};
+  std::vector<JointReference> ref_{1};
+  std::vector<JointMeasurement> meas_{1};
+  std::vector<JointCommand> cmd_{1}, pd_cmd_{1};
+  StepStatus status_ = StepStatus::kOk;
+};
+
+TEST_F(NanInjection, NanInNetworkInputFallsBackToUnchangedPd) {
+  step_both({0.2, 0.1, std::numeric_limits<double>::quiet_NaN()}, {0.15, 0.05});
+  EXPECT_EQ(status_, StepStatus::kDegraded);
+  EXPECT_NE(cmd_[0].flags & kFlagNnFallback, 0u);
+  EXPECT_TRUE(std::isfinite(cmd_[0].torque));
+  EXPECT_DOUBLE_EQ(cmd_[0].torque, pd_cmd_[0].torque);
+  EXPECT_DOUBLE_EQ(cmd_[0].pd_torque, pd_cmd_[0].pd_torque);
+  // Stays on PD with a valid input until the fallback is cleared.
+  step_both({0.2, 0.1, 1.0}, {0.15, 0.05});
+  EXPECT_NE(cmd_[0].flags & kFlagNnFallback, 0u);
+  EXPECT_DOUBLE_EQ(cmd_[0].torque, pd_cmd_[0].torque);
+  ad_.clear_fallback(0);
+  step_both({0.2, 0.1, 1.0}, {0.15, 0.05});
+  EXPECT_EQ(cmd_[0].flags & kFlagNnFallback, 0u);
+}
+
+TEST_F(NanInjection, InfInWeightsFallsBackToUnchangedPd) {
+  ad_.network(0).mutable_state_for_test().w3[2] = std::numeric_limits<double>::infinity();
+  step_both({0.2, 0.1, 1.0}, {0.15, 0.05});
+  EXPECT_NE(cmd_[0].flags & kFlagNnFallback, 0u);
+  EXPECT_DOUBLE_EQ(cmd_[0].torque, pd_cmd_[0].torque);
+  EXPECT_TRUE(ad_.network(0).state().w3.allFinite());
+}
+
+TEST_F(NanInjection, NanTrainingSignalFallsBackToUnchangedPd) {
+  // ε = kp·e + kd·ė is non-finite when the gains product overflows: feed a huge but finite
+  // error rate so kd·ė = inf while e stays finite.
+  step_both({0.2, 1e308, 1.0}, {0.15, -1e308});
+  EXPECT_TRUE(ad_.network(0).tripped());
+  EXPECT_NE(cmd_[0].flags & kFlagNnFallback, 0u);
+  EXPECT_EQ(cmd_[0].nn_torque, 0.0);
+  EXPECT_DOUBLE_EQ(cmd_[0].pd_torque, pd_cmd_[0].pd_torque);
+}
+
+TEST_F(NanInjection, NanMeasurementGivesZeroTorqueAndInvalidFlag) {
+  step_both({0.2, 0.1, 1.0}, {std::numeric_limits<double>::quiet_NaN(), 0.05});
+  EXPECT_EQ(status_, StepStatus::kInvalidInput);
+  EXPECT_NE(cmd_[0].flags & kFlagInvalidMeasurement, 0u);
+  EXPECT_EQ(cmd_[0].torque, 0.0);
+  EXPECT_FALSE(ad_.network(0).tripped()) << "a bad sample must not destroy learned weights";
+}
+
+TEST_F(ControllerTest, RejectsSpansOfWrongSize) {
+  Controller pd(one_joint(ControlMode::kPd));
+  std::vector<JointReference> ref(2);
+  std::vector<JointMeasurement> meas(1);
+  std::vector<JointCommand> cmd(1);
+  EXPECT_EQ(pd.step(ref, meas, cmd), StepStatus::kSizeMismatch);
+}
+
+TEST_F(ControllerTest, StepOfElevenJointsAllocatesNothing) {
+  ControllerConfig cfg;
+  cfg.mode = ControlMode::kAdaptive;
+  for (int i = 0; i < 11; ++i) {
+    JointControllerConfig j;
+    j.name = "j" + std::to_string(i + 1);
+    j.drnn.seed = static_cast<std::uint64_t>(i + 1);
+    j.drnn.inputs = (i % 2 == 0) ? NetworkInputs::kDesired : NetworkInputs::kMeasured;
+    cfg.joints.push_back(j);
+  }
+  Controller ctl(cfg);
+  std::vector<JointReference> ref(11);
+  std::vector<JointMeasurement> meas(11);
+  std::vector<JointCommand> cmd(11);
+  double checksum = 0.0;
+  testing::ScopedAllocationCounter counter;
+  for (int k = 0; k < 10000; ++k) {
+    for (int i = 0; i < 11; ++i) {
+      const double t = k * 1e-3 + i;
+      ref[static_cast<std::size_t>(i)] = {std::sin(t), std::cos(t), -std::sin(t)};
+      meas[static_cast<std::size_t>(i)] = {0.9 * std::sin(t), 0.9 * std::cos(t)};
+    }
+    ctl.step(ref, meas, cmd);
+    checksum += cmd[5].torque;
+  }
+  EXPECT_EQ(counter.count(), 0u);
+  EXPECT_TRUE(std::isfinite(checksum));
+  // The counter itself must work: a vector allocation is seen.
+  testing::ScopedAllocationCounter probe;
+  std::vector<double>* v = new std::vector<double>(100);
+  delete v;
+  EXPECT_GE(probe.count(), 2u);
+}
+
+}  // namespace
+}  // namespace trocar::control

@@ -1,0 +1,194 @@
+#include "trocar/control/drnn.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+namespace trocar::control {
+namespace {
+
+DrnnConfig test_config(int hidden = 6) {
+  DrnnConfig c;
+  c.hidden = hidden;
+  c.init_output_weight = 0.8;  // non-zero ω3 so ∂O/∂ω1,2 are non-trivial
+  c.init_feedback_weight = 0.9;
+  c.seed = 42;
+  c.output_limit = 1e9;
+  return c;
+}
+
+std::vector<std::vector<double>> random_inputs(int steps, int m, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.5, 1.5);
+  std::vector<std::vector<double>> xs(static_cast<std::size_t>(steps), std::vector<double>(static_cast<std::size_t>(m)));
+  for (auto& x : xs) {
+    for (auto& v : x) v = u(rng);
+    x.back() = 1.0;  // bias
+  }
+  return xs;
+}
+
+double run_output(Drnn net, const std::vector<std::vector<double>>& xs) {
+  double o = 0.0;
+  for (const auto& x : xs) o = net.forward(x.data());
+  return o;
+}
+
+class DrnnTest : public ::testing::Test {};
+
+TEST_F(DrnnTest, RecursiveSensitivitiesMatchCentralFiniteDifferences) {
+  const DrnnConfig cfg = test_config();
+  Drnn net(cfg);
+  net.set_learning(false);
+  const auto xs = random_inputs(200, net.inputs(), 7);
+  for (const auto& x : xs) net.forward(x.data());
+  const DrnnState base = net.state();
+  // Restart from the initial (pre-sequence) state for each perturbed run.
+  Drnn fresh(cfg);
+  const double step = 1e-5;
+  double worst = 0.0;
+  for (int j = 0; j < net.hidden(); ++j) {
+    // ∂O(200)/∂ω2_j against eqs 29 (ω3_j·α_j).
+    Drnn plus = fresh, minus = fresh;
+    plus.mutable_state_for_test().w2[j] += step;
+    minus.mutable_state_for_test().w2[j] -= step;
+    const double fd = (run_output(plus, xs) - run_output(minus, xs)) / (2 * step);
+    const double an = net.output_gradient_w2(j);
+    ASSERT_GT(std::abs(an), 1e-6) << "gradient too small to compare for unit " << j;
+    worst = std::max(worst, std::abs(fd - an) / std::abs(an));
+    for (int m = 0; m < net.inputs(); ++m) {
+      Drnn p1 = fresh, m1 = fresh;
+      p1.mutable_state_for_test().w1(m, j) += step;
+      m1.mutable_state_for_test().w1(m, j) -= step;
+      const double fd1 = (run_output(p1, xs) - run_output(m1, xs)) / (2 * step);
+      const double an1 = net.output_gradient_w1(m, j);
+      ASSERT_GT(std::abs(an1), 1e-7);
+      worst = std::max(worst, std::abs(fd1 - an1) / std::abs(an1));
+    }
+  }
+  EXPECT_LT(worst, 1e-6);
+  (void)base;
+}
+
+TEST_F(DrnnTest, RefusesDelta3AtTwoOverH) {
+  DrnnConfig c = test_config(10);
+  c.delta3 = 2.0 / 10;
+  try {
+    Drnn net(c);
+    FAIL() << "delta3 = 2/h accepted";
+  } catch (const ConfigError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("delta3"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("0.2"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("h = 10"), std::string::npos) << msg;
+  }
+  c.delta3 = std::nextafter(0.2, 0.0);
+  EXPECT_NO_THROW(Drnn{c});
+}
+
+TEST_F(DrnnTest, EffectiveRatesNeverExceedLemmaBoundsOverLongRandomRun) {
+  DrnnConfig c = test_config(10);
+  c.delta1 = 10.0;  // far above any bound: the online cap must bite
+  c.delta2 = 10.0;
+  c.delta3 = 0.19;
+  c.init_output_weight = 0.5;
+  Drnn net(c);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  std::vector<double> x(static_cast<std::size_t>(net.inputs()));
+  int capped1 = 0, capped2 = 0;
+  for (int k = 0; k < 20000; ++k) {
+    double norm2 = 0.0;
+    for (auto& v : x) v = u(rng);
+    x.back() = 1.0;
+    for (double v : x) norm2 += v * v;
+    net.forward(x.data());
+    double w3max = 0.0;
+    for (int j = 0; j < net.hidden(); ++j) w3max = std::max(w3max, std::abs(net.state().w3[j]));
+    net.learn(u(rng));
+    ASSERT_FALSE(net.tripped());
+    const auto& r = net.rates();
+    const double b2 = (2.0 / 10) / (w3max * w3max);
+    const double b1 = (2.0 / 10) / (w3max * w3max * norm2);
+    ASSERT_LE(r.delta2, b2 * (1 + 1e-12)) << "step " << k;
+    ASSERT_LE(r.delta1, b1 * (1 + 1e-12)) << "step " << k;
+    ASSERT_LE(r.delta2, c.rate_safety * b2 * (1 + 1e-12));
+    ASSERT_DOUBLE_EQ(r.delta3, 0.19);
+    capped1 += r.delta1 < c.delta1;
+    capped2 += r.delta2 < c.delta2;
+  }
+  EXPECT_EQ(capped1, 20000);
+  EXPECT_EQ(capped2, 20000);
+}
+
+TEST_F(DrnnTest, NonFiniteInputTripsResetsAndOutputsZero) {
+  Drnn net(test_config());
+  std::vector<double> x = {0.1, 0.2, 0.3, 1.0};
+  const DrnnState initial = net.state();
+  for (int k = 0; k < 10; ++k) {
+    net.forward(x.data());
+    net.learn(0.5);
+  }
+  ASSERT_FALSE(net.state().w3.isApprox(initial.w3));
+  x[1] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(net.forward(x.data()), 0.0);
+  EXPECT_TRUE(net.tripped());
+  EXPECT_TRUE(net.state().w3 == initial.w3);
+  EXPECT_TRUE(net.state().w1 == initial.w1);
+  x[1] = 0.2;
+  EXPECT_EQ(net.forward(x.data()), 0.0) << "a tripped network stays silent until cleared";
+  net.clear_fault();
+  EXPECT_TRUE(std::isfinite(net.forward(x.data())));
+  EXPECT_NE(net.raw_output(), 0.0);
+}
+
+TEST_F(DrnnTest, NonFiniteTrainingSignalTrips) {
+  Drnn net(test_config());
+  const std::vector<double> x = {0.1, 0.2, 0.3, 1.0};
+  net.forward(x.data());
+  net.learn(std::numeric_limits<double>::infinity());
+  EXPECT_TRUE(net.tripped());
+  EXPECT_TRUE(net.state().w1.allFinite());
+  EXPECT_EQ(net.forward(x.data()), 0.0);
+}
+
+TEST_F(DrnnTest, PoisonedWeightTripsOnNextForward) {
+  Drnn net(test_config());
+  const std::vector<double> x = {0.1, 0.2, 0.3, 1.0};
+  net.forward(x.data());
+  net.mutable_state_for_test().w1(2, 3) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(net.forward(x.data()), 0.0);
+  EXPECT_TRUE(net.tripped());
+  EXPECT_TRUE(net.state().w1.allFinite());
+}
+
+TEST_F(DrnnTest, OutputIsClampedToLimit) {
+  DrnnConfig c = test_config();
+  c.output_limit = 0.05;
+  c.init_output_weight = 0.9;
+  Drnn net(c);
+  const std::vector<double> x = {1.0, 1.0, 1.0, 1.0};
+  double o = 0.0;
+  for (int k = 0; k < 500; ++k) {
+    o = net.forward(x.data());
+    net.learn(100.0);  // drives ω3 up: the raw output grows far beyond the clamp
+  }
+  EXPECT_GT(std::abs(net.raw_output()), 0.05);
+  EXPECT_DOUBLE_EQ(std::abs(o), 0.05);
+}
+
+TEST_F(DrnnTest, InitialWeightsAreDeterministicPerSeedAndDifferAcrossSeeds) {
+  DrnnConfig c = test_config();
+  Drnn a(c), b(c);
+  EXPECT_TRUE(a.state().w1 == b.state().w1);
+  c.seed = 43;
+  Drnn d(c);
+  EXPECT_FALSE(a.state().w1 == d.state().w1);
+  EXPECT_LE(a.state().w1.cwiseAbs().maxCoeff(), c.init_input_weight);
+}
+
+}  // namespace
+}  // namespace trocar::control

@@ -1,0 +1,1 @@
+trocar_add_subdirectories()
