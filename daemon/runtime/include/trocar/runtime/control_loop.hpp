@@ -1,0 +1,198 @@
+#pragma once
+/// @file
+/// The fixed-rate control loop of trocard: one RT thread that, each period, reads the HAL, runs
+/// the safety supervisor, samples the trajectory, runs the per-joint controller, applies the
+/// limits, writes the HAL and pushes a telemetry record.
+///
+/// Threads: the RT thread runs tick(); ONE non-RT "service" thread owns every non-RT call below
+/// (submit, command, polls, status). They meet only in preallocated wait-free rings and triple
+/// buffers; the RT side never waits (a full ring is counted and skipped).
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "trocar/control/controller.hpp"
+#include "trocar/hal/joint_bus.hpp"
+#include "trocar/rt/latency_histogram.hpp"
+#include "trocar/rt/rt_thread.hpp"
+#include "trocar/rt/spsc_ring.hpp"
+#include "trocar/rt/triple_buffer.hpp"
+#include "trocar/runtime/daemon_config.hpp"
+#include "trocar/safety/supervisor.hpp"
+#include "trocar/trajectory/manager.hpp"
+
+namespace trocar::runtime {
+
+/// Most joints one loop serves (the Table 1 arm has 11).
+inline constexpr std::size_t kMaxJoints = 12;
+
+/// One joint of a telemetry record (plain data).
+struct JointTelemetry {
+  double desired_position = 0.0;
+  double desired_velocity = 0.0;
+  double desired_acceleration = 0.0;
+  double position = 0.0;  ///< measured (motor side)
+  double velocity = 0.0;
+  double effort = 0.0;    ///< drive's actual torque
+  double error = 0.0;     ///< θd − θ
+  double pd_torque = 0.0;
+  double nn_torque = 0.0;
+  double torque = 0.0;    ///< commanded after the supervisor (limits, blend)
+  double delta1 = 0.0;    ///< effective learning rates this tick
+  double delta2 = 0.0;
+  double delta3 = 0.0;
+  std::uint32_t flags = 0;  ///< control::JointFlag bits
+  hal::DriveState drive_state = hal::DriveState::kUnknown;
+};
+
+/// One tick's telemetry (plain data, RT → non-RT through a ring).
+struct TelemetryRecord {
+  std::uint64_t tick = 0;
+  std::int64_t time_ns = 0;           ///< CLOCK_MONOTONIC at wake-up
+  std::int64_t wake_latency_ns = 0;   ///< wake-up − deadline
+  std::int64_t compute_ns = 0;        ///< duration of the previous tick's work
+  safety::State state = safety::State::kDisabled;
+  safety::Mode mode = safety::Mode::kPd;
+  std::uint64_t trajectory_id = 0;    ///< active trajectory, 0 if none
+  std::uint32_t joint_count = 0;
+  std::array<JointTelemetry, kMaxJoints> joints{};
+};
+
+/// Loop state for the non-RT side (published by the RT thread every few ticks).
+struct StatusSnapshot {
+  std::uint64_t tick = 0;
+  safety::State state = safety::State::kDisabled;
+  safety::Mode mode = safety::Mode::kPd;
+  safety::FaultInfo fault;
+  bool tracking = false;
+  bool at_rest = true;
+  bool blending = false;
+  std::uint64_t trajectory_id = 0;
+  rt::LatencySummary wake_latency;
+  rt::LatencySummary compute;
+  std::uint64_t overruns = 0;
+  std::uint64_t saturations = 0;
+  std::uint64_t warnings = 0;
+  std::uint64_t hal_errors = 0;
+  std::uint64_t telemetry_dropped = 0;
+  std::uint32_t nn_fallback_mask = 0;  ///< bit j: joint j runs PD after a network trip
+};
+
+/// The control loop of one arm.
+class ControlLoop {
+ public:
+  /// Builds controller, trajectory follower and supervisor from config (preallocates all).
+  /// @param bus the HAL; configured and activated by start(), not owned.
+  /// @param model optional model for computed-torque mode (not owned).
+  /// @throws std::runtime_error if the config does not fit the bus (joint names differ).
+  ControlLoop(const DaemonConfig& config, hal::JointBus& bus,
+              control::DynamicsModel* model = nullptr);
+  ~ControlLoop();
+  ControlLoop(const ControlLoop&) = delete;
+  ControlLoop& operator=(const ControlLoop&) = delete;
+
+  // ---------------- lifecycle (non-RT) ----------------
+  /// Configures and activates the HAL, then starts the RT thread. @throws on HAL errors.
+  void start();
+  /// Asks the RT thread to end after its current tick and joins it; deactivates the HAL.
+  void stop();
+  [[nodiscard]] bool running() const noexcept { return running_.load(); }
+  /// What the RT thread obtained (SCHED_FIFO, affinity, mlockall); valid after start().
+  [[nodiscard]] std::string rt_report() const;
+
+  // ---------------- service thread (non-RT, one thread) ----------------
+  trajectory::SubmitResult submit(const trajectory::JointTrajectory& trajectory);
+  bool poll_outcome(trajectory::Outcome& out) { return trajectories_.poll(out); }
+  [[nodiscard]] std::string describe(const trajectory::Outcome& o) const {
+    return trajectories_.describe(o);
+  }
+  /// Queues an operator command; its reply arrives through poll_reply() with the sequence.
+  /// @return the sequence number, or 0 if the command ring is full.
+  std::uint64_t send_command(safety::Command command, safety::Mode mode = safety::Mode::kPd);
+  bool poll_reply(safety::CommandReply& out) { return replies_.try_pop(out); }
+  bool poll_telemetry(TelemetryRecord& out) { return telemetry_.try_pop(out); }
+  bool poll_event(safety::SupervisorEvent& out) { return supervisor_.poll_event(out); }
+  [[nodiscard]] std::string describe(const safety::SupervisorEvent& e) const {
+    return supervisor_.describe(e);
+  }
+  [[nodiscard]] std::string describe(const safety::FaultInfo& f) const {
+    return supervisor_.describe(f);
+  }
+  /// The latest status published by the RT thread.
+  const StatusSnapshot& status();
+  /// Ticks completed (any thread): the watchdog pings only while this grows.
+  [[nodiscard]] std::uint64_t ticks() const noexcept { return ticks_.load(std::memory_order_relaxed); }
+
+  /// Saves every joint's network (call with the loop stopped). @throws WeightsFileError
+  void save_weights(const std::string& path) const;
+  /// Loads learned weights (call before start()). @throws WeightsFileError
+  void load_weights(const std::string& path);
+
+  // ---------------- RT ----------------
+  /// One control period at CLOCK_MONOTONIC `now_ns`. Public so tests can step the loop in
+  /// simulated time without the thread. RT-safe.
+  void tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool overrun) noexcept;
+
+  /// Test hook: the RT thread sleeps `ms` once at its next tick (a stalled loop).
+  void inject_stall_for_test(std::int64_t ms) noexcept { stall_ms_.store(ms); }
+
+  [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept { return names_; }
+  [[nodiscard]] const DaemonConfig& config() const noexcept { return config_; }
+  [[nodiscard]] std::int64_t period_ns() const noexcept { return period_ns_; }
+
+ private:
+  void run() noexcept;
+  void publish_status() noexcept;
+
+  DaemonConfig config_;
+  hal::JointBus& bus_;
+  std::vector<std::string> names_;
+  std::size_t n_;
+  std::int64_t period_ns_;
+
+  control::Controller controller_;
+  trajectory::TrajectoryManager trajectories_;
+  safety::Supervisor supervisor_;
+
+  rt::SpscRing<safety::CommandRecord> commands_;
+  rt::SpscRing<safety::CommandReply> replies_;
+  rt::SpscRing<TelemetryRecord> telemetry_;
+  rt::TripleBuffer<StatusSnapshot> status_;
+  std::uint64_t next_sequence_ = 1;
+
+  // RT workspace (preallocated).
+  std::vector<hal::JointFeedback> feedback_;
+  std::vector<hal::JointCommand> hal_command_;
+  std::vector<double> measured_position_;
+  std::vector<trajectory::JointState> desired_;
+  std::vector<control::JointReference> reference_;
+  std::vector<control::JointMeasurement> measurement_;
+  std::vector<control::JointCommand> control_;
+  std::vector<double> desired_position_;
+  std::vector<double> torque_;
+  std::vector<std::uint8_t> nn_fallback_;
+  TelemetryRecord telemetry_scratch_;
+  rt::LatencyHistogram wake_hist_;
+  rt::LatencyHistogram compute_hist_;
+  std::int64_t last_compute_ns_ = 0;
+  std::uint64_t hal_errors_ = 0;
+  std::uint64_t tick_count_ = 0;
+
+  std::atomic<std::uint64_t> ticks_{0};
+  std::atomic<bool> running_{false};
+  std::atomic<bool> stop_requested_{false};
+  std::atomic<std::int64_t> stall_ms_{0};
+  rt::RtSetupReport rt_setup_;
+  std::atomic<bool> rt_setup_done_{false};
+  std::thread thread_;
+};
+
+/// safety::Mode ↔ control::ControlMode (same three laws).
+control::ControlMode to_control_mode(safety::Mode mode) noexcept;
+
+}  // namespace trocar::runtime

@@ -1,0 +1,63 @@
+#pragma once
+/// @file
+/// The whole configuration of one trocard process (one arm), loaded strictly from one YAML file.
+///
+/// Each joint is described once, in `joints:`; the loader splits it into the sections of the
+/// control core, the trajectory follower and the safety supervisor, so a joint can never be
+/// configured in one and forgotten in another.
+
+#include <cstdint>
+#include <string>
+
+#include "trocar/control/config.hpp"
+#include "trocar/rt/rt_thread.hpp"
+#include "trocar/safety/config.hpp"
+#include "trocar/sim_bus/sim_bus.hpp"
+#include "trocar/trajectory/limits.hpp"
+
+namespace trocar::runtime {
+
+/// Which HAL backend drives the joints.
+enum class Backend : std::uint8_t { kSim = 0, kCanopen };
+
+const char* to_string(Backend backend) noexcept;
+bool parse(const std::string& text, Backend& out) noexcept;
+
+/// The daemon's configuration (plain structs with defaults).
+struct DaemonConfig {
+  std::string arm_id = "arm0";  ///< names this arm on DDS and in logs.
+  double period_s = 0.001;      ///< control period, 250 µs – 10 ms.
+  rt::RtThreadConfig rt;        ///< control thread: SCHED_FIFO, affinity, mlockall, prefault.
+  std::string log_level = "info";
+  /// Directory of the learned-weight file (saved on clean stop, loaded at start); empty: none.
+  std::string state_directory;
+  /// Telemetry record every this many ticks (1: every tick).
+  std::uint32_t telemetry_decimation = 1;
+  /// Capacity of the RT → non-RT telemetry ring (records; power of two).
+  std::size_t telemetry_ring = 4096;
+  /// Whether the network keeps learning while tracking (adaptive mode).
+  bool learning = true;
+
+  Backend backend = Backend::kSim;
+  sim_bus::SimBusConfig sim;
+
+  control::ControllerConfig controller;  ///< joints filled from `joints`
+  trajectory::TrajectoryLimits trajectory;
+  safety::SupervisorConfig safety;
+
+  /// Joint names in the daemon's order (same in every section).
+  [[nodiscard]] std::vector<std::string> joint_names() const;
+};
+
+/// Parses a YAML document. @throws config::ConfigError (or the sections' ConfigError) naming the
+/// source, key path and value.
+DaemonConfig parse_daemon_config(const std::string& yaml_text, const std::string& source);
+/// Reads a file and parses it.
+DaemonConfig load_daemon_config(const std::string& path);
+/// Cross-section consistency and every section's validate(). @throws on the first problem.
+void validate(const DaemonConfig& config);
+/// The documented default configuration as YAML (what --print-default-config prints): the sim
+/// backend with the paper's end-effector joints 10 and 11 and the paper's adaptive gains.
+std::string default_config_yaml();
+
+}  // namespace trocar::runtime

@@ -1,0 +1,80 @@
+#pragma once
+/// @file
+/// The non-RT side of trocard: builds the HAL backend and the control loop from the config, then
+/// runs the service loop on the calling thread — operator commands and trajectories in, outcomes,
+/// events and telemetry out, systemd notifications and watchdog, the controlled stop.
+///
+/// Front ends (the DDS bridge, the in-process demo client) plug in as ServiceClient: they are
+/// called on the service thread, so they use the loop's non-RT API without any locking.
+
+#include <csignal>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "trocar/hal/joint_bus.hpp"
+#include "trocar/runtime/control_loop.hpp"
+#include "trocar/runtime/daemon_config.hpp"
+
+namespace trocar::runtime {
+
+/// A front end of the daemon, called on the service thread.
+class ServiceClient {
+ public:
+  virtual ~ServiceClient() = default;
+  /// Once, after the loop started (HAL active, READY sent).
+  virtual void on_start(ControlLoop& loop) { (void)loop; }
+  /// Every service cycle (≈ 5 ms). Return false to ask for a controlled stop.
+  virtual bool poll(ControlLoop& loop) = 0;
+  /// Every drained telemetry record, oldest first.
+  virtual void on_telemetry(const TelemetryRecord& record) { (void)record; }
+  /// Every trajectory outcome (the client that submitted it recognises the id).
+  virtual void on_outcome(ControlLoop& loop, const trajectory::Outcome& outcome) {
+    (void)loop;
+    (void)outcome;
+  }
+  /// Every command reply.
+  virtual void on_reply(const safety::CommandReply& reply) { (void)reply; }
+  /// Once, after the loop stopped (before the HAL shuts down).
+  virtual void on_stop(ControlLoop& loop) { (void)loop; }
+};
+
+struct ServiceOptions {
+  double duration_s = 0.0;          ///< > 0: controlled stop after this long.
+  std::uint64_t stall_at_tick = 0;  ///< test hook: stall the loop once at this tick...
+  std::int64_t stall_ms = 0;        ///< ...for this long.
+  const sigset_t* stop_signals = nullptr;  ///< blocked signals that ask for a controlled stop.
+  double hold_timeout_s = 3.0;      ///< controlled stop: longest wait for the hold to settle.
+};
+
+/// Makes the HAL backend the config names. @throws std::runtime_error
+std::unique_ptr<hal::JointBus> make_bus(const DaemonConfig& config);
+
+class Service {
+ public:
+  /// Builds the backend and the loop. @throws std::runtime_error with the reason.
+  explicit Service(const DaemonConfig& config);
+  ~Service();
+
+  void add_client(ServiceClient* client) { clients_.push_back(client); }
+  /// Runs until a stop signal, the duration, a client's request or a fatal loop error; performs
+  /// the controlled stop. @return the process exit code (0 after a controlled stop).
+  int run(const ServiceOptions& options);
+
+  [[nodiscard]] ControlLoop& loop() noexcept { return *loop_; }
+  [[nodiscard]] hal::JointBus& bus() noexcept { return *bus_; }
+  /// Path of the learned-weight file ("" when no state directory is configured).
+  [[nodiscard]] std::string weights_path() const;
+
+ private:
+  void drain();
+  void controlled_stop(const ServiceOptions& options);
+
+  DaemonConfig config_;
+  std::unique_ptr<hal::JointBus> bus_;
+  std::unique_ptr<ControlLoop> loop_;
+  std::vector<ServiceClient*> clients_;
+};
+
+}  // namespace trocar::runtime

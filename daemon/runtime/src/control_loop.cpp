@@ -1,0 +1,314 @@
+#include "trocar/runtime/control_loop.hpp"
+
+#include <time.h>
+
+#include <cerrno>
+#include <cmath>
+#include <stdexcept>
+
+#include "trocar/control/weights_io.hpp"
+
+namespace trocar::runtime {
+namespace {
+
+std::int64_t monotonic_ns() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+timespec to_timespec(std::int64_t ns) noexcept {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(ns / 1'000'000'000);
+  ts.tv_nsec = static_cast<long>(ns % 1'000'000'000);
+  return ts;
+}
+
+bool torque_on(safety::State s) noexcept {
+  return s == safety::State::kEnabled || s == safety::State::kTracking;
+}
+
+// Status is published every this many ticks (and on every state change).
+constexpr std::uint64_t kStatusEvery = 10;
+
+}  // namespace
+
+control::ControlMode to_control_mode(safety::Mode mode) noexcept {
+  switch (mode) {
+    case safety::Mode::kPd: return control::ControlMode::kPd;
+    case safety::Mode::kAdaptive: return control::ControlMode::kAdaptive;
+    case safety::Mode::kComputedTorque: return control::ControlMode::kComputedTorque;
+  }
+  return control::ControlMode::kPd;
+}
+
+ControlLoop::ControlLoop(const DaemonConfig& config, hal::JointBus& bus,
+                         control::DynamicsModel* model)
+    : config_(config),
+      bus_(bus),
+      names_(config.joint_names()),
+      n_(names_.size()),
+      period_ns_(std::llround(config.period_s * 1e9)),
+      controller_(config.controller),
+      trajectories_(config.trajectory),
+      supervisor_(config.safety),
+      commands_(64),
+      replies_(64),
+      telemetry_(config.telemetry_ring) {
+  validate(config_);
+  if (n_ > kMaxJoints) {
+    throw std::runtime_error("joints: " + std::to_string(n_) + " joints, at most " +
+                             std::to_string(kMaxJoints) + " per loop");
+  }
+  if (bus_.joint_names() != names_) {
+    std::string have;
+    for (const auto& s : bus_.joint_names()) have += (have.empty() ? "" : ", ") + s;
+    std::string want;
+    for (const auto& s : names_) want += (want.empty() ? "" : ", ") + s;
+    throw std::runtime_error("joints: configured [" + want + "] but the HAL has [" + have + "]");
+  }
+  if (model != nullptr) controller_.set_model(model);
+  controller_.set_mode(to_control_mode(supervisor_.mode()));
+  feedback_.resize(n_);
+  hal_command_.resize(n_);
+  measured_position_.assign(n_, 0.0);
+  desired_.resize(n_);
+  reference_.resize(n_);
+  measurement_.resize(n_);
+  control_.resize(n_);
+  desired_position_.assign(n_, 0.0);
+  torque_.assign(n_, 0.0);
+  nn_fallback_.assign(n_, 0);
+  // Wake-up latency: 1 µs buckets (0–1 ms); compute: 100 ns buckets (0–100 µs).
+  wake_hist_ = rt::LatencyHistogram(1000);
+  compute_hist_ = rt::LatencyHistogram(100);
+}
+
+ControlLoop::~ControlLoop() { stop(); }
+
+void ControlLoop::start() {
+  if (running_.load()) return;
+  bus_.configure();
+  bus_.activate();
+  stop_requested_.store(false);
+  rt_setup_done_.store(false);
+  running_.store(true);
+  thread_ = std::thread([this] { run(); });
+  // Wait (bounded) until the RT thread applied its settings, so rt_report() is meaningful.
+  for (int i = 0; i < 2000 && !rt_setup_done_.load(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+}
+
+void ControlLoop::stop() {
+  if (!thread_.joinable()) return;
+  stop_requested_.store(true);
+  thread_.join();
+  running_.store(false);
+  bus_.deactivate();
+}
+
+std::string ControlLoop::rt_report() const { return rt::describe(rt_setup_, config_.rt); }
+
+trajectory::SubmitResult ControlLoop::submit(const trajectory::JointTrajectory& trajectory) {
+  const StatusSnapshot& s = status();
+  if (!torque_on(s.state)) {
+    trajectory::SubmitResult r;
+    r.accepted = false;
+    r.violation.reason = trajectory::Reason::kStopped;
+    r.text = std::string("the arm is ") + safety::to_string(s.state) +
+             ": enable it before sending trajectories";
+    return r;
+  }
+  return trajectories_.submit(trajectory);
+}
+
+std::uint64_t ControlLoop::send_command(safety::Command command, safety::Mode mode) {
+  safety::CommandRecord rec;
+  rec.sequence = next_sequence_;
+  rec.command = command;
+  rec.mode = mode;
+  if (!commands_.try_push(rec)) return 0;
+  return next_sequence_++;
+}
+
+const StatusSnapshot& ControlLoop::status() {
+  status_.refresh();
+  return status_.front();
+}
+
+void ControlLoop::save_weights(const std::string& path) const {
+  control::save_arm_file(controller_, path);
+}
+
+void ControlLoop::load_weights(const std::string& path) {
+  control::load_arm_file(controller_, path);
+}
+
+void ControlLoop::publish_status() noexcept {
+  StatusSnapshot& s = status_.back();
+  s.tick = tick_count_;
+  s.state = supervisor_.state();
+  s.mode = supervisor_.mode();
+  s.fault = supervisor_.fault();
+  s.tracking = trajectories_.tracking();
+  s.at_rest = trajectories_.at_rest();
+  s.blending = supervisor_.blending();
+  s.trajectory_id = trajectories_.active_id();
+  s.wake_latency = wake_hist_.summary();
+  s.compute = compute_hist_.summary();
+  s.overruns = supervisor_.overrun_count();
+  s.saturations = supervisor_.saturation_total();
+  s.warnings = supervisor_.warning_count();
+  s.hal_errors = hal_errors_;
+  s.telemetry_dropped = telemetry_.dropped();
+  std::uint32_t mask = 0;
+  for (std::size_t j = 0; j < n_; ++j) mask |= nn_fallback_[j] != 0 ? (1u << j) : 0u;
+  s.nn_fallback_mask = mask;
+  status_.publish();
+}
+
+void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool overrun) noexcept {
+  const safety::State state_before = supervisor_.state();
+
+  // Operator commands (queued by the service thread).
+  safety::CommandRecord rec;
+  while (commands_.try_pop(rec)) {
+    safety::CommandReply reply;
+    reply.sequence = rec.sequence;
+    reply.result = supervisor_.command(rec.command, rec.mode);
+    reply.state = supervisor_.state();
+    replies_.try_push(reply);  // 64 deep, drained every service cycle; a drop is counted
+  }
+
+  const hal::HalStatus hs = bus_.read(feedback_);
+  if (hs == hal::HalStatus::kBusError || hs == hal::HalStatus::kSizeMismatch) ++hal_errors_;
+  for (std::size_t j = 0; j < n_; ++j) measured_position_[j] = feedback_[j].position;
+
+  auto act = [this](std::uint32_t actions) noexcept {
+    if ((actions & safety::kActionResetReference) != 0) {
+      trajectories_.reset(measured_position_);
+      controller_.reset_history();
+      for (std::size_t j = 0; j < n_; ++j) controller_.clear_fallback(static_cast<int>(j));
+    }
+    if ((actions & safety::kActionHoldTrajectory) != 0) {
+      trajectories_.abort_all(trajectory::Reason::kHeld);
+    }
+    if ((actions & safety::kActionCancelTrajectory) != 0) trajectories_.cancel_all();
+    if ((actions & safety::kActionStopTrajectory) != 0) {
+      trajectories_.abort_all(trajectory::Reason::kStopped);
+    }
+    if ((actions & safety::kActionModeChanged) != 0) {
+      controller_.set_mode(to_control_mode(supervisor_.mode()));
+    }
+  };
+
+  safety::CycleInput in;
+  in.feedback = feedback_;
+  in.hal_status = hs;
+  in.overrun = overrun;
+  const safety::CycleResult begin = supervisor_.begin_cycle(in);
+  act(begin.actions);
+
+  trajectories_.update(now_ns, measured_position_, desired_);
+
+  const bool on = torque_on(supervisor_.state());
+  for (std::size_t j = 0; j < n_; ++j) {
+    reference_[j] = {desired_[j].position, desired_[j].velocity, desired_[j].acceleration};
+    measurement_[j] = {feedback_[j].position, feedback_[j].velocity};
+    desired_position_[j] = desired_[j].position;
+  }
+  if (on) {
+    // eq 14 per joint (or PD / computed torque); learning happens inside.
+    controller_.step(reference_, measurement_, control_);
+    for (std::size_t j = 0; j < n_; ++j) {
+      torque_[j] = control_[j].torque;
+      nn_fallback_[j] = (control_[j].flags & control::kFlagNnFallback) != 0 ? 1 : 0;
+    }
+  } else {
+    for (std::size_t j = 0; j < n_; ++j) {
+      control_[j] = control::JointCommand{};
+      torque_[j] = 0.0;
+    }
+  }
+
+  safety::ControlInput ci;
+  ci.desired_position = desired_position_;
+  ci.torque = torque_;
+  ci.nn_fallback = nn_fallback_;
+  ci.trajectory_active = trajectories_.tracking();
+  const safety::CycleResult end = supervisor_.end_cycle(ci, hal_command_);
+  act(end.actions);
+
+  if (bus_.write(hal_command_) == hal::HalStatus::kBusError) ++hal_errors_;
+
+  ++tick_count_;
+  if (config_.telemetry_decimation <= 1 || tick_count_ % config_.telemetry_decimation == 0) {
+    TelemetryRecord& t = telemetry_scratch_;
+    t.tick = tick_count_;
+    t.time_ns = now_ns;
+    t.wake_latency_ns = wake_latency_ns;
+    t.compute_ns = last_compute_ns_;
+    t.state = supervisor_.state();
+    t.mode = supervisor_.mode();
+    t.trajectory_id = trajectories_.active_id();
+    t.joint_count = static_cast<std::uint32_t>(n_);
+    for (std::size_t j = 0; j < n_; ++j) {
+      JointTelemetry& jt = t.joints[j];
+      jt.desired_position = desired_[j].position;
+      jt.desired_velocity = desired_[j].velocity;
+      jt.desired_acceleration = desired_[j].acceleration;
+      jt.position = feedback_[j].position;
+      jt.velocity = feedback_[j].velocity;
+      jt.effort = feedback_[j].effort;
+      jt.error = desired_[j].position - feedback_[j].position;
+      jt.pd_torque = control_[j].pd_torque;
+      jt.nn_torque = control_[j].nn_torque;
+      jt.torque = hal_command_[j].torque;
+      jt.delta1 = control_[j].rates.delta1;
+      jt.delta2 = control_[j].rates.delta2;
+      jt.delta3 = control_[j].rates.delta3;
+      jt.flags = control_[j].flags;
+      jt.drive_state = feedback_[j].state;
+    }
+    telemetry_.try_push(t);  // full: counted in dropped(), the loop goes on
+  }
+  if (tick_count_ % kStatusEvery == 0 || supervisor_.state() != state_before) publish_status();
+  ticks_.store(tick_count_, std::memory_order_relaxed);
+}
+
+void ControlLoop::run() noexcept {
+  rt_setup_ = rt::apply(config_.rt);
+  rt_setup_done_.store(true);
+  publish_status();
+  std::int64_t next = monotonic_ns() + period_ns_;
+  bool overrun = false;
+  while (!stop_requested_.load(std::memory_order_relaxed)) {
+    const timespec deadline = to_timespec(next);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, nullptr) == EINTR) {
+    }
+    const std::int64_t woke = monotonic_ns();
+    const std::int64_t latency = woke - next;
+    wake_hist_.record(latency);
+    tick(woke, latency, overrun);
+    const std::int64_t done = monotonic_ns();
+    last_compute_ns_ = done - woke;
+    compute_hist_.record(last_compute_ns_);
+
+    const std::int64_t stall = stall_ms_.exchange(0, std::memory_order_relaxed);
+    if (stall > 0) {
+      const timespec pause = to_timespec(stall * 1'000'000);
+      clock_nanosleep(CLOCK_MONOTONIC, 0, &pause, nullptr);
+    }
+
+    next += period_ns_;
+    // An overrun: this tick ended after the next deadline. Skip the missed periods (never burst
+    // to catch up) and tell the supervisor, which faults after N in a row.
+    const std::int64_t now = monotonic_ns();
+    overrun = now > next;
+    if (overrun) next += ((now - next) / period_ns_ + 1) * period_ns_;
+  }
+  publish_status();
+}
+
+}  // namespace trocar::runtime

@@ -1,0 +1,197 @@
+#include "trocar/runtime/service.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <filesystem>
+#include <stdexcept>
+#include <thread>
+
+#include "trocar/service/notify.hpp"
+#include "trocar/sim_bus/sim_bus.hpp"
+
+namespace trocar::runtime {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr auto kServicePeriod = std::chrono::milliseconds(5);
+
+bool wait_for(ControlLoop& loop, double seconds, bool (*done)(const StatusSnapshot&)) {
+  const auto until = Clock::now() + std::chrono::duration<double>(seconds);
+  while (Clock::now() < until) {
+    if (done(loop.status())) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return done(loop.status());
+}
+
+}  // namespace
+
+std::unique_ptr<hal::JointBus> make_bus(const DaemonConfig& config) {
+  switch (config.backend) {
+    case Backend::kSim: return std::make_unique<sim_bus::SimBus>(config.sim);
+    case Backend::kCanopen:
+      throw std::runtime_error("hal.backend: 'canopen' is not built into this trocard");
+  }
+  throw std::runtime_error("hal.backend: unknown backend");
+}
+
+Service::Service(const DaemonConfig& config) : config_(config) {
+  bus_ = make_bus(config_);
+  loop_ = std::make_unique<ControlLoop>(config_, *bus_);
+  const std::string path = weights_path();
+  if (!path.empty()) {
+    if (std::filesystem::exists(path)) {
+      try {
+        loop_->load_weights(path);
+        spdlog::info("learned weights loaded from {}", path);
+      } catch (const std::exception& e) {
+        spdlog::warn("learned weights not used, starting fresh: {}", e.what());
+      }
+    } else {
+      spdlog::info("no learned weights at {}: starting fresh", path);
+    }
+  }
+}
+
+Service::~Service() = default;
+
+std::string Service::weights_path() const {
+  if (config_.state_directory.empty()) return "";
+  return (std::filesystem::path(config_.state_directory) / (config_.arm_id + ".weights")).string();
+}
+
+void Service::drain() {
+  ControlLoop& loop = *loop_;
+  safety::SupervisorEvent ev;
+  while (loop.poll_event(ev)) {
+    const std::string text = loop.describe(ev);
+    if (ev.kind == safety::SupervisorEvent::Kind::kFault) {
+      spdlog::error("{}", text);
+    } else if (ev.kind == safety::SupervisorEvent::Kind::kWarning ||
+               ev.kind == safety::SupervisorEvent::Kind::kRefusal) {
+      spdlog::warn("{}", text);
+    } else {
+      spdlog::info("{}", text);
+    }
+  }
+  safety::CommandReply reply;
+  while (loop.poll_reply(reply)) {
+    for (auto* c : clients_) c->on_reply(reply);
+  }
+  trajectory::Outcome outcome;
+  while (loop.poll_outcome(outcome)) {
+    spdlog::info("{}", loop.describe(outcome));
+    for (auto* c : clients_) c->on_outcome(loop, outcome);
+  }
+  TelemetryRecord rec;
+  while (loop.poll_telemetry(rec)) {
+    for (auto* c : clients_) c->on_telemetry(rec);
+  }
+}
+
+void Service::controlled_stop(const ServiceOptions& options) {
+  ControlLoop& loop = *loop_;
+  const auto state = loop.status().state;
+  if (state == safety::State::kTracking) {
+    loop.send_command(safety::Command::kHold);
+    wait_for(loop, 0.5, [](const StatusSnapshot& s) { return !s.tracking; });
+  }
+  if (state == safety::State::kTracking || state == safety::State::kEnabled) {
+    if (!wait_for(loop, options.hold_timeout_s, [](const StatusSnapshot& s) { return s.at_rest; })) {
+      spdlog::warn("controlled stop: hold did not settle within {} s; disabling anyway",
+                   options.hold_timeout_s);
+    }
+    loop.send_command(safety::Command::kDisable);
+    if (!wait_for(loop, 1.0, [](const StatusSnapshot& s) {
+          return s.state != safety::State::kEnabled && s.state != safety::State::kTracking;
+        })) {
+      spdlog::error("controlled stop: the arm did not disable within 1 s");
+    }
+  }
+  drain();
+}
+
+int Service::run(const ServiceOptions& options) {
+  ControlLoop& loop = *loop_;
+  service::Notifier notifier;
+  loop.start();
+  spdlog::info("trocard {}: {} joints on the {} backend, period {} us, mode {}", config_.arm_id,
+               loop.joint_names().size(), to_string(config_.backend),
+               loop.period_ns() / 1000, safety::to_string(loop.status().mode));
+  // Said once at start; the daemon goes on without what was not permitted.
+  spdlog::info("control thread: {}", loop.rt_report());
+  notifier.ready();
+  notifier.status("disabled");
+  for (auto* c : clients_) c->on_start(loop);
+
+  const auto started = Clock::now();
+  const auto watchdog_every =
+      notifier.watchdog_interval() ? *notifier.watchdog_interval() / 4 : std::chrono::microseconds(0);
+  auto last_ping = Clock::now();
+  std::uint64_t last_ping_tick = 0;
+  bool stall_armed = options.stall_at_tick > 0 && options.stall_ms > 0;
+  safety::State last_state = loop.status().state;
+  const char* stop_reason = nullptr;
+
+  while (stop_reason == nullptr) {
+    std::this_thread::sleep_for(kServicePeriod);
+    if (options.stop_signals != nullptr) {
+      const timespec zero{0, 0};
+      const int sig = sigtimedwait(options.stop_signals, nullptr, &zero);
+      if (sig == SIGTERM) stop_reason = "SIGTERM";
+      if (sig == SIGINT) stop_reason = "SIGINT";
+    }
+    drain();
+    for (auto* c : clients_) {
+      if (!c->poll(loop)) stop_reason = "a client asked to stop";
+    }
+    const std::uint64_t ticks = loop.ticks();
+    if (stall_armed && ticks >= options.stall_at_tick) {
+      loop.inject_stall_for_test(options.stall_ms);
+      stall_armed = false;
+    }
+    // WATCHDOG=1 only while the RT loop makes progress: a stalled loop stops the pings and
+    // systemd restarts the service (which comes up disabled).
+    if (watchdog_every.count() > 0 && Clock::now() - last_ping >= watchdog_every &&
+        ticks > last_ping_tick) {
+      notifier.watchdog();
+      last_ping = Clock::now();
+      last_ping_tick = ticks;
+    }
+    const StatusSnapshot& s = loop.status();
+    if (s.state != last_state) {
+      notifier.status(safety::to_string(s.state));
+      last_state = s.state;
+    }
+    if (options.duration_s > 0 &&
+        Clock::now() - started >= std::chrono::duration<double>(options.duration_s)) {
+      stop_reason = "duration elapsed";
+    }
+  }
+
+  spdlog::info("controlled stop ({})", stop_reason);
+  notifier.stopping();
+  controlled_stop(options);
+  loop.stop();
+  drain();
+  for (auto* c : clients_) c->on_stop(loop);
+  bus_->shutdown();
+  const std::string path = weights_path();
+  if (!path.empty()) {
+    try {
+      std::filesystem::create_directories(config_.state_directory);
+      loop.save_weights(path);
+      spdlog::info("learned weights saved to {}", path);
+    } catch (const std::exception& e) {
+      spdlog::error("learned weights not saved: {}", e.what());
+    }
+  }
+  const auto& st = loop.status();
+  spdlog::info("stopped after {} ticks; wake-up latency p99 {} us max {} us; compute p99 {} us; "
+               "{} overruns", st.tick, st.wake_latency.p99_ns / 1000, st.wake_latency.max_ns / 1000,
+               st.compute.p99_ns / 1000, st.overruns);
+  return 0;
+}
+
+}  // namespace trocar::runtime

@@ -1,0 +1,57 @@
+#pragma once
+/// @file
+/// Configuration of the safety supervisor (plain structs with defaults). All timing is in control
+/// cycles: the supervisor has no clock (at 1 kHz, 100 cycles = 0.1 s).
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "trocar/rt/config_error.hpp"
+
+namespace trocar::safety {
+
+using rt::ConfigError;
+
+/// The control law the supervisor selects (mirrors trocar::control::ControlMode).
+enum class Mode : std::uint8_t { kPd = 0, kAdaptive, kComputedTorque };
+
+/// One joint's safety limits.
+struct JointSafetyConfig {
+  std::string name;
+  double min_position = -3.0;  ///< hard limit [rad] (or [m]): outside it is a fault.
+  double max_position = 3.0;   ///< hard limit [rad] (or [m]).
+  double max_torque = 10.0;    ///< |torque| clamp applied last [N·m] (or [N]).
+  /// |desired − measured| above this for longer than following_error_timeout_cycles is a fault.
+  double following_error_window = 0.2;
+};
+
+/// The supervisor of n joints.
+struct SupervisorConfig {
+  std::vector<JointSafetyConfig> joints;
+  std::uint32_t following_error_timeout_cycles = 100;  ///< cycles beyond the window → fault.
+  std::uint32_t max_feedback_age_cycles =
+      3;  ///< sample age (or failed reads in a row) above → fault.
+  std::uint32_t max_consecutive_overruns = 10;  ///< this many overruns in a row → fault.
+  std::uint32_t enable_timeout_cycles = 1000;   ///< drives must be enabled within → else fault.
+  std::uint32_t quick_stop_cycles =
+      500;  ///< e-stop: drives' quick stop this long, then torque off.
+  std::uint32_t fault_reset_cycles = 10;  ///< reset: fault-reset request held this long.
+  /// Mode switch with torque on: the torque difference at the switch decays to 0 over this many
+  /// cycles (bumpless transfer). At least 1.
+  std::uint32_t mode_blend_cycles = 200;
+  bool nn_guard_is_fault = false;  ///< a tripped network: warning (false) or fault (true).
+  Mode initial_mode = Mode::kAdaptive;
+  std::size_t event_capacity = 256;  ///< supervisor event ring (power of two).
+};
+
+/// Checks the config. @throws ConfigError naming the key path and the value, e.g.
+/// "safety.joints[1].max_torque: 0 must be > 0".
+void validate(const SupervisorConfig& config, const std::string& path = "safety");
+
+const char* to_string(Mode mode) noexcept;
+/// Parses "pd" | "adaptive" | "computed_torque". @return false if unknown.
+bool parse(const std::string& text, Mode& out) noexcept;
+
+}  // namespace trocar::safety

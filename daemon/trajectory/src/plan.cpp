@@ -1,0 +1,434 @@
+#include "trocar/trajectory/plan.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace trocar::trajectory {
+namespace {
+
+// Relative slack on limit comparisons so a spline that touches a limit exactly (e.g. planned at
+// the limit) is not refused for rounding.
+constexpr double kSlack = 1e-9;
+
+bool above(double value, double limit) noexcept {
+  return value > limit + kSlack * (1.0 + std::abs(limit));
+}
+
+Violation make(Reason reason, int point, int column, int joint, double value = 0.0,
+               double limit = 0.0, double time = -1.0, bool along_path = false) noexcept {
+  Violation v;
+  v.reason = reason;
+  v.point = point;
+  v.column = column;
+  v.joint = joint;
+  v.value = value;
+  v.limit = limit;
+  v.time = time;
+  v.along_path = along_path;
+  return v;
+}
+
+// Checks one segment of joint `joint` ending at `point` that starts at absolute time t0.
+// Positions must stay in [lo, hi].
+Violation check_segment(const Segment& s, const JointLimits& jl, double lo, double hi, int point,
+                        int column, int joint, double t0) noexcept {
+  const Range p = range(s, Quantity::kPosition);
+  if (p.min < lo - kSlack * (1.0 + std::abs(lo))) {
+    return make(Reason::kPositionLimit, point, column, joint, p.min, lo, t0 + p.min_at, true);
+  }
+  if (above(p.max, hi)) {
+    return make(Reason::kPositionLimit, point, column, joint, p.max, hi, t0 + p.max_at, true);
+  }
+  const Range v = range(s, Quantity::kVelocity);
+  if (above(-v.min, jl.max_velocity)) {
+    return make(Reason::kVelocityLimit, point, column, joint, v.min, jl.max_velocity, t0 + v.min_at,
+                true);
+  }
+  if (above(v.max, jl.max_velocity)) {
+    return make(Reason::kVelocityLimit, point, column, joint, v.max, jl.max_velocity, t0 + v.max_at,
+                true);
+  }
+  const Range a = range(s, Quantity::kAcceleration);
+  if (above(-a.min, jl.max_acceleration)) {
+    return make(Reason::kAccelerationLimit, point, column, joint, a.min, jl.max_acceleration,
+                t0 + a.min_at, true);
+  }
+  if (above(a.max, jl.max_acceleration)) {
+    return make(Reason::kAccelerationLimit, point, column, joint, a.max, jl.max_acceleration,
+                t0 + a.max_at, true);
+  }
+  return Violation{};
+}
+
+bool finite_all(const std::vector<double>& values, std::size_t& bad) noexcept {
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (!std::isfinite(values[i])) {
+      bad = i;
+      return false;
+    }
+  }
+  return true;
+}
+
+// Fritsch–Butland weighted harmonic mean of two slopes (0 at a local extremum), the velocity
+// estimate of the positions-only profile: it never exceeds 3·min(|d0|, |d1|), so the estimate
+// itself introduces no overshoot (Fritsch & Butland 1984, eq. 5).
+double monotone_velocity(double d0, double h0, double d1, double h1) noexcept {
+  if (d0 * d1 <= 0.0) return 0.0;
+  const double w0 = 2.0 * h1 + h0;
+  const double w1 = h1 + 2.0 * h0;
+  return (w0 + w1) / (w0 / d0 + w1 / d1);
+}
+
+}  // namespace
+
+const char* to_string(Reason reason) noexcept {
+  switch (reason) {
+    case Reason::kNone:
+      return "none";
+    case Reason::kNoJoints:
+      return "no_joints";
+    case Reason::kEmpty:
+      return "empty";
+    case Reason::kTooManyPoints:
+      return "too_many_points";
+    case Reason::kUnknownJoint:
+      return "unknown_joint";
+    case Reason::kDuplicateJoint:
+      return "duplicate_joint";
+    case Reason::kSizeMismatch:
+      return "size_mismatch";
+    case Reason::kNonFinite:
+      return "non_finite";
+    case Reason::kNonIncreasingTime:
+      return "non_increasing_time";
+    case Reason::kPositionLimit:
+      return "position_limit";
+    case Reason::kVelocityLimit:
+      return "velocity_limit";
+    case Reason::kAccelerationLimit:
+      return "acceleration_limit";
+    case Reason::kInvalidTolerance:
+      return "invalid_tolerance";
+    case Reason::kBusy:
+      return "busy";
+    case Reason::kPathTolerance:
+      return "path_tolerance";
+    case Reason::kGoalTolerance:
+      return "goal_tolerance";
+    case Reason::kHeld:
+      return "held";
+    case Reason::kStopped:
+      return "stopped";
+  }
+  return "invalid";
+}
+
+Plan::Plan(std::size_t max_points, std::size_t joint_count)
+    : max_points_(std::max<std::size_t>(1, max_points)),
+      joint_count_(joint_count),
+      follows_(joint_count, 0),
+      times_(max_points_, 0.0),
+      knots_(max_points_ * joint_count),
+      segments_(std::max<std::size_t>(1, max_points_ - 1) * joint_count),
+      end_(joint_count),
+      path_tol_(joint_count, 0.0),
+      goal_tol_(joint_count, 0.0) {}
+
+Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& limits,
+                  std::span<const JointState> start, Plan& plan) {
+  const std::size_t n_joints = limits.joints.size();
+  const auto& names = trajectory.joint_names;
+  const auto& points = trajectory.points;
+  const std::size_t m = names.size();
+  const std::size_t n = points.size();
+
+  // --- structure ---
+  if (m == 0) return make(Reason::kNoJoints, -1, -1, -1);
+  if (n == 0) return make(Reason::kEmpty, -1, -1, -1);
+  const std::size_t max_points = std::min(limits.max_points, plan.max_points_);
+  if (n > max_points) {
+    return make(Reason::kTooManyPoints, -1, -1, -1, static_cast<double>(n),
+                static_cast<double>(max_points));
+  }
+  if (plan.joint_count_ != n_joints) {
+    return make(Reason::kSizeMismatch, -1, -1, -1, static_cast<double>(plan.joint_count_),
+                static_cast<double>(n_joints));
+  }
+  std::vector<int> joint_of(m, -1);  // column → daemon joint
+  for (std::size_t c = 0; c < m; ++c) {
+    const auto col = static_cast<int>(c);
+    for (std::size_t j = 0; j < n_joints; ++j) {
+      if (limits.joints[j].name == names[c]) joint_of[c] = static_cast<int>(j);
+    }
+    if (joint_of[c] < 0) return make(Reason::kUnknownJoint, -1, col, -1);
+    for (std::size_t k = 0; k < c; ++k) {
+      if (names[k] == names[c]) return make(Reason::kDuplicateJoint, -1, col, joint_of[c]);
+    }
+  }
+
+  // --- sizes, finiteness, times ---
+  const bool has_v = !points[0].velocities.empty();
+  const bool has_a = !points[0].accelerations.empty();
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto pk = static_cast<int>(k);
+    const TrajectoryPoint& p = points[k];
+    if (p.positions.size() != m) {
+      return make(Reason::kSizeMismatch, pk, -1, -1, static_cast<double>(p.positions.size()),
+                  static_cast<double>(m));
+    }
+    if (p.velocities.empty() == has_v || (has_v && p.velocities.size() != m)) {
+      return make(Reason::kSizeMismatch, pk, -1, -1, static_cast<double>(p.velocities.size()),
+                  static_cast<double>(has_v ? m : 0));
+    }
+    if (p.accelerations.empty() == has_a || (has_a && p.accelerations.size() != m)) {
+      return make(Reason::kSizeMismatch, pk, -1, -1, static_cast<double>(p.accelerations.size()),
+                  static_cast<double>(has_a ? m : 0));
+    }
+    if (has_a && !has_v)
+      return make(Reason::kSizeMismatch, pk, -1, -1, 0.0, static_cast<double>(m));
+    std::size_t bad = 0;
+    if (!std::isfinite(p.time_from_start)) {
+      return make(Reason::kNonFinite, pk, -1, -1, p.time_from_start);
+    }
+    if (!finite_all(p.positions, bad) || !finite_all(p.velocities, bad) ||
+        !finite_all(p.accelerations, bad)) {
+      return make(Reason::kNonFinite, pk, static_cast<int>(bad), joint_of[bad]);
+    }
+    const double previous = k == 0 ? 0.0 : points[k - 1].time_from_start;
+    if (!(p.time_from_start > previous)) {
+      return make(Reason::kNonIncreasingTime, pk, -1, -1, p.time_from_start, previous);
+    }
+  }
+
+  // --- tolerances ---
+  const auto check_tolerances = [&](const std::vector<double>& tol) -> Violation {
+    if (tol.empty()) return Violation{};
+    if (tol.size() != m) {
+      return make(Reason::kInvalidTolerance, -1, -1, -1, static_cast<double>(tol.size()),
+                  static_cast<double>(m));
+    }
+    for (std::size_t c = 0; c < m; ++c) {
+      if (!std::isfinite(tol[c]) || tol[c] < 0.0) {
+        return make(Reason::kInvalidTolerance, -1, static_cast<int>(c), joint_of[c], tol[c]);
+      }
+    }
+    return Violation{};
+  };
+  if (Violation v = check_tolerances(trajectory.path_tolerance); !v.ok()) return v;
+  if (Violation v = check_tolerances(trajectory.goal_tolerance); !v.ok()) return v;
+  const double goal_time = trajectory.goal_time_tolerance.value_or(limits.goal_time_tolerance);
+  if (!std::isfinite(goal_time) || goal_time < 0.0) {
+    return make(Reason::kInvalidTolerance, -1, -1, -1, goal_time);
+  }
+
+  // --- limits at the points ---
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto pk = static_cast<int>(k);
+    const TrajectoryPoint& p = points[k];
+    for (std::size_t c = 0; c < m; ++c) {
+      const int j = joint_of[c];
+      const JointLimits& jl = limits.joints[static_cast<std::size_t>(j)];
+      const auto col = static_cast<int>(c);
+      const double t = p.time_from_start;
+      if (p.positions[c] < jl.min_position) {
+        return make(Reason::kPositionLimit, pk, col, j, p.positions[c], jl.min_position, t);
+      }
+      if (p.positions[c] > jl.max_position) {
+        return make(Reason::kPositionLimit, pk, col, j, p.positions[c], jl.max_position, t);
+      }
+      if (has_v && above(std::abs(p.velocities[c]), jl.max_velocity)) {
+        return make(Reason::kVelocityLimit, pk, col, j, p.velocities[c], jl.max_velocity, t);
+      }
+      if (has_a && above(std::abs(p.accelerations[c]), jl.max_acceleration)) {
+        return make(Reason::kAccelerationLimit, pk, col, j, p.accelerations[c], jl.max_acceleration,
+                    t);
+      }
+    }
+  }
+
+  // --- lay out the plan ---
+  plan.profile_ = has_a ? Profile::kQuintic : (has_v ? Profile::kCubic : Profile::kPositionsOnly);
+  plan.point_count_ = n;
+  plan.start_ns_ = trajectory.start_time_ns.value_or(Plan::kStartNow);
+  plan.goal_time_tol_ = goal_time;
+  std::fill(plan.follows_.begin(), plan.follows_.end(), std::uint8_t{0});
+  for (std::size_t k = 0; k < n; ++k) plan.times_[k] = points[k].time_from_start;
+  for (std::size_t j = 0; j < n_joints; ++j) {
+    plan.path_tol_[j] = limits.joints[j].path_tolerance;
+    plan.goal_tol_[j] = limits.joints[j].goal_tolerance;
+  }
+  const bool have_start = start.size() == n_joints;
+  for (std::size_t c = 0; c < m; ++c) {
+    const auto j = static_cast<std::size_t>(joint_of[c]);
+    plan.follows_[j] = 1;
+    if (!trajectory.path_tolerance.empty()) plan.path_tol_[j] = trajectory.path_tolerance[c];
+    if (!trajectory.goal_tolerance.empty()) plan.goal_tol_[j] = trajectory.goal_tolerance[c];
+    for (std::size_t k = 0; k < n; ++k) {
+      JointState& knot = plan.knots_[k * n_joints + j];
+      knot.position = points[k].positions[c];
+      knot.velocity = has_v ? points[k].velocities[c] : 0.0;
+      knot.acceleration = has_a ? points[k].accelerations[c] : 0.0;
+    }
+    if (plan.profile_ == Profile::kPositionsOnly) {
+      // Velocities from the neighbouring slopes; the slope into point 0 comes from the current
+      // state when known. Zero at the last point and zero accelerations everywhere.
+      double prev_p = have_start ? start[j].position : points[0].positions[c];
+      double prev_t = 0.0;
+      for (std::size_t k = 0; k + 1 < n; ++k) {
+        const double pk = points[k].positions[c];
+        const double tk = points[k].time_from_start;
+        const double h0 = tk - prev_t;
+        const double h1 = points[k + 1].time_from_start - tk;
+        const double d0 = (pk - prev_p) / h0;
+        const double d1 = (points[k + 1].positions[c] - pk) / h1;
+        plan.knots_[k * n_joints + j].velocity = monotone_velocity(d0, h0, d1, h1);
+        prev_p = pk;
+        prev_t = tk;
+      }
+    }
+    for (std::size_t k = 0; k + 1 < n; ++k) {
+      const JointState& a = plan.knots_[k * n_joints + j];
+      const JointState& b = plan.knots_[(k + 1) * n_joints + j];
+      const double T = plan.times_[k + 1] - plan.times_[k];
+      plan.segments_[k * n_joints + j] =
+          plan.profile_ == Profile::kCubic
+              ? cubic(a.position, a.velocity, b.position, b.velocity, T)
+              : quintic(a, b, T);
+    }
+    if (plan.profile_ == Profile::kCubic) {
+      // Knot accelerations are those of the cubic segments: the stitch ends with the acceleration
+      // segment 0 starts with, so the join to it is C².
+      plan.knots_[j].acceleration = n > 1 ? 2.0 * plan.segments_[j].c[2] : 0.0;
+    }
+    plan.end_[j] = n > 1 ? plan.segments_[(n - 2) * n_joints + j].end() : plan.knots_[j];
+  }
+
+  // --- limits along the spline ---
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    for (std::size_t c = 0; c < m; ++c) {
+      const auto j = static_cast<std::size_t>(joint_of[c]);
+      const JointLimits& jl = limits.joints[j];
+      Violation v =
+          check_segment(plan.segments_[k * n_joints + j], jl, jl.min_position, jl.max_position,
+                        static_cast<int>(k + 1), static_cast<int>(c), joint_of[c], plan.times_[k]);
+      if (!v.ok()) return v;
+    }
+  }
+  if (have_start) {
+    std::vector<Segment> scratch(n_joints);
+    Violation v = stitch(plan, start, limits, scratch);
+    if (!v.ok()) {
+      for (std::size_t c = 0; c < m; ++c) {
+        if (joint_of[c] == v.joint) v.column = static_cast<int>(c);
+      }
+      return v;
+    }
+  }
+  return Violation{};
+}
+
+Violation stitch(const Plan& plan, std::span<const JointState> current,
+                 const TrajectoryLimits& limits, std::span<Segment> out) noexcept {
+  const std::size_t n_joints = plan.joint_count();
+  if (current.size() != n_joints || out.size() != n_joints || limits.joints.size() != n_joints) {
+    return make(Reason::kSizeMismatch, 0, -1, -1, static_cast<double>(current.size()),
+                static_cast<double>(n_joints));
+  }
+  const double t0 = plan.time(0);
+  for (std::size_t j = 0; j < n_joints; ++j) {
+    if (!plan.follows(j)) continue;
+    out[j] = quintic(current[j], plan.knot(0, j), t0);
+    const JointLimits& jl = limits.joints[j];
+    const double lo = std::min(jl.min_position, current[j].position);
+    const double hi = std::max(jl.max_position, current[j].position);
+    Violation v = check_segment(out[j], jl, lo, hi, 0, -1, static_cast<int>(j), 0.0);
+    if (!v.ok()) return v;
+  }
+  return Violation{};
+}
+
+ValidationResult validate(const JointTrajectory& trajectory, const TrajectoryLimits& limits,
+                          std::span<const JointState> start) {
+  Plan plan(
+      std::min<std::size_t>(std::max<std::size_t>(trajectory.points.size(), 1), limits.max_points),
+      limits.joints.size());
+  ValidationResult result;
+  result.violation = prepare(trajectory, limits, start, plan);
+  if (!result.ok()) result.text = describe(result.violation, limits, trajectory.joint_names);
+  return result;
+}
+
+std::string describe(const Violation& v, const TrajectoryLimits& limits,
+                     std::span<const std::string> joint_names) {
+  using rt::format_value;
+  std::string where;
+  if (v.point >= 0) where = "point " + std::to_string(v.point);
+  std::string joint;
+  if (v.column >= 0 && static_cast<std::size_t>(v.column) < joint_names.size()) {
+    joint = joint_names[static_cast<std::size_t>(v.column)];
+  } else if (v.joint >= 0 && static_cast<std::size_t>(v.joint) < limits.joints.size()) {
+    joint = limits.joints[static_cast<std::size_t>(v.joint)].name;
+  }
+  if (!joint.empty()) where += (where.empty() ? "" : ", ") + std::string("joint '") + joint + "'";
+  const std::string prefix = where.empty() ? "" : where + ": ";
+  std::string at;
+  if (v.time >= 0.0) at = " at t = " + format_value(v.time) + " s";
+  if (v.along_path) {
+    at += v.point == 0 ? " on the way from the current desired state to point 0"
+                       : " along the spline from point " + std::to_string(v.point - 1);
+  }
+  switch (v.reason) {
+    case Reason::kNone:
+      return "ok";
+    case Reason::kNoJoints:
+      return "no joint names";
+    case Reason::kEmpty:
+      return "no points";
+    case Reason::kTooManyPoints:
+      return format_value(v.value) + " points, more than the maximum " + format_value(v.limit);
+    case Reason::kUnknownJoint:
+      return prefix + "unknown joint";
+    case Reason::kDuplicateJoint:
+      return prefix + "joint named twice";
+    case Reason::kSizeMismatch:
+      return prefix + "field has " + format_value(v.value) + " values, expected " +
+             format_value(v.limit) +
+             " (positions one per joint; velocities/accelerations on every point or none, "
+             "accelerations only with velocities)";
+    case Reason::kNonFinite:
+      return prefix + "non-finite value" + (v.column < 0 ? " in time_from_start" : "");
+    case Reason::kNonIncreasingTime:
+      return prefix + "time_from_start " + format_value(v.value) + " s must be > " +
+             format_value(v.limit) + " s" +
+             (v.point == 0 ? " (the trajectory starts from the current desired state at t = 0)"
+                           : " (the previous point's time)");
+    case Reason::kPositionLimit:
+      return prefix + "position " + format_value(v.value) + at + " outside the soft limit " +
+             format_value(v.limit);
+    case Reason::kVelocityLimit:
+      return prefix + "velocity " + format_value(v.value) + at + " exceeds the limit " +
+             format_value(v.limit);
+    case Reason::kAccelerationLimit:
+      return prefix + "acceleration " + format_value(v.value) + at + " exceeds the limit " +
+             format_value(v.limit);
+    case Reason::kInvalidTolerance:
+      return prefix + "tolerance " + format_value(v.value) +
+             " invalid (one per joint name, finite and ≥ 0)";
+    case Reason::kBusy:
+      return "every submission slot is in flight; poll outcomes and retry";
+    case Reason::kPathTolerance:
+      return prefix + "following error " + format_value(v.value) + at +
+             " exceeds the path tolerance " + format_value(v.limit);
+    case Reason::kGoalTolerance:
+      return prefix + "final error " + format_value(v.value) + " still above the goal tolerance " +
+             format_value(v.limit) + at;
+    case Reason::kHeld:
+      return "stopped by the hold command";
+    case Reason::kStopped:
+      return "stopped by the supervisor (disable, fault, e-stop or reset)";
+  }
+  return "invalid reason";
+}
+
+}  // namespace trocar::trajectory

@@ -1,0 +1,95 @@
+// trocard: the fixed-rate joint-control daemon of one arm.
+//
+// The main thread is the service thread: it owns every non-RT call of the control loop (commands,
+// trajectories, polls), logs the RT side's events, pings the systemd watchdog while the loop makes
+// progress, and performs the controlled stop on SIGTERM/SIGINT (hold → disable → HAL shutdown).
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <thread>
+
+#include "trocar/runtime/control_loop.hpp"
+#include "trocar/runtime/daemon_config.hpp"
+#include "trocar/runtime/service.hpp"
+#include "trocar/service/logging.hpp"
+
+int main(int argc, char** argv) {
+  using namespace trocar;
+  CLI::App app{"trocard: real-time joint-control daemon of a laparoscopic surgical arm"};
+  std::string config_path, check_path, log_level;
+  bool print_default = false;
+  double duration_s = 0.0;
+  std::uint64_t stall_at_tick = 0;
+  std::int64_t stall_ms = 0;
+  app.add_option("--config", config_path, "daemon config (YAML)")->check(CLI::ExistingFile);
+  app.add_option("--check-config", check_path,
+                 "validate a config and exit (0 valid, 2 invalid with the reason)");
+  app.add_flag("--print-default-config", print_default, "print the shipped sim config and exit");
+  app.add_option("--log-level", log_level, "override log_level of the config");
+  app.add_option("--duration", duration_s, "stop by itself after this many seconds (0: run until SIGTERM)")
+      ->check(CLI::Range(0.0, 1e9));
+  // Test-only hooks (hidden): stall the RT loop once to prove the watchdog stops.
+  app.add_option("--test-stall-at-tick", stall_at_tick)->group("");
+  app.add_option("--test-stall-ms", stall_ms)->group("");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+
+  if (print_default) {
+    std::cout << runtime::default_config_yaml();
+    return 0;
+  }
+  if (!check_path.empty()) {
+    try {
+      const auto c = runtime::load_daemon_config(check_path);
+      std::printf("%s: valid (%zu joints, backend %s, period %.6g s)\n", check_path.c_str(),
+                  c.controller.joints.size(), runtime::to_string(c.backend), c.period_s);
+      return 0;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "trocard: invalid config: %s\n", e.what());
+      return 2;
+    }
+  }
+
+  runtime::DaemonConfig config;
+  try {
+    config = config_path.empty()
+                 ? runtime::parse_daemon_config(runtime::default_config_yaml(), "<default config>")
+                 : runtime::load_daemon_config(config_path);
+    if (!log_level.empty()) config.log_level = log_level;
+    service::setup_logging(config.log_level);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "trocard: %s\n", e.what());
+    return 2;
+  }
+
+  // Block the stop signals in every thread (the loop and DDS threads inherit the mask); the
+  // service thread takes them synchronously.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGTERM);
+  sigaddset(&stop_signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+
+  try {
+    runtime::Service svc(config);
+    runtime::ServiceOptions opt;
+    opt.duration_s = duration_s;
+    opt.stall_at_tick = stall_at_tick;
+    opt.stall_ms = stall_ms;
+    opt.stop_signals = &stop_signals;
+    return svc.run(opt);
+  } catch (const std::exception& e) {
+    spdlog::critical("trocard: {}", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,100 @@
+#pragma once
+/// @file
+/// HAL backend `sim`: the simulated arm of trocar::plant stepped in-process, one control period
+/// per write(). Each tracked joint behaves like a drive: it follows torque only when enabled; a
+/// disabled (or faulted) joint is held by its brake, modelled as a stiff, torque-limited PD on the
+/// position where the brake engaged; a quick stop brakes the same way.
+///
+/// Fault injection (for tests of the supervisor and the fault matrix) is set from any thread
+/// through atomics and takes effect at the next RT call.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "trocar/hal/joint_bus.hpp"
+#include "trocar/plant/config.hpp"
+
+namespace trocar::plant {
+class Plant;
+}
+
+namespace trocar::sim_bus {
+
+/// Configuration of the sim backend.
+struct SimBusConfig {
+  /// Plant config file (YAML); empty: the documented default arm.
+  std::string plant_file;
+  /// The plant itself (used when plant_file is empty, or after loading it).
+  plant::PlantConfig plant;
+  /// Names of the tracked joints, in the plant's tracked order; empty: "joint_<n>" (Table 1 n).
+  std::vector<std::string> joint_names;
+  double brake_stiffness = 200.0;   ///< [N·m/rad] of the brake model
+  double brake_damping = 5.0;       ///< [N·m·s/rad]
+  double brake_torque_limit = 5.0;  ///< [N·m] holding torque of the brake
+  /// Initial link positions of the tracked joints (static equilibrium); empty: the hold pose.
+  std::vector<double> initial_positions;
+};
+
+/// The simulated joint bus.
+class SimBus final : public hal::JointBus {
+ public:
+  /// @throws std::runtime_error (PlantConfigError) if the plant config cannot be loaded.
+  explicit SimBus(SimBusConfig config);
+  ~SimBus() override;
+
+  // lifecycle
+  void configure() override;
+  void activate() override;
+  void deactivate() override;
+  void shutdown() override;
+  [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept override {
+    return names_;
+  }
+
+  // RT
+  hal::HalStatus read(std::span<hal::JointFeedback> feedback) noexcept override;
+  hal::HalStatus write(std::span<const hal::JointCommand> command) noexcept override;
+
+  /// Control period the plant was built for [s].
+  [[nodiscard]] double period() const noexcept;
+  /// The simulated plant (link-side truth for benchmarks and tests). Non-RT readers must not race
+  /// the RT thread: read it only while the loop is stopped.
+  [[nodiscard]] const plant::Plant& plant() const noexcept { return *plant_; }
+
+  // --- fault injection (any thread) ---
+  /// Puts joint j's drive into Fault with `code` (as an EMCY would report).
+  void inject_drive_fault(int joint, std::uint16_t code) noexcept;
+  /// Freezes joint j's feedback for `cycles` cycles (its age grows; 0 clears).
+  void inject_stale_feedback(int joint, std::uint32_t cycles) noexcept;
+  /// Adds `offset` to joint j's reported position from now on (an encoder jump).
+  void inject_encoder_offset(int joint, double offset) noexcept;
+
+ private:
+  struct Drive {
+    hal::DriveState state = hal::DriveState::kDisabled;
+    hal::DriveRequest last_request = hal::DriveRequest::kDisable;
+    double brake_position = 0.0;
+    bool brake_latched = false;
+    std::uint16_t fault_code = 0;
+    hal::JointFeedback last;  // last fresh feedback (returned while frozen)
+  };
+  struct Injection {
+    std::atomic<std::uint16_t> fault{0};
+    std::atomic<std::uint32_t> stale{0};
+    std::atomic<double> offset{0.0};
+  };
+
+  SimBusConfig config_;
+  std::unique_ptr<plant::Plant> plant_;
+  std::vector<std::string> names_;
+  std::vector<Drive> drives_;
+  std::unique_ptr<Injection[]> inject_;
+  std::vector<double> torque_;
+  bool active_ = false;
+  bool configured_ = false;
+};
+
+}  // namespace trocar::sim_bus

@@ -1,0 +1,174 @@
+#include "trocar/sim_bus/sim_bus.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "trocar/plant/plant.hpp"
+
+namespace trocar::sim_bus {
+
+using hal::DriveRequest;
+using hal::DriveState;
+using hal::HalStatus;
+
+SimBus::SimBus(SimBusConfig config) : config_(std::move(config)) {
+  if (!config_.plant_file.empty()) config_.plant = plant::load_plant_config(config_.plant_file);
+  plant_ = std::make_unique<plant::Plant>(config_.plant);
+  const auto& tracked = plant_->tracked_joints();
+  if (config_.joint_names.empty()) {
+    for (int n : tracked) names_.push_back("joint_" + std::to_string(n));
+  } else {
+    if (config_.joint_names.size() != tracked.size()) {
+      throw std::runtime_error("hal.sim.joint_names: " + std::to_string(config_.joint_names.size()) +
+                               " names for " + std::to_string(tracked.size()) +
+                               " tracked plant joints");
+    }
+    names_ = config_.joint_names;
+  }
+  if (!config_.initial_positions.empty() &&
+      config_.initial_positions.size() != tracked.size()) {
+    throw std::runtime_error("hal.sim.initial_positions: " +
+                             std::to_string(config_.initial_positions.size()) + " values for " +
+                             std::to_string(tracked.size()) + " tracked joints");
+  }
+  drives_.resize(tracked.size());
+  inject_ = std::make_unique<Injection[]>(tracked.size());
+  torque_.assign(tracked.size(), 0.0);
+}
+
+SimBus::~SimBus() = default;
+
+double SimBus::period() const noexcept { return plant_->control_period(); }
+
+void SimBus::configure() {
+  if (config_.initial_positions.empty()) {
+    plant_->reset();
+  } else {
+    plant_->reset(config_.initial_positions);
+  }
+  for (std::size_t i = 0; i < drives_.size(); ++i) {
+    drives_[i] = Drive{};
+    drives_[i].brake_position = plant_->link_position(static_cast<int>(i));
+    drives_[i].brake_latched = true;
+  }
+  configured_ = true;
+}
+
+void SimBus::activate() {
+  if (!configured_) throw std::runtime_error("sim bus: activate() before configure()");
+  active_ = true;
+}
+
+void SimBus::deactivate() {
+  for (auto& d : drives_) d.state = DriveState::kDisabled;
+  active_ = false;
+}
+
+void SimBus::shutdown() {
+  active_ = false;
+  configured_ = false;
+}
+
+HalStatus SimBus::read(std::span<hal::JointFeedback> feedback) noexcept {
+  if (!active_) return HalStatus::kNotActive;
+  if (feedback.size() != drives_.size()) return HalStatus::kSizeMismatch;
+  HalStatus status = HalStatus::kOk;
+  for (std::size_t i = 0; i < drives_.size(); ++i) {
+    Drive& d = drives_[i];
+    Injection& inj = inject_[i];
+    const std::uint16_t fault = inj.fault.exchange(0, std::memory_order_relaxed);
+    if (fault != 0) {
+      d.state = DriveState::kFault;
+      d.fault_code = fault;
+    }
+    const int j = static_cast<int>(i);
+    const std::uint32_t stale = inj.stale.load(std::memory_order_relaxed);
+    if (stale > 0) {
+      inj.stale.store(stale - 1, std::memory_order_relaxed);
+      hal::JointFeedback f = d.last;
+      f.age_cycles += 1;
+      d.last = f;
+      feedback[i] = f;
+      status = HalStatus::kStale;
+      continue;
+    }
+    hal::JointFeedback f;
+    f.position = plant_->measured_position(j) + inj.offset.load(std::memory_order_relaxed);
+    f.velocity = plant_->measured_velocity(j);
+    f.effort = plant_->applied_torque(j);
+    f.state = d.state;
+    f.age_cycles = 0;
+    f.fault_code = d.fault_code;
+    d.last = f;
+    feedback[i] = f;
+  }
+  return status;
+}
+
+HalStatus SimBus::write(std::span<const hal::JointCommand> command) noexcept {
+  if (!active_) return HalStatus::kNotActive;
+  if (command.size() != drives_.size()) return HalStatus::kSizeMismatch;
+  for (std::size_t i = 0; i < drives_.size(); ++i) {
+    Drive& d = drives_[i];
+    const hal::JointCommand& c = command[i];
+    const int j = static_cast<int>(i);
+    // The drive's state machine, folded: requests act on edges, a fault latches until reset.
+    switch (c.request) {
+      case DriveRequest::kEnable:
+        if (d.state == DriveState::kDisabled) d.state = DriveState::kEnabled;
+        break;
+      case DriveRequest::kDisable:
+        if (d.state == DriveState::kEnabled || d.state == DriveState::kQuickStop) {
+          d.state = DriveState::kDisabled;
+        }
+        break;
+      case DriveRequest::kQuickStop:
+        if (d.state == DriveState::kEnabled) d.state = DriveState::kQuickStop;
+        break;
+      case DriveRequest::kFaultReset:
+        if (d.state == DriveState::kFault && d.last_request != DriveRequest::kFaultReset) {
+          d.state = DriveState::kDisabled;
+          d.fault_code = 0;
+        }
+        break;
+    }
+    d.last_request = c.request;
+    const double q = plant_->link_position(j);
+    const double v = plant_->link_velocity(j);
+    if (d.state == DriveState::kEnabled) {
+      d.brake_latched = false;
+      torque_[i] = std::isfinite(c.torque) ? c.torque : 0.0;
+    } else {
+      // Brake (disabled, quick stop, fault): engage where the joint is now.
+      if (!d.brake_latched) {
+        d.brake_position = q;
+        d.brake_latched = true;
+      }
+      const double t = config_.brake_stiffness * (d.brake_position - q) - config_.brake_damping * v;
+      torque_[i] = std::clamp(t, -config_.brake_torque_limit, config_.brake_torque_limit);
+    }
+  }
+  const auto s = plant_->step(torque_);
+  return s == plant::PlantStatus::kNumericalFault ? HalStatus::kBusError : HalStatus::kOk;
+}
+
+void SimBus::inject_drive_fault(int joint, std::uint16_t code) noexcept {
+  if (joint >= 0 && static_cast<std::size_t>(joint) < drives_.size()) {
+    inject_[static_cast<std::size_t>(joint)].fault.store(code == 0 ? 0xFF00 : code);
+  }
+}
+
+void SimBus::inject_stale_feedback(int joint, std::uint32_t cycles) noexcept {
+  if (joint >= 0 && static_cast<std::size_t>(joint) < drives_.size()) {
+    inject_[static_cast<std::size_t>(joint)].stale.store(cycles);
+  }
+}
+
+void SimBus::inject_encoder_offset(int joint, double offset) noexcept {
+  if (joint >= 0 && static_cast<std::size_t>(joint) < drives_.size()) {
+    inject_[static_cast<std::size_t>(joint)].offset.store(offset);
+  }
+}
+
+}  // namespace trocar::sim_bus

@@ -1,0 +1,131 @@
+#include "trocar/rt/rt_thread.hpp"
+
+#include <gtest/gtest.h>
+#include <sched.h>
+#include <sys/mman.h>
+
+#include <cerrno>
+#include <string>
+#include <thread>
+
+#include "trocar/rt/config_error.hpp"
+
+namespace trocar::rt {
+namespace {
+
+// Runs `f` on a fresh thread so scheduling changes never leak into the test runner's thread.
+template <class F>
+void on_own_thread(F f) {
+  std::thread t(f);
+  t.join();
+}
+
+TEST(RtThreadTest, RefusesOutOfRangeFifoPriorityWithEinval) {
+  on_own_thread([] {
+    EXPECT_EQ(set_fifo_priority(0).error, EINVAL);
+    EXPECT_FALSE(set_fifo_priority(0).permitted);
+    EXPECT_EQ(set_fifo_priority(100).error, EINVAL);
+    EXPECT_EQ(current_policy(), SCHED_OTHER);
+  });
+}
+
+TEST(RtThreadTest, FifoAppliesToTheCallingThreadOnlyOrReportsRefusal) {
+  const int main_policy = current_policy();
+  on_own_thread([] {
+    const RtResult r = set_fifo_priority(10);
+    if (r.permitted) {
+      EXPECT_EQ(current_policy(), SCHED_FIFO);
+      EXPECT_EQ(current_priority(), 10);
+      EXPECT_TRUE(set_normal_scheduling().permitted);
+    } else {
+      EXPECT_NE(r.error, 0);  // e.g. EPERM in an unprivileged container
+      EXPECT_EQ(current_policy(), SCHED_OTHER);
+    }
+  });
+  EXPECT_EQ(current_policy(), main_policy);  // never process-wide
+}
+
+TEST(RtThreadTest, PinsCallingThreadToOneCpu) {
+  on_own_thread([] {
+    const int cpus[] = {0};
+    const RtResult r = set_cpu_affinity(cpus);
+    ASSERT_TRUE(r.permitted) << r.error;
+    EXPECT_EQ(sched_getcpu(), 0);
+  });
+}
+
+TEST(RtThreadTest, RefusesEmptyOrInvalidCpuList) {
+  on_own_thread([] {
+    EXPECT_EQ(set_cpu_affinity({}).error, EINVAL);
+    const int bad[] = {-1};
+    EXPECT_EQ(set_cpu_affinity(bad).error, EINVAL);
+  });
+}
+
+TEST(RtThreadTest, PrefaultsStackWithinBoundsAndRefusesMoreThanHalfOfIt) {
+  on_own_thread([] {
+    EXPECT_TRUE(prefault_stack(256 * 1024).permitted);
+    EXPECT_EQ(prefault_stack(std::size_t{1} << 40).error, ERANGE);
+  });
+}
+
+TEST(RtThreadTest, PrefaultsHeap) { EXPECT_TRUE(prefault_heap(4 * 1024 * 1024).permitted); }
+
+TEST(RtThreadTest, LockMemoryReportsWhetherPermittedWithoutThrowing) {
+  const RtResult r = lock_memory();
+  if (r.permitted) {
+    EXPECT_EQ(r.error, 0);
+    munlockall();
+  } else {
+    EXPECT_NE(r.error, 0);
+  }
+}
+
+TEST(RtThreadTest, ApplyReportsEachSettingAndDescribesRefusals) {
+  on_own_thread([] {
+    RtThreadConfig config;
+    config.priority = 20;
+    config.cpus = {0};
+    config.lock_memory = false;
+    config.heap_prefault_bytes = 1024 * 1024;
+    const RtSetupReport report = apply(config);
+    EXPECT_TRUE(report.memory_lock.skipped);
+    EXPECT_TRUE(report.affinity.permitted);
+    EXPECT_TRUE(report.stack_prefault.permitted);
+    EXPECT_TRUE(report.heap_prefault.permitted);
+    const std::string text = describe(report, config);
+    if (report.fifo.permitted) {
+      EXPECT_TRUE(report.all_permitted());
+      EXPECT_EQ(text, "all RT settings in effect");
+      set_normal_scheduling();
+    } else {
+      EXPECT_FALSE(report.all_permitted());
+      EXPECT_NE(text.find("SCHED_FIFO 20 not permitted"), std::string::npos) << text;
+    }
+  });
+}
+
+TEST(RtThreadTest, ValidateNamesKeyPathAndValue) {
+  RtThreadConfig config;
+  EXPECT_NO_THROW(validate(config));
+  config.priority = 120;
+  try {
+    validate(config);
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(e.what(), "rt.priority: 120 must be in [1, 99]");
+  }
+  config.priority = 80;
+  config.cpus = {0, 0};
+  try {
+    validate(config, "daemon.rt");
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(e.what(), "daemon.rt.cpus[1]: 0 is listed twice");
+  }
+  config.cpus = {100000};
+  EXPECT_THROW(validate(config), ConfigError);
+}
+
+}  // namespace
+}  // namespace trocar::rt

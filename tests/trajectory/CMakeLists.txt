@@ -1,0 +1,4 @@
+trocar_add_gtest(trajectory_test
+  SOURCES polynomial_test.cpp validation_test.cpp interpolation_test.cpp manager_test.cpp
+  DEPS trocar::trajectory trocar::test_alloc
+  TIMEOUT 120)
