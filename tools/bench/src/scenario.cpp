@@ -1,0 +1,154 @@
+#include "scenario.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "trocar/control/controller.hpp"
+#include "trocar/plant/model_adapter.hpp"
+#include "trocar/plant/plant.hpp"
+
+namespace trocar::bench {
+
+const char* to_string(Strategy s) noexcept {
+  switch (s) {
+    case Strategy::kPd: return "pd";
+    case Strategy::kPdAdaptiveGains: return "pd_adaptive_gains";
+    case Strategy::kAdaptive: return "adaptive";
+    case Strategy::kComputedTorque: return "computed_torque";
+  }
+  return "?";
+}
+
+bool parse(const std::string& text, Strategy& out) noexcept {
+  for (Strategy s : {Strategy::kPd, Strategy::kPdAdaptiveGains, Strategy::kAdaptive, Strategy::kComputedTorque}) {
+    if (text == to_string(s)) {
+      out = s;
+      return true;
+    }
+  }
+  return false;
+}
+
+control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig& plant, std::uint64_t seed) {
+  control::ControllerConfig c;
+  c.period_s = plant.integration.control_period;
+  c.learning = true;
+  // Section 4.1 (PD) and 4.2 (adaptive) gains for joints 10 and 11.
+  const bool paper_pd = s == Strategy::kPd;
+  const double kp[2] = {paper_pd ? 90.0 : 120.0, paper_pd ? 85.0 : 179.0};
+  const double kd[2] = {paper_pd ? 10.0 : 8.0, paper_pd ? 12.0 : 7.0};
+  switch (s) {
+    case Strategy::kPd:
+    case Strategy::kPdAdaptiveGains: c.mode = control::ControlMode::kPd; break;
+    case Strategy::kAdaptive: c.mode = control::ControlMode::kAdaptive; break;
+    case Strategy::kComputedTorque: c.mode = control::ControlMode::kComputedTorque; break;
+  }
+  for (std::size_t i = 0; i < plant.scenario.tracked.size(); ++i) {
+    control::JointControllerConfig j;
+    j.name = "j" + std::to_string(plant.scenario.tracked[i]);
+    j.kp = kp[std::min<std::size_t>(i, 1)];
+    j.kd = kd[std::min<std::size_t>(i, 1)];
+    // Computed torque (eq 3): critically damped error dynamics at 50 rad/s.
+    j.kw = 2500.0;
+    j.kv = 100.0;
+    // The bench's DRNN (fair tuning, within Theorem 1): desired-trajectory inputs scaled to
+    // the reference ranges, h = 10, δ3 = 0.15 < 2/h = 0.2.
+    j.drnn.hidden = 10;
+    j.drnn.inputs = control::NetworkInputs::kDesired;
+    j.drnn.position_scale = 0.5;
+    j.drnn.velocity_scale = 2.0;
+    j.drnn.acceleration_scale = 40.0;
+    j.drnn.delta1 = 0.02;
+    j.drnn.delta2 = 0.02;
+    j.drnn.delta3 = 0.15;
+    j.drnn.output_limit = 5.0;
+    j.drnn.seed = seed + i;
+    c.joints.push_back(j);
+  }
+  return c;
+}
+
+ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& spec, int trace_every) {
+  ScenarioResult res;
+  res.spec = spec;
+  plant::Plant plant(pc);
+  const std::size_t n = pc.scenario.tracked.size();
+  const double dt = pc.integration.control_period;
+  std::vector<Reference> refs;
+  for (std::size_t i = 0; i < n; ++i) {
+    ReferenceConfig rc = spec.reference;
+    rc.duration = spec.duration;
+    rc.phase += 0.25 * static_cast<double>(i);  // joint 11 lags by a quarter period
+    refs.emplace_back(rc, dt);
+  }
+  control::Controller controller(controller_config(spec.strategy, pc, spec.seed));
+  plant::RigidModelAdapter model(pc);
+  if (spec.strategy == Strategy::kComputedTorque) controller.set_model(&model);
+
+  std::vector<double> start(n);
+  for (std::size_t i = 0; i < n; ++i) start[i] = refs[i].raw(0.0).position;
+  plant.reset(start);
+
+  std::vector<control::JointReference> r(n);
+  std::vector<control::JointMeasurement> y(n);
+  std::vector<control::JointCommand> cmd(n);
+  std::vector<double> u(n);
+  const long steps = std::lround(spec.duration / dt);
+  const long steady_from = steps - std::lround(2.0 * spec.reference.period / dt);
+  std::vector<double> se(n), se_s(n), le(n), le_s(n), maxe(n), peak(n);
+  long n_steady = 0;
+  for (long k = 0; k < steps; ++k) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const ReferenceSample s = refs[i].next();
+      r[i] = {s.position, s.velocity, s.acceleration};
+      y[i] = {plant.measured_position(static_cast<int>(i)), plant.measured_velocity(static_cast<int>(i))};
+    }
+    // Errors of this tick: its reference against the true state at the tick.
+    const bool steady = k >= steady_from;
+    n_steady += steady ? 1 : 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const int ii = static_cast<int>(i);
+      const double em = r[i].position - plant.motor_position(ii);
+      const double el = r[i].position - plant.link_position(ii);
+      se[i] += em * em;
+      le[i] += el * el;
+      if (steady) {
+        se_s[i] += em * em;
+        le_s[i] += el * el;
+      }
+      maxe[i] = std::max(maxe[i], std::abs(em));
+    }
+    if (controller.step(r, y, cmd) != control::StepStatus::kOk) ++res.faults;
+    for (std::size_t i = 0; i < n; ++i) u[i] = cmd[i].torque;
+    plant.step(u);
+    for (std::size_t i = 0; i < n; ++i) {
+      peak[i] = std::max(peak[i], std::abs(plant.applied_torque(static_cast<int>(i))));
+    }
+    if (trace_every > 0 && k % trace_every == 0) {
+      TraceRow row{};
+      row.t = plant.time();
+      for (std::size_t i = 0; i < std::min<std::size_t>(n, 2); ++i) {
+        const int ii = static_cast<int>(i);
+        row.ref[i] = r[i].position;
+        row.motor[i] = plant.motor_position(ii);
+        row.link[i] = plant.link_position(ii);
+        row.torque[i] = plant.applied_torque(ii);
+      }
+      res.trace.push_back(row);
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    JointMetrics m;
+    m.joint = pc.scenario.tracked[i];
+    m.rmse = std::sqrt(se[i] / static_cast<double>(steps));
+    m.rmse_steady = std::sqrt(se_s[i] / static_cast<double>(std::max(1L, n_steady)));
+    m.max_abs_error = maxe[i];
+    m.peak_torque = peak[i];
+    m.link_rmse = std::sqrt(le[i] / static_cast<double>(steps));
+    m.link_rmse_steady = std::sqrt(le_s[i] / static_cast<double>(std::max(1L, n_steady)));
+    res.joints.push_back(m);
+  }
+  return res;
+}
+
+}  // namespace trocar::bench

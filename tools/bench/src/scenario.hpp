@@ -1,0 +1,66 @@
+#pragma once
+/// @file
+/// One benchmark scenario: a reference on the tracked joints, one strategy, the plant, and the
+/// metrics of issue 3.
+
+#include <string>
+#include <vector>
+
+#include "trocar/reference/reference.hpp"
+#include "trocar/control/config.hpp"
+#include "trocar/plant/config.hpp"
+
+namespace trocar::bench {
+
+// The references live in trocar::reference (shared with the daemon's demo and tests).
+using reference::Reference;
+using reference::ReferenceConfig;
+using reference::ReferenceSample;
+using reference::Shape;
+using reference::Variant;
+using reference::parse;
+using reference::to_string;
+
+
+enum class Strategy { kPd, kPdAdaptiveGains, kAdaptive, kComputedTorque };
+const char* to_string(Strategy s) noexcept;
+bool parse(const std::string& text, Strategy& out) noexcept;
+
+/// Per-joint metrics.
+struct JointMetrics {
+  int joint = 0;
+  double rmse = 0.0;           ///< motor side (the fed-back angle), whole run [rad]
+  double rmse_steady = 0.0;    ///< motor side, last two periods [rad]
+  double max_abs_error = 0.0;  ///< motor side, whole run [rad]
+  double peak_torque = 0.0;    ///< max |U| applied [N·m]
+  double link_rmse = 0.0;      ///< link side (the instrument), whole run [rad]
+  double link_rmse_steady = 0.0;
+};
+
+struct ScenarioSpec {
+  ReferenceConfig reference;  ///< joint 10's; joint 11 is phase-shifted by a quarter period
+  Strategy strategy = Strategy::kPd;
+  double duration = 12.0;
+  std::uint64_t seed = 1;
+};
+
+/// One sampled row of a trace (for --plot).
+struct TraceRow {
+  double t;
+  double ref[2], motor[2], link[2], torque[2];
+};
+
+struct ScenarioResult {
+  ScenarioSpec spec;
+  std::vector<JointMetrics> joints;
+  std::vector<TraceRow> trace;
+  int faults = 0;  ///< controller steps that were not kOk
+};
+
+/// The controller configuration of a strategy (gains of section 4, the bench's DRNN).
+control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig& plant, std::uint64_t seed);
+
+/// Runs one scenario. `trace_every` > 0 records every n-th tick.
+ScenarioResult run_scenario(const plant::PlantConfig& plant, const ScenarioSpec& spec, int trace_every);
+
+}  // namespace trocar::bench
