@@ -1,94 +1,99 @@
-// trocar-demo: the control core on a single simulated joint, PD vs PD + DRNN (eq 14).
-// Prints the steady-state tracking RMSE of both with the same gains.
+// trocar-demo: the main job. Runs the daemon (the real control loop, RT thread and supervisor) on
+// the simulated arm, sends it the paper's smoothed sawtooth and square references on joints 10
+// and 11 through its command interface, and prints the tracking RMSE of PD and of PD + DRNN
+// beside the paper's Table 2.
 #include <CLI/CLI.hpp>
-#include <cmath>
+#include <spdlog/spdlog.h>
+
 #include <cstdio>
-#include <numbers>
+#include <string>
 #include <vector>
 
-#include "trocar/control/controller.hpp"
-#include "trocar/plant/single_joint.hpp"
+#include "trocar/runtime/daemon_config.hpp"
+#include "trocar/runtime/service.hpp"
+#include "trocar/scenario/paper_run.hpp"
+#include "trocar/service/logging.hpp"
 
 namespace {
 
-struct Result {
-  double rmse_all = 0.0;
-  double rmse_steady = 0.0;
-  double max_abs_steady = 0.0;
-  double peak_torque = 0.0;
-};
+using namespace trocar;
 
-Result run(trocar::control::ControlMode mode, const trocar::control::ControllerConfig& base,
-           double duration, double amplitude, double frequency) {
-  using namespace trocar;
-  control::ControllerConfig cfg = base;
-  cfg.mode = mode;
-  control::Controller ctl(cfg);
-  plant::SingleJointPlant joint;
-  const double dt = cfg.period_s;
-  const auto steps = static_cast<long>(std::lround(duration / dt));
-  const auto steady_from = steps - static_cast<long>(std::lround(2.0 / frequency / dt));
-  std::vector<control::JointReference> ref(1);
-  std::vector<control::JointMeasurement> meas(1);
-  std::vector<control::JointCommand> cmd(1);
-  Result r;
-  double sum_all = 0.0, sum_steady = 0.0;
-  const double w = 2.0 * std::numbers::pi * frequency;
-  for (long k = 0; k < steps; ++k) {
-    const double t = static_cast<double>(k) * dt;
-    // Starts at rest: θd = A·(1 − cos ωt).
-    ref[0] = {amplitude * (1.0 - std::cos(w * t)), amplitude * w * std::sin(w * t),
-              amplitude * w * w * std::cos(w * t)};
-    meas[0] = {joint.position(), joint.velocity()};
-    ctl.step(ref, meas, cmd);
-    const double e = cmd[0].error;
-    sum_all += e * e;
-    if (k >= steady_from) {
-      sum_steady += e * e;
-      r.max_abs_steady = std::fmax(r.max_abs_steady, std::abs(e));
-    }
-    r.peak_torque = std::fmax(r.peak_torque, std::abs(cmd[0].torque));
-    joint.step(cmd[0].torque, dt);
+int run_mode(const runtime::DaemonConfig& base, control::ControlMode mode,
+             const std::vector<scenario::PaperRunSpec>& specs,
+             std::vector<scenario::RunResult>& all) {
+  runtime::DaemonConfig cfg = base;
+  cfg.controller.mode = mode;
+  cfg.safety.initial_mode = mode == control::ControlMode::kPd ? safety::Mode::kPd
+                                                              : safety::Mode::kAdaptive;
+  runtime::Service svc(cfg);
+  scenario::PaperRunClient client(specs);
+  svc.add_client(&client);
+  runtime::ServiceOptions opt;
+  const int rc = svc.run(opt);
+  for (const auto& r : client.results()) all.push_back(r);
+  if (!client.error().empty()) {
+    std::fprintf(stderr, "trocar-demo: %s run: %s\n", control::to_string(mode),
+                 client.error().c_str());
+    return 1;
   }
-  r.rmse_all = std::sqrt(sum_all / static_cast<double>(steps));
-  r.rmse_steady = std::sqrt(sum_steady / static_cast<double>(steps - steady_from));
-  return r;
+  return rc;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"trocar-demo: PD vs PD + DRNN (eq 14) on one simulated joint"};
-  double duration = 60.0, amplitude = 0.5, frequency = 0.5;
-  int hidden = 10;
-  double delta3 = 0.15;
-  app.add_option("--duration", duration, "simulated seconds")->check(CLI::Range(1.0, 3600.0));
-  app.add_option("--amplitude", amplitude, "reference amplitude [rad]")->check(CLI::Range(0.0, 3.0));
-  app.add_option("--frequency", frequency, "reference frequency [Hz]")->check(CLI::Range(0.01, 10.0));
-  app.add_option("--hidden", hidden, "hidden units h")->check(CLI::Range(1, 256));
-  app.add_option("--delta3", delta3, "learning rate of w3 (< 2/h)");
+  CLI::App app{"trocar-demo: trocard on the simulated arm tracking the paper's references"};
+  std::string config_path;
+  int periods = 6;
+  bool adaptive_only = false;
+  std::string log_level = "warn";
+  app.add_option("--config", config_path, "daemon config (default: the shipped sim config)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--periods", periods, "reference periods per run")->check(CLI::Range(3, 100));
+  app.add_flag("--adaptive-only", adaptive_only, "skip the PD comparison run");
+  app.add_option("--log-level", log_level, "daemon log level");
   CLI11_PARSE(app, argc, argv);
 
-  trocar::control::ControllerConfig cfg;
-  trocar::control::JointControllerConfig j;
-  j.name = "joint";
-  j.drnn.hidden = hidden;
-  j.drnn.delta3 = delta3;
-  cfg.joints.push_back(j);
+  runtime::DaemonConfig cfg;
   try {
-    trocar::control::validate(cfg);
+    cfg = config_path.empty()
+              ? runtime::parse_daemon_config(runtime::default_config_yaml(), "<default config>")
+              : runtime::load_daemon_config(config_path);
+    service::setup_logging(log_level);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "trocar-demo: %s\n", e.what());
     return 2;
   }
-  const auto pd = run(trocar::control::ControlMode::kPd, cfg, duration, amplitude, frequency);
-  const auto ad = run(trocar::control::ControlMode::kAdaptive, cfg, duration, amplitude, frequency);
-  std::printf("single joint (J=0.01 kg m^2, viscous + Coulomb + gravity), kp=%.0f kd=%.0f, "
-              "%.0f s of %.2f rad A(1-cos wt) at %.2f Hz\n\n", j.kp, j.kd, duration, amplitude, frequency);
-  std::printf("| strategy | RMSE whole run [rad] | RMSE last 2 periods [rad] | max |e| steady [rad] | peak |U| [N m] |\n");
-  std::printf("|---|---|---|---|---|\n");
-  std::printf("| pd | %.6f | %.6f | %.6f | %.3f |\n", pd.rmse_all, pd.rmse_steady, pd.max_abs_steady, pd.peak_torque);
-  std::printf("| adaptive (PD + DRNN) | %.6f | %.6f | %.6f | %.3f |\n", ad.rmse_all, ad.rmse_steady, ad.max_abs_steady, ad.peak_torque);
-  std::printf("\nsteady-state RMSE ratio pd / adaptive: %.1fx\n", pd.rmse_steady / ad.rmse_steady);
-  return 0;
+
+  std::vector<scenario::PaperRunSpec> specs;
+  for (auto shape : {reference::Shape::kSawtooth, reference::Shape::kSquare}) {
+    scenario::PaperRunSpec s;
+    s.reference.shape = shape;
+    s.reference.variant = reference::Variant::kSmoothed;
+    s.periods = periods;
+    specs.push_back(s);
+  }
+  std::printf("trocar-demo: trocard (sim backend, %zu joints, %.0f Hz) tracking smoothed sawtooth "
+              "and square references on joints 10-11, %d periods of %.1f s each, real time\n",
+              cfg.controller.joints.size(), 1.0 / cfg.period_s, periods, specs[0].reference.period);
+  std::fflush(stdout);
+
+  std::vector<scenario::RunResult> results;
+  int rc = 0;
+  if (!adaptive_only) rc |= run_mode(cfg, control::ControlMode::kPd, specs, results);
+  rc |= run_mode(cfg, control::ControlMode::kAdaptive, specs, results);
+  std::printf("\n%s", scenario::format_results(results).c_str());
+  if (!adaptive_only) {
+    std::printf("\nsteady-state RMSE ratio PD / PD + DRNN (same daemon, same plant):\n");
+    const std::size_t n = specs.size();
+    for (std::size_t i = 0; i < n && i + n < results.size(); ++i) {
+      for (std::size_t j = 0; j < results[i].joints.size(); ++j) {
+        const double pd = results[i].joints[j].rmse_steady;
+        const double ad = results[i + n].joints[j].rmse_steady;
+        std::printf("  %-8s %s: %.1fx\n", results[i].reference.c_str(),
+                    results[i].joints[j].joint.c_str(), ad > 0 ? pd / ad : 0.0);
+      }
+    }
+  }
+  return rc;
 }

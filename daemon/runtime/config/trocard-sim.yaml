@@ -31,13 +31,20 @@ joints:
     drnn:
       hidden: 10
       inputs: desired
+      position_scale: 0.5
+      velocity_scale: 2.0
+      acceleration_scale: 40.0
+      delta1: 0.02
+      delta2: 0.02
+      delta3: 0.15
+      output_limit: 5.0
     limits:
       soft_min_position: -1.2
       soft_max_position: 1.2
       hard_min_position: -1.5
       hard_max_position: 1.5
-      max_velocity: 6.0
-      max_acceleration: 200.0
+      max_velocity: 10.0
+      max_acceleration: 500.0
       max_torque: 5.0
     path_tolerance: 0.2
     goal_tolerance: 0.02
@@ -48,13 +55,20 @@ joints:
     drnn:
       hidden: 10
       inputs: desired
+      position_scale: 0.5
+      velocity_scale: 2.0
+      acceleration_scale: 40.0
+      delta1: 0.02
+      delta2: 0.02
+      delta3: 0.15
+      output_limit: 5.0
     limits:
       soft_min_position: -1.2
       soft_max_position: 1.2
       hard_min_position: -1.5
       hard_max_position: 1.5
-      max_velocity: 6.0
-      max_acceleration: 200.0
+      max_velocity: 10.0
+      max_acceleration: 500.0
       max_torque: 5.0
     path_tolerance: 0.2
     goal_tolerance: 0.02

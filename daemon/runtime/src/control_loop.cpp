@@ -171,7 +171,10 @@ void ControlLoop::publish_status() noexcept {
 void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool overrun) noexcept {
   const safety::State state_before = supervisor_.state();
 
-  // Operator commands (queued by the service thread).
+  // Operator commands (queued by the service thread) first: the actions they cause (reset the
+  // reference on enable, switch the law and arm the blend on set_mode, ...) come with this tick's
+  // begin_cycle(), so no tick ever runs a new state with an old reference or law. They are judged
+  // on the feedback of the previous tick.
   safety::CommandRecord rec;
   while (commands_.try_pop(rec)) {
     safety::CommandReply reply;
@@ -239,6 +242,8 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   ci.trajectory_active = trajectories_.tracking();
   const safety::CycleResult end = supervisor_.end_cycle(ci, hal_command_);
   act(end.actions);
+  // CSP drives follow the desired position; CST drives (the default) ignore it.
+  for (std::size_t j = 0; j < n_; ++j) hal_command_[j].position = desired_[j].position;
 
   if (bus_.write(hal_command_) == hal::HalStatus::kBusError) ++hal_errors_;
 

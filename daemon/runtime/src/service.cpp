@@ -65,6 +65,11 @@ void Service::drain() {
   ControlLoop& loop = *loop_;
   safety::SupervisorEvent ev;
   while (loop.poll_event(ev)) {
+    if (ev.kind == safety::SupervisorEvent::Kind::kWarning &&
+        ev.warning == safety::WarningCode::kOverrun) {
+      ++overruns_unlogged_;  // one line per second at most, with the count (see below)
+      continue;
+    }
     const std::string text = loop.describe(ev);
     if (ev.kind == safety::SupervisorEvent::Kind::kFault) {
       spdlog::error("{}", text);
@@ -74,6 +79,13 @@ void Service::drain() {
     } else {
       spdlog::info("{}", text);
     }
+  }
+  const auto now = std::chrono::steady_clock::now();
+  if (overruns_unlogged_ > 0 && now - last_overrun_log_ >= std::chrono::seconds(1)) {
+    spdlog::warn("{} control period overrun(s) since the last report (total {})",
+                 overruns_unlogged_, loop.status().overruns);
+    overruns_unlogged_ = 0;
+    last_overrun_log_ = now;
   }
   safety::CommandReply reply;
   while (loop.poll_reply(reply)) {
@@ -121,6 +133,10 @@ int Service::run(const ServiceOptions& options) {
                loop.period_ns() / 1000, safety::to_string(loop.status().mode));
   // Said once at start; the daemon goes on without what was not permitted.
   spdlog::info("control thread: {}", loop.rt_report());
+  // Clients start once the loop has read the HAL (the supervisor refuses enable before that).
+  for (int i = 0; i < 1000 && loop.ticks() < 2; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
   notifier.ready();
   notifier.status("disabled");
   for (auto* c : clients_) c->on_start(loop);

@@ -7,6 +7,7 @@
 /// Front ends (the DDS bridge, the in-process demo client) plug in as ServiceClient: they are
 /// called on the service thread, so they use the loop's non-RT API without any locking.
 
+#include <chrono>
 #include <csignal>
 #include <cstdint>
 #include <memory>
@@ -75,6 +76,8 @@ class Service {
   std::unique_ptr<hal::JointBus> bus_;
   std::unique_ptr<ControlLoop> loop_;
   std::vector<ServiceClient*> clients_;
+  std::uint64_t overruns_unlogged_ = 0;
+  std::chrono::steady_clock::time_point last_overrun_log_{};
 };
 
 }  // namespace trocar::runtime

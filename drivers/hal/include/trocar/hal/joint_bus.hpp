@@ -45,6 +45,9 @@ struct JointFeedback {
 struct JointCommand {
   double torque = 0.0;  ///< target torque [N·m] (force [N] for a prismatic joint).
   DriveRequest request = DriveRequest::kDisable;
+  /// Target position for drives in cyclic synchronous position mode (CSP): the trajectory's
+  /// desired position. Ignored in torque mode (CST, the daemon's default).
+  double position = 0.0;
 };
 
 /// Result of an RT call.

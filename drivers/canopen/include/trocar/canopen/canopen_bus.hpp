@@ -1,0 +1,158 @@
+#pragma once
+/// @file
+/// HAL backend `canopen`: CiA 402 drives over CANopen (CiA 301) on one CAN interface.
+///
+/// configure(): validates the config, opens the transport, identifies every drive (0x1000) and
+///   configures it by SDO (mode, max torque, quick-stop and abort-connection options, heartbeat
+///   producer/consumer, PDO mapping), all in pre-operational.
+/// activate(): NMT start, waits for every drive to report operational.
+/// write() (RT): per drive one RPDO (controlword from the CiA 402 sequencer + target), then SYNC,
+///   then the master heartbeat every master_heartbeat_ms.
+/// read() (RT): drains the receive queue (TPDOs, heartbeats, EMCY, error frames) and reports each
+///   joint with its age in cycles and, for faults, a code: the drive's EMCY / 0x603F code, or
+///   kEmcyHeartbeat (drive heartbeat lost), kEmcyRpdoTimeout (TPDOs stale beyond
+///   stale_fault_cycles), kEmcyBusOff / kEmcyErrorPassive (bus). Communication faults are latched
+///   until a kFaultReset request after the condition has cleared.
+///
+/// One cycle is read() ... write(); TPDOs answering the SYNC of cycle k's write() are consumed by
+/// the read() of cycle k+1 and reported with age 0.
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "trocar/canopen/cia402.hpp"
+#include "trocar/canopen/codec.hpp"
+#include "trocar/canopen/drive_pdo.hpp"
+#include "trocar/canopen/sdo_client.hpp"
+#include "trocar/canopen/transport.hpp"
+#include "trocar/hal/joint_bus.hpp"
+
+namespace trocar::canopen {
+
+/// One CiA 402 drive (one joint).
+struct DriveConfig {
+  std::string name = "joint";
+  std::uint8_t node_id = 1;
+  double counts_per_unit = 4096.0 / 6.283185307179586;           ///< encoder counts per rad (or m).
+  double velocity_counts_per_unit = 4096.0 / 6.283185307179586;  ///< 0x606C units per rad/s.
+  double rated_torque = 1.0;  ///< N·m (N) that 1000 per mille of 0x6071/0x6077 stand for.
+  std::uint16_t max_torque_permille = 1000;  ///< 0x6072; commands are clamped to it.
+  double position_range = 1000.0;            ///< |position| the 32-bit counts must represent [rad].
+  double max_velocity = 100.0;  ///< |velocity| the 32-bit 0x606C must represent [rad/s].
+};
+
+struct CanopenBusConfig {
+  std::string interface = "can0";
+  bool fd = false;                     ///< open the channel with CAN FD frames enabled.
+  std::uint32_t bit_rate = 1'000'000;  ///< nominal bit rate [bit/s], for the bus budget.
+  double max_bus_load = 0.8;           ///< refuse configs whose worst-case load exceeds this.
+  std::vector<DriveConfig> drives;
+  OperationMode mode = OperationMode::kCyclicSynchronousTorque;
+  double period_s = 0.001;                 ///< control (= SYNC) period.
+  std::uint8_t master_node_id = 127;       ///< node id of the master's heartbeat (0x700 + id).
+  std::uint16_t master_heartbeat_ms = 10;  ///< master heartbeat producer period.
+  std::uint16_t drive_consumer_timeout_ms = 50;  ///< 0x1016: a drive's timeout for the master.
+  std::uint16_t drive_heartbeat_ms = 20;         ///< 0x1017 on every drive.
+  std::uint16_t heartbeat_timeout_ms = 100;      ///< master's timeout for a drive's heartbeat.
+  std::int16_t quick_stop_option = 2;            ///< 0x605A: ramp, then switch on disabled.
+  std::int16_t abort_connection_option = 3;      ///< 0x6007: quick stop on master heartbeat loss.
+  std::uint32_t stale_fault_cycles = 10;         ///< TPDO older than this: fault kEmcyRpdoTimeout.
+  std::chrono::milliseconds sdo_timeout{100};
+  std::chrono::milliseconds boot_timeout{2000};  ///< per boot step and drive.
+};
+
+/// Throws std::invalid_argument naming the key path and value of the first bad field, e.g.
+/// "drives[1].node_id: 0 is outside 1..127", including PDO-field overflows of the scaling and a
+/// worst-case bus load (bus_load.hpp) above max_bus_load.
+void validate(const CanopenBusConfig& config);
+
+/// Diagnostics of one drive (non-RT view, e.g. for the supervisor's fault text).
+struct DriveDiagnostics {
+  State state = State::kInvalid;
+  std::uint16_t statusword = 0;
+  std::uint16_t controlword = 0;
+  NmtState nmt_state = NmtState::kBootUp;
+  bool heartbeat_seen = false;
+  std::uint64_t heartbeat_last_cycle = 0;
+  std::uint16_t fault_code = 0;  ///< latched code reported in JointFeedback.
+  Emergency last_emcy;
+  std::uint64_t emcy_count = 0;
+  std::uint64_t tpdo_count = 0;
+};
+
+/// Counters of the bus (RT-side, read them from the RT thread or after deactivate()).
+struct BusCounters {
+  std::uint64_t cycles = 0;
+  std::uint64_t send_failures = 0;  ///< frames not sent (queue full, I/O error).
+  std::uint64_t error_frames = 0;
+  std::uint64_t unexpected_frames = 0;
+};
+
+class CanopenBus final : public hal::JointBus {
+ public:
+  /// `transport`: the frame transport to use; null opens SocketCAN on config.interface at
+  /// configure(). Throws std::invalid_argument for an invalid config.
+  explicit CanopenBus(CanopenBusConfig config, std::unique_ptr<Transport> transport = nullptr);
+  ~CanopenBus() override;
+
+  void configure() override;
+  void activate() override;
+  void deactivate() override;
+  void shutdown() override;
+
+  [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept override {
+    return names_;
+  }
+  /// RT-safe.
+  hal::HalStatus read(std::span<hal::JointFeedback> feedback) noexcept override;
+  /// RT-safe.
+  hal::HalStatus write(std::span<const hal::JointCommand> command) noexcept override;
+
+  [[nodiscard]] const DriveDiagnostics& diagnostics(int joint) const noexcept {
+    return joints_[static_cast<std::size_t>(joint)].diag;
+  }
+  [[nodiscard]] const BusCounters& counters() const noexcept { return counters_; }
+  [[nodiscard]] const CanopenBusConfig& config() const noexcept { return config_; }
+  /// Text of a fault code as reported in JointFeedback::fault_code.
+  [[nodiscard]] static std::string fault_text(std::uint16_t code);
+
+ private:
+  struct Joint {
+    DriveConfig cfg;
+    Sequencer sequencer;
+    DriveDiagnostics diag;
+    DriveFeedback1 fb1;
+    std::int32_t velocity = 0;
+    bool tpdo_seen = false;
+    std::uint64_t tpdo_cycle = 0;
+    std::uint16_t emcy_code = 0;     ///< active EMCY (0 after an EMCY error reset).
+    std::uint16_t comm_fault = 0;    ///< latched communication fault.
+    std::int32_t hold_position = 0;  ///< CSP: position latched while not enabled.
+  };
+
+  void open_transport();
+  void configure_drive(SdoClient& sdo, const Joint& joint);
+  void handle(const Frame& frame) noexcept;
+  void drain_during_lifecycle();
+  void send_counted(const Frame& frame, bool& ok) noexcept;
+
+  CanopenBusConfig config_;
+  std::unique_ptr<Transport> transport_;
+  bool own_transport_ = false;
+  bool configured_ = false;
+  bool active_ = false;
+  std::vector<std::string> names_;
+  std::vector<Joint> joints_;
+  std::array<std::int16_t, 128> node_to_joint_{};
+  std::uint64_t cycle_ = 0;
+  std::uint32_t heartbeat_every_cycles_ = 1;
+  std::uint32_t heartbeat_timeout_cycles_ = 1;
+  std::uint16_t bus_fault_ = 0;
+  BusCounters counters_;
+};
+
+}  // namespace trocar::canopen

@@ -1,0 +1,506 @@
+#include "trocar/canopen/canopen_bus.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+#include <thread>
+#include <utility>
+
+#include "trocar/canopen/bus_load.hpp"
+#include "trocar/canopen/drive_pdo.hpp"
+#include "trocar/canopen/sdo_client.hpp"
+
+namespace trocar::canopen {
+
+namespace {
+
+constexpr double kInt32Max = static_cast<double>(std::numeric_limits<std::int32_t>::max());
+
+[[noreturn]] void refuse(const std::string& key, const std::string& value, const std::string& why) {
+  throw std::invalid_argument("canopen config: " + key + ": " + value + " " + why);
+}
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+std::uint32_t cycles_for(double ms, double period_s) {
+  return static_cast<std::uint32_t>(std::max(1.0, std::ceil(ms / 1000.0 / period_s - 1e-9)));
+}
+
+socketcan::ChannelOptions channel_options(const CanopenBusConfig& config) {
+  socketcan::ChannelOptions o;
+  o.fd = config.fd;
+  for (const DriveConfig& d : config.drives) {
+    for (const std::uint32_t base :
+         {kEmcyBase, kTpdo1Base, kTpdo2Base, kSdoTxBase, kHeartbeatBase}) {
+      o.filters.push_back({base + d.node_id, 0x7FF, false, false});
+    }
+  }
+  return o;
+}
+
+}  // namespace
+
+void validate(const CanopenBusConfig& c) {
+  if (c.interface.empty()) refuse("interface", "''", "must name a CAN interface");
+  if (c.drives.empty()) refuse("drives", "[]", "must list at least one drive");
+  if (!(c.period_s > 0.0 && c.period_s <= 1.0))
+    refuse("period_s", num(c.period_s), "is outside (0, 1] s");
+  if (c.mode != OperationMode::kCyclicSynchronousTorque &&
+      c.mode != OperationMode::kCyclicSynchronousPosition) {
+    refuse("mode", std::to_string(static_cast<int>(c.mode)), "is neither 10 (CST) nor 8 (CSP)");
+  }
+  if (!valid_node_id(c.master_node_id)) {
+    refuse("master_node_id", std::to_string(c.master_node_id), "is outside 1..127");
+  }
+  if (c.master_heartbeat_ms == 0 || c.master_heartbeat_ms >= c.drive_consumer_timeout_ms) {
+    refuse("master_heartbeat_ms", std::to_string(c.master_heartbeat_ms),
+           "must be > 0 and below drive_consumer_timeout_ms (" +
+               std::to_string(c.drive_consumer_timeout_ms) + ")");
+  }
+  if (c.drive_heartbeat_ms == 0 || c.heartbeat_timeout_ms <= c.drive_heartbeat_ms) {
+    refuse("heartbeat_timeout_ms", std::to_string(c.heartbeat_timeout_ms),
+           "must exceed drive_heartbeat_ms (" + std::to_string(c.drive_heartbeat_ms) + " > 0)");
+  }
+  if (c.quick_stop_option < 0 || c.quick_stop_option > 7) {
+    refuse("quick_stop_option", std::to_string(c.quick_stop_option), "is outside 0..7 (0x605A)");
+  }
+  if (c.abort_connection_option < 0 || c.abort_connection_option > 3) {
+    refuse("abort_connection_option", std::to_string(c.abort_connection_option),
+           "is outside 0..3 (0x6007)");
+  }
+  for (std::size_t i = 0; i < c.drives.size(); ++i) {
+    const DriveConfig& d = c.drives[i];
+    const std::string k = "drives[" + std::to_string(i) + "].";
+    if (d.name.empty()) refuse(k + "name", "''", "must not be empty");
+    if (!valid_node_id(d.node_id))
+      refuse(k + "node_id", std::to_string(d.node_id), "is outside 1..127");
+    if (d.node_id == c.master_node_id) {
+      refuse(k + "node_id", std::to_string(d.node_id), "is the master's node id");
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      if (c.drives[j].node_id == d.node_id) {
+        refuse(k + "node_id", std::to_string(d.node_id),
+               "is also drives[" + std::to_string(j) + "]'s");
+      }
+      if (c.drives[j].name == d.name) {
+        refuse(k + "name", "'" + d.name + "'", "is also drives[" + std::to_string(j) + "]'s");
+      }
+    }
+    if (!(d.counts_per_unit > 0.0) || !std::isfinite(d.counts_per_unit)) {
+      refuse(k + "counts_per_unit", num(d.counts_per_unit), "must be positive");
+    }
+    if (!(d.velocity_counts_per_unit > 0.0) || !std::isfinite(d.velocity_counts_per_unit)) {
+      refuse(k + "velocity_counts_per_unit", num(d.velocity_counts_per_unit), "must be positive");
+    }
+    if (!(d.rated_torque > 0.0) || !std::isfinite(d.rated_torque)) {
+      refuse(k + "rated_torque", num(d.rated_torque), "must be positive");
+    }
+    if (d.max_torque_permille == 0 || d.max_torque_permille > 32767) {
+      refuse(k + "max_torque_permille", std::to_string(d.max_torque_permille),
+             "is outside 1..32767 (0x6071 is a 16-bit per-mille field)");
+    }
+    if (!(d.position_range > 0.0) || d.position_range * d.counts_per_unit > kInt32Max) {
+      refuse(k + "position_range", num(d.position_range),
+             "× counts_per_unit " + num(d.counts_per_unit) + " overflows the 32-bit 0x6064 field");
+    }
+    if (!(d.max_velocity > 0.0) || d.max_velocity * d.velocity_counts_per_unit > kInt32Max) {
+      refuse(k + "max_velocity", num(d.max_velocity),
+             "× velocity_counts_per_unit " + num(d.velocity_counts_per_unit) +
+                 " overflows the 32-bit 0x606C field");
+    }
+  }
+  if (c.period_s * 1e6 > 4.0e9) refuse("period_s", num(c.period_s), "overflows 0x1006 [µs]");
+  if (c.bit_rate == 0) refuse("bit_rate", "0", "must be positive");
+  const BusBudget budget = bus_budget(c);
+  if (budget.load > c.max_bus_load) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "with %zu drives needs %.0f %% of %u bit/s in the worst case (%zu frames per "
+                  "cycle, limit %.0f %%):",
+                  c.drives.size(), budget.load * 100.0, c.bit_rate, budget.frames_per_cycle,
+                  c.max_bus_load * 100.0);
+    refuse("period_s", num(c.period_s),
+           std::string(buf) +
+               " lower the rate or split the joints over more buses (packing "
+               "several joints per CAN FD frame is not implemented yet)");
+  }
+}
+
+CanopenBus::CanopenBus(CanopenBusConfig config, std::unique_ptr<Transport> transport)
+    : config_(std::move(config)), transport_(std::move(transport)) {
+  validate(config_);
+  node_to_joint_.fill(-1);
+  for (std::size_t i = 0; i < config_.drives.size(); ++i) {
+    names_.push_back(config_.drives[i].name);
+    Joint j;
+    j.cfg = config_.drives[i];
+    joints_.push_back(j);
+    node_to_joint_[config_.drives[i].node_id] = static_cast<std::int16_t>(i);
+  }
+  heartbeat_every_cycles_ = cycles_for(config_.master_heartbeat_ms, config_.period_s);
+  heartbeat_timeout_cycles_ = cycles_for(config_.heartbeat_timeout_ms, config_.period_s);
+}
+
+CanopenBus::~CanopenBus() {
+  try {
+    shutdown();
+  } catch (...) {  // NOLINT(bugprone-empty-catch): a destructor must not throw.
+  }
+}
+
+std::string CanopenBus::fault_text(std::uint16_t code) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "0x%04X", code);
+  return std::string(buf) + " " + emcy_text(code);
+}
+
+void CanopenBus::open_transport() {
+  if (transport_) return;
+  transport_ = std::make_unique<SocketcanTransport>(config_.interface, channel_options(config_));
+  own_transport_ = true;
+}
+
+void CanopenBus::drain_during_lifecycle() {
+  Frame f;
+  for (int i = 0; i < 100000; ++i) {
+    const IoStatus s = transport_->receive(f);
+    if (s == IoStatus::kOk) {
+      handle(f);
+    } else if (s != IoStatus::kErrorFrame) {
+      return;
+    }
+  }
+}
+
+void CanopenBus::configure() {
+  if (active_) throw std::logic_error("canopen: configure() while active");
+  open_transport();
+  drain_during_lifecycle();
+  for (const Joint& j : joints_) {
+    if (transport_->send(encode_nmt(NmtCommand::kEnterPreOperational, j.cfg.node_id)) !=
+        IoStatus::kOk) {
+      throw std::runtime_error("canopen: " + config_.interface +
+                               ": cannot send NMT pre-operational");
+    }
+  }
+  SdoClient sdo(*transport_, config_.sdo_timeout);
+  for (const Joint& j : joints_) configure_drive(sdo, j);
+  configured_ = true;
+}
+
+void CanopenBus::configure_drive(SdoClient& sdo, const Joint& joint) {
+  const std::uint8_t n = joint.cfg.node_id;
+  const std::string who =
+      "canopen: drive '" + joint.cfg.name + "' (node " + std::to_string(n) + ")";
+  const char* step = "identify (0x1000 device type)";
+  try {
+    const std::uint32_t device_type = sdo.upload(n, od::kDeviceType, 0);
+    if ((device_type & 0xFFFF) != od::kDeviceProfile402) {
+      char buf[16];
+      std::snprintf(buf, sizeof buf, "0x%08X", device_type);
+      throw std::runtime_error(who + " at step '" + step + "': device type " + buf +
+                               " is not a CiA 402 drive");
+    }
+    struct Write {
+      const char* step;
+      std::uint16_t index;
+      std::uint8_t sub;
+      std::uint32_t value;
+      std::uint8_t size;
+    };
+    const auto u16 = [](std::int16_t v) {
+      return static_cast<std::uint32_t>(static_cast<std::uint16_t>(v));
+    };
+    std::vector<Write> writes = {
+        {"mode of operation", od::kModesOfOperation, 0,
+         static_cast<std::uint8_t>(static_cast<std::int8_t>(config_.mode)), 1},
+        {"max torque", od::kMaxTorque, 0, joint.cfg.max_torque_permille, 2},
+        {"quick stop option", od::kQuickStopOption, 0, u16(config_.quick_stop_option), 2},
+        {"abort connection option", od::kAbortConnectionOption, 0,
+         u16(config_.abort_connection_option), 2},
+        {"communication cycle period", od::kCommunicationCyclePeriod, 0,
+         static_cast<std::uint32_t>(std::lround(config_.period_s * 1e6)), 4},
+        {"consumer heartbeat (master)", od::kConsumerHeartbeatTime, 1,
+         (std::uint32_t{config_.master_node_id} << 16) | config_.drive_consumer_timeout_ms, 4},
+        {"producer heartbeat", od::kProducerHeartbeatTime, 0, config_.drive_heartbeat_ms, 2},
+    };
+    struct Pdo {
+      std::uint16_t comm;
+      std::uint16_t map;
+      std::uint32_t cob;
+      PdoMapping mapping;
+    };
+    const std::array<Pdo, 3> pdos = {
+        Pdo{od::kRpdoCommunication, od::kRpdoMapping, kRpdo1Base + n, rpdo1_mapping(config_.mode)},
+        Pdo{od::kTpdoCommunication, od::kTpdoMapping, kTpdo1Base + n, tpdo1_mapping()},
+        Pdo{od::kTpdoCommunication + 1, od::kTpdoMapping + 1, kTpdo2Base + n, tpdo2_mapping()}};
+    // CiA 301 §7.4.8: invalidate the PDO, clear the mapping, write entries, set the count,
+    // set synchronous transmission (type 1), re-validate.
+    for (const Pdo& p : pdos) {
+      writes.push_back({"PDO disable", p.comm, 1, p.cob | kPdoInvalid, 4});
+      writes.push_back({"PDO mapping clear", p.map, 0, 0, 1});
+      for (std::size_t i = 0; i < p.mapping.count(); ++i) {
+        writes.push_back({"PDO mapping entry", p.map, static_cast<std::uint8_t>(i + 1),
+                          encode_mapping_entry(p.mapping[i]), 4});
+      }
+      writes.push_back(
+          {"PDO mapping count", p.map, 0, static_cast<std::uint32_t>(p.mapping.count()), 1});
+      writes.push_back({"PDO transmission type", p.comm, 2, 1, 1});
+      writes.push_back({"PDO enable", p.comm, 1, p.cob, 4});
+    }
+    for (const Write& w : writes) {
+      step = w.step;
+      sdo.download(n, w.index, w.sub, w.value, w.size);
+    }
+    step = "verify mode of operation";
+    const std::uint32_t mode = sdo.upload(n, od::kModesOfOperation, 0);
+    if (static_cast<std::int8_t>(mode) != static_cast<std::int8_t>(config_.mode)) {
+      throw std::runtime_error(who + " at step '" + step + "': 0x6060 reads " +
+                               std::to_string(mode) + ", expected " +
+                               std::to_string(static_cast<int>(config_.mode)));
+    }
+  } catch (const SdoError& e) {
+    throw SdoError(who + " at step '" + step + "': " + e.what(), e.node(), e.index(), e.subindex(),
+                   e.abort_code());
+  }
+}
+
+void CanopenBus::activate() {
+  if (!configured_) throw std::logic_error("canopen: activate() before configure()");
+  if (active_) return;
+  cycle_ = 0;
+  bus_fault_ = 0;
+  for (Joint& j : joints_) {
+    j.sequencer.reset();
+    j.diag = DriveDiagnostics{};
+    j.fb1 = DriveFeedback1{};
+    j.velocity = 0;
+    j.tpdo_seen = false;
+    j.tpdo_cycle = 0;
+    j.emcy_code = 0;
+    j.comm_fault = 0;
+  }
+  drain_during_lifecycle();
+  for (const Joint& j : joints_) {
+    if (transport_->send(encode_nmt(NmtCommand::kStart, j.cfg.node_id)) != IoStatus::kOk) {
+      throw std::runtime_error("canopen: " + config_.interface + ": cannot send NMT start");
+    }
+  }
+  const auto deadline = std::chrono::steady_clock::now() + config_.boot_timeout;
+  for (;;) {
+    drain_during_lifecycle();
+    const auto waiting = std::find_if(joints_.begin(), joints_.end(), [](const Joint& j) {
+      return j.diag.nmt_state != NmtState::kOperational;
+    });
+    if (waiting == joints_.end()) break;
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= deadline) {
+      throw std::runtime_error(
+          "canopen: drive '" + waiting->cfg.name + "' (node " +
+          std::to_string(waiting->cfg.node_id) + ") at step 'NMT start': not operational within " +
+          std::to_string(config_.boot_timeout.count()) + " ms (last heartbeat: " +
+          (waiting->diag.heartbeat_seen ? to_string(waiting->diag.nmt_state) : "none") + ")");
+    }
+    static_cast<void>(transport_->wait_readable(
+        std::chrono::duration_cast<std::chrono::microseconds>(deadline - now)));
+  }
+  cycle_ = 0;
+  for (Joint& j : joints_) j.diag.heartbeat_last_cycle = 0;
+  active_ = true;
+}
+
+void CanopenBus::deactivate() {
+  if (!active_) return;
+  // Several cycles of "disable voltage" so that every drive sees it on a SYNC, then pre-op.
+  const auto period = std::chrono::duration<double>(config_.period_s);
+  const int cycles = std::max(3, static_cast<int>(0.02 / config_.period_s));
+  std::vector<hal::JointCommand> disable(joints_.size());
+  std::vector<hal::JointFeedback> fb(joints_.size());
+  for (int i = 0; i < cycles; ++i) {
+    static_cast<void>(read(fb));
+    static_cast<void>(write(disable));
+    std::this_thread::sleep_for(period);
+  }
+  for (const Joint& j : joints_) {
+    static_cast<void>(
+        transport_->send(encode_nmt(NmtCommand::kEnterPreOperational, j.cfg.node_id)));
+  }
+  active_ = false;
+}
+
+void CanopenBus::shutdown() {
+  if (active_) deactivate();
+  configured_ = false;
+  if (own_transport_) {
+    transport_.reset();
+    own_transport_ = false;
+  }
+}
+
+void CanopenBus::handle(const Frame& f) noexcept {
+  if (f.error || f.extended || f.remote) {
+    ++counters_.unexpected_frames;
+    return;
+  }
+  const std::uint32_t function = f.id & 0x780;
+  const std::uint32_t node = f.id & 0x7F;
+  const std::int16_t index = node_to_joint_[node];
+  if (node == 0 || index < 0) {
+    ++counters_.unexpected_frames;
+    return;
+  }
+  Joint& j = joints_[static_cast<std::size_t>(index)];
+  switch (function) {
+    case kTpdo1Base:
+      if (const auto fb = decode_tpdo1(f)) {
+        j.fb1 = *fb;
+        j.tpdo_seen = true;
+        j.tpdo_cycle = cycle_;
+        ++j.diag.tpdo_count;
+        return;
+      }
+      break;
+    case kTpdo2Base:
+      if (const auto fb = decode_tpdo2(f)) {
+        j.velocity = fb->velocity_actual;
+        return;
+      }
+      break;
+    case kHeartbeatBase:
+      if (const auto hb = decode_heartbeat(f)) {
+        j.diag.nmt_state = hb->state;
+        j.diag.heartbeat_seen = true;
+        j.diag.heartbeat_last_cycle = cycle_;
+        return;
+      }
+      break;
+    case kEmcyBase:
+      if (const auto e = decode_emcy(f, nullptr)) {
+        j.diag.last_emcy = *e;
+        ++j.diag.emcy_count;
+        j.emcy_code = e->error_code;
+        return;
+      }
+      break;
+    default:
+      break;
+  }
+  ++counters_.unexpected_frames;
+}
+
+hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept {
+  if (!active_) return hal::HalStatus::kNotActive;
+  if (feedback.size() != joints_.size()) return hal::HalStatus::kSizeMismatch;
+  ++cycle_;
+  ++counters_.cycles;
+  // Bounded drain: a babbling node cannot keep the RT thread here.
+  const std::size_t budget = 64 + 8 * joints_.size();
+  Frame f;
+  for (std::size_t i = 0; i < budget; ++i) {
+    const IoStatus s = transport_->receive(f);
+    if (s == IoStatus::kOk) {
+      handle(f);
+    } else if (s == IoStatus::kErrorFrame) {
+      ++counters_.error_frames;
+      const socketcan::ErrorFrameInfo e = socketcan::decode_error_frame(f);
+      if (e.bus_off) {
+        bus_fault_ = kEmcyBusOff;
+      } else if (e.error_passive && bus_fault_ == 0) {
+        bus_fault_ = kEmcyErrorPassive;
+      }
+    } else {
+      break;
+    }
+  }
+  bool stale = false;
+  for (std::size_t i = 0; i < joints_.size(); ++i) {
+    Joint& j = joints_[i];
+    hal::JointFeedback& out = feedback[i];
+    const std::uint64_t age = j.tpdo_seen ? cycle_ - j.tpdo_cycle : cycle_;
+    out.age_cycles = static_cast<std::uint32_t>(std::min<std::uint64_t>(age, 0xFFFFFFFFU));
+    stale = stale || age > 0;
+    if (j.diag.heartbeat_seen && cycle_ - j.diag.heartbeat_last_cycle > heartbeat_timeout_cycles_) {
+      j.comm_fault = kEmcyHeartbeat;
+    }
+    if (age > config_.stale_fault_cycles && j.comm_fault == 0) j.comm_fault = kEmcyRpdoTimeout;
+    const State state = j.tpdo_seen ? decode_statusword(j.fb1.statusword) : State::kInvalid;
+    out.state = j.tpdo_seen ? to_drive_state(state) : hal::DriveState::kUnknown;
+    std::uint16_t code = 0;
+    if (j.comm_fault != 0) {
+      code = j.comm_fault;
+    } else if (bus_fault_ != 0) {
+      code = bus_fault_;
+    } else if (j.emcy_code != 0) {
+      code = j.emcy_code;
+    } else if (out.state == hal::DriveState::kFault) {
+      code = j.diag.last_emcy.error_code;  // a fault whose EMCY was reset or missed.
+    }
+    if (j.comm_fault != 0 || bus_fault_ != 0) out.state = hal::DriveState::kFault;
+    out.fault_code = code;
+    out.position = j.fb1.position_actual / j.cfg.counts_per_unit;
+    out.velocity = j.velocity / j.cfg.velocity_counts_per_unit;
+    out.effort = j.fb1.torque_actual / 1000.0 * j.cfg.rated_torque;
+    j.diag.state = state;
+    j.diag.statusword = j.fb1.statusword;
+    j.diag.fault_code = code;
+  }
+  if (bus_fault_ != 0) return hal::HalStatus::kBusError;
+  return stale ? hal::HalStatus::kStale : hal::HalStatus::kOk;
+}
+
+void CanopenBus::send_counted(const Frame& frame, bool& ok) noexcept {
+  if (transport_->send(frame) != IoStatus::kOk) {
+    ++counters_.send_failures;
+    ok = false;
+  }
+}
+
+hal::HalStatus CanopenBus::write(std::span<const hal::JointCommand> command) noexcept {
+  if (!active_) return hal::HalStatus::kNotActive;
+  if (command.size() != joints_.size()) return hal::HalStatus::kSizeMismatch;
+  bool ok = true;
+  for (std::size_t i = 0; i < joints_.size(); ++i) {
+    Joint& j = joints_[i];
+    const hal::JointCommand& c = command[i];
+    const State state = j.tpdo_seen ? decode_statusword(j.fb1.statusword) : State::kInvalid;
+    hal::DriveRequest request = c.request;
+    if (request == hal::DriveRequest::kFaultReset) {
+      // A latched communication fault clears once its cause is gone.
+      const bool heartbeat_ok = !j.diag.heartbeat_seen ||
+                                cycle_ - j.diag.heartbeat_last_cycle <= heartbeat_timeout_cycles_;
+      const bool tpdo_ok = j.tpdo_seen && cycle_ - j.tpdo_cycle <= config_.stale_fault_cycles;
+      if (heartbeat_ok && tpdo_ok) j.comm_fault = 0;
+      if (state != State::kFault && state != State::kFaultReactionActive) j.emcy_code = 0;
+      bus_fault_ = 0;
+    } else if (request == hal::DriveRequest::kEnable && (j.comm_fault != 0 || bus_fault_ != 0)) {
+      request = hal::DriveRequest::kQuickStop;  // latched: never enable through a comm fault.
+    }
+    DriveCommand out;
+    out.controlword = j.sequencer.next(request, state);
+    if (state != State::kOperationEnabled) j.hold_position = j.fb1.position_actual;
+    if (config_.mode == OperationMode::kCyclicSynchronousTorque) {
+      const double permille =
+          std::isfinite(c.torque) ? c.torque / j.cfg.rated_torque * 1000.0 : 0.0;
+      const double limit = j.cfg.max_torque_permille;
+      out.target_torque =
+          static_cast<std::int16_t>(std::lround(std::clamp(permille, -limit, limit)));
+    }
+    // CSP: the HAL command carries no position yet, so hold the position latched at enable.
+    out.target_position = j.hold_position;
+    j.diag.controlword = out.controlword;
+    send_counted(encode_rpdo1(j.cfg.node_id, config_.mode, out), ok);
+  }
+  send_counted(encode_sync(), ok);
+  if (cycle_ % heartbeat_every_cycles_ == 0) {
+    send_counted(encode_heartbeat(config_.master_node_id, NmtState::kOperational), ok);
+  }
+  return ok ? hal::HalStatus::kOk : hal::HalStatus::kBusError;
+}
+
+}  // namespace trocar::canopen

@@ -1,0 +1,61 @@
+// RT calls of the CANopen master and the SocketCAN-independent codecs allocate nothing.
+// Linked with trocar::test_alloc (replaces malloc): never built under sanitizers.
+
+#include <gtest/gtest.h>
+
+#include "emulated_bus.hpp"
+#include "trocar/canopen/cia402.hpp"
+#include "trocar/canopen/codec.hpp"
+#include "trocar/canopen/drive_pdo.hpp"
+#include "trocar/testing/allocation_counter.hpp"
+
+namespace trocar::canopen {
+namespace {
+
+using trocar::testing::ScopedAllocationCounter;
+
+TEST(CanopenAllocationTest, ReadAndWriteAllocateNothingOverAThousandCycles) {
+  auto hub = std::make_shared<testing::LoopbackHub>();
+  testing::EmulatedDrives drives(hub, {1, 2});
+  CanopenBus bus(testing::two_drive_config(), std::make_unique<testing::LoopbackEndpoint>(hub));
+  bus.configure();
+  bus.activate();
+  std::vector<hal::JointFeedback> fb(2);
+  std::vector<hal::JointCommand> cmd(2, {0.1, hal::DriveRequest::kEnable});
+  std::uint64_t allocations = 0;
+  for (int i = 0; i < 1000; ++i) {
+    {
+      const ScopedAllocationCounter counter;
+      static_cast<void>(bus.read(fb));
+      if (i == 500) cmd[0].request = hal::DriveRequest::kQuickStop;
+      static_cast<void>(bus.write(cmd));
+      allocations += counter.count();
+    }
+    drives.advance(std::chrono::milliseconds(1));  // the emulator may allocate: outside.
+  }
+  EXPECT_EQ(allocations, 0U);
+  EXPECT_EQ(fb[1].state, hal::DriveState::kEnabled);
+}
+
+TEST(CanopenAllocationTest, CodecsAndStateMachinesAllocateNothing) {
+  const ScopedAllocationCounter counter;
+  Sequencer seq;
+  DriveStateMachine drive;
+  drive.power_up();
+  std::uint32_t sink = 0;
+  for (int i = 0; i < 100; ++i) {
+    drive.apply_controlword(
+        seq.next(hal::DriveRequest::kEnable, decode_statusword(drive.statusword())));
+    const Frame r = encode_rpdo1(1, OperationMode::kCyclicSynchronousTorque, {0x0F, 100, 5});
+    const auto d = decode_rpdo1(r, OperationMode::kCyclicSynchronousTorque);
+    const auto t = decode_tpdo1(encode_tpdo1(1, {0x27, 1, 2}));
+    const SdoMessage m = decode_sdo(encode_sdo_download(1, 0x6060, 0, 10, 1), true);
+    const auto e = decode_emcy(encode_emcy(1, {}), nullptr);
+    sink += d->controlword + t->statusword + m.value + e->error_code + encode_sync().length;
+  }
+  EXPECT_EQ(counter.count(), 0U);
+  EXPECT_GT(sink, 0U);
+}
+
+}  // namespace
+}  // namespace trocar::canopen

@@ -1,0 +1,439 @@
+#include "trocar/canopen/canopen_bus.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "emulated_bus.hpp"
+#include "trocar/canopen/bus_load.hpp"
+#include "trocar/canopen/sdo_client.hpp"
+
+namespace trocar::canopen {
+namespace {
+
+using hal::DriveRequest;
+using hal::DriveState;
+using hal::HalStatus;
+using testing::EmulatedDrives;
+using ::testing::HasSubstr;
+using testing::LoopbackEndpoint;
+using testing::LoopbackHub;
+
+class CanopenBusTest : public ::testing::Test {
+ protected:
+  void make(CanopenBusConfig config, std::vector<std::uint8_t> nodes = {1, 2}) {
+    drives = std::make_unique<EmulatedDrives>(hub, nodes);
+    auto endpoint = std::make_unique<LoopbackEndpoint>(hub);
+    master_endpoint = endpoint.get();
+    bus = std::make_unique<CanopenBus>(std::move(config), std::move(endpoint));
+    fb.assign(bus->config().drives.size(), {});
+    cmd.assign(bus->config().drives.size(), {});
+  }
+  /// One control cycle: read, command, write, then the drives run for one period.
+  HalStatus cycle() {
+    const HalStatus r = bus->read(fb);
+    last_write = bus->write(cmd);
+    drives->advance(std::chrono::milliseconds(1));
+    return r;
+  }
+  /// One period in which the master stays silent (no SYNC, no heartbeat), still reading.
+  HalStatus silent_cycle() {
+    const HalStatus r = bus->read(fb);
+    drives->advance(std::chrono::milliseconds(1));
+    return r;
+  }
+  void request(DriveRequest r, double torque = 0.0) {
+    for (auto& c : cmd) c = {torque, r};
+  }
+  int cycles_until(DriveState s, int limit) {
+    for (int i = 1; i <= limit; ++i) {
+      cycle();
+      bool all = true;
+      for (const auto& f : fb) all = all && f.state == s;
+      if (all) return i;
+    }
+    return -1;
+  }
+  void boot() {
+    bus->configure();
+    bus->activate();
+  }
+
+  std::shared_ptr<LoopbackHub> hub = std::make_shared<LoopbackHub>();
+  std::unique_ptr<EmulatedDrives> drives;
+  LoopbackEndpoint* master_endpoint = nullptr;
+  std::unique_ptr<CanopenBus> bus;
+  std::vector<hal::JointFeedback> fb;
+  std::vector<hal::JointCommand> cmd;
+  HalStatus last_write = HalStatus::kOk;
+};
+
+TEST_F(CanopenBusTest, ConfiguresDrivesBySdoInCstModeWithMasterHeartbeatAbortOption) {
+  make(testing::two_drive_config());
+  bus->configure();
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(drives->drive(i).mode(), 10);
+    EXPECT_EQ(drives->drive(i).nmt_state(), NmtState::kPreOperational);
+  }
+  // Read back what the master wrote through an independent SDO client.
+  LoopbackEndpoint probe(hub);
+  SdoClient sdo(probe, std::chrono::milliseconds(50));
+  EXPECT_EQ(sdo.upload(2, od::kAbortConnectionOption, 0), 3U);
+  EXPECT_EQ(sdo.upload(2, od::kConsumerHeartbeatTime, 1), (127U << 16) | 50U);
+  EXPECT_EQ(sdo.upload(2, od::kProducerHeartbeatTime, 0), 20U);
+  EXPECT_EQ(sdo.upload(2, od::kTpdoMapping, 0), 3U);
+  EXPECT_EQ(sdo.upload(2, od::kTpdoMapping, 1), 0x60410010U);
+  EXPECT_EQ(sdo.upload(2, od::kRpdoMapping, 2), 0x60710010U);
+  EXPECT_EQ(sdo.upload(2, od::kTpdoCommunication + 1, 1), 0x282U);
+}
+
+TEST_F(CanopenBusTest, ActivateStartsNodesAndEnableSequenceReachesOperationEnabled) {
+  make(testing::two_drive_config());
+  boot();
+  EXPECT_EQ(drives->drive(0).nmt_state(), NmtState::kOperational);
+  request(DriveRequest::kEnable);
+  const int n = cycles_until(DriveState::kEnabled, 20);
+  ASSERT_GT(n, 0);
+  EXPECT_LE(n, 6);  // 3 controlword steps + 1 cycle of PDO latency each way.
+  EXPECT_EQ(drives->drive(0).state(), State::kOperationEnabled);
+  EXPECT_EQ(bus->diagnostics(0).controlword, cw::kEnableOperation);
+}
+
+TEST_F(CanopenBusTest, FollowsCstTorqueAndReportsScaledFeedback) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  request(DriveRequest::kEnable, 0.25);
+  for (int i = 0; i < 200; ++i) EXPECT_EQ(cycle(), HalStatus::kOk) << i;
+  EXPECT_EQ(drives->drive(1).target_torque(), 250);  // per mille of 1 N·m rated.
+  for (const auto& f : fb) {
+    EXPECT_NEAR(f.effort, 0.25, 1e-9);
+    EXPECT_GT(f.velocity, 0.5);
+    EXPECT_GT(f.position, 0.05);
+    EXPECT_EQ(f.age_cycles, 0U);
+    EXPECT_EQ(f.fault_code, 0);
+  }
+  EXPECT_NEAR(fb[0].position, drives->drive(0).joint().position(), 2.0 / 651.9);
+}
+
+TEST_F(CanopenBusTest, ClampsTorqueToMaxTorquePermille) {
+  auto c = testing::two_drive_config();
+  c.drives[0].max_torque_permille = 300;
+  make(c);
+  boot();
+  request(DriveRequest::kEnable, 5.0);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  cycle();
+  EXPECT_EQ(drives->drive(0).target_torque(), 300);
+  EXPECT_EQ(drives->drive(1).target_torque(), 1000);
+}
+
+TEST_F(CanopenBusTest, DriveQuickStopsWhenMasterHeartbeatIsLost) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable, 0.3);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 100; ++i) cycle();
+  ASSERT_GT(drives->drive(0).joint().velocity(), 1.0);
+  // The master goes silent (e.g. the daemon was killed): within the 50 ms consumer time plus one
+  // heartbeat period the drives quick-stop (0x6007 = 3) and announce EMCY 0x8130.
+  int n = 0;
+  while (drives->drive(0).counters().quick_stops == 0 && n < 200) {
+    silent_cycle();
+    ++n;
+  }
+  EXPECT_LE(n, 50 + 10 + 2);
+  EXPECT_EQ(drives->drive(1).counters().quick_stops, 1U);
+  silent_cycle();
+  // The drive's EMCY arrives; the master's own view is stale TPDOs (it sent no SYNC).
+  EXPECT_EQ(bus->diagnostics(0).last_emcy.error_code, kEmcyHeartbeat);
+  EXPECT_EQ(fb[0].fault_code, kEmcyRpdoTimeout);
+  // The ramp (1 N·m on 0.01 kg·m²) stops ~1.5 rad/s within ~20 ms, then switch on disabled.
+  n = 0;
+  while (drives->drive(0).state() != State::kSwitchOnDisabled && n < 200) {
+    silent_cycle();
+    ++n;
+  }
+  EXPECT_EQ(drives->drive(0).state(), State::kSwitchOnDisabled);
+  EXPECT_LT(n, 60);
+  EXPECT_EQ(drives->drive(0).joint().velocity(), 0.0);
+}
+
+TEST_F(CanopenBusTest, ReportsHeartbeatLossOfADriveAsLatchedFault) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  drives->drive(1).set_silent(true);
+  int n = 0;
+  while (fb[1].fault_code != kEmcyHeartbeat && n < 300) {
+    cycle();
+    ++n;
+  }
+  EXPECT_EQ(fb[1].fault_code, kEmcyHeartbeat);
+  EXPECT_EQ(fb[1].state, DriveState::kFault);
+  EXPECT_GE(n, 100 - 20);  // heartbeat_timeout_ms after the last heartbeat (period 20 ms).
+  EXPECT_LE(n, 125);
+  EXPECT_EQ(fb[0].fault_code, 0);
+  // While latched, kEnable is not honoured: the master quick-stops that drive.
+  EXPECT_EQ(bus->diagnostics(1).controlword, cw::kQuickStop);
+  // Back on the bus and reset: the fault clears.
+  drives->drive(1).set_silent(false);
+  for (int i = 0; i < 30; ++i) cycle();
+  EXPECT_EQ(fb[1].fault_code, kEmcyHeartbeat);  // still latched.
+  cmd[1].request = DriveRequest::kFaultReset;
+  cycle();
+  cycle();
+  EXPECT_EQ(fb[1].fault_code, 0);
+}
+
+TEST_F(CanopenBusTest, ReportsStaleFeedbackAgeAndThenRpdoTimeoutFault) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  drives->drive(0).drop_tpdos(2 * 15);  // TPDO1 and TPDO2 of 15 SYNCs.
+  std::vector<std::uint32_t> ages;
+  std::vector<HalStatus> status;
+  for (int i = 0; i < 14; ++i) {
+    status.push_back(cycle());
+    ages.push_back(fb[0].age_cycles);
+  }
+  // The first read still gets the TPDO sent before the drops began.
+  EXPECT_EQ(status[0], HalStatus::kOk);
+  EXPECT_EQ(ages[0], 0U);
+  EXPECT_EQ(status[1], HalStatus::kStale);
+  EXPECT_EQ(ages[1], 1U);
+  EXPECT_EQ(ages[10], 10U);
+  EXPECT_EQ(fb[0].fault_code, kEmcyRpdoTimeout);
+  EXPECT_EQ(fb[0].state, DriveState::kFault);
+  EXPECT_EQ(fb[1].age_cycles, 0U);
+}
+
+TEST_F(CanopenBusTest, DriveFaultArrivesAsEmcyCodeAndClearsWithFaultReset) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  drives->drive(0).inject_fault(0x2310, drives->endpoint());
+  cycle();
+  cycle();
+  EXPECT_EQ(fb[0].state, DriveState::kFault);
+  EXPECT_EQ(fb[0].fault_code, 0x2310);
+  EXPECT_EQ(CanopenBus::fault_text(fb[0].fault_code),
+            "0x2310 continuous over-current, device output side");
+  EXPECT_EQ(fb[1].state, DriveState::kEnabled);
+  cmd[0].request = DriveRequest::kFaultReset;
+  const int n = [&] {
+    for (int i = 1; i <= 10; ++i) {
+      cycle();
+      if (fb[0].state == DriveState::kDisabled) return i;
+    }
+    return -1;
+  }();
+  EXPECT_GT(n, 0);
+  cycle();
+  EXPECT_EQ(fb[0].fault_code, 0);  // EMCY 0x0000 (error reset) received.
+  cmd[0].request = DriveRequest::kEnable;
+  EXPECT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+}
+
+TEST_F(CanopenBusTest, MasterCommandsQuickStopAndDisable) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable, 0.2);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 50; ++i) cycle();
+  request(DriveRequest::kQuickStop);
+  cycle();
+  cycle();
+  cycle();
+  EXPECT_EQ(fb[0].state, DriveState::kQuickStop);
+  EXPECT_GT(cycles_until(DriveState::kDisabled, 100), 0);
+  EXPECT_EQ(drives->drive(0).joint().velocity(), 0.0);
+}
+
+TEST_F(CanopenBusTest, CspModeHoldsThePositionLatchedAtEnable) {
+  auto c = testing::two_drive_config();
+  c.mode = OperationMode::kCyclicSynchronousPosition;
+  make(c);
+  boot();
+  EXPECT_EQ(drives->drive(0).mode(), 8);
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 100; ++i) cycle();
+  EXPECT_NEAR(fb[0].position, 0.0, 0.01);
+}
+
+TEST_F(CanopenBusTest, ConfigureNamesTheNodeAndStepWhenADriveDoesNotAnswer) {
+  auto c = testing::two_drive_config();
+  c.drives[1].node_id = 9;
+  c.sdo_timeout = std::chrono::milliseconds(20);
+  make(c, {1});
+  try {
+    bus->configure();
+    FAIL() << "configure() did not throw";
+  } catch (const SdoError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("drive 'j11' (node 9)"));
+    EXPECT_THAT(e.what(), HasSubstr("identify"));
+    EXPECT_THAT(e.what(), HasSubstr("0x1000:00"));
+    EXPECT_THAT(e.what(), HasSubstr("no SDO response within 20 ms"));
+    EXPECT_TRUE(e.timed_out());
+  }
+}
+
+TEST_F(CanopenBusTest, RtCallsBeforeActivateAndWithWrongSizesDoNothing) {
+  make(testing::two_drive_config());
+  EXPECT_EQ(bus->read(fb), HalStatus::kNotActive);
+  EXPECT_EQ(bus->write(cmd), HalStatus::kNotActive);
+  boot();
+  std::vector<hal::JointFeedback> one(1);
+  EXPECT_EQ(bus->read(one), HalStatus::kSizeMismatch);
+  const std::size_t before = master_endpoint->sent();
+  std::vector<hal::JointCommand> three(3);
+  EXPECT_EQ(bus->write(three), HalStatus::kSizeMismatch);
+  EXPECT_EQ(master_endpoint->sent(), before);
+}
+
+TEST_F(CanopenBusTest, FullSendQueueIsABusErrorNotAStall) {
+  make(testing::two_drive_config());
+  boot();
+  master_endpoint->set_fail_sends(true);
+  EXPECT_EQ(bus->write(cmd), HalStatus::kBusError);
+  EXPECT_EQ(bus->counters().send_failures, 4U);  // 2 RPDOs + SYNC + heartbeat (due at cycle 0).
+  master_endpoint->set_fail_sends(false);
+}
+
+TEST_F(CanopenBusTest, BusOffErrorFrameIsReportedOnEveryJoint) {
+  make(testing::two_drive_config());
+  boot();
+  Frame e;
+  e.error = true;
+  e.id = 0x40;  // CAN_ERR_BUSOFF
+  e.length = 8;
+  master_endpoint->push(e);
+  EXPECT_EQ(bus->read(fb), HalStatus::kBusError);
+  EXPECT_EQ(fb[0].fault_code, kEmcyBusOff);
+  EXPECT_EQ(fb[1].state, DriveState::kFault);
+}
+
+TEST_F(CanopenBusTest, DeactivateLeavesDrivesDisabledAndPreOperational) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  hub->pump = [this] { drives->advance(std::chrono::milliseconds(1)); };
+  bus->deactivate();
+  drives->advance(std::chrono::milliseconds(1));
+  EXPECT_EQ(drives->drive(0).state(), State::kSwitchOnDisabled);
+  EXPECT_EQ(drives->drive(1).nmt_state(), NmtState::kPreOperational);
+  EXPECT_EQ(bus->read(fb), HalStatus::kNotActive);
+  bus->shutdown();
+  bus->shutdown();
+}
+
+TEST(CanopenConfigTest, RefusesConfigsNamingKeyAndValue) {
+  auto expect_refused = [](CanopenBusConfig c, const std::string& text) {
+    try {
+      validate(c);
+      ADD_FAILURE() << "accepted; expected: " << text;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_THAT(e.what(), HasSubstr(text));
+    }
+  };
+  auto c = testing::two_drive_config();
+  c.drives[0].node_id = 0;
+  expect_refused(c, "drives[0].node_id: 0 is outside 1..127");
+  c = testing::two_drive_config();
+  c.drives[1].node_id = 1;
+  expect_refused(c, "drives[1].node_id: 1 is also drives[0]'s");
+  c = testing::two_drive_config();
+  c.drives[1].node_id = 127;
+  expect_refused(c, "drives[1].node_id: 127 is the master's node id");
+  c = testing::two_drive_config();
+  c.drives[0].counts_per_unit = 1e7;
+  expect_refused(c, "drives[0].position_range: 1000");
+  c = testing::two_drive_config();
+  c.drives[0].counts_per_unit = 1e7;
+  expect_refused(c, "overflows the 32-bit 0x6064 field");
+  c = testing::two_drive_config();
+  c.drives[0].max_torque_permille = 40000;
+  expect_refused(c, "drives[0].max_torque_permille: 40000");
+  c = testing::two_drive_config();
+  c.drives[0].rated_torque = -1;
+  expect_refused(c, "drives[0].rated_torque: -1 must be positive");
+  c = testing::two_drive_config();
+  c.master_heartbeat_ms = 60;
+  expect_refused(c, "master_heartbeat_ms: 60 must be > 0 and below drive_consumer_timeout_ms (50)");
+  c = testing::two_drive_config();
+  c.drives.clear();
+  expect_refused(c, "drives: []");
+  c = testing::two_drive_config();
+  c.mode = static_cast<OperationMode>(9);
+  expect_refused(c, "mode: 9 is neither 10 (CST) nor 8 (CSP)");
+  EXPECT_NO_THROW(validate(testing::two_drive_config()));
+}
+
+TEST(BusLoadTest, ClassicFrameIs111To135BitsForEightBytes) {
+  EXPECT_EQ(classic_frame_bits(8, false), 111U);
+  EXPECT_EQ(classic_frame_bits(8, true), 135U);
+  EXPECT_EQ(classic_frame_bits(0, false), 47U);
+  EXPECT_EQ(classic_frame_bits(0, true), 55U);
+  EXPECT_EQ(classic_frame_bits(4, true), 95U);
+}
+
+TEST(BusLoadTest, TwoCstJointsAt1kHzFitAtAbout70Percent) {
+  const BusBudget b = bus_budget(testing::two_drive_config());
+  EXPECT_EQ(b.frames_per_cycle, 7U);  // SYNC + 2 × (RPDO1, TPDO1, TPDO2).
+  EXPECT_EQ(b.bits_per_cycle, 55U + 2U * (95U + 135U + 95U));
+  EXPECT_NEAR(b.load, 0.718, 0.001);  // + 100 master and 100 drive heartbeats per second.
+  EXPECT_LT(b.load_best_case, b.load);
+}
+
+TEST(BusLoadTest, RefusesAClassicConfigOver80PercentWithAHint) {
+  auto c = testing::two_drive_config();
+  DriveConfig third;
+  third.name = "j12";
+  third.node_id = 3;
+  c.drives.push_back(third);
+  try {
+    validate(c);
+    FAIL() << "3 joints at 1 kHz accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("period_s: 0.001 with 3 drives needs 105 % of 1000000 bit/s"));
+    EXPECT_THAT(e.what(), HasSubstr("lower the rate"));
+  }
+  c.period_s = 0.002;
+  EXPECT_NO_THROW(validate(c));
+  EXPECT_NEAR(bus_budget(c).load, 0.53, 0.01);
+}
+
+TEST(SdoClientTest, DecodesAbortFromTheDrive) {
+  auto hub = std::make_shared<LoopbackHub>();
+  EmulatedDrives drives(hub, {4});
+  LoopbackEndpoint client_end(hub);
+  SdoClient sdo(client_end, std::chrono::milliseconds(20));
+  try {
+    sdo.download(4, od::kStatusword, 0, 0x0F, 2);
+    FAIL() << "no abort";
+  } catch (const SdoError& e) {
+    EXPECT_EQ(e.abort_code(), sdo_abort::kReadOnly);
+    EXPECT_THAT(e.what(), HasSubstr("node 4: write 0x6041:00 = 0xf: SDO abort 0x06010002 "
+                                    "(attempt to write a read only object)"));
+  }
+  try {
+    static_cast<void>(sdo.upload(4, 0x2000, 0));
+    FAIL() << "no abort";
+  } catch (const SdoError& e) {
+    EXPECT_EQ(e.abort_code(), sdo_abort::kNoObject);
+  }
+  EXPECT_EQ(sdo.upload(4, od::kDeviceType, 0), 0x00020192U);
+}
+
+}  // namespace
+}  // namespace trocar::canopen

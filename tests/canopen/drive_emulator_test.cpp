@@ -1,0 +1,160 @@
+#include "trocar/drive_emulator/drive_emulator.hpp"
+
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "emulated_bus.hpp"
+#include "trocar/canopen/drive_pdo.hpp"
+#include "trocar/canopen/sdo_client.hpp"
+
+namespace trocar::drive_emulator {
+namespace {
+
+using canopen::testing::EmulatedDrives;
+using canopen::testing::LoopbackEndpoint;
+using canopen::testing::LoopbackHub;
+namespace od = canopen::od;
+namespace sdo_abort = canopen::sdo_abort;
+
+class DriveEmulatorTest : public ::testing::Test {
+ protected:
+  std::uint32_t abort_of(std::uint16_t index, std::uint8_t sub, std::uint32_t value,
+                         std::uint8_t size) {
+    try {
+      sdo.download(3, index, sub, value, size);
+    } catch (const canopen::SdoError& e) {
+      return e.abort_code();
+    }
+    return 0;
+  }
+  /// Receives everything queued for the master side.
+  std::vector<Frame> take() {
+    std::vector<Frame> out;
+    Frame f;
+    while (master.receive(f) != canopen::IoStatus::kEmpty) out.push_back(f);
+    return out;
+  }
+  void send(const Frame& f) {
+    static_cast<void>(master.send(f));
+    drives.advance(std::chrono::microseconds(100));
+  }
+
+  std::shared_ptr<LoopbackHub> hub = std::make_shared<LoopbackHub>();
+  EmulatedDrives drives{hub, {3}};
+  LoopbackEndpoint master{hub};
+  canopen::SdoClient sdo{master, std::chrono::milliseconds(10)};
+};
+
+TEST_F(DriveEmulatorTest, AnnouncesBootUpAndEntersPreOperational) {
+  auto shared = std::make_shared<LoopbackHub>();
+  LoopbackEndpoint observer(shared);
+  EmulatedDrives d(shared, {5});
+  Frame f;
+  ASSERT_EQ(observer.receive(f), canopen::IoStatus::kOk);
+  EXPECT_EQ(f.id, 0x705U);
+  EXPECT_EQ(f.data[0], 0x00);
+  EXPECT_EQ(d.drive(0).nmt_state(), NmtState::kPreOperational);
+}
+
+TEST_F(DriveEmulatorTest, RefusesInvalidSdoWritesWithTheRightAbortCodes) {
+  EXPECT_EQ(abort_of(od::kModesOfOperation, 0, 3, 1), sdo_abort::kInvalidValue);
+  EXPECT_EQ(abort_of(od::kModesOfOperation, 0, 10, 2), sdo_abort::kLengthMismatch);
+  EXPECT_EQ(abort_of(od::kPositionActual, 0, 1, 4), sdo_abort::kReadOnly);
+  EXPECT_EQ(abort_of(0x2000, 0, 1, 4), sdo_abort::kNoObject);
+  EXPECT_EQ(abort_of(od::kConsumerHeartbeatTime, 2, 1, 4), sdo_abort::kNoSubindex);
+  // RPDO1 is valid by default: its mapping cannot change until it is invalidated.
+  EXPECT_EQ(abort_of(od::kRpdoMapping, 0, 0, 1), sdo_abort::kDeviceState);
+  EXPECT_EQ(abort_of(od::kRpdoCommunication, 1, 0x210, 4), sdo_abort::kInvalidValue);
+  EXPECT_EQ(abort_of(od::kRpdoCommunication, 1, 0x203 | canopen::kPdoInvalid, 4), 0U);
+  EXPECT_EQ(abort_of(od::kRpdoMapping, 0, 0, 1), 0U);
+  EXPECT_EQ(abort_of(od::kRpdoMapping, 1, 0x60720010, 4), sdo_abort::kNotMappable);
+  EXPECT_EQ(abort_of(od::kRpdoMapping, 1, 0x60400020, 4),
+            sdo_abort::kNotMappable);  // 32 ≠ 16 bits.
+  for (std::uint8_t s = 1; s <= 3; ++s) EXPECT_EQ(abort_of(od::kRpdoMapping, s, 0x607A0020, 4), 0U);
+  EXPECT_EQ(abort_of(od::kRpdoMapping, 0, 3, 1), sdo_abort::kPdoLengthExceeded);  // 96 bits.
+}
+
+TEST_F(DriveEmulatorTest, SendsTpdosOnlyOnSyncAndOnlyWhenOperational) {
+  ASSERT_EQ(abort_of(od::kTpdoCommunication, 1, 0x183 | canopen::kPdoInvalid, 4), 0U);
+  ASSERT_EQ(abort_of(od::kTpdoMapping, 1, 0x60410010, 4), 0U);
+  ASSERT_EQ(abort_of(od::kTpdoMapping, 0, 1, 1), 0U);
+  ASSERT_EQ(abort_of(od::kTpdoCommunication, 2, 1, 1), 0U);
+  ASSERT_EQ(abort_of(od::kTpdoCommunication, 1, 0x183, 4), 0U);
+  take();
+  send(canopen::encode_sync());
+  EXPECT_TRUE(take().empty());  // pre-operational: no PDOs.
+  send(canopen::encode_nmt(canopen::NmtCommand::kStart, 3));
+  take();
+  send(canopen::encode_sync());
+  const auto frames = take();
+  ASSERT_EQ(frames.size(), 1U);
+  EXPECT_EQ(frames[0].id, 0x183U);
+  ASSERT_EQ(frames[0].length, 2);
+  EXPECT_EQ(frames[0].data[0], 0x40);  // switch on disabled
+  EXPECT_EQ(frames[0].data[1], 0x02);  // + remote
+}
+
+TEST_F(DriveEmulatorTest, AppliesSynchronousRpdoOnlyAtTheNextSync) {
+  // Map RPDO1 as the master does: 0x6040, 0x6071.
+  ASSERT_EQ(abort_of(od::kRpdoCommunication, 1, 0x203 | canopen::kPdoInvalid, 4), 0U);
+  ASSERT_EQ(abort_of(od::kRpdoMapping, 1, 0x60400010, 4), 0U);
+  ASSERT_EQ(abort_of(od::kRpdoMapping, 2, 0x60710010, 4), 0U);
+  ASSERT_EQ(abort_of(od::kRpdoMapping, 0, 2, 1), 0U);
+  ASSERT_EQ(abort_of(od::kRpdoCommunication, 2, 1, 1), 0U);
+  ASSERT_EQ(abort_of(od::kRpdoCommunication, 1, 0x203, 4), 0U);
+  send(canopen::encode_nmt(canopen::NmtCommand::kStart, 3));
+  send(Frame::classic(0x203, {0x06, 0x00, 0x10, 0x00}));
+  EXPECT_EQ(drives.drive(0).controlword(), 0);
+  send(canopen::encode_sync());
+  EXPECT_EQ(drives.drive(0).controlword(), 0x06);
+  EXPECT_EQ(drives.drive(0).target_torque(), 16);
+  EXPECT_EQ(drives.drive(0).state(), State::kReadyToSwitchOn);
+}
+
+TEST_F(DriveEmulatorTest, ProducesHeartbeatsAtTheConfiguredPeriod) {
+  ASSERT_EQ(abort_of(od::kProducerHeartbeatTime, 0, 10, 2), 0U);
+  take();
+  for (int i = 0; i < 100; ++i) drives.advance(std::chrono::milliseconds(1));
+  int heartbeats = 0;
+  for (const Frame& f : take()) heartbeats += f.id == 0x703U ? 1 : 0;
+  EXPECT_EQ(heartbeats, 10);
+}
+
+TEST_F(DriveEmulatorTest, AbortConnectionOptionOneFaultsTheDriveOnMasterLoss) {
+  ASSERT_EQ(abort_of(od::kAbortConnectionOption, 0, 1, 2), 0U);
+  ASSERT_EQ(abort_of(od::kConsumerHeartbeatTime, 1, (127U << 16) | 20U, 4), 0U);
+  send(canopen::encode_nmt(canopen::NmtCommand::kStart, 3));
+  send(canopen::encode_heartbeat(127, NmtState::kOperational));
+  for (int i = 0; i < 19; ++i) drives.advance(std::chrono::milliseconds(1));
+  EXPECT_FALSE(drives.drive(0).master_heartbeat_lost());
+  drives.advance(std::chrono::milliseconds(2));
+  EXPECT_TRUE(drives.drive(0).master_heartbeat_lost());
+  EXPECT_EQ(drives.drive(0).state(), State::kFault);
+  bool emcy = false;
+  for (const Frame& f : take()) {
+    if (f.id == 0x083U) emcy = f.data[0] == 0x30 && f.data[1] == 0x81;
+  }
+  EXPECT_TRUE(emcy);
+}
+
+TEST_F(DriveEmulatorTest, NoMasterHeartbeatEventBeforeTheFirstMasterHeartbeat) {
+  ASSERT_EQ(abort_of(od::kConsumerHeartbeatTime, 1, (127U << 16) | 20U, 4), 0U);
+  for (int i = 0; i < 100; ++i) drives.advance(std::chrono::milliseconds(1));
+  EXPECT_FALSE(drives.drive(0).master_heartbeat_lost());
+}
+
+TEST(InertiaFrictionJointTest, AcceleratesUnderTorqueAndCoastsDownWithFriction) {
+  InertiaFrictionJoint j;
+  for (int i = 0; i < 100; ++i) j.step(0.1, 0.001);
+  const double v = j.velocity();
+  EXPECT_GT(v, 0.5);
+  EXPECT_LT(v, 0.1 / 0.01 * 0.1);  // below the frictionless a·t.
+  for (int i = 0; i < 2000; ++i) j.step(0.0, 0.001);
+  EXPECT_LT(j.velocity(), 0.05 * v);
+  j.brake();
+  EXPECT_EQ(j.velocity(), 0.0);
+}
+
+}  // namespace
+}  // namespace trocar::drive_emulator

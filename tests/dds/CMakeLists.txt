@@ -1,0 +1,18 @@
+# DDS tests: conversions, and every type and QoS through real Cyclone DDS on loopback.
+# Every participant uses the project's loopback config (tools/config/cyclonedds-loopback.xml),
+# passed explicitly and also through CYCLONEDDS_URI; the domain id is per test process.
+set(TROCAR_DDS_LOOPBACK_CONFIG ${PROJECT_SOURCE_DIR}/tools/config/cyclonedds-loopback.xml)
+
+# The second process of the cross-process test (publishes one trajectory, waits to be killed).
+trocar_add_executable(dds_test_peer SOURCES dds_test_peer.cpp DEPS trocar::dds)
+
+trocar_add_gtest(dds_test
+  SOURCES convert_test.cpp round_trip_test.cpp qos_test.cpp config_test.cpp peer_process_test.cpp
+  DEPS trocar::dds trocar::rt
+  TIMEOUT 120)
+add_dependencies(dds_test dds_test_peer)
+target_compile_definitions(dds_test PRIVATE
+  TROCAR_DDS_LOOPBACK_CONFIG="${TROCAR_DDS_LOOPBACK_CONFIG}"
+  TROCAR_DDS_TEST_PEER="$<TARGET_FILE:dds_test_peer>")
+set_tests_properties(dds_test PROPERTIES
+  ENVIRONMENT "CYCLONEDDS_URI=file://${TROCAR_DDS_LOOPBACK_CONFIG}")

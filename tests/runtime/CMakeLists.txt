@@ -1,0 +1,18 @@
+trocar_add_gtest(runtime_config_test
+  SOURCES daemon_config_test.cpp
+  DEPS trocar::runtime)
+
+# The loop in simulated time (tick() driven by the test) and on its real RT thread.
+trocar_add_gtest(runtime_loop_test
+  SOURCES control_loop_test.cpp
+  DEPS trocar::runtime trocar::scenario trocar::plant trocar::test_alloc
+  TIMEOUT 240)
+# Timing-sensitive (real clock, RT thread): run alone so a parallel test cannot steal its CPU.
+set_tests_properties(runtime_loop_test PROPERTIES RUN_SERIAL TRUE)
+
+# The trocard process: sd_notify (READY, WATCHDOG while progressing, STOPPING) and SIGTERM.
+trocar_add_gtest(trocard_process_test
+  SOURCES trocard_process_test.cpp
+  TIMEOUT 120)
+target_compile_definitions(trocard_process_test PRIVATE TROCARD_PATH="$<TARGET_FILE:trocard>")
+add_dependencies(trocard_process_test trocard)

@@ -1,0 +1,349 @@
+#include "trocar/runtime/control_loop.hpp"
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <time.h>
+
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "trocar/plant/plant.hpp"
+#include "trocar/runtime/service.hpp"
+#include "trocar/scenario/paper_run.hpp"
+#include "trocar/sim_bus/sim_bus.hpp"
+#include "trocar/testing/allocation_counter.hpp"
+
+namespace trocar::runtime {
+namespace {
+
+DaemonConfig shipped() {
+  DaemonConfig c = parse_daemon_config(default_config_yaml(), "shipped");
+  c.rt.heap_prefault_bytes = 1 << 20;  // keep tests light
+  return c;
+}
+
+// Steps the loop in simulated time: tick k at t0 + k·period.
+class ControlLoopTest : public ::testing::Test {
+ protected:
+  ControlLoopTest() : config_(shipped()), bus_(config_.sim), loop_(config_, bus_) {
+    bus_.configure();
+    bus_.activate();
+  }
+  void run_ticks(int n) {
+    for (int i = 0; i < n; ++i) {
+      loop_.tick(now_, 0, false);
+      now_ += loop_.period_ns();
+    }
+  }
+  bool reply_accepted(std::uint64_t seq) {
+    safety::CommandReply r;
+    while (loop_.poll_reply(r)) {
+      if (r.sequence == seq) return r.result.accepted;
+    }
+    return false;
+  }
+  trajectory::JointTrajectory move_to(double p10, double p11, double t) {
+    trajectory::JointTrajectory tr;
+    tr.joint_names = {"joint_10", "joint_11"};
+    trajectory::TrajectoryPoint p;
+    p.positions = {p10, p11};
+    p.time_from_start = t;
+    tr.points.push_back(p);
+    return tr;
+  }
+
+  DaemonConfig config_;
+  sim_bus::SimBus bus_;
+  ControlLoop loop_;
+  std::int64_t now_ = 1'000'000'000;
+};
+
+TEST_F(ControlLoopTest, StartsDisabledAndRefusesTrajectoriesUntilEnabled) {
+  run_ticks(20);
+  EXPECT_EQ(loop_.status().state, safety::State::kDisabled);
+  const auto r = loop_.submit(move_to(0.1, 0.1, 1.0));
+  EXPECT_FALSE(r.accepted);
+  EXPECT_NE(r.text.find("enable it before"), std::string::npos) << r.text;
+}
+
+TEST_F(ControlLoopTest, EnableThenTrajectoryReachesGoalAndReportsSuccess) {
+  run_ticks(5);
+  const auto seq = loop_.send_command(safety::Command::kEnable);
+  run_ticks(20);
+  ASSERT_TRUE(reply_accepted(seq));
+  ASSERT_EQ(loop_.status().state, safety::State::kEnabled);
+  const auto r = loop_.submit(move_to(0.3, -0.2, 1.0));
+  ASSERT_TRUE(r.accepted) << r.text;
+  run_ticks(200);
+  EXPECT_EQ(loop_.status().state, safety::State::kTracking);
+  run_ticks(1500);
+  trajectory::Outcome o;
+  ASSERT_TRUE(loop_.poll_outcome(o));
+  EXPECT_EQ(o.id, r.id);
+  EXPECT_EQ(o.kind, trajectory::OutcomeKind::kSucceeded) << loop_.describe(o);
+  EXPECT_NEAR(bus_.plant().motor_position(0), 0.3, 0.02);
+  EXPECT_NEAR(bus_.plant().motor_position(1), -0.2, 0.02);
+  EXPECT_EQ(loop_.status().state, safety::State::kEnabled);
+}
+
+TEST_F(ControlLoopTest, TelemetryCarriesPdAndNetworkTorqueSeparately) {
+  run_ticks(5);
+  loop_.send_command(safety::Command::kEnable);
+  run_ticks(20);
+  ASSERT_TRUE(loop_.submit(move_to(0.4, 0.4, 0.8)).accepted);
+  run_ticks(600);
+  TelemetryRecord rec, last;
+  int n = 0;
+  double max_nn = 0.0;
+  while (loop_.poll_telemetry(rec)) {
+    last = rec;
+    ++n;
+    max_nn = std::max(max_nn, std::abs(rec.joints[0].nn_torque));
+    // U = N + PD before the limits (eq 14); the commanded torque is within the joint limit.
+    EXPECT_LE(std::abs(rec.joints[0].torque), 5.0 + 1e-12);
+  }
+  EXPECT_EQ(n, 625);
+  EXPECT_EQ(last.joint_count, 2u);
+  EXPECT_EQ(last.tick, 625u);
+  EXPECT_GT(max_nn, 0.0) << "the network learned nothing while tracking";
+  EXPECT_GT(last.joints[0].delta3, 0.0);
+}
+
+TEST_F(ControlLoopTest, DriveFaultLatchesTorqueOffAndNeedsResetThenEnable) {
+  run_ticks(5);
+  loop_.send_command(safety::Command::kEnable);
+  run_ticks(20);
+  ASSERT_EQ(loop_.status().state, safety::State::kEnabled);
+  bus_.inject_drive_fault(1, 0x2310);
+  run_ticks(5);
+  EXPECT_EQ(loop_.status().state, safety::State::kFault);
+  EXPECT_EQ(loop_.status().fault.code, safety::FaultCode::kDriveFault);
+  EXPECT_EQ(loop_.status().fault.joint, 1);
+  const auto again = loop_.send_command(safety::Command::kEnable);
+  run_ticks(5);
+  EXPECT_FALSE(reply_accepted(again)) << "enable must be refused while the fault is latched";
+  const auto reset = loop_.send_command(safety::Command::kReset);
+  run_ticks(50);
+  EXPECT_TRUE(reply_accepted(reset));
+  EXPECT_EQ(loop_.status().state, safety::State::kDisabled);
+  const auto enable = loop_.send_command(safety::Command::kEnable);
+  run_ticks(30);
+  EXPECT_TRUE(reply_accepted(enable));
+  EXPECT_EQ(loop_.status().state, safety::State::kEnabled);
+}
+
+TEST_F(ControlLoopTest, StaleFeedbackFaults) {
+  run_ticks(5);
+  loop_.send_command(safety::Command::kEnable);
+  run_ticks(20);
+  bus_.inject_stale_feedback(0, 20);
+  run_ticks(10);
+  EXPECT_EQ(loop_.status().state, safety::State::kFault);
+  EXPECT_EQ(loop_.status().fault.code, safety::FaultCode::kStaleFeedback);
+}
+
+// A model whose torque differs from the adaptive law by a 2 N·m offset on joint 0, so an
+// unblended switch would step the torque by ≈ 2 N·m.
+class OffsetModel : public control::DynamicsModel {
+ public:
+  int dof() const noexcept override { return 2; }
+  void inverse_dynamics(std::span<const double>, std::span<const double>,
+                        std::span<const double> qdd, std::span<double> tau) noexcept override {
+    tau[0] = 0.03 * qdd[0] + 2.0;
+    tau[1] = 0.001 * qdd[1];
+  }
+};
+
+TEST(ModeSwitchTest, SwitchWhileTrackingBlendsWithoutTorqueStep) {
+  DaemonConfig c = shipped();
+  sim_bus::SimBus bus(c.sim);
+  OffsetModel model;
+  ControlLoop loop(c, bus, &model);
+  bus.configure();
+  bus.activate();
+  std::int64_t now = 1'000'000'000;
+  auto run = [&](int n) {
+    for (int i = 0; i < n; ++i) {
+      loop.tick(now, 0, false);
+      now += loop.period_ns();
+    }
+  };
+  run(5);
+  loop.send_command(safety::Command::kEnable);
+  run(20);
+  trajectory::JointTrajectory tr;
+  tr.joint_names = {"joint_10", "joint_11"};
+  trajectory::TrajectoryPoint p;
+  p.positions = {0.3, 0.3};
+  p.time_from_start = 3.0;
+  tr.points.push_back(p);
+  ASSERT_TRUE(loop.submit(tr).accepted);
+  run(800);
+  TelemetryRecord rec;
+  while (loop.poll_telemetry(rec)) {
+  }
+  run(20);
+  double before = 0.0;
+  while (loop.poll_telemetry(rec)) before += rec.joints[0].torque / 20.0;
+  const auto seq = loop.send_command(safety::Command::kSetMode, safety::Mode::kComputedTorque);
+  run(20);
+  double after = 0.0;
+  while (loop.poll_telemetry(rec)) after += rec.joints[0].torque / 20.0;
+  run(400);
+  safety::CommandReply reply;
+  bool accepted = false;
+  while (loop.poll_reply(reply)) accepted = accepted || (reply.sequence == seq && reply.result.accepted);
+  EXPECT_TRUE(accepted);
+  EXPECT_EQ(loop.status().mode, safety::Mode::kComputedTorque);
+  // Mean torque of the 20 ticks before vs the 20 after the switch: an unblended switch would move
+  // it by ≈ 2 N·m (the model's offset); the 200-cycle blend keeps it within a fraction of that.
+  EXPECT_LT(std::abs(after - before), 0.5) << "before " << before << " after " << after;
+  // The law really changed: no network torque, and the model's 2 N·m offset, balanced by its soft
+  // feedback (J·kw = 12 N·m/rad), now shows as a steady position error of ≈ −2/12 rad.
+  while (loop.poll_telemetry(rec)) {
+  }
+  run(50);
+  double error = 0.0, nn = 0.0;
+  while (loop.poll_telemetry(rec)) {
+    error += rec.joints[0].error / 50.0;
+    nn = std::max(nn, std::abs(rec.joints[0].nn_torque));
+  }
+  EXPECT_EQ(nn, 0.0);
+  EXPECT_LT(error, -0.08) << "the new law never took over";
+}
+
+TEST_F(ControlLoopTest, TickAllocatesNothingWhileTracking) {
+  run_ticks(5);
+  loop_.send_command(safety::Command::kEnable);
+  run_ticks(20);
+  ASSERT_TRUE(loop_.submit(move_to(0.3, 0.3, 1.0)).accepted);
+  run_ticks(10);
+  testing::ScopedAllocationCounter counter;
+  run_ticks(3000);
+  EXPECT_EQ(counter.count(), 0u);
+}
+
+// The loop on its real RT thread with the real clock: zero allocations in the whole process
+// while it tracks (the test thread only sleeps; no service thread runs).
+TEST(ControlLoopThreadTest, RunningLoopAllocatesNothing) {
+  DaemonConfig c = shipped();
+  sim_bus::SimBus bus(c.sim);
+  ControlLoop loop(c, bus);
+  loop.start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  loop.send_command(safety::Command::kEnable);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_EQ(loop.status().state, safety::State::kEnabled);
+  trajectory::JointTrajectory tr;
+  tr.joint_names = {"joint_10", "joint_11"};
+  for (int k = 1; k <= 20; ++k) {
+    trajectory::TrajectoryPoint p;
+    p.positions = {0.3 * std::sin(0.3 * k), 0.2 * std::sin(0.2 * k)};
+    p.time_from_start = 0.1 * k;
+    tr.points.push_back(p);
+  }
+  ASSERT_TRUE(loop.submit(tr).accepted);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const std::uint64_t ticks_before = loop.ticks();
+  const std::uint64_t before = testing::total_allocations();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  const std::uint64_t after = testing::total_allocations();
+  const std::uint64_t ticks = loop.ticks() - ticks_before;
+  loop.stop();
+  EXPECT_GT(ticks, 500u) << "the loop must have run during the window";
+  EXPECT_EQ(after - before, 0u) << "allocations in " << ticks << " ticks";
+}
+
+// A client that enables, sends a long trajectory and raises SIGTERM once tracking.
+class SigtermClient : public ServiceClient {
+ public:
+  void on_start(ControlLoop& loop) override { loop.send_command(safety::Command::kEnable); }
+  bool poll(ControlLoop& loop) override {
+    const auto& s = loop.status();
+    if (!sent_ && s.state == safety::State::kEnabled) {
+      trajectory::JointTrajectory tr;
+      tr.joint_names = {"joint_10", "joint_11"};
+      trajectory::TrajectoryPoint p;
+      p.positions = {0.6, -0.6};
+      p.time_from_start = 4.0;
+      tr.points.push_back(p);
+      id_ = loop.submit(tr).id;
+      sent_ = true;
+    }
+    if (sent_ && !signalled_ && s.state == safety::State::kTracking && ++tracking_polls_ > 100) {
+      kill(getpid(), SIGTERM);
+      signalled_ = true;
+    }
+    return true;
+  }
+  void on_outcome(ControlLoop& loop, const trajectory::Outcome& o) override {
+    if (o.id == id_) {
+      kind_ = o.kind;
+      reason_ = o.violation.reason;
+      text_ = loop.describe(o);
+    }
+  }
+  void on_stop(ControlLoop& loop) override { final_state_ = loop.status().state; }
+
+  bool sent_ = false, signalled_ = false;
+  int tracking_polls_ = 0;
+  std::uint64_t id_ = 0;
+  trajectory::OutcomeKind kind_ = trajectory::OutcomeKind::kRejected;
+  trajectory::Reason reason_ = trajectory::Reason::kNone;
+  std::string text_;
+  safety::State final_state_ = safety::State::kTracking;
+};
+
+TEST(ServiceTest, SigtermMidTrajectoryHoldsThenDisablesAndReturnsZero) {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  Service svc(shipped());
+  SigtermClient client;
+  svc.add_client(&client);
+  ServiceOptions opt;
+  opt.stop_signals = &set;
+  opt.duration_s = 20.0;  // a safety net: the test fails on the assertions below, not by hanging
+  const int rc = svc.run(opt);
+  EXPECT_EQ(rc, 0);
+  EXPECT_TRUE(client.signalled_);
+  EXPECT_EQ(client.kind_, trajectory::OutcomeKind::kAborted) << client.text_;
+  EXPECT_EQ(client.reason_, trajectory::Reason::kHeld) << client.text_;
+  EXPECT_EQ(client.final_state_, safety::State::kDisabled);
+  EXPECT_TRUE(svc.loop().status().at_rest);
+}
+
+// The daemon on its RT thread tracks the paper's smoothed sawtooth on joints 10–11 with PD + DRNN;
+// its steady-state error approaches the offline benchmark's (2.5e-4 rad there; the real clock,
+// missed periods and a shared machine cost some of it) and beats PD's (≈2.3e-3 rad) clearly.
+TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
+  Service svc(shipped());
+  scenario::PaperRunSpec spec;
+  spec.reference.shape = reference::Shape::kSawtooth;
+  spec.reference.variant = reference::Variant::kSmoothed;
+  spec.periods = 6;
+  scenario::PaperRunClient client({spec});
+  svc.add_client(&client);
+  ServiceOptions opt;
+  opt.duration_s = 60.0;
+  EXPECT_EQ(svc.run(opt), 0);
+  ASSERT_EQ(client.error(), "");
+  ASSERT_EQ(client.results().size(), 1u);
+  const auto& r = client.results()[0];
+  EXPECT_TRUE(r.succeeded) << r.outcome;
+  const auto& st = svc.loop().status();
+  for (const auto& j : r.joints) {
+    RecordProperty(j.joint + "_rmse_steady", std::to_string(j.rmse_steady));
+    EXPECT_GT(j.samples, 11000u);
+    EXPECT_LT(j.rmse_steady, 1.0e-3) << j.joint << " (overruns " << st.overruns << ")";
+  }
+  std::printf("daemon sawtooth steady RMSE: %s %.6f, %s %.6f rad; %llu overruns, wake p99 %lld us\n",
+              r.joints[0].joint.c_str(), r.joints[0].rmse_steady, r.joints[1].joint.c_str(),
+              r.joints[1].rmse_steady, static_cast<unsigned long long>(st.overruns),
+              static_cast<long long>(st.wake_latency.p99_ns / 1000));
+}
+
+}  // namespace
+}  // namespace trocar::runtime

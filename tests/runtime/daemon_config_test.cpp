@@ -1,0 +1,122 @@
+#include "trocar/runtime/daemon_config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace trocar::runtime {
+namespace {
+
+std::string shipped() { return default_config_yaml(); }
+
+// Replaces the first occurrence of `from` in the shipped config.
+std::string edit(const std::string& from, const std::string& to) {
+  std::string s = shipped();
+  const auto pos = s.find(from);
+  EXPECT_NE(pos, std::string::npos) << "fixture text not found: " << from;
+  if (pos != std::string::npos) s.replace(pos, from.size(), to);
+  return s;
+}
+
+std::string error_of(const std::string& yaml) {
+  try {
+    parse_daemon_config(yaml, "test.yaml");
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(DaemonConfigTest, ShippedConfigIsValidAndDescribesJointsTenAndEleven) {
+  const DaemonConfig c = parse_daemon_config(shipped(), "shipped");
+  ASSERT_EQ(c.joint_names(), (std::vector<std::string>{"joint_10", "joint_11"}));
+  EXPECT_EQ(c.backend, Backend::kSim);
+  EXPECT_DOUBLE_EQ(c.period_s, 0.001);
+  // The paper's adaptive gains (section 4.2): Kd = diag(8, 7), Kp = diag(120, 179).
+  EXPECT_DOUBLE_EQ(c.controller.joints[0].kp, 120);
+  EXPECT_DOUBLE_EQ(c.controller.joints[1].kp, 179);
+  EXPECT_DOUBLE_EQ(c.controller.joints[0].kd, 8);
+  EXPECT_DOUBLE_EQ(c.controller.joints[1].kd, 7);
+  EXPECT_EQ(c.controller.mode, control::ControlMode::kAdaptive);
+  EXPECT_EQ(c.safety.initial_mode, safety::Mode::kAdaptive);
+  // One joint block feeds all three sections.
+  EXPECT_EQ(c.trajectory.joints[1].name, "joint_11");
+  EXPECT_EQ(c.safety.joints[1].name, "joint_11");
+  EXPECT_DOUBLE_EQ(c.safety.joints[0].max_torque, 5.0);
+}
+
+TEST(DaemonConfigTest, RejectsUnknownTopLevelKey) {
+  EXPECT_EQ(error_of(shipped() + "colour: blue\n"), "test.yaml: colour: unknown key");
+}
+
+TEST(DaemonConfigTest, RejectsUnknownNestedKeyWithItsPath) {
+  const auto e = error_of(edit("      hidden: 10\n", "      hidden: 10\n      hiden: 12\n"));
+  EXPECT_EQ(e, "test.yaml: joints[0].drnn.hiden: unknown key");
+}
+
+TEST(DaemonConfigTest, RejectsWrongTypeWithValue) {
+  EXPECT_EQ(error_of(edit("period_s: 0.001", "period_s: fast")),
+            "test.yaml: period_s: 'fast' is not a number");
+  EXPECT_EQ(error_of(edit("learning: true", "learning: 1")),
+            "test.yaml: learning: '1' is not true or false");
+}
+
+TEST(DaemonConfigTest, RejectsOutOfRangePeriod) {
+  EXPECT_EQ(error_of(edit("period_s: 0.001", "period_s: 0.05")),
+            "test.yaml: period_s: 0.05 must be in [0.00025, 0.01] s");
+}
+
+TEST(DaemonConfigTest, RejectsUnknownModeListingChoices) {
+  EXPECT_EQ(error_of(edit("mode: adaptive", "mode: pid")),
+            "test.yaml: mode: 'pid' is not one of pd, adaptive, computed_torque");
+}
+
+TEST(DaemonConfigTest, RejectsDelta3AtTheoremBound) {
+  const auto e = error_of(edit("      delta3: 0.15", "      delta3: 0.2"));
+  EXPECT_EQ(e,
+            "test.yaml: joints.joints[0].drnn.delta3: 0.2 must be < 2/h = 0.2 (h = 10, Theorem 1 "
+            "eq 38)");
+}
+
+TEST(DaemonConfigTest, RejectsDuplicateJointName) {
+  const std::string s = shipped();
+  std::string dup = s;
+  dup.replace(dup.rfind("joint_11"), 8, "joint_10");
+  EXPECT_NE(error_of(dup).find("\"joint_10\" is a duplicate"), std::string::npos) << error_of(dup);
+}
+
+TEST(DaemonConfigTest, RejectsJointCountThePlantDoesNotTrack) {
+  std::string s = shipped();
+  const auto pos = s.find("  - name: joint_11");
+  s = s.substr(0, pos);  // only joint_10 left
+  EXPECT_EQ(error_of(s), "test.yaml: joints: 1 joints configured but the plant tracks 2");
+}
+
+TEST(DaemonConfigTest, RejectsSoftLimitsOutsideHardLimits) {
+  const auto e = error_of(edit("soft_max_position: 1.2", "soft_max_position: 1.6"));
+  EXPECT_EQ(e, "test.yaml: joints[0].limits: soft limits [-1.2, 1.6] must lie inside the hard "
+               "limits [-1.5, 1.5]");
+}
+
+TEST(DaemonConfigTest, RejectsMissingJoints) {
+  EXPECT_EQ(error_of("arm_id: a\n"), "test.yaml: joints: is required");
+}
+
+TEST(DaemonConfigTest, RejectsNonMappingSection) {
+  EXPECT_EQ(error_of(edit("rt:\n  fifo: true\n  priority: 80\n  lock_memory: true\n", "rt: 5\n")),
+            "test.yaml: rt: '5' must be a mapping");
+}
+
+TEST(DaemonConfigTest, RejectsRtPriorityOutOfRange) {
+  const auto e = error_of(edit("priority: 80", "priority: 120"));
+  EXPECT_NE(e.find("rt.priority"), std::string::npos) << e;
+  EXPECT_NE(e.find("120"), std::string::npos) << e;
+}
+
+TEST(DaemonConfigTest, RejectsYamlSyntaxErrorWithLine) {
+  const auto e = error_of("joints: [\n");
+  EXPECT_EQ(e.rfind("test.yaml: line ", 0), 0u) << e;
+}
+
+}  // namespace
+}  // namespace trocar::runtime

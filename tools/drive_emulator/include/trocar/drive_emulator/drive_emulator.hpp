@@ -1,0 +1,136 @@
+#pragma once
+/// @file
+/// One emulated CiA 402 drive (one CANopen node): object dictionary subset with an expedited SDO
+/// server, NMT slave, PDOs configured by the master and exchanged on SYNC, the CiA 402 state
+/// machine, heartbeat producer, master-heartbeat consumer (0x1016) with the 0x6007 reaction,
+/// EMCY producer, and a JointModel stepped on every SYNC. Time is passed in (monotonic ns), so
+/// the emulator is deterministic under test.
+
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <memory>
+
+#include "trocar/canopen/cia402.hpp"
+#include "trocar/canopen/codec.hpp"
+#include "trocar/canopen/transport.hpp"
+#include "trocar/drive_emulator/joint_model.hpp"
+
+namespace trocar::drive_emulator {
+
+using canopen::Frame;
+using canopen::NmtState;
+using canopen::State;
+using canopen::Transport;
+using Nanos = std::chrono::nanoseconds;
+
+struct DriveEmulatorConfig {
+  std::uint8_t node_id = 1;
+  double counts_per_unit = 4096.0 / 6.283185307179586;  ///< encoder counts per rad.
+  double velocity_counts_per_unit = 4096.0 / 6.283185307179586;
+  double rated_torque = 1.0;       ///< N·m per 1000 per mille (0x6076 = 1000 × this, mN·m).
+  double quick_stop_torque = 1.0;  ///< braking torque of the quick-stop ramp [N·m].
+  double stop_velocity = 0.02;     ///< |v| under which a quick stop is complete [rad/s].
+  double csp_kp = 20.0;            ///< CSP position loop [N·m/rad].
+  double csp_kd = 1.0;             ///< CSP damping [N·m·s/rad].
+};
+
+/// Counters, for tests and the emulator's exit summary.
+struct EmulatorCounters {
+  std::uint64_t syncs = 0;
+  std::uint64_t rpdos = 0;
+  std::uint64_t tpdos = 0;
+  std::uint64_t sdo_requests = 0;
+  std::uint64_t sdo_aborts = 0;
+  std::uint64_t emcys = 0;
+  std::uint64_t master_heartbeat_losses = 0;
+  std::uint64_t quick_stops = 0;  ///< entries into quick stop active.
+};
+
+class DriveEmulator {
+ public:
+  DriveEmulator(const DriveEmulatorConfig& config, std::unique_ptr<JointModel> joint);
+
+  /// Power-on: object dictionary defaults, boot-up message, pre-operational.
+  void power_on(Nanos now, Transport& tx);
+  /// Processes one received frame.
+  void handle(const Frame& frame, Nanos now, Transport& tx);
+  /// Time-driven work: heartbeat producer, master-heartbeat consumer. Call every millisecond or so.
+  void tick(Nanos now, Transport& tx);
+
+  // --- fault injection ---
+  /// Raises a drive fault with `error_code` (EMCY, fault reaction, then Fault).
+  void inject_fault(std::uint16_t error_code, Transport& tx);
+  /// Drops the next `count` TPDO transmissions.
+  void drop_tpdos(std::uint32_t count) noexcept { drop_tpdos_ = count; }
+  /// Silent: sends nothing at all (dead node), still listens.
+  void set_silent(bool silent) noexcept { silent_ = silent; }
+  /// Stops/starts the heartbeat producer only.
+  void set_heartbeat_enabled(bool enabled) noexcept { heartbeat_enabled_ = enabled; }
+
+  // --- observers ---
+  [[nodiscard]] State state() const noexcept { return machine_.state(); }
+  [[nodiscard]] std::uint16_t statusword() const noexcept { return machine_.statusword(); }
+  [[nodiscard]] NmtState nmt_state() const noexcept { return nmt_; }
+  [[nodiscard]] const JointModel& joint() const noexcept { return *joint_; }
+  [[nodiscard]] std::uint16_t controlword() const noexcept { return controlword_; }
+  [[nodiscard]] std::int16_t target_torque() const noexcept { return target_torque_; }
+  [[nodiscard]] double applied_torque() const noexcept { return applied_torque_; }
+  [[nodiscard]] bool master_heartbeat_lost() const noexcept { return master_lost_; }
+  [[nodiscard]] std::int8_t mode() const noexcept { return mode_; }
+  [[nodiscard]] const EmulatorCounters& counters() const noexcept { return counters_; }
+  [[nodiscard]] std::uint8_t node_id() const noexcept { return cfg_.node_id; }
+
+ private:
+  struct Entry {
+    std::uint32_t value = 0;
+    std::uint8_t size = 1;
+    bool writable = false;
+    bool mappable = false;
+  };
+  static constexpr std::uint32_t key(std::uint16_t index, std::uint8_t sub) noexcept {
+    return (std::uint32_t{index} << 8) | sub;
+  }
+  void reset_communication();
+  void reset_application();
+  [[nodiscard]] std::uint32_t read_live(std::uint16_t index, const Entry& entry) const noexcept;
+  std::uint32_t write_object(std::uint16_t index, std::uint8_t sub, std::uint32_t value,
+                             std::uint8_t size);  ///< returns 0 or an SDO abort code.
+  std::uint32_t read_object(std::uint16_t index, std::uint8_t sub, std::uint32_t& value,
+                            std::uint8_t& size) const;
+  void handle_sdo(const Frame& frame, Transport& tx);
+  void handle_nmt(const canopen::NmtMessage& m, Nanos now, Transport& tx);
+  void handle_sync(Nanos now, Transport& tx);
+  void apply_rpdo(int pdo, const Frame& frame);
+  void send_tpdos(Transport& tx);
+  void send(const Frame& frame, Transport& tx);
+  void emcy(std::uint16_t code, std::uint8_t error_register, Transport& tx);
+  void after_state_change(State before, Transport& tx);
+  [[nodiscard]] std::uint32_t cob(std::uint16_t comm_index) const;
+
+  DriveEmulatorConfig cfg_;
+  std::unique_ptr<JointModel> joint_;
+  std::map<std::uint32_t, Entry> od_;
+  canopen::DriveStateMachine machine_;
+  NmtState nmt_ = NmtState::kBootUp;
+  std::uint16_t controlword_ = 0;
+  std::int16_t target_torque_ = 0;
+  std::int32_t target_position_ = 0;
+  std::int8_t mode_ = 0;
+  double applied_torque_ = 0.0;
+  std::array<Frame, 2> pending_rpdo_{};
+  std::array<bool, 2> rpdo_pending_{};
+  std::array<std::uint32_t, 2> tpdo_sync_count_{};
+  Nanos last_sync_{0};
+  bool sync_seen_ = false;
+  Nanos last_heartbeat_sent_{0};
+  Nanos last_master_heartbeat_{0};
+  bool master_armed_ = false;
+  bool master_lost_ = false;
+  std::uint32_t drop_tpdos_ = 0;
+  bool silent_ = false;
+  bool heartbeat_enabled_ = true;
+  EmulatorCounters counters_;
+};
+
+}  // namespace trocar::drive_emulator
