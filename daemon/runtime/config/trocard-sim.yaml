@@ -73,3 +73,12 @@ joints:
     path_tolerance: 0.2
     goal_tolerance: 0.02
     following_error_window: 0.3
+dds:
+  enabled: true
+  domain_id: 0
+  # Empty: the project's loopback-only Cyclone config (tools/config/cyclonedds-loopback.xml, built
+  # in). On the cart, point this at the site's Cyclone XML for the real network.
+  config: ""
+  telemetry_decimation: 1
+  status_period_s: 0.1
+  on_client_lost: hold

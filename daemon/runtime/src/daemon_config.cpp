@@ -23,6 +23,71 @@ std::string fmt(double v) {
 bool parse_mode(const std::string& t, control::ControlMode& m) { return control::parse(t, m); }
 bool parse_inputs(const std::string& t, control::NetworkInputs& m) { return control::parse(t, m); }
 bool parse_backend(const std::string& t, Backend& b) { return parse(t, b); }
+bool parse_policy(const std::string& t, ClientLostPolicy& p) { return parse(t, p); }
+bool parse_op_mode(const std::string& t, canopen::OperationMode& m) {
+  if (t == "cst") {
+    m = canopen::OperationMode::kCyclicSynchronousTorque;
+  } else if (t == "csp") {
+    m = canopen::OperationMode::kCyclicSynchronousPosition;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+// Reads an unsigned value that must fit in T (uint8_t, uint16_t).
+template <class T>
+void read_small(YamlReader& r, const char* key, T& out, std::uint32_t max) {
+  std::uint32_t v = out;
+  r.read(key, v);
+  if (v > max) r.fail(key, std::to_string(v) + " must be <= " + std::to_string(max));
+  out = static_cast<T>(v);
+}
+
+void read_canopen(YamlReader c, canopen::CanopenBusConfig& b) {
+  c.read("interface", b.interface);
+  c.read("fd", b.fd);
+  c.read("bit_rate", b.bit_rate);
+  c.read("max_bus_load", b.max_bus_load);
+  c.read_enum("mode", b.mode, &parse_op_mode, "cst, csp");
+  read_small(c, "master_node_id", b.master_node_id, 127);
+  read_small(c, "master_heartbeat_ms", b.master_heartbeat_ms, 65535);
+  read_small(c, "drive_consumer_timeout_ms", b.drive_consumer_timeout_ms, 65535);
+  read_small(c, "drive_heartbeat_ms", b.drive_heartbeat_ms, 65535);
+  read_small(c, "heartbeat_timeout_ms", b.heartbeat_timeout_ms, 65535);
+  int quick_stop = b.quick_stop_option, abort_connection = b.abort_connection_option;
+  c.read("quick_stop_option", quick_stop);
+  c.read("abort_connection_option", abort_connection);
+  if (quick_stop < -32768 || quick_stop > 32767) c.fail("quick_stop_option", "out of range");
+  if (abort_connection < -32768 || abort_connection > 32767) {
+    c.fail("abort_connection_option", "out of range");
+  }
+  b.quick_stop_option = static_cast<std::int16_t>(quick_stop);
+  b.abort_connection_option = static_cast<std::int16_t>(abort_connection);
+  c.read("stale_fault_cycles", b.stale_fault_cycles);
+  std::uint32_t sdo_ms = static_cast<std::uint32_t>(b.sdo_timeout.count());
+  std::uint32_t boot_ms = static_cast<std::uint32_t>(b.boot_timeout.count());
+  c.read("sdo_timeout_ms", sdo_ms);
+  c.read("boot_timeout_ms", boot_ms);
+  b.sdo_timeout = std::chrono::milliseconds(sdo_ms);
+  b.boot_timeout = std::chrono::milliseconds(boot_ms);
+  for (YamlReader d : c.sequence("drives")) {
+    canopen::DriveConfig dc;
+    d.require("joint");
+    d.require("node_id");
+    d.read("joint", dc.name);
+    read_small(d, "node_id", dc.node_id, 127);
+    d.read("counts_per_unit", dc.counts_per_unit);
+    d.read("velocity_counts_per_unit", dc.velocity_counts_per_unit);
+    d.read("rated_torque", dc.rated_torque);
+    read_small(d, "max_torque_permille", dc.max_torque_permille, 65535);
+    d.read("position_range", dc.position_range);
+    d.read("max_velocity", dc.max_velocity);
+    d.finish();
+    b.drives.push_back(dc);
+  }
+  c.finish();
+}
 
 void read_drnn(YamlReader r, control::DrnnConfig& d) {
   r.read("hidden", d.hidden);
@@ -126,7 +191,20 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
     sim.read("brake_torque_limit", c.sim.brake_torque_limit);
     sim.read("initial_positions", c.sim.initial_positions);
     sim.finish();
+    read_canopen(hal.child("canopen"), c.canopen);
     hal.finish();
+  }
+  {
+    YamlReader d = r.child("dds");
+    d.read("enabled", c.dds.enabled);
+    d.read("domain_id", c.dds.domain_id);
+    d.read("config", c.dds.config);
+    d.read("telemetry_decimation", c.dds.telemetry_decimation);
+    d.read("status_period_s", c.dds.status_period_s);
+    d.read("stream_deadline_s", c.dds.stream_deadline_s);
+    d.read("client_lease_s", c.dds.client_lease_s);
+    d.read_enum("on_client_lost", c.dds.on_client_lost, &parse_policy, "hold, continue");
+    d.finish();
   }
   {
     YamlReader t = r.child("trajectory");
@@ -163,6 +241,7 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
       break;
   }
   c.sim.joint_names = c.joint_names();
+  c.canopen.period_s = c.period_s;
   (void)source;
   return c;
 }
@@ -182,6 +261,21 @@ bool parse(const std::string& text, Backend& out) noexcept {
     out = Backend::kSim;
   } else if (text == "canopen") {
     out = Backend::kCanopen;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+const char* to_string(ClientLostPolicy policy) noexcept {
+  return policy == ClientLostPolicy::kHold ? "hold" : "continue";
+}
+
+bool parse(const std::string& text, ClientLostPolicy& out) noexcept {
+  if (text == "hold") {
+    out = ClientLostPolicy::kHold;
+  } else if (text == "continue") {
+    out = ClientLostPolicy::kContinue;
   } else {
     return false;
   }
@@ -219,6 +313,39 @@ void validate(const DaemonConfig& c) {
   control::validate(c.controller, "joints");
   trajectory::validate(c.trajectory, "trajectory");
   safety::validate(c.safety, "safety");
+  if (c.dds.domain_id < 0 || c.dds.domain_id > 232) {
+    throw ConfigError("dds.domain_id: " + std::to_string(c.dds.domain_id) + " must be in [0, 232]");
+  }
+  if (c.dds.telemetry_decimation < 1) throw ConfigError("dds.telemetry_decimation: 0 must be >= 1");
+  if (!(c.dds.status_period_s >= 0.001 && c.dds.status_period_s <= 10.0)) {
+    throw ConfigError("dds.status_period_s: " + fmt(c.dds.status_period_s) +
+                      " must be in [0.001, 10] s");
+  }
+  if (!(c.dds.stream_deadline_s > 0.0 && c.dds.stream_deadline_s <= 60.0)) {
+    throw ConfigError("dds.stream_deadline_s: " + fmt(c.dds.stream_deadline_s) +
+                      " must be in (0, 60] s");
+  }
+  if (!(c.dds.client_lease_s > 0.0 && c.dds.client_lease_s <= 60.0)) {
+    throw ConfigError("dds.client_lease_s: " + fmt(c.dds.client_lease_s) + " must be in (0, 60] s");
+  }
+  if (c.backend == Backend::kCanopen) {
+    if (c.canopen.drives.size() != c.controller.joints.size()) {
+      throw ConfigError("hal.canopen.drives: " + std::to_string(c.canopen.drives.size()) +
+                        " drives for " + std::to_string(c.controller.joints.size()) + " joints");
+    }
+    for (std::size_t i = 0; i < c.canopen.drives.size(); ++i) {
+      if (c.canopen.drives[i].name != c.controller.joints[i].name) {
+        throw ConfigError("hal.canopen.drives[" + std::to_string(i) + "].joint: '" +
+                          c.canopen.drives[i].name + "' must be '" + c.controller.joints[i].name +
+                          "' (drives in the order of joints)");
+      }
+    }
+    try {
+      canopen::validate(c.canopen);
+    } catch (const std::exception& e) {
+      throw ConfigError(std::string("hal.canopen.") + e.what());
+    }
+  }
   if (c.backend == Backend::kSim) {
     const plant::PlantConfig p =
         c.sim.plant_file.empty() ? c.sim.plant : plant::load_plant_config(c.sim.plant_file);

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "trocar/canopen/canopen_bus.hpp"
 #include "trocar/service/notify.hpp"
 #include "trocar/sim_bus/sim_bus.hpp"
 
@@ -30,8 +31,7 @@ bool wait_for(ControlLoop& loop, double seconds, bool (*done)(const StatusSnapsh
 std::unique_ptr<hal::JointBus> make_bus(const DaemonConfig& config) {
   switch (config.backend) {
     case Backend::kSim: return std::make_unique<sim_bus::SimBus>(config.sim);
-    case Backend::kCanopen:
-      throw std::runtime_error("hal.backend: 'canopen' is not built into this trocard");
+    case Backend::kCanopen: return std::make_unique<canopen::CanopenBus>(config.canopen);
   }
   throw std::runtime_error("hal.backend: unknown backend");
 }

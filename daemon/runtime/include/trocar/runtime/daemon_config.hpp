@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <string>
 
+#include "trocar/canopen/canopen_bus.hpp"
 #include "trocar/control/config.hpp"
 #include "trocar/rt/rt_thread.hpp"
 #include "trocar/safety/config.hpp"
@@ -22,6 +23,30 @@ enum class Backend : std::uint8_t { kSim = 0, kCanopen };
 
 const char* to_string(Backend backend) noexcept;
 bool parse(const std::string& text, Backend& out) noexcept;
+
+/// What the daemon does when the DDS writer of the active trajectory loses liveliness (the client
+/// crashed or was unplugged).
+enum class ClientLostPolicy : std::uint8_t { kHold = 0, kContinue };
+
+/// The DDS interface (section `dds:`).
+struct DdsConfig {
+  bool enabled = true;
+  int domain_id = 0;
+  /// Cyclone DDS XML config (path or file:// URI); empty: CYCLONEDDS_URI, else Cyclone defaults.
+  std::string config;
+  /// Publish every this many telemetry records as JointSetpoint/JointTelemetry (1: every tick).
+  std::uint32_t telemetry_decimation = 1;
+  /// ArmStatus publication period [s] (also on every state change).
+  double status_period_s = 0.1;
+  /// Deadline promised on the setpoint/telemetry streams [s] (clients notice a silent daemon).
+  double stream_deadline_s = 0.1;
+  /// Liveliness lease of the clients' trajectory writers the daemon expects [s].
+  double client_lease_s = 0.5;
+  ClientLostPolicy on_client_lost = ClientLostPolicy::kHold;
+};
+
+const char* to_string(ClientLostPolicy policy) noexcept;
+bool parse(const std::string& text, ClientLostPolicy& out) noexcept;
 
 /// The daemon's configuration (plain structs with defaults).
 struct DaemonConfig {
@@ -40,6 +65,10 @@ struct DaemonConfig {
 
   Backend backend = Backend::kSim;
   sim_bus::SimBusConfig sim;
+  /// Backend `canopen`: one CiA 402 drive per joint, drives[i] ↔ joints[i] (same names).
+  canopen::CanopenBusConfig canopen;
+
+  DdsConfig dds;
 
   control::ControllerConfig controller;  ///< joints filled from `joints`
   trajectory::TrajectoryLimits trajectory;
