@@ -5,6 +5,8 @@
 #include <time.h>
 
 #include <chrono>
+#include <filesystem>
+#include <fstream>
 #include <cmath>
 #include <thread>
 
@@ -313,6 +315,65 @@ TEST(ServiceTest, SigtermMidTrajectoryHoldsThenDisablesAndReturnsZero) {
   EXPECT_EQ(client.reason_, trajectory::Reason::kHeld) << client.text_;
   EXPECT_EQ(client.final_state_, safety::State::kDisabled);
   EXPECT_TRUE(svc.loop().status().at_rest);
+}
+
+// A client that enables, tracks a short move so the networks learn, then asks to stop.
+class LearnBrieflyClient : public ServiceClient {
+ public:
+  void on_start(ControlLoop& loop) override { loop.send_command(safety::Command::kEnable); }
+  bool poll(ControlLoop& loop) override {
+    const auto& s = loop.status();
+    if (!sent_ && s.state == safety::State::kEnabled) {
+      trajectory::JointTrajectory tr;
+      tr.joint_names = {"joint_10", "joint_11"};
+      trajectory::TrajectoryPoint p;
+      p.positions = {0.3, -0.3};
+      p.time_from_start = 0.5;
+      tr.points.push_back(p);
+      sent_ = loop.submit(tr).accepted;
+    }
+    return !(sent_ && done_);
+  }
+  void on_outcome(ControlLoop&, const trajectory::Outcome&) override { done_ = true; }
+  bool sent_ = false, done_ = false;
+};
+
+TEST(ServiceTest, SavesLearnedWeightsOnStopAndLoadsThemAtStart) {
+  DaemonConfig c = shipped();
+  c.state_directory = ::testing::TempDir() + "trocar-state-" + std::to_string(getpid());
+  std::filesystem::remove_all(c.state_directory);
+  std::string saved;
+  {
+    Service svc(c);
+    EXPECT_NE(svc.weights_status().find("starting fresh: no learned weights"), std::string::npos)
+        << svc.weights_status();
+    LearnBrieflyClient client;
+    svc.add_client(&client);
+    ServiceOptions opt;
+    opt.duration_s = 10.0;
+    ASSERT_EQ(svc.run(opt), 0);
+    ASSERT_TRUE(client.done_);
+    ASSERT_TRUE(std::filesystem::exists(svc.weights_path()));
+    std::ifstream in(svc.weights_path());
+    saved.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  {
+    Service svc(c);
+    EXPECT_EQ(svc.weights_status(), "loaded from " + svc.weights_path());
+    svc.loop().save_weights(svc.weights_path() + ".copy");
+    std::ifstream in(svc.weights_path() + ".copy");
+    const std::string reloaded((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(reloaded, saved) << "the loaded weights must be exactly the saved ones";
+  }
+  // A file of another shape is refused and the daemon starts fresh, saying why.
+  c.controller.joints[0].drnn.hidden = 8;
+  c.controller.joints[0].drnn.delta3 = 0.1;
+  {
+    Service svc(c);
+    EXPECT_NE(svc.weights_status().find("starting fresh:"), std::string::npos);
+    EXPECT_NE(svc.weights_status().find("hidden 10"), std::string::npos) << svc.weights_status();
+  }
+  std::filesystem::remove_all(c.state_directory);
 }
 
 // The daemon on its RT thread tracks the paper's smoothed sawtooth on joints 10–11 with PD + DRNN;

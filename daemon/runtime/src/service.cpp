@@ -44,12 +44,15 @@ Service::Service(const DaemonConfig& config) : config_(config) {
     if (std::filesystem::exists(path)) {
       try {
         loop_->load_weights(path);
-        spdlog::info("learned weights loaded from {}", path);
+        weights_status_ = "loaded from " + path;
+        spdlog::info("learned weights {}", weights_status_);
       } catch (const std::exception& e) {
-        spdlog::warn("learned weights not used, starting fresh: {}", e.what());
+        weights_status_ = std::string("starting fresh: ") + e.what();
+        spdlog::warn("learned weights not used, {}", weights_status_);
       }
     } else {
-      spdlog::info("no learned weights at {}: starting fresh", path);
+      weights_status_ = "starting fresh: no learned weights at " + path;
+      spdlog::info("{}", weights_status_);
     }
   }
 }

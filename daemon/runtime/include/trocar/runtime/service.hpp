@@ -67,6 +67,8 @@ class Service {
   [[nodiscard]] hal::JointBus& bus() noexcept { return *bus_; }
   /// Path of the learned-weight file ("" when no state directory is configured).
   [[nodiscard]] std::string weights_path() const;
+  /// What happened to the learned weights at start: "loaded from …", "starting fresh: …".
+  [[nodiscard]] const std::string& weights_status() const noexcept { return weights_status_; }
 
  private:
   void drain();
@@ -76,6 +78,7 @@ class Service {
   std::unique_ptr<hal::JointBus> bus_;
   std::unique_ptr<ControlLoop> loop_;
   std::vector<ServiceClient*> clients_;
+  std::string weights_status_ = "no state directory configured";
   std::uint64_t overruns_unlogged_ = 0;
   std::chrono::steady_clock::time_point last_overrun_log_{};
 };
