@@ -7,22 +7,13 @@
 #include <stdexcept>
 
 #include "trocar/control/weights_io.hpp"
+#include "trocar/rt/clock.hpp"
 
 namespace trocar::runtime {
 namespace {
 
-std::int64_t monotonic_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-timespec to_timespec(std::int64_t ns) noexcept {
-  timespec ts{};
-  ts.tv_sec = static_cast<time_t>(ns / 1'000'000'000);
-  ts.tv_nsec = static_cast<long>(ns % 1'000'000'000);
-  return ts;
-}
+using rt::monotonic_ns;
+using rt::to_timespec;
 
 bool torque_on(safety::State s) noexcept {
   return s == safety::State::kEnabled || s == safety::State::kTracking;

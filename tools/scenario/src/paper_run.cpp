@@ -1,19 +1,15 @@
 #include "trocar/scenario/paper_run.hpp"
 
-#include <time.h>
-
 #include <cmath>
 #include <cstdio>
 #include <sstream>
 
+#include "trocar/rt/clock.hpp"
+
 namespace trocar::scenario {
 namespace {
 
-std::int64_t monotonic_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+using rt::monotonic_ns;
 
 // The paper's Table 2 (RMSE, rad) for a reference shape.
 double paper_pd(const std::string& shape) { return shape == "square" ? 0.3349 : 0.2458; }
