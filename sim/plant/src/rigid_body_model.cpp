@@ -361,6 +361,29 @@ bool RigidBodyModel::forward_dynamics(RigidBodyData& data, const Eigen::Ref<cons
   mass_matrix(data, q);  // also the kinematics used by the bias pass below
   rnea(data, qd, data.zero, true, data.bias);
   if (armature.size() == dof_) data.mass_matrix.diagonal() += armature;
+  if (dof_ == 1 || dof_ == 2) {
+    // Performance only: the 1- and 2-DOF chains the bench simulates every RK4 stage are solved
+    // in closed form (Eigen's dynamic LLT cost more than the dynamics there). Same acceptance as
+    // the Cholesky factorisation: a symmetric 2×2 matrix is positive definite iff m00 > 0 and
+    // det > 0.
+    const Eigen::MatrixXd& m = data.mass_matrix;
+    if (!(m(0, 0) > 0.0)) return false;
+    if (dof_ == 1) {
+      qdd[0] = (tau[0] - data.bias[0]) / m(0, 0);
+      return true;
+    }
+    if (dof_ == 2) {
+      const double m01 = m(1, 0);
+      const double det = m(0, 0) * m(1, 1) - m01 * m01;
+      if (!(det > 0.0)) return false;
+      const double b0 = tau[0] - data.bias[0];
+      const double b1 = tau[1] - data.bias[1];
+      const double inv = 1.0 / det;
+      qdd[0] = (m(1, 1) * b0 - m01 * b1) * inv;
+      qdd[1] = (m(0, 0) * b1 - m01 * b0) * inv;
+      return true;
+    }
+  }
   data.llt.compute(data.mass_matrix);
   if (data.llt.info() != Eigen::Success) return false;
   qdd = tau - data.bias;

@@ -17,6 +17,18 @@ const char* to_string(Shape s) noexcept {
 
 const char* to_string(Variant v) noexcept { return v == Variant::kRaw ? "raw" : "smoothed"; }
 
+const char* to_string(Timing t) noexcept { return t == Timing::kInstant ? "instant" : "sampled"; }
+
+bool parse(const std::string& text, Timing& out) noexcept {
+  for (Timing t : {Timing::kInstant, Timing::kSampled}) {
+    if (text == to_string(t)) {
+      out = t;
+      return true;
+    }
+  }
+  return false;
+}
+
 bool parse(const std::string& text, Shape& out) noexcept {
   for (Shape s : {Shape::kSquare, Shape::kSawtooth, Shape::kSine, Shape::kChirp}) {
     if (text == to_string(s)) {
@@ -30,6 +42,7 @@ bool parse(const std::string& text, Shape& out) noexcept {
 Reference::Reference(const ReferenceConfig& config, double dt) : c_(config), dt_(dt) {
   const double r0 = raw(0.0).position;
   for (double& x : x_) x = r0;
+  previous_position_ = r0;
 }
 
 ReferenceSample Reference::raw(double t) const noexcept {
@@ -94,6 +107,14 @@ ReferenceSample Reference::next() noexcept {
     for (int i = 0; i < 4; ++i) xt[i] = x_[i] + h * k3[i];
     f(xt, k4);
     for (int i = 0; i < 4; ++i) x_[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+  }
+  if (c_.timing == Timing::kSampled) {
+    // Mean velocity over [k−1, k] (at k = 0 the filter has been at rest) and mean acceleration
+    // over [k, k+1] from the states just advanced to k+1.
+    const double next_velocity = w * (x_[2] - x_[3]);
+    s.acceleration = (next_velocity - s.velocity) / dt_;
+    s.velocity = (s.position - previous_position_) / dt_;
+    previous_position_ = s.position;
   }
   return s;
 }

@@ -4,8 +4,12 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <exception>
 #include <iostream>
+#include <thread>
 #include <vector>
 
 #include "report.hpp"
@@ -24,8 +28,10 @@ int main(int argc, char** argv) {
   CLI::App app{"trocar-bench: offline benchmarks of the trocar controllers on the simulated arm"};
   app.require_subcommand(1);
   CLI::App* paper = app.add_subcommand("paper", "Table 2 / Figures 8–23 of the paper, and the baselines");
-  std::string plant_file, reference = "all", strategy = "all", plot_dir;
+  std::string plant_file, reference = "all", strategy = "all", plot_dir, timing = "sampled";
   double amplitude = 0.5, period = 2.0, duration = 0.0, prefilter = 25.0;
+  int adaptive_periods = 20, periods = 6;
+  unsigned jobs = std::clamp(std::thread::hardware_concurrency(), 1u, 2u);
   std::uint64_t seed = 1;
   bool json = false;
   paper->add_option("--plant", plant_file, "plant YAML (default: the built-in laparoscopic arm)");
@@ -33,7 +39,20 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"square", "sawtooth", "sine", "chirp", "all"}));
   paper->add_option("--amplitude", amplitude, "reference amplitude [rad]")->check(CLI::Range(1e-6, 3.0));
   paper->add_option("--period", period, "reference period [s]")->check(CLI::Range(0.05, 1000.0));
-  paper->add_option("--duration", duration, "run length [s] (default 6 periods)")->check(CLI::Range(0.0, 10000.0));
+  paper->add_option("--duration", duration,
+                    "run length [s] of every scenario (default: --periods, --adaptive-periods)")
+      ->check(CLI::Range(0.0, 10000.0));
+  paper->add_option("--periods", periods, "run length in periods of pd, pd_adaptive_gains, computed_torque")
+      ->check(CLI::Range(2, 10000));
+  paper->add_option("--adaptive-periods", adaptive_periods,
+                    "run length in periods of adaptive: learning time before the last two (measured) periods")
+      ->check(CLI::Range(2, 10000));
+  paper->add_option("--timing", timing,
+                    "derivatives of the smoothed reference: sampled (θ̇d over the last tick, θ̈d over the "
+                    "coming one, matching the encoder difference and the ZOH) or instant")
+      ->check(CLI::IsMember({"sampled", "instant"}));
+  paper->add_option("--jobs", jobs, "scenarios run in parallel (results do not depend on it)")
+      ->check(CLI::Range(1u, 64u));
   paper->add_option("--prefilter", prefilter, "ω of the smoothing prefilter ω⁴/(s+ω)⁴ [rad/s]")
       ->check(CLI::Range(0.1, 1000.0));
   paper->add_option("--seed", seed, "seed of the network weights (and sensor noise)");
@@ -49,8 +68,7 @@ int main(int argc, char** argv) {
     app.exit(e);
     return kUsageError;
   }
-  if (duration <= 0.0) duration = 6.0 * period;
-  if (duration < 2.0 * period) {
+  if (duration > 0.0 && duration < 2.0 * period) {
     std::cerr << "trocar-bench: --duration " << duration << " must cover the two steady-state periods (>= "
               << 2.0 * period << " s)\n";
     return kUsageError;
@@ -89,33 +107,78 @@ int main(int argc, char** argv) {
     strategies = {s};
   }
 
-  std::vector<bench::ScenarioResult> results;
-  const auto t0 = std::chrono::steady_clock::now();
-  try {
-    for (bench::Shape shape : shapes) {
-      for (bench::Variant variant : {bench::Variant::kRaw, bench::Variant::kSmoothed}) {
-        for (bench::Strategy s : strategies) {
-          bench::ScenarioSpec spec;
-          spec.reference.shape = shape;
-          spec.reference.variant = variant;
-          spec.reference.amplitude = amplitude;
-          spec.reference.period = period;
-          spec.reference.prefilter_omega = prefilter;
-          spec.strategy = s;
-          spec.duration = duration;
-          spec.seed = seed;
-          results.push_back(bench::run_scenario(pc, spec, plot_dir.empty() ? 0 : 5));
-        }
+  reference::Timing ref_timing{};
+  reference::parse(timing, ref_timing);
+  std::vector<bench::ScenarioSpec> specs;
+  for (bench::Shape shape : shapes) {
+    for (bench::Variant variant : {bench::Variant::kRaw, bench::Variant::kSmoothed}) {
+      for (bench::Strategy s : strategies) {
+        bench::ScenarioSpec spec;
+        spec.reference.shape = shape;
+        spec.reference.variant = variant;
+        spec.reference.amplitude = amplitude;
+        spec.reference.period = period;
+        spec.reference.prefilter_omega = prefilter;
+        spec.reference.timing = ref_timing;
+        spec.strategy = s;
+        // Only the adaptive strategy learns, so only it gets learning time; the others are
+        // periodic after the first period (their steady rows do not change with the length).
+        spec.duration = duration > 0.0 ? duration
+                        : static_cast<double>(s == bench::Strategy::kAdaptive ? adaptive_periods : periods) *
+                              period;
+        spec.seed = seed;
+        specs.push_back(spec);
       }
+    }
+  }
+  try {
+    // Every controller configuration is checked up front, so a refusal is a usage error
+    // reported before any work (and never from inside a worker thread).
+    for (const bench::ScenarioSpec& spec : specs) {
+      control::validate(bench::controller_config(spec.strategy, pc, spec.seed));
     }
   } catch (const control::ConfigError& e) {
     std::cerr << "trocar-bench: controller configuration refused: " << e.what() << "\n";
     return kUsageError;
-  } catch (const plant::PlantConfigError& e) {
-    std::cerr << "trocar-bench: " << e.what() << "\n";
-    return kUsageError;
+  }
+
+  // Scenarios are independent (own plant, controller, reference, seeds): run them on `jobs`
+  // threads, each writing only its own slot, so the results are the same for any --jobs.
+  std::vector<bench::ScenarioResult> results(specs.size());
+  std::vector<std::exception_ptr> errors(specs.size());
+  std::atomic<std::size_t> next{0};
+  const int trace_every = plot_dir.empty() ? 0 : 5;
+  auto worker = [&] {
+    for (std::size_t i = next++; i < specs.size(); i = next++) {
+      try {
+        results[i] = bench::run_scenario(pc, specs[i], trace_every);
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+    }
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  {
+    std::vector<std::thread> pool;
+    const unsigned n_threads = std::min<unsigned>(jobs, static_cast<unsigned>(specs.size()));
+    for (unsigned t = 1; t < n_threads; ++t) pool.emplace_back(worker);
+    worker();
+    for (std::thread& t : pool) t.join();
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  for (const std::exception_ptr& e : errors) {
+    if (!e) continue;
+    try {
+      std::rethrow_exception(e);
+    } catch (const control::ConfigError& x) {
+      std::cerr << "trocar-bench: controller configuration refused: " << x.what() << "\n";
+    } catch (const plant::PlantConfigError& x) {
+      std::cerr << "trocar-bench: " << x.what() << "\n";
+    } catch (const std::exception& x) {
+      std::cerr << "trocar-bench: " << x.what() << "\n";
+    }
+    return kUsageError;
+  }
 
   if (json) {
     bench::print_json(std::cout, results);

@@ -64,9 +64,20 @@ void print_markdown(std::ostream& out, const std::vector<ScenarioResult>& result
     out << "| " << to_string(r.spec.reference.shape) << " | " << to_string(r.spec.reference.variant) << " | "
         << fmt(pd) << " | " << fmt(a->second) << " | " << fmt(pd / a->second, "%.1f") << " | " << paper << " |\n";
   }
+  // Run lengths per strategy (the adaptive one learns for longer) and the reference timing.
+  std::map<std::string, double> lengths;
+  for (const ScenarioResult& r : results) lengths[to_string(r.spec.strategy)] = r.spec.duration;
   out << "\nSteady = last two periods; RMSE on the motor side (the fed-back angle), link = instrument side; "
-         "joint values combined as RMS in the summary. Run time: "
-      << fmt(seconds, "%.2f") << " s for " << results.size() << " scenarios.\n";
+         "joint values combined as RMS in the summary. Run length:";
+  bool first = true;
+  for (const auto& [strategy, length] : lengths) {
+    out << (first ? " " : ", ") << strategy << " " << fmt(length) << " s";
+    first = false;
+  }
+  if (!results.empty()) {
+    out << "; smoothed-reference derivative timing: " << to_string(results.front().spec.reference.timing);
+  }
+  out << ". Run time: " << fmt(seconds, "%.2f") << " s for " << results.size() << " scenarios.\n";
 }
 
 void print_json(std::ostream& out, const std::vector<ScenarioResult>& results) {

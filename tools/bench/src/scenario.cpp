@@ -51,16 +51,20 @@ control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig
     // Computed torque (eq 3): critically damped error dynamics at 50 rad/s.
     j.kw = 2500.0;
     j.kv = 100.0;
-    // The bench's DRNN (fair tuning, within Theorem 1): desired-trajectory inputs scaled to
-    // the reference ranges, h = 10, δ3 = 0.15 < 2/h = 0.2.
+    // The bench's DRNN (fair tuning, within Theorem 1; docs/BENCHMARKS.md has the scan): desired-
+    // trajectory inputs, h = 10, δ3 = 0.19 < 2/h = 0.2 (0.95 of the eq 38 bound). The
+    // acceleration scale of 10 rad/s² puts the smoothed step's peak θ̈d (≈ 80 rad/s² at the
+    // default amplitude and prefilter) at |x3| ≈ 8, i.e. across the sigmoids' whole range: the
+    // inertia torque, the largest term of the inverse dynamics, gets the steepest features.
+    // (At 40 rad/s² the steady error was 2× higher after the same learning time.)
     j.drnn.hidden = 10;
     j.drnn.inputs = control::NetworkInputs::kDesired;
     j.drnn.position_scale = 0.5;
     j.drnn.velocity_scale = 2.0;
-    j.drnn.acceleration_scale = 40.0;
+    j.drnn.acceleration_scale = 10.0;
     j.drnn.delta1 = 0.02;
     j.drnn.delta2 = 0.02;
-    j.drnn.delta3 = 0.15;
+    j.drnn.delta3 = 0.19;
     j.drnn.output_limit = 5.0;
     j.drnn.seed = seed + i;
     c.joints.push_back(j);
@@ -118,21 +122,30 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
       }
       maxe[i] = std::max(maxe[i], std::abs(em));
     }
+    // The traced state is the one of this tick (the instant of r and of the metrics above);
+    // recording it after plant.step() would put the next tick's angle beside this tick's
+    // reference and draw a spurious v·T error (≈ 5e-3 rad at the smoothed step's peak speed).
+    const bool traced = trace_every > 0 && k % trace_every == 0;
+    TraceRow row{};
+    if (traced) {
+      row.t = static_cast<double>(k) * dt;
+      for (std::size_t i = 0; i < std::min<std::size_t>(n, 2); ++i) {
+        const int ii = static_cast<int>(i);
+        row.ref[i] = r[i].position;
+        row.motor[i] = plant.motor_position(ii);
+        row.link[i] = plant.link_position(ii);
+      }
+    }
     if (controller.step(r, y, cmd) != control::StepStatus::kOk) ++res.faults;
     for (std::size_t i = 0; i < n; ++i) u[i] = cmd[i].torque;
     plant.step(u);
     for (std::size_t i = 0; i < n; ++i) {
       peak[i] = std::max(peak[i], std::abs(plant.applied_torque(static_cast<int>(i))));
     }
-    if (trace_every > 0 && k % trace_every == 0) {
-      TraceRow row{};
-      row.t = plant.time();
+    if (traced) {
+      // The torque held over [k, k+1] (after saturation).
       for (std::size_t i = 0; i < std::min<std::size_t>(n, 2); ++i) {
-        const int ii = static_cast<int>(i);
-        row.ref[i] = r[i].position;
-        row.motor[i] = plant.motor_position(ii);
-        row.link[i] = plant.link_position(ii);
-        row.torque[i] = plant.applied_torque(ii);
+        row.torque[i] = plant.applied_torque(static_cast<int>(i));
       }
       res.trace.push_back(row);
     }

@@ -12,9 +12,23 @@ namespace trocar::reference {
 enum class Shape { kSquare, kSawtooth, kSine, kChirp };
 enum class Variant { kRaw, kSmoothed };
 
+/// When the derivatives of a smoothed sample are taken (ignored for `raw`).
+enum class Timing {
+  /// θ̇d(k) and θ̈d(k), the prefilter's derivatives at the tick.
+  kInstant,
+  /// Matched to a sampled loop: θ̇d = (θd(k) − θd(k−1))/T, the mean over the last tick, which is
+  /// what a backward-difference encoder velocity measures (so ė = Δe/T compares like with like);
+  /// θ̈d = (θ̇d(k+1) − θ̇d(k))/T, the mean over the coming tick, which is what a torque held by
+  /// a zero-order hold over that tick must produce. Both are exact for the prefilter states.
+  kSampled,
+};
+
 const char* to_string(Shape s) noexcept;
 const char* to_string(Variant v) noexcept;
+const char* to_string(Timing t) noexcept;
 bool parse(const std::string& text, Shape& out) noexcept;
+/// Parses "instant" | "sampled". @return false if unknown.
+bool parse(const std::string& text, Timing& out) noexcept;
 
 struct ReferenceConfig {
   Shape shape = Shape::kSquare;
@@ -25,6 +39,7 @@ struct ReferenceConfig {
   double offset = 0.0;        ///< [rad]
   double prefilter_omega = 25.0;  ///< ω of the prefilter [rad/s]
   double duration = 12.0;     ///< chirp sweep length [s]
+  Timing timing = Timing::kInstant;  ///< derivative timing of the smoothed variant
 };
 
 struct ReferenceSample {
@@ -45,6 +60,7 @@ class Reference {
   double dt_;
   long k_ = 0;
   double x_[4] = {0, 0, 0, 0};
+  double previous_position_ = 0.0;  // θd(k−1), for Timing::kSampled
 };
 
 }  // namespace trocar::reference
