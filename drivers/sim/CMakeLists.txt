@@ -1,3 +1,4 @@
 # HAL backend `sim`: the plant of trocar::plant stepped in-process (the embedded default).
 trocar_add_library(sim_bus SOURCES src/sim_bus.cpp
-  PUBLIC_DEPS trocar::hal trocar::plant)
+  PUBLIC_DEPS trocar::hal trocar::plant
+  PRIVATE_DEPS trocar::rt)

@@ -8,6 +8,8 @@ arm_id: arm0
 period_s: 0.001
 mode: adaptive
 learning: true
+# Reference derivatives matched to the sampled loop (README, Configuration).
+reference_timing: sampled
 log_level: info
 # Learned weights are saved here as <arm_id>.weights on every controlled stop and loaded at
 # start; it is the units' StateDirectory= (the only writable place under ProtectSystem=strict).
@@ -22,6 +24,8 @@ hal:
   backend: sim
   sim:
     plant_file: ""
+    # A missed control period lets the physics run on under the held torque, as hardware would.
+    real_time: true
 trajectory:
   max_points: 4096
   goal_time_tolerance: 0.5
@@ -39,10 +43,10 @@ joints:
       inputs: desired
       position_scale: 0.5
       velocity_scale: 2.0
-      acceleration_scale: 40.0
+      acceleration_scale: 10.0
       delta1: 0.02
       delta2: 0.02
-      delta3: 0.15
+      delta3: 0.19
       output_limit: 5.0
     limits:
       soft_min_position: -1.2
@@ -63,10 +67,10 @@ joints:
       inputs: desired
       position_scale: 0.5
       velocity_scale: 2.0
-      acceleration_scale: 40.0
+      acceleration_scale: 10.0
       delta1: 0.02
       delta2: 0.02
-      delta3: 0.15
+      delta3: 0.19
       output_limit: 5.0
     limits:
       soft_min_position: -1.2

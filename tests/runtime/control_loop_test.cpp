@@ -22,6 +22,7 @@ namespace {
 DaemonConfig shipped() {
   DaemonConfig c = parse_daemon_config(default_config_yaml(), "shipped");
   c.rt.heap_prefault_bytes = 1 << 20;  // keep tests light
+  c.sim.real_time = false;              // simulated-time tests step the plant once per tick
   return c;
 }
 
@@ -380,7 +381,9 @@ TEST(ServiceTest, SavesLearnedWeightsOnStopAndLoadsThemAtStart) {
 // its steady-state error approaches the offline benchmark's (2.5e-4 rad there; the real clock,
 // missed periods and a shared machine cost some of it) and beats PD's (≈2.3e-3 rad) clearly.
 TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
-  Service svc(shipped());
+  DaemonConfig c = shipped();
+  c.sim.real_time = true;  // the shipped daemon's physics: real time, catching up missed periods
+  Service svc(c);
   scenario::PaperRunSpec spec;
   spec.reference.shape = reference::Shape::kSawtooth;
   spec.reference.variant = reference::Variant::kSmoothed;

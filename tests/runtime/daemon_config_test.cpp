@@ -72,10 +72,9 @@ TEST(DaemonConfigTest, RejectsUnknownModeListingChoices) {
 }
 
 TEST(DaemonConfigTest, RejectsDelta3AtTheoremBound) {
-  const auto e = error_of(edit("      delta3: 0.15", "      delta3: 0.2"));
+  const auto e = error_of(edit("      delta3: 0.19", "      delta3: 0.2"));
   EXPECT_EQ(e,
-            "test.yaml: joints.joints[0].drnn.delta3: 0.2 must be < 2/h = 0.2 (h = 10, Theorem 1 "
-            "eq 38)");
+            "test.yaml: joints[0].drnn.delta3: 0.2 must be < 2/h = 0.2 (h = 10, Theorem 1 eq 38)");
 }
 
 TEST(DaemonConfigTest, RejectsDuplicateJointName) {
@@ -111,6 +110,14 @@ TEST(DaemonConfigTest, RejectsRtPriorityOutOfRange) {
   const auto e = error_of(edit("priority: 80", "priority: 120"));
   EXPECT_NE(e.find("rt.priority"), std::string::npos) << e;
   EXPECT_NE(e.find("120"), std::string::npos) << e;
+}
+
+TEST(DaemonConfigTest, ReadsReferenceTimingAndRejectsUnknown) {
+  EXPECT_EQ(parse_daemon_config(shipped(), "s").reference_timing, ReferenceTiming::kSampled);
+  const auto c = parse_daemon_config(edit("reference_timing: sampled", "reference_timing: instant"), "s");
+  EXPECT_EQ(c.reference_timing, ReferenceTiming::kInstant);
+  EXPECT_EQ(error_of(edit("reference_timing: sampled", "reference_timing: late")),
+            "test.yaml: reference_timing: 'late' is not one of sampled, instant");
 }
 
 TEST(DaemonConfigTest, RejectsYamlSyntaxErrorWithLine) {

@@ -5,6 +5,8 @@ arm_id: arm0
 period_s: 0.001
 mode: adaptive
 learning: true
+# Reference derivatives matched to the sampled loop (see README, Configuration).
+reference_timing: sampled
 log_level: info
 state_directory: ""
 telemetry_decimation: 1
@@ -16,6 +18,8 @@ hal:
   backend: sim
   sim:
     plant_file: ""
+    # A missed control period lets the physics run on under the held torque, as hardware would.
+    real_time: true
 trajectory:
   max_points: 4096
   goal_time_tolerance: 0.5
@@ -33,10 +37,10 @@ joints:
       inputs: desired
       position_scale: 0.5
       velocity_scale: 2.0
-      acceleration_scale: 40.0
+      acceleration_scale: 10.0
       delta1: 0.02
       delta2: 0.02
-      delta3: 0.15
+      delta3: 0.19
       output_limit: 5.0
     limits:
       soft_min_position: -1.2
@@ -57,10 +61,10 @@ joints:
       inputs: desired
       position_scale: 0.5
       velocity_scale: 2.0
-      acceleration_scale: 40.0
+      acceleration_scale: 10.0
       delta1: 0.02
       delta2: 0.02
-      delta3: 0.15
+      delta3: 0.19
       output_limit: 5.0
     limits:
       soft_min_position: -1.2

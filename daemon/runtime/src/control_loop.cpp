@@ -68,6 +68,7 @@ ControlLoop::ControlLoop(const DaemonConfig& config, hal::JointBus& bus,
   measurement_.resize(n_);
   control_.resize(n_);
   desired_position_.assign(n_, 0.0);
+  previous_desired_.resize(n_);
   torque_.assign(n_, 0.0);
   nn_fallback_.assign(n_, 0);
   // Wake-up latency: 1 µs buckets (0–1 ms); compute: 100 ns buckets (0–100 µs).
@@ -182,6 +183,7 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   auto act = [this](std::uint32_t actions) noexcept {
     if ((actions & safety::kActionResetReference) != 0) {
       trajectories_.reset(measured_position_);
+      have_previous_desired_ = false;
       controller_.reset_history();
       for (std::size_t j = 0; j < n_; ++j) controller_.clear_fallback(static_cast<int>(j));
     }
@@ -207,11 +209,27 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   trajectories_.update(now_ns, measured_position_, desired_);
 
   const bool on = torque_on(supervisor_.state());
+  // The mean over the tick that really elapsed (a missed period makes it 2T, not T).
+  const std::int64_t elapsed_ns = now_ns - previous_tick_ns_;
+  const bool sampled = config_.reference_timing == ReferenceTiming::kSampled &&
+                       have_previous_desired_ && elapsed_ns > 0;
+  const double inv_period = sampled ? 1e9 / static_cast<double>(elapsed_ns) : 0.0;
   for (std::size_t j = 0; j < n_; ++j) {
-    reference_[j] = {desired_[j].position, desired_[j].velocity, desired_[j].acceleration};
+    const trajectory::JointState& d = desired_[j];
+    reference_[j] = {d.position, d.velocity, d.acceleration};
+    if (sampled) {
+      // Mean velocity over the last tick; acceleration half a tick ahead (the spline's a is
+      // smooth, so the linear extrapolation is its mean over the coming tick to O(T²)).
+      const trajectory::JointState& p = previous_desired_[j];
+      reference_[j].velocity = (d.position - p.position) * inv_period;
+      reference_[j].acceleration = d.acceleration + 0.5 * (d.acceleration - p.acceleration);
+    }
+    previous_desired_[j] = d;
     measurement_[j] = {feedback_[j].position, feedback_[j].velocity};
-    desired_position_[j] = desired_[j].position;
+    desired_position_[j] = d.position;
   }
+  have_previous_desired_ = true;
+  previous_tick_ns_ = now_ns;
   if (on) {
     // eq 14 per joint (or PD / computed torque); learning happens inside.
     controller_.step(reference_, measurement_, control_);

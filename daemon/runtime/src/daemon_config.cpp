@@ -24,6 +24,7 @@ bool parse_mode(const std::string& t, control::ControlMode& m) { return control:
 bool parse_inputs(const std::string& t, control::NetworkInputs& m) { return control::parse(t, m); }
 bool parse_backend(const std::string& t, Backend& b) { return parse(t, b); }
 bool parse_policy(const std::string& t, ClientLostPolicy& p) { return parse(t, p); }
+bool parse_timing(const std::string& t, ReferenceTiming& p) { return parse(t, p); }
 bool parse_op_mode(const std::string& t, canopen::OperationMode& m) {
   if (t == "cst") {
     m = canopen::OperationMode::kCyclicSynchronousTorque;
@@ -159,6 +160,7 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
   r.read("telemetry_decimation", c.telemetry_decimation);
   r.read("telemetry_ring", c.telemetry_ring);
   r.read("learning", c.learning);
+  r.read_enum("reference_timing", c.reference_timing, &parse_timing, "sampled, instant");
   control::ControlMode mode = control::ControlMode::kAdaptive;
   r.read_enum("mode", mode, &parse_mode, "pd, adaptive, computed_torque");
   {
@@ -190,6 +192,7 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
     sim.read("brake_damping", c.sim.brake_damping);
     sim.read("brake_torque_limit", c.sim.brake_torque_limit);
     sim.read("initial_positions", c.sim.initial_positions);
+    sim.read("real_time", c.sim.real_time);
     sim.finish();
     read_canopen(hal.child("canopen"), c.canopen);
     hal.finish();
@@ -267,6 +270,21 @@ bool parse(const std::string& text, Backend& out) noexcept {
   return true;
 }
 
+const char* to_string(ReferenceTiming timing) noexcept {
+  return timing == ReferenceTiming::kSampled ? "sampled" : "instant";
+}
+
+bool parse(const std::string& text, ReferenceTiming& out) noexcept {
+  if (text == "sampled") {
+    out = ReferenceTiming::kSampled;
+  } else if (text == "instant") {
+    out = ReferenceTiming::kInstant;
+  } else {
+    return false;
+  }
+  return true;
+}
+
 const char* to_string(ClientLostPolicy policy) noexcept {
   return policy == ClientLostPolicy::kHold ? "hold" : "continue";
 }
@@ -310,7 +328,7 @@ void validate(const DaemonConfig& c) {
                       "' is not one of trace, debug, info, warn, error, critical, off");
   }
   rt::validate(c.rt, "rt");
-  control::validate(c.controller, "joints");
+  control::validate(c.controller, "");
   trajectory::validate(c.trajectory, "trajectory");
   safety::validate(c.safety, "safety");
   if (c.dds.domain_id < 0 || c.dds.domain_id > 232) {

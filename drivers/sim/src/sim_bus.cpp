@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "trocar/plant/plant.hpp"
+#include "trocar/rt/clock.hpp"
 
 namespace trocar::sim_bus {
 
@@ -57,6 +58,7 @@ void SimBus::configure() {
 
 void SimBus::activate() {
   if (!configured_) throw std::runtime_error("sim bus: activate() before configure()");
+  last_write_ns_ = 0;
   active_ = true;
 }
 
@@ -149,7 +151,21 @@ HalStatus SimBus::write(std::span<const hal::JointCommand> command) noexcept {
       torque_[i] = std::clamp(t, -config_.brake_torque_limit, config_.brake_torque_limit);
     }
   }
-  const auto s = plant_->step(torque_);
+  int steps = 1;
+  if (config_.real_time) {
+    const std::int64_t now = rt::monotonic_ns();
+    const auto period_ns = static_cast<std::int64_t>(plant_->control_period() * 1e9);
+    if (last_write_ns_ != 0 && period_ns > 0) {
+      const std::int64_t elapsed = (now - last_write_ns_ + period_ns / 2) / period_ns;
+      steps = static_cast<int>(std::clamp<std::int64_t>(elapsed, 1, 20));
+    }
+    last_write_ns_ = now;
+  }
+  catch_up_steps_ += static_cast<std::uint64_t>(steps - 1);
+  plant::PlantStatus s = plant::PlantStatus::kOk;
+  for (int k = 0; k < steps && s != plant::PlantStatus::kNumericalFault; ++k) {
+    s = plant_->step(torque_);
+  }
   return s == plant::PlantStatus::kNumericalFault ? HalStatus::kBusError : HalStatus::kOk;
 }
 

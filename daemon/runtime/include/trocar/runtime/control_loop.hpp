@@ -174,6 +174,9 @@ class ControlLoop {
   std::vector<control::JointMeasurement> measurement_;
   std::vector<control::JointCommand> control_;
   std::vector<double> desired_position_;
+  std::vector<trajectory::JointState> previous_desired_;  // for ReferenceTiming::kSampled
+  bool have_previous_desired_ = false;
+  std::int64_t previous_tick_ns_ = 0;
   std::vector<double> torque_;
   std::vector<std::uint8_t> nn_fallback_;
   TelemetryRecord telemetry_scratch_;

@@ -48,6 +48,20 @@ struct DdsConfig {
 const char* to_string(ClientLostPolicy policy) noexcept;
 bool parse(const std::string& text, ClientLostPolicy& out) noexcept;
 
+/// How the controller's reference derivatives are timed against a sampled loop.
+enum class ReferenceTiming : std::uint8_t {
+  /// θ̇d, θ̈d of the trajectory at the tick.
+  kInstant = 0,
+  /// θ̇d = (θd(k) − θd(k−1))/T, the mean over the last tick — what a backward-difference
+  /// (encoder) velocity measures, so ė compares like with like — and θ̈d ≈ θ̈d(k + T/2), the mean
+  /// over the coming tick that the zero-order-held torque must produce. Without it ė carries a
+  /// bias of (T/2)·θ̈d that feedback-error learning would learn to cancel (docs/BENCHMARKS.md).
+  kSampled,
+};
+
+const char* to_string(ReferenceTiming timing) noexcept;
+bool parse(const std::string& text, ReferenceTiming& out) noexcept;
+
 /// The daemon's configuration (plain structs with defaults).
 struct DaemonConfig {
   std::string arm_id = "arm0";  ///< names this arm on DDS and in logs.
@@ -62,6 +76,7 @@ struct DaemonConfig {
   std::size_t telemetry_ring = 4096;
   /// Whether the network keeps learning while tracking (adaptive mode).
   bool learning = true;
+  ReferenceTiming reference_timing = ReferenceTiming::kSampled;
 
   Backend backend = Backend::kSim;
   sim_bus::SimBusConfig sim;

@@ -36,6 +36,10 @@ struct SimBusConfig {
   double brake_torque_limit = 5.0;  ///< [N·m] holding torque of the brake
   /// Initial link positions of the tracked joints (static equilibrium); empty: the hold pose.
   std::vector<double> initial_positions;
+  /// Real-time physics: when the control loop misses periods (an overrun), the plant advances
+  /// by the periods that really elapsed under the held torque, as real hardware would (at most
+  /// 20 per write). Off: exactly one period per write (deterministic, for simulated-time tests).
+  bool real_time = false;
 };
 
 /// The simulated joint bus.
@@ -58,6 +62,8 @@ class SimBus final : public hal::JointBus {
   hal::HalStatus read(std::span<hal::JointFeedback> feedback) noexcept override;
   hal::HalStatus write(std::span<const hal::JointCommand> command) noexcept override;
 
+  /// Extra plant periods stepped to catch up with missed control periods (real_time only).
+  [[nodiscard]] std::uint64_t catch_up_steps() const noexcept { return catch_up_steps_; }
   /// Control period the plant was built for [s].
   [[nodiscard]] double period() const noexcept;
   /// The simulated plant (link-side truth for benchmarks and tests). Non-RT readers must not race
@@ -93,6 +99,8 @@ class SimBus final : public hal::JointBus {
   std::vector<Drive> drives_;
   std::unique_ptr<Injection[]> inject_;
   std::vector<double> torque_;
+  std::int64_t last_write_ns_ = 0;
+  std::uint64_t catch_up_steps_ = 0;
   bool active_ = false;
   bool configured_ = false;
 };
