@@ -64,14 +64,16 @@ void validate(const DrnnConfig& c, const std::string& path) {
 }
 
 void validate(const ControllerConfig& c, const std::string& path) {
+  // An empty path names the keys from the document root ("joints[1].kp").
+  const std::string prefix = path.empty() ? "" : path + ".";
   if (!std::isfinite(c.period_s) || c.period_s < 100e-6 || c.period_s > 0.1) {
-    fail(path + ".period_s", fmt(c.period_s), "must be in [0.0001, 0.1] s");
+    fail(prefix + "period_s", fmt(c.period_s), "must be in [0.0001, 0.1] s");
   }
-  if (c.joints.empty()) fail(path + ".joints", "[]", "must list at least one joint");
+  if (c.joints.empty()) fail(prefix + "joints", "[]", "must list at least one joint");
   std::set<std::string> names;
   for (std::size_t i = 0; i < c.joints.size(); ++i) {
     const auto& j = c.joints[i];
-    const std::string jp = path + ".joints[" + std::to_string(i) + "]";
+    const std::string jp = prefix + "joints[" + std::to_string(i) + "]";
     if (j.name.empty()) fail(jp + ".name", "\"\"", "must not be empty");
     if (!names.insert(j.name).second) fail(jp + ".name", "\"" + j.name + "\"", "is a duplicate");
     require_positive(jp + ".kp", j.kp);

@@ -3,8 +3,13 @@
 // printed beside the paper's Table 2.
 
 #include <CLI/CLI.hpp>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <atomic>
 #include <chrono>
 #include <exception>
@@ -25,6 +30,19 @@ constexpr int kUsageError = 2;
 
 int main(int argc, char** argv) {
   using namespace trocar;
+  // `trocar-bench perf …` is the performance benchmark of issue 9, a separate executable beside
+  // this one (it links the allocation counter, which never goes into this tool).
+  if (argc >= 2 && std::string(argv[1]) == "perf") {
+    const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+    const std::string perf = (std::filesystem::path(self).parent_path() / "trocar-perf").string();
+    std::vector<char*> args;
+    args.push_back(const_cast<char*>(perf.c_str()));
+    for (int i = 2; i < argc; ++i) args.push_back(argv[i]);
+    args.push_back(nullptr);
+    execv(perf.c_str(), args.data());
+    std::fprintf(stderr, "trocar-bench: cannot run %s: %s\n", perf.c_str(), std::strerror(errno));
+    return 2;
+  }
   CLI::App app{"trocar-bench: offline benchmarks of the trocar controllers on the simulated arm"};
   app.require_subcommand(1);
   CLI::App* paper = app.add_subcommand("paper", "Table 2 / Figures 8–23 of the paper, and the baselines");

@@ -1,0 +1,447 @@
+#include "arm.hpp"
+
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <dirent.h>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <numbers>
+#include <sstream>
+#include <thread>
+
+#include "trocar/hal/joint_bus.hpp"
+#include "trocar/rt/clock.hpp"
+#include "trocar/runtime/control_loop.hpp"
+#include "trocar/runtime/service.hpp"
+#include "trocar/testing/allocation_counter.hpp"
+
+namespace trocar::perf {
+namespace {
+
+using rt::monotonic_ns;
+
+/// n rigid joints behind ideal drives (J = 0.03 kg·m² reflected, viscous 0.02 N·m·s/rad, the
+/// end-effector motors' figures): lets the loop serve more joints than the sim plant tracks, at
+/// almost no HAL cost. A disabled joint is held still (brake).
+class FakeBus final : public hal::JointBus {
+ public:
+  FakeBus(std::vector<std::string> names, double period_s)
+      : names_(std::move(names)), dt_(period_s), joints_(names_.size()) {}
+  void configure() override {}
+  void activate() override { active_ = true; }
+  void deactivate() override { active_ = false; }
+  void shutdown() override { active_ = false; }
+  [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept override {
+    return names_;
+  }
+  hal::HalStatus read(std::span<hal::JointFeedback> feedback) noexcept override {
+    if (!active_) return hal::HalStatus::kNotActive;
+    if (feedback.size() != joints_.size()) return hal::HalStatus::kSizeMismatch;
+    for (std::size_t j = 0; j < joints_.size(); ++j) {
+      feedback[j] = hal::JointFeedback{joints_[j].position, joints_[j].velocity, joints_[j].torque,
+                                       joints_[j].state, 0, 0};
+    }
+    return hal::HalStatus::kOk;
+  }
+  hal::HalStatus write(std::span<const hal::JointCommand> command) noexcept override {
+    if (!active_) return hal::HalStatus::kNotActive;
+    if (command.size() != joints_.size()) return hal::HalStatus::kSizeMismatch;
+    constexpr double kInertia = 0.03, kViscous = 0.02, kTorqueLimit = 5.0;
+    for (std::size_t j = 0; j < joints_.size(); ++j) {
+      Joint& s = joints_[j];
+      switch (command[j].request) {
+        case hal::DriveRequest::kEnable: s.state = hal::DriveState::kEnabled; break;
+        case hal::DriveRequest::kDisable: s.state = hal::DriveState::kDisabled; break;
+        case hal::DriveRequest::kQuickStop: s.state = hal::DriveState::kQuickStop; break;
+        case hal::DriveRequest::kFaultReset: s.state = hal::DriveState::kDisabled; break;
+      }
+      if (s.state == hal::DriveState::kEnabled) {
+        s.torque = std::clamp(command[j].torque, -kTorqueLimit, kTorqueLimit);
+        s.velocity += dt_ * (s.torque - kViscous * s.velocity) / kInertia;  // semi-implicit Euler
+        s.position += dt_ * s.velocity;
+      } else {
+        s.torque = 0.0;
+        s.velocity = 0.0;
+      }
+    }
+    return hal::HalStatus::kOk;
+  }
+
+ private:
+  struct Joint {
+    double position = 0.0, velocity = 0.0, torque = 0.0;
+    hal::DriveState state = hal::DriveState::kDisabled;
+  };
+  std::vector<std::string> names_;
+  double dt_;
+  std::vector<Joint> joints_;
+  bool active_ = false;
+};
+
+std::unique_ptr<hal::JointBus> make_perf_bus(const ArmOptions& o, const runtime::DaemonConfig& c) {
+  if (o.bus == "fake") return std::make_unique<FakeBus>(c.joint_names(), c.period_s);
+  return runtime::make_bus(c);
+}
+
+trajectory::JointTrajectory make_trajectory(const std::vector<std::string>& names,
+                                            const std::vector<double>& start, double duration_s) {
+  trajectory::JointTrajectory t;
+  t.joint_names = names;
+  constexpr double kAmplitude = 0.3, kPeriod = 2.0;
+  const double w = 2.0 * std::numbers::pi / kPeriod;
+  const double spacing = std::max(0.01, duration_s / 4000.0);  // within trajectory.max_points
+  const int points = static_cast<int>(std::ceil(duration_s / spacing));
+  for (int k = 1; k <= points; ++k) {
+    const double ts = spacing * k;
+    trajectory::TrajectoryPoint p;
+    for (std::size_t j = 0; j < names.size(); ++j) {
+      const double a = (j % 2 == 0 ? 1.0 : -1.0) * kAmplitude / 2.0;
+      p.positions.push_back(start[j] + a * (1.0 - std::cos(w * ts)));
+      p.velocities.push_back(a * w * std::sin(w * ts));
+      p.accelerations.push_back(a * w * w * std::cos(w * ts));
+    }
+    p.time_from_start = ts;
+    t.points.push_back(std::move(p));
+  }
+  return t;
+}
+
+// Drains every non-RT output of the loop (all POD: nothing here allocates).
+void drain(runtime::ControlLoop& loop) {
+  safety::CommandReply reply;
+  while (loop.poll_reply(reply)) {
+  }
+  safety::SupervisorEvent event;
+  while (loop.poll_event(event)) {
+  }
+  trajectory::Outcome outcome;
+  while (loop.poll_outcome(outcome)) {
+  }
+}
+
+// CPU time [ns] of thread `tid` of this process: schedstat, else utime + stime.
+double thread_cpu_ns(long tid) {
+  const std::string base = "/proc/self/task/" + std::to_string(tid);
+  std::ifstream ss(base + "/schedstat");
+  double run_ns = 0;
+  if (ss >> run_ns) return run_ns;
+  std::ifstream st(base + "/stat");
+  std::string line;
+  std::getline(st, line);
+  const auto close = line.rfind(')');
+  if (close == std::string::npos) return 0;
+  std::istringstream rest(line.substr(close + 2));
+  std::string field;
+  double utime = 0, stime = 0;
+  for (int i = 3; i <= 15 && rest >> field; ++i) {
+    if (i == 14) utime = std::stod(field);
+    if (i == 15) stime = std::stod(field);
+  }
+  return (utime + stime) * 1e9 / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+// The RT thread: the thread of this process that is not the caller and used the most CPU.
+long find_rt_thread() {
+  const long self = static_cast<long>(gettid());
+  long best = -1;
+  double best_cpu = -1;
+  if (DIR* d = opendir("/proc/self/task")) {
+    while (const dirent* e = readdir(d)) {
+      if (e->d_name[0] == '.') continue;
+      const long tid = std::strtol(e->d_name, nullptr, 10);
+      if (tid == self) continue;
+      const double cpu = thread_cpu_ns(tid);
+      if (cpu > best_cpu) {
+        best_cpu = cpu;
+        best = tid;
+      }
+    }
+    closedir(d);
+  }
+  return best;
+}
+
+double percentile_us(std::vector<std::int64_t>& v, double q) {
+  if (v.empty()) return 0.0;
+  const auto k = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1;
+  const auto idx = std::min(k, v.size() - 1);
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(idx), v.end());
+  return static_cast<double>(v[idx]) * 1e-3;
+}
+
+bool wait_state(runtime::ControlLoop& loop, safety::State want, double timeout_s) {
+  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
+  while (monotonic_ns() < end) {
+    drain(loop);
+    if (loop.status().state == want) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return false;
+}
+
+}  // namespace
+
+runtime::DaemonConfig make_config(const ArmOptions& o) {
+  runtime::DaemonConfig c =
+      runtime::parse_daemon_config(runtime::default_config_yaml(), "<trocard default config>");
+  c.arm_id = o.arm_id;
+  c.dds.enabled = false;
+  c.log_level = "warn";
+  c.rt.fifo = o.fifo;
+  c.rt.priority = o.priority;
+  c.rt.lock_memory = o.lock_memory;
+  if (o.bus == "fake") {
+    // n copies of the first shipped joint, each with its own network seed.
+    const control::JointControllerConfig jc = c.controller.joints.front();
+    const trajectory::JointLimits tl = c.trajectory.joints.front();
+    const safety::JointSafetyConfig sc = c.safety.joints.front();
+    c.controller.joints.clear();
+    c.trajectory.joints.clear();
+    c.safety.joints.clear();
+    for (int i = 0; i < o.joints; ++i) {
+      const std::string name = "joint_" + std::to_string(i + 1);
+      c.controller.joints.push_back(jc);
+      c.controller.joints.back().name = name;
+      c.controller.joints.back().drnn.seed = static_cast<std::uint64_t>(i + 1);
+      c.trajectory.joints.push_back(tl);
+      c.trajectory.joints.back().name = name;
+      c.safety.joints.push_back(sc);
+      c.safety.joints.back().name = name;
+    }
+    // The fake bus replaces the plant; validate() only compares the plant's tracked count.
+    c.sim.plant.scenario.tracked.assign(static_cast<std::size_t>(o.joints), 10);
+    c.sim.plant_file.clear();
+  } else if (o.joints != static_cast<int>(c.controller.joints.size())) {
+    throw std::runtime_error("the sim backend tracks joints 10–11 only: use --bus fake for " +
+                             std::to_string(o.joints) + " joints");
+  }
+  runtime::validate(c);
+  return c;
+}
+
+ArmResult run_arm(const ArmOptions& o) {
+  ArmResult r;
+  try {
+    const runtime::DaemonConfig c = make_config(o);
+    std::unique_ptr<hal::JointBus> bus = make_perf_bus(o, c);
+    runtime::ControlLoop loop(c, *bus);
+    const auto period_ns = loop.period_ns();
+    const auto expected = static_cast<std::size_t>(o.duration_s * 1e9 / static_cast<double>(period_ns));
+    std::vector<std::int64_t> wake, compute;
+    wake.reserve(expected + 1000);
+    compute.reserve(expected + 1000);
+
+    loop.start();
+    r.rt_report = loop.rt_report();
+    while (loop.ticks() < 2) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    if (loop.send_command(safety::Command::kEnable) == 0) throw std::runtime_error("command ring full");
+    if (!wait_state(loop, safety::State::kEnabled, 3.0)) {
+      throw std::runtime_error(std::string("not enabled within 3 s (state ") +
+                               safety::to_string(loop.status().state) + ")");
+    }
+    // Start from where the joints are (the trajectory's own first point continues from there).
+    runtime::TelemetryRecord rec;
+    std::vector<double> start(c.joint_names().size(), 0.0);
+    while (loop.poll_telemetry(rec)) {
+      for (std::size_t j = 0; j < start.size(); ++j) start[j] = rec.joints[j].position;
+    }
+    trajectory::JointTrajectory t = make_trajectory(c.joint_names(), start, o.duration_s + 1.5);
+    const std::int64_t t_start = monotonic_ns() + 20'000'000;
+    t.start_time_ns = t_start;
+    const trajectory::SubmitResult sr = loop.submit(t);
+    if (!sr.accepted) throw std::runtime_error("trajectory refused: " + sr.text);
+    // The window: 0.2 s after the trajectory starts (learning transient), then duration_s.
+    const std::int64_t w0 = t_start + 200'000'000;
+    const std::int64_t w1 = w0 + static_cast<std::int64_t>(o.duration_s * 1e9);
+    while (monotonic_ns() < w0) {
+      drain(loop);
+      while (loop.poll_telemetry(rec)) {
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    const long rt_tid = find_rt_thread();
+    const double cpu0 = rt_tid > 0 ? thread_cpu_ns(rt_tid) : 0.0;
+    const std::uint64_t ticks0 = loop.ticks();
+    const std::uint64_t alloc0 = testing::total_allocations();
+    const std::uint64_t overruns0 = loop.status().overruns;
+    std::uint64_t last_tick = 0;
+    // Service side in the window: sleep, drain into the reserved vectors. No allocation here, so
+    // the process-wide count is the RT thread's.
+    while (monotonic_ns() < w1) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      drain(loop);
+      while (loop.poll_telemetry(rec)) {
+        if (rec.time_ns < w0 || rec.time_ns >= w1) continue;
+        if (last_tick != 0 && rec.tick > last_tick + 1) r.telemetry_lost += rec.tick - last_tick - 1;
+        last_tick = rec.tick;
+        if (rec.state != safety::State::kTracking) continue;
+        if (wake.size() < wake.capacity()) {
+          wake.push_back(rec.wake_latency_ns);
+          compute.push_back(rec.compute_ns);
+        }
+      }
+    }
+    const std::uint64_t alloc1 = testing::total_allocations();
+    const std::uint64_t ticks1 = loop.ticks();
+    const double cpu1 = rt_tid > 0 ? thread_cpu_ns(rt_tid) : 0.0;
+    r.overruns = loop.status().overruns - overruns0;
+    r.final_state = safety::to_string(loop.status().state);
+    loop.stop();
+    bus->shutdown();
+
+    const double dticks = static_cast<double>(std::max<std::uint64_t>(1, ticks1 - ticks0));
+    r.allocations_per_tick = static_cast<double>(alloc1 - alloc0) / dticks;
+    r.rt_cpu_ns_per_tick = (cpu1 - cpu0) / dticks;
+    r.ticks = wake.size();
+    if (wake.empty()) throw std::runtime_error("no tracking tick recorded (state " + r.final_state + ")");
+    double sum = 0;
+    for (const auto v : compute) sum += static_cast<double>(v);
+    r.compute_mean_us = sum / static_cast<double>(compute.size()) * 1e-3;
+    r.wake_p50_us = percentile_us(wake, 0.5);
+    r.wake_p99_us = percentile_us(wake, 0.99);
+    r.wake_p999_us = percentile_us(wake, 0.999);
+    r.wake_max_us = static_cast<double>(*std::max_element(wake.begin(), wake.end())) * 1e-3;
+    r.compute_p50_us = percentile_us(compute, 0.5);
+    r.compute_p99_us = percentile_us(compute, 0.99);
+  } catch (const std::exception& e) {
+    r.error = e.what();
+  }
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  r.maxrss_kib = ru.ru_maxrss;
+  return r;
+}
+
+void print_arm_result(const ArmResult& r) {
+  std::printf("perf-arm ticks %llu\n", static_cast<unsigned long long>(r.ticks));
+  std::printf("perf-arm telemetry_lost %llu\n", static_cast<unsigned long long>(r.telemetry_lost));
+  std::printf("perf-arm wake_p50_us %.3f\nperf-arm wake_p99_us %.3f\n", r.wake_p50_us, r.wake_p99_us);
+  std::printf("perf-arm wake_p999_us %.3f\nperf-arm wake_max_us %.3f\n", r.wake_p999_us, r.wake_max_us);
+  std::printf("perf-arm compute_p50_us %.4f\nperf-arm compute_p99_us %.4f\n", r.compute_p50_us,
+              r.compute_p99_us);
+  std::printf("perf-arm compute_mean_us %.4f\n", r.compute_mean_us);
+  std::printf("perf-arm rt_cpu_ns_per_tick %.1f\n", r.rt_cpu_ns_per_tick);
+  std::printf("perf-arm allocations_per_tick %.6f\n", r.allocations_per_tick);
+  std::printf("perf-arm overruns %llu\n", static_cast<unsigned long long>(r.overruns));
+  std::printf("perf-arm maxrss_kib %ld\n", r.maxrss_kib);
+  std::printf("perf-arm final_state %s\n", r.final_state.empty() ? "-" : r.final_state.c_str());
+  std::printf("perf-arm rt_report %s\n", r.rt_report.c_str());
+  std::printf("perf-arm error %s\n", r.error.c_str());
+  std::fflush(stdout);
+}
+
+bool parse_arm_result(const std::string& text, ArmResult& r) {
+  std::istringstream in(text);
+  std::string line;
+  bool any = false;
+  while (std::getline(in, line)) {
+    if (line.rfind("perf-arm ", 0) != 0) continue;
+    const std::string rest = line.substr(9);
+    const auto sp = rest.find(' ');
+    const std::string key = rest.substr(0, sp);
+    const std::string value = sp == std::string::npos ? "" : rest.substr(sp + 1);
+    any = true;
+    auto num = [&] { return value.empty() ? 0.0 : std::stod(value); };
+    if (key == "ticks") r.ticks = static_cast<std::uint64_t>(num());
+    else if (key == "telemetry_lost") r.telemetry_lost = static_cast<std::uint64_t>(num());
+    else if (key == "wake_p50_us") r.wake_p50_us = num();
+    else if (key == "wake_p99_us") r.wake_p99_us = num();
+    else if (key == "wake_p999_us") r.wake_p999_us = num();
+    else if (key == "wake_max_us") r.wake_max_us = num();
+    else if (key == "compute_p50_us") r.compute_p50_us = num();
+    else if (key == "compute_p99_us") r.compute_p99_us = num();
+    else if (key == "compute_mean_us") r.compute_mean_us = num();
+    else if (key == "rt_cpu_ns_per_tick") r.rt_cpu_ns_per_tick = num();
+    else if (key == "allocations_per_tick") r.allocations_per_tick = num();
+    else if (key == "overruns") r.overruns = static_cast<std::uint64_t>(num());
+    else if (key == "maxrss_kib") r.maxrss_kib = static_cast<long>(num());
+    else if (key == "final_state") r.final_state = value;
+    else if (key == "rt_report") r.rt_report = value;
+    else if (key == "error") r.error = value;
+  }
+  return any;
+}
+
+SteppedResult step_arm(const ArmOptions& o, std::uint64_t ticks) {
+  SteppedResult r;
+  try {
+    const runtime::DaemonConfig c = make_config(o);
+    std::unique_ptr<hal::JointBus> bus = make_perf_bus(o, c);
+    runtime::ControlLoop loop(c, *bus);
+    bus->configure();
+    bus->activate();
+    const std::int64_t period = loop.period_ns();
+    std::int64_t now = monotonic_ns();
+    auto tick = [&] {
+      loop.tick(now, 0, false);
+      now += period;
+    };
+    for (int i = 0; i < 3; ++i) tick();
+    loop.send_command(safety::Command::kEnable);
+    for (int i = 0; i < 2000 && loop.status().state != safety::State::kEnabled; ++i) {
+      tick();
+      drain(loop);
+    }
+    if (loop.status().state != safety::State::kEnabled) {
+      throw std::runtime_error(std::string("not enabled (state ") +
+                               safety::to_string(loop.status().state) + ")");
+    }
+    runtime::TelemetryRecord rec;
+    std::vector<double> start(c.joint_names().size(), 0.0);
+    while (loop.poll_telemetry(rec)) {
+      for (std::size_t j = 0; j < start.size(); ++j) start[j] = rec.joints[j].position;
+    }
+    const double duration = static_cast<double>(ticks + 1000) * c.period_s + 1.0;
+    trajectory::JointTrajectory t = make_trajectory(c.joint_names(), start, duration);
+    t.start_time_ns = now + 10 * period;
+    const trajectory::SubmitResult sr = loop.submit(t);
+    if (!sr.accepted) throw std::runtime_error("trajectory refused: " + sr.text);
+    for (int i = 0; i < 500; ++i) {  // into tracking, past the learning transient
+      tick();
+      drain(loop);
+      while (loop.poll_telemetry(rec)) {
+      }
+    }
+    if (loop.status().state != safety::State::kTracking) {
+      throw std::runtime_error(std::string("not tracking (state ") +
+                               safety::to_string(loop.status().state) + ")");
+    }
+    constexpr std::uint64_t kBatch = 500;
+    std::vector<double> batch_ns;
+    batch_ns.reserve(ticks / kBatch + 2);
+    const testing::ScopedAllocationCounter allocations;
+    std::uint64_t done = 0;
+    while (done < ticks) {
+      const std::uint64_t n = std::min(kBatch, ticks - done);
+      const std::int64_t t0 = monotonic_ns();
+      for (std::uint64_t i = 0; i < n; ++i) tick();
+      const std::int64_t t1 = monotonic_ns();
+      if (batch_ns.size() < batch_ns.capacity()) {
+        batch_ns.push_back(static_cast<double>(t1 - t0) / static_cast<double>(n));
+      }
+      drain(loop);
+      while (loop.poll_telemetry(rec)) {
+      }
+      done += n;
+    }
+    r.allocations = allocations.count();
+    r.ticks = done;
+    r.final_state = safety::to_string(loop.status().state);
+    std::sort(batch_ns.begin(), batch_ns.end());
+    r.ns_per_tick = batch_ns.empty() ? 0.0 : batch_ns.front();
+    r.median_ns = batch_ns.empty() ? 0.0 : batch_ns[batch_ns.size() / 2];
+    bus->deactivate();
+    bus->shutdown();
+  } catch (const std::exception& e) {
+    r.error = e.what();
+  }
+  return r;
+}
+
+}  // namespace trocar::perf

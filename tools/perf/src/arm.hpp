@@ -1,0 +1,69 @@
+#pragma once
+/// @file
+/// One arm as trocard runs it — runtime::ControlLoop (its RT thread, supervisor, trajectory
+/// follower, PD + DRNN) on a HAL — driven by a minimal service side that enables the arm, sends a
+/// trajectory and records every telemetry record's wake-up latency and compute time.
+///
+/// HALs: `sim` (the daemon's own sim backend, runtime::make_bus: the plant is stepped inside
+/// write(), so its cost is part of the tick) or `fake` (FakeBus below: n rigid joints, nearly free,
+/// for joint counts the sim plant cannot track — it has 8 active joints).
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "trocar/runtime/daemon_config.hpp"
+
+namespace trocar::perf {
+
+struct ArmOptions {
+  std::string arm_id = "arm0";
+  int joints = 2;              ///< 2 on `sim` (joints 10–11); 1..12 on `fake`
+  std::string bus = "sim";     ///< sim | fake
+  double duration_s = 5.0;     ///< tracking time measured
+  bool fifo = true;
+  int priority = 80;
+  bool lock_memory = true;
+};
+
+/// The daemon's shipped config with `joints` copies of its first joint (names joint_1..n unless
+/// 2 joints on sim), DDS off, the given RT settings.
+runtime::DaemonConfig make_config(const ArmOptions& o);
+
+/// A quintic trajectory for every joint: p = A(1 − cos ωt)/2 from the hold pose, `duration_s`.
+/// Defined in arm.cpp; used by both the threaded and the stepped runs.
+
+/// Result of a threaded run (the child process `trocar-perf arm` prints it as key value lines).
+struct ArmResult {
+  std::uint64_t ticks = 0;           ///< tracking ticks recorded
+  std::uint64_t telemetry_lost = 0;  ///< ticks missing from the telemetry (ring drops)
+  double wake_p50_us = 0, wake_p99_us = 0, wake_p999_us = 0, wake_max_us = 0;
+  double compute_p50_us = 0, compute_p99_us = 0, compute_mean_us = 0;
+  double rt_cpu_ns_per_tick = 0;      ///< RT thread's CPU time (schedstat) per tick
+  double allocations_per_tick = 0;    ///< process-wide, service side idle in the window
+  std::uint64_t overruns = 0;
+  std::string rt_report;
+  std::string final_state;
+  long maxrss_kib = 0;
+  std::string error;  ///< non-empty: the run failed (why)
+};
+
+/// Runs the arm with its RT thread for o.duration_s of tracking. Never throws (error set).
+ArmResult run_arm(const ArmOptions& o);
+void print_arm_result(const ArmResult& r);  // stdout, `key value` lines
+/// Parses print_arm_result's output. @return false if it is not one.
+bool parse_arm_result(const std::string& text, ArmResult& r);
+
+/// Steps ControlLoop::tick on the calling thread (no RT thread; simulated time), enabled and
+/// tracking, and counts the heap allocations and the time of `ticks` ticks.
+struct SteppedResult {
+  std::uint64_t ticks = 0;
+  std::uint64_t allocations = 0;
+  double ns_per_tick = 0;    ///< best batch (as the FLOP-rate kernels: the least disturbed)
+  double median_ns = 0;      ///< median of batches
+  std::string final_state;
+  std::string error;
+};
+SteppedResult step_arm(const ArmOptions& o, std::uint64_t ticks);
+
+}  // namespace trocar::perf

@@ -1,0 +1,51 @@
+#pragma once
+/// @file
+/// The compute side of trocar-perf: the analytic floating-point operation count of one joint's
+/// control step (PD + DRNN, eqs 14, 23–32), this machine's achievable FLOP rates from small
+/// calibrated kernels, and the measured Controller::step time for n joints.
+
+#include <cstdint>
+
+#include "trocar/control/config.hpp"
+
+namespace trocar::perf {
+
+/// Work of one joint in one Controller::step (adaptive mode, learning on), counted from the code
+/// of daemon/control (every executed +, −, ×, ÷, √, |·|, max; the finite-checks' sums included).
+/// The sigmoid evaluations F(u) and F'(u) (eq 24) are counted apart: they cost an exp each.
+struct FlopCount {
+  int hidden = 0;
+  int inputs = 0;
+  double pd = 0;        ///< eq 14 PD, the input scaling and the velocity filter
+  double forward = 0;   ///< eqs 23–25 (without F), 29–30 sensitivities
+  double learn = 0;     ///< eqs 26–28, 31–32 and the Theorem 1 rate bounds
+  double sigmoids = 0;  ///< F and F' evaluations (one exp each)
+  [[nodiscard]] double arithmetic() const { return pd + forward + learn; }
+};
+
+FlopCount count_flops(const control::DrnnConfig& drnn);
+
+/// Achievable rates measured now.
+struct MachineRates {
+  double scalar_flops = 0;   ///< [FLOP/s] independent scalar multiply-add chains, not vectorised
+  double vector_flops = 0;   ///< [FLOP/s] the same, vectorised at the build's ISA
+  double sigmoid_per_s = 0;  ///< [1/s] F and F' per unit with Eigen's vectorised exp (as eq 24)
+  const char* isa = "";
+};
+
+/// Runs each kernel for about `seconds` (best of a few repeats).
+MachineRates measure_rates(double seconds);
+
+/// Measured Controller::step for `joints` joints (the daemon's joint config replicated).
+struct StepTiming {
+  int joints = 0;
+  double median_ns = 0;  ///< per step (tick), median over batches
+  double min_ns = 0;
+  std::uint64_t steps = 0;
+  std::uint64_t allocations = 0;  ///< heap allocations counted during all timed steps
+};
+
+StepTiming time_controller_step(const control::JointControllerConfig& joint, int joints,
+                                double seconds);
+
+}  // namespace trocar::perf

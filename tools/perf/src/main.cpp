@@ -1,0 +1,717 @@
+// trocar-perf (issue 9): trocard's performance measured against this machine's own limits in the
+// same run, printed as a Markdown table (or --json). `trocar-bench perf` is meant to forward here.
+//
+// Every figure stands beside a limit taken in the same run: the RT loop's wake-up latency beside
+// cyclictest before and after it, the controller's time beside a FLOP count over the FLOP rate
+// measured now, arms added beside the one-arm figures. Targets are printed as goals, never asserted:
+// the run fails only on a usage error (the CTest check `perf_short` judges the JSON).
+//
+// `trocar-perf arm ...` is the internal child mode: one arm (runtime::ControlLoop on a HAL) in its
+// own process, for the latency, memory and scale rows.
+#include <CLI/CLI.hpp>
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "arm.hpp"
+#include "flops.hpp"
+#include "probes.hpp"
+#include "report.hpp"
+#include "trocar/runtime/daemon_config.hpp"
+
+namespace {
+
+using namespace trocar;
+using namespace trocar::perf;
+
+constexpr int kUsageError = 2;
+
+struct Plan {
+  bool short_mode = false;
+  long cyclictest_loops = 30000;  // at 1 kHz: 30 s
+  double arm_s = 30.0;            // 1-arm latency run
+  double scale_s = 15.0;          // per arm count
+  double rates_s = 0.3;           // per FLOP kernel
+  double controller_s = 1.0;      // per joint count
+  std::uint64_t stepped_ticks = 20000;
+  double rss_s = 2.0;
+  double ddsperf_s = 5.0;
+  int max_arms = 4;
+  int priority = 80;
+};
+
+Plan short_plan(Plan p) {
+  p.short_mode = true;
+  p.cyclictest_loops = 1000;
+  p.arm_s = 1.0;
+  p.scale_s = 0.5;
+  p.rates_s = 0.05;
+  p.controller_s = 0.1;
+  p.stepped_ticks = 2000;
+  p.rss_s = 0.5;
+  p.ddsperf_s = 2.0;  // ddsperf reports once a second
+  return p;
+}
+
+std::string fmt(double v, int digits = 3) { return format_number(v, digits); }
+
+std::optional<double> ratio(std::optional<double> a, std::optional<double> b) {
+  if (!a || !b || *b <= 0.0) return std::nullopt;
+  return *a / *b;
+}
+
+// Child `trocar-perf arm` processes, all started before any is waited for.
+std::vector<ArmResult> run_arms(const std::string& self, const std::string& tmp, int count,
+                                const std::string& bus, int joints, double seconds,
+                                const Plan& plan, bool fifo, std::vector<long>& maxrss) {
+  std::vector<Child> children;
+  for (int i = 0; i < count; ++i) {
+    const std::string id = "perfarm" + std::to_string(i + 1);
+    std::vector<std::string> argv = {self, "arm", "--arm-id", id, "--bus", bus,
+                                     "--joints", std::to_string(joints), "--duration",
+                                     std::to_string(seconds), "--priority",
+                                     std::to_string(plan.priority)};
+    if (!fifo) argv.push_back("--no-fifo");
+    children.push_back(spawn(argv, tmp + "/" + id + "-" + bus + std::to_string(joints) + ".log"));
+  }
+  std::vector<ArmResult> out;
+  maxrss.clear();
+  for (const Child& c : children) {
+    const Finished f = finish(c, seconds + 30.0);
+    ArmResult r;
+    if (!parse_arm_result(f.out, r)) {
+      r.error = "the arm process printed no result (exit " + std::to_string(f.exit_code) +
+                (f.timed_out ? ", killed after its deadline" : "") + ")";
+    }
+    if (r.error.empty() && f.exit_code != 0) r.error = "exit " + std::to_string(f.exit_code);
+    out.push_back(r);
+    maxrss.push_back(f.maxrss_kib);
+  }
+  return out;
+}
+
+std::string trocard_dds_support(const std::string& trocard) {
+  const Finished f = run_process({trocard, "--help"}, 10.0);
+  return f.out.find("--dds-domain") != std::string::npos ? "yes" : "no";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "trocar-perf: trocard's performance beside this machine's limits, measured in the same run"};
+  Plan plan;
+  bool short_mode = false, json = false, keep_logs = false;
+  std::string bin_dir, trocard_path, bench_path, trocarctl_path, json_out;
+  int dds_domain = 97;
+  app.add_flag("--short", short_mode, "a few seconds in all (CI keeps the tool working; rough figures)");
+  app.add_flag("--json", json, "print JSON instead of the Markdown table");
+  app.add_option("--json-out", json_out, "also write the JSON to FILE");
+  app.add_option("--priority", plan.priority, "SCHED_FIFO priority of the RT loop and cyclictest")
+      ->check(CLI::Range(1, 99));
+  app.add_option("--max-arms", plan.max_arms, "scale rows: 1 to N arm processes")->check(CLI::Range(1, 8));
+  app.add_option("--bin-dir", bin_dir, "where trocard, trocar-bench, trocarctl are (default: beside trocar-perf)");
+  app.add_option("--trocard", trocard_path, "trocard binary (default: BIN_DIR/trocard)");
+  app.add_option("--trocar-bench", bench_path, "trocar-bench binary (default: BIN_DIR/trocar-bench)");
+  app.add_option("--trocarctl", trocarctl_path, "trocarctl binary (default: BIN_DIR/trocarctl)");
+  app.add_option("--ddsperf-domain", dds_domain, "DDS domain of the ddsperf ping-pong")->check(CLI::Range(0, 230));
+  app.add_flag("--keep-logs", keep_logs, "keep the children's logs (their path is printed)");
+
+  ArmOptions arm;
+  bool no_fifo = false, no_lock = false;
+  CLI::App* arm_cmd = app.add_subcommand("arm", "internal: one arm process (prints key value lines)");
+  arm_cmd->add_option("--arm-id", arm.arm_id);
+  arm_cmd->add_option("--bus", arm.bus)->check(CLI::IsMember({"sim", "fake"}));
+  arm_cmd->add_option("--joints", arm.joints)->check(CLI::Range(1, 12));
+  arm_cmd->add_option("--duration", arm.duration_s)->check(CLI::Range(0.1, 3600.0));
+  arm_cmd->add_option("--priority", arm.priority)->check(CLI::Range(1, 99));
+  arm_cmd->add_flag("--no-fifo", no_fifo);
+  arm_cmd->add_flag("--no-lock-memory", no_lock);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return kUsageError;
+  }
+
+  if (arm_cmd->parsed()) {
+    arm.fifo = !no_fifo;
+    arm.lock_memory = !no_lock;
+    const ArmResult r = run_arm(arm);
+    print_arm_result(r);
+    return r.error.empty() ? 0 : 1;
+  }
+
+  if (short_mode) plan = short_plan(plan);
+  const auto t_start = std::chrono::steady_clock::now();
+  RunInfo info;
+  info.short_mode = plan.short_mode;
+  for (int i = 0; i < argc; ++i) {
+    info.command += (i == 0 ? std::string("trocar-perf") : " " + std::string(argv[i]));
+  }
+  info.date_utc = utc_now();
+  info.machine = machine_description();
+  info.load_before = load_average();
+
+  const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+  if (bin_dir.empty()) bin_dir = self_dir();
+  auto locate = [&](std::string& path, const char* name) {
+    if (path.empty()) path = bin_dir + "/" + name;
+    return access(path.c_str(), X_OK) == 0;
+  };
+  const bool have_trocard = locate(trocard_path, "trocard");
+  const bool have_bench = locate(bench_path, "trocar-bench");
+  const bool have_trocarctl = locate(trocarctl_path, "trocarctl");
+
+  char tmpl[] = "/tmp/trocar-perf.XXXXXX";
+  const char* tmp_c = mkdtemp(tmpl);
+  if (tmp_c == nullptr) {
+    std::cerr << "trocar-perf: cannot create a temporary directory\n";
+    return 1;
+  }
+  const std::string tmp = tmp_c;
+
+  std::vector<Row> rows;
+  auto add = [&](Row r) { rows.push_back(std::move(r)); };
+  // Progress on stderr (stdout is the table): what runs now and the time so far.
+  auto progress = [&](const char* what) {
+    std::fprintf(stderr, "trocar-perf: %6.1f s  %s\n",
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count(),
+                 what);
+  };
+
+  // ---------------------------------------------------------------- wake-up latency
+  std::string fifo_why;
+  const bool fifo = fifo_permitted(plan.priority, fifo_why);
+  const std::string sched = fifo ? "SCHED_FIFO " + std::to_string(plan.priority)
+                                 : "SCHED_OTHER (" + fifo_why + ")";
+  progress("cyclictest (before), the RT loop, cyclictest (after)");
+  const Cyclictest cyc_before = run_cyclictest(1000, plan.cyclictest_loops, plan.priority, fifo);
+  std::vector<long> rss_one;
+  const std::vector<ArmResult> one =
+      run_arms(self, tmp, 1, "sim", 2, plan.arm_s, plan, fifo, rss_one);
+  const Cyclictest cyc_after = run_cyclictest(1000, plan.cyclictest_loops, plan.priority, fifo);
+  const ArmResult& a1 = one.front();
+
+  auto cyc_pair = [&](double Cyclictest::*field) -> std::optional<double> {
+    std::vector<double> v;
+    if (cyc_before.ok) v.push_back(cyc_before.*field);
+    if (cyc_after.ok) v.push_back(cyc_after.*field);
+    if (v.empty()) return std::nullopt;
+    double s = 0;
+    for (double x : v) s += x;
+    return s / static_cast<double>(v.size());
+  };
+  auto cyc_text = [&](double Cyclictest::*field) {
+    auto one_text = [&](const Cyclictest& c) {
+      return c.ok ? fmt(c.*field) + " µs" : "failed: " + c.error;
+    };
+    return "mean of cyclictest before (" + one_text(cyc_before) + ") and after (" +
+           one_text(cyc_after) + ")";
+  };
+  const std::string wake_note = "runtime::ControlLoop RT thread + sim backend (2 joints tracking, "
+                                "learning on) in its own process, " + sched + ", 1 kHz; " +
+                                std::to_string(a1.ticks) + " ticks; " + a1.rt_report;
+  struct WakeRow {
+    const char* id;
+    const char* what;
+    double ArmResult::*arm;
+    double Cyclictest::*cyc;
+    const char* target;
+  };
+  const WakeRow wake_rows[] = {
+      {"wake_p50", "wake-up latency p50", &ArmResult::wake_p50_us, &Cyclictest::p50_us, ""},
+      {"wake_p99", "wake-up latency p99", &ArmResult::wake_p99_us, &Cyclictest::p99_us,
+       "≤ 1.2× cyclictest p99"},
+      {"wake_p999", "wake-up latency p99.9", &ArmResult::wake_p999_us, &Cyclictest::p999_us, ""},
+      {"wake_max", "wake-up latency max", &ArmResult::wake_max_us, &Cyclictest::max_us, ""},
+  };
+  for (const WakeRow& w : wake_rows) {
+    Row r;
+    r.id = w.id;
+    r.group = "Wake-up latency of the RT loop at 1 kHz (beside cyclictest, same period and priority)";
+    r.metric = w.what;
+    r.unit = "µs";
+    r.target = w.target;
+    if (!a1.error.empty()) {
+      r.not_measured = "the arm process failed: " + a1.error;
+    } else {
+      r.figure = a1.*(w.arm);
+    }
+    r.limit = cyc_pair(w.cyc);
+    r.limit_text = cyc_text(w.cyc);
+    r.ratio = ratio(r.figure, r.limit);
+    if (std::string(w.id) == "wake_p50") r.note = wake_note;
+    if (std::string(w.id) == "wake_max") {
+      r.note = "cyclictest: " + (cyc_before.ok ? cyc_before.command : cyc_before.error) + " (" +
+               std::to_string(cyc_before.samples) + " + " + std::to_string(cyc_after.samples) +
+               " samples); overruns in the loop run: " + std::to_string(a1.overruns);
+    }
+    add(r);
+  }
+
+  // ---------------------------------------------------------------- scale
+  progress("scale: more arm processes");
+  std::vector<std::vector<ArmResult>> scale{one};
+  std::vector<std::vector<long>> scale_rss{rss_one};
+  for (int n = 2; n <= plan.max_arms; ++n) {
+    std::vector<long> rss;
+    scale.push_back(run_arms(self, tmp, n, "sim", 2, plan.scale_s, plan, fifo, rss));
+    scale_rss.push_back(rss);
+  }
+  std::optional<double> cpu_one;
+  for (std::size_t k = 0; k < scale.size(); ++k) {
+    const int n = static_cast<int>(k + 1);
+    double p99 = 0, worst_p99 = 0, worst_max = 0, cpu = 0, comp = 0;
+    std::string err;
+    for (const ArmResult& r : scale[k]) {
+      if (!r.error.empty()) err = r.error;
+      p99 += r.wake_p99_us;
+      worst_p99 = std::max(worst_p99, r.wake_p99_us);
+      worst_max = std::max(worst_max, r.wake_max_us);
+      cpu += r.rt_cpu_ns_per_tick;
+      comp += r.compute_p50_us;
+    }
+    const double dn = static_cast<double>(n);
+    const std::string group = "Scale: 1 to " + std::to_string(plan.max_arms) +
+                              " arm processes on one host (2 joints each, sim backend, DDS off, " +
+                              sched + ")";
+    Row w;
+    w.id = "scale_" + std::to_string(n) + "arm_wake_p99";
+    w.group = group;
+    w.metric = std::to_string(n) + " arm" + (n > 1 ? "s" : "") + ": wake-up p99 (mean over arms)";
+    w.unit = "µs";
+    Row c;
+    c.id = "scale_" + std::to_string(n) + "arm_tick_cpu";
+    c.group = group;
+    c.metric = std::to_string(n) + " arm" + (n > 1 ? "s" : "") + ": RT-thread CPU per tick (mean over arms)";
+    c.unit = "µs";
+    if (!err.empty()) {
+      w.not_measured = c.not_measured = "an arm process failed: " + err;
+    } else {
+      w.figure = p99 / dn;
+      c.figure = cpu / dn * 1e-3;
+      if (n == 1) cpu_one = c.figure;
+    }
+    w.limit = cyc_pair(&Cyclictest::p99_us);
+    w.limit_text = "cyclictest p99 (mean of before/after, 1 thread)";
+    w.ratio = ratio(w.figure, w.limit);
+    w.note = "worst arm p99 " + fmt(worst_p99) + " µs, worst max " + fmt(worst_max) + " µs" +
+             (n == 1 ? "; the 1-arm row is the wake-up run above" : "");
+    c.limit = cpu_one;
+    c.limit_text = "1 arm alone";
+    c.ratio = ratio(c.figure, c.limit);
+    c.target = "flat (per-arm cost independent of arms)";
+    c.note = "loop compute p50 " + fmt(comp / dn) + " µs from telemetry (includes the sim plant's "
+             "RK4 step inside HAL write; schedstat CPU includes wake-up and sleep)";
+    add(w);
+    add(c);
+  }
+
+  // ---------------------------------------------------------------- compute
+  const runtime::DaemonConfig base = make_config(ArmOptions{});
+  const control::JointControllerConfig& joint = base.controller.joints.front();
+  const FlopCount flops = count_flops(joint.drnn);
+  progress("FLOP-rate kernels");
+  const MachineRates rates = measure_rates(plan.rates_s);
+  const double per_joint_bound_ns =
+      1e9 * (flops.arithmetic() / rates.vector_flops + flops.sigmoids / rates.sigmoid_per_s);
+  const double per_joint_scalar_ns =
+      1e9 * (flops.arithmetic() / rates.scalar_flops + flops.sigmoids / rates.sigmoid_per_s);
+  {
+    const std::string g = "Machine limits measured in this run (calibrated kernels)";
+    Row s;
+    s.id = "rate_scalar";
+    s.group = g;
+    s.metric = "scalar FLOP rate (12 independent multiply-add chains)";
+    s.figure = rates.scalar_flops * 1e-9;
+    s.unit = "GFLOP/s";
+    s.note = "-ffp-contract=off (ISO C++): a multiply-add is 2 FLOP";
+    add(s);
+    Row v = s;
+    v.id = "rate_vector";
+    v.metric = "vector FLOP rate (32 chains, vectorised)";
+    v.figure = rates.vector_flops * 1e-9;
+    v.note = std::string("ISA: ") + rates.isa;
+    add(v);
+    Row e = s;
+    e.id = "rate_sigmoid";
+    e.metric = "sigmoid F and F' per hidden unit (eq 24's Eigen expression, 10 units)";
+    e.figure = rates.sigmoid_per_s * 1e-6;
+    e.unit = "M/s";
+    e.note = "Eigen's vectorised exp";
+    add(e);
+    Row f;
+    f.id = "flops_per_joint";
+    f.group = g;
+    f.metric = "FLOP per joint-tick (analytic, PD + DRNN, h = " + std::to_string(flops.hidden) +
+               ", " + std::to_string(flops.inputs) + " inputs)";
+    f.figure = flops.arithmetic();
+    f.unit = "FLOP";
+    f.note = "PD/eq 14 " + fmt(flops.pd) + " + eqs 23–25, 29–30 " + fmt(flops.forward) +
+             " + eqs 26–28, 31–32 " + fmt(flops.learn) + ", plus " + fmt(flops.sigmoids) +
+             " sigmoid evaluations";
+    add(f);
+    Row b;
+    b.id = "bound_per_joint";
+    b.group = g;
+    b.metric = "roofline-style lower bound per joint-tick";
+    b.figure = per_joint_bound_ns;
+    b.unit = "ns";
+    b.note = "FLOP / vector rate + sigmoids / sigmoid rate; at the scalar rate: " +
+             fmt(per_joint_scalar_ns) + " ns (data fits in L1: compute-bound)";
+    add(b);
+  }
+  progress("Controller::step for 2, 11, 44 joints");
+  std::vector<StepTiming> timings;
+  for (const int n : {2, 11, 44}) timings.push_back(time_controller_step(joint, n, plan.controller_s));
+  const std::string cg = "Compute per tick: control::Controller::step, adaptive, learning on (beside the FLOP bound)";
+  for (const StepTiming& t : timings) {
+    const double dn = t.joints;
+    Row r;
+    r.id = "compute_tick_" + std::to_string(t.joints) + "j";
+    r.group = cg;
+    r.metric = std::to_string(t.joints) + " joints" + (t.joints == 44 ? " (4 arms' worth)" : "") +
+               ": time per tick";
+    r.figure = t.min_ns;
+    r.unit = "ns";
+    r.limit = per_joint_bound_ns * dn;
+    r.limit_text = "FLOP bound";
+    r.ratio = ratio(r.figure, r.limit);
+    r.target = t.joints == 11 ? "< 2000 ns" : "";
+    r.note = "best batch, as the rate kernels (median " + fmt(t.median_ns) + " ns), " +
+             std::to_string(t.steps) + " steps; ratio to the scalar bound " +
+             fmt(t.min_ns / (per_joint_scalar_ns * dn)) + "×";
+    add(r);
+    Row j;
+    j.id = "compute_joint_" + std::to_string(t.joints) + "j";
+    j.group = cg;
+    j.metric = std::to_string(t.joints) + " joints: time per joint-tick";
+    j.figure = t.min_ns / dn;
+    j.unit = "ns";
+    j.limit = per_joint_bound_ns;
+    j.limit_text = "FLOP bound per joint";
+    j.ratio = ratio(j.figure, j.limit);
+    j.target = "linear in joints";
+    j.note = fmt(flops.arithmetic() / (t.min_ns / dn)) + " GFLOP/s achieved (median " +
+             fmt(t.median_ns / dn) + " ns)";
+    add(j);
+  }
+  {
+    Row l;
+    l.id = "compute_linearity";
+    l.group = cg;
+    l.metric = "per-joint cost at 44 joints / at 2 joints";
+    l.figure = (timings[2].min_ns / 44.0) / (timings[0].min_ns / 2.0);
+    l.unit = "";
+    l.limit = 1.0;
+    l.limit_text = "linear";
+    l.ratio = l.figure;
+    l.target = "≈ 1 (linear in joints)";
+    add(l);
+  }
+  // The whole ControlLoop::tick stepped on this thread (HAL read, supervisor, trajectory sample,
+  // controller, limits, HAL write, telemetry push), with the allocation counter running.
+  ArmOptions s2;
+  s2.joints = 2;
+  s2.bus = "sim";
+  ArmOptions f11;
+  f11.joints = 11;
+  f11.bus = "fake";
+  progress("ControlLoop::tick stepped (time, allocations)");
+  const SteppedResult st2 = step_arm(s2, plan.stepped_ticks);
+  const SteppedResult st11 = step_arm(f11, plan.stepped_ticks);
+  const SteppedResult st12 = step_arm([] { ArmOptions o; o.joints = 2; o.bus = "fake"; return o; }(),
+                                      plan.stepped_ticks);
+  auto loop_row = [&](const char* id, const char* what, const SteppedResult& s, double ctl_ns,
+                      const char* ctl_text, const std::string& target, const std::string& note) {
+    Row r;
+    r.id = id;
+    r.group = cg;
+    r.metric = what;
+    r.unit = "ns";
+    if (!s.error.empty()) r.not_measured = s.error;
+    else r.figure = s.ns_per_tick;
+    r.limit = ctl_ns;
+    r.limit_text = ctl_text;
+    r.ratio = ratio(r.figure, r.limit);
+    r.target = target;
+    r.note = note + "; best of " + std::to_string(s.ticks / 500) + " batches (median " +
+             fmt(s.median_ns) + " ns), final state " + s.final_state;
+    add(r);
+  };
+  loop_row("loop_tick_2j_fake", "whole ControlLoop::tick, 2 joints, fake HAL", st12,
+           timings[0].min_ns, "Controller::step alone", "",
+           "supervisor + trajectory + telemetry overhead over the controller");
+  loop_row("loop_tick_11j_fake", "whole ControlLoop::tick, 11 joints, fake HAL", st11,
+           timings[1].min_ns, "Controller::step alone", "< 2000 ns",
+           "the fake HAL costs ~nothing: this is the daemon's own tick");
+  loop_row("loop_tick_2j_sim", "whole ControlLoop::tick, 2 joints, sim backend", st2,
+           timings[0].min_ns, "Controller::step alone", "",
+           "includes the simulated plant (Table 1 arm, 10 RK4 substeps) inside HAL write");
+
+  // ---------------------------------------------------------------- memory
+  progress("memory: trocard, an 11-joint arm process");
+  const std::string mg = "Memory and allocations";
+  {
+    Row r;
+    r.id = "rss_trocard_2j";
+    r.group = mg;
+    r.metric = "peak RSS of trocard, 2 joints (sim backend, DDS off)";
+    r.unit = "MiB";
+    r.target = "< 32 MiB (at 11 joints)";
+    if (!have_trocard) {
+      r.not_measured = "no trocard at " + trocard_path;
+    } else {
+      // trocard's own shipped config (the binary may be older or newer than this tool's sources).
+      std::string yaml = run_process({trocard_path, "--print-default-config"}, 10.0).out;
+      const auto p = yaml.find("dds:\n  enabled: true");
+      if (p != std::string::npos) yaml.replace(p, 20, "dds:\n  enabled: false");
+      const auto a = yaml.find("arm_id: arm0");
+      if (a != std::string::npos) yaml.replace(a, 12, "arm_id: perfrss");
+      const std::string cfg = tmp + "/trocard-perf.yaml";
+      std::ofstream(cfg) << yaml;
+      const Finished f = run_process({trocard_path, "--config", cfg, "--log-level", "warn",
+                                      "--duration", std::to_string(plan.rss_s)},
+                                     plan.rss_s + 20.0, tmp + "/trocard-rss.log");
+      if (f.exit_code != 0) {
+        r.not_measured = "trocard exited " + std::to_string(f.exit_code) + " (log " + tmp + "/trocard-rss.log)";
+        keep_logs = true;
+      } else {
+        r.figure = static_cast<double>(f.maxrss_kib) / 1024.0;
+        r.note = trocard_path + " --duration " + fmt(plan.rss_s) +
+                 " s, arm disabled (nothing enables it without DDS); includes mlockall and the "
+                 "16 MiB heap prefault (rt.heap_prefault_bytes)";
+      }
+    }
+    add(r);
+  }
+  std::vector<long> rss11;
+  const std::vector<ArmResult> a11 =
+      run_arms(self, tmp, 1, "fake", 11, std::max(0.5, plan.rss_s), plan, fifo, rss11);
+  {
+    Row r;
+    r.id = "rss_arm_2j";
+    r.group = mg;
+    r.metric = "peak RSS of an arm process, 2 joints tracking (sim backend)";
+    r.unit = "MiB";
+    if (!a1.error.empty()) r.not_measured = a1.error;
+    else r.figure = static_cast<double>(rss_one.front()) / 1024.0;
+    r.note = "trocar-perf arm: the daemon's ControlLoop and HAL without the DDS bridge; same RT "
+             "settings (mlockall, 16 MiB heap prefault)";
+    add(r);
+    Row q;
+    q.id = "rss_arm_11j";
+    q.group = mg;
+    q.metric = "peak RSS of an arm process, 11 joints tracking (fake HAL)";
+    q.unit = "MiB";
+    q.target = "< 32 MiB";
+    if (!a11.front().error.empty()) q.not_measured = a11.front().error;
+    else q.figure = static_cast<double>(rss11.front()) / 1024.0;
+    q.note = "the sim plant tracks at most 8 joints (4–6 are passive): 11 joints run on a fake HAL";
+    add(q);
+  }
+  auto alloc_row = [&](const std::string& id, const std::string& what, std::optional<double> v,
+                       const std::string& err, const std::string& note) {
+    Row r;
+    r.id = id;
+    r.group = mg;
+    r.metric = what;
+    r.unit = "per tick";
+    r.target = "0 (must)";
+    if (!err.empty()) r.not_measured = err;
+    else r.figure = v;
+    r.note = note;
+    add(r);
+  };
+  alloc_row("allocs_rt_2j", "allocations per tick, RT thread running (2 joints, sim)",
+            a1.allocations_per_tick, a1.error,
+            "every heap allocation of the arm process (trocar::test_alloc) over the window; the "
+            "service side only drains preallocated rings there");
+  alloc_row("allocs_rt_11j", "allocations per tick, RT thread running (11 joints, fake HAL)",
+            a11.front().allocations_per_tick, a11.front().error, "as above");
+  auto per_tick = [](const SteppedResult& s) {
+    return s.ticks == 0 ? 0.0 : static_cast<double>(s.allocations) / static_cast<double>(s.ticks);
+  };
+  alloc_row("allocs_tick_2j", "allocations per ControlLoop::tick, stepped, 2 joints, sim", per_tick(st2),
+            st2.error, std::to_string(st2.ticks) + " ticks tracking, ScopedAllocationCounter");
+  alloc_row("allocs_tick_11j", "allocations per ControlLoop::tick, stepped, 11 joints, fake HAL",
+            per_tick(st11), st11.error, std::to_string(st11.ticks) + " ticks tracking");
+  alloc_row("allocs_controller_44j", "allocations per Controller::step, 44 joints",
+            static_cast<double>(timings[2].allocations) / static_cast<double>(timings[2].steps), "",
+            std::to_string(timings[2].steps) + " steps");
+
+  // ---------------------------------------------------------------- paper benchmark
+  progress("trocar-bench paper");
+  {
+    Row r;
+    r.id = "paper_realtime_factor";
+    r.group = "Offline paper benchmark";
+    r.metric = "trocar-bench paper: simulated seconds per wall second";
+    r.unit = "× real time";
+    r.target = "≥ 100×";
+    const double duration = plan.short_mode ? 4.0 : 12.0;
+    std::vector<std::string> cmd = {bench_path, "paper", "--json", "--duration", fmt(duration)};
+    if (plan.short_mode) {
+      for (const char* a : {"--reference", "square", "--strategy", "adaptive"}) cmd.emplace_back(a);
+    }
+    if (!have_bench) {
+      r.not_measured = "no trocar-bench at " + bench_path;
+    } else {
+      const Finished f = run_process(cmd, 600.0, tmp + "/paper.log");
+      std::set<std::string> scenarios;
+      const std::regex re(R"re("reference": "([a-z]+)", "variant": "([a-z]+)", "strategy": "([a-z_]+)")re");
+      for (std::sregex_iterator it(f.out.begin(), f.out.end(), re), end; it != end; ++it) {
+        scenarios.insert((*it)[1].str() + "/" + (*it)[2].str() + "/" + (*it)[3].str());
+      }
+      if (f.exit_code != 0 || scenarios.empty()) {
+        r.not_measured = "trocar-bench paper exited " + std::to_string(f.exit_code) + " with " +
+                         std::to_string(scenarios.size()) + " scenarios (log " + tmp + "/paper.log)";
+        keep_logs = true;
+      } else {
+        const double sim_s = duration * static_cast<double>(scenarios.size());
+        r.figure = sim_s / f.wall_s;
+        r.limit_text = "—";
+        std::string c = "trocar-bench";
+        for (std::size_t i = 1; i < cmd.size(); ++i) c += " " + cmd[i];
+        r.note = "`" + c + "`: " + std::to_string(scenarios.size()) + " scenarios × " + fmt(duration) +
+                 " s = " + fmt(sim_s) + " simulated s in " + fmt(f.wall_s) + " s wall (" +
+                 fmt(sim_s / std::max(f.cpu_s, 1e-9)) + " simulated s per CPU s; its own --jobs default)";
+      }
+    }
+    add(r);
+  }
+
+  // ---------------------------------------------------------------- DDS
+  const std::string uri = loopback_cyclone_uri();
+  progress("ddsperf ping-pong");
+  const DdsPerf dp = run_ddsperf(uri, dds_domain, plan.ddsperf_s);
+  {
+    const std::string g = "DDS (loopback)";
+    std::string why;
+    const bool dds_trocard = have_trocard && trocard_dds_support(trocard_path) == "yes";
+    if (!have_trocarctl) {
+      why = "no trocarctl at " + trocarctl_path + " (the DDS bridge + trocarctl are being built)";
+    } else if (!dds_trocard) {
+      why = "the trocard at " + trocard_path + " has no DDS interface";
+    } else {
+      why = "trocarctl and a DDS trocard exist, but trocar-perf's DDS probe (stamp the trajectory "
+            "write, find the first tick whose telemetry carries its id) is not written yet";
+    }
+    Row p;
+    p.id = "ddsperf_rtt";
+    p.group = g;
+    p.metric = "ddsperf ping-pong round trip, median (the DDS limit)";
+    p.unit = "µs";
+    if (!dp.ok) p.not_measured = dp.error;
+    else p.figure = dp.median_rtt_us;
+    p.note = "p99 " + fmt(dp.p99_rtt_us) + " µs, mean " + fmt(dp.mean_rtt_us) + " µs, " +
+             std::to_string(dp.samples) + " round trips, domain " + std::to_string(dds_domain) +
+             ", " + (uri.empty() ? std::string("default Cyclone config") : uri);
+    add(p);
+    Row t;
+    t.id = "dds_trajectory_to_tick";
+    t.group = g;
+    t.metric = "trajectory write → first tick that uses it (median/p99)";
+    t.unit = "µs";
+    t.not_measured = why;
+    if (dp.ok) {
+      t.limit = 1000.0 + 2.0 * dp.median_rtt_us;
+      t.limit_text = "one period + 2× ddsperf median";
+    }
+    t.target = "≤ one period + 2× ddsperf median";
+    add(t);
+    Row th;
+    th.id = "dds_telemetry_throughput";
+    th.group = g;
+    th.metric = "telemetry throughput per arm";
+    th.unit = "records/s";
+    th.not_measured = why;
+    th.limit = 1000.0;
+    th.limit_text = "1 kHz, telemetry_decimation 1";
+    add(th);
+    Row l;
+    l.id = "dds_telemetry_loss";
+    l.group = g;
+    l.metric = "telemetry loss at 1 kHz";
+    l.unit = "%";
+    l.not_measured = why;
+    l.target = "0";
+    add(l);
+  }
+
+  // ---------------------------------------------------------------- CAN
+  {
+    const std::string g = "CAN (CiA 402 over SocketCAN)";
+    const bool vcan = access("/sys/module/vcan", F_OK) == 0;
+    const std::string why =
+        vcan ? "vcan is available here, but trocar-perf's CAN probe is not written yet"
+             : "this host kernel has no vcan: needs the qemu HIL runner (tests/hil, being built)";
+    // Worst-case classic frame with 8 data bytes: 111 bits + ⌊(34 + 64 − 1)/4⌋ = 24 stuff bits.
+    const double bits_per_cycle = static_cast<double>(base.canopen.bit_rate) * base.period_s;
+    Row s;
+    s.id = "can_sync_tpdo_rpdo";
+    s.group = g;
+    s.metric = "SYNC → TPDO → RPDO per cycle";
+    s.unit = "µs";
+    s.not_measured = why;
+    s.limit = 1000.0;
+    s.limit_text = "one period";
+    add(s);
+    Row f;
+    f.id = "can_frames_per_cycle";
+    f.group = g;
+    f.metric = "frames per cycle";
+    f.unit = "frames";
+    f.not_measured = why;
+    f.limit = bits_per_cycle / 135.0;
+    f.limit_text = "classic CAN " + fmt(base.canopen.bit_rate * 1e-6) +
+                   " Mbit/s at 1 kHz, worst-case 8-byte frames (135 bit)";
+    add(f);
+    Row lc;
+    lc.id = "can_bus_load_classic";
+    lc.group = g;
+    lc.metric = "bus load, classic CAN";
+    lc.unit = "%";
+    lc.not_measured = why;
+    lc.limit = 100.0;
+    lc.limit_text = fmt(bits_per_cycle) + " bit per cycle";
+    add(lc);
+    Row lf = lc;
+    lf.id = "can_bus_load_fd";
+    lf.metric = "bus load, CAN FD";
+    lf.limit_text = "nominal/data bit rate of the FD config (e.g. 1/5 Mbit/s)";
+    add(lf);
+  }
+
+  info.load_after = load_average();
+  info.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  if (keep_logs) {
+    std::cerr << "trocar-perf: logs kept in " << tmp << "\n";
+  } else {
+    std::error_code ec;
+    std::filesystem::remove_all(tmp, ec);  // this run's own temporary directory only
+  }
+  if (!json_out.empty()) {
+    std::ofstream o(json_out);
+    print_json(o, info, rows);
+  }
+  if (json) print_json(std::cout, info, rows);
+  else print_markdown(std::cout, info, rows);
+  return 0;
+}
