@@ -3,7 +3,7 @@
 
 #include <gtest/gtest.h>
 
-#include "emulated_bus.hpp"
+#include "trocar/testing/canopen/emulated_bus.hpp"
 #include "trocar/canopen/cia402.hpp"
 #include "trocar/canopen/codec.hpp"
 #include "trocar/canopen/drive_pdo.hpp"

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "emulated_bus.hpp"
+#include "trocar/testing/canopen/emulated_bus.hpp"
 #include "trocar/canopen/bus_load.hpp"
 #include "trocar/canopen/sdo_client.hpp"
 
@@ -270,6 +270,19 @@ TEST_F(CanopenBusTest, CspModeHoldsThePositionLatchedAtEnable) {
   EXPECT_NEAR(fb[0].position, 0.0, 0.01);
 }
 
+TEST_F(CanopenBusTest, CspModeFollowsTheCommandedPositionOnceEnabled) {
+  auto c = testing::two_drive_config();
+  c.mode = OperationMode::kCyclicSynchronousPosition;
+  make(c);
+  boot();
+  request(DriveRequest::kEnable);
+  cmd[0].position = 0.3;  // ignored until the drive is enabled: no jump at enable.
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 500; ++i) cycle();
+  EXPECT_NEAR(fb[0].position, 0.3, 0.01);
+  EXPECT_NEAR(fb[1].position, 0.0, 0.01);
+}
+
 TEST_F(CanopenBusTest, ConfigureNamesTheNodeAndStepWhenADriveDoesNotAnswer) {
   auto c = testing::two_drive_config();
   c.drives[1].node_id = 9;
@@ -317,7 +330,8 @@ TEST_F(CanopenBusTest, BusOffErrorFrameIsReportedOnEveryJoint) {
   e.id = 0x40;  // CAN_ERR_BUSOFF
   e.length = 8;
   master_endpoint->push(e);
-  EXPECT_EQ(bus->read(fb), HalStatus::kBusError);
+  // The samples are valid: the status tells their age, the fault travels in the feedback.
+  EXPECT_NE(bus->read(fb), HalStatus::kBusError);
   EXPECT_EQ(fb[0].fault_code, kEmcyBusOff);
   EXPECT_EQ(fb[1].state, DriveState::kFault);
 }

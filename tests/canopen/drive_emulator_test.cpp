@@ -4,9 +4,10 @@
 
 #include <memory>
 
-#include "emulated_bus.hpp"
 #include "trocar/canopen/drive_pdo.hpp"
 #include "trocar/canopen/sdo_client.hpp"
+#include "trocar/plant/plant.hpp"
+#include "trocar/testing/canopen/emulated_bus.hpp"
 
 namespace trocar::drive_emulator {
 namespace {
@@ -154,6 +155,57 @@ TEST(InertiaFrictionJointTest, AcceleratesUnderTorqueAndCoastsDownWithFriction) 
   EXPECT_LT(j.velocity(), 0.05 * v);
   j.brake();
   EXPECT_EQ(j.velocity(), 0.0);
+}
+
+TEST(DriveGroupTest, DrivesOfOnePlantStepItOncePerSyncAndReportItsEncoders) {
+  auto hub = std::make_shared<LoopbackHub>();
+  auto arm = std::make_unique<PlantArm>();
+  PlantArm* plant = arm.get();
+  ASSERT_EQ(plant->joint_count(), 2);
+  const double counts = 4096.0 * 100.0 / 6.283185307179586;  // the plant's encoder (j10, j11)
+  DriveEmulatorConfig scaling;
+  scaling.counts_per_unit = scaling.velocity_counts_per_unit = counts;
+  canopen::testing::EmulatedDrives drives(hub, {10, 11}, std::move(arm), scaling);
+  auto config = canopen::testing::two_drive_config();
+  config.period_s = 0.002;  // the plant follows the master's 0x1006
+  for (std::size_t i = 0; i < 2; ++i) {
+    config.drives[i].node_id = static_cast<std::uint8_t>(10 + i);
+    config.drives[i].counts_per_unit = counts;
+    config.drives[i].velocity_counts_per_unit = counts;
+    config.drives[i].max_torque_permille = 5000;
+  }
+  auto endpoint = std::make_unique<LoopbackEndpoint>(hub);
+  canopen::CanopenBus bus(config, std::move(endpoint));
+  bus.configure();
+  bus.activate();
+  std::vector<hal::JointFeedback> fb(2);
+  std::vector<hal::JointCommand> cmd(2, {0.0, hal::DriveRequest::kEnable});
+  const auto cycle = [&] {
+    static_cast<void>(bus.read(fb));
+    static_cast<void>(bus.write(cmd));
+    drives.advance(std::chrono::milliseconds(2));
+  };
+  for (int i = 0; i < 10; ++i) cycle();
+  ASSERT_EQ(fb[0].state, hal::DriveState::kEnabled);
+  const std::uint64_t steps_before = plant->steps();
+  cmd[0].torque = 0.3;
+  for (int i = 0; i < 100; ++i) cycle();
+  EXPECT_EQ(plant->steps() - steps_before, 100U) << "one plant step per SYNC for both drives";
+  EXPECT_DOUBLE_EQ(plant->period(), 0.002);
+  EXPECT_GT(fb[0].position, 0.05);
+  for (int j = 0; j < 2; ++j) {
+    // The TPDO (read one cycle after the SYNC that produced it) carries the plant's encoder.
+    EXPECT_NEAR(fb[static_cast<std::size_t>(j)].position, plant->plant().measured_position(j),
+                std::abs(plant->plant().measured_velocity(j)) * 0.002 + 2.0 / counts);
+  }
+  // Disabled: the brake holds the joint where it was.
+  for (auto& c : cmd) c = {0.0, hal::DriveRequest::kDisable};
+  for (int i = 0; i < 100; ++i) cycle();
+  const double held = fb[0].position;
+  for (int i = 0; i < 100; ++i) cycle();
+  EXPECT_EQ(fb[0].state, hal::DriveState::kDisabled);
+  EXPECT_NEAR(fb[0].position, held, 5e-3);  // link held; the motor side moves with the spring
+  bus.shutdown();
 }
 
 }  // namespace

@@ -17,3 +17,39 @@ add_test(NAME hil_canopen_vcan_qemu
     --run "TROCAR_REQUIRE_VCAN=1 socketcan_test --gtest_color=no"
     --run "TROCAR_REQUIRE_VCAN=1 TROCAR_DRIVE_EMULATOR=/bin/trocar-drive-emulator hil_canopen_test --gtest_color=no")
 set_tests_properties(hil_canopen_vcan_qemu PROPERTIES TIMEOUT 300 LABELS "hil;qemu")
+
+# The REAL daemon over CAN (issue 6): runtime::Service on the canopen backend (config
+# trocard-canopen-hil.yaml, 2 ms) against trocar-drive-emulator moving the project's plant
+# (joints 10 and 11, one coupled plant per SYNC), candump beside each test: tracking the smoothed
+# sawtooth in adaptive mode with an RMSE bound, drive heartbeat loss, EMCY, bus-off error frame,
+# TPDO drops, and the daemon SIGKILLed. The HilReferenceTest case runs the same config on the sim
+# backend and needs no CAN (CTest hil_daemon_sim_reference, on the host).
+# Build: cmake --build . --target hil_daemon_test trocar-drive-emulator
+trocar_add_executable(hil_daemon_test SOURCES hil_daemon_test.cpp
+  DEPS trocar::runtime trocar::scenario trocar::canopen GTest::gtest GTest::gtest_main)
+target_compile_definitions(hil_daemon_test PRIVATE
+  TROCAR_HIL_CONFIG_DEFAULT="${CMAKE_CURRENT_SOURCE_DIR}/trocard-canopen-hil.yaml"
+  TROCAR_CART_CONFIG_EXAMPLE="${PROJECT_SOURCE_DIR}/drivers/canopen/config/trocard-can0.example.yaml")
+add_test(NAME hil_daemon_sim_reference
+  COMMAND hil_daemon_test --gtest_color=no --gtest_filter=HilReferenceTest.*)
+set_tests_properties(hil_daemon_sim_reference PROPERTIES TIMEOUT 120 LABELS "hil")
+
+# The daemon-over-CAN suite in the guest is opt-in until it is green on the CI machine: under TCG
+# on a loaded 2-core host the guest misses its 4 ms period by tens of ms (tests/hil/README.md).
+option(TROCAR_HIL_DAEMON "Run the daemon-over-vcan suite (hil_daemon_vcan_qemu) in CTest" OFF)
+if(NOT TROCAR_HIL_DAEMON)
+  message(STATUS "hil_daemon_vcan_qemu: not registered (configure with -DTROCAR_HIL_DAEMON=ON)")
+  return()
+endif()
+find_program(TROCAR_CANDUMP candump)
+if(NOT TROCAR_CANDUMP)
+  set(TROCAR_CANDUMP /usr/bin/candump)  # can-utils; the test fails (never skips) without it
+endif()
+add_test(NAME hil_daemon_vcan_qemu
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-in-qemu.sh --timeout 400
+    --bin $<TARGET_FILE:trocar-drive-emulator>
+    --bin $<TARGET_FILE:hil_daemon_test>
+    --bin ${TROCAR_CANDUMP}
+    --file ${CMAKE_CURRENT_SOURCE_DIR}/trocard-canopen-hil.yaml
+    --run "TROCAR_REQUIRE_VCAN=1 TROCAR_HIL_CONFIG=/data/trocard-canopen-hil.yaml TROCAR_DRIVE_EMULATOR=/bin/trocar-drive-emulator TROCAR_CANDUMP=/bin/candump hil_daemon_test --gtest_color=no --gtest_filter=HilDaemonTest.*")
+set_tests_properties(hil_daemon_vcan_qemu PROPERTIES TIMEOUT 450 LABELS "hil;qemu")

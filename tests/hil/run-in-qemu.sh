@@ -3,11 +3,13 @@
 # because the CI machine's own kernel has no CAN (socket(PF_CAN) -> EAFNOSUPPORT).
 #
 # Usage: run-in-qemu.sh [--timeout SECONDS] [--kernel VMLINUZ] [--fd] [--keep]
-#                       --bin FILE [--bin FILE ...] --run 'COMMAND' [--run 'COMMAND' ...]
+#                       --bin FILE [--bin FILE ...] [--file FILE ...]
+#                       --run 'COMMAND' [--run 'COMMAND' ...]
 #
 # Builds a busybox initramfs holding the given binaries (in /bin) and every shared library they need
 # (found with ldd), plus the kernel's own CAN modules (can, can-raw, can-dev, vcan, loaded with
-# modprobe from a copy of the kernel's modules tree). The guest creates vcan0 (mtu 72 with --fd;
+# modprobe from a copy of the kernel's modules tree); --file copies a data file (a config) to
+# /data/<its name>. The guest creates vcan0 (mtu 72 with --fd;
 # the default is also FD-capable as vcan accepts both), runs each --run command in order with
 # /bin on PATH and prints a marker line "TROCAR_HIL_EXIT=<rc>" that this script parses; the exit
 # code of the first failing command (or 0) becomes this script's exit code. No network device,
@@ -19,6 +21,7 @@ kernel=""
 keep=0
 fd=1
 bins=""
+files=""
 runs_file=$(mktemp)
 work=$(mktemp -d)
 cleanup() {
@@ -32,6 +35,7 @@ while [ $# -gt 0 ]; do
     --timeout) timeout_s=$2; shift 2 ;;
     --kernel) kernel=$2; shift 2 ;;
     --bin) bins="$bins $2"; shift 2 ;;
+    --file) files="$files $2"; shift 2 ;;
     --run) printf '%s\n' "$2" >>"$runs_file"; shift 2 ;;
     --classic) fd=0; shift ;;
     --keep) keep=1; shift ;;
@@ -68,6 +72,12 @@ for b in $bins; do
   for lib in $(ldd "$b" 2>/dev/null | awk '/=> \//{print $3} /^[[:space:]]*\//{print $1}'); do
     [ -e "$root$lib" ] || copy_with_path "$lib"
   done
+done
+
+mkdir -p "$root/data"
+for f in $files; do
+  [ -r "$f" ] || { echo "run-in-qemu: cannot read --file $f" >&2; exit 2; }
+  cp -L "$f" "$root/data/$(basename "$f")"
 done
 
 # The CAN modules and their dependencies, as listed by the kernel's own modules.dep.

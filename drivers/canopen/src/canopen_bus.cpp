@@ -428,7 +428,11 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
     if (j.diag.heartbeat_seen && cycle_ - j.diag.heartbeat_last_cycle > heartbeat_timeout_cycles_) {
       j.comm_fault = kEmcyHeartbeat;
     }
-    if (age > config_.stale_fault_cycles && j.comm_fault == 0) j.comm_fault = kEmcyRpdoTimeout;
+    // Only a drive that has been producing TPDOs can miss them: before its first one (boot,
+    // a slow start) the age says "no feedback" and the supervisor refuses to enable.
+    if (j.tpdo_seen && age > config_.stale_fault_cycles && j.comm_fault == 0) {
+      j.comm_fault = kEmcyRpdoTimeout;
+    }
     const State state = j.tpdo_seen ? decode_statusword(j.fb1.statusword) : State::kInvalid;
     out.state = j.tpdo_seen ? to_drive_state(state) : hal::DriveState::kUnknown;
     std::uint16_t code = 0;
@@ -450,7 +454,10 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
     j.diag.statusword = j.fb1.statusword;
     j.diag.fault_code = code;
   }
-  if (bus_fault_ != 0) return hal::HalStatus::kBusError;
+  // A bus fault (bus-off, error passive) is reported in every joint's feedback (kFault with the
+  // code) while the samples themselves are still valid, so the status only says how fresh they
+  // are: a consumer that discards the feedback of a kBusError read (the safety supervisor does)
+  // would otherwise never see the code.
   return stale ? hal::HalStatus::kStale : hal::HalStatus::kOk;
 }
 
@@ -491,8 +498,16 @@ hal::HalStatus CanopenBus::write(std::span<const hal::JointCommand> command) noe
       out.target_torque =
           static_cast<std::int16_t>(std::lround(std::clamp(permille, -limit, limit)));
     }
-    // CSP: the HAL command carries no position yet, so hold the position latched at enable.
+    // CSP: follow the commanded (trajectory) position once enabled; until then, and for a
+    // non-finite command, hold the position latched while the drive was not enabled, so that
+    // enabling never makes the drive jump.
     out.target_position = j.hold_position;
+    if (state == State::kOperationEnabled && request == hal::DriveRequest::kEnable &&
+        std::isfinite(c.position)) {
+      const double range = j.cfg.position_range * j.cfg.counts_per_unit;
+      out.target_position = static_cast<std::int32_t>(
+          std::lround(std::clamp(c.position * j.cfg.counts_per_unit, -range, range)));
+    }
     j.diag.controlword = out.controlword;
     send_counted(encode_rpdo1(j.cfg.node_id, config_.mode, out), ok);
   }

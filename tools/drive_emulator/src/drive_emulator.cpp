@@ -133,7 +133,8 @@ std::uint32_t DriveEmulator::read_live(std::uint16_t index, const Entry& entry) 
     case od::kModesOfOperationDisplay:
       return static_cast<std::uint8_t>(mode_);
     case od::kPositionActual:
-      return static_cast<std::uint32_t>(to_counts(joint_->position() * cfg_.counts_per_unit));
+      return static_cast<std::uint32_t>(
+          to_counts((joint_->position() + encoder_offset_) * cfg_.counts_per_unit));
     case od::kVelocityActual:
       return static_cast<std::uint32_t>(
           to_counts(joint_->velocity() * cfg_.velocity_counts_per_unit));
@@ -336,6 +337,7 @@ void DriveEmulator::handle_sync(Nanos now, Transport& tx) {
   }
   last_sync_ = now;
   sync_seen_ = true;
+  sync_period_s_ = dt;
 
   const State before = machine_.state();
   for (int p = 0; p < 2; ++p) {
@@ -374,7 +376,15 @@ void DriveEmulator::handle_sync(Nanos now, Transport& tx) {
     joint_->brake();
   }
   applied_torque_ = torque;
-  after_state_change(before, tx);
+  sync_state_before_ = before;
+  sync_pending_ = true;
+  if (!deferred_sync_) finish_sync(tx);
+}
+
+void DriveEmulator::finish_sync(Transport& tx) {
+  if (!sync_pending_) return;
+  sync_pending_ = false;
+  after_state_change(sync_state_before_, tx);
   send_tpdos(tx);
 }
 

@@ -1,26 +1,53 @@
 // trocar-drive-emulator: emulated CiA 402 drives on a CAN interface (issue 6).
 //
-//   trocar-drive-emulator [--interface vcan0] [--node N]... [--duration S] [--rated-torque NM]
-//                         [--counts-per-rad C] [--drop-tpdos K] [--no-heartbeat] [--quiet]
-// Signals: SIGUSR1 injects a fault 0x2310 (over-current) on every node; SIGUSR2 toggles "silent";
-// SIGTERM/SIGINT end the process. State changes are logged on stderr; the exit summary on stdout
-// ("node 1: ... quick_stops=1 master_heartbeat_losses=1") is parsed by the HIL tests.
+//   trocar-drive-emulator [--interface vcan0] [--node N]... [--plant default|FILE]
+//                         [--duration S] [--rated-torque NM] [--counts-per-rad C]
+//                         [--velocity-counts-per-rad C] [--drop-tpdos K] [--no-heartbeat]
+//                         [--control FIFO] [--quiet]
+//
+// Physics: without --plant every node moves its own InertiaFrictionJoint. With --plant, the
+// process serves the plant's tracked joints (trocar::plant, e.g. joints 10 and 11 of the default
+// arm: the same physics as the daemon's sim backend) and the i-th --node drives tracked joint i;
+// one plant, coupled, stepped once per SYNC with every drive's torque (see DriveGroup).
+//
+// Fault injection at run time: signals (SIGUSR1: fault 0x2310 on every node; SIGUSR2: toggle
+// "silent") or, with --control FIFO, one command per line written to that named pipe (created if
+// missing); NODE 0 means every node:
+//   fault NODE CODE          EMCY + Fault with CODE (e.g. 0x2310)
+//   drop-tpdos NODE K        drop the TPDOs (TPDO1 and TPDO2) of the next K SYNCs
+//   heartbeat NODE on|off    start/stop the heartbeat producer only
+//   silent NODE on|off       send nothing at all (dead node)
+//   jump NODE RAD            encoder jump: add RAD to the reported position
+//   error-frame busoff|passive   put an error frame on the bus (what a controller reports)
+// Each command is echoed on stderr ("[t] control: ..."). State changes are logged on stderr; the
+// exit summary on stdout ("node 1: ... quick_stops=1 master_heartbeat_losses=1") is parsed by the
+// HIL tests.
 
+#include <fcntl.h>
 #include <poll.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
-#include "trocar/drive_emulator/drive_emulator.hpp"
+#include "trocar/drive_emulator/drive_group.hpp"
+#include "trocar/plant/plant.hpp"
 
 namespace {
+
+using trocar::drive_emulator::DriveEmulator;
+using trocar::drive_emulator::DriveGroup;
 
 std::atomic<bool> g_stop{false};
 std::atomic<int> g_faults{0};
@@ -32,15 +59,132 @@ extern "C" void on_silence(int) { g_silence_toggles.fetch_add(1); }
 
 void usage() {
   std::fprintf(stderr,
-               "usage: trocar-drive-emulator [--interface IF] [--node N]... [--duration S]\n"
-               "       [--rated-torque NM] [--counts-per-rad C] [--drop-tpdos K] [--no-heartbeat]"
-               " [--quiet]\n");
+               "usage: trocar-drive-emulator [--interface IF] [--node N]... [--plant default|FILE]\n"
+               "       [--duration S] [--rated-torque NM] [--counts-per-rad C]\n"
+               "       [--velocity-counts-per-rad C] [--drop-tpdos K] [--no-heartbeat]\n"
+               "       [--control FIFO] [--quiet]\n");
+}
+
+/// The --control named pipe: non-blocking, with our own write end open so that it never reads
+/// EOF when the writer closes.
+class ControlPipe {
+ public:
+  explicit ControlPipe(const std::string& path) {
+    if (::mkfifo(path.c_str(), 0600) != 0 && errno != EEXIST) {
+      throw std::runtime_error("--control " + path + ": " + std::strerror(errno));
+    }
+    rd_ = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (rd_ < 0) throw std::runtime_error("--control " + path + ": " + std::strerror(errno));
+    wr_ = ::open(path.c_str(), O_WRONLY | O_NONBLOCK | O_CLOEXEC);
+  }
+  ~ControlPipe() {
+    if (rd_ >= 0) ::close(rd_);
+    if (wr_ >= 0) ::close(wr_);
+  }
+  ControlPipe(const ControlPipe&) = delete;
+  ControlPipe& operator=(const ControlPipe&) = delete;
+  /// Complete lines received so far.
+  std::vector<std::string> lines() {
+    char buf[512];
+    for (;;) {
+      const ssize_t n = ::read(rd_, buf, sizeof buf);
+      if (n <= 0) break;
+      pending_.append(buf, static_cast<std::size_t>(n));
+    }
+    std::vector<std::string> out;
+    for (std::size_t nl = pending_.find('\n'); nl != std::string::npos;
+         nl = pending_.find('\n')) {
+      out.push_back(pending_.substr(0, nl));
+      pending_.erase(0, nl + 1);
+    }
+    return out;
+  }
+
+ private:
+  int rd_ = -1;
+  int wr_ = -1;
+  std::string pending_;
+};
+
+bool on_off(const std::string& v, bool& out) {
+  if (v == "on") {
+    out = true;
+  } else if (v == "off") {
+    out = false;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+/// Applies one control command. @return an error text, empty on success.
+std::string apply_control(const std::string& line, DriveGroup& group,
+                          trocar::canopen::Transport& bus) {
+  std::istringstream in(line);
+  std::string verb;
+  in >> verb;
+  if (verb.empty()) return "";
+  if (verb == "error-frame") {
+    std::string kind;
+    in >> kind;
+    trocar::canopen::Frame e;
+    e.error = true;
+    e.length = 8;
+    if (kind == "busoff") {
+      e.id = 0x40;  // CAN_ERR_BUSOFF
+    } else if (kind == "passive") {
+      e.id = 0x04;         // CAN_ERR_CRTL
+      e.data[1] = 0x30;    // CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE
+    } else {
+      return "error-frame: '" + kind + "' is neither busoff nor passive";
+    }
+    return bus.send(e) == trocar::socketcan::IoStatus::kOk ? "" : "error-frame: send failed";
+  }
+  std::string node_text, arg;
+  in >> node_text >> arg;
+  unsigned long node = 0;
+  try {
+    node = std::stoul(node_text, nullptr, 0);
+  } catch (const std::exception&) {
+    return verb + ": NODE '" + node_text + "' is not a number";
+  }
+  std::vector<DriveEmulator*> targets;
+  for (std::size_t i = 0; i < group.size(); ++i) {
+    if (node == 0 || group.drive(i).node_id() == node) targets.push_back(&group.drive(i));
+  }
+  if (targets.empty()) return verb + ": no node " + node_text;
+  try {
+    if (verb == "fault") {
+      const auto code = static_cast<std::uint16_t>(std::stoul(arg, nullptr, 0));
+      for (auto* d : targets) d->inject_fault(code, bus);
+    } else if (verb == "drop-tpdos") {
+      const auto k = static_cast<std::uint32_t>(std::stoul(arg, nullptr, 0));
+      for (auto* d : targets) d->drop_tpdos(2 * k);  // TPDO1 and TPDO2 of each SYNC
+    } else if (verb == "heartbeat" || verb == "silent") {
+      bool v = false;
+      if (!on_off(arg, v)) return verb + ": '" + arg + "' is neither on nor off";
+      for (auto* d : targets) {
+        if (verb == "heartbeat") {
+          d->set_heartbeat_enabled(v);
+        } else {
+          d->set_silent(v);
+        }
+      }
+    } else if (verb == "jump") {
+      const double offset = std::stod(arg);
+      for (auto* d : targets) d->jump_encoder(offset);
+    } else {
+      return "unknown command '" + verb + "'";
+    }
+  } catch (const std::exception&) {
+    return verb + ": bad argument '" + arg + "'";
+  }
+  return "";
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  using trocar::drive_emulator::DriveEmulator;
   using trocar::drive_emulator::DriveEmulatorConfig;
   std::string interface = "vcan0";
   std::vector<int> nodes;
@@ -49,6 +193,8 @@ int main(int argc, char** argv) {
   unsigned drop = 0;
   bool heartbeat = true;
   bool quiet = false;
+  std::string plant_source;
+  std::string control_path;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const auto value = [&]() -> std::string {
@@ -68,10 +214,16 @@ int main(int argc, char** argv) {
       base.rated_torque = std::stod(value());
     } else if (a == "--counts-per-rad") {
       base.counts_per_unit = base.velocity_counts_per_unit = std::stod(value());
+    } else if (a == "--velocity-counts-per-rad") {
+      base.velocity_counts_per_unit = std::stod(value());
     } else if (a == "--drop-tpdos") {
       drop = static_cast<unsigned>(std::stoul(value()));
     } else if (a == "--no-heartbeat") {
       heartbeat = false;
+    } else if (a == "--plant") {
+      plant_source = value();
+    } else if (a == "--control") {
+      control_path = value();
     } else if (a == "--quiet") {
       quiet = true;
     } else {
@@ -85,7 +237,20 @@ int main(int argc, char** argv) {
     trocar::socketcan::ChannelOptions options;
     options.timestamps = false;
     trocar::canopen::SocketcanTransport bus(interface, options);
-    std::vector<std::unique_ptr<DriveEmulator>> drives;
+    std::unique_ptr<trocar::drive_emulator::PlantArm> arm;
+    if (!plant_source.empty()) {
+      trocar::drive_emulator::PlantArmOptions o;
+      if (plant_source != "default") o.plant = trocar::plant::load_plant_config(plant_source);
+      arm = std::make_unique<trocar::drive_emulator::PlantArm>(o);
+      if (static_cast<int>(nodes.size()) != arm->joint_count()) {
+        std::fprintf(stderr, "trocar-drive-emulator: --plant tracks %d joints: give as many --node\n",
+                     arm->joint_count());
+        return 2;
+      }
+    }
+    DriveGroup group(std::move(arm));
+    std::unique_ptr<ControlPipe> control;
+    if (!control_path.empty()) control = std::make_unique<ControlPipe>(control_path);
     const auto clock = [] {
       return std::chrono::duration_cast<std::chrono::nanoseconds>(
           std::chrono::steady_clock::now().time_since_epoch());
@@ -97,22 +262,26 @@ int main(int argc, char** argv) {
       }
       DriveEmulatorConfig c = base;
       c.node_id = static_cast<std::uint8_t>(n);
-      drives.push_back(std::make_unique<DriveEmulator>(c, nullptr));
-      drives.back()->drop_tpdos(drop);
-      drives.back()->set_heartbeat_enabled(heartbeat);
-      drives.back()->power_on(clock(), bus);
+      DriveEmulator& d = group.add(c);
+      d.drop_tpdos(drop);
+      d.set_heartbeat_enabled(heartbeat);
     }
+    group.power_on(clock(), bus);
     std::signal(SIGTERM, on_stop);
     std::signal(SIGINT, on_stop);
     std::signal(SIGUSR1, on_fault);
     std::signal(SIGUSR2, on_silence);
-    std::fprintf(stderr, "trocar-drive-emulator: %zu node(s) on %s\n", drives.size(),
-                 interface.c_str());
+    std::fprintf(stderr, "trocar-drive-emulator: %zu node(s) on %s, physics: %s\n", group.size(),
+                 interface.c_str(),
+                 group.arm() != nullptr ? "trocar::plant (one coupled plant)" : "inertia+friction");
     std::fflush(stderr);
 
     const auto start = clock();
-    std::vector<trocar::canopen::State> last_state(drives.size(), trocar::canopen::State::kInvalid);
-    std::vector<trocar::canopen::NmtState> last_nmt(drives.size(),
+    const auto stamp = [&](std::chrono::nanoseconds t) {
+      return std::chrono::duration<double>(t - start).count();
+    };
+    std::vector<trocar::canopen::State> last_state(group.size(), trocar::canopen::State::kInvalid);
+    std::vector<trocar::canopen::NmtState> last_nmt(group.size(),
                                                     trocar::canopen::NmtState::kBootUp);
     int faults_done = 0;
     int silence_done = 0;
@@ -121,11 +290,19 @@ int main(int argc, char** argv) {
       const auto now = clock();
       if (duration > 0 && now - start > std::chrono::duration<double>(duration)) break;
       for (; faults_done < g_faults.load(); ++faults_done) {
-        for (auto& d : drives) d->inject_fault(0x2310, bus);
+        for (std::size_t i = 0; i < group.size(); ++i) group.drive(i).inject_fault(0x2310, bus);
       }
       for (; silence_done < g_silence_toggles.load(); ++silence_done) {
         silent = !silent;
-        for (auto& d : drives) d->set_silent(silent);
+        for (std::size_t i = 0; i < group.size(); ++i) group.drive(i).set_silent(silent);
+      }
+      if (control) {
+        for (const std::string& line : control->lines()) {
+          const std::string error = apply_control(line, group, bus);
+          std::fprintf(stderr, "[%9.3f] control: %s%s%s\n", stamp(clock()), line.c_str(),
+                       error.empty() ? "" : ": ", error.c_str());
+          std::fflush(stderr);
+        }
       }
       static_cast<void>(bus.wait_readable(std::chrono::milliseconds(1)));
       trocar::canopen::Frame f;
@@ -136,34 +313,38 @@ int main(int argc, char** argv) {
           break;
         }
         if (s != trocar::socketcan::IoStatus::kOk) continue;
-        const auto t = clock();
-        for (auto& d : drives) d->handle(f, t, bus);
+        group.handle(f, clock(), bus);
       }
       const auto t = clock();
-      for (std::size_t i = 0; i < drives.size(); ++i) {
-        drives[i]->tick(t, bus);
-        if (!quiet &&
-            (drives[i]->state() != last_state[i] || drives[i]->nmt_state() != last_nmt[i])) {
-          std::fprintf(stderr, "[%9.3f] node %u: %s, %s\n",
-                       std::chrono::duration<double>(t - start).count(), drives[i]->node_id(),
-                       trocar::canopen::to_string(drives[i]->nmt_state()),
-                       trocar::canopen::to_string(drives[i]->state()));
+      group.tick(t, bus);
+      for (std::size_t i = 0; i < group.size(); ++i) {
+        DriveEmulator& d = group.drive(i);
+        if (!quiet && (d.state() != last_state[i] || d.nmt_state() != last_nmt[i])) {
+          std::fprintf(stderr, "[%9.3f] node %u: %s, %s\n", stamp(t), d.node_id(),
+                       trocar::canopen::to_string(d.nmt_state()),
+                       trocar::canopen::to_string(d.state()));
           std::fflush(stderr);
         }
-        last_state[i] = drives[i]->state();
-        last_nmt[i] = drives[i]->nmt_state();
+        last_state[i] = d.state();
+        last_nmt[i] = d.nmt_state();
       }
     }
-    for (const auto& d : drives) {
-      const auto& c = d->counters();
+    for (std::size_t i = 0; i < group.size(); ++i) {
+      const DriveEmulator& d = group.drive(i);
+      const auto& c = d.counters();
       std::printf(
           "node %u: state='%s' syncs=%llu rpdos=%llu tpdos=%llu sdo=%llu emcy=%llu "
-          "quick_stops=%llu master_heartbeat_losses=%llu\n",
-          d->node_id(), trocar::canopen::to_string(d->state()),
+          "quick_stops=%llu master_heartbeat_losses=%llu position=%.6f\n",
+          d.node_id(), trocar::canopen::to_string(d.state()),
           static_cast<unsigned long long>(c.syncs), static_cast<unsigned long long>(c.rpdos),
           static_cast<unsigned long long>(c.tpdos), static_cast<unsigned long long>(c.sdo_requests),
           static_cast<unsigned long long>(c.emcys), static_cast<unsigned long long>(c.quick_stops),
-          static_cast<unsigned long long>(c.master_heartbeat_losses));
+          static_cast<unsigned long long>(c.master_heartbeat_losses), d.joint().position());
+    }
+    if (group.arm() != nullptr) {
+      std::printf("plant: %llu steps, period %.6f s, %d substeps\n",
+                  static_cast<unsigned long long>(group.arm()->steps()), group.arm()->period(),
+                  group.arm()->plant().substeps());
     }
     std::fflush(stdout);
   } catch (const std::exception& e) {

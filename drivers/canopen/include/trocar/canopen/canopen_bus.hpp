@@ -12,7 +12,11 @@
 ///   joint with its age in cycles and, for faults, a code: the drive's EMCY / 0x603F code, or
 ///   kEmcyHeartbeat (drive heartbeat lost), kEmcyRpdoTimeout (TPDOs stale beyond
 ///   stale_fault_cycles), kEmcyBusOff / kEmcyErrorPassive (bus). Communication faults are latched
-///   until a kFaultReset request after the condition has cleared.
+///   until a kFaultReset request after the condition has cleared. A bus fault is reported per
+///   joint (kFault + code); read()'s status then still tells only the samples' freshness
+///   (kOk / kStale), because the feedback is valid and the supervisor needs the code.
+/// CSP: while enabled, the target position is JointCommand::position (the trajectory's desired
+///   position); otherwise the position latched while not enabled.
 ///
 /// One cycle is read() ... write(); TPDOs answering the SYNC of cycle k's write() are consumed by
 /// the read() of cycle k+1 and reported with age 0.

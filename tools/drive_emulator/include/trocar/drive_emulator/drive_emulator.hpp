@@ -58,11 +58,28 @@ class DriveEmulator {
   /// Time-driven work: heartbeat producer, master-heartbeat consumer. Call every millisecond or so.
   void tick(Nanos now, Transport& tx);
 
+  /// Deferred SYNC (drives sharing one coupled plant, see DriveGroup): handle() of a SYNC then
+  /// only applies the RPDOs, runs the state machine and posts this drive's torque to its joint;
+  /// the owner steps the shared physics and calls finish_sync() to send the TPDOs.
+  void set_deferred_sync(bool deferred) noexcept { deferred_sync_ = deferred; }
+  /// A deferred SYNC waits for finish_sync().
+  [[nodiscard]] bool sync_pending() const noexcept { return sync_pending_; }
+  /// Completes a deferred SYNC: state-change bookkeeping, then the TPDOs with the new state.
+  void finish_sync(Transport& tx);
+  /// 0x1006 communication cycle period as the master configured it [µs] (0: not set).
+  [[nodiscard]] std::uint32_t cycle_period_us() const {
+    return od_.at(key(canopen::od::kCommunicationCyclePeriod, 0)).value;
+  }
+  /// Period of the last SYNC step [s] (0x1006, else the measured SYNC interval).
+  [[nodiscard]] double sync_period() const noexcept { return sync_period_s_; }
+
   // --- fault injection ---
   /// Raises a drive fault with `error_code` (EMCY, fault reaction, then Fault).
   void inject_fault(std::uint16_t error_code, Transport& tx);
-  /// Drops the next `count` TPDO transmissions.
+  /// Drops the next `count` TPDO transmissions (each of TPDO1 and TPDO2 counts one).
   void drop_tpdos(std::uint32_t count) noexcept { drop_tpdos_ = count; }
+  /// Adds `offset` [rad] to the reported position from now on (an encoder jump).
+  void jump_encoder(double offset) noexcept { encoder_offset_ += offset; }
   /// Silent: sends nothing at all (dead node), still listens.
   void set_silent(bool silent) noexcept { silent_ = silent; }
   /// Stops/starts the heartbeat producer only.
@@ -128,6 +145,11 @@ class DriveEmulator {
   bool master_armed_ = false;
   bool master_lost_ = false;
   std::uint32_t drop_tpdos_ = 0;
+  double encoder_offset_ = 0.0;
+  bool deferred_sync_ = false;
+  bool sync_pending_ = false;
+  State sync_state_before_ = State::kInvalid;
+  double sync_period_s_ = 0.001;
   bool silent_ = false;
   bool heartbeat_enabled_ = true;
   EmulatorCounters counters_;

@@ -1,0 +1,68 @@
+#pragma once
+// Test harness: emulated CiA 402 drives (a drive_emulator::DriveGroup, optionally moving one
+// shared trocar::plant arm) and a CanopenBus on one in-memory loopback bus, stepped in simulated
+// time (deterministic, no kernel, no threads).
+
+#include <chrono>
+#include <memory>
+#include <vector>
+
+#include "trocar/canopen/canopen_bus.hpp"
+#include "trocar/drive_emulator/drive_group.hpp"
+#include "trocar/testing/canopen/loopback_bus.hpp"
+
+namespace trocar::canopen::testing {
+
+class EmulatedDrives {
+ public:
+  /// `arm`: the drives move its tracked joints in node order; null: InertiaFrictionJoint each.
+  /// `base`: every drive's config but the node id (scaling must match the master's).
+  explicit EmulatedDrives(std::shared_ptr<LoopbackHub> hub, std::vector<std::uint8_t> nodes,
+                          std::unique_ptr<drive_emulator::PlantArm> arm = nullptr,
+                          const drive_emulator::DriveEmulatorConfig& base = {})
+      : hub_(hub), endpoint_(hub), group_(std::move(arm)) {
+    for (const std::uint8_t n : nodes) {
+      drive_emulator::DriveEmulatorConfig c = base;
+      c.node_id = n;
+      group_.add(c);
+    }
+    group_.power_on(now_, endpoint_);
+    hub_->pump = [this] { advance(std::chrono::microseconds(200)); };
+  }
+  ~EmulatedDrives() { hub_->pump = nullptr; }
+  EmulatedDrives(const EmulatedDrives&) = delete;
+  EmulatedDrives& operator=(const EmulatedDrives&) = delete;
+
+  /// Lets the drives process what is queued, then advances time by dt and ticks them.
+  void advance(std::chrono::nanoseconds dt) {
+    Frame f;
+    while (endpoint_.receive(f) != IoStatus::kEmpty) group_.handle(f, now_, endpoint_);
+    now_ += dt;
+    group_.tick(now_, endpoint_);
+  }
+  drive_emulator::DriveEmulator& drive(std::size_t i) { return group_.drive(i); }
+  drive_emulator::DriveGroup& group() { return group_; }
+  LoopbackEndpoint& endpoint() { return endpoint_; }
+
+ private:
+  std::shared_ptr<LoopbackHub> hub_;
+  LoopbackEndpoint endpoint_;
+  drive_emulator::DriveGroup group_;
+  std::chrono::nanoseconds now_{0};
+};
+
+inline CanopenBusConfig two_drive_config() {
+  CanopenBusConfig c;
+  c.interface = "loopback";
+  c.period_s = 0.001;
+  DriveConfig a;
+  a.name = "j10";
+  a.node_id = 1;
+  DriveConfig b;
+  b.name = "j11";
+  b.node_id = 2;
+  c.drives = {a, b};
+  return c;
+}
+
+}  // namespace trocar::canopen::testing

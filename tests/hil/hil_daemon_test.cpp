@@ -1,0 +1,776 @@
+// Hardware-in-the-loop with the REAL daemon (issue 6): runtime::Service (the control loop, RT
+// thread, supervisor, adaptive PD + DRNN) on the canopen backend, configured from
+// tests/hil/trocard-canopen-hil.yaml, against trocar-drive-emulator serving joints 10 and 11 of
+// the project's plant (trocar::plant, one coupled plant stepped per SYNC) on a kernel vcan0, with
+// candump (can-utils) logging the wire beside every test as an independent observer.
+//
+// Runs inside the qemu guest (run-in-qemu.sh, CTest hil_daemon_vcan_qemu). TCG timing is noisy,
+// so the control period is 4 ms and every budget is stated in control cycles. Each fault test
+// measures, from the daemon's telemetry, the cycles from the injection to the latched fault and to
+// the safe state (torque off, every drive reported disabled / fault), and, from the candump log,
+// the SYNCs until the drive's own statusword shows its power stage off.
+//
+// SimBackendTracksTheSameSawtooth needs no CAN: it runs the same config on the sim backend (the
+// same plant in-process) as the reference the CAN figures are compared with.
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <net/if.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <optional>
+#include <stdexcept>
+#include <utility>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "trocar/canopen/bus_load.hpp"
+#include "trocar/canopen/canopen_bus.hpp"
+#include "trocar/canopen/sdo_client.hpp"
+#include "trocar/rt/clock.hpp"
+#include "trocar/runtime/daemon_config.hpp"
+#include "trocar/runtime/service.hpp"
+#include "trocar/scenario/paper_run.hpp"
+
+extern char** environ;
+
+namespace trocar::hil {
+namespace {
+
+using canopen::Frame;
+using canopen::State;
+
+constexpr const char* kControl = "/tmp/trocar-hil-control";
+constexpr const char* kEmulatorOut = "/tmp/trocar-hil-emulator.out";
+constexpr const char* kEmulatorErr = "/tmp/trocar-hil-emulator.err";
+constexpr const char* kCandumpLog = "/tmp/trocar-hil-candump.log";
+constexpr std::uint8_t kNode10 = 10;
+constexpr std::uint8_t kNode11 = 11;
+
+bool vcan_available() {
+  const int fd = ::socket(PF_CAN, SOCK_RAW, 1);
+  if (fd < 0) return false;
+  ::close(fd);
+  return ::if_nametoindex("vcan0") != 0;
+}
+
+std::string config_path() {
+  const char* p = std::getenv("TROCAR_HIL_CONFIG");
+  return p != nullptr ? p : TROCAR_HIL_CONFIG_DEFAULT;
+}
+
+runtime::DaemonConfig hil_config() { return runtime::load_daemon_config(config_path()); }
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+pid_t spawn(const std::vector<std::string>& args, const char* out, const char* err) {
+  std::vector<std::string> a = args;
+  std::vector<char*> argv;
+  for (auto& s : a) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  if (out != nullptr) {
+    posix_spawn_file_actions_addopen(&actions, 1, out, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  }
+  if (err != nullptr) {
+    posix_spawn_file_actions_addopen(&actions, 2, err, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  }
+  pid_t pid = 0;
+  const int rc = posix_spawnp(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  return rc == 0 ? pid : -1;
+}
+
+void stop_process(pid_t& pid, int sig = SIGTERM) {
+  if (pid <= 0) return;
+  ::kill(pid, sig);
+  for (int i = 0; i < 200; ++i) {
+    int status = 0;
+    if (::waitpid(pid, &status, WNOHANG) == pid) {
+      pid = 0;
+      return;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, nullptr, 0);
+  pid = 0;
+}
+
+/// One line of `candump -L`: "(1700000000.123456) vcan0 18A#2700E80300000000".
+struct WireFrame {
+  double t = 0.0;
+  std::uint32_t id = 0;
+  std::vector<std::uint8_t> data;
+  [[nodiscard]] std::uint16_t u16(std::size_t at) const {
+    return static_cast<std::uint16_t>(data.at(at) | (data.at(at + 1) << 8));
+  }
+};
+
+std::vector<WireFrame> parse_candump(const std::string& text) {
+  std::vector<WireFrame> out;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto open = line.find('(');
+    const auto close = line.find(')');
+    const auto hash = line.find('#');
+    if (open == std::string::npos || close == std::string::npos || hash == std::string::npos) {
+      continue;
+    }
+    WireFrame f;
+    f.t = std::stod(line.substr(open + 1, close - open - 1));
+    const auto space = line.rfind(' ', hash);
+    f.id = static_cast<std::uint32_t>(std::stoul(line.substr(space + 1, hash - space - 1), nullptr, 16));
+    std::string hex = line.substr(hash + 1);
+    if (!hex.empty() && hex[0] == 'R') continue;
+    for (std::size_t i = 0; i + 1 < hex.size(); i += 2) {
+      if (!std::isxdigit(static_cast<unsigned char>(hex[i]))) break;
+      f.data.push_back(static_cast<std::uint8_t>(std::stoul(hex.substr(i, 2), nullptr, 16)));
+    }
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+bool power_stage_off(State s) {
+  return s == State::kSwitchOnDisabled || s == State::kReadyToSwitchOn ||
+         s == State::kSwitchedOn || s == State::kFault || s == State::kNotReadyToSwitchOn;
+}
+
+/// SYNCs on the wire from the first frame at or after `t0` up to the first TPDO1 of `node` whose
+/// statusword shows the power stage off (or -1 if it never did).
+int syncs_until_drive_off(const std::vector<WireFrame>& wire, double t0, std::uint8_t node) {
+  int syncs = 0;
+  for (const WireFrame& f : wire) {
+    if (f.t < t0) continue;
+    if (f.id == 0x080) ++syncs;
+    if (f.id == 0x180U + node && f.data.size() >= 2 &&
+        power_stage_off(canopen::decode_statusword(f.u16(0)))) {
+      return syncs;
+    }
+  }
+  return -1;
+}
+
+/// Wall time of the kernel clock candump stamps with (CLOCK_REALTIME) [s].
+double wall_now() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
+}
+
+void control(const std::string& line) {
+  std::ofstream out(kControl);
+  out << line << "\n";
+}
+
+/// Enables the arm, holds (optionally tracking a sawtooth), injects once at `inject_after` cycles
+/// of all drives enabled, then watches the loop's telemetry for the fault and the safe state.
+class FaultClient : public runtime::ServiceClient {
+ public:
+  FaultClient(std::function<void()> inject, std::uint64_t inject_after, std::uint64_t watch)
+      : inject_(std::move(inject)), inject_after_(inject_after), watch_(watch) {}
+
+  void on_start(runtime::ControlLoop& /*loop*/) override {
+    deadline_ = rt::monotonic_ns() + 12'000'000'000;
+  }
+  bool poll(runtime::ControlLoop& loop) override {
+    if (rt::monotonic_ns() > deadline_) {
+      error = "timed out in state " + std::string(safety::to_string(loop.status().state)) +
+              " (steady " + std::to_string(steady_ticks_) + ", enabled " +
+              std::to_string(enabled_ticks_) + " ticks, injected " +
+              std::to_string(injected_tick) + ")";
+      return false;
+    }
+    // Enable once the feedback has been steady for a while (TCG start-up transients), and again
+    // every 100 ms until the arm is enabled (an enable refused for stale feedback).
+    const auto now = rt::monotonic_ns();
+    if (injected_tick == 0 && steady_ticks_ >= 50 &&
+        loop.status().state == safety::State::kDisabled && now - last_enable_ > 100'000'000) {
+      loop.send_command(safety::Command::kEnable);
+      last_enable_ = now;
+    }
+    if (injected_tick == 0 && enabled_ticks_ >= inject_after_) {
+      inject_wall = wall_now();
+      injected_tick = loop.ticks();
+      inject_();
+    }
+    if (injected_tick != 0) {
+      const runtime::StatusSnapshot& s = loop.status();
+      if (s.state == safety::State::kFault && fault.code == safety::FaultCode::kNone) {
+        fault = s.fault;
+        fault_text = loop.describe(s.fault);
+      }
+      if (last_tick_ > injected_tick + watch_) return false;
+    }
+    return true;
+  }
+  void on_telemetry(const runtime::TelemetryRecord& r) override {
+    last_tick_ = r.tick;
+    bool all_enabled = r.joint_count > 0;
+    bool all_off = r.joint_count > 0;
+    for (std::uint32_t j = 0; j < r.joint_count; ++j) {
+      const auto s = r.joints[j].drive_state;
+      all_enabled = all_enabled && s == hal::DriveState::kEnabled;
+      all_off = all_off && (s == hal::DriveState::kDisabled || s == hal::DriveState::kFault) &&
+                r.joints[j].torque == 0.0;
+    }
+    if (injected_tick == 0) {
+      bool known = r.joint_count > 0;
+      for (std::uint32_t j = 0; j < r.joint_count; ++j) {
+        known = known && r.joints[j].drive_state != hal::DriveState::kUnknown &&
+                r.joints[j].drive_state != hal::DriveState::kFault;
+      }
+      steady_ticks_ = known ? steady_ticks_ + 1 : 0;
+      enabled_ticks_ = all_enabled && r.state == safety::State::kEnabled ? enabled_ticks_ + 1 : 0;
+      return;
+    }
+    if (r.tick < injected_tick) return;
+    if (fault_tick == 0 && r.state == safety::State::kFault) fault_tick = r.tick;
+    if (fault_tick != 0 && safe_tick == 0 && all_off) safe_tick = r.tick;
+  }
+
+  std::string error;
+  std::uint64_t injected_tick = 0;
+  double inject_wall = 0.0;
+  std::uint64_t fault_tick = 0;
+  std::uint64_t safe_tick = 0;
+  safety::FaultInfo fault;
+  std::string fault_text;
+
+ private:
+  std::function<void()> inject_;
+  std::uint64_t inject_after_;
+  std::uint64_t watch_;
+  std::uint64_t enabled_ticks_ = 0;
+  std::uint64_t steady_ticks_ = 0;
+  std::int64_t last_enable_ = 0;
+  std::uint64_t last_tick_ = 0;
+  std::int64_t deadline_ = 0;
+};
+
+/// Starts `inner` (the paper-run client, which enables at on_start) only once the loop has read
+/// steady, fresh feedback from every drive for `steady` ticks: TCG start-up transients (first
+/// SYNCs, page faults) would otherwise have the enable refused as stale.
+class DelayedStart : public runtime::ServiceClient {
+ public:
+  DelayedStart(runtime::ServiceClient& inner, std::uint64_t steady) : inner_(inner), steady_(steady) {}
+  bool poll(runtime::ControlLoop& loop) override {
+    if (!started_) {
+      if (wait_until_ == 0) wait_until_ = rt::monotonic_ns() + 10'000'000'000;
+      // After 10 s start anyway: the inner client then reports why it cannot enable.
+      if (ticks_ < steady_ && rt::monotonic_ns() < wait_until_) return true;
+      started_ = true;
+      inner_.on_start(loop);
+    }
+    return inner_.poll(loop);
+  }
+  void on_telemetry(const runtime::TelemetryRecord& r) override {
+    bool known = r.joint_count > 0;
+    for (std::uint32_t j = 0; j < r.joint_count; ++j) {
+      known = known && r.joints[j].drive_state == hal::DriveState::kDisabled;
+    }
+    ticks_ = known ? ticks_ + 1 : 0;
+    if (started_) inner_.on_telemetry(r);
+  }
+  void on_outcome(runtime::ControlLoop& loop, const trajectory::Outcome& o) override {
+    if (started_) inner_.on_outcome(loop, o);
+  }
+  void on_reply(const safety::CommandReply& reply) override {
+    if (started_) inner_.on_reply(reply);
+  }
+
+ private:
+  runtime::ServiceClient& inner_;
+  std::uint64_t steady_;
+  std::uint64_t ticks_ = 0;
+  std::int64_t wait_until_ = 0;
+  bool started_ = false;
+};
+
+class HilDaemonTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!vcan_available()) {
+      if (std::getenv("TROCAR_REQUIRE_VCAN") != nullptr) FAIL() << "vcan0 is not usable";
+      GTEST_SKIP() << "no vcan0: run through tests/hil/run-in-qemu.sh";
+    }
+    config_ = hil_config();
+    const char* candump = std::getenv("TROCAR_CANDUMP");
+    candump_ = spawn({candump != nullptr ? candump : "candump", "-L", "vcan0"}, kCandumpLog,
+                     nullptr);
+    ASSERT_GT(candump_, 0) << "cannot start candump (Debian can-utils)";
+    const char* emulator = std::getenv("TROCAR_DRIVE_EMULATOR");
+    char counts[32];
+    std::snprintf(counts, sizeof counts, "%.9g", config_.canopen.drives[0].counts_per_unit);
+    char rated[32];
+    std::snprintf(rated, sizeof rated, "%.9g", config_.canopen.drives[0].rated_torque);
+    ::unlink(kControl);
+    emulator_ = spawn({emulator != nullptr ? emulator : "trocar-drive-emulator", "--interface",
+                       "vcan0", "--plant", "default", "--node", std::to_string(kNode10), "--node",
+                       std::to_string(kNode11), "--counts-per-rad", counts, "--rated-torque", rated,
+                       "--control", kControl},
+                      kEmulatorOut, kEmulatorErr);
+    ASSERT_GT(emulator_, 0) << "cannot start trocar-drive-emulator";
+    canopen::SocketcanTransport probe("vcan0", {});
+    canopen::SdoClient sdo(probe, std::chrono::milliseconds(100));
+    for (int i = 0; i < 50; ++i) {
+      try {
+        if (sdo.upload(kNode11, canopen::od::kDeviceType, 0) == 0x00020192U) return;
+      } catch (const canopen::SdoError&) {
+      }
+    }
+    FAIL() << "the drive emulator did not answer within 5 s:\n" << read_file(kEmulatorErr);
+  }
+  void TearDown() override {
+    stop_process(candump_);
+    stop_process(emulator_);
+  }
+  /// Stops candump and the emulator; returns the wire log.
+  std::vector<WireFrame> finish() {
+    TearDown();
+    return parse_candump(read_file(kCandumpLog));
+  }
+  /// Runs the daemon in-process with `client` until it asks to stop.
+  int run_daemon(runtime::ServiceClient& client, const runtime::DaemonConfig& c) {
+    runtime::Service svc(c);
+    svc.add_client(&client);
+    runtime::ServiceOptions opt;
+    opt.hold_timeout_s = 1.0;
+    return svc.run(opt);
+  }
+  /// Runs a fault scenario and prints/returns its figures.
+  FaultClient run_fault(const char* name, std::function<void()> inject, std::uint64_t watch = 150,
+                        std::uint64_t inject_after = 100) {
+    FaultClient client(std::move(inject), inject_after, watch);
+    run_daemon(client, config_);
+    std::printf("HIL %s: inject at tick %llu; fault at +%lld cycles; safe state at +%lld cycles; "
+                "%s\n",
+                name, static_cast<unsigned long long>(client.injected_tick),
+                client.fault_tick ? static_cast<long long>(client.fault_tick - client.injected_tick)
+                                  : -1LL,
+                client.safe_tick ? static_cast<long long>(client.safe_tick - client.injected_tick)
+                                 : -1LL,
+                client.fault_text.c_str());
+    return client;
+  }
+
+  runtime::DaemonConfig config_;
+  pid_t emulator_ = 0;
+  pid_t candump_ = 0;
+};
+
+double period_ms(const runtime::DaemonConfig& c) { return c.period_s * 1e3; }
+
+/// Bits of a CAN FD frame with an 11-bit identifier, `data_bytes` rounded up to a valid FD
+/// length, and bit rate switch (ISO 11898-1:2015), worst-case stuffing: {nominal-rate bits,
+/// data-rate bits}. Arbitration (SOF, ID, RRS, IDE, FDF, res, BRS: 17 + 4 stuff) and the end
+/// (CRC delimiter, ACK, ACK delimiter, EOF, IFS: 13) run at the nominal rate; ESI, DLC, data,
+/// stuff count, CRC-17/21 and their stuff bits at the data rate.
+std::pair<double, double> fd_frame_bits(std::size_t data_bytes) {
+  const double n = socketcan::fd_valid_length(data_bytes);
+  const double crc = n <= 16 ? 17.0 : 21.0;
+  const double data = 5.0 + 8.0 * n + std::floor((5.0 + 8.0 * n - 1.0) / 4.0) + 4.0 + crc +
+                      std::ceil((4.0 + crc) / 4.0);
+  return {17.0 + 4.0 + 13.0, data};
+}
+
+/// Worst-case load of `config`'s frames sent as CAN FD frames (same PDO layout: no packing).
+double fd_load(const canopen::CanopenBusConfig& c, double data_rate) {
+  const auto t = [&](std::size_t bytes) {
+    const auto [nominal, data] = fd_frame_bits(bytes);
+    return nominal / c.bit_rate + data / data_rate;
+  };
+  const double n = static_cast<double>(c.drives.size());
+  const double per_cycle = t(0) + n * (t(4) + t(8) + t(4));
+  const double heartbeats = 1000.0 / c.master_heartbeat_ms + n * 1000.0 / c.drive_heartbeat_ms;
+  return per_cycle / c.period_s + heartbeats * t(1);
+}
+
+// ---------------------------------------------------------------------------------- (a) tracking
+
+struct TrackingFigures {
+  std::vector<scenario::RunResult> results;
+  std::string error;
+};
+
+TrackingFigures track_sawtooth(const runtime::DaemonConfig& config, int periods) {
+  scenario::PaperRunSpec spec;
+  spec.reference.shape = reference::Shape::kSawtooth;
+  spec.reference.variant = reference::Variant::kSmoothed;
+  spec.periods = periods;
+  scenario::PaperRunClient client({spec}, 60.0);
+  DelayedStart delayed(client, 50);
+  runtime::Service svc(config);
+  svc.add_client(&delayed);
+  runtime::ServiceOptions opt;
+  opt.hold_timeout_s = 1.0;
+  svc.run(opt);
+  return {client.results(), client.error()};
+}
+
+// Bounds from what the guest measured (docs/BENCHMARKS.md, "CAN (vcan under qemu)"), with margin.
+constexpr double kCanRmseBound = 0.02;  // [rad], whole reference part, adaptive, 4 ms over CAN
+constexpr int kPeriods = 3;
+
+void print_results(const char* what, const TrackingFigures& f) {
+  for (const auto& r : f.results) {
+    for (const auto& j : r.joints) {
+      std::printf("HIL %s: %s %s %s: RMSE %.5f rad (steady %.5f), max |e| %.4f, peak torque %.3f "
+                  "N·m, %llu samples, outcome %s\n",
+                  what, r.reference.c_str(), r.variant.c_str(), j.joint.c_str(), j.rmse,
+                  j.rmse_steady, j.max_abs_error, j.peak_torque,
+                  static_cast<unsigned long long>(j.samples), r.outcome.c_str());
+    }
+  }
+}
+
+TEST(HilReferenceTest, SimBackendTracksTheSameSawtooth) {
+  runtime::DaemonConfig c = hil_config();
+  c.backend = runtime::Backend::kSim;
+  c.sim.plant.integration.control_period = c.period_s;
+  c.sim.plant.integration.substeps = static_cast<int>(std::ceil(c.period_s / 1e-4 - 1e-9));
+  const TrackingFigures f = track_sawtooth(c, kPeriods);
+  ASSERT_TRUE(f.error.empty()) << f.error;
+  ASSERT_EQ(f.results.size(), 1U);
+  print_results("sim backend (reference)", f);
+  EXPECT_TRUE(f.results[0].succeeded) << f.results[0].outcome;
+}
+
+TEST(HilReferenceTest, ExampleConfigsLoadAndFitTheBus) {
+  for (const char* path : {TROCAR_HIL_CONFIG_DEFAULT, TROCAR_CART_CONFIG_EXAMPLE}) {
+    SCOPED_TRACE(path);
+    const runtime::DaemonConfig c = runtime::load_daemon_config(path);
+    EXPECT_EQ(c.backend, runtime::Backend::kCanopen);
+    ASSERT_EQ(c.canopen.drives.size(), 2U);
+    EXPECT_EQ(c.canopen.drives[0].name, "joint_10");
+    const canopen::BusBudget b = canopen::bus_budget(c.canopen);
+    std::printf("%s: %s at %u bit/s, %.1f ms: %zu frames/cycle, load %.1f %%\n", path,
+                c.canopen.interface.c_str(), c.canopen.bit_rate, c.period_s * 1e3,
+                b.frames_per_cycle, b.load * 100.0);
+    EXPECT_LT(b.load, c.canopen.max_bus_load);
+  }
+  // A third drive on the cart's bus at 1 kHz does not fit: refused at load, with the reason.
+  runtime::DaemonConfig cart = runtime::load_daemon_config(TROCAR_CART_CONFIG_EXAMPLE);
+  cart.canopen.drives.push_back(cart.canopen.drives.back());
+  cart.canopen.drives.back().node_id = 12;
+  cart.canopen.drives.back().name = "joint_12";
+  EXPECT_THROW(canopen::validate(cart.canopen), std::invalid_argument);
+}
+
+TEST_F(HilDaemonTest, TracksSmoothedSawtoothOnJoints10And11InAdaptiveModeOverCan) {
+  ASSERT_EQ(config_.controller.mode, control::ControlMode::kAdaptive);
+  const TrackingFigures f = track_sawtooth(config_, kPeriods);
+  const std::vector<WireFrame> wire = finish();
+  ASSERT_TRUE(f.error.empty()) << f.error;
+  ASSERT_EQ(f.results.size(), 1U);
+  print_results("CAN (vcan0, emulated drives)", f);
+  EXPECT_TRUE(f.results[0].succeeded) << f.results[0].outcome;
+  for (const auto& j : f.results[0].joints) {
+    EXPECT_LT(j.rmse, kCanRmseBound) << j.joint;
+    EXPECT_GT(j.samples, 1000U) << j.joint;  // 6 s of reference at 4 ms: 1500
+  }
+
+  // The wire, from candump's log: COB-IDs, SYNC period, the controlword sequence, and the
+  // per-cycle figures (SYNC → TPDO, TPDO → next RPDO, frames per cycle, bus load).
+  ASSERT_GT(wire.size(), 1000U);
+  std::array<bool, 0x800> seen{};
+  std::vector<std::uint16_t> controlwords;
+  std::vector<double> syncs;
+  for (const WireFrame& f2 : wire) {
+    seen[f2.id & 0x7FF] = true;
+    if (f2.id == 0x200U + kNode10 && f2.data.size() == 4) {
+      const std::uint16_t c = f2.u16(0);
+      if (controlwords.empty() || controlwords.back() != c) controlwords.push_back(c);
+    }
+    if (f2.id == 0x080) syncs.push_back(f2.t);
+  }
+  for (const std::uint32_t id : {0x000U, 0x080U, 0x18AU, 0x18BU, 0x20AU, 0x20BU, 0x28AU, 0x28BU,
+                                 0x58AU, 0x58BU, 0x60AU, 0x60BU, 0x70AU, 0x70BU, 0x77FU}) {
+    EXPECT_TRUE(seen[id]) << "no frame with COB-ID 0x" << std::hex << id;
+  }
+  // Enable sequence, tracking, then the controlled stop (hold, disable voltage).
+  ASSERT_GE(controlwords.size(), 4U);
+  EXPECT_EQ(std::vector<std::uint16_t>(controlwords.begin(), controlwords.begin() + 4),
+            (std::vector<std::uint16_t>{0x00, 0x06, 0x07, 0x0F}));
+  EXPECT_EQ(controlwords.back(), 0x00);
+  ASSERT_GT(syncs.size(), 1000U);
+  std::vector<double> gaps;
+  for (std::size_t k = 1; k < syncs.size(); ++k) gaps.push_back((syncs[k] - syncs[k - 1]) * 1e3);
+  const double mean = (syncs.back() - syncs.front()) * 1e3 / static_cast<double>(gaps.size());
+  EXPECT_NEAR(mean, period_ms(config_), 0.1 * period_ms(config_)) << "SYNC period";
+
+  // Per cycle: SYNC → both TPDO1 (drive response), last TPDO → next RPDO (master's cycle).
+  std::vector<double> sync_to_tpdo, tpdo_to_rpdo;
+  std::vector<int> frames_per_cycle;
+  std::uint64_t bits = 0;
+  for (std::size_t k = 0; k + 1 < syncs.size(); ++k) {
+    double last_tpdo = -1.0;
+    int tpdos = 0;
+    int frames = 0;
+    double rpdo = -1.0;
+    for (const WireFrame& w : wire) {
+      if (w.t < syncs[k] || w.t >= syncs[k + 1]) continue;
+      ++frames;
+      bits += canopen::classic_frame_bits(w.data.size(), true);
+      if (w.id == 0x180U + kNode10 || w.id == 0x180U + kNode11) {
+        ++tpdos;
+        last_tpdo = w.t;
+      }
+      if (w.id == 0x200U + kNode10 && last_tpdo >= 0 && rpdo < 0) rpdo = w.t;
+    }
+    frames_per_cycle.push_back(frames);
+    if (tpdos == 2) sync_to_tpdo.push_back((last_tpdo - syncs[k]) * 1e6);
+    if (tpdos == 2 && rpdo >= 0) tpdo_to_rpdo.push_back((rpdo - last_tpdo) * 1e6);
+  }
+  const auto pct = [](std::vector<double> v, double p) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())))];
+  };
+  double fpc = 0;
+  for (int n : frames_per_cycle) fpc += n;
+  fpc /= static_cast<double>(frames_per_cycle.size());
+  const double span = syncs.back() - syncs.front();
+  std::printf("HIL wire: %zu frames, %zu SYNCs, SYNC period mean %.3f ms, p99 %.3f ms, max %.3f ms\n",
+              wire.size(), syncs.size(), mean, pct(gaps, 0.99), pct(gaps, 1.0));
+  std::printf("HIL wire: SYNC -> both TPDO1 median %.0f us, p99 %.0f us, max %.0f us (%zu cycles)\n",
+              pct(sync_to_tpdo, 0.5), pct(sync_to_tpdo, 0.99), pct(sync_to_tpdo, 1.0),
+              sync_to_tpdo.size());
+  std::printf("HIL wire: TPDO1 -> next RPDO median %.0f us, p99 %.0f us, max %.0f us\n",
+              pct(tpdo_to_rpdo, 0.5), pct(tpdo_to_rpdo, 0.99), pct(tpdo_to_rpdo, 1.0));
+  std::printf("HIL wire: %.2f frames per cycle; measured load (worst-case stuffing) %.1f %% of "
+              "%u bit/s\n",
+              fpc, static_cast<double>(bits) / span / config_.canopen.bit_rate * 100.0,
+              config_.canopen.bit_rate);
+  EXPECT_GT(sync_to_tpdo.size(), syncs.size() / 2);
+
+  // The computed budget, classic CAN, for 2 and 11 joints at this period and at 1 kHz.
+  for (const double period : {config_.period_s, 0.001}) {
+    for (const std::size_t joints : {std::size_t{2}, std::size_t{11}}) {
+      canopen::CanopenBusConfig b = config_.canopen;
+      b.period_s = period;
+      b.drives.resize(joints, b.drives.back());
+      const canopen::BusBudget budget = canopen::bus_budget(b);
+      std::printf("HIL budget: classic CAN %u bit/s, %zu joints, %.1f ms: %zu frames/cycle, %u "
+                  "bits/cycle, load %.1f %% (best case %.1f %%), limit %.0f %%\n",
+                  b.bit_rate, joints, period * 1e3, budget.frames_per_cycle, budget.bits_per_cycle,
+                  budget.load * 100.0, budget.load_best_case * 100.0, b.max_bus_load * 100.0);
+      std::printf("HIL budget: CAN FD (same frames, BRS) %u bit/s nominal, %zu joints, %.1f ms: "
+                  "load %.1f %% at 2 Mbit/s data, %.1f %% at 5 Mbit/s data\n",
+                  b.bit_rate, joints, period * 1e3, fd_load(b, 2e6) * 100.0,
+                  fd_load(b, 5e6) * 100.0);
+    }
+  }
+}
+
+// ------------------------------------------------------------------------------- (b) .. (f)
+
+TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTheDaemonWithTheHeartbeatCode) {
+  const FaultClient c =
+      run_fault("drive heartbeat lost", [] { control("heartbeat 10 off"); }, 150);
+  const std::vector<WireFrame> wire = finish();
+  ASSERT_TRUE(c.error.empty()) << c.error;
+  EXPECT_EQ(c.fault.code, safety::FaultCode::kDriveFault) << c.fault_text;
+  EXPECT_EQ(static_cast<std::uint16_t>(c.fault.value), canopen::kEmcyHeartbeat) << c.fault_text;
+  EXPECT_EQ(c.fault.joint, 0) << c.fault_text;
+  // heartbeat_timeout_ms after the last heartbeat, which came up to drive_heartbeat_ms before the
+  // injection; + 10 cycles of scheduling slack.
+  const auto cycles = [&](double ms) { return static_cast<std::uint64_t>(ms / period_ms(config_)); };
+  const std::uint64_t budget = cycles(config_.canopen.heartbeat_timeout_ms) + 10;
+  ASSERT_GT(c.fault_tick, 0U);
+  EXPECT_GE(c.fault_tick - c.injected_tick,
+            cycles(config_.canopen.heartbeat_timeout_ms - config_.canopen.drive_heartbeat_ms) - 2);
+  EXPECT_LE(c.fault_tick - c.injected_tick, budget);
+  ASSERT_GT(c.safe_tick, 0U);
+  EXPECT_LE(c.safe_tick - c.fault_tick, 2U);
+  // On the wire: the drive itself (still on the bus) is disabled by the master within 5 SYNCs.
+  double last_hb = 0.0;
+  double fault_wall = 0.0;
+  for (const WireFrame& w : wire) {
+    if (w.id == 0x700U + kNode10 && w.t < c.inject_wall + 0.05) last_hb = w.t;
+    if (w.id == 0x200U + kNode10 && w.t > c.inject_wall && w.data.size() >= 2 &&
+        (w.u16(0) == 0x00 || w.u16(0) == 0x02) && fault_wall == 0.0) {
+      fault_wall = w.t;
+    }
+  }
+  ASSERT_GT(fault_wall, 0.0) << "no disable/quick-stop controlword to node 10 after the fault";
+  const int syncs = syncs_until_drive_off(wire, fault_wall, kNode10);
+  std::printf("HIL drive heartbeat lost: last heartbeat -> first disable controlword %.1f ms; "
+              "drive's statusword off after %d SYNCs\n",
+              (fault_wall - last_hb) * 1e3, syncs);
+  EXPECT_GE(syncs, 0);
+  EXPECT_LE(syncs, 5);
+}
+
+TEST_F(HilDaemonTest, EmcyDriveFaultFaultsTheDaemonWithTheDrivesCode) {
+  const FaultClient c = run_fault("EMCY 0x2310 on node 11", [] { control("fault 11 0x2310"); });
+  const std::vector<WireFrame> wire = finish();
+  ASSERT_TRUE(c.error.empty()) << c.error;
+  EXPECT_EQ(c.fault.code, safety::FaultCode::kDriveFault) << c.fault_text;
+  EXPECT_EQ(static_cast<std::uint16_t>(c.fault.value), 0x2310) << c.fault_text;
+  EXPECT_EQ(c.fault.joint, 1) << c.fault_text;
+  ASSERT_GT(c.fault_tick, 0U);
+  EXPECT_LE(c.fault_tick - c.injected_tick, 5U);
+  ASSERT_GT(c.safe_tick, 0U);
+  EXPECT_LE(c.safe_tick - c.injected_tick, 6U);
+  double emcy = 0.0;
+  for (const WireFrame& w : wire) {
+    if (w.id == 0x080U + kNode11 && w.data.size() == 8 && w.u16(0) == 0x2310) {
+      emcy = w.t;
+      break;
+    }
+  }
+  ASSERT_GT(emcy, 0.0) << "no EMCY 0x2310 from node 11 on the wire";
+  const int n11 = syncs_until_drive_off(wire, emcy, kNode11);
+  const int n10 = syncs_until_drive_off(wire, emcy, kNode10);
+  std::printf("HIL EMCY: node 11 in Fault after %d SYNCs, node 10 disabled by the master after %d "
+              "SYNCs\n",
+              n11, n10);
+  EXPECT_GE(n11, 0);
+  EXPECT_LE(n11, 1);
+  EXPECT_GE(n10, 0);
+  EXPECT_LE(n10, 6);
+}
+
+TEST_F(HilDaemonTest, BusOffErrorFrameFaultsTheDaemonWithTheBusOffCode) {
+  // vcan has no controller, so nothing goes bus-off by itself: the emulator puts the error frame
+  // a controller would report (CAN_ERR_BUSOFF) on vcan0, which delivers it to every socket whose
+  // CAN_RAW_ERR_FILTER asks for it, as a real interface does.
+  const FaultClient c = run_fault("bus-off error frame", [] { control("error-frame busoff"); });
+  finish();
+  ASSERT_TRUE(c.error.empty()) << c.error;
+  EXPECT_EQ(c.fault.code, safety::FaultCode::kDriveFault) << c.fault_text;
+  EXPECT_EQ(static_cast<std::uint16_t>(c.fault.value), canopen::kEmcyBusOff) << c.fault_text;
+  ASSERT_GT(c.fault_tick, 0U);
+  EXPECT_LE(c.fault_tick - c.injected_tick, 5U);
+  ASSERT_GT(c.safe_tick, 0U);
+  EXPECT_LE(c.safe_tick - c.injected_tick, 6U);
+}
+
+TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFault) {
+  const FaultClient once = run_fault("1 SYNC of TPDOs dropped", [] { control("drop-tpdos 10 1"); },
+                                     200);
+  ASSERT_TRUE(once.error.empty()) << once.error;
+  EXPECT_EQ(once.fault.code, safety::FaultCode::kNone) << once.fault_text;
+  EXPECT_EQ(once.fault_tick, 0U);
+  const std::uint32_t max_age = config_.safety.max_feedback_age_cycles;
+  const FaultClient many =
+      run_fault("20 SYNCs of TPDOs dropped", [] { control("drop-tpdos 10 20"); }, 100);
+  finish();
+  ASSERT_TRUE(many.error.empty()) << many.error;
+  EXPECT_EQ(many.fault.code, safety::FaultCode::kStaleFeedback) << many.fault_text;
+  EXPECT_EQ(many.fault.joint, 0) << many.fault_text;
+  ASSERT_GT(many.fault_tick, 0U);
+  // Age max_age + 1 is the first that trips; + 3 cycles for the injection's latency.
+  EXPECT_LE(many.fault_tick - many.injected_tick, max_age + 1 + 3U);
+  ASSERT_GT(many.safe_tick, 0U);
+  EXPECT_LE(many.safe_tick - many.fault_tick, 2U);
+}
+
+TEST_F(HilDaemonTest, SigkilledDaemonLeavesTheDrivesToQuickStopOnMasterHeartbeatLoss) {
+  // The daemon in its own process, tracking the sawtooth; killed with SIGKILL while tracking.
+  std::fflush(stdout);
+  const pid_t daemon = ::fork();
+  ASSERT_GE(daemon, 0);
+  if (daemon == 0) {
+    scenario::PaperRunSpec spec;
+    spec.reference.shape = reference::Shape::kSawtooth;
+    spec.periods = 20;
+    scenario::PaperRunClient client({spec}, 60.0);
+    DelayedStart delayed(client, 50);
+    runtime::Service svc(config_);
+    svc.add_client(&delayed);
+    runtime::ServiceOptions opt;
+    svc.run(opt);
+    ::_exit(3);  // never reached before the kill
+  }
+  // Wait (on the wire) until both drives are operation enabled and tracking for a second.
+  socketcan::Channel wire("vcan0");
+  int enabled = 0;
+  const double until = wall_now() + 15.0;
+  bool seen10 = false, seen11 = false;
+  while (wall_now() < until && enabled < 250) {
+    Frame f;
+    if (!wire.wait_readable(std::chrono::milliseconds(100))) continue;
+    while (wire.receive(f) == socketcan::IoStatus::kOk) {
+      if ((f.id == 0x180U + kNode10 || f.id == 0x180U + kNode11) && f.length == 8) {
+        const auto sw = static_cast<std::uint16_t>(f.data[0] | (f.data[1] << 8));
+        const bool on = canopen::decode_statusword(sw) == State::kOperationEnabled;
+        (f.id == 0x180U + kNode10 ? seen10 : seen11) = on;
+        if (seen10 && seen11 && f.id == 0x180U + kNode11) ++enabled;
+      }
+    }
+  }
+  ASSERT_GE(enabled, 250) << "drives never tracked under the daemon";
+  ASSERT_EQ(::kill(daemon, SIGKILL), 0);
+  const double killed = wall_now();
+  ::waitpid(daemon, nullptr, 0);
+  // The drives, by SDO (no SYNC any more): quick stop, then switch on disabled.
+  canopen::SocketcanTransport probe("vcan0", {});
+  canopen::SdoClient sdo(probe, std::chrono::milliseconds(200));
+  State s10 = State::kInvalid, s11 = State::kInvalid;
+  double disabled = 0.0;
+  for (int i = 0; i < 300; ++i) {
+    s10 = canopen::decode_statusword(
+        static_cast<std::uint16_t>(sdo.upload(kNode10, canopen::od::kStatusword, 0)));
+    s11 = canopen::decode_statusword(
+        static_cast<std::uint16_t>(sdo.upload(kNode11, canopen::od::kStatusword, 0)));
+    if (s10 == State::kSwitchOnDisabled && s11 == State::kSwitchOnDisabled) {
+      disabled = wall_now();
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_EQ(s10, State::kSwitchOnDisabled) << canopen::to_string(s10);
+  EXPECT_EQ(s11, State::kSwitchOnDisabled) << canopen::to_string(s11);
+  const std::vector<WireFrame> log = finish();
+  const std::string summary = read_file(kEmulatorOut);
+  EXPECT_NE(summary.find("node 10: state='switch on disabled'"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("node 11: state='switch on disabled'"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("quick_stops=1 master_heartbeat_losses=1"), std::string::npos) << summary;
+  double last_master = 0.0, emcy = 0.0;
+  for (const WireFrame& w : log) {
+    if (w.id == 0x77F && w.t <= killed) last_master = w.t;
+    if (w.id == 0x080U + kNode10 && w.data.size() == 8 && w.u16(0) == canopen::kEmcyHeartbeat &&
+        emcy == 0.0 && w.t > killed - 1.0) {
+      emcy = w.t;
+    }
+  }
+  ASSERT_GT(last_master, 0.0);
+  ASSERT_GT(emcy, 0.0) << "no heartbeat EMCY (0x8130) from node 10";
+  const double reaction_ms = (emcy - last_master) * 1e3;
+  const double budget_ms =
+      config_.canopen.drive_consumer_timeout_ms + config_.canopen.master_heartbeat_ms + 20.0;
+  std::printf("HIL SIGKILL: last master heartbeat -> drive EMCY 0x8130 (quick stop) %.1f ms = %.0f "
+              "cycles (budget %.0f ms); switch on disabled %.0f ms after the kill\n%s",
+              reaction_ms, reaction_ms / period_ms(config_), budget_ms,
+              disabled > 0 ? (disabled - killed) * 1e3 : -1.0, summary.c_str());
+  EXPECT_GE(reaction_ms, config_.canopen.drive_consumer_timeout_ms - 1.0);
+  EXPECT_LE(reaction_ms, budget_ms);
+}
+
+}  // namespace
+}  // namespace trocar::hil

@@ -1,0 +1,45 @@
+#pragma once
+/// @file
+/// Several emulated drives on one CAN endpoint, optionally moving one shared, coupled plant
+/// (PlantArm): the process-level unit of trocar-drive-emulator, also used by the unit tests.
+///
+/// With an arm, drive i moves the arm's tracked joint i, and every SYNC is handled in three
+/// phases so that all drives see the same physics step: every drive applies its RPDO and posts
+/// its torque → the plant steps once (one period: simulated time counts SYNCs) → every drive
+/// sends its TPDOs with the new encoder readings. Without a SYNC (the master is gone) the drives' own quick-stop ramps still step the
+/// arm, at most once per plant period.
+
+#include <memory>
+#include <vector>
+
+#include "trocar/drive_emulator/drive_emulator.hpp"
+#include "trocar/drive_emulator/plant_arm.hpp"
+
+namespace trocar::drive_emulator {
+
+class DriveGroup {
+ public:
+  /// `arm`: shared physics, or null (each drive gets its own InertiaFrictionJoint).
+  explicit DriveGroup(std::unique_ptr<PlantArm> arm = nullptr) : arm_(std::move(arm)) {}
+
+  /// Adds a drive; with an arm, it moves tracked joint size() of the arm.
+  /// @throws std::invalid_argument if the arm has no further tracked joint.
+  DriveEmulator& add(const DriveEmulatorConfig& config);
+
+  void power_on(Nanos now, Transport& tx);
+  void handle(const Frame& frame, Nanos now, Transport& tx);
+  void tick(Nanos now, Transport& tx);
+
+  [[nodiscard]] std::size_t size() const noexcept { return drives_.size(); }
+  [[nodiscard]] DriveEmulator& drive(std::size_t i) { return *drives_[i]; }
+  /// The drive with `node_id`, or null.
+  [[nodiscard]] DriveEmulator* find(std::uint8_t node_id) noexcept;
+  [[nodiscard]] PlantArm* arm() noexcept { return arm_.get(); }
+
+ private:
+  std::unique_ptr<PlantArm> arm_;
+  std::vector<std::unique_ptr<DriveEmulator>> drives_;
+  Nanos last_free_step_{0};
+};
+
+}  // namespace trocar::drive_emulator

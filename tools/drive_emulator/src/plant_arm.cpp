@@ -1,0 +1,95 @@
+#include "trocar/drive_emulator/plant_arm.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "trocar/plant/plant.hpp"
+
+namespace trocar::drive_emulator {
+
+/// Tracked joint i of a PlantArm as one drive's JointModel. Reports what the drive's encoder
+/// sees: the quantised motor-side position and its backward-difference velocity (as the sim
+/// backend's feedback does).
+class PlantJoint final : public JointModel {
+ public:
+  PlantJoint(PlantArm& arm, int index) noexcept : arm_(arm), i_(index) {}
+  void step(double torque, double /*dt*/) noexcept override {
+    PlantArm::Command& c = arm_.commands_[static_cast<std::size_t>(i_)];
+    c.brake = false;
+    c.brake_latched = false;
+    c.torque = std::isfinite(torque) ? torque : 0.0;
+    arm_.pending_ = true;
+  }
+  void brake() noexcept override {
+    PlantArm::Command& c = arm_.commands_[static_cast<std::size_t>(i_)];
+    c.brake = true;
+    arm_.pending_ = true;
+  }
+  [[nodiscard]] double position() const noexcept override {
+    return arm_.plant_->measured_position(i_);
+  }
+  [[nodiscard]] double velocity() const noexcept override {
+    return arm_.plant_->measured_velocity(i_);
+  }
+
+ private:
+  PlantArm& arm_;
+  int i_;
+};
+
+PlantArm::PlantArm(PlantArmOptions options) : options_(std::move(options)) {
+  rebuild(options_.plant.integration.control_period);
+  plant_->reset();
+  commands_.assign(static_cast<std::size_t>(plant_->tracked_count()), Command{});
+  torque_.assign(commands_.size(), 0.0);
+}
+
+PlantArm::~PlantArm() = default;
+
+int PlantArm::joint_count() const noexcept { return plant_->tracked_count(); }
+
+double PlantArm::period() const noexcept { return plant_->control_period(); }
+
+std::unique_ptr<JointModel> PlantArm::make_joint(int i) {
+  return std::make_unique<PlantJoint>(*this, i);
+}
+
+void PlantArm::rebuild(double period) {
+  plant::PlantConfig c = options_.plant;
+  c.integration.control_period = period;
+  c.integration.substeps =
+      std::max(1, static_cast<int>(std::ceil(period / options_.max_substep - 1e-9)));
+  auto next = std::make_unique<plant::Plant>(c);
+  if (plant_) next->set_state(plant_->state());  // same free joints: the state carries over
+  plant_ = std::move(next);
+}
+
+void PlantArm::set_period(double dt) {
+  if (dt > 0.0 && std::abs(dt - plant_->control_period()) > 1e-9) rebuild(dt);
+}
+
+void PlantArm::step(double dt) {
+  set_period(dt);
+  for (std::size_t i = 0; i < commands_.size(); ++i) {
+    Command& c = commands_[i];
+    const int j = static_cast<int>(i);
+    if (!c.brake) {
+      torque_[i] = c.torque;
+      continue;
+    }
+    // The brake engages where the link is (as the sim backend's brake model).
+    const double q = plant_->link_position(j);
+    if (!c.brake_latched) {
+      c.brake_position = q;
+      c.brake_latched = true;
+    }
+    const double t = options_.brake_stiffness * (c.brake_position - q) -
+                     options_.brake_damping * plant_->link_velocity(j);
+    torque_[i] = std::clamp(t, -options_.brake_torque_limit, options_.brake_torque_limit);
+  }
+  static_cast<void>(plant_->step(torque_));
+  pending_ = false;
+  ++steps_;
+}
+
+}  // namespace trocar::drive_emulator
