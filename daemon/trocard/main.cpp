@@ -3,6 +3,8 @@
 // The main thread is the service thread: it owns every non-RT call of the control loop (commands,
 // trajectories, polls), logs the RT side's events, pings the systemd watchdog while the loop makes
 // progress, and performs the controlled stop on SIGTERM/SIGINT (hold → disable → HAL shutdown).
+// With dds.enabled, the DDS bridge (trocar::bridge) is a client of that same thread: every DDS call
+// of the daemon happens there, none on the RT thread.
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
@@ -14,6 +16,7 @@
 #include <memory>
 #include <thread>
 
+#include "trocar/bridge/dds_bridge.hpp"
 #include "trocar/runtime/control_loop.hpp"
 #include "trocar/runtime/daemon_config.hpp"
 #include "trocar/runtime/service.hpp"
@@ -27,6 +30,9 @@ int main(int argc, char** argv) {
   double duration_s = 0.0;
   std::uint64_t stall_at_tick = 0;
   std::int64_t stall_ms = 0;
+  std::string arm_id, dds_config;
+  int dds_domain = -1;
+  bool reliable_telemetry = false, no_dds = false;
   app.add_option("--config", config_path, "daemon config (YAML)")->check(CLI::ExistingFile);
   app.add_option("--check-config", check_path,
                  "validate a config and exit (0 valid, 2 invalid with the reason)");
@@ -34,6 +40,15 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "override log_level of the config");
   app.add_option("--duration", duration_s, "stop by itself after this many seconds (0: run until SIGTERM)")
       ->check(CLI::Range(0.0, 1e9));
+  app.add_option("--arm-id", arm_id, "override arm_id of the config (also the DDS partition)");
+  app.add_option("--dds-domain", dds_domain, "override dds.domain_id of the config")
+      ->check(CLI::Range(0, 230));
+  app.add_option("--dds-config", dds_config,
+                 "override dds.config: Cyclone XML file or URI (default: the built-in loopback "
+                 "config)");
+  app.add_flag("--dds-reliable-telemetry", reliable_telemetry,
+               "also publish JointTelemetry reliably on trocar/v1/joint_telemetry_reliable");
+  app.add_flag("--no-dds", no_dds, "run without the DDS interface (dds.enabled: false)");
   // Test-only hooks (hidden): stall the RT loop once to prove the watchdog stops.
   app.add_option("--test-stall-at-tick", stall_at_tick)->group("");
   app.add_option("--test-stall-ms", stall_ms)->group("");
@@ -66,6 +81,11 @@ int main(int argc, char** argv) {
                  ? runtime::parse_daemon_config(runtime::default_config_yaml(), "<default config>")
                  : runtime::load_daemon_config(config_path);
     if (!log_level.empty()) config.log_level = log_level;
+    if (!arm_id.empty()) config.arm_id = arm_id;
+    if (dds_domain >= 0) config.dds.domain_id = dds_domain;
+    if (!dds_config.empty()) config.dds.config = dds_config;
+    if (no_dds) config.dds.enabled = false;
+    runtime::validate(config);
     service::setup_logging(config.log_level);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "trocard: %s\n", e.what());
@@ -82,6 +102,15 @@ int main(int argc, char** argv) {
 
   try {
     runtime::Service svc(config);
+    std::unique_ptr<bridge::DdsBridge> dds_bridge;
+    if (config.dds.enabled) {
+      bridge::BridgeOptions bo;
+      bo.reliable_telemetry = reliable_telemetry;
+      dds_bridge = std::make_unique<bridge::DdsBridge>(config, bo);
+      svc.add_client(dds_bridge.get());
+    } else {
+      spdlog::info("DDS interface disabled (dds.enabled: false)");
+    }
     runtime::ServiceOptions opt;
     opt.duration_s = duration_s;
     opt.stall_at_tick = stall_at_tick;

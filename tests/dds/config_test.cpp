@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "dds_test_support.hpp"
+#include "trocar/dds/loopback_config.hpp"
 
 namespace trocar::dds {
 namespace {
@@ -51,6 +52,36 @@ TEST(LoopbackConfigTest, BindsToLoopbackOnlyWithoutMulticastAndPeerLocalhost) {
   }
   EXPECT_EQ(peers, 1);
   EXPECT_EQ(xml.find("NetworkInterfaceAddress"), std::string::npos);
+}
+
+TEST(LoopbackConfigTest, BuiltInCopyIsTheShippedFileAndLoopbackOnly) {
+  std::string file = read_file(loopback_config());
+  file.erase(0, file.find("?>") + 2);
+  const std::string& built_in = loopback_config_xml();
+  ASSERT_EQ(built_in.front(), '<');  // inline XML for Cyclone, not a path
+  EXPECT_NE(file.find(built_in), std::string::npos) << "the built-in copy differs from the file";
+  EXPECT_TRUE(is_loopback_only(built_in));
+  EXPECT_TRUE(is_loopback_only(file));
+}
+
+TEST(LoopbackConfigTest, IsLoopbackOnlyRefusesOtherInterfacesMulticastAndForeignPeers) {
+  const std::string& x = loopback_config_xml();
+  EXPECT_FALSE(is_loopback_only(std::regex_replace(x, std::regex("name=\"lo\""), "name=\"eth0\"")));
+  EXPECT_FALSE(is_loopback_only(std::regex_replace(x, std::regex("<AllowMulticast>false"),
+                                                   "<AllowMulticast>true")));
+  EXPECT_FALSE(is_loopback_only(std::regex_replace(
+      x, std::regex("<Peer address=\"127.0.0.1\"/>"),
+      "<Peer address=\"127.0.0.1\"/><Peer address=\"10.0.0.7\"/>")));
+  // A commented-out element does not count.
+  EXPECT_FALSE(is_loopback_only(std::regex_replace(
+      x, std::regex("(<NetworkInterface name=\"lo\"/>)"), "<!-- $1 -->")));
+}
+
+TEST(LoopbackConfigTest, ParticipantJoinsWithTheBuiltInInlineConfig) {
+  // Another domain id than the file-configured one of this process (one config per domain).
+  const auto domain = static_cast<dds_domainid_t>(test_domain_id() + 100);
+  Participant p(ParticipantOptions{domain, loopback_config_xml()});
+  EXPECT_GT(p.get(), 0);
 }
 
 TEST(LoopbackConfigTest, CycloneUriPointsAtTheLoopbackConfig) {

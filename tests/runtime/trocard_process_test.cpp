@@ -101,7 +101,8 @@ TEST(TrocardProcessTest, NotifiesReadyPingsWatchdogOnlyWhileLoopProgressesAndSto
   std::vector<std::string> env = {"NOTIFY_SOCKET=" + sock.path(), "WATCHDOG_USEC=200000"};
   const auto t0 = Clock::now();
   // Stall the RT loop for 1.5 s once it has run 1000 ticks.
-  const pid_t pid = spawn({TROCARD_PATH, "--log-level", "warn", "--test-stall-at-tick", "1000",
+  // --no-dds: this test is about sd_notify; DDS has its own tests (tests/integration).
+  const pid_t pid = spawn({TROCARD_PATH, "--no-dds", "--log-level", "warn", "--test-stall-at-tick", "1000",
                            "--test-stall-ms", "1500"},
                           env);
   std::vector<Message> msgs;

@@ -15,7 +15,9 @@ namespace trocar::runtime {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr auto kServicePeriod = std::chrono::milliseconds(5);
+// The service cycle: a trajectory or command written by a client reaches the RT thread within
+// about one of these (plus DDS latency); 1 ms keeps that at the control period.
+constexpr auto kServicePeriod = std::chrono::milliseconds(1);
 
 bool wait_for(ControlLoop& loop, double seconds, bool (*done)(const StatusSnapshot&)) {
   const auto until = Clock::now() + std::chrono::duration<double>(seconds);

@@ -202,7 +202,7 @@ void to_sample(std::string_view arm_id, const ArmState& state, ArmStatusSample& 
 /// @throws std::invalid_argument if something exceeds an IDL bound (names the field).
 void to_sample(std::string_view arm_id, const TrajectoryRequest& request,
                JointTrajectorySample& out,
-               std::int64_t realtime_minus_monotonic_ns = realtime_minus_monotonic_ns());
+               std::int64_t realtime_minus_monotonic_ns = dds::realtime_minus_monotonic_ns());
 /// Client side: builds a Command sample. @throws std::invalid_argument on an overlong string.
 void to_sample(std::string_view arm_id, const CommandRequest& request, CommandSample& out);
 

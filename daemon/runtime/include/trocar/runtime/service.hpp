@@ -26,7 +26,7 @@ class ServiceClient {
   virtual ~ServiceClient() = default;
   /// Once, after the loop started (HAL active, READY sent).
   virtual void on_start(ControlLoop& loop) { (void)loop; }
-  /// Every service cycle (≈ 5 ms). Return false to ask for a controlled stop.
+  /// Every service cycle (≈ 1 ms). Return false to ask for a controlled stop.
   virtual bool poll(ControlLoop& loop) = 0;
   /// Every drained telemetry record, oldest first.
   virtual void on_telemetry(const TelemetryRecord& record) { (void)record; }

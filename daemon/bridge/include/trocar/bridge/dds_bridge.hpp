@@ -1,0 +1,140 @@
+#pragma once
+/// @file
+/// trocard's DDS front end: trajectories and commands in, outcomes, replies, arm status and the
+/// per-tick streams out, for one arm (its arm id is the DDS partition).
+///
+/// Threads: a runtime::ServiceClient, so every call here — construction, the DDS reads, writes
+/// and status checks — runs on the daemon's service thread, never on the RT thread. Inbound
+/// samples are taken (not handled in listener callbacks), validated (trocar::dds::from_sample,
+/// then the daemon's own submit()/supervisor checks) and handed to the RT thread through the
+/// loop's preallocated wait-free rings; telemetry is drained from the RT ring by the service and
+/// given to on_telemetry(), which publishes it.
+///
+/// Every refusal is answered: a TrajectoryStatus / CommandReply with outcome REJECTED, the reason
+/// code (idl/README.md) and a text naming the field and the value. Every accepted trajectory gets
+/// ACCEPTED at once, ACCEPTED again when its first tick ran (progress 0, stamp = that tick) and
+/// with progress every status period, then exactly one final outcome.
+
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "trocar/dds/convert.hpp"
+#include "trocar/dds/endpoint.hpp"
+#include "trocar/dds/participant.hpp"
+#include "trocar/dds/tick_publisher.hpp"
+#include "trocar/runtime/daemon_config.hpp"
+#include "trocar/runtime/service.hpp"
+
+namespace trocar::bridge {
+
+/// Reason codes the bridge adds to the table of idl/README.md.
+enum class BridgeReason : std::uint16_t {
+  kDuplicateId = 105,     ///< a trajectory id that is still in flight.
+  kPublisherLost = 106,   ///< the active trajectory's publisher lost liveliness.
+  kQueueFull = 107,       ///< the loop's command ring had no room; retry.
+  kSupervisorBase = 200,  ///< 200 + safety::Refusal: the supervisor refused the command.
+};
+/// Reason code of a supervisor refusal (200 + the safety::Refusal value).
+[[nodiscard]] std::uint16_t reason_code(safety::Refusal refusal) noexcept;
+
+/// What the bridge needs beyond the daemon's DdsConfig.
+struct BridgeOptions {
+  /// Cyclone config (path, URI or inline XML); empty: the built-in loopback config.
+  std::string cyclone_config;
+  /// Also publish JointTelemetry reliably on kReliableTelemetryTopic (for loss-free recording).
+  bool reliable_telemetry = false;
+};
+
+/// Topic of the optional reliable telemetry stream (same type as JointTelemetry).
+inline constexpr const char* kReliableTelemetryTopic = "trocar/v1/joint_telemetry_reliable";
+/// History of the reliable telemetry writer (samples kept for a slow reader; 2 s at 1 kHz).
+inline constexpr std::int32_t kReliableTelemetryDepth = 2000;
+
+/// The DDS bridge of one arm. Lifecycle (constructor) may throw; the ServiceClient calls do not.
+class DdsBridge : public runtime::ServiceClient {
+ public:
+  /// Joins the domain and creates every reader and writer (topics, QoS of trocar::dds::qos).
+  /// @throws trocar::dds::Error or std::invalid_argument on a bad config.
+  DdsBridge(const runtime::DaemonConfig& config, const BridgeOptions& options = {});
+  ~DdsBridge() override;
+  DdsBridge(const DdsBridge&) = delete;
+  DdsBridge& operator=(const DdsBridge&) = delete;
+
+  void on_start(runtime::ControlLoop& loop) override;
+  bool poll(runtime::ControlLoop& loop) override;
+  void on_telemetry(const runtime::TelemetryRecord& record) override;
+  void on_outcome(runtime::ControlLoop& loop, const trajectory::Outcome& outcome) override;
+  void on_reply(const safety::CommandReply& reply) override;
+  void on_stop(runtime::ControlLoop& loop) override;
+
+  /// The Cyclone config in use, for the log ("built-in loopback config" or the path).
+  [[nodiscard]] const std::string& config_description() const noexcept { return config_text_; }
+
+ private:
+  struct Track {
+    std::string client_id;
+    dds_instance_handle_t writer = 0;
+    double duration_s = 0.0;
+    std::int64_t first_tick_ns = 0;  // CLOCK_MONOTONIC of the first tick that used it
+    bool started = false;
+    bool lost = false;  // its publisher lost liveliness
+    std::string lost_text;
+  };
+  struct PendingCommand {
+    std::string request_id;  // empty: the bridge's own (a hold after a lost publisher)
+    dds::CommandKind kind = dds::CommandKind::kHold;
+  };
+
+  void take_commands(runtime::ControlLoop& loop);
+  void take_trajectories(runtime::ControlLoop& loop);
+  void check_liveliness(runtime::ControlLoop& loop);
+  void publish_progress(std::int64_t now_mono_ns);
+  void publish_status(runtime::ControlLoop& loop, bool force);
+  void send_reply(const dds::Reply& reply);
+  void send_status(const dds::Reply& reply);
+  [[nodiscard]] dds::IncomingOptions incoming() const;
+
+  runtime::DaemonConfig config_;
+  BridgeOptions options_;
+  std::string config_text_;
+  dds::Participant participant_;
+  dds::Topic<dds::JointTrajectorySample> trajectory_topic_;
+  dds::Topic<dds::CommandSample> command_topic_;
+  dds::Topic<dds::CommandReplySample> reply_topic_;
+  dds::Topic<dds::TrajectoryStatusSample> status_topic_;
+  dds::Topic<dds::ArmStatusSample> arm_topic_;
+  dds::Reader<dds::JointTrajectorySample> trajectory_reader_;
+  dds::Reader<dds::CommandSample> command_reader_;
+  dds::Writer<dds::CommandReplySample> reply_writer_;
+  dds::Writer<dds::TrajectoryStatusSample> status_writer_;
+  dds::Writer<dds::ArmStatusSample> arm_writer_;
+  dds::TickPublisher ticks_;
+  std::unique_ptr<dds::Topic<dds::JointTelemetrySample>> reliable_topic_;
+  std::unique_ptr<dds::Writer<dds::JointTelemetrySample>> reliable_writer_;
+  dds::Sample<dds::JointTelemetrySample> reliable_sample_;
+
+  dds::Sample<dds::CommandReplySample> reply_sample_;
+  dds::Sample<dds::TrajectoryStatusSample> status_sample_;
+  dds::Sample<dds::ArmStatusSample> arm_sample_;
+  dds::TickRecord tick_scratch_{};
+
+  std::map<std::uint64_t, Track> tracks_;            // daemon id → client id (in flight)
+  std::map<std::uint64_t, PendingCommand> commands_;  // command sequence → request
+  trocar_v1_ArmCounters counters_{};
+  std::uint64_t active_id_ = 0;  // daemon id of the trajectory the loop runs
+  std::int64_t realtime_offset_ns_ = 0;
+  std::chrono::steady_clock::time_point last_status_{};
+  std::chrono::steady_clock::time_point last_progress_{};
+  // What the last ArmStatus said (published again on any change).
+  std::optional<dds::ArmState> last_state_;
+  // Set while the arm holds because the active trajectory's publisher was lost; cleared by the
+  // next accepted command or trajectory.
+  std::string held_for_;
+};
+
+}  // namespace trocar::bridge

@@ -1,0 +1,579 @@
+#include "trocar/bridge/dds_bridge.hpp"
+
+#include <spdlog/spdlog.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "trocar/dds/loopback_config.hpp"
+#include "trocar/dds/qos.hpp"
+
+namespace trocar::bridge {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::int64_t clock_ns(clockid_t clock) noexcept {
+  timespec ts{};
+  clock_gettime(clock, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+std::chrono::nanoseconds seconds(double s) {
+  return std::chrono::nanoseconds(static_cast<std::int64_t>(std::llround(s * 1e9)));
+}
+
+std::string cyclone_config(const runtime::DaemonConfig& config, const BridgeOptions& options) {
+  if (!options.cyclone_config.empty()) return options.cyclone_config;
+  if (!config.dds.config.empty()) return config.dds.config;
+  return dds::loopback_config_xml();
+}
+
+dds::ParticipantOptions participant_options(const runtime::DaemonConfig& config,
+                                            const BridgeOptions& options) {
+  if (config.dds.domain_id < 0 || config.dds.domain_id > 230) {
+    throw std::invalid_argument("dds.domain_id: " + std::to_string(config.dds.domain_id) +
+                                " is outside 0..230");
+  }
+  return dds::ParticipantOptions{static_cast<dds_domainid_t>(config.dds.domain_id),
+                                 cyclone_config(config, options)};
+}
+
+dds::TickPublisherOptions tick_options(const runtime::DaemonConfig& config) {
+  dds::TickPublisherOptions o;
+  o.deadline = seconds(config.dds.stream_deadline_s);
+  o.decimation = std::max<std::uint32_t>(1, config.dds.telemetry_decimation);
+  return o;
+}
+
+dds::Outcome to_outcome(trajectory::OutcomeKind kind) noexcept {
+  switch (kind) {
+    case trajectory::OutcomeKind::kRejected: return dds::Outcome::kRejected;
+    case trajectory::OutcomeKind::kSucceeded: return dds::Outcome::kSucceeded;
+    case trajectory::OutcomeKind::kAborted: return dds::Outcome::kAborted;
+    case trajectory::OutcomeKind::kReplaced: return dds::Outcome::kReplaced;
+    case trajectory::OutcomeKind::kCancelled: return dds::Outcome::kCancelled;
+  }
+  return dds::Outcome::kAborted;
+}
+
+safety::Command to_command(dds::CommandKind kind) noexcept {
+  switch (kind) {
+    case dds::CommandKind::kEnable: return safety::Command::kEnable;
+    case dds::CommandKind::kDisable: return safety::Command::kDisable;
+    case dds::CommandKind::kEstop: return safety::Command::kEstop;
+    case dds::CommandKind::kReset: return safety::Command::kReset;
+    case dds::CommandKind::kHold: return safety::Command::kHold;
+    case dds::CommandKind::kCancel: return safety::Command::kCancel;
+    case dds::CommandKind::kSetMode: return safety::Command::kSetMode;
+  }
+  return safety::Command::kHold;
+}
+
+safety::Mode to_mode(control::ControlMode m) noexcept {
+  switch (m) {
+    case control::ControlMode::kPd: return safety::Mode::kPd;
+    case control::ControlMode::kAdaptive: return safety::Mode::kAdaptive;
+    case control::ControlMode::kComputedTorque: return safety::Mode::kComputedTorque;
+  }
+  return safety::Mode::kPd;
+}
+
+dds::SupervisorState to_state(safety::State s) noexcept {
+  switch (s) {
+    case safety::State::kDisabled: return dds::SupervisorState::kDisabled;
+    case safety::State::kEnabled: return dds::SupervisorState::kEnabled;
+    case safety::State::kTracking: return dds::SupervisorState::kTracking;
+    case safety::State::kFault: return dds::SupervisorState::kFault;
+    case safety::State::kEstop: return dds::SupervisorState::kEstop;
+  }
+  return dds::SupervisorState::kFault;
+}
+
+dds::LatencyInfo to_latency(const rt::LatencySummary& s) noexcept {
+  // The loop's histogram summary has min/mean/p99/p99.9/max; p50 carries the mean.
+  return dds::LatencyInfo{s.count, static_cast<std::int64_t>(std::llround(s.mean_ns)), s.p99_ns,
+                          s.p999_ns, s.max_ns};
+}
+
+bool same(const dds::ArmState& a, const dds::ArmState& b) noexcept {
+  if (a.state != b.state || a.mode != b.mode || a.active_trajectory_id != b.active_trajectory_id ||
+      a.faults.size() != b.faults.size()) {
+    return false;
+  }
+  for (std::size_t i = 0; i < a.faults.size(); ++i) {
+    if (a.faults[i].code != b.faults[i].code || a.faults[i].text != b.faults[i].text) return false;
+  }
+  return true;
+}
+
+// Fills a JointTelemetry sample (arm id and names already set) from one tick.
+void fill_telemetry(const dds::TickRecord& rec, dds::JointTelemetrySample& t) {
+  t.tick = rec.tick;
+  t.stamp = dds::to_time(rec.realtime_ns);
+  t.monotonic_ns = rec.monotonic_ns;
+  const std::uint32_t n = std::min(rec.joint_count, t.position._length);
+  for (std::uint32_t j = 0; j < n; ++j) {
+    const dds::JointTick& in = rec.joints[j];
+    t.position._buffer[j] = in.position;
+    t.velocity._buffer[j] = in.velocity;
+    t.effort._buffer[j] = in.effort;
+    t.position_error._buffer[j] = in.position_error;
+    t.velocity_error._buffer[j] = in.velocity_error;
+    t.pd_torque._buffer[j] = in.pd_torque;
+    t.nn_torque._buffer[j] = in.nn_torque;
+    t.learning_rate_input._buffer[j] = in.learning_rate_input;
+    t.learning_rate_feedback._buffer[j] = in.learning_rate_feedback;
+    t.learning_rate_output._buffer[j] = in.learning_rate_output;
+    t.drive_state._buffer[j] = static_cast<trocar_v1_DriveState>(in.drive_state);
+  }
+}
+
+template <class... Seq>
+void preallocate(std::uint32_t n, Seq&... seqs) {
+  (dds::resize_sequence(seqs, n), ...);
+}
+
+// The supervisor's refusal as a stable snake_case name (idl/README.md, codes 200-).
+const char* refusal_name(safety::Refusal r) noexcept {
+  switch (r) {
+    case safety::Refusal::kNone: return "none";
+    case safety::Refusal::kAlreadyEnabled: return "already_enabled";
+    case safety::Refusal::kAlreadyDisabled: return "already_disabled";
+    case safety::Refusal::kNotEnabled: return "not_enabled";
+    case safety::Refusal::kFaultLatched: return "fault_latched";
+    case safety::Refusal::kEstopLatched: return "estop_latched";
+    case safety::Refusal::kNothingToReset: return "nothing_to_reset";
+    case safety::Refusal::kQuickStopInProgress: return "quick_stop_in_progress";
+    case safety::Refusal::kNoFeedback: return "no_feedback";
+    case safety::Refusal::kDriveFault: return "drive_fault";
+    case safety::Refusal::kFeedbackStale: return "feedback_stale";
+    case safety::Refusal::kFeedbackInvalid: return "feedback_invalid";
+    case safety::Refusal::kOutsideHardLimits: return "outside_hard_limits";
+    case safety::Refusal::kAlreadyInMode: return "already_in_mode";
+    case safety::Refusal::kModeSwitchInProgress: return "mode_switch_in_progress";
+    case safety::Refusal::kInvalidMode: return "invalid_mode";
+    case safety::Refusal::kInvalidCommand: return "invalid_command";
+  }
+  return "unknown_refusal";
+}
+
+}  // namespace
+
+std::uint16_t reason_code(safety::Refusal refusal) noexcept {
+  return static_cast<std::uint16_t>(static_cast<std::uint16_t>(BridgeReason::kSupervisorBase) +
+                                    static_cast<std::uint16_t>(refusal));
+}
+
+DdsBridge::DdsBridge(const runtime::DaemonConfig& config, const BridgeOptions& options)
+    : config_(config),
+      options_(options),
+      config_text_(!options.cyclone_config.empty() ? options.cyclone_config
+                   : !config.dds.config.empty()    ? config.dds.config
+                                                   : "built-in loopback config "
+                                                     "(tools/config/cyclonedds-loopback.xml)"),
+      participant_(participant_options(config, options)),
+      trajectory_topic_(participant_),
+      command_topic_(participant_),
+      reply_topic_(participant_),
+      status_topic_(participant_),
+      arm_topic_(participant_),
+      trajectory_reader_(participant_, trajectory_topic_,
+                         dds::trajectory_qos(config.arm_id, seconds(config.dds.client_lease_s))),
+      command_reader_(participant_, command_topic_,
+                      dds::command_qos(config.arm_id, seconds(config.dds.client_lease_s))),
+      reply_writer_(participant_, reply_topic_, dds::reply_qos(config.arm_id)),
+      status_writer_(participant_, status_topic_, dds::reply_qos(config.arm_id)),
+      arm_writer_(participant_, arm_topic_, dds::arm_status_qos(config.arm_id)),
+      ticks_(participant_, config.arm_id, config.joint_names(), tick_options(config)) {
+  if (options.reliable_telemetry) {
+    reliable_topic_ =
+        std::make_unique<dds::Topic<dds::JointTelemetrySample>>(participant_, kReliableTelemetryTopic);
+    dds::Qos q = dds::stream_qos(config.arm_id, seconds(config.dds.stream_deadline_s));
+    // Never block the service thread for long: a reader that falls 2 s behind loses samples.
+    q.reliable(std::chrono::milliseconds(1)).keep_last(kReliableTelemetryDepth);
+    reliable_writer_ =
+        std::make_unique<dds::Writer<dds::JointTelemetrySample>>(participant_, *reliable_topic_, q);
+    dds::JointTelemetrySample& t = *reliable_sample_;
+    const std::vector<std::string> names = config.joint_names();
+    const auto n = static_cast<std::uint32_t>(names.size());
+    (void)dds::set_string(t.arm_id, config.arm_id);  // TickPublisher checked both bounds
+    dds::resize_sequence(t.name, n);
+    for (std::uint32_t j = 0; j < n; ++j) (void)dds::set_string(t.name._buffer[j], names[j]);
+    preallocate(n, t.position, t.velocity, t.effort, t.position_error, t.velocity_error,
+                t.pd_torque, t.nn_torque, t.learning_rate_input, t.learning_rate_feedback,
+                t.learning_rate_output, t.drive_state);
+  }
+  trajectory_reader_.set_status_mask(DDS_LIVELINESS_CHANGED_STATUS | DDS_DATA_AVAILABLE_STATUS);
+  realtime_offset_ns_ = dds::realtime_minus_monotonic_ns();
+  spdlog::info("DDS: arm '{}' (partition) on domain {}, config: {}", config_.arm_id,
+               config_.dds.domain_id, config_text_);
+}
+
+DdsBridge::~DdsBridge() = default;
+
+dds::IncomingOptions DdsBridge::incoming() const {
+  dds::IncomingOptions o;
+  o.arm_id = config_.arm_id;
+  o.realtime_minus_monotonic_ns = realtime_offset_ns_;
+  return o;
+}
+
+void DdsBridge::send_reply(const dds::Reply& reply) {
+  try {
+    dds::to_sample(config_.arm_id, reply, *reply_sample_);
+    const dds_return_t rc = reply_writer_.write(*reply_sample_);
+    if (rc < 0) spdlog::warn("DDS: CommandReply '{}' not sent: {}", reply.id, dds::retcode_text(rc));
+  } catch (const std::exception& e) {
+    spdlog::error("DDS: CommandReply '{}' not sent: {}", reply.id, e.what());
+  }
+}
+
+void DdsBridge::send_status(const dds::Reply& reply) {
+  try {
+    dds::to_sample(config_.arm_id, reply, *status_sample_);
+    const dds_return_t rc = status_writer_.write(*status_sample_);
+    if (rc < 0) {
+      spdlog::warn("DDS: TrajectoryStatus '{}' not sent: {}", reply.id, dds::retcode_text(rc));
+    }
+  } catch (const std::exception& e) {
+    spdlog::error("DDS: TrajectoryStatus '{}' not sent: {}", reply.id, e.what());
+  }
+}
+
+void DdsBridge::on_start(runtime::ControlLoop& loop) {
+  last_status_ = Clock::now();
+  last_progress_ = Clock::now();
+  publish_status(loop, true);
+}
+
+bool DdsBridge::poll(runtime::ControlLoop& loop) {
+  realtime_offset_ns_ = dds::realtime_minus_monotonic_ns();
+  take_commands(loop);
+  take_trajectories(loop);
+  check_liveliness(loop);
+  const auto now = Clock::now();
+  if (now - last_progress_ >= seconds(config_.dds.status_period_s)) {
+    publish_progress(clock_ns(CLOCK_MONOTONIC));
+    last_progress_ = now;
+  }
+  publish_status(loop, false);
+  return true;
+}
+
+void DdsBridge::take_commands(runtime::ControlLoop& loop) {
+  const dds::IncomingOptions opts = incoming();
+  const dds_return_t n = command_reader_.take(
+      [&](const dds::CommandSample& sample, const dds_sample_info_t&) {
+        ++counters_.commands_received;
+        auto r = dds::from_sample(sample, opts);
+        if (!r) {
+          ++counters_.commands_rejected;
+          std::string id(sample.request_id, strnlen(sample.request_id, sizeof sample.request_id));
+          if (id.size() >= sizeof sample.request_id) id = "?";
+          spdlog::warn("DDS: command '{}' refused: {}", id, r.refusal().text);
+          send_reply(dds::rejected(id, r.refusal()));
+          return;
+        }
+        const dds::CommandRequest& c = r.value();
+        const std::uint64_t seq = loop.send_command(to_command(c.kind), to_mode(c.mode));
+        if (seq == 0) {
+          ++counters_.commands_rejected;
+          send_reply(dds::rejected(
+              c.request_id,
+              dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kQueueFull),
+                           "queue_full: the loop's command ring is full; retry"}));
+          return;
+        }
+        spdlog::info("DDS: command '{}' ({}) queued as #{}", c.request_id, dds::to_string(c.kind),
+                     seq);
+        commands_[seq] = PendingCommand{c.request_id, c.kind};
+      },
+      64);
+  if (n < 0) spdlog::warn("DDS: taking commands failed: {}", dds::retcode_text(n));
+}
+
+void DdsBridge::on_reply(const safety::CommandReply& reply) {
+  const auto it = commands_.find(reply.sequence);
+  if (it == commands_.end()) return;  // another client's command (or one of the service's own)
+  const PendingCommand pc = it->second;
+  commands_.erase(it);
+  if (pc.request_id.empty()) return;  // the bridge's own hold
+  dds::Reply r;
+  r.id = pc.request_id;
+  r.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
+  if (reply.result.accepted) {
+    r.outcome = dds::Outcome::kSucceeded;
+    r.progress = 1.0;
+    r.reason_text = std::string(dds::to_string(pc.kind)) + ": done, state " +
+                    safety::to_string(reply.state);
+    held_for_.clear();  // the operator took over
+  } else {
+    ++counters_.commands_rejected;
+    r.outcome = dds::Outcome::kRejected;
+    r.reason_code = reason_code(reply.result.refusal);
+    r.reason_text = std::string(refusal_name(reply.result.refusal)) + ": " + dds::to_string(pc.kind) +
+                    " refused in state " + safety::to_string(reply.state) + " (" +
+                    safety::to_string(reply.result.refusal) + ")";
+    spdlog::warn("DDS: command '{}' refused: {}", pc.request_id, r.reason_text);
+  }
+  send_reply(r);
+}
+
+void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
+  const dds::IncomingOptions opts = incoming();
+  const dds_return_t n = trajectory_reader_.take(
+      [&](const dds::JointTrajectorySample& sample, const dds_sample_info_t& info) {
+        ++counters_.trajectories_received;
+        auto r = dds::from_sample(sample, opts);
+        if (!r) {
+          ++counters_.trajectories_rejected;
+          std::string id(sample.trajectory_id,
+                         strnlen(sample.trajectory_id, sizeof sample.trajectory_id));
+          if (id.size() >= sizeof sample.trajectory_id) id = "?";
+          spdlog::warn("DDS: trajectory '{}' refused: {}", id, r.refusal().text);
+          send_status(dds::rejected(id, r.refusal()));
+          return;
+        }
+        dds::TrajectoryRequest& req = r.value();
+        for (const auto& [id, t] : tracks_) {
+          if (t.client_id == req.trajectory_id) {
+            ++counters_.trajectories_rejected;
+            send_status(dds::rejected(
+                req.trajectory_id,
+                dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kDuplicateId),
+                             "duplicate_id: trajectory_id: '" + req.trajectory_id +
+                                 "' is still in flight (daemon trajectory " + std::to_string(id) +
+                                 "); choose a new id"}));
+            return;
+          }
+        }
+        const trajectory::SubmitResult s = loop.submit(req.trajectory);
+        if (!s.accepted) {
+          ++counters_.trajectories_rejected;
+          const std::string name = trajectory::to_string(s.violation.reason);
+          const std::string text = s.text.rfind(name, 0) == 0 ? s.text : name + ": " + s.text;
+          spdlog::warn("DDS: trajectory '{}' refused: {}", req.trajectory_id, text);
+          send_status(dds::rejected(req.trajectory_id,
+                                    dds::Refusal{dds::reason_code(s.violation.reason), text}));
+          return;
+        }
+        Track t;
+        t.client_id = req.trajectory_id;
+        t.writer = info.publication_handle;
+        t.duration_s = req.trajectory.points.empty()
+                           ? 0.0
+                           : req.trajectory.points.back().time_from_start;
+        tracks_[s.id] = t;
+        held_for_.clear();
+        spdlog::info("DDS: trajectory '{}' accepted as {} ({} points, {:.3f} s)",
+                     req.trajectory_id, s.id, req.trajectory.points.size(), t.duration_s);
+        dds::Reply a;
+        a.id = req.trajectory_id;
+        a.outcome = dds::Outcome::kAccepted;
+        a.reason_text = "accepted as daemon trajectory " + std::to_string(s.id);
+        a.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
+        send_status(a);
+      },
+      64);
+  if (n < 0) spdlog::warn("DDS: taking trajectories failed: {}", dds::retcode_text(n));
+}
+
+void DdsBridge::check_liveliness(runtime::ControlLoop& loop) {
+  const dds_liveliness_changed_status_t s = trajectory_reader_.liveliness_changed();
+  // A writer that lost its lease (crashed, unplugged) turns not-alive; one deleted cleanly (a
+  // client that exits after its trajectory was accepted) just leaves, which is not a loss.
+  if (s.not_alive_count_change <= 0) return;
+  for (auto& [id, t] : tracks_) {
+    if (t.lost || t.writer != s.last_publication_handle) continue;
+    t.lost = true;
+    if (id != active_id_ && loop.status().trajectory_id != id) continue;  // queued, not running
+    ++counters_.liveliness_lost;
+    const bool hold = config_.dds.on_client_lost == runtime::ClientLostPolicy::kHold;
+    t.lost_text = "publisher_lost: the publisher of trajectory '" + t.client_id +
+                  "' lost liveliness (no sign of life within its lease; client crashed or "
+                  "unplugged); " + (hold ? "holding position (dds.on_client_lost: hold)"
+                                         : "continuing (dds.on_client_lost: continue)");
+    spdlog::warn("DDS: {}", t.lost_text);
+    dds::Reply r;
+    r.id = t.client_id;
+    r.outcome = dds::Outcome::kAccepted;
+    r.reason_code = static_cast<std::uint16_t>(BridgeReason::kPublisherLost);
+    r.reason_text = t.lost_text;
+    r.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
+    send_status(r);
+    if (hold) {
+      held_for_ = t.lost_text;
+      const std::uint64_t seq = loop.send_command(safety::Command::kHold);
+      if (seq != 0) {
+        commands_[seq] = PendingCommand{"", dds::CommandKind::kHold};
+      } else {
+        spdlog::error("DDS: could not queue the hold after a lost publisher (command ring full)");
+      }
+    }
+  }
+}
+
+void DdsBridge::on_telemetry(const runtime::TelemetryRecord& rec) {
+  if (rec.trajectory_id != active_id_) {
+    active_id_ = rec.trajectory_id;
+    const auto it = tracks_.find(rec.trajectory_id);
+    if (it != tracks_.end() && !it->second.started) {
+      it->second.started = true;
+      it->second.first_tick_ns = rec.time_ns;
+      // The first tick that used it: ACCEPTED again, stamped with that tick's time.
+      dds::Reply r;
+      r.id = it->second.client_id;
+      r.outcome = dds::Outcome::kAccepted;
+      r.reason_text = "running since tick " + std::to_string(rec.tick);
+      r.stamp_realtime_ns = rec.time_ns + realtime_offset_ns_;
+      send_status(r);
+    }
+  }
+  dds::TickRecord& t = tick_scratch_;
+  t.tick = rec.tick;
+  t.monotonic_ns = rec.time_ns;
+  t.realtime_ns = rec.time_ns + realtime_offset_ns_;
+  t.joint_count = std::min<std::uint32_t>(rec.joint_count, dds::kMaxJoints);
+  for (std::uint32_t j = 0; j < t.joint_count; ++j) {
+    const runtime::JointTelemetry& in = rec.joints[j];
+    dds::JointTick& out = t.joints[j];
+    out.desired_position = in.desired_position;
+    out.desired_velocity = in.desired_velocity;
+    out.desired_acceleration = in.desired_acceleration;
+    out.position = in.position;
+    out.velocity = in.velocity;
+    out.effort = in.effort;
+    out.position_error = in.error;
+    out.velocity_error = in.desired_velocity - in.velocity;
+    out.pd_torque = in.pd_torque;
+    out.nn_torque = in.nn_torque;
+    out.learning_rate_input = in.delta1;
+    out.learning_rate_feedback = in.delta2;
+    out.learning_rate_output = in.delta3;
+    out.drive_state = static_cast<dds::DriveState>(in.drive_state);
+  }
+  (void)ticks_.publish(t);
+  if (reliable_writer_ && t.tick % std::max<std::uint32_t>(1, config_.dds.telemetry_decimation) == 0) {
+    fill_telemetry(t, *reliable_sample_);
+    (void)reliable_writer_->write(*reliable_sample_);
+  }
+}
+
+void DdsBridge::on_outcome(runtime::ControlLoop& loop, const trajectory::Outcome& o) {
+  const auto it = tracks_.find(o.id);
+  if (it == tracks_.end()) return;  // submitted by another front end
+  const Track t = it->second;
+  tracks_.erase(it);
+  dds::Reply r;
+  r.id = t.client_id;
+  r.outcome = to_outcome(o.kind);
+  r.reason_code = dds::reason_code(o.violation.reason);
+  r.reason_text = loop.describe(o);
+  r.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
+  if (o.kind == trajectory::OutcomeKind::kSucceeded) {
+    r.progress = 1.0;
+    ++counters_.trajectories_succeeded;
+  } else {
+    if (o.kind == trajectory::OutcomeKind::kAborted) ++counters_.trajectories_aborted;
+    if (o.kind == trajectory::OutcomeKind::kRejected) ++counters_.trajectories_rejected;
+    if (t.started && t.duration_s > 0) {
+      r.progress = std::clamp(static_cast<double>(clock_ns(CLOCK_MONOTONIC) - t.first_tick_ns) *
+                                  1e-9 / t.duration_s, 0.0, 1.0);
+    }
+  }
+  if (t.lost && o.kind == trajectory::OutcomeKind::kAborted &&
+      o.violation.reason == trajectory::Reason::kHeld) {
+    r.reason_code = static_cast<std::uint16_t>(BridgeReason::kPublisherLost);
+    r.reason_text = t.lost_text + "; " + r.reason_text;
+  }
+  send_status(r);
+  if (o.id == active_id_) active_id_ = 0;
+  publish_status(loop, true);
+}
+
+void DdsBridge::publish_progress(std::int64_t now_mono_ns) {
+  for (const auto& [id, t] : tracks_) {
+    if (!t.started || t.duration_s <= 0) continue;
+    dds::Reply r;
+    r.id = t.client_id;
+    r.outcome = dds::Outcome::kAccepted;
+    r.progress = std::clamp(static_cast<double>(now_mono_ns - t.first_tick_ns) * 1e-9 / t.duration_s,
+                            0.0, 1.0);
+    if (t.lost) {
+      r.reason_code = static_cast<std::uint16_t>(BridgeReason::kPublisherLost);
+      r.reason_text = t.lost_text;
+    }
+    r.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
+    send_status(r);
+  }
+}
+
+void DdsBridge::publish_status(runtime::ControlLoop& loop, bool force) {
+  const runtime::StatusSnapshot& s = loop.status();
+  dds::ArmState a;
+  a.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
+  a.state = to_state(s.state);
+  if (!held_for_.empty() && s.state == safety::State::kEnabled) a.state = dds::SupervisorState::kHolding;
+  if (!held_for_.empty() && s.state != safety::State::kEnabled && s.state != safety::State::kTracking) {
+    held_for_.clear();  // disabled, faulted or e-stopped since: that is what matters now
+  }
+  a.mode = runtime::to_control_mode(s.mode);
+  if (const auto it = tracks_.find(s.trajectory_id); s.trajectory_id != 0 && it != tracks_.end()) {
+    a.active_trajectory_id = it->second.client_id;
+  } else if (s.trajectory_id != 0) {
+    a.active_trajectory_id = "#" + std::to_string(s.trajectory_id);
+  }
+  if (s.fault.code != safety::FaultCode::kNone) {
+    dds::FaultInfo f;
+    f.code = static_cast<std::uint32_t>(s.fault.code);
+    if (s.fault.joint >= 0 && static_cast<std::size_t>(s.fault.joint) < loop.joint_names().size()) {
+      f.joint = loop.joint_names()[static_cast<std::size_t>(s.fault.joint)];
+    }
+    f.text = loop.describe(s.fault);
+    a.faults.push_back(std::move(f));
+  }
+  if (!held_for_.empty()) {
+    a.faults.push_back(dds::FaultInfo{static_cast<std::uint32_t>(BridgeReason::kPublisherLost), "",
+                                      held_for_});
+  }
+  a.period_ns = loop.period_ns();
+  a.wakeup_latency = to_latency(s.wake_latency);
+  a.compute_time = to_latency(s.compute);
+  a.overruns = s.overruns;
+  a.counters = counters_;
+  a.counters.ticks = s.tick;
+  a.counters.telemetry_dropped = s.telemetry_dropped;
+  const auto now = Clock::now();
+  const bool changed = !last_state_ || !same(*last_state_, a);
+  if (!force && !changed && now - last_status_ < seconds(config_.dds.status_period_s)) return;
+  try {
+    dds::to_sample(config_.arm_id, a, *arm_sample_);
+    const dds_return_t rc = arm_writer_.write(*arm_sample_);
+    if (rc < 0) spdlog::warn("DDS: ArmStatus not sent: {}", dds::retcode_text(rc));
+  } catch (const std::exception& e) {
+    spdlog::error("DDS: ArmStatus not sent: {}", e.what());
+  }
+  last_status_ = now;
+  last_state_ = std::move(a);
+}
+
+void DdsBridge::on_stop(runtime::ControlLoop& loop) {
+  // The loop has stopped and its outcomes were drained; anything still in flight will never get
+  // one from the loop, so it gets its final outcome here (nothing accepted goes unanswered).
+  for (const auto& [id, t] : tracks_) {
+    dds::Reply r;
+    r.id = t.client_id;
+    r.outcome = dds::Outcome::kAborted;
+    r.reason_code = dds::reason_code(trajectory::Reason::kStopped);
+    r.reason_text = "stopped: the daemon stopped (trajectory " + std::to_string(id) + ")";
+    r.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
+    send_status(r);
+  }
+  tracks_.clear();
+  publish_status(loop, true);
+}
+
+}  // namespace trocar::bridge

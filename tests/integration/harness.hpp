@@ -1,0 +1,271 @@
+#pragma once
+// The integration harness: real trocard and trocarctl processes, real Cyclone DDS on loopback.
+//
+// Network scope: every process gets CYCLONEDDS_URI = the project's loopback config, trocarctl gets
+// it explicitly (--dds-config) and trocard uses its built-in copy of the same file; the harness
+// asserts that config (loopback_only()) before it starts anything. Each test case has its own
+// domain id (90 + index; TROCAR_IT_DOMAIN_BASE overrides the base) and arm id (pid + test name),
+// and ctest runs each case as its own test, so `ctest -j2` is safe. Every wait is bounded.
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "trocar/dds/loopback_config.hpp"
+
+extern char** environ;
+
+namespace trocar::integration {
+
+using namespace std::chrono_literals;
+
+inline const std::string kTrocard = TROCAR_IT_TROCARD;
+inline const std::string kTrocarctl = TROCAR_IT_TROCARCTL;
+inline const std::string kLoopbackConfig = TROCAR_IT_LOOPBACK_CONFIG;
+
+inline std::string read_file(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+inline std::int64_t now_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000 + ts.tv_nsec / 1'000'000;
+}
+
+/// Asserts that the config every process of the harness uses keeps DDS on loopback.
+inline void assert_loopback_only() {
+  ASSERT_TRUE(dds::is_loopback_only(read_file(kLoopbackConfig)))
+      << kLoopbackConfig << " does not bind to lo / disable multicast / list only 127.0.0.1";
+  ASSERT_TRUE(dds::is_loopback_only(dds::loopback_config_xml()))
+      << "the built-in config of trocard and trocarctl is not loopback-only";
+  const char* uri = std::getenv("CYCLONEDDS_URI");
+  ASSERT_NE(uri, nullptr) << "the harness must run with CYCLONEDDS_URI set (ctest sets it)";
+  ASSERT_EQ(std::string(uri), "file://" + kLoopbackConfig);
+}
+
+/// Domain id of a test case.
+inline int domain_for(int index) {
+  const char* base = std::getenv("TROCAR_IT_DOMAIN_BASE");
+  return (base ? std::atoi(base) : 90) + index;
+}
+
+/// An arm id unique to this process and test (≤ 32 characters).
+inline std::string arm_for(const std::string& suffix = "") {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string id = "it" + std::to_string(getpid()) + "-" + info->name();
+  if (id.size() > 24) id.resize(24);
+  return id + suffix;
+}
+
+/// A scratch directory of the test case.
+inline std::string scratch_dir() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("trocar-it-" + std::to_string(getpid()) + "-" + info->name());
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+/// A child process with stdout+stderr in a file.
+class Process {
+ public:
+  Process(std::vector<std::string> argv, std::string log) : log_(std::move(log)) {
+    std::vector<char*> args;
+    for (auto& a : argv) args.push_back(a.data());
+    args.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                     0644);
+    posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+    posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+    // Children start with the signals unblocked and default dispositions.
+    posix_spawnattr_t attr;
+    posix_spawnattr_init(&attr);
+    sigset_t none, all;
+    sigemptyset(&none);
+    sigfillset(&all);
+    posix_spawnattr_setsigmask(&attr, &none);
+    posix_spawnattr_setsigdefault(&attr, &all);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
+    const int rc = posix_spawn(&pid_, args[0], &fa, &attr, args.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    posix_spawnattr_destroy(&attr);
+    if (rc != 0) pid_ = -1;
+    cmd_ = argv.empty() ? "" : argv[0];
+    for (std::size_t i = 1; i < argv.size(); ++i) cmd_ += " " + argv[i];
+  }
+  ~Process() {
+    if (running()) {
+      ::kill(pid_, SIGKILL);
+      (void)wait_exit(5000);
+    }
+  }
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
+
+  [[nodiscard]] bool running() const { return pid_ > 0 && !status_; }
+  [[nodiscard]] pid_t pid() const { return pid_; }
+  void kill(int sig) const {
+    if (running()) ::kill(pid_, sig);
+  }
+  /// Waits for the exit. @return the exit code, 128 + signal, or nullopt on timeout.
+  std::optional<int> wait_exit(std::int64_t timeout_ms) {
+    if (status_) return status_;
+    if (pid_ <= 0) return -1;
+    const std::int64_t end = now_ms() + timeout_ms;
+    for (;;) {
+      int st = 0;
+      const pid_t r = waitpid(pid_, &st, WNOHANG);
+      if (r == pid_) {
+        status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+        return status_;
+      }
+      if (now_ms() > end) return std::nullopt;
+      std::this_thread::sleep_for(5ms);
+    }
+  }
+  [[nodiscard]] std::string output() const { return read_file(log_); }
+  [[nodiscard]] const std::string& command() const { return cmd_; }
+
+ private:
+  pid_t pid_ = -1;
+  std::optional<int> status_;
+  std::string log_;
+  std::string cmd_;
+};
+
+struct CtlRun {
+  int code = -1;
+  std::string output;
+  std::int64_t elapsed_ms = 0;
+};
+
+/// One test case's arm(s) on its own domain.
+class Harness {
+ public:
+  explicit Harness(int index) : domain_(domain_for(index)), dir_(scratch_dir()) {}
+  /// The scratch directory (logs) stays when the test failed.
+  ~Harness() {
+    if (!::testing::Test::HasFailure()) {
+      std::error_code ec;
+      std::filesystem::remove_all(dir_, ec);
+    }
+  }
+  Harness(const Harness&) = delete;
+  Harness& operator=(const Harness&) = delete;
+
+  [[nodiscard]] int domain() const { return domain_; }
+  [[nodiscard]] const std::string& dir() const { return dir_; }
+
+  /// trocarctl's global options for `arm`.
+  [[nodiscard]] std::vector<std::string> ctl_args(const std::string& arm,
+                                                  const std::vector<std::string>& args,
+                                                  double timeout_s = 5.0) const {
+    std::vector<std::string> v{kTrocarctl, "--arm", arm, "--domain", std::to_string(domain_),
+                               "--dds-config", kLoopbackConfig, "--timeout"};
+    std::ostringstream t;
+    t << timeout_s;
+    v.push_back(t.str());
+    v.insert(v.end(), args.begin(), args.end());
+    return v;
+  }
+
+  /// Runs trocarctl to completion (bounded). A hung trocarctl is a failure (code -1).
+  CtlRun ctl(const std::string& arm, const std::vector<std::string>& args, double timeout_s = 5.0,
+          std::int64_t limit_ms = 60000) {
+    const std::string log = dir_ + "/ctl-" + std::to_string(++runs_) + ".log";
+    const std::int64_t t0 = now_ms();
+    Process p(ctl_args(arm, args, timeout_s), log);
+    const auto code = p.wait_exit(limit_ms);
+    CtlRun r;
+    r.elapsed_ms = now_ms() - t0;
+    if (!code) p.kill(SIGKILL);
+    r.code = code.value_or(-1);
+    r.output = p.output();
+    return r;
+  }
+  /// Starts trocarctl in the background.
+  std::unique_ptr<Process> ctl_background(const std::string& arm,
+                                          const std::vector<std::string>& args,
+                                          double timeout_s = 5.0) {
+    const std::string log = dir_ + "/ctl-bg-" + std::to_string(++runs_) + ".log";
+    return std::make_unique<Process>(ctl_args(arm, args, timeout_s), log);
+  }
+
+  /// Starts trocard (sim config, this domain, `arm`) and waits until `trocarctl status` answers.
+  std::unique_ptr<Process> start_daemon(const std::string& arm,
+                                        const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> argv{kTrocard, "--arm-id", arm, "--dds-domain",
+                                  std::to_string(domain_)};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    auto p = std::make_unique<Process>(argv, dir_ + "/trocard-" + arm + ".log");
+    const CtlRun r = ctl(arm, {"status"}, 20.0, 30000);
+    EXPECT_EQ(r.code, 0) << "trocard did not come up: " << r.output << "\n--- trocard:\n"
+                         << p->output();
+    // The daemon's own word on its DDS config: the built-in loopback one.
+    EXPECT_NE(p->output().find("config: built-in loopback config"), std::string::npos)
+        << p->output();
+    return p;
+  }
+
+  /// The state in `trocarctl status --json` ("" if it failed).
+  std::string state(const std::string& arm, std::string* json = nullptr) {
+    const CtlRun r = ctl(arm, {"status", "--json"}, 3.0);
+    if (json) *json = r.output;
+    const auto k = r.output.find("\"state\":\"");
+    if (r.code != 0 || k == std::string::npos) return "";
+    const auto b = k + 9;
+    return r.output.substr(b, r.output.find('"', b) - b);
+  }
+
+  /// Polls the state until it is `want` (bounded).
+  bool wait_state(const std::string& arm, const std::string& want, std::int64_t timeout_ms) {
+    const std::int64_t end = now_ms() + timeout_ms;
+    while (now_ms() < end) {
+      if (state(arm) == want) return true;
+      std::this_thread::sleep_for(50ms);
+    }
+    return false;
+  }
+
+  /// Writes a file in the scratch directory. @return its path.
+  std::string write(const std::string& name, const std::string& text) const {
+    const std::string path = dir_ + "/" + name;
+    std::ofstream(path) << text;
+    return path;
+  }
+
+ private:
+  int domain_;
+  std::string dir_;
+  int runs_ = 0;
+};
+
+/// Stops a daemon with SIGTERM and expects the controlled stop's exit 0.
+inline void stop_daemon(Process& d) {
+  d.kill(SIGTERM);
+  const auto code = d.wait_exit(15000);
+  ASSERT_TRUE(code.has_value()) << "trocard did not stop within 15 s after SIGTERM";
+  EXPECT_EQ(*code, 0) << d.output();
+}
+
+}  // namespace trocar::integration

@@ -1,0 +1,450 @@
+// trocard + trocarctl as real processes over real Cyclone DDS on loopback (issue 5's "Tests that
+// must exist and pass"). See harness.hpp for the network scope and the per-test domains.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <cstring>
+#include <regex>
+
+#include "harness.hpp"
+#include "trocar/ctl/client.hpp"
+#include "trocar/dds/convert.hpp"
+#include "trocar/dds/endpoint.hpp"
+#include "trocar/dds/qos.hpp"
+
+namespace trocar::integration {
+namespace {
+
+std::size_t count_lines(const std::string& text) {
+  return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
+}
+
+std::string trajectory_id_of(const std::string& send_output) {
+  std::smatch m;
+  if (std::regex_search(send_output, m, std::regex("trajectory (\\S+): accepted"))) return m[1];
+  return "";
+}
+
+bool wait_output(const Process& p, const std::string& needle, std::int64_t timeout_ms) {
+  const std::int64_t end = now_ms() + timeout_ms;
+  while (now_ms() < end) {
+    if (p.output().find(needle) != std::string::npos) return true;
+    std::this_thread::sleep_for(20ms);
+  }
+  return false;
+}
+
+TEST(HarnessTest, UsesOnlyTheLoopbackConfig) {
+  assert_loopback_only();
+  // The check itself refuses what it must.
+  EXPECT_FALSE(dds::is_loopback_only(
+      "<CycloneDDS><Domain><General><AllowMulticast>true</AllowMulticast></General></Domain>"
+      "</CycloneDDS>"));
+  EXPECT_FALSE(dds::is_loopback_only(std::regex_replace(
+      dds::loopback_config_xml(), std::regex("127\\.0\\.0\\.1"), "192.168.1.10")));
+  EXPECT_FALSE(dds::is_loopback_only(std::regex_replace(
+      dds::loopback_config_xml(), std::regex("name=\"lo\""), "name=\"eth0\"")));
+}
+
+TEST(EndToEndTest, EnableSendSucceedsRecordsRowsAndStatusGoesTrackingThenEnabled) {
+  assert_loopback_only();
+  Harness h(0);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm);
+  EXPECT_EQ(h.state(arm), "disabled");
+  CtlRun r = h.ctl(arm, {"enable"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(h.state(arm), "enabled");
+
+  const std::string csv = h.dir() + "/run.csv";
+  auto rec = h.ctl_background(arm, {"record", "--duration", "4", "--out", csv});
+  std::this_thread::sleep_for(500ms);  // the recorder is subscribed before the move starts
+  auto send = h.ctl_background(arm, {"send", "--reference", "sine", "--amplitude", "0.2", "--period",
+                                     "1", "--duration", "2", "--joints", "j10,j11", "--smoothed",
+                                     "--wait"});
+  EXPECT_TRUE(h.wait_state(arm, "tracking", 5000)) << send->output();
+  const auto send_code = send->wait_exit(20000);
+  ASSERT_TRUE(send_code.has_value());
+  EXPECT_EQ(*send_code, 0) << send->output();
+  EXPECT_NE(send->output().find("succeeded"), std::string::npos) << send->output();
+  EXPECT_TRUE(h.wait_state(arm, "enabled", 3000));
+
+  const auto rec_code = rec->wait_exit(20000);
+  ASSERT_TRUE(rec_code.has_value());
+  ASSERT_EQ(*rec_code, 0) << rec->output();
+  const std::string text = read_file(csv);
+  const std::string header = text.substr(0, text.find('\n'));
+  EXPECT_EQ(header.rfind("tick,time_s,stamp_ns,monotonic_ns,joint_10.desired,joint_10.position,", 0),
+            0u)
+      << header;
+  // 4 s at 1 kHz, best effort on loopback: nearly every tick arrives.
+  const std::size_t rows = count_lines(text) - 1;
+  EXPECT_GE(rows, 3600u);
+  EXPECT_LE(rows, 4300u);
+
+  r = h.ctl(arm, {"plot", csv, "--out", h.dir() + "/run.png"});
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_GT(std::filesystem::file_size(h.dir() + "/run.png"), 1000u);
+  stop_daemon(*d);
+}
+
+TEST(RejectionTest, EveryBadTrajectoryAndCommandIsRejectedWithItsReasonAndTheRunningOneGoesOn) {
+  assert_loopback_only();
+  Harness h(1);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm);
+  ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
+  // The running trajectory: 8 s of a slow sine.
+  auto good = h.ctl_background(arm, {"send", "--reference", "sine", "--amplitude", "0.1",
+                                     "--period", "2", "--duration", "7", "--smoothed", "--wait"});
+  ASSERT_TRUE(wait_output(*good, ": accepted", 10000)) << good->output();
+  const std::string good_id = trajectory_id_of(good->output());
+  ASSERT_FALSE(good_id.empty()) << good->output();
+  ASSERT_TRUE(h.wait_state(arm, "tracking", 5000));
+
+  // Semantic refusals by the daemon (files are well-formed): exit 4, the reason's name printed.
+  const std::vector<std::pair<std::string, std::string>> bad_files = {
+      {"time_from_start,joint_99\n1.0,0.1\n", "unknown_joint"},
+      {"time_from_start,joint_10\n1.0,0.1\n0.5,0.2\n", "non_increasing_time"},
+      {"time_from_start,joint_10\n1.0,1.3\n", "position_limit"},
+      {"time_from_start,joint_10\n0.05,1.0\n", "velocity_limit"},
+      {"time_from_start,joint_10,joint_10.velocity,joint_10.acceleration\n1.0,0.1,0.0,900.0\n",
+       "acceleration_limit"},
+  };
+  int i = 0;
+  for (const auto& [csv, reason] : bad_files) {
+    const std::string path = h.write("bad" + std::to_string(i++) + ".csv", csv);
+    const CtlRun r = h.ctl(arm, {"send", "--file", path});
+    EXPECT_EQ(r.code, 4) << reason << ": " << r.output;
+    EXPECT_NE(r.output.find(reason), std::string::npos) << reason << ": " << r.output;
+  }
+  const std::string dup = h.write("dup.yaml",
+                                  "joint_names: [joint_10, joint_10]\npoints:\n"
+                                  "  - {time_from_start: 1.0, positions: [0.1, 0.1]}\n");
+  CtlRun dr = h.ctl(arm, {"send", "--file", dup});
+  EXPECT_EQ(dr.code, 4) << dr.output;
+  EXPECT_NE(dr.output.find("duplicate_joint"), std::string::npos) << dr.output;
+  const std::string yaml = h.write("bad.yaml",
+                                   "joint_names: [joint_10]\npoints:\n"
+                                   "  - {time_from_start: 1.0, positions: [0.1, 0.2]}\n");
+  CtlRun r = h.ctl(arm, {"send", "--file", yaml});
+  EXPECT_EQ(r.code, 4) << r.output;
+  EXPECT_NE(r.output.find("size_mismatch"), std::string::npos) << r.output;
+
+  // Malformed on the wire (what trocarctl never sends): written raw by the harness.
+  ctl::ClientOptions co;
+  co.arm = arm;
+  co.domain = h.domain();
+  co.config = kLoopbackConfig;
+  ctl::Client client(co);
+  client.wait_matched_trajectories();
+  dds::Participant& p = const_cast<dds::Participant&>(client.participant());
+  dds::Topic<dds::JointTrajectorySample> topic(p);
+  dds::Writer<dds::JointTrajectorySample> writer(
+      p, topic, dds::trajectory_qos(arm, std::chrono::milliseconds(250)));
+  ASSERT_TRUE([&] {
+    const auto end = now_ms() + 5000;
+    while (writer.publication_matched().current_count == 0 && now_ms() < end) {
+      std::this_thread::sleep_for(5ms);
+    }
+    return writer.publication_matched().current_count > 0;
+  }());
+  trajectory::JointTrajectory base;
+  base.joint_names = {"joint_10"};
+  base.points.push_back({{0.05}, {}, {}, 1.0});
+  struct WireCase {
+    std::string id;
+    std::string reason;
+    std::function<void(dds::JointTrajectorySample&)> corrupt;
+  };
+  const std::vector<WireCase> wire = {
+      {"w-arm", "wrong_arm", [](auto& s) { std::strcpy(s.arm_id, "some-other-arm"); }},
+      {"w-nan", "non_finite", [](auto& s) { s.points._buffer[0].positions._buffer[0] = NAN; }},
+      {"w-enum", "unknown_enum",
+       [](auto& s) {
+         const std::int32_t v = 7;
+         std::memcpy(&s.start, &v, sizeof v);
+       }},
+      {"w-time", "bad_time",
+       [](auto& s) { s.points._buffer[0].time_from_start.nanosec = 2'000'000'000u; }},
+      {"w-empty", "empty", [](auto& s) { s.points._length = 0; }},
+      {"w-nojoints", "no_joints", [](auto& s) { s.joint_names._length = 0; s.points._buffer[0].positions._length = 0; }},
+      {good_id, "duplicate_id", [](auto&) {}},
+  };
+  for (const auto& c : wire) {
+    dds::TrajectoryRequest req{c.id, base};
+    dds::Sample<dds::JointTrajectorySample> s;
+    dds::to_sample(arm, req, *s);
+    c.corrupt(*s);
+    const dds_return_t wrc = writer.write(*s);
+    if (wrc == DDS_RETCODE_BAD_PARAMETER) {
+      // Cyclone's own serializer refuses it at the writer (e.g. an enum value out of range): no
+      // Cyclone client can put it on the wire, so the daemon can never receive it.
+      std::printf("[ note ] %s: refused by the writer itself (%s)\n", c.reason.c_str(),
+                  dds::retcode_text(wrc));
+      continue;
+    }
+    ASSERT_EQ(wrc, DDS_RETCODE_OK) << c.reason;
+    const auto st = client.next_status(c.id == good_id ? good_id : c.id, 5.0);
+    ASSERT_TRUE(st.has_value()) << c.reason << ": no TrajectoryStatus";
+    // The good trajectory's own progress reports carry its id too: skip them.
+    auto reply = st;
+    while (reply && c.id == good_id && reply->outcome == dds::Outcome::kAccepted) {
+      reply = client.next_status(good_id, 5.0);
+    }
+    ASSERT_TRUE(reply.has_value()) << c.reason;
+    EXPECT_EQ(reply->outcome, dds::Outcome::kRejected) << c.reason << ": " << reply->reason_text;
+    EXPECT_EQ(reply->reason_text.rfind(c.reason, 0), 0u) << reply->reason_text;
+    EXPECT_NE(reply->reason_code, 0) << c.reason;
+  }
+
+  // Commands the supervisor refuses in this state: exit 4 with the reason.
+  r = h.ctl(arm, {"enable"});
+  EXPECT_EQ(r.code, 4) << r.output;
+  EXPECT_NE(r.output.find("already_enabled"), std::string::npos) << r.output;
+  r = h.ctl(arm, {"reset"});
+  EXPECT_EQ(r.code, 4) << r.output;
+  EXPECT_NE(r.output.find("nothing_to_reset"), std::string::npos) << r.output;
+  r = h.ctl(arm, {"mode", "adaptive"});  // the sim config starts adaptive
+  EXPECT_EQ(r.code, 4) << r.output;
+  EXPECT_NE(r.output.find("already_in_mode"), std::string::npos) << r.output;
+
+  // ...and the running trajectory was untouched: it still succeeds.
+  EXPECT_EQ(h.state(arm), "tracking");
+  const auto code = good->wait_exit(20000);
+  ASSERT_TRUE(code.has_value());
+  EXPECT_EQ(*code, 0) << good->output();
+  EXPECT_NE(good->output().find("succeeded"), std::string::npos) << good->output();
+  stop_daemon(*d);
+}
+
+TEST(ClientLostTest, KilledClientMidTrajectoryMakesTheDaemonHoldAndSayWhy) {
+  assert_loopback_only();
+  Harness h(2);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm);
+  ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
+  // A second client follows the statuses from before the move.
+  ctl::ClientOptions co;
+  co.arm = arm;
+  co.domain = h.domain();
+  co.config = kLoopbackConfig;
+  ctl::Client observer(co);
+  observer.wait_matched_trajectories();
+  auto send = h.ctl_background(arm, {"send", "--reference", "sine", "--amplitude", "0.2",
+                                     "--period", "2", "--duration", "10", "--smoothed", "--wait"});
+  ASSERT_TRUE(wait_output(*send, ": accepted", 10000)) << send->output();
+  const std::string id = trajectory_id_of(send->output());
+  ASSERT_TRUE(h.wait_state(arm, "tracking", 5000));
+  send->kill(SIGKILL);
+  ASSERT_TRUE(send->wait_exit(5000).has_value());
+  // The trajectory's final status: aborted, reason publisher_lost (106), saying why.
+  std::optional<dds::Reply> last;
+  for (auto r = observer.next_status(id, 5.0); r; r = observer.next_status(id, 5.0)) {
+    last = r;
+    if (r->outcome != dds::Outcome::kAccepted) break;
+  }
+  ASSERT_TRUE(last.has_value());
+  EXPECT_EQ(last->outcome, dds::Outcome::kAborted) << last->reason_text;
+  EXPECT_EQ(last->reason_code, 106) << last->reason_text;
+  EXPECT_EQ(last->reason_text.rfind("publisher_lost", 0), 0u) << last->reason_text;
+  // Within the lease (0.25 s offered) plus a service cycle the daemon holds and says why.
+  EXPECT_TRUE(h.wait_state(arm, "holding", 4000));
+  std::string json;
+  EXPECT_EQ(h.state(arm, &json), "holding");
+  EXPECT_NE(json.find("publisher_lost"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"liveliness_lost\":1"), std::string::npos) << json;
+  EXPECT_NE(d->output().find("lost liveliness"), std::string::npos) << d->output();
+  // The operator takes over: a new command clears the hold's report.
+  CtlRun r = h.ctl(arm, {"disable"});
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(h.state(arm), "disabled");
+  stop_daemon(*d);
+}
+
+TEST(ClientLostTest, ContinuePolicyKeepsTrackingAndReportsTheLoss) {
+  assert_loopback_only();
+  Harness h(8);
+  const std::string arm = arm_for();
+  // The shipped sim config with dds.on_client_lost: continue.
+  CtlRun def{};
+  {
+    const std::string log = h.dir() + "/default.yaml";
+    Process p({kTrocard, "--print-default-config"}, log);
+    ASSERT_EQ(p.wait_exit(10000).value_or(-1), 0);
+    def.output = p.output();
+  }
+  const auto k = def.output.find("on_client_lost: hold");
+  ASSERT_NE(k, std::string::npos) << def.output;
+  def.output.replace(k, std::strlen("on_client_lost: hold"), "on_client_lost: continue");
+  const std::string config = h.write("continue.yaml", def.output);
+  auto d = h.start_daemon(arm, {"--config", config});
+  ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
+  auto send = h.ctl_background(arm, {"send", "--reference", "sine", "--amplitude", "0.2",
+                                     "--period", "2", "--duration", "3", "--smoothed", "--wait"});
+  ASSERT_TRUE(wait_output(*send, ": accepted", 10000)) << send->output();
+  ASSERT_TRUE(h.wait_state(arm, "tracking", 5000));
+  send->kill(SIGKILL);
+  ASSERT_TRUE(send->wait_exit(5000).has_value());
+  std::this_thread::sleep_for(1500ms);
+  std::string json;
+  EXPECT_EQ(h.state(arm, &json), "tracking") << json;
+  EXPECT_NE(json.find("\"liveliness_lost\":1"), std::string::npos) << json;
+  EXPECT_TRUE(wait_output(*d, "continuing (dds.on_client_lost: continue)", 3000)) << d->output();
+  EXPECT_TRUE(wait_output(*d, "succeeded", 10000)) << d->output();
+  stop_daemon(*d);
+}
+
+TEST(LateJoinerTest, StatusSeesTheCurrentStateAtOnce) {
+  assert_loopback_only();
+  Harness h(3);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm);
+  ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
+  std::this_thread::sleep_for(300ms);
+  // A client that joins now gets the last ArmStatus from the writer's history at discovery
+  // (transient-local), not after the next periodic publication.
+  const CtlRun r = h.ctl(arm, {"status", "--json"}, 1.5);
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("\"state\":\"enabled\""), std::string::npos) << r.output;
+  EXPECT_LT(r.elapsed_ms, 1500);
+  stop_daemon(*d);
+}
+
+TEST(TwoArmsTest, EachDaemonObeysOnlyItsOwnArmsCommands) {
+  assert_loopback_only();
+  Harness h(4);
+  const std::string a = arm_for("-a"), b = arm_for("-b");
+  auto da = h.start_daemon(a);
+  auto db = h.start_daemon(b);
+  ASSERT_EQ(h.ctl(a, {"enable"}).code, 0);
+  EXPECT_EQ(h.state(a), "enabled");
+  EXPECT_EQ(h.state(b), "disabled");
+  ASSERT_EQ(h.ctl(b, {"enable"}).code, 0);
+  ASSERT_EQ(h.ctl(a, {"disable"}).code, 0);
+  EXPECT_EQ(h.state(a), "disabled");
+  EXPECT_EQ(h.state(b), "enabled");
+  // A command for arm b written into arm a's partition: a refuses it (wrong_arm), b never sees it.
+  ctl::ClientOptions co;
+  co.arm = a;
+  co.domain = h.domain();
+  co.config = kLoopbackConfig;
+  ctl::Client client(co);
+  client.wait_matched_commands();
+  dds::Participant& p = const_cast<dds::Participant&>(client.participant());
+  dds::Topic<dds::CommandSample> topic(p);
+  dds::Writer<dds::CommandSample> writer(p, topic, dds::command_qos(a, std::chrono::milliseconds(250)));
+  dds::Topic<dds::CommandReplySample> reply_topic(p);
+  dds::Reader<dds::CommandReplySample> replies(p, reply_topic, dds::reply_qos(a));
+  const auto end = now_ms() + 5000;
+  while ((writer.publication_matched().current_count == 0 ||
+          replies.subscription_matched().current_count == 0) && now_ms() < end) {
+    std::this_thread::sleep_for(5ms);
+  }
+  dds::CommandRequest req{"cross-arm", dds::CommandKind::kDisable, control::ControlMode::kPd};
+  dds::Sample<dds::CommandSample> s;
+  dds::to_sample(b, req, *s);
+  ASSERT_EQ(writer.write(*s), DDS_RETCODE_OK);
+  std::optional<dds::Reply> got;
+  while (!got && now_ms() < end + 5000) {
+    (void)replies.take([&](const dds::CommandReplySample& x, const dds_sample_info_t&) {
+      auto rr = dds::from_sample(x);
+      if (rr && rr.value().id == "cross-arm") got = rr.value();
+    });
+    std::this_thread::sleep_for(5ms);
+  }
+  ASSERT_TRUE(got.has_value());
+  EXPECT_EQ(got->outcome, dds::Outcome::kRejected);
+  EXPECT_EQ(got->reason_text.rfind("wrong_arm", 0), 0u) << got->reason_text;
+  EXPECT_EQ(h.state(b), "enabled");
+  stop_daemon(*da);
+  stop_daemon(*db);
+}
+
+TEST(DaemonKilledTest, StatusExitsThreeWithinItsTimeoutAndWatcherReportsDeadlineMissed) {
+  assert_loopback_only();
+  Harness h(5);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm);
+  auto watch = h.ctl_background(arm, {"watch"}, 3.0);
+  ASSERT_TRUE(wait_output(*watch, "joint_10", 10000)) << watch->output();
+  d->kill(SIGKILL);
+  ASSERT_TRUE(d->wait_exit(5000).has_value());
+  const auto code = watch->wait_exit(15000);
+  ASSERT_TRUE(code.has_value()) << watch->output();
+  EXPECT_EQ(*code, 3) << watch->output();
+  EXPECT_NE(watch->output().find("telemetry deadline missed"), std::string::npos)
+      << watch->output();
+  const CtlRun r = h.ctl(arm, {"status"}, 2.0);
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("no daemon answered within 2 s"), std::string::npos) << r.output;
+  EXPECT_LT(r.elapsed_ms, 2000 + 1500);
+}
+
+TEST(ShutdownTest, SigtermMidTrajectoryHoldsDisablesAndExitsZero) {
+  assert_loopback_only();
+  Harness h(6);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm);
+  ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
+  auto send = h.ctl_background(arm, {"send", "--reference", "sine", "--amplitude", "0.2",
+                                     "--period", "2", "--duration", "10", "--smoothed", "--wait"});
+  ASSERT_TRUE(h.wait_state(arm, "tracking", 8000)) << send->output();
+  stop_daemon(*d);
+  const std::string log = d->output();
+  EXPECT_NE(log.find("controlled stop (SIGTERM)"), std::string::npos) << log;
+  // The trajectory ended held (aborted), reported to its client before the daemon went.
+  const auto code = send->wait_exit(10000);
+  ASSERT_TRUE(code.has_value());
+  EXPECT_EQ(*code, 5) << send->output();
+  EXPECT_NE(send->output().find("aborted"), std::string::npos) << send->output();
+  // The hold (tracking → enabled, the trajectory stopped by it), then the disable.
+  EXPECT_NE(log.find("stopped by the hold command"), std::string::npos) << log;
+  const auto hold = log.find("state tracking → enabled");
+  const auto disabled = log.rfind("state enabled → disabled");
+  EXPECT_NE(hold, std::string::npos) << log;
+  EXPECT_NE(disabled, std::string::npos) << log;
+  if (hold != std::string::npos && disabled != std::string::npos) {
+    EXPECT_LT(hold, disabled);
+  }
+}
+
+TEST(UsageTest, BadOptionsAndFilesExitTwoNamingWhatAndWhy) {
+  assert_loopback_only();
+  Harness h(7);
+  const std::string arm = arm_for();
+  struct Case {
+    std::vector<std::string> args;
+    std::string says;
+  };
+  const std::vector<Case> cases = {
+      {{"send", "--reference", "square", "--amplitude", "-1"}, "--amplitude"},
+      {{"send", "--reference", "triangle"}, "--reference"},
+      {{"send"}, "exactly one of --reference or --file"},
+      {{"send", "--file", h.write("a.txt", "x")}, "unknown file type"},
+      {{"send", "--file", h.write("b.csv", "t,joint_10\n1,0\n")}, "time_from_start"},
+      {{"send", "--file", h.write("c.csv", "time_from_start,joint_10\n1,abc\n")}, "b.csv"},
+      {{"send", "--file", h.write("d.csv", "time_from_start,joint_10\n1,0,3\n")}, "d.csv:2"},
+      {{"send", "--file", h.write("e.yaml", "joint_names: [joint_10]\npoints: []\nspeed: 3\n")},
+       "speed"},
+      {{"mode", "fast"}, "mode"},
+      {{"record", "--out", "x.csv"}, "--duration"},
+      {{"frobnicate"}, "subcommand"},
+      {{"--domain", "999", "status"}, "--domain"},
+  };
+  for (const auto& c : cases) {
+    const CtlRun r = h.ctl(arm, c.args, 1.0);
+    std::string joined;
+    for (const auto& a : c.args) joined += a + " ";
+    EXPECT_EQ(r.code, 2) << joined << "\n" << r.output;
+    if (c.says != "b.csv") {
+      EXPECT_NE(r.output.find(c.says), std::string::npos) << joined << "\n" << r.output;
+    } else {
+      EXPECT_NE(r.output.find("'abc' is not a number"), std::string::npos) << r.output;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace trocar::integration

@@ -1,0 +1,65 @@
+#pragma once
+/// @file
+/// Telemetry recording (`trocarctl record`, the paper run, the benchmark): every JointTelemetry
+/// sample taken into rows, written as CSV (one row per tick, with a header), and plotted with
+/// gnuplot.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "trocar/ctl/client.hpp"
+
+namespace trocar::ctl {
+
+/// One tick of one arm.
+struct TelemetryRow {
+  std::uint64_t tick = 0;
+  std::int64_t stamp_ns = 0;      ///< CLOCK_REALTIME of the tick
+  std::int64_t monotonic_ns = 0;  ///< the daemon's CLOCK_MONOTONIC of the tick
+  std::int64_t received_ns = 0;   ///< CLOCK_REALTIME when taken here
+  std::vector<double> desired, position, error, velocity, effort, pd_torque, nn_torque;
+};
+
+/// Ticks expected, received and missing between the first and last received tick.
+struct LossReport {
+  std::uint64_t received = 0;
+  std::uint64_t expected = 0;
+  std::uint64_t lost = 0;
+  std::uint64_t step = 1;  ///< tick step of the stream (its decimation).
+};
+
+class Recorder {
+ public:
+  /// Subscribes (best-effort stream, or the daemon's optional reliable one).
+  explicit Recorder(Client& client, bool reliable = false);
+
+  /// Takes every sample available. @return rows added.
+  std::size_t poll();
+  /// Polls until `seconds` passed (or forever while `stop` is false when seconds ≤ 0).
+  void record_for(double seconds);
+
+  [[nodiscard]] const std::vector<TelemetryRow>& rows() const noexcept { return rows_; }
+  [[nodiscard]] const std::vector<std::string>& joints() const noexcept { return joints_; }
+  void clear() { rows_.clear(); }
+  /// Requested deadline misses (the daemon went silent) since construction.
+  [[nodiscard]] std::uint64_t deadline_missed();
+
+  /// @throws CtlError(kExitUsage) if the file cannot be written.
+  void write_csv(const std::string& path) const;
+  [[nodiscard]] LossReport loss() const;
+
+ private:
+  Client& client_;
+  bool reliable_;
+  std::vector<std::string> joints_;
+  std::vector<TelemetryRow> rows_;
+  std::uint64_t deadline_missed_ = 0;
+};
+
+/// Plots a recorded CSV (tracking and error per joint) to a PNG with gnuplot.
+/// @throws CtlError(kExitUsage) on a malformed CSV, CtlError(kExitError) if gnuplot fails.
+void plot_csv(const std::string& csv_path, const std::string& png_path,
+              const std::string& title = {});
+
+}  // namespace trocar::ctl

@@ -1,0 +1,214 @@
+#include "trocar/ctl/client.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <thread>
+
+#include "trocar/dds/loopback_config.hpp"
+#include "trocar/dds/qos.hpp"
+
+namespace trocar::ctl {
+namespace {
+
+std::int64_t clock_ns(clockid_t c) noexcept {
+  timespec ts{};
+  clock_gettime(c, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+void sleep_ms(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
+
+std::string no_daemon(const ClientOptions& o, const std::string& what) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", o.timeout_s);
+  return "no daemon answered within " + std::string(buf) + " s (arm '" + o.arm + "', domain " +
+         std::to_string(o.domain) + "): " + what;
+}
+
+dds::ParticipantOptions participant_options(const ClientOptions& o) {
+  if (o.domain < 0 || o.domain > 230) {
+    throw CtlError(kExitUsage, "--domain: " + std::to_string(o.domain) + " is outside 0..230");
+  }
+  if (o.arm.empty() || o.arm.size() > dds::kMaxArmIdLength) {
+    throw CtlError(kExitUsage, "--arm: '" + o.arm + "' must have 1.." +
+                                   std::to_string(dds::kMaxArmIdLength) + " characters");
+  }
+  return dds::ParticipantOptions{static_cast<dds_domainid_t>(o.domain),
+                                 o.config.empty() ? dds::loopback_config_xml() : o.config};
+}
+
+}  // namespace
+
+std::chrono::nanoseconds seconds(double s) {
+  return std::chrono::nanoseconds(static_cast<std::int64_t>(std::llround(s * 1e9)));
+}
+std::int64_t monotonic_ns() noexcept { return clock_ns(CLOCK_MONOTONIC); }
+std::int64_t realtime_ns() noexcept { return clock_ns(CLOCK_REALTIME); }
+
+const char* mode_name(control::ControlMode mode) noexcept {
+  switch (mode) {
+    case control::ControlMode::kPd: return "pd";
+    case control::ControlMode::kAdaptive: return "adaptive";
+    case control::ControlMode::kComputedTorque: return "computed_torque";
+  }
+  return "?";
+}
+
+Client::Client(const ClientOptions& options)
+    : options_(options),
+      participant_(participant_options(options)),
+      command_topic_(participant_),
+      reply_topic_(participant_),
+      trajectory_topic_(participant_),
+      status_topic_(participant_),
+      arm_topic_(participant_),
+      arm_reader_(participant_, arm_topic_, dds::arm_status_qos(options.arm)) {
+  char host[64] = {0};
+  (void)gethostname(host, sizeof host - 1);
+  id_prefix_ = std::string(host).substr(0, 24) + "-" + std::to_string(getpid()) + "-";
+}
+
+Client::~Client() = default;
+
+std::string Client::next_id(const char* prefix) {
+  return std::string(prefix) + id_prefix_ + std::to_string(++counter_);
+}
+
+const std::optional<dds::ArmState>& Client::poll_status() {
+  (void)arm_reader_.take([&](const dds::ArmStatusSample& s, const dds_sample_info_t&) {
+    auto r = dds::from_sample(s);
+    if (r) status_ = std::move(r.value());
+  });
+  return status_;
+}
+
+dds::ArmState Client::wait_status(double timeout_s) {
+  auto s = wait_status_until([](const dds::ArmState&) { return true; }, timeout_s);
+  if (!s) throw CtlError(kExitNoDaemon, no_daemon(options_, "no ArmStatus"));
+  return *s;
+}
+
+void Client::wait_matched_commands() {
+  if (!command_writer_) {
+    command_writer_ = std::make_unique<dds::Writer<dds::CommandSample>>(
+        participant_, command_topic_, dds::command_qos(options_.arm, seconds(options_.lease_s)));
+    reply_reader_ = std::make_unique<dds::Reader<dds::CommandReplySample>>(
+        participant_, reply_topic_, dds::reply_qos(options_.arm));
+  }
+  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
+  while (command_writer_->publication_matched().current_count == 0 ||
+         reply_reader_->subscription_matched().current_count == 0) {
+    if (monotonic_ns() > end) {
+      throw CtlError(kExitNoDaemon, no_daemon(options_, "no Command reader / CommandReply writer"));
+    }
+    sleep_ms(2);
+  }
+}
+
+void Client::wait_matched_trajectories() {
+  if (!trajectory_writer_) {
+    trajectory_writer_ = std::make_unique<dds::Writer<dds::JointTrajectorySample>>(
+        participant_, trajectory_topic_,
+        dds::trajectory_qos(options_.arm, seconds(options_.lease_s)));
+    status_reader_ = std::make_unique<dds::Reader<dds::TrajectoryStatusSample>>(
+        participant_, status_topic_, dds::reply_qos(options_.arm));
+  }
+  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
+  while (trajectory_writer_->publication_matched().current_count == 0 ||
+         status_reader_->subscription_matched().current_count == 0) {
+    if (monotonic_ns() > end) {
+      throw CtlError(kExitNoDaemon,
+                     no_daemon(options_, "no JointTrajectory reader / TrajectoryStatus writer"));
+    }
+    sleep_ms(2);
+  }
+}
+
+dds::Reply Client::command(dds::CommandKind kind, control::ControlMode mode) {
+  wait_matched_commands();
+  dds::CommandRequest req;
+  req.request_id = next_id("cmd-");
+  req.kind = kind;
+  req.mode = mode;
+  dds::Sample<dds::CommandSample> sample;
+  dds::to_sample(options_.arm, req, *sample);
+  const dds_return_t rc = command_writer_->write(*sample);
+  if (rc < 0) throw CtlError(kExitError, std::string("writing the command: ") + dds::retcode_text(rc));
+  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
+  std::optional<dds::Reply> reply;
+  while (!reply) {
+    (void)reply_reader_->take([&](const dds::CommandReplySample& s, const dds_sample_info_t&) {
+      auto r = dds::from_sample(s);
+      if (r && r.value().id == req.request_id) reply = std::move(r.value());
+    });
+    if (reply) break;
+    if (monotonic_ns() > end) {
+      throw CtlError(kExitNoDaemon, no_daemon(options_, std::string("no reply to ") +
+                                                            dds::to_string(kind)));
+    }
+    sleep_ms(1);
+  }
+  return *reply;
+}
+
+std::string Client::send(const trajectory::JointTrajectory& trajectory, std::string id) {
+  wait_matched_trajectories();
+  dds::TrajectoryRequest req;
+  req.trajectory_id = id.empty() ? next_id("traj-") : std::move(id);
+  req.trajectory = trajectory;
+  dds::Sample<dds::JointTrajectorySample> sample;
+  try {
+    dds::to_sample(options_.arm, req, *sample);
+  } catch (const std::invalid_argument& e) {
+    throw CtlError(kExitUsage, std::string("trajectory: ") + e.what());
+  }
+  last_write_ns_ = realtime_ns();
+  const dds_return_t rc = trajectory_writer_->write(*sample);
+  if (rc < 0) {
+    throw CtlError(kExitError, std::string("writing the trajectory: ") + dds::retcode_text(rc));
+  }
+  return req.trajectory_id;
+}
+
+std::optional<dds::Reply> Client::next_status(const std::string& id, double timeout_s) {
+  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
+  for (;;) {
+    for (auto it = status_backlog_.begin(); it != status_backlog_.end(); ++it) {
+      if (it->id == id) {
+        dds::Reply r = std::move(*it);
+        status_backlog_.erase(it);
+        return r;
+      }
+    }
+    (void)status_reader_->take([&](const dds::TrajectoryStatusSample& s, const dds_sample_info_t&) {
+      auto r = dds::from_sample(s);
+      if (r) status_backlog_.push_back(std::move(r.value()));
+    }, 256);
+    bool have = false;
+    for (const auto& r : status_backlog_) have = have || r.id == id;
+    if (have) continue;
+    if (monotonic_ns() > end) return std::nullopt;
+    sleep_ms(1);
+  }
+}
+
+dds::Reader<dds::JointTelemetrySample>& Client::telemetry(bool reliable) {
+  if (!telemetry_reader_ || telemetry_reliable_ != reliable) {
+    telemetry_reader_.reset();
+    telemetry_topic_ = std::make_unique<dds::Topic<dds::JointTelemetrySample>>(
+        participant_, reliable ? "trocar/v1/joint_telemetry_reliable" : "");
+    dds::Qos q = dds::stream_qos(options_.arm, seconds(options_.telemetry_deadline_s));
+    if (reliable) q.reliable();
+    // A deep reader history: the recorder takes every few ms, the daemon writes every 1 ms.
+    q.keep_last(8192);
+    telemetry_reader_ =
+        std::make_unique<dds::Reader<dds::JointTelemetrySample>>(participant_, *telemetry_topic_, q);
+    telemetry_reader_->set_status_mask(DDS_REQUESTED_DEADLINE_MISSED_STATUS |
+                                       DDS_DATA_AVAILABLE_STATUS);
+    telemetry_reliable_ = reliable;
+  }
+  return *telemetry_reader_;
+}
+
+}  // namespace trocar::ctl

@@ -1,0 +1,500 @@
+// trocarctl: the command-line client of trocard over DDS (issue 5).
+//
+// Exit codes: 0 success; 2 usage error (options or input files); 3 no daemon answered within the
+// timeout; 4 rejected (reason printed); 5 aborted (reason printed); 1 anything else.
+#include <CLI/CLI.hpp>
+#include <unistd.h>
+
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "trocar/ctl/client.hpp"
+#include "trocar/ctl/paper.hpp"
+#include "trocar/ctl/recorder.hpp"
+#include "trocar/ctl/trajectory_file.hpp"
+#include "trocar/reference/reference.hpp"
+
+namespace {
+
+using namespace trocar;
+using namespace trocar::ctl;
+
+volatile std::sig_atomic_t g_interrupted = 0;
+void on_sigint(int) { g_interrupted = 1; }
+
+std::string json_escape(const std::string& s) {
+  std::string o;
+  for (char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '"' || c == '\\') {
+      o += '\\';
+      o += ch;
+    } else if (c < 0x20) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\u%04x", c);
+      o += b;
+    } else {
+      o += ch;
+    }
+  }
+  return o;
+}
+
+std::string us(std::int64_t ns) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f", static_cast<double>(ns) / 1000.0);
+  return b;
+}
+
+void print_status(const dds::ArmState& s, const std::string& arm, bool json) {
+  const auto& c = s.counters;
+  if (json) {
+    std::ostringstream o;
+    o << "{\"arm\":\"" << json_escape(arm) << "\",\"state\":\"" << dds::to_string(s.state)
+      << "\",\"mode\":\"" << mode_name(s.mode) << "\",\"active_trajectory_id\":\""
+      << json_escape(s.active_trajectory_id) << "\",\"stamp_ns\":" << s.stamp_realtime_ns
+      << ",\"faults\":[";
+    for (std::size_t i = 0; i < s.faults.size(); ++i) {
+      o << (i ? "," : "") << "{\"code\":" << s.faults[i].code << ",\"joint\":\""
+        << json_escape(s.faults[i].joint) << "\",\"text\":\"" << json_escape(s.faults[i].text)
+        << "\"}";
+    }
+    auto lat = [&](const char* name, const dds::LatencyInfo& l) {
+      o << "\"" << name << "\":{\"count\":" << l.count << ",\"p50_ns\":" << l.p50_ns
+        << ",\"p99_ns\":" << l.p99_ns << ",\"p999_ns\":" << l.p999_ns << ",\"max_ns\":" << l.max_ns
+        << "}";
+    };
+    o << "],\"timing\":{\"period_ns\":" << s.period_ns << ",";
+    lat("wakeup_latency", s.wakeup_latency);
+    o << ",";
+    lat("compute_time", s.compute_time);
+    o << ",\"overruns\":" << s.overruns << "},\"counters\":{\"ticks\":" << c.ticks
+      << ",\"trajectories_received\":" << c.trajectories_received
+      << ",\"trajectories_rejected\":" << c.trajectories_rejected
+      << ",\"trajectories_succeeded\":" << c.trajectories_succeeded
+      << ",\"trajectories_aborted\":" << c.trajectories_aborted
+      << ",\"commands_received\":" << c.commands_received
+      << ",\"commands_rejected\":" << c.commands_rejected
+      << ",\"telemetry_dropped\":" << c.telemetry_dropped
+      << ",\"liveliness_lost\":" << c.liveliness_lost << "}}";
+    std::cout << o.str() << std::endl;
+    return;
+  }
+  std::printf("arm %s: %s, mode %s\n", arm.c_str(), dds::to_string(s.state), mode_name(s.mode));
+  std::printf("active trajectory: %s\n",
+              s.active_trajectory_id.empty() ? "-" : s.active_trajectory_id.c_str());
+  if (s.faults.empty()) std::printf("faults: none\n");
+  for (const auto& f : s.faults) {
+    std::printf("fault %u%s%s: %s\n", f.code, f.joint.empty() ? "" : " joint ", f.joint.c_str(),
+                f.text.c_str());
+  }
+  std::printf("loop: period %s us; wake-up latency mean %s p99 %s max %s us; compute mean %s "
+              "p99 %s max %s us; %llu overruns\n",
+              us(s.period_ns).c_str(), us(s.wakeup_latency.p50_ns).c_str(),
+              us(s.wakeup_latency.p99_ns).c_str(), us(s.wakeup_latency.max_ns).c_str(),
+              us(s.compute_time.p50_ns).c_str(), us(s.compute_time.p99_ns).c_str(),
+              us(s.compute_time.max_ns).c_str(), static_cast<unsigned long long>(s.overruns));
+  std::printf("counters: ticks %llu; trajectories %llu received, %llu rejected, %llu succeeded, "
+              "%llu aborted; commands %llu received, %llu rejected; telemetry dropped %llu; "
+              "publishers lost %llu\n",
+              static_cast<unsigned long long>(c.ticks),
+              static_cast<unsigned long long>(c.trajectories_received),
+              static_cast<unsigned long long>(c.trajectories_rejected),
+              static_cast<unsigned long long>(c.trajectories_succeeded),
+              static_cast<unsigned long long>(c.trajectories_aborted),
+              static_cast<unsigned long long>(c.commands_received),
+              static_cast<unsigned long long>(c.commands_rejected),
+              static_cast<unsigned long long>(c.telemetry_dropped),
+              static_cast<unsigned long long>(c.liveliness_lost));
+}
+
+int exit_for(const dds::Reply& r, const char* what) {
+  switch (r.outcome) {
+    case dds::Outcome::kAccepted:
+    case dds::Outcome::kSucceeded:
+      std::printf("%s: %s%s%s\n", what, dds::to_string(r.outcome), r.reason_text.empty() ? "" : ": ",
+                  r.reason_text.c_str());
+      return kExitOk;
+    case dds::Outcome::kRejected:
+      std::fprintf(stderr, "trocarctl: %s rejected (reason %u): %s\n", what, r.reason_code,
+                   r.reason_text.c_str());
+      return kExitRejected;
+    default:
+      std::fprintf(stderr, "trocarctl: %s %s (reason %u): %s\n", what, dds::to_string(r.outcome),
+                   r.reason_code, r.reason_text.c_str());
+      return kExitAborted;
+  }
+}
+
+int run_command(Client& c, dds::CommandKind kind, control::ControlMode mode = control::ControlMode::kPd) {
+  const dds::Reply r = c.command(kind, mode);
+  const int code = exit_for(r, dds::to_string(kind));
+  if (code != kExitOk) return code;
+  // enable takes effect when the drives report enabled; disable when they are off.
+  if (kind == dds::CommandKind::kEnable || kind == dds::CommandKind::kDisable) {
+    const bool enable = kind == dds::CommandKind::kEnable;
+    auto s = c.wait_status_until(
+        [&](const dds::ArmState& a) {
+          return enable ? a.state == dds::SupervisorState::kEnabled ||
+                              a.state == dds::SupervisorState::kTracking ||
+                              a.state == dds::SupervisorState::kFault
+                        : a.state == dds::SupervisorState::kDisabled;
+        },
+        c.options().timeout_s + 5.0);
+    if (!s) {
+      std::fprintf(stderr, "trocarctl: the arm did not become %s\n", enable ? "enabled" : "disabled");
+      return kExitAborted;
+    }
+    if (s->state == dds::SupervisorState::kFault) {
+      std::fprintf(stderr, "trocarctl: enable ended in a fault: %s\n",
+                   s->faults.empty() ? "?" : s->faults.front().text.c_str());
+      return kExitAborted;
+    }
+  }
+  return kExitOk;
+}
+
+std::vector<std::string> parse_joints(const std::string& list) {
+  std::vector<std::string> out;
+  std::set<std::string> seen;
+  std::istringstream in(list);
+  std::string j;
+  while (std::getline(in, j, ',')) {
+    if (j.empty()) throw CtlError(kExitUsage, "--joints: empty joint name in '" + list + "'");
+    // "j10" is short for "joint_10".
+    if (j.size() > 1 && j[0] == 'j' && j.find_first_not_of("0123456789", 1) == std::string::npos) {
+      j = "joint_" + j.substr(1);
+    }
+    if (!seen.insert(j).second) throw CtlError(kExitUsage, "--joints: '" + j + "' given twice");
+    out.push_back(j);
+  }
+  if (out.empty()) throw CtlError(kExitUsage, "--joints: no joints");
+  return out;
+}
+
+// The reference of trocar::reference as a trajectory (like scenario::make_trajectory, with a
+// duration instead of whole periods): a 1 s approach, then a point every 5 ms (more for long
+// ones, see point_spacing) with the
+// reference's position, velocity and acceleration; joint i lags by i/4 of a period.
+trajectory::JointTrajectory reference_trajectory(const reference::ReferenceConfig& base,
+                                                 double duration, const std::vector<std::string>& joints,
+                                                 double dt) {
+  trajectory::JointTrajectory t;
+  t.joint_names = joints;
+  const double approach = 1.0, spacing = point_spacing(duration, dt);
+  std::vector<reference::Reference> refs;
+  for (std::size_t i = 0; i < joints.size(); ++i) {
+    reference::ReferenceConfig rc = base;
+    rc.duration = duration;
+    rc.phase += 0.25 * static_cast<double>(i);
+    refs.emplace_back(rc, dt);
+  }
+  const long steps = std::lround(duration / dt);
+  const long every = std::max(1L, std::lround(spacing / dt));
+  for (long k = 0; k <= steps; ++k) {
+    trajectory::TrajectoryPoint p;
+    for (auto& r : refs) {
+      const reference::ReferenceSample s = r.next();
+      p.positions.push_back(s.position);
+      p.velocities.push_back(s.velocity);
+      p.accelerations.push_back(s.acceleration);
+    }
+    if (k % every != 0 && k != steps) continue;
+    p.time_from_start = approach + static_cast<double>(k) * dt;
+    t.points.push_back(std::move(p));
+  }
+  return t;
+}
+
+int follow(Client& c, const std::string& id, bool wait, double duration_s) {
+  std::optional<dds::Reply> r = c.next_status(id, c.options().timeout_s);
+  if (!r) throw CtlError(kExitNoDaemon, "no TrajectoryStatus for " + id + " within the timeout");
+  if (r->outcome != dds::Outcome::kAccepted || !wait) return exit_for(*r, ("trajectory " + id).c_str());
+  std::printf("trajectory %s: accepted\n", id.c_str());
+  std::fflush(stdout);
+  const std::int64_t end =
+      monotonic_ns() + static_cast<std::int64_t>((duration_s + c.options().timeout_s + 10.0) * 1e9);
+  double last_progress = -1;
+  for (;;) {
+    r = c.next_status(id, 0.5);
+    if (r && is_duplicate_refusal(*r)) continue;  // about another sample reusing our id
+    if (r && r->outcome != dds::Outcome::kAccepted) return exit_for(*r, ("trajectory " + id).c_str());
+    if (r && (r->progress - last_progress >= 0.1 || r->reason_code != 0)) {
+      std::printf("trajectory %s: progress %.0f%%%s%s\n", id.c_str(), 100.0 * r->progress,
+                  r->reason_text.empty() ? "" : ": ", r->reason_text.c_str());
+      std::fflush(stdout);
+      last_progress = r->progress;
+    }
+    if (monotonic_ns() > end) {
+      throw CtlError(kExitNoDaemon, "no final TrajectoryStatus for " + id + " in time");
+    }
+  }
+}
+
+int watch(Client& c, double duration_s) {
+  std::signal(SIGINT, on_sigint);
+  const bool tty = isatty(STDOUT_FILENO) != 0;
+  Recorder rec(c);
+  (void)c.wait_status(c.options().timeout_s);
+  const std::int64_t start = monotonic_ns();
+  std::int64_t last_print = 0, last_sample = monotonic_ns();
+  std::uint64_t misses_reported = 0;
+  bool silent = false;
+  while (!g_interrupted) {
+    const std::int64_t now = monotonic_ns();
+    if (duration_s > 0 && now - start > static_cast<std::int64_t>(duration_s * 1e9)) break;
+    if (rec.poll() > 0) {
+      last_sample = now;
+      if (silent) {
+        std::printf("telemetry back\n");
+        silent = false;
+      }
+    }
+    const std::uint64_t misses = rec.deadline_missed();
+    if (misses > misses_reported) {
+      std::printf("telemetry deadline missed: no JointTelemetry from arm '%s' for more than %.3g s "
+                  "(%llu misses) - is trocard running?\n",
+                  c.options().arm.c_str(), c.options().telemetry_deadline_s,
+                  static_cast<unsigned long long>(misses));
+      std::fflush(stdout);
+      misses_reported = misses;
+      silent = true;
+    }
+    if (silent && now - last_sample > static_cast<std::int64_t>(c.options().timeout_s * 1e9)) {
+      std::fprintf(stderr, "trocarctl: daemon lost: no telemetry for %.3g s\n", c.options().timeout_s);
+      return kExitNoDaemon;
+    }
+    if (now - last_print > (tty ? 200'000'000 : 1'000'000'000)) {
+      last_print = now;
+      const auto& s = c.poll_status();
+      std::ostringstream o;
+      if (tty) o << "\033[H\033[2J";
+      if (s) {
+        o << "arm " << c.options().arm << ": " << dds::to_string(s->state) << ", mode "
+          << mode_name(s->mode) << ", trajectory "
+          << (s->active_trajectory_id.empty() ? "-" : s->active_trajectory_id) << "; wake-up p99 "
+          << us(s->wakeup_latency.p99_ns) << " us, compute p99 " << us(s->compute_time.p99_ns)
+          << " us, overruns " << s->overruns << "\n";
+        for (const auto& f : s->faults) o << "  fault " << f.code << ": " << f.text << "\n";
+      }
+      if (!rec.rows().empty()) {
+        const auto& r = rec.rows().back();
+        char b[160];
+        for (std::size_t j = 0; j < rec.joints().size(); ++j) {
+          std::snprintf(b, sizeof b, "  %-10s desired %+8.4f  measured %+8.4f  error %+9.5f rad  "
+                        "effort %+7.3f\n", rec.joints()[j].c_str(), r.desired[j], r.position[j],
+                        r.error[j], r.effort[j]);
+          o << b;
+        }
+      }
+      std::cout << o.str() << std::flush;
+      if (rec.rows().size() > 4096) rec.clear();
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return kExitOk;
+}
+
+int record(Client& c, double duration_s, const std::string& out, bool reliable) {
+  Recorder rec(c, reliable);
+  (void)c.wait_status(c.options().timeout_s);
+  // The first sample proves the stream is there; then record for the duration.
+  const std::int64_t give_up = monotonic_ns() + static_cast<std::int64_t>(c.options().timeout_s * 1e9);
+  while (rec.poll() == 0) {
+    if (monotonic_ns() > give_up) {
+      throw CtlError(kExitNoDaemon, "no JointTelemetry within the timeout");
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  rec.record_for(duration_s);
+  rec.write_csv(out);
+  const LossReport l = rec.loss();
+  std::printf("%s: %zu rows (%zu joints); ticks %llu expected, %llu lost\n", out.c_str(),
+              rec.rows().size(), rec.joints().size(), static_cast<unsigned long long>(l.expected),
+              static_cast<unsigned long long>(l.lost));
+  return kExitOk;
+}
+
+void check_positive(double v, const char* name) {
+  if (!std::isfinite(v) || v <= 0) {
+    throw CtlError(kExitUsage, std::string(name) + ": must be a finite number > 0");
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"trocarctl: command trocard over DDS (exit 0 ok, 2 usage, 3 no daemon, 4 rejected, "
+               "5 aborted)"};
+  app.require_subcommand(1);
+  app.fallthrough();
+  ClientOptions opt;
+  app.add_option("--arm", opt.arm, "arm id (= DDS partition)")->capture_default_str();
+  app.add_option("--timeout", opt.timeout_s, "seconds to wait for the daemon")
+      ->capture_default_str()->check(CLI::Range(0.01, 3600.0));
+  app.add_option("--domain", opt.domain, "DDS domain id")->capture_default_str()
+      ->check(CLI::Range(0, 230));
+  app.add_option("--dds-config", opt.config,
+                 "Cyclone DDS config file or URI (default: the built-in loopback config)");
+
+  bool json = false;
+  auto* status = app.add_subcommand("status", "print the arm's state (transient-local: at once)");
+  status->add_flag("--json", json, "one JSON object");
+  double watch_duration = 0;
+  auto* watch_cmd = app.add_subcommand("watch", "live view: state, mode, per-joint error, timing");
+  watch_cmd->add_option("--duration", watch_duration, "stop after this many seconds (0: Ctrl-C)")
+      ->check(CLI::Range(0.0, 1e7));
+  std::vector<std::pair<CLI::App*, dds::CommandKind>> simple;
+  for (auto [name, kind, help] :
+       {std::tuple{"enable", dds::CommandKind::kEnable, "enable the drives (hold the position)"},
+        std::tuple{"disable", dds::CommandKind::kDisable, "torque off"},
+        std::tuple{"estop", dds::CommandKind::kEstop, "emergency stop"},
+        std::tuple{"reset", dds::CommandKind::kReset, "clear a fault or an e-stop"},
+        std::tuple{"hold", dds::CommandKind::kHold, "stop the trajectory and hold"},
+        std::tuple{"cancel", dds::CommandKind::kCancel, "cancel the trajectory and hold"}}) {
+    simple.emplace_back(app.add_subcommand(name, help), kind);
+  }
+  std::string mode_text;
+  auto* mode_cmd = app.add_subcommand("mode", "set the control law");
+  mode_cmd->add_option("mode", mode_text, "pd | adaptive | computed_torque")->required()
+      ->check(CLI::IsMember({"pd", "adaptive", "computed_torque"}));
+
+  std::string ref_text, file, joints_text = "joint_10,joint_11";
+  double amplitude = 0.5, period = 2.0, duration = 12.0;
+  bool smoothed = false, wait = false;
+  auto* send = app.add_subcommand("send", "send a trajectory: a reference or a CSV/YAML file");
+  auto* ref_opt = send->add_option("--reference", ref_text, "square | sawtooth | sine")
+                      ->check(CLI::IsMember({"square", "sawtooth", "sine"}));
+  auto* file_opt = send->add_option("--file", file, "trajectory file (.csv, .yaml)");
+  ref_opt->excludes(file_opt);
+  auto* amp_opt = send->add_option("--amplitude", amplitude, "[rad]")->capture_default_str();
+  auto* per_opt = send->add_option("--period", period, "[s]")->capture_default_str();
+  auto* dur_opt = send->add_option("--duration", duration, "[s]")->capture_default_str();
+  auto* joints_opt = send->add_option("--joints", joints_text, "joints, e.g. j10,j11")
+                         ->capture_default_str();
+  auto* smooth_opt = send->add_flag("--smoothed", smoothed, "prefiltered (C2) reference");
+  for (auto* o : {amp_opt, per_opt, dur_opt, joints_opt, smooth_opt}) o->excludes(file_opt);
+  send->add_flag("--wait", wait, "follow TrajectoryStatus and print the outcome");
+
+  double rec_duration = 0;
+  std::string rec_out;
+  bool reliable = false;
+  auto* rec_cmd = app.add_subcommand("record", "record telemetry to CSV (one row per tick)");
+  rec_cmd->add_option("--duration", rec_duration, "[s]")->required()->check(CLI::Range(0.001, 1e6));
+  rec_cmd->add_option("--out", rec_out, "CSV file")->required();
+  rec_cmd->add_flag("--reliable", reliable,
+                    "use the daemon's reliable stream (trocard --dds-reliable-telemetry)");
+
+  std::string plot_in, plot_out;
+  auto* plot = app.add_subcommand("plot", "plot a recorded CSV (tracking, error) to PNG via gnuplot");
+  plot->add_option("csv", plot_in, "recorded CSV")->required()->check(CLI::ExistingFile);
+  plot->add_option("--out", plot_out, "PNG file")->required();
+
+  PaperOptions paper;
+  std::string modes_text = "pd,adaptive", refs_text = "sawtooth,square";
+  auto* run_paper_cmd = app.add_subcommand(
+      "run-paper", "the paper's comparison over DDS: PD and adaptive, sawtooth and square on "
+                   "joints 10-11; RMSE table beside Table 2; plots");
+  run_paper_cmd->add_option("--out-dir", paper.out_dir, "CSV and PNG per run")->capture_default_str();
+  run_paper_cmd->add_option("--periods", paper.periods, "reference periods per run")
+      ->capture_default_str()->check(CLI::Range(3, 100));
+  run_paper_cmd->add_option("--modes", modes_text, "comma-separated")->capture_default_str();
+  run_paper_cmd->add_option("--references", refs_text, "comma-separated")->capture_default_str();
+  bool no_plots = false;
+  run_paper_cmd->add_flag("--no-plots", no_plots, "write CSVs only");
+  run_paper_cmd->add_flag("--reliable", paper.reliable, "record from the reliable stream");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? kExitOk : kExitUsage;
+  }
+
+  try {
+    if (plot->parsed()) {
+      plot_csv(plot_in, plot_out);
+      std::printf("%s\n", plot_out.c_str());
+      return kExitOk;
+    }
+    if (send->parsed()) {
+      if (ref_text.empty() == file.empty()) {
+        throw CtlError(kExitUsage, "send: give exactly one of --reference or --file");
+      }
+      if (!ref_text.empty()) {
+        check_positive(amplitude, "--amplitude");
+        check_positive(period, "--period");
+        check_positive(duration, "--duration");
+      }
+    }
+    Client client(opt);
+    if (status->parsed()) {
+      print_status(client.wait_status(opt.timeout_s), opt.arm, json);
+      return kExitOk;
+    }
+    if (watch_cmd->parsed()) return watch(client, watch_duration);
+    for (const auto& [cmd, kind] : simple) {
+      if (cmd->parsed()) return run_command(client, kind);
+    }
+    if (mode_cmd->parsed()) {
+      control::ControlMode m = control::ControlMode::kPd;
+      if (mode_text == "adaptive") m = control::ControlMode::kAdaptive;
+      if (mode_text == "computed_torque") m = control::ControlMode::kComputedTorque;
+      return run_command(client, dds::CommandKind::kSetMode, m);
+    }
+    if (send->parsed()) {
+      trajectory::JointTrajectory t;
+      if (!file.empty()) {
+        t = load_trajectory_file(file);
+      } else {
+        reference::ReferenceConfig rc;
+        if (!reference::parse(ref_text, rc.shape)) throw CtlError(kExitUsage, "--reference");
+        rc.variant = smoothed ? reference::Variant::kSmoothed : reference::Variant::kRaw;
+        rc.amplitude = amplitude;
+        rc.period = period;
+        const dds::ArmState s = client.wait_status(opt.timeout_s);
+        const double dt = s.period_ns > 0 ? static_cast<double>(s.period_ns) * 1e-9 : 0.001;
+        t = reference_trajectory(rc, duration, parse_joints(joints_text), dt);
+      }
+      const std::string id = client.send(t);
+      return follow(client, id, wait, t.points.back().time_from_start);
+    }
+    if (rec_cmd->parsed()) return record(client, rec_duration, rec_out, reliable);
+    if (run_paper_cmd->parsed()) {
+      auto split = [](const std::string& s) {
+        std::vector<std::string> v;
+        std::istringstream in(s);
+        std::string x;
+        while (std::getline(in, x, ',')) {
+          if (x.empty()) throw CtlError(kExitUsage, "empty item in '" + s + "'");
+          v.push_back(x);
+        }
+        return v;
+      };
+      paper.modes = split(modes_text);
+      paper.references = split(refs_text);
+      paper.plots = !no_plots;
+      const auto results = run_paper(client, paper);
+      std::cout << "\nRMSE over DDS (trocard sim, smoothed references, " << paper.periods
+                << " periods; steady = last two periods):\n\n"
+                << scenario::format_results(results);
+      if (!paper.out_dir.empty()) std::cout << "\nplots and CSVs in " << paper.out_dir << "/\n";
+      for (const auto& r : results) {
+        if (!r.succeeded) return kExitAborted;
+      }
+      return kExitOk;
+    }
+  } catch (const CtlError& e) {
+    std::fprintf(stderr, "trocarctl: %s\n", e.what());
+    return e.code();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "trocarctl: %s\n", e.what());
+    return kExitError;
+  }
+  return kExitUsage;
+}
