@@ -21,7 +21,7 @@ set(CMAKE_SKIP_INSTALL_ALL_DEPENDENCY ON)
 
 # Executables: whichever are part of this build (folders can be left out, TROCAR_SKIP_DIRS).
 set(_trocar_daemon_programs trocard trocarctl)
-set(_trocar_tools_programs trocar-bench trocar-demo trocar-drive-emulator)
+set(_trocar_tools_programs trocar-bench trocar-demo trocar-drive-emulator trocar-perf trocar-dds-bench)
 set(_trocar_components daemon)  # units, configs and docs even without an executable
 foreach(_component daemon tools)
   foreach(_program IN LISTS _trocar_${_component}_programs)
@@ -41,13 +41,26 @@ if(_trocar_idl_files)
           COMPONENT daemon)
 endif()
 
+# DDS Security: the PKI tool (bin) and its example configs; the loopback Cyclone config.
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/trocar-pki DESTINATION ${CMAKE_INSTALL_BINDIR}
+        COMPONENT daemon)
+file(GLOB _trocar_dds_configs ${PROJECT_SOURCE_DIR}/tools/config/*.xml
+     ${PROJECT_SOURCE_DIR}/tools/config/security/*.xml)
+if(_trocar_dds_configs)
+  install(FILES ${_trocar_dds_configs} DESTINATION ${CMAKE_INSTALL_DATADIR}/trocar/dds
+          COMPONENT daemon)
+endif()
+
 # Docs: /usr/share/doc/trocar.
-foreach(_doc README.md docs/INSTALL.md docs/BENCHMARKS.md)
+foreach(_doc README.md docs/INSTALL.md docs/BENCHMARKS.md docs/SECURITY.md)
   if(EXISTS ${PROJECT_SOURCE_DIR}/${_doc})
     install(FILES ${PROJECT_SOURCE_DIR}/${_doc} DESTINATION ${CMAKE_INSTALL_DOCDIR}
             COMPONENT daemon)
   endif()
 endforeach()
+
+install(FILES ${PROJECT_SOURCE_DIR}/idl/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR}
+        RENAME DDS-INTERFACE.md COMPONENT daemon)
 
 # ---- CPack: Debian packages ----------------------------------------------------------------------
 set(CPACK_GENERATOR DEB)
@@ -81,7 +94,7 @@ string(CONCAT CPACK_COMPONENT_DAEMON_DESCRIPTION
     "PD + online-learned DRNN joint control (trocard), its systemd units (trocard.service,\n"
     "trocard@<arm>.service), the trocar system user and an example arm config in /etc/trocar.")
 # systemd: systemd-sysusers and systemd-tmpfiles in postinst, and the units themselves.
-set(CPACK_DEBIAN_DAEMON_PACKAGE_DEPENDS "systemd")
+set(CPACK_DEBIAN_DAEMON_PACKAGE_DEPENDS "systemd, openssl")
 set(CPACK_DEBIAN_DAEMON_PACKAGE_CONTROL_EXTRA
     ${TROCAR_SYSTEMD_SOURCE_DIR}/debian/conffiles ${TROCAR_SYSTEMD_SOURCE_DIR}/debian/postinst
     ${TROCAR_SYSTEMD_SOURCE_DIR}/debian/prerm ${TROCAR_SYSTEMD_SOURCE_DIR}/debian/postrm)
