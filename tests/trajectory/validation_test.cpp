@@ -31,6 +31,34 @@ TEST_F(ValidationTest, AcceptsValidQuinticTrajectory) {
   EXPECT_TRUE(r.text.empty());
 }
 
+// Fuzz finding F1: a trajectory that ends moving is followed by the hold ramp, which must stay
+// inside the soft limits as well. Ending at 0.97 rad with 1 rad/s, the ramp (|a| ≤ 20 rad/s²)
+// travels ≈ 0.0375 rad and would cross the 1 rad limit.
+TEST_F(ValidationTest, RejectsTrajectoryWhoseHoldRampLeavesTheSoftLimits) {
+  const auto t = trajectory({"j0"}, {point(1.0, {0.5}, {0.5}), point(1.5, {0.97}, {1.0})});
+  const ValidationResult r = check(t);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.violation.reason, Reason::kPositionLimit) << r.text;
+  EXPECT_GT(r.violation.value, 1.0);
+  // Ending a little further from the limit is fine.
+  const auto ok = trajectory({"j0"}, {point(1.0, {0.5}, {0.5}), point(1.5, {0.9}, {1.0})});
+  EXPECT_TRUE(check(ok).ok()) << check(ok).text;
+}
+
+// Fuzz finding F2: finite points whose spline coefficients overflow to ±inf/NaN are refused (a
+// NaN would otherwise pass every limit comparison).
+TEST_F(ValidationTest, RejectsSplineWithNonFiniteCoefficients) {
+  limits_.joints[0].min_position = -1e308;
+  limits_.joints[0].max_position = 1e308;
+  limits_.joints[0].max_velocity = 1e308;
+  limits_.joints[0].max_acceleration = 1e308;
+  const auto t = trajectory({"j0"}, {point(1e-300, {1e300}, {0.0}, {0.0}),
+                                     point(2e-300, {-1e300}, {0.0}, {0.0})});
+  const ValidationResult r = check(t);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.violation.reason, Reason::kNonFinite) << r.text;
+}
+
 TEST_F(ValidationTest, RejectsTrajectoryWithoutJointNames) {
   const auto r = check(trajectory({}, {point(1.0, {})}));
   EXPECT_EQ(r.violation.reason, Reason::kNoJoints);

@@ -316,9 +316,26 @@ void validate(const DaemonConfig& c) {
   if (c.telemetry_decimation < 1) {
     throw ConfigError("telemetry_decimation: 0 must be >= 1");
   }
-  if (c.telemetry_ring < 16 || (c.telemetry_ring & (c.telemetry_ring - 1)) != 0) {
+  // Upper bounds keep the preallocation possible: a config is refused here with its key, never
+  // by bad_alloc at start (fuzz finding F4).
+  if (c.telemetry_ring < 16 || c.telemetry_ring > 65536 ||
+      (c.telemetry_ring & (c.telemetry_ring - 1)) != 0) {
     throw ConfigError("telemetry_ring: " + std::to_string(c.telemetry_ring) +
-                      " must be a power of two >= 16");
+                      " must be a power of two in [16, 65536]");
+  }
+  {
+    constexpr double kMaxPlanBytes = 256.0 * 1024 * 1024;
+    // Per plan and joint: a knot (3 doubles) and a segment (7 doubles) per point.
+    const double bytes = static_cast<double>(c.trajectory.max_points) *
+                         static_cast<double>(c.trajectory.submission_slots) *
+                         static_cast<double>(c.controller.joints.size()) * 10.0 * sizeof(double);
+    if (bytes > kMaxPlanBytes) {
+      throw ConfigError("trajectory: max_points " + std::to_string(c.trajectory.max_points) +
+                        " × submission_slots " + std::to_string(c.trajectory.submission_slots) +
+                        " × " + std::to_string(c.controller.joints.size()) + " joints needs " +
+                        std::to_string(static_cast<long long>(bytes / (1024 * 1024))) +
+                        " MiB of trajectory storage, at most 256 MiB");
+    }
   }
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
   bool level_ok = false;

@@ -152,6 +152,9 @@ CommandResult Supervisor::command(Command command, Mode mode) noexcept {
         if (estop_cycles_ < config_.quick_stop_cycles) {
           return refuse(command, Refusal::kQuickStopInProgress);
         }
+        // The reset acknowledges everything latched, also a fault from before the e-stop
+        // (fuzz finding F3): a disabled arm never reports a stale fault.
+        fault_ = FaultInfo{};
         enter(State::kDisabled);
         reset_cycles_left_ = config_.fault_reset_cycles;
         return CommandResult{true, Refusal::kNone};

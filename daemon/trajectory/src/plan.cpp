@@ -32,6 +32,14 @@ Violation make(Reason reason, int point, int column, int joint, double value = 0
 // Positions must stay in [lo, hi].
 Violation check_segment(const Segment& s, const JointLimits& jl, double lo, double hi, int point,
                         int column, int joint, double t0) noexcept {
+  // Finite inputs can still give non-finite coefficients (overflow); a NaN would pass every
+  // comparison below, so it is refused first (fuzz finding F2).
+  for (double c : s.c) {
+    if (!std::isfinite(c)) return make(Reason::kNonFinite, point, column, joint, c, 0.0, t0, true);
+  }
+  if (!std::isfinite(s.duration)) {
+    return make(Reason::kNonFinite, point, column, joint, s.duration, 0.0, t0, true);
+  }
   const Range p = range(s, Quantity::kPosition);
   if (p.min < lo - kSlack * (1.0 + std::abs(lo))) {
     return make(Reason::kPositionLimit, point, column, joint, p.min, lo, t0 + p.min_at, true);
@@ -314,6 +322,19 @@ Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& lim
                         static_cast<int>(k + 1), static_cast<int>(c), joint_of[c], plan.times_[k]);
       if (!v.ok()) return v;
     }
+  }
+  // The hold after the last point: a trajectory that ends moving decelerates within the
+  // acceleration limit (stop()), and that ramp must stay inside the soft limits too (fuzz finding
+  // F1).
+  for (std::size_t c = 0; c < m; ++c) {
+    const auto j = static_cast<std::size_t>(joint_of[c]);
+    const JointLimits& jl = limits.joints[j];
+    const Segment hold = stop(plan.end_[j], jl.max_acceleration);
+    if (hold.duration <= 0.0) continue;
+    Violation v = check_segment(hold, jl, jl.min_position, jl.max_position,
+                                static_cast<int>(n - 1), static_cast<int>(c), joint_of[c],
+                                plan.times_[n - 1]);
+    if (!v.ok()) return v;
   }
   if (have_start) {
     std::vector<Segment> scratch(n_joints);
