@@ -11,7 +11,8 @@ PACKAGES=(
   liborocos-kdl-dev
   can-utils rt-tests gnuplot-nox
   qemu-system-x86 linux-image-amd64 busybox-static
-  systemd
+  systemd dpkg-dev binutils openssl shellcheck
+  clang libclang-rt-14-dev
 )
 
 missing=()

@@ -181,7 +181,6 @@ RigidBodyData RigidBodyModel::make_data() const {
   d.zero = Eigen::VectorXd::Zero(dof_);
   d.bias = Eigen::VectorXd::Zero(dof_);
   d.mass_matrix = Eigen::MatrixXd::Identity(dof_, dof_);
-  d.llt = Eigen::LLT<Eigen::MatrixXd>(dof_);
   d.llt.compute(d.mass_matrix);
   return d;
 }
