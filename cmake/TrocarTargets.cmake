@@ -18,6 +18,9 @@ endif()
 if(TROCAR_SANITIZE)
   add_compile_options(-fsanitize=${TROCAR_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${TROCAR_SANITIZE})
+  # Tests that assert real-time accuracy (wall clock, 1 kHz) know the instrumented build cannot
+  # keep the period; they still run and assert everything else.
+  add_compile_definitions(TROCAR_SANITIZED=1)
 endif()
 
 # Adds every immediate subfolder of the current source folder that has a CMakeLists.txt,

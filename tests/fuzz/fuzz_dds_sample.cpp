@@ -219,18 +219,24 @@ void check_trajectory_request(const JointTrajectorySample& s, const dds::Traject
                     "start kind and start time disagree");
 }
 
-/// F5: to_duration_sample() (client side, and the round trip) converts floor(t) to int32
-/// without a range check: undefined behaviour for t ≥ 2^31 s, t < −2^31 s or NaN.
+/// The int32 seconds of the IDL's Duration hold t (F5, fixed: out of range it saturates).
 bool duration_in_range(double t) {
   return std::isfinite(t) && std::floor(t) >= -2147483648.0 && std::floor(t) <= 2147483647.0 &&
          std::floor(t + 5e-10) <= 2147483647.0;
 }
 
 void check_duration(double t) {
-  TROCAR_FUZZ_FINDING(duration_in_range(t), "F5",
-                      "to_duration_sample(" + num(t) + "): outside the int32 seconds of Duration");
-  const trocar_v1_Duration d = dds::to_duration_sample(t);
+  const trocar_v1_Duration d = dds::to_duration_sample(t);  // never UB (UBSan would stop here)
   TROCAR_FUZZ_CHECK(d.nanosec < 1'000'000'000U, "Duration nanosec " + std::to_string(d.nanosec));
+  if (!duration_in_range(t)) {
+    // F5 fix: NaN maps to 0, beyond the range to the nearest representable end.
+    const bool ok = std::isnan(t) ? (d.sec == 0 && d.nanosec == 0)
+                    : t > 0       ? d.sec == 2147483647
+                                  : d.sec == -2147483647 - 1;
+    TROCAR_FUZZ_CHECK(ok, "to_duration_sample(" + num(t) + ") did not saturate: sec " +
+                              std::to_string(d.sec));
+    return;
+  }
   const double back = static_cast<double>(d.sec) + static_cast<double>(d.nanosec) * 1e-9;
   TROCAR_FUZZ_CHECK(std::abs(back - t) <= 1e-9 + 4.0 * std::abs(t) * 2.2e-16,
                     "to_duration_sample(" + num(t) + ") = " + num(back));

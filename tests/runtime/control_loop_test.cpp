@@ -443,12 +443,21 @@ TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
   const auto& r = client.results()[0];
   EXPECT_TRUE(r.succeeded) << r.outcome;
   const auto& st = svc.loop().status();
+#ifdef TROCAR_SANITIZED
+  constexpr bool kRealTime = false;  // instrumented code misses 1 ms periods: accuracy not judged
+  std::printf("RMSE bound not asserted: sanitizer build (the instrumented loop cannot keep 1 kHz; "
+              "the simulated-time test asserts the accuracy)\n");
+#else
+  constexpr bool kRealTime = true;
+#endif
   for (const auto& j : r.joints) {
     RecordProperty(j.joint + "_rmse_steady", std::to_string(j.rmse_steady));
     EXPECT_GT(j.samples, 11000u);
     // Real clock on a shared VM: missed periods (overruns) cost accuracy; 1.5e-3 rad is half of
     // PD's steady error on the same reference (≈3e-3) — on a quiet machine it reaches ≈2e-4.
-    EXPECT_LT(j.rmse_steady, 1.5e-3) << j.joint << " (overruns " << st.overruns << ")";
+    if (kRealTime) {
+      EXPECT_LT(j.rmse_steady, 1.5e-3) << j.joint << " (overruns " << st.overruns << ")";
+    }
   }
   std::printf("daemon sawtooth steady RMSE: %s %.6f, %s %.6f rad; %llu overruns, wake p99 %lld us\n",
               r.joints[0].joint.c_str(), r.joints[0].rmse_steady, r.joints[1].joint.c_str(),

@@ -220,10 +220,19 @@ std::int64_t to_ns(const trocar_v1_Time& t) noexcept {
 }
 
 trocar_v1_Duration to_duration_sample(double seconds) noexcept {
-  // The IDL's sec is an int32: clamp (and map NaN to 0) instead of an out-of-range cast (UB);
+  // The IDL's sec is an int32: saturate (NaN → 0) instead of an out-of-range cast, which is UB;
   // to_sample() refuses such times before they get here (fuzz finding F5).
-  if (!(seconds >= -2147483648.0)) seconds = std::isnan(seconds) ? 0.0 : -2147483648.0;
-  if (seconds > 2147483647.0) seconds = 2147483647.0;
+  trocar_v1_Duration d{};
+  if (std::isnan(seconds)) return d;
+  if (seconds >= 2147483648.0) {
+    d.sec = 2147483647;
+    d.nanosec = static_cast<std::uint32_t>(kNsPerS - 1);
+    return d;
+  }
+  if (seconds < -2147483648.0) {
+    d.sec = -2147483647 - 1;
+    return d;
+  }
   double whole = std::floor(seconds);
   auto nsec = static_cast<std::int64_t>(std::llround((seconds - whole) * 1e9));
   if (nsec >= kNsPerS) {
@@ -234,7 +243,6 @@ trocar_v1_Duration to_duration_sample(double seconds) noexcept {
     whole = 2147483647.0;
     nsec = kNsPerS - 1;
   }
-  trocar_v1_Duration d{};
   d.sec = static_cast<std::int32_t>(whole);
   d.nanosec = static_cast<std::uint32_t>(nsec);
   return d;
@@ -525,10 +533,11 @@ void to_sample(std::string_view arm_id, const TrajectoryRequest& request,
     assign_sequence(q.positions, p.positions);
     assign_sequence(q.velocities, p.velocities);
     assign_sequence(q.accelerations, p.accelerations);
-    if (!(p.time_from_start >= 0.0 && p.time_from_start < 2147483647.0)) {
+    // The IDL's Duration has int32 seconds (the daemon refuses non-positive times itself).
+    if (!(p.time_from_start >= -2147483648.0 && p.time_from_start < 2147483648.0)) {
       throw std::invalid_argument("points[" + std::to_string(i) + "].time_from_start: " +
                                   std::to_string(p.time_from_start) +
-                                  " s is outside the IDL's range [0, 2147483647) s");
+                                  " s is outside the IDL's range [-2^31, 2^31) s");
     }
     q.time_from_start = to_duration_sample(p.time_from_start);
   }
