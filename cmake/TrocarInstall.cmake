@@ -44,8 +44,10 @@ endif()
 # DDS Security: the PKI tool (bin) and its example configs; the loopback Cyclone config.
 install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/trocar-pki DESTINATION ${CMAKE_INSTALL_BINDIR}
         COMPONENT daemon)
+# (The cart's secure example, bound to the cart network, lives with the other cart examples.)
 file(GLOB _trocar_dds_configs ${PROJECT_SOURCE_DIR}/tools/config/*.xml
-     ${PROJECT_SOURCE_DIR}/tools/config/security/*.xml)
+     ${PROJECT_SOURCE_DIR}/tools/config/security/*.xml
+     ${PROJECT_SOURCE_DIR}/systemd/examples/*.xml)
 if(_trocar_dds_configs)
   install(FILES ${_trocar_dds_configs} DESTINATION ${CMAKE_INSTALL_DATADIR}/trocar/dds
           COMPONENT daemon)
