@@ -426,6 +426,12 @@ TEST(ServiceTest, SavesLearnedWeightsOnStopAndLoadsThemAtStart) {
 // its steady-state error approaches the offline benchmark's (2.5e-4 rad there; the real clock,
 // missed periods and a shared machine cost some of it) and beats PD's (≈2.3e-3 rad) clearly.
 TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
+#ifdef TROCAR_SANITIZED
+  // Instrumented code cannot keep a 1 kHz wall-clock loop: it overruns and the supervisor rightly
+  // faults. This case runs (and asserts) in the uninstrumented build of the same test command.
+  GTEST_SKIP() << "real-time tracking is not run in sanitizer builds (the instrumented loop "
+                  "cannot keep 1 kHz); the plain build runs it";
+#endif
   DaemonConfig c = shipped();
   c.sim.real_time = true;  // the shipped daemon's physics: real time, catching up missed periods
   Service svc(c);
@@ -443,21 +449,12 @@ TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
   const auto& r = client.results()[0];
   EXPECT_TRUE(r.succeeded) << r.outcome;
   const auto& st = svc.loop().status();
-#ifdef TROCAR_SANITIZED
-  constexpr bool kRealTime = false;  // instrumented code misses 1 ms periods: accuracy not judged
-  std::printf("RMSE bound not asserted: sanitizer build (the instrumented loop cannot keep 1 kHz; "
-              "the simulated-time test asserts the accuracy)\n");
-#else
-  constexpr bool kRealTime = true;
-#endif
   for (const auto& j : r.joints) {
     RecordProperty(j.joint + "_rmse_steady", std::to_string(j.rmse_steady));
     EXPECT_GT(j.samples, 11000u);
     // Real clock on a shared VM: missed periods (overruns) cost accuracy; 1.5e-3 rad is half of
     // PD's steady error on the same reference (≈3e-3) — on a quiet machine it reaches ≈2e-4.
-    if (kRealTime) {
-      EXPECT_LT(j.rmse_steady, 1.5e-3) << j.joint << " (overruns " << st.overruns << ")";
-    }
+    EXPECT_LT(j.rmse_steady, 1.5e-3) << j.joint << " (overruns " << st.overruns << ")";
   }
   std::printf("daemon sawtooth steady RMSE: %s %.6f, %s %.6f rad; %llu overruns, wake p99 %lld us\n",
               r.joints[0].joint.c_str(), r.joints[0].rmse_steady, r.joints[1].joint.c_str(),
