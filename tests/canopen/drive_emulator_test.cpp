@@ -208,5 +208,66 @@ TEST(DriveGroupTest, DrivesOfOnePlantStepItOncePerSyncAndReportItsEncoders) {
   bus.shutdown();
 }
 
+TEST(DriveGroupTest, QuickStopOnMasterLossCompletesForDrivesOfACoupledPlant) {
+  // The coupled plant is stepped after the drives decide their torque, so a quick-stop ramp sees
+  // its overshoot through zero only at its next decision. Regression: with 1 N·m on 0.03 kg·m²
+  // (0.13 rad/s per 4 ms step, > 2 × stop_velocity) the ramp cycled around zero for ever and the
+  // drive stayed in "quick stop active" after the master was SIGKILLed (HIL, 2026-12-12).
+  auto hub = std::make_shared<LoopbackHub>();
+  auto arm = std::make_unique<PlantArm>();
+  const double counts = 4096.0 * 100.0 / 6.283185307179586;
+  DriveEmulatorConfig scaling;
+  scaling.counts_per_unit = scaling.velocity_counts_per_unit = counts;
+  canopen::testing::EmulatedDrives drives(hub, {10, 11}, std::move(arm), scaling);
+  auto config = canopen::testing::two_drive_config();
+  config.period_s = 0.004;
+  config.abort_connection_option = 3;  // 0x6007 = 3: quick stop on master loss
+  config.quick_stop_option = 2;        // ramp, then switch on disabled
+  config.master_heartbeat_ms = 20;
+  config.drive_consumer_timeout_ms = 100;
+  for (std::size_t i = 0; i < 2; ++i) {
+    config.drives[i].node_id = static_cast<std::uint8_t>(10 + i);
+    config.drives[i].counts_per_unit = counts;
+    config.drives[i].velocity_counts_per_unit = counts;
+    config.drives[i].max_torque_permille = 5000;
+  }
+  canopen::CanopenBus bus(config, std::make_unique<LoopbackEndpoint>(hub));
+  bus.configure();
+  bus.activate();
+  std::vector<hal::JointFeedback> fb(2);
+  std::vector<hal::JointCommand> cmd(2, {0.0, hal::DriveRequest::kEnable});
+  for (int i = 0; i < 10; ++i) {
+    static_cast<void>(bus.read(fb));
+    static_cast<void>(bus.write(cmd));
+    drives.advance(std::chrono::milliseconds(4));
+  }
+  ASSERT_EQ(fb[0].state, hal::DriveState::kEnabled);
+  cmd[0].torque = 0.5;
+  cmd[1].torque = -0.3;
+  for (int i = 0; i < 50; ++i) {
+    static_cast<void>(bus.read(fb));
+    static_cast<void>(bus.write(cmd));
+    drives.advance(std::chrono::milliseconds(4));
+  }
+  ASSERT_GT(std::abs(fb[0].velocity), 0.5);
+  // The master goes silent (no SYNC, no heartbeat): consumer timeout, quick stop, ramp.
+  int ms = 0;
+  for (; ms < 3000; ++ms) {
+    drives.advance(std::chrono::milliseconds(1));
+    if (drives.drive(0).state() == State::kSwitchOnDisabled &&
+        drives.drive(1).state() == State::kSwitchOnDisabled) {
+      break;
+    }
+  }
+  EXPECT_EQ(drives.drive(0).state(), State::kSwitchOnDisabled)
+      << canopen::to_string(drives.drive(0).state());
+  EXPECT_EQ(drives.drive(1).state(), State::kSwitchOnDisabled)
+      << canopen::to_string(drives.drive(1).state());
+  EXPECT_TRUE(drives.drive(0).master_heartbeat_lost());
+  EXPECT_EQ(drives.drive(0).counters().quick_stops, 1U);
+  // Consumer timeout (100 ms) plus the ramp: 0.5 rad/s·0.03 kg·m² / 1 N·m ≈ 15 ms at most here.
+  EXPECT_LT(ms, 100 + 200);
+}
+
 }  // namespace
 }  // namespace trocar::drive_emulator

@@ -16,13 +16,16 @@ add_test(NAME hil_canopen_vcan_qemu
     --bin $<TARGET_FILE:hil_canopen_test>
     --run "TROCAR_REQUIRE_VCAN=1 socketcan_test --gtest_color=no"
     --run "TROCAR_REQUIRE_VCAN=1 TROCAR_DRIVE_EMULATOR=/bin/trocar-drive-emulator hil_canopen_test --gtest_color=no")
-set_tests_properties(hil_canopen_vcan_qemu PROPERTIES TIMEOUT 300 LABELS "hil;qemu")
+# RUN_SERIAL: the guest's two emulated CPUs are two host threads; with other tests (some with
+# SCHED_FIFO control threads) sharing this 2-core host, TCG stalls the guest for tens to hundreds
+# of ms and no real-time loop inside it keeps its period.
+set_tests_properties(hil_canopen_vcan_qemu PROPERTIES TIMEOUT 300 LABELS "hil;qemu" RUN_SERIAL TRUE)
 
 # The REAL daemon over CAN (issue 6): runtime::Service on the canopen backend (config
-# trocard-canopen-hil.yaml, 2 ms) against trocar-drive-emulator moving the project's plant
-# (joints 10 and 11, one coupled plant per SYNC), candump beside each test: tracking the smoothed
-# sawtooth in adaptive mode with an RMSE bound, drive heartbeat loss, EMCY, bus-off error frame,
-# TPDO drops, and the daemon SIGKILLed. The HilReferenceTest case runs the same config on the sim
+# trocard-canopen-hil.yaml, 4 ms) against trocar-drive-emulator moving the project's plant
+# (joints 10 and 11, one coupled plant per SYNC, RK4 steps of 0.2 ms), candump beside each test:
+# tracking the smoothed sawtooth in adaptive mode with an RMSE bound, drive heartbeat loss, EMCY,
+# bus-off error frame, TPDO drops, and the daemon SIGKILLed. The HilReferenceTest case runs the same config on the sim
 # backend and needs no CAN (CTest hil_daemon_sim_reference, on the host).
 # Build: cmake --build . --target hil_daemon_test trocar-drive-emulator
 trocar_add_executable(hil_daemon_test SOURCES hil_daemon_test.cpp
@@ -34,13 +37,6 @@ add_test(NAME hil_daemon_sim_reference
   COMMAND hil_daemon_test --gtest_color=no --gtest_filter=HilReferenceTest.*)
 set_tests_properties(hil_daemon_sim_reference PROPERTIES TIMEOUT 120 LABELS "hil")
 
-# The daemon-over-CAN suite in the guest is opt-in until it is green on the CI machine: under TCG
-# on a loaded 2-core host the guest misses its 4 ms period by tens of ms (tests/hil/README.md).
-option(TROCAR_HIL_DAEMON "Run the daemon-over-vcan suite (hil_daemon_vcan_qemu) in CTest" OFF)
-if(NOT TROCAR_HIL_DAEMON)
-  message(STATUS "hil_daemon_vcan_qemu: not registered (configure with -DTROCAR_HIL_DAEMON=ON)")
-  return()
-endif()
 find_program(TROCAR_CANDUMP candump)
 if(NOT TROCAR_CANDUMP)
   set(TROCAR_CANDUMP /usr/bin/candump)  # can-utils; the test fails (never skips) without it
@@ -52,4 +48,4 @@ add_test(NAME hil_daemon_vcan_qemu
     --bin ${TROCAR_CANDUMP}
     --file ${CMAKE_CURRENT_SOURCE_DIR}/trocard-canopen-hil.yaml
     --run "TROCAR_REQUIRE_VCAN=1 TROCAR_HIL_CONFIG=/data/trocard-canopen-hil.yaml TROCAR_DRIVE_EMULATOR=/bin/trocar-drive-emulator TROCAR_CANDUMP=/bin/candump hil_daemon_test --gtest_color=no --gtest_filter=HilDaemonTest.*")
-set_tests_properties(hil_daemon_vcan_qemu PROPERTIES TIMEOUT 450 LABELS "hil;qemu")
+set_tests_properties(hil_daemon_vcan_qemu PROPERTIES TIMEOUT 450 LABELS "hil;qemu" RUN_SERIAL TRUE)

@@ -61,6 +61,12 @@ constexpr const char* kEmulatorErr = "/tmp/trocar-hil-emulator.err";
 constexpr const char* kCandumpLog = "/tmp/trocar-hil-candump.log";
 constexpr std::uint8_t kNode10 = 10;
 constexpr std::uint8_t kNode11 = 11;
+// RK4 step bound of the emulator's plant [s]. Under TCG a plant step costs ~100x what it does
+// natively; at the sim backend's 1e-4 s (40 steps per 4 ms SYNC) stepping alone took 5 ms per
+// SYNC on a loaded host. 2e-4 s stays inside RK4's stability bound for the stiffest term (joint
+// 11's smoothed Coulomb seal friction, h < 2.8e-4 s); the sim-backend reference uses the same.
+constexpr double kMaxSubstep = 2e-4;
+constexpr const char* kMaxSubstepArg = "2e-4";
 
 bool vcan_available() {
   const int fd = ::socket(PF_CAN, SOCK_RAW, 1);
@@ -331,7 +337,7 @@ class HilDaemonTest : public ::testing::Test {
     emulator_ = spawn({emulator != nullptr ? emulator : "trocar-drive-emulator", "--interface",
                        "vcan0", "--plant", "default", "--node", std::to_string(kNode10), "--node",
                        std::to_string(kNode11), "--counts-per-rad", counts, "--rated-torque", rated,
-                       "--control", kControl},
+                       "--control", kControl, "--max-substep", kMaxSubstepArg},
                       kEmulatorOut, kEmulatorErr);
     ASSERT_GT(emulator_, 0) << "cannot start trocar-drive-emulator";
     canopen::SocketcanTransport probe("vcan0", {});
@@ -348,10 +354,35 @@ class HilDaemonTest : public ::testing::Test {
     stop_process(candump_);
     stop_process(emulator_);
   }
-  /// Stops candump and the emulator; returns the wire log.
+  /// Stops candump and the emulator; returns the wire log, after printing the longest gaps
+  /// between SYNCs and between each node's heartbeats (what a TCG stall looks like on the wire)
+  /// and the emulator's own summary (frames the kernel refused to send).
   std::vector<WireFrame> finish() {
     TearDown();
-    return parse_candump(read_file(kCandumpLog));
+    std::vector<WireFrame> wire = parse_candump(read_file(kCandumpLog));
+    print_gaps(wire);
+    std::printf("HIL emulator summary:\n%s", read_file(kEmulatorOut).c_str());
+    return wire;
+  }
+  static void print_gaps(const std::vector<WireFrame>& wire) {
+    for (const std::uint32_t id : {0x080U, 0x700U + kNode10, 0x700U + kNode11, 0x77FU}) {
+      double last = -1.0;
+      double worst = 0.0;
+      double at = 0.0;
+      std::size_t n = 0;
+      for (const WireFrame& w : wire) {
+        if (w.id != id) continue;
+        ++n;
+        if (last >= 0.0 && w.t - last > worst) {
+          worst = w.t - last;
+          at = w.t;
+        }
+        last = w.t;
+      }
+      std::printf("HIL wire: COB-ID 0x%03X: %zu frames, longest gap %.1f ms (ending %.3f s into "
+                  "the log)\n",
+                  id, n, worst * 1e3, wire.empty() ? 0.0 : at - wire.front().t);
+    }
   }
   /// Runs the daemon in-process with `client` until it asks to stop.
   int run_daemon(runtime::ServiceClient& client, const runtime::DaemonConfig& c) {
@@ -451,7 +482,8 @@ TEST(HilReferenceTest, SimBackendTracksTheSameSawtooth) {
   runtime::DaemonConfig c = hil_config();
   c.backend = runtime::Backend::kSim;
   c.sim.plant.integration.control_period = c.period_s;
-  c.sim.plant.integration.substeps = static_cast<int>(std::ceil(c.period_s / 1e-4 - 1e-9));
+  c.sim.plant.integration.substeps =
+      static_cast<int>(std::ceil(c.period_s / kMaxSubstep - 1e-9));
   const TrackingFigures f = track_sawtooth(c, kPeriods);
   ASSERT_TRUE(f.error.empty()) << f.error;
   ASSERT_EQ(f.results.size(), 1U);
@@ -684,10 +716,16 @@ TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFault) {
   EXPECT_EQ(many.fault.code, safety::FaultCode::kStaleFeedback) << many.fault_text;
   EXPECT_EQ(many.fault.joint, 0) << many.fault_text;
   ASSERT_GT(many.fault_tick, 0U);
-  // Age max_age + 1 is the first that trips; + 3 cycles for the injection's latency.
+  // Age max_age + 1 is the first that trips; + 3 cycles for the injection's latency (the FIFO
+  // write, the emulator's next loop, the SYNC in flight).
   EXPECT_LE(many.fault_tick - many.injected_tick, max_age + 1 + 3U);
+  // Torque is off at the fault; the drive's own state cannot be confirmed while its TPDOs are
+  // missing, so the bus reports it faulted (0x8250) once the age passes stale_fault_cycles: the
+  // safe state is seen stale_fault_cycles - max_age cycles after the fault, + 2 of slack.
   ASSERT_GT(many.safe_tick, 0U);
-  EXPECT_LE(many.safe_tick - many.fault_tick, 2U);
+  const std::uint32_t bus_stale = config_.canopen.stale_fault_cycles;
+  ASSERT_GT(bus_stale, max_age);
+  EXPECT_LE(many.safe_tick - many.fault_tick, bus_stale - max_age + 2U);
 }
 
 TEST_F(HilDaemonTest, SigkilledDaemonLeavesTheDrivesToQuickStopOnMasterHeartbeatLoss) {
@@ -698,14 +736,18 @@ TEST_F(HilDaemonTest, SigkilledDaemonLeavesTheDrivesToQuickStopOnMasterHeartbeat
   if (daemon == 0) {
     scenario::PaperRunSpec spec;
     spec.reference.shape = reference::Shape::kSawtooth;
-    spec.periods = 20;
+    spec.reference.variant = reference::Variant::kSmoothed;
+    spec.periods = 6;  // 12 s, 3001 points at 4 ms (trajectory.max_points 4096); killed after ~1 s
     scenario::PaperRunClient client({spec}, 60.0);
     DelayedStart delayed(client, 50);
     runtime::Service svc(config_);
     svc.add_client(&delayed);
     runtime::ServiceOptions opt;
     svc.run(opt);
-    ::_exit(3);  // never reached before the kill
+    // Never reached before the kill unless the run ended early: say why.
+    std::fprintf(stderr, "HIL SIGKILL: the daemon's run ended before the kill: %s\n",
+                 client.error().c_str());
+    ::_exit(3);
   }
   // Wait (on the wire) until both drives are operation enabled and tracking for a second.
   socketcan::Channel wire("vcan0");

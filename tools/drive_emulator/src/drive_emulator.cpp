@@ -362,16 +362,7 @@ void DriveEmulator::handle_sync(Nanos now, Transport& tx) {
     torque = std::clamp(torque, -max, max);
     joint_->step(torque, dt);
   } else if (machine_.state() == State::kQuickStopActive) {
-    const double v = joint_->velocity();
-    if (std::fabs(v) < cfg_.stop_velocity) {
-      joint_->brake();
-      machine_.complete_quick_stop();
-    } else {
-      torque = v > 0 ? -cfg_.quick_stop_torque : cfg_.quick_stop_torque;
-      // Never overshoot through zero within one period: stop exactly instead.
-      joint_->step(torque, dt);
-      if ((v > 0) != (joint_->velocity() > 0)) joint_->brake();
-    }
+    torque = quick_stop_step(dt);
   } else {
     joint_->brake();
   }
@@ -503,21 +494,37 @@ void DriveEmulator::tick(Nanos now, Transport& tx) {
   if (machine_.state() == State::kQuickStopActive && master_lost_ &&
       now - last_sync_ >= std::chrono::milliseconds(1)) {
     const State before = machine_.state();
-    const double v = joint_->velocity();
-    if (std::fabs(v) < cfg_.stop_velocity) {
-      joint_->brake();
-      applied_torque_ = 0.0;
-      machine_.complete_quick_stop();
-    } else {
-      applied_torque_ = v > 0 ? -cfg_.quick_stop_torque : cfg_.quick_stop_torque;
-      const double dt = std::chrono::duration<double>(now - last_sync_).count();
-      joint_->step(applied_torque_, std::min(dt, 0.01));
-      if ((v > 0) != (joint_->velocity() > 0)) joint_->brake();
-    }
+    const double dt = std::chrono::duration<double>(now - last_sync_).count();
+    applied_torque_ = quick_stop_step(std::min(dt, 0.01));
     last_sync_ = now;
     after_state_change(before, tx);
   }
   if (machine_.state() == State::kFaultReactionActive) machine_.complete_fault_reaction();
+}
+
+double DriveEmulator::quick_stop_step(double dt) noexcept {
+  const double v = joint_->velocity();
+  const int sign = v > 0.0 ? 1 : -1;
+  // Complete when slow enough, or when the velocity changed sign since the last ramp step: a
+  // coupled plant is stepped later (once per SYNC or plant period, not inside this call), so the
+  // overshoot through zero shows only at the next decision, and a bang-bang ramp whose step
+  // changes v by more than 2·stop_velocity would otherwise cycle around zero for ever.
+  if (std::fabs(v) < cfg_.stop_velocity || (quick_stop_sign_ != 0 && sign != quick_stop_sign_)) {
+    joint_->brake();
+    quick_stop_sign_ = 0;
+    machine_.complete_quick_stop();
+    return 0.0;
+  }
+  quick_stop_sign_ = sign;
+  const double torque = -sign * cfg_.quick_stop_torque;
+  joint_->step(torque, dt);
+  // A joint stepped in place (no coupled plant) shows the overshoot at once: stop exactly.
+  if ((v > 0) != (joint_->velocity() > 0)) {
+    joint_->brake();
+    quick_stop_sign_ = 0;
+    machine_.complete_quick_stop();
+  }
+  return torque;
 }
 
 void DriveEmulator::inject_fault(std::uint16_t error_code, Transport& tx) {

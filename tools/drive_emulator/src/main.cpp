@@ -3,12 +3,15 @@
 //   trocar-drive-emulator [--interface vcan0] [--node N]... [--plant default|FILE]
 //                         [--duration S] [--rated-torque NM] [--counts-per-rad C]
 //                         [--velocity-counts-per-rad C] [--drop-tpdos K] [--no-heartbeat]
-//                         [--control FIFO] [--quiet]
+//                         [--control FIFO] [--max-substep S] [--quiet]
 //
 // Physics: without --plant every node moves its own InertiaFrictionJoint. With --plant, the
 // process serves the plant's tracked joints (trocar::plant, e.g. joints 10 and 11 of the default
 // arm: the same physics as the daemon's sim backend) and the i-th --node drives tracked joint i;
-// one plant, coupled, stepped once per SYNC with every drive's torque (see DriveGroup).
+// one plant, coupled, stepped once per SYNC with every drive's torque (see DriveGroup), with RK4
+// steps of at most --max-substep seconds (default 1e-4, the sim backend's; the HIL under qemu uses
+// 2e-4: TCG makes each step ~100x dearer, and 2e-4 s is still inside RK4's stability bound of the
+// stiffest term, the smoothed Coulomb seal friction of joint 11, h < 2.8e-4 s).
 //
 // Fault injection at run time: signals (SIGUSR1: fault 0x2310 on every node; SIGUSR2: toggle
 // "silent") or, with --control FIFO, one command per line written to that named pipe (created if
@@ -31,6 +34,7 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -62,7 +66,7 @@ void usage() {
                "usage: trocar-drive-emulator [--interface IF] [--node N]... [--plant default|FILE]\n"
                "       [--duration S] [--rated-torque NM] [--counts-per-rad C]\n"
                "       [--velocity-counts-per-rad C] [--drop-tpdos K] [--no-heartbeat]\n"
-               "       [--control FIFO] [--quiet]\n");
+               "       [--control FIFO] [--max-substep S] [--quiet]\n");
 }
 
 /// The --control named pipe: non-blocking, with our own write end open so that it never reads
@@ -195,8 +199,25 @@ int main(int argc, char** argv) {
   bool quiet = false;
   std::string plant_source;
   std::string control_path;
+  double max_substep = 0.0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    // Numbers must parse whole and be finite: "--duration 5s" is refused, not read as 5.
+    const auto number = [&](const std::string& text) {
+      std::size_t used = 0;
+      double v = 0.0;
+      try {
+        v = std::stod(text, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != text.size() || !std::isfinite(v)) {
+        std::fprintf(stderr, "trocar-drive-emulator: %s: '%s' is not a number\n", a.c_str(),
+                     text.c_str());
+        std::exit(2);
+      }
+      return v;
+    };
     const auto value = [&]() -> std::string {
       if (i + 1 >= argc) {
         usage();
@@ -207,17 +228,30 @@ int main(int argc, char** argv) {
     if (a == "--interface") {
       interface = value();
     } else if (a == "--node") {
-      nodes.push_back(std::stoi(value()));
+      const double n = number(value());
+      nodes.push_back(n == std::floor(n) && std::fabs(n) < 1e6 ? static_cast<int>(n) : -1);
     } else if (a == "--duration") {
-      duration = std::stod(value());
+      duration = number(value());
     } else if (a == "--rated-torque") {
-      base.rated_torque = std::stod(value());
+      base.rated_torque = number(value());
     } else if (a == "--counts-per-rad") {
-      base.counts_per_unit = base.velocity_counts_per_unit = std::stod(value());
+      base.counts_per_unit = base.velocity_counts_per_unit = number(value());
     } else if (a == "--velocity-counts-per-rad") {
-      base.velocity_counts_per_unit = std::stod(value());
+      base.velocity_counts_per_unit = number(value());
     } else if (a == "--drop-tpdos") {
-      drop = static_cast<unsigned>(std::stoul(value()));
+      const double k = number(value());
+      if (k < 0 || k != std::floor(k) || k > 1e9) {
+        std::fprintf(stderr, "trocar-drive-emulator: --drop-tpdos: %g is not a count\n", k);
+        return 2;
+      }
+      drop = static_cast<unsigned>(k);
+    } else if (a == "--max-substep") {
+      max_substep = number(value());
+      if (!(max_substep > 0.0 && max_substep <= 0.01)) {
+        std::fprintf(stderr, "trocar-drive-emulator: --max-substep %g s: must be in (0, 0.01]\n",
+                     max_substep);
+        return 2;
+      }
     } else if (a == "--no-heartbeat") {
       heartbeat = false;
     } else if (a == "--plant") {
@@ -241,6 +275,7 @@ int main(int argc, char** argv) {
     if (!plant_source.empty()) {
       trocar::drive_emulator::PlantArmOptions o;
       if (plant_source != "default") o.plant = trocar::plant::load_plant_config(plant_source);
+      if (max_substep > 0.0) o.max_substep = max_substep;
       arm = std::make_unique<trocar::drive_emulator::PlantArm>(o);
       if (static_cast<int>(nodes.size()) != arm->joint_count()) {
         std::fprintf(stderr, "trocar-drive-emulator: --plant tracks %d joints: give as many --node\n",
@@ -306,7 +341,11 @@ int main(int argc, char** argv) {
       }
       static_cast<void>(bus.wait_readable(std::chrono::milliseconds(1)));
       trocar::canopen::Frame f;
-      for (;;) {
+      // Bounded drain, then tick(): when stepping the plant on a SYNC takes most of a period (a
+      // starved TCG guest), frames never stop arriving, and an unbounded drain starved tick() -
+      // the heartbeat producer and the master-heartbeat consumer - for seconds (measured: no
+      // drive heartbeat for 1.2 s while every SYNC was answered).
+      for (int drained = 0; drained < 16; ++drained) {
         const auto s = bus.receive(f);
         if (s == trocar::socketcan::IoStatus::kEmpty || s == trocar::socketcan::IoStatus::kClosed ||
             s == trocar::socketcan::IoStatus::kIoError) {
@@ -341,10 +380,23 @@ int main(int argc, char** argv) {
           static_cast<unsigned long long>(c.emcys), static_cast<unsigned long long>(c.quick_stops),
           static_cast<unsigned long long>(c.master_heartbeat_losses), d.joint().position());
     }
+    // The channel's own counters: a frame the kernel refused (queue full) never reached the
+    // master, which then sees a late heartbeat or a missing TPDO.
+    const trocar::socketcan::ChannelCounters& cc = bus.channel().counters();
+    std::printf("channel: sent=%llu received=%llu queue_full=%llu io_errors=%llu kernel_drops=%u\n",
+                static_cast<unsigned long long>(cc.sent),
+                static_cast<unsigned long long>(cc.received),
+                static_cast<unsigned long long>(cc.queue_full),
+                static_cast<unsigned long long>(cc.io_errors), cc.kernel_drops);
     if (group.arm() != nullptr) {
-      std::printf("plant: %llu steps, period %.6f s, %d substeps\n",
-                  static_cast<unsigned long long>(group.arm()->steps()), group.arm()->period(),
-                  group.arm()->plant().substeps());
+      const auto* plant_arm = group.arm();
+      std::printf("plant: %llu steps, period %.6f s, %d substeps, step mean %.0f us, max %.0f us\n",
+                  static_cast<unsigned long long>(plant_arm->steps()), plant_arm->period(),
+                  plant_arm->plant().substeps(),
+                  plant_arm->steps() ? static_cast<double>(plant_arm->step_ns_total()) * 1e-3 /
+                                     static_cast<double>(plant_arm->steps())
+                               : 0.0,
+                  static_cast<double>(plant_arm->step_ns_max()) * 1e-3);
     }
     std::fflush(stdout);
   } catch (const std::exception& e) {

@@ -1,6 +1,7 @@
 #include "trocar/drive_emulator/plant_arm.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "trocar/plant/plant.hpp"
@@ -87,7 +88,13 @@ void PlantArm::step(double dt) {
                      options_.brake_damping * plant_->link_velocity(j);
     torque_[i] = std::clamp(t, -options_.brake_torque_limit, options_.brake_torque_limit);
   }
+  const auto t0 = std::chrono::steady_clock::now();
   static_cast<void>(plant_->step(torque_));
+  const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                      std::chrono::steady_clock::now() - t0)
+                      .count();
+  step_ns_total_ += static_cast<std::uint64_t>(ns);
+  step_ns_max_ = std::max(step_ns_max_, static_cast<std::uint64_t>(ns));
   pending_ = false;
   ++steps_;
 }

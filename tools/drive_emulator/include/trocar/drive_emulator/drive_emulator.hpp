@@ -120,6 +120,8 @@ class DriveEmulator {
   void handle_sync(Nanos now, Transport& tx);
   void apply_rpdo(int pdo, const Frame& frame);
   void send_tpdos(Transport& tx);
+  /// One step of the quick-stop ramp over dt; returns the torque applied (0 once stopped).
+  double quick_stop_step(double dt) noexcept;
   void send(const Frame& frame, Transport& tx);
   void emcy(std::uint16_t code, std::uint8_t error_register, Transport& tx);
   void after_state_change(State before, Transport& tx);
@@ -135,6 +137,7 @@ class DriveEmulator {
   std::int32_t target_position_ = 0;
   std::int8_t mode_ = 0;
   double applied_torque_ = 0.0;
+  int quick_stop_sign_ = 0;  ///< sign of v at the last quick-stop ramp step (0: none yet)
   std::array<Frame, 2> pending_rpdo_{};
   std::array<bool, 2> rpdo_pending_{};
   std::array<std::uint32_t, 2> tpdo_sync_count_{};

@@ -56,6 +56,9 @@ class PlantArm {
   [[nodiscard]] const plant::Plant& plant() const noexcept { return *plant_; }
   [[nodiscard]] double period() const noexcept;
   [[nodiscard]] std::uint64_t steps() const noexcept { return steps_; }
+  /// Wall time spent in plant steps [ns]: total and the longest one (what a SYNC costs).
+  [[nodiscard]] std::uint64_t step_ns_total() const noexcept { return step_ns_total_; }
+  [[nodiscard]] std::uint64_t step_ns_max() const noexcept { return step_ns_max_; }
 
  private:
   friend class PlantJoint;
@@ -73,6 +76,8 @@ class PlantArm {
   std::vector<double> torque_;
   bool pending_ = false;
   std::uint64_t steps_ = 0;
+  std::uint64_t step_ns_total_ = 0;
+  std::uint64_t step_ns_max_ = 0;
 };
 
 }  // namespace trocar::drive_emulator
