@@ -8,7 +8,7 @@
 # Two components, two packages:
 #   daemon → `trocar`:       trocard, trocarctl, units, sysusers/tmpfiles, /etc/trocar/arm0.yaml
 #                            (a conffile), examples, IDL files, docs. What the cart runs.
-#   tools  → `trocar-tools`: trocar-bench, trocar-demo, trocar-drive-emulator. Development and
+#   tools  → `trocar-tools`: trocar-bench, trocar-demo, trocar-sim-drive. Development and
 #                            commissioning tools, kept out of the cart's package on purpose: a drive
 #                            emulator on a cart could answer on the real CAN bus.
 # The units, sysusers/tmpfiles and example configs are installed by systemd/CMakeLists.txt.
@@ -21,7 +21,7 @@ set(CMAKE_SKIP_INSTALL_ALL_DEPENDENCY ON)
 
 # Executables: whichever are part of this build (folders can be left out, TROCAR_SKIP_DIRS).
 set(_trocar_daemon_programs trocard trocarctl)
-set(_trocar_tools_programs trocar-bench trocar-demo trocar-drive-emulator trocar-perf trocar-dds-bench)
+set(_trocar_tools_programs trocar-bench trocar-demo trocar-sim-drive trocar-perf trocar-dds-bench)
 set(_trocar_components daemon)  # units, configs and docs even without an executable
 foreach(_component daemon tools)
   foreach(_program IN LISTS _trocar_${_component}_programs)

@@ -1,11 +1,11 @@
-# Unit tests of trocar::canopen and trocar::drive_emulator: no CAN socket, no kernel (the
+# Unit tests of trocar::canopen and trocar::sim_drive: no CAN socket, no kernel (the
 # in-memory loopback bus of trocar::test_canopen_assets stands in for SocketCAN).
 trocar_add_gtest(canopen_test
   SOURCES codec_test.cpp cia402_test.cpp canopen_bus_test.cpp drive_emulator_test.cpp
-  DEPS trocar::canopen trocar::drive_emulator trocar::test_canopen_assets)
+  DEPS trocar::canopen trocar::sim_drive trocar::test_canopen_assets)
 
 # trocar::test_alloc replaces malloc: keep it out of sanitizer builds.
 if(NOT TROCAR_SANITIZE)
   trocar_add_gtest(canopen_alloc_test SOURCES alloc_test.cpp
-    DEPS trocar::canopen trocar::drive_emulator trocar::test_canopen_assets trocar::test_alloc)
+    DEPS trocar::canopen trocar::sim_drive trocar::test_canopen_assets trocar::test_alloc)
 endif()

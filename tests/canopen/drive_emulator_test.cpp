@@ -1,4 +1,4 @@
-#include "trocar/drive_emulator/drive_emulator.hpp"
+#include "trocar/sim_drive/drive_emulator.hpp"
 
 #include <gtest/gtest.h>
 
@@ -9,7 +9,7 @@
 #include "trocar/plant/plant.hpp"
 #include "trocar/testing/canopen/emulated_bus.hpp"
 
-namespace trocar::drive_emulator {
+namespace trocar::sim_drive {
 namespace {
 
 using canopen::testing::EmulatedDrives;
@@ -270,4 +270,4 @@ TEST(DriveGroupTest, QuickStopOnMasterLossCompletesForDrivesOfACoupledPlant) {
 }
 
 }  // namespace
-}  // namespace trocar::drive_emulator
+}  // namespace trocar::sim_drive

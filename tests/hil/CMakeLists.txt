@@ -1,7 +1,7 @@
 # Hardware-in-the-loop on a kernel vcan (issue 6). This CI host's kernel has no CAN, so the tests
 # run inside a Debian kernel under qemu (TCG) through run-in-qemu.sh; it needs qemu-system-x86,
 # linux-image-amd64 and busybox-static, and fails (never skips) when they are missing.
-# Build the binaries first: cmake --build . --target hil_canopen_test socketcan_test trocar-drive-emulator
+# Build the binaries first: cmake --build . --target hil_canopen_test socketcan_test trocar-sim-drive
 trocar_add_executable(hil_canopen_test SOURCES hil_canopen_test.cpp
   DEPS trocar::canopen GTest::gtest GTest::gmock GTest::gtest_main)
 if(NOT TROCAR_SANITIZE)  # trocar::test_alloc replaces malloc: never under sanitizers.
@@ -11,23 +11,23 @@ endif()
 
 add_test(NAME hil_canopen_vcan_qemu
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-in-qemu.sh --timeout 240
-    --bin $<TARGET_FILE:trocar-drive-emulator>
+    --bin $<TARGET_FILE:trocar-sim-drive>
     --bin $<TARGET_FILE:socketcan_test>
     --bin $<TARGET_FILE:hil_canopen_test>
     --run "TROCAR_REQUIRE_VCAN=1 socketcan_test --gtest_color=no"
-    --run "TROCAR_REQUIRE_VCAN=1 TROCAR_DRIVE_EMULATOR=/bin/trocar-drive-emulator hil_canopen_test --gtest_color=no")
+    --run "TROCAR_REQUIRE_VCAN=1 TROCAR_DRIVE_EMULATOR=/bin/trocar-sim-drive hil_canopen_test --gtest_color=no")
 # RUN_SERIAL: the guest's two emulated CPUs are two host threads; with other tests (some with
 # SCHED_FIFO control threads) sharing this 2-core host, TCG stalls the guest for tens to hundreds
 # of ms and no real-time loop inside it keeps its period.
 set_tests_properties(hil_canopen_vcan_qemu PROPERTIES TIMEOUT 300 LABELS "hil;qemu" RUN_SERIAL TRUE)
 
 # The REAL daemon over CAN (issue 6): runtime::Service on the canopen backend (config
-# trocard-canopen-hil.yaml, 4 ms) against trocar-drive-emulator moving the project's plant
+# trocard-canopen-hil.yaml, 4 ms) against trocar-sim-drive moving the project's plant
 # (joints 10 and 11, one coupled plant per SYNC, RK4 steps of 0.2 ms), candump beside each test:
 # tracking the smoothed sawtooth in adaptive mode with an RMSE bound, drive heartbeat loss, EMCY,
 # bus-off error frame, TPDO drops, and the daemon SIGKILLed. The HilReferenceTest case runs the same config on the sim
 # backend and needs no CAN (CTest hil_daemon_sim_reference, on the host).
-# Build: cmake --build . --target hil_daemon_test trocar-drive-emulator
+# Build: cmake --build . --target hil_daemon_test trocar-sim-drive
 trocar_add_executable(hil_daemon_test SOURCES hil_daemon_test.cpp
   DEPS trocar::runtime trocar::scenario trocar::canopen GTest::gtest GTest::gtest_main)
 target_compile_definitions(hil_daemon_test PRIVATE
@@ -43,9 +43,9 @@ if(NOT TROCAR_CANDUMP)
 endif()
 add_test(NAME hil_daemon_vcan_qemu
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-in-qemu.sh --timeout 400
-    --bin $<TARGET_FILE:trocar-drive-emulator>
+    --bin $<TARGET_FILE:trocar-sim-drive>
     --bin $<TARGET_FILE:hil_daemon_test>
     --bin ${TROCAR_CANDUMP}
     --file ${CMAKE_CURRENT_SOURCE_DIR}/trocard-canopen-hil.yaml
-    --run "TROCAR_REQUIRE_VCAN=1 TROCAR_HIL_CONFIG=/data/trocard-canopen-hil.yaml TROCAR_DRIVE_EMULATOR=/bin/trocar-drive-emulator TROCAR_CANDUMP=/bin/candump hil_daemon_test --gtest_color=no --gtest_filter=HilDaemonTest.*")
+    --run "TROCAR_REQUIRE_VCAN=1 TROCAR_HIL_CONFIG=/data/trocard-canopen-hil.yaml TROCAR_DRIVE_EMULATOR=/bin/trocar-sim-drive TROCAR_CANDUMP=/bin/candump hil_daemon_test --gtest_color=no --gtest_filter=HilDaemonTest.*")
 set_tests_properties(hil_daemon_vcan_qemu PROPERTIES TIMEOUT 450 LABELS "hil;qemu" RUN_SERIAL TRUE)

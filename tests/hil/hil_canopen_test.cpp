@@ -1,5 +1,5 @@
 // Hardware-in-the-loop: the CANopen master (trocar::canopen::CanopenBus) against the drive
-// emulator process (trocar-drive-emulator) on a kernel vcan0. Runs inside the qemu guest
+// emulator process (trocar-sim-drive) on a kernel vcan0. Runs inside the qemu guest
 // (run-in-qemu.sh); timing there is noisy, so budgets are stated in cycles of a 4 ms period.
 
 #include <fcntl.h>
@@ -39,7 +39,7 @@ using hal::DriveState;
 using ::testing::HasSubstr;
 
 constexpr double kPeriod = 0.004;
-constexpr const char* kEmulatorOut = "/tmp/trocar-drive-emulator.out";
+constexpr const char* kEmulatorOut = "/tmp/trocar-sim-drive.out";
 
 bool vcan_available() {
   const int fd = ::socket(PF_CAN, SOCK_RAW, 1);
@@ -97,7 +97,7 @@ class HilTest : public ::testing::Test {
       GTEST_SKIP() << "no vcan0: run through tests/hil/run-in-qemu.sh";
     }
     const char* path = std::getenv("TROCAR_DRIVE_EMULATOR");
-    std::vector<std::string> args = {path != nullptr ? path : "trocar-drive-emulator",
+    std::vector<std::string> args = {path != nullptr ? path : "trocar-sim-drive",
                                      "--interface",
                                      "vcan0",
                                      "--node",

@@ -1,6 +1,6 @@
 // Hardware-in-the-loop with the REAL daemon (issue 6): runtime::Service (the control loop, RT
 // thread, supervisor, adaptive PD + DRNN) on the canopen backend, configured from
-// tests/hil/trocard-canopen-hil.yaml, against trocar-drive-emulator serving joints 10 and 11 of
+// tests/hil/trocard-canopen-hil.yaml, against trocar-sim-drive serving joints 10 and 11 of
 // the project's plant (trocar::plant, one coupled plant stepped per SYNC) on a kernel vcan0, with
 // candump (can-utils) logging the wire beside every test as an independent observer.
 //
@@ -334,12 +334,15 @@ class HilDaemonTest : public ::testing::Test {
     char rated[32];
     std::snprintf(rated, sizeof rated, "%.9g", config_.canopen.drives[0].rated_torque);
     ::unlink(kControl);
-    emulator_ = spawn({emulator != nullptr ? emulator : "trocar-drive-emulator", "--interface",
+    // SCHED_FIFO 70, below the daemon's control thread (80): the drives answer each SYNC as
+    // independent hardware would, whatever the daemon's non-RT threads and candump are doing.
+    emulator_ = spawn({emulator != nullptr ? emulator : "trocar-sim-drive", "--interface",
                        "vcan0", "--plant", "default", "--node", std::to_string(kNode10), "--node",
                        std::to_string(kNode11), "--counts-per-rad", counts, "--rated-torque", rated,
-                       "--control", kControl, "--max-substep", kMaxSubstepArg},
+                       "--control", kControl, "--max-substep", kMaxSubstepArg, "--priority",
+                       "70"},
                       kEmulatorOut, kEmulatorErr);
-    ASSERT_GT(emulator_, 0) << "cannot start trocar-drive-emulator";
+    ASSERT_GT(emulator_, 0) << "cannot start trocar-sim-drive";
     canopen::SocketcanTransport probe("vcan0", {});
     canopen::SdoClient sdo(probe, std::chrono::milliseconds(100));
     for (int i = 0; i < 50; ++i) {

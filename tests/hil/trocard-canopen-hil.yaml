@@ -1,4 +1,4 @@
-# trocard on the canopen backend against trocar-drive-emulator on vcan0 (the HIL suite, issue 6):
+# trocard on the canopen backend against trocar-sim-drive on vcan0 (the HIL suite, issue 6):
 # the paper's end effector, joints 10 and 11, as CiA 402 drives 10 and 11 in CST mode, tracked by
 # PD + DRNN with the sim config's adaptive gains. The emulator moves the project's plant
 # (trocar::plant, default arm), so the figures compare with the sim backend's.

@@ -112,7 +112,7 @@ for f in "${expected[@]}"; do
   [ -e "$root/$f" ] || fail "$f is not in the package"
 done
 [ -x "$root/usr/bin/trocard" ] || fail "usr/bin/trocard is not executable"
-for f in trocar-bench trocar-demo trocar-drive-emulator; do
+for f in trocar-bench trocar-demo trocar-sim-drive; do
   [ -e "$root/usr/bin/$f" ] && fail "$f belongs in trocar-tools, not in the cart's package"
 done
 grep -q '^u *trocar ' "$root/usr/lib/sysusers.d/trocar.conf" || fail "sysusers.d does not create user trocar"

@@ -1,5 +1,5 @@
 #pragma once
-// Test harness: emulated CiA 402 drives (a drive_emulator::DriveGroup, optionally moving one
+// Test harness: emulated CiA 402 drives (a sim_drive::DriveGroup, optionally moving one
 // shared trocar::plant arm) and a CanopenBus on one in-memory loopback bus, stepped in simulated
 // time (deterministic, no kernel, no threads).
 
@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "trocar/canopen/canopen_bus.hpp"
-#include "trocar/drive_emulator/drive_group.hpp"
+#include "trocar/sim_drive/drive_group.hpp"
 #include "trocar/testing/canopen/loopback_bus.hpp"
 
 namespace trocar::canopen::testing {
@@ -18,11 +18,11 @@ class EmulatedDrives {
   /// `arm`: the drives move its tracked joints in node order; null: InertiaFrictionJoint each.
   /// `base`: every drive's config but the node id (scaling must match the master's).
   explicit EmulatedDrives(std::shared_ptr<LoopbackHub> hub, std::vector<std::uint8_t> nodes,
-                          std::unique_ptr<drive_emulator::PlantArm> arm = nullptr,
-                          const drive_emulator::DriveEmulatorConfig& base = {})
+                          std::unique_ptr<sim_drive::PlantArm> arm = nullptr,
+                          const sim_drive::DriveEmulatorConfig& base = {})
       : hub_(hub), endpoint_(hub), group_(std::move(arm)) {
     for (const std::uint8_t n : nodes) {
-      drive_emulator::DriveEmulatorConfig c = base;
+      sim_drive::DriveEmulatorConfig c = base;
       c.node_id = n;
       group_.add(c);
     }
@@ -40,14 +40,14 @@ class EmulatedDrives {
     now_ += dt;
     group_.tick(now_, endpoint_);
   }
-  drive_emulator::DriveEmulator& drive(std::size_t i) { return group_.drive(i); }
-  drive_emulator::DriveGroup& group() { return group_; }
+  sim_drive::DriveEmulator& drive(std::size_t i) { return group_.drive(i); }
+  sim_drive::DriveGroup& group() { return group_; }
   LoopbackEndpoint& endpoint() { return endpoint_; }
 
  private:
   std::shared_ptr<LoopbackHub> hub_;
   LoopbackEndpoint endpoint_;
-  drive_emulator::DriveGroup group_;
+  sim_drive::DriveGroup group_;
   std::chrono::nanoseconds now_{0};
 };
 

@@ -1,8 +1,8 @@
-#include "trocar/drive_emulator/joint_model.hpp"
+#include "trocar/sim_drive/joint_model.hpp"
 
 #include <cmath>
 
-namespace trocar::drive_emulator {
+namespace trocar::sim_drive {
 
 void InertiaFrictionJoint::step(double torque, double dt) noexcept {
   constexpr int kSubsteps = 10;
@@ -14,4 +14,4 @@ void InertiaFrictionJoint::step(double torque, double dt) noexcept {
   }
 }
 
-}  // namespace trocar::drive_emulator
+}  // namespace trocar::sim_drive

@@ -1,9 +1,9 @@
-// trocar-drive-emulator: emulated CiA 402 drives on a CAN interface (issue 6).
+// trocar-sim-drive: emulated CiA 402 drives on a CAN interface (issue 6).
 //
-//   trocar-drive-emulator [--interface vcan0] [--node N]... [--plant default|FILE]
+//   trocar-sim-drive [--interface vcan0] [--node N]... [--plant default|FILE]
 //                         [--duration S] [--rated-torque NM] [--counts-per-rad C]
 //                         [--velocity-counts-per-rad C] [--drop-tpdos K] [--no-heartbeat]
-//                         [--control FIFO] [--max-substep S] [--quiet]
+//                         [--control FIFO] [--max-substep S] [--priority N] [--quiet]
 //
 // Physics: without --plant every node moves its own InertiaFrictionJoint. With --plant, the
 // process serves the plant's tracked joints (trocar::plant, e.g. joints 10 and 11 of the default
@@ -28,6 +28,7 @@
 
 #include <fcntl.h>
 #include <poll.h>
+#include <sched.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -45,13 +46,13 @@
 #include <string>
 #include <vector>
 
-#include "trocar/drive_emulator/drive_group.hpp"
+#include "trocar/sim_drive/drive_group.hpp"
 #include "trocar/plant/plant.hpp"
 
 namespace {
 
-using trocar::drive_emulator::DriveEmulator;
-using trocar::drive_emulator::DriveGroup;
+using trocar::sim_drive::DriveEmulator;
+using trocar::sim_drive::DriveGroup;
 
 std::atomic<bool> g_stop{false};
 std::atomic<int> g_faults{0};
@@ -63,10 +64,10 @@ extern "C" void on_silence(int) { g_silence_toggles.fetch_add(1); }
 
 void usage() {
   std::fprintf(stderr,
-               "usage: trocar-drive-emulator [--interface IF] [--node N]... [--plant default|FILE]\n"
+               "usage: trocar-sim-drive [--interface IF] [--node N]... [--plant default|FILE]\n"
                "       [--duration S] [--rated-torque NM] [--counts-per-rad C]\n"
                "       [--velocity-counts-per-rad C] [--drop-tpdos K] [--no-heartbeat]\n"
-               "       [--control FIFO] [--max-substep S] [--quiet]\n");
+               "       [--control FIFO] [--max-substep S] [--priority N] [--quiet]\n");
 }
 
 /// The --control named pipe: non-blocking, with our own write end open so that it never reads
@@ -189,7 +190,7 @@ std::string apply_control(const std::string& line, DriveGroup& group,
 }  // namespace
 
 int main(int argc, char** argv) {
-  using trocar::drive_emulator::DriveEmulatorConfig;
+  using trocar::sim_drive::DriveEmulatorConfig;
   std::string interface = "vcan0";
   std::vector<int> nodes;
   double duration = 0.0;
@@ -200,6 +201,7 @@ int main(int argc, char** argv) {
   std::string plant_source;
   std::string control_path;
   double max_substep = 0.0;
+  int priority = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     // Numbers must parse whole and be finite: "--duration 5s" is refused, not read as 5.
@@ -212,7 +214,7 @@ int main(int argc, char** argv) {
         used = 0;
       }
       if (used != text.size() || !std::isfinite(v)) {
-        std::fprintf(stderr, "trocar-drive-emulator: %s: '%s' is not a number\n", a.c_str(),
+        std::fprintf(stderr, "trocar-sim-drive: %s: '%s' is not a number\n", a.c_str(),
                      text.c_str());
         std::exit(2);
       }
@@ -241,14 +243,22 @@ int main(int argc, char** argv) {
     } else if (a == "--drop-tpdos") {
       const double k = number(value());
       if (k < 0 || k != std::floor(k) || k > 1e9) {
-        std::fprintf(stderr, "trocar-drive-emulator: --drop-tpdos: %g is not a count\n", k);
+        std::fprintf(stderr, "trocar-sim-drive: --drop-tpdos: %g is not a count\n", k);
         return 2;
       }
       drop = static_cast<unsigned>(k);
+    } else if (a == "--priority") {
+      const double p = number(value());
+      if (p < 1 || p > 98 || p != std::floor(p)) {
+        std::fprintf(stderr, "trocar-sim-drive: --priority %g: must be 1..98 (SCHED_FIFO)\n",
+                     p);
+        return 2;
+      }
+      priority = static_cast<int>(p);
     } else if (a == "--max-substep") {
       max_substep = number(value());
       if (!(max_substep > 0.0 && max_substep <= 0.01)) {
-        std::fprintf(stderr, "trocar-drive-emulator: --max-substep %g s: must be in (0, 0.01]\n",
+        std::fprintf(stderr, "trocar-sim-drive: --max-substep %g s: must be in (0, 0.01]\n",
                      max_substep);
         return 2;
       }
@@ -267,18 +277,30 @@ int main(int argc, char** argv) {
   }
   if (nodes.empty()) nodes.push_back(1);
 
+  if (priority > 0) {
+    // A drive is its own hardware: on a bench host shared with the daemon (the HIL guest), run
+    // the emulator SCHED_FIFO below the daemon's control thread so that the daemon's non-RT
+    // threads (service, logging, candump) cannot delay a SYNC's answer.
+    sched_param sp{};
+    sp.sched_priority = priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+      std::fprintf(stderr, "trocar-sim-drive: --priority %d: sched_setscheduler: %s\n",
+                   priority, std::strerror(errno));
+      return 1;
+    }
+  }
   try {
     trocar::socketcan::ChannelOptions options;
     options.timestamps = false;
     trocar::canopen::SocketcanTransport bus(interface, options);
-    std::unique_ptr<trocar::drive_emulator::PlantArm> arm;
+    std::unique_ptr<trocar::sim_drive::PlantArm> arm;
     if (!plant_source.empty()) {
-      trocar::drive_emulator::PlantArmOptions o;
+      trocar::sim_drive::PlantArmOptions o;
       if (plant_source != "default") o.plant = trocar::plant::load_plant_config(plant_source);
       if (max_substep > 0.0) o.max_substep = max_substep;
-      arm = std::make_unique<trocar::drive_emulator::PlantArm>(o);
+      arm = std::make_unique<trocar::sim_drive::PlantArm>(o);
       if (static_cast<int>(nodes.size()) != arm->joint_count()) {
-        std::fprintf(stderr, "trocar-drive-emulator: --plant tracks %d joints: give as many --node\n",
+        std::fprintf(stderr, "trocar-sim-drive: --plant tracks %d joints: give as many --node\n",
                      arm->joint_count());
         return 2;
       }
@@ -292,7 +314,7 @@ int main(int argc, char** argv) {
     };
     for (const int n : nodes) {
       if (!trocar::canopen::valid_node_id(static_cast<unsigned>(n))) {
-        std::fprintf(stderr, "trocar-drive-emulator: --node %d is outside 1..127\n", n);
+        std::fprintf(stderr, "trocar-sim-drive: --node %d is outside 1..127\n", n);
         return 2;
       }
       DriveEmulatorConfig c = base;
@@ -306,7 +328,7 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, on_stop);
     std::signal(SIGUSR1, on_fault);
     std::signal(SIGUSR2, on_silence);
-    std::fprintf(stderr, "trocar-drive-emulator: %zu node(s) on %s, physics: %s\n", group.size(),
+    std::fprintf(stderr, "trocar-sim-drive: %zu node(s) on %s, physics: %s\n", group.size(),
                  interface.c_str(),
                  group.arm() != nullptr ? "trocar::plant (one coupled plant)" : "inertia+friction");
     std::fflush(stderr);
@@ -400,7 +422,7 @@ int main(int argc, char** argv) {
     }
     std::fflush(stdout);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "trocar-drive-emulator: %s\n", e.what());
+    std::fprintf(stderr, "trocar-sim-drive: %s\n", e.what());
     return 1;
   }
   return 0;

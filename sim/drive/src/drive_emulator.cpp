@@ -1,4 +1,4 @@
-#include "trocar/drive_emulator/drive_emulator.hpp"
+#include "trocar/sim_drive/drive_emulator.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include "trocar/canopen/drive_pdo.hpp"
 
-namespace trocar::drive_emulator {
+namespace trocar::sim_drive {
 
 namespace {
 
@@ -533,4 +533,4 @@ void DriveEmulator::inject_fault(std::uint16_t error_code, Transport& tx) {
   if (machine_.state() != before) emcy(error_code, 0x01, tx);
 }
 
-}  // namespace trocar::drive_emulator
+}  // namespace trocar::sim_drive

@@ -14,9 +14,9 @@
 #include "trocar/canopen/cia402.hpp"
 #include "trocar/canopen/codec.hpp"
 #include "trocar/canopen/transport.hpp"
-#include "trocar/drive_emulator/joint_model.hpp"
+#include "trocar/sim_drive/joint_model.hpp"
 
-namespace trocar::drive_emulator {
+namespace trocar::sim_drive {
 
 using canopen::Frame;
 using canopen::NmtState;
@@ -158,4 +158,4 @@ class DriveEmulator {
   EmulatorCounters counters_;
 };
 
-}  // namespace trocar::drive_emulator
+}  // namespace trocar::sim_drive

@@ -1,4 +1,4 @@
-#include "trocar/drive_emulator/plant_arm.hpp"
+#include "trocar/sim_drive/plant_arm.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -6,7 +6,7 @@
 
 #include "trocar/plant/plant.hpp"
 
-namespace trocar::drive_emulator {
+namespace trocar::sim_drive {
 
 /// Tracked joint i of a PlantArm as one drive's JointModel. Reports what the drive's encoder
 /// sees: the quantised motor-side position and its backward-difference velocity (as the sim
@@ -99,4 +99,4 @@ void PlantArm::step(double dt) {
   ++steps_;
 }
 
-}  // namespace trocar::drive_emulator
+}  // namespace trocar::sim_drive

@@ -1,9 +1,9 @@
-#include "trocar/drive_emulator/drive_group.hpp"
+#include "trocar/sim_drive/drive_group.hpp"
 
 #include <stdexcept>
 #include <string>
 
-namespace trocar::drive_emulator {
+namespace trocar::sim_drive {
 
 DriveEmulator& DriveGroup::add(const DriveEmulatorConfig& config) {
   std::unique_ptr<JointModel> joint;
@@ -66,4 +66,4 @@ void DriveGroup::tick(Nanos now, Transport& tx) {
   }
 }
 
-}  // namespace trocar::drive_emulator
+}  // namespace trocar::sim_drive

@@ -3,7 +3,7 @@
 /// The joint a drive emulator moves. An interface so that the project's plant (trocar::plant) can
 /// be plugged in later; InertiaFrictionJoint is the simple default.
 
-namespace trocar::drive_emulator {
+namespace trocar::sim_drive {
 
 /// One joint driven by a motor torque. Called from the emulator's loop, once per SYNC.
 class JointModel {
@@ -43,4 +43,4 @@ class InertiaFrictionJoint final : public JointModel {
   double v_ = 0.0;
 };
 
-}  // namespace trocar::drive_emulator
+}  // namespace trocar::sim_drive

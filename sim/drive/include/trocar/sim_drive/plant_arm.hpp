@@ -13,14 +13,14 @@
 #include <memory>
 #include <vector>
 
-#include "trocar/drive_emulator/joint_model.hpp"
+#include "trocar/sim_drive/joint_model.hpp"
 #include "trocar/plant/config.hpp"
 
 namespace trocar::plant {
 class Plant;
 }
 
-namespace trocar::drive_emulator {
+namespace trocar::sim_drive {
 
 struct PlantArmOptions {
   plant::PlantConfig plant = plant::laparoscopic_arm_defaults();
@@ -80,4 +80,4 @@ class PlantArm {
   std::uint64_t step_ns_max_ = 0;
 };
 
-}  // namespace trocar::drive_emulator
+}  // namespace trocar::sim_drive

@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// Several emulated drives on one CAN endpoint, optionally moving one shared, coupled plant
-/// (PlantArm): the process-level unit of trocar-drive-emulator, also used by the unit tests.
+/// (PlantArm): the process-level unit of trocar-sim-drive, also used by the unit tests.
 ///
 /// With an arm, drive i moves the arm's tracked joint i, and every SYNC is handled in three
 /// phases so that all drives see the same physics step: every drive applies its RPDO and posts
@@ -12,10 +12,10 @@
 #include <memory>
 #include <vector>
 
-#include "trocar/drive_emulator/drive_emulator.hpp"
-#include "trocar/drive_emulator/plant_arm.hpp"
+#include "trocar/sim_drive/drive_emulator.hpp"
+#include "trocar/sim_drive/plant_arm.hpp"
 
-namespace trocar::drive_emulator {
+namespace trocar::sim_drive {
 
 class DriveGroup {
  public:
@@ -42,4 +42,4 @@ class DriveGroup {
   Nanos last_free_step_{0};
 };
 
-}  // namespace trocar::drive_emulator
+}  // namespace trocar::sim_drive
