@@ -12,13 +12,23 @@ set(required
   compute_tick_2j compute_tick_11j compute_tick_44j
   compute_joint_2j compute_joint_11j compute_joint_44j compute_linearity
   loop_tick_2j_fake loop_tick_11j_fake loop_tick_2j_sim
-  rss_trocard_2j rss_arm_2j rss_arm_11j
+  rss_trocard_2j rss_trocard_2j_dds rss_arm_2j rss_arm_11j
+  mem11_total mem11_preallocated mem11_heap_prefault mem11_thread_stacks mem11_code mem11_small_heap
+  memdds_total memdds_code memdds_thread_stacks memdds_anonymous memdds_small_heap
+  rss_trocard_11j_dds_estimate
   allocs_rt_2j allocs_rt_11j allocs_tick_2j allocs_tick_11j allocs_controller_44j
   paper_realtime_factor
-  ddsperf_rtt dds_trajectory_to_tick dds_telemetry_throughput dds_telemetry_loss
+  ddsperf_rtt dds_trajectory_to_tick dds_trajectory_to_tick_p99 dds_telemetry_throughput
+  dds_telemetry_loss dds_telemetry_loss_reliable
   can_sync_tpdo_rpdo can_frames_per_cycle can_bus_load_classic can_bus_load_fd)
 # Rows that must be measured (they need nothing beyond this build) and whose figure must be 0.
 set(must_be_zero allocs_rt_2j allocs_rt_11j allocs_tick_2j allocs_tick_11j allocs_controller_44j)
+# Rows that, when measured, must stand beside a numeric limit from the same run (the DDS rows:
+# ddsperf's median and the tick rate; the memory parts: what the config sizes).
+set(needs_limit dds_trajectory_to_tick dds_trajectory_to_tick_p99 dds_telemetry_throughput
+  mem11_preallocated mem11_heap_prefault mem11_thread_stacks)
+# Percentages: a measured figure must lie in [0, 100].
+set(percent dds_telemetry_loss dds_telemetry_loss_reliable)
 
 if(JSON_FILE)
   file(READ ${JSON_FILE} json)
@@ -50,6 +60,15 @@ foreach(i RANGE ${last})
     string(JSON figure GET "${json}" rows ${i} figure)
     if(id IN_LIST must_be_zero AND NOT figure EQUAL 0)
       list(APPEND failures "${id}: ${figure} allocations per tick (must be 0)")
+    endif()
+    if(id IN_LIST needs_limit)
+      string(JSON limit_type TYPE "${json}" rows ${i} limit)
+      if(NOT limit_type STREQUAL "NUMBER")
+        list(APPEND failures "${id}: measured (${figure}) but no limit beside it")
+      endif()
+    endif()
+    if(id IN_LIST percent AND (figure LESS 0 OR figure GREATER 100))
+      list(APPEND failures "${id}: ${figure} % is not a percentage")
     endif()
   elseif(reason_type STREQUAL "STRING")
     string(JSON reason GET "${json}" rows ${i} not_measured)

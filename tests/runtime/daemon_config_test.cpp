@@ -45,6 +45,27 @@ TEST(DaemonConfigTest, ShippedConfigIsValidAndDescribesJointsTenAndEleven) {
   EXPECT_DOUBLE_EQ(c.safety.joints[0].max_torque, 5.0);
 }
 
+// Issue 9: the preallocations are sized to what can use them (the RSS under mlockall). The
+// longest trajectory of the shipped config is the in-process paper run (6 periods of 2 s at 5 ms:
+// 2400 points after the approach point); the telemetry ring rides out 1 s of service stall.
+TEST(DaemonConfigTest, ShippedConfigSizesPreallocationsToTheirUse) {
+  const DaemonConfig c = parse_daemon_config(shipped(), "shipped");
+  EXPECT_GE(c.trajectory.max_points, 2401u);
+  EXPECT_EQ(c.trajectory.max_points, 2560u);
+  EXPECT_EQ(c.trajectory.submission_slots, 4u);
+  EXPECT_EQ(c.telemetry_ring, 1024u);
+  EXPECT_GE(static_cast<double>(c.telemetry_ring) * c.period_s, 1.0);
+  EXPECT_EQ(c.rt.heap_prefault_bytes, 1024u * 1024u);
+  EXPECT_TRUE(c.rt.lock_memory);
+  EXPECT_EQ(DaemonConfig{}.telemetry_ring, 1024u);
+  EXPECT_EQ(rt::RtThreadConfig{}.heap_prefault_bytes, 1024u * 1024u);
+  // Thread stacks: 1 MiB, or twice a larger stack prefault (prefault_stack needs half a stack).
+  EXPECT_EQ(rt::thread_stack_bytes(c.rt), 1024u * 1024u);
+  rt::RtThreadConfig big;
+  big.stack_prefault_bytes = 2 * 1024 * 1024;
+  EXPECT_GE(rt::thread_stack_bytes(big), 2 * big.stack_prefault_bytes);
+}
+
 TEST(DaemonConfigTest, RejectsUnknownTopLevelKey) {
   EXPECT_EQ(error_of(shipped() + "colour: blue\n"), "test.yaml: colour: unknown key");
 }

@@ -1,6 +1,7 @@
 # trocar-perf (issue 9): the daemon's performance measured beside the machine's own limits in the
 # same run — wake-up latency vs cyclictest, tick cost vs a FLOP bound, memory, allocations, arms
-# per host, the offline paper benchmark, and (when available) DDS and CAN. Prints Markdown or JSON.
+# per host, the offline paper benchmark, DDS (ddsperf + trocar-dds-bench, loopback only) and, when
+# available, CAN. Prints Markdown or JSON.
 # `trocar-bench perf` is meant to forward to this executable.
 #
 # It counts heap allocations with trocar::test_alloc (tests/assets, a measuring aid that is never

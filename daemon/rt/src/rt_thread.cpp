@@ -6,7 +6,9 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <climits>
 #include <cstdlib>
 #include <cstring>
 
@@ -101,6 +103,22 @@ RtResult prefault_heap(std::size_t bytes) noexcept {
   for (std::size_t i = 0; i < bytes; i += page) block[i] = 0;
   std::free(const_cast<unsigned char*>(block));
   return ok();
+}
+
+RtResult set_default_thread_stack(std::size_t bytes) noexcept {
+  if (bytes < static_cast<std::size_t>(PTHREAD_STACK_MIN)) return refused(EINVAL);
+  pthread_attr_t attr;
+  int rc = pthread_attr_init(&attr);
+  if (rc != 0) return refused(rc);
+  rc = pthread_attr_setstacksize(&attr, bytes);
+  if (rc == 0) rc = pthread_setattr_default_np(&attr);
+  pthread_attr_destroy(&attr);
+  return rc == 0 ? ok() : refused(rc);
+}
+
+std::size_t thread_stack_bytes(const RtThreadConfig& config) noexcept {
+  constexpr std::size_t kStack = 1024 * 1024;
+  return std::max(kStack, 2 * config.stack_prefault_bytes + 2 * kStackChunk);
 }
 
 int current_policy() noexcept {

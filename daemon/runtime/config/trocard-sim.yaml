@@ -10,6 +10,13 @@ reference_timing: sampled
 log_level: info
 state_directory: ""
 telemetry_decimation: 1
+# RT -> service ring: 1024 records = 1 s of service-thread stall at 1 kHz before a record is
+# dropped (and counted); each record holds 12 joints (1.4 KiB), so the ring is 1.4 MiB, locked.
+telemetry_ring: 1024
+# lock_memory (mlockall) keeps every page the process maps resident: all of it is RSS. The RT
+# thread's heap prefault (rt.heap_prefault_bytes) defaults to 1 MiB: it allocates nothing once it
+# runs (trocar-perf: 0 allocations per tick) and what it touches is preallocated before it starts,
+# so this is headroom, not a working set. Thread stacks are 1 MiB each (runtime::Service).
 rt:
   fifo: true
   priority: 80
@@ -21,7 +28,11 @@ hal:
     # A missed control period lets the physics run on under the held torque, as hardware would.
     real_time: true
 trajectory:
-  max_points: 4096
+  # Storage: submission_slots (4) x max_points x joints x 80 bytes, preallocated and locked
+  # (2 joints: 1.6 MiB, 11 joints: 9.0 MiB). A DDS JointTrajectory carries at most 1024 points
+  # (idl kMaxPoints); the longest in-process trajectory is the paper run of trocar-demo and the
+  # loop tests (6 periods of 2 s at 5 ms = 2400 points + the approach), hence 2560.
+  max_points: 2560
   goal_time_tolerance: 0.5
 safety:
   following_error_timeout_cycles: 100

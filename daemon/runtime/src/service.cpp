@@ -1,13 +1,18 @@
 #include "trocar/runtime/service.hpp"
 
 #include <spdlog/spdlog.h>
+#include <time.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <filesystem>
 #include <stdexcept>
 #include <thread>
 
 #include "trocar/canopen/canopen_bus.hpp"
+#include "trocar/rt/clock.hpp"
+#include "trocar/rt/rt_thread.hpp"
 #include "trocar/service/notify.hpp"
 #include "trocar/sim_bus/sim_bus.hpp"
 
@@ -17,7 +22,54 @@ namespace {
 using Clock = std::chrono::steady_clock;
 // The service cycle: a trajectory or command written by a client reaches the RT thread within
 // about one of these (plus DDS latency); 1 ms keeps that at the control period.
-constexpr auto kServicePeriod = std::chrono::milliseconds(1);
+constexpr std::int64_t kServicePeriodNs = 1'000'000;
+// The service thread wakes this long before a control tick is due, so what it takes from DDS and
+// submits is used by that very tick: a sample then waits for the next tick only (uniform over one
+// period), not for the next service cycle and then the next tick (two such waits, the 1.3 ms
+// median of trocar-dds-bench with a free-running 1 ms sleep). 200 µs covers a service cycle's
+// work (drain, DDS take, validate, submit) and the service thread's own wake-up latency at p50 on
+// a loaded 2-vCPU VM; a cycle that wakes late only costs one more tick.
+constexpr std::int64_t kServiceLeadNs = 200'000;
+
+// Learns when the RT loop's ticks are due from the telemetry the service drains anyway (each
+// record carries its tick's wake-up time and latency, so their difference is the tick's deadline
+// on the loop's CLOCK_MONOTONIC grid).
+class TickPhase final : public ServiceClient {
+ public:
+  bool poll(ControlLoop& /*loop*/) override { return true; }
+  void on_telemetry(const TelemetryRecord& record) override {
+    deadline_ns_ = record.time_ns - record.wake_latency_ns;
+  }
+  /// Deadline of the latest tick seen, 0 before the first record.
+  [[nodiscard]] std::int64_t deadline_ns() const noexcept { return deadline_ns_; }
+
+ private:
+  std::int64_t deadline_ns_ = 0;
+};
+
+// A service cycle of about 1 ms that stays in step with the tick grid: a whole number of periods
+// when the period is shorter than 1 ms, a whole fraction of it when longer.
+std::int64_t service_cycle_ns(std::int64_t period_ns) noexcept {
+  if (period_ns <= 0) return kServicePeriodNs;
+  if (period_ns <= kServicePeriodNs) return period_ns * (kServicePeriodNs / period_ns);
+  return period_ns / ((period_ns + kServicePeriodNs - 1) / kServicePeriodNs);
+}
+
+// The first wake-up after `now`: `lead` before a tick of the grid through `deadline`, stepping by
+// `cycle`; a plain cycle from now while no tick has been seen.
+std::int64_t next_wake_ns(std::int64_t now, std::int64_t deadline, std::int64_t cycle,
+                          std::int64_t lead) noexcept {
+  if (deadline <= 0) return now + cycle;
+  const std::int64_t base = deadline - lead;
+  if (now < base) return base;
+  return base + ((now - base) / cycle + 1) * cycle;
+}
+
+void sleep_until_ns(std::int64_t when) noexcept {
+  const timespec ts = rt::to_timespec(when);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
 
 bool wait_for(ControlLoop& loop, double seconds, bool (*done)(const StatusSnapshot&)) {
   const auto until = Clock::now() + std::chrono::duration<double>(seconds);
@@ -39,6 +91,14 @@ std::unique_ptr<hal::JointBus> make_bus(const DaemonConfig& config) {
 }
 
 Service::Service(const DaemonConfig& config) : config_(config) {
+  // Before any thread exists (HAL, RT thread, DDS): mlockall makes every thread's whole stack
+  // resident, and glibc's 8 MiB default made the stacks most of trocard's RSS (issue 9).
+  const std::size_t stack = rt::thread_stack_bytes(config_.rt);
+  const rt::RtResult stack_set = rt::set_default_thread_stack(stack);
+  if (!stack_set.permitted) {
+    spdlog::warn("thread stack size {} bytes not set (error {}); threads keep glibc's default",
+                 stack, stack_set.error);
+  }
   bus_ = make_bus(config_);
   loop_ = std::make_unique<ControlLoop>(config_, *bus_);
   const std::string path = weights_path();
@@ -131,6 +191,16 @@ void Service::controlled_stop(const ServiceOptions& options) {
 
 int Service::run(const ServiceOptions& options) {
   ControlLoop& loop = *loop_;
+  // First client: sees every telemetry record (the tick grid) before the front ends run.
+  TickPhase phase;
+  clients_.insert(clients_.begin(), &phase);
+  struct Unregister {
+    std::vector<ServiceClient*>& clients;
+    ServiceClient* client;
+    ~Unregister() { std::erase(clients, client); }
+  } unregister{clients_, &phase};
+  const std::int64_t cycle_ns = service_cycle_ns(loop.period_ns());
+  const std::int64_t lead_ns = std::min(kServiceLeadNs, loop.period_ns() / 2);
   service::Notifier notifier;
   loop.start();
   spdlog::info("trocard {}: {} joints on the {} backend, period {} us, mode {}", config_.arm_id,
@@ -156,7 +226,7 @@ int Service::run(const ServiceOptions& options) {
   const char* stop_reason = nullptr;
 
   while (stop_reason == nullptr) {
-    std::this_thread::sleep_for(kServicePeriod);
+    sleep_until_ns(next_wake_ns(rt::monotonic_ns(), phase.deadline_ns(), cycle_ns, lead_ns));
     if (options.stop_signals != nullptr) {
       const timespec zero{0, 0};
       const int sig = sigtimedwait(options.stop_signals, nullptr, &zero);

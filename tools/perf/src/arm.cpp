@@ -17,9 +17,11 @@
 
 #include "trocar/hal/joint_bus.hpp"
 #include "trocar/rt/clock.hpp"
+#include "trocar/rt/rt_thread.hpp"
 #include "trocar/runtime/control_loop.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/testing/allocation_counter.hpp"
+#include "trocar/trajectory/polynomial.hpp"
 
 namespace trocar::perf {
 namespace {
@@ -90,12 +92,15 @@ std::unique_ptr<hal::JointBus> make_perf_bus(const ArmOptions& o, const runtime:
 }
 
 trajectory::JointTrajectory make_trajectory(const std::vector<std::string>& names,
-                                            const std::vector<double>& start, double duration_s) {
+                                            const std::vector<double>& start, double duration_s,
+                                            std::size_t max_points) {
   trajectory::JointTrajectory t;
   t.joint_names = names;
   constexpr double kAmplitude = 0.3, kPeriod = 2.0;
   const double w = 2.0 * std::numbers::pi / kPeriod;
-  const double spacing = std::max(0.01, duration_s / 4000.0);  // within trajectory.max_points
+  // Within trajectory.max_points (quintic between points: a 2 s cosine needs few of them).
+  const double room = static_cast<double>(std::max<std::size_t>(max_points, 64) - 16);
+  const double spacing = std::max(0.01, duration_s / room);
   const int points = static_cast<int>(std::ceil(duration_s / spacing));
   for (int k = 1; k <= points; ++k) {
     const double ts = spacing * k;
@@ -227,10 +232,27 @@ runtime::DaemonConfig make_config(const ArmOptions& o) {
 
 ArmResult run_arm(const ArmOptions& o) {
   ArmResult r;
+  r.rss_start_kib = read_rss_kib("self");
   try {
     const runtime::DaemonConfig c = make_config(o);
+    // As runtime::Service does before it creates any thread (trocard's stacks under mlockall).
+    rt::set_default_thread_stack(rt::thread_stack_bytes(c.rt));
+    r.thread_stack_bytes = static_cast<double>(rt::thread_stack_bytes(c.rt));
+    r.heap_prefault_bytes = static_cast<double>(c.rt.heap_prefault_bytes);
+    r.telemetry_bytes =
+        static_cast<double>(c.telemetry_ring) * static_cast<double>(sizeof(runtime::TelemetryRecord));
+    {
+      // trajectory::Plan: per point a time, per point and joint a knot and a segment.
+      const double n = static_cast<double>(c.joint_names().size());
+      const double points = static_cast<double>(c.trajectory.max_points);
+      r.trajectory_bytes =
+          static_cast<double>(c.trajectory.submission_slots) *
+          (points * 8.0 + points * n * static_cast<double>(sizeof(trajectory::JointState)) +
+           (points - 1.0) * n * static_cast<double>(sizeof(trajectory::Segment)));
+    }
     std::unique_ptr<hal::JointBus> bus = make_perf_bus(o, c);
     runtime::ControlLoop loop(c, *bus);
+    r.rss_constructed_kib = read_rss_kib("self");
     const auto period_ns = loop.period_ns();
     const auto expected = static_cast<std::size_t>(o.duration_s * 1e9 / static_cast<double>(period_ns));
     std::vector<std::int64_t> wake, compute;
@@ -240,6 +262,7 @@ ArmResult run_arm(const ArmOptions& o) {
     loop.start();
     r.rt_report = loop.rt_report();
     while (loop.ticks() < 2) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    r.rss_started_kib = read_rss_kib("self");
     if (loop.send_command(safety::Command::kEnable) == 0) throw std::runtime_error("command ring full");
     if (!wait_state(loop, safety::State::kEnabled, 3.0)) {
       throw std::runtime_error(std::string("not enabled within 3 s (state ") +
@@ -251,7 +274,7 @@ ArmResult run_arm(const ArmOptions& o) {
     while (loop.poll_telemetry(rec)) {
       for (std::size_t j = 0; j < start.size(); ++j) start[j] = rec.joints[j].position;
     }
-    trajectory::JointTrajectory t = make_trajectory(c.joint_names(), start, o.duration_s + 1.5);
+    trajectory::JointTrajectory t = make_trajectory(c.joint_names(), start, o.duration_s + 1.5, c.trajectory.max_points);
     const std::int64_t t_start = monotonic_ns() + 20'000'000;
     t.start_time_ns = t_start;
     const trajectory::SubmitResult sr = loop.submit(t);
@@ -290,6 +313,7 @@ ArmResult run_arm(const ArmOptions& o) {
     const std::uint64_t alloc1 = testing::total_allocations();
     const std::uint64_t ticks1 = loop.ticks();
     const double cpu1 = rt_tid > 0 ? thread_cpu_ns(rt_tid) : 0.0;
+    r.split = read_memory_split("self");  // after the allocation window: it allocates
     r.overruns = loop.status().overruns - overruns0;
     r.final_state = safety::to_string(loop.status().state);
     loop.stop();
@@ -330,6 +354,21 @@ void print_arm_result(const ArmResult& r) {
   std::printf("perf-arm allocations_per_tick %.6f\n", r.allocations_per_tick);
   std::printf("perf-arm overruns %llu\n", static_cast<unsigned long long>(r.overruns));
   std::printf("perf-arm maxrss_kib %ld\n", r.maxrss_kib);
+  std::printf("perf-arm rss_start_kib %.0f\nperf-arm rss_constructed_kib %.0f\n"
+              "perf-arm rss_started_kib %.0f\n",
+              r.rss_start_kib, r.rss_constructed_kib, r.rss_started_kib);
+  const MemorySplit& m = r.split;
+  std::printf("perf-arm mem_ok %d\nperf-arm mem_rss_kib %.0f\nperf-arm mem_binary_kib %.0f\n"
+              "perf-arm mem_libraries_kib %.0f\nperf-arm mem_thread_stacks_kib %.0f\n"
+              "perf-arm mem_thread_stacks %d\nperf-arm mem_arenas_kib %.0f\n"
+              "perf-arm mem_main_heap_kib %.0f\nperf-arm mem_main_stack_kib %.0f\n"
+              "perf-arm mem_anonymous_kib %.0f\nperf-arm mem_other_kib %.0f\n",
+              m.ok ? 1 : 0, m.rss_kib, m.binary_kib, m.libraries_kib, m.thread_stacks_kib,
+              m.thread_stacks, m.arenas_kib, m.main_heap_kib, m.main_stack_kib, m.anonymous_kib,
+              m.other_kib);
+  std::printf("perf-arm cfg_trajectory_bytes %.0f\nperf-arm cfg_telemetry_bytes %.0f\n"
+              "perf-arm cfg_heap_prefault_bytes %.0f\nperf-arm cfg_thread_stack_bytes %.0f\n",
+              r.trajectory_bytes, r.telemetry_bytes, r.heap_prefault_bytes, r.thread_stack_bytes);
   std::printf("perf-arm final_state %s\n", r.final_state.empty() ? "-" : r.final_state.c_str());
   std::printf("perf-arm rt_report %s\n", r.rt_report.c_str());
   std::printf("perf-arm error %s\n", r.error.c_str());
@@ -361,6 +400,24 @@ bool parse_arm_result(const std::string& text, ArmResult& r) {
     else if (key == "allocations_per_tick") r.allocations_per_tick = num();
     else if (key == "overruns") r.overruns = static_cast<std::uint64_t>(num());
     else if (key == "maxrss_kib") r.maxrss_kib = static_cast<long>(num());
+    else if (key == "rss_start_kib") r.rss_start_kib = num();
+    else if (key == "rss_constructed_kib") r.rss_constructed_kib = num();
+    else if (key == "rss_started_kib") r.rss_started_kib = num();
+    else if (key == "mem_ok") r.split.ok = num() != 0.0;
+    else if (key == "mem_rss_kib") r.split.rss_kib = num();
+    else if (key == "mem_binary_kib") r.split.binary_kib = num();
+    else if (key == "mem_libraries_kib") r.split.libraries_kib = num();
+    else if (key == "mem_thread_stacks_kib") r.split.thread_stacks_kib = num();
+    else if (key == "mem_thread_stacks") r.split.thread_stacks = static_cast<int>(num());
+    else if (key == "mem_arenas_kib") r.split.arenas_kib = num();
+    else if (key == "mem_main_heap_kib") r.split.main_heap_kib = num();
+    else if (key == "mem_main_stack_kib") r.split.main_stack_kib = num();
+    else if (key == "mem_anonymous_kib") r.split.anonymous_kib = num();
+    else if (key == "mem_other_kib") r.split.other_kib = num();
+    else if (key == "cfg_trajectory_bytes") r.trajectory_bytes = num();
+    else if (key == "cfg_telemetry_bytes") r.telemetry_bytes = num();
+    else if (key == "cfg_heap_prefault_bytes") r.heap_prefault_bytes = num();
+    else if (key == "cfg_thread_stack_bytes") r.thread_stack_bytes = num();
     else if (key == "final_state") r.final_state = value;
     else if (key == "rt_report") r.rt_report = value;
     else if (key == "error") r.error = value;
@@ -398,7 +455,7 @@ SteppedResult step_arm(const ArmOptions& o, std::uint64_t ticks) {
       for (std::size_t j = 0; j < start.size(); ++j) start[j] = rec.joints[j].position;
     }
     const double duration = static_cast<double>(ticks + 1000) * c.period_s + 1.0;
-    trajectory::JointTrajectory t = make_trajectory(c.joint_names(), start, duration);
+    trajectory::JointTrajectory t = make_trajectory(c.joint_names(), start, duration, c.trajectory.max_points);
     t.start_time_ns = now + 10 * period;
     const trajectory::SubmitResult sr = loop.submit(t);
     if (!sr.accepted) throw std::runtime_error("trajectory refused: " + sr.text);

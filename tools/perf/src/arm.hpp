@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "probes.hpp"
 #include "trocar/runtime/daemon_config.hpp"
 
 namespace trocar::perf {
@@ -45,6 +46,17 @@ struct ArmResult {
   std::string rt_report;
   std::string final_state;
   long maxrss_kib = 0;
+  // Memory: RSS [KiB] at each stage of the start (what allocates and what locks), and the smaps
+  // split while tracking (before stop()).
+  double rss_start_kib = 0;        ///< before the config and the loop exist
+  double rss_constructed_kib = 0;  ///< ControlLoop built: every preallocation made
+  double rss_started_kib = 0;      ///< RT thread running: mlockall and the prefaults done
+  MemorySplit split;
+  // The preallocations as the config sizes them [bytes].
+  double trajectory_bytes = 0;     ///< submission_slots plans of max_points × joints
+  double telemetry_bytes = 0;      ///< telemetry_ring × sizeof(TelemetryRecord)
+  double heap_prefault_bytes = 0;  ///< rt.heap_prefault_bytes
+  double thread_stack_bytes = 0;   ///< rt::thread_stack_bytes (every thread's stack)
   std::string error;  ///< non-empty: the run failed (why)
 };
 

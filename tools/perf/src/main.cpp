@@ -7,7 +7,12 @@
 // the run fails only on a usage error (the CTest check `perf_short` judges the JSON).
 //
 // `trocar-perf arm ...` is the internal child mode: one arm (runtime::ControlLoop on a HAL) in its
-// own process, for the latency, memory and scale rows.
+// own process, for the latency, memory and scale rows. Memory is also split by mapping (smaps:
+// code, thread stacks, arenas, large allocations) beside what the config sizes.
+//
+// DDS rows: ddsperf ping-pong (the limit), then trocar-dds-bench (tools/trocarctl, exec'd from the
+// bin dir; its Markdown output is parsed) with its own trocard, every participant on
+// tools/config/cyclonedds-loopback.xml (CYCLONEDDS_URI and --dds-config).
 #include <CLI/CLI.hpp>
 
 #include <sys/stat.h>
@@ -24,6 +29,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "arm.hpp"
@@ -49,6 +55,9 @@ struct Plan {
   std::uint64_t stepped_ticks = 20000;
   double rss_s = 2.0;
   double ddsperf_s = 5.0;
+  int dds_trajectories = 200;  // trocar-dds-bench: writes measured
+  double dds_telemetry_s = 20.0;
+  double dds_ddsperf_s = 5.0;
   int max_arms = 4;
   int priority = 80;
 };
@@ -63,6 +72,11 @@ Plan short_plan(Plan p) {
   p.stepped_ticks = 2000;
   p.rss_s = 0.5;
   p.ddsperf_s = 2.0;  // ddsperf reports once a second
+  // trocar-dds-bench's minimums (10 writes, 1 s of telemetry); its own ddsperf drops the first
+  // second (discovery), so 3 s leave it 1 or 2 reports. About 8 s in all.
+  p.dds_trajectories = 10;
+  p.dds_telemetry_s = 1.0;
+  p.dds_ddsperf_s = 3.0;
   return p;
 }
 
@@ -103,6 +117,62 @@ std::vector<ArmResult> run_arms(const std::string& self, const std::string& tmp,
   return out;
 }
 
+// What trocar-dds-bench prints (it has no machine-readable output: its Markdown is parsed).
+struct DdsBench {
+  bool ok = false;
+  std::string error;
+  double write_to_tick_median_us = 0, write_to_tick_p99_us = 0;
+  long writes = 0;
+  double ddsperf_rtt_median_us = 0;
+  double telemetry_s = 0, telemetry_hz = 0;
+  double best_expected = 0, best_received = 0, best_lost = 0;
+  double reliable_expected = 0, reliable_received = 0, reliable_lost = 0;
+  double ring_dropped = 0, overruns = 0;
+};
+
+DdsBench parse_dds_bench(const std::string& out) {
+  DdsBench b;
+  std::smatch m;
+  const std::regex write(R"(\| JointTrajectory write[^|]*\| ([0-9.]+) us \| ([0-9.]+) us \| ([0-9]+) \|)");
+  const std::regex rtt(R"(\| ddsperf ping-pong round trip[^|]*\| ([0-9.]+) us \|)");
+  const std::regex window(R"(\| telemetry ([0-9.]+) s at ([0-9.]+) Hz \|)");
+  const std::regex best(R"(\| best-effort reader[^|]*\| ([0-9]+) \| ([0-9]+) \| ([0-9]+) \|)");
+  const std::regex reliable(R"(\| reliable recorder[^|]*\| ([0-9]+) \| ([0-9]+) \| ([0-9]+) \|)");
+  const std::regex daemon(R"(daemon side during the window: ([0-9]+) records dropped by the RT ring; ([0-9]+) overruns)");
+  bool have_write = false, have_best = false, have_reliable = false;
+  std::istringstream in(out);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (std::regex_search(line, m, write)) {
+      b.write_to_tick_median_us = std::stod(m[1]);
+      b.write_to_tick_p99_us = std::stod(m[2]);
+      b.writes = std::stol(m[3]);
+      have_write = true;
+    } else if (std::regex_search(line, m, rtt)) {
+      b.ddsperf_rtt_median_us = std::stod(m[1]);
+    } else if (std::regex_search(line, m, window)) {
+      b.telemetry_s = std::stod(m[1]);
+      b.telemetry_hz = std::stod(m[2]);
+    } else if (std::regex_search(line, m, best)) {
+      b.best_expected = std::stod(m[1]);
+      b.best_received = std::stod(m[2]);
+      b.best_lost = std::stod(m[3]);
+      have_best = true;
+    } else if (std::regex_search(line, m, reliable)) {
+      b.reliable_expected = std::stod(m[1]);
+      b.reliable_received = std::stod(m[2]);
+      b.reliable_lost = std::stod(m[3]);
+      have_reliable = true;
+    } else if (std::regex_search(line, m, daemon)) {
+      b.ring_dropped = std::stod(m[1]);
+      b.overruns = std::stod(m[2]);
+    }
+  }
+  b.ok = have_write && have_best && have_reliable && b.writes > 0 && b.telemetry_s > 0;
+  if (!b.ok) b.error = "no result table in trocar-dds-bench's output";
+  return b;
+}
+
 std::string trocard_dds_support(const std::string& trocard) {
   const Finished f = run_process({trocard, "--help"}, 10.0);
   return f.out.find("--dds-domain") != std::string::npos ? "yes" : "no";
@@ -128,6 +198,14 @@ int main(int argc, char** argv) {
   app.add_option("--trocar-bench", bench_path, "trocar-bench binary (default: BIN_DIR/trocar-bench)");
   app.add_option("--trocarctl", trocarctl_path, "trocarctl binary (default: BIN_DIR/trocarctl)");
   app.add_option("--ddsperf-domain", dds_domain, "DDS domain of the ddsperf ping-pong")->check(CLI::Range(0, 230));
+  std::string dds_bench_path;
+  int dds_bench_domain = 94;
+  app.add_option("--trocar-dds-bench", dds_bench_path,
+                 "trocar-dds-bench binary (default: BIN_DIR/trocar-dds-bench)");
+  app.add_option("--dds-bench-domain", dds_bench_domain,
+                 "DDS domain of trocar-dds-bench's daemon (its ddsperf uses the next one; the "
+                 "trocard memory probe the one after)")
+      ->check(CLI::Range(0, 228));
   app.add_flag("--keep-logs", keep_logs, "keep the children's logs (their path is printed)");
 
   ArmOptions arm;
@@ -177,6 +255,8 @@ int main(int argc, char** argv) {
   const bool have_trocard = locate(trocard_path, "trocard");
   const bool have_bench = locate(bench_path, "trocar-bench");
   const bool have_trocarctl = locate(trocarctl_path, "trocarctl");
+  const bool have_dds_bench = locate(dds_bench_path, "trocar-dds-bench");
+  (void)have_trocarctl;
 
   char tmpl[] = "/tmp/trocar-perf.XXXXXX";
   const char* tmp_c = mkdtemp(tmpl);
@@ -495,8 +575,46 @@ int main(int argc, char** argv) {
       } else {
         r.figure = static_cast<double>(f.maxrss_kib) / 1024.0;
         r.note = trocard_path + " --duration " + fmt(plan.rss_s) +
-                 " s, arm disabled (nothing enables it without DDS); includes mlockall and the "
-                 "16 MiB heap prefault (rt.heap_prefault_bytes)";
+                 " s, arm disabled (nothing enables it without DDS); shipped config, mlockall "
+                 "in effect (every mapped page resident)";
+      }
+    }
+    add(r);
+  }
+  // trocard as shipped (DDS on, loopback only), idle: its smaps sampled while it runs.
+  MemorySplit dds_split;
+  {
+    Row r;
+    r.id = "rss_trocard_2j_dds";
+    r.group = mg;
+    r.metric = "peak RSS of trocard, 2 joints (sim backend, DDS on)";
+    r.unit = "MiB";
+    r.target = "< 32 MiB (at 11 joints)";
+    const std::string uri = loopback_cyclone_uri();
+    if (!have_trocard) {
+      r.not_measured = "no trocard at " + trocard_path;
+    } else if (uri.empty()) {
+      r.not_measured = "no loopback Cyclone config (tools/config/cyclonedds-loopback.xml) found";
+    } else {
+      const double seconds = std::max(1.5, plan.rss_s + 1.0);
+      const int domain = dds_bench_domain + 2;
+      const Child c = spawn({trocard_path, "--arm-id", "perfrssdds", "--dds-domain",
+                             std::to_string(domain), "--dds-config", uri.substr(7), "--log-level",
+                             "warn", "--duration", fmt(seconds)},
+                            tmp + "/trocard-rss-dds.log", {"CYCLONEDDS_URI=" + uri});
+      std::this_thread::sleep_for(std::chrono::duration<double>(seconds - 0.5));
+      if (c.pid > 0) dds_split = read_memory_split(std::to_string(c.pid));
+      const Finished f = finish(c, seconds + 20.0);
+      if (f.exit_code != 0) {
+        r.not_measured = "trocard exited " + std::to_string(f.exit_code) + " (log " + tmp +
+                         "/trocard-rss-dds.log)";
+        keep_logs = true;
+      } else {
+        r.figure = static_cast<double>(f.maxrss_kib) / 1024.0;
+        r.note = "shipped config, DDS domain " + std::to_string(domain) + " on " + uri +
+                 ", idle (disabled, no client), " + fmt(seconds) + " s; smaps " +
+                 fmt(seconds - 0.5) + " s in: " + std::to_string(dds_split.thread_stacks) +
+                 " thread stacks";
       }
     }
     add(r);
@@ -513,7 +631,7 @@ int main(int argc, char** argv) {
     if (!a1.error.empty()) r.not_measured = a1.error;
     else r.figure = static_cast<double>(rss_one.front()) / 1024.0;
     r.note = "trocar-perf arm: the daemon's ControlLoop and HAL without the DDS bridge; same RT "
-             "settings (mlockall, 16 MiB heap prefault)";
+             "settings and thread stack size as trocard (mlockall, rt.heap_prefault_bytes)";
     add(r);
     Row q;
     q.id = "rss_arm_11j";
@@ -556,6 +674,109 @@ int main(int argc, char** argv) {
             static_cast<double>(timings[2].allocations) / static_cast<double>(timings[2].steps), "",
             std::to_string(timings[2].steps) + " steps");
 
+  {
+    // Where the 11-joint arm's RSS is (smaps while tracking), each part beside what the config
+    // asks for; and the RSS at each stage of the start.
+    const ArmResult& m = a11.front();
+    const MemorySplit& x = m.split;
+    const std::string g = "Memory split: the 11-joint arm process (smaps while tracking, mlockall "
+                          "in effect) beside what the config sizes";
+    const std::string why = !m.error.empty() ? "the arm process failed: " + m.error
+                            : !x.ok            ? "no smaps from the arm process"
+                                               : "";
+    auto mib = [](double kib) { return kib / 1024.0; };
+    auto part = [&](const std::string& id, const std::string& what, double kib,
+                    std::optional<double> limit_bytes, const std::string& limit_text,
+                    const std::string& note) {
+      Row r;
+      r.id = id;
+      r.group = g;
+      r.metric = what;
+      r.unit = "MiB";
+      if (!why.empty()) r.not_measured = why;
+      else r.figure = mib(kib);
+      if (limit_bytes) r.limit = *limit_bytes / (1024.0 * 1024.0);
+      r.limit_text = limit_text;
+      r.ratio = ratio(r.figure, r.limit);
+      r.note = note;
+      add(r);
+    };
+    const double stacks_cfg = m.thread_stack_bytes * static_cast<double>(x.thread_stacks);
+    part("mem11_total", "RSS while tracking (sum of the parts below)", x.rss_kib, std::nullopt, "",
+         "RSS at process start " + fmt(mib(m.rss_start_kib)) + " MiB, after ControlLoop "
+         "construction (every preallocation) " + fmt(mib(m.rss_constructed_kib)) +
+         " MiB, after the RT thread's setup (mlockall, prefaults) " + fmt(mib(m.rss_started_kib)) +
+         " MiB; peak " + fmt(static_cast<double>(rss11.front()) / 1024.0) + " MiB");
+    part("mem11_preallocated", "large allocations (anonymous mappings)", x.anonymous_kib,
+         m.trajectory_bytes + m.telemetry_bytes, "trajectory storage + telemetry ring (config)",
+         "trajectory.submission_slots × max_points × 11 joints: " +
+             fmt(m.trajectory_bytes / 1048576.0) + " MiB; telemetry_ring × " +
+             "sizeof(TelemetryRecord): " + fmt(m.telemetry_bytes / 1048576.0) +
+             " MiB; malloc mmaps blocks ≥ 128 KiB made before the RT setup turns that off");
+    part("mem11_heap_prefault", "other threads' malloc arenas (the RT thread's heap prefault)",
+         x.arenas_kib, m.heap_prefault_bytes, "rt.heap_prefault_bytes",
+         "the RT thread's first malloc (the prefault) opens its own arena; it allocates nothing "
+         "after start");
+    part("mem11_thread_stacks", "thread stacks", x.thread_stacks_kib, stacks_cfg,
+         std::to_string(x.thread_stacks) + " × " + fmt(m.thread_stack_bytes / 1024.0) +
+             " KiB (rt::thread_stack_bytes)",
+         "mlockall makes a whole stack resident; runtime::Service sets the size before any thread "
+         "starts (glibc's default is 8 MiB each)");
+    part("mem11_code", "code and data of the executable and its libraries (file mappings)",
+         x.binary_kib + x.libraries_kib, std::nullopt, "",
+         "executable " + fmt(mib(x.binary_kib)) + " MiB, libraries " + fmt(mib(x.libraries_kib)) +
+             " MiB: mlockall faults in every page of every mapped library");
+    part("mem11_small_heap", "main heap and stack, vdso ([heap], [stack], other)",
+         x.main_heap_kib + x.main_stack_kib + x.other_kib, std::nullopt, "",
+         "[heap] " + fmt(mib(x.main_heap_kib)) + " MiB (controller, config, small buffers), "
+         "[stack] " + fmt(mib(x.main_stack_kib)) + " MiB");
+    // trocard with DDS: what DDS adds, from the same kind of split.
+    const std::string dg = "Memory split: trocard with DDS (2 joints, idle), smaps";
+    auto dpart = [&](const std::string& id, const std::string& what, double kib,
+                     const std::string& note) {
+      Row r;
+      r.id = id;
+      r.group = dg;
+      r.metric = what;
+      r.unit = "MiB";
+      if (!dds_split.ok) r.not_measured = "no smaps of a DDS trocard (see rss_trocard_2j_dds)";
+      else r.figure = mib(kib);
+      r.note = note;
+      add(r);
+    };
+    dpart("memdds_total", "RSS (sum of the parts)", dds_split.rss_kib, "");
+    dpart("memdds_code", "code and data of trocard and its libraries (incl. libddsc)",
+          dds_split.binary_kib + dds_split.libraries_kib, "");
+    dpart("memdds_thread_stacks", "thread stacks", dds_split.thread_stacks_kib,
+          std::to_string(dds_split.thread_stacks) + " threads (RT + Cyclone's gc, dq.builtins, "
+          "dq.user, tev, recv, recvUC …)");
+    dpart("memdds_anonymous", "large allocations and arenas (preallocations, Cyclone buffers)",
+          dds_split.anonymous_kib + dds_split.arenas_kib,
+          "arenas " + fmt(mib(dds_split.arenas_kib)) + " MiB");
+    dpart("memdds_small_heap", "main heap and stack, vdso",
+          dds_split.main_heap_kib + dds_split.main_stack_kib + dds_split.other_kib, "");
+    Row e;
+    e.id = "rss_trocard_11j_dds_estimate";
+    e.group = dg;
+    e.metric = "trocard with DDS at 11 joints (estimate, not a measurement)";
+    e.unit = "MiB";
+    e.target = "< 32 MiB";
+    const ArmResult& m2 = one.front();
+    const Row* dds_rss = nullptr;
+    for (const Row& r : rows) {
+      if (r.id == "rss_trocard_2j_dds") dds_rss = &r;
+    }
+    if (dds_rss == nullptr || !dds_rss->figure || !m.error.empty() || !m2.error.empty()) {
+      e.not_measured = "needs rss_trocard_2j_dds and both arm runs";
+    } else {
+      e.figure = *dds_rss->figure +
+                 (m.trajectory_bytes - m2.trajectory_bytes + x.main_heap_kib * 1024.0 -
+                  m2.split.main_heap_kib * 1024.0) / 1048576.0;
+      e.note = "trocard + DDS at 2 joints, plus the trajectory storage and main-heap growth from "
+               "2 to 11 joints measured in the arm processes (no 11-joint plant runs in trocard)";
+    }
+    add(e);
+  }
   // ---------------------------------------------------------------- paper benchmark
   progress("trocar-bench paper");
   {
@@ -601,18 +822,42 @@ int main(int argc, char** argv) {
   const std::string uri = loopback_cyclone_uri();
   progress("ddsperf ping-pong");
   const DdsPerf dp = run_ddsperf(uri, dds_domain, plan.ddsperf_s);
+  // trocar-dds-bench (tools/trocarctl): its own trocard on the sim config, every participant on
+  // the loopback config; run right after the ddsperf above, which gives the limit.
+  progress("trocar-dds-bench (trajectory write → tick, telemetry at 1 kHz)");
+  DdsBench db;
+  std::string db_cmd;
+  if (!have_dds_bench) {
+    db.error = "no trocar-dds-bench at " + dds_bench_path;
+  } else if (!have_trocard || trocard_dds_support(trocard_path) != "yes") {
+    db.error = "no trocard with a DDS interface at " + trocard_path;
+  } else if (uri.empty()) {
+    db.error = "no loopback Cyclone config (tools/config/cyclonedds-loopback.xml) found";
+  } else {
+    const std::vector<std::string> cmd = {
+        dds_bench_path, "--trocard", trocard_path, "--domain", std::to_string(dds_bench_domain),
+        "--dds-config", uri.substr(7), "--trajectories", std::to_string(plan.dds_trajectories),
+        "--telemetry-s", fmt(plan.dds_telemetry_s), "--ddsperf-s", fmt(plan.dds_ddsperf_s),
+        "--work-dir", tmp + "/dds-bench"};
+    db_cmd = "trocar-dds-bench";
+    for (std::size_t i = 1; i < cmd.size(); ++i) db_cmd += " " + cmd[i];
+    // Worst case: 20 s discovery, 5 s per write, the windows, 15 s stop.
+    const double timeout =
+        60.0 + plan.dds_trajectories * 1.0 + plan.dds_telemetry_s + plan.dds_ddsperf_s;
+    const Finished f =
+        run_process(cmd, timeout, tmp + "/dds-bench.log", {"CYCLONEDDS_URI=" + uri});
+    db = parse_dds_bench(f.out);
+    if (f.exit_code != 0) {
+      db.ok = false;
+      db.error = "trocar-dds-bench exited " + std::to_string(f.exit_code) +
+                 (f.timed_out ? " (killed after its deadline)" : "") + " (logs " + tmp +
+                 "/dds-bench.log, " + tmp + "/dds-bench/)";
+      keep_logs = true;
+    }
+  }
   {
     const std::string g = "DDS (loopback)";
-    std::string why;
-    const bool dds_trocard = have_trocard && trocard_dds_support(trocard_path) == "yes";
-    if (!have_trocarctl) {
-      why = "no trocarctl at " + trocarctl_path + " (the DDS bridge + trocarctl are being built)";
-    } else if (!dds_trocard) {
-      why = "the trocard at " + trocard_path + " has no DDS interface";
-    } else {
-      why = "trocarctl and a DDS trocard exist, but trocar-perf's DDS probe (stamp the trajectory "
-            "write, find the first tick whose telemetry carries its id) is not written yet";
-    }
+    const double period_us = base.period_s * 1e6;
     Row p;
     p.id = "ddsperf_rtt";
     p.group = g;
@@ -622,37 +867,72 @@ int main(int argc, char** argv) {
     else p.figure = dp.median_rtt_us;
     p.note = "p99 " + fmt(dp.p99_rtt_us) + " µs, mean " + fmt(dp.mean_rtt_us) + " µs, " +
              std::to_string(dp.samples) + " round trips, domain " + std::to_string(dds_domain) +
-             ", " + (uri.empty() ? std::string("default Cyclone config") : uri);
+             ", " + (uri.empty() ? std::string("default Cyclone config") : uri) +
+             (db.ok ? "; trocar-dds-bench's own ddsperf beside its daemon: " +
+                          fmt(db.ddsperf_rtt_median_us) + " µs"
+                    : "");
     add(p);
-    Row t;
-    t.id = "dds_trajectory_to_tick";
-    t.group = g;
-    t.metric = "trajectory write → first tick that uses it (median/p99)";
-    t.unit = "µs";
-    t.not_measured = why;
+    // One period (the tick that can use it) plus one DDS round trip = 2 × ddsperf's one-way
+    // median: the issue's goal (1.01 ms at 1 kHz).
+    auto dds_row = [&](const std::string& id, const std::string& what, const std::string& unit) {
+      Row r;
+      r.id = id;
+      r.group = g;
+      r.metric = what;
+      r.unit = unit;
+      if (!db.ok) r.not_measured = db.error;
+      return r;
+    };
+    Row t = dds_row("dds_trajectory_to_tick",
+                    "trajectory write → first tick that uses it, median", "µs");
+    if (db.ok) t.figure = db.write_to_tick_median_us;
     if (dp.ok) {
-      t.limit = 1000.0 + 2.0 * dp.median_rtt_us;
-      t.limit_text = "one period + 2× ddsperf median";
+      t.limit = period_us + dp.median_rtt_us;
+      t.limit_text = "one period + 2× ddsperf one-way median (= one round trip)";
     }
-    t.target = "≤ one period + 2× ddsperf median";
+    t.ratio = ratio(t.figure, t.limit);
+    t.target = "≤ one period + 2× ddsperf one-way median";
+    t.note = std::to_string(db.writes) + " writes of a 1-point JointTrajectory (client " +
+             "CLOCK_REALTIME at dds_write → the stamp of the tick reported 'running since'); `" +
+             db_cmd + "`";
     add(t);
-    Row th;
-    th.id = "dds_telemetry_throughput";
-    th.group = g;
-    th.metric = "telemetry throughput per arm";
-    th.unit = "records/s";
-    th.not_measured = why;
-    th.limit = 1000.0;
-    th.limit_text = "1 kHz, telemetry_decimation 1";
+    Row t99 = dds_row("dds_trajectory_to_tick_p99",
+                      "trajectory write → first tick that uses it, p99", "µs");
+    if (db.ok) t99.figure = db.write_to_tick_p99_us;
+    if (dp.ok) {
+      t99.limit = period_us + dp.p99_rtt_us;
+      t99.limit_text = "one period + ddsperf round trip p99";
+    }
+    t99.ratio = ratio(t99.figure, t99.limit);
+    t99.note = "the tail is the service thread's and the RT loop's wake-up latency on this host";
+    add(t99);
+    Row th = dds_row("dds_telemetry_throughput", "telemetry throughput per arm (best-effort reader)",
+                     "records/s");
+    if (db.ok) th.figure = db.best_received / db.telemetry_s;
+    th.limit = 1.0 / base.period_s;
+    th.limit_text = "one record per tick (1 kHz, telemetry_decimation 1)";
+    th.ratio = ratio(th.figure, th.limit);
+    th.note = db.ok ? fmt(db.best_received, 6) + " JointTelemetry samples in " +
+                          fmt(db.telemetry_s) + " s; daemon ring dropped " +
+                          fmt(db.ring_dropped) + ", overruns " + fmt(db.overruns)
+                    : "";
     add(th);
-    Row l;
-    l.id = "dds_telemetry_loss";
-    l.group = g;
-    l.metric = "telemetry loss at 1 kHz";
-    l.unit = "%";
-    l.not_measured = why;
+    Row l = dds_row("dds_telemetry_loss", "telemetry loss at 1 kHz, best-effort reader", "%");
+    if (db.ok && db.best_expected > 0) l.figure = 100.0 * db.best_lost / db.best_expected;
     l.target = "0";
+    l.note = db.ok ? fmt(db.best_lost) + " of " + fmt(db.best_expected, 6) +
+                         " expected (gaps in the tick numbers)"
+                   : "";
     add(l);
+    Row lr = dds_row("dds_telemetry_loss_reliable",
+                     "telemetry loss at 1 kHz, reliable recorder (--dds-reliable-telemetry)", "%");
+    if (db.ok && db.reliable_expected > 0) {
+      lr.figure = 100.0 * db.reliable_lost / db.reliable_expected;
+    }
+    lr.target = "0";
+    lr.note = db.ok ? fmt(db.reliable_lost) + " of " + fmt(db.reliable_expected, 6) + " expected"
+                    : "";
+    add(lr);
   }
 
   // ---------------------------------------------------------------- CAN

@@ -238,6 +238,77 @@ DdsPerf run_ddsperf(const std::string& cyclone_uri, int domain, double seconds) 
   return r;
 }
 
+MemorySplit read_memory_split(const std::string& pid) {
+  MemorySplit m;
+  std::ifstream in("/proc/" + pid + "/smaps");
+  if (!in) return m;
+  std::string exe;
+  {
+    std::error_code ec;
+    exe = std::filesystem::read_symlink("/proc/" + pid + "/exe", ec).string();
+  }
+  struct Vma {
+    unsigned long start = 0, end = 0;
+    std::string perms, name;
+    double rss_kib = 0;
+  };
+  std::vector<Vma> vmas;
+  const std::regex head(R"(^([0-9a-f]+)-([0-9a-f]+) (\S+) \S+ \S+ \S+\s*(.*)$)");
+  std::string line;
+  std::smatch g;
+  while (std::getline(in, line)) {
+    if (std::regex_match(line, g, head)) {
+      Vma v;
+      v.start = std::stoul(g[1], nullptr, 16);
+      v.end = std::stoul(g[2], nullptr, 16);
+      v.perms = g[3];
+      v.name = g[4];
+      vmas.push_back(std::move(v));
+    } else if (line.rfind("Rss:", 0) == 0 && !vmas.empty()) {
+      vmas.back().rss_kib = std::stod(line.substr(4));
+    }
+  }
+  constexpr unsigned long kArenaAlign = 64ul << 20;  // glibc HEAP_MAX_SIZE on 64-bit
+  for (std::size_t i = 0; i < vmas.size(); ++i) {
+    const Vma& v = vmas[i];
+    m.rss_kib += v.rss_kib;
+    const bool anon = v.name.empty();
+    const bool writable = v.perms.size() > 1 && v.perms[1] == 'w';
+    const bool guard_below = i > 0 && vmas[i - 1].end == v.start &&
+                             vmas[i - 1].perms.rfind("---", 0) == 0 && vmas[i - 1].name.empty() &&
+                             vmas[i - 1].end - vmas[i - 1].start <= 64 * 1024;
+    const bool reserve_above = i + 1 < vmas.size() && vmas[i + 1].start == v.end &&
+                               vmas[i + 1].perms.rfind("---", 0) == 0 && vmas[i + 1].name.empty();
+    if (!v.name.empty() && v.name[0] == '/') {
+      (v.name == exe ? m.binary_kib : m.libraries_kib) += v.rss_kib;
+    } else if (v.name == "[heap]") {
+      m.main_heap_kib += v.rss_kib;
+    } else if (v.name == "[stack]") {
+      m.main_stack_kib += v.rss_kib;
+    } else if (anon && writable && v.start % kArenaAlign == 0 && reserve_above) {
+      m.arenas_kib += v.rss_kib;
+    } else if (anon && writable && guard_below) {
+      m.thread_stacks_kib += v.rss_kib;
+      ++m.thread_stacks;
+    } else if (anon) {
+      m.anonymous_kib += v.rss_kib;
+    } else {
+      m.other_kib += v.rss_kib;
+    }
+  }
+  m.ok = !vmas.empty();
+  return m;
+}
+
+double read_rss_kib(const std::string& pid) {
+  std::istringstream in(read_file("/proc/" + pid + "/status"));
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6));
+  }
+  return 0.0;
+}
+
 bool fifo_permitted(int priority, std::string& why) {
   bool ok = false;
   std::thread t([&] {

@@ -62,6 +62,28 @@ struct DdsPerf {
 };
 DdsPerf run_ddsperf(const std::string& cyclone_uri, int domain, double seconds);
 
+/// Where a process's resident memory is, from /proc/<pid>/smaps (KiB of Rss per kind of mapping).
+/// Under mlockall every mapped page is resident, so this is the whole RSS, split by who maps it.
+struct MemorySplit {
+  bool ok = false;
+  double rss_kib = 0;          ///< sum over all mappings (= smaps_rollup Rss)
+  double binary_kib = 0;       ///< the executable's own file mappings (code, rodata, data)
+  double libraries_kib = 0;    ///< shared libraries' file mappings (libc, libstdc++, libddsc, ...)
+  double thread_stacks_kib = 0;  ///< rw mappings right above a guard page: pthread stacks
+  int thread_stacks = 0;
+  double arenas_kib = 0;       ///< non-main malloc arenas (64 MiB aligned heaps): the RT
+                               ///< thread's heap prefault lands in its own arena
+  double main_heap_kib = 0;    ///< [heap]: the main arena (small allocations)
+  double main_stack_kib = 0;   ///< [stack]
+  double anonymous_kib = 0;    ///< other anonymous mappings: large allocations (mmap'd by malloc
+                               ///< before the RT setup: trajectory storage, telemetry ring, DDS)
+  double other_kib = 0;        ///< vdso, vvar, ...
+};
+/// Reads /proc/<pid>/smaps ("self" for this process).
+MemorySplit read_memory_split(const std::string& pid);
+/// VmRSS of /proc/<pid>/status [KiB], 0 if unreadable.
+double read_rss_kib(const std::string& pid);
+
 /// True if a thread of this process may use SCHED_FIFO at `priority` (tried on a scratch thread).
 bool fifo_permitted(int priority, std::string& why);
 

@@ -47,6 +47,13 @@ RtResult prefault_stack(std::size_t bytes) noexcept;
 /// Process-wide malloc tuning by nature.
 RtResult prefault_heap(std::size_t bytes) noexcept;
 
+/// Sets the stack size of every thread the process creates from now on (glibc's process-wide
+/// default thread attributes; threads started before the call keep theirs). Under mlockall a
+/// thread's whole stack is resident and locked, so glibc's default of RLIMIT_STACK (8 MiB) costs
+/// 8 MiB of RAM per thread; call this before creating any thread (the RT thread, DDS's threads).
+/// Refused with EINVAL below PTHREAD_STACK_MIN. Lifecycle call, process-wide by nature.
+RtResult set_default_thread_stack(std::size_t bytes) noexcept;
+
 /// Scheduling policy (SCHED_OTHER, SCHED_FIFO, …) and priority of the calling thread.
 int current_policy() noexcept;
 int current_priority() noexcept;
@@ -58,8 +65,19 @@ struct RtThreadConfig {
   std::vector<int> cpus;    ///< CPU affinity; empty: no pinning.
   bool lock_memory = true;  ///< mlockall.
   std::size_t stack_prefault_bytes = 256 * 1024;
-  std::size_t heap_prefault_bytes = 16 * 1024 * 1024;
+  /// The RT thread allocates nothing once its loop runs (trocar-perf's allocations-per-tick rows
+  /// are 0): every buffer it touches is preallocated and touched before it starts and locked by
+  /// mlockall(MCL_CURRENT). Its heap prefault lands in its own malloc arena, so it only covers an
+  /// allocation the RT thread should never make; 1 MiB of headroom (it was 16 MiB, 16 MiB of RSS).
+  std::size_t heap_prefault_bytes = 1024 * 1024;
 };
+
+/// Stack size for the process's threads under `config` (set_default_thread_stack): 1 MiB, or
+/// twice stack_prefault_bytes if that is more (prefault_stack() touches at most half a stack).
+/// Measured high-water marks with memory unlocked (trocard + DDS under trocar-dds-bench,
+/// 2026-12-12): RT thread 268 KiB (its 256 KiB prefault plus frames), Cyclone DDS threads 8–20 KiB,
+/// so 1 MiB is 4× the RT thread's and 50× Cyclone's (musl's default is 128 KiB).
+std::size_t thread_stack_bytes(const RtThreadConfig& config) noexcept;
 
 /// Checks the config. @throws ConfigError naming the key path and value, e.g.
 /// "rt.priority: 120 must be in [1, 99]".

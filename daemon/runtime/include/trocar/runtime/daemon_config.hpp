@@ -72,8 +72,11 @@ struct DaemonConfig {
   std::string state_directory;
   /// Telemetry record every this many ticks (1: every tick).
   std::uint32_t telemetry_decimation = 1;
-  /// Capacity of the RT → non-RT telemetry ring (records; power of two).
-  std::size_t telemetry_ring = 4096;
+  /// Capacity of the RT → non-RT telemetry ring (records; power of two). The service thread
+  /// drains it every cycle (≈ 1 ms), so 1024 records ride out a service stall of 1 s at 1 kHz
+  /// with telemetry_decimation 1 (trocar-dds-bench: 0 dropped) for 1.4 MiB of locked memory;
+  /// a longer stall drops records, counted in telemetry_dropped. (4096 cost 5.5 MiB.)
+  std::size_t telemetry_ring = 1024;
   /// Whether the network keeps learning while tracking (adaptive mode).
   bool learning = true;
   ReferenceTiming reference_timing = ReferenceTiming::kSampled;
