@@ -33,6 +33,7 @@ Controller::Controller(const ControllerConfig& config)
         1.0 - std::exp(-2.0 * std::numbers::pi * j.drnn.acceleration_filter_hz * config_.period_s));
   }
   inputs_.assign(max_inputs, 0.0);
+  training_gain_.assign(joints_.size(), 1.0);
   q_.assign(joints_.size(), 0.0);
   qd_.assign(joints_.size(), 0.0);
   qdd_.assign(joints_.size(), 0.0);
@@ -62,6 +63,10 @@ void Controller::reset_networks() noexcept {
 
 void Controller::reset_history() noexcept {
   for (auto& h : history_) h = JointState{};
+}
+
+void Controller::poison_training_for_test(int joint, double gain) noexcept {
+  if (joint >= 0 && joint < joint_count()) training_gain_[static_cast<std::size_t>(joint)] = gain;
 }
 
 StepStatus Controller::step(std::span<const JointReference> reference,
@@ -123,7 +128,9 @@ StepStatus Controller::step(std::span<const JointReference> reference,
       if (dc.bias_input) x[3] = 1.0;
       double nn = net.forward(x);
       if (!net.tripped()) {
-        net.learn(c.pd_torque);  // eqs 26–32 with ε = PD torque (feedback-error learning)
+        // eqs 26–32 with ε = PD torque (feedback-error learning); the gain is 1 except under the
+        // fault matrix's poisoned-training test hook.
+        net.learn(c.pd_torque * training_gain_[i]);
         c.rates = net.rates();
       }
       if (net.tripped()) {

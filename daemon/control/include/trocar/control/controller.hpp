@@ -81,6 +81,12 @@ class Controller {
   /// Resets the per-joint recurrent/estimator history without touching weights. RT-safe.
   void reset_history() noexcept;
 
+  /// Test hook (fault matrix, tests/faults): from the next step on, joint's network learns from
+  /// ε·`gain` instead of ε (a poisoned training signal; the applied PD torque stays the true one).
+  /// `gain` 1 restores normal learning; an invalid joint is ignored. Call on the RT thread only
+  /// (the daemon hands it over through an atomic, see ControlLoop). RT-safe.
+  void poison_training_for_test(int joint, double gain) noexcept;
+
   /// The model used by computed-torque mode; not owned, must outlive the controller or be
   /// replaced. nullptr disables the mode (PD is used with kFlagNoModel).
   /// @throws ConfigError if the model's dof() differs from joint_count().
@@ -107,6 +113,7 @@ class Controller {
   std::vector<JointState> history_;
   std::vector<double> filter_gain_;  // per joint, of the measured-θ̈ low-pass
   std::vector<double> inputs_;  // inputs_ scratch, max inputs of any joint
+  std::vector<double> training_gain_;  // 1 per joint; ≠ 1 only under poison_training_for_test()
   DynamicsModel* model_ = nullptr;
   // computed-torque workspace
   std::vector<double> q_, qd_, qdd_, tau_;

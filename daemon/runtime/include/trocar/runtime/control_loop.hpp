@@ -140,6 +140,21 @@ class ControlLoop {
 
   /// Test hook: the RT thread sleeps `ms` once at its next tick (a stalled loop).
   void inject_stall_for_test(std::int64_t ms) noexcept { stall_ms_.store(ms); }
+  /// Test hook (fault matrix, tests/faults), any thread: at its next tick the RT thread sets one
+  /// output weight ω(3) of `joint`'s network to NaN, so a non-finite value reaches the network
+  /// output (eq 25) and the network's guard must catch it. Consumed once on the RT thread through
+  /// an atomic; allocation-free.
+  void inject_nn_output_nan_for_test(int joint) noexcept {
+    nn_nan_joint_.store(joint, std::memory_order_release);
+  }
+  /// Test hook (fault matrix), any thread: for `cycles` ticks from the next one, `joint`'s network
+  /// learns from ε·`gain` (a poisoned training signal, see Controller::poison_training_for_test);
+  /// then learning is normal again. Consumed on the RT thread through atomics; allocation-free.
+  void inject_training_poison_for_test(int joint, double gain, std::uint32_t cycles) noexcept {
+    poison_gain_.store(gain, std::memory_order_relaxed);
+    poison_cycles_.store(cycles, std::memory_order_relaxed);
+    poison_joint_.store(joint, std::memory_order_release);  // last: publishes gain and cycles
+  }
 
   [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept { return names_; }
   [[nodiscard]] const DaemonConfig& config() const noexcept { return config_; }
@@ -148,6 +163,7 @@ class ControlLoop {
  private:
   void run() noexcept;
   void publish_status() noexcept;
+  void apply_test_hooks() noexcept;
 
   DaemonConfig config_;
   hal::JointBus& bus_;
@@ -190,6 +206,13 @@ class ControlLoop {
   std::atomic<bool> running_{false};
   std::atomic<bool> stop_requested_{false};
   std::atomic<std::int64_t> stall_ms_{0};
+  // Test hooks of the fault matrix (-1: nothing pending); the poison countdown is RT-only.
+  std::atomic<int> nn_nan_joint_{-1};
+  std::atomic<int> poison_joint_{-1};
+  std::atomic<double> poison_gain_{1.0};
+  std::atomic<std::uint32_t> poison_cycles_{0};
+  int poisoned_joint_ = -1;
+  std::uint32_t poison_left_ = 0;
   rt::RtSetupReport rt_setup_;
   std::atomic<bool> rt_setup_done_{false};
   std::thread thread_;
