@@ -41,8 +41,12 @@ find_program(TROCAR_CANDUMP candump)
 if(NOT TROCAR_CANDUMP)
   set(TROCAR_CANDUMP /usr/bin/candump)  # can-utils; the test fails (never skips) without it
 endif()
+# One emulated CPU (--smp 1): measured on this 2-core host, multi-threaded TCG with two vCPUs
+# gave the guest's control loop a wake-up p99 of 14 ms and 89 overruns per 7 s run; one vCPU (the
+# daemon's RT thread preempting the emulator inside the guest, as priorities say) 0.3-5 ms and
+# 0-6 overruns, with the tracking RMSE of the sim backend.
 add_test(NAME hil_daemon_vcan_qemu
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-in-qemu.sh --timeout 400
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-in-qemu.sh --timeout 400 --smp 1
     --bin $<TARGET_FILE:trocar-sim-drive>
     --bin $<TARGET_FILE:hil_daemon_test>
     --bin ${TROCAR_CANDUMP}

@@ -705,6 +705,21 @@ TEST_F(HilDaemonTest, BusOffErrorFrameFaultsTheDaemonWithTheBusOffCode) {
   EXPECT_LE(c.safe_tick - c.injected_tick, 6U);
 }
 
+TEST_F(HilDaemonTest, EncoderJumpBeyondTheHardLimitFaultsTheDaemonWithTheHardLimitCode) {
+  // The drive's reported position jumps by 2 rad (a slipped encoder, a corrupted PDO that still
+  // decodes): beyond joint_10's hard limit of 1.5 rad, whatever the arm's pose near 0.
+  const FaultClient c = run_fault("encoder jump +2 rad on node 10", [] { control("jump 10 2.0"); });
+  finish();
+  ASSERT_TRUE(c.error.empty()) << c.error;
+  EXPECT_EQ(c.fault.code, safety::FaultCode::kHardLimit) << c.fault_text;
+  EXPECT_EQ(c.fault.joint, 0) << c.fault_text;
+  ASSERT_GT(c.fault_tick, 0U);
+  // The next TPDO carries it: the FIFO write, the emulator's loop and the SYNC in flight.
+  EXPECT_LE(c.fault_tick - c.injected_tick, 5U);
+  ASSERT_GT(c.safe_tick, 0U);
+  EXPECT_LE(c.safe_tick - c.fault_tick, 3U);
+}
+
 TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFault) {
   const FaultClient once = run_fault("1 SYNC of TPDOs dropped", [] { control("drop-tpdos 10 1"); },
                                      200);

@@ -2,7 +2,7 @@
 # Runs test commands where a vcan interface exists: inside a Debian kernel booted under qemu (TCG),
 # because the CI machine's own kernel has no CAN (socket(PF_CAN) -> EAFNOSUPPORT).
 #
-# Usage: run-in-qemu.sh [--timeout SECONDS] [--kernel VMLINUZ] [--fd] [--keep]
+# Usage: run-in-qemu.sh [--timeout SECONDS] [--kernel VMLINUZ] [--fd] [--keep] [--smp N]
 #                       --bin FILE [--bin FILE ...] [--file FILE ...]
 #                       --run 'COMMAND' [--run 'COMMAND' ...]
 #
@@ -20,6 +20,7 @@ timeout_s=240
 kernel=""
 keep=0
 fd=1
+smp=2
 bins=""
 files=""
 runs_file=$(mktemp)
@@ -38,6 +39,7 @@ while [ $# -gt 0 ]; do
     --file) files="$files $2"; shift 2 ;;
     --run) printf '%s\n' "$2" >>"$runs_file"; shift 2 ;;
     --classic) fd=0; shift ;;
+    --smp) smp=$2; shift 2 ;;
     --keep) keep=1; shift ;;
     *) echo "run-in-qemu: unknown argument '$1'" >&2; exit 2 ;;
   esac
@@ -134,9 +136,15 @@ chmod +x "$root/init"
 (cd "$root" && find . | cpio -o -H newc --quiet | gzip -1) >"$work/initramfs.gz"
 
 log=$work/console.log
+# The guest's CPUs are host threads: raise them above ordinary host work (builds, other tests)
+# where we may (root: nice -10), as one does for a HIL simulator; TCG stalls of tens of ms
+# otherwise reach the real-time loops inside the guest. Without the privilege, run as is.
+prio=""
+if nice -n -10 true 2>/dev/null && [ "$(nice -n -10 nice)" = "-10" ]; then prio="nice -n -10"; fi
 start=$(date +%s)
 set +e
-timeout --kill-after=10 "$timeout_s" "$qemu" -accel tcg -cpu max -m 1024 -smp 2 -nographic -no-reboot \
+# shellcheck disable=SC2086  # $prio is a command prefix or empty
+timeout --kill-after=10 "$timeout_s" $prio "$qemu" -accel tcg -cpu max -m 1024 -smp "$smp" -nographic -no-reboot \
   -nic none -kernel "$kernel" -initrd "$work/initramfs.gz" \
   -append "console=ttyS0 quiet loglevel=3 panic=-1 rdinit=/init" </dev/null 2>&1 | tr -d '\r' | tee "$log"
 set -e

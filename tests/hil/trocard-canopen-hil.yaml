@@ -4,9 +4,13 @@
 # (trocar::plant, default arm), so the figures compare with the sim backend's.
 #
 # Period 4 ms: what the qemu TCG guest keeps on a shared CI host (the daemon's RT thread, the
-# emulator stepping the plant with 40 RK4 substeps per SYNC, and candump share 2 emulated CPUs;
+# emulator stepping the plant with 20 RK4 substeps per SYNC, and candump share 2 emulated CPUs;
 # at 2 ms a loaded host made the guest miss TPDOs by several cycles). The adaptive gains of the
-# 1 kHz sim config stay stable at 4 ms on this plant (sim backend, same config: RMSE ≈ 1 mrad).
+# 1 kHz sim config stay stable at 4 ms on this plant; the derivative gains are halved (kd = 4):
+# the sampled velocity loop's pole is 1 - kd·T/J (J = 0.03 kg·m² reflected), and with kd = 8 a
+# TCG stall that stretches one period to 8 ms made kd·T/J > 2 (unstable for that cycle: torque
+# saturated and 0.2 rad following errors on a loaded host). kd = 4 keeps kd·T/J < 2 up to 15 ms
+# and is about critically damped at 4 ms. Sim backend, same config: RMSE ≈ 0.6 mrad.
 #
 # Scaling: the plant's encoders have 4096 counts per motor turn behind a 100:1 gear, so
 # 409600 / 2π = 65189.86 counts per joint radian (position and velocity, counts/s); torque in per
@@ -72,7 +76,7 @@ safety:
 joints:
   - name: joint_10
     kp: 120
-    kd: 8
+    kd: 4
     drnn:
       hidden: 10
       inputs: desired
@@ -96,7 +100,7 @@ joints:
     following_error_window: 0.3
   - name: joint_11
     kp: 179
-    kd: 7
+    kd: 4
     drnn:
       hidden: 10
       inputs: desired
