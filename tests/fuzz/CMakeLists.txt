@@ -80,3 +80,8 @@ trocar_add_fuzzer(weights SOURCES fuzz_weights.cpp DEPS trocar::control)
 trocar_add_fuzzer(daemon_config SOURCES fuzz_daemon_config.cpp DEPS trocar::runtime trocar::config)
 trocar_add_fuzzer(plant_config SOURCES fuzz_plant_config.cpp DEPS trocar::plant)
 trocar_add_fuzzer(dds_sample SOURCES fuzz_dds_sample.cpp DEPS trocar::dds trocar::trajectory)
+# trocarctl's trajectory files (its reader lives in the trocar::ctl library).
+if(TARGET trocar_ctl)
+  trocar_add_fuzzer(trajectory_file SOURCES fuzz_trajectory_file.cpp
+    DEPS trocar::ctl trocar::runtime trocar::config trocar::dds trocar::trajectory)
+endif()

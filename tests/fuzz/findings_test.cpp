@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -164,8 +165,11 @@ TEST(FuzzFindingsTest, F4_ConfigLoaderRefusesSizesThatCannotBePreallocated) {
   EXPECT_THROW(runtime::parse_daemon_config(huge_ring, "f4.yaml"), config::ConfigError)
       << "a telemetry ring of 2^40 records (" << (1099511627776.0 * sizeof(runtime::TelemetryRecord)) / 1e12
       << " TB) is accepted";
+  // Whatever the shipped max_points is: replace that line.
   std::string plans = shipped;
-  plans.replace(plans.find("max_points: 4096"), 16, "max_points: 100000\n  submission_slots: 64");
+  const std::size_t at = plans.find("max_points: ");
+  ASSERT_NE(at, std::string::npos);
+  plans.replace(at, plans.find('\n', at) - at, "max_points: 100000\n  submission_slots: 64");
   EXPECT_THROW(runtime::parse_daemon_config(plans, "f4.yaml"), config::ConfigError)
       << "64 plans of 100000 points are accepted";
 }
@@ -185,6 +189,33 @@ TEST(FuzzFindingsTest, F5_ToSampleRefusesTimesOutsideTheIdlRange) {
   EXPECT_THROW(dds::to_sample("arm0", r, out, 0), std::invalid_argument);
   dds_sample_free(&out, dds::TopicTraits<dds::JointTrajectorySample>::descriptor(),
                   DDS_FREE_CONTENTS);
+}
+
+// F6 (fixed 2026-12-12, found by fuzz_trajectory_file): config::YamlReader's number check is
+// `*end != '\0'` after strtod, so a double-quoted scalar with a \0 escape ("1\0x") reads as 1
+// and the rest is silently dropped: in trocarctl's YAML trajectories and in trocard's config
+// alike. The reader must refuse it like any other non-number ("... is not a number").
+TEST(FuzzFindingsTest, F6_YamlNumberWithAnEmbeddedNulIsRefused) {
+  const YAML::Node root = config::load_string("value: \"1\\0x\"\n", "f6.yaml");
+  ASSERT_EQ(root["value"].Scalar().size(), 3u);  // '1', NUL, 'x'
+  config::YamlReader r(root, "f6.yaml");
+  double v = 0.0;
+  EXPECT_THROW(r.read("value", v), config::ConfigError) << "read as " << v;
+}
+
+// F7 (fixed 2026-12-12, found by fuzz_trajectory_file): config::YamlReader refuses a number when strtod
+// sets ERANGE, which it also does on underflow: the subnormal 4.9406564584124654e-324 is "not a
+// number" while 0x1p-1074, the same double, is accepted. Both spellings must read alike (and a
+// tiny decimal as the correctly rounded double, like trocarctl's CSV reader now does).
+TEST(FuzzFindingsTest, F7_YamlSubnormalReadsAlikeInDecimalAndHex) {
+  const YAML::Node root =
+      config::load_string("dec: 4.9406564584124654e-324\nhex: 0x1p-1074\n", "f7.yaml");
+  config::YamlReader r(root, "f7.yaml");
+  double dec = 0.0, hex = 0.0;
+  ASSERT_NO_THROW(r.read("hex", hex));
+  EXPECT_EQ(hex, std::numeric_limits<double>::denorm_min());
+  EXPECT_NO_THROW(r.read("dec", dec));
+  EXPECT_EQ(dec, hex);
 }
 
 }  // namespace

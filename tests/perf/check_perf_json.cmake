@@ -20,7 +20,7 @@ set(required
   paper_realtime_factor
   ddsperf_rtt dds_trajectory_to_tick dds_trajectory_to_tick_p99 dds_telemetry_throughput
   dds_telemetry_loss dds_telemetry_loss_reliable
-  can_sync_tpdo_rpdo can_frames_per_cycle can_bus_load_classic can_bus_load_fd)
+  can_sync_tpdo_rpdo can_tpdo_rpdo can_frames_per_cycle can_bus_load_classic can_bus_load_fd)
 # Rows that must be measured (they need nothing beyond this build) and whose figure must be 0.
 set(must_be_zero allocs_rt_2j allocs_rt_11j allocs_tick_2j allocs_tick_11j allocs_controller_44j)
 # Rows that, when measured, must stand beside a numeric limit from the same run (the DDS rows:

@@ -25,7 +25,10 @@ bool to_double(const std::string& s, double& out) {
   char* end = nullptr;
   errno = 0;
   const double v = std::strtod(s.c_str(), &end);
-  if (end == s.c_str() || *end != '\0' || errno == ERANGE) return false;
+  // The whole scalar must be the number: a NUL inside it must not end it early (F6). ERANGE
+  // refuses overflow only; an underflow reads as its rounded value, as a hex spelling does (F7).
+  if (end != s.c_str() + s.size()) return false;
+  if (errno == ERANGE && std::isinf(v)) return false;
   out = v;
   return true;
 }
@@ -35,7 +38,7 @@ bool to_int64(const std::string& s, long long& out) {
   char* end = nullptr;
   errno = 0;
   const long long v = std::strtoll(s.c_str(), &end, 10);
-  if (end == s.c_str() || *end != '\0' || errno == ERANGE) return false;
+  if (end != s.c_str() + s.size() || errno == ERANGE) return false;
   out = v;
   return true;
 }

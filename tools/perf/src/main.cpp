@@ -15,6 +15,8 @@
 // tools/config/cyclonedds-loopback.xml (CYCLONEDDS_URI and --dds-config).
 #include <CLI/CLI.hpp>
 
+#include <net/if.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -178,7 +180,138 @@ std::string trocard_dds_support(const std::string& trocard) {
   return f.out.find("--dds-domain") != std::string::npos ? "yes" : "no";
 }
 
+// ------------------------------------------------------------------------------ CAN probe
+
+/// What the HIL tracking case printed (tests/hil/hil_daemon_test.cpp, "HIL wire"/"HIL budget").
+struct CanRun {
+  bool ok = false;
+  std::string error;
+  std::string log;    ///< where its output went
+  std::string where;  ///< "vcan in a qemu TCG guest" or "native vcan"
+  double period_ms = 0, bit_rate = 0;
+  double sync_to_tpdo_median_us = 0, sync_to_tpdo_p99_us = 0;
+  double tpdo_to_rpdo_median_us = 0, tpdo_to_rpdo_p99_us = 0;
+  double frames_per_cycle = 0, measured_load_pct = 0;
+  double classic_2j_1khz_pct = 0, classic_11j_1khz_pct = 0;
+  double fd_2j_1khz_5m_pct = 0, fd_11j_1khz_5m_pct = 0;
+};
+
+bool native_vcan() {
+  const int fd = ::socket(PF_CAN, SOCK_RAW, 1);
+  if (fd < 0) return false;
+  ::close(fd);
+  return ::if_nametoindex("vcan0") != 0;
+}
+
+CanRun parse_can_run(const std::string& out) {
+  CanRun c;
+  const auto find = [&](const std::regex& re, std::smatch& m) {
+    return std::regex_search(out, m, re);
+  };
+  std::smatch m;
+  int found = 0;
+  if (find(std::regex(R"(SYNC period mean ([0-9.]+) ms)"), m)) {
+    c.period_ms = std::stod(m[1]);
+    ++found;
+  }
+  if (find(std::regex(R"(SYNC -> both TPDO1 median ([0-9.]+) us, p99 ([0-9.]+) us)"), m)) {
+    c.sync_to_tpdo_median_us = std::stod(m[1]);
+    c.sync_to_tpdo_p99_us = std::stod(m[2]);
+    ++found;
+  }
+  if (find(std::regex(R"(TPDO1 -> next RPDO median ([0-9.]+) us, p99 ([0-9.]+) us)"), m)) {
+    c.tpdo_to_rpdo_median_us = std::stod(m[1]);
+    c.tpdo_to_rpdo_p99_us = std::stod(m[2]);
+    ++found;
+  }
+  if (find(std::regex(R"(([0-9.]+) frames per cycle; measured load \(worst-case stuffing\) ([0-9.]+) % of ([0-9]+) bit/s)"),
+           m)) {
+    c.frames_per_cycle = std::stod(m[1]);
+    c.measured_load_pct = std::stod(m[2]);
+    c.bit_rate = std::stod(m[3]);
+    ++found;
+  }
+  if (find(std::regex(R"(classic CAN [0-9]+ bit/s, 2 joints, 1\.0 ms: .* load ([0-9.]+) %)"), m)) {
+    c.classic_2j_1khz_pct = std::stod(m[1]);
+    ++found;
+  }
+  if (find(std::regex(R"(classic CAN [0-9]+ bit/s, 11 joints, 1\.0 ms: .* load ([0-9.]+) %)"), m)) {
+    c.classic_11j_1khz_pct = std::stod(m[1]);
+    ++found;
+  }
+  if (find(std::regex(R"(CAN FD .* 2 joints, 1\.0 ms: load [0-9.]+ % at 2 Mbit/s data, ([0-9.]+) % at 5)"),
+           m)) {
+    c.fd_2j_1khz_5m_pct = std::stod(m[1]);
+    ++found;
+  }
+  if (find(std::regex(R"(CAN FD .* 11 joints, 1\.0 ms: load [0-9.]+ % at 2 Mbit/s data, ([0-9.]+) % at 5)"),
+           m)) {
+    c.fd_11j_1khz_5m_pct = std::stod(m[1]);
+    ++found;
+  }
+  c.ok = found == 8 && c.period_ms > 0 && c.bit_rate > 0;
+  if (!c.ok) c.error = "the HIL run printed " + std::to_string(found) + " of its 8 figures";
+  return c;
+}
+
+CanRun run_can_probe(const std::string& bin_dir, const std::string& tmp) {
+  const std::string source = TROCAR_PERF_SOURCE_DIR;
+  const std::string test = bin_dir + "/hil_daemon_test";
+  const std::string drive = bin_dir + "/trocar-sim-drive";
+  const std::string config = source + "/tests/hil/trocard-canopen-hil.yaml";
+  const std::string runner = source + "/tests/hil/run-in-qemu.sh";
+  const std::string candump = access("/usr/bin/candump", X_OK) == 0 ? "/usr/bin/candump" : "";
+  CanRun none;
+  if (access(test.c_str(), X_OK) != 0 || access(drive.c_str(), X_OK) != 0) {
+    none.error = "needs hil_daemon_test and trocar-sim-drive in " + bin_dir + " (a build tree)";
+    return none;
+  }
+  if (candump.empty()) {
+    none.error = "needs candump (Debian can-utils)";
+    return none;
+  }
+  const std::string filter = "--gtest_filter=HilDaemonTest.Tracks*";
+  std::vector<std::string> cmd;
+  std::string where;
+  if (native_vcan()) {
+    cmd = {test, "--gtest_color=no", filter};
+    where = "native vcan";
+  } else {
+    if (access(runner.c_str(), X_OK) != 0) {
+      none.error = "this kernel has no vcan and the qemu runner " + runner + " is missing";
+      return none;
+    }
+    cmd = {runner, "--timeout", "240", "--smp", "1", "--bin", drive, "--bin", test, "--bin",
+           candump, "--file", config, "--run",
+           "TROCAR_REQUIRE_VCAN=1 TROCAR_HIL_CONFIG=/data/trocard-canopen-hil.yaml "
+           "TROCAR_DRIVE_EMULATOR=/bin/trocar-sim-drive TROCAR_CANDUMP=/bin/candump "
+           "hil_daemon_test --gtest_color=no " + filter};
+    where = "vcan in a qemu TCG guest";
+  }
+  std::vector<std::string> env;
+  if (native_vcan()) {
+    env = {"TROCAR_REQUIRE_VCAN=1", "TROCAR_HIL_CONFIG=" + config,
+           "TROCAR_DRIVE_EMULATOR=" + drive, "TROCAR_CANDUMP=" + candump};
+  }
+  const std::string log = tmp + "/can.log";
+  const Finished f = run_process(cmd, 300.0, log, env);
+  {
+    std::ofstream o(tmp + "/can.out");
+    o << f.out;
+  }
+  CanRun c = parse_can_run(f.out);
+  c.where = where;
+  c.log = tmp + "/can.out";
+  if (f.exit_code != 0) {
+    c.ok = false;
+    c.error = "the HIL tracking run exited " + std::to_string(f.exit_code) +
+              (f.timed_out ? " (killed after its deadline)" : "") + " (output " + c.log + ")";
+  }
+  return c;
+}
+
 }  // namespace
+
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -936,46 +1069,74 @@ int main(int argc, char** argv) {
   }
 
   // ---------------------------------------------------------------- CAN
+  // The real daemon on the canopen backend against trocar-sim-drive on a kernel vcan, with candump
+  // beside it: hil_daemon_test's tracking case, which prints the wire figures as "HIL ..." lines.
+  // Natively where vcan0 exists, else through the qemu HIL runner (tests/hil/run-in-qemu.sh).
+  progress("CAN: the daemon over vcan (tracking case of hil_daemon_test)");
+  const CanRun can = plan.short_mode ? CanRun{false, "short mode: the vcan run takes ~20 s "
+                                                     "(qemu boot and 8 s of tracking); a full "
+                                                     "run measures it", "", {}}
+                                     : run_can_probe(bin_dir, tmp);
+  if (!can.ok && !can.log.empty()) keep_logs = true;
   {
     const std::string g = "CAN (CiA 402 over SocketCAN)";
-    const bool vcan = access("/sys/module/vcan", F_OK) == 0;
-    const std::string why =
-        vcan ? "vcan is available here, but trocar-perf's CAN probe is not written yet"
-             : "this host kernel has no vcan: needs the qemu HIL runner (tests/hil, being built)";
-    // Worst-case classic frame with 8 data bytes: 111 bits + ⌊(34 + 64 − 1)/4⌋ = 24 stuff bits.
-    const double bits_per_cycle = static_cast<double>(base.canopen.bit_rate) * base.period_s;
-    Row s;
-    s.id = "can_sync_tpdo_rpdo";
-    s.group = g;
-    s.metric = "SYNC → TPDO → RPDO per cycle";
-    s.unit = "µs";
-    s.not_measured = why;
-    s.limit = 1000.0;
-    s.limit_text = "one period";
+    const std::string why = can.ok ? "" : can.error;
+    const double period_us = can.period_ms * 1e3;
+    const auto row = [&](const char* id, const char* metric, const char* unit) {
+      Row r;
+      r.id = id;
+      r.group = g;
+      r.metric = metric;
+      r.unit = unit;
+      r.not_measured = why;
+      return r;
+    };
+    Row s = row("can_sync_tpdo_rpdo", "SYNC → both drives' TPDO1 on the wire, median", "µs");
+    Row t = row("can_tpdo_rpdo", "last TPDO1 → the master's next RPDO, median", "µs");
+    if (can.ok) {
+      s.figure = can.sync_to_tpdo_median_us;
+      s.limit = period_us;
+      s.limit_text = "one control period (" + fmt(can.period_ms) + " ms, " + can.where + ")";
+      s.ratio = *s.figure / period_us;
+      s.note = "p99 " + fmt(can.sync_to_tpdo_p99_us) + " µs; 2 drives, classic CAN";
+      t.figure = can.tpdo_to_rpdo_median_us;
+      t.limit = period_us;
+      t.limit_text = s.limit_text;
+      t.ratio = *t.figure / period_us;
+      t.note = "p99 " + fmt(can.tpdo_to_rpdo_p99_us) +
+               " µs: the master reads at its next tick, computes, writes RPDO then SYNC";
+    }
     add(s);
-    Row f;
-    f.id = "can_frames_per_cycle";
-    f.group = g;
-    f.metric = "frames per cycle";
-    f.unit = "frames";
-    f.not_measured = why;
-    f.limit = bits_per_cycle / 135.0;
-    f.limit_text = "classic CAN " + fmt(base.canopen.bit_rate * 1e-6) +
-                   " Mbit/s at 1 kHz, worst-case 8-byte frames (135 bit)";
+    add(t);
+    Row f = row("can_frames_per_cycle", "frames per cycle on the wire (2 joints)", "frames");
+    Row lc = row("can_bus_load_classic", "bus load on the wire, classic CAN (2 joints)", "%");
+    if (can.ok) {
+      // Worst-case classic frame with 8 data bytes: 111 bits + ⌊(34 + 64 − 1)/4⌋ = 24 stuff bits.
+      const double bits_per_cycle = can.bit_rate * can.period_ms * 1e-3;
+      f.figure = can.frames_per_cycle;
+      f.limit = bits_per_cycle / 135.0;
+      f.limit_text = "worst-case 8-byte frames (135 bit) that fit one " + fmt(can.period_ms) +
+                     " ms period at " + fmt(can.bit_rate * 1e-6) + " Mbit/s";
+      f.ratio = *f.figure / *f.limit;
+      lc.figure = can.measured_load_pct;
+      lc.limit = 100.0;
+      lc.limit_text = "the bit rate (" + fmt(can.bit_rate * 1e-6) + " Mbit/s)";
+      lc.ratio = *lc.figure / 100.0;
+      lc.target = "≤ 80 % (configs above are refused)";
+      lc.note = "computed worst case at 1 kHz: 2 joints " + fmt(can.classic_2j_1khz_pct) +
+                " %, 11 joints " + fmt(can.classic_11j_1khz_pct) + " %";
+    }
     add(f);
-    Row lc;
-    lc.id = "can_bus_load_classic";
-    lc.group = g;
-    lc.metric = "bus load, classic CAN";
-    lc.unit = "%";
-    lc.not_measured = why;
-    lc.limit = 100.0;
-    lc.limit_text = fmt(bits_per_cycle) + " bit per cycle";
     add(lc);
-    Row lf = lc;
-    lf.id = "can_bus_load_fd";
-    lf.metric = "bus load, CAN FD";
-    lf.limit_text = "nominal/data bit rate of the FD config (e.g. 1/5 Mbit/s)";
+    Row lf = row("can_bus_load_fd", "bus load, CAN FD (same frames, BRS), computed", "%");
+    if (can.ok) {
+      lf.figure = can.fd_2j_1khz_5m_pct;
+      lf.limit = 100.0;
+      lf.limit_text = "nominal 1 Mbit/s, data 5 Mbit/s, 2 joints at 1 kHz";
+      lf.ratio = *lf.figure / 100.0;
+      lf.note = "11 joints at 1 kHz: " + fmt(can.fd_11j_1khz_5m_pct) +
+                " % (arbitration at the nominal rate dominates; needs several joints per frame)";
+    }
     add(lf);
   }
 

@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <map>
@@ -13,8 +14,26 @@
 namespace trocar::ctl {
 namespace {
 
+// Messages quote what the file holds; control bytes are shown as \xNN so the message stays one
+// printable line (a NUL would cut it short wherever it is printed as a C string).
+std::string printable(const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", static_cast<unsigned>(u));
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
 [[noreturn]] void bad(const std::string& where, const std::string& why) {
-  throw CtlError(kExitUsage, where + ": " + why);
+  throw CtlError(kExitUsage, printable(where + ": " + why));
 }
 
 std::string trim(const std::string& s) {
@@ -38,9 +57,16 @@ double number(const std::string& cell, const std::string& where) {
   errno = 0;
   char* end = nullptr;
   const double v = std::strtod(cell.c_str(), &end);
-  if (end == cell.c_str() || *end != '\0' || errno == ERANGE) {
+  // The whole cell must be the number: strtod stops at an embedded NUL byte, which `*end != 0`
+  // would take for the end of the cell ("0\0junk" read as 0; found by fuzz_trajectory_file).
+  if (end == cell.c_str() || end != cell.c_str() + cell.size()) {
     bad(where, "'" + cell + "' is not a number");
   }
+  // ERANGE on overflow (±HUGE_VAL) is refused; on underflow strtod returns the correctly rounded
+  // tiny value (subnormal or 0), which is the cell's number as closely as a double holds it —
+  // refusing it made "4.9406564584124654e-324" a non-number while "0x1p-1074", the same double,
+  // was accepted (found by fuzz_trajectory_file: %.17g of an accepted value did not read back).
+  if (errno == ERANGE && std::fabs(v) > 1.0) bad(where, "'" + cell + "' is out of range");
   if (!std::isfinite(v)) bad(where, "'" + cell + "' is not finite");
   return v;
 }
@@ -188,9 +214,9 @@ trajectory::JointTrajectory parse_trajectory_yaml(const std::string& text,
     }
     r.finish();
   } catch (const config::ConfigError& e) {
-    throw CtlError(kExitUsage, e.what());
+    throw CtlError(kExitUsage, printable(e.what()));
   } catch (const YAML::Exception& e) {
-    throw CtlError(kExitUsage, source + ": " + e.what());
+    throw CtlError(kExitUsage, printable(source + ": " + e.what()));
   }
   check_points(t, source);
   return t;

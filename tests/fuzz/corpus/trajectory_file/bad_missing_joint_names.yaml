@@ -1,0 +1,2 @@
+points:
+  - {time_from_start: 1.0, positions: [0.1]}

@@ -1,0 +1,1 @@
+joint_names: [joint_10]

@@ -1,0 +1,3 @@
+joint_names: []
+points:
+  - {time_from_start: 1.0, positions: []}

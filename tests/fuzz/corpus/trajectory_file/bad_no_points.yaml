@@ -1,0 +1,2 @@
+joint_names: [joint_10]
+points: []

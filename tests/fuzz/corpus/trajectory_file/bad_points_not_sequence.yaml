@@ -1,0 +1,2 @@
+joint_names: [joint_10]
+points: {time_from_start: 1.0}

@@ -1,0 +1,3 @@
+joint_names: [joint_10]
+points: []
+speed: 3

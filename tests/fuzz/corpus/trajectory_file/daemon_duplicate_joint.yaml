@@ -1,0 +1,3 @@
+joint_names: [joint_10, joint_10]
+points:
+  - {time_from_start: 1.0, positions: [0.1, 0.1]}
