@@ -478,7 +478,12 @@ void DdsBridge::on_outcome(runtime::ControlLoop& loop, const trajectory::Outcome
     ++counters_.trajectories_succeeded;
   } else {
     if (o.kind == trajectory::OutcomeKind::kAborted) ++counters_.trajectories_aborted;
-    if (o.kind == trajectory::OutcomeKind::kRejected) ++counters_.trajectories_rejected;
+    if (o.kind == trajectory::OutcomeKind::kRejected) {
+      ++counters_.trajectories_rejected;
+      // As every other refusal's text, this one (rejected at activation, by the RT side's
+      // stitch) starts with the reason's stable name, so that clients can parse it (soak K2).
+      r.reason_text = std::string(trajectory::to_string(o.violation.reason)) + ": " + r.reason_text;
+    }
     if (t.started && t.duration_s > 0) {
       r.progress = std::clamp(static_cast<double>(clock_ns(CLOCK_MONOTONIC) - t.first_tick_ns) *
                                   1e-9 / t.duration_s, 0.0, 1.0);
