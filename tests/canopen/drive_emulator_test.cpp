@@ -96,6 +96,30 @@ TEST_F(DriveEmulatorTest, SendsTpdosOnlyOnSyncAndOnlyWhenOperational) {
   EXPECT_EQ(frames[0].data[1], 0x02);  // + remote
 }
 
+TEST_F(DriveEmulatorTest, DelayedTpdosLeaveTheirDelayAfterTheSyncInOrder) {
+  ASSERT_EQ(abort_of(od::kTpdoCommunication, 1, 0x183 | canopen::kPdoInvalid, 4), 0U);
+  ASSERT_EQ(abort_of(od::kTpdoMapping, 1, 0x60410010, 4), 0U);
+  ASSERT_EQ(abort_of(od::kTpdoMapping, 0, 1, 1), 0U);
+  ASSERT_EQ(abort_of(od::kTpdoCommunication, 2, 1, 1), 0U);
+  ASSERT_EQ(abort_of(od::kTpdoCommunication, 1, 0x183, 4), 0U);
+  send(canopen::encode_nmt(canopen::NmtCommand::kStart, 3));
+  take();
+  drives.drive(0).delay_tpdos(std::chrono::milliseconds(5));
+  send(canopen::encode_sync());  // + 0.1 ms
+  drives.advance(std::chrono::milliseconds(2));
+  send(canopen::encode_sync());
+  drives.advance(std::chrono::milliseconds(2));  // 4.2 ms after the first SYNC
+  EXPECT_TRUE(take().empty());
+  drives.advance(std::chrono::milliseconds(1));  // 5.2 ms: the first one is due
+  EXPECT_EQ(take().size(), 1U);
+  drives.advance(std::chrono::milliseconds(2));  // 7.2 ms: the second (SYNC at 2.1 ms)
+  EXPECT_EQ(take().size(), 1U);
+  EXPECT_EQ(drives.drive(0).counters().tpdos_delayed, 2U);
+  drives.drive(0).delay_tpdos(std::chrono::microseconds(0));
+  send(canopen::encode_sync());
+  EXPECT_EQ(take().size(), 1U);  // at once again
+}
+
 TEST_F(DriveEmulatorTest, AppliesSynchronousRpdoOnlyAtTheNextSync) {
   // Map RPDO1 as the master does: 0x6040, 0x6071.
   ASSERT_EQ(abort_of(od::kRpdoCommunication, 1, 0x203 | canopen::kPdoInvalid, 4), 0U);

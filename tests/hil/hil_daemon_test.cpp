@@ -746,6 +746,33 @@ TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFault) {
   EXPECT_LE(many.safe_tick - many.fault_tick, bus_stale - max_age + 2U);
 }
 
+TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelaysFault) {
+  // Node 10 answers each SYNC 6 ms (1.5 periods) late: its feedback is read one cycle later
+  // than usual, an age of 1-2 cycles, within max_feedback_age_cycles: tolerated.
+  const FaultClient late = run_fault("TPDOs 6 ms late", [] { control("delay-tpdos 10 6"); }, 200);
+  control("delay-tpdos 10 0");
+  ASSERT_TRUE(late.error.empty()) << late.error;
+  EXPECT_EQ(late.fault.code, safety::FaultCode::kNone) << late.fault_text;
+  EXPECT_EQ(late.fault_tick, 0U);
+  // 40 ms late (10 periods): the first delayed TPDO comes 10 cycles after the injection, so the
+  // age passes max_feedback_age_cycles first: stale feedback.
+  const std::uint32_t max_age = config_.safety.max_feedback_age_cycles;
+  const FaultClient later =
+      run_fault("TPDOs 40 ms late", [] { control("delay-tpdos 10 40"); }, 100);
+  const std::string summary = read_file(kEmulatorOut);
+  finish();
+  ASSERT_TRUE(later.error.empty()) << later.error;
+  EXPECT_EQ(later.fault.code, safety::FaultCode::kStaleFeedback) << later.fault_text;
+  EXPECT_EQ(later.fault.joint, 0) << later.fault_text;
+  ASSERT_GT(later.fault_tick, 0U);
+  EXPECT_LE(later.fault_tick - later.injected_tick, max_age + 1 + 3U);
+  ASSERT_GT(later.safe_tick, 0U);
+  // Torque is off at the fault; the drive's disabled statusword comes back 40 ms late, with the
+  // rest of its TPDOs: 10 periods + 2 of slack.
+  const auto delay_cycles = static_cast<std::uint64_t>(std::ceil(40.0 / period_ms(config_)));
+  EXPECT_LE(later.safe_tick - later.fault_tick, delay_cycles + 2U);
+}
+
 TEST_F(HilDaemonTest, SigkilledDaemonLeavesTheDrivesToQuickStopOnMasterHeartbeatLoss) {
   // The daemon in its own process, tracking the sawtooth; killed with SIGKILL while tracking.
   std::fflush(stdout);

@@ -405,6 +405,11 @@ void DriveEmulator::send_tpdos(Transport& tx) {
     }
     f.length = static_cast<std::uint8_t>(at);
     ++counters_.tpdos;
+    if (tpdo_delay_.count() > 0) {
+      delayed_.emplace_back(last_sync_ + tpdo_delay_, f);
+      ++counters_.tpdos_delayed;
+      continue;
+    }
     send(f, tx);
   }
 }
@@ -460,6 +465,10 @@ void DriveEmulator::handle(const Frame& frame, Nanos now, Transport& tx) {
 }
 
 void DriveEmulator::tick(Nanos now, Transport& tx) {
+  while (!delayed_.empty() && delayed_.front().first <= now) {
+    send(delayed_.front().second, tx);
+    delayed_.pop_front();
+  }
   const std::uint32_t producer_ms = od_.at(key(od::kProducerHeartbeatTime, 0)).value;
   if (heartbeat_enabled_ && producer_ms != 0 && nmt_ != NmtState::kBootUp &&
       now - last_heartbeat_sent_ >= std::chrono::milliseconds(producer_ms)) {

@@ -18,6 +18,7 @@
 // missing); NODE 0 means every node:
 //   fault NODE CODE          EMCY + Fault with CODE (e.g. 0x2310)
 //   drop-tpdos NODE K        drop the TPDOs (TPDO1 and TPDO2) of the next K SYNCs
+//   delay-tpdos NODE MS      send each TPDO MS ms after its SYNC from now on (0: at once)
 //   heartbeat NODE on|off    start/stop the heartbeat producer only
 //   silent NODE on|off       send nothing at all (dead node)
 //   jump NODE RAD            encoder jump: add RAD to the reported position
@@ -165,6 +166,12 @@ std::string apply_control(const std::string& line, DriveGroup& group,
     } else if (verb == "drop-tpdos") {
       const auto k = static_cast<std::uint32_t>(std::stoul(arg, nullptr, 0));
       for (auto* d : targets) d->drop_tpdos(2 * k);  // TPDO1 and TPDO2 of each SYNC
+    } else if (verb == "delay-tpdos") {
+      const double ms = std::stod(arg);
+      if (!(ms >= 0.0 && ms <= 10000.0)) return verb + ": '" + arg + "' ms is outside 0..10000";
+      for (auto* d : targets) {
+        d->delay_tpdos(std::chrono::microseconds(std::llround(ms * 1e3)));
+      }
     } else if (verb == "heartbeat" || verb == "silent") {
       bool v = false;
       if (!on_off(arg, v)) return verb + ": '" + arg + "' is neither on nor off";
@@ -395,12 +402,13 @@ int main(int argc, char** argv) {
       const auto& c = d.counters();
       std::printf(
           "node %u: state='%s' syncs=%llu rpdos=%llu tpdos=%llu sdo=%llu emcy=%llu "
-          "quick_stops=%llu master_heartbeat_losses=%llu position=%.6f\n",
+          "quick_stops=%llu master_heartbeat_losses=%llu tpdos_delayed=%llu position=%.6f\n",
           d.node_id(), trocar::canopen::to_string(d.state()),
           static_cast<unsigned long long>(c.syncs), static_cast<unsigned long long>(c.rpdos),
           static_cast<unsigned long long>(c.tpdos), static_cast<unsigned long long>(c.sdo_requests),
           static_cast<unsigned long long>(c.emcys), static_cast<unsigned long long>(c.quick_stops),
-          static_cast<unsigned long long>(c.master_heartbeat_losses), d.joint().position());
+          static_cast<unsigned long long>(c.master_heartbeat_losses),
+          static_cast<unsigned long long>(c.tpdos_delayed), d.joint().position());
     }
     // The channel's own counters: a frame the kernel refused (queue full) never reached the
     // master, which then sees a late heartbeat or a missing TPDO.

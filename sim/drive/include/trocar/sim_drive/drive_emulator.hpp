@@ -8,8 +8,10 @@
 
 #include <chrono>
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <memory>
+#include <utility>
 
 #include "trocar/canopen/cia402.hpp"
 #include "trocar/canopen/codec.hpp"
@@ -45,6 +47,7 @@ struct EmulatorCounters {
   std::uint64_t emcys = 0;
   std::uint64_t master_heartbeat_losses = 0;
   std::uint64_t quick_stops = 0;  ///< entries into quick stop active.
+  std::uint64_t tpdos_delayed = 0;  ///< TPDOs sent late by delay_tpdos().
 };
 
 class DriveEmulator {
@@ -78,6 +81,9 @@ class DriveEmulator {
   void inject_fault(std::uint16_t error_code, Transport& tx);
   /// Drops the next `count` TPDO transmissions (each of TPDO1 and TPDO2 counts one).
   void drop_tpdos(std::uint32_t count) noexcept { drop_tpdos_ = count; }
+  /// Sends each TPDO `delay` after the SYNC that produced it instead of at once (0: at once);
+  /// the frames keep their order and content (a drive whose bus access is late).
+  void delay_tpdos(std::chrono::microseconds delay) noexcept { tpdo_delay_ = delay; }
   /// Adds `offset` [rad] to the reported position from now on (an encoder jump).
   void jump_encoder(double offset) noexcept { encoder_offset_ += offset; }
   /// Silent: sends nothing at all (dead node), still listens.
@@ -148,6 +154,8 @@ class DriveEmulator {
   bool master_armed_ = false;
   bool master_lost_ = false;
   std::uint32_t drop_tpdos_ = 0;
+  std::chrono::microseconds tpdo_delay_{0};
+  std::deque<std::pair<Nanos, Frame>> delayed_;  ///< TPDOs waiting for their send time
   double encoder_offset_ = 0.0;
   bool deferred_sync_ = false;
   bool sync_pending_ = false;
