@@ -49,7 +49,9 @@ add_test(NAME hil_daemon_vcan_qemu
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-in-qemu.sh --timeout 400 --smp 1
     --bin $<TARGET_FILE:trocar-sim-drive>
     --bin $<TARGET_FILE:hil_daemon_test>
+    --bin $<TARGET_FILE:trocard>
+    --bin $<TARGET_FILE:trocarctl>
     --bin ${TROCAR_CANDUMP}
     --file ${CMAKE_CURRENT_SOURCE_DIR}/trocard-canopen-hil.yaml
-    --run "TROCAR_REQUIRE_VCAN=1 TROCAR_HIL_CONFIG=/data/trocard-canopen-hil.yaml TROCAR_DRIVE_EMULATOR=/bin/trocar-sim-drive TROCAR_CANDUMP=/bin/candump hil_daemon_test --gtest_color=no --gtest_filter=HilDaemonTest.*")
+    --run "TROCAR_REQUIRE_VCAN=1 TROCAR_HIL_CONFIG=/data/trocard-canopen-hil.yaml TROCAR_DRIVE_EMULATOR=/bin/trocar-sim-drive TROCAR_CANDUMP=/bin/candump TROCAR_TROCARD=/bin/trocard TROCAR_TROCARCTL=/bin/trocarctl hil_daemon_test --gtest_color=no --gtest_filter=HilDaemonTest.*")
 set_tests_properties(hil_daemon_vcan_qemu PROPERTIES TIMEOUT 450 LABELS "hil;qemu" RUN_SERIAL TRUE)

@@ -124,6 +124,24 @@ void stop_process(pid_t& pid, int sig = SIGTERM) {
   pid = 0;
 }
 
+/// Runs `args` to completion (at most `timeout_s`), stdout and stderr to `log`; its exit code,
+/// 124 when it had to be killed.
+int run_to_end(const std::vector<std::string>& args, const char* log, double timeout_s) {
+  pid_t pid = spawn(args, log, log);
+  if (pid <= 0) return -1;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < until) {
+    int status = 0;
+    if (::waitpid(pid, &status, WNOHANG) == pid) {
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, nullptr, 0);
+  return 124;
+}
+
 /// One line of `candump -L`: "(1700000000.123456) vcan0 18A#2700E80300000000".
 struct WireFrame {
   double t = 0.0;
@@ -771,6 +789,78 @@ TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelay
   // rest of its TPDOs: 10 periods + 2 of slack.
   const auto delay_cycles = static_cast<std::uint64_t>(std::ceil(40.0 / period_ms(config_)));
   EXPECT_LE(later.safe_tick - later.fault_tick, delay_cycles + 2U);
+}
+
+TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOverDds) {
+  // The shipped executables end to end: build/bin/trocard on the canopen backend (the HIL config
+  // with DDS on, the built-in loopback-only Cyclone config on the guest's lo), driven by
+  // build/bin/trocarctl over DDS, the drives emulated on vcan0.
+  const char* trocard = std::getenv("TROCAR_TROCARD");
+  const char* trocarctl = std::getenv("TROCAR_TROCARCTL");
+  std::string yaml = read_file(config_path());
+  const std::string off = "dds:\n  enabled: false";
+  ASSERT_NE(yaml.find(off), std::string::npos) << "the HIL config no longer says " << off;
+  yaml.replace(yaml.find(off), off.size(), "dds:\n  enabled: true\n  domain_id: 7");
+  const char* config = "/tmp/trocard-hil-dds.yaml";
+  {
+    std::ofstream out(config);
+    out << yaml;
+  }
+  const char* daemon_log = "/tmp/trocar-hil-trocard.log";
+  pid_t daemon = spawn({trocard != nullptr ? trocard : "trocard", "--config", config}, daemon_log,
+                       daemon_log);
+  ASSERT_GT(daemon, 0) << "cannot start trocard";
+  const std::string ctl = trocarctl != nullptr ? trocarctl : "trocarctl";
+  const auto run_ctl = [&](std::vector<std::string> args, const char* log) {
+    std::vector<std::string> cmd = {ctl, "--arm", "hil0", "--domain", "7", "--timeout", "20"};
+    cmd.insert(cmd.end(), args.begin(), args.end());
+    return run_to_end(cmd, log, 60.0);
+  };
+  // Enable; refused (exit 4) while the drives' first feedback is not steady yet: retry.
+  int enable = -1;
+  for (int i = 0; i < 20 && enable != 0; ++i) {
+    enable = run_ctl({"enable"}, "/tmp/trocar-hil-enable.log");
+    if (enable != 0) std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  }
+  ASSERT_EQ(enable, 0) << read_file("/tmp/trocar-hil-enable.log") << read_file(daemon_log);
+  const int send = run_ctl({"send", "--reference", "sawtooth", "--smoothed", "--duration", "4",
+                            "--joints", "joint_10,joint_11", "--wait"},
+                           "/tmp/trocar-hil-send.log");
+  const std::string send_out = read_file("/tmp/trocar-hil-send.log");
+  EXPECT_EQ(send, 0) << send_out << read_file(daemon_log);
+  EXPECT_NE(send_out.find("succeeded"), std::string::npos) << send_out;
+  const int status = run_ctl({"status"}, "/tmp/trocar-hil-status.log");
+  const std::string status_out = read_file("/tmp/trocar-hil-status.log");
+  EXPECT_EQ(status, 0) << status_out;
+  EXPECT_NE(status_out.find("enabled"), std::string::npos) << status_out;
+  ASSERT_EQ(::kill(daemon, SIGTERM), 0);
+  int wstatus = 0;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (::waitpid(daemon, &wstatus, WNOHANG) != daemon) {
+    ASSERT_LT(std::chrono::steady_clock::now(), until) << "trocard ignored SIGTERM";
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << read_file(daemon_log);
+  std::printf("HIL trocard: enable -> %d, send (4 s sawtooth) -> %d, status -> %d, SIGTERM -> exit "
+              "%d\n%s",
+              enable, send, status, WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1,
+              send_out.c_str());
+  const std::vector<WireFrame> wire = finish();
+  // On the wire: the boot (NMT start to both nodes), the enable sequence and the controlled stop.
+  bool nmt_start = false;
+  std::vector<std::uint16_t> controlwords;
+  for (const WireFrame& w : wire) {
+    if (w.id == 0x000 && w.data.size() == 2 && w.data[0] == 0x01) nmt_start = true;
+    if (w.id == 0x200U + kNode10 && w.data.size() == 4) {
+      const std::uint16_t c = w.u16(0);
+      if (controlwords.empty() || controlwords.back() != c) controlwords.push_back(c);
+    }
+  }
+  EXPECT_TRUE(nmt_start);
+  ASSERT_GE(controlwords.size(), 4U);
+  EXPECT_EQ(std::vector<std::uint16_t>(controlwords.begin(), controlwords.begin() + 4),
+            (std::vector<std::uint16_t>{0x00, 0x06, 0x07, 0x0F}));
+  EXPECT_EQ(controlwords.back(), 0x00);
 }
 
 TEST_F(HilDaemonTest, SigkilledDaemonLeavesTheDrivesToQuickStopOnMasterHeartbeatLoss) {
