@@ -26,6 +26,7 @@ foreach(case
     TwoArmsTest.EachDaemonObeysOnlyItsOwnArmsCommands
     DaemonKilledTest.StatusExitsThreeWithinItsTimeoutAndWatcherReportsDeadlineMissed
     ShutdownTest.SigtermMidTrajectoryHoldsDisablesAndExitsZero
+    RestartTest.KilledDaemonRestartsDisabledWithTheWeightsOfItsLastCleanStop
     UsageTest.BadOptionsAndFilesExitTwoNamingWhatAndWhy)
   add_test(NAME integration.${case} COMMAND integration_test --gtest_filter=${case} --gtest_color=no)
   set_tests_properties(integration.${case} PROPERTIES TIMEOUT 120 LABELS "integration;dds"

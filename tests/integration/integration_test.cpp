@@ -410,6 +410,61 @@ TEST(ShutdownTest, SigtermMidTrajectoryHoldsDisablesAndExitsZero) {
   }
 }
 
+TEST(RestartTest, KilledDaemonRestartsDisabledWithTheWeightsOfItsLastCleanStop) {
+  // Fault matrix row "daemon restarted" (issue 8): a restarted trocard comes up disabled and
+  // reloads the learned weights of its last clean stop; a SIGKILLed run leaves them untouched
+  // (weights are written only on a clean stop, never mid-fault or half-written).
+  assert_loopback_only();
+  Harness h(9);
+  const std::string arm = arm_for();
+  const std::string state = h.dir() + "/state";
+  const std::string config = h.dir() + "/trocard-restart.yaml";
+  {
+    Process print({kTrocard, "--print-default-config"}, h.dir() + "/default-config.yaml");
+    ASSERT_EQ(print.wait_exit(10000), std::optional<int>(0)) << print.output();
+    std::string yaml = print.output();
+    const std::string key = "state_directory: \"\"";
+    ASSERT_NE(yaml.find(key), std::string::npos) << yaml;
+    yaml.replace(yaml.find(key), key.size(), "state_directory: \"" + state + "\"");
+    std::ofstream(config) << yaml;
+  }
+  const std::string weights = state + "/" + arm + ".weights";
+  const auto learn = [&](const char* seconds) {
+    ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
+    const CtlRun r = h.ctl(arm, {"send", "--reference", "sine", "--amplitude", "0.2", "--period",
+                                 "1", "--duration", seconds, "--smoothed", "--wait"},
+                           5.0, 30000);
+    ASSERT_EQ(r.code, 0) << r.output;
+  };
+  // Run 1: fresh, learns, stops cleanly: the weights are saved.
+  auto d1 = h.start_daemon(arm, {"--config", config});
+  EXPECT_NE(d1->output().find("starting fresh: no learned weights"), std::string::npos)
+      << d1->output();
+  learn("3");
+  stop_daemon(*d1);
+  EXPECT_NE(d1->output().find("learned weights saved to " + weights), std::string::npos)
+      << d1->output();
+  const std::string saved = read_file(weights);
+  ASSERT_FALSE(saved.empty()) << weights;
+  // Run 2: loads them, comes up disabled, learns more, is SIGKILLed: nothing is written.
+  auto d2 = h.start_daemon(arm, {"--config", config});
+  EXPECT_NE(d2->output().find("learned weights loaded from " + weights), std::string::npos)
+      << d2->output();
+  EXPECT_EQ(h.state(arm), "disabled");
+  learn("2");
+  d2->kill(SIGKILL);
+  ASSERT_TRUE(d2->wait_exit(5000).has_value());
+  EXPECT_EQ(read_file(weights), saved) << "a killed daemon changed the saved weights";
+  // Run 3: after the kill, disabled again, with run 1's weights; refuses to move until enabled.
+  auto d3 = h.start_daemon(arm, {"--config", config});
+  EXPECT_NE(d3->output().find("learned weights loaded from " + weights), std::string::npos)
+      << d3->output();
+  EXPECT_EQ(h.state(arm), "disabled");
+  const CtlRun refused = h.ctl(arm, {"send", "--reference", "sine", "--duration", "1", "--wait"});
+  EXPECT_EQ(refused.code, 4) << refused.output;  // rejected: not enabled
+  stop_daemon(*d3);
+}
+
 TEST(UsageTest, BadOptionsAndFilesExitTwoNamingWhatAndWhy) {
   assert_loopback_only();
   Harness h(7);
