@@ -12,7 +12,7 @@ PACKAGES=(
   can-utils rt-tests gnuplot-nox
   qemu-system-x86 linux-image-amd64 busybox-static
   systemd dpkg-dev binutils openssl shellcheck
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-format
 )
 
 missing=()

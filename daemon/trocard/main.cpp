@@ -5,9 +5,9 @@
 // progress, and performs the controlled stop on SIGTERM/SIGINT (hold → disable → HAL shutdown).
 // With dds.enabled, the DDS bridge (trocar::bridge) is a client of that same thread: every DDS call
 // of the daemon happens there, none on the RT thread.
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -38,7 +38,8 @@ int main(int argc, char** argv) {
                  "validate a config and exit (0 valid, 2 invalid with the reason)");
   app.add_flag("--print-default-config", print_default, "print the shipped sim config and exit");
   app.add_option("--log-level", log_level, "override log_level of the config");
-  app.add_option("--duration", duration_s, "stop by itself after this many seconds (0: run until SIGTERM)")
+  app.add_option("--duration", duration_s,
+                 "stop by itself after this many seconds (0: run until SIGTERM)")
       ->check(CLI::Range(0.0, 1e9));
   app.add_option("--arm-id", arm_id, "override arm_id of the config (also the DDS partition)");
   app.add_option("--dds-domain", dds_domain, "override dds.domain_id of the config")

@@ -3,11 +3,11 @@
 
 #include <gtest/gtest.h>
 
-#include "trocar/testing/canopen/emulated_bus.hpp"
 #include "trocar/canopen/cia402.hpp"
 #include "trocar/canopen/codec.hpp"
 #include "trocar/canopen/drive_pdo.hpp"
 #include "trocar/testing/allocation_counter.hpp"
+#include "trocar/testing/canopen/emulated_bus.hpp"
 
 namespace trocar::canopen {
 namespace {

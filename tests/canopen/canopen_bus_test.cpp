@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "trocar/testing/canopen/emulated_bus.hpp"
 #include "trocar/canopen/bus_load.hpp"
 #include "trocar/canopen/sdo_client.hpp"
+#include "trocar/testing/canopen/emulated_bus.hpp"
 
 namespace trocar::canopen {
 namespace {

@@ -105,8 +105,8 @@ TEST_F(ControllerTest, ComputedTorqueWithoutModelFallsBackToPdAndFlags) {
 TEST_F(ControllerTest, RejectsModelOfWrongDof) {
   class TwoDof : public DynamicsModel {
     int dof() const noexcept override { return 2; }
-    void inverse_dynamics(std::span<const double>, std::span<const double>,
-                          std::span<const double>, std::span<double>) noexcept override {}
+    void inverse_dynamics(std::span<const double>, std::span<const double>, std::span<const double>,
+                          std::span<double>) noexcept override {}
   } model;
   Controller ct(one_joint(ControlMode::kComputedTorque));
   EXPECT_THROW(ct.set_model(&model), ConfigError);

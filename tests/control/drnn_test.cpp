@@ -23,7 +23,8 @@ DrnnConfig test_config(int hidden = 6) {
 std::vector<std::vector<double>> random_inputs(int steps, int m, unsigned seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.5, 1.5);
-  std::vector<std::vector<double>> xs(static_cast<std::size_t>(steps), std::vector<double>(static_cast<std::size_t>(m)));
+  std::vector<std::vector<double>> xs(static_cast<std::size_t>(steps),
+                                      std::vector<double>(static_cast<std::size_t>(m)));
   for (auto& x : xs) {
     for (auto& v : x) v = u(rng);
     x.back() = 1.0;  // bias

@@ -67,14 +67,14 @@ TEST(LoopbackConfigTest, BuiltInCopyIsTheShippedFileAndLoopbackOnly) {
 TEST(LoopbackConfigTest, IsLoopbackOnlyRefusesOtherInterfacesMulticastAndForeignPeers) {
   const std::string& x = loopback_config_xml();
   EXPECT_FALSE(is_loopback_only(std::regex_replace(x, std::regex("name=\"lo\""), "name=\"eth0\"")));
-  EXPECT_FALSE(is_loopback_only(std::regex_replace(x, std::regex("<AllowMulticast>false"),
-                                                   "<AllowMulticast>true")));
-  EXPECT_FALSE(is_loopback_only(std::regex_replace(
-      x, std::regex("<Peer address=\"127.0.0.1\"/>"),
-      "<Peer address=\"127.0.0.1\"/><Peer address=\"10.0.0.7\"/>")));
+  EXPECT_FALSE(is_loopback_only(
+      std::regex_replace(x, std::regex("<AllowMulticast>false"), "<AllowMulticast>true")));
+  EXPECT_FALSE(is_loopback_only(
+      std::regex_replace(x, std::regex("<Peer address=\"127.0.0.1\"/>"),
+                         "<Peer address=\"127.0.0.1\"/><Peer address=\"10.0.0.7\"/>")));
   // A commented-out element does not count.
-  EXPECT_FALSE(is_loopback_only(std::regex_replace(
-      x, std::regex("(<NetworkInterface name=\"lo\"/>)"), "<!-- $1 -->")));
+  EXPECT_FALSE(is_loopback_only(
+      std::regex_replace(x, std::regex("(<NetworkInterface name=\"lo\"/>)"), "<!-- $1 -->")));
 }
 
 TEST(LoopbackConfigTest, ParticipantJoinsWithTheBuiltInInlineConfig) {

@@ -163,8 +163,8 @@ TEST(FuzzFindingsTest, F4_ConfigLoaderRefusesSizesThatCannotBePreallocated) {
   huge_ring.replace(huge_ring.find("telemetry_decimation: 1"), 23,
                     "telemetry_decimation: 1\ntelemetry_ring: 1099511627776");
   EXPECT_THROW(runtime::parse_daemon_config(huge_ring, "f4.yaml"), config::ConfigError)
-      << "a telemetry ring of 2^40 records (" << (1099511627776.0 * sizeof(runtime::TelemetryRecord)) / 1e12
-      << " TB) is accepted";
+      << "a telemetry ring of 2^40 records ("
+      << (1099511627776.0 * sizeof(runtime::TelemetryRecord)) / 1e12 << " TB) is accepted";
   // Whatever the shipped max_points is: replace that line.
   std::string plans = shipped;
   const std::size_t at = plans.find("max_points: ");
@@ -203,10 +203,10 @@ TEST(FuzzFindingsTest, F6_YamlNumberWithAnEmbeddedNulIsRefused) {
   EXPECT_THROW(r.read("value", v), config::ConfigError) << "read as " << v;
 }
 
-// F7 (fixed 2026-12-12, found by fuzz_trajectory_file): config::YamlReader refuses a number when strtod
-// sets ERANGE, which it also does on underflow: the subnormal 4.9406564584124654e-324 is "not a
-// number" while 0x1p-1074, the same double, is accepted. Both spellings must read alike (and a
-// tiny decimal as the correctly rounded double, like trocarctl's CSV reader now does).
+// F7 (fixed 2026-12-12, found by fuzz_trajectory_file): config::YamlReader refuses a number when
+// strtod sets ERANGE, which it also does on underflow: the subnormal 4.9406564584124654e-324 is
+// "not a number" while 0x1p-1074, the same double, is accepted. Both spellings must read alike (and
+// a tiny decimal as the correctly rounded double, like trocarctl's CSV reader now does).
 TEST(FuzzFindingsTest, F7_YamlSubnormalReadsAlikeInDecimalAndHex) {
   const YAML::Node root =
       config::load_string("dec: 4.9406564584124654e-324\nhex: 0x1p-1074\n", "f7.yaml");

@@ -98,8 +98,8 @@ Decoded decode_all(const Frame& f) {
 }
 
 bool same_sdo(const canopen::SdoMessage& a, const canopen::SdoMessage& b) {
-  return a.kind == b.kind && a.index == b.index && a.subindex == b.subindex &&
-         a.value == b.value && a.size == b.size;
+  return a.kind == b.kind && a.index == b.index && a.subindex == b.subindex && a.value == b.value &&
+         a.size == b.size;
 }
 
 template <class T, class Eq>
@@ -165,8 +165,7 @@ void check_sdo(const Frame& f, const canopen::SdoMessage& m, bool from_client) {
     case SdoKind::kDownloadRequest:
       TROCAR_FUZZ_CHECK(from_client && cs == 1 && expedited, "download request misread");
       if (m.size > 0) {
-        const Frame re =
-            canopen::encode_sdo_download(1, m.index, m.subindex, m.value, m.size);
+        const Frame re = canopen::encode_sdo_download(1, m.index, m.subindex, m.value, m.size);
         TROCAR_FUZZ_CHECK(same_sdo(canopen::decode_sdo(re, true), m),
                           "download request does not round-trip");
       }
@@ -201,17 +200,17 @@ void check_frame(const Frame& f0) {
   const Frame zeros = with_tail(f0, 0x00);
   const Frame ones = with_tail(f0, 0xFF);
   const Decoded d = decode_all(zeros);
-  TROCAR_FUZZ_CHECK(same_decoded(d, decode_all(ones)),
-                    "a decoder reads payload bytes beyond frame.length " +
-                        std::to_string(f0.length));
+  TROCAR_FUZZ_CHECK(
+      same_decoded(d, decode_all(ones)),
+      "a decoder reads payload bytes beyond frame.length " + std::to_string(f0.length));
   const Frame& f = zeros;
   const std::size_t len = std::min<std::size_t>(f.length, 8);
 
   if (d.nmt) {
     const Frame re = canopen::encode_nmt(d.nmt->command, d.nmt->node);
-    TROCAR_FUZZ_CHECK(is_data(f) && re.id == f.id && re.length == f.length &&
-                          same_payload(re, f, 2),
-                      "NMT does not re-encode");
+    TROCAR_FUZZ_CHECK(
+        is_data(f) && re.id == f.id && re.length == f.length && same_payload(re, f, 2),
+        "NMT does not re-encode");
   }
   if (d.sync) TROCAR_FUZZ_CHECK(is_data(f) && f.id == canopen::kSyncCobId && f.length <= 1, "SYNC");
   if (d.heartbeat) {
@@ -236,16 +235,16 @@ void check_frame(const Frame& f0) {
     return static_cast<std::uint8_t>(g.id - base);
   };
   if (d.rpdo_cst) {
-    const Frame re = canopen::encode_rpdo1(node_of(f, canopen::kRpdo1Base),
-                                           canopen::OperationMode::kCyclicSynchronousTorque,
-                                           *d.rpdo_cst);
+    const Frame re =
+        canopen::encode_rpdo1(node_of(f, canopen::kRpdo1Base),
+                              canopen::OperationMode::kCyclicSynchronousTorque, *d.rpdo_cst);
     TROCAR_FUZZ_CHECK(re.id == f.id && re.length == f.length && same_payload(re, f, len),
                       "RPDO1 (CST) does not re-encode");
   }
   if (d.rpdo_csp) {
-    const Frame re = canopen::encode_rpdo1(node_of(f, canopen::kRpdo1Base),
-                                           canopen::OperationMode::kCyclicSynchronousPosition,
-                                           *d.rpdo_csp);
+    const Frame re =
+        canopen::encode_rpdo1(node_of(f, canopen::kRpdo1Base),
+                              canopen::OperationMode::kCyclicSynchronousPosition, *d.rpdo_csp);
     TROCAR_FUZZ_CHECK(re.id == f.id && re.length == f.length && same_payload(re, f, len),
                       "RPDO1 (CSP) does not re-encode");
   }
@@ -276,9 +275,8 @@ void check_frame(const Frame& f0) {
     TROCAR_FUZZ_CHECK((e.classes & ~0x1FFFFFFFU) == 0, "error classes beyond CAN_ERR_MASK");
   }
   // Only one of the CANopen function codes can claim a frame (they partition the id space).
-  const int claims = (d.nmt ? 1 : 0) + (d.sync ? 1 : 0) + (d.heartbeat ? 1 : 0) +
-                     (d.emcy ? 1 : 0) + ((d.rpdo_cst || d.rpdo_csp) ? 1 : 0) + (d.tpdo1 ? 1 : 0) +
-                     (d.tpdo2 ? 1 : 0);
+  const int claims = (d.nmt ? 1 : 0) + (d.sync ? 1 : 0) + (d.heartbeat ? 1 : 0) + (d.emcy ? 1 : 0) +
+                     ((d.rpdo_cst || d.rpdo_csp) ? 1 : 0) + (d.tpdo1 ? 1 : 0) + (d.tpdo2 ? 1 : 0);
   TROCAR_FUZZ_CHECK(claims <= 1, "frame 0x" + std::to_string(f.id) + " claimed by " +
                                      std::to_string(claims) + " decoders");
 }
@@ -295,10 +293,10 @@ void check_mapping(FuzzedDataProvider& in) {
     const std::size_t bytes_before = m.size_bytes();
     const bool ok = m.add(e, max_bytes);
     const bool valid_bits = e.bits == 8 || e.bits == 16 || e.bits == 32;
-    const bool fits = before < canopen::PdoMapping::kMaxEntries &&
-                      bytes_before + e.bits / 8U <= max_bytes;
-    TROCAR_FUZZ_CHECK(ok == (valid_bits && fits), "PdoMapping::add() accepted " +
-                                                      std::to_string(e.bits) + " bits wrongly");
+    const bool fits =
+        before < canopen::PdoMapping::kMaxEntries && bytes_before + e.bits / 8U <= max_bytes;
+    TROCAR_FUZZ_CHECK(ok == (valid_bits && fits),
+                      "PdoMapping::add() accepted " + std::to_string(e.bits) + " bits wrongly");
     TROCAR_FUZZ_CHECK(m.count() == before + (ok ? 1 : 0), "add() changed a refused mapping");
   }
   std::array<std::uint32_t, canopen::PdoMapping::kMaxEntries> values{};
@@ -308,10 +306,9 @@ void check_mapping(FuzzedDataProvider& in) {
   TROCAR_FUZZ_CHECK(m.pack(v, std::span<std::uint8_t>(buf.data(), m.size_bytes())),
                     "pack() refused a buffer of exactly size_bytes()");
   std::array<std::uint32_t, canopen::PdoMapping::kMaxEntries> back{};
-  TROCAR_FUZZ_CHECK(
-      m.unpack(std::span<const std::uint8_t>(buf.data(), m.size_bytes()),
-               std::span<std::uint32_t>(back.data(), m.count())),
-      "unpack() refused its own pack()");
+  TROCAR_FUZZ_CHECK(m.unpack(std::span<const std::uint8_t>(buf.data(), m.size_bytes()),
+                             std::span<std::uint32_t>(back.data(), m.count())),
+                    "unpack() refused its own pack()");
   for (std::size_t i = 0; i < m.count(); ++i) {
     const unsigned bits = m[i].bits;
     const std::uint32_t mask = bits >= 32 ? 0xFFFFFFFFU : ((1U << bits) - 1U);

@@ -24,9 +24,9 @@ namespace trocar::fuzz {
 }
 
 /// Checks an invariant; on failure reports `what` (a std::string expression, built only then).
-#define TROCAR_FUZZ_CHECK(cond, what)                                                  \
-  do {                                                                                 \
-    if (!(cond)) ::trocar::fuzz::invariant_failed(__FILE__, __LINE__, (what));         \
+#define TROCAR_FUZZ_CHECK(cond, what)                                          \
+  do {                                                                         \
+    if (!(cond)) ::trocar::fuzz::invariant_failed(__FILE__, __LINE__, (what)); \
   } while (0)
 
 /// Open findings (tests/fuzz/README.md, "Findings") that the current run tolerates: the ids in
@@ -47,13 +47,13 @@ struct KnownFinding {
 
 /// Reports finding `id` (an open one, documented in tests/fuzz/README.md): skips the input if
 /// it is allowed, else fails like an invariant.
-#define TROCAR_FUZZ_FINDING(cond, id, what)                                            \
-  do {                                                                                 \
-    if (!(cond)) {                                                                     \
-      if (::trocar::fuzz::allowed(id)) throw ::trocar::fuzz::KnownFinding{id};         \
-      ::trocar::fuzz::invariant_failed(__FILE__, __LINE__,                             \
-                                       std::string("[") + (id) + "] " + (what));       \
-    }                                                                                  \
+#define TROCAR_FUZZ_FINDING(cond, id, what)                                      \
+  do {                                                                           \
+    if (!(cond)) {                                                               \
+      if (::trocar::fuzz::allowed(id)) throw ::trocar::fuzz::KnownFinding{id};   \
+      ::trocar::fuzz::invariant_failed(__FILE__, __LINE__,                       \
+                                       std::string("[") + (id) + "] " + (what)); \
+    }                                                                            \
   } while (0)
 
 /// "%.17g" of a double (for messages).

@@ -42,10 +42,9 @@ void check_accepted(const runtime::DaemonConfig& c) {
                           c.trajectory.joints[j].name == names[j] &&
                           c.safety.joints[j].name == names[j],
                       "joint " + std::to_string(j) + " named differently across sections");
-    TROCAR_FUZZ_CHECK(
-        c.trajectory.joints[j].min_position >= c.safety.joints[j].min_position &&
-            c.trajectory.joints[j].max_position <= c.safety.joints[j].max_position,
-        "joint '" + names[j] + "': soft limits outside the hard limits");
+    TROCAR_FUZZ_CHECK(c.trajectory.joints[j].min_position >= c.safety.joints[j].min_position &&
+                          c.trajectory.joints[j].max_position <= c.safety.joints[j].max_position,
+                      "joint '" + names[j] + "': soft limits outside the hard limits");
   }
   // What the daemon preallocates from this configuration.
   const double n = static_cast<double>(names.size());
@@ -61,8 +60,8 @@ void check_accepted(const runtime::DaemonConfig& c) {
   TROCAR_FUZZ_FINDING(total <= kMemoryBudget, "F4",
                       "accepted configuration preallocates " + num(total / 1048576.0) +
                           " MiB (plans " + num(plans / 1048576.0) + ", telemetry ring " +
-                          num(telemetry / 1048576.0) + ", prefault " +
-                          num(prefault / 1048576.0) + ")");
+                          num(telemetry / 1048576.0) + ", prefault " + num(prefault / 1048576.0) +
+                          ")");
   safety::Supervisor supervisor(c.safety);
   trajectory::TrajectoryManager manager(c.trajectory);
   control::Controller controller(c.controller);
@@ -78,7 +77,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // A plant file would be read from disk; keep the fuzzer on the text itself.
   const auto count = [&text](const std::string& what) {
     std::size_t n = 0;
-    for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+    for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1))
+      ++n;
     return n;
   };
   if (count("plant_file") != count("plant_file: \"\"")) return 0;

@@ -157,7 +157,8 @@ JointTrajectorySample fuzz_trajectory_sample(FuzzedDataProvider& in, Arena& a) {
       trocar_v1_JointTrajectoryPoint& p = s.points._buffer[i];
       const bool odd = in.ConsumeIntegralInRange<int>(0, 15) == 0;  // sizes of its own
       fill_values(in, p.positions, a, odd ? fuzz_length(in, 5, dds::kMaxJoints) : n);
-      fill_values(in, p.velocities, a, odd ? fuzz_length(in, 5, dds::kMaxJoints) : (with_v ? n : 0));
+      fill_values(in, p.velocities, a,
+                  odd ? fuzz_length(in, 5, dds::kMaxJoints) : (with_v ? n : 0));
       fill_values(in, p.accelerations, a,
                   odd ? fuzz_length(in, 5, dds::kMaxJoints) : (with_a ? n : 0));
       fill_time(in, p.time_from_start, static_cast<std::int32_t>(i + 1));
@@ -177,9 +178,9 @@ bool printable(const std::string& s, std::size_t bound) {
 
 void check_refusal(const dds::Refusal& r) {
   TROCAR_FUZZ_CHECK(r.code != 0 && !r.text.empty(), "refusal without code or text");
-  const std::string name =
-      r.code >= 100 ? dds::to_string(static_cast<dds::WireReason>(r.code))
-                    : trajectory::to_string(static_cast<trajectory::Reason>(r.code));
+  const std::string name = r.code >= 100
+                               ? dds::to_string(static_cast<dds::WireReason>(r.code))
+                               : trajectory::to_string(static_cast<trajectory::Reason>(r.code));
   TROCAR_FUZZ_CHECK(r.text.rfind(name + ": ", 0) == 0,
                     "refusal text '" + r.text + "' does not start with '" + name + "'");
 }
@@ -208,10 +209,10 @@ void check_trajectory_request(const JointTrajectorySample& s, const dds::Traject
       for (double x : *v) TROCAR_FUZZ_CHECK(std::isfinite(x), "non-finite value accepted");
     }
     const auto& w = s.points._buffer[i].time_from_start;
-    TROCAR_FUZZ_CHECK(w.nanosec < 1'000'000'000U && std::isfinite(p.time_from_start) &&
-                          p.time_from_start == static_cast<double>(w.sec) +
-                                                   static_cast<double>(w.nanosec) * 1e-9,
-                      "time_from_start " + num(p.time_from_start) + " accepted");
+    TROCAR_FUZZ_CHECK(
+        w.nanosec < 1'000'000'000U && std::isfinite(p.time_from_start) &&
+            p.time_from_start == static_cast<double>(w.sec) + static_cast<double>(w.nanosec) * 1e-9,
+        "time_from_start " + num(p.time_from_start) + " accepted");
   }
   std::int32_t start = 0;
   std::memcpy(&start, &s.start, sizeof start);
@@ -233,8 +234,8 @@ void check_duration(double t) {
     const bool ok = std::isnan(t) ? (d.sec == 0 && d.nanosec == 0)
                     : t > 0       ? d.sec == 2147483647
                                   : d.sec == -2147483647 - 1;
-    TROCAR_FUZZ_CHECK(ok, "to_duration_sample(" + num(t) + ") did not saturate: sec " +
-                              std::to_string(d.sec));
+    TROCAR_FUZZ_CHECK(
+        ok, "to_duration_sample(" + num(t) + ") did not saturate: sec " + std::to_string(d.sec));
     return;
   }
   const double back = static_cast<double>(d.sec) + static_cast<double>(d.nanosec) * 1e-9;
@@ -257,8 +258,8 @@ void round_trip_trajectory(const dds::TrajectoryRequest& r, const dds::IncomingO
   TROCAR_FUZZ_CHECK(back.ok(), "round trip refused: " + (back.ok() ? "" : back.refusal().text));
   const auto& a = r.trajectory;
   const auto& b = back.value().trajectory;
-  TROCAR_FUZZ_CHECK(back.value().trajectory_id == r.trajectory_id && a.joint_names == b.joint_names &&
-                        a.points.size() == b.points.size() &&
+  TROCAR_FUZZ_CHECK(back.value().trajectory_id == r.trajectory_id &&
+                        a.joint_names == b.joint_names && a.points.size() == b.points.size() &&
                         a.start_time_ns == b.start_time_ns,
                     "round trip changed the trajectory");
   for (std::size_t i = 0; i < a.points.size(); ++i) {
@@ -321,8 +322,9 @@ void fuzz_command(FuzzedDataProvider& in) {
     return;
   }
   TROCAR_FUZZ_CHECK(printable(r.value().request_id, dds::kMaxIdLength), "bad request_id accepted");
-  TROCAR_FUZZ_CHECK(static_cast<int>(r.value().kind) <= static_cast<int>(dds::CommandKind::kSetMode),
-                    "bad command kind accepted");
+  TROCAR_FUZZ_CHECK(
+      static_cast<int>(r.value().kind) <= static_cast<int>(dds::CommandKind::kSetMode),
+      "bad command kind accepted");
   CommandSample out;
   std::memset(&out, 0, sizeof out);
   dds::to_sample(o.arm_id, r.value(), out);
@@ -392,9 +394,9 @@ void fuzz_arm_status(FuzzedDataProvider& in) {
     check_refusal(r.refusal());
     return;
   }
-  TROCAR_FUZZ_CHECK(r.value().faults.size() == s.faults._length &&
-                        r.value().faults.size() <= dds::kMaxFaults,
-                    "fault count accepted");
+  TROCAR_FUZZ_CHECK(
+      r.value().faults.size() == s.faults._length && r.value().faults.size() <= dds::kMaxFaults,
+      "fault count accepted");
   for (const auto& f : r.value().faults) {
     TROCAR_FUZZ_CHECK(f.joint.size() <= dds::kMaxNameLength && f.text.size() <= dds::kMaxTextLength,
                       "overlong fault strings accepted");

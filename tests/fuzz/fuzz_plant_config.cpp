@@ -5,7 +5,8 @@
 // Invariants (abort on violation):
 // 1. Only trocar::plant::PlantConfigError leaves the loader (no yaml-cpp exception escapes), and
 //    its message starts with the source name.
-// 2. An accepted configuration validates again, and the plant can be built from it and stepped (twice):
+// 2. An accepted configuration validates again, and the plant can be built from it and stepped
+// (twice):
 //    every step reports kOk, kSaturated or kNumericalFault (never crashes), and after a kOk or
 //    kSaturated step every tracked joint's measured position is finite.
 
@@ -33,9 +34,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::vector<double> torque(static_cast<std::size_t>(plant.tracked_count()), 0.0);
   for (int k = 0; k < 2; ++k) {
     const PlantStatus s = plant.step(torque);
-    TROCAR_FUZZ_CHECK(s == PlantStatus::kOk || s == PlantStatus::kSaturated ||
-                          s == PlantStatus::kNumericalFault,
-                      "unexpected plant status " + std::to_string(static_cast<int>(s)));
+    TROCAR_FUZZ_CHECK(
+        s == PlantStatus::kOk || s == PlantStatus::kSaturated || s == PlantStatus::kNumericalFault,
+        "unexpected plant status " + std::to_string(static_cast<int>(s)));
     if (s == PlantStatus::kNumericalFault) break;
     for (int i = 0; i < plant.tracked_count(); ++i) {
       TROCAR_FUZZ_CHECK(std::isfinite(plant.measured_position(i)),

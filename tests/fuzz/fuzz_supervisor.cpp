@@ -91,8 +91,8 @@ class Harness {
     if (r.accepted) {
       TROCAR_FUZZ_CHECK(r.refusal == safety::Refusal::kNone, "accepted with a refusal");
       const CommandResult rb = b_.command(cmd, mode);
-      TROCAR_FUZZ_CHECK(rb.accepted, std::string("twin refused ") + safety::to_string(cmd) +
-                                         ": " + safety::to_string(rb.refusal));
+      TROCAR_FUZZ_CHECK(rb.accepted, std::string("twin refused ") + safety::to_string(cmd) + ": " +
+                                         safety::to_string(rb.refusal));
       if (cmd == Command::kEnable) check_enable_allowed(before);
     } else {
       TROCAR_FUZZ_CHECK(r.refusal != safety::Refusal::kNone, "refused without a reason");
@@ -123,7 +123,8 @@ class Harness {
     const auto status = static_cast<HalStatus>(in.ConsumeIntegralInRange<int>(0, 4));
     const bool overrun = in.ConsumeIntegralInRange<int>(0, 7) == 0;
     std::size_t size = n_;
-    if (in.ConsumeIntegralInRange<int>(0, 31) == 0) size = in.ConsumeIntegralInRange<std::size_t>(0, n_);
+    if (in.ConsumeIntegralInRange<int>(0, 31) == 0)
+      size = in.ConsumeIntegralInRange<std::size_t>(0, n_);
     safety::CycleInput input{std::span<const JointFeedback>(feedback_.data(), size), status,
                              overrun};
     const CycleResult ra = a_.begin_cycle(input);
@@ -149,18 +150,18 @@ class Harness {
     const bool with_nn = in.ConsumeBool();
     const bool active = in.ConsumeBool();
     std::size_t out_size = n_;
-    if (in.ConsumeIntegralInRange<int>(0, 31) == 0) out_size = in.ConsumeIntegralInRange<std::size_t>(0, n_);
-    safety::ControlInput input{desired, torque,
-                               with_nn ? std::span<const std::uint8_t>(nn)
-                                       : std::span<const std::uint8_t>(),
-                               active};
+    if (in.ConsumeIntegralInRange<int>(0, 31) == 0)
+      out_size = in.ConsumeIntegralInRange<std::size_t>(0, n_);
+    safety::ControlInput input{
+        desired, torque,
+        with_nn ? std::span<const std::uint8_t>(nn) : std::span<const std::uint8_t>(), active};
     const CycleResult ra = a_.end_cycle(input, std::span<JointCommand>(out_a_.data(), out_size));
     const CycleResult rb = b_.end_cycle(input, std::span<JointCommand>(out_b_.data(), out_size));
     TROCAR_FUZZ_CHECK(same_result(ra, rb), "twins' end_cycle() results differ");
     for (std::size_t j = 0; j < out_size; ++j) {
-      TROCAR_FUZZ_CHECK(same_bits(out_a_[j].torque, out_b_[j].torque) &&
-                            out_a_[j].request == out_b_[j].request,
-                        "twins' HAL commands differ at joint " + std::to_string(j));
+      TROCAR_FUZZ_CHECK(
+          same_bits(out_a_[j].torque, out_b_[j].torque) && out_a_[j].request == out_b_[j].request,
+          "twins' HAL commands differ at joint " + std::to_string(j));
       const JointCommand& o = out_a_[j];
       TROCAR_FUZZ_CHECK(std::isfinite(o.torque) && std::abs(o.torque) <= c_.joints[j].max_torque,
                         "torque " + num(o.torque) + " of joint " + std::to_string(j) +
@@ -218,8 +219,9 @@ class Harness {
     // F3: a fault latched before an e-stop survives the e-stop's reset.
     TROCAR_FUZZ_FINDING(a_.state() == State::kFault || a_.state() == State::kEstop ||
                             a_.fault().code == safety::FaultCode::kNone,
-                        "F3", std::string("fault '") + safety::to_string(a_.fault().code) +
-                                  "' still reported in state " + safety::to_string(a_.state()));
+                        "F3",
+                        std::string("fault '") + safety::to_string(a_.fault().code) +
+                            "' still reported in state " + safety::to_string(a_.state()));
     SupervisorEvent ea;
     SupervisorEvent eb;
     // The primary's ring also holds refusal events (and may drop more); compare the others only
@@ -235,8 +237,8 @@ class Harness {
         continue;
       }
       TROCAR_FUZZ_CHECK(b_.poll_event(eb), "twin B has fewer events");
-      TROCAR_FUZZ_CHECK(same_event(ea, eb), "twins' events differ: '" + a_.describe(ea) +
-                                                "' vs '" + b_.describe(eb) + "'");
+      TROCAR_FUZZ_CHECK(same_event(ea, eb), "twins' events differ: '" + a_.describe(ea) + "' vs '" +
+                                                b_.describe(eb) + "'");
       TROCAR_FUZZ_CHECK(!a_.describe(ea).empty(), "event without text");
     }
     while (b_.poll_event(eb)) {

@@ -120,11 +120,12 @@ JointTrajectory decode_trajectory(FuzzedDataProvider& in, const TrajectoryLimits
   const std::size_t n = in.ConsumeIntegralInRange<std::size_t>(0, l.max_points + 1);
   const bool has_v = (shape & 0x01) != 0;
   const bool has_a = has_v && (shape & 0x02) != 0;
-  const bool mixed = (shape & 0x04) != 0;   // per-point field presence and sizes
+  const bool mixed = (shape & 0x04) != 0;     // per-point field presence and sizes
   const bool raw_time = (shape & 0x08) != 0;  // time steps from the whole double range
   const double pscale = [&] {
     double s = 0.0;
-    for (const auto& j : l.joints) s = std::max({s, std::abs(j.min_position), std::abs(j.max_position)});
+    for (const auto& j : l.joints)
+      s = std::max({s, std::abs(j.min_position), std::abs(j.max_position)});
     return s;
   }();
   double t_now = 0.0;
@@ -184,17 +185,17 @@ void check_segment_samples(const Segment& s, const JointLimits& jl, double lo, d
     const double u = s.duration * static_cast<double>(i) / kSamples;
     const JointState st = s.at(u);
     const std::string at = where + " at u = " + num(u) + "/" + num(s.duration);
-    TROCAR_FUZZ_CHECK(std::isfinite(st.position) && std::isfinite(st.velocity) &&
-                          std::isfinite(st.acceleration),
-                      at + ": non-finite state");
-    TROCAR_FUZZ_CHECK(within(st.position, lo, hi),
-                      at + ": position " + num(st.position) + " outside [" + num(lo) + ", " +
-                          num(hi) + "]");
+    TROCAR_FUZZ_CHECK(
+        std::isfinite(st.position) && std::isfinite(st.velocity) && std::isfinite(st.acceleration),
+        at + ": non-finite state");
+    TROCAR_FUZZ_CHECK(
+        within(st.position, lo, hi),
+        at + ": position " + num(st.position) + " outside [" + num(lo) + ", " + num(hi) + "]");
     TROCAR_FUZZ_CHECK(within_abs(st.velocity, jl.max_velocity),
                       at + ": velocity " + num(st.velocity) + " beyond " + num(jl.max_velocity));
-    TROCAR_FUZZ_CHECK(within_abs(st.acceleration, jl.max_acceleration),
-                      at + ": acceleration " + num(st.acceleration) + " beyond " +
-                          num(jl.max_acceleration));
+    TROCAR_FUZZ_CHECK(
+        within_abs(st.acceleration, jl.max_acceleration),
+        at + ": acceleration " + num(st.acceleration) + " beyond " + num(jl.max_acceleration));
   }
 }
 
@@ -202,8 +203,9 @@ void check_segment_samples(const Segment& s, const JointLimits& jl, double lo, d
 void check_finite_coefficients(const Segment& s, const std::string& where) {
   bool finite = std::isfinite(s.duration);
   for (double c : s.c) finite = finite && std::isfinite(c);
-  TROCAR_FUZZ_FINDING(finite, "F2", where + ": accepted with non-finite coefficients (T = " +
-                                        num(s.duration) + ")");
+  TROCAR_FUZZ_FINDING(
+      finite, "F2",
+      where + ": accepted with non-finite coefficients (T = " + num(s.duration) + ")");
 }
 
 /// Invariant 1 on an accepted plan.
@@ -234,9 +236,9 @@ void check_accepted_plan(const Plan& plan, const JointTrajectory& t, const Traje
       const double p0 = t.points[k].positions[c];
       const double p1 = t.points[k + 1].positions[c];
       const double scale = 1e-6 * (1.0 + std::abs(p0) + std::abs(p1));
-      TROCAR_FUZZ_CHECK(std::abs(s.at(0.0).position - p0) <= scale,
-                        where + ": starts at " + num(s.at(0.0).position) + ", point says " +
-                            num(p0));
+      TROCAR_FUZZ_CHECK(
+          std::abs(s.at(0.0).position - p0) <= scale,
+          where + ": starts at " + num(s.at(0.0).position) + ", point says " + num(p0));
       TROCAR_FUZZ_CHECK(std::abs(s.end().position - p1) <= scale,
                         where + ": ends at " + num(s.end().position) + ", point says " + num(p1));
       TROCAR_FUZZ_CHECK(std::abs(s.duration - (plan.time(k + 1) - plan.time(k))) <=
@@ -260,8 +262,8 @@ void check_accepted_plan(const Plan& plan, const JointTrajectory& t, const Traje
   if (start.size() == l.joints.size()) {
     std::vector<Segment> stitch(l.joints.size());
     const trajectory::Violation v = trajectory::stitch(plan, start, l, stitch);
-    TROCAR_FUZZ_CHECK(v.ok(), std::string("accepted plan's stitch refused: ") +
-                                  trajectory::to_string(v.reason));
+    TROCAR_FUZZ_CHECK(
+        v.ok(), std::string("accepted plan's stitch refused: ") + trajectory::to_string(v.reason));
     for (std::size_t j = 0; j < l.joints.size(); ++j) {
       if (!plan.follows(j)) continue;
       const JointLimits& jl = l.joints[j];
@@ -332,9 +334,9 @@ void check_desired(std::span<const JointState> d, const TrajectoryLimits& l) {
                         "F2", "non-finite desired state of joint '" + jl.name + "'");
     TROCAR_FUZZ_CHECK(within_abs(d[j].velocity, jl.max_velocity),
                       "desired velocity " + num(d[j].velocity) + " of joint '" + jl.name + "'");
-    TROCAR_FUZZ_CHECK(within_abs(d[j].acceleration, jl.max_acceleration),
-                      "desired acceleration " + num(d[j].acceleration) + " of joint '" + jl.name +
-                          "'");
+    TROCAR_FUZZ_CHECK(
+        within_abs(d[j].acceleration, jl.max_acceleration),
+        "desired acceleration " + num(d[j].acceleration) + " of joint '" + jl.name + "'");
   }
 }
 
@@ -342,7 +344,11 @@ void check_desired(std::span<const JointState> d, const TrajectoryLimits& l) {
 class Harness {
  public:
   explicit Harness(const TrajectoryLimits& l)
-      : l_(l), a_(l), b_(l), desired_a_(l.joints.size()), desired_b_(l.joints.size()),
+      : l_(l),
+        a_(l),
+        b_(l),
+        desired_a_(l.joints.size()),
+        desired_b_(l.joints.size()),
         measured_(l.joints.size(), 0.0) {}
 
   void submit(const JointTrajectory& t) {
@@ -367,11 +373,11 @@ class Harness {
     Outcome o;
     TROCAR_FUZZ_CHECK(!a_.poll(o), "a refused submit queued an outcome");
     const auto& snapshot_after = a_.desired_snapshot();
-    TROCAR_FUZZ_CHECK(snapshot_after.tick == snapshot_before.tick &&
-                          std::equal(snapshot_after.joints.begin(), snapshot_after.joints.end(),
-                                     snapshot_before.joints.begin(), snapshot_before.joints.end(),
-                                     same_state),
-                      "a refused submit changed the desired snapshot");
+    TROCAR_FUZZ_CHECK(
+        snapshot_after.tick == snapshot_before.tick &&
+            std::equal(snapshot_after.joints.begin(), snapshot_after.joints.end(),
+                       snapshot_before.joints.begin(), snapshot_before.joints.end(), same_state),
+        "a refused submit changed the desired snapshot");
   }
 
   void cancel() {

@@ -32,11 +32,11 @@
 #include <fstream>
 #include <functional>
 #include <optional>
-#include <stdexcept>
-#include <utility>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "trocar/canopen/bus_load.hpp"
@@ -166,7 +166,8 @@ std::vector<WireFrame> parse_candump(const std::string& text) {
     WireFrame f;
     f.t = std::stod(line.substr(open + 1, close - open - 1));
     const auto space = line.rfind(' ', hash);
-    f.id = static_cast<std::uint32_t>(std::stoul(line.substr(space + 1, hash - space - 1), nullptr, 16));
+    f.id = static_cast<std::uint32_t>(
+        std::stoul(line.substr(space + 1, hash - space - 1), nullptr, 16));
     std::string hex = line.substr(hash + 1);
     if (!hex.empty() && hex[0] == 'R') continue;
     for (std::size_t i = 0; i + 1 < hex.size(); i += 2) {
@@ -179,8 +180,8 @@ std::vector<WireFrame> parse_candump(const std::string& text) {
 }
 
 bool power_stage_off(State s) {
-  return s == State::kSwitchOnDisabled || s == State::kReadyToSwitchOn ||
-         s == State::kSwitchedOn || s == State::kFault || s == State::kNotReadyToSwitchOn;
+  return s == State::kSwitchOnDisabled || s == State::kReadyToSwitchOn || s == State::kSwitchedOn ||
+         s == State::kFault || s == State::kNotReadyToSwitchOn;
 }
 
 /// SYNCs on the wire from the first frame at or after `t0` up to the first TPDO1 of `node` whose
@@ -224,8 +225,8 @@ class FaultClient : public runtime::ServiceClient {
     if (rt::monotonic_ns() > deadline_) {
       error = "timed out in state " + std::string(safety::to_string(loop.status().state)) +
               " (steady " + std::to_string(steady_ticks_) + ", enabled " +
-              std::to_string(enabled_ticks_) + " ticks, injected " +
-              std::to_string(injected_tick) + ")";
+              std::to_string(enabled_ticks_) + " ticks, injected " + std::to_string(injected_tick) +
+              ")";
       return false;
     }
     // Enable once the feedback has been steady for a while (TCG start-up transients), and again
@@ -300,7 +301,8 @@ class FaultClient : public runtime::ServiceClient {
 /// SYNCs, page faults) would otherwise have the enable refused as stale.
 class DelayedStart : public runtime::ServiceClient {
  public:
-  DelayedStart(runtime::ServiceClient& inner, std::uint64_t steady) : inner_(inner), steady_(steady) {}
+  DelayedStart(runtime::ServiceClient& inner, std::uint64_t steady)
+      : inner_(inner), steady_(steady) {}
   bool poll(runtime::ControlLoop& loop) override {
     if (!started_) {
       if (wait_until_ == 0) wait_until_ = rt::monotonic_ns() + 10'000'000'000;
@@ -343,8 +345,8 @@ class HilDaemonTest : public ::testing::Test {
     }
     config_ = hil_config();
     const char* candump = std::getenv("TROCAR_CANDUMP");
-    candump_ = spawn({candump != nullptr ? candump : "candump", "-L", "vcan0"}, kCandumpLog,
-                     nullptr);
+    candump_ =
+        spawn({candump != nullptr ? candump : "candump", "-L", "vcan0"}, kCandumpLog, nullptr);
     ASSERT_GT(candump_, 0) << "cannot start candump (Debian can-utils)";
     const char* emulator = std::getenv("TROCAR_DRIVE_EMULATOR");
     char counts[32];
@@ -354,11 +356,10 @@ class HilDaemonTest : public ::testing::Test {
     ::unlink(kControl);
     // SCHED_FIFO 70, below the daemon's control thread (80): the drives answer each SYNC as
     // independent hardware would, whatever the daemon's non-RT threads and candump are doing.
-    emulator_ = spawn({emulator != nullptr ? emulator : "trocar-sim-drive", "--interface",
-                       "vcan0", "--plant", "default", "--node", std::to_string(kNode10), "--node",
+    emulator_ = spawn({emulator != nullptr ? emulator : "trocar-sim-drive", "--interface", "vcan0",
+                       "--plant", "default", "--node", std::to_string(kNode10), "--node",
                        std::to_string(kNode11), "--counts-per-rad", counts, "--rated-torque", rated,
-                       "--control", kControl, "--max-substep", kMaxSubstepArg, "--priority",
-                       "70"},
+                       "--control", kControl, "--max-substep", kMaxSubstepArg, "--priority", "70"},
                       kEmulatorOut, kEmulatorErr);
     ASSERT_GT(emulator_, 0) << "cannot start trocar-sim-drive";
     canopen::SocketcanTransport probe("vcan0", {});
@@ -400,9 +401,10 @@ class HilDaemonTest : public ::testing::Test {
         }
         last = w.t;
       }
-      std::printf("HIL wire: COB-ID 0x%03X: %zu frames, longest gap %.1f ms (ending %.3f s into "
-                  "the log)\n",
-                  id, n, worst * 1e3, wire.empty() ? 0.0 : at - wire.front().t);
+      std::printf(
+          "HIL wire: COB-ID 0x%03X: %zu frames, longest gap %.1f ms (ending %.3f s into "
+          "the log)\n",
+          id, n, worst * 1e3, wire.empty() ? 0.0 : at - wire.front().t);
     }
   }
   /// Runs the daemon in-process with `client` until it asks to stop.
@@ -418,14 +420,13 @@ class HilDaemonTest : public ::testing::Test {
                         std::uint64_t inject_after = 100) {
     FaultClient client(std::move(inject), inject_after, watch);
     run_daemon(client, config_);
-    std::printf("HIL %s: inject at tick %llu; fault at +%lld cycles; safe state at +%lld cycles; "
-                "%s\n",
-                name, static_cast<unsigned long long>(client.injected_tick),
-                client.fault_tick ? static_cast<long long>(client.fault_tick - client.injected_tick)
-                                  : -1LL,
-                client.safe_tick ? static_cast<long long>(client.safe_tick - client.injected_tick)
-                                 : -1LL,
-                client.fault_text.c_str());
+    std::printf(
+        "HIL %s: inject at tick %llu; fault at +%lld cycles; safe state at +%lld cycles; "
+        "%s\n",
+        name, static_cast<unsigned long long>(client.injected_tick),
+        client.fault_tick ? static_cast<long long>(client.fault_tick - client.injected_tick) : -1LL,
+        client.safe_tick ? static_cast<long long>(client.safe_tick - client.injected_tick) : -1LL,
+        client.fault_text.c_str());
     return client;
   }
 
@@ -490,11 +491,12 @@ constexpr int kPeriods = 3;
 void print_results(const char* what, const TrackingFigures& f) {
   for (const auto& r : f.results) {
     for (const auto& j : r.joints) {
-      std::printf("HIL %s: %s %s %s: RMSE %.5f rad (steady %.5f), max |e| %.4f, peak torque %.3f "
-                  "N·m, %llu samples, outcome %s\n",
-                  what, r.reference.c_str(), r.variant.c_str(), j.joint.c_str(), j.rmse,
-                  j.rmse_steady, j.max_abs_error, j.peak_torque,
-                  static_cast<unsigned long long>(j.samples), r.outcome.c_str());
+      std::printf(
+          "HIL %s: %s %s %s: RMSE %.5f rad (steady %.5f), max |e| %.4f, peak torque %.3f "
+          "N·m, %llu samples, outcome %s\n",
+          what, r.reference.c_str(), r.variant.c_str(), j.joint.c_str(), j.rmse, j.rmse_steady,
+          j.max_abs_error, j.peak_torque, static_cast<unsigned long long>(j.samples),
+          r.outcome.c_str());
     }
   }
 }
@@ -503,8 +505,7 @@ TEST(HilReferenceTest, SimBackendTracksTheSameSawtooth) {
   runtime::DaemonConfig c = hil_config();
   c.backend = runtime::Backend::kSim;
   c.sim.plant.integration.control_period = c.period_s;
-  c.sim.plant.integration.substeps =
-      static_cast<int>(std::ceil(c.period_s / kMaxSubstep - 1e-9));
+  c.sim.plant.integration.substeps = static_cast<int>(std::ceil(c.period_s / kMaxSubstep - 1e-9));
   const TrackingFigures f = track_sawtooth(c, kPeriods);
   ASSERT_TRUE(f.error.empty()) << f.error;
   ASSERT_EQ(f.results.size(), 1U);
@@ -607,17 +608,19 @@ TEST_F(HilDaemonTest, TracksSmoothedSawtoothOnJoints10And11InAdaptiveModeOverCan
   for (int n : frames_per_cycle) fpc += n;
   fpc /= static_cast<double>(frames_per_cycle.size());
   const double span = syncs.back() - syncs.front();
-  std::printf("HIL wire: %zu frames, %zu SYNCs, SYNC period mean %.3f ms, p99 %.3f ms, max %.3f ms\n",
-              wire.size(), syncs.size(), mean, pct(gaps, 0.99), pct(gaps, 1.0));
-  std::printf("HIL wire: SYNC -> both TPDO1 median %.0f us, p99 %.0f us, max %.0f us (%zu cycles)\n",
-              pct(sync_to_tpdo, 0.5), pct(sync_to_tpdo, 0.99), pct(sync_to_tpdo, 1.0),
-              sync_to_tpdo.size());
+  std::printf(
+      "HIL wire: %zu frames, %zu SYNCs, SYNC period mean %.3f ms, p99 %.3f ms, max %.3f ms\n",
+      wire.size(), syncs.size(), mean, pct(gaps, 0.99), pct(gaps, 1.0));
+  std::printf(
+      "HIL wire: SYNC -> both TPDO1 median %.0f us, p99 %.0f us, max %.0f us (%zu cycles)\n",
+      pct(sync_to_tpdo, 0.5), pct(sync_to_tpdo, 0.99), pct(sync_to_tpdo, 1.0), sync_to_tpdo.size());
   std::printf("HIL wire: TPDO1 -> next RPDO median %.0f us, p99 %.0f us, max %.0f us\n",
               pct(tpdo_to_rpdo, 0.5), pct(tpdo_to_rpdo, 0.99), pct(tpdo_to_rpdo, 1.0));
-  std::printf("HIL wire: %.2f frames per cycle; measured load (worst-case stuffing) %.1f %% of "
-              "%u bit/s\n",
-              fpc, static_cast<double>(bits) / span / config_.canopen.bit_rate * 100.0,
-              config_.canopen.bit_rate);
+  std::printf(
+      "HIL wire: %.2f frames per cycle; measured load (worst-case stuffing) %.1f %% of "
+      "%u bit/s\n",
+      fpc, static_cast<double>(bits) / span / config_.canopen.bit_rate * 100.0,
+      config_.canopen.bit_rate);
   EXPECT_GT(sync_to_tpdo.size(), syncs.size() / 2);
 
   // The computed budget, classic CAN, for 2 and 11 joints at this period and at 1 kHz.
@@ -627,14 +630,15 @@ TEST_F(HilDaemonTest, TracksSmoothedSawtoothOnJoints10And11InAdaptiveModeOverCan
       b.period_s = period;
       b.drives.resize(joints, b.drives.back());
       const canopen::BusBudget budget = canopen::bus_budget(b);
-      std::printf("HIL budget: classic CAN %u bit/s, %zu joints, %.1f ms: %zu frames/cycle, %u "
-                  "bits/cycle, load %.1f %% (best case %.1f %%), limit %.0f %%\n",
-                  b.bit_rate, joints, period * 1e3, budget.frames_per_cycle, budget.bits_per_cycle,
-                  budget.load * 100.0, budget.load_best_case * 100.0, b.max_bus_load * 100.0);
-      std::printf("HIL budget: CAN FD (same frames, BRS) %u bit/s nominal, %zu joints, %.1f ms: "
-                  "load %.1f %% at 2 Mbit/s data, %.1f %% at 5 Mbit/s data\n",
-                  b.bit_rate, joints, period * 1e3, fd_load(b, 2e6) * 100.0,
-                  fd_load(b, 5e6) * 100.0);
+      std::printf(
+          "HIL budget: classic CAN %u bit/s, %zu joints, %.1f ms: %zu frames/cycle, %u "
+          "bits/cycle, load %.1f %% (best case %.1f %%), limit %.0f %%\n",
+          b.bit_rate, joints, period * 1e3, budget.frames_per_cycle, budget.bits_per_cycle,
+          budget.load * 100.0, budget.load_best_case * 100.0, b.max_bus_load * 100.0);
+      std::printf(
+          "HIL budget: CAN FD (same frames, BRS) %u bit/s nominal, %zu joints, %.1f ms: "
+          "load %.1f %% at 2 Mbit/s data, %.1f %% at 5 Mbit/s data\n",
+          b.bit_rate, joints, period * 1e3, fd_load(b, 2e6) * 100.0, fd_load(b, 5e6) * 100.0);
     }
   }
 }
@@ -642,8 +646,8 @@ TEST_F(HilDaemonTest, TracksSmoothedSawtoothOnJoints10And11InAdaptiveModeOverCan
 // ------------------------------------------------------------------------------- (b) .. (f)
 
 TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTheDaemonWithTheHeartbeatCode) {
-  const FaultClient c =
-      run_fault("drive heartbeat lost", [] { control("heartbeat 10 off"); }, 150);
+  const FaultClient c = run_fault(
+      "drive heartbeat lost", [] { control("heartbeat 10 off"); }, 150);
   const std::vector<WireFrame> wire = finish();
   ASSERT_TRUE(c.error.empty()) << c.error;
   EXPECT_EQ(c.fault.code, safety::FaultCode::kDriveFault) << c.fault_text;
@@ -651,7 +655,9 @@ TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTheDaemonWithTheHeartbeatCode) {
   EXPECT_EQ(c.fault.joint, 0) << c.fault_text;
   // heartbeat_timeout_ms after the last heartbeat, which came up to drive_heartbeat_ms before the
   // injection; + 10 cycles of scheduling slack.
-  const auto cycles = [&](double ms) { return static_cast<std::uint64_t>(ms / period_ms(config_)); };
+  const auto cycles = [&](double ms) {
+    return static_cast<std::uint64_t>(ms / period_ms(config_));
+  };
   const std::uint64_t budget = cycles(config_.canopen.heartbeat_timeout_ms) + 10;
   ASSERT_GT(c.fault_tick, 0U);
   EXPECT_GE(c.fault_tick - c.injected_tick,
@@ -671,9 +677,10 @@ TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTheDaemonWithTheHeartbeatCode) {
   }
   ASSERT_GT(fault_wall, 0.0) << "no disable/quick-stop controlword to node 10 after the fault";
   const int syncs = syncs_until_drive_off(wire, fault_wall, kNode10);
-  std::printf("HIL drive heartbeat lost: last heartbeat -> first disable controlword %.1f ms; "
-              "drive's statusword off after %d SYNCs\n",
-              (fault_wall - last_hb) * 1e3, syncs);
+  std::printf(
+      "HIL drive heartbeat lost: last heartbeat -> first disable controlword %.1f ms; "
+      "drive's statusword off after %d SYNCs\n",
+      (fault_wall - last_hb) * 1e3, syncs);
   EXPECT_GE(syncs, 0);
   EXPECT_LE(syncs, 5);
 }
@@ -699,9 +706,10 @@ TEST_F(HilDaemonTest, EmcyDriveFaultFaultsTheDaemonWithTheDrivesCode) {
   ASSERT_GT(emcy, 0.0) << "no EMCY 0x2310 from node 11 on the wire";
   const int n11 = syncs_until_drive_off(wire, emcy, kNode11);
   const int n10 = syncs_until_drive_off(wire, emcy, kNode10);
-  std::printf("HIL EMCY: node 11 in Fault after %d SYNCs, node 10 disabled by the master after %d "
-              "SYNCs\n",
-              n11, n10);
+  std::printf(
+      "HIL EMCY: node 11 in Fault after %d SYNCs, node 10 disabled by the master after %d "
+      "SYNCs\n",
+      n11, n10);
   EXPECT_GE(n11, 0);
   EXPECT_LE(n11, 1);
   EXPECT_GE(n10, 0);
@@ -739,14 +747,14 @@ TEST_F(HilDaemonTest, EncoderJumpBeyondTheHardLimitFaultsTheDaemonWithTheHardLim
 }
 
 TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFault) {
-  const FaultClient once = run_fault("1 SYNC of TPDOs dropped", [] { control("drop-tpdos 10 1"); },
-                                     200);
+  const FaultClient once = run_fault(
+      "1 SYNC of TPDOs dropped", [] { control("drop-tpdos 10 1"); }, 200);
   ASSERT_TRUE(once.error.empty()) << once.error;
   EXPECT_EQ(once.fault.code, safety::FaultCode::kNone) << once.fault_text;
   EXPECT_EQ(once.fault_tick, 0U);
   const std::uint32_t max_age = config_.safety.max_feedback_age_cycles;
-  const FaultClient many =
-      run_fault("20 SYNCs of TPDOs dropped", [] { control("drop-tpdos 10 20"); }, 100);
+  const FaultClient many = run_fault(
+      "20 SYNCs of TPDOs dropped", [] { control("drop-tpdos 10 20"); }, 100);
   finish();
   ASSERT_TRUE(many.error.empty()) << many.error;
   EXPECT_EQ(many.fault.code, safety::FaultCode::kStaleFeedback) << many.fault_text;
@@ -767,7 +775,8 @@ TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFault) {
 TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelaysFault) {
   // Node 10 answers each SYNC 6 ms (1.5 periods) late: its feedback is read one cycle later
   // than usual, an age of 1-2 cycles, within max_feedback_age_cycles: tolerated.
-  const FaultClient late = run_fault("TPDOs 6 ms late", [] { control("delay-tpdos 10 6"); }, 200);
+  const FaultClient late = run_fault(
+      "TPDOs 6 ms late", [] { control("delay-tpdos 10 6"); }, 200);
   control("delay-tpdos 10 0");
   ASSERT_TRUE(late.error.empty()) << late.error;
   EXPECT_EQ(late.fault.code, safety::FaultCode::kNone) << late.fault_text;
@@ -775,8 +784,8 @@ TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelay
   // 40 ms late (10 periods): the first delayed TPDO comes 10 cycles after the injection, so the
   // age passes max_feedback_age_cycles first: stale feedback.
   const std::uint32_t max_age = config_.safety.max_feedback_age_cycles;
-  const FaultClient later =
-      run_fault("TPDOs 40 ms late", [] { control("delay-tpdos 10 40"); }, 100);
+  const FaultClient later = run_fault(
+      "TPDOs 40 ms late", [] { control("delay-tpdos 10 40"); }, 100);
   const std::string summary = read_file(kEmulatorOut);
   finish();
   ASSERT_TRUE(later.error.empty()) << later.error;
@@ -807,8 +816,8 @@ TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOver
     out << yaml;
   }
   const char* daemon_log = "/tmp/trocar-hil-trocard.log";
-  pid_t daemon = spawn({trocard != nullptr ? trocard : "trocard", "--config", config}, daemon_log,
-                       daemon_log);
+  pid_t daemon =
+      spawn({trocard != nullptr ? trocard : "trocard", "--config", config}, daemon_log, daemon_log);
   ASSERT_GT(daemon, 0) << "cannot start trocard";
   const std::string ctl = trocarctl != nullptr ? trocarctl : "trocarctl";
   const auto run_ctl = [&](std::vector<std::string> args, const char* log) {
@@ -841,10 +850,10 @@ TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOver
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << read_file(daemon_log);
-  std::printf("HIL trocard: enable -> %d, send (4 s sawtooth) -> %d, status -> %d, SIGTERM -> exit "
-              "%d\n%s",
-              enable, send, status, WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1,
-              send_out.c_str());
+  std::printf(
+      "HIL trocard: enable -> %d, send (4 s sawtooth) -> %d, status -> %d, SIGTERM -> exit "
+      "%d\n%s",
+      enable, send, status, WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1, send_out.c_str());
   const std::vector<WireFrame> wire = finish();
   // On the wire: the boot (NMT start to both nodes), the enable sequence and the controlled stop.
   bool nmt_start = false;
@@ -941,10 +950,11 @@ TEST_F(HilDaemonTest, SigkilledDaemonLeavesTheDrivesToQuickStopOnMasterHeartbeat
   const double reaction_ms = (emcy - last_master) * 1e3;
   const double budget_ms =
       config_.canopen.drive_consumer_timeout_ms + config_.canopen.master_heartbeat_ms + 20.0;
-  std::printf("HIL SIGKILL: last master heartbeat -> drive EMCY 0x8130 (quick stop) %.1f ms = %.0f "
-              "cycles (budget %.0f ms); switch on disabled %.0f ms after the kill\n%s",
-              reaction_ms, reaction_ms / period_ms(config_), budget_ms,
-              disabled > 0 ? (disabled - killed) * 1e3 : -1.0, summary.c_str());
+  std::printf(
+      "HIL SIGKILL: last master heartbeat -> drive EMCY 0x8130 (quick stop) %.1f ms = %.0f "
+      "cycles (budget %.0f ms); switch on disabled %.0f ms after the kill\n%s",
+      reaction_ms, reaction_ms / period_ms(config_), budget_ms,
+      disabled > 0 ? (disabled - killed) * 1e3 : -1.0, summary.c_str());
   EXPECT_GE(reaction_ms, config_.canopen.drive_consumer_timeout_ms - 1.0);
   EXPECT_LE(reaction_ms, budget_ms);
 }

@@ -180,8 +180,9 @@ class Harness {
   [[nodiscard]] std::vector<std::string> ctl_args(const std::string& arm,
                                                   const std::vector<std::string>& args,
                                                   double timeout_s = 5.0) const {
-    std::vector<std::string> v{kTrocarctl, "--arm", arm, "--domain", std::to_string(domain_),
-                               "--dds-config", kLoopbackConfig, "--timeout"};
+    std::vector<std::string> v{
+        kTrocarctl,     "--arm",         arm,        "--domain", std::to_string(domain_),
+        "--dds-config", kLoopbackConfig, "--timeout"};
     std::ostringstream t;
     t << timeout_s;
     v.push_back(t.str());
@@ -191,7 +192,7 @@ class Harness {
 
   /// Runs trocarctl to completion (bounded). A hung trocarctl is a failure (code -1).
   CtlRun ctl(const std::string& arm, const std::vector<std::string>& args, double timeout_s = 5.0,
-          std::int64_t limit_ms = 60000) {
+             std::int64_t limit_ms = 60000) {
     const std::string log = dir_ + "/ctl-" + std::to_string(++runs_) + ".log";
     const std::int64_t t0 = now_ms();
     Process p(ctl_args(arm, args, timeout_s), log);

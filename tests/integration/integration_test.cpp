@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <functional>
 #include <cstring>
+#include <functional>
 #include <regex>
 
 #include "harness.hpp"
@@ -43,8 +43,8 @@ TEST(HarnessTest, UsesOnlyTheLoopbackConfig) {
       "</CycloneDDS>"));
   EXPECT_FALSE(dds::is_loopback_only(std::regex_replace(
       dds::loopback_config_xml(), std::regex("127\\.0\\.0\\.1"), "192.168.1.10")));
-  EXPECT_FALSE(dds::is_loopback_only(std::regex_replace(
-      dds::loopback_config_xml(), std::regex("name=\"lo\""), "name=\"eth0\"")));
+  EXPECT_FALSE(dds::is_loopback_only(
+      std::regex_replace(dds::loopback_config_xml(), std::regex("name=\"lo\""), "name=\"eth0\"")));
 }
 
 TEST(EndToEndTest, EnableSendSucceedsRecordsRowsAndStatusGoesTrackingThenEnabled) {
@@ -60,9 +60,9 @@ TEST(EndToEndTest, EnableSendSucceedsRecordsRowsAndStatusGoesTrackingThenEnabled
   const std::string csv = h.dir() + "/run.csv";
   auto rec = h.ctl_background(arm, {"record", "--duration", "4", "--out", csv});
   std::this_thread::sleep_for(500ms);  // the recorder is subscribed before the move starts
-  auto send = h.ctl_background(arm, {"send", "--reference", "sine", "--amplitude", "0.2", "--period",
-                                     "1", "--duration", "2", "--joints", "j10,j11", "--smoothed",
-                                     "--wait"});
+  auto send =
+      h.ctl_background(arm, {"send", "--reference", "sine", "--amplitude", "0.2", "--period", "1",
+                             "--duration", "2", "--joints", "j10,j11", "--smoothed", "--wait"});
   EXPECT_TRUE(h.wait_state(arm, "tracking", 5000)) << send->output();
   const auto send_code = send->wait_exit(20000);
   ASSERT_TRUE(send_code.has_value());
@@ -75,8 +75,8 @@ TEST(EndToEndTest, EnableSendSucceedsRecordsRowsAndStatusGoesTrackingThenEnabled
   ASSERT_EQ(*rec_code, 0) << rec->output();
   const std::string text = read_file(csv);
   const std::string header = text.substr(0, text.find('\n'));
-  EXPECT_EQ(header.rfind("tick,time_s,stamp_ns,monotonic_ns,joint_10.desired,joint_10.position,", 0),
-            0u)
+  EXPECT_EQ(
+      header.rfind("tick,time_s,stamp_ns,monotonic_ns,joint_10.desired,joint_10.position,", 0), 0u)
       << header;
   // 4 s at 1 kHz, best effort on loopback: nearly every tick arrives.
   const std::size_t rows = count_lines(text) - 1;
@@ -169,7 +169,11 @@ TEST(RejectionTest, EveryBadTrajectoryAndCommandIsRejectedWithItsReasonAndTheRun
       {"w-time", "bad_time",
        [](auto& s) { s.points._buffer[0].time_from_start.nanosec = 2'000'000'000u; }},
       {"w-empty", "empty", [](auto& s) { s.points._length = 0; }},
-      {"w-nojoints", "no_joints", [](auto& s) { s.joint_names._length = 0; s.points._buffer[0].positions._length = 0; }},
+      {"w-nojoints", "no_joints",
+       [](auto& s) {
+         s.joint_names._length = 0;
+         s.points._buffer[0].positions._length = 0;
+       }},
       {good_id, "duplicate_id", [](auto&) {}},
   };
   for (const auto& c : wire) {
@@ -334,12 +338,14 @@ TEST(TwoArmsTest, EachDaemonObeysOnlyItsOwnArmsCommands) {
   client.wait_matched_commands();
   dds::Participant& p = const_cast<dds::Participant&>(client.participant());
   dds::Topic<dds::CommandSample> topic(p);
-  dds::Writer<dds::CommandSample> writer(p, topic, dds::command_qos(a, std::chrono::milliseconds(250)));
+  dds::Writer<dds::CommandSample> writer(p, topic,
+                                         dds::command_qos(a, std::chrono::milliseconds(250)));
   dds::Topic<dds::CommandReplySample> reply_topic(p);
   dds::Reader<dds::CommandReplySample> replies(p, reply_topic, dds::reply_qos(a));
   const auto end = now_ms() + 5000;
   while ((writer.publication_matched().current_count == 0 ||
-          replies.subscription_matched().current_count == 0) && now_ms() < end) {
+          replies.subscription_matched().current_count == 0) &&
+         now_ms() < end) {
     std::this_thread::sleep_for(5ms);
   }
   dds::CommandRequest req{"cross-arm", dds::CommandKind::kDisable, control::ControlMode::kPd};
@@ -431,8 +437,9 @@ TEST(RestartTest, KilledDaemonRestartsDisabledWithTheWeightsOfItsLastCleanStop) 
   const std::string weights = state + "/" + arm + ".weights";
   const auto learn = [&](const char* seconds) {
     ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
-    const CtlRun r = h.ctl(arm, {"send", "--reference", "sine", "--amplitude", "0.2", "--period",
-                                 "1", "--duration", seconds, "--smoothed", "--wait"},
+    const CtlRun r = h.ctl(arm,
+                           {"send", "--reference", "sine", "--amplitude", "0.2", "--period", "1",
+                            "--duration", seconds, "--smoothed", "--wait"},
                            5.0, 30000);
     ASSERT_EQ(r.code, 0) << r.output;
   };

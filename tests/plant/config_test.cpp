@@ -1,13 +1,14 @@
 // The plant configuration: the shipped YAML is the documented default, and the strict loader
 // refuses bad files naming the key path and the value.
 
+#include "trocar/plant/config.hpp"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
 #include <sstream>
 #include <string>
 
-#include "trocar/plant/config.hpp"
 #include "trocar/plant/plant.hpp"
 
 namespace trocar::plant {
@@ -38,7 +39,8 @@ void expect_refused(const std::string& text, std::initializer_list<const char*> 
     ADD_FAILURE() << "accepted; expected an error containing " << *fragments.begin();
   } catch (const PlantConfigError& e) {
     const std::string what = e.what();
-    for (const char* f : fragments) EXPECT_NE(what.find(f), std::string::npos) << "'" << f << "' not in: " << what;
+    for (const char* f : fragments)
+      EXPECT_NE(what.find(f), std::string::npos) << "'" << f << "' not in: " << what;
   }
 }
 
@@ -101,7 +103,9 @@ TEST(PlantConfigTest, DefaultsArePhysicallyPlausible) {
   EXPECT_LE(d.lengths.b3, 0.30);
   // The sampled velocity loop of the paper's PD gains (kd ≤ 12) stays stable at 1 kHz.
   for (int j : d.scenario.tracked) {
-    EXPECT_LT(12.0 * d.integration.control_period / d.joints[static_cast<std::size_t>(j - 1)].motor.inertia, 0.5);
+    EXPECT_LT(12.0 * d.integration.control_period /
+                  d.joints[static_cast<std::size_t>(j - 1)].motor.inertia,
+              0.5);
   }
   Plant p(d);
   // The instrument points into the abdomen (downwards) at the hold pose.
@@ -124,8 +128,9 @@ TEST(PlantConfigTest, RefusesNonPositiveDefiniteInertiaNamingKeyAndValue) {
 }
 
 TEST(PlantConfigTest, RefusesUnknownKeyNamingPathAndValue) {
-  expect_refused(edited("friction: {viscous: 50.0, coulomb: 5.0", "friction: {viscous: 50.0, colomb: 5.0"),
-                 {"joints.j1.friction.colomb", "unknown key", "'5.0'"});
+  expect_refused(
+      edited("friction: {viscous: 50.0, coulomb: 5.0", "friction: {viscous: 50.0, colomb: 5.0"),
+      {"joints.j1.friction.colomb", "unknown key", "'5.0'"});
   expect_refused(shipped_text() + "\nextra_section: 3\n", {"extra_section", "unknown key", "'3'"});
 }
 
@@ -141,25 +146,32 @@ TEST(PlantConfigTest, RefusesMissingJoint) {
 }
 
 TEST(PlantConfigTest, RefusesJointsOutsideTable1) {
-  expect_refused(edited("joints:\n", "joints:\n  j12:\n    body: {mass: 1, com: [0, 0, 0], inertia: [1, 1, 1, 0, 0, 0]}\n"),
-                 {"joints.j12", "unknown joint"});
+  expect_refused(
+      edited("joints:\n",
+             "joints:\n  j12:\n    body: {mass: 1, com: [0, 0, 0], inertia: [1, 1, 1, 0, 0, 0]}\n"),
+      {"joints.j12", "unknown joint"});
 }
 
 TEST(PlantConfigTest, RefusesAMotorOnAPassiveJoint) {
-  expect_refused(edited("    hold: {position: 0.3}\n  j5:", "    motor: {inertia: 0.1}\n    hold: {position: 0.3}\n  j5:"),
+  expect_refused(edited("    hold: {position: 0.3}\n  j5:",
+                        "    motor: {inertia: 0.1}\n    hold: {position: 0.3}\n  j5:"),
                  {"joints.j4.motor", "passive"});
 }
 
 TEST(PlantConfigTest, RefusesBadScalarsWithTheirValue) {
   expect_refused(edited("B3: 0.27", "B3: long"), {"lengths.B3", "'long'", "not a number"});
   expect_refused(edited("substeps: 10", "substeps: 0"), {"integration.substeps", "0"});
-  expect_refused(edited("tracked: [10, 11]", "tracked: [10, 5]"), {"scenario.tracked[1]", "5", "passive"});
-  expect_refused(edited("hold_mode: locked", "hold_mode: loose"), {"scenario.hold_mode", "'loose'"});
+  expect_refused(edited("tracked: [10, 11]", "tracked: [10, 5]"),
+                 {"scenario.tracked[1]", "5", "passive"});
+  expect_refused(edited("hold_mode: locked", "hold_mode: loose"),
+                 {"scenario.hold_mode", "'loose'"});
   expect_refused(edited("transmission: {stiffness: 30.0", "transmission: {stiffness: -30.0"),
                  {"joints.j10.transmission.stiffness", "-30"});
-  expect_refused(edited("disturbances: []", "disturbances:\n  - {type: sinusoid, joint: 2, amplitude: 1}"),
-                 {"disturbances[0].joint", "2", "locked"});
-  expect_refused(edited("disturbances: []", "disturbances:\n  - {type: gust}"), {"disturbances[0].type", "'gust'"});
+  expect_refused(
+      edited("disturbances: []", "disturbances:\n  - {type: sinusoid, joint: 2, amplitude: 1}"),
+      {"disturbances[0].joint", "2", "locked"});
+  expect_refused(edited("disturbances: []", "disturbances:\n  - {type: gust}"),
+                 {"disturbances[0].type", "'gust'"});
 }
 
 TEST(PlantConfigTest, ReportsYamlSyntaxErrorsWithTheirPosition) {
@@ -176,11 +188,11 @@ TEST(PlantConfigTest, ReportsAnUnreadableFile) {
 }
 
 TEST(PlantConfigTest, AcceptsDisturbancesFromYaml) {
-  const PlantConfig c = parse_plant_config(
-      edited("disturbances: []",
-             "disturbances:\n  - {type: sinusoid, joint: 10, amplitude: 0.05, frequency: 0.7}\n"
-             "  - {type: payload, mass: 0.02, start: 6.0}\n"
-             "  - {type: contact, anchor: [0.7, -0.16, -0.63], normal: [0, 0, 1], stiffness: 300}\n"));
+  const PlantConfig c = parse_plant_config(edited(
+      "disturbances: []",
+      "disturbances:\n  - {type: sinusoid, joint: 10, amplitude: 0.05, frequency: 0.7}\n"
+      "  - {type: payload, mass: 0.02, start: 6.0}\n"
+      "  - {type: contact, anchor: [0.7, -0.16, -0.63], normal: [0, 0, 1], stiffness: 300}\n"));
   ASSERT_EQ(c.disturbances.size(), 3u);
   EXPECT_EQ(c.disturbances[1].type, DisturbanceConfig::Type::kPayload);
   EXPECT_EQ(c.disturbances[2].stiffness, 300.0);

@@ -1,10 +1,11 @@
 // The rigid model as the control core's DynamicsModel (computed-torque baseline).
 
+#include "trocar/plant/model_adapter.hpp"
+
 #include <gtest/gtest.h>
 
 #include <vector>
 
-#include "trocar/plant/model_adapter.hpp"
 #include "trocar/plant/plant.hpp"
 
 namespace trocar::plant {

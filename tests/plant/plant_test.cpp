@@ -1,6 +1,8 @@
 // The simulated arm: energy conservation of the integrator, the flexible-joint mode, actuators,
 // sensors, hold loops, disturbances, and the allocation-free step.
 
+#include "trocar/plant/plant.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,7 +10,6 @@
 
 #include "trocar/plant/config.hpp"
 #include "trocar/plant/model_adapter.hpp"
-#include "trocar/plant/plant.hpp"
 #include "trocar/testing/allocation_counter.hpp"
 
 namespace trocar::plant {
@@ -65,7 +66,7 @@ TEST(PlantEnergyTest, EnergyDriftsLessThan1e6OverTenSecondsForTheEightActiveJoin
   Eigen::VectorXd x = p.state();
   const int nf = p.model().dof();
   for (int i = 0; i < nf; ++i) x[nf + i] = 0.3 * ((i % 3) - 1.0) + 0.1;  // joint velocities
-  x[nf] = 0.02;  // the column: 2 cm/s
+  x[nf] = 0.02;                                                          // the column: 2 cm/s
   p.set_state(x);
   const double e0 = p.energy();
   ASSERT_GT(e0, 1e-3);
@@ -112,14 +113,20 @@ void expect_locked_rotor_frequency(int joint) {
     t_prev = p.time();
   }
   ASSERT_GE(crossings.size(), 10u);
-  const double half_period = (crossings.back() - crossings.front()) / static_cast<double>(crossings.size() - 1);
+  const double half_period =
+      (crossings.back() - crossings.front()) / static_cast<double>(crossings.size() - 1);
   const double measured = M_PI / half_period;
-  EXPECT_NEAR(measured / expected, 1.0, 0.01) << "measured " << measured << " rad/s, √(K/J_link) = " << expected;
+  EXPECT_NEAR(measured / expected, 1.0, 0.01)
+      << "measured " << measured << " rad/s, √(K/J_link) = " << expected;
 }
 
-TEST(PlantFlexibleJointTest, LockedRotorFrequencyOfJoint10IsSqrtKOverJLink) { expect_locked_rotor_frequency(10); }
+TEST(PlantFlexibleJointTest, LockedRotorFrequencyOfJoint10IsSqrtKOverJLink) {
+  expect_locked_rotor_frequency(10);
+}
 
-TEST(PlantFlexibleJointTest, LockedRotorFrequencyOfJoint11IsSqrtKOverJLink) { expect_locked_rotor_frequency(11); }
+TEST(PlantFlexibleJointTest, LockedRotorFrequencyOfJoint11IsSqrtKOverJLink) {
+  expect_locked_rotor_frequency(11);
+}
 
 TEST(PlantFlexibleJointTest, FeedbackIsTheMotorSideAngle) {
   Plant p(PlantConfig{});
@@ -223,15 +230,17 @@ TEST(PlantTest, PayloadStepAddsItsWeightThroughTheJacobian) {
   // Hold both with the same stiff PD: the loaded one sags further after the grasp.
   for (int k = 0; k < 1500; ++k) {
     for (Plant* p : {&loaded, &free}) {
-      const std::vector<double> u = {200.0 * (0.0 - p->measured_position(0)) - 10.0 * p->measured_velocity(0),
-                                     200.0 * (0.0 - p->measured_position(1)) - 10.0 * p->measured_velocity(1)};
+      const std::vector<double> u = {
+          200.0 * (0.0 - p->measured_position(0)) - 10.0 * p->measured_velocity(0),
+          200.0 * (0.0 - p->measured_position(1)) - 10.0 * p->measured_velocity(1)};
       p->step(u);
     }
     if (k == 400) {
       EXPECT_NEAR(loaded.link_position(0), free.link_position(0), 1e-12);
     }
   }
-  EXPECT_GT(std::abs(loaded.applied_torque(0) - free.applied_torque(0)), 0.5 * 0.05 * 9.81 * 0.27 * 0.2);
+  EXPECT_GT(std::abs(loaded.applied_torque(0) - free.applied_torque(0)),
+            0.5 * 0.05 * 9.81 * 0.27 * 0.2);
 }
 
 TEST(PlantTest, ContactSpringPushesTheTipOutOfTheTissue) {
@@ -252,7 +261,8 @@ TEST(PlantTest, ContactSpringPushesTheTipOutOfTheTissue) {
     p.step(u);
     probe.step(u);
   }
-  EXPECT_GT(p.end_effector_pose().translation().z(), probe.end_effector_pose().translation().z() + 1e-4);
+  EXPECT_GT(p.end_effector_pose().translation().z(),
+            probe.end_effector_pose().translation().z() + 1e-4);
 }
 
 TEST(PlantTest, RefusesANonFiniteCommandWithoutMoving) {

@@ -1,18 +1,19 @@
 // Rigid-body dynamics of Table 1's chain (eq 1) against Orocos KDL and closed forms.
 
+#include "trocar/plant/rigid_body_model.hpp"
+
 #include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
 #include <kdl/chain.hpp>
 #include <kdl/chaindynparam.hpp>
 #include <kdl/chainfksolverpos_recursive.hpp>
 #include <kdl/chainidsolver_recursive_newton_euler.hpp>
-
-#include <Eigen/Eigenvalues>
-#include <cmath>
 #include <numbers>
 #include <random>
 
 #include "trocar/plant/config.hpp"
-#include "trocar/plant/rigid_body_model.hpp"
 
 namespace trocar::plant {
 namespace {
@@ -39,9 +40,9 @@ KDL::Chain to_kdl(const ChainSpec& spec) {
       chain.addSegment(KDL::Segment(l.name, KDL::Joint(l.name, KDL::Joint::TransZ),
                                     KDL::Frame(KDL::Rotation::RotZ(l.theta)), inertia));
     } else {
-      chain.addSegment(KDL::Segment(l.name, KDL::Joint(KDL::Joint::None),
-                                    KDL::Frame(KDL::Rotation::RotZ(l.theta), KDL::Vector(0, 0, l.r)),
-                                    inertia));
+      chain.addSegment(
+          KDL::Segment(l.name, KDL::Joint(KDL::Joint::None),
+                       KDL::Frame(KDL::Rotation::RotZ(l.theta), KDL::Vector(0, 0, l.r)), inertia));
     }
   }
   return chain;
@@ -59,7 +60,8 @@ double relative_error(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
 
 class RigidBodyModelTest : public ::testing::Test {
  protected:
-  RigidBodyModelTest() : spec_(table1_chain(PlantConfig{})), model_(spec_), data_(model_.make_data()) {}
+  RigidBodyModelTest()
+      : spec_(table1_chain(PlantConfig{})), model_(spec_), data_(model_.make_data()) {}
 
   Eigen::VectorXd random_vector(double scale) {
     std::uniform_real_distribution<double> u(-scale, scale);
@@ -105,7 +107,8 @@ TEST_F(RigidBodyModelTest, ForwardKinematicsMatchesKdl) {
 
 TEST_F(RigidBodyModelTest, InverseDynamicsMatchesKdlForRandomStates) {
   const KDL::Chain chain = to_kdl(spec_);
-  KDL::ChainIdSolver_RNE rne(chain, KDL::Vector(spec_.gravity.x(), spec_.gravity.y(), spec_.gravity.z()));
+  KDL::ChainIdSolver_RNE rne(chain,
+                             KDL::Vector(spec_.gravity.x(), spec_.gravity.y(), spec_.gravity.z()));
   KDL::Wrenches wrenches(chain.getNrOfSegments(), KDL::Wrench::Zero());
   for (int trial = 0; trial < 50; ++trial) {
     const Eigen::VectorXd q = random_vector(std::numbers::pi);
@@ -115,14 +118,16 @@ TEST_F(RigidBodyModelTest, InverseDynamicsMatchesKdlForRandomStates) {
     model_.inverse_dynamics(data_, q, qd, qdd, tau);
     KDL::JntArray kdl_tau(chain.getNrOfJoints());
     ASSERT_GE(rne.CartToJnt(to_kdl(q), to_kdl(qd), to_kdl(qdd), wrenches, kdl_tau), 0);
-    EXPECT_LT(relative_error(tau, kdl_tau.data), 1e-9) << "trial " << trial << "\nours " << tau.transpose()
-                                                      << "\nkdl  " << kdl_tau.data.transpose();
+    EXPECT_LT(relative_error(tau, kdl_tau.data), 1e-9)
+        << "trial " << trial << "\nours " << tau.transpose() << "\nkdl  "
+        << kdl_tau.data.transpose();
   }
 }
 
 TEST_F(RigidBodyModelTest, MassMatrixMatchesKdlForRandomStates) {
   const KDL::Chain chain = to_kdl(spec_);
-  KDL::ChainDynParam dyn(chain, KDL::Vector(spec_.gravity.x(), spec_.gravity.y(), spec_.gravity.z()));
+  KDL::ChainDynParam dyn(chain,
+                         KDL::Vector(spec_.gravity.x(), spec_.gravity.y(), spec_.gravity.z()));
   for (int trial = 0; trial < 50; ++trial) {
     const Eigen::VectorXd q = random_vector(std::numbers::pi);
     model_.mass_matrix(data_, q);
@@ -224,7 +229,8 @@ TEST_F(RigidBodyModelTest, LockedJointsGiveTheRestrictedDynamics) {
 TEST(TwoLinkPlanarTest, GeneralCodeEqualsClosedFormDynamics) {
   // Planar two-link arm in the x–y plane, gravity along −y of the base (Spong & Vidyasagar):
   // links of length l1, l2, masses m1, m2 at lc1, lc2 along each link, inertias I1, I2 about z.
-  const double l1 = 0.4, m1 = 1.3, m2 = 0.8, lc1 = 0.18, lc2 = 0.12, i1 = 0.021, i2 = 0.011, g0 = 9.81;
+  const double l1 = 0.4, m1 = 1.3, m2 = 0.8, lc1 = 0.18, lc2 = 0.12, i1 = 0.021, i2 = 0.011,
+               g0 = 9.81;
   ChainSpec spec;
   spec.gravity = Eigen::Vector3d(0.0, -g0, 0.0);
   LinkSpec a;
@@ -251,9 +257,11 @@ TEST(TwoLinkPlanarTest, GeneralCodeEqualsClosedFormDynamics) {
     d(0, 1) = d(1, 0) = m2 * (lc2 * lc2 + l1 * lc2 * c2) + i2;
     d(1, 1) = m2 * lc2 * lc2 + i2;
     const double hh = -m2 * l1 * lc2 * s2;
-    const Eigen::Vector2d coriolis(hh * qd[1] * qd[1] + 2 * hh * qd[0] * qd[1], -hh * qd[0] * qd[0]);
-    const Eigen::Vector2d gravity((m1 * lc1 + m2 * l1) * g0 * std::cos(q[0]) + m2 * lc2 * g0 * std::cos(q[0] + q[1]),
-                                  m2 * lc2 * g0 * std::cos(q[0] + q[1]));
+    const Eigen::Vector2d coriolis(hh * qd[1] * qd[1] + 2 * hh * qd[0] * qd[1],
+                                   -hh * qd[0] * qd[0]);
+    const Eigen::Vector2d gravity(
+        (m1 * lc1 + m2 * l1) * g0 * std::cos(q[0]) + m2 * lc2 * g0 * std::cos(q[0] + q[1]),
+        m2 * lc2 * g0 * std::cos(q[0] + q[1]));
     const Eigen::Vector2d expected = d * qdd + coriolis + gravity;
     Eigen::VectorXd tau(2);
     model.inverse_dynamics(data, q, qd, qdd, tau);

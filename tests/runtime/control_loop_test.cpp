@@ -5,9 +5,9 @@
 #include <time.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <cmath>
 #include <thread>
 
 #include "trocar/plant/plant.hpp"
@@ -22,7 +22,7 @@ namespace {
 DaemonConfig shipped() {
   DaemonConfig c = parse_daemon_config(default_config_yaml(), "shipped");
   c.rt.heap_prefault_bytes = 1 << 20;  // keep tests light
-  c.sim.real_time = false;              // simulated-time tests step the plant once per tick
+  c.sim.real_time = false;             // simulated-time tests step the plant once per tick
   return c;
 }
 
@@ -196,7 +196,8 @@ TEST(ModeSwitchTest, SwitchWhileTrackingBlendsWithoutTorqueStep) {
   run(400);
   safety::CommandReply reply;
   bool accepted = false;
-  while (loop.poll_reply(reply)) accepted = accepted || (reply.sequence == seq && reply.result.accepted);
+  while (loop.poll_reply(reply))
+    accepted = accepted || (reply.sequence == seq && reply.result.accepted);
   EXPECT_TRUE(accepted);
   EXPECT_EQ(loop.status().mode, safety::Mode::kComputedTorque);
   // Mean torque of the 20 ticks before vs the 20 after the switch: an unblended switch would move
@@ -344,7 +345,9 @@ TEST_F(ControlLoopTest, TracksSmoothedSawtoothCloseToTheOfflineBenchmarkInSimula
     while (loop_.poll_telemetry(rec)) {
       const double t = static_cast<double>(rec.time_ns - t0) * 1e-9;
       if (t < steady_from || t > end) continue;
-      for (int j = 0; j < 2; ++j) sum[j] += rec.joints[static_cast<std::size_t>(j)].error * rec.joints[static_cast<std::size_t>(j)].error;
+      for (int j = 0; j < 2; ++j)
+        sum[j] += rec.joints[static_cast<std::size_t>(j)].error *
+                  rec.joints[static_cast<std::size_t>(j)].error;
       pd_sum += rec.joints[0].pd_torque * rec.joints[0].pd_torque;
       ++n;
     }
@@ -408,7 +411,8 @@ TEST(ServiceTest, SavesLearnedWeightsOnStopAndLoadsThemAtStart) {
     EXPECT_EQ(svc.weights_status(), "loaded from " + svc.weights_path());
     svc.loop().save_weights(svc.weights_path() + ".copy");
     std::ifstream in(svc.weights_path() + ".copy");
-    const std::string reloaded((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string reloaded((std::istreambuf_iterator<char>(in)),
+                               std::istreambuf_iterator<char>());
     EXPECT_EQ(reloaded, saved) << "the loaded weights must be exactly the saved ones";
   }
   // A file of another shape is refused and the daemon starts fresh, saying why.
@@ -456,10 +460,11 @@ TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
     // PD's steady error on the same reference (≈3e-3) — on a quiet machine it reaches ≈2e-4.
     EXPECT_LT(j.rmse_steady, 1.5e-3) << j.joint << " (overruns " << st.overruns << ")";
   }
-  std::printf("daemon sawtooth steady RMSE: %s %.6f, %s %.6f rad; %llu overruns, wake p99 %lld us\n",
-              r.joints[0].joint.c_str(), r.joints[0].rmse_steady, r.joints[1].joint.c_str(),
-              r.joints[1].rmse_steady, static_cast<unsigned long long>(st.overruns),
-              static_cast<long long>(st.wake_latency.p99_ns / 1000));
+  std::printf(
+      "daemon sawtooth steady RMSE: %s %.6f, %s %.6f rad; %llu overruns, wake p99 %lld us\n",
+      r.joints[0].joint.c_str(), r.joints[0].rmse_steady, r.joints[1].joint.c_str(),
+      r.joints[1].rmse_steady, static_cast<unsigned long long>(st.overruns),
+      static_cast<long long>(st.wake_latency.p99_ns / 1000));
 }
 
 }  // namespace

@@ -114,8 +114,9 @@ TEST(DaemonConfigTest, RejectsJointCountThePlantDoesNotTrack) {
 
 TEST(DaemonConfigTest, RejectsSoftLimitsOutsideHardLimits) {
   const auto e = error_of(edit("soft_max_position: 1.2", "soft_max_position: 1.6"));
-  EXPECT_EQ(e, "test.yaml: joints[0].limits: soft limits [-1.2, 1.6] must lie inside the hard "
-               "limits [-1.5, 1.5]");
+  EXPECT_EQ(e,
+            "test.yaml: joints[0].limits: soft limits [-1.2, 1.6] must lie inside the hard "
+            "limits [-1.5, 1.5]");
 }
 
 TEST(DaemonConfigTest, RejectsMissingJoints) {
@@ -135,7 +136,8 @@ TEST(DaemonConfigTest, RejectsRtPriorityOutOfRange) {
 
 TEST(DaemonConfigTest, ReadsReferenceTimingAndRejectsUnknown) {
   EXPECT_EQ(parse_daemon_config(shipped(), "s").reference_timing, ReferenceTiming::kSampled);
-  const auto c = parse_daemon_config(edit("reference_timing: sampled", "reference_timing: instant"), "s");
+  const auto c =
+      parse_daemon_config(edit("reference_timing: sampled", "reference_timing: instant"), "s");
   EXPECT_EQ(c.reference_timing, ReferenceTiming::kInstant);
   EXPECT_EQ(error_of(edit("reference_timing: sampled", "reference_timing: late")),
             "test.yaml: reference_timing: 'late' is not one of sampled, instant");

@@ -92,9 +92,7 @@ int wait_exit(pid_t pid, double timeout_s) {
   return -1;
 }
 
-int run(const std::vector<std::string>& args) {
-  return wait_exit(spawn(args, {}), 30.0);
-}
+int run(const std::vector<std::string>& args) { return wait_exit(spawn(args, {}), 30.0); }
 
 TEST(TrocardProcessTest, NotifiesReadyPingsWatchdogOnlyWhileLoopProgressesAndStopsOnSigterm) {
   NotifySocket sock;
@@ -102,8 +100,8 @@ TEST(TrocardProcessTest, NotifiesReadyPingsWatchdogOnlyWhileLoopProgressesAndSto
   const auto t0 = Clock::now();
   // Stall the RT loop for 1.5 s once it has run 1000 ticks.
   // --no-dds: this test is about sd_notify; DDS has its own tests (tests/integration).
-  const pid_t pid = spawn({TROCARD_PATH, "--no-dds", "--log-level", "warn", "--test-stall-at-tick", "1000",
-                           "--test-stall-ms", "1500"},
+  const pid_t pid = spawn({TROCARD_PATH, "--no-dds", "--log-level", "warn", "--test-stall-at-tick",
+                           "1000", "--test-stall-ms", "1500"},
                           env);
   std::vector<Message> msgs;
   bool sent_term = false;
@@ -153,7 +151,8 @@ TEST(TrocardProcessTest, NotifiesReadyPingsWatchdogOnlyWhileLoopProgressesAndSto
 TEST(TrocardProcessTest, CheckConfigExitsZeroForValidAndTwoForInvalid) {
   const std::string good = "/tmp/trocar-check-good-" + std::to_string(getpid()) + ".yaml";
   const std::string bad = "/tmp/trocar-check-bad-" + std::to_string(getpid()) + ".yaml";
-  ASSERT_EQ(std::system((std::string(TROCARD_PATH) + " --print-default-config > " + good).c_str()), 0);
+  ASSERT_EQ(std::system((std::string(TROCARD_PATH) + " --print-default-config > " + good).c_str()),
+            0);
   {
     std::ifstream in(good);
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

@@ -209,9 +209,8 @@ int run_monitor(const Participant& p, const Args& a) {
   Reader<JointTelemetrySample> telemetry(p, telemetry_topic, stream_qos(a.arm));
   // A monitor may read, never command: Cyclone refuses even the command topic (a participant
   // may only create topics its permissions let it publish or subscribe).
-  auto command_topic = try_create("command topic", [&] {
-    return std::make_unique<Topic<CommandSample>>(p);
-  });
+  auto command_topic =
+      try_create("command topic", [&] { return std::make_unique<Topic<CommandSample>>(p); });
   std::unique_ptr<Writer<CommandSample>> commands;
   if (command_topic) {
     commands = try_create("command writer", [&] {

@@ -49,8 +49,8 @@ class SecureDaemonTest : public ::testing::Test {
                {"console", "console-a", p->arm_a},
                {"console", "console-b", p->arm_b}};
     for (const auto& id : ids) {
-      r = pki("issue " + quote(p->dir()) + " --role " + id.role + " --name " + id.name +
-              " --arm " + id.arm);
+      r = pki("issue " + quote(p->dir()) + " --role " + id.role + " --name " + id.name + " --arm " +
+              id.arm);
       ASSERT_EQ(r.exit_code, 0) << r.output;
       r = pki("config " + quote(p->dir()) + " " + id.name);
       ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -103,10 +103,13 @@ class SecureDaemonTest : public ::testing::Test {
 
 TEST_F(SecureDaemonTest, AcceptsEnableFromAnAuthorisedConsoleAndIgnoresOthers) {
   auto trocard = start_trocard(p().config("daemon-a"));
-  ASSERT_TRUE(wait_until([&] {
-    trocard->drain(50ms);
-    return daemon_log(*trocard).find("DDS: arm '" + p().arm_a + "'") != std::string::npos;
-  }, 15s)) << trocard->dump();
+  ASSERT_TRUE(wait_until(
+      [&] {
+        trocard->drain(50ms);
+        return daemon_log(*trocard).find("DDS: arm '" + p().arm_a + "'") != std::string::npos;
+      },
+      15s))
+      << trocard->dump();
 
   // Without an identity: no daemon is ever found (exit 3), the daemon logs no command.
   RunResult r = trocarctl(TROCAR_DDS_LOOPBACK_CONFIG, p().arm_a, "enable");
@@ -117,7 +120,8 @@ TEST_F(SecureDaemonTest, AcceptsEnableFromAnAuthorisedConsoleAndIgnoresOthers) {
   EXPECT_NE(other.output.find("Not Allowed By Security"), std::string::npos) << other.output;
   trocard->drain(300ms);
   EXPECT_EQ(daemon_log(*trocard).find("DDS: command '"), std::string::npos)
-      << "an unauthorised command reached the daemon:\n" << trocard->dump();
+      << "an unauthorised command reached the daemon:\n"
+      << trocard->dump();
 
   // The authorised console: accepted and executed.
   r = trocarctl(p().config("console-a"), p().arm_a, "enable");
@@ -147,7 +151,8 @@ TEST_F(SecureDaemonTest, TamperedPermissionsStopStartupWithAClearError) {
   EXPECT_NE(code, 0) << trocard->dump();
   EXPECT_NE(code, -1) << "trocard kept running with tampered permissions\n" << trocard->dump();
   const std::string out = daemon_log(*trocard);
-  EXPECT_NE(out.find("Error occurred while validating local permissions"), std::string::npos) << out;
+  EXPECT_NE(out.find("Error occurred while validating local permissions"), std::string::npos)
+      << out;
   EXPECT_NE(out.find("signature failure"), std::string::npos) << out;
   EXPECT_NE(out.find("dds_create_participant"), std::string::npos) << out;
 }

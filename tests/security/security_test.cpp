@@ -25,7 +25,6 @@ using namespace trocar::security_testing;
 
 // --- the PKI of the suite ---------------------------------------------------------------------
 
-
 /// The suite's PKIs, made once: `main` (the cart's), `rogue` (another CA), `signonly` (governance
 /// with SIGN instead of ENCRYPT, the sniffing test's control).
 struct Pki {
@@ -71,7 +70,8 @@ class SecurityTest : public ::testing::Test {
       const RunResult r = pki("init-ca " + quote(p->dir(name)) + domains);
       ASSERT_EQ(r.exit_code, 0) << r.output;
     }
-    const RunResult r = pki("init-ca " + quote(p->dir("signonly")) + domains + " --protection sign");
+    const RunResult r =
+        pki("init-ca " + quote(p->dir("signonly")) + domains + " --protection sign");
     ASSERT_EQ(r.exit_code, 0) << r.output;
     p->issue("main", "daemon", "daemon-a", p->arm_a);
     p->issue("main", "daemon", "daemon-b", p->arm_b);
@@ -129,8 +129,7 @@ class SecurityTest : public ::testing::Test {
     write_file(config, xml);
     auto daemon = start_daemon(config, p().arm_a, 4.0, marker);
     auto monitor = start("monitor", p().config(pki_name, "monitor-a"), p().arm_a, 3.0);
-    EXPECT_TRUE(monitor->wait_for("TELEMETRY " + p().arm_a + " " + marker, 10s))
-        << monitor->dump();
+    EXPECT_TRUE(monitor->wait_for("TELEMETRY " + p().arm_a + " " + marker, 10s)) << monitor->dump();
     EXPECT_EQ(monitor->wait_exit(kExit), 0) << monitor->dump();
     EXPECT_EQ(daemon->wait_exit(kExit), 0) << daemon->dump();
     *received = monitor->count("TELEMETRY");
@@ -149,7 +148,8 @@ TEST_F(SecurityTest, PkiToolRefusesInvalidArgumentsWithAClearMessage) {
        "--role 'admin': not daemon, console or monitor"},
       {"issue " + dir + " --role daemon --name d2 --arm a --arm b",
        "a daemon serves exactly one arm"},
-      {"issue " + dir + " --role console --name c2 --arm '*'", "only a monitor may watch every arm"},
+      {"issue " + dir + " --role console --name c2 --arm '*'",
+       "only a monitor may watch every arm"},
       {"issue " + dir + " --role console --name 'bad name' --arm a", "--name 'bad name'"},
       {"issue " + dir + " --role console --name c3 --arm 'a/b'", "--arm 'a/b': an arm id is"},
       {"issue " + dir + " --role console --name c4", "--arm is required"},
@@ -181,11 +181,14 @@ TEST_F(SecurityTest, DocumentsAreSignedAndPermissionsNameTheCertificateSubjectIn
     ASSERT_EQ(s.exit_code, 0) << s.output;
     std::string subject = s.output.substr(s.output.find('=') + 1);
     subject.erase(subject.find_last_not_of("\n ") + 1);
-    EXPECT_EQ(subject, std::string("CN=") + name + ",OU=" + std::string(name).substr(0, std::string(name).find('-')) + ",O=trocar cart");
+    EXPECT_EQ(subject, std::string("CN=") + name +
+                           ",OU=" + std::string(name).substr(0, std::string(name).find('-')) +
+                           ",O=trocar cart");
     const std::string perm = read_file(main / "identities" / name / "permissions.p7s");
     EXPECT_NE(perm.find("<subject_name>" + subject + "</subject_name>"), std::string::npos) << perm;
-    EXPECT_NE(perm.find("Content-Type: multipart/signed; protocol=\"application/x-pkcs7-signature\""),
-              std::string::npos);
+    EXPECT_NE(
+        perm.find("Content-Type: multipart/signed; protocol=\"application/x-pkcs7-signature\""),
+        std::string::npos);
   }
   const std::string gov_xml = read_file(main / "governance.xml");
   EXPECT_TRUE(gov_xml.starts_with("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n")) << gov_xml;
@@ -264,8 +267,9 @@ TEST_F(SecurityTest, ConsoleForArmACannotCommandArmB) {
   EXPECT_TRUE(console->any_contains(
       "REFUSED command writer: dds_create_writer: trocar/v1/command: Not Allowed By Security"))
       << console->dump();
-  EXPECT_TRUE(console->any_contains("REFUSED trajectory writer: dds_create_writer: "
-                                    "trocar/v1/joint_trajectory: Not Allowed By Security"))
+  EXPECT_TRUE(
+      console->any_contains("REFUSED trajectory writer: dds_create_writer: "
+                            "trocar/v1/joint_trajectory: Not Allowed By Security"))
       << console->dump();
   EXPECT_EQ(console->wait_exit(kExit), 0) << console->dump();
   EXPECT_EQ(daemon_b->wait_exit(kExit), 0) << daemon_b->dump();
@@ -372,7 +376,8 @@ TEST_F(SecurityTest, TamperedPermissionsFailClosedWithAClearError) {
   EXPECT_EQ(peer.wait_exit(kExit), 1) << peer.dump();
   EXPECT_FALSE(peer.any_contains("READY")) << peer.dump();
   const std::string err = peer.error_output();
-  EXPECT_NE(err.find("Error occurred while validating local permissions"), std::string::npos) << err;
+  EXPECT_NE(err.find("Error occurred while validating local permissions"), std::string::npos)
+      << err;
   EXPECT_NE(err.find("signature failure"), std::string::npos) << err;
   EXPECT_NE(err.find("ERROR participant: dds_create_participant"), std::string::npos) << err;
 }
@@ -382,8 +387,8 @@ TEST_F(SecurityTest, TamperedGovernanceFailsClosedWithAClearError) {
   const fs::path config =
       tamper(p(), p().config("main", "daemon-a"), gov, "<data_protection_kind>ENCRYPT",
              "<data_protection_kind>ENCRYPS", "tampered-gov");
-  Peer peer({"daemon", "--domain", std::to_string(p().domain), "--config", config.string(),
-             "--arm", p().arm_a, "--seconds", "2"},
+  Peer peer({"daemon", "--domain", std::to_string(p().domain), "--config", config.string(), "--arm",
+             p().arm_a, "--seconds", "2"},
             log("tampered-gov"));
   EXPECT_EQ(peer.wait_exit(kExit), 1) << peer.dump();
   EXPECT_FALSE(peer.any_contains("READY")) << peer.dump();

@@ -56,7 +56,8 @@ inline std::size_t count_of(const std::string& haystack, const std::string& need
 }
 
 inline std::string replace_all(std::string text, const std::string& from, const std::string& to) {
-  for (auto pos = text.find(from); pos != std::string::npos; pos = text.find(from, pos + to.size())) {
+  for (auto pos = text.find(from); pos != std::string::npos;
+       pos = text.find(from, pos + to.size())) {
     text.replace(pos, from.size(), to);
   }
   return text;
@@ -80,7 +81,8 @@ inline RunResult run(const std::string& command) {
   FILE* pipe = popen(full.c_str(), "r");
   if (pipe == nullptr) return r;
   std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), static_cast<int>(buf.size()), pipe) != nullptr) r.output += buf.data();
+  while (std::fgets(buf.data(), static_cast<int>(buf.size()), pipe) != nullptr)
+    r.output += buf.data();
   const int status = pclose(pipe);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
@@ -165,8 +167,8 @@ class Peer {
   }
 
   [[nodiscard]] int count(std::string_view prefix) const {
-    return static_cast<int>(std::count_if(lines_.begin(), lines_.end(),
-                                          [&](const std::string& l) { return l.starts_with(prefix); }));
+    return static_cast<int>(std::count_if(
+        lines_.begin(), lines_.end(), [&](const std::string& l) { return l.starts_with(prefix); }));
   }
   [[nodiscard]] bool any_contains(std::string_view text) const {
     return std::any_of(lines_.begin(), lines_.end(),

@@ -83,7 +83,8 @@ bool starts_with(const std::string& s, const std::string& prefix) {
 
 /// One trajectory id as this client saw it.
 struct Track {
-  std::string klass;   ///< "valid", an invalid class, "fault", "external" (trocarctl's).
+  std::string klass;   ///< "valid", an invalid class, "fault", "external" (trocarctl's), or
+                       ///< "external_stitch" (trocarctl's, refused on its stitch: K1).
   std::string expect;  ///< the refusal's stable name for an invalid class.
   bool wire = false;   ///< refused on the wire (before the arm's state matters).
   int accepted = 0;    ///< ACCEPTED statuses (accept, first tick, progress).
@@ -641,19 +642,42 @@ TEST(SoakTest, RandomTrafficLeavesTheDaemonAliveFlatInMemoryWithEveryRequestAnsw
         run.pump_for(300);
         recover(run);
       } else {
-        // A client killed mid-trajectory: the daemon must hold and say why.
-        auto p = h.ctl_background(arm, {"send", "--file", slow_csv, "--wait"});
-        const bool tracking = run.pump_until(
-            [&] {
-              for (const auto& id : run.in_flight()) {
-                if (run.tracks_[id].klass == "external" && run.status() &&
-                    run.status()->active_trajectory_id == id) {
-                  return true;
+        // A client killed mid-trajectory: the daemon must hold and say why. trocarctl's send can
+        // be refused on its stitch while a hold ramp still decelerates (K1, README): then it
+        // exits by itself, its trajectory is counted as such, and it is sent again (3 tries).
+        std::unique_ptr<Process> p;
+        bool tracking = false;
+        for (int attempt = 0; attempt < 3 && !tracking; ++attempt) {
+          p = h.ctl_background(arm, {"send", "--file", slow_csv, "--wait"});
+          tracking = run.pump_until(
+              [&] {
+                for (const auto& id : run.in_flight()) {
+                  if (run.tracks_[id].klass == "external" && run.status() &&
+                      run.status()->active_trajectory_id == id) {
+                    return true;
+                  }
                 }
-              }
-              return false;
-            },
-            8000);
+                return p->wait_exit(0).has_value();
+              },
+              8000);
+          if (tracking && p->wait_exit(0).has_value()) tracking = false;
+          if (tracking) break;
+          run.pump_for(200);  // the final status trocarctl exited on reaches this reader too
+          bool on_stitch = false;
+          for (auto& [id, t] : run.tracks_) {
+            if (t.klass != "external" || t.finals.empty()) continue;
+            if (t.finals.back().reason_text.find("on the way from the current desired state") !=
+                std::string::npos) {
+              t.klass = "external_stitch";
+              on_stitch = true;
+              std::printf("[ soak ] note: trocarctl's %s refused on its stitch (K1), sent again\n",
+                          id.c_str());
+            }
+          }
+          if (!on_stitch) break;
+          run.pump_for(500);
+        }
+        ASSERT_NE(p, nullptr);
         EXPECT_TRUE(tracking) << p->output();
         p->kill(SIGKILL);
         EXPECT_TRUE(p->wait_exit(5000).has_value());

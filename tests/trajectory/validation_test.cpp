@@ -52,8 +52,8 @@ TEST_F(ValidationTest, RejectsSplineWithNonFiniteCoefficients) {
   limits_.joints[0].max_position = 1e308;
   limits_.joints[0].max_velocity = 1e308;
   limits_.joints[0].max_acceleration = 1e308;
-  const auto t = trajectory({"j0"}, {point(1e-300, {1e300}, {0.0}, {0.0}),
-                                     point(2e-300, {-1e300}, {0.0}, {0.0})});
+  const auto t = trajectory(
+      {"j0"}, {point(1e-300, {1e300}, {0.0}, {0.0}), point(2e-300, {-1e300}, {0.0}, {0.0})});
   const ValidationResult r = check(t);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.violation.reason, Reason::kNonFinite) << r.text;

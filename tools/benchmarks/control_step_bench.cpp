@@ -45,9 +45,9 @@ void BM_AdaptiveStep(benchmark::State& state) {
     benchmark::DoNotOptimize(cmd.data());
     f = (f + 1) % kFrames;
   }
-  state.counters["ns_per_joint"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) * n,
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_joint"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * n,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_AdaptiveStep)->Arg(2)->Arg(11)->Arg(44)->Unit(benchmark::kNanosecond);
 

@@ -2,9 +2,9 @@
 // the simulated arm, sends it the paper's smoothed sawtooth and square references on joints 10
 // and 11 through its command interface, and prints the tracking RMSE of PD and of PD + DRNN
 // beside the paper's Table 2.
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -23,8 +23,8 @@ int run_mode(const runtime::DaemonConfig& base, control::ControlMode mode,
              std::vector<scenario::RunResult>& all) {
   runtime::DaemonConfig cfg = base;
   cfg.controller.mode = mode;
-  cfg.safety.initial_mode = mode == control::ControlMode::kPd ? safety::Mode::kPd
-                                                              : safety::Mode::kAdaptive;
+  cfg.safety.initial_mode =
+      mode == control::ControlMode::kPd ? safety::Mode::kPd : safety::Mode::kAdaptive;
   runtime::Service svc(cfg);
   scenario::PaperRunClient client(specs);
   svc.add_client(&client);
@@ -73,9 +73,10 @@ int main(int argc, char** argv) {
     s.periods = periods;
     specs.push_back(s);
   }
-  std::printf("trocar-demo: trocard (sim backend, %zu joints, %.0f Hz) tracking smoothed sawtooth "
-              "and square references on joints 10-11, %d periods of %.1f s each, real time\n",
-              cfg.controller.joints.size(), 1.0 / cfg.period_s, periods, specs[0].reference.period);
+  std::printf(
+      "trocar-demo: trocard (sim backend, %zu joints, %.0f Hz) tracking smoothed sawtooth "
+      "and square references on joints 10-11, %d periods of %.1f s each, real time\n",
+      cfg.controller.joints.size(), 1.0 / cfg.period_s, periods, specs[0].reference.period);
   std::fflush(stdout);
 
   std::vector<scenario::RunResult> results;

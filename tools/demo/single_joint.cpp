@@ -1,5 +1,7 @@
 // trocar-demo: the control core on a single simulated joint, PD vs PD + DRNN (eq 14).
 // Prints the steady-state tracking RMSE of both with the same gains.
+#include "trocar/plant/single_joint.hpp"
+
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
@@ -7,7 +9,6 @@
 #include <vector>
 
 #include "trocar/control/controller.hpp"
-#include "trocar/plant/single_joint.hpp"
 
 namespace {
 
@@ -63,8 +64,10 @@ int main(int argc, char** argv) {
   int hidden = 10;
   double delta3 = 0.15;
   app.add_option("--duration", duration, "simulated seconds")->check(CLI::Range(1.0, 3600.0));
-  app.add_option("--amplitude", amplitude, "reference amplitude [rad]")->check(CLI::Range(0.0, 3.0));
-  app.add_option("--frequency", frequency, "reference frequency [Hz]")->check(CLI::Range(0.01, 10.0));
+  app.add_option("--amplitude", amplitude, "reference amplitude [rad]")
+      ->check(CLI::Range(0.0, 3.0));
+  app.add_option("--frequency", frequency, "reference frequency [Hz]")
+      ->check(CLI::Range(0.01, 10.0));
   app.add_option("--hidden", hidden, "hidden units h")->check(CLI::Range(1, 256));
   app.add_option("--delta3", delta3, "learning rate of w3 (< 2/h)");
   CLI11_PARSE(app, argc, argv);
@@ -83,12 +86,18 @@ int main(int argc, char** argv) {
   }
   const auto pd = run(trocar::control::ControlMode::kPd, cfg, duration, amplitude, frequency);
   const auto ad = run(trocar::control::ControlMode::kAdaptive, cfg, duration, amplitude, frequency);
-  std::printf("single joint (J=0.01 kg m^2, viscous + Coulomb + gravity), kp=%.0f kd=%.0f, "
-              "%.0f s of %.2f rad A(1-cos wt) at %.2f Hz\n\n", j.kp, j.kd, duration, amplitude, frequency);
-  std::printf("| strategy | RMSE whole run [rad] | RMSE last 2 periods [rad] | max |e| steady [rad] | peak |U| [N m] |\n");
+  std::printf(
+      "single joint (J=0.01 kg m^2, viscous + Coulomb + gravity), kp=%.0f kd=%.0f, "
+      "%.0f s of %.2f rad A(1-cos wt) at %.2f Hz\n\n",
+      j.kp, j.kd, duration, amplitude, frequency);
+  std::printf(
+      "| strategy | RMSE whole run [rad] | RMSE last 2 periods [rad] | max |e| steady [rad] | peak "
+      "|U| [N m] |\n");
   std::printf("|---|---|---|---|---|\n");
-  std::printf("| pd | %.6f | %.6f | %.6f | %.3f |\n", pd.rmse_all, pd.rmse_steady, pd.max_abs_steady, pd.peak_torque);
-  std::printf("| adaptive (PD + DRNN) | %.6f | %.6f | %.6f | %.3f |\n", ad.rmse_all, ad.rmse_steady, ad.max_abs_steady, ad.peak_torque);
+  std::printf("| pd | %.6f | %.6f | %.6f | %.3f |\n", pd.rmse_all, pd.rmse_steady,
+              pd.max_abs_steady, pd.peak_torque);
+  std::printf("| adaptive (PD + DRNN) | %.6f | %.6f | %.6f | %.3f |\n", ad.rmse_all, ad.rmse_steady,
+              ad.max_abs_steady, ad.peak_torque);
   std::printf("\nsteady-state RMSE ratio pd / adaptive: %.1fx\n", pd.rmse_steady / ad.rmse_steady);
   return 0;
 }

@@ -50,44 +50,64 @@ dds::TickPublisherOptions tick_options(const runtime::DaemonConfig& config) {
 
 dds::Outcome to_outcome(trajectory::OutcomeKind kind) noexcept {
   switch (kind) {
-    case trajectory::OutcomeKind::kRejected: return dds::Outcome::kRejected;
-    case trajectory::OutcomeKind::kSucceeded: return dds::Outcome::kSucceeded;
-    case trajectory::OutcomeKind::kAborted: return dds::Outcome::kAborted;
-    case trajectory::OutcomeKind::kReplaced: return dds::Outcome::kReplaced;
-    case trajectory::OutcomeKind::kCancelled: return dds::Outcome::kCancelled;
+    case trajectory::OutcomeKind::kRejected:
+      return dds::Outcome::kRejected;
+    case trajectory::OutcomeKind::kSucceeded:
+      return dds::Outcome::kSucceeded;
+    case trajectory::OutcomeKind::kAborted:
+      return dds::Outcome::kAborted;
+    case trajectory::OutcomeKind::kReplaced:
+      return dds::Outcome::kReplaced;
+    case trajectory::OutcomeKind::kCancelled:
+      return dds::Outcome::kCancelled;
   }
   return dds::Outcome::kAborted;
 }
 
 safety::Command to_command(dds::CommandKind kind) noexcept {
   switch (kind) {
-    case dds::CommandKind::kEnable: return safety::Command::kEnable;
-    case dds::CommandKind::kDisable: return safety::Command::kDisable;
-    case dds::CommandKind::kEstop: return safety::Command::kEstop;
-    case dds::CommandKind::kReset: return safety::Command::kReset;
-    case dds::CommandKind::kHold: return safety::Command::kHold;
-    case dds::CommandKind::kCancel: return safety::Command::kCancel;
-    case dds::CommandKind::kSetMode: return safety::Command::kSetMode;
+    case dds::CommandKind::kEnable:
+      return safety::Command::kEnable;
+    case dds::CommandKind::kDisable:
+      return safety::Command::kDisable;
+    case dds::CommandKind::kEstop:
+      return safety::Command::kEstop;
+    case dds::CommandKind::kReset:
+      return safety::Command::kReset;
+    case dds::CommandKind::kHold:
+      return safety::Command::kHold;
+    case dds::CommandKind::kCancel:
+      return safety::Command::kCancel;
+    case dds::CommandKind::kSetMode:
+      return safety::Command::kSetMode;
   }
   return safety::Command::kHold;
 }
 
 safety::Mode to_mode(control::ControlMode m) noexcept {
   switch (m) {
-    case control::ControlMode::kPd: return safety::Mode::kPd;
-    case control::ControlMode::kAdaptive: return safety::Mode::kAdaptive;
-    case control::ControlMode::kComputedTorque: return safety::Mode::kComputedTorque;
+    case control::ControlMode::kPd:
+      return safety::Mode::kPd;
+    case control::ControlMode::kAdaptive:
+      return safety::Mode::kAdaptive;
+    case control::ControlMode::kComputedTorque:
+      return safety::Mode::kComputedTorque;
   }
   return safety::Mode::kPd;
 }
 
 dds::SupervisorState to_state(safety::State s) noexcept {
   switch (s) {
-    case safety::State::kDisabled: return dds::SupervisorState::kDisabled;
-    case safety::State::kEnabled: return dds::SupervisorState::kEnabled;
-    case safety::State::kTracking: return dds::SupervisorState::kTracking;
-    case safety::State::kFault: return dds::SupervisorState::kFault;
-    case safety::State::kEstop: return dds::SupervisorState::kEstop;
+    case safety::State::kDisabled:
+      return dds::SupervisorState::kDisabled;
+    case safety::State::kEnabled:
+      return dds::SupervisorState::kEnabled;
+    case safety::State::kTracking:
+      return dds::SupervisorState::kTracking;
+    case safety::State::kFault:
+      return dds::SupervisorState::kFault;
+    case safety::State::kEstop:
+      return dds::SupervisorState::kEstop;
   }
   return dds::SupervisorState::kFault;
 }
@@ -139,23 +159,40 @@ void preallocate(std::uint32_t n, Seq&... seqs) {
 // The supervisor's refusal as a stable snake_case name (idl/README.md, codes 200-).
 const char* refusal_name(safety::Refusal r) noexcept {
   switch (r) {
-    case safety::Refusal::kNone: return "none";
-    case safety::Refusal::kAlreadyEnabled: return "already_enabled";
-    case safety::Refusal::kAlreadyDisabled: return "already_disabled";
-    case safety::Refusal::kNotEnabled: return "not_enabled";
-    case safety::Refusal::kFaultLatched: return "fault_latched";
-    case safety::Refusal::kEstopLatched: return "estop_latched";
-    case safety::Refusal::kNothingToReset: return "nothing_to_reset";
-    case safety::Refusal::kQuickStopInProgress: return "quick_stop_in_progress";
-    case safety::Refusal::kNoFeedback: return "no_feedback";
-    case safety::Refusal::kDriveFault: return "drive_fault";
-    case safety::Refusal::kFeedbackStale: return "feedback_stale";
-    case safety::Refusal::kFeedbackInvalid: return "feedback_invalid";
-    case safety::Refusal::kOutsideHardLimits: return "outside_hard_limits";
-    case safety::Refusal::kAlreadyInMode: return "already_in_mode";
-    case safety::Refusal::kModeSwitchInProgress: return "mode_switch_in_progress";
-    case safety::Refusal::kInvalidMode: return "invalid_mode";
-    case safety::Refusal::kInvalidCommand: return "invalid_command";
+    case safety::Refusal::kNone:
+      return "none";
+    case safety::Refusal::kAlreadyEnabled:
+      return "already_enabled";
+    case safety::Refusal::kAlreadyDisabled:
+      return "already_disabled";
+    case safety::Refusal::kNotEnabled:
+      return "not_enabled";
+    case safety::Refusal::kFaultLatched:
+      return "fault_latched";
+    case safety::Refusal::kEstopLatched:
+      return "estop_latched";
+    case safety::Refusal::kNothingToReset:
+      return "nothing_to_reset";
+    case safety::Refusal::kQuickStopInProgress:
+      return "quick_stop_in_progress";
+    case safety::Refusal::kNoFeedback:
+      return "no_feedback";
+    case safety::Refusal::kDriveFault:
+      return "drive_fault";
+    case safety::Refusal::kFeedbackStale:
+      return "feedback_stale";
+    case safety::Refusal::kFeedbackInvalid:
+      return "feedback_invalid";
+    case safety::Refusal::kOutsideHardLimits:
+      return "outside_hard_limits";
+    case safety::Refusal::kAlreadyInMode:
+      return "already_in_mode";
+    case safety::Refusal::kModeSwitchInProgress:
+      return "mode_switch_in_progress";
+    case safety::Refusal::kInvalidMode:
+      return "invalid_mode";
+    case safety::Refusal::kInvalidCommand:
+      return "invalid_command";
   }
   return "unknown_refusal";
 }
@@ -189,8 +226,8 @@ DdsBridge::DdsBridge(const runtime::DaemonConfig& config, const BridgeOptions& o
       arm_writer_(participant_, arm_topic_, dds::arm_status_qos(config.arm_id)),
       ticks_(participant_, config.arm_id, config.joint_names(), tick_options(config)) {
   if (options.reliable_telemetry) {
-    reliable_topic_ =
-        std::make_unique<dds::Topic<dds::JointTelemetrySample>>(participant_, kReliableTelemetryTopic);
+    reliable_topic_ = std::make_unique<dds::Topic<dds::JointTelemetrySample>>(
+        participant_, kReliableTelemetryTopic);
     dds::Qos q = dds::stream_qos(config.arm_id, seconds(config.dds.stream_deadline_s));
     // Never block the service thread for long: a reader that falls 2 s behind loses samples.
     q.reliable(std::chrono::milliseconds(1)).keep_last(kReliableTelemetryDepth);
@@ -225,7 +262,8 @@ void DdsBridge::send_reply(const dds::Reply& reply) {
   try {
     dds::to_sample(config_.arm_id, reply, *reply_sample_);
     const dds_return_t rc = reply_writer_.write(*reply_sample_);
-    if (rc < 0) spdlog::warn("DDS: CommandReply '{}' not sent: {}", reply.id, dds::retcode_text(rc));
+    if (rc < 0)
+      spdlog::warn("DDS: CommandReply '{}' not sent: {}", reply.id, dds::retcode_text(rc));
   } catch (const std::exception& e) {
     spdlog::error("DDS: CommandReply '{}' not sent: {}", reply.id, e.what());
   }
@@ -282,9 +320,8 @@ void DdsBridge::take_commands(runtime::ControlLoop& loop) {
         if (seq == 0) {
           ++counters_.commands_rejected;
           send_reply(dds::rejected(
-              c.request_id,
-              dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kQueueFull),
-                           "queue_full: the loop's command ring is full; retry"}));
+              c.request_id, dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kQueueFull),
+                                         "queue_full: the loop's command ring is full; retry"}));
           return;
         }
         spdlog::info("DDS: command '{}' ({}) queued as #{}", c.request_id, dds::to_string(c.kind),
@@ -307,15 +344,16 @@ void DdsBridge::on_reply(const safety::CommandReply& reply) {
   if (reply.result.accepted) {
     r.outcome = dds::Outcome::kSucceeded;
     r.progress = 1.0;
-    r.reason_text = std::string(dds::to_string(pc.kind)) + ": done, state " +
-                    safety::to_string(reply.state);
+    r.reason_text =
+        std::string(dds::to_string(pc.kind)) + ": done, state " + safety::to_string(reply.state);
     held_for_.clear();  // the operator took over
   } else {
     ++counters_.commands_rejected;
     r.outcome = dds::Outcome::kRejected;
     r.reason_code = reason_code(reply.result.refusal);
-    r.reason_text = std::string(refusal_name(reply.result.refusal)) + ": " + dds::to_string(pc.kind) +
-                    " refused in state " + safety::to_string(reply.state) + " (" +
+    r.reason_text = std::string(refusal_name(reply.result.refusal)) + ": " +
+                    dds::to_string(pc.kind) + " refused in state " +
+                    safety::to_string(reply.state) + " (" +
                     safety::to_string(reply.result.refusal) + ")";
     spdlog::warn("DDS: command '{}' refused: {}", pc.request_id, r.reason_text);
   }
@@ -341,12 +379,12 @@ void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
         for (const auto& [id, t] : tracks_) {
           if (t.client_id == req.trajectory_id) {
             ++counters_.trajectories_rejected;
-            send_status(dds::rejected(
-                req.trajectory_id,
-                dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kDuplicateId),
-                             "duplicate_id: trajectory_id: '" + req.trajectory_id +
-                                 "' is still in flight (daemon trajectory " + std::to_string(id) +
-                                 "); choose a new id"}));
+            send_status(
+                dds::rejected(req.trajectory_id,
+                              dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kDuplicateId),
+                                           "duplicate_id: trajectory_id: '" + req.trajectory_id +
+                                               "' is still in flight (daemon trajectory " +
+                                               std::to_string(id) + "); choose a new id"}));
             return;
           }
         }
@@ -363,13 +401,12 @@ void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
         Track t;
         t.client_id = req.trajectory_id;
         t.writer = info.publication_handle;
-        t.duration_s = req.trajectory.points.empty()
-                           ? 0.0
-                           : req.trajectory.points.back().time_from_start;
+        t.duration_s =
+            req.trajectory.points.empty() ? 0.0 : req.trajectory.points.back().time_from_start;
         tracks_[s.id] = t;
         held_for_.clear();
-        spdlog::info("DDS: trajectory '{}' accepted as {} ({} points, {:.3f} s)",
-                     req.trajectory_id, s.id, req.trajectory.points.size(), t.duration_s);
+        spdlog::info("DDS: trajectory '{}' accepted as {} ({} points, {:.3f} s)", req.trajectory_id,
+                     s.id, req.trajectory.points.size(), t.duration_s);
         dds::Reply a;
         a.id = req.trajectory_id;
         a.outcome = dds::Outcome::kAccepted;
@@ -394,8 +431,9 @@ void DdsBridge::check_liveliness(runtime::ControlLoop& loop) {
     const bool hold = config_.dds.on_client_lost == runtime::ClientLostPolicy::kHold;
     t.lost_text = "publisher_lost: the publisher of trajectory '" + t.client_id +
                   "' lost liveliness (no sign of life within its lease; client crashed or "
-                  "unplugged); " + (hold ? "holding position (dds.on_client_lost: hold)"
-                                         : "continuing (dds.on_client_lost: continue)");
+                  "unplugged); " +
+                  (hold ? "holding position (dds.on_client_lost: hold)"
+                        : "continuing (dds.on_client_lost: continue)");
     spdlog::warn("DDS: {}", t.lost_text);
     dds::Reply r;
     r.id = t.client_id;
@@ -456,7 +494,8 @@ void DdsBridge::on_telemetry(const runtime::TelemetryRecord& rec) {
     out.drive_state = static_cast<dds::DriveState>(in.drive_state);
   }
   (void)ticks_.publish(t);
-  if (reliable_writer_ && t.tick % std::max<std::uint32_t>(1, config_.dds.telemetry_decimation) == 0) {
+  if (reliable_writer_ &&
+      t.tick % std::max<std::uint32_t>(1, config_.dds.telemetry_decimation) == 0) {
     fill_telemetry(t, *reliable_sample_);
     (void)reliable_writer_->write(*reliable_sample_);
   }
@@ -485,8 +524,9 @@ void DdsBridge::on_outcome(runtime::ControlLoop& loop, const trajectory::Outcome
       r.reason_text = std::string(trajectory::to_string(o.violation.reason)) + ": " + r.reason_text;
     }
     if (t.started && t.duration_s > 0) {
-      r.progress = std::clamp(static_cast<double>(clock_ns(CLOCK_MONOTONIC) - t.first_tick_ns) *
-                                  1e-9 / t.duration_s, 0.0, 1.0);
+      r.progress = std::clamp(
+          static_cast<double>(clock_ns(CLOCK_MONOTONIC) - t.first_tick_ns) * 1e-9 / t.duration_s,
+          0.0, 1.0);
     }
   }
   if (t.lost && o.kind == trajectory::OutcomeKind::kAborted &&
@@ -505,8 +545,8 @@ void DdsBridge::publish_progress(std::int64_t now_mono_ns) {
     dds::Reply r;
     r.id = t.client_id;
     r.outcome = dds::Outcome::kAccepted;
-    r.progress = std::clamp(static_cast<double>(now_mono_ns - t.first_tick_ns) * 1e-9 / t.duration_s,
-                            0.0, 1.0);
+    r.progress = std::clamp(
+        static_cast<double>(now_mono_ns - t.first_tick_ns) * 1e-9 / t.duration_s, 0.0, 1.0);
     if (t.lost) {
       r.reason_code = static_cast<std::uint16_t>(BridgeReason::kPublisherLost);
       r.reason_text = t.lost_text;
@@ -521,8 +561,10 @@ void DdsBridge::publish_status(runtime::ControlLoop& loop, bool force) {
   dds::ArmState a;
   a.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
   a.state = to_state(s.state);
-  if (!held_for_.empty() && s.state == safety::State::kEnabled) a.state = dds::SupervisorState::kHolding;
-  if (!held_for_.empty() && s.state != safety::State::kEnabled && s.state != safety::State::kTracking) {
+  if (!held_for_.empty() && s.state == safety::State::kEnabled)
+    a.state = dds::SupervisorState::kHolding;
+  if (!held_for_.empty() && s.state != safety::State::kEnabled &&
+      s.state != safety::State::kTracking) {
     held_for_.clear();  // disabled, faulted or e-stopped since: that is what matters now
   }
   a.mode = runtime::to_control_mode(s.mode);
@@ -541,8 +583,8 @@ void DdsBridge::publish_status(runtime::ControlLoop& loop, bool force) {
     a.faults.push_back(std::move(f));
   }
   if (!held_for_.empty()) {
-    a.faults.push_back(dds::FaultInfo{static_cast<std::uint32_t>(BridgeReason::kPublisherLost), "",
-                                      held_for_});
+    a.faults.push_back(
+        dds::FaultInfo{static_cast<std::uint32_t>(BridgeReason::kPublisherLost), "", held_for_});
   }
   a.period_ns = loop.period_ns();
   a.wakeup_latency = to_latency(s.wake_latency);

@@ -164,9 +164,7 @@ void YamlReader::read(const char* key, std::vector<std::string>& out) {
   out = std::move(result);
 }
 
-YamlReader YamlReader::child(const char* key) {
-  return YamlReader(value(key), key_path(key));
-}
+YamlReader YamlReader::child(const char* key) { return YamlReader(value(key), key_path(key)); }
 
 std::vector<YamlReader> YamlReader::sequence(const char* key) {
   const YAML::Node v = value(key);

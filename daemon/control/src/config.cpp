@@ -86,17 +86,22 @@ void validate(const ControllerConfig& c, const std::string& path) {
 
 const char* to_string(ControlMode mode) noexcept {
   switch (mode) {
-    case ControlMode::kPd: return "pd";
-    case ControlMode::kAdaptive: return "adaptive";
-    case ControlMode::kComputedTorque: return "computed_torque";
+    case ControlMode::kPd:
+      return "pd";
+    case ControlMode::kAdaptive:
+      return "adaptive";
+    case ControlMode::kComputedTorque:
+      return "computed_torque";
   }
   return "invalid";
 }
 
 const char* to_string(NetworkInputs inputs) noexcept {
   switch (inputs) {
-    case NetworkInputs::kDesired: return "desired";
-    case NetworkInputs::kMeasured: return "measured";
+    case NetworkInputs::kDesired:
+      return "desired";
+    case NetworkInputs::kMeasured:
+      return "measured";
   }
   return "invalid";
 }

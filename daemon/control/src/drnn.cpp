@@ -181,7 +181,7 @@ void Drnn::learn_fixed(double epsilon) noexcept {
       w1j[m] += rates_.delta1 * g * betaj[m];  // eq 28
       check += w1j[m];
     }
-    w2[j] += rates_.delta2 * g * alpha[j];      // eq 27
+    w2[j] += rates_.delta2 * g * alpha[j];          // eq 27
     w3[j] = w3j + rates_.delta3 * epsilon * h_[j];  // eq 26
     check += w2[j] + w3[j];
   }

@@ -96,7 +96,8 @@ class Reader {
 
   void read_header(long& joints) {
     const auto w = next_line();
-    if (w.size() != 2 || w[0] != kMagic) fail("not a trocar weights file (no 'trocar-drnn-weights <version>' header)");
+    if (w.size() != 2 || w[0] != kMagic)
+      fail("not a trocar weights file (no 'trocar-drnn-weights <version>' header)");
     const long version = parse_int(w[1], "version");
     if (version != kWeightsFileVersion) {
       fail("version " + std::to_string(version) + " is not supported (this build reads version " +

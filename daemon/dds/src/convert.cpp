@@ -535,8 +535,8 @@ void to_sample(std::string_view arm_id, const TrajectoryRequest& request,
     assign_sequence(q.accelerations, p.accelerations);
     // The IDL's Duration has int32 seconds (the daemon refuses non-positive times itself).
     if (!(p.time_from_start >= -2147483648.0 && p.time_from_start < 2147483648.0)) {
-      throw std::invalid_argument("points[" + std::to_string(i) + "].time_from_start: " +
-                                  std::to_string(p.time_from_start) +
+      throw std::invalid_argument("points[" + std::to_string(i) +
+                                  "].time_from_start: " + std::to_string(p.time_from_start) +
                                   " s is outside the IDL's range [-2^31, 2^31) s");
     }
     q.time_from_start = to_duration_sample(p.time_from_start);

@@ -117,7 +117,14 @@ RtResult set_default_thread_stack(std::size_t bytes) noexcept {
 }
 
 std::size_t thread_stack_bytes(const RtThreadConfig& config) noexcept {
+#if defined(TROCAR_SANITIZED)
+  // Sanitizer builds: instrumented frames (and ASan's fake stacks, TSan's bookkeeping) need far
+  // more stack than the 1 MiB measured for the plain build; threads that overflowed it crashed
+  // the daemon under TSan. glibc's default (8 MiB) there: memory is not what those builds measure.
+  constexpr std::size_t kStack = 8 * 1024 * 1024;
+#else
   constexpr std::size_t kStack = 1024 * 1024;
+#endif
   return std::max(kStack, 2 * config.stack_prefault_bytes + 2 * kStackChunk);
 }
 

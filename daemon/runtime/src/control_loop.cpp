@@ -27,9 +27,12 @@ constexpr std::uint64_t kStatusEvery = 10;
 
 control::ControlMode to_control_mode(safety::Mode mode) noexcept {
   switch (mode) {
-    case safety::Mode::kPd: return control::ControlMode::kPd;
-    case safety::Mode::kAdaptive: return control::ControlMode::kAdaptive;
-    case safety::Mode::kComputedTorque: return control::ControlMode::kComputedTorque;
+    case safety::Mode::kPd:
+      return control::ControlMode::kPd;
+    case safety::Mode::kAdaptive:
+      return control::ControlMode::kAdaptive;
+    case safety::Mode::kComputedTorque:
+      return control::ControlMode::kComputedTorque;
   }
   return control::ControlMode::kPd;
 }

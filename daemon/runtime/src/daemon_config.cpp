@@ -237,8 +237,12 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
   c.controller.mode = mode;
   c.controller.learning = c.learning;
   switch (mode) {
-    case control::ControlMode::kPd: c.safety.initial_mode = safety::Mode::kPd; break;
-    case control::ControlMode::kAdaptive: c.safety.initial_mode = safety::Mode::kAdaptive; break;
+    case control::ControlMode::kPd:
+      c.safety.initial_mode = safety::Mode::kPd;
+      break;
+    case control::ControlMode::kAdaptive:
+      c.safety.initial_mode = safety::Mode::kAdaptive;
+      break;
     case control::ControlMode::kComputedTorque:
       c.safety.initial_mode = safety::Mode::kComputedTorque;
       break;
@@ -253,8 +257,10 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
 
 const char* to_string(Backend backend) noexcept {
   switch (backend) {
-    case Backend::kSim: return "sim";
-    case Backend::kCanopen: return "canopen";
+    case Backend::kSim:
+      return "sim";
+    case Backend::kCanopen:
+      return "canopen";
   }
   return "invalid";
 }
@@ -390,14 +396,15 @@ void validate(const DaemonConfig& c) {
                         std::to_string(p.scenario.tracked.size()));
     }
     if (std::abs(p.integration.control_period - c.period_s) > 1e-12) {
-      throw ConfigError("period_s: " + fmt(c.period_s) + " differs from the plant's control_period " +
+      throw ConfigError("period_s: " + fmt(c.period_s) +
+                        " differs from the plant's control_period " +
                         fmt(p.integration.control_period));
     }
     if (!c.sim.initial_positions.empty() &&
         c.sim.initial_positions.size() != c.controller.joints.size()) {
-      throw ConfigError("hal.sim.initial_positions: " +
-                        std::to_string(c.sim.initial_positions.size()) + " values for " +
-                        std::to_string(c.controller.joints.size()) + " joints");
+      throw ConfigError(
+          "hal.sim.initial_positions: " + std::to_string(c.sim.initial_positions.size()) +
+          " values for " + std::to_string(c.controller.joints.size()) + " joints");
     }
   }
 }

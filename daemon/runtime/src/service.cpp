@@ -84,8 +84,10 @@ bool wait_for(ControlLoop& loop, double seconds, bool (*done)(const StatusSnapsh
 
 std::unique_ptr<hal::JointBus> make_bus(const DaemonConfig& config) {
   switch (config.backend) {
-    case Backend::kSim: return std::make_unique<sim_bus::SimBus>(config.sim);
-    case Backend::kCanopen: return std::make_unique<canopen::CanopenBus>(config.canopen);
+    case Backend::kSim:
+      return std::make_unique<sim_bus::SimBus>(config.sim);
+    case Backend::kCanopen:
+      return std::make_unique<canopen::CanopenBus>(config.canopen);
   }
   throw std::runtime_error("hal.backend: unknown backend");
 }
@@ -175,7 +177,8 @@ void Service::controlled_stop(const ServiceOptions& options) {
     wait_for(loop, 0.5, [](const StatusSnapshot& s) { return !s.tracking; });
   }
   if (state == safety::State::kTracking || state == safety::State::kEnabled) {
-    if (!wait_for(loop, options.hold_timeout_s, [](const StatusSnapshot& s) { return s.at_rest; })) {
+    if (!wait_for(loop, options.hold_timeout_s,
+                  [](const StatusSnapshot& s) { return s.at_rest; })) {
       spdlog::warn("controlled stop: hold did not settle within {} s; disabling anyway",
                    options.hold_timeout_s);
     }
@@ -204,8 +207,8 @@ int Service::run(const ServiceOptions& options) {
   service::Notifier notifier;
   loop.start();
   spdlog::info("trocard {}: {} joints on the {} backend, period {} us, mode {}", config_.arm_id,
-               loop.joint_names().size(), to_string(config_.backend),
-               loop.period_ns() / 1000, safety::to_string(loop.status().mode));
+               loop.joint_names().size(), to_string(config_.backend), loop.period_ns() / 1000,
+               safety::to_string(loop.status().mode));
   // Said once at start; the daemon goes on without what was not permitted.
   spdlog::info("control thread: {}", loop.rt_report());
   // Clients start once the loop has read the HAL (the supervisor refuses enable before that).
@@ -217,8 +220,8 @@ int Service::run(const ServiceOptions& options) {
   for (auto* c : clients_) c->on_start(loop);
 
   const auto started = Clock::now();
-  const auto watchdog_every =
-      notifier.watchdog_interval() ? *notifier.watchdog_interval() / 4 : std::chrono::microseconds(0);
+  const auto watchdog_every = notifier.watchdog_interval() ? *notifier.watchdog_interval() / 4
+                                                           : std::chrono::microseconds(0);
   auto last_ping = Clock::now();
   std::uint64_t last_ping_tick = 0;
   bool stall_armed = options.stall_at_tick > 0 && options.stall_ms > 0;
@@ -279,9 +282,11 @@ int Service::run(const ServiceOptions& options) {
     }
   }
   const auto& st = loop.status();
-  spdlog::info("stopped after {} ticks; wake-up latency p99 {} us max {} us; compute p99 {} us; "
-               "{} overruns", st.tick, st.wake_latency.p99_ns / 1000, st.wake_latency.max_ns / 1000,
-               st.compute.p99_ns / 1000, st.overruns);
+  spdlog::info(
+      "stopped after {} ticks; wake-up latency p99 {} us max {} us; compute p99 {} us; "
+      "{} overruns",
+      st.tick, st.wake_latency.p99_ns / 1000, st.wake_latency.max_ns / 1000,
+      st.compute.p99_ns / 1000, st.overruns);
   return 0;
 }
 

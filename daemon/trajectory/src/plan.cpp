@@ -331,9 +331,8 @@ Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& lim
     const JointLimits& jl = limits.joints[j];
     const Segment hold = stop(plan.end_[j], jl.max_acceleration);
     if (hold.duration <= 0.0) continue;
-    Violation v = check_segment(hold, jl, jl.min_position, jl.max_position,
-                                static_cast<int>(n - 1), static_cast<int>(c), joint_of[c],
-                                plan.times_[n - 1]);
+    Violation v = check_segment(hold, jl, jl.min_position, jl.max_position, static_cast<int>(n - 1),
+                                static_cast<int>(c), joint_of[c], plan.times_[n - 1]);
     if (!v.ok()) return v;
   }
   if (have_start) {

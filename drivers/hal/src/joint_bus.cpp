@@ -4,22 +4,32 @@ namespace trocar::hal {
 
 const char* to_string(DriveState state) noexcept {
   switch (state) {
-    case DriveState::kUnknown: return "unknown";
-    case DriveState::kDisabled: return "disabled";
-    case DriveState::kEnabled: return "enabled";
-    case DriveState::kQuickStop: return "quick_stop";
-    case DriveState::kFault: return "fault";
+    case DriveState::kUnknown:
+      return "unknown";
+    case DriveState::kDisabled:
+      return "disabled";
+    case DriveState::kEnabled:
+      return "enabled";
+    case DriveState::kQuickStop:
+      return "quick_stop";
+    case DriveState::kFault:
+      return "fault";
   }
   return "invalid";
 }
 
 const char* to_string(HalStatus status) noexcept {
   switch (status) {
-    case HalStatus::kOk: return "ok";
-    case HalStatus::kStale: return "stale";
-    case HalStatus::kNotActive: return "not_active";
-    case HalStatus::kBusError: return "bus_error";
-    case HalStatus::kSizeMismatch: return "size_mismatch";
+    case HalStatus::kOk:
+      return "ok";
+    case HalStatus::kStale:
+      return "stale";
+    case HalStatus::kNotActive:
+      return "not_active";
+    case HalStatus::kBusError:
+      return "bus_error";
+    case HalStatus::kSizeMismatch:
+      return "size_mismatch";
   }
   return "invalid";
 }

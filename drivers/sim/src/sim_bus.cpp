@@ -21,17 +21,16 @@ SimBus::SimBus(SimBusConfig config) : config_(std::move(config)) {
     for (int n : tracked) names_.push_back("joint_" + std::to_string(n));
   } else {
     if (config_.joint_names.size() != tracked.size()) {
-      throw std::runtime_error("hal.sim.joint_names: " + std::to_string(config_.joint_names.size()) +
-                               " names for " + std::to_string(tracked.size()) +
-                               " tracked plant joints");
+      throw std::runtime_error(
+          "hal.sim.joint_names: " + std::to_string(config_.joint_names.size()) + " names for " +
+          std::to_string(tracked.size()) + " tracked plant joints");
     }
     names_ = config_.joint_names;
   }
-  if (!config_.initial_positions.empty() &&
-      config_.initial_positions.size() != tracked.size()) {
-    throw std::runtime_error("hal.sim.initial_positions: " +
-                             std::to_string(config_.initial_positions.size()) + " values for " +
-                             std::to_string(tracked.size()) + " tracked joints");
+  if (!config_.initial_positions.empty() && config_.initial_positions.size() != tracked.size()) {
+    throw std::runtime_error(
+        "hal.sim.initial_positions: " + std::to_string(config_.initial_positions.size()) +
+        " values for " + std::to_string(tracked.size()) + " tracked joints");
   }
   drives_.resize(tracked.size());
   inject_ = std::make_unique<Injection[]>(tracked.size());

@@ -11,8 +11,8 @@ DriveEmulator& DriveGroup::add(const DriveEmulatorConfig& config) {
     const int i = static_cast<int>(drives_.size());
     if (i >= arm_->joint_count()) {
       throw std::invalid_argument("drive emulator: node " + std::to_string(config.node_id) +
-                                  ": the plant tracks only " +
-                                  std::to_string(arm_->joint_count()) + " joints");
+                                  ": the plant tracks only " + std::to_string(arm_->joint_count()) +
+                                  " joints");
     }
     joint = arm_->make_joint(i);
   }

@@ -47,8 +47,8 @@
 #include <string>
 #include <vector>
 
-#include "trocar/sim_drive/drive_group.hpp"
 #include "trocar/plant/plant.hpp"
+#include "trocar/sim_drive/drive_group.hpp"
 
 namespace {
 
@@ -98,8 +98,7 @@ class ControlPipe {
       pending_.append(buf, static_cast<std::size_t>(n));
     }
     std::vector<std::string> out;
-    for (std::size_t nl = pending_.find('\n'); nl != std::string::npos;
-         nl = pending_.find('\n')) {
+    for (std::size_t nl = pending_.find('\n'); nl != std::string::npos; nl = pending_.find('\n')) {
       out.push_back(pending_.substr(0, nl));
       pending_.erase(0, nl + 1);
     }
@@ -139,8 +138,8 @@ std::string apply_control(const std::string& line, DriveGroup& group,
     if (kind == "busoff") {
       e.id = 0x40;  // CAN_ERR_BUSOFF
     } else if (kind == "passive") {
-      e.id = 0x04;         // CAN_ERR_CRTL
-      e.data[1] = 0x30;    // CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE
+      e.id = 0x04;       // CAN_ERR_CRTL
+      e.data[1] = 0x30;  // CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE
     } else {
       return "error-frame: '" + kind + "' is neither busoff nor passive";
     }
@@ -257,8 +256,7 @@ int main(int argc, char** argv) {
     } else if (a == "--priority") {
       const double p = number(value());
       if (p < 1 || p > 98 || p != std::floor(p)) {
-        std::fprintf(stderr, "trocar-sim-drive: --priority %g: must be 1..98 (SCHED_FIFO)\n",
-                     p);
+        std::fprintf(stderr, "trocar-sim-drive: --priority %g: must be 1..98 (SCHED_FIFO)\n", p);
         return 2;
       }
       priority = static_cast<int>(p);
@@ -291,8 +289,8 @@ int main(int argc, char** argv) {
     sched_param sp{};
     sp.sched_priority = priority;
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-      std::fprintf(stderr, "trocar-sim-drive: --priority %d: sched_setscheduler: %s\n",
-                   priority, std::strerror(errno));
+      std::fprintf(stderr, "trocar-sim-drive: --priority %d: sched_setscheduler: %s\n", priority,
+                   std::strerror(errno));
       return 1;
     }
   }
@@ -424,8 +422,8 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(plant_arm->steps()), plant_arm->period(),
                   plant_arm->plant().substeps(),
                   plant_arm->steps() ? static_cast<double>(plant_arm->step_ns_total()) * 1e-3 /
-                                     static_cast<double>(plant_arm->steps())
-                               : 0.0,
+                                           static_cast<double>(plant_arm->steps())
+                                     : 0.0,
                   static_cast<double>(plant_arm->step_ns_max()) * 1e-3);
     }
     std::fflush(stdout);

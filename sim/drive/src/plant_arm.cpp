@@ -90,9 +90,9 @@ void PlantArm::step(double dt) {
   }
   const auto t0 = std::chrono::steady_clock::now();
   static_cast<void>(plant_->step(torque_));
-  const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                      std::chrono::steady_clock::now() - t0)
-                      .count();
+  const auto ns =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0)
+          .count();
   step_ns_total_ += static_cast<std::uint64_t>(ns);
   step_ns_max_ = std::max(step_ns_max_, static_cast<std::uint64_t>(ns));
   pending_ = false;

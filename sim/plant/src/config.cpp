@@ -14,17 +14,17 @@ namespace trocar::plant {
 // Table 1 of the paper: η, ρ, φ [deg], A (d) and B (r) columns. Length codes: 1 A1, 2 A2, 3 B1,
 // 4 B2, 5 B3. Row 1's B1 is the nominal height about which the prismatic variable moves.
 const std::array<Table1Row, kTable1Joints> kTable1 = {{
-    {true, true, 0.0, 0, 3},     // 1
-    {true, false, 0.0, 0, 0},    // 2
-    {true, false, 0.0, 1, 0},    // 3
-    {false, false, 90.0, 2, 0},  // 4
-    {false, false, 90.0, 0, 3},  // 5
-    {false, false, -90.0, 0, 0}, // 6
-    {true, false, 90.0, 0, 4},   // 7
-    {true, false, -90.0, 0, 0},  // 8
-    {true, false, 90.0, 0, 0},   // 9
-    {true, false, -90.0, 0, 0},  // 10
-    {true, false, 90.0, 0, 0},   // 11
+    {true, true, 0.0, 0, 3},      // 1
+    {true, false, 0.0, 0, 0},     // 2
+    {true, false, 0.0, 1, 0},     // 3
+    {false, false, 90.0, 2, 0},   // 4
+    {false, false, 90.0, 0, 3},   // 5
+    {false, false, -90.0, 0, 0},  // 6
+    {true, false, 90.0, 0, 4},    // 7
+    {true, false, -90.0, 0, 0},   // 8
+    {true, false, 90.0, 0, 0},    // 9
+    {true, false, -90.0, 0, 0},   // 10
+    {true, false, 90.0, 0, 0},    // 11
 }};
 
 namespace {
@@ -46,16 +46,23 @@ void require(bool ok, const std::string& path, double value, const char* why) {
 
 double length_of(const Lengths& l, int code) {
   switch (code) {
-    case 1: return l.a1;
-    case 2: return l.a2;
-    case 3: return l.b1;
-    case 4: return l.b2;
-    case 5: return l.b3;
-    default: return 0.0;
+    case 1:
+      return l.a1;
+    case 2:
+      return l.a2;
+    case 3:
+      return l.b1;
+    case 4:
+      return l.b2;
+    case 5:
+      return l.b3;
+    default:
+      return 0.0;
   }
 }
 
-Eigen::Matrix3d inertia_matrix(double ixx, double iyy, double izz, double ixy, double ixz, double iyz) {
+Eigen::Matrix3d inertia_matrix(double ixx, double iyy, double izz, double ixy, double ixz,
+                               double iyz) {
   Eigen::Matrix3d m;
   m << ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz;
   return m;
@@ -79,11 +86,14 @@ FrictionConfig friction(double viscous, double coulomb, double vc) {
 }
 
 void validate_friction(const FrictionConfig& f, const std::string& path) {
-  require(std::isfinite(f.viscous) && f.viscous >= 0.0, path + ".viscous", f.viscous, "must be >= 0");
-  require(std::isfinite(f.coulomb) && f.coulomb >= 0.0, path + ".coulomb", f.coulomb, "must be >= 0");
+  require(std::isfinite(f.viscous) && f.viscous >= 0.0, path + ".viscous", f.viscous,
+          "must be >= 0");
+  require(std::isfinite(f.coulomb) && f.coulomb >= 0.0, path + ".coulomb", f.coulomb,
+          "must be >= 0");
   require(std::isfinite(f.coulomb_velocity) && f.coulomb_velocity > 0.0, path + ".coulomb_velocity",
           f.coulomb_velocity, "must be > 0");
-  require(std::isfinite(f.stribeck) && f.stribeck >= 0.0, path + ".stribeck", f.stribeck, "must be >= 0");
+  require(std::isfinite(f.stribeck) && f.stribeck >= 0.0, path + ".stribeck", f.stribeck,
+          "must be >= 0");
   require(std::isfinite(f.stribeck_velocity) && f.stribeck_velocity > 0.0,
           path + ".stribeck_velocity", f.stribeck_velocity, "must be > 0");
 }
@@ -101,16 +111,18 @@ void expect_map(const YAML::Node& n, const std::string& path) {
   if (!n.IsMap()) fail(path + ": " + scalar_text(n) + " must be a map");
 }
 
-void check_keys(const YAML::Node& n, const std::string& path, std::initializer_list<const char*> allowed) {
+void check_keys(const YAML::Node& n, const std::string& path,
+                std::initializer_list<const char*> allowed) {
   expect_map(n, path);
   for (const auto& kv : n) {
     const std::string key = kv.first.as<std::string>();
-    const bool known = std::any_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; });
+    const bool known =
+        std::any_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; });
     if (!known) {
       std::string list;
       for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
-      fail((path.empty() ? key : path + "." + key) + ": unknown key (value " + scalar_text(kv.second) +
-           "); allowed: " + list);
+      fail((path.empty() ? key : path + "." + key) + ": unknown key (value " +
+           scalar_text(kv.second) + "); allowed: " + list);
     }
   }
 }
@@ -146,13 +158,15 @@ void read(const YAML::Node& map, const char* key, const std::string& path, doubl
 void read(const YAML::Node& map, const char* key, const std::string& path, int& out) {
   if (const YAML::Node n = map[key]) {
     const long long v = as_integer(n, child(path, key));
-    if (v < -2147483647LL || v > 2147483647LL) fail(child(path, key) + ": " + scalar_text(n) + " is out of range");
+    if (v < -2147483647LL || v > 2147483647LL)
+      fail(child(path, key) + ": " + scalar_text(n) + " is out of range");
     out = static_cast<int>(v);
   }
 }
 
 Eigen::Vector3d as_vector3(const YAML::Node& n, const std::string& path) {
-  if (!n.IsSequence() || n.size() != 3) fail(path + ": " + scalar_text(n) + " must be a list of 3 numbers");
+  if (!n.IsSequence() || n.size() != 3)
+    fail(path + ": " + scalar_text(n) + " must be a list of 3 numbers");
   Eigen::Vector3d v;
   for (std::size_t i = 0; i < 3; ++i) {
     v[static_cast<Eigen::Index>(i)] = as_double(n[i], path + "[" + std::to_string(i) + "]");
@@ -194,9 +208,12 @@ void read_joint(const YAML::Node& n, int j, JointConfig& jc) {
   read_body(n["body"], path + ".body", jc.body);
   if (const YAML::Node f = n["friction"]) read_friction(f, path + ".friction", jc.friction);
   if (const YAML::Node m = n["motor"]) {
-    if (!row.active) fail(path + ".motor: joint " + std::to_string(j) + " is passive (η = 0 in Table 1)");
+    if (!row.active)
+      fail(path + ".motor: joint " + std::to_string(j) + " is passive (η = 0 in Table 1)");
     const std::string mp = path + ".motor";
-    check_keys(m, mp, {"inertia", "friction", "torque_limit", "gear_ratio", "counts_per_rev", "screw_lead"});
+    check_keys(
+        m, mp,
+        {"inertia", "friction", "torque_limit", "gear_ratio", "counts_per_rev", "screw_lead"});
     read(m, "inertia", mp, jc.motor.inertia);
     if (const YAML::Node f = m["friction"]) read_friction(f, mp + ".friction", jc.motor.friction);
     read(m, "torque_limit", mp, jc.motor.torque_limit);
@@ -300,8 +317,10 @@ std::array<JointConfig, kTable1Joints> laparoscopic_arm_joints() {
 
   // Hold pose: column at B1, the arm reaching over the patient, instrument tilted into the
   // abdomen (see the YAML file).
-  const std::array<double, kTable1Joints> pose = {0.0, 0.5, -1.2, 0.3, 0.4, -0.3, 0.2, 0.5, 0.3, 0.0, 0.0};
-  const std::array<double, kTable1Joints> kp = {2.0e5, 3000.0, 3000.0, 0, 0, 0, 400.0, 400.0, 400.0, 0, 0};
+  const std::array<double, kTable1Joints> pose = {0.0, 0.5, -1.2, 0.3, 0.4, -0.3,
+                                                  0.2, 0.5, 0.3,  0.0, 0.0};
+  const std::array<double, kTable1Joints> kp = {2.0e5, 3000.0, 3000.0, 0, 0, 0,
+                                                400.0, 400.0,  400.0,  0, 0};
   const std::array<double, kTable1Joints> kd = {4.0e3, 80.0, 80.0, 0, 0, 0, 8.0, 8.0, 8.0, 0, 0};
   for (std::size_t k = 0; k < j.size(); ++k) j[k].hold = {pose[k], kp[k], kd[k]};
   return j;
@@ -311,7 +330,8 @@ PlantConfig laparoscopic_arm_defaults() { return PlantConfig{}; }
 
 void validate(const PlantConfig& c) {
   const Lengths& l = c.lengths;
-  const std::pair<const char*, double> lens[] = {{"A1", l.a1}, {"A2", l.a2}, {"B1", l.b1}, {"B2", l.b2}, {"B3", l.b3}};
+  const std::pair<const char*, double> lens[] = {
+      {"A1", l.a1}, {"A2", l.a2}, {"B1", l.b1}, {"B2", l.b2}, {"B3", l.b3}};
   for (const auto& [name, v] : lens) {
     require(std::isfinite(v) && v >= 0.0 && v <= 2.0, std::string("lengths.") + name, v,
             "must be in [0, 2] m");
@@ -327,15 +347,18 @@ void validate(const PlantConfig& c) {
       fail(e.what());
     }
     validate_friction(jc.friction, p + ".friction");
-    require(std::isfinite(jc.hold.position), p + ".hold.position", jc.hold.position, "must be finite");
+    require(std::isfinite(jc.hold.position), p + ".hold.position", jc.hold.position,
+            "must be finite");
     if (row.active) {
       const MotorConfig& m = jc.motor;
       const std::string mp = p + ".motor";
-      require(std::isfinite(m.inertia) && m.inertia >= 0.0, mp + ".inertia", m.inertia, "must be >= 0");
+      require(std::isfinite(m.inertia) && m.inertia >= 0.0, mp + ".inertia", m.inertia,
+              "must be >= 0");
       validate_friction(m.friction, mp + ".friction");
-      require(std::isfinite(m.torque_limit) && m.torque_limit > 0.0, mp + ".torque_limit", m.torque_limit,
+      require(std::isfinite(m.torque_limit) && m.torque_limit > 0.0, mp + ".torque_limit",
+              m.torque_limit, "must be > 0");
+      require(std::isfinite(m.gear_ratio) && m.gear_ratio > 0.0, mp + ".gear_ratio", m.gear_ratio,
               "must be > 0");
-      require(std::isfinite(m.gear_ratio) && m.gear_ratio > 0.0, mp + ".gear_ratio", m.gear_ratio, "must be > 0");
       require(m.counts_per_rev > 0, mp + ".counts_per_rev", m.counts_per_rev, "must be > 0");
       if (row.prismatic) {
         require(std::isfinite(m.screw_lead) && m.screw_lead > 0.0, mp + ".screw_lead", m.screw_lead,
@@ -351,8 +374,10 @@ void validate(const PlantConfig& c) {
                 "must be > 0 on a flexible joint (the motor side has its own dynamics)");
       }
       if (c.scenario.hold_mode == HoldMode::kPd) {
-        require(std::isfinite(jc.hold.kp) && jc.hold.kp >= 0.0, p + ".hold.kp", jc.hold.kp, "must be >= 0");
-        require(std::isfinite(jc.hold.kd) && jc.hold.kd >= 0.0, p + ".hold.kd", jc.hold.kd, "must be >= 0");
+        require(std::isfinite(jc.hold.kp) && jc.hold.kp >= 0.0, p + ".hold.kp", jc.hold.kp,
+                "must be >= 0");
+        require(std::isfinite(jc.hold.kd) && jc.hold.kd >= 0.0, p + ".hold.kd", jc.hold.kd,
+                "must be >= 0");
       }
     } else if (jc.transmission.flexible) {
       fail(p + ".transmission: joint " + std::to_string(jn) + " is passive (η = 0 in Table 1)");
@@ -366,7 +391,8 @@ void validate(const PlantConfig& c) {
     const int t = s.tracked[i];
     const std::string tp = "scenario.tracked[" + std::to_string(i) + "]";
     require(t >= 1 && t <= kTable1Joints, tp, t, "must be a joint of Table 1 (1..11)");
-    require(kTable1[static_cast<std::size_t>(t - 1)].active, tp, t, "is a passive joint (η = 0): it has no motor");
+    require(kTable1[static_cast<std::size_t>(t - 1)].active, tp, t,
+            "is a passive joint (η = 0): it has no motor");
     require(seen.insert(t).second, tp, t, "is listed twice");
     require(c.joints[static_cast<std::size_t>(t - 1)].motor.inertia > 0.0 ||
                 !c.joints[static_cast<std::size_t>(t - 1)].transmission.flexible,
@@ -377,33 +403,41 @@ void validate(const PlantConfig& c) {
           "integration.control_period", c.integration.control_period, "must be in (0, 0.1] s");
   require(c.integration.substeps >= 1 && c.integration.substeps <= 1000, "integration.substeps",
           c.integration.substeps, "must be in [1, 1000]");
-  require(std::isfinite(c.sensors.noise_counts) && c.sensors.noise_counts >= 0.0, "sensors.noise_counts",
-          c.sensors.noise_counts, "must be >= 0");
+  require(std::isfinite(c.sensors.noise_counts) && c.sensors.noise_counts >= 0.0,
+          "sensors.noise_counts", c.sensors.noise_counts, "must be >= 0");
   for (std::size_t i = 0; i < c.disturbances.size(); ++i) {
     const DisturbanceConfig& d = c.disturbances[i];
     const std::string dp = "disturbances[" + std::to_string(i) + "]";
     switch (d.type) {
       case DisturbanceConfig::Type::kSinusoid: {
         require(d.joint >= 1 && d.joint <= kTable1Joints, dp + ".joint", d.joint, "must be 1..11");
-        const bool tracked = std::find(s.tracked.begin(), s.tracked.end(), d.joint) != s.tracked.end();
-        const bool pd_held = s.hold_mode == HoldMode::kPd && kTable1[static_cast<std::size_t>(d.joint - 1)].active;
-        require(tracked || pd_held, dp + ".joint", d.joint, "is locked in this scenario (a torque on it does nothing)");
+        const bool tracked =
+            std::find(s.tracked.begin(), s.tracked.end(), d.joint) != s.tracked.end();
+        const bool pd_held =
+            s.hold_mode == HoldMode::kPd && kTable1[static_cast<std::size_t>(d.joint - 1)].active;
+        require(tracked || pd_held, dp + ".joint", d.joint,
+                "is locked in this scenario (a torque on it does nothing)");
         require(std::isfinite(d.amplitude), dp + ".amplitude", d.amplitude, "must be finite");
-        require(std::isfinite(d.frequency) && d.frequency >= 0.0, dp + ".frequency", d.frequency, "must be >= 0 Hz");
+        require(std::isfinite(d.frequency) && d.frequency >= 0.0, dp + ".frequency", d.frequency,
+                "must be >= 0 Hz");
         require(std::isfinite(d.phase), dp + ".phase", d.phase, "must be finite");
         break;
       }
       case DisturbanceConfig::Type::kPayload:
-        require(std::isfinite(d.mass) && d.mass >= 0.0 && d.mass <= 5.0, dp + ".mass", d.mass, "must be in [0, 5] kg");
+        require(std::isfinite(d.mass) && d.mass >= 0.0 && d.mass <= 5.0, dp + ".mass", d.mass,
+                "must be in [0, 5] kg");
         require(std::isfinite(d.start) && d.start >= 0.0, dp + ".start", d.start, "must be >= 0 s");
         if (!d.point.allFinite()) fail(dp + ".point: non-finite value");
         break;
       case DisturbanceConfig::Type::kContact:
-        require(std::isfinite(d.stiffness) && d.stiffness >= 0.0, dp + ".stiffness", d.stiffness, "must be >= 0");
-        require(std::isfinite(d.damping) && d.damping >= 0.0, dp + ".damping", d.damping, "must be >= 0");
+        require(std::isfinite(d.stiffness) && d.stiffness >= 0.0, dp + ".stiffness", d.stiffness,
+                "must be >= 0");
+        require(std::isfinite(d.damping) && d.damping >= 0.0, dp + ".damping", d.damping,
+                "must be >= 0");
         require(d.normal.allFinite() && d.normal.norm() > 1e-9, dp + ".normal", d.normal.norm(),
                 "(norm) must be a non-zero vector");
-        if (!d.point.allFinite() || !d.anchor.allFinite()) fail(dp + ": non-finite point or anchor");
+        if (!d.point.allFinite() || !d.anchor.allFinite())
+          fail(dp + ": non-finite point or anchor");
         break;
     }
   }
@@ -420,7 +454,8 @@ PlantConfig parse_plant_config(const std::string& yaml_text, const std::string& 
   try {
     PlantConfig c = laparoscopic_arm_defaults();
     if (!root.IsMap()) fail("(root): " + scalar_text(root) + " must be a map");
-    check_keys(root, "", {"lengths", "joints", "scenario", "sensors", "integration", "disturbances"});
+    check_keys(root, "",
+               {"lengths", "joints", "scenario", "sensors", "integration", "disturbances"});
     if (const YAML::Node l = root["lengths"]) {
       check_keys(l, "lengths", {"A1", "A2", "B1", "B2", "B3"});
       read(l, "A1", "lengths", c.lengths.a1);
@@ -468,7 +503,8 @@ PlantConfig parse_plant_config(const std::string& yaml_text, const std::string& 
         }
       }
       if (const YAML::Node t = s["tracked"]) {
-        if (!t.IsSequence()) fail("scenario.tracked: " + scalar_text(t) + " must be a list of joint numbers");
+        if (!t.IsSequence())
+          fail("scenario.tracked: " + scalar_text(t) + " must be a list of joint numbers");
         c.scenario.tracked.clear();
         for (std::size_t i = 0; i < t.size(); ++i) {
           const long long v = as_integer(t[i], "scenario.tracked[" + std::to_string(i) + "]");

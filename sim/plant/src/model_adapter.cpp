@@ -13,7 +13,9 @@ std::array<bool, kTable1Joints> tracked_mask(const PlantConfig& c) {
 }  // namespace
 
 RigidModelAdapter::RigidModelAdapter(const PlantConfig& config, const ModelAdapterOptions& options)
-    : model_(table1_chain(config, tracked_mask(config))), data_(model_.make_data()), options_(options) {
+    : model_(table1_chain(config, tracked_mask(config))),
+      data_(model_.make_data()),
+      options_(options) {
   const auto& tracked = config.scenario.tracked;
   const auto n = static_cast<Eigen::Index>(tracked.size());
   for (int t : tracked) {
@@ -27,7 +29,8 @@ RigidModelAdapter::RigidModelAdapter(const PlantConfig& config, const ModelAdapt
 }
 
 void RigidModelAdapter::inverse_dynamics(std::span<const double> q, std::span<const double> qd,
-                                         std::span<const double> qdd, std::span<double> tau) noexcept {
+                                         std::span<const double> qdd,
+                                         std::span<double> tau) noexcept {
   const std::size_t n = order_.size();
   if (q.size() != n || qd.size() != n || qdd.size() != n || tau.size() != n) return;
   for (std::size_t i = 0; i < n; ++i) {

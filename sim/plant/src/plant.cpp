@@ -13,7 +13,8 @@ const PlantConfig& checked(const PlantConfig& config) {
 }
 
 bool is_tracked(const PlantConfig& c, int number) {
-  return std::find(c.scenario.tracked.begin(), c.scenario.tracked.end(), number) != c.scenario.tracked.end();
+  return std::find(c.scenario.tracked.begin(), c.scenario.tracked.end(), number) !=
+         c.scenario.tracked.end();
 }
 
 std::array<bool, kTable1Joints> free_mask(const PlantConfig& c) {
@@ -115,7 +116,8 @@ void Plant::settle(std::span<const double> positions) noexcept {
   for (int i = 0; i < nf_; ++i) {
     const FreeJoint& f = free_[static_cast<std::size_t>(i)];
     x_[i] = f.hold.position;
-    if (f.tracked >= 0 && !positions.empty()) x_[i] = positions[static_cast<std::size_t>(f.tracked)];
+    if (f.tracked >= 0 && !positions.empty())
+      x_[i] = positions[static_cast<std::size_t>(f.tracked)];
   }
   // Static equilibrium: each flexible joint's spring carries the gravity torque of its link.
   model_.gravity_forces(data_, x_.head(nf_), tau_);
@@ -269,13 +271,18 @@ double Plant::motor_position(int i) const noexcept {
 }
 double Plant::motor_velocity(int i) const noexcept {
   const FreeJoint& f = free_[static_cast<std::size_t>(tracked_[static_cast<std::size_t>(i)])];
-  return f.flexible >= 0 ? x_[2 * nf_ + nm_ + f.flexible] : x_[nf_ + tracked_[static_cast<std::size_t>(i)]];
+  return f.flexible >= 0 ? x_[2 * nf_ + nm_ + f.flexible]
+                         : x_[nf_ + tracked_[static_cast<std::size_t>(i)]];
 }
-double Plant::link_position(int i) const noexcept { return x_[tracked_[static_cast<std::size_t>(i)]]; }
+double Plant::link_position(int i) const noexcept {
+  return x_[tracked_[static_cast<std::size_t>(i)]];
+}
 double Plant::link_velocity(int i) const noexcept {
   return x_[nf_ + tracked_[static_cast<std::size_t>(i)]];
 }
-double Plant::applied_torque(int i) const noexcept { return u_[tracked_[static_cast<std::size_t>(i)]]; }
+double Plant::applied_torque(int i) const noexcept {
+  return u_[tracked_[static_cast<std::size_t>(i)]];
+}
 
 double Plant::energy() noexcept {
   const auto q = x_.head(nf_);

@@ -83,9 +83,10 @@ void validate_body(const BodyInertia& body, const std::string& path) {
   if (!body.com.allFinite()) throw ModelError(path + ".com: non-finite value");
   const Eigen::Matrix3d& i = body.inertia;
   std::ostringstream vals;
-  vals << "[" << num(i(0, 0)) << ", " << num(i(1, 1)) << ", " << num(i(2, 2)) << ", " << num(i(0, 1))
-       << ", " << num(i(0, 2)) << ", " << num(i(1, 2)) << "]";
-  if (!i.allFinite() || (i - i.transpose()).cwiseAbs().maxCoeff() > 1e-12 * (1.0 + i.cwiseAbs().maxCoeff())) {
+  vals << "[" << num(i(0, 0)) << ", " << num(i(1, 1)) << ", " << num(i(2, 2)) << ", "
+       << num(i(0, 1)) << ", " << num(i(0, 2)) << ", " << num(i(1, 2)) << "]";
+  if (!i.allFinite() ||
+      (i - i.transpose()).cwiseAbs().maxCoeff() > 1e-12 * (1.0 + i.cwiseAbs().maxCoeff())) {
     throw ModelError(path + ".inertia: " + vals.str() + " is not a finite symmetric matrix");
   }
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(i, Eigen::EigenvaluesOnly);
@@ -99,8 +100,8 @@ void validate_body(const BodyInertia& body, const std::string& path) {
   const double slack = 1e-9 * ev.maxCoeff();
   if (ev(0) + ev(1) < ev(2) - slack) {
     throw ModelError(path + ".inertia: " + vals.str() +
-                     " violates the triangle inequality of principal moments (" + num(ev(0)) + " + " +
-                     num(ev(1)) + " < " + num(ev(2)) + ")");
+                     " violates the triangle inequality of principal moments (" + num(ev(0)) +
+                     " + " + num(ev(1)) + " < " + num(ev(2)) + ")");
   }
 }
 
@@ -202,7 +203,8 @@ void RigidBodyModel::kinematics_pass(RigidBodyData& data,
     Eigen::Matrix3d& rot = data.rotation[j];
     rot_xz(b.rot_x, theta, rot);
     data.translation[j] = b.trans_x + r * rot.col(2);
-    const Eigen::Isometry3d& parent = b.parent < 0 ? base_ : data.world[static_cast<std::size_t>(b.parent)];
+    const Eigen::Isometry3d& parent =
+        b.parent < 0 ? base_ : data.world[static_cast<std::size_t>(b.parent)];
     data.world[j].linear() = parent.linear() * rot;
     data.world[j].translation() = parent.translation() + parent.linear() * data.translation[j];
   }
@@ -227,8 +229,9 @@ void RigidBodyModel::rnea(RigidBodyData& data, const Eigen::Ref<const Eigen::Vec
                           const Eigen::Ref<const Eigen::VectorXd>& qdd, bool with_gravity,
                           Eigen::Ref<Eigen::VectorXd> tau) const noexcept {
   // Gravity enters as a base acceleration −g (Featherstone's trick), in base coordinates.
-  const Eigen::Vector3d a0 =
-      with_gravity ? Eigen::Vector3d(-(base_.linear().transpose() * gravity_)) : Eigen::Vector3d::Zero();
+  const Eigen::Vector3d a0 = with_gravity
+                                 ? Eigen::Vector3d(-(base_.linear().transpose() * gravity_))
+                                 : Eigen::Vector3d::Zero();
   const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
   const std::size_t nb = bodies_.size();
   // Forward pass: spatial velocity (ω, v) and acceleration (ω̇, a) of every body.
@@ -288,7 +291,8 @@ void RigidBodyModel::rnea(RigidBodyData& data, const Eigen::Ref<const Eigen::Vec
   }
 }
 
-void RigidBodyModel::inverse_dynamics(RigidBodyData& data, const Eigen::Ref<const Eigen::VectorXd>& q,
+void RigidBodyModel::inverse_dynamics(RigidBodyData& data,
+                                      const Eigen::Ref<const Eigen::VectorXd>& q,
                                       const Eigen::Ref<const Eigen::VectorXd>& qd,
                                       const Eigen::Ref<const Eigen::VectorXd>& qdd,
                                       Eigen::Ref<Eigen::VectorXd> tau) const noexcept {
@@ -352,7 +356,8 @@ void RigidBodyModel::mass_matrix(RigidBodyData& data,
   }
 }
 
-bool RigidBodyModel::forward_dynamics(RigidBodyData& data, const Eigen::Ref<const Eigen::VectorXd>& q,
+bool RigidBodyModel::forward_dynamics(RigidBodyData& data,
+                                      const Eigen::Ref<const Eigen::VectorXd>& q,
                                       const Eigen::Ref<const Eigen::VectorXd>& qd,
                                       const Eigen::Ref<const Eigen::VectorXd>& tau,
                                       const Eigen::Ref<const Eigen::VectorXd>& armature,
@@ -390,7 +395,8 @@ bool RigidBodyModel::forward_dynamics(RigidBodyData& data, const Eigen::Ref<cons
   return true;
 }
 
-double RigidBodyModel::kinetic_energy(RigidBodyData& data, const Eigen::Ref<const Eigen::VectorXd>& q,
+double RigidBodyModel::kinetic_energy(RigidBodyData& data,
+                                      const Eigen::Ref<const Eigen::VectorXd>& q,
                                       const Eigen::Ref<const Eigen::VectorXd>& qd) const noexcept {
   kinematics_pass(data, q);
   rnea(data, qd, data.zero, false, data.bias);

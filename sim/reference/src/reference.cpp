@@ -7,10 +7,14 @@ namespace trocar::reference {
 
 const char* to_string(Shape s) noexcept {
   switch (s) {
-    case Shape::kSquare: return "square";
-    case Shape::kSawtooth: return "sawtooth";
-    case Shape::kSine: return "sine";
-    case Shape::kChirp: return "chirp";
+    case Shape::kSquare:
+      return "square";
+    case Shape::kSawtooth:
+      return "sawtooth";
+    case Shape::kSine:
+      return "sine";
+    case Shape::kChirp:
+      return "chirp";
   }
   return "?";
 }
@@ -72,7 +76,8 @@ ReferenceSample Reference::raw(double t) const noexcept {
       const double darg = 2.0 * std::numbers::pi * (f0 + rate * t);
       s.position = a * std::sin(arg);
       s.velocity = a * darg * std::cos(arg);
-      s.acceleration = -a * darg * darg * std::sin(arg) + a * 2.0 * std::numbers::pi * rate * std::cos(arg);
+      s.acceleration =
+          -a * darg * darg * std::sin(arg) + a * 2.0 * std::numbers::pi * rate * std::cos(arg);
       break;
     }
   }

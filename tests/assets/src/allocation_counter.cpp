@@ -52,9 +52,7 @@ void* new_aligned_counted(std::size_t size, std::align_val_t al) noexcept {
 void* operator new(std::size_t size) { return checked(new_counted(size)); }
 void* operator new[](std::size_t size) { return checked(new_counted(size)); }
 void* operator new(std::size_t size, const std::nothrow_t&) noexcept { return new_counted(size); }
-void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
-  return new_counted(size);
-}
+void* operator new[](std::size_t size, const std::nothrow_t&) noexcept { return new_counted(size); }
 void* operator new(std::size_t size, std::align_val_t al) {
   return checked(new_aligned_counted(size, al));
 }

@@ -2,17 +2,17 @@
 // pd_adaptive_gains / adaptive / computed_torque on joints 10–11), offline and deterministic,
 // printed beside the paper's Table 2.
 
-#include <CLI/CLI.hpp>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
-#include <atomic>
-#include <chrono>
 #include <exception>
+#include <filesystem>
 #include <iostream>
 #include <thread>
 #include <vector>
@@ -45,7 +45,8 @@ int main(int argc, char** argv) {
   }
   CLI::App app{"trocar-bench: offline benchmarks of the trocar controllers on the simulated arm"};
   app.require_subcommand(1);
-  CLI::App* paper = app.add_subcommand("paper", "Table 2 / Figures 8–23 of the paper, and the baselines");
+  CLI::App* paper =
+      app.add_subcommand("paper", "Table 2 / Figures 8–23 of the paper, and the baselines");
   std::string plant_file, reference = "all", strategy = "all", plot_dir, timing = "sampled";
   double amplitude = 0.5, period = 2.0, duration = 0.0, prefilter = 25.0;
   int adaptive_periods = 20, periods = 6;
@@ -53,21 +54,31 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   bool json = false;
   paper->add_option("--plant", plant_file, "plant YAML (default: the built-in laparoscopic arm)");
-  paper->add_option("--reference", reference, "square|sawtooth|sine|chirp|all (all = square and sawtooth)")
+  paper
+      ->add_option("--reference", reference,
+                   "square|sawtooth|sine|chirp|all (all = square and sawtooth)")
       ->check(CLI::IsMember({"square", "sawtooth", "sine", "chirp", "all"}));
-  paper->add_option("--amplitude", amplitude, "reference amplitude [rad]")->check(CLI::Range(1e-6, 3.0));
+  paper->add_option("--amplitude", amplitude, "reference amplitude [rad]")
+      ->check(CLI::Range(1e-6, 3.0));
   paper->add_option("--period", period, "reference period [s]")->check(CLI::Range(0.05, 1000.0));
-  paper->add_option("--duration", duration,
-                    "run length [s] of every scenario (default: --periods, --adaptive-periods)")
+  paper
+      ->add_option("--duration", duration,
+                   "run length [s] of every scenario (default: --periods, --adaptive-periods)")
       ->check(CLI::Range(0.0, 10000.0));
-  paper->add_option("--periods", periods, "run length in periods of pd, pd_adaptive_gains, computed_torque")
+  paper
+      ->add_option("--periods", periods,
+                   "run length in periods of pd, pd_adaptive_gains, computed_torque")
       ->check(CLI::Range(2, 10000));
-  paper->add_option("--adaptive-periods", adaptive_periods,
-                    "run length in periods of adaptive: learning time before the last two (measured) periods")
+  paper
+      ->add_option(
+          "--adaptive-periods", adaptive_periods,
+          "run length in periods of adaptive: learning time before the last two (measured) periods")
       ->check(CLI::Range(2, 10000));
-  paper->add_option("--timing", timing,
-                    "derivatives of the smoothed reference: sampled (θ̇d over the last tick, θ̈d over the "
-                    "coming one, matching the encoder difference and the ZOH) or instant")
+  paper
+      ->add_option(
+          "--timing", timing,
+          "derivatives of the smoothed reference: sampled (θ̇d over the last tick, θ̈d over the "
+          "coming one, matching the encoder difference and the ZOH) or instant")
       ->check(CLI::IsMember({"sampled", "instant"}));
   paper->add_option("--jobs", jobs, "scenarios run in parallel (results do not depend on it)")
       ->check(CLI::Range(1u, 64u));
@@ -87,8 +98,8 @@ int main(int argc, char** argv) {
     return kUsageError;
   }
   if (duration > 0.0 && duration < 2.0 * period) {
-    std::cerr << "trocar-bench: --duration " << duration << " must cover the two steady-state periods (>= "
-              << 2.0 * period << " s)\n";
+    std::cerr << "trocar-bench: --duration " << duration
+              << " must cover the two steady-state periods (>= " << 2.0 * period << " s)\n";
     return kUsageError;
   }
 
@@ -117,8 +128,8 @@ int main(int argc, char** argv) {
   }
   std::vector<bench::Strategy> strategies;
   if (strategy == "all") {
-    strategies = {bench::Strategy::kPd, bench::Strategy::kPdAdaptiveGains, bench::Strategy::kAdaptive,
-                  bench::Strategy::kComputedTorque};
+    strategies = {bench::Strategy::kPd, bench::Strategy::kPdAdaptiveGains,
+                  bench::Strategy::kAdaptive, bench::Strategy::kComputedTorque};
   } else {
     bench::Strategy s{};
     bench::parse(strategy, s);
@@ -141,9 +152,11 @@ int main(int argc, char** argv) {
         spec.strategy = s;
         // Only the adaptive strategy learns, so only it gets learning time; the others are
         // periodic after the first period (their steady rows do not change with the length).
-        spec.duration = duration > 0.0 ? duration
-                        : static_cast<double>(s == bench::Strategy::kAdaptive ? adaptive_periods : periods) *
-                              period;
+        spec.duration = duration > 0.0
+                            ? duration
+                            : static_cast<double>(s == bench::Strategy::kAdaptive ? adaptive_periods
+                                                                                  : periods) *
+                                  period;
         spec.seed = seed;
         specs.push_back(spec);
       }
@@ -183,7 +196,8 @@ int main(int argc, char** argv) {
     worker();
     for (std::thread& t : pool) t.join();
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   for (const std::exception_ptr& e : errors) {
     if (!e) continue;
     try {

@@ -18,29 +18,35 @@ std::string fmt(double v, const char* f = "%.6g") {
 
 /// Table 2 of the paper (EMC = RMSE), per reference shape.
 const char* paper_value(Strategy s, Shape r) {
-  if (s == Strategy::kPd) return r == Shape::kSawtooth ? "0.2458" : r == Shape::kSquare ? "0.3349" : "–";
-  if (s == Strategy::kAdaptive) return r == Shape::kSawtooth ? "0.002101" : r == Shape::kSquare ? "0.00291" : "–";
+  if (s == Strategy::kPd)
+    return r == Shape::kSawtooth ? "0.2458" : r == Shape::kSquare ? "0.3349" : "–";
+  if (s == Strategy::kAdaptive)
+    return r == Shape::kSawtooth ? "0.002101" : r == Shape::kSquare ? "0.00291" : "–";
   return "–";
 }
 
 std::string name(const ScenarioResult& r) {
-  return std::string(to_string(r.spec.reference.shape)) + "_" + to_string(r.spec.reference.variant) + "_" +
-         to_string(r.spec.strategy);
+  return std::string(to_string(r.spec.reference.shape)) + "_" +
+         to_string(r.spec.reference.variant) + "_" + to_string(r.spec.strategy);
 }
 
 }  // namespace
 
 void print_markdown(std::ostream& out, const std::vector<ScenarioResult>& results, double seconds) {
-  out << "| reference | variant | strategy | joint | RMSE [rad] | RMSE steady [rad] | max abs e [rad] | "
+  out << "| reference | variant | strategy | joint | RMSE [rad] | RMSE steady [rad] | max abs e "
+         "[rad] | "
          "peak abs U [N·m] | link RMSE [rad] | link RMSE steady [rad] | paper Table 2 |\n"
       << "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const ScenarioResult& r : results) {
     for (const JointMetrics& m : r.joints) {
-      out << "| " << to_string(r.spec.reference.shape) << " | " << to_string(r.spec.reference.variant) << " | "
-          << to_string(r.spec.strategy) << " | " << m.joint << " | " << fmt(m.rmse) << " | " << fmt(m.rmse_steady)
-          << " | " << fmt(m.max_abs_error) << " | " << fmt(m.peak_torque) << " | " << fmt(m.link_rmse) << " | "
-          << fmt(m.link_rmse_steady) << " | " << paper_value(r.spec.strategy, r.spec.reference.shape)
-          << (r.faults > 0 ? " (controller degraded " + std::to_string(r.faults) + " ticks)" : "") << " |\n";
+      out << "| " << to_string(r.spec.reference.shape) << " | "
+          << to_string(r.spec.reference.variant) << " | " << to_string(r.spec.strategy) << " | "
+          << m.joint << " | " << fmt(m.rmse) << " | " << fmt(m.rmse_steady) << " | "
+          << fmt(m.max_abs_error) << " | " << fmt(m.peak_torque) << " | " << fmt(m.link_rmse)
+          << " | " << fmt(m.link_rmse_steady) << " | "
+          << paper_value(r.spec.strategy, r.spec.reference.shape)
+          << (r.faults > 0 ? " (controller degraded " + std::to_string(r.faults) + " ticks)" : "")
+          << " |\n";
     }
   }
   // The claim of the paper: adaptive vs PD, steady state on smoothed references.
@@ -50,24 +56,28 @@ void print_markdown(std::ostream& out, const std::vector<ScenarioResult>& result
     for (const JointMetrics& m : r.joints) s += m.rmse_steady * m.rmse_steady;
     steady[name(r)] = std::sqrt(s / static_cast<double>(std::max<std::size_t>(1, r.joints.size())));
   }
-  out << "\n| reference | variant | pd steady RMSE | adaptive steady RMSE | pd / adaptive | paper pd / adaptive |\n"
+  out << "\n| reference | variant | pd steady RMSE | adaptive steady RMSE | pd / adaptive | paper "
+         "pd / adaptive |\n"
       << "|---|---|---|---|---|---|\n";
   for (const ScenarioResult& r : results) {
     if (r.spec.strategy != Strategy::kPd) continue;
-    const std::string base = std::string(to_string(r.spec.reference.shape)) + "_" + to_string(r.spec.reference.variant) + "_";
+    const std::string base = std::string(to_string(r.spec.reference.shape)) + "_" +
+                             to_string(r.spec.reference.variant) + "_";
     const auto a = steady.find(base + "adaptive");
     if (a == steady.end()) continue;
     const double pd = steady[base + "pd"];
     const char* paper = r.spec.reference.shape == Shape::kSawtooth ? "0.2458 / 0.002101 = 117"
                         : r.spec.reference.shape == Shape::kSquare ? "0.3349 / 0.00291 = 115"
                                                                    : "–";
-    out << "| " << to_string(r.spec.reference.shape) << " | " << to_string(r.spec.reference.variant) << " | "
-        << fmt(pd) << " | " << fmt(a->second) << " | " << fmt(pd / a->second, "%.1f") << " | " << paper << " |\n";
+    out << "| " << to_string(r.spec.reference.shape) << " | " << to_string(r.spec.reference.variant)
+        << " | " << fmt(pd) << " | " << fmt(a->second) << " | " << fmt(pd / a->second, "%.1f")
+        << " | " << paper << " |\n";
   }
   // Run lengths per strategy (the adaptive one learns for longer) and the reference timing.
   std::map<std::string, double> lengths;
   for (const ScenarioResult& r : results) lengths[to_string(r.spec.strategy)] = r.spec.duration;
-  out << "\nSteady = last two periods; RMSE on the motor side (the fed-back angle), link = instrument side; "
+  out << "\nSteady = last two periods; RMSE on the motor side (the fed-back angle), link = "
+         "instrument side; "
          "joint values combined as RMS in the summary. Run length:";
   bool first = true;
   for (const auto& [strategy, length] : lengths) {
@@ -75,7 +85,8 @@ void print_markdown(std::ostream& out, const std::vector<ScenarioResult>& result
     first = false;
   }
   if (!results.empty()) {
-    out << "; smoothed-reference derivative timing: " << to_string(results.front().spec.reference.timing);
+    out << "; smoothed-reference derivative timing: "
+        << to_string(results.front().spec.reference.timing);
   }
   out << ". Run time: " << fmt(seconds, "%.2f") << " s for " << results.size() << " scenarios.\n";
 }
@@ -87,7 +98,8 @@ void print_json(std::ostream& out, const std::vector<ScenarioResult>& results) {
     for (const JointMetrics& m : r.joints) {
       out << (first ? "\n" : ",\n") << "  {\"reference\": \"" << to_string(r.spec.reference.shape)
           << "\", \"variant\": \"" << to_string(r.spec.reference.variant) << "\", \"strategy\": \""
-          << to_string(r.spec.strategy) << "\", \"joint\": " << m.joint << ", \"rmse_rad\": " << fmt(m.rmse, "%.9g")
+          << to_string(r.spec.strategy) << "\", \"joint\": " << m.joint
+          << ", \"rmse_rad\": " << fmt(m.rmse, "%.9g")
           << ", \"rmse_steady_rad\": " << fmt(m.rmse_steady, "%.9g")
           << ", \"max_abs_error_rad\": " << fmt(m.max_abs_error, "%.9g")
           << ", \"peak_torque_nm\": " << fmt(m.peak_torque, "%.9g") << "}";
@@ -97,7 +109,8 @@ void print_json(std::ostream& out, const std::vector<ScenarioResult>& results) {
   out << "\n]\n";
 }
 
-bool write_plots(const std::string& dir, const std::vector<ScenarioResult>& results, std::ostream& log) {
+bool write_plots(const std::string& dir, const std::vector<ScenarioResult>& results,
+                 std::ostream& log) {
   std::filesystem::create_directories(dir);
   const std::string script = dir + "/figures.gp";
   std::ofstream gp(script);
@@ -107,8 +120,9 @@ bool write_plots(const std::string& dir, const std::vector<ScenarioResult>& resu
     std::ofstream csv(dir + "/" + n + ".csv");
     csv << "t,ref10,motor10,link10,u10,ref11,motor11,link11,u11\n";
     for (const TraceRow& row : r.trace) {
-      csv << row.t << "," << row.ref[0] << "," << row.motor[0] << "," << row.link[0] << "," << row.torque[0] << ","
-          << row.ref[1] << "," << row.motor[1] << "," << row.link[1] << "," << row.torque[1] << "\n";
+      csv << row.t << "," << row.ref[0] << "," << row.motor[0] << "," << row.link[0] << ","
+          << row.torque[0] << "," << row.ref[1] << "," << row.motor[1] << "," << row.link[1] << ","
+          << row.torque[1] << "\n";
     }
     // One PNG per scenario with the four figures of the paper for it: tracking of links 10 and
     // 11 (Figures 8–11 for PD, 16–19 for adaptive) and their errors (12–15, 20–23).
@@ -118,14 +132,17 @@ bool write_plots(const std::string& dir, const std::vector<ScenarioResult>& resu
     for (int j = 0; j < 2; ++j) {
       const int c = 2 + 4 * j;  // ref column
       gp << "set ylabel 'angle [rad]'\nset title 'Tracking of link " << 10 + j << "'\n"
-         << "plot '" << dir << "/" << n << ".csv' every ::1 using 1:" << c << " w l lw 2 t 'reference', '' every ::1 using 1:"
-         << c + 1 << " w l t 'motor side (feedback)', '' every ::1 using 1:" << c + 2 << " w l dt 2 t 'link side'\n";
+         << "plot '" << dir << "/" << n << ".csv' every ::1 using 1:" << c
+         << " w l lw 2 t 'reference', '' every ::1 using 1:" << c + 1
+         << " w l t 'motor side (feedback)', '' every ::1 using 1:" << c + 2
+         << " w l dt 2 t 'link side'\n";
     }
     for (int j = 0; j < 2; ++j) {
       const int c = 2 + 4 * j;
       gp << "set ylabel 'error [rad]'\nset title 'Error of link " << 10 + j << "'\n"
          << "plot '" << dir << "/" << n << ".csv' every ::1 using 1:($" << c << "-$" << c + 1
-         << ") w l t 'e motor side', '' every ::1 using 1:($" << c << "-$" << c + 2 << ") w l dt 2 t 'e link side'\n";
+         << ") w l t 'e motor side', '' every ::1 using 1:($" << c << "-$" << c + 2
+         << ") w l dt 2 t 'e link side'\n";
     }
     gp << "unset multiplot\n";
   }

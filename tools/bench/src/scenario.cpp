@@ -11,16 +11,21 @@ namespace trocar::bench {
 
 const char* to_string(Strategy s) noexcept {
   switch (s) {
-    case Strategy::kPd: return "pd";
-    case Strategy::kPdAdaptiveGains: return "pd_adaptive_gains";
-    case Strategy::kAdaptive: return "adaptive";
-    case Strategy::kComputedTorque: return "computed_torque";
+    case Strategy::kPd:
+      return "pd";
+    case Strategy::kPdAdaptiveGains:
+      return "pd_adaptive_gains";
+    case Strategy::kAdaptive:
+      return "adaptive";
+    case Strategy::kComputedTorque:
+      return "computed_torque";
   }
   return "?";
 }
 
 bool parse(const std::string& text, Strategy& out) noexcept {
-  for (Strategy s : {Strategy::kPd, Strategy::kPdAdaptiveGains, Strategy::kAdaptive, Strategy::kComputedTorque}) {
+  for (Strategy s : {Strategy::kPd, Strategy::kPdAdaptiveGains, Strategy::kAdaptive,
+                     Strategy::kComputedTorque}) {
     if (text == to_string(s)) {
       out = s;
       return true;
@@ -29,7 +34,8 @@ bool parse(const std::string& text, Strategy& out) noexcept {
   return false;
 }
 
-control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig& plant, std::uint64_t seed) {
+control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig& plant,
+                                            std::uint64_t seed) {
   control::ControllerConfig c;
   c.period_s = plant.integration.control_period;
   c.learning = true;
@@ -39,9 +45,15 @@ control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig
   const double kd[2] = {paper_pd ? 10.0 : 8.0, paper_pd ? 12.0 : 7.0};
   switch (s) {
     case Strategy::kPd:
-    case Strategy::kPdAdaptiveGains: c.mode = control::ControlMode::kPd; break;
-    case Strategy::kAdaptive: c.mode = control::ControlMode::kAdaptive; break;
-    case Strategy::kComputedTorque: c.mode = control::ControlMode::kComputedTorque; break;
+    case Strategy::kPdAdaptiveGains:
+      c.mode = control::ControlMode::kPd;
+      break;
+    case Strategy::kAdaptive:
+      c.mode = control::ControlMode::kAdaptive;
+      break;
+    case Strategy::kComputedTorque:
+      c.mode = control::ControlMode::kComputedTorque;
+      break;
   }
   for (std::size_t i = 0; i < plant.scenario.tracked.size(); ++i) {
     control::JointControllerConfig j;
@@ -72,7 +84,8 @@ control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig
   return c;
 }
 
-ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& spec, int trace_every) {
+ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& spec,
+                            int trace_every) {
   ScenarioResult res;
   res.spec = spec;
   plant::Plant plant(pc);
@@ -105,7 +118,8 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
     for (std::size_t i = 0; i < n; ++i) {
       const ReferenceSample s = refs[i].next();
       r[i] = {s.position, s.velocity, s.acceleration};
-      y[i] = {plant.measured_position(static_cast<int>(i)), plant.measured_velocity(static_cast<int>(i))};
+      y[i] = {plant.measured_position(static_cast<int>(i)),
+              plant.measured_velocity(static_cast<int>(i))};
     }
     // Errors of this tick: its reference against the true state at the tick.
     const bool steady = k >= steady_from;

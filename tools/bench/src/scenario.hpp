@@ -6,21 +6,20 @@
 #include <string>
 #include <vector>
 
-#include "trocar/reference/reference.hpp"
 #include "trocar/control/config.hpp"
 #include "trocar/plant/config.hpp"
+#include "trocar/reference/reference.hpp"
 
 namespace trocar::bench {
 
 // The references live in trocar::reference (shared with the daemon's demo and tests).
+using reference::parse;
 using reference::Reference;
 using reference::ReferenceConfig;
 using reference::ReferenceSample;
 using reference::Shape;
-using reference::Variant;
-using reference::parse;
 using reference::to_string;
-
+using reference::Variant;
 
 enum class Strategy { kPd, kPdAdaptiveGains, kAdaptive, kComputedTorque };
 const char* to_string(Strategy s) noexcept;
@@ -58,9 +57,11 @@ struct ScenarioResult {
 };
 
 /// The controller configuration of a strategy (gains of section 4, the bench's DRNN).
-control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig& plant, std::uint64_t seed);
+control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig& plant,
+                                            std::uint64_t seed);
 
 /// Runs one scenario. `trace_every` > 0 records every n-th tick.
-ScenarioResult run_scenario(const plant::PlantConfig& plant, const ScenarioSpec& spec, int trace_every);
+ScenarioResult run_scenario(const plant::PlantConfig& plant, const ScenarioSpec& spec,
+                            int trace_every);
 
 }  // namespace trocar::bench

@@ -1,5 +1,6 @@
 #include "arm.hpp"
 
+#include <dirent.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -7,7 +8,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <dirent.h>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -46,8 +46,8 @@ class FakeBus final : public hal::JointBus {
     if (!active_) return hal::HalStatus::kNotActive;
     if (feedback.size() != joints_.size()) return hal::HalStatus::kSizeMismatch;
     for (std::size_t j = 0; j < joints_.size(); ++j) {
-      feedback[j] = hal::JointFeedback{joints_[j].position, joints_[j].velocity, joints_[j].torque,
-                                       joints_[j].state, 0, 0};
+      feedback[j] = hal::JointFeedback{
+          joints_[j].position, joints_[j].velocity, joints_[j].torque, joints_[j].state, 0, 0};
     }
     return hal::HalStatus::kOk;
   }
@@ -58,10 +58,18 @@ class FakeBus final : public hal::JointBus {
     for (std::size_t j = 0; j < joints_.size(); ++j) {
       Joint& s = joints_[j];
       switch (command[j].request) {
-        case hal::DriveRequest::kEnable: s.state = hal::DriveState::kEnabled; break;
-        case hal::DriveRequest::kDisable: s.state = hal::DriveState::kDisabled; break;
-        case hal::DriveRequest::kQuickStop: s.state = hal::DriveState::kQuickStop; break;
-        case hal::DriveRequest::kFaultReset: s.state = hal::DriveState::kDisabled; break;
+        case hal::DriveRequest::kEnable:
+          s.state = hal::DriveState::kEnabled;
+          break;
+        case hal::DriveRequest::kDisable:
+          s.state = hal::DriveState::kDisabled;
+          break;
+        case hal::DriveRequest::kQuickStop:
+          s.state = hal::DriveState::kQuickStop;
+          break;
+        case hal::DriveRequest::kFaultReset:
+          s.state = hal::DriveState::kDisabled;
+          break;
       }
       if (s.state == hal::DriveState::kEnabled) {
         s.torque = std::clamp(command[j].torque, -kTorqueLimit, kTorqueLimit);
@@ -239,8 +247,8 @@ ArmResult run_arm(const ArmOptions& o) {
     rt::set_default_thread_stack(rt::thread_stack_bytes(c.rt));
     r.thread_stack_bytes = static_cast<double>(rt::thread_stack_bytes(c.rt));
     r.heap_prefault_bytes = static_cast<double>(c.rt.heap_prefault_bytes);
-    r.telemetry_bytes =
-        static_cast<double>(c.telemetry_ring) * static_cast<double>(sizeof(runtime::TelemetryRecord));
+    r.telemetry_bytes = static_cast<double>(c.telemetry_ring) *
+                        static_cast<double>(sizeof(runtime::TelemetryRecord));
     {
       // trajectory::Plan: per point a time, per point and joint a knot and a segment.
       const double n = static_cast<double>(c.joint_names().size());
@@ -254,7 +262,8 @@ ArmResult run_arm(const ArmOptions& o) {
     runtime::ControlLoop loop(c, *bus);
     r.rss_constructed_kib = read_rss_kib("self");
     const auto period_ns = loop.period_ns();
-    const auto expected = static_cast<std::size_t>(o.duration_s * 1e9 / static_cast<double>(period_ns));
+    const auto expected =
+        static_cast<std::size_t>(o.duration_s * 1e9 / static_cast<double>(period_ns));
     std::vector<std::int64_t> wake, compute;
     wake.reserve(expected + 1000);
     compute.reserve(expected + 1000);
@@ -263,7 +272,8 @@ ArmResult run_arm(const ArmOptions& o) {
     r.rt_report = loop.rt_report();
     while (loop.ticks() < 2) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     r.rss_started_kib = read_rss_kib("self");
-    if (loop.send_command(safety::Command::kEnable) == 0) throw std::runtime_error("command ring full");
+    if (loop.send_command(safety::Command::kEnable) == 0)
+      throw std::runtime_error("command ring full");
     if (!wait_state(loop, safety::State::kEnabled, 3.0)) {
       throw std::runtime_error(std::string("not enabled within 3 s (state ") +
                                safety::to_string(loop.status().state) + ")");
@@ -274,7 +284,8 @@ ArmResult run_arm(const ArmOptions& o) {
     while (loop.poll_telemetry(rec)) {
       for (std::size_t j = 0; j < start.size(); ++j) start[j] = rec.joints[j].position;
     }
-    trajectory::JointTrajectory t = make_trajectory(c.joint_names(), start, o.duration_s + 1.5, c.trajectory.max_points);
+    trajectory::JointTrajectory t =
+        make_trajectory(c.joint_names(), start, o.duration_s + 1.5, c.trajectory.max_points);
     const std::int64_t t_start = monotonic_ns() + 20'000'000;
     t.start_time_ns = t_start;
     const trajectory::SubmitResult sr = loop.submit(t);
@@ -301,7 +312,8 @@ ArmResult run_arm(const ArmOptions& o) {
       drain(loop);
       while (loop.poll_telemetry(rec)) {
         if (rec.time_ns < w0 || rec.time_ns >= w1) continue;
-        if (last_tick != 0 && rec.tick > last_tick + 1) r.telemetry_lost += rec.tick - last_tick - 1;
+        if (last_tick != 0 && rec.tick > last_tick + 1)
+          r.telemetry_lost += rec.tick - last_tick - 1;
         last_tick = rec.tick;
         if (rec.state != safety::State::kTracking) continue;
         if (wake.size() < wake.capacity()) {
@@ -323,7 +335,8 @@ ArmResult run_arm(const ArmOptions& o) {
     r.allocations_per_tick = static_cast<double>(alloc1 - alloc0) / dticks;
     r.rt_cpu_ns_per_tick = (cpu1 - cpu0) / dticks;
     r.ticks = wake.size();
-    if (wake.empty()) throw std::runtime_error("no tracking tick recorded (state " + r.final_state + ")");
+    if (wake.empty())
+      throw std::runtime_error("no tracking tick recorded (state " + r.final_state + ")");
     double sum = 0;
     for (const auto v : compute) sum += static_cast<double>(v);
     r.compute_mean_us = sum / static_cast<double>(compute.size()) * 1e-3;
@@ -345,8 +358,10 @@ ArmResult run_arm(const ArmOptions& o) {
 void print_arm_result(const ArmResult& r) {
   std::printf("perf-arm ticks %llu\n", static_cast<unsigned long long>(r.ticks));
   std::printf("perf-arm telemetry_lost %llu\n", static_cast<unsigned long long>(r.telemetry_lost));
-  std::printf("perf-arm wake_p50_us %.3f\nperf-arm wake_p99_us %.3f\n", r.wake_p50_us, r.wake_p99_us);
-  std::printf("perf-arm wake_p999_us %.3f\nperf-arm wake_max_us %.3f\n", r.wake_p999_us, r.wake_max_us);
+  std::printf("perf-arm wake_p50_us %.3f\nperf-arm wake_p99_us %.3f\n", r.wake_p50_us,
+              r.wake_p99_us);
+  std::printf("perf-arm wake_p999_us %.3f\nperf-arm wake_max_us %.3f\n", r.wake_p999_us,
+              r.wake_max_us);
   std::printf("perf-arm compute_p50_us %.4f\nperf-arm compute_p99_us %.4f\n", r.compute_p50_us,
               r.compute_p99_us);
   std::printf("perf-arm compute_mean_us %.4f\n", r.compute_mean_us);
@@ -354,21 +369,23 @@ void print_arm_result(const ArmResult& r) {
   std::printf("perf-arm allocations_per_tick %.6f\n", r.allocations_per_tick);
   std::printf("perf-arm overruns %llu\n", static_cast<unsigned long long>(r.overruns));
   std::printf("perf-arm maxrss_kib %ld\n", r.maxrss_kib);
-  std::printf("perf-arm rss_start_kib %.0f\nperf-arm rss_constructed_kib %.0f\n"
-              "perf-arm rss_started_kib %.0f\n",
-              r.rss_start_kib, r.rss_constructed_kib, r.rss_started_kib);
+  std::printf(
+      "perf-arm rss_start_kib %.0f\nperf-arm rss_constructed_kib %.0f\n"
+      "perf-arm rss_started_kib %.0f\n",
+      r.rss_start_kib, r.rss_constructed_kib, r.rss_started_kib);
   const MemorySplit& m = r.split;
-  std::printf("perf-arm mem_ok %d\nperf-arm mem_rss_kib %.0f\nperf-arm mem_binary_kib %.0f\n"
-              "perf-arm mem_libraries_kib %.0f\nperf-arm mem_thread_stacks_kib %.0f\n"
-              "perf-arm mem_thread_stacks %d\nperf-arm mem_arenas_kib %.0f\n"
-              "perf-arm mem_main_heap_kib %.0f\nperf-arm mem_main_stack_kib %.0f\n"
-              "perf-arm mem_anonymous_kib %.0f\nperf-arm mem_other_kib %.0f\n",
-              m.ok ? 1 : 0, m.rss_kib, m.binary_kib, m.libraries_kib, m.thread_stacks_kib,
-              m.thread_stacks, m.arenas_kib, m.main_heap_kib, m.main_stack_kib, m.anonymous_kib,
-              m.other_kib);
-  std::printf("perf-arm cfg_trajectory_bytes %.0f\nperf-arm cfg_telemetry_bytes %.0f\n"
-              "perf-arm cfg_heap_prefault_bytes %.0f\nperf-arm cfg_thread_stack_bytes %.0f\n",
-              r.trajectory_bytes, r.telemetry_bytes, r.heap_prefault_bytes, r.thread_stack_bytes);
+  std::printf(
+      "perf-arm mem_ok %d\nperf-arm mem_rss_kib %.0f\nperf-arm mem_binary_kib %.0f\n"
+      "perf-arm mem_libraries_kib %.0f\nperf-arm mem_thread_stacks_kib %.0f\n"
+      "perf-arm mem_thread_stacks %d\nperf-arm mem_arenas_kib %.0f\n"
+      "perf-arm mem_main_heap_kib %.0f\nperf-arm mem_main_stack_kib %.0f\n"
+      "perf-arm mem_anonymous_kib %.0f\nperf-arm mem_other_kib %.0f\n",
+      m.ok ? 1 : 0, m.rss_kib, m.binary_kib, m.libraries_kib, m.thread_stacks_kib, m.thread_stacks,
+      m.arenas_kib, m.main_heap_kib, m.main_stack_kib, m.anonymous_kib, m.other_kib);
+  std::printf(
+      "perf-arm cfg_trajectory_bytes %.0f\nperf-arm cfg_telemetry_bytes %.0f\n"
+      "perf-arm cfg_heap_prefault_bytes %.0f\nperf-arm cfg_thread_stack_bytes %.0f\n",
+      r.trajectory_bytes, r.telemetry_bytes, r.heap_prefault_bytes, r.thread_stack_bytes);
   std::printf("perf-arm final_state %s\n", r.final_state.empty() ? "-" : r.final_state.c_str());
   std::printf("perf-arm rt_report %s\n", r.rt_report.c_str());
   std::printf("perf-arm error %s\n", r.error.c_str());
@@ -387,40 +404,74 @@ bool parse_arm_result(const std::string& text, ArmResult& r) {
     const std::string value = sp == std::string::npos ? "" : rest.substr(sp + 1);
     any = true;
     auto num = [&] { return value.empty() ? 0.0 : std::stod(value); };
-    if (key == "ticks") r.ticks = static_cast<std::uint64_t>(num());
-    else if (key == "telemetry_lost") r.telemetry_lost = static_cast<std::uint64_t>(num());
-    else if (key == "wake_p50_us") r.wake_p50_us = num();
-    else if (key == "wake_p99_us") r.wake_p99_us = num();
-    else if (key == "wake_p999_us") r.wake_p999_us = num();
-    else if (key == "wake_max_us") r.wake_max_us = num();
-    else if (key == "compute_p50_us") r.compute_p50_us = num();
-    else if (key == "compute_p99_us") r.compute_p99_us = num();
-    else if (key == "compute_mean_us") r.compute_mean_us = num();
-    else if (key == "rt_cpu_ns_per_tick") r.rt_cpu_ns_per_tick = num();
-    else if (key == "allocations_per_tick") r.allocations_per_tick = num();
-    else if (key == "overruns") r.overruns = static_cast<std::uint64_t>(num());
-    else if (key == "maxrss_kib") r.maxrss_kib = static_cast<long>(num());
-    else if (key == "rss_start_kib") r.rss_start_kib = num();
-    else if (key == "rss_constructed_kib") r.rss_constructed_kib = num();
-    else if (key == "rss_started_kib") r.rss_started_kib = num();
-    else if (key == "mem_ok") r.split.ok = num() != 0.0;
-    else if (key == "mem_rss_kib") r.split.rss_kib = num();
-    else if (key == "mem_binary_kib") r.split.binary_kib = num();
-    else if (key == "mem_libraries_kib") r.split.libraries_kib = num();
-    else if (key == "mem_thread_stacks_kib") r.split.thread_stacks_kib = num();
-    else if (key == "mem_thread_stacks") r.split.thread_stacks = static_cast<int>(num());
-    else if (key == "mem_arenas_kib") r.split.arenas_kib = num();
-    else if (key == "mem_main_heap_kib") r.split.main_heap_kib = num();
-    else if (key == "mem_main_stack_kib") r.split.main_stack_kib = num();
-    else if (key == "mem_anonymous_kib") r.split.anonymous_kib = num();
-    else if (key == "mem_other_kib") r.split.other_kib = num();
-    else if (key == "cfg_trajectory_bytes") r.trajectory_bytes = num();
-    else if (key == "cfg_telemetry_bytes") r.telemetry_bytes = num();
-    else if (key == "cfg_heap_prefault_bytes") r.heap_prefault_bytes = num();
-    else if (key == "cfg_thread_stack_bytes") r.thread_stack_bytes = num();
-    else if (key == "final_state") r.final_state = value;
-    else if (key == "rt_report") r.rt_report = value;
-    else if (key == "error") r.error = value;
+    if (key == "ticks")
+      r.ticks = static_cast<std::uint64_t>(num());
+    else if (key == "telemetry_lost")
+      r.telemetry_lost = static_cast<std::uint64_t>(num());
+    else if (key == "wake_p50_us")
+      r.wake_p50_us = num();
+    else if (key == "wake_p99_us")
+      r.wake_p99_us = num();
+    else if (key == "wake_p999_us")
+      r.wake_p999_us = num();
+    else if (key == "wake_max_us")
+      r.wake_max_us = num();
+    else if (key == "compute_p50_us")
+      r.compute_p50_us = num();
+    else if (key == "compute_p99_us")
+      r.compute_p99_us = num();
+    else if (key == "compute_mean_us")
+      r.compute_mean_us = num();
+    else if (key == "rt_cpu_ns_per_tick")
+      r.rt_cpu_ns_per_tick = num();
+    else if (key == "allocations_per_tick")
+      r.allocations_per_tick = num();
+    else if (key == "overruns")
+      r.overruns = static_cast<std::uint64_t>(num());
+    else if (key == "maxrss_kib")
+      r.maxrss_kib = static_cast<long>(num());
+    else if (key == "rss_start_kib")
+      r.rss_start_kib = num();
+    else if (key == "rss_constructed_kib")
+      r.rss_constructed_kib = num();
+    else if (key == "rss_started_kib")
+      r.rss_started_kib = num();
+    else if (key == "mem_ok")
+      r.split.ok = num() != 0.0;
+    else if (key == "mem_rss_kib")
+      r.split.rss_kib = num();
+    else if (key == "mem_binary_kib")
+      r.split.binary_kib = num();
+    else if (key == "mem_libraries_kib")
+      r.split.libraries_kib = num();
+    else if (key == "mem_thread_stacks_kib")
+      r.split.thread_stacks_kib = num();
+    else if (key == "mem_thread_stacks")
+      r.split.thread_stacks = static_cast<int>(num());
+    else if (key == "mem_arenas_kib")
+      r.split.arenas_kib = num();
+    else if (key == "mem_main_heap_kib")
+      r.split.main_heap_kib = num();
+    else if (key == "mem_main_stack_kib")
+      r.split.main_stack_kib = num();
+    else if (key == "mem_anonymous_kib")
+      r.split.anonymous_kib = num();
+    else if (key == "mem_other_kib")
+      r.split.other_kib = num();
+    else if (key == "cfg_trajectory_bytes")
+      r.trajectory_bytes = num();
+    else if (key == "cfg_telemetry_bytes")
+      r.telemetry_bytes = num();
+    else if (key == "cfg_heap_prefault_bytes")
+      r.heap_prefault_bytes = num();
+    else if (key == "cfg_thread_stack_bytes")
+      r.thread_stack_bytes = num();
+    else if (key == "final_state")
+      r.final_state = value;
+    else if (key == "rt_report")
+      r.rt_report = value;
+    else if (key == "error")
+      r.error = value;
   }
   return any;
 }
@@ -455,7 +506,8 @@ SteppedResult step_arm(const ArmOptions& o, std::uint64_t ticks) {
       for (std::size_t j = 0; j < start.size(); ++j) start[j] = rec.joints[j].position;
     }
     const double duration = static_cast<double>(ticks + 1000) * c.period_s + 1.0;
-    trajectory::JointTrajectory t = make_trajectory(c.joint_names(), start, duration, c.trajectory.max_points);
+    trajectory::JointTrajectory t =
+        make_trajectory(c.joint_names(), start, duration, c.trajectory.max_points);
     t.start_time_ns = now + 10 * period;
     const trajectory::SubmitResult sr = loop.submit(t);
     if (!sr.accepted) throw std::runtime_error("trajectory refused: " + sr.text);

@@ -19,9 +19,9 @@ namespace trocar::perf {
 
 struct ArmOptions {
   std::string arm_id = "arm0";
-  int joints = 2;              ///< 2 on `sim` (joints 10–11); 1..12 on `fake`
-  std::string bus = "sim";     ///< sim | fake
-  double duration_s = 5.0;     ///< tracking time measured
+  int joints = 2;           ///< 2 on `sim` (joints 10–11); 1..12 on `fake`
+  std::string bus = "sim";  ///< sim | fake
+  double duration_s = 5.0;  ///< tracking time measured
   bool fifo = true;
   int priority = 80;
   bool lock_memory = true;
@@ -40,8 +40,8 @@ struct ArmResult {
   std::uint64_t telemetry_lost = 0;  ///< ticks missing from the telemetry (ring drops)
   double wake_p50_us = 0, wake_p99_us = 0, wake_p999_us = 0, wake_max_us = 0;
   double compute_p50_us = 0, compute_p99_us = 0, compute_mean_us = 0;
-  double rt_cpu_ns_per_tick = 0;      ///< RT thread's CPU time (schedstat) per tick
-  double allocations_per_tick = 0;    ///< process-wide, service side idle in the window
+  double rt_cpu_ns_per_tick = 0;    ///< RT thread's CPU time (schedstat) per tick
+  double allocations_per_tick = 0;  ///< process-wide, service side idle in the window
   std::uint64_t overruns = 0;
   std::string rt_report;
   std::string final_state;
@@ -57,7 +57,7 @@ struct ArmResult {
   double telemetry_bytes = 0;      ///< telemetry_ring × sizeof(TelemetryRecord)
   double heap_prefault_bytes = 0;  ///< rt.heap_prefault_bytes
   double thread_stack_bytes = 0;   ///< rt::thread_stack_bytes (every thread's stack)
-  std::string error;  ///< non-empty: the run failed (why)
+  std::string error;               ///< non-empty: the run failed (why)
 };
 
 /// Runs the arm with its RT thread for o.duration_s of tracking. Never throws (error set).
@@ -71,8 +71,8 @@ bool parse_arm_result(const std::string& text, ArmResult& r);
 struct SteppedResult {
   std::uint64_t ticks = 0;
   std::uint64_t allocations = 0;
-  double ns_per_tick = 0;    ///< best batch (as the FLOP-rate kernels: the least disturbed)
-  double median_ns = 0;      ///< median of batches
+  double ns_per_tick = 0;  ///< best batch (as the FLOP-rate kernels: the least disturbed)
+  double median_ns = 0;    ///< median of batches
   std::string final_state;
   std::string error;
 };

@@ -1,7 +1,6 @@
 #include "flops.hpp"
 
 #include <Eigen/Core>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -37,9 +36,18 @@ double scalar_kernel(long iterations, double a, double b) {
   double x0 = 1.0, x1 = 1.1, x2 = 1.2, x3 = 1.3, x4 = 1.4, x5 = 1.5;
   double x6 = 1.6, x7 = 1.7, x8 = 1.8, x9 = 1.9, x10 = 2.0, x11 = 2.1;
   for (long i = 0; i < iterations; ++i) {
-    x0 = x0 * a + b; x1 = x1 * a + b; x2 = x2 * a + b; x3 = x3 * a + b;
-    x4 = x4 * a + b; x5 = x5 * a + b; x6 = x6 * a + b; x7 = x7 * a + b;
-    x8 = x8 * a + b; x9 = x9 * a + b; x10 = x10 * a + b; x11 = x11 * a + b;
+    x0 = x0 * a + b;
+    x1 = x1 * a + b;
+    x2 = x2 * a + b;
+    x3 = x3 * a + b;
+    x4 = x4 * a + b;
+    x5 = x5 * a + b;
+    x6 = x6 * a + b;
+    x7 = x7 * a + b;
+    x8 = x8 * a + b;
+    x9 = x9 * a + b;
+    x10 = x10 * a + b;
+    x11 = x11 * a + b;
     TROCAR_PERF_SCALAR_BARRIER(x0, x1, x2, x3);
     TROCAR_PERF_SCALAR_BARRIER(x4, x5, x6, x7);
     TROCAR_PERF_SCALAR_BARRIER(x8, x9, x10, x11);

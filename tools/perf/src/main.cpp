@@ -3,8 +3,8 @@
 //
 // Every figure stands beside a limit taken in the same run: the RT loop's wake-up latency beside
 // cyclictest before and after it, the controller's time beside a FLOP count over the FLOP rate
-// measured now, arms added beside the one-arm figures. Targets are printed as goals, never asserted:
-// the run fails only on a usage error (the CTest check `perf_short` judges the JSON).
+// measured now, arms added beside the one-arm figures. Targets are printed as goals, never
+// asserted: the run fails only on a usage error (the CTest check `perf_short` judges the JSON).
 //
 // `trocar-perf arm ...` is the internal child mode: one arm (runtime::ControlLoop on a HAL) in its
 // own process, for the latency, memory and scale rows. Memory is also split by mapping (smaps:
@@ -13,13 +13,12 @@
 // DDS rows: ddsperf ping-pong (the limit), then trocar-dds-bench (tools/trocarctl, exec'd from the
 // bin dir; its Markdown output is parsed) with its own trocard, every participant on
 // tools/config/cyclonedds-loopback.xml (CYCLONEDDS_URI and --dds-config).
-#include <CLI/CLI.hpp>
-
 #include <net/if.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -96,10 +95,12 @@ std::vector<ArmResult> run_arms(const std::string& self, const std::string& tmp,
   std::vector<Child> children;
   for (int i = 0; i < count; ++i) {
     const std::string id = "perfarm" + std::to_string(i + 1);
-    std::vector<std::string> argv = {self, "arm", "--arm-id", id, "--bus", bus,
-                                     "--joints", std::to_string(joints), "--duration",
-                                     std::to_string(seconds), "--priority",
-                                     std::to_string(plan.priority)};
+    std::vector<std::string> argv = {self,         "arm",
+                                     "--arm-id",   id,
+                                     "--bus",      bus,
+                                     "--joints",   std::to_string(joints),
+                                     "--duration", std::to_string(seconds),
+                                     "--priority", std::to_string(plan.priority)};
     if (!fifo) argv.push_back("--no-fifo");
     children.push_back(spawn(argv, tmp + "/" + id + "-" + bus + std::to_string(joints) + ".log"));
   }
@@ -135,12 +136,14 @@ struct DdsBench {
 DdsBench parse_dds_bench(const std::string& out) {
   DdsBench b;
   std::smatch m;
-  const std::regex write(R"(\| JointTrajectory write[^|]*\| ([0-9.]+) us \| ([0-9.]+) us \| ([0-9]+) \|)");
+  const std::regex write(
+      R"(\| JointTrajectory write[^|]*\| ([0-9.]+) us \| ([0-9.]+) us \| ([0-9]+) \|)");
   const std::regex rtt(R"(\| ddsperf ping-pong round trip[^|]*\| ([0-9.]+) us \|)");
   const std::regex window(R"(\| telemetry ([0-9.]+) s at ([0-9.]+) Hz \|)");
   const std::regex best(R"(\| best-effort reader[^|]*\| ([0-9]+) \| ([0-9]+) \| ([0-9]+) \|)");
   const std::regex reliable(R"(\| reliable recorder[^|]*\| ([0-9]+) \| ([0-9]+) \| ([0-9]+) \|)");
-  const std::regex daemon(R"(daemon side during the window: ([0-9]+) records dropped by the RT ring; ([0-9]+) overruns)");
+  const std::regex daemon(
+      R"(daemon side during the window: ([0-9]+) records dropped by the RT ring; ([0-9]+) overruns)");
   bool have_write = false, have_best = false, have_reliable = false;
   std::istringstream in(out);
   std::string line;
@@ -224,8 +227,10 @@ CanRun parse_can_run(const std::string& out) {
     c.tpdo_to_rpdo_p99_us = std::stod(m[2]);
     ++found;
   }
-  if (find(std::regex(R"(([0-9.]+) frames per cycle; measured load \(worst-case stuffing\) ([0-9.]+) % of ([0-9]+) bit/s)"),
-           m)) {
+  if (find(
+          std::regex(
+              R"(([0-9.]+) frames per cycle; measured load \(worst-case stuffing\) ([0-9.]+) % of ([0-9]+) bit/s)"),
+          m)) {
     c.frames_per_cycle = std::stod(m[1]);
     c.measured_load_pct = std::stod(m[2]);
     c.bit_rate = std::stod(m[3]);
@@ -239,13 +244,16 @@ CanRun parse_can_run(const std::string& out) {
     c.classic_11j_1khz_pct = std::stod(m[1]);
     ++found;
   }
-  if (find(std::regex(R"(CAN FD .* 2 joints, 1\.0 ms: load [0-9.]+ % at 2 Mbit/s data, ([0-9.]+) % at 5)"),
+  if (find(std::regex(
+               R"(CAN FD .* 2 joints, 1\.0 ms: load [0-9.]+ % at 2 Mbit/s data, ([0-9.]+) % at 5)"),
            m)) {
     c.fd_2j_1khz_5m_pct = std::stod(m[1]);
     ++found;
   }
-  if (find(std::regex(R"(CAN FD .* 11 joints, 1\.0 ms: load [0-9.]+ % at 2 Mbit/s data, ([0-9.]+) % at 5)"),
-           m)) {
+  if (find(
+          std::regex(
+              R"(CAN FD .* 11 joints, 1\.0 ms: load [0-9.]+ % at 2 Mbit/s data, ([0-9.]+) % at 5)"),
+          m)) {
     c.fd_11j_1khz_5m_pct = std::stod(m[1]);
     ++found;
   }
@@ -281,17 +289,30 @@ CanRun run_can_probe(const std::string& bin_dir, const std::string& tmp) {
       none.error = "this kernel has no vcan and the qemu runner " + runner + " is missing";
       return none;
     }
-    cmd = {runner, "--timeout", "240", "--smp", "1", "--bin", drive, "--bin", test, "--bin",
-           candump, "--file", config, "--run",
+    cmd = {runner,
+           "--timeout",
+           "240",
+           "--smp",
+           "1",
+           "--bin",
+           drive,
+           "--bin",
+           test,
+           "--bin",
+           candump,
+           "--file",
+           config,
+           "--run",
            "TROCAR_REQUIRE_VCAN=1 TROCAR_HIL_CONFIG=/data/trocard-canopen-hil.yaml "
            "TROCAR_DRIVE_EMULATOR=/bin/trocar-sim-drive TROCAR_CANDUMP=/bin/candump "
-           "hil_daemon_test --gtest_color=no " + filter};
+           "hil_daemon_test --gtest_color=no " +
+               filter};
     where = "vcan in a qemu TCG guest";
   }
   std::vector<std::string> env;
   if (native_vcan()) {
-    env = {"TROCAR_REQUIRE_VCAN=1", "TROCAR_HIL_CONFIG=" + config,
-           "TROCAR_DRIVE_EMULATOR=" + drive, "TROCAR_CANDUMP=" + candump};
+    env = {"TROCAR_REQUIRE_VCAN=1", "TROCAR_HIL_CONFIG=" + config, "TROCAR_DRIVE_EMULATOR=" + drive,
+           "TROCAR_CANDUMP=" + candump};
   }
   const std::string log = tmp + "/can.log";
   const Finished f = run_process(cmd, 300.0, log, env);
@@ -312,7 +333,6 @@ CanRun run_can_probe(const std::string& bin_dir, const std::string& tmp) {
 
 }  // namespace
 
-
 int main(int argc, char** argv) {
   CLI::App app{
       "trocar-perf: trocard's performance beside this machine's limits, measured in the same run"};
@@ -320,17 +340,22 @@ int main(int argc, char** argv) {
   bool short_mode = false, json = false, keep_logs = false;
   std::string bin_dir, trocard_path, bench_path, trocarctl_path, json_out;
   int dds_domain = 97;
-  app.add_flag("--short", short_mode, "a few seconds in all (CI keeps the tool working; rough figures)");
+  app.add_flag("--short", short_mode,
+               "a few seconds in all (CI keeps the tool working; rough figures)");
   app.add_flag("--json", json, "print JSON instead of the Markdown table");
   app.add_option("--json-out", json_out, "also write the JSON to FILE");
   app.add_option("--priority", plan.priority, "SCHED_FIFO priority of the RT loop and cyclictest")
       ->check(CLI::Range(1, 99));
-  app.add_option("--max-arms", plan.max_arms, "scale rows: 1 to N arm processes")->check(CLI::Range(1, 8));
-  app.add_option("--bin-dir", bin_dir, "where trocard, trocar-bench, trocarctl are (default: beside trocar-perf)");
+  app.add_option("--max-arms", plan.max_arms, "scale rows: 1 to N arm processes")
+      ->check(CLI::Range(1, 8));
+  app.add_option("--bin-dir", bin_dir,
+                 "where trocard, trocar-bench, trocarctl are (default: beside trocar-perf)");
   app.add_option("--trocard", trocard_path, "trocard binary (default: BIN_DIR/trocard)");
-  app.add_option("--trocar-bench", bench_path, "trocar-bench binary (default: BIN_DIR/trocar-bench)");
+  app.add_option("--trocar-bench", bench_path,
+                 "trocar-bench binary (default: BIN_DIR/trocar-bench)");
   app.add_option("--trocarctl", trocarctl_path, "trocarctl binary (default: BIN_DIR/trocarctl)");
-  app.add_option("--ddsperf-domain", dds_domain, "DDS domain of the ddsperf ping-pong")->check(CLI::Range(0, 230));
+  app.add_option("--ddsperf-domain", dds_domain, "DDS domain of the ddsperf ping-pong")
+      ->check(CLI::Range(0, 230));
   std::string dds_bench_path;
   int dds_bench_domain = 94;
   app.add_option("--trocar-dds-bench", dds_bench_path,
@@ -343,7 +368,8 @@ int main(int argc, char** argv) {
 
   ArmOptions arm;
   bool no_fifo = false, no_lock = false;
-  CLI::App* arm_cmd = app.add_subcommand("arm", "internal: one arm process (prints key value lines)");
+  CLI::App* arm_cmd =
+      app.add_subcommand("arm", "internal: one arm process (prints key value lines)");
   arm_cmd->add_option("--arm-id", arm.arm_id);
   arm_cmd->add_option("--bus", arm.bus)->check(CLI::IsMember({"sim", "fake"}));
   arm_cmd->add_option("--joints", arm.joints)->check(CLI::Range(1, 12));
@@ -411,8 +437,8 @@ int main(int argc, char** argv) {
   // ---------------------------------------------------------------- wake-up latency
   std::string fifo_why;
   const bool fifo = fifo_permitted(plan.priority, fifo_why);
-  const std::string sched = fifo ? "SCHED_FIFO " + std::to_string(plan.priority)
-                                 : "SCHED_OTHER (" + fifo_why + ")";
+  const std::string sched =
+      fifo ? "SCHED_FIFO " + std::to_string(plan.priority) : "SCHED_OTHER (" + fifo_why + ")";
   progress("cyclictest (before), the RT loop, cyclictest (after)");
   const Cyclictest cyc_before = run_cyclictest(1000, plan.cyclictest_loops, plan.priority, fifo);
   std::vector<long> rss_one;
@@ -437,9 +463,10 @@ int main(int argc, char** argv) {
     return "mean of cyclictest before (" + one_text(cyc_before) + ") and after (" +
            one_text(cyc_after) + ")";
   };
-  const std::string wake_note = "runtime::ControlLoop RT thread + sim backend (2 joints tracking, "
-                                "learning on) in its own process, " + sched + ", 1 kHz; " +
-                                std::to_string(a1.ticks) + " ticks; " + a1.rt_report;
+  const std::string wake_note =
+      "runtime::ControlLoop RT thread + sim backend (2 joints tracking, "
+      "learning on) in its own process, " +
+      sched + ", 1 kHz; " + std::to_string(a1.ticks) + " ticks; " + a1.rt_report;
   struct WakeRow {
     const char* id;
     const char* what;
@@ -457,7 +484,8 @@ int main(int argc, char** argv) {
   for (const WakeRow& w : wake_rows) {
     Row r;
     r.id = w.id;
-    r.group = "Wake-up latency of the RT loop at 1 kHz (beside cyclictest, same period and priority)";
+    r.group =
+        "Wake-up latency of the RT loop at 1 kHz (beside cyclictest, same period and priority)";
     r.metric = w.what;
     r.unit = "µs";
     r.target = w.target;
@@ -512,7 +540,8 @@ int main(int argc, char** argv) {
     Row c;
     c.id = "scale_" + std::to_string(n) + "arm_tick_cpu";
     c.group = group;
-    c.metric = std::to_string(n) + " arm" + (n > 1 ? "s" : "") + ": RT-thread CPU per tick (mean over arms)";
+    c.metric = std::to_string(n) + " arm" + (n > 1 ? "s" : "") +
+               ": RT-thread CPU per tick (mean over arms)";
     c.unit = "µs";
     if (!err.empty()) {
       w.not_measured = c.not_measured = "an arm process failed: " + err;
@@ -530,7 +559,8 @@ int main(int argc, char** argv) {
     c.limit_text = "1 arm alone";
     c.ratio = ratio(c.figure, c.limit);
     c.target = "flat (per-arm cost independent of arms)";
-    c.note = "loop compute p50 " + fmt(comp / dn) + " µs from telemetry (includes the sim plant's "
+    c.note = "loop compute p50 " + fmt(comp / dn) +
+             " µs from telemetry (includes the sim plant's "
              "RK4 step inside HAL write; schedstat CPU includes wake-up and sleep)";
     add(w);
     add(c);
@@ -592,8 +622,10 @@ int main(int argc, char** argv) {
   }
   progress("Controller::step for 2, 11, 44 joints");
   std::vector<StepTiming> timings;
-  for (const int n : {2, 11, 44}) timings.push_back(time_controller_step(joint, n, plan.controller_s));
-  const std::string cg = "Compute per tick: control::Controller::step, adaptive, learning on (beside the FLOP bound)";
+  for (const int n : {2, 11, 44})
+    timings.push_back(time_controller_step(joint, n, plan.controller_s));
+  const std::string cg =
+      "Compute per tick: control::Controller::step, adaptive, learning on (beside the FLOP bound)";
   for (const StepTiming& t : timings) {
     const double dn = t.joints;
     Row r;
@@ -649,8 +681,14 @@ int main(int argc, char** argv) {
   progress("ControlLoop::tick stepped (time, allocations)");
   const SteppedResult st2 = step_arm(s2, plan.stepped_ticks);
   const SteppedResult st11 = step_arm(f11, plan.stepped_ticks);
-  const SteppedResult st12 = step_arm([] { ArmOptions o; o.joints = 2; o.bus = "fake"; return o; }(),
-                                      plan.stepped_ticks);
+  const SteppedResult st12 = step_arm(
+      [] {
+        ArmOptions o;
+        o.joints = 2;
+        o.bus = "fake";
+        return o;
+      }(),
+      plan.stepped_ticks);
   auto loop_row = [&](const char* id, const char* what, const SteppedResult& s, double ctl_ns,
                       const char* ctl_text, const std::string& target, const std::string& note) {
     Row r;
@@ -658,8 +696,10 @@ int main(int argc, char** argv) {
     r.group = cg;
     r.metric = what;
     r.unit = "ns";
-    if (!s.error.empty()) r.not_measured = s.error;
-    else r.figure = s.ns_per_tick;
+    if (!s.error.empty())
+      r.not_measured = s.error;
+    else
+      r.figure = s.ns_per_tick;
     r.limit = ctl_ns;
     r.limit_text = ctl_text;
     r.ratio = ratio(r.figure, r.limit);
@@ -703,7 +743,8 @@ int main(int argc, char** argv) {
                                       "--duration", std::to_string(plan.rss_s)},
                                      plan.rss_s + 20.0, tmp + "/trocard-rss.log");
       if (f.exit_code != 0) {
-        r.not_measured = "trocard exited " + std::to_string(f.exit_code) + " (log " + tmp + "/trocard-rss.log)";
+        r.not_measured =
+            "trocard exited " + std::to_string(f.exit_code) + " (log " + tmp + "/trocard-rss.log)";
         keep_logs = true;
       } else {
         r.figure = static_cast<double>(f.maxrss_kib) / 1024.0;
@@ -731,10 +772,10 @@ int main(int argc, char** argv) {
     } else {
       const double seconds = std::max(1.5, plan.rss_s + 1.0);
       const int domain = dds_bench_domain + 2;
-      const Child c = spawn({trocard_path, "--arm-id", "perfrssdds", "--dds-domain",
-                             std::to_string(domain), "--dds-config", uri.substr(7), "--log-level",
-                             "warn", "--duration", fmt(seconds)},
-                            tmp + "/trocard-rss-dds.log", {"CYCLONEDDS_URI=" + uri});
+      const Child c =
+          spawn({trocard_path, "--arm-id", "perfrssdds", "--dds-domain", std::to_string(domain),
+                 "--dds-config", uri.substr(7), "--log-level", "warn", "--duration", fmt(seconds)},
+                tmp + "/trocard-rss-dds.log", {"CYCLONEDDS_URI=" + uri});
       std::this_thread::sleep_for(std::chrono::duration<double>(seconds - 0.5));
       if (c.pid > 0) dds_split = read_memory_split(std::to_string(c.pid));
       const Finished f = finish(c, seconds + 20.0);
@@ -761,10 +802,13 @@ int main(int argc, char** argv) {
     r.group = mg;
     r.metric = "peak RSS of an arm process, 2 joints tracking (sim backend)";
     r.unit = "MiB";
-    if (!a1.error.empty()) r.not_measured = a1.error;
-    else r.figure = static_cast<double>(rss_one.front()) / 1024.0;
-    r.note = "trocar-perf arm: the daemon's ControlLoop and HAL without the DDS bridge; same RT "
-             "settings and thread stack size as trocard (mlockall, rt.heap_prefault_bytes)";
+    if (!a1.error.empty())
+      r.not_measured = a1.error;
+    else
+      r.figure = static_cast<double>(rss_one.front()) / 1024.0;
+    r.note =
+        "trocar-perf arm: the daemon's ControlLoop and HAL without the DDS bridge; same RT "
+        "settings and thread stack size as trocard (mlockall, rt.heap_prefault_bytes)";
     add(r);
     Row q;
     q.id = "rss_arm_11j";
@@ -772,8 +816,10 @@ int main(int argc, char** argv) {
     q.metric = "peak RSS of an arm process, 11 joints tracking (fake HAL)";
     q.unit = "MiB";
     q.target = "< 32 MiB";
-    if (!a11.front().error.empty()) q.not_measured = a11.front().error;
-    else q.figure = static_cast<double>(rss11.front()) / 1024.0;
+    if (!a11.front().error.empty())
+      q.not_measured = a11.front().error;
+    else
+      q.figure = static_cast<double>(rss11.front()) / 1024.0;
     q.note = "the sim plant tracks at most 8 joints (4–6 are passive): 11 joints run on a fake HAL";
     add(q);
   }
@@ -785,8 +831,10 @@ int main(int argc, char** argv) {
     r.metric = what;
     r.unit = "per tick";
     r.target = "0 (must)";
-    if (!err.empty()) r.not_measured = err;
-    else r.figure = v;
+    if (!err.empty())
+      r.not_measured = err;
+    else
+      r.figure = v;
     r.note = note;
     add(r);
   };
@@ -799,8 +847,9 @@ int main(int argc, char** argv) {
   auto per_tick = [](const SteppedResult& s) {
     return s.ticks == 0 ? 0.0 : static_cast<double>(s.allocations) / static_cast<double>(s.ticks);
   };
-  alloc_row("allocs_tick_2j", "allocations per ControlLoop::tick, stepped, 2 joints, sim", per_tick(st2),
-            st2.error, std::to_string(st2.ticks) + " ticks tracking, ScopedAllocationCounter");
+  alloc_row("allocs_tick_2j", "allocations per ControlLoop::tick, stepped, 2 joints, sim",
+            per_tick(st2), st2.error,
+            std::to_string(st2.ticks) + " ticks tracking, ScopedAllocationCounter");
   alloc_row("allocs_tick_11j", "allocations per ControlLoop::tick, stepped, 11 joints, fake HAL",
             per_tick(st11), st11.error, std::to_string(st11.ticks) + " ticks tracking");
   alloc_row("allocs_controller_44j", "allocations per Controller::step, 44 joints",
@@ -812,11 +861,12 @@ int main(int argc, char** argv) {
     // asks for; and the RSS at each stage of the start.
     const ArmResult& m = a11.front();
     const MemorySplit& x = m.split;
-    const std::string g = "Memory split: the 11-joint arm process (smaps while tracking, mlockall "
-                          "in effect) beside what the config sizes";
+    const std::string g =
+        "Memory split: the 11-joint arm process (smaps while tracking, mlockall "
+        "in effect) beside what the config sizes";
     const std::string why = !m.error.empty() ? "the arm process failed: " + m.error
-                            : !x.ok            ? "no smaps from the arm process"
-                                               : "";
+                            : !x.ok          ? "no smaps from the arm process"
+                                             : "";
     auto mib = [](double kib) { return kib / 1024.0; };
     auto part = [&](const std::string& id, const std::string& what, double kib,
                     std::optional<double> limit_bytes, const std::string& limit_text,
@@ -826,8 +876,10 @@ int main(int argc, char** argv) {
       r.group = g;
       r.metric = what;
       r.unit = "MiB";
-      if (!why.empty()) r.not_measured = why;
-      else r.figure = mib(kib);
+      if (!why.empty())
+        r.not_measured = why;
+      else
+        r.figure = mib(kib);
       if (limit_bytes) r.limit = *limit_bytes / (1024.0 * 1024.0);
       r.limit_text = limit_text;
       r.ratio = ratio(r.figure, r.limit);
@@ -836,10 +888,13 @@ int main(int argc, char** argv) {
     };
     const double stacks_cfg = m.thread_stack_bytes * static_cast<double>(x.thread_stacks);
     part("mem11_total", "RSS while tracking (sum of the parts below)", x.rss_kib, std::nullopt, "",
-         "RSS at process start " + fmt(mib(m.rss_start_kib)) + " MiB, after ControlLoop "
-         "construction (every preallocation) " + fmt(mib(m.rss_constructed_kib)) +
-         " MiB, after the RT thread's setup (mlockall, prefaults) " + fmt(mib(m.rss_started_kib)) +
-         " MiB; peak " + fmt(static_cast<double>(rss11.front()) / 1024.0) + " MiB");
+         "RSS at process start " + fmt(mib(m.rss_start_kib)) +
+             " MiB, after ControlLoop "
+             "construction (every preallocation) " +
+             fmt(mib(m.rss_constructed_kib)) +
+             " MiB, after the RT thread's setup (mlockall, prefaults) " +
+             fmt(mib(m.rss_started_kib)) + " MiB; peak " +
+             fmt(static_cast<double>(rss11.front()) / 1024.0) + " MiB");
     part("mem11_preallocated", "large allocations (anonymous mappings)", x.anonymous_kib,
          m.trajectory_bytes + m.telemetry_bytes, "trajectory storage + telemetry ring (config)",
          "trajectory.submission_slots × max_points × 11 joints: " +
@@ -861,8 +916,10 @@ int main(int argc, char** argv) {
              " MiB: mlockall faults in every page of every mapped library");
     part("mem11_small_heap", "main heap and stack, vdso ([heap], [stack], other)",
          x.main_heap_kib + x.main_stack_kib + x.other_kib, std::nullopt, "",
-         "[heap] " + fmt(mib(x.main_heap_kib)) + " MiB (controller, config, small buffers), "
-         "[stack] " + fmt(mib(x.main_stack_kib)) + " MiB");
+         "[heap] " + fmt(mib(x.main_heap_kib)) +
+             " MiB (controller, config, small buffers), "
+             "[stack] " +
+             fmt(mib(x.main_stack_kib)) + " MiB");
     // trocard with DDS: what DDS adds, from the same kind of split.
     const std::string dg = "Memory split: trocard with DDS (2 joints, idle), smaps";
     auto dpart = [&](const std::string& id, const std::string& what, double kib,
@@ -872,8 +929,10 @@ int main(int argc, char** argv) {
       r.group = dg;
       r.metric = what;
       r.unit = "MiB";
-      if (!dds_split.ok) r.not_measured = "no smaps of a DDS trocard (see rss_trocard_2j_dds)";
-      else r.figure = mib(kib);
+      if (!dds_split.ok)
+        r.not_measured = "no smaps of a DDS trocard (see rss_trocard_2j_dds)";
+      else
+        r.figure = mib(kib);
       r.note = note;
       add(r);
     };
@@ -881,8 +940,9 @@ int main(int argc, char** argv) {
     dpart("memdds_code", "code and data of trocard and its libraries (incl. libddsc)",
           dds_split.binary_kib + dds_split.libraries_kib, "");
     dpart("memdds_thread_stacks", "thread stacks", dds_split.thread_stacks_kib,
-          std::to_string(dds_split.thread_stacks) + " threads (RT + Cyclone's gc, dq.builtins, "
-          "dq.user, tev, recv, recvUC …)");
+          std::to_string(dds_split.thread_stacks) +
+              " threads (RT + Cyclone's gc, dq.builtins, "
+              "dq.user, tev, recv, recvUC …)");
     dpart("memdds_anonymous", "large allocations and arenas (preallocations, Cyclone buffers)",
           dds_split.anonymous_kib + dds_split.arenas_kib,
           "arenas " + fmt(mib(dds_split.arenas_kib)) + " MiB");
@@ -902,11 +962,12 @@ int main(int argc, char** argv) {
     if (dds_rss == nullptr || !dds_rss->figure || !m.error.empty() || !m2.error.empty()) {
       e.not_measured = "needs rss_trocard_2j_dds and both arm runs";
     } else {
-      e.figure = *dds_rss->figure +
-                 (m.trajectory_bytes - m2.trajectory_bytes + x.main_heap_kib * 1024.0 -
-                  m2.split.main_heap_kib * 1024.0) / 1048576.0;
-      e.note = "trocard + DDS at 2 joints, plus the trajectory storage and main-heap growth from "
-               "2 to 11 joints measured in the arm processes (no 11-joint plant runs in trocard)";
+      e.figure = *dds_rss->figure + (m.trajectory_bytes - m2.trajectory_bytes +
+                                     x.main_heap_kib * 1024.0 - m2.split.main_heap_kib * 1024.0) /
+                                        1048576.0;
+      e.note =
+          "trocard + DDS at 2 joints, plus the trajectory storage and main-heap growth from "
+          "2 to 11 joints measured in the arm processes (no 11-joint plant runs in trocard)";
     }
     add(e);
   }
@@ -929,13 +990,15 @@ int main(int argc, char** argv) {
     } else {
       const Finished f = run_process(cmd, 600.0, tmp + "/paper.log");
       std::set<std::string> scenarios;
-      const std::regex re(R"re("reference": "([a-z]+)", "variant": "([a-z]+)", "strategy": "([a-z_]+)")re");
+      const std::regex re(
+          R"re("reference": "([a-z]+)", "variant": "([a-z]+)", "strategy": "([a-z_]+)")re");
       for (std::sregex_iterator it(f.out.begin(), f.out.end(), re), end; it != end; ++it) {
         scenarios.insert((*it)[1].str() + "/" + (*it)[2].str() + "/" + (*it)[3].str());
       }
       if (f.exit_code != 0 || scenarios.empty()) {
         r.not_measured = "trocar-bench paper exited " + std::to_string(f.exit_code) + " with " +
-                         std::to_string(scenarios.size()) + " scenarios (log " + tmp + "/paper.log)";
+                         std::to_string(scenarios.size()) + " scenarios (log " + tmp +
+                         "/paper.log)";
         keep_logs = true;
       } else {
         const double sim_s = duration * static_cast<double>(scenarios.size());
@@ -943,9 +1006,10 @@ int main(int argc, char** argv) {
         r.limit_text = "—";
         std::string c = "trocar-bench";
         for (std::size_t i = 1; i < cmd.size(); ++i) c += " " + cmd[i];
-        r.note = "`" + c + "`: " + std::to_string(scenarios.size()) + " scenarios × " + fmt(duration) +
-                 " s = " + fmt(sim_s) + " simulated s in " + fmt(f.wall_s) + " s wall (" +
-                 fmt(sim_s / std::max(f.cpu_s, 1e-9)) + " simulated s per CPU s; its own --jobs default)";
+        r.note = "`" + c + "`: " + std::to_string(scenarios.size()) + " scenarios × " +
+                 fmt(duration) + " s = " + fmt(sim_s) + " simulated s in " + fmt(f.wall_s) +
+                 " s wall (" + fmt(sim_s / std::max(f.cpu_s, 1e-9)) +
+                 " simulated s per CPU s; its own --jobs default)";
       }
     }
     add(r);
@@ -967,18 +1031,27 @@ int main(int argc, char** argv) {
   } else if (uri.empty()) {
     db.error = "no loopback Cyclone config (tools/config/cyclonedds-loopback.xml) found";
   } else {
-    const std::vector<std::string> cmd = {
-        dds_bench_path, "--trocard", trocard_path, "--domain", std::to_string(dds_bench_domain),
-        "--dds-config", uri.substr(7), "--trajectories", std::to_string(plan.dds_trajectories),
-        "--telemetry-s", fmt(plan.dds_telemetry_s), "--ddsperf-s", fmt(plan.dds_ddsperf_s),
-        "--work-dir", tmp + "/dds-bench"};
+    const std::vector<std::string> cmd = {dds_bench_path,
+                                          "--trocard",
+                                          trocard_path,
+                                          "--domain",
+                                          std::to_string(dds_bench_domain),
+                                          "--dds-config",
+                                          uri.substr(7),
+                                          "--trajectories",
+                                          std::to_string(plan.dds_trajectories),
+                                          "--telemetry-s",
+                                          fmt(plan.dds_telemetry_s),
+                                          "--ddsperf-s",
+                                          fmt(plan.dds_ddsperf_s),
+                                          "--work-dir",
+                                          tmp + "/dds-bench"};
     db_cmd = "trocar-dds-bench";
     for (std::size_t i = 1; i < cmd.size(); ++i) db_cmd += " " + cmd[i];
     // Worst case: 20 s discovery, 5 s per write, the windows, 15 s stop.
     const double timeout =
         60.0 + plan.dds_trajectories * 1.0 + plan.dds_telemetry_s + plan.dds_ddsperf_s;
-    const Finished f =
-        run_process(cmd, timeout, tmp + "/dds-bench.log", {"CYCLONEDDS_URI=" + uri});
+    const Finished f = run_process(cmd, timeout, tmp + "/dds-bench.log", {"CYCLONEDDS_URI=" + uri});
     db = parse_dds_bench(f.out);
     if (f.exit_code != 0) {
       db.ok = false;
@@ -996,8 +1069,10 @@ int main(int argc, char** argv) {
     p.group = g;
     p.metric = "ddsperf ping-pong round trip, median (the DDS limit)";
     p.unit = "µs";
-    if (!dp.ok) p.not_measured = dp.error;
-    else p.figure = dp.median_rtt_us;
+    if (!dp.ok)
+      p.not_measured = dp.error;
+    else
+      p.figure = dp.median_rtt_us;
     p.note = "p99 " + fmt(dp.p99_rtt_us) + " µs, mean " + fmt(dp.mean_rtt_us) + " µs, " +
              std::to_string(dp.samples) + " round trips, domain " + std::to_string(dds_domain) +
              ", " + (uri.empty() ? std::string("default Cyclone config") : uri) +
@@ -1016,8 +1091,8 @@ int main(int argc, char** argv) {
       if (!db.ok) r.not_measured = db.error;
       return r;
     };
-    Row t = dds_row("dds_trajectory_to_tick",
-                    "trajectory write → first tick that uses it, median", "µs");
+    Row t = dds_row("dds_trajectory_to_tick", "trajectory write → first tick that uses it, median",
+                    "µs");
     if (db.ok) t.figure = db.write_to_tick_median_us;
     if (dp.ok) {
       t.limit = period_us + dp.median_rtt_us;
@@ -1039,15 +1114,15 @@ int main(int argc, char** argv) {
     t99.ratio = ratio(t99.figure, t99.limit);
     t99.note = "the tail is the service thread's and the RT loop's wake-up latency on this host";
     add(t99);
-    Row th = dds_row("dds_telemetry_throughput", "telemetry throughput per arm (best-effort reader)",
-                     "records/s");
+    Row th = dds_row("dds_telemetry_throughput",
+                     "telemetry throughput per arm (best-effort reader)", "records/s");
     if (db.ok) th.figure = db.best_received / db.telemetry_s;
     th.limit = 1.0 / base.period_s;
     th.limit_text = "one record per tick (1 kHz, telemetry_decimation 1)";
     th.ratio = ratio(th.figure, th.limit);
     th.note = db.ok ? fmt(db.best_received, 6) + " JointTelemetry samples in " +
-                          fmt(db.telemetry_s) + " s; daemon ring dropped " +
-                          fmt(db.ring_dropped) + ", overruns " + fmt(db.overruns)
+                          fmt(db.telemetry_s) + " s; daemon ring dropped " + fmt(db.ring_dropped) +
+                          ", overruns " + fmt(db.overruns)
                     : "";
     add(th);
     Row l = dds_row("dds_telemetry_loss", "telemetry loss at 1 kHz, best-effort reader", "%");
@@ -1063,8 +1138,8 @@ int main(int argc, char** argv) {
       lr.figure = 100.0 * db.reliable_lost / db.reliable_expected;
     }
     lr.target = "0";
-    lr.note = db.ok ? fmt(db.reliable_lost) + " of " + fmt(db.reliable_expected, 6) + " expected"
-                    : "";
+    lr.note =
+        db.ok ? fmt(db.reliable_lost) + " of " + fmt(db.reliable_expected, 6) + " expected" : "";
     add(lr);
   }
 
@@ -1073,9 +1148,12 @@ int main(int argc, char** argv) {
   // beside it: hil_daemon_test's tracking case, which prints the wire figures as "HIL ..." lines.
   // Natively where vcan0 exists, else through the qemu HIL runner (tests/hil/run-in-qemu.sh).
   progress("CAN: the daemon over vcan (tracking case of hil_daemon_test)");
-  const CanRun can = plan.short_mode ? CanRun{false, "short mode: the vcan run takes ~20 s "
-                                                     "(qemu boot and 8 s of tracking); a full "
-                                                     "run measures it", "", {}}
+  const CanRun can = plan.short_mode ? CanRun{false,
+                                              "short mode: the vcan run takes ~20 s "
+                                              "(qemu boot and 8 s of tracking); a full "
+                                              "run measures it",
+                                              "",
+                                              {}}
                                      : run_can_probe(bin_dir, tmp);
   if (!can.ok && !can.log.empty()) keep_logs = true;
   {
@@ -1152,7 +1230,9 @@ int main(int argc, char** argv) {
     std::ofstream o(json_out);
     print_json(o, info, rows);
   }
-  if (json) print_json(std::cout, info, rows);
-  else print_markdown(std::cout, info, rows);
+  if (json)
+    print_json(std::cout, info, rows);
+  else
+    print_markdown(std::cout, info, rows);
   return 0;
 }

@@ -99,8 +99,10 @@ Finished finish(const Child& c, double timeout_s) {
     const int n = poll(&p, 1, static_cast<int>(std::min(left, 0.2) * 1000) + 1);
     if (n > 0) {
       const ssize_t got = read(c.out_fd, buf, sizeof buf);
-      if (got > 0) f.out.append(buf, static_cast<std::size_t>(got));
-      else if (got == 0 || errno != EINTR) eof = true;
+      if (got > 0)
+        f.out.append(buf, static_cast<std::size_t>(got));
+      else if (got == 0 || errno != EINTR)
+        eof = true;
     }
   }
   close(c.out_fd);
@@ -116,8 +118,9 @@ Finished finish(const Child& c, double timeout_s) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
-  f.exit_code = WIFEXITED(status) ? WEXITSTATUS(status)
-                : WIFSIGNALED(status) ? 128 + WTERMSIG(status) : -1;
+  f.exit_code = WIFEXITED(status)     ? WEXITSTATUS(status)
+                : WIFSIGNALED(status) ? 128 + WTERMSIG(status)
+                                      : -1;
   f.maxrss_kib = ru.ru_maxrss;
   f.cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
             1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
@@ -182,8 +185,9 @@ Cyclictest run_cyclictest(int interval_us, long loops, int priority, bool fifo) 
     r.error = "cyclictest not installed (Debian rt-tests)";
     return r;
   }
-  std::vector<std::string> argv = {*exe, "-m", "-q", "-t", "1", "-i", std::to_string(interval_us),
-                                   "-l", std::to_string(loops), "-h", "5000"};
+  std::vector<std::string> argv = {
+      *exe, "-m",  "-q", "-t", "1", "-i", std::to_string(interval_us), "-l", std::to_string(loops),
+      "-h", "5000"};
   if (fifo) {
     argv.push_back("-p");
     argv.push_back(std::to_string(priority));
@@ -198,7 +202,8 @@ Cyclictest run_cyclictest(int interval_us, long loops, int priority, bool fifo) 
   r.command = cmd;
   if (f.exit_code != 0) {
     r.ok = false;
-    r.error = "cyclictest exited " + std::to_string(f.exit_code) + (f.timed_out ? " (timed out)" : "");
+    r.error =
+        "cyclictest exited " + std::to_string(f.exit_code) + (f.timed_out ? " (timed out)" : "");
   }
   return r;
 }
@@ -221,7 +226,8 @@ DdsPerf run_ddsperf(const std::string& cyclone_uri, int domain, double seconds) 
   (void)finish(pong, seconds + 12.0);
   // "[pid] 2.000  host:pid size 12 mean 46.3us min 10.4us 50% 11.9us 90% 12.9us 99% 13.5us max
   //  7352.2us cnt 10601": the last such line covers the whole run.
-  const std::regex re(R"(mean ([0-9.]+)us min ([0-9.]+)us 50% ([0-9.]+)us 90% ([0-9.]+)us 99% ([0-9.]+)us max ([0-9.]+)us cnt ([0-9]+))");
+  const std::regex re(
+      R"(mean ([0-9.]+)us min ([0-9.]+)us 50% ([0-9.]+)us 90% ([0-9.]+)us 99% ([0-9.]+)us max ([0-9.]+)us cnt ([0-9]+))");
   std::smatch m;
   std::istringstream in(ping.out);
   std::string line;
@@ -234,7 +240,9 @@ DdsPerf run_ddsperf(const std::string& cyclone_uri, int domain, double seconds) 
       r.ok = true;
     }
   }
-  if (!r.ok) r.error = "no latency line in ddsperf ping's output (exit " + std::to_string(ping.exit_code) + ")";
+  if (!r.ok)
+    r.error =
+        "no latency line in ddsperf ping's output (exit " + std::to_string(ping.exit_code) + ")";
   return r;
 }
 
@@ -316,7 +324,9 @@ bool fifo_permitted(int priority, std::string& why) {
     sp.sched_priority = priority;
     const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
     ok = rc == 0;
-    if (!ok) why = std::string("SCHED_FIFO ") + std::to_string(priority) + " not permitted (" + std::strerror(rc) + ")";
+    if (!ok)
+      why = std::string("SCHED_FIFO ") + std::to_string(priority) + " not permitted (" +
+            std::strerror(rc) + ")";
   });
   t.join();
   return ok;
@@ -381,8 +391,9 @@ std::string utc_now() {
 
 std::string loopback_cyclone_uri() {
   // Beside the sources this binary was built from (TROCAR_SOURCE_DIR), else the shipped copy.
-  for (const std::string& p : {std::string(TROCAR_PERF_SOURCE_DIR) + "/tools/config/cyclonedds-loopback.xml",
-                               std::string("/usr/share/trocar/cyclonedds-loopback.xml")}) {
+  for (const std::string& p :
+       {std::string(TROCAR_PERF_SOURCE_DIR) + "/tools/config/cyclonedds-loopback.xml",
+        std::string("/usr/share/trocar/cyclonedds-loopback.xml")}) {
     if (access(p.c_str(), R_OK) == 0) return "file://" + p;
   }
   return "";

@@ -22,12 +22,12 @@ Child spawn(const std::vector<std::string>& argv, const std::string& stderr_path
             const std::vector<std::string>& env = {});
 
 struct Finished {
-  int exit_code = -1;       ///< exit status, or 128 + signal
-  bool timed_out = false;   ///< killed (SIGKILL, this child only) after the deadline
-  std::string out;          ///< its stdout
-  long maxrss_kib = 0;      ///< peak RSS (wait4's ru_maxrss)
-  double wall_s = 0;        ///< from this call to its exit
-  double cpu_s = 0;         ///< its user + system CPU time
+  int exit_code = -1;      ///< exit status, or 128 + signal
+  bool timed_out = false;  ///< killed (SIGKILL, this child only) after the deadline
+  std::string out;         ///< its stdout
+  long maxrss_kib = 0;     ///< peak RSS (wait4's ru_maxrss)
+  double wall_s = 0;       ///< from this call to its exit
+  double cpu_s = 0;        ///< its user + system CPU time
 };
 
 /// Reads the child's stdout to EOF and reaps it; kills it if it outlives `timeout_s`.
@@ -66,18 +66,18 @@ DdsPerf run_ddsperf(const std::string& cyclone_uri, int domain, double seconds);
 /// Under mlockall every mapped page is resident, so this is the whole RSS, split by who maps it.
 struct MemorySplit {
   bool ok = false;
-  double rss_kib = 0;          ///< sum over all mappings (= smaps_rollup Rss)
-  double binary_kib = 0;       ///< the executable's own file mappings (code, rodata, data)
-  double libraries_kib = 0;    ///< shared libraries' file mappings (libc, libstdc++, libddsc, ...)
+  double rss_kib = 0;        ///< sum over all mappings (= smaps_rollup Rss)
+  double binary_kib = 0;     ///< the executable's own file mappings (code, rodata, data)
+  double libraries_kib = 0;  ///< shared libraries' file mappings (libc, libstdc++, libddsc, ...)
   double thread_stacks_kib = 0;  ///< rw mappings right above a guard page: pthread stacks
   int thread_stacks = 0;
-  double arenas_kib = 0;       ///< non-main malloc arenas (64 MiB aligned heaps): the RT
-                               ///< thread's heap prefault lands in its own arena
-  double main_heap_kib = 0;    ///< [heap]: the main arena (small allocations)
-  double main_stack_kib = 0;   ///< [stack]
-  double anonymous_kib = 0;    ///< other anonymous mappings: large allocations (mmap'd by malloc
-                               ///< before the RT setup: trajectory storage, telemetry ring, DDS)
-  double other_kib = 0;        ///< vdso, vvar, ...
+  double arenas_kib = 0;      ///< non-main malloc arenas (64 MiB aligned heaps): the RT
+                              ///< thread's heap prefault lands in its own arena
+  double main_heap_kib = 0;   ///< [heap]: the main arena (small allocations)
+  double main_stack_kib = 0;  ///< [stack]
+  double anonymous_kib = 0;   ///< other anonymous mappings: large allocations (mmap'd by malloc
+                              ///< before the RT setup: trajectory storage, telemetry ring, DDS)
+  double other_kib = 0;       ///< vdso, vvar, ...
 };
 /// Reads /proc/<pid>/smaps ("self" for this process).
 MemorySplit read_memory_split(const std::string& pid);

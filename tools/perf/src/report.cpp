@@ -10,14 +10,23 @@ std::string json_string(const std::string& s) {
   std::string o = "\"";
   for (const char c : s) {
     switch (c) {
-      case '"': o += "\\\""; break;
-      case '\\': o += "\\\\"; break;
-      case '\n': o += "\\n"; break;
-      case '\t': o += "\\t"; break;
+      case '"':
+        o += "\\\"";
+        break;
+      case '\\':
+        o += "\\\\";
+        break;
+      case '\n':
+        o += "\\n";
+        break;
+      case '\t':
+        o += "\\t";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
+          std::snprintf(buf, sizeof buf, "\\u%04x",
+                        static_cast<unsigned>(static_cast<unsigned char>(c)));
           o += buf;
         } else {
           o += c;
@@ -38,9 +47,12 @@ std::string json_number(std::optional<double> v) {
 std::string cell(const std::string& s) {
   std::string o;
   for (const char c : s) {
-    if (c == '|') o += "\\|";
-    else if (c == '\n') o += ' ';
-    else o += c;
+    if (c == '|')
+      o += "\\|";
+    else if (c == '\n')
+      o += ' ';
+    else
+      o += c;
   }
   return o;
 }
@@ -67,8 +79,8 @@ void print_markdown(std::ostream& out, const RunInfo& info, const std::vector<Ro
   out << "- command: `" << info.command << "`\n";
   out << "- date: " << info.date_utc << "; wall time " << format_number(info.wall_s) << " s\n";
   out << "- machine: " << info.machine << "\n";
-  out << "- load average (1/5/15 min) before: " << info.load_before << "; after: " << info.load_after
-      << "\n\n";
+  out << "- load average (1/5/15 min) before: " << info.load_before
+      << "; after: " << info.load_after << "\n\n";
   std::string group;
   for (const Row& r : rows) {
     if (r.group != group) {
@@ -108,8 +120,9 @@ void print_json(std::ostream& out, const RunInfo& info, const std::vector<Row>& 
         << ", \"group\": " << json_string(r.group) << ", \"metric\": " << json_string(r.metric)
         << ", \"figure\": " << json_number(r.not_measured.empty() ? r.figure : std::nullopt)
         << ", \"unit\": " << json_string(r.unit) << ", \"limit\": " << json_number(r.limit)
-        << ", \"limit_text\": " << json_string(r.limit_text) << ", \"ratio\": " << json_number(r.ratio)
-        << ", \"target\": " << json_string(r.target) << ", \"not_measured\": "
+        << ", \"limit_text\": " << json_string(r.limit_text)
+        << ", \"ratio\": " << json_number(r.ratio) << ", \"target\": " << json_string(r.target)
+        << ", \"not_measured\": "
         << (r.not_measured.empty() ? std::string("null") : json_string(r.not_measured))
         << ", \"note\": " << json_string(r.note) << "}";
   }

@@ -11,9 +11,9 @@
 namespace trocar::perf {
 
 struct Row {
-  std::string id;       ///< stable key (the CTest check looks rows up by it)
-  std::string group;    ///< table section: "wake-up", "compute", ...
-  std::string metric;   ///< what is measured, in words
+  std::string id;      ///< stable key (the CTest check looks rows up by it)
+  std::string group;   ///< table section: "wake-up", "compute", ...
+  std::string metric;  ///< what is measured, in words
   std::optional<double> figure;
   std::string unit;
   std::optional<double> limit;  ///< the machine's own limit, same run, same unit as the figure

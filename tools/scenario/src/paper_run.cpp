@@ -127,7 +127,8 @@ bool PaperRunClient::poll(runtime::ControlLoop& loop) {
         return false;
       }
       return true;
-    case Phase::kDone: return false;
+    case Phase::kDone:
+      return false;
   }
   return false;
 }
@@ -191,7 +192,8 @@ std::string format_results(const std::vector<RunResult>& results) {
   char buf[512];
   for (const auto& r : results) {
     for (const auto& j : r.joints) {
-      std::snprintf(buf, sizeof buf, "| %s | %s | %s | %s | %.6f | %.6f | %.6f | %.3f | %.4f / %.6f | %s |\n",
+      std::snprintf(buf, sizeof buf,
+                    "| %s | %s | %s | %s | %.6f | %.6f | %.6f | %.3f | %.4f / %.6f | %s |\n",
                     r.reference.c_str(), r.variant.c_str(), r.mode.c_str(), j.joint.c_str(), j.rmse,
                     j.rmse_steady, j.max_abs_error, j.peak_torque, paper_pd(r.reference),
                     paper_adaptive(r.reference), r.outcome.c_str());

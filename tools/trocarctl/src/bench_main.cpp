@@ -6,13 +6,13 @@
 //  3. telemetry at the loop rate (1 kHz) for --telemetry-s: samples lost by a best-effort reader
 //     and by a reliable recorder (trocard --dds-reliable-telemetry), side by side.
 // It starts its own trocard (sim config) on --domain and stops it with SIGTERM.
-#include <CLI/CLI.hpp>
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -54,7 +54,8 @@ int wait_pid(pid_t pid, double timeout_s) {
   const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
   for (;;) {
     int st = 0;
-    if (waitpid(pid, &st, WNOHANG) == pid) return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    if (waitpid(pid, &st, WNOHANG) == pid)
+      return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
     if (monotonic_ns() > end) {
       kill(pid, SIGKILL);
       waitpid(pid, &st, 0);
@@ -89,15 +90,19 @@ int main(int argc, char** argv) {
   double telemetry_s = 60.0, ddsperf_s = 10.0;
   std::string work = "/tmp/trocar-dds-bench";
   app.add_option("--trocard", trocard, "trocard binary")->capture_default_str();
-  app.add_option("--domain", domain, "DDS domain for the run")->capture_default_str()
+  app.add_option("--domain", domain, "DDS domain for the run")
+      ->capture_default_str()
       ->check(CLI::Range(0, 230));
   app.add_option("--dds-config", config_file,
                  "Cyclone config file (default: the built-in loopback config)");
-  app.add_option("--trajectories", trajectories, "writes measured")->capture_default_str()
+  app.add_option("--trajectories", trajectories, "writes measured")
+      ->capture_default_str()
       ->check(CLI::Range(10, 100000));
-  app.add_option("--telemetry-s", telemetry_s, "telemetry window [s]")->capture_default_str()
+  app.add_option("--telemetry-s", telemetry_s, "telemetry window [s]")
+      ->capture_default_str()
       ->check(CLI::Range(1.0, 3600.0));
-  app.add_option("--ddsperf-s", ddsperf_s, "ddsperf ping-pong duration [s]")->capture_default_str()
+  app.add_option("--ddsperf-s", ddsperf_s, "ddsperf ping-pong duration [s]")
+      ->capture_default_str()
       ->check(CLI::Range(2.0, 600.0));
   app.add_option("--work-dir", work, "logs")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -129,7 +134,9 @@ int main(int argc, char** argv) {
     if (c.command(dds::CommandKind::kEnable).outcome == dds::Outcome::kRejected) {
       throw CtlError(kExitRejected, "enable rejected");
     }
-    if (!c.wait_status_until([](const dds::ArmState& a) { return a.state == dds::SupervisorState::kEnabled; }, 10.0)) {
+    if (!c.wait_status_until(
+            [](const dds::ArmState& a) { return a.state == dds::SupervisorState::kEnabled; },
+            10.0)) {
       throw CtlError(kExitAborted, "not enabled");
     }
 
@@ -166,8 +173,9 @@ int main(int argc, char** argv) {
     // 2. ddsperf ping-pong on the same config, the daemon still running.
     const std::string pd = std::to_string(domain + 1);
     const std::string secs = std::to_string(static_cast<int>(ddsperf_s));
-    const pid_t pong = spawn({"ddsperf", "-D", std::to_string(static_cast<int>(ddsperf_s) + 3),
-                              "-i", pd, "pong"}, work + "/ddsperf-pong.log");
+    const pid_t pong =
+        spawn({"ddsperf", "-D", std::to_string(static_cast<int>(ddsperf_s) + 3), "-i", pd, "pong"},
+              work + "/ddsperf-pong.log");
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
     const pid_t ping = spawn({"ddsperf", "-D", secs, "-i", pd, "ping"}, work + "/ddsperf-ping.log");
     (void)wait_pid(ping, ddsperf_s + 10);
@@ -215,30 +223,34 @@ int main(int argc, char** argv) {
     const LossReport lb = best.loss(), lr = reliable.loss();
 
     std::printf("## trocar-dds-bench (domain %d, loopback config, %s)\n\n", domain,
-                config_file.empty() ? "built-in tools/config/cyclonedds-loopback.xml" : config_file.c_str());
+                config_file.empty() ? "built-in tools/config/cyclonedds-loopback.xml"
+                                    : config_file.c_str());
     std::printf("| figure | median | p99 | n |\n|---|---|---|---|\n");
     std::printf("| JointTrajectory write → first tick using it | %.0f us | %.0f us | %zu |\n",
                 percentile(latency_us, 0.5), percentile(latency_us, 0.99), latency_us.size());
-    std::printf("| ddsperf ping-pong round trip (12-byte samples, per-second medians) | %.1f us | "
-                "%.1f us | %zu s |\n",
-                percentile(rtt50, 0.5), percentile(rtt99, 0.5), rtt50.size());
+    std::printf(
+        "| ddsperf ping-pong round trip (12-byte samples, per-second medians) | %.1f us | "
+        "%.1f us | %zu s |\n",
+        percentile(rtt50, 0.5), percentile(rtt99, 0.5), rtt50.size());
     std::printf("| ddsperf one-way (round trip / 2) | %.1f us | %.1f us | |\n",
                 percentile(rtt50, 0.5) / 2, percentile(rtt99, 0.5) / 2);
-    std::printf("\n| telemetry %.0f s at %.0f Hz | expected | received | lost | lost %% |\n"
-                "|---|---|---|---|---|\n",
-                telemetry_s, s.period_ns > 0 ? 1e9 / static_cast<double>(s.period_ns) : 0.0);
-    for (auto [name, l] : {std::pair{"best-effort reader (trocar/v1/joint_telemetry)", lb},
-                           std::pair{"reliable recorder (trocar/v1/joint_telemetry_reliable)", lr}}) {
-      std::printf("| %s | %llu | %llu | %llu | %.3f |\n", name,
-                  static_cast<unsigned long long>(l.expected),
-                  static_cast<unsigned long long>(l.received),
-                  static_cast<unsigned long long>(l.lost),
-                  l.expected ? 100.0 * static_cast<double>(l.lost) / static_cast<double>(l.expected) : 0.0);
+    std::printf(
+        "\n| telemetry %.0f s at %.0f Hz | expected | received | lost | lost %% |\n"
+        "|---|---|---|---|---|\n",
+        telemetry_s, s.period_ns > 0 ? 1e9 / static_cast<double>(s.period_ns) : 0.0);
+    for (auto [name, l] :
+         {std::pair{"best-effort reader (trocar/v1/joint_telemetry)", lb},
+          std::pair{"reliable recorder (trocar/v1/joint_telemetry_reliable)", lr}}) {
+      std::printf(
+          "| %s | %llu | %llu | %llu | %.3f |\n", name, static_cast<unsigned long long>(l.expected),
+          static_cast<unsigned long long>(l.received), static_cast<unsigned long long>(l.lost),
+          l.expected ? 100.0 * static_cast<double>(l.lost) / static_cast<double>(l.expected) : 0.0);
     }
-    std::printf("\ndaemon side during the window: %llu records dropped by the RT ring; "
-                "%llu overruns in total\n",
-                static_cast<unsigned long long>(last.counters.telemetry_dropped - dropped0),
-                static_cast<unsigned long long>(last.overruns));
+    std::printf(
+        "\ndaemon side during the window: %llu records dropped by the RT ring; "
+        "%llu overruns in total\n",
+        static_cast<unsigned long long>(last.counters.telemetry_dropped - dropped0),
+        static_cast<unsigned long long>(last.overruns));
     (void)c.command(dds::CommandKind::kDisable);
   } catch (const CtlError& e) {
     std::fprintf(stderr, "trocar-dds-bench: %s\n", e.what());
@@ -250,7 +262,8 @@ int main(int argc, char** argv) {
   kill(daemon, SIGTERM);
   const int drc = wait_pid(daemon, 15);
   if (drc != 0) {
-    std::fprintf(stderr, "trocar-dds-bench: trocard exited %d (log %s/trocard.log)\n", drc, work.c_str());
+    std::fprintf(stderr, "trocar-dds-bench: trocard exited %d (log %s/trocard.log)\n", drc,
+                 work.c_str());
     if (rc == 0) rc = kExitError;
   }
   return rc;

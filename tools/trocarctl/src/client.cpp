@@ -48,9 +48,12 @@ std::int64_t realtime_ns() noexcept { return clock_ns(CLOCK_REALTIME); }
 
 const char* mode_name(control::ControlMode mode) noexcept {
   switch (mode) {
-    case control::ControlMode::kPd: return "pd";
-    case control::ControlMode::kAdaptive: return "adaptive";
-    case control::ControlMode::kComputedTorque: return "computed_torque";
+    case control::ControlMode::kPd:
+      return "pd";
+    case control::ControlMode::kAdaptive:
+      return "adaptive";
+    case control::ControlMode::kComputedTorque:
+      return "computed_torque";
   }
   return "?";
 }
@@ -134,7 +137,8 @@ dds::Reply Client::command(dds::CommandKind kind, control::ControlMode mode) {
   dds::Sample<dds::CommandSample> sample;
   dds::to_sample(options_.arm, req, *sample);
   const dds_return_t rc = command_writer_->write(*sample);
-  if (rc < 0) throw CtlError(kExitError, std::string("writing the command: ") + dds::retcode_text(rc));
+  if (rc < 0)
+    throw CtlError(kExitError, std::string("writing the command: ") + dds::retcode_text(rc));
   const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
   std::optional<dds::Reply> reply;
   while (!reply) {
@@ -144,8 +148,8 @@ dds::Reply Client::command(dds::CommandKind kind, control::ControlMode mode) {
     });
     if (reply) break;
     if (monotonic_ns() > end) {
-      throw CtlError(kExitNoDaemon, no_daemon(options_, std::string("no reply to ") +
-                                                            dds::to_string(kind)));
+      throw CtlError(kExitNoDaemon,
+                     no_daemon(options_, std::string("no reply to ") + dds::to_string(kind)));
     }
     sleep_ms(1);
   }
@@ -181,10 +185,12 @@ std::optional<dds::Reply> Client::next_status(const std::string& id, double time
         return r;
       }
     }
-    (void)status_reader_->take([&](const dds::TrajectoryStatusSample& s, const dds_sample_info_t&) {
-      auto r = dds::from_sample(s);
-      if (r) status_backlog_.push_back(std::move(r.value()));
-    }, 256);
+    (void)status_reader_->take(
+        [&](const dds::TrajectoryStatusSample& s, const dds_sample_info_t&) {
+          auto r = dds::from_sample(s);
+          if (r) status_backlog_.push_back(std::move(r.value()));
+        },
+        256);
     bool have = false;
     for (const auto& r : status_backlog_) have = have || r.id == id;
     if (have) continue;
@@ -202,8 +208,8 @@ dds::Reader<dds::JointTelemetrySample>& Client::telemetry(bool reliable) {
     if (reliable) q.reliable();
     // A deep reader history: the recorder takes every few ms, the daemon writes every 1 ms.
     q.keep_last(8192);
-    telemetry_reader_ =
-        std::make_unique<dds::Reader<dds::JointTelemetrySample>>(participant_, *telemetry_topic_, q);
+    telemetry_reader_ = std::make_unique<dds::Reader<dds::JointTelemetrySample>>(
+        participant_, *telemetry_topic_, q);
     telemetry_reader_->set_status_mask(DDS_REQUESTED_DEADLINE_MISSED_STATUS |
                                        DDS_DATA_AVAILABLE_STATUS);
     telemetry_reliable_ = reliable;

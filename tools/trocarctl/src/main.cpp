@@ -2,9 +2,9 @@
 //
 // Exit codes: 0 success; 2 usage error (options or input files); 3 no daemon answered within the
 // timeout; 4 rejected (reason printed); 5 aborted (reason printed); 1 anything else.
-#include <CLI/CLI.hpp>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -93,32 +93,34 @@ void print_status(const dds::ArmState& s, const std::string& arm, bool json) {
     std::printf("fault %u%s%s: %s\n", f.code, f.joint.empty() ? "" : " joint ", f.joint.c_str(),
                 f.text.c_str());
   }
-  std::printf("loop: period %s us; wake-up latency mean %s p99 %s max %s us; compute mean %s "
-              "p99 %s max %s us; %llu overruns\n",
-              us(s.period_ns).c_str(), us(s.wakeup_latency.p50_ns).c_str(),
-              us(s.wakeup_latency.p99_ns).c_str(), us(s.wakeup_latency.max_ns).c_str(),
-              us(s.compute_time.p50_ns).c_str(), us(s.compute_time.p99_ns).c_str(),
-              us(s.compute_time.max_ns).c_str(), static_cast<unsigned long long>(s.overruns));
-  std::printf("counters: ticks %llu; trajectories %llu received, %llu rejected, %llu succeeded, "
-              "%llu aborted; commands %llu received, %llu rejected; telemetry dropped %llu; "
-              "publishers lost %llu\n",
-              static_cast<unsigned long long>(c.ticks),
-              static_cast<unsigned long long>(c.trajectories_received),
-              static_cast<unsigned long long>(c.trajectories_rejected),
-              static_cast<unsigned long long>(c.trajectories_succeeded),
-              static_cast<unsigned long long>(c.trajectories_aborted),
-              static_cast<unsigned long long>(c.commands_received),
-              static_cast<unsigned long long>(c.commands_rejected),
-              static_cast<unsigned long long>(c.telemetry_dropped),
-              static_cast<unsigned long long>(c.liveliness_lost));
+  std::printf(
+      "loop: period %s us; wake-up latency mean %s p99 %s max %s us; compute mean %s "
+      "p99 %s max %s us; %llu overruns\n",
+      us(s.period_ns).c_str(), us(s.wakeup_latency.p50_ns).c_str(),
+      us(s.wakeup_latency.p99_ns).c_str(), us(s.wakeup_latency.max_ns).c_str(),
+      us(s.compute_time.p50_ns).c_str(), us(s.compute_time.p99_ns).c_str(),
+      us(s.compute_time.max_ns).c_str(), static_cast<unsigned long long>(s.overruns));
+  std::printf(
+      "counters: ticks %llu; trajectories %llu received, %llu rejected, %llu succeeded, "
+      "%llu aborted; commands %llu received, %llu rejected; telemetry dropped %llu; "
+      "publishers lost %llu\n",
+      static_cast<unsigned long long>(c.ticks),
+      static_cast<unsigned long long>(c.trajectories_received),
+      static_cast<unsigned long long>(c.trajectories_rejected),
+      static_cast<unsigned long long>(c.trajectories_succeeded),
+      static_cast<unsigned long long>(c.trajectories_aborted),
+      static_cast<unsigned long long>(c.commands_received),
+      static_cast<unsigned long long>(c.commands_rejected),
+      static_cast<unsigned long long>(c.telemetry_dropped),
+      static_cast<unsigned long long>(c.liveliness_lost));
 }
 
 int exit_for(const dds::Reply& r, const char* what) {
   switch (r.outcome) {
     case dds::Outcome::kAccepted:
     case dds::Outcome::kSucceeded:
-      std::printf("%s: %s%s%s\n", what, dds::to_string(r.outcome), r.reason_text.empty() ? "" : ": ",
-                  r.reason_text.c_str());
+      std::printf("%s: %s%s%s\n", what, dds::to_string(r.outcome),
+                  r.reason_text.empty() ? "" : ": ", r.reason_text.c_str());
       return kExitOk;
     case dds::Outcome::kRejected:
       std::fprintf(stderr, "trocarctl: %s rejected (reason %u): %s\n", what, r.reason_code,
@@ -131,7 +133,8 @@ int exit_for(const dds::Reply& r, const char* what) {
   }
 }
 
-int run_command(Client& c, dds::CommandKind kind, control::ControlMode mode = control::ControlMode::kPd) {
+int run_command(Client& c, dds::CommandKind kind,
+                control::ControlMode mode = control::ControlMode::kPd) {
   const dds::Reply r = c.command(kind, mode);
   const int code = exit_for(r, dds::to_string(kind));
   if (code != kExitOk) return code;
@@ -147,7 +150,8 @@ int run_command(Client& c, dds::CommandKind kind, control::ControlMode mode = co
         },
         c.options().timeout_s + 5.0);
     if (!s) {
-      std::fprintf(stderr, "trocarctl: the arm did not become %s\n", enable ? "enabled" : "disabled");
+      std::fprintf(stderr, "trocarctl: the arm did not become %s\n",
+                   enable ? "enabled" : "disabled");
       return kExitAborted;
     }
     if (s->state == dds::SupervisorState::kFault) {
@@ -182,7 +186,8 @@ std::vector<std::string> parse_joints(const std::string& list) {
 // ones, see point_spacing) with the
 // reference's position, velocity and acceleration; joint i lags by i/4 of a period.
 trajectory::JointTrajectory reference_trajectory(const reference::ReferenceConfig& base,
-                                                 double duration, const std::vector<std::string>& joints,
+                                                 double duration,
+                                                 const std::vector<std::string>& joints,
                                                  double dt) {
   trajectory::JointTrajectory t;
   t.joint_names = joints;
@@ -214,7 +219,8 @@ trajectory::JointTrajectory reference_trajectory(const reference::ReferenceConfi
 int follow(Client& c, const std::string& id, bool wait, double duration_s) {
   std::optional<dds::Reply> r = c.next_status(id, c.options().timeout_s);
   if (!r) throw CtlError(kExitNoDaemon, "no TrajectoryStatus for " + id + " within the timeout");
-  if (r->outcome != dds::Outcome::kAccepted || !wait) return exit_for(*r, ("trajectory " + id).c_str());
+  if (r->outcome != dds::Outcome::kAccepted || !wait)
+    return exit_for(*r, ("trajectory " + id).c_str());
   std::printf("trajectory %s: accepted\n", id.c_str());
   std::fflush(stdout);
   const std::int64_t end =
@@ -223,7 +229,8 @@ int follow(Client& c, const std::string& id, bool wait, double duration_s) {
   for (;;) {
     r = c.next_status(id, 0.5);
     if (r && is_duplicate_refusal(*r)) continue;  // about another sample reusing our id
-    if (r && r->outcome != dds::Outcome::kAccepted) return exit_for(*r, ("trajectory " + id).c_str());
+    if (r && r->outcome != dds::Outcome::kAccepted)
+      return exit_for(*r, ("trajectory " + id).c_str());
     if (r && (r->progress - last_progress >= 0.1 || r->reason_code != 0)) {
       std::printf("trajectory %s: progress %.0f%%%s%s\n", id.c_str(), 100.0 * r->progress,
                   r->reason_text.empty() ? "" : ": ", r->reason_text.c_str());
@@ -257,16 +264,18 @@ int watch(Client& c, double duration_s) {
     }
     const std::uint64_t misses = rec.deadline_missed();
     if (misses > misses_reported) {
-      std::printf("telemetry deadline missed: no JointTelemetry from arm '%s' for more than %.3g s "
-                  "(%llu misses) - is trocard running?\n",
-                  c.options().arm.c_str(), c.options().telemetry_deadline_s,
-                  static_cast<unsigned long long>(misses));
+      std::printf(
+          "telemetry deadline missed: no JointTelemetry from arm '%s' for more than %.3g s "
+          "(%llu misses) - is trocard running?\n",
+          c.options().arm.c_str(), c.options().telemetry_deadline_s,
+          static_cast<unsigned long long>(misses));
       std::fflush(stdout);
       misses_reported = misses;
       silent = true;
     }
     if (silent && now - last_sample > static_cast<std::int64_t>(c.options().timeout_s * 1e9)) {
-      std::fprintf(stderr, "trocarctl: daemon lost: no telemetry for %.3g s\n", c.options().timeout_s);
+      std::fprintf(stderr, "trocarctl: daemon lost: no telemetry for %.3g s\n",
+                   c.options().timeout_s);
       return kExitNoDaemon;
     }
     if (now - last_print > (tty ? 200'000'000 : 1'000'000'000)) {
@@ -286,9 +295,11 @@ int watch(Client& c, double duration_s) {
         const auto& r = rec.rows().back();
         char b[160];
         for (std::size_t j = 0; j < rec.joints().size(); ++j) {
-          std::snprintf(b, sizeof b, "  %-10s desired %+8.4f  measured %+8.4f  error %+9.5f rad  "
-                        "effort %+7.3f\n", rec.joints()[j].c_str(), r.desired[j], r.position[j],
-                        r.error[j], r.effort[j]);
+          std::snprintf(b, sizeof b,
+                        "  %-10s desired %+8.4f  measured %+8.4f  error %+9.5f rad  "
+                        "effort %+7.3f\n",
+                        rec.joints()[j].c_str(), r.desired[j], r.position[j], r.error[j],
+                        r.effort[j]);
           o << b;
         }
       }
@@ -304,7 +315,8 @@ int record(Client& c, double duration_s, const std::string& out, bool reliable) 
   Recorder rec(c, reliable);
   (void)c.wait_status(c.options().timeout_s);
   // The first sample proves the stream is there; then record for the duration.
-  const std::int64_t give_up = monotonic_ns() + static_cast<std::int64_t>(c.options().timeout_s * 1e9);
+  const std::int64_t give_up =
+      monotonic_ns() + static_cast<std::int64_t>(c.options().timeout_s * 1e9);
   while (rec.poll() == 0) {
     if (monotonic_ns() > give_up) {
       throw CtlError(kExitNoDaemon, "no JointTelemetry within the timeout");
@@ -329,15 +341,18 @@ void check_positive(double v, const char* name) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"trocarctl: command trocard over DDS (exit 0 ok, 2 usage, 3 no daemon, 4 rejected, "
-               "5 aborted)"};
+  CLI::App app{
+      "trocarctl: command trocard over DDS (exit 0 ok, 2 usage, 3 no daemon, 4 rejected, "
+      "5 aborted)"};
   app.require_subcommand(1);
   app.fallthrough();
   ClientOptions opt;
   app.add_option("--arm", opt.arm, "arm id (= DDS partition)")->capture_default_str();
   app.add_option("--timeout", opt.timeout_s, "seconds to wait for the daemon")
-      ->capture_default_str()->check(CLI::Range(0.01, 3600.0));
-  app.add_option("--domain", opt.domain, "DDS domain id")->capture_default_str()
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 3600.0));
+  app.add_option("--domain", opt.domain, "DDS domain id")
+      ->capture_default_str()
       ->check(CLI::Range(0, 230));
   app.add_option("--dds-config", opt.config,
                  "Cyclone DDS config file or URI (default: the built-in loopback config)");
@@ -361,7 +376,8 @@ int main(int argc, char** argv) {
   }
   std::string mode_text;
   auto* mode_cmd = app.add_subcommand("mode", "set the control law");
-  mode_cmd->add_option("mode", mode_text, "pd | adaptive | computed_torque")->required()
+  mode_cmd->add_option("mode", mode_text, "pd | adaptive | computed_torque")
+      ->required()
       ->check(CLI::IsMember({"pd", "adaptive", "computed_torque"}));
 
   std::string ref_text, file, joints_text = "joint_10,joint_11";
@@ -375,8 +391,8 @@ int main(int argc, char** argv) {
   auto* amp_opt = send->add_option("--amplitude", amplitude, "[rad]")->capture_default_str();
   auto* per_opt = send->add_option("--period", period, "[s]")->capture_default_str();
   auto* dur_opt = send->add_option("--duration", duration, "[s]")->capture_default_str();
-  auto* joints_opt = send->add_option("--joints", joints_text, "joints, e.g. j10,j11")
-                         ->capture_default_str();
+  auto* joints_opt =
+      send->add_option("--joints", joints_text, "joints, e.g. j10,j11")->capture_default_str();
   auto* smooth_opt = send->add_flag("--smoothed", smoothed, "prefiltered (C2) reference");
   for (auto* o : {amp_opt, per_opt, dur_opt, joints_opt, smooth_opt}) o->excludes(file_opt);
   send->add_flag("--wait", wait, "follow TrajectoryStatus and print the outcome");
@@ -391,18 +407,22 @@ int main(int argc, char** argv) {
                     "use the daemon's reliable stream (trocard --dds-reliable-telemetry)");
 
   std::string plot_in, plot_out;
-  auto* plot = app.add_subcommand("plot", "plot a recorded CSV (tracking, error) to PNG via gnuplot");
+  auto* plot =
+      app.add_subcommand("plot", "plot a recorded CSV (tracking, error) to PNG via gnuplot");
   plot->add_option("csv", plot_in, "recorded CSV")->required()->check(CLI::ExistingFile);
   plot->add_option("--out", plot_out, "PNG file")->required();
 
   PaperOptions paper;
   std::string modes_text = "pd,adaptive", refs_text = "sawtooth,square";
-  auto* run_paper_cmd = app.add_subcommand(
-      "run-paper", "the paper's comparison over DDS: PD and adaptive, sawtooth and square on "
-                   "joints 10-11; RMSE table beside Table 2; plots");
-  run_paper_cmd->add_option("--out-dir", paper.out_dir, "CSV and PNG per run")->capture_default_str();
+  auto* run_paper_cmd =
+      app.add_subcommand("run-paper",
+                         "the paper's comparison over DDS: PD and adaptive, sawtooth and square on "
+                         "joints 10-11; RMSE table beside Table 2; plots");
+  run_paper_cmd->add_option("--out-dir", paper.out_dir, "CSV and PNG per run")
+      ->capture_default_str();
   run_paper_cmd->add_option("--periods", paper.periods, "reference periods per run")
-      ->capture_default_str()->check(CLI::Range(3, 100));
+      ->capture_default_str()
+      ->check(CLI::Range(3, 100));
   run_paper_cmd->add_option("--modes", modes_text, "comma-separated")->capture_default_str();
   run_paper_cmd->add_option("--references", refs_text, "comma-separated")->capture_default_str();
   bool no_plots = false;

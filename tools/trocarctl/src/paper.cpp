@@ -70,8 +70,8 @@ std::vector<scenario::RunResult> run_paper(Client& c, const PaperOptions& option
     if (s.mode != mode) {
       const dds::Reply r = c.command(dds::CommandKind::kSetMode, mode);
       if (r.outcome == dds::Outcome::kRejected) {
-        throw CtlError(kExitRejected, std::string("mode ") + mode_name(mode) + " rejected: " +
-                                          r.reason_text);
+        throw CtlError(kExitRejected,
+                       std::string("mode ") + mode_name(mode) + " rejected: " + r.reason_text);
       }
       if (!c.wait_status_until([&](const dds::ArmState& a) { return a.mode == mode; }, 5.0)) {
         throw CtlError(kExitAborted, std::string("the arm did not switch to ") + mode_name(mode));

@@ -31,7 +31,8 @@ std::size_t Recorder::poll() {
     const dds_return_t n = reader.take(
         [&](const dds::JointTelemetrySample& s, const dds_sample_info_t&) {
           if (joints_.empty()) {
-            for (std::uint32_t j = 0; j < s.name._length; ++j) joints_.emplace_back(s.name._buffer[j]);
+            for (std::uint32_t j = 0; j < s.name._length; ++j)
+              joints_.emplace_back(s.name._buffer[j]);
           }
           const std::uint32_t nj = s.position._length;
           if (nj != joints_.size() || s.position_error._length != nj || s.effort._length != nj) {
@@ -78,8 +79,8 @@ void Recorder::write_csv(const std::string& path) const {
   if (!out) throw CtlError(kExitUsage, path + ": cannot be written");
   out << "tick,time_s,stamp_ns,monotonic_ns";
   for (const auto& j : joints_) {
-    for (const char* f : {"desired", "position", "error", "velocity", "effort", "pd_torque",
-                          "nn_torque"}) {
+    for (const char* f :
+         {"desired", "position", "error", "velocity", "effort", "pd_torque", "nn_torque"}) {
       out << ',' << j << '.' << f;
     }
   }
@@ -154,7 +155,8 @@ void plot_csv(const std::string& csv_path, const std::string& png_path, const st
     const auto dot = cols[c].rfind('.');
     if (dot == std::string::npos) continue;
     const std::string name = cols[c].substr(0, dot), field = cols[c].substr(dot + 1);
-    auto it = std::find_if(joints.begin(), joints.end(), [&](const Joint& j) { return j.name == name; });
+    auto it =
+        std::find_if(joints.begin(), joints.end(), [&](const Joint& j) { return j.name == name; });
     if (it == joints.end()) {
       joints.push_back(Joint{name});
       it = joints.end() - 1;

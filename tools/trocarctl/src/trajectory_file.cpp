@@ -110,7 +110,8 @@ trajectory::JointTrajectory parse_trajectory_csv(const std::string& text,
     if (header.empty()) {
       header = cells;
       if (header.front() != "time_from_start") {
-        bad(where, "the first header column must be 'time_from_start', not '" + header.front() + "'");
+        bad(where,
+            "the first header column must be 'time_from_start', not '" + header.front() + "'");
       }
       columns.push_back({Role::kTime, 0});
       std::map<std::string, std::size_t> joint_index;
@@ -161,8 +162,8 @@ trajectory::JointTrajectory parse_trajectory_csv(const std::string& text,
       continue;
     }
     if (cells.size() != header.size()) {
-      bad(where, std::to_string(cells.size()) + " cells, the header has " +
-                     std::to_string(header.size()));
+      bad(where,
+          std::to_string(cells.size()) + " cells, the header has " + std::to_string(header.size()));
     }
     trajectory::TrajectoryPoint p;
     const std::size_t n = t.joint_names.size();
@@ -172,10 +173,18 @@ trajectory::JointTrajectory parse_trajectory_csv(const std::string& text,
     for (std::size_t c = 0; c < cells.size(); ++c) {
       const double v = number(cells[c], where + ": column '" + header[c] + "'");
       switch (columns[c].role) {
-        case Role::kTime: p.time_from_start = v; break;
-        case Role::kPosition: p.positions[columns[c].joint] = v; break;
-        case Role::kVelocity: p.velocities[columns[c].joint] = v; break;
-        case Role::kAcceleration: p.accelerations[columns[c].joint] = v; break;
+        case Role::kTime:
+          p.time_from_start = v;
+          break;
+        case Role::kPosition:
+          p.positions[columns[c].joint] = v;
+          break;
+        case Role::kVelocity:
+          p.velocities[columns[c].joint] = v;
+          break;
+        case Role::kAcceleration:
+          p.accelerations[columns[c].joint] = v;
+          break;
       }
     }
     t.points.push_back(std::move(p));

@@ -123,7 +123,7 @@ class DdsBridge : public runtime::ServiceClient {
   dds::Sample<dds::ArmStatusSample> arm_sample_;
   dds::TickRecord tick_scratch_{};
 
-  std::map<std::uint64_t, Track> tracks_;            // daemon id → client id (in flight)
+  std::map<std::uint64_t, Track> tracks_;             // daemon id → client id (in flight)
   std::map<std::uint64_t, PendingCommand> commands_;  // command sequence → request
   trocar_v1_ArmCounters counters_{};
   std::uint64_t active_id_ = 0;  // daemon id of the trajectory the loop runs

@@ -42,8 +42,8 @@ struct DrnnConfig {
   double delta1 = 0.02;  ///< learning rate of ω(1) (input → hidden); capped online (Lemma 1).
   double delta2 = 0.02;  ///< learning rate of ω(2) (self-feedback); capped online (Lemma 1).
   double delta3 = 0.15;  ///< learning rate of ω(3) (hidden → output); must be < 2/h (eq 38).
-  double rate_safety = 0.9;     ///< effective δ1, δ2 ≤ rate_safety × their Lemma 1 bound; in (0,1).
-  double output_limit = 10.0;   ///< |N| clamp [N·m]: the network can never command more.
+  double rate_safety = 0.9;  ///< effective δ1, δ2 ≤ rate_safety × their Lemma 1 bound; in (0,1).
+  double output_limit = 10.0;         ///< |N| clamp [N·m]: the network can never command more.
   double init_input_weight = 1.0;     ///< ω(1) initialised uniform in ±this.
   double init_feedback_weight = 0.5;  ///< ω(2) initialised uniform in ±this.
   double init_output_weight = 0.0;    ///< ω(3) initialised uniform in ±this (0: N starts silent).
@@ -75,7 +75,8 @@ class ConfigError : public std::runtime_error {
 };
 
 /// Checks one network configuration; `path` prefixes the key names in the message.
-/// @throws ConfigError on the first violation, e.g. "drnn.delta3: 0.2 must be < 2/h = 0.2 (h = 10)".
+/// @throws ConfigError on the first violation, e.g. "drnn.delta3: 0.2 must be < 2/h = 0.2 (h =
+/// 10)".
 void validate(const DrnnConfig& config, const std::string& path = "drnn");
 
 /// Checks a whole controller configuration (joint names unique and non-empty, gains positive,

@@ -29,17 +29,17 @@ struct JointMeasurement {
 /// Per-joint flags of one step (bitmask in JointCommand::flags).
 enum JointFlag : std::uint32_t {
   kFlagNone = 0,
-  kFlagNnFallback = 1u << 0,         ///< the network tripped (non-finite); this joint runs PD.
-  kFlagInvalidMeasurement = 1u << 1, ///< non-finite reference or measurement; torque is 0.
-  kFlagNnClamped = 1u << 2,          ///< |N| hit output_limit this step.
-  kFlagNoModel = 1u << 3,            ///< computed torque requested without a model; PD used.
+  kFlagNnFallback = 1u << 0,          ///< the network tripped (non-finite); this joint runs PD.
+  kFlagInvalidMeasurement = 1u << 1,  ///< non-finite reference or measurement; torque is 0.
+  kFlagNnClamped = 1u << 2,           ///< |N| hit output_limit this step.
+  kFlagNoModel = 1u << 3,             ///< computed torque requested without a model; PD used.
 };
 
 /// What the controller computed for one joint.
 struct JointCommand {
-  double torque = 0.0;     ///< U, the torque to apply (before the daemon's limits).
-  double pd_torque = 0.0;  ///< kp·e + kd·ė (also ε, the training signal).
-  double nn_torque = 0.0;  ///< N (0 unless adaptive).
+  double torque = 0.0;        ///< U, the torque to apply (before the daemon's limits).
+  double pd_torque = 0.0;     ///< kp·e + kd·ė (also ε, the training signal).
+  double nn_torque = 0.0;     ///< N (0 unless adaptive).
   double model_torque = 0.0;  ///< computed torque U (0 unless computed_torque).
   double error = 0.0;         ///< e = θd − θ.
   double error_rate = 0.0;    ///< ė = θ̇d − θ̇.
@@ -94,15 +94,17 @@ class Controller {
 
   [[nodiscard]] int joint_count() const noexcept { return static_cast<int>(joints_.size()); }
   [[nodiscard]] const ControllerConfig& config() const noexcept { return config_; }
-  [[nodiscard]] Drnn& network(int joint) noexcept { return networks_[static_cast<std::size_t>(joint)]; }
+  [[nodiscard]] Drnn& network(int joint) noexcept {
+    return networks_[static_cast<std::size_t>(joint)];
+  }
   [[nodiscard]] const Drnn& network(int joint) const noexcept {
     return networks_[static_cast<std::size_t>(joint)];
   }
 
  private:
   struct JointState {
-    double last_velocity = 0.0;   // measured mode: previous θ̇ for the θ̈ estimate
-    double acceleration = 0.0;    // measured mode: filtered θ̈
+    double last_velocity = 0.0;  // measured mode: previous θ̇ for the θ̈ estimate
+    double acceleration = 0.0;   // measured mode: filtered θ̈
     bool primed = false;
   };
 
@@ -111,8 +113,8 @@ class Controller {
   std::vector<JointControllerConfig> joints_;
   std::vector<Drnn> networks_;
   std::vector<JointState> history_;
-  std::vector<double> filter_gain_;  // per joint, of the measured-θ̈ low-pass
-  std::vector<double> inputs_;  // inputs_ scratch, max inputs of any joint
+  std::vector<double> filter_gain_;    // per joint, of the measured-θ̈ low-pass
+  std::vector<double> inputs_;         // inputs_ scratch, max inputs of any joint
   std::vector<double> training_gain_;  // 1 per joint; ≠ 1 only under poison_training_for_test()
   DynamicsModel* model_ = nullptr;
   // computed-torque workspace

@@ -20,12 +20,12 @@ struct EffectiveRates {
 
 /// Weights and recurrent state of one network. Plain data, so it can be saved and compared.
 struct DrnnState {
-  Eigen::MatrixXd w1;       ///< ω(1), inputs × hidden (eq 24).
-  Eigen::VectorXd w2;       ///< ω(2), self-feedback of each hidden unit (eq 24).
-  Eigen::VectorXd w3;       ///< ω(3), hidden → output (eq 25).
-  Eigen::VectorXd h_prev;   ///< H(k−1).
-  Eigen::VectorXd alpha;    ///< α_j(k−1) = ∂H_j/∂ω(2)_j (eq 29).
-  Eigen::MatrixXd beta;     ///< β_mj(k−1) = ∂H_j/∂ω(1)_mj (eq 30), inputs × hidden.
+  Eigen::MatrixXd w1;      ///< ω(1), inputs × hidden (eq 24).
+  Eigen::VectorXd w2;      ///< ω(2), self-feedback of each hidden unit (eq 24).
+  Eigen::VectorXd w3;      ///< ω(3), hidden → output (eq 25).
+  Eigen::VectorXd h_prev;  ///< H(k−1).
+  Eigen::VectorXd alpha;   ///< α_j(k−1) = ∂H_j/∂ω(2)_j (eq 29).
+  Eigen::MatrixXd beta;    ///< β_mj(k−1) = ∂H_j/∂ω(1)_mj (eq 30), inputs × hidden.
 };
 
 /// One joint's DRNN with its exact recursive sensitivities and guarded online learning.
@@ -95,9 +95,9 @@ class Drnn {
   DrnnState initial_;
   DrnnState state_;
   // Per-step workspace (preallocated).
-  Eigen::VectorXd x_;      // x(k)
-  Eigen::VectorXd h_;      // H(k)
-  Eigen::VectorXd dfdu_;   // F'(u_j(k))
+  Eigen::VectorXd x_;     // x(k)
+  Eigen::VectorXd h_;     // H(k)
+  Eigen::VectorXd dfdu_;  // F'(u_j(k))
   double raw_output_ = 0.0;
   double x_norm_ = 0.0;
   EffectiveRates rates_;

@@ -38,12 +38,12 @@ struct JointTelemetry {
   double desired_acceleration = 0.0;
   double position = 0.0;  ///< measured (motor side)
   double velocity = 0.0;
-  double effort = 0.0;    ///< drive's actual torque
-  double error = 0.0;     ///< θd − θ
+  double effort = 0.0;  ///< drive's actual torque
+  double error = 0.0;   ///< θd − θ
   double pd_torque = 0.0;
   double nn_torque = 0.0;
-  double torque = 0.0;    ///< commanded after the supervisor (limits, blend)
-  double delta1 = 0.0;    ///< effective learning rates this tick
+  double torque = 0.0;  ///< commanded after the supervisor (limits, blend)
+  double delta1 = 0.0;  ///< effective learning rates this tick
   double delta2 = 0.0;
   double delta3 = 0.0;
   std::uint32_t flags = 0;  ///< control::JointFlag bits
@@ -53,12 +53,12 @@ struct JointTelemetry {
 /// One tick's telemetry (plain data, RT → non-RT through a ring).
 struct TelemetryRecord {
   std::uint64_t tick = 0;
-  std::int64_t time_ns = 0;           ///< CLOCK_MONOTONIC at wake-up
-  std::int64_t wake_latency_ns = 0;   ///< wake-up − deadline
-  std::int64_t compute_ns = 0;        ///< duration of the previous tick's work
+  std::int64_t time_ns = 0;          ///< CLOCK_MONOTONIC at wake-up
+  std::int64_t wake_latency_ns = 0;  ///< wake-up − deadline
+  std::int64_t compute_ns = 0;       ///< duration of the previous tick's work
   safety::State state = safety::State::kDisabled;
   safety::Mode mode = safety::Mode::kPd;
-  std::uint64_t trajectory_id = 0;    ///< active trajectory, 0 if none
+  std::uint64_t trajectory_id = 0;  ///< active trajectory, 0 if none
   std::uint32_t joint_count = 0;
   std::array<JointTelemetry, kMaxJoints> joints{};
 };
@@ -126,7 +126,9 @@ class ControlLoop {
   /// The latest status published by the RT thread.
   const StatusSnapshot& status();
   /// Ticks completed (any thread): the watchdog pings only while this grows.
-  [[nodiscard]] std::uint64_t ticks() const noexcept { return ticks_.load(std::memory_order_relaxed); }
+  [[nodiscard]] std::uint64_t ticks() const noexcept {
+    return ticks_.load(std::memory_order_relaxed);
+  }
 
   /// Saves every joint's network (call with the loop stopped). @throws WeightsFileError
   void save_weights(const std::string& path) const;

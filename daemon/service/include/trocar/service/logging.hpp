@@ -3,10 +3,10 @@
 /// Logging setup. The RT thread never logs: it pushes POD events into a ring that a non-RT thread
 /// drains into spdlog. Under systemd (JOURNAL_STREAM set) logs go to the journal, else to stderr.
 
+#include <spdlog/logger.h>
+
 #include <memory>
 #include <string>
-
-#include <spdlog/logger.h>
 
 namespace trocar::service {
 

@@ -22,10 +22,10 @@ class Notifier {
     return watchdog_;
   }
 
-  void ready();                           ///< READY=1
-  void watchdog();                        ///< WATCHDOG=1
-  void stopping();                        ///< STOPPING=1
-  void status(const std::string& text);   ///< STATUS=<text>
+  void ready();                          ///< READY=1
+  void watchdog();                       ///< WATCHDOG=1
+  void stopping();                       ///< STOPPING=1
+  void status(const std::string& text);  ///< STATUS=<text>
 
  private:
   void send(const std::string& message);

@@ -16,11 +16,11 @@ namespace trocar::hal {
 
 /// State of one drive, as the daemon needs it (CiA 402 states folded to what matters).
 enum class DriveState : std::uint8_t {
-  kUnknown = 0,   ///< no feedback yet (never heard from the drive).
-  kDisabled,      ///< power stage off (CiA 402: switch on disabled / ready / switched on).
-  kEnabled,       ///< torque follows commands (CiA 402: operation enabled).
-  kQuickStop,     ///< quick stop active.
-  kFault,         ///< fault or fault reaction active; needs a fault reset.
+  kUnknown = 0,  ///< no feedback yet (never heard from the drive).
+  kDisabled,     ///< power stage off (CiA 402: switch on disabled / ready / switched on).
+  kEnabled,      ///< torque follows commands (CiA 402: operation enabled).
+  kQuickStop,    ///< quick stop active.
+  kFault,        ///< fault or fault reaction active; needs a fault reset.
 };
 
 /// What the master asks of one drive this cycle.
@@ -82,9 +82,7 @@ class JointBus {
 
   /// Names of the joints, in the order of every span below.
   [[nodiscard]] virtual const std::vector<std::string>& joint_names() const noexcept = 0;
-  [[nodiscard]] int joint_count() const noexcept {
-    return static_cast<int>(joint_names().size());
-  }
+  [[nodiscard]] int joint_count() const noexcept { return static_cast<int>(joint_names().size()); }
 
   // --- RT (never allocate, lock, log, throw or block) ---
   /// Reads this cycle's feedback of every joint. RT-safe.

@@ -46,7 +46,7 @@ struct EmulatorCounters {
   std::uint64_t sdo_aborts = 0;
   std::uint64_t emcys = 0;
   std::uint64_t master_heartbeat_losses = 0;
-  std::uint64_t quick_stops = 0;  ///< entries into quick stop active.
+  std::uint64_t quick_stops = 0;    ///< entries into quick stop active.
   std::uint64_t tpdos_delayed = 0;  ///< TPDOs sent late by delay_tpdos().
 };
 

@@ -6,8 +6,8 @@
 /// With an arm, drive i moves the arm's tracked joint i, and every SYNC is handled in three
 /// phases so that all drives see the same physics step: every drive applies its RPDO and posts
 /// its torque → the plant steps once (one period: simulated time counts SYNCs) → every drive
-/// sends its TPDOs with the new encoder readings. Without a SYNC (the master is gone) the drives' own quick-stop ramps still step the
-/// arm, at most once per plant period.
+/// sends its TPDOs with the new encoder readings. Without a SYNC (the master is gone) the drives'
+/// own quick-stop ramps still step the arm, at most once per plant period.
 
 #include <memory>
 #include <vector>

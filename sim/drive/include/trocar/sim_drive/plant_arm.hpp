@@ -13,8 +13,8 @@
 #include <memory>
 #include <vector>
 
-#include "trocar/sim_drive/joint_model.hpp"
 #include "trocar/plant/config.hpp"
+#include "trocar/sim_drive/joint_model.hpp"
 
 namespace trocar::plant {
 class Plant;

@@ -60,12 +60,12 @@ double friction_torque(const FrictionConfig& f, double v) noexcept;
 
 /// The drive of an active joint, all quantities reflected to the joint (link) side.
 struct MotorConfig {
-  double inertia = 0.0;         ///< rotor inertia × N² [kg·m²] (or reflected mass [kg])
-  FrictionConfig friction;      ///< gearbox / rotor friction, motor side
-  double torque_limit = 1.0;    ///< saturation of U [N·m] (or [N])
-  double gear_ratio = 1.0;      ///< N: motor turns per joint turn (encoder resolution)
-  int counts_per_rev = 4096;    ///< encoder counts per motor turn (quadrature included)
-  double screw_lead = 0.005;    ///< prismatic joints: travel per motor-side screw turn [m]
+  double inertia = 0.0;       ///< rotor inertia × N² [kg·m²] (or reflected mass [kg])
+  FrictionConfig friction;    ///< gearbox / rotor friction, motor side
+  double torque_limit = 1.0;  ///< saturation of U [N·m] (or [N])
+  double gear_ratio = 1.0;    ///< N: motor turns per joint turn (encoder resolution)
+  int counts_per_rev = 4096;  ///< encoder counts per motor turn (quadrature included)
+  double screw_lead = 0.005;  ///< prismatic joints: travel per motor-side screw turn [m]
 };
 
 /// Spong flexible transmission between motor and link (eqs 6–9 with M12 = 0):
@@ -108,17 +108,17 @@ struct DisturbanceConfig {
                 ///< (world) with `normal` (world, pointing out of the tissue)
   };
   Type type = Type::kSinusoid;
-  int joint = 11;          ///< sinusoid: Table 1 joint number
-  double amplitude = 0.0;  ///< sinusoid [N·m]
-  double frequency = 1.0;  ///< sinusoid [Hz]
-  double phase = 0.0;      ///< sinusoid [rad]
-  double start = 0.0;      ///< payload: grasp time [s]
-  double mass = 0.0;       ///< payload [kg]
-  Eigen::Vector3d point = Eigen::Vector3d::Zero();   ///< end-frame point [m]
-  Eigen::Vector3d anchor = Eigen::Vector3d::Zero();  ///< contact plane point, world [m]
-  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ(); ///< contact plane normal, world
-  double stiffness = 0.0;  ///< contact [N/m]
-  double damping = 0.0;    ///< contact [N·s/m]
+  int joint = 11;                                     ///< sinusoid: Table 1 joint number
+  double amplitude = 0.0;                             ///< sinusoid [N·m]
+  double frequency = 1.0;                             ///< sinusoid [Hz]
+  double phase = 0.0;                                 ///< sinusoid [rad]
+  double start = 0.0;                                 ///< payload: grasp time [s]
+  double mass = 0.0;                                  ///< payload [kg]
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();    ///< end-frame point [m]
+  Eigen::Vector3d anchor = Eigen::Vector3d::Zero();   ///< contact plane point, world [m]
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  ///< contact plane normal, world
+  double stiffness = 0.0;                             ///< contact [N/m]
+  double damping = 0.0;                               ///< contact [N·s/m]
 };
 
 struct ScenarioConfig {
@@ -164,7 +164,8 @@ void validate(const PlantConfig& config);
 
 /// Parses YAML text (strict). `source` names the origin in messages.
 /// @throws PlantConfigError
-PlantConfig parse_plant_config(const std::string& yaml_text, const std::string& source = "<string>");
+PlantConfig parse_plant_config(const std::string& yaml_text,
+                               const std::string& source = "<string>");
 
 /// Reads and parses a YAML file. @throws PlantConfigError (also if the file cannot be read)
 PlantConfig load_plant_config(const std::string& path);

@@ -18,7 +18,7 @@ namespace trocar::plant {
 
 /// Options of the rigid-equivalent model.
 struct ModelAdapterOptions {
-  bool friction = true;  ///< include F̂ (viscous + smooth Coulomb + Stribeck, motor + link)
+  bool friction = true;       ///< include F̂ (viscous + smooth Coulomb + Stribeck, motor + link)
   bool rotor_inertia = true;  ///< add the reflected rotor inertia to D̂'s diagonal
 };
 

@@ -29,11 +29,11 @@ enum class PlantStatus : std::uint8_t {
 
 /// Per-free-joint simulation parameters, resolved from the configuration.
 struct FreeJoint {
-  int number = 0;          ///< Table 1 joint number (1-based)
-  int tracked = -1;        ///< index in the command span, or −1
-  int flexible = -1;       ///< index among the flexible joints, or −1
-  bool held = false;       ///< PD-held (pd hold mode)
-  double armature = 0.0;   ///< motor inertia added to D on a rigid joint
+  int number = 0;         ///< Table 1 joint number (1-based)
+  int tracked = -1;       ///< index in the command span, or −1
+  int flexible = -1;      ///< index among the flexible joints, or −1
+  bool held = false;      ///< PD-held (pd hold mode)
+  double armature = 0.0;  ///< motor inertia added to D on a rigid joint
   double torque_limit = 0.0;
   double resolution = 0.0;  ///< encoder count size
   FrictionConfig link_friction;
@@ -80,7 +80,9 @@ class Plant {
   [[nodiscard]] double applied_torque(int i) const noexcept;
 
   [[nodiscard]] double time() const noexcept { return time_; }
-  [[nodiscard]] double control_period() const noexcept { return config_.integration.control_period; }
+  [[nodiscard]] double control_period() const noexcept {
+    return config_.integration.control_period;
+  }
   [[nodiscard]] int substeps() const noexcept { return substeps_; }
 
   /// Total mechanical energy: kinetic (links + rotors) + gravity + transmission springs. RT-safe.
@@ -116,11 +118,11 @@ class Plant {
   std::vector<Disturbance> disturbances_;
   mutable RigidBodyData data_;
   std::vector<FreeJoint> free_;
-  std::vector<int> tracked_;        // free index of each tracked joint
+  std::vector<int> tracked_;  // free index of each tracked joint
   std::vector<int> tracked_numbers_;
-  std::vector<int> flexible_;       // free index of each flexible joint
-  int nf_ = 0;   // free joints
-  int nm_ = 0;   // flexible joints (motor states)
+  std::vector<int> flexible_;  // free index of each flexible joint
+  int nf_ = 0;                 // free joints
+  int nm_ = 0;                 // flexible joints (motor states)
   int substeps_ = 10;
   double time_ = 0.0;
   std::uint64_t steps_ = 0;
@@ -128,7 +130,7 @@ class Plant {
   bool has_payload_ = false;
 
   Eigen::VectorXd x_, k1_, k2_, k3_, k4_, xt_;
-  Eigen::VectorXd u_;            // applied torque per free joint (ZOH)
+  Eigen::VectorXd u_;  // applied torque per free joint (ZOH)
   Eigen::VectorXd tau_, qdd_, armature_;
   Eigen::Matrix<double, 3, Eigen::Dynamic> jac_;
   Eigen::VectorXd meas_pos_, meas_prev_, meas_vel_;

@@ -26,9 +26,10 @@ enum class JointType : std::uint8_t {
 
 /// Inertial parameters of one body, expressed in the body's own frame j.
 struct BodyInertia {
-  double mass = 0.0;                                   ///< [kg]
-  Eigen::Vector3d com = Eigen::Vector3d::Zero();       ///< centre of mass in frame j [m]
-  Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();   ///< about the centre of mass, frame j axes [kg·m²]
+  double mass = 0.0;                              ///< [kg]
+  Eigen::Vector3d com = Eigen::Vector3d::Zero();  ///< centre of mass in frame j [m]
+  Eigen::Matrix3d inertia =
+      Eigen::Matrix3d::Zero();  ///< about the centre of mass, frame j axes [kg·m²]
 };
 
 /// One row of a modified-DH table and the body it moves:
@@ -81,8 +82,8 @@ struct RigidBodyData {
   std::vector<Eigen::Vector3d> omega, vel, domega, acc, force, torque;
   // CRBA: composite inertias.
   std::vector<SpatialInertia> composite;
-  Eigen::VectorXd zero;      ///< dof zeros
-  Eigen::VectorXd bias;      ///< B(θ,θ̇)θ̇ + G(θ)
+  Eigen::VectorXd zero;         ///< dof zeros
+  Eigen::VectorXd bias;         ///< B(θ,θ̇)θ̇ + G(θ)
   Eigen::MatrixXd mass_matrix;  ///< D(θ)
   Eigen::LLT<Eigen::MatrixXd> llt;
 };
@@ -113,7 +114,8 @@ class RigidBodyModel {
   [[nodiscard]] RigidBodyData make_data() const;
 
   /// Forward kinematics: data.world (every simulated frame) and data.end_world. RT-safe.
-  void forward_kinematics(RigidBodyData& data, const Eigen::Ref<const Eigen::VectorXd>& q) const noexcept;
+  void forward_kinematics(RigidBodyData& data,
+                          const Eigen::Ref<const Eigen::VectorXd>& q) const noexcept;
 
   /// World pose of spec link `link` after forward_kinematics (folded links included). RT-safe.
   [[nodiscard]] Eigen::Isometry3d link_pose(const RigidBodyData& data, int link) const noexcept;
@@ -147,7 +149,8 @@ class RigidBodyModel {
                         Eigen::Ref<Eigen::VectorXd> qdd) const noexcept;
 
   /// ½·θ̇ᵀD(θ)θ̇ summed body by body. RT-safe.
-  [[nodiscard]] double kinetic_energy(RigidBodyData& data, const Eigen::Ref<const Eigen::VectorXd>& q,
+  [[nodiscard]] double kinetic_energy(RigidBodyData& data,
+                                      const Eigen::Ref<const Eigen::VectorXd>& q,
                                       const Eigen::Ref<const Eigen::VectorXd>& qd) const noexcept;
   /// −Σ m_j gᵀ c_j (world), zero at the world origin. RT-safe.
   [[nodiscard]] double potential_energy(RigidBodyData& data,
@@ -155,8 +158,9 @@ class RigidBodyModel {
 
   /// Linear Jacobian (world coordinates, 3 × dof) of a point given in end-frame coordinates,
   /// after forward_kinematics. RT-safe.
-  void end_point_jacobian(const RigidBodyData& data, const Eigen::Vector3d& point_in_end,
-                          Eigen::Ref<Eigen::Matrix<double, 3, Eigen::Dynamic>> jacobian) const noexcept;
+  void end_point_jacobian(
+      const RigidBodyData& data, const Eigen::Vector3d& point_in_end,
+      Eigen::Ref<Eigen::Matrix<double, 3, Eigen::Dynamic>> jacobian) const noexcept;
 
  private:
   struct Body {
@@ -170,7 +174,8 @@ class RigidBodyModel {
     Eigen::Vector3d trans_x;
   };
 
-  void kinematics_pass(RigidBodyData& data, const Eigen::Ref<const Eigen::VectorXd>& q) const noexcept;
+  void kinematics_pass(RigidBodyData& data,
+                       const Eigen::Ref<const Eigen::VectorXd>& q) const noexcept;
   void rnea(RigidBodyData& data, const Eigen::Ref<const Eigen::VectorXd>& qd,
             const Eigen::Ref<const Eigen::VectorXd>& qdd, bool with_gravity,
             Eigen::Ref<Eigen::VectorXd> tau) const noexcept;

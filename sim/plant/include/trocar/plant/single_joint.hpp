@@ -10,12 +10,12 @@ namespace trocar::plant {
 
 /// Parameters of SingleJointPlant (defaults: a small laparoscopic wrist joint).
 struct SingleJointParams {
-  double inertia = 0.01;          ///< J [kg·m²]
-  double viscous = 0.05;          ///< b [N·m·s/rad]
-  double coulomb = 0.1;           ///< fc [N·m]
-  double coulomb_velocity = 0.02; ///< v_c of the smooth Coulomb model [rad/s]
-  double gravity_torque = 0.5;    ///< m·g·l [N·m]
-  double torque_limit = 20.0;     ///< actuator saturation [N·m]
+  double inertia = 0.01;           ///< J [kg·m²]
+  double viscous = 0.05;           ///< b [N·m·s/rad]
+  double coulomb = 0.1;            ///< fc [N·m]
+  double coulomb_velocity = 0.02;  ///< v_c of the smooth Coulomb model [rad/s]
+  double gravity_torque = 0.5;     ///< m·g·l [N·m]
+  double torque_limit = 20.0;      ///< actuator saturation [N·m]
 };
 
 /// One joint stepped with RK4 (U held constant over a control period).
@@ -45,7 +45,10 @@ class SingleJointPlant {
            p_.gravity_torque * std::sin(q);
   }
 
-  void set_state(double q, double v) noexcept { q_ = q; v_ = v; }
+  void set_state(double q, double v) noexcept {
+    q_ = q;
+    v_ = v;
+  }
   [[nodiscard]] double position() const noexcept { return q_; }
   [[nodiscard]] double velocity() const noexcept { return v_; }
   [[nodiscard]] const SingleJointParams& params() const noexcept { return p_; }

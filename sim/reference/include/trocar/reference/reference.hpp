@@ -33,12 +33,12 @@ bool parse(const std::string& text, Timing& out) noexcept;
 struct ReferenceConfig {
   Shape shape = Shape::kSquare;
   Variant variant = Variant::kSmoothed;
-  double amplitude = 0.5;     ///< [rad]
-  double period = 2.0;        ///< [s]
-  double phase = 0.0;         ///< fraction of a period (joint 11: 0.25)
-  double offset = 0.0;        ///< [rad]
-  double prefilter_omega = 25.0;  ///< ω of the prefilter [rad/s]
-  double duration = 12.0;     ///< chirp sweep length [s]
+  double amplitude = 0.5;            ///< [rad]
+  double period = 2.0;               ///< [s]
+  double phase = 0.0;                ///< fraction of a period (joint 11: 0.25)
+  double offset = 0.0;               ///< [rad]
+  double prefilter_omega = 25.0;     ///< ω of the prefilter [rad/s]
+  double duration = 12.0;            ///< chirp sweep length [s]
   Timing timing = Timing::kInstant;  ///< derivative timing of the smoothed variant
 };
 

@@ -80,8 +80,8 @@ class PaperRunClient : public runtime::ServiceClient {
   Phase phase_ = Phase::kEnabling;
   std::uint64_t enable_sequence_ = 0;
   std::uint64_t trajectory_id_ = 0;
-  std::int64_t start_ns_ = 0;         // CLOCK_MONOTONIC of the trajectory's time 0
-  double reference_start_s_ = 0.0;    // time_from_start of the first reference point
+  std::int64_t start_ns_ = 0;       // CLOCK_MONOTONIC of the trajectory's time 0
+  double reference_start_s_ = 0.0;  // time_from_start of the first reference point
   double reference_end_s_ = 0.0;
   double steady_from_s_ = 0.0;
   std::int64_t deadline_ns_ = 0;

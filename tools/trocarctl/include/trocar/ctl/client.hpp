@@ -23,11 +23,11 @@ namespace trocar::ctl {
 
 /// trocarctl's exit codes (issue 5).
 inline constexpr int kExitOk = 0;
-inline constexpr int kExitError = 1;      ///< an internal or DDS error.
-inline constexpr int kExitUsage = 2;      ///< bad options or input files.
-inline constexpr int kExitNoDaemon = 3;   ///< no daemon answered within the timeout.
-inline constexpr int kExitRejected = 4;   ///< the daemon refused (reason printed).
-inline constexpr int kExitAborted = 5;    ///< accepted, then ended without success.
+inline constexpr int kExitError = 1;     ///< an internal or DDS error.
+inline constexpr int kExitUsage = 2;     ///< bad options or input files.
+inline constexpr int kExitNoDaemon = 3;  ///< no daemon answered within the timeout.
+inline constexpr int kExitRejected = 4;  ///< the daemon refused (reason printed).
+inline constexpr int kExitAborted = 5;   ///< accepted, then ended without success.
 
 /// A failure with the exit code it maps to.
 class CtlError : public std::runtime_error {
@@ -88,8 +88,7 @@ class Client {
   std::optional<dds::ArmState> wait_status_until(Pred pred, double timeout_s);
 
   /// Sends a command and waits for its reply. @throws CtlError(kExitNoDaemon) on no answer.
-  dds::Reply command(dds::CommandKind kind,
-                     control::ControlMode mode = control::ControlMode::kPd);
+  dds::Reply command(dds::CommandKind kind, control::ControlMode mode = control::ControlMode::kPd);
 
   /// Sends a trajectory; returns its (new, unique) trajectory id. Waits for the daemon's reader
   /// first. @throws CtlError(kExitNoDaemon), CtlError(kExitUsage) on an IDL bound.
@@ -139,7 +138,9 @@ std::optional<dds::ArmState> Client::wait_status_until(Pred pred, double timeout
     const auto& s = poll_status();
     if (s && pred(*s)) return s;
     if (monotonic_ns() > end) return std::nullopt;
-    struct timespec ts{0, 2'000'000};
+    struct timespec ts {
+      0, 2'000'000
+    };
     nanosleep(&ts, nullptr);
   }
 }

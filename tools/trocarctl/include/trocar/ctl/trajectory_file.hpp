@@ -16,7 +16,8 @@ namespace trocar::ctl {
 
 /// Reads a .csv, .yaml or .yml file. @throws CtlError(kExitUsage) naming what and why.
 trajectory::JointTrajectory load_trajectory_file(const std::string& path);
-trajectory::JointTrajectory parse_trajectory_csv(const std::string& text, const std::string& source);
+trajectory::JointTrajectory parse_trajectory_csv(const std::string& text,
+                                                 const std::string& source);
 trajectory::JointTrajectory parse_trajectory_yaml(const std::string& text,
                                                   const std::string& source);
 
