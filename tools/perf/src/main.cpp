@@ -208,57 +208,41 @@ bool native_vcan() {
 
 CanRun parse_can_run(const std::string& out) {
   CanRun c;
-  const auto find = [&](const std::regex& re, std::smatch& m) {
-    return std::regex_search(out, m, re);
+  // Each "HIL wire"/"HIL budget" line's pattern and the figures its groups fill, in order.
+  struct Field {
+    const char* pattern;
+    std::vector<double*> into;
   };
-  std::smatch m;
-  int found = 0;
-  if (find(std::regex(R"(SYNC period mean ([0-9.]+) ms)"), m)) {
-    c.period_ms = std::stod(m[1]);
+  const Field fields[] = {
+      {R"(SYNC period mean ([0-9.]+) ms)", {&c.period_ms}},
+      {R"(SYNC -> both TPDO1 median ([0-9.]+) us, p99 ([0-9.]+) us)",
+       {&c.sync_to_tpdo_median_us, &c.sync_to_tpdo_p99_us}},
+      {R"(TPDO1 -> next RPDO median ([0-9.]+) us, p99 ([0-9.]+) us)",
+       {&c.tpdo_to_rpdo_median_us, &c.tpdo_to_rpdo_p99_us}},
+      {R"(([0-9.]+) frames per cycle; measured load \(worst-case stuffing\) ([0-9.]+) % of )"
+       R"(([0-9]+) bit/s)",
+       {&c.frames_per_cycle, &c.measured_load_pct, &c.bit_rate}},
+      {R"(classic CAN [0-9]+ bit/s, 2 joints, 1\.0 ms: .* load ([0-9.]+) %)",
+       {&c.classic_2j_1khz_pct}},
+      {R"(classic CAN [0-9]+ bit/s, 11 joints, 1\.0 ms: .* load ([0-9.]+) %)",
+       {&c.classic_11j_1khz_pct}},
+      {R"(CAN FD .* 2 joints, 1\.0 ms: load [0-9.]+ % at 2 Mbit/s data, ([0-9.]+) % at 5)",
+       {&c.fd_2j_1khz_5m_pct}},
+      {R"(CAN FD .* 11 joints, 1\.0 ms: load [0-9.]+ % at 2 Mbit/s data, ([0-9.]+) % at 5)",
+       {&c.fd_11j_1khz_5m_pct}},
+  };
+  std::size_t found = 0;
+  for (const Field& f : fields) {
+    std::smatch m;
+    if (!std::regex_search(out, m, std::regex(f.pattern))) continue;
+    for (std::size_t i = 0; i < f.into.size(); ++i) *f.into[i] = std::stod(m[i + 1]);
     ++found;
   }
-  if (find(std::regex(R"(SYNC -> both TPDO1 median ([0-9.]+) us, p99 ([0-9.]+) us)"), m)) {
-    c.sync_to_tpdo_median_us = std::stod(m[1]);
-    c.sync_to_tpdo_p99_us = std::stod(m[2]);
-    ++found;
+  c.ok = found == std::size(fields) && c.period_ms > 0 && c.bit_rate > 0;
+  if (!c.ok) {
+    c.error = "the HIL run printed " + std::to_string(found) + " of its " +
+              std::to_string(std::size(fields)) + " figures";
   }
-  if (find(std::regex(R"(TPDO1 -> next RPDO median ([0-9.]+) us, p99 ([0-9.]+) us)"), m)) {
-    c.tpdo_to_rpdo_median_us = std::stod(m[1]);
-    c.tpdo_to_rpdo_p99_us = std::stod(m[2]);
-    ++found;
-  }
-  if (find(
-          std::regex(
-              R"(([0-9.]+) frames per cycle; measured load \(worst-case stuffing\) ([0-9.]+) % of ([0-9]+) bit/s)"),
-          m)) {
-    c.frames_per_cycle = std::stod(m[1]);
-    c.measured_load_pct = std::stod(m[2]);
-    c.bit_rate = std::stod(m[3]);
-    ++found;
-  }
-  if (find(std::regex(R"(classic CAN [0-9]+ bit/s, 2 joints, 1\.0 ms: .* load ([0-9.]+) %)"), m)) {
-    c.classic_2j_1khz_pct = std::stod(m[1]);
-    ++found;
-  }
-  if (find(std::regex(R"(classic CAN [0-9]+ bit/s, 11 joints, 1\.0 ms: .* load ([0-9.]+) %)"), m)) {
-    c.classic_11j_1khz_pct = std::stod(m[1]);
-    ++found;
-  }
-  if (find(std::regex(
-               R"(CAN FD .* 2 joints, 1\.0 ms: load [0-9.]+ % at 2 Mbit/s data, ([0-9.]+) % at 5)"),
-           m)) {
-    c.fd_2j_1khz_5m_pct = std::stod(m[1]);
-    ++found;
-  }
-  if (find(
-          std::regex(
-              R"(CAN FD .* 11 joints, 1\.0 ms: load [0-9.]+ % at 2 Mbit/s data, ([0-9.]+) % at 5)"),
-          m)) {
-    c.fd_11j_1khz_5m_pct = std::stod(m[1]);
-    ++found;
-  }
-  c.ok = found == 8 && c.period_ms > 0 && c.bit_rate > 0;
-  if (!c.ok) c.error = "the HIL run printed " + std::to_string(found) + " of its 8 figures";
   return c;
 }
 
