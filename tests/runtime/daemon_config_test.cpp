@@ -59,8 +59,13 @@ TEST(DaemonConfigTest, ShippedConfigSizesPreallocationsToTheirUse) {
   EXPECT_TRUE(c.rt.lock_memory);
   EXPECT_EQ(DaemonConfig{}.telemetry_ring, 1024u);
   EXPECT_EQ(rt::RtThreadConfig{}.heap_prefault_bytes, 1024u * 1024u);
-  // Thread stacks: 1 MiB, or twice a larger stack prefault (prefault_stack needs half a stack).
+  // Thread stacks: 1 MiB, or twice a larger stack prefault (prefault_stack needs half a stack);
+  // sanitizer builds keep glibc's 8 MiB (instrumented frames overflowed 1 MiB under TSan).
+#if defined(TROCAR_SANITIZED)
+  EXPECT_EQ(rt::thread_stack_bytes(c.rt), 8u * 1024u * 1024u);
+#else
   EXPECT_EQ(rt::thread_stack_bytes(c.rt), 1024u * 1024u);
+#endif
   rt::RtThreadConfig big;
   big.stack_prefault_bytes = 2 * 1024 * 1024;
   EXPECT_GE(rt::thread_stack_bytes(big), 2 * big.stack_prefault_bytes);
