@@ -746,30 +746,42 @@ TEST_F(HilDaemonTest, EncoderJumpBeyondTheHardLimitFaultsTheDaemonWithTheHardLim
   EXPECT_LE(c.safe_tick - c.fault_tick, 3U);
 }
 
+/// A tolerated injection: no fault latched over the whole watch window.
+void expect_tolerated(const FaultClient& c) {
+  ASSERT_TRUE(c.error.empty()) << c.error;
+  EXPECT_EQ(c.fault.code, safety::FaultCode::kNone) << c.fault_text;
+  EXPECT_EQ(c.fault_tick, 0U);
+}
+
+/// A stale-feedback fault on joint_10 within `budget` cycles of the injection; the safe state
+/// follows within `safe_after_fault` cycles of the fault.
+void expect_stale_fault(const FaultClient& c, std::uint64_t budget,
+                        std::uint64_t safe_after_fault) {
+  ASSERT_TRUE(c.error.empty()) << c.error;
+  EXPECT_EQ(c.fault.code, safety::FaultCode::kStaleFeedback) << c.fault_text;
+  EXPECT_EQ(c.fault.joint, 0) << c.fault_text;
+  ASSERT_GT(c.fault_tick, 0U);
+  EXPECT_LE(c.fault_tick - c.injected_tick, budget);
+  ASSERT_GT(c.safe_tick, 0U);
+  EXPECT_LE(c.safe_tick - c.fault_tick, safe_after_fault);
+}
+
 TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFault) {
   const FaultClient once = run_fault(
       "1 SYNC of TPDOs dropped", [] { control("drop-tpdos 10 1"); }, 200);
-  ASSERT_TRUE(once.error.empty()) << once.error;
-  EXPECT_EQ(once.fault.code, safety::FaultCode::kNone) << once.fault_text;
-  EXPECT_EQ(once.fault_tick, 0U);
+  expect_tolerated(once);
   const std::uint32_t max_age = config_.safety.max_feedback_age_cycles;
   const FaultClient many = run_fault(
       "20 SYNCs of TPDOs dropped", [] { control("drop-tpdos 10 20"); }, 100);
   finish();
-  ASSERT_TRUE(many.error.empty()) << many.error;
-  EXPECT_EQ(many.fault.code, safety::FaultCode::kStaleFeedback) << many.fault_text;
-  EXPECT_EQ(many.fault.joint, 0) << many.fault_text;
-  ASSERT_GT(many.fault_tick, 0U);
   // Age max_age + 1 is the first that trips; + 3 cycles for the injection's latency (the FIFO
-  // write, the emulator's next loop, the SYNC in flight).
-  EXPECT_LE(many.fault_tick - many.injected_tick, max_age + 1 + 3U);
-  // Torque is off at the fault; the drive's own state cannot be confirmed while its TPDOs are
-  // missing, so the bus reports it faulted (0x8250) once the age passes stale_fault_cycles: the
-  // safe state is seen stale_fault_cycles - max_age cycles after the fault, + 2 of slack.
-  ASSERT_GT(many.safe_tick, 0U);
+  // write, the emulator's next loop, the SYNC in flight). Torque is off at the fault; the drive's
+  // own state cannot be confirmed while its TPDOs are missing, so the bus reports it faulted
+  // (0x8250) once the age passes stale_fault_cycles: the safe state is seen stale_fault_cycles -
+  // max_age cycles after the fault, + 2 of slack.
   const std::uint32_t bus_stale = config_.canopen.stale_fault_cycles;
   ASSERT_GT(bus_stale, max_age);
-  EXPECT_LE(many.safe_tick - many.fault_tick, bus_stale - max_age + 2U);
+  expect_stale_fault(many, max_age + 1 + 3U, bus_stale - max_age + 2U);
 }
 
 TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelaysFault) {
@@ -778,26 +790,17 @@ TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelay
   const FaultClient late = run_fault(
       "TPDOs 6 ms late", [] { control("delay-tpdos 10 6"); }, 200);
   control("delay-tpdos 10 0");
-  ASSERT_TRUE(late.error.empty()) << late.error;
-  EXPECT_EQ(late.fault.code, safety::FaultCode::kNone) << late.fault_text;
-  EXPECT_EQ(late.fault_tick, 0U);
+  expect_tolerated(late);
   // 40 ms late (10 periods): the first delayed TPDO comes 10 cycles after the injection, so the
-  // age passes max_feedback_age_cycles first: stale feedback.
+  // age passes max_feedback_age_cycles first: stale feedback. Torque is off at the fault; the
+  // drive's disabled statusword comes back 40 ms late, with the rest of its TPDOs: 10 periods + 2
+  // of slack.
   const std::uint32_t max_age = config_.safety.max_feedback_age_cycles;
   const FaultClient later = run_fault(
       "TPDOs 40 ms late", [] { control("delay-tpdos 10 40"); }, 100);
-  const std::string summary = read_file(kEmulatorOut);
   finish();
-  ASSERT_TRUE(later.error.empty()) << later.error;
-  EXPECT_EQ(later.fault.code, safety::FaultCode::kStaleFeedback) << later.fault_text;
-  EXPECT_EQ(later.fault.joint, 0) << later.fault_text;
-  ASSERT_GT(later.fault_tick, 0U);
-  EXPECT_LE(later.fault_tick - later.injected_tick, max_age + 1 + 3U);
-  ASSERT_GT(later.safe_tick, 0U);
-  // Torque is off at the fault; the drive's disabled statusword comes back 40 ms late, with the
-  // rest of its TPDOs: 10 periods + 2 of slack.
   const auto delay_cycles = static_cast<std::uint64_t>(std::ceil(40.0 / period_ms(config_)));
-  EXPECT_LE(later.safe_tick - later.fault_tick, delay_cycles + 2U);
+  expect_stale_fault(later, max_age + 1 + 3U, delay_cycles + 2U);
 }
 
 TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOverDds) {
