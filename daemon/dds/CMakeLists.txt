@@ -12,5 +12,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${TROCAR_LOOPBACK
 
 trocar_add_library(dds
   SOURCES src/entity.cpp src/qos.cpp src/participant.cpp src/waitset.cpp src/convert.cpp
-          src/tick_publisher.cpp ${CMAKE_CURRENT_BINARY_DIR}/loopback_config.cpp
+          src/tick_publisher.cpp src/matching.cpp src/liveliness_events.cpp
+          src/liveliness_keeper.cpp
+          ${CMAKE_CURRENT_BINARY_DIR}/loopback_config.cpp
   PUBLIC_DEPS trocar::idl CycloneDDS::ddsc trocar::trajectory trocar::control)

@@ -16,6 +16,24 @@ target_compile_definitions(integration_test PRIVATE
   TROCAR_IT_TROCARCTL="$<TARGET_FILE:trocarctl>"
   TROCAR_IT_LOOPBACK_CONFIG="${TROCAR_IT_LOOPBACK_CONFIG}")
 
+add_executable(delivery_test delivery_test.cpp)
+target_link_libraries(delivery_test PRIVATE trocar::warnings GTest::gtest GTest::gtest_main
+                      trocar::ctl trocar::dds)
+add_dependencies(delivery_test trocard trocarctl)
+target_compile_definitions(delivery_test PRIVATE
+  TROCAR_IT_TROCARD="$<TARGET_FILE:trocard>"
+  TROCAR_IT_TROCARCTL="$<TARGET_FILE:trocarctl>"
+  TROCAR_IT_LOOPBACK_CONFIG="${TROCAR_IT_LOOPBACK_CONFIG}")
+foreach(case
+    BurstTest.EveryCommandOfABurstGetsExactlyOneReplyAndAnEstopInItIsExecuted
+    BurstTest.EveryTrajectoryOfABurstGetsAStatus
+    DiscoveryTest.ReplyReachesAReaderTheDaemonDiscoversAfterItTookTheRequest
+    ClientLostTest.LiveClientIsNotDeclaredLostWhileAKilledOneIsWithinItsLease)
+  add_test(NAME integration.${case} COMMAND delivery_test --gtest_filter=${case} --gtest_color=no)
+  set_tests_properties(integration.${case} PROPERTIES TIMEOUT 180 LABELS "integration;dds"
+    ENVIRONMENT "CYCLONEDDS_URI=file://${TROCAR_IT_LOOPBACK_CONFIG}")
+endforeach()
+
 foreach(case
     HarnessTest.UsesOnlyTheLoopbackConfig
     EndToEndTest.EnableSendSucceedsRecordsRowsAndStatusGoesTrackingThenEnabled

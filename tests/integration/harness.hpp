@@ -20,6 +20,7 @@
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -158,6 +159,23 @@ struct CtlRun {
   std::string output;
   std::int64_t elapsed_ms = 0;
 };
+
+/// The trajectory id in `trocarctl send`'s output ("trajectory ID: accepted ...").
+inline std::string trajectory_id_of(const std::string& send_output) {
+  std::smatch m;
+  if (std::regex_search(send_output, m, std::regex("trajectory (\\S+): accepted"))) return m[1];
+  return "";
+}
+
+/// Waits until `p`'s output holds `needle` (bounded).
+inline bool wait_output(const Process& p, const std::string& needle, std::int64_t timeout_ms) {
+  const std::int64_t end = now_ms() + timeout_ms;
+  while (now_ms() < end) {
+    if (p.output().find(needle) != std::string::npos) return true;
+    std::this_thread::sleep_for(20ms);
+  }
+  return false;
+}
 
 /// One test case's arm(s) on its own domain.
 class Harness {

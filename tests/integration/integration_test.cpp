@@ -20,21 +20,6 @@ std::size_t count_lines(const std::string& text) {
   return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
 }
 
-std::string trajectory_id_of(const std::string& send_output) {
-  std::smatch m;
-  if (std::regex_search(send_output, m, std::regex("trajectory (\\S+): accepted"))) return m[1];
-  return "";
-}
-
-bool wait_output(const Process& p, const std::string& needle, std::int64_t timeout_ms) {
-  const std::int64_t end = now_ms() + timeout_ms;
-  while (now_ms() < end) {
-    if (p.output().find(needle) != std::string::npos) return true;
-    std::this_thread::sleep_for(20ms);
-  }
-  return false;
-}
-
 TEST(HarnessTest, UsesOnlyTheLoopbackConfig) {
   assert_loopback_only();
   // The check itself refuses what it must.

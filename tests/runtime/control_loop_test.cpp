@@ -113,6 +113,50 @@ TEST_F(ControlLoopTest, TelemetryCarriesPdAndNetworkTorqueSeparately) {
   EXPECT_GT(last.joints[0].delta3, 0.0);
 }
 
+TEST_F(ControlLoopTest, EstopIsQueuedAndExecutedFirstWhenTheCommandRingIsFull) {
+  run_ticks(5);
+  std::vector<std::uint64_t> queued;
+  for (;;) {
+    const auto seq = loop_.send_command(safety::Command::kHold);
+    if (seq == 0) break;
+    queued.push_back(seq);
+  }
+  ASSERT_EQ(queued.size(), kCommandRingDepth);
+  const auto estop = loop_.send_command(safety::Command::kEstop);
+  ASSERT_NE(estop, 0U) << "a full command ring must not refuse an e-stop";
+  run_ticks(1);
+  std::vector<std::uint64_t> order;
+  safety::CommandReply r;
+  while (loop_.poll_reply(r)) order.push_back(r.sequence);
+  ASSERT_EQ(order.size(), kCommandRingDepth + 1) << "one reply per command, none dropped";
+  EXPECT_EQ(order.front(), estop) << "the e-stop is executed before the commands queued before it";
+  EXPECT_EQ(loop_.status().state, safety::State::kEstop);
+}
+
+TEST_F(ControlLoopTest, CommandsWaitInTheRingWhileTheReplyRingIsFullAndNoReplyIsDropped) {
+  run_ticks(5);
+  // The service thread is late: it does not drain replies while three rings' worth of commands
+  // are sent. Every command still gets exactly one reply, in order.
+  std::vector<std::uint64_t> sent;
+  std::vector<std::uint64_t> replied;
+  for (int round = 0; round < 3; ++round) {
+    for (;;) {
+      const auto seq = loop_.send_command(safety::Command::kDisable);
+      if (seq == 0) break;
+      sent.push_back(seq);
+    }
+    run_ticks(2);
+  }
+  safety::CommandReply r;
+  for (int i = 0; i < 10; ++i) {
+    while (loop_.poll_reply(r)) replied.push_back(r.sequence);
+    run_ticks(1);
+  }
+  while (loop_.poll_reply(r)) replied.push_back(r.sequence);
+  EXPECT_GT(sent.size(), kCommandRingDepth);
+  EXPECT_EQ(replied, sent);
+}
+
 TEST_F(ControlLoopTest, DriveFaultLatchesTorqueOffAndNeedsResetThenEnable) {
   run_ticks(5);
   loop_.send_command(safety::Command::kEnable);

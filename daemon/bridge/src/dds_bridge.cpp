@@ -5,8 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 
+#include "log_text.hpp"
+#include "reply_gate.hpp"
 #include "trocar/dds/loopback_config.hpp"
 #include "trocar/dds/qos.hpp"
 
@@ -221,10 +224,17 @@ DdsBridge::DdsBridge(const runtime::DaemonConfig& config, const BridgeOptions& o
                          dds::trajectory_qos(config.arm_id, seconds(config.dds.client_lease_s))),
       command_reader_(participant_, command_topic_,
                       dds::command_qos(config.arm_id, seconds(config.dds.client_lease_s))),
-      reply_writer_(participant_, reply_topic_, dds::reply_qos(config.arm_id)),
-      status_writer_(participant_, status_topic_, dds::reply_qos(config.arm_id)),
+      reply_writer_(participant_, reply_topic_, dds::reply_writer_qos(config.arm_id)),
+      status_writer_(participant_, status_topic_, dds::reply_writer_qos(config.arm_id)),
       arm_writer_(participant_, arm_topic_, dds::arm_status_qos(config.arm_id)),
-      ticks_(participant_, config.arm_id, config.joint_names(), tick_options(config)) {
+      ticks_(participant_, config.arm_id, config.joint_names(), tick_options(config)),
+      reply_gate_(std::make_unique<ReplyGate<dds::CommandReplySample>>(
+          config.arm_id, reply_writer_, kReplyMaxWait, "CommandReply")),
+      status_gate_(std::make_unique<ReplyGate<dds::TrajectoryStatusSample>>(
+          config.arm_id, status_writer_, kReplyMaxWait, "TrajectoryStatus")),
+      command_writers_(command_reader_.get()),
+      trajectory_writers_(trajectory_reader_.get()),
+      liveliness_(trajectory_reader_.get()) {
   if (options.reliable_telemetry) {
     reliable_topic_ = std::make_unique<dds::Topic<dds::JointTelemetrySample>>(
         participant_, kReliableTelemetryTopic);
@@ -244,6 +254,7 @@ DdsBridge::DdsBridge(const runtime::DaemonConfig& config, const BridgeOptions& o
                 t.learning_rate_output, t.drive_state);
   }
   trajectory_reader_.set_status_mask(DDS_LIVELINESS_CHANGED_STATUS | DDS_DATA_AVAILABLE_STATUS);
+  liveliness_scratch_.reserve(dds::LivelinessEvents::kMaxPending);
   realtime_offset_ns_ = dds::realtime_minus_monotonic_ns();
   spdlog::info("DDS: arm '{}' (partition) on domain {}, config: {}", config_.arm_id,
                config_.dds.domain_id, config_text_);
@@ -258,27 +269,14 @@ dds::IncomingOptions DdsBridge::incoming() const {
   return o;
 }
 
-void DdsBridge::send_reply(const dds::Reply& reply) {
-  try {
-    dds::to_sample(config_.arm_id, reply, *reply_sample_);
-    const dds_return_t rc = reply_writer_.write(*reply_sample_);
-    if (rc < 0)
-      spdlog::warn("DDS: CommandReply '{}' not sent: {}", reply.id, dds::retcode_text(rc));
-  } catch (const std::exception& e) {
-    spdlog::error("DDS: CommandReply '{}' not sent: {}", reply.id, e.what());
-  }
+void DdsBridge::send_reply(const dds::Reply& reply,
+                           const std::optional<dds::ParticipantKey>& requester) {
+  reply_gate_->send(reply, requester, clock_ns(CLOCK_MONOTONIC));
 }
 
-void DdsBridge::send_status(const dds::Reply& reply) {
-  try {
-    dds::to_sample(config_.arm_id, reply, *status_sample_);
-    const dds_return_t rc = status_writer_.write(*status_sample_);
-    if (rc < 0) {
-      spdlog::warn("DDS: TrajectoryStatus '{}' not sent: {}", reply.id, dds::retcode_text(rc));
-    }
-  } catch (const std::exception& e) {
-    spdlog::error("DDS: TrajectoryStatus '{}' not sent: {}", reply.id, e.what());
-  }
+void DdsBridge::send_status(const dds::Reply& reply,
+                            const std::optional<dds::ParticipantKey>& requester) {
+  status_gate_->send(reply, requester, clock_ns(CLOCK_MONOTONIC));
 }
 
 void DdsBridge::on_start(runtime::ControlLoop& loop) {
@@ -289,9 +287,13 @@ void DdsBridge::on_start(runtime::ControlLoop& loop) {
 
 bool DdsBridge::poll(runtime::ControlLoop& loop) {
   realtime_offset_ns_ = dds::realtime_minus_monotonic_ns();
-  take_commands(loop);
+  take_commands();
+  forward_commands(loop);
   take_trajectories(loop);
   check_liveliness(loop);
+  const std::int64_t now_ns = clock_ns(CLOCK_MONOTONIC);
+  reply_gate_->flush(now_ns);
+  status_gate_->flush(now_ns);
   const auto now = Clock::now();
   if (now - last_progress_ >= seconds(config_.dds.status_period_s)) {
     publish_progress(clock_ns(CLOCK_MONOTONIC));
@@ -301,35 +303,63 @@ bool DdsBridge::poll(runtime::ControlLoop& loop) {
   return true;
 }
 
-void DdsBridge::take_commands(runtime::ControlLoop& loop) {
+void DdsBridge::take_commands() {
   const dds::IncomingOptions opts = incoming();
   const dds_return_t n = command_reader_.take(
-      [&](const dds::CommandSample& sample, const dds_sample_info_t&) {
+      [&](const dds::CommandSample& sample, const dds_sample_info_t& info) {
         ++counters_.commands_received;
+        const auto requester = command_writers_.of(info.publication_handle);
         auto r = dds::from_sample(sample, opts);
         if (!r) {
           ++counters_.commands_rejected;
           std::string id(sample.request_id, strnlen(sample.request_id, sizeof sample.request_id));
           if (id.size() >= sizeof sample.request_id) id = "?";
-          spdlog::warn("DDS: command '{}' refused: {}", id, r.refusal().text);
-          send_reply(dds::rejected(id, r.refusal()));
+          spdlog::warn("DDS: command {} refused: {}", log_text::quoted(id),
+                       log_text::printable(r.refusal().text));
+          send_reply(dds::rejected(id, r.refusal()), requester);
           return;
         }
         const dds::CommandRequest& c = r.value();
-        const std::uint64_t seq = loop.send_command(to_command(c.kind), to_mode(c.mode));
-        if (seq == 0) {
-          ++counters_.commands_rejected;
-          send_reply(dds::rejected(
-              c.request_id, dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kQueueFull),
-                                         "queue_full: the loop's command ring is full; retry"}));
+        PendingCommand pc{c.request_id, c.kind, c.mode, requester};
+        if (c.kind == dds::CommandKind::kEstop) {
+          queued_estops_.push_back(std::move(pc));  // never refused, never behind anything
           return;
         }
-        spdlog::info("DDS: command '{}' ({}) queued as #{}", c.request_id, dds::to_string(c.kind),
-                     seq);
-        commands_[seq] = PendingCommand{c.request_id, c.kind};
+        if (queued_commands_.size() >= kMaxQueuedCommands) {
+          ++counters_.commands_rejected;
+          send_reply(
+              dds::rejected(c.request_id,
+                            dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kQueueFull),
+                                         "queue_full: " + std::to_string(kMaxQueuedCommands) +
+                                             " commands are waiting for the loop; retry"}),
+              requester);
+          return;
+        }
+        queued_commands_.push_back(std::move(pc));
       },
-      64);
+      kMaxTakenPerCycle);
   if (n < 0) spdlog::warn("DDS: taking commands failed: {}", dds::retcode_text(n));
+}
+
+bool DdsBridge::forward(runtime::ControlLoop& loop, PendingCommand& c) {
+  const std::uint64_t seq = loop.send_command(to_command(c.kind), to_mode(c.mode));
+  if (seq == 0) return false;  // the loop's ring is full: stays queued, in order
+  if (!c.request_id.empty()) {
+    spdlog::info("DDS: command {} ({}) queued as #{}", log_text::quoted(c.request_id),
+                 dds::to_string(c.kind), seq);
+  }
+  commands_[seq] = std::move(c);
+  return true;
+}
+
+void DdsBridge::forward_commands(runtime::ControlLoop& loop) {
+  // E-stops first: in the loop they travel in their own ring, which is emptied before any other.
+  while (!queued_estops_.empty() && forward(loop, queued_estops_.front())) {
+    queued_estops_.pop_front();
+  }
+  while (!queued_commands_.empty() && forward(loop, queued_commands_.front())) {
+    queued_commands_.pop_front();
+  }
 }
 
 void DdsBridge::on_reply(const safety::CommandReply& reply) {
@@ -355,9 +385,9 @@ void DdsBridge::on_reply(const safety::CommandReply& reply) {
                     dds::to_string(pc.kind) + " refused in state " +
                     safety::to_string(reply.state) + " (" +
                     safety::to_string(reply.result.refusal) + ")";
-    spdlog::warn("DDS: command '{}' refused: {}", pc.request_id, r.reason_text);
+    spdlog::warn("DDS: command {} refused: {}", log_text::quoted(pc.request_id), r.reason_text);
   }
-  send_reply(r);
+  send_reply(r, pc.requester);
 }
 
 void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
@@ -365,14 +395,16 @@ void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
   const dds_return_t n = trajectory_reader_.take(
       [&](const dds::JointTrajectorySample& sample, const dds_sample_info_t& info) {
         ++counters_.trajectories_received;
+        const auto requester = trajectory_writers_.of(info.publication_handle);
         auto r = dds::from_sample(sample, opts);
         if (!r) {
           ++counters_.trajectories_rejected;
           std::string id(sample.trajectory_id,
                          strnlen(sample.trajectory_id, sizeof sample.trajectory_id));
           if (id.size() >= sizeof sample.trajectory_id) id = "?";
-          spdlog::warn("DDS: trajectory '{}' refused: {}", id, r.refusal().text);
-          send_status(dds::rejected(id, r.refusal()));
+          spdlog::warn("DDS: trajectory {} refused: {}", log_text::quoted(id),
+                       log_text::printable(r.refusal().text));
+          send_status(dds::rejected(id, r.refusal()), requester);
           return;
         }
         dds::TrajectoryRequest& req = r.value();
@@ -382,9 +414,11 @@ void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
             send_status(
                 dds::rejected(req.trajectory_id,
                               dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kDuplicateId),
-                                           "duplicate_id: trajectory_id: '" + req.trajectory_id +
-                                               "' is still in flight (daemon trajectory " +
-                                               std::to_string(id) + "); choose a new id"}));
+                                           "duplicate_id: trajectory_id: " +
+                                               log_text::quoted(req.trajectory_id) +
+                                               " is still in flight (daemon trajectory " +
+                                               std::to_string(id) + "); choose a new id"}),
+                requester);
             return;
           }
         }
@@ -393,64 +427,73 @@ void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
           ++counters_.trajectories_rejected;
           const std::string name = trajectory::to_string(s.violation.reason);
           const std::string text = s.text.rfind(name, 0) == 0 ? s.text : name + ": " + s.text;
-          spdlog::warn("DDS: trajectory '{}' refused: {}", req.trajectory_id, text);
+          spdlog::warn("DDS: trajectory {} refused: {}", log_text::quoted(req.trajectory_id),
+                       log_text::printable(text));
           send_status(dds::rejected(req.trajectory_id,
-                                    dds::Refusal{dds::reason_code(s.violation.reason), text}));
+                                    dds::Refusal{dds::reason_code(s.violation.reason), text}),
+                      requester);
           return;
         }
         Track t;
         t.client_id = req.trajectory_id;
         t.writer = info.publication_handle;
+        t.requester = requester;
         t.duration_s =
             req.trajectory.points.empty() ? 0.0 : req.trajectory.points.back().time_from_start;
         tracks_[s.id] = t;
         held_for_.clear();
-        spdlog::info("DDS: trajectory '{}' accepted as {} ({} points, {:.3f} s)", req.trajectory_id,
-                     s.id, req.trajectory.points.size(), t.duration_s);
+        spdlog::info("DDS: trajectory {} accepted as {} ({} points, {:.3f} s)",
+                     log_text::quoted(req.trajectory_id), s.id, req.trajectory.points.size(),
+                     t.duration_s);
         dds::Reply a;
         a.id = req.trajectory_id;
         a.outcome = dds::Outcome::kAccepted;
         a.reason_text = "accepted as daemon trajectory " + std::to_string(s.id);
         a.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
-        send_status(a);
+        send_status(a, requester);
       },
-      64);
+      kMaxTakenPerCycle);
   if (n < 0) spdlog::warn("DDS: taking trajectories failed: {}", dds::retcode_text(n));
 }
 
 void DdsBridge::check_liveliness(runtime::ControlLoop& loop) {
-  const dds_liveliness_changed_status_t s = trajectory_reader_.liveliness_changed();
-  // A writer that lost its lease (crashed, unplugged) turns not-alive; one deleted cleanly (a
-  // client that exits after its trajectory was accepted) just leaves, which is not a loss.
-  if (s.not_alive_count_change <= 0) return;
-  for (auto& [id, t] : tracks_) {
-    if (t.lost || t.writer != s.last_publication_handle) continue;
-    t.lost = true;
-    if (id != active_id_ && loop.status().trajectory_id != id) continue;  // queued, not running
-    ++counters_.liveliness_lost;
-    const bool hold = config_.dds.on_client_lost == runtime::ClientLostPolicy::kHold;
-    t.lost_text = "publisher_lost: the publisher of trajectory '" + t.client_id +
-                  "' lost liveliness (no sign of life within its lease; client crashed or "
-                  "unplugged); " +
-                  (hold ? "holding position (dds.on_client_lost: hold)"
-                        : "continuing (dds.on_client_lost: continue)");
-    spdlog::warn("DDS: {}", t.lost_text);
-    dds::Reply r;
-    r.id = t.client_id;
-    r.outcome = dds::Outcome::kAccepted;
-    r.reason_code = static_cast<std::uint16_t>(BridgeReason::kPublisherLost);
-    r.reason_text = t.lost_text;
-    r.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
-    send_status(r);
-    if (hold) {
-      held_for_ = t.lost_text;
-      const std::uint64_t seq = loop.send_command(safety::Command::kHold);
-      if (seq != 0) {
-        commands_[seq] = PendingCommand{"", dds::CommandKind::kHold};
-      } else {
-        spdlog::error("DDS: could not queue the hold after a lost publisher (command ring full)");
-      }
+  liveliness_scratch_.clear();
+  liveliness_.drain(liveliness_scratch_);
+  for (const dds::LivelinessEvent& ev : liveliness_scratch_) {
+    // Only a writer whose lease ran out (crashed, unplugged) is lost; one deleted cleanly (a
+    // client that exits after its trajectory was accepted) just leaves, which is not a loss.
+    if (!ev.lost) continue;
+    for (auto& [id, t] : tracks_) {
+      if (t.lost || t.writer != ev.writer) continue;
+      t.lost = true;
+      if (id != active_id_ && loop.status().trajectory_id != id) continue;  // queued, not running
+      on_publisher_lost(loop, t);
     }
+  }
+}
+
+void DdsBridge::on_publisher_lost(runtime::ControlLoop& loop, Track& t) {
+  ++counters_.liveliness_lost;
+  const bool hold = config_.dds.on_client_lost == runtime::ClientLostPolicy::kHold;
+  t.lost_text = "publisher_lost: the publisher of trajectory " + log_text::quoted(t.client_id) +
+                " lost liveliness (no sign of life within its lease; client crashed or "
+                "unplugged); " +
+                (hold ? "holding position (dds.on_client_lost: hold)"
+                      : "continuing (dds.on_client_lost: continue)");
+  spdlog::warn("DDS: {}", t.lost_text);
+  dds::Reply r;
+  r.id = t.client_id;
+  r.outcome = dds::Outcome::kAccepted;
+  r.reason_code = static_cast<std::uint16_t>(BridgeReason::kPublisherLost);
+  r.reason_text = t.lost_text;
+  r.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
+  send_status(r, t.requester);
+  if (hold) {
+    held_for_ = t.lost_text;
+    // Ahead of every queued client command: the arm stops before anything queued is acted on.
+    queued_commands_.push_front(
+        PendingCommand{"", dds::CommandKind::kHold, control::ControlMode::kPd, std::nullopt});
+    forward_commands(loop);
   }
 }
 
@@ -467,7 +510,7 @@ void DdsBridge::on_telemetry(const runtime::TelemetryRecord& rec) {
       r.outcome = dds::Outcome::kAccepted;
       r.reason_text = "running since tick " + std::to_string(rec.tick);
       r.stamp_realtime_ns = rec.time_ns + realtime_offset_ns_;
-      send_status(r);
+      send_status(r, it->second.requester);
     }
   }
   dds::TickRecord& t = tick_scratch_;
@@ -534,7 +577,7 @@ void DdsBridge::on_outcome(runtime::ControlLoop& loop, const trajectory::Outcome
     r.reason_code = static_cast<std::uint16_t>(BridgeReason::kPublisherLost);
     r.reason_text = t.lost_text + "; " + r.reason_text;
   }
-  send_status(r);
+  send_status(r, t.requester);
   if (o.id == active_id_) active_id_ = 0;
   publish_status(loop, true);
 }
@@ -552,7 +595,7 @@ void DdsBridge::publish_progress(std::int64_t now_mono_ns) {
       r.reason_text = t.lost_text;
     }
     r.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
-    send_status(r);
+    send_status(r, t.requester);
   }
 }
 
@@ -617,9 +660,28 @@ void DdsBridge::on_stop(runtime::ControlLoop& loop) {
     r.reason_code = dds::reason_code(trajectory::Reason::kStopped);
     r.reason_text = "stopped: the daemon stopped (trajectory " + std::to_string(id) + ")";
     r.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
-    send_status(r);
+    send_status(r, t.requester);
   }
   tracks_.clear();
+  // Commands the loop will never execute still get their one reply.
+  auto refuse = [this](const PendingCommand& c) {
+    if (c.request_id.empty()) return;
+    ++counters_.commands_rejected;
+    send_reply(dds::rejected(c.request_id,
+                             dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kStopping),
+                                          std::string("stopping: the daemon stopped before ") +
+                                              dds::to_string(c.kind) + " was executed"}),
+               c.requester);
+  };
+  for (const auto& [seq, c] : commands_) refuse(c);
+  for (const auto& c : queued_estops_) refuse(c);
+  for (const auto& c : queued_commands_) refuse(c);
+  commands_.clear();
+  queued_estops_.clear();
+  queued_commands_.clear();
+  // Whatever still waits for discovery goes out now (the process is about to leave the domain).
+  reply_gate_->flush(INT64_MAX);
+  status_gate_->flush(INT64_MAX);
   publish_status(loop, true);
 }
 

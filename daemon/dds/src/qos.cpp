@@ -43,6 +43,10 @@ Qos& Qos::keep_all() {
   dds_qset_history(qos_, DDS_HISTORY_KEEP_ALL, DDS_LENGTH_UNLIMITED);
   return *this;
 }
+Qos& Qos::resource_limits(std::int32_t max_samples) {
+  dds_qset_resource_limits(qos_, max_samples, DDS_LENGTH_UNLIMITED, max_samples);
+  return *this;
+}
 Qos& Qos::volatile_durability() {
   dds_qset_durability(qos_, DDS_DURABILITY_VOLATILE);
   return *this;
@@ -66,8 +70,9 @@ Qos& Qos::partition(std::string_view name) {
 
 Qos trajectory_qos(std::string_view arm_id, std::chrono::nanoseconds lease) {
   Qos q;
-  q.reliable()
-      .keep_last(kTrajectoryDepth)
+  q.reliable(kRequestMaxBlocking)
+      .keep_all()
+      .resource_limits(kTrajectoryLimit)
       .volatile_durability()
       .liveliness_automatic(lease)
       .partition(arm_id);
@@ -76,8 +81,9 @@ Qos trajectory_qos(std::string_view arm_id, std::chrono::nanoseconds lease) {
 
 Qos command_qos(std::string_view arm_id, std::chrono::nanoseconds lease) {
   Qos q;
-  q.reliable()
-      .keep_last(kCommandDepth)
+  q.reliable(kRequestMaxBlocking)
+      .keep_all()
+      .resource_limits(kCommandLimit)
       .volatile_durability()
       .liveliness_automatic(lease)
       .partition(arm_id);
@@ -86,7 +92,16 @@ Qos command_qos(std::string_view arm_id, std::chrono::nanoseconds lease) {
 
 Qos reply_qos(std::string_view arm_id) {
   Qos q;
-  q.reliable().keep_last(kReplyDepth).volatile_durability().partition(arm_id);
+  q.reliable().keep_all().resource_limits(kReplyLimit).volatile_durability().partition(arm_id);
+  return q;
+}
+
+Qos reply_writer_qos(std::string_view arm_id) {
+  Qos q;
+  q.reliable(kReplyMaxBlocking)
+      .keep_last(kReplyWriterDepth)
+      .volatile_durability()
+      .partition(arm_id);
   return q;
 }
 

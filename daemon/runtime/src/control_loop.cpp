@@ -47,8 +47,9 @@ ControlLoop::ControlLoop(const DaemonConfig& config, hal::JointBus& bus,
       controller_(config.controller),
       trajectories_(config.trajectory),
       supervisor_(config.safety),
-      commands_(64),
-      replies_(64),
+      estops_(kEstopRingDepth),
+      commands_(kCommandRingDepth),
+      replies_(2 * kCommandRingDepth),
       telemetry_(config.telemetry_ring) {
   validate(config_);
   if (n_ > kMaxJoints) {
@@ -124,7 +125,8 @@ std::uint64_t ControlLoop::send_command(safety::Command command, safety::Mode mo
   rec.sequence = next_sequence_;
   rec.command = command;
   rec.mode = mode;
-  if (!commands_.try_push(rec)) return 0;
+  auto& ring = command == safety::Command::kEstop ? estops_ : commands_;
+  if (!ring.try_push(rec)) return 0;
   return next_sequence_++;
 }
 
@@ -197,14 +199,19 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   // reference on enable, switch the law and arm the blend on set_mode, ...) come with this tick's
   // begin_cycle(), so no tick ever runs a new state with an old reference or law. They are judged
   // on the feedback of the previous tick.
+  // E-stops first, then the rest in order. A command is taken only while its reply has room, so
+  // no reply is ever dropped: what stays in the ring waits for the next tick (the reply ring is
+  // as deep as both command rings, so this holds back only when the service thread is late).
   safety::CommandRecord rec;
-  while (commands_.try_pop(rec)) {
+  auto execute = [this](const safety::CommandRecord& r) noexcept {
     safety::CommandReply reply;
-    reply.sequence = rec.sequence;
-    reply.result = supervisor_.command(rec.command, rec.mode);
+    reply.sequence = r.sequence;
+    reply.result = supervisor_.command(r.command, r.mode);
     reply.state = supervisor_.state();
-    replies_.try_push(reply);  // 64 deep, drained every service cycle; a drop is counted
-  }
+    (void)replies_.try_push(reply);  // room checked by the caller; RT thread is the only producer
+  };
+  while (replies_.size() < replies_.capacity() && estops_.try_pop(rec)) execute(rec);
+  while (replies_.size() < replies_.capacity() && commands_.try_pop(rec)) execute(rec);
 
   const hal::HalStatus hs = bus_.read(feedback_);
   if (hs == hal::HalStatus::kBusError || hs == hal::HalStatus::kSizeMismatch) ++hal_errors_;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <thread>
 
+#include "trocar/dds/liveliness_keeper.hpp"
 #include "trocar/dds/loopback_config.hpp"
 #include "trocar/dds/qos.hpp"
 
@@ -24,6 +25,15 @@ std::string no_daemon(const ClientOptions& o, const std::string& what) {
   std::snprintf(buf, sizeof buf, "%g", o.timeout_s);
   return "no daemon answered within " + std::string(buf) + " s (arm '" + o.arm + "', domain " +
          std::to_string(o.domain) + "): " + what;
+}
+
+// A keep-all request reader that stayed full for kRequestMaxBlocking: the daemon is not taking.
+std::string backpressure(const char* what) {
+  return std::string("the daemon did not take the ") + what + " within " +
+         std::to_string(
+             std::chrono::duration_cast<std::chrono::milliseconds>(dds::kRequestMaxBlocking)
+                 .count()) +
+         " ms (its request queue is full: back-pressure); nothing was sent, retry";
 }
 
 dds::ParticipantOptions participant_options(const ClientOptions& o) {
@@ -94,6 +104,10 @@ dds::ArmState Client::wait_status(double timeout_s) {
 
 void Client::wait_matched_commands() {
   if (!command_writer_) {
+    if (!keeper_) {
+      keeper_ =
+          std::make_unique<dds::LivelinessKeeper>(participant_.get(), seconds(options_.lease_s));
+    }
     command_writer_ = std::make_unique<dds::Writer<dds::CommandSample>>(
         participant_, command_topic_, dds::command_qos(options_.arm, seconds(options_.lease_s)));
     reply_reader_ = std::make_unique<dds::Reader<dds::CommandReplySample>>(
@@ -111,6 +125,10 @@ void Client::wait_matched_commands() {
 
 void Client::wait_matched_trajectories() {
   if (!trajectory_writer_) {
+    if (!keeper_) {
+      keeper_ =
+          std::make_unique<dds::LivelinessKeeper>(participant_.get(), seconds(options_.lease_s));
+    }
     trajectory_writer_ = std::make_unique<dds::Writer<dds::JointTrajectorySample>>(
         participant_, trajectory_topic_,
         dds::trajectory_qos(options_.arm, seconds(options_.lease_s)));
@@ -137,6 +155,7 @@ dds::Reply Client::command(dds::CommandKind kind, control::ControlMode mode) {
   dds::Sample<dds::CommandSample> sample;
   dds::to_sample(options_.arm, req, *sample);
   const dds_return_t rc = command_writer_->write(*sample);
+  if (rc == DDS_RETCODE_TIMEOUT) throw CtlError(kExitNoDaemon, backpressure("command"));
   if (rc < 0)
     throw CtlError(kExitError, std::string("writing the command: ") + dds::retcode_text(rc));
   const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
@@ -169,6 +188,7 @@ std::string Client::send(const trajectory::JointTrajectory& trajectory, std::str
   }
   last_write_ns_ = realtime_ns();
   const dds_return_t rc = trajectory_writer_->write(*sample);
+  if (rc == DDS_RETCODE_TIMEOUT) throw CtlError(kExitNoDaemon, backpressure("trajectory"));
   if (rc < 0) {
     throw CtlError(kExitError, std::string("writing the trajectory: ") + dds::retcode_text(rc));
   }

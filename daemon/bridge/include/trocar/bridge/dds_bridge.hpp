@@ -14,9 +14,16 @@
 /// code (idl/README.md) and a text naming the field and the value. Every accepted trajectory gets
 /// ACCEPTED at once, ACCEPTED again when its first tick ran (progress 0, stamp = that tick) and
 /// with progress every status period, then exactly one final outcome.
+///
+/// Nothing is lost on the way in: the request readers are keep-all with resource limits (a burst
+/// beyond them blocks the client's write, which it sees), every service cycle takes everything
+/// they hold, and commands wait in the bridge, in order, until the loop's ring has room; e-stops
+/// go ahead of every other command. Nothing is lost on the way out: a reply waits until the
+/// reply writer has matched its requester's reader (ReplyGate).
 
 #include <chrono>
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <memory>
 #include <optional>
@@ -25,6 +32,8 @@
 
 #include "trocar/dds/convert.hpp"
 #include "trocar/dds/endpoint.hpp"
+#include "trocar/dds/liveliness_events.hpp"
+#include "trocar/dds/matching.hpp"
 #include "trocar/dds/participant.hpp"
 #include "trocar/dds/tick_publisher.hpp"
 #include "trocar/runtime/daemon_config.hpp"
@@ -36,7 +45,8 @@ namespace trocar::bridge {
 enum class BridgeReason : std::uint16_t {
   kDuplicateId = 105,     ///< a trajectory id that is still in flight.
   kPublisherLost = 106,   ///< the active trajectory's publisher lost liveliness.
-  kQueueFull = 107,       ///< the loop's command ring had no room; retry.
+  kQueueFull = 107,       ///< kMaxQueuedCommands commands were already waiting; retry.
+  kStopping = 108,        ///< the daemon stopped before the command was executed.
   kSupervisorBase = 200,  ///< 200 + safety::Refusal: the supervisor refused the command.
 };
 /// Reason code of a supervisor refusal (200 + the safety::Refusal value).
@@ -54,6 +64,17 @@ struct BridgeOptions {
 inline constexpr const char* kReliableTelemetryTopic = "trocar/v1/joint_telemetry_reliable";
 /// History of the reliable telemetry writer (samples kept for a slow reader; 2 s at 1 kHz).
 inline constexpr std::int32_t kReliableTelemetryDepth = 2000;
+
+/// Commands the bridge holds for the loop at most (beyond: refused with kQueueFull).
+inline constexpr std::size_t kMaxQueuedCommands = 4096;
+/// Samples taken from one request reader in one service cycle at most (bounds the cycle; what
+/// is left is taken in the next one, and the reader's limit makes the client wait meanwhile).
+inline constexpr std::size_t kMaxTakenPerCycle = 1024;
+/// Longest a reply waits for its requester's reader to be discovered.
+inline constexpr std::chrono::nanoseconds kReplyMaxWait = std::chrono::seconds(5);
+
+template <class S>
+class ReplyGate;
 
 /// The DDS bridge of one arm. Lifecycle (constructor) may throw; the ServiceClient calls do not.
 class DdsBridge : public runtime::ServiceClient {
@@ -79,6 +100,7 @@ class DdsBridge : public runtime::ServiceClient {
   struct Track {
     std::string client_id;
     dds_instance_handle_t writer = 0;
+    std::optional<dds::ParticipantKey> requester;
     double duration_s = 0.0;
     std::int64_t first_tick_ns = 0;  // CLOCK_MONOTONIC of the first tick that used it
     bool started = false;
@@ -88,15 +110,20 @@ class DdsBridge : public runtime::ServiceClient {
   struct PendingCommand {
     std::string request_id;  // empty: the bridge's own (a hold after a lost publisher)
     dds::CommandKind kind = dds::CommandKind::kHold;
+    control::ControlMode mode = control::ControlMode::kPd;
+    std::optional<dds::ParticipantKey> requester;
   };
 
-  void take_commands(runtime::ControlLoop& loop);
+  void take_commands();
+  void forward_commands(runtime::ControlLoop& loop);
+  bool forward(runtime::ControlLoop& loop, PendingCommand& c);
   void take_trajectories(runtime::ControlLoop& loop);
   void check_liveliness(runtime::ControlLoop& loop);
+  void on_publisher_lost(runtime::ControlLoop& loop, Track& track);
   void publish_progress(std::int64_t now_mono_ns);
   void publish_status(runtime::ControlLoop& loop, bool force);
-  void send_reply(const dds::Reply& reply);
-  void send_status(const dds::Reply& reply);
+  void send_reply(const dds::Reply& reply, const std::optional<dds::ParticipantKey>& requester);
+  void send_status(const dds::Reply& reply, const std::optional<dds::ParticipantKey>& requester);
   [[nodiscard]] dds::IncomingOptions incoming() const;
 
   runtime::DaemonConfig config_;
@@ -118,13 +145,19 @@ class DdsBridge : public runtime::ServiceClient {
   std::unique_ptr<dds::Writer<dds::JointTelemetrySample>> reliable_writer_;
   dds::Sample<dds::JointTelemetrySample> reliable_sample_;
 
-  dds::Sample<dds::CommandReplySample> reply_sample_;
-  dds::Sample<dds::TrajectoryStatusSample> status_sample_;
+  std::unique_ptr<ReplyGate<dds::CommandReplySample>> reply_gate_;
+  std::unique_ptr<ReplyGate<dds::TrajectoryStatusSample>> status_gate_;
+  dds::WriterParticipants command_writers_;
+  dds::WriterParticipants trajectory_writers_;
+  dds::LivelinessEvents liveliness_;
+  std::vector<dds::LivelinessEvent> liveliness_scratch_;
   dds::Sample<dds::ArmStatusSample> arm_sample_;
   dds::TickRecord tick_scratch_{};
 
   std::map<std::uint64_t, Track> tracks_;             // daemon id → client id (in flight)
   std::map<std::uint64_t, PendingCommand> commands_;  // command sequence → request
+  std::deque<PendingCommand> queued_estops_;          // taken, not yet in the loop's ring
+  std::deque<PendingCommand> queued_commands_;        // taken, not yet in the loop's ring
   trocar_v1_ArmCounters counters_{};
   std::uint64_t active_id_ = 0;  // daemon id of the trajectory the loop runs
   std::int64_t realtime_offset_ns_ = 0;

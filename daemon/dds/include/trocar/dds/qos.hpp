@@ -28,6 +28,10 @@ class Qos {
   Qos& best_effort();
   Qos& keep_last(std::int32_t depth);
   Qos& keep_all();
+  /// Resource limits: at most `max_samples` samples held (a keep-all history that reaches it
+  /// stops accepting: a reliable reader then withholds its acknowledgement, so the writer blocks
+  /// — back-pressure — instead of anything being overwritten).
+  Qos& resource_limits(std::int32_t max_samples);
   Qos& volatile_durability();
   /// The writer keeps its last samples (per the history) for readers that join later.
   Qos& transient_local();
@@ -51,10 +55,27 @@ class Qos {
   return static_cast<dds_duration_t>(d.count());
 }
 
-/// History depths of the QoS table.
-inline constexpr std::int32_t kTrajectoryDepth = 4;
-inline constexpr std::int32_t kCommandDepth = 16;
-inline constexpr std::int32_t kReplyDepth = 32;
+/// @name Histories of the QoS table.
+/// Requests (trajectories, commands) and replies are keep-all with resource limits: nothing is
+/// ever overwritten. A full reader withholds acknowledgements, so a client's write blocks for at
+/// most kRequestMaxBlocking and then fails with DDS_RETCODE_TIMEOUT (back-pressure it sees).
+/// @{
+/// Trajectories held by a reader or writer at once (up to ~400 KiB each at the IDL bounds).
+inline constexpr std::int32_t kTrajectoryLimit = 32;
+/// Commands held by a reader or writer at once.
+inline constexpr std::int32_t kCommandLimit = 256;
+/// Replies (CommandReply, TrajectoryStatus) held by a client's reader.
+inline constexpr std::int32_t kReplyLimit = 4096;
+/// Replies the daemon's writers keep for retransmission. Keep-last (per arm) and small enough
+/// that a client which stops acknowledging (stopped, or its reader full) can never make Cyclone
+/// throttle the daemon's writes: 64 replies of at most ~400 bytes stay below Cyclone's initial
+/// unacknowledged-bytes mark (WhcHighInit, 30 kB), so a write never waits for such a client.
+inline constexpr std::int32_t kReplyWriterDepth = 64;
+/// Longest a client's write of a request blocks on a full daemon before it fails.
+inline constexpr std::chrono::nanoseconds kRequestMaxBlocking = std::chrono::seconds(1);
+/// Longest the daemon's write of a reply may block (it runs on the service thread).
+inline constexpr std::chrono::nanoseconds kReplyMaxBlocking = std::chrono::milliseconds(5);
+/// @}
 
 /// Default lease of the liveliness of trajectory and command publishers (the daemon holds when
 /// the publisher of the active trajectory is not heard from for this long).
@@ -63,16 +84,24 @@ inline constexpr std::chrono::nanoseconds kDefaultLivelinessLease = std::chrono:
 /// requesting a longer one is compatible).
 inline constexpr std::chrono::nanoseconds kDefaultStreamDeadline = std::chrono::milliseconds(100);
 
-/// @name The QoS table. Same QoS for writers and readers of a topic; `arm_id` is the partition.
+/// @name The QoS table. Same QoS for writers and readers of a topic unless said; `arm_id` is the
+/// partition.
 /// @{
-/// JointTrajectory: reliable, keep-last kTrajectoryDepth, volatile, liveliness automatic(lease).
+/// JointTrajectory: reliable (writes block ≤ kRequestMaxBlocking), keep-all with
+/// kTrajectoryLimit, volatile, liveliness automatic(lease).
 [[nodiscard]] Qos trajectory_qos(std::string_view arm_id,
                                  std::chrono::nanoseconds lease = kDefaultLivelinessLease);
-/// Command: reliable, keep-last kCommandDepth, volatile, liveliness automatic(lease).
+/// Command: reliable (writes block ≤ kRequestMaxBlocking), keep-all with kCommandLimit, volatile,
+/// liveliness automatic(lease).
 [[nodiscard]] Qos command_qos(std::string_view arm_id,
                               std::chrono::nanoseconds lease = kDefaultLivelinessLease);
-/// CommandReply and TrajectoryStatus: reliable, keep-last kReplyDepth, volatile.
+/// CommandReply and TrajectoryStatus readers: reliable, keep-all with kReplyLimit, volatile.
 [[nodiscard]] Qos reply_qos(std::string_view arm_id);
+/// The daemon's CommandReply and TrajectoryStatus writers: reliable (writes block at most
+/// kReplyMaxBlocking), keep-last kReplyWriterDepth, volatile. The daemon writes a reply only once
+/// the writer has matched the requester's reader (trocar::bridge::ReplyGate), so a first request
+/// is answered even while discovery is still under way.
+[[nodiscard]] Qos reply_writer_qos(std::string_view arm_id);
 /// ArmStatus: reliable, transient-local, keep-last 1 (a late joiner gets the current state).
 [[nodiscard]] Qos arm_status_qos(std::string_view arm_id);
 /// JointSetpoint and JointTelemetry: best-effort, keep-last 1, volatile, deadline.

@@ -30,6 +30,13 @@ namespace trocar::runtime {
 
 /// Most joints one loop serves (the Table 1 arm has 11).
 inline constexpr std::size_t kMaxJoints = 12;
+/// Operator commands in flight between the service and the RT thread (and so replies).
+inline constexpr std::size_t kCommandRingDepth = 64;
+/// E-stops in flight (their own ring, emptied first).
+inline constexpr std::size_t kEstopRingDepth = 8;
+// The reply ring (2 × kCommandRingDepth, a power of two) holds a reply for every command of both
+// rings, so the RT thread holds commands back only while the service thread is late.
+static_assert(kEstopRingDepth <= kCommandRingDepth);
 
 /// One joint of a telemetry record (plain data).
 struct JointTelemetry {
@@ -112,7 +119,10 @@ class ControlLoop {
     return trajectories_.describe(o);
   }
   /// Queues an operator command; its reply arrives through poll_reply() with the sequence.
-  /// @return the sequence number, or 0 if the command ring is full.
+  /// An e-stop travels in its own ring, which the RT thread empties before any other command, so
+  /// it is never behind anything else and never waits for room the others took.
+  /// @return the sequence number, or 0 if the command's ring is full (nothing was queued: keep
+  ///         the command and send it again after the next poll_reply()).
   std::uint64_t send_command(safety::Command command, safety::Mode mode = safety::Mode::kPd);
   bool poll_reply(safety::CommandReply& out) { return replies_.try_pop(out); }
   bool poll_telemetry(TelemetryRecord& out) { return telemetry_.try_pop(out); }
@@ -177,6 +187,7 @@ class ControlLoop {
   trajectory::TrajectoryManager trajectories_;
   safety::Supervisor supervisor_;
 
+  rt::SpscRing<safety::CommandRecord> estops_;
   rt::SpscRing<safety::CommandRecord> commands_;
   rt::SpscRing<safety::CommandReply> replies_;
   rt::SpscRing<TelemetryRecord> telemetry_;

@@ -17,6 +17,7 @@
 
 #include "trocar/dds/convert.hpp"
 #include "trocar/dds/endpoint.hpp"
+#include "trocar/dds/liveliness_keeper.hpp"
 #include "trocar/dds/participant.hpp"
 
 namespace trocar::ctl {
@@ -117,6 +118,8 @@ class Client {
   dds::Topic<dds::TrajectoryStatusSample> status_topic_;
   dds::Topic<dds::ArmStatusSample> arm_topic_;
   dds::Reader<dds::ArmStatusSample> arm_reader_;
+  // Asserts this client's liveliness while it has a writer (see dds::LivelinessKeeper).
+  std::unique_ptr<dds::LivelinessKeeper> keeper_;
   std::unique_ptr<dds::Writer<dds::CommandSample>> command_writer_;
   std::unique_ptr<dds::Reader<dds::CommandReplySample>> reply_reader_;
   std::unique_ptr<dds::Writer<dds::JointTrajectorySample>> trajectory_writer_;

@@ -1,0 +1,319 @@
+// Nothing silently lost between a client and trocard: every request of a burst gets exactly one
+// reply, a reply reaches a client whose reader the daemon discovered late, and a live client is
+// not declared lost while a killed one is. Real trocard, raw DDS clients built on trocar::dds (the
+// QoS table every client uses), loopback only (harness.hpp).
+
+#include <signal.h>
+
+#include <map>
+#include <set>
+
+#include "harness.hpp"
+#include "trocar/ctl/client.hpp"
+#include "trocar/dds/convert.hpp"
+#include "trocar/dds/endpoint.hpp"
+#include "trocar/dds/qos.hpp"
+
+namespace trocar::integration {
+namespace {
+
+/// A plain DDS client of one arm: a command writer and a reply reader, a trajectory writer and a
+/// status reader, each created on demand.
+class RawClient {
+ public:
+  RawClient(int domain, std::string arm)
+      : arm_(std::move(arm)),
+        participant_(dds::ParticipantOptions{static_cast<dds_domainid_t>(domain), kLoopbackConfig}),
+        command_topic_(participant_),
+        reply_topic_(participant_),
+        trajectory_topic_(participant_),
+        status_topic_(participant_) {}
+
+  void make_command_writer() {
+    command_writer_ = std::make_unique<dds::Writer<dds::CommandSample>>(
+        participant_, command_topic_, dds::command_qos(arm_, 250ms));
+  }
+  void make_reply_reader() {
+    reply_reader_ = std::make_unique<dds::Reader<dds::CommandReplySample>>(
+        participant_, reply_topic_, dds::reply_qos(arm_));
+  }
+  void make_trajectory_writer() {
+    trajectory_writer_ = std::make_unique<dds::Writer<dds::JointTrajectorySample>>(
+        participant_, trajectory_topic_, dds::trajectory_qos(arm_, 250ms));
+  }
+  void make_status_reader() {
+    status_reader_ = std::make_unique<dds::Reader<dds::TrajectoryStatusSample>>(
+        participant_, status_topic_, dds::reply_qos(arm_));
+  }
+
+  template <class E>
+  static bool wait_matched(const E& endpoint, std::int64_t timeout_ms) {
+    const std::int64_t end = now_ms() + timeout_ms;
+    while (now_ms() < end) {
+      if constexpr (requires { endpoint.publication_matched(); }) {
+        if (endpoint.publication_matched().current_count > 0) return true;
+      } else {
+        if (endpoint.subscription_matched().current_count > 0) return true;
+      }
+      std::this_thread::sleep_for(2ms);
+    }
+    return false;
+  }
+
+  dds_return_t command(const std::string& id, dds::CommandKind kind) {
+    dds::CommandRequest req;
+    req.request_id = id;
+    req.kind = kind;
+    dds::Sample<dds::CommandSample> s;
+    dds::to_sample(arm_, req, *s);
+    return command_writer_->write(*s);
+  }
+
+  dds_return_t trajectory(const std::string& id) {
+    dds::TrajectoryRequest req;
+    req.trajectory_id = id;
+    trajectory::TrajectoryPoint p;
+    p.positions = {0.05, 0.0};
+    p.time_from_start = 1.0;
+    req.trajectory.joint_names = {"joint_10", "joint_11"};
+    req.trajectory.points.push_back(p);
+    dds::Sample<dds::JointTrajectorySample> s;
+    dds::to_sample(arm_, req, *s);
+    return trajectory_writer_->write(*s);
+  }
+
+  /// Takes replies into `got` (id → replies seen) until `want` ids have one or the time is up.
+  void collect_replies(std::map<std::string, std::vector<dds::Reply>>& got, std::size_t want,
+                       std::int64_t timeout_ms) {
+    const std::int64_t end = now_ms() + timeout_ms;
+    while (now_ms() < end && got.size() < want) {
+      (void)reply_reader_->take(
+          [&](const dds::CommandReplySample& s, const dds_sample_info_t&) {
+            auto r = dds::from_sample(s);
+            if (r) got[r.value().id].push_back(r.value());
+          },
+          4096);
+      std::this_thread::sleep_for(1ms);
+    }
+    // A little longer: a duplicate would show now.
+    std::this_thread::sleep_for(200ms);
+    (void)reply_reader_->take(
+        [&](const dds::CommandReplySample& s, const dds_sample_info_t&) {
+          auto r = dds::from_sample(s);
+          if (r) got[r.value().id].push_back(r.value());
+        },
+        4096);
+  }
+
+  void collect_statuses(std::map<std::string, std::vector<dds::Reply>>& got, std::size_t want,
+                        std::int64_t timeout_ms) {
+    const std::int64_t end = now_ms() + timeout_ms;
+    while (now_ms() < end && got.size() < want) {
+      (void)status_reader_->take(
+          [&](const dds::TrajectoryStatusSample& s, const dds_sample_info_t&) {
+            auto r = dds::from_sample(s);
+            if (r) got[r.value().id].push_back(r.value());
+          },
+          4096);
+      std::this_thread::sleep_for(1ms);
+    }
+  }
+
+  dds::Writer<dds::CommandSample>& command_writer() { return *command_writer_; }
+  dds::Reader<dds::CommandReplySample>& reply_reader() { return *reply_reader_; }
+  dds::Writer<dds::JointTrajectorySample>& trajectory_writer() { return *trajectory_writer_; }
+  dds::Reader<dds::TrajectoryStatusSample>& status_reader() { return *status_reader_; }
+
+ private:
+  std::string arm_;
+  dds::Participant participant_;
+  dds::Topic<dds::CommandSample> command_topic_;
+  dds::Topic<dds::CommandReplySample> reply_topic_;
+  dds::Topic<dds::JointTrajectorySample> trajectory_topic_;
+  dds::Topic<dds::TrajectoryStatusSample> status_topic_;
+  std::unique_ptr<dds::Writer<dds::CommandSample>> command_writer_;
+  std::unique_ptr<dds::Reader<dds::CommandReplySample>> reply_reader_;
+  std::unique_ptr<dds::Writer<dds::JointTrajectorySample>> trajectory_writer_;
+  std::unique_ptr<dds::Reader<dds::TrajectoryStatusSample>> status_reader_;
+};
+
+void stop(Process& d) {
+  d.kill(SIGTERM);
+  EXPECT_EQ(d.wait_exit(15000).value_or(-1), 0) << d.output();
+}
+
+TEST(BurstTest, EveryCommandOfABurstGetsExactlyOneReplyAndAnEstopInItIsExecuted) {
+  assert_loopback_only();
+  Harness h(40);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm);
+  ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
+  RawClient c(h.domain(), arm);
+  c.make_command_writer();
+  c.make_reply_reader();
+  ASSERT_TRUE(RawClient::wait_matched(c.command_writer(), 10000));
+  ASSERT_TRUE(RawClient::wait_matched(c.reply_reader(), 10000));
+  // 2000 commands back to back, an e-stop in the middle: holds first (accepted while enabled),
+  // then after the e-stop every command is refused in state estop. None may vanish.
+  constexpr int kCount = 2000;
+  constexpr int kEstopAt = 1000;
+  int backpressure = 0;
+  for (int i = 0; i < kCount; ++i) {
+    const auto kind = i == kEstopAt ? dds::CommandKind::kEstop : dds::CommandKind::kHold;
+    dds_return_t rc = c.command("burst-" + std::to_string(i), kind);
+    while (rc == DDS_RETCODE_TIMEOUT) {  // back-pressure: the writer sees it and writes again
+      ++backpressure;
+      rc = c.command("burst-" + std::to_string(i), kind);
+    }
+    ASSERT_EQ(rc, DDS_RETCODE_OK) << "write " << i << ": " << dds::retcode_text(rc);
+  }
+  std::map<std::string, std::vector<dds::Reply>> got;
+  c.collect_replies(got, kCount, 60000);
+  int missing = 0;
+  int duplicated = 0;
+  for (int i = 0; i < kCount; ++i) {
+    const auto it = got.find("burst-" + std::to_string(i));
+    if (it == got.end()) {
+      ++missing;
+    } else if (it->second.size() != 1) {
+      ++duplicated;
+    }
+  }
+  EXPECT_EQ(missing, 0) << "commands without a reply (of " << kCount << ")";
+  EXPECT_EQ(duplicated, 0) << "commands with more than one reply";
+  EXPECT_EQ(got.size(), static_cast<std::size_t>(kCount)) << "replies to ids never sent";
+  const auto e = got.find("burst-" + std::to_string(kEstopAt));
+  ASSERT_NE(e, got.end());
+  EXPECT_EQ(e->second.front().outcome, dds::Outcome::kSucceeded) << e->second.front().reason_text;
+  // Everything written after the e-stop was judged after it.
+  for (int i = kEstopAt + 1; i < kCount; ++i) {
+    const auto it = got.find("burst-" + std::to_string(i));
+    if (it == got.end()) continue;
+    EXPECT_EQ(it->second.front().outcome, dds::Outcome::kRejected)
+        << it->second.front().reason_text;
+    if (it->second.front().outcome != dds::Outcome::kRejected) break;
+  }
+  EXPECT_EQ(h.state(arm), "estop");
+  std::printf("burst: %d commands, %zu answered, %d writes saw back-pressure\n", kCount, got.size(),
+              backpressure);
+  stop(*d);
+}
+
+TEST(BurstTest, EveryTrajectoryOfABurstGetsAStatus) {
+  assert_loopback_only();
+  Harness h(41);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm);
+  RawClient c(h.domain(), arm);
+  c.make_trajectory_writer();
+  c.make_status_reader();
+  ASSERT_TRUE(RawClient::wait_matched(c.trajectory_writer(), 10000));
+  ASSERT_TRUE(RawClient::wait_matched(c.status_reader(), 10000));
+  // The arm is disabled: every trajectory is refused, and each refusal must arrive.
+  constexpr int kCount = 64;
+  for (int i = 0; i < kCount; ++i) {
+    dds_return_t rc = c.trajectory("traj-" + std::to_string(i));
+    while (rc == DDS_RETCODE_TIMEOUT) rc = c.trajectory("traj-" + std::to_string(i));
+    ASSERT_EQ(rc, DDS_RETCODE_OK) << dds::retcode_text(rc);
+  }
+  std::map<std::string, std::vector<dds::Reply>> got;
+  c.collect_statuses(got, kCount, 30000);
+  EXPECT_EQ(got.size(), static_cast<std::size_t>(kCount));
+  for (const auto& [id, replies] : got) {
+    ASSERT_EQ(replies.size(), 1u) << id;
+    EXPECT_EQ(replies.front().outcome, dds::Outcome::kRejected) << replies.front().reason_text;
+  }
+  stop(*d);
+}
+
+TEST(DiscoveryTest, ReplyReachesAReaderTheDaemonDiscoversAfterItTookTheRequest) {
+  assert_loopback_only();
+  Harness h(42);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm);
+  // The client writes before it even has a reply reader: the daemon takes and judges the
+  // requests at once, while no reader of this client exists to receive the answers.
+  RawClient c(h.domain(), arm);
+  c.make_command_writer();
+  c.make_trajectory_writer();
+  ASSERT_TRUE(RawClient::wait_matched(c.command_writer(), 10000));
+  ASSERT_TRUE(RawClient::wait_matched(c.trajectory_writer(), 10000));
+  ASSERT_EQ(c.command("early-cmd", dds::CommandKind::kDisable), DDS_RETCODE_OK);
+  ASSERT_EQ(c.trajectory("early-traj"), DDS_RETCODE_OK);
+  std::this_thread::sleep_for(500ms);  // the daemon has long answered by now
+  c.make_reply_reader();
+  c.make_status_reader();
+  std::map<std::string, std::vector<dds::Reply>> replies;
+  std::map<std::string, std::vector<dds::Reply>> statuses;
+  c.collect_replies(replies, 1, 10000);
+  c.collect_statuses(statuses, 1, 10000);
+  ASSERT_EQ(replies.count("early-cmd"), 1u) << "the reply written before discovery was lost";
+  EXPECT_EQ(replies["early-cmd"].size(), 1u);
+  EXPECT_EQ(replies["early-cmd"].front().outcome, dds::Outcome::kRejected);
+  EXPECT_NE(replies["early-cmd"].front().reason_text.find("already_disabled"), std::string::npos)
+      << replies["early-cmd"].front().reason_text;
+  ASSERT_EQ(statuses.count("early-traj"), 1u) << "the status written before discovery was lost";
+  EXPECT_EQ(statuses["early-traj"].front().outcome, dds::Outcome::kRejected);
+  stop(*d);
+}
+
+TEST(ClientLostTest, LiveClientIsNotDeclaredLostWhileAKilledOneIsWithinItsLease) {
+  assert_loopback_only();
+  Harness h(43);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm);
+  ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
+  ctl::ClientOptions co;
+  co.arm = arm;
+  co.domain = h.domain();
+  co.config = kLoopbackConfig;
+  ctl::Client observer(co);
+  observer.wait_matched_trajectories();
+  // Rounds: a live client sends a long trajectory and stays, is never declared lost; another is
+  // killed mid-trajectory and is declared lost within its lease (0.25 s) plus the service cycle.
+  constexpr int kRounds = 3;
+  for (int round = 0; round < kRounds; ++round) {
+    auto live = h.ctl_background(arm,
+                                 {"send", "--reference", "sine", "--amplitude", "0.05", "--period",
+                                  "4", "--duration", "3", "--smoothed", "--wait"},
+                                 20.0);
+    ASSERT_TRUE(wait_output(*live, ": accepted", 10000)) << live->output();
+    const std::string live_id = trajectory_id_of(live->output());
+    // The live client runs to the end: its final status must be succeeded, never 106.
+    ASSERT_TRUE(live->wait_exit(30000).has_value());
+    EXPECT_NE(live->output().find("succeeded"), std::string::npos) << live->output();
+    EXPECT_EQ(live->output().find("publisher_lost"), std::string::npos) << live->output();
+
+    auto doomed = h.ctl_background(arm,
+                                   {"send", "--reference", "sine", "--amplitude", "0.05",
+                                    "--period", "4", "--duration", "10", "--smoothed", "--wait"},
+                                   20.0);
+    ASSERT_TRUE(wait_output(*doomed, ": accepted", 10000)) << doomed->output();
+    const std::string doomed_id = trajectory_id_of(doomed->output());
+    ASSERT_TRUE(h.wait_state(arm, "tracking", 5000));
+    const std::int64_t killed_at = now_ms();
+    doomed->kill(SIGKILL);
+    ASSERT_TRUE(doomed->wait_exit(5000).has_value());
+    std::optional<dds::Reply> lost;
+    for (auto r = observer.next_status(doomed_id, 5.0); r;
+         r = observer.next_status(doomed_id, 5.0)) {
+      if (r->reason_code == 106) {
+        lost = r;
+        break;
+      }
+    }
+    ASSERT_TRUE(lost.has_value()) << "round " << round
+                                  << ": the killed client was not declared lost";
+    const std::int64_t after_ms = now_ms() - killed_at;
+    std::printf("round %d: killed client declared lost %lld ms after SIGKILL\n", round,
+                static_cast<long long>(after_ms));
+    ASSERT_TRUE(h.wait_state(arm, "holding", 4000));
+  }
+  std::string json;
+  (void)h.state(arm, &json);
+  EXPECT_NE(json.find("\"liveliness_lost\":" + std::to_string(kRounds)), std::string::npos) << json;
+  stop(*d);
+}
+
+}  // namespace
+}  // namespace trocar::integration
