@@ -2,6 +2,7 @@
 # table, validated conversions between the IDL samples (trocar::idl) and the daemon's types, and
 # the non-RT publisher of the per-tick streams. Nothing here may run on the RT thread.
 find_package(CycloneDDS REQUIRED)
+find_package(spdlog REQUIRED)
 
 # The project's loopback Cyclone config is compiled in (trocar/dds/loopback_config.hpp), so an
 # empty dds.config never means Cyclone's multicast defaults.
@@ -12,5 +13,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${TROCAR_LOOPBACK
 
 trocar_add_library(dds
   SOURCES src/entity.cpp src/qos.cpp src/participant.cpp src/waitset.cpp src/convert.cpp
-          src/tick_publisher.cpp ${CMAKE_CURRENT_BINARY_DIR}/loopback_config.cpp
-  PUBLIC_DEPS trocar::idl CycloneDDS::ddsc trocar::trajectory trocar::control)
+          src/tick_publisher.cpp src/malformed_samples.cpp
+          ${CMAKE_CURRENT_BINARY_DIR}/loopback_config.cpp
+  PUBLIC_DEPS trocar::idl CycloneDDS::ddsc trocar::trajectory trocar::control
+  PRIVATE_DEPS spdlog::spdlog)

@@ -16,3 +16,9 @@ target_compile_definitions(dds_test PRIVATE
   TROCAR_DDS_TEST_PEER="$<TARGET_FILE:dds_test_peer>")
 set_tests_properties(dds_test PROPERTIES
   ENVIRONMENT "CYCLONEDDS_URI=file://${TROCAR_DDS_LOOPBACK_CONFIG}")
+
+# The recogniser of Cyclone's deserialization warning and the monitor's log sink (no network).
+trocar_add_gtest(dds_malformed_samples_test
+  SOURCES malformed_samples_test.cpp
+  DEPS trocar::dds
+  TIMEOUT 60)

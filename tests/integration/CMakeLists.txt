@@ -32,3 +32,17 @@ foreach(case
   set_tests_properties(integration.${case} PROPERTIES TIMEOUT 120 LABELS "integration;dds"
     ENVIRONMENT "CYCLONEDDS_URI=file://${TROCAR_IT_LOOPBACK_CONFIG}")
 endforeach()
+
+# Samples Cyclone drops while deserializing (enums out of range): its own executable, so it
+# never shares a process with a client whose topics use the exact descriptors.
+add_executable(malformed_sample_test malformed_sample_test.cpp)
+target_link_libraries(malformed_sample_test PRIVATE trocar::warnings GTest::gtest
+                      GTest::gtest_main trocar::dds)
+add_dependencies(malformed_sample_test trocard trocarctl)
+target_compile_definitions(malformed_sample_test PRIVATE
+  TROCAR_IT_TROCARD="$<TARGET_FILE:trocard>"
+  TROCAR_IT_TROCARCTL="$<TARGET_FILE:trocarctl>"
+  TROCAR_IT_LOOPBACK_CONFIG="${TROCAR_IT_LOOPBACK_CONFIG}")
+add_test(NAME integration.MalformedSampleTest COMMAND malformed_sample_test --gtest_color=no)
+set_tests_properties(integration.MalformedSampleTest PROPERTIES TIMEOUT 120
+  LABELS "integration;dds" ENVIRONMENT "CYCLONEDDS_URI=file://${TROCAR_IT_LOOPBACK_CONFIG}")

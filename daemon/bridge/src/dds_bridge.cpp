@@ -593,6 +593,7 @@ void DdsBridge::publish_status(runtime::ControlLoop& loop, bool force) {
   a.counters = counters_;
   a.counters.ticks = s.tick;
   a.counters.telemetry_dropped = s.telemetry_dropped;
+  a.counters.samples_malformed = malformed_.count();
   const auto now = Clock::now();
   const bool changed = !last_state_ || !same(*last_state_, a);
   if (!force && !changed && now - last_status_ < seconds(config_.dds.status_period_s)) return;

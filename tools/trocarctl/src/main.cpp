@@ -81,7 +81,8 @@ void print_status(const dds::ArmState& s, const std::string& arm, bool json) {
       << ",\"commands_received\":" << c.commands_received
       << ",\"commands_rejected\":" << c.commands_rejected
       << ",\"telemetry_dropped\":" << c.telemetry_dropped
-      << ",\"liveliness_lost\":" << c.liveliness_lost << "}}";
+      << ",\"liveliness_lost\":" << c.liveliness_lost
+      << ",\"samples_malformed\":" << c.samples_malformed << "}}";
     std::cout << o.str() << std::endl;
     return;
   }
@@ -103,7 +104,7 @@ void print_status(const dds::ArmState& s, const std::string& arm, bool json) {
   std::printf(
       "counters: ticks %llu; trajectories %llu received, %llu rejected, %llu succeeded, "
       "%llu aborted; commands %llu received, %llu rejected; telemetry dropped %llu; "
-      "publishers lost %llu\n",
+      "publishers lost %llu; malformed samples dropped %llu\n",
       static_cast<unsigned long long>(c.ticks),
       static_cast<unsigned long long>(c.trajectories_received),
       static_cast<unsigned long long>(c.trajectories_rejected),
@@ -112,7 +113,8 @@ void print_status(const dds::ArmState& s, const std::string& arm, bool json) {
       static_cast<unsigned long long>(c.commands_received),
       static_cast<unsigned long long>(c.commands_rejected),
       static_cast<unsigned long long>(c.telemetry_dropped),
-      static_cast<unsigned long long>(c.liveliness_lost));
+      static_cast<unsigned long long>(c.liveliness_lost),
+      static_cast<unsigned long long>(c.samples_malformed));
 }
 
 int exit_for(const dds::Reply& r, const char* what) {

@@ -25,6 +25,7 @@
 
 #include "trocar/dds/convert.hpp"
 #include "trocar/dds/endpoint.hpp"
+#include "trocar/dds/malformed_samples.hpp"
 #include "trocar/dds/participant.hpp"
 #include "trocar/dds/tick_publisher.hpp"
 #include "trocar/runtime/daemon_config.hpp"
@@ -102,6 +103,8 @@ class DdsBridge : public runtime::ServiceClient {
   runtime::DaemonConfig config_;
   BridgeOptions options_;
   std::string config_text_;
+  // Before participant_: counts from the first sample on, and outlives every reader.
+  dds::MalformedSampleMonitor malformed_;
   dds::Participant participant_;
   dds::Topic<dds::JointTrajectorySample> trajectory_topic_;
   dds::Topic<dds::CommandSample> command_topic_;
