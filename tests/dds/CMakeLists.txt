@@ -17,8 +17,13 @@ target_compile_definitions(dds_test PRIVATE
 set_tests_properties(dds_test PROPERTIES
   ENVIRONMENT "CYCLONEDDS_URI=file://${TROCAR_DDS_LOOPBACK_CONFIG}")
 
-# The recogniser of Cyclone's deserialization warning and the monitor's log sink (no network).
+# The recogniser of Cyclone's deserialization warning, the monitor's log sink, and Cyclone's
+# writer-side enum check (one local participant on loopback).
 trocar_add_gtest(dds_malformed_samples_test
   SOURCES malformed_samples_test.cpp
   DEPS trocar::dds
   TIMEOUT 60)
+target_compile_definitions(dds_malformed_samples_test PRIVATE
+  TROCAR_DDS_LOOPBACK_CONFIG="${TROCAR_DDS_LOOPBACK_CONFIG}")
+set_tests_properties(dds_malformed_samples_test PROPERTIES
+  ENVIRONMENT "CYCLONEDDS_URI=file://${TROCAR_DDS_LOOPBACK_CONFIG}")

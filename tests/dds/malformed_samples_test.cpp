@@ -6,7 +6,10 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstring>
 #include <string>
+
+#include "dds_test_support.hpp"
 
 namespace trocar::dds {
 namespace {
@@ -109,8 +112,8 @@ TEST(DeserializationWarningTest, LogLineNamesTopicTypeWriterAndSequenceEscaped) 
 TEST(MalformedSampleMonitorTest, CountsCycloneWarningsPerTopicWhileInstalledAndRestoresTheDefault) {
   {
     MalformedSampleMonitor m;
-    testing::internal::CaptureStdout();
-    testing::internal::CaptureStderr();
+    ::testing::internal::CaptureStdout();
+    ::testing::internal::CaptureStderr();
     cyclone_warning(kCommandWarning);
     cyclone_warning(
         "data(application, vendor 1.16): 1:2:3:4 #1: deserialization "
@@ -118,8 +121,8 @@ TEST(MalformedSampleMonitorTest, CountsCycloneWarningsPerTopicWhileInstalledAndR
     cyclone_warning(kCommandWarning);
     cyclone_warning("something else entirely");
     std::fflush(stdout);
-    const std::string out = testing::internal::GetCapturedStdout();
-    const std::string err = testing::internal::GetCapturedStderr();
+    const std::string out = ::testing::internal::GetCapturedStdout();
+    const std::string err = ::testing::internal::GetCapturedStderr();
     EXPECT_EQ(m.count(), 3u);
     EXPECT_EQ(m.count("trocar/v1/command"), 2u);
     EXPECT_EQ(m.count("trocar/v1/joint_trajectory"), 1u);
@@ -140,14 +143,31 @@ TEST(MalformedSampleMonitorTest, CountsCycloneWarningsPerTopicWhileInstalledAndR
     cyclone_warning(kCommandWarning);
     EXPECT_EQ(m.count(), 5u);
   }
-  testing::internal::CaptureStdout();
-  testing::internal::CaptureStderr();
+  ::testing::internal::CaptureStdout();
+  ::testing::internal::CaptureStderr();
   cyclone_warning(kCommandWarning);
   std::fflush(stdout);
-  const std::string out = testing::internal::GetCapturedStdout();
-  const std::string err = testing::internal::GetCapturedStderr();
+  const std::string out = ::testing::internal::GetCapturedStdout();
+  const std::string err = ::testing::internal::GetCapturedStderr();
   EXPECT_EQ(out, "");
   EXPECT_NE(err.find(kCommandWarning), std::string::npos) << err;
+}
+
+// Why only a foreign serializer (another IDL version, another DDS, hand-made bytes) can send
+// such a sample: Cyclone's own writer checks the enum range and refuses it.
+TEST(CycloneEnumCheckTest, CyclonesOwnWriterRefusesAnOutOfRangeEnum) {
+  Participant p(testing::test_participant_options());
+  Topic<CommandSample> topic(p);
+  Writer<CommandSample> writer(p, topic,
+                               command_qos(testing::test_arm_id(), std::chrono::seconds(1)));
+  Sample<CommandSample> s;
+  std::snprintf(s->arm_id, sizeof s->arm_id, "%s", testing::test_arm_id().c_str());
+  std::snprintf(s->request_id, sizeof s->request_id, "kind-7");
+  const std::uint32_t seven = 7;
+  std::memcpy(&s->kind, &seven, sizeof seven);
+  EXPECT_EQ(writer.write(*s), DDS_RETCODE_BAD_PARAMETER);
+  s->kind = trocar_v1_COMMAND_SET_MODE;
+  EXPECT_EQ(writer.write(*s), DDS_RETCODE_OK);
 }
 
 }  // namespace

@@ -175,12 +175,16 @@ TEST(MalformedSampleTest, OutOfRangeEnumsGetNoReplyAreCountedAndLoggedAndTheNext
   set_text(bad_start->trajectory_id, "bad-start");
   set_raw_enum(bad_start->start, 5);
   ASSERT_EQ(dds_write(trajectories, &*bad_start), DDS_RETCODE_OK);
+  const std::int64_t written_ms = now_ms();
 
   // All three are counted, and nothing else moved.
   ASSERT_TRUE(
       wait_status([](const dds::ArmState& s) { return s.counters.samples_malformed >= 3; }, 10000))
       << "samples_malformed stayed at " << status->counters.samples_malformed << "\n--- trocard:\n"
       << d->output();
+  // The figure of docs/SAFETY.md (not asserted: wall-clock on a shared machine).
+  std::printf("samples_malformed = 3 in ArmStatus %lld ms after the last write\n",
+              static_cast<long long>(now_ms() - written_ms));
   const dds::ArmState counted = *status;
   EXPECT_EQ(counted.counters.samples_malformed, 3u);
   EXPECT_EQ(counted.state, dds::SupervisorState::kDisabled);
