@@ -139,6 +139,24 @@ TEST_F(ValidationTest, RejectsTrajectoryWithNonIncreasingTimes) {
   EXPECT_EQ(r.text, "point 2: time_from_start 2 s must be > 2 s (the previous point's time)");
 }
 
+TEST_F(ValidationTest, RejectsTrajectoryLongerThanMaxDurationNamingDurationAndBound) {
+  // 2^31 s: once accepted, it tracked for 68 years with its progress stuck at 0.
+  const auto r = check(trajectory({"j0"}, {point(1.0, {0.1}), point(2147483648.0, {0.2})}));
+  EXPECT_EQ(r.violation.reason, Reason::kDurationTooLong);
+  EXPECT_EQ(r.violation.point, 1);
+  EXPECT_EQ(r.violation.value, 2147483648.0);
+  EXPECT_EQ(r.violation.limit, 3600.0);
+  EXPECT_STREQ(to_string(r.violation.reason), "duration_too_long");
+  EXPECT_EQ(r.text,
+            "point 1: duration 2147483648 s (time_from_start of the last point) exceeds the limit "
+            "3600 s (trajectory.max_duration_s)");
+  EXPECT_TRUE(check(trajectory({"j0"}, {point(3600.0, {0.2})})).ok());  // the bound itself
+  limits_.max_duration_s = 10.0;
+  const auto shorter = check(trajectory({"j0"}, {point(10.5, {0.2})}));
+  EXPECT_EQ(shorter.violation.reason, Reason::kDurationTooLong);
+  EXPECT_EQ(shorter.violation.limit, 10.0);
+}
+
 TEST_F(ValidationTest, RejectsFirstPointAtTimeZero) {
   const auto r = check(trajectory({"j0"}, {point(0.0, {0.0})}));
   EXPECT_EQ(r.violation.reason, Reason::kNonIncreasingTime);
@@ -258,6 +276,22 @@ TEST_F(ValidationTest, LimitsValidateNamesKeyPathAndValue) {
   bad = limits_;
   bad.submission_slots = 1;
   EXPECT_THROW(validate(bad), ConfigError);
+  for (const double d : {0.0, -1.0, std::numeric_limits<double>::infinity(),
+                         std::numeric_limits<double>::quiet_NaN(), 86400.5}) {
+    bad = limits_;
+    bad.max_duration_s = d;
+    try {
+      validate(bad);
+      ADD_FAILURE() << d;
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("trajectory.max_duration_s: ", 0), 0u) << e.what();
+      EXPECT_NE(std::string(e.what()).find("must be in (0, 86400] s"), std::string::npos)
+          << e.what();
+    }
+  }
+  bad = limits_;
+  bad.max_duration_s = 86400.0;
+  EXPECT_NO_THROW(validate(bad));
 }
 
 }  // namespace

@@ -5,6 +5,10 @@
 namespace trocar::trajectory {
 namespace {
 
+// Upper bound of max_duration_s: a day, far beyond any procedure, and far below where the
+// nanosecond times of the RT side (int64) lose exactness.
+constexpr double kMaxDurationBound = 86400.0;
+
 [[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& rule) {
   throw ConfigError(key + ": " + value + " " + rule);
 }
@@ -46,6 +50,11 @@ void validate(const TrajectoryLimits& limits, const std::string& path) {
     fail(path + ".max_points", std::to_string(limits.max_points), "must be in [1, 100000]");
   }
   non_negative(path + ".goal_time_tolerance", limits.goal_time_tolerance);
+  if (!std::isfinite(limits.max_duration_s) || limits.max_duration_s <= 0.0 ||
+      limits.max_duration_s > kMaxDurationBound) {
+    fail(path + ".max_duration_s", rt::format_value(limits.max_duration_s),
+         "must be in (0, " + rt::format_value(kMaxDurationBound) + "] s");
+  }
   if (limits.submission_slots < 2 || limits.submission_slots > 64) {
     fail(path + ".submission_slots", std::to_string(limits.submission_slots), "must be in [2, 64]");
   }

@@ -128,6 +128,8 @@ const char* to_string(Reason reason) noexcept {
       return "held";
     case Reason::kStopped:
       return "stopped";
+    case Reason::kDurationTooLong:
+      return "duration_too_long";
   }
   return "invalid";
 }
@@ -207,6 +209,10 @@ Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& lim
     if (!(p.time_from_start > previous)) {
       return make(Reason::kNonIncreasingTime, pk, -1, -1, p.time_from_start, previous);
     }
+  }
+  if (const double duration = points[n - 1].time_from_start; duration > limits.max_duration_s) {
+    return make(Reason::kDurationTooLong, static_cast<int>(n - 1), -1, -1, duration,
+                limits.max_duration_s);
   }
 
   // --- tolerances ---
@@ -447,6 +453,10 @@ std::string describe(const Violation& v, const TrajectoryLimits& limits,
       return "stopped by the hold command";
     case Reason::kStopped:
       return "stopped by the supervisor (disable, fault, e-stop or reset)";
+    case Reason::kDurationTooLong:
+      return prefix + "duration " + format_value(v.value) +
+             " s (time_from_start of the last point) exceeds the limit " + format_value(v.limit) +
+             " s (trajectory.max_duration_s)";
   }
   return "invalid reason";
 }

@@ -33,6 +33,9 @@ struct TrajectoryLimits {
   std::size_t max_points = 256;     ///< most points a trajectory may have.
   /// Time after the last point within which the goal tolerance must be met [s]; 0: at the end.
   double goal_time_tolerance = 0.5;
+  /// Longest trajectory accepted: time_from_start of its last point [s]. Bounds the time a client
+  /// can tie the arm to one trajectory, and keeps the times' nanosecond arithmetic exact.
+  double max_duration_s = 3600.0;
   /// Trajectories in flight at once (active + pending + submitted, not yet seen by RT); each owns a
   /// preallocated buffer of max_points × joints. At least 2.
   std::size_t submission_slots = 4;

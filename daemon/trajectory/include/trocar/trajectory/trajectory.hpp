@@ -59,6 +59,8 @@ enum class Reason : std::uint8_t {
   kGoalTolerance,  ///< not within the goal tolerance by end + goal_time_tolerance.
   kHeld,           ///< the supervisor's hold command stopped it.
   kStopped,        ///< the supervisor disabled, faulted or e-stopped (or the reference was reset).
+  // --- refused before acceptance, added later (codes are stable, so appended) ---
+  kDurationTooLong,  ///< the last point's time_from_start exceeds TrajectoryLimits::max_duration_s.
 };
 
 /// Short stable name of a reason ("velocity_limit", …).
