@@ -15,6 +15,8 @@ std::size_t ring_capacity(std::size_t at_least) {
 DesiredSnapshot empty_snapshot(std::size_t joints) {
   DesiredSnapshot s;
   s.joints.assign(joints, JointState{});
+  s.holding.assign(joints, 1);
+  s.rest.assign(joints, JointState{});
   return s;
 }
 
@@ -38,6 +40,22 @@ const char* to_string(OutcomeKind kind) noexcept {
   return "invalid";
 }
 
+std::span<const JointState> stitch_origin(const DesiredSnapshot& snapshot,
+                                          const JointTrajectory& trajectory,
+                                          const TrajectoryLimits& limits) noexcept {
+  if (snapshot.tick == 0) return {};
+  const std::size_t n = limits.joints.size();
+  if (snapshot.joints.size() != n || snapshot.holding.size() != n || snapshot.rest.size() != n) {
+    return {};
+  }
+  for (const std::string& name : trajectory.joint_names) {
+    for (std::size_t j = 0; j < n; ++j) {
+      if (limits.joints[j].name == name && !snapshot.holding[j]) return snapshot.joints;
+    }
+  }
+  return snapshot.rest;
+}
+
 TrajectoryManager::TrajectoryManager(const TrajectoryLimits& limits)
     : limits_((validate(limits), limits)),
       joints_(limits.joints.size()),
@@ -50,6 +68,7 @@ TrajectoryManager::TrajectoryManager(const TrajectoryLimits& limits)
       current_(joints_),
       stitch_(joints_),
       stitch_try_(joints_),
+      stitch_from_(joints_),
       hold_(joints_),
       hold_start_ns_(joints_, 0),
       holding_(joints_, 1) {
@@ -84,8 +103,7 @@ SubmitResult TrajectoryManager::submit(const JointTrajectory& trajectory) {
   // start the state at that instant is not known yet (the RT side checks it then).
   std::span<const JointState> start;
   if (!trajectory.start_time_ns.has_value()) {
-    const DesiredSnapshot& snap = desired_snapshot();
-    if (snap.tick > 0) start = snap.joints;
+    start = stitch_origin(desired_snapshot(), trajectory, limits_);
   }
   Plan& plan = slots_[slot];
   result.violation = prepare(trajectory, limits_, start, plan);
@@ -180,7 +198,24 @@ void TrajectoryManager::stop_all(OutcomeKind kind, Reason reason, std::int64_t n
 
 void TrajectoryManager::activate(int slot, std::int64_t now_ns) noexcept {
   const Plan& plan = slots_[static_cast<std::size_t>(slot)];
-  Violation v = stitch(plan, current_, limits_, stitch_try_);
+  // Every joint it names holds: start where their hold ramps come to rest, once they have. A
+  // stitch from mid-ramp would start braking at max_acceleration, and the quintic to point 0 can
+  // overshoot the soft limits with that; from rest it is the stitch the trajectory was planned
+  // for. Otherwise (it replaces a trajectory that drives some of its joints) the stitch starts
+  // from the desired state now.
+  bool from_rest = true;
+  for (std::size_t j = 0; j < joints_; ++j) {
+    if (plan.follows(j) && !holding_[j]) from_rest = false;
+  }
+  std::int64_t delay_ns = 0;
+  for (std::size_t j = 0; j < joints_; ++j) {
+    stitch_from_[j] = current_[j];
+    if (from_rest && plan.follows(j)) {
+      stitch_from_[j] = hold_[j].end();
+      delay_ns = std::max(delay_ns, hold_start_ns_[j] + to_ns(hold_[j].duration) - now_ns);
+    }
+  }
+  Violation v = stitch(plan, stitch_from_, limits_, stitch_try_);
   if (!v.ok()) {
     finish(slot, OutcomeKind::kRejected, v);  // the active one (if any) goes on
     return;
@@ -188,12 +223,13 @@ void TrajectoryManager::activate(int slot, std::int64_t now_ns) noexcept {
   finish(active_, OutcomeKind::kReplaced, Violation{});
   std::swap(stitch_, stitch_try_);  // pointer swap, no allocation
   active_ = slot;
-  active_start_ns_ = now_ns;
+  active_start_ns_ = now_ns + delay_ns;
+  release_pending_ = from_rest;
   cursor_ = 0;
   phase_ = Phase::kMoving;
   for (std::size_t j = 0; j < joints_; ++j) {
     if (plan.follows(j)) {
-      holding_[j] = 0;
+      if (!from_rest) holding_[j] = 0;  // from rest: sample() hands over at time 0
     } else if (!holding_[j]) {
       // Followed by the replaced trajectory, not by this one: bring it to rest.
       hold_[j] = stop(current_[j], limits_.joints[j].max_acceleration);
@@ -207,6 +243,13 @@ void TrajectoryManager::sample(std::int64_t now_ns) noexcept {
   if (active_ >= 0 && phase_ == Phase::kMoving) {
     const Plan& plan = slots_[static_cast<std::size_t>(active_)];
     const double tau = since_start(now_ns);
+    if (release_pending_ && tau >= 0.0) {
+      // Started from a hold: its ramps have come to rest where the stitch begins.
+      for (std::size_t j = 0; j < joints_; ++j) {
+        if (plan.follows(j)) holding_[j] = 0;
+      }
+      release_pending_ = false;
+    }
     if (tau >= plan.end_time()) {
       // End reached: every followed joint continues from the spline's end state into a hold ramp
       // that starts exactly at the end instant (so p, v, a stay continuous).
@@ -338,7 +381,11 @@ UpdateStatus TrajectoryManager::update(std::int64_t now_ns,
 
 void TrajectoryManager::publish() noexcept {
   DesiredSnapshot& back = snapshot_.back();
-  for (std::size_t j = 0; j < joints_; ++j) back.joints[j] = current_[j];
+  for (std::size_t j = 0; j < joints_; ++j) {
+    back.joints[j] = current_[j];
+    back.holding[j] = holding_[j];
+    back.rest[j] = holding_[j] ? hold_[j].end() : current_[j];
+  }
   back.tick = ticks_;
   snapshot_.publish();
 }
@@ -359,12 +406,16 @@ void TrajectoryManager::reset(std::span<const double> positions) noexcept {
   publish();
 }
 
+// Both publish, as reset() does: a submit() before the next update() then checks its stitch
+// against the hold, not against the motion it stopped.
 void TrajectoryManager::abort_all(Reason reason) noexcept {
   stop_all(OutcomeKind::kAborted, reason, last_now_ns_);
+  publish();
 }
 
 void TrajectoryManager::cancel_all() noexcept {
   stop_all(OutcomeKind::kCancelled, Reason::kNone, last_now_ns_);
+  publish();
 }
 
 }  // namespace trocar::trajectory

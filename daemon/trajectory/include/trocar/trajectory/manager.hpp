@@ -18,6 +18,14 @@
 /// Policies:
 /// - Replacement: a trajectory starting now replaces the active one at the next tick; the new one
 ///   starts from the desired state of that tick (p, v, a continuous, see stitch()).
+/// - Start from a hold: when every joint a trajectory names holds (after a hold, cancel or abort,
+///   or after the previous trajectory's end), its time 0 is when the last of their hold ramps has
+///   come to rest, and it is stitched from those rest states. A ramp brakes at max_acceleration;
+///   a stitch from mid-ramp would inherit that braking and could overshoot the soft limits on the
+///   way to point 0 although every point is well inside. The wait is the rest of the longest of
+///   those ramps (a full one from max_velocity without acceleration lasts 1.5 · max_velocity /
+///   max_acceleration), and p, v, a stay continuous (the ramp ends at rest, where the stitch
+///   starts). A future start waits likewise if it falls within a ramp.
 /// - Future start: it waits as the single pending trajectory while the active one goes on; a newer
 ///   submission (pending or immediate) replaces the pending one (newest wins).
 /// - Hold: at the end, on cancel and on abort every moving joint decelerates from its desired state
@@ -75,8 +83,21 @@ enum class UpdateStatus : std::uint8_t {
 /// The desired state the RT side published last (non-RT view).
 struct DesiredSnapshot {
   std::vector<JointState> joints;
+  /// Per joint: 1 while it holds (on its hold ramp or at rest), 0 while a trajectory drives it.
+  std::vector<std::uint8_t> holding;
+  /// Per joint: where its hold ramp comes to rest (p, 0, 0); the desired state when not holding.
+  std::vector<JointState> rest;
   std::uint64_t tick = 0;  ///< updates done when published; 0: never.
 };
+
+/// The state per joint a trajectory starting now is stitched from (what submit() checks, and what
+/// the RT side uses unless the state changes before it activates): the rest states of the hold
+/// ramps when every joint `trajectory` names holds, else the desired states. Names the daemon does
+/// not have are skipped (prepare() refuses them). Empty if the snapshot was never published.
+/// Non-RT.
+[[nodiscard]] std::span<const JointState> stitch_origin(const DesiredSnapshot& snapshot,
+                                                        const JointTrajectory& trajectory,
+                                                        const TrajectoryLimits& limits) noexcept;
 
 /// Non-RT → RT trajectory handoff and the RT-side follower.
 class TrajectoryManager {
@@ -161,15 +182,19 @@ class TrajectoryManager {
   std::uint64_t next_id_ = 1;
 
   // RT state.
-  std::vector<JointState> current_;  // desired state of the last sample
-  std::vector<Segment> stitch_;      // active trajectory: current state → point 0
-  std::vector<Segment> stitch_try_;  // candidate stitch during activation
-  std::vector<Segment> hold_;        // per joint hold ramp
+  std::vector<JointState> current_;      // desired state of the last sample
+  std::vector<Segment> stitch_;          // active trajectory: current state → point 0
+  std::vector<Segment> stitch_try_;      // candidate stitch during activation
+  std::vector<JointState> stitch_from_;  // the state the candidate stitch starts from
+  std::vector<Segment> hold_;            // per joint hold ramp
   std::vector<std::int64_t> hold_start_ns_;
   std::vector<std::uint8_t> holding_;  // 1: joint samples hold_, 0: the active trajectory
   int active_ = -1;
   int pending_ = -1;
   std::int64_t active_start_ns_ = 0;
+  // The active trajectory started from a hold: its joints keep sampling their hold ramps until
+  // its time 0 (see activate()).
+  bool release_pending_ = false;
   std::int64_t last_now_ns_ = 0;
   bool started_ = false;
   std::size_t cursor_ = 0;

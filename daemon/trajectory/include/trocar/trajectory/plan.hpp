@@ -75,9 +75,10 @@ class Plan {
 };
 
 /// Validates `trajectory` against `limits` and lays it out in `plan` (sized for limits). Checks,
-/// in this order: joints, points, sizes, finiteness, times, tolerances, limits at the points, then
-/// soft position, velocity and acceleration limits along every spline segment (exact extremes, not
-/// samples). When `start` holds the daemon's current desired state (one per joint), the segment
+/// in this order: joints, points, sizes, finiteness, times (increasing, the last within
+/// max_duration_s), tolerances, limits at the points, then soft position, velocity and
+/// acceleration limits along every spline segment (exact extremes, not samples). When `start`
+/// holds the state the trajectory starts from (one per joint, see stitch_origin()), the segment
 /// from it to point 0 is checked too (and positions-only velocity estimates use it). Non-RT (the
 /// plan's storage is reused, but messages are not built here).
 /// @return Violation with reason kNone when valid (plan then holds it), else the first failure.
