@@ -11,3 +11,6 @@ trocar_add_library(runtime
   PUBLIC_DEPS trocar::control trocar::trajectory trocar::safety trocar::rt trocar::hal
               trocar::sim_bus trocar::canopen Threads::Threads
   PRIVATE_DEPS trocar::config trocar::plant trocar::service)
+# dds.domain_id is checked against trocar::dds::kMaxDomainId (a header-only constant shared with
+# the bridge and trocarctl); the loader needs its header, not Cyclone.
+target_include_directories(trocar_runtime PRIVATE ${PROJECT_SOURCE_DIR}/daemon/dds/include)

@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1e9));
   app.add_option("--arm-id", arm_id, "override arm_id of the config (also the DDS partition)");
   app.add_option("--dds-domain", dds_domain, "override dds.domain_id of the config")
-      ->check(CLI::Range(0, 230));
+      ->check(CLI::Range(0, dds::kMaxDomainId));
   app.add_option("--dds-config", dds_config,
                  "override dds.config: Cyclone XML file or URI (default: the built-in loopback "
                  "config)");

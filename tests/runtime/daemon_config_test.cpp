@@ -87,6 +87,35 @@ TEST(DaemonConfigTest, RejectsWrongTypeWithValue) {
             "test.yaml: learning: '1' is not true or false");
 }
 
+TEST(DaemonConfigTest, ReadsTrajectoryMaxDurationAndRejectsNonPositiveOrHuge) {
+  EXPECT_EQ(parse_daemon_config(shipped(), "shipped").trajectory.max_duration_s, 3600.0);
+  EXPECT_EQ(DaemonConfig{}.trajectory.max_duration_s, 3600.0);
+  EXPECT_EQ(parse_daemon_config(edit("max_duration_s: 3600", "max_duration_s: 90"), "t.yaml")
+                .trajectory.max_duration_s,
+            90.0);
+  EXPECT_EQ(error_of(edit("max_duration_s: 3600", "max_duration_s: 0")),
+            "test.yaml: trajectory.max_duration_s: 0 must be in (0, 86400] s");
+  EXPECT_EQ(error_of(edit("max_duration_s: 3600", "max_duration_s: -1")),
+            "test.yaml: trajectory.max_duration_s: -1 must be in (0, 86400] s");
+  EXPECT_EQ(error_of(edit("max_duration_s: 3600", "max_duration_s: 2147483648")),
+            "test.yaml: trajectory.max_duration_s: 2147483648 must be in (0, 86400] s");
+  EXPECT_EQ(error_of(edit("max_duration_s: 3600", "max_duration_s: .nan")),
+            "test.yaml: trajectory.max_duration_s: '.nan' is not a number");
+}
+
+// Every domain id the loader accepts is one Cyclone can join (trocar::dds::kMaxDomainId; the
+// process test starts trocard on them).
+TEST(DaemonConfigTest, AcceptsDomainIdsUpTo232AndRejectsOthersNamingKeyAndRange) {
+  for (const int d : {0, 230, 231, 232}) {
+    const std::string yaml = edit("  domain_id: 0\n", "  domain_id: " + std::to_string(d) + "\n");
+    EXPECT_EQ(parse_daemon_config(yaml, "t.yaml").dds.domain_id, d);
+  }
+  EXPECT_EQ(error_of(edit("  domain_id: 0\n", "  domain_id: 233\n")),
+            "test.yaml: dds.domain_id: 233 must be in [0, 232]");
+  EXPECT_EQ(error_of(edit("  domain_id: 0\n", "  domain_id: -1\n")),
+            "test.yaml: dds.domain_id: -1 must be in [0, 232]");
+}
+
 TEST(DaemonConfigTest, RejectsOutOfRangePeriod) {
   EXPECT_EQ(error_of(edit("period_s: 0.001", "period_s: 0.05")),
             "test.yaml: period_s: 0.05 must be in [0.00025, 0.01] s");

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -94,6 +95,24 @@ int wait_exit(pid_t pid, double timeout_s) {
 
 int run(const std::vector<std::string>& args) { return wait_exit(spawn(args, {}), 30.0); }
 
+// Runs a shell command; returns its exit code and its stdout + stderr.
+int run_capturing(const std::string& command, std::string& output) {
+  output.clear();
+  FILE* p = popen((command + " 2>&1").c_str(), "r");
+  if (p == nullptr) return -1;
+  char buf[4096];
+  std::size_t n = 0;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) output.append(buf, n);
+  const int status = pclose(p);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::string shipped_config() {
+  std::string text;
+  run_capturing(std::string(TROCARD_PATH) + " --print-default-config", text);
+  return text;
+}
+
 TEST(TrocardProcessTest, NotifiesReadyPingsWatchdogOnlyWhileLoopProgressesAndStopsOnSigterm) {
   NotifySocket sock;
   std::vector<std::string> env = {"NOTIFY_SOCKET=" + sock.path(), "WATCHDOG_USEC=200000"};
@@ -164,6 +183,63 @@ TEST(TrocardProcessTest, CheckConfigExitsZeroForValidAndTwoForInvalid) {
   EXPECT_EQ(run({TROCARD_PATH, "--no-such-option"}), 2);
   unlink(good.c_str());
   unlink(bad.c_str());
+}
+
+// --check-config and the daemon agree on dds.domain_id: every id the loader accepts, trocard
+// joins (its bridge creates the DDS participant there), up to Cyclone's own bound 232; beyond it
+// both refuse, naming the key and the range.
+TEST(TrocardProcessTest, StartsOnEveryDomainIdCheckConfigAcceptsAndBothRefuseTheOthers) {
+  const std::string text = shipped_config();
+  const std::string shipped_line = "  domain_id: 0\n";
+  const auto at = text.find(shipped_line);
+  ASSERT_NE(at, std::string::npos);
+  const std::string arm = "proc-domain-" + std::to_string(getpid());
+  for (const int d : {231, 232}) {
+    const std::string path =
+        "/tmp/trocar-domain-" + std::to_string(d) + "-" + std::to_string(getpid()) + ".yaml";
+    std::string edited = text;
+    edited.replace(at, shipped_line.size(), "  domain_id: " + std::to_string(d) + "\n");
+    std::ofstream(path) << edited;
+    std::string out;
+    EXPECT_EQ(run_capturing(std::string(TROCARD_PATH) + " --check-config " + path, out), 0) << out;
+    // Runs 1 s and stops by itself; 0 only if the DDS interface came up on that domain.
+    EXPECT_EQ(run_capturing(std::string(TROCARD_PATH) + " --config " + path + " --arm-id " + arm +
+                                " --log-level info --duration 1",
+                            out),
+              0)
+        << out;
+    EXPECT_NE(out.find("on domain " + std::to_string(d)), std::string::npos) << out;
+    EXPECT_EQ(run_capturing(std::string(TROCARD_PATH) + " --dds-domain " + std::to_string(d) +
+                                " --arm-id " + arm + " --log-level info --duration 1",
+                            out),
+              0)
+        << out;
+    EXPECT_NE(out.find("on domain " + std::to_string(d)), std::string::npos) << out;
+    unlink(path.c_str());
+  }
+  for (const int d : {233, -1}) {
+    const std::string path = "/tmp/trocar-domain-bad-" + std::to_string(getpid()) + ".yaml";
+    std::string edited = text;
+    edited.replace(at, shipped_line.size(), "  domain_id: " + std::to_string(d) + "\n");
+    std::ofstream(path) << edited;
+    std::string out;
+    EXPECT_EQ(run_capturing(std::string(TROCARD_PATH) + " --check-config " + path, out), 2) << out;
+    EXPECT_NE(out.find("dds.domain_id: " + std::to_string(d) + " must be in [0, 232]"),
+              std::string::npos)
+        << out;
+    EXPECT_EQ(run_capturing(std::string(TROCARD_PATH) + " --config " + path + " --duration 1", out),
+              2)
+        << out;
+    EXPECT_NE(out.find("dds.domain_id: " + std::to_string(d) + " must be in [0, 232]"),
+              std::string::npos)
+        << out;
+    unlink(path.c_str());
+  }
+  std::string out;
+  EXPECT_EQ(run_capturing(std::string(TROCARD_PATH) + " --dds-domain 233 --duration 1", out), 2)
+      << out;
+  EXPECT_NE(out.find("--dds-domain"), std::string::npos) << out;
+  EXPECT_NE(out.find("232"), std::string::npos) << out;
 }
 
 }  // namespace

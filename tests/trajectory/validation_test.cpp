@@ -147,6 +147,7 @@ TEST_F(ValidationTest, RejectsTrajectoryLongerThanMaxDurationNamingDurationAndBo
   EXPECT_EQ(r.violation.value, 2147483648.0);
   EXPECT_EQ(r.violation.limit, 3600.0);
   EXPECT_STREQ(to_string(r.violation.reason), "duration_too_long");
+  EXPECT_EQ(static_cast<int>(Reason::kDurationTooLong), 18);  // the wire code (idl/README.md)
   EXPECT_EQ(r.text,
             "point 1: duration 2147483648 s (time_from_start of the last point) exceeds the limit "
             "3600 s (trajectory.max_duration_s)");

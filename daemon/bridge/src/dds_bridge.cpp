@@ -33,9 +33,9 @@ std::string cyclone_config(const runtime::DaemonConfig& config, const BridgeOpti
 
 dds::ParticipantOptions participant_options(const runtime::DaemonConfig& config,
                                             const BridgeOptions& options) {
-  if (config.dds.domain_id < 0 || config.dds.domain_id > 230) {
+  if (config.dds.domain_id < 0 || config.dds.domain_id > dds::kMaxDomainId) {
     throw std::invalid_argument("dds.domain_id: " + std::to_string(config.dds.domain_id) +
-                                " is outside 0..230");
+                                " must be in [0, " + std::to_string(dds::kMaxDomainId) + "]");
   }
   return dds::ParticipantOptions{static_cast<dds_domainid_t>(config.dds.domain_id),
                                  cyclone_config(config, options)};

@@ -34,6 +34,9 @@ trajectory:
   # loop tests (6 periods of 2 s at 5 ms = 2400 points + the approach), hence 2560.
   max_points: 2560
   goal_time_tolerance: 0.5
+  # Longest trajectory accepted [s]: time_from_start of its last point (in (0, 86400]); a longer
+  # one is refused with duration_too_long.
+  max_duration_s: 3600
 safety:
   following_error_timeout_cycles: 100
   max_feedback_age_cycles: 3

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "trocar/config/yaml_reader.hpp"
+#include "trocar/dds/domain.hpp"
 #include "trocar/plant/config.hpp"
 
 namespace trocar::runtime {
@@ -213,6 +214,7 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
     YamlReader t = r.child("trajectory");
     t.read("max_points", c.trajectory.max_points);
     t.read("goal_time_tolerance", c.trajectory.goal_time_tolerance);
+    t.read("max_duration_s", c.trajectory.max_duration_s);
     t.read("submission_slots", c.trajectory.submission_slots);
     t.finish();
   }
@@ -354,8 +356,9 @@ void validate(const DaemonConfig& c) {
   control::validate(c.controller, "");
   trajectory::validate(c.trajectory, "trajectory");
   safety::validate(c.safety, "safety");
-  if (c.dds.domain_id < 0 || c.dds.domain_id > 232) {
-    throw ConfigError("dds.domain_id: " + std::to_string(c.dds.domain_id) + " must be in [0, 232]");
+  if (c.dds.domain_id < 0 || c.dds.domain_id > dds::kMaxDomainId) {
+    throw ConfigError("dds.domain_id: " + std::to_string(c.dds.domain_id) + " must be in [0, " +
+                      std::to_string(dds::kMaxDomainId) + "]");
   }
   if (c.dds.telemetry_decimation < 1) throw ConfigError("dds.telemetry_decimation: 0 must be >= 1");
   if (!(c.dds.status_period_s >= 0.001 && c.dds.status_period_s <= 10.0)) {

@@ -73,6 +73,9 @@ hal:
 trajectory:
   max_points: 4096
   goal_time_tolerance: 0.5
+  # Longest trajectory accepted [s]: time_from_start of its last point (in (0, 86400]); a longer
+  # one is refused with duration_too_long.
+  max_duration_s: 3600
 safety:
   following_error_timeout_cycles: 100
   max_feedback_age_cycles: 3

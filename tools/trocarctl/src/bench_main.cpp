@@ -90,9 +90,9 @@ int main(int argc, char** argv) {
   double telemetry_s = 60.0, ddsperf_s = 10.0;
   std::string work = "/tmp/trocar-dds-bench";
   app.add_option("--trocard", trocard, "trocard binary")->capture_default_str();
-  app.add_option("--domain", domain, "DDS domain for the run")
+  app.add_option("--domain", domain, "DDS domain for the run (ddsperf uses the next one)")
       ->capture_default_str()
-      ->check(CLI::Range(0, 230));
+      ->check(CLI::Range(0, trocar::dds::kMaxDomainId - 1));
   app.add_option("--dds-config", config_file,
                  "Cyclone config file (default: the built-in loopback config)");
   app.add_option("--trajectories", trajectories, "writes measured")

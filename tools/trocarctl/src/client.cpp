@@ -27,8 +27,9 @@ std::string no_daemon(const ClientOptions& o, const std::string& what) {
 }
 
 dds::ParticipantOptions participant_options(const ClientOptions& o) {
-  if (o.domain < 0 || o.domain > 230) {
-    throw CtlError(kExitUsage, "--domain: " + std::to_string(o.domain) + " is outside 0..230");
+  if (o.domain < 0 || o.domain > dds::kMaxDomainId) {
+    throw CtlError(kExitUsage, "--domain: " + std::to_string(o.domain) + " must be in [0, " +
+                                   std::to_string(dds::kMaxDomainId) + "]");
   }
   if (o.arm.empty() || o.arm.size() > dds::kMaxArmIdLength) {
     throw CtlError(kExitUsage, "--arm: '" + o.arm + "' must have 1.." +

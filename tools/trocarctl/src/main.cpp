@@ -353,7 +353,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.01, 3600.0));
   app.add_option("--domain", opt.domain, "DDS domain id")
       ->capture_default_str()
-      ->check(CLI::Range(0, 230));
+      ->check(CLI::Range(0, dds::kMaxDomainId));
   app.add_option("--dds-config", opt.config,
                  "Cyclone DDS config file or URI (default: the built-in loopback config)");
 

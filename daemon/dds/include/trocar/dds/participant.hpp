@@ -8,13 +8,14 @@
 #include <memory>
 #include <string>
 
+#include "trocar/dds/domain.hpp"
 #include "trocar/dds/entity.hpp"
 
 namespace trocar::dds {
 
 /// How to join a domain.
 struct ParticipantOptions {
-  dds_domainid_t domain_id = 0;
+  dds_domainid_t domain_id = 0;  ///< 0 … kMaxDomainId.
   /// Cyclone configuration: a file path, a URI ("file:///…") or inline XML ("<CycloneDDS>…").
   /// Empty: Cyclone's own lookup (the CYCLONEDDS_URI environment variable, else its defaults).
   std::string config;
