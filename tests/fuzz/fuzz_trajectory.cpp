@@ -355,7 +355,7 @@ class Harness {
     poll_both();
     const auto snapshot_before = a_.desired_snapshot();  // copy
     std::span<const JointState> start;
-    if (!t.start_time_ns.has_value()) start = trajectory::stitch_origin(snapshot_before, t, l_);
+    if (!t.start_time_ns.has_value()) start = trajectory::stitch_origin(snapshot_before);
     const bool valid = check_validation(t, l_, start);
     const trajectory::SubmitResult r = a_.submit(t);
     if (r.accepted) {

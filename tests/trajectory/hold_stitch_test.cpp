@@ -236,5 +236,72 @@ TEST(HoldStitchTest, SweepOverTheHoldRampPhaseRefusesNoValidTrajectory) {
       ramp_ticks, valid, refused, refused_from_now, c.max_abs_acceleration, c.max_da);
 }
 
+// j0 and j1 as in hold_near_the_limit(), j1 on the way down from 0.95; after 0.3 s a trajectory
+// for j0 alone replaces that motion, so j1 brakes on its own hold ramp (towards the limit) while
+// j0 goes on moving. Then a trajectory for both: j0 from its motion, j1 from its ramp's rest.
+void ramp_j1_while_j0_moves(Rig& rig) {
+  rig.tick();
+  ASSERT_TRUE(rig.manager_.submit(trajectory({"j0", "j1"}, {point(1.0, {0.0, 0.95})})).accepted);
+  rig.run(1100);
+  ASSERT_TRUE(rig.manager_.submit(trajectory({"j0", "j1"}, {point(1.5, {0.5, -0.5})})).accepted);
+  rig.run(301);
+  ASSERT_LT(rig.desired_[1].velocity, -0.7);
+  rig.held_from_ = rig.desired_[1];
+  ASSERT_TRUE(rig.manager_.submit(trajectory({"j0"}, {point(1.0, {0.6})})).accepted);
+  rig.tick();  // j1 is no longer named: its hold ramp starts
+  rig.outcomes();
+}
+
+JointTrajectory both_back() { return trajectory({"j0", "j1"}, {point(1.0, {0.6, 0.9})}); }
+
+TEST(HoldStitchTest, ReplacementTakingOverAJointOnItsHoldRampStartsThatJointFromTheRampsRest) {
+  int phases = 0, refused = 0, refused_from_now = 0;
+  Continuity c;
+  const int ramp_ticks = 62;
+  for (int phase = 0; phase <= ramp_ticks + 5; ++phase) {
+    Rig rig;
+    ramp_j1_while_j0_moves(rig);
+    rig.run(phase);
+    ASSERT_TRUE(rig.manager_.tracking());
+    ++phases;
+    if (!validate(both_back(), rig.limits_, std::vector<JointState>(rig.desired_)).ok()) {
+      ++refused_from_now;
+    }
+    const SubmitResult r = rig.manager_.submit(both_back());
+    if (!r.accepted) {
+      ++refused;
+      ADD_FAILURE() << "phase " << phase << ": " << r.text;
+      continue;
+    }
+    JointState previous = rig.desired_[1];
+    std::vector<Outcome> all;
+    for (int i = 0; i < 1500 && (all.empty() || all.back().id != r.id); ++i) {
+      rig.tick();
+      c.add(previous, rig.desired_[1]);
+      previous = rig.desired_[1];
+      for (const Outcome& o : rig.outcomes()) all.push_back(o);
+    }
+    ASSERT_FALSE(all.empty());
+    EXPECT_EQ(all.back().id, r.id);
+    if (all.back().kind != OutcomeKind::kSucceeded) {
+      ++refused;
+      ADD_FAILURE() << "phase " << phase << ": " << rig.manager_.describe(all.back());
+    }
+    EXPECT_NEAR(rig.desired_[1].position, 0.9, 1e-9);
+    EXPECT_EQ(rig.rt_allocations_, 0u);
+  }
+  EXPECT_GE(refused_from_now, phases / 3);  // what the stitch from mid-ramp did
+  EXPECT_EQ(refused, 0);
+  EXPECT_LE(c.max_position, 0.95 + 1e-9);
+  EXPECT_LE(c.max_abs_velocity, kMaxVelocity * (1 + 1e-9));
+  EXPECT_LE(c.max_abs_acceleration, kMaxAcceleration * (1 + 1e-9));
+  EXPECT_LE(c.max_dv, kMaxAcceleration * kDt * 1.001);
+  EXPECT_LT(c.max_da, 2.0);
+  std::printf(
+      "[ hold-stitch ] replacement over %d ramp phases: %d refused (%d would break a limit "
+      "stitched from the state at their start), max |a| %.3f, max |Δa| per tick %.3f\n",
+      phases, refused, refused_from_now, c.max_abs_acceleration, c.max_da);
+}
+
 }  // namespace
 }  // namespace trocar::trajectory

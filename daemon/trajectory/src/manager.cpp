@@ -40,19 +40,8 @@ const char* to_string(OutcomeKind kind) noexcept {
   return "invalid";
 }
 
-std::span<const JointState> stitch_origin(const DesiredSnapshot& snapshot,
-                                          const JointTrajectory& trajectory,
-                                          const TrajectoryLimits& limits) noexcept {
+std::span<const JointState> stitch_origin(const DesiredSnapshot& snapshot) noexcept {
   if (snapshot.tick == 0) return {};
-  const std::size_t n = limits.joints.size();
-  if (snapshot.joints.size() != n || snapshot.holding.size() != n || snapshot.rest.size() != n) {
-    return {};
-  }
-  for (const std::string& name : trajectory.joint_names) {
-    for (std::size_t j = 0; j < n; ++j) {
-      if (limits.joints[j].name == name && !snapshot.holding[j]) return snapshot.joints;
-    }
-  }
   return snapshot.rest;
 }
 
@@ -69,6 +58,10 @@ TrajectoryManager::TrajectoryManager(const TrajectoryLimits& limits)
       stitch_(joints_),
       stitch_try_(joints_),
       stitch_from_(joints_),
+      stitch_delay_(joints_, 0.0),
+      stitch_delay_try_(joints_, 0.0),
+      releasing_(joints_, 0),
+      releasing_try_(joints_, 0),
       hold_(joints_),
       hold_start_ns_(joints_, 0),
       holding_(joints_, 1) {
@@ -103,7 +96,7 @@ SubmitResult TrajectoryManager::submit(const JointTrajectory& trajectory) {
   // start the state at that instant is not known yet (the RT side checks it then).
   std::span<const JointState> start;
   if (!trajectory.start_time_ns.has_value()) {
-    start = stitch_origin(desired_snapshot(), trajectory, limits_);
+    start = stitch_origin(desired_snapshot());
   }
   Plan& plan = slots_[slot];
   result.violation = prepare(trajectory, limits_, start, plan);
@@ -198,11 +191,11 @@ void TrajectoryManager::stop_all(OutcomeKind kind, Reason reason, std::int64_t n
 
 void TrajectoryManager::activate(int slot, std::int64_t now_ns) noexcept {
   const Plan& plan = slots_[static_cast<std::size_t>(slot)];
-  // Every joint it names holds: start where their hold ramps come to rest, once they have. A
-  // stitch from mid-ramp would start braking at max_acceleration, and the quintic to point 0 can
-  // overshoot the soft limits with that; from rest it is the stitch the trajectory was planned
-  // for. Otherwise (it replaces a trajectory that drives some of its joints) the stitch starts
-  // from the desired state now.
+  // A joint on its hold ramp starts from where the ramp comes to rest, once it has: a stitch from
+  // mid-ramp would start braking at max_acceleration, and the quintic to point 0 can overshoot
+  // the soft limits with that. When every joint it names holds, the whole trajectory waits for
+  // the last ramp (its stitches are then the ones submit() checked); else the joints it takes
+  // over from the replaced trajectory start now, and each ramping one when its ramp ends.
   bool from_rest = true;
   for (std::size_t j = 0; j < joints_; ++j) {
     if (plan.follows(j) && !holding_[j]) from_rest = false;
@@ -210,26 +203,43 @@ void TrajectoryManager::activate(int slot, std::int64_t now_ns) noexcept {
   std::int64_t delay_ns = 0;
   for (std::size_t j = 0; j < joints_; ++j) {
     stitch_from_[j] = current_[j];
-    if (from_rest && plan.follows(j)) {
+    stitch_delay_try_[j] = 0.0;
+    releasing_try_[j] = 0;
+    if (!plan.follows(j) || !holding_[j]) continue;
+    const std::int64_t remaining_ns =
+        std::max<std::int64_t>(0, hold_start_ns_[j] + to_ns(hold_[j].duration) - now_ns);
+    if (from_rest) {
       stitch_from_[j] = hold_[j].end();
-      delay_ns = std::max(delay_ns, hold_start_ns_[j] + to_ns(hold_[j].duration) - now_ns);
-    }
+      releasing_try_[j] = 1;
+      delay_ns = std::max(delay_ns, remaining_ns);
+    } else if (static_cast<double>(remaining_ns) * 1e-9 < plan.time(0)) {
+      stitch_from_[j] = hold_[j].end();
+      releasing_try_[j] = 1;
+      stitch_delay_try_[j] = static_cast<double>(remaining_ns) * 1e-9;
+    }  // else: the ramp outlasts point 0's time; from the desired state now
   }
-  Violation v = stitch(plan, stitch_from_, limits_, stitch_try_);
+  Violation v = stitch(plan, stitch_from_, limits_, stitch_try_, stitch_delay_try_);
   if (!v.ok()) {
     finish(slot, OutcomeKind::kRejected, v);  // the active one (if any) goes on
     return;
   }
   finish(active_, OutcomeKind::kReplaced, Violation{});
-  std::swap(stitch_, stitch_try_);  // pointer swap, no allocation
+  std::swap(stitch_, stitch_try_);  // pointer swaps, no allocation
+  std::swap(stitch_delay_, stitch_delay_try_);
+  std::swap(releasing_, releasing_try_);
   active_ = slot;
   active_start_ns_ = now_ns + delay_ns;
-  release_pending_ = from_rest;
   cursor_ = 0;
   phase_ = Phase::kMoving;
+  release_pending_ = false;
   for (std::size_t j = 0; j < joints_; ++j) {
     if (plan.follows(j)) {
-      if (!from_rest) holding_[j] = 0;  // from rest: sample() hands over at time 0
+      // A joint stitched from its ramp's rest keeps sampling the ramp until its stitch starts.
+      if (releasing_[j]) {
+        release_pending_ = true;
+      } else {
+        holding_[j] = 0;
+      }
     } else if (!holding_[j]) {
       // Followed by the replaced trajectory, not by this one: bring it to rest.
       hold_[j] = stop(current_[j], limits_.joints[j].max_acceleration);
@@ -243,12 +253,18 @@ void TrajectoryManager::sample(std::int64_t now_ns) noexcept {
   if (active_ >= 0 && phase_ == Phase::kMoving) {
     const Plan& plan = slots_[static_cast<std::size_t>(active_)];
     const double tau = since_start(now_ns);
-    if (release_pending_ && tau >= 0.0) {
-      // Started from a hold: its ramps have come to rest where the stitch begins.
-      for (std::size_t j = 0; j < joints_; ++j) {
-        if (plan.follows(j)) holding_[j] = 0;
-      }
+    if (release_pending_) {
+      // Joints stitched from their hold ramp's rest: the ramp has ended where the stitch begins.
       release_pending_ = false;
+      for (std::size_t j = 0; j < joints_; ++j) {
+        if (!releasing_[j]) continue;
+        if (tau >= stitch_delay_[j]) {
+          releasing_[j] = 0;
+          holding_[j] = 0;
+        } else {
+          release_pending_ = true;
+        }
+      }
     }
     if (tau >= plan.end_time()) {
       // End reached: every followed joint continues from the spline's end state into a hold ramp
@@ -270,7 +286,7 @@ void TrajectoryManager::sample(std::int64_t now_ns) noexcept {
       for (std::size_t j = 0; j < joints_; ++j) {
         if (holding_[j]) continue;
         if (cursor_ == 0) {
-          current_[j] = stitch_[j].at(tau);
+          current_[j] = stitch_[j].at(tau - stitch_delay_[j]);
         } else {
           const std::size_t k = cursor_ - 1;
           current_[j] = plan.segment(k, j).at(tau - plan.time(k));

@@ -355,20 +355,23 @@ Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& lim
 }
 
 Violation stitch(const Plan& plan, std::span<const JointState> current,
-                 const TrajectoryLimits& limits, std::span<Segment> out) noexcept {
+                 const TrajectoryLimits& limits, std::span<Segment> out,
+                 std::span<const double> delay_s) noexcept {
   const std::size_t n_joints = plan.joint_count();
-  if (current.size() != n_joints || out.size() != n_joints || limits.joints.size() != n_joints) {
+  if (current.size() != n_joints || out.size() != n_joints || limits.joints.size() != n_joints ||
+      (!delay_s.empty() && delay_s.size() != n_joints)) {
     return make(Reason::kSizeMismatch, 0, -1, -1, static_cast<double>(current.size()),
                 static_cast<double>(n_joints));
   }
   const double t0 = plan.time(0);
   for (std::size_t j = 0; j < n_joints; ++j) {
     if (!plan.follows(j)) continue;
-    out[j] = quintic(current[j], plan.knot(0, j), t0);
+    const double delay = delay_s.empty() ? 0.0 : delay_s[j];
+    out[j] = quintic(current[j], plan.knot(0, j), t0 - delay);
     const JointLimits& jl = limits.joints[j];
     const double lo = std::min(jl.min_position, current[j].position);
     const double hi = std::max(jl.max_position, current[j].position);
-    Violation v = check_segment(out[j], jl, lo, hi, 0, -1, static_cast<int>(j), 0.0);
+    Violation v = check_segment(out[j], jl, lo, hi, 0, -1, static_cast<int>(j), delay);
     if (!v.ok()) return v;
   }
   return Violation{};

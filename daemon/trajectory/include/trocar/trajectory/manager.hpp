@@ -25,7 +25,11 @@
 ///   way to point 0 although every point is well inside. The wait is the rest of the longest of
 ///   those ramps (a full one from max_velocity without acceleration lasts 1.5 · max_velocity /
 ///   max_acceleration), and p, v, a stay continuous (the ramp ends at rest, where the stitch
-///   starts). A future start waits likewise if it falls within a ramp.
+///   starts). A future start waits likewise if it falls within a ramp. When it replaces a
+///   trajectory that drives some of its joints, those start from their desired state at once, and
+///   each of its joints still on a hold ramp starts from that ramp's rest when the ramp ends
+///   (its stitch is shorter by the rest of the ramp; if the ramp outlasts point 0's time, from
+///   the desired state).
 /// - Future start: it waits as the single pending trajectory while the active one goes on; a newer
 ///   submission (pending or immediate) replaces the pending one (newest wins).
 /// - Hold: at the end, on cancel and on abort every moving joint decelerates from its desired state
@@ -85,19 +89,18 @@ struct DesiredSnapshot {
   std::vector<JointState> joints;
   /// Per joint: 1 while it holds (on its hold ramp or at rest), 0 while a trajectory drives it.
   std::vector<std::uint8_t> holding;
-  /// Per joint: where its hold ramp comes to rest (p, 0, 0); the desired state when not holding.
+  /// Per joint: where its hold ramp comes to rest (p, 0, 0) while it holds, else its desired
+  /// state: what a trajectory starting now is stitched from (stitch_origin()).
   std::vector<JointState> rest;
   std::uint64_t tick = 0;  ///< updates done when published; 0: never.
 };
 
-/// The state per joint a trajectory starting now is stitched from (what submit() checks, and what
-/// the RT side uses unless the state changes before it activates): the rest states of the hold
-/// ramps when every joint `trajectory` names holds, else the desired states. Names the daemon does
-/// not have are skipped (prepare() refuses them). Empty if the snapshot was never published.
-/// Non-RT.
-[[nodiscard]] std::span<const JointState> stitch_origin(const DesiredSnapshot& snapshot,
-                                                        const JointTrajectory& trajectory,
-                                                        const TrajectoryLimits& limits) noexcept;
+/// The state per joint a trajectory starting now is stitched from, what submit() checks: a
+/// holding joint's hold ramp rest, else its desired state (DesiredSnapshot::rest). The RT side
+/// re-checks at activation against the state then (and, when it replaces a trajectory, with the
+/// stitch of a joint still on its ramp shortened by the rest of the ramp). Empty if the snapshot
+/// was never published. Non-RT.
+[[nodiscard]] std::span<const JointState> stitch_origin(const DesiredSnapshot& snapshot) noexcept;
 
 /// Non-RT → RT trajectory handoff and the RT-side follower.
 class TrajectoryManager {
@@ -186,14 +189,17 @@ class TrajectoryManager {
   std::vector<Segment> stitch_;          // active trajectory: current state → point 0
   std::vector<Segment> stitch_try_;      // candidate stitch during activation
   std::vector<JointState> stitch_from_;  // the state the candidate stitch starts from
-  std::vector<Segment> hold_;            // per joint hold ramp
+  std::vector<double> stitch_delay_;     // active trajectory: per joint, when its stitch starts [s]
+  std::vector<double> stitch_delay_try_;  // candidate stitch during activation
+  std::vector<std::uint8_t> releasing_;   // 1: followed, on its hold ramp until its stitch starts
+  std::vector<std::uint8_t> releasing_try_;  // candidate during activation
+  std::vector<Segment> hold_;                // per joint hold ramp
   std::vector<std::int64_t> hold_start_ns_;
   std::vector<std::uint8_t> holding_;  // 1: joint samples hold_, 0: the active trajectory
   int active_ = -1;
   int pending_ = -1;
   std::int64_t active_start_ns_ = 0;
-  // The active trajectory started from a hold: its joints keep sampling their hold ramps until
-  // its time 0 (see activate()).
+  // Some joints of the active trajectory still sample their hold ramps (releasing_).
   bool release_pending_ = false;
   std::int64_t last_now_ns_ = 0;
   bool started_ = false;

@@ -88,10 +88,13 @@ Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& lim
 /// Builds the stitch segment of every followed joint: the quintic from `current` (the desired
 /// state at activation) to point 0 over time(0), so p, v and a stay continuous; and checks it
 /// against the limits. A joint outside its soft limits may move back in (the position bound is
-/// widened to include where it is). RT-safe.
+/// widened to include where it is). With `delay_s` (one per joint, each < time(0)), joint j's
+/// stitch starts at delay_s[j] instead (the joint rests at `current` until then, e.g. the end of
+/// its hold ramp) and lasts time(0) − delay_s[j]. RT-safe.
 /// @return a violation with along_path = true and point = 0, or reason kNone.
 Violation stitch(const Plan& plan, std::span<const JointState> current,
-                 const TrajectoryLimits& limits, std::span<Segment> out) noexcept;
+                 const TrajectoryLimits& limits, std::span<Segment> out,
+                 std::span<const double> delay_s = {}) noexcept;
 
 /// The result of validate(): the violation and its text.
 struct ValidationResult {
