@@ -83,8 +83,7 @@ bool starts_with(const std::string& s, const std::string& prefix) {
 
 /// One trajectory id as this client saw it.
 struct Track {
-  std::string klass;   ///< "valid", an invalid class, "fault", "external" (trocarctl's), or
-                       ///< "external_stitch" (trocarctl's, refused on its stitch: K1).
+  std::string klass;   ///< "valid", an invalid class, "fault" or "external" (trocarctl's).
   std::string expect;  ///< the refusal's stable name for an invalid class.
   bool wire = false;   ///< refused on the wire (before the arm's state matters).
   int accepted = 0;    ///< ACCEPTED statuses (accept, first tick, progress).
@@ -642,41 +641,19 @@ TEST(SoakTest, RandomTrafficLeavesTheDaemonAliveFlatInMemoryWithEveryRequestAnsw
         run.pump_for(300);
         recover(run);
       } else {
-        // A client killed mid-trajectory: the daemon must hold and say why. trocarctl's send can
-        // be refused on its stitch while a hold ramp still decelerates (K1, README): then it
-        // exits by itself, its trajectory is counted as such, and it is sent again (3 tries).
-        std::unique_ptr<Process> p;
-        bool tracking = false;
-        for (int attempt = 0; attempt < 3 && !tracking; ++attempt) {
-          p = h.ctl_background(arm, {"send", "--file", slow_csv, "--wait"});
-          tracking = run.pump_until(
-              [&] {
-                for (const auto& id : run.in_flight()) {
-                  if (run.tracks_[id].klass == "external" && run.status() &&
-                      run.status()->active_trajectory_id == id) {
-                    return true;
-                  }
-                }
-                return p->wait_exit(0).has_value();
-              },
-              8000);
-          if (tracking && p->wait_exit(0).has_value()) tracking = false;
-          if (tracking) break;
-          run.pump_for(200);  // the final status trocarctl exited on reaches this reader too
-          bool on_stitch = false;
-          for (auto& [id, t] : run.tracks_) {
-            if (t.klass != "external" || t.finals.empty()) continue;
-            if (t.finals.back().reason_text.find("on the way from the current desired state") !=
-                std::string::npos) {
-              t.klass = "external_stitch";
-              on_stitch = true;
-              std::printf("[ soak ] note: trocarctl's %s refused on its stitch (K1), sent again\n",
-                          id.c_str());
+        // A client killed mid-trajectory: the daemon must hold and say why. trocarctl's send is
+        // accepted even while a hold ramp still decelerates (it starts from the ramp's rest).
+        auto p = h.ctl_background(arm, {"send", "--file", slow_csv, "--wait"});
+        const auto tracked = [&] {
+          for (const auto& id : run.in_flight()) {
+            if (run.tracks_[id].klass == "external" && run.status() &&
+                run.status()->active_trajectory_id == id) {
+              return true;
             }
           }
-          if (!on_stitch) break;
-          run.pump_for(500);
-        }
+          return p->wait_exit(0).has_value();
+        };
+        const bool tracking = run.pump_until(tracked, 8000) && !p->wait_exit(0).has_value();
         ASSERT_NE(p, nullptr);
         EXPECT_TRUE(tracking) << p->output();
         p->kill(SIGKILL);
@@ -785,19 +762,16 @@ TEST(SoakTest, RandomTrafficLeavesTheDaemonAliveFlatInMemoryWithEveryRequestAnsw
       }
     }
     if (t.klass == "valid" && f.outcome == dds::Outcome::kRejected) {
-      // A valid trajectory is refused for the arm being off or the slots being full, or — what
-      // this soak found (see README.md) — for the stitch from the current desired state: sent
-      // while a hold ramp decelerates at max_acceleration, the C² stitch inherits that
-      // acceleration and can overshoot the soft limits although every point is well inside.
+      // A valid trajectory is refused only for the arm being off or the slots being full. One
+      // sent while a hold ramp decelerates starts from the ramp's rest, so its stitch never
+      // inherits the braking (K1, README.md); the summary still counts refusals on the stitch.
       if (f.reason_text.find("on the way from the current desired state") != std::string::npos) {
         ++refused_stitch;
-        std::printf("[ soak ] note: valid %s refused on its stitch: %s\n", id.c_str(),
-                    f.reason_text.c_str());
       } else {
         ++refused_valid;
-        EXPECT_TRUE(starts_with(f.reason_text, "stopped:") || starts_with(f.reason_text, "busy:"))
-            << id << ": " << f.reason_text;
       }
+      EXPECT_TRUE(starts_with(f.reason_text, "stopped:") || starts_with(f.reason_text, "busy:"))
+          << id << ": " << f.reason_text;
     }
     if (t.klass == "external") {
       // trocarctl's trajectory, killed mid-move: aborted for the lost publisher.
