@@ -75,9 +75,10 @@ class Plan {
 };
 
 /// Validates `trajectory` against `limits` and lays it out in `plan` (sized for limits). Checks,
-/// in this order: joints, points, sizes, finiteness, times, tolerances, limits at the points, then
-/// soft position, velocity and acceleration limits along every spline segment (exact extremes, not
-/// samples). When `start` holds the daemon's current desired state (one per joint), the segment
+/// in this order: joints, points, sizes, finiteness, times (increasing, the last within
+/// max_duration_s), tolerances, limits at the points, then soft position, velocity and
+/// acceleration limits along every spline segment (exact extremes, not samples). When `start`
+/// holds the state the trajectory starts from (one per joint, see stitch_origin()), the segment
 /// from it to point 0 is checked too (and positions-only velocity estimates use it). Non-RT (the
 /// plan's storage is reused, but messages are not built here).
 /// @return Violation with reason kNone when valid (plan then holds it), else the first failure.
@@ -87,10 +88,13 @@ Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& lim
 /// Builds the stitch segment of every followed joint: the quintic from `current` (the desired
 /// state at activation) to point 0 over time(0), so p, v and a stay continuous; and checks it
 /// against the limits. A joint outside its soft limits may move back in (the position bound is
-/// widened to include where it is). RT-safe.
+/// widened to include where it is). With `delay_s` (one per joint, each < time(0)), joint j's
+/// stitch starts at delay_s[j] instead (the joint rests at `current` until then, e.g. the end of
+/// its hold ramp) and lasts time(0) − delay_s[j]. RT-safe.
 /// @return a violation with along_path = true and point = 0, or reason kNone.
 Violation stitch(const Plan& plan, std::span<const JointState> current,
-                 const TrajectoryLimits& limits, std::span<Segment> out) noexcept;
+                 const TrajectoryLimits& limits, std::span<Segment> out,
+                 std::span<const double> delay_s = {}) noexcept;
 
 /// The result of validate(): the violation and its text.
 struct ValidationResult {
