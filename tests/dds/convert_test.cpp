@@ -319,6 +319,45 @@ TEST(ReplyConvertTest, ClientRefusesUnknownOutcomeAndNonFiniteProgress) {
   EXPECT_EQ(from_sample(*s).refusal().code, reason_code(Reason::kNonFinite));
 }
 
+TEST(ArmStatusConvertTest, KeepsWindowAndLifetimeTimingApart) {
+  ArmState a;
+  a.stamp_realtime_ns = 1'700'000'000'000'000'000;
+  a.period_ns = 1'000'000;
+  a.wakeup_latency = {100, 20'000, 30'000, 30'000, 30'000};
+  a.compute_time = {100, 41'000, 52'000, 55'000, 55'000};
+  a.overruns = 3;
+  a.wakeup_latency_lifetime = {9'000'100, 21'000, 480'000, 1'900'000, 15'325'200};
+  a.compute_time_lifetime = {9'000'100, 40'000, 62'000, 90'000, 2'000'000};
+  a.window_ns = 100'000'000;
+  Sample<ArmStatusSample> s;
+  to_sample(kArm, a, *s);
+  EXPECT_EQ(s->timing.wakeup_latency.p50_ns, 20'000);
+  EXPECT_EQ(s->timing.wakeup_latency_lifetime.max_ns, 15'325'200);
+  EXPECT_EQ(s->timing.window_ns, 100'000'000);
+  const Result<ArmState> r = from_sample(*s);
+  ASSERT_TRUE(r.ok()) << r.refusal().text;
+  const ArmState& got = r.value();
+  auto expect_same = [](const LatencyInfo& x, const LatencyInfo& y, const char* what) {
+    EXPECT_EQ(x.count, y.count) << what;
+    EXPECT_EQ(x.p50_ns, y.p50_ns) << what;
+    EXPECT_EQ(x.p99_ns, y.p99_ns) << what;
+    EXPECT_EQ(x.p999_ns, y.p999_ns) << what;
+    EXPECT_EQ(x.max_ns, y.max_ns) << what;
+  };
+  expect_same(got.wakeup_latency, a.wakeup_latency, "wakeup_latency");
+  expect_same(got.compute_time, a.compute_time, "compute_time");
+  expect_same(got.wakeup_latency_lifetime, a.wakeup_latency_lifetime, "wakeup_latency_lifetime");
+  expect_same(got.compute_time_lifetime, a.compute_time_lifetime, "compute_time_lifetime");
+  EXPECT_EQ(got.window_ns, 100'000'000);
+  EXPECT_EQ(got.overruns, 3u);
+
+  s->timing.window_ns = -1;
+  const Result<ArmState> bad = from_sample(*s);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.refusal().code, reason_code(WireReason::kBadTime));
+  EXPECT_EQ(bad.refusal().text, "bad_time: timing.window_ns: -1 is negative (a window's length)");
+}
+
 TEST(TimeConvertTest, RoundTripsNegativeAndPositiveInstants) {
   for (std::int64_t ns :
        {0LL, 1LL, 999'999'999LL, 1'700'000'000'123'456'789LL, -1LL, -1'500'000'000LL}) {

@@ -157,6 +157,9 @@ ArmState example_arm_state() {
   a.wakeup_latency = {1000, 8'000, 30'000, 45'000, 60'000};
   a.compute_time = {1000, 40'000, 90'000, 120'000, 150'000};
   a.overruns = 2;
+  a.wakeup_latency_lifetime = {90'000, 9'000, 40'000, 900'000, 15'000'000};
+  a.compute_time_lifetime = {90'000, 41'000, 95'000, 130'000, 2'000'000};
+  a.window_ns = 100'000'000;
   a.counters.ticks = 1000;
   a.counters.trajectories_received = 3;
   a.counters.telemetry_dropped = 1;
@@ -183,6 +186,12 @@ TEST_F(RoundTripTest, ArmStatusArrivesIntact) {
     EXPECT_EQ(got.period_ns, 1'000'000);
     EXPECT_EQ(got.wakeup_latency.p99_ns, 30'000);
     EXPECT_EQ(got.compute_time.max_ns, 150'000);
+    EXPECT_EQ(got.wakeup_latency.p50_ns, 8'000);
+    EXPECT_EQ(got.wakeup_latency_lifetime.count, 90'000u);
+    EXPECT_EQ(got.wakeup_latency_lifetime.p50_ns, 9'000);
+    EXPECT_EQ(got.wakeup_latency_lifetime.max_ns, 15'000'000);
+    EXPECT_EQ(got.compute_time_lifetime.p99_ns, 95'000);
+    EXPECT_EQ(got.window_ns, 100'000'000);
     EXPECT_EQ(got.overruns, 2u);
     EXPECT_EQ(got.counters.ticks, 1000u);
     EXPECT_EQ(got.counters.trajectories_received, 3u);

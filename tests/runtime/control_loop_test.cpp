@@ -33,9 +33,9 @@ class ControlLoopTest : public ::testing::Test {
     bus_.configure();
     bus_.activate();
   }
-  void run_ticks(int n) {
+  void run_ticks(int n, std::int64_t wake_latency_ns = 0) {
     for (int i = 0; i < n; ++i) {
-      loop_.tick(now_, 0, false);
+      loop_.tick(now_, wake_latency_ns, false);
       now_ += loop_.period_ns();
     }
   }
@@ -217,6 +217,50 @@ TEST(ModeSwitchTest, SwitchWhileTrackingBlendsWithoutTorqueStep) {
   EXPECT_LT(error, -0.08) << "the new law never took over";
 }
 
+// The status's timing is per reporting window (dds.status_period_s of ticks) plus lifetime: a
+// window of small wake-ups after one with a 15 ms stall reports small percentiles, while the
+// lifetime still shows the stall.
+TEST_F(ControlLoopTest, StatusReportsTheLastCompletedWindowAndKeepsLifetimeTotals) {
+  const std::int64_t window_ns = std::llround(config_.dds.status_period_s * 1e9);
+  const int window_ticks = static_cast<int>(window_ns / loop_.period_ns());
+  ASSERT_EQ(window_ticks, 100) << "the shipped config: 100 ms windows of 1 ms ticks";
+
+  // Window 1: 60 ticks woken 20 µs late, 39 at 200 µs and one 15 ms stall.
+  run_ticks(60, 20'000);
+  run_ticks(39, 200'000);
+  run_ticks(1, 15'000'000);
+  EXPECT_EQ(loop_.status().wake_latency.count, 0u) << "no window has ended yet";
+  EXPECT_EQ(loop_.status().window_ns, 0);
+  EXPECT_EQ(loop_.status().wake_latency_lifetime.count, 100u);
+
+  // Window 2 (its first tick ends window 1): only 20 µs and 30 µs wake-ups.
+  run_ticks(1, 20'000);
+  {
+    const StatusSnapshot& s = loop_.status();  // published by the tick that ended the window
+    EXPECT_EQ(s.window_ns, window_ns);
+    EXPECT_EQ(s.wake_latency.count, 100u);
+    EXPECT_EQ(s.wake_latency.max_ns, 15'000'000);
+    // The median is the middle tick (20 µs), not the mean (≈ 240 µs).
+    EXPECT_GE(s.wake_latency.p50_ns, 20'000);
+    EXPECT_LE(s.wake_latency.p50_ns, 20'625);
+    EXPECT_GT(s.wake_latency.mean_ns, 200'000.0);
+  }
+  run_ticks(window_ticks - 1 - 30, 20'000);
+  run_ticks(30, 30'000);
+  run_ticks(1, 20'000);  // ends window 2
+  const StatusSnapshot& s = loop_.status();
+  EXPECT_EQ(s.window_ns, window_ns);
+  EXPECT_EQ(s.wake_latency.count, 100u);
+  EXPECT_GE(s.wake_latency.p99_ns, 30'000);
+  EXPECT_LE(s.wake_latency.p99_ns, 30'938);  // within 1/32
+  EXPECT_EQ(s.wake_latency.max_ns, 30'000);
+  EXPECT_EQ(s.wake_latency_lifetime.count, 201u);
+  EXPECT_EQ(s.wake_latency_lifetime.max_ns, 15'000'000);
+  EXPECT_GE(s.wake_latency_lifetime.p99_ns, 200'000);
+  // Stepped without run(), no compute time is measured.
+  EXPECT_EQ(s.compute_lifetime.count, 0u);
+}
+
 TEST_F(ControlLoopTest, TickAllocatesNothingWhileTracking) {
   run_ticks(5);
   loop_.send_command(safety::Command::kEnable);
@@ -257,6 +301,17 @@ TEST(ControlLoopThreadTest, RunningLoopAllocatesNothing) {
   loop.stop();
   EXPECT_GT(ticks, 500u) << "the loop must have run during the window";
   EXPECT_EQ(after - before, 0u) << "allocations in " << ticks << " ticks";
+  // Measured on the RT thread: windows of dds.status_period_s (ticks skipped after an overrun
+  // can make one longer) and lifetime totals of every tick.
+  const StatusSnapshot& s = loop.status();
+  const std::int64_t window_ns = std::llround(c.dds.status_period_s * 1e9);
+  EXPECT_GE(s.window_ns, window_ns);
+  EXPECT_GE(s.wake_latency.count, 1u);
+  EXPECT_LE(s.wake_latency.count, static_cast<std::uint64_t>(s.window_ns / loop.period_ns()) + 1);
+  EXPECT_EQ(s.compute.count, s.wake_latency.count);
+  EXPECT_GE(s.wake_latency_lifetime.count, ticks);
+  EXPECT_GE(s.compute_lifetime.count, ticks);
+  EXPECT_GT(s.compute_lifetime.max_ns, 0);
 }
 
 // A client that enables, sends a long trajectory and raises SIGTERM once tracking.

@@ -113,9 +113,7 @@ dds::SupervisorState to_state(safety::State s) noexcept {
 }
 
 dds::LatencyInfo to_latency(const rt::LatencySummary& s) noexcept {
-  // The loop's histogram summary has min/mean/p99/p99.9/max; p50 carries the mean.
-  return dds::LatencyInfo{s.count, static_cast<std::int64_t>(std::llround(s.mean_ns)), s.p99_ns,
-                          s.p999_ns, s.max_ns};
+  return dds::LatencyInfo{s.count, s.p50_ns, s.p99_ns, s.p999_ns, s.max_ns};
 }
 
 bool same(const dds::ArmState& a, const dds::ArmState& b) noexcept {
@@ -590,6 +588,9 @@ void DdsBridge::publish_status(runtime::ControlLoop& loop, bool force) {
   a.wakeup_latency = to_latency(s.wake_latency);
   a.compute_time = to_latency(s.compute);
   a.overruns = s.overruns;
+  a.wakeup_latency_lifetime = to_latency(s.wake_latency_lifetime);
+  a.compute_time_lifetime = to_latency(s.compute_lifetime);
+  a.window_ns = s.window_ns;
   a.counters = counters_;
   a.counters.ticks = s.tick;
   a.counters.telemetry_dropped = s.telemetry_dropped;

@@ -489,6 +489,9 @@ void to_sample(std::string_view arm_id, const ArmState& state, ArmStatusSample& 
   out.timing.wakeup_latency = to_idl(state.wakeup_latency);
   out.timing.compute_time = to_idl(state.compute_time);
   out.timing.overruns = state.overruns;
+  out.timing.wakeup_latency_lifetime = to_idl(state.wakeup_latency_lifetime);
+  out.timing.compute_time_lifetime = to_idl(state.compute_time_lifetime);
+  out.timing.window_ns = state.window_ns;
   out.counters = state.counters;
 }
 
@@ -589,6 +592,13 @@ Result<ArmState> from_sample(const ArmStatusSample& s) {
   out.wakeup_latency = from_idl(s.timing.wakeup_latency);
   out.compute_time = from_idl(s.timing.compute_time);
   out.overruns = s.timing.overruns;
+  if (s.timing.window_ns < 0) {
+    return refuse(WireReason::kBadTime, "timing.window_ns",
+                  std::to_string(s.timing.window_ns) + " is negative (a window's length)");
+  }
+  out.wakeup_latency_lifetime = from_idl(s.timing.wakeup_latency_lifetime);
+  out.compute_time_lifetime = from_idl(s.timing.compute_time_lifetime);
+  out.window_ns = s.timing.window_ns;
   out.counters = s.counters;
   return out;
 }

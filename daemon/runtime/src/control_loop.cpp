@@ -49,7 +49,8 @@ ControlLoop::ControlLoop(const DaemonConfig& config, hal::JointBus& bus,
       supervisor_(config.safety),
       commands_(64),
       replies_(64),
-      telemetry_(config.telemetry_ring) {
+      telemetry_(config.telemetry_ring),
+      window_length_ns_(std::llround(config.dds.status_period_s * 1e9)) {
   validate(config_);
   if (n_ > kMaxJoints) {
     throw std::runtime_error("joints: " + std::to_string(n_) + " joints, at most " +
@@ -75,9 +76,6 @@ ControlLoop::ControlLoop(const DaemonConfig& config, hal::JointBus& bus,
   previous_desired_.resize(n_);
   torque_.assign(n_, 0.0);
   nn_fallback_.assign(n_, 0);
-  // Wake-up latency: 1 µs buckets (0–1 ms); compute: 100 ns buckets (0–100 µs).
-  wake_hist_ = rt::LatencyHistogram(1000);
-  compute_hist_ = rt::LatencyHistogram(100);
 }
 
 ControlLoop::~ControlLoop() { stop(); }
@@ -151,8 +149,11 @@ void ControlLoop::publish_status() noexcept {
   s.at_rest = trajectories_.at_rest();
   s.blending = supervisor_.blending();
   s.trajectory_id = trajectories_.active_id();
-  s.wake_latency = wake_hist_.summary();
-  s.compute = compute_hist_.summary();
+  s.wake_latency = wake_stats_.last_window();
+  s.compute = compute_stats_.last_window();
+  s.wake_latency_lifetime = wake_stats_.lifetime();
+  s.compute_lifetime = compute_stats_.lifetime();
+  s.window_ns = last_window_ns_;
   s.overruns = supervisor_.overrun_count();
   s.saturations = supervisor_.saturation_total();
   s.warnings = supervisor_.warning_count();
@@ -162,6 +163,22 @@ void ControlLoop::publish_status() noexcept {
   for (std::size_t j = 0; j < n_; ++j) mask |= nn_fallback_[j] != 0 ? (1u << j) : 0u;
   s.nn_fallback_mask = mask;
   status_.publish();
+}
+
+bool ControlLoop::roll_window_if_due(std::int64_t now_ns) noexcept {
+  if (!window_started_) {
+    window_started_ = true;
+    window_start_ns_ = now_ns;
+    return false;
+  }
+  if (now_ns - window_start_ns_ < window_length_ns_) return false;
+  // Rolled on the loop's own clock, not on a request of the publisher: the RT side needs no
+  // handshake, and every tick lands in exactly one window.
+  wake_stats_.roll();
+  compute_stats_.roll();
+  last_window_ns_ = now_ns - window_start_ns_;
+  window_start_ns_ = now_ns;
+  return true;
 }
 
 void ControlLoop::apply_test_hooks() noexcept {
@@ -192,6 +209,10 @@ void ControlLoop::apply_test_hooks() noexcept {
 
 void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool overrun) noexcept {
   const safety::State state_before = supervisor_.state();
+  // The window this tick belongs to first, so its wake-up latency and its compute time (recorded
+  // by run() after it) land in the same window.
+  const bool window_rolled = roll_window_if_due(now_ns);
+  wake_stats_.record(wake_latency_ns);
 
   // Operator commands (queued by the service thread) first: the actions they cause (reset the
   // reference on enable, switch the law and arm the blend on set_mode, ...) come with this tick's
@@ -318,7 +339,9 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
     }
     telemetry_.try_push(t);  // full: counted in dropped(), the loop goes on
   }
-  if (tick_count_ % kStatusEvery == 0 || supervisor_.state() != state_before) publish_status();
+  if (tick_count_ % kStatusEvery == 0 || window_rolled || supervisor_.state() != state_before) {
+    publish_status();
+  }
   ticks_.store(tick_count_, std::memory_order_relaxed);
 }
 
@@ -334,11 +357,10 @@ void ControlLoop::run() noexcept {
     }
     const std::int64_t woke = monotonic_ns();
     const std::int64_t latency = woke - next;
-    wake_hist_.record(latency);
-    tick(woke, latency, overrun);
+    tick(woke, latency, overrun);  // records the wake-up latency
     const std::int64_t done = monotonic_ns();
     last_compute_ns_ = done - woke;
-    compute_hist_.record(last_compute_ns_);
+    compute_stats_.record(last_compute_ns_);
 
     const std::int64_t stall = stall_ms_.exchange(0, std::memory_order_relaxed);
     if (stall > 0) {

@@ -285,8 +285,8 @@ int Service::run(const ServiceOptions& options) {
   spdlog::info(
       "stopped after {} ticks; wake-up latency p99 {} us max {} us; compute p99 {} us; "
       "{} overruns",
-      st.tick, st.wake_latency.p99_ns / 1000, st.wake_latency.max_ns / 1000,
-      st.compute.p99_ns / 1000, st.overruns);
+      st.tick, st.wake_latency_lifetime.p99_ns / 1000, st.wake_latency_lifetime.max_ns / 1000,
+      st.compute_lifetime.p99_ns / 1000, st.overruns);
   return 0;
 }
 

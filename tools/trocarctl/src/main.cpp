@@ -51,6 +51,18 @@ std::string us(std::int64_t ns) {
   return b;
 }
 
+// "p50 12.0 p99 45.1 max 60.3" [µs], or "-" without samples.
+std::string percentiles_us(const dds::LatencyInfo& l) {
+  if (l.count == 0) return "-";
+  return "p50 " + us(l.p50_ns) + " p99 " + us(l.p99_ns) + " max " + us(l.max_ns);
+}
+
+// "p50/p99/max 12.0/45.1/60.3" [µs], or "-" without samples (the watch line).
+std::string percentiles_short_us(const dds::LatencyInfo& l) {
+  if (l.count == 0) return "-";
+  return us(l.p50_ns) + "/" + us(l.p99_ns) + "/" + us(l.max_ns);
+}
+
 void print_status(const dds::ArmState& s, const std::string& arm, bool json) {
   const auto& c = s.counters;
   if (json) {
@@ -73,7 +85,11 @@ void print_status(const dds::ArmState& s, const std::string& arm, bool json) {
     lat("wakeup_latency", s.wakeup_latency);
     o << ",";
     lat("compute_time", s.compute_time);
-    o << ",\"overruns\":" << s.overruns << "},\"counters\":{\"ticks\":" << c.ticks
+    o << ",\"overruns\":" << s.overruns << ",";
+    lat("wakeup_latency_lifetime", s.wakeup_latency_lifetime);
+    o << ",";
+    lat("compute_time_lifetime", s.compute_time_lifetime);
+    o << ",\"window_ns\":" << s.window_ns << "},\"counters\":{\"ticks\":" << c.ticks
       << ",\"trajectories_received\":" << c.trajectories_received
       << ",\"trajectories_rejected\":" << c.trajectories_rejected
       << ",\"trajectories_succeeded\":" << c.trajectories_succeeded
@@ -93,13 +109,20 @@ void print_status(const dds::ArmState& s, const std::string& arm, bool json) {
     std::printf("fault %u%s%s: %s\n", f.code, f.joint.empty() ? "" : " joint ", f.joint.c_str(),
                 f.text.c_str());
   }
-  std::printf(
-      "loop: period %s us; wake-up latency mean %s p99 %s max %s us; compute mean %s "
-      "p99 %s max %s us; %llu overruns\n",
-      us(s.period_ns).c_str(), us(s.wakeup_latency.p50_ns).c_str(),
-      us(s.wakeup_latency.p99_ns).c_str(), us(s.wakeup_latency.max_ns).c_str(),
-      us(s.compute_time.p50_ns).c_str(), us(s.compute_time.p99_ns).c_str(),
-      us(s.compute_time.max_ns).c_str(), static_cast<unsigned long long>(s.overruns));
+  std::printf("loop: period %s us; %llu overruns\n", us(s.period_ns).c_str(),
+              static_cast<unsigned long long>(s.overruns));
+  if (s.window_ns > 0) {
+    std::printf("  last %.1f ms window (%llu ticks): wake-up latency %s us; compute %s us\n",
+                static_cast<double>(s.window_ns) / 1e6,
+                static_cast<unsigned long long>(s.wakeup_latency.count),
+                percentiles_us(s.wakeup_latency).c_str(), percentiles_us(s.compute_time).c_str());
+  } else {
+    std::printf("  last window: none completed yet\n");
+  }
+  std::printf("  lifetime (%llu ticks): wake-up latency %s us; compute %s us\n",
+              static_cast<unsigned long long>(s.wakeup_latency_lifetime.count),
+              percentiles_us(s.wakeup_latency_lifetime).c_str(),
+              percentiles_us(s.compute_time_lifetime).c_str());
   std::printf(
       "counters: ticks %llu; trajectories %llu received, %llu rejected, %llu succeeded, "
       "%llu aborted; commands %llu received, %llu rejected; telemetry dropped %llu; "
@@ -286,9 +309,12 @@ int watch(Client& c, double duration_s) {
       if (s) {
         o << "arm " << c.options().arm << ": " << dds::to_string(s->state) << ", mode "
           << mode_name(s->mode) << ", trajectory "
-          << (s->active_trajectory_id.empty() ? "-" : s->active_trajectory_id) << "; wake-up p99 "
-          << us(s->wakeup_latency.p99_ns) << " us, compute p99 " << us(s->compute_time.p99_ns)
-          << " us, overruns " << s->overruns << "\n";
+          << (s->active_trajectory_id.empty() ? "-" : s->active_trajectory_id)
+          << "; p50/p99/max wake-up " << percentiles_short_us(s->wakeup_latency) << " us (lifetime "
+          << percentiles_short_us(s->wakeup_latency_lifetime) << "), compute "
+          << percentiles_short_us(s->compute_time) << " us (lifetime "
+          << percentiles_short_us(s->compute_time_lifetime) << "), overruns " << s->overruns
+          << "\n";
         for (const auto& f : s->faults) o << "  fault " << f.code << ": " << f.text << "\n";
       }
       if (!rec.rows().empty()) {

@@ -185,9 +185,12 @@ struct ArmState {
   std::string active_trajectory_id;
   std::vector<FaultInfo> faults;  ///< the first kMaxFaults are sent.
   std::int64_t period_ns = 0;
-  LatencyInfo wakeup_latency;
-  LatencyInfo compute_time;
+  LatencyInfo wakeup_latency;  ///< over the last completed reporting window (idl: LoopTiming)
+  LatencyInfo compute_time;    ///< over the last completed reporting window
   std::uint64_t overruns = 0;
+  LatencyInfo wakeup_latency_lifetime;  ///< every tick since the daemon started
+  LatencyInfo compute_time_lifetime;    ///< every tick since the daemon started
+  std::int64_t window_ns = 0;           ///< length of that window; 0 until one has ended
   trocar_v1_ArmCounters counters{};
 };
 

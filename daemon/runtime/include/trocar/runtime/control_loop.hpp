@@ -73,8 +73,17 @@ struct StatusSnapshot {
   bool at_rest = true;
   bool blending = false;
   std::uint64_t trajectory_id = 0;
+  /// Wake-up latency and compute time over the last completed reporting window: the ticks that
+  /// woke at t with start ≤ t < end, where the loop starts a window at its first tick and then at
+  /// the first tick ≥ dds.status_period_s after the last start (so each periodic ArmStatus gets a
+  /// fresh window). Zeros until the first window has ended.
   rt::LatencySummary wake_latency;
   rt::LatencySummary compute;
+  /// The same two over every tick since the loop was built.
+  rt::LatencySummary wake_latency_lifetime;
+  rt::LatencySummary compute_lifetime;
+  /// end − start of that window (CLOCK_MONOTONIC) [ns]; 0 until the first window has ended.
+  std::int64_t window_ns = 0;
   std::uint64_t overruns = 0;
   std::uint64_t saturations = 0;
   std::uint64_t warnings = 0;
@@ -136,8 +145,9 @@ class ControlLoop {
   void load_weights(const std::string& path);
 
   // ---------------- RT ----------------
-  /// One control period at CLOCK_MONOTONIC `now_ns`. Public so tests can step the loop in
-  /// simulated time without the thread. RT-safe.
+  /// One control period at CLOCK_MONOTONIC `now_ns`, woken `wake_latency_ns` after its deadline
+  /// (recorded in the status's timing statistics, whose windows follow `now_ns`). Public so tests
+  /// can step the loop in simulated time without the thread. RT-safe.
   void tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool overrun) noexcept;
 
   /// Test hook: the RT thread sleeps `ms` once at its next tick (a stalled loop).
@@ -165,6 +175,7 @@ class ControlLoop {
  private:
   void run() noexcept;
   void publish_status() noexcept;
+  bool roll_window_if_due(std::int64_t now_ns) noexcept;
   void apply_test_hooks() noexcept;
 
   DaemonConfig config_;
@@ -198,8 +209,13 @@ class ControlLoop {
   std::vector<double> torque_;
   std::vector<std::uint8_t> nn_fallback_;
   TelemetryRecord telemetry_scratch_;
-  rt::LatencyHistogram wake_hist_;
-  rt::LatencyHistogram compute_hist_;
+  // Timing statistics (RT-only; published as summaries in StatusSnapshot).
+  rt::WindowedLatency wake_stats_;
+  rt::WindowedLatency compute_stats_;
+  std::int64_t window_length_ns_;     // dds.status_period_s
+  std::int64_t window_start_ns_ = 0;  // wake-up of the current window's first tick
+  bool window_started_ = false;
+  std::int64_t last_window_ns_ = 0;  // length of the last completed window
   std::int64_t last_compute_ns_ = 0;
   std::uint64_t hal_errors_ = 0;
   std::uint64_t tick_count_ = 0;
