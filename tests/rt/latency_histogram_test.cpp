@@ -189,18 +189,22 @@ TEST(WindowedLatencyTest, WindowAfterAHugeSampleReportsItsOwnSmallP99AndLifetime
   EXPECT_EQ(w.last_window().count, 0u) << "nothing is reported before the first window ends";
   for (int i = 0; i < 99; ++i) w.record(200'000);
   w.record(15'000'000);  // one 15 ms stall in window 1
+  EXPECT_EQ(w.lifetime().count, 0u);
+  EXPECT_EQ(w.all_samples().count(), 100u);
   w.roll();
   EXPECT_EQ(w.last_window().count, 100u);
   EXPECT_EQ(w.last_window().max_ns, 15'000'000);
+  EXPECT_EQ(w.lifetime().count, 100u);
   for (int i = 0; i < 100; ++i) w.record(20'000);  // window 2: only 20 µs ticks
   EXPECT_EQ(w.last_window().max_ns, 15'000'000) << "window 1 is reported until window 2 ends";
+  EXPECT_EQ(w.lifetime().count, 100u) << "the lifetime is reported up to the end of window 1";
   w.roll();
   const LatencySummary& win = w.last_window();
   EXPECT_EQ(win.count, 100u);
   EXPECT_GE(win.p99_ns, 20'000);
   EXPECT_LE(static_cast<double>(win.p99_ns), 20'000 * (1.0 + kMaxRelativeError));
   EXPECT_EQ(win.max_ns, 20'000);
-  const LatencySummary life = w.lifetime();
+  const LatencySummary& life = w.lifetime();
   EXPECT_EQ(life.count, 200u);
   EXPECT_EQ(life.max_ns, 15'000'000);
   EXPECT_EQ(life.min_ns, 20'000);
@@ -222,7 +226,7 @@ TEST(LatencyHistogramTest, RecordSummaryResetAndRollDoNotAllocate) {
   h.reset();
   EXPECT_EQ(counter.count(), 0u);
   EXPECT_EQ(s.count, 100'000u);
-  EXPECT_EQ(life.count, 100'000u);
+  EXPECT_EQ(life.count, 100'000u);  // the last roll came after the last sample
   EXPECT_EQ(w.last_window().count, 1000u);
   EXPECT_EQ(copy.count(), 100'000u);
 }

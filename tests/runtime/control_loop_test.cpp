@@ -231,7 +231,7 @@ TEST_F(ControlLoopTest, StatusReportsTheLastCompletedWindowAndKeepsLifetimeTotal
   run_ticks(1, 15'000'000);
   EXPECT_EQ(loop_.status().wake_latency.count, 0u) << "no window has ended yet";
   EXPECT_EQ(loop_.status().window_ns, 0);
-  EXPECT_EQ(loop_.status().wake_latency_lifetime.count, 100u);
+  EXPECT_EQ(loop_.status().wake_latency_lifetime.count, 0u);
 
   // Window 2 (its first tick ends window 1): only 20 µs and 30 µs wake-ups.
   run_ticks(1, 20'000);
@@ -244,6 +244,8 @@ TEST_F(ControlLoopTest, StatusReportsTheLastCompletedWindowAndKeepsLifetimeTotal
     EXPECT_GE(s.wake_latency.p50_ns, 20'000);
     EXPECT_LE(s.wake_latency.p50_ns, 20'625);
     EXPECT_GT(s.wake_latency.mean_ns, 200'000.0);
+    EXPECT_EQ(s.wake_latency_lifetime.count, 100u);
+    EXPECT_EQ(s.wake_latency_lifetime.max_ns, 15'000'000);
   }
   run_ticks(window_ticks - 1 - 30, 20'000);
   run_ticks(30, 30'000);
@@ -254,7 +256,7 @@ TEST_F(ControlLoopTest, StatusReportsTheLastCompletedWindowAndKeepsLifetimeTotal
   EXPECT_GE(s.wake_latency.p99_ns, 30'000);
   EXPECT_LE(s.wake_latency.p99_ns, 30'938);  // within 1/32
   EXPECT_EQ(s.wake_latency.max_ns, 30'000);
-  EXPECT_EQ(s.wake_latency_lifetime.count, 201u);
+  EXPECT_EQ(s.wake_latency_lifetime.count, 200u);  // windows 1 and 2
   EXPECT_EQ(s.wake_latency_lifetime.max_ns, 15'000'000);
   EXPECT_GE(s.wake_latency_lifetime.p99_ns, 200'000);
   // Stepped without run(), no compute time is measured.
@@ -298,19 +300,22 @@ TEST(ControlLoopThreadTest, RunningLoopAllocatesNothing) {
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   const std::uint64_t after = testing::total_allocations();
   const std::uint64_t ticks = loop.ticks() - ticks_before;
+  // Measured on the RT thread: windows of dds.status_period_s (ticks skipped after an overrun
+  // can make one longer), each tick's wake-up and compute time in the same window.
+  const StatusSnapshot running = loop.status();
   loop.stop();
   EXPECT_GT(ticks, 500u) << "the loop must have run during the window";
   EXPECT_EQ(after - before, 0u) << "allocations in " << ticks << " ticks";
-  // Measured on the RT thread: windows of dds.status_period_s (ticks skipped after an overrun
-  // can make one longer) and lifetime totals of every tick.
-  const StatusSnapshot& s = loop.status();
   const std::int64_t window_ns = std::llround(c.dds.status_period_s * 1e9);
-  EXPECT_GE(s.window_ns, window_ns);
-  EXPECT_GE(s.wake_latency.count, 1u);
-  EXPECT_LE(s.wake_latency.count, static_cast<std::uint64_t>(s.window_ns / loop.period_ns()) + 1);
-  EXPECT_EQ(s.compute.count, s.wake_latency.count);
-  EXPECT_GE(s.wake_latency_lifetime.count, ticks);
-  EXPECT_GE(s.compute_lifetime.count, ticks);
+  EXPECT_GE(running.window_ns, window_ns);
+  EXPECT_GE(running.wake_latency.count, 1u);
+  EXPECT_LE(running.wake_latency.count,
+            static_cast<std::uint64_t>(running.window_ns / loop.period_ns()) + 1);
+  EXPECT_EQ(running.compute.count, running.wake_latency.count);
+  // Stopping ends the last window: the final lifetime holds every tick exactly once.
+  const StatusSnapshot& s = loop.status();
+  EXPECT_EQ(s.wake_latency_lifetime.count, loop.ticks());
+  EXPECT_EQ(s.compute_lifetime.count, loop.ticks());
   EXPECT_GT(s.compute_lifetime.max_ns, 0);
 }
 

@@ -174,11 +174,15 @@ bool ControlLoop::roll_window_if_due(std::int64_t now_ns) noexcept {
   if (now_ns - window_start_ns_ < window_length_ns_) return false;
   // Rolled on the loop's own clock, not on a request of the publisher: the RT side needs no
   // handshake, and every tick lands in exactly one window.
+  roll_window(now_ns);
+  return true;
+}
+
+void ControlLoop::roll_window(std::int64_t now_ns) noexcept {
   wake_stats_.roll();
   compute_stats_.roll();
   last_window_ns_ = now_ns - window_start_ns_;
   window_start_ns_ = now_ns;
-  return true;
 }
 
 void ControlLoop::apply_test_hooks() noexcept {
@@ -348,6 +352,7 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
 void ControlLoop::run() noexcept {
   rt_setup_ = rt::apply(config_.rt);
   rt_setup_done_.store(true);
+  window_started_ = false;  // a restarted loop does not count the time it was stopped
   publish_status();
   std::int64_t next = monotonic_ns() + period_ns_;
   bool overrun = false;
@@ -375,6 +380,8 @@ void ControlLoop::run() noexcept {
     overrun = now > next;
     if (overrun) next += ((now - next) / period_ns_ + 1) * period_ns_;
   }
+  // The last, partial window ends with the loop, so the final status covers every tick.
+  if (window_started_ && wake_stats_.current_window().count() != 0) roll_window(monotonic_ns());
   publish_status();
 }
 

@@ -188,8 +188,8 @@ struct ArmState {
   LatencyInfo wakeup_latency;  ///< over the last completed reporting window (idl: LoopTiming)
   LatencyInfo compute_time;    ///< over the last completed reporting window
   std::uint64_t overruns = 0;
-  LatencyInfo wakeup_latency_lifetime;  ///< every tick since the daemon started
-  LatencyInfo compute_time_lifetime;    ///< every tick since the daemon started
+  LatencyInfo wakeup_latency_lifetime;  ///< every tick from the start to that window's end
+  LatencyInfo compute_time_lifetime;    ///< every tick from the start to that window's end
   std::int64_t window_ns = 0;           ///< length of that window; 0 until one has ended
   trocar_v1_ArmCounters counters{};
 };

@@ -104,8 +104,10 @@ class LatencyHistogram {
 };
 
 /// One latency measured per reporting window and over the lifetime: every sample goes into the
-/// current window and into the lifetime totals; roll() ends the window, keeping its summary as
-/// last_window() and starting the next one empty. RT-safe throughout; trivially copyable.
+/// current window and into the lifetime totals; roll() ends the window, keeping its summary and
+/// that of the lifetime up to its end, and starts the next window empty. Summaries are computed
+/// only there (twice per roll), so recording stays O(1) and reading is free. RT-safe throughout;
+/// trivially copyable.
 class WindowedLatency {
  public:
   /// Adds one sample to the current window and to the lifetime. RT-safe, O(1).
@@ -113,23 +115,27 @@ class WindowedLatency {
     window_.record(duration_ns);
     lifetime_.record(duration_ns);
   }
-  /// Ends the current window: its summary becomes last_window(); the next one starts empty.
-  /// RT-safe.
+  /// Ends the current window: its summary becomes last_window(), the summary of every sample so
+  /// far lifetime(); the next window starts empty. RT-safe.
   void roll() noexcept {
     last_window_ = window_.summary();
+    lifetime_at_roll_ = lifetime_.summary();
     window_.reset();
   }
   /// Summary of the window that the last roll() ended (zeros before the first roll). RT-safe.
   [[nodiscard]] const LatencySummary& last_window() const noexcept { return last_window_; }
-  /// Summary of every sample since construction. RT-safe.
-  [[nodiscard]] LatencySummary lifetime() const noexcept { return lifetime_.summary(); }
+  /// Summary of every sample up to the last roll() (zeros before the first roll). RT-safe.
+  [[nodiscard]] const LatencySummary& lifetime() const noexcept { return lifetime_at_roll_; }
   /// The samples of the window in progress. RT-safe.
   [[nodiscard]] const LatencyHistogram& current_window() const noexcept { return window_; }
+  /// Every sample so far, the window in progress included. RT-safe.
+  [[nodiscard]] const LatencyHistogram& all_samples() const noexcept { return lifetime_; }
 
  private:
   LatencyHistogram window_;
   LatencyHistogram lifetime_;
   LatencySummary last_window_;
+  LatencySummary lifetime_at_roll_;
 };
 
 }  // namespace trocar::rt

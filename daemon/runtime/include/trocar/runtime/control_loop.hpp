@@ -76,10 +76,10 @@ struct StatusSnapshot {
   /// Wake-up latency and compute time over the last completed reporting window: the ticks that
   /// woke at t with start ≤ t < end, where the loop starts a window at its first tick and then at
   /// the first tick ≥ dds.status_period_s after the last start (so each periodic ArmStatus gets a
-  /// fresh window). Zeros until the first window has ended.
+  /// fresh window); stopping the loop ends the last one. Zeros until the first window has ended.
   rt::LatencySummary wake_latency;
   rt::LatencySummary compute;
-  /// The same two over every tick since the loop was built.
+  /// The same two over every tick from the loop's first up to the end of that window.
   rt::LatencySummary wake_latency_lifetime;
   rt::LatencySummary compute_lifetime;
   /// end − start of that window (CLOCK_MONOTONIC) [ns]; 0 until the first window has ended.
@@ -176,6 +176,7 @@ class ControlLoop {
   void run() noexcept;
   void publish_status() noexcept;
   bool roll_window_if_due(std::int64_t now_ns) noexcept;
+  void roll_window(std::int64_t now_ns) noexcept;
   void apply_test_hooks() noexcept;
 
   DaemonConfig config_;
