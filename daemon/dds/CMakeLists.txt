@@ -13,4 +13,4 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${TROCAR_LOOPBACK
 trocar_add_library(dds
   SOURCES src/entity.cpp src/qos.cpp src/participant.cpp src/waitset.cpp src/convert.cpp
           src/tick_publisher.cpp ${CMAKE_CURRENT_BINARY_DIR}/loopback_config.cpp
-  PUBLIC_DEPS trocar::idl CycloneDDS::ddsc trocar::trajectory trocar::control)
+  PUBLIC_DEPS trocar::idl CycloneDDS::ddsc trocar::trajectory trocar::control trocar::text)

@@ -10,4 +10,4 @@ trocar_add_library(runtime
   SOURCES src/daemon_config.cpp src/control_loop.cpp src/service.cpp ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp
   PUBLIC_DEPS trocar::control trocar::trajectory trocar::safety trocar::rt trocar::hal
               trocar::sim_bus trocar::canopen Threads::Threads
-  PRIVATE_DEPS trocar::config trocar::plant trocar::service)
+  PRIVATE_DEPS trocar::config trocar::plant trocar::service trocar::text)

@@ -5,4 +5,4 @@ find_package(spdlog REQUIRED)
 trocar_add_library(service
   SOURCES src/notify.cpp src/logging.cpp
   PUBLIC_DEPS spdlog::spdlog
-  PRIVATE_DEPS PkgConfig::SYSTEMD)
+  PRIVATE_DEPS PkgConfig::SYSTEMD trocar::text)

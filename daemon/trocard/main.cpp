@@ -21,6 +21,7 @@
 #include "trocar/runtime/daemon_config.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/service/logging.hpp"
+#include "trocar/text/printable.hpp"
 
 int main(int argc, char** argv) {
   using namespace trocar;
@@ -67,11 +68,13 @@ int main(int argc, char** argv) {
   if (!check_path.empty()) {
     try {
       const auto c = runtime::load_daemon_config(check_path);
-      std::printf("%s: valid (%zu joints, backend %s, period %.6g s)\n", check_path.c_str(),
-                  c.controller.joints.size(), runtime::to_string(c.backend), c.period_s);
+      std::printf("%s: valid (%zu joints, backend %s, period %.6g s)\n",
+                  text::printable(check_path).c_str(), c.controller.joints.size(),
+                  runtime::to_string(c.backend), c.period_s);
       return 0;
     } catch (const std::exception& e) {
-      std::fprintf(stderr, "trocard: invalid config: %s\n", e.what());
+      // Config errors echo keys and values from the file: escaped, one printable line.
+      std::fprintf(stderr, "trocard: invalid config: %s\n", text::printable(e.what()).c_str());
       return 2;
     }
   }
@@ -89,7 +92,7 @@ int main(int argc, char** argv) {
     runtime::validate(config);
     service::setup_logging(config.log_level);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "trocard: %s\n", e.what());
+    std::fprintf(stderr, "trocard: %s\n", text::printable(e.what()).c_str());
     return 2;
   }
 
@@ -119,7 +122,7 @@ int main(int argc, char** argv) {
     opt.stop_signals = &stop_signals;
     return svc.run(opt);
   } catch (const std::exception& e) {
-    spdlog::critical("trocard: {}", e.what());
+    spdlog::critical("trocard: {}", text::printable(e.what()));
     return 1;
   }
 }

@@ -5,4 +5,4 @@
 trocar_add_library(sim_drive
   SOURCES src/drive_emulator.cpp src/joint_model.cpp src/plant_arm.cpp src/drive_group.cpp
   PUBLIC_DEPS trocar::canopen trocar::plant)
-trocar_add_executable(trocar-sim-drive SOURCES src/main.cpp DEPS trocar::sim_drive)
+trocar_add_executable(trocar-sim-drive SOURCES src/main.cpp DEPS trocar::sim_drive trocar::text)

@@ -8,6 +8,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "trocar/text/printable.hpp"
+
 namespace trocar::dds {
 namespace {
 
@@ -82,7 +84,7 @@ std::optional<Refusal> check_arm(const char (&arm)[kMaxArmIdLength + 1], const I
   if (auto r = check_string(arm, "arm_id", true)) return r;
   if (view(arm) != o.arm_id) {
     return refuse(WireReason::kWrongArm, "arm_id",
-                  "'" + std::string(view(arm)) + "' is not this daemon's arm '" + o.arm_id + "'");
+                  text::quoted(view(arm)) + " is not this daemon's arm " + text::quoted(o.arm_id));
   }
   return std::nullopt;
 }
@@ -116,7 +118,7 @@ void copy_truncated(char (&dst)[N], std::string_view text) noexcept {
 template <std::size_t N>
 void set_or_throw(char (&dst)[N], std::string_view text, const std::string& field) {
   if (!set_string(dst, text)) {
-    throw std::invalid_argument(field + ": '" + std::string(text) + "' does not fit in " +
+    throw std::invalid_argument(field + ": " + trocar::text::quoted(text) + " does not fit in " +
                                 std::to_string(N - 1) + " characters (or holds a NUL)");
   }
 }

@@ -15,6 +15,7 @@
 #include "trocar/rt/rt_thread.hpp"
 #include "trocar/service/notify.hpp"
 #include "trocar/sim_bus/sim_bus.hpp"
+#include "trocar/text/printable.hpp"
 
 namespace trocar::runtime {
 namespace {
@@ -108,14 +109,14 @@ Service::Service(const DaemonConfig& config) : config_(config) {
     if (std::filesystem::exists(path)) {
       try {
         loop_->load_weights(path);
-        weights_status_ = "loaded from " + path;
+        weights_status_ = "loaded from " + text::printable(path);
         spdlog::info("learned weights {}", weights_status_);
       } catch (const std::exception& e) {
-        weights_status_ = std::string("starting fresh: ") + e.what();
+        weights_status_ = std::string("starting fresh: ") + text::printable(e.what());
         spdlog::warn("learned weights not used, {}", weights_status_);
       }
     } else {
-      weights_status_ = "starting fresh: no learned weights at " + path;
+      weights_status_ = "starting fresh: no learned weights at " + text::printable(path);
       spdlog::info("{}", weights_status_);
     }
   }
@@ -137,14 +138,16 @@ void Service::drain() {
       ++overruns_unlogged_;  // one line per second at most, with the count (see below)
       continue;
     }
-    const std::string text = loop.describe(ev);
+    // Event and outcome texts carry joint names and trajectory ids from outside: escaped, so an
+    // id cannot forge a log line or send escape sequences to the terminal.
+    const std::string line = text::printable(loop.describe(ev));
     if (ev.kind == safety::SupervisorEvent::Kind::kFault) {
-      spdlog::error("{}", text);
+      spdlog::error("{}", line);
     } else if (ev.kind == safety::SupervisorEvent::Kind::kWarning ||
                ev.kind == safety::SupervisorEvent::Kind::kRefusal) {
-      spdlog::warn("{}", text);
+      spdlog::warn("{}", line);
     } else {
-      spdlog::info("{}", text);
+      spdlog::info("{}", line);
     }
   }
   const auto now = std::chrono::steady_clock::now();
@@ -160,7 +163,7 @@ void Service::drain() {
   }
   trajectory::Outcome outcome;
   while (loop.poll_outcome(outcome)) {
-    spdlog::info("{}", loop.describe(outcome));
+    spdlog::info("{}", text::printable(loop.describe(outcome)));
     for (auto* c : clients_) c->on_outcome(loop, outcome);
   }
   TelemetryRecord rec;
@@ -206,8 +209,9 @@ int Service::run(const ServiceOptions& options) {
   const std::int64_t lead_ns = std::min(kServiceLeadNs, loop.period_ns() / 2);
   service::Notifier notifier;
   loop.start();
-  spdlog::info("trocard {}: {} joints on the {} backend, period {} us, mode {}", config_.arm_id,
-               loop.joint_names().size(), to_string(config_.backend), loop.period_ns() / 1000,
+  spdlog::info("trocard {}: {} joints on the {} backend, period {} us, mode {}",
+               text::printable(config_.arm_id), loop.joint_names().size(),
+               to_string(config_.backend), loop.period_ns() / 1000,
                safety::to_string(loop.status().mode));
   // Said once at start; the daemon goes on without what was not permitted.
   spdlog::info("control thread: {}", loop.rt_report());
@@ -276,9 +280,9 @@ int Service::run(const ServiceOptions& options) {
     try {
       std::filesystem::create_directories(config_.state_directory);
       loop.save_weights(path);
-      spdlog::info("learned weights saved to {}", path);
+      spdlog::info("learned weights saved to {}", text::printable(path));
     } catch (const std::exception& e) {
-      spdlog::error("learned weights not saved: {}", e.what());
+      spdlog::error("learned weights not saved: {}", text::printable(e.what()));
     }
   }
   const auto& st = loop.status();

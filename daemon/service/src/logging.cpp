@@ -7,13 +7,15 @@
 #include <cstdlib>
 #include <stdexcept>
 
+#include "trocar/text/printable.hpp"
+
 namespace trocar::service {
 
 std::shared_ptr<spdlog::logger> setup_logging(const std::string& level, bool force_stderr) {
   const auto lvl = spdlog::level::from_str(level);
   if (lvl == spdlog::level::off && level != "off") {
-    throw std::invalid_argument("log level '" + level +
-                                "' is not one of trace, debug, info, warn, error, critical, off");
+    throw std::invalid_argument("log level " + text::quoted(level) +
+                                " is not one of trace, debug, info, warn, error, critical, off");
   }
   std::shared_ptr<spdlog::logger> logger;
   const char* journal = std::getenv("JOURNAL_STREAM");

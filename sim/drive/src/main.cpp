@@ -49,6 +49,7 @@
 
 #include "trocar/plant/plant.hpp"
 #include "trocar/sim_drive/drive_group.hpp"
+#include "trocar/text/printable.hpp"
 
 namespace {
 
@@ -220,8 +221,8 @@ int main(int argc, char** argv) {
         used = 0;
       }
       if (used != text.size() || !std::isfinite(v)) {
-        std::fprintf(stderr, "trocar-sim-drive: %s: '%s' is not a number\n", a.c_str(),
-                     text.c_str());
+        std::fprintf(stderr, "trocar-sim-drive: %s: %s is not a number\n",
+                     trocar::text::printable(a).c_str(), trocar::text::quoted(text).c_str());
         std::exit(2);
       }
       return v;
@@ -334,7 +335,7 @@ int main(int argc, char** argv) {
     std::signal(SIGUSR1, on_fault);
     std::signal(SIGUSR2, on_silence);
     std::fprintf(stderr, "trocar-sim-drive: %zu node(s) on %s, physics: %s\n", group.size(),
-                 interface.c_str(),
+                 trocar::text::printable(interface).c_str(),
                  group.arm() != nullptr ? "trocar::plant (one coupled plant)" : "inertia+friction");
     std::fflush(stderr);
 
@@ -361,8 +362,10 @@ int main(int argc, char** argv) {
       if (control) {
         for (const std::string& line : control->lines()) {
           const std::string error = apply_control(line, group, bus);
-          std::fprintf(stderr, "[%9.3f] control: %s%s%s\n", stamp(clock()), line.c_str(),
-                       error.empty() ? "" : ": ", error.c_str());
+          // The line comes from whoever writes to the FIFO: escaped, so it cannot forge log lines.
+          std::fprintf(stderr, "[%9.3f] control: %s%s%s\n", stamp(clock()),
+                       trocar::text::printable(line).c_str(), error.empty() ? "" : ": ",
+                       trocar::text::printable(error).c_str());
           std::fflush(stderr);
         }
       }
@@ -428,7 +431,7 @@ int main(int argc, char** argv) {
     }
     std::fflush(stdout);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "trocar-sim-drive: %s\n", e.what());
+    std::fprintf(stderr, "trocar-sim-drive: %s\n", trocar::text::printable(e.what()).c_str());
     return 1;
   }
   return 0;

@@ -18,11 +18,13 @@
 #include "trocar/ctl/recorder.hpp"
 #include "trocar/ctl/trajectory_file.hpp"
 #include "trocar/reference/reference.hpp"
+#include "trocar/text/printable.hpp"
 
 namespace {
 
 using namespace trocar;
 using namespace trocar::ctl;
+using text::printable;
 
 volatile std::sig_atomic_t g_interrupted = 0;
 void on_sigint(int) { g_interrupted = 1; }
@@ -85,13 +87,16 @@ void print_status(const dds::ArmState& s, const std::string& arm, bool json) {
     std::cout << o.str() << std::endl;
     return;
   }
-  std::printf("arm %s: %s, mode %s\n", arm.c_str(), dds::to_string(s.state), mode_name(s.mode));
+  // Ids, joint names and fault texts come from the daemon: escaped, so they cannot forge lines or
+  // drive the terminal.
+  std::printf("arm %s: %s, mode %s\n", printable(arm).c_str(), dds::to_string(s.state),
+              mode_name(s.mode));
   std::printf("active trajectory: %s\n",
-              s.active_trajectory_id.empty() ? "-" : s.active_trajectory_id.c_str());
+              s.active_trajectory_id.empty() ? "-" : printable(s.active_trajectory_id).c_str());
   if (s.faults.empty()) std::printf("faults: none\n");
   for (const auto& f : s.faults) {
-    std::printf("fault %u%s%s: %s\n", f.code, f.joint.empty() ? "" : " joint ", f.joint.c_str(),
-                f.text.c_str());
+    std::printf("fault %u%s%s: %s\n", f.code, f.joint.empty() ? "" : " joint ",
+                printable(f.joint).c_str(), printable(f.text).c_str());
   }
   std::printf(
       "loop: period %s us; wake-up latency mean %s p99 %s max %s us; compute mean %s "
@@ -116,19 +121,20 @@ void print_status(const dds::ArmState& s, const std::string& arm, bool json) {
 }
 
 int exit_for(const dds::Reply& r, const char* what) {
+  const std::string reason = printable(r.reason_text);
   switch (r.outcome) {
     case dds::Outcome::kAccepted:
     case dds::Outcome::kSucceeded:
-      std::printf("%s: %s%s%s\n", what, dds::to_string(r.outcome),
-                  r.reason_text.empty() ? "" : ": ", r.reason_text.c_str());
+      std::printf("%s: %s%s%s\n", what, dds::to_string(r.outcome), reason.empty() ? "" : ": ",
+                  reason.c_str());
       return kExitOk;
     case dds::Outcome::kRejected:
       std::fprintf(stderr, "trocarctl: %s rejected (reason %u): %s\n", what, r.reason_code,
-                   r.reason_text.c_str());
+                   reason.c_str());
       return kExitRejected;
     default:
       std::fprintf(stderr, "trocarctl: %s %s (reason %u): %s\n", what, dds::to_string(r.outcome),
-                   r.reason_code, r.reason_text.c_str());
+                   r.reason_code, reason.c_str());
       return kExitAborted;
   }
 }
@@ -156,7 +162,7 @@ int run_command(Client& c, dds::CommandKind kind,
     }
     if (s->state == dds::SupervisorState::kFault) {
       std::fprintf(stderr, "trocarctl: enable ended in a fault: %s\n",
-                   s->faults.empty() ? "?" : s->faults.front().text.c_str());
+                   s->faults.empty() ? "?" : printable(s->faults.front().text).c_str());
       return kExitAborted;
     }
   }
@@ -169,12 +175,16 @@ std::vector<std::string> parse_joints(const std::string& list) {
   std::istringstream in(list);
   std::string j;
   while (std::getline(in, j, ',')) {
-    if (j.empty()) throw CtlError(kExitUsage, "--joints: empty joint name in '" + list + "'");
+    if (j.empty()) {
+      throw CtlError(kExitUsage, "--joints: empty joint name in " + text::quoted(list));
+    }
     // "j10" is short for "joint_10".
     if (j.size() > 1 && j[0] == 'j' && j.find_first_not_of("0123456789", 1) == std::string::npos) {
       j = "joint_" + j.substr(1);
     }
-    if (!seen.insert(j).second) throw CtlError(kExitUsage, "--joints: '" + j + "' given twice");
+    if (!seen.insert(j).second) {
+      throw CtlError(kExitUsage, "--joints: " + text::quoted(j) + " given twice");
+    }
     out.push_back(j);
   }
   if (out.empty()) throw CtlError(kExitUsage, "--joints: no joints");
@@ -217,11 +227,11 @@ trajectory::JointTrajectory reference_trajectory(const reference::ReferenceConfi
 }
 
 int follow(Client& c, const std::string& id, bool wait, double duration_s) {
+  const std::string shown = "trajectory " + printable(id);
   std::optional<dds::Reply> r = c.next_status(id, c.options().timeout_s);
-  if (!r) throw CtlError(kExitNoDaemon, "no TrajectoryStatus for " + id + " within the timeout");
-  if (r->outcome != dds::Outcome::kAccepted || !wait)
-    return exit_for(*r, ("trajectory " + id).c_str());
-  std::printf("trajectory %s: accepted\n", id.c_str());
+  if (!r) throw CtlError(kExitNoDaemon, "no TrajectoryStatus for " + shown + " within the timeout");
+  if (r->outcome != dds::Outcome::kAccepted || !wait) return exit_for(*r, shown.c_str());
+  std::printf("%s: accepted\n", shown.c_str());
   std::fflush(stdout);
   const std::int64_t end =
       monotonic_ns() + static_cast<std::int64_t>((duration_s + c.options().timeout_s + 10.0) * 1e9);
@@ -229,16 +239,15 @@ int follow(Client& c, const std::string& id, bool wait, double duration_s) {
   for (;;) {
     r = c.next_status(id, 0.5);
     if (r && is_duplicate_refusal(*r)) continue;  // about another sample reusing our id
-    if (r && r->outcome != dds::Outcome::kAccepted)
-      return exit_for(*r, ("trajectory " + id).c_str());
+    if (r && r->outcome != dds::Outcome::kAccepted) return exit_for(*r, shown.c_str());
     if (r && (r->progress - last_progress >= 0.1 || r->reason_code != 0)) {
-      std::printf("trajectory %s: progress %.0f%%%s%s\n", id.c_str(), 100.0 * r->progress,
-                  r->reason_text.empty() ? "" : ": ", r->reason_text.c_str());
+      std::printf("%s: progress %.0f%%%s%s\n", shown.c_str(), 100.0 * r->progress,
+                  r->reason_text.empty() ? "" : ": ", printable(r->reason_text).c_str());
       std::fflush(stdout);
       last_progress = r->progress;
     }
     if (monotonic_ns() > end) {
-      throw CtlError(kExitNoDaemon, "no final TrajectoryStatus for " + id + " in time");
+      throw CtlError(kExitNoDaemon, "no final TrajectoryStatus for " + shown + " in time");
     }
   }
 }
@@ -267,7 +276,7 @@ int watch(Client& c, double duration_s) {
       std::printf(
           "telemetry deadline missed: no JointTelemetry from arm '%s' for more than %.3g s "
           "(%llu misses) - is trocard running?\n",
-          c.options().arm.c_str(), c.options().telemetry_deadline_s,
+          printable(c.options().arm).c_str(), c.options().telemetry_deadline_s,
           static_cast<unsigned long long>(misses));
       std::fflush(stdout);
       misses_reported = misses;
@@ -284,12 +293,14 @@ int watch(Client& c, double duration_s) {
       std::ostringstream o;
       if (tty) o << "\033[H\033[2J";
       if (s) {
-        o << "arm " << c.options().arm << ": " << dds::to_string(s->state) << ", mode "
+        o << "arm " << printable(c.options().arm) << ": " << dds::to_string(s->state) << ", mode "
           << mode_name(s->mode) << ", trajectory "
-          << (s->active_trajectory_id.empty() ? "-" : s->active_trajectory_id) << "; wake-up p99 "
-          << us(s->wakeup_latency.p99_ns) << " us, compute p99 " << us(s->compute_time.p99_ns)
-          << " us, overruns " << s->overruns << "\n";
-        for (const auto& f : s->faults) o << "  fault " << f.code << ": " << f.text << "\n";
+          << (s->active_trajectory_id.empty() ? "-" : printable(s->active_trajectory_id))
+          << "; wake-up p99 " << us(s->wakeup_latency.p99_ns) << " us, compute p99 "
+          << us(s->compute_time.p99_ns) << " us, overruns " << s->overruns << "\n";
+        for (const auto& f : s->faults) {
+          o << "  fault " << f.code << ": " << printable(f.text) << "\n";
+        }
       }
       if (!rec.rows().empty()) {
         const auto& r = rec.rows().back();
@@ -298,7 +309,7 @@ int watch(Client& c, double duration_s) {
           std::snprintf(b, sizeof b,
                         "  %-10s desired %+8.4f  measured %+8.4f  error %+9.5f rad  "
                         "effort %+7.3f\n",
-                        rec.joints()[j].c_str(), r.desired[j], r.position[j], r.error[j],
+                        printable(rec.joints()[j]).c_str(), r.desired[j], r.position[j], r.error[j],
                         r.effort[j]);
           o << b;
         }
@@ -326,7 +337,7 @@ int record(Client& c, double duration_s, const std::string& out, bool reliable) 
   rec.record_for(duration_s);
   rec.write_csv(out);
   const LossReport l = rec.loss();
-  std::printf("%s: %zu rows (%zu joints); ticks %llu expected, %llu lost\n", out.c_str(),
+  std::printf("%s: %zu rows (%zu joints); ticks %llu expected, %llu lost\n", printable(out).c_str(),
               rec.rows().size(), rec.joints().size(), static_cast<unsigned long long>(l.expected),
               static_cast<unsigned long long>(l.lost));
   return kExitOk;
@@ -439,7 +450,7 @@ int main(int argc, char** argv) {
   try {
     if (plot->parsed()) {
       plot_csv(plot_in, plot_out);
-      std::printf("%s\n", plot_out.c_str());
+      std::printf("%s\n", printable(plot_out).c_str());
       return kExitOk;
     }
     if (send->parsed()) {
@@ -491,7 +502,7 @@ int main(int argc, char** argv) {
         std::istringstream in(s);
         std::string x;
         while (std::getline(in, x, ',')) {
-          if (x.empty()) throw CtlError(kExitUsage, "empty item in '" + s + "'");
+          if (x.empty()) throw CtlError(kExitUsage, "empty item in " + text::quoted(s));
           v.push_back(x);
         }
         return v;
@@ -513,7 +524,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "trocarctl: %s\n", e.what());
     return e.code();
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "trocarctl: %s\n", e.what());
+    // Cyclone's and the libraries' texts echo names and values unescaped.
+    std::fprintf(stderr, "trocarctl: %s\n", printable(e.what()).c_str());
     return kExitError;
   }
   return kExitUsage;

@@ -9,8 +9,35 @@
 #include <sstream>
 #include <thread>
 
+#include "trocar/text/printable.hpp"
+
 namespace trocar::ctl {
 namespace {
+
+using text::printable;
+
+// A gnuplot single-quoted string: a quote inside is doubled, nothing else is special there, and a
+// line break cannot occur (printable() escapes it), so a joint name or title from outside cannot
+// end the string and append commands (gnuplot can run shell commands).
+std::string gnuplot_string(const std::string& s) {
+  std::string out = "'";
+  for (const char c : printable(s)) {
+    out += c;
+    if (c == '\'') out += '\'';
+  }
+  return out + "'";
+}
+
+// A file name for gnuplot must stay the file's name, so it is refused rather than escaped when it
+// holds a byte that printable() would change.
+std::string gnuplot_file(const std::string& path) {
+  if (printable(path) != path) {
+    throw CtlError(kExitUsage, printable(path) +
+                                   ": a control byte, backslash or invalid UTF-8 in the file name "
+                                   "(not passed to gnuplot)");
+  }
+  return gnuplot_string(path);
+}
 
 template <class Seq>
 void copy(const Seq& seq, std::vector<double>& out) {
@@ -76,12 +103,12 @@ std::uint64_t Recorder::deadline_missed() {
 
 void Recorder::write_csv(const std::string& path) const {
   std::ofstream out(path);
-  if (!out) throw CtlError(kExitUsage, path + ": cannot be written");
+  if (!out) throw CtlError(kExitUsage, printable(path) + ": cannot be written");
   out << "tick,time_s,stamp_ns,monotonic_ns";
   for (const auto& j : joints_) {
     for (const char* f :
          {"desired", "position", "error", "velocity", "effort", "pd_torque", "nn_torque"}) {
-      out << ',' << j << '.' << f;
+      out << ',' << printable(j) << '.' << f;
     }
   }
   out << '\n';
@@ -99,7 +126,7 @@ void Recorder::write_csv(const std::string& path) const {
     }
     out << '\n';
   }
-  if (!out) throw CtlError(kExitUsage, path + ": write failed");
+  if (!out) throw CtlError(kExitUsage, printable(path) + ": write failed");
 }
 
 LossReport Recorder::loss() const {
@@ -128,9 +155,9 @@ LossReport Recorder::loss() const {
 
 void plot_csv(const std::string& csv_path, const std::string& png_path, const std::string& title) {
   std::ifstream in(csv_path);
-  if (!in) throw CtlError(kExitUsage, csv_path + ": cannot be read");
+  if (!in) throw CtlError(kExitUsage, printable(csv_path) + ": cannot be read");
   std::string header;
-  if (!std::getline(in, header)) throw CtlError(kExitUsage, csv_path + ": empty file");
+  if (!std::getline(in, header)) throw CtlError(kExitUsage, printable(csv_path) + ": empty file");
   std::vector<std::string> cols;
   {
     std::istringstream h(header);
@@ -138,13 +165,13 @@ void plot_csv(const std::string& csv_path, const std::string& png_path, const st
     while (std::getline(h, c, ',')) cols.push_back(c);
   }
   if (cols.size() < 4 || cols[0] != "tick" || cols[1] != "time_s") {
-    throw CtlError(kExitUsage, csv_path +
+    throw CtlError(kExitUsage, printable(csv_path) +
                                    ": not a trocarctl record CSV (header must start with "
                                    "tick,time_s,...)");
   }
   std::string row;
   if (!std::getline(in, row) || row.empty()) {
-    throw CtlError(kExitUsage, csv_path + ": no data rows");
+    throw CtlError(kExitUsage, printable(csv_path) + ": no data rows");
   }
   struct Joint {
     std::string name;
@@ -169,22 +196,24 @@ void plot_csv(const std::string& csv_path, const std::string& png_path, const st
                               [](const Joint& j) { return !j.desired || !j.position || !j.error; }),
                joints.end());
   if (joints.empty()) {
-    throw CtlError(kExitUsage, csv_path + ": no joint with .desired, .position and .error columns");
+    throw CtlError(kExitUsage,
+                   printable(csv_path) + ": no joint with .desired, .position and .error columns");
   }
+  const std::string data = gnuplot_file(csv_path);
   std::ostringstream g;
   g << "set terminal pngcairo size 1400," << 360 * joints.size() << " font 'sans,10'\n"
-    << "set output '" << png_path << "'\n"
+    << "set output " << gnuplot_file(png_path) << "\n"
     << "set termoption noenhanced\nset datafile separator ','\nset key top right\nset grid\n"
-    << "set multiplot layout " << joints.size() << ",2 title '"
-    << (title.empty() ? csv_path : title) << "'\n";
+    << "set multiplot layout " << joints.size() << ",2 title "
+    << gnuplot_string(title.empty() ? csv_path : title) << "\n";
   for (const auto& j : joints) {
-    g << "set title '" << j.name << ": tracking'\nset xlabel 't [s]'\nset ylabel 'rad'\n"
-      << "plot '" << csv_path << "' every ::1 using 2:" << j.desired
+    g << "set title " << gnuplot_string(j.name + ": tracking")
+      << "\nset xlabel 't [s]'\nset ylabel 'rad'\n"
+      << "plot " << data << " every ::1 using 2:" << j.desired
       << " with lines lw 1.5 title 'desired', '' every ::1 using 2:" << j.position
       << " with lines lw 1 title 'measured'\n"
-      << "set title '" << j.name << ": error e = θd − θ'\nset ylabel 'rad'\n"
-      << "plot '" << csv_path << "' every ::1 using 2:" << j.error
-      << " with lines lw 1 title 'e'\n";
+      << "set title " << gnuplot_string(j.name + ": error e = θd − θ") << "\nset ylabel 'rad'\n"
+      << "plot " << data << " every ::1 using 2:" << j.error << " with lines lw 1 title 'e'\n";
   }
   g << "unset multiplot\n";
   const std::string script = g.str();
@@ -194,7 +223,7 @@ void plot_csv(const std::string& csv_path, const std::string& png_path, const st
   const int rc = pclose(p);
   if (rc != 0) {
     throw CtlError(kExitError, "gnuplot failed (exit " + std::to_string(WEXITSTATUS(rc)) +
-                                   ") plotting " + csv_path);
+                                   ") plotting " + printable(csv_path));
   }
 }
 

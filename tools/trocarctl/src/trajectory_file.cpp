@@ -10,27 +10,14 @@
 
 #include "trocar/config/yaml_reader.hpp"
 #include "trocar/ctl/client.hpp"
+#include "trocar/text/printable.hpp"
 
 namespace trocar::ctl {
 namespace {
 
-// Messages quote what the file holds; control bytes are shown as \xNN so the message stays one
-// printable line (a NUL would cut it short wherever it is printed as a C string).
-std::string printable(const std::string& text) {
-  std::string out;
-  out.reserve(text.size());
-  for (const char c : text) {
-    const auto u = static_cast<unsigned char>(c);
-    if (u < 0x20 || u == 0x7f) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\x%02x", static_cast<unsigned>(u));
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
+// Messages quote what the file holds, escaped so they stay one printable line (a newline would
+// forge another line, an ESC drive the terminal, a NUL cut a C string short).
+using text::printable;
 
 [[noreturn]] void bad(const std::string& where, const std::string& why) {
   throw CtlError(kExitUsage, printable(where + ": " + why));
