@@ -7,6 +7,7 @@
 
 #include "trocar/dds/loopback_config.hpp"
 #include "trocar/dds/qos.hpp"
+#include "trocar/text/printable.hpp"
 
 namespace trocar::ctl {
 namespace {
@@ -22,8 +23,20 @@ void sleep_ms(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms
 std::string no_daemon(const ClientOptions& o, const std::string& what) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%g", o.timeout_s);
-  return "no daemon answered within " + std::string(buf) + " s (arm '" + o.arm + "', domain " +
-         std::to_string(o.domain) + "): " + what;
+  return "no daemon answered within " + std::string(buf) + " s (arm " + text::quoted(o.arm) +
+         ", domain " + std::to_string(o.domain) + "): " + what;
+}
+
+// DDS Security refused an endpoint this identity needs (`needs`): say which
+// permission is missing instead of Cyclone's bare "Not Allowed By Security" (kept at the end).
+[[noreturn]] void rethrow_refused(const dds::Error& e, const ClientOptions& o, const char* needs) {
+  if (e.code() != DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) throw;
+  throw CtlError(kExitError, "DDS Security does not permit this identity to " + std::string(needs) +
+                                 " on partition " + text::quoted(o.arm) +
+                                 " (its signed permissions document has no such rule: a monitor "
+                                 "identity only reads, commanding needs a console identity of "
+                                 "this arm): " +
+                                 text::printable(e.what()));
 }
 
 dds::ParticipantOptions participant_options(const ClientOptions& o) {
@@ -31,7 +44,7 @@ dds::ParticipantOptions participant_options(const ClientOptions& o) {
     throw CtlError(kExitUsage, "--domain: " + std::to_string(o.domain) + " is outside 0..230");
   }
   if (o.arm.empty() || o.arm.size() > dds::kMaxArmIdLength) {
-    throw CtlError(kExitUsage, "--arm: '" + o.arm + "' must have 1.." +
+    throw CtlError(kExitUsage, "--arm: " + text::quoted(o.arm) + " must have 1.." +
                                    std::to_string(dds::kMaxArmIdLength) + " characters");
   }
   return dds::ParticipantOptions{static_cast<dds_domainid_t>(o.domain),
@@ -61,10 +74,6 @@ const char* mode_name(control::ControlMode mode) noexcept {
 Client::Client(const ClientOptions& options)
     : options_(options),
       participant_(participant_options(options)),
-      command_topic_(participant_),
-      reply_topic_(participant_),
-      trajectory_topic_(participant_),
-      status_topic_(participant_),
       arm_topic_(participant_),
       arm_reader_(participant_, arm_topic_, dds::arm_status_qos(options.arm)) {
   char host[64] = {0};
@@ -73,6 +82,12 @@ Client::Client(const ClientOptions& options)
 }
 
 Client::~Client() = default;
+
+template <class T>
+const dds::Topic<T>& Client::topic(std::unique_ptr<dds::Topic<T>>& slot) {
+  if (!slot) slot = std::make_unique<dds::Topic<T>>(participant_);
+  return *slot;
+}
 
 std::string Client::next_id(const char* prefix) {
   return std::string(prefix) + id_prefix_ + std::to_string(++counter_);
@@ -95,9 +110,9 @@ dds::ArmState Client::wait_status(double timeout_s) {
 void Client::wait_matched_commands() {
   if (!command_writer_) {
     command_writer_ = std::make_unique<dds::Writer<dds::CommandSample>>(
-        participant_, command_topic_, dds::command_qos(options_.arm, seconds(options_.lease_s)));
+        participant_, command_topic(), dds::command_qos(options_.arm, seconds(options_.lease_s)));
     reply_reader_ = std::make_unique<dds::Reader<dds::CommandReplySample>>(
-        participant_, reply_topic_, dds::reply_qos(options_.arm));
+        participant_, reply_topic(), dds::reply_qos(options_.arm));
   }
   const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
   while (command_writer_->publication_matched().current_count == 0 ||
@@ -112,10 +127,10 @@ void Client::wait_matched_commands() {
 void Client::wait_matched_trajectories() {
   if (!trajectory_writer_) {
     trajectory_writer_ = std::make_unique<dds::Writer<dds::JointTrajectorySample>>(
-        participant_, trajectory_topic_,
+        participant_, trajectory_topic(),
         dds::trajectory_qos(options_.arm, seconds(options_.lease_s)));
     status_reader_ = std::make_unique<dds::Reader<dds::TrajectoryStatusSample>>(
-        participant_, status_topic_, dds::reply_qos(options_.arm));
+        participant_, status_topic(), dds::reply_qos(options_.arm));
   }
   const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
   while (trajectory_writer_->publication_matched().current_count == 0 ||
@@ -129,7 +144,12 @@ void Client::wait_matched_trajectories() {
 }
 
 dds::Reply Client::command(dds::CommandKind kind, control::ControlMode mode) {
-  wait_matched_commands();
+  try {
+    wait_matched_commands();
+  } catch (const dds::Error& e) {
+    rethrow_refused(e, options_,
+                    "publish trocar/v1/command and subscribe to trocar/v1/command_reply");
+  }
   dds::CommandRequest req;
   req.request_id = next_id("cmd-");
   req.kind = kind;
@@ -157,7 +177,13 @@ dds::Reply Client::command(dds::CommandKind kind, control::ControlMode mode) {
 }
 
 std::string Client::send(const trajectory::JointTrajectory& trajectory, std::string id) {
-  wait_matched_trajectories();
+  try {
+    wait_matched_trajectories();
+  } catch (const dds::Error& e) {
+    rethrow_refused(e, options_,
+                    "publish trocar/v1/joint_trajectory and subscribe to "
+                    "trocar/v1/trajectory_status");
+  }
   dds::TrajectoryRequest req;
   req.trajectory_id = id.empty() ? next_id("traj-") : std::move(id);
   req.trajectory = trajectory;

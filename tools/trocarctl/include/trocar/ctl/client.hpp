@@ -87,11 +87,14 @@ class Client {
   template <class Pred>
   std::optional<dds::ArmState> wait_status_until(Pred pred, double timeout_s);
 
-  /// Sends a command and waits for its reply. @throws CtlError(kExitNoDaemon) on no answer.
+  /// Sends a command and waits for its reply. @throws CtlError(kExitNoDaemon) on no answer,
+  /// CtlError(kExitError) naming the permission when DDS Security does not let this identity
+  /// publish commands (a monitor).
   dds::Reply command(dds::CommandKind kind, control::ControlMode mode = control::ControlMode::kPd);
 
   /// Sends a trajectory; returns its (new, unique) trajectory id. Waits for the daemon's reader
-  /// first. @throws CtlError(kExitNoDaemon), CtlError(kExitUsage) on an IDL bound.
+  /// first. @throws CtlError(kExitNoDaemon), CtlError(kExitUsage) on an IDL bound,
+  /// CtlError(kExitError) naming the permission when DDS Security refuses the endpoints.
   std::string send(const trajectory::JointTrajectory& trajectory, std::string id = {});
   /// The next TrajectoryStatus of `id` within `timeout_s` (others are skipped).
   std::optional<dds::Reply> next_status(const std::string& id, double timeout_s);
@@ -109,12 +112,23 @@ class Client {
  private:
   std::string next_id(const char* prefix);
 
+  // Each topic is created on first use: DDS Security refuses a topic the identity has no
+  // permission for, so a monitor (read-only) must never create the command or trajectory topics.
+  template <class T>
+  const dds::Topic<T>& topic(std::unique_ptr<dds::Topic<T>>& slot);
+  const dds::Topic<dds::CommandSample>& command_topic() { return topic(command_topic_); }
+  const dds::Topic<dds::CommandReplySample>& reply_topic() { return topic(reply_topic_); }
+  const dds::Topic<dds::JointTrajectorySample>& trajectory_topic() {
+    return topic(trajectory_topic_);
+  }
+  const dds::Topic<dds::TrajectoryStatusSample>& status_topic() { return topic(status_topic_); }
+
   ClientOptions options_;
   dds::Participant participant_;
-  dds::Topic<dds::CommandSample> command_topic_;
-  dds::Topic<dds::CommandReplySample> reply_topic_;
-  dds::Topic<dds::JointTrajectorySample> trajectory_topic_;
-  dds::Topic<dds::TrajectoryStatusSample> status_topic_;
+  std::unique_ptr<dds::Topic<dds::CommandSample>> command_topic_;
+  std::unique_ptr<dds::Topic<dds::CommandReplySample>> reply_topic_;
+  std::unique_ptr<dds::Topic<dds::JointTrajectorySample>> trajectory_topic_;
+  std::unique_ptr<dds::Topic<dds::TrajectoryStatusSample>> status_topic_;
   dds::Topic<dds::ArmStatusSample> arm_topic_;
   dds::Reader<dds::ArmStatusSample> arm_reader_;
   std::unique_ptr<dds::Writer<dds::CommandSample>> command_writer_;
