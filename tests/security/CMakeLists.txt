@@ -27,6 +27,7 @@ endif()
 if(TARGET trocard AND TARGET trocarctl)
   trocar_add_gtest(security_e2e_test
     SOURCES security_e2e_test.cpp
+    DEPS trocar::ctl
     LABELS security
     TIMEOUT 300)
   add_dependencies(security_e2e_test trocard trocarctl)

@@ -23,13 +23,21 @@ struct ParticipantOptions {
 /// Turns a config option into what Cyclone accepts: a bare path becomes "file://<path>".
 [[nodiscard]] std::string config_uri(const std::string& config);
 
+/// What to say when Cyclone refuses a participant whose config `config_xml` (the XML text)
+/// enables DDS Security: which security files the config names (identity certificate, identity
+/// CA, private key, CRL, governance, permissions, permissions CA; unreadable ones called out) and
+/// the likely causes. Cyclone itself reports only "Error". Empty when the config has no
+/// <Security> section.
+[[nodiscard]] std::string security_refusal(const std::string& config_xml);
+
 /// A DDS domain participant. Participants of one process on one domain id share Cyclone's domain
 /// instance (and its sockets); they must all be created with the same config, else construction
 /// throws. The domain instance is deleted with the last participant that uses it.
 class Participant {
  public:
   /// @throws Error if Cyclone refuses the config or the domain id, or the domain id is already in
-  /// use in this process with another config.
+  /// use in this process with another config. A refusal by DDS Security names the security files
+  /// and the likely causes (security_refusal()).
   explicit Participant(const ParticipantOptions& options);
   ~Participant();
   Participant(const Participant&) = delete;
