@@ -402,4 +402,20 @@ TEST_F(SecureDaemonTest, ArmIdFromTheCommandLineForgesNoLogLine) {
   EXPECT_EQ(leaking_lines(out), "") << out;
 }
 
+// trocarctl plot writes a gnuplot script; joint names come from the recorded CSV, i.e. from the
+// daemon's telemetry. A quote in one must not end the gnuplot string and run a shell command.
+TEST_F(SecureDaemonTest, PlotOfARecordWithAHostileJointNameRunsNoShellCommand) {
+  const fs::path marker = p().root / "plot-ran-a-shell-command";
+  const fs::path png = p().root / "hostile.png";
+  const std::string joint = "a'; system 'touch " + marker.string() + "'; print '";
+  const fs::path csv = p().root / "hostile.csv";
+  write_file(csv, "tick,time_s,stamp_ns,monotonic_ns," + joint + ".desired," + joint +
+                      ".position," + joint + ".error\n1,0.0,0,0,0,0,0\n2,0.001,0,0,0.1,0.1,0\n");
+  const RunResult r = run(quote(TROCAR_TROCARCTL) + " plot " + quote(csv.string()) + " --out " +
+                          quote(png.string()));
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(png)) << r.output;
+  EXPECT_FALSE(fs::exists(marker)) << "gnuplot ran the joint name as a command\n" << r.output;
+}
+
 }  // namespace
