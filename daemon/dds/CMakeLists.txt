@@ -16,5 +16,5 @@ trocar_add_library(dds
           src/tick_publisher.cpp src/matching.cpp src/liveliness_events.cpp
           src/liveliness_keeper.cpp src/malformed_samples.cpp
           ${CMAKE_CURRENT_BINARY_DIR}/loopback_config.cpp
-  PUBLIC_DEPS trocar::idl CycloneDDS::ddsc trocar::trajectory trocar::control
+  PUBLIC_DEPS trocar::idl CycloneDDS::ddsc trocar::trajectory trocar::control trocar::text
   PRIVATE_DEPS spdlog::spdlog)

@@ -10,7 +10,7 @@ trocar_add_library(runtime
   SOURCES src/daemon_config.cpp src/control_loop.cpp src/service.cpp ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp
   PUBLIC_DEPS trocar::control trocar::trajectory trocar::safety trocar::rt trocar::hal
               trocar::sim_bus trocar::canopen Threads::Threads
-  PRIVATE_DEPS trocar::config trocar::plant trocar::service)
+  PRIVATE_DEPS trocar::config trocar::plant trocar::service trocar::text)
 # dds.domain_id is checked against trocar::dds::kMaxDomainId (a header-only constant shared with
 # the bridge and trocarctl); the loader needs its header, not Cyclone.
 target_include_directories(trocar_runtime PRIVATE ${PROJECT_SOURCE_DIR}/daemon/dds/include)
