@@ -8,10 +8,10 @@
 #include <cstdint>
 #include <stdexcept>
 
-#include "log_text.hpp"
 #include "reply_gate.hpp"
 #include "trocar/dds/loopback_config.hpp"
 #include "trocar/dds/qos.hpp"
+#include "trocar/text/printable.hpp"
 
 namespace trocar::bridge {
 namespace {
@@ -312,8 +312,8 @@ void DdsBridge::take_commands() {
           ++counters_.commands_rejected;
           std::string id(sample.request_id, strnlen(sample.request_id, sizeof sample.request_id));
           if (id.size() >= sizeof sample.request_id) id = "?";
-          spdlog::warn("DDS: command {} refused: {}", log_text::quoted(id),
-                       log_text::printable(r.refusal().text));
+          spdlog::warn("DDS: command {} refused: {}", text::quoted(id),
+                       text::printable(r.refusal().text));
           send_reply(dds::rejected(id, r.refusal()), requester);
           return;
         }
@@ -343,7 +343,7 @@ bool DdsBridge::forward(runtime::ControlLoop& loop, PendingCommand& c) {
   const std::uint64_t seq = loop.send_command(to_command(c.kind), to_mode(c.mode));
   if (seq == 0) return false;  // the loop's ring is full: stays queued, in order
   if (!c.request_id.empty()) {
-    spdlog::info("DDS: command {} ({}) queued as #{}", log_text::quoted(c.request_id),
+    spdlog::info("DDS: command {} ({}) queued as #{}", text::quoted(c.request_id),
                  dds::to_string(c.kind), seq);
   }
   commands_[seq] = std::move(c);
@@ -383,7 +383,7 @@ void DdsBridge::on_reply(const safety::CommandReply& reply) {
                     dds::to_string(pc.kind) + " refused in state " +
                     safety::to_string(reply.state) + " (" +
                     safety::to_string(reply.result.refusal) + ")";
-    spdlog::warn("DDS: command {} refused: {}", log_text::quoted(pc.request_id), r.reason_text);
+    spdlog::warn("DDS: command {} refused: {}", text::quoted(pc.request_id), r.reason_text);
   }
   send_reply(r, pc.requester);
 }
@@ -400,8 +400,8 @@ void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
           std::string id(sample.trajectory_id,
                          strnlen(sample.trajectory_id, sizeof sample.trajectory_id));
           if (id.size() >= sizeof sample.trajectory_id) id = "?";
-          spdlog::warn("DDS: trajectory {} refused: {}", log_text::quoted(id),
-                       log_text::printable(r.refusal().text));
+          spdlog::warn("DDS: trajectory {} refused: {}", text::quoted(id),
+                       text::printable(r.refusal().text));
           send_status(dds::rejected(id, r.refusal()), requester);
           return;
         }
@@ -410,12 +410,12 @@ void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
           if (t.client_id == req.trajectory_id) {
             ++counters_.trajectories_rejected;
             send_status(
-                dds::rejected(req.trajectory_id,
-                              dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kDuplicateId),
-                                           "duplicate_id: trajectory_id: " +
-                                               log_text::quoted(req.trajectory_id) +
-                                               " is still in flight (daemon trajectory " +
-                                               std::to_string(id) + "); choose a new id"}),
+                dds::rejected(
+                    req.trajectory_id,
+                    dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kDuplicateId),
+                                 "duplicate_id: trajectory_id: " + text::quoted(req.trajectory_id) +
+                                     " is still in flight (daemon trajectory " +
+                                     std::to_string(id) + "); choose a new id"}),
                 requester);
             return;
           }
@@ -425,8 +425,8 @@ void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
           ++counters_.trajectories_rejected;
           const std::string name = trajectory::to_string(s.violation.reason);
           const std::string text = s.text.rfind(name, 0) == 0 ? s.text : name + ": " + s.text;
-          spdlog::warn("DDS: trajectory {} refused: {}", log_text::quoted(req.trajectory_id),
-                       log_text::printable(text));
+          spdlog::warn("DDS: trajectory {} refused: {}", text::quoted(req.trajectory_id),
+                       text::printable(text));
           send_status(dds::rejected(req.trajectory_id,
                                     dds::Refusal{dds::reason_code(s.violation.reason), text}),
                       requester);
@@ -441,7 +441,7 @@ void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
         tracks_[s.id] = t;
         held_for_.clear();
         spdlog::info("DDS: trajectory {} accepted as {} ({} points, {:.3f} s)",
-                     log_text::quoted(req.trajectory_id), s.id, req.trajectory.points.size(),
+                     text::quoted(req.trajectory_id), s.id, req.trajectory.points.size(),
                      t.duration_s);
         dds::Reply a;
         a.id = req.trajectory_id;
@@ -473,7 +473,7 @@ void DdsBridge::check_liveliness(runtime::ControlLoop& loop) {
 void DdsBridge::on_publisher_lost(runtime::ControlLoop& loop, Track& t) {
   ++counters_.liveliness_lost;
   const bool hold = config_.dds.on_client_lost == runtime::ClientLostPolicy::kHold;
-  t.lost_text = "publisher_lost: the publisher of trajectory " + log_text::quoted(t.client_id) +
+  t.lost_text = "publisher_lost: the publisher of trajectory " + text::quoted(t.client_id) +
                 " lost liveliness (no sign of life within its lease; client crashed or "
                 "unplugged); " +
                 (hold ? "holding position (dds.on_client_lost: hold)"

@@ -22,10 +22,10 @@
 #include <string>
 #include <utility>
 
-#include "log_text.hpp"
 #include "trocar/dds/convert.hpp"
 #include "trocar/dds/endpoint.hpp"
 #include "trocar/dds/matching.hpp"
+#include "trocar/text/printable.hpp"
 
 namespace trocar::bridge {
 
@@ -109,22 +109,22 @@ class ReplyGate {
       ++counters_.unmatched;
       spdlog::warn(
           "DDS: {} {} written without a matched reader of its requester (none after {} ms)", what_,
-          log_text::quoted(reply.id), max_wait_ns_ / 1'000'000);
+          text::quoted(reply.id), max_wait_ns_ / 1'000'000);
     }
     try {
       dds::to_sample(arm_id_, reply, *sample_);
       const dds_return_t rc = writer_.write(*sample_);
       if (rc < 0) {
         ++counters_.failed;
-        spdlog::warn("DDS: {} {} not sent: {}", what_, log_text::quoted(reply.id),
+        spdlog::warn("DDS: {} {} not sent: {}", what_, text::quoted(reply.id),
                      dds::retcode_text(rc));
         return;
       }
       if (!unmatched) ++counters_.written;
     } catch (const std::exception& e) {
       ++counters_.failed;
-      spdlog::error("DDS: {} {} not sent: {}", what_, log_text::quoted(reply.id),
-                    log_text::quoted(e.what()));
+      spdlog::error("DDS: {} {} not sent: {}", what_, text::quoted(reply.id),
+                    text::quoted(e.what()));
     }
   }
 

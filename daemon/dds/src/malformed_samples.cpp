@@ -10,6 +10,7 @@
 #include <mutex>
 
 #include "trocar/dds/topics.hpp"
+#include "trocar/text/printable.hpp"
 
 namespace trocar::dds {
 namespace {
@@ -89,7 +90,7 @@ void sink(void* /*unused*/, const dds_log_data_t* data) {
     }
   }
   try {
-    spdlog::log(level_of(data->priority), "DDS (Cyclone): {}", escape_log_text(message));
+    spdlog::log(level_of(data->priority), "DDS (Cyclone): {}", text::printable(message));
   } catch (...) {
     // Cyclone's sink must not throw; a lost log line is all that can be done here.
   }
@@ -141,32 +142,15 @@ std::optional<DeserializationFailure> parse_deserialization_failure(
   return f;
 }
 
-std::string escape_log_text(std::string_view text) {
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string out;
-  out.reserve(text.size());
-  for (const char ch : text) {
-    const auto c = static_cast<unsigned char>(ch);
-    if (c >= 0x20 && c < 0x7f && c != '\\') {
-      out.push_back(ch);
-    } else {
-      out += "\\x";
-      out.push_back(kHex[c >> 4]);
-      out.push_back(kHex[c & 0xf]);
-    }
-  }
-  return out;
-}
-
 std::string malformed_sample_line(const DeserializationFailure& f, std::uint64_t count_on_topic) {
   std::string line = "DDS: dropped a sample that Cyclone could not deserialize (";
-  line += escape_log_text(f.reason);
+  line += text::printable(f.reason);
   line += "; e.g. an enum value out of range): topic ";
-  line += escape_log_text(f.topic);
+  line += text::printable(f.topic);
   line += ", type ";
-  line += escape_log_text(f.type);
+  line += text::printable(f.type);
   line += ", writer ";
-  line += escape_log_text(f.writer_guid);
+  line += text::printable(f.writer_guid);
   line += ", sequence #";
   line += std::to_string(f.sequence);
   line += "; the daemon never saw it, so it gets no reply (";

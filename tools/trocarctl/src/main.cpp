@@ -325,11 +325,9 @@ int watch(Client& c, double duration_s) {
           << percentiles_short_us(s->wakeup_latency_lifetime) << "), compute "
           << percentiles_short_us(s->compute_time) << " us (lifetime "
           << percentiles_short_us(s->compute_time_lifetime) << "), overruns " << s->overruns
-          << "
-";
+          << "\n";
         for (const auto& f : s->faults) {
-          o << "  fault " << f.code << ": " << printable(f.text) << "
-";
+          o << "  fault " << f.code << ": " << printable(f.text) << "\n";
         }
       }
       if (!rec.rows().empty()) {

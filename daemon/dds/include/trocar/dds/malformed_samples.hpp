@@ -36,11 +36,6 @@ struct DeserializationFailure {
 [[nodiscard]] std::optional<DeserializationFailure> parse_deserialization_failure(
     std::string_view message) noexcept;
 
-/// Text from outside made safe for one log line: printable ASCII stays, a backslash and every
-/// other byte (control bytes, DEL, non-ASCII) become `\xNN`, so a line cannot be split, recoloured
-/// or forged by what a remote writer put into a name.
-[[nodiscard]] std::string escape_log_text(std::string_view text);
-
 /// The daemon's log line for one dropped sample; `count_on_topic` is the drops on its topic so
 /// far, this one included.
 [[nodiscard]] std::string malformed_sample_line(const DeserializationFailure& failure,
