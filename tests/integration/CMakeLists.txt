@@ -9,7 +9,7 @@ set(TROCAR_IT_LOOPBACK_CONFIG ${PROJECT_SOURCE_DIR}/tools/config/cyclonedds-loop
 
 add_executable(integration_test integration_test.cpp)
 target_link_libraries(integration_test PRIVATE trocar::warnings GTest::gtest GTest::gtest_main
-                      trocar::ctl trocar::dds)
+                      trocar::ctl trocar::dds trocar::reference)
 add_dependencies(integration_test trocard trocarctl)
 target_compile_definitions(integration_test PRIVATE
   TROCAR_IT_TROCARD="$<TARGET_FILE:trocard>"
@@ -18,7 +18,7 @@ target_compile_definitions(integration_test PRIVATE
 
 foreach(case
     HarnessTest.UsesOnlyTheLoopbackConfig
-    EndToEndTest.EnableSendSucceedsRecordsRowsAndStatusGoesTrackingThenEnabled
+    EndToEndTest.EnableSendSucceedsRecordsEveryTickOfTheTrajectoryAndStatusGoesTrackingThenEnabled
     RejectionTest.EveryBadTrajectoryAndCommandIsRejectedWithItsReasonAndTheRunningOneGoesOn
     ClientLostTest.KilledClientMidTrajectoryMakesTheDaemonHoldAndSayWhy
     ClientLostTest.ContinuePolicyKeepsTrackingAndReportsTheLoss

@@ -5,20 +5,20 @@
 #include <cmath>
 #include <cstring>
 #include <functional>
+#include <optional>
 #include <regex>
+#include <sstream>
+#include <vector>
 
 #include "harness.hpp"
 #include "trocar/ctl/client.hpp"
 #include "trocar/dds/convert.hpp"
 #include "trocar/dds/endpoint.hpp"
 #include "trocar/dds/qos.hpp"
+#include "trocar/reference/reference.hpp"
 
 namespace trocar::integration {
 namespace {
-
-std::size_t count_lines(const std::string& text) {
-  return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
-}
 
 std::string trajectory_id_of(const std::string& send_output) {
   std::smatch m;
@@ -47,41 +47,156 @@ TEST(HarnessTest, UsesOnlyTheLoopbackConfig) {
       std::regex_replace(dds::loopback_config_xml(), std::regex("name=\"lo\""), "name=\"eth0\"")));
 }
 
-TEST(EndToEndTest, EnableSendSucceedsRecordsRowsAndStatusGoesTrackingThenEnabled) {
+/// One row of a `trocarctl record` CSV: the tick, its CLOCK_REALTIME stamp, each joint's desired.
+struct RecordedRow {
+  std::uint64_t tick = 0;
+  std::int64_t stamp_ns = 0;
+  std::vector<double> desired;
+};
+
+/// Parses a record CSV (header tick,time_s,stamp_ns,monotonic_ns, then 7 columns per joint, the
+/// first `<joint>.desired`).
+std::vector<RecordedRow> parse_recording(const std::string& text, std::size_t joints) {
+  std::vector<RecordedRow> rows;
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::vector<std::string> cols;
+    std::istringstream l(line);
+    std::string c;
+    while (std::getline(l, c, ',')) cols.push_back(c);
+    if (cols.size() < 4 + 7 * joints) continue;
+    RecordedRow r;
+    r.tick = std::stoull(cols[0]);
+    r.stamp_ns = std::stoll(cols[2]);
+    for (std::size_t j = 0; j < joints; ++j) r.desired.push_back(std::stod(cols[4 + 7 * j]));
+    rows.push_back(std::move(r));
+  }
+  return rows;
+}
+
+TEST(EndToEndTest,
+     EnableSendSucceedsRecordsEveryTickOfTheTrajectoryAndStatusGoesTrackingThenEnabled) {
   assert_loopback_only();
   Harness h(0);
   const std::string arm = arm_for();
-  auto d = h.start_daemon(arm);
+  // The reliable telemetry stream: a recording that must be lossless does not depend on how
+  // quickly a loaded machine lets the recorder take best-effort samples.
+  auto d = h.start_daemon(arm, {"--dds-reliable-telemetry"});
   EXPECT_EQ(h.state(arm), "disabled");
   CtlRun r = h.ctl(arm, {"enable"});
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(h.state(arm), "enabled");
 
+  // A watcher of the TrajectoryStatus stream, subscribed before the send: the accepted and the
+  // succeeded status bound the trajectory in time (CLOCK_REALTIME stamps, as the rows have).
+  ctl::ClientOptions co;
+  co.arm = arm;
+  co.domain = h.domain();
+  co.config = kLoopbackConfig;
+  co.timeout_s = 20.0;
+  ctl::Client watcher(co);
+  watcher.wait_matched_trajectories();
+
   const std::string csv = h.dir() + "/run.csv";
-  auto rec = h.ctl_background(arm, {"record", "--duration", "4", "--out", csv});
-  std::this_thread::sleep_for(500ms);  // the recorder is subscribed before the move starts
+  // Long enough to cover the 3 s trajectory (1 s approach + 2 s of sine) however slowly a loaded
+  // machine starts `send`; the row count is not what is judged.
+  auto rec = h.ctl_background(arm, {"record", "--duration", "8", "--out", csv});
+  // The move starts once the recorder has its first sample.
+  ASSERT_TRUE(wait_output(*rec, "recording arm", 20000)) << rec->output();
   auto send =
       h.ctl_background(arm, {"send", "--reference", "sine", "--amplitude", "0.2", "--period", "1",
                              "--duration", "2", "--joints", "j10,j11", "--smoothed", "--wait"});
-  EXPECT_TRUE(h.wait_state(arm, "tracking", 5000)) << send->output();
-  const auto send_code = send->wait_exit(20000);
+  EXPECT_TRUE(h.wait_state(arm, "tracking", 10000)) << send->output();
+  const auto send_code = send->wait_exit(30000);
   ASSERT_TRUE(send_code.has_value());
   EXPECT_EQ(*send_code, 0) << send->output();
   EXPECT_NE(send->output().find("succeeded"), std::string::npos) << send->output();
   EXPECT_TRUE(h.wait_state(arm, "enabled", 3000));
+  const std::string id = trajectory_id_of(send->output());
+  ASSERT_FALSE(id.empty()) << send->output();
+  std::optional<dds::Reply> accepted, succeeded;
+  for (int i = 0; i < 1000 && !succeeded; ++i) {
+    const auto s = watcher.next_status(id, 5.0);
+    ASSERT_TRUE(s.has_value()) << "no final TrajectoryStatus of " << id;
+    if (s->outcome == dds::Outcome::kAccepted && !accepted) accepted = s;
+    if (s->outcome == dds::Outcome::kSucceeded) succeeded = s;
+  }
+  ASSERT_TRUE(accepted.has_value());
+  ASSERT_TRUE(succeeded.has_value());
 
-  const auto rec_code = rec->wait_exit(20000);
+  const auto rec_code = rec->wait_exit(30000);
   ASSERT_TRUE(rec_code.has_value());
-  ASSERT_EQ(*rec_code, 0) << rec->output();
+  ASSERT_EQ(*rec_code, 0) << rec->output();  // exit 0: no tick missing (else exit 1, listed)
+  EXPECT_NE(rec->output().find("from the reliable stream"), std::string::npos) << rec->output();
+  EXPECT_NE(rec->output().find(" 0 lost"), std::string::npos) << rec->output();
   const std::string text = read_file(csv);
   const std::string header = text.substr(0, text.find('\n'));
   EXPECT_EQ(
       header.rfind("tick,time_s,stamp_ns,monotonic_ns,joint_10.desired,joint_10.position,", 0), 0u)
       << header;
-  // 4 s at 1 kHz, best effort on loopback: nearly every tick arrives.
-  const std::size_t rows = count_lines(text) - 1;
-  EXPECT_GE(rows, 3600u);
-  EXPECT_LE(rows, 4300u);
+  const std::vector<RecordedRow> rows = parse_recording(text, 2);
+  ASSERT_GT(rows.size(), 1u);
+
+  // Every tick between the first and the last row, once, in order (telemetry_decimation 1).
+  std::size_t gaps = 0;
+  std::uint64_t missing = 0;
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    if (rows[k].tick != rows[k - 1].tick + 1) {
+      ++gaps;
+      missing += rows[k].tick > rows[k - 1].tick ? rows[k].tick - rows[k - 1].tick - 1 : 0;
+    }
+  }
+  EXPECT_EQ(gaps, 0u) << missing << " ticks missing";
+  EXPECT_EQ(rows.size(), rows.back().tick - rows.front().tick + 1);
+
+  // The recording covers the trajectory: its first row before the accepted status, its last
+  // after the succeeded one.
+  EXPECT_LT(rows.front().stamp_ns, accepted->stamp_realtime_ns);
+  EXPECT_GT(rows.back().stamp_ns, succeeded->stamp_realtime_ns);
+
+  // The recorded set points are the trajectory trocarctl built: the same smoothed sine (phase
+  // +0.25 period on the second joint) sampled at the 1 ms period, found at one tick offset in
+  // the recording, within 10 % of its amplitude (a wrong joint, shape, amplitude or phase is off
+  // by far more; what the daemon's quintic playback of the sparse points adds is measured and
+  // printed, 3-11 mrad).
+  const double dt = 0.001;
+  std::vector<std::vector<double>> expected(2);
+  for (std::size_t j = 0; j < 2; ++j) {
+    reference::ReferenceConfig rc;
+    rc.shape = reference::Shape::kSine;
+    rc.variant = reference::Variant::kSmoothed;
+    rc.amplitude = 0.2;
+    rc.period = 1.0;
+    rc.duration = 2.0;
+    rc.phase += 0.25 * static_cast<double>(j);
+    reference::Reference ref(rc, dt);
+    for (int k = 0; k <= 2000; ++k) expected[j].push_back(ref.next().position);
+  }
+  ASSERT_GT(rows.size(), expected[0].size());
+  double best = 1e9;
+  std::size_t best_at = 0;
+  for (std::size_t at = 0; at + expected[0].size() <= rows.size(); ++at) {
+    double worst = 0.0;
+    for (std::size_t k = 0; k < expected[0].size() && worst < best; ++k) {
+      for (std::size_t j = 0; j < 2; ++j) {
+        worst = std::max(worst, std::abs(rows[at + k].desired[j] - expected[j][k]));
+      }
+    }
+    if (worst < best) {
+      best = worst;
+      best_at = at;
+    }
+  }
+  const double tolerance = 0.1 * 0.2;
+  EXPECT_LT(best, tolerance) << "the recorded set points are not the sent sine";
+  std::printf(
+      "EndToEnd: %zu rows, ticks %llu..%llu, %zu gaps; the sine found at row %zu (tick %llu), "
+      "max |desired - sent| %.2e rad (tolerance %.2e)\n",
+      rows.size(), static_cast<unsigned long long>(rows.front().tick),
+      static_cast<unsigned long long>(rows.back().tick), gaps, best_at,
+      static_cast<unsigned long long>(rows[best_at].tick), best, tolerance);
 
   r = h.ctl(arm, {"plot", csv, "--out", h.dir() + "/run.png"});
   EXPECT_EQ(r.code, 0) << r.output;

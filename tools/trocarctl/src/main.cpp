@@ -311,7 +311,19 @@ int watch(Client& c, double duration_s) {
   return kExitOk;
 }
 
-int record(Client& c, double duration_s, const std::string& out, bool reliable) {
+/// What `trocarctl record` records from and what it tolerates.
+struct RecordOptions {
+  double duration_s = 0.0;
+  std::string out;
+  /// The best-effort stream instead of the reliable one (which needs trocard
+  /// --dds-reliable-telemetry): samples the reader does not take in time are lost.
+  bool best_effort = false;
+  /// Exit 0 even when ticks are missing between the first and the last recorded one.
+  bool allow_gaps = false;
+};
+
+int record(Client& c, const RecordOptions& o) {
+  const bool reliable = !o.best_effort;
   Recorder rec(c, reliable);
   (void)c.wait_status(c.options().timeout_s);
   // The first sample proves the stream is there; then record for the duration.
@@ -319,16 +331,34 @@ int record(Client& c, double duration_s, const std::string& out, bool reliable) 
       monotonic_ns() + static_cast<std::int64_t>(c.options().timeout_s * 1e9);
   while (rec.poll() == 0) {
     if (monotonic_ns() > give_up) {
-      throw CtlError(kExitNoDaemon, "no JointTelemetry within the timeout");
+      throw CtlError(kExitNoDaemon,
+                     reliable ? "no JointTelemetry on the reliable stream within the timeout "
+                                "(is trocard running with --dds-reliable-telemetry? "
+                                "record --best-effort reads the best-effort stream)"
+                              : "no JointTelemetry within the timeout");
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
-  rec.record_for(duration_s);
-  rec.write_csv(out);
+  // Said at once, so that a script can start what is to be recorded only then.
+  std::printf("recording arm '%s' from tick %llu (%s stream)\n", c.options().arm.c_str(),
+              static_cast<unsigned long long>(rec.rows().front().tick),
+              reliable ? "reliable" : "best-effort");
+  std::fflush(stdout);
+  rec.record_for(o.duration_s);
+  rec.write_csv(o.out);
   const LossReport l = rec.loss();
-  std::printf("%s: %zu rows (%zu joints); ticks %llu expected, %llu lost\n", out.c_str(),
-              rec.rows().size(), rec.joints().size(), static_cast<unsigned long long>(l.expected),
-              static_cast<unsigned long long>(l.lost));
+  std::printf(
+      "%s: %zu rows (%zu joints) from the %s stream; ticks %llu..%llu: %llu expected, %llu "
+      "lost\n",
+      o.out.c_str(), rec.rows().size(), rec.joints().size(), reliable ? "reliable" : "best-effort",
+      static_cast<unsigned long long>(rec.rows().empty() ? 0 : rec.rows().front().tick),
+      static_cast<unsigned long long>(rec.rows().empty() ? 0 : rec.rows().back().tick),
+      static_cast<unsigned long long>(l.expected), static_cast<unsigned long long>(l.lost));
+  if (l.lost > 0) {
+    std::fprintf(stderr, "trocarctl: the recording misses %llu ticks in %zu gaps: %s\n",
+                 static_cast<unsigned long long>(l.lost), l.gaps.size(), format_gaps(l).c_str());
+    if (!o.allow_gaps) return kExitError;
+  }
   return kExitOk;
 }
 
@@ -397,14 +427,24 @@ int main(int argc, char** argv) {
   for (auto* o : {amp_opt, per_opt, dur_opt, joints_opt, smooth_opt}) o->excludes(file_opt);
   send->add_flag("--wait", wait, "follow TrajectoryStatus and print the outcome");
 
-  double rec_duration = 0;
-  std::string rec_out;
-  bool reliable = false;
-  auto* rec_cmd = app.add_subcommand("record", "record telemetry to CSV (one row per tick)");
-  rec_cmd->add_option("--duration", rec_duration, "[s]")->required()->check(CLI::Range(0.001, 1e6));
-  rec_cmd->add_option("--out", rec_out, "CSV file")->required();
-  rec_cmd->add_flag("--reliable", reliable,
-                    "use the daemon's reliable stream (trocard --dds-reliable-telemetry)");
+  RecordOptions rec;
+  auto* rec_cmd = app.add_subcommand(
+      "record",
+      "record telemetry to CSV (one row per tick) from the reliable stream (trocard "
+      "--dds-reliable-telemetry); exits 1 if ticks are missing between the first and last row");
+  rec_cmd->add_option("--duration", rec.duration_s, "[s]")
+      ->required()
+      ->check(CLI::Range(0.001, 1e6));
+  rec_cmd->add_option("--out", rec.out, "CSV file")->required();
+  bool rec_reliable_flag = false;  // the default; the flag is kept for existing scripts
+  auto* rec_reliable =
+      rec_cmd->add_flag("--reliable", rec_reliable_flag, "the reliable stream (the default)");
+  rec_cmd
+      ->add_flag("--best-effort", rec.best_effort,
+                 "the best-effort stream (any trocard; samples may be lost)")
+      ->excludes(rec_reliable);
+  rec_cmd->add_flag("--allow-gaps", rec.allow_gaps,
+                    "exit 0 even when ticks are missing (they are still reported)");
 
   std::string plot_in, plot_out;
   auto* plot =
@@ -484,7 +524,7 @@ int main(int argc, char** argv) {
       const std::string id = client.send(t);
       return follow(client, id, wait, t.points.back().time_from_start);
     }
-    if (rec_cmd->parsed()) return record(client, rec_duration, rec_out, reliable);
+    if (rec_cmd->parsed()) return record(client, rec);
     if (run_paper_cmd->parsed()) {
       auto split = [](const std::string& s) {
         std::vector<std::string> v;

@@ -123,7 +123,24 @@ LossReport Recorder::loss() const {
   l.received = ticks.size();
   l.expected = (ticks.back() - ticks.front()) / l.step + 1;
   l.lost = l.expected - l.received;
+  for (std::size_t i = 1; i < ticks.size(); ++i) {
+    if (ticks[i] - ticks[i - 1] > l.step) {
+      l.gaps.emplace_back(ticks[i - 1] + l.step, ticks[i] - l.step);
+    }
+  }
   return l;
+}
+
+std::string format_gaps(const LossReport& loss, std::size_t max_ranges) {
+  std::string out;
+  for (std::size_t i = 0; i < loss.gaps.size() && i < max_ranges; ++i) {
+    if (!out.empty()) out += ", ";
+    const auto [first, last] = loss.gaps[i];
+    out += std::to_string(first);
+    if (last != first) out += "-" + std::to_string(last);
+  }
+  if (loss.gaps.size() > max_ranges) out += ", ...";
+  return out;
 }
 
 void plot_csv(const std::string& csv_path, const std::string& png_path, const std::string& title) {

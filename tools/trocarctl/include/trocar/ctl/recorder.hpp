@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "trocar/ctl/client.hpp"
@@ -27,7 +28,12 @@ struct LossReport {
   std::uint64_t expected = 0;
   std::uint64_t lost = 0;
   std::uint64_t step = 1;  ///< tick step of the stream (its decimation).
+  /// The missing ticks as closed ranges [first, last], in tick order.
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> gaps;
 };
+
+/// "1203-1210, 1500" for the first `max_ranges` gaps ("" when none), "..." after them.
+[[nodiscard]] std::string format_gaps(const LossReport& loss, std::size_t max_ranges = 8);
 
 class Recorder {
  public:
