@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "timer_probe.hpp"
 #include "trocar/canopen/canopen_bus.hpp"
 #include "trocar/canopen/sdo_client.hpp"
 #ifdef TROCAR_HAVE_TEST_ALLOC
@@ -36,6 +37,10 @@ namespace {
 
 using hal::DriveRequest;
 using hal::DriveState;
+using hil::judge_period;
+using hil::PeriodVerdict;
+using hil::TimerFigures;
+using hil::TimerProbe;
 using ::testing::HasSubstr;
 
 constexpr double kPeriod = 0.004;
@@ -179,6 +184,10 @@ TEST_F(HilTest, BootsEnablesFollowsCstTorqueAndQuickStopsOnMasterHeartbeatLoss) 
   std::uint32_t worst_age = 0;
   const int kTorqueCycles = 250;
   std::uint64_t rt_allocations = 0;
+  drain_wire();
+  const std::size_t torque_from = log.size();
+  // The machine's own timing over the same cycles: a bare sleeper at the same period.
+  TimerProbe timer_probe(kPeriod);
   for (int i = 0; i < kTorqueCycles; ++i) {
 #ifdef TROCAR_HAVE_TEST_ALLOC
     const trocar::testing::ScopedAllocationCounter counter;
@@ -195,6 +204,8 @@ TEST_F(HilTest, BootsEnablesFollowsCstTorqueAndQuickStopsOnMasterHeartbeatLoss) 
     ticker.wait();
     drain_wire();
   }
+  const TimerFigures machine = timer_probe.stop();
+  drain_wire();
   EXPECT_EQ(rt_allocations, 0U) << "read()/write() over SocketCAN allocated";
 
   // On the wire: the controlword sequence of node 1, the SYNC period, every expected COB-ID.
@@ -207,7 +218,11 @@ TEST_F(HilTest, BootsEnablesFollowsCstTorqueAndQuickStopsOnMasterHeartbeatLoss) 
       const auto c = static_cast<std::uint16_t>(f.data[0] | (f.data[1] << 8));
       if (controlwords.empty() || controlwords.back() != c) controlwords.push_back(c);
     }
-    if (f.id == 0x080 && f.length == 0) sync_ns.push_back(f.timestamp_ns);
+  }
+  // One SYNC per cycle written, counted over the torque cycles (the observer is drained after
+  // each cycle's write: frames of a cycle are never counted in another).
+  for (std::size_t k = torque_from; k < log.size(); ++k) {
+    if (log[k].id == 0x080 && log[k].length == 0) sync_ns.push_back(log[k].timestamp_ns);
   }
   EXPECT_EQ(controlwords, (std::vector<std::uint16_t>{cw::kDisableVoltage, cw::kShutdown,
                                                       cw::kSwitchOn, cw::kEnableOperation}));
@@ -215,16 +230,20 @@ TEST_F(HilTest, BootsEnablesFollowsCstTorqueAndQuickStopsOnMasterHeartbeatLoss) 
                                  0x581U, 0x582U, 0x601U, 0x602U, 0x701U, 0x702U, 0x77FU}) {
     EXPECT_TRUE(seen[id]) << "no frame with COB-ID 0x" << std::hex << id;
   }
-  ASSERT_GT(sync_ns.size(), 200U);
+  ASSERT_EQ(sync_ns.size(), static_cast<std::size_t>(kTorqueCycles)) << "SYNCs per cycle";
   const double mean_ms = static_cast<double>(sync_ns.back() - sync_ns.front()) / 1e6 /
                          static_cast<double>(sync_ns.size() - 1);
   double worst_ms = 0;
   for (std::size_t k = 1; k < sync_ns.size(); ++k) {
     worst_ms = std::max(worst_ms, static_cast<double>(sync_ns[k] - sync_ns[k - 1]) / 1e6);
   }
-  EXPECT_NEAR(mean_ms, kPeriod * 1e3, 0.4) << "SYNC period";
-  std::printf("HIL wire: %zu frames, %zu SYNCs, period mean %.3f ms, worst %.3f ms\n", log.size(),
-              sync_ns.size(), mean_ms, worst_ms);
+  // The SYNC period in wall time, judged against what this run's machine did to a bare sleeper.
+  const PeriodVerdict sync_period = judge_period("SYNC period", mean_ms, machine);
+  std::printf("HIL wire: %zu frames, %zu SYNCs in %d cycles, period mean %.3f ms, worst %.3f ms\n",
+              log.size(), sync_ns.size(), kTorqueCycles, mean_ms, worst_ms);
+  std::printf("HIL timing: %s\n", sync_period.text.c_str());
+  EXPECT_TRUE(sync_period.judgeable) << sync_period.text;
+  EXPECT_TRUE(!sync_period.judgeable || sync_period.ok) << sync_period.text;
   for (const auto& f : fb) {
     EXPECT_EQ(f.state, DriveState::kEnabled);
     EXPECT_NEAR(f.effort, 0.2, 1e-9);

@@ -31,6 +31,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -39,9 +40,12 @@
 #include <utility>
 #include <vector>
 
+#include "timer_probe.hpp"
 #include "trocar/canopen/bus_load.hpp"
 #include "trocar/canopen/canopen_bus.hpp"
 #include "trocar/canopen/sdo_client.hpp"
+#include "trocar/ctl/client.hpp"
+#include "trocar/dds/convert.hpp"
 #include "trocar/rt/clock.hpp"
 #include "trocar/runtime/daemon_config.hpp"
 #include "trocar/runtime/service.hpp"
@@ -206,109 +210,86 @@ double wall_now() {
   return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
 }
 
+/// The outcome of waiting for settled timing on the wire.
+struct WireSettle {
+  bool settled = false;
+  std::string text;
+};
+
+/// Waits (at most kSettleTimeoutS) until kSettledPeriods consecutive SYNC periods on vcan0 are
+/// within ±50 % of `period_s` (kernel receive stamps); says how long it waited and the longest
+/// SYNC gap seen meanwhile.
+WireSettle wait_settled_on_wire(double period_s);
+
 void control(const std::string& line) {
   std::ofstream out(kControl);
   out << line << "\n";
 }
 
-/// Enables the arm, holds (optionally tracking a sawtooth), injects once at `inject_after` cycles
-/// of all drives enabled, then watches the loop's telemetry for the fault and the safe state.
-class FaultClient : public runtime::ServiceClient {
+/// Whether the guest's timing has settled: `needed` consecutive control periods (from the
+/// loop's own tick times) within ±50 % of the nominal period. Under TCG the guest stalls for tens
+/// of ms to seconds when the host is busy; a case acts (enables, injects) only once the loop has
+/// run steadily again, so that its verdict judges the code, not the host. The longest period
+/// seen while waiting is kept: it is printed with the case's figures.
+class TimingSettle {
  public:
-  FaultClient(std::function<void()> inject, std::uint64_t inject_after, std::uint64_t watch)
-      : inject_(std::move(inject)), inject_after_(inject_after), watch_(watch) {}
-
-  void on_start(runtime::ControlLoop& /*loop*/) override {
-    deadline_ = rt::monotonic_ns() + 12'000'000'000;
+  TimingSettle(double period_s, std::uint64_t needed)
+      : period_ns_(static_cast<std::int64_t>(period_s * 1e9)), needed_(needed) {}
+  /// Feeds one tick (its number and CLOCK_MONOTONIC time). @return settled after this tick.
+  bool feed(std::uint64_t tick, std::int64_t time_ns) {
+    if (last_tick_ != 0 && tick == last_tick_ + 1) {
+      const std::int64_t dt = time_ns - last_ns_;
+      worst_ns_ = std::max(worst_ns_, dt);
+      run_ = 2 * std::abs(dt - period_ns_) <= period_ns_ ? run_ + 1 : 0;
+    } else {
+      run_ = 0;  // a tick not seen: no period to judge
+    }
+    last_tick_ = tick;
+    last_ns_ = time_ns;
+    return settled();
   }
-  bool poll(runtime::ControlLoop& loop) override {
-    if (rt::monotonic_ns() > deadline_) {
-      error = "timed out in state " + std::string(safety::to_string(loop.status().state)) +
-              " (steady " + std::to_string(steady_ticks_) + ", enabled " +
-              std::to_string(enabled_ticks_) + " ticks, injected " + std::to_string(injected_tick) +
-              ")";
-      return false;
-    }
-    // Enable once the feedback has been steady for a while (TCG start-up transients), and again
-    // every 100 ms until the arm is enabled (an enable refused for stale feedback).
-    const auto now = rt::monotonic_ns();
-    if (injected_tick == 0 && steady_ticks_ >= 50 &&
-        loop.status().state == safety::State::kDisabled && now - last_enable_ > 100'000'000) {
-      loop.send_command(safety::Command::kEnable);
-      last_enable_ = now;
-    }
-    if (injected_tick == 0 && enabled_ticks_ >= inject_after_) {
-      inject_wall = wall_now();
-      injected_tick = loop.ticks();
-      inject_();
-    }
-    if (injected_tick != 0) {
-      const runtime::StatusSnapshot& s = loop.status();
-      if (s.state == safety::State::kFault && fault.code == safety::FaultCode::kNone) {
-        fault = s.fault;
-        fault_text = loop.describe(s.fault);
-      }
-      if (last_tick_ > injected_tick + watch_) return false;
-    }
-    return true;
+  [[nodiscard]] bool settled() const noexcept { return run_ >= needed_; }
+  /// Restarts the count (a new phase: the next action waits for its own steady run).
+  void restart() noexcept { run_ = 0; }
+  [[nodiscard]] double worst_period_ms() const noexcept {
+    return static_cast<double>(worst_ns_) * 1e-6;
   }
-  void on_telemetry(const runtime::TelemetryRecord& r) override {
-    last_tick_ = r.tick;
-    bool all_enabled = r.joint_count > 0;
-    bool all_off = r.joint_count > 0;
-    for (std::uint32_t j = 0; j < r.joint_count; ++j) {
-      const auto s = r.joints[j].drive_state;
-      all_enabled = all_enabled && s == hal::DriveState::kEnabled;
-      all_off = all_off && (s == hal::DriveState::kDisabled || s == hal::DriveState::kFault) &&
-                r.joints[j].torque == 0.0;
-    }
-    if (injected_tick == 0) {
-      bool known = r.joint_count > 0;
-      for (std::uint32_t j = 0; j < r.joint_count; ++j) {
-        known = known && r.joints[j].drive_state != hal::DriveState::kUnknown &&
-                r.joints[j].drive_state != hal::DriveState::kFault;
-      }
-      steady_ticks_ = known ? steady_ticks_ + 1 : 0;
-      enabled_ticks_ = all_enabled && r.state == safety::State::kEnabled ? enabled_ticks_ + 1 : 0;
-      return;
-    }
-    if (r.tick < injected_tick) return;
-    if (fault_tick == 0 && r.state == safety::State::kFault) fault_tick = r.tick;
-    if (fault_tick != 0 && safe_tick == 0 && all_off) safe_tick = r.tick;
-  }
-
-  std::string error;
-  std::uint64_t injected_tick = 0;
-  double inject_wall = 0.0;
-  std::uint64_t fault_tick = 0;
-  std::uint64_t safe_tick = 0;
-  safety::FaultInfo fault;
-  std::string fault_text;
+  [[nodiscard]] std::uint64_t run() const noexcept { return run_; }
 
  private:
-  std::function<void()> inject_;
-  std::uint64_t inject_after_;
-  std::uint64_t watch_;
-  std::uint64_t enabled_ticks_ = 0;
-  std::uint64_t steady_ticks_ = 0;
-  std::int64_t last_enable_ = 0;
+  std::int64_t period_ns_;
+  std::uint64_t needed_;
+  std::uint64_t run_ = 0;
   std::uint64_t last_tick_ = 0;
-  std::int64_t deadline_ = 0;
+  std::int64_t last_ns_ = 0;
+  std::int64_t worst_ns_ = 0;
 };
+
+/// Consecutive periods within tolerance before a case enables the arm or injects a fault
+/// (100 ms at 4 ms), and how long it may wait for them.
+constexpr std::uint64_t kSettledPeriods = 25;
+constexpr double kSettleTimeoutS = 30.0;
 
 /// Starts `inner` (the paper-run client, which enables at on_start) only once the loop has read
 /// steady, fresh feedback from every drive for `steady` ticks: TCG start-up transients (first
 /// SYNCs, page faults) would otherwise have the enable refused as stale.
 class DelayedStart : public runtime::ServiceClient {
  public:
-  DelayedStart(runtime::ServiceClient& inner, std::uint64_t steady)
-      : inner_(inner), steady_(steady) {}
+  DelayedStart(runtime::ServiceClient& inner, std::uint64_t steady, double period_s)
+      : inner_(inner), steady_(steady), settle_(period_s, kSettledPeriods) {}
   bool poll(runtime::ControlLoop& loop) override {
     if (!started_) {
-      if (wait_until_ == 0) wait_until_ = rt::monotonic_ns() + 10'000'000'000;
-      // After 10 s start anyway: the inner client then reports why it cannot enable.
-      if (ticks_ < steady_ && rt::monotonic_ns() < wait_until_) return true;
+      if (wait_until_ == 0) {
+        wait_until_ = rt::monotonic_ns() + static_cast<std::int64_t>(kSettleTimeoutS * 1e9);
+      }
+      // After the bounded wait start anyway: the inner client then reports why it cannot
+      // enable, and the stall seen is printed.
+      const bool ready = ticks_ >= steady_ && settle_.settled();
+      if (!ready && rt::monotonic_ns() < wait_until_) return true;
       started_ = true;
+      std::printf("HIL settle: %s after waiting; longest period seen %.1f ms\n",
+                  ready ? "settled" : "NOT settled (bounded wait over)", settle_.worst_period_ms());
+      std::fflush(stdout);
       inner_.on_start(loop);
     }
     return inner_.poll(loop);
@@ -319,6 +300,7 @@ class DelayedStart : public runtime::ServiceClient {
       known = known && r.joints[j].drive_state == hal::DriveState::kDisabled;
     }
     ticks_ = known ? ticks_ + 1 : 0;
+    if (!started_) (void)settle_.feed(r.tick, r.time_ns);
     if (started_) inner_.on_telemetry(r);
   }
   void on_outcome(runtime::ControlLoop& loop, const trajectory::Outcome& o) override {
@@ -331,6 +313,7 @@ class DelayedStart : public runtime::ServiceClient {
  private:
   runtime::ServiceClient& inner_;
   std::uint64_t steady_;
+  TimingSettle settle_;
   std::uint64_t ticks_ = 0;
   std::int64_t wait_until_ = 0;
   bool started_ = false;
@@ -407,35 +390,311 @@ class HilDaemonTest : public ::testing::Test {
           id, n, worst * 1e3, wire.empty() ? 0.0 : at - wire.front().t);
     }
   }
-  /// Runs the daemon in-process with `client` until it asks to stop.
-  int run_daemon(runtime::ServiceClient& client, const runtime::DaemonConfig& c) {
-    runtime::Service svc(c);
-    svc.add_client(&client);
-    runtime::ServiceOptions opt;
-    opt.hold_timeout_s = 1.0;
-    return svc.run(opt);
-  }
-  /// Runs a fault scenario and prints/returns its figures.
-  FaultClient run_fault(const char* name, std::function<void()> inject, std::uint64_t watch = 150,
-                        std::uint64_t inject_after = 100) {
-    FaultClient client(std::move(inject), inject_after, watch);
-    run_daemon(client, config_);
-    std::printf(
-        "HIL %s: inject at tick %llu; fault at +%lld cycles; safe state at +%lld cycles; "
-        "%s\n",
-        name, static_cast<unsigned long long>(client.injected_tick),
-        client.fault_tick ? static_cast<long long>(client.fault_tick - client.injected_tick) : -1LL,
-        client.safe_tick ? static_cast<long long>(client.safe_tick - client.injected_tick) : -1LL,
-        client.fault_text.c_str());
-    return client;
-  }
-
   runtime::DaemonConfig config_;
   pid_t emulator_ = 0;
   pid_t candump_ = 0;
 };
 
 double period_ms(const runtime::DaemonConfig& c) { return c.period_s * 1e3; }
+
+WireSettle wait_settled_on_wire(double period_s) {
+  socketcan::Channel wire("vcan0");
+  const double start = wall_now();
+  const auto period_ns = static_cast<std::int64_t>(period_s * 1e9);
+  std::int64_t last = 0, worst = 0;
+  std::uint64_t run = 0;
+  while (wall_now() < start + kSettleTimeoutS && run < kSettledPeriods) {
+    if (!wire.wait_readable(std::chrono::milliseconds(100))) continue;
+    Frame f;
+    while (wire.receive(f) == socketcan::IoStatus::kOk) {
+      if (f.id != 0x080 || f.timestamp_ns == 0) continue;
+      if (last != 0) {
+        const std::int64_t dt = f.timestamp_ns - last;
+        worst = std::max(worst, dt);
+        run = 2 * std::abs(dt - period_ns) <= period_ns ? run + 1 : 0;
+      }
+      last = f.timestamp_ns;
+    }
+  }
+  WireSettle s;
+  s.settled = run >= kSettledPeriods;
+  char b[256];
+  std::snprintf(b, sizeof b,
+                "%s after %.1f s: %llu consecutive SYNC periods within 50 %% of %.1f ms; longest "
+                "SYNC gap meanwhile %.1f ms",
+                s.settled ? "timing settled" : "timing NOT settled", wall_now() - start,
+                static_cast<unsigned long long>(run), period_s * 1e3,
+                static_cast<double>(worst) * 1e-6);
+  s.text = b;
+  return s;
+}
+
+// ------------------------------------------------------------------ the shipped trocard over DDS
+
+/// The HIL config with DDS on (domain 7, the built-in loopback-only Cyclone config on the guest's
+/// lo), written for trocard. @return its path.
+std::string write_dds_config() {
+  std::string yaml = read_file(config_path());
+  const std::string off = "dds:\n  enabled: false";
+  if (yaml.find(off) == std::string::npos) return "";
+  yaml.replace(yaml.find(off), off.size(), "dds:\n  enabled: true\n  domain_id: 7");
+  const char* path = "/tmp/trocard-hil-dds.yaml";
+  std::ofstream out(path);
+  out << yaml;
+  return path;
+}
+
+/// What one injection did, seen by the daemon (its ArmStatus and reliable telemetry, in its tick
+/// numbers) and, after the run, by candump (in SYNCs).
+struct Injection {
+  std::string name;
+  std::string error;                  ///< why the case could not run ("" if it did)
+  double settle_worst_ms = 0.0;       ///< longest control period seen while waiting to settle
+  std::uint64_t injected_tick = 0;    ///< last telemetry tick taken at the injection
+  double inject_wall = 0.0;           ///< CLOCK_REALTIME of the injection (candump's clock)
+  double watch_end_wall = 0.0;        ///< CLOCK_REALTIME at the end of the watch
+  std::uint64_t fault_tick = 0;       ///< ArmStatus counters.ticks of the first FAULT status
+  std::uint64_t drives_off_tick = 0;  ///< first tick every drive reported disabled or fault
+  std::optional<dds::FaultInfo> fault;
+  // From the wire (after finish()): SYNCs from the injection until the master first commands a
+  // drive out of operation enabled, and until it commands every drive off (torque 0).
+  int reaction_syncs = -1;
+  int off_syncs = -1;
+
+  [[nodiscard]] bool faulted() const { return fault.has_value(); }
+  [[nodiscard]] std::string fault_text() const { return fault ? fault->text : "no fault"; }
+};
+
+/// The shipped `trocard` on the canopen backend with the reliable telemetry stream, commanded
+/// over DDS with trocarctl's client library (the same code `trocarctl enable` runs): each
+/// injection waits for settled timing and `inject_after` enabled ticks, injects through the
+/// emulator's control FIFO, then watches `watch` ticks of telemetry.
+class TrocardSession {
+ public:
+  explicit TrocardSession(const runtime::DaemonConfig& config) : config_(config) {
+    const std::string path = write_dds_config();
+    if (path.empty()) {
+      error_ = "the HIL config no longer says dds: enabled: false";
+      return;
+    }
+    const char* trocard = std::getenv("TROCAR_TROCARD");
+    pid_ = spawn(
+        {trocard != nullptr ? trocard : "trocard", "--config", path, "--dds-reliable-telemetry"},
+        kLog, kLog);
+    if (pid_ <= 0) {
+      error_ = "cannot start trocard";
+      return;
+    }
+    ctl::ClientOptions co;
+    co.arm = config.arm_id;
+    co.domain = 7;
+    co.timeout_s = 30.0;
+    client_ = std::make_unique<ctl::Client>(co);
+    try {
+      (void)client_->wait_status(60.0);
+      (void)client_->telemetry(true);
+    } catch (const std::exception& e) {
+      error_ = std::string("trocard did not come up: ") + e.what() + "\n" + read_file(kLog);
+    }
+  }
+  TrocardSession(const TrocardSession&) = delete;
+  TrocardSession& operator=(const TrocardSession&) = delete;
+  ~TrocardSession() { (void)stop(); }
+
+  [[nodiscard]] const std::string& error() const { return error_; }
+  [[nodiscard]] std::uint64_t telemetry_lost() const { return lost_; }
+
+  /// SIGTERM; @return trocard's exit code (-1 if it had to be killed or never ran).
+  int stop() {
+    client_.reset();
+    if (pid_ <= 0) return exit_code_;
+    ::kill(pid_, SIGTERM);
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    int status = 0;
+    while (::waitpid(pid_, &status, WNOHANG) != pid_) {
+      if (std::chrono::steady_clock::now() > until) {
+        ::kill(pid_, SIGKILL);
+        ::waitpid(pid_, &status, 0);
+        pid_ = 0;
+        return exit_code_ = -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    pid_ = 0;
+    exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    return exit_code_;
+  }
+  [[nodiscard]] static std::string log() { return read_file(kLog); }
+
+  /// Enables (once settled), waits for `inject_after` settled enabled ticks, injects, watches.
+  Injection inject(const char* name, const std::function<void()>& act, std::uint64_t watch = 150,
+                   std::uint64_t inject_after = 100) {
+    Injection in;
+    in.name = name;
+    if (!error_.empty()) {
+      in.error = error_;
+      return in;
+    }
+    TimingSettle settle(config_.period_s, kSettledPeriods);
+    const std::int64_t give_up = rt::monotonic_ns() + 90'000'000'000;
+    std::int64_t last_enable = 0;
+    std::uint64_t enabled_run = 0;
+    int stall_faults = 0;
+    bool all_enabled = false, all_known = false;
+    try {
+      // Enable once settled; inject after `inject_after` enabled ticks, the last
+      // kSettledPeriods of them within tolerance.
+      while (enabled_run < inject_after || !settle.settled()) {
+        if (rt::monotonic_ns() > give_up) {
+          in.error = "the host never let the guest run " + std::to_string(inject_after) +
+                     " enabled ticks ending in " + std::to_string(kSettledPeriods) +
+                     " settled periods within 90 s (settled run " + std::to_string(settle.run()) +
+                     ", longest period " + std::to_string(settle.worst_period_ms()) +
+                     " ms): no verdict on the code\n" + log();
+          return in;
+        }
+        take([&](const dds::JointTelemetrySample& t) {
+          (void)settle.feed(t.tick, t.monotonic_ns);
+          all_enabled = t.drive_state._length > 0;
+          all_known = t.drive_state._length > 0;
+          for (std::uint32_t j = 0; j < t.drive_state._length; ++j) {
+            all_enabled = all_enabled && t.drive_state._buffer[j] == trocar_v1_DRIVE_ENABLED;
+            all_known = all_known && t.drive_state._buffer[j] != trocar_v1_DRIVE_UNKNOWN &&
+                        t.drive_state._buffer[j] != trocar_v1_DRIVE_FAULT;
+          }
+          enabled_run = all_enabled ? enabled_run + 1 : 0;
+        });
+        const auto& status = client_->poll_status();
+        const bool enabled = status && (status->state == dds::SupervisorState::kEnabled ||
+                                        status->state == dds::SupervisorState::kTracking);
+        if (status && status->state == dds::SupervisorState::kFault) {
+          // Before the injection a fault is the host's doing (a stall of the guest ages the
+          // feedback): say so, reset and start again, a bounded number of times.
+          const std::string why =
+              status->faults.empty() ? std::string("?") : status->faults.front().text;
+          if (++stall_faults > 3) {
+            in.error = "faulted before the injection 4 times (longest period " +
+                       std::to_string(settle.worst_period_ms()) + " ms): " + why;
+            return in;
+          }
+          std::printf("HIL %s: faulted before the injection (longest period %.1f ms): %s; reset\n",
+                      name, settle.worst_period_ms(), why.c_str());
+          (void)client_->command(dds::CommandKind::kReset);
+          (void)client_->wait_status_until(
+              [](const dds::ArmState& a) { return a.state != dds::SupervisorState::kFault; }, 10.0);
+          settle.restart();
+          enabled_run = 0;
+          last_enable = 0;
+          continue;
+        }
+        // Enable once settled, and again every 500 ms while not enabled (an enable refused
+        // for feedback that is not steady yet).
+        const std::int64_t now = rt::monotonic_ns();
+        if (!enabled && settle.settled() && all_known && now - last_enable > 500'000'000) {
+          if (in.settle_worst_ms == 0.0) in.settle_worst_ms = settle.worst_period_ms();
+          (void)client_->command(dds::CommandKind::kEnable);
+          last_enable = rt::monotonic_ns();
+        }
+        if (!enabled) enabled_run = 0;
+        // The reader's history is deep: polling slowly leaves the guest's CPU to the loop.
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+      if (in.settle_worst_ms == 0.0) in.settle_worst_ms = settle.worst_period_ms();
+      in.inject_wall = wall_now();
+      in.injected_tick = last_tick_;
+      act();
+      // Watch: the first FAULT status, the first tick every drive reports off.
+      while (last_tick_ <= in.injected_tick + watch) {
+        if (rt::monotonic_ns() > give_up) {
+          in.error = "telemetry stopped at tick " + std::to_string(last_tick_) + "\n" + log();
+          return in;
+        }
+        take([&](const dds::JointTelemetrySample& t) {
+          bool off = t.drive_state._length > 0;
+          for (std::uint32_t j = 0; j < t.drive_state._length; ++j) {
+            off = off && (t.drive_state._buffer[j] == trocar_v1_DRIVE_DISABLED ||
+                          t.drive_state._buffer[j] == trocar_v1_DRIVE_FAULT);
+          }
+          if (off && in.drives_off_tick == 0 && t.tick >= in.injected_tick) {
+            in.drives_off_tick = t.tick;
+          }
+        });
+        const auto& status = client_->poll_status();
+        if (status && status->state == dds::SupervisorState::kFault && !in.fault) {
+          in.fault = status->faults.empty() ? dds::FaultInfo{} : status->faults.front();
+          in.fault_tick = status->counters.ticks;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+      in.watch_end_wall = wall_now();
+    } catch (const std::exception& e) {
+      in.error = std::string("DDS: ") + e.what() + "\n" + log();
+    }
+    return in;
+  }
+
+ private:
+  static constexpr const char* kLog = "/tmp/trocar-hil-trocard.log";
+  template <class Fn>
+  void take(Fn&& fn) {
+    auto& reader = client_->telemetry(true);
+    for (;;) {
+      const dds_return_t n = reader.take(
+          [&](const dds::JointTelemetrySample& t, const dds_sample_info_t&) {
+            if (last_tick_ != 0 && t.tick > last_tick_ + 1) lost_ += t.tick - last_tick_ - 1;
+            last_tick_ = std::max(last_tick_, static_cast<std::uint64_t>(t.tick));
+            fn(t);
+          },
+          256);
+      if (n < 256) break;
+    }
+  }
+
+  runtime::DaemonConfig config_;
+  pid_t pid_ = 0;
+  int exit_code_ = -1;
+  std::string error_;
+  std::unique_ptr<ctl::Client> client_;
+  std::uint64_t last_tick_ = 0;
+  std::uint64_t lost_ = 0;
+};
+
+/// Fills the injection's wire figures from candump's log: SYNCs from the injection (exclusive of
+/// what came before it) until the master's first RPDO1 that takes a drive out of operation
+/// enabled, and until the master commands every drive off (controlword not "enable operation",
+/// torque 0), within the watch.
+void measure_on_wire(Injection& in, const std::vector<WireFrame>& wire) {
+  std::array<bool, 2> off{false, false};
+  int syncs = 0;
+  for (const WireFrame& w : wire) {
+    if (w.t < in.inject_wall) continue;
+    if (in.watch_end_wall > 0.0 && w.t > in.watch_end_wall) break;
+    if (w.id == 0x080) ++syncs;
+    for (std::size_t k = 0; k < 2; ++k) {
+      const std::uint8_t node = k == 0 ? kNode10 : kNode11;
+      if (w.id != 0x200U + node || w.data.size() < 4) continue;
+      off[k] = w.u16(0) != 0x0F && w.u16(2) == 0;
+      if (w.u16(0) != 0x0F && in.reaction_syncs < 0) in.reaction_syncs = syncs;
+    }
+    if (off[0] && off[1] && in.off_syncs < 0) in.off_syncs = syncs;
+  }
+}
+
+void print_injection(const Injection& in) {
+  const auto rel = [&](std::uint64_t t) {
+    return t != 0 ? static_cast<long long>(t) - static_cast<long long>(in.injected_tick) : -1LL;
+  };
+  std::printf(
+      "HIL %s (trocard over DDS): settled (longest period before %.1f ms); inject at tick %llu; "
+      "daemon: fault status at +%lld ticks, drives report off at +%lld ticks; wire: master "
+      "reacts after %d SYNCs, all drives commanded off after %d SYNCs; %s\n",
+      in.name.c_str(), in.settle_worst_ms, static_cast<unsigned long long>(in.injected_tick),
+      rel(in.fault_tick), rel(in.drives_off_tick), in.reaction_syncs, in.off_syncs,
+      in.fault_text().c_str());
+  std::fflush(stdout);
+}
+
+std::uint32_t code_of(safety::FaultCode c) { return static_cast<std::uint32_t>(c); }
 
 /// Bits of a CAN FD frame with an 11-bit identifier, `data_bytes` rounded up to a valid FD
 /// length, and bit rate switch (ISO 11898-1:2015), worst-case stuffing: {nominal-rate bits,
@@ -475,7 +734,7 @@ TrackingFigures track_sawtooth(const runtime::DaemonConfig& config, int periods)
   spec.reference.variant = reference::Variant::kSmoothed;
   spec.periods = periods;
   scenario::PaperRunClient client({spec}, 60.0);
-  DelayedStart delayed(client, 50);
+  DelayedStart delayed(client, 50, config.period_s);
   runtime::Service svc(config);
   svc.add_client(&delayed);
   runtime::ServiceOptions opt;
@@ -536,7 +795,11 @@ TEST(HilReferenceTest, ExampleConfigsLoadAndFitTheBus) {
 
 TEST_F(HilDaemonTest, TracksSmoothedSawtoothOnJoints10And11InAdaptiveModeOverCan) {
   ASSERT_EQ(config_.controller.mode, control::ControlMode::kAdaptive);
+  // The machine's own timing over the same run: a bare sleeper at the control period and the
+  // control thread's priority.
+  TimerProbe probe(config_.period_s, config_.rt.priority);
   const TrackingFigures f = track_sawtooth(config_, kPeriods);
+  const TimerFigures machine = probe.stop();
   const std::vector<WireFrame> wire = finish();
   ASSERT_TRUE(f.error.empty()) << f.error;
   ASSERT_EQ(f.results.size(), 1U);
@@ -574,7 +837,11 @@ TEST_F(HilDaemonTest, TracksSmoothedSawtoothOnJoints10And11InAdaptiveModeOverCan
   std::vector<double> gaps;
   for (std::size_t k = 1; k < syncs.size(); ++k) gaps.push_back((syncs[k] - syncs[k - 1]) * 1e3);
   const double mean = (syncs.back() - syncs.front()) * 1e3 / static_cast<double>(gaps.size());
-  EXPECT_NEAR(mean, period_ms(config_), 0.1 * period_ms(config_)) << "SYNC period";
+  // The SYNC period in wall time, judged against what this run's machine did to a bare sleeper.
+  const PeriodVerdict sync_period = judge_period("SYNC period", mean, machine);
+  std::printf("HIL timing: %s\n", sync_period.text.c_str());
+  EXPECT_TRUE(sync_period.judgeable) << sync_period.text;
+  EXPECT_TRUE(!sync_period.judgeable || sync_period.ok) << sync_period.text;
 
   // Per cycle: SYNC → both TPDO1 (drive response), last TPDO → next RPDO (master's cycle).
   std::vector<double> sync_to_tpdo, tpdo_to_rpdo;
@@ -645,27 +912,59 @@ TEST_F(HilDaemonTest, TracksSmoothedSawtoothOnJoints10And11InAdaptiveModeOverCan
 
 // ------------------------------------------------------------------------------- (b) .. (f)
 
-TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTheDaemonWithTheHeartbeatCode) {
-  const FaultClient c = run_fault(
-      "drive heartbeat lost", [] { control("heartbeat 10 off"); }, 150);
-  const std::vector<WireFrame> wire = finish();
+// Each fault case runs the shipped trocard (canopen backend, DDS on, reliable telemetry), enabled
+// over DDS once the guest's timing has settled; the budgets are in cycles: SYNCs on the wire
+// (candump) and the daemon's own tick numbers (its reliable telemetry, every tick).
+
+/// The checks every fault case shares: it ran, trocard latched `code` (on `joint`, "" for none),
+/// the master reacted on the wire within `reaction_budget` SYNCs of the injection and commanded
+/// every drive off within 2 more, every drive reported off within `off_budget` ticks of the
+/// injection, no telemetry tick was lost, and trocard exited 0 on SIGTERM.
+void expect_fault(const Injection& c, safety::FaultCode code, const char* joint,
+                  int reaction_budget, std::uint64_t off_budget, std::uint64_t lost,
+                  int exit_code) {
   ASSERT_TRUE(c.error.empty()) << c.error;
-  EXPECT_EQ(c.fault.code, safety::FaultCode::kDriveFault) << c.fault_text;
-  EXPECT_EQ(static_cast<std::uint16_t>(c.fault.value), canopen::kEmcyHeartbeat) << c.fault_text;
-  EXPECT_EQ(c.fault.joint, 0) << c.fault_text;
+  ASSERT_TRUE(c.faulted()) << "no FAULT status from trocard";
+  EXPECT_EQ(c.fault->code, code_of(code)) << c.fault_text();
+  EXPECT_EQ(c.fault->joint, joint) << c.fault_text();
+  EXPECT_GE(c.fault_tick, c.injected_tick);
+  EXPECT_GE(c.reaction_syncs, 0) << "the master never commanded a drive off";
+  EXPECT_LE(c.reaction_syncs, reaction_budget);
+  EXPECT_GE(c.off_syncs, c.reaction_syncs);
+  EXPECT_LE(c.off_syncs, c.reaction_syncs + 2);
+  ASSERT_GT(c.drives_off_tick, 0U) << "the drives never reported off";
+  EXPECT_LE(c.drives_off_tick - c.injected_tick, off_budget);
+  EXPECT_EQ(lost, 0U) << "ticks missing in trocard's reliable telemetry";
+  EXPECT_EQ(exit_code, 0) << TrocardSession::log();
+}
+
+/// A tolerated injection: no fault and no drive commanded off over the whole watch.
+void expect_tolerated(const Injection& c) {
+  ASSERT_TRUE(c.error.empty()) << c.error;
+  EXPECT_FALSE(c.faulted()) << c.fault_text();
+  EXPECT_EQ(c.reaction_syncs, -1) << "the master commanded a drive off";
+  EXPECT_EQ(c.drives_off_tick, 0U);
+}
+
+TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTrocardWithTheHeartbeatCode) {
+  TrocardSession d(config_);
+  Injection c = d.inject(
+      "drive heartbeat lost", [] { control("heartbeat 10 off"); }, 150);
+  const int exit_code = d.stop();
+  const std::vector<WireFrame> wire = finish();
+  measure_on_wire(c, wire);
+  print_injection(c);
   // heartbeat_timeout_ms after the last heartbeat, which came up to drive_heartbeat_ms before the
   // injection; + 10 cycles of scheduling slack.
-  const auto cycles = [&](double ms) {
-    return static_cast<std::uint64_t>(ms / period_ms(config_));
-  };
-  const std::uint64_t budget = cycles(config_.canopen.heartbeat_timeout_ms) + 10;
-  ASSERT_GT(c.fault_tick, 0U);
-  EXPECT_GE(c.fault_tick - c.injected_tick,
+  const auto cycles = [&](double ms) { return static_cast<int>(ms / period_ms(config_)); };
+  const int budget = cycles(config_.canopen.heartbeat_timeout_ms) + 10;
+  expect_fault(c, safety::FaultCode::kDriveFault, "joint_10", budget,
+               static_cast<std::uint64_t>(budget) + 2U, d.telemetry_lost(), exit_code);
+  EXPECT_NE(c.fault_text().find("error code 0x8130"), std::string::npos) << c.fault_text();
+  EXPECT_GE(c.reaction_syncs,
             cycles(config_.canopen.heartbeat_timeout_ms - config_.canopen.drive_heartbeat_ms) - 2);
-  EXPECT_LE(c.fault_tick - c.injected_tick, budget);
-  ASSERT_GT(c.safe_tick, 0U);
-  EXPECT_LE(c.safe_tick - c.fault_tick, 2U);
-  // On the wire: the drive itself (still on the bus) is disabled by the master within 5 SYNCs.
+  // On the wire: the drive itself (still on the bus) is off within 5 SYNCs of the master's
+  // first disable / quick-stop controlword.
   double last_hb = 0.0;
   double fault_wall = 0.0;
   for (const WireFrame& w : wire) {
@@ -685,17 +984,15 @@ TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTheDaemonWithTheHeartbeatCode) {
   EXPECT_LE(syncs, 5);
 }
 
-TEST_F(HilDaemonTest, EmcyDriveFaultFaultsTheDaemonWithTheDrivesCode) {
-  const FaultClient c = run_fault("EMCY 0x2310 on node 11", [] { control("fault 11 0x2310"); });
+TEST_F(HilDaemonTest, EmcyDriveFaultFaultsTrocardWithTheDrivesCode) {
+  TrocardSession d(config_);
+  Injection c = d.inject("EMCY 0x2310 on node 11", [] { control("fault 11 0x2310"); });
+  const int exit_code = d.stop();
   const std::vector<WireFrame> wire = finish();
-  ASSERT_TRUE(c.error.empty()) << c.error;
-  EXPECT_EQ(c.fault.code, safety::FaultCode::kDriveFault) << c.fault_text;
-  EXPECT_EQ(static_cast<std::uint16_t>(c.fault.value), 0x2310) << c.fault_text;
-  EXPECT_EQ(c.fault.joint, 1) << c.fault_text;
-  ASSERT_GT(c.fault_tick, 0U);
-  EXPECT_LE(c.fault_tick - c.injected_tick, 5U);
-  ASSERT_GT(c.safe_tick, 0U);
-  EXPECT_LE(c.safe_tick - c.injected_tick, 6U);
+  measure_on_wire(c, wire);
+  print_injection(c);
+  expect_fault(c, safety::FaultCode::kDriveFault, "joint_11", 5, 6, d.telemetry_lost(), exit_code);
+  EXPECT_NE(c.fault_text().find("error code 0x2310"), std::string::npos) << c.fault_text();
   double emcy = 0.0;
   for (const WireFrame& w : wire) {
     if (w.id == 0x080U + kNode11 && w.data.size() == 8 && w.u16(0) == 0x2310) {
@@ -716,91 +1013,91 @@ TEST_F(HilDaemonTest, EmcyDriveFaultFaultsTheDaemonWithTheDrivesCode) {
   EXPECT_LE(n10, 6);
 }
 
-TEST_F(HilDaemonTest, BusOffErrorFrameFaultsTheDaemonWithTheBusOffCode) {
+TEST_F(HilDaemonTest, BusOffErrorFrameFaultsTrocardWithTheBusOffCode) {
   // vcan has no controller, so nothing goes bus-off by itself: the emulator puts the error frame
   // a controller would report (CAN_ERR_BUSOFF) on vcan0, which delivers it to every socket whose
   // CAN_RAW_ERR_FILTER asks for it, as a real interface does.
-  const FaultClient c = run_fault("bus-off error frame", [] { control("error-frame busoff"); });
-  finish();
+  TrocardSession d(config_);
+  Injection c = d.inject("bus-off error frame", [] { control("error-frame busoff"); });
+  const int exit_code = d.stop();
+  measure_on_wire(c, finish());
+  print_injection(c);
+  char code[16];
+  std::snprintf(code, sizeof code, "0x%04X", static_cast<unsigned>(canopen::kEmcyBusOff));
   ASSERT_TRUE(c.error.empty()) << c.error;
-  EXPECT_EQ(c.fault.code, safety::FaultCode::kDriveFault) << c.fault_text;
-  EXPECT_EQ(static_cast<std::uint16_t>(c.fault.value), canopen::kEmcyBusOff) << c.fault_text;
-  ASSERT_GT(c.fault_tick, 0U);
-  EXPECT_LE(c.fault_tick - c.injected_tick, 5U);
-  ASSERT_GT(c.safe_tick, 0U);
-  EXPECT_LE(c.safe_tick - c.injected_tick, 6U);
+  ASSERT_TRUE(c.faulted());
+  EXPECT_NE(c.fault_text().find(std::string("error code ") + code), std::string::npos)
+      << c.fault_text();
+  expect_fault(c, safety::FaultCode::kDriveFault, c.fault->joint.c_str(), 5, 6, d.telemetry_lost(),
+               exit_code);
 }
 
-TEST_F(HilDaemonTest, EncoderJumpBeyondTheHardLimitFaultsTheDaemonWithTheHardLimitCode) {
+TEST_F(HilDaemonTest, EncoderJumpBeyondTheHardLimitFaultsTrocardWithTheHardLimitCode) {
   // The drive's reported position jumps by 2 rad (a slipped encoder, a corrupted PDO that still
   // decodes): beyond joint_10's hard limit of 1.5 rad, whatever the arm's pose near 0.
-  const FaultClient c = run_fault("encoder jump +2 rad on node 10", [] { control("jump 10 2.0"); });
-  finish();
-  ASSERT_TRUE(c.error.empty()) << c.error;
-  EXPECT_EQ(c.fault.code, safety::FaultCode::kHardLimit) << c.fault_text;
-  EXPECT_EQ(c.fault.joint, 0) << c.fault_text;
-  ASSERT_GT(c.fault_tick, 0U);
-  // The next TPDO carries it: the FIFO write, the emulator's loop and the SYNC in flight.
-  EXPECT_LE(c.fault_tick - c.injected_tick, 5U);
-  ASSERT_GT(c.safe_tick, 0U);
-  EXPECT_LE(c.safe_tick - c.fault_tick, 3U);
+  TrocardSession d(config_);
+  Injection c = d.inject("encoder jump +2 rad on node 10", [] { control("jump 10 2.0"); });
+  const int exit_code = d.stop();
+  measure_on_wire(c, finish());
+  print_injection(c);
+  // The next TPDO carries it: the FIFO write, the emulator's loop and the SYNC in flight (5);
+  // every drive off within 3 cycles of the fault.
+  expect_fault(c, safety::FaultCode::kHardLimit, "joint_10", 5, 8, d.telemetry_lost(), exit_code);
 }
 
-/// A tolerated injection: no fault latched over the whole watch window.
-void expect_tolerated(const FaultClient& c) {
-  ASSERT_TRUE(c.error.empty()) << c.error;
-  EXPECT_EQ(c.fault.code, safety::FaultCode::kNone) << c.fault_text;
-  EXPECT_EQ(c.fault_tick, 0U);
-}
-
-/// A stale-feedback fault on joint_10 within `budget` cycles of the injection; the safe state
-/// follows within `safe_after_fault` cycles of the fault.
-void expect_stale_fault(const FaultClient& c, std::uint64_t budget,
-                        std::uint64_t safe_after_fault) {
-  ASSERT_TRUE(c.error.empty()) << c.error;
-  EXPECT_EQ(c.fault.code, safety::FaultCode::kStaleFeedback) << c.fault_text;
-  EXPECT_EQ(c.fault.joint, 0) << c.fault_text;
-  ASSERT_GT(c.fault_tick, 0U);
-  EXPECT_LE(c.fault_tick - c.injected_tick, budget);
-  ASSERT_GT(c.safe_tick, 0U);
-  EXPECT_LE(c.safe_tick - c.fault_tick, safe_after_fault);
-}
-
-TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFault) {
-  const FaultClient once = run_fault(
+TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFaultTrocard) {
+  TrocardSession d(config_);
+  Injection once = d.inject(
       "1 SYNC of TPDOs dropped", [] { control("drop-tpdos 10 1"); }, 200);
-  expect_tolerated(once);
   const std::uint32_t max_age = config_.safety.max_feedback_age_cycles;
-  const FaultClient many = run_fault(
+  Injection many = d.inject(
       "20 SYNCs of TPDOs dropped", [] { control("drop-tpdos 10 20"); }, 100);
-  finish();
+  const int exit_code = d.stop();
+  const std::vector<WireFrame> wire = finish();
+  measure_on_wire(once, wire);
+  measure_on_wire(many, wire);
+  print_injection(once);
+  print_injection(many);
+  expect_tolerated(once);
   // Age max_age + 1 is the first that trips; + 3 cycles for the injection's latency (the FIFO
   // write, the emulator's next loop, the SYNC in flight). Torque is off at the fault; the drive's
   // own state cannot be confirmed while its TPDOs are missing, so the bus reports it faulted
-  // (0x8250) once the age passes stale_fault_cycles: the safe state is seen stale_fault_cycles -
+  // (0x8250) once the age passes stale_fault_cycles: every drive reports off stale_fault_cycles -
   // max_age cycles after the fault, + 2 of slack.
   const std::uint32_t bus_stale = config_.canopen.stale_fault_cycles;
   ASSERT_GT(bus_stale, max_age);
-  expect_stale_fault(many, max_age + 1 + 3U, bus_stale - max_age + 2U);
+  const int budget = static_cast<int>(max_age) + 1 + 3;
+  expect_fault(many, safety::FaultCode::kStaleFeedback, "joint_10", budget,
+               static_cast<std::uint64_t>(budget) + bus_stale - max_age + 2U, d.telemetry_lost(),
+               exit_code);
 }
 
-TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelaysFault) {
+TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelaysFaultTrocard) {
   // Node 10 answers each SYNC 6 ms (1.5 periods) late: its feedback is read one cycle later
   // than usual, an age of 1-2 cycles, within max_feedback_age_cycles: tolerated.
-  const FaultClient late = run_fault(
+  TrocardSession d(config_);
+  Injection late = d.inject(
       "TPDOs 6 ms late", [] { control("delay-tpdos 10 6"); }, 200);
   control("delay-tpdos 10 0");
-  expect_tolerated(late);
   // 40 ms late (10 periods): the first delayed TPDO comes 10 cycles after the injection, so the
   // age passes max_feedback_age_cycles first: stale feedback. Torque is off at the fault; the
   // drive's disabled statusword comes back 40 ms late, with the rest of its TPDOs: 10 periods + 2
   // of slack.
   const std::uint32_t max_age = config_.safety.max_feedback_age_cycles;
-  const FaultClient later = run_fault(
+  Injection later = d.inject(
       "TPDOs 40 ms late", [] { control("delay-tpdos 10 40"); }, 100);
-  finish();
+  const int exit_code = d.stop();
+  const std::vector<WireFrame> wire = finish();
+  measure_on_wire(late, wire);
+  measure_on_wire(later, wire);
+  print_injection(late);
+  print_injection(later);
+  expect_tolerated(late);
   const auto delay_cycles = static_cast<std::uint64_t>(std::ceil(40.0 / period_ms(config_)));
-  expect_stale_fault(later, max_age + 1 + 3U, delay_cycles + 2U);
+  const int budget = static_cast<int>(max_age) + 1 + 3;
+  expect_fault(later, safety::FaultCode::kStaleFeedback, "joint_10", budget,
+               static_cast<std::uint64_t>(budget) + delay_cycles + 2U, d.telemetry_lost(),
+               exit_code);
 }
 
 TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOverDds) {
@@ -809,16 +1106,9 @@ TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOver
   // build/bin/trocarctl over DDS, the drives emulated on vcan0.
   const char* trocard = std::getenv("TROCAR_TROCARD");
   const char* trocarctl = std::getenv("TROCAR_TROCARCTL");
-  std::string yaml = read_file(config_path());
-  const std::string off = "dds:\n  enabled: false";
-  ASSERT_NE(yaml.find(off), std::string::npos) << "the HIL config no longer says " << off;
-  yaml.replace(yaml.find(off), off.size(), "dds:\n  enabled: true\n  domain_id: 7");
-  const char* config = "/tmp/trocard-hil-dds.yaml";
-  {
-    std::ofstream out(config);
-    out << yaml;
-  }
-  const char* daemon_log = "/tmp/trocar-hil-trocard.log";
+  const std::string config = write_dds_config();
+  ASSERT_FALSE(config.empty()) << "the HIL config no longer says dds: enabled: false";
+  const char* daemon_log = "/tmp/trocar-hil-trocard-e2e.log";
   pid_t daemon =
       spawn({trocard != nullptr ? trocard : "trocard", "--config", config}, daemon_log, daemon_log);
   ASSERT_GT(daemon, 0) << "cannot start trocard";
@@ -828,6 +1118,10 @@ TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOver
     cmd.insert(cmd.end(), args.begin(), args.end());
     return run_to_end(cmd, log, 60.0);
   };
+  // Act only once the guest's timing has settled: consecutive SYNC periods on the wire.
+  const WireSettle settled = wait_settled_on_wire(config_.period_s);
+  std::printf("HIL trocard: %s\n", settled.text.c_str());
+  ASSERT_TRUE(settled.settled) << settled.text << read_file(daemon_log);
   // Enable; refused (exit 4) while the drives' first feedback is not steady yet: retry.
   int enable = -1;
   for (int i = 0; i < 20 && enable != 0; ++i) {
@@ -886,7 +1180,7 @@ TEST_F(HilDaemonTest, SigkilledDaemonLeavesTheDrivesToQuickStopOnMasterHeartbeat
     spec.reference.variant = reference::Variant::kSmoothed;
     spec.periods = 6;  // 12 s, 3001 points at 4 ms (trajectory.max_points 4096); killed after ~1 s
     scenario::PaperRunClient client({spec}, 60.0);
-    DelayedStart delayed(client, 50);
+    DelayedStart delayed(client, 50, config_.period_s);
     runtime::Service svc(config_);
     svc.add_client(&delayed);
     runtime::ServiceOptions opt;

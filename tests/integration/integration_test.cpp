@@ -424,10 +424,11 @@ TEST(LateJoinerTest, StatusSeesTheCurrentStateAtOnce) {
   std::this_thread::sleep_for(300ms);
   // A client that joins now gets the last ArmStatus from the writer's history at discovery
   // (transient-local), not after the next periodic publication.
+  // Exit 0 with --timeout 1.5 is the proof that it came within the client's own timeout;
+  // the process's wall time (start-up, discovery) is the machine's, not judged here.
   const CtlRun r = h.ctl(arm, {"status", "--json"}, 1.5);
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("\"state\":\"enabled\""), std::string::npos) << r.output;
-  EXPECT_LT(r.elapsed_ms, 1500);
   stop_daemon(*d);
 }
 
@@ -500,7 +501,15 @@ TEST(DaemonKilledTest, StatusExitsThreeWithinItsTimeoutAndWatcherReportsDeadline
   const CtlRun r = h.ctl(arm, {"status"}, 2.0);
   EXPECT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("no daemon answered within 2 s"), std::string::npos) << r.output;
-  EXPECT_LT(r.elapsed_ms, 2000 + 1500);
+  // It gives up at its timeout, not later: its wall time is the 2 s plus what this machine takes
+  // to start trocarctl and its participant, measured in the same run by the same call with a
+  // 10 ms timeout (twice that, and 0.5 s, of slack).
+  const CtlRun fixed = h.ctl(arm, {"status"}, 0.01);
+  EXPECT_EQ(fixed.code, 3) << fixed.output;
+  std::printf("DaemonKilled: status --timeout 2 took %lld ms; --timeout 0.01 took %lld ms\n",
+              static_cast<long long>(r.elapsed_ms), static_cast<long long>(fixed.elapsed_ms));
+  EXPECT_GE(r.elapsed_ms, 2000);
+  EXPECT_LT(r.elapsed_ms, 2000 + 2 * fixed.elapsed_ms + 500);
 }
 
 TEST(ShutdownTest, SigtermMidTrajectoryHoldsDisablesAndExitsZero) {

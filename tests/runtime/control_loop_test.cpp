@@ -251,11 +251,15 @@ TEST(ControlLoopThreadTest, RunningLoopAllocatesNothing) {
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   const std::uint64_t ticks_before = loop.ticks();
   const std::uint64_t before = testing::total_allocations();
-  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  // The window is 1000 ticks, however long a loaded machine takes to run them (bounded).
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (loop.ticks() - ticks_before < 1000 && std::chrono::steady_clock::now() < give_up) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   const std::uint64_t after = testing::total_allocations();
   const std::uint64_t ticks = loop.ticks() - ticks_before;
   loop.stop();
-  EXPECT_GT(ticks, 500u) << "the loop must have run during the window";
+  EXPECT_GE(ticks, 1000u) << "the loop must have run during the window";
   EXPECT_EQ(after - before, 0u) << "allocations in " << ticks << " ticks";
 }
 
