@@ -488,7 +488,9 @@ class TrocardSession {
     ctl::ClientOptions co;
     co.arm = config.arm_id;
     co.domain = 7;
-    co.timeout_s = 30.0;
+    // Each command waits this long for its reply; a reply lost to discovery still in flight on
+    // a starved guest is retried by the caller.
+    co.timeout_s = 5.0;
     client_ = std::make_unique<ctl::Client>(co);
     try {
       (void)client_->wait_status(60.0);
@@ -579,7 +581,11 @@ class TrocardSession {
           }
           std::printf("HIL %s: faulted before the injection (longest period %.1f ms): %s; reset\n",
                       name, settle.worst_period_ms(), why.c_str());
-          (void)client_->command(dds::CommandKind::kReset);
+          try {
+            (void)client_->command(dds::CommandKind::kReset);
+          } catch (const ctl::CtlError& e) {
+            std::printf("HIL %s: reset: %s; retried\n", name, e.what());
+          }
           (void)client_->wait_status_until(
               [](const dds::ArmState& a) { return a.state != dds::SupervisorState::kFault; }, 10.0);
           settle.restart();
@@ -592,7 +598,11 @@ class TrocardSession {
         const std::int64_t now = rt::monotonic_ns();
         if (!enabled && settle.settled() && all_known && now - last_enable > 500'000'000) {
           if (in.settle_worst_ms == 0.0) in.settle_worst_ms = settle.worst_period_ms();
-          (void)client_->command(dds::CommandKind::kEnable);
+          try {
+            (void)client_->command(dds::CommandKind::kEnable);
+          } catch (const ctl::CtlError& e) {
+            std::printf("HIL %s: enable: %s; retried\n", name, e.what());
+          }
           last_enable = rt::monotonic_ns();
         }
         if (!enabled) enabled_run = 0;
@@ -770,6 +780,68 @@ TEST(HilReferenceTest, SimBackendTracksTheSameSawtooth) {
   ASSERT_EQ(f.results.size(), 1U);
   print_results("sim backend (reference)", f);
   EXPECT_TRUE(f.results[0].succeeded) << f.results[0].outcome;
+}
+
+TimerFigures probe_figures(double mean_period_ms, double p99_late_ms) {
+  TimerFigures f;
+  f.wakeups = 250;
+  f.period_ms = 4.0;
+  f.mean_period_ms = mean_period_ms;
+  f.mean_late_ms = p99_late_ms / 4.0;
+  f.p99_late_ms = p99_late_ms;
+  f.max_late_ms = p99_late_ms;
+  return f;
+}
+
+TEST(HilReferenceTest, SyncPeriodWithinTenPercentIsKeptWhateverTheMachineDid) {
+  const PeriodVerdict v = judge_period("SYNC", 3.92, probe_figures(4.5, 92.0));
+  EXPECT_TRUE(v.judgeable) << v.text;
+  EXPECT_TRUE(v.ok) << v.text;
+}
+
+TEST(HilReferenceTest, SlowSyncPeriodIsJudgedBesideTheBareSleeperOfTheSameRun) {
+  // 4.79 ms beside a sleeper that ran at 4.40 ms without losing whole periods: the machine's.
+  PeriodVerdict v = judge_period("SYNC", 4.79, probe_figures(4.40, 3.0));
+  EXPECT_TRUE(v.judgeable) << v.text;
+  EXPECT_TRUE(v.ok) << v.text;
+  EXPECT_NEAR(v.allowance_ms, 0.8, 1e-9);
+  // The same 4.79 ms beside a sleeper that kept 4 ms: the code's.
+  v = judge_period("SYNC", 4.79, probe_figures(4.0, 0.5));
+  EXPECT_TRUE(v.judgeable) << v.text;
+  EXPECT_FALSE(v.ok) << v.text;
+  // Too fast is never the machine's.
+  v = judge_period("SYNC", 3.5, probe_figures(4.6, 90.0));
+  EXPECT_TRUE(v.judgeable) << v.text;
+  EXPECT_FALSE(v.ok) << v.text;
+}
+
+TEST(HilReferenceTest, SlowSyncPeriodBesideAStalledSleeperFailsAsTooSlowToJudge) {
+  const PeriodVerdict v = judge_period("SYNC", 4.79, probe_figures(4.2, 60.0));
+  EXPECT_FALSE(v.judgeable);
+  EXPECT_FALSE(v.ok);
+  EXPECT_NE(v.text.find("too slow to judge"), std::string::npos) << v.text;
+  EXPECT_NE(v.text.find("p99 60.000"), std::string::npos) << v.text;
+}
+
+TEST(HilReferenceTest, TimingSettlesOnlyAfterConsecutivePeriodsWithinHalfAPeriod) {
+  TimingSettle settle(0.004, 3);
+  std::int64_t t = 0;
+  std::uint64_t tick = 1;
+  const auto step = [&](double ms) {
+    return settle.feed(tick++, t += static_cast<std::int64_t>(ms * 1e6));
+  };
+  EXPECT_FALSE(step(4.0));  // the first tick: no period yet
+  EXPECT_FALSE(step(4.0));
+  EXPECT_FALSE(step(4.0));
+  EXPECT_TRUE(step(5.9));   // three periods within ±2 ms
+  EXPECT_FALSE(step(6.1));  // a stall restarts the count
+  EXPECT_FALSE(step(4.0));
+  ++tick;  // a tick not seen: no period to judge
+  EXPECT_FALSE(step(8.0));
+  EXPECT_FALSE(step(4.0));
+  EXPECT_FALSE(step(2.1));
+  EXPECT_TRUE(step(4.0));
+  EXPECT_NEAR(settle.worst_period_ms(), 6.1, 1e-9);
 }
 
 TEST(HilReferenceTest, ExampleConfigsLoadAndFitTheBus) {
@@ -958,8 +1030,9 @@ TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTrocardWithTheHeartbeatCode) {
   // injection; + 10 cycles of scheduling slack.
   const auto cycles = [&](double ms) { return static_cast<int>(ms / period_ms(config_)); };
   const int budget = cycles(config_.canopen.heartbeat_timeout_ms) + 10;
-  expect_fault(c, safety::FaultCode::kDriveFault, "joint_10", budget,
-               static_cast<std::uint64_t>(budget) + 2U, d.telemetry_lost(), exit_code);
+  ASSERT_NO_FATAL_FAILURE(expect_fault(c, safety::FaultCode::kDriveFault, "joint_10", budget,
+                                       static_cast<std::uint64_t>(budget) + 2U, d.telemetry_lost(),
+                                       exit_code));
   EXPECT_NE(c.fault_text().find("error code 0x8130"), std::string::npos) << c.fault_text();
   EXPECT_GE(c.reaction_syncs,
             cycles(config_.canopen.heartbeat_timeout_ms - config_.canopen.drive_heartbeat_ms) - 2);
@@ -991,7 +1064,8 @@ TEST_F(HilDaemonTest, EmcyDriveFaultFaultsTrocardWithTheDrivesCode) {
   const std::vector<WireFrame> wire = finish();
   measure_on_wire(c, wire);
   print_injection(c);
-  expect_fault(c, safety::FaultCode::kDriveFault, "joint_11", 5, 6, d.telemetry_lost(), exit_code);
+  ASSERT_NO_FATAL_FAILURE(expect_fault(c, safety::FaultCode::kDriveFault, "joint_11", 5, 6,
+                                       d.telemetry_lost(), exit_code));
   EXPECT_NE(c.fault_text().find("error code 0x2310"), std::string::npos) << c.fault_text();
   double emcy = 0.0;
   for (const WireFrame& w : wire) {
@@ -1028,8 +1102,8 @@ TEST_F(HilDaemonTest, BusOffErrorFrameFaultsTrocardWithTheBusOffCode) {
   ASSERT_TRUE(c.faulted());
   EXPECT_NE(c.fault_text().find(std::string("error code ") + code), std::string::npos)
       << c.fault_text();
-  expect_fault(c, safety::FaultCode::kDriveFault, c.fault->joint.c_str(), 5, 6, d.telemetry_lost(),
-               exit_code);
+  ASSERT_NO_FATAL_FAILURE(expect_fault(c, safety::FaultCode::kDriveFault, c.fault->joint.c_str(), 5,
+                                       6, d.telemetry_lost(), exit_code));
 }
 
 TEST_F(HilDaemonTest, EncoderJumpBeyondTheHardLimitFaultsTrocardWithTheHardLimitCode) {
@@ -1042,7 +1116,8 @@ TEST_F(HilDaemonTest, EncoderJumpBeyondTheHardLimitFaultsTrocardWithTheHardLimit
   print_injection(c);
   // The next TPDO carries it: the FIFO write, the emulator's loop and the SYNC in flight (5);
   // every drive off within 3 cycles of the fault.
-  expect_fault(c, safety::FaultCode::kHardLimit, "joint_10", 5, 8, d.telemetry_lost(), exit_code);
+  ASSERT_NO_FATAL_FAILURE(expect_fault(c, safety::FaultCode::kHardLimit, "joint_10", 5, 8,
+                                       d.telemetry_lost(), exit_code));
 }
 
 TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFaultTrocard) {
@@ -1058,7 +1133,7 @@ TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFaultTrocard) 
   measure_on_wire(many, wire);
   print_injection(once);
   print_injection(many);
-  expect_tolerated(once);
+  ASSERT_NO_FATAL_FAILURE(expect_tolerated(once));
   // Age max_age + 1 is the first that trips; + 3 cycles for the injection's latency (the FIFO
   // write, the emulator's next loop, the SYNC in flight). Torque is off at the fault; the drive's
   // own state cannot be confirmed while its TPDOs are missing, so the bus reports it faulted
@@ -1067,9 +1142,10 @@ TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFaultTrocard) 
   const std::uint32_t bus_stale = config_.canopen.stale_fault_cycles;
   ASSERT_GT(bus_stale, max_age);
   const int budget = static_cast<int>(max_age) + 1 + 3;
-  expect_fault(many, safety::FaultCode::kStaleFeedback, "joint_10", budget,
-               static_cast<std::uint64_t>(budget) + bus_stale - max_age + 2U, d.telemetry_lost(),
-               exit_code);
+  ASSERT_NO_FATAL_FAILURE(
+      expect_fault(many, safety::FaultCode::kStaleFeedback, "joint_10", budget,
+                   static_cast<std::uint64_t>(budget) + bus_stale - max_age + 2U,
+                   d.telemetry_lost(), exit_code));
 }
 
 TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelaysFaultTrocard) {
@@ -1092,12 +1168,12 @@ TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelay
   measure_on_wire(later, wire);
   print_injection(late);
   print_injection(later);
-  expect_tolerated(late);
+  ASSERT_NO_FATAL_FAILURE(expect_tolerated(late));
   const auto delay_cycles = static_cast<std::uint64_t>(std::ceil(40.0 / period_ms(config_)));
   const int budget = static_cast<int>(max_age) + 1 + 3;
-  expect_fault(later, safety::FaultCode::kStaleFeedback, "joint_10", budget,
-               static_cast<std::uint64_t>(budget) + delay_cycles + 2U, d.telemetry_lost(),
-               exit_code);
+  ASSERT_NO_FATAL_FAILURE(expect_fault(later, safety::FaultCode::kStaleFeedback, "joint_10", budget,
+                                       static_cast<std::uint64_t>(budget) + delay_cycles + 2U,
+                                       d.telemetry_lost(), exit_code));
 }
 
 TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOverDds) {

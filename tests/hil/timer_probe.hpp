@@ -122,36 +122,46 @@ struct PeriodVerdict {
   std::string text;
 };
 
-/// Judges `measured_mean_ms` against the nominal period: within `fraction` of it below, and above
-/// within `fraction` of it over the larger of the nominal and the probe's own mean period (both
-/// loops keep absolute deadlines over the same window: what stalls cost the bare sleeper, they
-/// cost the loop under test too). The machine is too slow to judge when the bare sleeper itself
-/// ran more than `fraction` slower than the period: that is a failure, with the reason, not a
-/// pass. The probe's lateness is printed, not judged: with absolute deadlines one stall of s ms
-/// shows as s/period late wake-ups while the sleeper catches up.
+/// Judges `measured_mean_ms` against the nominal period. Within `fraction` of it: kept, whatever
+/// the machine did. Shorter: not kept. Longer: the probe decides whether this run can say so. The
+/// machine is too slow to judge when the bare sleeper itself lost whole periods (p99 lateness
+/// over one period: the guest stalled in the window) or ran more than `fraction` slow; that
+/// verdict is a failure with the reason, never a pass. Otherwise the allowance is `fraction` of
+/// the period over the larger of the nominal and the probe's own mean period (both loops keep
+/// absolute deadlines over the same window: what the machine cost the bare sleeper, it may cost
+/// the loop under test).
 inline PeriodVerdict judge_period(const char* what, double measured_mean_ms,
                                   const TimerFigures& probe, double fraction = 0.1) {
   PeriodVerdict v;
   const double nominal = probe.period_ms;
   const double low = nominal * (1.0 - fraction);
-  const double high = std::max(nominal, probe.mean_period_ms) + fraction * nominal;
-  v.allowance_ms = high - nominal;
-  char b[512];
-  if (probe.wakeups < 2 || probe.mean_period_ms > nominal * (1.0 + fraction)) {
+  double high = nominal * (1.0 + fraction);
+  char b[640];
+  if (measured_mean_ms >= low && measured_mean_ms <= high) {
+    v.judgeable = v.ok = true;
+    v.allowance_ms = high - nominal;
+    std::snprintf(b, sizeof b, "%s: mean %.3f ms, within %.0f %% of %.3f ms (%s)", what,
+                  measured_mean_ms, fraction * 100.0, nominal, probe.text().c_str());
+    v.text = b;
+    return v;
+  }
+  const bool too_slow = probe.wakeups < 2 || probe.p99_late_ms > nominal ||
+                        probe.mean_period_ms > nominal * (1.0 + fraction);
+  if (measured_mean_ms > high && too_slow) {
     std::snprintf(b, sizeof b,
-                  "%s: the machine is too slow to judge it (mean %.3f ms measured): the %s; a "
-                  "bare sleeper could not keep the period within %.0f %%, so this run says "
-                  "nothing about the code",
-                  what, measured_mean_ms, probe.text().c_str(), fraction * 100.0);
+                  "%s: mean %.3f ms, more than %.0f %% over %.3f ms, and the machine is too slow "
+                  "to judge it: the %s (the bare sleeper itself lost whole periods or ran slow), "
+                  "so this run says nothing about the code",
+                  what, measured_mean_ms, fraction * 100.0, nominal, probe.text().c_str());
     v.text = b;
     return v;
   }
   v.judgeable = true;
+  if (measured_mean_ms > high) high = std::max(nominal, probe.mean_period_ms) + fraction * nominal;
+  v.allowance_ms = high - nominal;
   v.ok = measured_mean_ms >= low && measured_mean_ms <= high;
-  std::snprintf(b, sizeof b,
-                "%s: mean %.3f ms, nominal %.3f ms, allowed [%.3f, %.3f] ms (%.0f %% beside the "
-                "%s)",
-                what, measured_mean_ms, nominal, low, high, fraction * 100.0, probe.text().c_str());
+  std::snprintf(b, sizeof b, "%s: mean %.3f ms, nominal %.3f ms, allowed [%.3f, %.3f] ms (%s)",
+                what, measured_mean_ms, nominal, low, high, probe.text().c_str());
   v.text = b;
   return v;
 }
