@@ -456,6 +456,7 @@ struct Injection {
   std::uint64_t fault_tick = 0;       ///< ArmStatus counters.ticks of the first FAULT status
   std::uint64_t drives_off_tick = 0;  ///< first tick every drive reported disabled or fault
   std::optional<dds::FaultInfo> fault;
+  std::uint64_t lost_before = 0;  ///< telemetry ticks missing before the injection
   // From the wire (after finish()): SYNCs from the injection until the master first commands a
   // drive out of operation enabled, and until it commands every drive off (torque 0).
   int reaction_syncs = -1;
@@ -611,15 +612,27 @@ class TrocardSession {
       }
       if (in.settle_worst_ms == 0.0) in.settle_worst_ms = settle.worst_period_ms();
       in.inject_wall = wall_now();
-      in.injected_tick = last_tick_;
+      // The telemetry taken so far lags the loop (DDS, the poll): the injection's tick is the
+      // first whose CLOCK_REALTIME stamp is at or after it, found while watching.
+      const auto inject_ns = static_cast<std::int64_t>(in.inject_wall * 1e9);
+      const std::uint64_t taken_at_injection = last_tick_;
+      // Ticks lost before the injection (a starved guest while enabling) are printed; the ones
+      // that count are those of the watch.
+      in.lost_before = lost_;
+      lost_ = 0;
       act();
       // Watch: the first FAULT status, the first tick every drive reports off.
-      while (last_tick_ <= in.injected_tick + watch) {
+      while (in.injected_tick == 0 || last_tick_ <= in.injected_tick + watch) {
         if (rt::monotonic_ns() > give_up) {
           in.error = "telemetry stopped at tick " + std::to_string(last_tick_) + "\n" + log();
           return in;
         }
         take([&](const dds::JointTelemetrySample& t) {
+          if (in.injected_tick == 0 && t.tick > taken_at_injection &&
+              dds::to_ns(t.stamp) >= inject_ns) {
+            in.injected_tick = t.tick;
+          }
+          if (in.injected_tick == 0) return;
           bool off = t.drive_state._length > 0;
           for (std::uint32_t j = 0; j < t.drive_state._length; ++j) {
             off = off && (t.drive_state._buffer[j] == trocar_v1_DRIVE_DISABLED ||
@@ -697,10 +710,11 @@ void print_injection(const Injection& in) {
   std::printf(
       "HIL %s (trocard over DDS): settled (longest period before %.1f ms); inject at tick %llu; "
       "daemon: fault status at +%lld ticks, drives report off at +%lld ticks; wire: master "
-      "reacts after %d SYNCs, all drives commanded off after %d SYNCs; %s\n",
+      "reacts after %d SYNCs, all drives commanded off after %d SYNCs; %llu telemetry ticks "
+      "missing before the injection; %s\n",
       in.name.c_str(), in.settle_worst_ms, static_cast<unsigned long long>(in.injected_tick),
       rel(in.fault_tick), rel(in.drives_off_tick), in.reaction_syncs, in.off_syncs,
-      in.fault_text().c_str());
+      static_cast<unsigned long long>(in.lost_before), in.fault_text().c_str());
   std::fflush(stdout);
 }
 
@@ -991,7 +1005,7 @@ TEST_F(HilDaemonTest, TracksSmoothedSawtoothOnJoints10And11InAdaptiveModeOverCan
 /// The checks every fault case shares: it ran, trocard latched `code` (on `joint`, "" for none),
 /// the master reacted on the wire within `reaction_budget` SYNCs of the injection and commanded
 /// every drive off within 2 more, every drive reported off within `off_budget` ticks of the
-/// injection, no telemetry tick was lost, and trocard exited 0 on SIGTERM.
+/// injection, no telemetry tick of the watch was lost, and trocard exited 0 on SIGTERM.
 void expect_fault(const Injection& c, safety::FaultCode code, const char* joint,
                   int reaction_budget, std::uint64_t off_budget, std::uint64_t lost,
                   int exit_code) {

@@ -159,8 +159,9 @@ TEST(EndToEndTest,
   // The recorded set points are the trajectory trocarctl built: the same smoothed sine (phase
   // +0.25 period on the second joint) sampled at the 1 ms period, found at one tick offset in
   // the recording, within 10 % of its amplitude (a wrong joint, shape, amplitude or phase is off
-  // by far more; what the daemon's quintic playback of the sparse points adds is measured and
-  // printed, 3-11 mrad).
+  // by far more). The daemon evaluates the trajectory at each tick's wake-up time, so on a
+  // loaded machine late ticks shift samples against this tick-index grid: 0.25 mrad measured on
+  // a calm run, up to 11 mrad at a load average of 8 on 2 cores.
   const double dt = 0.001;
   std::vector<std::vector<double>> expected(2);
   for (std::size_t j = 0; j < 2; ++j) {
