@@ -46,7 +46,7 @@ endif()
 # daemon's RT thread preempting the emulator inside the guest, as priorities say) 0.3-5 ms and
 # 0-6 overruns, with the tracking RMSE of the sim backend.
 add_test(NAME hil_daemon_vcan_qemu
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-in-qemu.sh --timeout 600 --smp 1
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-in-qemu.sh --timeout 900 --smp 1
     --bin $<TARGET_FILE:trocar-sim-drive>
     --bin $<TARGET_FILE:hil_daemon_test>
     --bin $<TARGET_FILE:trocard>
@@ -54,4 +54,4 @@ add_test(NAME hil_daemon_vcan_qemu
     --bin ${TROCAR_CANDUMP}
     --file ${CMAKE_CURRENT_SOURCE_DIR}/trocard-canopen-hil.yaml
     --run "TROCAR_REQUIRE_VCAN=1 TROCAR_HIL_CONFIG=/data/trocard-canopen-hil.yaml TROCAR_DRIVE_EMULATOR=/bin/trocar-sim-drive TROCAR_CANDUMP=/bin/candump TROCAR_TROCARD=/bin/trocard TROCAR_TROCARCTL=/bin/trocarctl hil_daemon_test --gtest_color=no --gtest_filter=HilDaemonTest.*")
-set_tests_properties(hil_daemon_vcan_qemu PROPERTIES TIMEOUT 650 LABELS "hil;qemu" RUN_SERIAL TRUE)
+set_tests_properties(hil_daemon_vcan_qemu PROPERTIES TIMEOUT 950 LABELS "hil;qemu" RUN_SERIAL TRUE)

@@ -486,16 +486,13 @@ class TrocardSession {
       error_ = "cannot start trocard";
       return;
     }
-    ctl::ClientOptions co;
-    co.arm = config.arm_id;
-    co.domain = 7;
-    // Each command waits this long for its reply; a reply lost to discovery still in flight on
-    // a starved guest is retried by the caller.
-    co.timeout_s = 5.0;
-    client_ = std::make_unique<ctl::Client>(co);
+    co_.arm = config.arm_id;
+    co_.domain = 7;
+    // Each command waits this long for its reply; a command left unanswered is retried, and
+    // after three a new participant is made (see connect()).
+    co_.timeout_s = 5.0;
     try {
-      (void)client_->wait_status(60.0);
-      (void)client_->telemetry(true);
+      connect();
     } catch (const std::exception& e) {
       error_ = std::string("trocard did not come up: ") + e.what() + "\n" + read_file(kLog);
     }
@@ -504,6 +501,32 @@ class TrocardSession {
   TrocardSession& operator=(const TrocardSession&) = delete;
   ~TrocardSession() { (void)stop(); }
 
+  /// A new participant: status, the reliable telemetry and the command endpoints, matched
+  /// before the case acts (commands created late were seen to go unanswered for tens of seconds
+  /// in the guest, while the streams flowed).
+  void connect() {
+    client_.reset();
+    client_ = std::make_unique<ctl::Client>(co_);
+    (void)client_->wait_status(60.0);
+    (void)client_->telemetry(true);
+    client_->wait_matched_commands();
+  }
+  /// Sends `kind`; @return whether a reply came. Three unanswered in a row: reconnect.
+  bool command(const char* name, dds::CommandKind kind) {
+    try {
+      (void)client_->command(kind);
+      unanswered_ = 0;
+      return true;
+    } catch (const ctl::CtlError& e) {
+      std::printf("HIL %s: %s: %s; retried\n", name, dds::to_string(kind), e.what());
+      if (++unanswered_ >= 3) {
+        unanswered_ = 0;
+        std::printf("HIL %s: a new DDS participant\n", name);
+        connect();
+      }
+      return false;
+    }
+  }
   [[nodiscard]] const std::string& error() const { return error_; }
   [[nodiscard]] std::uint64_t telemetry_lost() const { return lost_; }
 
@@ -582,11 +605,7 @@ class TrocardSession {
           }
           std::printf("HIL %s: faulted before the injection (longest period %.1f ms): %s; reset\n",
                       name, settle.worst_period_ms(), why.c_str());
-          try {
-            (void)client_->command(dds::CommandKind::kReset);
-          } catch (const ctl::CtlError& e) {
-            std::printf("HIL %s: reset: %s; retried\n", name, e.what());
-          }
+          (void)command(name, dds::CommandKind::kReset);
           (void)client_->wait_status_until(
               [](const dds::ArmState& a) { return a.state != dds::SupervisorState::kFault; }, 10.0);
           settle.restart();
@@ -599,11 +618,7 @@ class TrocardSession {
         const std::int64_t now = rt::monotonic_ns();
         if (!enabled && settle.settled() && all_known && now - last_enable > 500'000'000) {
           if (in.settle_worst_ms == 0.0) in.settle_worst_ms = settle.worst_period_ms();
-          try {
-            (void)client_->command(dds::CommandKind::kEnable);
-          } catch (const ctl::CtlError& e) {
-            std::printf("HIL %s: enable: %s; retried\n", name, e.what());
-          }
+          (void)command(name, dds::CommandKind::kEnable);
           last_enable = rt::monotonic_ns();
         }
         if (!enabled) enabled_run = 0;
@@ -674,6 +689,8 @@ class TrocardSession {
   }
 
   runtime::DaemonConfig config_;
+  ctl::ClientOptions co_;
+  int unanswered_ = 0;
   pid_t pid_ = 0;
   int exit_code_ = -1;
   std::string error_;
