@@ -665,6 +665,16 @@ class TrocardSession {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
       }
       in.watch_end_wall = wall_now();
+      // The ArmStatus comes from the service thread, which a busy guest starves (its FAULT was
+      // seen up to 93 ticks late): when the drives went off in the watch, wait for it (bounded).
+      if (!in.fault && in.drives_off_tick != 0) {
+        const auto status = client_->wait_status_until(
+            [](const dds::ArmState& a) { return a.state == dds::SupervisorState::kFault; }, 5.0);
+        if (status) {
+          in.fault = status->faults.empty() ? dds::FaultInfo{} : status->faults.front();
+          in.fault_tick = status->counters.ticks;
+        }
+      }
     } catch (const std::exception& e) {
       in.error = std::string("DDS: ") + e.what() + "\n" + log();
     }
