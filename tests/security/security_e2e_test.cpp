@@ -97,7 +97,8 @@ class SecureDaemonTest : public ::testing::Test {
     return std::make_unique<Peer>(
         std::vector<std::string>{TROCAR_TROCARD, "--arm-id", p().arm_a, "--dds-domain",
                                  std::to_string(p().domain), "--dds-config", config.string(),
-                                 "--duration", std::to_string(seconds), "--log-level", "info"},
+                                 "--duration", std::to_string(seconds), "--log-level", "info",
+                                 "--dds-reliable-telemetry"},
         log("trocard-err"));
   }
   /// trocarctl with a Cyclone config, bounded by its --timeout (and the 60 s of run()).
