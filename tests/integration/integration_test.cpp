@@ -20,10 +20,6 @@
 namespace trocar::integration {
 namespace {
 
-std::size_t count_lines(const std::string& text) {
-  return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
-}
-
 TEST(HarnessTest, UsesOnlyTheLoopbackConfig) {
   assert_loopback_only();
   // The check itself refuses what it must.
