@@ -7,34 +7,37 @@ if(NOT TARGET trocard OR NOT TARGET trocarctl)
 endif()
 set(TROCAR_IT_LOOPBACK_CONFIG ${PROJECT_SOURCE_DIR}/tools/config/cyclonedds-loopback.xml)
 
-add_executable(integration_test integration_test.cpp)
-target_link_libraries(integration_test PRIVATE trocar::warnings GTest::gtest GTest::gtest_main
-                      trocar::ctl trocar::dds trocar::reference)
-add_dependencies(integration_test trocard trocarctl)
-target_compile_definitions(integration_test PRIVATE
-  TROCAR_IT_TROCARD="$<TARGET_FILE:trocard>"
-  TROCAR_IT_TROCARCTL="$<TARGET_FILE:trocarctl>"
-  TROCAR_IT_LOOPBACK_CONFIG="${TROCAR_IT_LOOPBACK_CONFIG}")
-
-add_executable(delivery_test delivery_test.cpp)
-target_link_libraries(delivery_test PRIVATE trocar::warnings GTest::gtest GTest::gtest_main
-                      trocar::ctl trocar::dds)
-add_dependencies(delivery_test trocard trocarctl)
-target_compile_definitions(delivery_test PRIVATE
-  TROCAR_IT_TROCARD="$<TARGET_FILE:trocard>"
-  TROCAR_IT_TROCARCTL="$<TARGET_FILE:trocarctl>"
-  TROCAR_IT_LOOPBACK_CONFIG="${TROCAR_IT_LOOPBACK_CONFIG}")
-foreach(case
-    BurstTest.EveryCommandOfABurstGetsExactlyOneReplyAndAnEstopInItIsExecuted
-    BurstTest.EveryTrajectoryOfABurstGetsAStatus
-    DiscoveryTest.ReplyReachesAReaderTheDaemonDiscoversAfterItTookTheRequest
-    ClientLostTest.LiveClientIsNotDeclaredLostWhileAKilledOneIsWithinItsLease)
-  add_test(NAME integration.${case} COMMAND delivery_test --gtest_filter=${case} --gtest_color=no)
-  set_tests_properties(integration.${case} PROPERTIES TIMEOUT 180 LABELS "integration;dds"
+# trocar_add_integration_test(<exe> SOURCES ... DEPS ... TIMEOUT s CASES Suite.Case ...): one
+# executable that starts the real trocard/trocarctl, and one ctest test per case (none: the
+# executable whole is one test, named integration.<exe>).
+function(trocar_add_integration_test exe)
+  cmake_parse_arguments(IT "" "TIMEOUT;NAME" "SOURCES;DEPS;CASES" ${ARGN})
+  add_executable(${exe} ${IT_SOURCES})
+  target_link_libraries(${exe} PRIVATE trocar::warnings GTest::gtest GTest::gtest_main ${IT_DEPS})
+  add_dependencies(${exe} trocard trocarctl)
+  target_compile_definitions(${exe} PRIVATE
+    TROCAR_IT_TROCARD="$<TARGET_FILE:trocard>"
+    TROCAR_IT_TROCARCTL="$<TARGET_FILE:trocarctl>"
+    TROCAR_IT_LOOPBACK_CONFIG="${TROCAR_IT_LOOPBACK_CONFIG}")
+  set(names)
+  if(IT_CASES)
+    foreach(case ${IT_CASES})
+      add_test(NAME integration.${case} COMMAND ${exe} --gtest_filter=${case} --gtest_color=no)
+      list(APPEND names integration.${case})
+    endforeach()
+  else()
+    add_test(NAME integration.${IT_NAME} COMMAND ${exe} --gtest_color=no)
+    list(APPEND names integration.${IT_NAME})
+  endif()
+  set_tests_properties(${names} PROPERTIES TIMEOUT ${IT_TIMEOUT} LABELS "integration;dds"
     ENVIRONMENT "CYCLONEDDS_URI=file://${TROCAR_IT_LOOPBACK_CONFIG}")
-endforeach()
+endfunction()
 
-foreach(case
+trocar_add_integration_test(integration_test
+  SOURCES integration_test.cpp
+  DEPS trocar::ctl trocar::dds trocar::reference
+  TIMEOUT 120
+  CASES
     HarnessTest.UsesOnlyTheLoopbackConfig
     EndToEndTest.EnableSendSucceedsRecordsEveryTickOfTheTrajectoryAndStatusGoesTrackingThenEnabled
     RejectionTest.EveryBadTrajectoryAndCommandIsRejectedWithItsReasonAndTheRunningOneGoesOn
@@ -46,21 +49,22 @@ foreach(case
     ShutdownTest.SigtermMidTrajectoryHoldsDisablesAndExitsZero
     RestartTest.KilledDaemonRestartsDisabledWithTheWeightsOfItsLastCleanStop
     UsageTest.BadOptionsAndFilesExitTwoNamingWhatAndWhy)
-  add_test(NAME integration.${case} COMMAND integration_test --gtest_filter=${case} --gtest_color=no)
-  set_tests_properties(integration.${case} PROPERTIES TIMEOUT 120 LABELS "integration;dds"
-    ENVIRONMENT "CYCLONEDDS_URI=file://${TROCAR_IT_LOOPBACK_CONFIG}")
-endforeach()
+
+# Nothing silently lost: bursts, discovery, liveliness (raw DDS clients on the QoS table).
+trocar_add_integration_test(delivery_test
+  SOURCES delivery_test.cpp
+  DEPS trocar::ctl trocar::dds
+  TIMEOUT 180
+  CASES
+    BurstTest.EveryCommandOfABurstGetsExactlyOneReplyAndAnEstopInItIsExecuted
+    BurstTest.EveryTrajectoryOfABurstGetsAStatus
+    DiscoveryTest.ReplyReachesAReaderTheDaemonDiscoversAfterItTookTheRequest
+    ClientLostTest.LiveClientIsNotDeclaredLostWhileAKilledOneIsWithinItsLease)
 
 # Samples Cyclone drops while deserializing (enums out of range): its own executable, so it
 # never shares a process with a client whose topics use the exact descriptors.
-add_executable(malformed_sample_test malformed_sample_test.cpp)
-target_link_libraries(malformed_sample_test PRIVATE trocar::warnings GTest::gtest
-                      GTest::gtest_main trocar::dds)
-add_dependencies(malformed_sample_test trocard trocarctl)
-target_compile_definitions(malformed_sample_test PRIVATE
-  TROCAR_IT_TROCARD="$<TARGET_FILE:trocard>"
-  TROCAR_IT_TROCARCTL="$<TARGET_FILE:trocarctl>"
-  TROCAR_IT_LOOPBACK_CONFIG="${TROCAR_IT_LOOPBACK_CONFIG}")
-add_test(NAME integration.MalformedSampleTest COMMAND malformed_sample_test --gtest_color=no)
-set_tests_properties(integration.MalformedSampleTest PROPERTIES TIMEOUT 120
-  LABELS "integration;dds" ENVIRONMENT "CYCLONEDDS_URI=file://${TROCAR_IT_LOOPBACK_CONFIG}")
+trocar_add_integration_test(malformed_sample_test
+  SOURCES malformed_sample_test.cpp
+  DEPS trocar::dds
+  TIMEOUT 120
+  NAME MalformedSampleTest)
