@@ -39,6 +39,7 @@
 #include <utility>
 #include <vector>
 
+#include "timer_probe.hpp"
 #include "trocar/canopen/bus_load.hpp"
 #include "trocar/canopen/canopen_bus.hpp"
 #include "trocar/canopen/sdo_client.hpp"
@@ -511,6 +512,48 @@ TEST(HilReferenceTest, SimBackendTracksTheSameSawtooth) {
   ASSERT_EQ(f.results.size(), 1U);
   print_results("sim backend (reference)", f);
   EXPECT_TRUE(f.results[0].succeeded) << f.results[0].outcome;
+}
+
+// The SYNC-period verdict of hil_canopen_test (timer_probe.hpp), checked on the host.
+TimerFigures probe_figures(double mean_period_ms, double p99_late_ms) {
+  TimerFigures f;
+  f.wakeups = 250;
+  f.period_ms = 4.0;
+  f.mean_period_ms = mean_period_ms;
+  f.mean_late_ms = p99_late_ms / 4.0;
+  f.p99_late_ms = p99_late_ms;
+  f.max_late_ms = p99_late_ms;
+  return f;
+}
+
+TEST(HilReferenceTest, SyncPeriodWithinTenPercentIsKeptWhateverTheMachineDid) {
+  const PeriodVerdict v = judge_period("SYNC", 3.92, probe_figures(4.5, 92.0));
+  EXPECT_TRUE(v.judgeable) << v.text;
+  EXPECT_TRUE(v.ok) << v.text;
+}
+
+TEST(HilReferenceTest, SlowSyncPeriodIsJudgedBesideTheBareSleeperOfTheSameRun) {
+  // 4.79 ms beside a sleeper that ran at 4.40 ms without losing whole periods: the machine's.
+  PeriodVerdict v = judge_period("SYNC", 4.79, probe_figures(4.40, 3.0));
+  EXPECT_TRUE(v.judgeable) << v.text;
+  EXPECT_TRUE(v.ok) << v.text;
+  EXPECT_NEAR(v.allowance_ms, 0.8, 1e-9);
+  // The same 4.79 ms beside a sleeper that kept 4 ms: the code's.
+  v = judge_period("SYNC", 4.79, probe_figures(4.0, 0.5));
+  EXPECT_TRUE(v.judgeable) << v.text;
+  EXPECT_FALSE(v.ok) << v.text;
+  // Too fast is never the machine's.
+  v = judge_period("SYNC", 3.5, probe_figures(4.6, 90.0));
+  EXPECT_TRUE(v.judgeable) << v.text;
+  EXPECT_FALSE(v.ok) << v.text;
+}
+
+TEST(HilReferenceTest, SlowSyncPeriodBesideAStalledSleeperFailsAsTooSlowToJudge) {
+  const PeriodVerdict v = judge_period("SYNC", 4.79, probe_figures(4.2, 60.0));
+  EXPECT_FALSE(v.judgeable);
+  EXPECT_FALSE(v.ok);
+  EXPECT_NE(v.text.find("too slow to judge"), std::string::npos) << v.text;
+  EXPECT_NE(v.text.find("p99 60.000"), std::string::npos) << v.text;
 }
 
 TEST(HilReferenceTest, ExampleConfigsLoadAndFitTheBus) {
