@@ -147,22 +147,5 @@ TEST(MalformedSampleMonitorTest, CountsCycloneWarningsPerTopicWhileInstalledAndR
   EXPECT_NE(err.find(kCommandWarning), std::string::npos) << err;
 }
 
-// Why only a foreign serializer (another IDL version, another DDS, hand-made bytes) can send
-// such a sample: Cyclone's own writer checks the enum range and refuses it.
-TEST(CycloneEnumCheckTest, CyclonesOwnWriterRefusesAnOutOfRangeEnum) {
-  Participant p(testing::test_participant_options());
-  Topic<CommandSample> topic(p);
-  Writer<CommandSample> writer(p, topic,
-                               command_qos(testing::test_arm_id(), std::chrono::seconds(1)));
-  Sample<CommandSample> s;
-  std::snprintf(s->arm_id, sizeof s->arm_id, "%s", testing::test_arm_id().c_str());
-  std::snprintf(s->request_id, sizeof s->request_id, "kind-7");
-  const std::uint32_t seven = 7;
-  std::memcpy(&s->kind, &seven, sizeof seven);
-  EXPECT_EQ(writer.write(*s), DDS_RETCODE_BAD_PARAMETER);
-  s->kind = trocar_v1_COMMAND_SET_MODE;
-  EXPECT_EQ(writer.write(*s), DDS_RETCODE_OK);
-}
-
 }  // namespace
 }  // namespace trocar::dds

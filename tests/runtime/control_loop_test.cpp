@@ -328,7 +328,10 @@ TEST(ControlLoopThreadTest, RunningLoopAllocatesNothing) {
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   loop.send_command(safety::Command::kEnable);
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  ASSERT_EQ(loop.status().state, safety::State::kEnabled);
+  // A fault here is the machine's (a loop starved past its overrun or feedback-age budgets): say
+  // which, so that the failure names what the machine did.
+  ASSERT_EQ(loop.status().state, safety::State::kEnabled)
+      << "fault: " << loop.describe(loop.status().fault) << "; overruns " << loop.status().overruns;
   trajectory::JointTrajectory tr;
   tr.joint_names = {"joint_10", "joint_11"};
   for (int k = 1; k <= 20; ++k) {

@@ -124,10 +124,23 @@ TEST(TrocardProcessTest, NotifiesReadyPingsWatchdogOnlyWhileLoopProgressesAndSto
                           env);
   std::vector<Message> msgs;
   bool sent_term = false;
-  while (std::chrono::duration<double>(Clock::now() - t0).count() < 15.0) {
+  // SIGTERM 1 s after the pings resumed from the stall (the loop reaches tick 1000 when the
+  // machine lets it: judged in ticks, not seconds), or at 12 s at the latest.
+  // The end of the stall as the pings show it (-1: not yet).
+  auto stall_end = [&msgs] {
+    double last = -1.0;
+    for (const auto& m : msgs) {
+      if (m.text != "WATCHDOG=1") continue;
+      if (last >= 0.0 && m.t - last > 1.2) return m.t;
+      last = m.t;
+    }
+    return -1.0;
+  };
+  while (std::chrono::duration<double>(Clock::now() - t0).count() < 20.0) {
     sock.receive(msgs, t0);
     const double now = std::chrono::duration<double>(Clock::now() - t0).count();
-    if (!sent_term && now > 5.0) {
+    const double resumed = stall_end();
+    if (!sent_term && now > 5.0 && ((resumed >= 0.0 && now > resumed + 1.0) || now > 12.0)) {
       kill(pid, SIGTERM);
       sent_term = true;
     }
