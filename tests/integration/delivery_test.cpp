@@ -82,41 +82,34 @@ class RawClient {
     return trajectory_writer_->write(*s);
   }
 
-  /// Takes replies into `got` (id → replies seen) until `want` ids have one or the time is up.
+  /// Takes replies (CommandReply or TrajectoryStatus) into `got` (id → replies seen) until `want`
+  /// ids have one or the time is up, then 200 ms more, so that a duplicate would show.
+  template <class S>
+  static void collect(dds::Reader<S>& reader, std::map<std::string, std::vector<dds::Reply>>& got,
+                      std::size_t want, std::int64_t timeout_ms) {
+    auto take = [&] {
+      (void)reader.take(
+          [&](const S& s, const dds_sample_info_t&) {
+            auto r = dds::from_sample(s);
+            if (r) got[r.value().id].push_back(r.value());
+          },
+          4096);
+    };
+    const std::int64_t end = now_ms() + timeout_ms;
+    while (now_ms() < end && got.size() < want) {
+      take();
+      std::this_thread::sleep_for(1ms);
+    }
+    std::this_thread::sleep_for(200ms);
+    take();
+  }
   void collect_replies(std::map<std::string, std::vector<dds::Reply>>& got, std::size_t want,
                        std::int64_t timeout_ms) {
-    const std::int64_t end = now_ms() + timeout_ms;
-    while (now_ms() < end && got.size() < want) {
-      (void)reply_reader_->take(
-          [&](const dds::CommandReplySample& s, const dds_sample_info_t&) {
-            auto r = dds::from_sample(s);
-            if (r) got[r.value().id].push_back(r.value());
-          },
-          4096);
-      std::this_thread::sleep_for(1ms);
-    }
-    // A little longer: a duplicate would show now.
-    std::this_thread::sleep_for(200ms);
-    (void)reply_reader_->take(
-        [&](const dds::CommandReplySample& s, const dds_sample_info_t&) {
-          auto r = dds::from_sample(s);
-          if (r) got[r.value().id].push_back(r.value());
-        },
-        4096);
+    collect(*reply_reader_, got, want, timeout_ms);
   }
-
   void collect_statuses(std::map<std::string, std::vector<dds::Reply>>& got, std::size_t want,
                         std::int64_t timeout_ms) {
-    const std::int64_t end = now_ms() + timeout_ms;
-    while (now_ms() < end && got.size() < want) {
-      (void)status_reader_->take(
-          [&](const dds::TrajectoryStatusSample& s, const dds_sample_info_t&) {
-            auto r = dds::from_sample(s);
-            if (r) got[r.value().id].push_back(r.value());
-          },
-          4096);
-      std::this_thread::sleep_for(1ms);
-    }
+    collect(*status_reader_, got, want, timeout_ms);
   }
 
   dds::Writer<dds::CommandSample>& command_writer() { return *command_writer_; }
