@@ -51,15 +51,21 @@ trocar_add_integration_test(integration_test
     UsageTest.BadOptionsAndFilesExitTwoNamingWhatAndWhy)
 
 # Nothing silently lost: bursts, discovery, liveliness (raw DDS clients on the QoS table).
+trocar_add_executable(reply_reader_client SOURCES reply_reader_client.cpp DEPS trocar::dds)
 trocar_add_integration_test(delivery_test
   SOURCES delivery_test.cpp
   DEPS trocar::ctl trocar::dds
   TIMEOUT 180
   CASES
     BurstTest.EveryCommandOfABurstGetsExactlyOneReplyAndAnEstopInItIsExecuted
+    BurstTest.EveryReplyOfABurstReachesAClientWhoseSocketDropsDatagrams
+    StalledReaderTest.AReaderThatAcknowledgesNothingDoesNotHoldTheRepliesOfOthers
     BurstTest.EveryTrajectoryOfABurstGetsAStatus
     DiscoveryTest.ReplyReachesAReaderTheDaemonDiscoversAfterItTookTheRequest
     ClientLostTest.LiveClientIsNotDeclaredLostWhileAKilledOneIsWithinItsLease)
+add_dependencies(delivery_test reply_reader_client)
+target_compile_definitions(delivery_test PRIVATE
+  TROCAR_IT_REPLY_READER="$<TARGET_FILE:reply_reader_client>")
 
 # Samples Cyclone drops while deserializing (enums out of range): its own executable, so it
 # never shares a process with a client whose topics use the exact descriptors.

@@ -21,9 +21,10 @@ namespace {
 /// status reader, each created on demand.
 class RawClient {
  public:
-  RawClient(int domain, std::string arm)
+  /// @param config the Cyclone config (a path or inline XML; the project's loopback one by default)
+  RawClient(int domain, std::string arm, const std::string& config = kLoopbackConfig)
       : arm_(std::move(arm)),
-        participant_(dds::ParticipantOptions{static_cast<dds_domainid_t>(domain), kLoopbackConfig}),
+        participant_(dds::ParticipantOptions{static_cast<dds_domainid_t>(domain), config}),
         command_topic_(participant_),
         reply_topic_(participant_),
         trajectory_topic_(participant_),
@@ -135,6 +136,57 @@ void stop(Process& d) {
   EXPECT_EQ(d.wait_exit(15000).value_or(-1), 0) << d.output();
 }
 
+/// The project's loopback config with the socket receive buffers cut to `bytes`: the kernel drops
+/// the datagrams of a burst that do not fit, which reliable delivery must then retransmit.
+std::string loopback_config_with_receive_buffer(int bytes) {
+  std::string xml = read_file(kLoopbackConfig);
+  xml = xml.substr(xml.find("<CycloneDDS"));
+  const std::string internal =
+      "<Internal><SocketReceiveBufferSize max=\"" + std::to_string(bytes) + "B\"/></Internal>";
+  xml.insert(xml.find("</Domain>"), internal);
+  return xml;
+}
+
+/// A counter of `trocarctl status --json` (-1 if absent).
+long long counter(const std::string& json, const std::string& name) {
+  const std::string key = "\"" + name + "\":";
+  const auto k = json.find(key);
+  return k == std::string::npos ? -1 : std::stoll(json.substr(k + key.size()));
+}
+
+/// Sends `count` holds (`prefix`-i), retrying each write that saw back-pressure, and collects
+/// the replies. @return replies by id.
+std::map<std::string, std::vector<dds::Reply>> burst_of_holds(RawClient& c,
+                                                              const std::string& prefix, int count,
+                                                              std::int64_t timeout_ms) {
+  for (int i = 0; i < count; ++i) {
+    dds_return_t rc = c.command(prefix + std::to_string(i), dds::CommandKind::kHold);
+    while (rc == DDS_RETCODE_TIMEOUT)
+      rc = c.command(prefix + std::to_string(i), dds::CommandKind::kHold);
+    EXPECT_EQ(rc, DDS_RETCODE_OK) << "write " << i << ": " << dds::retcode_text(rc);
+  }
+  std::map<std::string, std::vector<dds::Reply>> got;
+  c.collect_replies(got, static_cast<std::size_t>(count), timeout_ms);
+  return got;
+}
+
+/// How many of `prefix`0..count-1 have no reply, and how many more than one.
+std::pair<int, int> missing_and_duplicated(
+    const std::map<std::string, std::vector<dds::Reply>>& got, const std::string& prefix,
+    int count) {
+  int missing = 0;
+  int duplicated = 0;
+  for (int i = 0; i < count; ++i) {
+    const auto it = got.find(prefix + std::to_string(i));
+    if (it == got.end()) {
+      ++missing;
+    } else if (it->second.size() != 1) {
+      ++duplicated;
+    }
+  }
+  return {missing, duplicated};
+}
+
 TEST(BurstTest, EveryCommandOfABurstGetsExactlyOneReplyAndAnEstopInItIsExecuted) {
   assert_loopback_only();
   Harness h(40);
@@ -189,6 +241,71 @@ TEST(BurstTest, EveryCommandOfABurstGetsExactlyOneReplyAndAnEstopInItIsExecuted)
   EXPECT_EQ(h.state(arm), "estop");
   std::printf("burst: %d commands, %zu answered, %d writes saw back-pressure\n", kCount, got.size(),
               backpressure);
+  stop(*d);
+}
+
+TEST(BurstTest, EveryReplyOfABurstReachesAClientWhoseSocketDropsDatagrams) {
+  assert_loopback_only();
+  Harness h(44);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm);
+  ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
+  // A 4 KiB receive buffer holds a handful of replies: the rest of each burst of replies is
+  // dropped by the kernel and must be retransmitted, so the daemon may not have discarded them.
+  RawClient c(h.domain(), arm, loopback_config_with_receive_buffer(4096));
+  c.make_command_writer();
+  c.make_reply_reader();
+  ASSERT_TRUE(RawClient::wait_matched(c.command_writer(), 10000));
+  ASSERT_TRUE(RawClient::wait_matched(c.reply_reader(), 10000));
+  constexpr int kCount = 1000;
+  const auto got = burst_of_holds(c, "drop-", kCount, 60000);
+  const auto [missing, duplicated] = missing_and_duplicated(got, "drop-", kCount);
+  EXPECT_EQ(missing, 0) << "commands without a reply (of " << kCount << ")";
+  EXPECT_EQ(duplicated, 0) << "commands with more than one reply";
+  EXPECT_EQ(got.size(), static_cast<std::size_t>(kCount)) << "replies to ids never sent";
+  std::string json;
+  (void)h.state(arm, &json);
+  EXPECT_EQ(counter(json, "replies_unacknowledged"), 0) << json;
+  EXPECT_EQ(counter(json, "replies_failed"), 0) << json;
+  std::printf("burst to a 4 KiB socket: %d commands, %zu answered\n", kCount, got.size());
+  stop(*d);
+}
+
+TEST(StalledReaderTest, AReaderThatAcknowledgesNothingDoesNotHoldTheRepliesOfOthers) {
+  assert_loopback_only();
+  Harness h(45);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm);
+  ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
+  // Another client's reply reader, matched, then frozen: it acknowledges nothing from now on
+  // (its participant's lease, 10 s, has not run out when the burst below is over).
+  Process frozen({TROCAR_IT_REPLY_READER, std::to_string(h.domain()), arm, kLoopbackConfig},
+                 h.dir() + "/reply-reader.log");
+  ASSERT_TRUE(wait_output(frozen, "ready", 20000)) << frozen.output();
+  std::this_thread::sleep_for(300ms);  // the daemon's writer has matched it too
+  frozen.kill(SIGSTOP);
+  RawClient c(h.domain(), arm);
+  c.make_command_writer();
+  c.make_reply_reader();
+  ASSERT_TRUE(RawClient::wait_matched(c.command_writer(), 10000));
+  ASSERT_TRUE(RawClient::wait_matched(c.reply_reader(), 10000));
+  constexpr int kCount = 300;
+  const std::int64_t t0 = now_ms();
+  const auto got = burst_of_holds(c, "live-", kCount, 8000);
+  const std::int64_t took_ms = now_ms() - t0;
+  const auto [missing, duplicated] = missing_and_duplicated(got, "live-", kCount);
+  EXPECT_EQ(missing, 0) << "the live client's commands without a reply (of " << kCount << ")";
+  EXPECT_EQ(duplicated, 0);
+  std::string json;
+  (void)h.state(arm, &json);
+  // The replies written while the frozen reader acknowledged nothing are counted.
+  EXPECT_GT(counter(json, "replies_unacknowledged"), 0) << json;
+  EXPECT_EQ(counter(json, "replies_failed"), 0) << json;
+  std::printf(
+      "live client beside a frozen reader: %d commands answered in %lld ms; %lld replies "
+      "counted unacknowledged\n",
+      kCount, static_cast<long long>(took_ms), counter(json, "replies_unacknowledged"));
+  frozen.kill(SIGKILL);
   stop(*d);
 }
 

@@ -198,6 +198,14 @@ const char* refusal_name(safety::Refusal r) noexcept {
   return "unknown_refusal";
 }
 
+ReplyGateOptions reply_gate_options() {
+  ReplyGateOptions o;
+  o.max_wait = kReplyMaxWait;
+  o.window = static_cast<std::uint32_t>(dds::kReplyWriterDepth);
+  o.ack_max_wait = kReplyAckMaxWait;
+  return o;
+}
+
 }  // namespace
 
 std::uint16_t reason_code(safety::Refusal refusal) noexcept {
@@ -227,9 +235,9 @@ DdsBridge::DdsBridge(const runtime::DaemonConfig& config, const BridgeOptions& o
       arm_writer_(participant_, arm_topic_, dds::arm_status_qos(config.arm_id)),
       ticks_(participant_, config.arm_id, config.joint_names(), tick_options(config)),
       reply_gate_(std::make_unique<ReplyGate<dds::CommandReplySample>>(
-          config.arm_id, reply_writer_, kReplyMaxWait, "CommandReply")),
+          config.arm_id, reply_writer_, reply_gate_options(), "CommandReply")),
       status_gate_(std::make_unique<ReplyGate<dds::TrajectoryStatusSample>>(
-          config.arm_id, status_writer_, kReplyMaxWait, "TrajectoryStatus")),
+          config.arm_id, status_writer_, reply_gate_options(), "TrajectoryStatus")),
       command_writers_(command_reader_.get()),
       trajectory_writers_(trajectory_reader_.get()),
       liveliness_(trajectory_reader_.get()) {
@@ -289,14 +297,16 @@ bool DdsBridge::poll(runtime::ControlLoop& loop) {
   forward_commands(loop);
   take_trajectories(loop);
   check_liveliness(loop);
-  const std::int64_t now_ns = clock_ns(CLOCK_MONOTONIC);
-  reply_gate_->flush(now_ns);
-  status_gate_->flush(now_ns);
   const auto now = Clock::now();
   if (now - last_progress_ >= seconds(config_.dds.status_period_s)) {
     publish_progress(clock_ns(CLOCK_MONOTONIC));
     last_progress_ = now;
   }
+  // Last, so that every reply of this cycle (and those the service delivered before it) goes out
+  // in this cycle when the gates allow.
+  const std::int64_t now_ns = clock_ns(CLOCK_MONOTONIC);
+  reply_gate_->flush(now_ns);
+  status_gate_->flush(now_ns);
   publish_status(loop, false);
   return true;
 }
@@ -638,6 +648,11 @@ void DdsBridge::publish_status(runtime::ControlLoop& loop, bool force) {
   a.counters.ticks = s.tick;
   a.counters.telemetry_dropped = s.telemetry_dropped;
   a.counters.samples_malformed = malformed_.count();
+  const ReplyGateCounters& cr = reply_gate_->counters();
+  const ReplyGateCounters& sc = status_gate_->counters();
+  a.counters.replies_unmatched = cr.unmatched + sc.unmatched;
+  a.counters.replies_unacknowledged = cr.unacknowledged + sc.unacknowledged;
+  a.counters.replies_failed = cr.failed + sc.failed;
   const auto now = Clock::now();
   const bool changed = !last_state_ || !same(*last_state_, a);
   if (!force && !changed && now - last_status_ < seconds(config_.dds.status_period_s)) return;
@@ -681,9 +696,10 @@ void DdsBridge::on_stop(runtime::ControlLoop& loop) {
   commands_.clear();
   queued_estops_.clear();
   queued_commands_.clear();
-  // Whatever still waits for discovery goes out now (the process is about to leave the domain).
-  reply_gate_->flush(INT64_MAX);
-  status_gate_->flush(INT64_MAX);
+  // Whatever still waits goes out now (the process is about to leave the domain), given a
+  // moment to be discovered and acknowledged.
+  reply_gate_->finish(kReplyFinishWait);
+  status_gate_->finish(kReplyFinishWait);
   publish_status(loop, true);
 }
 

@@ -100,7 +100,10 @@ void print_status(const dds::ArmState& s, const std::string& arm, bool json) {
       << ",\"commands_rejected\":" << c.commands_rejected
       << ",\"telemetry_dropped\":" << c.telemetry_dropped
       << ",\"liveliness_lost\":" << c.liveliness_lost
-      << ",\"samples_malformed\":" << c.samples_malformed << "}}";
+      << ",\"samples_malformed\":" << c.samples_malformed
+      << ",\"replies_unmatched\":" << c.replies_unmatched
+      << ",\"replies_unacknowledged\":" << c.replies_unacknowledged
+      << ",\"replies_failed\":" << c.replies_failed << "}}";
     std::cout << o.str() << std::endl;
     return;
   }
@@ -132,7 +135,8 @@ void print_status(const dds::ArmState& s, const std::string& arm, bool json) {
   std::printf(
       "counters: ticks %llu; trajectories %llu received, %llu rejected, %llu succeeded, "
       "%llu aborted; commands %llu received, %llu rejected; telemetry dropped %llu; "
-      "publishers lost %llu; malformed samples dropped %llu\n",
+      "publishers lost %llu; malformed samples dropped %llu; replies %llu unmatched, "
+      "%llu unacknowledged, %llu failed\n",
       static_cast<unsigned long long>(c.ticks),
       static_cast<unsigned long long>(c.trajectories_received),
       static_cast<unsigned long long>(c.trajectories_rejected),
@@ -142,7 +146,10 @@ void print_status(const dds::ArmState& s, const std::string& arm, bool json) {
       static_cast<unsigned long long>(c.commands_rejected),
       static_cast<unsigned long long>(c.telemetry_dropped),
       static_cast<unsigned long long>(c.liveliness_lost),
-      static_cast<unsigned long long>(c.samples_malformed));
+      static_cast<unsigned long long>(c.samples_malformed),
+      static_cast<unsigned long long>(c.replies_unmatched),
+      static_cast<unsigned long long>(c.replies_unacknowledged),
+      static_cast<unsigned long long>(c.replies_failed));
 }
 
 int exit_for(const dds::Reply& r, const char* what) {

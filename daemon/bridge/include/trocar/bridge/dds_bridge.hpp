@@ -73,6 +73,12 @@ inline constexpr std::size_t kMaxQueuedCommands = 4096;
 inline constexpr std::size_t kMaxTakenPerCycle = 1024;
 /// Longest a reply waits for its requester's reader to be discovered.
 inline constexpr std::chrono::nanoseconds kReplyMaxWait = std::chrono::seconds(5);
+/// Longest the replies wait for a matched reader's acknowledgements before they are written
+/// without them (and counted: that reader may miss them). A live reader acknowledges within a few
+/// heartbeats (tens of ms).
+inline constexpr std::chrono::nanoseconds kReplyAckMaxWait = std::chrono::seconds(1);
+/// On stop, longest the replies still waiting get for discovery and acknowledgements.
+inline constexpr std::chrono::nanoseconds kReplyFinishWait = std::chrono::seconds(2);
 
 template <class S>
 class ReplyGate;

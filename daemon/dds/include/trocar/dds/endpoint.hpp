@@ -137,6 +137,12 @@ class Writer {
     return dds_unregister_instance(writer_.get(), &sample);
   }
 
+  /// Whether every matched reliable reader has acknowledged every sample written so far. Does
+  /// not wait.
+  [[nodiscard]] bool acknowledged() const noexcept {
+    return dds_wait_for_acks(writer_.get(), 0) == DDS_RETCODE_OK;
+  }
+
   [[nodiscard]] dds_publication_matched_status_t publication_matched() const noexcept {
     dds_publication_matched_status_t s{};
     (void)dds_get_publication_matched_status(writer_.get(), &s);
