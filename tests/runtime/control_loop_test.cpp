@@ -327,11 +327,20 @@ TEST(ControlLoopThreadTest, RunningLoopAllocatesNothing) {
   loop.start();
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   loop.send_command(safety::Command::kEnable);
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  // Enabling takes some ticks, however long a loaded machine takes to run them (bounded).
+  const std::uint64_t enable_sent = loop.ticks();
+  const auto enable_give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (loop.status().state != safety::State::kEnabled &&
+         loop.status().state != safety::State::kFault &&
+         std::chrono::steady_clock::now() < enable_give_up) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
   // A fault here is the machine's (a loop starved past its overrun or feedback-age budgets): say
   // which, so that the failure names what the machine did.
   ASSERT_EQ(loop.status().state, safety::State::kEnabled)
-      << "fault: " << loop.describe(loop.status().fault) << "; overruns " << loop.status().overruns;
+      << "state " << safety::to_string(loop.status().state) << " " << loop.ticks() - enable_sent
+      << " ticks after enable; fault: " << loop.describe(loop.status().fault) << "; overruns "
+      << loop.status().overruns;
   trajectory::JointTrajectory tr;
   tr.joint_names = {"joint_10", "joint_11"};
   for (int k = 1; k <= 20; ++k) {
@@ -548,7 +557,10 @@ TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
                   "cannot keep 1 kHz); the plain build runs it";
 #endif
   DaemonConfig c = shipped();
-  c.sim.real_time = true;  // the shipped daemon's physics: real time, catching up missed periods
+  // The plant steps one period per tick: a wake-up the machine delays then delays the run, not
+  // the physics, so the accuracy judged is the controller's and not the machine's load (the
+  // real-time plant, which catches up missed periods, is judged in the fault matrix).
+  c.sim.real_time = false;
   Service svc(c);
   scenario::PaperRunSpec spec;
   spec.reference.shape = reference::Shape::kSawtooth;
@@ -567,9 +579,9 @@ TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
   for (const auto& j : r.joints) {
     RecordProperty(j.joint + "_rmse_steady", std::to_string(j.rmse_steady));
     EXPECT_GT(j.samples, 11000u);
-    // Real clock on a shared VM: missed periods (overruns) cost accuracy; 1.5e-3 rad is half of
-    // PD's steady error on the same reference (≈3e-3) — on a quiet machine it reaches ≈2e-4.
-    EXPECT_LT(j.rmse_steady, 1.5e-3) << j.joint << " (overruns " << st.overruns << ")";
+    // A sixth of PD's steady error on the same reference (≈3e-3); the bench reaches 2.5e-4 after
+    // longer learning.
+    EXPECT_LT(j.rmse_steady, 5e-4) << j.joint << " (overruns " << st.overruns << ")";
   }
   std::printf(
       "daemon sawtooth steady RMSE: %s %.6f, %s %.6f rad; %llu overruns, wake p99 %lld us\n",
