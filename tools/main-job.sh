@@ -28,7 +28,7 @@ mkdir -p "$out"
 ctl=("$trocarctl" --arm "$arm" --domain "$domain" --dds-config "$config")
 
 # --dds-reliable-telemetry: a `trocarctl record` beside the demo records every tick.
-"$trocard" --config "$root/daemon/runtime/config/trocard-sim.yaml" --arm-id "$arm" \
+"$trocard" --config "$root/daemon/app/config/trocard-sim.yaml" --arm-id "$arm" \
   --dds-domain "$domain" --dds-reliable-telemetry >"$out/trocard.log" 2>&1 &
 daemon=$!
 cleanup() { if kill -0 "$daemon" 2>/dev/null; then kill -KILL "$daemon" 2>/dev/null || true; fi; }

@@ -1,7 +1,7 @@
-# trocard's DDS front end (issue 5): a runtime::ServiceClient on the service thread that bridges
+# trocard's DDS front end: a runtime::ServiceClient on the service thread that bridges
 # trocar::dds (topics, QoS, validated conversions) and the control loop's non-RT API.
 find_package(spdlog REQUIRED)
 trocar_add_library(bridge
-  SOURCES src/dds_bridge.cpp
-  PUBLIC_DEPS trocar::dds trocar::runtime
+  SOURCES src/dds_bridge.cpp src/dds_config.cpp
+  PUBLIC_DEPS trocar::dds trocar::runtime trocar::config
   PRIVATE_DEPS spdlog::spdlog)

@@ -1,4 +1,4 @@
-# The DDS building blocks (issue 5): a thin RAII C++ layer over Cyclone DDS's C API, the QoS
+# The DDS building blocks: a thin RAII C++ layer over Cyclone DDS's C API, the QoS
 # table, validated conversions between the IDL samples (trocar::idl) and the daemon's types, and
 # the non-RT publisher of the per-tick streams. Nothing here may run on the RT thread.
 find_package(CycloneDDS REQUIRED)

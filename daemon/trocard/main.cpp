@@ -16,9 +16,8 @@
 #include <memory>
 #include <thread>
 
+#include "trocar/app/daemon_config.hpp"
 #include "trocar/bridge/dds_bridge.hpp"
-#include "trocar/runtime/control_loop.hpp"
-#include "trocar/runtime/daemon_config.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/service/logging.hpp"
 #include "trocar/text/printable.hpp"
@@ -62,15 +61,15 @@ int main(int argc, char** argv) {
   }
 
   if (print_default) {
-    std::cout << runtime::default_config_yaml();
+    std::cout << app::default_config_yaml();
     return 0;
   }
   if (!check_path.empty()) {
     try {
-      const auto c = runtime::load_daemon_config(check_path);
+      const auto c = app::load_daemon_config(check_path);
       std::printf("%s: valid (%zu joints, backend %s, period %.6g s)\n",
                   text::printable(check_path).c_str(), c.controller.joints.size(),
-                  runtime::to_string(c.backend), c.period_s);
+                  text::printable(c.backend).c_str(), c.period_s);
       return 0;
     } catch (const std::exception& e) {
       // Config errors echo keys and values from the file: escaped, one printable line.
@@ -79,17 +78,17 @@ int main(int argc, char** argv) {
     }
   }
 
-  runtime::DaemonConfig config;
+  app::DaemonConfig config;
   try {
     config = config_path.empty()
-                 ? runtime::parse_daemon_config(runtime::default_config_yaml(), "<default config>")
-                 : runtime::load_daemon_config(config_path);
+                 ? app::parse_daemon_config(app::default_config_yaml(), "<default config>")
+                 : app::load_daemon_config(config_path);
     if (!log_level.empty()) config.log_level = log_level;
     if (!arm_id.empty()) config.arm_id = arm_id;
     if (dds_domain >= 0) config.dds.domain_id = dds_domain;
     if (!dds_config.empty()) config.dds.config = dds_config;
     if (no_dds) config.dds.enabled = false;
-    runtime::validate(config);
+    app::validate(config);
     service::setup_logging(config.log_level);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "trocard: %s\n", text::printable(e.what()).c_str());
@@ -105,13 +104,13 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
   try {
-    runtime::Service svc(config);
+    const std::unique_ptr<runtime::Service> svc = app::make_service(config);
     std::unique_ptr<bridge::DdsBridge> dds_bridge;
     if (config.dds.enabled) {
       bridge::BridgeOptions bo;
       bo.reliable_telemetry = reliable_telemetry;
-      dds_bridge = std::make_unique<bridge::DdsBridge>(config, bo);
-      svc.add_client(dds_bridge.get());
+      dds_bridge = std::make_unique<bridge::DdsBridge>(app::bridge_config(config), bo);
+      svc->add_client(dds_bridge.get());
     } else {
       spdlog::info("DDS interface disabled (dds.enabled: false)");
     }
@@ -120,7 +119,7 @@ int main(int argc, char** argv) {
     opt.stall_at_tick = stall_at_tick;
     opt.stall_ms = stall_ms;
     opt.stop_signals = &stop_signals;
-    return svc.run(opt);
+    return svc->run(opt);
   } catch (const std::exception& e) {
     spdlog::critical("trocard: {}", text::printable(e.what()));
     return 1;

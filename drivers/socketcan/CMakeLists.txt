@@ -1,2 +1,2 @@
-# SocketCAN transport (issue 6): an RAII CAN_RAW channel, classic CAN and CAN FD.
+# SocketCAN transport: an RAII CAN_RAW channel, classic CAN and CAN FD.
 trocar_add_library(socketcan SOURCES src/channel.cpp src/frame.cpp)

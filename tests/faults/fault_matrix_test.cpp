@@ -1,8 +1,8 @@
-// The fault matrix on the sim backend (issue 8, reliability): one table, one parameterised test.
+// The fault matrix on the sim backend: one table, one parameterised test.
 //
 // Per row, the REAL daemon runs in-process: runtime::Service (control loop on its RT thread at
 // 1 kHz, supervisor, PD + DRNN) on the sim backend, configured from the shipped
-// daemon/runtime/config/trocard-sim.yaml (loaded with the daemon's loader) with the few overrides
+// daemon/app/config/trocard-sim.yaml (loaded with the daemon's loader) with the few overrides
 // in base_config(), and its DDS front end (bridge::DdsBridge) on a domain of its own. The test is
 // a separate DDS client on that domain (its own participant, the project's loopback config): it
 // enables the arm and sends a 3 s smooth motion of joints 10–11 over DDS, and reads ArmStatus,
@@ -46,6 +46,7 @@
 #include <thread>
 #include <vector>
 
+#include "trocar/app/daemon_config.hpp"
 #include "trocar/bridge/dds_bridge.hpp"
 #include "trocar/control/controller.hpp"
 #include "trocar/dds/convert.hpp"
@@ -54,7 +55,6 @@
 #include "trocar/dds/participant.hpp"
 #include "trocar/dds/qos.hpp"
 #include "trocar/plant/plant.hpp"
-#include "trocar/runtime/daemon_config.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/sim_bus/sim_bus.hpp"
 
@@ -103,7 +103,7 @@ struct FaultRow {
   const char* name;  ///< test name suffix and the printout's label
   const char* how;   ///< how it is injected (printout, docs/SAFETY.md)
   /// Small overrides of the shipped config for this row (nullptr: none).
-  std::function<void(runtime::DaemonConfig&)> configure;
+  std::function<void(app::DaemonConfig&)> configure;
   /// The injection, once, on the service thread.
   std::function<void(Target&)> inject;
   /// Inject again on every service cycle until the fault latches (a fault that needs a cause to
@@ -125,8 +125,8 @@ struct FaultRow {
 };
 
 /// The shipped sim config (through the daemon's loader) with this suite's few overrides.
-runtime::DaemonConfig base_config(int domain, const std::string& arm) {
-  runtime::DaemonConfig c = runtime::load_daemon_config(TROCAR_FAULTS_SIM_CONFIG);
+app::DaemonConfig base_config(int domain, const std::string& arm) {
+  app::DaemonConfig c = app::load_daemon_config(TROCAR_FAULTS_SIM_CONFIG);
   c.arm_id = arm;
   c.dds.domain_id = domain;
   c.dds.config = TROCAR_FAULTS_LOOPBACK_CONFIG;  // loopback only (bound to lo, no multicast)
@@ -279,7 +279,7 @@ class FaultProbe : public runtime::ServiceClient {
 
 class DdsClient {
  public:
-  DdsClient(const runtime::DaemonConfig& c)
+  DdsClient(const app::DaemonConfig& c)
       : arm_(c.arm_id),
         participant_(dds::ParticipantOptions{static_cast<dds_domainid_t>(c.dds.domain_id),
                                              TROCAR_FAULTS_LOOPBACK_CONFIG}),
@@ -363,7 +363,7 @@ class DdsClient {
   std::vector<dds::ArmState> arm;
 
  private:
-  static std::chrono::nanoseconds lease(const runtime::DaemonConfig& c) {
+  static std::chrono::nanoseconds lease(const app::DaemonConfig& c) {
     // The bridge's readers request client_lease_s; a writer must offer at most that.
     return std::chrono::nanoseconds(std::llround(c.dds.client_lease_s * 1e9));
   }
@@ -442,7 +442,7 @@ const std::vector<FaultRow>& rows() {
        "need 100 cycles); the first fault latches"},
       {"following_error",
        "SimBus::inject_encoder_offset(joint_10, -1.2); sim physics stepped once per tick",
-       [](runtime::DaemonConfig& c) {
+       [](app::DaemonConfig& c) {
          // The loop servos the offset reading back toward the desired position at the torque
          // limit; the timeout is in cycles, so the physics must advance one period per cycle
          // (real_time would let a late tick move the joint further and shrink the error).
@@ -469,7 +469,7 @@ const std::vector<FaultRow>& rows() {
        "runs on PD; nn_guard_is_fault is false in the shipped config: a warning, not a fault"},
       {"nn_output_nan_guard_is_fault",
        "ControlLoop::inject_nn_output_nan_for_test(joint_10) with safety.nn_guard_is_fault: true",
-       [](runtime::DaemonConfig& c) { c.safety.nn_guard_is_fault = true; },
+       [](app::DaemonConfig& c) { c.safety.nn_guard_is_fault = true; },
        [](Target& t) { t.loop.inject_nn_output_nan_for_test(kJoint10); }, false,
        FaultCode::kNnGuard, Reaction::kSafeState, kJoint10, 1, 1 + 1, 2 + 1,
        "with nn_guard_is_fault the same trip is a fault (end_cycle() of the same tick)"},
@@ -490,7 +490,7 @@ const std::vector<FaultRow>& rows() {
        "watchdog's (tests/runtime/trocard_process_test.cpp)"},
       {"consecutive_overruns",
        "ControlLoop::inject_stall_for_test(10) re-armed every service cycle: every tick overruns",
-       [](runtime::DaemonConfig& c) {
+       [](app::DaemonConfig& c) {
          // The shipped value (the sanitizer build raises it for the other rows only).
          c.safety.max_consecutive_overruns = 50;
        },
@@ -531,14 +531,16 @@ TEST_P(FaultMatrixTest, ReactsWithinBudgetReportsTheCodeOverDdsAndAnswersEveryth
 #endif
   const int domain = domain_base() + static_cast<int>(index);
   const std::string arm = "fm" + std::to_string(getpid()) + "-" + std::to_string(index);
-  runtime::DaemonConfig config = base_config(domain, arm);
+  app::DaemonConfig config = base_config(domain, arm);
   if (row.configure) row.configure(config);
   ASSERT_TRUE(dds::is_loopback_only(dds::loopback_config_xml()));
 
-  runtime::Service service(config);
+  const auto service_owner = app::make_service(config);
+
+  runtime::Service& service = *service_owner;
   auto* bus = dynamic_cast<sim_bus::SimBus*>(&service.bus());
   ASSERT_NE(bus, nullptr) << "the shipped sim config must give the sim backend";
-  bridge::DdsBridge bridge(config);
+  bridge::DdsBridge bridge(app::bridge_config(config));
   // Tolerated rows watch until the trajectory ends; fault rows a while past the budget.
   const std::uint64_t watch = std::max<std::uint64_t>(row.budget + 100, 300);
   FaultProbe probe(row, *bus, watch);

@@ -1,4 +1,4 @@
-# Fuzz targets (issue 8): one per input class, each with a seed corpus in corpus/<target>/.
+# Fuzz targets: one per input class, each with a seed corpus in corpus/<target>/.
 #
 # - TROCAR_FUZZ=ON with clang: every target is a libFuzzer binary in build/bin (fuzz_<name>),
 #   built with -fsanitize=fuzzer (configure the tree with
@@ -9,7 +9,7 @@
 #   build (GCC, ASan, TSan) checks the invariants on the seeds and on past findings.
 # Reproducers of the fuzzers' findings (DISABLED_ while open; see findings_test.cpp).
 trocar_add_gtest(fuzz_findings_test SOURCES findings_test.cpp
-  DEPS trocar::trajectory trocar::safety trocar::runtime trocar::config trocar::dds TIMEOUT 60)
+  DEPS trocar::trajectory trocar::safety trocar::app trocar::config trocar::dds TIMEOUT 60)
 
 set(_fuzz_corpus ${CMAKE_CURRENT_SOURCE_DIR}/corpus)
 set(_fuzz_regressions ${CMAKE_CURRENT_SOURCE_DIR}/regressions)
@@ -77,11 +77,11 @@ trocar_add_fuzzer(trajectory SOURCES fuzz_trajectory.cpp DEPS trocar::trajectory
 trocar_add_fuzzer(supervisor SOURCES fuzz_supervisor.cpp DEPS trocar::safety)
 trocar_add_fuzzer(can_frames SOURCES fuzz_can_frames.cpp DEPS trocar::canopen trocar::socketcan)
 trocar_add_fuzzer(weights SOURCES fuzz_weights.cpp DEPS trocar::control)
-trocar_add_fuzzer(daemon_config SOURCES fuzz_daemon_config.cpp DEPS trocar::runtime trocar::config)
+trocar_add_fuzzer(daemon_config SOURCES fuzz_daemon_config.cpp DEPS trocar::app trocar::config)
 trocar_add_fuzzer(plant_config SOURCES fuzz_plant_config.cpp DEPS trocar::plant)
 trocar_add_fuzzer(dds_sample SOURCES fuzz_dds_sample.cpp DEPS trocar::dds trocar::trajectory)
 # trocarctl's trajectory files (its reader lives in the trocar::ctl library).
 if(TARGET trocar_ctl)
   trocar_add_fuzzer(trajectory_file SOURCES fuzz_trajectory_file.cpp
-    DEPS trocar::ctl trocar::runtime trocar::config trocar::dds trocar::trajectory)
+    DEPS trocar::ctl trocar::app trocar::config trocar::dds trocar::trajectory)
 endif()

@@ -15,10 +15,10 @@
 #include <string>
 #include <vector>
 
+#include "trocar/app/daemon_config.hpp"
 #include "trocar/config/yaml_reader.hpp"
 #include "trocar/dds/convert.hpp"
 #include "trocar/runtime/control_loop.hpp"
-#include "trocar/runtime/daemon_config.hpp"
 #include "trocar/safety/supervisor.hpp"
 #include "trocar/trajectory/manager.hpp"
 #include "trocar/trajectory/plan.hpp"
@@ -158,11 +158,11 @@ TEST(FuzzFindingsTest, F3_ResetAfterEstopClearsAFaultLatchedBeforeIt) {
 // allowed together (≈ 1 GiB for 2 joints) — so trocard fails at start with bad_alloc, or is
 // OOM-killed, instead of refusing the file with the key path.
 TEST(FuzzFindingsTest, F4_ConfigLoaderRefusesSizesThatCannotBePreallocated) {
-  const std::string shipped = runtime::default_config_yaml();
+  const std::string shipped = app::default_config_yaml();
   std::string huge_ring = shipped;
   huge_ring.replace(huge_ring.find("telemetry_decimation: 1"), 23,
                     "telemetry_decimation: 1\ntelemetry_ring: 1099511627776");
-  EXPECT_THROW(runtime::parse_daemon_config(huge_ring, "f4.yaml"), config::ConfigError)
+  EXPECT_THROW(app::parse_daemon_config(huge_ring, "f4.yaml"), config::ConfigError)
       << "a telemetry ring of 2^40 records ("
       << (1099511627776.0 * sizeof(runtime::TelemetryRecord)) / 1e12 << " TB) is accepted";
   // Whatever the shipped max_points is: replace that line.
@@ -170,7 +170,7 @@ TEST(FuzzFindingsTest, F4_ConfigLoaderRefusesSizesThatCannotBePreallocated) {
   const std::size_t at = plans.find("max_points: ");
   ASSERT_NE(at, std::string::npos);
   plans.replace(at, plans.find('\n', at) - at, "max_points: 100000\n  submission_slots: 64");
-  EXPECT_THROW(runtime::parse_daemon_config(plans, "f4.yaml"), config::ConfigError)
+  EXPECT_THROW(app::parse_daemon_config(plans, "f4.yaml"), config::ConfigError)
       << "64 plans of 100000 points are accepted";
 }
 

@@ -1,4 +1,4 @@
-// Fuzz target: the daemon's YAML configuration (trocar::runtime::parse_daemon_config, through
+// Fuzz target: the daemon's YAML configuration (trocar::app::parse_daemon_config, through
 // trocar::config::YamlReader and yaml-cpp).
 //
 // Input: the YAML text.
@@ -17,10 +17,10 @@
 #include <string>
 
 #include "fuzz_common.hpp"
+#include "trocar/app/daemon_config.hpp"
 #include "trocar/config/yaml_reader.hpp"
 #include "trocar/control/controller.hpp"
 #include "trocar/runtime/control_loop.hpp"
-#include "trocar/runtime/daemon_config.hpp"
 #include "trocar/safety/supervisor.hpp"
 #include "trocar/trajectory/manager.hpp"
 
@@ -29,8 +29,8 @@ namespace {
 
 constexpr double kMemoryBudget = 1024.0 * 1024.0 * 1024.0;  // 1 GiB
 
-void check_accepted(const runtime::DaemonConfig& c) {
-  runtime::validate(c);  // throws → escapes → abort: accepted once, accepted again
+void check_accepted(const app::DaemonConfig& c) {
+  app::validate(c);  // throws → escapes → abort: accepted once, accepted again
   const auto names = c.joint_names();
   TROCAR_FUZZ_CHECK(!names.empty(), "accepted without joints");
   TROCAR_FUZZ_CHECK(c.controller.joints.size() == names.size() &&
@@ -82,9 +82,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     return n;
   };
   if (count("plant_file") != count("plant_file: \"\"")) return 0;
-  trocar::runtime::DaemonConfig config;
+  trocar::app::DaemonConfig config;
   try {
-    config = trocar::runtime::parse_daemon_config(text, "fuzz.yaml");
+    config = trocar::app::parse_daemon_config(text, "fuzz.yaml");
   } catch (const trocar::config::ConfigError& e) {
     const std::string what = e.what();
     TROCAR_FUZZ_CHECK(what.rfind("fuzz.yaml:", 0) == 0, "message without the source: " + what);

@@ -42,10 +42,10 @@
 #include <vector>
 
 #include "fuzz_common.hpp"
+#include "trocar/app/daemon_config.hpp"
 #include "trocar/ctl/client.hpp"
 #include "trocar/ctl/trajectory_file.hpp"
 #include "trocar/dds/convert.hpp"
-#include "trocar/runtime/daemon_config.hpp"
 #include "trocar/trajectory/plan.hpp"
 
 namespace trocar::fuzz {
@@ -55,7 +55,7 @@ using trajectory::JointTrajectory;
 
 const trajectory::TrajectoryLimits& daemon_limits() {
   static const trajectory::TrajectoryLimits limits = [] {
-    auto c = runtime::parse_daemon_config(runtime::default_config_yaml(), "<default config>");
+    auto c = app::parse_daemon_config(app::default_config_yaml(), "<default config>");
     // Fewer points than the shipped 4096 keep each validation's temporary plan small; it only
     // moves where too_many_points starts.
     c.trajectory.max_points = 64;

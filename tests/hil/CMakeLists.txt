@@ -1,4 +1,4 @@
-# Hardware-in-the-loop on a kernel vcan (issue 6). This CI host's kernel has no CAN, so the tests
+# Hardware-in-the-loop on a kernel vcan. This CI host's kernel has no CAN, so the tests
 # run inside a Debian kernel under qemu (TCG) through run-in-qemu.sh; it needs qemu-system-x86,
 # linux-image-amd64 and busybox-static, and fails (never skips) when they are missing.
 # Build the binaries first: cmake --build . --target hil_canopen_test socketcan_test trocar-sim-drive
@@ -21,7 +21,7 @@ add_test(NAME hil_canopen_vcan_qemu
 # of ms and no real-time loop inside it keeps its period.
 set_tests_properties(hil_canopen_vcan_qemu PROPERTIES TIMEOUT 300 LABELS "hil;qemu" RUN_SERIAL TRUE)
 
-# The REAL daemon over CAN (issue 6): runtime::Service on the canopen backend (config
+# The REAL daemon over CAN: runtime::Service on the canopen backend (config
 # trocard-canopen-hil.yaml, 4 ms) against trocar-sim-drive moving the project's plant
 # (joints 10 and 11, one coupled plant per SYNC, RK4 steps of 0.2 ms), candump beside each test:
 # tracking the smoothed sawtooth in adaptive mode with an RMSE bound, drive heartbeat loss, EMCY,
@@ -29,7 +29,7 @@ set_tests_properties(hil_canopen_vcan_qemu PROPERTIES TIMEOUT 300 LABELS "hil;qe
 # backend and needs no CAN (CTest hil_daemon_sim_reference, on the host).
 # Build: cmake --build . --target hil_daemon_test trocar-sim-drive
 trocar_add_executable(hil_daemon_test SOURCES hil_daemon_test.cpp
-  DEPS trocar::runtime trocar::scenario trocar::canopen GTest::gtest GTest::gtest_main)
+  DEPS trocar::app trocar::scenario trocar::canopen GTest::gtest GTest::gtest_main)
 target_compile_definitions(hil_daemon_test PRIVATE
   TROCAR_HIL_CONFIG_DEFAULT="${CMAKE_CURRENT_SOURCE_DIR}/trocard-canopen-hil.yaml"
   TROCAR_CART_CONFIG_EXAMPLE="${PROJECT_SOURCE_DIR}/drivers/canopen/config/trocard-can0.example.yaml")

@@ -1,4 +1,4 @@
-// Hardware-in-the-loop with the REAL daemon (issue 6): runtime::Service (the control loop, RT
+// Hardware-in-the-loop with the REAL daemon: runtime::Service (the control loop, RT
 // thread, supervisor, adaptive PD + DRNN) on the canopen backend, configured from
 // tests/hil/trocard-canopen-hil.yaml, against trocar-sim-drive serving joints 10 and 11 of
 // the project's plant (trocar::plant, one coupled plant stepped per SYNC) on a kernel vcan0, with
@@ -40,11 +40,11 @@
 #include <vector>
 
 #include "timer_probe.hpp"
+#include "trocar/app/daemon_config.hpp"
 #include "trocar/canopen/bus_load.hpp"
 #include "trocar/canopen/canopen_bus.hpp"
 #include "trocar/canopen/sdo_client.hpp"
 #include "trocar/rt/clock.hpp"
-#include "trocar/runtime/daemon_config.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/scenario/paper_run.hpp"
 
@@ -81,7 +81,7 @@ std::string config_path() {
   return p != nullptr ? p : TROCAR_HIL_CONFIG_DEFAULT;
 }
 
-runtime::DaemonConfig hil_config() { return runtime::load_daemon_config(config_path()); }
+app::DaemonConfig hil_config() { return app::load_daemon_config(config_path()); }
 
 std::string read_file(const std::string& path) {
   std::ifstream in(path);
@@ -409,8 +409,9 @@ class HilDaemonTest : public ::testing::Test {
     }
   }
   /// Runs the daemon in-process with `client` until it asks to stop.
-  int run_daemon(runtime::ServiceClient& client, const runtime::DaemonConfig& c) {
-    runtime::Service svc(c);
+  int run_daemon(runtime::ServiceClient& client, const app::DaemonConfig& c) {
+    const auto svc_owner = app::make_service(c);
+    runtime::Service& svc = *svc_owner;
     svc.add_client(&client);
     runtime::ServiceOptions opt;
     opt.hold_timeout_s = 1.0;
@@ -431,12 +432,12 @@ class HilDaemonTest : public ::testing::Test {
     return client;
   }
 
-  runtime::DaemonConfig config_;
+  app::DaemonConfig config_;
   pid_t emulator_ = 0;
   pid_t candump_ = 0;
 };
 
-double period_ms(const runtime::DaemonConfig& c) { return c.period_s * 1e3; }
+double period_ms(const app::DaemonConfig& c) { return c.period_s * 1e3; }
 
 /// Bits of a CAN FD frame with an 11-bit identifier, `data_bytes` rounded up to a valid FD
 /// length, and bit rate switch (ISO 11898-1:2015), worst-case stuffing: {nominal-rate bits,
@@ -470,14 +471,15 @@ struct TrackingFigures {
   std::string error;
 };
 
-TrackingFigures track_sawtooth(const runtime::DaemonConfig& config, int periods) {
+TrackingFigures track_sawtooth(const app::DaemonConfig& config, int periods) {
   scenario::PaperRunSpec spec;
   spec.reference.shape = reference::Shape::kSawtooth;
   spec.reference.variant = reference::Variant::kSmoothed;
   spec.periods = periods;
   scenario::PaperRunClient client({spec}, 60.0);
   DelayedStart delayed(client, 50);
-  runtime::Service svc(config);
+  const auto svc_owner = app::make_service(config);
+  runtime::Service& svc = *svc_owner;
   svc.add_client(&delayed);
   runtime::ServiceOptions opt;
   opt.hold_timeout_s = 1.0;
@@ -503,8 +505,8 @@ void print_results(const char* what, const TrackingFigures& f) {
 }
 
 TEST(HilReferenceTest, SimBackendTracksTheSameSawtooth) {
-  runtime::DaemonConfig c = hil_config();
-  c.backend = runtime::Backend::kSim;
+  app::DaemonConfig c = hil_config();
+  c.backend = "sim";
   c.sim.plant.integration.control_period = c.period_s;
   c.sim.plant.integration.substeps = static_cast<int>(std::ceil(c.period_s / kMaxSubstep - 1e-9));
   const TrackingFigures f = track_sawtooth(c, kPeriods);
@@ -559,8 +561,8 @@ TEST(HilReferenceTest, SlowSyncPeriodBesideAStalledSleeperFailsAsTooSlowToJudge)
 TEST(HilReferenceTest, ExampleConfigsLoadAndFitTheBus) {
   for (const char* path : {TROCAR_HIL_CONFIG_DEFAULT, TROCAR_CART_CONFIG_EXAMPLE}) {
     SCOPED_TRACE(path);
-    const runtime::DaemonConfig c = runtime::load_daemon_config(path);
-    EXPECT_EQ(c.backend, runtime::Backend::kCanopen);
+    const app::DaemonConfig c = app::load_daemon_config(path);
+    EXPECT_EQ(c.backend, "canopen");
     ASSERT_EQ(c.canopen.drives.size(), 2U);
     EXPECT_EQ(c.canopen.drives[0].name, "joint_10");
     const canopen::BusBudget b = canopen::bus_budget(c.canopen);
@@ -570,7 +572,7 @@ TEST(HilReferenceTest, ExampleConfigsLoadAndFitTheBus) {
     EXPECT_LT(b.load, c.canopen.max_bus_load);
   }
   // A third drive on the cart's bus at 1 kHz does not fit: refused at load, with the reason.
-  runtime::DaemonConfig cart = runtime::load_daemon_config(TROCAR_CART_CONFIG_EXAMPLE);
+  app::DaemonConfig cart = app::load_daemon_config(TROCAR_CART_CONFIG_EXAMPLE);
   cart.canopen.drives.push_back(cart.canopen.drives.back());
   cart.canopen.drives.back().node_id = 12;
   cart.canopen.drives.back().name = "joint_12";
@@ -930,7 +932,8 @@ TEST_F(HilDaemonTest, SigkilledDaemonLeavesTheDrivesToQuickStopOnMasterHeartbeat
     spec.periods = 6;  // 12 s, 3001 points at 4 ms (trajectory.max_points 4096); killed after ~1 s
     scenario::PaperRunClient client({spec}, 60.0);
     DelayedStart delayed(client, 50);
-    runtime::Service svc(config_);
+    const auto svc_owner = app::make_service(config_);
+    runtime::Service& svc = *svc_owner;
     svc.add_client(&delayed);
     runtime::ServiceOptions opt;
     svc.run(opt);

@@ -1,4 +1,4 @@
-# Integration tests (issue 5): real trocard and trocarctl processes, real Cyclone DDS on loopback.
+# Integration tests: real trocard and trocarctl processes, real Cyclone DDS on loopback.
 # Each test case is its own ctest test (with its own DDS domain id, see harness.hpp), so
 # `ctest -j2` runs them side by side; the harness asserts the loopback config.
 if(NOT TARGET trocard OR NOT TARGET trocarctl)

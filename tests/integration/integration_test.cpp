@@ -1,5 +1,5 @@
-// trocard + trocarctl as real processes over real Cyclone DDS on loopback (issue 5's "Tests that
-// must exist and pass"). See harness.hpp for the network scope and the per-test domains.
+// trocard + trocarctl as real processes over real Cyclone DDS on loopback: every end-to-end
+// behaviour of the DDS interface. See harness.hpp for the network scope and the per-test domains.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -527,7 +527,7 @@ TEST(ShutdownTest, SigtermMidTrajectoryHoldsDisablesAndExitsZero) {
 }
 
 TEST(RestartTest, KilledDaemonRestartsDisabledWithTheWeightsOfItsLastCleanStop) {
-  // Fault matrix row "daemon restarted" (issue 8): a restarted trocard comes up disabled and
+  // Fault matrix row "daemon restarted": a restarted trocard comes up disabled and
   // reloads the learned weights of its last clean stop; a SIGKILLed run leaves them untouched
   // (weights are written only on a clean stop, never mid-fault or half-written).
   assert_loopback_only();

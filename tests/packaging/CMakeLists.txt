@@ -1,4 +1,4 @@
-# Packaging tests (issue 7): the systemd units and the Debian package. Shell scripts, label
+# Packaging tests: the systemd units and the Debian package. Shell scripts, label
 # `packaging`; each one fails when what it checks is wrong (the directive checker and the verify
 # step each prove it on deliberately broken units first).
 #   packaging_unit_directives                  required directives present, forbidden ones absent

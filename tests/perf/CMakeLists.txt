@@ -1,6 +1,6 @@
 # perf_short: runs `trocar-perf --short --json` once (a few seconds) and checks that every row of
 # the table is there with a numeric figure or an explicit "not measured" reason, and that every
-# allocations-per-tick figure is 0. Figures are never compared with their targets (issue 9: the
+# allocations-per-tick figure is 0. Figures are never compared with their targets (the
 # benchmark never fails CI on a slow machine).
 if(TARGET trocar-perf)
   add_test(NAME perf_short

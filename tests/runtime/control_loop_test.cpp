@@ -10,6 +10,7 @@
 #include <fstream>
 #include <thread>
 
+#include "trocar/app/daemon_config.hpp"
 #include "trocar/plant/plant.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/scenario/paper_run.hpp"
@@ -18,6 +19,10 @@
 
 namespace trocar::runtime {
 namespace {
+
+using app::DaemonConfig;
+using app::default_config_yaml;
+using app::parse_daemon_config;
 
 DaemonConfig shipped() {
   DaemonConfig c = parse_daemon_config(default_config_yaml(), "shipped");
@@ -424,7 +429,8 @@ TEST(ServiceTest, SigtermMidTrajectoryHoldsThenDisablesAndReturnsZero) {
   sigemptyset(&set);
   sigaddset(&set, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
-  Service svc(shipped());
+  const auto svc_owner = app::make_service(shipped());
+  Service& svc = *svc_owner;
   SigtermClient client;
   svc.add_client(&client);
   ServiceOptions opt;
@@ -513,7 +519,8 @@ TEST(ServiceTest, SavesLearnedWeightsOnStopAndLoadsThemAtStart) {
   std::filesystem::remove_all(c.state_directory);
   std::string saved;
   {
-    Service svc(c);
+    const auto svc_owner = app::make_service(c);
+    Service& svc = *svc_owner;
     EXPECT_NE(svc.weights_status().find("starting fresh: no learned weights"), std::string::npos)
         << svc.weights_status();
     LearnBrieflyClient client;
@@ -527,7 +534,8 @@ TEST(ServiceTest, SavesLearnedWeightsOnStopAndLoadsThemAtStart) {
     saved.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
   {
-    Service svc(c);
+    const auto svc_owner = app::make_service(c);
+    Service& svc = *svc_owner;
     EXPECT_EQ(svc.weights_status(), "loaded from " + svc.weights_path());
     svc.loop().save_weights(svc.weights_path() + ".copy");
     std::ifstream in(svc.weights_path() + ".copy");
@@ -539,7 +547,8 @@ TEST(ServiceTest, SavesLearnedWeightsOnStopAndLoadsThemAtStart) {
   c.controller.joints[0].drnn.hidden = 8;
   c.controller.joints[0].drnn.delta3 = 0.1;
   {
-    Service svc(c);
+    const auto svc_owner = app::make_service(c);
+    Service& svc = *svc_owner;
     EXPECT_NE(svc.weights_status().find("starting fresh:"), std::string::npos);
     EXPECT_NE(svc.weights_status().find("hidden 10"), std::string::npos) << svc.weights_status();
   }
@@ -561,7 +570,8 @@ TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
   // the physics, so the accuracy judged is the controller's and not the machine's load (the
   // real-time plant, which catches up missed periods, is judged in the fault matrix).
   c.sim.real_time = false;
-  Service svc(c);
+  const auto svc_owner = app::make_service(c);
+  Service& svc = *svc_owner;
   scenario::PaperRunSpec spec;
   spec.reference.shape = reference::Shape::kSawtooth;
   spec.reference.variant = reference::Variant::kSmoothed;

@@ -1,4 +1,4 @@
-# DDS Security tests (issue 7): real Cyclone participants with the built-in security plugins
+# DDS Security tests: real Cyclone participants with the built-in security plugins
 # (Debian's libddsc0debian), a PKI made at test time by tools/trocar-pki, loopback only.
 # Every identity runs in its own process (sec_peer), as on the cart.
 trocar_add_executable(sec_peer SOURCES sec_peer.cpp DEPS trocar::dds)

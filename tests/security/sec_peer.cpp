@@ -24,6 +24,7 @@
 #include <string>
 #include <thread>
 
+#include "trocar/dds/domain.hpp"
 #include "trocar/dds/endpoint.hpp"
 #include "trocar/dds/participant.hpp"
 #include "trocar/dds/qos.hpp"
@@ -77,7 +78,7 @@ Args parse(int argc, char** argv) {
       usage(("unknown option " + key).c_str());
     }
   }
-  if (a.domain < 0 || a.domain > 230) usage("--domain 0..230 required");
+  if (a.domain < 0 || a.domain > trocar::dds::kMaxDomainId) usage("--domain 0..232 required");
   if (a.config.empty()) usage("--config required");
   if (a.arm.empty() && a.role != "create") usage("--arm required");
   return a;

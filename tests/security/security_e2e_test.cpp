@@ -1,4 +1,4 @@
-// DDS Security end to end (issue 7): the real trocard (sim backend) with the daemon identity of its
+// DDS Security end to end: the real trocard (sim backend) with the daemon identity of its
 // arm, commanded by the real trocarctl with console and monitor identities, all from
 // tools/trocar-pki; tampered security files; and outside text (ids) that must not forge log lines.
 // Loopback only, domain ids 90–99, bounded waits. Built only when trocard and trocarctl are.

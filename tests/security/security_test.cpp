@@ -1,4 +1,4 @@
-// DDS Security (issue 7): tools/trocar-pki's PKI and documents, and what Cyclone's built-in
+// DDS Security: tools/trocar-pki's PKI and documents, and what Cyclone's built-in
 // plugins make of them, with real participants on loopback.
 //
 // The PKI is made at test time in the build tree (TROCAR_SEC_TMP/<pid>), never committed. Every
@@ -155,7 +155,7 @@ TEST_F(SecurityTest, PkiToolRefusesInvalidArgumentsWithAClearMessage) {
       {"issue " + dir + " --role console --name c4", "--arm is required"},
       {"issue " + dir + " --role console --name console-a --arm a", "use --force to re-key"},
       {"init-ca " + dir, "exists: refusing to overwrite a CA"},
-      {"init-ca " + quote(p().root / "x") + " --domains 300", "domain ids are 0..230"},
+      {"init-ca " + quote(p().root / "x") + " --domains 300", "domain ids are 0..232"},
       {"init-ca " + quote(p().root / "x") + " --domains 9-3", "range is empty"},
       {"config " + dir + " nobody", "no identity 'nobody'"},
       {"issue " + quote(p().root / "none") + " --role console --name c --arm a",

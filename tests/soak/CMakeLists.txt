@@ -1,4 +1,4 @@
-# Bounded soak (issue 8): the real trocard process on the sim backend, driven over DDS on loopback
+# Bounded soak: the real trocard process on the sim backend, driven over DDS on loopback
 # by a seeded random stream of valid and invalid trajectories, commands, mode switches and the
 # faults a client can reach, for TROCAR_SOAK_SECONDS (whole test, start-up and shutdown included).
 # See soak_test.cpp for what is asserted. Runs in every build that has trocard and trocarctl,

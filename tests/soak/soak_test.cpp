@@ -1,4 +1,4 @@
-// Bounded soak of the real trocard process (issue 8, Reliability).
+// Bounded soak of the real trocard process.
 //
 // trocard runs on the sim backend (its shipped config, with trajectory.max_points lowered to 256
 // so that "too many points" is reachable inside the IDL's 1024-point bound) on a loopback domain

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "trocar/runtime/daemon_config.hpp"
+#include "trocar/app/daemon_config.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/scenario/paper_run.hpp"
 #include "trocar/service/logging.hpp"
@@ -18,14 +18,15 @@ namespace {
 
 using namespace trocar;
 
-int run_mode(const runtime::DaemonConfig& base, control::ControlMode mode,
+int run_mode(const app::DaemonConfig& base, control::ControlMode mode,
              const std::vector<scenario::PaperRunSpec>& specs,
              std::vector<scenario::RunResult>& all) {
-  runtime::DaemonConfig cfg = base;
+  app::DaemonConfig cfg = base;
   cfg.controller.mode = mode;
   cfg.safety.initial_mode =
       mode == control::ControlMode::kPd ? safety::Mode::kPd : safety::Mode::kAdaptive;
-  runtime::Service svc(cfg);
+  const auto svc_owner = app::make_service(cfg);
+  runtime::Service& svc = *svc_owner;
   scenario::PaperRunClient client(specs);
   svc.add_client(&client);
   runtime::ServiceOptions opt;
@@ -54,11 +55,11 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "daemon log level");
   CLI11_PARSE(app, argc, argv);
 
-  runtime::DaemonConfig cfg;
+  app::DaemonConfig cfg;
   try {
     cfg = config_path.empty()
-              ? runtime::parse_daemon_config(runtime::default_config_yaml(), "<default config>")
-              : runtime::load_daemon_config(config_path);
+              ? app::parse_daemon_config(app::default_config_yaml(), "<default config>")
+              : app::load_daemon_config(config_path);
     service::setup_logging(log_level);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "trocar-demo: %s\n", e.what());

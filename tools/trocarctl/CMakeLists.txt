@@ -1,4 +1,4 @@
-# trocarctl (issue 5): the command-line DDS client of trocard, and trocar-dds-bench. The client
+# trocarctl: the command-line DDS client of trocard, and trocar-dds-bench. The client
 # side lives in trocar::ctl so both executables (and the integration tests) share it.
 find_package(CLI11 REQUIRED)
 trocar_add_library(ctl

@@ -28,23 +28,20 @@ std::chrono::nanoseconds seconds(double s) {
   return std::chrono::nanoseconds(static_cast<std::int64_t>(std::llround(s * 1e9)));
 }
 
-std::string cyclone_config(const runtime::DaemonConfig& config, const BridgeOptions& options) {
+std::string cyclone_config(const BridgeConfig& config, const BridgeOptions& options) {
   if (!options.cyclone_config.empty()) return options.cyclone_config;
   if (!config.dds.config.empty()) return config.dds.config;
   return dds::loopback_config_xml();
 }
 
-dds::ParticipantOptions participant_options(const runtime::DaemonConfig& config,
+dds::ParticipantOptions participant_options(const BridgeConfig& config,
                                             const BridgeOptions& options) {
-  if (config.dds.domain_id < 0 || config.dds.domain_id > dds::kMaxDomainId) {
-    throw std::invalid_argument("dds.domain_id: " + std::to_string(config.dds.domain_id) +
-                                " must be in [0, " + std::to_string(dds::kMaxDomainId) + "]");
-  }
+  validate(config.dds);
   return dds::ParticipantOptions{static_cast<dds_domainid_t>(config.dds.domain_id),
                                  cyclone_config(config, options)};
 }
 
-dds::TickPublisherOptions tick_options(const runtime::DaemonConfig& config) {
+dds::TickPublisherOptions tick_options(const BridgeConfig& config) {
   dds::TickPublisherOptions o;
   o.deadline = seconds(config.dds.stream_deadline_s);
   o.decimation = std::max<std::uint32_t>(1, config.dds.telemetry_decimation);
@@ -213,7 +210,7 @@ std::uint16_t reason_code(safety::Refusal refusal) noexcept {
                                     static_cast<std::uint16_t>(refusal));
 }
 
-DdsBridge::DdsBridge(const runtime::DaemonConfig& config, const BridgeOptions& options)
+DdsBridge::DdsBridge(const BridgeConfig& config, const BridgeOptions& options)
     : config_(config),
       options_(options),
       config_text_(!options.cyclone_config.empty() ? options.cyclone_config
@@ -233,7 +230,7 @@ DdsBridge::DdsBridge(const runtime::DaemonConfig& config, const BridgeOptions& o
       reply_writer_(participant_, reply_topic_, dds::reply_writer_qos(config.arm_id)),
       status_writer_(participant_, status_topic_, dds::reply_writer_qos(config.arm_id)),
       arm_writer_(participant_, arm_topic_, dds::arm_status_qos(config.arm_id)),
-      ticks_(participant_, config.arm_id, config.joint_names(), tick_options(config)),
+      ticks_(participant_, config.arm_id, config.joint_names, tick_options(config)),
       reply_gate_(std::make_unique<ReplyGate<dds::CommandReplySample>>(
           config.arm_id, reply_writer_, reply_gate_options(), "CommandReply")),
       status_gate_(std::make_unique<ReplyGate<dds::TrajectoryStatusSample>>(
@@ -250,7 +247,7 @@ DdsBridge::DdsBridge(const runtime::DaemonConfig& config, const BridgeOptions& o
     reliable_writer_ =
         std::make_unique<dds::Writer<dds::JointTelemetrySample>>(participant_, *reliable_topic_, q);
     dds::JointTelemetrySample& t = *reliable_sample_;
-    const std::vector<std::string> names = config.joint_names();
+    const std::vector<std::string> names = config.joint_names;
     const auto n = static_cast<std::uint32_t>(names.size());
     (void)dds::set_string(t.arm_id, config.arm_id);  // TickPublisher checked both bounds
     dds::resize_sequence(t.name, n);
@@ -482,7 +479,7 @@ void DdsBridge::check_liveliness(runtime::ControlLoop& loop) {
 
 void DdsBridge::on_publisher_lost(runtime::ControlLoop& loop, Track& t) {
   ++counters_.liveliness_lost;
-  const bool hold = config_.dds.on_client_lost == runtime::ClientLostPolicy::kHold;
+  const bool hold = config_.dds.on_client_lost == ClientLostPolicy::kHold;
   t.lost_text = "publisher_lost: the publisher of trajectory " + text::quoted(t.client_id) +
                 " lost liveliness (no sign of life within its lease; client crashed or "
                 "unplugged); " +
@@ -571,7 +568,7 @@ void DdsBridge::on_outcome(runtime::ControlLoop& loop, const trajectory::Outcome
     if (o.kind == trajectory::OutcomeKind::kRejected) {
       ++counters_.trajectories_rejected;
       // As every other refusal's text, this one (rejected at activation, by the RT side's
-      // stitch) starts with the reason's stable name, so that clients can parse it (soak K2).
+      // stitch) starts with the reason's stable name, so that clients can parse it.
       r.reason_text = std::string(trajectory::to_string(o.violation.reason)) + ": " + r.reason_text;
     }
     if (t.started && t.duration_s > 0) {

@@ -25,8 +25,8 @@ bool to_double(const std::string& s, double& out) {
   char* end = nullptr;
   errno = 0;
   const double v = std::strtod(s.c_str(), &end);
-  // The whole scalar must be the number: a NUL inside it must not end it early (F6). ERANGE
-  // refuses overflow only; an underflow reads as its rounded value, as a hex spelling does (F7).
+  // The whole scalar must be the number: a NUL inside it must not end it early. ERANGE
+  // refuses overflow only; an underflow reads as its rounded value, as a hex spelling does.
   if (end != s.c_str() + s.size()) return false;
   if (errno == ERANGE && std::isinf(v)) return false;
   out = v;

@@ -223,7 +223,7 @@ std::int64_t to_ns(const trocar_v1_Time& t) noexcept {
 
 trocar_v1_Duration to_duration_sample(double seconds) noexcept {
   // The IDL's sec is an int32: saturate (NaN → 0) instead of an out-of-range cast, which is UB;
-  // to_sample() refuses such times before they get here (fuzz finding F5).
+  // to_sample() refuses such times before they get here.
   trocar_v1_Duration d{};
   if (std::isnan(seconds)) return d;
   if (seconds >= 2147483648.0) {

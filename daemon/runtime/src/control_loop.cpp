@@ -37,7 +37,7 @@ control::ControlMode to_control_mode(safety::Mode mode) noexcept {
   return control::ControlMode::kPd;
 }
 
-ControlLoop::ControlLoop(const DaemonConfig& config, hal::JointBus& bus,
+ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
                          control::DynamicsModel* model)
     : config_(config),
       bus_(bus),
@@ -51,7 +51,7 @@ ControlLoop::ControlLoop(const DaemonConfig& config, hal::JointBus& bus,
       commands_(kCommandRingDepth),
       replies_(2 * kCommandRingDepth),
       telemetry_(config.telemetry_ring),
-      window_length_ns_(std::llround(config.dds.status_period_s * 1e9)) {
+      window_length_ns_(std::llround(config.stats_window_s * 1e9)) {
   validate(config_);
   if (n_ > kMaxJoints) {
     throw std::runtime_error("joints: " + std::to_string(n_) + " joints, at most " +

@@ -10,11 +10,9 @@
 #include <stdexcept>
 #include <thread>
 
-#include "trocar/canopen/canopen_bus.hpp"
 #include "trocar/rt/clock.hpp"
 #include "trocar/rt/rt_thread.hpp"
 #include "trocar/service/notify.hpp"
-#include "trocar/sim_bus/sim_bus.hpp"
 #include "trocar/text/printable.hpp"
 
 namespace trocar::runtime {
@@ -83,27 +81,19 @@ bool wait_for(ControlLoop& loop, double seconds, bool (*done)(const StatusSnapsh
 
 }  // namespace
 
-std::unique_ptr<hal::JointBus> make_bus(const DaemonConfig& config) {
-  switch (config.backend) {
-    case Backend::kSim:
-      return std::make_unique<sim_bus::SimBus>(config.sim);
-    case Backend::kCanopen:
-      return std::make_unique<canopen::CanopenBus>(config.canopen);
-  }
-  throw std::runtime_error("hal.backend: unknown backend");
-}
-
-Service::Service(const DaemonConfig& config) : config_(config) {
+Service::Service(const LoopConfig& loop, ServiceConfig service, const BusFactory& make_bus)
+    : service_(std::move(service)) {
   // Before any thread exists (HAL, RT thread, DDS): mlockall makes every thread's whole stack
-  // resident, and glibc's 8 MiB default made the stacks most of trocard's RSS (issue 9).
-  const std::size_t stack = rt::thread_stack_bytes(config_.rt);
+  // resident, and glibc's 8 MiB default made the stacks most of trocard's RSS.
+  const std::size_t stack = rt::thread_stack_bytes(loop.rt);
   const rt::RtResult stack_set = rt::set_default_thread_stack(stack);
   if (!stack_set.permitted) {
     spdlog::warn("thread stack size {} bytes not set (error {}); threads keep glibc's default",
                  stack, stack_set.error);
   }
-  bus_ = make_bus(config_);
-  loop_ = std::make_unique<ControlLoop>(config_, *bus_);
+  bus_ = make_bus();
+  if (!bus_) throw std::runtime_error("hal: the backend factory made no bus");
+  loop_ = std::make_unique<ControlLoop>(loop, *bus_);
   const std::string path = weights_path();
   if (!path.empty()) {
     if (std::filesystem::exists(path)) {
@@ -123,11 +113,6 @@ Service::Service(const DaemonConfig& config) : config_(config) {
 }
 
 Service::~Service() = default;
-
-std::string Service::weights_path() const {
-  if (config_.state_directory.empty()) return "";
-  return (std::filesystem::path(config_.state_directory) / (config_.arm_id + ".weights")).string();
-}
 
 void Service::drain() {
   ControlLoop& loop = *loop_;
@@ -210,8 +195,8 @@ int Service::run(const ServiceOptions& options) {
   service::Notifier notifier;
   loop.start();
   spdlog::info("trocard {}: {} joints on the {} backend, period {} us, mode {}",
-               text::printable(config_.arm_id), loop.joint_names().size(),
-               to_string(config_.backend), loop.period_ns() / 1000,
+               text::printable(service_.arm_id), loop.joint_names().size(),
+               text::printable(service_.backend), loop.period_ns() / 1000,
                safety::to_string(loop.status().mode));
   // Said once at start; the daemon goes on without what was not permitted.
   spdlog::info("control thread: {}", loop.rt_report());
@@ -278,7 +263,8 @@ int Service::run(const ServiceOptions& options) {
   const std::string path = weights_path();
   if (!path.empty()) {
     try {
-      std::filesystem::create_directories(config_.state_directory);
+      const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+      if (!dir.empty()) std::filesystem::create_directories(dir);
       loop.save_weights(path);
       spdlog::info("learned weights saved to {}", text::printable(path));
     } catch (const std::exception& e) {

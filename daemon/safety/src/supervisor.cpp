@@ -153,7 +153,7 @@ CommandResult Supervisor::command(Command command, Mode mode) noexcept {
           return refuse(command, Refusal::kQuickStopInProgress);
         }
         // The reset acknowledges everything latched, also a fault from before the e-stop
-        // (fuzz finding F3): a disabled arm never reports a stale fault.
+        //: a disabled arm never reports a stale fault.
         fault_ = FaultInfo{};
         enter(State::kDisabled);
         reset_cycles_left_ = config_.fault_reset_cycles;

@@ -33,7 +33,7 @@ Violation make(Reason reason, int point, int column, int joint, double value = 0
 Violation check_segment(const Segment& s, const JointLimits& jl, double lo, double hi, int point,
                         int column, int joint, double t0) noexcept {
   // Finite inputs can still give non-finite coefficients (overflow); a NaN would pass every
-  // comparison below, so it is refused first (fuzz finding F2).
+  // comparison below, so it is refused first.
   for (double c : s.c) {
     if (!std::isfinite(c)) return make(Reason::kNonFinite, point, column, joint, c, 0.0, t0, true);
   }
@@ -330,8 +330,7 @@ Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& lim
     }
   }
   // The hold after the last point: a trajectory that ends moving decelerates within the
-  // acceleration limit (stop()), and that ramp must stay inside the soft limits too (fuzz finding
-  // F1).
+  // acceleration limit (stop()), and that ramp must stay inside the soft limits too.
   for (std::size_t c = 0; c < m; ++c) {
     const auto j = static_cast<std::size_t>(joint_of[c]);
     const JointLimits& jl = limits.joints[j];

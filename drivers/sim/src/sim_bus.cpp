@@ -14,7 +14,6 @@ using hal::DriveState;
 using hal::HalStatus;
 
 SimBus::SimBus(SimBusConfig config) : config_(std::move(config)) {
-  if (!config_.plant_file.empty()) config_.plant = plant::load_plant_config(config_.plant_file);
   plant_ = std::make_unique<plant::Plant>(config_.plant);
   const auto& tracked = plant_->tracked_joints();
   if (config_.joint_names.empty()) {

@@ -94,9 +94,9 @@ class FakeBus final : public hal::JointBus {
   bool active_ = false;
 };
 
-std::unique_ptr<hal::JointBus> make_perf_bus(const ArmOptions& o, const runtime::DaemonConfig& c) {
+std::unique_ptr<hal::JointBus> make_perf_bus(const ArmOptions& o, const app::DaemonConfig& c) {
   if (o.bus == "fake") return std::make_unique<FakeBus>(c.joint_names(), c.period_s);
-  return runtime::make_bus(c);
+  return app::make_bus(c);
 }
 
 trajectory::JointTrajectory make_trajectory(const std::vector<std::string>& names,
@@ -200,9 +200,9 @@ bool wait_state(runtime::ControlLoop& loop, safety::State want, double timeout_s
 
 }  // namespace
 
-runtime::DaemonConfig make_config(const ArmOptions& o) {
-  runtime::DaemonConfig c =
-      runtime::parse_daemon_config(runtime::default_config_yaml(), "<trocard default config>");
+app::DaemonConfig make_config(const ArmOptions& o) {
+  app::DaemonConfig c =
+      app::parse_daemon_config(app::default_config_yaml(), "<trocard default config>");
   c.arm_id = o.arm_id;
   c.dds.enabled = false;
   c.log_level = "warn";
@@ -234,7 +234,7 @@ runtime::DaemonConfig make_config(const ArmOptions& o) {
     throw std::runtime_error("the sim backend tracks joints 10–11 only: use --bus fake for " +
                              std::to_string(o.joints) + " joints");
   }
-  runtime::validate(c);
+  app::validate(c);
   return c;
 }
 
@@ -242,7 +242,7 @@ ArmResult run_arm(const ArmOptions& o) {
   ArmResult r;
   r.rss_start_kib = read_rss_kib("self");
   try {
-    const runtime::DaemonConfig c = make_config(o);
+    const app::DaemonConfig c = make_config(o);
     // As runtime::Service does before it creates any thread (trocard's stacks under mlockall).
     rt::set_default_thread_stack(rt::thread_stack_bytes(c.rt));
     r.thread_stack_bytes = static_cast<double>(rt::thread_stack_bytes(c.rt));
@@ -479,7 +479,7 @@ bool parse_arm_result(const std::string& text, ArmResult& r) {
 SteppedResult step_arm(const ArmOptions& o, std::uint64_t ticks) {
   SteppedResult r;
   try {
-    const runtime::DaemonConfig c = make_config(o);
+    const app::DaemonConfig c = make_config(o);
     std::unique_ptr<hal::JointBus> bus = make_perf_bus(o, c);
     runtime::ControlLoop loop(c, *bus);
     bus->configure();

@@ -13,7 +13,8 @@
 #include <vector>
 
 #include "probes.hpp"
-#include "trocar/runtime/daemon_config.hpp"
+#include "trocar/app/backends.hpp"
+#include "trocar/app/daemon_config.hpp"
 
 namespace trocar::perf {
 
@@ -29,7 +30,7 @@ struct ArmOptions {
 
 /// The daemon's shipped config with `joints` copies of its first joint (names joint_1..n unless
 /// 2 joints on sim), DDS off, the given RT settings.
-runtime::DaemonConfig make_config(const ArmOptions& o);
+app::DaemonConfig make_config(const ArmOptions& o);
 
 /// A quintic trajectory for every joint: p = A(1 − cos ωt)/2 from the hold pose, `duration_s`.
 /// Defined in arm.cpp; used by both the threaded and the stepped runs.

@@ -1,4 +1,4 @@
-// trocar-perf (issue 9): trocard's performance measured against this machine's own limits in the
+// trocar-perf: trocard's performance measured against this machine's own limits in the
 // same run, printed as a Markdown table (or --json). `trocar-bench perf` is meant to forward here.
 //
 // Every figure stands beside a limit taken in the same run: the RT loop's wake-up latency beside
@@ -37,7 +37,8 @@
 #include "flops.hpp"
 #include "probes.hpp"
 #include "report.hpp"
-#include "trocar/runtime/daemon_config.hpp"
+#include "trocar/app/daemon_config.hpp"
+#include "trocar/dds/domain.hpp"
 
 namespace {
 
@@ -339,7 +340,7 @@ int main(int argc, char** argv) {
                  "trocar-bench binary (default: BIN_DIR/trocar-bench)");
   app.add_option("--trocarctl", trocarctl_path, "trocarctl binary (default: BIN_DIR/trocarctl)");
   app.add_option("--ddsperf-domain", dds_domain, "DDS domain of the ddsperf ping-pong")
-      ->check(CLI::Range(0, 230));
+      ->check(CLI::Range(0, trocar::dds::kMaxDomainId));
   std::string dds_bench_path;
   int dds_bench_domain = 94;
   app.add_option("--trocar-dds-bench", dds_bench_path,
@@ -551,7 +552,7 @@ int main(int argc, char** argv) {
   }
 
   // ---------------------------------------------------------------- compute
-  const runtime::DaemonConfig base = make_config(ArmOptions{});
+  const app::DaemonConfig base = make_config(ArmOptions{});
   const control::JointControllerConfig& joint = base.controller.joints.front();
   const FlopCount flops = count_flops(joint.drnn);
   progress("FLOP-rate kernels");

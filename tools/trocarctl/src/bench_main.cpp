@@ -1,4 +1,4 @@
-// trocar-dds-bench: the DDS interface's figures (issue 5), all in one run on this machine:
+// trocar-dds-bench: the DDS interface's figures, all in one run on this machine:
 //  1. latency from a JointTrajectory write (client, CLOCK_REALTIME) to the first control tick
 //     that uses it (the daemon's "running since tick" TrajectoryStatus, stamped with that tick's
 //     time), median and p99, over --trajectories writes;

@@ -1,4 +1,4 @@
-// trocarctl: the command-line client of trocard over DDS (issue 5).
+// trocarctl: the command-line client of trocard over DDS.
 //
 // Exit codes: 0 success; 2 usage error (options or input files); 3 no daemon answered within the
 // timeout; 4 rejected (reason printed); 5 aborted (reason printed); 1 anything else.

@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "trocar/bridge/dds_config.hpp"
 #include "trocar/dds/convert.hpp"
 #include "trocar/dds/endpoint.hpp"
 #include "trocar/dds/liveliness_events.hpp"
@@ -37,7 +38,6 @@
 #include "trocar/dds/matching.hpp"
 #include "trocar/dds/participant.hpp"
 #include "trocar/dds/tick_publisher.hpp"
-#include "trocar/runtime/daemon_config.hpp"
 #include "trocar/runtime/service.hpp"
 
 namespace trocar::bridge {
@@ -87,8 +87,8 @@ class ReplyGate;
 class DdsBridge : public runtime::ServiceClient {
  public:
   /// Joins the domain and creates every reader and writer (topics, QoS of trocar::dds::qos).
-  /// @throws trocar::dds::Error or std::invalid_argument on a bad config.
-  DdsBridge(const runtime::DaemonConfig& config, const BridgeOptions& options = {});
+  /// @throws trocar::dds::Error, or config::ConfigError on a bad `dds` section.
+  DdsBridge(const BridgeConfig& config, const BridgeOptions& options = {});
   ~DdsBridge() override;
   DdsBridge(const DdsBridge&) = delete;
   DdsBridge& operator=(const DdsBridge&) = delete;
@@ -133,7 +133,7 @@ class DdsBridge : public runtime::ServiceClient {
   void send_status(const dds::Reply& reply, const std::optional<dds::ParticipantKey>& requester);
   [[nodiscard]] dds::IncomingOptions incoming() const;
 
-  runtime::DaemonConfig config_;
+  BridgeConfig config_;
   BridgeOptions options_;
   std::string config_text_;
   // Before participant_: counts from the first sample on, and outlives every reader.

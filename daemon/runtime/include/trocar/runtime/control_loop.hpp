@@ -22,7 +22,7 @@
 #include "trocar/rt/rt_thread.hpp"
 #include "trocar/rt/spsc_ring.hpp"
 #include "trocar/rt/triple_buffer.hpp"
-#include "trocar/runtime/daemon_config.hpp"
+#include "trocar/runtime/loop_config.hpp"
 #include "trocar/safety/supervisor.hpp"
 #include "trocar/trajectory/manager.hpp"
 
@@ -106,7 +106,7 @@ class ControlLoop {
   /// @param bus the HAL; configured and activated by start(), not owned.
   /// @param model optional model for computed-torque mode (not owned).
   /// @throws std::runtime_error if the config does not fit the bus (joint names differ).
-  ControlLoop(const DaemonConfig& config, hal::JointBus& bus,
+  ControlLoop(const LoopConfig& config, hal::JointBus& bus,
               control::DynamicsModel* model = nullptr);
   ~ControlLoop();
   ControlLoop(const ControlLoop&) = delete;
@@ -179,7 +179,7 @@ class ControlLoop {
   }
 
   [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept { return names_; }
-  [[nodiscard]] const DaemonConfig& config() const noexcept { return config_; }
+  [[nodiscard]] const LoopConfig& config() const noexcept { return config_; }
   [[nodiscard]] std::int64_t period_ns() const noexcept { return period_ns_; }
 
  private:
@@ -189,7 +189,7 @@ class ControlLoop {
   void roll_window(std::int64_t now_ns) noexcept;
   void apply_test_hooks() noexcept;
 
-  DaemonConfig config_;
+  LoopConfig config_;
   hal::JointBus& bus_;
   std::vector<std::string> names_;
   std::size_t n_;
@@ -224,7 +224,7 @@ class ControlLoop {
   // Timing statistics (RT-only; published as summaries in StatusSnapshot).
   rt::WindowedLatency wake_stats_;
   rt::WindowedLatency compute_stats_;
-  std::int64_t window_length_ns_;     // dds.status_period_s
+  std::int64_t window_length_ns_;     // stats_window_s
   std::int64_t window_start_ns_ = 0;  // wake-up of the current window's first tick
   bool window_started_ = false;
   std::int64_t last_window_ns_ = 0;  // length of the last completed window

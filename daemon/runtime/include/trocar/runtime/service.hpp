@@ -1,8 +1,9 @@
 #pragma once
 /// @file
-/// The non-RT side of trocard: builds the HAL backend and the control loop from the config, then
-/// runs the service loop on the calling thread — operator commands and trajectories in, outcomes,
-/// events and telemetry out, systemd notifications and watchdog, the controlled stop.
+/// The non-RT side of trocard: builds the HAL backend (through the factory it is given) and the
+/// control loop, then runs the service loop on the calling thread — operator commands and
+/// trajectories in, outcomes, events and telemetry out, systemd notifications and watchdog, the
+/// controlled stop.
 ///
 /// Front ends (the DDS bridge, the in-process demo client) plug in as ServiceClient: they are
 /// called on the service thread, so they use the loop's non-RT API without any locking.
@@ -10,13 +11,14 @@
 #include <chrono>
 #include <csignal>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "trocar/hal/joint_bus.hpp"
 #include "trocar/runtime/control_loop.hpp"
-#include "trocar/runtime/daemon_config.hpp"
+#include "trocar/runtime/loop_config.hpp"
 
 namespace trocar::runtime {
 
@@ -49,13 +51,22 @@ struct ServiceOptions {
   double hold_timeout_s = 3.0;  ///< controlled stop: longest wait for the hold to settle.
 };
 
-/// Makes the HAL backend the config names. @throws std::runtime_error
-std::unique_ptr<hal::JointBus> make_bus(const DaemonConfig& config);
+/// What the service says of itself, and where it keeps the learned weights.
+struct ServiceConfig {
+  std::string arm_id = "arm0";  ///< for the log
+  std::string backend;          ///< the HAL backend's name, for the log
+  /// Learned-weight file: loaded at start, saved on a clean stop; empty: none.
+  std::string weights_path;
+};
+
+/// Makes the HAL backend. Called once by Service, after the process-wide thread settings (stack
+/// size) are made and before any other thread of the loop exists. @throws on a bad backend.
+using BusFactory = std::function<std::unique_ptr<hal::JointBus>()>;
 
 class Service {
  public:
-  /// Builds the backend and the loop. @throws std::runtime_error with the reason.
-  explicit Service(const DaemonConfig& config);
+  /// Builds the backend (`make_bus`) and the loop. @throws std::runtime_error with the reason.
+  Service(const LoopConfig& loop, ServiceConfig service, const BusFactory& make_bus);
   ~Service();
 
   void add_client(ServiceClient* client) { clients_.push_back(client); }
@@ -65,8 +76,8 @@ class Service {
 
   [[nodiscard]] ControlLoop& loop() noexcept { return *loop_; }
   [[nodiscard]] hal::JointBus& bus() noexcept { return *bus_; }
-  /// Path of the learned-weight file ("" when no state directory is configured).
-  [[nodiscard]] std::string weights_path() const;
+  /// Path of the learned-weight file ("" when none is configured).
+  [[nodiscard]] const std::string& weights_path() const noexcept { return service_.weights_path; }
   /// What happened to the learned weights at start: "loaded from …", "starting fresh: …".
   [[nodiscard]] const std::string& weights_status() const noexcept { return weights_status_; }
 
@@ -74,7 +85,7 @@ class Service {
   void drain();
   void controlled_stop(const ServiceOptions& options);
 
-  DaemonConfig config_;
+  ServiceConfig service_;
   std::unique_ptr<hal::JointBus> bus_;
   std::unique_ptr<ControlLoop> loop_;
   std::vector<ServiceClient*> clients_;

@@ -25,9 +25,10 @@ namespace trocar::sim_bus {
 
 /// Configuration of the sim backend.
 struct SimBusConfig {
-  /// Plant config file (YAML); empty: the documented default arm.
+  /// Plant config file (YAML) the plant was read from (read_config reads it); empty: the
+  /// documented default arm. Informational: SimBus uses `plant`.
   std::string plant_file;
-  /// The plant itself (used when plant_file is empty, or after loading it).
+  /// The plant itself.
   plant::PlantConfig plant;
   /// Names of the tracked joints, in the plant's tracked order; empty: "joint_<n>" (Table 1 n).
   std::vector<std::string> joint_names;
@@ -45,7 +46,7 @@ struct SimBusConfig {
 /// The simulated joint bus.
 class SimBus final : public hal::JointBus {
  public:
-  /// @throws std::runtime_error (PlantConfigError) if the plant config cannot be loaded.
+  /// @throws std::runtime_error (PlantConfigError) if the plant config is invalid.
   explicit SimBus(SimBusConfig config);
   ~SimBus() override;
 

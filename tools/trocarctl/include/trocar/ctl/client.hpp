@@ -22,7 +22,7 @@
 
 namespace trocar::ctl {
 
-/// trocarctl's exit codes (issue 5).
+/// trocarctl's exit codes.
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitError = 1;     ///< an internal or DDS error.
 inline constexpr int kExitUsage = 2;     ///< bad options or input files.

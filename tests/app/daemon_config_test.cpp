@@ -1,10 +1,10 @@
-#include "trocar/runtime/daemon_config.hpp"
+#include "trocar/app/daemon_config.hpp"
 
 #include <gtest/gtest.h>
 
 #include <string>
 
-namespace trocar::runtime {
+namespace trocar::app {
 namespace {
 
 std::string shipped() { return default_config_yaml(); }
@@ -30,7 +30,7 @@ std::string error_of(const std::string& yaml) {
 TEST(DaemonConfigTest, ShippedConfigIsValidAndDescribesJointsTenAndEleven) {
   const DaemonConfig c = parse_daemon_config(shipped(), "shipped");
   ASSERT_EQ(c.joint_names(), (std::vector<std::string>{"joint_10", "joint_11"}));
-  EXPECT_EQ(c.backend, Backend::kSim);
+  EXPECT_EQ(c.backend, "sim");
   EXPECT_DOUBLE_EQ(c.period_s, 0.001);
   // The paper's adaptive gains (section 4.2): Kd = diag(8, 7), Kp = diag(120, 179).
   EXPECT_DOUBLE_EQ(c.controller.joints[0].kp, 120);
@@ -169,10 +169,11 @@ TEST(DaemonConfigTest, RejectsRtPriorityOutOfRange) {
 }
 
 TEST(DaemonConfigTest, ReadsReferenceTimingAndRejectsUnknown) {
-  EXPECT_EQ(parse_daemon_config(shipped(), "s").reference_timing, ReferenceTiming::kSampled);
+  EXPECT_EQ(parse_daemon_config(shipped(), "s").reference_timing,
+            runtime::ReferenceTiming::kSampled);
   const auto c =
       parse_daemon_config(edit("reference_timing: sampled", "reference_timing: instant"), "s");
-  EXPECT_EQ(c.reference_timing, ReferenceTiming::kInstant);
+  EXPECT_EQ(c.reference_timing, runtime::ReferenceTiming::kInstant);
   EXPECT_EQ(error_of(edit("reference_timing: sampled", "reference_timing: late")),
             "test.yaml: reference_timing: 'late' is not one of sampled, instant");
 }
@@ -183,4 +184,4 @@ TEST(DaemonConfigTest, RejectsYamlSyntaxErrorWithLine) {
 }
 
 }  // namespace
-}  // namespace trocar::runtime
+}  // namespace trocar::app

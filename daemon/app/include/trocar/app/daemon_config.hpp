@@ -1,0 +1,60 @@
+#pragma once
+/// @file
+/// The whole configuration of one trocard process (one arm), loaded strictly from one YAML file.
+///
+/// Each joint is described once, in `joints:`; the loader splits it into the sections of the
+/// control core, the trajectory follower and the safety supervisor, so a joint can never be
+/// configured in one and forgotten in another. Each other section is read and checked by the
+/// component that uses it: `hal.<backend>` by the backend (backends.hpp), `dds` by the bridge.
+
+#include <string>
+#include <vector>
+
+#include "trocar/bridge/dds_config.hpp"
+#include "trocar/canopen/canopen_bus.hpp"
+#include "trocar/runtime/loop_config.hpp"
+#include "trocar/runtime/service.hpp"
+#include "trocar/sim_bus/sim_bus.hpp"
+
+namespace trocar::app {
+
+/// The daemon's configuration (plain structs with defaults): what the control loop needs
+/// (runtime::LoopConfig: period, RT thread, controller, trajectory, safety, telemetry) and what
+/// the process around it needs (identity, logging, state, the HAL backend, DDS).
+struct DaemonConfig : runtime::LoopConfig {
+  std::string arm_id = "arm0";  ///< names this arm on DDS and in logs.
+  std::string log_level = "info";
+  /// Directory of the learned-weight file (saved on clean stop, loaded at start); empty: none.
+  std::string state_directory;
+
+  /// The HAL backend's name (`hal.backend`, one of backends.hpp's registry).
+  std::string backend = "sim";
+  /// Section `hal.sim` (backend `sim`).
+  sim_bus::SimBusConfig sim;
+  /// Section `hal.canopen` (backend `canopen`): one CiA 402 drive per joint, drives[i] ↔
+  /// joints[i] (same names).
+  canopen::CanopenBusConfig canopen;
+
+  bridge::DdsConfig dds;
+};
+
+/// Parses a YAML document. @throws config::ConfigError (or the sections' ConfigError) naming the
+/// source, key path and value.
+DaemonConfig parse_daemon_config(const std::string& yaml_text, const std::string& source);
+/// Reads a file and parses it.
+DaemonConfig load_daemon_config(const std::string& path);
+/// Cross-section consistency and every section's validate(). @throws on the first problem.
+void validate(const DaemonConfig& config);
+/// The documented default configuration as YAML (what --print-default-config prints): the sim
+/// backend with the paper's end-effector joints 10 and 11 and the paper's adaptive gains.
+std::string default_config_yaml();
+
+/// The learned-weight file of the config ("" without a state directory).
+std::string weights_path(const DaemonConfig& config);
+/// What the DDS bridge of this arm needs.
+bridge::BridgeConfig bridge_config(const DaemonConfig& config);
+/// The service of this arm: the backend the config names and the loop. @throws
+/// std::runtime_error with the reason.
+std::unique_ptr<runtime::Service> make_service(const DaemonConfig& config);
+
+}  // namespace trocar::app

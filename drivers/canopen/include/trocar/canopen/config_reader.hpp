@@ -1,0 +1,21 @@
+#pragma once
+/// @file
+/// Section `hal.canopen` of the daemon's config: read and checked here, with the backend.
+
+#include <string>
+#include <vector>
+
+#include "trocar/canopen/canopen_bus.hpp"
+#include "trocar/config/yaml_reader.hpp"
+
+namespace trocar::canopen {
+
+/// Reads the section into `out` (absent keys keep their values). @throws config::ConfigError
+/// naming the key path and the value.
+void read_config(config::YamlReader section, CanopenBusConfig& out);
+
+/// validate() of the bus, plus one drive per joint in the order of `joints` (drives[i].joint =
+/// joints[i]). @throws config::ConfigError naming "hal.canopen.<key>" and the value.
+void validate_for_joints(const CanopenBusConfig& config, const std::vector<std::string>& joints);
+
+}  // namespace trocar::canopen

@@ -1,0 +1,98 @@
+#include "trocar/canopen/config_reader.hpp"
+
+#include <chrono>
+#include <cstdint>
+
+namespace trocar::canopen {
+namespace {
+
+using config::ConfigError;
+using config::YamlReader;
+
+bool parse_op_mode(const std::string& t, OperationMode& m) {
+  if (t == "cst") {
+    m = OperationMode::kCyclicSynchronousTorque;
+  } else if (t == "csp") {
+    m = OperationMode::kCyclicSynchronousPosition;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+// Reads an unsigned value that must fit in T (uint8_t, uint16_t).
+template <class T>
+void read_small(YamlReader& r, const char* key, T& out, std::uint32_t max) {
+  std::uint32_t v = out;
+  r.read(key, v);
+  if (v > max) r.fail(key, std::to_string(v) + " must be <= " + std::to_string(max));
+  out = static_cast<T>(v);
+}
+
+}  // namespace
+
+void read_config(YamlReader c, CanopenBusConfig& b) {
+  c.read("interface", b.interface);
+  c.read("fd", b.fd);
+  c.read("bit_rate", b.bit_rate);
+  c.read("max_bus_load", b.max_bus_load);
+  c.read_enum("mode", b.mode, &parse_op_mode, "cst, csp");
+  read_small(c, "master_node_id", b.master_node_id, 127);
+  read_small(c, "master_heartbeat_ms", b.master_heartbeat_ms, 65535);
+  read_small(c, "drive_consumer_timeout_ms", b.drive_consumer_timeout_ms, 65535);
+  read_small(c, "drive_heartbeat_ms", b.drive_heartbeat_ms, 65535);
+  read_small(c, "heartbeat_timeout_ms", b.heartbeat_timeout_ms, 65535);
+  int quick_stop = b.quick_stop_option, abort_connection = b.abort_connection_option;
+  c.read("quick_stop_option", quick_stop);
+  c.read("abort_connection_option", abort_connection);
+  if (quick_stop < -32768 || quick_stop > 32767) c.fail("quick_stop_option", "out of range");
+  if (abort_connection < -32768 || abort_connection > 32767) {
+    c.fail("abort_connection_option", "out of range");
+  }
+  b.quick_stop_option = static_cast<std::int16_t>(quick_stop);
+  b.abort_connection_option = static_cast<std::int16_t>(abort_connection);
+  c.read("stale_fault_cycles", b.stale_fault_cycles);
+  std::uint32_t sdo_ms = static_cast<std::uint32_t>(b.sdo_timeout.count());
+  std::uint32_t boot_ms = static_cast<std::uint32_t>(b.boot_timeout.count());
+  c.read("sdo_timeout_ms", sdo_ms);
+  c.read("boot_timeout_ms", boot_ms);
+  b.sdo_timeout = std::chrono::milliseconds(sdo_ms);
+  b.boot_timeout = std::chrono::milliseconds(boot_ms);
+  for (YamlReader d : c.sequence("drives")) {
+    DriveConfig dc;
+    d.require("joint");
+    d.require("node_id");
+    d.read("joint", dc.name);
+    read_small(d, "node_id", dc.node_id, 127);
+    d.read("counts_per_unit", dc.counts_per_unit);
+    d.read("velocity_counts_per_unit", dc.velocity_counts_per_unit);
+    d.read("rated_torque", dc.rated_torque);
+    read_small(d, "max_torque_permille", dc.max_torque_permille, 65535);
+    d.read("position_range", dc.position_range);
+    d.read("max_velocity", dc.max_velocity);
+    d.finish();
+    b.drives.push_back(dc);
+  }
+  c.finish();
+}
+
+void validate_for_joints(const CanopenBusConfig& c, const std::vector<std::string>& joints) {
+  if (c.drives.size() != joints.size()) {
+    throw ConfigError("hal.canopen.drives: " + std::to_string(c.drives.size()) + " drives for " +
+                      std::to_string(joints.size()) + " joints");
+  }
+  for (std::size_t i = 0; i < c.drives.size(); ++i) {
+    if (c.drives[i].name != joints[i]) {
+      throw ConfigError("hal.canopen.drives[" + std::to_string(i) + "].joint: '" +
+                        c.drives[i].name + "' must be '" + joints[i] +
+                        "' (drives in the order of joints)");
+    }
+  }
+  try {
+    validate(c);
+  } catch (const std::exception& e) {
+    throw ConfigError(std::string("hal.canopen.") + e.what());
+  }
+}
+
+}  // namespace trocar::canopen

@@ -1,0 +1,40 @@
+#include "trocar/sim_bus/config_reader.hpp"
+
+#include <cmath>
+#include <string>
+
+#include "trocar/rt/config_error.hpp"
+
+namespace trocar::sim_bus {
+
+using config::ConfigError;
+using rt::format_value;
+
+void read_config(config::YamlReader sim, SimBusConfig& c) {
+  sim.read("plant_file", c.plant_file);
+  sim.read("brake_stiffness", c.brake_stiffness);
+  sim.read("brake_damping", c.brake_damping);
+  sim.read("brake_torque_limit", c.brake_torque_limit);
+  sim.read("initial_positions", c.initial_positions);
+  sim.read("real_time", c.real_time);
+  sim.finish();
+  if (!c.plant_file.empty()) c.plant = plant::load_plant_config(c.plant_file);
+}
+
+void validate_for_loop(const SimBusConfig& c, std::size_t joints, double period_s) {
+  if (c.plant.scenario.tracked.size() != joints) {
+    throw ConfigError("joints: " + std::to_string(joints) + " joints configured but the plant " +
+                      "tracks " + std::to_string(c.plant.scenario.tracked.size()));
+  }
+  if (std::abs(c.plant.integration.control_period - period_s) > 1e-12) {
+    throw ConfigError("period_s: " + format_value(period_s) +
+                      " differs from the plant's control_period " +
+                      format_value(c.plant.integration.control_period));
+  }
+  if (!c.initial_positions.empty() && c.initial_positions.size() != joints) {
+    throw ConfigError("hal.sim.initial_positions: " + std::to_string(c.initial_positions.size()) +
+                      " values for " + std::to_string(joints) + " joints");
+  }
+}
+
+}  // namespace trocar::sim_bus
