@@ -31,6 +31,29 @@ TEST(ReferenceTest, RawSquareAndSawtoothHaveThePapersShapes) {
   EXPECT_DOUBLE_EQ(saw.raw(1.0).velocity, 0.5);
 }
 
+TEST(ReferenceTest, SmoothedJerkAndSnapAreTheDerivativesOfTheAcceleration) {
+  // Instant timing: θ̈d, jerk and snap are the prefilter's states at the tick, so the central
+  // differences of θ̈d and of the jerk must match them to O(T²) away from the square's steps.
+  ReferenceConfig c;
+  c.shape = Shape::kSquare;
+  c.timing = Timing::kInstant;
+  const double dt = 1e-3;
+  const auto s = run(c, 1900, dt);
+  double peak_jerk = 0.0, peak_snap = 0.0, jerk_err = 0.0, snap_err = 0.0;
+  for (std::size_t k = 1003; k + 2 < s.size(); ++k) {  // after the step at t = 1 s
+    peak_jerk = std::max(peak_jerk, std::abs(s[k].jerk));
+    peak_snap = std::max(peak_snap, std::abs(s[k].snap));
+    jerk_err = std::max(
+        jerk_err, std::abs((s[k + 1].acceleration - s[k - 1].acceleration) / (2 * dt) - s[k].jerk));
+    snap_err = std::max(snap_err, std::abs((s[k + 1].jerk - s[k - 1].jerk) / (2 * dt) - s[k].snap));
+  }
+  // A unit step through ω⁴/(s+ω)⁴ with ω = 25: peak jerk ≈ 2.6e3 for the 1 rad step, snap ≈ ω⁴.
+  EXPECT_GT(peak_jerk, 1000.0);
+  EXPECT_GT(peak_snap, 1.0e5);
+  EXPECT_LT(jerk_err, 5e-3 * peak_jerk);
+  EXPECT_LT(snap_err, 2e-2 * peak_snap);
+}
+
 TEST(ReferenceTest, SmoothedSquareIsContinuousAndSettlesOnThePlateau) {
   ReferenceConfig c;
   c.shape = Shape::kSquare;

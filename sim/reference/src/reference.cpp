@@ -44,7 +44,7 @@ bool parse(const std::string& text, Shape& out) noexcept {
 }
 
 Reference::Reference(const ReferenceConfig& config, double dt) : c_(config), dt_(dt) {
-  const double r0 = raw(0.0).position;
+  const double r0 = raw(c_.start_time).position;
   for (double& x : x_) x = r0;
   previous_position_ = r0;
 }
@@ -68,6 +68,8 @@ ReferenceSample Reference::raw(double t) const noexcept {
       s.position = a * std::sin(2.0 * std::numbers::pi * frac);
       s.velocity = a * w * std::cos(2.0 * std::numbers::pi * frac);
       s.acceleration = -a * w * w * std::sin(2.0 * std::numbers::pi * frac);
+      s.jerk = -a * w * w * w * std::cos(2.0 * std::numbers::pi * frac);
+      s.snap = a * w * w * w * w * std::sin(2.0 * std::numbers::pi * frac);
       break;
     case Shape::kChirp: {  // 1/period → 4/period over the duration
       const double f0 = 1.0 / period, f1 = 4.0 / period;
@@ -86,7 +88,7 @@ ReferenceSample Reference::raw(double t) const noexcept {
 }
 
 ReferenceSample Reference::next() noexcept {
-  const double t = static_cast<double>(k_) * dt_;
+  const double t = c_.start_time + static_cast<double>(k_) * dt_;
   ++k_;
   const ReferenceSample r = raw(t);
   if (c_.variant == Variant::kRaw) return r;
@@ -95,6 +97,8 @@ ReferenceSample Reference::next() noexcept {
   s.position = x_[3];
   s.velocity = w * (x_[2] - x_[3]);
   s.acceleration = w * w * (x_[1] - 2.0 * x_[2] + x_[3]);
+  s.jerk = w * w * w * (x_[0] - 3.0 * x_[1] + 3.0 * x_[2] - x_[3]);
+  s.snap = w * w * w * w * (r.position - 4.0 * x_[0] + 6.0 * x_[1] - 4.0 * x_[2] + x_[3]);
   // Four cascaded lags ω/(s+ω) with the input held over the tick, 10 RK4 substeps (ω·h ≤ 0.003).
   const int sub = 10;
   const double h = dt_ / sub;

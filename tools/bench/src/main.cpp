@@ -162,6 +162,18 @@ int main(int argc, char** argv) {
       }
     }
   }
+  // A chirp's frequency depends on t: every strategy runs through the same sweep (as long as the
+  // longest run) and a shorter run starts later in it, so all measured windows (the last two
+  // periods) see the same frequencies. Square and sawtooth runs are whole periods long and
+  // already end on the same samples.
+  double longest = 0.0;
+  for (const bench::ScenarioSpec& spec : specs) longest = std::max(longest, spec.duration);
+  for (bench::ScenarioSpec& spec : specs) {
+    spec.reference.duration = longest;
+    if (spec.reference.shape == bench::Shape::kChirp) {
+      spec.reference.start_time = longest - spec.duration;
+    }
+  }
   try {
     // Every controller configuration is checked up front, so a refusal is a usage error
     // reported before any work (and never from inside a worker thread).

@@ -34,19 +34,20 @@ std::string name(const ScenarioResult& r) {
 
 void print_markdown(std::ostream& out, const std::vector<ScenarioResult>& results, double seconds) {
   out << "| reference | variant | strategy | joint | RMSE [rad] | RMSE steady [rad] | max abs e "
-         "[rad] | "
-         "peak abs U [N·m] | link RMSE [rad] | link RMSE steady [rad] | paper Table 2 |\n"
-      << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+         "[rad] | peak abs U [N·m] | link RMSE [rad] | link RMSE steady [rad] | link max abs e "
+         "[rad] | tip RMS [mm] | tip RMS steady [mm] | tip max [mm] | NN clamped ticks | "
+         "saturated ticks | degraded ticks | paper Table 2 |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const ScenarioResult& r : results) {
     for (const JointMetrics& m : r.joints) {
       out << "| " << to_string(r.spec.reference.shape) << " | "
           << to_string(r.spec.reference.variant) << " | " << to_string(r.spec.strategy) << " | "
           << m.joint << " | " << fmt(m.rmse) << " | " << fmt(m.rmse_steady) << " | "
           << fmt(m.max_abs_error) << " | " << fmt(m.peak_torque) << " | " << fmt(m.link_rmse)
-          << " | " << fmt(m.link_rmse_steady) << " | "
-          << paper_value(r.spec.strategy, r.spec.reference.shape)
-          << (r.faults > 0 ? " (controller degraded " + std::to_string(r.faults) + " ticks)" : "")
-          << " |\n";
+          << " | " << fmt(m.link_rmse_steady) << " | " << fmt(m.link_max_abs_error) << " | "
+          << fmt(r.tip.rmse_mm) << " | " << fmt(r.tip.rmse_steady_mm) << " | " << fmt(r.tip.max_mm)
+          << " | " << m.nn_clamped_ticks << " | " << r.saturated_ticks << " | " << r.faults << " | "
+          << paper_value(r.spec.strategy, r.spec.reference.shape) << " |\n";
     }
   }
   // The claim of the paper: adaptive vs PD, steady state on smoothed references.
@@ -76,9 +77,11 @@ void print_markdown(std::ostream& out, const std::vector<ScenarioResult>& result
   // Run lengths per strategy (the adaptive one learns for longer) and the reference timing.
   std::map<std::string, double> lengths;
   for (const ScenarioResult& r : results) lengths[to_string(r.spec.strategy)] = r.spec.duration;
-  out << "\nSteady = last two periods; RMSE on the motor side (the fed-back angle), link = "
-         "instrument side; "
-         "joint values combined as RMS in the summary. Run length:";
+  out << "\nSteady = last two periods. RMSE and max abs e: motor side (the fed-back angle); link: "
+         "the instrument side of the transmission; tip: the end frame (instrument tip) of the "
+         "whole Table 1 chain at the link-side angles against the chain at the desired angles, "
+         "one figure per scenario (both joints' rows). Joint values combined as RMS in the "
+         "summary. Run length:";
   bool first = true;
   for (const auto& [strategy, length] : lengths) {
     out << (first ? " " : ", ") << strategy << " " << fmt(length) << " s";
@@ -102,7 +105,17 @@ void print_json(std::ostream& out, const std::vector<ScenarioResult>& results) {
           << ", \"rmse_rad\": " << fmt(m.rmse, "%.9g")
           << ", \"rmse_steady_rad\": " << fmt(m.rmse_steady, "%.9g")
           << ", \"max_abs_error_rad\": " << fmt(m.max_abs_error, "%.9g")
-          << ", \"peak_torque_nm\": " << fmt(m.peak_torque, "%.9g") << "}";
+          << ", \"peak_torque_nm\": " << fmt(m.peak_torque, "%.9g")
+          << ", \"link_rmse_rad\": " << fmt(m.link_rmse, "%.9g")
+          << ", \"link_rmse_steady_rad\": " << fmt(m.link_rmse_steady, "%.9g")
+          << ", \"link_max_abs_error_rad\": " << fmt(m.link_max_abs_error, "%.9g")
+          << ", \"tip_rmse_mm\": " << fmt(r.tip.rmse_mm, "%.9g")
+          << ", \"tip_rmse_steady_mm\": " << fmt(r.tip.rmse_steady_mm, "%.9g")
+          << ", \"tip_max_mm\": " << fmt(r.tip.max_mm, "%.9g")
+          << ", \"nn_clamped_ticks\": " << m.nn_clamped_ticks
+          << ", \"saturated_ticks\": " << r.saturated_ticks << ", \"degraded_ticks\": " << r.faults
+          << ", \"duration_s\": " << fmt(r.spec.duration)
+          << ", \"measured_from_s\": " << fmt(r.measured_from, "%.9g") << "}";
       first = false;
     }
   }
@@ -114,19 +127,19 @@ bool write_plots(const std::string& dir, const std::vector<ScenarioResult>& resu
   std::filesystem::create_directories(dir);
   const std::string script = dir + "/figures.gp";
   std::ofstream gp(script);
-  gp << "set terminal pngcairo size 1400,900 font ',10'\nset datafile separator ','\nset grid\n";
+  gp << "set terminal pngcairo size 1400,1300 font ',10'\nset datafile separator ','\nset grid\n";
   for (const ScenarioResult& r : results) {
     const std::string n = name(r);
     std::ofstream csv(dir + "/" + n + ".csv");
-    csv << "t,ref10,motor10,link10,u10,ref11,motor11,link11,u11\n";
+    csv << "t,ref10,motor10,link10,u10,ref11,motor11,link11,u11,tip_error_mm\n";
     for (const TraceRow& row : r.trace) {
       csv << row.t << "," << row.ref[0] << "," << row.motor[0] << "," << row.link[0] << ","
           << row.torque[0] << "," << row.ref[1] << "," << row.motor[1] << "," << row.link[1] << ","
-          << row.torque[1] << "\n";
+          << row.torque[1] << "," << row.tip_error_mm << "\n";
     }
     // One PNG per scenario with the four figures of the paper for it: tracking of links 10 and
     // 11 (Figures 8–11 for PD, 16–19 for adaptive) and their errors (12–15, 20–23).
-    gp << "set output '" << dir << "/" << n << ".png'\nset multiplot layout 2,2 title '"
+    gp << "set output '" << dir << "/" << n << ".png'\nset multiplot layout 3,2 title '"
        << to_string(r.spec.strategy) << " — " << to_string(r.spec.reference.shape) << " ("
        << to_string(r.spec.reference.variant) << ")'\nset xlabel 't [s]'\n";
     for (int j = 0; j < 2; ++j) {
@@ -144,6 +157,9 @@ bool write_plots(const std::string& dir, const std::vector<ScenarioResult>& resu
          << ") w l t 'e motor side', '' every ::1 using 1:($" << c << "-$" << c + 2
          << ") w l dt 2 t 'e link side'\n";
     }
+    gp << "set ylabel 'tip error [mm]'\nset title 'Instrument tip error (link-side angles, "
+          "whole chain)'\nplot '"
+       << dir << "/" << n << ".csv' every ::1 using 1:10 w l t '|tip − desired tip|'\n";
     gp << "unset multiplot\n";
   }
   gp.close();

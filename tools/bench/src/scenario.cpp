@@ -94,13 +94,20 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
   std::vector<Reference> refs;
   for (std::size_t i = 0; i < n; ++i) {
     ReferenceConfig rc = spec.reference;
-    rc.duration = spec.duration;
     rc.phase += 0.25 * static_cast<double>(i);  // joint 11 lags by a quarter period
     refs.emplace_back(rc, dt);
   }
   control::Controller controller(controller_config(spec.strategy, pc, spec.seed));
   plant::RigidModelAdapter model(pc);
   if (spec.strategy == Strategy::kComputedTorque) controller.set_model(&model);
+
+  // Tool tip: the same chain as the plant's, evaluated at the desired angles.
+  const plant::RigidBodyModel& chain = plant.model();
+  plant::RigidBodyData chain_data = chain.make_data();
+  Eigen::VectorXd q_desired = Eigen::VectorXd::Zero(chain.dof());
+  for (int f = 0; f < chain.dof(); ++f) {
+    q_desired[f] = plant.free_joints()[static_cast<std::size_t>(f)].hold.position;
+  }
 
   std::vector<double> start(n);
   for (std::size_t i = 0; i < n; ++i) start[i] = refs[i].raw(0.0).position;
@@ -112,8 +119,11 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
   std::vector<double> u(n);
   const long steps = std::lround(spec.duration / dt);
   const long steady_from = steps - std::lround(2.0 * spec.reference.period / dt);
-  std::vector<double> se(n), se_s(n), le(n), le_s(n), maxe(n), peak(n);
+  std::vector<double> se(n), se_s(n), le(n), le_s(n), maxe(n), lmaxe(n), peak(n);
+  std::vector<long> clamped(n);
+  double tip_se = 0.0, tip_se_s = 0.0, tip_max = 0.0;
   long n_steady = 0;
+  res.measured_from = spec.reference.start_time + static_cast<double>(steady_from) * dt;
   for (long k = 0; k < steps; ++k) {
     for (std::size_t i = 0; i < n; ++i) {
       const ReferenceSample s = refs[i].next();
@@ -135,7 +145,18 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
         le_s[i] += el * el;
       }
       maxe[i] = std::max(maxe[i], std::abs(em));
+      lmaxe[i] = std::max(lmaxe[i], std::abs(el));
     }
+    for (int f = 0; f < chain.dof(); ++f) {  // the plant's q is in free-joint order
+      const int t = plant.free_joints()[static_cast<std::size_t>(f)].tracked;
+      if (t >= 0) q_desired[f] = r[static_cast<std::size_t>(t)].position;
+    }
+    chain.forward_kinematics(chain_data, q_desired);
+    const double tip_mm =
+        1e3 * (plant.end_effector_pose().translation() - chain_data.end_world.translation()).norm();
+    tip_se += tip_mm * tip_mm;
+    if (steady) tip_se_s += tip_mm * tip_mm;
+    tip_max = std::max(tip_max, tip_mm);
     // The traced state is the one of this tick (the instant of r and of the metrics above);
     // recording it after plant.step() would put the next tick's angle beside this tick's
     // reference and draw a spurious v·T error (≈ 5e-3 rad at the smoothed step's peak speed).
@@ -143,6 +164,7 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
     TraceRow row{};
     if (traced) {
       row.t = static_cast<double>(k) * dt;
+      row.tip_error_mm = tip_mm;
       for (std::size_t i = 0; i < std::min<std::size_t>(n, 2); ++i) {
         const int ii = static_cast<int>(i);
         row.ref[i] = r[i].position;
@@ -151,8 +173,11 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
       }
     }
     if (controller.step(r, y, cmd) != control::StepStatus::kOk) ++res.faults;
-    for (std::size_t i = 0; i < n; ++i) u[i] = cmd[i].torque;
-    plant.step(u);
+    for (std::size_t i = 0; i < n; ++i) {
+      u[i] = cmd[i].torque;
+      if ((cmd[i].flags & control::kFlagNnClamped) != 0) ++clamped[i];
+    }
+    if (plant.step(u) == plant::PlantStatus::kSaturated) ++res.saturated_ticks;
     for (std::size_t i = 0; i < n; ++i) {
       peak[i] = std::max(peak[i], std::abs(plant.applied_torque(static_cast<int>(i))));
     }
@@ -173,8 +198,13 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
     m.peak_torque = peak[i];
     m.link_rmse = std::sqrt(le[i] / static_cast<double>(steps));
     m.link_rmse_steady = std::sqrt(le_s[i] / static_cast<double>(std::max(1L, n_steady)));
+    m.link_max_abs_error = lmaxe[i];
+    m.nn_clamped_ticks = clamped[i];
     res.joints.push_back(m);
   }
+  res.tip.rmse_mm = std::sqrt(tip_se / static_cast<double>(steps));
+  res.tip.rmse_steady_mm = std::sqrt(tip_se_s / static_cast<double>(std::max(1L, n_steady)));
+  res.tip.max_mm = tip_max;
   return res;
 }
 

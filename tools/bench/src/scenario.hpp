@@ -34,6 +34,17 @@ struct JointMetrics {
   double peak_torque = 0.0;    ///< max |U| applied [N·m]
   double link_rmse = 0.0;      ///< link side (the instrument), whole run [rad]
   double link_rmse_steady = 0.0;
+  double link_max_abs_error = 0.0;  ///< link side, whole run [rad]
+  long nn_clamped_ticks = 0;        ///< ticks with |N| at output_limit (adaptive)
+};
+
+/// Tool-tip metrics of one scenario: the end frame (the instrument tip, B3 down joint 11's axis)
+/// from the forward kinematics of the whole Table 1 chain at the link-side angles, against the
+/// same chain at the desired angles.
+struct TipMetrics {
+  double rmse_mm = 0.0;         ///< whole run [mm]
+  double rmse_steady_mm = 0.0;  ///< last two periods [mm]
+  double max_mm = 0.0;          ///< whole run [mm]
 };
 
 struct ScenarioSpec {
@@ -47,13 +58,17 @@ struct ScenarioSpec {
 struct TraceRow {
   double t;
   double ref[2], motor[2], link[2], torque[2];
+  double tip_error_mm;
 };
 
 struct ScenarioResult {
   ScenarioSpec spec;
   std::vector<JointMetrics> joints;
   std::vector<TraceRow> trace;
-  int faults = 0;  ///< controller steps that were not kOk
+  TipMetrics tip;
+  int faults = 0;              ///< controller steps that were not kOk (degraded ticks)
+  long saturated_ticks = 0;    ///< plant steps where a drive hit its torque limit
+  double measured_from = 0.0;  ///< reference time of the first steady (measured) tick [s]
 };
 
 /// The controller configuration of a strategy (gains of section 4, the bench's DRNN).

@@ -33,17 +33,23 @@ bool parse(const std::string& text, Timing& out) noexcept;
 struct ReferenceConfig {
   Shape shape = Shape::kSquare;
   Variant variant = Variant::kSmoothed;
-  double amplitude = 0.5;            ///< [rad]
-  double period = 2.0;               ///< [s]
-  double phase = 0.0;                ///< fraction of a period (joint 11: 0.25)
-  double offset = 0.0;               ///< [rad]
-  double prefilter_omega = 25.0;     ///< ω of the prefilter [rad/s]
-  double duration = 12.0;            ///< chirp sweep length [s]
+  double amplitude = 0.5;         ///< [rad]
+  double period = 2.0;            ///< [s]
+  double phase = 0.0;             ///< fraction of a period (joint 11: 0.25)
+  double offset = 0.0;            ///< [rad]
+  double prefilter_omega = 25.0;  ///< ω of the prefilter [rad/s]
+  double duration = 12.0;         ///< chirp sweep length [s]
+  /// Time of the first sample [s]: a run that starts later in the same signal (the bench aligns
+  /// the end of runs of different lengths on a chirp, whose frequency depends on t).
+  double start_time = 0.0;
   Timing timing = Timing::kInstant;  ///< derivative timing of the smoothed variant
 };
 
 struct ReferenceSample {
   double position = 0.0, velocity = 0.0, acceleration = 0.0;
+  /// Third and fourth derivatives at the tick (the prefilter's states; `raw`: a sine's own, 0 for
+  /// the other shapes). Deflection shaping of a flexible joint needs them.
+  double jerk = 0.0, snap = 0.0;
 };
 
 /// A reference generator stepped at a fixed period.

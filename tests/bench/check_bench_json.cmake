@@ -1,0 +1,105 @@
+# Runs trocar-bench paper on short runs and checks its --json rows (cmake -P; string(JSON)).
+#   -DBENCH=<trocar-bench>
+cmake_minimum_required(VERSION 3.25)
+
+function(run_bench out)
+  execute_process(COMMAND ${BENCH} paper --json --jobs 1 ${ARGN}
+                  OUTPUT_VARIABLE json ERROR_VARIABLE err RESULT_VARIABLE rc TIMEOUT 100)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "trocar-bench paper ${ARGN} exited ${rc}:\n${err}")
+  endif()
+  set(${out} "${json}" PARENT_SCOPE)
+endfunction()
+
+function(check cond)
+  if(NOT (${ARGN}))
+    message(FATAL_ERROR "${cond}")
+  endif()
+endfunction()
+
+# Every column of the Markdown table, per row.
+set(columns rmse_rad rmse_steady_rad max_abs_error_rad peak_torque_nm link_rmse_rad
+  link_rmse_steady_rad link_max_abs_error_rad tip_rmse_mm tip_rmse_steady_mm tip_max_mm
+  nn_clamped_ticks saturated_ticks degraded_ticks duration_s measured_from_s)
+
+# Row lookup: the value of `key` in the row of (variant, strategy, joint).
+function(row_value json variant strategy joint key out)
+  string(JSON n LENGTH "${json}")
+  math(EXPR last "${n} - 1")
+  foreach(i RANGE ${last})
+    string(JSON v GET "${json}" ${i} variant)
+    string(JSON s GET "${json}" ${i} strategy)
+    string(JSON j GET "${json}" ${i} joint)
+    if(v STREQUAL variant AND s STREQUAL strategy AND j EQUAL joint)
+      string(JSON x GET "${json}" ${i} ${key})
+      set(${out} ${x} PARENT_SCOPE)
+      return()
+    endif()
+  endforeach()
+  message(FATAL_ERROR "no row ${variant} ${strategy} joint ${joint}")
+endfunction()
+
+# CMake's if() compares integers only: compare x·1e6 (µrad, µm) as integers.
+function(micro value out)
+  if(value MATCHES "e-")
+    set(${out} 0 PARENT_SCOPE)  # below 1e-6 of the unit
+    return()
+  endif()
+  string(REGEX MATCH "^([0-9]+)(\\.([0-9]*))?" m "${value}")
+  set(int ${CMAKE_MATCH_1})
+  set(frac "${CMAKE_MATCH_3}000000")
+  string(SUBSTRING "${frac}" 0 6 frac)
+  string(REGEX REPLACE "^0+([0-9])" "\\1" frac "${frac}")
+  math(EXPR r "${int} * 1000000 + ${frac}")
+  set(${out} ${r} PARENT_SCOPE)
+endfunction()
+
+# 1. Square, 4 s (two measured periods), every strategy.
+run_bench(json --reference square --duration 4)
+string(JSON n LENGTH "${json}")
+check("square: expected 16 rows (2 variants x 4 strategies x 2 joints), got ${n}" n EQUAL 16)
+math(EXPR last "${n} - 1")
+foreach(i RANGE ${last})
+  foreach(c IN LISTS columns)
+    string(JSON t ERROR_VARIABLE e TYPE "${json}" ${i} ${c})
+    check("row ${i}: column ${c} missing or not a number (${e})" t STREQUAL "NUMBER")
+  endforeach()
+  string(JSON tip GET "${json}" ${i} tip_rmse_mm)
+  string(JSON tipmax GET "${json}" ${i} tip_max_mm)
+  micro(${tip} tip_u)
+  micro(${tipmax} tipmax_u)
+  check("row ${i}: tip max ${tipmax} < tip RMS ${tip}" tipmax_u GREATER_EQUAL tip_u)
+endforeach()
+
+# PD on the smoothed square: the instrument is further off than the motor (transmission
+# deflection), and the tip error is joint 10's link error times its lever (the tip lies on joint
+# 11's roll axis, B3 = 0.27 m below joint 10's axis; 1 mrad ≈ 0.27 mm).
+row_value("${json}" smoothed pd 10 rmse_steady_rad motor10)
+row_value("${json}" smoothed pd 10 link_rmse_steady_rad link10)
+row_value("${json}" smoothed pd 10 tip_rmse_steady_mm tip)
+micro(${motor10} motor10_u)
+micro(${link10} link10_u)
+micro(${tip} tip_u)
+math(EXPR motor12 "${motor10_u} * 12 / 10")
+check("pd smoothed j10: link ${link10} should exceed motor ${motor10} by 1.2x"
+      link10_u GREATER motor12)
+# tip [mm] / link [rad] in (0.2, 0.3) m, both scaled by 1e6: tip_u ≈ lever·1e3·link_u.
+math(EXPR lo "${link10_u} * 200")
+math(EXPR hi "${link10_u} * 300")
+check("pd smoothed: tip ${tip} mm not 0.2–0.3 m × joint 10's link error ${link10} rad"
+      tip_u GREATER lo AND tip_u LESS hi)
+check("pd smoothed: tip steady ${tip} mm outside 0.3–5 mm" tip_u GREATER 300000 AND tip_u LESS 5000000)
+
+# 2. Chirp with the default run lengths (adaptive longer than the others): every strategy's
+# measured window starts at the same reference time.
+run_bench(json --reference chirp --periods 2 --adaptive-periods 3 --period 1)
+string(JSON n LENGTH "${json}")
+math(EXPR last "${n} - 1")
+string(JSON from0 GET "${json}" 0 measured_from_s)
+foreach(i RANGE ${last})
+  string(JSON from GET "${json}" ${i} measured_from_s)
+  string(JSON s GET "${json}" ${i} strategy)
+  check("chirp: ${s} measured from t = ${from} s, the first row from ${from0} s"
+        from STREQUAL from0)
+endforeach()
+message(STATUS "bench_paper_short: ${n} chirp rows aligned at t = ${from0} s; pd tip ${tip} mm")
