@@ -39,11 +39,11 @@ function(row_value json variant strategy joint key out)
   message(FATAL_ERROR "no row ${variant} ${strategy} joint ${joint}")
 endfunction()
 
-# CMake's if() compares integers only: compare x·1e6 (µrad, µm) as integers.
+# if() compares real numbers, math() only integers: x·1e6 as an integer, for products.
+# Fixed-point input only (what %.9g prints for values above 1e-4).
 function(micro value out)
-  if(value MATCHES "e-")
-    set(${out} 0 PARENT_SCOPE)  # below 1e-6 of the unit
-    return()
+  if(value MATCHES "e")
+    message(FATAL_ERROR "micro(): ${value} is not fixed-point")
   endif()
   string(REGEX MATCH "^([0-9]+)(\\.([0-9]*))?" m "${value}")
   set(int ${CMAKE_MATCH_1})
@@ -57,7 +57,7 @@ endfunction()
 # 1. Square, 4 s (two measured periods), every strategy.
 run_bench(json --reference square --duration 4)
 string(JSON n LENGTH "${json}")
-check("square: expected 16 rows (2 variants x 4 strategies x 2 joints), got ${n}" n EQUAL 16)
+check("square: expected 28 rows (2 variants x 7 strategies x 2 joints), got ${n}" n EQUAL 28)
 math(EXPR last "${n} - 1")
 foreach(i RANGE ${last})
   foreach(c IN LISTS columns)
@@ -66,9 +66,7 @@ foreach(i RANGE ${last})
   endforeach()
   string(JSON tip GET "${json}" ${i} tip_rmse_mm)
   string(JSON tipmax GET "${json}" ${i} tip_max_mm)
-  micro(${tip} tip_u)
-  micro(${tipmax} tipmax_u)
-  check("row ${i}: tip max ${tipmax} < tip RMS ${tip}" tipmax_u GREATER_EQUAL tip_u)
+  check("row ${i}: tip max ${tipmax} < tip RMS ${tip}" tipmax GREATER_EQUAL tip)
 endforeach()
 
 # PD on the smoothed square: the instrument is further off than the motor (transmission
@@ -88,7 +86,29 @@ math(EXPR lo "${link10_u} * 200")
 math(EXPR hi "${link10_u} * 300")
 check("pd smoothed: tip ${tip} mm not 0.2–0.3 m × joint 10's link error ${link10} rad"
       tip_u GREATER lo AND tip_u LESS hi)
-check("pd smoothed: tip steady ${tip} mm outside 0.3–5 mm" tip_u GREATER 300000 AND tip_u LESS 5000000)
+check("pd smoothed: tip steady ${tip} mm outside 0.3–5 mm" tip GREATER 0.3 AND tip LESS 5)
+
+# Deflection shaping (measured on 4 s: ideal 4.7e-5 / 1.0e-4 rad, 0.013 mm; computed torque
+# shaped 1.1e-4 / 3.6e-4 rad, 0.029 mm; adaptive shaped, hardly learned yet, 1.1e-4 rad on j10):
+# the link follows θd an order of magnitude better than the paper's laws, the motor is off θd by
+# the deflection, and the ideal elastic-joint row is the floor.
+function(expect_below variant strategy joint key bound)
+  row_value("${json}" ${variant} ${strategy} ${joint} ${key} v)
+  check("${variant} ${strategy} j${joint}: ${key} = ${v}, expected < ${bound}" v LESS ${bound})
+endfunction()
+expect_below(smoothed ideal_elastic 10 link_rmse_steady_rad 1.5e-4)
+expect_below(smoothed ideal_elastic 11 link_rmse_steady_rad 3e-4)
+expect_below(smoothed ideal_elastic 10 tip_rmse_steady_mm 0.04)
+expect_below(smoothed computed_torque_deflection 10 link_rmse_steady_rad 3e-4)
+expect_below(smoothed computed_torque_deflection 11 link_rmse_steady_rad 8e-4)
+expect_below(smoothed computed_torque_deflection 10 tip_rmse_steady_mm 0.08)
+expect_below(smoothed adaptive_deflection 10 link_rmse_steady_rad 4e-4)
+row_value("${json}" smoothed computed_torque 10 link_rmse_steady_rad ct_link)
+check("computed torque j10 (paper's law): link ${ct_link} rad, expected > 2e-3 (deflection)"
+      ct_link GREATER 2e-3)
+row_value("${json}" smoothed computed_torque_deflection 10 rmse_steady_rad ctd_motor)
+check("shaped computed torque j10: motor ${ctd_motor} rad should be off θd by the deflection"
+      ctd_motor GREATER 1e-3)
 
 # 2. Chirp with the default run lengths (adaptive longer than the others): every strategy's
 # measured window starts at the same reference time.

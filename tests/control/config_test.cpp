@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace trocar::control {
@@ -47,6 +48,30 @@ TEST(ConfigTest, RejectsNonPositiveGainWithPathAndValue) {
   c = valid();
   c.joints[1].kp = std::nan("");
   EXPECT_NE(error_of(c).find("controller.joints[1].kp"), std::string::npos);
+}
+
+TEST(ConfigTest, RejectsNonPositiveOrNonFiniteStiffnessWithPathAndValue) {
+  auto c = valid();
+  c.joints[1].transmission = {true, 2.0, 6.4e-4};
+  EXPECT_EQ(error_of(c), "");
+  c.joints[1].transmission.stiffness = 0.0;
+  EXPECT_EQ(error_of(c),
+            "controller.joints[1].transmission.stiffness: 0 must be a finite number > 0");
+  c.joints[1].transmission.stiffness = -30.0;
+  EXPECT_EQ(error_of(c),
+            "controller.joints[1].transmission.stiffness: -30 must be a finite number > 0");
+  c.joints[1].transmission.stiffness = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(error_of(c),
+            "controller.joints[1].transmission.stiffness: inf must be a finite number > 0");
+  c.joints[1].transmission.stiffness = std::nan("");
+  EXPECT_NE(error_of(c).find("controller.joints[1].transmission.stiffness: nan"),
+            std::string::npos);
+  c.joints[1].transmission = {true, 2.0, -1.0};
+  EXPECT_EQ(error_of(c),
+            "controller.joints[1].transmission.damping: -1 must be a finite number >= 0");
+  // A rigid joint's unused stiffness is not checked.
+  c.joints[1].transmission = {false, 0.0, 0.0};
+  EXPECT_EQ(error_of(c), "");
 }
 
 TEST(ConfigTest, RejectsDelta3AboveTheoremBoundNamingDeltaHAndBound) {

@@ -228,5 +228,139 @@ TEST_F(ControllerTest, StepOfElevenJointsAllocatesNothing) {
   EXPECT_GE(probe.count(), 2u);
 }
 
+// The link side of one flexible joint with a closed-form inverse dynamics and derivatives: a
+// pendulum with viscous friction, τl = J·θ̈ + b·θ̇ + m·g·l·sin θ, on every joint of the model.
+class PendulumLinkModel : public DynamicsModel {
+ public:
+  static constexpr double kJ = 3.4e-3, kB = 0.002, kMgl = 0.2;
+  explicit PendulumLinkModel(int dof) : dof_(dof) {}
+  int dof() const noexcept override { return dof_; }
+  void inverse_dynamics(std::span<const double> q, std::span<const double> qd,
+                        std::span<const double> qdd, std::span<double> tau) noexcept override {
+    for (std::size_t i = 0; i < tau.size(); ++i) {
+      tau[i] = kJ * qdd[i] + kB * qd[i] + kMgl * std::sin(q[i]);
+    }
+  }
+
+ private:
+  int dof_;
+};
+
+ControllerConfig flexible_joint(ControlMode mode, bool compensation) {
+  ControllerConfig c = one_joint(mode);
+  c.deflection_compensation = compensation;
+  c.joints[0].transmission = {true, 30.0, 0.03};
+  return c;
+}
+
+// θd = A·sin(ωt) with its exact derivatives up to the snap.
+JointReference sine_reference(double t) {
+  const double a = 0.5, w = 2.0 * std::numbers::pi;
+  return {a * std::sin(w * t), a * w * std::cos(w * t), -a * w * w * std::sin(w * t),
+          -a * w * w * w * std::cos(w * t), a * w * w * w * w * std::sin(w * t)};
+}
+
+TEST_F(ControllerTest, DeflectionShapingMatchesTheClosedFormOnOneFlexibleJoint) {
+  PendulumLinkModel link(1);
+  Controller ctl(flexible_joint(ControlMode::kPd, true));
+  ctl.set_link_model(&link);
+  const double k = 30.0, c = 0.03 / 30.0;
+  std::vector<JointReference> ref(1);
+  std::vector<JointMeasurement> meas(1);
+  std::vector<JointCommand> cmd(1);
+  double worst[3] = {0, 0, 0}, peak[3] = {0, 0, 0};
+  for (int n = 0; n < 200; ++n) {
+    const double t = 0.005 * n;
+    ref[0] = sine_reference(t);
+    const JointReference& r = ref[0];
+    meas[0] = {r.position + 0.01, r.velocity};
+    ASSERT_EQ(ctl.step(ref, meas, cmd), StepStatus::kOk);
+    // Closed form: τl and its derivatives along θd, then K·δ + D·δ̇ = τl to first order in D/K.
+    using M = PendulumLinkModel;
+    const double tau = M::kJ * r.acceleration + M::kB * r.velocity + M::kMgl * std::sin(r.position);
+    const double tau1 =
+        M::kJ * r.jerk + M::kB * r.acceleration + M::kMgl * std::cos(r.position) * r.velocity;
+    const double tau2 = M::kJ * r.snap + M::kB * r.jerk +
+                        M::kMgl * (std::cos(r.position) * r.acceleration -
+                                   std::sin(r.position) * r.velocity * r.velocity);
+    const double expected[3] = {(tau - c * tau1) / k, (tau1 - c * tau2) / k, tau2 / k};
+    const double got[3] = {cmd[0].target_position - r.position, cmd[0].target_velocity - r.velocity,
+                           cmd[0].target_acceleration - r.acceleration};
+    for (int d = 0; d < 3; ++d) {
+      worst[d] = std::max(worst[d], std::abs(got[d] - expected[d]));
+      peak[d] = std::max(peak[d], std::abs(expected[d]));
+    }
+    EXPECT_NEAR(cmd[0].link_torque, tau, 1e-12);
+    // The PD acts on the shaped (motor-side) target.
+    EXPECT_NEAR(cmd[0].error, cmd[0].target_position - meas[0].position, 1e-15);
+    EXPECT_NEAR(cmd[0].pd_torque, 90.0 * cmd[0].error + 10.0 * cmd[0].error_rate, 1e-12);
+  }
+  // A 1 Hz, 0.5 rad sine: δ ≈ 1 mrad, δ̇ ≈ 7 mrad/s, δ̈ ≈ 0.04 rad/s² at their peaks; the
+  // central differences of the Taylor-expanded torque are exact to O(T²·ω²) (≈ 1e-5 relative).
+  EXPECT_GT(peak[0], 5e-4);
+  EXPECT_GT(peak[1], 4e-3);
+  EXPECT_GT(peak[2], 0.02);
+  EXPECT_LT(worst[0], 1e-5 * peak[0]);
+  EXPECT_LT(worst[1], 1e-4 * peak[1]);
+  EXPECT_LT(worst[2], 1e-4 * peak[2]);
+}
+
+TEST_F(ControllerTest, WithoutDeflectionCompensationTheMotorTracksTheReference) {
+  PendulumLinkModel link(1);
+  for (bool rigid : {false, true}) {
+    ControllerConfig cfg = flexible_joint(ControlMode::kAdaptive, !rigid);
+    if (rigid) cfg.joints[0].transmission = {};  // shaping on, but no flexible joint
+    if (!rigid) cfg.deflection_compensation = false;
+    Controller ctl(cfg);
+    ctl.set_link_model(&link);
+    std::vector<JointReference> ref{sine_reference(0.1)};
+    std::vector<JointMeasurement> meas{{0.2, 0.0}};
+    std::vector<JointCommand> cmd(1);
+    ctl.step(ref, meas, cmd);
+    EXPECT_EQ(cmd[0].target_position, ref[0].position);
+    EXPECT_EQ(cmd[0].target_velocity, ref[0].velocity);
+    EXPECT_EQ(cmd[0].target_acceleration, ref[0].acceleration);
+    EXPECT_EQ(cmd[0].link_torque, 0.0);
+    EXPECT_EQ(cmd[0].error, ref[0].position - 0.2);
+  }
+}
+
+TEST_F(ControllerTest, RejectsLinkModelOfWrongDof) {
+  PendulumLinkModel link(2);
+  Controller ctl(flexible_joint(ControlMode::kPd, true));
+  EXPECT_THROW(ctl.set_link_model(&link), ConfigError);
+}
+
+TEST_F(ControllerTest, ShapedStepOfElevenFlexibleJointsAllocatesNothing) {
+  ControllerConfig cfg;
+  cfg.mode = ControlMode::kAdaptive;
+  cfg.deflection_compensation = true;
+  for (int i = 0; i < 11; ++i) {
+    JointControllerConfig j;
+    j.name = "j" + std::to_string(i + 1);
+    j.drnn.seed = static_cast<std::uint64_t>(i + 1);
+    j.transmission = {true, 2.0 + i, 0.001};
+    cfg.joints.push_back(j);
+  }
+  Controller ctl(cfg);
+  PendulumLinkModel link(11);
+  ctl.set_link_model(&link);
+  std::vector<JointReference> ref(11);
+  std::vector<JointMeasurement> meas(11);
+  std::vector<JointCommand> cmd(11);
+  double checksum = 0.0;
+  testing::ScopedAllocationCounter counter;
+  for (int k = 0; k < 5000; ++k) {
+    for (std::size_t i = 0; i < 11; ++i) {
+      ref[i] = sine_reference(k * 1e-3 + static_cast<double>(i));
+      meas[i] = {0.9 * ref[i].position, 0.9 * ref[i].velocity};
+    }
+    ctl.step(ref, meas, cmd);
+    checksum += cmd[5].torque + cmd[5].target_position;
+  }
+  EXPECT_EQ(counter.count(), 0u);
+  EXPECT_TRUE(std::isfinite(checksum));
+}
+
 }  // namespace
 }  // namespace trocar::control

@@ -38,6 +38,13 @@ Controller::Controller(const ControllerConfig& config)
   qd_.assign(joints_.size(), 0.0);
   qdd_.assign(joints_.size(), 0.0);
   tau_.assign(joints_.size(), 0.0);
+  tau_minus_.assign(joints_.size(), 0.0);
+  tau_plus_.assign(joints_.size(), 0.0);
+  target_.assign(4 * joints_.size(), 0.0);
+  shaping_ = false;
+  if (config_.deflection_compensation) {
+    for (const auto& j : joints_) shaping_ = shaping_ || j.transmission.flexible;
+  }
 }
 
 void Controller::set_model(DynamicsModel* model) {
@@ -47,6 +54,73 @@ void Controller::set_model(DynamicsModel* model) {
                       " joints");
   }
   model_ = model;
+}
+
+void Controller::set_link_model(DynamicsModel* model) {
+  if (model != nullptr && model->dof() != joint_count()) {
+    throw ConfigError("link model: dof " + std::to_string(model->dof()) +
+                      " does not match the controller's " + std::to_string(joint_count()) +
+                      " joints");
+  }
+  link_model_ = model;
+}
+
+void Controller::deflection(const TransmissionConfig& t, double tau, double tau_rate,
+                            double tau_accel, double out[3]) noexcept {
+  // K·δ + D·δ̇ = τl. With δ = (τl − c·τ̇l)/K, c = D/K: K·δ + D·δ̇ = τl − c²·K·τ̈l, a residual of
+  // second order in the transmission's time constant c (1 ms and 0.3 ms on the arm's joints).
+  const double c = t.damping / t.stiffness;
+  out[0] = (tau - c * tau_rate) / t.stiffness;
+  out[1] = (tau_rate - c * tau_accel) / t.stiffness;
+  out[2] = tau_accel / t.stiffness;
+}
+
+void Controller::shape(std::span<const JointReference> reference) noexcept {
+  const std::size_t n = joints_.size();
+  bool finite = true;
+  for (std::size_t i = 0; i < n; ++i) {
+    const JointReference& r = reference[i];
+    target_[4 * i] = r.position;
+    target_[4 * i + 1] = r.velocity;
+    target_[4 * i + 2] = r.acceleration;
+    target_[4 * i + 3] = 0.0;
+    finite = finite && std::isfinite(r.position) && std::isfinite(r.velocity) &&
+             std::isfinite(r.acceleration) && std::isfinite(r.jerk) && std::isfinite(r.snap);
+  }
+  if (!shaping_ || link_model_ == nullptr || !finite) return;
+  // The link torque along the reference at t and, from its Taylor expansion to the snap, at t ± T:
+  // central differences give τ̇l and τ̈l to O(T²) for any model, gravity and friction included.
+  const double h = config_.period_s;
+  auto along = [&](double s) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const JointReference& r = reference[i];
+      const double dh = s * h;
+      q_[i] =
+          r.position +
+          dh * (r.velocity + dh / 2.0 * (r.acceleration + dh / 3.0 * (r.jerk + dh / 4.0 * r.snap)));
+      qd_[i] = r.velocity + dh * (r.acceleration + dh / 2.0 * (r.jerk + dh / 3.0 * r.snap));
+      qdd_[i] = r.acceleration + dh * (r.jerk + dh / 2.0 * r.snap);
+    }
+  };
+  along(1.0);
+  link_model_->inverse_dynamics(q_, qd_, qdd_, tau_plus_);
+  along(-1.0);
+  link_model_->inverse_dynamics(q_, qd_, qdd_, tau_minus_);
+  along(0.0);
+  link_model_->inverse_dynamics(q_, qd_, qdd_, tau_);
+  for (std::size_t i = 0; i < n; ++i) {
+    const TransmissionConfig& t = joints_[i].transmission;
+    if (!t.flexible) continue;
+    const double tau_rate = (tau_plus_[i] - tau_minus_[i]) / (2.0 * h);
+    const double tau_accel = (tau_plus_[i] - 2.0 * tau_[i] + tau_minus_[i]) / (h * h);
+    double d[3];
+    deflection(t, tau_[i], tau_rate, tau_accel, d);
+    if (!std::isfinite(d[0]) || !std::isfinite(d[1]) || !std::isfinite(d[2])) continue;
+    target_[4 * i] += d[0];
+    target_[4 * i + 1] += d[1];
+    target_[4 * i + 2] += d[2];
+    target_[4 * i + 3] = tau_[i];
+  }
 }
 
 void Controller::set_learning(bool on) noexcept {
@@ -77,6 +151,7 @@ StepStatus Controller::step(std::span<const JointReference> reference,
     return StepStatus::kSizeMismatch;
   }
   StepStatus status = StepStatus::kOk;
+  shape(reference);
   // First-order low-pass on the differentiated velocity (measured inputs only).
   const double dt = config_.period_s;
 
@@ -107,9 +182,16 @@ StepStatus Controller::step(std::span<const JointReference> reference,
     }
     hist.last_velocity = y.velocity;
 
+    // The motor-side target: the reference, or with deflection shaping the reference plus the
+    // deflection that carries the predicted link torque.
+    c.target_position = target_[4 * i];
+    c.target_velocity = target_[4 * i + 1];
+    c.target_acceleration = target_[4 * i + 2];
+    c.link_torque = target_[4 * i + 3];
+
     // eq 14 without N: the PD law, also ε_i = kp·e + kd·ė of eq 19 (the training signal).
-    c.error = r.position - y.position;
-    c.error_rate = r.velocity - y.velocity;
+    c.error = c.target_position - y.position;
+    c.error_rate = c.target_velocity - y.velocity;
     c.pd_torque = jc.kp * c.error + jc.kd * c.error_rate;
     c.torque = c.pd_torque;
 
@@ -117,9 +199,10 @@ StepStatus Controller::step(std::span<const JointReference> reference,
       const DrnnConfig& dc = jc.drnn;
       double* x = inputs_.data();
       if (dc.inputs == NetworkInputs::kDesired) {
-        x[0] = r.position / dc.position_scale;
-        x[1] = r.velocity / dc.velocity_scale;
-        x[2] = r.acceleration / dc.acceleration_scale;
+        // The motor's desired trajectory (with shaping, the one the motor must follow).
+        x[0] = c.target_position / dc.position_scale;
+        x[1] = c.target_velocity / dc.velocity_scale;
+        x[2] = c.target_acceleration / dc.acceleration_scale;
       } else {
         x[0] = y.position / dc.position_scale;  // eq 23: [x1, x2, x3] = [θ, θ̇, θ̈]
         x[1] = y.velocity / dc.velocity_scale;
@@ -164,7 +247,7 @@ StepStatus Controller::step(std::span<const JointReference> reference,
       q_[i] = measurement[i].position;
       qd_[i] = measurement[i].velocity;
       // eq 3: u = θ̈d + Kv·ė + Kw·e
-      qdd_[i] = r.acceleration + jc.kv * c.error_rate + jc.kw * c.error;
+      qdd_[i] = c.target_acceleration + jc.kv * c.error_rate + jc.kw * c.error;
     }
     if (ok) {
       // eq 2: U = D̂(θ)·u + B̂(θ,θ̇)·θ̇ + Ĝ(θ) — the model's inverse dynamics at θ̈ = u.

@@ -44,7 +44,8 @@ void RigidModelAdapter::inverse_dynamics(std::span<const double> q, std::span<co
     double t = tau_[static_cast<Eigen::Index>(order_[i])];
     if (options_.rotor_inertia) t += rotor_[i] * qdd[i];
     if (options_.friction) {
-      t += friction_torque(link_friction_[i], qd[i]) + friction_torque(motor_friction_[i], qd[i]);
+      t += friction_torque(link_friction_[i], qd[i]);
+      if (options_.motor_friction) t += friction_torque(motor_friction_[i], qd[i]);
     }
     tau[i] = t;
   }

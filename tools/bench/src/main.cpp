@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
   CLI::App* paper =
       app.add_subcommand("paper", "Table 2 / Figures 8–23 of the paper, and the baselines");
   std::string plant_file, reference = "all", strategy = "all", plot_dir, timing = "sampled";
-  double amplitude = 0.5, period = 2.0, duration = 0.0, prefilter = 25.0;
+  double amplitude = 0.5, period = 2.0, duration = 0.0, prefilter = 25.0, stiffness_scale = 1.0;
   int adaptive_periods = 20, periods = 6;
   unsigned jobs = std::clamp(std::thread::hardware_concurrency(), 1u, 2u);
   std::uint64_t seed = 1;
@@ -85,8 +85,18 @@ int main(int argc, char** argv) {
   paper->add_option("--prefilter", prefilter, "ω of the smoothing prefilter ω⁴/(s+ω)⁴ [rad/s]")
       ->check(CLI::Range(0.1, 1000.0));
   paper->add_option("--seed", seed, "seed of the network weights (and sensor noise)");
-  paper->add_option("--strategy", strategy, "pd|pd_adaptive_gains|adaptive|computed_torque|all")
-      ->check(CLI::IsMember({"pd", "pd_adaptive_gains", "adaptive", "computed_torque", "all"}));
+  paper
+      ->add_option("--strategy", strategy,
+                   "pd|pd_adaptive_gains|adaptive|computed_torque|adaptive_deflection|"
+                   "computed_torque_deflection|ideal_elastic|all")
+      ->check(CLI::IsMember({"pd", "pd_adaptive_gains", "adaptive", "computed_torque",
+                             "adaptive_deflection", "computed_torque_deflection", "ideal_elastic",
+                             "all"}));
+  paper
+      ->add_option("--stiffness-scale", stiffness_scale,
+                   "transmission stiffness the deflection-shaped strategies are configured with, "
+                   "relative to the plant's (ideal_elastic always knows the plant)")
+      ->check(CLI::Range(0.1, 10.0));
   paper->add_flag("--json", json, "print JSON rows instead of the Markdown table");
   paper->add_option("--plot", plot_dir, "write CSV files and gnuplot PNG figures into DIR");
   try {
@@ -128,8 +138,7 @@ int main(int argc, char** argv) {
   }
   std::vector<bench::Strategy> strategies;
   if (strategy == "all") {
-    strategies = {bench::Strategy::kPd, bench::Strategy::kPdAdaptiveGains,
-                  bench::Strategy::kAdaptive, bench::Strategy::kComputedTorque};
+    strategies.assign(std::begin(bench::kAllStrategies), std::end(bench::kAllStrategies));
   } else {
     bench::Strategy s{};
     bench::parse(strategy, s);
@@ -150,14 +159,14 @@ int main(int argc, char** argv) {
         spec.reference.prefilter_omega = prefilter;
         spec.reference.timing = ref_timing;
         spec.strategy = s;
-        // Only the adaptive strategy learns, so only it gets learning time; the others are
+        // Only the adaptive strategies learn, so only they get learning time; the others are
         // periodic after the first period (their steady rows do not change with the length).
-        spec.duration = duration > 0.0
-                            ? duration
-                            : static_cast<double>(s == bench::Strategy::kAdaptive ? adaptive_periods
-                                                                                  : periods) *
-                                  period;
+        spec.duration =
+            duration > 0.0
+                ? duration
+                : static_cast<double>(bench::learns(s) ? adaptive_periods : periods) * period;
         spec.seed = seed;
+        spec.stiffness_scale = stiffness_scale;
         specs.push_back(spec);
       }
     }
@@ -178,7 +187,8 @@ int main(int argc, char** argv) {
     // Every controller configuration is checked up front, so a refusal is a usage error
     // reported before any work (and never from inside a worker thread).
     for (const bench::ScenarioSpec& spec : specs) {
-      control::validate(bench::controller_config(spec.strategy, pc, spec.seed));
+      control::validate(
+          bench::controller_config(spec.strategy, pc, spec.seed, spec.stiffness_scale));
     }
   } catch (const control::ConfigError& e) {
     std::cerr << "trocar-bench: controller configuration refused: " << e.what() << "\n";

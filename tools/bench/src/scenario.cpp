@@ -19,13 +19,22 @@ const char* to_string(Strategy s) noexcept {
       return "adaptive";
     case Strategy::kComputedTorque:
       return "computed_torque";
+    case Strategy::kAdaptiveDeflection:
+      return "adaptive_deflection";
+    case Strategy::kComputedTorqueDeflection:
+      return "computed_torque_deflection";
+    case Strategy::kIdealElastic:
+      return "ideal_elastic";
   }
   return "?";
 }
 
+bool learns(Strategy s) noexcept {
+  return s == Strategy::kAdaptive || s == Strategy::kAdaptiveDeflection;
+}
+
 bool parse(const std::string& text, Strategy& out) noexcept {
-  for (Strategy s : {Strategy::kPd, Strategy::kPdAdaptiveGains, Strategy::kAdaptive,
-                     Strategy::kComputedTorque}) {
+  for (Strategy s : kAllStrategies) {
     if (text == to_string(s)) {
       out = s;
       return true;
@@ -35,7 +44,7 @@ bool parse(const std::string& text, Strategy& out) noexcept {
 }
 
 control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig& plant,
-                                            std::uint64_t seed) {
+                                            std::uint64_t seed, double stiffness_scale) {
   control::ControllerConfig c;
   c.period_s = plant.integration.control_period;
   c.learning = true;
@@ -46,15 +55,21 @@ control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig
   switch (s) {
     case Strategy::kPd:
     case Strategy::kPdAdaptiveGains:
+    case Strategy::kIdealElastic:
       c.mode = control::ControlMode::kPd;
       break;
     case Strategy::kAdaptive:
+    case Strategy::kAdaptiveDeflection:
       c.mode = control::ControlMode::kAdaptive;
       break;
     case Strategy::kComputedTorque:
+    case Strategy::kComputedTorqueDeflection:
       c.mode = control::ControlMode::kComputedTorque;
       break;
   }
+  c.deflection_compensation = s == Strategy::kAdaptiveDeflection ||
+                              s == Strategy::kComputedTorqueDeflection ||
+                              s == Strategy::kIdealElastic;
   for (std::size_t i = 0; i < plant.scenario.tracked.size(); ++i) {
     control::JointControllerConfig j;
     j.name = "j" + std::to_string(plant.scenario.tracked[i]);
@@ -79,6 +94,15 @@ control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig
     j.drnn.delta3 = 0.19;
     j.drnn.output_limit = 5.0;
     j.drnn.seed = seed + i;
+    const plant::TransmissionConfig& t =
+        plant.joints[static_cast<std::size_t>(plant.scenario.tracked[i] - 1)].transmission;
+    if (t.flexible) {
+      j.transmission.flexible = true;
+      // The ideal row knows the plant exactly; the others use the configured stiffness.
+      j.transmission.stiffness =
+          t.stiffness * (s == Strategy::kIdealElastic ? 1.0 : stiffness_scale);
+      j.transmission.damping = t.damping;
+    }
     c.joints.push_back(j);
   }
   return c;
@@ -97,9 +121,23 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
     rc.phase += 0.25 * static_cast<double>(i);  // joint 11 lags by a quarter period
     refs.emplace_back(rc, dt);
   }
-  control::Controller controller(controller_config(spec.strategy, pc, spec.seed));
+  control::Controller controller(
+      controller_config(spec.strategy, pc, spec.seed, spec.stiffness_scale));
   plant::RigidModelAdapter model(pc);
-  if (spec.strategy == Strategy::kComputedTorque) controller.set_model(&model);
+  plant::RigidModelAdapter link_model(pc, plant::link_side_model());
+  if (spec.strategy == Strategy::kComputedTorque ||
+      spec.strategy == Strategy::kComputedTorqueDeflection) {
+    controller.set_model(&model);
+  }
+  controller.set_link_model(&link_model);
+  // The ideal row's feedforward: the plant's own motor side (rotor inertia, gearbox friction).
+  std::vector<double> rotor(n);
+  std::vector<plant::FrictionConfig> gearbox(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const plant::JointConfig& jc = pc.joints[static_cast<std::size_t>(pc.scenario.tracked[i] - 1)];
+    rotor[i] = jc.motor.inertia;
+    gearbox[i] = jc.motor.friction;
+  }
 
   // Tool tip: the same chain as the plant's, evaluated at the desired angles.
   const plant::RigidBodyModel& chain = plant.model();
@@ -127,7 +165,7 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
   for (long k = 0; k < steps; ++k) {
     for (std::size_t i = 0; i < n; ++i) {
       const ReferenceSample s = refs[i].next();
-      r[i] = {s.position, s.velocity, s.acceleration};
+      r[i] = {s.position, s.velocity, s.acceleration, s.jerk, s.snap};
       y[i] = {plant.measured_position(static_cast<int>(i)),
               plant.measured_velocity(static_cast<int>(i))};
     }
@@ -175,6 +213,12 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
     if (controller.step(r, y, cmd) != control::StepStatus::kOk) ++res.faults;
     for (std::size_t i = 0; i < n; ++i) {
       u[i] = cmd[i].torque;
+      if (spec.strategy == Strategy::kIdealElastic) {
+        // Spong's motor equation along the shaped target: Jm·θ̈*d + Fm(θ̇*d) + K·δ + D·δ̇, the
+        // last two being the predicted link torque.
+        u[i] += rotor[i] * cmd[i].target_acceleration +
+                plant::friction_torque(gearbox[i], cmd[i].target_velocity) + cmd[i].link_torque;
+      }
       if ((cmd[i].flags & control::kFlagNnClamped) != 0) ++clamped[i];
     }
     if (plant.step(u) == plant::PlantStatus::kSaturated) ++res.saturated_ticks;

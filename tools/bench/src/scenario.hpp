@@ -21,7 +21,28 @@ using reference::Shape;
 using reference::to_string;
 using reference::Variant;
 
-enum class Strategy { kPd, kPdAdaptiveGains, kAdaptive, kComputedTorque };
+/// The paper's laws (motor side) and their deflection-shaped forms (instrument side).
+enum class Strategy {
+  kPd,
+  kPdAdaptiveGains,
+  kAdaptive,
+  kComputedTorque,
+  kAdaptiveDeflection,        ///< adaptive with deflection shaping (link model, configured K)
+  kComputedTorqueDeflection,  ///< computed torque with deflection shaping
+  /// The floor: the plant's own elastic-joint model as exact feedforward (motor target from the
+  /// link trajectory, torque Jm·θ̈*d + Fm(θ̇*d) + τl) plus the adaptive strategy's PD.
+  kIdealElastic,
+};
+/// Every strategy, in table order.
+inline constexpr Strategy kAllStrategies[] = {Strategy::kPd,
+                                              Strategy::kPdAdaptiveGains,
+                                              Strategy::kAdaptive,
+                                              Strategy::kComputedTorque,
+                                              Strategy::kAdaptiveDeflection,
+                                              Strategy::kComputedTorqueDeflection,
+                                              Strategy::kIdealElastic};
+/// Strategies that learn (and get the longer run).
+bool learns(Strategy s) noexcept;
 const char* to_string(Strategy s) noexcept;
 bool parse(const std::string& text, Strategy& out) noexcept;
 
@@ -52,6 +73,8 @@ struct ScenarioSpec {
   Strategy strategy = Strategy::kPd;
   double duration = 12.0;
   std::uint64_t seed = 1;
+  /// Configured transmission stiffness / the plant's (deflection-shaped strategies).
+  double stiffness_scale = 1.0;
 };
 
 /// One sampled row of a trace (for --plot).
@@ -73,7 +96,7 @@ struct ScenarioResult {
 
 /// The controller configuration of a strategy (gains of section 4, the bench's DRNN).
 control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig& plant,
-                                            std::uint64_t seed);
+                                            std::uint64_t seed, double stiffness_scale = 1.0);
 
 /// Runs one scenario. `trace_every` > 0 records every n-th tick.
 ScenarioResult run_scenario(const plant::PlantConfig& plant, const ScenarioSpec& spec,

@@ -50,6 +50,15 @@ struct DrnnConfig {
   std::uint64_t seed = 1;             ///< seed of the initial weights (deterministic).
 };
 
+/// The compliant transmission of a flexible joint (Spong, eqs 6–9): the link feels
+/// K·(θm − θ) + D·(θ̇m − θ̇). Used by deflection shaping (ControllerConfig::deflection_compensation)
+/// to put the motor where the link must be plus the deflection that carries the link's torque.
+struct TransmissionConfig {
+  bool flexible = false;   ///< false: rigid (the motor angle is the link angle; no shaping)
+  double stiffness = 0.0;  ///< K [N·m/rad]; must be finite and > 0 on a flexible joint
+  double damping = 0.0;    ///< D [N·m·s/rad]; finite and >= 0
+};
+
 /// One joint's control law parameters.
 struct JointControllerConfig {
   std::string name;
@@ -58,6 +67,7 @@ struct JointControllerConfig {
   double kw = 400.0;  ///< computed-torque position gain (eq 3) [1/s²].
   double kv = 40.0;   ///< computed-torque velocity gain (eq 3) [1/s].
   DrnnConfig drnn;
+  TransmissionConfig transmission;
 };
 
 /// A controller for n joints.
@@ -65,6 +75,11 @@ struct ControllerConfig {
   double period_s = 0.001;  ///< control period; used by the measured-acceleration estimate.
   ControlMode mode = ControlMode::kAdaptive;
   bool learning = true;  ///< online learning on at start (adaptive mode).
+  /// Deflection shaping: on flexible joints the motor-side target is θd plus the deflection that
+  /// carries the predicted link torque (from the link model, Controller::set_link_model), with
+  /// consistent velocity and acceleration, so the link (the instrument) follows θd. false: the
+  /// paper's law, the motor follows θd.
+  bool deflection_compensation = false;
   std::vector<JointControllerConfig> joints;
 };
 

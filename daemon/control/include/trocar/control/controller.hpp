@@ -18,6 +18,10 @@ struct JointReference {
   double position = 0.0;
   double velocity = 0.0;
   double acceleration = 0.0;
+  /// Third and fourth derivatives (0 if the source has none); deflection shaping uses them for
+  /// the rate and acceleration of the predicted link torque.
+  double jerk = 0.0;
+  double snap = 0.0;
 };
 
 /// Measured state of one joint at this tick (the motor side of a flexible joint).
@@ -41,9 +45,15 @@ struct JointCommand {
   double pd_torque = 0.0;     ///< kp·e + kd·ė (also ε, the training signal).
   double nn_torque = 0.0;     ///< N (0 unless adaptive).
   double model_torque = 0.0;  ///< computed torque U (0 unless computed_torque).
-  double error = 0.0;         ///< e = θd − θ.
-  double error_rate = 0.0;    ///< ė = θ̇d − θ̇.
-  EffectiveRates rates;       ///< learning rates applied this step.
+  double error = 0.0;         ///< e = θ*d − θ (motor side).
+  double error_rate = 0.0;    ///< ė = θ̇*d − θ̇.
+  /// θ*d, θ̇*d, θ̈*d: the motor-side target the law tracked. The reference itself, or with
+  /// deflection shaping θd + δ, θ̇d + δ̇, θ̈d + δ̈.
+  double target_position = 0.0;
+  double target_velocity = 0.0;
+  double target_acceleration = 0.0;
+  double link_torque = 0.0;  ///< predicted link-side torque τl behind δ (0 without shaping).
+  EffectiveRates rates;      ///< learning rates applied this step.
   std::uint32_t flags = kFlagNone;
 };
 
@@ -92,6 +102,18 @@ class Controller {
   /// @throws ConfigError if the model's dof() differs from joint_count().
   void set_model(DynamicsModel* model);
 
+  /// The link-side model of deflection shaping: its inverse dynamics give the torque the link
+  /// needs (link inertia, gravity, link friction; no rotor, no gearbox) along the reference. Not
+  /// owned; nullptr (the default) turns shaping off. Same dof() rule as set_model().
+  /// @throws ConfigError if the model's dof() differs from joint_count().
+  void set_link_model(DynamicsModel* model);
+
+  /// Deflection δ, δ̇, δ̈ of one joint for a predicted link torque τl and its first two time
+  /// derivatives: the solution of K·δ + D·δ̇ = τl to first order in D/K,
+  /// δ = (τl − (D/K)·τ̇l)/K, δ̇ = (τ̇l − (D/K)·τ̈l)/K, δ̈ = τ̈l/K. RT-safe.
+  static void deflection(const TransmissionConfig& t, double tau, double tau_rate, double tau_accel,
+                         double out[3]) noexcept;
+
   [[nodiscard]] int joint_count() const noexcept { return static_cast<int>(joints_.size()); }
   [[nodiscard]] const ControllerConfig& config() const noexcept { return config_; }
   [[nodiscard]] Drnn& network(int joint) noexcept {
@@ -117,8 +139,14 @@ class Controller {
   std::vector<double> inputs_;         // inputs_ scratch, max inputs of any joint
   std::vector<double> training_gain_;  // 1 per joint; ≠ 1 only under poison_training_for_test()
   DynamicsModel* model_ = nullptr;
+  DynamicsModel* link_model_ = nullptr;
+  bool shaping_ = false;  // deflection_compensation and some joint flexible
   // computed-torque workspace
   std::vector<double> q_, qd_, qdd_, tau_;
+  // deflection-shaping workspace: the link torque at t − T, t, t + T, and the shaped targets
+  std::vector<double> tau_minus_, tau_plus_, target_;
+
+  void shape(std::span<const JointReference> reference) noexcept;
 };
 
 }  // namespace trocar::control

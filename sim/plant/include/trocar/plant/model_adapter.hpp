@@ -20,7 +20,19 @@ namespace trocar::plant {
 struct ModelAdapterOptions {
   bool friction = true;       ///< include F̂ (viscous + smooth Coulomb + Stribeck, motor + link)
   bool rotor_inertia = true;  ///< add the reflected rotor inertia to D̂'s diagonal
+  /// include the gearbox (motor-side) friction in F̂. With `rotor_inertia` and this false, the
+  /// model is the link side alone: the torque a flexible joint's spring must carry.
+  bool motor_friction = true;
 };
+
+/// The link-side model of the plant's tracked joints (no rotor, no gearbox friction): what
+/// control::Controller::set_link_model() needs for deflection shaping.
+inline ModelAdapterOptions link_side_model() {
+  ModelAdapterOptions o;
+  o.rotor_inertia = false;
+  o.motor_friction = false;
+  return o;
+}
 
 /// trocar::control::DynamicsModel over the plant's tracked joints (in scenario.tracked order).
 class RigidModelAdapter final : public trocar::control::DynamicsModel {
