@@ -305,6 +305,46 @@ TEST_F(ControllerTest, DeflectionShapingMatchesTheClosedFormOnOneFlexibleJoint) 
   EXPECT_LT(worst[2], 1e-4 * peak[2]);
 }
 
+TEST_F(ControllerTest, SampledDeflectionShapingMatchesTheTickMeansOfTheClosedForm) {
+  // With a sampled reference (θ̇d the mean over the last tick, θ̈d the mean over the coming one)
+  // the shaping evaluates τl at the tick itself and hands δ̇ over as the mean over the last tick.
+  PendulumLinkModel link(1);
+  ControllerConfig cfg = flexible_joint(ControlMode::kPd, true);
+  cfg.sampled_reference = true;
+  Controller ctl(cfg);
+  ctl.set_link_model(&link);
+  const double k = 30.0, c = 0.03 / 30.0, T = cfg.period_s;
+  using M = PendulumLinkModel;
+  auto delta = [&](double t) {  // closed-form δ at the instant t
+    const JointReference r = sine_reference(t);
+    const double tau = M::kJ * r.acceleration + M::kB * r.velocity + M::kMgl * std::sin(r.position);
+    const double tau1 =
+        M::kJ * r.jerk + M::kB * r.acceleration + M::kMgl * std::cos(r.position) * r.velocity;
+    return (tau - c * tau1) / k;
+  };
+  std::vector<JointReference> ref(1);
+  std::vector<JointMeasurement> meas(1);
+  std::vector<JointCommand> cmd(1);
+  double worst_p = 0.0, worst_v = 0.0, peak_v = 0.0;
+  for (int n = 1; n < 200; ++n) {
+    const double t = 0.005 * n;
+    JointReference r = sine_reference(t);
+    r.velocity = (r.position - sine_reference(t - T).position) / T;
+    r.acceleration = (sine_reference(t + T).velocity - sine_reference(t).velocity) / T;
+    ref[0] = r;
+    meas[0] = {r.position, r.velocity};
+    ASSERT_EQ(ctl.step(ref, meas, cmd), StepStatus::kOk);
+    const double mean_rate = (delta(t) - delta(t - T)) / T;
+    worst_p = std::max(worst_p, std::abs(cmd[0].target_position - r.position - delta(t)));
+    worst_v = std::max(worst_v, std::abs(cmd[0].target_velocity - r.velocity - mean_rate));
+    peak_v = std::max(peak_v, std::abs(mean_rate));
+  }
+  EXPECT_LT(worst_p, 1e-8);  // δ ≈ 1 mrad: 1e-5 relative
+  EXPECT_LT(worst_v, 1e-3 * peak_v);
+  // Read as instantaneous, the same samples put δ̇ half a tick late: 1e-2 relative at 1 Hz.
+  EXPECT_GT(peak_v, 4e-3);
+}
+
 TEST_F(ControllerTest, WithoutDeflectionCompensationTheMotorTracksTheReference) {
   PendulumLinkModel link(1);
   for (bool rigid : {false, true}) {

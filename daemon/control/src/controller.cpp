@@ -91,15 +91,19 @@ void Controller::shape(std::span<const JointReference> reference) noexcept {
   // The link torque along the reference at t and, from its Taylor expansion to the snap, at t ± T:
   // central differences give τ̇l and τ̈l to O(T²) for any model, gravity and friction included.
   const double h = config_.period_s;
+  // Sampled timing: v̄ = mean over [k−1, k] ≈ v(k) − (T/2)·a(k) + (T²/6)·j, ā = mean over [k, k+1]
+  // ≈ a(k) + (T/2)·j + (T²/6)·s; back to the instant k (to O(T³)).
+  const bool sampled = config_.sampled_reference;
   auto along = [&](double s) {
     for (std::size_t i = 0; i < n; ++i) {
       const JointReference& r = reference[i];
+      const double a =
+          sampled ? r.acceleration - h / 2.0 * r.jerk - h * h / 6.0 * r.snap : r.acceleration;
+      const double v = sampled ? r.velocity + h / 2.0 * a - h * h / 6.0 * r.jerk : r.velocity;
       const double dh = s * h;
-      q_[i] =
-          r.position +
-          dh * (r.velocity + dh / 2.0 * (r.acceleration + dh / 3.0 * (r.jerk + dh / 4.0 * r.snap)));
-      qd_[i] = r.velocity + dh * (r.acceleration + dh / 2.0 * (r.jerk + dh / 3.0 * r.snap));
-      qdd_[i] = r.acceleration + dh * (r.jerk + dh / 2.0 * r.snap);
+      q_[i] = r.position + dh * (v + dh / 2.0 * (a + dh / 3.0 * (r.jerk + dh / 4.0 * r.snap)));
+      qd_[i] = v + dh * (a + dh / 2.0 * (r.jerk + dh / 3.0 * r.snap));
+      qdd_[i] = a + dh * (r.jerk + dh / 2.0 * r.snap);
     }
   };
   along(1.0);
@@ -115,6 +119,8 @@ void Controller::shape(std::span<const JointReference> reference) noexcept {
     const double tau_accel = (tau_plus_[i] - 2.0 * tau_[i] + tau_minus_[i]) / (h * h);
     double d[3];
     deflection(t, tau_[i], tau_rate, tau_accel, d);
+    // δ̇ as the reference's velocity: the mean over the last tick (to O(T²)).
+    if (sampled) d[1] -= h / 2.0 * d[2];
     if (!std::isfinite(d[0]) || !std::isfinite(d[1]) || !std::isfinite(d[2])) continue;
     target_[4 * i] += d[0];
     target_[4 * i + 1] += d[1];

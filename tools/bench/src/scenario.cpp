@@ -121,8 +121,12 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
     rc.phase += 0.25 * static_cast<double>(i);  // joint 11 lags by a quarter period
     refs.emplace_back(rc, dt);
   }
-  control::Controller controller(
-      controller_config(spec.strategy, pc, spec.seed, spec.stiffness_scale));
+  control::ControllerConfig cc =
+      controller_config(spec.strategy, pc, spec.seed, spec.stiffness_scale);
+  // What the reference hands over (a raw signal's derivatives are always instantaneous).
+  cc.sampled_reference = spec.reference.variant == Variant::kSmoothed &&
+                         spec.reference.timing == reference::Timing::kSampled;
+  control::Controller controller(cc);
   plant::RigidModelAdapter model(pc);
   plant::RigidModelAdapter link_model(pc, plant::link_side_model());
   if (spec.strategy == Strategy::kComputedTorque ||

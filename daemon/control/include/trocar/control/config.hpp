@@ -80,6 +80,11 @@ struct ControllerConfig {
   /// consistent velocity and acceleration, so the link (the instrument) follows θd. false: the
   /// paper's law, the motor follows θd.
   bool deflection_compensation = false;
+  /// The reference's velocity is the mean over the last tick and its acceleration the mean over
+  /// the coming tick (reference_timing `sampled`); jerk and snap are instantaneous. Deflection
+  /// shaping then evaluates the link torque at the tick's instant and hands δ̇, δ̈ over in the
+  /// same sampled sense, so the PD compares like with like.
+  bool sampled_reference = false;
   std::vector<JointControllerConfig> joints;
 };
 
