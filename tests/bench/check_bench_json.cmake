@@ -20,7 +20,8 @@ endfunction()
 # Every column of the Markdown table, per row.
 set(columns rmse_rad rmse_steady_rad max_abs_error_rad peak_torque_nm link_rmse_rad
   link_rmse_steady_rad link_max_abs_error_rad tip_rmse_mm tip_rmse_steady_mm tip_max_mm
-  nn_clamped_ticks saturated_ticks degraded_ticks duration_s measured_from_s)
+  nn_clamped_ticks learning_held_ticks max_abs_w3 saturated_ticks degraded_ticks duration_s
+  measured_from_s)
 
 # Row lookup: the value of `key` in the row of (variant, strategy, joint).
 function(row_value json variant strategy joint key out)
@@ -103,6 +104,16 @@ expect_below(smoothed computed_torque_deflection 10 link_rmse_steady_rad 3e-4)
 expect_below(smoothed computed_torque_deflection 11 link_rmse_steady_rad 8e-4)
 expect_below(smoothed computed_torque_deflection 10 tip_rmse_steady_mm 0.08)
 expect_below(smoothed adaptive_deflection 10 link_rmse_steady_rad 4e-4)
+# Anti-windup (adaptive_deflection): on the raw square the drives saturate; the paper's law
+# winds ω(3) up to hundreds (4 s: 770 / 1790), training on the deliverable torque keeps it ≈ 1.7.
+row_value("${json}" raw adaptive 11 max_abs_w3 w3_paper)
+check("raw adaptive j11: max |w3| ${w3_paper}, expected the paper's law to wind up (> 50)"
+      w3_paper GREATER 50)
+expect_below(raw adaptive_deflection 10 max_abs_w3 10)
+expect_below(raw adaptive_deflection 11 max_abs_w3 10)
+row_value("${json}" raw adaptive_deflection 11 learning_held_ticks held)
+check("raw adaptive_deflection j11: anti-windup held learning on ${held} ticks, expected > 100"
+      held GREATER 100)
 row_value("${json}" smoothed computed_torque 10 link_rmse_steady_rad ct_link)
 check("computed torque j10 (paper's law): link ${ct_link} rad, expected > 2e-3 (deflection)"
       ct_link GREATER 2e-3)

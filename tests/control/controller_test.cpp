@@ -365,6 +365,32 @@ TEST_F(ControllerTest, WithoutDeflectionCompensationTheMotorTracksTheReference) 
   }
 }
 
+TEST_F(ControllerTest, AntiWindupTrainsOnTheTorqueTheDriveCouldDeliver) {
+  for (bool anti_windup : {false, true}) {
+    ControllerConfig cfg = one_joint(ControlMode::kAdaptive);
+    cfg.anti_windup = anti_windup;
+    cfg.joints[0].torque_limit = 2.0;
+    Controller ctl(cfg);
+    std::vector<JointReference> ref{{0.1, 0.0, 0.0}};
+    std::vector<JointMeasurement> meas{{0.0, 0.0}};
+    std::vector<JointCommand> cmd(1);
+    ctl.step(ref, meas, cmd);  // PD torque 90·0.1 = 9 N·m > 2 N·m; N starts at 0
+    EXPECT_DOUBLE_EQ(cmd[0].pd_torque, 9.0);
+    if (anti_windup) {
+      EXPECT_DOUBLE_EQ(cmd[0].training_signal, 2.0 - cmd[0].nn_torque);
+      EXPECT_NE(cmd[0].flags & kFlagLearningHeld, 0u);
+    } else {
+      EXPECT_DOUBLE_EQ(cmd[0].training_signal, 9.0);  // the paper's law: ε as it is
+      EXPECT_EQ(cmd[0].flags & kFlagLearningHeld, 0u);
+    }
+    // Within the limit nothing is cut.
+    ref[0].position = 0.01;
+    ctl.step(ref, meas, cmd);
+    EXPECT_DOUBLE_EQ(cmd[0].training_signal, cmd[0].pd_torque);
+    EXPECT_EQ(cmd[0].flags & kFlagLearningHeld, 0u);
+  }
+}
+
 TEST_F(ControllerTest, RejectsLinkModelOfWrongDof) {
   PendulumLinkModel link(2);
   Controller ctl(flexible_joint(ControlMode::kPd, true));

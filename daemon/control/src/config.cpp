@@ -81,6 +81,7 @@ void validate(const ControllerConfig& c, const std::string& path) {
     require_positive(jp + ".kw", j.kw);
     require_positive(jp + ".kv", j.kv);
     validate(j.drnn, jp + ".drnn");
+    require_non_negative(jp + ".torque_limit", j.torque_limit);
     if (j.transmission.flexible) {
       require_positive(jp + ".transmission.stiffness", j.transmission.stiffness);
       require_non_negative(jp + ".transmission.damping", j.transmission.damping);

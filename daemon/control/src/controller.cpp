@@ -219,7 +219,21 @@ StepStatus Controller::step(std::span<const JointReference> reference,
       if (!net.tripped()) {
         // eqs 26–32 with ε = PD torque (feedback-error learning); the gain is 1 except under the
         // fault matrix's poisoned-training test hook.
-        net.learn(c.pd_torque * training_gain_[i]);
+        double eps = c.pd_torque;
+        if (config_.anti_windup) {
+          // Train on what the actuator could deliver: beyond the drive's limit the PD torque is
+          // not applied, and learning from it would wind the network up.
+          if (jc.torque_limit > 0.0) {
+            eps = std::clamp(nn + c.pd_torque, -jc.torque_limit, jc.torque_limit) - nn;
+          }
+          // Past its own clamp the network's output has no effect: do not push it further.
+          if (std::abs(net.raw_output()) > dc.output_limit && eps * net.raw_output() > 0.0) {
+            eps = 0.0;
+          }
+          if (eps != c.pd_torque) c.flags |= kFlagLearningHeld;
+        }
+        c.training_signal = eps * training_gain_[i];
+        net.learn(c.training_signal);
         c.rates = net.rates();
       }
       if (net.tripped()) {

@@ -52,7 +52,7 @@ int main(int argc, char** argv) {
   int adaptive_periods = 20, periods = 6;
   unsigned jobs = std::clamp(std::thread::hardware_concurrency(), 1u, 2u);
   std::uint64_t seed = 1;
-  bool json = false;
+  bool json = false, anti_windup = false;
   paper->add_option("--plant", plant_file, "plant YAML (default: the built-in laparoscopic arm)");
   paper
       ->add_option("--reference", reference,
@@ -97,6 +97,8 @@ int main(int argc, char** argv) {
                    "transmission stiffness the deflection-shaped strategies are configured with, "
                    "relative to the plant's (ideal_elastic always knows the plant)")
       ->check(CLI::Range(0.1, 10.0));
+  paper->add_flag("--anti-windup", anti_windup,
+                  "anti-windup on the paper's adaptive strategy too (adaptive_deflection always)");
   paper->add_flag("--json", json, "print JSON rows instead of the Markdown table");
   paper->add_option("--plot", plot_dir, "write CSV files and gnuplot PNG figures into DIR");
   try {
@@ -167,6 +169,7 @@ int main(int argc, char** argv) {
                 : static_cast<double>(bench::learns(s) ? adaptive_periods : periods) * period;
         spec.seed = seed;
         spec.stiffness_scale = stiffness_scale;
+        spec.anti_windup = anti_windup;
         specs.push_back(spec);
       }
     }

@@ -36,8 +36,8 @@ void print_markdown(std::ostream& out, const std::vector<ScenarioResult>& result
   out << "| reference | variant | strategy | joint | RMSE [rad] | RMSE steady [rad] | max abs e "
          "[rad] | peak abs U [N·m] | link RMSE [rad] | link RMSE steady [rad] | link max abs e "
          "[rad] | tip RMS [mm] | tip RMS steady [mm] | tip max [mm] | NN clamped ticks | "
-         "saturated ticks | degraded ticks | paper Table 2 |\n"
-      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+         "learning held ticks | max abs w3 | saturated ticks | degraded ticks | paper Table 2 |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const ScenarioResult& r : results) {
     for (const JointMetrics& m : r.joints) {
       out << "| " << to_string(r.spec.reference.shape) << " | "
@@ -46,7 +46,8 @@ void print_markdown(std::ostream& out, const std::vector<ScenarioResult>& result
           << fmt(m.max_abs_error) << " | " << fmt(m.peak_torque) << " | " << fmt(m.link_rmse)
           << " | " << fmt(m.link_rmse_steady) << " | " << fmt(m.link_max_abs_error) << " | "
           << fmt(r.tip.rmse_mm) << " | " << fmt(r.tip.rmse_steady_mm) << " | " << fmt(r.tip.max_mm)
-          << " | " << m.nn_clamped_ticks << " | " << r.saturated_ticks << " | " << r.faults << " | "
+          << " | " << m.nn_clamped_ticks << " | " << m.learning_held_ticks << " | "
+          << fmt(m.max_abs_w3) << " | " << r.saturated_ticks << " | " << r.faults << " | "
           << paper_value(r.spec.strategy, r.spec.reference.shape) << " |\n";
     }
   }
@@ -113,6 +114,8 @@ void print_json(std::ostream& out, const std::vector<ScenarioResult>& results) {
           << ", \"tip_rmse_steady_mm\": " << fmt(r.tip.rmse_steady_mm, "%.9g")
           << ", \"tip_max_mm\": " << fmt(r.tip.max_mm, "%.9g")
           << ", \"nn_clamped_ticks\": " << m.nn_clamped_ticks
+          << ", \"learning_held_ticks\": " << m.learning_held_ticks
+          << ", \"max_abs_w3\": " << fmt(m.max_abs_w3, "%.9g")
           << ", \"saturated_ticks\": " << r.saturated_ticks << ", \"degraded_ticks\": " << r.faults
           << ", \"duration_s\": " << fmt(r.spec.duration)
           << ", \"measured_from_s\": " << fmt(r.measured_from, "%.9g") << "}";

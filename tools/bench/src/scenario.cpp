@@ -94,6 +94,8 @@ control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig
     j.drnn.delta3 = 0.19;
     j.drnn.output_limit = 5.0;
     j.drnn.seed = seed + i;
+    j.torque_limit =
+        plant.joints[static_cast<std::size_t>(plant.scenario.tracked[i] - 1)].motor.torque_limit;
     const plant::TransmissionConfig& t =
         plant.joints[static_cast<std::size_t>(plant.scenario.tracked[i] - 1)].transmission;
     if (t.flexible) {
@@ -126,6 +128,8 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
   // What the reference hands over (a raw signal's derivatives are always instantaneous).
   cc.sampled_reference = spec.reference.variant == Variant::kSmoothed &&
                          spec.reference.timing == reference::Timing::kSampled;
+  cc.anti_windup = spec.strategy == Strategy::kAdaptiveDeflection ||
+                   (spec.anti_windup && spec.strategy == Strategy::kAdaptive);
   control::Controller controller(cc);
   plant::RigidModelAdapter model(pc);
   plant::RigidModelAdapter link_model(pc, plant::link_side_model());
@@ -162,7 +166,8 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
   const long steps = std::lround(spec.duration / dt);
   const long steady_from = steps - std::lround(2.0 * spec.reference.period / dt);
   std::vector<double> se(n), se_s(n), le(n), le_s(n), maxe(n), lmaxe(n), peak(n);
-  std::vector<long> clamped(n);
+  std::vector<long> clamped(n), held(n);
+  std::vector<double> w3max(n);
   double tip_se = 0.0, tip_se_s = 0.0, tip_max = 0.0;
   long n_steady = 0;
   res.measured_from = spec.reference.start_time + static_cast<double>(steady_from) * dt;
@@ -224,6 +229,11 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
                 plant::friction_torque(gearbox[i], cmd[i].target_velocity) + cmd[i].link_torque;
       }
       if ((cmd[i].flags & control::kFlagNnClamped) != 0) ++clamped[i];
+      if ((cmd[i].flags & control::kFlagLearningHeld) != 0) ++held[i];
+      if (cc.mode == control::ControlMode::kAdaptive) {
+        w3max[i] = std::max(
+            w3max[i], controller.network(static_cast<int>(i)).state().w3.cwiseAbs().maxCoeff());
+      }
     }
     if (plant.step(u) == plant::PlantStatus::kSaturated) ++res.saturated_ticks;
     for (std::size_t i = 0; i < n; ++i) {
@@ -248,6 +258,8 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
     m.link_rmse_steady = std::sqrt(le_s[i] / static_cast<double>(std::max(1L, n_steady)));
     m.link_max_abs_error = lmaxe[i];
     m.nn_clamped_ticks = clamped[i];
+    m.learning_held_ticks = held[i];
+    m.max_abs_w3 = w3max[i];
     res.joints.push_back(m);
   }
   res.tip.rmse_mm = std::sqrt(tip_se / static_cast<double>(steps));

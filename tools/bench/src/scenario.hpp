@@ -57,6 +57,8 @@ struct JointMetrics {
   double link_rmse_steady = 0.0;
   double link_max_abs_error = 0.0;  ///< link side, whole run [rad]
   long nn_clamped_ticks = 0;        ///< ticks with |N| at output_limit (adaptive)
+  long learning_held_ticks = 0;     ///< ticks where anti-windup cut the training signal
+  double max_abs_w3 = 0.0;          ///< max over the run of max_j |ω(3)_j| (Theorem 1: < 1)
 };
 
 /// Tool-tip metrics of one scenario: the end frame (the instrument tip, B3 down joint 11's axis)
@@ -75,6 +77,8 @@ struct ScenarioSpec {
   std::uint64_t seed = 1;
   /// Configured transmission stiffness / the plant's (deflection-shaped strategies).
   double stiffness_scale = 1.0;
+  /// Anti-windup on the paper's adaptive strategy too (adaptive_deflection always has it).
+  bool anti_windup = false;
 };
 
 /// One sampled row of a trace (for --plot).

@@ -68,6 +68,9 @@ struct JointControllerConfig {
   double kv = 40.0;   ///< computed-torque velocity gain (eq 3) [1/s].
   DrnnConfig drnn;
   TransmissionConfig transmission;
+  /// What the drive can deliver [N·m] (anti-windup, ControllerConfig::anti_windup); 0: unknown,
+  /// only the network's own output_limit is respected.
+  double torque_limit = 0.0;
 };
 
 /// A controller for n joints.
@@ -85,6 +88,10 @@ struct ControllerConfig {
   /// shaping then evaluates the link torque at the tick's instant and hands δ̇, δ̈ over in the
   /// same sampled sense, so the PD compares like with like.
   bool sampled_reference = false;
+  /// Learning that does not wind up: the network is trained on the part of the PD torque the
+  /// drive could deliver (clamp(N + ε, ±torque_limit) − N) and not at all in the direction that
+  /// pushes its output further past output_limit. false: the paper's law, ε is the PD torque.
+  bool anti_windup = false;
   std::vector<JointControllerConfig> joints;
 };
 

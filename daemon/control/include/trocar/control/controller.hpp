@@ -37,6 +37,7 @@ enum JointFlag : std::uint32_t {
   kFlagInvalidMeasurement = 1u << 1,  ///< non-finite reference or measurement; torque is 0.
   kFlagNnClamped = 1u << 2,           ///< |N| hit output_limit this step.
   kFlagNoModel = 1u << 3,             ///< computed torque requested without a model; PD used.
+  kFlagLearningHeld = 1u << 4,  ///< anti-windup cut the training signal (saturated drive or N).
 };
 
 /// What the controller computed for one joint.
@@ -52,8 +53,9 @@ struct JointCommand {
   double target_position = 0.0;
   double target_velocity = 0.0;
   double target_acceleration = 0.0;
-  double link_torque = 0.0;  ///< predicted link-side torque τl behind δ (0 without shaping).
-  EffectiveRates rates;      ///< learning rates applied this step.
+  double link_torque = 0.0;      ///< predicted link-side torque τl behind δ (0 without shaping).
+  double training_signal = 0.0;  ///< what the network learned from (ε, or its delivered part).
+  EffectiveRates rates;          ///< learning rates applied this step.
   std::uint32_t flags = kFlagNone;
 };
 
