@@ -132,6 +132,30 @@ TEST(DaemonConfigTest, RejectsDelta3AtTheoremBound) {
             "test.yaml: joints[0].drnn.delta3: 0.2 must be < 2/h = 0.2 (h = 10, Theorem 1 eq 38)");
 }
 
+TEST(DaemonConfigTest, ReadsTransmissionStiffnessAndRejectsNonPositiveOrNonFinite) {
+  const std::string with_k =
+      edit("    kd: 8\n", "    kd: 8\n    transmission: {stiffness: 30.0, damping: 0.03}\n");
+  const DaemonConfig c = parse_daemon_config(with_k, "test.yaml");
+  ASSERT_EQ(c.controller.joints.size(), 2u);
+  EXPECT_TRUE(c.controller.joints[0].transmission.flexible);
+  EXPECT_EQ(c.controller.joints[0].transmission.stiffness, 30.0);
+  EXPECT_EQ(c.controller.joints[0].transmission.damping, 0.03);
+  EXPECT_FALSE(c.controller.joints[1].transmission.flexible);
+  EXPECT_EQ(c.controller.joints[0].torque_limit, 5.0);  // limits.max_torque
+  EXPECT_EQ(error_of(edit("    kd: 8\n", "    kd: 8\n    transmission: {stiffness: 0}\n")),
+            "test.yaml: joints[0].transmission.stiffness: 0 must be a finite number > 0");
+  EXPECT_EQ(error_of(edit("    kd: 8\n", "    kd: 8\n    transmission: {stiffness: -2}\n")),
+            "test.yaml: joints[0].transmission.stiffness: -2 must be a finite number > 0");
+  // The YAML reader refuses non-finite numbers itself, naming the key and the text.
+  EXPECT_EQ(error_of(edit("    kd: 8\n", "    kd: 8\n    transmission: {stiffness: .inf}\n")),
+            "test.yaml: joints[0].transmission.stiffness: '.inf' is not a number");
+  EXPECT_EQ(error_of(edit("    kd: 8\n", "    kd: 8\n    transmission: {stiffness: .nan}\n")),
+            "test.yaml: joints[0].transmission.stiffness: '.nan' is not a number");
+  EXPECT_NE(error_of(edit("    kd: 8\n", "    kd: 8\n    transmission: {damping: 0.03}\n"))
+                .find("joints[0].transmission"),
+            std::string::npos);
+}
+
 TEST(DaemonConfigTest, RejectsDuplicateJointName) {
   const std::string s = shipped();
   std::string dup = s;

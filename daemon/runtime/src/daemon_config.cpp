@@ -121,6 +121,15 @@ void read_joint(YamlReader r, DaemonConfig& c, std::size_t index) {
   r.read("kv", jc.kv);
   jc.drnn.seed = index + 1;  // distinct initial weights per joint unless configured
   read_drnn(r.child("drnn"), jc.drnn);
+  if (r.has("transmission")) {
+    // A flexible joint (Spong): what deflection shaping needs. Validated with the controller.
+    YamlReader t = r.child("transmission");
+    t.require("stiffness");
+    jc.transmission.flexible = true;
+    t.read("stiffness", jc.transmission.stiffness);
+    t.read("damping", jc.transmission.damping);
+    t.finish();
+  }
 
   trajectory::JointLimits tl;
   tl.name = jc.name;
@@ -142,6 +151,7 @@ void read_joint(YamlReader r, DaemonConfig& c, std::size_t index) {
                         fmt(sc.min_position) + ", " + fmt(sc.max_position) + "]");
     }
   }
+  jc.torque_limit = sc.max_torque;  // what anti-windup trains on
   r.read("path_tolerance", tl.path_tolerance);
   r.read("goal_tolerance", tl.goal_tolerance);
   r.read("following_error_window", sc.following_error_window);
@@ -161,6 +171,8 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
   r.read("telemetry_decimation", c.telemetry_decimation);
   r.read("telemetry_ring", c.telemetry_ring);
   r.read("learning", c.learning);
+  r.read("deflection_compensation", c.controller.deflection_compensation);
+  r.read("anti_windup", c.controller.anti_windup);
   r.read_enum("reference_timing", c.reference_timing, &parse_timing, "sampled, instant");
   control::ControlMode mode = control::ControlMode::kAdaptive;
   r.read_enum("mode", mode, &parse_mode, "pd, adaptive, computed_torque");
@@ -238,6 +250,7 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
   c.controller.period_s = c.period_s;
   c.controller.mode = mode;
   c.controller.learning = c.learning;
+  c.controller.sampled_reference = c.reference_timing == ReferenceTiming::kSampled;
   switch (mode) {
     case control::ControlMode::kPd:
       c.safety.initial_mode = safety::Mode::kPd;
