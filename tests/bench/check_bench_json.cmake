@@ -105,12 +105,16 @@ expect_below(smoothed computed_torque_deflection 11 link_rmse_steady_rad 8e-4)
 expect_below(smoothed computed_torque_deflection 10 tip_rmse_steady_mm 0.08)
 expect_below(smoothed adaptive_deflection 10 link_rmse_steady_rad 4e-4)
 # Anti-windup (adaptive_deflection): on the raw square the drives saturate; the paper's law
-# winds ω(3) up to hundreds (4 s: 770 / 1790), training on the deliverable torque keeps it ≈ 1.7.
+# winds ω(3) up to hundreds (4 s: 770 / 1790); training on the deliverable torque and the box
+# |ω3| ≤ 0.99 keep Theorem 1's premise |ω3| < 1 on every run.
 row_value("${json}" raw adaptive 11 max_abs_w3 w3_paper)
 check("raw adaptive j11: max |w3| ${w3_paper}, expected the paper's law to wind up (> 50)"
       w3_paper GREATER 50)
-expect_below(raw adaptive_deflection 10 max_abs_w3 10)
-expect_below(raw adaptive_deflection 11 max_abs_w3 10)
+foreach(variant raw smoothed)
+  foreach(joint 10 11)
+    expect_below(${variant} adaptive_deflection ${joint} max_abs_w3 1)
+  endforeach()
+endforeach()
 row_value("${json}" raw adaptive_deflection 11 learning_held_ticks held)
 check("raw adaptive_deflection j11: anti-windup held learning on ${held} ticks, expected > 100"
       held GREATER 100)

@@ -181,6 +181,46 @@ TEST_F(DrnnTest, OutputIsClampedToLimit) {
   EXPECT_DOUBLE_EQ(std::abs(o), 0.05);
 }
 
+TEST_F(DrnnTest, OutputWeightLimitKeepsAbsW3WithinTheBoundOnline) {
+  // A training signal that winds ω3 up (a saturated drive): without a bound |ω3| runs far past
+  // Theorem 1's premise |ω3| < 1; with output_weight_limit it stays on the box.
+  for (double limit : {0.0, 0.99}) {
+    DrnnConfig c = test_config();
+    c.output_weight_limit = limit;
+    Drnn net(c);
+    const std::vector<double> x = {1.0, -0.5, 0.3, 1.0};
+    for (int k = 0; k < 500; ++k) {
+      net.forward(x.data());
+      net.learn(100.0);
+      if (limit > 0.0) {
+        ASSERT_LE(net.state().w3.cwiseAbs().maxCoeff(), limit) << "step " << k;
+      }
+    }
+    const double w3max = net.state().w3.cwiseAbs().maxCoeff();
+    if (limit > 0.0) {
+      EXPECT_DOUBLE_EQ(w3max, 0.99);
+    } else {
+      EXPECT_GT(w3max, 10.0);
+    }
+  }
+}
+
+TEST_F(DrnnTest, RefusesNegativeOutputWeightLimitOrOneBelowTheInitialWeights) {
+  DrnnConfig c = test_config();
+  c.output_weight_limit = -1.0;
+  EXPECT_THROW(validate(c), ConfigError);
+  c.output_weight_limit = 0.5;  // init_output_weight is 0.8
+  try {
+    validate(c, "drnn");
+    ADD_FAILURE() << "accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(e.what(),
+                 "drnn.output_weight_limit: 0.5 must be 0 (off) or >= init_output_weight = 0.8");
+  }
+  c.output_weight_limit = 0.99;
+  EXPECT_NO_THROW(validate(c));
+}
+
 TEST_F(DrnnTest, InitialWeightsAreDeterministicPerSeedAndDifferAcrossSeeds) {
   DrnnConfig c = test_config();
   Drnn a(c), b(c);

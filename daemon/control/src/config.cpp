@@ -53,6 +53,11 @@ void validate(const DrnnConfig& c, const std::string& path) {
     fail(path + ".rate_safety", fmt(c.rate_safety), "must be in (0, 1)");
   }
   require_positive(path + ".output_limit", c.output_limit);
+  require_non_negative(path + ".output_weight_limit", c.output_weight_limit);
+  if (c.output_weight_limit > 0.0 && c.output_weight_limit < c.init_output_weight) {
+    fail(path + ".output_weight_limit", fmt(c.output_weight_limit),
+         "must be 0 (off) or >= init_output_weight = " + fmt(c.init_output_weight));
+  }
   require_non_negative(path + ".init_input_weight", c.init_input_weight);
   require_non_negative(path + ".init_feedback_weight", c.init_feedback_weight);
   // Theorem 1 assumes 0 < |ω(3)_j| < 1.

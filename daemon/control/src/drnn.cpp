@@ -171,6 +171,10 @@ void Drnn::learn_fixed(double epsilon) noexcept {
   rates_.delta3 = config_.delta3;  // < 2/h by validate() (eq 38)
 
   // eqs 26–28 and 31: ω(k+1) = ω(k) − δ·∇E = ω(k) + δ·ε·∂O/∂ω. The gradients use ω(3)(k).
+  // The optional box on ω(3) is a projection: it never moves a weight away from the step's
+  // target, so the step's error bound (Lemma 1) still holds, and |ω3| stays inside Theorem 1's
+  // premise online.
+  const double w3_limit = config_.output_weight_limit > 0.0 ? config_.output_weight_limit : kInf;
   double check = 0.0;
   for (int j = 0; j < hidden_; ++j) {
     const double w3j = w3[j];
@@ -181,8 +185,8 @@ void Drnn::learn_fixed(double epsilon) noexcept {
       w1j[m] += rates_.delta1 * g * betaj[m];  // eq 28
       check += w1j[m];
     }
-    w2[j] += rates_.delta2 * g * alpha[j];          // eq 27
-    w3[j] = w3j + rates_.delta3 * epsilon * h_[j];  // eq 26
+    w2[j] += rates_.delta2 * g * alpha[j];                                           // eq 27
+    w3[j] = std::clamp(w3j + rates_.delta3 * epsilon * h_[j], -w3_limit, w3_limit);  // eq 26
     check += w2[j] + w3[j];
   }
   if (!std::isfinite(check)) trip();

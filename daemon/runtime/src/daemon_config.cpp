@@ -107,6 +107,7 @@ void read_drnn(YamlReader r, control::DrnnConfig& d) {
   r.read("init_input_weight", d.init_input_weight);
   r.read("init_feedback_weight", d.init_feedback_weight);
   r.read("init_output_weight", d.init_output_weight);
+  r.read("output_weight_limit", d.output_weight_limit);
   r.read("seed", d.seed);
   r.finish();
 }

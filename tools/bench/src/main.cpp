@@ -48,7 +48,8 @@ int main(int argc, char** argv) {
   CLI::App* paper =
       app.add_subcommand("paper", "Table 2 / Figures 8–23 of the paper, and the baselines");
   std::string plant_file, reference = "all", strategy = "all", plot_dir, timing = "sampled";
-  double amplitude = 0.5, period = 2.0, duration = 0.0, prefilter = 25.0, stiffness_scale = 1.0;
+  double amplitude = 0.5, period = 2.0, duration = 0.0, prefilter = 25.0, stiffness_scale = 1.0,
+         w3_limit = 0.0;
   int adaptive_periods = 20, periods = 6;
   unsigned jobs = std::clamp(std::thread::hardware_concurrency(), 1u, 2u);
   std::uint64_t seed = 1;
@@ -99,6 +100,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.1, 10.0));
   paper->add_flag("--anti-windup", anti_windup,
                   "anti-windup on the paper's adaptive strategy too (adaptive_deflection always)");
+  paper
+      ->add_option("--w3-limit", w3_limit,
+                   "bound on |w3| of the adaptive strategies' networks (< 1 keeps Theorem 1's "
+                   "premise online); 0: none for adaptive, 0.99 for adaptive_deflection")
+      ->check(CLI::Range(0.0, 1000.0));
   paper->add_flag("--json", json, "print JSON rows instead of the Markdown table");
   paper->add_option("--plot", plot_dir, "write CSV files and gnuplot PNG figures into DIR");
   try {
@@ -170,6 +176,7 @@ int main(int argc, char** argv) {
         spec.seed = seed;
         spec.stiffness_scale = stiffness_scale;
         spec.anti_windup = anti_windup;
+        spec.w3_limit = w3_limit;
         specs.push_back(spec);
       }
     }

@@ -130,7 +130,8 @@ bool write_plots(const std::string& dir, const std::vector<ScenarioResult>& resu
   std::filesystem::create_directories(dir);
   const std::string script = dir + "/figures.gp";
   std::ofstream gp(script);
-  gp << "set terminal pngcairo size 1400,1300 font ',10'\nset datafile separator ','\nset grid\n";
+  gp << "set terminal pngcairo size 1400,1300 font ',10' noenhanced\nset datafile separator "
+        "','\nset grid\n";
   for (const ScenarioResult& r : results) {
     const std::string n = name(r);
     std::ofstream csv(dir + "/" + n + ".csv");

@@ -130,6 +130,12 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
                          spec.reference.timing == reference::Timing::kSampled;
   cc.anti_windup = spec.strategy == Strategy::kAdaptiveDeflection ||
                    (spec.anti_windup && spec.strategy == Strategy::kAdaptive);
+  // The instrument-side law keeps Theorem 1's premise |ω3| < 1 online; the paper's adaptive law
+  // is unbounded unless asked.
+  const double w3_limit = spec.strategy == Strategy::kAdaptiveDeflection && spec.w3_limit == 0.0
+                              ? kInstrumentW3Limit
+                              : spec.w3_limit;
+  for (control::JointControllerConfig& j : cc.joints) j.drnn.output_weight_limit = w3_limit;
   control::Controller controller(cc);
   plant::RigidModelAdapter model(pc);
   plant::RigidModelAdapter link_model(pc, plant::link_side_model());

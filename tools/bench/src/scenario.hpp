@@ -79,7 +79,13 @@ struct ScenarioSpec {
   double stiffness_scale = 1.0;
   /// Anti-windup on the paper's adaptive strategy too (adaptive_deflection always has it).
   bool anti_windup = false;
+  /// DrnnConfig::output_weight_limit: `adaptive` (0: none, the paper's law) and, when > 0,
+  /// adaptive_deflection (0: kInstrumentW3Limit).
+  double w3_limit = 0.0;
 };
+
+/// |ω3| bound of adaptive_deflection: just inside Theorem 1's premise |ω3| < 1.
+inline constexpr double kInstrumentW3Limit = 0.99;
 
 /// One sampled row of a trace (for --plot).
 struct TraceRow {

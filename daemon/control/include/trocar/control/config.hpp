@@ -47,7 +47,10 @@ struct DrnnConfig {
   double init_input_weight = 1.0;     ///< ω(1) initialised uniform in ±this.
   double init_feedback_weight = 0.5;  ///< ω(2) initialised uniform in ±this.
   double init_output_weight = 0.0;    ///< ω(3) initialised uniform in ±this (0: N starts silent).
-  std::uint64_t seed = 1;             ///< seed of the initial weights (deterministic).
+  /// |ω(3)_j| ≤ this after every update (projection onto the box), so Theorem 1's premise
+  /// |ω3| < 1 holds online when it is below 1. 0: no bound (the paper's law).
+  double output_weight_limit = 0.0;
+  std::uint64_t seed = 1;  ///< seed of the initial weights (deterministic).
 };
 
 /// The compliant transmission of a flexible joint (Spong, eqs 6–9): the link feels
