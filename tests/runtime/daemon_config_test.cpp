@@ -156,6 +156,17 @@ TEST(DaemonConfigTest, ReadsTransmissionStiffnessAndRejectsNonPositiveOrNonFinit
             std::string::npos);
 }
 
+TEST(DaemonConfigTest, ReadsSimLinkEncoderResolutionAndRejectsNegative) {
+  const DaemonConfig c = parse_daemon_config(
+      edit("    real_time: true\n", "    real_time: true\n    link_encoder_resolution: 1.5e-5\n"),
+      "test.yaml");
+  EXPECT_EQ(c.sim.link_encoder_resolution, 1.5e-5);
+  EXPECT_EQ(error_of(edit("    real_time: true\n",
+                          "    real_time: true\n    link_encoder_resolution: -1\n")),
+            "test.yaml: hal.sim.link_encoder_resolution: -1 must be a finite number >= 0 (0: no "
+            "link encoder)");
+}
+
 TEST(DaemonConfigTest, RejectsDuplicateJointName) {
   const std::string s = shipped();
   std::string dup = s;

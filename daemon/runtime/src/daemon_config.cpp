@@ -207,6 +207,12 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
     sim.read("brake_torque_limit", c.sim.brake_torque_limit);
     sim.read("initial_positions", c.sim.initial_positions);
     sim.read("real_time", c.sim.real_time);
+    sim.read("link_encoder_resolution", c.sim.link_encoder_resolution);
+    if (c.sim.link_encoder_resolution < 0.0) {
+      throw ConfigError(sim.path() +
+                        ".link_encoder_resolution: " + fmt(c.sim.link_encoder_resolution) +
+                        " must be a finite number >= 0 (0: no link encoder)");
+    }
     sim.finish();
     read_canopen(hal.child("canopen"), c.canopen);
     hal.finish();

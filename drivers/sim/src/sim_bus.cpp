@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "trocar/plant/plant.hpp"
@@ -31,6 +32,19 @@ SimBus::SimBus(SimBusConfig config) : config_(std::move(config)) {
     throw std::runtime_error(
         "hal.sim.initial_positions: " + std::to_string(config_.initial_positions.size()) +
         " values for " + std::to_string(tracked.size()) + " tracked joints");
+  }
+  const double res = config_.link_encoder_resolution;
+  if (!std::isfinite(res) || res < 0.0) {
+    char value[32];
+    std::snprintf(value, sizeof value, "%g", res);
+    throw std::runtime_error(std::string("hal.sim.link_encoder_resolution: ") + value +
+                             " must be a finite number >= 0 (0: no link encoder)");
+  }
+  link_encoder_.assign(tracked.size(), 0);
+  for (const plant::FreeJoint& f : plant_->free_joints()) {
+    if (f.tracked >= 0 && f.flexible >= 0 && res > 0.0) {
+      link_encoder_[static_cast<std::size_t>(f.tracked)] = 1;
+    }
   }
   drives_.resize(tracked.size());
   inject_ = std::make_unique<Injection[]>(tracked.size());
@@ -101,6 +115,11 @@ HalStatus SimBus::read(std::span<hal::JointFeedback> feedback) noexcept {
     f.state = d.state;
     f.age_cycles = 0;
     f.fault_code = d.fault_code;
+    if (link_encoder_[i] != 0) {
+      const double res = config_.link_encoder_resolution;
+      f.has_link_position = true;
+      f.link_position = res * std::round(plant_->link_position(j) / res);
+    }
     d.last = f;
     feedback[i] = f;
   }

@@ -39,6 +39,10 @@ struct JointFeedback {
   DriveState state = DriveState::kUnknown;
   std::uint32_t age_cycles = 0;  ///< cycles since this sample was produced (0: fresh this cycle).
   std::uint16_t fault_code = 0;  ///< drive error code (CiA 301 EMCY / 0x603F), 0 if none.
+  /// The drive has a link-side (load) encoder behind the transmission and link_position is its
+  /// reading of this cycle; false: link_position is meaningless (motor sensing only).
+  bool has_link_position = false;
+  double link_position = 0.0;  ///< link-side joint position [rad], when has_link_position.
 };
 
 /// Command to one joint for this cycle.

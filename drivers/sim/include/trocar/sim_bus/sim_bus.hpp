@@ -40,6 +40,10 @@ struct SimBusConfig {
   /// by the periods that really elapsed under the held torque, as real hardware would (at most
   /// 20 per write). Off: exactly one period per write (deterministic, for simulated-time tests).
   bool real_time = false;
+  /// Count size [rad] of a link-side encoder on every flexible tracked joint (quantised like the
+  /// motor encoder, independent of it: an injected motor-encoder offset does not move it); 0: no
+  /// link encoder (hal::JointFeedback::has_link_position stays false).
+  double link_encoder_resolution = 0.0;
 };
 
 /// The simulated joint bus.
@@ -99,6 +103,7 @@ class SimBus final : public hal::JointBus {
   std::vector<Drive> drives_;
   std::unique_ptr<Injection[]> inject_;
   std::vector<double> torque_;
+  std::vector<char> link_encoder_;  // per tracked joint: flexible and a link encoder configured
   std::int64_t last_write_ns_ = 0;
   std::uint64_t catch_up_steps_ = 0;
   bool active_ = false;
