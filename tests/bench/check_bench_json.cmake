@@ -20,8 +20,8 @@ endfunction()
 # Every column of the Markdown table, per row.
 set(columns rmse_rad rmse_steady_rad max_abs_error_rad peak_torque_nm link_rmse_rad
   link_rmse_steady_rad link_max_abs_error_rad tip_rmse_mm tip_rmse_steady_mm tip_max_mm
-  nn_clamped_ticks learning_held_ticks max_abs_w3 saturated_ticks degraded_ticks duration_s
-  measured_from_s)
+  nn_clamped_ticks learning_held_ticks max_abs_w3 final_stiffness saturated_ticks
+  degraded_ticks duration_s measured_from_s)
 
 # Row lookup: the value of `key` in the row of (variant, strategy, joint).
 function(row_value json variant strategy joint key out)
@@ -58,7 +58,7 @@ endfunction()
 # 1. Square, 4 s (two measured periods), every strategy.
 run_bench(json --reference square --duration 4)
 string(JSON n LENGTH "${json}")
-check("square: expected 28 rows (2 variants x 7 strategies x 2 joints), got ${n}" n EQUAL 28)
+check("square: expected 32 rows (2 variants x 8 strategies x 2 joints), got ${n}" n EQUAL 32)
 math(EXPR last "${n} - 1")
 foreach(i RANGE ${last})
   foreach(c IN LISTS columns)
@@ -125,7 +125,21 @@ row_value("${json}" smoothed computed_torque_deflection 10 rmse_steady_rad ctd_m
 check("shaped computed torque j10: motor ${ctd_motor} rad should be off θd by the deflection"
       ctd_motor GREATER 1e-3)
 
-# 2. Chirp with the default run lengths (adaptive longer than the others): every strategy's
+# 2. Stiffness configured 30 % low (K̂ = 21 / 1.4 for the plant's 30 / 2 N·m/rad): with a link
+# encoder the compliance is learned back (4 s, smoothed: 29.9 / 1.96), without one it stays.
+run_bench(json --reference square --duration 4 --stiffness-scale 0.7
+          --strategy adaptive_link_encoder)
+row_value("${json}" smoothed adaptive_link_encoder 10 final_stiffness k10)
+row_value("${json}" smoothed adaptive_link_encoder 11 final_stiffness k11)
+check("link encoder, K 30 % low: j10 K̂ = ${k10}, expected 28.5–31.5 (plant: 30)"
+      k10 GREATER 28.5 AND k10 LESS 31.5)
+check("link encoder, K 30 % low: j11 K̂ = ${k11}, expected 1.9–2.1 (plant: 2)"
+      k11 GREATER 1.9 AND k11 LESS 2.1)
+run_bench(json --reference square --duration 4 --stiffness-scale 0.7 --strategy adaptive_deflection)
+row_value("${json}" smoothed adaptive_deflection 10 final_stiffness k10)
+check("motor encoder only: j10 K̂ = ${k10}, expected the configured 21" k10 EQUAL 21)
+
+# 3. Chirp with the default run lengths (adaptive longer than the others): every strategy's
 # measured window starts at the same reference time.
 run_bench(json --reference chirp --periods 2 --adaptive-periods 3 --period 1)
 string(JSON n LENGTH "${json}")

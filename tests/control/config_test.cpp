@@ -69,6 +69,8 @@ TEST(ConfigTest, RejectsNonPositiveOrNonFiniteStiffnessWithPathAndValue) {
   c.joints[1].transmission = {true, 2.0, -1.0};
   EXPECT_EQ(error_of(c),
             "controller.joints[1].transmission.damping: -1 must be a finite number >= 0");
+  c.joints[1].transmission = {true, 2.0, 0.0, 1.0};
+  EXPECT_EQ(error_of(c), "controller.joints[1].transmission.compliance_rate: 1 must be in [0, 1)");
   // A rigid joint's unused stiffness is not checked.
   c.joints[1].transmission = {false, 0.0, 0.0};
   EXPECT_EQ(error_of(c), "");

@@ -391,6 +391,35 @@ TEST_F(ControllerTest, AntiWindupTrainsOnTheTorqueTheDriveCouldDeliver) {
   }
 }
 
+TEST_F(ControllerTest, LinkEncoderLearnsTheTrueStiffnessOfAWronglyConfiguredJoint) {
+  // Configured K̂ = 21 (30 % low), true K = 30, a held pose (gravity loads the spring). The motor
+  // is put exactly on its shaped target, so the link sits at θ*d − τl/K: the link error is
+  // (1/K − 1/K̂)·τl, which the LMS drives to 0.
+  PendulumLinkModel link(1);
+  for (double rate : {0.0, 1e-2}) {
+    ControllerConfig cfg = flexible_joint(ControlMode::kPd, true);
+    cfg.joints[0].transmission = {true, 21.0, 0.0, rate};
+    Controller ctl(cfg);
+    ctl.set_link_model(&link);
+    std::vector<JointReference> ref(1);
+    std::vector<JointMeasurement> meas(1);
+    std::vector<JointCommand> cmd(1);
+    ref[0] = {0.8, 0.0, 0.0, 0.0, 0.0};
+    for (int n = 0; n < 4000; ++n) {
+      ctl.step(ref, meas, cmd);
+      meas[0] = {cmd[0].target_position, cmd[0].target_velocity, true,
+                 cmd[0].target_position - cmd[0].link_torque / 30.0};
+    }
+    if (rate > 0.0) {
+      EXPECT_NEAR(cmd[0].stiffness, 30.0, 0.3);  // within 1 %
+      EXPECT_LT(std::abs(ref[0].position - meas[0].link_position), 1e-5);
+    } else {
+      EXPECT_EQ(cmd[0].stiffness, 21.0);  // no link learning: the configured K̂ stays
+      EXPECT_GT(std::abs(ref[0].position - meas[0].link_position), 1e-4);
+    }
+  }
+}
+
 TEST_F(ControllerTest, RejectsLinkModelOfWrongDof) {
   PendulumLinkModel link(2);
   Controller ctl(flexible_joint(ControlMode::kPd, true));

@@ -90,6 +90,10 @@ void validate(const ControllerConfig& c, const std::string& path) {
     if (j.transmission.flexible) {
       require_positive(jp + ".transmission.stiffness", j.transmission.stiffness);
       require_non_negative(jp + ".transmission.damping", j.transmission.damping);
+      const double g = j.transmission.compliance_rate;
+      if (!std::isfinite(g) || g < 0.0 || g >= 1.0) {
+        fail(jp + ".transmission.compliance_rate", fmt(g), "must be in [0, 1)");
+      }
     }
   }
 }

@@ -41,6 +41,11 @@ Controller::Controller(const ControllerConfig& config)
   tau_minus_.assign(joints_.size(), 0.0);
   tau_plus_.assign(joints_.size(), 0.0);
   target_.assign(4 * joints_.size(), 0.0);
+  compliance_.assign(joints_.size(), 0.0);
+  for (std::size_t i = 0; i < joints_.size(); ++i) {
+    const TransmissionConfig& t = joints_[i].transmission;
+    if (t.flexible) compliance_[i] = 1.0 / t.stiffness;
+  }
   shaping_ = false;
   if (config_.deflection_compensation) {
     for (const auto& j : joints_) shaping_ = shaping_ || j.transmission.flexible;
@@ -118,7 +123,9 @@ void Controller::shape(std::span<const JointReference> reference) noexcept {
     const double tau_rate = (tau_plus_[i] - tau_minus_[i]) / (2.0 * h);
     const double tau_accel = (tau_plus_[i] - 2.0 * tau_[i] + tau_minus_[i]) / (h * h);
     double d[3];
-    deflection(t, tau_[i], tau_rate, tau_accel, d);
+    TransmissionConfig learned = t;
+    learned.stiffness = 1.0 / compliance_[i];
+    deflection(learned, tau_[i], tau_rate, tau_accel, d);
     // δ̇ as the reference's velocity: the mean over the last tick (to O(T²)).
     if (sampled) d[1] -= h / 2.0 * d[2];
     if (!std::isfinite(d[0]) || !std::isfinite(d[1]) || !std::isfinite(d[2])) continue;
@@ -139,6 +146,10 @@ void Controller::clear_fallback(int joint) noexcept {
 
 void Controller::reset_networks() noexcept {
   for (auto& n : networks_) n.reset();
+  for (std::size_t i = 0; i < joints_.size(); ++i) {
+    const TransmissionConfig& t = joints_[i].transmission;
+    if (t.flexible) compliance_[i] = 1.0 / t.stiffness;
+  }
 }
 
 void Controller::reset_history() noexcept {
@@ -194,6 +205,7 @@ StepStatus Controller::step(std::span<const JointReference> reference,
     c.target_velocity = target_[4 * i + 1];
     c.target_acceleration = target_[4 * i + 2];
     c.link_torque = target_[4 * i + 3];
+    if (shaping_ && jc.transmission.flexible) c.stiffness = 1.0 / compliance_[i];
 
     // eq 14 without N: the PD law, also ε_i = kp·e + kd·ė of eq 19 (the training signal).
     c.error = c.target_position - y.position;
@@ -247,6 +259,21 @@ StepStatus Controller::step(std::span<const JointReference> reference,
       }
       c.nn_torque = nn;
       c.torque = nn + c.pd_torque;  // eq 14: U = N + kp·e + kd·ė
+    }
+    // While the drive saturates the link error is not the deflection's: no update then.
+    const bool saturated = jc.torque_limit > 0.0 && std::abs(c.torque) >= jc.torque_limit;
+    if (shaping_ && link_model_ != nullptr && y.has_link_position && !saturated &&
+        jc.transmission.compliance_rate > 0.0 && std::isfinite(y.link_position)) {
+      // The link error is (1/K − 1/K̂)·τl plus what the motor loop leaves: normalised LMS on the
+      // compliance against the predicted τl. τ0 keeps the step finite where τl ≈ 0; the bounds
+      // keep K̂ within 1/4–4× the configured stiffness (a wrong encoder cannot run it away).
+      constexpr double kTau0 = 1e-4;  // [N·m]
+      const double tau = c.link_torque;
+      const double e_link = r.position - y.link_position;
+      const double k0 = jc.transmission.stiffness;
+      compliance_[i] = std::clamp(compliance_[i] + jc.transmission.compliance_rate * e_link * tau /
+                                                       (tau * tau + kTau0 * kTau0),
+                                  0.25 / k0, 4.0 / k0);
     }
   }
 

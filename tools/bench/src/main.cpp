@@ -89,10 +89,10 @@ int main(int argc, char** argv) {
   paper
       ->add_option("--strategy", strategy,
                    "pd|pd_adaptive_gains|adaptive|computed_torque|adaptive_deflection|"
-                   "computed_torque_deflection|ideal_elastic|all")
+                   "adaptive_link_encoder|computed_torque_deflection|ideal_elastic|all")
       ->check(CLI::IsMember({"pd", "pd_adaptive_gains", "adaptive", "computed_torque",
-                             "adaptive_deflection", "computed_torque_deflection", "ideal_elastic",
-                             "all"}));
+                             "adaptive_deflection", "adaptive_link_encoder",
+                             "computed_torque_deflection", "ideal_elastic", "all"}));
   paper
       ->add_option("--stiffness-scale", stiffness_scale,
                    "transmission stiffness the deflection-shaped strategies are configured with, "

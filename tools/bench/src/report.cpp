@@ -36,8 +36,10 @@ void print_markdown(std::ostream& out, const std::vector<ScenarioResult>& result
   out << "| reference | variant | strategy | joint | RMSE [rad] | RMSE steady [rad] | max abs e "
          "[rad] | peak abs U [N·m] | link RMSE [rad] | link RMSE steady [rad] | link max abs e "
          "[rad] | tip RMS [mm] | tip RMS steady [mm] | tip max [mm] | NN clamped ticks | "
-         "learning held ticks | max abs w3 | saturated ticks | degraded ticks | paper Table 2 |\n"
-      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+         "learning held ticks | max abs w3 | K̂ at the end [N·m/rad] | saturated ticks | degraded "
+         "ticks "
+         "| paper Table 2 |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const ScenarioResult& r : results) {
     for (const JointMetrics& m : r.joints) {
       out << "| " << to_string(r.spec.reference.shape) << " | "
@@ -47,8 +49,9 @@ void print_markdown(std::ostream& out, const std::vector<ScenarioResult>& result
           << " | " << fmt(m.link_rmse_steady) << " | " << fmt(m.link_max_abs_error) << " | "
           << fmt(r.tip.rmse_mm) << " | " << fmt(r.tip.rmse_steady_mm) << " | " << fmt(r.tip.max_mm)
           << " | " << m.nn_clamped_ticks << " | " << m.learning_held_ticks << " | "
-          << fmt(m.max_abs_w3) << " | " << r.saturated_ticks << " | " << r.faults << " | "
-          << paper_value(r.spec.strategy, r.spec.reference.shape) << " |\n";
+          << fmt(m.max_abs_w3) << " | " << fmt(m.final_stiffness) << " | " << r.saturated_ticks
+          << " | " << r.faults << " | " << paper_value(r.spec.strategy, r.spec.reference.shape)
+          << " |\n";
     }
   }
   // The claim of the paper: adaptive vs PD, steady state on smoothed references.
@@ -116,6 +119,7 @@ void print_json(std::ostream& out, const std::vector<ScenarioResult>& results) {
           << ", \"nn_clamped_ticks\": " << m.nn_clamped_ticks
           << ", \"learning_held_ticks\": " << m.learning_held_ticks
           << ", \"max_abs_w3\": " << fmt(m.max_abs_w3, "%.9g")
+          << ", \"final_stiffness\": " << fmt(m.final_stiffness, "%.9g")
           << ", \"saturated_ticks\": " << r.saturated_ticks << ", \"degraded_ticks\": " << r.faults
           << ", \"duration_s\": " << fmt(r.spec.duration)
           << ", \"measured_from_s\": " << fmt(r.measured_from, "%.9g") << "}";

@@ -21,6 +21,8 @@ const char* to_string(Strategy s) noexcept {
       return "computed_torque";
     case Strategy::kAdaptiveDeflection:
       return "adaptive_deflection";
+    case Strategy::kAdaptiveLinkEncoder:
+      return "adaptive_link_encoder";
     case Strategy::kComputedTorqueDeflection:
       return "computed_torque_deflection";
     case Strategy::kIdealElastic:
@@ -30,7 +32,8 @@ const char* to_string(Strategy s) noexcept {
 }
 
 bool learns(Strategy s) noexcept {
-  return s == Strategy::kAdaptive || s == Strategy::kAdaptiveDeflection;
+  return s == Strategy::kAdaptive || s == Strategy::kAdaptiveDeflection ||
+         s == Strategy::kAdaptiveLinkEncoder;
 }
 
 bool parse(const std::string& text, Strategy& out) noexcept {
@@ -60,6 +63,7 @@ control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig
       break;
     case Strategy::kAdaptive:
     case Strategy::kAdaptiveDeflection:
+    case Strategy::kAdaptiveLinkEncoder:
       c.mode = control::ControlMode::kAdaptive;
       break;
     case Strategy::kComputedTorque:
@@ -67,9 +71,9 @@ control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig
       c.mode = control::ControlMode::kComputedTorque;
       break;
   }
-  c.deflection_compensation = s == Strategy::kAdaptiveDeflection ||
-                              s == Strategy::kComputedTorqueDeflection ||
-                              s == Strategy::kIdealElastic;
+  c.deflection_compensation =
+      s == Strategy::kAdaptiveDeflection || s == Strategy::kAdaptiveLinkEncoder ||
+      s == Strategy::kComputedTorqueDeflection || s == Strategy::kIdealElastic;
   for (std::size_t i = 0; i < plant.scenario.tracked.size(); ++i) {
     control::JointControllerConfig j;
     j.name = "j" + std::to_string(plant.scenario.tracked[i]);
@@ -104,6 +108,7 @@ control::ControllerConfig controller_config(Strategy s, const plant::PlantConfig
       j.transmission.stiffness =
           t.stiffness * (s == Strategy::kIdealElastic ? 1.0 : stiffness_scale);
       j.transmission.damping = t.damping;
+      if (s == Strategy::kAdaptiveLinkEncoder) j.transmission.compliance_rate = kComplianceRate;
     }
     c.joints.push_back(j);
   }
@@ -128,13 +133,13 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
   // What the reference hands over (a raw signal's derivatives are always instantaneous).
   cc.sampled_reference = spec.reference.variant == Variant::kSmoothed &&
                          spec.reference.timing == reference::Timing::kSampled;
-  cc.anti_windup = spec.strategy == Strategy::kAdaptiveDeflection ||
-                   (spec.anti_windup && spec.strategy == Strategy::kAdaptive);
+  const bool instrument_law = spec.strategy == Strategy::kAdaptiveDeflection ||
+                              spec.strategy == Strategy::kAdaptiveLinkEncoder;
+  cc.anti_windup = instrument_law || (spec.anti_windup && spec.strategy == Strategy::kAdaptive);
   // The instrument-side law keeps Theorem 1's premise |ω3| < 1 online; the paper's adaptive law
   // is unbounded unless asked.
-  const double w3_limit = spec.strategy == Strategy::kAdaptiveDeflection && spec.w3_limit == 0.0
-                              ? kInstrumentW3Limit
-                              : spec.w3_limit;
+  const double w3_limit =
+      instrument_law && spec.w3_limit == 0.0 ? kInstrumentW3Limit : spec.w3_limit;
   for (control::JointControllerConfig& j : cc.joints) j.drnn.output_weight_limit = w3_limit;
   control::Controller controller(cc);
   plant::RigidModelAdapter model(pc);
@@ -172,6 +177,10 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
   const long steps = std::lround(spec.duration / dt);
   const long steady_from = steps - std::lround(2.0 * spec.reference.period / dt);
   std::vector<double> se(n), se_s(n), le(n), le_s(n), maxe(n), lmaxe(n), peak(n);
+  std::vector<double> link_resolution(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    link_resolution[i] = plant::encoder_resolution(pc, pc.scenario.tracked[i]);
+  }
   std::vector<long> clamped(n), held(n);
   std::vector<double> w3max(n);
   double tip_se = 0.0, tip_se_s = 0.0, tip_max = 0.0;
@@ -183,6 +192,12 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
       r[i] = {s.position, s.velocity, s.acceleration, s.jerk, s.snap};
       y[i] = {plant.measured_position(static_cast<int>(i)),
               plant.measured_velocity(static_cast<int>(i))};
+      if (spec.strategy == Strategy::kAdaptiveLinkEncoder) {
+        // A link encoder with the motor encoder's count size (its own quantisation).
+        const double count = link_resolution[i];
+        y[i].has_link_position = true;
+        y[i].link_position = count * std::round(plant.link_position(static_cast<int>(i)) / count);
+      }
     }
     // Errors of this tick: its reference against the true state at the tick.
     const bool steady = k >= steady_from;
@@ -266,6 +281,7 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
     m.nn_clamped_ticks = clamped[i];
     m.learning_held_ticks = held[i];
     m.max_abs_w3 = w3max[i];
+    m.final_stiffness = cmd[i].stiffness;
     res.joints.push_back(m);
   }
   res.tip.rmse_mm = std::sqrt(tip_se / static_cast<double>(steps));

@@ -27,7 +27,9 @@ enum class Strategy {
   kPdAdaptiveGains,
   kAdaptive,
   kComputedTorque,
-  kAdaptiveDeflection,        ///< adaptive with deflection shaping (link model, configured K)
+  kAdaptiveDeflection,  ///< adaptive with deflection shaping (link model, configured K)
+  /// adaptive_deflection plus a link-side encoder that trains the compliance 1/K̂ online
+  kAdaptiveLinkEncoder,
   kComputedTorqueDeflection,  ///< computed torque with deflection shaping
   /// The floor: the plant's own elastic-joint model as exact feedforward (motor target from the
   /// link trajectory, torque Jm·θ̈*d + Fm(θ̇*d) + τl) plus the adaptive strategy's PD.
@@ -39,6 +41,7 @@ inline constexpr Strategy kAllStrategies[] = {Strategy::kPd,
                                               Strategy::kAdaptive,
                                               Strategy::kComputedTorque,
                                               Strategy::kAdaptiveDeflection,
+                                              Strategy::kAdaptiveLinkEncoder,
                                               Strategy::kComputedTorqueDeflection,
                                               Strategy::kIdealElastic};
 /// Strategies that learn (and get the longer run).
@@ -59,6 +62,7 @@ struct JointMetrics {
   long nn_clamped_ticks = 0;        ///< ticks with |N| at output_limit (adaptive)
   long learning_held_ticks = 0;     ///< ticks where anti-windup cut the training signal
   double max_abs_w3 = 0.0;          ///< max over the run of max_j |ω(3)_j| (Theorem 1: < 1)
+  double final_stiffness = 0.0;     ///< K̂ of the last step (shaped strategies; 0: none)
 };
 
 /// Tool-tip metrics of one scenario: the end frame (the instrument tip, B3 down joint 11's axis)
@@ -83,6 +87,9 @@ struct ScenarioSpec {
   /// adaptive_deflection (0: kInstrumentW3Limit).
   double w3_limit = 0.0;
 };
+
+/// Normalised-LMS rate of the compliance learned from the link encoder (adaptive_link_encoder).
+inline constexpr double kComplianceRate = 1e-3;
 
 /// |ω3| bound of adaptive_deflection: just inside Theorem 1's premise |ω3| < 1.
 inline constexpr double kInstrumentW3Limit = 0.99;

@@ -60,6 +60,10 @@ struct TransmissionConfig {
   bool flexible = false;   ///< false: rigid (the motor angle is the link angle; no shaping)
   double stiffness = 0.0;  ///< K [N·m/rad]; must be finite and > 0 on a flexible joint
   double damping = 0.0;    ///< D [N·m·s/rad]; finite and >= 0
+  /// With a link-side encoder (JointMeasurement::has_link_position): normalised-LMS rate in
+  /// [0, 1) of the online compliance 1/K̂ of deflection shaping, from the link error against the
+  /// predicted link torque; 0: K̂ stays `stiffness`. The PD stays on the motor (collocated).
+  double compliance_rate = 0.0;
 };
 
 /// One joint's control law parameters.

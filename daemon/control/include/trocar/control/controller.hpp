@@ -28,6 +28,10 @@ struct JointReference {
 struct JointMeasurement {
   double position = 0.0;
   double velocity = 0.0;
+  /// A link-side encoder's reading (flexible joints); it only trains the compliance of deflection
+  /// shaping (TransmissionConfig::compliance_rate), the PD never uses it.
+  bool has_link_position = false;
+  double link_position = 0.0;
 };
 
 /// Per-joint flags of one step (bitmask in JointCommand::flags).
@@ -55,6 +59,7 @@ struct JointCommand {
   double target_acceleration = 0.0;
   double link_torque = 0.0;      ///< predicted link-side torque τl behind δ (0 without shaping).
   double training_signal = 0.0;  ///< what the network learned from (ε, or its delivered part).
+  double stiffness = 0.0;        ///< K̂ the shaping used this step (0 on a rigid joint).
   EffectiveRates rates;          ///< learning rates applied this step.
   std::uint32_t flags = kFlagNone;
 };
@@ -88,7 +93,8 @@ class Controller {
   void set_learning(bool on) noexcept;
   /// Re-arms a joint whose network tripped. RT-safe.
   void clear_fallback(int joint) noexcept;
-  /// Resets every network to its initial weights and state (and clears trips). RT-safe.
+  /// Resets every network to its initial weights and state (and clears trips), and the learned
+  /// compliances to the configured stiffness. RT-safe.
   void reset_networks() noexcept;
   /// Resets the per-joint recurrent/estimator history without touching weights. RT-safe.
   void reset_history() noexcept;
@@ -147,6 +153,7 @@ class Controller {
   std::vector<double> q_, qd_, qdd_, tau_;
   // deflection-shaping workspace: the link torque at t − T, t, t + T, and the shaped targets
   std::vector<double> tau_minus_, tau_plus_, target_;
+  std::vector<double> compliance_;  // 1/K̂ per joint (learned with a link encoder)
 
   void shape(std::span<const JointReference> reference) noexcept;
 };
