@@ -129,6 +129,7 @@ void read_joint(YamlReader r, DaemonConfig& c, std::size_t index) {
     jc.transmission.flexible = true;
     t.read("stiffness", jc.transmission.stiffness);
     t.read("damping", jc.transmission.damping);
+    t.read("compliance_rate", jc.transmission.compliance_rate);
     t.finish();
   }
 
