@@ -426,7 +426,7 @@ TEST_F(ControllerTest, RejectsLinkModelOfWrongDof) {
   EXPECT_THROW(ctl.set_link_model(&link), ConfigError);
 }
 
-TEST_F(ControllerTest, ShapedStepOfElevenFlexibleJointsAllocatesNothing) {
+TEST_F(ControllerTest, ShapedStepWithLinkEncoderAndAntiWindupOfElevenJointsAllocatesNothing) {
   ControllerConfig cfg;
   cfg.mode = ControlMode::kAdaptive;
   cfg.deflection_compensation = true;
@@ -434,9 +434,13 @@ TEST_F(ControllerTest, ShapedStepOfElevenFlexibleJointsAllocatesNothing) {
     JointControllerConfig j;
     j.name = "j" + std::to_string(i + 1);
     j.drnn.seed = static_cast<std::uint64_t>(i + 1);
-    j.transmission = {true, 2.0 + i, 0.001};
+    j.transmission = {true, 2.0 + i, 0.001, 1e-3};
+    j.torque_limit = 5.0;
+    j.drnn.output_weight_limit = 0.99;
     cfg.joints.push_back(j);
   }
+  cfg.anti_windup = true;
+  cfg.sampled_reference = true;
   Controller ctl(cfg);
   PendulumLinkModel link(11);
   ctl.set_link_model(&link);
@@ -448,10 +452,10 @@ TEST_F(ControllerTest, ShapedStepOfElevenFlexibleJointsAllocatesNothing) {
   for (int k = 0; k < 5000; ++k) {
     for (std::size_t i = 0; i < 11; ++i) {
       ref[i] = sine_reference(k * 1e-3 + static_cast<double>(i));
-      meas[i] = {0.9 * ref[i].position, 0.9 * ref[i].velocity};
+      meas[i] = {0.9 * ref[i].position, 0.9 * ref[i].velocity, true, 0.95 * ref[i].position};
     }
     ctl.step(ref, meas, cmd);
-    checksum += cmd[5].torque + cmd[5].target_position;
+    checksum += cmd[5].torque + cmd[5].target_position + cmd[5].stiffness;
   }
   EXPECT_EQ(counter.count(), 0u);
   EXPECT_TRUE(std::isfinite(checksum));
