@@ -89,21 +89,22 @@ check("pd smoothed: tip ${tip} mm not 0.2–0.3 m × joint 10's link error ${lin
       tip_u GREATER lo AND tip_u LESS hi)
 check("pd smoothed: tip steady ${tip} mm outside 0.3–5 mm" tip GREATER 0.3 AND tip LESS 5)
 
-# Deflection shaping (measured on 4 s: ideal 4.7e-5 / 1.0e-4 rad, 0.013 mm; computed torque
-# shaped 1.1e-4 / 3.6e-4 rad, 0.029 mm; adaptive shaped, hardly learned yet, 1.1e-4 rad on j10):
+# Deflection shaping (measured on 4 s: ideal 5.8e-6 / 4.9e-6 rad, 0.0016 mm; computed torque
+# shaped 1.1e-4 / 1.8e-5 rad, 0.029 mm; adaptive shaped, hardly learned yet, 1.5e-4 rad on j10):
 # the link follows θd an order of magnitude better than the paper's laws, the motor is off θd by
 # the deflection, and the ideal elastic-joint row is the floor.
 function(expect_below variant strategy joint key bound)
   row_value("${json}" ${variant} ${strategy} ${joint} ${key} v)
   check("${variant} ${strategy} j${joint}: ${key} = ${v}, expected < ${bound}" v LESS ${bound})
 endfunction()
-expect_below(smoothed ideal_elastic 10 link_rmse_steady_rad 1.5e-4)
-expect_below(smoothed ideal_elastic 11 link_rmse_steady_rad 3e-4)
-expect_below(smoothed ideal_elastic 10 tip_rmse_steady_mm 0.04)
+expect_below(smoothed ideal_elastic 10 link_rmse_steady_rad 2e-5)
+expect_below(smoothed ideal_elastic 11 link_rmse_steady_rad 2e-5)
+expect_below(smoothed ideal_elastic 10 tip_rmse_steady_mm 0.005)
 expect_below(smoothed computed_torque_deflection 10 link_rmse_steady_rad 3e-4)
-expect_below(smoothed computed_torque_deflection 11 link_rmse_steady_rad 8e-4)
+expect_below(smoothed computed_torque_deflection 11 link_rmse_steady_rad 1e-4)
 expect_below(smoothed computed_torque_deflection 10 tip_rmse_steady_mm 0.08)
 expect_below(smoothed adaptive_deflection 10 link_rmse_steady_rad 4e-4)
+expect_below(smoothed adaptive_deflection 10 tip_rmse_steady_mm 0.1)
 # Anti-windup (adaptive_deflection): on the raw square the drives saturate; the paper's law
 # winds ω(3) up to hundreds (4 s: 770 / 1790); training on the deliverable torque and the box
 # |ω3| ≤ 0.99 keep Theorem 1's premise |ω3| < 1 on every run.
