@@ -287,7 +287,8 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
       reference_[j].acceleration = d.acceleration + 0.5 * (d.acceleration - p.acceleration);
     }
     previous_desired_[j] = d;
-    measurement_[j] = {feedback_[j].position, feedback_[j].velocity};
+    measurement_[j] = {feedback_[j].position, feedback_[j].velocity, feedback_[j].has_link_position,
+                       feedback_[j].link_position};
     desired_position_[j] = d.position;
   }
   have_previous_desired_ = true;
