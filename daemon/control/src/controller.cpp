@@ -260,9 +260,12 @@ StepStatus Controller::step(std::span<const JointReference> reference,
       c.nn_torque = nn;
       c.torque = nn + c.pd_torque;  // eq 14: U = N + kp·e + kd·ė
     }
-    // While the drive saturates the link error is not the deflection's: no update then.
+    // The link error measures the deflection only while the motor is on its target: not while
+    // the drive saturates, nor while the motor is further off its target than the deflection
+    // (a step the motor cannot follow).
     const bool saturated = jc.torque_limit > 0.0 && std::abs(c.torque) >= jc.torque_limit;
-    if (shaping_ && link_model_ != nullptr && y.has_link_position && !saturated &&
+    const bool tracking = std::abs(c.error) <= std::abs(c.target_position - r.position);
+    if (shaping_ && link_model_ != nullptr && y.has_link_position && !saturated && tracking &&
         jc.transmission.compliance_rate > 0.0 && std::isfinite(y.link_position)) {
       // The link error is (1/K − 1/K̂)·τl plus what the motor loop leaves: normalised LMS on the
       // compliance against the predicted τl. τ0 keeps the step finite where τl ≈ 0; the bounds
