@@ -420,6 +420,25 @@ TEST_F(ControllerTest, LinkEncoderLearnsTheTrueStiffnessOfAWronglyConfiguredJoin
   }
 }
 
+TEST_F(ControllerTest, LinkEncoderDoesNotLearnWhileTheMotorIsOffItsTarget) {
+  // A motor further off its target than the deflection (a step it cannot follow): the link error
+  // is not the deflection's, and K̂ must stay.
+  PendulumLinkModel link(1);
+  ControllerConfig cfg = flexible_joint(ControlMode::kPd, true);
+  cfg.joints[0].transmission = {true, 21.0, 0.0, 1e-2};
+  Controller ctl(cfg);
+  ctl.set_link_model(&link);
+  std::vector<JointReference> ref{{0.8, 0.0, 0.0, 0.0, 0.0}};
+  std::vector<JointMeasurement> meas(1);
+  std::vector<JointCommand> cmd(1);
+  for (int n = 0; n < 2000; ++n) {
+    ctl.step(ref, meas, cmd);
+    const double deflection = cmd[0].target_position - ref[0].position;
+    meas[0] = {cmd[0].target_position - 2.0 * deflection, 0.0, true, 0.7};
+  }
+  EXPECT_EQ(cmd[0].stiffness, 21.0);
+}
+
 TEST_F(ControllerTest, RejectsLinkModelOfWrongDof) {
   PendulumLinkModel link(2);
   Controller ctl(flexible_joint(ControlMode::kPd, true));
