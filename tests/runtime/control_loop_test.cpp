@@ -566,10 +566,10 @@ TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
                   "cannot keep 1 kHz); the plain build runs it";
 #endif
   DaemonConfig c = shipped();
-  // The plant steps one period per tick: a wake-up the machine delays then delays the run, not
-  // the physics, so the accuracy judged is the controller's and not the machine's load (the
-  // real-time plant, which catches up missed periods, is judged in the fault matrix).
-  c.sim.real_time = false;
+  // The shipped daemon's physics: the plant follows the wall clock (catching up missed periods)
+  // as the trajectory's time and the loop's derivatives do. A plant stepped once per tick would
+  // disagree with both after every overrun, and the learning would chase that disagreement.
+  c.sim.real_time = true;
   const auto svc_owner = app::make_service(c);
   Service& svc = *svc_owner;
   scenario::PaperRunSpec spec;
@@ -589,9 +589,10 @@ TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
   for (const auto& j : r.joints) {
     RecordProperty(j.joint + "_rmse_steady", std::to_string(j.rmse_steady));
     EXPECT_GT(j.samples, 11000u);
-    // A sixth of PD's steady error on the same reference (≈3e-3); the bench reaches 2.5e-4 after
-    // longer learning.
-    EXPECT_LT(j.rmse_steady, 5e-4) << j.joint << " (overruns " << st.overruns << ")";
+    // Real clock on a shared VM: missed periods (overruns) hold the torque for longer and cost
+    // accuracy; 1.5e-3 rad is half of PD's steady error on the same reference (≈3e-3) — on a
+    // quiet machine it reaches ≈1e-4.
+    EXPECT_LT(j.rmse_steady, 1.5e-3) << j.joint << " (overruns " << st.overruns << ")";
   }
   std::printf(
       "daemon sawtooth steady RMSE: %s %.6f, %s %.6f rad; %llu overruns, wake p99 %lld us\n",

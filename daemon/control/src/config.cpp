@@ -53,6 +53,11 @@ void validate(const DrnnConfig& c, const std::string& path) {
     fail(path + ".rate_safety", fmt(c.rate_safety), "must be in (0, 1)");
   }
   require_positive(path + ".output_limit", c.output_limit);
+  require_non_negative(path + ".output_weight_limit", c.output_weight_limit);
+  if (c.output_weight_limit > 0.0 && c.output_weight_limit < c.init_output_weight) {
+    fail(path + ".output_weight_limit", fmt(c.output_weight_limit),
+         "must be 0 (off) or >= init_output_weight = " + fmt(c.init_output_weight));
+  }
   require_non_negative(path + ".init_input_weight", c.init_input_weight);
   require_non_negative(path + ".init_feedback_weight", c.init_feedback_weight);
   // Theorem 1 assumes 0 < |ω(3)_j| < 1.
@@ -81,6 +86,15 @@ void validate(const ControllerConfig& c, const std::string& path) {
     require_positive(jp + ".kw", j.kw);
     require_positive(jp + ".kv", j.kv);
     validate(j.drnn, jp + ".drnn");
+    require_non_negative(jp + ".torque_limit", j.torque_limit);
+    if (j.transmission.flexible) {
+      require_positive(jp + ".transmission.stiffness", j.transmission.stiffness);
+      require_non_negative(jp + ".transmission.damping", j.transmission.damping);
+      const double g = j.transmission.compliance_rate;
+      if (!std::isfinite(g) || g < 0.0 || g >= 1.0) {
+        fail(jp + ".transmission.compliance_rate", fmt(g), "must be in [0, 1)");
+      }
+    }
   }
 }
 

@@ -17,6 +17,11 @@ void read_config(config::YamlReader sim, SimBusConfig& c) {
   sim.read("brake_torque_limit", c.brake_torque_limit);
   sim.read("initial_positions", c.initial_positions);
   sim.read("real_time", c.real_time);
+  sim.read("link_encoder_resolution", c.link_encoder_resolution);
+  if (!(c.link_encoder_resolution >= 0.0) || !std::isfinite(c.link_encoder_resolution)) {
+    sim.fail("link_encoder_resolution", format_value(c.link_encoder_resolution) +
+                                            " must be a finite number >= 0 (0: no link encoder)");
+  }
   sim.finish();
   if (!c.plant_file.empty()) c.plant = plant::load_plant_config(c.plant_file);
 }

@@ -47,7 +47,23 @@ struct DrnnConfig {
   double init_input_weight = 1.0;     ///< ω(1) initialised uniform in ±this.
   double init_feedback_weight = 0.5;  ///< ω(2) initialised uniform in ±this.
   double init_output_weight = 0.0;    ///< ω(3) initialised uniform in ±this (0: N starts silent).
-  std::uint64_t seed = 1;             ///< seed of the initial weights (deterministic).
+  /// |ω(3)_j| ≤ this after every update (projection onto the box), so Theorem 1's premise
+  /// |ω3| < 1 holds online when it is below 1. 0: no bound (the paper's law).
+  double output_weight_limit = 0.0;
+  std::uint64_t seed = 1;  ///< seed of the initial weights (deterministic).
+};
+
+/// The compliant transmission of a flexible joint (Spong, eqs 6–9): the link feels
+/// K·(θm − θ) + D·(θ̇m − θ̇). Used by deflection shaping (ControllerConfig::deflection_compensation)
+/// to put the motor where the link must be plus the deflection that carries the link's torque.
+struct TransmissionConfig {
+  bool flexible = false;   ///< false: rigid (the motor angle is the link angle; no shaping)
+  double stiffness = 0.0;  ///< K [N·m/rad]; must be finite and > 0 on a flexible joint
+  double damping = 0.0;    ///< D [N·m·s/rad]; finite and >= 0
+  /// With a link-side encoder (JointMeasurement::has_link_position): normalised-LMS rate in
+  /// [0, 1) of the online compliance 1/K̂ of deflection shaping, from the link error against the
+  /// predicted link torque; 0: K̂ stays `stiffness`. The PD stays on the motor (collocated).
+  double compliance_rate = 0.0;
 };
 
 /// One joint's control law parameters.
@@ -58,6 +74,10 @@ struct JointControllerConfig {
   double kw = 400.0;  ///< computed-torque position gain (eq 3) [1/s²].
   double kv = 40.0;   ///< computed-torque velocity gain (eq 3) [1/s].
   DrnnConfig drnn;
+  TransmissionConfig transmission;
+  /// What the drive can deliver [N·m] (anti-windup, ControllerConfig::anti_windup); 0: unknown,
+  /// only the network's own output_limit is respected.
+  double torque_limit = 0.0;
 };
 
 /// A controller for n joints.
@@ -65,6 +85,20 @@ struct ControllerConfig {
   double period_s = 0.001;  ///< control period; used by the measured-acceleration estimate.
   ControlMode mode = ControlMode::kAdaptive;
   bool learning = true;  ///< online learning on at start (adaptive mode).
+  /// Deflection shaping: on flexible joints the motor-side target is θd plus the deflection that
+  /// carries the predicted link torque (from the link model, Controller::set_link_model), with
+  /// consistent velocity and acceleration, so the link (the instrument) follows θd. false: the
+  /// paper's law, the motor follows θd.
+  bool deflection_compensation = false;
+  /// The reference's velocity is the mean over the last tick and its acceleration the mean over
+  /// the coming tick (reference_timing `sampled`); jerk and snap are instantaneous. Deflection
+  /// shaping then evaluates the link torque at the tick's instant and hands δ̇, δ̈ over in the
+  /// same sampled sense, so the PD compares like with like.
+  bool sampled_reference = false;
+  /// Learning that does not wind up: the network is trained on the part of the PD torque the
+  /// drive could deliver (clamp(N + ε, ±torque_limit) − N) and not at all in the direction that
+  /// pushes its output further past output_limit. false: the paper's law, ε is the PD torque.
+  bool anti_windup = false;
   std::vector<JointControllerConfig> joints;
 };
 

@@ -18,12 +18,20 @@ struct JointReference {
   double position = 0.0;
   double velocity = 0.0;
   double acceleration = 0.0;
+  /// Third and fourth derivatives (0 if the source has none); deflection shaping uses them for
+  /// the rate and acceleration of the predicted link torque.
+  double jerk = 0.0;
+  double snap = 0.0;
 };
 
 /// Measured state of one joint at this tick (the motor side of a flexible joint).
 struct JointMeasurement {
   double position = 0.0;
   double velocity = 0.0;
+  /// A link-side encoder's reading (flexible joints); it only trains the compliance of deflection
+  /// shaping (TransmissionConfig::compliance_rate), the PD never uses it.
+  bool has_link_position = false;
+  double link_position = 0.0;
 };
 
 /// Per-joint flags of one step (bitmask in JointCommand::flags).
@@ -33,6 +41,7 @@ enum JointFlag : std::uint32_t {
   kFlagInvalidMeasurement = 1u << 1,  ///< non-finite reference or measurement; torque is 0.
   kFlagNnClamped = 1u << 2,           ///< |N| hit output_limit this step.
   kFlagNoModel = 1u << 3,             ///< computed torque requested without a model; PD used.
+  kFlagLearningHeld = 1u << 4,  ///< anti-windup cut the training signal (saturated drive or N).
 };
 
 /// What the controller computed for one joint.
@@ -41,9 +50,17 @@ struct JointCommand {
   double pd_torque = 0.0;     ///< kp·e + kd·ė (also ε, the training signal).
   double nn_torque = 0.0;     ///< N (0 unless adaptive).
   double model_torque = 0.0;  ///< computed torque U (0 unless computed_torque).
-  double error = 0.0;         ///< e = θd − θ.
-  double error_rate = 0.0;    ///< ė = θ̇d − θ̇.
-  EffectiveRates rates;       ///< learning rates applied this step.
+  double error = 0.0;         ///< e = θ*d − θ (motor side).
+  double error_rate = 0.0;    ///< ė = θ̇*d − θ̇.
+  /// θ*d, θ̇*d, θ̈*d: the motor-side target the law tracked. The reference itself, or with
+  /// deflection shaping θd + δ, θ̇d + δ̇, θ̈d + δ̈.
+  double target_position = 0.0;
+  double target_velocity = 0.0;
+  double target_acceleration = 0.0;
+  double link_torque = 0.0;      ///< predicted link-side torque τl behind δ (0 without shaping).
+  double training_signal = 0.0;  ///< what the network learned from (ε, or its delivered part).
+  double stiffness = 0.0;        ///< K̂ the shaping used this step (0 on a rigid joint).
+  EffectiveRates rates;          ///< learning rates applied this step.
   std::uint32_t flags = kFlagNone;
 };
 
@@ -76,7 +93,8 @@ class Controller {
   void set_learning(bool on) noexcept;
   /// Re-arms a joint whose network tripped. RT-safe.
   void clear_fallback(int joint) noexcept;
-  /// Resets every network to its initial weights and state (and clears trips). RT-safe.
+  /// Resets every network to its initial weights and state (and clears trips), and the learned
+  /// compliances to the configured stiffness. RT-safe.
   void reset_networks() noexcept;
   /// Resets the per-joint recurrent/estimator history without touching weights. RT-safe.
   void reset_history() noexcept;
@@ -91,6 +109,18 @@ class Controller {
   /// replaced. nullptr disables the mode (PD is used with kFlagNoModel).
   /// @throws ConfigError if the model's dof() differs from joint_count().
   void set_model(DynamicsModel* model);
+
+  /// The link-side model of deflection shaping: its inverse dynamics give the torque the link
+  /// needs (link inertia, gravity, link friction; no rotor, no gearbox) along the reference. Not
+  /// owned; nullptr (the default) turns shaping off. Same dof() rule as set_model().
+  /// @throws ConfigError if the model's dof() differs from joint_count().
+  void set_link_model(DynamicsModel* model);
+
+  /// Deflection δ, δ̇, δ̈ of one joint for a predicted link torque τl and its first two time
+  /// derivatives: the solution of K·δ + D·δ̇ = τl to first order in D/K,
+  /// δ = (τl − (D/K)·τ̇l)/K, δ̇ = (τ̇l − (D/K)·τ̈l)/K, δ̈ = τ̈l/K. RT-safe.
+  static void deflection(const TransmissionConfig& t, double tau, double tau_rate, double tau_accel,
+                         double out[3]) noexcept;
 
   [[nodiscard]] int joint_count() const noexcept { return static_cast<int>(joints_.size()); }
   [[nodiscard]] const ControllerConfig& config() const noexcept { return config_; }
@@ -117,8 +147,15 @@ class Controller {
   std::vector<double> inputs_;         // inputs_ scratch, max inputs of any joint
   std::vector<double> training_gain_;  // 1 per joint; ≠ 1 only under poison_training_for_test()
   DynamicsModel* model_ = nullptr;
+  DynamicsModel* link_model_ = nullptr;
+  bool shaping_ = false;  // deflection_compensation and some joint flexible
   // computed-torque workspace
   std::vector<double> q_, qd_, qdd_, tau_;
+  // deflection-shaping workspace: the link torque at t − T, t, t + T, and the shaped targets
+  std::vector<double> tau_minus_, tau_plus_, target_;
+  std::vector<double> compliance_;  // 1/K̂ per joint (learned with a link encoder)
+
+  void shape(std::span<const JointReference> reference) noexcept;
 };
 
 }  // namespace trocar::control
