@@ -96,13 +96,55 @@ TEST(RtThreadTest, ApplyReportsEachSettingAndDescribesRefusals) {
     const std::string text = describe(report, config);
     if (report.fifo.permitted) {
       EXPECT_TRUE(report.all_permitted());
-      EXPECT_EQ(text, "all RT settings in effect");
+      EXPECT_EQ(text, "all RT settings in effect: SCHED_FIFO 20 on 1 CPU");
       set_normal_scheduling();
     } else {
       EXPECT_FALSE(report.all_permitted());
       EXPECT_NE(text.find("SCHED_FIFO 20 not permitted"), std::string::npos) << text;
+      EXPECT_NE(text.find("; in effect: SCHED_OTHER on 1 CPU"), std::string::npos) << text;
     }
+    EXPECT_EQ(text.find("(Success)"), std::string::npos) << text;
   });
+}
+
+TEST(RtThreadTest, DescribesAReportNotYetAppliedAsNotYetKnownNotAsRefusals) {
+  // The control thread slow to start: the report is still the default one.
+  RtThreadConfig config;
+  EXPECT_EQ(describe(RtSetupReport{}, config),
+            "RT settings not yet known (the control thread has not applied them yet)");
+}
+
+TEST(RtThreadTest, ReportsTheSchedulingReadBackAndNoAffinityWhenNoneIsConfigured) {
+  on_own_thread([] {
+    RtThreadConfig config;
+    config.fifo = false;
+    config.lock_memory = false;
+    config.stack_prefault_bytes = 0;
+    config.heap_prefault_bytes = 0;
+    const RtSetupReport report = apply(config);
+    EXPECT_TRUE(report.applied);
+    EXPECT_TRUE(report.affinity.skipped);
+    EXPECT_EQ(report.policy, SCHED_OTHER);
+    EXPECT_GT(report.cpu_count, 0);
+    const std::string text = describe(report, config);
+    EXPECT_EQ(text.rfind("all RT settings in effect: SCHED_OTHER on ", 0), 0U) << text;
+    EXPECT_EQ(text.find("affinity"), std::string::npos) << text;
+  });
+}
+
+TEST(RtThreadTest, ARefusalWithoutAnErrorNumberSaysNoReasonNotSuccess) {
+  RtSetupReport report;
+  report.applied = true;
+  report.fifo = RtResult{false, 0, false};
+  report.affinity.skipped = true;
+  report.memory_lock.skipped = true;
+  report.stack_prefault.skipped = true;
+  report.heap_prefault.skipped = true;
+  report.policy = SCHED_OTHER;
+  report.cpu_count = 2;
+  RtThreadConfig config;
+  EXPECT_EQ(describe(report, config),
+            "SCHED_FIFO 80 not permitted (no reason reported); in effect: SCHED_OTHER on 2 CPUs");
 }
 
 TEST(RtThreadTest, ValidateNamesKeyPathAndValue) {

@@ -187,16 +187,42 @@ RtSetupReport apply(const RtThreadConfig& config) noexcept {
       config.stack_prefault_bytes > 0 ? prefault_stack(config.stack_prefault_bytes) : skipped();
   report.affinity = config.cpus.empty() ? skipped() : set_cpu_affinity(config.cpus);
   report.fifo = config.fifo ? set_fifo_priority(config.priority) : skipped();
+  // Read back what is in effect: a call that "succeeded" but left another policy (a container's
+  // seccomp filter, a later setter) is reported as what it is.
+  report.policy = current_policy();
+  report.priority = current_priority();
+  if (report.fifo.permitted &&
+      (report.policy != SCHED_FIFO || report.priority != config.priority)) {
+    report.fifo = refused(EPERM);
+  }
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (pthread_getaffinity_np(pthread_self(), sizeof(set), &set) == 0) {
+    report.cpu_count = CPU_COUNT(&set);
+    if (report.affinity.permitted) {
+      for (const int cpu : config.cpus) {
+        if (!CPU_ISSET(static_cast<std::size_t>(cpu), &set)) report.affinity = refused(EINVAL);
+      }
+    }
+  }
+  report.applied = true;
   return report;
 }
 
 std::string describe(const RtSetupReport& report, const RtThreadConfig& config) {
+  if (!report.applied) {
+    return "RT settings not yet known (the control thread has not applied them yet)";
+  }
   std::string text;
   char buffer[128];
   auto add = [&](const RtResult& r, const std::string& what) {
     if (r.skipped || r.permitted) return;
     if (!text.empty()) text += "; ";
-    text += what + " not permitted (" + error_text(r.error, buffer, sizeof(buffer)) + ")";
+    // An error of 0 would print "Success": say that no reason was given instead.
+    text += what + " not permitted (" +
+            (r.error != 0 ? std::string(error_text(r.error, buffer, sizeof(buffer)))
+                          : std::string("no reason reported")) +
+            ")";
   };
   add(report.fifo, "SCHED_FIFO " + std::to_string(config.priority));
   add(report.affinity, "CPU affinity");
@@ -204,7 +230,22 @@ std::string describe(const RtSetupReport& report, const RtThreadConfig& config) 
   add(report.stack_prefault,
       "stack prefault of " + std::to_string(config.stack_prefault_bytes) + " bytes");
   add(report.heap_prefault, "heap prefault");
-  return text.empty() ? std::string("all RT settings in effect") : text;
+  std::string effect;
+  if (report.policy == SCHED_FIFO) {
+    effect = "SCHED_FIFO " + std::to_string(report.priority);
+  } else if (report.policy == SCHED_OTHER) {
+    effect = "SCHED_OTHER";
+  } else if (report.policy >= 0) {
+    effect =
+        "policy " + std::to_string(report.policy) + " priority " + std::to_string(report.priority);
+  } else {
+    effect = "scheduling unreadable";
+  }
+  if (report.cpu_count > 0) {
+    effect +=
+        " on " + std::to_string(report.cpu_count) + (report.cpu_count == 1 ? " CPU" : " CPUs");
+  }
+  return text.empty() ? "all RT settings in effect: " + effect : text + "; in effect: " + effect;
 }
 
 }  // namespace trocar::rt

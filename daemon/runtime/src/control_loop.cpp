@@ -103,7 +103,11 @@ void ControlLoop::stop() {
   bus_.deactivate();
 }
 
-std::string ControlLoop::rt_report() const { return rt::describe(rt_setup_, config_.rt); }
+std::string ControlLoop::rt_report() const {
+  // rt_setup_ is written by the RT thread before it sets rt_setup_done_: read it only after.
+  if (!rt_setup_done_.load()) return rt::describe(rt::RtSetupReport{}, config_.rt);
+  return rt::describe(rt_setup_, config_.rt);
+}
 
 trajectory::SubmitResult ControlLoop::submit(const trajectory::JointTrajectory& trajectory) {
   const StatusSnapshot& s = status();

@@ -213,7 +213,9 @@ int Service::run(const ServiceOptions& options) {
                text::printable(config_.arm_id), loop.joint_names().size(),
                to_string(config_.backend), loop.period_ns() / 1000,
                safety::to_string(loop.status().mode));
-  // Said once at start; the daemon goes on without what was not permitted.
+  // Said once at start (or once the RT thread has applied its settings, if it was slow to
+  // start); the daemon goes on without what was not permitted.
+  bool rt_reported = loop.rt_report_known();
   spdlog::info("control thread: {}", loop.rt_report());
   // Clients start once the loop has read the HAL (the supervisor refuses enable before that).
   for (int i = 0; i < 1000 && loop.ticks() < 2; ++i) {
@@ -243,6 +245,10 @@ int Service::run(const ServiceOptions& options) {
     drain();
     for (auto* c : clients_) {
       if (!c->poll(loop)) stop_reason = "a client asked to stop";
+    }
+    if (!rt_reported && loop.rt_report_known()) {
+      spdlog::info("control thread: {}", loop.rt_report());
+      rt_reported = true;
     }
     const std::uint64_t ticks = loop.ticks();
     if (stall_armed && ticks >= options.stall_at_tick) {

@@ -85,11 +85,17 @@ void validate(const RtThreadConfig& config, const std::string& path = "rt");
 
 /// What apply() obtained; skipped entries were not requested.
 struct RtSetupReport {
+  /// False until apply() filled the report: a default report says nothing about the thread.
+  bool applied = false;
   RtResult fifo;
   RtResult affinity;
   RtResult memory_lock;
   RtResult stack_prefault;
   RtResult heap_prefault;
+  /// Read back from the thread after apply() set it up (what is in effect, not what was asked).
+  int policy = -1;    ///< SCHED_OTHER, SCHED_FIFO, …; -1 if it could not be read.
+  int priority = -1;  ///< its priority; -1 if it could not be read.
+  int cpu_count = 0;  ///< CPUs in its affinity mask; 0 if it could not be read.
   /// True when everything requested is in effect.
   [[nodiscard]] bool all_permitted() const noexcept;
 };
@@ -97,9 +103,11 @@ struct RtSetupReport {
 /// Applies `config` to the calling thread (call it on the control thread). Never throws.
 RtSetupReport apply(const RtThreadConfig& config) noexcept;
 
-/// One line naming what was not permitted and why, e.g.
-/// "SCHED_FIFO 80 not permitted (Operation not permitted); mlockall not permitted (...)";
-/// "all RT settings in effect" otherwise. Non-RT (allocates).
+/// One line naming what was not permitted and why, then what was read back from the thread, e.g.
+/// "SCHED_FIFO 80 not permitted (Operation not permitted); mlockall not permitted (...); in
+/// effect: SCHED_OTHER on 2 CPUs"; "all RT settings in effect: SCHED_FIFO 80 on 1 CPU"
+/// otherwise. A report apply() has not filled yet: "RT settings not yet known (...)", never a
+/// default read as a refusal. Non-RT (allocates).
 std::string describe(const RtSetupReport& report, const RtThreadConfig& config);
 
 }  // namespace trocar::rt

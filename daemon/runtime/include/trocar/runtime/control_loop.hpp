@@ -118,8 +118,11 @@ class ControlLoop {
   /// Asks the RT thread to end after its current tick and joins it; deactivates the HAL.
   void stop();
   [[nodiscard]] bool running() const noexcept { return running_.load(); }
-  /// What the RT thread obtained (SCHED_FIFO, affinity, mlockall); valid after start().
+  /// What the RT thread obtained (SCHED_FIFO, affinity, mlockall), read back on that thread;
+  /// "RT settings not yet known (...)" until it has applied them (a slow start).
   [[nodiscard]] std::string rt_report() const;
+  /// True once the RT thread has applied its settings (rt_report() then says what is in effect).
+  [[nodiscard]] bool rt_report_known() const noexcept { return rt_setup_done_.load(); }
 
   // ---------------- service thread (non-RT, one thread) ----------------
   trajectory::SubmitResult submit(const trajectory::JointTrajectory& trajectory);
