@@ -351,6 +351,151 @@ TEST_F(CanopenBusTest, DeactivateLeavesDrivesDisabledAndPreOperational) {
   bus->shutdown();
 }
 
+TEST_F(CanopenBusTest, NmtStopOfADriveIsAFaultNamingTheStateWithinTwoCycles) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  // Only the drive sees the NMT stop (the master's foreign-frame check is another test).
+  drives->deliver(0, encode_nmt(NmtCommand::kStop, 1));
+  int n = 0;
+  while (fb[0].fault_code == 0 && n < 50) {
+    cycle();
+    ++n;
+  }
+  EXPECT_LE(n, 2);
+  EXPECT_EQ(fb[0].fault_code, kEmcyNmtState | 0x04);
+  EXPECT_EQ(fb[0].state, DriveState::kFault);
+  EXPECT_EQ(CanopenBus::fault_text(fb[0].fault_code), "0xF804 node reports NMT state stopped");
+  EXPECT_EQ(fb[1].fault_code, 0);
+  // A reset while the node is still stopped does not clear it.
+  cmd[0].request = DriveRequest::kFaultReset;
+  for (int i = 0; i < 5; ++i) cycle();
+  EXPECT_EQ(fb[0].fault_code, kEmcyNmtState | 0x04);
+}
+
+TEST_F(CanopenBusTest, RebootAndPreOperationalOfADriveAreFaultsNamingTheStateAtOnce) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  drives->deliver(0, encode_nmt(NmtCommand::kResetNode, 1));
+  drives->deliver(1, encode_nmt(NmtCommand::kEnterPreOperational, 2));
+  cycle();
+  cycle();
+  EXPECT_EQ(fb[0].fault_code, kEmcyNmtState | 0x00);
+  EXPECT_EQ(CanopenBus::fault_text(fb[0].fault_code),
+            "0xF800 node reports NMT state boot-up (it rebooted)");
+  EXPECT_EQ(fb[1].fault_code, kEmcyNmtState | 0x7F);
+  EXPECT_EQ(fb[1].state, DriveState::kFault);
+}
+
+TEST_F(CanopenBusTest, ForeignSyncIsAFaultOnEveryJointNamingItsCobId) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 20; ++i) cycle();
+  ASSERT_EQ(fb[0].fault_code, 0);
+  LoopbackEndpoint other(hub);  // a second SYNC producer
+  ASSERT_EQ(other.send(encode_sync()), IoStatus::kOk);
+  cycle();
+  EXPECT_EQ(fb[0].fault_code, kEmcyForeignFrame | kSyncCobId);
+  EXPECT_EQ(fb[1].fault_code, kEmcyForeignFrame | kSyncCobId);
+  EXPECT_EQ(fb[1].state, DriveState::kFault);
+  EXPECT_EQ(bus->counters().foreign_frames, 1U);
+  EXPECT_EQ(bus->counters().last_foreign_cob_id, 0x080);
+  EXPECT_EQ(CanopenBus::fault_text(fb[0].fault_code).substr(0, 7), "0xF080 ");
+  EXPECT_THAT(CanopenBus::fault_text(fb[0].fault_code), HasSubstr("on COB-ID 0x080"));
+  // Once the other producer is gone, a reset clears it.
+  request(DriveRequest::kFaultReset);
+  cycle();
+  cycle();
+  EXPECT_EQ(fb[0].fault_code, 0);
+}
+
+TEST_F(CanopenBusTest, ForeignRpdoAndNmtFaultTheAddressedDriveNamingTheCobId) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  LoopbackEndpoint other(hub);  // a second master
+  DriveCommand c;
+  c.controlword = cw::kEnableOperation;
+  c.target_torque = 500;
+  ASSERT_EQ(other.send(encode_rpdo1(2, OperationMode::kCyclicSynchronousTorque, c)), IoStatus::kOk);
+  cycle();
+  EXPECT_EQ(fb[1].fault_code, kEmcyForeignFrame | 0x202);
+  EXPECT_EQ(bus->diagnostics(1).foreign_cob_id, 0x202);
+  EXPECT_EQ(fb[0].fault_code, 0);
+  ASSERT_EQ(other.send(encode_nmt(NmtCommand::kStart, 1)), IoStatus::kOk);
+  cycle();
+  EXPECT_EQ(fb[0].fault_code, kEmcyForeignFrame | kNmtCobId);
+}
+
+TEST_F(CanopenBusTest, OwnFramesEchoedByReceiveOwnAreNotForeign) {
+  make(testing::two_drive_config());
+  master_endpoint->set_receive_own(true);
+  boot();
+  request(DriveRequest::kEnable, 0.1);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 100; ++i) cycle();
+  EXPECT_EQ(fb[0].fault_code, 0);
+  EXPECT_EQ(fb[1].fault_code, 0);
+  EXPECT_EQ(bus->counters().foreign_frames, 0U);
+  // Every SYNC and RPDO of the master came back: 100 + cycles to enable, 2 RPDOs each.
+  EXPECT_GE(bus->counters().own_echoes, 3U * 100U);
+  // And with receive_own on, a frame of another sender is still foreign.
+  LoopbackEndpoint other(hub);
+  ASSERT_EQ(other.send(encode_sync()), IoStatus::kOk);
+  cycle();
+  EXPECT_EQ(fb[0].fault_code, kEmcyForeignFrame | kSyncCobId);
+}
+
+TEST_F(CanopenBusTest, OwnFramesWithoutReceiveOwnNeverReachTheMaster) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable, 0.1);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 100; ++i) cycle();
+  EXPECT_EQ(fb[0].fault_code, 0);
+  EXPECT_EQ(bus->counters().own_echoes, 0U);
+  EXPECT_EQ(bus->counters().foreign_frames, 0U);
+}
+
+TEST_F(CanopenBusTest, TpdosAnsweringSyncsTheMasterDidNotSendAreFlagged) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 20; ++i) cycle();
+  // A SYNC producer the master cannot hear (e.g. behind a gateway): only the drives see it.
+  int n = 0;
+  while (fb[0].fault_code == 0 && n < 100) {
+    drives->deliver(0, encode_sync());
+    cycle();
+    ++n;
+  }
+  EXPECT_EQ(fb[0].fault_code, kEmcyTpdoPerSync);
+  EXPECT_LE(n, 2);
+  EXPECT_EQ(fb[1].fault_code, 0);
+}
+
+TEST_F(CanopenBusTest, LateAndDroppedTpdosAreNotTakenForTpdosPerSync) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  drives->drive(0).drop_tpdos(2 * 5);
+  for (int i = 0; i < 20; ++i) cycle();
+  drives->drive(0).delay_tpdos(std::chrono::microseconds(2500));  // two cycles late
+  for (int i = 0; i < 20; ++i) cycle();
+  drives->drive(0).delay_tpdos(std::chrono::microseconds(0));  // the late ones and new ones
+  for (int i = 0; i < 20; ++i) cycle();
+  EXPECT_NE(fb[0].fault_code, kEmcyTpdoPerSync);
+  EXPECT_EQ(bus->counters().foreign_frames, 0U);
+}
+
 TEST(CanopenConfigTest, RefusesConfigsNamingKeyAndValue) {
   auto expect_refused = [](CanopenBusConfig c, const std::string& text) {
     try {

@@ -37,9 +37,14 @@ socketcan::ChannelOptions channel_options(const CanopenBusConfig& config) {
   o.fd = config.fd;
   for (const DriveConfig& d : config.drives) {
     for (const std::uint32_t base :
-         {kEmcyBase, kTpdo1Base, kTpdo2Base, kSdoTxBase, kHeartbeatBase}) {
+         {kEmcyBase, kTpdo1Base, kTpdo2Base, kSdoTxBase, kHeartbeatBase, kRpdo1Base}) {
       o.filters.push_back({base + d.node_id, 0x7FF, false, false});
     }
+  }
+  // COB-IDs only the master produces: seen on the bus, they come from another producer.
+  for (const std::uint32_t id :
+       {kNmtCobId, kSyncCobId, kHeartbeatBase + std::uint32_t{config.master_node_id}}) {
+    o.filters.push_back({id, 0x7FF, false, false});
   }
   return o;
 }
@@ -155,9 +160,14 @@ CanopenBus::~CanopenBus() {
 }
 
 std::string CanopenBus::fault_text(std::uint16_t code) {
-  char buf[16];
+  char buf[48];
   std::snprintf(buf, sizeof buf, "0x%04X", code);
-  return std::string(buf) + " " + emcy_text(code);
+  std::string text = std::string(buf) + " " + emcy_text(code);
+  if (is_foreign_frame_code(code)) {
+    std::snprintf(buf, sizeof buf, " on COB-ID 0x%03X", foreign_cob_id(code));
+    text += buf;
+  }
+  return text;
 }
 
 void CanopenBus::open_transport() {
@@ -276,7 +286,10 @@ void CanopenBus::activate() {
   if (active_) return;
   cycle_ = 0;
   bus_fault_ = 0;
+  foreign_fault_ = 0;
+  counters_.syncs_sent = 0;
   for (Joint& j : joints_) {
+    j.tpdo_credit = 0;
     j.sequencer.reset();
     j.diag = DriveDiagnostics{};
     j.fb1 = DriveFeedback1{};
@@ -343,11 +356,50 @@ void CanopenBus::shutdown() {
   }
 }
 
+void CanopenBus::latch(Joint& joint, std::uint16_t code) noexcept {
+  if (joint.comm_fault == 0) joint.comm_fault = code;
+}
+
+bool CanopenBus::handle_master_cob_id(const Frame& f) noexcept {
+  const std::uint32_t node = f.id & 0x7F;
+  const std::int16_t index = node_to_joint_[node];
+  const bool nmt = f.id == kNmtCobId;
+  const bool sync = f.id == kSyncCobId;
+  const bool master_heartbeat = f.id == kHeartbeatBase + config_.master_node_id;
+  const bool rpdo = (f.id & 0x780) == kRpdo1Base && node != 0 && index >= 0;
+  if (!nmt && !sync && !master_heartbeat && !rpdo) return false;
+  if (f.own) {
+    ++counters_.own_echoes;
+    return true;
+  }
+  ++counters_.foreign_frames;
+  counters_.last_foreign_cob_id = static_cast<std::uint16_t>(f.id);
+  if (!active_) return true;  // lifecycle: counted; activate() starts from a clean slate.
+  const auto code = static_cast<std::uint16_t>(kEmcyForeignFrame | f.id);
+  if (nmt) {
+    const std::uint8_t target = f.length >= 2 ? f.data[1] : 0;
+    for (Joint& j : joints_) {
+      if (target == 0 || target == j.cfg.node_id) {
+        latch(j, code);
+        j.diag.foreign_cob_id = static_cast<std::uint16_t>(f.id);
+      }
+    }
+  } else if (rpdo) {
+    Joint& j = joints_[static_cast<std::size_t>(index)];
+    latch(j, code);
+    j.diag.foreign_cob_id = static_cast<std::uint16_t>(f.id);
+  } else if (foreign_fault_ == 0) {
+    foreign_fault_ = code;
+  }
+  return true;
+}
+
 void CanopenBus::handle(const Frame& f) noexcept {
   if (f.error || f.extended || f.remote) {
     ++counters_.unexpected_frames;
     return;
   }
+  if (handle_master_cob_id(f)) return;
   const std::uint32_t function = f.id & 0x780;
   const std::uint32_t node = f.id & 0x7F;
   const std::int16_t index = node_to_joint_[node];
@@ -363,6 +415,7 @@ void CanopenBus::handle(const Frame& f) noexcept {
         j.tpdo_seen = true;
         j.tpdo_cycle = cycle_;
         ++j.diag.tpdo_count;
+        ++j.tpdo_credit;
         return;
       }
       break;
@@ -377,6 +430,11 @@ void CanopenBus::handle(const Frame& f) noexcept {
         j.diag.nmt_state = hb->state;
         j.diag.heartbeat_seen = true;
         j.diag.heartbeat_last_cycle = cycle_;
+        // A node that stops, drops to pre-operational or reboots no longer applies our RPDOs:
+        // a fault at once, naming the state, rather than stale TPDOs stale_fault_cycles later.
+        if (active_ && hb->state != NmtState::kOperational) {
+          latch(j, static_cast<std::uint16_t>(kEmcyNmtState | static_cast<unsigned>(hb->state)));
+        }
         return;
       }
       break;
@@ -433,11 +491,22 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
     if (j.tpdo_seen && age > config_.stale_fault_cycles && j.comm_fault == 0) {
       j.comm_fault = kEmcyRpdoTimeout;
     }
+    // Each SYNC the master sent is answered by at most one TPDO1; SYNCs unanswered for longer
+    // than stale_fault_cycles are forgiven (a dropped TPDO never comes), so only TPDOs answering
+    // SYNCs from another producer push the credit above the SYNCs sent.
+    if (j.tpdo_credit > counters_.syncs_sent) {
+      latch(j, kEmcyTpdoPerSync);
+      j.tpdo_credit = counters_.syncs_sent;
+    } else if (counters_.syncs_sent - j.tpdo_credit > config_.stale_fault_cycles) {
+      j.tpdo_credit = counters_.syncs_sent - config_.stale_fault_cycles;
+    }
     const State state = j.tpdo_seen ? decode_statusword(j.fb1.statusword) : State::kInvalid;
     out.state = j.tpdo_seen ? to_drive_state(state) : hal::DriveState::kUnknown;
     std::uint16_t code = 0;
     if (j.comm_fault != 0) {
       code = j.comm_fault;
+    } else if (foreign_fault_ != 0) {
+      code = foreign_fault_;
     } else if (bus_fault_ != 0) {
       code = bus_fault_;
     } else if (j.emcy_code != 0) {
@@ -445,7 +514,9 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
     } else if (out.state == hal::DriveState::kFault) {
       code = j.diag.last_emcy.error_code;  // a fault whose EMCY was reset or missed.
     }
-    if (j.comm_fault != 0 || bus_fault_ != 0) out.state = hal::DriveState::kFault;
+    if (j.comm_fault != 0 || bus_fault_ != 0 || foreign_fault_ != 0) {
+      out.state = hal::DriveState::kFault;
+    }
     out.fault_code = code;
     out.position = j.fb1.position_actual / j.cfg.counts_per_unit;
     out.velocity = j.velocity / j.cfg.velocity_counts_per_unit;
@@ -482,10 +553,16 @@ hal::HalStatus CanopenBus::write(std::span<const hal::JointCommand> command) noe
       const bool heartbeat_ok = !j.diag.heartbeat_seen ||
                                 cycle_ - j.diag.heartbeat_last_cycle <= heartbeat_timeout_cycles_;
       const bool tpdo_ok = j.tpdo_seen && cycle_ - j.tpdo_cycle <= config_.stale_fault_cycles;
-      if (heartbeat_ok && tpdo_ok) j.comm_fault = 0;
+      const bool nmt_ok = !j.diag.heartbeat_seen || j.diag.nmt_state == NmtState::kOperational;
+      if (heartbeat_ok && tpdo_ok && nmt_ok) {
+        j.comm_fault = 0;
+        j.diag.foreign_cob_id = 0;
+      }
       if (state != State::kFault && state != State::kFaultReactionActive) j.emcy_code = 0;
       bus_fault_ = 0;
-    } else if (request == hal::DriveRequest::kEnable && (j.comm_fault != 0 || bus_fault_ != 0)) {
+      foreign_fault_ = 0;
+    } else if (request == hal::DriveRequest::kEnable &&
+               (j.comm_fault != 0 || bus_fault_ != 0 || foreign_fault_ != 0)) {
       request = hal::DriveRequest::kQuickStop;  // latched: never enable through a comm fault.
     }
     DriveCommand out;
@@ -511,7 +588,10 @@ hal::HalStatus CanopenBus::write(std::span<const hal::JointCommand> command) noe
     j.diag.controlword = out.controlword;
     send_counted(encode_rpdo1(j.cfg.node_id, config_.mode, out), ok);
   }
-  send_counted(encode_sync(), ok);
+  bool sync_ok = true;
+  send_counted(encode_sync(), sync_ok);
+  if (sync_ok) ++counters_.syncs_sent;
+  ok = ok && sync_ok;
   if (cycle_ % heartbeat_every_cycles_ == 0) {
     send_counted(encode_heartbeat(config_.master_node_id, NmtState::kOperational), ok);
   }

@@ -119,7 +119,19 @@ std::optional<Emergency> decode_emcy(const Frame& frame, std::uint8_t* node) noe
 }
 
 const char* emcy_text(std::uint16_t code) noexcept {
+  if (is_foreign_frame_code(code)) {
+    return "a frame on a COB-ID only the master produces, not sent by the master (another "
+           "master or SYNC producer on the bus)";
+  }
   switch (code) {
+    case kEmcyNmtState | 0x00:
+      return "node reports NMT state boot-up (it rebooted)";
+    case kEmcyNmtState | 0x04:
+      return "node reports NMT state stopped";
+    case kEmcyNmtState | 0x7F:
+      return "node reports NMT state pre-operational";
+    case kEmcyTpdoPerSync:
+      return "TPDOs more than once per SYNC (another SYNC producer on the bus)";
     case 0x0000:
       return "error reset or no error";
     case 0x1000:

@@ -239,6 +239,9 @@ IoStatus Channel::receive(Frame& frame) noexcept {
                           : std::min<std::uint8_t>(k.len, kClassicMaxLength);
   std::memcpy(frame.data.data(), k.data, frame.length);
   frame.error = (k.can_id & CAN_ERR_FLAG) != 0;
+  // The kernel marks the echo of a frame this socket sent (receive_own): it is not a frame of
+  // another node, even on a COB-ID only this socket should produce.
+  frame.own = (msg.msg_flags & MSG_CONFIRM) != 0;
   frame.extended = !frame.error && (k.can_id & CAN_EFF_FLAG) != 0;
   frame.remote = !frame.error && (k.can_id & CAN_RTR_FLAG) != 0;
   frame.id = frame.error      ? k.can_id & CAN_ERR_MASK

@@ -11,8 +11,16 @@
 /// read() (RT): drains the receive queue (TPDOs, heartbeats, EMCY, error frames) and reports each
 ///   joint with its age in cycles and, for faults, a code: the drive's EMCY / 0x603F code, or
 ///   kEmcyHeartbeat (drive heartbeat lost), kEmcyRpdoTimeout (TPDOs stale beyond
-///   stale_fault_cycles), kEmcyBusOff / kEmcyErrorPassive (bus). Communication faults are latched
-///   until a kFaultReset request after the condition has cleared. A bus fault is reported per
+///   stale_fault_cycles), kEmcyNmtState | state (a heartbeat saying boot-up, stopped or
+///   pre-operational: at once, not via stale TPDOs), kEmcyForeignFrame | COB-ID (a frame on a
+///   COB-ID only the master produces that it did not send), kEmcyTpdoPerSync (more TPDOs than
+///   SYNCs), kEmcyBusOff / kEmcyErrorPassive (bus). Communication faults are latched until a
+///   kFaultReset request after the condition has cleared.
+/// Foreign traffic: the master also receives SYNC (0x080), NMT (0x000), its drives' RPDO COB-IDs
+///   and its own heartbeat COB-ID. With SocketCAN's receive_own option its own frames come back
+///   marked Frame::own and are only counted; any other frame there is foreign. A foreign SYNC or
+///   master heartbeat faults every joint, a foreign NMT the addressed ones (all for node 0), a
+///   foreign RPDO its drive. A bus fault is reported per
 ///   joint (kFault + code); read()'s status then still tells only the samples' freshness
 ///   (kOk / kStale), because the feedback is valid and the supervisor needs the code.
 /// CSP: while enabled, the target position is JointCommand::position (the trajectory's desired
@@ -86,6 +94,7 @@ struct DriveDiagnostics {
   Emergency last_emcy;
   std::uint64_t emcy_count = 0;
   std::uint64_t tpdo_count = 0;
+  std::uint16_t foreign_cob_id = 0;  ///< last foreign frame that faulted this drive (0: none).
 };
 
 /// Counters of the bus (RT-side, read them from the RT thread or after deactivate()).
@@ -94,6 +103,10 @@ struct BusCounters {
   std::uint64_t send_failures = 0;  ///< frames not sent (queue full, I/O error).
   std::uint64_t error_frames = 0;
   std::uint64_t unexpected_frames = 0;
+  std::uint64_t own_echoes = 0;      ///< frames of the master's own, echoed by receive_own.
+  std::uint64_t foreign_frames = 0;  ///< frames on the master's COB-IDs it did not send.
+  std::uint16_t last_foreign_cob_id = 0;
+  std::uint64_t syncs_sent = 0;
 };
 
 class CanopenBus final : public hal::JointBus {
@@ -136,11 +149,18 @@ class CanopenBus final : public hal::JointBus {
     std::uint16_t emcy_code = 0;     ///< active EMCY (0 after an EMCY error reset).
     std::uint16_t comm_fault = 0;    ///< latched communication fault.
     std::int32_t hold_position = 0;  ///< CSP: position latched while not enabled.
+    /// TPDO1s received, less the SYNCs the drive could not answer more than stale_fault_cycles
+    /// ago (so a drop is forgiven, a late TPDO is never counted twice): above syncs_sent, the
+    /// drive answered SYNCs the master did not send.
+    std::uint64_t tpdo_credit = 0;
   };
 
   void open_transport();
   void configure_drive(SdoClient& sdo, const Joint& joint);
   void handle(const Frame& frame) noexcept;
+  /// A frame on a COB-ID only the master produces: own echo, else foreign. True if handled.
+  bool handle_master_cob_id(const Frame& frame) noexcept;
+  void latch(Joint& joint, std::uint16_t code) noexcept;
   void drain_during_lifecycle();
   void send_counted(const Frame& frame, bool& ok) noexcept;
 
@@ -156,6 +176,7 @@ class CanopenBus final : public hal::JointBus {
   std::uint32_t heartbeat_every_cycles_ = 1;
   std::uint32_t heartbeat_timeout_cycles_ = 1;
   std::uint16_t bus_fault_ = 0;
+  std::uint16_t foreign_fault_ = 0;  ///< foreign SYNC / master heartbeat: every joint.
   BusCounters counters_;
 };
 

@@ -88,6 +88,22 @@ inline constexpr std::uint16_t kEmcyHeartbeat = 0x8130;     ///< life guard / he
 inline constexpr std::uint16_t kEmcyErrorPassive = 0x8120;  ///< CAN in error passive mode.
 inline constexpr std::uint16_t kEmcyBusOff = 0x8140;        ///< recovered from bus off.
 inline constexpr std::uint16_t kEmcyRpdoTimeout = 0x8250;   ///< (our RPDO = drive's TPDO) timeout.
+/// A frame on a COB-ID only the master produces (SYNC, NMT, its RPDOs, its heartbeat) that the
+/// master did not send: another master or SYNC producer on the bus. The code carries the COB-ID:
+/// kEmcyForeignFrame | cob_id (0xF000..0xF7FF, manufacturer-specific range).
+inline constexpr std::uint16_t kEmcyForeignFrame = 0xF000;
+/// A drive's heartbeat reports an NMT state other than operational: kEmcyNmtState | state byte
+/// (0xF800 boot-up: the node rebooted; 0xF804 stopped; 0xF87F pre-operational).
+inline constexpr std::uint16_t kEmcyNmtState = 0xF800;
+/// A drive sent more TPDOs than the master sent SYNCs (a second SYNC producer).
+inline constexpr std::uint16_t kEmcyTpdoPerSync = 0xF900;
+/// True for the foreign-frame codes; foreign_cob_id() is then the COB-ID.
+[[nodiscard]] constexpr bool is_foreign_frame_code(std::uint16_t code) noexcept {
+  return (code & 0xF800) == kEmcyForeignFrame;
+}
+[[nodiscard]] constexpr std::uint16_t foreign_cob_id(std::uint16_t code) noexcept {
+  return code & 0x7FF;
+}
 
 // --- SDO (expedited only: objects of at most 4 bytes) ---
 enum class SdoKind : std::uint8_t {

@@ -23,6 +23,8 @@ struct Frame {
   bool fd = false;               ///< CAN FD frame.
   bool bit_rate_switch = false;  ///< CAN FD: data phase at the higher bit rate.
   bool error = false;            ///< error frame: `id` holds the CAN_ERR_* class bits.
+  /// Received: this socket sent it (CAN_RAW_RECV_OWN_MSGS echo, MSG_CONFIRM), not another node.
+  bool own = false;
   std::array<std::uint8_t, kFdMaxLength> data{};
   std::int64_t timestamp_ns = 0;  ///< kernel receive time (CLOCK_REALTIME) [ns], 0 if unknown.
 

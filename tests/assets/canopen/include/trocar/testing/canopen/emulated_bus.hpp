@@ -41,6 +41,10 @@ class EmulatedDrives {
     group_.tick(now_, endpoint_);
   }
   sim_drive::DriveEmulator& drive(std::size_t i) { return group_.drive(i); }
+  /// Hands `frame` to drive i alone, as if only it had received it (the master does not see it).
+  void deliver(std::size_t i, const Frame& frame) {
+    group_.drive(i).handle(frame, now_, endpoint_);
+  }
   sim_drive::DriveGroup& group() { return group_; }
   LoopbackEndpoint& endpoint() { return endpoint_; }
 

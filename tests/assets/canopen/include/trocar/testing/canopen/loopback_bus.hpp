@@ -41,6 +41,11 @@ class LoopbackEndpoint final : public Transport {
     for (LoopbackEndpoint* e : hub_->endpoints) {
       if (e != this) e->push(frame);
     }
+    if (receive_own_) {  // like CAN_RAW_RECV_OWN_MSGS: the echo carries MSG_CONFIRM.
+      Frame echo = frame;
+      echo.own = true;
+      push(echo);
+    }
     ++sent_;
     return IoStatus::kOk;
   }
@@ -65,6 +70,8 @@ class LoopbackEndpoint final : public Transport {
   [[nodiscard]] std::size_t pending() const noexcept { return tail_ - head_; }
   [[nodiscard]] std::size_t sent() const noexcept { return sent_; }
   void set_fail_sends(bool fail) noexcept { fail_sends_ = fail; }
+  /// Echo every frame sent back to this endpoint, marked own (SocketCAN's receive_own option).
+  void set_receive_own(bool on) noexcept { receive_own_ = on; }
 
  private:
   std::shared_ptr<LoopbackHub> hub_;
@@ -74,6 +81,7 @@ class LoopbackEndpoint final : public Transport {
   std::size_t sent_ = 0;
   std::size_t dropped_ = 0;
   bool fail_sends_ = false;
+  bool receive_own_ = false;
 };
 
 }  // namespace trocar::canopen::testing
