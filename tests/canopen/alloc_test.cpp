@@ -37,6 +37,35 @@ TEST(CanopenAllocationTest, ReadAndWriteAllocateNothingOverAThousandCycles) {
   EXPECT_EQ(fb[1].state, hal::DriveState::kEnabled);
 }
 
+TEST(CanopenAllocationTest, FaultsAndTheReconfigurationOfARebootedDriveAllocateNothing) {
+  auto hub = std::make_shared<testing::LoopbackHub>();
+  testing::EmulatedDrives drives(hub, {1, 2});
+  CanopenBus bus(testing::two_drive_config(), std::make_unique<testing::LoopbackEndpoint>(hub));
+  bus.configure();
+  bus.activate();
+  testing::LoopbackEndpoint other(hub);
+  std::vector<hal::JointFeedback> fb(2);
+  std::vector<hal::JointCommand> cmd(2, {0.0, hal::DriveRequest::kEnable});
+  std::uint64_t allocations = 0;
+  for (int i = 0; i < 300; ++i) {
+    if (i == 50) drives.deliver(0, encode_nmt(NmtCommand::kResetNode, 1));
+    if (i == 60) static_cast<void>(other.send(encode_sync()));
+    if (i == 70) {
+      for (auto& c : cmd) c.request = hal::DriveRequest::kFaultReset;
+    }
+    {
+      const ScopedAllocationCounter counter;
+      static_cast<void>(bus.read(fb));
+      static_cast<void>(bus.write(cmd));
+      allocations += counter.count();
+    }
+    drives.advance(std::chrono::milliseconds(1));
+  }
+  EXPECT_EQ(allocations, 0U);
+  EXPECT_EQ(bus.diagnostics(0).reconfigurations, 1U);
+  EXPECT_EQ(fb[0].fault_code, 0);
+}
+
 TEST(CanopenAllocationTest, CodecsAndStateMachinesAllocateNothing) {
   const ScopedAllocationCounter counter;
   Sequencer seq;

@@ -182,14 +182,115 @@ TEST_F(CanopenBusTest, ReportsHeartbeatLossOfADriveAsLatchedFault) {
   EXPECT_EQ(fb[0].fault_code, 0);
   // While latched, kEnable is not honoured: the master quick-stops that drive.
   EXPECT_EQ(bus->diagnostics(1).controlword, cw::kQuickStop);
-  // Back on the bus and reset: the fault clears.
+  // Back on the bus: the master configures it again (whatever happened while it was silent),
+  // the fault stays latched until a reset, which then clears it.
   drives->drive(1).set_silent(false);
-  for (int i = 0; i < 30; ++i) cycle();
+  n = 0;
+  while (bus->diagnostics(1).reconfigurations == 0 && n < 200) {
+    cycle();
+    ++n;
+  }
+  EXPECT_EQ(bus->diagnostics(1).reconfigurations, 1U);
+  EXPECT_LE(n, 20 + 35);  // its next heartbeat (20 ms), then the re-configuration.
+  for (int i = 0; i < 5; ++i) cycle();
   EXPECT_EQ(fb[1].fault_code, kEmcyHeartbeat);  // still latched.
   cmd[1].request = DriveRequest::kFaultReset;
   cycle();
   cycle();
   EXPECT_EQ(fb[1].fault_code, 0);
+}
+
+TEST_F(CanopenBusTest, StoppedDriveIsReconfiguredAndStartedAndTracksAgainAfterReset) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable, 0.05);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 20; ++i) cycle();
+  drives->deliver(0, encode_nmt(NmtCommand::kStop, 1));
+  cycle();
+  cycle();
+  ASSERT_EQ(fb[0].fault_code, kEmcyNmtState | 0x04);
+  // The supervisor's safe state: drives disabled; its reset: 10 cycles of fault reset.
+  request(DriveRequest::kDisable);
+  int n = 0;
+  while (bus->diagnostics(0).reconfigurations == 0 && n < 200) {
+    cycle();
+    ++n;
+  }
+  EXPECT_EQ(drives->drive(0).nmt_state(), NmtState::kOperational);
+  EXPECT_LE(n, 40);  // NMT pre-op, 28 SDO writes one cycle each, NMT start.
+  EXPECT_EQ(bus->diagnostics(0).reconfiguration_failures, 0U);
+  request(DriveRequest::kFaultReset);
+  for (int i = 0; i < 10; ++i) cycle();
+  EXPECT_EQ(fb[0].fault_code, 0);
+  request(DriveRequest::kEnable, 0.05);
+  const int enable = cycles_until(DriveState::kEnabled, 20);
+  EXPECT_GT(enable, 0);
+  EXPECT_LE(enable, 6);
+  for (int i = 0; i < 20; ++i) cycle();
+  EXPECT_EQ(drives->drive(0).target_torque(), 50);
+  EXPECT_EQ(fb[0].age_cycles, 0U);
+  EXPECT_EQ(fb[0].fault_code, 0);
+}
+
+TEST_F(CanopenBusTest, RebootedDriveGetsItsConfigurationBackAndAnEarlyResetIsHonouredOnceItIs) {
+  auto c = testing::two_drive_config();
+  c.mode = OperationMode::kCyclicSynchronousPosition;
+  make(c);
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  drives->deliver(1, encode_nmt(NmtCommand::kResetNode, 2));
+  ASSERT_EQ(drives->drive(1).mode(), 0);  // a reboot loses the configuration.
+  cycle();
+  cycle();
+  ASSERT_EQ(fb[1].fault_code, kEmcyNmtState | 0x00);
+  // Reset at once, before the node is back: remembered, honoured once it is.
+  request(DriveRequest::kFaultReset);
+  for (int i = 0; i < 10; ++i) cycle();
+  EXPECT_NE(fb[1].fault_code, 0);
+  request(DriveRequest::kDisable);
+  int n = 0;
+  while (fb[1].fault_code != 0 && n < 200) {
+    cycle();
+    ++n;
+  }
+  EXPECT_EQ(fb[1].fault_code, 0);
+  EXPECT_LE(n, 40);
+  EXPECT_EQ(drives->drive(1).mode(), 8);
+  EXPECT_EQ(drives->drive(1).cycle_period_us(), 1000U);
+  EXPECT_EQ(bus->diagnostics(1).reconfigurations, 1U);
+  EXPECT_EQ(bus->diagnostics(0).reconfigurations, 0U);
+  // Enable holds where the joint is (no jump), then follows the command.
+  const double at = fb[1].position;
+  request(DriveRequest::kEnable);
+  for (auto& command : cmd) command.position = at;
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 50; ++i) cycle();
+  EXPECT_NEAR(fb[1].position, at, 0.01);
+}
+
+TEST_F(CanopenBusTest, ARefusedReconfigurationIsCountedAndRetried) {
+  auto c = testing::two_drive_config();
+  c.boot_timeout = std::chrono::milliseconds(50);
+  make(c);
+  boot();
+  drives->deliver(0, encode_nmt(NmtCommand::kStop, 1));
+  for (int i = 0; i < 4; ++i) cycle();
+  ASSERT_TRUE(bus->diagnostics(0).recovering);
+  // The drive goes mute for 60 ms (less than the heartbeat timeout) while an SDO is in flight:
+  // that answer never comes, the attempt times out (sdo_timeout) and is retried.
+  drives->drive(0).set_silent(true);
+  for (int i = 0; i < 60; ++i) cycle();
+  drives->drive(0).set_silent(false);
+  int n = 0;
+  while (bus->diagnostics(0).reconfigurations == 0 && n < 400) {
+    cycle();
+    ++n;
+  }
+  EXPECT_GE(bus->diagnostics(0).reconfiguration_failures, 1U);
+  EXPECT_EQ(bus->diagnostics(0).reconfigurations, 1U);
+  EXPECT_EQ(drives->drive(0).nmt_state(), NmtState::kOperational);
 }
 
 TEST_F(CanopenBusTest, ReportsStaleFeedbackAgeAndThenRpdoTimeoutFault) {

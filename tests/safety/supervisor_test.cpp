@@ -163,6 +163,31 @@ TEST_F(SupervisorTest, RefusesEveryCommandInvalidInDisabled) {
   EXPECT_EQ(supervisor_.state(), State::kDisabled);
 }
 
+TEST_F(SupervisorTest, ResetIsAcceptedWhileDisabledWhenADriveReportsAFaultOrIsNotReady) {
+  cycle();
+  feedback_[1].state = DriveState::kFault;
+  feedback_[1].fault_code = 0xF804;
+  cycle();
+  ASSERT_EQ(supervisor_.state(), State::kDisabled);
+  expect_refused(Command::kEnable, Refusal::kDriveFault);
+  ASSERT_TRUE(supervisor_.command(Command::kReset).accepted);
+  cycle();
+  EXPECT_EQ(out_[1].request, DriveRequest::kFaultReset);
+  cycle();
+  EXPECT_EQ(out_[0].request, DriveRequest::kFaultReset);
+  cycle();
+  EXPECT_EQ(out_[1].request, DriveRequest::kDisable);  // fault_reset_cycles = 2
+  // The drive is back and clear: enable.
+  feedback_[1] = enabled_at(0.0);
+  feedback_[1].state = DriveState::kDisabled;
+  cycle();
+  expect_refused(Command::kReset, Refusal::kNothingToReset);
+  // Not ready (no fresh feedback) is reason enough too.
+  feedback_[0].age_cycles = 10;
+  cycle();
+  EXPECT_TRUE(supervisor_.command(Command::kReset).accepted);
+}
+
 TEST_F(SupervisorTest, RefusesEveryCommandInvalidInEnabledAndTracking) {
   enable();
   expect_refused(Command::kEnable, Refusal::kAlreadyEnabled);

@@ -159,6 +159,19 @@ CommandResult Supervisor::command(Command command, Mode mode) noexcept {
         reset_cycles_left_ = config_.fault_reset_cycles;
         return CommandResult{true, Refusal::kNone};
       }
+      // Disabled, but a drive reports a fault or is not ready (e.g. its fault came back after an
+      // earlier reset, or its node was not back yet then): a reset must reach it, or only a
+      // restart of the daemon would clear it.
+      if (state_ == State::kDisabled && have_feedback_) {
+        for (std::size_t j = 0; j < n_; ++j) {
+          const hal::JointFeedback& fb = feedback_[j];
+          if (fb.state == hal::DriveState::kFault || fb.state == hal::DriveState::kUnknown ||
+              fb.age_cycles > config_.max_feedback_age_cycles) {
+            reset_cycles_left_ = config_.fault_reset_cycles;
+            return CommandResult{true, Refusal::kNone};
+          }
+        }
+      }
       return refuse(command, Refusal::kNothingToReset);
 
     case Command::kHold:

@@ -150,6 +150,11 @@ CanopenBus::CanopenBus(CanopenBusConfig config, std::unique_ptr<Transport> trans
   }
   heartbeat_every_cycles_ = cycles_for(config_.master_heartbeat_ms, config_.period_s);
   heartbeat_timeout_cycles_ = cycles_for(config_.heartbeat_timeout_ms, config_.period_s);
+  sdo_timeout_cycles_ =
+      cycles_for(static_cast<double>(config_.sdo_timeout.count()), config_.period_s);
+  boot_timeout_cycles_ =
+      cycles_for(static_cast<double>(config_.boot_timeout.count()), config_.period_s);
+  for (Joint& j : joints_) j.steps = config_steps(j.cfg);
 }
 
 CanopenBus::~CanopenBus() {
@@ -217,54 +222,7 @@ void CanopenBus::configure_drive(SdoClient& sdo, const Joint& joint) {
       throw std::runtime_error(who + " at step '" + step + "': device type " + buf +
                                " is not a CiA 402 drive");
     }
-    struct Write {
-      const char* step;
-      std::uint16_t index;
-      std::uint8_t sub;
-      std::uint32_t value;
-      std::uint8_t size;
-    };
-    const auto u16 = [](std::int16_t v) {
-      return static_cast<std::uint32_t>(static_cast<std::uint16_t>(v));
-    };
-    std::vector<Write> writes = {
-        {"mode of operation", od::kModesOfOperation, 0,
-         static_cast<std::uint8_t>(static_cast<std::int8_t>(config_.mode)), 1},
-        {"max torque", od::kMaxTorque, 0, joint.cfg.max_torque_permille, 2},
-        {"quick stop option", od::kQuickStopOption, 0, u16(config_.quick_stop_option), 2},
-        {"abort connection option", od::kAbortConnectionOption, 0,
-         u16(config_.abort_connection_option), 2},
-        {"communication cycle period", od::kCommunicationCyclePeriod, 0,
-         static_cast<std::uint32_t>(std::lround(config_.period_s * 1e6)), 4},
-        {"consumer heartbeat (master)", od::kConsumerHeartbeatTime, 1,
-         (std::uint32_t{config_.master_node_id} << 16) | config_.drive_consumer_timeout_ms, 4},
-        {"producer heartbeat", od::kProducerHeartbeatTime, 0, config_.drive_heartbeat_ms, 2},
-    };
-    struct Pdo {
-      std::uint16_t comm;
-      std::uint16_t map;
-      std::uint32_t cob;
-      PdoMapping mapping;
-    };
-    const std::array<Pdo, 3> pdos = {
-        Pdo{od::kRpdoCommunication, od::kRpdoMapping, kRpdo1Base + n, rpdo1_mapping(config_.mode)},
-        Pdo{od::kTpdoCommunication, od::kTpdoMapping, kTpdo1Base + n, tpdo1_mapping()},
-        Pdo{od::kTpdoCommunication + 1, od::kTpdoMapping + 1, kTpdo2Base + n, tpdo2_mapping()}};
-    // CiA 301 §7.4.8: invalidate the PDO, clear the mapping, write entries, set the count,
-    // set synchronous transmission (type 1), re-validate.
-    for (const Pdo& p : pdos) {
-      writes.push_back({"PDO disable", p.comm, 1, p.cob | kPdoInvalid, 4});
-      writes.push_back({"PDO mapping clear", p.map, 0, 0, 1});
-      for (std::size_t i = 0; i < p.mapping.count(); ++i) {
-        writes.push_back({"PDO mapping entry", p.map, static_cast<std::uint8_t>(i + 1),
-                          encode_mapping_entry(p.mapping[i]), 4});
-      }
-      writes.push_back(
-          {"PDO mapping count", p.map, 0, static_cast<std::uint32_t>(p.mapping.count()), 1});
-      writes.push_back({"PDO transmission type", p.comm, 2, 1, 1});
-      writes.push_back({"PDO enable", p.comm, 1, p.cob, 4});
-    }
-    for (const Write& w : writes) {
+    for (const ConfigStep& w : joint.steps) {
       step = w.step;
       sdo.download(n, w.index, w.sub, w.value, w.size);
     }
@@ -281,6 +239,51 @@ void CanopenBus::configure_drive(SdoClient& sdo, const Joint& joint) {
   }
 }
 
+std::vector<CanopenBus::ConfigStep> CanopenBus::config_steps(const DriveConfig& drive) const {
+  const std::uint8_t n = drive.node_id;
+  const auto u16 = [](std::int16_t v) {
+    return static_cast<std::uint32_t>(static_cast<std::uint16_t>(v));
+  };
+  std::vector<CanopenBus::ConfigStep> writes = {
+      {"mode of operation", od::kModesOfOperation, 0,
+       static_cast<std::uint8_t>(static_cast<std::int8_t>(config_.mode)), 1},
+      {"max torque", od::kMaxTorque, 0, drive.max_torque_permille, 2},
+      {"quick stop option", od::kQuickStopOption, 0, u16(config_.quick_stop_option), 2},
+      {"abort connection option", od::kAbortConnectionOption, 0,
+       u16(config_.abort_connection_option), 2},
+      {"communication cycle period", od::kCommunicationCyclePeriod, 0,
+       static_cast<std::uint32_t>(std::lround(config_.period_s * 1e6)), 4},
+      {"consumer heartbeat (master)", od::kConsumerHeartbeatTime, 1,
+       (std::uint32_t{config_.master_node_id} << 16) | config_.drive_consumer_timeout_ms, 4},
+      {"producer heartbeat", od::kProducerHeartbeatTime, 0, config_.drive_heartbeat_ms, 2},
+  };
+  struct Pdo {
+    std::uint16_t comm;
+    std::uint16_t map;
+    std::uint32_t cob;
+    PdoMapping mapping;
+  };
+  const std::array<Pdo, 3> pdos = {
+      Pdo{od::kRpdoCommunication, od::kRpdoMapping, kRpdo1Base + n, rpdo1_mapping(config_.mode)},
+      Pdo{od::kTpdoCommunication, od::kTpdoMapping, kTpdo1Base + n, tpdo1_mapping()},
+      Pdo{od::kTpdoCommunication + 1, od::kTpdoMapping + 1, kTpdo2Base + n, tpdo2_mapping()}};
+  // CiA 301 §7.4.8: invalidate the PDO, clear the mapping, write entries, set the count,
+  // set synchronous transmission (type 1), re-validate.
+  for (const Pdo& p : pdos) {
+    writes.push_back({"PDO disable", p.comm, 1, p.cob | kPdoInvalid, 4});
+    writes.push_back({"PDO mapping clear", p.map, 0, 0, 1});
+    for (std::size_t i = 0; i < p.mapping.count(); ++i) {
+      writes.push_back({"PDO mapping entry", p.map, static_cast<std::uint8_t>(i + 1),
+                        encode_mapping_entry(p.mapping[i]), 4});
+    }
+    writes.push_back(
+        {"PDO mapping count", p.map, 0, static_cast<std::uint32_t>(p.mapping.count()), 1});
+    writes.push_back({"PDO transmission type", p.comm, 2, 1, 1});
+    writes.push_back({"PDO enable", p.comm, 1, p.cob, 4});
+  }
+  return writes;
+}
+
 void CanopenBus::activate() {
   if (!configured_) throw std::logic_error("canopen: activate() before configure()");
   if (active_) return;
@@ -290,6 +293,10 @@ void CanopenBus::activate() {
   counters_.syncs_sent = 0;
   for (Joint& j : joints_) {
     j.tpdo_credit = 0;
+    j.needs_config = false;
+    j.reset_pending = false;
+    j.recovery = Recovery::kIdle;
+    j.awaiting = false;
     j.sequencer.reset();
     j.diag = DriveDiagnostics{};
     j.fb1 = DriveFeedback1{};
@@ -434,6 +441,20 @@ void CanopenBus::handle(const Frame& f) noexcept {
         // a fault at once, naming the state, rather than stale TPDOs stale_fault_cycles later.
         if (active_ && hb->state != NmtState::kOperational) {
           latch(j, static_cast<std::uint16_t>(kEmcyNmtState | static_cast<unsigned>(hb->state)));
+          if (j.recovery == Recovery::kIdle) j.needs_config = true;
+        }
+        return;
+      }
+      break;
+    case kSdoTxBase:
+      if (j.recovery == Recovery::kSdo && j.awaiting && j.step < j.steps.size()) {
+        const SdoMessage m = decode_sdo(f, false);
+        const ConfigStep& s = j.steps[j.step];
+        if (m.index == s.index && m.subindex == s.sub) {
+          j.answered = true;
+          j.abort_code = m.kind == SdoKind::kDownloadResponse ? 0
+                         : m.kind == SdoKind::kAbort          ? m.value
+                                                              : sdo_abort::kInvalidCommand;
         }
         return;
       }
@@ -485,6 +506,10 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
     stale = stale || age > 0;
     if (j.diag.heartbeat_seen && cycle_ - j.diag.heartbeat_last_cycle > heartbeat_timeout_cycles_) {
       j.comm_fault = kEmcyHeartbeat;
+      // Whatever happened while it was silent (a reboot, a stop), configure it again once back.
+      j.needs_config = true;
+      j.recovery = Recovery::kIdle;
+      j.awaiting = false;
     }
     // Only a drive that has been producing TPDOs can miss them: before its first one (boot,
     // a slow start) the age says "no feedback" and the supervisor refuses to enable.
@@ -500,6 +525,12 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
     } else if (counters_.syncs_sent - j.tpdo_credit > config_.stale_fault_cycles) {
       j.tpdo_credit = counters_.syncs_sent - config_.stale_fault_cycles;
     }
+    if (j.reset_pending && j.comm_fault != 0 && communication_ok(j)) {
+      j.comm_fault = 0;
+      j.diag.foreign_cob_id = 0;
+      j.reset_pending = false;
+    }
+    j.diag.recovering = j.recovery != Recovery::kIdle;
     const State state = j.tpdo_seen ? decode_statusword(j.fb1.statusword) : State::kInvalid;
     out.state = j.tpdo_seen ? to_drive_state(state) : hal::DriveState::kUnknown;
     std::uint16_t code = 0;
@@ -532,6 +563,76 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
   return stale ? hal::HalStatus::kStale : hal::HalStatus::kOk;
 }
 
+bool CanopenBus::communication_ok(const Joint& j) const noexcept {
+  const bool heartbeat_ok =
+      !j.diag.heartbeat_seen || cycle_ - j.diag.heartbeat_last_cycle <= heartbeat_timeout_cycles_;
+  const bool tpdo_ok = j.tpdo_seen && cycle_ - j.tpdo_cycle <= config_.stale_fault_cycles;
+  const bool nmt_ok = !j.diag.heartbeat_seen || j.diag.nmt_state == NmtState::kOperational;
+  return heartbeat_ok && tpdo_ok && nmt_ok && !j.needs_config && j.recovery == Recovery::kIdle;
+}
+
+void CanopenBus::step_recovery(Joint& j, bool& ok) noexcept {
+  const std::uint8_t n = j.cfg.node_id;
+  const auto fail = [&](std::uint32_t abort) {
+    ++j.diag.reconfiguration_failures;
+    j.diag.last_failure_abort = abort;
+    j.diag.last_failure_index = j.step < j.steps.size() ? j.steps[j.step].index : 0;
+    j.recovery = Recovery::kIdle;
+    j.awaiting = false;
+    j.needs_config = true;
+    j.retry_cycle = cycle_ + boot_timeout_cycles_;
+  };
+  switch (j.recovery) {
+    case Recovery::kIdle: {
+      // Back on the bus: its heartbeat is fresh again.
+      const bool present = j.diag.heartbeat_seen &&
+                           cycle_ - j.diag.heartbeat_last_cycle <= heartbeat_timeout_cycles_;
+      if (!j.needs_config || !present || cycle_ < j.retry_cycle) return;
+      // Pre-operational first: a stopped node does not serve SDO, and PDOs stay off while the
+      // mapping changes.
+      send_counted(encode_nmt(NmtCommand::kEnterPreOperational, n), ok);
+      j.needs_config = false;
+      j.recovery = Recovery::kSdo;
+      j.step = 0;
+      j.awaiting = false;
+      return;
+    }
+    case Recovery::kSdo:
+      if (j.awaiting) {
+        if (j.answered) {
+          j.awaiting = false;
+          if (j.abort_code != 0) return fail(j.abort_code);
+          ++j.step;
+        } else if (cycle_ > j.deadline_cycle) {
+          return fail(0);
+        } else {
+          return;
+        }
+      }
+      if (j.step < j.steps.size()) {
+        const ConfigStep& s = j.steps[j.step];
+        send_counted(encode_sdo_download(n, s.index, s.sub, s.value, s.size), ok);
+        j.awaiting = true;
+        j.answered = false;
+        j.deadline_cycle = cycle_ + sdo_timeout_cycles_;
+        return;
+      }
+      send_counted(encode_nmt(NmtCommand::kStart, n), ok);
+      j.recovery = Recovery::kStarting;
+      j.deadline_cycle = cycle_ + boot_timeout_cycles_;
+      return;
+    case Recovery::kStarting:
+      if (j.diag.nmt_state == NmtState::kOperational) {
+        j.recovery = Recovery::kIdle;
+        j.sequencer.reset();
+        ++j.diag.reconfigurations;
+      } else if (cycle_ > j.deadline_cycle) {
+        fail(0);
+      }
+      return;
+  }
+}
+
 void CanopenBus::send_counted(const Frame& frame, bool& ok) noexcept {
   if (transport_->send(frame) != IoStatus::kOk) {
     ++counters_.send_failures;
@@ -550,13 +651,12 @@ hal::HalStatus CanopenBus::write(std::span<const hal::JointCommand> command) noe
     hal::DriveRequest request = c.request;
     if (request == hal::DriveRequest::kFaultReset) {
       // A latched communication fault clears once its cause is gone.
-      const bool heartbeat_ok = !j.diag.heartbeat_seen ||
-                                cycle_ - j.diag.heartbeat_last_cycle <= heartbeat_timeout_cycles_;
-      const bool tpdo_ok = j.tpdo_seen && cycle_ - j.tpdo_cycle <= config_.stale_fault_cycles;
-      const bool nmt_ok = !j.diag.heartbeat_seen || j.diag.nmt_state == NmtState::kOperational;
-      if (heartbeat_ok && tpdo_ok && nmt_ok) {
+      if (communication_ok(j)) {
         j.comm_fault = 0;
         j.diag.foreign_cob_id = 0;
+        j.reset_pending = false;
+      } else if (j.comm_fault != 0) {
+        j.reset_pending = true;  // clears once the drive is back (read()).
       }
       if (state != State::kFault && state != State::kFaultReactionActive) j.emcy_code = 0;
       bus_fault_ = 0;
@@ -587,6 +687,7 @@ hal::HalStatus CanopenBus::write(std::span<const hal::JointCommand> command) noe
     }
     j.diag.controlword = out.controlword;
     send_counted(encode_rpdo1(j.cfg.node_id, config_.mode, out), ok);
+    step_recovery(j, ok);
   }
   bool sync_ok = true;
   send_counted(encode_sync(), sync_ok);

@@ -52,7 +52,7 @@ enum class Refusal : std::uint8_t {
   kNotEnabled,            ///< hold/cancel with torque off.
   kFaultLatched,          ///< the fault must be reset first.
   kEstopLatched,          ///< the e-stop must be reset first.
-  kNothingToReset,        ///< reset without a fault or e-stop.
+  kNothingToReset,        ///< reset without a fault, e-stop, faulted or not-ready drive.
   kQuickStopInProgress,   ///< reset during the e-stop's quick stop.
   kNoFeedback,            ///< enable before any feedback was read.
   kDriveFault,            ///< enable while a drive reports a fault (reset it first).

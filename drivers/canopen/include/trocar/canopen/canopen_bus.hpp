@@ -26,6 +26,14 @@
 /// CSP: while enabled, the target position is JointCommand::position (the trajectory's desired
 ///   position); otherwise the position latched while not enabled.
 ///
+/// Recovery without a restart: a drive that stopped, dropped to pre-operational, rebooted
+///   (boot-up) or lost its heartbeat is re-configured by the master as soon as its heartbeat is
+///   back: NMT enter pre-operational, the SDO configuration and PDO mapping of configure() (one
+///   expedited transfer in flight at a time, driven by write()/read(), so RT-safe), then NMT
+///   start. A transfer that aborts or times out (sdo_timeout) ends the attempt; the next starts
+///   boot_timeout later. The fault stays latched until a kFaultReset; one requested while the
+///   drive is not back yet is remembered and clears the fault once heartbeat, NMT state and
+///   TPDOs are good again.
 /// One cycle is read() ... write(); TPDOs answering the SYNC of cycle k's write() are consumed by
 /// the read() of cycle k+1 and reported with age 0.
 
@@ -94,7 +102,12 @@ struct DriveDiagnostics {
   Emergency last_emcy;
   std::uint64_t emcy_count = 0;
   std::uint64_t tpdo_count = 0;
-  std::uint16_t foreign_cob_id = 0;  ///< last foreign frame that faulted this drive (0: none).
+  std::uint16_t foreign_cob_id = 0;    ///< last foreign frame that faulted this drive (0: none).
+  bool recovering = false;             ///< a re-configuration is in progress.
+  std::uint64_t reconfigurations = 0;  ///< completed re-configurations (NMT start answered).
+  std::uint64_t reconfiguration_failures = 0;  ///< attempts ended by an SDO abort or timeout.
+  std::uint32_t last_failure_abort = 0;        ///< SDO abort code of the last failure (0: timeout).
+  std::uint16_t last_failure_index = 0;        ///< object of the last failure.
 };
 
 /// Counters of the bus (RT-side, read them from the RT thread or after deactivate()).
@@ -138,6 +151,15 @@ class CanopenBus final : public hal::JointBus {
   [[nodiscard]] static std::string fault_text(std::uint16_t code);
 
  private:
+  /// One expedited SDO write of the drive configuration.
+  struct ConfigStep {
+    const char* step;
+    std::uint16_t index;
+    std::uint8_t sub;
+    std::uint32_t value;
+    std::uint8_t size;
+  };
+  enum class Recovery : std::uint8_t { kIdle, kSdo, kStarting };
   struct Joint {
     DriveConfig cfg;
     Sequencer sequencer;
@@ -153,10 +175,25 @@ class CanopenBus final : public hal::JointBus {
     /// ago (so a drop is forgiven, a late TPDO is never counted twice): above syncs_sent, the
     /// drive answered SYNCs the master did not send.
     std::uint64_t tpdo_credit = 0;
+    std::vector<ConfigStep> steps;  ///< the configuration, built once (configure() and recovery).
+    bool needs_config = false;      ///< stopped / pre-op / rebooted / heartbeat lost since.
+    bool reset_pending = false;     ///< a fault reset waits for the drive to be back.
+    Recovery recovery = Recovery::kIdle;
+    std::size_t step = 0;              ///< next ConfigStep.
+    bool awaiting = false;             ///< an SDO request of `step` is in flight.
+    bool answered = false;             ///< its response arrived (ok or abort).
+    std::uint32_t abort_code = 0;      ///< the response's abort code (0: ok).
+    std::uint64_t deadline_cycle = 0;  ///< SDO / NMT start timeout.
+    std::uint64_t retry_cycle = 0;     ///< earliest next attempt.
   };
 
   void open_transport();
   void configure_drive(SdoClient& sdo, const Joint& joint);
+  [[nodiscard]] std::vector<ConfigStep> config_steps(const DriveConfig& drive) const;
+  /// Sends at most one frame of the drive's re-configuration (RT-safe).
+  void step_recovery(Joint& joint, bool& ok) noexcept;
+  /// True when the drive's heartbeat, NMT state and TPDOs allow its communication fault to clear.
+  [[nodiscard]] bool communication_ok(const Joint& joint) const noexcept;
   void handle(const Frame& frame) noexcept;
   /// A frame on a COB-ID only the master produces: own echo, else foreign. True if handled.
   bool handle_master_cob_id(const Frame& frame) noexcept;
@@ -175,6 +212,8 @@ class CanopenBus final : public hal::JointBus {
   std::uint64_t cycle_ = 0;
   std::uint32_t heartbeat_every_cycles_ = 1;
   std::uint32_t heartbeat_timeout_cycles_ = 1;
+  std::uint32_t sdo_timeout_cycles_ = 1;
+  std::uint32_t boot_timeout_cycles_ = 1;
   std::uint16_t bus_fault_ = 0;
   std::uint16_t foreign_fault_ = 0;  ///< foreign SYNC / master heartbeat: every joint.
   BusCounters counters_;
