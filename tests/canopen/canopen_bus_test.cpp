@@ -578,7 +578,27 @@ TEST_F(CanopenBusTest, TpdosAnsweringSyncsTheMasterDidNotSendAreFlagged) {
     ++n;
   }
   EXPECT_EQ(fb[0].fault_code, kEmcyTpdoPerSync);
-  EXPECT_LE(n, 2);
+  EXPECT_LE(n, 4);  // 3 TPDOs more than SYNCs (2 of slack for frames in flight)
+  EXPECT_EQ(fb[1].fault_code, 0);
+}
+
+TEST_F(CanopenBusTest, ADriveAnsweringQueuedSyncsInABurstIsNotTakenForASecondSyncProducer) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  // The drive falls 14 SYNCs behind, 2 at a time (its TPDOs still arrive every cycle, so they
+  // are never stale), lags for 2000 cycles (a starved emulator working off its queue late), then
+  // answers the queued SYNCs at once.
+  for (int lag = 2; lag <= 14; lag += 2) {
+    drives->drive(0).delay_tpdos(std::chrono::microseconds(lag * 1000 + 500));
+    for (int i = 0; i < 50; ++i) cycle();
+  }
+  ASSERT_EQ(fb[0].fault_code, 0);
+  for (int i = 0; i < 2000; ++i) cycle();
+  drives->drive(0).delay_tpdos(std::chrono::microseconds(0));
+  for (int i = 0; i < 50; ++i) cycle();
+  EXPECT_EQ(fb[0].fault_code, 0) << CanopenBus::fault_text(fb[0].fault_code);
   EXPECT_EQ(fb[1].fault_code, 0);
 }
 

@@ -17,6 +17,11 @@ namespace trocar::canopen {
 namespace {
 
 constexpr double kInt32Max = static_cast<double>(std::numeric_limits<std::int32_t>::max());
+/// TPDO1s beyond the SYNCs sent before a drive is flagged: a frame or two in flight while the
+/// count is taken.
+constexpr std::uint64_t kTpdoExcessSlack = 2;
+/// One dropped TPDO forgiven per this many cycles (see read()).
+constexpr std::uint64_t kTpdoForgiveCycles = 1000;
 
 [[noreturn]] void refuse(const std::string& key, const std::string& value, const std::string& why) {
   throw std::invalid_argument("canopen config: " + key + ": " + value + " " + why);
@@ -516,14 +521,17 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
     if (j.tpdo_seen && age > config_.stale_fault_cycles && j.comm_fault == 0) {
       j.comm_fault = kEmcyRpdoTimeout;
     }
-    // Each SYNC the master sent is answered by at most one TPDO1; SYNCs unanswered for longer
-    // than stale_fault_cycles are forgiven (a dropped TPDO never comes), so only TPDOs answering
-    // SYNCs from another producer push the credit above the SYNCs sent.
-    if (j.tpdo_credit > counters_.syncs_sent) {
+    // Each SYNC the master sent is answered by at most one TPDO1, however late: a drive that
+    // lags (a starved emulator answers queued SYNCs in a burst) never has more TPDOs than SYNCs.
+    // Only TPDOs answering SYNCs of another producer push the count above them. A dropped TPDO
+    // never comes: such a deficit beyond stale_fault_cycles is forgiven one TPDO per
+    // kTpdoForgiveCycles, so that a foreign producer is still seen after many drops.
+    if (j.tpdo_credit > counters_.syncs_sent + kTpdoExcessSlack) {
       latch(j, kEmcyTpdoPerSync);
       j.tpdo_credit = counters_.syncs_sent;
-    } else if (counters_.syncs_sent - j.tpdo_credit > config_.stale_fault_cycles) {
-      j.tpdo_credit = counters_.syncs_sent - config_.stale_fault_cycles;
+    } else if (cycle_ % kTpdoForgiveCycles == 0 &&
+               counters_.syncs_sent > j.tpdo_credit + config_.stale_fault_cycles) {
+      ++j.tpdo_credit;
     }
     if (j.reset_pending && j.comm_fault != 0 && communication_ok(j)) {
       j.comm_fault = 0;
@@ -625,6 +633,7 @@ void CanopenBus::step_recovery(Joint& j, bool& ok) noexcept {
       if (j.diag.nmt_state == NmtState::kOperational) {
         j.recovery = Recovery::kIdle;
         j.sequencer.reset();
+        j.tpdo_credit = counters_.syncs_sent;  // it answered none while it was away.
         ++j.diag.reconfigurations;
       } else if (cycle_ > j.deadline_cycle) {
         fail(0);

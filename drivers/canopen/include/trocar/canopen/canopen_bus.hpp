@@ -171,9 +171,8 @@ class CanopenBus final : public hal::JointBus {
     std::uint16_t emcy_code = 0;     ///< active EMCY (0 after an EMCY error reset).
     std::uint16_t comm_fault = 0;    ///< latched communication fault.
     std::int32_t hold_position = 0;  ///< CSP: position latched while not enabled.
-    /// TPDO1s received, less the SYNCs the drive could not answer more than stale_fault_cycles
-    /// ago (so a drop is forgiven, a late TPDO is never counted twice): above syncs_sent, the
-    /// drive answered SYNCs the master did not send.
+    /// TPDO1s received (plus drops forgiven, see read()): above syncs_sent, the drive answered
+    /// SYNCs the master did not send.
     std::uint64_t tpdo_credit = 0;
     std::vector<ConfigStep> steps;  ///< the configuration, built once (configure() and recovery).
     bool needs_config = false;      ///< stopped / pre-op / rebooted / heartbeat lost since.
