@@ -4,6 +4,7 @@
 
 #include <memory>
 
+#include "trocar/canopen/canopen_bus.hpp"
 #include "trocar/canopen/drive_pdo.hpp"
 #include "trocar/canopen/sdo_client.hpp"
 #include "trocar/plant/plant.hpp"
@@ -161,6 +162,62 @@ TEST_F(DriveEmulatorTest, AbortConnectionOptionOneFaultsTheDriveOnMasterLoss) {
     if (f.id == 0x083U) emcy = f.data[0] == 0x30 && f.data[1] == 0x81;
   }
   EXPECT_TRUE(emcy);
+}
+
+/// Master side of one emulated drive: configured, started, enabled in CST with `torque` ‰.
+class EmulatedDriveOnBusTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    bus->configure();
+    bus->activate();
+  }
+  void cycle() {
+    static_cast<void>(bus->read(fb));
+    static_cast<void>(bus->write(cmd));
+    drives.advance(std::chrono::milliseconds(1));
+  }
+  std::shared_ptr<LoopbackHub> hub = std::make_shared<LoopbackHub>();
+  EmulatedDrives drives{hub, {1, 2}};
+  std::unique_ptr<canopen::CanopenBus> bus = std::make_unique<canopen::CanopenBus>(
+      canopen::testing::two_drive_config(), std::make_unique<LoopbackEndpoint>(hub));
+  std::vector<hal::JointFeedback> fb = std::vector<hal::JointFeedback>(2);
+  std::vector<hal::JointCommand> cmd =
+      std::vector<hal::JointCommand>(2, {0.3, hal::DriveRequest::kEnable});
+};
+
+TEST_F(EmulatedDriveOnBusTest, NmtStopMakesAPoweredDriveQuickStopByItsAbortConnectionOption) {
+  for (int i = 0; i < 100; ++i) cycle();
+  ASSERT_EQ(drives.drive(0).state(), State::kOperationEnabled);
+  ASSERT_GT(drives.drive(0).joint().velocity(), 1.0);
+  // 0x6007 = 3 (the master's default): quick stop, then switch on disabled, braked.
+  drives.deliver(0, canopen::encode_nmt(canopen::NmtCommand::kStop, 1));
+  EXPECT_EQ(drives.drive(0).nmt_state(), NmtState::kStopped);
+  EXPECT_EQ(drives.drive(0).state(), State::kQuickStopActive);
+  EXPECT_EQ(drives.drive(0).counters().quick_stops, 1U);
+  int n = 0;
+  while (drives.drive(0).state() != State::kSwitchOnDisabled && n < 200) {
+    cycle();
+    ++n;
+  }
+  EXPECT_EQ(drives.drive(0).state(), State::kSwitchOnDisabled);
+  EXPECT_LT(n, 60);  // ~1.5 rad/s braked by 1 N·m on 0.01 kg·m²: ~20 ms.
+  EXPECT_EQ(drives.drive(0).joint().velocity(), 0.0);
+  EXPECT_EQ(drives.drive(1).state(), State::kOperationEnabled);
+}
+
+TEST_F(EmulatedDriveOnBusTest, ResetNodeAnnouncesBootUpAndComesUpPoweredOffAndUnconfigured) {
+  for (int i = 0; i < 100; ++i) cycle();
+  LoopbackEndpoint observer(hub);
+  drives.deliver(1, canopen::encode_nmt(canopen::NmtCommand::kResetNode, 2));
+  Frame f;
+  ASSERT_EQ(observer.receive(f), canopen::IoStatus::kOk);
+  EXPECT_EQ(f.id, 0x702U);
+  EXPECT_EQ(f.length, 1);
+  EXPECT_EQ(f.data[0], 0x00);  // boot-up
+  EXPECT_EQ(drives.drive(1).state(), State::kSwitchOnDisabled);
+  EXPECT_EQ(drives.drive(1).nmt_state(), NmtState::kPreOperational);
+  EXPECT_EQ(drives.drive(1).mode(), 0);
+  EXPECT_EQ(drives.drive(1).joint().velocity(), 0.0);  // braked
 }
 
 TEST_F(DriveEmulatorTest, NoMasterHeartbeatEventBeforeTheFirstMasterHeartbeat) {

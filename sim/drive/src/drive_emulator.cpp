@@ -274,6 +274,29 @@ void DriveEmulator::handle_sdo(const Frame& frame, Transport& tx) {
   send(encode_sdo_abort(n, m.index, m.subindex, abort, false), tx);
 }
 
+void DriveEmulator::nmt(NmtCommand command, Nanos now, Transport& tx) {
+  handle_nmt(NmtMessage{command, cfg_.node_id}, now, tx);
+}
+
+void DriveEmulator::abort_connection(std::uint16_t emcy_code, Transport& tx) {
+  const State before = machine_.state();
+  switch (static_cast<std::int16_t>(od_.at(key(od::kAbortConnectionOption, 0)).value)) {
+    case 1:
+      machine_.raise_fault(emcy_code);
+      break;
+    case 2:
+      machine_.disable_voltage();
+      break;
+    case 3:
+      machine_.quick_stop();
+      break;
+    default:
+      break;
+  }
+  if (!machine_.power_stage_on()) joint_->brake();
+  after_state_change(before, tx);
+}
+
 void DriveEmulator::handle_nmt(const NmtMessage& m, Nanos now, Transport& tx) {
   if (m.node != 0 && m.node != cfg_.node_id) return;
   switch (m.command) {
@@ -281,15 +304,26 @@ void DriveEmulator::handle_nmt(const NmtMessage& m, Nanos now, Transport& tx) {
       nmt_ = NmtState::kOperational;
       break;
     case NmtCommand::kStop:
+      // Stopped: no PDO, no SDO. A powered axis must not keep its last torque unattended.
+      if (nmt_ != NmtState::kStopped && machine_.power_stage_on()) {
+        abort_connection(kEmcyHeartbeat, tx);
+        quick_stop_clock_ = now;
+      }
       nmt_ = NmtState::kStopped;
       break;
     case NmtCommand::kEnterPreOperational:
       nmt_ = NmtState::kPreOperational;
       break;
     case NmtCommand::kResetNode:
+      // A reset application powers the drive up again: power stage off, the brake holds.
       power_on(now, tx);
+      joint_->brake();
       return;
     case NmtCommand::kResetCommunication:
+      if (machine_.power_stage_on()) {
+        abort_connection(kEmcyHeartbeat, tx);
+        quick_stop_clock_ = now;
+      }
       reset_communication();
       nmt_ = NmtState::kPreOperational;
       send(encode_heartbeat(cfg_.node_id, NmtState::kBootUp), tx);
@@ -483,27 +517,17 @@ void DriveEmulator::tick(Nanos now, Transport& tx) {
     master_lost_ = true;
     ++counters_.master_heartbeat_losses;
     emcy(kEmcyHeartbeat, 0x11, tx);
-    const State before = machine_.state();
-    switch (static_cast<std::int16_t>(od_.at(key(od::kAbortConnectionOption, 0)).value)) {
-      case 1:
-        machine_.raise_fault(kEmcyHeartbeat);
-        break;
-      case 2:
-        machine_.disable_voltage();
-        break;
-      case 3:
-        machine_.quick_stop();
-        break;
-      default:
-        break;
-    }
-    after_state_change(before, tx);
+    abort_connection(kEmcyHeartbeat, tx);
+    quick_stop_clock_ = now;
   }
-  // Without SYNCs (master gone) the drive's own control loop still runs the quick-stop ramp.
-  if (machine_.state() == State::kQuickStopActive && master_lost_ &&
-      now - last_sync_ >= std::chrono::milliseconds(1)) {
+  // Without SYNCs (master gone, or the node not operational) the drive's own control loop still
+  // runs the quick-stop ramp.
+  if (machine_.state() == State::kQuickStopActive &&
+      (master_lost_ || nmt_ != NmtState::kOperational) &&
+      now - std::max(last_sync_, quick_stop_clock_) >= std::chrono::milliseconds(1)) {
     const State before = machine_.state();
-    const double dt = std::chrono::duration<double>(now - last_sync_).count();
+    const double dt =
+        std::chrono::duration<double>(now - std::max(last_sync_, quick_stop_clock_)).count();
     applied_torque_ = quick_stop_step(std::min(dt, 0.01));
     last_sync_ = now;
     after_state_change(before, tx);

@@ -22,6 +22,10 @@
 //   heartbeat NODE on|off    start/stop the heartbeat producer only
 //   silent NODE on|off       send nothing at all (dead node)
 //   jump NODE RAD            encoder jump: add RAD to the reported position
+//   nmt NODE start|stop|preop|reset|reset-comm
+//                            act on that NMT command as if only this node had received it (the
+//                            master sees no NMT frame, only the node's reaction: its heartbeat
+//                            state, a boot-up, the 0x6007 reaction to NMT stop)
 //   error-frame busoff|passive   put an error frame on the bus (what a controller reports)
 // Each command is echoed on stderr ("[t] control: ..."). State changes are logged on stderr; the
 // exit summary on stdout ("node 1: ... quick_stops=1 master_heartbeat_losses=1") is parsed by the
@@ -125,7 +129,7 @@ bool on_off(const std::string& v, bool& out) {
 
 /// Applies one control command. @return an error text, empty on success.
 std::string apply_control(const std::string& line, DriveGroup& group,
-                          trocar::canopen::Transport& bus) {
+                          trocar::canopen::Transport& bus, std::chrono::nanoseconds now) {
   std::istringstream in(line);
   std::string verb;
   in >> verb;
@@ -185,6 +189,23 @@ std::string apply_control(const std::string& line, DriveGroup& group,
     } else if (verb == "jump") {
       const double offset = std::stod(arg);
       for (auto* d : targets) d->jump_encoder(offset);
+    } else if (verb == "nmt") {
+      using trocar::canopen::NmtCommand;
+      NmtCommand command = NmtCommand::kStart;
+      if (arg == "start") {
+        command = NmtCommand::kStart;
+      } else if (arg == "stop") {
+        command = NmtCommand::kStop;
+      } else if (arg == "preop") {
+        command = NmtCommand::kEnterPreOperational;
+      } else if (arg == "reset") {
+        command = NmtCommand::kResetNode;
+      } else if (arg == "reset-comm") {
+        command = NmtCommand::kResetCommunication;
+      } else {
+        return verb + ": '" + arg + "' is none of start, stop, preop, reset, reset-comm";
+      }
+      for (auto* d : targets) d->nmt(command, now, bus);
     } else {
       return "unknown command '" + verb + "'";
     }
@@ -361,7 +382,7 @@ int main(int argc, char** argv) {
       }
       if (control) {
         for (const std::string& line : control->lines()) {
-          const std::string error = apply_control(line, group, bus);
+          const std::string error = apply_control(line, group, bus, clock());
           // The line comes from whoever writes to the FIFO: escaped, so it cannot forge log lines.
           std::fprintf(stderr, "[%9.3f] control: %s%s%s\n", stamp(clock()),
                        trocar::text::printable(line).c_str(), error.empty() ? "" : ": ",

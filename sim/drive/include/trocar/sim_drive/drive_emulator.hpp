@@ -90,6 +90,8 @@ class DriveEmulator {
   void set_silent(bool silent) noexcept { silent_ = silent; }
   /// Stops/starts the heartbeat producer only.
   void set_heartbeat_enabled(bool enabled) noexcept { heartbeat_enabled_ = enabled; }
+  /// Acts on an NMT command as if only this drive had received it (the master does not see it).
+  void nmt(canopen::NmtCommand command, Nanos now, Transport& tx);
 
   // --- observers ---
   [[nodiscard]] State state() const noexcept { return machine_.state(); }
@@ -123,6 +125,9 @@ class DriveEmulator {
                             std::uint8_t& size) const;
   void handle_sdo(const Frame& frame, Transport& tx);
   void handle_nmt(const canopen::NmtMessage& m, Nanos now, Transport& tx);
+  /// CiA 402 0x6007: the drive's reaction to losing its master (heartbeat), to NMT stopped and
+  /// to a reset: 1 fault, 2 disable voltage, 3 quick stop. The brake holds once power is off.
+  void abort_connection(std::uint16_t emcy_code, Transport& tx);
   void handle_sync(Nanos now, Transport& tx);
   void apply_rpdo(int pdo, const Frame& frame);
   void send_tpdos(Transport& tx);
@@ -148,6 +153,7 @@ class DriveEmulator {
   std::array<bool, 2> rpdo_pending_{};
   std::array<std::uint32_t, 2> tpdo_sync_count_{};
   Nanos last_sync_{0};
+  Nanos quick_stop_clock_{0};  ///< when a quick stop without SYNC began (NMT stop, master loss).
   bool sync_seen_ = false;
   Nanos last_heartbeat_sent_{0};
   Nanos last_master_heartbeat_{0};
