@@ -31,6 +31,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -200,6 +201,28 @@ int syncs_until_drive_off(const std::vector<WireFrame>& wire, double t0, std::ui
   return -1;
 }
 
+/// On the wire, after `t0`: SYNCs from the first heartbeat of `node` saying `state` to the first
+/// RPDO to `other` whose controlword turns its power stage off (disable voltage or quick stop):
+/// the master's reaction to the node's NMT state, in cycles. -1 if either is missing.
+int syncs_from_heartbeat_state_to_disable(const std::vector<WireFrame>& wire, double t0,
+                                          std::uint8_t node, std::uint8_t state,
+                                          std::uint8_t other) {
+  double seen = -1.0;
+  int syncs = 0;
+  for (const WireFrame& f : wire) {
+    if (f.t < t0) continue;
+    if (seen < 0.0) {
+      if (f.id == 0x700U + node && f.data.size() == 1 && (f.data[0] & 0x7F) == state) seen = f.t;
+      continue;
+    }
+    if (f.id == 0x080) ++syncs;
+    if (f.id == 0x200U + other && f.data.size() >= 2 && (f.u16(0) == 0x00 || f.u16(0) == 0x02)) {
+      return syncs;
+    }
+  }
+  return -1;
+}
+
 /// Wall time of the kernel clock candump stamps with (CLOCK_REALTIME) [s].
 double wall_now() {
   timespec ts{};
@@ -294,6 +317,96 @@ class FaultClient : public runtime::ServiceClient {
   std::uint64_t steady_ticks_ = 0;
   std::int64_t last_enable_ = 0;
   std::uint64_t last_tick_ = 0;
+  std::int64_t deadline_ = 0;
+};
+
+/// A FaultClient's injection, then recovery without a restart: `remove` (the cause goes away)
+/// once the safe state has held for 25 cycles, then `reset` and `enable` every 100 ms until the
+/// arm is enabled with every drive enabled, then a hold of 250 cycles (1 s) that must stay
+/// enabled and within 0.05 rad of where it was enabled.
+class RecoveryClient : public runtime::ServiceClient {
+ public:
+  RecoveryClient(std::function<void()> inject, std::function<void()> remove)
+      : fault_(std::move(inject), 100, 1'000'000), remove_(std::move(remove)) {}
+
+  void on_start(runtime::ControlLoop& loop) override {
+    fault_.on_start(loop);
+    deadline_ = rt::monotonic_ns() + 30'000'000'000;
+  }
+  bool poll(runtime::ControlLoop& loop) override {
+    if (rt::monotonic_ns() > deadline_) {
+      error = "timed out in state " + std::string(safety::to_string(loop.status().state)) +
+              " (fault at " + std::to_string(fault_.fault_tick) + ", removed at " +
+              std::to_string(removed_tick) + ", recovered at " + std::to_string(recovered_tick) +
+              "; last fault: " + loop.describe(loop.status().fault) + ")";
+      return false;
+    }
+    if (removed_tick == 0) {
+      if (!fault_.poll(loop)) {
+        error = fault_.error.empty() ? "the fault client stopped" : fault_.error;
+        return false;
+      }
+      if (fault_.safe_tick != 0 && last_tick_ > fault_.safe_tick + 25) {
+        remove_();
+        removed_tick = last_tick_;
+      }
+      return true;
+    }
+    const runtime::StatusSnapshot& st = loop.status();
+    const auto now = rt::monotonic_ns();
+    if (recovered_tick == 0 && now - last_try_ > 100'000'000) {
+      last_try_ = now;
+      if (st.state == safety::State::kFault || st.state == safety::State::kDisabled) {
+        loop.send_command(safety::Command::kReset);
+        ++resets;
+      }
+      if (st.state == safety::State::kDisabled) {
+        loop.send_command(safety::Command::kEnable);
+        ++enables;
+      }
+    }
+    if (recovered_tick != 0 && st.state != safety::State::kEnabled) {
+      error = "left enabled during the hold after recovery: " + loop.describe(st.fault);
+      return false;
+    }
+    return !(recovered_tick != 0 && last_tick_ > recovered_tick + 250);
+  }
+  void on_telemetry(const runtime::TelemetryRecord& r) override {
+    last_tick_ = r.tick;
+    fault_.on_telemetry(r);
+    if (removed_tick == 0) return;
+    bool all_enabled = r.joint_count > 0 && r.state == safety::State::kEnabled;
+    for (std::uint32_t j = 0; j < r.joint_count; ++j) {
+      all_enabled = all_enabled && r.joints[j].drive_state == hal::DriveState::kEnabled;
+    }
+    if (recovered_tick == 0 && all_enabled) {
+      recovered_tick = r.tick;
+      for (std::uint32_t j = 0; j < r.joint_count && j < enabled_at_.size(); ++j) {
+        enabled_at_[j] = r.joints[j].position;
+      }
+    }
+    if (recovered_tick != 0) {
+      for (std::uint32_t j = 0; j < r.joint_count && j < enabled_at_.size(); ++j) {
+        max_drift = std::max(max_drift, std::abs(r.joints[j].position - enabled_at_[j]));
+      }
+    }
+  }
+
+  /// The injection's figures (fault, safe state).
+  [[nodiscard]] const FaultClient& fault() const noexcept { return fault_; }
+  std::string error;
+  std::uint64_t removed_tick = 0;
+  std::uint64_t recovered_tick = 0;
+  double max_drift = 0.0;  ///< largest |position − position at re-enable| over the hold [rad]
+  int resets = 0;
+  int enables = 0;
+
+ private:
+  FaultClient fault_;
+  std::function<void()> remove_;
+  std::array<double, 2> enabled_at_{};
+  std::uint64_t last_tick_ = 0;
+  std::int64_t last_try_ = 0;
   std::int64_t deadline_ = 0;
 };
 
@@ -429,6 +542,42 @@ class HilDaemonTest : public ::testing::Test {
         client.safe_tick ? static_cast<long long>(client.safe_tick - client.injected_tick) : -1LL,
         client.fault_text.c_str());
     return client;
+  }
+
+  /// Runs a recovery scenario (RecoveryClient) and prints its figures.
+  std::unique_ptr<RecoveryClient> run_recovery(const char* name, std::function<void()> inject,
+                                               std::function<void()> remove) {
+    auto client = std::make_unique<RecoveryClient>(std::move(inject), std::move(remove));
+    run_daemon(*client, config_);
+    const FaultClient& f = client->fault();
+    const auto rel = [](std::uint64_t tick, std::uint64_t from) {
+      return tick != 0 && from != 0 ? static_cast<long long>(tick - from) : -1LL;
+    };
+    std::printf(
+        "HIL recovery %s: inject at tick %llu; fault at +%lld cycles; safe state at +%lld "
+        "cycles; %s; cause removed at +%lld; enabled again %lld cycles after the removal "
+        "(%d resets, %d enables sent); drift over the 1 s hold %.4f rad\n",
+        name, static_cast<unsigned long long>(f.injected_tick), rel(f.fault_tick, f.injected_tick),
+        rel(f.safe_tick, f.injected_tick), f.fault_text.c_str(),
+        rel(client->removed_tick, f.injected_tick),
+        rel(client->recovered_tick, client->removed_tick), client->resets, client->enables,
+        client->max_drift);
+    return client;
+  }
+  /// The recovery verdict: a fault with `value` (drive_fault), the safe state, enabled again
+  /// within `recover_budget` cycles of the removal, held without a jump.
+  static void expect_recovered(const RecoveryClient& c, std::uint16_t value,
+                               std::uint64_t fault_budget, std::uint64_t recover_budget) {
+    const FaultClient& f = c.fault();
+    ASSERT_TRUE(c.error.empty()) << c.error;
+    EXPECT_EQ(f.fault.code, safety::FaultCode::kDriveFault) << f.fault_text;
+    EXPECT_EQ(static_cast<std::uint16_t>(f.fault.value), value) << f.fault_text;
+    ASSERT_GT(f.fault_tick, 0U);
+    EXPECT_LE(f.fault_tick - f.injected_tick, fault_budget);
+    ASSERT_GT(f.safe_tick, 0U);
+    ASSERT_GT(c.recovered_tick, 0U);
+    EXPECT_LE(c.recovered_tick - c.removed_tick, recover_budget);
+    EXPECT_LT(c.max_drift, 0.05);
   }
 
   runtime::DaemonConfig config_;
@@ -726,6 +875,59 @@ TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTheDaemonWithTheHeartbeatCode) {
       (fault_wall - last_hb) * 1e3, syncs);
   EXPECT_GE(syncs, 0);
   EXPECT_LE(syncs, 5);
+}
+
+// Recovery without a restart. Budgets: the fault within 5 cycles of the FIFO write (the
+// emulator's loop, the node's heartbeat, the next read); enabled again within 150 cycles of the
+// removal: the master's re-configuration (~32 cycles), resets and enables every 100 ms (25
+// cycles), the enable sequence, with slack for the guest.
+// The NMT cases are judged on the wire too: from the node's heartbeat with the new state to the
+// master's disable of the other drive, at most 2 SYNCs (the next read latches the fault, that
+// cycle's write disables).
+TEST_F(HilDaemonTest, NmtStoppedDriveFaultsAtOnceAndRecoversWithoutRestart) {
+  const auto c = run_recovery(
+      "NMT stop of node 10", [] { control("nmt 10 stop"); }, [] {});
+  const std::vector<WireFrame> wire = finish();
+  expect_recovered(*c, canopen::kEmcyNmtState | 0x04, 8, 150);
+  const int syncs =
+      syncs_from_heartbeat_state_to_disable(wire, c->fault().inject_wall, kNode10, 0x04, kNode11);
+  std::printf("HIL NMT stop: heartbeat 'stopped' -> node 11 disabled by the master: %d SYNCs\n",
+              syncs);
+  EXPECT_GE(syncs, 0);
+  EXPECT_LE(syncs, 2);
+}
+
+TEST_F(HilDaemonTest, RebootedDriveFaultsAtOnceAndIsReconfiguredWithoutRestart) {
+  const auto c = run_recovery(
+      "reset node 11 (boot-up)", [] { control("nmt 11 reset"); }, [] {});
+  const std::vector<WireFrame> wire = finish();
+  expect_recovered(*c, canopen::kEmcyNmtState | 0x00, 8, 150);
+  const int syncs =
+      syncs_from_heartbeat_state_to_disable(wire, c->fault().inject_wall, kNode11, 0x00, kNode10);
+  std::printf("HIL reset node: boot-up -> node 10 disabled by the master: %d SYNCs\n", syncs);
+  EXPECT_GE(syncs, 0);
+  EXPECT_LE(syncs, 2);
+}
+
+TEST_F(HilDaemonTest, DriveHeartbeatLossRecoversWithoutRestartOnceTheHeartbeatIsBack) {
+  const auto c = run_recovery(
+      "drive heartbeat lost", [] { control("heartbeat 10 off"); },
+      [] { control("heartbeat 10 on"); });
+  finish();
+  const std::uint64_t fault_budget =
+      static_cast<std::uint64_t>(config_.canopen.heartbeat_timeout_ms / period_ms(config_)) + 10;
+  // + one heartbeat period for the master to see it back.
+  expect_recovered(*c, canopen::kEmcyHeartbeat, fault_budget, 150 + 5);
+}
+
+TEST_F(HilDaemonTest, BusOffAndEmcyFaultsRecoverWithoutRestart) {
+  const auto busoff = run_recovery(
+      "bus-off error frame", [] { control("error-frame busoff"); }, [] {});
+  expect_recovered(*busoff, canopen::kEmcyBusOff, 5, 150);
+  const auto emcy = run_recovery(
+      "EMCY 0x2310 on node 11", [] { control("fault 11 0x2310"); }, [] {});
+  finish();
+  expect_recovered(*emcy, 0x2310, 5, 150);
 }
 
 TEST_F(HilDaemonTest, EmcyDriveFaultFaultsTheDaemonWithTheDrivesCode) {
