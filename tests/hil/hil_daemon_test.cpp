@@ -261,7 +261,15 @@ class FaultClient : public runtime::ServiceClient {
       loop.send_command(safety::Command::kEnable);
       last_enable_ = now;
     }
-    if (injected_tick == 0 && enabled_ticks_ >= inject_after_) {
+    // Inject once the guest's timing has settled (kCalmTicks wake-ups in a row within
+    // kCalmLatencyNs), so that a start-up stall of the guest is not counted as the reaction time;
+    // after 1000 more enabled ticks inject anyway (and the stall is reported).
+    if (injected_tick == 0 && enabled_ticks_ >= inject_after_ &&
+        (calm_ticks_ >= kCalmTicks || enabled_ticks_ >= inject_after_ + 1000)) {
+      std::printf(
+          "HIL guest timing before the injection: %llu calm ticks, worst wake-up latency "
+          "%.1f ms while enabled\n",
+          static_cast<unsigned long long>(calm_ticks_), worst_latency_ns_ * 1e-6);
       inject_wall = wall_now();
       injected_tick = loop.ticks();
       inject_();
@@ -294,6 +302,10 @@ class FaultClient : public runtime::ServiceClient {
       }
       steady_ticks_ = known ? steady_ticks_ + 1 : 0;
       enabled_ticks_ = all_enabled && r.state == safety::State::kEnabled ? enabled_ticks_ + 1 : 0;
+      calm_ticks_ = r.wake_latency_ns < kCalmLatencyNs ? calm_ticks_ + 1 : 0;
+      if (enabled_ticks_ > 0) {
+        worst_latency_ns_ = std::max(worst_latency_ns_, static_cast<double>(r.wake_latency_ns));
+      }
       return;
     }
     if (r.tick < injected_tick) return;
@@ -313,8 +325,13 @@ class FaultClient : public runtime::ServiceClient {
   std::function<void()> inject_;
   std::uint64_t inject_after_;
   std::uint64_t watch_;
+  /// Half the HIL's 4 ms period: a later wake-up is a stall of the guest, not jitter.
+  static constexpr std::int64_t kCalmLatencyNs = 2'000'000;
+  static constexpr std::uint64_t kCalmTicks = 50;
   std::uint64_t enabled_ticks_ = 0;
   std::uint64_t steady_ticks_ = 0;
+  std::uint64_t calm_ticks_ = 0;
+  double worst_latency_ns_ = 0.0;
   std::int64_t last_enable_ = 0;
   std::uint64_t last_tick_ = 0;
   std::int64_t deadline_ = 0;
@@ -877,8 +894,9 @@ TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTheDaemonWithTheHeartbeatCode) {
   EXPECT_LE(syncs, 5);
 }
 
-// Recovery without a restart. Budgets: the fault within 5 cycles of the FIFO write (the
-// emulator's loop, the node's heartbeat, the next read); enabled again within 150 cycles of the
+// Recovery without a restart. Budgets: the fault within 8 cycles of the FIFO write (the service
+// thread's poll, the emulator's loop, the node's frame, the next read; the master's own reaction
+// is judged on the wire or in the unit tests); enabled again within 150 cycles of the
 // removal: the master's re-configuration (~32 cycles), resets and enables every 100 ms (25
 // cycles), the enable sequence, with slack for the guest.
 // The NMT cases are judged on the wire too: from the node's heartbeat with the new state to the
@@ -923,11 +941,11 @@ TEST_F(HilDaemonTest, DriveHeartbeatLossRecoversWithoutRestartOnceTheHeartbeatIs
 TEST_F(HilDaemonTest, BusOffAndEmcyFaultsRecoverWithoutRestart) {
   const auto busoff = run_recovery(
       "bus-off error frame", [] { control("error-frame busoff"); }, [] {});
-  expect_recovered(*busoff, canopen::kEmcyBusOff, 5, 150);
+  expect_recovered(*busoff, canopen::kEmcyBusOff, 8, 150);
   const auto emcy = run_recovery(
       "EMCY 0x2310 on node 11", [] { control("fault 11 0x2310"); }, [] {});
   finish();
-  expect_recovered(*emcy, 0x2310, 5, 150);
+  expect_recovered(*emcy, 0x2310, 8, 150);
 }
 
 TEST_F(HilDaemonTest, EmcyDriveFaultFaultsTheDaemonWithTheDrivesCode) {
