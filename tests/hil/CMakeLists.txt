@@ -41,6 +41,10 @@ find_program(TROCAR_CANDUMP candump)
 if(NOT TROCAR_CANDUMP)
   set(TROCAR_CANDUMP /usr/bin/candump)  # can-utils; the test fails (never skips) without it
 endif()
+find_program(TROCAR_CANSEND cansend)
+if(NOT TROCAR_CANSEND)
+  set(TROCAR_CANSEND /usr/bin/cansend)  # can-utils: another sender on the bus
+endif()
 # One emulated CPU (--smp 1): measured on this 2-core host, multi-threaded TCG with two vCPUs
 # gave the guest's control loop a wake-up p99 of 14 ms and 89 overruns per 7 s run; one vCPU (the
 # daemon's RT thread preempting the emulator inside the guest, as priorities say) 0.3-5 ms and
@@ -52,6 +56,7 @@ add_test(NAME hil_daemon_vcan_qemu
     --bin $<TARGET_FILE:trocard>
     --bin $<TARGET_FILE:trocarctl>
     --bin ${TROCAR_CANDUMP}
+    --bin ${TROCAR_CANSEND}
     --file ${CMAKE_CURRENT_SOURCE_DIR}/trocard-canopen-hil.yaml
-    --run "TROCAR_REQUIRE_VCAN=1 TROCAR_HIL_CONFIG=/data/trocard-canopen-hil.yaml TROCAR_DRIVE_EMULATOR=/bin/trocar-sim-drive TROCAR_CANDUMP=/bin/candump TROCAR_TROCARD=/bin/trocard TROCAR_TROCARCTL=/bin/trocarctl hil_daemon_test --gtest_color=no --gtest_filter=HilDaemonTest.*")
+    --run "TROCAR_REQUIRE_VCAN=1 TROCAR_HIL_CONFIG=/data/trocard-canopen-hil.yaml TROCAR_DRIVE_EMULATOR=/bin/trocar-sim-drive TROCAR_CANDUMP=/bin/candump TROCAR_CANSEND=/bin/cansend TROCAR_TROCARD=/bin/trocard TROCAR_TROCARCTL=/bin/trocarctl hil_daemon_test --gtest_color=no --gtest_filter=HilDaemonTest.*")
 set_tests_properties(hil_daemon_vcan_qemu PROPERTIES TIMEOUT 450 LABELS "hil;qemu" RUN_SERIAL TRUE)

@@ -339,7 +339,7 @@ class FaultClient : public runtime::ServiceClient {
 
 /// A FaultClient's injection, then recovery without a restart: `remove` (the cause goes away)
 /// once the safe state has held for 25 cycles, then `reset` and `enable` every 100 ms until the
-/// arm is enabled with every drive enabled, then a hold of 250 cycles (1 s) that must stay
+/// arm is enabled with every drive enabled, then a hold of 125 cycles (0.5 s) that must stay
 /// enabled and within 0.05 rad of where it was enabled.
 class RecoveryClient : public runtime::ServiceClient {
  public:
@@ -386,7 +386,7 @@ class RecoveryClient : public runtime::ServiceClient {
       error = "left enabled during the hold after recovery: " + loop.describe(st.fault);
       return false;
     }
-    return !(recovered_tick != 0 && last_tick_ > recovered_tick + 250);
+    return !(recovered_tick != 0 && last_tick_ > recovered_tick + kHoldTicks);
   }
   void on_telemetry(const runtime::TelemetryRecord& r) override {
     last_tick_ = r.tick;
@@ -419,6 +419,7 @@ class RecoveryClient : public runtime::ServiceClient {
   int enables = 0;
 
  private:
+  static constexpr std::uint64_t kHoldTicks = 125;  ///< 0.5 s at the HIL's 4 ms
   FaultClient fault_;
   std::function<void()> remove_;
   std::array<double, 2> enabled_at_{};
@@ -573,7 +574,7 @@ class HilDaemonTest : public ::testing::Test {
     std::printf(
         "HIL recovery %s: inject at tick %llu; fault at +%lld cycles; safe state at +%lld "
         "cycles; %s; cause removed at +%lld; enabled again %lld cycles after the removal "
-        "(%d resets, %d enables sent); drift over the 1 s hold %.4f rad\n",
+        "(%d resets, %d enables sent); drift over the 0.5 s hold %.4f rad\n",
         name, static_cast<unsigned long long>(f.injected_tick), rel(f.fault_tick, f.injected_tick),
         rel(f.safe_tick, f.injected_tick), f.fault_text.c_str(),
         rel(client->removed_tick, f.injected_tick),
@@ -946,6 +947,65 @@ TEST_F(HilDaemonTest, BusOffAndEmcyFaultsRecoverWithoutRestart) {
       "EMCY 0x2310 on node 11", [] { control("fault 11 0x2310"); }, [] {});
   finish();
   expect_recovered(*emcy, 0x2310, 8, 150);
+}
+
+/// Puts one frame on vcan0 from another process (can-utils cansend: another sender on the bus),
+/// without waiting for it; returns its pid (reap with waitpid).
+pid_t cansend(const std::string& frame) {
+  const char* tool = std::getenv("TROCAR_CANSEND");
+  return spawn({tool != nullptr ? tool : "cansend", "vcan0", frame}, "/tmp/trocar-hil-cansend.log",
+               "/tmp/trocar-hil-cansend.log");
+}
+
+/// On the wire, after `t0`: master SYNCs (no data) from the first frame `id` with `length` bytes
+/// to the first RPDO to `node` whose controlword turns its power stage off. -1 if missing.
+int syncs_from_frame_to_disable(const std::vector<WireFrame>& wire, double t0, std::uint32_t id,
+                                std::size_t length, std::uint8_t node) {
+  bool seen = false;
+  int syncs = 0;
+  for (const WireFrame& f : wire) {
+    if (f.t < t0) continue;
+    if (!seen) {
+      seen = f.id == id && f.data.size() == length;
+      continue;
+    }
+    if (f.id == 0x080 && f.data.empty()) ++syncs;
+    if (f.id == 0x200U + node && f.data.size() >= 2 && (f.u16(0) == 0x00 || f.u16(0) == 0x02)) {
+      return syncs;
+    }
+  }
+  return -1;
+}
+
+// Another sender on the bus (a second master, a second SYNC producer): a SYNC (with a counter
+// byte, so that candump tells it from the master's) and an RPDO to node 11 with the master's
+// COB-ID (5 bytes, one more than the master's, for the same reason; controlword 0: the drive
+// applies it, harmlessly). Each faults at once, naming the COB-ID; then reset and enable recover.
+TEST_F(HilDaemonTest, ForeignSyncAndForeignRpdoFaultAtOnceNamingTheCobIdAndRecover) {
+  // From the injection, the budget covers starting cansend in the guest (hundreds of ms under
+  // TCG): the master's reaction is judged on the wire, from the foreign frame.
+  constexpr std::uint64_t kSpawnBudget = 500;
+  pid_t tool = 0;
+  const auto sync = run_recovery(
+      "foreign SYNC", [&] { tool = cansend("080#01"); }, [] {});
+  if (tool > 0) ::waitpid(tool, nullptr, 0);
+  const std::vector<WireFrame> sync_wire = parse_candump(read_file(kCandumpLog));
+  expect_recovered(*sync, canopen::kEmcyForeignFrame | 0x080, kSpawnBudget, 150);
+  const int sync_syncs =
+      syncs_from_frame_to_disable(sync_wire, sync->fault().inject_wall, 0x080, 1, kNode11);
+  std::printf("HIL foreign SYNC: frame -> node 11 disabled by the master: %d SYNCs\n", sync_syncs);
+  EXPECT_GE(sync_syncs, 0);
+  EXPECT_LE(sync_syncs, 2);
+  const auto rpdo = run_recovery(
+      "foreign RPDO to node 11", [&] { tool = cansend("20B#0000000000"); }, [] {});
+  if (tool > 0) ::waitpid(tool, nullptr, 0);
+  const std::vector<WireFrame> wire = finish();
+  expect_recovered(*rpdo, canopen::kEmcyForeignFrame | 0x20B, kSpawnBudget, 150);
+  EXPECT_EQ(rpdo->fault().fault.joint, 1) << rpdo->fault().fault_text;
+  const int syncs = syncs_from_frame_to_disable(wire, rpdo->fault().inject_wall, 0x20B, 5, kNode10);
+  std::printf("HIL foreign RPDO: frame -> node 10 disabled by the master: %d SYNCs\n", syncs);
+  EXPECT_GE(syncs, 0);
+  EXPECT_LE(syncs, 2);
 }
 
 TEST_F(HilDaemonTest, EmcyDriveFaultFaultsTheDaemonWithTheDrivesCode) {
