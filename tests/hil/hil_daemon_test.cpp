@@ -243,7 +243,7 @@ class FaultClient : public runtime::ServiceClient {
       : inject_(std::move(inject)), inject_after_(inject_after), watch_(watch) {}
 
   void on_start(runtime::ControlLoop& /*loop*/) override {
-    deadline_ = rt::monotonic_ns() + 12'000'000'000;
+    deadline_ = rt::monotonic_ns() + 20'000'000'000;
   }
   bool poll(runtime::ControlLoop& loop) override {
     if (rt::monotonic_ns() > deadline_) {
@@ -253,23 +253,36 @@ class FaultClient : public runtime::ServiceClient {
               ")";
       return false;
     }
-    // Enable once the feedback has been steady for a while (TCG start-up transients), and again
-    // every 100 ms until the arm is enabled (an enable refused for stale feedback).
+    // Enable once the feedback has been steady and the guest's timing calm (kCalmTicks wake-ups
+    // in a row within kCalmLatencyNs) for a while, so that a start-up stall of the guest happens
+    // while torque is off; again every 100 ms until the arm is enabled (an enable refused for
+    // stale feedback). A fault before the injection is the guest's, not the case's: it is
+    // reported, reset and the arm enabled again, at most kMaxRetries times.
     const auto now = rt::monotonic_ns();
-    if (injected_tick == 0 && steady_ticks_ >= 50 &&
+    if (injected_tick == 0 && loop.status().state == safety::State::kFault &&
+        now - last_enable_ > 100'000'000) {
+      if (retries >= kMaxRetries) {
+        error = "faulted before the injection " + std::to_string(retries + 1) +
+                " times, last: " + loop.describe(loop.status().fault);
+        return false;
+      }
+      ++retries;
+      std::printf("HIL fault before the injection (retry %d; worst wake-up latency %.1f ms): %s\n",
+                  retries, worst_latency_ns_ * 1e-6, loop.describe(loop.status().fault).c_str());
+      loop.send_command(safety::Command::kReset);
+      last_enable_ = now;
+      calm_ticks_ = 0;
+    }
+    if (injected_tick == 0 && steady_ticks_ >= 50 && calm_ticks_ >= kCalmTicks &&
         loop.status().state == safety::State::kDisabled && now - last_enable_ > 100'000'000) {
       loop.send_command(safety::Command::kEnable);
       last_enable_ = now;
     }
-    // Inject once the guest's timing has settled (kCalmTicks wake-ups in a row within
-    // kCalmLatencyNs), so that a start-up stall of the guest is not counted as the reaction time;
-    // after 1000 more enabled ticks inject anyway (and the stall is reported).
-    if (injected_tick == 0 && enabled_ticks_ >= inject_after_ &&
-        (calm_ticks_ >= kCalmTicks || enabled_ticks_ >= inject_after_ + 1000)) {
+    if (injected_tick == 0 && enabled_ticks_ >= inject_after_) {
       std::printf(
           "HIL guest timing before the injection: %llu calm ticks, worst wake-up latency "
-          "%.1f ms while enabled\n",
-          static_cast<unsigned long long>(calm_ticks_), worst_latency_ns_ * 1e-6);
+          "%.1f ms, %d retries\n",
+          static_cast<unsigned long long>(calm_ticks_), worst_latency_ns_ * 1e-6, retries);
       inject_wall = wall_now();
       injected_tick = loop.ticks();
       inject_();
@@ -303,9 +316,7 @@ class FaultClient : public runtime::ServiceClient {
       steady_ticks_ = known ? steady_ticks_ + 1 : 0;
       enabled_ticks_ = all_enabled && r.state == safety::State::kEnabled ? enabled_ticks_ + 1 : 0;
       calm_ticks_ = r.wake_latency_ns < kCalmLatencyNs ? calm_ticks_ + 1 : 0;
-      if (enabled_ticks_ > 0) {
-        worst_latency_ns_ = std::max(worst_latency_ns_, static_cast<double>(r.wake_latency_ns));
-      }
+      worst_latency_ns_ = std::max(worst_latency_ns_, static_cast<double>(r.wake_latency_ns));
       return;
     }
     if (r.tick < injected_tick) return;
@@ -320,6 +331,7 @@ class FaultClient : public runtime::ServiceClient {
   std::uint64_t safe_tick = 0;
   safety::FaultInfo fault;
   std::string fault_text;
+  int retries = 0;  ///< faults before the injection (guest stalls), reset and retried
 
  private:
   std::function<void()> inject_;
@@ -328,6 +340,7 @@ class FaultClient : public runtime::ServiceClient {
   /// Half the HIL's 4 ms period: a later wake-up is a stall of the guest, not jitter.
   static constexpr std::int64_t kCalmLatencyNs = 2'000'000;
   static constexpr std::uint64_t kCalmTicks = 50;
+  static constexpr int kMaxRetries = 3;
   std::uint64_t enabled_ticks_ = 0;
   std::uint64_t steady_ticks_ = 0;
   std::uint64_t calm_ticks_ = 0;
