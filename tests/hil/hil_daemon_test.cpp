@@ -259,8 +259,9 @@ class FaultClient : public runtime::ServiceClient {
     // stale feedback). A fault before the injection is the guest's, not the case's: it is
     // reported, reset and the arm enabled again, at most kMaxRetries times.
     const auto now = rt::monotonic_ns();
-    if (injected_tick == 0 && loop.status().state == safety::State::kFault &&
-        now - last_enable_ > 100'000'000) {
+    if (injected_tick == 0 && now - last_enable_ > 100'000'000 &&
+        (loop.status().state == safety::State::kFault ||
+         (loop.status().state == safety::State::kDisabled && drive_fault_))) {
       if (retries >= kMaxRetries) {
         error = "faulted before the injection " + std::to_string(retries + 1) +
                 " times, last: " + loop.describe(loop.status().fault);
@@ -273,7 +274,10 @@ class FaultClient : public runtime::ServiceClient {
       last_enable_ = now;
       calm_ticks_ = 0;
     }
-    if (injected_tick == 0 && steady_ticks_ >= 50 && calm_ticks_ >= kCalmTicks &&
+    // Calm, or steady for 3 s (a host that never calms down: enable anyway, the stall is
+    // reported with the figures).
+    if (injected_tick == 0 && steady_ticks_ >= 50 &&
+        (calm_ticks_ >= kCalmTicks || steady_ticks_ >= 750) &&
         loop.status().state == safety::State::kDisabled && now - last_enable_ > 100'000'000) {
       loop.send_command(safety::Command::kEnable);
       last_enable_ = now;
@@ -314,6 +318,10 @@ class FaultClient : public runtime::ServiceClient {
                 r.joints[j].drive_state != hal::DriveState::kFault;
       }
       steady_ticks_ = known ? steady_ticks_ + 1 : 0;
+      drive_fault_ = false;
+      for (std::uint32_t j = 0; j < r.joint_count; ++j) {
+        drive_fault_ = drive_fault_ || r.joints[j].drive_state == hal::DriveState::kFault;
+      }
       enabled_ticks_ = all_enabled && r.state == safety::State::kEnabled ? enabled_ticks_ + 1 : 0;
       calm_ticks_ = r.wake_latency_ns < kCalmLatencyNs ? calm_ticks_ + 1 : 0;
       worst_latency_ns_ = std::max(worst_latency_ns_, static_cast<double>(r.wake_latency_ns));
@@ -344,6 +352,7 @@ class FaultClient : public runtime::ServiceClient {
   std::uint64_t enabled_ticks_ = 0;
   std::uint64_t steady_ticks_ = 0;
   std::uint64_t calm_ticks_ = 0;
+  bool drive_fault_ = false;  ///< a drive reported a fault in the last record (pre-injection)
   double worst_latency_ns_ = 0.0;
   std::int64_t last_enable_ = 0;
   std::uint64_t last_tick_ = 0;
@@ -927,6 +936,13 @@ TEST_F(HilDaemonTest, NmtStoppedDriveFaultsAtOnceAndRecoversWithoutRestart) {
               syncs);
   EXPECT_GE(syncs, 0);
   EXPECT_LE(syncs, 2);
+  // The drive's own reaction to NMT stop (0x6007 = 3: quick stop), which a stopped node sends no
+  // PDO about: the emulator's counters. Its master was never lost.
+  const std::string summary = read_file(kEmulatorOut);
+  const auto line = summary.find("node 10: ");
+  ASSERT_NE(line, std::string::npos) << summary;
+  const std::string node10 = summary.substr(line, summary.find('\n', line) - line);
+  EXPECT_NE(node10.find("quick_stops=1 master_heartbeat_losses=0"), std::string::npos) << node10;
 }
 
 TEST_F(HilDaemonTest, RebootedDriveFaultsAtOnceAndIsReconfiguredWithoutRestart) {
@@ -1158,16 +1174,30 @@ TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOver
   pid_t daemon =
       spawn({trocard != nullptr ? trocard : "trocard", "--config", config}, daemon_log, daemon_log);
   ASSERT_GT(daemon, 0) << "cannot start trocard";
+  // A failed assertion below must not leave trocard running into the next case: a second master
+  // on the bus (it would see the next emulator's drives boot and configure them).
+  struct Reaper {
+    pid_t& pid;
+    ~Reaper() {
+      if (pid > 0 && ::waitpid(pid, nullptr, WNOHANG) == 0) stop_process(pid, SIGKILL);
+    }
+  } reaper{daemon};
   const std::string ctl = trocarctl != nullptr ? trocarctl : "trocarctl";
   const auto run_ctl = [&](std::vector<std::string> args, const char* log) {
     std::vector<std::string> cmd = {ctl, "--arm", "hil0", "--domain", "7", "--timeout", "20"};
     cmd.insert(cmd.end(), args.begin(), args.end());
     return run_to_end(cmd, log, 60.0);
   };
-  // Enable; refused (exit 4) while the drives' first feedback is not steady yet: retry.
+  // Enable; refused (exit 4) while the drives' first feedback is not steady yet: retry. A guest
+  // stall before it can latch a communication fault (stale TPDOs) with torque off: reset it.
   int enable = -1;
   for (int i = 0; i < 20 && enable != 0; ++i) {
     enable = run_ctl({"enable"}, "/tmp/trocar-hil-enable.log");
+    if (enable != 0 &&
+        read_file("/tmp/trocar-hil-enable.log").find("drive_fault") != std::string::npos) {
+      std::printf("HIL trocard: enable refused for a drive fault before any torque: reset\n");
+      static_cast<void>(run_ctl({"reset"}, "/tmp/trocar-hil-reset.log"));
+    }
     if (enable != 0) std::this_thread::sleep_for(std::chrono::milliseconds(300));
   }
   ASSERT_EQ(enable, 0) << read_file("/tmp/trocar-hil-enable.log") << read_file(daemon_log);
