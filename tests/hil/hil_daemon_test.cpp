@@ -978,12 +978,14 @@ TEST_F(HilDaemonTest, BusOffAndEmcyFaultsRecoverWithoutRestart) {
   expect_recovered(*emcy, 0x2310, 8, 150);
 }
 
-/// Puts one frame on vcan0 from another process (can-utils cansend: another sender on the bus),
-/// without waiting for it; returns its pid (reap with waitpid).
-pid_t cansend(const std::string& frame) {
+/// Puts one frame on vcan0 from another process (can-utils cansend: another sender on the bus)
+/// and waits until it has exited, so that the frame is on the bus when the watch for the fault
+/// starts (starting a process in the TCG guest takes up to hundreds of ms).
+void cansend(const std::string& frame) {
   const char* tool = std::getenv("TROCAR_CANSEND");
-  return spawn({tool != nullptr ? tool : "cansend", "vcan0", frame}, "/tmp/trocar-hil-cansend.log",
-               "/tmp/trocar-hil-cansend.log");
+  const int rc = run_to_end({tool != nullptr ? tool : "cansend", "vcan0", frame},
+                            "/tmp/trocar-hil-cansend.log", 10.0);
+  if (rc != 0) std::printf("HIL cansend %s: exit %d\n", frame.c_str(), rc);
 }
 
 /// On the wire, after `t0`: master SYNCs (no data) from the first frame `id` with `length` bytes
@@ -1014,10 +1016,8 @@ TEST_F(HilDaemonTest, ForeignSyncAndForeignRpdoFaultAtOnceNamingTheCobIdAndRecov
   // From the injection, the budget covers starting cansend in the guest (hundreds of ms under
   // TCG): the master's reaction is judged on the wire, from the foreign frame.
   constexpr std::uint64_t kSpawnBudget = 500;
-  pid_t tool = 0;
   const auto sync = run_recovery(
-      "foreign SYNC", [&] { tool = cansend("080#01"); }, [] {});
-  if (tool > 0) ::waitpid(tool, nullptr, 0);
+      "foreign SYNC", [] { cansend("080#01"); }, [] {});
   const std::vector<WireFrame> sync_wire = parse_candump(read_file(kCandumpLog));
   expect_recovered(*sync, canopen::kEmcyForeignFrame | 0x080, kSpawnBudget, 150);
   const int sync_syncs =
@@ -1026,8 +1026,7 @@ TEST_F(HilDaemonTest, ForeignSyncAndForeignRpdoFaultAtOnceNamingTheCobIdAndRecov
   EXPECT_GE(sync_syncs, 0);
   EXPECT_LE(sync_syncs, 2);
   const auto rpdo = run_recovery(
-      "foreign RPDO to node 11", [&] { tool = cansend("20B#0000000000"); }, [] {});
-  if (tool > 0) ::waitpid(tool, nullptr, 0);
+      "foreign RPDO to node 11", [] { cansend("20B#0000000000"); }, [] {});
   const std::vector<WireFrame> wire = finish();
   expect_recovered(*rpdo, canopen::kEmcyForeignFrame | 0x20B, kSpawnBudget, 150);
   EXPECT_EQ(rpdo->fault().fault.joint, 1) << rpdo->fault().fault_text;
