@@ -259,9 +259,8 @@ class FaultClient : public runtime::ServiceClient {
     // stale feedback). A fault before the injection is the guest's, not the case's: it is
     // reported, reset and the arm enabled again, at most kMaxRetries times.
     const auto now = rt::monotonic_ns();
-    if (injected_tick == 0 && now - last_enable_ > 100'000'000 &&
-        (loop.status().state == safety::State::kFault ||
-         (loop.status().state == safety::State::kDisabled && drive_fault_))) {
+    if (injected_tick == 0 && loop.status().state == safety::State::kFault &&
+        now - last_enable_ > 100'000'000) {
       if (retries >= kMaxRetries) {
         error = "faulted before the injection " + std::to_string(retries + 1) +
                 " times, last: " + loop.describe(loop.status().fault);
@@ -273,6 +272,14 @@ class FaultClient : public runtime::ServiceClient {
       loop.send_command(safety::Command::kReset);
       last_enable_ = now;
       calm_ticks_ = 0;
+    }
+    // Disabled with a drive fault latched by the master with torque off (stale TPDOs in a
+    // stall): reset it every 500 ms; the deadline bounds a fault that never clears.
+    if (injected_tick == 0 && loop.status().state == safety::State::kDisabled && drive_fault_ &&
+        now - last_reset_ > 500'000'000) {
+      std::printf("HIL drive fault with torque off before the injection: reset\n");
+      loop.send_command(safety::Command::kReset);
+      last_reset_ = now;
     }
     // Calm, or steady for 3 s (a host that never calms down: enable anyway, the stall is
     // reported with the figures).
@@ -353,6 +360,7 @@ class FaultClient : public runtime::ServiceClient {
   std::uint64_t steady_ticks_ = 0;
   std::uint64_t calm_ticks_ = 0;
   bool drive_fault_ = false;  ///< a drive reported a fault in the last record (pre-injection)
+  std::int64_t last_reset_ = 0;
   double worst_latency_ns_ = 0.0;
   std::int64_t last_enable_ = 0;
   std::uint64_t last_tick_ = 0;
