@@ -182,14 +182,115 @@ TEST_F(CanopenBusTest, ReportsHeartbeatLossOfADriveAsLatchedFault) {
   EXPECT_EQ(fb[0].fault_code, 0);
   // While latched, kEnable is not honoured: the master quick-stops that drive.
   EXPECT_EQ(bus->diagnostics(1).controlword, cw::kQuickStop);
-  // Back on the bus and reset: the fault clears.
+  // Back on the bus: the master configures it again (whatever happened while it was silent),
+  // the fault stays latched until a reset, which then clears it.
   drives->drive(1).set_silent(false);
-  for (int i = 0; i < 30; ++i) cycle();
+  n = 0;
+  while (bus->diagnostics(1).reconfigurations == 0 && n < 200) {
+    cycle();
+    ++n;
+  }
+  EXPECT_EQ(bus->diagnostics(1).reconfigurations, 1U);
+  EXPECT_LE(n, 20 + 35);  // its next heartbeat (20 ms), then the re-configuration.
+  for (int i = 0; i < 5; ++i) cycle();
   EXPECT_EQ(fb[1].fault_code, kEmcyHeartbeat);  // still latched.
   cmd[1].request = DriveRequest::kFaultReset;
   cycle();
   cycle();
   EXPECT_EQ(fb[1].fault_code, 0);
+}
+
+TEST_F(CanopenBusTest, StoppedDriveIsReconfiguredAndStartedAndTracksAgainAfterReset) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable, 0.05);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 20; ++i) cycle();
+  drives->deliver(0, encode_nmt(NmtCommand::kStop, 1));
+  cycle();
+  cycle();
+  ASSERT_EQ(fb[0].fault_code, kEmcyNmtState | 0x04);
+  // The supervisor's safe state: drives disabled; its reset: 10 cycles of fault reset.
+  request(DriveRequest::kDisable);
+  int n = 0;
+  while (bus->diagnostics(0).reconfigurations == 0 && n < 200) {
+    cycle();
+    ++n;
+  }
+  EXPECT_EQ(drives->drive(0).nmt_state(), NmtState::kOperational);
+  EXPECT_LE(n, 40);  // NMT pre-op, 28 SDO writes one cycle each, NMT start.
+  EXPECT_EQ(bus->diagnostics(0).reconfiguration_failures, 0U);
+  request(DriveRequest::kFaultReset);
+  for (int i = 0; i < 10; ++i) cycle();
+  EXPECT_EQ(fb[0].fault_code, 0);
+  request(DriveRequest::kEnable, 0.05);
+  const int enable = cycles_until(DriveState::kEnabled, 20);
+  EXPECT_GT(enable, 0);
+  EXPECT_LE(enable, 6);
+  for (int i = 0; i < 20; ++i) cycle();
+  EXPECT_EQ(drives->drive(0).target_torque(), 50);
+  EXPECT_EQ(fb[0].age_cycles, 0U);
+  EXPECT_EQ(fb[0].fault_code, 0);
+}
+
+TEST_F(CanopenBusTest, RebootedDriveGetsItsConfigurationBackAndAnEarlyResetIsHonouredOnceItIs) {
+  auto c = testing::two_drive_config();
+  c.mode = OperationMode::kCyclicSynchronousPosition;
+  make(c);
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  drives->deliver(1, encode_nmt(NmtCommand::kResetNode, 2));
+  ASSERT_EQ(drives->drive(1).mode(), 0);  // a reboot loses the configuration.
+  cycle();
+  cycle();
+  ASSERT_EQ(fb[1].fault_code, kEmcyNmtState | 0x00);
+  // Reset at once, before the node is back: remembered, honoured once it is.
+  request(DriveRequest::kFaultReset);
+  for (int i = 0; i < 10; ++i) cycle();
+  EXPECT_NE(fb[1].fault_code, 0);
+  request(DriveRequest::kDisable);
+  int n = 0;
+  while (fb[1].fault_code != 0 && n < 200) {
+    cycle();
+    ++n;
+  }
+  EXPECT_EQ(fb[1].fault_code, 0);
+  EXPECT_LE(n, 40);
+  EXPECT_EQ(drives->drive(1).mode(), 8);
+  EXPECT_EQ(drives->drive(1).cycle_period_us(), 1000U);
+  EXPECT_EQ(bus->diagnostics(1).reconfigurations, 1U);
+  EXPECT_EQ(bus->diagnostics(0).reconfigurations, 0U);
+  // Enable holds where the joint is (no jump), then follows the command.
+  const double at = fb[1].position;
+  request(DriveRequest::kEnable);
+  for (auto& command : cmd) command.position = at;
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 50; ++i) cycle();
+  EXPECT_NEAR(fb[1].position, at, 0.01);
+}
+
+TEST_F(CanopenBusTest, ARefusedReconfigurationIsCountedAndRetried) {
+  auto c = testing::two_drive_config();
+  c.boot_timeout = std::chrono::milliseconds(50);
+  make(c);
+  boot();
+  drives->deliver(0, encode_nmt(NmtCommand::kStop, 1));
+  for (int i = 0; i < 4; ++i) cycle();
+  ASSERT_TRUE(bus->diagnostics(0).recovering);
+  // The drive goes mute for 60 ms (less than the heartbeat timeout) while an SDO is in flight:
+  // that answer never comes, the attempt times out (sdo_timeout) and is retried.
+  drives->drive(0).set_silent(true);
+  for (int i = 0; i < 60; ++i) cycle();
+  drives->drive(0).set_silent(false);
+  int n = 0;
+  while (bus->diagnostics(0).reconfigurations == 0 && n < 400) {
+    cycle();
+    ++n;
+  }
+  EXPECT_GE(bus->diagnostics(0).reconfiguration_failures, 1U);
+  EXPECT_EQ(bus->diagnostics(0).reconfigurations, 1U);
+  EXPECT_EQ(drives->drive(0).nmt_state(), NmtState::kOperational);
 }
 
 TEST_F(CanopenBusTest, ReportsStaleFeedbackAgeAndThenRpdoTimeoutFault) {
@@ -349,6 +450,171 @@ TEST_F(CanopenBusTest, DeactivateLeavesDrivesDisabledAndPreOperational) {
   EXPECT_EQ(bus->read(fb), HalStatus::kNotActive);
   bus->shutdown();
   bus->shutdown();
+}
+
+TEST_F(CanopenBusTest, NmtStopOfADriveIsAFaultNamingTheStateWithinTwoCycles) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  // Only the drive sees the NMT stop (the master's foreign-frame check is another test).
+  drives->deliver(0, encode_nmt(NmtCommand::kStop, 1));
+  int n = 0;
+  while (fb[0].fault_code == 0 && n < 50) {
+    cycle();
+    ++n;
+  }
+  EXPECT_LE(n, 2);
+  EXPECT_EQ(fb[0].fault_code, kEmcyNmtState | 0x04);
+  EXPECT_EQ(fb[0].state, DriveState::kFault);
+  EXPECT_EQ(CanopenBus::fault_text(fb[0].fault_code), "0xF804 node reports NMT state stopped");
+  EXPECT_EQ(fb[1].fault_code, 0);
+  // A reset while the node is still stopped does not clear it.
+  cmd[0].request = DriveRequest::kFaultReset;
+  for (int i = 0; i < 5; ++i) cycle();
+  EXPECT_EQ(fb[0].fault_code, kEmcyNmtState | 0x04);
+}
+
+TEST_F(CanopenBusTest, RebootAndPreOperationalOfADriveAreFaultsNamingTheStateAtOnce) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  drives->deliver(0, encode_nmt(NmtCommand::kResetNode, 1));
+  drives->deliver(1, encode_nmt(NmtCommand::kEnterPreOperational, 2));
+  cycle();
+  cycle();
+  EXPECT_EQ(fb[0].fault_code, kEmcyNmtState | 0x00);
+  EXPECT_EQ(CanopenBus::fault_text(fb[0].fault_code),
+            "0xF800 node reports NMT state boot-up (it rebooted)");
+  EXPECT_EQ(fb[1].fault_code, kEmcyNmtState | 0x7F);
+  EXPECT_EQ(fb[1].state, DriveState::kFault);
+}
+
+TEST_F(CanopenBusTest, ForeignSyncIsAFaultOnEveryJointNamingItsCobId) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 20; ++i) cycle();
+  ASSERT_EQ(fb[0].fault_code, 0);
+  LoopbackEndpoint other(hub);  // a second SYNC producer
+  ASSERT_EQ(other.send(encode_sync()), IoStatus::kOk);
+  cycle();
+  EXPECT_EQ(fb[0].fault_code, kEmcyForeignFrame | kSyncCobId);
+  EXPECT_EQ(fb[1].fault_code, kEmcyForeignFrame | kSyncCobId);
+  EXPECT_EQ(fb[1].state, DriveState::kFault);
+  EXPECT_EQ(bus->counters().foreign_frames, 1U);
+  EXPECT_EQ(bus->counters().last_foreign_cob_id, 0x080);
+  EXPECT_EQ(CanopenBus::fault_text(fb[0].fault_code).substr(0, 7), "0xF080 ");
+  EXPECT_THAT(CanopenBus::fault_text(fb[0].fault_code), HasSubstr("on COB-ID 0x080"));
+  // Once the other producer is gone, a reset clears it.
+  request(DriveRequest::kFaultReset);
+  cycle();
+  cycle();
+  EXPECT_EQ(fb[0].fault_code, 0);
+}
+
+TEST_F(CanopenBusTest, ForeignRpdoAndNmtFaultTheAddressedDriveNamingTheCobId) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  LoopbackEndpoint other(hub);  // a second master
+  DriveCommand c;
+  c.controlword = cw::kEnableOperation;
+  c.target_torque = 500;
+  ASSERT_EQ(other.send(encode_rpdo1(2, OperationMode::kCyclicSynchronousTorque, c)), IoStatus::kOk);
+  cycle();
+  EXPECT_EQ(fb[1].fault_code, kEmcyForeignFrame | 0x202);
+  EXPECT_EQ(bus->diagnostics(1).foreign_cob_id, 0x202);
+  EXPECT_EQ(fb[0].fault_code, 0);
+  ASSERT_EQ(other.send(encode_nmt(NmtCommand::kStart, 1)), IoStatus::kOk);
+  cycle();
+  EXPECT_EQ(fb[0].fault_code, kEmcyForeignFrame | kNmtCobId);
+}
+
+TEST_F(CanopenBusTest, OwnFramesEchoedByReceiveOwnAreNotForeign) {
+  make(testing::two_drive_config());
+  master_endpoint->set_receive_own(true);
+  boot();
+  request(DriveRequest::kEnable, 0.1);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 100; ++i) cycle();
+  EXPECT_EQ(fb[0].fault_code, 0);
+  EXPECT_EQ(fb[1].fault_code, 0);
+  EXPECT_EQ(bus->counters().foreign_frames, 0U);
+  // Every SYNC and RPDO of the master came back: 100 + cycles to enable, 2 RPDOs each.
+  EXPECT_GE(bus->counters().own_echoes, 3U * 100U);
+  // And with receive_own on, a frame of another sender is still foreign.
+  LoopbackEndpoint other(hub);
+  ASSERT_EQ(other.send(encode_sync()), IoStatus::kOk);
+  cycle();
+  EXPECT_EQ(fb[0].fault_code, kEmcyForeignFrame | kSyncCobId);
+}
+
+TEST_F(CanopenBusTest, OwnFramesWithoutReceiveOwnNeverReachTheMaster) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable, 0.1);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 100; ++i) cycle();
+  EXPECT_EQ(fb[0].fault_code, 0);
+  EXPECT_EQ(bus->counters().own_echoes, 0U);
+  EXPECT_EQ(bus->counters().foreign_frames, 0U);
+}
+
+TEST_F(CanopenBusTest, TpdosAnsweringSyncsTheMasterDidNotSendAreFlagged) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  for (int i = 0; i < 20; ++i) cycle();
+  // A SYNC producer the master cannot hear (e.g. behind a gateway): only the drives see it.
+  int n = 0;
+  while (fb[0].fault_code == 0 && n < 100) {
+    drives->deliver(0, encode_sync());
+    cycle();
+    ++n;
+  }
+  EXPECT_EQ(fb[0].fault_code, kEmcyTpdoPerSync);
+  EXPECT_LE(n, 4);  // 3 TPDOs more than SYNCs (2 of slack for frames in flight)
+  EXPECT_EQ(fb[1].fault_code, 0);
+}
+
+TEST_F(CanopenBusTest, ADriveAnsweringQueuedSyncsInABurstIsNotTakenForASecondSyncProducer) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  // The drive falls 14 SYNCs behind, 2 at a time (its TPDOs still arrive every cycle, so they
+  // are never stale), lags for 2000 cycles (a starved emulator working off its queue late), then
+  // answers the queued SYNCs at once.
+  for (int lag = 2; lag <= 14; lag += 2) {
+    drives->drive(0).delay_tpdos(std::chrono::microseconds(lag * 1000 + 500));
+    for (int i = 0; i < 50; ++i) cycle();
+  }
+  ASSERT_EQ(fb[0].fault_code, 0);
+  for (int i = 0; i < 2000; ++i) cycle();
+  drives->drive(0).delay_tpdos(std::chrono::microseconds(0));
+  for (int i = 0; i < 50; ++i) cycle();
+  EXPECT_EQ(fb[0].fault_code, 0) << CanopenBus::fault_text(fb[0].fault_code);
+  EXPECT_EQ(fb[1].fault_code, 0);
+}
+
+TEST_F(CanopenBusTest, LateAndDroppedTpdosAreNotTakenForTpdosPerSync) {
+  make(testing::two_drive_config());
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  drives->drive(0).drop_tpdos(2 * 5);
+  for (int i = 0; i < 20; ++i) cycle();
+  drives->drive(0).delay_tpdos(std::chrono::microseconds(2500));  // two cycles late
+  for (int i = 0; i < 20; ++i) cycle();
+  drives->drive(0).delay_tpdos(std::chrono::microseconds(0));  // the late ones and new ones
+  for (int i = 0; i < 20; ++i) cycle();
+  EXPECT_NE(fb[0].fault_code, kEmcyTpdoPerSync);
+  EXPECT_EQ(bus->counters().foreign_frames, 0U);
 }
 
 TEST(CanopenConfigTest, RefusesConfigsNamingKeyAndValue) {

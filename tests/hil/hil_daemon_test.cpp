@@ -31,6 +31,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -200,6 +201,28 @@ int syncs_until_drive_off(const std::vector<WireFrame>& wire, double t0, std::ui
   return -1;
 }
 
+/// On the wire, after `t0`: SYNCs from the first heartbeat of `node` saying `state` to the first
+/// RPDO to `other` whose controlword turns its power stage off (disable voltage or quick stop):
+/// the master's reaction to the node's NMT state, in cycles. -1 if either is missing.
+int syncs_from_heartbeat_state_to_disable(const std::vector<WireFrame>& wire, double t0,
+                                          std::uint8_t node, std::uint8_t state,
+                                          std::uint8_t other) {
+  double seen = -1.0;
+  int syncs = 0;
+  for (const WireFrame& f : wire) {
+    if (f.t < t0) continue;
+    if (seen < 0.0) {
+      if (f.id == 0x700U + node && f.data.size() == 1 && (f.data[0] & 0x7F) == state) seen = f.t;
+      continue;
+    }
+    if (f.id == 0x080) ++syncs;
+    if (f.id == 0x200U + other && f.data.size() >= 2 && (f.u16(0) == 0x00 || f.u16(0) == 0x02)) {
+      return syncs;
+    }
+  }
+  return -1;
+}
+
 /// Wall time of the kernel clock candump stamps with (CLOCK_REALTIME) [s].
 double wall_now() {
   timespec ts{};
@@ -220,7 +243,7 @@ class FaultClient : public runtime::ServiceClient {
       : inject_(std::move(inject)), inject_after_(inject_after), watch_(watch) {}
 
   void on_start(runtime::ControlLoop& /*loop*/) override {
-    deadline_ = rt::monotonic_ns() + 12'000'000'000;
+    deadline_ = rt::monotonic_ns() + 20'000'000'000;
   }
   bool poll(runtime::ControlLoop& loop) override {
     if (rt::monotonic_ns() > deadline_) {
@@ -230,15 +253,47 @@ class FaultClient : public runtime::ServiceClient {
               ")";
       return false;
     }
-    // Enable once the feedback has been steady for a while (TCG start-up transients), and again
-    // every 100 ms until the arm is enabled (an enable refused for stale feedback).
+    // Enable once the feedback has been steady and the guest's timing calm (kCalmTicks wake-ups
+    // in a row within kCalmLatencyNs) for a while, so that a start-up stall of the guest happens
+    // while torque is off; again every 100 ms until the arm is enabled (an enable refused for
+    // stale feedback). A fault before the injection is the guest's, not the case's: it is
+    // reported, reset and the arm enabled again, at most kMaxRetries times.
     const auto now = rt::monotonic_ns();
+    if (injected_tick == 0 && loop.status().state == safety::State::kFault &&
+        now - last_enable_ > 100'000'000) {
+      if (retries >= kMaxRetries) {
+        error = "faulted before the injection " + std::to_string(retries + 1) +
+                " times, last: " + loop.describe(loop.status().fault);
+        return false;
+      }
+      ++retries;
+      std::printf("HIL fault before the injection (retry %d; worst wake-up latency %.1f ms): %s\n",
+                  retries, worst_latency_ns_ * 1e-6, loop.describe(loop.status().fault).c_str());
+      loop.send_command(safety::Command::kReset);
+      last_enable_ = now;
+      calm_ticks_ = 0;
+    }
+    // Disabled with a drive fault latched by the master with torque off (stale TPDOs in a
+    // stall): reset it every 500 ms; the deadline bounds a fault that never clears.
+    if (injected_tick == 0 && loop.status().state == safety::State::kDisabled && drive_fault_ &&
+        now - last_reset_ > 500'000'000) {
+      std::printf("HIL drive fault with torque off before the injection: reset\n");
+      loop.send_command(safety::Command::kReset);
+      last_reset_ = now;
+    }
+    // Calm, or steady for 3 s (a host that never calms down: enable anyway, the stall is
+    // reported with the figures).
     if (injected_tick == 0 && steady_ticks_ >= 50 &&
+        (calm_ticks_ >= kCalmTicks || steady_ticks_ >= 750) &&
         loop.status().state == safety::State::kDisabled && now - last_enable_ > 100'000'000) {
       loop.send_command(safety::Command::kEnable);
       last_enable_ = now;
     }
     if (injected_tick == 0 && enabled_ticks_ >= inject_after_) {
+      std::printf(
+          "HIL guest timing before the injection: %llu calm ticks, worst wake-up latency "
+          "%.1f ms, %d retries\n",
+          static_cast<unsigned long long>(calm_ticks_), worst_latency_ns_ * 1e-6, retries);
       inject_wall = wall_now();
       injected_tick = loop.ticks();
       inject_();
@@ -270,7 +325,13 @@ class FaultClient : public runtime::ServiceClient {
                 r.joints[j].drive_state != hal::DriveState::kFault;
       }
       steady_ticks_ = known ? steady_ticks_ + 1 : 0;
+      drive_fault_ = false;
+      for (std::uint32_t j = 0; j < r.joint_count; ++j) {
+        drive_fault_ = drive_fault_ || r.joints[j].drive_state == hal::DriveState::kFault;
+      }
       enabled_ticks_ = all_enabled && r.state == safety::State::kEnabled ? enabled_ticks_ + 1 : 0;
+      calm_ticks_ = r.wake_latency_ns < kCalmLatencyNs ? calm_ticks_ + 1 : 0;
+      worst_latency_ns_ = std::max(worst_latency_ns_, static_cast<double>(r.wake_latency_ns));
       return;
     }
     if (r.tick < injected_tick) return;
@@ -285,15 +346,115 @@ class FaultClient : public runtime::ServiceClient {
   std::uint64_t safe_tick = 0;
   safety::FaultInfo fault;
   std::string fault_text;
+  int retries = 0;  ///< faults before the injection (guest stalls), reset and retried
 
  private:
   std::function<void()> inject_;
   std::uint64_t inject_after_;
   std::uint64_t watch_;
+  /// Half the HIL's 4 ms period: a later wake-up is a stall of the guest, not jitter.
+  static constexpr std::int64_t kCalmLatencyNs = 2'000'000;
+  static constexpr std::uint64_t kCalmTicks = 50;
+  static constexpr int kMaxRetries = 3;
   std::uint64_t enabled_ticks_ = 0;
   std::uint64_t steady_ticks_ = 0;
+  std::uint64_t calm_ticks_ = 0;
+  bool drive_fault_ = false;  ///< a drive reported a fault in the last record (pre-injection)
+  std::int64_t last_reset_ = 0;
+  double worst_latency_ns_ = 0.0;
   std::int64_t last_enable_ = 0;
   std::uint64_t last_tick_ = 0;
+  std::int64_t deadline_ = 0;
+};
+
+/// A FaultClient's injection, then recovery without a restart: `remove` (the cause goes away)
+/// once the safe state has held for 25 cycles, then `reset` and `enable` every 100 ms until the
+/// arm is enabled with every drive enabled, then a hold of 125 cycles (0.5 s) that must stay
+/// enabled and within 0.05 rad of where it was enabled.
+class RecoveryClient : public runtime::ServiceClient {
+ public:
+  RecoveryClient(std::function<void()> inject, std::function<void()> remove)
+      : fault_(std::move(inject), 100, 1'000'000), remove_(std::move(remove)) {}
+
+  void on_start(runtime::ControlLoop& loop) override {
+    fault_.on_start(loop);
+    deadline_ = rt::monotonic_ns() + 30'000'000'000;
+  }
+  bool poll(runtime::ControlLoop& loop) override {
+    if (rt::monotonic_ns() > deadline_) {
+      error = "timed out in state " + std::string(safety::to_string(loop.status().state)) +
+              " (fault at " + std::to_string(fault_.fault_tick) + ", removed at " +
+              std::to_string(removed_tick) + ", recovered at " + std::to_string(recovered_tick) +
+              "; last fault: " + loop.describe(loop.status().fault) + ")";
+      return false;
+    }
+    if (removed_tick == 0) {
+      if (!fault_.poll(loop)) {
+        error = fault_.error.empty() ? "the fault client stopped" : fault_.error;
+        return false;
+      }
+      if (fault_.safe_tick != 0 && last_tick_ > fault_.safe_tick + 25) {
+        remove_();
+        removed_tick = last_tick_;
+      }
+      return true;
+    }
+    const runtime::StatusSnapshot& st = loop.status();
+    const auto now = rt::monotonic_ns();
+    if (recovered_tick == 0 && now - last_try_ > 100'000'000) {
+      last_try_ = now;
+      if (st.state == safety::State::kFault || st.state == safety::State::kDisabled) {
+        loop.send_command(safety::Command::kReset);
+        ++resets;
+      }
+      if (st.state == safety::State::kDisabled) {
+        loop.send_command(safety::Command::kEnable);
+        ++enables;
+      }
+    }
+    if (recovered_tick != 0 && st.state != safety::State::kEnabled) {
+      error = "left enabled during the hold after recovery: " + loop.describe(st.fault);
+      return false;
+    }
+    return !(recovered_tick != 0 && last_tick_ > recovered_tick + kHoldTicks);
+  }
+  void on_telemetry(const runtime::TelemetryRecord& r) override {
+    last_tick_ = r.tick;
+    fault_.on_telemetry(r);
+    if (removed_tick == 0) return;
+    bool all_enabled = r.joint_count > 0 && r.state == safety::State::kEnabled;
+    for (std::uint32_t j = 0; j < r.joint_count; ++j) {
+      all_enabled = all_enabled && r.joints[j].drive_state == hal::DriveState::kEnabled;
+    }
+    if (recovered_tick == 0 && all_enabled) {
+      recovered_tick = r.tick;
+      for (std::uint32_t j = 0; j < r.joint_count && j < enabled_at_.size(); ++j) {
+        enabled_at_[j] = r.joints[j].position;
+      }
+    }
+    if (recovered_tick != 0) {
+      for (std::uint32_t j = 0; j < r.joint_count && j < enabled_at_.size(); ++j) {
+        max_drift = std::max(max_drift, std::abs(r.joints[j].position - enabled_at_[j]));
+      }
+    }
+  }
+
+  /// The injection's figures (fault, safe state).
+  [[nodiscard]] const FaultClient& fault() const noexcept { return fault_; }
+  std::string error;
+  std::uint64_t removed_tick = 0;
+  std::uint64_t recovered_tick = 0;
+  double max_drift = 0.0;  ///< largest |position − position at re-enable| over the hold [rad]
+  int resets = 0;
+  int enables = 0;
+
+ private:
+  static constexpr std::uint64_t kHoldTicks = 125;  ///< 0.5 s at the HIL's 4 ms
+  FaultClient fault_;
+  std::function<void()> remove_;
+  std::array<double, 2> enabled_at_{};
+  std::uint64_t last_tick_ = 0;
+  std::int64_t last_try_ = 0;
   std::int64_t deadline_ = 0;
 };
 
@@ -430,6 +591,42 @@ class HilDaemonTest : public ::testing::Test {
         client.safe_tick ? static_cast<long long>(client.safe_tick - client.injected_tick) : -1LL,
         client.fault_text.c_str());
     return client;
+  }
+
+  /// Runs a recovery scenario (RecoveryClient) and prints its figures.
+  std::unique_ptr<RecoveryClient> run_recovery(const char* name, std::function<void()> inject,
+                                               std::function<void()> remove) {
+    auto client = std::make_unique<RecoveryClient>(std::move(inject), std::move(remove));
+    run_daemon(*client, config_);
+    const FaultClient& f = client->fault();
+    const auto rel = [](std::uint64_t tick, std::uint64_t from) {
+      return tick != 0 && from != 0 ? static_cast<long long>(tick - from) : -1LL;
+    };
+    std::printf(
+        "HIL recovery %s: inject at tick %llu; fault at +%lld cycles; safe state at +%lld "
+        "cycles; %s; cause removed at +%lld; enabled again %lld cycles after the removal "
+        "(%d resets, %d enables sent); drift over the 0.5 s hold %.4f rad\n",
+        name, static_cast<unsigned long long>(f.injected_tick), rel(f.fault_tick, f.injected_tick),
+        rel(f.safe_tick, f.injected_tick), f.fault_text.c_str(),
+        rel(client->removed_tick, f.injected_tick),
+        rel(client->recovered_tick, client->removed_tick), client->resets, client->enables,
+        client->max_drift);
+    return client;
+  }
+  /// The recovery verdict: a fault with `value` (drive_fault), the safe state, enabled again
+  /// within `recover_budget` cycles of the removal, held without a jump.
+  static void expect_recovered(const RecoveryClient& c, std::uint16_t value,
+                               std::uint64_t fault_budget, std::uint64_t recover_budget) {
+    const FaultClient& f = c.fault();
+    ASSERT_TRUE(c.error.empty()) << c.error;
+    EXPECT_EQ(f.fault.code, safety::FaultCode::kDriveFault) << f.fault_text;
+    EXPECT_EQ(static_cast<std::uint16_t>(f.fault.value), value) << f.fault_text;
+    ASSERT_GT(f.fault_tick, 0U);
+    EXPECT_LE(f.fault_tick - f.injected_tick, fault_budget);
+    ASSERT_GT(f.safe_tick, 0U);
+    ASSERT_GT(c.recovered_tick, 0U);
+    EXPECT_LE(c.recovered_tick - c.removed_tick, recover_budget);
+    EXPECT_LT(c.max_drift, 0.05);
   }
 
   app::DaemonConfig config_;
@@ -730,6 +927,125 @@ TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTheDaemonWithTheHeartbeatCode) {
   EXPECT_LE(syncs, 5);
 }
 
+// Recovery without a restart. Budgets: the fault within 8 cycles of the FIFO write (the service
+// thread's poll, the emulator's loop, the node's frame, the next read; the master's own reaction
+// is judged on the wire or in the unit tests); enabled again within 150 cycles of the
+// removal: the master's re-configuration (~32 cycles), resets and enables every 100 ms (25
+// cycles), the enable sequence, with slack for the guest.
+// The NMT cases are judged on the wire too: from the node's heartbeat with the new state to the
+// master's disable of the other drive, at most 2 SYNCs (the next read latches the fault, that
+// cycle's write disables).
+TEST_F(HilDaemonTest, NmtStoppedDriveFaultsAtOnceAndRecoversWithoutRestart) {
+  const auto c = run_recovery(
+      "NMT stop of node 10", [] { control("nmt 10 stop"); }, [] {});
+  const std::vector<WireFrame> wire = finish();
+  expect_recovered(*c, canopen::kEmcyNmtState | 0x04, 8, 150);
+  const int syncs =
+      syncs_from_heartbeat_state_to_disable(wire, c->fault().inject_wall, kNode10, 0x04, kNode11);
+  std::printf("HIL NMT stop: heartbeat 'stopped' -> node 11 disabled by the master: %d SYNCs\n",
+              syncs);
+  EXPECT_GE(syncs, 0);
+  EXPECT_LE(syncs, 2);
+  // The drive's own reaction to NMT stop (0x6007 = 3: quick stop), which a stopped node sends no
+  // PDO about: the emulator's counters. Its master was never lost.
+  const std::string summary = read_file(kEmulatorOut);
+  const auto line = summary.find("node 10: ");
+  ASSERT_NE(line, std::string::npos) << summary;
+  const std::string node10 = summary.substr(line, summary.find('\n', line) - line);
+  EXPECT_NE(node10.find("quick_stops=1 master_heartbeat_losses=0"), std::string::npos) << node10;
+}
+
+TEST_F(HilDaemonTest, RebootedDriveFaultsAtOnceAndIsReconfiguredWithoutRestart) {
+  const auto c = run_recovery(
+      "reset node 11 (boot-up)", [] { control("nmt 11 reset"); }, [] {});
+  const std::vector<WireFrame> wire = finish();
+  expect_recovered(*c, canopen::kEmcyNmtState | 0x00, 8, 150);
+  const int syncs =
+      syncs_from_heartbeat_state_to_disable(wire, c->fault().inject_wall, kNode11, 0x00, kNode10);
+  std::printf("HIL reset node: boot-up -> node 10 disabled by the master: %d SYNCs\n", syncs);
+  EXPECT_GE(syncs, 0);
+  EXPECT_LE(syncs, 2);
+}
+
+TEST_F(HilDaemonTest, DriveHeartbeatLossRecoversWithoutRestartOnceTheHeartbeatIsBack) {
+  const auto c = run_recovery(
+      "drive heartbeat lost", [] { control("heartbeat 10 off"); },
+      [] { control("heartbeat 10 on"); });
+  finish();
+  const std::uint64_t fault_budget =
+      static_cast<std::uint64_t>(config_.canopen.heartbeat_timeout_ms / period_ms(config_)) + 10;
+  // + one heartbeat period for the master to see it back.
+  expect_recovered(*c, canopen::kEmcyHeartbeat, fault_budget, 150 + 5);
+}
+
+TEST_F(HilDaemonTest, BusOffAndEmcyFaultsRecoverWithoutRestart) {
+  const auto busoff = run_recovery(
+      "bus-off error frame", [] { control("error-frame busoff"); }, [] {});
+  expect_recovered(*busoff, canopen::kEmcyBusOff, 8, 150);
+  const auto emcy = run_recovery(
+      "EMCY 0x2310 on node 11", [] { control("fault 11 0x2310"); }, [] {});
+  finish();
+  expect_recovered(*emcy, 0x2310, 8, 150);
+}
+
+/// Puts one frame on vcan0 from another process (can-utils cansend: another sender on the bus)
+/// and waits until it has exited, so that the frame is on the bus when the watch for the fault
+/// starts (starting a process in the TCG guest takes up to hundreds of ms).
+void cansend(const std::string& frame) {
+  const char* tool = std::getenv("TROCAR_CANSEND");
+  const int rc = run_to_end({tool != nullptr ? tool : "cansend", "vcan0", frame},
+                            "/tmp/trocar-hil-cansend.log", 10.0);
+  if (rc != 0) std::printf("HIL cansend %s: exit %d\n", frame.c_str(), rc);
+}
+
+/// On the wire, after `t0`: master SYNCs (no data) from the first frame `id` with `length` bytes
+/// to the first RPDO to `node` whose controlword turns its power stage off. -1 if missing.
+int syncs_from_frame_to_disable(const std::vector<WireFrame>& wire, double t0, std::uint32_t id,
+                                std::size_t length, std::uint8_t node) {
+  bool seen = false;
+  int syncs = 0;
+  for (const WireFrame& f : wire) {
+    if (f.t < t0) continue;
+    if (!seen) {
+      seen = f.id == id && f.data.size() == length;
+      continue;
+    }
+    if (f.id == 0x080 && f.data.empty()) ++syncs;
+    if (f.id == 0x200U + node && f.data.size() >= 2 && (f.u16(0) == 0x00 || f.u16(0) == 0x02)) {
+      return syncs;
+    }
+  }
+  return -1;
+}
+
+// Another sender on the bus (a second master, a second SYNC producer): a SYNC (with a counter
+// byte, so that candump tells it from the master's) and an RPDO to node 11 with the master's
+// COB-ID (5 bytes, one more than the master's, for the same reason; controlword 0: the drive
+// applies it, harmlessly). Each faults at once, naming the COB-ID; then reset and enable recover.
+TEST_F(HilDaemonTest, ForeignSyncAndForeignRpdoFaultAtOnceNamingTheCobIdAndRecover) {
+  // From the injection, the budget covers starting cansend in the guest (hundreds of ms under
+  // TCG): the master's reaction is judged on the wire, from the foreign frame.
+  constexpr std::uint64_t kSpawnBudget = 500;
+  const auto sync = run_recovery(
+      "foreign SYNC", [] { cansend("080#01"); }, [] {});
+  const std::vector<WireFrame> sync_wire = parse_candump(read_file(kCandumpLog));
+  expect_recovered(*sync, canopen::kEmcyForeignFrame | 0x080, kSpawnBudget, 150);
+  const int sync_syncs =
+      syncs_from_frame_to_disable(sync_wire, sync->fault().inject_wall, 0x080, 1, kNode11);
+  std::printf("HIL foreign SYNC: frame -> node 11 disabled by the master: %d SYNCs\n", sync_syncs);
+  EXPECT_GE(sync_syncs, 0);
+  EXPECT_LE(sync_syncs, 2);
+  const auto rpdo = run_recovery(
+      "foreign RPDO to node 11", [] { cansend("20B#0000000000"); }, [] {});
+  const std::vector<WireFrame> wire = finish();
+  expect_recovered(*rpdo, canopen::kEmcyForeignFrame | 0x20B, kSpawnBudget, 150);
+  EXPECT_EQ(rpdo->fault().fault.joint, 1) << rpdo->fault().fault_text;
+  const int syncs = syncs_from_frame_to_disable(wire, rpdo->fault().inject_wall, 0x20B, 5, kNode10);
+  std::printf("HIL foreign RPDO: frame -> node 10 disabled by the master: %d SYNCs\n", syncs);
+  EXPECT_GE(syncs, 0);
+  EXPECT_LE(syncs, 2);
+}
+
 TEST_F(HilDaemonTest, EmcyDriveFaultFaultsTheDaemonWithTheDrivesCode) {
   const FaultClient c = run_fault("EMCY 0x2310 on node 11", [] { control("fault 11 0x2310"); });
   const std::vector<WireFrame> wire = finish();
@@ -867,16 +1183,30 @@ TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOver
   pid_t daemon =
       spawn({trocard != nullptr ? trocard : "trocard", "--config", config}, daemon_log, daemon_log);
   ASSERT_GT(daemon, 0) << "cannot start trocard";
+  // A failed assertion below must not leave trocard running into the next case: a second master
+  // on the bus (it would see the next emulator's drives boot and configure them).
+  struct Reaper {
+    pid_t& pid;
+    ~Reaper() {
+      if (pid > 0 && ::waitpid(pid, nullptr, WNOHANG) == 0) stop_process(pid, SIGKILL);
+    }
+  } reaper{daemon};
   const std::string ctl = trocarctl != nullptr ? trocarctl : "trocarctl";
   const auto run_ctl = [&](std::vector<std::string> args, const char* log) {
     std::vector<std::string> cmd = {ctl, "--arm", "hil0", "--domain", "7", "--timeout", "20"};
     cmd.insert(cmd.end(), args.begin(), args.end());
     return run_to_end(cmd, log, 60.0);
   };
-  // Enable; refused (exit 4) while the drives' first feedback is not steady yet: retry.
+  // Enable; refused (exit 4) while the drives' first feedback is not steady yet: retry. A guest
+  // stall before it can latch a communication fault (stale TPDOs) with torque off: reset it.
   int enable = -1;
   for (int i = 0; i < 20 && enable != 0; ++i) {
     enable = run_ctl({"enable"}, "/tmp/trocar-hil-enable.log");
+    if (enable != 0 &&
+        read_file("/tmp/trocar-hil-enable.log").find("drive_fault") != std::string::npos) {
+      std::printf("HIL trocard: enable refused for a drive fault before any torque: reset\n");
+      static_cast<void>(run_ctl({"reset"}, "/tmp/trocar-hil-reset.log"));
+    }
     if (enable != 0) std::this_thread::sleep_for(std::chrono::milliseconds(300));
   }
   ASSERT_EQ(enable, 0) << read_file("/tmp/trocar-hil-enable.log") << read_file(daemon_log);
