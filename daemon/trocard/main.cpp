@@ -22,14 +22,18 @@
 #include "trocar/service/logging.hpp"
 #include "trocar/text/printable.hpp"
 
+#ifdef TROCARD_FAULT_HOOKS
+// The test build (tests/assets/runtime): the shipped main plus a loop stall the watchdog and soak
+// tests arm from the command line. The shipped trocard has neither.
+#include "trocar/testing/loop_faults.hpp"
+#endif
+
 int main(int argc, char** argv) {
   using namespace trocar;
   CLI::App app{"trocard: real-time joint-control daemon of a laparoscopic surgical arm"};
   std::string config_path, check_path, log_level;
   bool print_default = false;
   double duration_s = 0.0;
-  std::uint64_t stall_at_tick = 0;
-  std::int64_t stall_ms = 0;
   std::string arm_id, dds_config;
   int dds_domain = -1;
   bool reliable_telemetry = false, no_dds = false;
@@ -50,9 +54,13 @@ int main(int argc, char** argv) {
   app.add_flag("--dds-reliable-telemetry", reliable_telemetry,
                "also publish JointTelemetry reliably on trocar/v1/joint_telemetry_reliable");
   app.add_flag("--no-dds", no_dds, "run without the DDS interface (dds.enabled: false)");
-  // Test-only hooks (hidden): stall the RT loop once to prove the watchdog stops.
-  app.add_option("--test-stall-at-tick", stall_at_tick)->group("");
-  app.add_option("--test-stall-ms", stall_ms)->group("");
+#ifdef TROCARD_FAULT_HOOKS
+  std::uint64_t stall_at_tick = 0;
+  std::int64_t stall_ms = 0;
+  app.add_option("--test-stall-at-tick", stall_at_tick, "test build: stall the loop once at...");
+  app.add_option("--test-stall-ms", stall_ms, "test build: ...for this long");
+  testing::LoopFaults faults;
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -116,8 +124,12 @@ int main(int argc, char** argv) {
     }
     runtime::ServiceOptions opt;
     opt.duration_s = duration_s;
-    opt.stall_at_tick = stall_at_tick;
-    opt.stall_ms = stall_ms;
+#ifdef TROCARD_FAULT_HOOKS
+    if (stall_at_tick > 0 && stall_ms > 0) {
+      faults.stall_at_tick(stall_at_tick, stall_ms);
+      svc->loop().set_fault_injector(&faults);
+    }
+#endif
     opt.stop_signals = &stop_signals;
     return svc->run(opt);
   } catch (const std::exception& e) {

@@ -9,6 +9,7 @@
 
 #include "trocar/plant/single_joint.hpp"
 #include "trocar/testing/allocation_counter.hpp"
+#include "trocar/testing/control_access.hpp"
 
 namespace trocar::control {
 namespace {
@@ -161,7 +162,7 @@ TEST_F(NanInjection, NanInNetworkInputFallsBackToUnchangedPd) {
 }
 
 TEST_F(NanInjection, InfInWeightsFallsBackToUnchangedPd) {
-  ad_.network(0).mutable_state_for_test().w3[2] = std::numeric_limits<double>::infinity();
+  test_access::DrnnAccess::state(ad_.network(0)).w3[2] = std::numeric_limits<double>::infinity();
   step_both({0.2, 0.1, 1.0}, {0.15, 0.05});
   EXPECT_NE(cmd_[0].flags & kFlagNnFallback, 0u);
   EXPECT_DOUBLE_EQ(cmd_[0].torque, pd_cmd_[0].torque);

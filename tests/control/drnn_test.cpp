@@ -7,6 +7,8 @@
 #include <random>
 #include <vector>
 
+#include "trocar/testing/control_access.hpp"
+
 namespace trocar::control {
 namespace {
 
@@ -54,16 +56,16 @@ TEST_F(DrnnTest, RecursiveSensitivitiesMatchCentralFiniteDifferences) {
   for (int j = 0; j < net.hidden(); ++j) {
     // ∂O(200)/∂ω2_j against eqs 29 (ω3_j·α_j).
     Drnn plus = fresh, minus = fresh;
-    plus.mutable_state_for_test().w2[j] += step;
-    minus.mutable_state_for_test().w2[j] -= step;
+    test_access::DrnnAccess::state(plus).w2[j] += step;
+    test_access::DrnnAccess::state(minus).w2[j] -= step;
     const double fd = (run_output(plus, xs) - run_output(minus, xs)) / (2 * step);
     const double an = net.output_gradient_w2(j);
     ASSERT_GT(std::abs(an), 1e-6) << "gradient too small to compare for unit " << j;
     worst = std::max(worst, std::abs(fd - an) / std::abs(an));
     for (int m = 0; m < net.inputs(); ++m) {
       Drnn p1 = fresh, m1 = fresh;
-      p1.mutable_state_for_test().w1(m, j) += step;
-      m1.mutable_state_for_test().w1(m, j) -= step;
+      test_access::DrnnAccess::state(p1).w1(m, j) += step;
+      test_access::DrnnAccess::state(m1).w1(m, j) -= step;
       const double fd1 = (run_output(p1, xs) - run_output(m1, xs)) / (2 * step);
       const double an1 = net.output_gradient_w1(m, j);
       ASSERT_GT(std::abs(an1), 1e-7);
@@ -160,7 +162,7 @@ TEST_F(DrnnTest, PoisonedWeightTripsOnNextForward) {
   Drnn net(test_config());
   const std::vector<double> x = {0.1, 0.2, 0.3, 1.0};
   net.forward(x.data());
-  net.mutable_state_for_test().w1(2, 3) = std::numeric_limits<double>::quiet_NaN();
+  test_access::DrnnAccess::state(net).w1(2, 3) = std::numeric_limits<double>::quiet_NaN();
   EXPECT_EQ(net.forward(x.data()), 0.0);
   EXPECT_TRUE(net.tripped());
   EXPECT_TRUE(net.state().w1.allFinite());

@@ -5,7 +5,7 @@
 # trajectory got exactly one outcome and every command a reply. docs/SAFETY.md has the table.
 set(TROCAR_FAULTS_LOOPBACK_CONFIG ${PROJECT_SOURCE_DIR}/tools/config/cyclonedds-loopback.xml)
 trocar_add_executable(fault_matrix_test SOURCES fault_matrix_test.cpp
-  DEPS trocar::app trocar::runtime trocar::bridge trocar::dds trocar::sim_bus trocar::plant
+  DEPS trocar::app trocar::runtime trocar::test_loop_faults trocar::bridge trocar::dds trocar::sim_bus trocar::plant
        GTest::gtest GTest::gtest_main)
 target_compile_definitions(fault_matrix_test PRIVATE
   TROCAR_FAULTS_SIM_CONFIG="${PROJECT_SOURCE_DIR}/daemon/app/config/trocard-sim.yaml"

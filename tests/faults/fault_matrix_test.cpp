@@ -57,6 +57,7 @@
 #include "trocar/plant/plant.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/sim_bus/sim_bus.hpp"
+#include "trocar/testing/loop_faults.hpp"
 
 namespace trocar::faults {
 namespace {
@@ -95,6 +96,7 @@ const char* to_string(Reaction r) {
 struct Target {
   sim_bus::SimBus& bus;
   runtime::ControlLoop& loop;
+  testing::LoopFaults& faults;  ///< the loop's fault injector (network and loop-timing rows)
   const runtime::TelemetryRecord& last;  ///< the newest telemetry record before the injection
 };
 
@@ -147,20 +149,21 @@ app::DaemonConfig base_config(int domain, const std::string& arm) {
 
 class FaultProbe : public runtime::ServiceClient {
  public:
-  FaultProbe(const FaultRow& row, sim_bus::SimBus& bus, std::uint64_t watch_cycles)
-      : row_(row), bus_(bus), watch_cycles_(watch_cycles) {}
+  FaultProbe(const FaultRow& row, sim_bus::SimBus& bus, testing::LoopFaults& faults,
+             std::uint64_t watch_cycles)
+      : row_(row), bus_(bus), faults_(faults), watch_cycles_(watch_cycles) {}
 
   bool poll(runtime::ControlLoop& loop) override {
     if (stop.load()) return false;
     if (injected_tick == 0 && tracking_cycles_ >= kInjectAfterTrackingCycles) {
       injected_tick = loop.ticks();
       overruns_before = loop.status().overruns;
-      Target t{bus_, loop, last_};
+      Target t{bus_, loop, faults_, last_};
       row_.inject(t);
       injected_tick_after = loop.ticks();
       injected.store(true);
     } else if (injected_tick != 0 && row_.repeat && fault_tick == 0) {
-      Target t{bus_, loop, last_};
+      Target t{bus_, loop, faults_, last_};
       row_.inject(t);
       ++reinjections;
     }
@@ -269,6 +272,7 @@ class FaultProbe : public runtime::ServiceClient {
 
   const FaultRow& row_;
   sim_bus::SimBus& bus_;
+  testing::LoopFaults& faults_;
   std::uint64_t watch_cycles_;
   std::uint64_t tracking_cycles_ = 0;
   runtime::TelemetryRecord last_{};
@@ -462,39 +466,39 @@ const std::vector<FaultRow>& rows() {
        },
        false, FaultCode::kHardLimit, Reaction::kSafeState, kJoint10, 1, 1 + 1, 2 + 1,
        "a reading below hard_min_position (-1.5) trips in begin_cycle() of the tick that reads it"},
-      {"nn_output_nan", "ControlLoop::inject_nn_output_nan_for_test(joint_10): ω(3)_0 := NaN",
-       nullptr, [](Target& t) { t.loop.inject_nn_output_nan_for_test(kJoint10); }, false,
-       FaultCode::kNone, Reaction::kPdFallback, kJoint10, 1, 1 + 1, 0,
+      {"nn_output_nan", "LoopFaults::nn_output_nan(joint_10): ω(3)_0 := NaN", nullptr,
+       [](Target& t) { t.faults.nn_output_nan(kJoint10); }, false, FaultCode::kNone,
+       Reaction::kPdFallback, kJoint10, 1, 1 + 1, 0,
        "the network's output check (eq 25) sees NaN, resets the network and freezes it; the joint "
        "runs on PD; nn_guard_is_fault is false in the shipped config: a warning, not a fault"},
       {"nn_output_nan_guard_is_fault",
-       "ControlLoop::inject_nn_output_nan_for_test(joint_10) with safety.nn_guard_is_fault: true",
+       "LoopFaults::nn_output_nan(joint_10) with safety.nn_guard_is_fault: true",
        [](app::DaemonConfig& c) { c.safety.nn_guard_is_fault = true; },
-       [](Target& t) { t.loop.inject_nn_output_nan_for_test(kJoint10); }, false,
-       FaultCode::kNnGuard, Reaction::kSafeState, kJoint10, 1, 1 + 1, 2 + 1,
+       [](Target& t) { t.faults.nn_output_nan(kJoint10); }, false, FaultCode::kNnGuard,
+       Reaction::kSafeState, kJoint10, 1, 1 + 1, 2 + 1,
        "with nn_guard_is_fault the same trip is a fault (end_cycle() of the same tick)"},
       {"poisoned_learning",
-       "ControlLoop::inject_training_poison_for_test(joint_10, 1e300, 50): ε·1e300 as training "
+       "LoopFaults::poison_training(joint_10, 1e300, 50): ε·1e300 as training "
        "signal for 50 ticks",
-       nullptr, [](Target& t) { t.loop.inject_training_poison_for_test(kJoint10, 1e300, 50); },
-       false, FaultCode::kNone, Reaction::kPdFallback, kJoint10, 2, 2 + 1, 0,
+       nullptr, [](Target& t) { t.faults.poison_training(kJoint10, 1e300, 50); }, false,
+       FaultCode::kNone, Reaction::kPdFallback, kJoint10, 2, 2 + 1, 0,
        "the first poisoned step's forward pass ran on sane weights and its update is still "
        "finite (ω(3) ≈ 1e299); the second step's gradient overflows to a non-finite weight: the "
        "guard resets the network in that step (its output never reaches the torque), the joint "
        "runs on PD and learns no more; nn_guard_is_fault is false: no fault"},
-      {"loop_stall_100ms", "ControlLoop::inject_stall_for_test(100): one tick sleeps 100 ms",
-       nullptr, [](Target& t) { t.loop.inject_stall_for_test(100); }, false, FaultCode::kNone,
-       Reaction::kRideThrough, -1, 1, 0, 0,
+      {"loop_stall_100ms", "LoopFaults::stall_once(100): one tick sleeps 100 ms", nullptr,
+       [](Target& t) { t.faults.stall_once(100); }, false, FaultCode::kNone, Reaction::kRideThrough,
+       -1, 1, 0, 0,
        "one stall is one overrun (missed periods are skipped, not replayed); the supervisor faults "
        "only on max_consecutive_overruns (50) in a row; a loop that stops ticking is the "
        "watchdog's (tests/runtime/trocard_process_test.cpp)"},
       {"consecutive_overruns",
-       "ControlLoop::inject_stall_for_test(10) re-armed every service cycle: every tick overruns",
+       "LoopFaults::stall_once(10) re-armed every service cycle: every tick overruns",
        [](app::DaemonConfig& c) {
          // The shipped value (the sanitizer build raises it for the other rows only).
          c.safety.max_consecutive_overruns = 50;
        },
-       [](Target& t) { t.loop.inject_stall_for_test(10); }, true, FaultCode::kOverruns,
+       [](Target& t) { t.faults.stall_once(10); }, true, FaultCode::kOverruns,
        // The first stalled tick's overrun is flagged to the next tick, so the 50th injected one
        // lands at +51; but a natural overrun of the tick just before the injection counts too
        // (measured once: +50), so no lower bound beyond +1; the count itself is checked below.
@@ -543,7 +547,9 @@ TEST_P(FaultMatrixTest, ReactsWithinBudgetReportsTheCodeOverDdsAndAnswersEveryth
   bridge::DdsBridge bridge(app::bridge_config(config));
   // Tolerated rows watch until the trajectory ends; fault rows a while past the budget.
   const std::uint64_t watch = std::max<std::uint64_t>(row.budget + 100, 300);
-  FaultProbe probe(row, *bus, watch);
+  testing::LoopFaults faults;
+  service.loop().set_fault_injector(&faults);
+  FaultProbe probe(row, *bus, faults, watch);
   service.add_client(&bridge);
   service.add_client(&probe);
   DdsClient client(config);

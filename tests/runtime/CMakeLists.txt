@@ -10,5 +10,8 @@ set_tests_properties(runtime_loop_test PROPERTIES RUN_SERIAL TRUE)
 trocar_add_gtest(trocard_process_test
   SOURCES trocard_process_test.cpp
   TIMEOUT 120)
-target_compile_definitions(trocard_process_test PRIVATE TROCARD_PATH="$<TARGET_FILE:trocard>")
-add_dependencies(trocard_process_test trocard)
+# The stall case runs trocard-fault-hooks (tests/assets/runtime: the shipped main with a loop
+# stall armed from the command line); every other case the shipped trocard.
+target_compile_definitions(trocard_process_test PRIVATE TROCARD_PATH="$<TARGET_FILE:trocard>"
+  TROCARD_FAULT_HOOKS_PATH="$<TARGET_FILE:trocard-fault-hooks>")
+add_dependencies(trocard_process_test trocard trocard-fault-hooks)

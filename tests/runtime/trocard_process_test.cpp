@@ -119,8 +119,8 @@ TEST(TrocardProcessTest, NotifiesReadyPingsWatchdogOnlyWhileLoopProgressesAndSto
   const auto t0 = Clock::now();
   // Stall the RT loop for 1.5 s once it has run 1000 ticks.
   // --no-dds: this test is about sd_notify; DDS has its own tests (tests/integration).
-  const pid_t pid = spawn({TROCARD_PATH, "--no-dds", "--log-level", "warn", "--test-stall-at-tick",
-                           "1000", "--test-stall-ms", "1500"},
+  const pid_t pid = spawn({TROCARD_FAULT_HOOKS_PATH, "--no-dds", "--log-level", "warn",
+                           "--test-stall-at-tick", "1000", "--test-stall-ms", "1500"},
                           env);
   std::vector<Message> msgs;
   bool sent_term = false;

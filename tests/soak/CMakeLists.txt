@@ -13,9 +13,11 @@ add_executable(soak_test soak_test.cpp)
 # harness.hpp (Process, Harness, loopback assertion) is shared with the integration tests.
 target_include_directories(soak_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/integration)
 target_link_libraries(soak_test PRIVATE trocar::warnings GTest::gtest trocar::ctl trocar::dds)
-add_dependencies(soak_test trocard trocarctl)
+# The daemon is trocard-fault-hooks (tests/assets/runtime): the shipped main plus the one loop
+# stall the soak arms from the command line.
+add_dependencies(soak_test trocard-fault-hooks trocarctl)
 target_compile_definitions(soak_test PRIVATE
-  TROCAR_IT_TROCARD="$<TARGET_FILE:trocard>"
+  TROCAR_IT_TROCARD="$<TARGET_FILE:trocard-fault-hooks>"
   TROCAR_IT_TROCARCTL="$<TARGET_FILE:trocarctl>"
   TROCAR_IT_LOOPBACK_CONFIG="${_soak_loopback}"
   TROCAR_SOAK_PLANT_FILE="${PROJECT_SOURCE_DIR}/sim/plant/config/laparoscopic_arm.yaml")

@@ -14,9 +14,9 @@
 //   - the faults a client can reach: e-stop (quick stop, latched; reset, enable), a trajectory
 //     that passes validation but asks more than 5 N·m can give (the daemon aborts it on path
 //     tolerance), a client killed mid-trajectory (the daemon holds, publisher_lost), and one RT
-//     stall of the loop (trocard's hidden --test-stall-at-tick). The sim backend's own fault
-//     injection (drive faults, stale feedback) is an in-process API that no client can reach,
-//     so it is not used here.
+//     stall of the loop (--test-stall-at-tick of trocard-fault-hooks, the test build of trocard).
+//     The sim backend's own fault injection (drive faults, stale feedback) is an in-process API
+//     that no client can reach, so it is not used here.
 // It asserts: trocard never dies and exits 0 on SIGTERM at the end; its RSS (VmRSS, sampled
 // every 2 s) grows by less than kRssBound after the first 20 % of the run; every trajectory got
 // exactly one outcome and every command exactly one reply (matched by id), each refusal with its

@@ -156,10 +156,6 @@ void Controller::reset_history() noexcept {
   for (auto& h : history_) h = JointState{};
 }
 
-void Controller::poison_training_for_test(int joint, double gain) noexcept {
-  if (joint >= 0 && joint < joint_count()) training_gain_[static_cast<std::size_t>(joint)] = gain;
-}
-
 StepStatus Controller::step(std::span<const JointReference> reference,
                             std::span<const JointMeasurement> measurement,
                             std::span<JointCommand> command) noexcept {

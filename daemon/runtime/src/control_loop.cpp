@@ -191,32 +191,6 @@ void ControlLoop::roll_window(std::int64_t now_ns) noexcept {
   window_start_ns_ = now_ns;
 }
 
-void ControlLoop::apply_test_hooks() noexcept {
-  // Fault-matrix hooks (tests/faults): one relaxed load each when nothing is pending.
-  if (nn_nan_joint_.load(std::memory_order_relaxed) >= 0) {
-    const int j = nn_nan_joint_.exchange(-1, std::memory_order_acquire);
-    if (j >= 0 && j < controller_.joint_count()) {
-      controller_.network(j).mutable_state_for_test().w3[0] =
-          std::numeric_limits<double>::quiet_NaN();
-    }
-  }
-  if (poison_joint_.load(std::memory_order_relaxed) >= 0) {
-    const int j = poison_joint_.exchange(-1, std::memory_order_acquire);
-    if (poisoned_joint_ >= 0) controller_.poison_training_for_test(poisoned_joint_, 1.0);
-    poisoned_joint_ = j;
-    poison_left_ = poison_cycles_.load(std::memory_order_relaxed);
-    controller_.poison_training_for_test(j, poison_gain_.load(std::memory_order_relaxed));
-  }
-  if (poisoned_joint_ >= 0) {
-    if (poison_left_ == 0) {
-      controller_.poison_training_for_test(poisoned_joint_, 1.0);
-      poisoned_joint_ = -1;
-    } else {
-      --poison_left_;
-    }
-  }
-}
-
 void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool overrun) noexcept {
   const safety::State state_before = supervisor_.state();
   // The window this tick belongs to first, so its wake-up latency and its compute time (recorded
@@ -297,7 +271,7 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   }
   have_previous_desired_ = true;
   previous_tick_ns_ = now_ns;
-  apply_test_hooks();
+  if (injector_ != nullptr) injector_->on_tick(controller_);
   if (on) {
     // eq 14 per joint (or PD / computed torque); learning happens inside.
     controller_.step(reference_, measurement_, control_);
@@ -378,12 +352,6 @@ void ControlLoop::run() noexcept {
     const std::int64_t done = monotonic_ns();
     last_compute_ns_ = done - woke;
     compute_stats_.record(last_compute_ns_);
-
-    const std::int64_t stall = stall_ms_.exchange(0, std::memory_order_relaxed);
-    if (stall > 0) {
-      const timespec pause = to_timespec(stall * 1'000'000);
-      clock_nanosleep(CLOCK_MONOTONIC, 0, &pause, nullptr);
-    }
 
     next += period_ns_;
     // An overrun: this tick ended after the next deadline. Skip the missed periods (never burst

@@ -215,7 +215,6 @@ int Service::run(const ServiceOptions& options) {
                                                            : std::chrono::microseconds(0);
   auto last_ping = Clock::now();
   std::uint64_t last_ping_tick = 0;
-  bool stall_armed = options.stall_at_tick > 0 && options.stall_ms > 0;
   safety::State last_state = loop.status().state;
   const char* stop_reason = nullptr;
 
@@ -236,10 +235,6 @@ int Service::run(const ServiceOptions& options) {
       rt_reported = true;
     }
     const std::uint64_t ticks = loop.ticks();
-    if (stall_armed && ticks >= options.stall_at_tick) {
-      loop.inject_stall_for_test(options.stall_ms);
-      stall_armed = false;
-    }
     // WATCHDOG=1 only while the RT loop makes progress: a stalled loop stops the pings and
     // systemd restarts the service (which comes up disabled).
     if (watchdog_every.count() > 0 && Clock::now() - last_ping >= watchdog_every &&

@@ -13,6 +13,10 @@
 
 namespace trocar::control {
 
+namespace test_access {
+struct ControllerAccess;
+}
+
 /// Desired state of one joint at this tick.
 struct JointReference {
   double position = 0.0;
@@ -99,12 +103,6 @@ class Controller {
   /// Resets the per-joint recurrent/estimator history without touching weights. RT-safe.
   void reset_history() noexcept;
 
-  /// Test hook (fault matrix, tests/faults): from the next step on, joint's network learns from
-  /// ε·`gain` instead of ε (a poisoned training signal; the applied PD torque stays the true one).
-  /// `gain` 1 restores normal learning; an invalid joint is ignored. Call on the RT thread only
-  /// (the daemon hands it over through an atomic, see ControlLoop). RT-safe.
-  void poison_training_for_test(int joint, double gain) noexcept;
-
   /// The model used by computed-torque mode; not owned, must outlive the controller or be
   /// replaced. nullptr disables the mode (PD is used with kFlagNoModel).
   /// @throws ConfigError if the model's dof() differs from joint_count().
@@ -132,6 +130,9 @@ class Controller {
   }
 
  private:
+  // The fault matrix's poisoned training signal (tests/assets/control); not in the daemon's code.
+  friend struct test_access::ControllerAccess;
+
   struct JointState {
     double last_velocity = 0.0;  // measured mode: previous θ̇ for the θ̈ estimate
     double acceleration = 0.0;   // measured mode: filtered θ̈
@@ -145,7 +146,7 @@ class Controller {
   std::vector<JointState> history_;
   std::vector<double> filter_gain_;    // per joint, of the measured-θ̈ low-pass
   std::vector<double> inputs_;         // inputs_ scratch, max inputs of any joint
-  std::vector<double> training_gain_;  // 1 per joint; ≠ 1 only under poison_training_for_test()
+  std::vector<double> training_gain_;  // 1 per joint; ≠ 1 only under ControllerAccess
   DynamicsModel* model_ = nullptr;
   DynamicsModel* link_model_ = nullptr;
   bool shaping_ = false;  // deflection_compensation and some joint flexible

@@ -9,6 +9,10 @@
 
 namespace trocar::control {
 
+namespace test_access {
+struct DrnnAccess;
+}
+
 /// Learning rates actually applied in one step (after the Lemma 1 caps).
 struct EffectiveRates {
   double delta1 = 0.0;
@@ -75,14 +79,14 @@ class Drnn {
   /// Replaces weights and state (e.g. loaded learned weights).
   /// @throws ConfigError if a shape differs from this network's or a value is non-finite.
   void set_state(const DrnnState& state);
-  /// Mutable access for tests that poison weights on purpose.
-  DrnnState& mutable_state_for_test() noexcept { return state_; }
-
   /// ∂O/∂ω(2)_j and ∂O/∂ω(1)_mj at the last forward() (ω(3)_j·α_j and ω(3)_j·β_mj).
   [[nodiscard]] double output_gradient_w2(int j) const noexcept;
   [[nodiscard]] double output_gradient_w1(int m, int j) const noexcept;
 
  private:
+  // Tests that poison weights on purpose (tests/assets/control); not in the daemon's code.
+  friend struct test_access::DrnnAccess;
+
   void trip() noexcept;
   template <int M>
   double forward_fixed(const double* x) noexcept;

@@ -22,6 +22,7 @@
 #include "trocar/rt/rt_thread.hpp"
 #include "trocar/rt/spsc_ring.hpp"
 #include "trocar/rt/triple_buffer.hpp"
+#include "trocar/runtime/fault_injector.hpp"
 #include "trocar/runtime/loop_config.hpp"
 #include "trocar/safety/supervisor.hpp"
 #include "trocar/trajectory/manager.hpp"
@@ -163,23 +164,9 @@ class ControlLoop {
   /// can step the loop in simulated time without the thread. RT-safe.
   void tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool overrun) noexcept;
 
-  /// Test hook: the RT thread sleeps `ms` once at its next tick (a stalled loop).
-  void inject_stall_for_test(std::int64_t ms) noexcept { stall_ms_.store(ms); }
-  /// Test hook (fault matrix, tests/faults), any thread: at its next tick the RT thread sets one
-  /// output weight ω(3) of `joint`'s network to NaN, so a non-finite value reaches the network
-  /// output (eq 25) and the network's guard must catch it. Consumed once on the RT thread through
-  /// an atomic; allocation-free.
-  void inject_nn_output_nan_for_test(int joint) noexcept {
-    nn_nan_joint_.store(joint, std::memory_order_release);
-  }
-  /// Test hook (fault matrix), any thread: for `cycles` ticks from the next one, `joint`'s network
-  /// learns from ε·`gain` (a poisoned training signal, see Controller::poison_training_for_test);
-  /// then learning is normal again. Consumed on the RT thread through atomics; allocation-free.
-  void inject_training_poison_for_test(int joint, double gain, std::uint32_t cycles) noexcept {
-    poison_gain_.store(gain, std::memory_order_relaxed);
-    poison_cycles_.store(cycles, std::memory_order_relaxed);
-    poison_joint_.store(joint, std::memory_order_release);  // last: publishes gain and cycles
-  }
+  /// Installs (or, with nullptr, removes) a fault injector the RT thread calls every tick (not
+  /// owned). Call while the loop is stopped.
+  void set_fault_injector(FaultInjector* injector) noexcept { injector_ = injector; }
 
   [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept { return names_; }
   [[nodiscard]] const LoopConfig& config() const noexcept { return config_; }
@@ -190,7 +177,6 @@ class ControlLoop {
   void publish_status() noexcept;
   bool roll_window_if_due(std::int64_t now_ns) noexcept;
   void roll_window(std::int64_t now_ns) noexcept;
-  void apply_test_hooks() noexcept;
 
   LoopConfig config_;
   hal::JointBus& bus_;
@@ -238,14 +224,7 @@ class ControlLoop {
   std::atomic<std::uint64_t> ticks_{0};
   std::atomic<bool> running_{false};
   std::atomic<bool> stop_requested_{false};
-  std::atomic<std::int64_t> stall_ms_{0};
-  // Test hooks of the fault matrix (-1: nothing pending); the poison countdown is RT-only.
-  std::atomic<int> nn_nan_joint_{-1};
-  std::atomic<int> poison_joint_{-1};
-  std::atomic<double> poison_gain_{1.0};
-  std::atomic<std::uint32_t> poison_cycles_{0};
-  int poisoned_joint_ = -1;
-  std::uint32_t poison_left_ = 0;
+  FaultInjector* injector_ = nullptr;
   rt::RtSetupReport rt_setup_;
   std::atomic<bool> rt_setup_done_{false};
   std::thread thread_;

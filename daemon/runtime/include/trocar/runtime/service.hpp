@@ -45,8 +45,6 @@ class ServiceClient {
 
 struct ServiceOptions {
   double duration_s = 0.0;                 ///< > 0: controlled stop after this long.
-  std::uint64_t stall_at_tick = 0;         ///< test hook: stall the loop once at this tick...
-  std::int64_t stall_ms = 0;               ///< ...for this long.
   const sigset_t* stop_signals = nullptr;  ///< blocked signals that ask for a controlled stop.
   double hold_timeout_s = 3.0;  ///< controlled stop: longest wait for the hold to settle.
 };
