@@ -11,6 +11,7 @@
 #include "reply_gate.hpp"
 #include "trocar/dds/loopback_config.hpp"
 #include "trocar/dds/qos.hpp"
+#include "trocar/rt/clock.hpp"
 #include "trocar/text/printable.hpp"
 
 namespace trocar::bridge {
@@ -18,11 +19,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::int64_t clock_ns(clockid_t clock) noexcept {
-  timespec ts{};
-  clock_gettime(clock, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+using rt::clock_ns;
 
 std::chrono::nanoseconds seconds(double s) {
   return std::chrono::nanoseconds(static_cast<std::int64_t>(std::llround(s * 1e9)));

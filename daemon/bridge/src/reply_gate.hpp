@@ -24,7 +24,6 @@
 /// Non-RT: runs on the service thread only.
 
 #include <spdlog/spdlog.h>
-#include <time.h>
 
 #include <chrono>
 #include <cstdint>
@@ -38,6 +37,7 @@
 #include "trocar/dds/convert.hpp"
 #include "trocar/dds/endpoint.hpp"
 #include "trocar/dds/matching.hpp"
+#include "trocar/rt/clock.hpp"
 #include "trocar/text/printable.hpp"
 
 namespace trocar::bridge {
@@ -99,12 +99,12 @@ class ReplyGate {
   /// Writes everything still waiting, giving discovery and acknowledgements up to `max_wait`
   /// (blocks: for the daemon's stop only).
   void finish(std::chrono::nanoseconds max_wait) {
-    const std::int64_t end = clock_now_ns() + max_wait.count();
-    while (!pending_.empty() && clock_now_ns() < end) {
-      flush(clock_now_ns(), false);
+    const std::int64_t end = rt::monotonic_ns() + max_wait.count();
+    while (!pending_.empty() && rt::monotonic_ns() < end) {
+      flush(rt::monotonic_ns(), false);
       if (!pending_.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
-    flush(clock_now_ns(), true);
+    flush(rt::monotonic_ns(), true);
   }
 
   [[nodiscard]] const ReplyGateCounters& counters() const noexcept { return counters_; }
@@ -120,12 +120,6 @@ class ReplyGate {
     std::int64_t deadline_ns = 0;
     std::uint64_t flush_seq = 0;  // flushes before it was sent
   };
-
-  static std::int64_t clock_now_ns() noexcept {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-  }
 
   void flush(std::int64_t now_ns, bool force) {
     ++flushes_;

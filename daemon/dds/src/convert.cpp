@@ -8,6 +8,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "trocar/rt/clock.hpp"
 #include "trocar/text/printable.hpp"
 
 namespace trocar::dds {
@@ -98,11 +99,7 @@ std::optional<Refusal> check_time(const T& t, const std::string& field) {
   return std::nullopt;
 }
 
-std::int64_t clock_ns(clockid_t clock) noexcept {
-  timespec ts{};
-  clock_gettime(clock, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
-}
+using rt::clock_ns;
 
 // Copies text into a bounded string, cut at a UTF-8 character boundary if it is too long.
 template <std::size_t N>

@@ -8,16 +8,13 @@
 #include "trocar/dds/liveliness_keeper.hpp"
 #include "trocar/dds/loopback_config.hpp"
 #include "trocar/dds/qos.hpp"
+#include "trocar/rt/clock.hpp"
 #include "trocar/text/printable.hpp"
 
 namespace trocar::ctl {
 namespace {
 
-std::int64_t clock_ns(clockid_t c) noexcept {
-  timespec ts{};
-  clock_gettime(c, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+using rt::clock_ns;
 
 void sleep_ms(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
 
