@@ -198,6 +198,43 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   const bool window_rolled = roll_window_if_due(now_ns);
   wake_stats_.record(wake_latency_ns);
 
+  execute_commands();
+  const hal::HalStatus hs = bus_.read(feedback_);
+  if (hs == hal::HalStatus::kBusError || hs == hal::HalStatus::kSizeMismatch) ++hal_errors_;
+  for (std::size_t j = 0; j < n_; ++j) measured_position_[j] = feedback_[j].position;
+
+  safety::CycleInput in;
+  in.feedback = feedback_;
+  in.hal_status = hs;
+  in.overrun = overrun;
+  apply(supervisor_.begin_cycle(in).actions);
+
+  trajectories_.update(now_ns, measured_position_, desired_);
+  sample_reference(now_ns);
+  if (injector_ != nullptr) injector_->on_tick(controller_);
+  compute_torque(torque_on(supervisor_.state()));
+
+  safety::ControlInput ci;
+  ci.desired_position = desired_position_;
+  ci.torque = torque_;
+  ci.nn_fallback = nn_fallback_;
+  ci.trajectory_active = trajectories_.tracking();
+  apply(supervisor_.end_cycle(ci, hal_command_).actions);
+  // CSP drives follow the desired position; CST drives (the default) ignore it.
+  for (std::size_t j = 0; j < n_; ++j) hal_command_[j].position = desired_[j].position;
+  if (bus_.write(hal_command_) == hal::HalStatus::kBusError) ++hal_errors_;
+
+  ++tick_count_;
+  if (config_.telemetry_decimation <= 1 || tick_count_ % config_.telemetry_decimation == 0) {
+    record_telemetry(now_ns, wake_latency_ns);
+  }
+  if (tick_count_ % kStatusEvery == 0 || window_rolled || supervisor_.state() != state_before) {
+    publish_status();
+  }
+  ticks_.store(tick_count_, std::memory_order_relaxed);
+}
+
+void ControlLoop::execute_commands() noexcept {
   // Operator commands (queued by the service thread) first: the actions they cause (reset the
   // reference on enable, switch the law and arm the blend on set_mode, ...) come with this tick's
   // begin_cycle(), so no tick ever runs a new state with an old reference or law. They are judged
@@ -215,40 +252,28 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   };
   while (replies_.size() < replies_.capacity() && estops_.try_pop(rec)) execute(rec);
   while (replies_.size() < replies_.capacity() && commands_.try_pop(rec)) execute(rec);
+}
 
-  const hal::HalStatus hs = bus_.read(feedback_);
-  if (hs == hal::HalStatus::kBusError || hs == hal::HalStatus::kSizeMismatch) ++hal_errors_;
-  for (std::size_t j = 0; j < n_; ++j) measured_position_[j] = feedback_[j].position;
+void ControlLoop::apply(std::uint32_t actions) noexcept {
+  if ((actions & safety::kActionResetReference) != 0) {
+    trajectories_.reset(measured_position_);
+    have_previous_desired_ = false;
+    controller_.reset_history();
+    for (std::size_t j = 0; j < n_; ++j) controller_.clear_fallback(static_cast<int>(j));
+  }
+  if ((actions & safety::kActionHoldTrajectory) != 0) {
+    trajectories_.abort_all(trajectory::Reason::kHeld);
+  }
+  if ((actions & safety::kActionCancelTrajectory) != 0) trajectories_.cancel_all();
+  if ((actions & safety::kActionStopTrajectory) != 0) {
+    trajectories_.abort_all(trajectory::Reason::kStopped);
+  }
+  if ((actions & safety::kActionModeChanged) != 0) {
+    controller_.set_mode(to_control_mode(supervisor_.mode()));
+  }
+}
 
-  auto act = [this](std::uint32_t actions) noexcept {
-    if ((actions & safety::kActionResetReference) != 0) {
-      trajectories_.reset(measured_position_);
-      have_previous_desired_ = false;
-      controller_.reset_history();
-      for (std::size_t j = 0; j < n_; ++j) controller_.clear_fallback(static_cast<int>(j));
-    }
-    if ((actions & safety::kActionHoldTrajectory) != 0) {
-      trajectories_.abort_all(trajectory::Reason::kHeld);
-    }
-    if ((actions & safety::kActionCancelTrajectory) != 0) trajectories_.cancel_all();
-    if ((actions & safety::kActionStopTrajectory) != 0) {
-      trajectories_.abort_all(trajectory::Reason::kStopped);
-    }
-    if ((actions & safety::kActionModeChanged) != 0) {
-      controller_.set_mode(to_control_mode(supervisor_.mode()));
-    }
-  };
-
-  safety::CycleInput in;
-  in.feedback = feedback_;
-  in.hal_status = hs;
-  in.overrun = overrun;
-  const safety::CycleResult begin = supervisor_.begin_cycle(in);
-  act(begin.actions);
-
-  trajectories_.update(now_ns, measured_position_, desired_);
-
-  const bool on = torque_on(supervisor_.state());
+void ControlLoop::sample_reference(std::int64_t now_ns) noexcept {
   // The mean over the tick that really elapsed (a missed period makes it 2T, not T).
   const std::int64_t elapsed_ns = now_ns - previous_tick_ns_;
   const bool sampled = config_.reference_timing == ReferenceTiming::kSampled &&
@@ -271,7 +296,9 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   }
   have_previous_desired_ = true;
   previous_tick_ns_ = now_ns;
-  if (injector_ != nullptr) injector_->on_tick(controller_);
+}
+
+void ControlLoop::compute_torque(bool on) noexcept {
   if (on) {
     // eq 14 per joint (or PD / computed torque); learning happens inside.
     controller_.step(reference_, measurement_, control_);
@@ -285,54 +312,37 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
       torque_[j] = 0.0;
     }
   }
+}
 
-  safety::ControlInput ci;
-  ci.desired_position = desired_position_;
-  ci.torque = torque_;
-  ci.nn_fallback = nn_fallback_;
-  ci.trajectory_active = trajectories_.tracking();
-  const safety::CycleResult end = supervisor_.end_cycle(ci, hal_command_);
-  act(end.actions);
-  // CSP drives follow the desired position; CST drives (the default) ignore it.
-  for (std::size_t j = 0; j < n_; ++j) hal_command_[j].position = desired_[j].position;
-
-  if (bus_.write(hal_command_) == hal::HalStatus::kBusError) ++hal_errors_;
-
-  ++tick_count_;
-  if (config_.telemetry_decimation <= 1 || tick_count_ % config_.telemetry_decimation == 0) {
-    TelemetryRecord& t = telemetry_scratch_;
-    t.tick = tick_count_;
-    t.time_ns = now_ns;
-    t.wake_latency_ns = wake_latency_ns;
-    t.compute_ns = last_compute_ns_;
-    t.state = supervisor_.state();
-    t.mode = supervisor_.mode();
-    t.trajectory_id = trajectories_.active_id();
-    t.joint_count = static_cast<std::uint32_t>(n_);
-    for (std::size_t j = 0; j < n_; ++j) {
-      JointTelemetry& jt = t.joints[j];
-      jt.desired_position = desired_[j].position;
-      jt.desired_velocity = desired_[j].velocity;
-      jt.desired_acceleration = desired_[j].acceleration;
-      jt.position = feedback_[j].position;
-      jt.velocity = feedback_[j].velocity;
-      jt.effort = feedback_[j].effort;
-      jt.error = desired_[j].position - feedback_[j].position;
-      jt.pd_torque = control_[j].pd_torque;
-      jt.nn_torque = control_[j].nn_torque;
-      jt.torque = hal_command_[j].torque;
-      jt.delta1 = control_[j].rates.delta1;
-      jt.delta2 = control_[j].rates.delta2;
-      jt.delta3 = control_[j].rates.delta3;
-      jt.flags = control_[j].flags;
-      jt.drive_state = feedback_[j].state;
-    }
-    telemetry_.try_push(t);  // full: counted in dropped(), the loop goes on
+void ControlLoop::record_telemetry(std::int64_t now_ns, std::int64_t wake_latency_ns) noexcept {
+  TelemetryRecord& t = telemetry_scratch_;
+  t.tick = tick_count_;
+  t.time_ns = now_ns;
+  t.wake_latency_ns = wake_latency_ns;
+  t.compute_ns = last_compute_ns_;
+  t.state = supervisor_.state();
+  t.mode = supervisor_.mode();
+  t.trajectory_id = trajectories_.active_id();
+  t.joint_count = static_cast<std::uint32_t>(n_);
+  for (std::size_t j = 0; j < n_; ++j) {
+    JointTelemetry& jt = t.joints[j];
+    jt.desired_position = desired_[j].position;
+    jt.desired_velocity = desired_[j].velocity;
+    jt.desired_acceleration = desired_[j].acceleration;
+    jt.position = feedback_[j].position;
+    jt.velocity = feedback_[j].velocity;
+    jt.effort = feedback_[j].effort;
+    jt.error = desired_[j].position - feedback_[j].position;
+    jt.pd_torque = control_[j].pd_torque;
+    jt.nn_torque = control_[j].nn_torque;
+    jt.torque = hal_command_[j].torque;
+    jt.delta1 = control_[j].rates.delta1;
+    jt.delta2 = control_[j].rates.delta2;
+    jt.delta3 = control_[j].rates.delta3;
+    jt.flags = control_[j].flags;
+    jt.drive_state = feedback_[j].state;
   }
-  if (tick_count_ % kStatusEvery == 0 || window_rolled || supervisor_.state() != state_before) {
-    publish_status();
-  }
-  ticks_.store(tick_count_, std::memory_order_relaxed);
+  telemetry_.try_push(t);  // full: counted in dropped(), the loop goes on
 }
 
 void ControlLoop::run() noexcept {

@@ -176,6 +176,12 @@ class ControlLoop {
   void run() noexcept;
   void publish_status() noexcept;
   bool roll_window_if_due(std::int64_t now_ns) noexcept;
+  // The steps of tick(), in order. RT-safe.
+  void execute_commands() noexcept;
+  void apply(std::uint32_t supervisor_actions) noexcept;
+  void sample_reference(std::int64_t now_ns) noexcept;
+  void compute_torque(bool torque_on) noexcept;
+  void record_telemetry(std::int64_t now_ns, std::int64_t wake_latency_ns) noexcept;
   void roll_window(std::int64_t now_ns) noexcept;
 
   LoopConfig config_;
