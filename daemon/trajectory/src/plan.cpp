@@ -145,27 +145,30 @@ Plan::Plan(std::size_t max_points, std::size_t joint_count)
       path_tol_(joint_count, 0.0),
       goal_tol_(joint_count, 0.0) {}
 
-Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& limits,
-                  std::span<const JointState> start, Plan& plan) {
+namespace {
+
+// The steps of prepare(), each returning its violation (ok() when none). `joint_of` maps a
+// trajectory column to the daemon's joint.
+
+// Joints named, points there, not too many; every column names a configured joint, once.
+Violation check_structure(const JointTrajectory& trajectory, const TrajectoryLimits& limits,
+                          std::size_t max_points, std::size_t plan_joints,
+                          std::vector<int>& joint_of) {
   const std::size_t n_joints = limits.joints.size();
   const auto& names = trajectory.joint_names;
-  const auto& points = trajectory.points;
   const std::size_t m = names.size();
-  const std::size_t n = points.size();
-
-  // --- structure ---
+  const std::size_t n = trajectory.points.size();
   if (m == 0) return make(Reason::kNoJoints, -1, -1, -1);
   if (n == 0) return make(Reason::kEmpty, -1, -1, -1);
-  const std::size_t max_points = std::min(limits.max_points, plan.max_points_);
   if (n > max_points) {
     return make(Reason::kTooManyPoints, -1, -1, -1, static_cast<double>(n),
                 static_cast<double>(max_points));
   }
-  if (plan.joint_count_ != n_joints) {
-    return make(Reason::kSizeMismatch, -1, -1, -1, static_cast<double>(plan.joint_count_),
+  if (plan_joints != n_joints) {
+    return make(Reason::kSizeMismatch, -1, -1, -1, static_cast<double>(plan_joints),
                 static_cast<double>(n_joints));
   }
-  std::vector<int> joint_of(m, -1);  // column → daemon joint
+  joint_of.assign(m, -1);
   for (std::size_t c = 0; c < m; ++c) {
     const auto col = static_cast<int>(c);
     for (std::size_t j = 0; j < n_joints; ++j) {
@@ -176,8 +179,15 @@ Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& lim
       if (names[k] == names[c]) return make(Reason::kDuplicateJoint, -1, col, joint_of[c]);
     }
   }
+  return Violation{};
+}
 
-  // --- sizes, finiteness, times ---
+// Every point has the same fields, all finite, at increasing times, within the longest duration.
+Violation check_points(const JointTrajectory& trajectory, const TrajectoryLimits& limits,
+                       const std::vector<int>& joint_of) {
+  const auto& points = trajectory.points;
+  const std::size_t m = trajectory.joint_names.size();
+  const std::size_t n = points.size();
   const bool has_v = !points[0].velocities.empty();
   const bool has_a = !points[0].accelerations.empty();
   for (std::size_t k = 0; k < n; ++k) {
@@ -214,9 +224,15 @@ Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& lim
     return make(Reason::kDurationTooLong, static_cast<int>(n - 1), -1, -1, duration,
                 limits.max_duration_s);
   }
+  return Violation{};
+}
 
-  // --- tolerances ---
-  const auto check_tolerances = [&](const std::vector<double>& tol) -> Violation {
+// Per-column path and goal tolerances (none, or one finite, non-negative value per column) and
+// the goal time tolerance (`goal_time`, the trajectory's or the configured one).
+Violation check_tolerances(const JointTrajectory& trajectory, const std::vector<int>& joint_of,
+                           double goal_time) {
+  const std::size_t m = trajectory.joint_names.size();
+  const auto per_column = [&](const std::vector<double>& tol) -> Violation {
     if (tol.empty()) return Violation{};
     if (tol.size() != m) {
       return make(Reason::kInvalidTolerance, -1, -1, -1, static_cast<double>(tol.size()),
@@ -229,18 +245,24 @@ Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& lim
     }
     return Violation{};
   };
-  if (Violation v = check_tolerances(trajectory.path_tolerance); !v.ok()) return v;
-  if (Violation v = check_tolerances(trajectory.goal_tolerance); !v.ok()) return v;
-  const double goal_time = trajectory.goal_time_tolerance.value_or(limits.goal_time_tolerance);
+  if (Violation v = per_column(trajectory.path_tolerance); !v.ok()) return v;
+  if (Violation v = per_column(trajectory.goal_tolerance); !v.ok()) return v;
   if (!std::isfinite(goal_time) || goal_time < 0.0) {
     return make(Reason::kInvalidTolerance, -1, -1, -1, goal_time);
   }
+  return Violation{};
+}
 
-  // --- limits at the points ---
-  for (std::size_t k = 0; k < n; ++k) {
+// The soft position, velocity and acceleration limits at the points themselves.
+Violation check_point_limits(const JointTrajectory& trajectory, const TrajectoryLimits& limits,
+                             const std::vector<int>& joint_of) {
+  const auto& points = trajectory.points;
+  const bool has_v = !points[0].velocities.empty();
+  const bool has_a = !points[0].accelerations.empty();
+  for (std::size_t k = 0; k < points.size(); ++k) {
     const auto pk = static_cast<int>(k);
     const TrajectoryPoint& p = points[k];
-    for (std::size_t c = 0; c < m; ++c) {
+    for (std::size_t c = 0; c < joint_of.size(); ++c) {
       const int j = joint_of[c];
       const JointLimits& jl = limits.joints[static_cast<std::size_t>(j)];
       const auto col = static_cast<int>(c);
@@ -260,8 +282,61 @@ Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& lim
       }
     }
   }
+  return Violation{};
+}
+
+// The limits along every laid-out segment, and along the hold after the last point: a trajectory
+// that ends moving decelerates within the acceleration limit (stop()), and that ramp must stay
+// inside the soft limits too.
+Violation check_spline_limits(const Plan& plan, const TrajectoryLimits& limits,
+                              const std::vector<int>& joint_of) {
+  const std::size_t n = plan.point_count();
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    for (std::size_t c = 0; c < joint_of.size(); ++c) {
+      const auto j = static_cast<std::size_t>(joint_of[c]);
+      const JointLimits& jl = limits.joints[j];
+      Violation v =
+          check_segment(plan.segment(k, j), jl, jl.min_position, jl.max_position,
+                        static_cast<int>(k + 1), static_cast<int>(c), joint_of[c], plan.time(k));
+      if (!v.ok()) return v;
+    }
+  }
+  for (std::size_t c = 0; c < joint_of.size(); ++c) {
+    const auto j = static_cast<std::size_t>(joint_of[c]);
+    const JointLimits& jl = limits.joints[j];
+    const Segment hold = stop(plan.end_state(j), jl.max_acceleration);
+    if (hold.duration <= 0.0) continue;
+    Violation v = check_segment(hold, jl, jl.min_position, jl.max_position, static_cast<int>(n - 1),
+                                static_cast<int>(c), joint_of[c], plan.time(n - 1));
+    if (!v.ok()) return v;
+  }
+  return Violation{};
+}
+
+}  // namespace
+
+Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& limits,
+                  std::span<const JointState> start, Plan& plan) {
+  const std::size_t n_joints = limits.joints.size();
+  const auto& points = trajectory.points;
+  const std::size_t m = trajectory.joint_names.size();
+  const std::size_t n = points.size();
+
+  std::vector<int> joint_of;  // column → daemon joint
+  if (Violation v =
+          check_structure(trajectory, limits, std::min(limits.max_points, plan.max_points_),
+                          plan.joint_count_, joint_of);
+      !v.ok()) {
+    return v;
+  }
+  if (Violation v = check_points(trajectory, limits, joint_of); !v.ok()) return v;
+  const double goal_time = trajectory.goal_time_tolerance.value_or(limits.goal_time_tolerance);
+  if (Violation v = check_tolerances(trajectory, joint_of, goal_time); !v.ok()) return v;
+  if (Violation v = check_point_limits(trajectory, limits, joint_of); !v.ok()) return v;
 
   // --- lay out the plan ---
+  const bool has_v = !points[0].velocities.empty();
+  const bool has_a = !points[0].accelerations.empty();
   plan.profile_ = has_a ? Profile::kQuintic : (has_v ? Profile::kCubic : Profile::kPositionsOnly);
   plan.point_count_ = n;
   plan.start_ns_ = trajectory.start_time_ns.value_or(Plan::kStartNow);
@@ -318,28 +393,7 @@ Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& lim
     plan.end_[j] = n > 1 ? plan.segments_[(n - 2) * n_joints + j].end() : plan.knots_[j];
   }
 
-  // --- limits along the spline ---
-  for (std::size_t k = 0; k + 1 < n; ++k) {
-    for (std::size_t c = 0; c < m; ++c) {
-      const auto j = static_cast<std::size_t>(joint_of[c]);
-      const JointLimits& jl = limits.joints[j];
-      Violation v =
-          check_segment(plan.segments_[k * n_joints + j], jl, jl.min_position, jl.max_position,
-                        static_cast<int>(k + 1), static_cast<int>(c), joint_of[c], plan.times_[k]);
-      if (!v.ok()) return v;
-    }
-  }
-  // The hold after the last point: a trajectory that ends moving decelerates within the
-  // acceleration limit (stop()), and that ramp must stay inside the soft limits too.
-  for (std::size_t c = 0; c < m; ++c) {
-    const auto j = static_cast<std::size_t>(joint_of[c]);
-    const JointLimits& jl = limits.joints[j];
-    const Segment hold = stop(plan.end_[j], jl.max_acceleration);
-    if (hold.duration <= 0.0) continue;
-    Violation v = check_segment(hold, jl, jl.min_position, jl.max_position, static_cast<int>(n - 1),
-                                static_cast<int>(c), joint_of[c], plan.times_[n - 1]);
-    if (!v.ok()) return v;
-  }
+  if (Violation v = check_spline_limits(plan, limits, joint_of); !v.ok()) return v;
   if (have_start) {
     std::vector<Segment> scratch(n_joints);
     Violation v = stitch(plan, start, limits, scratch);
