@@ -2,4 +2,4 @@
 # baseline (eqs 2–3). No I/O beyond weight files; depends only on Eigen.
 trocar_add_library(control
   SOURCES src/config.cpp src/drnn.cpp src/controller.cpp src/weights_io.cpp
-  PUBLIC_DEPS Eigen3::Eigen)
+  PUBLIC_DEPS trocar::base Eigen3::Eigen)

@@ -2,5 +2,5 @@
 # and the control-thread setup helpers (SCHED_FIFO, affinity, mlockall, prefault).
 find_package(Threads REQUIRED)
 trocar_add_library(rt
-  SOURCES src/latency_histogram.cpp src/rt_thread.cpp src/config_error.cpp
-  PUBLIC_DEPS Threads::Threads)
+  SOURCES src/latency_histogram.cpp src/rt_thread.cpp
+  PUBLIC_DEPS trocar::base Threads::Threads)

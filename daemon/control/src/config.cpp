@@ -7,12 +7,8 @@
 namespace trocar::control {
 namespace {
 
-std::string fmt(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
+using base::format_value;
+std::string fmt(double v) { return format_value(v); }
 
 [[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& why) {
   throw ConfigError(key + ": " + value + " " + why);

@@ -8,6 +8,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "trocar/base/config_error.hpp"
 #include "trocar/rt/clock.hpp"
 #include "trocar/text/printable.hpp"
 
@@ -26,11 +27,7 @@ std::int32_t raw_enum(const E& e) noexcept {
   return raw;
 }
 
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+std::string fmt(double v) { return base::format_value(v); }
 
 Refusal refuse(std::uint16_t code, const char* name, const std::string& field,
                const std::string& what) {

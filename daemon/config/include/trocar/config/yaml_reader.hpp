@@ -12,13 +12,12 @@
 #include <string>
 #include <vector>
 
+#include "trocar/base/config_error.hpp"
+
 namespace trocar::config {
 
-/// A configuration that cannot be used; what() starts with the source and key path.
-class ConfigError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+/// trocar's one configuration error; what() starts with the source and key path.
+using base::ConfigError;
 
 /// Reads one YAML mapping. Non-RT (allocates, throws).
 class YamlReader {

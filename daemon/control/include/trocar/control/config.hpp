@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "trocar/base/config_error.hpp"
+
 namespace trocar::control {
 
 /// Which signals feed the network (section 3.2, eq 23).
@@ -102,11 +104,8 @@ struct ControllerConfig {
   std::vector<JointControllerConfig> joints;
 };
 
-/// A configuration that cannot be used. what() names the key path, the value and why.
-class ConfigError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+/// trocar's one configuration error: what() names the key path, the value and why.
+using base::ConfigError;
 
 /// Checks one network configuration; `path` prefixes the key names in the message.
 /// @throws ConfigError on the first violation, e.g. "drnn.delta3: 0.2 must be < 2/h = 0.2 (h =

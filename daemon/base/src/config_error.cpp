@@ -1,9 +1,9 @@
-#include "trocar/rt/config_error.hpp"
+#include "trocar/base/config_error.hpp"
 
 #include <charconv>
 #include <system_error>
 
-namespace trocar::rt {
+namespace trocar::base {
 
 std::string format_value(double value) {
   char buffer[64];
@@ -12,4 +12,4 @@ std::string format_value(double value) {
   return std::string(buffer, result.ptr);
 }
 
-}  // namespace trocar::rt
+}  // namespace trocar::base
