@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <memory>
+#include <vector>
 
 #include "trocar/canopen/canopen_bus.hpp"
 #include "trocar/canopen/drive_pdo.hpp"
@@ -348,6 +351,142 @@ TEST(DriveGroupTest, QuickStopOnMasterLossCompletesForDrivesOfACoupledPlant) {
   EXPECT_EQ(drives.drive(0).counters().quick_stops, 1U);
   // Consumer timeout (100 ms) plus the ramp: 0.5 rad/s·0.03 kg·m² / 1 N·m ≈ 15 ms at most here.
   EXPECT_LT(ms, 100 + 200);
+}
+
+/// Two drives on the default plant (joints 10, 11) behind a CanopenBus at `period_s`.
+struct PlantOnBus {
+  explicit PlantOnBus(double period_s) {
+    const double counts = 4096.0 * 100.0 / 6.283185307179586;  // the plant's encoder
+    DriveEmulatorConfig scaling;
+    scaling.counts_per_unit = scaling.velocity_counts_per_unit = counts;
+    auto a = std::make_unique<PlantArm>();
+    arm = a.get();
+    drives = std::make_unique<canopen::testing::EmulatedDrives>(
+        hub, std::vector<std::uint8_t>{10, 11}, std::move(a), scaling);
+    auto config = canopen::testing::two_drive_config();
+    config.period_s = period_s;
+    for (std::size_t i = 0; i < 2; ++i) {
+      config.drives[i].node_id = static_cast<std::uint8_t>(10 + i);
+      config.drives[i].counts_per_unit = counts;
+      config.drives[i].velocity_counts_per_unit = counts;
+      config.drives[i].max_torque_permille = 5000;
+    }
+    bus = std::make_unique<canopen::CanopenBus>(config, std::make_unique<LoopbackEndpoint>(hub));
+    bus->configure();
+    bus->activate();
+  }
+  /// One master cycle (read, write + SYNC), then `gap` of time before the next.
+  void cycle(std::chrono::nanoseconds gap) {
+    static_cast<void>(bus->read(fb));
+    static_cast<void>(bus->write(cmd));
+    drives->advance(gap);
+  }
+  std::shared_ptr<LoopbackHub> hub = std::make_shared<LoopbackHub>();
+  PlantArm* arm = nullptr;
+  std::unique_ptr<canopen::testing::EmulatedDrives> drives;
+  std::unique_ptr<canopen::CanopenBus> bus;
+  std::vector<hal::JointFeedback> fb = std::vector<hal::JointFeedback>(2);
+  std::vector<hal::JointCommand> cmd =
+      std::vector<hal::JointCommand>(2, {0.0, hal::DriveRequest::kEnable});
+};
+
+TEST(DriveGroupTest, ALateSyncStepsThePlantByTheWallClockTimeSinceThePreviousSync) {
+  PlantOnBus p(0.004);
+  for (int i = 0; i < 10; ++i) p.cycle(std::chrono::milliseconds(4));
+  ASSERT_EQ(p.fb[0].state, hal::DriveState::kEnabled);
+  p.cmd[0].torque = 0.3;
+  std::uint64_t steps = p.arm->steps();
+  for (int i = 0; i < 20; ++i) p.cycle(std::chrono::milliseconds(4));
+  EXPECT_EQ(p.arm->steps() - steps, 20U) << "on time: one period per SYNC";
+  EXPECT_EQ(p.drives->group().catch_up_steps(), 0U);
+  // A period stretched to 40 ms (a stalled master): the next SYNC steps the 10 periods that
+  // really elapsed, with the torque the drives held over the gap.
+  p.cycle(std::chrono::milliseconds(40));
+  steps = p.arm->steps();
+  p.cycle(std::chrono::milliseconds(4));
+  EXPECT_EQ(p.arm->steps() - steps, 10U);
+  EXPECT_EQ(p.drives->group().catch_up_steps(), 9U);
+  // Jitter below half a period is not a period: 5.9 ms rounds to one.
+  p.cycle(std::chrono::microseconds(5900));
+  steps = p.arm->steps();
+  p.cycle(std::chrono::milliseconds(4));
+  EXPECT_EQ(p.arm->steps() - steps, 1U);
+  // A stall of 1 s is caught up by at most 20 periods.
+  p.cycle(std::chrono::seconds(1));
+  steps = p.arm->steps();
+  p.cycle(std::chrono::milliseconds(4));
+  EXPECT_EQ(p.arm->steps() - steps, static_cast<std::uint64_t>(DriveGroup::kMaxCatchUpPeriods));
+  EXPECT_EQ(p.drives->group().catch_up_steps(), 9U + DriveGroup::kMaxCatchUpPeriods - 1U);
+  p.bus->shutdown();
+}
+
+TEST(DriveGroupTest, TheBrakeHoldsBothLinksAfterDisableAgainstGravity) {
+  PlantOnBus p(0.004);
+  for (int i = 0; i < 10; ++i) p.cycle(std::chrono::milliseconds(4));
+  ASSERT_EQ(p.fb[0].state, hal::DriveState::kEnabled);
+  // Move both joints off their rest pose, then take the torque away.
+  p.cmd[0].torque = 0.5;
+  p.cmd[1].torque = -0.5;
+  for (int i = 0; i < 100; ++i) p.cycle(std::chrono::milliseconds(4));
+  for (auto& c : p.cmd) c = {0.0, hal::DriveRequest::kDisable};
+  p.cycle(std::chrono::milliseconds(4));
+  p.cycle(std::chrono::milliseconds(4));
+  ASSERT_EQ(p.fb[0].state, hal::DriveState::kDisabled);
+  ASSERT_EQ(p.fb[1].state, hal::DriveState::kDisabled);
+  // The brake clamps the rotor where it engaged; the link settles on the elastic transmission
+  // (joint 11's spring is 2 N·m/rad) within 1 s, then stays.
+  const double m10 = p.arm->plant().motor_position(0);
+  const double m11 = p.arm->plant().motor_position(1);
+  for (int i = 0; i < 250; ++i) p.cycle(std::chrono::milliseconds(4));
+  const double q10 = p.arm->plant().link_position(0);
+  const double q11 = p.arm->plant().link_position(1);
+  for (int i = 0; i < 1250; ++i) p.cycle(std::chrono::milliseconds(4));  // 5 s braked
+  EXPECT_NEAR(p.arm->plant().motor_position(0), m10, 0.05);  // the rotor's give under the load
+  EXPECT_NEAR(p.arm->plant().motor_position(1), m11, 0.05);
+  EXPECT_NEAR(p.arm->plant().link_position(0), q10, 1e-4);
+  EXPECT_NEAR(p.arm->plant().link_position(1), q11, 1e-4);
+  EXPECT_NEAR(p.arm->plant().link_velocity(0), 0.0, 1e-3);
+  EXPECT_NEAR(p.arm->plant().link_velocity(1), 0.0, 1e-3);
+  // The master gone (no SYNC at all): the brake holds the links still.
+  p.bus->shutdown();
+  for (int i = 0; i < 2000; ++i) p.drives->advance(std::chrono::milliseconds(1));
+  EXPECT_NEAR(p.arm->plant().link_position(0), q10, 1e-4);
+  EXPECT_NEAR(p.arm->plant().link_position(1), q11, 1e-4);
+}
+
+TEST(PlantArmTest, SixteenRk4SubstepsPerFourMsFollowTwentyThroughTrackingHoldingAndRest) {
+  // The HIL emulator's --max-substep 2.5e-4 (16 substeps per 4 ms) against 2e-4 (20): the same
+  // trajectory through PD tracking, holding still and rest, where joint 11's smoothed Coulomb
+  // seal friction is stiffest (RK4 bound h < 2.8e-4 s). 14 substeps (2.86e-4 s) chatter at rest.
+  const auto make = [](int substeps) {
+    plant::PlantConfig c = plant::laparoscopic_arm_defaults();
+    c.integration.control_period = 0.004;
+    c.integration.substeps = substeps;
+    auto p = std::make_unique<plant::Plant>(c);
+    p->reset();
+    return p;
+  };
+  auto ref = make(20);
+  auto fast = make(16);
+  double max_dq = 0.0;
+  for (int i = 0; i < 5000; ++i) {
+    const double t = i * 0.004;
+    const double ts = std::min(t, 5.0);
+    const double target0 = t < 10.0 ? 0.3 * std::sin(ts) : 0.0;
+    const double target1 = t < 10.0 ? -0.2 * std::sin(1.3 * ts) : 0.0;
+    for (plant::Plant* p : {ref.get(), fast.get()}) {
+      std::vector<double> u{
+          20.0 * (target0 - p->measured_position(0)) - p->measured_velocity(0),
+          8.0 * (target1 - p->measured_position(1)) - 0.3 * p->measured_velocity(1)};
+      if (t >= 15.0) u = {0.0, 0.0};  // rest: friction alone
+      static_cast<void>(p->step(u));
+    }
+    for (int j = 0; j < 2; ++j) {
+      max_dq = std::max(max_dq, std::abs(fast->link_position(j) - ref->link_position(j)));
+    }
+  }
+  EXPECT_LT(max_dq, 2e-5);
+  EXPECT_NEAR(fast->link_velocity(1), ref->link_velocity(1), 1e-4);
 }
 
 }  // namespace

@@ -1,5 +1,7 @@
 #include "trocar/sim_drive/drive_group.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -49,9 +51,22 @@ void DriveGroup::handle(const Frame& frame, Nanos now, Transport& tx) {
     }
   }
   if (!synced) return;
-  // One plant period per SYNC: simulated time counts SYNCs, like the sim backend counts
-  // write()s. (Catching up late SYNCs in real time made a starved TCG guest fall further behind.)
-  arm_->step(dt);
+  // Real drives move in wall-clock time: a SYNC that comes late finds the joint where the torque
+  // of the previous SYNC took it over the whole gap. Step the periods that really elapsed since
+  // the previous SYNC (rounded, at least one), as the daemon's loop times its derivatives over
+  // the elapsed tick and as the sim backend's real_time mode does, so that a stretched period is
+  // the same plant for both; at most kMaxCatchUpPeriods, so that a stalled host (seconds) does
+  // not cost seconds of physics at the next SYNC.
+  // The reference is the last step, a SYNC's or a free quick-stop step's (never counted twice).
+  int periods = 1;
+  if (stepped_ && dt > 0.0) {
+    const double elapsed = std::chrono::duration<double>(now - last_free_step_).count() / dt;
+    periods = static_cast<int>(
+        std::clamp(std::llround(elapsed), 1LL, static_cast<long long>(kMaxCatchUpPeriods)));
+  }
+  stepped_ = true;
+  for (int k = 0; k < periods; ++k) arm_->step(dt);
+  catch_up_steps_ += static_cast<std::uint64_t>(periods - 1);
   last_free_step_ = now;
   for (auto& d : drives_) d->finish_sync(tx);
 }
@@ -63,6 +78,7 @@ void DriveGroup::tick(Nanos now, Transport& tx) {
       now - last_free_step_ >= std::chrono::duration<double>(arm_->period())) {
     arm_->step(arm_->period());
     last_free_step_ = now;
+    stepped_ = true;
   }
 }
 

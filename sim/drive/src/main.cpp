@@ -8,7 +8,8 @@
 // Physics: without --plant every node moves its own InertiaFrictionJoint. With --plant, the
 // process serves the plant's tracked joints (trocar::plant, e.g. joints 10 and 11 of the default
 // arm: the same physics as the daemon's sim backend) and the i-th --node drives tracked joint i;
-// one plant, coupled, stepped once per SYNC with every drive's torque (see DriveGroup), with RK4
+// one plant, coupled, stepped at each SYNC by the periods that elapsed since the previous one
+// (wall clock, at most 20) with every drive's torque (see DriveGroup), with RK4
 // steps of at most --max-substep seconds (default 1e-4, the sim backend's; the HIL under qemu uses
 // 2e-4: TCG makes each step ~100x dearer, and 2e-4 s is still inside RK4's stability bound of the
 // stiffest term, the smoothed Coulomb seal friction of joint 11, h < 2.8e-4 s).
@@ -442,13 +443,16 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(cc.io_errors), cc.kernel_drops);
     if (group.arm() != nullptr) {
       const auto* plant_arm = group.arm();
-      std::printf("plant: %llu steps, period %.6f s, %d substeps, step mean %.0f us, max %.0f us\n",
-                  static_cast<unsigned long long>(plant_arm->steps()), plant_arm->period(),
-                  plant_arm->plant().substeps(),
-                  plant_arm->steps() ? static_cast<double>(plant_arm->step_ns_total()) * 1e-3 /
-                                           static_cast<double>(plant_arm->steps())
-                                     : 0.0,
-                  static_cast<double>(plant_arm->step_ns_max()) * 1e-3);
+      std::printf(
+          "plant: %llu steps (%llu catching up late SYNCs), period %.6f s, %d substeps, step mean "
+          "%.0f us, max %.0f us\n",
+          static_cast<unsigned long long>(plant_arm->steps()),
+          static_cast<unsigned long long>(group.catch_up_steps()), plant_arm->period(),
+          plant_arm->plant().substeps(),
+          plant_arm->steps() ? static_cast<double>(plant_arm->step_ns_total()) * 1e-3 /
+                                   static_cast<double>(plant_arm->steps())
+                             : 0.0,
+          static_cast<double>(plant_arm->step_ns_max()) * 1e-3);
     }
     std::fflush(stdout);
   } catch (const std::exception& e) {

@@ -63,6 +63,10 @@ void PlantArm::rebuild(double period) {
   auto next = std::make_unique<plant::Plant>(c);
   if (plant_) next->set_state(plant_->state());  // same free joints: the state carries over
   plant_ = std::move(next);
+  joints_.assign(static_cast<std::size_t>(plant_->tracked_count()), nullptr);
+  for (const plant::FreeJoint& f : plant_->free_joints()) {
+    if (f.tracked >= 0) joints_[static_cast<std::size_t>(f.tracked)] = &f;
+  }
 }
 
 void PlantArm::set_period(double dt) {
@@ -78,14 +82,23 @@ void PlantArm::step(double dt) {
       torque_[i] = c.torque;
       continue;
     }
-    // The brake engages where the link is (as the sim backend's brake model).
-    const double q = plant_->link_position(j);
+    // A holding brake clamps the rotor, not the link: a stiff PD on the motor angle where the
+    // brake engaged (collocated, so it stays stable however soft the transmission), plus the
+    // transmission spring's reaction so that the rotor does not wind up while the link swings on
+    // it. A link-side PD through the elastic transmission (the previous model) is non-collocated:
+    // at 4 ms per command it oscillated and let joint 10 fall (-5.5 rad/s after 5 s braked).
+    const double m = plant_->motor_position(j);
+    const double md = plant_->motor_velocity(j);
     if (!c.brake_latched) {
-      c.brake_position = q;
+      c.brake_position = m;
       c.brake_latched = true;
     }
-    const double t = options_.brake_stiffness * (c.brake_position - q) -
-                     options_.brake_damping * plant_->link_velocity(j);
+    double t = options_.brake_stiffness * (c.brake_position - m) - options_.brake_damping * md;
+    const plant::FreeJoint& f = *joints_[i];
+    if (f.flexible >= 0) {
+      t += f.stiffness * (m - plant_->link_position(j)) +
+           f.damping * (md - plant_->link_velocity(j));
+    }
     torque_[i] = std::clamp(t, -options_.brake_torque_limit, options_.brake_torque_limit);
   }
   const auto t0 = std::chrono::steady_clock::now();

@@ -5,9 +5,10 @@
 ///
 /// With an arm, drive i moves the arm's tracked joint i, and every SYNC is handled in three
 /// phases so that all drives see the same physics step: every drive applies its RPDO and posts
-/// its torque → the plant steps once (one period: simulated time counts SYNCs) → every drive
-/// sends its TPDOs with the new encoder readings. Without a SYNC (the master is gone) the drives'
-/// own quick-stop ramps still step the arm, at most once per plant period.
+/// its torque → the plant steps the periods that elapsed since the previous SYNC (wall clock,
+/// rounded, 1..kMaxCatchUpPeriods) → every drive sends its TPDOs with the new encoder readings.
+/// Without a SYNC (the master is gone) the drives' own quick-stop ramps still step the arm, at most
+/// once per plant period.
 
 #include <memory>
 #include <vector>
@@ -19,6 +20,9 @@ namespace trocar::sim_drive {
 
 class DriveGroup {
  public:
+  /// Bound on the plant periods one SYNC catches up (as the sim backend's real_time mode).
+  static constexpr int kMaxCatchUpPeriods = 20;
+
   /// `arm`: shared physics, or null (each drive gets its own InertiaFrictionJoint).
   explicit DriveGroup(std::unique_ptr<PlantArm> arm = nullptr) : arm_(std::move(arm)) {}
 
@@ -35,11 +39,15 @@ class DriveGroup {
   /// The drive with `node_id`, or null.
   [[nodiscard]] DriveEmulator* find(std::uint8_t node_id) noexcept;
   [[nodiscard]] PlantArm* arm() noexcept { return arm_.get(); }
+  /// Plant periods stepped beyond one per SYNC, to follow the wall clock across late SYNCs.
+  [[nodiscard]] std::uint64_t catch_up_steps() const noexcept { return catch_up_steps_; }
 
  private:
   std::unique_ptr<PlantArm> arm_;
   std::vector<std::unique_ptr<DriveEmulator>> drives_;
   Nanos last_free_step_{0};
+  bool stepped_ = false;  ///< last_free_step_ holds a step's time
+  std::uint64_t catch_up_steps_ = 0;
 };
 
 }  // namespace trocar::sim_drive

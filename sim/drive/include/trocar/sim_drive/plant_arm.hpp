@@ -7,8 +7,9 @@
 ///
 /// Stepping: each drive posts its joint's command (torque, or "brake") during a SYNC; the owner
 /// (DriveGroup) steps the plant once with all of them, then the drives report the new encoder
-/// readings in their TPDOs. A braked joint is held like the sim backend's brake: a stiff,
-/// torque-limited PD on the link position where the brake engaged.
+/// readings in their TPDOs. A braked joint is held as a holding brake holds it: the rotor clamped
+/// (a stiff, torque-limited PD on the motor angle where the brake engaged, with the transmission
+/// spring's reaction), the link resting on the elastic transmission.
 
 #include <memory>
 #include <vector>
@@ -18,14 +19,17 @@
 
 namespace trocar::plant {
 class Plant;
-}
+struct FreeJoint;
+}  // namespace trocar::plant
 
 namespace trocar::sim_drive {
 
 struct PlantArmOptions {
   plant::PlantConfig plant = plant::laparoscopic_arm_defaults();
-  double brake_stiffness = 200.0;   ///< [N·m/rad], as hal.sim.brake_stiffness
-  double brake_damping = 5.0;       ///< [N·m·s/rad]
+  /// Rotor clamp [N·m/rad] and [N·m·s/rad]: with the rotor's 0.03 kg·m², 41 rad/s and well
+  /// damped, and stable under a command held 4 ms (ω·T = 0.16).
+  double brake_stiffness = 50.0;
+  double brake_damping = 1.0;
   double brake_torque_limit = 5.0;  ///< [N·m]
   double max_substep = 1e-4;        ///< RK4 step bound [s]: substeps = ⌈period / max_substep⌉
 };
@@ -73,6 +77,7 @@ class PlantArm {
   PlantArmOptions options_;
   std::unique_ptr<plant::Plant> plant_;
   std::vector<Command> commands_;
+  std::vector<const plant::FreeJoint*> joints_;  ///< tracked joint i's parameters, in plant_
   std::vector<double> torque_;
   bool pending_ = false;
   std::uint64_t steps_ = 0;
