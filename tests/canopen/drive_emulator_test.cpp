@@ -399,24 +399,27 @@ TEST(DriveGroupTest, ALateSyncStepsThePlantByTheWallClockTimeSinceThePreviousSyn
   for (int i = 0; i < 20; ++i) p.cycle(std::chrono::milliseconds(4));
   EXPECT_EQ(p.arm->steps() - steps, 20U) << "on time: one period per SYNC";
   EXPECT_EQ(p.drives->group().catch_up_steps(), 0U);
-  // A period stretched to 40 ms (a stalled master): the next SYNC steps the 10 periods that
-  // really elapsed, with the torque the drives held over the gap.
-  p.cycle(std::chrono::milliseconds(40));
+  // A period stretched to 12 ms (a late master): the next SYNC steps the 3 periods that really
+  // elapsed, with the torque the drives held over the gap.
+  p.cycle(std::chrono::milliseconds(12));
   steps = p.arm->steps();
   p.cycle(std::chrono::milliseconds(4));
-  EXPECT_EQ(p.arm->steps() - steps, 10U);
-  EXPECT_EQ(p.drives->group().catch_up_steps(), 9U);
+  EXPECT_EQ(p.arm->steps() - steps, 3U);
+  EXPECT_EQ(p.drives->group().catch_up_steps(), 2U);
   // Jitter below half a period is not a period: 5.9 ms rounds to one.
   p.cycle(std::chrono::microseconds(5900));
   steps = p.arm->steps();
   p.cycle(std::chrono::milliseconds(4));
   EXPECT_EQ(p.arm->steps() - steps, 1U);
-  // A stall of 1 s is caught up by at most 20 periods.
+  // A stall of 1 s (250 periods) is caught up by at most kMaxCatchUpPeriods (4) before the
+  // drives answer; the other 246 are dropped, and counted.
+  EXPECT_EQ(p.drives->group().dropped_periods(), 0U);
   p.cycle(std::chrono::seconds(1));
   steps = p.arm->steps();
   p.cycle(std::chrono::milliseconds(4));
   EXPECT_EQ(p.arm->steps() - steps, static_cast<std::uint64_t>(DriveGroup::kMaxCatchUpPeriods));
-  EXPECT_EQ(p.drives->group().catch_up_steps(), 9U + DriveGroup::kMaxCatchUpPeriods - 1U);
+  EXPECT_EQ(p.drives->group().catch_up_steps(), 2U + DriveGroup::kMaxCatchUpPeriods - 1U);
+  EXPECT_EQ(p.drives->group().dropped_periods(), 250U - DriveGroup::kMaxCatchUpPeriods);
   p.bus->shutdown();
 }
 

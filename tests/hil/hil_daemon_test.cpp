@@ -58,6 +58,7 @@ using canopen::Frame;
 using canopen::State;
 
 constexpr const char* kControl = "/tmp/trocar-hil-control";
+constexpr const char* kControlAck = "/tmp/trocar-hil-control-ack";
 constexpr const char* kEmulatorOut = "/tmp/trocar-hil-emulator.out";
 constexpr const char* kEmulatorErr = "/tmp/trocar-hil-emulator.err";
 constexpr const char* kCandumpLog = "/tmp/trocar-hil-candump.log";
@@ -188,19 +189,30 @@ bool power_stage_off(State s) {
          s == State::kFault || s == State::kNotReadyToSwitchOn;
 }
 
-/// SYNCs on the wire from the first frame at or after `t0` up to the first TPDO1 of `node` whose
-/// statusword shows the power stage off (or -1 if it never did).
-int syncs_until_drive_off(const std::vector<WireFrame>& wire, double t0, std::uint8_t node) {
-  int syncs = 0;
+/// The drive's own reaction on the wire: TPDO1s of `node` after `t0` up to and including the
+/// first whose statusword shows the power stage off (1: its very next one), or -1 if none did.
+/// Counted in the node's own frames, not in SYNCs: a drive emulator that a loaded guest runs a
+/// SYNC late still answers every SYNC in order, and what is judged is what it answered.
+int tpdos_until_drive_off(const std::vector<WireFrame>& wire, double t0, std::uint8_t node) {
+  int tpdos = 0;
   for (const WireFrame& f : wire) {
-    if (f.t < t0) continue;
-    if (f.id == 0x080) ++syncs;
-    if (f.id == 0x180U + node && f.data.size() >= 2 &&
-        power_stage_off(canopen::decode_statusword(f.u16(0)))) {
-      return syncs;
-    }
+    if (f.t <= t0 || f.id != 0x180U + node || f.data.size() < 2) continue;
+    ++tpdos;
+    if (power_stage_off(canopen::decode_statusword(f.u16(0)))) return tpdos;
   }
   return -1;
+}
+
+/// The first RPDO1 to `node` after `t0` whose controlword turns its power stage off (disable
+/// voltage or quick stop): its wire time, or 0 if none.
+double first_disable_rpdo(const std::vector<WireFrame>& wire, double t0, std::uint8_t node) {
+  for (const WireFrame& f : wire) {
+    if (f.t > t0 && f.id == 0x200U + node && f.data.size() >= 2 &&
+        (f.u16(0) == 0x00 || f.u16(0) == 0x02)) {
+      return f.t;
+    }
+  }
+  return 0.0;
 }
 
 /// On the wire, after `t0`: SYNCs from the first heartbeat of `node` saying `state` to the first
@@ -232,16 +244,47 @@ double wall_now() {
   return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
 }
 
-void control(const std::string& line) {
-  std::ofstream out(kControl);
-  out << line << "\n";
+/// Sends one command to the drive emulator's control FIFO and waits (at most 5 s) until the
+/// emulator has taken it. @return the emulator's CLOCK_MONOTONIC instant of taking it (just before
+/// it applies it: nothing it causes can reach the master earlier), -1 if it never acknowledged
+/// (printed). A loaded guest delivers a FIFO write periods late; a reaction budget in cycles is
+/// judged from this instant, so it measures the master, not the host's scheduling.
+std::int64_t control(const std::string& line) {
+  const auto acks = [] {
+    const std::string text = read_file(kControlAck);
+    return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
+  };
+  const std::size_t before = acks();
+  {
+    std::ofstream out(kControl);
+    out << line << "\n";
+  }
+  const std::int64_t until = rt::monotonic_ns() + 5'000'000'000;
+  while (rt::monotonic_ns() < until) {
+    if (acks() > before) {
+      std::istringstream in(read_file(kControlAck));
+      std::string ack;
+      for (std::size_t k = 0; k <= before; ++k) std::getline(in, ack);
+      return std::stoll(ack);  // "<ns> <command>[: error]", written by trocar-sim-drive
+    }
+    ::usleep(200);
+  }
+  std::printf("HIL control '%s': the emulator did not acknowledge it within 5 s\n", line.c_str());
+  return -1;
 }
+
+/// A fault injection: performs it and returns the CLOCK_MONOTONIC instant it took effect, 0 when
+/// only its start is known (the watch then starts at the tick it was started in), -1 when it
+/// failed.
+using Injection = std::function<std::int64_t()>;
 
 /// Enables the arm, holds (optionally tracking a sawtooth), injects once at `inject_after` cycles
 /// of all drives enabled, then watches the loop's telemetry for the fault and the safe state.
+/// `injected_tick` is the first tick that woke after the injection took effect (the emulator's
+/// acknowledgement), `written_tick` the tick it was started in.
 class FaultClient : public runtime::ServiceClient {
  public:
-  FaultClient(std::function<void()> inject, std::uint64_t inject_after, std::uint64_t watch)
+  FaultClient(Injection inject, std::uint64_t inject_after, std::uint64_t watch)
       : inject_(std::move(inject)), inject_after_(inject_after), watch_(watch) {}
 
   void on_start(runtime::ControlLoop& /*loop*/) override {
@@ -261,7 +304,7 @@ class FaultClient : public runtime::ServiceClient {
     // stale feedback). A fault before the injection is the guest's, not the case's: it is
     // reported, reset and the arm enabled again, at most kMaxRetries times.
     const auto now = rt::monotonic_ns();
-    if (injected_tick == 0 && loop.status().state == safety::State::kFault &&
+    if (written_tick == 0 && loop.status().state == safety::State::kFault &&
         now - last_enable_ > 100'000'000) {
       if (retries >= kMaxRetries) {
         error = "faulted before the injection " + std::to_string(retries + 1) +
@@ -277,7 +320,7 @@ class FaultClient : public runtime::ServiceClient {
     }
     // Disabled with a drive fault latched by the master with torque off (stale TPDOs in a
     // stall): reset it every 500 ms; the deadline bounds a fault that never clears.
-    if (injected_tick == 0 && loop.status().state == safety::State::kDisabled && drive_fault_ &&
+    if (written_tick == 0 && loop.status().state == safety::State::kDisabled && drive_fault_ &&
         now - last_reset_ > 500'000'000) {
       std::printf("HIL drive fault with torque off before the injection: reset\n");
       loop.send_command(safety::Command::kReset);
@@ -285,28 +328,33 @@ class FaultClient : public runtime::ServiceClient {
     }
     // Calm, or steady for 3 s (a host that never calms down: enable anyway, the stall is
     // reported with the figures).
-    if (injected_tick == 0 && steady_ticks_ >= 50 &&
+    if (written_tick == 0 && steady_ticks_ >= 50 &&
         (calm_ticks_ >= kCalmTicks || steady_ticks_ >= 750) &&
         loop.status().state == safety::State::kDisabled && now - last_enable_ > 100'000'000) {
       loop.send_command(safety::Command::kEnable);
       last_enable_ = now;
     }
-    if (injected_tick == 0 && enabled_ticks_ >= inject_after_) {
+    if (written_tick == 0 && enabled_ticks_ >= inject_after_) {
       std::printf(
           "HIL guest timing before the injection: %llu calm ticks, worst wake-up latency "
           "%.1f ms, %d retries\n",
           static_cast<unsigned long long>(calm_ticks_), worst_latency_ns_ * 1e-6, retries);
       inject_wall = wall_now();
-      injected_tick = loop.ticks();
-      inject_();
+      written_tick = loop.ticks();
+      applied_ns_ = inject_();
+      if (applied_ns_ < 0) {
+        error = "the injection did not take effect";
+        return false;
+      }
+      if (applied_ns_ == 0) injected_tick = written_tick;
     }
-    if (injected_tick != 0) {
+    if (written_tick != 0) {
       const runtime::StatusSnapshot& s = loop.status();
       if (s.state == safety::State::kFault && fault.code == safety::FaultCode::kNone) {
         fault = s.fault;
         fault_text = loop.describe(s.fault);
       }
-      if (last_tick_ > injected_tick + watch_) return false;
+      if (injected_tick != 0 && last_tick_ > injected_tick + watch_) return false;
     }
     return true;
   }
@@ -320,7 +368,7 @@ class FaultClient : public runtime::ServiceClient {
       all_off = all_off && (s == hal::DriveState::kDisabled || s == hal::DriveState::kFault) &&
                 r.joints[j].torque == 0.0;
     }
-    if (injected_tick == 0) {
+    if (written_tick == 0) {
       bool known = r.joint_count > 0;
       for (std::uint32_t j = 0; j < r.joint_count; ++j) {
         known = known && r.joints[j].drive_state != hal::DriveState::kUnknown &&
@@ -336,13 +384,17 @@ class FaultClient : public runtime::ServiceClient {
       worst_latency_ns_ = std::max(worst_latency_ns_, static_cast<double>(r.wake_latency_ns));
       return;
     }
-    if (r.tick < injected_tick) return;
+    if (r.tick < written_tick) return;
+    // The first tick that woke after the injection took effect (time_ns is its deadline).
+    if (injected_tick == 0 && r.time_ns + r.wake_latency_ns >= applied_ns_) injected_tick = r.tick;
+    if (injected_tick == 0) return;
     if (fault_tick == 0 && r.state == safety::State::kFault) fault_tick = r.tick;
     if (fault_tick != 0 && safe_tick == 0 && all_off) safe_tick = r.tick;
   }
 
   std::string error;
-  std::uint64_t injected_tick = 0;
+  std::uint64_t written_tick = 0;   ///< the tick the injection was started in
+  std::uint64_t injected_tick = 0;  ///< the first tick that woke after it took effect
   double inject_wall = 0.0;
   std::uint64_t fault_tick = 0;
   std::uint64_t safe_tick = 0;
@@ -351,7 +403,7 @@ class FaultClient : public runtime::ServiceClient {
   int retries = 0;  ///< faults before the injection (guest stalls), reset and retried
 
  private:
-  std::function<void()> inject_;
+  Injection inject_;
   std::uint64_t inject_after_;
   std::uint64_t watch_;
   /// Half the HIL's 4 ms period: a later wake-up is a stall of the guest, not jitter.
@@ -367,6 +419,7 @@ class FaultClient : public runtime::ServiceClient {
   std::int64_t last_enable_ = 0;
   std::uint64_t last_tick_ = 0;
   std::int64_t deadline_ = 0;
+  std::int64_t applied_ns_ = 0;  ///< when the injection took effect (CLOCK_MONOTONIC), 0: unknown
 };
 
 /// A FaultClient's injection, then recovery without a restart: `remove` (the cause goes away)
@@ -375,7 +428,7 @@ class FaultClient : public runtime::ServiceClient {
 /// enabled and within 0.05 rad of where it was enabled.
 class RecoveryClient : public runtime::ServiceClient {
  public:
-  RecoveryClient(std::function<void()> inject, std::function<void()> remove)
+  RecoveryClient(Injection inject, std::function<void()> remove)
       : fault_(std::move(inject), 100, 1'000'000), remove_(std::move(remove)) {}
 
   void on_start(runtime::ControlLoop& loop) override {
@@ -518,12 +571,30 @@ class HilDaemonTest : public ::testing::Test {
     char rated[32];
     std::snprintf(rated, sizeof rated, "%.9g", config_.canopen.drives[0].rated_torque);
     ::unlink(kControl);
+    ::unlink(kControlAck);
     // SCHED_FIFO 70, below the daemon's control thread (80): the drives answer each SYNC as
     // independent hardware would, whatever the daemon's non-RT threads and candump are doing.
-    emulator_ = spawn({emulator != nullptr ? emulator : "trocar-sim-drive", "--interface", "vcan0",
-                       "--plant", "default", "--node", std::to_string(kNode10), "--node",
-                       std::to_string(kNode11), "--counts-per-rad", counts, "--rated-torque", rated,
-                       "--control", kControl, "--max-substep", kMaxSubstepArg, "--priority", "70"},
+    emulator_ = spawn({emulator != nullptr ? emulator : "trocar-sim-drive",
+                       "--interface",
+                       "vcan0",
+                       "--plant",
+                       "default",
+                       "--node",
+                       std::to_string(kNode10),
+                       "--node",
+                       std::to_string(kNode11),
+                       "--counts-per-rad",
+                       counts,
+                       "--rated-torque",
+                       rated,
+                       "--control",
+                       kControl,
+                       "--control-ack",
+                       kControlAck,
+                       "--max-substep",
+                       kMaxSubstepArg,
+                       "--priority",
+                       "70"},
                       kEmulatorOut, kEmulatorErr);
     ASSERT_GT(emulator_, 0) << "cannot start trocar-sim-drive";
     canopen::SocketcanTransport probe("vcan0", {});
@@ -581,14 +652,15 @@ class HilDaemonTest : public ::testing::Test {
     return svc.run(opt);
   }
   /// Runs a fault scenario and prints/returns its figures.
-  FaultClient run_fault(const char* name, std::function<void()> inject, std::uint64_t watch = 150,
+  FaultClient run_fault(const char* name, Injection inject, std::uint64_t watch = 150,
                         std::uint64_t inject_after = 100) {
     FaultClient client(std::move(inject), inject_after, watch);
     run_daemon(client, config_);
     std::printf(
-        "HIL %s: inject at tick %llu; fault at +%lld cycles; safe state at +%lld cycles; "
-        "%s\n",
-        name, static_cast<unsigned long long>(client.injected_tick),
+        "HIL %s: written at tick %llu, in effect at tick %llu; fault at +%lld cycles; safe "
+        "state at +%lld cycles; %s\n",
+        name, static_cast<unsigned long long>(client.written_tick),
+        static_cast<unsigned long long>(client.injected_tick),
         client.fault_tick ? static_cast<long long>(client.fault_tick - client.injected_tick) : -1LL,
         client.safe_tick ? static_cast<long long>(client.safe_tick - client.injected_tick) : -1LL,
         client.fault_text.c_str());
@@ -596,7 +668,7 @@ class HilDaemonTest : public ::testing::Test {
   }
 
   /// Runs a recovery scenario (RecoveryClient) and prints its figures.
-  std::unique_ptr<RecoveryClient> run_recovery(const char* name, std::function<void()> inject,
+  std::unique_ptr<RecoveryClient> run_recovery(const char* name, Injection inject,
                                                std::function<void()> remove) {
     auto client = std::make_unique<RecoveryClient>(std::move(inject), std::move(remove));
     run_daemon(*client, config_);
@@ -605,10 +677,12 @@ class HilDaemonTest : public ::testing::Test {
       return tick != 0 && from != 0 ? static_cast<long long>(tick - from) : -1LL;
     };
     std::printf(
-        "HIL recovery %s: inject at tick %llu; fault at +%lld cycles; safe state at +%lld "
+        "HIL recovery %s: written at tick %llu, in effect at tick %llu; fault at +%lld cycles; "
+        "safe state at +%lld "
         "cycles; %s; cause removed at +%lld; enabled again %lld cycles after the removal "
         "(%d resets, %d enables sent); drift over the 0.5 s hold %.4f rad\n",
-        name, static_cast<unsigned long long>(f.injected_tick), rel(f.fault_tick, f.injected_tick),
+        name, static_cast<unsigned long long>(f.written_tick),
+        static_cast<unsigned long long>(f.injected_tick), rel(f.fault_tick, f.injected_tick),
         rel(f.safe_tick, f.injected_tick), f.fault_text.c_str(),
         rel(client->removed_tick, f.injected_tick),
         rel(client->recovered_tick, client->removed_tick), client->resets, client->enables,
@@ -891,14 +965,14 @@ TEST_F(HilDaemonTest, TracksSmoothedSawtoothOnJoints10And11InAdaptiveModeOverCan
 
 TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTheDaemonWithTheHeartbeatCode) {
   const FaultClient c = run_fault(
-      "drive heartbeat lost", [] { control("heartbeat 10 off"); }, 150);
+      "drive heartbeat lost", [] { return control("heartbeat 10 off"); }, 150);
   const std::vector<WireFrame> wire = finish();
   ASSERT_TRUE(c.error.empty()) << c.error;
   EXPECT_EQ(c.fault.code, safety::FaultCode::kDriveFault) << c.fault_text;
   EXPECT_EQ(static_cast<std::uint16_t>(c.fault.value), canopen::kEmcyHeartbeat) << c.fault_text;
   EXPECT_EQ(c.fault.joint, 0) << c.fault_text;
   // heartbeat_timeout_ms after the last heartbeat, which came up to drive_heartbeat_ms before the
-  // injection; + 10 cycles of scheduling slack.
+  // emulator stopped it; + 10 cycles of scheduling slack.
   const auto cycles = [&](double ms) {
     return static_cast<std::uint64_t>(ms / period_ms(config_));
   };
@@ -911,26 +985,24 @@ TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTheDaemonWithTheHeartbeatCode) {
   EXPECT_LE(c.safe_tick - c.fault_tick, 2U);
   // On the wire: the drive itself (still on the bus) is disabled by the master within 5 SYNCs.
   double last_hb = 0.0;
-  double fault_wall = 0.0;
   for (const WireFrame& w : wire) {
     if (w.id == 0x700U + kNode10 && w.t < c.inject_wall + 0.05) last_hb = w.t;
-    if (w.id == 0x200U + kNode10 && w.t > c.inject_wall && w.data.size() >= 2 &&
-        (w.u16(0) == 0x00 || w.u16(0) == 0x02) && fault_wall == 0.0) {
-      fault_wall = w.t;
-    }
   }
+  const double fault_wall = first_disable_rpdo(wire, c.inject_wall, kNode10);
   ASSERT_GT(fault_wall, 0.0) << "no disable/quick-stop controlword to node 10 after the fault";
-  const int syncs = syncs_until_drive_off(wire, fault_wall, kNode10);
+  // The drive applies the controlword at the next SYNC and reports it in that SYNC's TPDO; one
+  // more for an RPDO that came in just after a SYNC.
+  const int tpdos = tpdos_until_drive_off(wire, fault_wall, kNode10);
   std::printf(
       "HIL drive heartbeat lost: last heartbeat -> first disable controlword %.1f ms; "
-      "drive's statusword off after %d SYNCs\n",
-      (fault_wall - last_hb) * 1e3, syncs);
-  EXPECT_GE(syncs, 0);
-  EXPECT_LE(syncs, 5);
+      "drive's statusword off in its TPDO %d after it\n",
+      (fault_wall - last_hb) * 1e3, tpdos);
+  EXPECT_GE(tpdos, 1);
+  EXPECT_LE(tpdos, 2);
 }
 
-// Recovery without a restart. Budgets: the fault within 8 cycles of the FIFO write (the service
-// thread's poll, the emulator's loop, the node's frame, the next read; the master's own reaction
+// Recovery without a restart. Budgets: the fault within 8 cycles of the emulator taking the
+// command (the node's frame, the next read, the guest's slack; the master's own reaction
 // is judged on the wire or in the unit tests); enabled again within 150 cycles of the
 // removal: the master's re-configuration (~32 cycles), resets and enables every 100 ms (25
 // cycles), the enable sequence, with slack for the guest.
@@ -939,7 +1011,7 @@ TEST_F(HilDaemonTest, DriveHeartbeatLostFaultsTheDaemonWithTheHeartbeatCode) {
 // cycle's write disables).
 TEST_F(HilDaemonTest, NmtStoppedDriveFaultsAtOnceAndRecoversWithoutRestart) {
   const auto c = run_recovery(
-      "NMT stop of node 10", [] { control("nmt 10 stop"); }, [] {});
+      "NMT stop of node 10", [] { return control("nmt 10 stop"); }, [] {});
   const std::vector<WireFrame> wire = finish();
   expect_recovered(*c, canopen::kEmcyNmtState | 0x04, 8, 150);
   const int syncs =
@@ -959,7 +1031,7 @@ TEST_F(HilDaemonTest, NmtStoppedDriveFaultsAtOnceAndRecoversWithoutRestart) {
 
 TEST_F(HilDaemonTest, RebootedDriveFaultsAtOnceAndIsReconfiguredWithoutRestart) {
   const auto c = run_recovery(
-      "reset node 11 (boot-up)", [] { control("nmt 11 reset"); }, [] {});
+      "reset node 11 (boot-up)", [] { return control("nmt 11 reset"); }, [] {});
   const std::vector<WireFrame> wire = finish();
   expect_recovered(*c, canopen::kEmcyNmtState | 0x00, 8, 150);
   const int syncs =
@@ -971,8 +1043,8 @@ TEST_F(HilDaemonTest, RebootedDriveFaultsAtOnceAndIsReconfiguredWithoutRestart) 
 
 TEST_F(HilDaemonTest, DriveHeartbeatLossRecoversWithoutRestartOnceTheHeartbeatIsBack) {
   const auto c = run_recovery(
-      "drive heartbeat lost", [] { control("heartbeat 10 off"); },
-      [] { control("heartbeat 10 on"); });
+      "drive heartbeat lost", [] { return control("heartbeat 10 off"); },
+      [] { return control("heartbeat 10 on"); });
   finish();
   const std::uint64_t fault_budget =
       static_cast<std::uint64_t>(config_.canopen.heartbeat_timeout_ms / period_ms(config_)) + 10;
@@ -982,10 +1054,10 @@ TEST_F(HilDaemonTest, DriveHeartbeatLossRecoversWithoutRestartOnceTheHeartbeatIs
 
 TEST_F(HilDaemonTest, BusOffAndEmcyFaultsRecoverWithoutRestart) {
   const auto busoff = run_recovery(
-      "bus-off error frame", [] { control("error-frame busoff"); }, [] {});
+      "bus-off error frame", [] { return control("error-frame busoff"); }, [] {});
   expect_recovered(*busoff, canopen::kEmcyBusOff, 8, 150);
   const auto emcy = run_recovery(
-      "EMCY 0x2310 on node 11", [] { control("fault 11 0x2310"); }, [] {});
+      "EMCY 0x2310 on node 11", [] { return control("fault 11 0x2310"); }, [] {});
   finish();
   expect_recovered(*emcy, 0x2310, 8, 150);
 }
@@ -993,11 +1065,12 @@ TEST_F(HilDaemonTest, BusOffAndEmcyFaultsRecoverWithoutRestart) {
 /// Puts one frame on vcan0 from another process (can-utils cansend: another sender on the bus)
 /// and waits until it has exited, so that the frame is on the bus when the watch for the fault
 /// starts (starting a process in the TCG guest takes up to hundreds of ms).
-void cansend(const std::string& frame) {
+std::int64_t cansend(const std::string& frame) {
   const char* tool = std::getenv("TROCAR_CANSEND");
   const int rc = run_to_end({tool != nullptr ? tool : "cansend", "vcan0", frame},
                             "/tmp/trocar-hil-cansend.log", 10.0);
   if (rc != 0) std::printf("HIL cansend %s: exit %d\n", frame.c_str(), rc);
+  return 0;  // when the frame went out is only known on the wire: the cases judge it there
 }
 
 /// On the wire, after `t0`: master SYNCs (no data) from the first frame `id` with `length` bytes
@@ -1029,7 +1102,7 @@ TEST_F(HilDaemonTest, ForeignSyncAndForeignRpdoFaultAtOnceNamingTheCobIdAndRecov
   // TCG): the master's reaction is judged on the wire, from the foreign frame.
   constexpr std::uint64_t kSpawnBudget = 500;
   const auto sync = run_recovery(
-      "foreign SYNC", [] { cansend("080#01"); }, [] {});
+      "foreign SYNC", [] { return cansend("080#01"); }, [] {});
   const std::vector<WireFrame> sync_wire = parse_candump(read_file(kCandumpLog));
   expect_recovered(*sync, canopen::kEmcyForeignFrame | 0x080, kSpawnBudget, 150);
   const int sync_syncs =
@@ -1038,7 +1111,7 @@ TEST_F(HilDaemonTest, ForeignSyncAndForeignRpdoFaultAtOnceNamingTheCobIdAndRecov
   EXPECT_GE(sync_syncs, 0);
   EXPECT_LE(sync_syncs, 2);
   const auto rpdo = run_recovery(
-      "foreign RPDO to node 11", [] { cansend("20B#0000000000"); }, [] {});
+      "foreign RPDO to node 11", [] { return cansend("20B#0000000000"); }, [] {});
   const std::vector<WireFrame> wire = finish();
   expect_recovered(*rpdo, canopen::kEmcyForeignFrame | 0x20B, kSpawnBudget, 150);
   EXPECT_EQ(rpdo->fault().fault.joint, 1) << rpdo->fault().fault_text;
@@ -1049,7 +1122,8 @@ TEST_F(HilDaemonTest, ForeignSyncAndForeignRpdoFaultAtOnceNamingTheCobIdAndRecov
 }
 
 TEST_F(HilDaemonTest, EmcyDriveFaultFaultsTheDaemonWithTheDrivesCode) {
-  const FaultClient c = run_fault("EMCY 0x2310 on node 11", [] { control("fault 11 0x2310"); });
+  const FaultClient c =
+      run_fault("EMCY 0x2310 on node 11", [] { return control("fault 11 0x2310"); });
   const std::vector<WireFrame> wire = finish();
   ASSERT_TRUE(c.error.empty()) << c.error;
   EXPECT_EQ(c.fault.code, safety::FaultCode::kDriveFault) << c.fault_text;
@@ -1067,23 +1141,30 @@ TEST_F(HilDaemonTest, EmcyDriveFaultFaultsTheDaemonWithTheDrivesCode) {
     }
   }
   ASSERT_GT(emcy, 0.0) << "no EMCY 0x2310 from node 11 on the wire";
-  const int n11 = syncs_until_drive_off(wire, emcy, kNode11);
-  const int n10 = syncs_until_drive_off(wire, emcy, kNode10);
+  // The drive: its next TPDO after the EMCY says Fault. The master: the next read latches the
+  // EMCY and that cycle's write disables node 10 (at most 2 SYNCs from the EMCY); node 10 then
+  // reports its power stage off in its next TPDO or the one after.
+  const int n11 = tpdos_until_drive_off(wire, emcy, kNode11);
+  const int master = syncs_from_frame_to_disable(wire, emcy - 1e-6, 0x080U + kNode11, 8, kNode10);
+  const double disable = first_disable_rpdo(wire, emcy, kNode10);
+  const int n10 = disable > 0.0 ? tpdos_until_drive_off(wire, disable, kNode10) : -1;
   std::printf(
-      "HIL EMCY: node 11 in Fault after %d SYNCs, node 10 disabled by the master after %d "
-      "SYNCs\n",
-      n11, n10);
-  EXPECT_GE(n11, 0);
-  EXPECT_LE(n11, 1);
-  EXPECT_GE(n10, 0);
-  EXPECT_LE(n10, 6);
+      "HIL EMCY: node 11 in Fault in its TPDO %d after the EMCY; node 10 disabled by the master "
+      "%d SYNCs after it, off in its TPDO %d after that\n",
+      n11, master, n10);
+  EXPECT_EQ(n11, 1);
+  EXPECT_GE(master, 0);
+  EXPECT_LE(master, 2);
+  EXPECT_GE(n10, 1);
+  EXPECT_LE(n10, 2);
 }
 
 TEST_F(HilDaemonTest, BusOffErrorFrameFaultsTheDaemonWithTheBusOffCode) {
   // vcan has no controller, so nothing goes bus-off by itself: the emulator puts the error frame
   // a controller would report (CAN_ERR_BUSOFF) on vcan0, which delivers it to every socket whose
   // CAN_RAW_ERR_FILTER asks for it, as a real interface does.
-  const FaultClient c = run_fault("bus-off error frame", [] { control("error-frame busoff"); });
+  const FaultClient c =
+      run_fault("bus-off error frame", [] { return control("error-frame busoff"); });
   finish();
   ASSERT_TRUE(c.error.empty()) << c.error;
   EXPECT_EQ(c.fault.code, safety::FaultCode::kDriveFault) << c.fault_text;
@@ -1097,13 +1178,15 @@ TEST_F(HilDaemonTest, BusOffErrorFrameFaultsTheDaemonWithTheBusOffCode) {
 TEST_F(HilDaemonTest, EncoderJumpBeyondTheHardLimitFaultsTheDaemonWithTheHardLimitCode) {
   // The drive's reported position jumps by 2 rad (a slipped encoder, a corrupted PDO that still
   // decodes): beyond joint_10's hard limit of 1.5 rad, whatever the arm's pose near 0.
-  const FaultClient c = run_fault("encoder jump +2 rad on node 10", [] { control("jump 10 2.0"); });
+  const FaultClient c =
+      run_fault("encoder jump +2 rad on node 10", [] { return control("jump 10 2.0"); });
   finish();
   ASSERT_TRUE(c.error.empty()) << c.error;
   EXPECT_EQ(c.fault.code, safety::FaultCode::kHardLimit) << c.fault_text;
   EXPECT_EQ(c.fault.joint, 0) << c.fault_text;
   ASSERT_GT(c.fault_tick, 0U);
-  // The next TPDO carries it: the FIFO write, the emulator's loop and the SYNC in flight.
+  // From the emulator taking the command: the next SYNC's TPDO carries it, the next read sees it
+  // (2 cycles), with slack for the guest.
   EXPECT_LE(c.fault_tick - c.injected_tick, 5U);
   ASSERT_GT(c.safe_tick, 0U);
   EXPECT_LE(c.safe_tick - c.fault_tick, 3U);
@@ -1131,11 +1214,11 @@ void expect_stale_fault(const FaultClient& c, std::uint64_t budget,
 
 TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFault) {
   const FaultClient once = run_fault(
-      "1 SYNC of TPDOs dropped", [] { control("drop-tpdos 10 1"); }, 200);
+      "1 SYNC of TPDOs dropped", [] { return control("drop-tpdos 10 1"); }, 200);
   expect_tolerated(once);
   const std::uint32_t max_age = config_.safety.max_feedback_age_cycles;
   const FaultClient many = run_fault(
-      "20 SYNCs of TPDOs dropped", [] { control("drop-tpdos 10 20"); }, 100);
+      "20 SYNCs of TPDOs dropped", [] { return control("drop-tpdos 10 20"); }, 100);
   finish();
   // Age max_age + 1 is the first that trips; + 3 cycles for the injection's latency (the FIFO
   // write, the emulator's next loop, the SYNC in flight). Torque is off at the fault; the drive's
@@ -1151,7 +1234,7 @@ TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelay
   // Node 10 answers each SYNC 6 ms (1.5 periods) late: its feedback is read one cycle later
   // than usual, an age of 1-2 cycles, within max_feedback_age_cycles: tolerated.
   const FaultClient late = run_fault(
-      "TPDOs 6 ms late", [] { control("delay-tpdos 10 6"); }, 200);
+      "TPDOs 6 ms late", [] { return control("delay-tpdos 10 6"); }, 200);
   control("delay-tpdos 10 0");
   expect_tolerated(late);
   // 40 ms late (10 periods): the first delayed TPDO comes 10 cycles after the injection, so the
@@ -1160,7 +1243,7 @@ TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelay
   // of slack.
   const std::uint32_t max_age = config_.safety.max_feedback_age_cycles;
   const FaultClient later = run_fault(
-      "TPDOs 40 ms late", [] { control("delay-tpdos 10 40"); }, 100);
+      "TPDOs 40 ms late", [] { return control("delay-tpdos 10 40"); }, 100);
   finish();
   const auto delay_cycles = static_cast<std::uint64_t>(std::ceil(40.0 / period_ms(config_)));
   expect_stale_fault(later, max_age + 1 + 3U, delay_cycles + 2U);

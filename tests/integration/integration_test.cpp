@@ -2,6 +2,7 @@
 // behaviour of the DDS interface. See harness.hpp for the network scope and the per-test domains.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <functional>
@@ -32,10 +33,12 @@ TEST(HarnessTest, UsesOnlyTheLoopbackConfig) {
       std::regex_replace(dds::loopback_config_xml(), std::regex("name=\"lo\""), "name=\"eth0\"")));
 }
 
-/// One row of a `trocarctl record` CSV: the tick, its CLOCK_REALTIME stamp, each joint's desired.
+/// One row of a `trocarctl record` CSV: the tick, its CLOCK_REALTIME stamp, the CLOCK_MONOTONIC
+/// time the daemon evaluated the trajectory at, each joint's desired.
 struct RecordedRow {
   std::uint64_t tick = 0;
   std::int64_t stamp_ns = 0;
+  std::int64_t monotonic_ns = 0;
   std::vector<double> desired;
 };
 
@@ -55,6 +58,7 @@ std::vector<RecordedRow> parse_recording(const std::string& text, std::size_t jo
     RecordedRow r;
     r.tick = std::stoull(cols[0]);
     r.stamp_ns = std::stoll(cols[2]);
+    r.monotonic_ns = std::stoll(cols[3]);
     for (std::size_t j = 0; j < joints; ++j) r.desired.push_back(std::stod(cols[4 + 7 * j]));
     rows.push_back(std::move(r));
   }
@@ -142,12 +146,18 @@ TEST(EndToEndTest,
   EXPECT_GT(rows.back().stamp_ns, succeeded->stamp_realtime_ns);
 
   // The recorded set points are the trajectory trocarctl built: the same smoothed sine (phase
-  // +0.25 period on the second joint) sampled at the 1 ms period, found at one tick offset in
-  // the recording, within 10 % of its amplitude (a wrong joint, shape, amplitude or phase is off
-  // by far more). The daemon evaluates the trajectory at each tick's wake-up time, so on a
-  // loaded machine late ticks shift samples against this tick-index grid: 0.25 mrad measured on
-  // a calm run, up to 11 mrad at a load average of 8 on 2 cores.
-  const double dt = 0.001;
+  // +0.25 period on the second joint), found at one start time in the recording, within 1 % of
+  // its amplitude (a wrong joint, shape, amplitude or phase is off by far more). The daemon
+  // evaluates the trajectory at each tick's time, which the recording carries (monotonic_ns), so
+  // each row is compared with the sine at that row's own time: a period skipped on a loaded
+  // machine skips its sample, and the rows after it are judged at their own times. The start
+  // is searched at each row's time and up to one period before it, in 0.1 ms steps (a trajectory
+  // may start between two ticks); 0.05 ms off the true start costs at most 0.063 mrad.
+  // trocarctl samples the smoothed sine at the 1 ms period (its prefilter holds the input over a
+  // sample, so the samples themselves are what was sent); between them the daemon's spline and
+  // this linear interpolation differ by under 1e-6 rad.
+  const double sample_dt = 1e-3;
+  const double duration = 2.0;
   std::vector<std::vector<double>> expected(2);
   for (std::size_t j = 0; j < 2; ++j) {
     reference::ReferenceConfig rc;
@@ -155,33 +165,50 @@ TEST(EndToEndTest,
     rc.variant = reference::Variant::kSmoothed;
     rc.amplitude = 0.2;
     rc.period = 1.0;
-    rc.duration = 2.0;
+    rc.duration = duration;
     rc.phase += 0.25 * static_cast<double>(j);
-    reference::Reference ref(rc, dt);
-    for (int k = 0; k <= 2000; ++k) expected[j].push_back(ref.next().position);
+    reference::Reference ref(rc, sample_dt);
+    for (int k = 0; k * sample_dt <= duration + 1e-12; ++k)
+      expected[j].push_back(ref.next().position);
   }
-  ASSERT_GT(rows.size(), expected[0].size());
+  // The sine t seconds after its start (t in [0, duration]), linear between the 1 ms samples.
+  auto sine_at = [&](std::size_t j, double t) {
+    const double x = std::clamp(t, 0.0, duration) / sample_dt;
+    const auto k = std::min(static_cast<std::size_t>(x), expected[j].size() - 2);
+    const double f = x - static_cast<double>(k);
+    return expected[j][k] + f * (expected[j][k + 1] - expected[j][k]);
+  };
+  const auto duration_ns = static_cast<std::int64_t>(duration * 1e9);
   double best = 1e9;
   std::size_t best_at = 0;
-  for (std::size_t at = 0; at + expected[0].size() <= rows.size(); ++at) {
-    double worst = 0.0;
-    for (std::size_t k = 0; k < expected[0].size() && worst < best; ++k) {
-      for (std::size_t j = 0; j < 2; ++j) {
-        worst = std::max(worst, std::abs(rows[at + k].desired[j] - expected[j][k]));
+  std::int64_t best_start_ns = 0;
+  for (std::size_t at = 0; at < rows.size(); ++at) {
+    if (rows.back().monotonic_ns - rows[at].monotonic_ns < duration_ns) break;
+    for (int sub = 0; sub <= 10; ++sub) {
+      const std::int64_t start_ns = rows[at].monotonic_ns - sub * 100'000;
+      double worst = 0.0;
+      for (std::size_t k = at; k < rows.size() && worst < best; ++k) {
+        const double t = static_cast<double>(rows[k].monotonic_ns - start_ns) * 1e-9;
+        if (t > duration) break;  // after its end the daemon's hold brakes from its velocity
+        for (std::size_t j = 0; j < 2; ++j) {
+          worst = std::max(worst, std::abs(rows[k].desired[j] - sine_at(j, t)));
+        }
+      }
+      if (worst < best) {
+        best = worst;
+        best_at = at;
+        best_start_ns = start_ns;
       }
     }
-    if (worst < best) {
-      best = worst;
-      best_at = at;
-    }
   }
-  const double tolerance = 0.1 * 0.2;
+  const double tolerance = 0.01 * 0.2;
   EXPECT_LT(best, tolerance) << "the recorded set points are not the sent sine";
   std::printf(
-      "EndToEnd: %zu rows, ticks %llu..%llu, %zu gaps; the sine found at row %zu (tick %llu), "
-      "max |desired - sent| %.2e rad (tolerance %.2e)\n",
+      "EndToEnd: %zu rows, ticks %llu..%llu, %zu gaps; the sine starts %.1f us before row %zu "
+      "(tick %llu), max |desired - sent| %.2e rad (tolerance %.2e)\n",
       rows.size(), static_cast<unsigned long long>(rows.front().tick),
-      static_cast<unsigned long long>(rows.back().tick), gaps, best_at,
+      static_cast<unsigned long long>(rows.back().tick), gaps,
+      static_cast<double>(rows[best_at].monotonic_ns - best_start_ns) * 1e-3, best_at,
       static_cast<unsigned long long>(rows[best_at].tick), best, tolerance);
 
   r = h.ctl(arm, {"plot", csv, "--out", h.dir() + "/run.png"});

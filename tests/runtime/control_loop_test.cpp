@@ -586,12 +586,19 @@ TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
   const auto& r = client.results()[0];
   EXPECT_TRUE(r.succeeded) << r.outcome;
   const auto& st = svc.loop().status();
+  // Every tick the loop ran reached the client; periods it skipped (overruns) are not ticks. A
+  // host that let it run fewer than 80 % of the 12 000 periods is too slow to judge tracking on
+  // (measured: 10 192 beside the whole suite and a SCHED_FIFO 90 load of 10 % on both CPUs).
+  EXPECT_EQ(st.telemetry_dropped, 0u);
   for (const auto& j : r.joints) {
     RecordProperty(j.joint + "_rmse_steady", std::to_string(j.rmse_steady));
-    EXPECT_GT(j.samples, 11000u);
+    EXPECT_GT(j.samples, 9600u) << "the loop ran " << j.samples
+                                << " of 12000 periods: this host is too slow to judge tracking";
     // Real clock on a shared VM: missed periods (overruns) hold the torque for longer and cost
-    // accuracy; 1.5e-3 rad is half of PD's steady error on the same reference (≈3e-3) — on a
-    // quiet machine it reaches ≈1e-4.
+    // accuracy; 1.5e-3 rad is half of PD's steady error on the same reference (≈3e-3). On a quiet
+    // machine it reaches ≈1e-4; beside a SCHED_FIFO 90 load that takes 2.5 ms of every ~25 ms
+    // on both CPUs (a noisy VM's steal: 90–320 overruns per run) 1.5e-4–4.2e-4 (4 runs; before
+    // the loop sampled on its deadline grid and the plant kept its own clock, 1.8e-3–2.5e-3).
     EXPECT_LT(j.rmse_steady, 1.5e-3) << j.joint << " (overruns " << st.overruns << ")";
   }
   std::printf(

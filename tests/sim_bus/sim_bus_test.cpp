@@ -1,12 +1,15 @@
 #include "trocar/sim_bus/sim_bus.hpp"
 
 #include <gtest/gtest.h>
+#include <time.h>
 
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <vector>
 
 #include "trocar/plant/plant.hpp"
+#include "trocar/rt/clock.hpp"
 
 namespace trocar::sim_bus {
 namespace {
@@ -72,6 +75,41 @@ TEST(SimBusTest, RefusesNegativeOrNonFiniteLinkEncoderResolutionNamingKeyAndValu
                                            " must be a finite number >= 0 (0: no link encoder)");
     }
   }
+}
+
+// real_time: the plant steps as many periods as the wall clock really advanced, whatever the
+// pattern of the writes. Writes alternately 1.7 and 0.3 periods apart (a late tick, then the
+// on-time one after it) once stepped 2 + 1 periods per 2 elapsed. Judged against the elapsed time
+// this test measures itself, so a loaded host that stretches the sleeps changes nothing.
+TEST(SimBusTest, RealTimePlantStepsThePeriodsThatReallyElapsedAcrossLateWrites) {
+  SimBusConfig c;
+  c.real_time = true;
+  SimBus bus(c);
+  bus.configure();
+  bus.activate();
+  const double period = bus.period();
+  const auto period_ns = static_cast<std::int64_t>(period * 1e9);
+  std::vector<hal::JointCommand> cmd(bus.joint_names().size(), {0.0, hal::DriveRequest::kEnable});
+  const auto sleep_ns = [](std::int64_t ns) {
+    const timespec ts{static_cast<time_t>(ns / 1'000'000'000),
+                      static_cast<long>(ns % 1'000'000'000)};
+    nanosleep(&ts, nullptr);
+  };
+  ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
+  const double t0 = bus.plant().time();
+  const std::int64_t start = rt::monotonic_ns();
+  for (int k = 0; k < 40; ++k) {
+    sleep_ns(period_ns * 17 / 10);
+    ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
+    sleep_ns(period_ns * 3 / 10);
+    ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
+  }
+  const double elapsed = static_cast<double>(rt::monotonic_ns() - start) * 1e-9;
+  const double stepped = bus.plant().time() - t0;
+  std::printf("80 writes over %.1f periods of wall clock: the plant stepped %.1f periods\n",
+              elapsed / period, stepped / period);
+  // Within a period and a half: the first write's rounding, the last one's.
+  EXPECT_NEAR(stepped / period, elapsed / period, 1.5);
 }
 
 }  // namespace

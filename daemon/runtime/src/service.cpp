@@ -31,14 +31,11 @@ constexpr std::int64_t kServicePeriodNs = 1'000'000;
 constexpr std::int64_t kServiceLeadNs = 200'000;
 
 // Learns when the RT loop's ticks are due from the telemetry the service drains anyway (each
-// record carries its tick's wake-up time and latency, so their difference is the tick's deadline
-// on the loop's CLOCK_MONOTONIC grid).
+// record carries its tick's deadline on the loop's CLOCK_MONOTONIC grid).
 class TickPhase final : public ServiceClient {
  public:
   bool poll(ControlLoop& /*loop*/) override { return true; }
-  void on_telemetry(const TelemetryRecord& record) override {
-    deadline_ns_ = record.time_ns - record.wake_latency_ns;
-  }
+  void on_telemetry(const TelemetryRecord& record) override { deadline_ns_ = record.time_ns; }
   /// Deadline of the latest tick seen, 0 before the first record.
   [[nodiscard]] std::int64_t deadline_ns() const noexcept { return deadline_ns_; }
 

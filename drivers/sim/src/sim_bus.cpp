@@ -170,13 +170,23 @@ HalStatus SimBus::write(std::span<const hal::JointCommand> command) noexcept {
   }
   int steps = 1;
   if (config_.real_time) {
+    // The plant keeps its own clock (last_write_ns_: the write time it has been stepped for) and
+    // steps the whole periods the wall clock is ahead of it, at least one per write: over any
+    // stretch it steps the periods that really elapsed, at most about a period ahead of a loop
+    // that keeps its period.
+    // Rounding each write's own gap instead stepped a late write twice and the on-time one after
+    // it once again, a period of physics too many per late tick without bound: on a host with a
+    // wake-up p99 of 2.6 ms that cost the daemon's sawtooth 5x its RMSE.
     const std::int64_t now = rt::monotonic_ns();
     const auto period_ns = static_cast<std::int64_t>(plant_->control_period() * 1e9);
     if (last_write_ns_ != 0 && period_ns > 0) {
-      const std::int64_t elapsed = (now - last_write_ns_ + period_ns / 2) / period_ns;
-      steps = static_cast<int>(std::clamp<std::int64_t>(elapsed, 1, 20));
+      const std::int64_t owed = (now - last_write_ns_ + period_ns / 2) / period_ns;
+      steps = static_cast<int>(std::clamp<std::int64_t>(owed, 1, kMaxCatchUpPeriods));
+      // A gap beyond the cap (a stalled host) is dropped: the clock restarts at this write.
+      last_write_ns_ = owed > kMaxCatchUpPeriods ? now : last_write_ns_ + steps * period_ns;
+    } else {
+      last_write_ns_ = now;
     }
-    last_write_ns_ = now;
   }
   catch_up_steps_ += static_cast<std::uint64_t>(steps - 1);
   plant::PlantStatus s = plant::PlantStatus::kOk;

@@ -55,14 +55,15 @@ void DriveGroup::handle(const Frame& frame, Nanos now, Transport& tx) {
   // of the previous SYNC took it over the whole gap. Step the periods that really elapsed since
   // the previous SYNC (rounded, at least one), as the daemon's loop times its derivatives over
   // the elapsed tick and as the sim backend's real_time mode does, so that a stretched period is
-  // the same plant for both; at most kMaxCatchUpPeriods, so that a stalled host (seconds) does
-  // not cost seconds of physics at the next SYNC.
+  // the same plant for both; at most kMaxCatchUpPeriods before the drives answer (a longer gap
+  // is a stall of the emulator's own host: the rest is dropped and counted).
   // The reference is the last step, a SYNC's or a free quick-stop step's (never counted twice).
   int periods = 1;
   if (stepped_ && dt > 0.0) {
     const double elapsed = std::chrono::duration<double>(now - last_free_step_).count() / dt;
-    periods = static_cast<int>(
-        std::clamp(std::llround(elapsed), 1LL, static_cast<long long>(kMaxCatchUpPeriods)));
+    const long long owed = std::max(1LL, std::llround(elapsed));
+    periods = static_cast<int>(std::min(owed, static_cast<long long>(kMaxCatchUpPeriods)));
+    dropped_periods_ += static_cast<std::uint64_t>(owed - periods);
   }
   stepped_ = true;
   for (int k = 0; k < periods; ++k) arm_->step(dt);

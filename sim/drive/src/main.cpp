@@ -3,16 +3,18 @@
 //   trocar-sim-drive [--interface vcan0] [--node N]... [--plant default|FILE]
 //                         [--duration S] [--rated-torque NM] [--counts-per-rad C]
 //                         [--velocity-counts-per-rad C] [--drop-tpdos K] [--no-heartbeat]
-//                         [--control FIFO] [--max-substep S] [--priority N] [--quiet]
+//                         [--control FIFO] [--control-ack FILE] [--max-substep S]
+//                         [--priority N] [--quiet]
 //
 // Physics: without --plant every node moves its own InertiaFrictionJoint. With --plant, the
 // process serves the plant's tracked joints (trocar::plant, e.g. joints 10 and 11 of the default
 // arm: the same physics as the daemon's sim backend) and the i-th --node drives tracked joint i;
 // one plant, coupled, stepped at each SYNC by the periods that elapsed since the previous one
-// (wall clock, at most 20) with every drive's torque (see DriveGroup), with RK4
-// steps of at most --max-substep seconds (default 1e-4, the sim backend's; the HIL under qemu uses
-// 2e-4: TCG makes each step ~100x dearer, and 2e-4 s is still inside RK4's stability bound of the
-// stiffest term, the smoothed Coulomb seal friction of joint 11, h < 2.8e-4 s).
+// (wall clock, at most 4: a longer gap is a stall of this host, dropped) with every drive's torque
+// (see DriveGroup), with RK4 steps of at most --max-substep seconds (default 1e-4, the sim
+// backend's; the HIL under qemu uses 2e-4: TCG makes each step ~100x dearer, and 2e-4 s is still
+// inside RK4's stability bound of the stiffest term, the smoothed Coulomb seal friction of joint
+// 11, h < 2.8e-4 s).
 //
 // Fault injection at run time: signals (SIGUSR1: fault 0x2310 on every node; SIGUSR2: toggle
 // "silent") or, with --control FIFO, one command per line written to that named pipe (created if
@@ -28,9 +30,12 @@
 //                            master sees no NMT frame, only the node's reaction: its heartbeat
 //                            state, a boot-up, the 0x6007 reaction to NMT stop)
 //   error-frame busoff|passive   put an error frame on the bus (what a controller reports)
-// Each command is echoed on stderr ("[t] control: ..."). State changes are logged on stderr; the
-// exit summary on stdout ("node 1: ... quick_stops=1 master_heartbeat_losses=1") is parsed by the
-// HIL tests.
+// Each command is echoed on stderr ("[t] control: ..."). With --control-ack FILE, each command
+// applied also appends one line "<CLOCK_MONOTONIC ns> <command>[: error]" to FILE once it is in
+// effect: a test on the same host measures a fault's reaction from that instant, not from its
+// own write (which a loaded host may deliver periods later). State changes are logged on stderr;
+// the exit summary on stdout ("node 1: ... quick_stops=1 master_heartbeat_losses=1") is parsed by
+// the HIL tests.
 
 #include <fcntl.h>
 #include <poll.h>
@@ -74,8 +79,13 @@ void usage() {
                "usage: trocar-sim-drive [--interface IF] [--node N]... [--plant default|FILE]\n"
                "       [--duration S] [--rated-torque NM] [--counts-per-rad C]\n"
                "       [--velocity-counts-per-rad C] [--drop-tpdos K] [--no-heartbeat]\n"
-               "       [--control FIFO] [--max-substep S] [--priority N] [--quiet]\n");
+               "       [--control FIFO] [--control-ack FILE] [--max-substep S] [--priority N]\n"
+               "       [--quiet]\n");
 }
+
+struct FileCloser {
+  void operator()(std::FILE* f) const noexcept { std::fclose(f); }
+};
 
 /// The --control named pipe: non-blocking, with our own write end open so that it never reads
 /// EOF when the writer closes.
@@ -229,6 +239,7 @@ int main(int argc, char** argv) {
   bool quiet = false;
   std::string plant_source;
   std::string control_path;
+  std::string ack_path;
   double max_substep = 0.0;
   int priority = 0;
   for (int i = 1; i < argc; ++i) {
@@ -296,6 +307,8 @@ int main(int argc, char** argv) {
       plant_source = value();
     } else if (a == "--control") {
       control_path = value();
+    } else if (a == "--control-ack") {
+      ack_path = value();
     } else if (a == "--quiet") {
       quiet = true;
     } else {
@@ -304,6 +317,10 @@ int main(int argc, char** argv) {
     }
   }
   if (nodes.empty()) nodes.push_back(1);
+  if (!ack_path.empty() && control_path.empty()) {
+    std::fprintf(stderr, "trocar-sim-drive: --control-ack needs --control\n");
+    return 2;
+  }
 
   if (priority > 0) {
     // A drive is its own hardware: on a bench host shared with the daemon (the HIL guest), run
@@ -336,6 +353,15 @@ int main(int argc, char** argv) {
     DriveGroup group(std::move(arm));
     std::unique_ptr<ControlPipe> control;
     if (!control_path.empty()) control = std::make_unique<ControlPipe>(control_path);
+    std::unique_ptr<std::FILE, FileCloser> ack;
+    if (!ack_path.empty()) {
+      ack.reset(std::fopen(ack_path.c_str(), "a"));
+      if (!ack) {
+        std::fprintf(stderr, "trocar-sim-drive: --control-ack %s: %s\n",
+                     trocar::text::printable(ack_path).c_str(), std::strerror(errno));
+        return 1;
+      }
+    }
     const auto clock = [] {
       return std::chrono::duration_cast<std::chrono::nanoseconds>(
           std::chrono::steady_clock::now().time_since_epoch());
@@ -384,6 +410,12 @@ int main(int argc, char** argv) {
       if (control) {
         for (const std::string& line : control->lines()) {
           const std::string error = apply_control(line, group, bus, clock());
+          if (ack) {
+            std::fprintf(ack.get(), "%lld %s%s%s\n", static_cast<long long>(clock().count()),
+                         trocar::text::printable(line).c_str(), error.empty() ? "" : ": ",
+                         trocar::text::printable(error).c_str());
+            std::fflush(ack.get());
+          }
           // The line comes from whoever writes to the FIFO: escaped, so it cannot forge log lines.
           std::fprintf(stderr, "[%9.3f] control: %s%s%s\n", stamp(clock()),
                        trocar::text::printable(line).c_str(), error.empty() ? "" : ": ",
@@ -444,10 +476,11 @@ int main(int argc, char** argv) {
     if (group.arm() != nullptr) {
       const auto* plant_arm = group.arm();
       std::printf(
-          "plant: %llu steps (%llu catching up late SYNCs), period %.6f s, %d substeps, step mean "
-          "%.0f us, max %.0f us\n",
+          "plant: %llu steps (%llu catching up late SYNCs, %llu periods dropped in stalls), period "
+          "%.6f s, %d substeps, step mean %.0f us, max %.0f us\n",
           static_cast<unsigned long long>(plant_arm->steps()),
-          static_cast<unsigned long long>(group.catch_up_steps()), plant_arm->period(),
+          static_cast<unsigned long long>(group.catch_up_steps()),
+          static_cast<unsigned long long>(group.dropped_periods()), plant_arm->period(),
           plant_arm->plant().substeps(),
           plant_arm->steps() ? static_cast<double>(plant_arm->step_ns_total()) * 1e-3 /
                                    static_cast<double>(plant_arm->steps())

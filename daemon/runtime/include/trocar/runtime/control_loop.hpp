@@ -61,7 +61,7 @@ struct JointTelemetry {
 /// One tick's telemetry (plain data, RT → non-RT through a ring).
 struct TelemetryRecord {
   std::uint64_t tick = 0;
-  std::int64_t time_ns = 0;          ///< CLOCK_MONOTONIC at wake-up
+  std::int64_t time_ns = 0;          ///< CLOCK_MONOTONIC deadline of the tick (woke this + latency)
   std::int64_t wake_latency_ns = 0;  ///< wake-up − deadline
   std::int64_t compute_ns = 0;       ///< duration of the previous tick's work
   safety::State state = safety::State::kDisabled;

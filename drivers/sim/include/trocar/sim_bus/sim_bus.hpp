@@ -50,6 +50,9 @@ struct SimBusConfig {
 /// The simulated joint bus.
 class SimBus final : public hal::JointBus {
  public:
+  /// real_time: at most this many plant periods stepped by one write; a longer gap is dropped.
+  static constexpr std::int64_t kMaxCatchUpPeriods = 20;
+
   /// @throws std::runtime_error (PlantConfigError) if the plant config is invalid.
   explicit SimBus(SimBusConfig config);
   ~SimBus() override;
@@ -105,7 +108,7 @@ class SimBus final : public hal::JointBus {
   std::unique_ptr<Injection[]> inject_;
   std::vector<double> torque_;
   std::vector<char> link_encoder_;  // per tracked joint: flexible and a link encoder configured
-  std::int64_t last_write_ns_ = 0;
+  std::int64_t last_write_ns_ = 0;  ///< real_time: the plant's clock (how far it has been stepped)
   std::uint64_t catch_up_steps_ = 0;
   bool active_ = false;
   bool configured_ = false;

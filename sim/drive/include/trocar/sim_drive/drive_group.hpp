@@ -20,8 +20,13 @@ namespace trocar::sim_drive {
 
 class DriveGroup {
  public:
-  /// Bound on the plant periods one SYNC catches up (as the sim backend's real_time mode).
-  static constexpr int kMaxCatchUpPeriods = 20;
+  /// Bound on the plant periods one SYNC catches up before the drives answer it. A longer gap
+  /// is a stall of the emulator's own host (in the HIL the master and the emulator share one
+  /// guest, and a host that deschedules the guest freezes both): catching up 20 periods cost
+  /// 24 ms of stepping under TCG before the TPDOs went out, so the master saw 7 cycles of stale
+  /// feedback after the stall, the emulator's artefact, not the bus's. The periods beyond are
+  /// dropped (the plant froze with its host) and counted in dropped_periods().
+  static constexpr int kMaxCatchUpPeriods = 4;
 
   /// `arm`: shared physics, or null (each drive gets its own InertiaFrictionJoint).
   explicit DriveGroup(std::unique_ptr<PlantArm> arm = nullptr) : arm_(std::move(arm)) {}
@@ -41,6 +46,8 @@ class DriveGroup {
   [[nodiscard]] PlantArm* arm() noexcept { return arm_.get(); }
   /// Plant periods stepped beyond one per SYNC, to follow the wall clock across late SYNCs.
   [[nodiscard]] std::uint64_t catch_up_steps() const noexcept { return catch_up_steps_; }
+  /// Elapsed plant periods not stepped because a gap exceeded kMaxCatchUpPeriods.
+  [[nodiscard]] std::uint64_t dropped_periods() const noexcept { return dropped_periods_; }
 
  private:
   std::unique_ptr<PlantArm> arm_;
@@ -48,6 +55,7 @@ class DriveGroup {
   Nanos last_free_step_{0};
   bool stepped_ = false;  ///< last_free_step_ holds a step's time
   std::uint64_t catch_up_steps_ = 0;
+  std::uint64_t dropped_periods_ = 0;
 };
 
 }  // namespace trocar::sim_drive
