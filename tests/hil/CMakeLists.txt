@@ -58,5 +58,5 @@ add_test(NAME hil_daemon_vcan_qemu
     --bin ${TROCAR_CANDUMP}
     --bin ${TROCAR_CANSEND}
     --file ${CMAKE_CURRENT_SOURCE_DIR}/trocard-canopen-hil.yaml
-    --run "TROCAR_REQUIRE_VCAN=1 TROCAR_HIL_CONFIG=/data/trocard-canopen-hil.yaml TROCAR_DRIVE_EMULATOR=/bin/trocar-sim-drive TROCAR_CANDUMP=/bin/candump TROCAR_CANSEND=/bin/cansend TROCAR_TROCARD=/bin/trocard TROCAR_TROCARCTL=/bin/trocarctl hil_daemon_test --gtest_color=no --gtest_filter=HilDaemonTest.*")
+    --run "TROCAR_REQUIRE_VCAN=1 TROCAR_HIL_CONFIG=/data/trocard-canopen-hil.yaml TROCAR_DRIVE_EMULATOR=/bin/trocar-sim-drive TROCAR_CANDUMP=/bin/candump TROCAR_CANSEND=/bin/cansend TROCAR_TROCARD=/bin/trocard TROCAR_TROCARCTL=/bin/trocarctl hil_daemon_test --gtest_color=no --gtest_filter=HilDaemonTest.*:Shipped/HilTrocardFaultTest.*")
 set_tests_properties(hil_daemon_vcan_qemu PROPERTIES TIMEOUT 450 LABELS "hil;qemu" RUN_SERIAL TRUE)

@@ -1249,74 +1249,115 @@ TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelay
   expect_stale_fault(later, max_age + 1 + 3U, delay_cycles + 2U);
 }
 
-TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOverDds) {
-  // The shipped executables end to end: build/bin/trocard on the canopen backend (the HIL config
-  // with DDS on, the built-in loopback-only Cyclone config on the guest's lo), driven by
-  // build/bin/trocarctl over DDS, the drives emulated on vcan0.
-  const char* trocard = std::getenv("TROCAR_TROCARD");
-  const char* trocarctl = std::getenv("TROCAR_TROCARCTL");
-  std::string yaml = read_file(config_path());
-  const std::string off = "dds:\n  enabled: false";
-  ASSERT_NE(yaml.find(off), std::string::npos) << "the HIL config no longer says " << off;
-  yaml.replace(yaml.find(off), off.size(), "dds:\n  enabled: true\n  domain_id: 7");
-  const char* config = "/tmp/trocard-hil-dds.yaml";
-  {
-    std::ofstream out(config);
-    out << yaml;
-  }
-  const char* daemon_log = "/tmp/trocar-hil-trocard.log";
-  pid_t daemon =
-      spawn({trocard != nullptr ? trocard : "trocard", "--config", config}, daemon_log, daemon_log);
-  ASSERT_GT(daemon, 0) << "cannot start trocard";
-  // A failed assertion below must not leave trocard running into the next case: a second master
-  // on the bus (it would see the next emulator's drives boot and configure them).
-  struct Reaper {
-    pid_t& pid;
-    ~Reaper() {
-      if (pid > 0 && ::waitpid(pid, nullptr, WNOHANG) == 0) stop_process(pid, SIGKILL);
+/// The shipped executables: build/bin/trocard on the canopen backend (the HIL config with DDS on,
+/// the built-in loopback-only Cyclone config on the guest's lo), driven by build/bin/trocarctl
+/// over DDS. Non-copyable; a trocard still running when it goes (a failed assertion) is killed,
+/// never left into the next case: a second master on the bus would configure the next
+/// emulator's drives.
+class ShippedTrocard {
+ public:
+  static constexpr const char* kLog = "/tmp/trocar-hil-trocard.log";
+
+  /// Writes the DDS-on config and starts trocard; error() says why it could not.
+  ShippedTrocard() {
+    std::string yaml = read_file(config_path());
+    const std::string off = "dds:\n  enabled: false";
+    if (yaml.find(off) == std::string::npos) {
+      error_ = "the HIL config no longer says " + off;
+      return;
     }
-  } reaper{daemon};
-  const std::string ctl = trocarctl != nullptr ? trocarctl : "trocarctl";
-  const auto run_ctl = [&](std::vector<std::string> args, const char* log) {
-    std::vector<std::string> cmd = {ctl, "--arm", "hil0", "--domain", "7", "--timeout", "20"};
+    yaml.replace(yaml.find(off), off.size(), "dds:\n  enabled: true\n  domain_id: 7");
+    const char* config = "/tmp/trocard-hil-dds.yaml";
+    {
+      std::ofstream out(config);
+      out << yaml;
+    }
+    const char* trocard = std::getenv("TROCAR_TROCARD");
+    pid_ = spawn({trocard != nullptr ? trocard : "trocard", "--config", config}, kLog, kLog);
+    if (pid_ <= 0) error_ = "cannot start trocard";
+  }
+  ~ShippedTrocard() {
+    if (pid_ > 0 && ::waitpid(pid_, nullptr, WNOHANG) == 0) stop_process(pid_, SIGKILL);
+  }
+  ShippedTrocard(const ShippedTrocard&) = delete;
+  ShippedTrocard& operator=(const ShippedTrocard&) = delete;
+
+  [[nodiscard]] const std::string& error() const noexcept { return error_; }
+  [[nodiscard]] static std::string log() { return read_file(kLog); }
+
+  /// trocarctl `args` for arm hil0 on domain 7, its output in `out`: its exit code.
+  int ctl(const std::vector<std::string>& args, const char* out) const {
+    const char* trocarctl = std::getenv("TROCAR_TROCARCTL");
+    std::vector<std::string> cmd = {trocarctl != nullptr ? trocarctl : "trocarctl",
+                                    "--arm",
+                                    "hil0",
+                                    "--domain",
+                                    "7",
+                                    "--timeout",
+                                    "20"};
     cmd.insert(cmd.end(), args.begin(), args.end());
-    return run_to_end(cmd, log, 60.0);
-  };
-  // Enable; refused (exit 4) while the drives' first feedback is not steady yet: retry. A guest
-  // stall before it can latch a communication fault (stale TPDOs) with torque off: reset it.
-  int enable = -1;
-  for (int i = 0; i < 20 && enable != 0; ++i) {
-    enable = run_ctl({"enable"}, "/tmp/trocar-hil-enable.log");
-    if (enable != 0 &&
-        read_file("/tmp/trocar-hil-enable.log").find("drive_fault") != std::string::npos) {
-      std::printf("HIL trocard: enable refused for a drive fault before any torque: reset\n");
-      static_cast<void>(run_ctl({"reset"}, "/tmp/trocar-hil-reset.log"));
-    }
-    if (enable != 0) std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    return run_to_end(cmd, out, 60.0);
   }
-  ASSERT_EQ(enable, 0) << read_file("/tmp/trocar-hil-enable.log") << read_file(daemon_log);
-  const int send = run_ctl({"send", "--reference", "sawtooth", "--smoothed", "--duration", "4",
-                            "--joints", "joint_10,joint_11", "--wait"},
-                           "/tmp/trocar-hil-send.log");
+
+  /// `trocarctl enable`, retried: refused (exit 4) while the drives' first feedback is not steady
+  /// yet; a guest stall before it can latch a communication fault with torque off: reset it.
+  /// @return the last exit code (0: enabled), its output in kEnableLog.
+  int enable() const {
+    int code = -1;
+    for (int i = 0; i < 20 && code != 0; ++i) {
+      code = ctl({"enable"}, kEnableLog);
+      if (code != 0 && read_file(kEnableLog).find("drive_fault") != std::string::npos) {
+        std::printf("HIL trocard: enable refused for a drive fault before any torque: reset\n");
+        static_cast<void>(ctl({"reset"}, "/tmp/trocar-hil-reset.log"));
+      }
+      if (code != 0) std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    }
+    return code;
+  }
+
+  /// SIGTERM, then waits up to 10 s. @return trocard's exit code, -1 if it did not exit in time
+  /// or was killed by a signal.
+  int terminate() {
+    if (pid_ <= 0 || ::kill(pid_, SIGTERM) != 0) return -1;
+    int wstatus = 0;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (::waitpid(pid_, &wstatus, WNOHANG) != pid_) {
+      if (std::chrono::steady_clock::now() > until) return -1;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    pid_ = 0;
+    return WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
+  }
+
+  static constexpr const char* kEnableLog = "/tmp/trocar-hil-enable.log";
+
+ private:
+  pid_t pid_ = 0;
+  std::string error_;
+};
+
+TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOverDds) {
+  // The shipped executables end to end, the drives emulated on vcan0.
+  ShippedTrocard trocard;
+  ASSERT_EQ(trocard.error(), "");
+  const int enable = trocard.enable();
+  ASSERT_EQ(enable, 0) << read_file(ShippedTrocard::kEnableLog) << ShippedTrocard::log();
+  const int send = trocard.ctl({"send", "--reference", "sawtooth", "--smoothed", "--duration", "4",
+                                "--joints", "joint_10,joint_11", "--wait"},
+                               "/tmp/trocar-hil-send.log");
   const std::string send_out = read_file("/tmp/trocar-hil-send.log");
-  EXPECT_EQ(send, 0) << send_out << read_file(daemon_log);
+  EXPECT_EQ(send, 0) << send_out << ShippedTrocard::log();
   EXPECT_NE(send_out.find("succeeded"), std::string::npos) << send_out;
-  const int status = run_ctl({"status"}, "/tmp/trocar-hil-status.log");
+  const int status = trocard.ctl({"status"}, "/tmp/trocar-hil-status.log");
   const std::string status_out = read_file("/tmp/trocar-hil-status.log");
   EXPECT_EQ(status, 0) << status_out;
   EXPECT_NE(status_out.find("enabled"), std::string::npos) << status_out;
-  ASSERT_EQ(::kill(daemon, SIGTERM), 0);
-  int wstatus = 0;
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (::waitpid(daemon, &wstatus, WNOHANG) != daemon) {
-    ASSERT_LT(std::chrono::steady_clock::now(), until) << "trocard ignored SIGTERM";
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << read_file(daemon_log);
+  const int exit_code = trocard.terminate();
+  EXPECT_EQ(exit_code, 0) << ShippedTrocard::log();
   std::printf(
       "HIL trocard: enable -> %d, send (4 s sawtooth) -> %d, status -> %d, SIGTERM -> exit "
       "%d\n%s",
-      enable, send, status, WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1, send_out.c_str());
+      enable, send, status, exit_code, send_out.c_str());
   const std::vector<WireFrame> wire = finish();
   // On the wire: the boot (NMT start to both nodes), the enable sequence and the controlled stop.
   bool nmt_start = false;
@@ -1334,6 +1375,94 @@ TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOver
             (std::vector<std::uint16_t>{0x00, 0x06, 0x07, 0x0F}));
   EXPECT_EQ(controlwords.back(), 0x00);
 }
+
+/// A fault of the HIL matrix on the shipped trocard: what the emulator is told, what
+/// `trocarctl status` must then name, and the master's reaction on the wire: the other drive
+/// disabled within `budget` SYNCs of the emulator taking the command (at least `at_least`).
+struct TrocardFaultRow {
+  const char* name;
+  const char* inject;
+  const char* code;   ///< in `trocarctl status`: the fault's name or its drive error code
+  const char* joint;  ///< the joint the fault names
+  std::uint8_t other_node;
+  int at_least;
+  int budget;
+};
+
+// Budgets in SYNCs (4 ms) from the emulator taking the command: the next SYNC's frames carry it,
+// the next read latches the fault and that cycle's write disables (2), + 3 for an emulator that
+// a loaded guest runs a SYNC or two late (measured: 3 beside a CPU hog), as the in-process rows'
+// budget of 5 cycles. Drive
+// heartbeat: the consumer timeout (100 ms = 25 SYNCs) after the last heartbeat, which came up to
+// 5 SYNCs (20 ms) before the command, + 10 of slack as in the in-process case. Stale TPDOs: the
+// 7th cycle without one trips (max_feedback_age_cycles 6), + 3; at least 5 (a SYNC sent just
+// before the emulator took the command is the first one it drops, and is not counted).
+const TrocardFaultRow kTrocardFaultRows[] = {
+    {"emcy", "fault 11 0x2310", "0x2310", "joint_11", kNode10, 0, 5},
+    {"drive_heartbeat_lost", "heartbeat 10 off", "0x8130", "joint_10", kNode11, 25 - 5 - 2,
+     25 + 10},
+    {"bus_off", "error-frame busoff", "0x8140", "joint_10", kNode11, 0, 5},
+    {"stale_tpdos", "drop-tpdos 10 20", "stale_feedback", "joint_10", kNode11, 5, 7 + 3},
+    {"encoder_jump", "jump 10 2.0", "hard_limit", "joint_10", kNode11, 0, 5},
+};
+
+/// SYNCs on the wire after `t0` (CLOCK_REALTIME s) up to the first RPDO1 to `node` whose
+/// controlword turns its power stage off; -1 if none.
+int syncs_until_disable(const std::vector<WireFrame>& wire, double t0, std::uint8_t node) {
+  int syncs = 0;
+  for (const WireFrame& f : wire) {
+    if (f.t <= t0) continue;
+    if (f.id == 0x080 && f.data.empty()) ++syncs;
+    if (f.id == 0x200U + node && f.data.size() >= 2 && (f.u16(0) == 0x00 || f.u16(0) == 0x02)) {
+      return syncs;
+    }
+  }
+  return -1;
+}
+
+class HilTrocardFaultTest : public HilDaemonTest,
+                            public ::testing::WithParamInterface<TrocardFaultRow> {};
+
+// Each fault of the in-process matrix on what ships: trocard enabled by trocarctl over DDS,
+// holding; the fault through the emulator's FIFO; `trocarctl status` polled until it names the
+// fault; SIGTERM → exit 0. Judged on the wire in SYNCs, never in wall-clock time.
+TEST_P(HilTrocardFaultTest, ReportsTheFaultOverDdsAndDisablesTheOtherDriveWithinBudget) {
+  const TrocardFaultRow& row = GetParam();
+  ShippedTrocard trocard;
+  ASSERT_EQ(trocard.error(), "");
+  ASSERT_EQ(trocard.enable(), 0) << read_file(ShippedTrocard::kEnableLog) << ShippedTrocard::log();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // enabled, holding
+  const std::int64_t taken_ns = control(row.inject);
+  ASSERT_GT(taken_ns, 0) << "the emulator did not take '" << row.inject << "'";
+  // The emulator's CLOCK_MONOTONIC instant on candump's CLOCK_REALTIME axis (one guest, one
+  // kernel: the offset is the same for both processes).
+  const double taken_wall = wall_now() - static_cast<double>(rt::monotonic_ns() - taken_ns) * 1e-9;
+  std::string status_out;
+  bool reported = false;
+  for (int i = 0; i < 50 && !reported; ++i) {
+    static_cast<void>(trocard.ctl({"status"}, "/tmp/trocar-hil-status.log"));
+    status_out = read_file("/tmp/trocar-hil-status.log");
+    reported = status_out.find(row.code) != std::string::npos;
+    if (!reported) std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  EXPECT_TRUE(reported) << status_out << ShippedTrocard::log();
+  EXPECT_NE(status_out.find("fault"), std::string::npos) << status_out;
+  EXPECT_NE(status_out.find(row.joint), std::string::npos) << status_out;
+  EXPECT_EQ(trocard.terminate(), 0) << ShippedTrocard::log();
+  const std::vector<WireFrame> wire = finish();
+  const int syncs = syncs_until_disable(wire, taken_wall, row.other_node);
+  std::printf(
+      "HIL trocard %s: '%s' taken; node %u disabled by trocard %d SYNCs later (budget %d..%d); "
+      "status:\n%s",
+      row.name, row.inject, row.other_node, syncs, row.at_least, row.budget, status_out.c_str());
+  EXPECT_GE(syncs, row.at_least);
+  EXPECT_LE(syncs, row.budget);
+}
+
+INSTANTIATE_TEST_SUITE_P(Shipped, HilTrocardFaultTest, ::testing::ValuesIn(kTrocardFaultRows),
+                         [](const ::testing::TestParamInfo<TrocardFaultRow>& row_info) {
+                           return std::string(row_info.param.name);
+                         });
 
 TEST_F(HilDaemonTest, SigkilledDaemonLeavesTheDrivesToQuickStopOnMasterHeartbeatLoss) {
   // The daemon in its own process, tracking the sawtooth; killed with SIGKILL while tracking.
