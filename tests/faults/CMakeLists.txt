@@ -4,7 +4,7 @@
 # figures in control cycles, the fault code as a separate DDS reader receives it, and that the
 # trajectory got exactly one outcome and every command a reply. docs/SAFETY.md has the table.
 set(TROCAR_FAULTS_LOOPBACK_CONFIG ${PROJECT_SOURCE_DIR}/tools/config/cyclonedds-loopback.xml)
-trocar_add_executable(fault_matrix_test SOURCES fault_matrix_test.cpp
+trocar_add_executable(fault_matrix_test SOURCES fault_matrix_test.cpp stall_hold_test.cpp
   DEPS trocar::app trocar::runtime trocar::test_loop_faults trocar::bridge trocar::dds trocar::sim_bus trocar::plant
        GTest::gtest GTest::gtest_main)
 target_compile_definitions(fault_matrix_test PRIVATE

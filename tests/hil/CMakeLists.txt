@@ -29,7 +29,8 @@ set_tests_properties(hil_canopen_vcan_qemu PROPERTIES TIMEOUT 300 LABELS "hil;qe
 # backend and needs no CAN (CTest hil_daemon_sim_reference, on the host).
 # Build: cmake --build . --target hil_daemon_test trocar-sim-drive
 trocar_add_executable(hil_daemon_test SOURCES hil_daemon_test.cpp
-  DEPS trocar::app trocar::scenario trocar::canopen GTest::gtest GTest::gtest_main)
+  DEPS trocar::app trocar::scenario trocar::canopen trocar::test_loop_faults GTest::gtest
+       GTest::gtest_main)
 target_compile_definitions(hil_daemon_test PRIVATE
   TROCAR_HIL_CONFIG_DEFAULT="${CMAKE_CURRENT_SOURCE_DIR}/trocard-canopen-hil.yaml"
   TROCAR_CART_CONFIG_EXAMPLE="${PROJECT_SOURCE_DIR}/drivers/canopen/config/trocard-can0.example.yaml")

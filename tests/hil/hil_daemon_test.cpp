@@ -48,6 +48,8 @@
 #include "trocar/rt/clock.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/scenario/paper_run.hpp"
+#include "trocar/testing/loop_faults.hpp"
+#include "trocar/testing/stall_hold_client.hpp"
 
 extern char** environ;
 
@@ -1392,17 +1394,17 @@ struct TrocardFaultRow {
 // Budgets in SYNCs (4 ms) from the emulator taking the command: the next SYNC's frames carry it,
 // the next read latches the fault and that cycle's write disables (2), + 3 for an emulator that
 // a loaded guest runs a SYNC or two late (measured: 3 beside a CPU hog), as the in-process rows'
-// budget of 5 cycles. Drive
-// heartbeat: the consumer timeout (100 ms = 25 SYNCs) after the last heartbeat, which came up to
-// 5 SYNCs (20 ms) before the command, + 10 of slack as in the in-process case. Stale TPDOs: the
-// 7th cycle without one trips (max_feedback_age_cycles 6), + 3; at least 5 (a SYNC sent just
-// before the emulator took the command is the first one it drops, and is not counted).
+// budget of 5 cycles. Drive heartbeat: the consumer timeout (100 ms = 25 SYNCs) after the last
+// heartbeat, which came up to 5 SYNCs (20 ms) before the command, + 10 of slack as in the
+// in-process case; at least 10 (a master that faulted on the first missing heartbeat would be
+// at 5 at most). Stale TPDOs: the 7th cycle without one trips (max_feedback_age_cycles 6), + 3;
+// no lower bound: TPDOs an emulator answered late before the command count towards the age
+// (measured: 4 beside a CPU hog); the exact count is the unit tests' (canopen_bus_test).
 const TrocardFaultRow kTrocardFaultRows[] = {
     {"emcy", "fault 11 0x2310", "0x2310", "joint_11", kNode10, 0, 5},
-    {"drive_heartbeat_lost", "heartbeat 10 off", "0x8130", "joint_10", kNode11, 25 - 5 - 2,
-     25 + 10},
+    {"drive_heartbeat_lost", "heartbeat 10 off", "0x8130", "joint_10", kNode11, 10, 25 + 10},
     {"bus_off", "error-frame busoff", "0x8140", "joint_10", kNode11, 0, 5},
-    {"stale_tpdos", "drop-tpdos 10 20", "stale_feedback", "joint_10", kNode11, 5, 7 + 3},
+    {"stale_tpdos", "drop-tpdos 10 20", "stale_feedback", "joint_10", kNode11, 0, 7 + 3},
     {"encoder_jump", "jump 10 2.0", "hard_limit", "joint_10", kNode11, 0, 5},
 };
 
@@ -1463,6 +1465,48 @@ INSTANTIATE_TEST_SUITE_P(Shipped, HilTrocardFaultTest, ::testing::ValuesIn(kTroc
                          [](const ::testing::TestParamInfo<TrocardFaultRow>& row_info) {
                            return std::string(row_info.param.name);
                          });
+
+// A holding arm across a 1 s stall of the master's control loop (the RT thread sleeps once,
+// runtime::FaultInjector): no SYNC, no RPDO and no master heartbeat for 1 s. The drives protect
+// themselves (master heartbeat lost: quick stop by 0x6007, EMCY 0x8130, then the holding brake),
+// the arm stays within its goal tolerance, and the master, once it runs again, finds its drives
+// stopped and latches the fault.
+TEST_F(HilDaemonTest, AHoldingArmStaysWithinItsToleranceAcrossAOneSecondStallOfTheMaster) {
+  const auto svc = app::make_service(config_);
+  testing::LoopFaults faults;
+  svc->loop().set_fault_injector(&faults);
+  // 4 ms ticks: hold 100 (0.4 s) enabled, then watch 250 after the stall.
+  testing::StallHoldClient client(faults, 1000, 100, 250);
+  svc->add_client(&client);
+  runtime::ServiceOptions opt;
+  opt.hold_timeout_s = 1.0;
+  static_cast<void>(svc->run(opt));
+  const std::vector<WireFrame> wire = finish();
+  ASSERT_EQ(client.error, "");
+  const double tolerance = config_.trajectory.joints[0].goal_tolerance;
+  // The drives' own reaction on the wire: EMCY 0x8130 (master heartbeat lost) from each node.
+  int emcy_nodes = 0;
+  for (const std::uint8_t node : {kNode10, kNode11}) {
+    for (const WireFrame& w : wire) {
+      if (w.id == 0x080U + node && w.data.size() == 8 && w.u16(0) == 0x8130) {
+        ++emcy_nodes;
+        break;
+      }
+    }
+  }
+  std::printf(
+      "HIL stall hold: gap %.1f ms; overruns %llu -> %llu; max drift %.2e rad (joint %d, "
+      "tolerance %.2e); EMCY 0x8130 from %d of 2 nodes; state after: %s %s\n",
+      static_cast<double>(client.max_gap_ns) * 1e-6,
+      static_cast<unsigned long long>(client.overruns_before),
+      static_cast<unsigned long long>(client.overruns_after), client.max_drift, client.drift_joint,
+      tolerance, emcy_nodes, safety::to_string(client.state_after), client.fault_text.c_str());
+  EXPECT_GE(client.max_gap_ns, 1'000'000'000) << "the master did not stall for 1 s";
+  EXPECT_GE(client.overruns_after, client.overruns_before + 1);
+  EXPECT_LT(client.max_drift, tolerance);
+  EXPECT_EQ(emcy_nodes, 2);
+  EXPECT_EQ(client.state_after, safety::State::kFault);
+}
 
 TEST_F(HilDaemonTest, SigkilledDaemonLeavesTheDrivesToQuickStopOnMasterHeartbeatLoss) {
   // The daemon in its own process, tracking the sawtooth; killed with SIGKILL while tracking.

@@ -1,7 +1,7 @@
 # The control loop's fault injector (runtime::FaultInjector) for the fault matrix, the soak and
 # the watchdog test, and trocard built with it: `trocard-fault-hooks` is the shipped main.cpp plus
 # hidden --test-stall-* options. The shipped trocard installs no injector and has no such option.
-trocar_add_library(test_loop_faults SOURCES src/loop_faults.cpp
+trocar_add_library(test_loop_faults SOURCES src/loop_faults.cpp src/stall_hold_client.cpp
   PUBLIC_DEPS trocar::runtime
   PRIVATE_DEPS trocar::test_control_access)
 
