@@ -9,7 +9,6 @@
 
 #include "trocar/app/daemon_config.hpp"
 #include "trocar/runtime/service.hpp"
-#include "trocar/testing/loop_faults.hpp"
 #include "trocar/testing/stall_hold_client.hpp"
 
 namespace trocar {
@@ -26,21 +25,13 @@ TEST(StallHoldTest, AHoldingArmStaysWithinItsToleranceAcrossAOneSecondStallOfThe
   ASSERT_TRUE(c.sim.real_time) << "the shipped sim config follows the wall clock";
   const double tolerance = c.trajectory.joints[0].goal_tolerance;
   const auto svc = app::make_service(c);
-  testing::LoopFaults faults;
-  svc->loop().set_fault_injector(&faults);
-  testing::StallHoldClient client(faults, 1000, 500, 500);
-  svc->add_client(&client);
+  testing::StallHoldClient client(1000, 500, 500);
+  client.install(*svc);
   runtime::ServiceOptions opt;
   opt.duration_s = 40.0;
   EXPECT_EQ(svc->run(opt), 0);
   ASSERT_EQ(client.error, "");
-  std::printf(
-      "stall hold (sim): gap %.1f ms; overruns %llu -> %llu; max drift %.2e rad (joint %d, "
-      "tolerance %.2e); state after: %s %s\n",
-      static_cast<double>(client.max_gap_ns) * 1e-6,
-      static_cast<unsigned long long>(client.overruns_before),
-      static_cast<unsigned long long>(client.overruns_after), client.max_drift, client.drift_joint,
-      tolerance, safety::to_string(client.state_after), client.fault_text.c_str());
+  std::printf("stall hold (sim): %s\n", client.summary(tolerance).c_str());
   EXPECT_GE(client.max_gap_ns, 1'000'000'000) << "the loop did not stall for 1 s";
   EXPECT_GE(client.overruns_after, client.overruns_before + 1);
   EXPECT_LT(client.max_drift, tolerance);

@@ -48,7 +48,6 @@
 #include "trocar/rt/clock.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/scenario/paper_run.hpp"
-#include "trocar/testing/loop_faults.hpp"
 #include "trocar/testing/stall_hold_client.hpp"
 
 extern char** environ;
@@ -669,6 +668,37 @@ class HilDaemonTest : public ::testing::Test {
     return client;
   }
 
+  /// Runs a tolerated injection on node 10 (its TPDOs dropped or late, within the feedback age)
+  /// up to 3 times. Such a case judges the master only if the drive really answered as told: a
+  /// run in which node 10's TPDOs stop on the wire (candump's kernel timestamps) for longer than
+  /// the feedback age allows, because the emulator itself stalled in the guest, says nothing of
+  /// the master; it is printed and repeated. The verdict is the first run whose premise held;
+  /// after 3 runs without one, the last, with the premise's failure in its error.
+  FaultClient run_tolerated(const char* name, const Injection& inject, std::uint64_t watch) {
+    const double age_ms = config_.safety.max_feedback_age_cycles * config_.period_s * 1e3;
+    for (int attempt = 1;; ++attempt) {
+      FaultClient client = run_fault(name, inject, watch);
+      const double end =
+          client.inject_wall + static_cast<double>(watch) * config_.period_s * 1e3 * 1e-3;
+      double last = 0.0;
+      double gap = 0.0;
+      for (const WireFrame& w : parse_candump(read_file(kCandumpLog))) {
+        if (w.t < client.inject_wall || w.t > end || w.id != 0x180U + kNode10) continue;
+        if (last > 0.0) gap = std::max(gap, w.t - last);
+        last = w.t;
+      }
+      if (gap * 1e3 < age_ms) return client;
+      std::printf(
+          "HIL %s: node 10's TPDOs stopped %.1f ms on the wire (the feedback age allows %.1f): "
+          "the emulator stalled, run %d says nothing of the master%s\n",
+          name, gap * 1e3, age_ms, attempt, attempt < 3 ? "; again" : "");
+      if (attempt == 3) {
+        client.error = "the emulator never answered as told in 3 runs: too slow to judge";
+        return client;
+      }
+    }
+  }
+
   /// Runs a recovery scenario (RecoveryClient) and prints its figures.
   std::unique_ptr<RecoveryClient> run_recovery(const char* name, Injection inject,
                                                std::function<void()> remove) {
@@ -1215,7 +1245,7 @@ void expect_stale_fault(const FaultClient& c, std::uint64_t budget,
 }
 
 TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFault) {
-  const FaultClient once = run_fault(
+  const FaultClient once = run_tolerated(
       "1 SYNC of TPDOs dropped", [] { return control("drop-tpdos 10 1"); }, 200);
   expect_tolerated(once);
   const std::uint32_t max_age = config_.safety.max_feedback_age_cycles;
@@ -1235,7 +1265,7 @@ TEST_F(HilDaemonTest, OneDroppedTpdoIsToleratedButConsecutiveDropsFault) {
 TEST_F(HilDaemonTest, TpdosDelayedWithinTheFeedbackAgeAreToleratedButLongerDelaysFault) {
   // Node 10 answers each SYNC 6 ms (1.5 periods) late: its feedback is read one cycle later
   // than usual, an age of 1-2 cycles, within max_feedback_age_cycles: tolerated.
-  const FaultClient late = run_fault(
+  const FaultClient late = run_tolerated(
       "TPDOs 6 ms late", [] { return control("delay-tpdos 10 6"); }, 200);
   control("delay-tpdos 10 0");
   expect_tolerated(late);
@@ -1473,11 +1503,9 @@ INSTANTIATE_TEST_SUITE_P(Shipped, HilTrocardFaultTest, ::testing::ValuesIn(kTroc
 // stopped and latches the fault.
 TEST_F(HilDaemonTest, AHoldingArmStaysWithinItsToleranceAcrossAOneSecondStallOfTheMaster) {
   const auto svc = app::make_service(config_);
-  testing::LoopFaults faults;
-  svc->loop().set_fault_injector(&faults);
   // 4 ms ticks: hold 100 (0.4 s) enabled, then watch 250 after the stall.
-  testing::StallHoldClient client(faults, 1000, 100, 250);
-  svc->add_client(&client);
+  testing::StallHoldClient client(1000, 100, 250);
+  client.install(*svc);
   runtime::ServiceOptions opt;
   opt.hold_timeout_s = 1.0;
   static_cast<void>(svc->run(opt));
@@ -1494,13 +1522,8 @@ TEST_F(HilDaemonTest, AHoldingArmStaysWithinItsToleranceAcrossAOneSecondStallOfT
       }
     }
   }
-  std::printf(
-      "HIL stall hold: gap %.1f ms; overruns %llu -> %llu; max drift %.2e rad (joint %d, "
-      "tolerance %.2e); EMCY 0x8130 from %d of 2 nodes; state after: %s %s\n",
-      static_cast<double>(client.max_gap_ns) * 1e-6,
-      static_cast<unsigned long long>(client.overruns_before),
-      static_cast<unsigned long long>(client.overruns_after), client.max_drift, client.drift_joint,
-      tolerance, emcy_nodes, safety::to_string(client.state_after), client.fault_text.c_str());
+  std::printf("HIL stall hold: %s; EMCY 0x8130 from %d of 2 nodes\n",
+              client.summary(tolerance).c_str(), emcy_nodes);
   EXPECT_GE(client.max_gap_ns, 1'000'000'000) << "the master did not stall for 1 s";
   EXPECT_GE(client.overruns_after, client.overruns_before + 1);
   EXPECT_LT(client.max_drift, tolerance);

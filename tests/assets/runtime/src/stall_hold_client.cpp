@@ -2,11 +2,29 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "trocar/hal/joint_bus.hpp"
 #include "trocar/rt/clock.hpp"
 
 namespace trocar::testing {
+
+void StallHoldClient::install(runtime::Service& service) {
+  service.loop().set_fault_injector(&faults_);
+  service.add_client(this);
+}
+
+std::string StallHoldClient::summary(double tolerance) const {
+  char line[320];
+  std::snprintf(line, sizeof line,
+                "gap %.1f ms; overruns %llu -> %llu; max drift %.2e rad (joint %d, tolerance "
+                "%.2e); state after: %s %s",
+                static_cast<double>(max_gap_ns) * 1e-6,
+                static_cast<unsigned long long>(overruns_before),
+                static_cast<unsigned long long>(overruns_after), max_drift, drift_joint, tolerance,
+                safety::to_string(state_after), fault_text.c_str());
+  return line;
+}
 
 void StallHoldClient::on_start(runtime::ControlLoop& /*loop*/) {
   deadline_ns_ = rt::monotonic_ns() + 30'000'000'000;

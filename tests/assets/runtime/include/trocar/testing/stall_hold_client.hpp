@@ -15,15 +15,22 @@
 namespace trocar::testing {
 
 /// Enables the arm once every drive reports a steady state, holds for `hold_ticks` ticks with
-/// every drive enabled, then makes the RT thread sleep once for `stall_ms` (LoopFaults) and
-/// watches `watch_ticks` more ticks. It measures how far each joint moved from where it held
+/// every drive enabled, then makes the RT thread sleep once for `stall_ms` (its own LoopFaults)
+/// and watches `watch_ticks` more ticks. It measures how far each joint moved from where it held
 /// just before the stall, whatever the arm did meanwhile (rode through, or was stopped by its
 /// drives and the supervisor).
 class StallHoldClient final : public runtime::ServiceClient {
  public:
-  StallHoldClient(LoopFaults& faults, std::int64_t stall_ms, std::uint64_t hold_ticks,
-                  std::uint64_t watch_ticks)
-      : faults_(faults), stall_ms_(stall_ms), hold_ticks_(hold_ticks), watch_ticks_(watch_ticks) {}
+  StallHoldClient(std::int64_t stall_ms, std::uint64_t hold_ticks, std::uint64_t watch_ticks)
+      : stall_ms_(stall_ms), hold_ticks_(hold_ticks), watch_ticks_(watch_ticks) {}
+  StallHoldClient(const StallHoldClient&) = delete;
+  StallHoldClient& operator=(const StallHoldClient&) = delete;
+
+  /// Installs this client and its fault injector on `service` (before Service::run; both must
+  /// outlive the run).
+  void install(runtime::Service& service);
+  /// The figures in one line, the drift against `tolerance` [rad].
+  [[nodiscard]] std::string summary(double tolerance) const;
 
   void on_start(runtime::ControlLoop& loop) override;
   bool poll(runtime::ControlLoop& loop) override;
@@ -41,7 +48,7 @@ class StallHoldClient final : public runtime::ServiceClient {
   std::string fault_text;  ///< the latched fault after the stall, empty if none
 
  private:
-  LoopFaults& faults_;
+  LoopFaults faults_;
   std::int64_t stall_ms_;
   std::uint64_t hold_ticks_;
   std::uint64_t watch_ticks_;
