@@ -31,9 +31,10 @@
 //                            state, a boot-up, the 0x6007 reaction to NMT stop)
 //   error-frame busoff|passive   put an error frame on the bus (what a controller reports)
 // Each command is echoed on stderr ("[t] control: ..."). With --control-ack FILE, each command
-// applied also appends one line "<CLOCK_MONOTONIC ns> <command>[: error]" to FILE once it is in
-// effect: a test on the same host measures a fault's reaction from that instant, not from its
-// own write (which a loaded host may deliver periods later). State changes are logged on stderr;
+// also appends one line "<CLOCK_MONOTONIC ns> <command>[: error]" to FILE once applied, the
+// instant being when it was taken (just before it was applied): a test on the same host measures
+// a fault's reaction from that instant, not from its own write (which a loaded host may deliver
+// periods later). State changes are logged on stderr;
 // the exit summary on stdout ("node 1: ... quick_stops=1 master_heartbeat_losses=1") is parsed by
 // the HIL tests.
 
@@ -409,9 +410,12 @@ int main(int argc, char** argv) {
       }
       if (control) {
         for (const std::string& line : control->lines()) {
-          const std::string error = apply_control(line, group, bus, clock());
+          // Stamped before it is applied: nothing it causes (an EMCY, an error frame) can reach
+          // the master before the instant the acknowledgement names.
+          const auto taken = clock();
+          const std::string error = apply_control(line, group, bus, taken);
           if (ack) {
-            std::fprintf(ack.get(), "%lld %s%s%s\n", static_cast<long long>(clock().count()),
+            std::fprintf(ack.get(), "%lld %s%s%s\n", static_cast<long long>(taken.count()),
                          trocar::text::printable(line).c_str(), error.empty() ? "" : ": ",
                          trocar::text::printable(error).c_str());
             std::fflush(ack.get());
