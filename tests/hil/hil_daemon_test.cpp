@@ -669,11 +669,11 @@ class HilDaemonTest : public ::testing::Test {
   }
 
   /// Runs a tolerated injection on node 10 (its TPDOs dropped or late, within the feedback age)
-  /// up to 3 times. Such a case judges the master only if the drive really answered as told: a
-  /// run in which node 10's TPDOs stop on the wire (candump's kernel timestamps) for longer than
-  /// the feedback age allows, because the emulator itself stalled in the guest, says nothing of
-  /// the master; it is printed and repeated. The verdict is the first run whose premise held;
-  /// after 3 runs without one, the last, with the premise's failure in its error.
+  /// up to 3 times. A fault judges the master only if the drive really answered as told: a run
+  /// that faulted while node 10's TPDOs had stopped on the wire (candump's kernel timestamps) for
+  /// longer than the feedback age allows, because the emulator itself stalled in the guest (seen:
+  /// 32-129 ms), says nothing of the master; it is printed and repeated. The verdict is the first
+  /// run without such a fault; after 3 runs without one, the last, with the reason in its error.
   FaultClient run_tolerated(const char* name, const Injection& inject, std::uint64_t watch) {
     const double age_ms = config_.safety.max_feedback_age_cycles * config_.period_s * 1e3;
     for (int attempt = 1;; ++attempt) {
@@ -682,16 +682,33 @@ class HilDaemonTest : public ::testing::Test {
           client.inject_wall + static_cast<double>(watch) * config_.period_s * 1e3 * 1e-3;
       double last = 0.0;
       double gap = 0.0;
-      for (const WireFrame& w : parse_candump(read_file(kCandumpLog))) {
+      double gap_at = 0.0;
+      const std::vector<WireFrame> wire = parse_candump(read_file(kCandumpLog));
+      for (const WireFrame& w : wire) {
         if (w.t < client.inject_wall || w.t > end || w.id != 0x180U + kNode10) continue;
-        if (last > 0.0) gap = std::max(gap, w.t - last);
+        if (last > 0.0 && w.t - last > gap) {
+          gap = w.t - last;
+          gap_at = last;
+        }
         last = w.t;
       }
-      if (gap * 1e3 < age_ms) return client;
+      // What the bus carried meanwhile: SYNCs without answers are the emulator's stall; no
+      // SYNCs either, the whole guest's.
+      int syncs_in_gap = 0;
+      int node11_in_gap = 0;
+      for (const WireFrame& w : wire) {
+        if (w.t <= gap_at || w.t >= gap_at + gap) continue;
+        if (w.id == 0x080 && w.data.empty()) ++syncs_in_gap;
+        if (w.id == 0x180U + kNode11) ++node11_in_gap;
+      }
+      // Tolerated is a verdict whatever the wire did; a fault is one only if the drive answered.
+      if (client.fault_tick == 0 || gap * 1e3 < age_ms) return client;
       std::printf(
-          "HIL %s: node 10's TPDOs stopped %.1f ms on the wire (the feedback age allows %.1f): "
-          "the emulator stalled, run %d says nothing of the master%s\n",
-          name, gap * 1e3, age_ms, attempt, attempt < 3 ? "; again" : "");
+          "HIL %s: node 10's TPDOs stopped %.1f ms on the wire, %.1f ms after the injection "
+          "(the feedback age allows %.1f; meanwhile %d SYNCs, %d TPDO1s of node 11): the "
+          "emulator stalled, run %d says nothing of the master%s\n",
+          name, gap * 1e3, (gap_at - client.inject_wall) * 1e3, age_ms, syncs_in_gap, node11_in_gap,
+          attempt, attempt < 3 ? "; again" : "");
       if (attempt == 3) {
         client.error = "the emulator never answered as told in 3 runs: too slow to judge";
         return client;
