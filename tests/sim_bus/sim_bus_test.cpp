@@ -95,21 +95,30 @@ TEST(SimBusTest, RealTimePlantStepsThePeriodsThatReallyElapsedAcrossLateWrites) 
                       static_cast<long>(ns % 1'000'000'000)};
     nanosleep(&ts, nullptr);
   };
+  // The bus reads the clock as a write begins; so does this test, just before each write: a
+  // write's own duration (6 ms each under ASan) falls between two such readings, not after them.
+  const std::int64_t first = rt::monotonic_ns();
   ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
   const double t0 = bus.plant().time();
-  const std::int64_t start = rt::monotonic_ns();
+  std::int64_t last = first;
   for (int k = 0; k < 40; ++k) {
     sleep_ns(period_ns * 17 / 10);
+    last = rt::monotonic_ns();
     ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
     sleep_ns(period_ns * 3 / 10);
+    last = rt::monotonic_ns();
     ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
   }
-  const double elapsed = static_cast<double>(rt::monotonic_ns() - start) * 1e-9;
-  const double stepped = bus.plant().time() - t0;
-  std::printf("80 writes over %.1f periods of wall clock: the plant stepped %.1f periods\n",
-              elapsed / period, stepped / period);
-  // Within a period and a half: the first write's rounding, the last one's.
-  EXPECT_NEAR(stepped / period, elapsed / period, 1.5);
+  // The first write stepped one period; the rest, the periods from the first write to the last.
+  const double elapsed = static_cast<double>(last - first) * 1e-9 + period;
+  // A gap beyond SimBus::kMaxCatchUpPeriods (a stalled host) is dropped, and counted.
+  const double dropped = static_cast<double>(bus.dropped_periods()) * period;
+  const double stepped = bus.plant().time() - t0 + period;
+  std::printf(
+      "80 writes over %.1f periods of wall clock: the plant stepped %.1f periods, %.0f dropped\n",
+      elapsed / period, stepped / period, dropped / period);
+  // Within a period and a half: the rounding at either end.
+  EXPECT_NEAR((stepped + dropped) / period, elapsed / period, 1.5);
 }
 
 }  // namespace

@@ -182,8 +182,10 @@ HalStatus SimBus::write(std::span<const hal::JointCommand> command) noexcept {
     if (last_write_ns_ != 0 && period_ns > 0) {
       const std::int64_t owed = (now - last_write_ns_ + period_ns / 2) / period_ns;
       steps = static_cast<int>(std::clamp<std::int64_t>(owed, 1, kMaxCatchUpPeriods));
-      // A gap beyond the cap (a stalled host) is dropped: the clock restarts at this write.
-      last_write_ns_ = owed > kMaxCatchUpPeriods ? now : last_write_ns_ + steps * period_ns;
+      // A gap beyond the cap (a stalled host): the periods beyond it are dropped, and counted;
+      // the clock moves on by all of them, so it stays on its grid.
+      if (owed > kMaxCatchUpPeriods) dropped_periods_ += static_cast<std::uint64_t>(owed - steps);
+      last_write_ns_ += std::max<std::int64_t>(owed, steps) * period_ns;
     } else {
       last_write_ns_ = now;
     }

@@ -72,6 +72,8 @@ class SimBus final : public hal::JointBus {
 
   /// Extra plant periods stepped to catch up with missed control periods (real_time only).
   [[nodiscard]] std::uint64_t catch_up_steps() const noexcept { return catch_up_steps_; }
+  /// real_time: elapsed plant periods not stepped because a gap exceeded kMaxCatchUpPeriods.
+  [[nodiscard]] std::uint64_t dropped_periods() const noexcept { return dropped_periods_; }
   /// Control period the plant was built for [s].
   [[nodiscard]] double period() const noexcept;
   /// The simulated plant (link-side truth for benchmarks and tests). Non-RT readers must not race
@@ -110,6 +112,7 @@ class SimBus final : public hal::JointBus {
   std::vector<char> link_encoder_;  // per tracked joint: flexible and a link encoder configured
   std::int64_t last_write_ns_ = 0;  ///< real_time: the plant's clock (how far it has been stepped)
   std::uint64_t catch_up_steps_ = 0;
+  std::uint64_t dropped_periods_ = 0;
   bool active_ = false;
   bool configured_ = false;
 };
