@@ -19,7 +19,7 @@
 #   TROCAR_FUZZ_ALLOW     open findings to tolerate (default: tests/fuzz/findings/OPEN)
 set -uo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
-cd "$here"
+cd "$here" || exit 2
 
 stages=("$@")
 [ ${#stages[@]} -eq 0 ] && stages=(asan tsan fuzz)
@@ -35,6 +35,8 @@ passed=0
 failed=0
 failures=()
 start_all=$(date +%s)
+details=$(mktemp /tmp/trocar-sanitize-details.XXXXXX)
+trap 'rm -f "$details"' EXIT
 
 note() { printf '\n=== sanitize: %s\n' "$*"; }
 pass() { passed=$((passed + ${2:-1})); }
@@ -90,6 +92,13 @@ run_ctest() {
   if [ "$failed_n" -gt 0 ] || [ $rc -ne 0 ]; then
     while read -r name; do fail "$stage: $name"; done < <(sed -nE 's/^[[:space:]]*[0-9]+ - ([^ ]+) .*/\1/p' "$log")
     [ "$failed_n" -gt 0 ] || fail "$stage: ctest exit $rc (see $log)"
+    # The log stays on the machine that ran it (a CI machine is gone afterwards): keep what each
+    # failure said (gtest assertions, sanitizer reports), bounded, for the summary at the end.
+    {
+      echo "  $stage: what the failing tests printed (at most 80 lines; all of it in $log):"
+      grep -E -A8 ": Failure$|^==[0-9]+==ERROR|runtime error:|WARNING: ThreadSanitizer|\[  FAILED  \]" \
+        "$log" | head -80 | sed 's/^/    /'
+    } >> "$details"
   fi
 }
 
@@ -200,7 +209,7 @@ wait_fuzzer() {
   runs=$(sed -nE 's/^stat::number_of_executed_units: *([0-9]+)/\1/p' "$work/$t.log")
   if [ $rc -eq 0 ]; then
     printf 'fuzz_%-16s ok    %9s runs, corpus %s → %s files\n' "$t" "${runs:-?}" \
-      "$(ls "$here/tests/fuzz/corpus/$t" | wc -l)" "$(ls "$work/$t" | wc -l)"
+      "$(find "$here/tests/fuzz/corpus/$t" -type f | wc -l)" "$(find "$work/$t" -type f | wc -l)"
     pass "fuzz"
   else
     printf 'fuzz_%-16s FAIL  (exit %d)\n' "$t" $rc
@@ -220,6 +229,7 @@ done
 
 echo
 echo "sanitize: total $(( $(date +%s) - start_all )) s"
+[ -s "$details" ] && cat "$details"
 for f in "${failures[@]}"; do echo "  failed: $f"; done
 echo "sanitize: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

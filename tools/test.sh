@@ -14,7 +14,21 @@ jobs=${TROCAR_JOBS:-$(nproc)}
 start=$(date +%s)
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DTROCAR_WERROR=ON >/dev/null
 cmake --build "$build" -j"$jobs"
-ctest --test-dir "$build" --output-on-failure -j"$jobs" ${TROCAR_CTEST_ARGS:-}
+log="$build/ctest-main.log"
+set +e
+# shellcheck disable=SC2086  # TROCAR_CTEST_ARGS are words
+ctest --test-dir "$build" --output-on-failure -j"$jobs" ${TROCAR_CTEST_ARGS:-} 2>&1 | tee "$log"
+rc=${PIPESTATUS[0]}
+set -e
+if [ "$rc" -ne 0 ]; then
+  # A CI machine is gone afterwards and shows only the end of this output: repeat here what each
+  # failing test said (gtest assertions, sanitizer reports, the HIL runner's verdict), bounded.
+  echo "test.sh: main suites failed (ctest exit $rc); what the failing tests printed (at most 120 lines):"
+  grep -E -A8 ": Failure$|^==[0-9]+==ERROR|runtime error:|\[  FAILED  \]|hil: FAIL|FAILED:" "$log" |
+    head -120 | sed 's/^/    /'
+  grep -E "^[[:space:]]+[0-9]+ - " "$log" || true
+  exit "$rc"
+fi
 echo "test.sh: main suites done in $(( $(date +%s) - start )) s"
 
 stages=${TROCAR_SANITIZE_STAGES:-asan tsan fuzz}

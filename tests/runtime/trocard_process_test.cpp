@@ -124,34 +124,50 @@ TEST(TrocardProcessTest, NotifiesReadyPingsWatchdogOnlyWhileLoopProgressesAndSto
                           env);
   std::vector<Message> msgs;
   bool sent_term = false;
-  // SIGTERM 1 s after the pings resumed from the stall (the loop reaches tick 1000 when the
-  // machine lets it: judged in ticks, not seconds), or at 12 s at the latest.
-  // The end of the stall as the pings show it (-1: not yet).
-  auto stall_end = [&msgs] {
+  bool exited = false;
+  // SIGTERM once the pings have resumed after the stall and 5 more have arrived: judged by
+  // events, not seconds (the loop reaches tick 1000 when the machine lets it; under ASan beside
+  // other suites that took up to 9 s). Past 60 s the machine is too slow to judge.
+  // The number of pings after the stall as the pings show it (-1: no stall seen yet).
+  auto pings_after_stall = [&msgs] {
     double last = -1.0;
+    int after = -1;
     for (const auto& m : msgs) {
       if (m.text != "WATCHDOG=1") continue;
-      if (last >= 0.0 && m.t - last > 1.2) return m.t;
+      if (after >= 0) ++after;
+      if (after < 0 && last >= 0.0 && m.t - last > 1.2) after = 0;
       last = m.t;
     }
-    return -1.0;
+    return after;
   };
-  while (std::chrono::duration<double>(Clock::now() - t0).count() < 20.0) {
+  constexpr double kTooSlowS = 60.0;
+  while (std::chrono::duration<double>(Clock::now() - t0).count() < kTooSlowS) {
     sock.receive(msgs, t0);
-    const double now = std::chrono::duration<double>(Clock::now() - t0).count();
-    const double resumed = stall_end();
-    if (!sent_term && now > 5.0 && ((resumed >= 0.0 && now > resumed + 1.0) || now > 12.0)) {
+    if (!sent_term && pings_after_stall() >= 5) {
       kill(pid, SIGTERM);
       sent_term = true;
     }
     int status = 0;
-    if (sent_term && waitpid(pid, &status, WNOHANG) == pid) {
+    if (waitpid(pid, &status, WNOHANG) == pid) {
+      exited = true;
+      ASSERT_TRUE(sent_term) << "trocard exited by itself: status " << status;
       ASSERT_TRUE(WIFEXITED(status));
       EXPECT_EQ(WEXITSTATUS(status), 0) << "controlled stop must exit 0";
       break;
     }
   }
+  if (!exited) {
+    kill(pid, SIGKILL);
+    waitpid(pid, nullptr, 0);
+  }
   sock.receive(msgs, t0);
+  std::string timeline;  // printed with any failure below
+  for (const auto& m : msgs) timeline += "  " + std::to_string(m.t) + " " + m.text + "\n";
+  ASSERT_TRUE(exited) << "machine too slow to judge: no stall and 5 pings after it, or no exit "
+                         "after SIGTERM, within "
+                      << kTooSlowS << " s (SIGTERM sent: " << sent_term << "); notifications:\n"
+                      << timeline;
+  SCOPED_TRACE("notifications (seconds since spawn):\n" + timeline);
   double ready_at = -1, stopping_at = -1;
   std::vector<double> pings;
   for (const auto& m : msgs) {
