@@ -423,6 +423,24 @@ TEST(DriveGroupTest, ALateSyncStepsThePlantByTheWallClockTimeSinceThePreviousSyn
   p.bus->shutdown();
 }
 
+TEST(DriveGroupTest, JitteredSyncsStepThePlantByTheElapsedPeriodsNotOnceMorePerLateSync) {
+  PlantOnBus p(0.004);
+  for (int i = 0; i < 10; ++i) p.cycle(std::chrono::milliseconds(4));
+  ASSERT_EQ(p.fb[0].state, hal::DriveState::kEnabled);
+  // A master that wakes 2.5 ms late every other cycle (a loaded guest): SYNC gaps of 6.5 and
+  // 1.5 ms, 4 ms on average. 100 SYNCs span 100 periods; the plant steps as many (give or take
+  // the one it runs ahead after a late SYNC), not one more per late SYNC (150).
+  const std::uint64_t steps = p.arm->steps();
+  for (int i = 0; i < 50; ++i) {
+    p.cycle(std::chrono::microseconds(6500));
+    p.cycle(std::chrono::microseconds(1500));
+  }
+  EXPECT_LE(p.arm->steps() - steps, 101U);
+  EXPECT_GE(p.arm->steps() - steps, 100U);
+  EXPECT_EQ(p.drives->group().dropped_periods(), 0U);
+  p.bus->shutdown();
+}
+
 TEST(DriveGroupTest, TheBrakeHoldsBothLinksAfterDisableAgainstGravity) {
   PlantOnBus p(0.004);
   for (int i = 0; i < 10; ++i) p.cycle(std::chrono::milliseconds(4));

@@ -52,23 +52,34 @@ void DriveGroup::handle(const Frame& frame, Nanos now, Transport& tx) {
   }
   if (!synced) return;
   // Real drives move in wall-clock time: a SYNC that comes late finds the joint where the torque
-  // of the previous SYNC took it over the whole gap. Step the periods that really elapsed since
-  // the previous SYNC (rounded, at least one), as the daemon's loop times its derivatives over
-  // the elapsed tick and as the sim backend's real_time mode does, so that a stretched period is
-  // the same plant for both; at most kMaxCatchUpPeriods before the drives answer (a longer gap
-  // is a stall of the emulator's own host: the rest is dropped and counted).
-  // The reference is the last step, a SYNC's or a free quick-stop step's (never counted twice).
+  // of the previous SYNC took it over the whole gap. The plant keeps its own clock (plant_clock_:
+  // the SYNC time it has been stepped for) and steps the whole periods the wall clock is ahead of
+  // it, at least one per SYNC: over any stretch it steps the periods that really elapsed, as the
+  // sim backend's real_time mode does, so that a stretched period is the same plant for the
+  // daemon on either backend. At most kMaxCatchUpPeriods before the drives answer (a longer gap
+  // is a stall of the emulator's own host: the rest is dropped and counted, and the clock
+  // restarts at this SYNC).
+  // Rounding each SYNC's own gap instead stepped a late SYNC twice and the on-time one after it
+  // once again: a period of physics the master never commanded per late SYNC, without bound (in
+  // a loaded guest 15 % more plant periods than SYNCs, and the joints' tracking ran away).
   int periods = 1;
   if (stepped_ && dt > 0.0) {
-    const double elapsed = std::chrono::duration<double>(now - last_free_step_).count() / dt;
-    const long long owed = std::max(1LL, std::llround(elapsed));
-    periods = static_cast<int>(std::min(owed, static_cast<long long>(kMaxCatchUpPeriods)));
-    dropped_periods_ += static_cast<std::uint64_t>(owed - periods);
+    const double elapsed = std::chrono::duration<double>(now - plant_clock_).count() / dt;
+    const long long owed = std::llround(elapsed);
+    periods = static_cast<int>(std::clamp(owed, 1LL, static_cast<long long>(kMaxCatchUpPeriods)));
+    if (owed > kMaxCatchUpPeriods) {
+      dropped_periods_ += static_cast<std::uint64_t>(owed - periods);
+      plant_clock_ = now;
+    } else {
+      plant_clock_ +=
+          std::chrono::duration_cast<Nanos>(std::chrono::duration<double>(periods * dt));
+    }
+  } else {
+    plant_clock_ = now;
   }
   stepped_ = true;
   for (int k = 0; k < periods; ++k) arm_->step(dt);
   catch_up_steps_ += static_cast<std::uint64_t>(periods - 1);
-  last_free_step_ = now;
   for (auto& d : drives_) d->finish_sync(tx);
 }
 
@@ -76,9 +87,9 @@ void DriveGroup::tick(Nanos now, Transport& tx) {
   for (auto& d : drives_) d->tick(now, tx);
   // Quick-stop ramps without SYNC post torques from tick(): step at the plant's own period.
   if (arm_ && arm_->pending() &&
-      now - last_free_step_ >= std::chrono::duration<double>(arm_->period())) {
+      now - plant_clock_ >= std::chrono::duration<double>(arm_->period())) {
     arm_->step(arm_->period());
-    last_free_step_ = now;
+    plant_clock_ = now;
     stepped_ = true;
   }
 }

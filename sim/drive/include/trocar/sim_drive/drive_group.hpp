@@ -52,8 +52,8 @@ class DriveGroup {
  private:
   std::unique_ptr<PlantArm> arm_;
   std::vector<std::unique_ptr<DriveEmulator>> drives_;
-  Nanos last_free_step_{0};
-  bool stepped_ = false;  ///< last_free_step_ holds a step's time
+  Nanos plant_clock_{0};  ///< the time the plant has been stepped for (a SYNC's or a free step's)
+  bool stepped_ = false;  ///< plant_clock_ holds a step's time
   std::uint64_t catch_up_steps_ = 0;
   std::uint64_t dropped_periods_ = 0;
 };
