@@ -31,6 +31,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -791,6 +792,48 @@ double fd_load(const canopen::CanopenBusConfig& c, double data_rate) {
 struct TrackingFigures {
   std::vector<scenario::RunResult> results;
   std::string error;
+  std::string tail;     ///< the last ticks before the end (TickTail::format), for a failure
+  std::string weights;  ///< the networks' weights at the end (the weights file), for a failure
+};
+
+/// Keeps the last ticks' telemetry (a flight recorder), so a failed run says what the loop saw
+/// and did just before it: the guest's timing, the feedback, the PD and network torques.
+class TickTail : public runtime::ServiceClient {
+ public:
+  static constexpr std::size_t kTicks = 160;  // 0.64 s at 4 ms
+  bool poll(runtime::ControlLoop& /*loop*/) override { return true; }
+  void on_telemetry(const runtime::TelemetryRecord& r) override {
+    ring_[count_ % kTicks] = r;
+    ++count_;
+  }
+  /// One line per tick and joint, oldest first.
+  [[nodiscard]] std::string format() const {
+    std::string out =
+        "tick t[s] wake[us] state | joint: desired position velocity error pd nn torque effort "
+        "flags\n";
+    const std::size_t n = std::min(count_, kTicks);
+    for (std::size_t k = count_ - n; k < count_; ++k) {
+      const runtime::TelemetryRecord& r = ring_[k % kTicks];
+      char line[160];
+      std::snprintf(line, sizeof line, "%llu %.4f %lld %s", static_cast<unsigned long long>(r.tick),
+                    static_cast<double>(r.time_ns - ring_[(count_ - n) % kTicks].time_ns) * 1e-9,
+                    static_cast<long long>(r.wake_latency_ns / 1000), safety::to_string(r.state));
+      out += line;
+      for (std::uint32_t j = 0; j < r.joint_count; ++j) {
+        const runtime::JointTelemetry& t = r.joints[j];
+        std::snprintf(line, sizeof line, " | %u: %.4f %.4f %.3f %.4f %.3f %.3f %.3f %.3f 0x%x", j,
+                      t.desired_position, t.position, t.velocity, t.error, t.pd_torque, t.nn_torque,
+                      t.torque, t.effort, t.flags);
+        out += line;
+      }
+      out += "\n";
+    }
+    return out;
+  }
+
+ private:
+  std::array<runtime::TelemetryRecord, kTicks> ring_{};
+  std::size_t count_ = 0;
 };
 
 TrackingFigures track_sawtooth(const app::DaemonConfig& config, int periods) {
@@ -800,13 +843,23 @@ TrackingFigures track_sawtooth(const app::DaemonConfig& config, int periods) {
   spec.periods = periods;
   scenario::PaperRunClient client({spec}, 60.0);
   DelayedStart delayed(client, 50);
+  auto tail = std::make_unique<TickTail>();
   const auto svc_owner = app::make_service(config);
   runtime::Service& svc = *svc_owner;
+  svc.add_client(tail.get());
   svc.add_client(&delayed);
   runtime::ServiceOptions opt;
   opt.hold_timeout_s = 1.0;
   svc.run(opt);
-  return {client.results(), client.error()};
+  std::string weights;
+  if (!client.error().empty()) {
+    const std::string path = "/tmp/trocar-hil-weights-" + std::to_string(getpid());
+    svc.loop().save_weights(path);
+    std::ifstream in(path);
+    weights.assign(std::istreambuf_iterator<char>(in), {});
+    unlink(path.c_str());
+  }
+  return {client.results(), client.error(), tail->format(), weights};
 }
 
 // Bounds from what the guest measured (docs/BENCHMARKS.md, "CAN (vcan under qemu)"), with margin.
@@ -905,7 +958,9 @@ TEST_F(HilDaemonTest, TracksSmoothedSawtoothOnJoints10And11InAdaptiveModeOverCan
   ASSERT_EQ(config_.controller.mode, control::ControlMode::kAdaptive);
   const TrackingFigures f = track_sawtooth(config_, kPeriods);
   const std::vector<WireFrame> wire = finish();
-  ASSERT_TRUE(f.error.empty()) << f.error;
+  ASSERT_TRUE(f.error.empty()) << f.error << "\nthe last ticks:\n"
+                               << f.tail << "the weights at the end:\n"
+                               << f.weights;
   ASSERT_EQ(f.results.size(), 1U);
   print_results("CAN (vcan0, emulated drives)", f);
   EXPECT_TRUE(f.results[0].succeeded) << f.results[0].outcome;

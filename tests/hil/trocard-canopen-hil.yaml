@@ -19,6 +19,12 @@ arm_id: hil0
 period_s: 0.004
 mode: adaptive
 learning: true
+# The network learns from the torque the drives can deliver and never past its own clamp. With the
+# paper's literal law a late TPDO or a stretched cycle drives the PD torque into the 5 N·m limit,
+# and the network goes on integrating it: after a loaded run the HIL's output weights stood at
+# |ω(3)| ≈ 150 (a raw output of ±1000 N·m behind the ±5 clamp), so the network held the full torque
+# against the PD and the joint ran away (tests/runtime/late_master_test.cpp reproduces it).
+anti_windup: true
 log_level: warn
 state_directory: ""
 telemetry_decimation: 1

@@ -15,3 +15,12 @@ trocar_add_gtest(trocard_process_test
 target_compile_definitions(trocard_process_test PRIVATE TROCARD_PATH="$<TARGET_FILE:trocard>"
   TROCARD_FAULT_HOOKS_PATH="$<TARGET_FILE:trocard-fault-hooks>")
 add_dependencies(trocard_process_test trocard trocard-fault-hooks)
+
+# The HIL's adaptive config on the sim backend in simulated time, with the late cycles and late
+# TPDOs of a loaded guest (deterministic: a seeded schedule).
+trocar_add_gtest(late_master_test
+  SOURCES late_master_test.cpp
+  DEPS trocar::app trocar::scenario trocar::sim_bus trocar::plant
+  TIMEOUT 300)
+target_compile_definitions(late_master_test PRIVATE
+  TROCAR_HIL_CONFIG_PATH="${PROJECT_SOURCE_DIR}/tests/hil/trocard-canopen-hil.yaml")
