@@ -1,4 +1,4 @@
-// trocar-sim-drive: emulated CiA 402 drives on a CAN interface (issue 6).
+// trocar-sim-drive: emulated CiA 402 drives on a CAN interface.
 //
 //   trocar-sim-drive [--interface vcan0] [--node N]... [--plant default|FILE]
 //                         [--duration S] [--rated-torque NM] [--counts-per-rad C]
@@ -54,6 +54,7 @@
 #include <cstring>
 #include <exception>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -66,6 +67,8 @@ namespace {
 
 using trocar::sim_drive::DriveEmulator;
 using trocar::sim_drive::DriveGroup;
+using trocar::sim_drive::Nanos;
+using trocar::sim_drive::PlantArm;
 
 std::atomic<bool> g_stop{false};
 std::atomic<int> g_faults{0};
@@ -227,22 +230,25 @@ std::string apply_control(const std::string& line, DriveGroup& group,
   return "";
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  using trocar::sim_drive::DriveEmulatorConfig;
+/// The command line (see the file comment).
+struct Options {
   std::string interface = "vcan0";
-  std::vector<int> nodes;
-  double duration = 0.0;
-  DriveEmulatorConfig base;
+  std::vector<int> nodes;  ///< -1: not a node number (refused once the bus is open)
+  double duration = 0.0;   ///< [s]; 0: until SIGTERM or SIGINT
+  trocar::sim_drive::DriveEmulatorConfig base;
   unsigned drop = 0;
   bool heartbeat = true;
   bool quiet = false;
   std::string plant_source;
   std::string control_path;
   std::string ack_path;
-  double max_substep = 0.0;
-  int priority = 0;
+  double max_substep = 0.0;  ///< 0: PlantArmOptions' default
+  int priority = 0;          ///< 0: the default scheduler
+};
+
+/// Reads the command line into `o`; a missing value or a malformed number prints why and exits 2.
+/// @return the exit code when the options are refused, nullopt to go on.
+std::optional<int> parse_options(int argc, char** argv, Options& o) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     // Numbers must parse whole and be finite: "--duration 5s" is refused, not read as 5.
@@ -269,232 +275,299 @@ int main(int argc, char** argv) {
       return argv[++i];
     };
     if (a == "--interface") {
-      interface = value();
+      o.interface = value();
     } else if (a == "--node") {
       const double n = number(value());
-      nodes.push_back(n == std::floor(n) && std::fabs(n) < 1e6 ? static_cast<int>(n) : -1);
+      o.nodes.push_back(n == std::floor(n) && std::fabs(n) < 1e6 ? static_cast<int>(n) : -1);
     } else if (a == "--duration") {
-      duration = number(value());
+      o.duration = number(value());
     } else if (a == "--rated-torque") {
-      base.rated_torque = number(value());
+      o.base.rated_torque = number(value());
     } else if (a == "--counts-per-rad") {
-      base.counts_per_unit = base.velocity_counts_per_unit = number(value());
+      o.base.counts_per_unit = o.base.velocity_counts_per_unit = number(value());
     } else if (a == "--velocity-counts-per-rad") {
-      base.velocity_counts_per_unit = number(value());
+      o.base.velocity_counts_per_unit = number(value());
     } else if (a == "--drop-tpdos") {
       const double k = number(value());
       if (k < 0 || k != std::floor(k) || k > 1e9) {
         std::fprintf(stderr, "trocar-sim-drive: --drop-tpdos: %g is not a count\n", k);
         return 2;
       }
-      drop = static_cast<unsigned>(k);
+      o.drop = static_cast<unsigned>(k);
     } else if (a == "--priority") {
       const double p = number(value());
       if (p < 1 || p > 98 || p != std::floor(p)) {
         std::fprintf(stderr, "trocar-sim-drive: --priority %g: must be 1..98 (SCHED_FIFO)\n", p);
         return 2;
       }
-      priority = static_cast<int>(p);
+      o.priority = static_cast<int>(p);
     } else if (a == "--max-substep") {
-      max_substep = number(value());
-      if (!(max_substep > 0.0 && max_substep <= 0.01)) {
+      o.max_substep = number(value());
+      if (!(o.max_substep > 0.0 && o.max_substep <= 0.01)) {
         std::fprintf(stderr, "trocar-sim-drive: --max-substep %g s: must be in (0, 0.01]\n",
-                     max_substep);
+                     o.max_substep);
         return 2;
       }
     } else if (a == "--no-heartbeat") {
-      heartbeat = false;
+      o.heartbeat = false;
     } else if (a == "--plant") {
-      plant_source = value();
+      o.plant_source = value();
     } else if (a == "--control") {
-      control_path = value();
+      o.control_path = value();
     } else if (a == "--control-ack") {
-      ack_path = value();
+      o.ack_path = value();
     } else if (a == "--quiet") {
-      quiet = true;
+      o.quiet = true;
     } else {
       usage();
       return 2;
     }
   }
-  if (nodes.empty()) nodes.push_back(1);
-  if (!ack_path.empty() && control_path.empty()) {
+  if (o.nodes.empty()) o.nodes.push_back(1);
+  if (!o.ack_path.empty() && o.control_path.empty()) {
     std::fprintf(stderr, "trocar-sim-drive: --control-ack needs --control\n");
     return 2;
   }
+  return std::nullopt;
+}
 
-  if (priority > 0) {
-    // A drive is its own hardware: on a bench host shared with the daemon (the HIL guest), run
-    // the emulator SCHED_FIFO below the daemon's control thread so that the daemon's non-RT
-    // threads (service, logging, candump) cannot delay a SYNC's answer.
-    sched_param sp{};
-    sp.sched_priority = priority;
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-      std::fprintf(stderr, "trocar-sim-drive: --priority %d: sched_setscheduler: %s\n", priority,
-                   std::strerror(errno));
+/// --priority: runs this process SCHED_FIFO at `priority`. @return false (reason printed) if the
+/// kernel refuses.
+bool set_fifo_priority(int priority) {
+  // A drive is its own hardware: on a bench host shared with the daemon (the HIL guest), run
+  // the emulator SCHED_FIFO below the daemon's control thread so that the daemon's non-RT
+  // threads (service, logging, candump) cannot delay a SYNC's answer.
+  sched_param sp{};
+  sp.sched_priority = priority;
+  if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+    std::fprintf(stderr, "trocar-sim-drive: --priority %d: sched_setscheduler: %s\n", priority,
+                 std::strerror(errno));
+    return false;
+  }
+  return true;
+}
+
+/// The emulator's clock: CLOCK_MONOTONIC (what --control-ack stamps).
+Nanos monotonic_now() {
+  return std::chrono::duration_cast<Nanos>(std::chrono::steady_clock::now().time_since_epoch());
+}
+
+/// --plant: the one coupled plant all nodes move (null without --plant: per-node physics).
+/// @throws what loading the plant file throws.
+std::unique_ptr<PlantArm> make_plant_arm(const Options& o) {
+  if (o.plant_source.empty()) return nullptr;
+  trocar::sim_drive::PlantArmOptions arm_options;
+  if (o.plant_source != "default") {
+    arm_options.plant = trocar::plant::load_plant_config(o.plant_source);
+  }
+  if (o.max_substep > 0.0) arm_options.max_substep = o.max_substep;
+  return std::make_unique<PlantArm>(arm_options);
+}
+
+/// Adds one drive per --node to `group`, with --drop-tpdos and --no-heartbeat applied.
+/// @return false (reason printed) on a node number outside 1..127.
+bool add_drives(const Options& o, DriveGroup& group) {
+  for (const int n : o.nodes) {
+    if (!trocar::canopen::valid_node_id(static_cast<unsigned>(n))) {
+      std::fprintf(stderr, "trocar-sim-drive: --node %d is outside 1..127\n", n);
+      return false;
+    }
+    trocar::sim_drive::DriveEmulatorConfig c = o.base;
+    c.node_id = static_cast<std::uint8_t>(n);
+    DriveEmulator& d = group.add(c);
+    d.drop_tpdos(o.drop);
+    d.set_heartbeat_enabled(o.heartbeat);
+  }
+  return true;
+}
+
+/// What the main loop carries from one pass to the next.
+struct LoopState {
+  Nanos start{0};        ///< when the loop started (log stamps count from it)
+  int faults_done = 0;   ///< SIGUSR1s applied
+  int silence_done = 0;  ///< SIGUSR2s applied
+  bool silent = false;
+  std::vector<trocar::canopen::State> last_state;  ///< per drive, as last logged
+  std::vector<trocar::canopen::NmtState> last_nmt;
+
+  /// Seconds since start (the "[t]" of the log lines).
+  [[nodiscard]] double stamp(Nanos t) const {
+    return std::chrono::duration<double>(t - start).count();
+  }
+};
+
+/// Applies the SIGUSR1 faults and SIGUSR2 silence toggles counted since the previous pass.
+void apply_signals(DriveGroup& group, trocar::canopen::Transport& bus, LoopState& s) {
+  for (; s.faults_done < g_faults.load(); ++s.faults_done) {
+    for (std::size_t i = 0; i < group.size(); ++i) group.drive(i).inject_fault(0x2310, bus);
+  }
+  for (; s.silence_done < g_silence_toggles.load(); ++s.silence_done) {
+    s.silent = !s.silent;
+    for (std::size_t i = 0; i < group.size(); ++i) group.drive(i).set_silent(s.silent);
+  }
+}
+
+/// Applies every complete --control line received, appends its acknowledgement to `ack` (when
+/// given) and echoes it on stderr.
+void serve_control(ControlPipe& control, std::FILE* ack, DriveGroup& group,
+                   trocar::canopen::Transport& bus, const LoopState& s) {
+  for (const std::string& line : control.lines()) {
+    // Stamped before it is applied: nothing it causes (an EMCY, an error frame) can reach
+    // the master before the instant the acknowledgement names.
+    const auto taken = monotonic_now();
+    const std::string error = apply_control(line, group, bus, taken);
+    if (ack != nullptr) {
+      std::fprintf(ack, "%lld %s%s%s\n", static_cast<long long>(taken.count()),
+                   trocar::text::printable(line).c_str(), error.empty() ? "" : ": ",
+                   trocar::text::printable(error).c_str());
+      std::fflush(ack);
+    }
+    // The line comes from whoever writes to the FIFO: escaped, so it cannot forge log lines.
+    std::fprintf(stderr, "[%9.3f] control: %s%s%s\n", s.stamp(monotonic_now()),
+                 trocar::text::printable(line).c_str(), error.empty() ? "" : ": ",
+                 trocar::text::printable(error).c_str());
+    std::fflush(stderr);
+  }
+}
+
+/// Hands up to 16 received frames to the drives. Bounded so that tick() runs: when stepping the
+/// plant on a SYNC takes most of a period (a starved TCG guest), frames never stop arriving, and
+/// an unbounded drain starved tick() - the heartbeat producer and the master-heartbeat consumer -
+/// for seconds (measured: no drive heartbeat for 1.2 s while every SYNC was answered).
+void drain_frames(trocar::canopen::Transport& bus, DriveGroup& group) {
+  trocar::canopen::Frame f;
+  for (int drained = 0; drained < 16; ++drained) {
+    const auto s = bus.receive(f);
+    if (s == trocar::socketcan::IoStatus::kEmpty || s == trocar::socketcan::IoStatus::kClosed ||
+        s == trocar::socketcan::IoStatus::kIoError) {
+      break;
+    }
+    if (s != trocar::socketcan::IoStatus::kOk) continue;
+    group.handle(f, monotonic_now(), bus);
+  }
+}
+
+/// Logs each node whose NMT or CiA 402 state changed since the previous pass (not with --quiet).
+void log_state_changes(DriveGroup& group, Nanos t, bool quiet, LoopState& s) {
+  for (std::size_t i = 0; i < group.size(); ++i) {
+    DriveEmulator& d = group.drive(i);
+    if (!quiet && (d.state() != s.last_state[i] || d.nmt_state() != s.last_nmt[i])) {
+      std::fprintf(stderr, "[%9.3f] node %u: %s, %s\n", s.stamp(t), d.node_id(),
+                   trocar::canopen::to_string(d.nmt_state()),
+                   trocar::canopen::to_string(d.state()));
+      std::fflush(stderr);
+    }
+    s.last_state[i] = d.state();
+    s.last_nmt[i] = d.nmt_state();
+  }
+}
+
+/// The exit summary on stdout, parsed by the HIL tests: each node's counters, the channel's and,
+/// with a plant, its stepping figures.
+void print_summary(DriveGroup& group, trocar::canopen::SocketcanTransport& bus) {
+  for (std::size_t i = 0; i < group.size(); ++i) {
+    const DriveEmulator& d = group.drive(i);
+    const auto& c = d.counters();
+    std::printf(
+        "node %u: state='%s' syncs=%llu rpdos=%llu tpdos=%llu sdo=%llu emcy=%llu "
+        "quick_stops=%llu master_heartbeat_losses=%llu tpdos_delayed=%llu position=%.6f\n",
+        d.node_id(), trocar::canopen::to_string(d.state()),
+        static_cast<unsigned long long>(c.syncs), static_cast<unsigned long long>(c.rpdos),
+        static_cast<unsigned long long>(c.tpdos), static_cast<unsigned long long>(c.sdo_requests),
+        static_cast<unsigned long long>(c.emcys), static_cast<unsigned long long>(c.quick_stops),
+        static_cast<unsigned long long>(c.master_heartbeat_losses),
+        static_cast<unsigned long long>(c.tpdos_delayed), d.joint().position());
+  }
+  // The channel's own counters: a frame the kernel refused (queue full) never reached the
+  // master, which then sees a late heartbeat or a missing TPDO.
+  const trocar::socketcan::ChannelCounters& cc = bus.channel().counters();
+  std::printf("channel: sent=%llu received=%llu queue_full=%llu io_errors=%llu kernel_drops=%u\n",
+              static_cast<unsigned long long>(cc.sent),
+              static_cast<unsigned long long>(cc.received),
+              static_cast<unsigned long long>(cc.queue_full),
+              static_cast<unsigned long long>(cc.io_errors), cc.kernel_drops);
+  if (group.arm() != nullptr) {
+    const auto* plant_arm = group.arm();
+    std::printf(
+        "plant: %llu steps (%llu catching up late SYNCs, %llu periods dropped in stalls), period "
+        "%.6f s, %d substeps, step mean %.0f us, max %.0f us\n",
+        static_cast<unsigned long long>(plant_arm->steps()),
+        static_cast<unsigned long long>(group.catch_up_steps()),
+        static_cast<unsigned long long>(group.dropped_periods()), plant_arm->period(),
+        plant_arm->plant().substeps(),
+        plant_arm->steps() ? static_cast<double>(plant_arm->step_ns_total()) * 1e-3 /
+                                 static_cast<double>(plant_arm->steps())
+                           : 0.0,
+        static_cast<double>(plant_arm->step_ns_max()) * 1e-3);
+  }
+  std::fflush(stdout);
+}
+
+/// The emulator: opens the bus, sets the drives up, serves the bus until SIGTERM, SIGINT or
+/// --duration, prints the summary. @return the exit code.
+/// @throws what opening the bus, the plant file or the --control FIFO throws.
+int run(const Options& o) {
+  trocar::socketcan::ChannelOptions options;
+  options.timestamps = false;
+  trocar::canopen::SocketcanTransport bus(o.interface, options);
+  std::unique_ptr<PlantArm> arm = make_plant_arm(o);
+  if (arm != nullptr && static_cast<int>(o.nodes.size()) != arm->joint_count()) {
+    std::fprintf(stderr, "trocar-sim-drive: --plant tracks %d joints: give as many --node\n",
+                 arm->joint_count());
+    return 2;
+  }
+  DriveGroup group(std::move(arm));
+  std::unique_ptr<ControlPipe> control;
+  if (!o.control_path.empty()) control = std::make_unique<ControlPipe>(o.control_path);
+  std::unique_ptr<std::FILE, FileCloser> ack;
+  if (!o.ack_path.empty()) {
+    ack.reset(std::fopen(o.ack_path.c_str(), "a"));
+    if (!ack) {
+      std::fprintf(stderr, "trocar-sim-drive: --control-ack %s: %s\n",
+                   trocar::text::printable(o.ack_path).c_str(), std::strerror(errno));
       return 1;
     }
   }
-  try {
-    trocar::socketcan::ChannelOptions options;
-    options.timestamps = false;
-    trocar::canopen::SocketcanTransport bus(interface, options);
-    std::unique_ptr<trocar::sim_drive::PlantArm> arm;
-    if (!plant_source.empty()) {
-      trocar::sim_drive::PlantArmOptions o;
-      if (plant_source != "default") o.plant = trocar::plant::load_plant_config(plant_source);
-      if (max_substep > 0.0) o.max_substep = max_substep;
-      arm = std::make_unique<trocar::sim_drive::PlantArm>(o);
-      if (static_cast<int>(nodes.size()) != arm->joint_count()) {
-        std::fprintf(stderr, "trocar-sim-drive: --plant tracks %d joints: give as many --node\n",
-                     arm->joint_count());
-        return 2;
-      }
-    }
-    DriveGroup group(std::move(arm));
-    std::unique_ptr<ControlPipe> control;
-    if (!control_path.empty()) control = std::make_unique<ControlPipe>(control_path);
-    std::unique_ptr<std::FILE, FileCloser> ack;
-    if (!ack_path.empty()) {
-      ack.reset(std::fopen(ack_path.c_str(), "a"));
-      if (!ack) {
-        std::fprintf(stderr, "trocar-sim-drive: --control-ack %s: %s\n",
-                     trocar::text::printable(ack_path).c_str(), std::strerror(errno));
-        return 1;
-      }
-    }
-    const auto clock = [] {
-      return std::chrono::duration_cast<std::chrono::nanoseconds>(
-          std::chrono::steady_clock::now().time_since_epoch());
-    };
-    for (const int n : nodes) {
-      if (!trocar::canopen::valid_node_id(static_cast<unsigned>(n))) {
-        std::fprintf(stderr, "trocar-sim-drive: --node %d is outside 1..127\n", n);
-        return 2;
-      }
-      DriveEmulatorConfig c = base;
-      c.node_id = static_cast<std::uint8_t>(n);
-      DriveEmulator& d = group.add(c);
-      d.drop_tpdos(drop);
-      d.set_heartbeat_enabled(heartbeat);
-    }
-    group.power_on(clock(), bus);
-    std::signal(SIGTERM, on_stop);
-    std::signal(SIGINT, on_stop);
-    std::signal(SIGUSR1, on_fault);
-    std::signal(SIGUSR2, on_silence);
-    std::fprintf(stderr, "trocar-sim-drive: %zu node(s) on %s, physics: %s\n", group.size(),
-                 trocar::text::printable(interface).c_str(),
-                 group.arm() != nullptr ? "trocar::plant (one coupled plant)" : "inertia+friction");
-    std::fflush(stderr);
+  if (!add_drives(o, group)) return 2;
+  group.power_on(monotonic_now(), bus);
+  std::signal(SIGTERM, on_stop);
+  std::signal(SIGINT, on_stop);
+  std::signal(SIGUSR1, on_fault);
+  std::signal(SIGUSR2, on_silence);
+  std::fprintf(stderr, "trocar-sim-drive: %zu node(s) on %s, physics: %s\n", group.size(),
+               trocar::text::printable(o.interface).c_str(),
+               group.arm() != nullptr ? "trocar::plant (one coupled plant)" : "inertia+friction");
+  std::fflush(stderr);
 
-    const auto start = clock();
-    const auto stamp = [&](std::chrono::nanoseconds t) {
-      return std::chrono::duration<double>(t - start).count();
-    };
-    std::vector<trocar::canopen::State> last_state(group.size(), trocar::canopen::State::kInvalid);
-    std::vector<trocar::canopen::NmtState> last_nmt(group.size(),
-                                                    trocar::canopen::NmtState::kBootUp);
-    int faults_done = 0;
-    int silence_done = 0;
-    bool silent = false;
-    while (!g_stop) {
-      const auto now = clock();
-      if (duration > 0 && now - start > std::chrono::duration<double>(duration)) break;
-      for (; faults_done < g_faults.load(); ++faults_done) {
-        for (std::size_t i = 0; i < group.size(); ++i) group.drive(i).inject_fault(0x2310, bus);
-      }
-      for (; silence_done < g_silence_toggles.load(); ++silence_done) {
-        silent = !silent;
-        for (std::size_t i = 0; i < group.size(); ++i) group.drive(i).set_silent(silent);
-      }
-      if (control) {
-        for (const std::string& line : control->lines()) {
-          // Stamped before it is applied: nothing it causes (an EMCY, an error frame) can reach
-          // the master before the instant the acknowledgement names.
-          const auto taken = clock();
-          const std::string error = apply_control(line, group, bus, taken);
-          if (ack) {
-            std::fprintf(ack.get(), "%lld %s%s%s\n", static_cast<long long>(taken.count()),
-                         trocar::text::printable(line).c_str(), error.empty() ? "" : ": ",
-                         trocar::text::printable(error).c_str());
-            std::fflush(ack.get());
-          }
-          // The line comes from whoever writes to the FIFO: escaped, so it cannot forge log lines.
-          std::fprintf(stderr, "[%9.3f] control: %s%s%s\n", stamp(clock()),
-                       trocar::text::printable(line).c_str(), error.empty() ? "" : ": ",
-                       trocar::text::printable(error).c_str());
-          std::fflush(stderr);
-        }
-      }
-      static_cast<void>(bus.wait_readable(std::chrono::milliseconds(1)));
-      trocar::canopen::Frame f;
-      // Bounded drain, then tick(): when stepping the plant on a SYNC takes most of a period (a
-      // starved TCG guest), frames never stop arriving, and an unbounded drain starved tick() -
-      // the heartbeat producer and the master-heartbeat consumer - for seconds (measured: no
-      // drive heartbeat for 1.2 s while every SYNC was answered).
-      for (int drained = 0; drained < 16; ++drained) {
-        const auto s = bus.receive(f);
-        if (s == trocar::socketcan::IoStatus::kEmpty || s == trocar::socketcan::IoStatus::kClosed ||
-            s == trocar::socketcan::IoStatus::kIoError) {
-          break;
-        }
-        if (s != trocar::socketcan::IoStatus::kOk) continue;
-        group.handle(f, clock(), bus);
-      }
-      const auto t = clock();
-      group.tick(t, bus);
-      for (std::size_t i = 0; i < group.size(); ++i) {
-        DriveEmulator& d = group.drive(i);
-        if (!quiet && (d.state() != last_state[i] || d.nmt_state() != last_nmt[i])) {
-          std::fprintf(stderr, "[%9.3f] node %u: %s, %s\n", stamp(t), d.node_id(),
-                       trocar::canopen::to_string(d.nmt_state()),
-                       trocar::canopen::to_string(d.state()));
-          std::fflush(stderr);
-        }
-        last_state[i] = d.state();
-        last_nmt[i] = d.nmt_state();
-      }
-    }
-    for (std::size_t i = 0; i < group.size(); ++i) {
-      const DriveEmulator& d = group.drive(i);
-      const auto& c = d.counters();
-      std::printf(
-          "node %u: state='%s' syncs=%llu rpdos=%llu tpdos=%llu sdo=%llu emcy=%llu "
-          "quick_stops=%llu master_heartbeat_losses=%llu tpdos_delayed=%llu position=%.6f\n",
-          d.node_id(), trocar::canopen::to_string(d.state()),
-          static_cast<unsigned long long>(c.syncs), static_cast<unsigned long long>(c.rpdos),
-          static_cast<unsigned long long>(c.tpdos), static_cast<unsigned long long>(c.sdo_requests),
-          static_cast<unsigned long long>(c.emcys), static_cast<unsigned long long>(c.quick_stops),
-          static_cast<unsigned long long>(c.master_heartbeat_losses),
-          static_cast<unsigned long long>(c.tpdos_delayed), d.joint().position());
-    }
-    // The channel's own counters: a frame the kernel refused (queue full) never reached the
-    // master, which then sees a late heartbeat or a missing TPDO.
-    const trocar::socketcan::ChannelCounters& cc = bus.channel().counters();
-    std::printf("channel: sent=%llu received=%llu queue_full=%llu io_errors=%llu kernel_drops=%u\n",
-                static_cast<unsigned long long>(cc.sent),
-                static_cast<unsigned long long>(cc.received),
-                static_cast<unsigned long long>(cc.queue_full),
-                static_cast<unsigned long long>(cc.io_errors), cc.kernel_drops);
-    if (group.arm() != nullptr) {
-      const auto* plant_arm = group.arm();
-      std::printf(
-          "plant: %llu steps (%llu catching up late SYNCs, %llu periods dropped in stalls), period "
-          "%.6f s, %d substeps, step mean %.0f us, max %.0f us\n",
-          static_cast<unsigned long long>(plant_arm->steps()),
-          static_cast<unsigned long long>(group.catch_up_steps()),
-          static_cast<unsigned long long>(group.dropped_periods()), plant_arm->period(),
-          plant_arm->plant().substeps(),
-          plant_arm->steps() ? static_cast<double>(plant_arm->step_ns_total()) * 1e-3 /
-                                   static_cast<double>(plant_arm->steps())
-                             : 0.0,
-          static_cast<double>(plant_arm->step_ns_max()) * 1e-3);
-    }
-    std::fflush(stdout);
+  LoopState s;
+  s.start = monotonic_now();
+  s.last_state.assign(group.size(), trocar::canopen::State::kInvalid);
+  s.last_nmt.assign(group.size(), trocar::canopen::NmtState::kBootUp);
+  while (!g_stop) {
+    const auto now = monotonic_now();
+    if (o.duration > 0 && now - s.start > std::chrono::duration<double>(o.duration)) break;
+    apply_signals(group, bus, s);
+    if (control) serve_control(*control, ack.get(), group, bus, s);
+    static_cast<void>(bus.wait_readable(std::chrono::milliseconds(1)));
+    drain_frames(bus, group);
+    const auto t = monotonic_now();
+    group.tick(t, bus);
+    log_state_changes(group, t, o.quiet, s);
+  }
+  print_summary(group, bus);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options options;
+  if (const std::optional<int> refused = parse_options(argc, argv, options)) return *refused;
+  if (options.priority > 0 && !set_fifo_priority(options.priority)) return 1;
+  try {
+    return run(options);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "trocar-sim-drive: %s\n", trocar::text::printable(e.what()).c_str());
     return 1;
   }
-  return 0;
 }
