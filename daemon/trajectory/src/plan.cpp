@@ -313,15 +313,101 @@ Violation check_spline_limits(const Plan& plan, const TrajectoryLimits& limits,
   return Violation{};
 }
 
+// The stitch from `start` (the state the trajectory starts from, one per joint; none: no check)
+// to point 0, its violation naming the trajectory's column of the joint.
+Violation check_stitch(const Plan& plan, std::span<const JointState> start,
+                       const TrajectoryLimits& limits, const std::vector<int>& joint_of) {
+  const std::size_t n_joints = limits.joints.size();
+  if (start.size() != n_joints) return Violation{};
+  std::vector<Segment> scratch(n_joints);
+  Violation v = stitch(plan, start, limits, scratch);
+  if (!v.ok()) {
+    for (std::size_t c = 0; c < joint_of.size(); ++c) {
+      if (joint_of[c] == v.joint) v.column = static_cast<int>(c);
+    }
+  }
+  return v;
+}
+
 }  // namespace
+
+void Plan::lay_out(const JointTrajectory& trajectory, const TrajectoryLimits& limits,
+                   std::span<const JointState> start, const std::vector<int>& joint_of,
+                   double goal_time) {
+  const std::size_t n_joints = limits.joints.size();
+  const auto& points = trajectory.points;
+  const std::size_t n = points.size();
+  const bool has_v = !points[0].velocities.empty();
+  const bool has_a = !points[0].accelerations.empty();
+  profile_ = has_a ? Profile::kQuintic : (has_v ? Profile::kCubic : Profile::kPositionsOnly);
+  point_count_ = n;
+  start_ns_ = trajectory.start_time_ns.value_or(Plan::kStartNow);
+  goal_time_tol_ = goal_time;
+  std::fill(follows_.begin(), follows_.end(), std::uint8_t{0});
+  for (std::size_t k = 0; k < n; ++k) times_[k] = points[k].time_from_start;
+  for (std::size_t j = 0; j < n_joints; ++j) {
+    path_tol_[j] = limits.joints[j].path_tolerance;
+    goal_tol_[j] = limits.joints[j].goal_tolerance;
+  }
+  const bool have_start = start.size() == n_joints;
+  for (std::size_t c = 0; c < joint_of.size(); ++c) {
+    const auto j = static_cast<std::size_t>(joint_of[c]);
+    follows_[j] = 1;
+    if (!trajectory.path_tolerance.empty()) path_tol_[j] = trajectory.path_tolerance[c];
+    if (!trajectory.goal_tolerance.empty()) goal_tol_[j] = trajectory.goal_tolerance[c];
+    lay_out_column(trajectory, c, j, have_start ? &start[j] : nullptr);
+  }
+}
+
+void Plan::lay_out_column(const JointTrajectory& trajectory, std::size_t column, std::size_t joint,
+                          const JointState* start) {
+  const auto& points = trajectory.points;
+  const std::size_t n = points.size();
+  const std::size_t c = column;
+  const std::size_t j = joint;
+  const bool has_v = profile_ != Profile::kPositionsOnly;
+  const bool has_a = profile_ == Profile::kQuintic;
+  for (std::size_t k = 0; k < n; ++k) {
+    JointState& knot = knots_[k * joint_count_ + j];
+    knot.position = points[k].positions[c];
+    knot.velocity = has_v ? points[k].velocities[c] : 0.0;
+    knot.acceleration = has_a ? points[k].accelerations[c] : 0.0;
+  }
+  if (profile_ == Profile::kPositionsOnly) {
+    // Velocities from the neighbouring slopes; the slope into point 0 comes from the current
+    // state when known. Zero at the last point and zero accelerations everywhere.
+    double prev_p = start != nullptr ? start->position : points[0].positions[c];
+    double prev_t = 0.0;
+    for (std::size_t k = 0; k + 1 < n; ++k) {
+      const double pk = points[k].positions[c];
+      const double tk = points[k].time_from_start;
+      const double h0 = tk - prev_t;
+      const double h1 = points[k + 1].time_from_start - tk;
+      const double d0 = (pk - prev_p) / h0;
+      const double d1 = (points[k + 1].positions[c] - pk) / h1;
+      knots_[k * joint_count_ + j].velocity = monotone_velocity(d0, h0, d1, h1);
+      prev_p = pk;
+      prev_t = tk;
+    }
+  }
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    const JointState& a = knots_[k * joint_count_ + j];
+    const JointState& b = knots_[(k + 1) * joint_count_ + j];
+    const double T = times_[k + 1] - times_[k];
+    segments_[k * joint_count_ + j] = profile_ == Profile::kCubic
+                                          ? cubic(a.position, a.velocity, b.position, b.velocity, T)
+                                          : quintic(a, b, T);
+  }
+  if (profile_ == Profile::kCubic) {
+    // Knot accelerations are those of the cubic segments: the stitch ends with the acceleration
+    // segment 0 starts with, so the join to it is C².
+    knots_[j].acceleration = n > 1 ? 2.0 * segments_[j].c[2] : 0.0;
+  }
+  end_[j] = n > 1 ? segments_[(n - 2) * joint_count_ + j].end() : knots_[j];
+}
 
 Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& limits,
                   std::span<const JointState> start, Plan& plan) {
-  const std::size_t n_joints = limits.joints.size();
-  const auto& points = trajectory.points;
-  const std::size_t m = trajectory.joint_names.size();
-  const std::size_t n = points.size();
-
   std::vector<int> joint_of;  // column → daemon joint
   if (Violation v =
           check_structure(trajectory, limits, std::min(limits.max_points, plan.max_points_),
@@ -334,76 +420,9 @@ Violation prepare(const JointTrajectory& trajectory, const TrajectoryLimits& lim
   if (Violation v = check_tolerances(trajectory, joint_of, goal_time); !v.ok()) return v;
   if (Violation v = check_point_limits(trajectory, limits, joint_of); !v.ok()) return v;
 
-  // --- lay out the plan ---
-  const bool has_v = !points[0].velocities.empty();
-  const bool has_a = !points[0].accelerations.empty();
-  plan.profile_ = has_a ? Profile::kQuintic : (has_v ? Profile::kCubic : Profile::kPositionsOnly);
-  plan.point_count_ = n;
-  plan.start_ns_ = trajectory.start_time_ns.value_or(Plan::kStartNow);
-  plan.goal_time_tol_ = goal_time;
-  std::fill(plan.follows_.begin(), plan.follows_.end(), std::uint8_t{0});
-  for (std::size_t k = 0; k < n; ++k) plan.times_[k] = points[k].time_from_start;
-  for (std::size_t j = 0; j < n_joints; ++j) {
-    plan.path_tol_[j] = limits.joints[j].path_tolerance;
-    plan.goal_tol_[j] = limits.joints[j].goal_tolerance;
-  }
-  const bool have_start = start.size() == n_joints;
-  for (std::size_t c = 0; c < m; ++c) {
-    const auto j = static_cast<std::size_t>(joint_of[c]);
-    plan.follows_[j] = 1;
-    if (!trajectory.path_tolerance.empty()) plan.path_tol_[j] = trajectory.path_tolerance[c];
-    if (!trajectory.goal_tolerance.empty()) plan.goal_tol_[j] = trajectory.goal_tolerance[c];
-    for (std::size_t k = 0; k < n; ++k) {
-      JointState& knot = plan.knots_[k * n_joints + j];
-      knot.position = points[k].positions[c];
-      knot.velocity = has_v ? points[k].velocities[c] : 0.0;
-      knot.acceleration = has_a ? points[k].accelerations[c] : 0.0;
-    }
-    if (plan.profile_ == Profile::kPositionsOnly) {
-      // Velocities from the neighbouring slopes; the slope into point 0 comes from the current
-      // state when known. Zero at the last point and zero accelerations everywhere.
-      double prev_p = have_start ? start[j].position : points[0].positions[c];
-      double prev_t = 0.0;
-      for (std::size_t k = 0; k + 1 < n; ++k) {
-        const double pk = points[k].positions[c];
-        const double tk = points[k].time_from_start;
-        const double h0 = tk - prev_t;
-        const double h1 = points[k + 1].time_from_start - tk;
-        const double d0 = (pk - prev_p) / h0;
-        const double d1 = (points[k + 1].positions[c] - pk) / h1;
-        plan.knots_[k * n_joints + j].velocity = monotone_velocity(d0, h0, d1, h1);
-        prev_p = pk;
-        prev_t = tk;
-      }
-    }
-    for (std::size_t k = 0; k + 1 < n; ++k) {
-      const JointState& a = plan.knots_[k * n_joints + j];
-      const JointState& b = plan.knots_[(k + 1) * n_joints + j];
-      const double T = plan.times_[k + 1] - plan.times_[k];
-      plan.segments_[k * n_joints + j] =
-          plan.profile_ == Profile::kCubic
-              ? cubic(a.position, a.velocity, b.position, b.velocity, T)
-              : quintic(a, b, T);
-    }
-    if (plan.profile_ == Profile::kCubic) {
-      // Knot accelerations are those of the cubic segments: the stitch ends with the acceleration
-      // segment 0 starts with, so the join to it is C².
-      plan.knots_[j].acceleration = n > 1 ? 2.0 * plan.segments_[j].c[2] : 0.0;
-    }
-    plan.end_[j] = n > 1 ? plan.segments_[(n - 2) * n_joints + j].end() : plan.knots_[j];
-  }
-
+  plan.lay_out(trajectory, limits, start, joint_of, goal_time);
   if (Violation v = check_spline_limits(plan, limits, joint_of); !v.ok()) return v;
-  if (have_start) {
-    std::vector<Segment> scratch(n_joints);
-    Violation v = stitch(plan, start, limits, scratch);
-    if (!v.ok()) {
-      for (std::size_t c = 0; c < m; ++c) {
-        if (joint_of[c] == v.joint) v.column = static_cast<int>(c);
-      }
-      return v;
-    }
-  }
+  if (Violation v = check_stitch(plan, start, limits, joint_of); !v.ok()) return v;
   return Violation{};
 }
 

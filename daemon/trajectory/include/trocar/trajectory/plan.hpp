@@ -58,6 +58,16 @@ class Plan {
   friend Violation prepare(const JointTrajectory&, const TrajectoryLimits&,
                            std::span<const JointState>, Plan&);
 
+  /// prepare()'s layout step, once every check on the points has passed: the profile, times,
+  /// tolerances and, per column (`joint_of`: column → daemon joint), lay_out_column().
+  void lay_out(const JointTrajectory& trajectory, const TrajectoryLimits& limits,
+               std::span<const JointState> start, const std::vector<int>& joint_of,
+               double goal_time);
+  /// The knots, segments and end state of daemon joint `joint` from trajectory column `column`;
+  /// `start`: where the joint is (positions-only velocity estimates use it), or null.
+  void lay_out_column(const JointTrajectory& trajectory, std::size_t column, std::size_t joint,
+                      const JointState* start);
+
   std::size_t max_points_;
   std::size_t joint_count_;
   std::uint64_t id_ = 0;
