@@ -41,3 +41,4 @@ if(TROCAR_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 include(TrocarInstall)
+include(TrocarBuildEdges)  # fails the configuration if a promised build edge is broken
