@@ -1230,6 +1230,57 @@ void all_tables(Run& run) {
   can_table(run);
 }
 
+/// What the report prints about the run before any table: the command, date, machine, load.
+RunInfo start_info(int argc, char** argv, bool short_mode) {
+  RunInfo info;
+  info.short_mode = short_mode;
+  for (int i = 0; i < argc; ++i) {
+    info.command += (i == 0 ? std::string("trocar-perf") : " " + std::string(argv[i]));
+  }
+  info.date_utc = utc_now();
+  info.machine = machine_description();
+  info.load_before = load_average();
+  return info;
+}
+
+/// This executable, and each program the tables run: the path given, else BIN_DIR/<name>, and
+/// whether it is there. `trocarctl_path` is located too, though no table runs it yet.
+void locate_programs(Run& run, std::string& trocarctl_path) {
+  run.self = std::filesystem::read_symlink("/proc/self/exe").string();
+  if (run.bin_dir.empty()) run.bin_dir = self_dir();
+  auto locate = [&](std::string& path, const char* name) {
+    if (path.empty()) path = run.bin_dir + "/" + name;
+    return access(path.c_str(), X_OK) == 0;
+  };
+  run.have_trocard = locate(run.trocard_path, "trocard");
+  run.have_bench = locate(run.bench_path, "trocar-bench");
+  const bool have_trocarctl = locate(trocarctl_path, "trocarctl");
+  run.have_dds_bench = locate(run.dds_bench_path, "trocar-dds-bench");
+  (void)have_trocarctl;
+}
+
+/// After the tables: the load and wall time, the temporary directory removed (or kept, when a
+/// child failed or --keep-logs), the report printed (Markdown or --json; --json-out also).
+void finish_report(const Run& run, RunInfo& info, bool json, const std::string& json_out) {
+  info.load_after = load_average();
+  info.wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - run.t_start).count();
+  if (run.keep_logs) {
+    std::cerr << "trocar-perf: logs kept in " << run.tmp << "\n";
+  } else {
+    std::error_code ec;
+    std::filesystem::remove_all(run.tmp, ec);  // this run's own temporary directory only
+  }
+  if (!json_out.empty()) {
+    std::ofstream o(json_out);
+    print_json(o, info, run.rows);
+  }
+  if (json)
+    print_json(std::cout, info, run.rows);
+  else
+    print_markdown(std::cout, info, run.rows);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -1293,26 +1344,8 @@ int main(int argc, char** argv) {
 
   if (short_mode) plan = short_plan(plan);
   run.t_start = std::chrono::steady_clock::now();
-  RunInfo info;
-  info.short_mode = plan.short_mode;
-  for (int i = 0; i < argc; ++i) {
-    info.command += (i == 0 ? std::string("trocar-perf") : " " + std::string(argv[i]));
-  }
-  info.date_utc = utc_now();
-  info.machine = machine_description();
-  info.load_before = load_average();
-
-  run.self = std::filesystem::read_symlink("/proc/self/exe").string();
-  if (run.bin_dir.empty()) run.bin_dir = self_dir();
-  auto locate = [&](std::string& path, const char* name) {
-    if (path.empty()) path = run.bin_dir + "/" + name;
-    return access(path.c_str(), X_OK) == 0;
-  };
-  run.have_trocard = locate(run.trocard_path, "trocard");
-  run.have_bench = locate(run.bench_path, "trocar-bench");
-  const bool have_trocarctl = locate(trocarctl_path, "trocarctl");
-  run.have_dds_bench = locate(run.dds_bench_path, "trocar-dds-bench");
-  (void)have_trocarctl;
+  RunInfo info = start_info(argc, argv, plan.short_mode);
+  locate_programs(run, trocarctl_path);
 
   char tmpl[] = "/tmp/trocar-perf.XXXXXX";
   const char* tmp_c = mkdtemp(tmpl);
@@ -1323,23 +1356,6 @@ int main(int argc, char** argv) {
   run.tmp = tmp_c;
 
   all_tables(run);
-
-  info.load_after = load_average();
-  info.wall_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - run.t_start).count();
-  if (run.keep_logs) {
-    std::cerr << "trocar-perf: logs kept in " << run.tmp << "\n";
-  } else {
-    std::error_code ec;
-    std::filesystem::remove_all(run.tmp, ec);  // this run's own temporary directory only
-  }
-  if (!json_out.empty()) {
-    std::ofstream o(json_out);
-    print_json(o, info, run.rows);
-  }
-  if (json)
-    print_json(std::cout, info, run.rows);
-  else
-    print_markdown(std::cout, info, run.rows);
+  finish_report(run, info, json, json_out);
   return 0;
 }
