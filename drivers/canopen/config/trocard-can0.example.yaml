@@ -27,6 +27,10 @@ arm_id: arm0
 period_s: 0.001
 mode: adaptive
 learning: true
+# On hardware the network learns from the torque the drives can deliver, never past its own clamp:
+# with the paper's literal law (false) a late TPDO or a late cycle saturates the PD torque and the
+# network integrates it without bound (tests/runtime/late_master_test.cpp).
+anti_windup: true
 log_level: info
 state_directory: /var/lib/trocard
 telemetry_decimation: 1
