@@ -565,7 +565,11 @@ class HilDaemonTest : public ::testing::Test {
     config_ = hil_config();
     const char* candump = std::getenv("TROCAR_CANDUMP");
     candump_ =
-        spawn({candump != nullptr ? candump : "candump", "-L", "vcan0"}, kCandumpLog, nullptr);
+        // -r: a 4 MiB socket buffer, so that a guest that deschedules candump for a while does not
+        // cost the log frames (a foreign frame was once missing from it); -d: candump says when
+        // it lost some anyway (a DROPCOUNT line, counted by finish()).
+        spawn({candump != nullptr ? candump : "candump", "-L", "-d", "-r", "4194304", "vcan0"},
+              kCandumpLog, nullptr);
     ASSERT_GT(candump_, 0) << "cannot start candump (Debian can-utils)";
     const char* emulator = std::getenv("TROCAR_DRIVE_EMULATOR");
     char counts[32];
@@ -617,9 +621,20 @@ class HilDaemonTest : public ::testing::Test {
   /// between SYNCs and between each node's heartbeats (what a TCG stall looks like on the wire)
   /// and the emulator's own summary (frames the kernel refused to send).
   std::vector<WireFrame> finish() {
+    // candump stops reading at SIGTERM: frames still in its socket buffer (the master's last
+    // RPDOs when the guest ran candump late) would be missing from the log. Nothing of the
+    // master's is on the wire any more here: let candump read what is queued first.
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
     TearDown();
-    std::vector<WireFrame> wire = parse_candump(read_file(kCandumpLog));
+    const std::string log = read_file(kCandumpLog);
+    std::vector<WireFrame> wire = parse_candump(log);
     print_gaps(wire);
+    // candump -d: "DROPCOUNT: dropped N CAN frame(s) on 'vcan0' socket (total drops T)".
+    const auto drops = log.rfind("total drops ");
+    if (drops != std::string::npos) {
+      std::printf("HIL wire: candump lost %s frames: a wire check may miss what was sent\n",
+                  log.substr(drops + 12, log.find(')', drops) - drops - 12).c_str());
+    }
     std::printf("HIL emulator summary:\n%s", read_file(kEmulatorOut).c_str());
     return wire;
   }
@@ -1410,8 +1425,10 @@ class ShippedTrocard {
     int code = -1;
     for (int i = 0; i < 20 && code != 0; ++i) {
       code = ctl({"enable"}, kEnableLog);
-      if (code != 0 && read_file(kEnableLog).find("drive_fault") != std::string::npos) {
-        std::printf("HIL trocard: enable refused for a drive fault before any torque: reset\n");
+      const std::string refusal = code != 0 ? read_file(kEnableLog) : "";
+      if (refusal.find("drive_fault") != std::string::npos ||
+          refusal.find("reset first") != std::string::npos) {
+        std::printf("HIL trocard: enable refused for a fault latched before any torque: reset\n");
         static_cast<void>(ctl({"reset"}, "/tmp/trocar-hil-reset.log"));
       }
       if (code != 0) std::this_thread::sleep_for(std::chrono::milliseconds(300));
