@@ -57,6 +57,36 @@ TEST(SpscRingTest, RefusesPushWhenFullAndCountsTheDrop) {
   }
 }
 
+TEST(SpscRingTest, PushWithBuildsTheRecordInItsSlotAndIsNotCalledWhenFull) {
+  SpscRing<Record> ring(2);
+  int calls = 0;
+  auto fill = [&calls](std::uint64_t sequence) {
+    return [&calls, sequence](Record& slot) noexcept {
+      ++calls;
+      slot.sequence = sequence;  // value and check left as the slot holds them
+    };
+  };
+  ASSERT_TRUE(ring.try_push({7, 2.5, 9}));
+  ASSERT_TRUE(ring.try_push_with(fill(1)));
+  EXPECT_FALSE(ring.try_push_with(fill(2)));
+  EXPECT_EQ(calls, 1) << "fill ran for a record the full ring refused";
+  EXPECT_EQ(ring.dropped(), 1u);
+  Record r;
+  ASSERT_TRUE(ring.try_pop(r));
+  EXPECT_EQ(r.sequence, 7u);
+  ASSERT_TRUE(ring.try_pop(r));
+  EXPECT_EQ(r.sequence, 1u);
+  EXPECT_DOUBLE_EQ(r.value, 0.0);  // a slot never written holds a value-initialised record
+  EXPECT_EQ(r.check, 0u);
+  // The slot of {7, 2.5, 9} comes round again: fill sees the record last stored there.
+  ASSERT_TRUE(ring.try_push_with(fill(3)));
+  ASSERT_TRUE(ring.try_pop(r));
+  EXPECT_EQ(r.sequence, 3u);
+  EXPECT_DOUBLE_EQ(r.value, 2.5);
+  EXPECT_EQ(r.check, 9u);
+  EXPECT_EQ(calls, 2);
+}
+
 TEST(SpscRingTest, KeepsOrderAcrossManyWrapArounds) {
   SpscRing<Record> ring(4);
   Record r;

@@ -15,6 +15,7 @@
 #include <stdexcept>
 #include <string>
 #include <type_traits>
+#include <utility>
 
 namespace trocar::rt {
 
@@ -42,6 +43,16 @@ class SpscRing {
   /// Appends one record; false (and the drop counter advances) if the ring is full.
   /// Producer thread only. RT-safe, wait-free.
   bool try_push(const T& record) noexcept {
+    return try_push_with([&record](T& slot) noexcept { slot = record; });
+  }
+
+  /// Appends one record built in place: `fill(T&)` writes the free slot, which holds the record
+  /// last stored there (or a value-initialised T), so a large record is written once instead of
+  /// built elsewhere and copied in. If the ring is full, fill is not called and the push is
+  /// refused (false, the drop counter advances) as try_push's. Producer thread only. RT-safe and
+  /// wait-free when fill is.
+  template <class Fill>
+  bool try_push_with(Fill&& fill) noexcept(noexcept(fill(std::declval<T&>()))) {
     const std::uint64_t head = head_.load(std::memory_order_relaxed);
     if (head - tail_cache_ >= capacity_) {
       // The cached tail says full; refresh it once from the consumer's index.
@@ -51,7 +62,7 @@ class SpscRing {
         return false;
       }
     }
-    slots_[static_cast<std::size_t>(head) & mask_] = record;
+    fill(slots_[static_cast<std::size_t>(head) & mask_]);
     head_.store(head + 1, std::memory_order_release);
     return true;
   }
