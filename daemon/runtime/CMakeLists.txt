@@ -5,5 +5,5 @@ find_package(Threads REQUIRED)
 trocar_add_library(runtime
   SOURCES src/loop_config.cpp src/control_loop.cpp src/service.cpp
   PUBLIC_DEPS trocar::control trocar::trajectory trocar::safety trocar::rt trocar::hal
-              Threads::Threads
+              trocar::tick Threads::Threads
   PRIVATE_DEPS trocar::service trocar::text)

@@ -102,7 +102,7 @@ TEST_F(QosTest, BestEffortTelemetryReaderReceivesTheStream) {
   ASSERT_TRUE(wait_for_readers(publisher.telemetry_writer()));
   std::atomic<bool> stop{false};
   std::thread writer([&] {
-    TickRecord r;
+    tick::TickRecord r;
     r.joint_count = 1;
     while (!stop.load()) {
       ++r.tick;
@@ -150,7 +150,7 @@ TEST_F(QosTest, DeadlineMissedFiresWhenTheTelemetryWriterGoesSilent) {
   waitset.attach(reader.get(), 1);
   ASSERT_TRUE(wait_for_readers(publisher.telemetry_writer()));
 
-  TickRecord r;
+  tick::TickRecord r;
   r.joint_count = 1;
   for (int i = 0; i < 20; ++i) {  // 20 ms of a live stream: no deadline missed yet
     ++r.tick;

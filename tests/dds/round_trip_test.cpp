@@ -199,16 +199,30 @@ TEST_F(RoundTripTest, ArmStatusArrivesIntact) {
   });
 }
 
-TickRecord example_record(std::uint64_t tick) {
-  TickRecord r;
+// CLOCK_REALTIME − CLOCK_MONOTONIC the publisher is given: the stamps below are exact.
+constexpr std::int64_t kRealtimeOffsetNs = 1'700'000'000'000'000'000;
+
+tick::TickRecord example_record(std::uint64_t tick) {
+  tick::TickRecord r;
   r.tick = tick;
-  r.monotonic_ns = static_cast<std::int64_t>(tick) * 1'000'000;
-  r.realtime_ns = 1'700'000'000'000'000'000 + r.monotonic_ns;
+  r.time_ns = static_cast<std::int64_t>(tick) * 1'000'000;
   r.joint_count = 2;
   for (std::uint32_t j = 0; j < 2; ++j) {
     const double b = static_cast<double>(tick) + 0.1 * j;
-    r.joints[j] = JointTick{b + 1, b + 2, b + 3,  b + 4,  b + 5,  b + 6,  b + 7,
-                            b + 8, b + 9, b + 10, b + 11, b + 12, b + 13, DriveState::kEnabled};
+    r.joints[j] = tick::JointTick{.desired_position = b + 1,
+                                  .desired_velocity = b + 2,
+                                  .desired_acceleration = b + 3,
+                                  .position = b + 4,
+                                  .velocity = b + 5,
+                                  .effort = b + 6,
+                                  .error = b + 7,
+                                  .velocity_error = b + 8,
+                                  .pd_torque = b + 9,
+                                  .nn_torque = b + 10,
+                                  .delta1 = b + 11,
+                                  .delta2 = b + 12,
+                                  .delta3 = b + 13,
+                                  .drive_state = hal::DriveState::kEnabled};
   }
   return r;
 }
@@ -222,9 +236,9 @@ TEST_F(RoundTripTest, SetpointsAndTelemetryArriveFromRingRecords) {
   ASSERT_TRUE(wait_for_readers(publisher.setpoint_writer()));
   ASSERT_TRUE(wait_for_readers(publisher.telemetry_writer()));
 
-  rt::SpscRing<TickRecord> ring(8);
+  rt::SpscRing<tick::TickRecord> ring(8);
   ASSERT_TRUE(ring.try_push(example_record(41)));
-  EXPECT_EQ(publisher.drain(ring), 1u);
+  EXPECT_EQ(publisher.drain(ring, kRealtimeOffsetNs), 1u);
   EXPECT_EQ(publisher.published(), 1u);
 
   ASSERT_EQ(take_within(setpoints,
@@ -265,9 +279,9 @@ TEST_F(RoundTripTest, TickPublisherSkipsDecimatedAndMalformedRecords) {
   TickPublisherOptions options;
   options.decimation = 10;
   TickPublisher publisher(writer_side_, arm_, {"j10", "j11"}, options);
-  rt::SpscRing<TickRecord> ring(32);
+  rt::SpscRing<tick::TickRecord> ring(32);
   for (std::uint64_t tick = 0; tick < 20; ++tick) ASSERT_TRUE(ring.try_push(example_record(tick)));
-  TickRecord bad = example_record(30);
+  tick::TickRecord bad = example_record(30);
   bad.joint_count = 3;
   ASSERT_TRUE(ring.try_push(bad));
   EXPECT_EQ(publisher.drain(ring), 21u);

@@ -193,7 +193,7 @@ class FaultProbe : public runtime::ServiceClient {
     if (r.state == safety::State::kFault && fault_tick == 0) fault_tick = r.tick;
     bool off = r.state != safety::State::kEnabled && r.state != safety::State::kTracking;
     for (std::uint32_t j = 0; j < r.joint_count; ++j) {
-      const runtime::JointTelemetry& jt = r.joints[j];
+      const tick::JointTick& jt = r.joints[j];
       off = off && jt.torque == 0.0 &&
             (jt.drive_state == hal::DriveState::kDisabled ||
              jt.drive_state == hal::DriveState::kFault);
@@ -264,8 +264,8 @@ class FaultProbe : public runtime::ServiceClient {
   // while tracking: a frozen (stale) sample. A fresh one cannot repeat them: its velocity is the
   // backward difference of the encoder's last step, so a non-zero velocity means a new position.
   static bool frozen(const runtime::TelemetryRecord& a, const runtime::TelemetryRecord& b) {
-    const runtime::JointTelemetry& x = a.joints[kJoint10];
-    const runtime::JointTelemetry& y = b.joints[kJoint10];
+    const tick::JointTick& x = a.joints[kJoint10];
+    const tick::JointTick& y = b.joints[kJoint10];
     return a.tick + 1 == b.tick && b.state == safety::State::kTracking && x.velocity != 0.0 &&
            x.position == y.position && x.velocity == y.velocity && x.effort == y.effort;
   }

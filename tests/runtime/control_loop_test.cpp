@@ -118,6 +118,28 @@ TEST_F(ControlLoopTest, TelemetryCarriesPdAndNetworkTorqueSeparately) {
   EXPECT_GT(last.joints[0].delta3, 0.0);
 }
 
+// The record is what DDS publishes, unconverted: it carries both tracking errors (JointTelemetry's
+// position_error and velocity_error), e = θd − θ and ė = θ̇d − θ̇, of every joint.
+TEST_F(ControlLoopTest, TickRecordCarriesPositionAndVelocityErrorOfEveryJoint) {
+  run_ticks(5);
+  loop_.send_command(safety::Command::kEnable);
+  run_ticks(20);
+  ASSERT_TRUE(loop_.submit(move_to(0.4, 0.4, 0.8)).accepted);
+  run_ticks(300);
+  TelemetryRecord rec;
+  int moving = 0;
+  while (loop_.poll_telemetry(rec)) {
+    ASSERT_EQ(rec.joint_count, 2u);
+    for (std::uint32_t j = 0; j < rec.joint_count; ++j) {
+      const tick::JointTick& jt = rec.joints[j];
+      EXPECT_EQ(jt.error, jt.desired_position - jt.position);
+      EXPECT_EQ(jt.velocity_error, jt.desired_velocity - jt.velocity);
+      if (jt.velocity_error != 0.0) ++moving;
+    }
+  }
+  EXPECT_GT(moving, 100) << "no velocity error while tracking a 0.8 s move";
+}
+
 TEST_F(ControlLoopTest, EstopIsQueuedAndExecutedFirstWhenTheCommandRingIsFull) {
   run_ticks(5);
   std::vector<std::uint64_t> queued;
@@ -321,6 +343,86 @@ TEST_F(ControlLoopTest, TickAllocatesNothingWhileTracking) {
   testing::ScopedAllocationCounter counter;
   run_ticks(3000);
   EXPECT_EQ(counter.count(), 0u);
+}
+
+// n joints held still behind drives that stay disabled, each at its own position: a bus of any
+// width (the sim plant has 8 active joints), for the loop's joint bound.
+class StillBus final : public hal::JointBus {
+ public:
+  explicit StillBus(std::vector<std::string> names) : names_(std::move(names)) {}
+  void configure() override {}
+  void activate() override { active_ = true; }
+  void deactivate() override { active_ = false; }
+  void shutdown() override { active_ = false; }
+  [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept override {
+    return names_;
+  }
+  hal::HalStatus read(std::span<hal::JointFeedback> feedback) noexcept override {
+    if (!active_) return hal::HalStatus::kNotActive;
+    if (feedback.size() != names_.size()) return hal::HalStatus::kSizeMismatch;
+    for (std::size_t j = 0; j < feedback.size(); ++j) {
+      feedback[j] = hal::JointFeedback{};
+      feedback[j].position = 0.01 * static_cast<double>(j + 1);
+      feedback[j].state = hal::DriveState::kDisabled;
+    }
+    return hal::HalStatus::kOk;
+  }
+  hal::HalStatus write(std::span<const hal::JointCommand> command) noexcept override {
+    if (!active_) return hal::HalStatus::kNotActive;
+    return command.size() == names_.size() ? hal::HalStatus::kOk : hal::HalStatus::kSizeMismatch;
+  }
+
+ private:
+  std::vector<std::string> names_;
+  bool active_ = false;
+};
+
+// The shipped config with `n` copies of its first joint (joint_1 .. joint_n).
+DaemonConfig with_joints(std::size_t n) {
+  DaemonConfig c = shipped();
+  const control::JointControllerConfig jc = c.controller.joints.front();
+  const trajectory::JointLimits tl = c.trajectory.joints.front();
+  const safety::JointSafetyConfig sc = c.safety.joints.front();
+  c.controller.joints.assign(n, jc);
+  c.trajectory.joints.assign(n, tl);
+  c.safety.joints.assign(n, sc);
+  for (std::size_t j = 0; j < n; ++j) {
+    const std::string name = "joint_" + std::to_string(j + 1);
+    c.controller.joints[j].name = name;
+    c.controller.joints[j].drnn.seed = j + 1;
+    c.trajectory.joints[j].name = name;
+    c.safety.joints[j].name = name;
+  }
+  return c;
+}
+
+// One joint bound for the loop and the DDS interface (whose per-joint sequences hold
+// tick::kMaxJoints): an arm of that many joints runs with every joint in each tick's record, one
+// more is refused at construction with the count and the bound.
+TEST(ControlLoopJointsTest, ServesAsManyJointsAsTheInterfaceCarriesAndRefusesOneMore) {
+  ASSERT_EQ(tick::kMaxJoints, 16u);
+  const DaemonConfig c = with_joints(tick::kMaxJoints);
+  StillBus bus(c.joint_names());
+  ControlLoop loop(c, bus);
+  bus.configure();
+  bus.activate();
+  loop.tick(1'000'000'000, 0, false);
+  TelemetryRecord rec;
+  ASSERT_TRUE(loop.poll_telemetry(rec));
+  EXPECT_EQ(rec.tick, 1u);
+  ASSERT_EQ(rec.joint_count, 16u);
+  EXPECT_DOUBLE_EQ(rec.joints[15].position, 0.16);
+  EXPECT_EQ(rec.joints[15].drive_state, hal::DriveState::kDisabled);
+  EXPECT_EQ(rec.joints[15].torque, 0.0);
+
+  const DaemonConfig wide = with_joints(tick::kMaxJoints + 1);
+  StillBus wide_bus(wide.joint_names());
+  try {
+    ControlLoop refused(wide, wide_bus);
+    ADD_FAILURE() << "a loop of 17 joints was built";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "joints: 17 joints, at most 16 per loop");
+  }
 }
 
 // The loop on its real RT thread with the real clock: zero allocations in the whole process

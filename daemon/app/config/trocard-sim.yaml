@@ -11,7 +11,7 @@ log_level: info
 state_directory: ""
 telemetry_decimation: 1
 # RT -> service ring: 1024 records = 1 s of service-thread stall at 1 kHz before a record is
-# dropped (and counted); each record holds 12 joints (1.4 KiB), so the ring is 1.4 MiB, locked.
+# dropped (and counted); each record holds 16 joints (1.9 KiB), so the ring is 1.9 MiB, locked.
 telemetry_ring: 1024
 # lock_memory (mlockall) keeps every page the process maps resident: all of it is RSS. The RT
 # thread's heap prefault (rt.heap_prefault_bytes) defaults to 1 MiB: it allocates nothing once it

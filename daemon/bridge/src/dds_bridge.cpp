@@ -124,28 +124,6 @@ bool same(const dds::ArmState& a, const dds::ArmState& b) noexcept {
   return true;
 }
 
-// Fills a JointTelemetry sample (arm id and names already set) from one tick.
-void fill_telemetry(const dds::TickRecord& rec, dds::JointTelemetrySample& t) {
-  t.tick = rec.tick;
-  t.stamp = dds::to_time(rec.realtime_ns);
-  t.monotonic_ns = rec.monotonic_ns;
-  const std::uint32_t n = std::min(rec.joint_count, t.position._length);
-  for (std::uint32_t j = 0; j < n; ++j) {
-    const dds::JointTick& in = rec.joints[j];
-    t.position._buffer[j] = in.position;
-    t.velocity._buffer[j] = in.velocity;
-    t.effort._buffer[j] = in.effort;
-    t.position_error._buffer[j] = in.position_error;
-    t.velocity_error._buffer[j] = in.velocity_error;
-    t.pd_torque._buffer[j] = in.pd_torque;
-    t.nn_torque._buffer[j] = in.nn_torque;
-    t.learning_rate_input._buffer[j] = in.learning_rate_input;
-    t.learning_rate_feedback._buffer[j] = in.learning_rate_feedback;
-    t.learning_rate_output._buffer[j] = in.learning_rate_output;
-    t.drive_state._buffer[j] = static_cast<trocar_v1_DriveState>(in.drive_state);
-  }
-}
-
 template <class... Seq>
 void preallocate(std::uint32_t n, Seq&... seqs) {
   (dds::resize_sequence(seqs, n), ...);
@@ -515,33 +493,10 @@ void DdsBridge::on_telemetry(const runtime::TelemetryRecord& rec) {
       send_status(r, it->second.requester);
     }
   }
-  dds::TickRecord& t = tick_scratch_;
-  t.tick = rec.tick;
-  t.monotonic_ns = rec.time_ns;
-  t.realtime_ns = rec.time_ns + realtime_offset_ns_;
-  t.joint_count = std::min<std::uint32_t>(rec.joint_count, dds::kMaxJoints);
-  for (std::uint32_t j = 0; j < t.joint_count; ++j) {
-    const runtime::JointTelemetry& in = rec.joints[j];
-    dds::JointTick& out = t.joints[j];
-    out.desired_position = in.desired_position;
-    out.desired_velocity = in.desired_velocity;
-    out.desired_acceleration = in.desired_acceleration;
-    out.position = in.position;
-    out.velocity = in.velocity;
-    out.effort = in.effort;
-    out.position_error = in.error;
-    out.velocity_error = in.desired_velocity - in.velocity;
-    out.pd_torque = in.pd_torque;
-    out.nn_torque = in.nn_torque;
-    out.learning_rate_input = in.delta1;
-    out.learning_rate_feedback = in.delta2;
-    out.learning_rate_output = in.delta3;
-    out.drive_state = static_cast<dds::DriveState>(in.drive_state);
-  }
-  (void)ticks_.publish(t);
+  (void)ticks_.publish(rec, realtime_offset_ns_);
   if (reliable_writer_ &&
-      t.tick % std::max<std::uint32_t>(1, config_.dds.telemetry_decimation) == 0) {
-    fill_telemetry(t, *reliable_sample_);
+      rec.tick % std::max<std::uint32_t>(1, config_.dds.telemetry_decimation) == 0) {
+    dds::fill_telemetry(rec, realtime_offset_ns_, *reliable_sample_);
     (void)reliable_writer_->write(*reliable_sample_);
   }
 }

@@ -1,8 +1,17 @@
 #include "trocar/dds/tick_publisher.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace trocar::dds {
+
+// The streams carry a drive state as the IDL's enum, cast from the HAL's: the values must agree.
+static_assert(static_cast<int>(hal::DriveState::kUnknown) == trocar_v1_DRIVE_UNKNOWN &&
+              static_cast<int>(hal::DriveState::kDisabled) == trocar_v1_DRIVE_DISABLED &&
+              static_cast<int>(hal::DriveState::kEnabled) == trocar_v1_DRIVE_ENABLED &&
+              static_cast<int>(hal::DriveState::kQuickStop) == trocar_v1_DRIVE_QUICK_STOP &&
+              static_cast<int>(hal::DriveState::kFault) == trocar_v1_DRIVE_FAULT);
+
 namespace {
 
 // Gives every per-joint sequence of a sample its final length once, so publish() only overwrites.
@@ -53,22 +62,44 @@ TickPublisher::TickPublisher(const Participant& participant, std::string arm_id,
               t.learning_rate_output, t.drive_state);
 }
 
-dds_return_t TickPublisher::publish(const TickRecord& record) noexcept {
+void fill_telemetry(const tick::TickRecord& record, std::int64_t realtime_minus_monotonic_ns,
+                    JointTelemetrySample& t) noexcept {
+  t.tick = record.tick;
+  t.stamp = to_time(record.time_ns + realtime_minus_monotonic_ns);
+  t.monotonic_ns = record.time_ns;
+  const std::uint32_t n = std::min(record.joint_count, t.position._length);
+  for (std::uint32_t j = 0; j < n; ++j) {
+    const tick::JointTick& in = record.joints[j];
+    t.position._buffer[j] = in.position;
+    t.velocity._buffer[j] = in.velocity;
+    t.effort._buffer[j] = in.effort;
+    t.position_error._buffer[j] = in.error;
+    t.velocity_error._buffer[j] = in.velocity_error;
+    t.pd_torque._buffer[j] = in.pd_torque;
+    t.nn_torque._buffer[j] = in.nn_torque;
+    t.learning_rate_input._buffer[j] = in.delta1;
+    t.learning_rate_feedback._buffer[j] = in.delta2;
+    t.learning_rate_output._buffer[j] = in.delta3;
+    t.drive_state._buffer[j] = static_cast<trocar_v1_DriveState>(in.drive_state);
+  }
+}
+
+dds_return_t TickPublisher::publish(const tick::TickRecord& record,
+                                    std::int64_t realtime_minus_monotonic_ns) noexcept {
   if (record.joint_count != joint_count_) {
     ++malformed_;
     return DDS_RETCODE_BAD_PARAMETER;
   }
   if (record.tick % options_.decimation != 0) return DDS_RETCODE_OK;
-  const trocar_v1_Time stamp = to_time(record.realtime_ns);
   dds_return_t rc = DDS_RETCODE_OK;
 
   if (options_.setpoints) {
     JointSetpointSample& s = *setpoint_;
     s.tick = record.tick;
-    s.stamp = stamp;
-    s.monotonic_ns = record.monotonic_ns;
+    s.stamp = to_time(record.time_ns + realtime_minus_monotonic_ns);
+    s.monotonic_ns = record.time_ns;
     for (std::uint32_t j = 0; j < joint_count_; ++j) {
-      const JointTick& in = record.joints[j];
+      const tick::JointTick& in = record.joints[j];
       s.position._buffer[j] = in.desired_position;
       s.velocity._buffer[j] = in.desired_velocity;
       s.acceleration._buffer[j] = in.desired_acceleration;
@@ -77,25 +108,8 @@ dds_return_t TickPublisher::publish(const TickRecord& record) noexcept {
     if (rc < 0) ++write_failures_;
   }
 
-  JointTelemetrySample& t = *telemetry_;
-  t.tick = record.tick;
-  t.stamp = stamp;
-  t.monotonic_ns = record.monotonic_ns;
-  for (std::uint32_t j = 0; j < joint_count_; ++j) {
-    const JointTick& in = record.joints[j];
-    t.position._buffer[j] = in.position;
-    t.velocity._buffer[j] = in.velocity;
-    t.effort._buffer[j] = in.effort;
-    t.position_error._buffer[j] = in.position_error;
-    t.velocity_error._buffer[j] = in.velocity_error;
-    t.pd_torque._buffer[j] = in.pd_torque;
-    t.nn_torque._buffer[j] = in.nn_torque;
-    t.learning_rate_input._buffer[j] = in.learning_rate_input;
-    t.learning_rate_feedback._buffer[j] = in.learning_rate_feedback;
-    t.learning_rate_output._buffer[j] = in.learning_rate_output;
-    t.drive_state._buffer[j] = static_cast<trocar_v1_DriveState>(in.drive_state);
-  }
-  const dds_return_t rc2 = telemetry_writer_.write(t);
+  fill_telemetry(record, realtime_minus_monotonic_ns, *telemetry_);
+  const dds_return_t rc2 = telemetry_writer_.write(*telemetry_);
   if (rc2 < 0) ++write_failures_;
   if (rc >= 0 && rc2 >= 0) ++published_;
   return rc < 0 ? rc : rc2;

@@ -53,9 +53,9 @@ ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
       telemetry_(config.telemetry_ring),
       window_length_ns_(std::llround(config.stats_window_s * 1e9)) {
   validate(config_);
-  if (n_ > kMaxJoints) {
+  if (n_ > tick::kMaxJoints) {
     throw std::runtime_error("joints: " + std::to_string(n_) + " joints, at most " +
-                             std::to_string(kMaxJoints) + " per loop");
+                             std::to_string(tick::kMaxJoints) + " per loop");
   }
   if (bus_.joint_names() != names_) {
     std::string have;
@@ -315,34 +315,39 @@ void ControlLoop::compute_torque(bool on) noexcept {
 }
 
 void ControlLoop::record_telemetry(std::int64_t now_ns, std::int64_t wake_latency_ns) noexcept {
-  TelemetryRecord& t = telemetry_scratch_;
-  t.tick = tick_count_;
-  t.time_ns = now_ns;
-  t.wake_latency_ns = wake_latency_ns;
-  t.compute_ns = last_compute_ns_;
-  t.state = supervisor_.state();
-  t.mode = supervisor_.mode();
-  t.trajectory_id = trajectories_.active_id();
-  t.joint_count = static_cast<std::uint32_t>(n_);
-  for (std::size_t j = 0; j < n_; ++j) {
-    JointTelemetry& jt = t.joints[j];
-    jt.desired_position = desired_[j].position;
-    jt.desired_velocity = desired_[j].velocity;
-    jt.desired_acceleration = desired_[j].acceleration;
-    jt.position = feedback_[j].position;
-    jt.velocity = feedback_[j].velocity;
-    jt.effort = feedback_[j].effort;
-    jt.error = desired_[j].position - feedback_[j].position;
-    jt.pd_torque = control_[j].pd_torque;
-    jt.nn_torque = control_[j].nn_torque;
-    jt.torque = hal_command_[j].torque;
-    jt.delta1 = control_[j].rates.delta1;
-    jt.delta2 = control_[j].rates.delta2;
-    jt.delta3 = control_[j].rates.delta3;
-    jt.flags = control_[j].flags;
-    jt.drive_state = feedback_[j].state;
-  }
-  telemetry_.try_push(t);  // full: counted in dropped(), the loop goes on
+  // Built in its ring slot: the record is written once per tick, never copied on this thread. The
+  // slot holds an older record of this loop (same joint count) or a default one, so every field
+  // this tick does not write is already what a fresh record would hold. Full: counted in
+  // dropped(), the loop goes on.
+  (void)telemetry_.try_push_with([&](TelemetryRecord& t) noexcept {
+    t.tick = tick_count_;
+    t.time_ns = now_ns;
+    t.wake_latency_ns = wake_latency_ns;
+    t.compute_ns = last_compute_ns_;
+    t.state = supervisor_.state();
+    t.mode = supervisor_.mode();
+    t.trajectory_id = trajectories_.active_id();
+    t.joint_count = static_cast<std::uint32_t>(n_);
+    for (std::size_t j = 0; j < n_; ++j) {
+      tick::JointTick& jt = t.joints[j];
+      jt.desired_position = desired_[j].position;
+      jt.desired_velocity = desired_[j].velocity;
+      jt.desired_acceleration = desired_[j].acceleration;
+      jt.position = feedback_[j].position;
+      jt.velocity = feedback_[j].velocity;
+      jt.effort = feedback_[j].effort;
+      jt.error = desired_[j].position - feedback_[j].position;
+      jt.velocity_error = desired_[j].velocity - feedback_[j].velocity;
+      jt.pd_torque = control_[j].pd_torque;
+      jt.nn_torque = control_[j].nn_torque;
+      jt.torque = hal_command_[j].torque;
+      jt.delta1 = control_[j].rates.delta1;
+      jt.delta2 = control_[j].rates.delta2;
+      jt.delta3 = control_[j].rates.delta3;
+      jt.flags = control_[j].flags;
+      jt.drive_state = feedback_[j].state;
+    }
+  });
 }
 
 void ControlLoop::run() noexcept {

@@ -139,7 +139,7 @@ void PaperRunClient::on_telemetry(const runtime::TelemetryRecord& rec) {
   if (t < reference_start_s_ || t > reference_end_s_) return;
   for (std::size_t i = 0; i < acc_.size(); ++i) {
     if (columns_[i] < 0) continue;
-    const runtime::JointTelemetry& j = rec.joints[static_cast<std::size_t>(columns_[i])];
+    const tick::JointTick& j = rec.joints[static_cast<std::size_t>(columns_[i])];
     const double e = j.error;
     sum_sq_[i] += e * e;
     ++n_all_[i];

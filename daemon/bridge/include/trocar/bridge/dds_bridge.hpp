@@ -161,7 +161,6 @@ class DdsBridge : public runtime::ServiceClient {
   dds::LivelinessEvents liveliness_;
   std::vector<dds::LivelinessEvent> liveliness_scratch_;
   dds::Sample<dds::ArmStatusSample> arm_sample_;
-  dds::TickRecord tick_scratch_{};
 
   std::map<std::uint64_t, Track> tracks_;             // daemon id → client id (in flight)
   std::map<std::uint64_t, PendingCommand> commands_;  // command sequence → request

@@ -165,9 +165,6 @@ enum class SupervisorState : std::uint8_t {
 };
 const char* to_string(SupervisorState state) noexcept;
 
-/// The IDL's DriveState; values equal trocar::hal::DriveState's.
-enum class DriveState : std::uint8_t { kUnknown, kDisabled, kEnabled, kQuickStop, kFault };
-
 struct FaultInfo {
   std::uint32_t code = 0;
   std::string joint;

@@ -1,56 +1,39 @@
 #pragma once
 /// @file
-/// The per-tick setpoint and telemetry streams, from the RT thread's plain records to DDS.
+/// The per-tick setpoint and telemetry streams, from the control loop's tick records to DDS.
 ///
-/// The RT thread never touches DDS: it fills a TickRecord (trivially copyable, fixed size) and
-/// try_push()es it into a preallocated wait-free ring (trocar::rt::SpscRing<TickRecord>), skipping
-/// when full. A non-RT publisher thread calls TickPublisher::drain(ring), which pops every record
-/// and writes one JointSetpoint and one JointTelemetry sample for it (or for every
-/// `decimation`-th tick). The samples are preallocated, so draining allocates nothing in trocar
-/// (Cyclone's serialisation may).
+/// The RT thread never touches DDS: it writes a trocar::tick::TickRecord (trivially copyable,
+/// fixed size) into a slot of a preallocated wait-free ring, skipping when full. The non-RT
+/// side hands each record it pops to TickPublisher::publish() (or lets drain(ring) pop them), which
+/// writes one JointSetpoint and one JointTelemetry sample straight from it (or for every
+/// `decimation`-th tick); nothing copies the record into another type first. The samples are
+/// preallocated, so publishing allocates nothing in trocar (Cyclone's serialisation may).
 
-#include <array>
 #include <chrono>
 #include <concepts>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <string>
-#include <type_traits>
 #include <vector>
 
 #include "trocar/dds/convert.hpp"
 #include "trocar/dds/endpoint.hpp"
+#include "trocar/tick/tick_record.hpp"
 
 namespace trocar::dds {
 
-/// One joint at one tick.
-struct JointTick {
-  double desired_position = 0.0;        ///< θd
-  double desired_velocity = 0.0;        ///< θ̇d
-  double desired_acceleration = 0.0;    ///< θ̈d
-  double position = 0.0;                ///< measured θ
-  double velocity = 0.0;                ///< measured θ̇
-  double effort = 0.0;                  ///< measured torque/force
-  double position_error = 0.0;          ///< e = θd − θ
-  double velocity_error = 0.0;          ///< ė
-  double pd_torque = 0.0;               ///< kp·e + kd·ė
-  double nn_torque = 0.0;               ///< N
-  double learning_rate_input = 0.0;     ///< effective δ1
-  double learning_rate_feedback = 0.0;  ///< effective δ2
-  double learning_rate_output = 0.0;    ///< δ3
-  DriveState drive_state = DriveState::kUnknown;
-};
+// One bound of joints per arm: a tick record always fits the IDL's per-joint sequences, and the
+// IDL never carries an arm the control loop could not serve.
+static_assert(kMaxJoints == tick::kMaxJoints,
+              "idl/trocar.idl kMaxJoints must equal trocar::tick::kMaxJoints");
 
-/// Everything the streams carry about one tick. Filled by the RT thread.
-struct TickRecord {
-  std::uint64_t tick = 0;
-  std::int64_t monotonic_ns = 0;  ///< CLOCK_MONOTONIC of the tick.
-  std::int64_t realtime_ns = 0;   ///< CLOCK_REALTIME of the tick.
-  std::uint32_t joint_count = 0;  ///< joints used in `joints` (≤ kMaxJoints).
-  std::array<JointTick, kMaxJoints> joints{};
-};
-static_assert(std::is_trivially_copyable_v<TickRecord>, "TickRecord travels through an SpscRing");
+/// Writes one record's per-joint values and stamps into a JointTelemetry sample whose arm id,
+/// names and sequences are already set (as TickPublisher's own sample, or a second writer's);
+/// joints beyond the sample's sequence length are left out. Allocates nothing.
+/// @param realtime_minus_monotonic_ns CLOCK_REALTIME − CLOCK_MONOTONIC for the sample's stamp.
+void fill_telemetry(const tick::TickRecord& record, std::int64_t realtime_minus_monotonic_ns,
+                    JointTelemetrySample& sample) noexcept;
 
 struct TickPublisherOptions {
   std::chrono::nanoseconds deadline = kDefaultStreamDeadline;  ///< offered deadline.
@@ -67,22 +50,27 @@ class TickPublisher {
                 const std::vector<std::string>& joint_names,
                 const TickPublisherOptions& options = {});
 
-  /// Publishes one record (subject to decimation). Records with joint_count other than the joint
-  /// names' count are counted as malformed and not sent.
+  /// Publishes one record (subject to decimation), stamped CLOCK_REALTIME = record.time_ns +
+  /// `realtime_minus_monotonic_ns`. Records with joint_count other than the joint names' count are
+  /// counted as malformed and not sent.
   /// @return DDS_RETCODE_OK, or the first Cyclone error of the two writes.
-  dds_return_t publish(const TickRecord& record) noexcept;
+  dds_return_t publish(
+      const tick::TickRecord& record,
+      std::int64_t realtime_minus_monotonic_ns = dds::realtime_minus_monotonic_ns()) noexcept;
 
-  /// Pops and publishes up to `max` records from a ring (anything with bool try_pop(TickRecord&)).
+  /// Pops and publishes up to `max` records from a ring (anything with
+  /// bool try_pop(tick::TickRecord&)), stamped as publish() does.
   /// @return records popped.
   template <class Ring>
-  requires requires(Ring& r, TickRecord& t) {
+  requires requires(Ring& r, tick::TickRecord& t) {
     { r.try_pop(t) } -> std::convertible_to<bool>;
   }
   std::size_t drain(Ring& ring,
+                    std::int64_t realtime_minus_monotonic_ns = dds::realtime_minus_monotonic_ns(),
                     std::size_t max = std::numeric_limits<std::size_t>::max()) noexcept {
     std::size_t n = 0;
     while (n < max && ring.try_pop(scratch_)) {
-      (void)publish(scratch_);
+      (void)publish(scratch_, realtime_minus_monotonic_ns);
       ++n;
     }
     return n;
@@ -106,7 +94,7 @@ class TickPublisher {
   Writer<JointTelemetrySample> telemetry_writer_;
   Sample<JointSetpointSample> setpoint_;
   Sample<JointTelemetrySample> telemetry_;
-  TickRecord scratch_{};
+  tick::TickRecord scratch_{};
   std::uint64_t published_ = 0;
   std::uint64_t write_failures_ = 0;
   std::uint64_t malformed_ = 0;

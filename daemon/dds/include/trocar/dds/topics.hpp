@@ -13,7 +13,8 @@ namespace trocar::dds {
 
 /// Major version of the interface these topics belong to (trocar::kInterfaceVersion in the IDL).
 inline constexpr unsigned kInterfaceVersion = trocar_kInterfaceVersion;
-/// Bounds of the IDL (per sample).
+/// Bounds of the IDL (per sample). kMaxJoints equals trocar::tick::kMaxJoints, the control loop's
+/// (checked in trocar/dds/tick_publisher.hpp).
 inline constexpr unsigned kMaxJoints = trocar_v1_kMaxJoints;
 inline constexpr unsigned kMaxPoints = trocar_v1_kMaxPoints;
 inline constexpr unsigned kMaxFaults = trocar_v1_kMaxFaults;

@@ -2,7 +2,7 @@
 /// @file
 /// The fixed-rate control loop of trocard: one RT thread that, each period, reads the HAL, runs
 /// the safety supervisor, samples the trajectory, runs the per-joint controller, applies the
-/// limits, writes the HAL and pushes a telemetry record.
+/// limits, writes the HAL and pushes the tick's record (trocar::tick::TickRecord).
 ///
 /// Threads: the RT thread runs tick(); ONE non-RT "service" thread owns every non-RT call below
 /// (submit, command, polls, status). They meet only in preallocated wait-free rings and triple
@@ -25,12 +25,11 @@
 #include "trocar/runtime/fault_injector.hpp"
 #include "trocar/runtime/loop_config.hpp"
 #include "trocar/safety/supervisor.hpp"
+#include "trocar/tick/tick_record.hpp"
 #include "trocar/trajectory/manager.hpp"
 
 namespace trocar::runtime {
 
-/// Most joints one loop serves (the Table 1 arm has 11).
-inline constexpr std::size_t kMaxJoints = 12;
 /// Operator commands in flight between the service and the RT thread (and so replies).
 inline constexpr std::size_t kCommandRingDepth = 64;
 /// E-stops in flight (their own ring, emptied first).
@@ -39,37 +38,9 @@ inline constexpr std::size_t kEstopRingDepth = 8;
 // rings, so the RT thread holds commands back only while the service thread is late.
 static_assert(kEstopRingDepth <= kCommandRingDepth);
 
-/// One joint of a telemetry record (plain data).
-struct JointTelemetry {
-  double desired_position = 0.0;
-  double desired_velocity = 0.0;
-  double desired_acceleration = 0.0;
-  double position = 0.0;  ///< measured (motor side)
-  double velocity = 0.0;
-  double effort = 0.0;  ///< drive's actual torque
-  double error = 0.0;   ///< θd − θ
-  double pd_torque = 0.0;
-  double nn_torque = 0.0;
-  double torque = 0.0;  ///< commanded after the supervisor (limits, blend)
-  double delta1 = 0.0;  ///< effective learning rates this tick
-  double delta2 = 0.0;
-  double delta3 = 0.0;
-  std::uint32_t flags = 0;  ///< control::JointFlag bits
-  hal::DriveState drive_state = hal::DriveState::kUnknown;
-};
-
-/// One tick's telemetry (plain data, RT → non-RT through a ring).
-struct TelemetryRecord {
-  std::uint64_t tick = 0;
-  std::int64_t time_ns = 0;          ///< CLOCK_MONOTONIC deadline of the tick (woke this + latency)
-  std::int64_t wake_latency_ns = 0;  ///< wake-up − deadline
-  std::int64_t compute_ns = 0;       ///< duration of the previous tick's work
-  safety::State state = safety::State::kDisabled;
-  safety::Mode mode = safety::Mode::kPd;
-  std::uint64_t trajectory_id = 0;  ///< active trajectory, 0 if none
-  std::uint32_t joint_count = 0;
-  std::array<JointTelemetry, kMaxJoints> joints{};
-};
+/// One tick's record, RT → non-RT through a ring: what the service thread's clients receive and
+/// the DDS publisher writes out (the one type of a tick; at most tick::kMaxJoints joints a loop).
+using TelemetryRecord = tick::TickRecord;
 
 /// Loop state for the non-RT side (published by the RT thread every few ticks).
 struct StatusSnapshot {
@@ -215,7 +186,6 @@ class ControlLoop {
   std::int64_t previous_tick_ns_ = 0;
   std::vector<double> torque_;
   std::vector<std::uint8_t> nn_fallback_;
-  TelemetryRecord telemetry_scratch_;
   // Timing statistics (RT-only; published as summaries in StatusSnapshot).
   rt::WindowedLatency wake_stats_;
   rt::WindowedLatency compute_stats_;

@@ -38,8 +38,9 @@ struct LoopConfig {
   std::uint32_t telemetry_decimation = 1;
   /// Capacity of the RT → non-RT telemetry ring (records; power of two). The service thread
   /// drains it every cycle (≈ 1 ms), so 1024 records ride out a service stall of 1 s at 1 kHz
-  /// with telemetry_decimation 1 (trocar-dds-bench: 0 dropped) for 1.4 MiB of locked memory;
-  /// a longer stall drops records, counted in telemetry_dropped. (4096 cost 5.5 MiB.)
+  /// with telemetry_decimation 1 (trocar-dds-bench: 0 dropped) for 1.9 MiB of locked memory
+  /// (1976-byte tick::TickRecord); a longer stall drops records, counted in telemetry_dropped.
+  /// (4096 would cost 7.7 MiB.)
   std::size_t telemetry_ring = 1024;
   /// Whether the network keeps learning while tracking (adaptive mode).
   bool learning = true;
