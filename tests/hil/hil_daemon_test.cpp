@@ -622,8 +622,10 @@ class HilDaemonTest : public ::testing::Test {
   /// and the emulator's own summary (frames the kernel refused to send).
   std::vector<WireFrame> finish() {
     // candump stops reading at SIGTERM: frames still in its socket buffer (the master's last
-    // RPDOs when the guest ran candump late) would be missing from the log. Nothing of the
-    // master's is on the wire any more here: let candump read what is queued first.
+    // RPDOs when the guest ran candump late) would be missing from the log. The master is done
+    // here; the emulator stops first (so that it does not count the master's silence as a
+    // heartbeat loss), then candump gets time to read what is queued.
+    stop_process(emulator_);
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     TearDown();
     const std::string log = read_file(kCandumpLog);
@@ -835,7 +837,7 @@ class TickTail : public runtime::ServiceClient {
                     static_cast<long long>(r.wake_latency_ns / 1000), safety::to_string(r.state));
       out += line;
       for (std::uint32_t j = 0; j < r.joint_count; ++j) {
-        const runtime::JointTelemetry& t = r.joints[j];
+        const tick::JointTick& t = r.joints[j];
         std::snprintf(line, sizeof line, " | %u: %.4f %.4f %.3f %.4f %.3f %.3f %.3f %.3f 0x%x", j,
                       t.desired_position, t.position, t.velocity, t.error, t.pd_torque, t.nn_torque,
                       t.torque, t.effort, t.flags);
