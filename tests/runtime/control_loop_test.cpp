@@ -531,7 +531,14 @@ TEST(ServiceTest, SigtermMidTrajectoryHoldsThenDisablesAndReturnsZero) {
   sigemptyset(&set);
   sigaddset(&set, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
-  const auto svc_owner = app::make_service(shipped());
+  // At 2 ms: what SIGTERM does does not depend on the period, and at 1 kHz an ASan build
+  // computes 0.6–0.7 ms per tick (p99) on a quiet host, so a few busy milliseconds of the host
+  // made 50 consecutive overruns, an overrun fault before the signal.
+  DaemonConfig c = shipped();
+  c.period_s = 0.002;
+  c.sim.plant.integration.control_period = c.period_s;
+  c.sim.plant.integration.substeps *= 2;  // the same RK4 step
+  const auto svc_owner = app::make_service(c);
   Service& svc = *svc_owner;
   SigtermClient client;
   svc.add_client(&client);
