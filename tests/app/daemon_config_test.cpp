@@ -38,7 +38,7 @@ TEST(DaemonConfigTest, ShippedConfigIsValidAndDescribesJointsTenAndEleven) {
   EXPECT_DOUBLE_EQ(c.controller.joints[0].kd, 8);
   EXPECT_DOUBLE_EQ(c.controller.joints[1].kd, 7);
   EXPECT_EQ(c.controller.mode, control::ControlMode::kAdaptive);
-  EXPECT_EQ(c.safety.initial_mode, safety::Mode::kAdaptive);
+  EXPECT_EQ(c.safety.initial_mode, control::ControlMode::kAdaptive);
   // One joint block feeds all three sections.
   EXPECT_EQ(c.trajectory.joints[1].name, "joint_11");
   EXPECT_EQ(c.safety.joints[1].name, "joint_11");

@@ -34,7 +34,6 @@ using hal::JointFeedback;
 using safety::Command;
 using safety::CommandResult;
 using safety::CycleResult;
-using safety::Mode;
 using safety::State;
 using safety::Supervisor;
 using safety::SupervisorConfig;
@@ -61,7 +60,7 @@ SupervisorConfig config_variant(std::uint8_t which) {
   c.fault_reset_cycles = 2;
   c.mode_blend_cycles = 1 + (which >> 4) % 5;
   c.nn_guard_is_fault = (which & 0x80) != 0;
-  c.initial_mode = static_cast<Mode>((which >> 5) % 3);
+  c.initial_mode = static_cast<control::ControlMode>((which >> 5) % 3);
   c.event_capacity = 16;  // small: drops must happen identically in both twins
   return c;
 }
@@ -85,7 +84,7 @@ class Harness {
   void command(FuzzedDataProvider& in) {
     // Any byte: also values that are no Command / Mode (the ring carries plain data).
     const auto cmd = static_cast<Command>(in.ConsumeIntegralInRange<int>(0, 8));
-    const auto mode = static_cast<Mode>(in.ConsumeIntegralInRange<int>(0, 4));
+    const auto mode = static_cast<control::ControlMode>(in.ConsumeIntegralInRange<int>(0, 4));
     const State before = a_.state();
     const CommandResult r = a_.command(cmd, mode);
     if (r.accepted) {

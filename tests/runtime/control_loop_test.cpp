@@ -260,7 +260,8 @@ TEST(ModeSwitchTest, SwitchWhileTrackingBlendsWithoutTorqueStep) {
   run(20);
   double before = 0.0;
   while (loop.poll_telemetry(rec)) before += rec.joints[0].torque / 20.0;
-  const auto seq = loop.send_command(safety::Command::kSetMode, safety::Mode::kComputedTorque);
+  const auto seq =
+      loop.send_command(safety::Command::kSetMode, control::ControlMode::kComputedTorque);
   run(20);
   double after = 0.0;
   while (loop.poll_telemetry(rec)) after += rec.joints[0].torque / 20.0;
@@ -270,7 +271,7 @@ TEST(ModeSwitchTest, SwitchWhileTrackingBlendsWithoutTorqueStep) {
   while (loop.poll_reply(reply))
     accepted = accepted || (reply.sequence == seq && reply.result.accepted);
   EXPECT_TRUE(accepted);
-  EXPECT_EQ(loop.status().mode, safety::Mode::kComputedTorque);
+  EXPECT_EQ(loop.status().mode, control::ControlMode::kComputedTorque);
   // Mean torque of the 20 ticks before vs the 20 after the switch: an unblended switch would move
   // it by ≈ 2 N·m (the model's offset); the 200-cycle blend keeps it within a fraction of that.
   EXPECT_LT(std::abs(after - before), 0.5) << "before " << before << " after " << after;

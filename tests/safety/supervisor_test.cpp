@@ -33,7 +33,7 @@ SupervisorConfig test_config() {
   c.quick_stop_cycles = 4;
   c.fault_reset_cycles = 2;
   c.mode_blend_cycles = 10;
-  c.initial_mode = Mode::kAdaptive;
+  c.initial_mode = control::ControlMode::kAdaptive;
   c.event_capacity = 64;
   return c;
 }
@@ -73,7 +73,7 @@ class SupervisorTest : public ::testing::Test {
     cycle();
     ASSERT_EQ(supervisor_.state(), State::kEnabled);
   }
-  void expect_refused(Command c, Refusal r, Mode m = Mode::kPd) {
+  void expect_refused(Command c, Refusal r, control::ControlMode m = control::ControlMode::kPd) {
     const CommandResult result = supervisor_.command(c, m);
     EXPECT_FALSE(result.accepted) << to_string(c) << " in " << to_string(supervisor_.state());
     EXPECT_EQ(result.refusal, r) << to_string(c) << " in " << to_string(supervisor_.state())
@@ -157,8 +157,8 @@ TEST_F(SupervisorTest, RefusesEveryCommandInvalidInDisabled) {
   expect_refused(Command::kHold, Refusal::kNotEnabled);
   expect_refused(Command::kCancel, Refusal::kNotEnabled);
   expect_refused(Command::kReset, Refusal::kNothingToReset);
-  expect_refused(Command::kSetMode, Refusal::kAlreadyInMode, Mode::kAdaptive);
-  expect_refused(Command::kSetMode, Refusal::kInvalidMode, static_cast<Mode>(7));
+  expect_refused(Command::kSetMode, Refusal::kAlreadyInMode, control::ControlMode::kAdaptive);
+  expect_refused(Command::kSetMode, Refusal::kInvalidMode, static_cast<control::ControlMode>(7));
   expect_refused(static_cast<Command>(42), Refusal::kInvalidCommand);
   EXPECT_EQ(supervisor_.state(), State::kDisabled);
 }
@@ -197,8 +197,9 @@ TEST_F(SupervisorTest, RefusesEveryCommandInvalidInEnabledAndTracking) {
   ASSERT_EQ(supervisor_.state(), State::kTracking);
   expect_refused(Command::kEnable, Refusal::kAlreadyEnabled);
   expect_refused(Command::kReset, Refusal::kNothingToReset);
-  ASSERT_TRUE(supervisor_.command(Command::kSetMode, Mode::kPd).accepted);
-  expect_refused(Command::kSetMode, Refusal::kModeSwitchInProgress, Mode::kComputedTorque);
+  ASSERT_TRUE(supervisor_.command(Command::kSetMode, control::ControlMode::kPd).accepted);
+  expect_refused(Command::kSetMode, Refusal::kModeSwitchInProgress,
+                 control::ControlMode::kComputedTorque);
 }
 
 TEST_F(SupervisorTest, RefusesEveryCommandInvalidInFault) {
@@ -453,8 +454,8 @@ TEST_F(SupervisorTest, ModeSwitchWithTorqueOnBlendsWithoutATorqueStep) {
   enable();
   torque_ = {3.0, 0.5};  // old law
   cycles(3);
-  ASSERT_TRUE(supervisor_.command(Command::kSetMode, Mode::kPd).accepted);
-  EXPECT_EQ(supervisor_.mode(), Mode::kPd);
+  ASSERT_TRUE(supervisor_.command(Command::kSetMode, control::ControlMode::kPd).accepted);
+  EXPECT_EQ(supervisor_.mode(), control::ControlMode::kPd);
   torque_ = {-1.0, 0.5};  // the new law asks for 4 N·m less on joint a
   double previous = 3.0;
   double max_step = 0.0;
@@ -474,16 +475,18 @@ TEST_F(SupervisorTest, ModeSwitchWithTorqueOnBlendsWithoutATorqueStep) {
   cycle();
   EXPECT_DOUBLE_EQ(out_[0].torque, -1.0);
   EXPECT_FALSE(supervisor_.blending());
-  EXPECT_TRUE(supervisor_.command(Command::kSetMode, Mode::kComputedTorque).accepted);
+  EXPECT_TRUE(
+      supervisor_.command(Command::kSetMode, control::ControlMode::kComputedTorque).accepted);
 }
 
 TEST_F(SupervisorTest, ModeSwitchWithTorqueOffIsImmediate) {
   cycle();
-  ASSERT_TRUE(supervisor_.command(Command::kSetMode, Mode::kComputedTorque).accepted);
+  ASSERT_TRUE(
+      supervisor_.command(Command::kSetMode, control::ControlMode::kComputedTorque).accepted);
   EXPECT_FALSE(supervisor_.blending());
   cycle();
   EXPECT_TRUE(begin_.actions & kActionModeChanged);
-  EXPECT_TRUE(supervisor_.command(Command::kSetMode, Mode::kPd).accepted);
+  EXPECT_TRUE(supervisor_.command(Command::kSetMode, control::ControlMode::kPd).accepted);
 }
 
 TEST_F(SupervisorTest, WrongSizedSpansTripWithTorqueOnAndSendNothingButDisable) {
@@ -518,7 +521,8 @@ TEST_F(SupervisorTest, CommandsAndCyclesDoNotAllocate) {
     supervisor_.command(Command::kEnable);
     trajectory_active_ = round % 2 == 0;
     cycles(3);
-    supervisor_.command(Command::kSetMode, round % 2 ? Mode::kPd : Mode::kAdaptive);
+    supervisor_.command(Command::kSetMode,
+                        round % 2 ? control::ControlMode::kPd : control::ControlMode::kAdaptive);
     torque_ = {6.0, -2.0};
     cycles(12);
     supervisor_.command(Command::kHold);
@@ -565,9 +569,9 @@ TEST(SupervisorConfigTest, ValidateNamesKeyPathAndValue) {
   c.event_capacity = 100;
   EXPECT_THROW(validate(c), ConfigError);
   EXPECT_THROW(Supervisor{c}, ConfigError);
-  Mode m = Mode::kPd;
+  control::ControlMode m = control::ControlMode::kPd;
   EXPECT_TRUE(parse("computed_torque", m));
-  EXPECT_EQ(m, Mode::kComputedTorque);
+  EXPECT_EQ(m, control::ControlMode::kComputedTorque);
   EXPECT_FALSE(parse("pid", m));
 }
 

@@ -23,8 +23,8 @@ int run_mode(const app::DaemonConfig& base, control::ControlMode mode,
              std::vector<scenario::RunResult>& all) {
   app::DaemonConfig cfg = base;
   cfg.controller.mode = mode;
-  cfg.safety.initial_mode =
-      mode == control::ControlMode::kPd ? safety::Mode::kPd : safety::Mode::kAdaptive;
+  cfg.safety.initial_mode = mode == control::ControlMode::kPd ? control::ControlMode::kPd
+                                                              : control::ControlMode::kAdaptive;
   const auto svc_owner = app::make_service(cfg);
   runtime::Service& svc = *svc_owner;
   scenario::PaperRunClient client(specs);

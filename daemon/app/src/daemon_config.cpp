@@ -171,17 +171,7 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
   c.controller.mode = mode;
   c.controller.learning = c.learning;
   c.controller.sampled_reference = c.reference_timing == ReferenceTiming::kSampled;
-  switch (mode) {
-    case control::ControlMode::kPd:
-      c.safety.initial_mode = safety::Mode::kPd;
-      break;
-    case control::ControlMode::kAdaptive:
-      c.safety.initial_mode = safety::Mode::kAdaptive;
-      break;
-    case control::ControlMode::kComputedTorque:
-      c.safety.initial_mode = safety::Mode::kComputedTorque;
-      break;
-  }
+  c.safety.initial_mode = mode;
   // The loop's ticks are the statistics windows the daemon publishes with each ArmStatus.
   c.stats_window_s = c.dds.status_period_s;
   c.sim.joint_names = c.joint_names();

@@ -81,18 +81,6 @@ safety::Command to_command(dds::CommandKind kind) noexcept {
   return safety::Command::kHold;
 }
 
-safety::Mode to_mode(control::ControlMode m) noexcept {
-  switch (m) {
-    case control::ControlMode::kPd:
-      return safety::Mode::kPd;
-    case control::ControlMode::kAdaptive:
-      return safety::Mode::kAdaptive;
-    case control::ControlMode::kComputedTorque:
-      return safety::Mode::kComputedTorque;
-  }
-  return safety::Mode::kPd;
-}
-
 dds::SupervisorState to_state(safety::State s) noexcept {
   switch (s) {
     case safety::State::kDisabled:
@@ -322,7 +310,7 @@ void DdsBridge::take_commands() {
 }
 
 bool DdsBridge::forward(runtime::ControlLoop& loop, PendingCommand& c) {
-  const std::uint64_t seq = loop.send_command(to_command(c.kind), to_mode(c.mode));
+  const std::uint64_t seq = loop.send_command(to_command(c.kind), c.mode);
   if (seq == 0) return false;  // the loop's ring is full: stays queued, in order
   if (!c.request_id.empty()) {
     spdlog::info("DDS: command {} ({}) queued as #{}", text::quoted(c.request_id),
@@ -567,7 +555,7 @@ void DdsBridge::publish_status(runtime::ControlLoop& loop, bool force) {
       s.state != safety::State::kTracking) {
     held_for_.clear();  // disabled, faulted or e-stopped since: that is what matters now
   }
-  a.mode = runtime::to_control_mode(s.mode);
+  a.mode = s.mode;
   if (const auto it = tracks_.find(s.trajectory_id); s.trajectory_id != 0 && it != tracks_.end()) {
     a.active_trajectory_id = it->second.client_id;
   } else if (s.trajectory_id != 0) {

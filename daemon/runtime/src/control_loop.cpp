@@ -25,18 +25,6 @@ constexpr std::uint64_t kStatusEvery = 10;
 
 }  // namespace
 
-control::ControlMode to_control_mode(safety::Mode mode) noexcept {
-  switch (mode) {
-    case safety::Mode::kPd:
-      return control::ControlMode::kPd;
-    case safety::Mode::kAdaptive:
-      return control::ControlMode::kAdaptive;
-    case safety::Mode::kComputedTorque:
-      return control::ControlMode::kComputedTorque;
-  }
-  return control::ControlMode::kPd;
-}
-
 ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
                          control::DynamicsModel* model)
     : config_(config),
@@ -65,7 +53,7 @@ ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
     throw std::runtime_error("joints: configured [" + want + "] but the HAL has [" + have + "]");
   }
   if (model != nullptr) controller_.set_model(model);
-  controller_.set_mode(to_control_mode(supervisor_.mode()));
+  controller_.set_mode(supervisor_.mode());
   feedback_.resize(n_);
   hal_command_.resize(n_);
   measured_position_.assign(n_, 0.0);
@@ -122,7 +110,7 @@ trajectory::SubmitResult ControlLoop::submit(const trajectory::JointTrajectory& 
   return trajectories_.submit(trajectory);
 }
 
-std::uint64_t ControlLoop::send_command(safety::Command command, safety::Mode mode) {
+std::uint64_t ControlLoop::send_command(safety::Command command, control::ControlMode mode) {
   safety::CommandRecord rec;
   rec.sequence = next_sequence_;
   rec.command = command;
@@ -269,7 +257,7 @@ void ControlLoop::apply(std::uint32_t actions) noexcept {
     trajectories_.abort_all(trajectory::Reason::kStopped);
   }
   if ((actions & safety::kActionModeChanged) != 0) {
-    controller_.set_mode(to_control_mode(supervisor_.mode()));
+    controller_.set_mode(supervisor_.mode());
   }
 }
 

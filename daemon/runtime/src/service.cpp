@@ -194,7 +194,7 @@ int Service::run(const ServiceOptions& options) {
   spdlog::info("trocard {}: {} joints on the {} backend, period {} us, mode {}",
                text::printable(service_.arm_id), loop.joint_names().size(),
                text::printable(service_.backend), loop.period_ns() / 1000,
-               safety::to_string(loop.status().mode));
+               control::to_string(loop.status().mode));
   // Said once at start (or once the RT thread has applied its settings, if it was slow to
   // start); the daemon goes on without what was not permitted.
   bool rt_reported = loop.rt_report_known();

@@ -48,37 +48,12 @@ void validate(const SupervisorConfig& config, const std::string& path) {
   at_least_one(path + ".fault_reset_cycles", config.fault_reset_cycles);
   at_least_one(path + ".mode_blend_cycles", config.mode_blend_cycles);
   const auto mode = static_cast<unsigned>(config.initial_mode);
-  if (mode > static_cast<unsigned>(Mode::kComputedTorque)) {
+  if (mode > static_cast<unsigned>(control::ControlMode::kComputedTorque)) {
     fail(path + ".initial_mode", std::to_string(mode), "is not pd, adaptive or computed_torque");
   }
   if (!rt::is_power_of_two(config.event_capacity)) {
     fail(path + ".event_capacity", std::to_string(config.event_capacity), "must be a power of two");
   }
-}
-
-const char* to_string(Mode mode) noexcept {
-  switch (mode) {
-    case Mode::kPd:
-      return "pd";
-    case Mode::kAdaptive:
-      return "adaptive";
-    case Mode::kComputedTorque:
-      return "computed_torque";
-  }
-  return "invalid";
-}
-
-bool parse(const std::string& text, Mode& out) noexcept {
-  if (text == "pd") {
-    out = Mode::kPd;
-  } else if (text == "adaptive") {
-    out = Mode::kAdaptive;
-  } else if (text == "computed_torque") {
-    out = Mode::kComputedTorque;
-  } else {
-    return false;
-  }
-  return true;
 }
 
 }  // namespace trocar::safety

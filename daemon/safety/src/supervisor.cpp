@@ -102,7 +102,7 @@ Refusal Supervisor::enable_readiness() const noexcept {
 
 // ---------------------------------------------------------------- commands
 
-CommandResult Supervisor::command(Command command, Mode mode) noexcept {
+CommandResult Supervisor::command(Command command, control::ControlMode mode) noexcept {
   const auto latched = [&]() -> Refusal {
     if (state_ == State::kFault) return Refusal::kFaultLatched;
     if (state_ == State::kEstop) return Refusal::kEstopLatched;
@@ -185,7 +185,8 @@ CommandResult Supervisor::command(Command command, Mode mode) noexcept {
       return refuse(command, Refusal::kNotEnabled);
 
     case Command::kSetMode:
-      if (static_cast<unsigned>(mode) > static_cast<unsigned>(Mode::kComputedTorque)) {
+      if (static_cast<unsigned>(mode) >
+          static_cast<unsigned>(control::ControlMode::kComputedTorque)) {
         return refuse(command, Refusal::kInvalidMode);
       }
       if (blending()) return refuse(command, Refusal::kModeSwitchInProgress);

@@ -94,7 +94,7 @@ void PaperRunClient::start_next(runtime::ControlLoop& loop) {
   n_steady_.assign(n, 0);
   acc_.assign(n, JointResult{});
   for (std::size_t i = 0; i < n; ++i) acc_[i].joint = spec.joints[i];
-  mode_ = safety::to_string(loop.status().mode);
+  mode_ = control::to_string(loop.status().mode);
   deadline_ns_ = start_ns_ + static_cast<std::int64_t>((reference_end_s_ + timeout_s_) * 1e9);
   phase_ = Phase::kRunning;
 }

@@ -46,7 +46,7 @@ using TelemetryRecord = tick::TickRecord;
 struct StatusSnapshot {
   std::uint64_t tick = 0;
   safety::State state = safety::State::kDisabled;
-  safety::Mode mode = safety::Mode::kPd;
+  control::ControlMode mode = control::ControlMode::kPd;
   safety::FaultInfo fault;
   bool tracking = false;
   bool at_rest = true;
@@ -107,7 +107,8 @@ class ControlLoop {
   /// it is never behind anything else and never waits for room the others took.
   /// @return the sequence number, or 0 if the command's ring is full (nothing was queued: keep
   ///         the command and send it again after the next poll_reply()).
-  std::uint64_t send_command(safety::Command command, safety::Mode mode = safety::Mode::kPd);
+  std::uint64_t send_command(safety::Command command,
+                             control::ControlMode mode = control::ControlMode::kPd);
   bool poll_reply(safety::CommandReply& out) { return replies_.try_pop(out); }
   bool poll_telemetry(TelemetryRecord& out) { return telemetry_.try_pop(out); }
   bool poll_event(safety::SupervisorEvent& out) { return supervisor_.poll_event(out); }
@@ -205,8 +206,5 @@ class ControlLoop {
   std::atomic<bool> rt_setup_done_{false};
   std::thread thread_;
 };
-
-/// safety::Mode ↔ control::ControlMode (same three laws).
-control::ControlMode to_control_mode(safety::Mode mode) noexcept;
 
 }  // namespace trocar::runtime

@@ -8,14 +8,12 @@
 #include <string>
 #include <vector>
 
+#include "trocar/control/config.hpp"
 #include "trocar/rt/config_error.hpp"
 
 namespace trocar::safety {
 
 using rt::ConfigError;
-
-/// The control law the supervisor selects (mirrors trocar::control::ControlMode).
-enum class Mode : std::uint8_t { kPd = 0, kAdaptive, kComputedTorque };
 
 /// One joint's safety limits.
 struct JointSafetyConfig {
@@ -42,16 +40,12 @@ struct SupervisorConfig {
   /// cycles (bumpless transfer). At least 1.
   std::uint32_t mode_blend_cycles = 200;
   bool nn_guard_is_fault = false;  ///< a tripped network: warning (false) or fault (true).
-  Mode initial_mode = Mode::kAdaptive;
+  control::ControlMode initial_mode = control::ControlMode::kAdaptive;
   std::size_t event_capacity = 256;  ///< supervisor event ring (power of two).
 };
 
 /// Checks the config. @throws ConfigError naming the key path and the value, e.g.
 /// "safety.joints[1].max_torque: 0 must be > 0".
 void validate(const SupervisorConfig& config, const std::string& path = "safety");
-
-const char* to_string(Mode mode) noexcept;
-/// Parses "pd" | "adaptive" | "computed_torque". @return false if unknown.
-bool parse(const std::string& text, Mode& out) noexcept;
 
 }  // namespace trocar::safety

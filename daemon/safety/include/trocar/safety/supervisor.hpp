@@ -61,7 +61,7 @@ enum class Refusal : std::uint8_t {
   kOutsideHardLimits,     ///< enable with a joint outside its hard limits.
   kAlreadyInMode,         ///< set_mode to the current mode.
   kModeSwitchInProgress,  ///< set_mode while a blend runs.
-  kInvalidMode,           ///< set_mode with a value that is not a Mode.
+  kInvalidMode,           ///< set_mode with a value that is not a ControlMode.
   kInvalidCommand,        ///< not a Command.
 };
 
@@ -117,7 +117,7 @@ struct CommandResult {
 struct CommandRecord {
   std::uint64_t sequence = 0;
   Command command = Command::kEnable;
-  Mode mode = Mode::kPd;  ///< for kSetMode.
+  control::ControlMode mode = control::ControlMode::kPd;  ///< for kSetMode.
 };
 
 /// The answer RT → non-RT (plain data for an rt::SpscRing).
@@ -174,7 +174,8 @@ class Supervisor {
 
   /// Applies an operator command; refused with a reason when invalid in this state. Actions it
   /// causes are reported by the next begin_cycle(). RT-safe.
-  CommandResult command(Command command, Mode mode = Mode::kPd) noexcept;
+  CommandResult command(Command command,
+                        control::ControlMode mode = control::ControlMode::kPd) noexcept;
 
   /// Checks this cycle's feedback (drive faults, staleness, non-finite values, hard limits, enable
   /// timeout, overruns) and reports pending actions. RT-safe.
@@ -185,7 +186,7 @@ class Supervisor {
   CycleResult end_cycle(const ControlInput& input, std::span<hal::JointCommand> out) noexcept;
 
   [[nodiscard]] State state() const noexcept { return state_; }
-  [[nodiscard]] Mode mode() const noexcept { return mode_; }
+  [[nodiscard]] control::ControlMode mode() const noexcept { return mode_; }
   [[nodiscard]] bool blending() const noexcept { return blend_remaining_ > 0 || blend_armed_; }
   [[nodiscard]] const FaultInfo& fault() const noexcept { return fault_; }
   [[nodiscard]] std::uint64_t cycle() const noexcept { return cycle_; }
@@ -222,7 +223,7 @@ class Supervisor {
   SupervisorConfig config_;
   std::size_t n_;
   State state_ = State::kDisabled;
-  Mode mode_;
+  control::ControlMode mode_;
   FaultInfo fault_;
   std::uint64_t cycle_ = 0;
   std::uint32_t pending_actions_ = kActionNone;

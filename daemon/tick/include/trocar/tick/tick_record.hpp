@@ -51,7 +51,7 @@ struct TickRecord {
   std::int64_t wake_latency_ns = 0;  ///< wake-up − deadline
   std::int64_t compute_ns = 0;       ///< duration of the previous tick's work
   safety::State state = safety::State::kDisabled;
-  safety::Mode mode = safety::Mode::kPd;
+  control::ControlMode mode = control::ControlMode::kPd;
   std::uint64_t trajectory_id = 0;  ///< active trajectory, 0 if none
   std::uint32_t joint_count = 0;    ///< joints used in `joints` (≤ kMaxJoints)
   std::array<JointTick, kMaxJoints> joints{};
