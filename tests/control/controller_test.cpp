@@ -50,7 +50,7 @@ TrackingResult track(Controller& ctl, plant::SingleJointPlant& joint, double sec
   const long steady_from = steps - std::lround(4.0 / dt);
   std::vector<JointReference> ref(1);
   std::vector<JointMeasurement> meas(1);
-  std::vector<JointCommand> cmd(1);
+  std::vector<JointControl> cmd(1);
   double sum = 0.0;
   TrackingResult r;
   for (long k = 0; k < steps; ++k) {
@@ -97,7 +97,7 @@ TEST_F(ControllerTest, ComputedTorqueWithoutModelFallsBackToPdAndFlags) {
   Controller ct(one_joint(ControlMode::kComputedTorque));
   std::vector<JointReference> ref{{0.1, 0.0, 0.0}};
   std::vector<JointMeasurement> meas{{0.0, 0.0}};
-  std::vector<JointCommand> cmd(1);
+  std::vector<JointControl> cmd(1);
   EXPECT_EQ(ct.step(ref, meas, cmd), StepStatus::kDegraded);
   EXPECT_NE(cmd[0].flags & kFlagNoModel, 0u);
   EXPECT_DOUBLE_EQ(cmd[0].torque, 90.0 * 0.1);
@@ -117,7 +117,7 @@ TEST_F(ControllerTest, PdLawIsKpETimesPlusKdEdot) {
   Controller pd(one_joint(ControlMode::kPd));
   std::vector<JointReference> ref{{0.3, 0.2, 5.0}};
   std::vector<JointMeasurement> meas{{0.1, -0.1}};
-  std::vector<JointCommand> cmd(1);
+  std::vector<JointControl> cmd(1);
   ASSERT_EQ(pd.step(ref, meas, cmd), StepStatus::kOk);
   EXPECT_DOUBLE_EQ(cmd[0].pd_torque, 90.0 * 0.2 + 10.0 * 0.3);
   EXPECT_DOUBLE_EQ(cmd[0].torque, cmd[0].pd_torque);
@@ -141,7 +141,7 @@ class NanInjection : public ::testing::Test {
   Controller pd_{one_joint(ControlMode::kPd)};
   std::vector<JointReference> ref_{1};
   std::vector<JointMeasurement> meas_{1};
-  std::vector<JointCommand> cmd_{1}, pd_cmd_{1};
+  std::vector<JointControl> cmd_{1}, pd_cmd_{1};
   StepStatus status_ = StepStatus::kOk;
 };
 
@@ -191,7 +191,7 @@ TEST_F(ControllerTest, RejectsSpansOfWrongSize) {
   Controller pd(one_joint(ControlMode::kPd));
   std::vector<JointReference> ref(2);
   std::vector<JointMeasurement> meas(1);
-  std::vector<JointCommand> cmd(1);
+  std::vector<JointControl> cmd(1);
   EXPECT_EQ(pd.step(ref, meas, cmd), StepStatus::kSizeMismatch);
 }
 
@@ -208,7 +208,7 @@ TEST_F(ControllerTest, StepOfElevenJointsAllocatesNothing) {
   Controller ctl(cfg);
   std::vector<JointReference> ref(11);
   std::vector<JointMeasurement> meas(11);
-  std::vector<JointCommand> cmd(11);
+  std::vector<JointControl> cmd(11);
   double checksum = 0.0;
   testing::ScopedAllocationCounter counter;
   for (int k = 0; k < 10000; ++k) {
@@ -268,7 +268,7 @@ TEST_F(ControllerTest, DeflectionShapingMatchesTheClosedFormOnOneFlexibleJoint) 
   const double k = 30.0, c = 0.03 / 30.0;
   std::vector<JointReference> ref(1);
   std::vector<JointMeasurement> meas(1);
-  std::vector<JointCommand> cmd(1);
+  std::vector<JointControl> cmd(1);
   double worst[3] = {0, 0, 0}, peak[3] = {0, 0, 0};
   for (int n = 0; n < 200; ++n) {
     const double t = 0.005 * n;
@@ -325,7 +325,7 @@ TEST_F(ControllerTest, SampledDeflectionShapingMatchesTheTickMeansOfTheClosedFor
   };
   std::vector<JointReference> ref(1);
   std::vector<JointMeasurement> meas(1);
-  std::vector<JointCommand> cmd(1);
+  std::vector<JointControl> cmd(1);
   double worst_p = 0.0, worst_v = 0.0, peak_v = 0.0;
   for (int n = 1; n < 200; ++n) {
     const double t = 0.005 * n;
@@ -356,7 +356,7 @@ TEST_F(ControllerTest, WithoutDeflectionCompensationTheMotorTracksTheReference) 
     ctl.set_link_model(&link);
     std::vector<JointReference> ref{sine_reference(0.1)};
     std::vector<JointMeasurement> meas{{0.2, 0.0}};
-    std::vector<JointCommand> cmd(1);
+    std::vector<JointControl> cmd(1);
     ctl.step(ref, meas, cmd);
     EXPECT_EQ(cmd[0].target_position, ref[0].position);
     EXPECT_EQ(cmd[0].target_velocity, ref[0].velocity);
@@ -374,7 +374,7 @@ TEST_F(ControllerTest, AntiWindupTrainsOnTheTorqueTheDriveCouldDeliver) {
     Controller ctl(cfg);
     std::vector<JointReference> ref{{0.1, 0.0, 0.0}};
     std::vector<JointMeasurement> meas{{0.0, 0.0}};
-    std::vector<JointCommand> cmd(1);
+    std::vector<JointControl> cmd(1);
     ctl.step(ref, meas, cmd);  // PD torque 90·0.1 = 9 N·m > 2 N·m; N starts at 0
     EXPECT_DOUBLE_EQ(cmd[0].pd_torque, 9.0);
     if (anti_windup) {
@@ -404,7 +404,7 @@ TEST_F(ControllerTest, LinkEncoderLearnsTheTrueStiffnessOfAWronglyConfiguredJoin
     ctl.set_link_model(&link);
     std::vector<JointReference> ref(1);
     std::vector<JointMeasurement> meas(1);
-    std::vector<JointCommand> cmd(1);
+    std::vector<JointControl> cmd(1);
     ref[0] = {0.8, 0.0, 0.0, 0.0, 0.0};
     for (int n = 0; n < 4000; ++n) {
       ctl.step(ref, meas, cmd);
@@ -431,7 +431,7 @@ TEST_F(ControllerTest, LinkEncoderDoesNotLearnWhileTheMotorIsOffItsTarget) {
   ctl.set_link_model(&link);
   std::vector<JointReference> ref{{0.8, 0.0, 0.0, 0.0, 0.0}};
   std::vector<JointMeasurement> meas(1);
-  std::vector<JointCommand> cmd(1);
+  std::vector<JointControl> cmd(1);
   for (int n = 0; n < 2000; ++n) {
     ctl.step(ref, meas, cmd);
     const double deflection = cmd[0].target_position - ref[0].position;
@@ -466,7 +466,7 @@ TEST_F(ControllerTest, ShapedStepWithLinkEncoderAndAntiWindupOfElevenJointsAlloc
   ctl.set_link_model(&link);
   std::vector<JointReference> ref(11);
   std::vector<JointMeasurement> meas(11);
-  std::vector<JointCommand> cmd(11);
+  std::vector<JointControl> cmd(11);
   double checksum = 0.0;
   testing::ScopedAllocationCounter counter;
   for (int k = 0; k < 5000; ++k) {

@@ -27,7 +27,7 @@ ControllerConfig arm(int joints, int hidden) {
 void drive(Controller& c, int steps, double phase) {
   std::vector<JointReference> r(static_cast<std::size_t>(c.joint_count()));
   std::vector<JointMeasurement> y(r.size());
-  std::vector<JointCommand> u(r.size());
+  std::vector<JointControl> u(r.size());
   for (int k = 0; k < steps; ++k) {
     for (std::size_t i = 0; i < r.size(); ++i) {
       const double t = k * 1e-3 + phase + static_cast<double>(i);
@@ -41,7 +41,7 @@ void drive(Controller& c, int steps, double phase) {
 std::vector<double> outputs(Controller& c, int steps) {
   std::vector<JointReference> r(static_cast<std::size_t>(c.joint_count()));
   std::vector<JointMeasurement> y(r.size());
-  std::vector<JointCommand> u(r.size());
+  std::vector<JointControl> u(r.size());
   std::vector<double> out;
   for (int k = 0; k < steps; ++k) {
     for (std::size_t i = 0; i < r.size(); ++i) {

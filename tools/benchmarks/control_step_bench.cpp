@@ -36,7 +36,7 @@ void BM_AdaptiveStep(benchmark::State& state) {
       meas[f * nj + i] = {0.49 * std::sin(p), 0.48 * std::cos(p)};
     }
   }
-  std::vector<JointCommand> cmd(nj);
+  std::vector<JointControl> cmd(nj);
   std::size_t f = 0;
   for (auto _ : state) {
     const std::span<const JointReference> r(ref.data() + f * nj, nj);

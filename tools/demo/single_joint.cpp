@@ -31,7 +31,7 @@ Result run(trocar::control::ControlMode mode, const trocar::control::ControllerC
   const auto steady_from = steps - static_cast<long>(std::lround(2.0 / frequency / dt));
   std::vector<control::JointReference> ref(1);
   std::vector<control::JointMeasurement> meas(1);
-  std::vector<control::JointCommand> cmd(1);
+  std::vector<control::JointControl> cmd(1);
   Result r;
   double sum_all = 0.0, sum_steady = 0.0;
   const double w = 2.0 * std::numbers::pi * frequency;

@@ -158,7 +158,7 @@ void Controller::reset_history() noexcept {
 
 StepStatus Controller::step(std::span<const JointReference> reference,
                             std::span<const JointMeasurement> measurement,
-                            std::span<JointCommand> command) noexcept {
+                            std::span<JointControl> command) noexcept {
   const std::size_t n = joints_.size();
   if (reference.size() != n || measurement.size() != n || command.size() != n) {
     return StepStatus::kSizeMismatch;
@@ -172,8 +172,8 @@ StepStatus Controller::step(std::span<const JointReference> reference,
     const JointControllerConfig& jc = joints_[i];
     const JointReference& r = reference[i];
     const JointMeasurement& y = measurement[i];
-    JointCommand& c = command[i];
-    c = JointCommand{};
+    JointControl& c = command[i];
+    c = JointControl{};
     Drnn& net = networks_[i];
     JointState& hist = history_[i];
 
@@ -285,7 +285,7 @@ StepStatus Controller::step(std::span<const JointReference> reference,
     for (std::size_t i = 0; i < n; ++i) {
       const JointControllerConfig& jc = joints_[i];
       const JointReference& r = reference[i];
-      const JointCommand& c = command[i];
+      const JointControl& c = command[i];
       if ((c.flags & kFlagInvalidMeasurement) != 0 || !std::isfinite(r.acceleration)) {
         ok = false;
         break;

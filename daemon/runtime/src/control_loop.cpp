@@ -296,7 +296,7 @@ void ControlLoop::compute_torque(bool on) noexcept {
     }
   } else {
     for (std::size_t j = 0; j < n_; ++j) {
-      control_[j] = control::JointCommand{};
+      control_[j] = control::JointControl{};
       torque_[j] = 0.0;
     }
   }

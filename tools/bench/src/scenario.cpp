@@ -172,7 +172,7 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
 
   std::vector<control::JointReference> r(n);
   std::vector<control::JointMeasurement> y(n);
-  std::vector<control::JointCommand> cmd(n);
+  std::vector<control::JointControl> cmd(n);
   std::vector<double> u(n);
   const long steps = std::lround(spec.duration / dt);
   const long steady_from = steps - std::lround(2.0 * spec.reference.period / dt);

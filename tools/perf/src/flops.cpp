@@ -170,7 +170,7 @@ StepTiming time_controller_step(const control::JointControllerConfig& joint, int
       meas[f * nj + i] = {0.29 * std::sin(p), 0.88 * std::cos(p)};
     }
   }
-  std::vector<JointCommand> cmd(nj);
+  std::vector<JointControl> cmd(nj);
   std::size_t f = 0;
   auto run = [&](long steps) {
     for (long s = 0; s < steps; ++s) {

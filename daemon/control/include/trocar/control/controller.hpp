@@ -38,7 +38,7 @@ struct JointMeasurement {
   double link_position = 0.0;
 };
 
-/// Per-joint flags of one step (bitmask in JointCommand::flags).
+/// Per-joint flags of one step (bitmask in JointControl::flags).
 enum JointFlag : std::uint32_t {
   kFlagNone = 0,
   kFlagNnFallback = 1u << 0,          ///< the network tripped (non-finite); this joint runs PD.
@@ -49,7 +49,7 @@ enum JointFlag : std::uint32_t {
 };
 
 /// What the controller computed for one joint.
-struct JointCommand {
+struct JointControl {
   double torque = 0.0;        ///< U, the torque to apply (before the daemon's limits).
   double pd_torque = 0.0;     ///< kp·e + kd·ė (also ε, the training signal).
   double nn_torque = 0.0;     ///< N (0 unless adaptive).
@@ -86,7 +86,7 @@ class Controller {
   /// Computes one tick for all joints. RT-safe: no allocation, lock, log or exception.
   StepStatus step(std::span<const JointReference> reference,
                   std::span<const JointMeasurement> measurement,
-                  std::span<JointCommand> command) noexcept;
+                  std::span<JointControl> command) noexcept;
 
   /// Sets the law. Takes effect at the next step; the caller (the daemon) is responsible for
   /// switching without a torque step. RT-safe.

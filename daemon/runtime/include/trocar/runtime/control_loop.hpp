@@ -180,7 +180,7 @@ class ControlLoop {
   std::vector<trajectory::JointState> desired_;
   std::vector<control::JointReference> reference_;
   std::vector<control::JointMeasurement> measurement_;
-  std::vector<control::JointCommand> control_;
+  std::vector<control::JointControl> control_;
   std::vector<double> desired_position_;
   std::vector<trajectory::JointState> previous_desired_;  // for ReferenceTiming::kSampled
   bool have_previous_desired_ = false;
