@@ -42,8 +42,8 @@ class ConvertTest : public ::testing::Test {
   void expect_refused(std::uint16_t code, const std::string& text_part) {
     const Result<TrajectoryRequest> r = from_sample(*sample_, options_);
     ASSERT_FALSE(r.ok());
-    EXPECT_EQ(r.refusal().code, code) << r.refusal().text;
-    EXPECT_NE(r.refusal().text.find(text_part), std::string::npos) << r.refusal().text;
+    EXPECT_EQ(r.rejection().code, code) << r.rejection().text;
+    EXPECT_NE(r.rejection().text.find(text_part), std::string::npos) << r.rejection().text;
   }
 
   IncomingOptions options_;
@@ -52,7 +52,7 @@ class ConvertTest : public ::testing::Test {
 
 TEST_F(ConvertTest, AcceptsWellFormedTrajectoryAndKeepsEveryValue) {
   const Result<TrajectoryRequest> r = from_sample(*sample_, options_);
-  ASSERT_TRUE(r.ok()) << r.refusal().text;
+  ASSERT_TRUE(r.ok()) << r.rejection().text;
   const TrajectoryRequest expected = three_joint_request();
   EXPECT_EQ(r.value().trajectory_id, expected.trajectory_id);
   EXPECT_EQ(r.value().trajectory.joint_names, expected.trajectory.joint_names);
@@ -79,7 +79,7 @@ TEST_F(ConvertTest, MapsAbsoluteStartFromRealtimeToMonotonic) {
   sample_->start = trocar_v1_START_AT;
   sample_->start_time = to_time(options_.now_realtime_ns + 2'000'000'000);
   const Result<TrajectoryRequest> r = from_sample(*sample_, options_);
-  ASSERT_TRUE(r.ok()) << r.refusal().text;
+  ASSERT_TRUE(r.ok()) << r.rejection().text;
   ASSERT_TRUE(r.value().trajectory.start_time_ns.has_value());
   EXPECT_EQ(*r.value().trajectory.start_time_ns,
             options_.now_realtime_ns + 2'000'000'000 - options_.realtime_minus_monotonic_ns);
@@ -253,7 +253,7 @@ TEST_F(CommandConvertTest, AcceptsEveryKindAndMode) {
       sample_->kind = static_cast<trocar_v1_CommandKind>(k);
       sample_->mode = static_cast<trocar_v1_ControlMode>(m);
       const Result<CommandRequest> r = from_sample(*sample_, options_);
-      ASSERT_TRUE(r.ok()) << r.refusal().text;
+      ASSERT_TRUE(r.ok()) << r.rejection().text;
       EXPECT_EQ(static_cast<int>(r.value().kind), k);
       EXPECT_EQ(to_idl(r.value().mode), m);
       EXPECT_EQ(r.value().request_id, "ctl/1");
@@ -266,36 +266,37 @@ TEST_F(CommandConvertTest, RefusesUnknownKindAndMode) {
   std::memcpy(&sample_->kind, &bogus, sizeof bogus);
   Result<CommandRequest> r = from_sample(*sample_, options_);
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.refusal().code, reason_code(WireReason::kUnknownEnum));
-  EXPECT_EQ(r.refusal().text, "unknown_enum: kind: 42 is not a CommandKind");
+  EXPECT_EQ(r.rejection().code, reason_code(WireReason::kUnknownEnum));
+  EXPECT_EQ(r.rejection().text, "unknown_enum: kind: 42 is not a CommandKind");
 
   sample_->kind = trocar_v1_COMMAND_SET_MODE;
   bogus = -1;
   std::memcpy(&sample_->mode, &bogus, sizeof bogus);
   r = from_sample(*sample_, options_);
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.refusal().text, "unknown_enum: mode: -1 is not a ControlMode");
+  EXPECT_EQ(r.rejection().text, "unknown_enum: mode: -1 is not a ControlMode");
 }
 
 TEST_F(CommandConvertTest, RefusesAnotherArmsCommandAndEmptyRequestId) {
   ASSERT_TRUE(set_string(sample_->arm_id, "arm-b"));
   Result<CommandRequest> r = from_sample(*sample_, options_);
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.refusal().code, reason_code(WireReason::kWrongArm));
+  EXPECT_EQ(r.rejection().code, reason_code(WireReason::kWrongArm));
 
   ASSERT_TRUE(set_string(sample_->arm_id, kArm));
   sample_->request_id[0] = '\0';
   r = from_sample(*sample_, options_);
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.refusal().text, "bad_string: request_id: empty");
+  EXPECT_EQ(r.rejection().text, "bad_string: request_id: empty");
 }
 
 // ----- outgoing --------------------------------------------------------------------------------
 
 TEST(ReplyConvertTest, RejectionCarriesCodeAndTextAndLongTextIsCutAtCharacterBoundary) {
-  Refusal refusal{reason_code(Reason::kVelocityLimit), "velocity_limit: " + std::string(300, 'v')};
+  Rejection rejection{reason_code(Reason::kVelocityLimit),
+                      "velocity_limit: " + std::string(300, 'v')};
   Sample<CommandReplySample> out;
-  to_sample(kArm, rejected("ctl/9", refusal, 123), *out);
+  to_sample(kArm, rejected("ctl/9", rejection, 123), *out);
   EXPECT_EQ(out->outcome, trocar_v1_OUTCOME_REJECTED);
   EXPECT_EQ(out->reason_code, reason_code(Reason::kVelocityLimit));
   EXPECT_EQ(std::strlen(out->reason_text), kMaxTextLength);
@@ -313,10 +314,10 @@ TEST(ReplyConvertTest, ClientRefusesUnknownOutcomeAndNonFiniteProgress) {
   ASSERT_TRUE(from_sample(*s).ok());
   const std::int32_t bogus = 6;
   std::memcpy(&s->outcome, &bogus, sizeof bogus);
-  EXPECT_EQ(from_sample(*s).refusal().code, reason_code(WireReason::kUnknownEnum));
+  EXPECT_EQ(from_sample(*s).rejection().code, reason_code(WireReason::kUnknownEnum));
   s->outcome = trocar_v1_OUTCOME_ACCEPTED;
   s->progress = std::nan("");
-  EXPECT_EQ(from_sample(*s).refusal().code, reason_code(Reason::kNonFinite));
+  EXPECT_EQ(from_sample(*s).rejection().code, reason_code(Reason::kNonFinite));
 }
 
 TEST(ArmStatusConvertTest, KeepsWindowAndLifetimeTimingApart) {
@@ -335,7 +336,7 @@ TEST(ArmStatusConvertTest, KeepsWindowAndLifetimeTimingApart) {
   EXPECT_EQ(s->timing.wakeup_latency_lifetime.max_ns, 15'325'200);
   EXPECT_EQ(s->timing.window_ns, 100'000'000);
   const Result<ArmState> r = from_sample(*s);
-  ASSERT_TRUE(r.ok()) << r.refusal().text;
+  ASSERT_TRUE(r.ok()) << r.rejection().text;
   const ArmState& got = r.value();
   auto expect_same = [](const LatencyInfo& x, const LatencyInfo& y, const char* what) {
     EXPECT_EQ(x.count, y.count) << what;
@@ -354,8 +355,8 @@ TEST(ArmStatusConvertTest, KeepsWindowAndLifetimeTimingApart) {
   s->timing.window_ns = -1;
   const Result<ArmState> bad = from_sample(*s);
   ASSERT_FALSE(bad.ok());
-  EXPECT_EQ(bad.refusal().code, reason_code(WireReason::kBadTime));
-  EXPECT_EQ(bad.refusal().text, "bad_time: timing.window_ns: -1 is negative (a window's length)");
+  EXPECT_EQ(bad.rejection().code, reason_code(WireReason::kBadTime));
+  EXPECT_EQ(bad.rejection().text, "bad_time: timing.window_ns: -1 is negative (a window's length)");
 }
 
 TEST(TimeConvertTest, RoundTripsNegativeAndPositiveInstants) {

@@ -62,7 +62,7 @@ TEST(PeerProcessTest, TrajectoryFromAnotherProcessArrivesAndItsDeathIsNoticedByL
           reader,
           [&](const JointTrajectorySample& s, const dds_sample_info_t&) {
             const Result<TrajectoryRequest> r = from_sample(s, IncomingOptions{arm, 0, 3600.0, 0});
-            ASSERT_TRUE(r.ok()) << r.refusal().text;
+            ASSERT_TRUE(r.ok()) << r.rejection().text;
             id = r.value().trajectory_id;
             EXPECT_EQ(r.value().trajectory.joint_names, (std::vector<std::string>{"j10", "j11"}));
           },

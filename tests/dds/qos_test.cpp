@@ -46,7 +46,7 @@ TEST_F(QosTest, LateJoiningArmStatusReaderGetsTheLastSampleAtOnce) {
   ASSERT_EQ(take_within(late,
                         [&](const ArmStatusSample& s, const dds_sample_info_t&) {
                           const Result<ArmState> r = from_sample(s);
-                          ASSERT_TRUE(r.ok()) << r.refusal().text;
+                          ASSERT_TRUE(r.ok()) << r.rejection().text;
                           seen = r.value().state;
                         }),
             1)

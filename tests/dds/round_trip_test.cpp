@@ -55,7 +55,7 @@ TEST_F(RoundTripTest, JointTrajectoryArrivesIntact) {
   IncomingOptions options{arm_, 1'000'000'000'000'000'000, 3600.0, 1'000'000'000'000'000'000};
   expect_round_trip(*sample, trajectory_qos(arm_), [&](const JointTrajectorySample& s) {
     const Result<TrajectoryRequest> r = from_sample(s, options);
-    ASSERT_TRUE(r.ok()) << r.refusal().text;
+    ASSERT_TRUE(r.ok()) << r.rejection().text;
     EXPECT_EQ(r.value().trajectory_id, "console/1");
     EXPECT_EQ(r.value().trajectory.joint_names, request.trajectory.joint_names);
     EXPECT_EQ(r.value().trajectory.start_time_ns, request.trajectory.start_time_ns);
@@ -94,7 +94,7 @@ TEST_F(RoundTripTest, LargestTrajectoryTheBoundsAllowArrivesIntact) {
   IncomingOptions options{arm_, 0, 3600.0, 0};
   expect_round_trip(*sample, trajectory_qos(arm_), [&](const JointTrajectorySample& s) {
     const Result<TrajectoryRequest> r = from_sample(s, options);
-    ASSERT_TRUE(r.ok()) << r.refusal().text;
+    ASSERT_TRUE(r.ok()) << r.rejection().text;
     EXPECT_EQ(r.value().trajectory_id, request.trajectory_id);
     EXPECT_EQ(r.value().trajectory.joint_names, request.trajectory.joint_names);
     ASSERT_EQ(r.value().trajectory.points.size(), kMaxPoints);
@@ -110,7 +110,7 @@ TEST_F(RoundTripTest, CommandArrivesIntact) {
             *sample);
   expect_round_trip(*sample, command_qos(arm_), [&](const CommandSample& s) {
     const Result<CommandRequest> r = from_sample(s, IncomingOptions{arm_, 0, 3600.0, 0});
-    ASSERT_TRUE(r.ok()) << r.refusal().text;
+    ASSERT_TRUE(r.ok()) << r.rejection().text;
     EXPECT_EQ(r.value().request_id, "ctl/7");
     EXPECT_EQ(r.value().kind, CommandKind::kSetMode);
     EXPECT_EQ(r.value().mode, control::ControlMode::kComputedTorque);
@@ -124,7 +124,7 @@ TEST_F(RoundTripTest, CommandReplyArrivesIntact) {
             *sample);
   expect_round_trip(*sample, reply_qos(arm_), [&](const CommandReplySample& s) {
     const Result<Reply> r = from_sample(s);
-    ASSERT_TRUE(r.ok()) << r.refusal().text;
+    ASSERT_TRUE(r.ok()) << r.rejection().text;
     EXPECT_EQ(r.value().id, "ctl/7");
     EXPECT_EQ(r.value().outcome, Outcome::kRejected);
     EXPECT_EQ(r.value().reason_code, 201);
@@ -138,7 +138,7 @@ TEST_F(RoundTripTest, TrajectoryStatusArrivesIntact) {
   to_sample(arm_, Reply{"console/1", Outcome::kAccepted, 0, "", 0.375, 42}, *sample);
   expect_round_trip(*sample, reply_qos(arm_), [&](const TrajectoryStatusSample& s) {
     const Result<Reply> r = from_sample(s);
-    ASSERT_TRUE(r.ok()) << r.refusal().text;
+    ASSERT_TRUE(r.ok()) << r.rejection().text;
     EXPECT_EQ(r.value().id, "console/1");
     EXPECT_EQ(r.value().outcome, Outcome::kAccepted);
     EXPECT_DOUBLE_EQ(r.value().progress, 0.375);
@@ -172,7 +172,7 @@ TEST_F(RoundTripTest, ArmStatusArrivesIntact) {
   to_sample(arm_, state, *sample);
   expect_round_trip(*sample, arm_status_qos(arm_), [&](const ArmStatusSample& s) {
     const Result<ArmState> r = from_sample(s);
-    ASSERT_TRUE(r.ok()) << r.refusal().text;
+    ASSERT_TRUE(r.ok()) << r.rejection().text;
     const ArmState& got = r.value();
     EXPECT_EQ(got.stamp_realtime_ns, state.stamp_realtime_ns);
     EXPECT_EQ(got.state, SupervisorState::kTracking);

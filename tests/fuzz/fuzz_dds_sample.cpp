@@ -176,7 +176,7 @@ bool printable(const std::string& s, std::size_t bound) {
   return true;
 }
 
-void check_refusal(const dds::Refusal& r) {
+void check_refusal(const dds::Rejection& r) {
   TROCAR_FUZZ_CHECK(r.code != 0 && !r.text.empty(), "refusal without code or text");
   const std::string name = r.code >= 100
                                ? dds::to_string(static_cast<dds::WireReason>(r.code))
@@ -255,7 +255,7 @@ void round_trip_trajectory(const dds::TrajectoryRequest& r, const dds::IncomingO
   }
   auto back = dds::from_sample(out, o);
   dds_sample_free(&out, dds::TopicTraits<JointTrajectorySample>::descriptor(), DDS_FREE_CONTENTS);
-  TROCAR_FUZZ_CHECK(back.ok(), "round trip refused: " + (back.ok() ? "" : back.refusal().text));
+  TROCAR_FUZZ_CHECK(back.ok(), "round trip refused: " + (back.ok() ? "" : back.rejection().text));
   const auto& a = r.trajectory;
   const auto& b = back.value().trajectory;
   TROCAR_FUZZ_CHECK(back.value().trajectory_id == r.trajectory_id &&
@@ -291,7 +291,7 @@ void fuzz_trajectory(FuzzedDataProvider& in) {
   o.now_realtime_ns = kNow;
   auto r = dds::from_sample(s, o);
   if (!r.ok()) {
-    check_refusal(r.refusal());
+    check_refusal(r.rejection());
     return;
   }
   check_trajectory_request(s, r.value());
@@ -318,7 +318,7 @@ void fuzz_command(FuzzedDataProvider& in) {
   o.arm_id = "arm0";
   auto r = dds::from_sample(s, o);
   if (!r.ok()) {
-    check_refusal(r.refusal());
+    check_refusal(r.rejection());
     return;
   }
   TROCAR_FUZZ_CHECK(printable(r.value().request_id, dds::kMaxIdLength), "bad request_id accepted");
@@ -347,7 +347,7 @@ void fuzz_reply(FuzzedDataProvider& in, char (S::*id)[dds::kMaxIdLength + 1]) {
   fill_time(in, s.stamp, static_cast<std::int32_t>(kNow / 1'000'000'000));
   auto r = dds::from_sample(s);
   if (!r.ok()) {
-    check_refusal(r.refusal());
+    check_refusal(r.rejection());
     return;
   }
   const dds::Reply& reply = r.value();
@@ -391,7 +391,7 @@ void fuzz_arm_status(FuzzedDataProvider& in) {
   s.timing.overruns = in.ConsumeIntegral<std::uint64_t>();
   auto r = dds::from_sample(s);
   if (!r.ok()) {
-    check_refusal(r.refusal());
+    check_refusal(r.rejection());
     return;
   }
   TROCAR_FUZZ_CHECK(

@@ -294,7 +294,7 @@ void check_wire(const JointTrajectory& t) {
   in.arm_id = "arm0";
   auto got = dds::from_sample(*sample, in);
   if (!got) {
-    TROCAR_FUZZ_CHECK(got.refusal().code != 0 && !got.refusal().text.empty(),
+    TROCAR_FUZZ_CHECK(got.rejection().code != 0 && !got.rejection().text.empty(),
                       "wire refusal without a code or text");
     return;
   }

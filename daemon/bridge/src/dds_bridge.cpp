@@ -283,8 +283,8 @@ void DdsBridge::take_commands() {
           std::string id(sample.request_id, strnlen(sample.request_id, sizeof sample.request_id));
           if (id.size() >= sizeof sample.request_id) id = "?";
           spdlog::warn("DDS: command {} refused: {}", text::quoted(id),
-                       text::printable(r.refusal().text));
-          send_reply(dds::rejected(id, r.refusal()), requester);
+                       text::printable(r.rejection().text));
+          send_reply(dds::rejected(id, r.rejection()), requester);
           return;
         }
         const dds::CommandRequest& c = r.value();
@@ -297,9 +297,9 @@ void DdsBridge::take_commands() {
           ++counters_.commands_rejected;
           send_reply(
               dds::rejected(c.request_id,
-                            dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kQueueFull),
-                                         "queue_full: " + std::to_string(kMaxQueuedCommands) +
-                                             " commands are waiting for the loop; retry"}),
+                            dds::Rejection{static_cast<std::uint16_t>(BridgeReason::kQueueFull),
+                                           "queue_full: " + std::to_string(kMaxQueuedCommands) +
+                                               " commands are waiting for the loop; retry"}),
               requester);
           return;
         }
@@ -371,22 +371,22 @@ void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
                          strnlen(sample.trajectory_id, sizeof sample.trajectory_id));
           if (id.size() >= sizeof sample.trajectory_id) id = "?";
           spdlog::warn("DDS: trajectory {} refused: {}", text::quoted(id),
-                       text::printable(r.refusal().text));
-          send_status(dds::rejected(id, r.refusal()), requester);
+                       text::printable(r.rejection().text));
+          send_status(dds::rejected(id, r.rejection()), requester);
           return;
         }
         dds::TrajectoryRequest& req = r.value();
         for (const auto& [id, t] : tracks_) {
           if (t.client_id == req.trajectory_id) {
             ++counters_.trajectories_rejected;
-            send_status(
-                dds::rejected(
-                    req.trajectory_id,
-                    dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kDuplicateId),
-                                 "duplicate_id: trajectory_id: " + text::quoted(req.trajectory_id) +
-                                     " is still in flight (daemon trajectory " +
-                                     std::to_string(id) + "); choose a new id"}),
-                requester);
+            send_status(dds::rejected(
+                            req.trajectory_id,
+                            dds::Rejection{
+                                static_cast<std::uint16_t>(BridgeReason::kDuplicateId),
+                                "duplicate_id: trajectory_id: " + text::quoted(req.trajectory_id) +
+                                    " is still in flight (daemon trajectory " + std::to_string(id) +
+                                    "); choose a new id"}),
+                        requester);
             return;
           }
         }
@@ -398,7 +398,7 @@ void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
           spdlog::warn("DDS: trajectory {} refused: {}", text::quoted(req.trajectory_id),
                        text::printable(text));
           send_status(dds::rejected(req.trajectory_id,
-                                    dds::Refusal{dds::reason_code(s.violation.reason), text}),
+                                    dds::Rejection{dds::reason_code(s.violation.reason), text}),
                       requester);
           return;
         }
@@ -622,9 +622,9 @@ void DdsBridge::on_stop(runtime::ControlLoop& loop) {
     if (c.request_id.empty()) return;
     ++counters_.commands_rejected;
     send_reply(dds::rejected(c.request_id,
-                             dds::Refusal{static_cast<std::uint16_t>(BridgeReason::kStopping),
-                                          std::string("stopping: the daemon stopped before ") +
-                                              dds::to_string(c.kind) + " was executed"}),
+                             dds::Rejection{static_cast<std::uint16_t>(BridgeReason::kStopping),
+                                            std::string("stopping: the daemon stopped before ") +
+                                                dds::to_string(c.kind) + " was executed"}),
                c.requester);
   };
   for (const auto& [seq, c] : commands_) refuse(c);

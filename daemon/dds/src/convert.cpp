@@ -29,20 +29,20 @@ std::int32_t raw_enum(const E& e) noexcept {
 
 std::string fmt(double v) { return base::format_value(v); }
 
-Refusal refuse(std::uint16_t code, const char* name, const std::string& field,
-               const std::string& what) {
-  return Refusal{code, std::string(name) + ": " + field + ": " + what};
+Rejection refuse(std::uint16_t code, const char* name, const std::string& field,
+                 const std::string& what) {
+  return Rejection{code, std::string(name) + ": " + field + ": " + what};
 }
-Refusal refuse(trajectory::Reason r, const std::string& field, const std::string& what) {
+Rejection refuse(trajectory::Reason r, const std::string& field, const std::string& what) {
   return refuse(reason_code(r), trajectory::to_string(r), field, what);
 }
-Refusal refuse(WireReason r, const std::string& field, const std::string& what) {
+Rejection refuse(WireReason r, const std::string& field, const std::string& what) {
   return refuse(reason_code(r), to_string(r), field, what);
 }
 
 // A bounded IDL string (char[N]): terminated, optionally non-empty, no control characters.
 template <std::size_t N>
-std::optional<Refusal> check_string(const char (&s)[N], const std::string& field, bool required) {
+std::optional<Rejection> check_string(const char (&s)[N], const std::string& field, bool required) {
   const std::size_t len = strnlen(s, N);
   if (len == N) {
     return refuse(WireReason::kBadString, field,
@@ -60,8 +60,8 @@ std::optional<Refusal> check_string(const char (&s)[N], const std::string& field
 }
 
 template <class Seq>
-std::optional<Refusal> check_sequence(const Seq& seq, const std::string& field,
-                                      std::uint32_t bound) {
+std::optional<Rejection> check_sequence(const Seq& seq, const std::string& field,
+                                        std::uint32_t bound) {
   if (seq._length > bound) {
     return refuse(WireReason::kBadSequence, field,
                   std::to_string(seq._length) + " elements, the bound is " + std::to_string(bound));
@@ -78,7 +78,8 @@ std::string_view view(const char (&s)[N]) noexcept {
   return {s, strnlen(s, N)};
 }
 
-std::optional<Refusal> check_arm(const char (&arm)[kMaxArmIdLength + 1], const IncomingOptions& o) {
+std::optional<Rejection> check_arm(const char (&arm)[kMaxArmIdLength + 1],
+                                   const IncomingOptions& o) {
   if (auto r = check_string(arm, "arm_id", true)) return r;
   if (view(arm) != o.arm_id) {
     return refuse(WireReason::kWrongArm, "arm_id",
@@ -88,7 +89,7 @@ std::optional<Refusal> check_arm(const char (&arm)[kMaxArmIdLength + 1], const I
 }
 
 template <class T>
-std::optional<Refusal> check_time(const T& t, const std::string& field) {
+std::optional<Rejection> check_time(const T& t, const std::string& field) {
   if (t.nanosec >= static_cast<std::uint32_t>(kNsPerS)) {
     return refuse(WireReason::kBadTime, field,
                   "nanosec " + std::to_string(t.nanosec) + " is not below 1e9");
@@ -397,12 +398,12 @@ Result<CommandRequest> from_sample(const CommandSample& s, const IncomingOptions
 
 // ----- outgoing -----------------------------------------------------------------------------
 
-Reply rejected(std::string id, const Refusal& refusal, std::int64_t stamp_ns) {
+Reply rejected(std::string id, const Rejection& rejection, std::int64_t stamp_ns) {
   Reply r;
   r.id = std::move(id);
   r.outcome = Outcome::kRejected;
-  r.reason_code = refusal.code;
-  r.reason_text = refusal.text;
+  r.reason_code = rejection.code;
+  r.reason_text = rejection.text;
   r.stamp_realtime_ns = stamp_ns != 0 ? stamp_ns : clock_ns(CLOCK_REALTIME);
   return r;
 }

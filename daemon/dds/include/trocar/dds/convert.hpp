@@ -41,7 +41,7 @@ enum class WireReason : std::uint16_t {
 const char* to_string(WireReason reason) noexcept;
 
 /// Why a sample was refused: reason code (CommandReply/TrajectoryStatus reason_code) and text.
-struct Refusal {
+struct Rejection {
   std::uint16_t code = 0;
   std::string text;  ///< "<stable name>: <field>: <what is wrong>", e.g.
                      ///< "size_mismatch: points[2].velocities: 2 values for 3 joint names".
@@ -54,12 +54,12 @@ struct Refusal {
   return static_cast<std::uint16_t>(r);
 }
 
-/// A converted value or the refusal.
+/// A converted value or the rejection.
 template <class T>
 class Result {
  public:
-  Result(T value) : v_(std::move(value)) {}            // NOLINT(google-explicit-constructor)
-  Result(Refusal refusal) : v_(std::move(refusal)) {}  // NOLINT(google-explicit-constructor)
+  Result(T value) : v_(std::move(value)) {}                  // NOLINT(google-explicit-constructor)
+  Result(Rejection rejection) : v_(std::move(rejection)) {}  // NOLINT(google-explicit-constructor)
   [[nodiscard]] bool ok() const noexcept { return v_.index() == 0; }
   [[nodiscard]] explicit operator bool() const noexcept { return ok(); }
   /// Precondition: ok().
@@ -67,10 +67,10 @@ class Result {
   [[nodiscard]] const T& value() const& { return std::get<0>(v_); }
   [[nodiscard]] T&& value() && { return std::get<0>(std::move(v_)); }
   /// Precondition: !ok().
-  [[nodiscard]] const Refusal& refusal() const { return std::get<1>(v_); }
+  [[nodiscard]] const Rejection& rejection() const { return std::get<1>(v_); }
 
  private:
-  std::variant<T, Refusal> v_;
+  std::variant<T, Rejection> v_;
 };
 
 /// @name Times. IDL Time is CLOCK_REALTIME (ROS 2 builtin_interfaces); the daemon runs on
@@ -151,8 +151,8 @@ struct Reply {
   std::int64_t stamp_realtime_ns = 0;
 };
 
-/// A refusal as a REJECTED reply.
-[[nodiscard]] Reply rejected(std::string id, const Refusal& refusal, std::int64_t stamp_ns = 0);
+/// A rejection as a REJECTED reply.
+[[nodiscard]] Reply rejected(std::string id, const Rejection& rejection, std::int64_t stamp_ns = 0);
 
 /// The IDL's SupervisorState.
 enum class SupervisorState : std::uint8_t {
