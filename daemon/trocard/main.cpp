@@ -18,8 +18,8 @@
 
 #include "trocar/app/daemon_config.hpp"
 #include "trocar/bridge/dds_bridge.hpp"
+#include "trocar/process/logging.hpp"
 #include "trocar/runtime/service.hpp"
-#include "trocar/service/logging.hpp"
 #include "trocar/text/printable.hpp"
 
 #ifdef TROCARD_FAULT_HOOKS
@@ -97,7 +97,7 @@ int main(int argc, char** argv) {
     if (!dds_config.empty()) config.dds.config = dds_config;
     if (no_dds) config.dds.enabled = false;
     app::validate(config);
-    service::setup_logging(config.log_level);
+    process::setup_logging(config.log_level);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "trocard: %s\n", text::printable(e.what()).c_str());
     return 2;

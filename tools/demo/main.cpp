@@ -10,9 +10,9 @@
 #include <vector>
 
 #include "trocar/app/daemon_config.hpp"
+#include "trocar/process/logging.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/scenario/paper_run.hpp"
-#include "trocar/service/logging.hpp"
 
 namespace {
 
@@ -60,7 +60,7 @@ int main(int argc, char** argv) {
     cfg = config_path.empty()
               ? app::parse_daemon_config(app::default_config_yaml(), "<default config>")
               : app::load_daemon_config(config_path);
-    service::setup_logging(log_level);
+    process::setup_logging(log_level);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "trocar-demo: %s\n", e.what());
     return 2;

@@ -10,9 +10,9 @@
 #include <stdexcept>
 #include <thread>
 
+#include "trocar/process/notify.hpp"
 #include "trocar/rt/clock.hpp"
 #include "trocar/rt/rt_thread.hpp"
-#include "trocar/service/notify.hpp"
 #include "trocar/text/printable.hpp"
 
 namespace trocar::runtime {
@@ -189,7 +189,7 @@ int Service::run(const ServiceOptions& options) {
   } unregister{clients_, &phase};
   const std::int64_t cycle_ns = service_cycle_ns(loop.period_ns());
   const std::int64_t lead_ns = std::min(kServiceLeadNs, loop.period_ns() / 2);
-  service::Notifier notifier;
+  process::Notifier notifier;
   loop.start();
   spdlog::info("trocard {}: {} joints on the {} backend, period {} us, mode {}",
                text::printable(service_.arm_id), loop.joint_names().size(),

@@ -8,6 +8,6 @@ trocar_add_library(test_loop_faults SOURCES src/loop_faults.cpp src/stall_hold_c
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 trocar_add_executable(trocard-fault-hooks SOURCES ${PROJECT_SOURCE_DIR}/daemon/trocard/main.cpp
-  DEPS trocar::app trocar::runtime trocar::bridge trocar::service trocar::text
+  DEPS trocar::app trocar::runtime trocar::bridge trocar::process trocar::text
        trocar::test_loop_faults CLI11::CLI11 spdlog::spdlog)
 target_compile_definitions(trocard-fault-hooks PRIVATE TROCARD_FAULT_HOOKS=1)

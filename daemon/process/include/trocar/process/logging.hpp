@@ -8,10 +8,10 @@
 #include <memory>
 #include <string>
 
-namespace trocar::service {
+namespace trocar::process {
 
 /// Creates and registers the process logger "trocar" at `level` ("trace" … "critical", "off").
 /// @throws std::invalid_argument on an unknown level.
 std::shared_ptr<spdlog::logger> setup_logging(const std::string& level, bool force_stderr = false);
 
-}  // namespace trocar::service
+}  // namespace trocar::process

@@ -8,7 +8,7 @@
 #include <optional>
 #include <string>
 
-namespace trocar::service {
+namespace trocar::process {
 
 class Notifier {
  public:
@@ -34,4 +34,4 @@ class Notifier {
   std::optional<std::chrono::microseconds> watchdog_;
 };
 
-}  // namespace trocar::service
+}  // namespace trocar::process

@@ -1,4 +1,4 @@
-#include "trocar/service/logging.hpp"
+#include "trocar/process/logging.hpp"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/sinks/systemd_sink.h>
@@ -9,7 +9,7 @@
 
 #include "trocar/text/printable.hpp"
 
-namespace trocar::service {
+namespace trocar::process {
 
 std::shared_ptr<spdlog::logger> setup_logging(const std::string& level, bool force_stderr) {
   const auto lvl = spdlog::level::from_str(level);
@@ -36,4 +36,4 @@ std::shared_ptr<spdlog::logger> setup_logging(const std::string& level, bool for
   return logger;
 }
 
-}  // namespace trocar::service
+}  // namespace trocar::process

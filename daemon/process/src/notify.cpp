@@ -1,11 +1,11 @@
-#include "trocar/service/notify.hpp"
+#include "trocar/process/notify.hpp"
 
 #include <systemd/sd-daemon.h>
 
 #include <cstdint>
 #include <cstdlib>
 
-namespace trocar::service {
+namespace trocar::process {
 
 Notifier::Notifier() {
   const char* socket = std::getenv("NOTIFY_SOCKET");
@@ -26,4 +26,4 @@ void Notifier::watchdog() { send("WATCHDOG=1"); }
 void Notifier::stopping() { send("STOPPING=1"); }
 void Notifier::status(const std::string& text) { send("STATUS=" + text); }
 
-}  // namespace trocar::service
+}  // namespace trocar::process
