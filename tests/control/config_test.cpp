@@ -12,7 +12,7 @@ namespace {
 std::string error_of(const ControllerConfig& c) {
   try {
     validate(c);
-  } catch (const ConfigError& e) {
+  } catch (const base::ConfigError& e) {
     return e.what();
   }
   return "";

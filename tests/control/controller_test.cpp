@@ -110,7 +110,7 @@ TEST_F(ControllerTest, RejectsModelOfWrongDof) {
                           std::span<double>) noexcept override {}
   } model;
   Controller ct(one_joint(ControlMode::kComputedTorque));
-  EXPECT_THROW(ct.set_model(&model), ConfigError);
+  EXPECT_THROW(ct.set_model(&model), base::ConfigError);
 }
 
 TEST_F(ControllerTest, PdLawIsKpETimesPlusKdEdot) {
@@ -443,7 +443,7 @@ TEST_F(ControllerTest, LinkEncoderDoesNotLearnWhileTheMotorIsOffItsTarget) {
 TEST_F(ControllerTest, RejectsLinkModelOfWrongDof) {
   PendulumLinkModel link(2);
   Controller ctl(flexible_joint(ControlMode::kPd, true));
-  EXPECT_THROW(ctl.set_link_model(&link), ConfigError);
+  EXPECT_THROW(ctl.set_link_model(&link), base::ConfigError);
 }
 
 TEST_F(ControllerTest, ShapedStepWithLinkEncoderAndAntiWindupOfElevenJointsAllocatesNothing) {

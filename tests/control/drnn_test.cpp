@@ -82,7 +82,7 @@ TEST_F(DrnnTest, RefusesDelta3AtTwoOverH) {
   try {
     Drnn net(c);
     FAIL() << "delta3 = 2/h accepted";
-  } catch (const ConfigError& e) {
+  } catch (const base::ConfigError& e) {
     const std::string msg = e.what();
     EXPECT_NE(msg.find("delta3"), std::string::npos) << msg;
     EXPECT_NE(msg.find("0.2"), std::string::npos) << msg;
@@ -210,12 +210,12 @@ TEST_F(DrnnTest, OutputWeightLimitKeepsAbsW3WithinTheBoundOnline) {
 TEST_F(DrnnTest, RefusesNegativeOutputWeightLimitOrOneBelowTheInitialWeights) {
   DrnnConfig c = test_config();
   c.output_weight_limit = -1.0;
-  EXPECT_THROW(validate(c), ConfigError);
+  EXPECT_THROW(validate(c), base::ConfigError);
   c.output_weight_limit = 0.5;  // init_output_weight is 0.8
   try {
     validate(c, "drnn");
     ADD_FAILURE() << "accepted";
-  } catch (const ConfigError& e) {
+  } catch (const base::ConfigError& e) {
     EXPECT_STREQ(e.what(),
                  "drnn.output_weight_limit: 0.5 must be 0 (off) or >= init_output_weight = 0.8");
   }

@@ -162,7 +162,7 @@ TEST(FuzzFindingsTest, F4_ConfigLoaderRefusesSizesThatCannotBePreallocated) {
   std::string huge_ring = shipped;
   huge_ring.replace(huge_ring.find("telemetry_decimation: 1"), 23,
                     "telemetry_decimation: 1\ntelemetry_ring: 1099511627776");
-  EXPECT_THROW(app::parse_daemon_config(huge_ring, "f4.yaml"), config::ConfigError)
+  EXPECT_THROW(app::parse_daemon_config(huge_ring, "f4.yaml"), base::ConfigError)
       << "a telemetry ring of 2^40 records ("
       << (1099511627776.0 * sizeof(runtime::TelemetryRecord)) / 1e12 << " TB) is accepted";
   // Whatever the shipped max_points is: replace that line.
@@ -170,7 +170,7 @@ TEST(FuzzFindingsTest, F4_ConfigLoaderRefusesSizesThatCannotBePreallocated) {
   const std::size_t at = plans.find("max_points: ");
   ASSERT_NE(at, std::string::npos);
   plans.replace(at, plans.find('\n', at) - at, "max_points: 100000\n  submission_slots: 64");
-  EXPECT_THROW(app::parse_daemon_config(plans, "f4.yaml"), config::ConfigError)
+  EXPECT_THROW(app::parse_daemon_config(plans, "f4.yaml"), base::ConfigError)
       << "64 plans of 100000 points are accepted";
 }
 
@@ -200,7 +200,7 @@ TEST(FuzzFindingsTest, F6_YamlNumberWithAnEmbeddedNulIsRefused) {
   ASSERT_EQ(root["value"].Scalar().size(), 3u);  // '1', NUL, 'x'
   config::YamlReader r(root, "f6.yaml");
   double v = 0.0;
-  EXPECT_THROW(r.read("value", v), config::ConfigError) << "read as " << v;
+  EXPECT_THROW(r.read("value", v), base::ConfigError) << "read as " << v;
 }
 
 // F7 (fixed 2026-12-12, found by fuzz_trajectory_file): config::YamlReader refuses a number when

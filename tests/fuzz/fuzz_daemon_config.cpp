@@ -4,7 +4,7 @@
 // Input: the YAML text.
 //
 // Invariants (abort on violation):
-// 1. Only trocar::config::ConfigError leaves the loader (no yaml-cpp exception, no
+// 1. Only trocar::base::ConfigError leaves the loader (no yaml-cpp exception, no
 //    std::out_of_range, no crash), and its message starts with the source name.
 // 2. An accepted configuration is consistent and usable: validate() accepts it again; the joints
 //    are the same, in the same order, in the controller, trajectory and safety sections; the
@@ -85,7 +85,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   trocar::app::DaemonConfig config;
   try {
     config = trocar::app::parse_daemon_config(text, "fuzz.yaml");
-  } catch (const trocar::config::ConfigError& e) {
+  } catch (const trocar::base::ConfigError& e) {
     const std::string what = e.what();
     TROCAR_FUZZ_CHECK(what.rfind("fuzz.yaml:", 0) == 0, "message without the source: " + what);
     return 0;

@@ -8,7 +8,7 @@
 #include <string>
 #include <thread>
 
-#include "trocar/rt/config_error.hpp"
+#include "trocar/base/config_error.hpp"
 
 namespace trocar::rt {
 namespace {
@@ -154,7 +154,7 @@ TEST(RtThreadTest, ValidateNamesKeyPathAndValue) {
   try {
     validate(config);
     FAIL() << "expected ConfigError";
-  } catch (const ConfigError& e) {
+  } catch (const base::ConfigError& e) {
     EXPECT_STREQ(e.what(), "rt.priority: 120 must be in [1, 99]");
   }
   config.priority = 80;
@@ -162,11 +162,11 @@ TEST(RtThreadTest, ValidateNamesKeyPathAndValue) {
   try {
     validate(config, "daemon.rt");
     FAIL() << "expected ConfigError";
-  } catch (const ConfigError& e) {
+  } catch (const base::ConfigError& e) {
     EXPECT_STREQ(e.what(), "daemon.rt.cpus[1]: 0 is listed twice");
   }
   config.cpus = {100000};
-  EXPECT_THROW(validate(config), ConfigError);
+  EXPECT_THROW(validate(config), base::ConfigError);
 }
 
 }  // namespace

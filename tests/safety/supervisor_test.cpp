@@ -550,7 +550,7 @@ TEST(SupervisorConfigTest, ValidateNamesKeyPathAndValue) {
   try {
     validate(c);
     FAIL();
-  } catch (const ConfigError& e) {
+  } catch (const base::ConfigError& e) {
     EXPECT_STREQ(e.what(), "safety.joints[1].max_torque: 0 must be > 0");
   }
   c = test_config();
@@ -558,17 +558,17 @@ TEST(SupervisorConfigTest, ValidateNamesKeyPathAndValue) {
   try {
     validate(c, "daemon.safety");
     FAIL();
-  } catch (const ConfigError& e) {
+  } catch (const base::ConfigError& e) {
     EXPECT_STREQ(e.what(),
                  "daemon.safety.joints[0].max_position: -3 must be finite and > min_position (-2)");
   }
   c = test_config();
   c.mode_blend_cycles = 0;
-  EXPECT_THROW(validate(c), ConfigError);
+  EXPECT_THROW(validate(c), base::ConfigError);
   c = test_config();
   c.event_capacity = 100;
-  EXPECT_THROW(validate(c), ConfigError);
-  EXPECT_THROW(Supervisor{c}, ConfigError);
+  EXPECT_THROW(validate(c), base::ConfigError);
+  EXPECT_THROW(Supervisor{c}, base::ConfigError);
   control::ControlMode m = control::ControlMode::kPd;
   EXPECT_TRUE(parse("computed_torque", m));
   EXPECT_EQ(m, control::ControlMode::kComputedTorque);

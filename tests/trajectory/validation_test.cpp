@@ -260,7 +260,7 @@ TEST_F(ValidationTest, LimitsValidateNamesKeyPathAndValue) {
   try {
     validate(bad);
     FAIL();
-  } catch (const ConfigError& e) {
+  } catch (const base::ConfigError& e) {
     EXPECT_STREQ(e.what(), "trajectory.joints[2].max_velocity: -1 must be > 0");
   }
   bad = limits_;
@@ -268,15 +268,15 @@ TEST_F(ValidationTest, LimitsValidateNamesKeyPathAndValue) {
   try {
     validate(bad, "daemon.trajectory");
     FAIL();
-  } catch (const ConfigError& e) {
+  } catch (const base::ConfigError& e) {
     EXPECT_STREQ(e.what(), "daemon.trajectory.joints[1].name: \"j0\" is already joints[0]");
   }
   bad = limits_;
   bad.joints[0].max_position = -2.0;
-  EXPECT_THROW(validate(bad), ConfigError);
+  EXPECT_THROW(validate(bad), base::ConfigError);
   bad = limits_;
   bad.submission_slots = 1;
-  EXPECT_THROW(validate(bad), ConfigError);
+  EXPECT_THROW(validate(bad), base::ConfigError);
   for (const double d : {0.0, -1.0, std::numeric_limits<double>::infinity(),
                          std::numeric_limits<double>::quiet_NaN(), 86400.5}) {
     bad = limits_;
@@ -284,7 +284,7 @@ TEST_F(ValidationTest, LimitsValidateNamesKeyPathAndValue) {
     try {
       validate(bad);
       ADD_FAILURE() << d;
-    } catch (const ConfigError& e) {
+    } catch (const base::ConfigError& e) {
       EXPECT_EQ(std::string(e.what()).rfind("trajectory.max_duration_s: ", 0), 0u) << e.what();
       EXPECT_NE(std::string(e.what()).find("must be in (0, 86400] s"), std::string::npos)
           << e.what();

@@ -6,16 +6,14 @@
 #include <sstream>
 
 #include "trocar/app/backends.hpp"
+#include "trocar/base/config_error.hpp"
 #include "trocar/config/yaml_reader.hpp"
-#include "trocar/rt/config_error.hpp"
 
 namespace trocar::app {
 namespace {
 
-using config::ConfigError;
 using config::YamlReader;
 
-using rt::format_value;
 using runtime::ReferenceTiming;
 
 bool parse_mode(const std::string& t, control::ControlMode& m) { return control::parse(t, m); }
@@ -79,9 +77,10 @@ void read_joint(YamlReader r, DaemonConfig& c, std::size_t index) {
     l.read("max_torque", sc.max_torque);
     l.finish();
     if (sc.min_position > tl.min_position || sc.max_position < tl.max_position) {
-      throw ConfigError(l.path() + ": soft limits [" + format_value(tl.min_position) + ", " +
-                        format_value(tl.max_position) + "] must lie inside the hard limits [" +
-                        format_value(sc.min_position) + ", " + format_value(sc.max_position) + "]");
+      throw base::ConfigError(
+          l.path() + ": soft limits [" + base::format_value(tl.min_position) + ", " +
+          base::format_value(tl.max_position) + "] must lie inside the hard limits [" +
+          base::format_value(sc.min_position) + ", " + base::format_value(sc.max_position) + "]");
     }
   }
   jc.torque_limit = sc.max_torque;  // what anti-windup trains on
@@ -119,7 +118,7 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
       c.rt.cpus.clear();
       for (double v : cpus) {
         if (v != std::floor(v) || v < 0 || v > 1023) {
-          rt.fail("cpus", format_value(v) + " is not a CPU index");
+          rt.fail("cpus", base::format_value(v) + " is not a CPU index");
         }
         c.rt.cpus.push_back(static_cast<int>(v));
       }
@@ -184,20 +183,20 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
 
 void validate(const DaemonConfig& c) {
   if (c.arm_id.empty() || c.arm_id.size() > 63) {
-    throw ConfigError("arm_id: '" + c.arm_id + "' must have 1 to 63 characters");
+    throw base::ConfigError("arm_id: '" + c.arm_id + "' must have 1 to 63 characters");
   }
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
   bool level_ok = false;
   for (const char* l : kLevels) level_ok = level_ok || c.log_level == l;
   if (!level_ok) {
-    throw ConfigError("log_level: '" + c.log_level +
-                      "' is not one of trace, debug, info, warn, error, critical, off");
+    throw base::ConfigError("log_level: '" + c.log_level +
+                            "' is not one of trace, debug, info, warn, error, critical, off");
   }
   runtime::validate(static_cast<const runtime::LoopConfig&>(c));
   bridge::validate(c.dds);
   const BackendEntry* backend = find_backend(c.backend);
   if (backend == nullptr) {
-    throw ConfigError("hal.backend: '" + c.backend + "' is not one of " + backend_choices());
+    throw base::ConfigError("hal.backend: '" + c.backend + "' is not one of " + backend_choices());
   }
   backend->validate(c);
 }
@@ -207,18 +206,18 @@ DaemonConfig parse_daemon_config(const std::string& yaml_text, const std::string
     DaemonConfig c = parse_root(config::load_string(yaml_text, source), source);
     validate(c);
     return c;
-  } catch (const ConfigError& e) {
+  } catch (const base::ConfigError& e) {
     const std::string what = e.what();
     if (what.rfind(source + ":", 0) == 0) throw;
-    throw ConfigError(source + ": " + what);
-  } catch (const std::runtime_error& e) {  // the sections' own ConfigError types
-    throw ConfigError(source + ": " + e.what());
+    throw base::ConfigError(source + ": " + what);
+  } catch (const std::runtime_error& e) {  // the sections' own base::ConfigError types
+    throw base::ConfigError(source + ": " + e.what());
   }
 }
 
 DaemonConfig load_daemon_config(const std::string& path) {
   std::ifstream in(path);
-  if (!in) throw ConfigError(path + ": cannot open");
+  if (!in) throw base::ConfigError(path + ": cannot open");
   std::stringstream ss;
   ss << in.rdbuf();
   return parse_daemon_config(ss.str(), path);

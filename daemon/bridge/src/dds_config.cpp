@@ -1,13 +1,10 @@
 #include "trocar/bridge/dds_config.hpp"
 
+#include "trocar/base/config_error.hpp"
 #include "trocar/dds/domain.hpp"
-#include "trocar/rt/config_error.hpp"
 
 namespace trocar::bridge {
 namespace {
-
-using config::ConfigError;
-using rt::format_value;
 
 bool parse_policy(const std::string& t, ClientLostPolicy& p) { return parse(t, p); }
 
@@ -42,21 +39,22 @@ void read_config(config::YamlReader d, DdsConfig& c) {
 
 void validate(const DdsConfig& c) {
   if (c.domain_id < 0 || c.domain_id > dds::kMaxDomainId) {
-    throw ConfigError("dds.domain_id: " + std::to_string(c.domain_id) + " must be in [0, " +
-                      std::to_string(dds::kMaxDomainId) + "]");
+    throw base::ConfigError("dds.domain_id: " + std::to_string(c.domain_id) + " must be in [0, " +
+                            std::to_string(dds::kMaxDomainId) + "]");
   }
-  if (c.telemetry_decimation < 1) throw ConfigError("dds.telemetry_decimation: 0 must be >= 1");
+  if (c.telemetry_decimation < 1)
+    throw base::ConfigError("dds.telemetry_decimation: 0 must be >= 1");
   if (!(c.status_period_s >= 0.001 && c.status_period_s <= 10.0)) {
-    throw ConfigError("dds.status_period_s: " + format_value(c.status_period_s) +
-                      " must be in [0.001, 10] s");
+    throw base::ConfigError("dds.status_period_s: " + base::format_value(c.status_period_s) +
+                            " must be in [0.001, 10] s");
   }
   if (!(c.stream_deadline_s > 0.0 && c.stream_deadline_s <= 60.0)) {
-    throw ConfigError("dds.stream_deadline_s: " + format_value(c.stream_deadline_s) +
-                      " must be in (0, 60] s");
+    throw base::ConfigError("dds.stream_deadline_s: " + base::format_value(c.stream_deadline_s) +
+                            " must be in (0, 60] s");
   }
   if (!(c.client_lease_s > 0.0 && c.client_lease_s <= 60.0)) {
-    throw ConfigError("dds.client_lease_s: " + format_value(c.client_lease_s) +
-                      " must be in (0, 60] s");
+    throw base::ConfigError("dds.client_lease_s: " + base::format_value(c.client_lease_s) +
+                            " must be in (0, 60] s");
   }
 }
 

@@ -48,7 +48,7 @@ bool to_int64(const std::string& s, long long& out) {
 YamlReader::YamlReader(YAML::Node node, std::string path)
     : node_(std::move(node)), path_(std::move(path)) {
   if (node_.IsDefined() && !node_.IsNull() && !node_.IsMap()) {
-    throw ConfigError(path_ + ": " + show(node_) + " must be a mapping");
+    throw base::ConfigError(path_ + ": " + show(node_) + " must be a mapping");
   }
 }
 
@@ -57,7 +57,7 @@ std::string YamlReader::key_path(const char* key) const {
 }
 
 void YamlReader::fail(const char* key, const std::string& why) const {
-  throw ConfigError(key_path(key) + ": " + why);
+  throw base::ConfigError(key_path(key) + ": " + why);
 }
 
 bool YamlReader::has(const char* key) const {
@@ -141,8 +141,8 @@ void YamlReader::read(const char* key, std::vector<double>& out) {
   for (std::size_t i = 0; i < v.size(); ++i) {
     double d = 0.0;
     if (!v[i].IsScalar() || !to_double(v[i].Scalar(), d) || !std::isfinite(d)) {
-      throw ConfigError(key_path(key) + "[" + std::to_string(i) + "]: " + show(v[i]) +
-                        " is not a finite number");
+      throw base::ConfigError(key_path(key) + "[" + std::to_string(i) + "]: " + show(v[i]) +
+                              " is not a finite number");
     }
     result.push_back(d);
   }
@@ -156,8 +156,8 @@ void YamlReader::read(const char* key, std::vector<std::string>& out) {
   std::vector<std::string> result;
   for (std::size_t i = 0; i < v.size(); ++i) {
     if (!v[i].IsScalar()) {
-      throw ConfigError(key_path(key) + "[" + std::to_string(i) + "]: " + show(v[i]) +
-                        " is not a string");
+      throw base::ConfigError(key_path(key) + "[" + std::to_string(i) + "]: " + show(v[i]) +
+                              " is not a string");
     }
     result.push_back(v[i].Scalar());
   }
@@ -173,7 +173,7 @@ std::vector<YamlReader> YamlReader::sequence(const char* key) {
   if (!v.IsSequence()) fail(key, show(v) + " is not a sequence");
   for (std::size_t i = 0; i < v.size(); ++i) {
     const std::string p = key_path(key) + "[" + std::to_string(i) + "]";
-    if (!v[i].IsMap()) throw ConfigError(p + ": " + show(v[i]) + " must be a mapping");
+    if (!v[i].IsMap()) throw base::ConfigError(p + ": " + show(v[i]) + " must be a mapping");
     result.emplace_back(v[i], p);
   }
   return result;
@@ -184,14 +184,14 @@ void YamlReader::finish() const {
   for (const auto& kv : node_) {
     const std::string k = kv.first.as<std::string>();
     if (std::find(read_.begin(), read_.end(), k) == read_.end()) {
-      throw ConfigError(key_path(k.c_str()) + ": unknown key");
+      throw base::ConfigError(key_path(k.c_str()) + ": unknown key");
     }
   }
 }
 
 YAML::Node load_file(const std::string& path) {
   std::ifstream in(path);
-  if (!in) throw ConfigError(path + ": cannot open: " + std::strerror(errno));
+  if (!in) throw base::ConfigError(path + ": cannot open: " + std::strerror(errno));
   std::stringstream ss;
   ss << in.rdbuf();
   return load_string(ss.str(), path);
@@ -201,7 +201,7 @@ YAML::Node load_string(const std::string& text, const std::string& source) {
   try {
     return YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    throw ConfigError(source + ": line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
+    throw base::ConfigError(source + ": line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
   }
 }
 

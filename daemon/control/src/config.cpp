@@ -7,19 +7,18 @@
 namespace trocar::control {
 namespace {
 
-using base::format_value;
-std::string fmt(double v) { return format_value(v); }
-
 [[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& why) {
-  throw ConfigError(key + ": " + value + " " + why);
+  throw base::ConfigError(key + ": " + value + " " + why);
 }
 
 void require_positive(const std::string& key, double v) {
-  if (!std::isfinite(v) || v <= 0.0) fail(key, fmt(v), "must be a finite number > 0");
+  if (!std::isfinite(v) || v <= 0.0)
+    fail(key, base::format_value(v), "must be a finite number > 0");
 }
 
 void require_non_negative(const std::string& key, double v) {
-  if (!std::isfinite(v) || v < 0.0) fail(key, fmt(v), "must be a finite number >= 0");
+  if (!std::isfinite(v) || v < 0.0)
+    fail(key, base::format_value(v), "must be a finite number >= 0");
 }
 
 }  // namespace
@@ -41,25 +40,25 @@ void validate(const DrnnConfig& c, const std::string& path) {
   // tight (learning diverges right above it), so it is enforced here, not clipped.
   const double bound3 = 2.0 / c.hidden;
   if (c.delta3 >= bound3) {
-    fail(path + ".delta3", fmt(c.delta3),
-         "must be < 2/h = " + fmt(bound3) + " (h = " + std::to_string(c.hidden) +
+    fail(path + ".delta3", base::format_value(c.delta3),
+         "must be < 2/h = " + base::format_value(bound3) + " (h = " + std::to_string(c.hidden) +
              ", Theorem 1 eq 38)");
   }
   if (!std::isfinite(c.rate_safety) || c.rate_safety <= 0.0 || c.rate_safety >= 1.0) {
-    fail(path + ".rate_safety", fmt(c.rate_safety), "must be in (0, 1)");
+    fail(path + ".rate_safety", base::format_value(c.rate_safety), "must be in (0, 1)");
   }
   require_positive(path + ".output_limit", c.output_limit);
   require_non_negative(path + ".output_weight_limit", c.output_weight_limit);
   if (c.output_weight_limit > 0.0 && c.output_weight_limit < c.init_output_weight) {
-    fail(path + ".output_weight_limit", fmt(c.output_weight_limit),
-         "must be 0 (off) or >= init_output_weight = " + fmt(c.init_output_weight));
+    fail(path + ".output_weight_limit", base::format_value(c.output_weight_limit),
+         "must be 0 (off) or >= init_output_weight = " + base::format_value(c.init_output_weight));
   }
   require_non_negative(path + ".init_input_weight", c.init_input_weight);
   require_non_negative(path + ".init_feedback_weight", c.init_feedback_weight);
   // Theorem 1 assumes 0 < |ω(3)_j| < 1.
   if (!std::isfinite(c.init_output_weight) || c.init_output_weight < 0.0 ||
       c.init_output_weight >= 1.0) {
-    fail(path + ".init_output_weight", fmt(c.init_output_weight),
+    fail(path + ".init_output_weight", base::format_value(c.init_output_weight),
          "must be in [0, 1) (Theorem 1 assumes |w3| < 1)");
   }
 }
@@ -68,7 +67,7 @@ void validate(const ControllerConfig& c, const std::string& path) {
   // An empty path names the keys from the document root ("joints[1].kp").
   const std::string prefix = path.empty() ? "" : path + ".";
   if (!std::isfinite(c.period_s) || c.period_s < 100e-6 || c.period_s > 0.1) {
-    fail(prefix + "period_s", fmt(c.period_s), "must be in [0.0001, 0.1] s");
+    fail(prefix + "period_s", base::format_value(c.period_s), "must be in [0.0001, 0.1] s");
   }
   if (c.joints.empty()) fail(prefix + "joints", "[]", "must list at least one joint");
   std::set<std::string> names;
@@ -88,7 +87,7 @@ void validate(const ControllerConfig& c, const std::string& path) {
       require_non_negative(jp + ".transmission.damping", j.transmission.damping);
       const double g = j.transmission.compliance_rate;
       if (!std::isfinite(g) || g < 0.0 || g >= 1.0) {
-        fail(jp + ".transmission.compliance_rate", fmt(g), "must be in [0, 1)");
+        fail(jp + ".transmission.compliance_rate", base::format_value(g), "must be in [0, 1)");
       }
     }
   }

@@ -54,18 +54,18 @@ Controller::Controller(const ControllerConfig& config)
 
 void Controller::set_model(DynamicsModel* model) {
   if (model != nullptr && model->dof() != joint_count()) {
-    throw ConfigError("computed torque model: dof " + std::to_string(model->dof()) +
-                      " does not match the controller's " + std::to_string(joint_count()) +
-                      " joints");
+    throw base::ConfigError("computed torque model: dof " + std::to_string(model->dof()) +
+                            " does not match the controller's " + std::to_string(joint_count()) +
+                            " joints");
   }
   model_ = model;
 }
 
 void Controller::set_link_model(DynamicsModel* model) {
   if (model != nullptr && model->dof() != joint_count()) {
-    throw ConfigError("link model: dof " + std::to_string(model->dof()) +
-                      " does not match the controller's " + std::to_string(joint_count()) +
-                      " joints");
+    throw base::ConfigError("link model: dof " + std::to_string(model->dof()) +
+                            " does not match the controller's " + std::to_string(joint_count()) +
+                            " joints");
   }
   link_model_ = model;
 }

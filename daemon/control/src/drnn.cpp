@@ -215,12 +215,12 @@ void Drnn::trip() noexcept {
 
 void Drnn::set_state(const DrnnState& state) {
   if (!same_shape(state, state_)) {
-    throw ConfigError("network state: shape (inputs " + std::to_string(state.w1.rows()) +
-                      ", hidden " + std::to_string(state.w1.cols()) +
-                      ") does not match the network (inputs " + std::to_string(inputs_) +
-                      ", hidden " + std::to_string(hidden_) + ")");
+    throw base::ConfigError("network state: shape (inputs " + std::to_string(state.w1.rows()) +
+                            ", hidden " + std::to_string(state.w1.cols()) +
+                            ") does not match the network (inputs " + std::to_string(inputs_) +
+                            ", hidden " + std::to_string(hidden_) + ")");
   }
-  if (!all_finite(state)) throw ConfigError("network state: contains a non-finite value");
+  if (!all_finite(state)) throw base::ConfigError("network state: contains a non-finite value");
   state_ = state;
   for (int j = 0; j < hidden_; ++j) h_[j] = state_.h_prev[j];
   have_forward_ = false;

@@ -27,8 +27,6 @@ std::int32_t raw_enum(const E& e) noexcept {
   return raw;
 }
 
-std::string fmt(double v) { return base::format_value(v); }
-
 Rejection refuse(std::uint16_t code, const char* name, const std::string& field,
                  const std::string& what) {
   return Rejection{code, std::string(name) + ": " + field + ": " + what};
@@ -299,8 +297,8 @@ Result<TrajectoryRequest> from_sample(const JointTrajectorySample& s, const Inco
     const double lead_s = static_cast<double>(at - now) * 1e-9;
     if (lead_s > o.max_start_lead_s) {
       return refuse(WireReason::kBadTime, "start_time",
-                    fmt(lead_s) + " s in the future, more than " + fmt(o.max_start_lead_s) +
-                        " s (CLOCK_REALTIME expected)");
+                    base::format_value(lead_s) + " s in the future, more than " +
+                        base::format_value(o.max_start_lead_s) + " s (CLOCK_REALTIME expected)");
     }
     t.start_time_ns = at - o.realtime_minus_monotonic_ns;
   } else if (start != trocar_v1_START_NOW) {
@@ -364,7 +362,8 @@ Result<TrajectoryRequest> from_sample(const JointTrajectorySample& s, const Inco
       const std::span<const double> v = values(f.seq);
       for (std::size_t j = 0; j < v.size(); ++j) {
         if (!std::isfinite(v[j])) {
-          return refuse(Reason::kNonFinite, at + f.name + "[" + std::to_string(j) + "]", fmt(v[j]));
+          return refuse(Reason::kNonFinite, at + f.name + "[" + std::to_string(j) + "]",
+                        base::format_value(v[j]));
         }
       }
       f.dst.assign(v.begin(), v.end());
@@ -432,7 +431,7 @@ Result<Reply> read_reply(const S& s, const char (&id)[kMaxIdLength + 1], const c
                   std::to_string(outcome) + " is not an Outcome");
   }
   if (!std::isfinite(s.progress)) {
-    return refuse(trajectory::Reason::kNonFinite, "progress", fmt(s.progress));
+    return refuse(trajectory::Reason::kNonFinite, "progress", base::format_value(s.progress));
   }
   if (auto r = check_time(s.stamp, "stamp")) return *r;
   Reply out;

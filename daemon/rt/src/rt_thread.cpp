@@ -12,7 +12,7 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "trocar/rt/config_error.hpp"
+#include "trocar/base/config_error.hpp"
 
 namespace trocar::rt {
 namespace {
@@ -144,26 +144,27 @@ int current_priority() noexcept {
 
 void validate(const RtThreadConfig& config, const std::string& path) {
   if (config.priority < 1 || config.priority > 99) {
-    throw ConfigError(path + ".priority: " + std::to_string(config.priority) +
-                      " must be in [1, 99]");
+    throw base::ConfigError(path + ".priority: " + std::to_string(config.priority) +
+                            " must be in [1, 99]");
   }
   const long cpu_count = sysconf(_SC_NPROCESSORS_CONF);
   for (std::size_t i = 0; i < config.cpus.size(); ++i) {
     const int cpu = config.cpus[i];
     if (cpu < 0 || (cpu_count > 0 && cpu >= cpu_count)) {
-      throw ConfigError(path + ".cpus[" + std::to_string(i) + "]: " + std::to_string(cpu) +
-                        " is not a CPU of this machine (0.." + std::to_string(cpu_count - 1) + ")");
+      throw base::ConfigError(path + ".cpus[" + std::to_string(i) + "]: " + std::to_string(cpu) +
+                              " is not a CPU of this machine (0.." + std::to_string(cpu_count - 1) +
+                              ")");
     }
     for (std::size_t k = 0; k < i; ++k) {
       if (config.cpus[k] == cpu) {
-        throw ConfigError(path + ".cpus[" + std::to_string(i) + "]: " + std::to_string(cpu) +
-                          " is listed twice");
+        throw base::ConfigError(path + ".cpus[" + std::to_string(i) + "]: " + std::to_string(cpu) +
+                                " is listed twice");
       }
     }
   }
   constexpr std::size_t kMaxStack = 4 * 1024 * 1024;
   if (config.stack_prefault_bytes > kMaxStack) {
-    throw ConfigError(
+    throw base::ConfigError(
         path + ".stack_prefault_bytes: " + std::to_string(config.stack_prefault_bytes) +
         " must be ≤ " + std::to_string(kMaxStack) + " (half the default 8 MiB thread stack)");
   }

@@ -1,11 +1,8 @@
 #include "trocar/runtime/loop_config.hpp"
 
-#include "trocar/rt/config_error.hpp"
+#include "trocar/base/config_error.hpp"
 
 namespace trocar::runtime {
-
-using rt::ConfigError;
-using rt::format_value;
 
 const char* to_string(ReferenceTiming timing) noexcept {
   return timing == ReferenceTiming::kSampled ? "sampled" : "instant";
@@ -30,21 +27,22 @@ std::vector<std::string> LoopConfig::joint_names() const {
 
 void validate(const LoopConfig& c) {
   if (!(c.period_s >= 250e-6 && c.period_s <= 10e-3)) {
-    throw ConfigError("period_s: " + format_value(c.period_s) + " must be in [0.00025, 0.01] s");
+    throw base::ConfigError("period_s: " + base::format_value(c.period_s) +
+                            " must be in [0.00025, 0.01] s");
   }
   if (c.telemetry_decimation < 1) {
-    throw ConfigError("telemetry_decimation: 0 must be >= 1");
+    throw base::ConfigError("telemetry_decimation: 0 must be >= 1");
   }
   // Upper bounds keep the preallocation possible: a config is refused here with its key, never
   // by bad_alloc at start.
   if (c.telemetry_ring < 16 || c.telemetry_ring > 65536 ||
       (c.telemetry_ring & (c.telemetry_ring - 1)) != 0) {
-    throw ConfigError("telemetry_ring: " + std::to_string(c.telemetry_ring) +
-                      " must be a power of two in [16, 65536]");
+    throw base::ConfigError("telemetry_ring: " + std::to_string(c.telemetry_ring) +
+                            " must be a power of two in [16, 65536]");
   }
   if (!(c.stats_window_s >= 0.001 && c.stats_window_s <= 10.0)) {
-    throw ConfigError("stats_window_s: " + format_value(c.stats_window_s) +
-                      " must be in [0.001, 10] s");
+    throw base::ConfigError("stats_window_s: " + base::format_value(c.stats_window_s) +
+                            " must be in [0.001, 10] s");
   }
   {
     constexpr double kMaxPlanBytes = 256.0 * 1024 * 1024;
@@ -53,11 +51,12 @@ void validate(const LoopConfig& c) {
                          static_cast<double>(c.trajectory.submission_slots) *
                          static_cast<double>(c.controller.joints.size()) * 10.0 * sizeof(double);
     if (bytes > kMaxPlanBytes) {
-      throw ConfigError("trajectory: max_points " + std::to_string(c.trajectory.max_points) +
-                        " × submission_slots " + std::to_string(c.trajectory.submission_slots) +
-                        " × " + std::to_string(c.controller.joints.size()) + " joints needs " +
-                        std::to_string(static_cast<long long>(bytes / (1024 * 1024))) +
-                        " MiB of trajectory storage, at most 256 MiB");
+      throw base::ConfigError("trajectory: max_points " + std::to_string(c.trajectory.max_points) +
+                              " × submission_slots " +
+                              std::to_string(c.trajectory.submission_slots) + " × " +
+                              std::to_string(c.controller.joints.size()) + " joints needs " +
+                              std::to_string(static_cast<long long>(bytes / (1024 * 1024))) +
+                              " MiB of trajectory storage, at most 256 MiB");
     }
   }
   rt::validate(c.rt, "rt");

@@ -8,11 +8,11 @@ namespace trocar::safety {
 namespace {
 
 [[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& rule) {
-  throw ConfigError(key + ": " + value + " " + rule);
+  throw base::ConfigError(key + ": " + value + " " + rule);
 }
 
 void positive(const std::string& key, double value) {
-  if (!std::isfinite(value) || value <= 0.0) fail(key, rt::format_value(value), "must be > 0");
+  if (!std::isfinite(value) || value <= 0.0) fail(key, base::format_value(value), "must be > 0");
 }
 
 void at_least_one(const std::string& key, std::uint32_t value) {
@@ -33,11 +33,11 @@ void validate(const SupervisorConfig& config, const std::string& path) {
       }
     }
     if (!std::isfinite(j.min_position)) {
-      fail(key + ".min_position", rt::format_value(j.min_position), "must be finite");
+      fail(key + ".min_position", base::format_value(j.min_position), "must be finite");
     }
     if (!std::isfinite(j.max_position) || j.max_position <= j.min_position) {
-      fail(key + ".max_position", rt::format_value(j.max_position),
-           "must be finite and > min_position (" + rt::format_value(j.min_position) + ")");
+      fail(key + ".max_position", base::format_value(j.max_position),
+           "must be finite and > min_position (" + base::format_value(j.min_position) + ")");
     }
     positive(key + ".max_torque", j.max_torque);
     positive(key + ".following_error_window", j.following_error_window);

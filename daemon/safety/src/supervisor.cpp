@@ -378,7 +378,6 @@ CycleResult Supervisor::end_cycle(const ControlInput& input,
 // ---------------------------------------------------------------- text
 
 std::string Supervisor::describe(const FaultInfo& f) const {
-  using rt::format_value;
   std::string joint;
   if (f.joint >= 0 && static_cast<std::size_t>(f.joint) < n_) {
     joint = "joint '" + config_.joints[static_cast<std::size_t>(f.joint)].name + "': ";
@@ -390,12 +389,12 @@ std::string Supervisor::describe(const FaultInfo& f) const {
       return "no fault";
     case FaultCode::kHardLimit: {
       const JointSafetyConfig& jc = config_.joints[static_cast<std::size_t>(f.joint)];
-      return head + "position " + format_value(f.value) + " outside the hard limits [" +
-             format_value(jc.min_position) + ", " + format_value(jc.max_position) + "]";
+      return head + "position " + base::format_value(f.value) + " outside the hard limits [" +
+             base::format_value(jc.min_position) + ", " + base::format_value(jc.max_position) + "]";
     }
     case FaultCode::kFollowingError:
-      return head + "following error " + format_value(f.value) + " beyond the window " +
-             format_value(f.limit) + " for more than " +
+      return head + "following error " + base::format_value(f.value) + " beyond the window " +
+             base::format_value(f.limit) + " for more than " +
              std::to_string(config_.following_error_timeout_cycles) + " cycles";
     case FaultCode::kStaleFeedback:
       return f.joint >= 0

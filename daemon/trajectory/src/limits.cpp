@@ -10,15 +10,15 @@ namespace {
 constexpr double kMaxDurationBound = 86400.0;
 
 [[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& rule) {
-  throw ConfigError(key + ": " + value + " " + rule);
+  throw base::ConfigError(key + ": " + value + " " + rule);
 }
 
 void positive(const std::string& key, double value) {
-  if (!std::isfinite(value) || value <= 0.0) fail(key, rt::format_value(value), "must be > 0");
+  if (!std::isfinite(value) || value <= 0.0) fail(key, base::format_value(value), "must be > 0");
 }
 
 void non_negative(const std::string& key, double value) {
-  if (!std::isfinite(value) || value < 0.0) fail(key, rt::format_value(value), "must be ≥ 0");
+  if (!std::isfinite(value) || value < 0.0) fail(key, base::format_value(value), "must be ≥ 0");
 }
 
 }  // namespace
@@ -35,11 +35,11 @@ void validate(const TrajectoryLimits& limits, const std::string& path) {
       }
     }
     if (!std::isfinite(j.min_position)) {
-      fail(key + ".min_position", rt::format_value(j.min_position), "must be finite");
+      fail(key + ".min_position", base::format_value(j.min_position), "must be finite");
     }
     if (!std::isfinite(j.max_position) || j.max_position <= j.min_position) {
-      fail(key + ".max_position", rt::format_value(j.max_position),
-           "must be finite and > min_position (" + rt::format_value(j.min_position) + ")");
+      fail(key + ".max_position", base::format_value(j.max_position),
+           "must be finite and > min_position (" + base::format_value(j.min_position) + ")");
     }
     positive(key + ".max_velocity", j.max_velocity);
     positive(key + ".max_acceleration", j.max_acceleration);
@@ -52,8 +52,8 @@ void validate(const TrajectoryLimits& limits, const std::string& path) {
   non_negative(path + ".goal_time_tolerance", limits.goal_time_tolerance);
   if (!std::isfinite(limits.max_duration_s) || limits.max_duration_s <= 0.0 ||
       limits.max_duration_s > kMaxDurationBound) {
-    fail(path + ".max_duration_s", rt::format_value(limits.max_duration_s),
-         "must be in (0, " + rt::format_value(kMaxDurationBound) + "] s");
+    fail(path + ".max_duration_s", base::format_value(limits.max_duration_s),
+         "must be in (0, " + base::format_value(kMaxDurationBound) + "] s");
   }
   if (limits.submission_slots < 2 || limits.submission_slots > 64) {
     fail(path + ".submission_slots", std::to_string(limits.submission_slots), "must be in [2, 64]");

@@ -462,7 +462,6 @@ ValidationResult validate(const JointTrajectory& trajectory, const TrajectoryLim
 
 std::string describe(const Violation& v, const TrajectoryLimits& limits,
                      std::span<const std::string> joint_names) {
-  using rt::format_value;
   std::string where;
   if (v.point >= 0) where = "point " + std::to_string(v.point);
   std::string joint;
@@ -474,7 +473,7 @@ std::string describe(const Violation& v, const TrajectoryLimits& limits,
   if (!joint.empty()) where += (where.empty() ? "" : ", ") + std::string("joint '") + joint + "'";
   const std::string prefix = where.empty() ? "" : where + ": ";
   std::string at;
-  if (v.time >= 0.0) at = " at t = " + format_value(v.time) + " s";
+  if (v.time >= 0.0) at = " at t = " + base::format_value(v.time) + " s";
   if (v.along_path) {
     at += v.point == 0 ? " on the way from the current desired state to point 0"
                        : " along the spline from point " + std::to_string(v.point - 1);
@@ -487,51 +486,52 @@ std::string describe(const Violation& v, const TrajectoryLimits& limits,
     case Reason::kEmpty:
       return "no points";
     case Reason::kTooManyPoints:
-      return format_value(v.value) + " points, more than the maximum " + format_value(v.limit);
+      return base::format_value(v.value) + " points, more than the maximum " +
+             base::format_value(v.limit);
     case Reason::kUnknownJoint:
       return prefix + "unknown joint";
     case Reason::kDuplicateJoint:
       return prefix + "joint named twice";
     case Reason::kSizeMismatch:
-      return prefix + "field has " + format_value(v.value) + " values, expected " +
-             format_value(v.limit) +
+      return prefix + "field has " + base::format_value(v.value) + " values, expected " +
+             base::format_value(v.limit) +
              " (positions one per joint; velocities/accelerations on every point or none, "
              "accelerations only with velocities)";
     case Reason::kNonFinite:
       return prefix + "non-finite value" + (v.column < 0 ? " in time_from_start" : "");
     case Reason::kNonIncreasingTime:
-      return prefix + "time_from_start " + format_value(v.value) + " s must be > " +
-             format_value(v.limit) + " s" +
+      return prefix + "time_from_start " + base::format_value(v.value) + " s must be > " +
+             base::format_value(v.limit) + " s" +
              (v.point == 0 ? " (the trajectory starts from the current desired state at t = 0)"
                            : " (the previous point's time)");
     case Reason::kPositionLimit:
-      return prefix + "position " + format_value(v.value) + at + " outside the soft limit " +
-             format_value(v.limit);
+      return prefix + "position " + base::format_value(v.value) + at + " outside the soft limit " +
+             base::format_value(v.limit);
     case Reason::kVelocityLimit:
-      return prefix + "velocity " + format_value(v.value) + at + " exceeds the limit " +
-             format_value(v.limit);
+      return prefix + "velocity " + base::format_value(v.value) + at + " exceeds the limit " +
+             base::format_value(v.limit);
     case Reason::kAccelerationLimit:
-      return prefix + "acceleration " + format_value(v.value) + at + " exceeds the limit " +
-             format_value(v.limit);
+      return prefix + "acceleration " + base::format_value(v.value) + at + " exceeds the limit " +
+             base::format_value(v.limit);
     case Reason::kInvalidTolerance:
-      return prefix + "tolerance " + format_value(v.value) +
+      return prefix + "tolerance " + base::format_value(v.value) +
              " invalid (one per joint name, finite and ≥ 0)";
     case Reason::kBusy:
       return "every submission slot is in flight; poll outcomes and retry";
     case Reason::kPathTolerance:
-      return prefix + "following error " + format_value(v.value) + at +
-             " exceeds the path tolerance " + format_value(v.limit);
+      return prefix + "following error " + base::format_value(v.value) + at +
+             " exceeds the path tolerance " + base::format_value(v.limit);
     case Reason::kGoalTolerance:
-      return prefix + "final error " + format_value(v.value) + " still above the goal tolerance " +
-             format_value(v.limit) + at;
+      return prefix + "final error " + base::format_value(v.value) +
+             " still above the goal tolerance " + base::format_value(v.limit) + at;
     case Reason::kHeld:
       return "stopped by the hold command";
     case Reason::kStopped:
       return "stopped by the supervisor (disable, fault, e-stop or reset)";
     case Reason::kDurationTooLong:
-      return prefix + "duration " + format_value(v.value) +
-             " s (time_from_start of the last point) exceeds the limit " + format_value(v.limit) +
-             " s (trajectory.max_duration_s)";
+      return prefix + "duration " + base::format_value(v.value) +
+             " s (time_from_start of the last point) exceeds the limit " +
+             base::format_value(v.limit) + " s (trajectory.max_duration_s)";
   }
   return "invalid reason";
 }

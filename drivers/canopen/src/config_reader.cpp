@@ -6,7 +6,6 @@
 namespace trocar::canopen {
 namespace {
 
-using config::ConfigError;
 using config::YamlReader;
 
 bool parse_op_mode(const std::string& t, OperationMode& m) {
@@ -78,20 +77,20 @@ void read_config(YamlReader c, CanopenBusConfig& b) {
 
 void validate_for_joints(const CanopenBusConfig& c, const std::vector<std::string>& joints) {
   if (c.drives.size() != joints.size()) {
-    throw ConfigError("hal.canopen.drives: " + std::to_string(c.drives.size()) + " drives for " +
-                      std::to_string(joints.size()) + " joints");
+    throw base::ConfigError("hal.canopen.drives: " + std::to_string(c.drives.size()) +
+                            " drives for " + std::to_string(joints.size()) + " joints");
   }
   for (std::size_t i = 0; i < c.drives.size(); ++i) {
     if (c.drives[i].name != joints[i]) {
-      throw ConfigError("hal.canopen.drives[" + std::to_string(i) + "].joint: '" +
-                        c.drives[i].name + "' must be '" + joints[i] +
-                        "' (drives in the order of joints)");
+      throw base::ConfigError("hal.canopen.drives[" + std::to_string(i) + "].joint: '" +
+                              c.drives[i].name + "' must be '" + joints[i] +
+                              "' (drives in the order of joints)");
     }
   }
   try {
     validate(c);
   } catch (const std::exception& e) {
-    throw ConfigError(std::string("hal.canopen.") + e.what());
+    throw base::ConfigError(std::string("hal.canopen.") + e.what());
   }
 }
 

@@ -200,7 +200,7 @@ int main(int argc, char** argv) {
       control::validate(
           bench::controller_config(spec.strategy, pc, spec.seed, spec.stiffness_scale));
     }
-  } catch (const control::ConfigError& e) {
+  } catch (const base::ConfigError& e) {
     std::cerr << "trocar-bench: controller configuration refused: " << e.what() << "\n";
     return kUsageError;
   }
@@ -234,7 +234,7 @@ int main(int argc, char** argv) {
     if (!e) continue;
     try {
       std::rethrow_exception(e);
-    } catch (const control::ConfigError& x) {
+    } catch (const base::ConfigError& x) {
       std::cerr << "trocar-bench: controller configuration refused: " << x.what() << "\n";
     } catch (const plant::PlantConfigError& x) {
       std::cerr << "trocar-bench: " << x.what() << "\n";

@@ -209,7 +209,7 @@ trajectory::JointTrajectory parse_trajectory_yaml(const std::string& text,
       t.points.push_back(std::move(point));
     }
     r.finish();
-  } catch (const config::ConfigError& e) {
+  } catch (const base::ConfigError& e) {
     throw CtlError(kExitUsage, printable(e.what()));
   } catch (const YAML::Exception& e) {
     throw CtlError(kExitUsage, printable(source + ": " + e.what()));

@@ -38,8 +38,8 @@ struct DaemonConfig : runtime::LoopConfig {
   bridge::DdsConfig dds;
 };
 
-/// Parses a YAML document. @throws config::ConfigError (or the sections' ConfigError) naming the
-/// source, key path and value.
+/// Parses a YAML document. @throws base::ConfigError (or the sections' base::ConfigError) naming
+/// the source, key path and value.
 DaemonConfig parse_daemon_config(const std::string& yaml_text, const std::string& source);
 /// Reads a file and parses it.
 DaemonConfig load_daemon_config(const std::string& path);

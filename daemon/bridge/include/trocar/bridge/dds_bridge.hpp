@@ -87,7 +87,7 @@ class ReplyGate;
 class DdsBridge : public runtime::ServiceClient {
  public:
   /// Joins the domain and creates every reader and writer (topics, QoS of trocar::dds::qos).
-  /// @throws trocar::dds::Error, or config::ConfigError on a bad `dds` section.
+  /// @throws trocar::dds::Error, or base::ConfigError on a bad `dds` section.
   DdsBridge(const BridgeConfig& config, const BridgeOptions& options = {});
   ~DdsBridge() override;
   DdsBridge(const DdsBridge&) = delete;

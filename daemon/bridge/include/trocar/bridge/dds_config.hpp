@@ -42,9 +42,9 @@ struct BridgeConfig {
   DdsConfig dds;
 };
 
-/// Reads section `dds:` into `out` (keys absent keep their values). @throws config::ConfigError
+/// Reads section `dds:` into `out` (keys absent keep their values). @throws base::ConfigError
 void read_config(config::YamlReader section, DdsConfig& out);
-/// @throws config::ConfigError naming "dds.<key>", the value and the range.
+/// @throws base::ConfigError naming "dds.<key>", the value and the range.
 void validate(const DdsConfig& config);
 
 }  // namespace trocar::bridge

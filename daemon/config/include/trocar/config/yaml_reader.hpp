@@ -17,14 +17,13 @@
 namespace trocar::config {
 
 /// trocar's one configuration error; what() starts with the source and key path.
-using base::ConfigError;
 
 /// Reads one YAML mapping. Non-RT (allocates, throws).
 class YamlReader {
  public:
   /// @param node a mapping (or null: an absent section reads as all defaults).
   /// @param path the key path of node, e.g. "daemon.rt".
-  /// @throws ConfigError if node is neither a mapping nor null.
+  /// @throws base::ConfigError if node is neither a mapping nor null.
   YamlReader(YAML::Node node, std::string path);
 
   /// Reads key into out if present (out keeps its default otherwise).
@@ -59,7 +58,7 @@ class YamlReader {
   /// Refuses every key that was not read. Call after reading all fields.
   void finish() const;
 
-  /// Throws ConfigError "<path>.<key>: <why>".
+  /// Throws base::ConfigError "<path>.<key>: <why>".
   [[noreturn]] void fail(const char* key, const std::string& why) const;
   [[nodiscard]] const std::string& path() const noexcept { return path_; }
   /// The key path of key under this mapping.
@@ -73,9 +72,10 @@ class YamlReader {
   std::vector<std::string> read_;
 };
 
-/// Loads a YAML document from a file. @throws ConfigError naming the file and the parse error.
+/// Loads a YAML document from a file. @throws base::ConfigError naming the file and the parse
+/// error.
 YAML::Node load_file(const std::string& path);
-/// Parses a YAML document from text. @throws ConfigError naming `source` and the parse error.
+/// Parses a YAML document from text. @throws base::ConfigError naming `source` and the parse error.
 YAML::Node load_string(const std::string& text, const std::string& source = "<string>");
 
 }  // namespace trocar::config

@@ -105,16 +105,15 @@ struct ControllerConfig {
 };
 
 /// trocar's one configuration error: what() names the key path, the value and why.
-using base::ConfigError;
 
 /// Checks one network configuration; `path` prefixes the key names in the message.
-/// @throws ConfigError on the first violation, e.g. "drnn.delta3: 0.2 must be < 2/h = 0.2 (h =
-/// 10)".
+/// @throws base::ConfigError on the first violation, e.g. "drnn.delta3: 0.2 must be < 2/h = 0.2 (h
+/// = 10)".
 void validate(const DrnnConfig& config, const std::string& path = "drnn");
 
 /// Checks a whole controller configuration (joint names unique and non-empty, gains positive,
 /// every network valid).
-/// @throws ConfigError naming the key path and value.
+/// @throws base::ConfigError naming the key path and value.
 void validate(const ControllerConfig& config, const std::string& path = "controller");
 
 /// Number of network inputs (3 signals, plus one when the bias input is on).

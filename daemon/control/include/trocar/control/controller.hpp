@@ -80,7 +80,7 @@ enum class StepStatus : std::uint8_t {
 class Controller {
  public:
   /// Builds every joint's network (preallocates all storage).
-  /// @throws ConfigError if config is invalid.
+  /// @throws base::ConfigError if config is invalid.
   explicit Controller(const ControllerConfig& config);
 
   /// Computes one tick for all joints. RT-safe: no allocation, lock, log or exception.
@@ -105,13 +105,13 @@ class Controller {
 
   /// The model used by computed-torque mode; not owned, must outlive the controller or be
   /// replaced. nullptr disables the mode (PD is used with kFlagNoModel).
-  /// @throws ConfigError if the model's dof() differs from joint_count().
+  /// @throws base::ConfigError if the model's dof() differs from joint_count().
   void set_model(DynamicsModel* model);
 
   /// The link-side model of deflection shaping: its inverse dynamics give the torque the link
   /// needs (link inertia, gravity, link friction; no rotor, no gearbox) along the reference. Not
   /// owned; nullptr (the default) turns shaping off. Same dof() rule as set_model().
-  /// @throws ConfigError if the model's dof() differs from joint_count().
+  /// @throws base::ConfigError if the model's dof() differs from joint_count().
   void set_link_model(DynamicsModel* model);
 
   /// Deflection δ, δ̇, δ̈ of one joint for a predicted link torque τl and its first two time

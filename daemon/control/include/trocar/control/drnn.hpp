@@ -40,7 +40,7 @@ struct DrnnState {
 class Drnn {
  public:
   /// Builds the network and draws its initial weights from config.seed.
-  /// @throws ConfigError if the configuration is invalid (see validate()).
+  /// @throws base::ConfigError if the configuration is invalid (see validate()).
   explicit Drnn(const DrnnConfig& config);
 
   /// Forward pass (eqs 23–25) and sensitivity recursion (eqs 29–30) for input x(k).
@@ -77,7 +77,7 @@ class Drnn {
   /// Current weights and recurrent state (α, β, H are those of the last forward()).
   [[nodiscard]] const DrnnState& state() const noexcept { return state_; }
   /// Replaces weights and state (e.g. loaded learned weights).
-  /// @throws ConfigError if a shape differs from this network's or a value is non-finite.
+  /// @throws base::ConfigError if a shape differs from this network's or a value is non-finite.
   void set_state(const DrnnState& state);
   /// ∂O/∂ω(2)_j and ∂O/∂ω(1)_mj at the last forward() (ω(3)_j·α_j and ω(3)_j·β_mj).
   [[nodiscard]] double output_gradient_w2(int j) const noexcept;

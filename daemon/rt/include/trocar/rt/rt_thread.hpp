@@ -79,7 +79,7 @@ struct RtThreadConfig {
 /// so 1 MiB is 4× the RT thread's and 50× Cyclone's (musl's default is 128 KiB).
 std::size_t thread_stack_bytes(const RtThreadConfig& config) noexcept;
 
-/// Checks the config. @throws ConfigError naming the key path and value, e.g.
+/// Checks the config. @throws base::ConfigError naming the key path and value, e.g.
 /// "rt.priority: 120 must be in [1, 99]".
 void validate(const RtThreadConfig& config, const std::string& path = "rt");
 

@@ -57,7 +57,7 @@ struct LoopConfig {
   [[nodiscard]] std::vector<std::string> joint_names() const;
 };
 
-/// Every section's validate() and the loop's own bounds. @throws config::ConfigError (or a
+/// Every section's validate() and the loop's own bounds. @throws base::ConfigError (or a
 /// section's error type) naming the key and the value.
 void validate(const LoopConfig& config);
 

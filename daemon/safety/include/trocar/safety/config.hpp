@@ -8,12 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "trocar/base/config_error.hpp"
 #include "trocar/control/config.hpp"
-#include "trocar/rt/config_error.hpp"
 
 namespace trocar::safety {
-
-using rt::ConfigError;
 
 /// One joint's safety limits.
 struct JointSafetyConfig {
@@ -44,7 +42,7 @@ struct SupervisorConfig {
   std::size_t event_capacity = 256;  ///< supervisor event ring (power of two).
 };
 
-/// Checks the config. @throws ConfigError naming the key path and the value, e.g.
+/// Checks the config. @throws base::ConfigError naming the key path and the value, e.g.
 /// "safety.joints[1].max_torque: 0 must be > 0".
 void validate(const SupervisorConfig& config, const std::string& path = "safety");
 

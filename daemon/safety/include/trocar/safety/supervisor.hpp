@@ -167,7 +167,7 @@ struct CycleResult {
 /// The supervisor. Preallocates everything at construction.
 class Supervisor {
  public:
-  /// @throws ConfigError if the config is invalid.
+  /// @throws base::ConfigError if the config is invalid.
   explicit Supervisor(const SupervisorConfig& config);
   Supervisor(const Supervisor&) = delete;
   Supervisor& operator=(const Supervisor&) = delete;

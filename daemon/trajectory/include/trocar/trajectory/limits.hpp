@@ -8,11 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "trocar/rt/config_error.hpp"
+#include "trocar/base/config_error.hpp"
 
 namespace trocar::trajectory {
-
-using rt::ConfigError;
 
 /// One joint as trajectories see it.
 struct JointLimits {
@@ -41,7 +39,7 @@ struct TrajectoryLimits {
   std::size_t submission_slots = 4;
 };
 
-/// Checks the config. @throws ConfigError naming the key path and value, e.g.
+/// Checks the config. @throws base::ConfigError naming the key path and value, e.g.
 /// "trajectory.joints[2].max_velocity: -1 must be > 0".
 void validate(const TrajectoryLimits& limits, const std::string& path = "trajectory");
 

@@ -106,7 +106,7 @@ struct DesiredSnapshot {
 class TrajectoryManager {
  public:
   /// Preallocates `submission_slots` plans of max_points × joints, both rings and every RT buffer.
-  /// @throws ConfigError if the limits are invalid.
+  /// @throws base::ConfigError if the limits are invalid.
   explicit TrajectoryManager(const TrajectoryLimits& limits);
   TrajectoryManager(const TrajectoryManager&) = delete;
   TrajectoryManager& operator=(const TrajectoryManager&) = delete;

@@ -10,12 +10,12 @@
 
 namespace trocar::canopen {
 
-/// Reads the section into `out` (absent keys keep their values). @throws config::ConfigError
+/// Reads the section into `out` (absent keys keep their values). @throws base::ConfigError
 /// naming the key path and the value.
 void read_config(config::YamlReader section, CanopenBusConfig& out);
 
 /// validate() of the bus, plus one drive per joint in the order of `joints` (drives[i].joint =
-/// joints[i]). @throws config::ConfigError naming "hal.canopen.<key>" and the value.
+/// joints[i]). @throws base::ConfigError naming "hal.canopen.<key>" and the value.
 void validate_for_joints(const CanopenBusConfig& config, const std::vector<std::string>& joints);
 
 }  // namespace trocar::canopen
