@@ -43,10 +43,10 @@
 
 #include "timer_probe.hpp"
 #include "trocar/app/daemon_config.hpp"
+#include "trocar/base/clock.hpp"
 #include "trocar/canopen/bus_load.hpp"
 #include "trocar/canopen/canopen_bus.hpp"
 #include "trocar/canopen/sdo_client.hpp"
-#include "trocar/rt/clock.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/scenario/paper_run.hpp"
 #include "trocar/testing/stall_hold_client.hpp"
@@ -261,8 +261,8 @@ std::int64_t control(const std::string& line) {
     std::ofstream out(kControl);
     out << line << "\n";
   }
-  const std::int64_t until = rt::monotonic_ns() + 5'000'000'000;
-  while (rt::monotonic_ns() < until) {
+  const std::int64_t until = base::monotonic_ns() + 5'000'000'000;
+  while (base::monotonic_ns() < until) {
     if (acks() > before) {
       std::istringstream in(read_file(kControlAck));
       std::string ack;
@@ -290,10 +290,10 @@ class FaultClient : public runtime::ServiceClient {
       : inject_(std::move(inject)), inject_after_(inject_after), watch_(watch) {}
 
   void on_start(runtime::ControlLoop& /*loop*/) override {
-    deadline_ = rt::monotonic_ns() + 20'000'000'000;
+    deadline_ = base::monotonic_ns() + 20'000'000'000;
   }
   bool poll(runtime::ControlLoop& loop) override {
-    if (rt::monotonic_ns() > deadline_) {
+    if (base::monotonic_ns() > deadline_) {
       error = "timed out in state " + std::string(safety::to_string(loop.status().state)) +
               " (steady " + std::to_string(steady_ticks_) + ", enabled " +
               std::to_string(enabled_ticks_) + " ticks, injected " + std::to_string(injected_tick) +
@@ -305,7 +305,7 @@ class FaultClient : public runtime::ServiceClient {
     // while torque is off; again every 100 ms until the arm is enabled (an enable refused for
     // stale feedback). A fault before the injection is the guest's, not the case's: it is
     // reported, reset and the arm enabled again, at most kMaxRetries times.
-    const auto now = rt::monotonic_ns();
+    const auto now = base::monotonic_ns();
     if (written_tick == 0 && loop.status().state == safety::State::kFault &&
         now - last_enable_ > 100'000'000) {
       if (retries >= kMaxRetries) {
@@ -435,10 +435,10 @@ class RecoveryClient : public runtime::ServiceClient {
 
   void on_start(runtime::ControlLoop& loop) override {
     fault_.on_start(loop);
-    deadline_ = rt::monotonic_ns() + 30'000'000'000;
+    deadline_ = base::monotonic_ns() + 30'000'000'000;
   }
   bool poll(runtime::ControlLoop& loop) override {
-    if (rt::monotonic_ns() > deadline_) {
+    if (base::monotonic_ns() > deadline_) {
       error = "timed out in state " + std::string(safety::to_string(loop.status().state)) +
               " (fault at " + std::to_string(fault_.fault_tick) + ", removed at " +
               std::to_string(removed_tick) + ", recovered at " + std::to_string(recovered_tick) +
@@ -457,7 +457,7 @@ class RecoveryClient : public runtime::ServiceClient {
       return true;
     }
     const runtime::StatusSnapshot& st = loop.status();
-    const auto now = rt::monotonic_ns();
+    const auto now = base::monotonic_ns();
     if (recovered_tick == 0 && now - last_try_ > 100'000'000) {
       last_try_ = now;
       if (st.state == safety::State::kFault || st.state == safety::State::kDisabled) {
@@ -524,9 +524,9 @@ class DelayedStart : public runtime::ServiceClient {
       : inner_(inner), steady_(steady) {}
   bool poll(runtime::ControlLoop& loop) override {
     if (!started_) {
-      if (wait_until_ == 0) wait_until_ = rt::monotonic_ns() + 10'000'000'000;
+      if (wait_until_ == 0) wait_until_ = base::monotonic_ns() + 10'000'000'000;
       // After 10 s start anyway: the inner client then reports why it cannot enable.
-      if (ticks_ < steady_ && rt::monotonic_ns() < wait_until_) return true;
+      if (ticks_ < steady_ && base::monotonic_ns() < wait_until_) return true;
       started_ = true;
       inner_.on_start(loop);
     }
@@ -1559,7 +1559,8 @@ TEST_P(HilTrocardFaultTest, ReportsTheFaultOverDdsAndDisablesTheOtherDriveWithin
   ASSERT_GT(taken_ns, 0) << "the emulator did not take '" << row.inject << "'";
   // The emulator's CLOCK_MONOTONIC instant on candump's CLOCK_REALTIME axis (one guest, one
   // kernel: the offset is the same for both processes).
-  const double taken_wall = wall_now() - static_cast<double>(rt::monotonic_ns() - taken_ns) * 1e-9;
+  const double taken_wall =
+      wall_now() - static_cast<double>(base::monotonic_ns() - taken_ns) * 1e-9;
   std::string status_out;
   bool reported = false;
   for (int i = 0; i < 50 && !reported; ++i) {

@@ -16,10 +16,10 @@
 #include <vector>
 
 #include "trocar/app/daemon_config.hpp"
+#include "trocar/base/clock.hpp"
 #include "trocar/control/controller.hpp"
 #include "trocar/control/weights_io.hpp"
 #include "trocar/hal/joint_bus.hpp"
-#include "trocar/rt/clock.hpp"
 #include "trocar/runtime/control_loop.hpp"
 #include "trocar/scenario/paper_run.hpp"
 #include "trocar/sim_bus/sim_bus.hpp"
@@ -139,13 +139,13 @@ TrackRun track(const app::DaemonConfig& c, const Timing& timing) {
   TrackRun run;
   // The client stamps the trajectory's start with CLOCK_MONOTONIC: simulated time starts behind
   // the clock and is brought up to it just before the client starts.
-  std::int64_t now = rt::monotonic_ns() - 1'000'000'000;
+  std::int64_t now = base::monotonic_ns() - 1'000'000'000;
   // Disabled and at rest first, as the HIL case waits for the drives.
   for (int i = 0; i < 50; ++i) {
     loop.tick(now, 0, false);
     now += loop.period_ns();
   }
-  now = std::max(now, rt::monotonic_ns());
+  now = std::max(now, base::monotonic_ns());
   client.on_start(loop);
   TelemetryRecord rec;
   trajectory::Outcome outcome;

@@ -8,8 +8,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "trocar/base/clock.hpp"
 #include "trocar/plant/plant.hpp"
-#include "trocar/rt/clock.hpp"
 
 namespace trocar::sim_bus {
 namespace {
@@ -97,16 +97,16 @@ TEST(SimBusTest, RealTimePlantStepsThePeriodsThatReallyElapsedAcrossLateWrites) 
   };
   // The bus reads the clock as a write begins; so does this test, just before each write: a
   // write's own duration (6 ms each under ASan) falls between two such readings, not after them.
-  const std::int64_t first = rt::monotonic_ns();
+  const std::int64_t first = base::monotonic_ns();
   ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
   const double t0 = bus.plant().time();
   std::int64_t last = first;
   for (int k = 0; k < 40; ++k) {
     sleep_ns(period_ns * 17 / 10);
-    last = rt::monotonic_ns();
+    last = base::monotonic_ns();
     ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
     sleep_ns(period_ns * 3 / 10);
-    last = rt::monotonic_ns();
+    last = base::monotonic_ns();
     ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
   }
   // The first write stepped one period; the rest, the periods from the first write to the last.

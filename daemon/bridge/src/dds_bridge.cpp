@@ -9,9 +9,9 @@
 #include <stdexcept>
 
 #include "reply_gate.hpp"
+#include "trocar/base/clock.hpp"
 #include "trocar/dds/loopback_config.hpp"
 #include "trocar/dds/qos.hpp"
-#include "trocar/rt/clock.hpp"
 #include "trocar/text/printable.hpp"
 
 namespace trocar::bridge {
@@ -19,7 +19,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-using rt::clock_ns;
+using base::clock_ns;
 
 std::chrono::nanoseconds seconds(double s) {
   return std::chrono::nanoseconds(static_cast<std::int64_t>(std::llround(s * 1e9)));

@@ -34,10 +34,10 @@
 #include <thread>
 #include <utility>
 
+#include "trocar/base/clock.hpp"
 #include "trocar/dds/convert.hpp"
 #include "trocar/dds/endpoint.hpp"
 #include "trocar/dds/matching.hpp"
-#include "trocar/rt/clock.hpp"
 #include "trocar/text/printable.hpp"
 
 namespace trocar::bridge {
@@ -99,12 +99,12 @@ class ReplyGate {
   /// Writes everything still waiting, giving discovery and acknowledgements up to `max_wait`
   /// (blocks: for the daemon's stop only).
   void finish(std::chrono::nanoseconds max_wait) {
-    const std::int64_t end = rt::monotonic_ns() + max_wait.count();
-    while (!pending_.empty() && rt::monotonic_ns() < end) {
-      flush(rt::monotonic_ns(), false);
+    const std::int64_t end = base::monotonic_ns() + max_wait.count();
+    while (!pending_.empty() && base::monotonic_ns() < end) {
+      flush(base::monotonic_ns(), false);
       if (!pending_.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
-    flush(rt::monotonic_ns(), true);
+    flush(base::monotonic_ns(), true);
   }
 
   [[nodiscard]] const ReplyGateCounters& counters() const noexcept { return counters_; }

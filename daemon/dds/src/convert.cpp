@@ -8,8 +8,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "trocar/base/clock.hpp"
 #include "trocar/base/config_error.hpp"
-#include "trocar/rt/clock.hpp"
 #include "trocar/text/printable.hpp"
 
 namespace trocar::dds {
@@ -95,7 +95,7 @@ std::optional<Rejection> check_time(const T& t, const std::string& field) {
   return std::nullopt;
 }
 
-using rt::clock_ns;
+using base::clock_ns;
 
 // Copies text into a bounded string, cut at a UTF-8 character boundary if it is too long.
 template <std::size_t N>

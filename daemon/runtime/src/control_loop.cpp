@@ -7,14 +7,14 @@
 #include <limits>
 #include <stdexcept>
 
+#include "trocar/base/clock.hpp"
 #include "trocar/control/weights_io.hpp"
-#include "trocar/rt/clock.hpp"
 
 namespace trocar::runtime {
 namespace {
 
-using rt::monotonic_ns;
-using rt::to_timespec;
+using base::monotonic_ns;
+using base::to_timespec;
 
 bool torque_on(safety::State s) noexcept {
   return s == safety::State::kEnabled || s == safety::State::kTracking;

@@ -10,8 +10,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "trocar/base/clock.hpp"
 #include "trocar/process/notify.hpp"
-#include "trocar/rt/clock.hpp"
 #include "trocar/rt/rt_thread.hpp"
 #include "trocar/text/printable.hpp"
 
@@ -62,7 +62,7 @@ std::int64_t next_wake_ns(std::int64_t now, std::int64_t deadline, std::int64_t 
 }
 
 void sleep_until_ns(std::int64_t when) noexcept {
-  const timespec ts = rt::to_timespec(when);
+  const timespec ts = base::to_timespec(when);
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
   }
 }
@@ -216,7 +216,7 @@ int Service::run(const ServiceOptions& options) {
   const char* stop_reason = nullptr;
 
   while (stop_reason == nullptr) {
-    sleep_until_ns(next_wake_ns(rt::monotonic_ns(), phase.deadline_ns(), cycle_ns, lead_ns));
+    sleep_until_ns(next_wake_ns(base::monotonic_ns(), phase.deadline_ns(), cycle_ns, lead_ns));
     if (options.stop_signals != nullptr) {
       const timespec zero{0, 0};
       const int sig = sigtimedwait(options.stop_signals, nullptr, &zero);

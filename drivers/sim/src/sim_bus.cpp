@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "trocar/base/clock.hpp"
 #include "trocar/plant/plant.hpp"
-#include "trocar/rt/clock.hpp"
 
 namespace trocar::sim_bus {
 
@@ -177,7 +177,7 @@ HalStatus SimBus::write(std::span<const hal::JointCommand> command) noexcept {
     // Rounding each write's own gap instead stepped a late write twice and the on-time one after
     // it once again, a period of physics too many per late tick without bound: on a host with a
     // wake-up p99 of 2.6 ms that cost the daemon's sawtooth 5x its RMSE.
-    const std::int64_t now = rt::monotonic_ns();
+    const std::int64_t now = base::monotonic_ns();
     const auto period_ns = static_cast<std::int64_t>(plant_->control_period() * 1e9);
     if (last_write_ns_ != 0 && period_ns > 0) {
       const std::int64_t owed = (now - last_write_ns_ + period_ns / 2) / period_ns;

@@ -15,8 +15,8 @@
 #include <sstream>
 #include <thread>
 
+#include "trocar/base/clock.hpp"
 #include "trocar/hal/joint_bus.hpp"
-#include "trocar/rt/clock.hpp"
 #include "trocar/rt/rt_thread.hpp"
 #include "trocar/runtime/control_loop.hpp"
 #include "trocar/runtime/service.hpp"
@@ -26,7 +26,7 @@
 namespace trocar::perf {
 namespace {
 
-using rt::monotonic_ns;
+using base::monotonic_ns;
 
 /// n rigid joints behind ideal drives (J = 0.03 kg·m² reflected, viscous 0.02 N·m·s/rad, the
 /// end-effector motors' figures): lets the loop serve more joints than the sim plant tracks, at

@@ -4,12 +4,12 @@
 #include <cstdio>
 #include <sstream>
 
-#include "trocar/rt/clock.hpp"
+#include "trocar/base/clock.hpp"
 
 namespace trocar::scenario {
 namespace {
 
-using rt::monotonic_ns;
+using base::monotonic_ns;
 
 // The paper's Table 2 (RMSE, rad) for a reference shape.
 double paper_pd(const std::string& shape) { return shape == "square" ? 0.3349 : 0.2458; }

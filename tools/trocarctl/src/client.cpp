@@ -5,16 +5,16 @@
 #include <cmath>
 #include <thread>
 
+#include "trocar/base/clock.hpp"
 #include "trocar/dds/liveliness_keeper.hpp"
 #include "trocar/dds/loopback_config.hpp"
 #include "trocar/dds/qos.hpp"
-#include "trocar/rt/clock.hpp"
 #include "trocar/text/printable.hpp"
 
 namespace trocar::ctl {
 namespace {
 
-using rt::clock_ns;
+using base::clock_ns;
 
 void sleep_ms(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
 

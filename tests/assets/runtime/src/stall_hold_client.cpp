@@ -4,8 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "trocar/base/clock.hpp"
 #include "trocar/hal/joint_bus.hpp"
-#include "trocar/rt/clock.hpp"
 
 namespace trocar::testing {
 
@@ -27,11 +27,11 @@ std::string StallHoldClient::summary(double tolerance) const {
 }
 
 void StallHoldClient::on_start(runtime::ControlLoop& /*loop*/) {
-  deadline_ns_ = rt::monotonic_ns() + 30'000'000'000;
+  deadline_ns_ = base::monotonic_ns() + 30'000'000'000;
 }
 
 bool StallHoldClient::poll(runtime::ControlLoop& loop) {
-  const std::int64_t now = rt::monotonic_ns();
+  const std::int64_t now = base::monotonic_ns();
   if (now > deadline_ns_) {
     error = std::string("timed out in state ") + safety::to_string(loop.status().state) +
             " (enabled " + std::to_string(enabled_ticks_) + " ticks, stall armed at tick " +

@@ -7,7 +7,7 @@
 
 #include <cstdint>
 
-namespace trocar::rt {
+namespace trocar::base {
 
 /// `clock` now [ns]. RT-safe (vDSO, no allocation or lock).
 inline std::int64_t clock_ns(clockid_t clock) noexcept {
@@ -30,4 +30,4 @@ inline timespec to_timespec(std::int64_t ns) noexcept {
   return ts;
 }
 
-}  // namespace trocar::rt
+}  // namespace trocar::base
