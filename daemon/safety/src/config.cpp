@@ -2,45 +2,29 @@
 
 #include <cmath>
 
+#include "trocar/base/joint_checks.hpp"
 #include "trocar/rt/spsc_ring.hpp"
 
 namespace trocar::safety {
 namespace {
 
-[[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& rule) {
-  throw base::ConfigError(key + ": " + value + " " + rule);
-}
-
-void positive(const std::string& key, double value) {
-  if (!std::isfinite(value) || value <= 0.0) fail(key, base::format_value(value), "must be > 0");
-}
+using base::fail_config;
+using base::require_positive;
 
 void at_least_one(const std::string& key, std::uint32_t value) {
-  if (value < 1) fail(key, std::to_string(value), "must be ≥ 1");
+  if (value < 1) fail_config(key, std::to_string(value), "must be ≥ 1");
 }
 
 }  // namespace
 
 void validate(const SupervisorConfig& config, const std::string& path) {
-  if (config.joints.empty()) fail(path + ".joints", "[]", "must list at least one joint");
+  if (config.joints.empty()) fail_config(path + ".joints", "[]", "must list at least one joint");
   for (std::size_t i = 0; i < config.joints.size(); ++i) {
     const JointSafetyConfig& j = config.joints[i];
     const std::string key = path + ".joints[" + std::to_string(i) + "]";
-    if (j.name.empty()) fail(key + ".name", "\"\"", "must not be empty");
-    for (std::size_t k = 0; k < i; ++k) {
-      if (config.joints[k].name == j.name) {
-        fail(key + ".name", "\"" + j.name + "\"", "is already joints[" + std::to_string(k) + "]");
-      }
-    }
-    if (!std::isfinite(j.min_position)) {
-      fail(key + ".min_position", base::format_value(j.min_position), "must be finite");
-    }
-    if (!std::isfinite(j.max_position) || j.max_position <= j.min_position) {
-      fail(key + ".max_position", base::format_value(j.max_position),
-           "must be finite and > min_position (" + base::format_value(j.min_position) + ")");
-    }
-    positive(key + ".max_torque", j.max_torque);
-    positive(key + ".following_error_window", j.following_error_window);
+    base::require_joint(config.joints, i, key);
+    require_positive(key + ".max_torque", j.max_torque);
+    require_positive(key + ".following_error_window", j.following_error_window);
   }
   at_least_one(path + ".following_error_timeout_cycles", config.following_error_timeout_cycles);
   at_least_one(path + ".max_consecutive_overruns", config.max_consecutive_overruns);
@@ -49,10 +33,12 @@ void validate(const SupervisorConfig& config, const std::string& path) {
   at_least_one(path + ".mode_blend_cycles", config.mode_blend_cycles);
   const auto mode = static_cast<unsigned>(config.initial_mode);
   if (mode > static_cast<unsigned>(control::ControlMode::kComputedTorque)) {
-    fail(path + ".initial_mode", std::to_string(mode), "is not pd, adaptive or computed_torque");
+    fail_config(path + ".initial_mode", std::to_string(mode),
+                "is not pd, adaptive or computed_torque");
   }
   if (!rt::is_power_of_two(config.event_capacity)) {
-    fail(path + ".event_capacity", std::to_string(config.event_capacity), "must be a power of two");
+    fail_config(path + ".event_capacity", std::to_string(config.event_capacity),
+                "must be a power of two");
   }
 }
 
