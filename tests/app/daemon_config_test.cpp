@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <initializer_list>
 #include <string>
 
 namespace trocar::app {
@@ -216,6 +217,33 @@ TEST(DaemonConfigTest, ReadsReferenceTimingAndRejectsUnknown) {
 TEST(DaemonConfigTest, RejectsYamlSyntaxErrorWithLine) {
   const auto e = error_of("joints: [\n");
   EXPECT_EQ(e.rfind("test.yaml: line ", 0), 0u) << e;
+}
+
+// The config's enums print and parse from one table each: every value's name reads back as that
+// value, and a name no row has is refused without touching the output.
+template <class E>
+void expect_round_trip(std::initializer_list<E> values, const char* unknown) {
+  for (const E v : values) {
+    E back = *values.begin() == v ? *(values.end() - 1) : *values.begin();
+    ASSERT_TRUE(parse(to_string(v), back)) << to_string(v);
+    EXPECT_EQ(back, v) << to_string(v);
+  }
+  E out = *values.begin();
+  EXPECT_FALSE(parse(unknown, out));
+  EXPECT_EQ(out, *values.begin());
+}
+
+TEST(DaemonConfigTest, EveryEnumNameParsesBackToItsValue) {
+  using control::ControlMode;
+  using control::NetworkInputs;
+  expect_round_trip({ControlMode::kPd, ControlMode::kAdaptive, ControlMode::kComputedTorque}, "PD");
+  EXPECT_STREQ(control::to_string(ControlMode::kComputedTorque), "computed_torque");
+  expect_round_trip({NetworkInputs::kDesired, NetworkInputs::kMeasured}, "desire");
+  expect_round_trip({runtime::ReferenceTiming::kSampled, runtime::ReferenceTiming::kInstant}, "");
+  EXPECT_STREQ(runtime::to_string(runtime::ReferenceTiming::kSampled), "sampled");
+  expect_round_trip({bridge::ClientLostPolicy::kHold, bridge::ClientLostPolicy::kContinue},
+                    "hold ");
+  EXPECT_STREQ(bridge::to_string(bridge::ClientLostPolicy::kHold), "hold");
 }
 
 }  // namespace

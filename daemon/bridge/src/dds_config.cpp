@@ -1,28 +1,29 @@
 #include "trocar/bridge/dds_config.hpp"
 
+#include <array>
+
 #include "trocar/base/config_error.hpp"
+#include "trocar/base/enum_table.hpp"
 #include "trocar/dds/domain.hpp"
 
 namespace trocar::bridge {
 namespace {
+
+constexpr std::array<base::EnumName<ClientLostPolicy>, 2> kClientLostPolicyNames{{
+    {ClientLostPolicy::kHold, "hold"},
+    {ClientLostPolicy::kContinue, "continue"},
+}};
 
 bool parse_policy(const std::string& t, ClientLostPolicy& p) { return parse(t, p); }
 
 }  // namespace
 
 const char* to_string(ClientLostPolicy policy) noexcept {
-  return policy == ClientLostPolicy::kHold ? "hold" : "continue";
+  return base::enum_name(kClientLostPolicyNames, policy, "continue");
 }
 
 bool parse(const std::string& text, ClientLostPolicy& out) noexcept {
-  if (text == "hold") {
-    out = ClientLostPolicy::kHold;
-  } else if (text == "continue") {
-    out = ClientLostPolicy::kContinue;
-  } else {
-    return false;
-  }
-  return true;
+  return base::enum_parse(kClientLostPolicyNames, text, out);
 }
 
 void read_config(config::YamlReader d, DdsConfig& c) {

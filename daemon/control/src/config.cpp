@@ -1,11 +1,25 @@
 #include "trocar/control/config.hpp"
 
+#include <array>
 #include <cmath>
 #include <set>
 #include <sstream>
 
+#include "trocar/base/enum_table.hpp"
+
 namespace trocar::control {
 namespace {
+
+constexpr std::array<base::EnumName<ControlMode>, 3> kControlModeNames{{
+    {ControlMode::kPd, "pd"},
+    {ControlMode::kAdaptive, "adaptive"},
+    {ControlMode::kComputedTorque, "computed_torque"},
+}};
+
+constexpr std::array<base::EnumName<NetworkInputs>, 2> kNetworkInputsNames{{
+    {NetworkInputs::kDesired, "desired"},
+    {NetworkInputs::kMeasured, "measured"},
+}};
 
 [[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& why) {
   throw base::ConfigError(key + ": " + value + " " + why);
@@ -94,49 +108,19 @@ void validate(const ControllerConfig& c, const std::string& path) {
 }
 
 const char* to_string(ControlMode mode) noexcept {
-  switch (mode) {
-    case ControlMode::kPd:
-      return "pd";
-    case ControlMode::kAdaptive:
-      return "adaptive";
-    case ControlMode::kComputedTorque:
-      return "computed_torque";
-  }
-  return "invalid";
+  return base::enum_name(kControlModeNames, mode, "invalid");
 }
 
 const char* to_string(NetworkInputs inputs) noexcept {
-  switch (inputs) {
-    case NetworkInputs::kDesired:
-      return "desired";
-    case NetworkInputs::kMeasured:
-      return "measured";
-  }
-  return "invalid";
+  return base::enum_name(kNetworkInputsNames, inputs, "invalid");
 }
 
 bool parse(const std::string& text, ControlMode& out) noexcept {
-  if (text == "pd") {
-    out = ControlMode::kPd;
-  } else if (text == "adaptive") {
-    out = ControlMode::kAdaptive;
-  } else if (text == "computed_torque") {
-    out = ControlMode::kComputedTorque;
-  } else {
-    return false;
-  }
-  return true;
+  return base::enum_parse(kControlModeNames, text, out);
 }
 
 bool parse(const std::string& text, NetworkInputs& out) noexcept {
-  if (text == "desired") {
-    out = NetworkInputs::kDesired;
-  } else if (text == "measured") {
-    out = NetworkInputs::kMeasured;
-  } else {
-    return false;
-  }
-  return true;
+  return base::enum_parse(kNetworkInputsNames, text, out);
 }
 
 }  // namespace trocar::control

@@ -1,22 +1,27 @@
 #include "trocar/runtime/loop_config.hpp"
 
+#include <array>
+
 #include "trocar/base/config_error.hpp"
+#include "trocar/base/enum_table.hpp"
 
 namespace trocar::runtime {
 
+namespace {
+
+constexpr std::array<base::EnumName<ReferenceTiming>, 2> kReferenceTimingNames{{
+    {ReferenceTiming::kSampled, "sampled"},
+    {ReferenceTiming::kInstant, "instant"},
+}};
+
+}  // namespace
+
 const char* to_string(ReferenceTiming timing) noexcept {
-  return timing == ReferenceTiming::kSampled ? "sampled" : "instant";
+  return base::enum_name(kReferenceTimingNames, timing, "instant");
 }
 
 bool parse(const std::string& text, ReferenceTiming& out) noexcept {
-  if (text == "sampled") {
-    out = ReferenceTiming::kSampled;
-  } else if (text == "instant") {
-    out = ReferenceTiming::kInstant;
-  } else {
-    return false;
-  }
-  return true;
+  return base::enum_parse(kReferenceTimingNames, text, out);
 }
 
 std::vector<std::string> LoopConfig::joint_names() const {
