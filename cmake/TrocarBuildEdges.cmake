@@ -4,7 +4,8 @@
 # top-level CMakeLists.txt, when every target exists; a check whose target is not part of this
 # build (TROCAR_SKIP_DIRS) is skipped.
 #
-#   trocar::runtime  links no backend (trocar::canopen, trocar::socketcan, trocar::sim_bus):
+#   trocar::runtime  links no bus (trocar::canopen, trocar::socketcan, trocar::sim_bus,
+#                    trocar::ideal_bus):
 #                    the control loop runs on any JointBus; trocar::app composes it with them.
 #   trocarctl        links no CANopen (trocar::canopen, trocar::socketcan): a DDS client has no
 #                    use for them, so without their include directories a CANopen header change
@@ -90,7 +91,7 @@ function(_trocar_forbid_links target)
 endfunction()
 
 _trocar_forbid_links(trocar_runtime
-  FORBIDDEN trocar_canopen trocar_socketcan trocar_sim_bus
+  FORBIDDEN trocar_canopen trocar_socketcan trocar_sim_bus trocar_ideal_bus
   WHY "the runtime knows no backend (trocar::app composes it with them)")
 _trocar_forbid_links(trocarctl
   FORBIDDEN trocar_canopen trocar_socketcan

@@ -1,4 +1,4 @@
-# Installation and the Debian package (issue 7). Included last from the top-level CMakeLists.txt,
+# Installation and the Debian package. Included last from the top-level CMakeLists.txt,
 # when every target exists.
 #
 #   cmake --install build --prefix /usr          the layout of the package (configs in /etc)

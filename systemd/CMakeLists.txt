@@ -1,4 +1,4 @@
-# systemd integration of trocard (issue 7): the service units, the system user (sysusers.d), the
+# systemd integration of trocard: the service units, the system user (sysusers.d), the
 # state directory (tmpfiles.d), an example systemd-networkd config for can0 and the example cart
 # config /etc/trocar/arm0.yaml. Nothing is built here; this folder only installs (component
 # `daemon`, the `trocar` Debian package; cmake/TrocarInstall.cmake sets up the package).

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Sanitizer and fuzzing run of trocar (issue 8). Three stages, each in its own build folder:
+# Sanitizer and fuzzing run of trocar. Three stages, each in its own build folder:
 #   asan  build-asan/: the whole project with -DTROCAR_SANITIZE=address,undefined (GCC), every unit
 #         and integration test under ctest (exclusions below, each printed with its reason).
 #   tsan  build-tsan/: -DTROCAR_SANITIZE=thread (GCC), the tests that run threads (the RT/non-RT

@@ -1,4 +1,4 @@
-# The simulated robot (issue 3): Table 1 kinematics, eq (1) rigid-body dynamics (RNEA, CRBA),
+# The simulated robot: Table 1 kinematics, eq (1) rigid-body dynamics (RNEA, CRBA),
 # friction, u_d, Spong flexible transmissions, actuators and sensors, RK4 integration; plus the
 # header-only single-joint plant used by the control core's tests.
 find_package(yaml-cpp REQUIRED)

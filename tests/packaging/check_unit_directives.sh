@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Asserts the hardening and service-management directives issue 7 requires of the trocard units
+# Asserts the hardening and service-management directives of the trocard units
 # (what `systemd-analyze security` scores, stated as exact expectations) and that the forbidden
 # ones are absent.
 #

@@ -3,7 +3,7 @@
 #   -DJSON_FILE=<file>: check an existing file instead of running the tool (self test).
 cmake_minimum_required(VERSION 3.25)
 
-# Every row the table must have (issue 9); a row may be "not measured" only with a reason.
+# Every row the table must have; a row may be "not measured" only with a reason.
 set(required
   wake_p50 wake_p99 wake_p999 wake_max
   scale_1arm_wake_p99 scale_1arm_tick_cpu scale_2arm_wake_p99 scale_2arm_tick_cpu

@@ -1,7 +1,7 @@
 # The loop in simulated time (tick() driven by the test) and on its real RT thread.
 trocar_add_gtest(runtime_loop_test
   SOURCES control_loop_test.cpp
-  DEPS trocar::app trocar::scenario trocar::plant trocar::test_alloc
+  DEPS trocar::app trocar::ideal_bus trocar::scenario trocar::plant trocar::test_alloc
   TIMEOUT 240)
 # Timing-sensitive (real clock, RT thread): run alone so a parallel test cannot steal its CPU.
 set_tests_properties(runtime_loop_test PROPERTIES RUN_SERIAL TRUE)

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "trocar/app/daemon_config.hpp"
+#include "trocar/ideal_bus/ideal_bus.hpp"
 #include "trocar/plant/plant.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/scenario/paper_run.hpp"
@@ -345,38 +346,6 @@ TEST_F(ControlLoopTest, TickAllocatesNothingWhileTracking) {
   EXPECT_EQ(counter.count(), 0u);
 }
 
-// n joints held still behind drives that stay disabled, each at its own position: a bus of any
-// width (the sim plant has 8 active joints), for the loop's joint bound.
-class StillBus final : public hal::JointBus {
- public:
-  explicit StillBus(std::vector<std::string> names) : names_(std::move(names)) {}
-  void configure() override {}
-  void activate() override { active_ = true; }
-  void deactivate() override { active_ = false; }
-  void shutdown() override { active_ = false; }
-  [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept override {
-    return names_;
-  }
-  hal::HalStatus read(std::span<hal::JointFeedback> feedback) noexcept override {
-    if (!active_) return hal::HalStatus::kNotActive;
-    if (feedback.size() != names_.size()) return hal::HalStatus::kSizeMismatch;
-    for (std::size_t j = 0; j < feedback.size(); ++j) {
-      feedback[j] = hal::JointFeedback{};
-      feedback[j].position = 0.01 * static_cast<double>(j + 1);
-      feedback[j].state = hal::DriveState::kDisabled;
-    }
-    return hal::HalStatus::kOk;
-  }
-  hal::HalStatus write(std::span<const hal::JointCommand> command) noexcept override {
-    if (!active_) return hal::HalStatus::kNotActive;
-    return command.size() == names_.size() ? hal::HalStatus::kOk : hal::HalStatus::kSizeMismatch;
-  }
-
- private:
-  std::vector<std::string> names_;
-  bool active_ = false;
-};
-
 // The shipped config with `n` copies of its first joint (joint_1 .. joint_n).
 DaemonConfig with_joints(std::size_t n) {
   DaemonConfig c = shipped();
@@ -402,7 +371,10 @@ DaemonConfig with_joints(std::size_t n) {
 TEST(ControlLoopJointsTest, ServesAsManyJointsAsTheInterfaceCarriesAndRefusesOneMore) {
   ASSERT_EQ(tick::kMaxJoints, 16u);
   const DaemonConfig c = with_joints(tick::kMaxJoints);
-  StillBus bus(c.joint_names());
+  // Each joint at its own position, so that the record's last slot is seen to be the last joint.
+  std::vector<double> at(tick::kMaxJoints);
+  for (std::size_t j = 0; j < at.size(); ++j) at[j] = 0.01 * static_cast<double>(j + 1);
+  ideal_bus::IdealBus bus(c.joint_names(), c.period_s, at);
   ControlLoop loop(c, bus);
   bus.configure();
   bus.activate();
@@ -416,7 +388,7 @@ TEST(ControlLoopJointsTest, ServesAsManyJointsAsTheInterfaceCarriesAndRefusesOne
   EXPECT_EQ(rec.joints[15].torque, 0.0);
 
   const DaemonConfig wide = with_joints(tick::kMaxJoints + 1);
-  StillBus wide_bus(wide.joint_names());
+  ideal_bus::IdealBus wide_bus(wide.joint_names(), wide.period_s);
   try {
     ControlLoop refused(wide, wide_bus);
     ADD_FAILURE() << "a loop of 17 joints was built";

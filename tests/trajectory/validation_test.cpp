@@ -31,7 +31,7 @@ TEST_F(ValidationTest, AcceptsValidQuinticTrajectory) {
   EXPECT_TRUE(r.text.empty());
 }
 
-// Fuzz finding F1: a trajectory that ends moving is followed by the hold ramp, which must stay
+// A trajectory that ends moving is followed by the hold ramp, which must stay
 // inside the soft limits as well. Ending at 0.97 rad with 1 rad/s, the ramp (|a| ≤ 20 rad/s²)
 // travels ≈ 0.0375 rad and would cross the 1 rad limit.
 TEST_F(ValidationTest, RejectsTrajectoryWhoseHoldRampLeavesTheSoftLimits) {
@@ -45,7 +45,7 @@ TEST_F(ValidationTest, RejectsTrajectoryWhoseHoldRampLeavesTheSoftLimits) {
   EXPECT_TRUE(check(ok).ok()) << check(ok).text;
 }
 
-// Fuzz finding F2: finite points whose spline coefficients overflow to ±inf/NaN are refused (a
+// Finite points whose spline coefficients overflow to ±inf/NaN are refused (a
 // NaN would otherwise pass every limit comparison).
 TEST_F(ValidationTest, RejectsSplineWithNonFiniteCoefficients) {
   limits_.joints[0].min_position = -1e308;

@@ -10,7 +10,8 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 trocar_add_executable(trocar-perf
   SOURCES src/main.cpp src/report.cpp src/probes.cpp src/arm.cpp src/flops.cpp
-  DEPS trocar::app trocar::control trocar::test_alloc CLI11::CLI11 Threads::Threads)
+  DEPS trocar::app trocar::control trocar::ideal_bus trocar::test_alloc CLI11::CLI11
+    Threads::Threads)
 target_include_directories(trocar-perf PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 # The loopback-only Cyclone config that ddsperf uses (the one every DDS test uses).
 target_compile_definitions(trocar-perf PRIVATE TROCAR_PERF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "trocar/hal/joint_bus.hpp"
+#include "trocar/ideal_bus/ideal_bus.hpp"
 #include "trocar/rt/clock.hpp"
 #include "trocar/rt/rt_thread.hpp"
 #include "trocar/runtime/control_loop.hpp"
@@ -28,74 +29,8 @@ namespace {
 
 using rt::monotonic_ns;
 
-/// n rigid joints behind ideal drives (J = 0.03 kg·m² reflected, viscous 0.02 N·m·s/rad, the
-/// end-effector motors' figures): lets the loop serve more joints than the sim plant tracks, at
-/// almost no HAL cost. A disabled joint is held still (brake).
-class FakeBus final : public hal::JointBus {
- public:
-  FakeBus(std::vector<std::string> names, double period_s)
-      : names_(std::move(names)), dt_(period_s), joints_(names_.size()) {}
-  void configure() override {}
-  void activate() override { active_ = true; }
-  void deactivate() override { active_ = false; }
-  void shutdown() override { active_ = false; }
-  [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept override {
-    return names_;
-  }
-  hal::HalStatus read(std::span<hal::JointFeedback> feedback) noexcept override {
-    if (!active_) return hal::HalStatus::kNotActive;
-    if (feedback.size() != joints_.size()) return hal::HalStatus::kSizeMismatch;
-    for (std::size_t j = 0; j < joints_.size(); ++j) {
-      feedback[j] = hal::JointFeedback{
-          joints_[j].position, joints_[j].velocity, joints_[j].torque, joints_[j].state, 0, 0};
-    }
-    return hal::HalStatus::kOk;
-  }
-  hal::HalStatus write(std::span<const hal::JointCommand> command) noexcept override {
-    if (!active_) return hal::HalStatus::kNotActive;
-    if (command.size() != joints_.size()) return hal::HalStatus::kSizeMismatch;
-    constexpr double kInertia = 0.03, kViscous = 0.02, kTorqueLimit = 5.0;
-    for (std::size_t j = 0; j < joints_.size(); ++j) {
-      Joint& s = joints_[j];
-      switch (command[j].request) {
-        case hal::DriveRequest::kEnable:
-          s.state = hal::DriveState::kEnabled;
-          break;
-        case hal::DriveRequest::kDisable:
-          s.state = hal::DriveState::kDisabled;
-          break;
-        case hal::DriveRequest::kQuickStop:
-          s.state = hal::DriveState::kQuickStop;
-          break;
-        case hal::DriveRequest::kFaultReset:
-          s.state = hal::DriveState::kDisabled;
-          break;
-      }
-      if (s.state == hal::DriveState::kEnabled) {
-        s.torque = std::clamp(command[j].torque, -kTorqueLimit, kTorqueLimit);
-        s.velocity += dt_ * (s.torque - kViscous * s.velocity) / kInertia;  // semi-implicit Euler
-        s.position += dt_ * s.velocity;
-      } else {
-        s.torque = 0.0;
-        s.velocity = 0.0;
-      }
-    }
-    return hal::HalStatus::kOk;
-  }
-
- private:
-  struct Joint {
-    double position = 0.0, velocity = 0.0, torque = 0.0;
-    hal::DriveState state = hal::DriveState::kDisabled;
-  };
-  std::vector<std::string> names_;
-  double dt_;
-  std::vector<Joint> joints_;
-  bool active_ = false;
-};
-
 std::unique_ptr<hal::JointBus> make_perf_bus(const ArmOptions& o, const app::DaemonConfig& c) {
-  if (o.bus == "fake") return std::make_unique<FakeBus>(c.joint_names(), c.period_s);
+  if (o.bus == "fake") return std::make_unique<ideal_bus::IdealBus>(c.joint_names(), c.period_s);
   return app::make_bus(c);
 }
 

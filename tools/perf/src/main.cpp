@@ -39,6 +39,7 @@
 #include "report.hpp"
 #include "trocar/app/daemon_config.hpp"
 #include "trocar/dds/domain.hpp"
+#include "trocar/tick/tick_record.hpp"
 
 namespace {
 
@@ -1311,7 +1312,8 @@ int main(int argc, char** argv) {
   app.add_option("--dds-bench-domain", run.dds_bench_domain,
                  "DDS domain of trocar-dds-bench's daemon (its ddsperf uses the next one; the "
                  "trocard memory probe the one after)")
-      ->check(CLI::Range(0, 228));
+      // It and the two domains after it must all be valid ids.
+      ->check(CLI::Range(0, trocar::dds::kMaxDomainId - 2));
   app.add_flag("--keep-logs", run.keep_logs, "keep the children's logs (their path is printed)");
 
   ArmOptions arm;
@@ -1320,7 +1322,8 @@ int main(int argc, char** argv) {
       app.add_subcommand("arm", "internal: one arm process (prints key value lines)");
   arm_cmd->add_option("--arm-id", arm.arm_id);
   arm_cmd->add_option("--bus", arm.bus)->check(CLI::IsMember({"sim", "fake"}));
-  arm_cmd->add_option("--joints", arm.joints)->check(CLI::Range(1, 12));
+  arm_cmd->add_option("--joints", arm.joints)
+      ->check(CLI::Range(1, static_cast<int>(trocar::tick::kMaxJoints)));
   arm_cmd->add_option("--duration", arm.duration_s)->check(CLI::Range(0.1, 3600.0));
   arm_cmd->add_option("--priority", arm.priority)->check(CLI::Range(1, 99));
   arm_cmd->add_flag("--no-fifo", no_fifo);
