@@ -22,17 +22,17 @@ std::vector<RestPoint> step_excitation(double start, const StepExcitationConfig&
   if (t > 0.0) p.push_back({t, start});
   // A 64-bit LCG (Knuth's MMIX constants): the same train for a seed on every machine.
   std::uint64_t s = c.seed * 6364136223846793005ULL + 1442695040888963407ULL;
+  // Alternately to start + a and start − a: every move crosses the start, up to 2·amplitude.
   double sign = 1.0;
   for (int k = 0; k < c.steps; ++k) {
     s = s * 6364136223846793005ULL + 1442695040888963407ULL;
     const double u = static_cast<double>(s >> 11) * 0x1.0p-53;  // [0, 1)
-    // About the start: the train goes out and back, never drifting.
     const double target = start + sign * c.amplitude * (0.5 + 0.5 * u);
+    sign = -sign;
     t += c.rise_s;
     p.push_back({t, target});
     t += c.dwell_s;
     p.push_back({t, target});
-    sign = -sign;
   }
   p.push_back({t + c.rise_s, start});
   p.push_back({t + c.rise_s + c.dwell_s, start});

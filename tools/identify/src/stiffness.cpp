@@ -148,24 +148,30 @@ LinearFit fit_rigid(const Signals& s, std::size_t from, std::size_t to, double v
   return solve(motor_columns(s, from, to, v0, 0), torque_rows(s, from, to));
 }
 
-// The link equation divided by Jl, linear in (ω_l², D/Jl, Fl/Jl, Gl/Jl):
-//   θ̈l = ω_l²·δ + (D/Jl)·δ̇ − (Fl/Jl)·tanh(θ̇l/v0) − Gl/Jl.
-// Returns ω_l² (0 when not determined).
+// The link equation divided by Jl, linear in (ω_l², D/Jl, Bl/Jl, Fl/Jl, Gl/Jl):
+//   θ̈l = ω_l²·δ + (D/Jl)·δ̇ − (Bl/Jl)·θ̇l − (Fl/Jl)·tanh(θ̇l/v0) − Gl/Jl.
+// Returns ω_l² (0 when not determined), corrected for the central difference's
+// (2 − 2·cos ωT)/T² = ω²·(1 − ω²T²/12 + …) at the mode itself.
 double link_mode_w2(const Signals& s, std::size_t from, std::size_t to) {
   const auto rows = static_cast<Eigen::Index>(to - from);
-  MatrixXd a(rows, 4);
+  MatrixXd a(rows, 5);
   VectorXd y(rows);
   const double t = s.period;
   for (std::size_t k = from; k < to; ++k) {
     const auto i = static_cast<Eigen::Index>(k - from);
     a(i, 0) = s.qm[k] - s.ql[k];
     a(i, 1) = s.vm[k] - s.vl[k];
-    a(i, 2) = -s.sl[k];
-    a(i, 3) = -1.0;
+    a(i, 2) = -s.vl[k];
+    a(i, 3) = -s.sl[k];
+    a(i, 4) = -1.0;
     y[i] = (s.ql[k + 1] - 2.0 * s.ql[k] + s.ql[k - 1]) / (t * t);
   }
   const LinearFit f = solve(a, y);
-  return f.x.size() == 0 ? 0.0 : f.x[0];
+  if (f.x.size() == 0 || !(f.x[0] > 0.0)) return 0.0;
+  const double c = 1.0 - 0.5 * f.x[0] * t * t;  // cos ωT
+  if (!(c > -1.0)) return f.x[0];
+  const double w = std::acos(c) / t;
+  return w * w;
 }
 
 struct Result {

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "trocar/ctl/client.hpp"
+#include "trocar/ctl/identify.hpp"
 #include "trocar/ctl/paper.hpp"
 #include "trocar/ctl/recorder.hpp"
 #include "trocar/ctl/trajectory_file.hpp"
@@ -516,6 +517,35 @@ int main(int argc, char** argv) {
   run_paper_cmd->add_flag("--no-plots", no_plots, "write CSVs only");
   run_paper_cmd->add_flag("--reliable", paper.reliable, "record from the reliable stream");
 
+  IdentifyOptions ident;
+  auto* identify_cmd = app.add_subcommand(
+      "identify",
+      "identify a flexible joint's stiffness: a train of small steps under PD (the others held), "
+      "every tick recorded, the two-mass model fitted; prints K ± its uncertainty and the "
+      "config line");
+  identify_cmd->add_option("joint", ident.joint, "the joint's name (e.g. joint_10)")->required();
+  identify_cmd->add_option("--amplitude", ident.excitation.amplitude, "largest step [rad]")
+      ->capture_default_str()
+      ->check(CLI::Range(1e-4, 0.2));
+  identify_cmd->add_option("--rise", ident.excitation.rise_s, "duration of each move [s]")
+      ->capture_default_str()
+      ->check(CLI::Range(0.002, 1.0));
+  identify_cmd->add_option("--steps", ident.excitation.steps, "moves in the train")
+      ->capture_default_str()
+      ->check(CLI::Range(8, 400));
+  identify_cmd
+      ->add_option("--filter-hz", ident.fit.filter_hz,
+                   "zero-phase low-pass before differentiating [Hz]")
+      ->capture_default_str()
+      ->check(CLI::Range(5.0, 400.0));
+  identify_cmd
+      ->add_option("--link-inertia", ident.fit.link_inertia,
+                   "link inertia about the axis from the instrument's model [kg·m²]: "
+                   "with a link encoder, K from the link's own mode")
+      ->check(CLI::Range(0.0, 100.0));
+  identify_cmd->add_option("--csv", ident.csv, "also write the recording here");
+  identify_cmd->add_flag("--reliable", ident.reliable, "record from the reliable stream");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -572,6 +602,13 @@ int main(int argc, char** argv) {
       return follow(client, id, wait, t.points.back().time_from_start);
     }
     if (rec_cmd->parsed()) return record(client, rec);
+    if (identify_cmd->parsed()) {
+      const IdentifyResult r = run_identify(client, ident);
+      std::printf("%s: %zu samples without a missed tick (%zu gaps)\n%s",
+                  printable(ident.joint).c_str(), r.gap_free_samples, r.gaps,
+                  identify::transmission_yaml(printable(ident.joint), r.estimate).c_str());
+      return kExitOk;
+    }
     if (run_paper_cmd->parsed()) {
       auto split = [](const std::string& s) {
         std::vector<std::string> v;

@@ -6,38 +6,17 @@
 #include <filesystem>
 #include <thread>
 
+#include "trocar/ctl/arm_session.hpp"
 #include "trocar/ctl/recorder.hpp"
 
 namespace trocar::ctl {
 namespace {
-
-bool is_final(dds::Outcome o) { return o != dds::Outcome::kAccepted; }
 
 control::ControlMode parse_mode(const std::string& m) {
   if (m == "pd") return control::ControlMode::kPd;
   if (m == "adaptive") return control::ControlMode::kAdaptive;
   if (m == "computed_torque") return control::ControlMode::kComputedTorque;
   throw CtlError(kExitUsage, "mode '" + m + "' is not pd, adaptive or computed_torque");
-}
-
-void ensure_enabled(Client& c) {
-  dds::ArmState s = c.wait_status(c.options().timeout_s);
-  if (s.state == dds::SupervisorState::kFault || s.state == dds::SupervisorState::kEstop) {
-    throw CtlError(kExitAborted, std::string("the arm is ") + dds::to_string(s.state) +
-                                     (s.faults.empty() ? "" : ": " + s.faults.front().text) +
-                                     " (trocarctl reset, then run again)");
-  }
-  if (s.state == dds::SupervisorState::kDisabled) {
-    const dds::Reply r = c.command(dds::CommandKind::kEnable);
-    if (r.outcome == dds::Outcome::kRejected) {
-      throw CtlError(kExitRejected, "enable rejected: " + r.reason_text);
-    }
-  }
-  if (!c.wait_status_until(
-          [](const dds::ArmState& a) { return a.state == dds::SupervisorState::kEnabled; },
-          c.options().timeout_s + 5.0)) {
-    throw CtlError(kExitAborted, "the arm did not become enabled");
-  }
 }
 
 }  // namespace
@@ -66,21 +45,9 @@ std::vector<scenario::RunResult> run_paper(Client& c, const PaperOptions& option
   Recorder rec(c, options.reliable);
   std::vector<scenario::RunResult> results;
   for (const control::ControlMode mode : modes) {
-    dds::ArmState s = c.wait_status(c.options().timeout_s);
-    if (s.mode != mode) {
-      const dds::Reply r = c.command(dds::CommandKind::kSetMode, mode);
-      if (r.outcome == dds::Outcome::kRejected) {
-        throw CtlError(kExitRejected,
-                       std::string("mode ") + mode_name(mode) + " rejected: " + r.reason_text);
-      }
-      if (!c.wait_status_until([&](const dds::ArmState& a) { return a.mode == mode; }, 5.0)) {
-        throw CtlError(kExitAborted, std::string("the arm did not switch to ") + mode_name(mode));
-      }
-      // The bumpless transfer fades over mode_blend_cycles (0.2 s in the sim config).
-      std::this_thread::sleep_for(std::chrono::milliseconds(400));
-    }
+    ensure_mode(c, mode);
     for (const reference::Shape shape : shapes) {
-      s = c.wait_status(c.options().timeout_s);
+      const dds::ArmState s = c.wait_status(c.options().timeout_s);
       const double dt = s.period_ns > 0 ? static_cast<double>(s.period_ns) * 1e-9 : 0.001;
       scenario::PaperRunSpec spec;
       spec.reference.shape = shape;
@@ -97,29 +64,10 @@ std::vector<scenario::RunResult> run_paper(Client& c, const PaperOptions& option
       const double ref_end = spec.approach_s + spec.periods * spec.reference.period;
       const double steady_from = ref_end - 2.0 * spec.reference.period;
 
-      rec.poll();
-      rec.clear();
-      const std::string id = c.send(t);
-      std::fprintf(stderr, "trocarctl: %s %s (%s): trajectory %s sent, %zu points, %.1f s\n",
-                   mode_name(mode), reference::to_string(shape), "smoothed", id.c_str(),
-                   t.points.size(), t.points.back().time_from_start);
-      std::optional<dds::Reply> first = c.next_status(id, c.options().timeout_s);
-      if (!first) throw CtlError(kExitNoDaemon, "no TrajectoryStatus for " + id);
-      if (first->outcome == dds::Outcome::kRejected) {
-        throw CtlError(kExitRejected, "trajectory rejected: " + first->reason_text);
-      }
-      const std::int64_t give_up =
-          monotonic_ns() + static_cast<std::int64_t>((ref_end + 0.3 + 30.0) * 1e9);
-      dds::Reply final_status = *first;
-      while (!is_final(final_status.outcome)) {
-        rec.poll();
-        if (auto r = c.next_status(id, 0.02); r && !is_duplicate_refusal(*r)) final_status = *r;
-        if (monotonic_ns() > give_up) {
-          throw CtlError(kExitAborted, "trajectory " + id + " had no outcome in time");
-        }
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-      rec.poll();
+      char what[96];
+      std::snprintf(what, sizeof what, "%s %s (smoothed)", mode_name(mode),
+                    reference::to_string(shape));
+      const dds::Reply final_status = follow_recording(c, rec, t, what);
 
       scenario::RunResult run;
       run.reference = reference::to_string(shape);

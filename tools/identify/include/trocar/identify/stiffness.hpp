@@ -54,11 +54,11 @@ struct StiffnessEstimate {
   double stiffness_sigma = 0.0;  ///< standard error of K from the parts' spread [N·m/rad]
   double damping = 0.0;          ///< D [N·m·s/rad]
   double damping_sigma = 0.0;
-  double motor_inertia = 0.0;    ///< Jm [kg·m²]
-  double link_inertia = 0.0;     ///< Jl [kg·m²] (motor sensing only: K / (K/Jl))
-  double locked_rotor_hz = 0.0;  ///< √(K/Jl) / 2π, the link's mode with the rotor held
-  double torque_rms = 0.0;       ///< RMS of the fitted torque [N·m]
-  double residual_rms = 0.0;     ///< RMS of what the model does not explain [N·m]
+  double motor_inertia = 0.0;       ///< Jm [kg·m²]
+  double link_inertia = 0.0;        ///< Jl [kg·m²] (motor sensing only: K / (K/Jl))
+  double locked_rotor_hz = 0.0;     ///< √(K/Jl) / 2π, the link's mode with the rotor held
+  double torque_rms = 0.0;          ///< RMS of the fitted torque [N·m]
+  double residual_rms = 0.0;        ///< RMS of what the model does not explain [N·m]
   double rigid_residual_rms = 0.0;  ///< the same for a rigid joint (no transmission) [N·m]
   /// With a link encoder: the link's mode √(K/Jl) from the link equation [Hz], and K from the
   /// motor's torque against the deflection (the cross-check when `method` is the link mode).
@@ -67,8 +67,8 @@ struct StiffnessEstimate {
   double stiffness_from_torque_sigma = 0.0;
   /// How K was found: "motor side only", "torque vs deflection" or "link mode and model inertia".
   std::string method;
-  std::size_t samples = 0;       ///< samples in the fit
-  bool link_encoder = false;     ///< θl was measured
+  std::size_t samples = 0;    ///< samples in the fit
+  bool link_encoder = false;  ///< θl was measured
 };
 
 /// Fits the model to `r`. Not RT-safe (allocates; a few hundred model runs with motor sensing

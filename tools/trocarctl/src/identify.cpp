@@ -1,0 +1,120 @@
+#include "trocar/ctl/identify.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <thread>
+
+#include "trocar/ctl/arm_session.hpp"
+#include "trocar/ctl/recorder.hpp"
+
+namespace trocar::ctl {
+namespace {
+
+// The joint's column in the recorder's rows, once telemetry has arrived (bounded wait).
+std::size_t joint_column(Client& c, Recorder& rec, const std::string& joint) {
+  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(c.options().timeout_s * 1e9);
+  while (rec.rows().empty() && monotonic_ns() < end) {
+    rec.poll();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (rec.rows().empty()) throw CtlError(kExitNoDaemon, "no telemetry from the arm");
+  const auto it = std::find(rec.joints().begin(), rec.joints().end(), joint);
+  if (it == rec.joints().end()) {
+    std::string have;
+    for (const auto& j : rec.joints()) have += (have.empty() ? "" : ", ") + j;
+    throw CtlError(kExitUsage, "joint '" + joint + "' is not one of the arm's (" + have + ")");
+  }
+  return static_cast<std::size_t>(it - rec.joints().begin());
+}
+
+}  // namespace
+
+IdentifyResult run_identify(Client& c, const IdentifyOptions& o) {
+  ensure_enabled(c);
+  const dds::ArmState before = c.wait_status(c.options().timeout_s);
+  const std::int64_t period_ns = before.period_ns > 0 ? before.period_ns : 1'000'000;
+  Recorder rec(c, o.reliable);
+  const std::size_t col = joint_column(c, rec, o.joint);
+  const double start = rec.rows().back().position[col];
+
+  // The network would learn the excitation and answer it: the fit wants the drive's response
+  // to a fixed law, so the procedure runs under PD and gives the arm its law back after.
+  ensure_mode(c, control::ControlMode::kPd);
+  IdentifyResult result;
+  try {
+    const std::vector<identify::RestPoint> train = identify::step_excitation(start, o.excitation);
+    trajectory::JointTrajectory t;
+    t.joint_names = {o.joint};
+    for (const identify::RestPoint& p : train) {
+      if (p.time_s <= 0.0) continue;  // the train's start is where the joint already is
+      trajectory::TrajectoryPoint q;
+      q.positions = {p.position};
+      q.velocities = {0.0};
+      q.accelerations = {0.0};
+      q.time_from_start = p.time_s;
+      t.points.push_back(q);
+    }
+    const std::int64_t start_mono = monotonic_ns() + 300'000'000;  // 0.3 s ahead: on time
+    t.start_time_ns = start_mono;
+    const dds::Reply outcome = follow_recording(c, rec, t, "identify " + o.joint);
+    if (outcome.outcome != dds::Outcome::kSucceeded) {
+      throw CtlError(kExitAborted, "the excitation did not succeed: " + outcome.reason_text);
+    }
+    if (!o.csv.empty()) rec.write_csv(o.csv);
+
+    // The longest stretch of the excitation with one sample per period: a missed tick is a
+    // period of physics under a held torque the fit would not know about.
+    const double duration = t.points.back().time_from_start;
+    std::size_t best_from = 0, best_len = 0, from = 0, len = 0;
+    const auto& rows = rec.rows();
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      const double tt = static_cast<double>(rows[k].monotonic_ns - start_mono) * 1e-9;
+      if (tt < 0.0 || tt > duration) continue;
+      const bool continues = len > 0 && rows[k].tick == rows[k - 1].tick + 1 &&
+                             rows[k].monotonic_ns - rows[k - 1].monotonic_ns == period_ns;
+      if (!continues) {
+        if (len > 0) ++result.gaps;
+        from = k;
+        len = 0;
+      }
+      ++len;
+      if (len > best_len) {
+        best_len = len;
+        best_from = from;
+      }
+    }
+    if (result.gaps > 0) --result.gaps;  // the first sample opens a stretch, it ends none
+    result.gap_free_samples = best_len;
+    identify::JointRecording r;
+    r.period_s = static_cast<double>(period_ns) * 1e-9;
+    // The drive reports at k+1 the torque it applied over [k, k+1).
+    for (std::size_t k = best_from; k + 1 < best_from + best_len; ++k) {
+      r.motor_position.push_back(rows[k].position[col]);
+      r.torque.push_back(rows[k + 1].effort[col]);
+    }
+    const double need_s = 2.0 + 2.0 * o.fit.settle_s;
+    if (static_cast<double>(r.motor_position.size()) * r.period_s < need_s) {
+      char buf[256];
+      std::snprintf(buf, sizeof buf,
+                    "the recording has no %.1f s without a missed tick (longest %.2f s, %zu gaps "
+                    "in %.1f s): too few to judge; record from the reliable stream (--reliable) "
+                    "on a machine that keeps the period",
+                    need_s, static_cast<double>(best_len) * r.period_s, result.gaps, duration);
+      throw CtlError(kExitAborted, buf);
+    }
+    try {
+      result.estimate = identify::estimate_stiffness(r, o.fit);
+    } catch (const std::exception& e) {
+      throw CtlError(kExitError, e.what());
+    }
+  } catch (...) {
+    ensure_mode(c, before.mode);
+    throw;
+  }
+  ensure_mode(c, before.mode);
+  return result;
+}
+
+}  // namespace trocar::ctl
