@@ -140,6 +140,67 @@ TEST_F(ControlLoopTest, TickRecordCarriesPositionAndVelocityErrorOfEveryJoint) {
   EXPECT_GT(moving, 100) << "no velocity error while tracking a 0.8 s move";
 }
 
+// The instrument side travels with the tick: the link encoder's reading where the bus has one
+// (flagged measured), nothing (flagged none) where it has not; and the network's largest output
+// weight |ω3|, Theorem 1's premise, which grows from 0 as the adaptive law learns.
+TEST(ControlLoopLinkTest, TickRecordCarriesTheLinkEncoderReadingAndTheLargestOutputWeight) {
+  for (const double resolution : {0.0, 1e-6}) {
+    DaemonConfig config = shipped();
+    config.sim.link_encoder_resolution = resolution;
+    sim_bus::SimBus bus(config.sim);
+    ControlLoop loop(config, bus);
+    bus.configure();
+    bus.activate();
+    std::int64_t now = 1'000'000'000;
+    auto run = [&](int n) {
+      for (int i = 0; i < n; ++i) {
+        loop.tick(now, 0, false);
+        now += loop.period_ns();
+      }
+    };
+    run(5);
+    loop.send_command(safety::Command::kEnable);
+    run(20);
+    trajectory::JointTrajectory tr;
+    tr.joint_names = {"joint_10", "joint_11"};
+    tr.points.push_back({{0.4, 0.4}, {}, {}, 0.8});
+    ASSERT_TRUE(loop.submit(tr).accepted);
+    run(600);
+    TelemetryRecord rec, last;
+    int n = 0;
+    double max_deflection = 0.0;
+    while (loop.poll_telemetry(rec)) {
+      ++n;
+      last = rec;
+      for (std::uint32_t j = 0; j < rec.joint_count; ++j) {
+        const tick::JointTick& jt = rec.joints[j];
+        if (resolution == 0.0) {
+          EXPECT_EQ(jt.link_source, tick::LinkSource::kNone);
+          EXPECT_EQ(jt.link_position, 0.0);
+        } else {
+          ASSERT_EQ(jt.link_source, tick::LinkSource::kMeasured) << "tick " << rec.tick;
+          // Quantised to the link encoder's count, independent of the motor encoder.
+          EXPECT_NEAR(jt.link_position, resolution * std::round(jt.link_position / resolution),
+                      1e-12);
+          max_deflection = std::max(max_deflection, std::abs(jt.link_position - jt.position));
+        }
+        EXPECT_TRUE(std::isfinite(jt.max_abs_output_weight));
+      }
+    }
+    ASSERT_EQ(n, 625);
+    if (resolution > 0.0) {
+      // Joints 10-11 are flexible: the link lags the motor by the deflection while moving.
+      EXPECT_GT(max_deflection, 1e-4);
+      EXPECT_LT(max_deflection, 0.05);
+      // Read at the last tick; the plant has moved on by one period since (< 1 rad/s · 1 ms).
+      EXPECT_NEAR(last.joints[0].link_position, bus.plant().link_position(0), 1e-3);
+    }
+    // The shipped network starts silent (ω3 = 0) and learns while tracking.
+    EXPECT_GT(last.joints[0].max_abs_output_weight, 0.0);
+    EXPECT_LT(last.joints[0].max_abs_output_weight, 1.0);
+  }
+}
+
 TEST_F(ControlLoopTest, EstopIsQueuedAndExecutedFirstWhenTheCommandRingIsFull) {
   run_ticks(5);
   std::vector<std::uint64_t> queued;

@@ -2,6 +2,7 @@
 
 #include <time.h>
 
+#include <Eigen/Core>
 #include <cerrno>
 #include <cmath>
 #include <limits>
@@ -346,6 +347,21 @@ void ControlLoop::record_telemetry(std::int64_t now_ns, std::int64_t wake_latenc
       jt.delta3 = control_[j].rates.delta3;
       jt.flags = control_[j].flags;
       jt.drive_state = feedback_[j].state;
+      // The instrument side: a link encoder's reading, else the motor position less the
+      // deflection the shaping predicted (a stiffness is set only on the steps it shaped).
+      if (feedback_[j].has_link_position) {
+        jt.link_source = tick::LinkSource::kMeasured;
+        jt.link_position = feedback_[j].link_position;
+      } else if (control_[j].stiffness > 0.0) {
+        jt.link_source = tick::LinkSource::kEstimated;
+        jt.link_position =
+            feedback_[j].position - (control_[j].target_position - reference_[j].position);
+      } else {
+        jt.link_source = tick::LinkSource::kNone;
+        jt.link_position = 0.0;
+      }
+      const Eigen::VectorXd& w3 = controller_.network(static_cast<int>(j)).state().w3;
+      jt.max_abs_output_weight = w3.size() > 0 ? w3.cwiseAbs().maxCoeff() : 0.0;
     }
   });
 }

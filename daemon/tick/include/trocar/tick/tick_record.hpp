@@ -24,6 +24,15 @@ namespace trocar::tick {
 /// of the DDS interface is bounded by it (the Table 1 arm has 11).
 inline constexpr std::size_t kMaxJoints = 16;
 
+/// Where JointTick::link_position comes from.
+enum class LinkSource : std::uint8_t {
+  kNone = 0,      ///< no link-side position this tick: link_position is 0 and meaningless
+  kMeasured = 1,  ///< a link-side encoder (hal::JointFeedback::has_link_position)
+  /// The motor position less the deflection the controller's shaping predicted (motor sensing
+  /// only): θm − δ̂. Only as good as the predicted link torque and the configured stiffness.
+  kEstimated = 2,
+};
+
 /// One joint at one tick (plain data).
 struct JointTick {
   double desired_position = 0.0;      ///< θd [rad] (or [m])
@@ -42,6 +51,10 @@ struct JointTick {
   double delta3 = 0.0;                ///< effective δ3 (output weights)
   std::uint32_t flags = 0;            ///< control::JointFlag bits
   hal::DriveState drive_state = hal::DriveState::kUnknown;
+  LinkSource link_source = LinkSource::kNone;  ///< whether link_position is known, and how
+  double link_position = 0.0;  ///< link-side θl [rad] (the instrument), when link_source ≠ kNone
+  /// max_j |ω(3)_j| of the joint's network after this tick: Theorem 1 assumes it below 1.
+  double max_abs_output_weight = 0.0;
 };
 
 /// One tick of one arm (plain data, fixed size: RT → non-RT through a ring).
