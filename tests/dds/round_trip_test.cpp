@@ -209,20 +209,24 @@ tick::TickRecord example_record(std::uint64_t tick) {
   r.joint_count = 2;
   for (std::uint32_t j = 0; j < 2; ++j) {
     const double b = static_cast<double>(tick) + 0.1 * j;
-    r.joints[j] = tick::JointTick{.desired_position = b + 1,
-                                  .desired_velocity = b + 2,
-                                  .desired_acceleration = b + 3,
-                                  .position = b + 4,
-                                  .velocity = b + 5,
-                                  .effort = b + 6,
-                                  .error = b + 7,
-                                  .velocity_error = b + 8,
-                                  .pd_torque = b + 9,
-                                  .nn_torque = b + 10,
-                                  .delta1 = b + 11,
-                                  .delta2 = b + 12,
-                                  .delta3 = b + 13,
-                                  .drive_state = hal::DriveState::kEnabled};
+    r.joints[j] = tick::JointTick{
+        .desired_position = b + 1,
+        .desired_velocity = b + 2,
+        .desired_acceleration = b + 3,
+        .position = b + 4,
+        .velocity = b + 5,
+        .effort = b + 6,
+        .error = b + 7,
+        .velocity_error = b + 8,
+        .pd_torque = b + 9,
+        .nn_torque = b + 10,
+        .delta1 = b + 11,
+        .delta2 = b + 12,
+        .delta3 = b + 13,
+        .drive_state = hal::DriveState::kEnabled,
+        .link_source = j == 0 ? tick::LinkSource::kMeasured : tick::LinkSource::kEstimated,
+        .link_position = b + 14,
+        .max_abs_output_weight = b + 15};
   }
   return r;
 }
@@ -271,6 +275,15 @@ TEST_F(RoundTripTest, SetpointsAndTelemetryArriveFromRingRecords) {
                           EXPECT_DOUBLE_EQ(t.learning_rate_output._buffer[1], b + 13);
                           ASSERT_EQ(t.drive_state._length, 2u);
                           EXPECT_EQ(t.drive_state._buffer[1], trocar_v1_DRIVE_ENABLED);
+                          // The instrument side, per joint, with where it came from.
+                          ASSERT_EQ(t.link_position._length, 2u);
+                          ASSERT_EQ(t.link_source._length, 2u);
+                          ASSERT_EQ(t.max_abs_output_weight._length, 2u);
+                          EXPECT_DOUBLE_EQ(t.link_position._buffer[0], 41 + 14);
+                          EXPECT_DOUBLE_EQ(t.link_position._buffer[1], b + 14);
+                          EXPECT_EQ(t.link_source._buffer[0], 1);  // measured
+                          EXPECT_EQ(t.link_source._buffer[1], 2);  // estimated
+                          EXPECT_DOUBLE_EQ(t.max_abs_output_weight._buffer[1], b + 15);
                         }),
             1);
 }

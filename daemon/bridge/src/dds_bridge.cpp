@@ -229,7 +229,8 @@ DdsBridge::DdsBridge(const BridgeConfig& config, const BridgeOptions& options)
     for (std::uint32_t j = 0; j < n; ++j) (void)dds::set_string(t.name._buffer[j], names[j]);
     preallocate(n, t.position, t.velocity, t.effort, t.position_error, t.velocity_error,
                 t.pd_torque, t.nn_torque, t.learning_rate_input, t.learning_rate_feedback,
-                t.learning_rate_output, t.drive_state);
+                t.learning_rate_output, t.drive_state, t.link_position, t.link_source,
+                t.max_abs_output_weight);
   }
   trajectory_reader_.set_status_mask(DDS_LIVELINESS_CHANGED_STATUS | DDS_DATA_AVAILABLE_STATUS);
   liveliness_scratch_.reserve(dds::LivelinessEvents::kMaxPending);

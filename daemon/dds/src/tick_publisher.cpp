@@ -5,6 +5,11 @@
 
 namespace trocar::dds {
 
+// JointTelemetry.link_source carries tick::LinkSource's values as octets.
+static_assert(static_cast<int>(tick::LinkSource::kNone) == 0 &&
+              static_cast<int>(tick::LinkSource::kMeasured) == 1 &&
+              static_cast<int>(tick::LinkSource::kEstimated) == 2);
+
 // The streams carry a drive state as the IDL's enum, cast from the HAL's: the values must agree.
 static_assert(static_cast<int>(hal::DriveState::kUnknown) == trocar_v1_DRIVE_UNKNOWN &&
               static_cast<int>(hal::DriveState::kDisabled) == trocar_v1_DRIVE_DISABLED &&
@@ -59,7 +64,8 @@ TickPublisher::TickPublisher(const Participant& participant, std::string arm_id,
   JointTelemetrySample& t = *telemetry_;
   preallocate(joint_count_, t.position, t.velocity, t.effort, t.position_error, t.velocity_error,
               t.pd_torque, t.nn_torque, t.learning_rate_input, t.learning_rate_feedback,
-              t.learning_rate_output, t.drive_state);
+              t.learning_rate_output, t.drive_state, t.link_position, t.link_source,
+              t.max_abs_output_weight);
 }
 
 void fill_telemetry(const tick::TickRecord& record, std::int64_t realtime_minus_monotonic_ns,
@@ -81,6 +87,17 @@ void fill_telemetry(const tick::TickRecord& record, std::int64_t realtime_minus_
     t.learning_rate_feedback._buffer[j] = in.delta2;
     t.learning_rate_output._buffer[j] = in.delta3;
     t.drive_state._buffer[j] = static_cast<trocar_v1_DriveState>(in.drive_state);
+  }
+  // The instrument-side fields: a sample that was not given them (their sequences empty) goes
+  // out without them, as an older daemon's would.
+  for (std::uint32_t j = 0; j < std::min(n, t.link_position._length); ++j) {
+    t.link_position._buffer[j] = record.joints[j].link_position;
+  }
+  for (std::uint32_t j = 0; j < std::min(n, t.link_source._length); ++j) {
+    t.link_source._buffer[j] = static_cast<std::uint8_t>(record.joints[j].link_source);
+  }
+  for (std::uint32_t j = 0; j < std::min(n, t.max_abs_output_weight._length); ++j) {
+    t.max_abs_output_weight._buffer[j] = record.joints[j].max_abs_output_weight;
   }
 }
 
