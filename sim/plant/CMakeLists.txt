@@ -4,6 +4,7 @@
 find_package(yaml-cpp REQUIRED)
 trocar_add_library(plant
   SOURCES src/rigid_body_model.cpp src/config.cpp src/plant.cpp src/model_adapter.cpp
+          src/tool_tip.cpp
   PUBLIC_DEPS Eigen3::Eigen trocar::control
   PRIVATE_DEPS yaml-cpp)
 trocar_add_subdirectories()

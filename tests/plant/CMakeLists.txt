@@ -3,6 +3,7 @@
 find_package(orocos_kdl REQUIRED)
 trocar_add_gtest(plant_tests
   SOURCES rigid_body_model_test.cpp plant_test.cpp config_test.cpp model_adapter_test.cpp
+          tool_tip_test.cpp
   DEPS trocar::plant trocar::test_alloc ${orocos_kdl_LIBRARIES}
   TIMEOUT 120)
 target_include_directories(plant_tests SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})

@@ -6,6 +6,7 @@
 #include "trocar/control/controller.hpp"
 #include "trocar/plant/model_adapter.hpp"
 #include "trocar/plant/plant.hpp"
+#include "trocar/plant/tool_tip.hpp"
 
 namespace trocar::bench {
 
@@ -158,13 +159,9 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
     gearbox[i] = jc.motor.friction;
   }
 
-  // Tool tip: the same chain as the plant's, evaluated at the desired angles.
-  const plant::RigidBodyModel& chain = plant.model();
-  plant::RigidBodyData chain_data = chain.make_data();
-  Eigen::VectorXd q_desired = Eigen::VectorXd::Zero(chain.dof());
-  for (int f = 0; f < chain.dof(); ++f) {
-    q_desired[f] = plant.free_joints()[static_cast<std::size_t>(f)].hold.position;
-  }
+  // Tool tip: the Table 1 chain at the desired angles, the other joints at their hold pose.
+  plant::ToolTip desired_tip(pc);
+  std::vector<double> q_desired(n);
 
   std::vector<double> start(n);
   for (std::size_t i = 0; i < n; ++i) start[i] = refs[i].raw(0.0).position;
@@ -215,13 +212,9 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
       maxe[i] = std::max(maxe[i], std::abs(em));
       lmaxe[i] = std::max(lmaxe[i], std::abs(el));
     }
-    for (int f = 0; f < chain.dof(); ++f) {  // the plant's q is in free-joint order
-      const int t = plant.free_joints()[static_cast<std::size_t>(f)].tracked;
-      if (t >= 0) q_desired[f] = r[static_cast<std::size_t>(t)].position;
-    }
-    chain.forward_kinematics(chain_data, q_desired);
+    for (std::size_t i = 0; i < n; ++i) q_desired[i] = r[i].position;
     const double tip_mm =
-        1e3 * (plant.end_effector_pose().translation() - chain_data.end_world.translation()).norm();
+        1e3 * (plant.end_effector_pose().translation() - desired_tip.position(q_desired)).norm();
     tip_se += tip_mm * tip_mm;
     if (steady) tip_se_s += tip_mm * tip_mm;
     tip_max = std::max(tip_max, tip_mm);

@@ -1,0 +1,49 @@
+#include "trocar/plant/tool_tip.hpp"
+
+#include <algorithm>
+#include <array>
+#include <limits>
+
+namespace trocar::plant {
+namespace {
+
+const PlantConfig& checked(const PlantConfig& c) {
+  validate(c);
+  return c;
+}
+
+// Only the tracked joints move; the chain fixes every other one at its hold position.
+std::array<bool, kTable1Joints> tracked_mask(const PlantConfig& c) {
+  std::array<bool, kTable1Joints> free{};
+  for (const int jn : c.scenario.tracked) {
+    if (jn >= 1 && jn <= kTable1Joints) free[static_cast<std::size_t>(jn - 1)] = true;
+  }
+  return free;
+}
+
+}  // namespace
+
+ToolTip::ToolTip(const PlantConfig& config)
+    : model_(table1_chain(checked(config), tracked_mask(config))),
+      data_(model_.make_data()),
+      q_(Eigen::VectorXd::Zero(model_.dof())),
+      tracked_(config.scenario.tracked),
+      instrument_length_(config.lengths.b3) {
+  for (const int jn : tracked_) index_.push_back(model_.joint_index_of_link(jn - 1));
+}
+
+Eigen::Vector3d ToolTip::position(std::span<const double> q) noexcept {
+  if (q.size() != tracked_.size()) {
+    return Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  }
+  for (std::size_t i = 0; i < q.size(); ++i) q_[index_[i]] = q[i];
+  model_.forward_kinematics(data_, q_);
+  return data_.end_world.translation();
+}
+
+double ToolTip::distance_mm(std::span<const double> a, std::span<const double> b) noexcept {
+  const Eigen::Vector3d pa = position(a);
+  return 1e3 * (pa - position(b)).norm();
+}
+
+}  // namespace trocar::plant
