@@ -48,7 +48,8 @@ trocar_add_integration_test(integration_test
     DaemonKilledTest.StatusExitsThreeWithinItsTimeoutAndWatcherReportsDeadlineMissed
     ShutdownTest.SigtermMidTrajectoryHoldsDisablesAndExitsZero
     RestartTest.KilledDaemonRestartsDisabledWithTheWeightsOfItsLastCleanStop
-    UsageTest.BadOptionsAndFilesExitTwoNamingWhatAndWhy)
+    UsageTest.BadOptionsAndFilesExitTwoNamingWhatAndWhy
+    InstrumentTest.RunPaperAndRecordReportMotorLinkAndToolTipSideBySide)
 
 # Nothing silently lost: bursts, discovery, liveliness (raw DDS clients on the QoS table).
 trocar_add_executable(reply_reader_client SOURCES reply_reader_client.cpp DEPS trocar::dds)

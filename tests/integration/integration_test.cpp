@@ -217,6 +217,150 @@ TEST(EndToEndTest,
   stop_daemon(*d);
 }
 
+// Cells of one Markdown table row ("| a | b |" -> {"a", "b"}).
+std::vector<std::string> table_cells(const std::string& line) {
+  std::vector<std::string> cells;
+  std::istringstream in(line);
+  std::string cell;
+  std::getline(in, cell, '|');  // before the first bar
+  while (std::getline(in, cell, '|')) {
+    const auto b = cell.find_first_not_of(' ');
+    const auto e = cell.find_last_not_of(' ');
+    cells.push_back(b == std::string::npos ? "" : cell.substr(b, e - b + 1));
+  }
+  if (!cells.empty() && cells.back().empty()) cells.pop_back();
+  return cells;
+}
+
+// Column index of `name` in a CSV header, or -1.
+int csv_column(const std::string& header, const std::string& name) {
+  std::istringstream in(header);
+  std::string c;
+  for (int k = 0; std::getline(in, c, ','); ++k) {
+    if (c == name) return k;
+  }
+  return -1;
+}
+
+// The instrument side end to end: trocard on the sim arm with a link encoder, run-paper's table
+// gives motor-side, link-side and tool-tip figures side by side, and its CSV and `record`'s carry
+// the link position, its source and max |w3| per joint. Bounds are loose on purpose (tracking
+// the motor side or, with deflection shaping, the link side both fit): a link error below 1e-2 rad
+// and a tip within 20 mm, all finite.
+TEST(InstrumentTest, RunPaperAndRecordReportMotorLinkAndToolTipSideBySide) {
+  assert_loopback_only();
+  Harness h(10);
+  const std::string arm = arm_for();
+  std::string yaml;
+  {
+    Process p({kTrocard, "--print-default-config"}, h.dir() + "/default.yaml");
+    ASSERT_EQ(p.wait_exit(10000).value_or(-1), 0);
+    yaml = p.output();
+  }
+  const std::string sim = "  sim:\n";
+  ASSERT_NE(yaml.find(sim), std::string::npos) << yaml;
+  yaml.replace(yaml.find(sim), sim.size(), sim + "    link_encoder_resolution: 1.5e-5\n");
+  const std::string config = h.write("link-encoder.yaml", yaml);
+  auto d = h.start_daemon(arm, {"--config", config, "--dds-reliable-telemetry"});
+
+  const std::string out = h.dir() + "/paper";
+  const CtlRun r = h.ctl(arm,
+                         {"run-paper", "--out-dir", out, "--periods", "3", "--modes", "adaptive",
+                          "--references", "square", "--no-plots", "--reliable"},
+                         10.0, 90000);
+  ASSERT_EQ(r.code, 0) << r.output << "\n--- trocard:\n" << d->output();
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream lines(r.output);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("| reference |", 0) == 0) header = table_cells(line);
+    if (line.rfind("| square | smoothed | adaptive |", 0) == 0) rows.push_back(table_cells(line));
+  }
+  ASSERT_EQ(rows.size(), 2u) << r.output;
+  const std::vector<std::string> want{"joint",
+                                      "motor RMSE [rad]",
+                                      "motor RMSE last 2 periods [rad]",
+                                      "link RMSE [rad]",
+                                      "link RMSE last 2 periods [rad]",
+                                      "tip RMS [mm]",
+                                      "tip RMS last 2 periods [mm]",
+                                      "tip max [mm]"};
+  std::vector<std::size_t> at;
+  for (const auto& w : want) {
+    const auto it = std::find(header.begin(), header.end(), w);
+    ASSERT_NE(it, header.end()) << "no column '" << w << "' in\n" << r.output;
+    at.push_back(static_cast<std::size_t>(it - header.begin()));
+  }
+  for (const auto& row : rows) {
+    ASSERT_EQ(row.size(), header.size()) << r.output;
+    std::vector<double> v;
+    for (std::size_t k = 1; k < at.size(); ++k) {
+      double x = std::nan("");
+      try {
+        x = std::stod(row[at[k]]);
+      } catch (const std::exception&) {
+      }
+      EXPECT_TRUE(std::isfinite(x))
+          << want[k] << " of " << row[at[0]] << ": '" << row[at[k]] << "'\n"
+          << r.output;
+      v.push_back(x);
+    }
+    const double motor_steady = v[1], link = v[2], link_steady = v[3];
+    const double tip = v[4], tip_steady = v[5], tip_max = v[6];
+    EXPECT_LT(motor_steady, 1e-2) << row[at[0]];
+    EXPECT_GT(link, 0.0) << row[at[0]];
+    EXPECT_LT(link, 5e-2) << row[at[0]];
+    EXPECT_LT(link_steady, 1e-2) << row[at[0]];
+    EXPECT_GT(tip, 0.0);
+    EXPECT_LE(tip_steady, tip_max);
+    EXPECT_LT(tip_max, 20.0);
+  }
+
+  // The run's CSV and a `record` of the idle arm: per joint the link position (from the link
+  // encoder: source 1, finite) and max |w3| (finite, the network learned: > 0).
+  const std::string recorded = h.dir() + "/idle.csv";
+  const CtlRun rec = h.ctl(arm, {"record", "--duration", "0.5", "--out", recorded}, 10.0, 30000);
+  ASSERT_EQ(rec.code, 0) << rec.output;
+  for (const std::string& csv : {out + "/adaptive-square.csv", recorded}) {
+    const std::string text = read_file(csv);
+    std::istringstream in(text);
+    std::string head;
+    std::getline(in, head);
+    for (const std::string j : {"joint_10", "joint_11"}) {
+      const int lp = csv_column(head, j + ".link_position");
+      const int ls = csv_column(head, j + ".link_source");
+      const int w3 = csv_column(head, j + ".w3_max");
+      const int pos = csv_column(head, j + ".position");
+      ASSERT_GE(lp, 0) << csv << ": " << head;
+      ASSERT_GE(ls, 0) << csv << ": " << head;
+      ASSERT_GE(w3, 0) << csv << ": " << head;
+      std::istringstream body(text);
+      std::string line;
+      std::getline(body, line);
+      int n = 0;
+      double w3_max = 0.0;
+      while (std::getline(body, line)) {
+        std::vector<std::string> cols;
+        std::istringstream c(line);
+        for (std::string x; std::getline(c, x, ',');) cols.push_back(x);
+        ASSERT_GT(cols.size(), static_cast<std::size_t>(std::max({lp, ls, w3})));
+        const double link = std::stod(cols[static_cast<std::size_t>(lp)]);
+        EXPECT_EQ(cols[static_cast<std::size_t>(ls)], "1") << csv << " line " << n;
+        EXPECT_TRUE(std::isfinite(link)) << csv << " line " << n;
+        // Link and motor side differ by the transmission's deflection: far below 0.05 rad.
+        EXPECT_LT(std::abs(link - std::stod(cols[static_cast<std::size_t>(pos)])), 0.05);
+        const double w = std::stod(cols[static_cast<std::size_t>(w3)]);
+        EXPECT_TRUE(std::isfinite(w) && w >= 0.0) << csv << " line " << n << ": " << w;
+        w3_max = std::max(w3_max, w);
+        ++n;
+      }
+      EXPECT_GT(n, 100) << csv;
+      EXPECT_GT(w3_max, 0.0) << csv << ": the network learned nothing";
+    }
+  }
+  stop_daemon(*d);
+}
+
 TEST(RejectionTest, EveryBadTrajectoryAndCommandIsRejectedWithItsReasonAndTheRunningOneGoesOn) {
   assert_loopback_only();
   Harness h(1);

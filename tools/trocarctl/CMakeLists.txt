@@ -4,6 +4,6 @@ find_package(CLI11 REQUIRED)
 trocar_add_library(ctl
   SOURCES src/client.cpp src/trajectory_file.cpp src/recorder.cpp src/paper.cpp
   PUBLIC_DEPS trocar::dds trocar::trajectory trocar::scenario
-  PRIVATE_DEPS trocar::config)
+  PRIVATE_DEPS trocar::config trocar::plant)
 trocar_add_executable(trocarctl SOURCES src/main.cpp DEPS trocar::ctl trocar::reference CLI11::CLI11)
 trocar_add_executable(trocar-dds-bench SOURCES src/bench_main.cpp DEPS trocar::ctl CLI11::CLI11)

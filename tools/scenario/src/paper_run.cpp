@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <sstream>
 
 #include "trocar/rt/clock.hpp"
@@ -88,10 +89,7 @@ void PaperRunClient::start_next(runtime::ControlLoop& loop) {
   reference_end_s_ = spec.approach_s + spec.periods * spec.reference.period;
   steady_from_s_ = reference_end_s_ - 2.0 * spec.reference.period;
   const std::size_t n = spec.joints.size();
-  sum_sq_.assign(n, 0.0);
-  sum_sq_steady_.assign(n, 0.0);
-  n_all_.assign(n, 0);
-  n_steady_.assign(n, 0);
+  errors_.assign(n, JointErrorAccumulator{});
   acc_.assign(n, JointResult{});
   for (std::size_t i = 0; i < n; ++i) acc_[i].joint = spec.joints[i];
   mode_ = safety::to_string(loop.status().mode);
@@ -141,15 +139,11 @@ void PaperRunClient::on_telemetry(const runtime::TelemetryRecord& rec) {
     if (columns_[i] < 0) continue;
     const tick::JointTick& j = rec.joints[static_cast<std::size_t>(columns_[i])];
     const double e = j.error;
-    sum_sq_[i] += e * e;
-    ++n_all_[i];
-    if (t >= steady_from_s_) {
-      sum_sq_steady_[i] += e * e;
-      ++n_steady_[i];
-    }
+    errors_[i].add(e, j.link_source, j.desired_position - j.link_position, t >= steady_from_s_);
     acc_[i].max_abs_error = std::max(acc_[i].max_abs_error, std::abs(e));
     acc_[i].peak_torque = std::max(acc_[i].peak_torque, std::abs(j.torque));
     acc_[i].peak_nn_torque = std::max(acc_[i].peak_nn_torque, std::abs(j.nn_torque));
+    acc_[i].max_abs_w3 = std::max(acc_[i].max_abs_w3, j.max_abs_output_weight);
   }
 }
 
@@ -162,10 +156,7 @@ void PaperRunClient::finish_run(const std::string& outcome, bool ok) {
   r.succeeded = ok;
   for (std::size_t i = 0; i < acc_.size(); ++i) {
     JointResult j = acc_[i];
-    j.samples = n_all_[i];
-    j.rmse = n_all_[i] > 0 ? std::sqrt(sum_sq_[i] / static_cast<double>(n_all_[i])) : 0.0;
-    j.rmse_steady =
-        n_steady_[i] > 0 ? std::sqrt(sum_sq_steady_[i] / static_cast<double>(n_steady_[i])) : 0.0;
+    errors_[i].finish(j);
     r.joints.push_back(j);
   }
   results_.push_back(r);
@@ -184,19 +175,72 @@ void PaperRunClient::on_outcome(runtime::ControlLoop& loop, const trajectory::Ou
   phase_ = Phase::kSending;
 }
 
+void JointErrorAccumulator::add(double error, tick::LinkSource source, double link_error,
+                                bool steady) noexcept {
+  sum_ += error * error;
+  ++n_;
+  if (steady) {
+    sum_steady_ += error * error;
+    ++n_steady_;
+  }
+  if (source == tick::LinkSource::kNone) return;
+  if (source_ != tick::LinkSource::kEstimated) source_ = source;
+  link_sum_ += link_error * link_error;
+  ++link_n_;
+  if (steady) {
+    link_sum_steady_ += link_error * link_error;
+    ++link_n_steady_;
+  }
+}
+
+void JointErrorAccumulator::finish(JointResult& r) const {
+  auto rms = [](double sum, std::uint64_t n) {
+    return n > 0 ? std::sqrt(sum / static_cast<double>(n)) : 0.0;
+  };
+  constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
+  r.samples = n_;
+  r.rmse = rms(sum_, n_);
+  r.rmse_steady = rms(sum_steady_, n_steady_);
+  r.link_samples = link_n_;
+  r.link_source = source_;
+  r.link_rmse = link_n_ > 0 ? rms(link_sum_, link_n_) : kNan;
+  r.link_rmse_steady = link_n_steady_ > 0 ? rms(link_sum_steady_, link_n_steady_) : kNan;
+}
+
+namespace {
+
+// A figure, or "—" where it was not computed (NaN).
+std::string figure(double v, const char* format) {
+  if (std::isnan(v)) return "—";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, v);
+  return buf;
+}
+
+}  // namespace
+
 std::string format_results(const std::vector<RunResult>& results) {
   std::ostringstream out;
-  out << "| reference | variant | mode | joint | RMSE [rad] | RMSE last 2 periods [rad] | "
-         "max abs e [rad] | peak abs U [N m] | paper Table 2 (PD / adaptive) [rad] | outcome |\n"
-      << "|---|---|---|---|---|---|---|---|---|---|\n";
-  char buf[512];
+  out << "| reference | variant | mode | joint | motor RMSE [rad] | motor RMSE last 2 periods "
+         "[rad] "
+         "| link RMSE [rad] | link RMSE last 2 periods [rad] | tip RMS [mm] | tip RMS last 2 "
+         "periods [mm] | tip max [mm] | motor max abs e [rad] | peak abs U [N m] | paper Table 2 "
+         "(PD / adaptive) [rad] | outcome |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  char buf[1024];
   for (const auto& r : results) {
     for (const auto& j : r.joints) {
-      std::snprintf(buf, sizeof buf,
-                    "| %s | %s | %s | %s | %.6f | %.6f | %.6f | %.3f | %.4f / %.6f | %s |\n",
-                    r.reference.c_str(), r.variant.c_str(), r.mode.c_str(), j.joint.c_str(), j.rmse,
-                    j.rmse_steady, j.max_abs_error, j.peak_torque, paper_pd(r.reference),
-                    paper_adaptive(r.reference), r.outcome.c_str());
+      const char* est = j.link_source == tick::LinkSource::kEstimated ? " (est.)" : "";
+      std::snprintf(
+          buf, sizeof buf,
+          "| %s | %s | %s | %s | %.6f | %.6f | %s%s | %s%s | %s | %s | %s | %.6f | %.3f | "
+          "%.4f / %.6f | %s |\n",
+          r.reference.c_str(), r.variant.c_str(), r.mode.c_str(), j.joint.c_str(), j.rmse,
+          j.rmse_steady, figure(j.link_rmse, "%.6f").c_str(), est,
+          figure(j.link_rmse_steady, "%.6f").c_str(), est, figure(r.tip_rmse_mm, "%.4f").c_str(),
+          figure(r.tip_rmse_steady_mm, "%.4f").c_str(), figure(r.tip_max_mm, "%.4f").c_str(),
+          j.max_abs_error, j.peak_torque, paper_pd(r.reference), paper_adaptive(r.reference),
+          r.outcome.c_str());
       out << buf;
     }
   }

@@ -515,6 +515,9 @@ int main(int argc, char** argv) {
   bool no_plots = false;
   run_paper_cmd->add_flag("--no-plots", no_plots, "write CSVs only");
   run_paper_cmd->add_flag("--reliable", paper.reliable, "record from the reliable stream");
+  run_paper_cmd->add_option("--plant", paper.plant_file,
+                            "plant YAML for the tool-tip kinematics (default: the built-in "
+                            "laparoscopic arm, as trocard's sim backend)");
 
   try {
     app.parse(argc, argv);
@@ -587,9 +590,12 @@ int main(int argc, char** argv) {
       paper.references = split(refs_text);
       paper.plots = !no_plots;
       const auto results = run_paper(client, paper);
-      std::cout << "\nRMSE over DDS (trocard sim, smoothed references, " << paper.periods
-                << " periods; steady = last two periods):\n\n"
-                << scenario::format_results(results);
+      std::cout
+          << "\nRMSE over DDS (trocard sim, smoothed references, " << paper.periods
+          << " periods; steady = last two periods; motor side = the motor encoder, before "
+             "the transmission; link side = the instrument where the telemetry carries it, tip = "
+             "the Table 1 chain's tool tip at the link-side angles):\n\n"
+          << scenario::format_results(results);
       if (!paper.out_dir.empty()) std::cout << "\nplots and CSVs in " << paper.out_dir << "/\n";
       for (const auto& r : results) {
         if (!r.succeeded) return kExitAborted;

@@ -4,9 +4,12 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <thread>
 
 #include "trocar/ctl/recorder.hpp"
+#include "trocar/plant/config.hpp"
+#include "trocar/plant/tool_tip.hpp"
 
 namespace trocar::ctl {
 namespace {
@@ -61,6 +64,13 @@ std::vector<scenario::RunResult> run_paper(Client& c, const PaperOptions& option
   std::vector<control::ControlMode> modes;
   for (const auto& m : options.modes) modes.push_back(parse_mode(m));
   if (!options.out_dir.empty()) std::filesystem::create_directories(options.out_dir);
+  std::optional<plant::ToolTip> tip;
+  try {
+    tip.emplace(options.plant_file.empty() ? plant::laparoscopic_arm_defaults()
+                                           : plant::load_plant_config(options.plant_file));
+  } catch (const plant::PlantConfigError& e) {
+    throw CtlError(kExitUsage, std::string("--plant: ") + e.what());
+  }
 
   ensure_enabled(c);
   Recorder rec(c, options.reliable);
@@ -127,33 +137,69 @@ std::vector<scenario::RunResult> run_paper(Client& c, const PaperOptions& option
       run.mode = mode_name(mode);
       run.succeeded = final_status.outcome == dds::Outcome::kSucceeded;
       run.outcome = run.succeeded ? "succeeded" : final_status.reason_text;
-      for (const auto& jn : spec.joints) {
+      auto column_of = [&](const std::string& jn) -> std::optional<std::size_t> {
         const auto it = std::find(rec.joints().begin(), rec.joints().end(), jn);
-        if (it == rec.joints().end()) {
-          throw CtlError(kExitAborted, "no telemetry for joint " + jn);
-        }
-        const auto col = static_cast<std::size_t>(it - rec.joints().begin());
+        if (it == rec.joints().end()) return std::nullopt;
+        return static_cast<std::size_t>(it - rec.joints().begin());
+      };
+      for (const auto& jn : spec.joints) {
+        const std::optional<std::size_t> col_of = column_of(jn);
+        if (!col_of) throw CtlError(kExitAborted, "no telemetry for joint " + jn);
+        const std::size_t col = *col_of;
         scenario::JointResult jr;
         jr.joint = jn;
-        double sum = 0, sum_steady = 0;
-        std::uint64_t n_steady = 0;
+        scenario::JointErrorAccumulator acc;
         for (const auto& row : rec.rows()) {
           const double tt = static_cast<double>(row.monotonic_ns - start_mono) * 1e-9;
           if (tt < ref_start || tt > ref_end) continue;
           const double e = row.error[col];
-          sum += e * e;
-          ++jr.samples;
-          if (tt >= steady_from) {
-            sum_steady += e * e;
-            ++n_steady;
-          }
+          const auto source = static_cast<tick::LinkSource>(row.link_source[col]);
+          acc.add(e, source, row.desired[col] - row.link_position[col], tt >= steady_from);
           jr.max_abs_error = std::max(jr.max_abs_error, std::abs(e));
           jr.peak_torque = std::max(jr.peak_torque, std::abs(row.effort[col]));
           jr.peak_nn_torque = std::max(jr.peak_nn_torque, std::abs(row.nn_torque[col]));
+          if (std::isfinite(row.w3_max[col]))
+            jr.max_abs_w3 = std::max(jr.max_abs_w3, row.w3_max[col]);
         }
-        jr.rmse = jr.samples ? std::sqrt(sum / static_cast<double>(jr.samples)) : 0.0;
-        jr.rmse_steady = n_steady ? std::sqrt(sum_steady / static_cast<double>(n_steady)) : 0.0;
+        acc.finish(jr);
         run.joints.push_back(jr);
+      }
+      // The tool tip: every joint of the chain the daemon runs (telemetry "joint_<n>" for Table 1
+      // joint n) at its link-side angle against its desired one, over the ticks where all of them
+      // were known.
+      std::vector<std::size_t> tip_cols;
+      for (const int n : tip->tracked_joints()) {
+        if (const auto col = column_of("joint_" + std::to_string(n))) tip_cols.push_back(*col);
+      }
+      if (tip_cols.size() == tip->tracked_joints().size()) {
+        std::vector<double> q_link(tip_cols.size()), q_desired(tip_cols.size());
+        double sum = 0, sum_steady = 0, max_mm = 0;
+        std::uint64_t n_all = 0, n_steady = 0;
+        for (const auto& row : rec.rows()) {
+          const double tt = static_cast<double>(row.monotonic_ns - start_mono) * 1e-9;
+          if (tt < ref_start || tt > ref_end) continue;
+          bool known = true;
+          for (std::size_t i = 0; i < tip_cols.size(); ++i) {
+            known = known && row.link_source[tip_cols[i]] != 0;
+            q_link[i] = row.link_position[tip_cols[i]];
+            q_desired[i] = row.desired[tip_cols[i]];
+          }
+          if (!known) continue;
+          const double mm = tip->distance_mm(q_link, q_desired);
+          sum += mm * mm;
+          ++n_all;
+          if (tt >= steady_from) {
+            sum_steady += mm * mm;
+            ++n_steady;
+          }
+          max_mm = std::max(max_mm, mm);
+        }
+        if (n_all > 0) {
+          run.tip_rmse_mm = std::sqrt(sum / static_cast<double>(n_all));
+          run.tip_max_mm = max_mm;
+        }
+        if (n_steady > 0)
+          run.tip_rmse_steady_mm = std::sqrt(sum_steady / static_cast<double>(n_steady));
       }
       const LossReport loss = rec.loss();
       std::fprintf(stderr, "trocarctl:   %s; %llu telemetry samples, %llu lost on the way\n",

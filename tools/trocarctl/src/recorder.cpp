@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <thread>
 
@@ -78,6 +79,21 @@ std::size_t Recorder::poll() {
           copy(s.nn_torque, r.nn_torque);
           r.desired.resize(nj);
           for (std::uint32_t j = 0; j < nj; ++j) r.desired[j] = r.position[j] + r.error[j];
+          // Appended within v1: empty from an older daemon (then unknown for every joint).
+          const bool has_link = s.link_position._length == nj && s.link_source._length == nj;
+          r.link_position.assign(nj, std::numeric_limits<double>::quiet_NaN());
+          r.link_source.assign(nj, 0);
+          for (std::uint32_t j = 0; has_link && j < nj; ++j) {
+            const std::uint8_t src = s.link_source._buffer[j];
+            if (src == 0) continue;
+            r.link_source[j] = src;
+            r.link_position[j] = s.link_position._buffer[j];
+          }
+          if (s.max_abs_output_weight._length == nj) {
+            copy(s.max_abs_output_weight, r.w3_max);
+          } else {
+            r.w3_max.assign(nj, std::numeric_limits<double>::quiet_NaN());
+          }
           rows_.push_back(std::move(r));
           ++added;
         },
@@ -106,8 +122,8 @@ void Recorder::write_csv(const std::string& path) const {
   if (!out) throw CtlError(kExitUsage, printable(path) + ": cannot be written");
   out << "tick,time_s,stamp_ns,monotonic_ns";
   for (const auto& j : joints_) {
-    for (const char* f :
-         {"desired", "position", "error", "velocity", "effort", "pd_torque", "nn_torque"}) {
+    for (const char* f : {"desired", "position", "error", "velocity", "effort", "pd_torque",
+                          "nn_torque", "link_position", "link_source", "w3_max"}) {
       out << ',' << printable(j) << '.' << f;
     }
   }
@@ -119,10 +135,13 @@ void Recorder::write_csv(const std::string& path) const {
     out << r.tick << ',' << buf << ',' << r.stamp_ns << ',' << r.monotonic_ns;
     for (std::size_t j = 0; j < joints_.size(); ++j) {
       for (double v : {r.desired[j], r.position[j], r.error[j], r.velocity[j], r.effort[j],
-                       r.pd_torque[j], r.nn_torque[j]}) {
+                       r.pd_torque[j], r.nn_torque[j], r.link_position[j]}) {
         std::snprintf(buf, sizeof buf, "%.9g", v);
         out << ',' << buf;
       }
+      std::snprintf(buf, sizeof buf, ",%u,%.9g", static_cast<unsigned>(r.link_source[j]),
+                    r.w3_max[j]);
+      out << buf;
     }
     out << '\n';
   }
@@ -192,7 +211,7 @@ void plot_csv(const std::string& csv_path, const std::string& png_path, const st
   }
   struct Joint {
     std::string name;
-    std::size_t desired = 0, position = 0, error = 0;
+    std::size_t desired = 0, position = 0, error = 0, link_position = 0, link_source = 0;
   };
   std::vector<Joint> joints;
   for (std::size_t c = 0; c < cols.size(); ++c) {
@@ -208,6 +227,8 @@ void plot_csv(const std::string& csv_path, const std::string& png_path, const st
     if (field == "desired") it->desired = c + 1;
     if (field == "position") it->position = c + 1;
     if (field == "error") it->error = c + 1;
+    if (field == "link_position") it->link_position = c + 1;
+    if (field == "link_source") it->link_source = c + 1;
   }
   joints.erase(std::remove_if(joints.begin(), joints.end(),
                               [](const Joint& j) { return !j.desired || !j.position || !j.error; }),
@@ -224,13 +245,29 @@ void plot_csv(const std::string& csv_path, const std::string& png_path, const st
     << "set multiplot layout " << joints.size() << ",2 title "
     << gnuplot_string(title.empty() ? csv_path : title) << "\n";
   for (const auto& j : joints) {
+    // The link side where the CSV has it: rows whose link_source is 0 are left out (1/0 is
+    // gnuplot's undefined value), so a run without a link position draws the motor side only.
+    const bool link = j.link_position != 0 && j.link_source != 0;
+    const std::string known = "(column(" + std::to_string(j.link_source) + ") > 0 ? ";
     g << "set title " << gnuplot_string(j.name + ": tracking")
       << "\nset xlabel 't [s]'\nset ylabel 'rad'\n"
       << "plot " << data << " every ::1 using 2:" << j.desired
       << " with lines lw 1.5 title 'desired', '' every ::1 using 2:" << j.position
-      << " with lines lw 1 title 'measured'\n"
-      << "set title " << gnuplot_string(j.name + ": error e = θd − θ") << "\nset ylabel 'rad'\n"
-      << "plot " << data << " every ::1 using 2:" << j.error << " with lines lw 1 title 'e'\n";
+      << " with lines lw 1 title 'motor side'";
+    if (link) {
+      g << ", '' every ::1 using 2:" << known << "column(" << j.link_position
+        << ") : 1/0) with lines lw 1 title 'link side'";
+    }
+    g << "\nset title "
+      << gnuplot_string(j.name + (link ? ": error, motor side θd − θm and link side θd − θl"
+                                       : ": error e = θd − θ (motor side)"))
+      << "\nset ylabel 'rad'\n"
+      << "plot " << data << " every ::1 using 2:" << j.error << " with lines lw 1 title 'motor'";
+    if (link) {
+      g << ", '' every ::1 using 2:" << known << "column(" << j.desired << ") - column("
+        << j.link_position << ") : 1/0) with lines lw 1 title 'link'";
+    }
+    g << "\n";
   }
   g << "unset multiplot\n";
   const std::string script = g.str();

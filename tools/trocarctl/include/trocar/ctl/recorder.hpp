@@ -20,6 +20,11 @@ struct TelemetryRow {
   std::int64_t monotonic_ns = 0;  ///< the daemon's CLOCK_MONOTONIC of the tick
   std::int64_t received_ns = 0;   ///< CLOCK_REALTIME when taken here
   std::vector<double> desired, position, error, velocity, effort, pd_torque, nn_torque;
+  /// Link side (the instrument) where link_source[j] ≠ 0 (1 measured, 2 estimated: the IDL's
+  /// JointTelemetry.link_source); NaN where unknown, and for a daemon that does not send it.
+  std::vector<double> link_position;
+  std::vector<std::uint8_t> link_source;
+  std::vector<double> w3_max;  ///< max |ω(3)| of the joint's network (NaN if not sent)
 };
 
 /// Ticks expected, received and missing between the first and last received tick.
@@ -51,6 +56,9 @@ class Recorder {
   /// Requested deadline misses (the daemon went silent) since construction.
   [[nodiscard]] std::uint64_t deadline_missed();
 
+  /// Columns: tick,time_s,stamp_ns,monotonic_ns, then per joint <joint>.desired, .position,
+  /// .error, .velocity, .effort, .pd_torque, .nn_torque, .link_position (nan where unknown),
+  /// .link_source (0 none, 1 measured, 2 estimated), .w3_max.
   /// @throws CtlError(kExitUsage) if the file cannot be written.
   void write_csv(const std::string& path) const;
   [[nodiscard]] LossReport loss() const;
@@ -63,7 +71,9 @@ class Recorder {
   std::uint64_t deadline_missed_ = 0;
 };
 
-/// Plots a recorded CSV (tracking and error per joint) to a PNG with gnuplot.
+/// Plots a recorded CSV to a PNG with gnuplot: per joint the tracking (desired, motor side, and
+/// the link side where the CSV has it) and the errors, motor side θd − θm beside link side
+/// θd − θl.
 /// @throws CtlError(kExitUsage) on a malformed CSV, CtlError(kExitError) if gnuplot fails.
 void plot_csv(const std::string& csv_path, const std::string& png_path,
               const std::string& title = {});
