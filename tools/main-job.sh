@@ -2,8 +2,8 @@
 # The main job over real DDS on loopback (issue 5): starts trocard on the simulated plant (the
 # shipped sim config) in the background, waits until it answers, runs the paper's comparison with
 # trocarctl (enable; PD and adaptive; smoothed sawtooth and square on joints 10-11; telemetry
-# recorded; RMSE table beside the paper's Table 2; plots), stops trocard with SIGTERM and checks
-# its controlled stop (exit 0).
+# recorded; motor-side, link-side and tool-tip figures side by side, beside the paper's Table 2;
+# plots), stops trocard with SIGTERM and checks its controlled stop (exit 0).
 #
 # Usage: tools/main-job.sh [OUT_DIR]          (default: paper-run-dds)
 # Environment: TROCAR_BUILD (default: build), TROCAR_DOMAIN (default: 0), TROCAR_ARM (arm0).
