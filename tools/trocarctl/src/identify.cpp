@@ -8,6 +8,7 @@
 
 #include "trocar/ctl/arm_session.hpp"
 #include "trocar/ctl/recorder.hpp"
+#include "trocar/tick/tick_record.hpp"
 
 namespace trocar::ctl {
 namespace {
@@ -90,9 +91,17 @@ IdentifyResult run_identify(Client& c, const IdentifyOptions& o) {
     identify::JointRecording r;
     r.period_s = static_cast<double>(period_ns) * 1e-9;
     // The drive reports at k+1 the torque it applied over [k, k+1).
+    // A link encoder's reading is used where the whole stretch has one (an estimate, made from
+    // the stiffness being identified, is not data).
+    bool measured = true;
+    for (std::size_t k = best_from; k < best_from + best_len; ++k) {
+      measured = measured && rows[k].link_source.size() > col &&
+                 rows[k].link_source[col] == static_cast<std::uint8_t>(tick::LinkSource::kMeasured);
+    }
     for (std::size_t k = best_from; k + 1 < best_from + best_len; ++k) {
       r.motor_position.push_back(rows[k].position[col]);
       r.torque.push_back(rows[k + 1].effort[col]);
+      if (measured) r.link_position.push_back(rows[k].link_position[col]);
     }
     const double need_s = 2.0 + 2.0 * o.fit.settle_s;
     if (static_cast<double>(r.motor_position.size()) * r.period_s < need_s) {
