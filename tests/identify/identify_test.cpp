@@ -93,6 +93,28 @@ TEST_F(StiffnessTest, FindsJoint10StiffnessFromMotorSideDataAlone) {
   EXPECT_LT(e.residual_rms, 0.5 * e.rigid_residual_rms);
 }
 
+// A recording with missed ticks: 3 samples cut out every 0.9 s, as an overrun leaves it. Each
+// stretch is fitted on its own (the link simulated anew), and K is found as from the whole.
+TEST_F(StiffnessTest, FindsJoint10StiffnessAcrossMissedTicks) {
+  const JointRecording whole = record(0, 0.0);
+  JointRecording r;
+  r.period_s = whole.period_s;
+  for (std::size_t k = 0; k < whole.motor_position.size(); ++k) {
+    if (k % 900 < 3 && k > 3) {
+      if (k % 900 == 0) r.breaks.push_back(r.motor_position.size());
+      continue;
+    }
+    r.motor_position.push_back(whole.motor_position[k]);
+    r.torque.push_back(whole.torque[k]);
+  }
+  ASSERT_EQ(r.breaks.size(), 9u);
+  const StiffnessEstimate e = estimate_stiffness(r, opts());
+  print("joint 10, motor encoder, 10 stretches", e);
+  EXPECT_NEAR(e.stiffness, kTrueStiffness[0], 0.05 * kTrueStiffness[0]);
+  // 10 stretches of 0.9 s less 0.55 s each.
+  EXPECT_LT(e.samples, 3600u);
+}
+
 // Joint 11's link (2e-5 kg·m²) is 1/1500 of its rotor and its torque (~2e-3 N·m) is below the
 // drive's own friction (0.05 N·m): the motor cannot weigh it. The estimator says so instead of
 // returning a number.
@@ -154,12 +176,22 @@ TEST(StiffnessInputTest, RefusesRecordingsItCannotJudgeNamingWhat) {
     EXPECT_THAT(e.what(), ::testing::HasSubstr("sample 7 is not finite"));
   }
   r.torque[7] = 0.0;
+  r.motor_position.resize(2400);
+  r.torque.resize(2400);
   try {
-    (void)estimate_stiffness(r);  // 3 s: 1 s left out, less than 2 s remain
-    ADD_FAILURE() << "3 s were judged";
+    (void)estimate_stiffness(r);  // 2.4 s: 0.55 s left out, less than 2 s remain
+    ADD_FAILURE() << "2.4 s were judged";
   } catch (const std::invalid_argument& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("too few"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("leave 1.85 s to fit: too few"));
   }
+  r.breaks = {1200, 1100};
+  try {
+    (void)estimate_stiffness(r);
+    ADD_FAILURE() << "breaks out of order were taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("break 1 at sample 1100"));
+  }
+  r.breaks.clear();
   r.motor_position.assign(5000, 0.0);
   r.torque.assign(5000, 0.0);
   try {

@@ -44,37 +44,49 @@ std::vector<double> filtfilt(const std::vector<double>& x, double cutoff_hz, dou
   return y;
 }
 
-// The filtered signals the fit works on, at samples 1 … n−2 (central differences).
+// The filtered signals the fit works on: each stretch of the recording filtered and
+// differentiated on its own (central differences: its first and last sample are dropped), the
+// stretches one after the other. `use` marks the rows the fit takes: not within the edges of a
+// stretch (filter transients; with motor sensing only, the simulated link's start too).
 struct Signals {
   double period = 0.0;
   std::vector<double> qm, vm, am;  // motor position, velocity, acceleration
   std::vector<double> tau;         // torque whose mean acts on the acceleration at k
-  std::vector<double> ql, vl;      // link position and velocity (link encoder only)
+  std::vector<double> ql, vl, al;  // link position, velocity, acceleration (link encoder only)
   std::vector<double> sl;          // the link friction's smooth sign, filtered like the rest
+  std::vector<char> first;         // the row starts a stretch
+  std::vector<char> use;
+  std::size_t used = 0;
 };
 
-Signals prepare(const JointRecording& r, const StiffnessOptions& o) {
-  const std::size_t n = r.motor_position.size();
+void append_stretch(Signals& s, const JointRecording& r, const StiffnessOptions& o,
+                    std::size_t begin, std::size_t end, std::size_t skip_start,
+                    std::size_t skip_end) {
+  const std::size_t n = end - begin;
+  if (n < 3) return;
   const double t = r.period_s;
-  Signals s;
-  s.period = t;
-  const std::vector<double> qm = filtfilt(r.motor_position, o.filter_hz, t);
+  auto slice = [&](const std::vector<double>& v) {
+    return std::vector<double>(v.begin() + static_cast<std::ptrdiff_t>(begin),
+                               v.begin() + static_cast<std::ptrdiff_t>(end));
+  };
+  const std::vector<double> qm = filtfilt(slice(r.motor_position), o.filter_hz, t);
   // Under a zero-order hold, θ[k+1] − 2θ[k] + θ[k−1] = T²/J · (τ[k−1] + τ[k]) / 2 exactly for an
   // inertia: the acceleration at k is that of the mean of the torques on either side.
+  const std::vector<double> raw_tau = slice(r.torque);
   std::vector<double> tau(n);
-  tau[0] = r.torque[0];
-  for (std::size_t k = 1; k < n; ++k) tau[k] = 0.5 * (r.torque[k - 1] + r.torque[k]);
+  tau[0] = raw_tau[0];
+  for (std::size_t k = 1; k < n; ++k) tau[k] = 0.5 * (raw_tau[k - 1] + raw_tau[k]);
   tau = filtfilt(tau, o.filter_hz, t);
   std::vector<double> ql, sl;
   if (!r.link_position.empty()) {
-    ql = filtfilt(r.link_position, o.filter_hz, t);
+    const std::vector<double> raw_ql = slice(r.link_position);
+    ql = filtfilt(raw_ql, o.filter_hz, t);
     // The friction's sign of the link's velocity before filtering, then filtered like every
     // other signal: the filter commutes with the linear terms only, and on a light link the
     // friction is as large as the spring's torque.
     sl.assign(n, 0.0);
     for (std::size_t k = 1; k + 1 < n; ++k) {
-      sl[k] = std::tanh((r.link_position[k + 1] - r.link_position[k - 1]) / (2.0 * t) /
-                        o.coulomb_velocity);
+      sl[k] = std::tanh((raw_ql[k + 1] - raw_ql[k - 1]) / (2.0 * t) / o.coulomb_velocity);
     }
     sl = filtfilt(sl, o.filter_hz, t);
   }
@@ -86,9 +98,31 @@ Signals prepare(const JointRecording& r, const StiffnessOptions& o) {
     if (!ql.empty()) {
       s.ql.push_back(ql[k]);
       s.vl.push_back((ql[k + 1] - ql[k - 1]) / (2.0 * t));
+      s.al.push_back((ql[k + 1] - 2.0 * ql[k] + ql[k - 1]) / (t * t));
       s.sl.push_back(sl[k]);
     }
+    s.first.push_back(k == 1 ? 1 : 0);
+    const bool inside = k >= skip_start && k + skip_end < n;
+    s.use.push_back(inside ? 1 : 0);
+    s.used += inside ? 1u : 0u;
   }
+}
+
+Signals prepare(const JointRecording& r, const StiffnessOptions& o) {
+  Signals s;
+  s.period = r.period_s;
+  const bool link = !r.link_position.empty();
+  const auto rows = [&](double seconds) {
+    return static_cast<std::size_t>(std::ceil(seconds / r.period_s));
+  };
+  const std::size_t skip_end = rows(o.edge_s);
+  const std::size_t skip_start = rows(link ? o.edge_s : std::max(o.edge_s, o.settle_s));
+  std::size_t begin = 0;
+  for (std::size_t b : r.breaks) {
+    append_stretch(s, r, o, begin, b, skip_start, skip_end);
+    begin = b;
+  }
+  append_stretch(s, r, o, begin, r.motor_position.size(), skip_start, skip_end);
   return s;
 }
 
@@ -122,24 +156,35 @@ LinearFit solve(const MatrixXd& a, const VectorXd& tau) {
   return f;
 }
 
+// The used rows in [from, to).
+std::size_t used_rows(const Signals& s, std::size_t from, std::size_t to) {
+  std::size_t m = 0;
+  for (std::size_t k = from; k < to; ++k) m += s.use[k] != 0 ? 1u : 0u;
+  return m;
+}
+
 // Motor equation rows with a known (measured or simulated) link: columns
 // [θ̈m, θ̇m, tanh(θ̇m/v0), 1, extra...].
 MatrixXd motor_columns(const Signals& s, std::size_t from, std::size_t to, double v0, int extra) {
-  const auto rows = static_cast<Eigen::Index>(to - from);
-  MatrixXd a(rows, 4 + extra);
+  MatrixXd a(static_cast<Eigen::Index>(used_rows(s, from, to)), 4 + extra);
+  Eigen::Index i = 0;
   for (std::size_t k = from; k < to; ++k) {
-    const auto i = static_cast<Eigen::Index>(k - from);
+    if (s.use[k] == 0) continue;
     a(i, 0) = s.am[k];
     a(i, 1) = s.vm[k];
     a(i, 2) = std::tanh(s.vm[k] / v0);
     a(i, 3) = 1.0;
+    ++i;
   }
   return a;
 }
 
 VectorXd torque_rows(const Signals& s, std::size_t from, std::size_t to) {
-  VectorXd t(static_cast<Eigen::Index>(to - from));
-  for (std::size_t k = from; k < to; ++k) t[static_cast<Eigen::Index>(k - from)] = s.tau[k];
+  VectorXd t(static_cast<Eigen::Index>(used_rows(s, from, to)));
+  Eigen::Index i = 0;
+  for (std::size_t k = from; k < to; ++k) {
+    if (s.use[k] != 0) t[i++] = s.tau[k];
+  }
   return t;
 }
 
@@ -153,18 +198,20 @@ LinearFit fit_rigid(const Signals& s, std::size_t from, std::size_t to, double v
 // Returns ω_l² (0 when not determined), corrected for the central difference's
 // (2 − 2·cos ωT)/T² = ω²·(1 − ω²T²/12 + …) at the mode itself.
 double link_mode_w2(const Signals& s, std::size_t from, std::size_t to) {
-  const auto rows = static_cast<Eigen::Index>(to - from);
+  const auto rows = static_cast<Eigen::Index>(used_rows(s, from, to));
   MatrixXd a(rows, 5);
   VectorXd y(rows);
   const double t = s.period;
+  Eigen::Index i = 0;
   for (std::size_t k = from; k < to; ++k) {
-    const auto i = static_cast<Eigen::Index>(k - from);
+    if (s.use[k] == 0) continue;
     a(i, 0) = s.qm[k] - s.ql[k];
     a(i, 1) = s.vm[k] - s.vl[k];
     a(i, 2) = -s.vl[k];
     a(i, 3) = -s.sl[k];
     a(i, 4) = -1.0;
-    y[i] = (s.ql[k + 1] - 2.0 * s.ql[k] + s.ql[k - 1]) / (t * t);
+    y[i] = s.al[k];
+    ++i;
   }
   const LinearFit f = solve(a, y);
   if (f.x.size() == 0 || !(f.x[0] > 0.0)) return 0.0;
@@ -182,10 +229,12 @@ struct Result {
 // With a link encoder: τ = Jm·θ̈m + Bm·θ̇m + Fm·s + b + K·δ + D·δ̇, linear.
 Result fit_with_link(const Signals& s, std::size_t from, std::size_t to, double v0) {
   MatrixXd a = motor_columns(s, from, to, v0, 2);
+  Eigen::Index i = 0;
   for (std::size_t k = from; k < to; ++k) {
-    const auto i = static_cast<Eigen::Index>(k - from);
+    if (s.use[k] == 0) continue;
     a(i, 4) = s.qm[k] - s.ql[k];
     a(i, 5) = s.vm[k] - s.vl[k];
+    ++i;
   }
   Result r;
   r.fit = solve(a, torque_rows(s, from, to));
@@ -216,13 +265,20 @@ Result fit_motor_only(const Signals& s, const std::array<double, 4>& p, std::siz
   // RK4 with the motor motion linear within each period; substeps keep ω·h ≤ 0.1.
   const int sub = std::max(1, static_cast<int>(std::ceil(t * std::sqrt(w2) / 0.1)));
   const double h = t / sub;
-  const std::size_t n = s.qm.size();
-  std::vector<double> hl(n);
-  // The link starts where the motor is, less the static deflection of Gl, at the motor's speed.
-  double ql = s.qm[0] - p[2] / w2, vl = s.vm[0];
-  for (std::size_t k = 0; k < n; ++k) {
+  std::vector<double> hl(s.qm.size(), 0.0);
+  // The link is simulated from the start of the stretch that holds `from` to `to`, anew at each
+  // stretch: it starts where the motor is, less the static deflection of Gl, at the motor's
+  // speed (that transient is what the settle time leaves out).
+  std::size_t begin = from;
+  while (begin > 0 && s.first[begin] == 0) --begin;
+  double ql = 0.0, vl = 0.0;
+  for (std::size_t k = begin; k < to; ++k) {
+    if (s.first[k] != 0) {
+      ql = s.qm[k] - p[2] / w2;
+      vl = s.vm[k];
+    }
     hl[k] = w2 * (s.qm[k] - ql) + c * (s.vm[k] - vl);
-    if (k + 1 == n) break;
+    if (k + 1 == to || s.first[k + 1] != 0) continue;
     for (int j = 0; j < sub; ++j) {
       auto motor = [&](double frac, double& q, double& v) {
         q = s.qm[k] + frac * (s.qm[k + 1] - s.qm[k]);
@@ -247,7 +303,10 @@ Result fit_motor_only(const Signals& s, const std::array<double, 4>& p, std::siz
     if (!std::isfinite(ql) || !std::isfinite(vl)) return {};
   }
   MatrixXd a = motor_columns(s, from, to, v0, 1);
-  for (std::size_t k = from; k < to; ++k) a(static_cast<Eigen::Index>(k - from), 4) = hl[k];
+  Eigen::Index i = 0;
+  for (std::size_t k = from; k < to; ++k) {
+    if (s.use[k] != 0) a(i++, 4) = hl[k];
+  }
   Result r;
   r.fit = solve(a, torque_rows(s, from, to));
   if (r.fit.x.size() == 0) return r;
@@ -383,18 +442,18 @@ StiffnessEstimate estimate_stiffness(const JointRecording& r, const StiffnessOpt
       throw std::invalid_argument("identify: sample " + std::to_string(k) + " is not finite");
     }
   }
+  for (std::size_t i = 0; i < r.breaks.size(); ++i) {
+    if (r.breaks[i] == 0 || r.breaks[i] >= n || (i > 0 && r.breaks[i] <= r.breaks[i - 1])) {
+      throw std::invalid_argument(
+          "identify: break " + std::to_string(i) + " at sample " + std::to_string(r.breaks[i]) +
+          ": breaks must be increasing and inside (0, " + std::to_string(n) + ")");
+    }
+  }
   if (!(o.filter_hz > 0.0 && o.filter_hz < 0.45 / r.period_s) || !(o.coulomb_velocity > 0.0) ||
-      !(o.settle_s >= 0.0) || o.parts < 2) {
+      !(o.settle_s >= 0.0) || !(o.edge_s >= 0.0) || o.parts < 2) {
     throw std::invalid_argument(
         "identify: options out of range (filter_hz in (0, 0.45/period), "
-        "coulomb_velocity > 0, settle_s >= 0, parts >= 2)");
-  }
-  const auto settle = static_cast<std::size_t>(std::ceil(o.settle_s / r.period_s));
-  if (n < 2 * settle + static_cast<std::size_t>(2.0 / r.period_s) + 2) {
-    throw std::invalid_argument("identify: " + std::to_string(n) + " samples (" +
-                                std::to_string(static_cast<double>(n) * r.period_s) +
-                                " s) are too few: at least 2 s beside " +
-                                std::to_string(o.settle_s) + " s left out at each end");
+        "coulomb_velocity > 0, settle_s >= 0, edge_s >= 0, parts >= 2)");
   }
   if (!(std::isfinite(o.link_inertia) && o.link_inertia >= 0.0) ||
       !(o.min_mode_gain >= 0.0 && o.min_mode_gain < 1.0)) {
@@ -404,9 +463,16 @@ StiffnessEstimate estimate_stiffness(const JointRecording& r, const StiffnessOpt
   }
   const Signals s = prepare(r, o);
   const bool link = !r.link_position.empty();
-  // Central differences of the link need a sample on either side.
-  const std::size_t from = std::max<std::size_t>(settle, 1);
-  const std::size_t to = std::min(s.qm.size() - settle, s.qm.size() - 1);
+  if (static_cast<double>(s.used) * r.period_s < 2.0) {
+    char buf[300];
+    std::snprintf(buf, sizeof buf,
+                  "identify: %zu samples in %zu stretches leave %.2f s to fit: too few, at least "
+                  "2 s beside %.2f s at the start of each stretch and %.2f s at its end",
+                  n, r.breaks.size() + 1, static_cast<double>(s.used) * r.period_s,
+                  link ? o.edge_s : std::max(o.edge_s, o.settle_s), o.edge_s);
+    throw std::invalid_argument(buf);
+  }
+  const std::size_t from = 0, to = s.qm.size();
   const double v0 = o.coulomb_velocity;
   std::array<double, 4> p{};
   const double max_hz = 0.5 * o.filter_hz;
@@ -431,16 +497,24 @@ StiffnessEstimate estimate_stiffness(const JointRecording& r, const StiffnessOpt
   // The parts, each from the whole's optimum: their spread is the uncertainty (the residuals
   // are filtered, so their own variance would understate it).
   std::vector<double> ks, ds, ws;
-  const std::size_t len = (to - from) / static_cast<std::size_t>(o.parts);
-  for (int i = 0; i < o.parts; ++i) {
-    const std::size_t a = from + static_cast<std::size_t>(i) * len;
+  // Parts of equal used rows (a part may span stretches: the link restarts at each one).
+  std::vector<std::size_t> cut{0};
+  for (std::size_t k = 0, seen = 0; k < to; ++k) {
+    seen += s.use[k] != 0 ? 1u : 0u;
+    if (cut.size() < static_cast<std::size_t>(o.parts) &&
+        seen * static_cast<std::size_t>(o.parts) >= s.used * cut.size()) {
+      cut.push_back(k + 1);
+    }
+  }
+  cut.push_back(to);
+  for (std::size_t i = 0; i + 1 < cut.size(); ++i) {
     std::array<double, 4> q = p;
-    const Result part = fit(s, a, a + len, v0, link, max_hz, q, false);
+    const Result part = fit(s, cut[i], cut[i + 1], v0, link, max_hz, q, false);
     if (part.fit.x.size() != 0 && std::isfinite(part.k)) {
       ks.push_back(part.k);
       ds.push_back(part.d);
     }
-    if (by_mode) ws.push_back(link_mode_w2(s, a, a + len));
+    if (by_mode) ws.push_back(link_mode_w2(s, cut[i], cut[i + 1]));
   }
   auto sem = [](const std::vector<double>& v) {
     if (v.size() < 2) return std::numeric_limits<double>::infinity();
@@ -461,7 +535,7 @@ StiffnessEstimate estimate_stiffness(const JointRecording& r, const StiffnessOpt
   e.torque_rms = whole.fit.torque_rms;
   e.residual_rms = whole.fit.residual_rms;
   e.rigid_residual_rms = rigid.residual_rms;
-  e.samples = to - from;
+  e.samples = s.used;
   e.link_encoder = link;
   e.method = link ? "torque vs deflection" : "motor side only";
   if (link) {

@@ -65,56 +65,54 @@ IdentifyResult run_identify(Client& c, const IdentifyOptions& o) {
     }
     if (!o.csv.empty()) rec.write_csv(o.csv);
 
-    // The longest stretch of the excitation with one sample per period: a missed tick is a
-    // period of physics under a held torque the fit would not know about.
+    // The excitation's samples in stretches of one sample per period: a missed tick is physics
+    // under a held torque that the recording did not see, so the fit starts anew after it.
     const double duration = t.points.back().time_from_start;
-    std::size_t best_from = 0, best_len = 0, from = 0, len = 0;
     const auto& rows = rec.rows();
+    std::vector<std::size_t> picked;  // row indices inside the excitation
     for (std::size_t k = 0; k < rows.size(); ++k) {
       const double tt = static_cast<double>(rows[k].monotonic_ns - start_mono) * 1e-9;
-      if (tt < 0.0 || tt > duration) continue;
-      const bool continues = len > 0 && rows[k].tick == rows[k - 1].tick + 1 &&
-                             rows[k].monotonic_ns - rows[k - 1].monotonic_ns == period_ns;
-      if (!continues) {
-        if (len > 0) ++result.gaps;
-        from = k;
-        len = 0;
-      }
-      ++len;
-      if (len > best_len) {
-        best_len = len;
-        best_from = from;
-      }
+      if (tt >= 0.0 && tt <= duration) picked.push_back(k);
     }
-    if (result.gaps > 0) --result.gaps;  // the first sample opens a stretch, it ends none
-    result.gap_free_samples = best_len;
-    identify::JointRecording r;
-    r.period_s = static_cast<double>(period_ns) * 1e-9;
-    // The drive reports at k+1 the torque it applied over [k, k+1).
-    // A link encoder's reading is used where the whole stretch has one (an estimate, made from
-    // the stiffness being identified, is not data).
-    bool measured = true;
-    for (std::size_t k = best_from; k < best_from + best_len; ++k) {
+    // A link encoder's reading is used where every sample has one (an estimate, made from the
+    // stiffness being identified, is not data).
+    bool measured = !picked.empty();
+    for (std::size_t k : picked) {
       measured = measured && rows[k].link_source.size() > col &&
                  rows[k].link_source[col] == static_cast<std::uint8_t>(tick::LinkSource::kMeasured);
     }
-    for (std::size_t k = best_from; k + 1 < best_from + best_len; ++k) {
+    identify::JointRecording r;
+    r.period_s = static_cast<double>(period_ns) * 1e-9;
+    auto follows = [&](std::size_t a, std::size_t b) {
+      return rows[b].tick == rows[a].tick + 1 &&
+             rows[b].monotonic_ns - rows[a].monotonic_ns == period_ns;
+    };
+    std::size_t run = 0;
+    for (std::size_t i = 0; i + 1 < picked.size(); ++i) {
+      const std::size_t k = picked[i];
+      // The drive reports at k+1 the torque it applied over [k, k+1): a sample whose next one
+      // is missing has no torque and ends its stretch.
+      if (!follows(k, picked[i + 1])) {
+        if (run > 0) ++result.gaps;
+        run = 0;
+        continue;
+      }
+      if (run == 0 && !r.motor_position.empty()) r.breaks.push_back(r.motor_position.size());
       r.motor_position.push_back(rows[k].position[col]);
-      r.torque.push_back(rows[k + 1].effort[col]);
+      r.torque.push_back(rows[picked[i + 1]].effort[col]);
       if (measured) r.link_position.push_back(rows[k].link_position[col]);
+      ++run;
+      result.gap_free_samples = std::max(result.gap_free_samples, run);
     }
-    const double need_s = 2.0 + 2.0 * o.fit.settle_s;
-    if (static_cast<double>(r.motor_position.size()) * r.period_s < need_s) {
-      char buf[256];
-      std::snprintf(buf, sizeof buf,
-                    "the recording has no %.1f s without a missed tick (longest %.2f s, %zu gaps "
-                    "in %.1f s): too few to judge; record from the reliable stream (--reliable) "
-                    "on a machine that keeps the period",
-                    need_s, static_cast<double>(best_len) * r.period_s, result.gaps, duration);
-      throw CtlError(kExitAborted, buf);
-    }
+    result.stretches = r.breaks.size() + 1;
     try {
       result.estimate = identify::estimate_stiffness(r, o.fit);
+    } catch (const std::invalid_argument& e) {
+      // Too few samples left once the missed ticks are taken out: the machine's, not the arm's.
+      throw CtlError(kExitAborted, std::string(e.what()) + " (" + std::to_string(result.gaps) +
+                                       " missed ticks in " + std::to_string(duration) +
+                                       " s; record from the reliable stream, --reliable, on a "
+                                       "machine that keeps the period)");
     } catch (const std::exception& e) {
       throw CtlError(kExitError, e.what());
     }

@@ -8,9 +8,12 @@
 
 namespace trocar::identify {
 
-/// Uniformly sampled data of one joint (no gaps: one sample per control period).
+/// Data of one joint, one sample per control period within each stretch.
 struct JointRecording {
   double period_s = 0.001;
+  /// Where a new stretch starts: sample k does not follow k − 1 by one period (a missed tick:
+  /// physics the recording did not see). Increasing, inside (0, size); empty: one stretch.
+  std::vector<std::size_t> breaks;
   /// Motor-side position θm at each sample instant [rad].
   std::vector<double> motor_position;
   /// Torque the drive applied over [k, k+1) (zero-order hold) [N·m]: the drive's actual torque
@@ -27,7 +30,10 @@ struct StiffnessOptions {
   double filter_hz = 150.0;
   /// Velocity scale of the Coulomb friction's smooth sign tanh(θ̇/v0) [rad/s].
   double coulomb_velocity = 0.01;
-  /// Samples at each end left out of the fit (filter edges, the link's start transient) [s].
+  /// Left out at each end of every stretch: the filter's edges [s].
+  double edge_s = 0.05;
+  /// Motor sensing only: left out at the start of every stretch, where the simulated link's
+  /// start (at the static deflection, the motor's speed) is still ringing out [s].
   double settle_s = 0.5;
   /// The data is also fitted in this many consecutive parts; the spread of their estimates is
   /// the reported uncertainty.
@@ -73,8 +79,9 @@ struct StiffnessEstimate {
 
 /// Fits the model to `r`. Not RT-safe (allocates; a few hundred model runs with motor sensing
 /// only).
-/// @throws std::invalid_argument on a recording too short for the options (after settle_s at
-///   both ends, at least 2 s), sizes that disagree, non-finite samples or a non-positive period.
+/// @throws std::invalid_argument on a recording too short for the options (at least 2 s beside
+///   what edge_s and settle_s leave out of each stretch), sizes that disagree, breaks out of
+///   order, non-finite samples or a non-positive period.
 /// @throws std::runtime_error when the data cannot determine K: a singular fit (no motion), or,
 ///   with motor sensing only, no transmission mode in the data (min_mode_gain), which names
 ///   both residuals and what to do instead.

@@ -23,12 +23,13 @@ struct IdentifyResult {
   identify::StiffnessEstimate estimate;
   std::size_t gap_free_samples = 0;  ///< the longest stretch without a missed tick
   std::size_t gaps = 0;              ///< missed or late ticks inside the excitation
+  std::size_t stretches = 0;         ///< stretches of one sample per period fitted
 };
 
 /// Runs the procedure. The arm must be Enabled or Disabled (it is enabled), is left in the law
 /// it had, and is held where it started.
 /// @throws CtlError: kExitUsage (unknown joint), kExitRejected (a refused step), kExitAborted
-///   (a trajectory that did not succeed, or a recording with no stretch long enough to judge),
+///   (a trajectory that did not succeed, or too few samples between missed ticks to judge),
 ///   kExitError (the data does not determine K: the estimator's reason).
 IdentifyResult run_identify(Client& client, const IdentifyOptions& options);
 
