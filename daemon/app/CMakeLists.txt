@@ -9,4 +9,4 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS config/trocard-si
 trocar_add_library(app
   SOURCES src/daemon_config.cpp src/backends.cpp ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp
   PUBLIC_DEPS trocar::runtime trocar::bridge trocar::sim_bus trocar::canopen trocar::config
-  PRIVATE_DEPS trocar::plant)
+    trocar::plant)

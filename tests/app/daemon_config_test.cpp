@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <sstream>
 #include <string>
 
 namespace trocar::app {
@@ -133,27 +135,167 @@ TEST(DaemonConfigTest, RejectsDelta3AtTheoremBound) {
 }
 
 TEST(DaemonConfigTest, ReadsTransmissionStiffnessAndRejectsNonPositiveOrNonFinite) {
-  const std::string with_k =
-      edit("    kd: 8\n", "    kd: 8\n    transmission: {stiffness: 30.0, damping: 0.03}\n");
-  const DaemonConfig c = parse_daemon_config(with_k, "test.yaml");
+  const std::string k10 = "    transmission: {stiffness: 30.0, damping: 0.03}\n";
+  const DaemonConfig c = parse_daemon_config(shipped(), "test.yaml");
   ASSERT_EQ(c.controller.joints.size(), 2u);
   EXPECT_TRUE(c.controller.joints[0].transmission.flexible);
   EXPECT_EQ(c.controller.joints[0].transmission.stiffness, 30.0);
   EXPECT_EQ(c.controller.joints[0].transmission.damping, 0.03);
-  EXPECT_FALSE(c.controller.joints[1].transmission.flexible);
+  EXPECT_EQ(c.controller.joints[1].transmission.stiffness, 2.0);
   EXPECT_EQ(c.controller.joints[0].torque_limit, 5.0);  // limits.max_torque
-  EXPECT_EQ(error_of(edit("    kd: 8\n", "    kd: 8\n    transmission: {stiffness: 0}\n")),
+  const DaemonConfig rigid = parse_daemon_config(edit(k10, ""), "test.yaml");
+  EXPECT_FALSE(rigid.controller.joints[0].transmission.flexible);
+  EXPECT_EQ(error_of(edit(k10, "    transmission: {stiffness: 0}\n")),
             "test.yaml: joints[0].transmission.stiffness: 0 must be a finite number > 0");
-  EXPECT_EQ(error_of(edit("    kd: 8\n", "    kd: 8\n    transmission: {stiffness: -2}\n")),
+  EXPECT_EQ(error_of(edit(k10, "    transmission: {stiffness: -2}\n")),
             "test.yaml: joints[0].transmission.stiffness: -2 must be a finite number > 0");
   // The YAML reader refuses non-finite numbers itself, naming the key and the text.
-  EXPECT_EQ(error_of(edit("    kd: 8\n", "    kd: 8\n    transmission: {stiffness: .inf}\n")),
+  EXPECT_EQ(error_of(edit(k10, "    transmission: {stiffness: .inf}\n")),
             "test.yaml: joints[0].transmission.stiffness: '.inf' is not a number");
-  EXPECT_EQ(error_of(edit("    kd: 8\n", "    kd: 8\n    transmission: {stiffness: .nan}\n")),
+  EXPECT_EQ(error_of(edit(k10, "    transmission: {stiffness: .nan}\n")),
             "test.yaml: joints[0].transmission.stiffness: '.nan' is not a number");
-  EXPECT_NE(error_of(edit("    kd: 8\n", "    kd: 8\n    transmission: {damping: 0.03}\n"))
-                .find("joints[0].transmission"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of(edit(k10, "    transmission: {damping: 0.03}\n")).find("joints[0].transmission"),
+      std::string::npos);
+}
+
+// The shipped sim config runs the instrument-side law of the bench (adaptive_deflection): shaping,
+// anti-windup, |ω3| ≤ 0.99, and the plant's own stiffness on both flexible joints.
+TEST(DaemonConfigTest, ShippedConfigRunsTheInstrumentSideLawWithThePlantsStiffness) {
+  const DaemonConfig c = parse_daemon_config(shipped(), "shipped");
+  EXPECT_TRUE(c.controller.deflection_compensation);
+  EXPECT_TRUE(c.controller.anti_windup);
+  EXPECT_EQ(c.model.file, "");
+  const plant::PlantConfig plant = plant::laparoscopic_arm_defaults();
+  for (std::size_t i = 0; i < 2; ++i) {
+    const control::JointControllerConfig& j = c.controller.joints[i];
+    EXPECT_EQ(j.drnn.output_weight_limit, 0.99) << j.name;
+    const plant::TransmissionConfig& t = plant.joints[9 + i].transmission;
+    ASSERT_TRUE(t.flexible);
+    EXPECT_EQ(j.transmission.stiffness, t.stiffness) << j.name;
+    EXPECT_EQ(j.transmission.damping, t.damping) << j.name;
+  }
+  EXPECT_EQ(c.controller.joints[0].transmission.stiffness, 30.0);
+  EXPECT_EQ(c.controller.joints[1].transmission.stiffness, 2.0);
+  EXPECT_EQ(describe_models(c),
+            "rigid + link-side model of joint_10, joint_11 from the sim plant (built-in default "
+            "arm)");
+  const auto models = make_models(c);
+  ASSERT_NE(models, nullptr);
+  ASSERT_NE(models->model, nullptr);
+  ASSERT_NE(models->link_model, nullptr);
+  EXPECT_EQ(models->model->dof(), 2);
+  EXPECT_EQ(models->link_model->dof(), 2);
+}
+
+// The link-side model is the plant's minus the rotor: at rest its inverse dynamics is gravity
+// alone, the rigid model adds the rotor's inertia (0.03 kg·m² reflected) under acceleration.
+TEST(DaemonConfigTest, ModelsAreTheRigidAndLinkSideModelsOfThePlant) {
+  const auto models = make_models(parse_daemon_config(shipped(), "shipped"));
+  ASSERT_NE(models, nullptr);
+  const std::vector<double> q{0.0, 0.0}, qd{0.0, 0.0}, qdd{1.0, 0.0};
+  std::vector<double> rigid(2), link(2);
+  models->model->inverse_dynamics(q, qd, qdd, rigid);
+  models->link_model->inverse_dynamics(q, qd, qdd, link);
+  EXPECT_NEAR(rigid[0] - link[0], 0.03, 1e-9);
+}
+
+TEST(DaemonConfigTest, ModelJointsFollowTheLoopsNamesAndRefuseAJointTheModelLacks) {
+  // An explicit model file maps by name, in the loop's order.
+  const std::string arm = std::string(TROCAR_PLANT_CONFIG_PATH);
+  const std::string with_file = edit("  file: \"\"\n", "  file: \"" + arm + "\"\n");
+  const DaemonConfig c = parse_daemon_config(with_file, "test.yaml");
+  EXPECT_EQ(c.model.file, arm);
+  EXPECT_EQ(describe_models(c),
+            "rigid + link-side model of joint_10, joint_11 from model.file '" + arm + "'");
+  // A joint the model does not have: refused, naming it and what the model has.
+  std::string renamed = with_file;
+  renamed.replace(renamed.find("name: joint_11"), 14, "name: wrist_roll");
+  EXPECT_EQ(error_of(renamed),
+            "test.yaml: joints[1].name: 'wrist_roll' is not a joint of the "
+            "model (model.file '" +
+                arm + "' tracks joint_10, joint_11)");
+  // The sim's own plant drives its tracked joints in order: a shaping config whose names are
+  // another joint there is refused; without anything that needs a model it runs without one.
+  std::string swapped = shipped();
+  swapped.replace(swapped.find("name: joint_10"), 14, "name: joint_xx");
+  EXPECT_EQ(error_of(swapped),
+            "test.yaml: deflection_compensation: true (joints[0] 'joint_xx' has a transmission) "
+            "needs a dynamics model, but joints[0].name: 'joint_xx' is not a joint of the model "
+            "(the sim plant (built-in default arm) tracks joint_10, joint_11)");
+  std::string paper_law = swapped;
+  paper_law.replace(paper_law.find("deflection_compensation: true"), 29,
+                    "deflection_compensation: false");
+  const DaemonConfig pc = parse_daemon_config(paper_law, "test.yaml");
+  EXPECT_EQ(make_models(pc), nullptr);
+  EXPECT_EQ(error_of(edit("  file: \"\"\n", "  file: /nonexistent/arm.yaml\n")).find("test.yaml: "),
+            0u);
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void replace_once(std::string& s, const std::string& from, const std::string& to) {
+  const auto pos = s.find(from);
+  ASSERT_NE(pos, std::string::npos) << from;
+  s.replace(pos, from.size(), to);
+}
+
+TEST(DaemonConfigTest, RefusesShapingOrComputedTorqueWithoutAModelNamingTheKey) {
+  // The canopen backend has no default model: its example runs the paper's law without one.
+  const std::string example = read_text(TROCAR_CANOPEN_EXAMPLE_PATH);
+  const DaemonConfig plain = parse_daemon_config(example, "test.yaml");
+  EXPECT_EQ(make_models(plain), nullptr);
+  std::string shaping = example;
+  replace_once(shaping, "anti_windup: true\n",
+               "anti_windup: true\ndeflection_compensation: true\n");
+  replace_once(shaping, "    kd: 8\n", "    kd: 8\n    transmission: {stiffness: 30.0}\n");
+  EXPECT_EQ(error_of(shaping),
+            "test.yaml: deflection_compensation: true (joints[0] 'joint_10' has a transmission) "
+            "needs a dynamics model: set model.file (backend 'canopen' has no default model)");
+  // Shaping without a flexible joint needs nothing.
+  std::string no_flex = example;
+  replace_once(no_flex, "anti_windup: true\n",
+               "anti_windup: true\ndeflection_compensation: true\n");
+  EXPECT_NO_THROW(parse_daemon_config(no_flex, "test.yaml"));
+  std::string ct = example;
+  replace_once(ct, "mode: adaptive\n", "mode: computed_torque\n");
+  EXPECT_EQ(error_of(ct),
+            "test.yaml: mode: computed_torque needs a dynamics model: set model.file "
+            "(backend 'canopen' has no default model)");
+  // With a model file both are accepted.
+  replace_once(shaping, "dds:\n",
+               "model:\n  file: " + std::string(TROCAR_PLANT_CONFIG_PATH) + "\ndds:\n");
+  const DaemonConfig with_model = parse_daemon_config(shaping, "test.yaml");
+  EXPECT_NE(make_models(with_model), nullptr);
+}
+
+TEST(DaemonConfigTest, RefusesATransmissionOnAJointTheModelSaysIsRigid) {
+  const std::string plant = std::string(TROCAR_PLANT_CONFIG_PATH);
+  // The same arm with joint 11 rigid (a stiff transmission taken out).
+  std::string text;
+  {
+    std::ifstream in(plant);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    text = ss.str();
+  }
+  const std::string k11 = "    transmission: {stiffness: 2.0, damping: 6.4e-4}\n";
+  const auto pos = text.find(k11);
+  ASSERT_NE(pos, std::string::npos);
+  text.erase(pos, k11.size());
+  const std::string path = ::testing::TempDir() + "rigid_j11.yaml";
+  {
+    std::ofstream out(path);
+    out << text;
+  }
+  EXPECT_EQ(error_of(edit("  file: \"\"\n", "  file: " + path + "\n")),
+            "test.yaml: joints[1].transmission: stiffness 2 on 'joint_11', which model.file '" +
+                path + "' says is rigid");
 }
 
 TEST(DaemonConfigTest, ReadsSimLinkEncoderResolutionAndRejectsNegative) {

@@ -5,6 +5,17 @@ arm_id: arm0
 period_s: 0.001
 mode: adaptive
 learning: true
+# The instrument-side law, the best of `trocar-bench paper` on the link (docs/BENCHMARKS.md,
+# adaptive_deflection): joints 10 and 11 are flexible, and the paper's law tracks the motor
+# while the instrument sits behind the transmission, off by the deflection that carries the
+# link's torque (3.7e-3 rad steady on joint 10, smoothed square). Deflection shaping moves the
+# motor target by that predicted deflection (link-side model of `model`, the transmission's
+# stiffness below), so the link follows θd (6e-5 rad); the motor is then off θd by the
+# deflection (≈ 3.4e-3 rad on joint 10), which is the point. Anti-windup trains the network
+# only on torque the drive can deliver, and drnn.output_weight_limit keeps Theorem 1's |ω3| < 1
+# online. deflection_compensation: false and anti_windup: false give the paper's law.
+deflection_compensation: true
+anti_windup: true
 # Reference derivatives matched to the sampled loop (see README, Configuration).
 reference_timing: sampled
 log_level: info
@@ -46,6 +57,8 @@ joints:
   - name: joint_10
     kp: 120
     kd: 8
+    # The plant's transmission (laparoscopic_arm.yaml j10: cable drive, K = 30 N·m/rad).
+    transmission: {stiffness: 30.0, damping: 0.03}
     drnn:
       hidden: 10
       inputs: desired
@@ -56,6 +69,8 @@ joints:
       delta2: 0.02
       delta3: 0.19
       output_limit: 5.0
+      # |ω3| ≤ 0.99: Theorem 1's premise |ω3| < 1 held online by projection.
+      output_weight_limit: 0.99
     limits:
       soft_min_position: -1.2
       soft_max_position: 1.2
@@ -70,6 +85,8 @@ joints:
   - name: joint_11
     kp: 179
     kd: 7
+    # The plant's transmission (laparoscopic_arm.yaml j11: capstan cable, K = 2 N·m/rad).
+    transmission: {stiffness: 2.0, damping: 6.4e-4}
     drnn:
       hidden: 10
       inputs: desired
@@ -80,6 +97,8 @@ joints:
       delta2: 0.02
       delta3: 0.19
       output_limit: 5.0
+      # |ω3| ≤ 0.99: Theorem 1's premise |ω3| < 1 held online by projection.
+      output_weight_limit: 0.99
     limits:
       soft_min_position: -1.2
       soft_max_position: 1.2
@@ -91,6 +110,9 @@ joints:
     path_tolerance: 0.2
     goal_tolerance: 0.02
     following_error_window: 0.3
+# The dynamics model (computed torque, deflection shaping). Empty file: the sim backend's plant.
+model:
+  file: ""
 dds:
   enabled: true
   domain_id: 0

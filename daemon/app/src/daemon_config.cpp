@@ -7,6 +7,7 @@
 
 #include "trocar/app/backends.hpp"
 #include "trocar/config/yaml_reader.hpp"
+#include "trocar/plant/model_adapter.hpp"
 #include "trocar/rt/config_error.hpp"
 
 namespace trocar::app {
@@ -143,6 +144,12 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
   }
   bridge::read_config(r.child("dds"), c.dds);
   {
+    YamlReader m = r.child("model");
+    m.read("file", c.model.file);
+    m.finish();
+    if (!c.model.file.empty()) c.model.plant = plant::load_plant_config(c.model.file);
+  }
+  {
     YamlReader t = r.child("trajectory");
     t.read("max_points", c.trajectory.max_points);
     t.read("goal_time_tolerance", c.trajectory.goal_time_tolerance);
@@ -190,6 +197,121 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
   return c;
 }
 
+// The model the config describes, mapped onto the loop's joints (see ModelConfig).
+struct ResolvedModel {
+  const plant::PlantConfig* plant = nullptr;  // nullptr: none
+  std::string origin;                         // for messages: where the model comes from
+  bool explicit_file = false;                 // model.file set (strict) or the sim's plant
+  std::vector<int> tracked;                   // Table 1 number of each loop joint (loop order)
+  std::string error;                          // why the joints do not map ("" when they do)
+};
+
+std::string model_joint_name(int n) { return "joint_" + std::to_string(n); }
+
+std::string tracked_names(const plant::PlantConfig& p) {
+  std::string s;
+  for (int n : p.scenario.tracked) s += (s.empty() ? "" : ", ") + model_joint_name(n);
+  return s;
+}
+
+ResolvedModel resolve_model(const DaemonConfig& c) {
+  ResolvedModel m;
+  if (!c.model.file.empty()) {
+    m.plant = &c.model.plant;
+    m.origin = "model.file '" + c.model.file + "'";
+    m.explicit_file = true;
+  } else if (c.backend == "sim") {
+    m.plant = &c.sim.plant;
+    m.origin = c.sim.plant_file.empty()
+                   ? std::string("the sim plant (built-in default arm)")
+                   : "the sim plant (hal.sim.plant_file '" + c.sim.plant_file + "')";
+  } else {
+    return m;
+  }
+  const plant::PlantConfig& p = *m.plant;
+  const auto& joints = c.controller.joints;
+  for (std::size_t i = 0; i < joints.size() && m.error.empty(); ++i) {
+    const std::string key = "joints[" + std::to_string(i) + "].name";
+    int found = 0;
+    for (int n : p.scenario.tracked) {
+      if (joints[i].name == model_joint_name(n)) found = n;
+    }
+    if (found == 0) {
+      m.error = key + ": '" + joints[i].name + "' is not a joint of the model (" + m.origin +
+                " tracks " + tracked_names(p) + ")";
+    } else if (!m.explicit_file &&
+               (i >= p.scenario.tracked.size() || p.scenario.tracked[i] != found)) {
+      // The sim backend drives the plant's tracked joints in order whatever their names: a model
+      // mapped by name would then describe another joint than the one the loop drives.
+      m.error = key + ": '" + joints[i].name + "' is the loop's joint " + std::to_string(i) +
+                " but " + m.origin + " drives " +
+                (i < p.scenario.tracked.size() ? model_joint_name(p.scenario.tracked[i])
+                                               : std::string("no joint")) +
+                " there (hal.sim maps the loop's joints to the plant's tracked joints in order)";
+    }
+    m.tracked.push_back(found);
+  }
+  return m;
+}
+
+// What needs a model: computed torque as the initial law, or deflection shaping on a flexible
+// joint. "" when nothing does, else the key and value that need it.
+std::string model_need(const DaemonConfig& c) {
+  if (c.controller.mode == control::ControlMode::kComputedTorque) return "mode: computed_torque";
+  if (!c.controller.deflection_compensation) return "";
+  for (std::size_t i = 0; i < c.controller.joints.size(); ++i) {
+    if (c.controller.joints[i].transmission.flexible) {
+      return "deflection_compensation: true (joints[" + std::to_string(i) + "] '" +
+             c.controller.joints[i].name + "' has a transmission)";
+    }
+  }
+  return "";
+}
+
+void validate_model(const DaemonConfig& c) {
+  const ResolvedModel m = resolve_model(c);
+  const std::string need = model_need(c);
+  if (m.plant == nullptr) {
+    if (!need.empty()) {
+      throw ConfigError(need + " needs a dynamics model: set model.file (backend '" + c.backend +
+                        "' has no default model)");
+    }
+    return;
+  }
+  if (!m.error.empty()) {
+    // An explicit model must fit; the sim's own plant is only a default and applies where it fits.
+    if (m.explicit_file) throw ConfigError(m.error);
+    if (!need.empty()) throw ConfigError(need + " needs a dynamics model, but " + m.error);
+    return;
+  }
+  for (std::size_t i = 0; i < c.controller.joints.size(); ++i) {
+    const control::TransmissionConfig& t = c.controller.joints[i].transmission;
+    const plant::TransmissionConfig& mt =
+        m.plant->joints[static_cast<std::size_t>(m.tracked[i] - 1)].transmission;
+    // Refused, not warned: shaping would put the motor τ/K off a link the model says the motor
+    // holds rigidly (a link error of that size), and the link-consistency check would expect a
+    // deflection that cannot be there. A config and a model that disagree on the joint's build
+    // describe two different arms.
+    if (t.flexible && !mt.flexible) {
+      throw ConfigError("joints[" + std::to_string(i) + "].transmission: stiffness " +
+                        format_value(t.stiffness) + " on '" + c.controller.joints[i].name +
+                        "', which " + m.origin + " says is rigid");
+    }
+  }
+}
+
+class ArmModels final : public runtime::LoopModels {
+ public:
+  explicit ArmModels(const plant::PlantConfig& p) : rigid_(p), link_(p, plant::link_side_model()) {
+    model = &rigid_;
+    link_model = &link_;
+  }
+
+ private:
+  plant::RigidModelAdapter rigid_;
+  plant::RigidModelAdapter link_;
+};
+
 }  // namespace
 
 void validate(const DaemonConfig& c) {
@@ -210,6 +332,7 @@ void validate(const DaemonConfig& c) {
     throw ConfigError("hal.backend: '" + c.backend + "' is not one of " + backend_choices());
   }
   backend->validate(c);
+  validate_model(c);
 }
 
 DaemonConfig parse_daemon_config(const std::string& yaml_text, const std::string& source) {
@@ -247,6 +370,24 @@ bridge::BridgeConfig bridge_config(const DaemonConfig& config) {
   return b;
 }
 
+std::unique_ptr<runtime::LoopModels> make_models(const DaemonConfig& config) {
+  const ResolvedModel m = resolve_model(config);
+  if (m.plant == nullptr || !m.error.empty()) return nullptr;
+  // The model's free joints are the loop's, in the loop's order (Controller: joint i ↔ dof i).
+  plant::PlantConfig p = *m.plant;
+  p.scenario.tracked = m.tracked;
+  return std::make_unique<ArmModels>(p);
+}
+
+std::string describe_models(const DaemonConfig& config) {
+  const ResolvedModel m = resolve_model(config);
+  if (m.plant == nullptr) return "none (no model.file, backend '" + config.backend + "')";
+  if (!m.error.empty()) return "none (" + m.error + ")";
+  std::string names;
+  for (int n : m.tracked) names += (names.empty() ? "" : ", ") + model_joint_name(n);
+  return "rigid + link-side model of " + names + " from " + m.origin;
+}
+
 std::unique_ptr<runtime::Service> make_service(const DaemonConfig& config) {
   validate(config);
   runtime::ServiceConfig s;
@@ -256,7 +397,8 @@ std::unique_ptr<runtime::Service> make_service(const DaemonConfig& config) {
   runtime::LoopConfig loop = config;
   // The statistics windows follow the status period even when a caller changed it after parsing.
   loop.stats_window_s = config.dds.status_period_s;
-  return std::make_unique<runtime::Service>(loop, s, [&config] { return make_bus(config); });
+  return std::make_unique<runtime::Service>(
+      loop, s, [&config] { return make_bus(config); }, make_models(config));
 }
 
 }  // namespace trocar::app

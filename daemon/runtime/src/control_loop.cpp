@@ -38,7 +38,7 @@ control::ControlMode to_control_mode(safety::Mode mode) noexcept {
 }
 
 ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
-                         control::DynamicsModel* model)
+                         control::DynamicsModel* model, control::DynamicsModel* link_model)
     : config_(config),
       bus_(bus),
       names_(config.joint_names()),
@@ -65,6 +65,7 @@ ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
     throw std::runtime_error("joints: configured [" + want + "] but the HAL has [" + have + "]");
   }
   if (model != nullptr) controller_.set_model(model);
+  if (link_model != nullptr) controller_.set_link_model(link_model);
   controller_.set_mode(to_control_mode(supervisor_.mode()));
   feedback_.resize(n_);
   hal_command_.resize(n_);

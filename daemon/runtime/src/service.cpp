@@ -78,8 +78,9 @@ bool wait_for(ControlLoop& loop, double seconds, bool (*done)(const StatusSnapsh
 
 }  // namespace
 
-Service::Service(const LoopConfig& loop, ServiceConfig service, const BusFactory& make_bus)
-    : service_(std::move(service)) {
+Service::Service(const LoopConfig& loop, ServiceConfig service, const BusFactory& make_bus,
+                 std::unique_ptr<LoopModels> models)
+    : service_(std::move(service)), models_(std::move(models)) {
   // Before any thread exists (HAL, RT thread, DDS): mlockall makes every thread's whole stack
   // resident, and glibc's 8 MiB default made the stacks most of trocard's RSS.
   const std::size_t stack = rt::thread_stack_bytes(loop.rt);
@@ -90,7 +91,8 @@ Service::Service(const LoopConfig& loop, ServiceConfig service, const BusFactory
   }
   bus_ = make_bus();
   if (!bus_) throw std::runtime_error("hal: the backend factory made no bus");
-  loop_ = std::make_unique<ControlLoop>(loop, *bus_);
+  loop_ = models_ ? std::make_unique<ControlLoop>(loop, *bus_, models_->model, models_->link_model)
+                  : std::make_unique<ControlLoop>(loop, *bus_);
   const std::string path = weights_path();
   if (!path.empty()) {
     if (std::filesystem::exists(path)) {

@@ -7,16 +7,31 @@
 /// configured in one and forgotten in another. Each other section is read and checked by the
 /// component that uses it: `hal.<backend>` by the backend (backends.hpp), `dds` by the bridge.
 
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "trocar/bridge/dds_config.hpp"
 #include "trocar/canopen/canopen_bus.hpp"
+#include "trocar/plant/config.hpp"
 #include "trocar/runtime/loop_config.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/sim_bus/sim_bus.hpp"
 
 namespace trocar::app {
+
+/// Section `model`: the arm's dynamics model, read once at start. The composition root builds
+/// from it the rigid model of computed torque and the link-side model of deflection shaping (as
+/// `trocar-bench paper` does). Its joints are the plant's tracked joints, named `joint_<n>` (Table
+/// 1 number n); each configured joint must be one of them (any order, any subset: the others are
+/// held at the plant's hold pose).
+struct ModelConfig {
+  /// A plant file (sim/plant format) describing the arm; empty: the sim backend's own plant
+  /// (hal.sim.plant_file, or the built-in default arm), and no model on canopen.
+  std::string file;
+  /// The plant read from `file` (meaningful only when `file` is set).
+  plant::PlantConfig plant;
+};
 
 /// The daemon's configuration (plain structs with defaults): what the control loop needs
 /// (runtime::LoopConfig: period, RT thread, controller, trajectory, safety, telemetry) and what
@@ -36,6 +51,8 @@ struct DaemonConfig : runtime::LoopConfig {
   canopen::CanopenBusConfig canopen;
 
   bridge::DdsConfig dds;
+  /// Section `model`.
+  ModelConfig model;
 };
 
 /// Parses a YAML document. @throws config::ConfigError (or the sections' ConfigError) naming the
@@ -53,7 +70,16 @@ std::string default_config_yaml();
 std::string weights_path(const DaemonConfig& config);
 /// What the DDS bridge of this arm needs.
 bridge::BridgeConfig bridge_config(const DaemonConfig& config);
-/// The service of this arm: the backend the config names and the loop. @throws
+/// The dynamics models of this arm (computed torque's rigid model and deflection shaping's
+/// link-side model, mapped to the loop's joints), or nullptr when the config has none: no
+/// `model.file` and a backend without a default, or the sim plant's joints do not match the loop's
+/// and nothing needs a model (validate() refuses a config that needs one it cannot have).
+/// @throws std::runtime_error (plant::PlantConfigError) if the model cannot be built.
+std::unique_ptr<runtime::LoopModels> make_models(const DaemonConfig& config);
+/// What make_models() builds, for the log: "rigid + link-side model of joint_10, joint_11 from
+/// the sim plant (built-in default arm)", or "none (...)".
+std::string describe_models(const DaemonConfig& config);
+/// The service of this arm: the backend the config names, the loop and its models. @throws
 /// std::runtime_error with the reason.
 std::unique_ptr<runtime::Service> make_service(const DaemonConfig& config);
 

@@ -71,15 +71,28 @@ struct StatusSnapshot {
   std::uint32_t nn_fallback_mask = 0;  ///< bit j: joint j runs PD after a network trip
 };
 
+/// The dynamics models of one arm's controller, built and owned by the composition root (the
+/// runtime knows no plant): `model` for computed torque (Controller::set_model), `link_model` for
+/// deflection shaping (Controller::set_link_model); nullptr where there is none. A Service keeps
+/// them alive as long as its loop.
+struct LoopModels {
+  virtual ~LoopModels() = default;
+  control::DynamicsModel* model = nullptr;
+  control::DynamicsModel* link_model = nullptr;
+};
+
 /// The control loop of one arm.
 class ControlLoop {
  public:
   /// Builds controller, trajectory follower and supervisor from config (preallocates all).
   /// @param bus the HAL; configured and activated by start(), not owned.
   /// @param model optional model for computed-torque mode (not owned).
-  /// @throws std::runtime_error if the config does not fit the bus (joint names differ).
-  ControlLoop(const LoopConfig& config, hal::JointBus& bus,
-              control::DynamicsModel* model = nullptr);
+  /// @param link_model optional link-side model of deflection shaping (not owned); without it
+  ///        the controller runs the paper's law (the motor follows θd).
+  /// @throws std::runtime_error if the config does not fit the bus (joint names differ) or a
+  ///         model's dof() differs from the joint count.
+  ControlLoop(const LoopConfig& config, hal::JointBus& bus, control::DynamicsModel* model = nullptr,
+              control::DynamicsModel* link_model = nullptr);
   ~ControlLoop();
   ControlLoop(const ControlLoop&) = delete;
   ControlLoop& operator=(const ControlLoop&) = delete;

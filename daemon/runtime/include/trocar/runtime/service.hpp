@@ -63,8 +63,10 @@ using BusFactory = std::function<std::unique_ptr<hal::JointBus>()>;
 
 class Service {
  public:
-  /// Builds the backend (`make_bus`) and the loop. @throws std::runtime_error with the reason.
-  Service(const LoopConfig& loop, ServiceConfig service, const BusFactory& make_bus);
+  /// Builds the backend (`make_bus`) and the loop, whose controller uses `models` (kept for the
+  /// service's lifetime; nullptr: no model). @throws std::runtime_error with the reason.
+  Service(const LoopConfig& loop, ServiceConfig service, const BusFactory& make_bus,
+          std::unique_ptr<LoopModels> models = nullptr);
   ~Service();
 
   void add_client(ServiceClient* client) { clients_.push_back(client); }
@@ -84,6 +86,7 @@ class Service {
   void controlled_stop(const ServiceOptions& options);
 
   ServiceConfig service_;
+  std::unique_ptr<LoopModels> models_;  // outlives loop_ (declared before it)
   std::unique_ptr<hal::JointBus> bus_;
   std::unique_ptr<ControlLoop> loop_;
   std::vector<ServiceClient*> clients_;
