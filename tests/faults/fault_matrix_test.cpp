@@ -480,8 +480,16 @@ const std::vector<FaultRow>& rows() {
       {"poisoned_learning",
        "LoopFaults::poison_training(joint_10, 1e300, 50): ε·1e300 as training "
        "signal for 50 ticks",
-       nullptr, [](Target& t) { t.faults.poison_training(kJoint10, 1e300, 50); }, false,
-       FaultCode::kNone, Reaction::kPdFallback, kJoint10, 2, 2 + 1, 0,
+       [](app::DaemonConfig& c) {
+         // The guard's path needs the paper's law: with the shipped instrument-side law the
+         // poisoned ε is cut to what the drive can deliver (anti-windup) and ω(3) is held in its
+         // box (output_weight_limit), so every update stays finite and the network never trips.
+         c.controller.deflection_compensation = false;
+         c.controller.anti_windup = false;
+         for (auto& j : c.controller.joints) j.drnn.output_weight_limit = 0.0;
+       },
+       [](Target& t) { t.faults.poison_training(kJoint10, 1e300, 50); }, false, FaultCode::kNone,
+       Reaction::kPdFallback, kJoint10, 2, 2 + 1, 0,
        "the first poisoned step's forward pass ran on sane weights and its update is still "
        "finite (ω(3) ≈ 1e299); the second step's gradient overflows to a non-finite weight: the "
        "guard resets the network in that step (its output never reaches the torque), the joint "

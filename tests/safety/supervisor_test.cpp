@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -572,4 +573,158 @@ TEST(SupervisorConfigTest, ValidateNamesKeyPathAndValue) {
 }
 
 }  // namespace
+// A flexible joint (K = 30 N·m/rad, joint 10's) with a link-side encoder: the supervisor sees the
+// motor at θl + τ/K + `noise` and the controller's predicted link torque τ.
+class LinkConsistencyTest : public SupervisorTest {
+ protected:
+  LinkConsistencyTest() {
+    config_.joints[0].stiffness = 30.0;
+    config_.link_consistency_tolerance = 0.02;
+    config_.link_consistency_cycles = 50;
+  }
+  void SetUp() override { supervisor_ptr_ = std::make_unique<Supervisor>(config_); }
+  void link_cycle(double link, double tau, double motor_offset) {
+    feedback_[0].position = link + tau / 30.0 + motor_offset;
+    feedback_[0].has_link_position = true;
+    feedback_[0].link_position = link;
+    link_torque_[0] = tau;
+    Supervisor& s = *supervisor_ptr_;
+    begin_ = s.begin_cycle({feedback_, hal_status_, overrun_});
+    ControlInput in{desired_, torque_, nn_, trajectory_active_};
+    in.link_torque = link_torque_;
+    desired_[0] = feedback_[0].position;
+    end_ = s.end_cycle(in, out_);
+  }
+  void enable_linked() {
+    link_cycle(0.0, 0.0, 0.0);
+    ASSERT_TRUE(supervisor_ptr_->command(Command::kEnable).accepted);
+    link_cycle(0.0, 0.0, 0.0);
+  }
+  std::unique_ptr<Supervisor> supervisor_ptr_;
+  std::vector<double> link_torque_ = {0.0, 0.0};
+};
+
+TEST_F(LinkConsistencyTest, NormalDeflectionUnderLoadNeverTrips) {
+  enable_linked();
+  // 10 s at 1 kHz: the link swings ±0.5 rad under up to 1.5 N·m (a deflection of 0.05 rad, more
+  // than twice the tolerance), the prediction off by up to 0.015 rad (a torque error of 0.45 N·m).
+  for (int k = 0; k < 10000; ++k) {
+    const double s = std::sin(2.0 * M_PI * k / 2000.0);
+    link_cycle(0.5 * s, 1.5 * s, 0.015 * std::cos(2.0 * M_PI * k / 700.0));
+  }
+  EXPECT_EQ(supervisor_ptr_->state(), State::kEnabled);
+  EXPECT_EQ(supervisor_ptr_->fault().code, FaultCode::kNone);
+  // A transient beyond the tolerance shorter than the window (50 cycles) passes too.
+  for (int k = 0; k < 50; ++k) link_cycle(0.2, 1.0, 0.03);
+  link_cycle(0.2, 1.0, 0.0);
+  for (int k = 0; k < 50; ++k) link_cycle(0.2, 1.0, 0.03);
+  EXPECT_EQ(supervisor_ptr_->state(), State::kEnabled);
+}
+
+TEST_F(LinkConsistencyTest, EncoderOffsetTripsAfterTheWindowNamingJointAndBothDeflections) {
+  enable_linked();
+  // 15/16 N·m through K = 30: 1/32 rad of explained deflection (values exact in binary).
+  for (int k = 0; k < 100; ++k) link_cycle(0.0, 0.9375, 0.0);
+  // The motor encoder jumps by 1/16 rad (slipped counts): the PD cannot see it, the link can.
+  for (int k = 0; k < 50; ++k) link_cycle(0.0, 0.9375, 0.0625);
+  EXPECT_EQ(supervisor_ptr_->state(), State::kEnabled);  // 50 cycles: still within the window
+  link_cycle(0.0, 0.9375, 0.0625);                       // the 51st in a row
+  EXPECT_EQ(supervisor_ptr_->state(), State::kFault);
+  const FaultInfo& f = supervisor_ptr_->fault();
+  EXPECT_EQ(f.code, FaultCode::kLinkConsistency);
+  EXPECT_EQ(f.joint, 0);
+  EXPECT_EQ(f.value, 0.09375);     // measured θm − θl
+  EXPECT_EQ(f.expected, 0.03125);  // τ/K
+  EXPECT_EQ(f.limit, 0.02);
+  EXPECT_EQ(out_[0].torque, 0.0);
+  EXPECT_EQ(supervisor_ptr_->describe(f),
+            "link_consistency: joint 'a': deflection θm − θl 0.09375 rad but the link torque "
+            "explains 0.03125 rad (difference beyond 0.02 for more than 50 cycles)");
+}
+
+TEST_F(LinkConsistencyTest, RigidJointExpectsNoDeflectionAndJointsWithoutLinkEncoderAreSkipped) {
+  enable_linked();
+  // Joint b is rigid (stiffness 0): with a link encoder 0.05 rad apart it trips.
+  feedback_[1].has_link_position = true;
+  feedback_[1].link_position = feedback_[1].position - 0.05;
+  for (int k = 0; k < 51; ++k) link_cycle(0.0, 0.0, 0.0);
+  EXPECT_EQ(supervisor_ptr_->fault().code, FaultCode::kLinkConsistency);
+  EXPECT_EQ(supervisor_ptr_->fault().joint, 1);
+  EXPECT_NEAR(supervisor_ptr_->fault().expected, 0.0, 0.0);
+}
+
+TEST_F(SupervisorTest, OutputWeightAtItsBoundWarnsOncePerEnableNamingJointAndValue) {
+  SupervisorConfig c = config_;
+  c.joints[1].output_weight_bound = 0.99;
+  Supervisor s(c);
+  std::vector<double> w3 = {0.5, 0.5};
+  auto step = [&] {
+    s.begin_cycle({feedback_, hal_status_, overrun_});
+    ControlInput in{desired_, torque_, nn_, trajectory_active_};
+    in.output_weight = w3;
+    s.end_cycle(in, out_);
+  };
+  step();
+  ASSERT_TRUE(s.command(Command::kEnable).accepted);
+  step();
+  w3[1] = 0.98;
+  step();
+  EXPECT_EQ(s.warning_count(), 0u);
+  EXPECT_EQ(s.output_weight_bound_mask(), 0u);
+  w3[1] = 0.99;  // the projection holds it exactly at the box
+  w3[0] = 5.0;   // joint a has no bound configured (0): never warned
+  for (int k = 0; k < 100; ++k) step();
+  EXPECT_EQ(s.warning_count(), 1u);
+  EXPECT_EQ(s.output_weight_bound_mask(), 0b10u);
+  EXPECT_EQ(s.state(), State::kEnabled);  // a warning, not a fault
+  SupervisorEvent e, warning;
+  while (s.poll_event(e)) {
+    if (e.kind == SupervisorEvent::Kind::kWarning) warning = e;
+  }
+  EXPECT_EQ(warning.warning, WarningCode::kOutputWeightBound);
+  EXPECT_EQ(warning.joint, 1);
+  EXPECT_EQ(warning.value, 0.99);
+  EXPECT_EQ(warning.limit, 0.99);
+  EXPECT_NE(s.describe(warning).find("warning output_weight_bound: joint 'b': max |ω3| 0.99 "
+                                     "reached its bound 0.99"),
+            std::string::npos)
+      << s.describe(warning);
+  // A new enable re-arms it.
+  ASSERT_TRUE(s.command(Command::kDisable).accepted);
+  step();
+  ASSERT_TRUE(s.command(Command::kEnable).accepted);
+  step();
+  EXPECT_EQ(s.warning_count(), 2u);
+  // RT-safe: no allocation while held at the bound.
+  testing::ScopedAllocationCounter counter;
+  for (int k = 0; k < 100; ++k) step();
+  EXPECT_EQ(counter.count(), 0u);
+}
+
+TEST(SupervisorConfigTest, RejectsBadLinkConsistencyAndStiffnessNamingKeyAndValue) {
+  SupervisorConfig c = test_config();
+  c.link_consistency_tolerance = 0.0;
+  EXPECT_THROW(
+      {
+        try {
+          validate(c);
+        } catch (const ConfigError& e) {
+          EXPECT_STREQ(e.what(), "safety.link_consistency_tolerance: 0 must be > 0");
+          throw;
+        }
+      },
+      ConfigError);
+  c = test_config();
+  c.link_consistency_cycles = 0;
+  EXPECT_THROW(validate(c), ConfigError);
+  c = test_config();
+  c.joints[1].stiffness = -1.0;
+  try {
+    validate(c);
+    ADD_FAILURE() << "accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(e.what(), "safety.joints[1].stiffness: -1 must be ≥ 0");
+  }
+}
+
 }  // namespace trocar::safety

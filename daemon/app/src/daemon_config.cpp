@@ -69,6 +69,10 @@ void read_joint(YamlReader r, DaemonConfig& c, std::size_t index) {
   tl.name = jc.name;
   safety::JointSafetyConfig sc;
   sc.name = jc.name;
+  // What the supervisor checks against: the link-consistency check's K, and the |ω3| bound whose
+  // reach it warns of (the box of drnn.output_weight_limit, or Theorem 1's own premise |ω3| < 1).
+  sc.stiffness = jc.transmission.flexible ? jc.transmission.stiffness : 0.0;
+  sc.output_weight_bound = jc.drnn.output_weight_limit > 0.0 ? jc.drnn.output_weight_limit : 1.0;
   {
     YamlReader l = r.child("limits");
     l.read("soft_min_position", tl.min_position);
@@ -167,6 +171,8 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
     s.read("fault_reset_cycles", c.safety.fault_reset_cycles);
     s.read("mode_blend_cycles", c.safety.mode_blend_cycles);
     s.read("nn_guard_is_fault", c.safety.nn_guard_is_fault);
+    s.read("link_consistency_tolerance", c.safety.link_consistency_tolerance);
+    s.read("link_consistency_cycles", c.safety.link_consistency_cycles);
     s.finish();
   }
   r.require("joints");

@@ -76,8 +76,11 @@ ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
   control_.resize(n_);
   desired_position_.assign(n_, 0.0);
   previous_desired_.resize(n_);
+  previous_jerk_.assign(n_, 0.0);
   torque_.assign(n_, 0.0);
   nn_fallback_.assign(n_, 0);
+  output_weight_.assign(n_, 0.0);
+  link_torque_.assign(n_, 0.0);
 }
 
 ControlLoop::~ControlLoop() { stop(); }
@@ -169,6 +172,7 @@ void ControlLoop::publish_status() noexcept {
   std::uint32_t mask = 0;
   for (std::size_t j = 0; j < n_; ++j) mask |= nn_fallback_[j] != 0 ? (1u << j) : 0u;
   s.nn_fallback_mask = mask;
+  s.output_weight_bound_mask = supervisor_.output_weight_bound_mask();
   status_.publish();
 }
 
@@ -220,6 +224,8 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   ci.torque = torque_;
   ci.nn_fallback = nn_fallback_;
   ci.trajectory_active = trajectories_.tracking();
+  ci.output_weight = output_weight_;
+  ci.link_torque = link_torque_;
   apply(supervisor_.end_cycle(ci, hal_command_).actions);
   // CSP drives follow the desired position; CST drives (the default) ignore it.
   for (std::size_t j = 0; j < n_; ++j) hal_command_[j].position = desired_[j].position;
@@ -290,6 +296,20 @@ void ControlLoop::sample_reference(std::int64_t now_ns) noexcept {
       reference_[j].velocity = (d.position - p.position) * inv_period;
       reference_[j].acceleration = d.acceleration + 0.5 * (d.acceleration - p.acceleration);
     }
+    // Jerk and snap of the trajectory, for deflection shaping's δ̇ = τ̇l/K and δ̈ = τ̈l/K (the
+    // spline gives p, v, a only): backward differences of its acceleration over the tick that
+    // elapsed, half a tick and a tick late, which is O(T) in a correction that is itself small.
+    // Without them the shaped target lags the link's inertia torque on every transition: the
+    // daemon's link error on the smoothed square was 2.3e-3 rad on joint 10, 6.0e-5 with them.
+    if (have_previous_desired_ && elapsed_ns > 0) {
+      const double inv = 1e9 / static_cast<double>(elapsed_ns);
+      const double jerk = (d.acceleration - previous_desired_[j].acceleration) * inv;
+      reference_[j].jerk = jerk;
+      reference_[j].snap = (jerk - previous_jerk_[j]) * inv;
+      previous_jerk_[j] = jerk;
+    } else {
+      previous_jerk_[j] = 0.0;
+    }
     previous_desired_[j] = d;
     measurement_[j] = {feedback_[j].position, feedback_[j].velocity, feedback_[j].has_link_position,
                        feedback_[j].link_position};
@@ -306,12 +326,20 @@ void ControlLoop::compute_torque(bool on) noexcept {
     for (std::size_t j = 0; j < n_; ++j) {
       torque_[j] = control_[j].torque;
       nn_fallback_[j] = (control_[j].flags & control::kFlagNnFallback) != 0 ? 1 : 0;
+      // With deflection shaping the controller predicts the link torque behind the deflection;
+      // without it the commanded torque is what the transmission carries (less the rotor's own
+      // inertia and friction).
+      link_torque_[j] = control_[j].stiffness > 0.0 ? control_[j].link_torque : torque_[j];
     }
   } else {
     for (std::size_t j = 0; j < n_; ++j) {
       control_[j] = control::JointCommand{};
       torque_[j] = 0.0;
+      link_torque_[j] = 0.0;
     }
+  }
+  for (std::size_t j = 0; j < n_; ++j) {
+    output_weight_[j] = controller_.network(static_cast<int>(j)).state().w3.cwiseAbs().maxCoeff();
   }
 }
 

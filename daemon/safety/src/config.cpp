@@ -15,6 +15,10 @@ void positive(const std::string& key, double value) {
   if (!std::isfinite(value) || value <= 0.0) fail(key, rt::format_value(value), "must be > 0");
 }
 
+void non_negative(const std::string& key, double value) {
+  if (!std::isfinite(value) || value < 0.0) fail(key, rt::format_value(value), "must be ≥ 0");
+}
+
 void at_least_one(const std::string& key, std::uint32_t value) {
   if (value < 1) fail(key, std::to_string(value), "must be ≥ 1");
 }
@@ -41,7 +45,11 @@ void validate(const SupervisorConfig& config, const std::string& path) {
     }
     positive(key + ".max_torque", j.max_torque);
     positive(key + ".following_error_window", j.following_error_window);
+    non_negative(key + ".stiffness", j.stiffness);
+    non_negative(key + ".output_weight_bound", j.output_weight_bound);
   }
+  positive(path + ".link_consistency_tolerance", config.link_consistency_tolerance);
+  at_least_one(path + ".link_consistency_cycles", config.link_consistency_cycles);
   at_least_one(path + ".following_error_timeout_cycles", config.following_error_timeout_cycles);
   at_least_one(path + ".max_consecutive_overruns", config.max_consecutive_overruns);
   at_least_one(path + ".enable_timeout_cycles", config.enable_timeout_cycles);

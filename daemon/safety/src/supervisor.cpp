@@ -23,6 +23,7 @@ Supervisor::Supervisor(const SupervisorConfig& config)
       feedback_(n_),
       following_cycles_(n_, 0),
       nn_tripped_(n_, 0),
+      link_cycles_(n_, 0),
       blend_offset_(n_, 0.0),
       last_torque_(n_, 0.0),
       saturations_(n_, 0),
@@ -60,7 +61,7 @@ void Supervisor::trip(FaultCode code, int joint, double value, double limit) noe
   tripped_now_ = true;
 }
 
-void Supervisor::warn(WarningCode code, int joint) noexcept {
+void Supervisor::warn(WarningCode code, int joint, double value, double limit) noexcept {
   ++warnings_;
   SupervisorEvent e;
   e.kind = SupervisorEvent::Kind::kWarning;
@@ -68,7 +69,33 @@ void Supervisor::warn(WarningCode code, int joint) noexcept {
   e.from = e.to = state_;
   e.warning = code;
   e.joint = joint;
+  e.value = value;
+  e.limit = limit;
   events_.try_push(e);
+}
+
+void Supervisor::check_link_consistency(std::span<const double> link_torque) noexcept {
+  // A joint with a link-side encoder: θm − θl is the transmission's deflection, which the link
+  // torque explains (τ/K; 0 on a rigid joint). What it does not explain, held for longer than the
+  // window, is an encoder that lies (an offset, slipped counts) or a transmission that broke, and
+  // the motor-side loop cannot see either. The window lets the transmission's own transients and
+  // a momentarily wrong torque prediction pass.
+  const double tolerance = config_.link_consistency_tolerance;
+  for (std::size_t j = 0; j < n_ && torque_on(); ++j) {
+    const hal::JointFeedback& fb = feedback_[j];
+    if (!fb.has_link_position) continue;
+    const double k = config_.joints[j].stiffness;
+    const double expected = k > 0.0 ? link_torque[j] / k : 0.0;
+    const double deflection = fb.position - fb.link_position;
+    if (!(std::abs(deflection - expected) <= tolerance)) {
+      if (++link_cycles_[j] > config_.link_consistency_cycles) {
+        trip(FaultCode::kLinkConsistency, static_cast<int>(j), deflection, tolerance);
+        fault_.expected = expected;
+      }
+    } else {
+      link_cycles_[j] = 0;
+    }
+  }
 }
 
 CommandResult Supervisor::refuse(Command command, Refusal refusal) noexcept {
@@ -127,6 +154,8 @@ CommandResult Supervisor::command(Command command, Mode mode) noexcept {
       drives_enabled_ = false;
       reset_cycles_left_ = 0;
       std::fill(following_cycles_.begin(), following_cycles_.end(), 0u);
+      std::fill(link_cycles_.begin(), link_cycles_.end(), 0u);
+      w3_bound_mask_ = 0;
       std::fill(last_torque_.begin(), last_torque_.end(), 0.0);
       pending_actions_ |= kActionResetReference;
       return CommandResult{true, Refusal::kNone};
@@ -283,6 +312,8 @@ CycleResult Supervisor::end_cycle(const ControlInput& input,
   CycleResult result;
   const bool sizes_ok = input.desired_position.size() == n_ && input.torque.size() == n_ &&
                         (input.nn_fallback.empty() || input.nn_fallback.size() == n_) &&
+                        (input.output_weight.empty() || input.output_weight.size() == n_) &&
+                        (input.link_torque.empty() || input.link_torque.size() == n_) &&
                         out.size() == n_;
   if (!sizes_ok) {
     trip(FaultCode::kSizeMismatch, -1, static_cast<double>(out.size()), static_cast<double>(n_));
@@ -306,6 +337,7 @@ CycleResult Supervisor::end_cycle(const ControlInput& input,
         following_cycles_[j] = 0;
       }
     }
+    if (!input.link_torque.empty()) check_link_consistency(input.link_torque);
   }
   for (std::size_t j = 0; j < n_ && torque_on(); ++j) {
     if (!std::isfinite(input.torque[j])) {
@@ -322,6 +354,18 @@ CycleResult Supervisor::end_cycle(const ControlInput& input,
       }
     }
     nn_tripped_[j] = tripped;
+  }
+  if (torque_on() && !input.output_weight.empty()) {
+    // Theorem 1 assumes |ω3| < 1; the projection onto the box keeps it there online, and a joint
+    // held at the box is reported once per enable (latched), so it never floods the event ring.
+    for (std::size_t j = 0; j < n_ && j < 32; ++j) {  // one bit per joint of the mask
+      const double bound = config_.joints[j].output_weight_bound;
+      const std::uint32_t bit = 1u << j;
+      if (bound > 0.0 && (w3_bound_mask_ & bit) == 0 && input.output_weight[j] >= bound) {
+        w3_bound_mask_ |= bit;
+        warn(WarningCode::kOutputWeightBound, static_cast<int>(j), input.output_weight[j], bound);
+      }
+    }
   }
 
   if (state_ == State::kEnabled && input.trajectory_active) enter(State::kTracking);
@@ -420,6 +464,11 @@ std::string Supervisor::describe(const FaultInfo& f) const {
       return head + cycles(f.value) + " consecutive overruns (limit " + cycles(f.limit) + ")";
     case FaultCode::kSizeMismatch:
       return head + "spans of " + cycles(f.value) + " entries, expected " + cycles(f.limit);
+    case FaultCode::kLinkConsistency:
+      return head + "deflection θm − θl " + format_value(f.value) +
+             " rad but the link torque explains " + format_value(f.expected) +
+             " rad (difference beyond " + format_value(f.limit) + " for more than " +
+             std::to_string(config_.link_consistency_cycles) + " cycles)";
   }
   return head + "invalid fault code";
 }
@@ -434,8 +483,13 @@ std::string Supervisor::describe(const SupervisorEvent& e) const {
     case SupervisorEvent::Kind::kWarning: {
       std::string text = at + "warning " + to_string(e.warning);
       if (e.joint >= 0 && static_cast<std::size_t>(e.joint) < n_) {
-        text += ": joint '" + config_.joints[static_cast<std::size_t>(e.joint)].name +
-                "' falls back to PD";
+        text += ": joint '" + config_.joints[static_cast<std::size_t>(e.joint)].name + "'";
+        if (e.warning == WarningCode::kOutputWeightBound) {
+          text += ": max |ω3| " + rt::format_value(e.value) + " reached its bound " +
+                  rt::format_value(e.limit) + " (Theorem 1's |ω3| < 1 held by projection)";
+        } else {
+          text += " falls back to PD";
+        }
       }
       return text;
     }
@@ -548,6 +602,8 @@ const char* to_string(FaultCode code) noexcept {
       return "overruns";
     case FaultCode::kSizeMismatch:
       return "size_mismatch";
+    case FaultCode::kLinkConsistency:
+      return "link_consistency";
   }
   return "invalid";
 }
@@ -560,6 +616,8 @@ const char* to_string(WarningCode code) noexcept {
       return "nn_fallback";
     case WarningCode::kOverrun:
       return "overrun";
+    case WarningCode::kOutputWeightBound:
+      return "output_weight_bound";
   }
   return "invalid";
 }

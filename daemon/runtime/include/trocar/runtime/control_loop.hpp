@@ -69,6 +69,8 @@ struct StatusSnapshot {
   std::uint64_t hal_errors = 0;
   std::uint64_t telemetry_dropped = 0;
   std::uint32_t nn_fallback_mask = 0;  ///< bit j: joint j runs PD after a network trip
+  /// Bit j: joint j's max |ω3| reached its bound since the last enable (latched warning).
+  std::uint32_t output_weight_bound_mask = 0;
 };
 
 /// The dynamics models of one arm's controller, built and owned by the composition root (the
@@ -196,9 +198,12 @@ class ControlLoop {
   std::vector<double> desired_position_;
   std::vector<trajectory::JointState> previous_desired_;  // for ReferenceTiming::kSampled
   bool have_previous_desired_ = false;
+  std::vector<double> previous_jerk_;
   std::int64_t previous_tick_ns_ = 0;
   std::vector<double> torque_;
   std::vector<std::uint8_t> nn_fallback_;
+  std::vector<double> output_weight_;  // max |ω3| per joint, for the supervisor
+  std::vector<double> link_torque_;    // the link torque each transmission carries (predicted)
   // Timing statistics (RT-only; published as summaries in StatusSnapshot).
   rt::WindowedLatency wake_stats_;
   rt::WindowedLatency compute_stats_;

@@ -25,6 +25,12 @@ struct JointSafetyConfig {
   double max_torque = 10.0;    ///< |torque| clamp applied last [N·m] (or [N]).
   /// |desired − measured| above this for longer than following_error_timeout_cycles is a fault.
   double following_error_window = 0.2;
+  /// K of the joint's transmission [N·m/rad] (joints[].transmission.stiffness); 0: rigid, the
+  /// motor is the link. The link-consistency check expects a deflection of τ/K.
+  double stiffness = 0.0;
+  /// |ω3| at which the supervisor warns that the network's output weights are held by their bound
+  /// (drnn.output_weight_limit, else 1: Theorem 1's premise |ω3| < 1). 0: no check.
+  double output_weight_bound = 0.0;
 };
 
 /// The supervisor of n joints.
@@ -42,6 +48,12 @@ struct SupervisorConfig {
   /// cycles (bumpless transfer). At least 1.
   std::uint32_t mode_blend_cycles = 200;
   bool nn_guard_is_fault = false;  ///< a tripped network: warning (false) or fault (true).
+  /// Motor vs link encoder (joints whose feedback has a link position): the measured deflection
+  /// θm − θl may differ from the one the link torque explains (τ/K) by at most this [rad]...
+  double link_consistency_tolerance = 0.05;
+  /// ...for at most this many cycles in a row; longer is a fault (an encoder offset or slip, a
+  /// broken transmission).
+  std::uint32_t link_consistency_cycles = 100;
   Mode initial_mode = Mode::kAdaptive;
   std::size_t event_capacity = 256;  ///< supervisor event ring (power of two).
 };

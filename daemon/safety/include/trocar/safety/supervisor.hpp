@@ -79,6 +79,9 @@ enum class FaultCode : std::uint8_t {
   kNnGuard,            ///< a network tripped and nn_guard_is_fault is set.
   kOverruns,           ///< max_consecutive_overruns overruns in a row.
   kSizeMismatch,       ///< spans of the wrong size (an integration error).
+  /// θm − θl differs from τ/K by more than link_consistency_tolerance for longer than
+  /// link_consistency_cycles (value = measured deflection, expected = τ/K).
+  kLinkConsistency,
 };
 
 /// Warnings (not latched, reported as events and counted).
@@ -86,6 +89,9 @@ enum class WarningCode : std::uint8_t {
   kNone = 0,
   kNnFallback,  ///< a joint's network tripped; that joint runs PD.
   kOverrun,     ///< one cycle overran.
+  /// A joint's max |ω3| reached its output_weight_bound (value, limit): Theorem 1's premise is
+  /// held by the projection. Latched per joint until the next enable.
+  kOutputWeightBound,
 };
 
 /// Actions the runtime must take after begin_cycle()/end_cycle() (bitmask).
@@ -105,6 +111,7 @@ struct FaultInfo {
   double value = 0.0;       ///< offending value (position, error, age, code, …).
   double limit = 0.0;       ///< the bound it broke.
   std::uint64_t cycle = 0;  ///< cycle of the trip.
+  double expected = 0.0;    ///< what `value` was compared with (link consistency: τ/K).
 };
 
 /// What command() says.
@@ -137,6 +144,8 @@ struct SupervisorEvent {
   FaultInfo fault;                           ///< kFault.
   WarningCode warning = WarningCode::kNone;  ///< kWarning.
   int joint = -1;                            ///< kWarning.
+  double value = 0.0;                        ///< kWarning: the value that warned (|ω3|).
+  double limit = 0.0;                        ///< kWarning: its bound.
   Command command = Command::kEnable;        ///< kRefusal.
   Refusal refusal = Refusal::kNone;          ///< kRefusal.
 };
@@ -154,6 +163,11 @@ struct ControlInput {
   std::span<const double> torque;             ///< one per joint, before limits.
   std::span<const std::uint8_t> nn_fallback;  ///< one per joint (1: tripped), or empty.
   bool trajectory_active = false;
+  /// Max |ω3| of each joint's network, or empty (no check).
+  std::span<const double> output_weight = {};
+  /// The link torque each joint's transmission carries (the controller's prediction), for the
+  /// link-consistency check; or empty (no check).
+  std::span<const double> link_torque = {};
 };
 
 /// Result of begin_cycle() / end_cycle().
@@ -196,6 +210,8 @@ class Supervisor {
   [[nodiscard]] std::uint64_t saturation_total() const noexcept { return saturation_total_; }
   [[nodiscard]] std::uint64_t warning_count() const noexcept { return warnings_; }
   [[nodiscard]] std::uint64_t overrun_count() const noexcept { return overruns_total_; }
+  /// Bit j: joint j's |ω3| reached its bound since the last enable (latched warning).
+  [[nodiscard]] std::uint32_t output_weight_bound_mask() const noexcept { return w3_bound_mask_; }
   [[nodiscard]] const SupervisorConfig& config() const noexcept { return config_; }
 
   /// Next event for the log (non-RT side, one thread). @return false if none.
@@ -212,7 +228,8 @@ class Supervisor {
  private:
   void enter(State next) noexcept;
   void trip(FaultCode code, int joint, double value, double limit) noexcept;
-  void warn(WarningCode code, int joint) noexcept;
+  void warn(WarningCode code, int joint, double value = 0.0, double limit = 0.0) noexcept;
+  void check_link_consistency(std::span<const double> link_torque) noexcept;
   CommandResult refuse(Command command, Refusal refusal) noexcept;
   [[nodiscard]] bool torque_on() const noexcept {
     return state_ == State::kEnabled || state_ == State::kTracking;
@@ -242,6 +259,8 @@ class Supervisor {
   std::uint64_t overruns_total_ = 0;
   std::vector<std::uint32_t> following_cycles_;
   std::vector<std::uint8_t> nn_tripped_;
+  std::vector<std::uint32_t> link_cycles_;  // cycles in a row beyond the link tolerance
+  std::uint32_t w3_bound_mask_ = 0;
 
   // Bumpless transfer.
   bool blend_armed_ = false;  // capture Δ at the next end_cycle
