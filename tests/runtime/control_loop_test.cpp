@@ -821,4 +821,91 @@ TEST(InstrumentSideLawTest, ShippedControllerTracksTheLinkFarCloserThanThePaperL
       s.motor_rmse[1], p.motor_rmse[0], p.motor_rmse[1], s.w3_bound_mask);
 }
 
+// With a link-side encoder (the sim's, hal.sim.link_encoder_resolution) the supervisor checks the
+// motor against the link: the shipped law's normal deflection (up to ≈ 0.01 rad on joint 10 on the
+// smoothed square) never trips it, a 0.1 rad motor-encoder offset that the PD servos out (within
+// the 0.3 rad following-error window, so nothing else sees it) does, after the window.
+void run_link_encoder_offset(DaemonConfig c) {
+  c.sim.link_encoder_resolution = 1.5e-5;
+  c.trajectory.max_points = 4096;
+  sim_bus::SimBus bus(c.sim);
+  const auto models = app::make_models(c);
+  ASSERT_NE(models, nullptr);
+  ControlLoop loop(c, bus, models->model, models->link_model);
+  bus.configure();
+  bus.activate();
+  std::int64_t now = 1'000'000'000;
+  auto tick = [&] {
+    loop.tick(now, 0, false);
+    now += loop.period_ns();
+  };
+  for (int k = 0; k < 5; ++k) tick();
+  loop.send_command(safety::Command::kEnable);
+  for (int k = 0; k < 20; ++k) tick();
+  scenario::PaperRunSpec spec;
+  spec.reference.shape = reference::Shape::kSquare;
+  spec.reference.variant = reference::Variant::kSmoothed;
+  spec.periods = 4;
+  trajectory::JointTrajectory tr = scenario::make_trajectory(spec, 0.001);
+  tr.start_time_ns = now + 10'000'000;
+  ASSERT_TRUE(loop.submit(tr).accepted);
+  const long run =
+      std::lround((spec.approach_s + spec.periods * spec.reference.period + 0.2) * 1000.0);
+  for (long k = 0; k < run; ++k) tick();
+  ASSERT_EQ(loop.status().fault.code, safety::FaultCode::kNone)
+      << loop.describe(loop.status().fault);
+  ASSERT_EQ(loop.status().state, safety::State::kEnabled);
+  // The offset on joint 10's motor encoder: cycles until the fault.
+  bus.inject_encoder_offset(0, 0.1);
+  int cycles = 0;
+  while (loop.status().state != safety::State::kFault && cycles < 1000) {
+    tick();
+    ++cycles;
+  }
+  const safety::FaultInfo f = loop.status().fault;
+  EXPECT_EQ(f.code, safety::FaultCode::kLinkConsistency) << loop.describe(f);
+  EXPECT_EQ(f.joint, 0);
+  // link_consistency_cycles (100) beyond the tolerance, + the status's publishing (every 10 ticks).
+  EXPECT_GE(cycles, 101);
+  EXPECT_LE(cycles, 111);
+  EXPECT_NEAR(f.value - f.expected, 0.1, 0.01) << loop.describe(f);
+  EXPECT_NE(loop.describe(f).find("link_consistency: joint 'joint_10': deflection"),
+            std::string::npos)
+      << loop.describe(f);
+  ::testing::Test::RecordProperty("cycles_to_link_consistency", std::to_string(cycles));
+  std::printf("link_consistency after %d cycles: %s\n", cycles, loop.describe(f).c_str());
+}
+
+TEST(InstrumentSideLawTest, LinkEncoderCheckTripsOnAMotorEncoderOffsetNotOnNormalDeflection) {
+  run_link_encoder_offset(shipped());
+}
+
+TEST(InstrumentSideLawTest, LinkEncoderCheckSkipsAFlexibleJointWithoutATorquePrediction) {
+  // The paper's law predicts no link torque: the commanded torque also accelerates the rotor, so
+  // the check does not run there (a 0.1 rad offset then stays unseen, the known limit).
+  DaemonConfig c = shipped();
+  c.controller.deflection_compensation = false;
+  c.sim.link_encoder_resolution = 1.5e-5;
+  sim_bus::SimBus bus(c.sim);
+  const auto models = app::make_models(c);
+  ControlLoop loop(c, bus, models->model, models->link_model);
+  bus.configure();
+  bus.activate();
+  std::int64_t now = 1'000'000'000;
+  for (int k = 0; k < 5; ++k, now += loop.period_ns()) loop.tick(now, 0, false);
+  loop.send_command(safety::Command::kEnable);
+  scenario::PaperRunSpec spec;
+  spec.reference.shape = reference::Shape::kSquare;
+  spec.reference.variant = reference::Variant::kSmoothed;
+  spec.periods = 2;
+  for (int k = 0; k < 20; ++k, now += loop.period_ns()) loop.tick(now, 0, false);
+  trajectory::JointTrajectory tr = scenario::make_trajectory(spec, 0.001);
+  tr.start_time_ns = now + 10'000'000;
+  ASSERT_TRUE(loop.submit(tr).accepted);
+  for (int k = 0; k < 3000; ++k, now += loop.period_ns()) loop.tick(now, 0, false);
+  bus.inject_encoder_offset(0, 0.1);
+  for (int k = 0; k < 2000; ++k, now += loop.period_ns()) loop.tick(now, 0, false);
+  EXPECT_EQ(loop.status().fault.code, safety::FaultCode::kNone)
+      << loop.describe(loop.status().fault);
+}
 }  // namespace trocar::runtime

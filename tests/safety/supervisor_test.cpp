@@ -583,11 +583,12 @@ class LinkConsistencyTest : public SupervisorTest {
     config_.link_consistency_cycles = 50;
   }
   void SetUp() override { supervisor_ptr_ = std::make_unique<Supervisor>(config_); }
-  void link_cycle(double link, double tau, double motor_offset) {
+  // `predicted`: the link torque the controller reports (NaN: none; default: the true one).
+  void link_cycle(double link, double tau, double motor_offset, double predicted = kTrueTorque) {
     feedback_[0].position = link + tau / 30.0 + motor_offset;
     feedback_[0].has_link_position = true;
     feedback_[0].link_position = link;
-    link_torque_[0] = tau;
+    link_torque_[0] = predicted == kTrueTorque ? tau : predicted;
     Supervisor& s = *supervisor_ptr_;
     begin_ = s.begin_cycle({feedback_, hal_status_, overrun_});
     ControlInput in{desired_, torque_, nn_, trajectory_active_};
@@ -600,6 +601,7 @@ class LinkConsistencyTest : public SupervisorTest {
     ASSERT_TRUE(supervisor_ptr_->command(Command::kEnable).accepted);
     link_cycle(0.0, 0.0, 0.0);
   }
+  static constexpr double kTrueTorque = 1e300;
   std::unique_ptr<Supervisor> supervisor_ptr_;
   std::vector<double> link_torque_ = {0.0, 0.0};
 };
@@ -651,6 +653,16 @@ TEST_F(LinkConsistencyTest, RigidJointExpectsNoDeflectionAndJointsWithoutLinkEnc
   EXPECT_EQ(supervisor_ptr_->fault().code, FaultCode::kLinkConsistency);
   EXPECT_EQ(supervisor_ptr_->fault().joint, 1);
   EXPECT_NEAR(supervisor_ptr_->fault().expected, 0.0, 0.0);
+}
+
+TEST_F(LinkConsistencyTest, AJointWithoutATorquePredictionIsNotChecked) {
+  enable_linked();
+  // NaN: the controller predicted no link torque for joint a; 200 cycles 0.1 rad apart pass.
+  for (int k = 0; k < 200; ++k) {
+    link_cycle(0.0, 0.5, 0.1, std::numeric_limits<double>::quiet_NaN());
+  }
+  EXPECT_EQ(supervisor_ptr_->state(), State::kEnabled);
+  EXPECT_EQ(supervisor_ptr_->fault().code, FaultCode::kNone);
 }
 
 TEST_F(SupervisorTest, OutputWeightAtItsBoundWarnsOncePerEnableNamingJointAndValue) {

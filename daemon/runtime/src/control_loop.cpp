@@ -326,10 +326,14 @@ void ControlLoop::compute_torque(bool on) noexcept {
     for (std::size_t j = 0; j < n_; ++j) {
       torque_[j] = control_[j].torque;
       nn_fallback_[j] = (control_[j].flags & control::kFlagNnFallback) != 0 ? 1 : 0;
-      // With deflection shaping the controller predicts the link torque behind the deflection;
-      // without it the commanded torque is what the transmission carries (less the rotor's own
-      // inertia and friction).
-      link_torque_[j] = control_[j].stiffness > 0.0 ? control_[j].link_torque : torque_[j];
+      // With deflection shaping the controller predicts the link torque behind the deflection. A
+      // flexible joint without that prediction is not checked (NaN): the commanded torque also
+      // drives the rotor (0.03 kg·m² reflected: 0.08 rad of "deflection" on joint 10 at the
+      // smoothed square's 80 rad/s²), which would trip the check on normal motion.
+      link_torque_[j] = control_[j].stiffness > 0.0 ? control_[j].link_torque
+                        : config_.controller.joints[j].transmission.flexible
+                            ? std::numeric_limits<double>::quiet_NaN()
+                            : 0.0;
     }
   } else {
     for (std::size_t j = 0; j < n_; ++j) {

@@ -83,7 +83,10 @@ void Supervisor::check_link_consistency(std::span<const double> link_torque) noe
   const double tolerance = config_.link_consistency_tolerance;
   for (std::size_t j = 0; j < n_ && torque_on(); ++j) {
     const hal::JointFeedback& fb = feedback_[j];
-    if (!fb.has_link_position) continue;
+    if (!fb.has_link_position || !std::isfinite(link_torque[j])) {
+      link_cycles_[j] = 0;
+      continue;
+    }
     const double k = config_.joints[j].stiffness;
     const double expected = k > 0.0 ? link_torque[j] / k : 0.0;
     const double deflection = fb.position - fb.link_position;

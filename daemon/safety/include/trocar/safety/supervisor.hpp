@@ -166,7 +166,8 @@ struct ControlInput {
   /// Max |ω3| of each joint's network, or empty (no check).
   std::span<const double> output_weight = {};
   /// The link torque each joint's transmission carries (the controller's prediction), for the
-  /// link-consistency check; or empty (no check).
+  /// link-consistency check; or empty (no check). A non-finite entry: no prediction, that joint
+  /// is not checked.
   std::span<const double> link_torque = {};
 };
 
