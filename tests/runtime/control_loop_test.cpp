@@ -908,4 +908,50 @@ TEST(InstrumentSideLawTest, LinkEncoderCheckSkipsAFlexibleJointWithoutATorquePre
   EXPECT_EQ(loop.status().fault.code, safety::FaultCode::kNone)
       << loop.describe(loop.status().fault);
 }
+// A hold brakes the reference at max_acceleration: a step of θ̈d (0 → −500 rad/s²) that is no
+// jerk the link follows. Differenced, it would put a spike of J·Δa/(K·T) into the shaped target's
+// velocity (≈ 57 rad/s on joint 10) and with it the PD torque; the loop treats it as a step (no
+// jerk, no snap), so the PD asks what the braking itself asks (the ramp wants 0.033·500 = 16.7
+// N·m of the 5 N·m drive on any law).
+TEST(InstrumentSideLawTest, AHoldRampsAccelerationStepDoesNotSpikeTheShapedTarget) {
+  DaemonConfig c = shipped();
+  sim_bus::SimBus bus(c.sim);
+  const auto models = app::make_models(c);
+  ControlLoop loop(c, bus, models->model, models->link_model);
+  bus.configure();
+  bus.activate();
+  std::int64_t now = 1'000'000'000;
+  auto tick = [&] {
+    loop.tick(now, 0, false);
+    now += loop.period_ns();
+  };
+  for (int k = 0; k < 5; ++k) tick();
+  loop.send_command(safety::Command::kEnable);
+  for (int k = 0; k < 20; ++k) tick();
+  trajectory::JointTrajectory tr;
+  tr.joint_names = {"joint_10", "joint_11"};
+  trajectory::TrajectoryPoint p;
+  p.positions = {1.0, 0.0};
+  p.time_from_start = 0.5;
+  tr.points.push_back(p);
+  ASSERT_TRUE(loop.submit(tr).accepted);
+  for (int k = 0; k < 250; ++k) tick();  // mid-move: about 3 rad/s
+  TelemetryRecord rec;
+  while (loop.poll_telemetry(rec)) {
+  }
+  loop.send_command(safety::Command::kHold);
+  double max_pd = 0.0, max_v = 0.0;
+  for (int k = 0; k < 60; ++k) {
+    tick();
+    while (loop.poll_telemetry(rec)) {
+      max_pd = std::max(max_pd, std::abs(rec.joints[0].pd_torque));
+      max_v = std::max(max_v, std::abs(rec.joints[0].desired_velocity));
+    }
+  }
+  EXPECT_GT(max_v, 1.0) << "the hold must start from motion";
+  // Measured 17.1 N·m with the step rule (the paper's law: 19.4), 150 with Δa/T as jerk.
+  EXPECT_LT(max_pd, 30.0);
+  std::printf("hold from %.2f rad/s: max |pd torque| %.3f N·m\n", max_v, max_pd);
+}
+
 }  // namespace trocar::runtime

@@ -23,6 +23,10 @@ bool torque_on(safety::State s) noexcept {
 // Status is published every this many ticks (and on every state change).
 constexpr std::uint64_t kStatusEvery = 10;
 
+// An acceleration change of the trajectory above this fraction of max_acceleration in one tick is
+// a step, not a jerk (see sample_reference()).
+constexpr double kAccelerationStep = 0.02;
+
 }  // namespace
 
 control::ControlMode to_control_mode(safety::Mode mode) noexcept {
@@ -301,11 +305,19 @@ void ControlLoop::sample_reference(std::int64_t now_ns) noexcept {
     // elapsed, half a tick and a tick late, which is O(T) in a correction that is itself small.
     // Without them the shaped target lags the link's inertia torque on every transition: the
     // daemon's link error on the smoothed square was 2.3e-3 rad on joint 10, 6.0e-5 with them.
+    // A step of the acceleration (a hold ramp starting or ending, a cubic spline's knot) is not a
+    // jerk the link follows: differenced it would be a spike of Δa/T (5e5 rad/s³ for the shipped
+    // 500 rad/s² ramp) and the shaped target would jump with it. A step above kAccelerationStep of
+    // max_acceleration in one tick (10 rad/s² per ms shipped, 4× the smoothed square's peak jerk
+    // of 2.6e3 rad/s³) gives 0 for this tick, and snap is bounded by the same rule.
     if (have_previous_desired_ && elapsed_ns > 0) {
       const double inv = 1e9 / static_cast<double>(elapsed_ns);
-      const double jerk = (d.acceleration - previous_desired_[j].acceleration) * inv;
+      const double step = kAccelerationStep * config_.trajectory.joints[j].max_acceleration;
+      const double da = d.acceleration - previous_desired_[j].acceleration;
+      const double jerk = std::abs(da) <= step ? da * inv : 0.0;
+      const double djerk = (jerk - previous_jerk_[j]) / inv;  // Δjerk·T, in acceleration units
       reference_[j].jerk = jerk;
-      reference_[j].snap = (jerk - previous_jerk_[j]) * inv;
+      reference_[j].snap = std::abs(djerk) <= step ? djerk * inv * inv : 0.0;
       previous_jerk_[j] = jerk;
     } else {
       previous_jerk_[j] = 0.0;
