@@ -2,6 +2,7 @@
 
 #include <array>
 #include <stdexcept>
+#include <vector>
 
 #include "trocar/app/daemon_config.hpp"
 #include "trocar/canopen/config_reader.hpp"
@@ -25,7 +26,12 @@ const std::array<BackendEntry, 2> kBackends{{
      }},
     {"canopen",
      [](config::YamlReader s, DaemonConfig& c) { canopen::read_config(std::move(s), c.canopen); },
-     [](const DaemonConfig& c) { canopen::validate_for_joints(c.canopen, c.joint_names()); },
+     [](const DaemonConfig& c) {
+       canopen::validate_for_joints(c.canopen, c.joint_names());
+       std::vector<bool> flexible;
+       for (const auto& j : c.controller.joints) flexible.push_back(j.transmission.flexible);
+       canopen::validate_link_encoders(c.canopen, flexible);
+     },
      [](const DaemonConfig& c) -> std::unique_ptr<hal::JointBus> {
        canopen::CanopenBusConfig b = c.canopen;
        b.period_s = c.period_s;

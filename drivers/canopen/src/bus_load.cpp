@@ -9,17 +9,19 @@ BusBudget bus_budget(const CanopenBusConfig& c) noexcept {
   BusBudget b;
   const std::size_t rpdo = rpdo1_mapping(c.mode).size_bytes();
   const std::size_t tpdo1 = tpdo1_mapping().size_bytes();
-  const std::size_t tpdo2 = tpdo2_mapping().size_bytes();
   const std::size_t n = c.drives.size();
   b.frames_per_cycle = 1 + 3 * n;
-  const std::uint32_t per_drive = classic_frame_bits(rpdo, true) + classic_frame_bits(tpdo1, true) +
-                                  classic_frame_bits(tpdo2, true);
-  const std::uint32_t per_drive_best = classic_frame_bits(rpdo, false) +
-                                       classic_frame_bits(tpdo1, false) +
-                                       classic_frame_bits(tpdo2, false);
-  b.bits_per_cycle = classic_frame_bits(0, true) + static_cast<std::uint32_t>(n) * per_drive;
-  const std::uint32_t best_per_cycle =
-      classic_frame_bits(0, false) + static_cast<std::uint32_t>(n) * per_drive_best;
+  b.bits_per_cycle = classic_frame_bits(0, true);
+  std::uint32_t best_per_cycle = classic_frame_bits(0, false);
+  for (const DriveConfig& d : c.drives) {
+    // TPDO2 grows by the link encoder's 4 bytes where there is one.
+    const std::size_t tpdo2 =
+        tpdo2_mapping(d.link_encoder.enabled ? d.link_encoder.subindex : 0).size_bytes();
+    b.bits_per_cycle += classic_frame_bits(rpdo, true) + classic_frame_bits(tpdo1, true) +
+                        classic_frame_bits(tpdo2, true);
+    best_per_cycle += classic_frame_bits(rpdo, false) + classic_frame_bits(tpdo1, false) +
+                      classic_frame_bits(tpdo2, false);
+  }
   const double heartbeats_per_s =
       (c.master_heartbeat_ms > 0 ? 1000.0 / c.master_heartbeat_ms : 0.0) +
       (c.drive_heartbeat_ms > 0 ? static_cast<double>(n) * 1000.0 / c.drive_heartbeat_ms : 0.0);

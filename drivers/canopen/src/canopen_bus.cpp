@@ -54,6 +54,43 @@ socketcan::ChannelOptions channel_options(const CanopenBusConfig& config) {
   return o;
 }
 
+void validate_link_encoder(const DriveConfig& d, const std::string& k) {
+  const LinkEncoderConfig& l = d.link_encoder;
+  if (!(l.counts_per_unit > 0.0) || !std::isfinite(l.counts_per_unit)) {
+    refuse(k + "counts_per_unit", num(l.counts_per_unit), "must be positive");
+  }
+  if (!std::isfinite(l.offset)) refuse(k + "offset", num(l.offset), "must be finite");
+  if (l.subindex == 0 || l.subindex == 255) {
+    refuse(k + "subindex", std::to_string(l.subindex),
+           "is outside 1..254 (0x60E4 sub 0 is the array's length)");
+  }
+  // The link angle spans what the motor angle spans, up to the deflection.
+  if ((std::fabs(l.offset) + d.position_range) * l.counts_per_unit > kInt32Max) {
+    refuse(k + "counts_per_unit", num(l.counts_per_unit),
+           "× (position_range " + num(d.position_range) + " + |offset| " + num(l.offset) +
+               ") overflows the 32-bit 0x60E4 field");
+  }
+  // Classic CAN: 8 bytes per PDO. The master carries the link position behind the velocity in
+  // TPDO2; any other placement is refused with what the PDO already holds.
+  const auto fits = [&](const PdoMapping& pdo, const char* holds) {
+    PdoMapping m = pdo;
+    if (!m.add(link_encoder_entry(l.subindex))) {
+      refuse(k + "tpdo", std::to_string(l.tpdo),
+             std::string("cannot carry 0x60E4 sub ") + std::to_string(l.subindex) +
+                 " (4 bytes): TPDO" + std::to_string(l.tpdo) + " holds " + holds + " (" +
+                 std::to_string(pdo.size_bytes()) +
+                 " of 8 bytes of a classic CAN frame); use tpdo 2");
+    }
+  };
+  if (l.tpdo == 1) {
+    fits(tpdo1_mapping(), "statusword, torque and position actual");
+  } else if (l.tpdo == 2) {
+    fits(tpdo2_mapping(), "velocity actual");
+  } else {
+    refuse(k + "tpdo", std::to_string(l.tpdo), "is neither 1 nor 2 (the master's two TPDOs)");
+  }
+}
+
 }  // namespace
 
 void validate(const CanopenBusConfig& c) {
@@ -124,6 +161,7 @@ void validate(const CanopenBusConfig& c) {
              "× velocity_counts_per_unit " + num(d.velocity_counts_per_unit) +
                  " overflows the 32-bit 0x606C field");
     }
+    if (d.link_encoder.enabled) validate_link_encoder(d, k + "link_encoder.");
   }
   if (c.period_s * 1e6 > 4.0e9) refuse("period_s", num(c.period_s), "overflows 0x1006 [µs]");
   if (c.bit_rate == 0) refuse("bit_rate", "0", "must be positive");
@@ -150,6 +188,7 @@ CanopenBus::CanopenBus(CanopenBusConfig config, std::unique_ptr<Transport> trans
     names_.push_back(config_.drives[i].name);
     Joint j;
     j.cfg = config_.drives[i];
+    j.link_subindex = j.cfg.link_encoder.enabled ? j.cfg.link_encoder.subindex : 0;
     joints_.push_back(j);
     node_to_joint_[config_.drives[i].node_id] = static_cast<std::int16_t>(i);
   }
@@ -271,7 +310,8 @@ std::vector<CanopenBus::ConfigStep> CanopenBus::config_steps(const DriveConfig& 
   const std::array<Pdo, 3> pdos = {
       Pdo{od::kRpdoCommunication, od::kRpdoMapping, kRpdo1Base + n, rpdo1_mapping(config_.mode)},
       Pdo{od::kTpdoCommunication, od::kTpdoMapping, kTpdo1Base + n, tpdo1_mapping()},
-      Pdo{od::kTpdoCommunication + 1, od::kTpdoMapping + 1, kTpdo2Base + n, tpdo2_mapping()}};
+      Pdo{od::kTpdoCommunication + 1, od::kTpdoMapping + 1, kTpdo2Base + n,
+          tpdo2_mapping(drive.link_encoder.enabled ? drive.link_encoder.subindex : 0)}};
   // CiA 301 §7.4.8: invalidate the PDO, clear the mapping, write entries, set the count,
   // set synchronous transmission (type 1), re-validate.
   for (const Pdo& p : pdos) {
@@ -308,6 +348,9 @@ void CanopenBus::activate() {
     j.velocity = 0;
     j.tpdo_seen = false;
     j.tpdo_cycle = 0;
+    j.link_counts = 0;
+    j.tpdo2_seen = false;
+    j.tpdo2_cycle = 0;
     j.emcy_code = 0;
     j.comm_fault = 0;
   }
@@ -432,8 +475,11 @@ void CanopenBus::handle(const Frame& f) noexcept {
       }
       break;
     case kTpdo2Base:
-      if (const auto fb = decode_tpdo2(f)) {
+      if (const auto fb = decode_tpdo2(f, j.link_subindex)) {
         j.velocity = fb->velocity_actual;
+        j.link_counts = fb->link_position;
+        j.tpdo2_seen = true;
+        j.tpdo2_cycle = cycle_;
         return;
       }
       break;
@@ -506,7 +552,7 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
   for (std::size_t i = 0; i < joints_.size(); ++i) {
     Joint& j = joints_[i];
     hal::JointFeedback& out = feedback[i];
-    const std::uint64_t age = j.tpdo_seen ? cycle_ - j.tpdo_cycle : cycle_;
+    const std::uint64_t age = feedback_age(j);
     out.age_cycles = static_cast<std::uint32_t>(std::min<std::uint64_t>(age, 0xFFFFFFFFU));
     stale = stale || age > 0;
     if (j.diag.heartbeat_seen && cycle_ - j.diag.heartbeat_last_cycle > heartbeat_timeout_cycles_) {
@@ -560,6 +606,11 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
     out.position = j.fb1.position_actual / j.cfg.counts_per_unit;
     out.velocity = j.velocity / j.cfg.velocity_counts_per_unit;
     out.effort = j.fb1.torque_actual / 1000.0 * j.cfg.rated_torque;
+    out.has_link_position = j.link_subindex != 0 && j.tpdo2_seen;
+    out.link_position =
+        out.has_link_position
+            ? j.cfg.link_encoder.offset + j.link_counts / j.cfg.link_encoder.counts_per_unit
+            : 0.0;
     j.diag.state = state;
     j.diag.statusword = j.fb1.statusword;
     j.diag.fault_code = code;
@@ -571,10 +622,16 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
   return stale ? hal::HalStatus::kStale : hal::HalStatus::kOk;
 }
 
+std::uint64_t CanopenBus::feedback_age(const Joint& j) const noexcept {
+  const std::uint64_t age = j.tpdo_seen ? cycle_ - j.tpdo_cycle : cycle_;
+  if (j.link_subindex == 0) return age;
+  return std::max(age, j.tpdo2_seen ? cycle_ - j.tpdo2_cycle : cycle_);
+}
+
 bool CanopenBus::communication_ok(const Joint& j) const noexcept {
   const bool heartbeat_ok =
       !j.diag.heartbeat_seen || cycle_ - j.diag.heartbeat_last_cycle <= heartbeat_timeout_cycles_;
-  const bool tpdo_ok = j.tpdo_seen && cycle_ - j.tpdo_cycle <= config_.stale_fault_cycles;
+  const bool tpdo_ok = j.tpdo_seen && feedback_age(j) <= config_.stale_fault_cycles;
   const bool nmt_ok = !j.diag.heartbeat_seen || j.diag.nmt_state == NmtState::kOperational;
   return heartbeat_ok && tpdo_ok && nmt_ok && !j.needs_config && j.recovery == Recovery::kIdle;
 }

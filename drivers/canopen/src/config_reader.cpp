@@ -70,6 +70,16 @@ void read_config(YamlReader c, CanopenBusConfig& b) {
     read_small(d, "max_torque_permille", dc.max_torque_permille, 65535);
     d.read("position_range", dc.position_range);
     d.read("max_velocity", dc.max_velocity);
+    if (d.has("link_encoder")) {
+      YamlReader l = d.child("link_encoder");
+      l.require("counts_per_unit");
+      dc.link_encoder.enabled = true;
+      l.read("counts_per_unit", dc.link_encoder.counts_per_unit);
+      l.read("offset", dc.link_encoder.offset);
+      read_small(l, "subindex", dc.link_encoder.subindex, 255);
+      read_small(l, "tpdo", dc.link_encoder.tpdo, 255);
+      l.finish();
+    }
     d.finish();
     b.drives.push_back(dc);
   }
@@ -92,6 +102,19 @@ void validate_for_joints(const CanopenBusConfig& c, const std::vector<std::strin
     validate(c);
   } catch (const std::exception& e) {
     throw ConfigError(std::string("hal.canopen.") + e.what());
+  }
+}
+
+void validate_link_encoders(const CanopenBusConfig& c, const std::vector<bool>& flexible) {
+  for (std::size_t i = 0; i < c.drives.size(); ++i) {
+    if (!c.drives[i].link_encoder.enabled) continue;
+    if (i >= flexible.size() || !flexible[i]) {
+      throw ConfigError("hal.canopen.drives[" + std::to_string(i) +
+                        "].link_encoder: set on joint '" + c.drives[i].name +
+                        "', which has no transmission (joints[" + std::to_string(i) +
+                        "].transmission): behind a rigid joint a link encoder reads what the "
+                        "motor encoder reads");
+    }
   }
 }
 

@@ -12,9 +12,8 @@ PdoMapping make(std::initializer_list<PdoEntry> entries) noexcept {
   return m;
 }
 
-template <std::size_t N>
 Frame pack(std::uint32_t cob, const PdoMapping& mapping,
-           const std::array<std::uint32_t, N>& v) noexcept {
+           std::span<const std::uint32_t> v) noexcept {
   Frame f;
   f.id = cob;
   f.length = static_cast<std::uint8_t>(mapping.size_bytes());
@@ -22,8 +21,7 @@ Frame pack(std::uint32_t cob, const PdoMapping& mapping,
   return f;
 }
 
-template <std::size_t N>
-bool unpack(const Frame& f, const PdoMapping& mapping, std::array<std::uint32_t, N>& v) noexcept {
+bool unpack(const Frame& f, const PdoMapping& mapping, std::span<std::uint32_t> v) noexcept {
   if (f.error || f.remote || f.extended || f.length != mapping.size_bytes()) return false;
   return mapping.unpack(std::span<const std::uint8_t>(f.data.data(), f.length), v);
 }
@@ -39,7 +37,11 @@ PdoMapping rpdo1_mapping(OperationMode mode) noexcept {
 PdoMapping tpdo1_mapping() noexcept {
   return make({{od::kStatusword, 0, 16}, {od::kTorqueActual, 0, 16}, {od::kPositionActual, 0, 32}});
 }
-PdoMapping tpdo2_mapping() noexcept { return make({{od::kVelocityActual, 0, 32}}); }
+PdoMapping tpdo2_mapping(std::uint8_t link_subindex) noexcept {
+  PdoMapping m = make({{od::kVelocityActual, 0, 32}});
+  if (link_subindex != 0) static_cast<void>(m.add(link_encoder_entry(link_subindex)));
+  return m;
+}
 
 Frame encode_rpdo1(std::uint8_t node, OperationMode mode, const DriveCommand& c) noexcept {
   const bool csp = mode == OperationMode::kCyclicSynchronousPosition;
@@ -78,16 +80,23 @@ std::optional<DriveFeedback1> decode_tpdo1(const Frame& f) noexcept {
                         static_cast<std::int16_t>(sign_extend(v[1], 16)), sign_extend(v[2], 32)};
 }
 
-Frame encode_tpdo2(std::uint8_t node, const DriveFeedback2& s) noexcept {
-  const std::array<std::uint32_t, 1> v = {static_cast<std::uint32_t>(s.velocity_actual)};
-  return pack(kTpdo2Base + node, tpdo2_mapping(), v);
+Frame encode_tpdo2(std::uint8_t node, const DriveFeedback2& s,
+                   std::uint8_t link_subindex) noexcept {
+  const PdoMapping mapping = tpdo2_mapping(link_subindex);
+  const std::array<std::uint32_t, 2> v = {static_cast<std::uint32_t>(s.velocity_actual),
+                                          static_cast<std::uint32_t>(s.link_position)};
+  return pack(kTpdo2Base + node, mapping,
+              std::span<const std::uint32_t>(v.data(), mapping.count()));
 }
 
-std::optional<DriveFeedback2> decode_tpdo2(const Frame& f) noexcept {
-  std::array<std::uint32_t, 1> v{};
-  if (f.id <= kTpdo2Base || f.id > kTpdo2Base + 127 || !unpack(f, tpdo2_mapping(), v))
+std::optional<DriveFeedback2> decode_tpdo2(const Frame& f, std::uint8_t link_subindex) noexcept {
+  const PdoMapping mapping = tpdo2_mapping(link_subindex);
+  std::array<std::uint32_t, 2> v{};
+  if (f.id <= kTpdo2Base || f.id > kTpdo2Base + 127 ||
+      !unpack(f, mapping, std::span<std::uint32_t>(v.data(), mapping.count()))) {
     return std::nullopt;
-  return DriveFeedback2{sign_extend(v[0], 32)};
+  }
+  return DriveFeedback2{sign_extend(v[0], 32), sign_extend(v[1], 32)};
 }
 
 }  // namespace trocar::canopen

@@ -89,6 +89,10 @@ void DriveEmulator::reset_application() {
       false, false);
   put(od::kTorqueActual, 0, 2, false, true);
   put(od::kTargetPosition, 0, 4, true, true);
+  if (cfg_.link_counts_per_unit > 0.0) {
+    od_[key(od::kAdditionalPositionActual, 0)] = Entry{1, 1, false, false};
+    od_[key(od::kAdditionalPositionActual, 1)] = Entry{0, 4, false, true};
+  }
   machine_ = DriveStateMachine{};
   machine_.set_quick_stop_option(2);
   machine_.power_up();
@@ -124,7 +128,8 @@ void DriveEmulator::power_on(Nanos now, Transport& tx) {
   last_heartbeat_sent_ = now;
 }
 
-std::uint32_t DriveEmulator::read_live(std::uint16_t index, const Entry& entry) const noexcept {
+std::uint32_t DriveEmulator::read_live(std::uint16_t index, std::uint8_t sub,
+                                       const Entry& entry) const noexcept {
   switch (index) {
     case od::kStatusword:
       return machine_.statusword();
@@ -138,6 +143,10 @@ std::uint32_t DriveEmulator::read_live(std::uint16_t index, const Entry& entry) 
     case od::kVelocityActual:
       return static_cast<std::uint32_t>(
           to_counts(joint_->velocity() * cfg_.velocity_counts_per_unit));
+    case od::kAdditionalPositionActual:
+      if (sub != 1) return entry.value;
+      return static_cast<std::uint32_t>(
+          to_counts(joint_->link_position() * cfg_.link_counts_per_unit));
     case od::kTorqueActual:
       return static_cast<std::uint16_t>(
           static_cast<std::int16_t>(std::lround(applied_torque_ / cfg_.rated_torque * 1000.0)));
@@ -154,7 +163,7 @@ std::uint32_t DriveEmulator::read_object(std::uint16_t index, std::uint8_t sub,
                ? sdo_abort::kNoSubindex
                : sdo_abort::kNoObject;
   }
-  value = read_live(index, it->second);
+  value = read_live(index, sub, it->second);
   size = it->second.size;
   return kNoAbort;
 }
@@ -432,7 +441,7 @@ void DriveEmulator::send_tpdos(Transport& tx) {
     const std::uint32_t count = od_.at(key(map, 0)).value;
     for (std::uint8_t s = 1; s <= count; ++s) {
       const PdoEntry m = decode_mapping_entry(od_.at(key(map, s)).value);
-      const std::uint32_t v = read_live(m.index, od_.at(key(m.index, m.subindex)));
+      const std::uint32_t v = read_live(m.index, m.subindex, od_.at(key(m.index, m.subindex)));
       for (std::size_t b = 0; b < m.bits / 8U; ++b)
         f.data[at + b] = static_cast<std::uint8_t>(v >> (8 * b));
       at += m.bits / 8U;

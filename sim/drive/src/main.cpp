@@ -2,9 +2,9 @@
 //
 //   trocar-sim-drive [--interface vcan0] [--node N]... [--plant default|FILE]
 //                         [--duration S] [--rated-torque NM] [--counts-per-rad C]
-//                         [--velocity-counts-per-rad C] [--drop-tpdos K] [--no-heartbeat]
-//                         [--control FIFO] [--control-ack FILE] [--max-substep S]
-//                         [--priority N] [--quiet]
+//                         [--velocity-counts-per-rad C] [--link-counts-per-rad C]
+//                         [--drop-tpdos K] [--no-heartbeat] [--control FIFO]
+//                         [--control-ack FILE] [--max-substep S] [--priority N] [--quiet]
 //
 // Physics: without --plant every node moves its own InertiaFrictionJoint. With --plant, the
 // process serves the plant's tracked joints (trocar::plant, e.g. joints 10 and 11 of the default
@@ -15,6 +15,11 @@
 // backend's; the HIL under qemu uses 2e-4: TCG makes each step ~100x dearer, and 2e-4 s is still
 // inside RK4's stability bound of the stiffest term, the smoothed Coulomb seal friction of joint
 // 11, h < 2.8e-4 s).
+//
+// --link-counts-per-rad C: every node has a link-side encoder, served as CiA 402 0x60E4 sub 1
+// (additional position actual value, INTEGER32) in C counts per link radian: with --plant the
+// plant's link angle behind the flexible transmission, else the joint's own position. The master
+// maps it (SDO) into a TPDO like any other object.
 //
 // Fault injection at run time: signals (SIGUSR1: fault 0x2310 on every node; SIGUSR2: toggle
 // "silent") or, with --control FIFO, one command per line written to that named pipe (created if
@@ -82,9 +87,9 @@ void usage() {
   std::fprintf(stderr,
                "usage: trocar-sim-drive [--interface IF] [--node N]... [--plant default|FILE]\n"
                "       [--duration S] [--rated-torque NM] [--counts-per-rad C]\n"
-               "       [--velocity-counts-per-rad C] [--drop-tpdos K] [--no-heartbeat]\n"
-               "       [--control FIFO] [--control-ack FILE] [--max-substep S] [--priority N]\n"
-               "       [--quiet]\n");
+               "       [--velocity-counts-per-rad C] [--link-counts-per-rad C]\n"
+               "       [--drop-tpdos K] [--no-heartbeat] [--control FIFO] [--control-ack FILE]\n"
+               "       [--max-substep S] [--priority N] [--quiet]\n");
 }
 
 struct FileCloser {
@@ -287,6 +292,13 @@ std::optional<int> parse_options(int argc, char** argv, Options& o) {
       o.base.counts_per_unit = o.base.velocity_counts_per_unit = number(value());
     } else if (a == "--velocity-counts-per-rad") {
       o.base.velocity_counts_per_unit = number(value());
+    } else if (a == "--link-counts-per-rad") {
+      o.base.link_counts_per_unit = number(value());
+      if (!(o.base.link_counts_per_unit > 0.0)) {
+        std::fprintf(stderr, "trocar-sim-drive: --link-counts-per-rad %g: must be > 0\n",
+                     o.base.link_counts_per_unit);
+        return 2;
+      }
     } else if (a == "--drop-tpdos") {
       const double k = number(value());
       if (k < 0 || k != std::floor(k) || k > 1e9) {

@@ -10,7 +10,7 @@ namespace trocar::sim_drive {
 
 /// Tracked joint i of a PlantArm as one drive's JointModel. Reports what the drive's encoder
 /// sees: the quantised motor-side position and its backward-difference velocity (as the sim
-/// backend's feedback does).
+/// backend's feedback does), and the true link angle (the emulator quantises it for 0x60E4).
 class PlantJoint final : public JointModel {
  public:
   PlantJoint(PlantArm& arm, int index) noexcept : arm_(arm), i_(index) {}
@@ -31,6 +31,9 @@ class PlantJoint final : public JointModel {
   }
   [[nodiscard]] double velocity() const noexcept override {
     return arm_.plant_->measured_velocity(i_);
+  }
+  [[nodiscard]] double link_position() const noexcept override {
+    return arm_.plant_->link_position(i_);
   }
 
  private:

@@ -9,11 +9,12 @@
 /// write() (RT): per drive one RPDO (controlword from the CiA 402 sequencer + target), then SYNC,
 ///   then the master heartbeat every master_heartbeat_ms.
 /// read() (RT): drains the receive queue (TPDOs, heartbeats, EMCY, error frames) and reports each
-///   joint with its age in cycles and, for faults, a code: the drive's EMCY / 0x603F code, or
-///   kEmcyHeartbeat (drive heartbeat lost), kEmcyRpdoTimeout (TPDOs stale beyond
-///   stale_fault_cycles), kEmcyNmtState | state (a heartbeat saying boot-up, stopped or
-///   pre-operational: at once, not via stale TPDOs), kEmcyForeignFrame | COB-ID (a frame on a
-///   COB-ID only the master produces that it did not send), kEmcyTpdoPerSync (more TPDOs than
+///   joint with its age in cycles (with a link encoder, of the older of TPDO1 and TPDO2: the link
+///   position is as fresh as the motor position or the sample is stale) and, for faults, a code:
+///   the drive's EMCY / 0x603F code, or kEmcyHeartbeat (drive heartbeat lost), kEmcyRpdoTimeout
+///   (TPDOs stale beyond stale_fault_cycles), kEmcyNmtState | state (a heartbeat saying boot-up,
+///   stopped or pre-operational: at once, not via stale TPDOs), kEmcyForeignFrame | COB-ID (a frame
+///   on a COB-ID only the master produces that it did not send), kEmcyTpdoPerSync (more TPDOs than
 ///   SYNCs), kEmcyBusOff / kEmcyErrorPassive (bus). Communication faults are latched until a
 ///   kFaultReset request after the condition has cleared.
 /// Foreign traffic: the master also receives SYNC (0x080), NMT (0x000), its drives' RPDO COB-IDs
@@ -53,6 +54,18 @@
 
 namespace trocar::canopen {
 
+/// A link-side (load) encoder behind the joint's transmission, read by the drive as an additional
+/// position (CiA 402 0x60E4) and mapped into its TPDO2 behind the velocity. Only meaningful on a
+/// joint with a flexible transmission (checked where the joints are known: validate_link_encoders).
+struct LinkEncoderConfig {
+  bool enabled = false;  ///< the drive has one (the config names `link_encoder`).
+  double counts_per_unit = 4096.0 / 6.283185307179586;  ///< 0x60E4 counts per link rad (or m).
+  double offset = 0.0;  ///< link position at 0 counts [rad]: position = offset + counts / scale.
+  std::uint8_t subindex = 1;  ///< 0x60E4 sub-index: 1 = the first additional position.
+  /// TPDO that carries it: 2 (4 of 8 bytes free); TPDO1 is full (statusword, torque, position).
+  std::uint8_t tpdo = 2;
+};
+
 /// One CiA 402 drive (one joint).
 struct DriveConfig {
   std::string name = "joint";
@@ -62,7 +75,8 @@ struct DriveConfig {
   double rated_torque = 1.0;  ///< N·m (N) that 1000 per mille of 0x6071/0x6077 stand for.
   std::uint16_t max_torque_permille = 1000;  ///< 0x6072; commands are clamped to it.
   double position_range = 1000.0;            ///< |position| the 32-bit counts must represent [rad].
-  double max_velocity = 100.0;  ///< |velocity| the 32-bit 0x606C must represent [rad/s].
+  double max_velocity = 100.0;     ///< |velocity| the 32-bit 0x606C must represent [rad/s].
+  LinkEncoderConfig link_encoder;  ///< optional: JointFeedback::has_link_position when enabled.
 };
 
 struct CanopenBusConfig {
@@ -86,8 +100,9 @@ struct CanopenBusConfig {
 };
 
 /// Throws std::invalid_argument naming the key path and value of the first bad field, e.g.
-/// "drives[1].node_id: 0 is outside 1..127", including PDO-field overflows of the scaling and a
-/// worst-case bus load (bus_load.hpp) above max_bus_load.
+/// "drives[1].node_id: 0 is outside 1..127", including PDO-field overflows of the scaling, a link
+/// encoder whose 0x60E4 entry does not fit its TPDO's 8 bytes, and a worst-case bus load
+/// (bus_load.hpp) above max_bus_load.
 void validate(const CanopenBusConfig& config);
 
 /// Diagnostics of one drive (non-RT view, e.g. for the supervisor's fault text).
@@ -168,6 +183,10 @@ class CanopenBus final : public hal::JointBus {
     std::int32_t velocity = 0;
     bool tpdo_seen = false;
     std::uint64_t tpdo_cycle = 0;
+    std::uint8_t link_subindex = 0;  ///< 0x60E4 sub in TPDO2; 0: no link encoder.
+    std::int32_t link_counts = 0;
+    bool tpdo2_seen = false;
+    std::uint64_t tpdo2_cycle = 0;
     std::uint16_t emcy_code = 0;     ///< active EMCY (0 after an EMCY error reset).
     std::uint16_t comm_fault = 0;    ///< latched communication fault.
     std::int32_t hold_position = 0;  ///< CSP: position latched while not enabled.
@@ -191,6 +210,9 @@ class CanopenBus final : public hal::JointBus {
   [[nodiscard]] std::vector<ConfigStep> config_steps(const DriveConfig& drive) const;
   /// Sends at most one frame of the drive's re-configuration (RT-safe).
   void step_recovery(Joint& joint, bool& ok) noexcept;
+  /// Cycles since the joint's feedback was complete: its TPDO1, and with a link encoder the older
+  /// of TPDO1 and TPDO2 (never seen: cycle_).
+  [[nodiscard]] std::uint64_t feedback_age(const Joint& joint) const noexcept;
   /// True when the drive's heartbeat, NMT state and TPDOs allow its communication fault to clear.
   [[nodiscard]] bool communication_ok(const Joint& joint) const noexcept;
   void handle(const Frame& frame) noexcept;

@@ -35,6 +35,9 @@ inline constexpr std::uint16_t kMaxTorque = 0x6072;
 inline constexpr std::uint16_t kRatedTorque = 0x6076;
 inline constexpr std::uint16_t kTorqueActual = 0x6077;
 inline constexpr std::uint16_t kTargetPosition = 0x607A;
+/// ARRAY: sub 0 the highest sub-index (UNSIGNED8), sub 1.. the additional encoders' positions
+/// (INTEGER32, TPDO-mappable), e.g. a load-side encoder behind the transmission.
+inline constexpr std::uint16_t kAdditionalPositionActual = 0x60E4;
 /// 0x1000 low word of a CiA 402 device.
 inline constexpr std::uint32_t kDeviceProfile402 = 402;
 }  // namespace od

@@ -18,4 +18,9 @@ void read_config(config::YamlReader section, CanopenBusConfig& out);
 /// joints[i]). @throws config::ConfigError naming "hal.canopen.<key>" and the value.
 void validate_for_joints(const CanopenBusConfig& config, const std::vector<std::string>& joints);
 
+/// A link encoder (drives[i].link_encoder) only on a joint with a flexible transmission:
+/// `flexible[i]` says whether joint i (the controller's joints, in drive order) has one.
+/// @throws config::ConfigError naming "hal.canopen.drives[i].link_encoder" and the joint.
+void validate_link_encoders(const CanopenBusConfig& config, const std::vector<bool>& flexible);
+
 }  // namespace trocar::canopen

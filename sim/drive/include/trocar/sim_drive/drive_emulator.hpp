@@ -35,6 +35,10 @@ struct DriveEmulatorConfig {
   double stop_velocity = 0.02;     ///< |v| under which a quick stop is complete [rad/s].
   double csp_kp = 20.0;            ///< CSP position loop [N·m/rad].
   double csp_kd = 1.0;             ///< CSP damping [N·m·s/rad].
+  /// A link-side encoder: 0x60E4 sub 1 (INTEGER32, TPDO-mappable) reads JointModel::
+  /// link_position() in these counts per rad. 0: none (0x60E4 does not exist, as on a drive
+  /// without an additional encoder input).
+  double link_counts_per_unit = 0.0;
 };
 
 /// Counters, for tests and the emulator's exit summary.
@@ -118,7 +122,8 @@ class DriveEmulator {
   }
   void reset_communication();
   void reset_application();
-  [[nodiscard]] std::uint32_t read_live(std::uint16_t index, const Entry& entry) const noexcept;
+  [[nodiscard]] std::uint32_t read_live(std::uint16_t index, std::uint8_t sub,
+                                        const Entry& entry) const noexcept;
   std::uint32_t write_object(std::uint16_t index, std::uint8_t sub, std::uint32_t value,
                              std::uint8_t size);  ///< returns 0 or an SDO abort code.
   std::uint32_t read_object(std::uint16_t index, std::uint8_t sub, std::uint32_t& value,

@@ -15,6 +15,9 @@ class JointModel {
   virtual void brake() noexcept = 0;
   [[nodiscard]] virtual double position() const noexcept = 0;  ///< [rad]
   [[nodiscard]] virtual double velocity() const noexcept = 0;  ///< [rad/s]
+  /// The link side behind the transmission [rad], what a load-side encoder (0x60E4) reads; a
+  /// rigid joint's link is where its motor is.
+  [[nodiscard]] virtual double link_position() const noexcept { return position(); }
 };
 
 struct InertiaFrictionParams {
