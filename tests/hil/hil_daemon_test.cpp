@@ -34,6 +34,7 @@
 #include <iterator>
 #include <memory>
 #include <optional>
+#include <span>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -42,10 +43,12 @@
 #include <vector>
 
 #include "timer_probe.hpp"
+#include "trocar/app/backends.hpp"
 #include "trocar/app/daemon_config.hpp"
 #include "trocar/canopen/bus_load.hpp"
 #include "trocar/canopen/canopen_bus.hpp"
 #include "trocar/canopen/sdo_client.hpp"
+#include "trocar/plant/plant.hpp"
 #include "trocar/rt/clock.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/scenario/paper_run.hpp"
@@ -74,6 +77,10 @@ constexpr std::uint8_t kNode11 = 11;
 // (2.86e-4 s) already chatter at rest; the sim-backend reference uses the same.
 constexpr double kMaxSubstep = 2.5e-4;
 constexpr const char* kMaxSubstepArg = "2.5e-4";
+// The emulated drives' link-side encoder (0x60E4 sub 1): a 20-bit absolute encoder on the link,
+// 2^20 counts per link turn. Served on every node; only the link-encoder case maps it.
+constexpr double kLinkCounts = 1048576.0 / 6.283185307179586;
+constexpr const char* kLinkCountsArg = "166886.0537";
 
 bool vcan_available() {
   const int fd = ::socket(PF_CAN, SOCK_RAW, 1);
@@ -599,6 +606,8 @@ class HilDaemonTest : public ::testing::Test {
                        kControlAck,
                        "--max-substep",
                        kMaxSubstepArg,
+                       "--link-counts-per-rad",
+                       kLinkCountsArg,
                        "--priority",
                        "70"},
                       kEmulatorOut, kEmulatorErr);
@@ -853,7 +862,27 @@ class TickTail : public runtime::ServiceClient {
   std::size_t count_ = 0;
 };
 
-TrackingFigures track_sawtooth(const app::DaemonConfig& config, int periods) {
+/// Wraps the bus the backend registry built for the daemon (a test decorator), or returns it.
+using BusWrap = std::function<std::unique_ptr<hal::JointBus>(std::unique_ptr<hal::JointBus>)>;
+
+/// The daemon's service as app::make_service builds it, with the backend's bus handed to `wrap`
+/// first (null: app::make_service itself).
+std::unique_ptr<runtime::Service> make_service(const app::DaemonConfig& config,
+                                               const BusWrap& wrap) {
+  if (!wrap) return app::make_service(config);
+  app::validate(config);
+  runtime::ServiceConfig s;
+  s.arm_id = config.arm_id;
+  s.backend = config.backend;
+  s.weights_path = app::weights_path(config);
+  runtime::LoopConfig loop = config;
+  loop.stats_window_s = config.dds.status_period_s;
+  return std::make_unique<runtime::Service>(
+      loop, s, [&config, &wrap] { return wrap(app::make_bus(config)); });
+}
+
+TrackingFigures track_sawtooth(const app::DaemonConfig& config, int periods,
+                               const BusWrap& wrap = nullptr) {
   scenario::PaperRunSpec spec;
   spec.reference.shape = reference::Shape::kSawtooth;
   spec.reference.variant = reference::Variant::kSmoothed;
@@ -861,7 +890,7 @@ TrackingFigures track_sawtooth(const app::DaemonConfig& config, int periods) {
   scenario::PaperRunClient client({spec}, 60.0);
   DelayedStart delayed(client, 50);
   auto tail = std::make_unique<TickTail>();
-  const auto svc_owner = app::make_service(config);
+  const auto svc_owner = make_service(config, wrap);
   runtime::Service& svc = *svc_owner;
   svc.add_client(tail.get());
   svc.add_client(&delayed);
@@ -1079,6 +1108,198 @@ TEST_F(HilDaemonTest, TracksSmoothedSawtoothOnJoints10And11InAdaptiveModeOverCan
           "load %.1f %% at 2 Mbit/s data, %.1f %% at 5 Mbit/s data\n",
           b.bit_rate, joints, period * 1e3, fd_load(b, 2e6) * 100.0, fd_load(b, 5e6) * 100.0);
     }
+  }
+}
+
+// ------------------------------------------------------------------ (l) link-side encoder
+
+/// What the daemon's loop read from and wrote to its bus, per tick and joint: the feedback's motor
+/// and link side and the desired position it commanded (hal::JointCommand::position), in storage
+/// allocated before the loop starts (the RT thread writes it). Outlives the service.
+struct BusRecord {
+  struct Sample {
+    double desired = 0.0;
+    double position = 0.0;
+    double link = 0.0;
+    bool has_link = false;
+    hal::DriveState state = hal::DriveState::kUnknown;
+  };
+  BusRecord(std::size_t joints, std::size_t max_ticks) : n(joints), samples(joints * max_ticks) {}
+  [[nodiscard]] const Sample& at(std::size_t tick, std::size_t joint) const {
+    return samples[tick * n + joint];
+  }
+  std::size_t n;
+  std::vector<Sample> samples;
+  std::size_t ticks = 0;  ///< complete read() + write() pairs recorded
+};
+
+/// A decorator of the daemon's bus (the one the backend registry built) that fills a BusRecord.
+class RecordingBus final : public hal::JointBus {
+ public:
+  RecordingBus(std::unique_ptr<hal::JointBus> inner, BusRecord& record)
+      : inner_(std::move(inner)), record_(record) {}
+  void configure() override { inner_->configure(); }
+  void activate() override { inner_->activate(); }
+  void deactivate() override { inner_->deactivate(); }
+  void shutdown() override { inner_->shutdown(); }
+  [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept override {
+    return inner_->joint_names();
+  }
+  hal::HalStatus read(std::span<hal::JointFeedback> feedback) noexcept override {
+    const hal::HalStatus status = inner_->read(feedback);
+    if (full() || feedback.size() != record_.n) return status;
+    for (std::size_t j = 0; j < record_.n; ++j) {
+      BusRecord::Sample& s = record_.samples[record_.ticks * record_.n + j];
+      s.position = feedback[j].position;
+      s.link = feedback[j].link_position;
+      s.has_link = feedback[j].has_link_position;
+      s.state = feedback[j].state;
+    }
+    return status;
+  }
+  hal::HalStatus write(std::span<const hal::JointCommand> command) noexcept override {
+    if (!full() && command.size() == record_.n) {
+      for (std::size_t j = 0; j < record_.n; ++j) {
+        record_.samples[record_.ticks * record_.n + j].desired = command[j].position;
+      }
+      ++record_.ticks;
+    }
+    return inner_->write(command);
+  }
+
+ private:
+  [[nodiscard]] bool full() const noexcept {
+    return (record_.ticks + 1) * record_.n > record_.samples.size();
+  }
+  std::unique_ptr<hal::JointBus> inner_;
+  BusRecord& record_;
+};
+
+/// The HIL config with the plant's flexible transmissions on both joints (stiffness and damping of
+/// the emulator's plant), deflection shaping with the compliance learned from the link encoder,
+/// and a link encoder on both drives: 0x60E4 sub 1 in TPDO2, the emulator's kLinkCounts.
+app::DaemonConfig with_link_encoders(app::DaemonConfig c) {
+  const plant::Plant p(plant::laparoscopic_arm_defaults());
+  for (const plant::FreeJoint& f : p.free_joints()) {
+    if (f.tracked < 0 || f.flexible < 0) continue;
+    control::TransmissionConfig& t =
+        c.controller.joints[static_cast<std::size_t>(f.tracked)].transmission;
+    t.flexible = true;
+    t.stiffness = f.stiffness;
+    t.damping = f.damping;
+    t.compliance_rate = 1e-3;  // the bench's adaptive_link_encoder rate
+  }
+  c.controller.deflection_compensation = true;
+  for (canopen::DriveConfig& d : c.canopen.drives) {
+    d.link_encoder.enabled = true;
+    d.link_encoder.counts_per_unit = kLinkCounts;
+  }
+  return c;
+}
+
+TEST(HilReferenceTest, LinkEncoderConfigLoadsAndOneOnARigidJointIsRefusedNamingKeyAndJoint) {
+  const app::DaemonConfig c = with_link_encoders(hil_config());
+  ASSERT_TRUE(c.controller.joints[0].transmission.flexible);
+  ASSERT_TRUE(c.controller.joints[1].transmission.flexible);
+  EXPECT_NO_THROW(app::validate(c));
+  // Two 8-byte TPDO2s at 4 ms: well inside the budget.
+  EXPECT_LT(canopen::bus_budget(c.canopen).load, 0.25);
+  app::DaemonConfig rigid = c;
+  rigid.controller.joints[1].transmission = control::TransmissionConfig{};
+  try {
+    app::validate(rigid);
+    FAIL() << "a link encoder on a joint without a transmission was accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("hal.canopen.drives[1].link_encoder: set on joint "
+                                         "'joint_11', which has no transmission"),
+              std::string::npos)
+        << e.what();
+  }
+  app::DaemonConfig full = c;
+  full.canopen.drives[0].link_encoder.tpdo = 1;
+  try {
+    app::validate(full);
+    FAIL() << "a link encoder in the full TPDO1 was accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("hal.canopen.drives[0].link_encoder.tpdo: 1 cannot carry "
+                                         "0x60E4 sub 1 (4 bytes)"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST_F(HilDaemonTest, LinkEncoderServedAs0x60E4ReachesTheDaemonsLoopBesideTheMotorSide) {
+  const app::DaemonConfig c = with_link_encoders(config_);
+  BusRecord record(c.canopen.drives.size(), 40000);  // 160 s at 4 ms
+  const BusWrap wrap = [&record](std::unique_ptr<hal::JointBus> bus) {
+    return std::make_unique<RecordingBus>(std::move(bus), record);
+  };
+  const TrackingFigures f = track_sawtooth(c, kPeriods, wrap);
+  const std::vector<WireFrame> wire = finish();
+  ASSERT_TRUE(f.error.empty()) << f.error << "\nthe last ticks:\n" << f.tail;
+  ASSERT_EQ(f.results.size(), 1U);
+  print_results("CAN with link encoders (0x60E4)", f);
+  EXPECT_TRUE(f.results[0].succeeded) << f.results[0].outcome;
+  for (const auto& j : f.results[0].joints) EXPECT_LT(j.rmse, kCanRmseBound) << j.joint;
+
+  // The loop's view: every sample of a drive that answered carries the link side, and while
+  // enabled it trails the motor by the transmission's deflection (bounded, not zero).
+  ASSERT_GT(record.ticks, 1500U);
+  for (std::size_t j = 0; j < record.n; ++j) {
+    std::size_t answered = 0, without_link = 0, enabled = 0;
+    double defl2 = 0.0, max_defl = 0.0, link2 = 0.0, motor2 = 0.0;
+    double lo = 1e9, hi = -1e9;
+    for (std::size_t k = 0; k < record.ticks; ++k) {
+      const BusRecord::Sample& s = record.at(k, j);
+      if (s.state == hal::DriveState::kUnknown) continue;
+      ++answered;
+      if (!s.has_link) ++without_link;
+      if (s.state != hal::DriveState::kEnabled) continue;
+      ++enabled;
+      const double d = s.position - s.link;
+      defl2 += d * d;
+      max_defl = std::max(max_defl, std::abs(d));
+      link2 += (s.desired - s.link) * (s.desired - s.link);
+      motor2 += (s.desired - s.position) * (s.desired - s.position);
+      lo = std::min(lo, s.desired);
+      hi = std::max(hi, s.desired);
+    }
+    const double en = static_cast<double>(std::max<std::size_t>(enabled, 1));
+    std::printf(
+        "HIL link encoder, %s: %zu samples with feedback (%zu without the link side), %zu "
+        "enabled: deflection (motor - link) RMS %.5f rad, max %.5f; RMS error motor side %.5f, "
+        "link side %.5f rad; desired range %.3f rad\n",
+        c.canopen.drives[j].name.c_str(), answered, without_link, enabled, std::sqrt(defl2 / en),
+        max_defl, std::sqrt(motor2 / en), std::sqrt(link2 / en), hi - lo);
+    EXPECT_GT(answered, 1500U);
+    EXPECT_EQ(without_link, 0U) << "the link side missing from the loop's feedback";
+    EXPECT_GT(enabled, 1000U);
+    EXPECT_GT(std::sqrt(defl2 / en), 1e-4) << "the link side is the motor side";
+    EXPECT_LT(max_defl, 0.1);
+    EXPECT_LT(std::sqrt(link2 / en), 2.0 * kCanRmseBound);
+
+    // The wire: every TPDO2 of the node is 8 bytes, velocity then the 0x60E4 counts, and the
+    // counts follow the link over the sawtooth's range.
+    const std::uint32_t cob = 0x280U + c.canopen.drives[j].node_id;
+    std::size_t tpdo2 = 0, short_tpdo2 = 0;
+    double wire_lo = 1e9, wire_hi = -1e9;
+    for (const WireFrame& w : wire) {
+      if (w.id != cob) continue;
+      ++tpdo2;
+      if (w.data.size() != 8) {
+        ++short_tpdo2;
+        continue;
+      }
+      const auto counts = static_cast<std::int32_t>(static_cast<std::uint32_t>(w.u16(4)) |
+                                                    (static_cast<std::uint32_t>(w.u16(6)) << 16));
+      wire_lo = std::min(wire_lo, counts / kLinkCounts);
+      wire_hi = std::max(wire_hi, counts / kLinkCounts);
+    }
+    std::printf("HIL wire: TPDO2 0x%03X: %zu frames (%zu not 8 bytes), link %.4f .. %.4f rad\n",
+                cob, tpdo2, short_tpdo2, wire_lo, wire_hi);
+    EXPECT_GT(tpdo2, 1000U);
+    EXPECT_EQ(short_tpdo2, 0U);
+    EXPECT_GT(wire_hi - wire_lo, 0.8 * (hi - lo));
   }
 }
 

@@ -66,6 +66,17 @@ hal:
         max_torque_permille: 1046
         position_range: 3.2          # |θ| the 32-bit counts must represent [rad]
         max_velocity: 20.0           # |θ̇| 0x606C must represent [rad/s]
+        # A link-side (load) encoder behind the transmission, read by the drive as CiA 402
+        # 0x60E4 "additional position actual value" (e.g. EPOS4 SSI/auxiliary encoder input,
+        # CHECK the drive's sub-index). The master maps it behind the velocity in TPDO2 (8 bytes);
+        # TPDO1 is full, so `tpdo: 1` is refused. Only on a joint with a `transmission` (checked
+        # at load). Budget: each one adds 40 bits per cycle with worst-case stuffing: with both
+        # joints at 1 kHz 78.5 % + heartbeats ≈ 79.8 %, just under max_bus_load.
+        # link_encoder:
+        #   counts_per_unit: 166886.05   # 2^20 counts per link turn (20-bit absolute) per rad
+        #   offset: 0.0                  # link angle at 0 counts [rad]
+        #   subindex: 1                  # 0x60E4 sub 1: the first additional position
+        #   tpdo: 2
       - joint: joint_11
         node_id: 11
         counts_per_unit: 65189.86

@@ -101,7 +101,12 @@ void validate_for_joints(const CanopenBusConfig& c, const std::vector<std::strin
   try {
     validate(c);
   } catch (const std::exception& e) {
-    throw ConfigError(std::string("hal.canopen.") + e.what());
+    // validate() names the key within the section ("canopen config: drives[1].node_id: ..."):
+    // here it is the config file's key path.
+    std::string what = e.what();
+    const std::string own = "canopen config: ";
+    if (what.rfind(own, 0) == 0) what.erase(0, own.size());
+    throw ConfigError("hal.canopen." + what);
   }
 }
 
