@@ -1236,11 +1236,15 @@ TEST_F(HilDaemonTest, LinkEncoderServedAs0x60E4ReachesTheDaemonsLoopBesideTheMot
   };
   const TrackingFigures f = track_sawtooth(c, kPeriods, wrap);
   const std::vector<WireFrame> wire = finish();
-  ASSERT_TRUE(f.error.empty()) << f.error << "\nthe last ticks:\n" << f.tail;
-  ASSERT_EQ(f.results.size(), 1U);
-  print_results("CAN with link encoders (0x60E4)", f);
-  EXPECT_TRUE(f.results[0].succeeded) << f.results[0].outcome;
-  for (const auto& j : f.results[0].joints) EXPECT_LT(j.rmse, kCanRmseBound) << j.joint;
+  // Tracking is judged, but a run the guest stalled into a fault still says whether the link side
+  // reached the loop: the link checks below do not depend on it.
+  EXPECT_TRUE(f.error.empty()) << f.error << "\nthe last ticks:\n" << f.tail;
+  EXPECT_EQ(f.results.size(), 1U);
+  if (f.results.size() == 1U) {
+    print_results("CAN with link encoders (0x60E4)", f);
+    EXPECT_TRUE(f.results[0].succeeded) << f.results[0].outcome;
+    for (const auto& j : f.results[0].joints) EXPECT_LT(j.rmse, kCanRmseBound) << j.joint;
+  }
 
   // The loop's view: every sample of a drive that answered carries the link side, and while
   // enabled it trails the motor by the transmission's deflection (bounded, not zero).
