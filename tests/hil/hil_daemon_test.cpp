@@ -1122,6 +1122,7 @@ struct BusRecord {
     double position = 0.0;
     double link = 0.0;
     bool has_link = false;
+    std::uint32_t age = 0;  ///< hal::JointFeedback::age_cycles
     hal::DriveState state = hal::DriveState::kUnknown;
   };
   BusRecord(std::size_t joints, std::size_t max_ticks) : n(joints), samples(joints * max_ticks) {}
@@ -1153,6 +1154,7 @@ class RecordingBus final : public hal::JointBus {
       s.position = feedback[j].position;
       s.link = feedback[j].link_position;
       s.has_link = feedback[j].has_link_position;
+      s.age = feedback[j].age_cycles;
       s.state = feedback[j].state;
     }
     return status;
@@ -1246,17 +1248,18 @@ TEST_F(HilDaemonTest, LinkEncoderServedAs0x60E4ReachesTheDaemonsLoopBesideTheMot
     for (const auto& j : f.results[0].joints) EXPECT_LT(j.rmse, kCanRmseBound) << j.joint;
   }
 
-  // The loop's view: every sample of a drive that answered carries the link side, and while
-  // enabled it trails the motor by the transmission's deflection (bounded, not zero).
+  // The loop's view: every fresh sample (age 0: this cycle's TPDO1 and TPDO2) carries the link
+  // side, and while enabled it trails the motor by the transmission's deflection (bounded, not
+  // zero). A drive's first TPDO1 may come a read before its first TPDO2: that sample is stale.
   ASSERT_GT(record.ticks, 1500U);
   for (std::size_t j = 0; j < record.n; ++j) {
-    std::size_t answered = 0, without_link = 0, enabled = 0;
+    std::size_t fresh = 0, without_link = 0, enabled = 0;
     double defl2 = 0.0, max_defl = 0.0, link2 = 0.0, motor2 = 0.0;
     double lo = 1e9, hi = -1e9;
     for (std::size_t k = 0; k < record.ticks; ++k) {
       const BusRecord::Sample& s = record.at(k, j);
-      if (s.state == hal::DriveState::kUnknown) continue;
-      ++answered;
+      if (s.state == hal::DriveState::kUnknown || s.age != 0) continue;
+      ++fresh;
       if (!s.has_link) ++without_link;
       if (s.state != hal::DriveState::kEnabled) continue;
       ++enabled;
@@ -1270,12 +1273,12 @@ TEST_F(HilDaemonTest, LinkEncoderServedAs0x60E4ReachesTheDaemonsLoopBesideTheMot
     }
     const double en = static_cast<double>(std::max<std::size_t>(enabled, 1));
     std::printf(
-        "HIL link encoder, %s: %zu samples with feedback (%zu without the link side), %zu "
+        "HIL link encoder, %s: %zu fresh samples (%zu without the link side), %zu "
         "enabled: deflection (motor - link) RMS %.5f rad, max %.5f; RMS error motor side %.5f, "
         "link side %.5f rad; desired range %.3f rad\n",
-        c.canopen.drives[j].name.c_str(), answered, without_link, enabled, std::sqrt(defl2 / en),
+        c.canopen.drives[j].name.c_str(), fresh, without_link, enabled, std::sqrt(defl2 / en),
         max_defl, std::sqrt(motor2 / en), std::sqrt(link2 / en), hi - lo);
-    EXPECT_GT(answered, 1500U);
+    EXPECT_GT(fresh, 1500U);
     EXPECT_EQ(without_link, 0U) << "the link side missing from the loop's feedback";
     EXPECT_GT(enabled, 1000U);
     EXPECT_GT(std::sqrt(defl2 / en), 1e-4) << "the link side is the motor side";
