@@ -1192,6 +1192,10 @@ app::DaemonConfig with_link_encoders(app::DaemonConfig c) {
     t.compliance_rate = 1e-3;  // the bench's adaptive_link_encoder rate
   }
   c.controller.deflection_compensation = true;
+  // Shaping needs the arm's model, which a canopen config has only from model.file: the
+  // emulator's own plant (the built-in arm, what that file holds).
+  c.model.file = "sim/plant/config/laparoscopic_arm.yaml";
+  c.model.plant = plant::laparoscopic_arm_defaults();
   for (canopen::DriveConfig& d : c.canopen.drives) {
     d.link_encoder.enabled = true;
     d.link_encoder.counts_per_unit = kLinkCounts;
