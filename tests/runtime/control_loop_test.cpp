@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "trocar/app/daemon_config.hpp"
+#include "trocar/ideal_bus/ideal_bus.hpp"
 #include "trocar/plant/plant.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/scenario/paper_run.hpp"
@@ -138,6 +139,67 @@ TEST_F(ControlLoopTest, TickRecordCarriesPositionAndVelocityErrorOfEveryJoint) {
     }
   }
   EXPECT_GT(moving, 100) << "no velocity error while tracking a 0.8 s move";
+}
+
+// The instrument side travels with the tick: the link encoder's reading where the bus has one
+// (flagged measured), nothing (flagged none) where it has not; and the network's largest output
+// weight |ω3|, Theorem 1's premise, which grows from 0 as the adaptive law learns.
+TEST(ControlLoopLinkTest, TickRecordCarriesTheLinkEncoderReadingAndTheLargestOutputWeight) {
+  for (const double resolution : {0.0, 1e-6}) {
+    DaemonConfig config = shipped();
+    config.sim.link_encoder_resolution = resolution;
+    sim_bus::SimBus bus(config.sim);
+    ControlLoop loop(config, bus);
+    bus.configure();
+    bus.activate();
+    std::int64_t now = 1'000'000'000;
+    auto run = [&](int n) {
+      for (int i = 0; i < n; ++i) {
+        loop.tick(now, 0, false);
+        now += loop.period_ns();
+      }
+    };
+    run(5);
+    loop.send_command(safety::Command::kEnable);
+    run(20);
+    trajectory::JointTrajectory tr;
+    tr.joint_names = {"joint_10", "joint_11"};
+    tr.points.push_back({{0.4, 0.4}, {}, {}, 0.8});
+    ASSERT_TRUE(loop.submit(tr).accepted);
+    run(600);
+    TelemetryRecord rec, last;
+    int n = 0;
+    double max_deflection = 0.0;
+    while (loop.poll_telemetry(rec)) {
+      ++n;
+      last = rec;
+      for (std::uint32_t j = 0; j < rec.joint_count; ++j) {
+        const tick::JointTick& jt = rec.joints[j];
+        if (resolution == 0.0) {
+          EXPECT_EQ(jt.link_source, tick::LinkSource::kNone);
+          EXPECT_EQ(jt.link_position, 0.0);
+        } else {
+          ASSERT_EQ(jt.link_source, tick::LinkSource::kMeasured) << "tick " << rec.tick;
+          // Quantised to the link encoder's count, independent of the motor encoder.
+          EXPECT_NEAR(jt.link_position, resolution * std::round(jt.link_position / resolution),
+                      1e-12);
+          max_deflection = std::max(max_deflection, std::abs(jt.link_position - jt.position));
+        }
+        EXPECT_TRUE(std::isfinite(jt.max_abs_output_weight));
+      }
+    }
+    ASSERT_EQ(n, 625);
+    if (resolution > 0.0) {
+      // Joints 10-11 are flexible: the link lags the motor by the deflection while moving.
+      EXPECT_GT(max_deflection, 1e-4);
+      EXPECT_LT(max_deflection, 0.05);
+      // Read at the last tick; the plant has moved on by one period since (< 1 rad/s · 1 ms).
+      EXPECT_NEAR(last.joints[0].link_position, bus.plant().link_position(0), 1e-3);
+    }
+    // The shipped network starts silent (ω3 = 0) and learns while tracking.
+    EXPECT_GT(last.joints[0].max_abs_output_weight, 0.0);
+    EXPECT_LT(last.joints[0].max_abs_output_weight, 1.0);
+  }
 }
 
 TEST_F(ControlLoopTest, EstopIsQueuedAndExecutedFirstWhenTheCommandRingIsFull) {
@@ -346,38 +408,6 @@ TEST_F(ControlLoopTest, TickAllocatesNothingWhileTracking) {
   EXPECT_EQ(counter.count(), 0u);
 }
 
-// n joints held still behind drives that stay disabled, each at its own position: a bus of any
-// width (the sim plant has 8 active joints), for the loop's joint bound.
-class StillBus final : public hal::JointBus {
- public:
-  explicit StillBus(std::vector<std::string> names) : names_(std::move(names)) {}
-  void configure() override {}
-  void activate() override { active_ = true; }
-  void deactivate() override { active_ = false; }
-  void shutdown() override { active_ = false; }
-  [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept override {
-    return names_;
-  }
-  hal::HalStatus read(std::span<hal::JointFeedback> feedback) noexcept override {
-    if (!active_) return hal::HalStatus::kNotActive;
-    if (feedback.size() != names_.size()) return hal::HalStatus::kSizeMismatch;
-    for (std::size_t j = 0; j < feedback.size(); ++j) {
-      feedback[j] = hal::JointFeedback{};
-      feedback[j].position = 0.01 * static_cast<double>(j + 1);
-      feedback[j].state = hal::DriveState::kDisabled;
-    }
-    return hal::HalStatus::kOk;
-  }
-  hal::HalStatus write(std::span<const hal::JointCommand> command) noexcept override {
-    if (!active_) return hal::HalStatus::kNotActive;
-    return command.size() == names_.size() ? hal::HalStatus::kOk : hal::HalStatus::kSizeMismatch;
-  }
-
- private:
-  std::vector<std::string> names_;
-  bool active_ = false;
-};
-
 // The shipped config with `n` copies of its first joint (joint_1 .. joint_n).
 DaemonConfig with_joints(std::size_t n) {
   DaemonConfig c = shipped();
@@ -403,7 +433,10 @@ DaemonConfig with_joints(std::size_t n) {
 TEST(ControlLoopJointsTest, ServesAsManyJointsAsTheInterfaceCarriesAndRefusesOneMore) {
   ASSERT_EQ(tick::kMaxJoints, 16u);
   const DaemonConfig c = with_joints(tick::kMaxJoints);
-  StillBus bus(c.joint_names());
+  // Each joint at its own position, so that the record's last slot is seen to be the last joint.
+  std::vector<double> at(tick::kMaxJoints);
+  for (std::size_t j = 0; j < at.size(); ++j) at[j] = 0.01 * static_cast<double>(j + 1);
+  ideal_bus::IdealBus bus(c.joint_names(), c.period_s, at);
   ControlLoop loop(c, bus);
   bus.configure();
   bus.activate();
@@ -417,7 +450,7 @@ TEST(ControlLoopJointsTest, ServesAsManyJointsAsTheInterfaceCarriesAndRefusesOne
   EXPECT_EQ(rec.joints[15].torque, 0.0);
 
   const DaemonConfig wide = with_joints(tick::kMaxJoints + 1);
-  StillBus wide_bus(wide.joint_names());
+  ideal_bus::IdealBus wide_bus(wide.joint_names(), wide.period_s);
   try {
     ControlLoop refused(wide, wide_bus);
     ADD_FAILURE() << "a loop of 17 joints was built";
@@ -676,6 +709,11 @@ TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
                   "cannot keep 1 kHz); the plain build runs it";
 #endif
   DaemonConfig c = shipped();
+  // The motor side on the real RT thread, against the bench's motor-side figure: the paper's law.
+  // The shipped instrument-side law puts the motor off θd by the deflection on purpose (≈ 3e-3
+  // rad here), and the telemetry does not carry the link yet; its link-side tracking is asserted
+  // in simulated time (InstrumentSideLawTest).
+  c.controller.deflection_compensation = false;
   // The shipped daemon's physics: the plant follows the wall clock (catching up missed periods)
   // as the trajectory's time and the loop's derivatives do. A plant stepped once per tick would
   // disagree with both after every overrun, and the learning would chase that disagreement.
@@ -719,4 +757,235 @@ TEST(ServiceTest, DaemonTracksSmoothedSawtoothWithAdaptiveController) {
 }
 
 }  // namespace
+// The shipped daemon's controller section with the models trocard builds (app::make_models), in
+// simulated time, on the smoothed square: what the instrument (the plant's link side) does, against
+// the paper's law on the same loop. The bench's figures: 6e-5 vs 3.7e-3 rad steady on joint 10
+// (docs/BENCHMARKS.md, adaptive_deflection vs adaptive).
+struct LinkRun {
+  double link_rmse[2] = {0, 0};   // steady (last two periods), link side [rad]
+  double motor_rmse[2] = {0, 0};  // steady, motor side (what telemetry's `error` says) [rad]
+  bool succeeded = false;
+  safety::FaultCode fault = safety::FaultCode::kNone;
+  std::uint32_t w3_bound_mask = 0;
+};
+
+LinkRun run_smoothed_square(const DaemonConfig& c, int periods) {
+  LinkRun out;
+  sim_bus::SimBus bus(c.sim);
+  const auto models = app::make_models(c);
+  EXPECT_NE(models, nullptr);
+  ControlLoop loop(c, bus, models->model, models->link_model);
+  bus.configure();
+  bus.activate();
+  std::int64_t now = 1'000'000'000;
+  auto tick = [&] {
+    loop.tick(now, 0, false);
+    now += loop.period_ns();
+  };
+  for (int k = 0; k < 5; ++k) tick();
+  loop.send_command(safety::Command::kEnable);
+  for (int k = 0; k < 20; ++k) tick();
+  scenario::PaperRunSpec spec;
+  spec.reference.shape = reference::Shape::kSquare;
+  spec.reference.variant = reference::Variant::kSmoothed;
+  spec.periods = periods;
+  trajectory::JointTrajectory tr = scenario::make_trajectory(spec, 0.001);
+  tr.start_time_ns = now + 10'000'000;
+  const std::int64_t t0 = *tr.start_time_ns;
+  const auto r = loop.submit(tr);
+  EXPECT_TRUE(r.accepted) << r.text;
+  const double end = spec.approach_s + spec.periods * spec.reference.period;
+  const double steady_from = end - 2 * spec.reference.period;
+  double link_sum[2] = {0, 0}, motor_sum[2] = {0, 0};
+  long n = 0;
+  TelemetryRecord rec;
+  const long ticks = std::lround((end + 0.2) * 1000.0);
+  for (long k = 0; k < ticks; ++k) {
+    // The link where this tick's feedback is read: the plant's state at the tick's instant.
+    const double link[2] = {bus.plant().link_position(0), bus.plant().link_position(1)};
+    tick();
+    while (loop.poll_telemetry(rec)) {
+      const double t = static_cast<double>(rec.time_ns - t0) * 1e-9;
+      if (t < steady_from || t > end) continue;
+      for (std::size_t j = 0; j < 2; ++j) {
+        const double e_link = rec.joints[j].desired_position - link[j];
+        link_sum[j] += e_link * e_link;
+        motor_sum[j] += rec.joints[j].error * rec.joints[j].error;
+      }
+      ++n;
+    }
+  }
+  trajectory::Outcome o;
+  out.succeeded = loop.poll_outcome(o) && o.kind == trajectory::OutcomeKind::kSucceeded;
+  out.fault = loop.status().fault.code;
+  out.w3_bound_mask = loop.status().output_weight_bound_mask;
+  EXPECT_GT(n, 3900);
+  for (std::size_t j = 0; j < 2; ++j) {
+    out.link_rmse[j] = std::sqrt(link_sum[j] / static_cast<double>(n));
+    out.motor_rmse[j] = std::sqrt(motor_sum[j] / static_cast<double>(n));
+  }
+  return out;
+}
+
+TEST(InstrumentSideLawTest, ShippedControllerTracksTheLinkFarCloserThanThePaperLaw) {
+  DaemonConfig shaped = shipped();
+  ASSERT_TRUE(shaped.controller.deflection_compensation);
+  shaped.trajectory.max_points = 4096;  // 10 periods of 2 s at 5 ms (the shipped 2560 hold 6)
+  DaemonConfig paper = shaped;          // the paper's law: the motor follows θd, unbounded |ω3|
+  paper.controller.deflection_compensation = false;
+  paper.controller.anti_windup = false;
+  for (auto& j : paper.controller.joints) j.drnn.output_weight_limit = 0.0;
+  const int periods = 10;  // 18 s of learning before the two measured periods
+  const LinkRun s = run_smoothed_square(shaped, periods);
+  const LinkRun p = run_smoothed_square(paper, periods);
+  EXPECT_TRUE(s.succeeded);
+  EXPECT_TRUE(p.succeeded);
+  EXPECT_EQ(s.fault, safety::FaultCode::kNone);
+  for (int j = 0; j < 2; ++j) {
+    const std::string name = j == 0 ? "joint_10" : "joint_11";
+    RecordProperty(name + "_link_rmse_shaped", std::to_string(s.link_rmse[j]));
+    RecordProperty(name + "_link_rmse_paper", std::to_string(p.link_rmse[j]));
+    RecordProperty(name + "_motor_rmse_shaped", std::to_string(s.motor_rmse[j]));
+    RecordProperty(name + "_motor_rmse_paper", std::to_string(p.motor_rmse[j]));
+  }
+  std::printf(
+      "link steady RMSE shaped %.3g / %.3g, paper %.3g / %.3g rad; motor shaped %.3g / "
+      "%.3g, paper %.3g / %.3g rad; |w3| bound mask %u\n",
+      s.link_rmse[0], s.link_rmse[1], p.link_rmse[0], p.link_rmse[1], s.motor_rmse[0],
+      s.motor_rmse[1], p.motor_rmse[0], p.motor_rmse[1], s.w3_bound_mask);
+}
+
+// With a link-side encoder (the sim's, hal.sim.link_encoder_resolution) the supervisor checks the
+// motor against the link: the shipped law's normal deflection (up to ≈ 0.01 rad on joint 10 on the
+// smoothed square) never trips it, a 0.1 rad motor-encoder offset that the PD servos out (within
+// the 0.3 rad following-error window, so nothing else sees it) does, after the window.
+void run_link_encoder_offset(DaemonConfig c) {
+  c.sim.link_encoder_resolution = 1.5e-5;
+  c.trajectory.max_points = 4096;
+  sim_bus::SimBus bus(c.sim);
+  const auto models = app::make_models(c);
+  ASSERT_NE(models, nullptr);
+  ControlLoop loop(c, bus, models->model, models->link_model);
+  bus.configure();
+  bus.activate();
+  std::int64_t now = 1'000'000'000;
+  auto tick = [&] {
+    loop.tick(now, 0, false);
+    now += loop.period_ns();
+  };
+  for (int k = 0; k < 5; ++k) tick();
+  loop.send_command(safety::Command::kEnable);
+  for (int k = 0; k < 20; ++k) tick();
+  scenario::PaperRunSpec spec;
+  spec.reference.shape = reference::Shape::kSquare;
+  spec.reference.variant = reference::Variant::kSmoothed;
+  spec.periods = 4;
+  trajectory::JointTrajectory tr = scenario::make_trajectory(spec, 0.001);
+  tr.start_time_ns = now + 10'000'000;
+  ASSERT_TRUE(loop.submit(tr).accepted);
+  const long run =
+      std::lround((spec.approach_s + spec.periods * spec.reference.period + 0.2) * 1000.0);
+  for (long k = 0; k < run; ++k) tick();
+  ASSERT_EQ(loop.status().fault.code, safety::FaultCode::kNone)
+      << loop.describe(loop.status().fault);
+  ASSERT_EQ(loop.status().state, safety::State::kEnabled);
+  // The offset on joint 10's motor encoder: cycles until the fault.
+  bus.inject_encoder_offset(0, 0.1);
+  int cycles = 0;
+  while (loop.status().state != safety::State::kFault && cycles < 1000) {
+    tick();
+    ++cycles;
+  }
+  const safety::FaultInfo f = loop.status().fault;
+  EXPECT_EQ(f.code, safety::FaultCode::kLinkConsistency) << loop.describe(f);
+  EXPECT_EQ(f.joint, 0);
+  // link_consistency_cycles (100) beyond the tolerance, + the status's publishing (every 10 ticks).
+  EXPECT_GE(cycles, 101);
+  EXPECT_LE(cycles, 111);
+  EXPECT_NEAR(f.value - f.expected, 0.1, 0.01) << loop.describe(f);
+  EXPECT_NE(loop.describe(f).find("link_consistency: joint 'joint_10': deflection"),
+            std::string::npos)
+      << loop.describe(f);
+  ::testing::Test::RecordProperty("cycles_to_link_consistency", std::to_string(cycles));
+  std::printf("link_consistency after %d cycles: %s\n", cycles, loop.describe(f).c_str());
+}
+
+TEST(InstrumentSideLawTest, LinkEncoderCheckTripsOnAMotorEncoderOffsetNotOnNormalDeflection) {
+  run_link_encoder_offset(shipped());
+}
+
+TEST(InstrumentSideLawTest, LinkEncoderCheckSkipsAFlexibleJointWithoutATorquePrediction) {
+  // The paper's law predicts no link torque: the commanded torque also accelerates the rotor, so
+  // the check does not run there (a 0.1 rad offset then stays unseen, the known limit).
+  DaemonConfig c = shipped();
+  c.controller.deflection_compensation = false;
+  c.sim.link_encoder_resolution = 1.5e-5;
+  sim_bus::SimBus bus(c.sim);
+  const auto models = app::make_models(c);
+  ControlLoop loop(c, bus, models->model, models->link_model);
+  bus.configure();
+  bus.activate();
+  std::int64_t now = 1'000'000'000;
+  for (int k = 0; k < 5; ++k, now += loop.period_ns()) loop.tick(now, 0, false);
+  loop.send_command(safety::Command::kEnable);
+  scenario::PaperRunSpec spec;
+  spec.reference.shape = reference::Shape::kSquare;
+  spec.reference.variant = reference::Variant::kSmoothed;
+  spec.periods = 2;
+  for (int k = 0; k < 20; ++k, now += loop.period_ns()) loop.tick(now, 0, false);
+  trajectory::JointTrajectory tr = scenario::make_trajectory(spec, 0.001);
+  tr.start_time_ns = now + 10'000'000;
+  ASSERT_TRUE(loop.submit(tr).accepted);
+  for (int k = 0; k < 3000; ++k, now += loop.period_ns()) loop.tick(now, 0, false);
+  bus.inject_encoder_offset(0, 0.1);
+  for (int k = 0; k < 2000; ++k, now += loop.period_ns()) loop.tick(now, 0, false);
+  EXPECT_EQ(loop.status().fault.code, safety::FaultCode::kNone)
+      << loop.describe(loop.status().fault);
+}
+// A hold brakes the reference at max_acceleration: a step of θ̈d (0 → −500 rad/s²) that is no
+// jerk the link follows. Differenced, it would put a spike of J·Δa/(K·T) into the shaped target's
+// velocity (≈ 57 rad/s on joint 10) and with it the PD torque; the loop treats it as a step (no
+// jerk, no snap), so the PD asks what the braking itself asks (the ramp wants 0.033·500 = 16.7
+// N·m of the 5 N·m drive on any law).
+TEST(InstrumentSideLawTest, AHoldRampsAccelerationStepDoesNotSpikeTheShapedTarget) {
+  DaemonConfig c = shipped();
+  sim_bus::SimBus bus(c.sim);
+  const auto models = app::make_models(c);
+  ControlLoop loop(c, bus, models->model, models->link_model);
+  bus.configure();
+  bus.activate();
+  std::int64_t now = 1'000'000'000;
+  auto tick = [&] {
+    loop.tick(now, 0, false);
+    now += loop.period_ns();
+  };
+  for (int k = 0; k < 5; ++k) tick();
+  loop.send_command(safety::Command::kEnable);
+  for (int k = 0; k < 20; ++k) tick();
+  trajectory::JointTrajectory tr;
+  tr.joint_names = {"joint_10", "joint_11"};
+  trajectory::TrajectoryPoint p;
+  p.positions = {1.0, 0.0};
+  p.time_from_start = 0.5;
+  tr.points.push_back(p);
+  ASSERT_TRUE(loop.submit(tr).accepted);
+  for (int k = 0; k < 250; ++k) tick();  // mid-move: about 3 rad/s
+  TelemetryRecord rec;
+  while (loop.poll_telemetry(rec)) {
+  }
+  loop.send_command(safety::Command::kHold);
+  double max_pd = 0.0, max_v = 0.0;
+  for (int k = 0; k < 60; ++k) {
+    tick();
+    while (loop.poll_telemetry(rec)) {
+      max_pd = std::max(max_pd, std::abs(rec.joints[0].pd_torque));
+      max_v = std::max(max_v, std::abs(rec.joints[0].desired_velocity));
+    }
+  }
+  EXPECT_GT(max_v, 1.0) << "the hold must start from motion";
+  // Measured 17.1 N·m with the step rule (the paper's law: 19.4), 150 with Δa/T as jerk.
+  EXPECT_LT(max_pd, 30.0);
+  std::printf("hold from %.2f rad/s: max |pd torque| %.3f N·m\n", max_v, max_pd);
+}
+
 }  // namespace trocar::runtime

@@ -2,6 +2,7 @@
 
 #include <time.h>
 
+#include <Eigen/Core>
 #include <cerrno>
 #include <cmath>
 #include <limits>
@@ -23,10 +24,14 @@ bool torque_on(safety::State s) noexcept {
 // Status is published every this many ticks (and on every state change).
 constexpr std::uint64_t kStatusEvery = 10;
 
+// An acceleration change of the trajectory above this fraction of max_acceleration in one tick is
+// a step, not a jerk (see sample_reference()).
+constexpr double kAccelerationStep = 0.02;
+
 }  // namespace
 
 ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
-                         control::DynamicsModel* model)
+                         control::DynamicsModel* model, control::DynamicsModel* link_model)
     : config_(config),
       bus_(bus),
       names_(config.joint_names()),
@@ -53,6 +58,7 @@ ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
     throw std::runtime_error("joints: configured [" + want + "] but the HAL has [" + have + "]");
   }
   if (model != nullptr) controller_.set_model(model);
+  if (link_model != nullptr) controller_.set_link_model(link_model);
   controller_.set_mode(supervisor_.mode());
   feedback_.resize(n_);
   hal_command_.resize(n_);
@@ -63,8 +69,11 @@ ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
   control_.resize(n_);
   desired_position_.assign(n_, 0.0);
   previous_desired_.resize(n_);
+  previous_jerk_.assign(n_, 0.0);
   torque_.assign(n_, 0.0);
   nn_fallback_.assign(n_, 0);
+  output_weight_.assign(n_, 0.0);
+  link_torque_.assign(n_, 0.0);
 }
 
 ControlLoop::~ControlLoop() { stop(); }
@@ -156,6 +165,7 @@ void ControlLoop::publish_status() noexcept {
   std::uint32_t mask = 0;
   for (std::size_t j = 0; j < n_; ++j) mask |= nn_fallback_[j] != 0 ? (1u << j) : 0u;
   s.nn_fallback_mask = mask;
+  s.output_weight_bound_mask = supervisor_.output_weight_bound_mask();
   status_.publish();
 }
 
@@ -207,6 +217,8 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   ci.torque = torque_;
   ci.nn_fallback = nn_fallback_;
   ci.trajectory_active = trajectories_.tracking();
+  ci.output_weight = output_weight_;
+  ci.link_torque = link_torque_;
   apply(supervisor_.end_cycle(ci, hal_command_).actions);
   // CSP drives follow the desired position; CST drives (the default) ignore it.
   for (std::size_t j = 0; j < n_; ++j) hal_command_[j].position = desired_[j].position;
@@ -277,6 +289,28 @@ void ControlLoop::sample_reference(std::int64_t now_ns) noexcept {
       reference_[j].velocity = (d.position - p.position) * inv_period;
       reference_[j].acceleration = d.acceleration + 0.5 * (d.acceleration - p.acceleration);
     }
+    // Jerk and snap of the trajectory, for deflection shaping's δ̇ = τ̇l/K and δ̈ = τ̈l/K (the
+    // spline gives p, v, a only): backward differences of its acceleration over the tick that
+    // elapsed, half a tick and a tick late, which is O(T) in a correction that is itself small.
+    // Without them the shaped target lags the link's inertia torque on every transition: the
+    // daemon's link error on the smoothed square was 2.3e-3 rad on joint 10, 6.0e-5 with them.
+    // A step of the acceleration (a hold ramp starting or ending, a cubic spline's knot) is not a
+    // jerk the link follows: differenced it would be a spike of Δa/T (5e5 rad/s³ for the shipped
+    // 500 rad/s² ramp) and the shaped target would jump with it. A step above kAccelerationStep of
+    // max_acceleration in one tick (10 rad/s² per ms shipped, 4× the smoothed square's peak jerk
+    // of 2.6e3 rad/s³) gives 0 for this tick, and snap is bounded by the same rule.
+    if (have_previous_desired_ && elapsed_ns > 0) {
+      const double inv = 1e9 / static_cast<double>(elapsed_ns);
+      const double step = kAccelerationStep * config_.trajectory.joints[j].max_acceleration;
+      const double da = d.acceleration - previous_desired_[j].acceleration;
+      const double jerk = std::abs(da) <= step ? da * inv : 0.0;
+      const double djerk = (jerk - previous_jerk_[j]) / inv;  // Δjerk·T, in acceleration units
+      reference_[j].jerk = jerk;
+      reference_[j].snap = std::abs(djerk) <= step ? djerk * inv * inv : 0.0;
+      previous_jerk_[j] = jerk;
+    } else {
+      previous_jerk_[j] = 0.0;
+    }
     previous_desired_[j] = d;
     measurement_[j] = {feedback_[j].position, feedback_[j].velocity, feedback_[j].has_link_position,
                        feedback_[j].link_position};
@@ -293,12 +327,24 @@ void ControlLoop::compute_torque(bool on) noexcept {
     for (std::size_t j = 0; j < n_; ++j) {
       torque_[j] = control_[j].torque;
       nn_fallback_[j] = (control_[j].flags & control::kFlagNnFallback) != 0 ? 1 : 0;
+      // With deflection shaping the controller predicts the link torque behind the deflection. A
+      // flexible joint without that prediction is not checked (NaN): the commanded torque also
+      // drives the rotor (0.03 kg·m² reflected: 0.08 rad of "deflection" on joint 10 at the
+      // smoothed square's 80 rad/s²), which would trip the check on normal motion.
+      link_torque_[j] = control_[j].stiffness > 0.0 ? control_[j].link_torque
+                        : config_.controller.joints[j].transmission.flexible
+                            ? std::numeric_limits<double>::quiet_NaN()
+                            : 0.0;
     }
   } else {
     for (std::size_t j = 0; j < n_; ++j) {
       control_[j] = control::JointControl{};
       torque_[j] = 0.0;
+      link_torque_[j] = 0.0;
     }
+  }
+  for (std::size_t j = 0; j < n_; ++j) {
+    output_weight_[j] = controller_.network(static_cast<int>(j)).state().w3.cwiseAbs().maxCoeff();
   }
 }
 
@@ -334,6 +380,21 @@ void ControlLoop::record_telemetry(std::int64_t now_ns, std::int64_t wake_latenc
       jt.delta3 = control_[j].rates.delta3;
       jt.flags = control_[j].flags;
       jt.drive_state = feedback_[j].state;
+      // The instrument side: a link encoder's reading, else the motor position less the
+      // deflection the shaping predicted (a stiffness is set only on the steps it shaped).
+      if (feedback_[j].has_link_position) {
+        jt.link_source = tick::LinkSource::kMeasured;
+        jt.link_position = feedback_[j].link_position;
+      } else if (control_[j].stiffness > 0.0) {
+        jt.link_source = tick::LinkSource::kEstimated;
+        jt.link_position =
+            feedback_[j].position - (control_[j].target_position - reference_[j].position);
+      } else {
+        jt.link_source = tick::LinkSource::kNone;
+        jt.link_position = 0.0;
+      }
+      const Eigen::VectorXd& w3 = controller_.network(static_cast<int>(j)).state().w3;
+      jt.max_abs_output_weight = w3.size() > 0 ? w3.cwiseAbs().maxCoeff() : 0.0;
     }
   });
 }

@@ -9,6 +9,7 @@ namespace trocar::safety {
 namespace {
 
 using base::fail_config;
+using base::require_non_negative;
 using base::require_positive;
 
 void at_least_one(const std::string& key, std::uint32_t value) {
@@ -25,7 +26,11 @@ void validate(const SupervisorConfig& config, const std::string& path) {
     base::require_joint(config.joints, i, key);
     require_positive(key + ".max_torque", j.max_torque);
     require_positive(key + ".following_error_window", j.following_error_window);
+    require_non_negative(key + ".stiffness", j.stiffness);
+    require_non_negative(key + ".output_weight_bound", j.output_weight_bound);
   }
+  require_positive(path + ".link_consistency_tolerance", config.link_consistency_tolerance);
+  at_least_one(path + ".link_consistency_cycles", config.link_consistency_cycles);
   at_least_one(path + ".following_error_timeout_cycles", config.following_error_timeout_cycles);
   at_least_one(path + ".max_consecutive_overruns", config.max_consecutive_overruns);
   at_least_one(path + ".enable_timeout_cycles", config.enable_timeout_cycles);

@@ -69,6 +69,16 @@ void read_config(YamlReader c, CanopenBusConfig& b) {
     read_small(d, "max_torque_permille", dc.max_torque_permille, 65535);
     d.read("position_range", dc.position_range);
     d.read("max_velocity", dc.max_velocity);
+    if (d.has("link_encoder")) {
+      YamlReader l = d.child("link_encoder");
+      l.require("counts_per_unit");
+      dc.link_encoder.enabled = true;
+      l.read("counts_per_unit", dc.link_encoder.counts_per_unit);
+      l.read("offset", dc.link_encoder.offset);
+      read_small(l, "subindex", dc.link_encoder.subindex, 255);
+      read_small(l, "tpdo", dc.link_encoder.tpdo, 255);
+      l.finish();
+    }
     d.finish();
     b.drives.push_back(dc);
   }
@@ -90,7 +100,25 @@ void validate_for_joints(const CanopenBusConfig& c, const std::vector<std::strin
   try {
     validate(c);
   } catch (const std::exception& e) {
-    throw base::ConfigError(std::string("hal.canopen.") + e.what());
+    // validate() names the key within the section ("canopen config: drives[1].node_id: ..."):
+    // here it is the config file's key path.
+    std::string what = e.what();
+    const std::string own = "canopen config: ";
+    if (what.rfind(own, 0) == 0) what.erase(0, own.size());
+    throw base::ConfigError("hal.canopen." + what);
+  }
+}
+
+void validate_link_encoders(const CanopenBusConfig& c, const std::vector<bool>& flexible) {
+  for (std::size_t i = 0; i < c.drives.size(); ++i) {
+    if (!c.drives[i].link_encoder.enabled) continue;
+    if (i >= flexible.size() || !flexible[i]) {
+      throw base::ConfigError("hal.canopen.drives[" + std::to_string(i) +
+                              "].link_encoder: set on joint '" + c.drives[i].name +
+                              "', which has no transmission (joints[" + std::to_string(i) +
+                              "].transmission): behind a rigid joint a link encoder reads what the "
+                              "motor encoder reads");
+    }
   }
 }
 

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "trocar/ctl/client.hpp"
+#include "trocar/ctl/identify.hpp"
 #include "trocar/ctl/paper.hpp"
 #include "trocar/ctl/recorder.hpp"
 #include "trocar/ctl/trajectory_file.hpp"
@@ -515,6 +516,38 @@ int main(int argc, char** argv) {
   bool no_plots = false;
   run_paper_cmd->add_flag("--no-plots", no_plots, "write CSVs only");
   run_paper_cmd->add_flag("--reliable", paper.reliable, "record from the reliable stream");
+  run_paper_cmd->add_option("--plant", paper.plant_file,
+                            "plant YAML for the tool-tip kinematics (default: the built-in "
+                            "laparoscopic arm, as trocard's sim backend)");
+
+  IdentifyOptions ident;
+  auto* identify_cmd = app.add_subcommand(
+      "identify",
+      "identify a flexible joint's stiffness: a train of small steps under PD (the others held), "
+      "every tick recorded, the two-mass model fitted; prints K ± its uncertainty and the "
+      "config line");
+  identify_cmd->add_option("joint", ident.joint, "the joint's name (e.g. joint_10)")->required();
+  identify_cmd->add_option("--amplitude", ident.excitation.amplitude, "largest step [rad]")
+      ->capture_default_str()
+      ->check(CLI::Range(1e-4, 0.2));
+  identify_cmd->add_option("--rise", ident.excitation.rise_s, "duration of each move [s]")
+      ->capture_default_str()
+      ->check(CLI::Range(0.002, 1.0));
+  identify_cmd->add_option("--steps", ident.excitation.steps, "moves in the train")
+      ->capture_default_str()
+      ->check(CLI::Range(8, 400));
+  identify_cmd
+      ->add_option("--filter-hz", ident.fit.filter_hz,
+                   "zero-phase low-pass before differentiating [Hz]")
+      ->capture_default_str()
+      ->check(CLI::Range(5.0, 400.0));
+  identify_cmd
+      ->add_option("--link-inertia", ident.fit.link_inertia,
+                   "link inertia about the axis from the instrument's model [kg·m²]: "
+                   "with a link encoder, K from the link's own mode")
+      ->check(CLI::Range(0.0, 100.0));
+  identify_cmd->add_option("--csv", ident.csv, "also write the recording here");
+  identify_cmd->add_flag("--reliable", ident.reliable, "record from the reliable stream");
 
   try {
     app.parse(argc, argv);
@@ -572,6 +605,13 @@ int main(int argc, char** argv) {
       return follow(client, id, wait, t.points.back().time_from_start);
     }
     if (rec_cmd->parsed()) return record(client, rec);
+    if (identify_cmd->parsed()) {
+      const IdentifyResult r = run_identify(client, ident);
+      std::printf("%s: %zu stretches between %zu missed ticks (longest %zu samples)\n%s",
+                  printable(ident.joint).c_str(), r.stretches, r.gaps, r.gap_free_samples,
+                  identify::transmission_yaml(printable(ident.joint), r.estimate).c_str());
+      return kExitOk;
+    }
     if (run_paper_cmd->parsed()) {
       auto split = [](const std::string& s) {
         std::vector<std::string> v;
@@ -587,9 +627,12 @@ int main(int argc, char** argv) {
       paper.references = split(refs_text);
       paper.plots = !no_plots;
       const auto results = run_paper(client, paper);
-      std::cout << "\nRMSE over DDS (trocard sim, smoothed references, " << paper.periods
-                << " periods; steady = last two periods):\n\n"
-                << scenario::format_results(results);
+      std::cout
+          << "\nRMSE over DDS (trocard sim, smoothed references, " << paper.periods
+          << " periods; steady = last two periods; motor side = the motor encoder, before "
+             "the transmission; link side = the instrument where the telemetry carries it, tip = "
+             "the Table 1 chain's tool tip at the link-side angles):\n\n"
+          << scenario::format_results(results);
       if (!paper.out_dir.empty()) std::cout << "\nplots and CSVs in " << paper.out_dir << "/\n";
       for (const auto& r : results) {
         if (!r.succeeded) return kExitAborted;

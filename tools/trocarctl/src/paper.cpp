@@ -4,40 +4,22 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <thread>
 
+#include "trocar/ctl/arm_session.hpp"
 #include "trocar/ctl/recorder.hpp"
+#include "trocar/plant/config.hpp"
+#include "trocar/plant/tool_tip.hpp"
 
 namespace trocar::ctl {
 namespace {
-
-bool is_final(dds::Outcome o) { return o != dds::Outcome::kAccepted; }
 
 control::ControlMode parse_mode(const std::string& m) {
   if (m == "pd") return control::ControlMode::kPd;
   if (m == "adaptive") return control::ControlMode::kAdaptive;
   if (m == "computed_torque") return control::ControlMode::kComputedTorque;
   throw CtlError(kExitUsage, "mode '" + m + "' is not pd, adaptive or computed_torque");
-}
-
-void ensure_enabled(Client& c) {
-  dds::ArmState s = c.wait_status(c.options().timeout_s);
-  if (s.state == dds::SupervisorState::kFault || s.state == dds::SupervisorState::kEstop) {
-    throw CtlError(kExitAborted, std::string("the arm is ") + dds::to_string(s.state) +
-                                     (s.faults.empty() ? "" : ": " + s.faults.front().text) +
-                                     " (trocarctl reset, then run again)");
-  }
-  if (s.state == dds::SupervisorState::kDisabled) {
-    const dds::Reply r = c.command(dds::CommandKind::kEnable);
-    if (r.outcome == dds::Outcome::kRejected) {
-      throw CtlError(kExitRejected, "enable rejected: " + r.reason_text);
-    }
-  }
-  if (!c.wait_status_until(
-          [](const dds::ArmState& a) { return a.state == dds::SupervisorState::kEnabled; },
-          c.options().timeout_s + 5.0)) {
-    throw CtlError(kExitAborted, "the arm did not become enabled");
-  }
 }
 
 }  // namespace
@@ -61,26 +43,21 @@ std::vector<scenario::RunResult> run_paper(Client& c, const PaperOptions& option
   std::vector<control::ControlMode> modes;
   for (const auto& m : options.modes) modes.push_back(parse_mode(m));
   if (!options.out_dir.empty()) std::filesystem::create_directories(options.out_dir);
+  std::optional<plant::ToolTip> tip;
+  try {
+    tip.emplace(options.plant_file.empty() ? plant::laparoscopic_arm_defaults()
+                                           : plant::load_plant_config(options.plant_file));
+  } catch (const plant::PlantConfigError& e) {
+    throw CtlError(kExitUsage, std::string("--plant: ") + e.what());
+  }
 
   ensure_enabled(c);
   Recorder rec(c, options.reliable);
   std::vector<scenario::RunResult> results;
   for (const control::ControlMode mode : modes) {
-    dds::ArmState s = c.wait_status(c.options().timeout_s);
-    if (s.mode != mode) {
-      const dds::Reply r = c.command(dds::CommandKind::kSetMode, mode);
-      if (r.outcome == dds::Outcome::kRejected) {
-        throw CtlError(kExitRejected,
-                       std::string("mode ") + mode_name(mode) + " rejected: " + r.reason_text);
-      }
-      if (!c.wait_status_until([&](const dds::ArmState& a) { return a.mode == mode; }, 5.0)) {
-        throw CtlError(kExitAborted, std::string("the arm did not switch to ") + mode_name(mode));
-      }
-      // The bumpless transfer fades over mode_blend_cycles (0.2 s in the sim config).
-      std::this_thread::sleep_for(std::chrono::milliseconds(400));
-    }
+    ensure_mode(c, mode);
     for (const reference::Shape shape : shapes) {
-      s = c.wait_status(c.options().timeout_s);
+      const dds::ArmState s = c.wait_status(c.options().timeout_s);
       const double dt = s.period_ns > 0 ? static_cast<double>(s.period_ns) * 1e-9 : 0.001;
       scenario::PaperRunSpec spec;
       spec.reference.shape = shape;
@@ -97,29 +74,10 @@ std::vector<scenario::RunResult> run_paper(Client& c, const PaperOptions& option
       const double ref_end = spec.approach_s + spec.periods * spec.reference.period;
       const double steady_from = ref_end - 2.0 * spec.reference.period;
 
-      rec.poll();
-      rec.clear();
-      const std::string id = c.send(t);
-      std::fprintf(stderr, "trocarctl: %s %s (%s): trajectory %s sent, %zu points, %.1f s\n",
-                   mode_name(mode), reference::to_string(shape), "smoothed", id.c_str(),
-                   t.points.size(), t.points.back().time_from_start);
-      std::optional<dds::Reply> first = c.next_status(id, c.options().timeout_s);
-      if (!first) throw CtlError(kExitNoDaemon, "no TrajectoryStatus for " + id);
-      if (first->outcome == dds::Outcome::kRejected) {
-        throw CtlError(kExitRejected, "trajectory rejected: " + first->reason_text);
-      }
-      const std::int64_t give_up =
-          monotonic_ns() + static_cast<std::int64_t>((ref_end + 0.3 + 30.0) * 1e9);
-      dds::Reply final_status = *first;
-      while (!is_final(final_status.outcome)) {
-        rec.poll();
-        if (auto r = c.next_status(id, 0.02); r && !is_duplicate_refusal(*r)) final_status = *r;
-        if (monotonic_ns() > give_up) {
-          throw CtlError(kExitAborted, "trajectory " + id + " had no outcome in time");
-        }
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-      rec.poll();
+      char what[96];
+      std::snprintf(what, sizeof what, "%s %s (smoothed)", mode_name(mode),
+                    reference::to_string(shape));
+      const dds::Reply final_status = follow_recording(c, rec, t, what);
 
       scenario::RunResult run;
       run.reference = reference::to_string(shape);
@@ -127,33 +85,69 @@ std::vector<scenario::RunResult> run_paper(Client& c, const PaperOptions& option
       run.mode = mode_name(mode);
       run.succeeded = final_status.outcome == dds::Outcome::kSucceeded;
       run.outcome = run.succeeded ? "succeeded" : final_status.reason_text;
-      for (const auto& jn : spec.joints) {
+      auto column_of = [&](const std::string& jn) -> std::optional<std::size_t> {
         const auto it = std::find(rec.joints().begin(), rec.joints().end(), jn);
-        if (it == rec.joints().end()) {
-          throw CtlError(kExitAborted, "no telemetry for joint " + jn);
-        }
-        const auto col = static_cast<std::size_t>(it - rec.joints().begin());
+        if (it == rec.joints().end()) return std::nullopt;
+        return static_cast<std::size_t>(it - rec.joints().begin());
+      };
+      for (const auto& jn : spec.joints) {
+        const std::optional<std::size_t> col_of = column_of(jn);
+        if (!col_of) throw CtlError(kExitAborted, "no telemetry for joint " + jn);
+        const std::size_t col = *col_of;
         scenario::JointResult jr;
         jr.joint = jn;
-        double sum = 0, sum_steady = 0;
-        std::uint64_t n_steady = 0;
+        scenario::JointErrorAccumulator acc;
         for (const auto& row : rec.rows()) {
           const double tt = static_cast<double>(row.monotonic_ns - start_mono) * 1e-9;
           if (tt < ref_start || tt > ref_end) continue;
           const double e = row.error[col];
-          sum += e * e;
-          ++jr.samples;
-          if (tt >= steady_from) {
-            sum_steady += e * e;
-            ++n_steady;
-          }
+          const auto source = static_cast<tick::LinkSource>(row.link_source[col]);
+          acc.add(e, source, row.desired[col] - row.link_position[col], tt >= steady_from);
           jr.max_abs_error = std::max(jr.max_abs_error, std::abs(e));
           jr.peak_torque = std::max(jr.peak_torque, std::abs(row.effort[col]));
           jr.peak_nn_torque = std::max(jr.peak_nn_torque, std::abs(row.nn_torque[col]));
+          if (std::isfinite(row.w3_max[col]))
+            jr.max_abs_w3 = std::max(jr.max_abs_w3, row.w3_max[col]);
         }
-        jr.rmse = jr.samples ? std::sqrt(sum / static_cast<double>(jr.samples)) : 0.0;
-        jr.rmse_steady = n_steady ? std::sqrt(sum_steady / static_cast<double>(n_steady)) : 0.0;
+        acc.finish(jr);
         run.joints.push_back(jr);
+      }
+      // The tool tip: every joint of the chain the daemon runs (telemetry "joint_<n>" for Table 1
+      // joint n) at its link-side angle against its desired one, over the ticks where all of them
+      // were known.
+      std::vector<std::size_t> tip_cols;
+      for (const int n : tip->tracked_joints()) {
+        if (const auto col = column_of("joint_" + std::to_string(n))) tip_cols.push_back(*col);
+      }
+      if (tip_cols.size() == tip->tracked_joints().size()) {
+        std::vector<double> q_link(tip_cols.size()), q_desired(tip_cols.size());
+        double sum = 0, sum_steady = 0, max_mm = 0;
+        std::uint64_t n_all = 0, n_steady = 0;
+        for (const auto& row : rec.rows()) {
+          const double tt = static_cast<double>(row.monotonic_ns - start_mono) * 1e-9;
+          if (tt < ref_start || tt > ref_end) continue;
+          bool known = true;
+          for (std::size_t i = 0; i < tip_cols.size(); ++i) {
+            known = known && row.link_source[tip_cols[i]] != 0;
+            q_link[i] = row.link_position[tip_cols[i]];
+            q_desired[i] = row.desired[tip_cols[i]];
+          }
+          if (!known) continue;
+          const double mm = tip->distance_mm(q_link, q_desired);
+          sum += mm * mm;
+          ++n_all;
+          if (tt >= steady_from) {
+            sum_steady += mm * mm;
+            ++n_steady;
+          }
+          max_mm = std::max(max_mm, mm);
+        }
+        if (n_all > 0) {
+          run.tip_rmse_mm = std::sqrt(sum / static_cast<double>(n_all));
+          run.tip_max_mm = max_mm;
+        }
+        if (n_steady > 0)
+          run.tip_rmse_steady_mm = std::sqrt(sum_steady / static_cast<double>(n_steady));
       }
       const LossReport loss = rec.loss();
       std::fprintf(stderr, "trocarctl:   %s; %llu telemetry samples, %llu lost on the way\n",

@@ -69,6 +69,18 @@ struct StatusSnapshot {
   std::uint64_t hal_errors = 0;
   std::uint64_t telemetry_dropped = 0;
   std::uint32_t nn_fallback_mask = 0;  ///< bit j: joint j runs PD after a network trip
+  /// Bit j: joint j's max |ω3| reached its bound since the last enable (latched warning).
+  std::uint32_t output_weight_bound_mask = 0;
+};
+
+/// The dynamics models of one arm's controller, built and owned by the composition root (the
+/// runtime knows no plant): `model` for computed torque (Controller::set_model), `link_model` for
+/// deflection shaping (Controller::set_link_model); nullptr where there is none. A Service keeps
+/// them alive as long as its loop.
+struct LoopModels {
+  virtual ~LoopModels() = default;
+  control::DynamicsModel* model = nullptr;
+  control::DynamicsModel* link_model = nullptr;
 };
 
 /// The control loop of one arm.
@@ -77,9 +89,12 @@ class ControlLoop {
   /// Builds controller, trajectory follower and supervisor from config (preallocates all).
   /// @param bus the HAL; configured and activated by start(), not owned.
   /// @param model optional model for computed-torque mode (not owned).
-  /// @throws std::runtime_error if the config does not fit the bus (joint names differ).
-  ControlLoop(const LoopConfig& config, hal::JointBus& bus,
-              control::DynamicsModel* model = nullptr);
+  /// @param link_model optional link-side model of deflection shaping (not owned); without it
+  ///        the controller runs the paper's law (the motor follows θd).
+  /// @throws std::runtime_error if the config does not fit the bus (joint names differ) or a
+  ///         model's dof() differs from the joint count.
+  ControlLoop(const LoopConfig& config, hal::JointBus& bus, control::DynamicsModel* model = nullptr,
+              control::DynamicsModel* link_model = nullptr);
   ~ControlLoop();
   ControlLoop(const ControlLoop&) = delete;
   ControlLoop& operator=(const ControlLoop&) = delete;
@@ -184,9 +199,12 @@ class ControlLoop {
   std::vector<double> desired_position_;
   std::vector<trajectory::JointState> previous_desired_;  // for ReferenceTiming::kSampled
   bool have_previous_desired_ = false;
+  std::vector<double> previous_jerk_;
   std::int64_t previous_tick_ns_ = 0;
   std::vector<double> torque_;
   std::vector<std::uint8_t> nn_fallback_;
+  std::vector<double> output_weight_;  // max |ω3| per joint, for the supervisor
+  std::vector<double> link_torque_;    // the link torque each transmission carries (predicted)
   // Timing statistics (RT-only; published as summaries in StatusSnapshot).
   rt::WindowedLatency wake_stats_;
   rt::WindowedLatency compute_stats_;
