@@ -44,22 +44,40 @@ struct RecordedRow {
 
 /// Parses a record CSV (header tick,time_s,stamp_ns,monotonic_ns, then 7 columns per joint, the
 /// first `<joint>.desired`).
+// The rows of a `trocarctl record` CSV, with the set point of each of the first `joints` joints
+// found by its header name ("<joint>.desired"), not by a column count that changes whenever the
+// recorder gains a per-joint column. @throws std::runtime_error if a column or value is missing.
 std::vector<RecordedRow> parse_recording(const std::string& text, std::size_t joints) {
   std::vector<RecordedRow> rows;
   std::istringstream in(text);
   std::string line;
   std::getline(in, line);  // header
+  std::vector<std::size_t> desired_col;
+  {
+    std::istringstream h(line);
+    std::string c;
+    for (std::size_t i = 0; std::getline(h, c, ','); ++i) {
+      if (c.size() > 8 && c.compare(c.size() - 8, 8, ".desired") == 0) desired_col.push_back(i);
+    }
+  }
+  if (desired_col.size() < joints) {
+    throw std::runtime_error("recording header has " + std::to_string(desired_col.size()) +
+                             " .desired columns, expected " + std::to_string(joints) + ": " + line);
+  }
   while (std::getline(in, line)) {
     std::vector<std::string> cols;
     std::istringstream l(line);
     std::string c;
     while (std::getline(l, c, ',')) cols.push_back(c);
-    if (cols.size() < 4 + 7 * joints) continue;
     RecordedRow r;
-    r.tick = std::stoull(cols[0]);
-    r.stamp_ns = std::stoll(cols[2]);
-    r.monotonic_ns = std::stoll(cols[3]);
-    for (std::size_t j = 0; j < joints; ++j) r.desired.push_back(std::stod(cols[4 + 7 * j]));
+    r.tick = std::stoull(cols.at(0));
+    r.stamp_ns = std::stoll(cols.at(2));
+    r.monotonic_ns = std::stoll(cols.at(3));
+    for (std::size_t j = 0; j < joints; ++j) {
+      const double v = std::stod(cols.at(desired_col[j]));
+      if (!std::isfinite(v)) throw std::runtime_error("non-finite set point in: " + line);
+      r.desired.push_back(v);
+    }
     rows.push_back(std::move(r));
   }
   return rows;

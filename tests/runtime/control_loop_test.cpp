@@ -170,14 +170,22 @@ TEST(ControlLoopLinkTest, TickRecordCarriesTheLinkEncoderReadingAndTheLargestOut
     TelemetryRecord rec, last;
     int n = 0;
     double max_deflection = 0.0;
+    int estimated = 0;
     while (loop.poll_telemetry(rec)) {
       ++n;
       last = rec;
       for (std::uint32_t j = 0; j < rec.joint_count; ++j) {
         const tick::JointTick& jt = rec.joints[j];
         if (resolution == 0.0) {
-          EXPECT_EQ(jt.link_source, tick::LinkSource::kNone);
-          EXPECT_EQ(jt.link_position, 0.0);
+          // Motor sensing only: the shipped law's deflection shaping estimates the link side
+          // (θm − δ̂) on every tick the controller runs; before it runs there is none.
+          ASSERT_NE(jt.link_source, tick::LinkSource::kMeasured) << "tick " << rec.tick;
+          if (jt.link_source == tick::LinkSource::kEstimated) {
+            ++estimated;
+            EXPECT_LT(std::abs(jt.link_position - jt.position), 0.05) << "tick " << rec.tick;
+          } else {
+            EXPECT_EQ(jt.link_position, 0.0);
+          }
         } else {
           ASSERT_EQ(jt.link_source, tick::LinkSource::kMeasured) << "tick " << rec.tick;
           // Quantised to the link encoder's count, independent of the motor encoder.
@@ -189,6 +197,10 @@ TEST(ControlLoopLinkTest, TickRecordCarriesTheLinkEncoderReadingAndTheLargestOut
       }
     }
     ASSERT_EQ(n, 625);
+    // Both joints estimated over the 600 ticks after enabling (enabling takes a few).
+    if (resolution == 0.0) {
+      EXPECT_GT(estimated, 2 * 550);
+    }
     if (resolution > 0.0) {
       // Joints 10-11 are flexible: the link lags the motor by the deflection while moving.
       EXPECT_GT(max_deflection, 1e-4);

@@ -156,6 +156,8 @@ app::DaemonConfig make_config(const ArmOptions& o) {
       const std::string name = "joint_" + std::to_string(i + 1);
       c.controller.joints.push_back(jc);
       c.controller.joints.back().name = name;
+      // The ideal bus's joints are rigid: no transmission, so no shaping and no model.
+      c.controller.joints.back().transmission = control::TransmissionConfig{};
       c.controller.joints.back().drnn.seed = static_cast<std::uint64_t>(i + 1);
       c.trajectory.joints.push_back(tl);
       c.trajectory.joints.back().name = name;
