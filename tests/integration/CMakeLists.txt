@@ -49,7 +49,8 @@ trocar_add_integration_test(integration_test
     ShutdownTest.SigtermMidTrajectoryHoldsDisablesAndExitsZero
     RestartTest.KilledDaemonRestartsDisabledWithTheWeightsOfItsLastCleanStop
     UsageTest.BadOptionsAndFilesExitTwoNamingWhatAndWhy
-    InstrumentTest.RunPaperAndRecordReportMotorLinkAndToolTipSideBySide)
+    InstrumentTest.RunPaperAndRecordReportMotorLinkAndToolTipSideBySide
+    IdentifyTest.FindsJoint10StiffnessOnTheDaemonAndRefusesJoint11FromMotorDataNamingWhy)
 
 # Nothing silently lost: bursts, discovery, liveliness (raw DDS clients on the QoS table).
 trocar_add_executable(reply_reader_client SOURCES reply_reader_client.cpp DEPS trocar::dds)

@@ -808,4 +808,48 @@ TEST(UsageTest, BadOptionsAndFilesExitTwoNamingWhatAndWhy) {
 }
 
 }  // namespace
+// `trocarctl identify` against the real trocard (sim backend, motor encoders only, reliable
+// stream): joint 10's stiffness found from the motor's own data within 10 % of the plant's 30
+// N·m/rad (identify_test holds the estimator to 5 % on a deterministic recording; here missed
+// ticks cut the recording into stretches), and joint 11 refused, naming why: its link is too
+// light beside the rotor to be weighed from the motor. The arm's law is given back after each.
+TEST(IdentifyTest, FindsJoint10StiffnessOnTheDaemonAndRefusesJoint11FromMotorDataNamingWhy) {
+  assert_loopback_only();
+  Harness h(11);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm, {"--dds-reliable-telemetry"});
+
+  const CtlRun r10 = h.ctl(arm, {"identify", "joint_10", "--reliable"}, 10.0, 90000);
+  ASSERT_EQ(r10.code, 0) << r10.output << "\n--- trocard:\n" << d->output();
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(r10.output, m,
+                                std::regex("transmission: \\{stiffness: ([0-9.eE+-]+), damping: "
+                                           "([0-9.eE+-]+)\\}")))
+      << r10.output;
+  const double k = std::stod(m[1]);
+  const double damping = std::stod(m[2]);
+  std::printf("IdentifyTest: joint_10 K %.4g N·m/rad (plant 30), D %.3g\n%s", k, damping,
+              r10.output.c_str());
+  EXPECT_NEAR(k, 30.0, 3.0) << r10.output;
+  EXPECT_GE(damping, 0.0);
+  EXPECT_NE(r10.output.find("motor side only"), std::string::npos) << r10.output;
+
+  const CtlRun r11 = h.ctl(arm, {"identify", "joint_11", "--reliable"}, 10.0, 90000);
+  EXPECT_EQ(r11.code, 1) << r11.output;
+  EXPECT_NE(r11.output.find("shows no transmission mode"), std::string::npos) << r11.output;
+  EXPECT_NE(r11.output.find("use a link encoder"), std::string::npos) << r11.output;
+
+  // The procedure ran under PD and gave the arm its law back.
+  std::string json;
+  EXPECT_EQ(h.state(arm, &json), "enabled");
+  EXPECT_NE(json.find("\"mode\":\"adaptive\""), std::string::npos) << json;
+
+  const CtlRun bad = h.ctl(arm, {"identify", "joint_7"}, 5.0);
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("joint 'joint_7' is not one of the arm's (joint_10, joint_11)"),
+            std::string::npos)
+      << bad.output;
+  stop_daemon(*d);
+}
+
 }  // namespace trocar::integration
