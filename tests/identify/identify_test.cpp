@@ -115,6 +115,32 @@ TEST_F(StiffnessTest, FindsJoint10StiffnessAcrossMissedTicks) {
   EXPECT_LT(e.samples, 3600u);
 }
 
+// Late ticks as the real-time plant makes them: every 40th tick a period is missed, the drive
+// holding its torque over both while the recording has no sample between. Filled in (position
+// interpolated, torque held) and left out of the fit, the physics stays one stretch.
+TEST_F(StiffnessTest, FindsJoint10StiffnessAcrossFilledLatePeriods) {
+  const JointRecording whole = record(0, 0.0);
+  JointRecording r;
+  r.period_s = whole.period_s;
+  for (std::size_t k = 0; k < whole.motor_position.size(); ++k) {
+    if (k % 40 == 39) {
+      // What the recording misses: interpolated; its torque is the one held over it.
+      r.filled.push_back(r.motor_position.size());
+      const double next = k + 1 < whole.motor_position.size() ? whole.motor_position[k + 1]
+                                                              : whole.motor_position[k];
+      r.motor_position.push_back(0.5 * (whole.motor_position[k - 1] + next));
+    } else {
+      r.motor_position.push_back(whole.motor_position[k]);
+    }
+    r.torque.push_back(whole.torque[k]);
+  }
+  const StiffnessEstimate e = estimate_stiffness(r, opts());
+  print("joint 10, motor encoder, every 40th period filled", e);
+  EXPECT_NEAR(e.stiffness, kTrueStiffness[0], 0.05 * kTrueStiffness[0]);
+  // 11 of every 40 rows left out around the fills.
+  EXPECT_LT(e.samples, whole.motor_position.size() * 3 / 4);
+}
+
 // Joint 11's link (2e-5 kg·m²) is 1/1500 of its rotor and its torque (~2e-3 N·m) is below the
 // drive's own friction (0.05 N·m): the motor cannot weigh it. The estimator says so instead of
 // returning a number.

@@ -61,7 +61,7 @@ struct Signals {
 
 void append_stretch(Signals& s, const JointRecording& r, const StiffnessOptions& o,
                     std::size_t begin, std::size_t end, std::size_t skip_start,
-                    std::size_t skip_end) {
+                    std::size_t skip_end, std::size_t fill_guard) {
   const std::size_t n = end - begin;
   if (n < 3) return;
   const double t = r.period_s;
@@ -102,7 +102,12 @@ void append_stretch(Signals& s, const JointRecording& r, const StiffnessOptions&
       s.sl.push_back(sl[k]);
     }
     s.first.push_back(k == 1 ? 1 : 0);
-    const bool inside = k >= skip_start && k + skip_end < n;
+    // Not within edge_s of a filled sample either (its position was interpolated).
+    const std::size_t abs_k = begin + k;
+    const auto lo = std::lower_bound(r.filled.begin(), r.filled.end(),
+                                     abs_k > fill_guard ? abs_k - fill_guard : 0);
+    const bool near_fill = lo != r.filled.end() && *lo <= abs_k + fill_guard;
+    const bool inside = k >= skip_start && k + skip_end < n && !near_fill;
     s.use.push_back(inside ? 1 : 0);
     s.used += inside ? 1u : 0u;
   }
@@ -116,13 +121,14 @@ Signals prepare(const JointRecording& r, const StiffnessOptions& o) {
     return static_cast<std::size_t>(std::ceil(seconds / r.period_s));
   };
   const std::size_t skip_end = rows(o.edge_s);
+  const std::size_t fill_guard = rows(o.fill_guard_s);
   const std::size_t skip_start = rows(link ? o.edge_s : std::max(o.edge_s, o.settle_s));
   std::size_t begin = 0;
   for (std::size_t b : r.breaks) {
-    append_stretch(s, r, o, begin, b, skip_start, skip_end);
+    append_stretch(s, r, o, begin, b, skip_start, skip_end, fill_guard);
     begin = b;
   }
-  append_stretch(s, r, o, begin, r.motor_position.size(), skip_start, skip_end);
+  append_stretch(s, r, o, begin, r.motor_position.size(), skip_start, skip_end, fill_guard);
   return s;
 }
 
@@ -442,6 +448,13 @@ StiffnessEstimate estimate_stiffness(const JointRecording& r, const StiffnessOpt
       throw std::invalid_argument("identify: sample " + std::to_string(k) + " is not finite");
     }
   }
+  for (std::size_t i = 0; i < r.filled.size(); ++i) {
+    if (r.filled[i] >= n || (i > 0 && r.filled[i] <= r.filled[i - 1])) {
+      throw std::invalid_argument(
+          "identify: filled sample " + std::to_string(i) + " at " + std::to_string(r.filled[i]) +
+          ": filled samples must be increasing and inside [0, " + std::to_string(n) + ")");
+    }
+  }
   for (std::size_t i = 0; i < r.breaks.size(); ++i) {
     if (r.breaks[i] == 0 || r.breaks[i] >= n || (i > 0 && r.breaks[i] <= r.breaks[i - 1])) {
       throw std::invalid_argument(
@@ -450,10 +463,10 @@ StiffnessEstimate estimate_stiffness(const JointRecording& r, const StiffnessOpt
     }
   }
   if (!(o.filter_hz > 0.0 && o.filter_hz < 0.45 / r.period_s) || !(o.coulomb_velocity > 0.0) ||
-      !(o.settle_s >= 0.0) || !(o.edge_s >= 0.0) || o.parts < 2) {
+      !(o.settle_s >= 0.0) || !(o.edge_s >= 0.0) || !(o.fill_guard_s >= 0.0) || o.parts < 2) {
     throw std::invalid_argument(
         "identify: options out of range (filter_hz in (0, 0.45/period), "
-        "coulomb_velocity > 0, settle_s >= 0, edge_s >= 0, parts >= 2)");
+        "coulomb_velocity > 0, settle_s, edge_s, fill_guard_s >= 0, parts >= 2)");
   }
   if (!(std::isfinite(o.link_inertia) && o.link_inertia >= 0.0) ||
       !(o.min_mode_gain >= 0.0 && o.min_mode_gain < 1.0)) {

@@ -83,24 +83,41 @@ IdentifyResult run_identify(Client& c, const IdentifyOptions& o) {
     }
     identify::JointRecording r;
     r.period_s = static_cast<double>(period_ns) * 1e-9;
-    auto follows = [&](std::size_t a, std::size_t b) {
-      return rows[b].tick == rows[a].tick + 1 &&
-             rows[b].monotonic_ns - rows[a].monotonic_ns == period_ns;
+    // Consecutive ticks k, k+1 whose stamps are m periods apart (2 ≤ m ≤ kMaxFill): missed
+    // periods over which the drive held the torque it reports at k+1, while its position moved
+    // on. They are filled (position interpolated, torque held) and the fit leaves them out; a tick
+    // gap (a record lost) or a longer stall starts a new stretch.
+    constexpr std::int64_t kMaxFill = 20;
+    auto periods_between = [&](std::size_t a, std::size_t b) -> std::int64_t {
+      if (rows[b].tick != rows[a].tick + 1) return 0;
+      const std::int64_t d = rows[b].monotonic_ns - rows[a].monotonic_ns;
+      if (d % period_ns != 0) return 0;
+      const std::int64_t m = d / period_ns;
+      return m >= 1 && m <= kMaxFill ? m : 0;
     };
     std::size_t run = 0;
     for (std::size_t i = 0; i + 1 < picked.size(); ++i) {
-      const std::size_t k = picked[i];
+      const std::size_t k = picked[i], next = picked[i + 1];
+      const std::int64_t m = periods_between(k, next);
       // The drive reports at k+1 the torque it applied over [k, k+1): a sample whose next one
       // is missing has no torque and ends its stretch.
-      if (!follows(k, picked[i + 1])) {
+      if (m == 0) {
         if (run > 0) ++result.gaps;
         run = 0;
         continue;
       }
       if (run == 0 && !r.motor_position.empty()) r.breaks.push_back(r.motor_position.size());
-      r.motor_position.push_back(rows[k].position[col]);
-      r.torque.push_back(rows[picked[i + 1]].effort[col]);
-      if (measured) r.link_position.push_back(rows[k].link_position[col]);
+      const double q0 = rows[k].position[col], q1 = rows[next].position[col];
+      const double l0 = measured ? rows[k].link_position[col] : 0.0;
+      const double l1 = measured ? rows[next].link_position[col] : 0.0;
+      for (std::int64_t f = 0; f < m; ++f) {
+        const double a = static_cast<double>(f) / static_cast<double>(m);
+        if (f > 0) r.filled.push_back(r.motor_position.size());
+        r.motor_position.push_back(q0 + a * (q1 - q0));
+        r.torque.push_back(rows[next].effort[col]);
+        if (measured) r.link_position.push_back(l0 + a * (l1 - l0));
+      }
+      if (m > 1) ++result.filled_periods;
       ++run;
       result.gap_free_samples = std::max(result.gap_free_samples, run);
     }
@@ -109,10 +126,12 @@ IdentifyResult run_identify(Client& c, const IdentifyOptions& o) {
       result.estimate = identify::estimate_stiffness(r, o.fit);
     } catch (const std::invalid_argument& e) {
       // Too few samples left once the missed ticks are taken out: the machine's, not the arm's.
-      throw CtlError(kExitAborted, std::string(e.what()) + " (" + std::to_string(result.gaps) +
-                                       " missed ticks in " + std::to_string(duration) +
-                                       " s; record from the reliable stream, --reliable, on a "
-                                       "machine that keeps the period)");
+      char buf[200];
+      std::snprintf(buf, sizeof buf,
+                    " (%zu late ticks filled, %zu lost records or long stalls in %.1f s; record "
+                    "from the reliable stream, --reliable, on a machine that keeps the period)",
+                    result.filled_periods, result.gaps, duration);
+      throw CtlError(kExitAborted, e.what() + std::string(buf));
     } catch (const std::exception& e) {
       throw CtlError(kExitError, e.what());
     }

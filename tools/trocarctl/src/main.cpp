@@ -607,8 +607,8 @@ int main(int argc, char** argv) {
     if (rec_cmd->parsed()) return record(client, rec);
     if (identify_cmd->parsed()) {
       const IdentifyResult r = run_identify(client, ident);
-      std::printf("%s: %zu stretches between %zu missed ticks (longest %zu samples)\n%s",
-                  printable(ident.joint).c_str(), r.stretches, r.gaps, r.gap_free_samples,
+      std::printf("%s: %zu stretches, %zu late ticks filled (longest stretch %zu ticks)\n%s",
+                  printable(ident.joint).c_str(), r.stretches, r.filled_periods, r.gap_free_samples,
                   identify::transmission_yaml(printable(ident.joint), r.estimate).c_str());
       return kExitOk;
     }

@@ -14,6 +14,11 @@ struct JointRecording {
   /// Where a new stretch starts: sample k does not follow k − 1 by one period (a missed tick:
   /// physics the recording did not see). Increasing, inside (0, size); empty: one stretch.
   std::vector<std::size_t> breaks;
+  /// Samples that were not measured but filled in: a missed control period, over which the drive
+  /// held its torque (what it reports after) while its position was interpolated. The physics
+  /// stays continuous, so the link simulation runs through; the fit leaves out the rows within
+  /// fill_guard_s of each. Increasing.
+  std::vector<std::size_t> filled;
   /// Motor-side position θm at each sample instant [rad].
   std::vector<double> motor_position;
   /// Torque the drive applied over [k, k+1) (zero-order hold) [N·m]: the drive's actual torque
@@ -32,6 +37,9 @@ struct StiffnessOptions {
   double coulomb_velocity = 0.01;
   /// Left out at each end of every stretch: the filter's edges [s].
   double edge_s = 0.05;
+  /// Left out on either side of a filled sample: the filter's response to the interpolation's
+  /// error, a few milliseconds at 150 Hz [s].
+  double fill_guard_s = 0.005;
   /// Motor sensing only: left out at the start of every stretch, where the simulated link's
   /// start (at the static deflection, the motor's speed) is still ringing out [s].
   double settle_s = 0.5;

@@ -21,9 +21,10 @@ struct IdentifyOptions {
 
 struct IdentifyResult {
   identify::StiffnessEstimate estimate;
-  std::size_t gap_free_samples = 0;  ///< the longest stretch without a missed tick
-  std::size_t gaps = 0;              ///< missed or late ticks inside the excitation
+  std::size_t gap_free_samples = 0;  ///< the longest stretch (ticks) without a lost record
+  std::size_t gaps = 0;              ///< lost records or long stalls inside the excitation
   std::size_t stretches = 0;         ///< stretches of one sample per period fitted
+  std::size_t filled_periods = 0;    ///< late ticks whose missed periods were filled in
 };
 
 /// Runs the procedure. The arm must be Enabled or Disabled (it is enabled), is left in the law
