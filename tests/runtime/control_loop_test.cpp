@@ -141,6 +141,81 @@ TEST_F(ControlLoopTest, TickRecordCarriesPositionAndVelocityErrorOfEveryJoint) {
   EXPECT_GT(moving, 100) << "no velocity error while tracking a 0.8 s move";
 }
 
+// The loop on the sim backend with the models the composition root builds for `c`, ticked in
+// simulated time (the period, never the wall clock).
+struct SimulatedArm {
+  explicit SimulatedArm(const DaemonConfig& c)
+      : bus(c.sim),
+        models(app::make_models(c)),
+        loop(c, bus, models ? models->model : nullptr, models ? models->link_model : nullptr) {
+    bus.configure();
+    bus.activate();
+  }
+  void tick(long n = 1) {
+    for (long k = 0; k < n; ++k) {
+      loop.tick(now, 0, false);
+      now += loop.period_ns();
+    }
+  }
+  /// 5 ticks disabled, the enable, 20 ticks to take it.
+  void enable() {
+    tick(5);
+    loop.send_command(safety::Command::kEnable);
+    tick(20);
+  }
+  /// Submits the paper's smoothed square over `periods`, starting 10 ms ahead (start_ns); its
+  /// spec.
+  scenario::PaperRunSpec submit_smoothed_square(int periods) {
+    scenario::PaperRunSpec spec;
+    spec.reference.shape = reference::Shape::kSquare;
+    spec.reference.variant = reference::Variant::kSmoothed;
+    spec.periods = periods;
+    trajectory::JointTrajectory tr = scenario::make_trajectory(spec, 0.001);
+    start_ns = now + 10'000'000;
+    tr.start_time_ns = start_ns;
+    const auto r = loop.submit(tr);
+    EXPECT_TRUE(r.accepted) << r.text;
+    return spec;
+  }
+  sim_bus::SimBus bus;
+  std::unique_ptr<LoopModels> models;
+  ControlLoop loop;
+  std::int64_t now = 1'000'000'000;
+  std::int64_t start_ns = 0;
+};
+
+// A loop built without a link model (no composition root behind it) shapes nothing, so it
+// predicts no deflection and the telemetry claims no estimated link side.
+TEST(ControlLoopLinkTest, NoLinkEstimateWithoutALinkModel) {
+  const DaemonConfig config = shipped();
+  ASSERT_TRUE(config.controller.deflection_compensation);
+  sim_bus::SimBus bus(config.sim);
+  ControlLoop loop(config, bus);
+  bus.configure();
+  bus.activate();
+  std::int64_t now = 1'000'000'000;
+  for (int k = 0; k < 25; ++k, now += loop.period_ns()) {
+    if (k == 5) loop.send_command(safety::Command::kEnable);
+    loop.tick(now, 0, false);
+  }
+  trajectory::JointTrajectory tr;
+  tr.joint_names = {"joint_10", "joint_11"};
+  tr.points.push_back({{0.4, 0.4}, {}, {}, 0.8});
+  ASSERT_TRUE(loop.submit(tr).accepted);
+  TelemetryRecord rec;
+  int records = 0;
+  for (int k = 0; k < 300; ++k, now += loop.period_ns()) {
+    loop.tick(now, 0, false);
+    while (loop.poll_telemetry(rec)) {
+      ++records;
+      for (std::uint32_t j = 0; j < rec.joint_count; ++j) {
+        EXPECT_EQ(rec.joints[j].link_source, tick::LinkSource::kNone) << "tick " << rec.tick;
+      }
+    }
+  }
+  EXPECT_GT(records, 300);
+}
+
 // The instrument side travels with the tick: the link encoder's reading where the bus has one
 // (flagged measured), nothing (flagged none) where it has not; and the network's largest output
 // weight |ω3|, Theorem 1's premise, which grows from 0 as the adaptive law learns.
@@ -148,20 +223,12 @@ TEST(ControlLoopLinkTest, TickRecordCarriesTheLinkEncoderReadingAndTheLargestOut
   for (const double resolution : {0.0, 1e-6}) {
     DaemonConfig config = shipped();
     config.sim.link_encoder_resolution = resolution;
-    sim_bus::SimBus bus(config.sim);
-    ControlLoop loop(config, bus);
-    bus.configure();
-    bus.activate();
-    std::int64_t now = 1'000'000'000;
-    auto run = [&](int n) {
-      for (int i = 0; i < n; ++i) {
-        loop.tick(now, 0, false);
-        now += loop.period_ns();
-      }
-    };
-    run(5);
-    loop.send_command(safety::Command::kEnable);
-    run(20);
+    SimulatedArm arm(config);
+    ASSERT_NE(arm.models, nullptr);
+    sim_bus::SimBus& bus = arm.bus;
+    ControlLoop& loop = arm.loop;
+    auto run = [&arm](long n) { arm.tick(n); };
+    arm.enable();
     trajectory::JointTrajectory tr;
     tr.joint_names = {"joint_10", "joint_11"};
     tr.points.push_back({{0.4, 0.4}, {}, {}, 0.8});
@@ -783,29 +850,14 @@ struct LinkRun {
 
 LinkRun run_smoothed_square(const DaemonConfig& c, int periods) {
   LinkRun out;
-  sim_bus::SimBus bus(c.sim);
-  const auto models = app::make_models(c);
-  EXPECT_NE(models, nullptr);
-  ControlLoop loop(c, bus, models->model, models->link_model);
-  bus.configure();
-  bus.activate();
-  std::int64_t now = 1'000'000'000;
-  auto tick = [&] {
-    loop.tick(now, 0, false);
-    now += loop.period_ns();
-  };
-  for (int k = 0; k < 5; ++k) tick();
-  loop.send_command(safety::Command::kEnable);
-  for (int k = 0; k < 20; ++k) tick();
-  scenario::PaperRunSpec spec;
-  spec.reference.shape = reference::Shape::kSquare;
-  spec.reference.variant = reference::Variant::kSmoothed;
-  spec.periods = periods;
-  trajectory::JointTrajectory tr = scenario::make_trajectory(spec, 0.001);
-  tr.start_time_ns = now + 10'000'000;
-  const std::int64_t t0 = *tr.start_time_ns;
-  const auto r = loop.submit(tr);
-  EXPECT_TRUE(r.accepted) << r.text;
+  SimulatedArm arm(c);
+  EXPECT_NE(arm.models, nullptr);
+  arm.enable();
+  const scenario::PaperRunSpec spec = arm.submit_smoothed_square(periods);
+  const std::int64_t t0 = arm.start_ns;
+  sim_bus::SimBus& bus = arm.bus;
+  ControlLoop& loop = arm.loop;
+  auto tick = [&arm] { arm.tick(); };
   const double end = spec.approach_s + spec.periods * spec.reference.period;
   const double steady_from = end - 2 * spec.reference.period;
   double link_sum[2] = {0, 0}, motor_sum[2] = {0, 0};
@@ -874,27 +926,13 @@ TEST(InstrumentSideLawTest, ShippedControllerTracksTheLinkFarCloserThanThePaperL
 void run_link_encoder_offset(DaemonConfig c) {
   c.sim.link_encoder_resolution = 1.5e-5;
   c.trajectory.max_points = 4096;
-  sim_bus::SimBus bus(c.sim);
-  const auto models = app::make_models(c);
-  ASSERT_NE(models, nullptr);
-  ControlLoop loop(c, bus, models->model, models->link_model);
-  bus.configure();
-  bus.activate();
-  std::int64_t now = 1'000'000'000;
-  auto tick = [&] {
-    loop.tick(now, 0, false);
-    now += loop.period_ns();
-  };
-  for (int k = 0; k < 5; ++k) tick();
-  loop.send_command(safety::Command::kEnable);
-  for (int k = 0; k < 20; ++k) tick();
-  scenario::PaperRunSpec spec;
-  spec.reference.shape = reference::Shape::kSquare;
-  spec.reference.variant = reference::Variant::kSmoothed;
-  spec.periods = 4;
-  trajectory::JointTrajectory tr = scenario::make_trajectory(spec, 0.001);
-  tr.start_time_ns = now + 10'000'000;
-  ASSERT_TRUE(loop.submit(tr).accepted);
+  SimulatedArm arm(c);
+  ASSERT_NE(arm.models, nullptr);
+  arm.enable();
+  const scenario::PaperRunSpec spec = arm.submit_smoothed_square(4);
+  sim_bus::SimBus& bus = arm.bus;
+  ControlLoop& loop = arm.loop;
+  auto tick = [&arm] { arm.tick(); };
   const long run =
       std::lround((spec.approach_s + spec.periods * spec.reference.period + 0.2) * 1000.0);
   for (long k = 0; k < run; ++k) tick();
@@ -932,25 +970,13 @@ TEST(InstrumentSideLawTest, LinkEncoderCheckSkipsAFlexibleJointWithoutATorquePre
   DaemonConfig c = shipped();
   c.controller.deflection_compensation = false;
   c.sim.link_encoder_resolution = 1.5e-5;
-  sim_bus::SimBus bus(c.sim);
-  const auto models = app::make_models(c);
-  ControlLoop loop(c, bus, models->model, models->link_model);
-  bus.configure();
-  bus.activate();
-  std::int64_t now = 1'000'000'000;
-  for (int k = 0; k < 5; ++k, now += loop.period_ns()) loop.tick(now, 0, false);
-  loop.send_command(safety::Command::kEnable);
-  scenario::PaperRunSpec spec;
-  spec.reference.shape = reference::Shape::kSquare;
-  spec.reference.variant = reference::Variant::kSmoothed;
-  spec.periods = 2;
-  for (int k = 0; k < 20; ++k, now += loop.period_ns()) loop.tick(now, 0, false);
-  trajectory::JointTrajectory tr = scenario::make_trajectory(spec, 0.001);
-  tr.start_time_ns = now + 10'000'000;
-  ASSERT_TRUE(loop.submit(tr).accepted);
-  for (int k = 0; k < 3000; ++k, now += loop.period_ns()) loop.tick(now, 0, false);
-  bus.inject_encoder_offset(0, 0.1);
-  for (int k = 0; k < 2000; ++k, now += loop.period_ns()) loop.tick(now, 0, false);
+  SimulatedArm arm(c);
+  arm.enable();
+  arm.submit_smoothed_square(2);
+  arm.tick(3000);
+  arm.bus.inject_encoder_offset(0, 0.1);
+  arm.tick(2000);
+  ControlLoop& loop = arm.loop;
   EXPECT_EQ(loop.status().fault.code, safety::FaultCode::kNone)
       << loop.describe(loop.status().fault);
 }
@@ -960,20 +986,10 @@ TEST(InstrumentSideLawTest, LinkEncoderCheckSkipsAFlexibleJointWithoutATorquePre
 // jerk, no snap), so the PD asks what the braking itself asks (the ramp wants 0.033·500 = 16.7
 // N·m of the 5 N·m drive on any law).
 TEST(InstrumentSideLawTest, AHoldRampsAccelerationStepDoesNotSpikeTheShapedTarget) {
-  DaemonConfig c = shipped();
-  sim_bus::SimBus bus(c.sim);
-  const auto models = app::make_models(c);
-  ControlLoop loop(c, bus, models->model, models->link_model);
-  bus.configure();
-  bus.activate();
-  std::int64_t now = 1'000'000'000;
-  auto tick = [&] {
-    loop.tick(now, 0, false);
-    now += loop.period_ns();
-  };
-  for (int k = 0; k < 5; ++k) tick();
-  loop.send_command(safety::Command::kEnable);
-  for (int k = 0; k < 20; ++k) tick();
+  SimulatedArm arm(shipped());
+  arm.enable();
+  ControlLoop& loop = arm.loop;
+  auto tick = [&arm] { arm.tick(); };
   trajectory::JointTrajectory tr;
   tr.joint_names = {"joint_10", "joint_11"};
   trajectory::TrajectoryPoint p;

@@ -92,7 +92,8 @@ void Controller::shape(std::span<const JointReference> reference) noexcept {
     finite = finite && std::isfinite(r.position) && std::isfinite(r.velocity) &&
              std::isfinite(r.acceleration) && std::isfinite(r.jerk) && std::isfinite(r.snap);
   }
-  if (!shaping_ || link_model_ == nullptr || !finite) return;
+  shaped_ = shaping_ && link_model_ != nullptr && finite;
+  if (!shaped_) return;
   // The link torque along the reference at t and, from its Taylor expansion to the snap, at t ± T:
   // central differences give τ̇l and τ̈l to O(T²) for any model, gravity and friction included.
   const double h = config_.period_s;
@@ -201,7 +202,9 @@ StepStatus Controller::step(std::span<const JointReference> reference,
     c.target_velocity = target_[4 * i + 1];
     c.target_acceleration = target_[4 * i + 2];
     c.link_torque = target_[4 * i + 3];
-    if (shaping_ && jc.transmission.flexible) c.stiffness = 1.0 / compliance_[i];
+    // Only where this tick was shaped: without a link model the target is θd itself, and no
+    // deflection was predicted for the telemetry to estimate the link side from.
+    if (shaped_ && jc.transmission.flexible) c.stiffness = 1.0 / compliance_[i];
 
     // eq 14 without N: the PD law, also ε_i = kp·e + kd·ė of eq 19 (the training signal).
     c.error = c.target_position - y.position;

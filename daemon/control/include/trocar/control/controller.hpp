@@ -150,6 +150,7 @@ class Controller {
   DynamicsModel* model_ = nullptr;
   DynamicsModel* link_model_ = nullptr;
   bool shaping_ = false;  // deflection_compensation and some joint flexible
+  bool shaped_ = false;   // this step's target was shaped (a link model, a finite reference)
   // computed-torque workspace
   std::vector<double> q_, qd_, qdd_, tau_;
   // deflection-shaping workspace: the link torque at t − T, t, t + T, and the shaped targets
