@@ -117,4 +117,23 @@ Qos stream_qos(std::string_view arm_id, std::chrono::nanoseconds deadline) {
   return q;
 }
 
+Qos servo_qos(std::string_view arm_id, std::chrono::nanoseconds lease) {
+  Qos q;
+  q.reliable(kReplyMaxBlocking)
+      .keep_last(kServoDepth)
+      .volatile_durability()
+      .liveliness_automatic(lease)
+      .partition(arm_id);
+  return q;
+}
+
+Qos stream_status_qos(std::string_view arm_id) {
+  Qos q;
+  q.reliable(kReplyMaxBlocking)
+      .keep_last(kStreamStatusDepth)
+      .volatile_durability()
+      .partition(arm_id);
+  return q;
+}
+
 }  // namespace trocar::dds

@@ -107,6 +107,21 @@ inline constexpr std::chrono::nanoseconds kDefaultStreamDeadline = std::chrono::
 /// JointSetpoint and JointTelemetry: best-effort, keep-last 1, volatile, deadline.
 [[nodiscard]] Qos stream_qos(std::string_view arm_id,
                              std::chrono::nanoseconds deadline = kDefaultStreamDeadline);
+/// JointServo (servo_jp, interpolate_jp): reliable without blocking the console (keep-last
+/// kServoDepth: a stalled daemon overwrites the oldest, which the sequence numbers show as
+/// skipped), volatile, liveliness automatic(lease). A console's samples are consumed every
+/// service cycle; a sample is useful for one deadline only, so a keep-all back-pressure that
+/// delays the console would make every later sample stale.
+[[nodiscard]] Qos servo_qos(std::string_view arm_id,
+                            std::chrono::nanoseconds lease = kDefaultLivelinessLease);
+/// StreamStatus: reliable, keep-last kStreamStatusDepth, volatile (each status carries counts,
+/// so a late one supersedes the ones before it).
+[[nodiscard]] Qos stream_status_qos(std::string_view arm_id);
 /// @}
+
+/// JointServo samples held by a reader or writer (32 ms of a 1 kHz stream).
+inline constexpr std::int32_t kServoDepth = 32;
+/// StreamStatus samples a writer or reader keeps.
+inline constexpr std::int32_t kStreamStatusDepth = 64;
 
 }  // namespace trocar::dds

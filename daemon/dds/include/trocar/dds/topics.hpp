@@ -30,6 +30,9 @@ using TrajectoryStatusSample = trocar_v1_TrajectoryStatus;
 using JointSetpointSample = trocar_v1_JointSetpoint;
 using JointTelemetrySample = trocar_v1_JointTelemetry;
 using ArmStatusSample = trocar_v1_ArmStatus;
+using JointServoSample = trocar_v1_JointServo;
+using JointMoveSample = trocar_v1_JointMove;
+using StreamStatusSample = trocar_v1_StreamStatus;
 
 /// Descriptor and default topic name of a sample type. Specialised for every topic type.
 template <class T>
@@ -50,7 +53,18 @@ TROCAR_DDS_TOPIC(TrajectoryStatus, "trocar/v1/trajectory_status")
 TROCAR_DDS_TOPIC(JointSetpoint, "trocar/v1/joint_setpoint")
 TROCAR_DDS_TOPIC(JointTelemetry, "trocar/v1/joint_telemetry")
 TROCAR_DDS_TOPIC(ArmStatus, "trocar/v1/arm_status")
+TROCAR_DDS_TOPIC(JointMove, "trocar/v1/move_jp")
+TROCAR_DDS_TOPIC(StreamStatus, "trocar/v1/stream_status")
 #undef TROCAR_DDS_TOPIC
+
+/// JointServo has two topics (CRTK's servo_jp and interpolate_jp); its default is servo_jp.
+template <>
+struct TopicTraits<trocar_v1_JointServo> {
+  static const dds_topic_descriptor_t* descriptor() noexcept { return &trocar_v1_JointServo_desc; }
+  static constexpr const char* kName = "trocar/v1/servo_jp";
+};
+/// Topic of interpolate_jp (type JointServo).
+inline constexpr const char* kInterpolateTopic = "trocar/v1/interpolate_jp";
 
 /// A type with a topic (a specialisation of TopicTraits).
 template <class T>
