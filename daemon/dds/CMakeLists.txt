@@ -17,5 +17,5 @@ trocar_add_library(dds
           src/liveliness_keeper.cpp src/malformed_samples.cpp
           ${CMAKE_CURRENT_BINARY_DIR}/loopback_config.cpp
   PUBLIC_DEPS trocar::idl CycloneDDS::ddsc trocar::trajectory trocar::control trocar::text
-              trocar::tick
+              trocar::tick trocar::stream
   PRIVATE_DEPS spdlog::spdlog)

@@ -5,5 +5,5 @@ find_package(Threads REQUIRED)
 trocar_add_library(runtime
   SOURCES src/loop_config.cpp src/control_loop.cpp src/service.cpp
   PUBLIC_DEPS trocar::control trocar::trajectory trocar::safety trocar::rt trocar::hal
-              trocar::tick Threads::Threads
+              trocar::tick trocar::stream Threads::Threads
   PRIVATE_DEPS trocar::process trocar::text)

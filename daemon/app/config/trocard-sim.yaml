@@ -48,6 +48,17 @@ trajectory:
   # Longest trajectory accepted [s]: time_from_start of its last point (in (0, 86400]); a longer
   # one is refused with duration_too_long.
   max_duration_s: 3600
+# A surgeon's console streaming set points (servo_jp / interpolate_jp on DDS; idl/README.md,
+# Streaming). Each sample is checked on its own (joints, finite, soft limits, age, sequence, the
+# step within max_velocity / max_acceleration); a stream starts only within capture_tolerance of
+# the set point (capped per joint at max_velocity · period_s) and, quiet for longer than
+# deadline_s, ends: the arm holds, braking within max_acceleration.
+stream:
+  deadline_s: 0.02
+  max_age_s: 0.05
+  capture_tolerance: 0.002
+  interpolate_delay_s: 0.006
+  interpolate_bandwidth_hz: 30
 safety:
   following_error_timeout_cycles: 100
   max_feedback_age_cycles: 3

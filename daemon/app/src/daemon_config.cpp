@@ -161,6 +161,17 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
     t.finish();
   }
   {
+    YamlReader s = r.child("stream");
+    s.read("deadline_s", c.stream.deadline_s);
+    s.read("max_age_s", c.stream.max_age_s);
+    s.read("max_lead_s", c.stream.max_lead_s);
+    s.read("capture_tolerance", c.stream.capture_tolerance);
+    s.read("interpolate_delay_s", c.stream.interpolate_delay_s);
+    s.read("interpolate_bandwidth_hz", c.stream.interpolate_bandwidth_hz);
+    s.read("ring", c.stream.ring);
+    s.finish();
+  }
+  {
     YamlReader s = r.child("safety");
     s.read("following_error_timeout_cycles", c.safety.following_error_timeout_cycles);
     s.read("max_feedback_age_cycles", c.safety.max_feedback_age_cycles);

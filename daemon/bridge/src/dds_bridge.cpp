@@ -200,7 +200,12 @@ DdsBridge::DdsBridge(const BridgeConfig& config, const BridgeOptions& options)
           config.arm_id, status_writer_, reply_gate_options(), "TrajectoryStatus")),
       command_writers_(command_reader_.get()),
       trajectory_writers_(trajectory_reader_.get()),
-      liveliness_(trajectory_reader_.get()) {
+      liveliness_(trajectory_reader_.get()),
+      move_topic_(participant_),
+      move_reader_(participant_, move_topic_,
+                   dds::trajectory_qos(config.arm_id, seconds(config.dds.client_lease_s))),
+      move_writers_(move_reader_.get()),
+      streams_(std::make_unique<StreamPort>(participant_, config)) {
   if (options.reliable_telemetry) {
     reliable_topic_ = std::make_unique<dds::Topic<dds::JointTelemetrySample>>(
         participant_, kReliableTelemetryTopic);
@@ -250,13 +255,16 @@ void DdsBridge::on_start(runtime::ControlLoop& loop) {
   last_status_ = Clock::now();
   last_progress_ = Clock::now();
   publish_status(loop, true);
+  streams_->on_start(loop);
 }
 
 bool DdsBridge::poll(runtime::ControlLoop& loop) {
   realtime_offset_ns_ = dds::realtime_minus_monotonic_ns();
   take_commands();
   forward_commands(loop);
+  streams_->poll(loop, incoming());
   take_trajectories(loop);
+  take_moves(loop);
   check_liveliness(loop);
   const auto now = Clock::now();
   if (now - last_progress_ >= seconds(config_.dds.status_period_s)) {
@@ -377,52 +385,92 @@ void DdsBridge::take_trajectories(runtime::ControlLoop& loop) {
           return;
         }
         dds::TrajectoryRequest& req = r.value();
-        for (const auto& [id, t] : tracks_) {
-          if (t.client_id == req.trajectory_id) {
-            ++counters_.trajectories_rejected;
-            send_status(dds::rejected(
-                            req.trajectory_id,
-                            dds::Rejection{
-                                static_cast<std::uint16_t>(BridgeReason::kDuplicateId),
-                                "duplicate_id: trajectory_id: " + text::quoted(req.trajectory_id) +
-                                    " is still in flight (daemon trajectory " + std::to_string(id) +
-                                    "); choose a new id"}),
-                        requester);
-            return;
-          }
-        }
-        const trajectory::SubmitResult s = loop.submit(req.trajectory);
-        if (!s.accepted) {
-          ++counters_.trajectories_rejected;
-          const std::string name = trajectory::to_string(s.violation.reason);
-          const std::string text = s.text.rfind(name, 0) == 0 ? s.text : name + ": " + s.text;
-          spdlog::warn("DDS: trajectory {} refused: {}", text::quoted(req.trajectory_id),
-                       text::printable(text));
-          send_status(dds::rejected(req.trajectory_id,
-                                    dds::Rejection{dds::reason_code(s.violation.reason), text}),
-                      requester);
-          return;
-        }
-        Track t;
-        t.client_id = req.trajectory_id;
-        t.writer = info.publication_handle;
-        t.requester = requester;
-        t.duration_s =
-            req.trajectory.points.empty() ? 0.0 : req.trajectory.points.back().time_from_start;
-        tracks_[s.id] = t;
-        held_for_.clear();
-        spdlog::info("DDS: trajectory {} accepted as {} ({} points, {:.3f} s)",
-                     text::quoted(req.trajectory_id), s.id, req.trajectory.points.size(),
-                     t.duration_s);
-        dds::Reply a;
-        a.id = req.trajectory_id;
-        a.outcome = dds::Outcome::kAccepted;
-        a.reason_text = "accepted as daemon trajectory " + std::to_string(s.id);
-        a.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
-        send_status(a, requester);
+        if (refuse_duplicate(req.trajectory_id, requester, "trajectory")) return;
+        submit_tracked(loop, req.trajectory_id, req.trajectory, info.publication_handle, requester,
+                       "trajectory");
       },
       kMaxTakenPerCycle);
   if (n < 0) spdlog::warn("DDS: taking trajectories failed: {}", dds::retcode_text(n));
+}
+
+bool DdsBridge::refuse_duplicate(const std::string& client_id,
+                                 const std::optional<dds::ParticipantKey>& requester,
+                                 const char* what) {
+  for (const auto& [id, t] : tracks_) {
+    if (t.client_id != client_id) continue;
+    ++counters_.trajectories_rejected;
+    send_status(dds::rejected(client_id,
+                              dds::Rejection{static_cast<std::uint16_t>(BridgeReason::kDuplicateId),
+                                             std::string("duplicate_id: ") + what +
+                                                 "_id: " + text::quoted(client_id) +
+                                                 " is still in flight (daemon trajectory " +
+                                                 std::to_string(id) + "); choose a new id"}),
+                requester);
+    return true;
+  }
+  return false;
+}
+
+void DdsBridge::submit_tracked(runtime::ControlLoop& loop, const std::string& client_id,
+                               const trajectory::JointTrajectory& trajectory,
+                               dds_instance_handle_t writer,
+                               const std::optional<dds::ParticipantKey>& requester,
+                               const char* what) {
+  const trajectory::SubmitResult s = loop.submit(trajectory);
+  if (!s.accepted) {
+    ++counters_.trajectories_rejected;
+    const std::string name = trajectory::to_string(s.violation.reason);
+    const std::string text = s.text.rfind(name, 0) == 0 ? s.text : name + ": " + s.text;
+    spdlog::warn("DDS: {} {} refused: {}", what, text::quoted(client_id), text::printable(text));
+    send_status(
+        dds::rejected(client_id, dds::Rejection{dds::reason_code(s.violation.reason), text}),
+        requester);
+    return;
+  }
+  Track t;
+  t.client_id = client_id;
+  t.writer = writer;
+  t.requester = requester;
+  t.duration_s = trajectory.points.empty() ? 0.0 : trajectory.points.back().time_from_start;
+  tracks_[s.id] = t;
+  held_for_.clear();
+  spdlog::info("DDS: {} {} accepted as {} ({} points, {:.3f} s)", what, text::quoted(client_id),
+               s.id, trajectory.points.size(), t.duration_s);
+  dds::Reply a;
+  a.id = client_id;
+  a.outcome = dds::Outcome::kAccepted;
+  a.reason_text = "accepted as daemon trajectory " + std::to_string(s.id);
+  a.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
+  send_status(a, requester);
+}
+
+void DdsBridge::take_moves(runtime::ControlLoop& loop) {
+  const dds::IncomingOptions opts = incoming();
+  const dds_return_t n = move_reader_.take(
+      [&](const dds::JointMoveSample& sample, const dds_sample_info_t& info) {
+        ++counters_.trajectories_received;
+        const auto requester = move_writers_.of(info.publication_handle);
+        auto r = dds::from_sample(sample, opts);
+        if (!r) {
+          ++counters_.trajectories_rejected;
+          std::string id(sample.move_id, strnlen(sample.move_id, sizeof sample.move_id));
+          if (id.size() >= sizeof sample.move_id) id = "?";
+          spdlog::warn("DDS: move {} refused: {}", text::quoted(id),
+                       text::printable(r.rejection().text));
+          send_status(dds::rejected(id, r.rejection()), requester);
+          return;
+        }
+        const dds::MoveRequest& req = r.value();
+        if (refuse_duplicate(req.move_id, requester, "move")) return;
+        // Planned from where a trajectory starting now is stitched from; the follower checks
+        // the motion against every limit as it does any trajectory's.
+        const trajectory::DesiredSnapshot& snap = loop.desired_snapshot();
+        const trajectory::JointTrajectory t =
+            stream::plan_move(req.goal, trajectory::stitch_origin(snap), loop.config().trajectory);
+        submit_tracked(loop, req.move_id, t, info.publication_handle, requester, "move");
+      },
+      kMaxTakenPerCycle);
+  if (n < 0) spdlog::warn("DDS: taking moves failed: {}", dds::retcode_text(n));
 }
 
 void DdsBridge::check_liveliness(runtime::ControlLoop& loop) {

@@ -600,3 +600,174 @@ Result<ArmState> from_sample(const ArmStatusSample& s) {
 }
 
 }  // namespace trocar::dds
+
+// ---------------------------------------------------------------------------------------------
+// Streaming
+
+namespace trocar::dds {
+namespace {
+
+template <class Seq>
+std::optional<Rejection> read_names(const Seq& seq, const char* field,
+                                    std::vector<std::string>& out) {
+  if (auto r = check_sequence(seq, field, kMaxJoints)) return r;
+  out.clear();
+  out.reserve(seq._length);
+  for (std::uint32_t j = 0; j < seq._length; ++j) {
+    const std::string at = std::string(field) + "[" + std::to_string(j) + "]";
+    if (auto r = check_string(seq._buffer[j], at, true)) return r;
+    out.emplace_back(view(seq._buffer[j]));
+  }
+  return std::nullopt;
+}
+
+template <class Seq>
+std::optional<Rejection> read_values(const Seq& seq, const char* field, std::vector<double>& out) {
+  if (auto r = check_sequence(seq, field, kMaxJoints)) return r;
+  const std::span<const double> v = values(seq);
+  out.assign(v.begin(), v.end());
+  return std::nullopt;
+}
+
+}  // namespace
+
+Result<stream::StreamInput> from_sample(const JointServoSample& s, stream::StreamKind kind,
+                                        const IncomingOptions& o) {
+  if (auto r = check_arm(s.arm_id, o)) return *r;
+  if (auto r = check_string(s.console_id, "console_id", true)) return *r;
+  if (auto r = check_time(s.stamp, "stamp")) return *r;
+  if (s.stamp.sec < 0) {
+    return refuse(WireReason::kBadTime, "stamp",
+                  "negative (" + std::to_string(s.stamp.sec) + " s)");
+  }
+  stream::StreamInput in;
+  in.console_id = std::string(view(s.console_id));
+  in.kind = kind;
+  in.sequence = s.sequence_number;
+  in.stamp_ns = to_ns(s.stamp) - o.realtime_minus_monotonic_ns;
+  in.received_ns = o.now_monotonic_ns != 0 ? o.now_monotonic_ns : clock_ns(CLOCK_MONOTONIC);
+  if (auto r = read_names(s.name, "name", in.names)) return *r;
+  if (auto r = read_values(s.position, "position", in.position)) return *r;
+  if (auto r = read_values(s.velocity, "velocity", in.velocity)) return *r;
+  if (auto r = read_values(s.effort, "effort", in.effort)) return *r;
+  return in;
+}
+
+Result<MoveRequest> from_sample(const JointMoveSample& s, const IncomingOptions& o) {
+  using trajectory::Reason;
+  if (auto r = check_arm(s.arm_id, o)) return *r;
+  if (auto r = check_string(s.move_id, "move_id", true)) return *r;
+  MoveRequest out;
+  out.move_id = std::string(view(s.move_id));
+  if (auto r = read_names(s.name, "name", out.goal.joint_names)) return *r;
+  if (out.goal.joint_names.empty()) return refuse(Reason::kNoJoints, "name", "empty");
+  if (auto r = read_values(s.position, "position", out.goal.positions)) return *r;
+  if (out.goal.positions.size() != out.goal.joint_names.size()) {
+    return refuse(Reason::kSizeMismatch, "position",
+                  std::to_string(out.goal.positions.size()) + " values for " +
+                      std::to_string(out.goal.joint_names.size()) + " names");
+  }
+  for (std::size_t c = 0; c < out.goal.positions.size(); ++c) {
+    if (!std::isfinite(out.goal.positions[c])) {
+      return refuse(Reason::kNonFinite, "position[" + std::to_string(c) + "]",
+                    base::format_value(out.goal.positions[c]));
+    }
+  }
+  return out;
+}
+
+void to_sample(std::string_view arm_id, const StreamState& st, StreamStatusSample& out) {
+  set_or_throw(out.arm_id, arm_id, "arm_id");
+  out.stamp = to_time(st.stamp_realtime_ns);
+  out.state = !st.active                              ? trocar_v1_STREAM_IDLE
+              : st.kind == stream::StreamKind::kServo ? trocar_v1_STREAM_SERVO
+                                                      : trocar_v1_STREAM_INTERPOLATE;
+  copy_truncated(out.owner, st.owner);
+  out.applied_sequence_number = st.applied_sequence;
+  out.interpolate_delay_ns = st.interpolate_delay_ns;
+  out.samples_received = st.received;
+  out.samples_accepted = st.accepted;
+  out.samples_refused = st.refused;
+  out.samples_skipped = st.skipped;
+  out.streams_started = st.started;
+  out.streams_ended = st.ended;
+  out.deadline_holds = st.deadline_holds;
+  copy_truncated(out.last_console, st.last_console);
+  out.last_sequence_number = st.last_sequence;
+  out.reason_code = st.reason_code;
+  copy_truncated(out.reason_text, st.reason_text);
+}
+
+Result<StreamState> from_sample(const StreamStatusSample& s) {
+  if (auto r = check_string(s.arm_id, "arm_id", true)) return *r;
+  if (auto r = check_string(s.owner, "owner", false)) return *r;
+  if (auto r = check_string(s.last_console, "last_console", false)) return *r;
+  if (auto r = check_string(s.reason_text, "reason_text", false)) return *r;
+  if (auto r = check_time(s.stamp, "stamp")) return *r;
+  const std::int32_t state = raw_enum(s.state);
+  if (state < trocar_v1_STREAM_IDLE || state > trocar_v1_STREAM_INTERPOLATE) {
+    return refuse(WireReason::kUnknownEnum, "state",
+                  std::to_string(state) + " is not a StreamState");
+  }
+  StreamState st;
+  st.stamp_realtime_ns = to_ns(s.stamp);
+  st.active = state != trocar_v1_STREAM_IDLE;
+  st.kind = state == trocar_v1_STREAM_INTERPOLATE ? stream::StreamKind::kInterpolate
+                                                  : stream::StreamKind::kServo;
+  st.owner = std::string(view(s.owner));
+  st.applied_sequence = s.applied_sequence_number;
+  st.interpolate_delay_ns = s.interpolate_delay_ns;
+  st.received = s.samples_received;
+  st.accepted = s.samples_accepted;
+  st.refused = s.samples_refused;
+  st.skipped = s.samples_skipped;
+  st.started = s.streams_started;
+  st.ended = s.streams_ended;
+  st.deadline_holds = s.deadline_holds;
+  st.last_console = std::string(view(s.last_console));
+  st.last_sequence = s.last_sequence_number;
+  st.reason_code = s.reason_code;
+  st.reason_text = std::string(view(s.reason_text));
+  return st;
+}
+
+void to_sample(std::string_view arm_id, const stream::StreamInput& in,
+               std::int64_t stamp_realtime_ns, JointServoSample& out) {
+  set_or_throw(out.arm_id, arm_id, "arm_id");
+  set_or_throw(out.console_id, in.console_id, "console_id");
+  out.sequence_number = in.sequence;
+  out.stamp = to_time(stamp_realtime_ns);
+  auto bounded = [](std::size_t n, const char* field) {
+    if (n > kMaxJoints) {
+      throw std::invalid_argument(std::string(field) + ": " + std::to_string(n) +
+                                  " values, the bound is " + std::to_string(kMaxJoints));
+    }
+    return static_cast<std::uint32_t>(n);
+  };
+  resize_sequence(out.name, bounded(in.names.size(), "name"));
+  for (std::size_t j = 0; j < in.names.size(); ++j) {
+    set_or_throw(out.name._buffer[j], in.names[j], "name[" + std::to_string(j) + "]");
+  }
+  (void)bounded(in.position.size(), "position");
+  (void)bounded(in.velocity.size(), "velocity");
+  (void)bounded(in.effort.size(), "effort");
+  assign_sequence(out.position, in.position);
+  assign_sequence(out.velocity, in.velocity);
+  assign_sequence(out.effort, in.effort);
+}
+
+void to_sample(std::string_view arm_id, const MoveRequest& request, JointMoveSample& out) {
+  set_or_throw(out.arm_id, arm_id, "arm_id");
+  set_or_throw(out.move_id, request.move_id, "move_id");
+  const auto& names = request.goal.joint_names;
+  if (names.size() > kMaxJoints || request.goal.positions.size() > kMaxJoints) {
+    throw std::invalid_argument("name: more than " + std::to_string(kMaxJoints) + " joints");
+  }
+  resize_sequence(out.name, static_cast<std::uint32_t>(names.size()));
+  for (std::size_t j = 0; j < names.size(); ++j) {
+    set_or_throw(out.name._buffer[j], names[j], "name[" + std::to_string(j) + "]");
+  }
+  assign_sequence(out.position, request.goal.positions);
+}
+
+}  // namespace trocar::dds

@@ -73,6 +73,7 @@ void fill_telemetry(const tick::TickRecord& record, std::int64_t realtime_minus_
   t.tick = record.tick;
   t.stamp = to_time(record.time_ns + realtime_minus_monotonic_ns);
   t.monotonic_ns = record.time_ns;
+  t.stream_sequence_number = record.stream_sequence;
   const std::uint32_t n = std::min(record.joint_count, t.position._length);
   for (std::uint32_t j = 0; j < n; ++j) {
     const tick::JointTick& in = record.joints[j];

@@ -39,6 +39,7 @@ ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
       period_ns_(std::llround(config.period_s * 1e9)),
       controller_(config.controller),
       trajectories_(config.trajectory),
+      stream_(config.stream, config.trajectory, config.period_s),
       supervisor_(config.safety),
       estops_(kEstopRingDepth),
       commands_(kCommandRingDepth),
@@ -71,6 +72,8 @@ ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
   previous_desired_.resize(n_);
   previous_jerk_.assign(n_, 0.0);
   torque_.assign(n_, 0.0);
+  feedforward_.assign(n_, 0.0);
+  setpoint_.resize(n_);
   nn_fallback_.assign(n_, 0);
   output_weight_.assign(n_, 0.0);
   link_torque_.assign(n_, 0.0);
@@ -166,6 +169,11 @@ void ControlLoop::publish_status() noexcept {
   for (std::size_t j = 0; j < n_; ++j) mask |= nn_fallback_[j] != 0 ? (1u << j) : 0u;
   s.nn_fallback_mask = mask;
   s.output_weight_bound_mask = supervisor_.output_weight_bound_mask();
+  s.streaming = stream_.active();
+  s.stream_kind = stream_.kind();
+  s.stream = stream_.stream();
+  s.stream_sequence = stream_.applied_sequence();
+  s.stream_events_dropped = stream_.events_dropped();
   status_.publish();
 }
 
@@ -208,6 +216,7 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   apply(supervisor_.begin_cycle(in).actions);
 
   trajectories_.update(now_ns, measured_position_, desired_);
+  follow_stream(now_ns, torque_on(supervisor_.state()));
   sample_reference(now_ns);
   if (injector_ != nullptr) injector_->on_tick(controller_);
   compute_torque(torque_on(supervisor_.state()));
@@ -216,7 +225,7 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   ci.desired_position = desired_position_;
   ci.torque = torque_;
   ci.nn_fallback = nn_fallback_;
-  ci.trajectory_active = trajectories_.tracking();
+  ci.trajectory_active = trajectories_.tracking() || stream_.active();
   ci.output_weight = output_weight_;
   ci.link_torque = link_torque_;
   apply(supervisor_.end_cycle(ci, hal_command_).actions);
@@ -254,7 +263,40 @@ void ControlLoop::execute_commands() noexcept {
   while (replies_.size() < replies_.capacity() && commands_.try_pop(rec)) execute(rec);
 }
 
+void ControlLoop::follow_stream(std::int64_t now_ns, bool on) noexcept {
+  // A trajectory (or a move) activated this tick takes over from the stream: the newest
+  // command wins, and it was stitched from the stream's last desired state (follow()).
+  if (trajectories_.activations() != activations_seen_) {
+    activations_seen_ = trajectories_.activations();
+    stream_.end(stream::StreamReason::kPreempted, now_ns);
+  }
+  for (std::size_t j = 0; j < n_; ++j) setpoint_[j] = desired_[j];
+  switch (stream_.update(now_ns, setpoint_, on, desired_, feedforward_)) {
+    case stream::StreamTick::kStarted:
+    case stream::StreamTick::kFollowing:
+      trajectories_.follow(desired_);
+      break;
+    case stream::StreamTick::kEnded:
+      // Quiet past its deadline, or the torque went off: hold from where the stream left the
+      // set point (this tick's desired state is the last one the stream gave, so no step).
+      trajectories_.release(now_ns);
+      std::fill(feedforward_.begin(), feedforward_.end(), 0.0);
+      break;
+    case stream::StreamTick::kIdle:
+      break;
+  }
+}
+
 void ControlLoop::apply(std::uint32_t actions) noexcept {
+  // Whatever stops a trajectory stops a console's stream too (the trajectory follower then holds
+  // the joints the stream drove).
+  constexpr std::uint32_t kStopsMotion =
+      safety::kActionResetReference | safety::kActionHoldTrajectory |
+      safety::kActionCancelTrajectory | safety::kActionStopTrajectory;
+  if ((actions & kStopsMotion) != 0 && stream_.active()) {
+    stream_.end(stream::StreamReason::kHeld, previous_tick_ns_);
+    std::fill(feedforward_.begin(), feedforward_.end(), 0.0);
+  }
   if ((actions & safety::kActionResetReference) != 0) {
     trajectories_.reset(measured_position_);
     have_previous_desired_ = false;
@@ -325,7 +367,9 @@ void ControlLoop::compute_torque(bool on) noexcept {
     // eq 14 per joint (or PD / computed torque); learning happens inside.
     controller_.step(reference_, measurement_, control_);
     for (std::size_t j = 0; j < n_; ++j) {
-      torque_[j] = control_[j].torque;
+      // The stream's effort is a feed-forward added to U (eq 14); the supervisor's torque limits
+      // apply to the sum.
+      torque_[j] = control_[j].torque + feedforward_[j];
       nn_fallback_[j] = (control_[j].flags & control::kFlagNnFallback) != 0 ? 1 : 0;
       // With deflection shaping the controller predicts the link torque behind the deflection. A
       // flexible joint without that prediction is not checked (NaN): the commanded torque also
@@ -361,6 +405,7 @@ void ControlLoop::record_telemetry(std::int64_t now_ns, std::int64_t wake_latenc
     t.state = supervisor_.state();
     t.mode = supervisor_.mode();
     t.trajectory_id = trajectories_.active_id();
+    t.stream_sequence = stream_.applied_sequence();
     t.joint_count = static_cast<std::uint32_t>(n_);
     for (std::size_t j = 0; j < n_; ++j) {
       tick::JointTick& jt = t.joints[j];

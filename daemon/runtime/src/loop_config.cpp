@@ -67,6 +67,7 @@ void validate(const LoopConfig& c) {
   rt::validate(c.rt, "rt");
   control::validate(c.controller, "");
   trajectory::validate(c.trajectory, "trajectory");
+  stream::validate(c.stream, c.period_s, c.trajectory, "stream");
   safety::validate(c.safety, "safety");
 }
 

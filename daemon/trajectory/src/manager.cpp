@@ -152,6 +152,8 @@ std::uint64_t TrajectoryManager::active_id() const noexcept {
 bool TrajectoryManager::at_rest() const noexcept {
   if (active_ >= 0) return false;
   for (std::size_t j = 0; j < joints_; ++j) {
+    // Not holding without an active trajectory: another source drives it (follow()).
+    if (!holding_[j]) return false;
     if (last_now_ns_ - hold_start_ns_[j] < to_ns(hold_[j].duration)) return false;
   }
   return true;
@@ -182,11 +184,10 @@ void TrajectoryManager::stop_all(OutcomeKind kind, Reason reason, std::int64_t n
   Violation v;
   v.reason = reason;
   finish(pending_, kind, v);
-  if (active_ >= 0) {
-    finish(active_, kind, v);
-    hold_from_current(now_ns, true);
-    phase_ = Phase::kIdle;
-  }
+  if (active_ >= 0) finish(active_, kind, v);
+  // Every joint not yet holding (driven by the trajectory, or by another source) brakes now.
+  hold_from_current(now_ns, true);
+  phase_ = Phase::kIdle;
 }
 
 void TrajectoryManager::activate(int slot, std::int64_t now_ns) noexcept {
@@ -224,6 +225,7 @@ void TrajectoryManager::activate(int slot, std::int64_t now_ns) noexcept {
     return;
   }
   finish(active_, OutcomeKind::kReplaced, Violation{});
+  ++activations_;
   std::swap(stitch_, stitch_try_);  // pointer swaps, no allocation
   std::swap(stitch_delay_, stitch_delay_try_);
   std::swap(releasing_, releasing_try_);
@@ -431,6 +433,27 @@ void TrajectoryManager::abort_all(Reason reason) noexcept {
 
 void TrajectoryManager::cancel_all() noexcept {
   stop_all(OutcomeKind::kCancelled, Reason::kNone, last_now_ns_);
+  publish();
+}
+
+void TrajectoryManager::follow(std::span<const JointState> external) noexcept {
+  if (external.size() != joints_) return;
+  finish(pending_, OutcomeKind::kReplaced, Violation{});
+  finish(active_, OutcomeKind::kReplaced, Violation{});
+  phase_ = Phase::kIdle;
+  release_pending_ = false;
+  // Not holding and no active trajectory: sample() leaves these joints where the source put them,
+  // a trajectory's activation stitches from there and a stop holds from there.
+  for (std::size_t j = 0; j < joints_; ++j) {
+    current_[j] = external[j];
+    holding_[j] = 0;
+  }
+  publish();
+}
+
+void TrajectoryManager::release(std::int64_t now_ns) noexcept {
+  if (active_ >= 0) return;  // a trajectory took over from the source: it drives them
+  hold_from_current(now_ns, true);
   publish();
 }
 

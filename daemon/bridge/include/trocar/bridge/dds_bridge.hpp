@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "trocar/bridge/dds_config.hpp"
+#include "trocar/bridge/stream_port.hpp"
 #include "trocar/dds/convert.hpp"
 #include "trocar/dds/endpoint.hpp"
 #include "trocar/dds/liveliness_events.hpp"
@@ -125,6 +126,15 @@ class DdsBridge : public runtime::ServiceClient {
   void forward_commands(runtime::ControlLoop& loop);
   bool forward(runtime::ControlLoop& loop, PendingCommand& c);
   void take_trajectories(runtime::ControlLoop& loop);
+  void take_moves(runtime::ControlLoop& loop);
+  /// Submits a checked trajectory (or a planned move) and tracks it under the client's id;
+  /// answers ACCEPTED or REJECTED. `what`: "trajectory" or "move", for the texts.
+  void submit_tracked(runtime::ControlLoop& loop, const std::string& client_id,
+                      const trajectory::JointTrajectory& trajectory, dds_instance_handle_t writer,
+                      const std::optional<dds::ParticipantKey>& requester, const char* what);
+  /// Refuses a client id still in flight (duplicate_id). @return true if it was refused.
+  bool refuse_duplicate(const std::string& client_id,
+                        const std::optional<dds::ParticipantKey>& requester, const char* what);
   void check_liveliness(runtime::ControlLoop& loop);
   void on_publisher_lost(runtime::ControlLoop& loop, Track& track);
   void publish_progress(std::int64_t now_mono_ns);
@@ -160,6 +170,10 @@ class DdsBridge : public runtime::ServiceClient {
   dds::WriterParticipants trajectory_writers_;
   dds::LivelinessEvents liveliness_;
   std::vector<dds::LivelinessEvent> liveliness_scratch_;
+  dds::Topic<dds::JointMoveSample> move_topic_;
+  dds::Reader<dds::JointMoveSample> move_reader_;
+  dds::WriterParticipants move_writers_;
+  std::unique_ptr<StreamPort> streams_;  // servo_jp / interpolate_jp in, StreamStatus out
   dds::Sample<dds::ArmStatusSample> arm_sample_;
 
   std::map<std::uint64_t, Track> tracks_;             // daemon id → client id (in flight)

@@ -22,6 +22,8 @@
 #include "trocar/control/config.hpp"
 #include "trocar/dds/endpoint.hpp"
 #include "trocar/dds/topics.hpp"
+#include "trocar/stream/gate.hpp"
+#include "trocar/stream/move.hpp"
 #include "trocar/trajectory/trajectory.hpp"
 
 namespace trocar::dds {
@@ -95,6 +97,8 @@ struct IncomingOptions {
   double max_start_lead_s = 3600.0;
   /// "Now" on CLOCK_REALTIME [ns] for that check; 0: read the clock.
   std::int64_t now_realtime_ns = 0;
+  /// "Now" on CLOCK_MONOTONIC [ns], a streamed sample's receipt; 0: read the clock.
+  std::int64_t now_monotonic_ns = 0;
 };
 
 /// A trajectory as the daemon takes it, with the id its status is reported under.
@@ -126,6 +130,44 @@ struct CommandRequest {
                                                     const IncomingOptions& options);
 [[nodiscard]] Result<CommandRequest> from_sample(const CommandSample& sample,
                                                  const IncomingOptions& options);
+/// A streamed sample (servo_jp or interpolate_jp, `kind`), its stamp mapped to CLOCK_MONOTONIC
+/// with options.realtime_minus_monotonic_ns and `received_ns` set to `options.now_monotonic_ns`
+/// (0: read the clock). The gate (trocar::stream::StreamGate) checks the rest.
+[[nodiscard]] Result<stream::StreamInput> from_sample(const JointServoSample& sample,
+                                                      stream::StreamKind kind,
+                                                      const IncomingOptions& options);
+/// A move's goal, with the id its TrajectoryStatus is reported under.
+struct MoveRequest {
+  std::string move_id;
+  stream::MoveGoal goal;
+};
+[[nodiscard]] Result<MoveRequest> from_sample(const JointMoveSample& sample,
+                                              const IncomingOptions& options);
+
+/// StreamStatus content.
+struct StreamState {
+  std::int64_t stamp_realtime_ns = 0;
+  bool active = false;
+  stream::StreamKind kind = stream::StreamKind::kServo;
+  std::string owner;
+  std::uint64_t applied_sequence = 0;
+  std::int64_t interpolate_delay_ns = 0;
+  std::uint64_t received = 0, accepted = 0, refused = 0, skipped = 0;
+  std::uint64_t started = 0, ended = 0, deadline_holds = 0;
+  std::string last_console;
+  std::uint64_t last_sequence = 0;
+  std::uint16_t reason_code = 0;
+  std::string reason_text;
+};
+void to_sample(std::string_view arm_id, const StreamState& state, StreamStatusSample& out);
+/// Client side: reads a StreamStatus, refusing a malformed one.
+[[nodiscard]] Result<StreamState> from_sample(const StreamStatusSample& sample);
+/// Client side: builds a JointServo sample (stamp: `stamp_realtime_ns`).
+/// @throws std::invalid_argument if something exceeds an IDL bound (names the field).
+void to_sample(std::string_view arm_id, const stream::StreamInput& input,
+               std::int64_t stamp_realtime_ns, JointServoSample& out);
+/// Client side: builds a JointMove sample. @throws std::invalid_argument on an IDL bound.
+void to_sample(std::string_view arm_id, const MoveRequest& request, JointMoveSample& out);
 
 // ---------------------------------------------------------------------------------------------
 // Outgoing (daemon side) and client-side builders

@@ -25,6 +25,7 @@
 #include "trocar/runtime/fault_injector.hpp"
 #include "trocar/runtime/loop_config.hpp"
 #include "trocar/safety/supervisor.hpp"
+#include "trocar/stream/follower.hpp"
 #include "trocar/tick/tick_record.hpp"
 #include "trocar/trajectory/manager.hpp"
 
@@ -71,6 +72,12 @@ struct StatusSnapshot {
   std::uint32_t nn_fallback_mask = 0;  ///< bit j: joint j runs PD after a network trip
   /// Bit j: joint j's max |ω3| reached its bound since the last enable (latched warning).
   std::uint32_t output_weight_bound_mask = 0;
+  /// A console's stream drives the arm (its kind, number and the sample the last tick used).
+  bool streaming = false;
+  stream::StreamKind stream_kind = stream::StreamKind::kServo;
+  std::uint32_t stream = 0;
+  std::uint64_t stream_sequence = 0;
+  std::uint64_t stream_events_dropped = 0;
 };
 
 /// The dynamics models of one arm's controller, built and owned by the composition root (the
@@ -114,6 +121,13 @@ class ControlLoop {
   // ---------------- service thread (non-RT, one thread) ----------------
   trajectory::SubmitResult submit(const trajectory::JointTrajectory& trajectory);
   bool poll_outcome(trajectory::Outcome& out) { return trajectories_.poll(out); }
+  /// Hands a sample the StreamGate accepted to the RT side. @return false if its ring is full
+  /// (the sample is not taken: refuse it with queue_full).
+  bool push_stream(const stream::StreamSample& sample) noexcept { return stream_.push(sample); }
+  /// Next event of the RT side's stream follower (started, refused at the tick, ended).
+  bool poll_stream_event(stream::StreamEvent& out) noexcept { return stream_.poll_event(out); }
+  /// The desired state the trajectory follower published last (stitch origin of a move).
+  const trajectory::DesiredSnapshot& desired_snapshot() { return trajectories_.desired_snapshot(); }
   [[nodiscard]] std::string describe(const trajectory::Outcome& o) const {
     return trajectories_.describe(o);
   }
@@ -166,6 +180,7 @@ class ControlLoop {
   // The steps of tick(), in order. RT-safe.
   void execute_commands() noexcept;
   void apply(std::uint32_t supervisor_actions) noexcept;
+  void follow_stream(std::int64_t now_ns, bool torque_on) noexcept;
   void sample_reference(std::int64_t now_ns) noexcept;
   void compute_torque(bool torque_on) noexcept;
   void record_telemetry(std::int64_t now_ns, std::int64_t wake_latency_ns) noexcept;
@@ -179,6 +194,8 @@ class ControlLoop {
 
   control::Controller controller_;
   trajectory::TrajectoryManager trajectories_;
+  stream::StreamFollower stream_;
+  std::uint64_t activations_seen_ = 0;  // trajectories_.activations() at the last tick
   safety::Supervisor supervisor_;
 
   rt::SpscRing<safety::CommandRecord> estops_;
@@ -202,6 +219,8 @@ class ControlLoop {
   std::vector<double> previous_jerk_;
   std::int64_t previous_tick_ns_ = 0;
   std::vector<double> torque_;
+  std::vector<double> feedforward_;               // the stream's torque feed-forward per joint
+  std::vector<trajectory::JointState> setpoint_;  // the trajectory follower's desired state
   std::vector<std::uint8_t> nn_fallback_;
   std::vector<double> output_weight_;  // max |ω3| per joint, for the supervisor
   std::vector<double> link_torque_;    // the link torque each transmission carries (predicted)

@@ -12,6 +12,7 @@
 #include "trocar/control/config.hpp"
 #include "trocar/rt/rt_thread.hpp"
 #include "trocar/safety/config.hpp"
+#include "trocar/stream/stream.hpp"
 #include "trocar/trajectory/limits.hpp"
 
 namespace trocar::runtime {
@@ -52,6 +53,7 @@ struct LoopConfig {
   control::ControllerConfig controller;  ///< one entry per joint, in the loop's order
   trajectory::TrajectoryLimits trajectory;
   safety::SupervisorConfig safety;
+  stream::StreamConfig stream;  ///< a console's servo / interpolate stream
 
   /// Joint names in the loop's order (same in every section).
   [[nodiscard]] std::vector<std::string> joint_names() const;

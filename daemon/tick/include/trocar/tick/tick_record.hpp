@@ -66,7 +66,9 @@ struct TickRecord {
   safety::State state = safety::State::kDisabled;
   control::ControlMode mode = control::ControlMode::kPd;
   std::uint64_t trajectory_id = 0;  ///< active trajectory, 0 if none
-  std::uint32_t joint_count = 0;    ///< joints used in `joints` (≤ kMaxJoints)
+  /// Sequence number of the console's stream sample this tick followed, 0 if no stream drove it.
+  std::uint64_t stream_sequence = 0;
+  std::uint32_t joint_count = 0;  ///< joints used in `joints` (≤ kMaxJoints)
   std::array<JointTick, kMaxJoints> joints{};
 };
 static_assert(std::is_trivially_copyable_v<TickRecord>, "TickRecord travels through an SpscRing");

@@ -141,6 +141,16 @@ class TrajectoryManager {
   void abort_all(Reason reason) noexcept;
   /// Cancels the active and pending trajectory (kCancelled) and holds. RT-safe.
   void cancel_all() noexcept;
+  /// Another source (a console's stream) set every joint's desired state this tick, after
+  /// update(): the active and the pending trajectory end (kReplaced) and `external` becomes the
+  /// state every later start is stitched from — a trajectory activated next tick continues from
+  /// it in p, v and a, and so does a hold. Ignored if the size is wrong. RT-safe.
+  void follow(std::span<const JointState> external) noexcept;
+  /// The other source stopped driving the joints: each one it drove holds from its last desired
+  /// state, decelerating within its acceleration limit from `now_ns`. RT-safe.
+  void release(std::int64_t now_ns) noexcept;
+  /// Trajectories activated so far (a new value after update(): one took over this tick). RT side.
+  [[nodiscard]] std::uint64_t activations() const noexcept { return activations_; }
 
   /// An accepted trajectory is active (moving or settling on its goal). RT side.
   [[nodiscard]] bool tracking() const noexcept { return active_ >= 0; }
@@ -206,6 +216,7 @@ class TrajectoryManager {
   std::size_t cursor_ = 0;
   Phase phase_ = Phase::kIdle;
   std::uint64_t ticks_ = 0;
+  std::uint64_t activations_ = 0;
 };
 
 }  // namespace trocar::trajectory

@@ -1,0 +1,245 @@
+#include "trocar/stream/follower.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace trocar::stream {
+namespace {
+
+// The filter integrates in steps of at most kFilterStep/ω (ω·h ≤ 0.25: explicit integration of
+// the triple pole at −ω is then stable with a wide margin) and at most this many per tick; a
+// tick later than that (a stall of ~0.4 s at the default bandwidth) integrates what it can.
+constexpr int kMaxFilterSubsteps = 512;
+constexpr double kFilterStep = 0.25;
+
+// Events the RT side can hold for the service thread (a refusal per sample at worst: four rings'
+// worth of samples between two drains).
+std::size_t event_capacity(std::size_t ring) { return 4 * ring; }
+
+}  // namespace
+
+StreamFollower::StreamFollower(const StreamConfig& config,
+                               const trajectory::TrajectoryLimits& limits, double period_s)
+    : config_((validate(config, period_s, limits), config)),
+      n_(limits.joints.size()),
+      deadline_ns_(std::llround(config.deadline_s * 1e9)),
+      delay_ns_(std::llround(config.interpolate_delay_s * 1e9)),
+      omega_(2.0 * M_PI * config.interpolate_bandwidth_hz),
+      samples_(config.ring),
+      events_(event_capacity(config.ring)) {
+  filter_step_ns_ = std::min<std::int64_t>(std::llround(period_s * 1e9),
+                                           std::llround(kFilterStep / omega_ * 1e9));
+  for (std::size_t j = 0; j < n_; ++j) {
+    capture_[j] = std::min(config.capture_tolerance, limits.joints[j].max_velocity * period_s);
+  }
+}
+
+void StreamFollower::emit(StreamEvent::Kind kind, const StreamSample* s, StreamReason reason,
+                          int joint, double value, double limit, std::int64_t now_ns) noexcept {
+  StreamEvent e;
+  e.kind = kind;
+  e.stream_kind = s != nullptr ? s->kind : kind_;
+  e.stream = s != nullptr ? s->stream : stream_;
+  e.sequence = s != nullptr ? s->sequence : applied_sequence_;
+  e.reason = reason;
+  e.joint = joint;
+  e.value = value;
+  e.limit = limit;
+  e.time_ns = now_ns;
+  (void)events_.try_push(e);  // full: counted in events_dropped()
+}
+
+void StreamFollower::end(StreamReason reason, std::int64_t now_ns) noexcept {
+  if (!active_) return;
+  emit(StreamEvent::Kind::kEnded, nullptr, reason, -1, 0.0, 0.0, now_ns);
+  ended_stream_ = std::max(ended_stream_, stream_);
+  active_ = false;
+  knot_count_ = 0;
+}
+
+void StreamFollower::start(const StreamSample& s, std::span<const trajectory::JointState> setpoint,
+                           std::int64_t now_ns) noexcept {
+  active_ = true;
+  started_this_tick_ = true;
+  kind_ = s.kind;
+  stream_ = s.stream;
+  knot_head_ = 0;
+  knot_count_ = 0;
+  // interpolate's filter starts where the arm's set point is (p, v, a): no step in any of them.
+  for (std::size_t j = 0; j < n_; ++j) filter_[j] = setpoint[j];
+  filter_ns_ = now_ns;
+  emit(StreamEvent::Kind::kStarted, &s, StreamReason::kNone, -1, 0.0, 0.0, now_ns);
+}
+
+void StreamFollower::accept(const StreamSample& s) noexcept {
+  last_received_ns_ = s.received_ns;
+  if (s.kind == StreamKind::kServo) {
+    latest_ = s;
+    applied_sequence_ = s.sequence;
+    return;
+  }
+  if (knot_count_ == kKnots) {  // the oldest knot goes (it lies far behind the playback)
+    knot_head_ = (knot_head_ + 1) % kKnots;
+    --knot_count_;
+  }
+  Knot& k = knots_[(knot_head_ + knot_count_) % kKnots];
+  k.t_ns = s.stamp_ns + delay_ns_;
+  k.sequence = s.sequence;
+  k.has_velocity = s.has_velocity;
+  k.has_effort = s.has_effort;
+  k.p = s.position;
+  k.v = s.velocity;
+  k.e = s.effort;
+  ++knot_count_;
+  if (knot_count_ == 1) applied_sequence_ = s.sequence;
+}
+
+void StreamFollower::take(const StreamSample& s, std::span<const trajectory::JointState> setpoint,
+                          bool torque_on, std::int64_t now_ns) noexcept {
+  if (s.stream <= ended_stream_) {
+    emit(StreamEvent::Kind::kRefused, &s, StreamReason::kStreamEnded, -1, 0.0, 0.0, now_ns);
+    return;
+  }
+  if (!torque_on) {
+    ended_stream_ = std::max(ended_stream_, s.stream);
+    emit(StreamEvent::Kind::kRefused, &s, StreamReason::kNotEnabled, -1, 0.0, 0.0, now_ns);
+    return;
+  }
+  if (active_ && s.stream == stream_) {
+    accept(s);
+    return;
+  }
+  // A new stream (none is active, or the owner switched servo ↔ interpolate): only from where the
+  // arm's set point is.
+  for (std::size_t j = 0; j < n_; ++j) {
+    const double distance = std::abs(s.position[j] - setpoint[j].position);
+    if (!(distance <= capture_[j])) {
+      ended_stream_ = std::max(ended_stream_, s.stream);
+      emit(StreamEvent::Kind::kRefused, &s, StreamReason::kCapture, static_cast<int>(j), distance,
+           capture_[j], now_ns);
+      return;
+    }
+  }
+  if (active_) end(StreamReason::kReplaced, now_ns);
+  start(s, setpoint, now_ns);
+  accept(s);
+}
+
+StreamTick StreamFollower::update(std::int64_t now_ns,
+                                  std::span<const trajectory::JointState> setpoint, bool torque_on,
+                                  std::span<trajectory::JointState> desired,
+                                  std::span<double> feedforward) noexcept {
+  if (setpoint.size() != n_ || desired.size() != n_ || feedforward.size() != n_) {
+    return StreamTick::kIdle;
+  }
+  started_this_tick_ = false;
+  const bool was_active = active_;
+  if (active_ && !torque_on) end(StreamReason::kHeld, now_ns);
+  StreamSample s;
+  for (std::size_t i = 0; i < samples_.capacity() && samples_.try_pop(s); ++i) {
+    take(s, setpoint, torque_on, now_ns);
+  }
+  if (!active_) return was_active ? StreamTick::kEnded : StreamTick::kIdle;
+  // Quiet for longer than the deadline (on the daemon's clock, from the last sample taken): the
+  // arm holds from this tick on, at most deadline + one period after that sample.
+  if (now_ns - last_received_ns_ > deadline_ns_) {
+    end(StreamReason::kDeadline, now_ns);
+    return was_active ? StreamTick::kEnded : StreamTick::kIdle;
+  }
+  if (kind_ == StreamKind::kServo) {
+    servo(now_ns, desired, feedforward);
+  } else {
+    interpolate(now_ns, desired, feedforward);
+  }
+  return started_this_tick_ ? StreamTick::kStarted : StreamTick::kFollowing;
+}
+
+void StreamFollower::servo(std::int64_t now_ns, std::span<trajectory::JointState> desired,
+                           std::span<double> feedforward) const noexcept {
+  // To the tick's instant from the console's sampling instant: the transport and the wait for
+  // the tick are taken out of a smooth motion. Bounded by the deadline (a stream older than it
+  // has ended) and never backwards (a stamp ahead of the daemon's clock, within max_lead_s).
+  const double dt =
+      std::clamp(static_cast<double>(now_ns - latest_.stamp_ns) * 1e-9, 0.0, config_.deadline_s);
+  for (std::size_t j = 0; j < n_; ++j) {
+    const double v = latest_.has_velocity ? latest_.velocity[j] : 0.0;
+    const double a = latest_.acceleration[j];
+    desired[j].position = latest_.position[j] + v * dt + 0.5 * a * dt * dt;
+    desired[j].velocity = v + a * dt;
+    desired[j].acceleration = a;
+    feedforward[j] = latest_.has_effort ? latest_.effort[j] : 0.0;
+  }
+}
+
+void StreamFollower::interpolate(std::int64_t now_ns, std::span<trajectory::JointState> desired,
+                                 std::span<double> feedforward) noexcept {
+  // The knots are played interpolate_delay_s after their stamps (Knot::t_ns). Find the last knot
+  // at or before the playback instant; drop the ones before it (one is kept for the slope).
+  auto knot = [this](std::size_t i) -> const Knot& { return knots_[(knot_head_ + i) % kKnots]; };
+  std::size_t k = 0;
+  while (k + 1 < knot_count_ && knot(k + 1).t_ns <= now_ns) ++k;
+  if (k >= 2) {
+    const std::size_t drop = k - 1;
+    knot_head_ = (knot_head_ + drop) % kKnots;
+    knot_count_ -= drop;
+    k -= drop;
+  }
+  const Knot& a = knot(k);
+  const bool before_first = now_ns < a.t_ns;  // a stream's first sample, not yet due
+  const bool after_last = k + 1 >= knot_count_;
+  if (!before_first) applied_sequence_ = a.sequence;
+
+  for (std::size_t j = 0; j < n_; ++j) {
+    double r = a.p[j];
+    double slope = 0.0;
+    double effort = a.has_effort ? a.e[j] : 0.0;
+    if (before_first) {
+      slope = 0.0;  // wait at the first sample until it is due
+    } else if (!after_last) {
+      const Knot& b = knot(k + 1);
+      const double span = static_cast<double>(b.t_ns - a.t_ns) * 1e-9;
+      const double u = static_cast<double>(now_ns - a.t_ns) * 1e-9;
+      if (a.has_velocity && b.has_velocity) {
+        const trajectory::JointState h =
+            trajectory::cubic(a.p[j], a.v[j], b.p[j], b.v[j], span).at(u);
+        r = h.position;
+        slope = h.velocity;
+      } else {
+        slope = (b.p[j] - a.p[j]) / span;
+        r = a.p[j] + slope * u;
+      }
+      if (a.has_effort && b.has_effort) effort = a.e[j] + (b.e[j] - a.e[j]) * (u / span);
+    } else {
+      // Past the last sample (a late or dropped one): on at the last slope, until the deadline.
+      const double u = static_cast<double>(now_ns - a.t_ns) * 1e-9;
+      if (a.has_velocity) {
+        slope = a.v[j];
+      } else if (k > 0) {
+        const Knot& p = knot(k - 1);
+        slope = (a.p[j] - p.p[j]) / (static_cast<double>(a.t_ns - p.t_ns) * 1e-9);
+      }
+      r = a.p[j] + slope * u;
+    }
+    feedforward[j] = effort;
+    // The critically damped third-order filter, poles at −ω, with the reference's slope as
+    // velocity feed-forward: θd, θ̇d, θ̈d continuous, no lag on a ramp. Semi-implicit Euler in
+    // steps of at most one control period.
+    trajectory::JointState& x = filter_[j];
+    const double w = omega_;
+    std::int64_t left = now_ns - filter_ns_;
+    for (int step = 0; step < kMaxFilterSubsteps && left > 0; ++step) {
+      const std::int64_t h_ns = std::min(left, filter_step_ns_);
+      const double h = static_cast<double>(h_ns) * 1e-9;
+      const double jerk = w * w * w * (r - x.position) + 3.0 * w * w * (slope - x.velocity) -
+                          3.0 * w * x.acceleration;
+      x.acceleration += jerk * h;
+      x.velocity += x.acceleration * h;
+      x.position += x.velocity * h;
+      left -= h_ns;
+    }
+    desired[j] = x;
+  }
+  filter_ns_ = now_ns;
+}
+
+}  // namespace trocar::stream

@@ -1,0 +1,277 @@
+#include "trocar/stream/gate.hpp"
+
+#include <cmath>
+#include <utility>
+
+#include "trocar/base/joint_checks.hpp"
+#include "trocar/trajectory/trajectory.hpp"
+
+namespace trocar::stream {
+namespace {
+
+using base::format_value;
+
+// Consoles whose last sequence number is remembered (a console that comes back after this many
+// others starts its numbering check afresh).
+constexpr std::size_t kRememberedConsoles = 64;
+
+// Rounding slack of the step checks (a console sampling exactly at a limit passes).
+constexpr double kSlack = 1e-9;
+
+std::string quoted(const std::string& s) { return "'" + s + "'"; }
+
+std::uint16_t code(trajectory::Reason r) { return static_cast<std::uint16_t>(r); }
+
+}  // namespace
+
+StreamGate::StreamGate(const StreamConfig& config, const trajectory::TrajectoryLimits& limits)
+    : config_(config),
+      limits_(limits),
+      n_(limits.joints.size()),
+      column_(limits.joints.size(), -1) {
+  if (n_ > kMaxJoints) {
+    base::fail_config("trajectory.joints", std::to_string(n_),
+                      "joints: a stream carries at most " + std::to_string(kMaxJoints));
+  }
+  for (std::size_t j = 0; j < n_; ++j) index_[limits.joints[j].name] = j;
+}
+
+Verdict StreamGate::refuse(std::uint16_t c, std::string text) {
+  ++counters_.refused;
+  return Verdict{c, std::move(text)};
+}
+
+Verdict StreamGate::check_joints(const StreamInput& in) {
+  const std::size_t m = in.names.size();
+  if (m != n_) {
+    return refuse(reason_code(StreamReason::kWrongJoints),
+                  std::string("wrong_joints: name: ") + std::to_string(m) +
+                      " names for the arm's " + std::to_string(n_) +
+                      " joints (a stream names every joint)");
+  }
+  std::fill(column_.begin(), column_.end(), -1);
+  for (std::size_t c = 0; c < m; ++c) {
+    const auto it = index_.find(in.names[c]);
+    if (it == index_.end()) {
+      return refuse(code(trajectory::Reason::kUnknownJoint),
+                    "unknown_joint: name[" + std::to_string(c) + "]: " + quoted(in.names[c]) +
+                        " is not a joint of this arm");
+    }
+    if (column_[it->second] >= 0) {
+      return refuse(code(trajectory::Reason::kDuplicateJoint),
+                    "duplicate_joint: name[" + std::to_string(c) + "]: " + quoted(in.names[c]) +
+                        " is also name[" + std::to_string(column_[it->second]) + "]");
+    }
+    column_[it->second] = static_cast<int>(c);
+  }
+  // position: one per name; velocity and effort: empty or one per name.
+  const std::vector<double>* fields[] = {&in.position, &in.velocity, &in.effort};
+  const char* names[] = {"position", "velocity", "effort"};
+  for (int f = 0; f < 3; ++f) {
+    const std::size_t got = fields[f]->size();
+    if (got == m || (f > 0 && got == 0)) continue;
+    return refuse(code(trajectory::Reason::kSizeMismatch),
+                  std::string("size_mismatch: ") + names[f] + ": " + std::to_string(got) +
+                      " values for " + std::to_string(m) + " names" +
+                      (f == 0 ? "" : " (empty or one per name)"));
+  }
+  return {};
+}
+
+Verdict StreamGate::check_values(const StreamInput& in, StreamSample& out) {
+  out.has_velocity = !in.velocity.empty();
+  out.has_effort = !in.effort.empty();
+  for (std::size_t j = 0; j < n_; ++j) {
+    const auto c = static_cast<std::size_t>(column_[j]);
+    const trajectory::JointLimits& l = limits_.joints[j];
+    const double p = in.position[c];
+    const double v = out.has_velocity ? in.velocity[c] : 0.0;
+    const double e = out.has_effort ? in.effort[c] : 0.0;
+    if (!std::isfinite(p) || !std::isfinite(v) || !std::isfinite(e)) {
+      const char* field = !std::isfinite(p)   ? "position"
+                          : !std::isfinite(v) ? "velocity"
+                                              : "effort";
+      const double bad = !std::isfinite(p) ? p : !std::isfinite(v) ? v : e;
+      return refuse(code(trajectory::Reason::kNonFinite),
+                    std::string("non_finite: ") + field + "[" + std::to_string(c) + "] (" +
+                        quoted(l.name) + "): " + format_value(bad));
+    }
+    if (p < l.min_position || p > l.max_position) {
+      return refuse(code(trajectory::Reason::kPositionLimit),
+                    "position_limit: position[" + std::to_string(c) + "] (" + quoted(l.name) +
+                        "): " + format_value(p) + " is outside the soft limits [" +
+                        format_value(l.min_position) + ", " + format_value(l.max_position) + "]");
+    }
+    if (std::abs(v) > l.max_velocity) {
+      return refuse(reason_code(StreamReason::kVelocityStep),
+                    "velocity_step: velocity[" + std::to_string(c) + "] (" + quoted(l.name) +
+                        "): |" + format_value(v) + "| is above max_velocity " +
+                        format_value(l.max_velocity));
+    }
+    out.position[j] = p;
+    out.velocity[j] = v;
+    out.effort[j] = e;
+  }
+  return {};
+}
+
+Verdict StreamGate::check_step(const StreamInput& in, const StreamSample& s) {
+  // Against the owner's last accepted sample of the same stream: the step must be one the joint
+  // can make in the time between their stamps.
+  const double dt = static_cast<double>(s.stamp_ns - last_.stamp_ns) * 1e-9;
+  if (!(dt > 0.0)) {
+    return refuse(reason_code(StreamReason::kOutOfSequence),
+                  "out_of_sequence: stamp: " + format_value(dt * 1e3) +
+                      " ms after the previous sample's (sequence_number " +
+                      std::to_string(last_.sequence) + "); stamps must increase");
+  }
+  for (std::size_t j = 0; j < n_; ++j) {
+    const trajectory::JointLimits& l = limits_.joints[j];
+    const auto c = static_cast<std::size_t>(column_[j]);
+    const double step_velocity = (s.position[j] - last_.position[j]) / dt;
+    if (std::abs(step_velocity) > l.max_velocity * (1.0 + kSlack)) {
+      return refuse(reason_code(StreamReason::kVelocityStep),
+                    "velocity_step: position[" + std::to_string(c) + "] (" + quoted(l.name) +
+                        "): a step of " + format_value(s.position[j] - last_.position[j]) + " in " +
+                        format_value(dt * 1e3) + " ms needs " +
+                        format_value(std::abs(step_velocity)) + ", above max_velocity " +
+                        format_value(l.max_velocity));
+    }
+    // The velocity change: of the given velocities, else of the differenced ones (whose first
+    // step has no predecessor to compare with).
+    // The velocity change: of the given velocities, else of the estimated ones (a stream's
+    // second sample has no estimate of the first's velocity to compare with).
+    const bool given = !in.velocity.empty();
+    if (given || have_before_last_) {
+      const double v_now = s.velocity[j];
+      const double v_before = last_.velocity[j];
+      const double accel = given ? (v_now - v_before) / dt : s.acceleration[j];
+      if (std::abs(accel) > l.max_acceleration * (1.0 + kSlack)) {
+        return refuse(reason_code(StreamReason::kAccelerationStep),
+                      "acceleration_step: position[" + std::to_string(c) + "] (" + quoted(l.name) +
+                          "): the velocity changes from " + format_value(v_before) + " to " +
+                          format_value(v_now) + " in " + format_value(dt * 1e3) +
+                          " ms: " + format_value(std::abs(accel)) + ", above max_acceleration " +
+                          format_value(l.max_acceleration));
+      }
+    }
+  }
+  return {};
+}
+
+Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& out) {
+  ++counters_.received;
+  if (!owner_.empty() && in.console_id != owner_) {
+    return refuse(reason_code(StreamReason::kNotOwner),
+                  "not_owner: console_id: " + quoted(in.console_id) + " — console " +
+                      quoted(owner_) + " owns this arm's stream; wait until it ends");
+  }
+  if (!torque_on) {
+    return refuse(reason_code(StreamReason::kNotEnabled),
+                  "not_enabled: the arm's torque is off; enable it before streaming");
+  }
+  if (in.sequence == 0) {
+    return refuse(reason_code(StreamReason::kOutOfSequence),
+                  "out_of_sequence: sequence_number: 0 (numbers start at 1)");
+  }
+  const auto last_seq = last_sequence_.find(in.console_id);
+  if (last_seq != last_sequence_.end() && in.sequence <= last_seq->second) {
+    return refuse(reason_code(StreamReason::kOutOfSequence),
+                  "out_of_sequence: sequence_number: " + std::to_string(in.sequence) +
+                      " is not above the console's last accepted " +
+                      std::to_string(last_seq->second));
+  }
+  const double age_s = static_cast<double>(in.received_ns - in.stamp_ns) * 1e-9;
+  if (age_s > config_.max_age_s || -age_s > config_.max_lead_s) {
+    return refuse(reason_code(StreamReason::kStale),
+                  "stale: stamp: the sample is " + format_value(age_s * 1e3) +
+                      " ms old when taken (allowed: " + format_value(-config_.max_lead_s * 1e3) +
+                      " to " + format_value(config_.max_age_s * 1e3) +
+                      " ms; the console and the daemon need one clock)");
+  }
+  if (Verdict v = check_joints(in); !v.ok()) return v;
+  StreamSample s;
+  s.kind = in.kind;
+  s.sequence = in.sequence;
+  s.stamp_ns = in.stamp_ns;
+  s.received_ns = in.received_ns;
+  if (Verdict v = check_values(in, s); !v.ok()) return v;
+
+  const bool new_stream = owner_.empty() || in.kind != kind_;
+  const bool given_velocity = s.has_velocity;
+  if (!new_stream && have_last_) {
+    const double dt = static_cast<double>(s.stamp_ns - last_.stamp_ns) * 1e-9;
+    if (dt > 0.0) {
+      // servo extrapolates with a velocity and an acceleration, and the step check bounds the
+      // acceleration of either kind. Without velocities given, the
+      // step's mean velocity belongs to its middle: with the change since the previous step's
+      // middle it gives the acceleration, and carried half a step on, the velocity at the stamp.
+      for (std::size_t j = 0; j < n_; ++j) {
+        if (given_velocity) {
+          s.acceleration[j] = (s.velocity[j] - last_.velocity[j]) / dt;
+          continue;
+        }
+        const double mean = (s.position[j] - last_.position[j]) / dt;
+        double accel = 0.0;
+        if (have_before_last_) {
+          const double dt_before =
+              static_cast<double>(last_.stamp_ns - before_last_.stamp_ns) * 1e-9;
+          const double mean_before = (last_.position[j] - before_last_.position[j]) / dt_before;
+          accel = (mean - mean_before) / (0.5 * (dt + dt_before));
+        }
+        s.acceleration[j] = accel;
+        s.velocity[j] = mean + 0.5 * accel * dt;
+      }
+    }
+    if (Verdict v = check_step(in, s); !v.ok()) return v;
+  }
+  if (!given_velocity && in.kind == StreamKind::kServo) {
+    // The estimate counts as a velocity for the RT side (a first sample's is 0).
+    s.has_velocity = true;
+  }
+
+  // Accepted.
+  if (new_stream) {
+    // A first sample, or the owner switching servo ↔ interpolate: a new stream, which the RT
+    // side starts only within the capture tolerance.
+    owner_ = in.console_id;
+    kind_ = in.kind;
+    stream_ = next_stream_++;
+    have_last_ = false;
+    have_before_last_ = false;
+  }
+  if (counters_.accepted > 0 && have_last_ && in.sequence > last_.sequence + 1) {
+    counters_.skipped += in.sequence - last_.sequence - 1;
+  }
+  s.stream = stream_;
+  before_last_ = last_;
+  have_before_last_ = have_last_;
+  last_ = s;
+  have_last_ = true;
+  if (last_sequence_.size() >= kRememberedConsoles && last_seq == last_sequence_.end()) {
+    last_sequence_.erase(last_sequence_.begin());
+  }
+  last_sequence_[in.console_id] = in.sequence;
+  ++counters_.accepted;
+  out = s;
+  return {};
+}
+
+void StreamGate::unaccept() {
+  if (!have_last_) return;
+  last_ = before_last_;
+  have_last_ = have_before_last_;
+  have_before_last_ = false;
+  --counters_.accepted;
+  ++counters_.refused;
+}
+
+void StreamGate::ended(std::uint32_t stream) {
+  if (stream != stream_ || stream == 0) return;
+  owner_.clear();
+  stream_ = 0;
+  have_last_ = false;
+  have_before_last_ = false;
+}
+
+}  // namespace trocar::stream
