@@ -93,9 +93,7 @@ void validate_link_encoder(const DriveConfig& d, const std::string& k) {
 
 }  // namespace
 
-void validate(const CanopenBusConfig& c) {
-  if (c.interface.empty()) refuse("interface", "''", "must name a CAN interface");
-  if (c.drives.empty()) refuse("drives", "[]", "must list at least one drive");
+void validate_master(const CanopenBusConfig& c) {
   if (!(c.period_s > 0.0 && c.period_s <= 1.0))
     refuse("period_s", num(c.period_s), "is outside (0, 1] s");
   if (c.mode != OperationMode::kCyclicSynchronousTorque &&
@@ -121,6 +119,38 @@ void validate(const CanopenBusConfig& c) {
     refuse("abort_connection_option", std::to_string(c.abort_connection_option),
            "is outside 0..3 (0x6007)");
   }
+}
+
+void validate_drive(const DriveConfig& d, const std::string& k) {
+  if (!(d.counts_per_unit > 0.0) || !std::isfinite(d.counts_per_unit)) {
+    refuse(k + "counts_per_unit", num(d.counts_per_unit), "must be positive");
+  }
+  if (!(d.velocity_counts_per_unit > 0.0) || !std::isfinite(d.velocity_counts_per_unit)) {
+    refuse(k + "velocity_counts_per_unit", num(d.velocity_counts_per_unit), "must be positive");
+  }
+  if (!(d.rated_torque > 0.0) || !std::isfinite(d.rated_torque)) {
+    refuse(k + "rated_torque", num(d.rated_torque), "must be positive");
+  }
+  if (d.max_torque_permille == 0 || d.max_torque_permille > 32767) {
+    refuse(k + "max_torque_permille", std::to_string(d.max_torque_permille),
+           "is outside 1..32767 (0x6071 is a 16-bit per-mille field)");
+  }
+  if (!(d.position_range > 0.0) || d.position_range * d.counts_per_unit > kInt32Max) {
+    refuse(k + "position_range", num(d.position_range),
+           "× counts_per_unit " + num(d.counts_per_unit) + " overflows the 32-bit 0x6064 field");
+  }
+  if (!(d.max_velocity > 0.0) || d.max_velocity * d.velocity_counts_per_unit > kInt32Max) {
+    refuse(k + "max_velocity", num(d.max_velocity),
+           "× velocity_counts_per_unit " + num(d.velocity_counts_per_unit) +
+               " overflows the 32-bit 0x606C field");
+  }
+  if (d.link_encoder.enabled) validate_link_encoder(d, k + "link_encoder.");
+}
+
+void validate(const CanopenBusConfig& c) {
+  if (c.interface.empty()) refuse("interface", "''", "must name a CAN interface");
+  if (c.drives.empty()) refuse("drives", "[]", "must list at least one drive");
+  validate_master(c);
   for (std::size_t i = 0; i < c.drives.size(); ++i) {
     const DriveConfig& d = c.drives[i];
     const std::string k = "drives[" + std::to_string(i) + "].";
@@ -139,29 +169,7 @@ void validate(const CanopenBusConfig& c) {
         refuse(k + "name", "'" + d.name + "'", "is also drives[" + std::to_string(j) + "]'s");
       }
     }
-    if (!(d.counts_per_unit > 0.0) || !std::isfinite(d.counts_per_unit)) {
-      refuse(k + "counts_per_unit", num(d.counts_per_unit), "must be positive");
-    }
-    if (!(d.velocity_counts_per_unit > 0.0) || !std::isfinite(d.velocity_counts_per_unit)) {
-      refuse(k + "velocity_counts_per_unit", num(d.velocity_counts_per_unit), "must be positive");
-    }
-    if (!(d.rated_torque > 0.0) || !std::isfinite(d.rated_torque)) {
-      refuse(k + "rated_torque", num(d.rated_torque), "must be positive");
-    }
-    if (d.max_torque_permille == 0 || d.max_torque_permille > 32767) {
-      refuse(k + "max_torque_permille", std::to_string(d.max_torque_permille),
-             "is outside 1..32767 (0x6071 is a 16-bit per-mille field)");
-    }
-    if (!(d.position_range > 0.0) || d.position_range * d.counts_per_unit > kInt32Max) {
-      refuse(k + "position_range", num(d.position_range),
-             "× counts_per_unit " + num(d.counts_per_unit) + " overflows the 32-bit 0x6064 field");
-    }
-    if (!(d.max_velocity > 0.0) || d.max_velocity * d.velocity_counts_per_unit > kInt32Max) {
-      refuse(k + "max_velocity", num(d.max_velocity),
-             "× velocity_counts_per_unit " + num(d.velocity_counts_per_unit) +
-                 " overflows the 32-bit 0x606C field");
-    }
-    if (d.link_encoder.enabled) validate_link_encoder(d, k + "link_encoder.");
+    validate_drive(d, k);
   }
   if (c.period_s * 1e6 > 4.0e9) refuse("period_s", num(c.period_s), "overflows 0x1006 [µs]");
   if (c.bit_rate == 0) refuse("bit_rate", "0", "must be positive");

@@ -332,31 +332,4 @@ const char* sdo_abort_text(std::uint32_t code) noexcept {
   }
 }
 
-bool PdoMapping::pack(std::span<const std::uint32_t> values,
-                      std::span<std::uint8_t> out) const noexcept {
-  if (values.size() != count_ || out.size() < size_bytes()) return false;
-  std::size_t at = 0;
-  for (std::size_t i = 0; i < count_; ++i) {
-    const std::size_t n = entries_[i].bits / 8U;
-    for (std::size_t b = 0; b < n; ++b)
-      out[at + b] = static_cast<std::uint8_t>(values[i] >> (8 * b));
-    at += n;
-  }
-  return true;
-}
-
-bool PdoMapping::unpack(std::span<const std::uint8_t> in,
-                        std::span<std::uint32_t> values) const noexcept {
-  if (values.size() < count_ || in.size() < size_bytes()) return false;
-  std::size_t at = 0;
-  for (std::size_t i = 0; i < count_; ++i) {
-    const std::size_t n = entries_[i].bits / 8U;
-    std::uint32_t v = 0;
-    for (std::size_t b = 0; b < n; ++b) v |= std::uint32_t{in[at + b]} << (8 * b);
-    values[i] = v;
-    at += n;
-  }
-  return true;
-}
-
 }  // namespace trocar::canopen

@@ -3,6 +3,8 @@
 #include <chrono>
 #include <cstdint>
 
+#include "trocar/canopen/bus_layout.hpp"
+
 namespace trocar::canopen {
 namespace {
 
@@ -28,13 +30,63 @@ void read_small(YamlReader& r, const char* key, T& out, std::uint32_t max) {
   out = static_cast<T>(v);
 }
 
+DriveConfig read_drive(YamlReader& d) {
+  DriveConfig dc;
+  d.require("joint");
+  d.require("node_id");
+  d.read("joint", dc.name);
+  read_small(d, "node_id", dc.node_id, 127);
+  d.read("counts_per_unit", dc.counts_per_unit);
+  d.read("velocity_counts_per_unit", dc.velocity_counts_per_unit);
+  d.read("rated_torque", dc.rated_torque);
+  read_small(d, "max_torque_permille", dc.max_torque_permille, 65535);
+  d.read("position_range", dc.position_range);
+  d.read("max_velocity", dc.max_velocity);
+  if (d.has("link_encoder")) {
+    YamlReader l = d.child("link_encoder");
+    l.require("counts_per_unit");
+    dc.link_encoder.enabled = true;
+    l.read("counts_per_unit", dc.link_encoder.counts_per_unit);
+    l.read("offset", dc.link_encoder.offset);
+    read_small(l, "subindex", dc.link_encoder.subindex, 255);
+    read_small(l, "tpdo", dc.link_encoder.tpdo, 255);
+    l.finish();
+  }
+  d.finish();
+  return dc;
+}
+
+EncoderNodeConfig read_encoder(YamlReader& e) {
+  EncoderNodeConfig ec;
+  e.require("joint");
+  e.require("node_id");
+  e.read("joint", ec.joint);
+  read_small(e, "node_id", ec.node_id, 127);
+  e.read("counts_per_unit", ec.counts_per_unit);
+  e.read("offset", ec.offset);
+  e.finish();
+  return ec;
+}
+
+CanBusConfig read_bus(YamlReader& r) {
+  CanBusConfig bus;
+  r.require("name");
+  r.require("interface");
+  r.read("name", bus.name);
+  r.read("interface", bus.interface);
+  r.read("fd", bus.fd);
+  r.read("bit_rate", bus.bit_rate);
+  r.read("data_bit_rate", bus.data_bit_rate);
+  r.read("max_bus_load", bus.max_bus_load);
+  for (YamlReader d : r.sequence("drives")) bus.drives.push_back(read_drive(d));
+  for (YamlReader e : r.sequence("encoders")) bus.encoders.push_back(read_encoder(e));
+  r.finish();
+  return bus;
+}
+
 }  // namespace
 
 void read_config(YamlReader c, CanopenBusConfig& b) {
-  c.read("interface", b.interface);
-  c.read("fd", b.fd);
-  c.read("bit_rate", b.bit_rate);
-  c.read("max_bus_load", b.max_bus_load);
   c.read_enum("mode", b.mode, &parse_op_mode, "cst, csp");
   read_small(c, "master_node_id", b.master_node_id, 127);
   read_small(c, "master_heartbeat_ms", b.master_heartbeat_ms, 65535);
@@ -57,35 +109,52 @@ void read_config(YamlReader c, CanopenBusConfig& b) {
   c.read("boot_timeout_ms", boot_ms);
   b.sdo_timeout = std::chrono::milliseconds(sdo_ms);
   b.boot_timeout = std::chrono::milliseconds(boot_ms);
-  for (YamlReader d : c.sequence("drives")) {
-    DriveConfig dc;
-    d.require("joint");
-    d.require("node_id");
-    d.read("joint", dc.name);
-    read_small(d, "node_id", dc.node_id, 127);
-    d.read("counts_per_unit", dc.counts_per_unit);
-    d.read("velocity_counts_per_unit", dc.velocity_counts_per_unit);
-    d.read("rated_torque", dc.rated_torque);
-    read_small(d, "max_torque_permille", dc.max_torque_permille, 65535);
-    d.read("position_range", dc.position_range);
-    d.read("max_velocity", dc.max_velocity);
-    if (d.has("link_encoder")) {
-      YamlReader l = d.child("link_encoder");
-      l.require("counts_per_unit");
-      dc.link_encoder.enabled = true;
-      l.read("counts_per_unit", dc.link_encoder.counts_per_unit);
-      l.read("offset", dc.link_encoder.offset);
-      read_small(l, "subindex", dc.link_encoder.subindex, 255);
-      read_small(l, "tpdo", dc.link_encoder.tpdo, 255);
-      l.finish();
+  if (c.has("buses")) {
+    // The multi-bus form: every bus carries its own interface, bit rates, ceiling and drives.
+    for (const char* key : {"interface", "fd", "bit_rate", "max_bus_load"}) {
+      if (!c.has(key)) continue;
+      std::string value;
+      c.read(key, value);
+      c.fail(key, value + " belongs to the single-bus form: beside `buses` each bus sets its own");
     }
-    d.finish();
-    b.drives.push_back(dc);
+    if (c.has("drives")) {
+      c.fail("drives",
+             "(a list) belongs to the single-bus form: beside `buses` each bus lists its own");
+    }
+    std::vector<YamlReader> buses = c.sequence("buses");
+    if (buses.empty()) c.fail("buses", "[] must list at least one bus");
+    b.buses.clear();
+    for (YamlReader bus : buses) b.buses.push_back(read_bus(bus));
+  } else {
+    c.read("interface", b.interface);
+    c.read("fd", b.fd);
+    c.read("bit_rate", b.bit_rate);
+    c.read("max_bus_load", b.max_bus_load);
+    for (YamlReader d : c.sequence("drives")) b.drives.push_back(read_drive(d));
   }
   c.finish();
 }
 
+CanopenBusConfig read_layout_file(const std::string& path) {
+  const YAML::Node doc = config::load_file(path);
+  CanopenBusConfig c;
+  if (!doc.IsMap()) throw base::ConfigError(path + ": not a mapping");
+  YamlReader top(doc, "");
+  top.read("period_s", c.period_s);
+  const YAML::Node hal = doc["hal"];
+  read_config(YamlReader(hal && hal.IsMap() ? hal["canopen"] : YAML::Node(), "hal.canopen"), c);
+  return c;
+}
+
 void validate_for_joints(const CanopenBusConfig& c, const std::vector<std::string>& joints) {
+  if (!c.buses.empty()) {
+    validate_layout(c);
+    validate_layout_joints(c, joints);
+    throw base::ConfigError(
+        "hal.canopen.buses: " + std::to_string(c.buses.size()) +
+        " buses: the canopen backend serves the single-bus form only so far (interface, "
+        "drives); the layout itself is valid (trocar-can-layout prints its bus loads)");
+  }
   if (c.drives.size() != joints.size()) {
     throw base::ConfigError("hal.canopen.drives: " + std::to_string(c.drives.size()) +
                             " drives for " + std::to_string(joints.size()) + " joints");

@@ -79,6 +79,31 @@ struct DriveConfig {
   LinkEncoderConfig link_encoder;  ///< optional: JointFeedback::has_link_position when enabled.
 };
 
+/// A passive joint read by a CiA 406 encoder node: its position value 0x6004 (UNSIGNED32,
+/// counts), mapped alone into its synchronous TPDO1 (0x180 + node id).
+struct EncoderNodeConfig {
+  std::string joint = "joint";
+  std::uint8_t node_id = 1;
+  double counts_per_unit = 4096.0 / 6.283185307179586;  ///< 0x6004 counts per rad (or m).
+  double offset = 0.0;  ///< joint position at 0 counts: position = offset + counts / scale.
+};
+
+/// One CAN bus of the multi-bus layout (`hal.canopen.buses[i]`, bus_layout.hpp): its interface,
+/// frame format and bit rates, and the nodes on it. The master settings (mode, period, node id,
+/// heartbeats, SDO and boot timeouts) are CanopenBusConfig's, shared by every bus.
+struct CanBusConfig {
+  std::string name = "bus";
+  std::string interface = "can0";
+  /// CAN FD frames with bit rate switch and the FD PDO layout (fd_pdo.hpp); false: classic CAN
+  /// and the per-drive layout of drive_pdo.hpp.
+  bool fd = false;
+  std::uint32_t bit_rate = 1'000'000;  ///< nominal (arbitration phase) bit rate [bit/s].
+  std::uint32_t data_bit_rate = 0;     ///< CAN FD data phase bit rate [bit/s]; 0 on a classic bus.
+  double max_bus_load = 0.6;           ///< refuse a layout whose worst-case load exceeds this.
+  std::vector<DriveConfig> drives;
+  std::vector<EncoderNodeConfig> encoders;
+};
+
 struct CanopenBusConfig {
   std::string interface = "can0";
   bool fd = false;                     ///< open the channel with CAN FD frames enabled.
@@ -97,6 +122,10 @@ struct CanopenBusConfig {
   std::uint32_t stale_fault_cycles = 10;         ///< TPDO older than this: fault kEmcyRpdoTimeout.
   std::chrono::milliseconds sdo_timeout{100};
   std::chrono::milliseconds boot_timeout{2000};  ///< per boot step and drive.
+  /// The multi-bus form (`hal.canopen.buses`). Non-empty: the buses carry the interfaces, bit
+  /// rates, load ceilings and drives, and interface, fd, bit_rate, max_bus_load and drives above
+  /// are unused (the reader refuses them beside `buses`). Empty: the single bus above.
+  std::vector<CanBusConfig> buses;
 };
 
 /// Throws std::invalid_argument naming the key path and value of the first bad field, e.g.
@@ -104,6 +133,12 @@ struct CanopenBusConfig {
 /// encoder whose 0x60E4 entry does not fit its TPDO's 8 bytes, and a worst-case bus load
 /// (bus_load.hpp) above max_bus_load.
 void validate(const CanopenBusConfig& config);
+/// The checks of validate() that do not depend on the bus: period, mode, master node id,
+/// heartbeats, quick-stop and abort-connection options (shared by every bus of a layout).
+void validate_master(const CanopenBusConfig& config);
+/// The checks of validate() on one drive's fields (scaling overflows, link encoder), without its
+/// node id and name; `key` prefixes the key in the message (e.g. "drives[1].").
+void validate_drive(const DriveConfig& drive, const std::string& key);
 
 /// Diagnostics of one drive (non-RT view, e.g. for the supervisor's fault text).
 struct DriveDiagnostics {

@@ -4,6 +4,7 @@
 /// on trocar::socketcan::Frame (no socket), all RT-safe (no allocation, no exception).
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -177,15 +178,38 @@ struct PdoEntry {
           static_cast<std::uint8_t>(raw)};
 }
 
-/// A PDO layout of up to 8 byte-aligned objects of 8, 16 or 32 bits, packed little endian in
-/// mapping order (CiA 301 §7.4.7.1).
-class PdoMapping {
+/// Dummy mapping (CiA 301 §7.4.7.1): an RPDO entry on a static data type's index reserves that
+/// type's bits of the frame, which the device skips. trocar maps the unsigned ones.
+inline constexpr std::uint16_t kDummyInteger8 = 0x0002;
+inline constexpr std::uint16_t kDummyInteger16 = 0x0003;
+inline constexpr std::uint16_t kDummyInteger32 = 0x0004;
+inline constexpr std::uint16_t kDummyUnsigned8 = 0x0005;
+inline constexpr std::uint16_t kDummyUnsigned16 = 0x0006;
+inline constexpr std::uint16_t kDummyUnsigned32 = 0x0007;
+/// True for an entry on a dummy object (0x0002..0x0007, sub 0).
+[[nodiscard]] constexpr bool is_dummy_entry(PdoEntry e) noexcept {
+  return e.index >= kDummyInteger8 && e.index <= kDummyUnsigned32 && e.subindex == 0;
+}
+/// The unsigned dummy entry of `bits` (8, 16 or 32).
+[[nodiscard]] constexpr PdoEntry dummy_entry(std::uint8_t bits) noexcept {
+  const std::uint16_t index = bits == 8    ? kDummyUnsigned8
+                              : bits == 16 ? kDummyUnsigned16
+                                           : kDummyUnsigned32;
+  return {index, 0, bits};
+}
+
+/// A PDO layout of up to `MaxEntries` byte-aligned objects of 8, 16 or 32 bits, packed little
+/// endian in mapping order (CiA 301 §7.4.7.1), at most `MaxBytes` long by default (8: a classic
+/// CAN frame; 64: a CAN FD frame).
+template <std::size_t MaxEntries, std::size_t MaxBytes>
+class BasicPdoMapping {
  public:
-  static constexpr std::size_t kMaxEntries = 8;
-  constexpr PdoMapping() noexcept = default;
+  static constexpr std::size_t kMaxEntries = MaxEntries;
+  static constexpr std::size_t kMaxBytes = MaxBytes;
+  constexpr BasicPdoMapping() noexcept = default;
   /// Appends an entry; false (mapping unchanged) if bits is not 8/16/32 or the PDO would exceed
   /// `max_bytes` (8 classic, 64 FD).
-  constexpr bool add(PdoEntry entry, std::size_t max_bytes = 8) noexcept {
+  constexpr bool add(PdoEntry entry, std::size_t max_bytes = MaxBytes) noexcept {
     if (count_ == kMaxEntries) return false;
     if (entry.bits != 8 && entry.bits != 16 && entry.bits != 32) return false;
     if (size_bytes() + entry.bits / 8U > max_bytes) return false;
@@ -203,14 +227,44 @@ class PdoMapping {
     return n;
   }
   /// Writes values[i] (raw, truncated to entry i's width) into out; false on size mismatch.
-  bool pack(std::span<const std::uint32_t> values, std::span<std::uint8_t> out) const noexcept;
+  constexpr bool pack(std::span<const std::uint32_t> values,
+                      std::span<std::uint8_t> out) const noexcept {
+    if (values.size() != count_ || out.size() < size_bytes()) return false;
+    std::size_t at = 0;
+    for (std::size_t i = 0; i < count_; ++i) {
+      const std::size_t n = entries_[i].bits / 8U;
+      for (std::size_t b = 0; b < n; ++b) {
+        out[at + b] = static_cast<std::uint8_t>(values[i] >> (8 * b));
+      }
+      at += n;
+    }
+    return true;
+  }
   /// Reads entry i into values[i] (zero-extended raw); false if `in` is shorter than the layout.
-  bool unpack(std::span<const std::uint8_t> in, std::span<std::uint32_t> values) const noexcept;
+  constexpr bool unpack(std::span<const std::uint8_t> in,
+                        std::span<std::uint32_t> values) const noexcept {
+    if (values.size() < count_ || in.size() < size_bytes()) return false;
+    std::size_t at = 0;
+    for (std::size_t i = 0; i < count_; ++i) {
+      const std::size_t n = entries_[i].bits / 8U;
+      std::uint32_t v = 0;
+      for (std::size_t b = 0; b < n; ++b) v |= std::uint32_t{in[at + b]} << (8 * b);
+      values[i] = v;
+      at += n;
+    }
+    return true;
+  }
 
  private:
   std::array<PdoEntry, kMaxEntries> entries_{};
   std::size_t count_ = 0;
 };
+
+/// A classic CAN PDO: up to 8 entries in 8 bytes.
+using PdoMapping = BasicPdoMapping<8, socketcan::kClassicMaxLength>;
+/// A CAN FD PDO (CiA 1301): up to 64 entries in 64 bytes, e.g. a drive's slice of a shared
+/// master RPDO behind the dummy entries that skip the other drives' slices.
+using FdPdoMapping = BasicPdoMapping<64, socketcan::kFdMaxLength>;
 
 /// Sign-extends the low `bits` of a raw PDO value.
 [[nodiscard]] constexpr std::int32_t sign_extend(std::uint32_t raw, unsigned bits) noexcept {

@@ -10,12 +10,20 @@
 
 namespace trocar::canopen {
 
-/// Reads the section into `out` (absent keys keep their values). @throws base::ConfigError
-/// naming the key path and the value.
+/// Reads the section into `out` (absent keys keep their values): the single-bus form
+/// (interface, fd, bit_rate, max_bus_load, drives) or the multi-bus form (`buses`, each with
+/// name, interface, fd, bit_rate, data_bit_rate, max_bus_load, drives, encoders; see
+/// bus_layout.hpp), never both. @throws base::ConfigError naming the key path and the value.
 void read_config(config::YamlReader section, CanopenBusConfig& out);
 
+/// The `period_s` and `hal.canopen` of a trocard config file (the rest is not read), e.g. for
+/// printing a layout's bus loads. @throws base::ConfigError naming the file or the key path.
+[[nodiscard]] CanopenBusConfig read_layout_file(const std::string& path);
+
 /// validate() of the bus, plus one drive per joint in the order of `joints` (drives[i].joint =
-/// joints[i]). @throws base::ConfigError naming "hal.canopen.<key>" and the value.
+/// joints[i]). The multi-bus form is checked (validate_layout, validate_layout_joints) and then
+/// refused: the backend does not serve it yet. @throws base::ConfigError naming
+/// "hal.canopen.<key>" and the value.
 void validate_for_joints(const CanopenBusConfig& config, const std::vector<std::string>& joints);
 
 /// A link encoder (drives[i].link_encoder) only on a joint with a flexible transmission:

@@ -1,0 +1,72 @@
+# The whole arm's CAN layout on three classic CAN buses at 500 Hz (1 Mbit/s): the eight actuated
+# joints 1-6, 10, 11 as CiA 402 drives (link-side encoders on 10 and 11) and the passive joints
+# 7-9 as CiA 406 encoder nodes, beside the CAN FD layout (arm-fd-2bus.layout.yaml). Only
+# `period_s` and `hal.canopen`: check it and print each bus's load with
+#   ./build/bin/trocar-can-layout drivers/canopen/config/arm-classic-3bus.layout.yaml
+# (the canopen backend does not serve a multi-bus layout yet: trocard refuses `buses`).
+# Per bus and cycle: SYNC and per drive RPDO1 (4 B), TPDO1 (8 B), TPDO2 (4 B; 8 B with the link
+# position), per encoder its TPDO1 (4 B). Scalings are placeholders: CHECK them.
+period_s: 0.002
+hal:
+  backend: canopen
+  canopen:
+    mode: cst
+    master_node_id: 127
+    master_heartbeat_ms: 10
+    drive_consumer_timeout_ms: 50
+    drive_heartbeat_ms: 20
+    heartbeat_timeout_ms: 100
+    buses:
+      - name: base
+        interface: can0
+        fd: false
+        bit_rate: 1000000
+        max_bus_load: 0.6
+        drives:
+          - {joint: joint_1, node_id: 1, counts_per_unit: 819200.0, velocity_counts_per_unit: 819200.0,
+             rated_torque: 200.0, position_range: 0.5, max_velocity: 0.5}
+          - {joint: joint_2, node_id: 2, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+             rated_torque: 40.0, position_range: 3.2, max_velocity: 5.0}
+          - {joint: joint_3, node_id: 3, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+             rated_torque: 40.0, position_range: 3.2, max_velocity: 5.0}
+      - name: arm
+        interface: can1
+        fd: false
+        bit_rate: 1000000
+        max_bus_load: 0.6
+        drives:
+          - {joint: joint_4, node_id: 4, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+             rated_torque: 20.0, position_range: 3.2, max_velocity: 5.0}
+          - {joint: joint_5, node_id: 5, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+             rated_torque: 10.0, position_range: 3.2, max_velocity: 10.0}
+          - {joint: joint_6, node_id: 6, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+             rated_torque: 10.0, position_range: 3.2, max_velocity: 10.0}
+      - name: tool
+        interface: can2
+        fd: false
+        bit_rate: 1000000
+        max_bus_load: 0.6
+        drives:
+          - joint: joint_10
+            node_id: 10
+            counts_per_unit: 65189.86
+            velocity_counts_per_unit: 954.93
+            rated_torque: 4.78
+            max_torque_permille: 1046
+            position_range: 3.2
+            max_velocity: 20.0
+            link_encoder: {counts_per_unit: 166886.05, subindex: 1}
+          - joint: joint_11
+            node_id: 11
+            counts_per_unit: 65189.86
+            velocity_counts_per_unit: 954.93
+            rated_torque: 4.78
+            max_torque_permille: 1046
+            position_range: 3.2
+            max_velocity: 20.0
+            link_encoder: {counts_per_unit: 166886.05, subindex: 1}
+        encoders:
+          # CiA 406 0x6004 position value; e.g. a 2^20-count absolute single-turn encoder.
+          - {joint: joint_7, node_id: 7, counts_per_unit: 166886.05}
+          - {joint: joint_8, node_id: 8, counts_per_unit: 166886.05}
+          - {joint: joint_9, node_id: 9, counts_per_unit: 166886.05}

@@ -1,0 +1,71 @@
+# The whole arm's CAN layout on two CAN FD buses at 1 kHz (1 Mbit/s arbitration, 5 Mbit/s data):
+# the eight actuated joints 1-6, 10, 11 as CiA 402 drives (link-side encoders on 10 and 11) and
+# the passive joints 7-9 as CiA 406 encoder nodes. Only `period_s` and `hal.canopen`: check it and
+# print each bus's load with
+#   ./build/bin/trocar-can-layout drivers/canopen/config/arm-fd-2bus.layout.yaml
+# (the canopen backend does not serve a multi-bus layout yet: trocard refuses `buses`).
+# Per bus and cycle: SYNC, one master RPDO carrying every drive's controlword + target torque
+# (4 bytes each; each drive maps its slice behind dummy entries), one FD TPDO per drive
+# (statusword, torque, position, velocity: 12 bytes; + link position: 16 bytes), one 4-byte FD
+# TPDO per encoder. Scalings are placeholders: CHECK them against the drives' commissioning data.
+period_s: 0.001
+hal:
+  backend: canopen
+  canopen:
+    mode: cst
+    master_node_id: 127
+    master_heartbeat_ms: 10
+    drive_consumer_timeout_ms: 50
+    drive_heartbeat_ms: 20
+    heartbeat_timeout_ms: 100
+    buses:
+      - name: proximal
+        interface: can0
+        fd: true
+        bit_rate: 1000000
+        data_bit_rate: 5000000
+        max_bus_load: 0.6
+        drives:
+          # joint 1 is prismatic: its units are metres (counts per m, N per 1000 per mille).
+          - {joint: joint_1, node_id: 1, counts_per_unit: 819200.0, velocity_counts_per_unit: 819200.0,
+             rated_torque: 200.0, position_range: 0.5, max_velocity: 0.5}
+          - {joint: joint_2, node_id: 2, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+             rated_torque: 40.0, position_range: 3.2, max_velocity: 5.0}
+          - {joint: joint_3, node_id: 3, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+             rated_torque: 40.0, position_range: 3.2, max_velocity: 5.0}
+          - {joint: joint_4, node_id: 4, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+             rated_torque: 20.0, position_range: 3.2, max_velocity: 5.0}
+          - {joint: joint_5, node_id: 5, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+             rated_torque: 10.0, position_range: 3.2, max_velocity: 10.0}
+      - name: distal
+        interface: can1
+        fd: true
+        bit_rate: 1000000
+        data_bit_rate: 5000000
+        max_bus_load: 0.6
+        drives:
+          - {joint: joint_6, node_id: 6, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+             rated_torque: 10.0, position_range: 3.2, max_velocity: 10.0}
+          - joint: joint_10
+            node_id: 10
+            counts_per_unit: 65189.86
+            velocity_counts_per_unit: 954.93
+            rated_torque: 4.78
+            max_torque_permille: 1046
+            position_range: 3.2
+            max_velocity: 20.0
+            link_encoder: {counts_per_unit: 166886.05, subindex: 1}
+          - joint: joint_11
+            node_id: 11
+            counts_per_unit: 65189.86
+            velocity_counts_per_unit: 954.93
+            rated_torque: 4.78
+            max_torque_permille: 1046
+            position_range: 3.2
+            max_velocity: 20.0
+            link_encoder: {counts_per_unit: 166886.05, subindex: 1}
+        encoders:
+          # CiA 406 0x6004 position value; e.g. a 2^20-count absolute single-turn encoder.
+          - {joint: joint_7, node_id: 7, counts_per_unit: 166886.05}
+          - {joint: joint_8, node_id: 8, counts_per_unit: 166886.05}
+          - {joint: joint_9, node_id: 9, counts_per_unit: 166886.05}
