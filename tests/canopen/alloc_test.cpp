@@ -3,9 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include "trocar/canopen/cia402.hpp"
 #include "trocar/canopen/codec.hpp"
 #include "trocar/canopen/drive_pdo.hpp"
+#include "trocar/canopen/fd_pdo.hpp"
 #include "trocar/testing/allocation_counter.hpp"
 #include "trocar/testing/canopen/emulated_bus.hpp"
 
@@ -84,6 +87,37 @@ TEST(CanopenAllocationTest, CodecsAndStateMachinesAllocateNothing) {
   }
   EXPECT_EQ(counter.count(), 0U);
   EXPECT_GT(sink, 0U);
+}
+
+TEST(CanopenAllocationTest, TheFdCodecsAllocateNothing) {
+  CanBusConfig bus;
+  bus.fd = true;
+  bus.data_bit_rate = 5'000'000;
+  for (std::uint8_t n = 1; n <= 4; ++n) {
+    DriveConfig d;
+    d.node_id = n;
+    bus.drives.push_back(d);
+  }
+  const BusPdoLayout layout = pdo_layout(bus, OperationMode::kCyclicSynchronousTorque, 127);
+  std::array<DriveCommand, 4> commands{};
+  std::uint64_t allocations = 0;
+  std::int64_t sum = 0;
+  {
+    const ScopedAllocationCounter counter;
+    for (int i = 0; i < 100; ++i) {
+      commands[1].target_torque = static_cast<std::int16_t>(i);
+      const Frame rpdo = encode_master_rpdo(layout.master_rpdos[0].cob_id,
+                                            OperationMode::kCyclicSynchronousTorque, commands);
+      const auto slice = decode_rpdo_slice(rpdo, layout.drives[1].rpdo.mapping);
+      const auto fb = decode_fd_tpdo(encode_fd_tpdo(2, {0x0637, 1, i, 2, 3}, 1), 1);
+      const auto position = decode_encoder_tpdo(encode_encoder_tpdo(7, 42, true), true);
+      sum += (slice ? slice->target_torque : 0) + (fb ? fb->position_actual : 0) +
+             static_cast<std::int64_t>(position.value_or(0));
+    }
+    allocations = counter.count();
+  }
+  EXPECT_EQ(allocations, 0U);
+  EXPECT_EQ(sum, 2 * 4950 + 100 * 42);
 }
 
 }  // namespace

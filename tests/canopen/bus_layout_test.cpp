@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <string>
 #include <vector>
@@ -78,14 +79,15 @@ std::vector<DriveConfig> cst_drives(std::size_t n) {
   return d;
 }
 
-// The whole arm on two FD buses at 1 kHz, as in drivers/canopen/config/arm-fd-2bus.layout.yaml.
+// The whole arm on two FD buses at 1 kHz, as in drivers/canopen/config/arm-fd-2bus.layout.yaml:
+// the split with the lowest highest load (one end-effector drive on each bus).
 CanopenBusConfig whole_arm_fd() {
   CanopenBusConfig c;
-  c.buses = {fd_bus("proximal", "can0",
+  c.buses = {fd_bus("bus_a", "can0",
                     {drive("joint_1", 1), drive("joint_2", 2), drive("joint_3", 3),
-                     drive("joint_4", 4), drive("joint_5", 5)}),
-             fd_bus("distal", "can1",
-                    {drive("joint_6", 6), drive("joint_10", 10, true), drive("joint_11", 11, true)},
+                     drive("joint_4", 4), drive("joint_10", 10, true)}),
+             fd_bus("bus_b", "can1",
+                    {drive("joint_5", 5), drive("joint_6", 6), drive("joint_11", 11, true)},
                     {encoder("joint_7", 7), encoder("joint_8", 8), encoder("joint_9", 9)})};
   return c;
 }
@@ -355,20 +357,64 @@ TEST(BusLoadTest, TheSingleBusFormIsOneClassicBusWithTheSameBudget) {
 }
 
 TEST(BusLoadTest, WholeArmOnTwoFdBusesAt1kHz) {
-  // proximal, 5 drives: SYNC 55 + RPDO 20 B (34 + 238) + 5 × (34 + 153) = 259 + 1003 bits:
-  //   259 µs + 200.6 µs = 459.6 µs; heartbeats (100 + 5 × 50) × 65 bit/s = 2.275 %.
-  // distal, 3 drives (2 with link) + 3 encoders: 55 + (34 + 153) [RPDO 12 B] + (34 + 153) +
-  //   2 × (34 + 193) + 3 × (34 + 73) = 293 + 911 bits: 293 µs + 182.2 µs = 475.2 µs;
-  //   heartbeats (100 + 6 × 50) × 65 bit/s = 2.6 %.
+  // bus_a, drives 1-4 and 10 (link): SYNC 55 + RPDO 20 B (34 + 238) + 4 × (34 + 153) + (34 + 193)
+  //   = 259 nominal + 1043 data bits: 259 µs + 208.6 µs = 467.6 µs; heartbeats (100 + 5 × 50)
+  //   × 65 bit/s = 2.275 %.
+  // bus_b, drives 5, 6, 11 (link) and encoders 7-9: 55 + RPDO 12 B (34 + 153) + 2 × (34 + 153)
+  //   + (34 + 193) + 3 × (34 + 73) = 293 + 871 bits: 293 µs + 174.2 µs = 467.2 µs; heartbeats
+  //   (100 + 6 × 50) × 65 bit/s = 2.6 %.
   const std::vector<BusLoad> l = layout_loads(whole_arm_fd());
   ASSERT_EQ(l.size(), 2U);
-  EXPECT_EQ(l[0].bits_per_cycle, (FrameBits{259, 1003}));
+  EXPECT_EQ(l[0].bits_per_cycle, (FrameBits{259, 1043}));
   EXPECT_EQ(l[0].frames_per_cycle, 7U);
-  EXPECT_NEAR(l[0].load, 0.4596 + 0.02275, 1e-9);
-  EXPECT_EQ(l[1].bits_per_cycle, (FrameBits{293, 911}));
+  EXPECT_NEAR(l[0].load, 0.4676 + 0.02275, 1e-9);
+  EXPECT_EQ(l[1].bits_per_cycle, (FrameBits{293, 871}));
   EXPECT_EQ(l[1].frames_per_cycle, 8U);
-  EXPECT_NEAR(l[1].load, 0.4752 + 0.026, 1e-9);
+  EXPECT_NEAR(l[1].load, 0.4672 + 0.026, 1e-9);
   EXPECT_NO_THROW(validate_layout(whole_arm_fd()));
+
+  // Both end-effector drives on one bus (drives 1-5 | 6, 10, 11 and the encoders): the second
+  // bus goes over 50 %. SYNC 55 + (34 + 238) + 5 × (34 + 153) = 259 + 1003 bits → 459.6 µs;
+  // 55 + (34 + 153) + (34 + 153) + 2 × (34 + 193) + 3 × (34 + 73) = 293 + 911 bits → 475.2 µs.
+  CanopenBusConfig together;
+  together.buses = {
+      fd_bus("proximal", "can0",
+             {drive("joint_1", 1), drive("joint_2", 2), drive("joint_3", 3), drive("joint_4", 4),
+              drive("joint_5", 5)}),
+      fd_bus("distal", "can1",
+             {drive("joint_6", 6), drive("joint_10", 10, true), drive("joint_11", 11, true)},
+             {encoder("joint_7", 7), encoder("joint_8", 8), encoder("joint_9", 9)})};
+  const std::vector<BusLoad> t = layout_loads(together);
+  ASSERT_EQ(t.size(), 2U);
+  EXPECT_EQ(t[0].bits_per_cycle, (FrameBits{259, 1003}));
+  EXPECT_NEAR(t[0].load, 0.4596 + 0.02275, 1e-9);
+  EXPECT_EQ(t[1].bits_per_cycle, (FrameBits{293, 911}));
+  EXPECT_NEAR(t[1].load, 0.4752 + 0.026, 1e-9);
+}
+
+TEST(BusLoadTest, TheShippedFdSplitHasTheLowestHighestLoad) {
+  // Every split of the whole arm's 11 nodes over two FD buses: none has a lower highest load.
+  const CanopenBusConfig shipped = whole_arm_fd();
+  std::vector<DriveConfig> drives = shipped.buses[0].drives;
+  for (const DriveConfig& d : shipped.buses[1].drives) drives.push_back(d);
+  const std::vector<EncoderNodeConfig>& encoders = shipped.buses[1].encoders;
+  const std::size_t nodes = drives.size() + encoders.size();
+  double lowest = 1e9;
+  for (std::uint32_t mask = 0; mask < (1U << nodes); ++mask) {
+    std::array<CanBusConfig, 2> b = {fd_bus("a", "can0", {}), fd_bus("b", "can1", {})};
+    for (std::size_t i = 0; i < nodes; ++i) {
+      CanBusConfig& bus = b[(mask >> i) & 1U];
+      if (i < drives.size()) {
+        bus.drives.push_back(drives[i]);
+      } else {
+        bus.encoders.push_back(encoders[i - drives.size()]);
+      }
+    }
+    lowest = std::min(lowest, std::max(bus_load(b[0], shipped).load, bus_load(b[1], shipped).load));
+  }
+  const std::vector<BusLoad> l = layout_loads(shipped);
+  EXPECT_DOUBLE_EQ(std::max(l[0].load, l[1].load), lowest);
+  EXPECT_NEAR(lowest, 0.4932, 1e-9);
 }
 
 TEST(BusLoadTest, WholeArmOnThreeClassicBusesAt500Hz) {
@@ -393,31 +439,32 @@ TEST(BusLoadTest, WholeArmOnThreeClassicBusesAt500Hz) {
 
 TEST(BusLoadTest, PrintsEachBusWithItsFramesAndLoad) {
   const std::string text = format_layout_loads(whole_arm_fd());
-  EXPECT_THAT(text, HasSubstr("bus proximal (can0, CAN FD 1/5 Mbit/s) at 1000 Hz: 5 drives, 0 "
+  EXPECT_THAT(text, HasSubstr("bus bus_a (can0, CAN FD 1/5 Mbit/s) at 1000 Hz: 5 drives, 0 "
                               "encoders; 7 frames/cycle (SYNC, 1 master RPDO of 20 B, 5 TPDOs, "
-                              "0 encoder PDOs), worst case 259 nominal + 1003 data bits per "
-                              "cycle; load 48.2 %"));
-  EXPECT_THAT(text, HasSubstr("bus distal (can1, CAN FD 1/5 Mbit/s) at 1000 Hz: 3 drives, 3 "
+                              "0 encoder PDOs), worst case 259 nominal + 1043 data bits per "
+                              "cycle; load 49.0 % (no stuffing 42.0 %), ceiling 60 %\n"));
+  EXPECT_THAT(text, HasSubstr("bus bus_b (can1, CAN FD 1/5 Mbit/s) at 1000 Hz: 3 drives, 3 "
                               "encoders; 8 frames/cycle"));
-  EXPECT_THAT(text, HasSubstr("load 50.1 % (no stuffing 43.3 %), ceiling 60 %\n"));
+  EXPECT_THAT(text, HasSubstr("3 encoder PDOs), worst case 293 nominal + 871 data bits per cycle; "
+                              "load 49.3 % (no stuffing 42.6 %), ceiling 60 %\n"));
 }
 
 // ---------------------------------------------------------------------------- validation
 
 TEST(BusLayoutTest, RefusesADriveOnTwoBuses) {
   CanopenBusConfig c = whole_arm_fd();
-  c.buses[1].drives[0] = drive("joint_3", 6);
+  c.buses[1].drives[0] = drive("joint_3", 5);
   expect_refused(c,
-                 "hal.canopen.buses[1].drives[0].joint: 'joint_3' is also on bus 'proximal' "
+                 "hal.canopen.buses[1].drives[0].joint: 'joint_3' is also on bus 'bus_a' "
                  "(buses[0].drives[2]): a drive is on one bus");
 }
 
 TEST(BusLayoutTest, RefusesTwoNodesWithOneIdOnABus) {
   CanopenBusConfig c = whole_arm_fd();
-  c.buses[1].encoders[0].node_id = 10;
+  c.buses[1].encoders[0].node_id = 11;
   expect_refused(c,
-                 "hal.canopen.buses[1].encoders[0].node_id: 10 is also buses[1].drives[1]'s on "
-                 "bus 'distal': one node per id on a bus");
+                 "hal.canopen.buses[1].encoders[0].node_id: 11 is also buses[1].drives[2]'s on "
+                 "bus 'bus_b': one node per id on a bus");
   c = whole_arm_fd();
   c.buses[0].drives[1].node_id = 1;
   expect_refused(c, "hal.canopen.buses[0].drives[1].node_id: 1 is also buses[0].drives[0]'s");
@@ -485,19 +532,19 @@ TEST(BusLayoutTest, RefusesALayoutOverTheLoadCeilingNamingTheBusAndItsLoad) {
                  "the worst case at 1000 Hz (13 frames per cycle), above max_bus_load 60 %");
   c.buses[0].max_bus_load = 0.9;
   EXPECT_NO_THROW(validate_layout(c));
-  // The ceiling defaults to 60 %: the distal bus at 50.1 % passes it, at 0.5 it is refused.
+  // The ceiling defaults to 60 %: bus_b at 49.3 % passes it, under 0.45 it is refused.
   c = whole_arm_fd();
   EXPECT_DOUBLE_EQ(c.buses[1].max_bus_load, 0.6);
-  c.buses[1].max_bus_load = 0.5;
-  expect_refused(c, "hal.canopen.buses[1].max_bus_load: 0.5 (bus distal) needs 50.1 %");
+  c.buses[1].max_bus_load = 0.45;
+  expect_refused(c, "hal.canopen.buses[1].max_bus_load: 0.45 (bus bus_b) needs 49.3 %");
 }
 
 TEST(BusLayoutTest, RefusesAJointNamedTwice) {
   CanopenBusConfig c = whole_arm_fd();
-  c.buses[1].encoders[2].joint = "joint_10";
+  c.buses[1].encoders[2].joint = "joint_11";
   expect_refused(c,
-                 "hal.canopen.buses[1].encoders[2].joint: 'joint_10' is named twice (also "
-                 "buses[1].drives[1])");
+                 "hal.canopen.buses[1].encoders[2].joint: 'joint_11' is named twice (also "
+                 "buses[1].drives[2])");
   c = whole_arm_fd();
   c.buses[1].encoders[0].joint = "joint_2";
   expect_refused(c,
@@ -510,8 +557,8 @@ TEST(BusLayoutTest, RefusesAJointNamedTwice) {
 
 TEST(BusLayoutTest, RefusesBadBusAndDriveFields) {
   CanopenBusConfig c = whole_arm_fd();
-  c.buses[1].name = "proximal";
-  expect_refused(c, "hal.canopen.buses[1].name: 'proximal' is also buses[0]'s");
+  c.buses[1].name = "bus_a";
+  expect_refused(c, "hal.canopen.buses[1].name: 'bus_a' is also buses[0]'s");
   c = whole_arm_fd();
   c.buses[1].interface = "can0";
   expect_refused(c, "hal.canopen.buses[1].interface: 'can0' is also buses[0]'s");
@@ -650,8 +697,8 @@ TEST(BusLayoutReaderTest, TheShippedWholeArmLayoutsGiveTheDocumentedLoads) {
   EXPECT_NO_THROW(validate_layout(fd));
   const std::vector<BusLoad> f = layout_loads(fd);
   ASSERT_EQ(f.size(), 2U);
-  EXPECT_NEAR(f[0].load, 0.4823, 0.0001);
-  EXPECT_NEAR(f[1].load, 0.5012, 0.0001);
+  EXPECT_NEAR(f[0].load, 0.49035, 0.0001);
+  EXPECT_NEAR(f[1].load, 0.4932, 0.0001);
   const CanopenBusConfig classic =
       read_layout_file(TROCAR_CANOPEN_CONFIG_DIR "/arm-classic-3bus.layout.yaml");
   EXPECT_NO_THROW(validate_layout(classic));

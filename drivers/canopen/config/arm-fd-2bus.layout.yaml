@@ -8,6 +8,9 @@
 # (4 bytes each; each drive maps its slice behind dummy entries), one FD TPDO per drive
 # (statusword, torque, position, velocity: 12 bytes; + link position: 16 bytes), one 4-byte FD
 # TPDO per encoder. Scalings are placeholders: CHECK them against the drives' commissioning data.
+# The split is the one with the lowest highest load (49.0 % and 49.3 % worst case): one
+# end-effector drive on each bus. With joints 10 and 11 on one bus (drives 1-5 | 6, 10, 11 and
+# the encoders) the loads are 48.2 % and 50.1 % (docs/BENCHMARKS.md, CAN).
 period_s: 0.001
 hal:
   backend: canopen
@@ -19,7 +22,7 @@ hal:
     drive_heartbeat_ms: 20
     heartbeat_timeout_ms: 100
     buses:
-      - name: proximal
+      - name: bus_a
         interface: can0
         fd: true
         bit_rate: 1000000
@@ -35,17 +38,6 @@ hal:
              rated_torque: 40.0, position_range: 3.2, max_velocity: 5.0}
           - {joint: joint_4, node_id: 4, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
              rated_torque: 20.0, position_range: 3.2, max_velocity: 5.0}
-          - {joint: joint_5, node_id: 5, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
-             rated_torque: 10.0, position_range: 3.2, max_velocity: 10.0}
-      - name: distal
-        interface: can1
-        fd: true
-        bit_rate: 1000000
-        data_bit_rate: 5000000
-        max_bus_load: 0.6
-        drives:
-          - {joint: joint_6, node_id: 6, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
-             rated_torque: 10.0, position_range: 3.2, max_velocity: 10.0}
           - joint: joint_10
             node_id: 10
             counts_per_unit: 65189.86
@@ -55,6 +47,17 @@ hal:
             position_range: 3.2
             max_velocity: 20.0
             link_encoder: {counts_per_unit: 166886.05, subindex: 1}
+      - name: bus_b
+        interface: can1
+        fd: true
+        bit_rate: 1000000
+        data_bit_rate: 5000000
+        max_bus_load: 0.6
+        drives:
+          - {joint: joint_5, node_id: 5, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+             rated_torque: 10.0, position_range: 3.2, max_velocity: 10.0}
+          - {joint: joint_6, node_id: 6, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+             rated_torque: 10.0, position_range: 3.2, max_velocity: 10.0}
           - joint: joint_11
             node_id: 11
             counts_per_unit: 65189.86
