@@ -39,8 +39,8 @@ namespace od {
 inline constexpr std::uint16_t kEncoderPositionValue = 0x6004;
 }  // namespace od
 
-/// COB-ID of an FD bus's master RPDO: 0x200 + the master's node id, which no drive has
-/// (validate_master / validate_layout), so no drive's pre-defined RPDO1 COB-ID collides with it.
+/// COB-ID of an FD bus's master RPDO: 0x200 + the master's node id, which no node has (validate
+/// and validate_layout refuse it), so no drive's pre-defined RPDO1 COB-ID collides with it.
 [[nodiscard]] constexpr std::uint32_t master_rpdo_cob_id(std::uint8_t master_node_id) noexcept {
   return kRpdo1Base + master_node_id;
 }
@@ -105,6 +105,7 @@ struct SdoWrite {
   std::uint8_t subindex = 0;
   std::uint32_t value = 0;
   std::uint8_t size = 0;  ///< bytes (1, 2 or 4).
+  /// The same transfer (object, value, size); `step` is only its label.
   friend bool operator==(const SdoWrite& a, const SdoWrite& b) noexcept {
     return a.index == b.index && a.subindex == b.subindex && a.value == b.value && a.size == b.size;
   }
