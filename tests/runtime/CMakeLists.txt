@@ -24,3 +24,10 @@ trocar_add_gtest(late_master_test
   TIMEOUT 300)
 target_compile_definitions(late_master_test PRIVATE
   TROCAR_HIL_CONFIG_PATH="${PROJECT_SOURCE_DIR}/tests/hil/trocard-canopen-hil.yaml")
+
+# A console's stream (servo, interpolate) through the real loop, the shipped config and models,
+# in simulated time: tracking, the deadline hold, preemption by a trajectory and a move, no step.
+trocar_add_gtest(stream_loop_test
+  SOURCES stream_loop_test.cpp
+  DEPS trocar::app trocar::sim_bus trocar::plant trocar::stream trocar::test_alloc
+  TIMEOUT 120)

@@ -171,75 +171,95 @@ void StreamFollower::servo(std::int64_t now_ns, std::span<trajectory::JointState
   }
 }
 
+double StreamFollower::knot_velocity(std::size_t i, std::size_t j) const noexcept {
+  // A knot's velocity: given, else estimated from it and the knots before it only, so it never
+  // changes once the knot is in (a later sample does not bend a segment already being played,
+  // and the delay needs to cover one sample spacing, not two). From three knots the estimate is
+  // second order: the mean slope of the last step, carried from the step's middle to its end
+  // with the change of slope — exact for a constant acceleration.
+  const Knot& k = knot(i);
+  if (k.has_velocity) return k.v[j];
+  if (i == 0) return 0.0;
+  const Knot& b = knot(i - 1);
+  const double h = static_cast<double>(k.t_ns - b.t_ns) * 1e-9;
+  const double m = (k.p[j] - b.p[j]) / h;
+  if (i == 1) return m;
+  const Knot& c = knot(i - 2);
+  const double h_before = static_cast<double>(b.t_ns - c.t_ns) * 1e-9;
+  const double m_before = (b.p[j] - c.p[j]) / h_before;
+  return m + (m - m_before) / (0.5 * (h + h_before)) * 0.5 * h;
+}
+
+StreamFollower::Reference StreamFollower::reference(std::int64_t t_ns,
+                                                    std::size_t j) const noexcept {
+  // The C¹ cubic Hermite through the knots at playback instant t_ns: position, slope, curvature.
+  std::size_t k = 0;
+  while (k + 1 < knot_count_ && knot(k + 1).t_ns <= t_ns) ++k;
+  const Knot& a = knot(k);
+  Reference ref;
+  ref.position = a.p[j];
+  ref.effort = a.has_effort ? a.e[j] : 0.0;
+  if (t_ns < a.t_ns) return ref;  // a stream's first sample, not yet due: wait at it
+  const double u = static_cast<double>(t_ns - a.t_ns) * 1e-9;
+  if (k + 1 < knot_count_) {
+    const Knot& b = knot(k + 1);
+    const double span = static_cast<double>(b.t_ns - a.t_ns) * 1e-9;
+    const trajectory::JointState h =
+        trajectory::cubic(a.p[j], knot_velocity(k, j), b.p[j], knot_velocity(k + 1, j), span).at(u);
+    ref.position = h.position;
+    ref.slope = h.velocity;
+    ref.curvature = h.acceleration;
+    if (a.has_effort && b.has_effort) ref.effort = a.e[j] + (b.e[j] - a.e[j]) * (u / span);
+  } else {
+    // Past the last sample (a late or dropped one): on at its velocity, until the deadline.
+    ref.slope = knot_velocity(k, j);
+    ref.position = a.p[j] + ref.slope * u;
+  }
+  return ref;
+}
+
 void StreamFollower::interpolate(std::int64_t now_ns, std::span<trajectory::JointState> desired,
                                  std::span<double> feedforward) noexcept {
-  // The knots are played interpolate_delay_s after their stamps (Knot::t_ns). Find the last knot
-  // at or before the playback instant; drop the ones before it (one is kept for the slope).
-  auto knot = [this](std::size_t i) -> const Knot& { return knots_[(knot_head_ + i) % kKnots]; };
+  // The knots are played interpolate_delay_s after their stamps (Knot::t_ns). The filter below
+  // evaluates the reference from its own time (the last tick) on: drop the knots before the one
+  // in effect then, keeping two for its velocity estimate.
   std::size_t k = 0;
-  while (k + 1 < knot_count_ && knot(k + 1).t_ns <= now_ns) ++k;
-  if (k >= 2) {
-    const std::size_t drop = k - 1;
+  while (k + 1 < knot_count_ && knot(k + 1).t_ns <= filter_ns_) ++k;
+  if (k >= 3) {
+    const std::size_t drop = k - 2;
     knot_head_ = (knot_head_ + drop) % kKnots;
     knot_count_ -= drop;
-    k -= drop;
   }
-  const Knot& a = knot(k);
-  const bool before_first = now_ns < a.t_ns;  // a stream's first sample, not yet due
-  const bool after_last = k + 1 >= knot_count_;
-  if (!before_first) applied_sequence_ = a.sequence;
+  std::size_t now_k = 0;
+  while (now_k + 1 < knot_count_ && knot(now_k + 1).t_ns <= now_ns) ++now_k;
+  if (now_ns >= knot(now_k).t_ns) applied_sequence_ = knot(now_k).sequence;
 
-  for (std::size_t j = 0; j < n_; ++j) {
-    double r = a.p[j];
-    double slope = 0.0;
-    double effort = a.has_effort ? a.e[j] : 0.0;
-    if (before_first) {
-      slope = 0.0;  // wait at the first sample until it is due
-    } else if (!after_last) {
-      const Knot& b = knot(k + 1);
-      const double span = static_cast<double>(b.t_ns - a.t_ns) * 1e-9;
-      const double u = static_cast<double>(now_ns - a.t_ns) * 1e-9;
-      if (a.has_velocity && b.has_velocity) {
-        const trajectory::JointState h =
-            trajectory::cubic(a.p[j], a.v[j], b.p[j], b.v[j], span).at(u);
-        r = h.position;
-        slope = h.velocity;
-      } else {
-        slope = (b.p[j] - a.p[j]) / span;
-        r = a.p[j] + slope * u;
-      }
-      if (a.has_effort && b.has_effort) effort = a.e[j] + (b.e[j] - a.e[j]) * (u / span);
-    } else {
-      // Past the last sample (a late or dropped one): on at the last slope, until the deadline.
-      const double u = static_cast<double>(now_ns - a.t_ns) * 1e-9;
-      if (a.has_velocity) {
-        slope = a.v[j];
-      } else if (k > 0) {
-        const Knot& p = knot(k - 1);
-        slope = (a.p[j] - p.p[j]) / (static_cast<double>(a.t_ns - p.t_ns) * 1e-9);
-      }
-      r = a.p[j] + slope * u;
-    }
-    feedforward[j] = effort;
-    // The critically damped third-order filter, poles at −ω, with the reference's slope as
-    // velocity feed-forward: θd, θ̇d, θ̈d continuous, no lag on a ramp. Semi-implicit Euler in
-    // steps of at most one control period.
-    trajectory::JointState& x = filter_[j];
-    const double w = omega_;
-    std::int64_t left = now_ns - filter_ns_;
-    for (int step = 0; step < kMaxFilterSubsteps && left > 0; ++step) {
-      const std::int64_t h_ns = std::min(left, filter_step_ns_);
-      const double h = static_cast<double>(h_ns) * 1e-9;
-      const double jerk = w * w * w * (r - x.position) + 3.0 * w * w * (slope - x.velocity) -
-                          3.0 * w * x.acceleration;
+  // The critically damped third-order filter, poles at −ω, with the reference's slope and
+  // curvature as feed-forward: θd, θ̇d, θ̈d continuous, and no lag on a ramp or a parabola.
+  // Semi-implicit Euler in steps of at most filter_step_ns_, each driven by the reference at its
+  // start (driven by the reference at its end, the filter would lead the stream by one step).
+  const double w = omega_;
+  std::int64_t t = filter_ns_;
+  for (int step = 0; step < kMaxFilterSubsteps && t < now_ns; ++step) {
+    const std::int64_t h_ns = std::min(now_ns - t, filter_step_ns_);
+    const double h = static_cast<double>(h_ns) * 1e-9;
+    for (std::size_t j = 0; j < n_; ++j) {
+      const Reference ref = reference(t, j);
+      trajectory::JointState& x = filter_[j];
+      const double jerk = w * w * w * (ref.position - x.position) +
+                          3.0 * w * w * (ref.slope - x.velocity) +
+                          3.0 * w * (ref.curvature - x.acceleration);
       x.acceleration += jerk * h;
       x.velocity += x.acceleration * h;
       x.position += x.velocity * h;
-      left -= h_ns;
     }
-    desired[j] = x;
+    t += h_ns;
   }
   filter_ns_ = now_ns;
+  for (std::size_t j = 0; j < n_; ++j) {
+    desired[j] = filter_[j];
+    feedforward[j] = reference(now_ns, j).effort;
+  }
 }
 
 }  // namespace trocar::stream

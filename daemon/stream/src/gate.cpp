@@ -20,6 +20,9 @@ constexpr double kSlack = 1e-9;
 
 std::string quoted(const std::string& s) { return "'" + s + "'"; }
 
+// Milliseconds to the microsecond, for the texts.
+std::string ms(double seconds) { return format_value(std::round(seconds * 1e6) / 1e3); }
+
 std::uint16_t code(trajectory::Reason r) { return static_cast<std::uint16_t>(r); }
 
 }  // namespace
@@ -121,7 +124,7 @@ Verdict StreamGate::check_step(const StreamInput& in, const StreamSample& s) {
   const double dt = static_cast<double>(s.stamp_ns - last_.stamp_ns) * 1e-9;
   if (!(dt > 0.0)) {
     return refuse(reason_code(StreamReason::kOutOfSequence),
-                  "out_of_sequence: stamp: " + format_value(dt * 1e3) +
+                  "out_of_sequence: stamp: " + ms(dt) +
                       " ms after the previous sample's (sequence_number " +
                       std::to_string(last_.sequence) + "); stamps must increase");
   }
@@ -133,9 +136,8 @@ Verdict StreamGate::check_step(const StreamInput& in, const StreamSample& s) {
       return refuse(reason_code(StreamReason::kVelocityStep),
                     "velocity_step: position[" + std::to_string(c) + "] (" + quoted(l.name) +
                         "): a step of " + format_value(s.position[j] - last_.position[j]) + " in " +
-                        format_value(dt * 1e3) + " ms needs " +
-                        format_value(std::abs(step_velocity)) + ", above max_velocity " +
-                        format_value(l.max_velocity));
+                        ms(dt) + " ms needs " + format_value(std::abs(step_velocity)) +
+                        ", above max_velocity " + format_value(l.max_velocity));
     }
     // The velocity change: of the given velocities, else of the differenced ones (whose first
     // step has no predecessor to compare with).
@@ -150,7 +152,7 @@ Verdict StreamGate::check_step(const StreamInput& in, const StreamSample& s) {
         return refuse(reason_code(StreamReason::kAccelerationStep),
                       "acceleration_step: position[" + std::to_string(c) + "] (" + quoted(l.name) +
                           "): the velocity changes from " + format_value(v_before) + " to " +
-                          format_value(v_now) + " in " + format_value(dt * 1e3) +
+                          format_value(v_now) + " in " + ms(dt) +
                           " ms: " + format_value(std::abs(accel)) + ", above max_acceleration " +
                           format_value(l.max_acceleration));
       }
@@ -184,10 +186,9 @@ Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& o
   const double age_s = static_cast<double>(in.received_ns - in.stamp_ns) * 1e-9;
   if (age_s > config_.max_age_s || -age_s > config_.max_lead_s) {
     return refuse(reason_code(StreamReason::kStale),
-                  "stale: stamp: the sample is " + format_value(age_s * 1e3) +
-                      " ms old when taken (allowed: " + format_value(-config_.max_lead_s * 1e3) +
-                      " to " + format_value(config_.max_age_s * 1e3) +
-                      " ms; the console and the daemon need one clock)");
+                  "stale: stamp: the sample is " + ms(age_s) +
+                      " ms old when taken (allowed: " + ms(-config_.max_lead_s) + " to " +
+                      ms(config_.max_age_s) + " ms; the console and the daemon need one clock)");
   }
   if (Verdict v = check_joints(in); !v.ok()) return v;
   StreamSample s;

@@ -6,11 +6,13 @@
 /// - servo: the newest sample, extrapolated with its velocity to the tick's instant (the console's
 ///   stamp is its sampling instant, so this removes the transport and tick delay of a smooth
 ///   motion): θd = p + v·(t − stamp), θ̇d = v, θ̈d = 0; its effort is a torque feed-forward.
-/// - interpolate: the samples are played back interpolate_delay_s after their stamps (linear, or
-///   cubic Hermite where they carry velocities) and the result goes through a critically damped
-///   third-order filter with the reference's slope as feed-forward, so θd, θ̇d and θ̈d are
-///   continuous whatever the spacing, jitter or drops of the samples, and a ramp passes without
-///   lag. Past the last sample the reference goes on at the last slope (until the deadline).
+/// - interpolate: the samples are played back interpolate_delay_s after their stamps along the
+///   cubic Hermite through them (their velocities, or second-order estimates from the samples
+///   before each) and
+///   the result goes through a critically damped third-order filter with the reference's slope
+///   and curvature as feed-forward, so θd, θ̇d and θ̈d are continuous whatever the spacing,
+///   jitter or drops of the samples, and a ramp or a parabola passes without lag. Past the last
+///   sample the reference goes on at its velocity (until the deadline).
 ///
 /// A stream starts with a sample within capture_tolerance of the set point the arm follows at
 /// that tick (refused otherwise: the set point never jumps), and ends when it is quiet for longer
@@ -96,6 +98,17 @@ class StreamFollower {
   void accept(const StreamSample& s) noexcept;
   void servo(std::int64_t now_ns, std::span<trajectory::JointState> desired,
              std::span<double> feedforward) const noexcept;
+  [[nodiscard]] const Knot& knot(std::size_t i) const noexcept {
+    return knots_[(knot_head_ + i) % kKnots];
+  }
+  [[nodiscard]] double knot_velocity(std::size_t i, std::size_t j) const noexcept;
+  struct Reference {
+    double position = 0.0;
+    double slope = 0.0;
+    double curvature = 0.0;
+    double effort = 0.0;
+  };
+  [[nodiscard]] Reference reference(std::int64_t t_ns, std::size_t j) const noexcept;
   void interpolate(std::int64_t now_ns, std::span<trajectory::JointState> desired,
                    std::span<double> feedforward) noexcept;
 
