@@ -76,3 +76,14 @@ trocar_add_integration_test(malformed_sample_test
   DEPS trocar::dds
   TIMEOUT 120
   NAME MalformedSampleTest)
+
+# A console's stream (servo_jp, interpolate_jp, move_jp) to the real daemon over DDS.
+trocar_add_integration_test(stream_integration_test
+  SOURCES stream_integration_test.cpp
+  DEPS trocar::dds trocar::bridge
+  TIMEOUT 120
+  CASES
+    StreamTest.ServoStreamIsFollowedThenTheArmHoldsWithinTheDeadlineAfterItStops
+    StreamTest.EveryUnsafeOrMalformedSampleIsRefusedWithItsReasonAndTheStreamGoesOn
+    StreamTest.ASecondConsoleIsRefusedAndBothSeeWhyUntilTheFirstStreamEnds
+    StreamTest.StreamTrajectoryMoveAndStreamAgainFollowEachOtherWithoutAStep)

@@ -154,7 +154,10 @@ void StreamPort::drain(runtime::ControlLoop& loop) {
       }
       case stream::StreamEvent::Kind::kEnded:
         ++state_.ended;
-        if (e.reason == stream::StreamReason::kDeadline) ++state_.deadline_holds;
+        if (e.reason == stream::StreamReason::kDeadline) {
+          ++state_.deadline_holds;
+          state_.last_hold_delay_ns = e.time_ns - e.last_received_ns;
+        }
         gate_->ended(e.stream);
         state_.last_console = console;
         state_.last_sequence = e.sequence;

@@ -696,6 +696,7 @@ void to_sample(std::string_view arm_id, const StreamState& st, StreamStatusSampl
   out.last_sequence_number = st.last_sequence;
   out.reason_code = st.reason_code;
   copy_truncated(out.reason_text, st.reason_text);
+  out.last_hold_delay_ns = st.last_hold_delay_ns;
 }
 
 Result<StreamState> from_sample(const StreamStatusSample& s) {
@@ -728,6 +729,7 @@ Result<StreamState> from_sample(const StreamStatusSample& s) {
   st.last_sequence = s.last_sequence_number;
   st.reason_code = s.reason_code;
   st.reason_text = std::string(view(s.reason_text));
+  st.last_hold_delay_ns = s.last_hold_delay_ns;
   return st;
 }
 

@@ -46,6 +46,7 @@ void StreamFollower::emit(StreamEvent::Kind kind, const StreamSample* s, StreamR
   e.value = value;
   e.limit = limit;
   e.time_ns = now_ns;
+  e.last_received_ns = last_received_ns_;
   (void)events_.try_push(e);  // full: counted in events_dropped()
 }
 

@@ -158,6 +158,7 @@ struct StreamState {
   std::uint64_t last_sequence = 0;
   std::uint16_t reason_code = 0;
   std::string reason_text;
+  std::int64_t last_hold_delay_ns = 0;
 };
 void to_sample(std::string_view arm_id, const StreamState& state, StreamStatusSample& out);
 /// Client side: reads a StreamStatus, refusing a malformed one.

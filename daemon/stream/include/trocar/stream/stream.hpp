@@ -128,6 +128,8 @@ struct StreamEvent {
   double value = 0.0;        ///< e.g. the distance to the set point.
   double limit = 0.0;        ///< e.g. the capture tolerance.
   std::int64_t time_ns = 0;  ///< the tick.
+  /// kEnded: when the stream's last sample was taken (CLOCK_MONOTONIC).
+  std::int64_t last_received_ns = 0;
 };
 
 }  // namespace trocar::stream
