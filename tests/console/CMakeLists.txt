@@ -4,5 +4,5 @@ if(NOT TARGET trocar_ctl)
   return()
 endif()
 trocar_add_gtest(console_test
-  SOURCES hand_test.cpp stream_schedule_test.cpp hand_file_test.cpp
+  SOURCES hand_test.cpp stream_schedule_test.cpp hand_file_test.cpp teleop_analysis_test.cpp
   DEPS trocar::ctl)

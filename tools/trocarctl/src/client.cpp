@@ -136,6 +136,31 @@ void Client::wait_matched_commands() {
   }
 }
 
+void Client::wait_matched_moves() {
+  if (!move_writer_) {
+    if (!keeper_) {
+      keeper_ =
+          std::make_unique<dds::LivelinessKeeper>(participant_.get(), seconds(options_.lease_s));
+    }
+    move_writer_ = std::make_unique<dds::Writer<dds::JointMoveSample>>(
+        participant_, topic(move_topic_),
+        dds::trajectory_qos(options_.arm, seconds(options_.lease_s)));
+    if (!status_reader_) {
+      status_reader_ = std::make_unique<dds::Reader<dds::TrajectoryStatusSample>>(
+          participant_, status_topic(), dds::reply_qos(options_.arm));
+    }
+  }
+  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
+  while (move_writer_->publication_matched().current_count == 0 ||
+         status_reader_->subscription_matched().current_count == 0) {
+    if (monotonic_ns() > end) {
+      throw CtlError(kExitNoDaemon,
+                     no_daemon(options_, "no JointMove reader / TrajectoryStatus writer"));
+    }
+    sleep_ms(2);
+  }
+}
+
 void Client::wait_matched_trajectories() {
   if (!trajectory_writer_) {
     if (!keeper_) {
@@ -145,8 +170,10 @@ void Client::wait_matched_trajectories() {
     trajectory_writer_ = std::make_unique<dds::Writer<dds::JointTrajectorySample>>(
         participant_, trajectory_topic(),
         dds::trajectory_qos(options_.arm, seconds(options_.lease_s)));
-    status_reader_ = std::make_unique<dds::Reader<dds::TrajectoryStatusSample>>(
-        participant_, status_topic(), dds::reply_qos(options_.arm));
+    if (!status_reader_) {
+      status_reader_ = std::make_unique<dds::Reader<dds::TrajectoryStatusSample>>(
+          participant_, status_topic(), dds::reply_qos(options_.arm));
+    }
   }
   const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
   while (trajectory_writer_->publication_matched().current_count == 0 ||
@@ -241,6 +268,113 @@ std::optional<dds::Reply> Client::next_status(const std::string& id, double time
     if (monotonic_ns() > end) return std::nullopt;
     sleep_ms(1);
   }
+}
+
+std::string Client::send_move(const std::vector<std::string>& names,
+                              const std::vector<double>& positions) {
+  if (names.size() != positions.size() || names.empty() || names.size() > dds::kMaxJoints) {
+    throw CtlError(kExitUsage, "move: " + std::to_string(names.size()) + " joints and " +
+                                   std::to_string(positions.size()) + " positions (1.." +
+                                   std::to_string(dds::kMaxJoints) + " of each)");
+  }
+  try {
+    wait_matched_moves();
+  } catch (const dds::Error& e) {
+    rethrow_refused(e, options_,
+                    "publish trocar/v1/move_jp and subscribe to trocar/v1/trajectory_status");
+  }
+  const std::string id = next_id("move-");
+  dds::Sample<dds::JointMoveSample> sample;
+  if (!dds::set_string(sample->arm_id, options_.arm) || !dds::set_string(sample->move_id, id)) {
+    throw CtlError(kExitUsage, "move: arm id or move id too long");
+  }
+  dds::resize_sequence(sample->name, static_cast<std::uint32_t>(names.size()));
+  for (std::size_t j = 0; j < names.size(); ++j) {
+    if (names[j].empty() || !dds::set_string(sample->name._buffer[j], names[j])) {
+      throw CtlError(kExitUsage, "move: joint name " + text::quoted(names[j]) +
+                                     " is empty or longer than " +
+                                     std::to_string(dds::kMaxNameLength));
+    }
+  }
+  dds::assign_sequence(sample->position, positions);
+  last_write_ns_ = realtime_ns();
+  const dds_return_t rc = move_writer_->write(*sample);
+  if (rc == DDS_RETCODE_TIMEOUT) throw CtlError(kExitNoDaemon, backpressure("move"));
+  if (rc < 0) throw CtlError(kExitError, std::string("writing the move: ") + dds::retcode_text(rc));
+  return id;
+}
+
+std::optional<SetpointInfo> Client::latest_setpoint(double timeout_s) {
+  if (!setpoint_reader_) {
+    dds::Qos q = dds::stream_qos(options_.arm, seconds(options_.telemetry_deadline_s));
+    q.keep_last(64);
+    setpoint_reader_ = std::make_unique<dds::Reader<dds::JointSetpointSample>>(
+        participant_, topic(setpoint_topic_), q);
+  }
+  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
+  for (;;) {
+    std::optional<SetpointInfo> latest;
+    (void)setpoint_reader_->take(
+        [&](const dds::JointSetpointSample& s, const dds_sample_info_t&) {
+          if (latest && s.tick < latest->tick) return;
+          if (s.position._length != s.name._length || s.velocity._length != s.name._length) return;
+          SetpointInfo p;
+          p.tick = s.tick;
+          p.stamp_ns = dds::to_ns(s.stamp);
+          for (std::uint32_t j = 0; j < s.name._length; ++j) {
+            p.names.emplace_back(s.name._buffer[j]);
+            p.position.push_back(s.position._buffer[j]);
+            p.velocity.push_back(s.velocity._buffer[j]);
+          }
+          latest = std::move(p);
+        },
+        64);
+    if (latest) return latest;
+    if (monotonic_ns() > end) return std::nullopt;
+    sleep_ms(1);
+  }
+}
+
+dds::Writer<dds::JointServoSample>& Client::servo_writer(bool interpolate) {
+  if (!servo_writer_ || servo_interpolate_ != interpolate) {
+    servo_writer_.reset();
+    try {
+      servo_topic_ = std::make_unique<dds::Topic<dds::JointServoSample>>(
+          participant_, interpolate ? std::string(dds::kInterpolateTopic) : std::string());
+      servo_writer_ = std::make_unique<dds::Writer<dds::JointServoSample>>(
+          participant_, *servo_topic_, dds::servo_qos(options_.arm, seconds(options_.lease_s)));
+    } catch (const dds::Error& e) {
+      rethrow_refused(
+          e, options_,
+          interpolate ? "publish trocar/v1/interpolate_jp" : "publish trocar/v1/servo_jp");
+    }
+    servo_interpolate_ = interpolate;
+    if (!keeper_) {
+      keeper_ =
+          std::make_unique<dds::LivelinessKeeper>(participant_.get(), seconds(options_.lease_s));
+    }
+  }
+  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
+  while (servo_writer_->publication_matched().current_count == 0) {
+    if (monotonic_ns() > end) {
+      throw CtlError(
+          kExitNoDaemon,
+          no_daemon(options_, std::string("no reader of ") +
+                                  (interpolate ? dds::kInterpolateTopic
+                                               : dds::TopicTraits<dds::JointServoSample>::kName) +
+                                  " (does this trocard take streams?)"));
+    }
+    sleep_ms(2);
+  }
+  return *servo_writer_;
+}
+
+dds::Reader<dds::StreamStatusSample>& Client::stream_status() {
+  if (!stream_status_reader_) {
+    stream_status_reader_ = std::make_unique<dds::Reader<dds::StreamStatusSample>>(
+        participant_, topic(stream_status_topic_), dds::stream_status_qos(options_.arm));
+  }
+  return *stream_status_reader_;
 }
 
 dds::Reader<dds::JointTelemetrySample>& Client::telemetry(bool reliable) {

@@ -14,9 +14,11 @@
 #include <thread>
 
 #include "trocar/ctl/client.hpp"
+#include "trocar/ctl/hand_file.hpp"
 #include "trocar/ctl/identify.hpp"
 #include "trocar/ctl/paper.hpp"
 #include "trocar/ctl/recorder.hpp"
+#include "trocar/ctl/teleop.hpp"
 #include "trocar/ctl/trajectory_file.hpp"
 #include "trocar/reference/reference.hpp"
 #include "trocar/text/printable.hpp"
@@ -259,8 +261,9 @@ trajectory::JointTrajectory reference_trajectory(const reference::ReferenceConfi
   return t;
 }
 
-int follow(Client& c, const std::string& id, bool wait, double duration_s) {
-  const std::string shown = "trajectory " + printable(id);
+int follow(Client& c, const std::string& id, bool wait, double duration_s,
+           const char* what = "trajectory") {
+  const std::string shown = std::string(what) + " " + printable(id);
   std::optional<dds::Reply> r = c.next_status(id, c.options().timeout_s);
   if (!r) throw CtlError(kExitNoDaemon, "no TrajectoryStatus for " + shown + " within the timeout");
   if (r->outcome != dds::Outcome::kAccepted || !wait) return exit_for(*r, shown.c_str());
@@ -410,6 +413,34 @@ int record(Client& c, const RecordOptions& o) {
   return kExitOk;
 }
 
+// "joint_10=0.1" (or "j10=0.1") arguments of `trocarctl move`.
+void parse_move_targets(const std::vector<std::string>& args, std::vector<std::string>& names,
+                        std::vector<double>& positions) {
+  std::set<std::string> seen;
+  for (const std::string& a : args) {
+    const auto eq = a.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == a.size()) {
+      throw CtlError(kExitUsage, "move: " + text::quoted(a) + " is not JOINT=VALUE (e.g. j10=0.1)");
+    }
+    std::string j = a.substr(0, eq);
+    const std::string value = a.substr(eq + 1);
+    if (j.size() > 1 && j[0] == 'j' && j.find_first_not_of("0123456789", 1) == std::string::npos) {
+      j = "joint_" + j.substr(1);
+    }
+    char* end = nullptr;
+    const double v = std::strtod(value.c_str(), &end);
+    if (end != value.c_str() + value.size() || !std::isfinite(v)) {
+      throw CtlError(kExitUsage, "move: " + text::quoted(a) + ": " + text::quoted(value) +
+                                     " is not a finite number");
+    }
+    if (!seen.insert(j).second)
+      throw CtlError(kExitUsage, "move: " + text::quoted(j) + " given twice");
+    names.push_back(j);
+    positions.push_back(v);
+  }
+  if (names.empty()) throw CtlError(kExitUsage, "move: no JOINT=VALUE");
+}
+
 void check_positive(double v, const char* name) {
   if (!std::isfinite(v) || v <= 0) {
     throw CtlError(kExitUsage, std::string(name) + ": must be a finite number > 0");
@@ -549,6 +580,66 @@ int main(int argc, char** argv) {
   identify_cmd->add_option("--csv", ident.csv, "also write the recording here");
   identify_cmd->add_flag("--reliable", ident.reliable, "record from the reliable stream");
 
+  ServoOptions servo;
+  HandConfig hand;
+  std::string servo_file, jitter_kind = "uniform", burst_text;
+  double jitter_ms = 0.0;
+  bool interpolate = false, allow_refusals = false, no_velocity = false, servo_best_effort = false;
+  auto* servo_cmd = app.add_subcommand(
+      "servo",
+      "stream a hand's motion to the arm (servo_jp; --interpolate: interpolate_jp) from the "
+      "synthetic hand or a CSV/YAML file, clutched on the current setpoint; prints what the "
+      "daemon accepted, write→tick latency, link-side tracking, the largest θd step and the hold; "
+      "exits 4 on refusals");
+  servo_cmd->add_flag("--interpolate", interpolate, "interpolate_jp (the daemon smooths)");
+  servo_cmd->add_flag("--enable", servo.enable, "enable a disabled arm first");
+  servo_cmd->add_option("--rate", servo.schedule.rate_hz, "samples per second [Hz]")
+      ->capture_default_str();
+  auto* servo_duration = servo_cmd
+                             ->add_option("--duration", servo.schedule.duration_s,
+                                          "[s] (default 3; with --file the file's length)")
+                             ->capture_default_str();
+  servo_cmd->add_option("--jitter-ms", jitter_ms, "sampling jitter: ± bound, or σ if gaussian [ms]")
+      ->capture_default_str();
+  servo_cmd->add_option("--jitter", jitter_kind, "uniform | gaussian")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"uniform", "gaussian"}));
+  servo_cmd->add_option("--drop", servo.schedule.drop, "fraction of samples dropped (seeded)")
+      ->capture_default_str();
+  servo_cmd->add_option("--burst", burst_text, "N@M: N samples back-to-back every M ms");
+  servo_cmd->add_option("--seed", servo.schedule.seed, "seed of the hand, jitter and drops")
+      ->capture_default_str();
+  servo_cmd->add_option("--console-id", servo.console_id,
+                        "this console's id (default console-<host>-<pid>)");
+  auto* servo_file_opt = servo_cmd->add_option(
+      "--file", servo_file, "hand motion (.csv, .yaml): time, one column per joint");
+  servo_cmd->add_option("--amplitude", hand.amplitude, "synthetic hand's motion [rad]")
+      ->capture_default_str()
+      ->excludes(servo_file_opt);
+  servo_cmd->add_option("--tremor", hand.tremor_amplitude, "synthetic hand's 8-12 Hz tremor [rad]")
+      ->capture_default_str()
+      ->excludes(servo_file_opt);
+  servo_cmd->add_flag("--no-velocity", no_velocity, "positions only (the daemon differences them)");
+  servo_cmd->add_flag("--best-effort", servo_best_effort,
+                      "record the best-effort telemetry (default: the reliable one if offered)");
+  servo_cmd
+      ->add_option("--settle", servo.settle_s, "left out of the tracking RMS after the clutch [s]")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 60.0));
+  servo_cmd->add_flag("--allow-refusals", allow_refusals, "exit 0 even when samples were refused");
+
+  std::vector<std::string> move_targets;
+  bool move_no_wait = false;
+  double move_max_s = 60.0;
+  auto* move_cmd = app.add_subcommand(
+      "move", "move_jp: one goal, the daemon plans the motion; prints the outcome");
+  move_cmd->add_option("targets", move_targets, "JOINT=VALUE ... (e.g. j10=0.1 j11=-0.2)")
+      ->required();
+  move_cmd->add_flag("--no-wait", move_no_wait, "print the acceptance only");
+  move_cmd->add_option("--max-duration", move_max_s, "seconds to wait for the outcome")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 3600.0));
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -605,6 +696,58 @@ int main(int argc, char** argv) {
       return follow(client, id, wait, t.points.back().time_from_start);
     }
     if (rec_cmd->parsed()) return record(client, rec);
+    if (move_cmd->parsed()) {
+      std::vector<std::string> names;
+      std::vector<double> positions;
+      parse_move_targets(move_targets, names, positions);
+      const std::string id = client.send_move(names, positions);
+      return follow(client, id, !move_no_wait, move_max_s, "move");
+    }
+    if (servo_cmd->parsed()) {
+      servo.kind = interpolate ? StreamKind::kInterpolate : StreamKind::kServo;
+      servo.schedule.jitter_s = jitter_ms * 1e-3;
+      servo.schedule.jitter =
+          jitter_kind == "gaussian" ? JitterKind::kGaussian : JitterKind::kUniform;
+      if (!burst_text.empty()) parse_burst(burst_text, servo.schedule);
+      servo.send_velocity = !no_velocity;
+      servo.reliable_telemetry = !servo_best_effort;
+      hand.seed = servo.schedule.seed;
+      std::optional<HandRecording> recording;
+      if (!servo_file.empty()) {
+        recording = load_hand_file(servo_file);
+        if (servo_duration->count() == 0) {
+          servo.schedule.duration_s = recording->time.back() - recording->time.front();
+        }
+      } else {
+        validate(hand);
+      }
+      const ServoResult r = run_servo(
+          client, servo,
+          [&](const std::vector<std::string>& joints,
+              const std::vector<double>& origin) -> std::unique_ptr<MotionSource> {
+            if (recording) {
+              return std::make_unique<RecordedHand>(*recording, joints, origin, servo_file);
+            }
+            return std::make_unique<SyntheticHand>(hand, origin);
+          });
+      std::cout << format_servo_result(r) << std::flush;
+      if (!r.status) {
+        std::fprintf(stderr,
+                     "trocarctl: no StreamStatus from the daemon: the counts are unknown\n");
+        return kExitError;
+      }
+      if (r.write_failures > 0) {
+        std::fprintf(stderr, "trocarctl: %zu samples could not be written\n", r.write_failures);
+        return kExitError;
+      }
+      if (r.counts.refused > 0 && !allow_refusals) {
+        std::fprintf(stderr,
+                     "trocarctl: the daemon refused %llu samples (--allow-refusals: exit 0)\n",
+                     static_cast<unsigned long long>(r.counts.refused));
+        return kExitRejected;
+      }
+      return kExitOk;
+    }
     if (identify_cmd->parsed()) {
       const IdentifyResult r = run_identify(client, ident);
       std::printf("%s: %zu stretches, %zu late ticks filled (longest stretch %zu ticks)\n%s",

@@ -71,6 +71,7 @@ std::size_t Recorder::poll() {
           r.stamp_ns = dds::to_ns(s.stamp);
           r.monotonic_ns = s.monotonic_ns;
           r.received_ns = now;
+          r.stream_sequence_number = s.stream_sequence_number;
           copy(s.position, r.position);
           copy(s.position_error, r.error);
           copy(s.velocity, r.velocity);

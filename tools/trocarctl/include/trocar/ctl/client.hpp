@@ -52,6 +52,15 @@ struct ClientOptions {
   double telemetry_deadline_s = 0.5;
 };
 
+/// The arm's desired state at one tick (JointSetpoint).
+struct SetpointInfo {
+  std::uint64_t tick = 0;
+  std::int64_t stamp_ns = 0;  ///< CLOCK_REALTIME of the tick
+  std::vector<std::string> names;
+  std::vector<double> position;  ///< θd
+  std::vector<double> velocity;  ///< θ̇d
+};
+
 /// The answer to one command.
 struct CommandResult {
   dds::Reply reply;
@@ -100,12 +109,28 @@ class Client {
   /// The next TrajectoryStatus of `id` within `timeout_s` (others are skipped).
   std::optional<dds::Reply> next_status(const std::string& id, double timeout_s);
 
+  /// Sends a JointMove (move_jp) of the named joints to `positions`; returns its new move id,
+  /// whose outcome comes on TrajectoryStatus (next_status). Waits for the daemon's reader first.
+  /// @throws CtlError(kExitNoDaemon), CtlError(kExitUsage) on an IDL bound.
+  std::string send_move(const std::vector<std::string>& names,
+                        const std::vector<double>& positions);
+
+  /// The newest JointSetpoint within `timeout_s` (the best-effort stream; nullopt: none came).
+  std::optional<SetpointInfo> latest_setpoint(double timeout_s);
+
+  /// The writer of servo_jp (or interpolate_jp), matched to the daemon's reader (created on first
+  /// use, QoS dds::servo_qos). @throws CtlError(kExitNoDaemon) when no reader matched in time.
+  dds::Writer<dds::JointServoSample>& servo_writer(bool interpolate);
+  /// The StreamStatus reader (created on first use, QoS dds::stream_status_qos).
+  dds::Reader<dds::StreamStatusSample>& stream_status();
+
   /// The telemetry reader (created on first use: deep history, requested deadline).
   dds::Reader<dds::JointTelemetrySample>& telemetry(bool reliable = false);
 
   /// Waits until the command writer and reply reader matched the daemon.
   void wait_matched_commands();
   void wait_matched_trajectories();
+  void wait_matched_moves();
 
   /// Time the writer of a trajectory was written at (CLOCK_REALTIME), for the benchmark.
   [[nodiscard]] std::int64_t last_write_realtime_ns() const noexcept { return last_write_ns_; }
@@ -138,6 +163,15 @@ class Client {
   std::unique_ptr<dds::Reader<dds::CommandReplySample>> reply_reader_;
   std::unique_ptr<dds::Writer<dds::JointTrajectorySample>> trajectory_writer_;
   std::unique_ptr<dds::Reader<dds::TrajectoryStatusSample>> status_reader_;
+  std::unique_ptr<dds::Topic<dds::JointMoveSample>> move_topic_;
+  std::unique_ptr<dds::Writer<dds::JointMoveSample>> move_writer_;
+  std::unique_ptr<dds::Topic<dds::JointSetpointSample>> setpoint_topic_;
+  std::unique_ptr<dds::Reader<dds::JointSetpointSample>> setpoint_reader_;
+  std::unique_ptr<dds::Topic<dds::JointServoSample>> servo_topic_;
+  std::unique_ptr<dds::Writer<dds::JointServoSample>> servo_writer_;
+  bool servo_interpolate_ = false;
+  std::unique_ptr<dds::Topic<dds::StreamStatusSample>> stream_status_topic_;
+  std::unique_ptr<dds::Reader<dds::StreamStatusSample>> stream_status_reader_;
   std::unique_ptr<dds::Topic<dds::JointTelemetrySample>> telemetry_topic_;
   std::unique_ptr<dds::Reader<dds::JointTelemetrySample>> telemetry_reader_;
   bool telemetry_reliable_ = false;

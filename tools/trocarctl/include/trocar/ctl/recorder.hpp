@@ -25,6 +25,9 @@ struct TelemetryRow {
   std::vector<double> link_position;
   std::vector<std::uint8_t> link_source;
   std::vector<double> w3_max;  ///< max |ω(3)| of the joint's network (NaN if not sent)
+  /// The stream sample (servo_jp / interpolate_jp) this tick followed: its sequence number, 0
+  /// when none drove the arm (and from a daemon that does not send it).
+  std::uint64_t stream_sequence_number = 0;
 };
 
 /// Ticks expected, received and missing between the first and last received tick.
