@@ -6,6 +6,13 @@
 //  3. telemetry at the loop rate (1 kHz) for --telemetry-s: samples lost by a best-effort reader
 //     and by a reliable recorder (trocard --dds-reliable-telemetry), side by side.
 // It starts its own trocard (sim config) on --domain and stops it with SIGTERM.
+//
+// --teleop instead measures streaming (servo_jp / interpolate_jp) beside ddsperf in the same run:
+// the synthetic hand streamed as servo at 200, 500 and 1000 Hz, then at 500 Hz with 1 ms jitter
+// and 2 % drops as servo and as interpolate; per run the write → first tick that followed the
+// sample (matched by JointTelemetry.stream_sequence_number; both stamps CLOCK_REALTIME of this
+// host), the link-side tracking of joints 10-11 with the delay fitted, the refused / skipped /
+// unused samples and the time from the last sample to the hold.
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -24,6 +31,7 @@
 
 #include "trocar/ctl/client.hpp"
 #include "trocar/ctl/recorder.hpp"
+#include "trocar/ctl/teleop.hpp"
 #include "trocar/dds/loopback_config.hpp"
 
 extern char** environ;
@@ -79,6 +87,101 @@ double percentile(std::vector<double> v, double p) {
   return v[std::min(k, v.size() - 1)];
 }
 
+// ddsperf ping-pong on the run's config (its own domain, the daemon still running).
+struct DdsperfResult {
+  std::vector<double> rtt50, rtt99;  ///< per-second medians and p99 [us], discovery second left out
+};
+
+DdsperfResult run_ddsperf(int domain, double seconds, const std::string& work) {
+  const std::string pd = std::to_string(domain);
+  const std::string secs = std::to_string(static_cast<int>(seconds));
+  const pid_t pong =
+      spawn({"ddsperf", "-D", std::to_string(static_cast<int>(seconds) + 3), "-i", pd, "pong"},
+            work + "/ddsperf-pong.log");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const pid_t ping = spawn({"ddsperf", "-D", secs, "-i", pd, "ping"}, work + "/ddsperf-ping.log");
+  (void)wait_pid(ping, seconds + 10);
+  kill(pong, SIGTERM);
+  (void)wait_pid(pong, 5);
+  DdsperfResult r;
+  std::istringstream in(read_file(work + "/ddsperf-ping.log"));
+  std::string line;
+  const std::regex re(R"(50% ([0-9.]+)us .*99% ([0-9.]+)us)");
+  bool first = true;
+  while (std::getline(in, line)) {
+    std::smatch m;
+    if (!std::regex_search(line, m, re)) continue;
+    if (first) {  // the first second includes discovery
+      first = false;
+      continue;
+    }
+    r.rtt50.push_back(std::stod(m[1]));
+    r.rtt99.push_back(std::stod(m[2]));
+  }
+  return r;
+}
+
+// The teleoperation figures (--teleop): one table row per stream.
+void run_teleop(Client& c, const DdsperfResult& perf, double stream_s, const std::string& work) {
+  struct Run {
+    StreamKind kind;
+    double rate_hz, jitter_ms, drop;
+  };
+  const std::vector<Run> runs{{StreamKind::kServo, 200, 0, 0},
+                              {StreamKind::kServo, 500, 0, 0},
+                              {StreamKind::kServo, 1000, 0, 0},
+                              {StreamKind::kServo, 500, 1, 0.02},
+                              {StreamKind::kInterpolate, 500, 1, 0.02}};
+  const double one_way_p99_us = percentile(perf.rtt99, 0.5) / 2;
+  std::printf(
+      "## trocar-dds-bench --teleop (synthetic hand: 0.15 rad at 0.1-1.5 Hz + 2e-4 rad tremor at "
+      "8-12 Hz, seed 1; %.0f s per stream)\n\n"
+      "ddsperf one-way (round trip / 2, per-second medians over %zu s): median %.1f us, p99 %.1f "
+      "us\n\n",
+      stream_s, perf.rtt50.size(), percentile(perf.rtt50, 0.5) / 2, one_way_p99_us);
+  std::printf(
+      "| stream | rate | jitter | drops | sent | accepted | refused | skipped | unused | write → "
+      "first tick median | p99 | one period + 2× ddsperf one-way p99 | link RMS j10-11 (delay "
+      "removed) | fitted delay | stated delay | largest θd step | last sample → hold |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::FILE* details = std::fopen((work + "/teleop-runs.txt").c_str(), "w");
+  for (const Run& run : runs) {
+    ServoOptions o;
+    o.kind = run.kind;
+    o.schedule.rate_hz = run.rate_hz;
+    o.schedule.duration_s = stream_s;
+    o.schedule.jitter_s = run.jitter_ms * 1e-3;
+    o.schedule.drop = run.drop;
+    o.console_id = "bench-console";
+    const ServoResult r =
+        run_servo(c, o, [](const std::vector<std::string>&, const std::vector<double>& origin) {
+          return std::make_unique<SyntheticHand>(HandConfig{}, origin);
+        });
+    if (details) std::fprintf(details, "%s\n", format_servo_result(r).c_str());
+    const auto& a = r.analysis;
+    const double period_us = r.period_s * 1e6;
+    char hold[64] = "-";
+    if (a.hold_s) {
+      std::snprintf(hold, sizeof hold, "%.1f ms (%.1f periods)", *a.hold_s * 1e3,
+                    *a.hold_s / r.period_s);
+    }
+    std::printf(
+        "| %s | %.0f Hz | ±%.0f ms | %.0f %% | %zu | %llu | %llu | %llu | %zu | %.0f us | %.0f us "
+        "| %.0f us | %.2e rad | %.2f ms | %.1f ms | %.2e rad | %s |\n",
+        to_string(run.kind), run.rate_hz, run.jitter_ms, 100 * run.drop, r.written,
+        static_cast<unsigned long long>(r.counts.accepted),
+        static_cast<unsigned long long>(r.counts.refused),
+        static_cast<unsigned long long>(r.counts.skipped), a.unused, quantile(a.latency_us, 0.5),
+        quantile(a.latency_us, 0.99), period_us + 2 * one_way_p99_us, a.rms_at_fitted,
+        a.fitted_delay_s * 1e3, a.stated_delay_s * 1e3, a.max_step, hold);
+    std::fflush(stdout);
+    // The next stream starts from rest (run_servo waits for it): let the hold settle.
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  }
+  if (details) std::fclose(details);
+  std::printf("\nper-run details: %s/teleop-runs.txt\n", work.c_str());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -105,6 +208,13 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(2.0, 600.0));
   app.add_option("--work-dir", work, "logs")->capture_default_str();
+  bool teleop = false;
+  double teleop_s = 5.0;
+  app.add_flag("--teleop", teleop,
+               "measure streaming (servo/interpolate) instead of trajectories and telemetry");
+  app.add_option("--teleop-s", teleop_s, "seconds per stream in --teleop")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 600.0));
   CLI11_PARSE(app, argc, argv);
 
   std::filesystem::create_directories(work);
@@ -140,6 +250,20 @@ int main(int argc, char** argv) {
       throw CtlError(kExitAborted, "not enabled");
     }
 
+    if (teleop) {
+      const DdsperfResult perf = run_ddsperf(domain + 1, ddsperf_s, work);
+      run_teleop(c, perf, teleop_s, work);
+      (void)c.command(dds::CommandKind::kDisable);
+      kill(daemon, SIGTERM);
+      const int drc = wait_pid(daemon, 15);
+      if (drc != 0) {
+        std::fprintf(stderr, "trocar-dds-bench: trocard exited %d (log %s/trocard.log)\n", drc,
+                     work.c_str());
+        return kExitError;
+      }
+      return kExitOk;
+    }
+
     // 1. Trajectory write → first tick that uses it.
     std::mt19937 rng(42);
     std::uniform_int_distribution<int> jitter_us(0, 5000);
@@ -171,33 +295,9 @@ int main(int argc, char** argv) {
     }
 
     // 2. ddsperf ping-pong on the same config, the daemon still running.
-    const std::string pd = std::to_string(domain + 1);
-    const std::string secs = std::to_string(static_cast<int>(ddsperf_s));
-    const pid_t pong =
-        spawn({"ddsperf", "-D", std::to_string(static_cast<int>(ddsperf_s) + 3), "-i", pd, "pong"},
-              work + "/ddsperf-pong.log");
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
-    const pid_t ping = spawn({"ddsperf", "-D", secs, "-i", pd, "ping"}, work + "/ddsperf-ping.log");
-    (void)wait_pid(ping, ddsperf_s + 10);
-    kill(pong, SIGTERM);
-    (void)wait_pid(pong, 5);
-    std::vector<double> rtt50, rtt99;
-    {
-      std::istringstream in(read_file(work + "/ddsperf-ping.log"));
-      std::string line;
-      const std::regex re(R"(50% ([0-9.]+)us .*99% ([0-9.]+)us)");
-      bool first = true;
-      while (std::getline(in, line)) {
-        std::smatch m;
-        if (!std::regex_search(line, m, re)) continue;
-        if (first) {  // the first second includes discovery
-          first = false;
-          continue;
-        }
-        rtt50.push_back(std::stod(m[1]));
-        rtt99.push_back(std::stod(m[2]));
-      }
-    }
+    const DdsperfResult perf = run_ddsperf(domain + 1, ddsperf_s, work);
+    const std::vector<double>& rtt50 = perf.rtt50;
+    const std::vector<double>& rtt99 = perf.rtt99;
 
     // 3. Telemetry for telemetry_s: best effort and reliable, read side by side.
     ClientOptions co2 = co;
