@@ -76,3 +76,13 @@ trocar_add_integration_test(malformed_sample_test
   DEPS trocar::dds
   TIMEOUT 120
   NAME MalformedSampleTest)
+
+# The test console (trocarctl servo / move) against a real trocard: what it writes, and the
+# daemon following it.
+trocar_add_integration_test(teleop_test
+  SOURCES teleop_test.cpp
+  DEPS trocar::ctl trocar::dds
+  TIMEOUT 180
+  CASES
+    ConsoleTest.StreamsTheHandFromTheRestingSetpointWithIncreasingNumbersAndLeavesDropsOut
+    TeleopTest.ServoStreamIsTrackedOnTheLinkSideAndTheArmHoldsWithinTheDeadlineAfterIt)

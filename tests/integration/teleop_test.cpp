@@ -1,0 +1,146 @@
+// The test console (trocarctl servo) against a real trocard over DDS on loopback.
+#include "trocar/ctl/teleop.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <regex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "harness.hpp"
+#include "trocar/ctl/client.hpp"
+#include "trocar/dds/convert.hpp"
+#include "trocar/dds/endpoint.hpp"
+#include "trocar/dds/qos.hpp"
+
+namespace trocar::integration {
+namespace {
+
+// The daemon's stream deadline (its default) and control period of the sim config: the hold must
+// begin within deadline + 1 period of the last sample.
+constexpr double kDeadlinePeriods = 20.0;
+// The test's bound on the link-side RMS error of joints 10-11 to the synthetic hand, the delay
+// removed: 2.5× the issue's 2e-4 rad benchmark figure, as a loaded machine's late ticks add error.
+constexpr double kLinkRmsBound = 5e-4;
+
+std::optional<double> number_after(const std::string& text, const std::string& pattern) {
+  std::smatch m;
+  if (!std::regex_search(text, m, std::regex(pattern))) return std::nullopt;
+  return std::stod(m[1]);
+}
+
+// A stand-in for the daemon's reader of servo_jp: what run_servo really writes, seen from a
+// second participant (every sample kept).
+TEST(ConsoleTest, StreamsTheHandFromTheRestingSetpointWithIncreasingNumbersAndLeavesDropsOut) {
+  assert_loopback_only();
+  Harness h(60);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm, {"--dds-reliable-telemetry"});
+  ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
+
+  // The same config as the client's (a domain has one config per process).
+  dds::Participant stand_in(
+      dds::ParticipantOptions{static_cast<dds_domainid_t>(h.domain()), kLoopbackConfig});
+  dds::Topic<dds::JointServoSample> topic(stand_in);
+  dds::Qos q = dds::servo_qos(arm);
+  q.keep_all();
+  dds::Reader<dds::JointServoSample> reader(stand_in, topic, q);
+
+  ctl::ClientOptions co;
+  co.arm = arm;
+  co.domain = h.domain();
+  co.config = kLoopbackConfig;
+  co.timeout_s = 20.0;
+  ctl::Client c(co);
+  const auto setpoint = c.latest_setpoint(10.0);
+  ASSERT_TRUE(setpoint.has_value());
+
+  ctl::ServoOptions o;
+  o.schedule.rate_hz = 500;
+  o.schedule.duration_s = 1.0;
+  o.schedule.jitter_s = 1e-3;
+  o.schedule.drop = 0.05;
+  o.console_id = "it-console";
+  o.after_s = 0.05;
+  const ctl::ServoResult r =
+      ctl::run_servo(c, o, [](const std::vector<std::string>&, const std::vector<double>& origin) {
+        return std::make_unique<ctl::SyntheticHand>(ctl::HandConfig{}, origin);
+      });
+  EXPECT_EQ(r.planned, 501u);
+  EXPECT_EQ(r.written + r.dropped, r.planned);
+  EXPECT_GT(r.dropped, 10u);
+  EXPECT_EQ(r.write_failures, 0u);
+
+  std::vector<std::uint64_t> seqs;
+  std::vector<std::int64_t> stamps;
+  std::vector<double> first_position;
+  bool all_well_formed = true;
+  const std::int64_t end = now_ms() + 5000;
+  while (seqs.size() < r.written && now_ms() < end) {
+    (void)reader.take(
+        [&](const dds::JointServoSample& s, const dds_sample_info_t&) {
+          all_well_formed = all_well_formed && std::string(s.console_id) == "it-console" &&
+                            std::string(s.arm_id) == arm &&
+                            s.name._length == setpoint->names.size() &&
+                            s.position._length == s.name._length &&
+                            s.velocity._length == s.name._length && s.effort._length == 0;
+          for (std::uint32_t j = 0; j < s.name._length && j < setpoint->names.size(); ++j) {
+            all_well_formed = all_well_formed && setpoint->names[j] == s.name._buffer[j];
+          }
+          if (seqs.empty())
+            first_position.assign(s.position._buffer, s.position._buffer + s.position._length);
+          seqs.push_back(s.sequence_number);
+          stamps.push_back(dds::to_ns(s.stamp));
+        },
+        1024);
+    std::this_thread::sleep_for(5ms);
+  }
+  ASSERT_EQ(seqs.size(), r.written);
+  EXPECT_TRUE(all_well_formed);
+  EXPECT_EQ(seqs.front(), 1u);  // the clutch is never dropped
+  for (std::size_t k = 1; k < seqs.size(); ++k) {
+    ASSERT_GT(seqs[k], seqs[k - 1]) << k;
+    EXPECT_GE(stamps[k], stamps[k - 1]) << k;
+  }
+  EXPECT_EQ(seqs.back() - seqs.front() + 1 - seqs.size(), r.dropped);  // the gaps are the drops
+  // The clutch lands on the arm's resting setpoint exactly.
+  ASSERT_EQ(first_position.size(), setpoint->position.size());
+  for (std::size_t j = 0; j < first_position.size(); ++j) {
+    EXPECT_EQ(first_position[j], setpoint->position[j]) << j;
+  }
+  stop_daemon(*d);
+}
+
+// trocarctl servo end to end: the daemon follows the synthetic hand, then holds.
+TEST(TeleopTest, ServoStreamIsTrackedOnTheLinkSideAndTheArmHoldsWithinTheDeadlineAfterIt) {
+  assert_loopback_only();
+  Harness h(61);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm, {"--dds-reliable-telemetry"});
+  const CtlRun r =
+      h.ctl(arm, {"servo", "--enable", "--rate", "500", "--duration", "3"}, 20.0, 90000);
+  if (r.code == 3 && r.output.find("does this trocard take streams?") != std::string::npos) {
+    GTEST_SKIP() << "this trocard has no servo_jp reader (the daemon side of streaming is not in "
+                    "this build): "
+                 << r.output;
+  }
+  ASSERT_EQ(r.code, 0) << r.output << "\n--- trocard:\n" << d->output();
+  const auto sent = number_after(r.output, R"(samples: sent (\d+))");
+  const auto accepted = number_after(r.output, R"(accepted (\d+), refused)");
+  const auto refused = number_after(r.output, R"(refused (\d+), skipped)");
+  const auto rms = number_after(r.output, R"(link RMS: ([0-9.eE+-]+) rad)");
+  const auto hold = number_after(r.output, R"(hold: [0-9.]+ ms \(([0-9.]+) periods\))");
+  ASSERT_TRUE(sent && accepted && refused && rms && hold) << r.output;
+  EXPECT_EQ(*sent, 1501);
+  EXPECT_GE(*accepted, 0.95 * *sent) << r.output;
+  EXPECT_EQ(*refused, 0) << r.output;
+  EXPECT_LT(*rms, kLinkRmsBound) << r.output;
+  EXPECT_LE(*hold, kDeadlinePeriods + 1.0) << r.output;
+  EXPECT_GT(*hold, kDeadlinePeriods - 1.0) << "held before the deadline: " << r.output;
+  stop_daemon(*d);
+}
+
+}  // namespace
+}  // namespace trocar::integration
