@@ -74,6 +74,14 @@ TEST(StreamScheduleTest, DropsDropTheirFractionNeverTheFirstSampleAndAreSeeded) 
     last_written = s.sequence;
   }
   EXPECT_FALSE(plan.front().dropped);
+  // Whatever the seed, even at the largest drop fraction, the clutch goes out.
+  ScheduleConfig half = c;
+  half.drop = 0.5;
+  half.duration_s = 0.01;
+  for (std::uint64_t seed = 1; seed <= 64; ++seed) {
+    half.seed = seed;
+    EXPECT_FALSE(plan_stream(half).front().dropped) << seed;
+  }
   EXPECT_NEAR(static_cast<double>(dropped) / static_cast<double>(plan.size()), 0.02, 0.003);
   const auto again = plan_stream(c);
   ASSERT_EQ(again.size(), plan.size());
