@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <regex>
 
 #include "trocar/ctl/teleop.hpp"
 
@@ -107,6 +108,16 @@ TEST(StreamAnalysisTest, FindsTheHoldTickAfterTheLastSampleAndTheLargestSetpoint
   EXPECT_TRUE(a.max_step_tick == rec.rows[400].tick || a.max_step_tick == rec.rows[401].tick)
       << a.max_step_tick;
   EXPECT_GT(a.max_step, 0.0099);
+  // Far from the clutch and from the hold: not theirs.
+  EXPECT_LT(a.max_step_start, 3e-3);
+  EXPECT_LT(a.max_step_stop, 3e-3);
+  Recording jumps = rec;
+  jumps.rows[15].desired[0] += 0.02;  // just after the clutch
+  const StreamAnalysis j =
+      analyze_stream(jumps.rows, {"joint_10", "joint_11"}, {"joint_10", "joint_11"}, hand,
+                     jumps.sent, kClutch, 0.0, 0.2, 0.01);
+  EXPECT_GT(j.max_step_start, 0.019);
+  EXPECT_LT(j.max_step_stop, 3e-3);
   // A lost tick right at the hold: not measured rather than measured wrong.
   const auto hold = std::find_if(rec.rows.begin(), rec.rows.end(),
                                  [&](const TelemetryRow& r) { return r.tick == a.hold_tick; });
@@ -116,6 +127,33 @@ TEST(StreamAnalysisTest, FindsTheHoldTickAfterTheLastSampleAndTheLargestSetpoint
       analyze_stream(rec.rows, {"joint_10", "joint_11"}, {"joint_10", "joint_11"}, hand, rec.sent,
                      kClutch, 0.0, 0.2, 0.01);
   EXPECT_FALSE(lost.hold_s.has_value());
+}
+
+// The integration test and scripts read these words: the result keeps them.
+TEST(StreamAnalysisTest, TheResultTextNamesEveryFigure) {
+  SyntheticHand hand(HandConfig{}, {0.0, 0.0});
+  const Recording rec = make_recording(hand, 1.0, 0.001, 1e-5, 20);
+  ServoResult r;
+  r.planned = 501;
+  r.written = rec.sent.size();
+  r.status = StreamStatusInfo{};
+  r.counts.received = r.counts.accepted = r.written;
+  r.analysis = analyze_stream(rec.rows, {"joint_10", "joint_11"}, {"joint_10", "joint_11"}, hand,
+                              rec.sent, kClutch, 0.0, 0.2, 0.01);
+  const std::string text = format_servo_result(r);
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(text, m, std::regex(R"(samples: sent (\d+))"))) << text;
+  EXPECT_EQ(std::stoul(m[1]), r.written);
+  ASSERT_TRUE(std::regex_search(text, m, std::regex(R"(accepted (\d+), refused (\d+), skipped)")))
+      << text;
+  EXPECT_EQ(std::stoul(m[1]), r.written);
+  ASSERT_TRUE(std::regex_search(text, m, std::regex(R"(link RMS: ([0-9.eE+-]+) rad)"))) << text;
+  EXPECT_NEAR(std::stod(m[1]), 1e-5, 0.3e-5);
+  ASSERT_TRUE(std::regex_search(text, m, std::regex(R"(hold: ([0-9.]+) ms \(([0-9.]+) periods\))")))
+      << text;
+  EXPECT_NEAR(std::stod(m[1]), 20.7, 0.05);
+  EXPECT_NEAR(std::stod(m[2]), 20.7, 0.05);
+  EXPECT_NE(text.find("write -> first tick using it: median 700.0 us"), std::string::npos) << text;
 }
 
 }  // namespace

@@ -627,6 +627,7 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 60.0));
   servo_cmd->add_flag("--allow-refusals", allow_refusals, "exit 0 even when samples were refused");
+  servo_cmd->add_option("--out", servo.csv, "also write the recorded ticks (record's CSV)");
 
   std::vector<std::string> move_targets;
   bool move_no_wait = false;

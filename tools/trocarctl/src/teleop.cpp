@@ -159,6 +159,28 @@ StreamAnalysis analyze_stream(const std::vector<TelemetryRow>& rows,
     a.hold_tick = rows[last + 1].tick;
   }
 
+  // The steps around the clutch (the first tick that followed a sample) and around the hold.
+  std::optional<std::uint64_t> start_tick;
+  for (const auto& r : rows) {
+    if (r.stream_sequence_number != 0) {
+      start_tick = r.tick;
+      break;
+    }
+  }
+  auto near = [](std::uint64_t tick, std::optional<std::uint64_t> at) {
+    return at && tick + kTransitionTicks >= *at && tick <= *at + kTransitionTicks;
+  };
+  const std::optional<std::uint64_t> stop_tick =
+      a.hold_s ? std::optional<std::uint64_t>(a.hold_tick) : std::nullopt;
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    if (rows[k].tick != rows[k - 1].tick + 1) continue;
+    for (std::size_t j = 0; j < rows[k].desired.size() && j < rows[k - 1].desired.size(); ++j) {
+      const double step = std::fabs(rows[k].desired[j] - rows[k - 1].desired[j]);
+      if (near(rows[k].tick, start_tick)) a.max_step_start = std::max(a.max_step_start, step);
+      if (near(rows[k].tick, stop_tick)) a.max_step_stop = std::max(a.max_step_stop, step);
+    }
+  }
+
   // Tracking: the ticks of this stream after the settling time, up to the last sample's instant,
   // the joints whose link side is known.
   std::int64_t last_stamp = clutch_ns;
@@ -415,6 +437,7 @@ ServoResult run_servo(Client& c, const ServoOptions& o, const SourceFactory& mak
   res.status = latest;
   if (latest) res.counts = minus(latest->counts, baseline ? baseline->counts : StreamCounts{});
   res.telemetry_loss = rec->loss();
+  if (!o.csv.empty()) rec->write_csv(o.csv);
 
   std::vector<TelemetryRow> rows = rec->rows();
   std::sort(rows.begin(), rows.end(),
@@ -490,7 +513,8 @@ std::string format_servo_result(const ServoResult& r) {
     o << " (" << printable(a.max_step_joint) << ", tick " << a.max_step_tick << "; "
       << g3(a.max_step / r.period_s) << " rad/s over one period)";
   }
-  o << "\n";
+  o << "; within " << kTransitionTicks << " ticks of the start " << g3(a.max_step_start)
+    << " rad, of the hold " << g3(a.max_step_stop) << " rad\n";
   if (a.hold_s) {
     o << "hold: " << f1(*a.hold_s * 1e3) << " ms (" << f1(*a.hold_s / r.period_s)
       << " periods) from the last sample to the first tick without a stream (tick " << a.hold_tick

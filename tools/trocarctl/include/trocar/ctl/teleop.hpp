@@ -43,6 +43,8 @@ struct ServoOptions {
   double max_delay_s = 0.05;
   /// Recorded after the last sample [s] (≥ the stream deadline, to see the hold).
   double after_s = 0.3;
+  /// Also write the recording here (trocarctl record's CSV); empty: not written.
+  std::string csv;
 };
 
 /// The daemon's StreamStatus counters (a difference of two statuses for one run).
@@ -90,11 +92,19 @@ struct StreamAnalysis {
   double max_step = 0;
   std::string max_step_joint;
   std::uint64_t max_step_tick = 0;
+  /// The largest step within kTransitionTicks of the stream's first tick (the clutch) and of the
+  /// hold (the stop): where a bumpless transfer is judged.
+  double max_step_start = 0;
+  double max_step_stop = 0;
   /// The last sample's write → the first tick that followed no sample, when that tick and the
   /// one before it were both recorded.
   std::optional<double> hold_s;
   std::uint64_t hold_tick = 0;
 };
+
+/// Ticks on either side of the stream's start and of its hold that StreamAnalysis's
+/// max_step_start / max_step_stop look at.
+inline constexpr std::uint64_t kTransitionTicks = 50;
 
 /// Judges a recording (`rows` of `joints`, in tick order) of a stream from the clutch at
 /// `clutch_ns` (CLOCK_REALTIME, source time 0): the link side against source(t − delay).
