@@ -33,8 +33,12 @@ TEST(StreamScheduleTest, UniformJitterStaysWithinItsBoundAndTheInstantsStayOrder
   for (std::size_t k = 1; k < plan.size(); ++k) {
     const double j = plan[k].sample_s - static_cast<double>(k) * 0.002;
     max_abs = std::max(max_abs, std::fabs(j));
-    EXPECT_LE(std::fabs(j), 1e-3 + 1e-12) << k;
-    EXPECT_GE(plan[k].sample_s, plan[k - 1].sample_s) << k;
+    EXPECT_LE(j, 1e-3 + 1e-12) << k;
+    // Earlier than its bound only where it keeps its distance to the sample before.
+    EXPECT_TRUE(j >= -1e-3 - 1e-12 ||
+                plan[k].sample_s - plan[k - 1].sample_s < kMinSpacingS + 1e-12)
+        << k;
+    EXPECT_GE(plan[k].sample_s, plan[k - 1].sample_s + kMinSpacingS - 1e-12) << k;
     EXPECT_GE(plan[k].send_s, plan[k - 1].send_s) << k;
     EXPECT_GT(plan[k].sequence, plan[k - 1].sequence) << k;
   }

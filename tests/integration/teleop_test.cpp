@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <regex>
 #include <string>
 #include <thread>
@@ -68,6 +69,7 @@ TEST(ConsoleTest, StreamsTheHandFromTheRestingSetpointWithIncreasingNumbersAndLe
       ctl::run_servo(c, o, [](const std::vector<std::string>&, const std::vector<double>& origin) {
         return std::make_unique<ctl::SyntheticHand>(ctl::HandConfig{}, origin);
       });
+  std::printf("%s", ctl::format_servo_result(r).c_str());
   EXPECT_EQ(r.planned, 501u);
   EXPECT_EQ(r.written + r.dropped, r.planned);
   EXPECT_GT(r.dropped, 10u);

@@ -80,8 +80,10 @@ std::vector<PlannedSample> plan_stream(const ScheduleConfig& c) {
       j = c.jitter == JitterKind::kUniform ? c.jitter_s * uniform(jitter_rng)
                                            : c.jitter_s * std::clamp(gauss(jitter_rng), -3.0, 3.0);
     }
-    // An instant cannot precede the stream's start nor the sample before it.
-    s.sample_s = std::max(previous, static_cast<double>(k) * period + j);
+    // An instant cannot precede the stream's start nor follow the sample before it by less than
+    // kMinSpacingS: a console's clock moves on between two samplings, and two equal stamps
+    // would leave the daemon's step check no time to divide by.
+    s.sample_s = std::max(previous + kMinSpacingS, static_cast<double>(k) * period + j);
     if (k == 0) s.sample_s = 0;
     s.send_s = s.sample_s;
     previous = s.sample_s;

@@ -390,11 +390,12 @@ ServoResult run_servo(Client& c, const ServoOptions& o, const SourceFactory& mak
       continue;
     }
     const std::int64_t target = mono0 + std::llround(p.send_s * 1e9);
-    // Telemetry is taken while there is time before the next write (the reliable reader keeps
-    // seconds of it, so this may wait).
+    // Telemetry is taken every 10 ms while there is half a millisecond before the next write (a
+    // take of 10 ticks costs tens of µs; the reader keeps 8 s of them, so a tight stream that
+    // leaves no time only delays it).
     for (;;) {
       const std::int64_t now = monotonic_ns();
-      if (target - now < 3'000'000 || now - last_poll < 20'000'000) break;
+      if (target - now < 500'000 || now - last_poll < 10'000'000) break;
       rec->poll();
       poll_status(status_reader, latest);
       last_poll = monotonic_ns();
@@ -415,6 +416,8 @@ ServoResult run_servo(Client& c, const ServoOptions& o, const SourceFactory& mak
       continue;
     }
     sent.push_back({p.sequence, stamp, written});
+    res.write_late_us.push_back(
+        static_cast<double>(written - (rt0 + std::llround(p.send_s * 1e9))) / 1e3);
   }
   res.written = sent.size();
 
@@ -469,6 +472,12 @@ std::string format_servo_result(const ServoResult& r) {
   o << ", seed " << s.seed << ")\n";
   o << "samples: sent " << r.written << ", dropped " << r.dropped << ", write failures "
     << r.write_failures << "\n";
+  if (!r.write_late_us.empty()) {
+    o << "console: writes returned late against the plan by median "
+      << f1(quantile(r.write_late_us, 0.5)) << " us, p99 " << f1(quantile(r.write_late_us, 0.99))
+      << " us, max " << f1(*std::max_element(r.write_late_us.begin(), r.write_late_us.end()))
+      << " us\n";
+  }
   if (r.status) {
     const auto& c = r.counts;
     o << "daemon (StreamStatus): received " << c.received << ", accepted " << c.accepted

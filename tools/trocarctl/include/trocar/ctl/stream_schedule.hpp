@@ -13,6 +13,10 @@ namespace trocar::ctl {
 
 enum class JitterKind { kUniform, kGaussian };
 
+/// The least time between two sampling instants [s] (jitter never orders two samples on one
+/// instant).
+inline constexpr double kMinSpacingS = 10e-6;
+
 struct ScheduleConfig {
   double rate_hz = 500.0;
   double duration_s = 3.0;
@@ -39,10 +43,10 @@ void validate(const ScheduleConfig& config);
 /// One sample of the plan.
 struct PlannedSample {
   std::uint64_t sequence = 0;  ///< > 0, +1 per sample (dropped ones included)
-  double sample_s = 0;         ///< sampling instant after the stream's start (its stamp)
-  double send_s = 0;           ///< when it is written (≥ sample_s; non-decreasing)
-  bool dropped = false;        ///< numbered but never written
-  bool burst = false;          ///< held back and written in a burst
+  double sample_s = 0;   ///< sampling instant after the stream's start (its stamp), increasing
+  double send_s = 0;     ///< when it is written (≥ sample_s; non-decreasing)
+  bool dropped = false;  ///< numbered but never written
+  bool burst = false;    ///< held back and written in a burst
 };
 
 /// The plan of a whole stream. @throws CtlError(kExitUsage) on an invalid config.

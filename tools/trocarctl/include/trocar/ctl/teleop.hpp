@@ -122,6 +122,9 @@ struct ServoResult {
   ServoOptions options;
   std::string console_id;
   std::size_t planned = 0, written = 0, dropped = 0, write_failures = 0;
+  /// How late each write returned against its planned instant [us]: the console's own jitter
+  /// (a loaded machine's), on top of the planned one.
+  std::vector<double> write_late_us;
   double period_s = 0.001;  ///< the daemon's control period
   bool reliable_telemetry = false;
   LossReport telemetry_loss;
