@@ -103,6 +103,7 @@ TEST(StreamAnalysisTest, FindsTheHoldTickAfterTheLastSampleAndTheLargestSetpoint
   ASSERT_TRUE(a.hold_s.has_value());
   // The last write is 0.3 ms after a tick; 20 ticks after it the arm follows, the 21st holds.
   EXPECT_NEAR(*a.hold_s, 20.7e-3, 1e-9);
+  EXPECT_EQ(a.hold_ticks_after_use, 20u);  // the daemon's count, from the tick that used it
   EXPECT_EQ(a.max_step_joint, "joint_11");
   // The larger of the two steps (up into row 400, down out of it).
   EXPECT_TRUE(a.max_step_tick == rec.rows[400].tick || a.max_step_tick == rec.rows[401].tick)

@@ -123,17 +123,16 @@ TEST(TeleopTest, ServoStreamIsTrackedOnTheLinkSideAndTheArmHoldsWithinTheDeadlin
   auto d = h.start_daemon(arm, {"--dds-reliable-telemetry"});
   const CtlRun r =
       h.ctl(arm, {"servo", "--enable", "--rate", "500", "--duration", "3"}, 20.0, 90000);
-  if (r.code == 3 && r.output.find("does this trocard take streams?") != std::string::npos) {
-    GTEST_SKIP() << "this trocard has no servo_jp reader (the daemon side of streaming is not in "
-                    "this build): "
-                 << r.output;
-  }
+  std::printf("%s", r.output.c_str());
   ASSERT_EQ(r.code, 0) << r.output << "\n--- trocard:\n" << d->output();
   const auto sent = number_after(r.output, R"(samples: sent (\d+))");
   const auto accepted = number_after(r.output, R"(accepted (\d+), refused)");
   const auto refused = number_after(r.output, R"(refused (\d+), skipped)");
   const auto rms = number_after(r.output, R"(link RMS: ([0-9.eE+-]+) rad)");
-  const auto hold = number_after(r.output, R"(hold: [0-9.]+ ms \(([0-9.]+) periods\))");
+  // In control cycles from the first tick that followed the last sample (the daemon had it then):
+  // what the daemon does, without the transport's delay, which a loaded machine stretches.
+  const auto hold =
+      number_after(r.output, R"((\d+) ticks after the first tick that followed the last sample)");
   ASSERT_TRUE(sent && accepted && refused && rms && hold) << r.output;
   EXPECT_EQ(*sent, 1501);
   EXPECT_GE(*accepted, 0.95 * *sent) << r.output;

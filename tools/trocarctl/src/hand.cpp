@@ -93,6 +93,13 @@ SyntheticHand::SyntheticHand(const HandConfig& config, std::vector<double> origi
 
 void SyntheticHand::sample(double t, std::span<double> position,
                            std::span<double> velocity) const noexcept {
+  if (t < 0) {  // before the clutch the hand is at its origin
+    for (std::size_t j = 0; j < origin_.size(); ++j) {
+      position[j] = origin_[j];
+      velocity[j] = 0.0;
+    }
+    return;
+  }
   double w = 1, dw = 0;
   fade(t, config_.engage_s, w, dw);
   for (std::size_t j = 0; j < origin_.size(); ++j) {

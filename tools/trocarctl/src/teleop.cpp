@@ -109,7 +109,7 @@ StreamAnalysis analyze_stream(const std::vector<TelemetryRow>& rows,
                               const std::vector<std::string>& source_joints,
                               const MotionSource& source, const std::vector<SentSample>& sent,
                               std::int64_t clutch_ns, double stated_delay_s, double settle_s,
-                              double max_delay_s) {
+                              double max_delay_s, double max_lead_s) {
   StreamAnalysis a;
   a.ticks = rows.size();
   a.stated_delay_s = stated_delay_s;
@@ -157,6 +157,12 @@ StreamAnalysis analyze_stream(const std::vector<TelemetryRow>& rows,
   if (last + 1 < rows.size() && rows[last + 1].tick == rows[last].tick + 1 && !sent.empty()) {
     a.hold_s = static_cast<double>(rows[last + 1].stamp_ns - last_written) * 1e-9;
     a.hold_tick = rows[last + 1].tick;
+    for (const auto& r : rows) {
+      if (r.stream_sequence_number == rows[last].stream_sequence_number) {
+        a.hold_ticks_after_use = a.hold_tick - r.tick;
+        break;
+      }
+    }
   }
 
   // The steps around the clutch (the first tick that followed a sample) and around the hold.
@@ -222,7 +228,7 @@ StreamAnalysis analyze_stream(const std::vector<TelemetryRow>& rows,
     double total = 0;
     if (per_joint) per_joint->assign(judged.size(), 0.0);
     for (const Tick& tk : ticks) {
-      source.sample(std::max(0.0, tk.t - delay), p, v);
+      source.sample(tk.t - delay, p, v);  // a source holds its start before 0
       for (std::size_t i = 0; i < judged.size(); ++i) {
         const double e = tk.link[i] - p[judged[i].second];
         total += e * e;
@@ -236,14 +242,14 @@ StreamAnalysis analyze_stream(const std::vector<TelemetryRow>& rows,
   // A grid at 0.1 ms, then golden-section search in the best cell's neighbours.
   const double step = 1e-4;
   double best = 0, best_e = sum_sq(0.0, nullptr);
-  for (double d = step; d <= max_delay_s + 1e-12; d += step) {
+  for (double d = -max_lead_s; d <= max_delay_s + 1e-12; d += step) {
     const double e = sum_sq(d, nullptr);
     if (e < best_e) {
       best_e = e;
       best = d;
     }
   }
-  double lo = std::max(0.0, best - step), hi = best + step;
+  double lo = best - step, hi = best + step;
   const double g = (std::sqrt(5.0) - 1) / 2;
   double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
   double e1 = sum_sq(x1, nullptr), e2 = sum_sq(x2, nullptr);
@@ -506,10 +512,12 @@ std::string format_servo_result(const ServoResult& r) {
       << " never used)\n";
   }
   if (a.rms_ticks > 0) {
-    o << "link RMS: " << g3(a.rms_at_fitted) << " rad at the fitted delay "
-      << f1(a.fitted_delay_s * 1e3) << " ms (" << g3(a.fitted_delay_s / r.period_s)
-      << " periods); at the stated delay " << f1(a.stated_delay_s * 1e3)
-      << " ms: " << g3(a.rms_at_stated) << " rad; over " << a.rms_ticks << " ticks of";
+    char d[32];
+    std::snprintf(d, sizeof d, "%.2f", a.fitted_delay_s * 1e3 + 0.0);  // no "-0.00"
+    o << "link RMS: " << g3(a.rms_at_fitted) << " rad at the fitted delay " << d << " ms ("
+      << g3(a.fitted_delay_s / r.period_s) << " periods); at the stated delay "
+      << f1(a.stated_delay_s * 1e3) << " ms: " << g3(a.rms_at_stated) << " rad; over "
+      << a.rms_ticks << " ticks of";
     for (std::size_t i = 0; i < a.link_joints.size(); ++i) {
       o << " " << printable(a.link_joints[i]) << " " << g3(a.link_rms_joint[i]);
     }
@@ -525,9 +533,11 @@ std::string format_servo_result(const ServoResult& r) {
   o << "; within " << kTransitionTicks << " ticks of the start " << g3(a.max_step_start)
     << " rad, of the hold " << g3(a.max_step_stop) << " rad\n";
   if (a.hold_s) {
-    o << "hold: " << f1(*a.hold_s * 1e3) << " ms (" << f1(*a.hold_s / r.period_s)
-      << " periods) from the last sample to the first tick without a stream (tick " << a.hold_tick
-      << ")\n";
+    char b[48];
+    std::snprintf(b, sizeof b, "%.2f ms (%.2f periods)", *a.hold_s * 1e3, *a.hold_s / r.period_s);
+    o << "hold: " << b << " from the last sample's write to the first tick without a stream (tick "
+      << a.hold_tick << "), " << a.hold_ticks_after_use
+      << " ticks after the first tick that followed the last sample\n";
   } else {
     o << "hold: not seen (no recorded tick without a stream right after the last one with it)\n";
   }

@@ -20,7 +20,8 @@
 
 namespace trocar::ctl {
 
-/// A hand's motion: joint positions [rad] and velocities [rad/s] at time t ≥ 0 after the clutch.
+/// A hand's motion: joint positions [rad] and velocities [rad/s] at time t after the clutch
+/// (before it, t < 0, the hand rests where it starts).
 class MotionSource {
  public:
   virtual ~MotionSource() = default;

@@ -39,8 +39,10 @@ struct ServoOptions {
   bool reliable_telemetry = true;
   /// Ticks within this long after the clutch are not part of the tracking RMS [s].
   double settle_s = 0.2;
-  /// The delay fit searches [0, max_delay_s].
+  /// The delay fit searches [−max_lead_s, max_delay_s] (a negative delay: the link leads the
+  /// hand).
   double max_delay_s = 0.05;
+  double max_lead_s = 0.005;
   /// Recorded after the last sample [s] (≥ the stream deadline, to see the hold).
   double after_s = 0.3;
   /// Also write the recording here (trocarctl record's CSV); empty: not written.
@@ -100,6 +102,9 @@ struct StreamAnalysis {
   /// one before it were both recorded.
   std::optional<double> hold_s;
   std::uint64_t hold_tick = 0;
+  /// Ticks from the first tick that followed the last followed sample to the hold: the daemon's
+  /// side of the hold in control cycles (it had that sample by then), free of the transport.
+  std::uint64_t hold_ticks_after_use = 0;
 };
 
 /// Ticks on either side of the stream's start and of its hold that StreamAnalysis's
@@ -109,13 +114,11 @@ inline constexpr std::uint64_t kTransitionTicks = 50;
 /// Judges a recording (`rows` of `joints`, in tick order) of a stream from the clutch at
 /// `clutch_ns` (CLOCK_REALTIME, source time 0): the link side against source(t − delay).
 /// Pure (no DDS), so that it is tested on made-up telemetry.
-[[nodiscard]] StreamAnalysis analyze_stream(const std::vector<TelemetryRow>& rows,
-                                            const std::vector<std::string>& joints,
-                                            const std::vector<std::string>& source_joints,
-                                            const MotionSource& source,
-                                            const std::vector<SentSample>& sent,
-                                            std::int64_t clutch_ns, double stated_delay_s,
-                                            double settle_s, double max_delay_s);
+[[nodiscard]] StreamAnalysis analyze_stream(
+    const std::vector<TelemetryRow>& rows, const std::vector<std::string>& joints,
+    const std::vector<std::string>& source_joints, const MotionSource& source,
+    const std::vector<SentSample>& sent, std::int64_t clutch_ns, double stated_delay_s,
+    double settle_s, double max_delay_s, double max_lead_s = 0.005);
 
 struct ServoResult {
   StreamKind kind = StreamKind::kServo;
