@@ -85,4 +85,5 @@ trocar_add_integration_test(teleop_test
   TIMEOUT 180
   CASES
     ConsoleTest.StreamsTheHandFromTheRestingSetpointWithIncreasingNumbersAndLeavesDropsOut
-    TeleopTest.ServoStreamIsTrackedOnTheLinkSideAndTheArmHoldsWithinTheDeadlineAfterIt)
+    TeleopTest.ServoStreamIsTrackedOnTheLinkSideAndTheArmHoldsWithinTheDeadlineAfterIt
+    TeleopTest.AConsoleStreamsAgainUnderItsIdAfterItsStreamEndedAndThenMoves)

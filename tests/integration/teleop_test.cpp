@@ -101,7 +101,8 @@ TEST(ConsoleTest, StreamsTheHandFromTheRestingSetpointWithIncreasingNumbersAndLe
   }
   ASSERT_EQ(seqs.size(), r.written);
   EXPECT_TRUE(all_well_formed);
-  EXPECT_EQ(seqs.front(), 1u);  // the clutch is never dropped
+  EXPECT_EQ(seqs.front(), r.first_sequence);            // the clutch is never dropped
+  EXPECT_GT(r.first_sequence, 1'700'000'000'000'000u);  // numbered from the clock
   for (std::size_t k = 1; k < seqs.size(); ++k) {
     ASSERT_GT(seqs[k], seqs[k - 1]) << k;
     EXPECT_GE(stamps[k], stamps[k - 1]) << k;
@@ -140,6 +141,31 @@ TEST(TeleopTest, ServoStreamIsTrackedOnTheLinkSideAndTheArmHoldsWithinTheDeadlin
   EXPECT_LT(*rms, kLinkRmsBound) << r.output;
   EXPECT_LE(*hold, kDeadlinePeriods + 1.0) << r.output;
   EXPECT_GT(*hold, kDeadlinePeriods - 1.0) << "held before the deadline: " << r.output;
+  stop_daemon(*d);
+}
+
+// One console, several streams: its numbers go on increasing across runs under the same id, a
+// stream that ended lets the next one start (servo, then interpolate), and a move follows.
+TEST(TeleopTest, AConsoleStreamsAgainUnderItsIdAfterItsStreamEndedAndThenMoves) {
+  assert_loopback_only();
+  Harness h(62);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm, {"--dds-reliable-telemetry"});
+  const CtlRun first =
+      h.ctl(arm, {"servo", "--enable", "--console-id", "surgeon", "--duration", "1"}, 20.0, 60000);
+  ASSERT_EQ(first.code, 0) << first.output;
+  const CtlRun second = h.ctl(
+      arm,
+      {"servo", "--interpolate", "--console-id", "surgeon", "--duration", "1", "--rate", "200"},
+      20.0, 60000);
+  std::printf("%s", second.output.c_str());
+  ASSERT_EQ(second.code, 0) << second.output;
+  EXPECT_NE(second.output.find("interpolate_jp stream of console surgeon"), std::string::npos);
+  EXPECT_NE(second.output.find("refused 0,"), std::string::npos) << second.output;
+  const CtlRun move = h.ctl(arm, {"move", "j10=0.05", "j11=-0.05"}, 20.0, 60000);
+  std::printf("%s", move.output.c_str());
+  EXPECT_EQ(move.code, 0) << move.output;
+  EXPECT_TRUE(std::regex_search(move.output, std::regex(R"(move \S+: succeeded)"))) << move.output;
   stop_daemon(*d);
 }
 

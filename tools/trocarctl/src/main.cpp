@@ -611,6 +611,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   servo_cmd->add_option("--console-id", servo.console_id,
                         "this console's id (default console-<host>-<pid>)");
+  servo_cmd->add_option("--first-sequence", servo.first_sequence,
+                        "the first sample's sequence number (default: microseconds since the "
+                        "epoch, so a reused --console-id keeps increasing)");
   auto* servo_file_opt = servo_cmd->add_option(
       "--file", servo_file, "hand motion (.csv, .yaml): time, one column per joint");
   servo_cmd->add_option("--amplitude", hand.amplitude, "synthetic hand's motion [rad]")

@@ -290,6 +290,8 @@ ServoResult run_servo(Client& c, const ServoOptions& o, const SourceFactory& mak
   }
   const std::vector<PlannedSample> plan = plan_stream(o.schedule);
   res.planned = plan.size();
+  res.first_sequence =
+      o.first_sequence != 0 ? o.first_sequence : static_cast<std::uint64_t>(realtime_ns() / 1000);
   if (o.enable) ensure_enabled(c);
   const dds::ArmState arm = c.wait_status(c.options().timeout_s);
   if (arm.state == dds::SupervisorState::kDisabled || arm.state == dds::SupervisorState::kFault ||
@@ -412,7 +414,8 @@ ServoResult run_servo(Client& c, const ServoOptions& o, const SourceFactory& mak
       sample->position._buffer[j] = pos[j];
       if (o.send_velocity) sample->velocity._buffer[j] = vel[j];
     }
-    sample->sequence_number = p.sequence;
+    const std::uint64_t sequence = res.first_sequence + p.sequence - 1;
+    sample->sequence_number = sequence;
     const std::int64_t stamp = rt0 + std::llround(p.sample_s * 1e9);
     sample->stamp = dds::to_time(stamp);
     const dds_return_t rc = writer.write(*sample);
@@ -421,7 +424,7 @@ ServoResult run_servo(Client& c, const ServoOptions& o, const SourceFactory& mak
       ++res.write_failures;
       continue;
     }
-    sent.push_back({p.sequence, stamp, written});
+    sent.push_back({sequence, stamp, written});
     res.write_late_us.push_back(
         static_cast<double>(written - (rt0 + std::llround(p.send_s * 1e9))) / 1e3);
   }

@@ -29,6 +29,11 @@ struct ServoOptions {
   ScheduleConfig schedule;
   /// Empty: "console-<host>-<pid>".
   std::string console_id;
+  /// The first sample's sequence number (the plan's k-th sample gets first_sequence + k − 1).
+  /// The daemon wants a console's numbers increasing across its streams too, so 0 (the default)
+  /// takes microseconds since the epoch: a later run under the same console id starts above an
+  /// earlier one's last number (a stream of ≤ 1 MHz never numbers faster than that clock).
+  std::uint64_t first_sequence = 0;
   /// Enable a disabled arm first.
   bool enable = false;
   /// Send the hand's velocity (the daemon's θ̇d and extrapolation); false: positions only (the
@@ -125,6 +130,7 @@ struct ServoResult {
   ServoOptions options;
   std::string console_id;
   std::size_t planned = 0, written = 0, dropped = 0, write_failures = 0;
+  std::uint64_t first_sequence = 0;  ///< the number of the plan's first sample
   /// How late each write returned against its planned instant [us]: the console's own jitter
   /// (a loaded machine's), on top of the planned one.
   std::vector<double> write_late_us;
