@@ -142,7 +142,9 @@ void run_teleop(Client& c, const DdsperfResult& perf, double stream_s, const std
   std::printf(
       "| stream | rate | jitter | drops | sent | accepted | refused | skipped | unused | write → "
       "first tick median | p99 | one period + 2× ddsperf one-way p99 | link RMS j10-11 (delay "
-      "removed) | fitted delay | stated delay | largest θd step | last sample → hold |\n"
+      "removed) | fitted delay | stated delay | largest θd step | last sample's write → hold; "
+      "ticks "
+      "from its first tick → hold |\n"
       "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::FILE* details = std::fopen((work + "/teleop-runs.txt").c_str(), "w");
   for (const Run& run : runs) {
@@ -162,8 +164,9 @@ void run_teleop(Client& c, const DdsperfResult& perf, double stream_s, const std
     const double period_us = r.period_s * 1e6;
     char hold[64] = "-";
     if (a.hold_s) {
-      std::snprintf(hold, sizeof hold, "%.1f ms (%.1f periods)", *a.hold_s * 1e3,
-                    *a.hold_s / r.period_s);
+      std::snprintf(hold, sizeof hold, "%.1f ms (%.1f periods); %llu ticks", *a.hold_s * 1e3,
+                    *a.hold_s / r.period_s,
+                    static_cast<unsigned long long>(a.hold_ticks_after_use));
     }
     std::printf(
         "| %s | %.0f Hz | ±%.0f ms | %.0f %% | %zu | %llu | %llu | %llu | %zu | %.0f us | %.0f us "
