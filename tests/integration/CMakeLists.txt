@@ -86,4 +86,6 @@ trocar_add_integration_test(teleop_test
   CASES
     ConsoleTest.StreamsTheHandFromTheRestingSetpointWithIncreasingNumbersAndLeavesDropsOut
     TeleopTest.ServoStreamIsTrackedOnTheLinkSideAndTheArmHoldsWithinTheDeadlineAfterIt
-    TeleopTest.AConsoleStreamsAgainUnderItsIdAfterItsStreamEndedAndThenMoves)
+    TeleopTest.AConsoleStreamsAgainUnderItsIdAfterItsStreamEndedAndThenMoves
+    TeleopTest.AHandFileIsStreamedFromTheSetpointAndAcceptedWhole
+    TeleopTest.BadHandFilesAndOptionsExitTwoNamingWhatAndWhy)

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <regex>
 #include <string>
 #include <thread>
@@ -167,6 +168,57 @@ TEST(TeleopTest, AConsoleStreamsAgainUnderItsIdAfterItsStreamEndedAndThenMoves) 
   EXPECT_EQ(move.code, 0) << move.output;
   EXPECT_TRUE(std::regex_search(move.output, std::regex(R"(move \S+: succeeded)"))) << move.output;
   stop_daemon(*d);
+}
+
+// A recorded hand: played from the clutch, the joint it does not name held.
+TEST(TeleopTest, AHandFileIsStreamedFromTheSetpointAndAcceptedWhole) {
+  assert_loopback_only();
+  Harness h(63);
+  const std::string arm = arm_for();
+  auto d = h.start_daemon(arm, {"--dds-reliable-telemetry"});
+  std::string csv = "# 1 Hz, 0.05 rad on joint_10\ntime,joint_10\n";
+  for (int k = 0; k <= 100; ++k) {
+    const double t = 0.01 * k;
+    csv +=
+        std::to_string(t) + "," + std::to_string(0.05 * std::sin(2 * std::numbers::pi * t)) + "\n";
+  }
+  const std::string file = h.write("hand.csv", csv);
+  const CtlRun r = h.ctl(arm, {"servo", "--enable", "--file", file, "--rate", "500"}, 20.0, 60000);
+  std::printf("%s", r.output.c_str());
+  ASSERT_EQ(r.code, 0) << r.output;
+  // The file's 1 s at 500 Hz, every sample accepted.
+  EXPECT_NE(r.output.find("samples: sent 501,"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("accepted 501, refused 0"), std::string::npos) << r.output;
+  stop_daemon(*d);
+}
+
+// Bad input never reaches the wire: exit 2 naming the file, line, column and value, or the option.
+TEST(TeleopTest, BadHandFilesAndOptionsExitTwoNamingWhatAndWhy) {
+  assert_loopback_only();
+  Harness h(64);
+  const std::string arm = arm_for();
+  const std::string bad = h.write("bad.csv", "time,joint_10\n0,0\n0.002,abc\n");
+  CtlRun r = h.ctl(arm, {"servo", "--file", bad});
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(bad + ":3: column 'joint_10': 'abc' is not a number"), std::string::npos)
+      << r.output;
+  const std::string order = h.write("order.yaml",
+                                    "joint_names: [joint_10]\nsamples:\n  - {time: 1, position: "
+                                    "[0]}\n  - {time: 0.5, position: [0]}\n");
+  r = h.ctl(arm, {"servo", "--file", order});
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("time: time 0.5 is not after the previous sample's 1"), std::string::npos)
+      << r.output;
+  r = h.ctl(arm, {"servo", "--drop", "0.9"});
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--drop: 0.9 must be in [0, 0.5]"), std::string::npos) << r.output;
+  r = h.ctl(arm, {"servo", "--burst", "5x100"});
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--burst: '5x100' is not N@M"), std::string::npos) << r.output;
+  r = h.ctl(arm, {"move", "j10=abc"});
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("move: 'j10=abc': 'abc' is not a finite number"), std::string::npos)
+      << r.output;
 }
 
 }  // namespace
