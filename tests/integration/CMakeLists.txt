@@ -87,3 +87,16 @@ trocar_add_integration_test(stream_integration_test
     StreamTest.EveryUnsafeOrMalformedSampleIsRefusedWithItsReasonAndTheStreamGoesOn
     StreamTest.ASecondConsoleIsRefusedAndBothSeeWhyUntilTheFirstStreamEnds
     StreamTest.StreamTrajectoryMoveAndStreamAgainFollowEachOtherWithoutAStep)
+
+# The test console (trocarctl servo / move) against a real trocard: what it writes, and the
+# daemon following it.
+trocar_add_integration_test(teleop_test
+  SOURCES teleop_test.cpp
+  DEPS trocar::ctl trocar::dds
+  TIMEOUT 180
+  CASES
+    ConsoleTest.StreamsTheHandFromTheRestingSetpointWithIncreasingNumbersAndLeavesDropsOut
+    TeleopTest.ServoStreamIsTrackedOnTheLinkSideAndTheArmHoldsWithinTheDeadlineAfterIt
+    TeleopTest.AConsoleStreamsAgainUnderItsIdAfterItsStreamEndedAndThenMoves
+    TeleopTest.AHandFileIsStreamedFromTheSetpointAndAcceptedWhole
+    TeleopTest.BadHandFilesAndOptionsExitTwoNamingWhatAndWhy)
