@@ -80,13 +80,14 @@ trocar_add_integration_test(malformed_sample_test
 # A console's stream (servo_jp, interpolate_jp, move_jp) to the real daemon over DDS.
 trocar_add_integration_test(stream_integration_test
   SOURCES stream_integration_test.cpp
-  DEPS trocar::dds trocar::bridge
+  DEPS trocar::dds trocar::bridge trocar::ctl
   TIMEOUT 120
   CASES
     StreamTest.ServoStreamIsFollowedThenTheArmHoldsWithinTheDeadlineAfterItStops
     StreamTest.EveryUnsafeOrMalformedSampleIsRefusedWithItsReasonAndTheStreamGoesOn
     StreamTest.ASecondConsoleIsRefusedAndBothSeeWhyUntilTheFirstStreamEnds
-    StreamTest.StreamTrajectoryMoveAndStreamAgainFollowEachOtherWithoutAStep)
+    StreamTest.StreamTrajectoryMoveAndStreamAgainFollowEachOtherWithoutAStep
+    StreamTest.AConsoleKilledMidStreamMakesTheArmHoldWithinTheDeadline)
 
 # The test console (trocarctl servo / move) against a real trocard: what it writes, and the
 # daemon following it.

@@ -424,5 +424,38 @@ TEST(StreamTest, StreamTrajectoryMoveAndStreamAgainFollowEachOtherWithoutAStep) 
   stop_daemon(*s.daemon);
 }
 
+// The console process dies mid-stream (SIGKILL: no last sample, no goodbye): the arm holds
+// within the deadline + one period of the last sample the daemon took, and stays enabled.
+TEST(StreamTest, AConsoleKilledMidStreamMakesTheArmHoldWithinTheDeadline) {
+  assert_loopback_only();
+  StreamSetup s(69);
+  auto console =
+      s.h.ctl_background(s.arm, {"servo", "--console-id", "doomed", "--duration", "30"}, 20.0);
+  // Wait until its stream drives the arm, let it run, then kill it.
+  bool streaming = false;
+  for (int i = 0; i < 200 && !streaming; ++i) {
+    for (const dds::StreamState& st : s.c->statuses())
+      streaming |= st.active && st.owner == "doomed";
+    if (!streaming) std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_TRUE(streaming) << console->output();
+  std::this_thread::sleep_for(500ms);
+  console->kill(SIGKILL);
+  (void)console->wait_exit(5000);
+  const dds::StreamState st = s.c->latest(500);
+  EXPECT_FALSE(st.active);
+  EXPECT_TRUE(st.owner.empty());
+  EXPECT_EQ(st.deadline_holds, 1u);
+  EXPECT_EQ(st.reason_code, 129) << st.reason_text;
+  EXPECT_GT(st.last_hold_delay_ns, std::llround(kDeadlineS * 1e9));
+  EXPECT_LE(st.last_hold_delay_ns, std::llround((kDeadlineS + kPeriodS) * 1e9));
+  EXPECT_EQ(s.h.state(s.arm), "enabled");
+  // The hold brakes without a step: the recorded ticks around the end.
+  const auto [dp, dv] = largest_steps(s.c->ticks());
+  EXPECT_LE(dp, 1.0);
+  EXPECT_LE(dv, 1.0);
+  stop_daemon(*s.daemon);
+}
+
 }  // namespace
 }  // namespace trocar::integration
