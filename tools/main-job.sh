@@ -3,7 +3,8 @@
 # shipped sim config) in the background, waits until it answers, runs the paper's comparison with
 # trocarctl (enable; PD and adaptive; smoothed sawtooth and square on joints 10-11; telemetry
 # recorded; motor-side, link-side and tool-tip figures side by side, beside the paper's Table 2;
-# plots), stops trocard with SIGTERM and checks its controlled stop (exit 0).
+# plots), then a short teleoperation run (trocarctl servo: a console streaming servo_jp), stops
+# trocard with SIGTERM and checks its controlled stop (exit 0).
 #
 # Usage: tools/main-job.sh [OUT_DIR]          (default: paper-run-dds)
 # Environment: TROCAR_BUILD (default: build), TROCAR_DOMAIN (default: 0), TROCAR_ARM (arm0).
@@ -44,6 +45,17 @@ fi
 set +e
 "${ctl[@]}" --timeout 10 run-paper --out-dir "$out" | tee "$out/results.md"
 job=${PIPESTATUS[0]}
+if [[ $job -eq 0 ]]; then
+  # Then a short teleoperation run: a surgeon's console (synthetic hand, 500 Hz, ±1 ms jitter,
+  # 2 % of the samples dropped) streaming servo_jp, clutched on the arm's set point.
+  echo
+  echo "## Teleoperation: servo_jp at 500 Hz, ±1 ms jitter, 2 % dropped (trocarctl servo)"
+  echo
+  "${ctl[@]}" --timeout 10 servo --enable --rate 500 --jitter-ms 1 --drop 0.02 --duration 3 \
+    --out "$out/teleop.csv" | tee "$out/teleop.txt"
+  job=${PIPESTATUS[0]}
+  cat "$out/teleop.txt" >>"$out/results.md"
+fi
 set -e
 
 kill -TERM "$daemon"
