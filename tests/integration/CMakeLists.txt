@@ -18,7 +18,8 @@ function(trocar_add_integration_test exe)
   target_compile_definitions(${exe} PRIVATE
     TROCAR_IT_TROCARD="$<TARGET_FILE:trocard>"
     TROCAR_IT_TROCARCTL="$<TARGET_FILE:trocarctl>"
-    TROCAR_IT_LOOPBACK_CONFIG="${TROCAR_IT_LOOPBACK_CONFIG}")
+    TROCAR_IT_LOOPBACK_CONFIG="${TROCAR_IT_LOOPBACK_CONFIG}"
+    TROCAR_IT_SIM_CONFIG="${PROJECT_SOURCE_DIR}/daemon/app/config/trocard-sim.yaml")
   set(names)
   if(IT_CASES)
     foreach(case ${IT_CASES})

@@ -266,6 +266,25 @@ class Harness {
     return false;
   }
 
+  /// The shipped sim config with the console stream's deadline set to `deadline_s`, written to
+  /// the scratch directory. @return its path. The streaming tests use a deadline far above a busy
+  /// machine's scheduling stalls (the test's console is an ordinary process: descheduled for
+  /// longer than the shipped 20 ms, its stream would end, as it must, and the test could not
+  /// judge what it checks); the deadline's own timing is tested in simulated time
+  /// (stream_loop_test, stream_test) and measured by trocar-dds-bench --teleop.
+  std::string stream_config(double deadline_s) const {
+    std::string yaml = read_file(TROCAR_IT_SIM_CONFIG);
+    const std::string key = "  deadline_s: 0.02\n";
+    const auto at = yaml.find(key);
+    EXPECT_NE(at, std::string::npos) << "the shipped config has no stream.deadline_s of 0.02";
+    if (at != std::string::npos) {
+      std::ostringstream v;
+      v << "  deadline_s: " << deadline_s << "\n";
+      yaml.replace(at, key.size(), v.str());
+    }
+    return write("trocard-stream.yaml", yaml);
+  }
+
   /// Writes a file in the scratch directory. @return its path.
   std::string write(const std::string& name, const std::string& text) const {
     const std::string path = dir_ + "/" + name;

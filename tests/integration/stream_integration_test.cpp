@@ -21,7 +21,10 @@ namespace trocar::integration {
 namespace {
 
 constexpr double kPeriodS = 0.001;
-constexpr double kDeadlineS = 0.02;  // the shipped stream.deadline_s
+// The daemon's stream deadline here (Harness::stream_config): far above a busy machine's
+// scheduling stalls of this test's console, an ordinary process; the shipped 20 ms is tested in
+// simulated time (stream_loop_test) and measured by trocar-dds-bench --teleop.
+constexpr double kDeadlineS = 0.15;
 const std::vector<std::string> kJoints = {"joint_10", "joint_11"};
 
 std::int64_t realtime_ns() {
@@ -255,7 +258,10 @@ class Console {
 /// An enabled daemon (with the reliable telemetry) and a matched console.
 struct StreamSetup {
   explicit StreamSetup(int index, const std::string& console = "console-a")
-      : h(index), arm(arm_for()), daemon(h.start_daemon(arm, {"--dds-reliable-telemetry"})) {
+      : h(index),
+        arm(arm_for()),
+        daemon(h.start_daemon(
+            arm, {"--dds-reliable-telemetry", "--config", h.stream_config(kDeadlineS)})) {
     const CtlRun r = h.ctl(arm, {"enable"}, 5.0);
     EXPECT_EQ(r.code, 0) << r.output;
     c = std::make_unique<Console>(h.domain(), arm, console);
@@ -348,7 +354,7 @@ TEST(StreamTest, EveryUnsafeOrMalformedSampleIsRefusedWithItsReasonAndTheStreamG
       if (st.reason_code == b.code) seen.insert(b.code);
     }
   }
-  const dds::StreamState st = s.c->latest(300);
+  const dds::StreamState st = s.c->latest(500);
   for (const Bad& b : bad) EXPECT_TRUE(seen.count(b.code)) << b.what << " was not reported";
   EXPECT_EQ(st.refused, bad.size());
   EXPECT_EQ(st.started, 1u) << "the stream never ended while the bad samples came";
@@ -379,10 +385,10 @@ TEST(StreamTest, ASecondConsoleIsRefusedAndBothSeeWhyUntilTheFirstStreamEnds) {
   // After the owner's stream ended (quiet past its deadline), the other console may start —
   // from the set point.
   const std::vector<double> held = s.c->setpoint();
-  std::this_thread::sleep_for(300ms);
+  std::this_thread::sleep_for(400ms);
   const std::vector<double> rest = b.setpoint();
   (void)b.stream_hand(rest, 0.2, 100);
-  const dds::StreamState st = b.latest(300);
+  const dds::StreamState st = b.latest(500);
   EXPECT_EQ(st.started, 2u) << st.reason_text;
   EXPECT_EQ(st.deadline_holds, 2u);
   EXPECT_EQ(st.refused, 5u);
@@ -410,7 +416,7 @@ TEST(StreamTest, StreamTrajectoryMoveAndStreamAgainFollowEachOtherWithoutAStep) 
   EXPECT_NEAR(rest[0], 0.0, 1e-6);
   EXPECT_NEAR(rest[1], 0.05, 1e-6);
   (void)s.c->stream_hand(rest, 0.3, seq + 10);
-  const dds::StreamState st = s.c->latest(300);
+  const dds::StreamState st = s.c->latest(500);
   EXPECT_EQ(st.started, 2u) << st.reason_text;
   EXPECT_EQ(st.ended, 2u);
   bool ended = false;

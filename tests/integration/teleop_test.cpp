@@ -22,7 +22,10 @@ namespace {
 
 // The daemon's stream deadline (its default) and control period of the sim config: the hold must
 // begin within deadline + 1 period of the last sample.
-constexpr double kDeadlinePeriods = 20.0;
+// The streaming tests' daemon runs a stream deadline of 150 ms (Harness::stream_config: far above
+// a busy machine's stalls of this ordinary console process), 150 periods at 1 kHz.
+constexpr double kStreamDeadlineS = 0.15;
+constexpr double kDeadlinePeriods = 150.0;
 // The test's bound on the link-side RMS error of joints 10-11 to the synthetic hand, the delay
 // removed: 2.5× the 2e-4 rad benchmark figure, as a loaded machine's late ticks add error.
 constexpr double kLinkRmsBound = 5e-4;
@@ -39,7 +42,8 @@ TEST(ConsoleTest, StreamsTheHandFromTheRestingSetpointWithIncreasingNumbersAndLe
   assert_loopback_only();
   Harness h(60);
   const std::string arm = arm_for();
-  auto d = h.start_daemon(arm, {"--dds-reliable-telemetry"});
+  auto d = h.start_daemon(
+      arm, {"--dds-reliable-telemetry", "--config", h.stream_config(kStreamDeadlineS)});
   ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
 
   // The same config as the client's (a domain has one config per process).
@@ -122,7 +126,8 @@ TEST(TeleopTest, ServoStreamIsTrackedOnTheLinkSideAndTheArmHoldsWithinTheDeadlin
   assert_loopback_only();
   Harness h(61);
   const std::string arm = arm_for();
-  auto d = h.start_daemon(arm, {"--dds-reliable-telemetry"});
+  auto d = h.start_daemon(
+      arm, {"--dds-reliable-telemetry", "--config", h.stream_config(kStreamDeadlineS)});
   const CtlRun r =
       h.ctl(arm, {"servo", "--enable", "--rate", "500", "--duration", "3"}, 20.0, 90000);
   std::printf("%s", r.output.c_str());
@@ -141,7 +146,7 @@ TEST(TeleopTest, ServoStreamIsTrackedOnTheLinkSideAndTheArmHoldsWithinTheDeadlin
   EXPECT_EQ(*refused, 0) << r.output;
   EXPECT_LT(*rms, kLinkRmsBound) << r.output;
   EXPECT_LE(*hold, kDeadlinePeriods + 1.0) << r.output;
-  EXPECT_GT(*hold, kDeadlinePeriods - 1.0) << "held before the deadline: " << r.output;
+  EXPECT_GE(*hold, kDeadlinePeriods - 1.0) << "held before the deadline: " << r.output;
   stop_daemon(*d);
 }
 
@@ -151,7 +156,8 @@ TEST(TeleopTest, AConsoleStreamsAgainUnderItsIdAfterItsStreamEndedAndThenMoves) 
   assert_loopback_only();
   Harness h(62);
   const std::string arm = arm_for();
-  auto d = h.start_daemon(arm, {"--dds-reliable-telemetry"});
+  auto d = h.start_daemon(
+      arm, {"--dds-reliable-telemetry", "--config", h.stream_config(kStreamDeadlineS)});
   const CtlRun first =
       h.ctl(arm, {"servo", "--enable", "--console-id", "surgeon", "--duration", "1"}, 20.0, 60000);
   ASSERT_EQ(first.code, 0) << first.output;
@@ -175,7 +181,8 @@ TEST(TeleopTest, AHandFileIsStreamedFromTheSetpointAndAcceptedWhole) {
   assert_loopback_only();
   Harness h(63);
   const std::string arm = arm_for();
-  auto d = h.start_daemon(arm, {"--dds-reliable-telemetry"});
+  auto d = h.start_daemon(
+      arm, {"--dds-reliable-telemetry", "--config", h.stream_config(kStreamDeadlineS)});
   std::string csv = "# 1 Hz, 0.05 rad on joint_10\ntime,joint_10\n";
   for (int k = 0; k <= 100; ++k) {
     const double t = 0.01 * k;

@@ -251,6 +251,15 @@ void DdsBridge::send_status(const dds::Reply& reply,
   status_gate_->send(reply, requester, clock_ns(CLOCK_MONOTONIC));
 }
 
+bool DdsBridge::wait_input(std::int64_t until_ns) noexcept {
+  return streams_->wait_samples(until_ns);
+}
+
+void DdsBridge::on_input(runtime::ControlLoop& loop) {
+  realtime_offset_ns_ = dds::realtime_minus_monotonic_ns();
+  streams_->take_samples(loop, incoming());
+}
+
 void DdsBridge::on_start(runtime::ControlLoop& loop) {
   last_status_ = Clock::now();
   last_progress_ = Clock::now();

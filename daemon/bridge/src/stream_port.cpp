@@ -44,7 +44,38 @@ StreamPort::StreamPort(const dds::Participant& participant, const BridgeConfig& 
           participant, interpolate_topic_,
           dds::servo_qos(config.arm_id, std::chrono::duration_cast<std::chrono::nanoseconds>(
                                             duration<double>(config.dds.client_lease_s)))),
-      status_writer_(participant, status_topic_, dds::stream_status_qos(config.arm_id)) {}
+      status_writer_(participant, status_topic_, dds::stream_status_qos(config.arm_id)),
+      waitset_(participant) {
+  waitset_.attach_data(servo_reader_.get(), 1);
+  waitset_.attach_data(interpolate_reader_.get(), 2);
+}
+
+bool StreamPort::wait_samples(std::int64_t until_ns) noexcept {
+  if (!gate_ || wait_failed_) return false;
+  const std::int64_t left = until_ns - now_ns(CLOCK_MONOTONIC);
+  if (left <= 0) return false;
+  try {
+    for (const dds_attach_t token : waitset_.wait(std::chrono::nanoseconds(left))) {
+      if (token == 1 || token == 2) return true;
+    }
+  } catch (const std::exception& e) {
+    wait_failed_ = true;
+    spdlog::error(
+        "DDS: waiting for stream samples failed ({}); they are taken every service "
+        "cycle from now on",
+        e.what());
+  }
+  return false;
+}
+
+void StreamPort::take_samples(runtime::ControlLoop& loop, const dds::IncomingOptions& opts) {
+  if (!gate_) return;
+  drain(loop);
+  dds::IncomingOptions o = opts;
+  o.now_monotonic_ns = now_ns(CLOCK_MONOTONIC);
+  take(loop, servo_reader_, stream::StreamKind::kServo, o);
+  take(loop, interpolate_reader_, stream::StreamKind::kInterpolate, o);
+}
 
 void StreamPort::on_start(runtime::ControlLoop& loop) {
   gate_ = std::make_unique<stream::StreamGate>(loop.config().stream, loop.config().trajectory);
@@ -174,12 +205,9 @@ void StreamPort::drain(runtime::ControlLoop& loop) {
 
 void StreamPort::poll(runtime::ControlLoop& loop, const dds::IncomingOptions& opts) {
   if (!gate_) return;
-  // Events first: an ended stream releases its owner before the next samples are judged.
-  drain(loop);
-  dds::IncomingOptions o = opts;
-  o.now_monotonic_ns = now_ns(CLOCK_MONOTONIC);
-  take(loop, servo_reader_, stream::StreamKind::kServo, o);
-  take(loop, interpolate_reader_, stream::StreamKind::kInterpolate, o);
+  // Events first (in take_samples()): an ended stream releases its owner before the next samples
+  // are judged.
+  take_samples(loop, opts);
   publish(loop, false);
 }
 

@@ -209,6 +209,13 @@ int Service::run(const ServiceOptions& options) {
   notifier.status("disabled");
   for (auto* c : clients_) c->on_start(loop);
 
+  ServiceClient* waiter = nullptr;
+  for (auto* c : clients_) {
+    if (c->waits_for_input()) {
+      waiter = c;
+      break;
+    }
+  }
   const auto started = Clock::now();
   const auto watchdog_every = notifier.watchdog_interval() ? *notifier.watchdog_interval() / 4
                                                            : std::chrono::microseconds(0);
@@ -218,7 +225,15 @@ int Service::run(const ServiceOptions& options) {
   const char* stop_reason = nullptr;
 
   while (stop_reason == nullptr) {
-    sleep_until_ns(next_wake_ns(base::monotonic_ns(), phase.deadline_ns(), cycle_ns, lead_ns));
+    const std::int64_t wake =
+        next_wake_ns(base::monotonic_ns(), phase.deadline_ns(), cycle_ns, lead_ns);
+    if (waiter != nullptr) {
+      for (int i = 0; i < kMaxEarlyWakes && base::monotonic_ns() < wake && waiter->wait_input(wake);
+           ++i) {
+        waiter->on_input(loop);
+      }
+    }
+    sleep_until_ns(wake);
     if (options.stop_signals != nullptr) {
       const timespec zero{0, 0};
       const int sig = sigtimedwait(options.stop_signals, nullptr, &zero);

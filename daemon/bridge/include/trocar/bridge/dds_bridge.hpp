@@ -100,6 +100,11 @@ class DdsBridge : public runtime::ServiceClient {
   void on_outcome(runtime::ControlLoop& loop, const trajectory::Outcome& outcome) override;
   void on_reply(const safety::CommandReply& reply) override;
   void on_stop(runtime::ControlLoop& loop) override;
+  /// A console's samples wake the service thread at once (StreamPort::wait_samples()), so each
+  /// reaches the next tick instead of waiting for the next service cycle.
+  [[nodiscard]] bool waits_for_input() const override { return true; }
+  bool wait_input(std::int64_t until_ns) noexcept override;
+  void on_input(runtime::ControlLoop& loop) override;
 
   /// The Cyclone config in use, for the log ("built-in loopback config" or the path).
   [[nodiscard]] const std::string& config_description() const noexcept { return config_text_; }

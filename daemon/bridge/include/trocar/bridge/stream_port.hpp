@@ -38,6 +38,12 @@ class StreamPort {
   /// Takes every sample (checks, ownership, hands over), drains the RT side's events and
   /// publishes the status when due. `opts`: the incoming checks' context.
   void poll(runtime::ControlLoop& loop, const dds::IncomingOptions& opts);
+  /// Blocks until a sample is waiting on either stream reader or `until_ns` (CLOCK_MONOTONIC).
+  /// @return true if one is waiting. Never throws (a Cyclone failure is logged once, and the
+  /// call returns false: the samples are then taken in the next cycle).
+  bool wait_samples(std::int64_t until_ns) noexcept;
+  /// Takes the waiting samples only (checks, ownership, hands over); poll() does the rest.
+  void take_samples(runtime::ControlLoop& loop, const dds::IncomingOptions& opts);
   /// The last status published (or to be published), for tests and the log.
   [[nodiscard]] const dds::StreamState& state() const noexcept { return state_; }
 
@@ -57,6 +63,8 @@ class StreamPort {
   dds::Reader<dds::JointServoSample> servo_reader_;
   dds::Reader<dds::JointServoSample> interpolate_reader_;
   dds::Writer<dds::StreamStatusSample> status_writer_;
+  dds::WaitSet waitset_;
+  bool wait_failed_ = false;
   dds::Sample<dds::StreamStatusSample> status_sample_;
 
   std::unique_ptr<stream::StreamGate> gate_;

@@ -41,7 +41,26 @@ class ServiceClient {
   virtual void on_reply(const safety::CommandReply& reply) { (void)reply; }
   /// Once, after the loop stopped (before the HAL shuts down).
   virtual void on_stop(ControlLoop& loop) { (void)loop; }
+
+  /// Input that must reach the very next control tick (a console's stream) rather than wait for
+  /// the next service cycle, which comes up to a period later. A client that has such input
+  /// returns true from waits_for_input(); the service then waits in wait_input() instead of
+  /// sleeping (only the first such client is asked) and calls on_input() each time it returns
+  /// true, at most kMaxEarlyWakes times per cycle.
+  [[nodiscard]] virtual bool waits_for_input() const { return false; }
+  /// Blocks until `until_ns` (CLOCK_MONOTONIC) or until urgent input arrived. @return true if
+  /// input arrived. Must not throw.
+  virtual bool wait_input(std::int64_t until_ns) noexcept {
+    (void)until_ns;
+    return false;
+  }
+  /// Takes the urgent input (on the service thread, like every call here).
+  virtual void on_input(ControlLoop& loop) { (void)loop; }
 };
+
+/// Early wake-ups for urgent input in one service cycle at most (a flood of samples cannot starve
+/// the cycle's other work).
+inline constexpr int kMaxEarlyWakes = 16;
 
 struct ServiceOptions {
   double duration_s = 0.0;                 ///< > 0: controlled stop after this long.
