@@ -15,3 +15,14 @@ add_test(NAME fault_matrix_sim COMMAND fault_matrix_test --gtest_color=no)
 # in cycles, but a starved service thread would delay the injection and the DDS samples).
 set_tests_properties(fault_matrix_sim PROPERTIES TIMEOUT 180 LABELS "faults" RUN_SERIAL TRUE
   ENVIRONMENT "CYCLONEDDS_URI=file://${TROCAR_FAULTS_LOOPBACK_CONFIG}")
+
+# The stream rows of the fault matrix: a console's stream through the real control loop (shipped
+# sim config and models, the StreamGate in front, its events drained as the bridge does) in
+# simulated time, so every figure is an exact count of cycles; docs/SAFETY.md has the table.
+trocar_add_executable(stream_fault_test SOURCES stream_fault_test.cpp
+  DEPS trocar::app trocar::runtime trocar::stream trocar::sim_bus trocar::plant
+       GTest::gtest GTest::gtest_main)
+target_compile_definitions(stream_fault_test PRIVATE
+  TROCAR_FAULTS_SIM_CONFIG="${PROJECT_SOURCE_DIR}/daemon/app/config/trocard-sim.yaml")
+add_test(NAME fault_matrix_stream COMMAND stream_fault_test --gtest_color=no)
+set_tests_properties(fault_matrix_stream PROPERTIES TIMEOUT 180 LABELS "faults")
