@@ -136,13 +136,15 @@ class Rig {
     return v;
   }
 
-  /// The console streams `n` samples of `hand` (relative to `base`) from stream time index `k0`,
-  /// one per tick; returns the next index. Every sample must pass the gate.
-  int stream_for(int k0, int n, const Vec& base, double speed, const std::string& console = "c") {
+  /// The console streams `n` samples of cruise() at `speed` (relative to `base`) from stream
+  /// time index `k0`, one per tick; returns the next index. Every sample must pass the gate.
+  int stream_for(int k0, int n, const Vec& base, double speed, const std::string& console = "c",
+                 stream::StreamKind kind = stream::StreamKind::kServo) {
     for (int k = k0; k < k0 + n; ++k) {
       const Vec h = cruise(k * 1e-3, speed);
-      const stream::Verdict v =
-          send(sample(console, next_seq_++, {base[0] + h[0], base[1] + h[1]}));
+      stream::StreamInput in = sample(console, next_seq_++, {base[0] + h[0], base[1] + h[1]});
+      in.kind = kind;
+      const stream::Verdict v = send(in);
       EXPECT_TRUE(v.ok()) << v.text;
       run();
     }
@@ -306,6 +308,33 @@ TEST(StreamFaultTest, QuietStreamHoldsAtMostDeadlinePlusOnePeriodAfterItsLastSam
         static_cast<double>(hold->time_ns - received) * 1e-6, to_rest,
         rest->p[0] - (rig.origin_[0] + h[0]), v);
   }
+}
+
+TEST(StreamFaultTest, QuietInterpolateStreamHoldsAtTheSameCycleAsServo) {
+  Rig rig;
+  rig.stream_for(0, 150, rig.origin_, kSpeed, "c", stream::StreamKind::kInterpolate);
+  const std::uint64_t last_seq = rig.next_seq_ - 1;
+  const std::uint64_t taken = rig.last().tick;  // the tick that took the last sample
+  rig.run(100);
+  // interpolate plays each sample interpolate_delay_s after its stamp: the last one's first tick
+  // is the one whose playback reaches it.
+  const Tick* applied = rig.first(0, [&](const Tick& t) { return t.sequence == last_seq; });
+  ASSERT_NE(applied, nullptr);
+  const Tick* hold = ended_after(rig, applied->tick);
+  ASSERT_NE(hold, nullptr);
+  // Played at its stamp + interpolate_delay_s (stamped half a period before the tick that took
+  // it); the deadline runs from its receipt (a quarter period before that tick), as for servo.
+  EXPECT_EQ(cycles(taken, applied),
+            std::llround(rig.config_.stream.interpolate_delay_s / rig.config_.period_s));
+  EXPECT_EQ(cycles(taken, hold), 20) << "cycles from the tick that took the last sample";
+  EXPECT_EQ(count(rig, StreamEvent::Kind::kEnded, StreamReason::kDeadline), 1);
+  EXPECT_NE(at_rest_after(rig, hold->tick), nullptr);
+  EXPECT_LE(rig.max_dp_, 1.0) << "tick " << rig.max_dp_tick_;
+  EXPECT_LE(rig.max_dv_, 1.0) << "tick " << rig.max_dv_tick_;
+  std::printf(
+      "STREAM quiet interpolate: hold at +%lld cycles from the tick that took the last "
+      "sample (played %lld cycles later); at rest at +%lld\n",
+      cycles(taken, hold), cycles(taken, applied), cycles(taken, at_rest_after(rig, hold->tick)));
 }
 
 TEST(StreamFaultTest, ConsoleSendingOnlyRefusedSamplesHoldsAtTheDeadlineOfItsLastGoodOne) {
