@@ -85,7 +85,7 @@ class Rig {
         bus_(config_.sim),
         models_(app::make_models(config_)),
         loop_(config_, bus_, models_->model, models_->link_model),
-        gate_(config_.stream, config_.trajectory) {
+        gate_(config_.stream, config_.trajectory, config_.period_s) {
     bus_.configure();
     bus_.activate();
     run(5);
@@ -436,8 +436,11 @@ TEST_P(StreamBadSampleTest, IsRefusedEveryTimeAndTheArmFollowsTheGoodStreamUncha
   constexpr int kAfter = 50;
   int refused = 0;
   std::string text;
+  // 2 rad/s: the 0.3 s of the row stay far enough inside the soft limits that the stream could
+  // always stop there (StreamGate refuses a sample it could not stop from).
+  constexpr double kRowSpeed = 2.0;
   for (int k = 0; k < kBefore + kBadTicks + kAfter; ++k) {
-    const Vec h = cruise(k * 1e-3, kSpeed);
+    const Vec h = cruise(k * 1e-3, kRowSpeed);
     const Vec p{good.origin_[0] + h[0], good.origin_[1] + h[1]};
     const std::uint64_t seq = static_cast<std::uint64_t>(k + 1);
     if (k >= kBefore && k < kBefore + kBadTicks) {
@@ -543,7 +546,7 @@ struct StopRow {
   /// Samples the console sends from the injection on, one per tick: a console streams on through
   /// a stop that turns the torque off; after a hold or cancel it stops (its sample of the
   /// injection's tick still in flight), and then starts a new stream at the set point (a console
-  /// streaming on through a hold: StreamDefectTest below).
+  /// streaming on through a hold: StreamSafetyTest below).
   int later_samples;
 };
 
@@ -697,15 +700,17 @@ TEST(StreamFaultTest, MoveArrivingWhileStreamingTakesOverInTheTickItActivatesWit
 }
 
 // ---------------------------------------------------------------------------------------------
-// Defects these rows found (disabled so the matrix stays green until they are fixed; run them
-// with --gtest_also_run_disabled_tests). docs/SAFETY.md, "Fault matrix, streams", has the figures.
+// What these rows found, and the daemon now guarantees (docs/SAFETY.md, "Fault matrix, streams":
+// found failing, then fixed: the capture and acceleration checks see a stream's first velocity,
+// a quiet servo stream coasts at constant velocity, and the gate refuses a sample the set point
+// could not stop from inside the soft limits).
 
 // A servo stream's first sample has velocity 0 unless the console gives one, and nothing checks
 // it against the set point's velocity (the capture check compares positions only), nor the
 // second sample's velocity against the first's (the gate's acceleration check starts at the
 // third): a console that streams on through a hold is captured again by the braking set point
 // (2 mrad) in the next tick, θ̇d stepping from the ramp's velocity to 0 and back to the hand's.
-TEST(StreamDefectTest, DISABLED_ConsoleStreamingOnThroughAHoldRestartsWithoutAVelocityStep) {
+TEST(StreamSafetyTest, ConsoleStreamingOnThroughAHoldRestartsWithoutAVelocityStep) {
   Rig rig;
   int k = rig.stream_for(0, 150, rig.origin_, kSpeed);
   const std::uint64_t injected = rig.loop_.ticks();
@@ -718,7 +723,7 @@ TEST(StreamDefectTest, DISABLED_ConsoleStreamingOnThroughAHoldRestartsWithoutAVe
   }
   const Tick* restarted = rig.first(injected + 2, [](const Tick& t) { return t.sequence != 0; });
   std::printf(
-      "STREAM defect: hold, console streaming on: a new stream at %+lld cycles; max "
+      "STREAM hold, console streaming on: a new stream at %+lld cycles; max "
       "|Δθ̇d| %.2f × max_acceleration·T at tick %+lld\n",
       cycles(injected, restarted), rig.max_dv_,
       static_cast<long long>(rig.max_dv_tick_) - static_cast<long long>(injected));
@@ -727,18 +732,27 @@ TEST(StreamDefectTest, DISABLED_ConsoleStreamingOnThroughAHoldRestartsWithoutAVe
 
 // The same at a resting set point: a hand already moving when its stream starts (its first
 // sample within the capture tolerance) makes θ̇d step from 0 to the hand's velocity.
-TEST(StreamDefectTest, DISABLED_StreamStartingWithAMovingHandAtARestingSetPointStepsNoVelocity) {
+TEST(StreamSafetyTest, StreamStartingWithAMovingHandAtARestingSetPointStepsNoVelocity) {
   Rig rig;
-  // The hand passes the set point at kSpeed: its first sample is on it.
+  // The hand passes the set point at kSpeed: its first sample is on it. The gate refuses the
+  // second (from the first's velocity, 0, to kSpeed in one sample is far above max_acceleration),
+  // and every later one measured from the first: the stream holds the first sample and ends.
+  int refused = 0;
   for (int k = 0; k < 50; ++k) {
     const double d = kSpeed * k * 1e-3;
-    ASSERT_TRUE(
-        rig.send(rig.sample("c", rig.next_seq_++, {rig.origin_[0] + d, rig.origin_[1] - 0.5 * d}))
-            .ok());
+    const stream::Verdict v =
+        rig.send(rig.sample("c", rig.next_seq_++, {rig.origin_[0] + d, rig.origin_[1] - 0.5 * d}));
+    if (!v.ok()) {
+      EXPECT_EQ(v.code, code(StreamReason::kAccelerationStep)) << v.text;
+      ++refused;
+    }
     rig.run();
   }
+  // Refused by the gate until the stream's deadline ends it (it follows only the first sample);
+  // then each sample is a new stream's first, refused at the tick (capture: the hand has moved).
+  EXPECT_GE(refused, 19);
   std::printf(
-      "STREAM defect: a stream starting with the hand at %.1f rad/s: max |Δθ̇d| %.2f × "
+      "STREAM a stream starting with the hand at %.1f rad/s: max |Δθ̇d| %.2f × "
       "max_acceleration·T\n",
       kSpeed, rig.max_dv_);
   EXPECT_LE(rig.max_dv_, 1.0) << "tick " << rig.max_dv_tick_;
@@ -746,7 +760,7 @@ TEST(StreamDefectTest, DISABLED_StreamStartingWithAMovingHandAtARestingSetPointS
 
 // servo extrapolates the last sample with its velocity and acceleration for up to deadline_s:
 // quiet while accelerating, θ̇d = v + a·t passes max_velocity (and |Δθd| per tick max_velocity·T).
-TEST(StreamDefectTest, DISABLED_QuietStreamWhileAcceleratingNeverExtrapolatesPastMaxVelocity) {
+TEST(StreamSafetyTest, QuietStreamWhileAcceleratingNeverExtrapolatesPastMaxVelocity) {
   Rig rig;
   constexpr double kAccel = 450.0;  // within max_acceleration (500)
   double v = 0.0;
@@ -762,7 +776,7 @@ TEST(StreamDefectTest, DISABLED_QuietStreamWhileAcceleratingNeverExtrapolatesPas
   double v_max = 0.0;
   for (const Tick& t : rig.ticks_) v_max = std::max(v_max, std::abs(t.v[0]));
   std::printf(
-      "STREAM defect: quiet at %.2f rad/s accelerating at %.0f rad/s²: θ̇d up to %.2f "
+      "STREAM quiet at %.2f rad/s accelerating at %.0f rad/s²: θ̇d up to %.2f "
       "rad/s (max_velocity %.1f), |Δθd| up to %.2f × max_velocity·T\n",
       v, kAccel, v_max, rig.config_.trajectory.joints[0].max_velocity, rig.max_dp_);
   EXPECT_LE(v_max, rig.config_.trajectory.joints[0].max_velocity);
@@ -771,21 +785,35 @@ TEST(StreamDefectTest, DISABLED_QuietStreamWhileAcceleratingNeverExtrapolatesPas
 
 // Quiet while moving fast toward a soft limit: θd runs on at the stream's velocity for the
 // deadline, then brakes, past the soft limit (the gate keeps every sample inside it).
-TEST(StreamDefectTest, DISABLED_QuietStreamNearTheSoftLimitKeepsTheSetPointInsideIt) {
+TEST(StreamSafetyTest, QuietStreamNearTheSoftLimitKeepsTheSetPointInsideIt) {
   Rig rig;
   constexpr double kFast = 9.5;
   const double soft_max = rig.config_.trajectory.joints[0].max_position;
+  // The gate refuses every sample from which the set point, coasting for the deadline and then
+  // braking, would leave the soft limits: the stream's last accepted sample is one it can stop
+  // from, and the rest are refused (position_limit).
   int k = 0;
+  int refused = 0;
+  double last = 0.0;
   while (rig.origin_[0] + cruise((k + 1) * 1e-3, kFast)[0] <= soft_max - 0.005) {
-    rig.stream_for(k, 1, rig.origin_, kFast);
+    const Vec h = cruise(k * 1e-3, kFast);
+    const stream::Verdict v =
+        rig.send(rig.sample("c", rig.next_seq_++, {rig.origin_[0] + h[0], rig.origin_[1] + h[1]}));
+    if (v.ok()) {
+      last = rig.origin_[0] + h[0];
+    } else {
+      EXPECT_EQ(v.code, code(trajectory::Reason::kPositionLimit)) << v.text;
+      ++refused;
+    }
+    rig.run();
     ++k;
   }
-  const double last = rig.origin_[0] + cruise((k - 1) * 1e-3, kFast)[0];
+  EXPECT_GT(refused, 0);
   rig.run(200);
   double p_max = 0.0;
   for (const Tick& t : rig.ticks_) p_max = std::max(p_max, t.p[0]);
   std::printf(
-      "STREAM defect: quiet at %.1f rad/s, last sample %.4f rad: θd up to %.4f rad (soft "
+      "STREAM quiet at %.1f rad/s, last sample %.4f rad: θd up to %.4f rad (soft "
       "limit %.2f, hard %.2f); state %s, fault %s\n",
       kFast, last, p_max, soft_max, rig.config_.safety.joints[0].max_position,
       safety::to_string(rig.loop_.status().state),

@@ -42,7 +42,7 @@ class StreamLoopTest : public ::testing::Test {
         bus_(config_.sim),
         models_(app::make_models(config_)),
         loop_(config_, bus_, models_->model, models_->link_model),
-        gate_(config_.stream, config_.trajectory) {
+        gate_(config_.stream, config_.trajectory, config_.period_s) {
     bus_.configure();
     bus_.activate();
     tick(5);

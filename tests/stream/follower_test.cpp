@@ -59,6 +59,7 @@ class StreamFollowerTest : public ::testing::Test {
 };
 
 TEST_F(StreamFollowerTest, ServoFollowsTheNewestSampleExtrapolatedToTheTick) {
+  setpoint_[0].velocity = 0.5;  // the arm moves as the hand does: the stream takes it over
   ASSERT_TRUE(follower_.push(sample(1, 1, t0_, 0.001, 0.5)));
   EXPECT_EQ(tick(t0_ + kPeriodNs), StreamTick::kStarted);
   // 1 ms after its stamp, at 0.5 rad/s: 0.5 mrad further.
@@ -96,6 +97,31 @@ TEST_F(StreamFollowerTest, FirstSampleBeyondTheCaptureToleranceIsRefusedAndTheSe
   EXPECT_EQ(e[0].reason, StreamReason::kStreamEnded);
   EXPECT_EQ(e[1].kind, StreamEvent::Kind::kStarted);
   EXPECT_EQ(e[1].stream, 2u);
+}
+
+TEST_F(StreamFollowerTest, AServoStreamStartsOnlyWithTheSetPointsVelocity) {
+  setpoint_[0].velocity = 0.3;  // e.g. braking on a hold
+  ASSERT_TRUE(follower_.push(sample(1, 1, t0_, 0.0, 0.0)));
+  EXPECT_EQ(tick(t0_ + kPeriodNs), StreamTick::kIdle);
+  const std::vector<StreamEvent> e = events();
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_EQ(e[0].reason, StreamReason::kVelocityCapture);
+  EXPECT_NEAR(e[0].value, 0.3, 1e-12);
+  EXPECT_NEAR(e[0].limit, 20.0 * kPeriod, 1e-12);  // one tick at max_acceleration
+}
+
+TEST_F(StreamFollowerTest, AQuietServoStreamCoastsAtConstantVelocity) {
+  // Accelerating at 10 rad/s² at 0.5 rad/s: after the first period the acceleration stops.
+  setpoint_[0].velocity = 0.5;
+  StreamSample s = sample(1, 1, t0_, 0.0, 0.5);
+  s.acceleration[0] = 10.0;
+  ASSERT_TRUE(follower_.push(s));
+  (void)tick(t0_ + kPeriodNs);
+  EXPECT_NEAR(desired_[0].velocity, 0.51, 1e-12);
+  (void)tick(t0_ + 10 * kPeriodNs);
+  EXPECT_NEAR(desired_[0].velocity, 0.51, 1e-12);
+  EXPECT_NEAR(desired_[0].position, 0.5 * 0.010 + 10.0 * 0.001 * (0.010 - 0.0005), 1e-12);
+  EXPECT_EQ(desired_[0].acceleration, 0.0);
 }
 
 TEST_F(StreamFollowerTest, AQuietStreamEndsAtTheFirstTickPastItsDeadline) {

@@ -15,7 +15,7 @@ using test::kPeriodNs;
 
 class StreamGateTest : public ::testing::Test {
  protected:
-  StreamGateTest() : gate_(StreamConfig{}, test::two_joint_limits()) {}
+  StreamGateTest() : gate_(StreamConfig{}, test::two_joint_limits(), test::kPeriod) {}
   Verdict check(const StreamInput& in, bool torque_on = true) {
     return gate_.check(in, torque_on, out_);
   }
@@ -88,30 +88,50 @@ TEST_F(StreamGateTest, RefusesEveryMalformedSampleWithItsReasonAndKeepsTheStream
   }
   EXPECT_EQ(gate_.counters().refused, cases.size());
   // Nothing refused changed the stream: the next good sample steps from the first one.
-  const Verdict v = check(input("c", 2, t0_ + kPeriodNs, {0.001, 0.0}));
+  const Verdict v = check(input("c", 2, t0_ + kPeriodNs, {0.00001, 0.0}));  // 10 rad/s² from rest
   EXPECT_TRUE(v.ok()) << v.text;
   EXPECT_EQ(out_.stream, 1u);
 }
 
 TEST_F(StreamGateTest, RefusesAStepThatNeedsMoreThanTheAccelerationLimit) {
-  // 1 rad/s for two samples, then 1.5 rad/s: a change of 0.5 rad/s in 1 ms is 500 rad/s² > 20.
+  // Every 10 ms: mean velocities 0.05, 0.15, then 0.45 rad/s: 5, 10, then 30 rad/s² > 20.
+  const std::int64_t dt = 10 * kPeriodNs;
   ASSERT_TRUE(check(input("c", 1, t0_, {0.0, 0.0})).ok());
-  ASSERT_TRUE(check(input("c", 2, t0_ + kPeriodNs, {0.001, 0.0})).ok());
-  ASSERT_TRUE(check(input("c", 3, t0_ + 2 * kPeriodNs, {0.002, 0.0})).ok());
-  const Verdict v = check(input("c", 4, t0_ + 3 * kPeriodNs, {0.0035, 0.0}));
+  ASSERT_TRUE(check(input("c", 2, t0_ + dt, {0.0005, 0.0})).ok());
+  ASSERT_TRUE(check(input("c", 3, t0_ + 2 * dt, {0.002, 0.0})).ok());
+  const Verdict v = check(input("c", 4, t0_ + 3 * dt, {0.0065, 0.0}));
   EXPECT_EQ(v.code, 124) << v.text;
-  EXPECT_NE(v.text.find("above max_acceleration 20"), std::string::npos) << v.text;
+  EXPECT_NE(v.text.find("max_acceleration 20"), std::string::npos) << v.text;
+}
+
+TEST_F(StreamGateTest, RefusesAHandAlreadyMovingWhenItsStreamStarts) {
+  // The first sample's velocity is 0 (none given): 1 rad/s at the second is 1000 rad/s².
+  ASSERT_TRUE(check(input("c", 1, t0_, {0.0, 0.0})).ok());
+  const Verdict v = check(input("c", 2, t0_ + kPeriodNs, {0.001, 0.0}));
+  EXPECT_EQ(v.code, 124) << v.text;
+}
+
+TEST_F(StreamGateTest, RefusesASampleTheSetPointCouldNotStopFromInsideTheSoftLimits) {
+  // At 1 rad/s toward +1 rad: coasting for the deadline (20 ms + 2 ticks) and braking at 20 rad/s²
+  // (0.75·v²/a = 0.038 rad) reaches 0.96 + 0.022 + 0.038 = 1.02 > 1.
+  StreamInput in = input("c", 1, t0_, {0.96, 0.0});
+  in.velocity = {1.0, 0.0};
+  const Verdict v = check(in);
+  EXPECT_EQ(v.code, 9) << v.text;
+  EXPECT_NE(v.text.find("could not stop inside the soft limits"), std::string::npos) << v.text;
+  in.position = {0.9, 0.0};  // 0.96 from here: it can
+  EXPECT_TRUE(check(in).ok());
 }
 
 TEST_F(StreamGateTest, EstimatesServoVelocityAndAccelerationFromTheSteps) {
-  // p = t² (a = 2, v(t) = 2t), sampled every 2 ms from t = 0.1 s.
+  // p = t² (a = 2, v(t) = 2t), sampled every 2 ms from rest at t = 0.
   for (int k = 0; k < 4; ++k) {
-    const double t = 0.1 + 0.002 * k;
+    const double t = 0.002 * k;
     ASSERT_TRUE(check(input("c", static_cast<std::uint64_t>(k + 1), t0_ + std::llround(t * 1e9),
                             {t * t, 0.0}))
                     .ok());
   }
-  const double t = 0.106;
+  const double t = 0.006;
   EXPECT_TRUE(out_.has_velocity);
   EXPECT_NEAR(out_.velocity[0], 2 * t, 1e-9);
   EXPECT_NEAR(out_.acceleration[0], 2.0, 1e-6);

@@ -78,7 +78,8 @@ void StreamPort::take_samples(runtime::ControlLoop& loop, const dds::IncomingOpt
 }
 
 void StreamPort::on_start(runtime::ControlLoop& loop) {
-  gate_ = std::make_unique<stream::StreamGate>(loop.config().stream, loop.config().trajectory);
+  gate_ = std::make_unique<stream::StreamGate>(loop.config().stream, loop.config().trajectory,
+                                               loop.config().period_s);
   state_.interpolate_delay_ns = std::llround(loop.config().stream.interpolate_delay_s * 1e9);
   publish(loop, true);
 }
@@ -173,6 +174,15 @@ void StreamPort::drain(runtime::ControlLoop& loop) {
                   "): the stream's first sample is " + base::format_value(e.value) +
                   " from the arm's set point, more than the capture tolerance " +
                   base::format_value(e.limit) + "; start the stream at the set point";
+        } else if (e.reason == stream::StreamReason::kVelocityCapture && e.joint >= 0 &&
+                   static_cast<std::size_t>(e.joint) < loop.joint_names().size()) {
+          text += "velocity (" +
+                  text::quoted(loop.joint_names()[static_cast<std::size_t>(e.joint)]) +
+                  "): the stream's first sample's velocity is " + base::format_value(e.value) +
+                  " from the set point's, more than one tick at max_acceleration (" +
+                  base::format_value(e.limit) +
+                  "); start the stream with the arm and the hand "
+                  "at rest, or give the set point's velocity";
         } else if (e.reason == stream::StreamReason::kNotEnabled) {
           text += "the arm's torque is off; enable it before streaming";
         } else {

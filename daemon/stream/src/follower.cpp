@@ -29,8 +29,10 @@ StreamFollower::StreamFollower(const StreamConfig& config,
       events_(event_capacity(config.ring)) {
   filter_step_ns_ = std::min<std::int64_t>(std::llround(period_s * 1e9),
                                            std::llround(kFilterStep / omega_ * 1e9));
+  period_s_ = period_s;
   for (std::size_t j = 0; j < n_; ++j) {
     capture_[j] = std::min(config.capture_tolerance, limits.joints[j].max_velocity * period_s);
+    velocity_capture_[j] = limits.joints[j].max_acceleration * period_s;
   }
 }
 
@@ -121,6 +123,22 @@ void StreamFollower::take(const StreamSample& s, std::span<const trajectory::Joi
       return;
     }
   }
+  // servo takes over θ̇d too: its first sample's velocity (given, or 0) within one tick's
+  // change at max_acceleration of the set point's (a console streaming on through a hold, or a
+  // hand already moving, is refused until they agree). interpolate's filter starts from the set
+  // point's state and needs no such check.
+  if (s.kind == StreamKind::kServo) {
+    for (std::size_t j = 0; j < n_; ++j) {
+      const double v = s.has_velocity ? s.velocity[j] : 0.0;
+      const double difference = std::abs(v - setpoint[j].velocity);
+      if (!(difference <= velocity_capture_[j] * (1.0 + 1e-9))) {
+        ended_stream_ = std::max(ended_stream_, s.stream);
+        emit(StreamEvent::Kind::kRefused, &s, StreamReason::kVelocityCapture, static_cast<int>(j),
+             difference, velocity_capture_[j], now_ns);
+        return;
+      }
+    }
+  }
   if (active_) end(StreamReason::kReplaced, now_ns);
   start(s, setpoint, now_ns);
   accept(s);
@@ -162,12 +180,16 @@ void StreamFollower::servo(std::int64_t now_ns, std::span<trajectory::JointState
   // has ended) and never backwards (a stamp ahead of the daemon's clock, within max_lead_s).
   const double dt =
       std::clamp(static_cast<double>(now_ns - latest_.stamp_ns) * 1e-9, 0.0, config_.deadline_s);
+  // The acceleration carries over the first period only (the normal reach of a sample at the
+  // control rate): a stream gone quiet coasts at constant velocity until its deadline, never
+  // speeding up past what the gate checked it could stop from (StreamGate::check_stoppable).
+  const double h = std::min(dt, period_s_);
   for (std::size_t j = 0; j < n_; ++j) {
     const double v = latest_.has_velocity ? latest_.velocity[j] : 0.0;
     const double a = latest_.acceleration[j];
-    desired[j].position = latest_.position[j] + v * dt + 0.5 * a * dt * dt;
-    desired[j].velocity = v + a * dt;
-    desired[j].acceleration = a;
+    desired[j].position = latest_.position[j] + v * dt + a * h * (dt - 0.5 * h);
+    desired[j].velocity = v + a * h;
+    desired[j].acceleration = dt <= period_s_ ? a : 0.0;
     feedforward[j] = latest_.has_effort ? latest_.effort[j] : 0.0;
   }
 }

@@ -27,10 +27,12 @@ std::uint16_t code(trajectory::Reason r) { return static_cast<std::uint16_t>(r);
 
 }  // namespace
 
-StreamGate::StreamGate(const StreamConfig& config, const trajectory::TrajectoryLimits& limits)
+StreamGate::StreamGate(const StreamConfig& config, const trajectory::TrajectoryLimits& limits,
+                       double period_s)
     : config_(config),
       limits_(limits),
       n_(limits.joints.size()),
+      period_s_(period_s),
       column_(limits.joints.size(), -1) {
   if (n_ > kMaxJoints) {
     base::fail_config("trajectory.joints", std::to_string(n_),
@@ -118,7 +120,7 @@ Verdict StreamGate::check_values(const StreamInput& in, StreamSample& out) {
   return {};
 }
 
-Verdict StreamGate::check_step(const StreamInput& in, const StreamSample& s) {
+Verdict StreamGate::check_step(const StreamSample& s) {
   // Against the owner's last accepted sample of the same stream: the step must be one the joint
   // can make in the time between their stamps.
   const double dt = static_cast<double>(s.stamp_ns - last_.stamp_ns) * 1e-9;
@@ -141,13 +143,34 @@ Verdict StreamGate::check_step(const StreamInput& in, const StreamSample& s) {
     }
     // The velocity change: of the given velocities, else of the differenced ones (whose first
     // step has no predecessor to compare with).
-    // The velocity change: of the given velocities, else of the estimated ones (a stream's
-    // second sample has no estimate of the first's velocity to compare with).
-    const bool given = !in.velocity.empty();
-    if (given || have_before_last_) {
+    // The step as a whole: from the previous sample's position and velocity, reachable within
+    // max_acceleration in the time between them (|p − (p₀ + v₀·dt)| ≤ ½·a_max·dt²). A hand
+    // already moving when its stream starts (the first sample's velocity is 0 unless given) is
+    // refused here, not only at its second sample: later samples, measured from the same first
+    // one, would otherwise pass once dt made the velocity change look small.
+    // Judged over at most the stream's last step (before it has one: the spacing of its first
+    // two samples received): a sample after refused ones may not use the gap to change the
+    // velocity by more than the stream's own spacing allows (servo applies it at one tick).
+    const double judged = std::min(dt, last_step_s_ > 0.0 ? last_step_s_
+                                       : spacing_s_ > 0.0 ? spacing_s_
+                                                          : dt);
+    const double drift = s.position[j] - (last_.position[j] + last_.velocity[j] * dt);
+    const double reach = 0.5 * l.max_acceleration * judged * judged * (1.0 + 1e-6) + 1e-12;
+    if (std::abs(drift) > reach) {
+      return refuse(reason_code(StreamReason::kAccelerationStep),
+                    "acceleration_step: position[" + std::to_string(c) + "] (" + quoted(l.name) +
+                        "): " + format_value(s.position[j]) + " is " +
+                        format_value(std::abs(drift)) + " from where the previous sample's " +
+                        "velocity " + format_value(last_.velocity[j]) + " leads in " + ms(dt) +
+                        " ms, more than max_acceleration " + format_value(l.max_acceleration) +
+                        " allows (" + format_value(reach) + ")");
+    }
+    // The velocity change: of the given velocities, else of the estimated ones (check() made
+    // them, the second sample's from the first's velocity), over at most the stream's spacing.
+    {
       const double v_now = s.velocity[j];
       const double v_before = last_.velocity[j];
-      const double accel = given ? (v_now - v_before) / dt : s.acceleration[j];
+      const double accel = (v_now - v_before) / judged;
       if (std::abs(accel) > l.max_acceleration * (1.0 + kSlack)) {
         return refuse(reason_code(StreamReason::kAccelerationStep),
                       "acceleration_step: position[" + std::to_string(c) + "] (" + quoted(l.name) +
@@ -156,6 +179,32 @@ Verdict StreamGate::check_step(const StreamInput& in, const StreamSample& s) {
                           " ms: " + format_value(std::abs(accel)) + ", above max_acceleration " +
                           format_value(l.max_acceleration));
       }
+    }
+  }
+  return {};
+}
+
+Verdict StreamGate::check_stoppable(const StreamSample& s) {
+  // If the stream went quiet right after this sample, the follower would carry it on for up to
+  // the deadline (at its velocity, which the first period's acceleration may raise by
+  // max_acceleration·T) and the arm would then brake within max_acceleration (the follower's
+  // hold ramp covers 0.75·v²/a_max). Both must stay inside the soft limits: a sample whose
+  // coasting and braking would leave them is refused, so no stream can carry the set point out.
+  const double coast_s = config_.deadline_s + 2.0 * period_s_;
+  for (std::size_t j = 0; j < n_; ++j) {
+    const trajectory::JointLimits& l = limits_.joints[j];
+    const auto c = static_cast<std::size_t>(column_[j]);
+    const double v = s.has_velocity ? s.velocity[j] : 0.0;
+    const double speed = std::min(std::abs(v) + l.max_acceleration * period_s_, l.max_velocity);
+    const double reach = speed * coast_s + 0.75 * speed * speed / l.max_acceleration;
+    const double p = s.position[j] + (v >= 0.0 ? reach : -reach);
+    if (v != 0.0 && (p > l.max_position || p < l.min_position)) {
+      return refuse(
+          code(trajectory::Reason::kPositionLimit),
+          "position_limit: position[" + std::to_string(c) + "] (" + quoted(l.name) + "): at " +
+              format_value(v) + " the set point could not stop inside the soft " + "limits [" +
+              format_value(l.min_position) + ", " + format_value(l.max_position) +
+              "] if the stream went quiet now (it would " + "reach " + format_value(p) + ")");
     }
   }
   return {};
@@ -202,6 +251,7 @@ Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& o
   const bool given_velocity = s.has_velocity;
   if (!new_stream && have_last_) {
     const double dt = static_cast<double>(s.stamp_ns - last_.stamp_ns) * 1e-9;
+    if (spacing_s_ == 0.0 && !have_before_last_ && dt > 0.0) spacing_s_ = dt;
     if (dt > 0.0) {
       // servo extrapolates with a velocity and an acceleration, and the step check bounds the
       // acceleration of either kind. Without velocities given, the
@@ -219,16 +269,23 @@ Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& o
               static_cast<double>(last_.stamp_ns - before_last_.stamp_ns) * 1e-9;
           const double mean_before = (last_.position[j] - before_last_.position[j]) / dt_before;
           accel = (mean - mean_before) / (0.5 * (dt + dt_before));
+        } else {
+          // The stream's second sample: from the first's velocity (0, or the one it gave) to
+          // this mean over the step is a constant acceleration of 2·(mean − v₀)/dt.
+          accel = 2.0 * (mean - last_.velocity[j]) / dt;
         }
         s.acceleration[j] = accel;
         s.velocity[j] = mean + 0.5 * accel * dt;
       }
     }
-    if (Verdict v = check_step(in, s); !v.ok()) return v;
+    if (Verdict v = check_step(s); !v.ok()) return v;
   }
   if (!given_velocity && in.kind == StreamKind::kServo) {
     // The estimate counts as a velocity for the RT side (a first sample's is 0).
     s.has_velocity = true;
+  }
+  if (in.kind == StreamKind::kServo) {
+    if (Verdict v = check_stoppable(s); !v.ok()) return v;
   }
 
   // Accepted.
@@ -240,11 +297,14 @@ Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& o
     stream_ = next_stream_++;
     have_last_ = false;
     have_before_last_ = false;
+    spacing_s_ = 0.0;
   }
   if (counters_.accepted > 0 && have_last_ && in.sequence > last_.sequence + 1) {
     counters_.skipped += in.sequence - last_.sequence - 1;
   }
   s.stream = stream_;
+  last_step_s_ =
+      have_last_ && !new_stream ? static_cast<double>(s.stamp_ns - last_.stamp_ns) * 1e-9 : 0.0;
   before_last_ = last_;
   have_before_last_ = have_last_;
   last_ = s;

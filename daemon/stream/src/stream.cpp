@@ -50,6 +50,8 @@ const char* to_string(StreamReason reason) noexcept {
       return "stream_ended";
     case StreamReason::kReplaced:
       return "replaced";
+    case StreamReason::kVelocityCapture:
+      return "velocity_capture";
   }
   return "invalid";
 }

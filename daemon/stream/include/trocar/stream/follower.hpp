@@ -119,6 +119,8 @@ class StreamFollower {
   double omega_;
   std::int64_t filter_step_ns_ = 0;           // the filter's longest integration step
   std::array<double, kMaxJoints> capture_{};  // per joint: min(capture_tolerance, one tick's step)
+  std::array<double, kMaxJoints> velocity_capture_{};  // per joint: max_acceleration · period
+  double period_s_ = 0.0;
 
   rt::SpscRing<StreamSample> samples_;
   rt::SpscRing<StreamEvent> events_;

@@ -48,8 +48,9 @@ struct GateCounters {
 
 class StreamGate {
  public:
-  /// `joints` and their limits in the loop's order.
-  StreamGate(const StreamConfig& config, const trajectory::TrajectoryLimits& limits);
+  /// `joints` and their limits in the loop's order; `period_s`: the loop's.
+  StreamGate(const StreamConfig& config, const trajectory::TrajectoryLimits& limits,
+             double period_s);
 
   /// Checks `in`; accepted: fills `out` (joints in the loop's order, the stream's number) for the
   /// RT side. `torque_on`: the arm's state now (a disabled arm refuses with not_enabled).
@@ -70,11 +71,13 @@ class StreamGate {
   Verdict refuse(std::uint16_t code, std::string text);
   Verdict check_joints(const StreamInput& in);
   Verdict check_values(const StreamInput& in, StreamSample& out);
-  Verdict check_step(const StreamInput& in, const StreamSample& s);
+  Verdict check_step(const StreamSample& s);
+  Verdict check_stoppable(const StreamSample& s);
 
   StreamConfig config_;
   trajectory::TrajectoryLimits limits_;
   std::size_t n_;
+  double period_s_;
   std::map<std::string, std::size_t> index_;  // joint name → loop index
   std::vector<int> column_;                   // scratch: loop index → input column
 
@@ -87,6 +90,8 @@ class StreamGate {
   StreamSample last_;
   StreamSample before_last_;
   bool have_before_last_ = false;
+  double last_step_s_ = 0.0;  // the stamps' spacing of the owner's last accepted step (0: none)
+  double spacing_s_ = 0.0;    // of the stream's first two samples received (0: not yet)
   // Last sequence number accepted per console (bounded: the oldest entries go first).
   std::map<std::string, std::uint64_t> last_sequence_;
   GateCounters counters_;

@@ -52,6 +52,9 @@ enum class StreamReason : std::uint16_t {
   kHeld = 131,              ///< the operator's hold, cancel or a stop ended the stream.
   kStreamEnded = 132,       ///< a sample of a stream that has already ended; start a new one.
   kReplaced = 133,          ///< the owner switched servo ↔ interpolate (a new stream began).
+  /// A servo stream\'s first sample\'s velocity (given, or 0) differs from the set point\'s by more
+  /// than one tick at max_acceleration (a console streaming on through a hold, a moving hand).
+  kVelocityCapture = 134,
 };
 /// Short stable name ("not_owner", …).
 const char* to_string(StreamReason reason) noexcept;
