@@ -113,7 +113,12 @@ void StreamFollower::take(const StreamSample& s, std::span<const trajectory::Joi
   // A new stream (none is active, or the owner switched servo ↔ interpolate): only from where the
   // arm's set point is.
   for (std::size_t j = 0; j < n_; ++j) {
-    const double distance = std::abs(s.position[j] - setpoint[j].position);
+    // Where the stream puts the arm at this tick: servo's sample extrapolated to it (servo()),
+    // which a first sample's velocity and age carry up to max_velocity · deadline_s away from
+    // its position; interpolate's filter starts at the set point itself.
+    const double p =
+        s.kind == StreamKind::kServo ? servo_state(s, now_ns, j).position : s.position[j];
+    const double distance = std::abs(p - setpoint[j].position);
     if (!(distance <= capture_[j])) {
       ended_stream_ = std::max(ended_stream_, s.stream);
       emit(StreamEvent::Kind::kRefused, &s, StreamReason::kCapture, static_cast<int>(j), distance,
@@ -155,19 +160,26 @@ StreamTick StreamFollower::update(std::int64_t now_ns,
   return started_this_tick_ ? StreamTick::kStarted : StreamTick::kFollowing;
 }
 
-void StreamFollower::servo(std::int64_t now_ns, std::span<trajectory::JointState> desired,
-                           std::span<double> feedforward) const noexcept {
+trajectory::JointState StreamFollower::servo_state(const StreamSample& s, std::int64_t now_ns,
+                                                   std::size_t j) const noexcept {
   // To the tick's instant from the console's sampling instant: the transport and the wait for
   // the tick are taken out of a smooth motion. Bounded by the deadline (a stream older than it
   // has ended) and never backwards (a stamp ahead of the daemon's clock, within max_lead_s).
   const double dt =
-      std::clamp(static_cast<double>(now_ns - latest_.stamp_ns) * 1e-9, 0.0, config_.deadline_s);
+      std::clamp(static_cast<double>(now_ns - s.stamp_ns) * 1e-9, 0.0, config_.deadline_s);
+  const double v = s.has_velocity ? s.velocity[j] : 0.0;
+  const double a = s.acceleration[j];
+  trajectory::JointState out;
+  out.position = s.position[j] + v * dt + 0.5 * a * dt * dt;
+  out.velocity = v + a * dt;
+  out.acceleration = a;
+  return out;
+}
+
+void StreamFollower::servo(std::int64_t now_ns, std::span<trajectory::JointState> desired,
+                           std::span<double> feedforward) const noexcept {
   for (std::size_t j = 0; j < n_; ++j) {
-    const double v = latest_.has_velocity ? latest_.velocity[j] : 0.0;
-    const double a = latest_.acceleration[j];
-    desired[j].position = latest_.position[j] + v * dt + 0.5 * a * dt * dt;
-    desired[j].velocity = v + a * dt;
-    desired[j].acceleration = a;
+    desired[j] = servo_state(latest_, now_ns, j);
     feedforward[j] = latest_.has_effort ? latest_.effort[j] : 0.0;
   }
 }

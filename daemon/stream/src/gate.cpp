@@ -183,7 +183,10 @@ Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& o
                       " is not above the console's last accepted " +
                       std::to_string(last_seq->second));
   }
-  const double age_s = static_cast<double>(in.received_ns - in.stamp_ns) * 1e-9;
+  // The difference in double: of two arbitrary int64 times it can overflow int64 (undefined, and
+  // wrapped it makes a stamp 2^64 ns old look a few ms ahead).
+  const double age_s =
+      (static_cast<double>(in.received_ns) - static_cast<double>(in.stamp_ns)) * 1e-9;
   if (age_s > config_.max_age_s || -age_s > config_.max_lead_s) {
     return refuse(reason_code(StreamReason::kStale),
                   "stale: stamp: the sample is " + ms(age_s) +

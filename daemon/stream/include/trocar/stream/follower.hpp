@@ -15,7 +15,8 @@
 ///   sample the reference goes on at its velocity (until the deadline).
 ///
 /// A stream starts with a sample within capture_tolerance of the set point the arm follows at
-/// that tick (refused otherwise: the set point never jumps), and ends when it is quiet for longer
+/// that tick — for servo, the sample as extrapolated to that tick (refused otherwise: the set
+/// point never jumps), and ends when it is quiet for longer
 /// than deadline_s (received, not stamped, time), when the loop ends it (a trajectory took over,
 /// a hold, a stop) or when the owner starts another one. The loop then holds from the stream's
 /// last desired state with the trajectory follower's bounded deceleration.
@@ -96,6 +97,9 @@ class StreamFollower {
   void start(const StreamSample& s, std::span<const trajectory::JointState> setpoint,
              std::int64_t now_ns) noexcept;
   void accept(const StreamSample& s) noexcept;
+  /// servo's desired state of joint `j` at `now_ns` from sample `s` (its extrapolation).
+  [[nodiscard]] trajectory::JointState servo_state(const StreamSample& s, std::int64_t now_ns,
+                                                   std::size_t j) const noexcept;
   void servo(std::int64_t now_ns, std::span<trajectory::JointState> desired,
              std::span<double> feedforward) const noexcept;
   [[nodiscard]] const Knot& knot(std::size_t i) const noexcept {
