@@ -85,3 +85,6 @@ if(TARGET trocar_ctl)
   trocar_add_fuzzer(trajectory_file SOURCES fuzz_trajectory_file.cpp
     DEPS trocar::ctl trocar::app trocar::config trocar::dds trocar::trajectory)
 endif()
+# A console's stream and moves: the gate, the RT follower (its allocations counted) and plan_move.
+trocar_add_fuzzer(stream SOURCES fuzz_stream.cpp
+  DEPS trocar::stream trocar::dds trocar::trajectory trocar::test_alloc)
