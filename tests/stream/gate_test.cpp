@@ -94,14 +94,25 @@ TEST_F(StreamGateTest, RefusesEveryMalformedSampleWithItsReasonAndKeepsTheStream
 }
 
 TEST_F(StreamGateTest, RefusesAStepThatNeedsMoreThanTheAccelerationLimit) {
-  // Every 10 ms: mean velocities 0.05, 0.15, then 0.45 rad/s: 5, 10, then 30 rad/s² > 20.
+  // interpolate every 10 ms: mean velocities 0.05, 0.15, then 0.45 rad/s: 5, 10, then 30 rad/s²
+  // > 20, judged over the stream's spacing.
   const std::int64_t dt = 10 * kPeriodNs;
-  ASSERT_TRUE(check(input("c", 1, t0_, {0.0, 0.0})).ok());
-  ASSERT_TRUE(check(input("c", 2, t0_ + dt, {0.0005, 0.0})).ok());
-  ASSERT_TRUE(check(input("c", 3, t0_ + 2 * dt, {0.002, 0.0})).ok());
-  const Verdict v = check(input("c", 4, t0_ + 3 * dt, {0.0065, 0.0}));
+  const StreamKind k = StreamKind::kInterpolate;
+  ASSERT_TRUE(check(input("c", 1, t0_, {0.0, 0.0}, k)).ok());
+  ASSERT_TRUE(check(input("c", 2, t0_ + dt, {0.0005, 0.0}, k)).ok());
+  ASSERT_TRUE(check(input("c", 3, t0_ + 2 * dt, {0.002, 0.0}, k)).ok());
+  const Verdict v = check(input("c", 4, t0_ + 3 * dt, {0.0065, 0.0}, k));
   EXPECT_EQ(v.code, 124) << v.text;
   EXPECT_NE(v.text.find("max_acceleration 20"), std::string::npos) << v.text;
+}
+
+TEST_F(StreamGateTest, JudgesAServoStepOverOneControlPeriodWhateverTheConsolesRate) {
+  // The same 10 ms step as servo: applied at one tick, it may change the motion only by what one
+  // period at max_acceleration allows (½·20·(1 ms)² = 1e-5 rad from the previous sample's lead).
+  const std::int64_t dt = 10 * kPeriodNs;
+  ASSERT_TRUE(check(input("c", 1, t0_, {0.0, 0.0})).ok());
+  EXPECT_EQ(check(input("c", 2, t0_ + dt, {0.0005, 0.0})).code, 124);
+  EXPECT_TRUE(check(input("c", 3, t0_ + dt, {0.000005, 0.0})).ok());
 }
 
 TEST_F(StreamGateTest, RefusesAHandAlreadyMovingWhenItsStreamStarts) {

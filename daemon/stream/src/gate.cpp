@@ -151,9 +151,13 @@ Verdict StreamGate::check_step(const StreamSample& s) {
     // Judged over at most the stream's last step (before it has one: the spacing of its first
     // two samples received): a sample after refused ones may not use the gap to change the
     // velocity by more than the stream's own spacing allows (servo applies it at one tick).
-    const double judged = std::min(dt, last_step_s_ > 0.0 ? last_step_s_
-                                       : spacing_s_ > 0.0 ? spacing_s_
-                                                          : dt);
+    // servo applies each sample at one tick, so its change of the motion is judged over one
+    // control period at most: whatever the console's rate, θd then never steps by more than
+    // max_acceleration allows in a tick (interpolate spreads a change over the samples' spacing).
+    double judged = std::min(dt, last_step_s_ > 0.0 ? last_step_s_
+                                 : spacing_s_ > 0.0 ? spacing_s_
+                                                    : dt);
+    if (s.kind == StreamKind::kServo) judged = std::min(judged, period_s_);
     const double drift = s.position[j] - (last_.position[j] + last_.velocity[j] * dt);
     const double reach = 0.5 * l.max_acceleration * judged * judged * (1.0 + 1e-6) + 1e-12;
     if (std::abs(drift) > reach) {
@@ -232,12 +236,19 @@ Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& o
                       " is not above the console's last accepted " +
                       std::to_string(last_seq->second));
   }
-  const double age_s = static_cast<double>(in.received_ns - in.stamp_ns) * 1e-9;
-  if (age_s > config_.max_age_s || -age_s > config_.max_lead_s) {
+  // The difference in double: of two arbitrary int64 times it can overflow int64 (undefined, and
+  // wrapped it makes a stamp 2^64 ns old look a few ms ahead).
+  const double age_s =
+      (static_cast<double>(in.received_ns) - static_cast<double>(in.stamp_ns)) * 1e-9;
+  // Never older than the deadline either: servo extrapolates a sample from its stamp for at
+  // most the deadline, and one older than that would be carried less far than its age, so the
+  // next, fresher sample would make θd jump.
+  const double max_age_s = std::min(config_.max_age_s, config_.deadline_s);
+  if (age_s > max_age_s || -age_s > config_.max_lead_s) {
     return refuse(reason_code(StreamReason::kStale),
                   "stale: stamp: the sample is " + ms(age_s) +
                       " ms old when taken (allowed: " + ms(-config_.max_lead_s) + " to " +
-                      ms(config_.max_age_s) + " ms; the console and the daemon need one clock)");
+                      ms(max_age_s) + " ms; the console and the daemon need one clock)");
   }
   if (Verdict v = check_joints(in); !v.ok()) return v;
   StreamSample s;
