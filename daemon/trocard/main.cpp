@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
   using namespace trocar;
   CLI::App app{"trocard: real-time joint-control daemon of a laparoscopic surgical arm"};
   std::string config_path, check_path, log_level;
-  bool print_default = false;
+  bool print_default = false, print_sim_arm = false;
   double duration_s = 0.0;
   std::string arm_id, dds_config;
   int dds_domain = -1;
@@ -41,6 +41,8 @@ int main(int argc, char** argv) {
   app.add_option("--check-config", check_path,
                  "validate a config and exit (0 valid, 2 invalid with the reason)");
   app.add_flag("--print-default-config", print_default, "print the shipped sim config and exit");
+  app.add_flag("--print-sim-arm-config", print_sim_arm,
+               "print the shipped whole-arm sim config (trocard-sim-arm.yaml) and exit");
   app.add_option("--log-level", log_level, "override log_level of the config");
   app.add_option("--duration", duration_s,
                  "stop by itself after this many seconds (0: run until SIGTERM)")
@@ -70,6 +72,10 @@ int main(int argc, char** argv) {
 
   if (print_default) {
     std::cout << app::default_config_yaml();
+    return 0;
+  }
+  if (print_sim_arm) {
+    std::cout << app::sim_arm_config_yaml();
     return 0;
   }
   if (!check_path.empty()) {

@@ -84,9 +84,13 @@ TEST(PlantConfigTest, ShippedYamlIsTheDocumentedDefault) {
     EXPECT_EQ(a.transmission.stiffness, b.transmission.stiffness) << w;
     EXPECT_EQ(a.transmission.damping, b.transmission.damping) << w;
     EXPECT_EQ(a.hold.position, b.hold.position) << w;
+    EXPECT_EQ(a.brake.stiffness, b.brake.stiffness) << w;
+    EXPECT_EQ(a.brake.damping, b.brake.damping) << w;
   }
   EXPECT_EQ(f.scenario.gravity, d.scenario.gravity);
   EXPECT_EQ(f.scenario.hold_mode, d.scenario.hold_mode);
+  EXPECT_EQ(f.scenario.passive, d.scenario.passive);
+  EXPECT_EQ(f.sensors.passive_counts_per_rev, d.sensors.passive_counts_per_rev);
   EXPECT_EQ(f.scenario.tracked, d.scenario.tracked);
   EXPECT_EQ(f.sensors.noise_counts, d.sensors.noise_counts);
   EXPECT_EQ(f.sensors.seed, d.sensors.seed);
@@ -153,9 +157,49 @@ TEST(PlantConfigTest, RefusesJointsOutsideTable1) {
 }
 
 TEST(PlantConfigTest, RefusesAMotorOnAPassiveJoint) {
-  expect_refused(edited("    hold: {position: 0.3}\n  j5:",
-                        "    motor: {inertia: 0.1}\n    hold: {position: 0.3}\n  j5:"),
+  expect_refused(edited("    hold: {position: 0.3}\n    brake:",
+                        "    motor: {inertia: 0.1}\n    hold: {position: 0.3}\n    brake:"),
                  {"joints.j4.motor", "passive"});
+}
+
+TEST(PlantConfigTest, RefusesABrakeOnAnActiveJoint) {
+  expect_refused(edited("    hold: {position: 0.5, kp: 3000.0, kd: 80.0}",
+                        "    hold: {position: 0.5, kp: 3000.0, kd: 80.0}\n"
+                        "    brake: {stiffness: 100.0}"),
+                 {"joints.j2.brake", "active"});
+}
+
+TEST(PlantConfigTest, RefusesABrakeWithoutStiffnessWhenPassiveJointsAreBraked) {
+  std::string t = edited("passive: locked     ", "passive: braked     ");
+  const std::string from = "brake: {stiffness: 2.0e4, damping: 20.0}";
+  t.replace(t.find(from), from.size(), "brake: {stiffness: 0.0, damping: 20.0}");
+  expect_refused(t, {"joints.j4.brake.stiffness", "0", "braked"});
+  // Locked passive joints never use their brake model: the same file is accepted.
+  std::string locked = shipped_text();
+  locked.replace(locked.find(from), from.size(), "brake: {stiffness: 0.0, damping: 20.0}");
+  EXPECT_NO_THROW((void)parse_plant_config(locked, "test.yaml"));
+}
+
+TEST(PlantConfigTest, RefusesAnUnknownPassiveModeAndBadEncoderCounts) {
+  expect_refused(edited("passive: locked     ", "passive: free     "),
+                 {"scenario.passive", "free", "locked | braked"});
+  expect_refused(edited("passive_counts_per_rev: 1048576", "passive_counts_per_rev: 0"),
+                 {"sensors.passive_counts_per_rev", "0"});
+}
+
+TEST(PlantConfigTest, ReadsPassiveModeBrakesAndThePassiveEncoder) {
+  std::string t = edited("passive: locked     ", "passive: braked     ");
+  const std::string from = "hold: {position: -0.3}\n    brake: {stiffness: 2.0e4, damping: 20.0}";
+  t.replace(t.find(from), from.size(),
+            "hold: {position: -0.3}\n    brake: {stiffness: 1.5e4, damping: 7.0}");
+  const PlantConfig c = parse_plant_config(t, "test.yaml");
+  EXPECT_EQ(c.scenario.passive, PassiveMode::kBraked);
+  EXPECT_EQ(c.joints[5].brake.stiffness, 1.5e4);
+  EXPECT_EQ(c.joints[5].brake.damping, 7.0);
+  EXPECT_EQ(c.joints[3].brake.stiffness, 2.0e4);
+  // A passive joint's encoder is its own (joint side, 2^20 counts per turn), not a motor's.
+  EXPECT_DOUBLE_EQ(encoder_resolution(c, 4), 2.0 * 3.141592653589793 / 1048576.0);
+  EXPECT_DOUBLE_EQ(encoder_resolution(c, 10), 2.0 * 3.141592653589793 / (4096.0 * 100.0));
 }
 
 TEST(PlantConfigTest, RefusesBadScalarsWithTheirValue) {

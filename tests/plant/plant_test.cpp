@@ -79,6 +79,106 @@ TEST(PlantEnergyTest, EnergyDriftsLessThan1e6OverTenSecondsForTheEightActiveJoin
   EXPECT_LT(worst / e0, 1e-6) << "drift " << worst << " J of " << e0 << " J";
 }
 
+/// The whole arm: every active joint tracked, the passive joints 4–6 free on their brakes.
+PlantConfig whole_arm(PlantConfig c = PlantConfig{}) {
+  c.scenario.tracked = {1, 2, 3, 7, 8, 9, 10, 11};
+  c.scenario.passive = PassiveMode::kBraked;
+  return c;
+}
+
+TEST(PlantEnergyTest, EnergyDriftsLessThan1e6OverTenSecondsForAllElevenBodies) {
+  // Every joint free: 8 tracked (unforced), 3 passive on lossless brakes, 2 rotors; no gravity.
+  PlantConfig c = lossless(whole_arm());
+  c.scenario.gravity.setZero();
+  for (JointConfig& j : c.joints) j.brake.damping = 0.0;
+  // The stiffest mode is a passive brake's, and what joint 5 carries about its axis shrinks as
+  // the arm sweeps through poses here (3 rad of travel): up to ~1000 rad/s, so h = 50 µs keeps
+  // ω·h ≤ 0.05 (the shipped h = 0.1 ms drifts 6e-6 of this lossless energy in 10 s; with the
+  // brakes' damping that is far below what the dissipation takes).
+  c.integration.substeps = 20;
+  Plant p(c);
+  ASSERT_EQ(p.model().dof(), 11);
+  ASSERT_EQ(p.passive_count(), 3);
+  Eigen::VectorXd x = p.state();
+  const int nf = p.model().dof();
+  for (int i = 0; i < nf; ++i) x[nf + i] = 0.3 * ((i % 3) - 1.0) + 0.1;
+  x[nf] = 0.02;  // the column: 2 cm/s
+  x[3] += 1e-3;  // joint 4 off its brake's rest by 1 mrad: the spring's energy counts
+  p.set_state(x);
+  const double e0 = p.energy();
+  ASSERT_GT(e0, 1e-3);
+  const std::vector<double> zero(8, 0.0);
+  double worst = 0.0;
+  for (int k = 0; k < 10000; ++k) {
+    ASSERT_EQ(p.step(zero), PlantStatus::kOk);
+    if (k % 10 == 0) worst = std::max(worst, std::abs(p.energy() - e0));
+  }
+  EXPECT_LT(worst / e0, 1e-6) << "drift " << worst << " J of " << e0 << " J";
+}
+
+TEST(PlantPassiveJointTest, LockedPassiveJointsAreNotSimulatedOrReported) {
+  Plant p(PlantConfig{});
+  EXPECT_EQ(p.passive_count(), 0);
+  EXPECT_TRUE(p.passive_joints().empty());
+}
+
+TEST(PlantPassiveJointTest, BrakedPassiveJointsStartWhereTheirBrakesCarryGravity) {
+  const PlantConfig c = whole_arm();
+  Plant p(c);
+  ASSERT_EQ(p.passive_joints(), (std::vector<int>{4, 5, 6}));
+  RigidBodyData d = p.model().make_data();
+  const auto nf = static_cast<Eigen::Index>(p.free_joints().size());
+  Eigen::VectorXd g(nf);
+  p.model().gravity_forces(d, p.state().head(nf), g);
+  for (int k = 0; k < 3; ++k) {
+    const std::size_t i = static_cast<std::size_t>(k) + 3;  // free index: joints 1–3 come first
+    ASSERT_EQ(p.free_joints()[i].number, 4 + k);
+    const JointConfig& jc = c.joints[i];
+    // K·(hold − q) = G(q): the brake's spring carries the gravity on the joint.
+    const double residual = jc.brake.stiffness * (jc.hold.position - p.passive_position(k)) -
+                            g[static_cast<Eigen::Index>(i)];
+    EXPECT_LT(std::abs(residual), 1e-6) << "joint " << 4 + k;
+    EXPECT_NEAR(p.passive_measured_position(k), p.passive_position(k),
+                0.5 * encoder_resolution(c, 4 + k) + 1e-15);
+  }
+  // Joint 4 carries the set-up wrist, the wrist and the instrument: 4 N·m, 0.2 mrad of brake.
+  EXPECT_NEAR(c.joints[3].hold.position - p.passive_position(0), 1.98e-4, 0.05e-4);
+}
+
+TEST(PlantPassiveJointTest, BrakedPassiveJointsMoveWithTheReactionOfTheActuatedJoints) {
+  // The arm held at rest by its gravity torques, then joint 7 (the first wrist joint, whose
+  // stator sits on body 6) accelerates: its reaction deflects the passive joints behind it.
+  const PlantConfig c = whole_arm();
+  Plant p(c);
+  RigidModelAdapter model(c);
+  std::vector<double> q(8), zero(8, 0.0), g(8);
+  for (int i = 0; i < 8; ++i) q[static_cast<std::size_t>(i)] = p.link_position(i);
+  model.inverse_dynamics(q, zero, zero, g);
+  std::vector<double> start(3);
+  for (int k = 0; k < 3; ++k) start[static_cast<std::size_t>(k)] = p.passive_position(k);
+  for (int k = 0; k < 100; ++k) ASSERT_NE(p.step(g), PlantStatus::kNumericalFault);
+  double still = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    still = std::max(still, std::abs(p.passive_position(k) - start[static_cast<std::size_t>(k)]));
+  }
+  EXPECT_LT(still, 1e-7) << "the held arm moved its passive joints";
+  std::vector<double> u = g;
+  u[3] += 2.0;  // 2 N·m on joint 7
+  double moved = 0.0, read = 0.0;
+  for (int k = 0; k < 50; ++k) {
+    ASSERT_NE(p.step(u), PlantStatus::kNumericalFault);
+    for (int j = 0; j < 3; ++j) {
+      const auto ju = static_cast<std::size_t>(j);
+      moved = std::max(moved, std::abs(p.passive_position(j) - start[ju]));
+      read = std::max(read, std::abs(p.passive_measured_position(j) - start[ju]));
+    }
+  }
+  // 2 N·m on joint 7 over 50 ms: 1e-5–1e-4 rad on the brakes, over the encoders' 6e-6 rad count.
+  EXPECT_GT(moved, 1e-5);
+  EXPECT_LT(moved, 3e-4);
+  EXPECT_GT(read, 6e-6) << "the passive encoders did not see it";
+}
+
 /// Locked-rotor natural frequency of tracked joint `joint` measured from zero crossings of the
 /// deflection, with the rotor made immovable (huge inertia), no gravity, no losses.
 void expect_locked_rotor_frequency(int joint) {
@@ -302,6 +402,7 @@ TEST(PlantAllocationTest, StepDoesNotAllocate) {
   c.disturbances = {sine, payload, contact};
   for (HoldMode mode : {HoldMode::kLocked, HoldMode::kPd}) {
     c.scenario.hold_mode = mode;
+    c.scenario.passive = mode == HoldMode::kPd ? PassiveMode::kBraked : PassiveMode::kLocked;
     Plant p(c);
     RigidModelAdapter model(c);
     std::vector<double> u = {0.1, 0.2}, q(2), qd(2), qdd = {1.0, 2.0}, tau(2);

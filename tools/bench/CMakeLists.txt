@@ -3,6 +3,7 @@
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 trocar_add_executable(trocar-bench
-  SOURCES src/main.cpp src/scenario.cpp src/report.cpp
-  DEPS trocar::plant trocar::control trocar::reference CLI11::CLI11 Threads::Threads)
+  SOURCES src/main.cpp src/scenario.cpp src/report.cpp src/arm.cpp
+  DEPS trocar::plant trocar::control trocar::reference trocar::scenario_arm CLI11::CLI11
+    Threads::Threads)
 target_include_directories(trocar-bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

@@ -45,6 +45,16 @@ SimBus::SimBus(SimBusConfig config) : config_(std::move(config)) {
       link_encoder_[static_cast<std::size_t>(f.tracked)] = 1;
     }
   }
+  if (config_.brakes.empty()) {
+    brakes_.assign(tracked.size(), BrakeModel{config_.brake_stiffness, config_.brake_damping,
+                                              config_.brake_torque_limit});
+  } else if (config_.brakes.size() != tracked.size()) {
+    throw std::runtime_error("hal.sim.brakes: " + std::to_string(config_.brakes.size()) +
+                             " brakes for " + std::to_string(tracked.size()) + " tracked joints");
+  } else {
+    brakes_ = config_.brakes;
+  }
+  for (int n : plant_->passive_joints()) passive_names_.push_back("joint_" + std::to_string(n));
   drives_.resize(tracked.size());
   inject_ = std::make_unique<Injection[]>(tracked.size());
   torque_.assign(tracked.size(), 0.0);
@@ -164,8 +174,9 @@ HalStatus SimBus::write(std::span<const hal::JointCommand> command) noexcept {
         d.brake_position = q;
         d.brake_latched = true;
       }
-      const double t = config_.brake_stiffness * (d.brake_position - q) - config_.brake_damping * v;
-      torque_[i] = std::clamp(t, -config_.brake_torque_limit, config_.brake_torque_limit);
+      const BrakeModel& b = brakes_[i];
+      const double t = b.stiffness * (d.brake_position - q) - b.damping * v;
+      torque_[i] = std::clamp(t, -b.torque_limit, b.torque_limit);
     }
   }
   int steps = 1;
@@ -196,6 +207,14 @@ HalStatus SimBus::write(std::span<const hal::JointCommand> command) noexcept {
     s = plant_->step(torque_);
   }
   return s == plant::PlantStatus::kNumericalFault ? HalStatus::kBusError : HalStatus::kOk;
+}
+
+bool SimBus::read_passive(std::span<double> positions) const noexcept {
+  if (positions.size() != passive_names_.size()) return false;
+  for (std::size_t k = 0; k < positions.size(); ++k) {
+    positions[k] = plant_->passive_measured_position(static_cast<int>(k));
+  }
+  return true;
 }
 
 void SimBus::inject_drive_fault(int joint, std::uint16_t code) noexcept {

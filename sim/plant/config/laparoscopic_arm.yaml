@@ -57,16 +57,24 @@ joints:
       gear_ratio: 100.0
       counts_per_rev: 4096
     hold: {position: -1.2, kp: 3000.0, kd: 80.0}
-  # Passive set-up wrist (η = 0): braked, so always locked at its hold position.
+  # Passive set-up wrist (η = 0): braked. scenario.passive: locked folds it rigidly into the chain
+  # at its hold position; braked makes each a free body on its brake's torsional compliance
+  # (2e4 N·m/rad: a spring-applied brake through its shaft, the class of a size-25 harmonic
+  # drive's stiffness; damping 20 N·m·s/rad), read by a 20-bit joint-side encoder. Joint 5 turns
+  # only 0.027 kg·m² at the hold pose: its brake's mode must stay within the RK4 step's reach
+  # (ω·h ≤ 0.03, see integration), so it is the smaller 2.5e3 N·m/rad brake (305 rad/s, ζ 0.15).
   j4:  # 0.30 m (B1) arm along −y4, 1.5 kg
     body: {mass: 1.5, com: [0.0, -0.15, 0.0], inertia: [0.0115875, 0.000675, 0.0115875, 0, 0, 0]}
     hold: {position: 0.3}
+    brake: {stiffness: 2.0e4, damping: 20.0}
   j5:  # knuckle, 0.8 kg sphere of radius 40 mm
     body: {mass: 0.8, com: [0.0, 0.0, 0.02], inertia: [0.000512, 0.000512, 0.000512, 0, 0, 0]}
     hold: {position: 0.4}
+    brake: {stiffness: 2.5e3, damping: 2.5}
   j6:  # 0.40 m (B2) drop along −y6, carbon tube, 1.2 kg
     body: {mass: 1.2, com: [0.0, -0.2, 0.0], inertia: [0.0161875, 0.000375, 0.0161875, 0, 0, 0]}
     hold: {position: -0.3}
+    brake: {stiffness: 2.0e4, damping: 20.0}
   # Active orienting wrist at the pivot: three stacked knuckles (spheres r 35, 30, 25 mm).
   j7:
     body: {mass: 0.6, com: [0.0, 0.0, 0.0], inertia: [0.000294, 0.000294, 0.000294, 0, 0, 0]}
@@ -123,11 +131,13 @@ scenario:
   gravity: [0.0, 0.0, -9.81]   # world z up; with the hold pose the instrument points 27° off
                                # vertical into the abdomen and joint 10's axis is near horizontal
   hold_mode: locked            # locked | pd (active joints 1–3, 7–9 then run their own PD)
+  passive: locked              # locked | braked (joints 4–6 free on their brakes, measured)
   tracked: [10, 11]
 
 sensors:
   noise_counts: 0.0   # Gaussian encoder noise [counts]; quantisation is always on
   seed: 42
+  passive_counts_per_rev: 1048576  # passive joints' joint-side absolute encoders (20 bit)
 
 integration:
   control_period: 0.001   # 1 kHz ZOH of U and sampling of the encoders

@@ -203,7 +203,7 @@ void read_body(const YAML::Node& n, const std::string& path, BodyInertia& b) {
 void read_joint(const YAML::Node& n, int j, JointConfig& jc) {
   const std::string path = joint_path(j);
   const Table1Row& row = kTable1[static_cast<std::size_t>(j - 1)];
-  check_keys(n, path, {"body", "friction", "motor", "transmission", "hold"});
+  check_keys(n, path, {"body", "friction", "motor", "transmission", "hold", "brake"});
   if (!n["body"]) fail(path + ".body: missing");
   read_body(n["body"], path + ".body", jc.body);
   if (const YAML::Node f = n["friction"]) read_friction(f, path + ".friction", jc.friction);
@@ -244,6 +244,16 @@ void read_joint(const YAML::Node& n, int j, JointConfig& jc) {
     read(h, "position", hp, jc.hold.position);
     read(h, "kp", hp, jc.hold.kp);
     read(h, "kd", hp, jc.hold.kd);
+  }
+  if (const YAML::Node b = n["brake"]) {
+    const std::string bp = path + ".brake";
+    if (row.active) {
+      fail(bp + ": joint " + std::to_string(j) +
+           " is active (η = 1 in Table 1): its motor holds it, not a passive brake");
+    }
+    check_keys(b, bp, {"stiffness", "damping"});
+    read(b, "stiffness", bp, jc.brake.stiffness);
+    read(b, "damping", bp, jc.brake.damping);
   }
 }
 
@@ -323,10 +333,23 @@ std::array<JointConfig, kTable1Joints> laparoscopic_arm_joints() {
                                                 400.0, 400.0,  400.0,  0, 0};
   const std::array<double, kTable1Joints> kd = {4.0e3, 80.0, 80.0, 0, 0, 0, 8.0, 8.0, 8.0, 0, 0};
   for (std::size_t k = 0; k < j.size(); ++k) j[k].hold = {pose[k], kp[k], kd[k]};
+  // Passive joints' brakes (scenario passive: braked); joint 5's is smaller (see the YAML).
+  j[4].brake = {2.5e3, 2.5};
   return j;
 }
 
 PlantConfig laparoscopic_arm_defaults() { return PlantConfig{}; }
+
+bool parse(const std::string& text, PassiveMode& out) noexcept {
+  if (text == "locked") {
+    out = PassiveMode::kLocked;
+  } else if (text == "braked") {
+    out = PassiveMode::kBraked;
+  } else {
+    return false;
+  }
+  return true;
+}
 
 void validate(const PlantConfig& c) {
   const Lengths& l = c.lengths;
@@ -381,6 +404,13 @@ void validate(const PlantConfig& c) {
       }
     } else if (jc.transmission.flexible) {
       fail(p + ".transmission: joint " + std::to_string(jn) + " is passive (η = 0 in Table 1)");
+    } else if (c.scenario.passive == PassiveMode::kBraked) {
+      // A free passive joint hangs on its brake: without stiffness it would fall.
+      require(std::isfinite(jc.brake.stiffness) && jc.brake.stiffness > 0.0, p + ".brake.stiffness",
+              jc.brake.stiffness,
+              "must be > 0 (scenario.passive: braked holds the joint by its brake)");
+      require(std::isfinite(jc.brake.damping) && jc.brake.damping >= 0.0, p + ".brake.damping",
+              jc.brake.damping, "must be >= 0");
     }
   }
   const ScenarioConfig& s = c.scenario;
@@ -405,6 +435,8 @@ void validate(const PlantConfig& c) {
           c.integration.substeps, "must be in [1, 1000]");
   require(std::isfinite(c.sensors.noise_counts) && c.sensors.noise_counts >= 0.0,
           "sensors.noise_counts", c.sensors.noise_counts, "must be >= 0");
+  require(c.sensors.passive_counts_per_rev > 0, "sensors.passive_counts_per_rev",
+          c.sensors.passive_counts_per_rev, "must be > 0");
   for (std::size_t i = 0; i < c.disturbances.size(); ++i) {
     const DisturbanceConfig& d = c.disturbances[i];
     const std::string dp = "disturbances[" + std::to_string(i) + "]";
@@ -490,7 +522,7 @@ PlantConfig parse_plant_config(const std::string& yaml_text, const std::string& 
       c.joints[static_cast<std::size_t>(jn - 1)] = jc;
     }
     if (const YAML::Node s = root["scenario"]) {
-      check_keys(s, "scenario", {"gravity", "hold_mode", "tracked"});
+      check_keys(s, "scenario", {"gravity", "hold_mode", "passive", "tracked"});
       if (s["gravity"]) c.scenario.gravity = as_vector3(s["gravity"], "scenario.gravity");
       if (const YAML::Node h = s["hold_mode"]) {
         const std::string v = h.IsScalar() ? h.Scalar() : "";
@@ -500,6 +532,12 @@ PlantConfig parse_plant_config(const std::string& yaml_text, const std::string& 
           c.scenario.hold_mode = HoldMode::kPd;
         } else {
           fail("scenario.hold_mode: " + scalar_text(h) + " must be locked | pd");
+        }
+      }
+      if (const YAML::Node pm = s["passive"]) {
+        const std::string v = pm.IsScalar() ? pm.Scalar() : "";
+        if (!parse(v, c.scenario.passive)) {
+          fail("scenario.passive: " + scalar_text(pm) + " must be locked | braked");
         }
       }
       if (const YAML::Node t = s["tracked"]) {
@@ -513,8 +551,9 @@ PlantConfig parse_plant_config(const std::string& yaml_text, const std::string& 
       }
     }
     if (const YAML::Node s = root["sensors"]) {
-      check_keys(s, "sensors", {"noise_counts", "seed"});
+      check_keys(s, "sensors", {"noise_counts", "seed", "passive_counts_per_rev"});
       read(s, "noise_counts", "sensors", c.sensors.noise_counts);
+      read(s, "passive_counts_per_rev", "sensors", c.sensors.passive_counts_per_rev);
       if (s["seed"]) {
         const long long v = as_integer(s["seed"], "sensors.seed");
         if (v < 0) fail("sensors.seed: " + scalar_text(s["seed"]) + " must be >= 0");
@@ -614,6 +653,9 @@ ChainSpec table1_chain(const PlantConfig& config, const std::array<bool, kTable1
 
 double encoder_resolution(const PlantConfig& config, int joint) {
   const auto k = static_cast<std::size_t>(joint - 1);
+  if (!kTable1[k].active) {
+    return 2.0 * std::numbers::pi / static_cast<double>(config.sensors.passive_counts_per_rev);
+  }
   const MotorConfig& m = config.joints[k].motor;
   const double counts = static_cast<double>(m.counts_per_rev) * m.gear_ratio;
   if (kTable1[k].prismatic) return m.screw_lead / counts;

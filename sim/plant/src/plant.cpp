@@ -22,7 +22,8 @@ std::array<bool, kTable1Joints> free_mask(const PlantConfig& c) {
   for (int jn = 1; jn <= kTable1Joints; ++jn) {
     const bool active = kTable1[static_cast<std::size_t>(jn - 1)].active;
     free[static_cast<std::size_t>(jn - 1)] =
-        is_tracked(c, jn) || (active && c.scenario.hold_mode == HoldMode::kPd);
+        is_tracked(c, jn) || (active && c.scenario.hold_mode == HoldMode::kPd) ||
+        (!active && c.scenario.passive == PassiveMode::kBraked);
   }
   return free;
 }
@@ -46,7 +47,13 @@ Plant::Plant(const PlantConfig& config)
     f.tracked = it == config_.scenario.tracked.end()
                     ? -1
                     : static_cast<int>(it - config_.scenario.tracked.begin());
-    f.held = f.tracked < 0;
+    if (!kTable1[k].active) {
+      f.passive = static_cast<int>(passive_.size());
+      f.brake = jc.brake;
+      passive_.push_back(static_cast<int>(free_.size()));
+      passive_numbers_.push_back(jn);
+    }
+    f.held = f.tracked < 0 && f.passive < 0;
     f.torque_limit = jc.motor.torque_limit;
     f.resolution = encoder_resolution(config_, jn);
     f.link_friction = jc.friction;
@@ -119,7 +126,16 @@ void Plant::settle(std::span<const double> positions) noexcept {
     if (f.tracked >= 0 && !positions.empty())
       x_[i] = positions[static_cast<std::size_t>(f.tracked)];
   }
-  // Static equilibrium: each flexible joint's spring carries the gravity torque of its link.
+  // Static equilibrium: each passive joint's brake and each flexible joint's spring carry the
+  // gravity torque on their links. The brakes' deflection moves the arm and so the gravity they
+  // carry: a fixed-point iteration, contracting by about max |∂G/∂q|/stiffness (< 1e-3) a step.
+  for (int it = 0; it < 4 && !passive_.empty(); ++it) {
+    model_.gravity_forces(data_, x_.head(nf_), tau_);
+    for (const int i : passive_) {
+      const FreeJoint& f = free_[static_cast<std::size_t>(i)];
+      x_[i] = f.hold.position - tau_[i] / f.brake.stiffness;
+    }
+  }
   model_.gravity_forces(data_, x_.head(nf_), tau_);
   for (int k = 0; k < nm_; ++k) {
     const int i = flexible_[static_cast<std::size_t>(k)];
@@ -160,7 +176,10 @@ bool Plant::derivative(double t, const Eigen::VectorXd& x, Eigen::VectorXd& dx) 
   for (int i = 0; i < nf_; ++i) {
     const FreeJoint& f = free_[static_cast<std::size_t>(i)];
     double tau = -friction_torque(f.link_friction, qd[i]);
-    if (f.flexible >= 0) {
+    if (f.passive >= 0) {
+      // No motor: the brake's compliance is all that holds the joint (mechanical, continuous).
+      tau += f.brake.stiffness * (f.hold.position - q[i]) - f.brake.damping * qd[i];
+    } else if (f.flexible >= 0) {
       // Spong model (eqs 6–9 with M12 = 0): the spring/damper couples motor and link.
       const Eigen::Index m = 2 * nf_ + f.flexible;
       const Eigen::Index md = 2 * nf_ + nm_ + f.flexible;
@@ -284,11 +303,26 @@ double Plant::applied_torque(int i) const noexcept {
   return u_[tracked_[static_cast<std::size_t>(i)]];
 }
 
+double Plant::passive_measured_position(int k) const noexcept {
+  return meas_pos_[passive_[static_cast<std::size_t>(k)]];
+}
+double Plant::passive_position(int k) const noexcept {
+  return x_[passive_[static_cast<std::size_t>(k)]];
+}
+double Plant::passive_velocity(int k) const noexcept {
+  return x_[nf_ + passive_[static_cast<std::size_t>(k)]];
+}
+
 double Plant::energy() noexcept {
   const auto q = x_.head(nf_);
   const auto qd = x_.segment(nf_, nf_);
   double e = model_.kinetic_energy(data_, q, qd) + model_.potential_energy(data_, q);
   for (int i = 0; i < nf_; ++i) e += 0.5 * armature_[i] * qd[i] * qd[i];
+  for (const int i : passive_) {
+    const FreeJoint& f = free_[static_cast<std::size_t>(i)];
+    const double defl = x_[i] - f.hold.position;
+    e += 0.5 * f.brake.stiffness * defl * defl;
+  }
   for (int k = 0; k < nm_; ++k) {
     const int i = flexible_[static_cast<std::size_t>(k)];
     const FreeJoint& f = free_[static_cast<std::size_t>(i)];

@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "arm.hpp"
 #include "report.hpp"
 #include "scenario.hpp"
 #include "trocar/control/config.hpp"
@@ -107,6 +108,28 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1000.0));
   paper->add_flag("--json", json, "print JSON rows instead of the Markdown table");
   paper->add_option("--plot", plot_dir, "write CSV files and gnuplot PNG figures into DIR");
+
+  CLI::App* arm = app.add_subcommand(
+      "arm",
+      "the whole arm in simulated time: the paper's references on joints 10-11 while joints "
+      "1-3, 7-9 move, adaptive and PD, every joint, the tool tip and the passive joints");
+  bench::ArmOptions arm_options;
+  arm->add_option("--config", arm_options.config_file,
+                  "daemon config (default: the shipped trocard-sim-arm.yaml)");
+  arm->add_option("--reference", arm_options.reference, "square|sawtooth|all")
+      ->check(CLI::IsMember({"square", "sawtooth", "all"}));
+  arm->add_option("--periods", arm_options.periods, "PD run length in periods")
+      ->check(CLI::Range(2, 1000));
+  arm->add_option("--adaptive-periods", arm_options.adaptive_periods,
+                  "adaptive run length in periods (learning before the last two)")
+      ->check(CLI::Range(2, 1000));
+  arm->add_option("--jobs", arm_options.jobs, "runs in parallel (results do not depend on it)")
+      ->check(CLI::Range(1u, 64u));
+  arm->add_option("--positioning-scale", arm_options.positioning_scale,
+                  "scale of the positioning joints' motions (0: they hold their pose)")
+      ->check(CLI::Range(0.0, 3.0));
+  arm->add_flag("--gains", arm_options.gains,
+                "print each joint's home-pose inertia and the gains derived from it, and exit");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -115,6 +138,7 @@ int main(int argc, char** argv) {
     app.exit(e);
     return kUsageError;
   }
+  if (arm->parsed()) return bench::run_arm_bench(arm_options);
   if (duration > 0.0 && duration < 2.0 * period) {
     std::cerr << "trocar-bench: --duration " << duration
               << " must cover the two steady-state periods (>= " << 2.0 * period << " s)\n";

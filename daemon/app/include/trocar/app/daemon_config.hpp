@@ -65,6 +65,10 @@ void validate(const DaemonConfig& config);
 /// The documented default configuration as YAML (what --print-default-config prints): the sim
 /// backend with the paper's end-effector joints 10 and 11 and the paper's adaptive gains.
 std::string default_config_yaml();
+/// The second shipped config as YAML (daemon/app/config/trocard-sim-arm.yaml, what
+/// --print-sim-arm-config prints): the sim backend with every actuated joint of the arm (1-3,
+/// 7-11) under PD + DRNN and the passive joints 4-6 simulated on their brakes.
+std::string sim_arm_config_yaml();
 
 /// The learned-weight file of the config ("" without a state directory).
 std::string weights_path(const DaemonConfig& config);

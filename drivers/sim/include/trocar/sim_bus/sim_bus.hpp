@@ -23,6 +23,13 @@ class Plant;
 
 namespace trocar::sim_bus {
 
+/// The holding brake of one joint's drive (engaged while the drive is not enabled).
+struct BrakeModel {
+  double stiffness = 200.0;   ///< [N·m/rad] or [N/m]
+  double damping = 5.0;       ///< [N·m·s/rad] or [N·s/m]
+  double torque_limit = 5.0;  ///< holding torque [N·m] or force [N]
+};
+
 /// Configuration of the sim backend.
 struct SimBusConfig {
   /// Plant config file (YAML) the plant was read from (read_config reads it); empty: the
@@ -35,6 +42,10 @@ struct SimBusConfig {
   double brake_stiffness = 200.0;   ///< [N·m/rad] of the brake model
   double brake_damping = 5.0;       ///< [N·m·s/rad]
   double brake_torque_limit = 5.0;  ///< [N·m] holding torque of the brake
+  /// One brake per tracked joint (in the plant's tracked order), replacing the three values
+  /// above joint by joint: an arm whose column carries 140 N and whose wrist 0.2 N·m needs
+  /// brakes of its joints' sizes. Empty: the values above on every joint.
+  std::vector<BrakeModel> brakes;
   /// Initial link positions of the tracked joints (static equilibrium); empty: the hold pose.
   std::vector<double> initial_positions;
   /// Real-time physics: when the control loop misses periods (an overrun), the plant advances
@@ -88,6 +99,16 @@ class SimBus final : public hal::JointBus {
   /// Adds `offset` to joint j's reported position from now on (an encoder jump).
   void inject_encoder_offset(int joint, double offset) noexcept;
 
+  // --- passive joints (not on the hal::JointBus: the loop drives the tracked joints only) ---
+  /// "joint_<n>" of each passive joint the plant simulates as a free body (plant scenario
+  /// `passive: braked`; empty when they are locked), in Table 1 order.
+  [[nodiscard]] const std::vector<std::string>& passive_joint_names() const noexcept {
+    return passive_names_;
+  }
+  /// Their joint-side encoder readings [rad], as of the last write(). Returns false (and writes
+  /// nothing) unless positions has passive_joint_names().size() entries. RT-safe.
+  bool read_passive(std::span<double> positions) const noexcept;
+
  private:
   struct Drive {
     hal::DriveState state = hal::DriveState::kDisabled;
@@ -106,6 +127,8 @@ class SimBus final : public hal::JointBus {
   SimBusConfig config_;
   std::unique_ptr<plant::Plant> plant_;
   std::vector<std::string> names_;
+  std::vector<std::string> passive_names_;
+  std::vector<BrakeModel> brakes_;  // per tracked joint
   std::vector<Drive> drives_;
   std::unique_ptr<Injection[]> inject_;
   std::vector<double> torque_;

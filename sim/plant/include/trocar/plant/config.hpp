@@ -84,6 +84,15 @@ struct HoldConfig {
   double kd = 0.0;        ///< [N·m·s/rad]
 };
 
+/// The brake of a passive joint (η = 0) simulated as a free body (ScenarioConfig::passive
+/// kBraked): a locked brake is stiff, not rigid. Its torsional compliance (brake disc, shaft,
+/// gearing) holds the joint at the hold position against gravity and the reactions of the
+/// moving joints: τ = stiffness·(hold.position − θ) − damping·θ̇, acting continuously.
+struct BrakeConfig {
+  double stiffness = 2.0e4;  ///< [N·m/rad]
+  double damping = 20.0;     ///< [N·m·s/rad]
+};
+
 /// Everything about one joint of Table 1.
 struct JointConfig {
   BodyInertia body;         ///< body j (moved by joint j), in frame j
@@ -91,6 +100,7 @@ struct JointConfig {
   MotorConfig motor;        ///< active joints only
   TransmissionConfig transmission;
   HoldConfig hold;
+  BrakeConfig brake;  ///< passive joints only (used when ScenarioConfig::passive is kBraked)
 };
 
 /// How joints that are not tracked are held.
@@ -121,15 +131,28 @@ struct DisturbanceConfig {
   double damping = 0.0;                               ///< contact [N·s/m]
 };
 
+/// How the passive joints (η = 0 in Table 1) are simulated.
+enum class PassiveMode : std::uint8_t {
+  kLocked,  ///< rigidly locked at their hold positions (folded into the chain)
+  /// Free, unactuated bodies of the coupled dynamics, each held by its brake's compliance
+  /// (JointConfig::brake) and read by a joint-side encoder (SensorConfig): they move with the
+  /// reactions of the actuated joints, and the plant reports where they are.
+  kBraked,
+};
+
 struct ScenarioConfig {
   Eigen::Vector3d gravity{0.0, 0.0, -9.81};  ///< world (frame 0) [m/s²]
   HoldMode hold_mode = HoldMode::kLocked;
+  PassiveMode passive = PassiveMode::kLocked;
   std::vector<int> tracked{10, 11};  ///< Table 1 joint numbers driven by the controller
 };
 
 struct SensorConfig {
   double noise_counts = 0.0;  ///< std. dev. of Gaussian encoder noise [counts] (0: off)
   std::uint64_t seed = 42;    ///< seed of the noise (deterministic)
+  /// Counts per joint turn of the passive joints' joint-side absolute encoders (20 bit: 6e-6 rad,
+  /// 4 µm at the tip 0.7 m away; a braked joint deflects by micro-radians).
+  int passive_counts_per_rev = 1048576;
 };
 
 struct IntegrationConfig {
@@ -156,6 +179,9 @@ class PlantConfigError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Parses "locked" | "braked". @return false if unknown.
+bool parse(const std::string& text, PassiveMode& out) noexcept;
+
 /// The documented default arm (same values as sim/plant/config/laparoscopic_arm.yaml).
 PlantConfig laparoscopic_arm_defaults();
 
@@ -176,7 +202,8 @@ ChainSpec table1_chain(const PlantConfig& config);
 /// The Table 1 chain where joints whose `free[j]` is false are fixed at their hold positions.
 ChainSpec table1_chain(const PlantConfig& config, const std::array<bool, kTable1Joints>& free);
 
-/// Encoder resolution of joint j (1-based) in joint units (rad or m per count).
+/// Encoder resolution of joint j (1-based) in joint units (rad or m per count): the motor encoder
+/// behind the gearbox on an active joint, the joint-side encoder on a passive one.
 double encoder_resolution(const PlantConfig& config, int joint);
 
 }  // namespace trocar::plant

@@ -33,6 +33,8 @@ struct FreeJoint {
   int tracked = -1;       ///< index in the command span, or −1
   int flexible = -1;      ///< index among the flexible joints, or −1
   bool held = false;      ///< PD-held (pd hold mode)
+  int passive = -1;       ///< index among the free passive joints (braked), or −1
+  BrakeConfig brake;      ///< passive joints: the brake's compliance about hold.position
   double armature = 0.0;  ///< motor inertia added to D on a rigid joint
   double torque_limit = 0.0;
   double resolution = 0.0;  ///< encoder count size
@@ -79,6 +81,16 @@ class Plant {
   /// Torque applied during the last step (after saturation).
   [[nodiscard]] double applied_torque(int i) const noexcept;
 
+  /// Passive joints simulated as free bodies (ScenarioConfig::passive kBraked; none when locked).
+  [[nodiscard]] int passive_count() const noexcept { return static_cast<int>(passive_.size()); }
+  /// Table 1 numbers of the free passive joints, in increasing order.
+  [[nodiscard]] const std::vector<int>& passive_joints() const noexcept { return passive_numbers_; }
+  /// Joint-side encoder reading of free passive joint k (quantised, noisy like the others).
+  [[nodiscard]] double passive_measured_position(int k) const noexcept;
+  /// True angle and velocity of free passive joint k.
+  [[nodiscard]] double passive_position(int k) const noexcept;
+  [[nodiscard]] double passive_velocity(int k) const noexcept;
+
   [[nodiscard]] double time() const noexcept { return time_; }
   [[nodiscard]] double control_period() const noexcept {
     return config_.integration.control_period;
@@ -121,8 +133,10 @@ class Plant {
   std::vector<int> tracked_;  // free index of each tracked joint
   std::vector<int> tracked_numbers_;
   std::vector<int> flexible_;  // free index of each flexible joint
-  int nf_ = 0;                 // free joints
-  int nm_ = 0;                 // flexible joints (motor states)
+  std::vector<int> passive_;   // free index of each free passive joint
+  std::vector<int> passive_numbers_;
+  int nf_ = 0;  // free joints
+  int nm_ = 0;  // flexible joints (motor states)
   int substeps_ = 10;
   double time_ = 0.0;
   std::uint64_t steps_ = 0;
