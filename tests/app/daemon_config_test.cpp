@@ -390,3 +390,94 @@ TEST(DaemonConfigTest, EveryEnumNameParsesBackToItsValue) {
 
 }  // namespace
 }  // namespace trocar::app
+
+namespace trocar::app {
+namespace {
+
+// The second shipped config, the whole arm (daemon/app/config/trocard-sim-arm.yaml).
+std::string arm_edit(const std::string& from, const std::string& to) {
+  std::string s = sim_arm_config_yaml();
+  const auto pos = s.find(from);
+  EXPECT_NE(pos, std::string::npos) << "fixture text not found: " << from;
+  if (pos != std::string::npos) s.replace(pos, from.size(), to);
+  return s;
+}
+
+TEST(SimArmConfigTest, ShippedArmConfigDrivesEveryActiveJointAndBrakesThePassiveOnes) {
+  const DaemonConfig c = parse_daemon_config(sim_arm_config_yaml(), "trocard-sim-arm.yaml");
+  EXPECT_EQ(c.joint_names(),
+            (std::vector<std::string>{"joint_1", "joint_2", "joint_3", "joint_7", "joint_8",
+                                      "joint_9", "joint_10", "joint_11"}));
+  EXPECT_EQ(c.sim.plant.scenario.tracked, (std::vector<int>{1, 2, 3, 7, 8, 9, 10, 11}));
+  EXPECT_EQ(c.sim.plant.scenario.passive, plant::PassiveMode::kBraked);
+  ASSERT_EQ(c.sim.brakes.size(), 8u);
+  // The column's brake carries the arm's 139 N.
+  EXPECT_GE(c.sim.brakes[0].torque_limit, 139.0);
+  EXPECT_EQ(c.controller.mode, control::ControlMode::kAdaptive);
+  // Joint 1 is the prismatic column: metres, newtons (600 N drive), a 10 mm following window.
+  EXPECT_DOUBLE_EQ(c.safety.joints[0].max_torque, 600.0);
+  EXPECT_DOUBLE_EQ(c.safety.joints[0].max_position, 0.1);
+  EXPECT_DOUBLE_EQ(c.safety.joints[0].following_error_window, 0.01);
+  EXPECT_DOUBLE_EQ(c.controller.joints[0].drnn.position_scale, 0.05);
+  // The end effector is the shipped trocard-sim.yaml's, transmissions and gains unchanged.
+  const DaemonConfig two = parse_daemon_config(default_config_yaml(), "trocard-sim.yaml");
+  for (std::size_t j = 0; j < 2; ++j) {
+    const auto& a = c.controller.joints[6 + j];
+    const auto& b = two.controller.joints[j];
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_EQ(a.kp, b.kp);
+    EXPECT_EQ(a.kd, b.kd);
+    EXPECT_EQ(a.transmission.stiffness, b.transmission.stiffness);
+    EXPECT_EQ(a.drnn.output_weight_limit, b.drnn.output_weight_limit);
+  }
+  // Every rigid joint: kd·T/J = 0.12 at the home pose (J from the plant: the bench's --gains),
+  // i.e. kd/J = 120 s⁻¹ and kp/J = 3600 s⁻²: check the ratio kp/kd = ωn/2ζ = 30 s⁻¹ (±3 %).
+  for (std::size_t j = 0; j < 6; ++j) {
+    const auto& jc = c.controller.joints[j];
+    EXPECT_NEAR(jc.kp / jc.kd, 30.0, 1.0) << jc.name;
+    EXPECT_GT(jc.kd * jc.kd, jc.kp * (jc.kd / 120.0)) << jc.name;  // kd² > J·kp, J = kd/120
+  }
+  EXPECT_NE(describe_models(c).find("joint_1, joint_2, joint_3, joint_7"), std::string::npos)
+      << describe_models(c);
+}
+
+TEST(SimArmConfigTest, RefusesSimTrackedJointsThatAreNotActiveTable1JointsNamingTheValue) {
+  EXPECT_EQ(error_of(arm_edit("tracked: [1, 2, 3, 7,", "tracked: [1, 2, 4, 7,")),
+            "test.yaml: hal.sim.tracked: 4 (element 2) is a passive joint (η = 0 in Table 1): "
+            "it has no drive");
+  EXPECT_EQ(error_of(arm_edit("tracked: [1, 2, 3, 7,", "tracked: [1, 2, 12, 7,")),
+            "test.yaml: hal.sim.tracked: 12 (element 2) is not a joint of Table 1 (1..11)");
+  EXPECT_EQ(error_of(arm_edit("tracked: [1, 2, 3, 7,", "tracked: [1, 2, 2.5, 7,")),
+            "test.yaml: hal.sim.tracked: 2.5 (element 2) is not a joint of Table 1 (1..11)");
+  EXPECT_EQ(error_of(arm_edit("tracked: [1, 2, 3, 7,", "tracked: [1, 2, 1, 7,")),
+            "test.yaml: hal.sim.tracked: 1 (element 2) is listed twice");
+  EXPECT_EQ(error_of(arm_edit("tracked: [1, 2, 3, 7, 8, 9, 10, 11]", "tracked: []")),
+            "test.yaml: hal.sim.tracked: [] must name at least one joint");
+  // A valid plant joint list that the joints: section does not match.
+  EXPECT_EQ(error_of(arm_edit("tracked: [1, 2, 3, 7, 8, 9, 10, 11]", "tracked: [10, 11]")),
+            "test.yaml: joints: 8 joints configured but the plant tracks 2");
+}
+
+TEST(SimArmConfigTest, RefusesAnUnknownPassiveModeAndBadBrakesNamingKeyAndValue) {
+  EXPECT_EQ(error_of(arm_edit("    passive: braked\n", "    passive: floating\n")),
+            "test.yaml: hal.sim.passive: 'floating' is not one of locked, braked");
+  EXPECT_EQ(error_of(arm_edit("{stiffness: 2.0e5, damping: 4.0e3, torque_limit: 1000.0}",
+                              "{stiffness: 0, damping: 4.0e3, torque_limit: 1000.0}")),
+            "test.yaml: hal.sim.brakes[0].stiffness: 0 must be a finite number > 0");
+  EXPECT_EQ(error_of(arm_edit("{stiffness: 2.0e5, damping: 4.0e3, torque_limit: 1000.0}",
+                              "{stiffness: 2.0e5, damping: -1, torque_limit: 1000.0}")),
+            "test.yaml: hal.sim.brakes[0].damping: -1 must be a finite number >= 0");
+  EXPECT_EQ(error_of(arm_edit("{stiffness: 2.0e5, damping: 4.0e3, torque_limit: 1000.0}",
+                              "{stiffness: 2.0e5, damping: 4.0e3, holding: 1000.0}")),
+            "test.yaml: hal.sim.brakes[0].holding: unknown key");
+  const std::string one =
+      "      - {stiffness: 200.0, damping: 5.0, torque_limit: 5.0}       # joint_11\n";
+  EXPECT_EQ(error_of(arm_edit(one, "")), "test.yaml: hal.sim.brakes: 7 brakes for 8 joints");
+  // passive: locked is a valid whole arm too: the set-up joints rigid, none reported.
+  const DaemonConfig locked =
+      parse_daemon_config(arm_edit("    passive: braked\n", "    passive: locked\n"), "test.yaml");
+  EXPECT_EQ(locked.sim.plant.scenario.passive, plant::PassiveMode::kLocked);
+}
+
+}  // namespace
+}  // namespace trocar::app

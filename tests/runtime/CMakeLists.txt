@@ -24,3 +24,11 @@ trocar_add_gtest(late_master_test
   TIMEOUT 300)
 target_compile_definitions(late_master_test PRIVATE
   TROCAR_HIL_CONFIG_PATH="${PROJECT_SOURCE_DIR}/tests/hil/trocard-canopen-hil.yaml")
+
+# The whole arm (the shipped trocard-sim-arm.yaml) on the sim backend in simulated time.
+trocar_add_gtest(whole_arm_test
+  SOURCES whole_arm_test.cpp
+  DEPS trocar::app trocar::scenario_arm trocar::plant
+  TIMEOUT 240)
+target_compile_definitions(whole_arm_test PRIVATE
+  TROCAR_SIM_ARM_CONFIG_PATH="${PROJECT_SOURCE_DIR}/daemon/app/config/trocard-sim-arm.yaml")

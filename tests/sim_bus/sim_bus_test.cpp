@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "trocar/base/clock.hpp"
@@ -119,6 +120,62 @@ TEST(SimBusTest, RealTimePlantStepsThePeriodsThatReallyElapsedAcrossLateWrites) 
       elapsed / period, stepped / period, dropped / period);
   // Within a period and a half: the rounding at either end.
   EXPECT_NEAR((stepped + dropped) / period, elapsed / period, 1.5);
+}
+
+/// The whole arm's plant: every active joint tracked, the passive joints 4–6 on their brakes.
+SimBusConfig whole_arm() {
+  SimBusConfig c;
+  c.plant.scenario.tracked = {1, 2, 3, 7, 8, 9, 10, 11};
+  c.plant.scenario.passive = plant::PassiveMode::kBraked;
+  return c;
+}
+
+TEST(SimBusTest, ReadsThePassiveJointsEncodersWhenThePlantSimulatesThem) {
+  SimBus locked{SimBusConfig{}};
+  EXPECT_TRUE(locked.passive_joint_names().empty());
+  SimBusConfig c = whole_arm();
+  c.brakes.assign(8, BrakeModel{2.0e5, 4.0e3, 1000.0});
+  SimBus bus(c);
+  bus.configure();
+  bus.activate();
+  ASSERT_EQ(bus.passive_joint_names(), (std::vector<std::string>{"joint_4", "joint_5", "joint_6"}));
+  std::vector<double> q(3);
+  std::vector<double> wrong(2);
+  EXPECT_FALSE(bus.read_passive(wrong));
+  ASSERT_TRUE(bus.read_passive(q));
+  const double count = plant::encoder_resolution(c.plant, 4);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(q[static_cast<std::size_t>(k)], bus.plant().passive_position(k),
+                0.5 * count + 1e-15);
+  }
+  // Joint 4 sits below its hold (0.3 rad) by the deflection of its brake under the arm's weight.
+  EXPECT_NEAR(q[0], 0.3 - 1.98e-4, 2 * count);
+}
+
+TEST(SimBusTest, PerJointBrakesHoldTheColumnWhileTheDrivesAreDisabled) {
+  // The column carries the arm's 139 N: one brake model for all joints (5 N·m) lets it drop,
+  // one per joint (hal.sim.brakes) holds it within the brake's sag.
+  auto drop_after_one_second = [](const SimBusConfig& c) {
+    SimBus bus(c);
+    bus.configure();
+    bus.activate();
+    const double start = bus.plant().link_position(0);
+    std::vector<hal::JointCommand> cmd(8);  // every drive disabled: the brakes hold
+    for (auto& k : cmd) k.request = hal::DriveRequest::kDisable;
+    for (int k = 0; k < 1000; ++k) EXPECT_EQ(bus.write(cmd), hal::HalStatus::kOk);
+    return start - bus.plant().link_position(0);
+  };
+  SimBusConfig one = whole_arm();
+  EXPECT_GT(drop_after_one_second(one), 0.05) << "a 5 N brake held a 139 N column";
+  SimBusConfig per_joint = whole_arm();
+  per_joint.brakes.assign(8, BrakeModel{200.0, 5.0, 5.0});
+  per_joint.brakes[0] = {2.0e5, 4.0e3, 1000.0};
+  for (std::size_t j = 1; j < 6; ++j) per_joint.brakes[j] = {3000.0, 80.0, 60.0};
+  const double sag = drop_after_one_second(per_joint);
+  EXPECT_GT(sag, 0.0);
+  EXPECT_LT(sag, 139.0 / 2.0e5 + 1e-4);
+  per_joint.brakes.pop_back();
+  EXPECT_THROW(SimBus{per_joint}, std::runtime_error);
 }
 
 }  // namespace
