@@ -30,13 +30,15 @@ namespace {
 using base::monotonic_ns;
 
 std::unique_ptr<hal::JointBus> make_perf_bus(const ArmOptions& o, const app::DaemonConfig& c) {
-  if (o.bus == "fake") return std::make_unique<ideal_bus::IdealBus>(c.joint_names(), c.period_s);
+  if (o.bus == "fake" || o.bus == "fake-arm")
+    return std::make_unique<ideal_bus::IdealBus>(c.joint_names(), c.period_s);
   return app::make_bus(c);
 }
 
 trajectory::JointTrajectory make_trajectory(const std::vector<std::string>& names,
                                             const std::vector<double>& start, double duration_s,
-                                            std::size_t max_points) {
+                                            std::size_t max_points,
+                                            const std::vector<double>& amplitude) {
   trajectory::JointTrajectory t;
   t.joint_names = names;
   constexpr double kAmplitude = 0.3, kPeriod = 2.0;
@@ -49,7 +51,8 @@ trajectory::JointTrajectory make_trajectory(const std::vector<std::string>& name
     const double ts = spacing * k;
     trajectory::TrajectoryPoint p;
     for (std::size_t j = 0; j < names.size(); ++j) {
-      const double a = (j % 2 == 0 ? 1.0 : -1.0) * kAmplitude / 2.0;
+      const double a =
+          (j % 2 == 0 ? 1.0 : -1.0) * (amplitude.empty() ? kAmplitude : amplitude[j]) / 2.0;
       p.positions.push_back(start[j] + a * (1.0 - std::cos(w * ts)));
       p.velocities.push_back(a * w * std::sin(w * ts));
       p.accelerations.push_back(a * w * w * std::cos(w * ts));
@@ -135,9 +138,13 @@ bool wait_state(runtime::ControlLoop& loop, safety::State want, double timeout_s
 
 }  // namespace
 
+bool is_arm_bus(const std::string& bus) noexcept { return bus == "sim-arm" || bus == "fake-arm"; }
+
 app::DaemonConfig make_config(const ArmOptions& o) {
   app::DaemonConfig c =
-      app::parse_daemon_config(app::default_config_yaml(), "<trocard default config>");
+      is_arm_bus(o.bus)
+          ? app::parse_daemon_config(app::sim_arm_config_yaml(), "<trocard-sim-arm.yaml>")
+          : app::parse_daemon_config(app::default_config_yaml(), "<trocard default config>");
   c.arm_id = o.arm_id;
   c.dds.enabled = false;
   c.log_level = "warn";
@@ -167,6 +174,8 @@ app::DaemonConfig make_config(const ArmOptions& o) {
     // The fake bus replaces the plant; validate() only compares the plant's tracked count.
     c.sim.plant.scenario.tracked.assign(static_cast<std::size_t>(o.joints), 10);
     c.sim.plant_file.clear();
+  } else if (is_arm_bus(o.bus)) {
+    c.sim.real_time = false;  // the stepped run is simulated time
   } else if (o.joints != static_cast<int>(c.controller.joints.size())) {
     throw std::runtime_error("the sim backend tracks joints 10–11 only: use --bus fake for " +
                              std::to_string(o.joints) + " joints");
@@ -222,7 +231,7 @@ ArmResult run_arm(const ArmOptions& o) {
       for (std::size_t j = 0; j < start.size(); ++j) start[j] = rec.joints[j].position;
     }
     trajectory::JointTrajectory t =
-        make_trajectory(c.joint_names(), start, o.duration_s + 1.5, c.trajectory.max_points);
+        make_trajectory(c.joint_names(), start, o.duration_s + 1.5, c.trajectory.max_points, {});
     const std::int64_t t_start = monotonic_ns() + 20'000'000;
     t.start_time_ns = t_start;
     const trajectory::SubmitResult sr = loop.submit(t);
@@ -418,7 +427,11 @@ SteppedResult step_arm(const ArmOptions& o, std::uint64_t ticks) {
   try {
     const app::DaemonConfig c = make_config(o);
     std::unique_ptr<hal::JointBus> bus = make_perf_bus(o, c);
-    runtime::ControlLoop loop(c, *bus);
+    // The whole arm runs as trocard runs it: with its models (deflection shaping on 10–11).
+    const std::unique_ptr<runtime::LoopModels> models =
+        is_arm_bus(o.bus) ? app::make_models(c) : nullptr;
+    runtime::ControlLoop loop(c, *bus, models ? models->model : nullptr,
+                              models ? models->link_model : nullptr);
     bus->configure();
     bus->activate();
     const std::int64_t period = loop.period_ns();
@@ -443,8 +456,15 @@ SteppedResult step_arm(const ArmOptions& o, std::uint64_t ticks) {
       for (std::size_t j = 0; j < start.size(); ++j) start[j] = rec.joints[j].position;
     }
     const double duration = static_cast<double>(ticks + 1000) * c.period_s + 1.0;
+    // The whole arm's joints move a tenth of their soft range (its column has 0.16 m).
+    std::vector<double> amplitude;
+    if (is_arm_bus(o.bus)) {
+      for (const trajectory::JointLimits& l : c.trajectory.joints) {
+        amplitude.push_back(std::min(0.3, 0.1 * (l.max_position - l.min_position)));
+      }
+    }
     trajectory::JointTrajectory t =
-        make_trajectory(c.joint_names(), start, duration, c.trajectory.max_points);
+        make_trajectory(c.joint_names(), start, duration, c.trajectory.max_points, amplitude);
     t.start_time_ns = now + 10 * period;
     const trajectory::SubmitResult sr = loop.submit(t);
     if (!sr.accepted) throw std::runtime_error("trajectory refused: " + sr.text);

@@ -20,8 +20,12 @@ namespace trocar::perf {
 
 struct ArmOptions {
   std::string arm_id = "arm0";
-  int joints = 2;           ///< 2 on `sim` (joints 10–11); 1..12 on `fake`
-  std::string bus = "sim";  ///< sim | fake
+  int joints = 2;  ///< 2 on `sim` (joints 10–11); 1..12 on `fake`
+  /// sim | fake | sim-arm | fake-arm. The arm buses run the second shipped config, the whole
+  /// arm (trocard-sim-arm.yaml: 8 joints, deflection shaping on 10–11 with its models): sim-arm
+  /// on its sim backend (the 11-body plant inside HAL write), fake-arm on the ideal bus (the
+  /// daemon's own tick, the plant left out). `joints` is ignored there.
+  std::string bus = "sim";
   double duration_s = 5.0;  ///< tracking time measured
   bool fifo = true;
   int priority = 80;
@@ -29,7 +33,7 @@ struct ArmOptions {
 };
 
 /// The daemon's shipped config with `joints` copies of its first joint (names joint_1..n unless
-/// 2 joints on sim), DDS off, the given RT settings.
+/// 2 joints on sim), or the whole-arm config on the arm buses; DDS off, the given RT settings.
 app::DaemonConfig make_config(const ArmOptions& o);
 
 /// A quintic trajectory for every joint: p = A(1 − cos ωt)/2 from the hold pose, `duration_s`.
@@ -66,6 +70,9 @@ ArmResult run_arm(const ArmOptions& o);
 void print_arm_result(const ArmResult& r);  // stdout, `key value` lines
 /// Parses print_arm_result's output. @return false if it is not one.
 bool parse_arm_result(const std::string& text, ArmResult& r);
+
+/// True for the buses that run the whole-arm config.
+bool is_arm_bus(const std::string& bus) noexcept;
 
 /// Steps ControlLoop::tick on the calling thread (no RT thread; simulated time), enabled and
 /// tracking, and counts the heap allocations and the time of `ticks` ticks.

@@ -560,6 +560,8 @@ struct Compute {
   std::vector<StepTiming> timings;  ///< Controller::step at 2, 11 and 44 joints
   SteppedResult st2;                ///< ControlLoop::tick, 2 joints, sim backend
   SteppedResult st11;               ///< ControlLoop::tick, 11 joints, fake HAL
+  SteppedResult arm_fake;           ///< ControlLoop::tick, the whole-arm config, fake HAL
+  SteppedResult arm_sim;            ///< the same on its sim backend (the 11-body plant)
 };
 
 /// The group of the compute table's rows.
@@ -631,7 +633,7 @@ ArmOptions arm_options(int joints, const char* bus) {
 /// Table "Compute per tick", second part: the whole ControlLoop::tick stepped on this thread (HAL
 /// read, supervisor, trajectory sample, controller, limits, HAL write, telemetry push), with the
 /// allocation counter running, beside Controller::step alone.
-void loop_tick_rows(Run& run, Compute& c) {
+void loop_tick_rows(Run& run, Compute& c, const FlopBound& bound) {
   run.progress("ControlLoop::tick stepped (time, allocations)");
   c.st2 = step_arm(arm_options(2, "sim"), run.plan.stepped_ticks);
   c.st11 = step_arm(arm_options(11, "fake"), run.plan.stepped_ticks);
@@ -664,6 +666,26 @@ void loop_tick_rows(Run& run, Compute& c) {
   loop_row("loop_tick_2j_sim", "whole ControlLoop::tick, 2 joints, sim backend", c.st2,
            c.timings[0].min_ns, "Controller::step alone", "",
            "includes the simulated plant (Table 1 arm, 10 RK4 substeps) inside HAL write");
+  // The whole 11-joint tick against 1.5x the FLOP bound measured in this run: the cost target of
+  // the whole arm.
+  loop_row("loop_tick_11j_bound", "whole ControlLoop::tick, 11 joints, fake HAL", c.st11,
+           1.5 * bound.per_joint_ns * 11.0, "1.5 × FLOP bound", "≤ 1.5× the FLOP bound",
+           "the row loop_tick_11j_fake against 1.5 × 11 × bound_per_joint");
+  // The second shipped config, the whole arm, as trocard runs it (with its models).
+  run.progress("ControlLoop::tick of the whole-arm config (fake HAL, sim backend)");
+  c.arm_fake = step_arm(arm_options(8, "fake-arm"), run.plan.stepped_ticks);
+  c.arm_sim = step_arm(arm_options(8, "sim-arm"),
+                       std::max<std::uint64_t>(500, run.plan.stepped_ticks / 10));
+  loop_row("loop_tick_arm_fake",
+           "whole ControlLoop::tick, trocard-sim-arm.yaml (8 joints, shaping on 10–11), fake HAL",
+           c.arm_fake, 1.5 * bound.per_joint_ns * 8.0, "1.5 × FLOP bound (8 joints)",
+           "≤ 1.5× the FLOP bound",
+           "the daemon's own tick on the whole arm: the link-side model (8-dof RNEA at t, t ± T) "
+           "of deflection shaping included");
+  loop_row("loop_tick_arm_sim", "whole ControlLoop::tick, trocard-sim-arm.yaml, sim backend",
+           c.arm_sim, c.arm_fake.ns_per_tick, "the same tick on the fake HAL", "",
+           "includes the 11-body plant (8 driven, 3 passive on brakes, 2 rotors; 10 RK4 "
+           "substeps) inside HAL write");
 }
 
 /// Table "Compute per tick": controller_step_rows() then loop_tick_rows().
@@ -671,7 +693,7 @@ Compute compute_table(Run& run, const control::JointControllerConfig& joint,
                       const FlopBound& bound) {
   Compute c;
   c.timings = controller_step_rows(run, joint, bound);
-  loop_tick_rows(run, c);
+  loop_tick_rows(run, c, bound);
   return c;
 }
 
@@ -1321,7 +1343,12 @@ int main(int argc, char** argv) {
   CLI::App* arm_cmd =
       app.add_subcommand("arm", "internal: one arm process (prints key value lines)");
   arm_cmd->add_option("--arm-id", arm.arm_id);
-  arm_cmd->add_option("--bus", arm.bus)->check(CLI::IsMember({"sim", "fake"}));
+  arm_cmd->add_option("--bus", arm.bus)
+      ->check(CLI::IsMember({"sim", "fake", "sim-arm", "fake-arm"}));
+  std::uint64_t stepped_ticks = 0;
+  arm_cmd->add_option("--stepped", stepped_ticks,
+                      "step ControlLoop::tick this many times on this thread (simulated time, no "
+                      "RT thread) and print its time per tick: what a profiler runs");
   arm_cmd->add_option("--joints", arm.joints)
       ->check(CLI::Range(1, static_cast<int>(trocar::tick::kMaxJoints)));
   arm_cmd->add_option("--duration", arm.duration_s)->check(CLI::Range(0.1, 3600.0));
@@ -1337,6 +1364,14 @@ int main(int argc, char** argv) {
     return kUsageError;
   }
 
+  if (arm_cmd->parsed() && stepped_ticks > 0) {
+    const SteppedResult r = step_arm(arm, stepped_ticks);
+    std::printf("ticks %llu\nns_per_tick %.1f\nmedian_ns %.1f\nallocations %llu\nfinal_state %s\n",
+                static_cast<unsigned long long>(r.ticks), r.ns_per_tick, r.median_ns,
+                static_cast<unsigned long long>(r.allocations), r.final_state.c_str());
+    if (!r.error.empty()) std::printf("error %s\n", r.error.c_str());
+    return r.error.empty() ? 0 : 1;
+  }
   if (arm_cmd->parsed()) {
     arm.fifo = !no_fifo;
     arm.lock_memory = !no_lock;
