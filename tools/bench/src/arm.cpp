@@ -152,7 +152,7 @@ int run_arm_bench(const ArmOptions& o) {
 
   std::printf(
       "Whole arm on the sim backend in simulated time (%zu joints driven, %zu passive; "
-      "%.1f s of CPU wall time)\n",
+      "%.1f s wall time)\n",
       c.controller.joints.size(), results.empty() ? 0 : results[0].passive.size(), seconds);
   std::printf(
       "End effector: the paper's smoothed references (amplitude %.2g rad, period %.3g "

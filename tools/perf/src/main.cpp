@@ -845,6 +845,10 @@ void allocation_rows(Run& run, const ArmResult& a1, const ArmResult& a11, const 
             std::to_string(c.st2.ticks) + " ticks tracking, ScopedAllocationCounter");
   alloc_row("allocs_tick_11j", "allocations per ControlLoop::tick, stepped, 11 joints, fake HAL",
             per_tick(c.st11), c.st11.error, std::to_string(c.st11.ticks) + " ticks tracking");
+  alloc_row(
+      "allocs_tick_arm", "allocations per ControlLoop::tick, stepped, whole-arm config, fake HAL",
+      per_tick(c.arm_fake), c.arm_fake.error,
+      std::to_string(c.arm_fake.ticks) + " ticks tracking, deflection shaping's models included");
   alloc_row("allocs_controller_44j", "allocations per Controller::step, 44 joints",
             static_cast<double>(c.timings[2].allocations) / static_cast<double>(c.timings[2].steps),
             "", std::to_string(c.timings[2].steps) + " steps");

@@ -3,8 +3,9 @@
 /// The simulated laparoscopic arm: Table 1 rigid-body dynamics (eq 1) with friction F, the
 /// disturbances u_d, Spong flexible transmissions (eqs 6–9) on the configured joints, actuator
 /// saturation under a zero-order hold, quantised (optionally noisy) motor-side encoders, and RK4
-/// integration with substeps. Joints that are not tracked are locked or held by their own PD
-/// loops at the scenario pose.
+/// integration with substeps. Active joints that are not tracked are locked or held by their own
+/// PD loops at the scenario pose; passive joints (η = 0) are locked, or free bodies on their
+/// brakes' compliance with joint-side encoders (ScenarioConfig::passive).
 ///
 /// Construction allocates everything; step() is RT-safe (no allocation, lock, log or exception).
 
