@@ -31,3 +31,11 @@ trocar_add_gtest(stream_loop_test
   SOURCES stream_loop_test.cpp
   DEPS trocar::app trocar::sim_bus trocar::plant trocar::stream trocar::test_alloc
   TIMEOUT 120)
+
+# The whole arm (the shipped trocard-sim-arm.yaml) on the sim backend in simulated time.
+trocar_add_gtest(whole_arm_test
+  SOURCES whole_arm_test.cpp
+  DEPS trocar::app trocar::scenario_arm trocar::plant
+  TIMEOUT 240)
+target_compile_definitions(whole_arm_test PRIVATE
+  TROCAR_SIM_ARM_CONFIG_PATH="${PROJECT_SOURCE_DIR}/daemon/app/config/trocard-sim-arm.yaml")
