@@ -20,6 +20,7 @@ target_compile_definitions(soak_test PRIVATE
   TROCAR_IT_TROCARD="$<TARGET_FILE:trocard-fault-hooks>"
   TROCAR_IT_TROCARCTL="$<TARGET_FILE:trocarctl>"
   TROCAR_IT_LOOPBACK_CONFIG="${_soak_loopback}"
+  TROCAR_IT_SIM_CONFIG="${PROJECT_SOURCE_DIR}/daemon/app/config/trocard-sim.yaml"
   TROCAR_SOAK_PLANT_FILE="${PROJECT_SOURCE_DIR}/sim/plant/config/laparoscopic_arm.yaml")
 
 # 60 s in CI (the test's whole wall time, so the suite's cost stays ≤ 60 s per build); longer
