@@ -102,3 +102,18 @@ trocar_add_integration_test(teleop_test
     TeleopTest.AConsoleStreamsAgainUnderItsIdAfterItsStreamEndedAndThenMoves
     TeleopTest.AHandFileIsStreamedFromTheSetpointAndAcceptedWhole
     TeleopTest.BadHandFilesAndOptionsExitTwoNamingWhatAndWhy)
+
+# The streaming cases judge a console (an ordinary process) streaming at 1 kHz through the
+# daemon's service thread: run alone, as runtime_loop_test is, so a parallel test cannot stall
+# either past the stream's deadline (the daemon would then hold, as it must, and the case could
+# not judge what it checks).
+set_tests_properties(
+  integration.StreamTest.ServoStreamIsFollowedThenTheArmHoldsWithinTheDeadlineAfterItStops
+  integration.StreamTest.EveryUnsafeOrMalformedSampleIsRefusedWithItsReasonAndTheStreamGoesOn
+  integration.StreamTest.ASecondConsoleIsRefusedAndBothSeeWhyUntilTheFirstStreamEnds
+  integration.StreamTest.StreamTrajectoryMoveAndStreamAgainFollowEachOtherWithoutAStep
+  integration.StreamTest.AConsoleKilledMidStreamMakesTheArmHoldWithinTheDeadline
+  integration.TeleopTest.ServoStreamIsTrackedOnTheLinkSideAndTheArmHoldsWithinTheDeadlineAfterIt
+  integration.TeleopTest.AConsoleStreamsAgainUnderItsIdAfterItsStreamEndedAndThenMoves
+  integration.TeleopTest.AHandFileIsStreamedFromTheSetpointAndAcceptedWhole
+  PROPERTIES RUN_SERIAL TRUE)

@@ -141,33 +141,32 @@ Verdict StreamGate::check_step(const StreamSample& s) {
                         ms(dt) + " ms needs " + format_value(std::abs(step_velocity)) +
                         ", above max_velocity " + format_value(l.max_velocity));
     }
-    // The velocity change: of the given velocities, else of the differenced ones (whose first
-    // step has no predecessor to compare with).
-    // The step as a whole: from the previous sample's position and velocity, reachable within
-    // max_acceleration in the time between them (|p − (p₀ + v₀·dt)| ≤ ½·a_max·dt²). A hand
-    // already moving when its stream starts (the first sample's velocity is 0 unless given) is
-    // refused here, not only at its second sample: later samples, measured from the same first
-    // one, would otherwise pass once dt made the velocity change look small.
-    // Judged over at most the stream's last step (before it has one: the spacing of its first
-    // two samples received): a sample after refused ones may not use the gap to change the
-    // velocity by more than the stream's own spacing allows (servo applies it at one tick).
-    // servo applies each sample at one tick, so its change of the motion is judged over one
-    // control period at most: whatever the console's rate, θd then never steps by more than
-    // max_acceleration allows in a tick (interpolate spreads a change over the samples' spacing).
+    // The step as a whole: from the previous sample's position and velocity, where the sample
+    // may lie. interpolate: within what max_acceleration reaches in the time between them,
+    // |p − (p₀ + v₀·dt)| ≤ ½·a_max·dt², dt at most the stream's own spacing (its last step, or
+    // before it has one the spacing of its first two samples received), so a sample after
+    // refused ones cannot use the gap. servo applies each sample at one tick, and θd then steps
+    // by this drift: at most half of what max_velocity leaves of a tick's step at the sample's
+    // speed (or ½·a_max·T², whichever is more), so θd never steps by more than max_velocity·T.
     double judged = std::min(dt, last_step_s_ > 0.0 ? last_step_s_
                                  : spacing_s_ > 0.0 ? spacing_s_
                                                     : dt);
     if (s.kind == StreamKind::kServo) judged = std::min(judged, period_s_);
     const double drift = s.position[j] - (last_.position[j] + last_.velocity[j] * dt);
-    const double reach = 0.5 * l.max_acceleration * judged * judged * (1.0 + 1e-6) + 1e-12;
+    double reach = 0.5 * l.max_acceleration * judged * judged;
+    if (s.kind == StreamKind::kServo) {
+      const double spare = l.max_velocity - std::min(std::abs(s.velocity[j]), l.max_velocity);
+      reach = std::max(reach, 0.5 * spare * period_s_);
+    }
+    reach = reach * (1.0 + 1e-6) + 1e-12;
     if (std::abs(drift) > reach) {
       return refuse(reason_code(StreamReason::kAccelerationStep),
                     "acceleration_step: position[" + std::to_string(c) + "] (" + quoted(l.name) +
                         "): " + format_value(s.position[j]) + " is " +
                         format_value(std::abs(drift)) + " from where the previous sample's " +
                         "velocity " + format_value(last_.velocity[j]) + " leads in " + ms(dt) +
-                        " ms, more than max_acceleration " + format_value(l.max_acceleration) +
-                        " allows (" + format_value(reach) + ")");
+                        " ms, more than the step allows (" + format_value(reach) +
+                        ", max_acceleration " + format_value(l.max_acceleration) + ")");
     }
     // The velocity change: of the given velocities, else of the estimated ones (check() made
     // them, the second sample's from the first's velocity), over at most the stream's spacing.
