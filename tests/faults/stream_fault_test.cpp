@@ -779,8 +779,8 @@ TEST(StreamSafetyTest, QuietStreamWhileAcceleratingNeverExtrapolatesPastMaxVeloc
       "STREAM quiet at %.2f rad/s accelerating at %.0f rad/s²: θ̇d up to %.2f "
       "rad/s (max_velocity %.1f), |Δθd| up to %.2f × max_velocity·T\n",
       v, kAccel, v_max, rig.config_.trajectory.joints[0].max_velocity, rig.max_dp_);
-  EXPECT_LE(v_max, rig.config_.trajectory.joints[0].max_velocity);
-  EXPECT_LE(rig.max_dp_, 1.0) << "tick " << rig.max_dp_tick_;
+  EXPECT_LE(v_max, rig.config_.trajectory.joints[0].max_velocity * (1.0 + 1e-12));
+  EXPECT_LE(rig.max_dp_, 1.0 + 1e-9) << "tick " << rig.max_dp_tick_;  // at max_velocity exactly
 }
 
 // Quiet while moving fast toward a soft limit: θd runs on at the stream's velocity for the

@@ -111,7 +111,8 @@ TEST_F(StreamFollowerTest, AServoStreamStartsOnlyWithTheSetPointsVelocity) {
 }
 
 TEST_F(StreamFollowerTest, AQuietServoStreamCoastsAtConstantVelocity) {
-  // Accelerating at 10 rad/s² at 0.5 rad/s: after the first period the acceleration stops.
+  // Accelerating at 10 rad/s² at 0.5 rad/s: after kAccelerationPeriods (5 ms) the acceleration
+  // stops.
   setpoint_[0].velocity = 0.5;
   StreamSample s = sample(1, 1, t0_, 0.0, 0.5);
   s.acceleration[0] = 10.0;
@@ -119,8 +120,8 @@ TEST_F(StreamFollowerTest, AQuietServoStreamCoastsAtConstantVelocity) {
   (void)tick(t0_ + kPeriodNs);
   EXPECT_NEAR(desired_[0].velocity, 0.51, 1e-12);
   (void)tick(t0_ + 10 * kPeriodNs);
-  EXPECT_NEAR(desired_[0].velocity, 0.51, 1e-12);
-  EXPECT_NEAR(desired_[0].position, 0.5 * 0.010 + 10.0 * 0.001 * (0.010 - 0.0005), 1e-12);
+  EXPECT_NEAR(desired_[0].velocity, 0.55, 1e-12);
+  EXPECT_NEAR(desired_[0].position, 0.5 * 0.010 + 10.0 * 0.005 * (0.010 - 0.0025), 1e-12);
   EXPECT_EQ(desired_[0].acceleration, 0.0);
 }
 

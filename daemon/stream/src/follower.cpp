@@ -33,6 +33,7 @@ StreamFollower::StreamFollower(const StreamConfig& config,
   for (std::size_t j = 0; j < n_; ++j) {
     capture_[j] = std::min(config.capture_tolerance, limits.joints[j].max_velocity * period_s);
     velocity_capture_[j] = limits.joints[j].max_acceleration * period_s;
+    max_velocity_[j] = limits.joints[j].max_velocity;
   }
 }
 
@@ -185,16 +186,23 @@ trajectory::JointState StreamFollower::servo_state(const StreamSample& s, std::i
   // has ended) and never backwards (a stamp ahead of the daemon's clock, within max_lead_s).
   const double dt =
       std::clamp(static_cast<double>(now_ns - s.stamp_ns) * 1e-9, 0.0, config_.deadline_s);
-  // The acceleration carries over the first period only (the normal reach of a sample at the
-  // control rate): a stream gone quiet coasts at constant velocity until its deadline, never
-  // speeding up past what the gate checked it could stop from (StreamGate::check_stoppable).
-  const double h = std::min(dt, period_s_);
+  // The acceleration carries over kAccelerationPeriods at most (the reach of a sample of a
+  // stream down to 200 Hz at 1 kHz: θ̈d stays the stream's between its samples, which deflection
+  // shaping needs), and never past max_velocity; then a stream gone quiet coasts at constant
+  // velocity until its deadline, never faster than the gate checked it could stop from
+  // (StreamGate::check_stoppable).
   const double v = s.has_velocity ? s.velocity[j] : 0.0;
   const double a = s.acceleration[j];
+  double h = std::min(dt, kAccelerationPeriods * period_s_);
+  const double vmax = max_velocity_[j];
+  if (a != 0.0 && std::abs(v + a * h) > vmax) {
+    // Up to where the acceleration reaches max_velocity (0 if the sample is already there).
+    h = std::max(0.0, std::min(h, ((a > 0.0 ? vmax : -vmax) - v) / a));
+  }
   trajectory::JointState out;
   out.position = s.position[j] + v * dt + a * h * (dt - 0.5 * h);
   out.velocity = v + a * h;
-  out.acceleration = dt <= period_s_ ? a : 0.0;
+  out.acceleration = dt < h || (dt == h && h > 0.0) ? a : 0.0;
   return out;
 }
 

@@ -189,16 +189,18 @@ Verdict StreamGate::check_step(const StreamSample& s) {
 
 Verdict StreamGate::check_stoppable(const StreamSample& s) {
   // If the stream went quiet right after this sample, the follower would carry it on for up to
-  // the deadline (at its velocity, which the first period's acceleration may raise by
-  // max_acceleration·T) and the arm would then brake within max_acceleration (the follower's
-  // hold ramp covers 0.75·v²/a_max). Both must stay inside the soft limits: a sample whose
-  // coasting and braking would leave them is refused, so no stream can carry the set point out.
+  // the deadline (at its velocity, which its acceleration may raise for kAccelerationPeriods by
+  // up to max_acceleration·5T, never past max_velocity) and the arm would then brake within
+  // max_acceleration (the follower's hold ramp covers 0.75·v²/a_max). Both must stay inside the
+  // soft limits: a sample whose coasting and braking would leave them is refused, so no stream can
+  // carry the set point out.
   const double coast_s = config_.deadline_s + 2.0 * period_s_;
   for (std::size_t j = 0; j < n_; ++j) {
     const trajectory::JointLimits& l = limits_.joints[j];
     const auto c = static_cast<std::size_t>(column_[j]);
     const double v = s.has_velocity ? s.velocity[j] : 0.0;
-    const double speed = std::min(std::abs(v) + l.max_acceleration * period_s_, l.max_velocity);
+    const double speed = std::min(
+        std::abs(v) + l.max_acceleration * kAccelerationPeriods * period_s_, l.max_velocity);
     const double reach = speed * coast_s + 0.75 * speed * speed / l.max_acceleration;
     const double p = s.position[j] + (v >= 0.0 ? reach : -reach);
     if (v != 0.0 && (p > l.max_position || p < l.min_position)) {

@@ -124,6 +124,7 @@ class StreamFollower {
   std::int64_t filter_step_ns_ = 0;           // the filter's longest integration step
   std::array<double, kMaxJoints> capture_{};  // per joint: min(capture_tolerance, one tick's step)
   std::array<double, kMaxJoints> velocity_capture_{};  // per joint: max_acceleration · period
+  std::array<double, kMaxJoints> max_velocity_{};
   double period_s_ = 0.0;
 
   rt::SpscRing<StreamSample> samples_;

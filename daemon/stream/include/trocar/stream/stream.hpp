@@ -25,6 +25,9 @@ namespace trocar::stream {
 
 /// Joints of one sample at most (the loop's bound).
 inline constexpr std::size_t kMaxJoints = tick::kMaxJoints;
+/// servo carries a sample's acceleration over at most this many control periods after its stamp
+/// (then a quiet stream coasts at constant velocity); the gate's stoppability check assumes it.
+inline constexpr double kAccelerationPeriods = 5.0;
 
 /// CRTK's two streaming commands.
 enum class StreamKind : std::uint8_t {
