@@ -118,12 +118,14 @@ class Console {
 
   /// Streams the hand from `origin` at 1 kHz for `seconds`, numbering from `first_seq`; returns
   /// the next sequence number. Paced by absolute sleeps (each sample stamped when sent).
+  /// `t0_ns` (CLOCK_REALTIME): the hand's time 0; 0 = now (a chunk that continues an earlier
+  /// one passes that one's t0, so the motion goes on without a step).
   std::uint64_t stream_hand(const std::vector<double>& origin, double seconds,
-                            std::uint64_t first_seq) {
+                            std::uint64_t first_seq, std::int64_t t0_ns = 0) {
     timespec next{};
     clock_gettime(CLOCK_MONOTONIC, &next);
     const auto n = static_cast<std::uint64_t>(std::llround(seconds / kPeriodS));
-    const std::int64_t t0 = realtime_ns();
+    const std::int64_t t0 = t0_ns != 0 ? t0_ns : realtime_ns();
     for (std::uint64_t k = 0; k < n; ++k) {
       const std::int64_t now = realtime_ns();
       const double t = static_cast<double>(now - t0) * 1e-9;
@@ -138,7 +140,8 @@ class Console {
       while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr) == EINTR) {
       }
     }
-    last_origin_ = {hand(origin[0], seconds, 1.0), hand(origin[1], seconds, -1.0)};
+    const double t_end = static_cast<double>(realtime_ns() - t0) * 1e-9;
+    last_origin_ = {hand(origin[0], t_end, 1.0), hand(origin[1], t_end, -1.0)};
     return first_seq + n;
   }
 
@@ -325,7 +328,8 @@ TEST(StreamTest, EveryUnsafeOrMalformedSampleIsRefusedWithItsReasonAndTheStreamG
   StreamSetup s(66);
   const std::vector<double> origin = s.c->setpoint();
   ASSERT_EQ(origin.size(), 2u);
-  std::uint64_t seq = s.c->stream_hand(origin, 0.3, 1);
+  const std::int64_t t0 = realtime_ns();  // one hand motion through every good chunk
+  std::uint64_t seq = s.c->stream_hand(origin, 0.3, 1, t0);
   const std::vector<double> here = s.c->last_origin();
   const double nan = std::numeric_limits<double>::quiet_NaN();
   struct Bad {
@@ -349,7 +353,7 @@ TEST(StreamTest, EveryUnsafeOrMalformedSampleIsRefusedWithItsReasonAndTheStreamG
       ASSERT_GE(s.c->send(seq - 1, here), 0);
     }
     // The good stream goes on (and numbers on: the refused number is not used up).
-    seq = s.c->stream_hand(here, 0.05, seq + (what == "out of sequence" ? 0 : 1));
+    seq = s.c->stream_hand(origin, 0.05, seq + (what == "out of sequence" ? 0 : 1), t0);
     for (const dds::StreamState& st : s.c->statuses()) {
       if (st.reason_code == b.code) seen.insert(b.code);
     }

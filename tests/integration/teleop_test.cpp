@@ -146,7 +146,9 @@ TEST(TeleopTest, ServoStreamIsTrackedOnTheLinkSideAndTheArmHoldsWithinTheDeadlin
   EXPECT_EQ(*refused, 0) << r.output;
   EXPECT_LT(*rms, kLinkRmsBound) << r.output;
   EXPECT_LE(*hold, kDeadlinePeriods + 1.0) << r.output;
-  EXPECT_GE(*hold, kDeadlinePeriods - 1.0) << "held before the deadline: " << r.output;
+  // Not early: the deadline runs from the daemon's receipt of the last sample, a tick or two
+  // before the first tick that followed it.
+  EXPECT_GE(*hold, kDeadlinePeriods - 3.0) << "held before the deadline: " << r.output;
   stop_daemon(*d);
 }
 
