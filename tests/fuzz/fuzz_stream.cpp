@@ -246,8 +246,8 @@ bool known_reason(const StreamEvent& e) {
     case StreamEvent::Kind::kStarted:
       return e.reason == StreamReason::kNone;
     case StreamEvent::Kind::kRefused:
-      return e.reason == StreamReason::kCapture || e.reason == StreamReason::kNotEnabled ||
-             e.reason == StreamReason::kStreamEnded;
+      return e.reason == StreamReason::kCapture || e.reason == StreamReason::kVelocityCapture ||
+             e.reason == StreamReason::kNotEnabled || e.reason == StreamReason::kStreamEnded;
     case StreamEvent::Kind::kEnded:
       return e.reason == StreamReason::kPreempted || e.reason == StreamReason::kHeld ||
              e.reason == StreamReason::kDeadline || e.reason == StreamReason::kReplaced;
