@@ -14,4 +14,14 @@ target_link_libraries(trocar_idl PRIVATE trocar_idl_generated trocar::warnings
 target_include_directories(trocar_idl PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}>)
 add_library(trocar::idl ALIAS trocar_idl)
 
+# The ROS 2 message types of the ROS 2 / CRTK profile (ros2.idl: rmw_cyclonedds's type names and
+# layouts), header "ros2.h", types sensor_msgs_msg_dds__JointState_ etc.
+idlc_generate(TARGET trocar_ros2_idl_generated FILES ${CMAKE_CURRENT_SOURCE_DIR}/ros2.idl
+              WARNINGS no-implicit-extensibility)
+add_library(trocar_ros2_idl STATIC)
+target_link_libraries(trocar_ros2_idl PRIVATE trocar_ros2_idl_generated trocar::warnings
+                      PUBLIC CycloneDDS::ddsc)
+target_include_directories(trocar_ros2_idl PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}>)
+add_library(trocar::ros2_idl ALIAS trocar_ros2_idl)
+
 trocar_add_subdirectories()
