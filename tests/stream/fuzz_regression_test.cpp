@@ -174,29 +174,33 @@ TEST_F(StreamFuzzRegressionTest, ServoRefusesASampleItCouldNotStopFromInsideTheS
   EXPECT_LE(max_position_, 1.0 + kStep);  // old code: 1.04
 }
 
-TEST_F(StreamFuzzRegressionTest, DISABLED_InterpolateKeepsThetaDWithinTheSoftLimits) {
-  // Open finding F14. At the soft limit, interpolate samples at the limit, moving outwards at
-  // max_velocity (no step, no velocity change: accepted), then silence: past the last sample
-  // the reference goes on at its velocity, and the filter takes θd out beyond the limit.
-  setpoint_[0].position = 1.0;
-  theta_ = setpoint_;
-  for (std::uint64_t k = 1; k <= 3; ++k) {
-    StreamInput in = test::input("c", k, now_, {1.0, 0.0}, StreamKind::kInterpolate);
-    in.velocity = {2.0, 0.0};
-    ASSERT_TRUE(send(in).ok());
-    for (int t = 0; t < 5; ++t) tick();
-  }
-  for (int k = 0; k < 40; ++k) tick();
-  EXPECT_LE(max_position_, 1.0 + kStep);
-}
-
 class StreamFuzzRegressionFastTest : public StreamFuzzRegressionTest {
  protected:
   StreamFuzzRegressionFastTest() : StreamFuzzRegressionTest(500.0) {}
 };
 
-TEST_F(StreamFuzzRegressionFastTest, DISABLED_InterpolateNeverMovesFasterThanMaxVelocity) {
-  // Open finding F12. Positions only, 10 ms apart: at rest, then a ramp at max_velocity (the
+TEST_F(StreamFuzzRegressionFastTest, InterpolateKeepsThetaDWithinTheSoftLimits) {
+  // Finding F14 (fixed). Positions only (a sample without velocities is not judged stoppable:
+  // it states no motion), 10 ms apart, up to the soft limit at max_velocity, then silence: past
+  // the last sample the reference goes on at its estimated velocity, and the filter took θd out
+  // beyond the limit. The envelope brakes θd at max_acceleration to stop at the limit.
+  setpoint_[0].position = 0.94;
+  theta_ = setpoint_;
+  const double p[] = {0.94, 0.96, 0.98, 1.0};
+  for (std::uint64_t k = 0; k < 4; ++k) {
+    StreamInput in = test::input("c", k + 1, now_, {p[k], 0.0}, StreamKind::kInterpolate);
+    const Verdict v = send(in);
+    ASSERT_TRUE(v.ok()) << k << ": " << v.text;
+    for (int t = 0; t < 10; ++t) tick();
+  }
+  for (int k = 0; k < 40; ++k) tick();
+  EXPECT_LE(max_position_, 1.0);  // old code: 1.028
+  EXPECT_GT(max_position_, 0.99) << "it does follow the stream up to the limit";
+  EXPECT_LE(max_step_, kStep * (1.0 + 1e-9));
+}
+
+TEST_F(StreamFuzzRegressionFastTest, InterpolateNeverMovesFasterThanMaxVelocity) {
+  // Finding F12 (fixed). Positions only, 10 ms apart: at rest, then a ramp at max_velocity (the
   // step's mean velocity 2 rad/s, its change 200 rad/s² ≤ 500: accepted). The follower's
   // second-order estimate of the first ramp knot's velocity is 2 + 200 · 0.005 = 3 rad/s, the
   // Hermite segment into it and the filter follow, and θd moves by more than one tick's step.
@@ -208,6 +212,29 @@ TEST_F(StreamFuzzRegressionFastTest, DISABLED_InterpolateNeverMovesFasterThanMax
   }
   for (int k = 0; k < 10; ++k) tick();
   EXPECT_LE(max_step_, kStep * (1.0 + 1e-9));
+}
+
+TEST_F(StreamFuzzRegressionFastTest, ServoNeverStepsMoreThanMaxVelocityOverATick) {
+  // Finding F11 (residual). Following at 1.9 rad/s, a sample whose position is ahead of its
+  // predecessor's lead by ½·a_max·T² (the most the gate's whole-step check allows: accepted)
+  // would step θd by 0.0019 plus that drift, more than one tick's step at max_velocity; the
+  // envelope holds it to one tick's step and θd catches up with the console once it slows down.
+  setpoint_[0].velocity = 1.9;
+  StreamInput a = test::input("c", 1, now_, {0.0, 0.0});
+  a.velocity = {1.9, 0.0};
+  ASSERT_TRUE(send(a).ok());
+  for (int k = 0; k < 10; ++k) tick();
+  const double drift = 0.5 * 500.0 * kPeriod * kPeriod;
+  StreamInput b = test::input("c", 2, now_, {1.9 * 10 * kPeriod + drift, 0.0});
+  b.velocity = {1.9, 0.0};
+  {
+    const Verdict v = send(b);
+    ASSERT_TRUE(v.ok()) << v.text;
+  }
+  for (int k = 0; k < 3; ++k) tick();
+  EXPECT_LE(max_step_, kStep * (1.0 + 1e-9));  // old code: 0.00215
+  // The console moves at 1.9 rad/s, the envelope at 2: two ticks later θd is the console's again.
+  EXPECT_NEAR(desired_[0].position, b.position[0] + 1.9 * 2 * kPeriod, 1e-12) << "caught up";
 }
 
 }  // namespace

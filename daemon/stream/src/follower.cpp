@@ -34,6 +34,9 @@ StreamFollower::StreamFollower(const StreamConfig& config,
     capture_[j] = std::min(config.capture_tolerance, limits.joints[j].max_velocity * period_s);
     velocity_capture_[j] = limits.joints[j].max_acceleration * period_s;
     max_velocity_[j] = limits.joints[j].max_velocity;
+    max_acceleration_[j] = limits.joints[j].max_acceleration;
+    min_position_[j] = limits.joints[j].min_position;
+    max_position_[j] = limits.joints[j].max_position;
   }
 }
 
@@ -72,6 +75,7 @@ void StreamFollower::start(const StreamSample& s, std::span<const trajectory::Jo
   // interpolate's filter starts where the arm's set point is (p, v, a): no step in any of them.
   for (std::size_t j = 0; j < n_; ++j) filter_[j] = setpoint[j];
   filter_ns_ = now_ns;
+  servo_ns_ = 0;  // servo's first tick writes its sample's extrapolation (capture checked it)
   emit(StreamEvent::Kind::kStarted, &s, StreamReason::kNone, -1, 0.0, 0.0, now_ns);
 }
 
@@ -206,12 +210,34 @@ trajectory::JointState StreamFollower::servo_state(const StreamSample& s, std::i
   return out;
 }
 
+double StreamFollower::velocity_up(std::size_t j, double position) const noexcept {
+  const double room = std::max(0.0, max_position_[j] - position);
+  return std::min(max_velocity_[j], std::sqrt(2.0 * max_acceleration_[j] * room));
+}
+
+double StreamFollower::velocity_down(std::size_t j, double position) const noexcept {
+  const double room = std::max(0.0, position - min_position_[j]);
+  return -std::min(max_velocity_[j], std::sqrt(2.0 * max_acceleration_[j] * room));
+}
+
 void StreamFollower::servo(std::int64_t now_ns, std::span<trajectory::JointState> desired,
-                           std::span<double> feedforward) const noexcept {
+                           std::span<double> feedforward) noexcept {
+  // The envelope on servo: each sample passes the gate's whole-step check, yet a sample's drift
+  // from its predecessor's lead (up to ½·a_max·T²) adds to a step at max_velocity; the step from
+  // the last tick's θd is held to max_velocity over the time since, and θd to the soft limits.
+  const double elapsed = servo_ns_ > 0 ? static_cast<double>(now_ns - servo_ns_) * 1e-9 : -1.0;
   for (std::size_t j = 0; j < n_; ++j) {
-    desired[j] = servo_state(latest_, now_ns, j);
+    trajectory::JointState d = servo_state(latest_, now_ns, j);
+    if (elapsed >= 0.0) {
+      const double reach = max_velocity_[j] * elapsed;
+      d.position = std::clamp(d.position, servo_position_[j] - reach, servo_position_[j] + reach);
+    }
+    d.position = std::clamp(d.position, min_position_[j], max_position_[j]);
+    servo_position_[j] = d.position;
+    desired[j] = d;
     feedforward[j] = latest_.has_effort ? latest_.effort[j] : 0.0;
   }
+  servo_ns_ = now_ns;
 }
 
 double StreamFollower::knot_velocity(std::size_t i, std::size_t j) const noexcept {
@@ -220,17 +246,20 @@ double StreamFollower::knot_velocity(std::size_t i, std::size_t j) const noexcep
   // and the delay needs to cover one sample spacing, not two). From three knots the estimate is
   // second order: the mean slope of the last step, carried from the step's middle to its end
   // with the change of slope — exact for a constant acceleration.
+  // An estimate is held to ±max_velocity as a given velocity is by the gate (the slope change
+  // after a rest would otherwise carry it past).
   const Knot& k = knot(i);
   if (k.has_velocity) return k.v[j];
   if (i == 0) return 0.0;
   const Knot& b = knot(i - 1);
   const double h = static_cast<double>(k.t_ns - b.t_ns) * 1e-9;
   const double m = (k.p[j] - b.p[j]) / h;
-  if (i == 1) return m;
+  const double vmax = max_velocity_[j];
+  if (i == 1) return std::clamp(m, -vmax, vmax);
   const Knot& c = knot(i - 2);
   const double h_before = static_cast<double>(b.t_ns - c.t_ns) * 1e-9;
   const double m_before = (b.p[j] - c.p[j]) / h_before;
-  return m + (m - m_before) / (0.5 * (h + h_before)) * 0.5 * h;
+  return std::clamp(m + (m - m_before) / (0.5 * (h + h_before)) * 0.5 * h, -vmax, vmax);
 }
 
 StreamFollower::Reference StreamFollower::reference(std::int64_t t_ns,
@@ -294,7 +323,21 @@ void StreamFollower::interpolate(std::int64_t now_ns, std::span<trajectory::Join
                           3.0 * w * (ref.curvature - x.acceleration);
       x.acceleration += jerk * h;
       x.velocity += x.acceleration * h;
-      x.position += x.velocity * h;
+      // The envelope: the Hermite between knots overshoots them (its slope reaches 1.5 × the
+      // mean plus the end velocities) and past the last knot the reference runs on at its
+      // velocity, out of the soft limits if it points there. The filter's velocity is held to
+      // max_velocity and to braking distance from a limit, its acceleration zeroed when it pushes
+      // against the bound (no wind-up), its position inside the limits.
+      const double up = velocity_up(j, x.position);
+      const double down = velocity_down(j, x.position);
+      if (x.velocity > up) {
+        x.velocity = up;
+        x.acceleration = std::min(x.acceleration, 0.0);
+      } else if (x.velocity < down) {
+        x.velocity = down;
+        x.acceleration = std::max(x.acceleration, 0.0);
+      }
+      x.position = std::clamp(x.position + x.velocity * h, min_position_[j], max_position_[j]);
     }
     t += h_ns;
   }

@@ -14,6 +14,12 @@
 ///   jitter or drops of the samples, and a ramp or a parabola passes without lag. Past the last
 ///   sample the reference goes on at its velocity (until the deadline).
 ///
+/// Whatever the samples, θd stays inside an envelope (the last guard: the gate's checks judge
+/// each sample, this bounds what their interpolation and extrapolation make of them): it moves by
+/// at most max_velocity · period per tick, stays within the soft limits, and approaches a limit
+/// no faster than it could stop there at max_acceleration. A stream that asks for more is
+/// followed as closely as the envelope allows and catches up when it asks for less.
+///
 /// A stream starts with a sample within capture_tolerance of the set point the arm follows at
 /// that tick — for servo, the sample as extrapolated to that tick (refused otherwise: the set
 /// point never jumps), and ends when it is quiet for longer
@@ -101,7 +107,11 @@ class StreamFollower {
   [[nodiscard]] trajectory::JointState servo_state(const StreamSample& s, std::int64_t now_ns,
                                                    std::size_t j) const noexcept;
   void servo(std::int64_t now_ns, std::span<trajectory::JointState> desired,
-             std::span<double> feedforward) const noexcept;
+             std::span<double> feedforward) noexcept;
+  /// The envelope's velocity bounds of joint `j` at `position`: ±max_velocity, and towards a
+  /// soft limit at most the speed from which max_acceleration stops at it.
+  [[nodiscard]] double velocity_up(std::size_t j, double position) const noexcept;
+  [[nodiscard]] double velocity_down(std::size_t j, double position) const noexcept;
   [[nodiscard]] const Knot& knot(std::size_t i) const noexcept {
     return knots_[(knot_head_ + i) % kKnots];
   }
@@ -125,6 +135,9 @@ class StreamFollower {
   std::array<double, kMaxJoints> capture_{};  // per joint: min(capture_tolerance, one tick's step)
   std::array<double, kMaxJoints> velocity_capture_{};  // per joint: max_acceleration · period
   std::array<double, kMaxJoints> max_velocity_{};
+  std::array<double, kMaxJoints> max_acceleration_{};
+  std::array<double, kMaxJoints> min_position_{};  // soft limits
+  std::array<double, kMaxJoints> max_position_{};
   double period_s_ = 0.0;
 
   rt::SpscRing<StreamSample> samples_;
@@ -138,6 +151,9 @@ class StreamFollower {
   std::uint64_t applied_sequence_ = 0;
   std::int64_t last_received_ns_ = 0;
   StreamSample latest_;  // servo: the newest sample
+  // servo: θd of the last tick it wrote and that tick's time (the envelope's step reference).
+  std::array<double, kMaxJoints> servo_position_{};
+  std::int64_t servo_ns_ = 0;
 
   // interpolate
   std::array<Knot, kKnots> knots_{};
