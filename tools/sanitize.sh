@@ -28,8 +28,10 @@ nproc_=$(nproc)
 jobs=${TROCAR_JOBS:-$((nproc_ < 2 ? nproc_ : 2))}
 root=${TROCAR_BUILD_ROOT:-$(dirname "$here")}
 # hil: the qemu HIL runner (needs the plain build, see below); packaging: .deb checks, not code
-# tests; bench, perf: benchmark tools, no tests (and TROCAR_BUILD_BENCHMARKS=OFF).
-skip_dirs=${TROCAR_SANITIZE_SKIP_DIRS:-hil;packaging;bench;perf}
+# tests; bench, perf: benchmark tools, no tests (and TROCAR_BUILD_BENCHMARKS=OFF); integration:
+# its tests are left out of the asan run (below) and tsan and fuzz build named targets only;
+# style: clang-format over the tree, not code (the plain build runs it).
+skip_dirs=${TROCAR_SANITIZE_SKIP_DIRS:-hil;packaging;bench;perf;integration;style}
 
 passed=0
 failed=0
@@ -115,6 +117,7 @@ stage_asan() {
   note "asan: ctest, excluded (each with its reason):"
   echo "  label hil/qemu: the qemu HIL guest runs the plain build's binaries, not instrumented ones"
   echo "  label packaging: .deb checks, not code tests"
+  echo "  folders integration, style: not built here (TROCAR_SANITIZE_SKIP_DIRS; see above)"
   echo "  label integration, security_e2e_test: separate trocard processes on a real 1 ms loop; under"
   echo "    ASan (2-3x slower) the loop overruns and the supervisor faults (max_consecutive_overruns),"
   echo "    which is timing, not memory; they run in the plain build and trocard runs under TSan"
