@@ -50,6 +50,7 @@ constexpr int kUsageError = 2;
 
 struct Plan {
   bool short_mode = false;
+  bool compute_only = false;      // --compute: machine limits and compute per tick only
   long cyclictest_loops = 30000;  // at 1 kHz: 30 s
   double arm_s = 30.0;            // 1-arm latency run
   double scale_s = 15.0;          // per arm count
@@ -813,6 +814,41 @@ void arm_rss_rows(Run& run, const WakeUp& wake, const ArmResult& a11, long rss11
   run.add(q);
 }
 
+/// Rows allocs_tick_* and allocs_controller_44j: heap allocations of the stepped ticks and of the
+/// 44-joint controller step (every one must be 0).
+void stepped_allocation_rows(Run& run, const Compute& c) {
+  auto alloc_row = [&](const std::string& id, const std::string& what, std::optional<double> v,
+                       const std::string& err, const std::string& note) {
+    Row r;
+    r.id = id;
+    r.group = kMemoryGroup;
+    r.metric = what;
+    r.unit = "per tick";
+    r.target = "0 (must)";
+    if (!err.empty())
+      r.not_measured = err;
+    else
+      r.figure = v;
+    r.note = note;
+    run.add(r);
+  };
+  auto per_tick = [](const SteppedResult& s) {
+    return s.ticks == 0 ? 0.0 : static_cast<double>(s.allocations) / static_cast<double>(s.ticks);
+  };
+  alloc_row("allocs_tick_2j", "allocations per ControlLoop::tick, stepped, 2 joints, sim",
+            per_tick(c.st2), c.st2.error,
+            std::to_string(c.st2.ticks) + " ticks tracking, ScopedAllocationCounter");
+  alloc_row("allocs_tick_11j", "allocations per ControlLoop::tick, stepped, 11 joints, fake HAL",
+            per_tick(c.st11), c.st11.error, std::to_string(c.st11.ticks) + " ticks tracking");
+  alloc_row(
+      "allocs_tick_arm", "allocations per ControlLoop::tick, stepped, whole-arm config, fake HAL",
+      per_tick(c.arm_fake), c.arm_fake.error,
+      std::to_string(c.arm_fake.ticks) + " ticks tracking, deflection shaping's models included");
+  alloc_row("allocs_controller_44j", "allocations per Controller::step, 44 joints",
+            static_cast<double>(c.timings[2].allocations) / static_cast<double>(c.timings[2].steps),
+            "", std::to_string(c.timings[2].steps) + " steps");
+}
+
 /// Rows allocs_*: heap allocations per tick of the arm processes, the stepped ticks and the
 /// 44-joint controller step (every one must be 0).
 void allocation_rows(Run& run, const ArmResult& a1, const ArmResult& a11, const Compute& c) {
@@ -837,21 +873,7 @@ void allocation_rows(Run& run, const ArmResult& a1, const ArmResult& a11, const 
             "service side only drains preallocated rings there");
   alloc_row("allocs_rt_11j", "allocations per tick, RT thread running (11 joints, fake HAL)",
             a11.allocations_per_tick, a11.error, "as above");
-  auto per_tick = [](const SteppedResult& s) {
-    return s.ticks == 0 ? 0.0 : static_cast<double>(s.allocations) / static_cast<double>(s.ticks);
-  };
-  alloc_row("allocs_tick_2j", "allocations per ControlLoop::tick, stepped, 2 joints, sim",
-            per_tick(c.st2), c.st2.error,
-            std::to_string(c.st2.ticks) + " ticks tracking, ScopedAllocationCounter");
-  alloc_row("allocs_tick_11j", "allocations per ControlLoop::tick, stepped, 11 joints, fake HAL",
-            per_tick(c.st11), c.st11.error, std::to_string(c.st11.ticks) + " ticks tracking");
-  alloc_row(
-      "allocs_tick_arm", "allocations per ControlLoop::tick, stepped, whole-arm config, fake HAL",
-      per_tick(c.arm_fake), c.arm_fake.error,
-      std::to_string(c.arm_fake.ticks) + " ticks tracking, deflection shaping's models included");
-  alloc_row("allocs_controller_44j", "allocations per Controller::step, 44 joints",
-            static_cast<double>(c.timings[2].allocations) / static_cast<double>(c.timings[2].steps),
-            "", std::to_string(c.timings[2].steps) + " steps");
+  stepped_allocation_rows(run, c);
 }
 
 /// KiB to MiB.
@@ -1245,6 +1267,15 @@ void can_table(Run& run) {
 
 /// Every table, in the order printed.
 void all_tables(Run& run) {
+  if (run.plan.compute_only) {
+    // The FLOP bound and every tick timed against it, in the same run: what a change to the
+    // tick's cost is measured with (seconds, no child processes, no DDS).
+    const app::DaemonConfig base = make_config(ArmOptions{});
+    const FlopBound bound = machine_limits_table(run, base.controller.joints.front());
+    const Compute compute = compute_table(run, base.controller.joints.front(), bound);
+    stepped_allocation_rows(run, compute);
+    return;
+  }
   const WakeUp wake = wake_up_table(run);
   scale_table(run, wake);
   const app::DaemonConfig base = make_config(ArmOptions{});
@@ -1319,6 +1350,9 @@ int main(int argc, char** argv) {
   std::string trocarctl_path, json_out;
   app.add_flag("--short", short_mode,
                "a few seconds in all (CI keeps the tool working; rough figures)");
+  app.add_flag("--compute", plan.compute_only,
+               "only the machine limits and the compute per tick (the FLOP bound and every tick "
+               "timed against it, stepped allocations): seconds, no child processes");
   app.add_flag("--json", json, "print JSON instead of the Markdown table");
   app.add_option("--json-out", json_out, "also write the JSON to FILE");
   app.add_option("--priority", plan.priority, "SCHED_FIFO priority of the RT loop and cyclictest")
