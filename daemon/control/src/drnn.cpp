@@ -74,9 +74,13 @@ double Drnn::forward(const double* x) noexcept {
 template <int M>
 double Drnn::forward_fixed(const double* x) noexcept {
   constexpr int m_count = M;
+  // x(k) in locals: the stores to β below could alias the members' heap storage, so the compiler
+  // would reload every input after every store.
+  double xk[static_cast<std::size_t>(M)];
   double check = 0.0;
   double norm2 = 0.0;
   for (int m = 0; m < m_count; ++m) {
+    xk[m] = x[m];
     x_[m] = x[m];
     check += x[m];
     norm2 += x[m] * x[m];
@@ -98,33 +102,44 @@ double Drnn::forward_fixed(const double* x) noexcept {
     const double* w1j = w1 + static_cast<std::ptrdiff_t>(j) * m_count;
     // eq 24: u_j(k) = ω(2)_j·H_j(k−1) + Σ_m ω(1)_mj·x_m(k)
     double uj = w2[j] * h_prev[j];
-    for (int m = 0; m < m_count; ++m) uj += w1j[m] * x_[m];
+    for (int m = 0; m < m_count; ++m) uj += w1j[m] * xk[m];
     u[j] = uj;
   }
   // eq 24: H_j(k) = F(u_j(k)), the logistic sigmoid; Eigen's vectorised exp over all units.
   h_.array() = (1.0 + (-dfdu_.array()).exp()).inverse();
   dfdu_.array() = h_.array() * (1.0 - h_.array());  // F'(u) = F(u)·(1 − F(u))
 
+  const double* hk = h_.data();
+  const double* dk = dfdu_.data();
+  // A unit's M inputs are contiguous in β and ω(1) (inputs × hidden, column-major): fixed-size
+  // maps let Eigen do eq 30 for two inputs per instruction, each element by the same operations
+  // as one at a time.
+  using Inputs = Eigen::Matrix<double, M, 1>;
+  const Eigen::Map<const Inputs> xv(xk);
   double out = 0.0;
-  double sens_check = 0.0;
+  // The finite-check of the sensitivities sums each input's β and the α in their own
+  // accumulators: one running sum over all h·(m+1) values is a chain of dependent adds that
+  // set the pace of the whole pass; m+1 chains of h adds run side by side.
+  Inputs beta_check = Inputs::Zero();
+  double alpha_check = 0.0;
   for (int j = 0; j < hidden_; ++j) {
-    double* betaj = beta + static_cast<std::ptrdiff_t>(j) * m_count;
-    const double d = dfdu_[j];
+    Eigen::Map<Inputs> betaj(beta + static_cast<std::ptrdiff_t>(j) * m_count);
+    const double d = dk[j];
+    const double w2j = w2[j];
     // eq 29: α_j(k) = F'(u_j(k))·[H_j(k−1) + ω(2)_j·α_j(k−1)].
-    alpha[j] = d * (h_prev[j] + w2[j] * alpha[j]);
+    alpha[j] = d * (h_prev[j] + w2j * alpha[j]);
     // eq 30: β_mj(k) = F'(u_j(k))·[x_m(k) + ω(2)_j·β_mj(k−1)].
-    for (int m = 0; m < m_count; ++m) {
-      betaj[m] = d * (x_[m] + w2[j] * betaj[m]);
-      sens_check += betaj[m];
-    }
-    sens_check += alpha[j];
-    out += w3[j] * h_[j];  // eq 25: O(k) = Σ_j ω(3)_j·H_j(k).
+    betaj = d * (xv + w2j * betaj);
+    beta_check += betaj;
+    alpha_check += alpha[j];
+    out += w3[j] * hk[j];  // eq 25: O(k) = Σ_j ω(3)_j·H_j(k).
   }
-  if (!std::isfinite(out) || !std::isfinite(sens_check)) {
+  const double sens = beta_check.sum() + alpha_check;
+  if (!std::isfinite(out) || !std::isfinite(sens)) {
     trip();
     return 0.0;
   }
-  for (int j = 0; j < hidden_; ++j) h_prev[j] = h_[j];  // H(k) becomes H(k−1) of the next step
+  for (int j = 0; j < hidden_; ++j) h_prev[j] = hk[j];  // H(k) becomes H(k−1) of the next step
   raw_output_ = out;
   have_forward_ = true;
   return std::clamp(out, -config_.output_limit, config_.output_limit);
@@ -154,6 +169,7 @@ void Drnn::learn_fixed(double epsilon) noexcept {
   double* w3 = state_.w3.data();
   const double* alpha = state_.alpha.data();
   const double* beta = state_.beta.data();
+  const double* hk = h_.data();
 
   // Lemma 1 (eq 37) per layer, with the gradients of this step: ∂O/∂ω(2)_j = ω(3)_j·α_j and
   // ∂O/∂ω(1)_mj = ω(3)_j·β_mj. With |α|, |β/x| bounded as in the proof of Theorem 1 this gives
@@ -166,30 +182,42 @@ void Drnn::learn_fixed(double epsilon) noexcept {
   rates_.bound2 = w3max > 0.0 ? two_over_h / (w3max * w3max) : kInf;
   const double wx = w3max * x_norm_;
   rates_.bound1 = wx > 0.0 ? two_over_h / (wx * wx) : kInf;
-  rates_.delta1 = std::min(config_.delta1, config_.rate_safety * rates_.bound1);
-  rates_.delta2 = std::min(config_.delta2, config_.rate_safety * rates_.bound2);
-  rates_.delta3 = config_.delta3;  // < 2/h by validate() (eq 38)
+  // In locals: the weight stores below could alias the members, which would be reloaded after
+  // every store.
+  const double delta1 = std::min(config_.delta1, config_.rate_safety * rates_.bound1);
+  const double delta2 = std::min(config_.delta2, config_.rate_safety * rates_.bound2);
+  const double delta3 = config_.delta3;  // < 2/h by validate() (eq 38)
+  rates_.delta1 = delta1;
+  rates_.delta2 = delta2;
+  rates_.delta3 = delta3;
 
   // eqs 26–28 and 31: ω(k+1) = ω(k) − δ·∇E = ω(k) + δ·ε·∂O/∂ω. The gradients use ω(3)(k).
   // The optional box on ω(3) is a projection: it never moves a weight away from the step's
   // target, so the step's error bound (Lemma 1) still holds, and |ω3| stays inside Theorem 1's
   // premise online.
   const double w3_limit = config_.output_weight_limit > 0.0 ? config_.output_weight_limit : kInf;
+  // δ·ε·ω(3)_j is evaluated left to right, so the products common to a unit (δ1·g, δ2·g) and to
+  // every unit (δ3·ε) are the same values computed once.
+  const double d3e = delta3 * epsilon;
+  // The finite-check sums each input's ω(1) and the ω(2) + ω(3) in their own accumulators (one
+  // running sum over every weight would be a chain of dependent adds that sets the step's pace).
+  // Fixed-size maps over a unit's M contiguous ω(1) and β: two inputs per instruction, each
+  // element by the same operations as one at a time.
+  using Inputs = Eigen::Matrix<double, M, 1>;
+  Inputs w1_check = Inputs::Zero();
   double check = 0.0;
   for (int j = 0; j < hidden_; ++j) {
     const double w3j = w3[j];
     const double g = epsilon * w3j;
-    double* w1j = w1 + static_cast<std::ptrdiff_t>(j) * m_count;
-    const double* betaj = beta + static_cast<std::ptrdiff_t>(j) * m_count;
-    for (int m = 0; m < m_count; ++m) {
-      w1j[m] += rates_.delta1 * g * betaj[m];  // eq 28
-      check += w1j[m];
-    }
-    w2[j] += rates_.delta2 * g * alpha[j];                                           // eq 27
-    w3[j] = std::clamp(w3j + rates_.delta3 * epsilon * h_[j], -w3_limit, w3_limit);  // eq 26
+    Eigen::Map<Inputs> w1j(w1 + static_cast<std::ptrdiff_t>(j) * m_count);
+    const Eigen::Map<const Inputs> betaj(beta + static_cast<std::ptrdiff_t>(j) * m_count);
+    w1j += (delta1 * g) * betaj;  // eq 28
+    w1_check += w1j;
+    w2[j] += delta2 * g * alpha[j];                              // eq 27
+    w3[j] = std::clamp(w3j + d3e * hk[j], -w3_limit, w3_limit);  // eq 26
     check += w2[j] + w3[j];
   }
-  if (!std::isfinite(check)) trip();
+  if (!std::isfinite(w1_check.sum() + check)) trip();
 }
 
 void Drnn::reset() noexcept {
