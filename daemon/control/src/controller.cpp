@@ -10,6 +10,11 @@ namespace {
 
 inline bool finite2(double a, double b) noexcept { return std::isfinite(a) && std::isfinite(b); }
 
+// A joint's cleared command, copied rather than value-initialised in place: GCC clears a
+// JointControl{} with `rep stos`, whose start-up cost was a third of the per-joint work of step()
+// outside the network; a copy of this constant is a few vector stores.
+constexpr JointControl kClearedControl{};
+
 inline StepStatus worse(StepStatus a, StepStatus b) noexcept {
   return static_cast<std::uint8_t>(b) > static_cast<std::uint8_t>(a) ? b : a;
 }
@@ -174,7 +179,7 @@ StepStatus Controller::step(std::span<const JointReference> reference,
     const JointReference& r = reference[i];
     const JointMeasurement& y = measurement[i];
     JointControl& c = command[i];
-    c = JointControl{};
+    c = kClearedControl;
     Drnn& net = networks_[i];
     JointState& hist = history_[i];
 

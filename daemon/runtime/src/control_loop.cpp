@@ -438,8 +438,8 @@ void ControlLoop::record_telemetry(std::int64_t now_ns, std::int64_t wake_latenc
         jt.link_source = tick::LinkSource::kNone;
         jt.link_position = 0.0;
       }
-      const Eigen::VectorXd& w3 = controller_.network(static_cast<int>(j)).state().w3;
-      jt.max_abs_output_weight = w3.size() > 0 ? w3.cwiseAbs().maxCoeff() : 0.0;
+      // max |ω(3)| after this tick's learning, as compute_torque() found it for the supervisor.
+      jt.max_abs_output_weight = output_weight_[j];
     }
   });
 }
