@@ -6,6 +6,18 @@ trocar_add_gtest(runtime_loop_test
 # Timing-sensitive (real clock, RT thread): run alone so a parallel test cannot steal its CPU.
 set_tests_properties(runtime_loop_test PROPERTIES RUN_SERIAL TRUE)
 
+# The whole tick's cost in instructions (single-stepped in a child with ptrace, never timed):
+# linear in joints, allocation-free.
+trocar_add_gtest(tick_cost_test
+  SOURCES tick_cost_test.cpp
+  DEPS trocar::app trocar::ideal_bus trocar::test_alloc
+  TIMEOUT 240)
+# The per-joint instruction budget holds for the build it was measured on only.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT TROCAR_SANITIZE
+   AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  target_compile_definitions(tick_cost_test PRIVATE TROCAR_TICK_INSTRUCTION_BUDGET)
+endif()
+
 # The trocard process: sd_notify (READY, WATCHDOG while progressing, STOPPING) and SIGTERM.
 trocar_add_gtest(trocard_process_test
   SOURCES trocard_process_test.cpp
