@@ -104,6 +104,12 @@ FlopCount count_flops(const control::DrnnConfig& drnn) {
   // eq 28 ω1 (3m) + check (m), eq 27 ω2 (3), eq 26 ω3 (3), check (2).
   f.learn = 2 * h + 12 + h * (1 + 4 * m + 3 + 3 + 2);
   f.sigmoids = h;
+  // The equations alone: e, ė, kp·e + kd·ė, U = N + PD (6) and the input scaling (3 ÷); per unit
+  // eq 24 (1 + 2m), eq 25 (2), eq 29 (3), eq 30 (3m), ε·ω(3) (1), eq 26 (2), eq 27 (3), eq 28
+  // (1 + 2m); per step ‖x‖ (2m), |ω3|max (2h), the Lemma 1 bounds (≈ 8) and δ3·ε (1). F' = F(1 − F)
+  // is in the sigmoid evaluations.
+  f.paper_minimum =
+      6 + 3 + h * (1 + 2 * m + 2 + 3 + 3 * m + 1 + 2 + 3 + 1 + 2 * m) + 2 * m + 2 * h + 8 + 1;
   return f;
 }
 

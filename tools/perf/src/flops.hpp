@@ -20,6 +20,9 @@ struct FlopCount {
   double forward = 0;   ///< eqs 23–25 (without F), 29–30 sensitivities
   double learn = 0;     ///< eqs 26–28, 31–32 and the Theorem 1 rate bounds
   double sigmoids = 0;  ///< F and F' evaluations (one exp each)
+  /// What eqs 14, 23–32 need without the code's finite-checks, each product shared by a unit or
+  /// by all units computed once (a floor under arithmetic(); the bound uses arithmetic()).
+  double paper_minimum = 0;
   [[nodiscard]] double arithmetic() const { return pd + forward + learn; }
 };
 

@@ -550,8 +550,13 @@ FlopBound machine_limits_table(Run& run, const control::JointControllerConfig& j
   b.metric = "roofline-style lower bound per joint-tick";
   b.figure = bound.per_joint_ns;
   b.unit = "ns";
-  b.note = "FLOP / vector rate + sigmoids / sigmoid rate; at the scalar rate: " +
-           fmt(bound.per_joint_scalar_ns) + " ns (data fits in L1: compute-bound)";
+  b.note =
+      "FLOP / vector rate + sigmoids / sigmoid rate; at the scalar rate: " +
+      fmt(bound.per_joint_scalar_ns) +
+      " ns (data fits in L1: compute-bound); with the paper's equations alone (" +
+      fmt(flops.paper_minimum) + " FLOP: no finite-checks, shared products once): " +
+      fmt(1e9 * (flops.paper_minimum / rates.vector_flops + flops.sigmoids / rates.sigmoid_per_s)) +
+      " ns";
   run.add(b);
   return bound;
 }
