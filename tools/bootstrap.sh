@@ -13,7 +13,11 @@ PACKAGES=(
   qemu-system-x86 linux-image-amd64 busybox-static
   systemd dpkg-dev binutils openssl shellcheck
   clang libclang-rt-14-dev clang-format
+  libwebsocketpp-dev libasio-dev nlohmann-json3-dev nodejs chromium
 )
+# npm (trocar-view's page and tests vendor uPlot and the Foxglove client with `npm ci`): Debian's
+# package, unless a nodejs that ships its own npm is installed already.
+command -v npm >/dev/null 2>&1 || PACKAGES+=(npm)
 
 missing=()
 for p in "${PACKAGES[@]}"; do
