@@ -92,6 +92,16 @@ struct ViewServer::Impl {
     ws.set_fail_handler([this](Hdl h) { on_close(h); });
     ws.set_message_handler([this](Hdl h, WsServer::message_ptr m) { on_message(h, m); });
     ws.set_http_handler([this](Hdl h) { on_http(h); });
+    ws.set_tcp_post_init_handler([this](Hdl h) {
+      asio::ip::tcp::socket& s = ws.get_con_from_hdl(h)->get_raw_socket();
+      // A fixed kernel send buffer (no autotuning to megabytes): a slow client's backlog then
+      // waits in the view's queues, where state frames keep their order and telemetry is
+      // decimated, instead of in the kernel as stale telemetry ahead of every state frame.
+      asio::error_code ec;
+      s.set_option(asio::socket_base::send_buffer_size(static_cast<int>(config.socket_send_buffer)),
+                   ec);
+      s.set_option(asio::ip::tcp::no_delay(true), ec);
+    });
     asio::error_code ec;
     const auto address = asio::ip::make_address(config.address, ec);
     if (ec) throw std::runtime_error("address '" + config.address + "': " + ec.message());

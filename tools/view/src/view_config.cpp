@@ -63,6 +63,10 @@ void validate(const ViewConfig& c) {
     throw ConfigError("send_buffer_bytes: " + std::to_string(c.send_buffer_bytes) +
                       ": must be 4096 to 268435456");
   }
+  if (c.socket_send_buffer < 4096 || c.socket_send_buffer > (std::size_t{64} << 20)) {
+    throw ConfigError("socket_send_buffer: " + std::to_string(c.socket_send_buffer) +
+                      ": must be 4096 to 67108864");
+  }
   if (c.max_state_backlog < 16) {
     throw ConfigError("max_state_backlog: " + std::to_string(c.max_state_backlog) +
                       ": must be at least 16");

@@ -37,7 +37,7 @@ struct StreamCounters {
 class ClientQueue {
  public:
   /// Time without drops before the decimation is halved.
-  static constexpr std::int64_t kRelaxAfterNs = 1'000'000'000;
+  static constexpr std::int64_t kRelaxAfterNs = 250'000'000;
 
   /// @param stream_capacity high-rate frames held at most (≥ 1).
   explicit ClientQueue(std::size_t stream_capacity);
