@@ -23,6 +23,8 @@ add_test(NAME view.npm_ci
           -DDIR=${_view_npm_dir} -P ${CMAKE_CURRENT_SOURCE_DIR}/npm_ci.cmake)
 set_tests_properties(view.npm_ci PROPERTIES FIXTURES_SETUP view_npm TIMEOUT 300 LABELS "view")
 
+# The harness's Cyclone config (a variable of tests/integration's scope, so set here too).
+set(TROCAR_IT_LOOPBACK_CONFIG ${PROJECT_SOURCE_DIR}/tools/config/cyclonedds-loopback.xml)
 trocar_add_integration_test(view_integration_test
   SOURCES view_integration_test.cpp
   DEPS trocar::dds nlohmann_json::nlohmann_json

@@ -4,7 +4,8 @@
 // and the state shown (#state[data-state]), and at the end the page's tick → frame latencies.
 // Prints one JSON line: {polls: [{wall_ms, tick, frames, state, decimation}], latency: {...}}.
 //
-//   node browser.mjs --url http://127.0.0.1:PORT/ --seconds S [--poll-ms P] [--chromium PATH]
+//   node browser.mjs --url http://127.0.0.1:PORT/ --seconds S [--poll-ms P] [--warmup-s W]
+//                    [--chromium PATH]
 import { spawn } from "node:child_process";
 import fs from "node:fs";
 import os from "node:os";
@@ -19,6 +20,8 @@ const args = Object.fromEntries(
 const url = args.url;
 const seconds = Number(args.seconds ?? 5);
 const pollMs = Number(args["poll-ms"] ?? 250);
+// Latencies count from this long after the page loaded (its first frames draw the backlog).
+const warmupMs = Number(args["warmup-s"] ?? 2) * 1000;
 const chromiumPath = args.chromium ?? "/usr/bin/chromium";
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
@@ -77,8 +80,14 @@ const evaluate = async (expression) => {
 await call("Page.enable");
 await call("Page.navigate", { url });
 const polls = [];
-const end = Date.now() + seconds * 1000;
+const start = Date.now();
+const end = start + seconds * 1000;
+let warm = false;
 while (Date.now() < end) {
+  if (!warm && Date.now() - start >= warmupMs) {
+    await evaluate("window.trocarView && window.trocarView.resetLatencies()");
+    warm = true;
+  }
   await sleep(pollMs);
   const v = await evaluate(`(() => {
     const p = document.getElementById("plots"), s = document.getElementById("state"),

@@ -218,7 +218,7 @@ TEST(FoxgloveClientTest, PublishServiceAndParameterRequestsAreRefusedAndTheArmIs
   EXPECT_FALSE(s["closed"].get<bool>()) << "a refused request must not cost the connection";
   EXPECT_GT(s["telemetry"]["count"].get<int>(), 0) << "still served after the refusals";
   std::string status;
-  EXPECT_EQ(h.state(arm, &status), "DISABLED");
+  EXPECT_EQ(h.state(arm, &status), "disabled");
   EXPECT_NE(status.find("\"commands_received\":0"), std::string::npos) << status;
   // HTTP is read-only too: only GET, only the page's files.
   const std::string view_log = v.process->output();
@@ -229,7 +229,8 @@ TEST(FoxgloveClientTest, PublishServiceAndParameterRequestsAreRefusedAndTheArmIs
 struct TickClock {
   std::vector<std::pair<std::int64_t, std::uint64_t>> rows;  // stamp_ns, tick
   [[nodiscard]] std::optional<std::uint64_t> at(std::int64_t wall_ns) const {
-    auto it = std::upper_bound(rows.begin(), rows.end(), std::make_pair(wall_ns, ~0ULL));
+    auto it = std::upper_bound(rows.begin(), rows.end(),
+                               std::make_pair(wall_ns, ~std::uint64_t{0}));
     if (it == rows.begin() || it == rows.end()) return std::nullopt;
     return std::prev(it)->second;
   }
@@ -245,7 +246,7 @@ TickClock read_ticks(const std::string& csv) {
     double t = 0;
     long long stamp = 0;
     if (std::sscanf(line.c_str(), "%llu,%lf,%lld", &tick, &t, &stamp) == 3) {
-      c.rows.emplace_back(stamp, tick);
+      c.rows.emplace_back(static_cast<std::int64_t>(stamp), static_cast<std::uint64_t>(tick));
     }
   }
   std::sort(c.rows.begin(), c.rows.end());

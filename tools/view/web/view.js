@@ -179,6 +179,7 @@ function connect() {
 // For tests and the benchmark (read over the remote debugging protocol).
 window.trocarView = {
   latencies: () => latencies.slice(),
+  resetLatencies: () => { latencies.length = 0; },
   state: () => ({ tick: drawnTick, latestTick, frames, points: buf.t.length }),
 };
 
