@@ -92,11 +92,13 @@ while (Date.now() < end) {
   const v = await evaluate(`(() => {
     const p = document.getElementById("plots"), s = document.getElementById("state"),
           l = document.getElementById("link");
-    return p ? { tick: Number(p.dataset.tick), frames: Number(p.dataset.frames),
+    // The instant of the reading itself (the debugging round trip may take long on a busy machine).
+    const wall_ms = performance.timeOrigin + performance.now();
+    return p ? { wall_ms, tick: Number(p.dataset.tick), frames: Number(p.dataset.frames),
                  state: s.dataset.state, decimation: l.dataset.decimation ?? null,
                  canvases: document.querySelectorAll("canvas").length } : null;
   })()`);
-  polls.push({ wall_ms: Date.now(), ...(v ?? { tick: 0, frames: 0, state: "" }) });
+  polls.push(v ?? { wall_ms: Date.now(), tick: 0, frames: 0, state: "" });
 }
 const lat = (await evaluate("window.trocarView ? window.trocarView.latencies() : []")) ?? [];
 const sorted = lat.slice().sort((a, b) => a - b);

@@ -108,7 +108,8 @@ TEST(ProtocolTest, ServerInfoOffersNoCapabilityAndEveryChannelIsJsonWithAJsonSch
   for (const auto& c : adv["channels"]) {
     EXPECT_EQ(c["encoding"], "json");
     EXPECT_EQ(c["schemaEncoding"], "jsonschema");
-    EXPECT_FALSE(nlohmann::json::parse(c["schema"].get<std::string>(), nullptr, false).is_discarded())
+    EXPECT_FALSE(
+        nlohmann::json::parse(c["schema"].get<std::string>(), nullptr, false).is_discarded())
         << c["topic"];
   }
 }
@@ -125,11 +126,13 @@ TEST(ProtocolTest, SubscribeAndUnsubscribeAreReadWithTheirIds) {
 }
 
 TEST(ProtocolTest, EveryWayOfCommandingIsRefusedNamingWhy) {
-  for (const char* text :
-       {R"({"op":"advertise","channels":[{"id":1,"topic":"/cmd","encoding":"json","schemaName":"x"}]})",
-        R"({"op":"setParameters","parameters":[{"name":"mode","value":1}]})",
-        R"({"op":"getParameters","parameterNames":["mode"]})",
-        R"({"op":"subscribeConnectionGraph"})", R"({"op":"fetchAsset","uri":"file:///etc/passwd","requestId":1})"}) {
+  for (
+      const char* text :
+      {R"({"op":"advertise","channels":[{"id":1,"topic":"/cmd","encoding":"json","schemaName":"x"}]})",
+       R"({"op":"setParameters","parameters":[{"name":"mode","value":1}]})",
+       R"({"op":"getParameters","parameterNames":["mode"]})",
+       R"({"op":"subscribeConnectionGraph"})",
+       R"({"op":"fetchAsset","uri":"file:///etc/passwd","requestId":1})"}) {
     const ClientRequest r = parse_client_text(text);
     EXPECT_EQ(r.kind, ClientRequest::Kind::kRefused) << text;
     EXPECT_NE(r.reason.find("refused"), std::string::npos) << r.reason;
@@ -141,10 +144,11 @@ TEST(ProtocolTest, EveryWayOfCommandingIsRefusedNamingWhy) {
 }
 
 TEST(ProtocolTest, MalformedClientMessagesAreInvalidNotRefusedAndNeverThrow) {
-  for (const char* text : {"", "[]", "{", R"({"op":1})", R"({"op":"subscribe"})",
-                           R"({"op":"subscribe","subscriptions":[{"id":-1,"channelId":1}]})",
-                           R"({"op":"subscribe","subscriptions":[{"id":4294967296,"channelId":1}]})",
-                           R"({"op":"unsubscribe","subscriptionIds":["a"]})"}) {
+  for (const char* text :
+       {"", "[]", "{", R"({"op":1})", R"({"op":"subscribe"})",
+        R"({"op":"subscribe","subscriptions":[{"id":-1,"channelId":1}]})",
+        R"({"op":"subscribe","subscriptions":[{"id":4294967296,"channelId":1}]})",
+        R"({"op":"unsubscribe","subscriptionIds":["a"]})"}) {
     const ClientRequest r = parse_client_text(text);
     EXPECT_EQ(r.kind, ClientRequest::Kind::kInvalid) << text;
     EXPECT_FALSE(r.reason.empty()) << text;

@@ -1,9 +1,9 @@
 #include "trocar/view/channels.hpp"
 
-#include "trocar/view/payloads.hpp"
-
 #include <cstring>
 #include <nlohmann/json.hpp>
+
+#include "trocar/view/payloads.hpp"
 
 namespace trocar::view {
 
@@ -31,7 +31,7 @@ constexpr const char* kTelemetrySchema =
     R"(,"link_position":)" TROCAR_VIEW_NUMBERS R"(,"max_abs_output_weight":)" TROCAR_VIEW_NUMBERS
     R"(,"stream_sequence_number":{"type":"integer"}}})";
 
-#define TROCAR_VIEW_FAULTS                                                          \
+#define TROCAR_VIEW_FAULTS                                                               \
   R"({"type":"array","items":{"type":"object","properties":{"code":{"type":"integer"},)" \
   R"("joint":{"type":"string"},"text":{"type":"string"}}}})"
 
@@ -71,8 +71,8 @@ constexpr const char* kLinkSchema =
     R"("state_sent":{"type":"integer"}}})";
 
 constexpr ChannelInfo kChannels[] = {
-    {ChannelId::kTelemetry, "/trocar/joint_telemetry", "trocar.v1.JointTelemetry",
-     kTelemetrySchema, true},
+    {ChannelId::kTelemetry, "/trocar/joint_telemetry", "trocar.v1.JointTelemetry", kTelemetrySchema,
+     true},
     {ChannelId::kArmStatus, "/trocar/arm_status", "trocar.v1.ArmStatus", kArmStatusSchema, false},
     {ChannelId::kFaults, "/trocar/faults", "trocar.view.Faults", kFaultsSchema, false},
     {ChannelId::kStreamStatus, "/trocar/stream_status", "trocar.v1.StreamStatus",
@@ -80,6 +80,8 @@ constexpr ChannelInfo kChannels[] = {
     {ChannelId::kTrajectoryStatus, "/trocar/trajectory_status", "trocar.v1.TrajectoryStatus",
      kTrajectoryStatusSchema, false},
     {ChannelId::kLink, "/trocar/view/link", "trocar.view.Link", kLinkSchema, false},
+    {ChannelId::kTelemetryDisplay, "/trocar/joint_telemetry_display", "trocar.v1.JointTelemetry",
+     kTelemetrySchema, true},
 };
 
 // Enum names of the IDL without their prefix; "?" beyond the table (a newer daemon's value).
@@ -90,7 +92,7 @@ const char* name_of(const char* const (&table)[N], int value) {
 constexpr const char* kStates[] = {"DISABLED", "ENABLED", "TRACKING", "HOLDING", "FAULT", "ESTOP"};
 constexpr const char* kModes[] = {"PD", "ADAPTIVE", "COMPUTED_TORQUE"};
 constexpr const char* kDriveStates[] = {"UNKNOWN", "DISABLED", "ENABLED", "QUICK_STOP", "FAULT"};
-constexpr const char* kOutcomes[] = {"ACCEPTED", "REJECTED",  "SUCCEEDED",
+constexpr const char* kOutcomes[] = {"ACCEPTED", "REJECTED", "SUCCEEDED",
                                      "ABORTED",  "REPLACED", "CANCELLED"};
 constexpr const char* kStreamStates[] = {"IDLE", "SERVO", "INTERPOLATE"};
 
@@ -134,7 +136,8 @@ const ChannelInfo* find_channel(std::uint32_t id) {
 
 std::uint64_t time_ns(const trocar_v1_Time& t) noexcept {
   if (t.sec < 0) return 0;
-  return static_cast<std::uint64_t>(t.sec) * std::uint64_t{1'000'000'000} + std::uint64_t{t.nanosec};
+  return static_cast<std::uint64_t>(t.sec) * std::uint64_t{1'000'000'000} +
+         std::uint64_t{t.nanosec};
 }
 
 std::string telemetry_json(const dds::JointTelemetrySample& s, std::uint64_t seq) {
@@ -241,7 +244,8 @@ bool same_faults(const dds::ArmStatusSample& a, const dds::ArmStatusSample& b) {
   for (std::uint32_t i = 0; i < a.faults._length; ++i) {
     const trocar_v1_Fault& x = a.faults._buffer[i];
     const trocar_v1_Fault& y = b.faults._buffer[i];
-    if (x.code != y.code || std::strcmp(x.joint, y.joint) != 0 || std::strcmp(x.text, y.text) != 0) {
+    if (x.code != y.code || std::strcmp(x.joint, y.joint) != 0 ||
+        std::strcmp(x.text, y.text) != 0) {
       return false;
     }
   }

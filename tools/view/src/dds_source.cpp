@@ -1,7 +1,5 @@
 #include "trocar/view/dds_source.hpp"
 
-#include "trocar/view/payloads.hpp"
-
 #include <chrono>
 #include <optional>
 #include <utility>
@@ -11,6 +9,7 @@
 #include "trocar/dds/loopback_config.hpp"
 #include "trocar/dds/participant.hpp"
 #include "trocar/dds/qos.hpp"
+#include "trocar/view/payloads.hpp"
 
 namespace trocar::view {
 
@@ -54,7 +53,10 @@ struct DdsSource::Impl {
     // tick once, in order (a best-effort sample that arrives after its reliable twin is skipped).
     if (last_tick && s.tick <= *last_tick) return;
     last_tick = s.tick;
-    sink(ChannelId::kTelemetry, time_ns(s.stamp), telemetry_json(s, ++telemetry_seq));
+    std::string json = telemetry_json(s, ++telemetry_seq);
+    if (s.tick % kDisplayDecimation == 0)
+      sink(ChannelId::kTelemetryDisplay, time_ns(s.stamp), json);
+    sink(ChannelId::kTelemetry, time_ns(s.stamp), std::move(json));
   }
 
   void on_arm(const dds::ArmStatusSample& s) {
@@ -66,7 +68,8 @@ struct DdsSource::Impl {
     // Keep a copy for the next comparison (the loaned sample goes back to Cyclone).
     auto copy = std::make_unique<dds::Sample<dds::ArmStatusSample>>();
     dds::resize_sequence((*copy)->faults, s.faults._length);
-    for (std::uint32_t i = 0; i < s.faults._length; ++i) (*copy)->faults._buffer[i] = s.faults._buffer[i];
+    for (std::uint32_t i = 0; i < s.faults._length; ++i)
+      (*copy)->faults._buffer[i] = s.faults._buffer[i];
     last_arm = std::move(copy);
   }
 
@@ -85,8 +88,7 @@ struct DdsSource::Impl {
   dds::WaitSet waitset;
   std::optional<std::uint64_t> last_tick;
   std::unique_ptr<dds::Sample<dds::ArmStatusSample>> last_arm;  // null before the first
-  std::uint64_t telemetry_seq = 0, arm_seq = 0, faults_seq = 0, stream_seq = 0,
-                trajectory_seq = 0;
+  std::uint64_t telemetry_seq = 0, arm_seq = 0, faults_seq = 0, stream_seq = 0, trajectory_seq = 0;
 };
 
 DdsSource::DdsSource(const ViewConfig& config, Sink sink)

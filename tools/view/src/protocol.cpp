@@ -122,7 +122,8 @@ ClientRequest parse_client_text(std::string_view text) {
              op == "unsubscribeParameterUpdates") {
     r.reason = "'" + op + "' refused: trocar-view has no parameters (read-only)";
   } else {
-    r.reason = "'" + op + "' refused: not served by trocar-view (read-only; it offers no capability)";
+    r.reason =
+        "'" + op + "' refused: not served by trocar-view (read-only; it offers no capability)";
   }
   return r;
 }

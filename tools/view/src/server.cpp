@@ -79,7 +79,8 @@ struct Client {
 }  // namespace
 
 struct ViewServer::Impl {
-  explicit Impl(const ViewConfig& c) : config(c), web_dir(c.web_dir.empty() ? default_web_dir() : c.web_dir) {
+  explicit Impl(const ViewConfig& c)
+      : config(c), web_dir(c.web_dir.empty() ? default_web_dir() : c.web_dir) {
     session = std::to_string(getpid()) + "-" + std::to_string(realtime_ns());
     ws.clear_access_channels(websocketpp::log::alevel::all);
     ws.clear_error_channels(websocketpp::log::elevel::all);
@@ -168,8 +169,8 @@ struct ViewServer::Impl {
       case ClientRequest::Kind::kSubscribe:
         for (const auto& [sub, channel] : r.subscriptions) {
           if (find_channel(channel) == nullptr) {
-            send_text(h, status_json(StatusLevel::kError, "subscribe: no channel " +
-                                                              std::to_string(channel)));
+            send_text(h, status_json(StatusLevel::kError,
+                                     "subscribe: no channel " + std::to_string(channel)));
             continue;
           }
           if (c.subscriptions.count(sub) != 0) {
@@ -297,8 +298,9 @@ struct ViewServer::Impl {
     pump_timer.async_wait([this](const asio::error_code& ec) {
       if (ec) return;
       const std::int64_t now = now_ns();
-      const bool link_due = now - last_link_ns >=
-                            std::chrono::duration_cast<std::chrono::nanoseconds>(kLinkPeriod).count();
+      const bool link_due =
+          now - last_link_ns >=
+          std::chrono::duration_cast<std::chrono::nanoseconds>(kLinkPeriod).count();
       if (link_due) last_link_ns = now;
       for (auto& [h, c] : clients) {
         c.queue.adapt(now);
@@ -348,7 +350,8 @@ void ViewServer::stop() {
 
 void ViewServer::publish(ChannelId channel, std::uint64_t timestamp_ns, std::string payload) {
   auto p = std::make_shared<const std::string>(std::move(payload));
-  asio::post(impl_->io, [this, channel, timestamp_ns, p] { impl_->deliver(channel, timestamp_ns, p); });
+  asio::post(impl_->io,
+             [this, channel, timestamp_ns, p] { impl_->deliver(channel, timestamp_ns, p); });
 }
 
 ServerTotals ViewServer::totals() const {

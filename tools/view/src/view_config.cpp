@@ -34,8 +34,9 @@ void validate(const ViewConfig& c) {
                       std::to_string(dds::kMaxArmIdLength) + " characters (the DDS partition)");
   }
   if (c.arm_id.find_first_of("*?[]\\") != std::string::npos) {
-    throw ConfigError("arm_id: '" + c.arm_id +
-                      "': must not hold a partition wildcard (* ? [ ] \\): the view watches one arm");
+    throw ConfigError(
+        "arm_id: '" + c.arm_id +
+        "': must not hold a partition wildcard (* ? [ ] \\): the view watches one arm");
   }
   if (c.domain_id < 0 || c.domain_id > dds::kMaxDomainId) {
     throw ConfigError("domain_id: " + std::to_string(c.domain_id) + ": must be 0 to " +

@@ -138,7 +138,6 @@ function onLink(m) {
 }
 
 const HANDLERS = {
-  "/trocar/joint_telemetry": onTelemetry,
   "/trocar/arm_status": onArmStatus,
   "/trocar/faults": onFaults,
   "/trocar/view/link": onLink,
@@ -147,23 +146,37 @@ const HANDLERS = {
 function connect() {
   const ws = new WebSocket(wsUrl(), [SUBPROTOCOL]);
   ws.binaryType = "arraybuffer";
-  const bySub = new Map();
+  const bySub = new Map();       // subscription id → handler
+  const channelOf = new Map();   // topic → channel id
+  let nextSub = 1, telemetrySub = null;
   const decoder = new TextDecoder();
+  const subscribe = (topic, handler) => {
+    const id = nextSub++;
+    bySub.set(id, handler);
+    ws.send(JSON.stringify({ op: "subscribe", subscriptions: [{ id, channelId: channelOf.get(topic) }] }));
+    return id;
+  };
+  const subscribeTelemetry = () => {
+    if (telemetrySub !== null) {
+      ws.send(JSON.stringify({ op: "unsubscribe", subscriptionIds: [telemetrySub] }));
+      bySub.delete(telemetrySub);
+      telemetrySub = null;
+    }
+    const topic = $("stream").value;
+    if (channelOf.has(topic)) telemetrySub = subscribe(topic, onTelemetry);
+  };
+  $("stream").onchange = subscribeTelemetry;
   ws.onopen = () => { $("conn").textContent = "connected"; };
   ws.onclose = () => { $("conn").textContent = "disconnected, retrying"; setTimeout(connect, 1000); };
   ws.onmessage = (ev) => {
     if (typeof ev.data === "string") {
       const msg = JSON.parse(ev.data);
       if (msg.op === "advertise") {
-        const subs = [];
-        for (const ch of msg.channels) {
-          if (HANDLERS[ch.topic] && ![...bySub.values()].includes(HANDLERS[ch.topic])) {
-            const id = bySub.size + 1;
-            bySub.set(id, HANDLERS[ch.topic]);
-            subs.push({ id, channelId: ch.id });
-          }
+        for (const ch of msg.channels) channelOf.set(ch.topic, ch.id);
+        for (const [topic, handler] of Object.entries(HANDLERS)) {
+          if (channelOf.has(topic)) subscribe(topic, handler);
         }
-        ws.send(JSON.stringify({ op: "subscribe", subscriptions: subs }));
+        subscribeTelemetry();
       } else if (msg.op === "status") {
         $("conn").textContent = msg.message;
       }

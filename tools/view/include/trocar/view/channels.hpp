@@ -6,8 +6,8 @@
 ///
 /// C++17: the server's translation unit includes it (websocketpp 0.8 does not build as C++20).
 
-#include <cstdint>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 
 namespace trocar::view {
@@ -20,7 +20,13 @@ enum class ChannelId : std::uint32_t {
   kStreamStatus = 4,      ///< trocar/v1/stream_status
   kTrajectoryStatus = 5,  ///< trocar/v1/trajectory_status
   kLink = 6,              ///< the view's report to this client: decimation, skipped frames
+  /// The telemetry of every kDisplayDecimation-th tick: what a display needs (a browser that
+  /// parses every tick of a 1 kHz arm on a busy machine falls behind and shows old data).
+  kTelemetryDisplay = 7,
 };
+
+/// Ticks per sample of kTelemetryDisplay (100 Hz at 1 kHz).
+inline constexpr std::uint64_t kDisplayDecimation = 10;
 
 /// One advertised channel.
 struct ChannelInfo {

@@ -15,10 +15,10 @@ namespace trocar::view {
 
 /// Totals over every client since start, for the log and the tests.
 struct ServerTotals {
-  std::uint64_t clients = 0;             ///< WebSocket clients accepted
-  std::uint64_t refused_requests = 0;    ///< client publish / service / parameter requests
-  std::uint64_t decimated = 0;           ///< high-rate frames skipped by decimation (closed ones)
-  std::uint64_t dropped = 0;             ///< high-rate frames dropped (closed clients)
+  std::uint64_t clients = 0;           ///< WebSocket clients accepted
+  std::uint64_t refused_requests = 0;  ///< client publish / service / parameter requests
+  std::uint64_t decimated = 0;         ///< high-rate frames skipped by decimation (closed ones)
+  std::uint64_t dropped = 0;           ///< high-rate frames dropped (closed clients)
 };
 
 /// The server. Construction binds the port (throws std::runtime_error naming the address and

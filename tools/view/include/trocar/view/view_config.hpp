@@ -28,8 +28,9 @@ struct ViewConfig {
   /// Bytes the WebSocket may hold unsent for one client before the view stops handing it frames
   /// (they wait in its queues: state frames all, high-rate ones up to stream_queue).
   std::size_t send_buffer_bytes = std::size_t{1} << 20;
-  /// Kernel send buffer of each client's socket [bytes] (SO_SNDBUF; the kernel doubles it).
-  std::size_t socket_send_buffer = std::size_t{256} << 10;
+  /// Kernel send buffer of each client's socket [bytes] (SO_SNDBUF; the kernel doubles it): small,
+  /// so a slow client's backlog shows in the view's queues within ~0.2 s of a 1 kHz stream.
+  std::size_t socket_send_buffer = std::size_t{64} << 10;
   /// State frames (status, faults) one client may have waiting before it is disconnected as dead:
   /// state frames are never dropped, so a client that takes none for this long is closed instead.
   std::size_t max_state_backlog = 100000;
