@@ -5,7 +5,7 @@
 // Prints one JSON line: {polls: [{wall_ms, tick, frames, state, decimation}], latency: {...}}.
 //
 //   node browser.mjs --url http://127.0.0.1:PORT/ --seconds S [--poll-ms P] [--warmup-s W]
-//                    [--chromium PATH]
+//                    [--chromium PATH] [--screenshot FILE.png]
 import { spawn } from "node:child_process";
 import fs from "node:fs";
 import os from "node:os";
@@ -99,6 +99,10 @@ while (Date.now() < end) {
                  canvases: document.querySelectorAll("canvas").length } : null;
   })()`);
   polls.push(v ?? { wall_ms: Date.now(), tick: 0, frames: 0, state: "" });
+}
+if (args.screenshot) {
+  const shot = await call("Page.captureScreenshot", { format: "png" });
+  if (shot.result?.data) fs.writeFileSync(args.screenshot, Buffer.from(shot.result.data, "base64"));
 }
 const lat = (await evaluate("window.trocarView ? window.trocarView.latencies() : []")) ?? [];
 const sorted = lat.slice().sort((a, b) => a - b);
