@@ -4,7 +4,8 @@
 "use strict";
 
 const SUBPROTOCOL = "foxglove.websocket.v1";
-const MAX_POINTS = 200000;      // samples kept (of the server's stream, before plot decimation)
+const MAX_POINTS = 60000;       // samples kept: the longest window (60 s) of the 1 kHz stream
+const TRIM = 5000;              // dropped at once beyond MAX_POINTS (a shift per sample is O(n))
 const LATENCY_KEEP = 20000;     // frame latencies kept for latencies()
 
 const $ = (id) => document.getElementById(id);
@@ -66,7 +67,9 @@ function onTelemetry(m) {
   buf.t.push(stampMs / 1000);
   buf.tick.push(m.tick);
   buf.rows.push(m);
-  if (buf.t.length > MAX_POINTS) { buf.t.shift(); buf.tick.shift(); buf.rows.shift(); }
+  if (buf.t.length > MAX_POINTS + TRIM) {
+    buf.t.splice(0, TRIM); buf.tick.splice(0, TRIM); buf.rows.splice(0, TRIM);
+  }
   latestTick = m.tick;
   latestStampMs = stampMs;
   dirty = true;
