@@ -3,5 +3,5 @@
 find_package(spdlog REQUIRED)
 trocar_add_library(bridge
   SOURCES src/dds_bridge.cpp src/dds_config.cpp src/stream_port.cpp
-  PUBLIC_DEPS trocar::dds trocar::runtime trocar::config
+  PUBLIC_DEPS trocar::dds trocar::runtime trocar::config trocar::ros2
   PRIVATE_DEPS spdlog::spdlog)

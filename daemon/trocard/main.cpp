@@ -123,6 +123,7 @@ int main(int argc, char** argv) {
     if (config.dds.enabled) {
       bridge::BridgeOptions bo;
       bo.reliable_telemetry = reliable_telemetry;
+      if (config.ros2.enabled) bo.tool_pose = app::make_tool_pose(config);
       dds_bridge = std::make_unique<bridge::DdsBridge>(app::bridge_config(config), bo);
       svc->add_client(dds_bridge.get());
     } else {

@@ -96,3 +96,7 @@ dds:
   telemetry_decimation: 1
   status_period_s: 0.1
   on_client_lost: hold
+# The ROS 2 / CRTK profile: off on the cart. Its state_command / servo_jp / move_jp are as
+# unauthenticated as the native command path; turn it on only where that is acceptable.
+ros2:
+  enabled: false

@@ -319,3 +319,8 @@ dds:
   telemetry_decimation: 1
   status_period_s: 0.1
   on_client_lost: hold
+# The ROS 2 / CRTK profile (see trocard-sim.yaml): on in the demo.
+ros2:
+  enabled: true
+  namespace: ""
+  base_frame: ""

@@ -133,3 +133,13 @@ dds:
   telemetry_decimation: 1
   status_period_s: 0.1
   on_client_lost: hold
+# The ROS 2 / CRTK profile (idl/README.md, ROS 2 / CRTK profile): ROS 2 tools see the arm as
+# /<namespace>/measured_js, setpoint_js, measured_cp, operating_state and drive it with
+# state_command, servo_jp, interpolate_jp and move_jp, beside the native topics. Off with
+# dds.enabled false.
+ros2:
+  enabled: true
+  # Empty: "/<arm_id>" (characters outside [A-Za-z0-9_] become '_').
+  namespace: ""
+  # Empty: "<arm_id>_base".
+  base_frame: ""

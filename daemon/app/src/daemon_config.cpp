@@ -1,5 +1,6 @@
 #include "trocar/app/daemon_config.hpp"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +10,7 @@
 #include "trocar/base/config_error.hpp"
 #include "trocar/config/yaml_reader.hpp"
 #include "trocar/plant/model_adapter.hpp"
+#include "trocar/plant/tool_tip.hpp"
 
 namespace trocar::app {
 namespace {
@@ -146,6 +148,7 @@ DaemonConfig parse_root(const YAML::Node& root, const std::string& source) {
     hal.finish();
   }
   bridge::read_config(r.child("dds"), c.dds);
+  ros2::read_config(r.child("ros2"), c.ros2);
   {
     YamlReader m = r.child("model");
     m.read("file", c.model.file);
@@ -334,6 +337,7 @@ void validate(const DaemonConfig& c) {
   }
   runtime::validate(static_cast<const runtime::LoopConfig&>(c));
   bridge::validate(c.dds);
+  ros2::validate(c.ros2);  // with dds.enabled false the profile is off too (no participant)
   const BackendEntry* backend = find_backend(c.backend);
   if (backend == nullptr) {
     throw base::ConfigError("hal.backend: '" + c.backend + "' is not one of " + backend_choices());
@@ -374,7 +378,24 @@ bridge::BridgeConfig bridge_config(const DaemonConfig& config) {
   b.arm_id = config.arm_id;
   b.joint_names = config.joint_names();
   b.dds = config.dds;
+  b.ros2 = config.ros2;
   return b;
+}
+
+ros2::ToolPoseFn make_tool_pose(const DaemonConfig& config) {
+  const ResolvedModel m = resolve_model(config);
+  if (m.plant == nullptr || !m.error.empty()) return {};
+  plant::PlantConfig p = *m.plant;
+  p.scenario.tracked = m.tracked;  // the loop's joints, in the loop's order
+  auto tip = std::make_shared<plant::ToolTip>(p);
+  return [tip](std::span<const double> q, ros2::Pose& out) {
+    const Eigen::Isometry3d t = tip->pose(q);
+    if (!t.translation().allFinite()) return false;
+    const Eigen::Quaterniond r = Eigen::Quaterniond(t.rotation()).normalized();
+    out = ros2::Pose{
+        t.translation().x(), t.translation().y(), t.translation().z(), r.x(), r.y(), r.z(), r.w()};
+    return true;
+  };
 }
 
 std::unique_ptr<runtime::LoopModels> make_models(const DaemonConfig& config) {

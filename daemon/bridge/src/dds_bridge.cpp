@@ -225,6 +225,13 @@ DdsBridge::DdsBridge(const BridgeConfig& config, const BridgeOptions& options)
                 t.learning_rate_output, t.drive_state, t.link_position, t.link_source,
                 t.max_abs_output_weight);
   }
+  if (config.ros2.enabled) {
+    ros2::validate(config.ros2);
+    ros2_ = std::make_unique<ros2::Ros2Profile>(participant_, config.ros2, config.arm_id,
+                                                config.joint_names, options.tool_pose);
+    streams_->wake_on(ros2_->servo_reader());
+    streams_->wake_on(ros2_->interpolate_reader());
+  }
   trajectory_reader_.set_status_mask(DDS_LIVELINESS_CHANGED_STATUS | DDS_DATA_AVAILABLE_STATUS);
   liveliness_scratch_.reserve(dds::LivelinessEvents::kMaxPending);
   realtime_offset_ns_ = dds::realtime_minus_monotonic_ns();
@@ -243,12 +250,26 @@ dds::IncomingOptions DdsBridge::incoming() const {
 
 void DdsBridge::send_reply(const dds::Reply& reply,
                            const std::optional<dds::ParticipantKey>& requester) {
-  reply_gate_->send(reply, requester, clock_ns(CLOCK_MONOTONIC));
+  reply_gate_->send(reply, requester, clock_ns(CLOCK_MONOTONIC), reply_max_wait_ns(requester));
 }
 
 void DdsBridge::send_status(const dds::Reply& reply,
                             const std::optional<dds::ParticipantKey>& requester) {
-  status_gate_->send(reply, requester, clock_ns(CLOCK_MONOTONIC));
+  status_gate_->send(reply, requester, clock_ns(CLOCK_MONOTONIC), reply_max_wait_ns(requester));
+}
+
+void DdsBridge::note_ros2_requester(const std::optional<dds::ParticipantKey>& participant) {
+  // Bounded: a storm of short-lived ROS nodes only makes later replies to them wait longer.
+  constexpr std::size_t kMaxRemembered = 1024;
+  if (!participant) return;
+  if (ros2_requesters_.size() >= kMaxRemembered) ros2_requesters_.clear();
+  ros2_requesters_.insert(*participant);
+}
+
+std::int64_t DdsBridge::reply_max_wait_ns(
+    const std::optional<dds::ParticipantKey>& requester) const {
+  if (requester && ros2_requesters_.count(*requester) != 0) return kRos2ReplyMaxWait.count();
+  return -1;  // the gate's own
 }
 
 bool DdsBridge::wait_input(std::int64_t until_ns) noexcept {
@@ -258,6 +279,7 @@ bool DdsBridge::wait_input(std::int64_t until_ns) noexcept {
 void DdsBridge::on_input(runtime::ControlLoop& loop) {
   realtime_offset_ns_ = dds::realtime_minus_monotonic_ns();
   streams_->take_samples(loop, incoming());
+  if (ros2_) take_ros2_streams(loop);
 }
 
 void DdsBridge::on_start(runtime::ControlLoop& loop) {
@@ -265,15 +287,19 @@ void DdsBridge::on_start(runtime::ControlLoop& loop) {
   last_progress_ = Clock::now();
   publish_status(loop, true);
   streams_->on_start(loop);
+  publish_ros2_state(loop, true);
 }
 
 bool DdsBridge::poll(runtime::ControlLoop& loop) {
   realtime_offset_ns_ = dds::realtime_minus_monotonic_ns();
   take_commands();
+  if (ros2_) take_ros2_commands(loop);
   forward_commands(loop);
   streams_->poll(loop, incoming());
+  if (ros2_) take_ros2_streams(loop);
   take_trajectories(loop);
   take_moves(loop);
+  if (ros2_) take_ros2_moves(loop);
   check_liveliness(loop);
   const auto now = Clock::now();
   if (now - last_progress_ >= seconds(config_.dds.status_period_s)) {
@@ -286,6 +312,7 @@ bool DdsBridge::poll(runtime::ControlLoop& loop) {
   reply_gate_->flush(now_ns);
   status_gate_->flush(now_ns);
   publish_status(loop, false);
+  publish_ros2_state(loop, false);
   return true;
 }
 
@@ -363,6 +390,7 @@ void DdsBridge::on_reply(const safety::CommandReply& reply) {
     r.reason_text =
         std::string(dds::to_string(pc.kind)) + ": done, state " + safety::to_string(reply.state);
     held_for_.clear();  // the operator took over
+    ros2_paused_ = pc.ros2_pause;
   } else {
     ++counters_.commands_rejected;
     r.outcome = dds::Outcome::kRejected;
@@ -443,6 +471,7 @@ void DdsBridge::submit_tracked(runtime::ControlLoop& loop, const std::string& cl
   t.duration_s = trajectory.points.empty() ? 0.0 : trajectory.points.back().time_from_start;
   tracks_[s.id] = t;
   held_for_.clear();
+  ros2_paused_ = false;
   spdlog::info("DDS: {} {} accepted as {} ({} points, {:.3f} s)", what, text::quoted(client_id),
                s.id, trajectory.points.size(), t.duration_s);
   dds::Reply a;
@@ -453,33 +482,172 @@ void DdsBridge::submit_tracked(runtime::ControlLoop& loop, const std::string& cl
   send_status(a, requester);
 }
 
+void DdsBridge::handle_move(runtime::ControlLoop& loop, const dds::JointMoveSample& sample,
+                            dds_instance_handle_t writer,
+                            const std::optional<dds::ParticipantKey>& requester) {
+  auto r = dds::from_sample(sample, incoming());
+  if (!r) {
+    ++counters_.trajectories_rejected;
+    std::string id(sample.move_id, strnlen(sample.move_id, sizeof sample.move_id));
+    if (id.size() >= sizeof sample.move_id) id = "?";
+    spdlog::warn("DDS: move {} refused: {}", text::quoted(id), text::printable(r.rejection().text));
+    send_status(dds::rejected(id, r.rejection()), requester);
+    return;
+  }
+  const dds::MoveRequest& req = r.value();
+  if (refuse_duplicate(req.move_id, requester, "move")) return;
+  // Planned from where a trajectory starting now is stitched from; the follower checks the
+  // motion against every limit as it does any trajectory's.
+  const trajectory::DesiredSnapshot& snap = loop.desired_snapshot();
+  const trajectory::JointTrajectory t =
+      stream::plan_move(req.goal, trajectory::stitch_origin(snap), loop.config().trajectory);
+  submit_tracked(loop, req.move_id, t, writer, requester, "move");
+}
+
 void DdsBridge::take_moves(runtime::ControlLoop& loop) {
-  const dds::IncomingOptions opts = incoming();
   const dds_return_t n = move_reader_.take(
       [&](const dds::JointMoveSample& sample, const dds_sample_info_t& info) {
         ++counters_.trajectories_received;
-        const auto requester = move_writers_.of(info.publication_handle);
-        auto r = dds::from_sample(sample, opts);
-        if (!r) {
-          ++counters_.trajectories_rejected;
-          std::string id(sample.move_id, strnlen(sample.move_id, sizeof sample.move_id));
-          if (id.size() >= sizeof sample.move_id) id = "?";
-          spdlog::warn("DDS: move {} refused: {}", text::quoted(id),
-                       text::printable(r.rejection().text));
-          send_status(dds::rejected(id, r.rejection()), requester);
-          return;
-        }
-        const dds::MoveRequest& req = r.value();
-        if (refuse_duplicate(req.move_id, requester, "move")) return;
-        // Planned from where a trajectory starting now is stitched from; the follower checks
-        // the motion against every limit as it does any trajectory's.
-        const trajectory::DesiredSnapshot& snap = loop.desired_snapshot();
-        const trajectory::JointTrajectory t =
-            stream::plan_move(req.goal, trajectory::stitch_origin(snap), loop.config().trajectory);
-        submit_tracked(loop, req.move_id, t, info.publication_handle, requester, "move");
+        handle_move(loop, sample, info.publication_handle,
+                    move_writers_.of(info.publication_handle));
       },
       kMaxTakenPerCycle);
   if (n < 0) spdlog::warn("DDS: taking moves failed: {}", dds::retcode_text(n));
+}
+
+void DdsBridge::take_ros2_commands(runtime::ControlLoop& loop) {
+  const dds_return_t n = ros2_->take_state_commands(
+      [&](const ros2::StateCommandIn& in) {
+        ++counters_.commands_received;
+        note_ros2_requester(in.participant);
+        const std::string id =
+            ros2::request_id(ros2::kStateCommand, ros2_->next_request(ros2::kStateCommand));
+        const auto parsed = ros2::parse_command(in.sample.string);
+        if (!parsed) {
+          ++counters_.commands_rejected;
+          spdlog::warn("ROS 2: state_command {} refused: {}", id,
+                       text::printable(parsed.rejection().text));
+          send_reply(dds::rejected(id, parsed.rejection()), in.participant);
+          return;
+        }
+        const ros2::CrtkCommand command = parsed.value();
+        const safety::State state = loop.status().state;
+        const ros2::CommandPlan plan = ros2::plan(command, state);
+        spdlog::info("ROS 2: state_command {} '{}'", id, ros2::to_string(command));
+        dds::Reply reply;
+        reply.id = id;
+        reply.stamp_realtime_ns = clock_ns(CLOCK_REALTIME);
+        switch (plan.action) {
+          case ros2::CommandAction::kNative:
+            if (queued_commands_.size() >= kMaxQueuedCommands) {
+              ++counters_.commands_rejected;
+              send_reply(
+                  dds::rejected(id,
+                                dds::Rejection{static_cast<std::uint16_t>(BridgeReason::kQueueFull),
+                                               "queue_full: " + std::to_string(kMaxQueuedCommands) +
+                                                   " commands are waiting for the loop; retry"}),
+                  in.participant);
+              return;
+            }
+            queued_commands_.push_back(PendingCommand{id, plan.native, control::ControlMode::kPd,
+                                                      in.participant,
+                                                      command == ros2::CrtkCommand::kPause});
+            return;
+          case ros2::CommandAction::kSucceed:
+            reply.outcome = dds::Outcome::kSucceeded;
+            reply.progress = 1.0;
+            reply.reason_text = plan.text;
+            break;
+          case ros2::CommandAction::kResume:
+            if (state == safety::State::kEnabled || state == safety::State::kTracking) {
+              const bool was_paused = ros2_paused_ || !held_for_.empty();
+              ros2_paused_ = false;
+              held_for_.clear();  // the operator took over
+              reply.outcome = dds::Outcome::kSucceeded;
+              reply.progress = 1.0;
+              reply.reason_text = was_paused ? "resume: done, the arm holds its set point and "
+                                               "takes the next motion command"
+                                             : "resume: done, the arm was not paused";
+            } else {
+              ++counters_.commands_rejected;
+              reply.outcome = dds::Outcome::kRejected;
+              reply.reason_code = reason_code(safety::Refusal::kNotEnabled);
+              reply.reason_text = std::string("not_enabled: resume refused in state ") +
+                                  safety::to_string(state) + " (the arm is not enabled)";
+            }
+            break;
+          case ros2::CommandAction::kRefuse:
+            ++counters_.commands_rejected;
+            reply.outcome = dds::Outcome::kRejected;
+            reply.reason_code = static_cast<std::uint16_t>(ros2::Ros2Reason::kNotSupported);
+            reply.reason_text = plan.text;
+            break;
+        }
+        send_reply(reply, in.participant);
+      },
+      kMaxTakenPerCycle);
+  if (n < 0) spdlog::warn("ROS 2: taking state commands failed: {}", dds::retcode_text(n));
+}
+
+void DdsBridge::take_ros2_streams(runtime::ControlLoop& loop) {
+  dds::IncomingOptions opts = incoming();
+  opts.now_monotonic_ns = clock_ns(CLOCK_MONOTONIC);
+  struct Input {
+    ros2::JointInput input;
+    stream::StreamKind kind;
+    const char* topic;
+  };
+  for (const Input& i :
+       {Input{ros2::JointInput::kServo, stream::StreamKind::kServo, ros2::kServoJp},
+        Input{ros2::JointInput::kInterpolate, stream::StreamKind::kInterpolate,
+              ros2::kInterpolateJp}}) {
+    const dds_return_t n = ros2_->take_joint_states(
+        i.input,
+        [&](const ros2::JointStateIn& in) {
+          note_ros2_requester(in.participant);
+          const std::string console = ros2::console_id(in.participant);
+          const std::uint64_t seq = ros2_->next_sequence(i.input, in.participant);
+          std::optional<dds::Rejection> r = ros2::to_servo_sample(
+              in.sample, config_.arm_id, console, seq, clock_ns(CLOCK_REALTIME), *ros2_servo_);
+          if (r) {
+            streams_->refuse_unmapped(console, seq, *r);
+          } else {
+            r = streams_->offer(loop, *ros2_servo_, i.kind, opts);
+          }
+          // A ROS node rarely reads StreamStatus: the refusal is answered on CommandReply too.
+          if (r) send_reply(dds::rejected(ros2::request_id(i.topic, seq), *r), in.participant);
+        },
+        kMaxTakenPerCycle);
+    if (n < 0) spdlog::warn("ROS 2: taking {} failed: {}", i.topic, dds::retcode_text(n));
+  }
+}
+
+void DdsBridge::take_ros2_moves(runtime::ControlLoop& loop) {
+  const dds_return_t n = ros2_->take_joint_states(
+      ros2::JointInput::kMove,
+      [&](const ros2::JointStateIn& in) {
+        ++counters_.trajectories_received;
+        note_ros2_requester(in.participant);
+        const std::string id = ros2::request_id(ros2::kMoveJp, ros2_->next_request(ros2::kMoveJp));
+        if (auto r = ros2::to_move_sample(in.sample, config_.arm_id, id, *ros2_move_)) {
+          ++counters_.trajectories_rejected;
+          spdlog::warn("ROS 2: move {} refused: {}", id, text::printable(r->text));
+          send_status(dds::rejected(id, *r), in.participant);
+          return;
+        }
+        handle_move(loop, *ros2_move_, in.writer, in.participant);
+      },
+      kMaxTakenPerCycle);
+  if (n < 0) spdlog::warn("ROS 2: taking move_jp failed: {}", dds::retcode_text(n));
+}
+
+void DdsBridge::publish_ros2_state(runtime::ControlLoop& loop, bool force) {
+  if (!ros2_) return;
+  const runtime::StatusSnapshot& s = loop.status();
+  // A pause lasts until the arm leaves ENABLED or something moves it again.
+  if (s.state != safety::State::kEnabled || s.streaming) ros2_paused_ = false;
+  const bool paused = ros2_paused_ || !held_for_.empty();
+  ros2_->publish_state(ros2::operating_state(s, paused), clock_ns(CLOCK_REALTIME), force);
 }
 
 void DdsBridge::check_liveliness(runtime::ControlLoop& loop) {
@@ -544,6 +712,9 @@ void DdsBridge::on_telemetry(const runtime::TelemetryRecord& rec) {
       rec.tick % std::max<std::uint32_t>(1, config_.dds.telemetry_decimation) == 0) {
     dds::fill_telemetry(rec, realtime_offset_ns_, *reliable_sample_);
     (void)reliable_writer_->write(*reliable_sample_);
+  }
+  if (ros2_ && rec.tick % std::max<std::uint32_t>(1, config_.dds.telemetry_decimation) == 0) {
+    ros2_->publish_tick(rec, realtime_offset_ns_);
   }
 }
 
@@ -696,6 +867,7 @@ void DdsBridge::on_stop(runtime::ControlLoop& loop) {
   reply_gate_->finish(kReplyFinishWait);
   status_gate_->finish(kReplyFinishWait);
   publish_status(loop, true);
+  publish_ros2_state(loop, true);
 }
 
 }  // namespace trocar::bridge

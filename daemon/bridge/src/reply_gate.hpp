@@ -80,15 +80,18 @@ class ReplyGate {
         what_(what) {}
 
   /// Queues `reply` behind every reply not yet written; flush() writes it. `requester` nullopt:
-  /// unknown (the writer already left): it waits for no reader.
+  /// unknown (the writer already left): it waits for no reader. `max_wait_ns` >= 0: waits at most
+  /// this long for the requester's reader instead of the gate's max_wait (a ROS 2 client, which
+  /// rarely reads the native replies, must not hold its replies for long).
   void send(const dds::Reply& reply, const std::optional<dds::ParticipantKey>& requester,
-            std::int64_t now_ns) {
+            std::int64_t now_ns, std::int64_t max_wait_ns = -1) {
     if (pending_.size() >= kMaxPending) {
       // Bounded: the oldest waiting reply goes out now, whoever has acknowledged.
       write(pending_.front(), pending_.front().requester.has_value(), true);
       pending_.pop_front();
     }
-    pending_.push_back(Pending{reply, requester, now_ns + max_wait_ns_, flushes_});
+    pending_.push_back(Pending{reply, requester,
+                               now_ns + (max_wait_ns >= 0 ? max_wait_ns : max_wait_ns_), flushes_});
   }
 
   /// Writes, in order, every waiting reply whose requester is matched (or whose wait for it ran

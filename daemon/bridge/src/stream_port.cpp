@@ -56,7 +56,7 @@ bool StreamPort::wait_samples(std::int64_t until_ns) noexcept {
   if (left <= 0) return false;
   try {
     for (const dds_attach_t token : waitset_.wait(std::chrono::nanoseconds(left))) {
-      if (token == 1 || token == 2) return true;
+      if (token == 1 || token == 2 || token == 3) return true;
     }
   } catch (const std::exception& e) {
     wait_failed_ = true;
@@ -115,44 +115,73 @@ void StreamPort::refuse(const std::string& console, std::uint64_t sequence, std:
   }
 }
 
+std::optional<dds::Rejection> StreamPort::handle(runtime::ControlLoop& loop,
+                                                 const dds::JointServoSample& sample,
+                                                 stream::StreamKind kind,
+                                                 const dds::IncomingOptions& opts, bool on) {
+  auto r = dds::from_sample(sample, kind, opts);
+  if (!r) {
+    ++wire_refused_;
+    std::string console(sample.console_id, strnlen(sample.console_id, sizeof sample.console_id));
+    if (console.size() >= sizeof sample.console_id) console = "?";
+    refuse(console, sample.sequence_number, r.rejection().code, r.rejection().text);
+    return r.rejection();
+  }
+  stream::StreamSample s;
+  const stream::Verdict v = gate_->check(r.value(), on, s);
+  if (!v.ok()) {
+    refuse(r.value().console_id, r.value().sequence, v.code, v.text);
+    return dds::Rejection{v.code, v.text};
+  }
+  if (consoles_.empty() || consoles_.back().first != s.stream) {
+    if (consoles_.size() >= kRememberedStreams) consoles_.pop_front();
+    consoles_.emplace_back(s.stream, r.value().console_id);
+    dirty_ = true;  // a new owner (or a new stream of it)
+  }
+  if (!loop.push_stream(s)) {
+    gate_->unaccept();
+    dds::Rejection q{stream::reason_code(stream::StreamReason::kQueueFull),
+                     "queue_full: the control loop has " +
+                         std::to_string(loop.config().stream.ring) +
+                         " samples waiting (the service thread is late); this one is dropped"};
+    refuse(r.value().console_id, s.sequence, q.code, q.text);
+    return q;
+  }
+  return std::nullopt;
+}
+
 void StreamPort::take(runtime::ControlLoop& loop, dds::Reader<dds::JointServoSample>& reader,
                       stream::StreamKind kind, const dds::IncomingOptions& opts) {
   const bool on = torque_on(loop.status().state);
-  const dds_return_t n = reader.take(
-      [&](const dds::JointServoSample& sample, const dds_sample_info_t&) {
-        auto r = dds::from_sample(sample, kind, opts);
-        if (!r) {
-          ++wire_refused_;
-          std::string console(sample.console_id,
-                              strnlen(sample.console_id, sizeof sample.console_id));
-          if (console.size() >= sizeof sample.console_id) console = "?";
-          refuse(console, sample.sequence_number, r.rejection().code, r.rejection().text);
-          return;
-        }
-        stream::StreamSample s;
-        const stream::Verdict v = gate_->check(r.value(), on, s);
-        if (!v.ok()) {
-          refuse(r.value().console_id, r.value().sequence, v.code, v.text);
-          return;
-        }
-        if (consoles_.empty() || consoles_.back().first != s.stream) {
-          if (consoles_.size() >= kRememberedStreams) consoles_.pop_front();
-          consoles_.emplace_back(s.stream, r.value().console_id);
-          dirty_ = true;  // a new owner (or a new stream of it)
-        }
-        if (!loop.push_stream(s)) {
-          gate_->unaccept();
-          refuse(r.value().console_id, s.sequence,
-                 stream::reason_code(stream::StreamReason::kQueueFull),
-                 "queue_full: the control loop has " + std::to_string(loop.config().stream.ring) +
-                     " samples waiting (the service thread is late); this one is dropped");
-        }
-      },
-      kMaxSamplesPerCycle);
+  const dds_return_t n =
+      reader.take([&](const dds::JointServoSample& sample,
+                      const dds_sample_info_t&) { (void)handle(loop, sample, kind, opts, on); },
+                  kMaxSamplesPerCycle);
   if (n < 0)
     spdlog::warn("DDS: taking {} samples failed: {}", stream::to_string(kind),
                  dds::retcode_text(n));
 }
+
+std::optional<dds::Rejection> StreamPort::offer(runtime::ControlLoop& loop,
+                                                const dds::JointServoSample& sample,
+                                                stream::StreamKind kind,
+                                                const dds::IncomingOptions& opts) {
+  if (!gate_) {
+    return dds::Rejection{stream::reason_code(stream::StreamReason::kNotEnabled),
+                          "not_enabled: the daemon has not started its loop yet"};
+  }
+  dds::IncomingOptions o = opts;
+  if (o.now_monotonic_ns == 0) o.now_monotonic_ns = now_ns(CLOCK_MONOTONIC);
+  return handle(loop, sample, kind, o, torque_on(loop.status().state));
+}
+
+void StreamPort::refuse_unmapped(const std::string& console, std::uint64_t sequence,
+                                 const dds::Rejection& rejection) {
+  ++wire_refused_;
+  refuse(console, sequence, rejection.code, rejection.text);
+}
+
+void StreamPort::wake_on(dds_entity_t reader) { waitset_.attach_data(reader, 3); }
 
 void StreamPort::drain(runtime::ControlLoop& loop) {
   stream::StreamEvent e;

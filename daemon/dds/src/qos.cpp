@@ -68,6 +68,12 @@ Qos& Qos::partition(std::string_view name) {
   return *this;
 }
 
+Qos& Qos::xcdr1() {
+  const dds_data_representation_id_t xcdr1 = DDS_DATA_REPRESENTATION_XCDR1;
+  dds_qset_data_representation(qos_, 1, &xcdr1);
+  return *this;
+}
+
 Qos trajectory_qos(std::string_view arm_id, std::chrono::nanoseconds lease) {
   Qos q;
   q.reliable(kRequestMaxBlocking)

@@ -32,13 +32,19 @@ ToolTip::ToolTip(const PlantConfig& config)
   for (const int jn : tracked_) index_.push_back(model_.joint_index_of_link(jn - 1));
 }
 
-Eigen::Vector3d ToolTip::position(std::span<const double> q) noexcept {
+Eigen::Isometry3d ToolTip::pose(std::span<const double> q) noexcept {
   if (q.size() != tracked_.size()) {
-    return Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    Eigen::Isometry3d nan = Eigen::Isometry3d::Identity();
+    nan.translation().setConstant(std::numeric_limits<double>::quiet_NaN());
+    return nan;
   }
   for (std::size_t i = 0; i < q.size(); ++i) q_[index_[i]] = q[i];
   model_.forward_kinematics(data_, q_);
-  return data_.end_world.translation();
+  return data_.end_world;
+}
+
+Eigen::Vector3d ToolTip::position(std::span<const double> q) noexcept {
+  return pose(q).translation();
 }
 
 double ToolTip::distance_mm(std::span<const double> a, std::span<const double> b) noexcept {

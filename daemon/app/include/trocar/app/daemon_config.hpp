@@ -14,6 +14,7 @@
 #include "trocar/bridge/dds_config.hpp"
 #include "trocar/canopen/canopen_bus.hpp"
 #include "trocar/plant/config.hpp"
+#include "trocar/ros2/ros2_profile.hpp"
 #include "trocar/runtime/loop_config.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/sim_bus/sim_bus.hpp"
@@ -51,6 +52,8 @@ struct DaemonConfig : runtime::LoopConfig {
   canopen::CanopenBusConfig canopen;
 
   bridge::DdsConfig dds;
+  /// Section `ros2`: the ROS 2 / CRTK profile beside the native DDS topics.
+  ros2::Ros2Config ros2;
   /// Section `model`.
   ModelConfig model;
 };
@@ -74,6 +77,10 @@ std::string sim_arm_config_yaml();
 std::string weights_path(const DaemonConfig& config);
 /// What the DDS bridge of this arm needs.
 bridge::BridgeConfig bridge_config(const DaemonConfig& config);
+/// The tool tip's pose from the Table 1 forward kinematics of this arm's model (the plant
+/// make_models() uses, its tracked joints = the loop's), for the ROS 2 profile's measured_cp;
+/// empty when the config has no model. @throws std::runtime_error if the model cannot be built.
+ros2::ToolPoseFn make_tool_pose(const DaemonConfig& config);
 /// The dynamics models of this arm (computed torque's rigid model and deflection shaping's
 /// link-side model, mapped to the loop's joints), or nullptr when the config has none: no
 /// `model.file` and a backend without a default, or the sim plant's joints do not match the loop's

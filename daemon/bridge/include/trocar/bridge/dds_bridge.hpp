@@ -27,6 +27,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,7 @@
 #include "trocar/dds/matching.hpp"
 #include "trocar/dds/participant.hpp"
 #include "trocar/dds/tick_publisher.hpp"
+#include "trocar/ros2/ros2_profile.hpp"
 #include "trocar/runtime/service.hpp"
 
 namespace trocar::bridge {
@@ -60,7 +62,14 @@ struct BridgeOptions {
   std::string cyclone_config;
   /// Also publish JointTelemetry reliably on kReliableTelemetryTopic (for loss-free recording).
   bool reliable_telemetry = false;
+  /// The tool tip's pose for the ROS 2 profile's measured_cp (empty: no measured_cp).
+  ros2::ToolPoseFn tool_pose;
 };
+
+/// Longest a reply to a ROS 2 client's request waits for that client's participant to show a
+/// CommandReply / TrajectoryStatus reader (a plain ROS 2 node never does; a tool that also reads
+/// the native replies is discovered well within it).
+inline constexpr std::chrono::nanoseconds kRos2ReplyMaxWait = std::chrono::milliseconds(500);
 
 /// Topic of the optional reliable telemetry stream (same type as JointTelemetry).
 inline constexpr const char* kReliableTelemetryTopic = "trocar/v1/joint_telemetry_reliable";
@@ -125,6 +134,7 @@ class DdsBridge : public runtime::ServiceClient {
     dds::CommandKind kind = dds::CommandKind::kHold;
     control::ControlMode mode = control::ControlMode::kPd;
     std::optional<dds::ParticipantKey> requester;
+    bool ros2_pause = false;  // a CRTK pause: the arm is PAUSED once it succeeded
   };
 
   void take_commands();
@@ -147,6 +157,21 @@ class DdsBridge : public runtime::ServiceClient {
   void send_reply(const dds::Reply& reply, const std::optional<dds::ParticipantKey>& requester);
   void send_status(const dds::Reply& reply, const std::optional<dds::ParticipantKey>& requester);
   [[nodiscard]] dds::IncomingOptions incoming() const;
+  /// The native move path: checks, plans and submits one JointMove (native or mapped from ROS).
+  void handle_move(runtime::ControlLoop& loop, const dds::JointMoveSample& sample,
+                   dds_instance_handle_t writer,
+                   const std::optional<dds::ParticipantKey>& requester);
+  /// @name The ROS 2 / CRTK profile (only with config.ros2.enabled).
+  /// @{
+  void take_ros2_commands(runtime::ControlLoop& loop);
+  void take_ros2_streams(runtime::ControlLoop& loop);
+  void take_ros2_moves(runtime::ControlLoop& loop);
+  void publish_ros2_state(runtime::ControlLoop& loop, bool force);
+  /// Remembers a participant that sent ROS samples: replies to it wait kRos2ReplyMaxWait at most.
+  void note_ros2_requester(const std::optional<dds::ParticipantKey>& participant);
+  [[nodiscard]] std::int64_t reply_max_wait_ns(
+      const std::optional<dds::ParticipantKey>& requester) const;
+  /// @}
 
   BridgeConfig config_;
   BridgeOptions options_;
@@ -195,6 +220,11 @@ class DdsBridge : public runtime::ServiceClient {
   // Set while the arm holds because the active trajectory's publisher was lost; cleared by the
   // next accepted command or trajectory.
   std::string held_for_;
+  std::unique_ptr<ros2::Ros2Profile> ros2_;
+  dds::Sample<dds::JointServoSample> ros2_servo_;  // a ROS servo_jp / interpolate_jp, mapped
+  dds::Sample<dds::JointMoveSample> ros2_move_;    // a ROS move_jp, mapped
+  bool ros2_paused_ = false;  // a CRTK pause succeeded and nothing has moved the arm since
+  std::set<dds::ParticipantKey> ros2_requesters_;
 };
 
 }  // namespace trocar::bridge

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "trocar/config/yaml_reader.hpp"
+#include "trocar/ros2/ros2_config.hpp"
 
 namespace trocar::bridge {
 
@@ -40,6 +41,7 @@ struct BridgeConfig {
   std::string arm_id = "arm0";           ///< the DDS partition
   std::vector<std::string> joint_names;  ///< the loop's joints, in its order
   DdsConfig dds;
+  ros2::Ros2Config ros2;  ///< the ROS 2 / CRTK profile beside the native topics
 };
 
 /// Reads section `dds:` into `out` (keys absent keep their values). @throws base::ConfigError

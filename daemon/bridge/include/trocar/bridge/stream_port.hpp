@@ -44,12 +44,28 @@ class StreamPort {
   bool wait_samples(std::int64_t until_ns) noexcept;
   /// Takes the waiting samples only (checks, ownership, hands over); poll() does the rest.
   void take_samples(runtime::ControlLoop& loop, const dds::IncomingOptions& opts);
+  /// Judges one sample as those of the stream readers are judged (the wire checks, the gate's,
+  /// ownership) and hands it over, for a front end that maps its own samples into JointServo
+  /// (the ROS 2 profile). Call after take_samples() in the same cycle (events drained first).
+  /// @return the refusal (counted and reported in StreamStatus), or nullopt when handed over.
+  std::optional<dds::Rejection> offer(runtime::ControlLoop& loop,
+                                      const dds::JointServoSample& sample, stream::StreamKind kind,
+                                      const dds::IncomingOptions& opts);
+  /// A sample refused before it could be mapped into a JointServo: counted and reported as the
+  /// wire refusals are.
+  void refuse_unmapped(const std::string& console, std::uint64_t sequence,
+                       const dds::Rejection& rejection);
+  /// A further reader whose samples wake wait_samples() (the ROS 2 profile's stream readers).
+  void wake_on(dds_entity_t reader);
   /// The last status published (or to be published), for tests and the log.
   [[nodiscard]] const dds::StreamState& state() const noexcept { return state_; }
 
  private:
   void take(runtime::ControlLoop& loop, dds::Reader<dds::JointServoSample>& reader,
             stream::StreamKind kind, const dds::IncomingOptions& opts);
+  std::optional<dds::Rejection> handle(runtime::ControlLoop& loop,
+                                       const dds::JointServoSample& sample, stream::StreamKind kind,
+                                       const dds::IncomingOptions& opts, bool torque_on);
   void refuse(const std::string& console, std::uint64_t sequence, std::uint16_t code,
               const std::string& text);
   void drain(runtime::ControlLoop& loop);

@@ -43,6 +43,8 @@ class Qos {
   /// One DDS partition (trocar uses the arm id). Readers may use wildcards ("*": every arm).
   /// An empty name leaves the default partition.
   Qos& partition(std::string_view name);
+  /// Plain CDR only (XCDR1, encapsulation CDR_LE/CDR_BE): what ROS 2 (rmw_cyclonedds) speaks.
+  Qos& xcdr1();
 
   [[nodiscard]] const dds_qos_t* get() const noexcept { return qos_; }
 

@@ -7,6 +7,7 @@
 /// run-paper), so both report the same millimetres for the same angles.
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <span>
 #include <vector>
 
@@ -30,6 +31,10 @@ class ToolTip {
   /// Tip position in the world frame [m] with tracked joint i at q[i] (link side; [m] for a
   /// prismatic joint) and the others held. A q of the wrong size gives NaN. RT-safe.
   [[nodiscard]] Eigen::Vector3d position(std::span<const double> q) noexcept;
+
+  /// The tip's pose (the end frame of the chain: position [m] and orientation) in the world
+  /// frame, with q as for position(). A q of the wrong size gives a NaN translation. RT-safe.
+  [[nodiscard]] Eigen::Isometry3d pose(std::span<const double> q) noexcept;
 
   /// |tip(a) − tip(b)| [mm]. RT-safe.
   [[nodiscard]] double distance_mm(std::span<const double> a, std::span<const double> b) noexcept;
