@@ -117,3 +117,16 @@ set_tests_properties(
   integration.TeleopTest.AConsoleStreamsAgainUnderItsIdAfterItsStreamEndedAndThenMoves
   integration.TeleopTest.AHandFileIsStreamedFromTheSetpointAndAcceptedWhole
   PROPERTIES RUN_SERIAL TRUE)
+
+# The ROS 2 / CRTK profile of the real daemon, spoken with the ROS 2 C types (idl/ros2.idl).
+trocar_add_integration_test(ros2_integration_test
+  SOURCES ros2_integration_test.cpp
+  DEPS trocar::dds trocar::bridge trocar::ros2
+  TIMEOUT 120
+  CASES
+    Ros2ProfileTest.EnablesByStateCommandLatchesTheStateAndMeasuredJsIsTheNativeTelemetry
+    Ros2ProfileTest.ServoJpDrivesTheArmMoveJpArrivesAndBadSamplesAreRefusedChangingNothing)
+# Its stream is a 1 kHz console in an ordinary process: run alone, as the streaming cases above.
+set_tests_properties(
+  integration.Ros2ProfileTest.ServoJpDrivesTheArmMoveJpArrivesAndBadSamplesAreRefusedChangingNothing
+  PROPERTIES RUN_SERIAL TRUE)
