@@ -1,0 +1,129 @@
+#pragma once
+/// @file
+/// The lossless recorder of one arm: subscribes to trocard's topics, takes every sample raw (the
+/// serialized CDR exactly as it came off the wire: nothing is decoded or re-encoded) and writes
+/// it to an MCAP file. The DDS side only takes samples and queues them; a writer thread of its
+/// own compresses and writes, so a slow disk never slows the reader, let alone the daemon. What
+/// the recorder loses (queue full, write error) is counted per channel, logged and written into
+/// the file's closing metadata, never silent.
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "trocar/mcap/writer.hpp"
+
+namespace trocar::record {
+
+struct RecorderOptions {
+  std::string arm = "arm0";
+  int domain = 0;
+  /// Cyclone config (file, URI or inline XML); empty: the project's loopback config.
+  std::string dds_config;
+  std::string output;  ///< the MCAP file
+  /// Samples the queue between the DDS thread and the writer thread holds (≈ 4 s of every
+  /// topic of an 11-joint arm at 1 kHz).
+  std::size_t queue_capacity = 16384;
+  /// A chunk is written at least this often [s]: what a killed recorder can lose at most.
+  double chunk_period_s = 0.5;
+  /// ... or once its uncompressed records reach this size [bytes].
+  std::uint64_t chunk_bytes = 1U << 20;
+  /// The daemon config the arm runs (the file trocard was started with): stored whole in the
+  /// metadata record "trocar.config". Empty: none.
+  std::string daemon_config_path;
+  /// The learned-weights file (<state_directory>/<arm_id>.weights): its FNV-1a 64 hash and
+  /// size at start and at stop go into "trocar.weights". Empty: none.
+  std::string weights_path;
+  /// The simulated plant's config (simulation only): stored whole in "trocar.plant".
+  std::string plant_config_path;
+  /// Test only: the writer thread sleeps this long before every batch [ms] (a slow disk).
+  int test_write_delay_ms = 0;
+};
+
+/// Counts of one channel.
+struct ChannelReport {
+  std::string topic;
+  std::uint64_t taken = 0;       ///< samples taken from DDS
+  std::uint64_t written = 0;     ///< messages in complete chunks of the file
+  std::uint64_t lost_queue = 0;  ///< dropped: the queue to the writer was full
+  std::uint64_t lost_write = 0;  ///< dropped: the file could no longer be written
+  std::uint64_t dds_lost = 0;    ///< DDS's sample-lost count (best-effort topics)
+};
+
+struct RecorderReport {
+  std::vector<ChannelReport> channels;
+  std::uint64_t lost = 0;   ///< every recorder-side loss (queue + write)
+  std::string write_error;  ///< the first write error; empty when none
+  std::uint64_t chunks = 0;
+  std::uint64_t bytes = 0;
+};
+
+/// The FNV-1a 64 hash of a file as 16 hex digits and its size, "" if it cannot be read.
+[[nodiscard]] std::string file_fingerprint(const std::string& path);
+
+class Recorder {
+ public:
+  /// Opens the output (it exists, with its schemas, channels and start metadata, when this
+  /// returns) and creates the DDS readers.
+  /// @throws mcap::McapError if the output cannot be written, dds::Error on a DDS failure,
+  ///   std::runtime_error on an unreadable config file.
+  explicit Recorder(RecorderOptions options);
+  ~Recorder();
+  Recorder(const Recorder&) = delete;
+  Recorder& operator=(const Recorder&) = delete;
+
+  /// Starts the DDS and writer threads.
+  void start();
+  /// Stops taking, writes everything queued, the closing metadata and the summary, and closes
+  /// the file. Idempotent.
+  void stop();
+  /// True once a write failed (the file ends at its last complete chunk; later samples are
+  /// counted as lost_write).
+  [[nodiscard]] bool write_failed() const noexcept { return write_failed_.load(); }
+  [[nodiscard]] RecorderReport report() const;
+  /// Samples taken so far on the telemetry channel.
+  [[nodiscard]] std::uint64_t telemetry_taken() const;
+
+ private:
+  struct Item {
+    std::uint16_t channel = 0;
+    std::uint64_t log_time = 0;
+    std::uint64_t publish_time = 0;
+    mcap::Bytes data;
+  };
+  struct Subscription;
+
+  void take_loop();
+  void write_loop();
+  void write_batch(std::deque<Item>& batch);
+  void close_file();
+  void chunk_written();
+  void write_failed(const std::string& what);
+
+  RecorderOptions options_;
+  std::unique_ptr<mcap::Writer> writer_;
+  struct Dds;
+  std::unique_ptr<Dds> dds_;
+  std::vector<std::unique_ptr<Subscription>> subs_;
+
+  mutable std::mutex mutex_;
+  std::condition_variable ready_;
+  std::deque<Item> queue_;
+  bool stopping_ = false;
+  std::atomic<bool> taking_{false};
+  std::atomic<bool> write_failed_{false};
+  std::string write_error_;
+  std::thread take_thread_;
+  std::thread write_thread_;
+  bool closed_ = false;
+  std::uint64_t chunks_ = 0;
+  std::uint64_t bytes_ = 0;
+};
+
+}  // namespace trocar::record
