@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <csignal>
 #include <cstdio>
+#include <ctime>
 #include <string>
 #include <vector>
 
@@ -48,7 +49,9 @@ int main(int argc, char** argv) {
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
   app.add_option("--dds-config", o.dds_config,
                  "Cyclone config file/URI/XML (default: the built-in loopback config)");
-  app.add_option("-o,--output", o.output, "the MCAP file to write");
+  app.add_option("-o,--output", o.output,
+                 "the MCAP file to write (never replaced; strftime fields such as %Y%m%d-%H%M%S "
+                 "are expanded, in UTC)");
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGTERM)")
       ->check(CLI::Range(0.0, 1e9));
   app.add_option("--daemon-config", o.daemon_config_path,
@@ -79,6 +82,19 @@ int main(int argc, char** argv) {
   if (o.output.empty()) {
     std::fprintf(stderr, "trocar-record: -o/--output FILE is required\n");
     return 2;
+  }
+  if (o.output.find('%') != std::string::npos) {
+    // strftime fields (UTC): a service's every start gets a file of its own.
+    const std::time_t now = std::time(nullptr);
+    std::tm tm{};
+    gmtime_r(&now, &tm);
+    char buf[4096];
+    if (std::strftime(buf, sizeof buf, o.output.c_str(), &tm) == 0) {
+      std::fprintf(stderr, "trocar-record: -o %s: the strftime pattern expands to nothing\n",
+                   o.output.c_str());
+      return 2;
+    }
+    o.output = buf;
   }
 
   sigset_t stop_signals;

@@ -16,7 +16,8 @@ Writer::Writer(std::string path, WriterOptions options)
   if (options_.compression != "zstd" && !options_.compression.empty()) {
     throw McapError("compression '" + options_.compression + "': only 'zstd' or '' are written");
   }
-  fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  fd_ = ::open(path_.c_str(),
+               O_WRONLY | O_CREAT | O_CLOEXEC | (options_.overwrite ? O_TRUNC : O_EXCL), 0644);
   if (fd_ < 0) {
     throw McapError("cannot open " + path_ + " for writing: " + std::strerror(errno));
   }

@@ -27,6 +27,9 @@ struct WriterOptions {
   std::string compression = "zstd";
   std::string profile;
   std::string library = "trocar-mcap";
+  /// Replace an existing file; false: an existing file is an error (a recording is never
+  /// overwritten by accident, e.g. by a restarted service).
+  bool overwrite = false;
   /// fdatasync after every chunk (survives a power loss, not only a killed process).
   bool sync_chunks = false;
 };
@@ -34,7 +37,7 @@ struct WriterOptions {
 /// Writes one MCAP file. Not thread-safe: one thread owns it.
 class Writer {
  public:
-  /// Creates (or truncates) `path` and writes the magic and the Header.
+  /// Creates `path` (replaces it only with options.overwrite) and writes the magic and Header.
   /// @throws McapError naming the path and the system's reason.
   explicit Writer(std::string path, WriterOptions options = {});
   /// Closes the file as close() does; errors there are swallowed (call close() to see them).

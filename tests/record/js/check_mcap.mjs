@@ -1,0 +1,202 @@
+// The independent reader of the recording tests: opens an MCAP file with @mcap/core (npm, not
+// trocar's code) and checks it. Prints one JSON line of what it found; exits 1 naming every
+// failed check.
+//
+//   node check_mcap.mjs FILE [--indexed | --stream] [--config YAML] [--min-ticks N]
+//        [--first-tick-at-most N] [--expect-lossless] [--print-metadata NAME KEY]
+//
+// --indexed (default): the summary and index are read and cross-checked with the messages.
+// --stream: the file is read front to back (a cut file: what a reader's recovery sees).
+import { McapIndexedReader, McapStreamReader } from "@mcap/core";
+import { decompress } from "fzstd";
+import fs from "node:fs/promises";
+
+const args = process.argv.slice(2);
+const file = args[0];
+const opt = (name) => {
+  const i = args.indexOf(name);
+  return i < 0 ? undefined : args[i + 1];
+};
+const mode = args.includes("--stream") ? "stream" : "indexed";
+const failures = [];
+const check = (ok, what) => {
+  if (!ok) failures.push(what);
+};
+const decompressHandlers = {
+  zstd: (buf, size) => decompress(buf, new Uint8Array(Number(size))),
+};
+
+// XCDR2 (encapsulation D_CDR2_LE, 0x0009) of trocar's @appendable types: a DHEADER before each
+// struct, 8-byte values aligned to 4.
+class Cdr {
+  constructor(bytes) {
+    this.v = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+    this.kind = this.v.getUint16(0, false);
+    this.p = 4;
+  }
+  align(n) {
+    const off = this.p - 4;
+    this.p += (n - (off % n)) % n;
+  }
+  u32() {
+    this.align(4);
+    const x = this.v.getUint32(this.p, true);
+    this.p += 4;
+    return x;
+  }
+  u64() {
+    this.align(4);
+    const x = this.v.getBigUint64(this.p, true);
+    this.p += 8;
+    return x;
+  }
+  string() {
+    const n = this.u32();
+    const s = new TextDecoder().decode(new Uint8Array(this.v.buffer, this.v.byteOffset + this.p, n - 1));
+    this.p += n;
+    return s;
+  }
+  skipDelimited() {
+    const n = this.u32();
+    this.p += n;
+  }
+}
+const telemetryTick = (data) => {
+  const c = new Cdr(data);
+  if (c.kind !== 0x0009) throw new Error(`telemetry encapsulation 0x${c.kind.toString(16)}, not D_CDR2_LE`);
+  c.u32(); // DHEADER
+  c.string(); // arm_id
+  return c.u64();
+};
+const armCounters = (data) => {
+  const c = new Cdr(data);
+  c.u32(); // DHEADER
+  c.string(); // arm_id
+  c.skipDelimited(); // stamp
+  c.u32(); // state
+  c.u32(); // mode
+  c.string(); // active_trajectory_id
+  c.skipDelimited(); // faults (sequence of structs: DHEADER)
+  c.skipDelimited(); // timing
+  c.u32(); // counters' DHEADER
+  const f = [];
+  for (let i = 0; i < 8; i++) f.push(c.u64());
+  return { ticks: f[0], telemetry_dropped: f[7] };
+};
+
+const result = { file, mode, channels: {}, messages: 0 };
+const byTopic = new Map();
+const onMessage = (topic, data, logTime) => {
+  result.messages++;
+  result.channels[topic] = (result.channels[topic] ?? 0) + 1;
+  if (!byTopic.has(topic)) byTopic.set(topic, []);
+  byTopic.get(topic).push({ data, logTime });
+};
+
+try {
+  const bytes = await fs.readFile(file);
+  let metadata = new Map();
+  if (mode === "indexed") {
+    const readable = {
+      size: async () => BigInt(bytes.length),
+      read: async (off, len) => bytes.subarray(Number(off), Number(off + len)),
+    };
+    const r = await McapIndexedReader.Initialize({ readable, decompressHandlers });
+    const stats = r.statistics;
+    check(stats !== undefined, "the summary has a Statistics record");
+    check(r.chunkIndexes.length > 0, "the summary indexes at least one chunk");
+    let inChunks = 0n;
+    const perChannel = new Map();
+    for await (const m of r.readMessages({ validateCrcs: true })) {
+      const ch = r.channelsById.get(m.channelId);
+      onMessage(ch.topic, m.data, m.logTime);
+      perChannel.set(m.channelId, (perChannel.get(m.channelId) ?? 0n) + 1n);
+      const inside = r.chunkIndexes.some(
+        (ci) => m.logTime >= ci.messageStartTime && m.logTime <= ci.messageEndTime,
+      );
+      if (inside) inChunks++;
+    }
+    check(inChunks === BigInt(result.messages), `every message lies in an indexed chunk's time range (${inChunks} of ${result.messages})`);
+    if (stats) {
+      check(stats.messageCount === BigInt(result.messages), `Statistics.message_count ${stats.messageCount} = messages read ${result.messages}`);
+      check(stats.chunkCount === r.chunkIndexes.length, `Statistics.chunk_count ${stats.chunkCount} = chunk indexes ${r.chunkIndexes.length}`);
+      check(stats.channelCount === r.channelsById.size, "Statistics.channel_count = channels");
+      for (const [id, n] of stats.channelMessageCounts)
+        check(perChannel.get(id) === n, `channel ${id}: Statistics says ${n}, read ${perChannel.get(id)}`);
+      check(stats.metadataCount === r.metadataIndexes.length, "Statistics.metadata_count = metadata indexes");
+    }
+    for (const ch of r.channelsById.values()) {
+      const s = r.schemasById.get(ch.schemaId);
+      check(ch.messageEncoding === "cdr", `${ch.topic}: message encoding cdr`);
+      check(s && s.encoding === "omgidl" && s.name.startsWith("trocar::v1::"), `${ch.topic}: omgidl schema trocar::v1::*`);
+    }
+    for await (const m of r.readMetadata()) metadata.set(m.name, m.metadata);
+    result.chunks = r.chunkIndexes.length;
+  } else {
+    const s = new McapStreamReader({ decompressHandlers, validateCrcs: true });
+    s.append(bytes);
+    const channels = new Map();
+    for (let rec; (rec = s.nextRecord()) !== undefined; ) {
+      if (rec.type === "Channel") channels.set(rec.id, rec);
+      if (rec.type === "Message") onMessage(channels.get(rec.channelId).topic, rec.data, rec.logTime);
+      if (rec.type === "Metadata") metadata.set(rec.name, rec.metadata);
+    }
+    result.complete = s.done();
+  }
+  result.metadata = [...metadata.keys()];
+  const pm = args.indexOf("--print-metadata");
+  if (pm >= 0) {
+    console.log(metadata.get(args[pm + 1])?.get(args[pm + 2]) ?? "");
+    process.exit(0);
+  }
+
+  const cfg = opt("--config");
+  if (cfg !== undefined) {
+    const want = await fs.readFile(cfg, "utf8");
+    const got = metadata.get("trocar.config");
+    check(got !== undefined && got.get("yaml") === want, `metadata trocar.config holds ${cfg} whole`);
+  }
+  const rec = metadata.get("trocar.recorder");
+  check(rec !== undefined && rec.get("recorder_version") !== undefined, "metadata trocar.recorder with the version");
+
+  const tel = byTopic.get("trocar/v1/joint_telemetry_reliable") ?? [];
+  const ticks = tel.map((m) => telemetryTick(m.data));
+  let gaps = 0;
+  for (let i = 1; i < ticks.length; i++) if (ticks[i] !== ticks[i - 1] + 1n) gaps++;
+  result.telemetry = {
+    count: ticks.length,
+    first: ticks.length ? ticks[0].toString() : null,
+    last: ticks.length ? ticks[ticks.length - 1].toString() : null,
+    gaps,
+  };
+  check(gaps === 0, `telemetry ticks contiguous: ${gaps} gaps`);
+  const minTicks = opt("--min-ticks");
+  if (minTicks !== undefined) check(ticks.length >= Number(minTicks), `at least ${minTicks} telemetry samples (got ${ticks.length})`);
+  const firstMax = opt("--first-tick-at-most");
+  if (firstMax !== undefined)
+    check(ticks.length > 0 && ticks[0] <= BigInt(firstMax), `the daemon's first tick recorded (first ${ticks[0]})`);
+
+  const status = byTopic.get("trocar/v1/arm_status") ?? [];
+  if (status.length > 0 && ticks.length > 0) {
+    const last = armCounters(status[status.length - 1].data);
+    result.arm_status = { count: status.length, ticks: last.ticks.toString(), telemetry_dropped: last.telemetry_dropped.toString() };
+    // Every tick trocard says it ran by its last status (from the first one recorded) is there.
+    check(ticks[ticks.length - 1] >= last.ticks - 1n, `telemetry reaches the last ArmStatus's tick count ${last.ticks} (last tick ${ticks[ticks.length - 1]})`);
+    check(last.telemetry_dropped === 0n, `trocard dropped no telemetry (${last.telemetry_dropped})`);
+  }
+  if (args.includes("--expect-lossless")) {
+    const end = metadata.get("trocar.recorder.end");
+    check(end !== undefined, "metadata trocar.recorder.end");
+    if (end) {
+      check(end.get("lost_total") === "0", `recorder lost_total ${end.get("lost_total")}`);
+      for (const [topic, n] of Object.entries(result.channels))
+        check(end.get(`${topic}.written`) === String(n) && end.get(`${topic}.taken`) === String(n),
+          `${topic}: taken ${end.get(`${topic}.taken`)} = written ${end.get(`${topic}.written`)} = in the file ${n}`);
+    }
+  }
+} catch (e) {
+  failures.push(`reading ${file}: ${e.message}`);
+}
+result.failures = failures;
+console.log(JSON.stringify(result));
+process.exit(failures.length === 0 ? 0 : 1);

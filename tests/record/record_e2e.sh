@@ -1,0 +1,190 @@
+#!/usr/bin/env bash
+# The recorder end to end: a real trocard (simulated arm) on loopback DDS, trocar-record writing
+# MCAP, and every file checked by an independent reader (js/check_mcap.mjs on npm @mcap/core).
+#
+#   record_e2e.sh CASE DOMAIN      CASE: lossless | under_load | sigkill_recover | bad_input
+#
+# Environment: TROCARD, TROCAR_RECORD (binaries), JS_DIR (the reader's folder, npm ci'd),
+# SIM_CONFIG (2 joints), ARM_CONFIG (the 11-joint arm).
+set -euo pipefail
+case_name=$1
+domain=$2
+arm="rec$$"
+work=$(mktemp -d "${TMPDIR:-/tmp}/trocar-record-${case_name}.XXXXXX")
+pids=()
+mounted=""
+cleanup() {
+  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+  [[ -n $mounted ]] && umount "$mounted" 2>/dev/null || true
+  rm -rf "$work"
+}
+trap cleanup EXIT
+fail() {
+  echo "FAIL: $*" >&2
+  for f in "$work"/*.log; do [[ -f $f ]] && { echo "--- $f" >&2; tail -20 "$f" >&2; }; done
+  exit 1
+}
+check() { node "$JS_DIR/check_mcap.mjs" "$@"; }
+[[ -d $JS_DIR/node_modules/@mcap/core ]] || fail "the reader is not installed in $JS_DIR (record_js_setup failed?)"
+
+# Starts the recorder in the background and waits until its file exists.
+start_recorder() {
+  local out=$1
+  shift
+  "$TROCAR_RECORD" --domain "$domain" --arm "$arm" -o "$out" "$@" >"$work/record.log" 2>&1 &
+  rec_pid=$!
+  pids+=("$rec_pid")
+  for _ in $(seq 100); do
+    grep -q "^recording" "$work/record.log" 2>/dev/null && return 0
+    kill -0 "$rec_pid" 2>/dev/null || fail "trocar-record exited early: $(cat "$work/record.log")"
+    sleep 0.05
+  done
+  fail "trocar-record did not start"
+}
+start_trocard() {
+  local config=$1 seconds=$2
+  "$TROCARD" --config "$config" --arm-id "$arm" --dds-domain "$domain" --dds-reliable-telemetry \
+    --duration "$seconds" >"$work/trocard.log" 2>&1 &
+  trocard_pid=$!
+  pids+=("$trocard_pid")
+}
+hogs() {
+  for _ in 1 2; do
+    sh -c 'while :; do :; done' &
+    pids+=("$!")
+  done
+}
+json_field() { node -e "const r=JSON.parse(process.argv[1]); console.log(eval('r.'+process.argv[2]))" "$1" "$2"; }
+
+# One recording of a whole daemon run: the recorder before trocard, stopped after it.
+record_run() {
+  local config=$1 seconds=$2 out=$3
+  start_recorder "$out" --daemon-config "$config"
+  start_trocard "$config" "$seconds"
+  wait "$trocard_pid" || fail "trocard failed"
+  sleep 0.5
+  kill -TERM "$rec_pid"
+  local rc=0
+  wait "$rec_pid" || rc=$?
+  cat "$work/record.log"
+  [[ $rc -eq 0 ]] || fail "trocar-record exited $rc (0: nothing lost)"
+}
+
+case $case_name in
+  lossless)
+    record_run "$SIM_CONFIG" 4 "$work/run.mcap"
+    r=$(check "$work/run.mcap" --config "$SIM_CONFIG" --expect-lossless --min-ticks 3000) ||
+      fail "reader: $r"
+    echo "$r"
+    ;;
+  under_load)
+    hogs
+    record_run "$ARM_CONFIG" 5 "$work/run.mcap"
+    r=$(check "$work/run.mcap" --config "$ARM_CONFIG" --expect-lossless --min-ticks 4000) ||
+      fail "reader: $r"
+    echo "$r"
+    ;;
+  sigkill_recover)
+    start_recorder "$work/cut.mcap" --daemon-config "$SIM_CONFIG" --chunk-period 0.25
+    start_trocard "$SIM_CONFIG" 6
+    sleep 3
+    kill -KILL "$rec_pid"
+    wait "$rec_pid" 2>/dev/null || true
+    # Front to back, the cut file reads up to its last complete chunk.
+    s=$(check "$work/cut.mcap" --stream --min-ticks 1000) || fail "stream reader on the cut file: $s"
+    echo "cut: $s"
+    [[ $(json_field "$s" complete) == false ]] || fail "a killed recording reads as complete"
+    "$TROCAR_RECORD" --recover "$work/cut.mcap" "$work/recovered.mcap" || fail "--recover failed"
+    r=$(check "$work/recovered.mcap" --config "$SIM_CONFIG") || fail "reader on the recovered file: $r"
+    echo "recovered: $r"
+    [[ $(json_field "$r" messages) == $(json_field "$s" messages) ]] ||
+      fail "recovered $(json_field "$r" messages) messages, the cut file holds $(json_field "$s" messages)"
+    [[ $(json_field "$r" telemetry.count) == $(json_field "$s" telemetry.count) ]] ||
+      fail "recovered telemetry count differs"
+    ;;
+  bad_input)
+    # An unwritable path: a clear error before anything is subscribed.
+    rc=0
+    err=$("$TROCAR_RECORD" --domain "$domain" -o /nonexistent-dir/x.mcap 2>&1) || rc=$?
+    [[ $rc -eq 2 ]] || fail "unwritable path: exit $rc, want 2"
+    grep -q "cannot open /nonexistent-dir/x.mcap for writing: No such file or directory" <<<"$err" ||
+      fail "unwritable path: '$err'"
+    echo "unwritable: $err"
+
+    # A full disk: the recorder stops writing with a clear error, counts what it could not
+    # write, and the file stays readable up to its last complete chunk.
+    mkdir "$work/full"
+    mount -t tmpfs -o size=384k tmpfs "$work/full" || fail "cannot mount a tmpfs (needs root)"
+    mounted="$work/full"
+    start_trocard "$ARM_CONFIG" 8
+    start_recorder "$work/full/run.mcap" --daemon-config "$ARM_CONFIG" --chunk-period 0.2
+    for _ in $(seq 300); do
+      grep -q "No space left on device" "$work/record.log" && break
+      sleep 0.05
+    done
+    sleep 0.5
+    rc=0
+    kill -TERM "$rec_pid" 2>/dev/null || true
+    wait "$rec_pid" || rc=$?
+    cat "$work/record.log"
+    [[ $rc -eq 1 ]] || fail "full disk: trocar-record exited $rc, want 1"
+    grep -q "No space left on device" "$work/record.log" || fail "full disk: no clear error"
+    grep -Eq "lost [1-9][0-9]* \(queue 0, write [1-9]" "$work/record.log" ||
+      fail "full disk: the samples not written are not counted"
+    "$TROCAR_RECORD" --recover "$work/full/run.mcap" "$work/full-recovered.mcap" ||
+      fail "--recover of the full-disk file failed"
+    r=$(check "$work/full-recovered.mcap" --config "$ARM_CONFIG" --min-ticks 100) ||
+      fail "reader on the recovered full-disk file: $r"
+    echo "full disk, recovered: $r"
+    cp "$work/full/run.mcap" "$work/full-run.mcap"
+    umount "$work/full" && mounted=""
+
+    # A slow disk (every write batch delayed): the queue overflows, and the loss is counted,
+    # logged and in the file's closing metadata.
+    start_trocard "$SIM_CONFIG" 4
+    start_recorder "$work/slow.mcap" --queue 256 --test-write-delay-ms 1500
+    sleep 3
+    kill -TERM "$rec_pid"
+    rc=0
+    wait "$rec_pid" || rc=$?
+    cat "$work/record.log"
+    [[ $rc -eq 1 ]] || fail "slow disk: trocar-record exited $rc, want 1 (samples lost)"
+    grep -q "queue full" "$work/record.log" || fail "slow disk: the loss is not logged"
+    r=$(check "$work/slow.mcap") && fail "the reader calls a lossy file lossless... (it should see gaps): $r"
+    grep -q '"gaps":[1-9]' <<<"$r" || fail "slow disk: reader: $r"
+    lost=$(check "$work/slow.mcap" --print-metadata trocar.recorder.end lost_total)
+    [[ $lost -gt 0 ]] || fail "slow disk: lost_total in the metadata is '$lost'"
+    echo "slow disk: lost_total $lost"
+
+    # Bad files to --recover: not MCAP, cut before its header, corrupt inside a chunk.
+    echo "tick,position" >"$work/not.mcap"
+    rc=0
+    err=$("$TROCAR_RECORD" --recover "$work/not.mcap" "$work/o1.mcap" 2>&1) || rc=$?
+    [[ $rc -eq 2 ]] && grep -q "not an MCAP file" <<<"$err" || fail "not MCAP: exit $rc '$err'"
+    [[ ! -e $work/o1.mcap ]] || fail "not MCAP: an output was created"
+    echo "not mcap: $err"
+    head -c 20 "$work/full-recovered.mcap" >"$work/short.mcap"
+    rc=0
+    err=$("$TROCAR_RECORD" --recover "$work/short.mcap" "$work/o2.mcap" 2>&1) || rc=$?
+    [[ $rc -eq 2 ]] && grep -q "nothing to recover" <<<"$err" || fail "cut header: exit $rc '$err'"
+    echo "cut header: $err"
+    # (the full-disk recording: a chunk every 0.2 s; the damage is in its last third)
+    cp "$work/full-run.mcap" "$work/corrupt.mcap"
+    size=$(stat -c %s "$work/corrupt.mcap")
+    printf '\xde\xad\xbe\xef\xde\xad\xbe\xef' |
+      dd of="$work/corrupt.mcap" bs=1 seek=$((size * 3 / 4)) conv=notrunc status=none
+    rc=0
+    err=$("$TROCAR_RECORD" --recover "$work/corrupt.mcap" "$work/o3.mcap" 2>&1) || rc=$?
+    [[ $rc -eq 1 ]] && grep -q "corrupt record, recovered everything before it" <<<"$err" ||
+      fail "corrupt: exit $rc '$err'"
+    echo "corrupt: $err"
+    r=$(check "$work/o3.mcap" --config "$ARM_CONFIG" --min-ticks 100) ||
+      fail "reader on the corrupt file's recovery: $r"
+    echo "corrupt, recovered: $r"
+    ;;
+  *)
+    fail "unknown case $case_name"
+    ;;
+esac
+echo "PASS: $case_name"
