@@ -2,9 +2,10 @@
 # The recorder end to end: a real trocard (simulated arm) on loopback DDS, trocar-record writing
 # MCAP, and every file checked by an independent reader (js/check_mcap.mjs on npm @mcap/core).
 #
-#   record_e2e.sh CASE DOMAIN      CASE: lossless | under_load | sigkill_recover | bad_input
+#   record_e2e.sh CASE DOMAIN
+#   CASE: lossless | under_load | sigkill_recover | bad_input | trocarctl_mcap
 #
-# Environment: TROCARD, TROCAR_RECORD (binaries), JS_DIR (the reader's folder, npm ci'd),
+# Environment: TROCARD, TROCAR_RECORD, TROCARCTL (binaries), JS_DIR (the reader's folder, npm ci'd),
 # SIM_CONFIG (2 joints), ARM_CONFIG (the 11-joint arm).
 set -euo pipefail
 case_name=$1
@@ -182,6 +183,16 @@ case $case_name in
     r=$(check "$work/o3.mcap" --config "$ARM_CONFIG" --min-ticks 100) ||
       fail "reader on the corrupt file's recovery: $r"
     echo "corrupt, recovered: $r"
+    ;;
+  trocarctl_mcap)
+    # The ad-hoc form: trocarctl record --mcap, same recorder, same checks.
+    start_trocard "$SIM_CONFIG" 5
+    "$TROCARCTL" --domain "$domain" --arm "$arm" record --duration 2.5 --mcap "$work/ctl.mcap" \
+      --daemon-config "$SIM_CONFIG" >"$work/record.log" 2>&1 || fail "trocarctl record --mcap failed"
+    cat "$work/record.log"
+    r=$(check "$work/ctl.mcap" --config "$SIM_CONFIG" --expect-lossless --min-ticks 2000) ||
+      fail "reader: $r"
+    echo "$r"
     ;;
   *)
     fail "unknown case $case_name"

@@ -7,5 +7,6 @@ trocar_add_library(ctl
     src/teleop.cpp
   PUBLIC_DEPS trocar::dds trocar::trajectory trocar::scenario trocar::identify
   PRIVATE_DEPS trocar::config trocar::plant)
-trocar_add_executable(trocarctl SOURCES src/main.cpp DEPS trocar::ctl trocar::reference CLI11::CLI11)
+trocar_add_executable(trocarctl SOURCES src/main.cpp
+  DEPS trocar::ctl trocar::reference trocar::record CLI11::CLI11)
 trocar_add_executable(trocar-dds-bench SOURCES src/bench_main.cpp DEPS trocar::ctl CLI11::CLI11)

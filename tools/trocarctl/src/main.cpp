@@ -20,6 +20,7 @@
 #include "trocar/ctl/recorder.hpp"
 #include "trocar/ctl/teleop.hpp"
 #include "trocar/ctl/trajectory_file.hpp"
+#include "trocar/record/recorder.hpp"
 #include "trocar/reference/reference.hpp"
 #include "trocar/text/printable.hpp"
 
@@ -370,7 +371,45 @@ struct RecordOptions {
   bool best_effort = false;
   /// Exit 0 even when ticks are missing between the first and the last recorded one.
   bool allow_gaps = false;
+  /// Record every topic losslessly to this MCAP file instead (trocar-record's recorder).
+  std::string mcap;
+  /// With mcap: the config file trocard runs, stored in the file's metadata.
+  std::string daemon_config;
 };
+
+/// `trocarctl record --mcap`: trocar-record's recorder for a fixed duration. Exit 1 when a
+/// sample was lost recorder-side or a write failed.
+int record_mcap(const ClientOptions& c, const RecordOptions& o) {
+  trocar::record::RecorderOptions ro;
+  ro.arm = c.arm;
+  ro.domain = c.domain;
+  ro.dds_config = c.config;
+  ro.output = o.mcap;
+  ro.daemon_config_path = o.daemon_config;
+  std::unique_ptr<trocar::record::Recorder> rec;
+  try {
+    rec = std::make_unique<trocar::record::Recorder>(ro);
+  } catch (const std::runtime_error& e) {
+    throw CtlError(kExitUsage, std::string("record --mcap: ") + e.what());
+  }
+  rec->start();
+  std::printf("recording arm '%s' to %s for %.3f s\n", printable(c.arm).c_str(),
+              printable(o.mcap).c_str(), o.duration_s);
+  std::fflush(stdout);
+  std::this_thread::sleep_for(std::chrono::duration<double>(o.duration_s));
+  rec->stop();
+  const trocar::record::RecorderReport r = rec->report();
+  std::uint64_t written = 0;
+  for (const auto& ch : r.channels) written += ch.written;
+  std::printf("%s: %llu messages, %llu chunks, %llu bytes; lost %llu\n", printable(o.mcap).c_str(),
+              static_cast<unsigned long long>(written), static_cast<unsigned long long>(r.chunks),
+              static_cast<unsigned long long>(r.bytes), static_cast<unsigned long long>(r.lost));
+  if (!r.write_error.empty()) {
+    std::fprintf(stderr, "trocarctl: %s\n", printable(r.write_error).c_str());
+    return kExitError;
+  }
+  return r.lost > 0 ? kExitError : kExitOk;
+}
 
 int record(Client& c, const RecordOptions& o) {
   const bool reliable = !o.best_effort;
@@ -514,7 +553,15 @@ int main(int argc, char** argv) {
   rec_cmd->add_option("--duration", rec.duration_s, "[s]")
       ->required()
       ->check(CLI::Range(0.001, 1e6));
-  rec_cmd->add_option("--out", rec.out, "CSV file")->required();
+  auto* rec_out = rec_cmd->add_option("--out", rec.out, "CSV file");
+  auto* rec_mcap = rec_cmd->add_option(
+      "--mcap", rec.mcap,
+      "record every topic losslessly to this MCAP file instead (as trocar-record does)");
+  rec_out->excludes(rec_mcap);
+  rec_cmd
+      ->add_option("--daemon-config", rec.daemon_config,
+                   "with --mcap: the config trocard runs (stored in the metadata)")
+      ->needs(rec_mcap);
   bool rec_reliable_flag = false;  // the default; the flag is kept for existing scripts
   auto* rec_reliable =
       rec_cmd->add_flag("--reliable", rec_reliable_flag, "the reliable stream (the default)");
@@ -699,7 +746,11 @@ int main(int argc, char** argv) {
       const std::string id = client.send(t);
       return follow(client, id, wait, t.points.back().time_from_start);
     }
-    if (rec_cmd->parsed()) return record(client, rec);
+    if (rec_cmd->parsed()) {
+      if (!rec.mcap.empty()) return record_mcap(client.options(), rec);
+      if (rec.out.empty()) throw CtlError(kExitUsage, "record: --out CSV or --mcap FILE");
+      return ::record(client, rec);
+    }
     if (move_cmd->parsed()) {
       std::vector<std::string> names;
       std::vector<double> positions;
