@@ -71,6 +71,16 @@ record_run() {
   cat "$work/record.log"
   [[ $rc -eq 0 ]] || fail "trocar-record exited $rc (0: nothing lost)"
 }
+# Every tick trocard ran ("stopped after N ticks") is in the file, from tick 1 to N.
+expect_every_tick() {
+  local r=$1 n
+  n=$(grep -o "stopped after [0-9]* ticks" "$work/trocard.log" | grep -o "[0-9]*")
+  [[ -n $n ]] || fail "trocard did not say how many ticks it ran"
+  [[ $(json_field "$r" telemetry.count) == "$n" && $(json_field "$r" telemetry.first) == 1 &&
+    $(json_field "$r" telemetry.last) == "$n" ]] ||
+    fail "trocard ran $n ticks; the file has $(json_field "$r" telemetry.count) (ticks $(json_field "$r" telemetry.first)..$(json_field "$r" telemetry.last))"
+  echo "every one of trocard's $n ticks is in the file"
+}
 
 case $case_name in
   lossless)
@@ -78,6 +88,7 @@ case $case_name in
     r=$(check "$work/run.mcap" --config "$SIM_CONFIG" --expect-lossless --min-ticks 3000) ||
       fail "reader: $r"
     echo "$r"
+    expect_every_tick "$r"
     ;;
   under_load)
     hogs
@@ -85,6 +96,7 @@ case $case_name in
     r=$(check "$work/run.mcap" --config "$ARM_CONFIG" --expect-lossless --min-ticks 4000) ||
       fail "reader: $r"
     echo "$r"
+    expect_every_tick "$r"
     ;;
   sigkill_recover)
     start_recorder "$work/cut.mcap" --daemon-config "$SIM_CONFIG" --chunk-period 0.25
