@@ -12,7 +12,12 @@ here=$(cd "$(dirname "$0")/../.." && pwd)
 config=$here/daemon/app/config/trocard-sim-arm.yaml
 work=$(mktemp -d)
 pids=()
-trap 'for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done; rm -rf "$work"' EXIT
+cleanup() {
+  local p
+  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
+  rm -rf "$work"
+}
+trap cleanup EXIT
 for _ in 1 2; do
   sh -c 'while :; do :; done' &
   pids+=("$!")
