@@ -2,6 +2,8 @@
 # end against a real trocard, each file checked by an independent reader (npm @mcap/core,
 # installed by the test from js/package-lock.json).
 trocar_add_gtest(mcap_records_test SOURCES mcap_records_test.cpp DEPS trocar::mcap TIMEOUT 60)
+trocar_add_gtest(record_telemetry_tick_test SOURCES telemetry_tick_test.cpp DEPS trocar::record
+                 TIMEOUT 60)
 
 # The independent reader: its npm packages are installed by a test of their own from the
 # committed lock file (npm ci); the recorder tests need it and fail without it.
@@ -13,9 +15,9 @@ add_test(NAME record_js_setup
          COMMAND sh -c "cd '${_js}' && npm ci --no-audit --no-fund --loglevel=error")
 set_tests_properties(record_js_setup PROPERTIES FIXTURES_SETUP record_js TIMEOUT 300)
 
-# One DDS domain per case (211-215: used by no other test).
+# One DDS domain per case (211-216: used by no other test).
 set(_domain 211)
-foreach(_case lossless under_load sigkill_recover bad_input trocarctl_mcap)
+foreach(_case lossless under_load sigkill_recover bad_input trocarctl_mcap stalled_recorder)
   add_test(NAME record_${_case}
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/record_e2e.sh ${_case} ${_domain})
   set_tests_properties(record_${_case} PROPERTIES

@@ -3,7 +3,7 @@
 # MCAP, and every file checked by an independent reader (js/check_mcap.mjs on npm @mcap/core).
 #
 #   record_e2e.sh CASE DOMAIN
-#   CASE: lossless | under_load | sigkill_recover | bad_input | trocarctl_mcap
+#   CASE: lossless | under_load | sigkill_recover | bad_input | trocarctl_mcap | stalled_recorder
 #
 # Environment: TROCARD, TROCAR_RECORD, TROCARCTL (binaries), JS_DIR (the reader's folder, npm ci'd),
 # SIM_CONFIG (2 joints), ARM_CONFIG (the 11-joint arm).
@@ -205,6 +205,31 @@ case $case_name in
     r=$(check "$work/ctl.mcap" --config "$SIM_CONFIG" --expect-lossless --min-ticks 2000) ||
       fail "reader: $r"
     echo "$r"
+    ;;
+  stalled_recorder)
+    # A recorder stopped (SIGSTOP) longer than the daemon's writer history (2000 samples): DDS
+    # drops ticks before the recorder can take them. That loss is not the recorder's queue's,
+    # but it is counted (tick gaps), logged, in the metadata and in the exit status.
+    start_recorder "$work/stall.mcap"
+    start_trocard "$SIM_CONFIG" 8
+    sleep 1.5
+    kill -STOP "$rec_pid"
+    sleep 4
+    kill -CONT "$rec_pid"
+    wait "$trocard_pid" || fail "trocard failed"
+    sleep 0.5
+    kill -TERM "$rec_pid"
+    rc=0
+    wait "$rec_pid" || rc=$?
+    cat "$work/record.log"
+    [[ $rc -eq 1 ]] || fail "stalled recorder: exit $rc, want 1 (ticks missing)"
+    grep -q "never arrived" "$work/record.log" || fail "stalled recorder: the gap is not logged"
+    r=$(check "$work/stall.mcap") && fail "the reader finds no gap in a stalled recording: $r"
+    missing=$(check "$work/stall.mcap" --print-metadata trocar.recorder.end telemetry_ticks_missing)
+    want=$(($(json_field "$r" telemetry.last) - $(json_field "$r" telemetry.first) + 1 - $(json_field "$r" telemetry.count)))
+    [[ $want -gt 0 && $missing -eq $want ]] ||
+      fail "stalled recorder: metadata says $missing ticks missing, the file misses $want"
+    echo "stalled recorder: $missing ticks missing, counted and in the metadata"
     ;;
   *)
     fail "unknown case $case_name"

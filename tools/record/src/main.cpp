@@ -128,6 +128,10 @@ int main(int argc, char** argv) {
   std::uint64_t written = 0;
   for (const auto& c : r.channels) {
     written += c.written;
+    if (c.ticks_missing > 0) {
+      std::printf("  %-36s ticks missing (DDS dropped them): %llu\n", c.topic.c_str(),
+                  static_cast<unsigned long long>(c.ticks_missing));
+    }
     if (c.taken > 0 || c.lost_queue + c.lost_write > 0) {
       std::printf("  %-36s taken %llu written %llu lost %llu (queue %llu, write %llu)\n",
                   c.topic.c_str(), static_cast<unsigned long long>(c.taken),

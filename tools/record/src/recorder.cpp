@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <ctime>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -47,6 +48,31 @@ constexpr std::uint32_t kTakeBatch = 256;
 
 }  // namespace
 
+std::optional<std::uint64_t> telemetry_tick(std::span<const std::uint8_t> cdr) {
+  // Encapsulation (big-endian kind, 2 options bytes), then the body, aligned from its start.
+  if (cdr.size() < 4) return std::nullopt;
+  const unsigned kind = (static_cast<unsigned>(cdr[0]) << 8) | cdr[1];
+  const bool xcdr2 = kind == 0x0009;  // D_CDR2_LE: DHEADER, 8-byte values aligned to 4
+  if (!xcdr2 && kind != 0x0001) return std::nullopt;  // CDR_LE: no DHEADER, aligned to 8
+  std::size_t pos = 4;
+  const auto u32_at = [&](std::size_t at) {
+    std::uint32_t v = 0;
+    for (int i = 3; i >= 0; --i) v = (v << 8) | cdr[at + static_cast<std::size_t>(i)];
+    return v;
+  };
+  if (xcdr2) pos += 4;
+  if (cdr.size() < pos + 4) return std::nullopt;
+  const std::uint32_t len = u32_at(pos);
+  pos += 4;
+  if (len > cdr.size() - pos) return std::nullopt;
+  pos += len;
+  const std::size_t align = xcdr2 ? 4 : 8;
+  pos = 4 + (pos - 4 + align - 1) / align * align;
+  if (cdr.size() < pos + 8) return std::nullopt;
+  return static_cast<std::uint64_t>(u32_at(pos)) |
+         (static_cast<std::uint64_t>(u32_at(pos + 4)) << 32);
+}
+
 std::string file_fingerprint(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return {};
@@ -85,8 +111,11 @@ struct Recorder::Subscription {
   std::atomic<std::uint64_t> written{0};
   std::atomic<std::uint64_t> lost_queue{0};
   std::atomic<std::uint64_t> lost_write{0};
-  std::uint32_t sequence = 0;  // writer thread only
-  std::uint64_t in_chunk = 0;  // written to the open chunk (writer thread only)
+  std::atomic<std::uint64_t> ticks_missing{0};
+  std::uint64_t last_tick = 0;  // take thread only
+  std::uint64_t tick_step = 0;  // take thread only
+  std::uint32_t sequence = 0;   // writer thread only
+  std::uint64_t in_chunk = 0;   // written to the open chunk (writer thread only)
 };
 
 Recorder::Recorder(RecorderOptions options) : options_(std::move(options)) {
@@ -230,6 +259,7 @@ void Recorder::take_loop() {
             const std::uint32_t size = ddsi_serdata_size(d);
             item.data.resize(size);
             ddsi_serdata_to_ser(d, 0, size, item.data.data());
+            if (sub->channel <= 1) note_tick(*sub, item.data);
             local.push_back(std::move(item));
             ++sub->taken;
           }
@@ -266,6 +296,28 @@ void Recorder::take_loop() {
     // the reader's history (8192 samples) needs.
     std::this_thread::sleep_for(milliseconds(5));
   }
+}
+
+void Recorder::note_tick(Subscription& sub, std::span<const std::uint8_t> cdr) {
+  // JointTelemetry and JointSetpoint both start with arm_id and tick.
+  const std::optional<std::uint64_t> tick = telemetry_tick(cdr);
+  if (!tick) return;
+  if (sub.last_tick != 0 && *tick > sub.last_tick) {
+    const std::uint64_t d = *tick - sub.last_tick;
+    if (sub.tick_step == 0) sub.tick_step = d;  // the daemon's telemetry_decimation
+    if (d > sub.tick_step) {
+      const std::uint64_t missing = d / sub.tick_step - 1;
+      sub.ticks_missing += missing;
+      spdlog::warn(
+          "trocar-record: {} ticks {}..{} never arrived ({} samples; {} in all): DDS "
+          "dropped them{}",
+          sub.topic, sub.last_tick + sub.tick_step, *tick - sub.tick_step, missing,
+          sub.ticks_missing.load(),
+          sub.channel == 0 ? " (the recorder was too slow to take them)"
+                           : " (trocard publishes setpoints best-effort)");
+    }
+  }
+  sub.last_tick = *tick;
 }
 
 void Recorder::write_batch(std::deque<Item>& batch) {
@@ -367,12 +419,14 @@ void Recorder::close_file() {
   }
   const RecorderReport r = report();
   mcap::StringMap end{{"stopped_realtime_ns", std::to_string(realtime_ns())},
-                      {"lost_total", std::to_string(r.lost)}};
+                      {"lost_total", std::to_string(r.lost)},
+                      {"telemetry_ticks_missing", std::to_string(r.telemetry_ticks_missing)}};
   for (const auto& c : r.channels) {
     end[c.topic + ".taken"] = std::to_string(c.taken);
     end[c.topic + ".written"] = std::to_string(c.written);
     end[c.topic + ".lost_queue"] = std::to_string(c.lost_queue);
     end[c.topic + ".lost_write"] = std::to_string(c.lost_write);
+    end[c.topic + ".ticks_missing"] = std::to_string(c.ticks_missing);
   }
   try {
     writer_->add_metadata("trocar.recorder.end", end);
@@ -405,12 +459,15 @@ RecorderReport Recorder::report() const {
     c.written = s->written.load();
     c.lost_queue = s->lost_queue.load();
     c.lost_write = s->lost_write.load();
+    c.ticks_missing = s->ticks_missing.load();
     dds_sample_lost_status_t lost{};
     if (dds_get_sample_lost_status(s->reader.get(), &lost) == DDS_RETCODE_OK)
       c.dds_lost = lost.total_count;
     r.lost += c.lost_queue + c.lost_write;
     r.channels.push_back(std::move(c));
   }
+  r.telemetry_ticks_missing = subs_.empty() ? 0 : subs_.front()->ticks_missing.load();
+  r.lost += r.telemetry_ticks_missing;
   std::lock_guard lock(mutex_);
   r.write_error = write_error_;
   r.chunks = chunks_;

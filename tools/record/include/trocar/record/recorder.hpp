@@ -13,6 +13,8 @@
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <optional>
+#include <span>
 #include <string>
 #include <thread>
 #include <vector>
@@ -54,15 +56,25 @@ struct ChannelReport {
   std::uint64_t lost_queue = 0;  ///< dropped: the queue to the writer was full
   std::uint64_t lost_write = 0;  ///< dropped: the file could no longer be written
   std::uint64_t dds_lost = 0;    ///< DDS's sample-lost count (best-effort topics)
+  /// Telemetry and setpoints: ticks that never arrived (gaps in the tick numbers). For the
+  /// best-effort setpoints this is DDS's loss, reported but not part of RecorderReport::lost.
+  std::uint64_t ticks_missing = 0;
 };
 
 struct RecorderReport {
   std::vector<ChannelReport> channels;
-  std::uint64_t lost = 0;   ///< every recorder-side loss (queue + write)
+  /// Telemetry ticks that never arrived (gaps in the tick numbers: DDS dropped them because the
+  /// recorder fell behind the daemon's writer history).
+  std::uint64_t telemetry_ticks_missing = 0;
+  std::uint64_t lost = 0;   ///< every loss: queue + write + telemetry_ticks_missing
   std::string write_error;  ///< the first write error; empty when none
   std::uint64_t chunks = 0;
   std::uint64_t bytes = 0;
 };
+
+/// The tick of a serialized JointTelemetry (the CDR as on the wire, XCDR2 or XCDR1 little
+/// endian), read without decoding the rest; nullopt if it is not one.
+[[nodiscard]] std::optional<std::uint64_t> telemetry_tick(std::span<const std::uint8_t> cdr);
 
 /// The FNV-1a 64 hash of a file as 16 hex digits and its size, "" if it cannot be read.
 [[nodiscard]] std::string file_fingerprint(const std::string& path);
@@ -104,6 +116,7 @@ class Recorder {
   void write_batch(std::deque<Item>& batch);
   void close_file();
   void chunk_written();
+  void note_tick(Subscription& sub, std::span<const std::uint8_t> cdr);
   void write_failed(const std::string& what);
 
   RecorderOptions options_;

@@ -1,0 +1,41 @@
+// The recorder reads a telemetry sample's tick from its wire bytes (to count ticks DDS dropped)
+// without decoding the rest.
+
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "trocar/record/recorder.hpp"
+
+namespace trocar::record {
+namespace {
+
+TEST(TelemetryTick, ReadsTheTickOfAnXcdr2SampleAsCycloneWritesIt) {
+  // The first 28 bytes of a JointTelemetry trocard published (arm "rectest", tick 701):
+  // D_CDR2_LE, DHEADER, arm_id, then the tick aligned to 4.
+  const std::vector<std::uint8_t> b{0x00, 0x09, 0x00, 0x00, 0x60, 0x01, 0x00, 0x00, 0x08, 0x00,
+                                    0x00, 0x00, 'r',  'e',  'c',  't',  'e',  's',  't',  0x00,
+                                    0xbd, 0x02, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00};
+  EXPECT_EQ(telemetry_tick(b), 701U);
+}
+
+TEST(TelemetryTick, AlignsTheTickTo8InXcdr1) {
+  // CDR_LE: no DHEADER; arm "arm0\0" (4 + 5 bytes) ends at body offset 9, the tick is at 16.
+  std::vector<std::uint8_t> b{0x00, 0x01, 0x00, 0x00, 0x05, 0x00, 0x00, 0x00, 'a', 'r',
+                              'm',  '0',  0x00, 0,    0,    0,    0,    0,    0,   0};
+  for (int i = 0; i < 8; ++i) b.push_back(i == 1 ? 0x01 : 0x00);  // 256
+  EXPECT_EQ(telemetry_tick(b), 256U);
+}
+
+TEST(TelemetryTick, RefusesWhatIsNotATelemetrySample) {
+  EXPECT_EQ(telemetry_tick(std::vector<std::uint8_t>{0x00, 0x09}), std::nullopt);
+  // Big-endian CDR is not what trocard writes.
+  EXPECT_EQ(telemetry_tick(std::vector<std::uint8_t>(40, 0)), std::nullopt);
+  // An arm id longer than the sample.
+  const std::vector<std::uint8_t> cut{0x00, 0x09, 0x00, 0x00, 0x60, 0x01, 0x00,
+                                      0x00, 0xff, 0x00, 0x00, 0x00, 'r',  'e'};
+  EXPECT_EQ(telemetry_tick(cut), std::nullopt);
+}
+
+}  // namespace
+}  // namespace trocar::record
