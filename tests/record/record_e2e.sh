@@ -150,8 +150,9 @@ case $case_name in
     r=$(check "$work/full-recovered.mcap" --config "$ARM_CONFIG" --min-ticks 100) ||
       fail "reader on the recovered full-disk file: $r"
     echo "full disk, recovered: $r"
-    cp "$work/full/run.mcap" "$work/full-run.mcap"
+    full_r=$r
     umount "$work/full" && mounted=""
+    wait "$trocard_pid" || fail "trocard failed"
 
     # A slow disk (every write batch delayed): the queue overflows, and the loss is counted,
     # logged and in the file's closing metadata.
@@ -182,11 +183,12 @@ case $case_name in
     err=$("$TROCAR_RECORD" --recover "$work/short.mcap" "$work/o2.mcap" 2>&1) || rc=$?
     [[ $rc -eq 2 ]] && grep -q "nothing to recover" <<<"$err" || fail "cut header: exit $rc '$err'"
     echo "cut header: $err"
-    # (the full-disk recording: a chunk every 0.2 s; the damage is in its last third)
-    cp "$work/full-run.mcap" "$work/corrupt.mcap"
-    size=$(stat -c %s "$work/corrupt.mcap")
+    # Damage inside the second chunk's compressed records (past its fixed fields and "zstd").
+    cp "$work/full-recovered.mcap" "$work/corrupt.mcap"
+    second=$(json_field "$full_r" 'chunk_offsets[1]')
+    [[ -n $second && $second != undefined ]] || fail "the recovered full-disk file has one chunk: $full_r"
     printf '\xde\xad\xbe\xef\xde\xad\xbe\xef' |
-      dd of="$work/corrupt.mcap" bs=1 seek=$((size * 3 / 4)) conv=notrunc status=none
+      dd of="$work/corrupt.mcap" bs=1 seek=$((second + 9 + 36 + 4 + 8 + 200)) conv=notrunc status=none
     rc=0
     err=$("$TROCAR_RECORD" --recover "$work/corrupt.mcap" "$work/o3.mcap" 2>&1) || rc=$?
     [[ $rc -eq 1 ]] && grep -q "corrupt record, recovered everything before it" <<<"$err" ||

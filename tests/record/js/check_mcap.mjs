@@ -132,6 +132,7 @@ try {
     }
     for await (const m of r.readMetadata()) metadata.set(m.name, m.metadata);
     result.chunks = r.chunkIndexes.length;
+    result.chunk_offsets = r.chunkIndexes.map((ci) => ci.chunkStartOffset.toString());
   } else {
     const s = new McapStreamReader({ decompressHandlers, validateCrcs: true });
     s.append(bytes);

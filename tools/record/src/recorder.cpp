@@ -112,10 +112,11 @@ struct Recorder::Subscription {
   std::atomic<std::uint64_t> lost_queue{0};
   std::atomic<std::uint64_t> lost_write{0};
   std::atomic<std::uint64_t> ticks_missing{0};
-  std::uint64_t last_tick = 0;  // take thread only
-  std::uint64_t tick_step = 0;  // take thread only
-  std::uint32_t sequence = 0;   // writer thread only
-  std::uint64_t in_chunk = 0;   // written to the open chunk (writer thread only)
+  std::uint64_t tick_writer = 0;  // take thread only
+  std::uint64_t last_tick = 0;    // take thread only
+  std::uint64_t tick_step = 0;    // take thread only
+  std::uint32_t sequence = 0;     // writer thread only
+  std::uint64_t in_chunk = 0;     // written to the open chunk (writer thread only)
 };
 
 Recorder::Recorder(RecorderOptions options) : options_(std::move(options)) {
@@ -259,7 +260,7 @@ void Recorder::take_loop() {
             const std::uint32_t size = ddsi_serdata_size(d);
             item.data.resize(size);
             ddsi_serdata_to_ser(d, 0, size, item.data.data());
-            if (sub->channel <= 1) note_tick(*sub, item.data);
+            if (sub->channel <= 1) note_tick(*sub, infos[i].publication_handle, item.data);
             local.push_back(std::move(item));
             ++sub->taken;
           }
@@ -298,10 +299,17 @@ void Recorder::take_loop() {
   }
 }
 
-void Recorder::note_tick(Subscription& sub, std::span<const std::uint8_t> cdr) {
-  // JointTelemetry and JointSetpoint both start with arm_id and tick.
+void Recorder::note_tick(Subscription& sub, std::uint64_t writer,
+                         std::span<const std::uint8_t> cdr) {
+  // JointTelemetry and JointSetpoint both start with arm_id and tick. Ticks are counted per
+  // writer: a restarted daemon is a new writer whose ticks start again.
   const std::optional<std::uint64_t> tick = telemetry_tick(cdr);
   if (!tick) return;
+  if (writer != sub.tick_writer) {
+    sub.tick_writer = writer;
+    sub.last_tick = 0;
+    sub.tick_step = 0;
+  }
   if (sub.last_tick != 0 && *tick > sub.last_tick) {
     const std::uint64_t d = *tick - sub.last_tick;
     if (sub.tick_step == 0) sub.tick_step = d;  // the daemon's telemetry_decimation

@@ -116,7 +116,7 @@ class Recorder {
   void write_batch(std::deque<Item>& batch);
   void close_file();
   void chunk_written();
-  void note_tick(Subscription& sub, std::span<const std::uint8_t> cdr);
+  void note_tick(Subscription& sub, std::uint64_t writer, std::span<const std::uint8_t> cdr);
   void write_failed(const std::string& what);
 
   RecorderOptions options_;
