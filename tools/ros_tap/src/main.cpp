@@ -18,6 +18,7 @@
 #include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 #include <thread>
 
 #include "trocar/dds/domain.hpp"
@@ -58,6 +59,13 @@ struct Common {
   std::string type;
   EndpointQos qos;
 };
+
+// "0.3", "10": seconds as the user wrote them.
+std::string secs(double s) {
+  std::ostringstream o;
+  o << s;
+  return o.str();
+}
 
 std::chrono::nanoseconds seconds(double s) {
   return std::chrono::nanoseconds(static_cast<std::int64_t>(s * 1e9));
@@ -111,9 +119,8 @@ int capture(const Common& c, const std::string& out_path, std::uint64_t count, d
       ++n;
     }
     if (n == 0 && std::chrono::steady_clock::now() > first_by) {
-      throw TimeoutError("no sample on " + c.topic + " within --first-s " +
-                         std::to_string(first_s) + " s (" + std::to_string(reader.matched()) +
-                         " writers matched)");
+      throw TimeoutError("no sample on " + c.topic + " within --first-s " + secs(first_s) + " s (" +
+                         std::to_string(reader.matched()) + " writers matched)");
     }
   }
   out.flush();
@@ -122,7 +129,7 @@ int capture(const Common& c, const std::string& out_path, std::uint64_t count, d
               std::string(type.ros_name).c_str(), c.topic.c_str(), out_path.c_str());
   if (count != 0 && n < count && !g_stop) {
     throw TimeoutError("captured " + std::to_string(n) + " of --count " + std::to_string(count) +
-                       " samples within --duration-s " + std::to_string(duration_s) + " s");
+                       " samples within --duration-s " + secs(duration_s) + " s");
   }
   return kExitOk;
 }
@@ -144,7 +151,7 @@ int write(const Common& c, const std::string& in_path, std::uint32_t readers, do
   if (!writer.wait_matched(readers, seconds(match_s))) {
     throw TimeoutError(std::to_string(writer.matched()) + " of --readers " +
                        std::to_string(readers) + " readers of " + c.topic + " matched within " +
-                       "--match-s " + std::to_string(match_s) + " s");
+                       "--match-s " + secs(match_s) + " s");
   }
   const auto start = std::chrono::steady_clock::now();
   const std::int64_t t0 = samples.front().stamp_ns;
@@ -160,7 +167,7 @@ int write(const Common& c, const std::string& in_path, std::uint32_t readers, do
               std::string(type.ros_name).c_str(), c.topic.c_str(), writer.matched());
   if (!acked) {
     throw TimeoutError("the readers of " + c.topic + " did not acknowledge every sample within " +
-                       "--ack-s " + std::to_string(ack_s) + " s");
+                       "--ack-s " + secs(ack_s) + " s");
   }
   return kExitOk;
 }
