@@ -13,12 +13,17 @@ PACKAGES=(
   qemu-system-x86 linux-image-amd64 busybox-static
   systemd dpkg-dev binutils openssl shellcheck
   clang libclang-rt-14-dev clang-format
+  nlohmann-json3-dev
 )
 
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
+# node and npm for tests/ros2 (it installs tools/ros2/node's npm packages from their lock file):
+# Debian's, unless a node that brings its own npm (e.g. NodeSource's) is there already.
+command -v node >/dev/null 2>&1 || missing+=(nodejs)
+command -v npm >/dev/null 2>&1 || missing+=(npm)
 if [ ${#missing[@]} -eq 0 ]; then
   echo "bootstrap: all ${#PACKAGES[@]} packages present"
   exit 0

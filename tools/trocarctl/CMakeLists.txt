@@ -8,4 +8,5 @@ trocar_add_library(ctl
   PUBLIC_DEPS trocar::dds trocar::trajectory trocar::scenario trocar::identify
   PRIVATE_DEPS trocar::config trocar::plant)
 trocar_add_executable(trocarctl SOURCES src/main.cpp DEPS trocar::ctl trocar::reference CLI11::CLI11)
-trocar_add_executable(trocar-dds-bench SOURCES src/bench_main.cpp DEPS trocar::ctl CLI11::CLI11)
+trocar_add_executable(trocar-dds-bench SOURCES src/bench_main.cpp src/ros2_bench.cpp
+  DEPS trocar::ctl trocar::ros2_idl CLI11::CLI11)

@@ -201,19 +201,26 @@ const ddsi_sertype_ops kSertypeOps = {
     .serialize_into = nullptr,
 };
 
-dds::Qos make_qos(const EndpointQos& q) {
+struct QosDeleter {
+  void operator()(dds_qos_t* q) const noexcept { dds_delete_qos(q); }
+};
+using QosPtr = std::unique_ptr<dds_qos_t, QosDeleter>;
+
+// ROS 2's default profile as rmw_cyclonedds sets it, plain CDR (XCDR1) only: the bytes carry
+// encapsulation CDR_LE/CDR_BE, and a peer that asks for XCDR1 only (as ROS 2 does) matches.
+QosPtr make_qos(const EndpointQos& q) {
   if (q.depth < 1) {
     throw std::invalid_argument("depth: " + std::to_string(q.depth) +
                                 " (a keep-last depth is >= 1)");
   }
-  dds::Qos qos;
-  qos.reliable().keep_last(q.depth);
-  if (q.transient_local) {
-    qos.transient_local();
-  } else {
-    qos.volatile_durability();
-  }
-  qos.partition(q.partition);
+  QosPtr qos(dds_create_qos());
+  dds_qset_reliability(qos.get(), DDS_RELIABILITY_RELIABLE, DDS_MSECS(100));
+  dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, q.depth);
+  dds_qset_durability(qos.get(),
+                      q.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
+  if (!q.partition.empty()) dds_qset_partition1(qos.get(), q.partition.c_str());
+  const dds_data_representation_id_t xcdr1 = DDS_DATA_REPRESENTATION_XCDR1;
+  dds_qset_data_representation(qos.get(), 1, &xcdr1);
   return qos;
 }
 
@@ -229,7 +236,7 @@ std::uint32_t publication_matched(dds_entity_t writer) {
 
 RawReader::RawReader(const dds::Participant& participant, const std::string& topic,
                      const RosType& type, const EndpointQos& qos) {
-  const dds::Qos q = make_qos(qos);
+  const QosPtr q = make_qos(qos);
   topic_ = dds::Entity(
       dds_create_topic(participant.get(), type.descriptor, topic.c_str(), nullptr, nullptr),
       "dds_create_topic", topic);
@@ -279,7 +286,7 @@ std::uint32_t RawReader::matched() const {
 
 RawWriter::RawWriter(const dds::Participant& participant, const std::string& topic,
                      const RosType& type, const EndpointQos& qos) {
-  const dds::Qos q = make_qos(qos);
+  const QosPtr q = make_qos(qos);
   auto* st = new RawSertype{};
   st->descriptor = type.descriptor;
   ddsi_sertype_init(&st->c, type.descriptor->m_typename, &kSertypeOps, &kSerdataOps,

@@ -13,6 +13,11 @@
 // sample (matched by JointTelemetry.stream_sequence_number; both stamps CLOCK_REALTIME of this
 // host), the link-side tracking of joints 10-11 with the delay fitted, the refused / skipped /
 // unused samples and the time from the last sample to the hold.
+//
+// --ros2 instead measures the ROS 2 / CRTK profile: the write → first tick that followed it of a
+// 1 kHz servo stream on the native servo_jp and then on the ROS profile's (sensor_msgs/JointState
+// on rt/<arm>/servo_jp), and measured_js's rate and loss at 1 kHz on a reliable ROS-default
+// reader over --ros2-s (ros2_bench.cpp).
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -29,6 +34,7 @@
 #include <sstream>
 #include <thread>
 
+#include "ros2_bench.hpp"
 #include "trocar/ctl/client.hpp"
 #include "trocar/ctl/recorder.hpp"
 #include "trocar/ctl/teleop.hpp"
@@ -218,6 +224,17 @@ int main(int argc, char** argv) {
   app.add_option("--teleop-s", teleop_s, "seconds per stream in --teleop")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 600.0));
+  bool ros2 = false;
+  double ros2_s = 60.0, ros2_stream_s = 5.0;
+  app.add_flag("--ros2", ros2,
+               "measure the ROS 2 profile (servo_jp latency beside the native one, measured_js "
+               "loss) instead of trajectories and telemetry");
+  app.add_option("--ros2-s", ros2_s, "measured_js window in --ros2 [s]")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 3600.0));
+  app.add_option("--ros2-stream-s", ros2_stream_s, "seconds per servo stream in --ros2")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 600.0));
   CLI11_PARSE(app, argc, argv);
 
   std::filesystem::create_directories(work);
@@ -251,6 +268,26 @@ int main(int argc, char** argv) {
             [](const dds::ArmState& a) { return a.state == dds::SupervisorState::kEnabled; },
             10.0)) {
       throw CtlError(kExitAborted, "not enabled");
+    }
+
+    if (ros2) {
+      Ros2BenchOptions ro;
+      ro.arm = arm;
+      ro.domain = domain;
+      ro.config = config_file;
+      ro.window_s = ros2_s;
+      ro.stream_s = ros2_stream_s;
+      ro.work = work;
+      run_ros2_bench(c, ro);
+      (void)c.command(dds::CommandKind::kDisable);
+      kill(daemon, SIGTERM);
+      const int drc = wait_pid(daemon, 15);
+      if (drc != 0) {
+        std::fprintf(stderr, "trocar-dds-bench: trocard exited %d (log %s/trocard.log)\n", drc,
+                     work.c_str());
+        return kExitError;
+      }
+      return kExitOk;
     }
 
     if (teleop) {

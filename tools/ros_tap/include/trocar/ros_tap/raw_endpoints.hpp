@@ -35,7 +35,8 @@ struct ddsi_sertype;
 
 namespace trocar::ros_tap {
 
-/// The QoS of an endpoint of the tap: ROS 2's default profile (reliable, keep-last 10, volatile),
+/// The QoS of an endpoint of the tap: ROS 2's default profile (reliable, keep-last 10, volatile,
+/// plain CDR: XCDR1 only),
 /// in the default partition unless one is named.
 struct EndpointQos {
   bool transient_local = false;  ///< what ROS 2 calls latched (CRTK's operating_state)
