@@ -248,16 +248,17 @@ class Ros2ProfileTest : public ::testing::Test {
 
   /// Sends a sample file with the tap (waits for the daemon's reader and its acknowledgements).
   void send(const Harness& h, const std::string& arm, const std::string& name,
-            const std::string& type, const std::string& file) {
-    const auto r =
-        rt::run(tap_args(h, "write", topic(arm, name), type, {"--in", file}), file + ".tap.log");
+            const std::string& type, const std::string& file, std::vector<std::string> extra = {}) {
+    extra.insert(extra.begin(), {"--in", file});
+    const auto r = rt::run(tap_args(h, "write", topic(arm, name), type, extra), file + ".tap.log");
     ASSERT_EQ(r.code, 0) << r.output;
   }
 };
 
 json joint_state(const std::vector<std::string>& names, std::vector<json> position,
-                 std::vector<json> velocity = {}) {
-  return json{{"header", {{"stamp", {{"sec", 0}, {"nanosec", 0}}}, {"frame_id", ""}}},
+                 std::vector<json> velocity = {}, std::int64_t stamp_ns = 0) {
+  const json stamp{{"sec", stamp_ns / 1'000'000'000}, {"nanosec", stamp_ns % 1'000'000'000}};
+  return json{{"header", {{"stamp", stamp}, {"frame_id", ""}}},
               {"name", names},
               {"position", position},
               {"velocity", velocity},
@@ -419,7 +420,11 @@ TEST_F(Ros2ProfileTest, CommandsEncodedWithFoxgloveMoveTheArmAndMalformedOnesCha
   assert_loopback_only();
   Harness h(71);
   const std::string arm = ros_arm(71);
-  auto daemon = h.start_daemon(arm, {"--dds-reliable-telemetry", "--config", h.stream_config(1.0)});
+  // A stream deadline of 0.2 s: long enough that the tap (an ordinary process) is not
+  // descheduled past it on a busy machine, short enough that a sample carrying the ramp's
+  // velocity could still stop inside the soft limits if the stream went quiet (the gate's
+  // stoppability check coasts for the deadline).
+  auto daemon = h.start_daemon(arm, {"--dds-reliable-telemetry", "--config", h.stream_config(0.2)});
   Native native(h.domain(), arm);
   const std::string ss = "crtk_msgs/msg/StringStamped";
   const std::string js = "sensor_msgs/msg/JointState";
@@ -434,19 +439,29 @@ TEST_F(Ros2ProfileTest, CommandsEncodedWithFoxgloveMoveTheArmAndMalformedOnesCha
   EXPECT_EQ(reply->outcome, static_cast<int>(trocar_v1_OUTCOME_SUCCEEDED)) << reply->text;
   ASSERT_TRUE(h.wait_state(arm, "enabled", 10000));
   native.poll_for(200ms);
-  ASSERT_NE(native.last(), nullptr);
-  const std::vector<double> rest = native.last()->position;
+  ASSERT_FALSE(native.setpoints.empty());
+  auto setpoint = [&] { return native.setpoints.rbegin()->second.position; };
+  const std::vector<double> rest = setpoint();
 
-  // A servo_jp stream: joint_10 0.02 rad along a cosine ramp over 0.6 s at 500 Hz (stamps 0:
-  // "now", as ros2 topic pub sends them), joint_11 held.
+  // A servo_jp stream: joint_10 0.02 rad along a cosine ramp over 0.6 s at 500 Hz with its
+  // velocity, joint_11 held, stamped as a ROS 2 console stamps them (header.stamp = its sampling
+  // instant, CLOCK_REALTIME): the tap sends sample i at start + i·2 ms, and the daemon judges
+  // each step over the stamps, not over its receipt times.
   std::vector<json> servo;
   constexpr int kServo = 300;
+  constexpr double kRise = 0.02, kDt = 0.002;
+  const double duration = (kServo - 1) * kDt;
+  const std::int64_t start = dds_time() + 3'000'000'000;  // the tap started and matched by then
   for (int i = 0; i < kServo; ++i) {
-    const double s = 0.5 * (1 - std::cos(M_PI * i / (kServo - 1)));
-    servo.push_back(json{{"t_ns", i * 2'000'000},
-                         {"message", joint_state(kJoints, {rest[0] + 0.02 * s, rest[1]})}});
+    const double phase = M_PI * i / (kServo - 1);
+    const double p = rest[0] + kRise * 0.5 * (1 - std::cos(phase));
+    const double v = kRise * 0.5 * std::sin(phase) * M_PI / duration;
+    const std::int64_t t = static_cast<std::int64_t>(i) * 2'000'000;
+    servo.push_back(
+        json{{"t_ns", t}, {"message", joint_state(kJoints, {p, rest[1]}, {v, 0.0}, start + t)}});
   }
-  send(h, arm, "servo_jp", js, encode(h, "servo", js, servo));
+  send(h, arm, "servo_jp", js, encode(h, "servo", js, servo),
+       std::vector<std::string>{"--start-realtime-ns", std::to_string(start)});
   native.poll_for(300ms);
   std::uint64_t followed = 0;
   for (const auto& [stamp, t] : native.ticks) followed += t.stream_sequence_number != 0;
@@ -457,7 +472,8 @@ TEST_F(Ros2ProfileTest, CommandsEncodedWithFoxgloveMoveTheArmAndMalformedOnesCha
   }
   // After the stream's deadline the arm holds where the stream ended.
   native.poll_for(1500ms);
-  EXPECT_NEAR(native.last()->position[0], rest[0] + 0.02, 2e-3);
+  EXPECT_NEAR(setpoint()[0], rest[0] + kRise, 1e-3);
+  EXPECT_NEAR(setpoint()[1], rest[1], 1e-9);
 
   // move_jp back to rest.
   std::size_t s0 = native.statuses.size();
@@ -468,11 +484,10 @@ TEST_F(Ros2ProfileTest, CommandsEncodedWithFoxgloveMoveTheArmAndMalformedOnesCha
   ASSERT_TRUE(moved);
   EXPECT_NE(moved->outcome, static_cast<int>(trocar_v1_OUTCOME_REJECTED)) << moved->text;
   const auto move_end = std::chrono::steady_clock::now() + 15s;
-  while (std::chrono::steady_clock::now() < move_end &&
-         std::abs(native.last()->position[0] - rest[0]) > 1e-3) {
+  while (std::chrono::steady_clock::now() < move_end && std::abs(setpoint()[0] - rest[0]) > 1e-9) {
     native.poll_for(50ms);
   }
-  EXPECT_NEAR(native.last()->position[0], rest[0], 1e-3) << "move_jp did not bring joint_10 back";
+  EXPECT_NEAR(setpoint()[0], rest[0], 1e-9) << "move_jp did not bring joint_10 back";
   native.poll_for(1000ms);  // the move ends; the arm holds
 
   // Malformed samples: each refused with its reason, none changes the arm.

@@ -17,7 +17,9 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <thread>
 
@@ -134,8 +136,14 @@ int capture(const Common& c, const std::string& out_path, std::uint64_t count, d
   return kExitOk;
 }
 
+std::int64_t realtime_now_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
 int write(const Common& c, const std::string& in_path, std::uint32_t readers, double match_s,
-          double ack_s) {
+          double ack_s, std::int64_t start_realtime_ns) {
   const RosType& type = resolve_type(c.type);
   check_topic(c.topic);
   std::vector<RawSample> samples;
@@ -153,7 +161,17 @@ int write(const Common& c, const std::string& in_path, std::uint32_t readers, do
                        std::to_string(readers) + " readers of " + c.topic + " matched within " +
                        "--match-s " + secs(match_s) + " s");
   }
-  const auto start = std::chrono::steady_clock::now();
+  auto start = std::chrono::steady_clock::now();
+  if (start_realtime_ns != 0) {
+    // Samples whose header stamps were made for a send time (a stream the daemon judges by its
+    // stamps) must leave then: a late start would make every one of them stale.
+    const std::int64_t wait_ns = start_realtime_ns - realtime_now_ns();
+    if (wait_ns < 0) {
+      throw TimeoutError("--start-realtime-ns " + std::to_string(start_realtime_ns) + " passed " +
+                         std::to_string(-wait_ns / 1'000'000) + " ms before the readers matched");
+    }
+    start += std::chrono::nanoseconds(wait_ns);
+  }
   const std::int64_t t0 = samples.front().stamp_ns;
   std::size_t written = 0;
   for (const RawSample& s : samples) {
@@ -232,6 +250,11 @@ int main(int argc, char** argv) {
   wr->add_option("--ack-s", ack_s, "how long to wait for the acknowledgements at the end [s]")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3600.0));
+  std::int64_t start_realtime_ns = 0;
+  wr->add_option("--start-realtime-ns", start_realtime_ns,
+                 "send the first sample at this CLOCK_REALTIME instant [ns since the epoch] (0: "
+                 "as soon as the readers matched)")
+      ->check(CLI::Range(std::int64_t{0}, std::numeric_limits<std::int64_t>::max()));
   wr->add_option("--depth", wr_c.qos.depth, "the writer's keep-last depth")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));
@@ -254,7 +277,7 @@ int main(int argc, char** argv) {
       return kExitOk;
     }
     if (cap->parsed()) return capture(cap_c, out_path, count, duration_s, first_s);
-    return write(wr_c, in_path, readers, match_s, ack_s);
+    return write(wr_c, in_path, readers, match_s, ack_s, start_realtime_ns);
   } catch (const UsageError& e) {
     std::fprintf(stderr, "trocar-ros-tap: %s\n", e.what());
     return kExitUsage;
