@@ -20,7 +20,7 @@ missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
-# node and npm for tests/ros2 (it installs tools/ros2/node's npm packages from their lock file):
+# node and npm for tests/ros2_foxglove (it installs tools/ros2/node's npm packages from their lock file):
 # Debian's, unless a node that brings its own npm (e.g. NodeSource's) is there already.
 command -v node >/dev/null 2>&1 || missing+=(nodejs)
 command -v npm >/dev/null 2>&1 || missing+=(npm)

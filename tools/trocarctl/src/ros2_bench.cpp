@@ -20,10 +20,10 @@ namespace {
 
 // ROS 2's default QoS as rmw_cyclonedds sets it (reliable, keep-last 10, volatile), XCDR1, in
 // the default partition: what a ROS 2 node's endpoints offer and request.
-dds_qos_t* ros_default_qos() {
+dds_qos_t* ros_default_qos(std::int32_t depth = 10) {
   dds_qos_t* q = dds_create_qos();
   dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_MSECS(100));
-  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 10);
+  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, depth);
   dds_qset_durability(q, DDS_DURABILITY_VOLATILE);
   const dds_data_representation_id_t xcdr1 = DDS_DATA_REPRESENTATION_XCDR1;
   dds_qset_data_representation(q, 1, &xcdr1);
@@ -34,8 +34,9 @@ struct Endpoint {
   dds::Entity topic, entity;
 };
 
-Endpoint ros_endpoint(const dds::Participant& p, const std::string& name, bool writer) {
-  dds_qos_t* q = ros_default_qos();
+Endpoint ros_endpoint(const dds::Participant& p, const std::string& name, bool writer,
+                      std::int32_t depth = 10) {
+  dds_qos_t* q = ros_default_qos(depth);
   Endpoint e;
   e.topic = dds::Entity(dds_create_topic(p.get(), &sensor_msgs_msg_dds__JointState__desc,
                                          name.c_str(), nullptr, nullptr),
@@ -133,44 +134,31 @@ Latency ros_servo(Client& c, const dds::Participant& p, const std::string& ns, d
 
 struct Loss {
   std::uint64_t received = 0, expected = 0, lost = 0, duplicates = 0;
-  double seconds = 0;
 };
 
-// measured_js on a ROS-default (reliable keep-last 10) reader: each tick's header.stamp is that
-// tick's time, so the ticks between the first and the last received say what was expected.
-Loss measured_js_loss(const dds::Participant& p, const std::string& ns, double window_s,
-                      std::int64_t period_ns) {
-  Endpoint r = ros_endpoint(p, "rt" + ns + "/measured_js", false);
-  if (!wait_matched(r.entity.get(), false, 20.0)) {
-    throw CtlError(kExitNoDaemon, "rt" + ns + "/measured_js: no writer");
-  }
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // past discovery's first burst
+// Takes every JointState the reader holds; appends each header.stamp.
+void take_stamps(dds_entity_t reader, std::vector<std::int64_t>& stamps) {
   void* buf[64] = {};
   dds_sample_info_t info[64];
-  (void)dds_take(r.entity.get(), buf, info, 64, 64);
-  (void)dds_return_loan(r.entity.get(), buf, 64);
-  std::vector<std::int64_t> stamps;
-  stamps.reserve(static_cast<std::size_t>(window_s * 1.2e3) + 1000);
-  const std::int64_t t0 = monotonic_ns();
-  const std::int64_t end = t0 + static_cast<std::int64_t>(window_s * 1e9);
-  while (monotonic_ns() < end) {
-    for (;;) {
-      std::fill(std::begin(buf), std::end(buf), nullptr);
-      const dds_return_t n = dds_take(r.entity.get(), buf, info, 64, 64);
-      if (n <= 0) break;
-      for (dds_return_t i = 0; i < n; ++i) {
-        if (!info[i].valid_data) continue;
-        const auto* js = static_cast<const sensor_msgs_msg_dds__JointState_*>(buf[i]);
-        stamps.push_back(static_cast<std::int64_t>(js->header.stamp.sec) * 1'000'000'000 +
-                         js->header.stamp.nanosec);
-      }
-      (void)dds_return_loan(r.entity.get(), buf, n);
-      if (n < 64) break;
+  for (;;) {
+    std::fill(std::begin(buf), std::end(buf), nullptr);
+    const dds_return_t n = dds_take(reader, buf, info, 64, 64);
+    if (n <= 0) return;
+    for (dds_return_t i = 0; i < n; ++i) {
+      if (!info[i].valid_data) continue;
+      const auto* js = static_cast<const sensor_msgs_msg_dds__JointState_*>(buf[i]);
+      stamps.push_back(static_cast<std::int64_t>(js->header.stamp.sec) * 1'000'000'000 +
+                       js->header.stamp.nanosec);
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    (void)dds_return_loan(reader, buf, n);
+    if (n < 64) return;
   }
+}
+
+// Each tick's header.stamp is that tick's time, so the ticks between the first and the last
+// received say what was expected.
+Loss loss_of(std::vector<std::int64_t> stamps, std::int64_t period_ns) {
   Loss l;
-  l.seconds = static_cast<double>(monotonic_ns() - t0) / 1e9;
   if (stamps.empty()) return l;
   std::sort(stamps.begin(), stamps.end());
   const auto first = stamps.front();
@@ -187,6 +175,42 @@ Loss measured_js_loss(const dds::Participant& p, const std::string& ns, double w
   }
   l.expected = static_cast<std::uint64_t>(last_index + 1);
   l.lost = l.expected - l.received;
+  return l;
+}
+
+struct Losses {
+  Loss ros_default, deep;
+  double seconds = 0;
+};
+
+// measured_js on two reliable readers side by side over the window: ROS 2's default (keep-last
+// 10: what a ROS node sees, a reader descheduled for 10 ms overwrites its own history) and a
+// deep one (keep-last kReliableTelemetryDepth's 2000: what the wire delivered).
+Losses measured_js_loss(const dds::Participant& p, const std::string& ns, double window_s,
+                        std::int64_t period_ns) {
+  const std::string name = "rt" + ns + "/measured_js";
+  Endpoint r = ros_endpoint(p, name, false);
+  Endpoint deep = ros_endpoint(p, name, false, 2000);
+  if (!wait_matched(r.entity.get(), false, 20.0) || !wait_matched(deep.entity.get(), false, 20.0)) {
+    throw CtlError(kExitNoDaemon, name + ": no writer");
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // past discovery's first burst
+  std::vector<std::int64_t> a, b;
+  take_stamps(r.entity.get(), a);
+  take_stamps(deep.entity.get(), b);
+  a.clear();
+  b.clear();
+  const std::int64_t t0 = monotonic_ns();
+  const std::int64_t end = t0 + static_cast<std::int64_t>(window_s * 1e9);
+  while (monotonic_ns() < end) {
+    take_stamps(r.entity.get(), a);
+    take_stamps(deep.entity.get(), b);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  Losses l;
+  l.seconds = static_cast<double>(monotonic_ns() - t0) / 1e9;
+  l.ros_default = loss_of(std::move(a), period_ns);
+  l.deep = loss_of(std::move(b), period_ns);
   return l;
 }
 
@@ -218,7 +242,7 @@ void run_ros2_bench(Client& c, const Ros2BenchOptions& o) {
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
 
   // 3. measured_js over the window.
-  const Loss loss = measured_js_loss(p, ns, o.window_s, period_ns);
+  const Losses loss = measured_js_loss(p, ns, o.window_s, period_ns);
 
   std::printf(
       "## trocar-dds-bench --ros2 (domain %d, loopback config; synthetic hand, seed 1, 1 kHz, "
@@ -237,13 +261,19 @@ void run_ros2_bench(Client& c, const Ros2BenchOptions& o) {
       ns.c_str(), ros.written, quantile(ros.us, 0.5), quantile(ros.us, 0.99), quantile(ros.us, 1.0),
       ros.unused);
   std::printf(
-      "\n| rt%s/measured_js, reliable keep-last 10 reader | window | received | rate | expected | "
-      "lost | duplicates |\n|---|---|---|---|---|---|---|\n"
-      "| | %.1f s | %llu | %.1f Hz | %llu | %llu | %llu |\n",
-      ns.c_str(), loss.seconds, static_cast<unsigned long long>(loss.received),
-      loss.seconds > 0 ? static_cast<double>(loss.received) / loss.seconds : 0.0,
-      static_cast<unsigned long long>(loss.expected), static_cast<unsigned long long>(loss.lost),
-      static_cast<unsigned long long>(loss.duplicates));
+      "\n| rt%s/measured_js at 1 kHz, %.1f s | received | rate | expected | lost | duplicates |\n"
+      "|---|---|---|---|---|---|\n",
+      ns.c_str(), loss.seconds);
+  for (auto [what, l] :
+       {std::pair{"reliable keep-last 10 reader (ROS 2 default)", loss.ros_default},
+        std::pair{"reliable keep-last 2000 reader", loss.deep}}) {
+    std::printf("| %s | %llu | %.1f Hz | %llu | %llu | %llu |\n", what,
+                static_cast<unsigned long long>(l.received),
+                loss.seconds > 0 ? static_cast<double>(l.received) / loss.seconds : 0.0,
+                static_cast<unsigned long long>(l.expected),
+                static_cast<unsigned long long>(l.lost),
+                static_cast<unsigned long long>(l.duplicates));
+  }
   std::fflush(stdout);
 }
 

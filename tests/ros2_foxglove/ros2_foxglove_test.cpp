@@ -33,14 +33,14 @@ const std::string kScripts = TROCAR_ROS2_SCRIPTS;
 const std::string kNodeModules = TROCAR_ROS2_NODE_MODULES;
 const std::vector<std::string> kJoints{"joint_10", "joint_11"};
 
-// The packages must be there (the fixture ros2.npm_ci installs them): fail, never skip.
+// The packages must be there (the fixture ros2_foxglove.npm_ci installs them): fail, never skip.
 void assert_npm_packages() {
   ASSERT_FALSE(kNode.empty() || kNode.find("NOTFOUND") != std::string::npos)
       << "node not found when configuring: the ROS 2 bytes cannot be checked";
   for (const char* pkg : {"rosmsg2-serialization", "rosmsg-msgs-common", "rosmsg"}) {
     ASSERT_TRUE(std::filesystem::exists(kNodeModules + "/@foxglove/" + pkg + "/package.json"))
         << "@foxglove/" << pkg << " is not installed in " << kNodeModules
-        << " (ctest fixture ros2.npm_ci: npm ci of tools/ros2/node/package-lock.json)";
+        << " (ctest fixture ros2_foxglove.npm_ci: npm ci of tools/ros2/node/package-lock.json)";
   }
   const char* np = std::getenv("NODE_PATH");
   ASSERT_TRUE(np != nullptr && std::string(np) == kNodeModules) << "NODE_PATH must be set by ctest";
@@ -271,8 +271,8 @@ json state_command(const std::string& command) {
 
 TEST_F(Ros2ProfileTest, EveryPublishedTopicDecodesWithFoxgloveToTheNativeTelemetryOfTheSameTick) {
   assert_loopback_only();
-  Harness h(70);
-  const std::string arm = ros_arm(70);
+  Harness h(76);
+  const std::string arm = ros_arm(76);
   auto daemon = h.start_daemon(arm, {"--dds-reliable-telemetry"});
   Native native(h.domain(), arm);
   ASSERT_EQ(h.ctl(arm, {"enable"}).code, 0);
@@ -418,8 +418,8 @@ TEST_F(Ros2ProfileTest, EveryPublishedTopicDecodesWithFoxgloveToTheNativeTelemet
 
 TEST_F(Ros2ProfileTest, CommandsEncodedWithFoxgloveMoveTheArmAndMalformedOnesChangeNothing) {
   assert_loopback_only();
-  Harness h(71);
-  const std::string arm = ros_arm(71);
+  Harness h(77);
+  const std::string arm = ros_arm(77);
   // A stream deadline of 0.2 s: long enough that the tap (an ordinary process) is not
   // descheduled past it on a busy machine, short enough that a sample carrying the ramp's
   // velocity could still stop inside the soft limits if the stream went quiet (the gate's
