@@ -607,8 +607,13 @@ void DdsBridge::take_ros2_streams(runtime::ControlLoop& loop) {
           note_ros2_requester(in.participant);
           const std::string console = ros2::console_id(in.participant);
           const std::uint64_t seq = ros2_->next_sequence(i.input, in.participant);
-          std::optional<dds::Rejection> r = ros2::to_servo_sample(
-              in.sample, config_.arm_id, console, seq, clock_ns(CLOCK_REALTIME), *ros2_servo_);
+          // A zero header.stamp is stamped with the writer's DDS source timestamp, not the
+          // receipt: samples taken together in one service cycle would otherwise share one
+          // instant and their steps look infinitely fast.
+          const std::int64_t written =
+              in.written_realtime_ns > 0 ? in.written_realtime_ns : clock_ns(CLOCK_REALTIME);
+          std::optional<dds::Rejection> r =
+              ros2::to_servo_sample(in.sample, config_.arm_id, console, seq, written, *ros2_servo_);
           if (r) {
             streams_->refuse_unmapped(console, seq, *r);
           } else {

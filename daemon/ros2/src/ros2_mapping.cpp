@@ -160,13 +160,13 @@ std::string console_id(const std::optional<dds::ParticipantKey>& participant) {
 
 std::optional<dds::Rejection> to_servo_sample(const JointStateSample& in, std::string_view arm_id,
                                               std::string_view console, std::uint64_t sequence,
-                                              std::int64_t receipt_realtime_ns,
+                                              std::int64_t written_realtime_ns,
                                               dds::JointServoSample& out) {
   set_fixed(out.arm_id, arm_id);
   set_fixed(out.console_id, console);
   out.sequence_number = sequence;
   if (in.header.stamp.sec == 0 && in.header.stamp.nanosec == 0) {
-    out.stamp = dds::to_time(receipt_realtime_ns);
+    out.stamp = dds::to_time(written_realtime_ns);
   } else {
     out.stamp.sec = in.header.stamp.sec;
     out.stamp.nanosec = in.header.stamp.nanosec;

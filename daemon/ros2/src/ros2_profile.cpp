@@ -20,6 +20,12 @@ dds::Qos default_qos(std::chrono::nanoseconds max_blocking) {
   return q;
 }
 
+dds::Qos tick_writer_qos(std::chrono::nanoseconds max_blocking) {
+  dds::Qos q;
+  q.reliable(max_blocking).keep_last(kTickWriterDepth).volatile_durability().xcdr1();
+  return q;
+}
+
 dds::Qos latched_qos() {
   dds::Qos q;
   q.reliable(kWriteMaxBlocking).keep_last(1).transient_local().xcdr1();
@@ -42,9 +48,9 @@ Ros2Profile::Ros2Profile(const dds::Participant& participant, const Ros2Config& 
       measured_cp_topic_(participant, dds_topic_name(namespace_, kMeasuredCp)),
       operating_state_topic_(participant, dds_topic_name(namespace_, kOperatingState)),
       state_command_topic_(participant, dds_topic_name(namespace_, kStateCommand)),
-      measured_js_writer_(participant, measured_js_topic_, default_qos(kWriteMaxBlocking)),
-      setpoint_js_writer_(participant, setpoint_js_topic_, default_qos(kWriteMaxBlocking)),
-      measured_cp_writer_(participant, measured_cp_topic_, default_qos(kWriteMaxBlocking)),
+      measured_js_writer_(participant, measured_js_topic_, tick_writer_qos(kWriteMaxBlocking)),
+      setpoint_js_writer_(participant, setpoint_js_topic_, tick_writer_qos(kWriteMaxBlocking)),
+      measured_cp_writer_(participant, measured_cp_topic_, tick_writer_qos(kWriteMaxBlocking)),
       operating_state_writer_(participant, operating_state_topic_, latched_qos()),
       state_command_reader_(participant, state_command_topic_, default_qos(kWriteMaxBlocking)),
       state_command_writers_(state_command_reader_.get()),

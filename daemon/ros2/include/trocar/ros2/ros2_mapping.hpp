@@ -87,12 +87,13 @@ struct CommandPlan {
 /// @}
 
 /// Fills a native JointServo from a ROS JointState: arm_id, `console`, `sequence`, stamp (a zero
-/// header.stamp, as `ros2 topic pub` sends, means "now": `receipt_realtime_ns`), names and values
+/// header.stamp, as `ros2 topic pub` sends, means "when it was written": `written_realtime_ns`, the
+/// DDS source timestamp where the sample has one), names and values
 /// as given. @return the refusal when the sample cannot be held natively (101 bad_string: a name
 /// longer than kMaxNameLength; 104 bad_sequence: more than kMaxJoints names or values).
 [[nodiscard]] std::optional<dds::Rejection> to_servo_sample(
     const JointStateSample& in, std::string_view arm_id, std::string_view console,
-    std::uint64_t sequence, std::int64_t receipt_realtime_ns, dds::JointServoSample& out);
+    std::uint64_t sequence, std::int64_t written_realtime_ns, dds::JointServoSample& out);
 /// Fills a native JointMove from a ROS JointState's names and positions (its velocity and effort
 /// are not used: a move plans its own motion). Refusals as to_servo_sample().
 [[nodiscard]] std::optional<dds::Rejection> to_move_sample(const JointStateSample& in,

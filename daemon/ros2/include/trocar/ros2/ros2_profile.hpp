@@ -37,6 +37,9 @@ struct JointStateIn {
   const JointStateSample& sample;
   std::optional<dds::ParticipantKey> participant;  ///< nullopt: the writer already left
   dds_instance_handle_t writer = 0;
+  /// When the writer wrote it (DDS source timestamp, the writer's CLOCK_REALTIME) [ns]; 0 if
+  /// the sample carries none.
+  std::int64_t written_realtime_ns = 0;
 };
 
 /// One state_command taken.
@@ -78,7 +81,8 @@ class Ros2Profile {
     JointReader& r = reader(input);
     return r.reader.take(
         [&](const JointStateSample& s, const dds_sample_info_t& info) {
-          fn(JointStateIn{s, r.writers.of(info.publication_handle), info.publication_handle});
+          fn(JointStateIn{s, r.writers.of(info.publication_handle), info.publication_handle,
+                          info.source_timestamp > 0 ? info.source_timestamp : 0});
         },
         max);
   }

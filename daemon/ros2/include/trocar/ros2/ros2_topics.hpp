@@ -36,6 +36,14 @@ inline constexpr std::int32_t kRosDefaultDepth = 10;
 /// ROS 2's default QoS (reliable, keep-last 10, volatile) in the default partition, XCDR1.
 /// `max_blocking`: longest a write waits for a full history (the daemon's writers never wait long).
 [[nodiscard]] dds::Qos default_qos(std::chrono::nanoseconds max_blocking);
+/// History of the per-tick writers (measured_js, setpoint_js, measured_cp): 1 s at 1 kHz. The
+/// depth is not part of QoS matching, so ROS 2 readers with the default profile still match; a
+/// reliable reader deep enough to keep up gets every sample, as from the native reliable
+/// telemetry, where a keep-last-10 writer would overwrite what a briefly descheduled reader had
+/// not yet acknowledged.
+inline constexpr std::int32_t kTickWriterDepth = 1000;
+/// The per-tick writers' QoS: default_qos() with a history of kTickWriterDepth.
+[[nodiscard]] dds::Qos tick_writer_qos(std::chrono::nanoseconds max_blocking);
 /// A latched topic as CRTK's operating_state: reliable, transient-local, keep-last 1, XCDR1.
 [[nodiscard]] dds::Qos latched_qos();
 
