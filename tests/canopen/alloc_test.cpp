@@ -11,6 +11,7 @@
 #include "trocar/canopen/fd_pdo.hpp"
 #include "trocar/testing/allocation_counter.hpp"
 #include "trocar/testing/canopen/emulated_bus.hpp"
+#include "trocar/testing/canopen/layout_rig.hpp"
 
 namespace trocar::canopen {
 namespace {
@@ -118,6 +119,62 @@ TEST(CanopenAllocationTest, TheFdCodecsAllocateNothing) {
   }
   EXPECT_EQ(allocations, 0U);
   EXPECT_EQ(sum, 2 * 4950 + 100 * 42);
+}
+
+TEST(CanopenAllocationTest, TheLayoutOfTwoFdBusesReadsAndWritesWithoutAllocatingThroughATrip) {
+  CanopenBusConfig c;
+  c.period_s = 0.001;
+  EncoderNodeConfig p1;
+  p1.joint = "p1";
+  p1.node_id = 6;
+  CanBusConfig a;
+  a.name = "a";
+  a.interface = "a";
+  a.fd = true;
+  a.data_bit_rate = 5'000'000;
+  a.max_bus_load = 0.8;
+  CanBusConfig b = a;
+  b.name = "b";
+  b.interface = "b";
+  for (std::uint8_t n = 1; n <= 3; ++n) {
+    DriveConfig d;
+    d.name = "j" + std::to_string(n);
+    d.node_id = n;
+    (n < 3 ? a : b).drives.push_back(d);
+  }
+  b.encoders = {p1};
+  c.buses = {a, b};
+  testing::Rig rig(c);
+  rig.boot();
+  std::uint64_t allocations = 0;
+  for (auto& cmd : rig.cmd) cmd = {0.1, hal::DriveRequest::kEnable};
+  for (int i = 0; i < 600; ++i) {
+    if (i == 300) {
+      Frame e;
+      e.error = true;
+      e.id = 0x40;  // CAN_ERR_BUSOFF on bus b: the layout trips
+      e.length = 8;
+      rig.buses[1]->master->push(e);
+    }
+    if (i == 400) {
+      for (auto& cmd : rig.cmd) cmd.request = hal::DriveRequest::kFaultReset;
+    }
+    {
+      const ScopedAllocationCounter counter;
+      static_cast<void>(rig.arm->read(rig.fb));
+      static_cast<void>(rig.arm->write(rig.cmd));
+      allocations += counter.count();
+    }
+    for (auto& bus : rig.buses) bus->advance(testing::kPeriod);  // the emulators may allocate
+    if (i == 299) {
+      ASSERT_EQ(rig.fb[0].state, hal::DriveState::kEnabled);
+    }
+    if (i == 350) {
+      ASSERT_EQ(rig.arm->tripped_bus(), 1);
+    }
+  }
+  EXPECT_EQ(allocations, 0U);
+  EXPECT_EQ(rig.arm->tripped_bus(), -1);
 }
 
 }  // namespace

@@ -592,13 +592,32 @@ TEST(BusLayoutTest, MatchesTheControllersJointsByName) {
     EXPECT_THAT(e.what(), HasSubstr("hal.canopen.buses[0].drives[1].joint: 'joint_2' is not a "
                                     "joint of the controller"));
   }
-  // The daemon's check takes the layout, then refuses it: the backend serves one bus so far.
+}
+
+TEST(BusLayoutTest, TheDaemonTakesAMultiBusLayoutAndChecksItsLinkEncodersByJoint) {
+  const CanopenBusConfig c = whole_arm_fd();
+  const std::vector<std::string> joints = {"joint_10", "joint_11", "joint_1", "joint_2",
+                                           "joint_3",  "joint_4",  "joint_5", "joint_6"};
+  EXPECT_NO_THROW(validate_for_joints(c, joints));
+  std::vector<bool> flexible = {true, true, false, false, false, false, false, false};
+  EXPECT_NO_THROW(validate_link_encoders(c, flexible, joints));
+  flexible[1] = false;  // joint_11 rigid, yet its drive has a link encoder
   try {
-    validate_for_joints(c, joints);
-    ADD_FAILURE() << "the multi-bus form reached the backend";
+    validate_link_encoders(c, flexible, joints);
+    ADD_FAILURE() << "a link encoder on a rigid joint accepted";
   } catch (const base::ConfigError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("hal.canopen.buses: 2 buses: the canopen backend serves the "
-                                    "single-bus form only"));
+    EXPECT_THAT(e.what(), HasSubstr("hal.canopen.buses[1].drives[2].link_encoder: set on joint "
+                                    "'joint_11', which has no transmission"));
+  }
+  // The layout's own checks still run: a bus above its ceiling names the bus and its load.
+  CanopenBusConfig over = c;
+  over.buses[1].max_bus_load = 0.45;
+  try {
+    validate_for_joints(over, joints);
+    ADD_FAILURE() << "a bus over its ceiling accepted";
+  } catch (const base::ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("hal.canopen.buses[1].max_bus_load: 0.45 (bus bus_b) needs "
+                                    "49.3 %"));
   }
 }
 

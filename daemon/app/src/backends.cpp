@@ -1,11 +1,17 @@
 #include "trocar/app/backends.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <array>
+#include <sstream>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "trocar/app/daemon_config.hpp"
+#include "trocar/canopen/bus_layout.hpp"
 #include "trocar/canopen/config_reader.hpp"
+#include "trocar/canopen/layout_bus.hpp"
 #include "trocar/sim_bus/config_reader.hpp"
 
 namespace trocar::app {
@@ -30,12 +36,17 @@ const std::array<BackendEntry, 2> kBackends{{
        canopen::validate_for_joints(c.canopen, c.joint_names());
        std::vector<bool> flexible;
        for (const auto& j : c.controller.joints) flexible.push_back(j.transmission.flexible);
-       canopen::validate_link_encoders(c.canopen, flexible);
+       canopen::validate_link_encoders(c.canopen, flexible, c.joint_names());
      },
      [](const DaemonConfig& c) -> std::unique_ptr<hal::JointBus> {
        canopen::CanopenBusConfig b = c.canopen;
        b.period_s = c.period_s;
-       return std::make_unique<canopen::CanopenBus>(std::move(b));
+       if (b.buses.empty()) return std::make_unique<canopen::CanopenBus>(std::move(b));
+       // Each bus's load at the configured rate, before anything starts (validate_layout has
+       // refused a bus above its ceiling, naming it and its load).
+       std::istringstream loads(canopen::format_layout_loads(b));
+       for (std::string line; std::getline(loads, line);) spdlog::info("canopen: {}", line);
+       return std::make_unique<canopen::CanopenLayoutBus>(std::move(b), c.joint_names());
      }},
 }};
 

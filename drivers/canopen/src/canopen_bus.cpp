@@ -8,8 +8,10 @@
 #include <thread>
 #include <utility>
 
+#include "trocar/canopen/bus_layout.hpp"
 #include "trocar/canopen/bus_load.hpp"
 #include "trocar/canopen/drive_pdo.hpp"
+#include "trocar/canopen/fd_pdo.hpp"
 #include "trocar/canopen/sdo_client.hpp"
 
 namespace trocar::canopen {
@@ -37,13 +39,19 @@ std::uint32_t cycles_for(double ms, double period_s) {
   return static_cast<std::uint32_t>(std::max(1.0, std::ceil(ms / 1000.0 / period_s - 1e-9)));
 }
 
-socketcan::ChannelOptions channel_options(const CanopenBusConfig& config) {
+socketcan::ChannelOptions channel_options(const CanopenBusConfig& config, const CanBusConfig& bus) {
   socketcan::ChannelOptions o;
-  o.fd = config.fd;
-  for (const DriveConfig& d : config.drives) {
+  // The single form's `fd` opens the channel for FD frames only; a layout's FD bus needs them.
+  o.fd = bus.fd || (config.buses.empty() && config.fd);
+  for (const DriveConfig& d : bus.drives) {
     for (const std::uint32_t base :
          {kEmcyBase, kTpdo1Base, kTpdo2Base, kSdoTxBase, kHeartbeatBase, kRpdo1Base}) {
       o.filters.push_back({base + d.node_id, 0x7FF, false, false});
+    }
+  }
+  for (const EncoderNodeConfig& e : bus.encoders) {
+    for (const std::uint32_t base : {kEmcyBase, kTpdo1Base, kSdoTxBase, kHeartbeatBase}) {
+      o.filters.push_back({base + e.node_id, 0x7FF, false, false});
     }
   }
   // COB-IDs only the master produces: seen on the bus, they come from another producer.
@@ -51,6 +59,7 @@ socketcan::ChannelOptions channel_options(const CanopenBusConfig& config) {
        {kNmtCobId, kSyncCobId, kHeartbeatBase + std::uint32_t{config.master_node_id}}) {
     o.filters.push_back({id, 0x7FF, false, false});
   }
+  if (bus.fd) o.filters.push_back({master_rpdo_cob_id(config.master_node_id), 0x7FF, false, false});
   return o;
 }
 
@@ -190,23 +199,66 @@ void validate(const CanopenBusConfig& c) {
 
 CanopenBus::CanopenBus(CanopenBusConfig config, std::unique_ptr<Transport> transport)
     : config_(std::move(config)), transport_(std::move(transport)) {
-  validate(config_);
+  if (config_.buses.empty()) {
+    validate(config_);
+  } else if (config_.buses.size() != 1) {
+    throw std::invalid_argument("canopen config: buses: " + std::to_string(config_.buses.size()) +
+                                " buses: one CanopenBus serves one (CanopenLayoutBus serves a "
+                                "layout)");
+  } else {
+    validate_layout(config_);
+    if (config_.buses[0].drives.empty()) {
+      throw std::invalid_argument("canopen config: buses[0].drives: [] must list a drive");
+    }
+  }
+  bus_ = buses_of(config_).front();
   node_to_joint_.fill(-1);
-  for (std::size_t i = 0; i < config_.drives.size(); ++i) {
-    names_.push_back(config_.drives[i].name);
+  node_to_encoder_.fill(-1);
+  for (std::size_t i = 0; i < bus_.drives.size(); ++i) {
+    names_.push_back(bus_.drives[i].name);
     Joint j;
-    j.cfg = config_.drives[i];
+    j.cfg = bus_.drives[i];
     j.link_subindex = j.cfg.link_encoder.enabled ? j.cfg.link_encoder.subindex : 0;
     joints_.push_back(j);
-    node_to_joint_[config_.drives[i].node_id] = static_cast<std::int16_t>(i);
+    node_to_joint_[bus_.drives[i].node_id] = static_cast<std::int16_t>(i);
   }
+  for (std::size_t i = 0; i < bus_.encoders.size(); ++i) {
+    Encoder e;
+    e.cfg = bus_.encoders[i];
+    encoders_.push_back(e);
+    node_to_encoder_[e.cfg.node_id] = static_cast<std::int16_t>(i);
+  }
+  if (bus_.fd) master_rpdo_cob_id_ = master_rpdo_cob_id(config_.master_node_id);
+  commands_.resize(joints_.size());
   heartbeat_every_cycles_ = cycles_for(config_.master_heartbeat_ms, config_.period_s);
   heartbeat_timeout_cycles_ = cycles_for(config_.heartbeat_timeout_ms, config_.period_s);
   sdo_timeout_cycles_ =
       cycles_for(static_cast<double>(config_.sdo_timeout.count()), config_.period_s);
   boot_timeout_cycles_ =
       cycles_for(static_cast<double>(config_.boot_timeout.count()), config_.period_s);
-  for (Joint& j : joints_) j.steps = config_steps(j.cfg);
+  const BusPdoLayout layout = pdo_layout(bus_, config_.mode, config_.master_node_id);
+  for (std::size_t i = 0; i < joints_.size(); ++i) {
+    joints_[i].steps = config_steps(joints_[i].cfg);
+    if (bus_.fd) {
+      // The FD layout replaces the classic PDO part (which begins at the first PDO write).
+      std::vector<ConfigStep>& st = joints_[i].steps;
+      const auto pdo = std::find_if(st.begin(), st.end(), [](const ConfigStep& w) {
+        return w.index == od::kRpdoCommunication;
+      });
+      st.erase(pdo, st.end());
+      for (const SdoWrite& w : drive_pdo_writes(layout, i)) {
+        st.push_back({w.step, w.index, w.subindex, w.value, w.size});
+      }
+    }
+  }
+  for (std::size_t i = 0; i < encoders_.size(); ++i) {
+    std::vector<ConfigStep>& st = encoders_[i].steps;
+    st.push_back(
+        {"producer heartbeat", od::kProducerHeartbeatTime, 0, config_.drive_heartbeat_ms, 2});
+    for (const SdoWrite& w : encoder_pdo_writes(layout, i)) {
+      st.push_back({w.step, w.index, w.subindex, w.value, w.size});
+    }
+  }
 }
 
 CanopenBus::~CanopenBus() {
@@ -229,7 +281,7 @@ std::string CanopenBus::fault_text(std::uint16_t code) {
 
 void CanopenBus::open_transport() {
   if (transport_) return;
-  transport_ = std::make_unique<SocketcanTransport>(config_.interface, channel_options(config_));
+  transport_ = std::make_unique<SocketcanTransport>(bus_.interface, channel_options(config_, bus_));
   own_transport_ = true;
 }
 
@@ -252,13 +304,42 @@ void CanopenBus::configure() {
   for (const Joint& j : joints_) {
     if (transport_->send(encode_nmt(NmtCommand::kEnterPreOperational, j.cfg.node_id)) !=
         IoStatus::kOk) {
-      throw std::runtime_error("canopen: " + config_.interface +
-                               ": cannot send NMT pre-operational");
+      throw std::runtime_error("canopen: " + bus_.interface + ": cannot send NMT pre-operational");
+    }
+  }
+  for (const Encoder& e : encoders_) {
+    if (transport_->send(encode_nmt(NmtCommand::kEnterPreOperational, e.cfg.node_id)) !=
+        IoStatus::kOk) {
+      throw std::runtime_error("canopen: " + bus_.interface + ": cannot send NMT pre-operational");
     }
   }
   SdoClient sdo(*transport_, config_.sdo_timeout);
   for (const Joint& j : joints_) configure_drive(sdo, j);
+  for (const Encoder& e : encoders_) configure_encoder(sdo, e);
   configured_ = true;
+}
+
+void CanopenBus::configure_encoder(SdoClient& sdo, const Encoder& encoder) {
+  const std::uint8_t n = encoder.cfg.node_id;
+  const std::string who =
+      "canopen: encoder '" + encoder.cfg.joint + "' (node " + std::to_string(n) + ")";
+  const char* step = "identify (0x1000 device type)";
+  try {
+    const std::uint32_t device_type = sdo.upload(n, od::kDeviceType, 0);
+    if ((device_type & 0xFFFF) != od::kDeviceProfile406) {
+      char buf[16];
+      std::snprintf(buf, sizeof buf, "0x%08X", device_type);
+      throw std::runtime_error(who + " at step '" + step + "': device type " + buf +
+                               " is not a CiA 406 encoder");
+    }
+    for (const ConfigStep& w : encoder.steps) {
+      step = w.step;
+      sdo.download(n, w.index, w.sub, w.value, w.size);
+    }
+  } catch (const SdoError& e) {
+    throw SdoError(who + " at step '" + step + "': " + e.what(), e.node(), e.index(), e.subindex(),
+                   e.abort_code());
+  }
 }
 
 void CanopenBus::configure_drive(SdoClient& sdo, const Joint& joint) {
@@ -362,10 +443,23 @@ void CanopenBus::activate() {
     j.emcy_code = 0;
     j.comm_fault = 0;
   }
+  encoder_fault_ = 0;
+  for (Encoder& e : encoders_) {
+    e.diag = EncoderDiagnostics{};
+    e.heartbeat_last_cycle = 0;
+    e.counts = 0;
+    e.tpdo_seen = false;
+    e.tpdo_cycle = 0;
+  }
   drain_during_lifecycle();
   for (const Joint& j : joints_) {
     if (transport_->send(encode_nmt(NmtCommand::kStart, j.cfg.node_id)) != IoStatus::kOk) {
-      throw std::runtime_error("canopen: " + config_.interface + ": cannot send NMT start");
+      throw std::runtime_error("canopen: " + bus_.interface + ": cannot send NMT start");
+    }
+  }
+  for (const Encoder& e : encoders_) {
+    if (transport_->send(encode_nmt(NmtCommand::kStart, e.cfg.node_id)) != IoStatus::kOk) {
+      throw std::runtime_error("canopen: " + bus_.interface + ": cannot send NMT start");
     }
   }
   const auto deadline = std::chrono::steady_clock::now() + config_.boot_timeout;
@@ -374,8 +468,18 @@ void CanopenBus::activate() {
     const auto waiting = std::find_if(joints_.begin(), joints_.end(), [](const Joint& j) {
       return j.diag.nmt_state != NmtState::kOperational;
     });
-    if (waiting == joints_.end()) break;
+    const auto encoder = std::find_if(encoders_.begin(), encoders_.end(), [](const Encoder& e) {
+      return e.diag.nmt_state != NmtState::kOperational;
+    });
+    if (waiting == joints_.end() && encoder == encoders_.end()) break;
     const auto now = std::chrono::steady_clock::now();
+    if (now >= deadline && waiting == joints_.end()) {
+      throw std::runtime_error(
+          "canopen: encoder '" + encoder->cfg.joint + "' (node " +
+          std::to_string(encoder->cfg.node_id) + ") at step 'NMT start': not operational within " +
+          std::to_string(config_.boot_timeout.count()) + " ms (last heartbeat: " +
+          (encoder->diag.heartbeat_seen ? to_string(encoder->diag.nmt_state) : "none") + ")");
+    }
     if (now >= deadline) {
       throw std::runtime_error(
           "canopen: drive '" + waiting->cfg.name + "' (node " +
@@ -388,6 +492,7 @@ void CanopenBus::activate() {
   }
   cycle_ = 0;
   for (Joint& j : joints_) j.diag.heartbeat_last_cycle = 0;
+  for (Encoder& e : encoders_) e.heartbeat_last_cycle = 0;
   active_ = true;
 }
 
@@ -406,6 +511,10 @@ void CanopenBus::deactivate() {
   for (const Joint& j : joints_) {
     static_cast<void>(
         transport_->send(encode_nmt(NmtCommand::kEnterPreOperational, j.cfg.node_id)));
+  }
+  for (const Encoder& e : encoders_) {
+    static_cast<void>(
+        transport_->send(encode_nmt(NmtCommand::kEnterPreOperational, e.cfg.node_id)));
   }
   active_ = false;
 }
@@ -430,7 +539,8 @@ bool CanopenBus::handle_master_cob_id(const Frame& f) noexcept {
   const bool sync = f.id == kSyncCobId;
   const bool master_heartbeat = f.id == kHeartbeatBase + config_.master_node_id;
   const bool rpdo = (f.id & 0x780) == kRpdo1Base && node != 0 && index >= 0;
-  if (!nmt && !sync && !master_heartbeat && !rpdo) return false;
+  const bool master_rpdo = master_rpdo_cob_id_ != 0 && f.id == master_rpdo_cob_id_;
+  if (!nmt && !sync && !master_heartbeat && !rpdo && !master_rpdo) return false;
   if (f.own) {
     ++counters_.own_echoes;
     return true;
@@ -466,6 +576,10 @@ void CanopenBus::handle(const Frame& f) noexcept {
   const std::uint32_t function = f.id & 0x780;
   const std::uint32_t node = f.id & 0x7F;
   const std::int16_t index = node_to_joint_[node];
+  if (node != 0 && node_to_encoder_[node] >= 0) {
+    handle_encoder(encoders_[static_cast<std::size_t>(node_to_encoder_[node])], f);
+    return;
+  }
   if (node == 0 || index < 0) {
     ++counters_.unexpected_frames;
     return;
@@ -473,6 +587,21 @@ void CanopenBus::handle(const Frame& f) noexcept {
   Joint& j = joints_[static_cast<std::size_t>(index)];
   switch (function) {
     case kTpdo1Base:
+      if (bus_.fd) {
+        if (const auto fb = decode_fd_tpdo(f, j.link_subindex)) {
+          j.fb1 = DriveFeedback1{fb->statusword, fb->torque_actual, fb->position_actual};
+          j.velocity = fb->velocity_actual;
+          j.link_counts = fb->link_position;
+          j.tpdo_seen = true;
+          j.tpdo_cycle = cycle_;
+          j.tpdo2_seen = true;  // one FD TPDO carries what TPDO1 and TPDO2 carry on classic CAN.
+          j.tpdo2_cycle = cycle_;
+          ++j.diag.tpdo_count;
+          ++j.tpdo_credit;
+          return;
+        }
+        break;
+      }
       if (const auto fb = decode_tpdo1(f)) {
         j.fb1 = *fb;
         j.tpdo_seen = true;
@@ -532,13 +661,93 @@ void CanopenBus::handle(const Frame& f) noexcept {
   ++counters_.unexpected_frames;
 }
 
+void CanopenBus::handle_encoder(Encoder& e, const Frame& f) noexcept {
+  switch (f.id & 0x780) {
+    case kTpdo1Base:
+      if (const auto counts = decode_encoder_tpdo(f, bus_.fd)) {
+        e.counts = *counts;
+        e.tpdo_seen = true;
+        e.tpdo_cycle = cycle_;
+        ++e.diag.tpdo_count;
+        return;
+      }
+      break;
+    case kHeartbeatBase:
+      if (const auto hb = decode_heartbeat(f)) {
+        e.diag.nmt_state = hb->state;
+        e.diag.heartbeat_seen = true;
+        e.heartbeat_last_cycle = cycle_;
+        if (active_ && hb->state != NmtState::kOperational && e.diag.fault_code == 0) {
+          e.diag.fault_code =
+              static_cast<std::uint16_t>(kEmcyNmtState | static_cast<unsigned>(hb->state));
+        }
+        return;
+      }
+      break;
+    case kEmcyBase:
+    case kSdoTxBase:
+      return;  // an encoder's EMCY (its own diagnostics) and late SDO answers: nothing to do.
+    default:
+      break;
+  }
+  ++counters_.unexpected_frames;
+}
+
+std::uint16_t CanopenBus::update_encoders() noexcept {
+  for (Encoder& e : encoders_) {
+    if (e.diag.heartbeat_seen && cycle_ - e.heartbeat_last_cycle > heartbeat_timeout_cycles_) {
+      e.diag.fault_code = kEmcyHeartbeat;
+    }
+    if (e.tpdo_seen && cycle_ - e.tpdo_cycle > config_.stale_fault_cycles &&
+        e.diag.fault_code == 0) {
+      e.diag.fault_code = kEmcyRpdoTimeout;
+    }
+    if (encoder_fault_ == 0 && e.diag.fault_code != 0) encoder_fault_ = e.diag.fault_code;
+  }
+  return encoder_fault_;
+}
+
+bool CanopenBus::encoders_ok() const noexcept {
+  for (const Encoder& e : encoders_) {
+    const bool heartbeat_ok =
+        !e.diag.heartbeat_seen || cycle_ - e.heartbeat_last_cycle <= heartbeat_timeout_cycles_;
+    const bool nmt_ok = !e.diag.heartbeat_seen || e.diag.nmt_state == NmtState::kOperational;
+    const bool tpdo_ok = e.tpdo_seen && cycle_ - e.tpdo_cycle <= config_.stale_fault_cycles;
+    if (!heartbeat_ok || !nmt_ok || !tpdo_ok) return false;
+  }
+  return true;
+}
+
+double CanopenBus::encoder_position(std::size_t i) const noexcept {
+  const Encoder& e = encoders_[i];
+  return e.cfg.offset + static_cast<double>(e.counts) / e.cfg.counts_per_unit;
+}
+
+std::uint64_t CanopenBus::encoder_age(std::size_t i) const noexcept {
+  const Encoder& e = encoders_[i];
+  return e.tpdo_seen ? cycle_ - e.tpdo_cycle : cycle_;
+}
+
+std::uint64_t CanopenBus::feedback_age() const noexcept {
+  std::uint64_t age = 0;
+  for (const Joint& j : joints_) age = std::max(age, feedback_age(j));
+  for (std::size_t i = 0; i < encoders_.size(); ++i) age = std::max(age, encoder_age(i));
+  return age;
+}
+
+bool CanopenBus::communication_fault() const noexcept {
+  if (bus_fault_ != 0 || foreign_fault_ != 0 || encoder_fault_ != 0) return true;
+  return std::any_of(joints_.begin(), joints_.end(),
+                     [](const Joint& j) { return j.comm_fault != 0; });
+}
+
 hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept {
   if (!active_) return hal::HalStatus::kNotActive;
   if (feedback.size() != joints_.size()) return hal::HalStatus::kSizeMismatch;
   ++cycle_;
   ++counters_.cycles;
   // Bounded drain: a babbling node cannot keep the RT thread here.
-  const std::size_t budget = 64 + 8 * joints_.size();
+  const std::size_t budget = 64 + 8 * (joints_.size() + encoders_.size());
   Frame f;
   for (std::size_t i = 0; i < budget; ++i) {
     const IoStatus s = transport_->receive(f);
@@ -556,6 +765,7 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
       break;
     }
   }
+  const std::uint16_t encoder_fault = update_encoders();
   bool stale = false;
   for (std::size_t i = 0; i < joints_.size(); ++i) {
     Joint& j = joints_[i];
@@ -602,12 +812,14 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
       code = foreign_fault_;
     } else if (bus_fault_ != 0) {
       code = bus_fault_;
+    } else if (encoder_fault != 0) {
+      code = encoder_fault;
     } else if (j.emcy_code != 0) {
       code = j.emcy_code;
     } else if (out.state == hal::DriveState::kFault) {
       code = j.diag.last_emcy.error_code;  // a fault whose EMCY was reset or missed.
     }
-    if (j.comm_fault != 0 || bus_fault_ != 0 || foreign_fault_ != 0) {
+    if (j.comm_fault != 0 || bus_fault_ != 0 || foreign_fault_ != 0 || encoder_fault != 0) {
       out.state = hal::DriveState::kFault;
     }
     out.fault_code = code;
@@ -735,8 +947,13 @@ hal::HalStatus CanopenBus::write(std::span<const hal::JointCommand> command) noe
       if (state != State::kFault && state != State::kFaultReactionActive) j.emcy_code = 0;
       bus_fault_ = 0;
       foreign_fault_ = 0;
+      if (encoder_fault_ != 0 && encoders_ok()) {
+        encoder_fault_ = 0;
+        for (Encoder& e : encoders_) e.diag.fault_code = 0;
+      }
     } else if (request == hal::DriveRequest::kEnable &&
-               (j.comm_fault != 0 || bus_fault_ != 0 || foreign_fault_ != 0)) {
+               (j.comm_fault != 0 || bus_fault_ != 0 || foreign_fault_ != 0 ||
+                encoder_fault_ != 0)) {
       request = hal::DriveRequest::kQuickStop;  // latched: never enable through a comm fault.
     }
     DriveCommand out;
@@ -760,9 +977,14 @@ hal::HalStatus CanopenBus::write(std::span<const hal::JointCommand> command) noe
           std::lround(std::clamp(c.position * j.cfg.counts_per_unit, -range, range)));
     }
     j.diag.controlword = out.controlword;
-    send_counted(encode_rpdo1(j.cfg.node_id, config_.mode, out), ok);
+    if (bus_.fd) {
+      commands_[i] = out;  // every drive's slice of the one master RPDO, sent below.
+    } else {
+      send_counted(encode_rpdo1(j.cfg.node_id, config_.mode, out), ok);
+    }
     step_recovery(j, ok);
   }
+  if (bus_.fd) send_counted(encode_master_rpdo(master_rpdo_cob_id_, config_.mode, commands_), ok);
   bool sync_ok = true;
   send_counted(encode_sync(), sync_ok);
   if (sync_ok) ++counters_.syncs_sent;

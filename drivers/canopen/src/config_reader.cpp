@@ -150,10 +150,7 @@ void validate_for_joints(const CanopenBusConfig& c, const std::vector<std::strin
   if (!c.buses.empty()) {
     validate_layout(c);
     validate_layout_joints(c, joints);
-    throw base::ConfigError(
-        "hal.canopen.buses: " + std::to_string(c.buses.size()) +
-        " buses: the canopen backend serves the single-bus form only so far (interface, "
-        "drives); the layout itself is valid (trocar-can-layout prints its bus loads)");
+    return;
   }
   if (c.drives.size() != joints.size()) {
     throw base::ConfigError("hal.canopen.drives: " + std::to_string(c.drives.size()) +
@@ -178,7 +175,22 @@ void validate_for_joints(const CanopenBusConfig& c, const std::vector<std::strin
   }
 }
 
-void validate_link_encoders(const CanopenBusConfig& c, const std::vector<bool>& flexible) {
+void validate_link_encoders(const CanopenBusConfig& c, const std::vector<bool>& flexible,
+                            const std::vector<std::string>& joints) {
+  for (std::size_t b = 0; b < c.buses.size(); ++b) {
+    const std::vector<DriveConfig>& drives = c.buses[b].drives;
+    for (std::size_t i = 0; i < drives.size(); ++i) {
+      if (!drives[i].link_encoder.enabled) continue;
+      std::size_t k = 0;
+      while (k < joints.size() && joints[k] != drives[i].name) ++k;
+      if (k < flexible.size() && flexible[k]) continue;
+      throw base::ConfigError("hal.canopen.buses[" + std::to_string(b) + "].drives[" +
+                              std::to_string(i) + "].link_encoder: set on joint '" +
+                              drives[i].name +
+                              "', which has no transmission: behind a rigid joint a link encoder "
+                              "reads what the motor encoder reads");
+    }
+  }
   for (std::size_t i = 0; i < c.drives.size(); ++i) {
     if (!c.drives[i].link_encoder.enabled) continue;
     if (i >= flexible.size() || !flexible[i]) {

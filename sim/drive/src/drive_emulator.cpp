@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "trocar/canopen/drive_pdo.hpp"
+#include "trocar/canopen/fd_pdo.hpp"
 
 namespace trocar::sim_drive {
 
@@ -42,7 +43,12 @@ void DriveEmulator::reset_communication() {
                           bool w, bool m = false) {
     od_[key(i, s)] = Entry{v, size, w, m};
   };
-  put(od::kDeviceType, 0, 0x00020000U | od::kDeviceProfile402, 4, false);
+  put(od::kDeviceType, 0,
+      cfg_.encoder ? od::kDeviceProfile406 : 0x00020000U | od::kDeviceProfile402, 4, false);
+  // CiA 301 dummy entries (UNSIGNED8/16/32): an RPDO maps them over bytes meant for other nodes.
+  put(0x0005, 0, 0, 1, true, true);
+  put(0x0006, 0, 0, 2, true, true);
+  put(0x0007, 0, 0, 4, true, true);
   put(od::kErrorRegister, 0, 0, 1, false);
   put(od::kCommunicationCyclePeriod, 0, 0, 4, true);
   put(od::kConsumerHeartbeatTime, 0, 1, 1, false);
@@ -60,7 +66,7 @@ void DriveEmulator::reset_communication() {
     put(static_cast<std::uint16_t>(od::kTpdoCommunication + p), 2, 0xFF, 1, true);
     for (const std::uint16_t base : {od::kRpdoMapping, od::kTpdoMapping}) {
       put(static_cast<std::uint16_t>(base + p), 0, 0, 1, true);
-      for (std::uint8_t s = 1; s <= 8; ++s)
+      for (std::uint8_t s = 1; s <= max_mapping_entries(); ++s)
         put(static_cast<std::uint16_t>(base + p), s, 0, 4, true);
     }
   }
@@ -89,6 +95,7 @@ void DriveEmulator::reset_application() {
       false, false);
   put(od::kTorqueActual, 0, 2, false, true);
   put(od::kTargetPosition, 0, 4, true, true);
+  if (cfg_.encoder) put(od::kEncoderPositionValue, 0, 4, false, true);
   if (cfg_.link_counts_per_unit > 0.0) {
     od_[key(od::kAdditionalPositionActual, 0)] = Entry{1, 1, false, false};
     od_[key(od::kAdditionalPositionActual, 1)] = Entry{0, 4, false, true};
@@ -143,6 +150,9 @@ std::uint32_t DriveEmulator::read_live(std::uint16_t index, std::uint8_t sub,
     case od::kVelocityActual:
       return static_cast<std::uint32_t>(
           to_counts(joint_->velocity() * cfg_.velocity_counts_per_unit));
+    case od::kEncoderPositionValue:
+      return static_cast<std::uint32_t>(
+          to_counts((joint_->position() + encoder_offset_) * cfg_.counts_per_unit));
     case od::kAdditionalPositionActual:
       if (sub != 1) return entry.value;
       return static_cast<std::uint32_t>(
@@ -190,7 +200,7 @@ std::uint32_t DriveEmulator::write_object(std::uint16_t index, std::uint8_t sub,
     const auto comm = static_cast<std::uint16_t>(index - 0x200);
     if ((cob(comm) & kPdoInvalid) == 0) return sdo_abort::kDeviceState;
     if (sub == 0) {
-      if (value > 8) return sdo_abort::kValueTooHigh;
+      if (value > max_mapping_entries()) return sdo_abort::kValueTooHigh;
       std::size_t bits = 0;
       for (std::uint8_t s = 1; s <= value; ++s) {
         const PdoEntry m = decode_mapping_entry(od_.at(key(index, s)).value);
@@ -200,7 +210,7 @@ std::uint32_t DriveEmulator::write_object(std::uint16_t index, std::uint8_t sub,
         }
         bits += m.bits;
       }
-      if (bits > 64) return sdo_abort::kPdoLengthExceeded;
+      if (bits > 8U * max_pdo_bytes()) return sdo_abort::kPdoLengthExceeded;
     } else {
       if (od_.at(key(index, 0)).value != 0) return sdo_abort::kDeviceState;
       const PdoEntry m = decode_mapping_entry(value);
@@ -394,7 +404,9 @@ void DriveEmulator::handle_sync(Nanos now, Transport& tx) {
 
   // Joint: torque from the mode while the power stage is on; brake otherwise.
   double torque = 0.0;
-  if (machine_.state() == State::kOperationEnabled) {
+  if (cfg_.encoder) {
+    // A passive joint: moved by the plant, only read here.
+  } else if (machine_.state() == State::kOperationEnabled) {
     const double max = od_.at(key(od::kMaxTorque, 0)).value / 1000.0 * cfg_.rated_torque;
     if (mode_ == static_cast<std::int8_t>(OperationMode::kCyclicSynchronousPosition)) {
       const double target = target_position_ / cfg_.counts_per_unit;
@@ -447,6 +459,8 @@ void DriveEmulator::send_tpdos(Transport& tx) {
       at += m.bits / 8U;
     }
     f.length = static_cast<std::uint8_t>(at);
+    f.fd = cfg_.fd;
+    f.bit_rate_switch = cfg_.fd;
     ++counters_.tpdos;
     if (tpdo_delay_.count() > 0) {
       delayed_.emplace_back(last_sync_ + tpdo_delay_, f);

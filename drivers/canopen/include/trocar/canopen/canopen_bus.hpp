@@ -1,6 +1,15 @@
 #pragma once
 /// @file
-/// HAL backend `canopen`: CiA 402 drives over CANopen (CiA 301) on one CAN interface.
+/// HAL backend `canopen`: CiA 402 drives over CANopen (CiA 301) on one CAN interface (one bus of
+/// a multi-bus layout: CanopenLayoutBus, layout_bus.hpp, serves several).
+///
+/// Classic bus: per drive RPDO1, TPDO1, TPDO2 (drive_pdo.hpp). CAN FD bus (a `buses` entry with
+///   `fd: true`): the one master RPDO carrying every drive's command, each drive mapping its own
+///   slice behind dummy entries, and one FD TPDO1 per drive (fd_pdo.hpp), configured by SDO.
+/// CiA 406 encoder nodes (the bus's `encoders`, passive joints) are identified (0x1000 profile
+///   406), given their heartbeat and TPDO1 (0x6004) by SDO, started with the drives, and read
+///   each cycle (encoder_position()); a lost encoder heartbeat or stale encoder TPDO faults every
+///   drive of the bus (the kinematics need every joint).
 ///
 /// configure(): validates the config, opens the transport, identifies every drive (0x1000) and
 ///   configures it by SDO (mode, max torque, quick-stop and abort-connection options, heartbeat
@@ -172,10 +181,20 @@ struct BusCounters {
   std::uint64_t syncs_sent = 0;
 };
 
+/// One CiA 406 encoder node as the master sees it (non-RT view).
+struct EncoderDiagnostics {
+  NmtState nmt_state = NmtState::kBootUp;
+  bool heartbeat_seen = false;
+  std::uint64_t tpdo_count = 0;
+  std::uint16_t fault_code = 0;  ///< latched: kEmcyHeartbeat, kEmcyRpdoTimeout, kEmcyNmtState|s.
+};
+
 class CanopenBus final : public hal::JointBus {
  public:
-  /// `transport`: the frame transport to use; null opens SocketCAN on config.interface at
-  /// configure(). Throws std::invalid_argument for an invalid config.
+  /// `config`: the single-bus form, or the multi-bus form with exactly one bus (what
+  /// CanopenLayoutBus gives each of its buses). `transport`: the frame transport to use; null
+  /// opens SocketCAN on the bus's interface at configure(). Throws std::invalid_argument (single
+  /// form) or base::ConfigError (layout form) for an invalid config.
   explicit CanopenBus(CanopenBusConfig config, std::unique_ptr<Transport> transport = nullptr);
   ~CanopenBus() override;
 
@@ -197,6 +216,23 @@ class CanopenBus final : public hal::JointBus {
   }
   [[nodiscard]] const BusCounters& counters() const noexcept { return counters_; }
   [[nodiscard]] const CanopenBusConfig& config() const noexcept { return config_; }
+  /// The bus served (the single form as one classic bus).
+  [[nodiscard]] const CanBusConfig& bus() const noexcept { return bus_; }
+  /// Encoder nodes of the bus, in `encoders` order.
+  [[nodiscard]] std::size_t encoder_count() const noexcept { return encoders_.size(); }
+  /// Position of encoder `i` [rad or m] (offset + counts / counts_per_unit; 0x6004 is unsigned).
+  /// RT-safe.
+  [[nodiscard]] double encoder_position(std::size_t i) const noexcept;
+  /// Cycles since encoder `i`'s last TPDO (never seen: cycles since activate()). RT-safe.
+  [[nodiscard]] std::uint64_t encoder_age(std::size_t i) const noexcept;
+  [[nodiscard]] const EncoderDiagnostics& encoder_diagnostics(std::size_t i) const noexcept {
+    return encoders_[i].diag;
+  }
+  /// Cycles since the oldest feedback of the bus (drives and encoders) was fresh. RT-safe.
+  [[nodiscard]] std::uint64_t feedback_age() const noexcept;
+  /// A communication fault of the bus itself or of any of its nodes is latched (heartbeat loss,
+  /// stale TPDOs, NMT state, bus-off / error passive, foreign frames). RT-safe.
+  [[nodiscard]] bool communication_fault() const noexcept;
   /// Text of a fault code as reported in JointFeedback::fault_code.
   [[nodiscard]] static std::string fault_text(std::uint16_t code);
 
@@ -240,8 +276,25 @@ class CanopenBus final : public hal::JointBus {
     std::uint64_t retry_cycle = 0;     ///< earliest next attempt.
   };
 
+  struct Encoder {
+    EncoderNodeConfig cfg;
+    EncoderDiagnostics diag;
+    std::uint64_t heartbeat_last_cycle = 0;
+    std::uint32_t counts = 0;
+    bool tpdo_seen = false;
+    std::uint64_t tpdo_cycle = 0;
+    std::vector<ConfigStep> steps;
+  };
+
   void open_transport();
   void configure_drive(SdoClient& sdo, const Joint& joint);
+  void configure_encoder(SdoClient& sdo, const Encoder& encoder);
+  /// Encoder TPDOs, heartbeats and faults of this read(); returns the code that faults every
+  /// drive of the bus (0: none). RT-safe.
+  std::uint16_t update_encoders() noexcept;
+  void handle_encoder(Encoder& encoder, const Frame& frame) noexcept;
+  /// Every encoder's heartbeat, NMT state and TPDO allow a latched encoder fault to clear.
+  [[nodiscard]] bool encoders_ok() const noexcept;
   [[nodiscard]] std::vector<ConfigStep> config_steps(const DriveConfig& drive) const;
   /// Sends at most one frame of the drive's re-configuration (RT-safe).
   void step_recovery(Joint& joint, bool& ok) noexcept;
@@ -258,6 +311,13 @@ class CanopenBus final : public hal::JointBus {
   void send_counted(const Frame& frame, bool& ok) noexcept;
 
   CanopenBusConfig config_;
+  CanBusConfig bus_;
+  /// FD bus: the master RPDO's COB-ID (0x200 + master node id); 0 on a classic bus.
+  std::uint32_t master_rpdo_cob_id_ = 0;
+  std::vector<Encoder> encoders_;
+  std::array<std::int16_t, 128> node_to_encoder_{};
+  std::vector<DriveCommand> commands_;  ///< FD: this cycle's commands, packed into one frame.
+  std::uint16_t encoder_fault_ = 0;     ///< latched: faults every drive of the bus.
   std::unique_ptr<Transport> transport_;
   bool own_transport_ = false;
   bool configured_ = false;

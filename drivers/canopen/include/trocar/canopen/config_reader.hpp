@@ -21,14 +21,16 @@ void read_config(config::YamlReader section, CanopenBusConfig& out);
 [[nodiscard]] CanopenBusConfig read_layout_file(const std::string& path);
 
 /// validate() of the bus, plus one drive per joint in the order of `joints` (drives[i].joint =
-/// joints[i]). The multi-bus form is checked (validate_layout, validate_layout_joints) and then
-/// refused: the backend does not serve it yet. @throws base::ConfigError naming
-/// "hal.canopen.<key>" and the value.
+/// joints[i]); the multi-bus form: validate_layout() (every bus's load within its ceiling) and
+/// validate_layout_joints() (drives matched to joints by name, in any order). @throws
+/// base::ConfigError naming "hal.canopen.<key>" and the value.
 void validate_for_joints(const CanopenBusConfig& config, const std::vector<std::string>& joints);
 
-/// A link encoder (drives[i].link_encoder) only on a joint with a flexible transmission:
-/// `flexible[i]` says whether joint i (the controller's joints, in drive order) has one.
-/// @throws base::ConfigError naming "hal.canopen.drives[i].link_encoder" and the joint.
-void validate_link_encoders(const CanopenBusConfig& config, const std::vector<bool>& flexible);
+/// A link encoder (drives[i].link_encoder, buses[b].drives[i].link_encoder) only on a joint with
+/// a flexible transmission: `flexible[k]` says whether joint k (the controller's joints: in drive
+/// order for the single-bus form, named by `joints` for the multi-bus form) has one.
+/// @throws base::ConfigError naming the link_encoder key path and the joint.
+void validate_link_encoders(const CanopenBusConfig& config, const std::vector<bool>& flexible,
+                            const std::vector<std::string>& joints = {});
 
 }  // namespace trocar::canopen

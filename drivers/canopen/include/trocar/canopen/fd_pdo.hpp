@@ -37,6 +37,8 @@ namespace trocar::canopen {
 namespace od {
 /// CiA 406 encoder: position value (UNSIGNED32, counts), TPDO-mappable.
 inline constexpr std::uint16_t kEncoderPositionValue = 0x6004;
+/// CiA 406 (encoders) in the low 16 bits of 0x1000 device type.
+inline constexpr std::uint32_t kDeviceProfile406 = 406;
 }  // namespace od
 
 /// COB-ID of an FD bus's master RPDO: 0x200 + the master's node id, which no node has (validate

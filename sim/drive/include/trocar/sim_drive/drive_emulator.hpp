@@ -39,6 +39,13 @@ struct DriveEmulatorConfig {
   /// link_position() in these counts per rad. 0: none (0x60E4 does not exist, as on a drive
   /// without an additional encoder input).
   double link_counts_per_unit = 0.0;
+  /// On a CAN FD bus: PDOs are FD frames with bit rate switch, and a PDO mapping holds up to 64
+  /// entries and 64 bytes (CiA 301's FD limits; classic: 8 entries, 8 bytes).
+  bool fd = false;
+  /// A CiA 406 encoder node instead of a CiA 402 drive: 0x1000 says profile 406, 0x6004
+  /// (position value, UNSIGNED32, TPDO-mappable) reads the joint's position in counts_per_unit
+  /// counts, and a SYNC only sends the TPDOs: the joint is moved by others (a passive joint).
+  bool encoder = false;
 };
 
 /// Counters, for tests and the emulator's exit summary.
@@ -120,6 +127,8 @@ class DriveEmulator {
   static constexpr std::uint32_t key(std::uint16_t index, std::uint8_t sub) noexcept {
     return (std::uint32_t{index} << 8) | sub;
   }
+  [[nodiscard]] std::uint8_t max_mapping_entries() const noexcept { return cfg_.fd ? 64 : 8; }
+  [[nodiscard]] std::size_t max_pdo_bytes() const noexcept { return cfg_.fd ? 64 : 8; }
   void reset_communication();
   void reset_application();
   [[nodiscard]] std::uint32_t read_live(std::uint16_t index, std::uint8_t sub,
