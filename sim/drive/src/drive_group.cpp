@@ -10,15 +10,24 @@ namespace trocar::sim_drive {
 DriveEmulator& DriveGroup::add(const DriveEmulatorConfig& config) {
   std::unique_ptr<JointModel> joint;
   if (arm_) {
-    const int i = static_cast<int>(drives_.size());
+    const int i = tracked_;
     if (i >= arm_->joint_count()) {
       throw std::invalid_argument("drive emulator: node " + std::to_string(config.node_id) +
                                   ": the plant tracks only " + std::to_string(arm_->joint_count()) +
                                   " joints");
     }
     joint = arm_->make_joint(i);
+    ++tracked_;
   }
   drives_.push_back(std::make_unique<DriveEmulator>(config, std::move(joint)));
+  drives_.back()->set_deferred_sync(arm_ != nullptr);
+  return *drives_.back();
+}
+
+DriveEmulator& DriveGroup::add_encoder(const DriveEmulatorConfig& config) {
+  DriveEmulatorConfig c = config;
+  c.encoder = true;
+  drives_.push_back(std::make_unique<DriveEmulator>(c, nullptr));
   drives_.back()->set_deferred_sync(arm_ != nullptr);
   return *drives_.back();
 }

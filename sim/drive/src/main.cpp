@@ -1,7 +1,8 @@
 // trocar-sim-drive: emulated CiA 402 drives on a CAN interface.
 //
-//   trocar-sim-drive [--interface vcan0] [--node N]... [--plant default|FILE]
-//                         [--duration S] [--rated-torque NM] [--counts-per-rad C]
+//   trocar-sim-drive [--interface vcan0] [--node N]... [--encoder N]... [--fd]
+//                         [--plant default|FILE] [--duration S] [--rated-torque NM]
+//                         [--counts-per-rad C]
 //                         [--velocity-counts-per-rad C] [--link-counts-per-rad C]
 //                         [--drop-tpdos K] [--no-heartbeat] [--control FIFO]
 //                         [--control-ack FILE] [--max-substep S] [--priority N] [--quiet]
@@ -15,6 +16,14 @@
 // backend's; the HIL under qemu uses 2e-4: TCG makes each step ~100x dearer, and 2e-4 s is still
 // inside RK4's stability bound of the stiffest term, the smoothed Coulomb seal friction of joint
 // 11, h < 2.8e-4 s).
+//
+// Several buses: one process per bus (e.g. the whole arm on vcan0 and vcan1), each serving the
+// nodes of its bus. --fd: the bus is CAN FD: the channel takes FD frames, every PDO the node sends
+// is an FD frame with bit rate switch, and a PDO mapping may hold up to 64 entries and 64 bytes
+// (the master's shared RPDO, each drive mapping its own slice behind dummy entries 0x0005..7).
+// --encoder N: a CiA 406 encoder node N (a passive joint): 0x1000 says profile 406, 0x6004
+// position value in --counts-per-rad counts, TPDO1 mapped by the master; its joint stands still
+// (move it with "jump N RAD"); with --plant it is no tracked joint of the plant.
 //
 // --link-counts-per-rad C: every node has a link-side encoder, served as CiA 402 0x60E4 sub 1
 // (additional position actual value, INTEGER32) in C counts per link radian: with --plant the
@@ -85,7 +94,8 @@ extern "C" void on_silence(int) { g_silence_toggles.fetch_add(1); }
 
 void usage() {
   std::fprintf(stderr,
-               "usage: trocar-sim-drive [--interface IF] [--node N]... [--plant default|FILE]\n"
+               "usage: trocar-sim-drive [--interface IF] [--node N]... [--encoder N]... [--fd]\n"
+               "       [--plant default|FILE]\n"
                "       [--duration S] [--rated-torque NM] [--counts-per-rad C]\n"
                "       [--velocity-counts-per-rad C] [--link-counts-per-rad C]\n"
                "       [--drop-tpdos K] [--no-heartbeat] [--control FIFO] [--control-ack FILE]\n"
@@ -238,8 +248,10 @@ std::string apply_control(const std::string& line, DriveGroup& group,
 /// The command line (see the file comment).
 struct Options {
   std::string interface = "vcan0";
-  std::vector<int> nodes;  ///< -1: not a node number (refused once the bus is open)
-  double duration = 0.0;   ///< [s]; 0: until SIGTERM or SIGINT
+  std::vector<int> nodes;     ///< -1: not a node number (refused once the bus is open)
+  std::vector<int> encoders;  ///< CiA 406 encoder nodes, as `nodes`
+  bool fd = false;            ///< CAN FD bus
+  double duration = 0.0;      ///< [s]; 0: until SIGTERM or SIGINT
   trocar::sim_drive::DriveEmulatorConfig base;
   unsigned drop = 0;
   bool heartbeat = true;
@@ -284,6 +296,12 @@ std::optional<int> parse_options(int argc, char** argv, Options& o) {
     } else if (a == "--node") {
       const double n = number(value());
       o.nodes.push_back(n == std::floor(n) && std::fabs(n) < 1e6 ? static_cast<int>(n) : -1);
+    } else if (a == "--encoder") {
+      const double n = number(value());
+      o.encoders.push_back(n == std::floor(n) && std::fabs(n) < 1e6 ? static_cast<int>(n) : -1);
+    } else if (a == "--fd") {
+      o.fd = true;
+      o.base.fd = true;
     } else if (a == "--duration") {
       o.duration = number(value());
     } else if (a == "--rated-torque") {
@@ -388,6 +406,19 @@ bool add_drives(const Options& o, DriveGroup& group) {
     c.node_id = static_cast<std::uint8_t>(n);
     DriveEmulator& d = group.add(c);
     d.drop_tpdos(o.drop);
+    d.set_heartbeat_enabled(o.heartbeat);
+  }
+  for (const int n : o.encoders) {
+    if (!trocar::canopen::valid_node_id(static_cast<unsigned>(n)) ||
+        group.find(static_cast<std::uint8_t>(n)) != nullptr) {
+      std::fprintf(stderr, "trocar-sim-drive: --encoder %d is outside 1..127 or a --node\n", n);
+      return false;
+    }
+    trocar::sim_drive::DriveEmulatorConfig c = o.base;
+    c.node_id = static_cast<std::uint8_t>(n);
+    c.encoder = true;
+    c.link_counts_per_unit = 0.0;
+    DriveEmulator& d = group.add_encoder(c);
     d.set_heartbeat_enabled(o.heartbeat);
   }
   return true;
@@ -521,6 +552,7 @@ void print_summary(DriveGroup& group, trocar::canopen::SocketcanTransport& bus) 
 int run(const Options& o) {
   trocar::socketcan::ChannelOptions options;
   options.timestamps = false;
+  options.fd = o.fd;
   trocar::canopen::SocketcanTransport bus(o.interface, options);
   std::unique_ptr<PlantArm> arm = make_plant_arm(o);
   if (arm != nullptr && static_cast<int>(o.nodes.size()) != arm->joint_count()) {

@@ -34,6 +34,9 @@ class DriveGroup {
   /// Adds a drive; with an arm, it moves tracked joint size() of the arm.
   /// @throws std::invalid_argument if the arm has no further tracked joint.
   DriveEmulator& add(const DriveEmulatorConfig& config);
+  /// Adds a CiA 406 encoder node (config.encoder): it moves no tracked joint of the arm; its own
+  /// joint stands still unless jump_encoder() moves what it reads.
+  DriveEmulator& add_encoder(const DriveEmulatorConfig& config);
 
   void power_on(Nanos now, Transport& tx);
   void handle(const Frame& frame, Nanos now, Transport& tx);
@@ -52,6 +55,7 @@ class DriveGroup {
  private:
   std::unique_ptr<PlantArm> arm_;
   std::vector<std::unique_ptr<DriveEmulator>> drives_;
+  int tracked_ = 0;       ///< drives moving tracked joints of the arm
   Nanos plant_clock_{0};  ///< the time the plant has been stepped for (a SYNC's or a free step's)
   bool stepped_ = false;  ///< plant_clock_ holds a step's time
   std::uint64_t catch_up_steps_ = 0;

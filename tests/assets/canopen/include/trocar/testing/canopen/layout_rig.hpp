@@ -34,9 +34,8 @@ struct BusRig {
       sim_drive::DriveEmulatorConfig e;
       e.node_id = n.node_id;
       e.fd = config.fd;
-      e.encoder = true;
       e.counts_per_unit = n.counts_per_unit;
-      group.add(e);
+      group.add_encoder(e);
     }
     group.power_on(now, nodes);
   }
