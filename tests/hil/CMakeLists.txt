@@ -21,6 +21,18 @@ add_test(NAME hil_canopen_vcan_qemu
 # of ms and no real-time loop inside it keeps its period.
 set_tests_properties(hil_canopen_vcan_qemu PROPERTIES TIMEOUT 300 LABELS "hil;qemu" RUN_SERIAL TRUE)
 
+# The whole arm over two CAN FD buses (CanopenLayoutBus) against one trocar-sim-drive per bus on
+# vcan0 and vcan1 (--fd: both mtu 72): boot, enable, track, bus-off and heartbeat loss on one bus
+# stop every bus; prints per bus frames and bits per cycle, load at 1 kHz, SYNC -> all TPDOs.
+trocar_add_executable(hil_layout_test SOURCES hil_layout_test.cpp
+  DEPS trocar::canopen GTest::gtest GTest::gmock GTest::gtest_main)
+add_test(NAME hil_layout_fd_qemu
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-in-qemu.sh --timeout 300 --fd
+    --bin $<TARGET_FILE:trocar-sim-drive>
+    --bin $<TARGET_FILE:hil_layout_test>
+    --run "TROCAR_REQUIRE_VCAN=1 TROCAR_DRIVE_EMULATOR=/bin/trocar-sim-drive hil_layout_test --gtest_color=no")
+set_tests_properties(hil_layout_fd_qemu PROPERTIES TIMEOUT 360 LABELS "hil;qemu" RUN_SERIAL TRUE)
+
 # The REAL daemon over CAN: runtime::Service on the canopen backend (config
 # trocard-canopen-hil.yaml, 4 ms) against trocar-sim-drive moving the project's plant
 # (joints 10 and 11, one coupled plant per SYNC, RK4 steps of 0.2 ms), candump beside each test:

@@ -119,7 +119,7 @@ for m in \$(cat /etc/modules-in-order); do
 done
 ip link set lo up
 ip link add dev vcan0 type vcan && ip link set vcan0 mtu $mtu && ip link set vcan0 up
-ip link add dev vcan1 type vcan && ip link set vcan1 up
+ip link add dev vcan1 type vcan && ip link set vcan1 mtu $mtu && ip link set vcan1 up
 rc=0
 while IFS= read -r cmd; do
   echo "TROCAR_HIL_RUN: \$cmd"
