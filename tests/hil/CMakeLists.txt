@@ -22,12 +22,12 @@ add_test(NAME hil_canopen_vcan_qemu
 set_tests_properties(hil_canopen_vcan_qemu PROPERTIES TIMEOUT 300 LABELS "hil;qemu" RUN_SERIAL TRUE)
 
 # The whole arm over two CAN FD buses (CanopenLayoutBus) against one trocar-sim-drive per bus on
-# vcan0 and vcan1 (--fd: both mtu 72): boot, enable, track, bus-off and heartbeat loss on one bus
+# vcan0 and vcan1 (both mtu 72, the runner's default): boot, enable, track, bus-off and heartbeat loss on one bus
 # stop every bus; prints per bus frames and bits per cycle, load at 1 kHz, SYNC -> all TPDOs.
 trocar_add_executable(hil_layout_test SOURCES hil_layout_test.cpp
   DEPS trocar::canopen GTest::gtest GTest::gmock GTest::gtest_main)
 add_test(NAME hil_layout_fd_qemu
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-in-qemu.sh --timeout 300 --fd
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-in-qemu.sh --timeout 300 --smp 1
     --bin $<TARGET_FILE:trocar-sim-drive>
     --bin $<TARGET_FILE:hil_layout_test>
     --run "TROCAR_REQUIRE_VCAN=1 TROCAR_DRIVE_EMULATOR=/bin/trocar-sim-drive hil_layout_test --gtest_color=no")

@@ -1,8 +1,8 @@
 // Hardware-in-the-loop: the whole arm over two CAN FD buses (trocar::canopen::CanopenLayoutBus)
 // against one trocar-sim-drive process per bus on the kernel's vcan0 and vcan1 (mtu 72). Runs
-// inside the qemu guest (run-in-qemu.sh --fd); timing there is noisy, so the loop runs at 4 ms
-// and budgets are stated in cycles. The bus figures are measured on the wire per cycle (frames,
-// their bits by phase) and stated at 1 kHz: bits per cycle do not depend on the rate.
+// inside the qemu guest (run-in-qemu.sh: mtu 72 on both); timing there is noisy, so the loop runs
+// at 4 ms and budgets are stated in cycles. The bus figures are measured on the wire per cycle
+// (frames, their bits by phase) and stated at 1 kHz: bits per cycle do not depend on the rate.
 //
 // Layout (drivers/canopen/config/arm-fd-2bus.layout.yaml): vcan0 drives 1-4 and 10 (link
 // encoder), vcan1 drives 5, 6 and 11 (link encoder) and the CiA 406 encoders 7-9.
@@ -74,11 +74,15 @@ CanBusConfig fd_bus(const std::string& name, const std::string& interface) {
 CanopenBusConfig arm_layout() {
   CanopenBusConfig c;
   c.period_s = kPeriod;
+  // Three processes share the guest's one vCPU under TCG on a loaded host, which freezes the
+  // guest for hundreds of ms at times (a drive emulator then drains its backlog 16 frames at a
+  // time and judges the master's heartbeat before it reaches the queued one: 250 ms was seen to
+  // trip): the timeouts leave room for that; the faults injected below exceed them.
   c.master_heartbeat_ms = 20;
-  c.drive_consumer_timeout_ms = 100;
+  c.drive_consumer_timeout_ms = 1000;
   c.drive_heartbeat_ms = 50;
-  c.heartbeat_timeout_ms = 250;
-  c.stale_fault_cycles = 25;
+  c.heartbeat_timeout_ms = 1000;
+  c.stale_fault_cycles = 100;
   c.sdo_timeout = std::chrono::milliseconds(200);
   c.boot_timeout = std::chrono::milliseconds(3000);
   CanBusConfig a = fd_bus("bus_a", "vcan0");
@@ -193,49 +197,63 @@ struct WireFigures {
   double sync_to_tpdos_p99_us = 0.0;
 };
 
-WireFigures judge_wire(const std::vector<Frame>& log, std::size_t nodes, double seconds) {
+/// The frames of one bus's wire: frames and bits per cycle (a cycle: from one SYNC to the next),
+/// heartbeats, and SYNC -> all TPDOs: node n's k-th TPDO after SYNC k answers it (each SYNC is
+/// answered once per node, in order, however late), so a late answer under TCG is matched to
+/// its own SYNC rather than lost at the next.
+WireFigures judge_wire(const std::vector<Frame>& log, const std::vector<std::uint8_t>& nodes,
+                       double seconds) {
   WireFigures w;
-  std::vector<double> latency_us;
-  std::size_t frames = 0;
+  std::uint64_t frames = 0;
   std::uint64_t nominal = 0;
   std::uint64_t data = 0;
   std::size_t heartbeats = 0;
-  std::int64_t sync_ns = -1;
-  std::size_t tpdos = 0;
-  std::int64_t last_tpdo_ns = 0;
-  const auto close_cycle = [&] {
-    if (sync_ns >= 0 && tpdos == nodes) {
-      ++w.complete;
-      latency_us.push_back(static_cast<double>(last_tpdo_ns - sync_ns) / 1e3);
-    }
-  };
+  std::vector<std::int64_t> syncs;
+  std::vector<std::vector<std::int64_t>> tpdos(nodes.size());
   for (const Frame& f : log) {
     if (f.error) continue;
-    const bool heartbeat = (f.id & 0x780) == kHeartbeatBase;
-    const bool sdo = (f.id & 0x780) == kSdoTxBase || (f.id & 0x780) == kSdoRxBase;
-    if (heartbeat) {
+    const std::uint32_t function = f.id & 0x780;
+    if (function == kHeartbeatBase) {
       ++heartbeats;
       continue;
     }
-    if (sdo || f.id == kNmtCobId || (f.id >= 0x081 && f.id <= 0x0FF)) continue;  // EMCY, NMT
-    if (f.id == kSyncCobId) {
-      close_cycle();
-      ++w.cycles;
-      sync_ns = f.timestamp_ns;
-      tpdos = 0;
+    // SDO, NMT and EMCY are not the cycle's traffic.
+    if (function == kSdoTxBase || function == kSdoRxBase || f.id == kNmtCobId ||
+        (f.id > kSyncCobId && f.id <= 0x0FF)) {
+      continue;
     }
+    if (f.id == kSyncCobId) syncs.push_back(f.timestamp_ns);
+    if (syncs.empty()) continue;  // before the first SYNC logged: a cycle begun earlier
     ++frames;
     const FrameBits b =
         f.fd ? fd_frame_bits(f.length, true) : FrameBits{classic_frame_bits(f.length, true), 0};
     nominal += b.nominal;
     data += b.data;
-    if ((f.id & 0x780) == kTpdo1Base && sync_ns >= 0) {
-      ++tpdos;
-      last_tpdo_ns = f.timestamp_ns;
+    if (function == kTpdo1Base) {
+      for (std::size_t i = 0; i < nodes.size(); ++i) {
+        if ((f.id & 0x7F) == nodes[i]) tpdos[i].push_back(f.timestamp_ns);
+      }
     }
   }
-  close_cycle();
+  w.cycles = syncs.size();
   if (w.cycles == 0) return w;
+  std::vector<double> latency_us;
+  std::vector<std::size_t> next(nodes.size(), 0);
+  for (const std::int64_t sync : syncs) {
+    std::int64_t last = sync;
+    bool complete = true;
+    for (std::size_t i = 0; i < nodes.size(); ++i) {
+      while (next[i] < tpdos[i].size() && tpdos[i][next[i]] < sync) ++next[i];
+      if (next[i] >= tpdos[i].size()) {
+        complete = false;
+        continue;
+      }
+      last = std::max(last, tpdos[i][next[i]]);
+      ++next[i];
+    }
+    if (complete) latency_us.push_back(static_cast<double>(last - sync) / 1e3);
+  }
+  w.complete = latency_us.size();
   const double n = static_cast<double>(w.cycles);
   w.frames_per_cycle = static_cast<double>(frames) / n;
   w.bits_per_cycle = {static_cast<std::uint32_t>(std::lround(static_cast<double>(nominal) / n)),
@@ -255,7 +273,7 @@ class HilLayoutTest : public ::testing::Test {
   void SetUp() override {
     if (!vcan_available()) {
       if (std::getenv("TROCAR_REQUIRE_VCAN") != nullptr) FAIL() << "vcan0/vcan1 not usable";
-      GTEST_SKIP() << "no vcan0/vcan1: run through tests/hil/run-in-qemu.sh --fd";
+      GTEST_SKIP() << "no vcan0/vcan1: run through tests/hil/run-in-qemu.sh";
     }
     a_ = spawn("vcan0",
                {"--node", "1", "--node", "2", "--node", "3", "--node", "4", "--node", "10"}, "a");
@@ -346,8 +364,29 @@ TEST_F(HilLayoutTest, WholeArmOverTwoFdBusesBootsTracksAndStopsEveryBusOnAFaultO
     const double qd = 0.3 * std::sin(kTwoPi * 0.5 * t);
     const double vd = 0.3 * kTwoPi * 0.5 * std::cos(kTwoPi * 0.5 * t);
     for (std::size_t i = 0; i < n; ++i) {
-      ASSERT_EQ(fb[i].fault_code, 0) << arm.joint_names()[i] << ": "
-                                     << CanopenBus::fault_text(fb[i].fault_code) << " at " << k;
+      if (fb[i].fault_code != 0) {
+        for (std::size_t j = 0; j < n; ++j) {
+          const hal::JointFeedback& g = fb[j];
+          const auto slot = arm.slot(j);
+          std::printf("  %s: state %s code %s age %u tpdos %llu\n", arm.joint_names()[j].c_str(),
+                      hal::to_string(g.state), CanopenBus::fault_text(g.fault_code).c_str(),
+                      g.age_cycles,
+                      static_cast<unsigned long long>(
+                          arm.bus(slot.bus).diagnostics(slot.index).tpdo_count));
+        }
+        for (std::size_t b = 0; b < 2; ++b) {
+          const BusCounters& c = arm.bus(b).counters();
+          std::printf("  bus %zu: cycles %llu send_failures %llu unexpected %llu errors %llu\n", b,
+                      static_cast<unsigned long long>(c.cycles),
+                      static_cast<unsigned long long>(c.send_failures),
+                      static_cast<unsigned long long>(c.unexpected_frames),
+                      static_cast<unsigned long long>(c.error_frames));
+        }
+        TearDown();
+        std::printf("%s%s", summary(a_).c_str(), summary(b_).c_str());
+        FAIL() << arm.joint_names()[i] << ": " << CanopenBus::fault_text(fb[i].fault_code) << " at "
+               << k;
+      }
       const double e = q0[i] + qd - fb[i].position;
       cmd[i].torque = 2.0 * e + 0.2 * (vd - fb[i].velocity);
       fresh += fb[i].age_cycles == 0 ? 1U : 0U;
@@ -365,17 +404,28 @@ TEST_F(HilLayoutTest, WholeArmOverTwoFdBusesBootsTracksAndStopsEveryBusOnAFaultO
   logging = false;
   const double rmse = std::sqrt(sq / static_cast<double>(samples));
   EXPECT_LT(rmse, 0.05) << "tracking RMSE [rad] over every joint";
-  EXPECT_GT(fresh, n * kTrackCycles / 2) << "fewer than half the samples fresh";
+  // Under TCG many TPDOs arrive a cycle late (the emulators share the guest's one vCPU); the
+  // stale-fault limit is the hard bound, this only catches a loop that is mostly stale.
+  EXPECT_GT(fresh, n * kTrackCycles / 4) << "fewer than a quarter of the samples fresh";
   EXPECT_TRUE(fb[6].has_link_position || fb[7].has_link_position);
   const CanopenBus& bus_b = arm.bus(1);
   ASSERT_EQ(bus_b.encoder_count(), 3U);
   for (std::size_t i = 0; i < 3; ++i) EXPECT_LT(bus_b.encoder_age(i), 25U);
 
-  const WireFigures wa = judge_wire(logs[0], 5, track_s);
-  const WireFigures wb = judge_wire(logs[1], 6, track_s);
-  const BusLoad la = bus_load(arm_layout().buses[0], arm_layout());
+  const WireFigures wa = judge_wire(logs[0], {1, 2, 3, 4, 10}, track_s);
+  const WireFigures wb = judge_wire(logs[1], {5, 6, 11, 7, 8, 9}, track_s);
+  // The layout's own budget of the same buses at 1 kHz (heartbeats as configured here).
+  CanopenBusConfig at_1khz = arm_layout();
+  at_1khz.period_s = 0.001;
   for (std::size_t b = 0; b < 2; ++b) {
     const WireFigures& w = b == 0 ? wa : wb;
+    const BusLoad computed = bus_load(at_1khz.buses[b], at_1khz);
+    std::printf("HIL bus %s computed: %s\n", b == 0 ? "bus_a" : "bus_b",
+                format_bus_load(computed).c_str());
+    // Every cycle's frames as the layout computes them (a cycle cut by the log's end aside).
+    EXPECT_NEAR(w.frames_per_cycle, static_cast<double>(computed.frames_per_cycle), 0.05);
+    EXPECT_NEAR(w.bits_per_cycle.data, computed.bits_per_cycle.data, 10.0) << "bus " << b;
+    EXPECT_NEAR(w.bits_per_cycle.nominal, computed.bits_per_cycle.nominal, 5.0) << "bus " << b;
     std::printf(
         "HIL bus %s: %zu cycles (%zu with every TPDO), %.2f frames/cycle (SYNC, master RPDO, "
         "TPDOs), worst case %u nominal + %u data bits/cycle, %.1f heartbeats/s; at 1 kHz "
@@ -384,11 +434,8 @@ TEST_F(HilLayoutTest, WholeArmOverTwoFdBusesBootsTracksAndStopsEveryBusOnAFaultO
         w.bits_per_cycle.nominal, w.bits_per_cycle.data, w.heartbeats_per_s, w.load_1khz * 100.0,
         w.sync_to_tpdos_median_us, w.sync_to_tpdos_p99_us);
     EXPECT_LE(w.load_1khz, 0.5) << "bus " << b;
-    EXPECT_GT(w.complete, w.cycles / 2) << "bus " << b;
+    EXPECT_GT(w.complete, w.cycles * 9 / 10) << "bus " << b << ": SYNCs without every answer";
   }
-  // bus_a: SYNC + one master RPDO + 5 TPDOs per cycle, as the layout computes.
-  EXPECT_NEAR(wa.frames_per_cycle, static_cast<double>(la.frames_per_cycle), 0.2);
-  EXPECT_NEAR(wb.frames_per_cycle, 1.0 + 1.0 + 6.0, 0.2);
 
   // Fault 1: bus-off on bus_a. The whole arm stops: bus_a's joints report it, bus_b's drives are
   // quick-stopped although every command still asks kEnable.
@@ -414,11 +461,11 @@ TEST_F(HilLayoutTest, WholeArmOverTwoFdBusesBootsTracksAndStopsEveryBusOnAFaultO
   const int reenable_cycles = enable();
   ASSERT_TRUE(all(DriveState::kEnabled)) << "not re-enabled after the bus-off reset";
 
-  // Fault 2: drive 6's heartbeat stops on bus_b: after heartbeat_timeout_ms (63 cycles) the
+  // Fault 2: drive 6's heartbeat stops on bus_b: after heartbeat_timeout_ms (250 cycles) the
   // layout trips and bus_a's drives are quick-stopped too.
   control(b_, "heartbeat 6 off");
   int hb = 0;
-  for (; hb < 300 && arm.tripped_bus() != 1; ++hb) cycle();
+  for (; hb < 500 && arm.tripped_bus() != 1; ++hb) cycle();
   ASSERT_EQ(arm.tripped_bus(), 1) << "heartbeat loss on bus_b did not trip the layout";
   for (int k = 0; k < 50; ++k) cycle();
   for (std::size_t i = 0; i < n; ++i) {
