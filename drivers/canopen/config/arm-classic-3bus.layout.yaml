@@ -3,7 +3,8 @@
 # 7-9 as CiA 406 encoder nodes, beside the CAN FD layout (arm-fd-2bus.layout.yaml). Only
 # `period_s` and `hal.canopen`: check it and print each bus's load with
 #   ./build/bin/trocar-can-layout drivers/canopen/config/arm-classic-3bus.layout.yaml
-# (the canopen backend does not serve a multi-bus layout yet: trocard refuses `buses`).
+# (trocard serves it as hal.canopen.buses: canopen::CanopenLayoutBus, one SocketCAN channel per
+# bus, and prints these loads before it starts).
 # Per bus and cycle: SYNC and per drive RPDO1 (4 B), TPDO1 (8 B), TPDO2 (4 B; 8 B with the link
 # position), per encoder its TPDO1 (4 B). Scalings are placeholders: CHECK them.
 period_s: 0.002

@@ -3,7 +3,8 @@
 # the passive joints 7-9 as CiA 406 encoder nodes. Only `period_s` and `hal.canopen`: check it and
 # print each bus's load with
 #   ./build/bin/trocar-can-layout drivers/canopen/config/arm-fd-2bus.layout.yaml
-# (the canopen backend does not serve a multi-bus layout yet: trocard refuses `buses`).
+# (trocard serves it as hal.canopen.buses: canopen::CanopenLayoutBus, one SocketCAN channel per
+# bus, and prints these loads before it starts).
 # Per bus and cycle: SYNC, one master RPDO carrying every drive's controlword + target torque
 # (4 bytes each; each drive maps its slice behind dummy entries), one FD TPDO per drive
 # (statusword, torque, position, velocity: 12 bytes; + link position: 16 bytes), one 4-byte FD
