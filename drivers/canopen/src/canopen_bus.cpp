@@ -192,8 +192,8 @@ void validate(const CanopenBusConfig& c) {
                   c.max_bus_load * 100.0);
     refuse("period_s", num(c.period_s),
            std::string(buf) +
-               " lower the rate or split the joints over more buses (packing "
-               "several joints per CAN FD frame is not implemented yet)");
+               " lower the rate or split the joints over more buses (`buses`, with CAN FD "
+               "buses packing every drive's command in one frame)");
   }
 }
 
