@@ -205,7 +205,9 @@ TEST_F(SecurityTest, DocumentsAreSignedAndPermissionsNameTheCertificateSubjectIn
         "<data_protection_kind>ENCRYPT</data_protection_kind>"}) {
     EXPECT_NE(gov.find(expected), std::string::npos) << "governance lacks " << expected;
   }
-  EXPECT_EQ(count_of(gov, "<topic_rule>"), 1U) << "only trocar/v1/* may be created";
+  // Only trocar/v1/* and the ROS 2 profile's rt/* may be created.
+  EXPECT_EQ(count_of(gov, "<topic_rule>"), 2U);
+  EXPECT_NE(gov.find("<topic_expression>rt/*</topic_expression>"), std::string::npos);
   // A console publishes on its arm's partition only; a monitor publishes nothing.
   const std::string console = read_file(main / "identities/console-a/permissions.xml");
   const std::string pub = console.substr(console.find("<publish>"),
@@ -215,6 +217,16 @@ TEST_F(SecurityTest, DocumentsAreSignedAndPermissionsNameTheCertificateSubjectIn
   EXPECT_EQ(count_of(pub, "<partition>"), 1U);
   EXPECT_NE(pub.find("<partition>" + p().arm_a + "</partition>"), std::string::npos);
   EXPECT_EQ(count_of(console, "<default>DENY</default>"), 1U);
+  // The ROS 2 profile's topics: its arm's namespace only, in the default partition (a rule
+  // without a partitions element), as ROS 2 publishes.
+  const std::size_t ros_at = console.find("<publish>", console.find("</publish>"));
+  ASSERT_NE(ros_at, std::string::npos) << console;
+  const std::string ros_pub = console.substr(ros_at, console.find("</publish>", ros_at) - ros_at);
+  EXPECT_NE(ros_pub.find("<topic>rt/" + p().arm_a + "/servo_jp</topic>"), std::string::npos)
+      << ros_pub;
+  EXPECT_NE(ros_pub.find("<topic>rt/" + p().arm_a + "/state_command</topic>"), std::string::npos);
+  EXPECT_EQ(ros_pub.find("<partition"), std::string::npos) << ros_pub;
+  EXPECT_EQ(ros_pub.find("measured_js"), std::string::npos) << "a console publishes no telemetry";
   const std::string monitor = read_file(main / "identities/monitor-a/permissions.xml");
   EXPECT_EQ(monitor.find("<publish>"), std::string::npos) << monitor;
 }
