@@ -2,6 +2,7 @@
 
 #include <dds/dds.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -134,7 +135,25 @@ Latency ros_servo(Client& c, const dds::Participant& p, const std::string& ns, d
 
 struct Loss {
   std::uint64_t received = 0, expected = 0, lost = 0, duplicates = 0;
+  // Against the ticks the daemon ran in the same span (its reliable native telemetry): periods
+  // the loop skipped after an overrun were never published, so they are not lost.
+  std::uint64_t daemon_ticks = 0, lost_of_daemon_ticks = 0;
 };
+
+// The daemon's ticks (their stamps, from the reliable native telemetry) within the span of
+// `stamps` that `stamps` lacks.
+void against_daemon(Loss& l, const std::vector<std::int64_t>& stamps,
+                    const std::vector<TelemetryRow>& native) {
+  if (stamps.empty()) return;
+  const auto [lo, hi] = std::minmax_element(stamps.begin(), stamps.end());
+  std::vector<std::int64_t> sorted(stamps);
+  std::sort(sorted.begin(), sorted.end());
+  for (const TelemetryRow& r : native) {
+    if (r.stamp_ns < *lo || r.stamp_ns > *hi) continue;
+    ++l.daemon_ticks;
+    if (!std::binary_search(sorted.begin(), sorted.end(), r.stamp_ns)) ++l.lost_of_daemon_ticks;
+  }
+}
 
 // Takes every JointState the reader holds; appends each header.stamp.
 void take_stamps(dds_entity_t reader, std::vector<std::int64_t>& stamps) {
@@ -186,8 +205,9 @@ struct Losses {
 // measured_js on two reliable readers side by side over the window: ROS 2's default (keep-last
 // 10: what a ROS node sees, a reader descheduled for 10 ms overwrites its own history) and a
 // deep one (keep-last kReliableTelemetryDepth's 2000: what the wire delivered).
-Losses measured_js_loss(const dds::Participant& p, const std::string& ns, double window_s,
-                        std::int64_t period_ns) {
+Losses measured_js_loss(Client& c, const dds::Participant& p, const std::string& ns,
+                        double window_s, std::int64_t period_ns) {
+  Recorder native(c, true);  // the daemon's ticks (trocard runs with --dds-reliable-telemetry)
   const std::string name = "rt" + ns + "/measured_js";
   Endpoint r = ros_endpoint(p, name, false);
   Endpoint deep = ros_endpoint(p, name, false, 2000);
@@ -200,17 +220,27 @@ Losses measured_js_loss(const dds::Participant& p, const std::string& ns, double
   take_stamps(deep.entity.get(), b);
   a.clear();
   b.clear();
+  (void)native.poll();
+  native.clear();
   const std::int64_t t0 = monotonic_ns();
   const std::int64_t end = t0 + static_cast<std::int64_t>(window_s * 1e9);
   while (monotonic_ns() < end) {
     take_stamps(r.entity.get(), a);
     take_stamps(deep.entity.get(), b);
+    (void)native.poll();
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  // The native rows of the window's last samples may still be on their way.
+  for (int k = 0; k < 50; ++k) {
+    (void)native.poll();
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   Losses l;
   l.seconds = static_cast<double>(monotonic_ns() - t0) / 1e9;
-  l.ros_default = loss_of(std::move(a), period_ns);
-  l.deep = loss_of(std::move(b), period_ns);
+  l.ros_default = loss_of(a, period_ns);
+  l.deep = loss_of(b, period_ns);
+  against_daemon(l.ros_default, a, native.rows());
+  against_daemon(l.deep, b, native.rows());
   return l;
 }
 
@@ -242,7 +272,7 @@ void run_ros2_bench(Client& c, const Ros2BenchOptions& o) {
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
 
   // 3. measured_js over the window.
-  const Losses loss = measured_js_loss(p, ns, o.window_s, period_ns);
+  const Losses loss = measured_js_loss(c, p, ns, o.window_s, period_ns);
 
   std::printf(
       "## trocar-dds-bench --ros2 (domain %d, loopback config; synthetic hand, seed 1, 1 kHz, "
@@ -261,17 +291,19 @@ void run_ros2_bench(Client& c, const Ros2BenchOptions& o) {
       ns.c_str(), ros.written, quantile(ros.us, 0.5), quantile(ros.us, 0.99), quantile(ros.us, 1.0),
       ros.unused);
   std::printf(
-      "\n| rt%s/measured_js at 1 kHz, %.1f s | received | rate | expected | lost | duplicates |\n"
-      "|---|---|---|---|---|---|\n",
+      "\n| rt%s/measured_js at 1 kHz, %.1f s | received | rate | periods in span | daemon ticks "
+      "in span | lost of the daemon's ticks | duplicates |\n"
+      "|---|---|---|---|---|---|---|\n",
       ns.c_str(), loss.seconds);
   for (auto [what, l] :
        {std::pair{"reliable keep-last 10 reader (ROS 2 default)", loss.ros_default},
         std::pair{"reliable keep-last 2000 reader", loss.deep}}) {
-    std::printf("| %s | %llu | %.1f Hz | %llu | %llu | %llu |\n", what,
+    std::printf("| %s | %llu | %.1f Hz | %llu | %llu | %llu | %llu |\n", what,
                 static_cast<unsigned long long>(l.received),
                 loss.seconds > 0 ? static_cast<double>(l.received) / loss.seconds : 0.0,
                 static_cast<unsigned long long>(l.expected),
-                static_cast<unsigned long long>(l.lost),
+                static_cast<unsigned long long>(l.daemon_ticks),
+                static_cast<unsigned long long>(l.lost_of_daemon_ticks),
                 static_cast<unsigned long long>(l.duplicates));
   }
   std::fflush(stdout);
