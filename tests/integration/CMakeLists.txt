@@ -126,6 +126,13 @@ trocar_add_integration_test(ros2_integration_test
   CASES
     Ros2ProfileTest.EnablesByStateCommandLatchesTheStateAndMeasuredJsIsTheNativeTelemetry
     Ros2ProfileTest.ServoJpDrivesTheArmMoveJpArrivesAndBadSamplesAreRefusedChangingNothing)
+# The identification fits the motor's data within stretches of consecutive ticks: a parallel
+# daemon's load cuts the recording into stretches too short to tell the two-mass model from a
+# rigid joint (CI, once: 49 overruns in 9 s, 25 % explained where 30 % is needed). Run alone.
+set_tests_properties(
+  integration.IdentifyTest.FindsJoint10StiffnessOnTheDaemonAndRefusesJoint11FromMotorDataNamingWhy
+  PROPERTIES RUN_SERIAL TRUE)
+
 # Its stream is a 1 kHz console in an ordinary process: run alone, as the streaming cases above.
 set_tests_properties(
   integration.Ros2ProfileTest.ServoJpDrivesTheArmMoveJpArrivesAndBadSamplesAreRefusedChangingNothing

@@ -15,13 +15,14 @@ add_test(NAME record_js_setup
          COMMAND sh -c "cd '${_js}' && npm ci --no-audit --no-fund --loglevel=error")
 set_tests_properties(record_js_setup PROPERTIES FIXTURES_SETUP record_js TIMEOUT 300)
 
-# One DDS domain per case (211-216: used by no other test).
+# One DDS domain per case (211-216: used by no other test). Real trocard processes on a real 1 ms
+# loop: label integration (tools/sanitize.sh leaves them out of the ASan run, as the others).
 set(_domain 211)
 foreach(_case lossless under_load sigkill_recover bad_input trocarctl_mcap stalled_recorder)
   add_test(NAME record_${_case}
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/record_e2e.sh ${_case} ${_domain})
   set_tests_properties(record_${_case} PROPERTIES
-    FIXTURES_REQUIRED record_js TIMEOUT 120 RUN_SERIAL ON
+    FIXTURES_REQUIRED record_js TIMEOUT 120 RUN_SERIAL ON LABELS "integration;dds;record"
     ENVIRONMENT "TROCARD=$<TARGET_FILE:trocard>;TROCARCTL=$<TARGET_FILE:trocarctl>;TROCAR_RECORD=$<TARGET_FILE:trocar-record>;JS_DIR=${_js};SIM_CONFIG=${PROJECT_SOURCE_DIR}/daemon/app/config/trocard-sim.yaml;ARM_CONFIG=${PROJECT_SOURCE_DIR}/daemon/app/config/trocard-sim-arm.yaml;CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/tools/config/cyclonedds-loopback.xml")
   math(EXPR _domain "${_domain} + 1")
 endforeach()
