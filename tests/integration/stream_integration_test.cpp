@@ -157,6 +157,18 @@ class Console {
     return statuses_;
   }
   /// The last StreamStatus after waiting `ms` for the daemon to report.
+  /// The newest StreamStatus once it counts at least `received` samples and no stream is active
+  /// (the stream's end was published), or the newest one after `timeout_ms`: waits for what
+  /// the daemon says, not for a fixed time.
+  dds::StreamState settled(std::uint64_t received, std::int64_t timeout_ms) {
+    const std::int64_t end = now_ms() + timeout_ms;
+    for (;;) {
+      const auto& s = statuses();
+      if (!s.empty() && s.back().received >= received && !s.back().active) return s.back();
+      if (now_ms() >= end) return s.empty() ? dds::StreamState{} : s.back();
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
   dds::StreamState latest(std::int64_t ms = 300) {
     std::this_thread::sleep_for(std::chrono::milliseconds(ms));
     const auto& s = statuses();
@@ -298,7 +310,7 @@ TEST(StreamTest, ServoStreamIsFollowedThenTheArmHoldsWithinTheDeadlineAfterItSto
   const std::vector<double> origin = s.c->setpoint();
   ASSERT_EQ(origin.size(), 2u);
   const std::uint64_t sent = s.c->stream_hand(origin, 2.0, 1) - 1;
-  const dds::StreamState st = s.c->latest(400);
+  const dds::StreamState st = s.c->settled(sent, 5000);
   EXPECT_EQ(st.received, sent);
   EXPECT_GE(st.accepted, sent * 95 / 100) << st.reason_text;
   EXPECT_EQ(st.refused, 0u) << st.reason_text;
