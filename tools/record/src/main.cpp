@@ -54,13 +54,11 @@ int main(int argc, char** argv) {
                  "are expanded, in UTC)");
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGTERM)")
       ->check(CLI::Range(0.0, 1e9));
-  app.add_option("--daemon-config", o.daemon_config_path,
-                 "the config file trocard runs (stored whole in the metadata)");
-  app.add_option(
-      "--weights", o.weights_path,
-      "trocard's learned-weights file (its hash at start and stop goes in the metadata)");
-  app.add_option("--plant-config", o.plant_config_path,
-                 "the simulated plant's config (stored whole in the metadata)");
+  app.add_option("--ros2-namespace", o.ros2_namespace,
+                 "the ROS 2 namespace of the daemon's ROS 2 / CRTK profile (default: trocard's, "
+                 "/<arm>)");
+  bool no_ros2 = false;
+  app.add_flag("--no-ros2", no_ros2, "do not record the ROS 2 / CRTK profile's topics");
   app.add_option("--queue", o.queue_capacity, "samples queued for the writer thread")
       ->check(CLI::Range(16, 1 << 24));
   app.add_option("--chunk-period", o.chunk_period_s,
@@ -79,6 +77,7 @@ int main(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
   if (!recover_files.empty()) return recover(recover_files[0], recover_files[1]);
+  o.ros2 = !no_ros2;
   if (o.output.empty()) {
     std::fprintf(stderr, "trocar-record: -o/--output FILE is required\n");
     return 2;
@@ -132,6 +131,10 @@ int main(int argc, char** argv) {
       std::printf("  %-36s ticks missing (DDS dropped them): %llu\n", c.topic.c_str(),
                   static_cast<unsigned long long>(c.ticks_missing));
     }
+    if (c.superseded > 0) {
+      std::printf("  %-36s %llu not recorded: the reliable setpoints carry them\n", c.topic.c_str(),
+                  static_cast<unsigned long long>(c.superseded));
+    }
     if (c.taken > 0 || c.lost_queue + c.lost_write > 0) {
       std::printf("  %-36s taken %llu written %llu lost %llu (queue %llu, write %llu)\n",
                   c.topic.c_str(), static_cast<unsigned long long>(c.taken),
@@ -144,6 +147,11 @@ int main(int argc, char** argv) {
   std::printf("recorded %llu messages, %llu chunks, %llu bytes; lost %llu\n",
               static_cast<unsigned long long>(written), static_cast<unsigned long long>(r.chunks),
               static_cast<unsigned long long>(r.bytes), static_cast<unsigned long long>(r.lost));
+  if (r.daemon_infos == 0) {
+    std::printf(
+        "no DaemonInfo came from the daemon: the file has no trocar.daemon metadata (what "
+        "trocard ran is not recorded)\n");
+  }
   if (!r.write_error.empty()) {
     std::fprintf(stderr, "trocar-record: %s\n", r.write_error.c_str());
     return 1;

@@ -373,8 +373,10 @@ struct RecordOptions {
   bool allow_gaps = false;
   /// Record every topic losslessly to this MCAP file instead (trocar-record's recorder).
   std::string mcap;
-  /// With mcap: the config file trocard runs, stored in the file's metadata.
-  std::string daemon_config;
+  /// With mcap: the daemon's ROS 2 namespace (empty: trocard's default, /<arm>).
+  std::string ros2_namespace;
+  /// With mcap: leave the ROS 2 / CRTK profile's topics out.
+  bool no_ros2 = false;
 };
 
 /// `trocarctl record --mcap`: trocar-record's recorder for a fixed duration. Exit 1 when a
@@ -385,7 +387,8 @@ int record_mcap(const ClientOptions& c, const RecordOptions& o) {
   ro.domain = c.domain;
   ro.dds_config = c.config;
   ro.output = o.mcap;
-  ro.daemon_config_path = o.daemon_config;
+  ro.ros2 = !o.no_ros2;
+  ro.ros2_namespace = o.ros2_namespace;
   std::unique_ptr<trocar::record::Recorder> rec;
   try {
     rec = std::make_unique<trocar::record::Recorder>(ro);
@@ -404,6 +407,10 @@ int record_mcap(const ClientOptions& c, const RecordOptions& o) {
   std::printf("%s: %llu messages, %llu chunks, %llu bytes; lost %llu\n", printable(o.mcap).c_str(),
               static_cast<unsigned long long>(written), static_cast<unsigned long long>(r.chunks),
               static_cast<unsigned long long>(r.bytes), static_cast<unsigned long long>(r.lost));
+  if (r.daemon_infos == 0) {
+    std::printf("no DaemonInfo came from the daemon: %s has no trocar.daemon metadata\n",
+                printable(o.mcap).c_str());
+  }
   if (!r.write_error.empty()) {
     std::fprintf(stderr, "trocarctl: %s\n", printable(r.write_error).c_str());
     return kExitError;
@@ -559,8 +566,10 @@ int main(int argc, char** argv) {
       "record every topic losslessly to this MCAP file instead (as trocar-record does)");
   rec_out->excludes(rec_mcap);
   rec_cmd
-      ->add_option("--daemon-config", rec.daemon_config,
-                   "with --mcap: the config trocard runs (stored in the metadata)")
+      ->add_option("--ros2-namespace", rec.ros2_namespace,
+                   "with --mcap: the daemon's ROS 2 namespace (default: trocard's, /<arm>)")
+      ->needs(rec_mcap);
+  rec_cmd->add_flag("--no-ros2", rec.no_ros2, "with --mcap: leave out the ROS 2 topics")
       ->needs(rec_mcap);
   bool rec_reliable_flag = false;  // the default; the flag is kept for existing scripts
   auto* rec_reliable =

@@ -21,6 +21,8 @@
 
 #include "trocar/mcap/writer.hpp"
 
+struct ddsi_serdata;
+
 namespace trocar::record {
 
 struct RecorderOptions {
@@ -36,14 +38,11 @@ struct RecorderOptions {
   double chunk_period_s = 0.5;
   /// ... or once its uncompressed records reach this size [bytes].
   std::uint64_t chunk_bytes = 1U << 20;
-  /// The daemon config the arm runs (the file trocard was started with): stored whole in the
-  /// metadata record "trocar.config". Empty: none.
-  std::string daemon_config_path;
-  /// The learned-weights file (<state_directory>/<arm_id>.weights): its FNV-1a 64 hash and
-  /// size at start and at stop go into "trocar.weights". Empty: none.
-  std::string weights_path;
-  /// The simulated plant's config (simulation only): stored whole in "trocar.plant".
-  std::string plant_config_path;
+  /// Record the daemon's ROS 2 / CRTK profile's topics too (trocard's `ros2.enabled`).
+  bool ros2 = true;
+  /// Their ROS 2 namespace (trocard's `ros2.namespace`); empty: trocard's default, "/<arm>"
+  /// (trocar::ros2::default_namespace).
+  std::string ros2_namespace;
   /// Test only: the writer thread sleeps this long before every batch [ms] (a slow disk).
   int test_write_delay_ms = 0;
 };
@@ -58,7 +57,12 @@ struct ChannelReport {
   std::uint64_t dds_lost = 0;    ///< DDS's sample-lost count (best-effort topics)
   /// Telemetry and setpoints: ticks that never arrived (gaps in the tick numbers). For the
   /// best-effort setpoints this is DDS's loss, reported but not part of RecorderReport::lost.
+  /// ROS measured_js / setpoint_js: the reliable telemetry's stamps between two consecutive
+  /// samples' header.stamp that never arrived on this topic.
   std::uint64_t ticks_missing = 0;
+  /// Best-effort setpoints taken but not recorded: the daemon offered the reliable setpoint
+  /// channel, which carries the same samples.
+  std::uint64_t superseded = 0;
 };
 
 struct RecorderReport {
@@ -66,8 +70,17 @@ struct RecorderReport {
   /// Telemetry ticks that never arrived (gaps in the tick numbers: DDS dropped them because the
   /// recorder fell behind the daemon's writer history).
   std::uint64_t telemetry_ticks_missing = 0;
-  std::uint64_t lost = 0;   ///< every loss: queue + write + telemetry_ticks_missing
-  std::string write_error;  ///< the first write error; empty when none
+  /// Reliable setpoint ticks that never arrived (trocar/v1/joint_setpoint_reliable).
+  std::uint64_t setpoint_ticks_missing = 0;
+  /// ROS measured_js and setpoint_js samples that never arrived (see ChannelReport).
+  std::uint64_t ros_ticks_missing = 0;
+  /// Every loss: queue + write + telemetry_, setpoint_ and ros_ticks_missing.
+  std::uint64_t lost = 0;
+  /// DaemonInfo samples taken (each is a "trocar.daemon" metadata record); 0: the daemon never
+  /// said what it runs (not running, or too old to publish DaemonInfo).
+  std::uint64_t daemon_infos = 0;
+  std::uint64_t weights_digests = 0;  ///< WeightsDigest samples taken
+  std::string write_error;            ///< the first write error; empty when none
   std::uint64_t chunks = 0;
   std::uint64_t bytes = 0;
 };
@@ -76,8 +89,13 @@ struct RecorderReport {
 /// endian), read without decoding the rest; nullopt if it is not one.
 [[nodiscard]] std::optional<std::uint64_t> telemetry_tick(std::span<const std::uint8_t> cdr);
 
-/// The FNV-1a 64 hash of a file as 16 hex digits and its size, "" if it cannot be read.
-[[nodiscard]] std::string file_fingerprint(const std::string& path);
+/// The stamp [ns since the epoch] of a serialized JointTelemetry or JointSetpoint (XCDR2 or
+/// XCDR1 little endian); nullopt if it is not one.
+[[nodiscard]] std::optional<std::uint64_t> telemetry_stamp(std::span<const std::uint8_t> cdr);
+
+/// header.stamp [ns since the epoch] of a serialized ROS 2 message that starts with a
+/// std_msgs/Header (XCDR1 little endian, as ROS 2 writes); nullopt if it is not one.
+[[nodiscard]] std::optional<std::uint64_t> ros_header_stamp(std::span<const std::uint8_t> cdr);
 
 class Recorder {
  public:
@@ -108,7 +126,11 @@ class Recorder {
     std::uint64_t log_time = 0;
     std::uint64_t publish_time = 0;
     mcap::Bytes data;
+    /// channel == kMetadataItem: a metadata record to write instead of a message.
+    std::string metadata_name;
+    mcap::StringMap metadata;
   };
+  static constexpr std::uint16_t kMetadataItem = 0xffff;
   struct Subscription;
 
   void take_loop();
@@ -117,6 +139,12 @@ class Recorder {
   void close_file();
   void chunk_written();
   void note_tick(Subscription& sub, std::uint64_t writer, std::span<const std::uint8_t> cdr);
+  void note_telemetry_stamp(std::uint64_t writer, std::span<const std::uint8_t> cdr);
+  void note_ros_stamp(Subscription& sub, std::uint64_t writer, std::span<const std::uint8_t> cdr);
+  void check_ros_gaps();
+  /// Decodes a DaemonInfo / WeightsDigest sample into the metadata it gives (take thread).
+  void note_daemon_info(ddsi_serdata* d, std::deque<Item>& out);
+  void note_weights_digest(ddsi_serdata* d, std::deque<Item>& out);
   void write_failed(const std::string& what);
 
   RecorderOptions options_;
@@ -124,6 +152,15 @@ class Recorder {
   struct Dds;
   std::unique_ptr<Dds> dds_;
   std::vector<std::unique_ptr<Subscription>> subs_;
+  Subscription* telemetry_ = nullptr;
+  Subscription* setpoint_ = nullptr;
+  Subscription* setpoint_reliable_ = nullptr;
+  /// The reliable telemetry's stamps not yet passed by every ROS per-tick topic (take thread).
+  std::deque<std::uint64_t> telemetry_stamps_;
+  std::uint64_t telemetry_stamps_writer_ = 0;
+  std::atomic<std::uint64_t> daemon_infos_{0};
+  std::atomic<std::uint64_t> weights_digests_{0};
+  mcap::StringMap last_digest_;  ///< the last WeightsDigest's metadata (guarded by mutex_)
 
   mutable std::mutex mutex_;
   std::condition_variable ready_;
