@@ -4,6 +4,8 @@
 trocar_add_gtest(mcap_records_test SOURCES mcap_records_test.cpp DEPS trocar::mcap TIMEOUT 60)
 trocar_add_gtest(record_telemetry_tick_test SOURCES telemetry_tick_test.cpp DEPS trocar::record
                  TIMEOUT 60)
+trocar_add_gtest(record_ros2_schema_test SOURCES ros2_schema_test.cpp DEPS trocar::record
+                 TIMEOUT 60)
 
 # The independent reader: its npm packages are installed by a test of their own from the
 # committed lock file (npm ci); the recorder tests need it and fail without it.
@@ -15,14 +17,15 @@ add_test(NAME record_js_setup
          COMMAND sh -c "cd '${_js}' && npm ci --no-audit --no-fund --loglevel=error")
 set_tests_properties(record_js_setup PROPERTIES FIXTURES_SETUP record_js TIMEOUT 300)
 
-# One DDS domain per case (211-216: used by no other test). Real trocard processes on a real 1 ms
+# One DDS domain per case (211-218: used by no other test). Real trocard processes on a real 1 ms
 # loop: label integration (tools/sanitize.sh leaves them out of the ASan run, as the others).
 set(_domain 211)
-foreach(_case lossless under_load sigkill_recover bad_input trocarctl_mcap stalled_recorder)
+foreach(_case lossless under_load sigkill_recover bad_input trocarctl_mcap stalled_recorder
+              ros2_channels no_daemon_info)
   add_test(NAME record_${_case}
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/record_e2e.sh ${_case} ${_domain})
   set_tests_properties(record_${_case} PROPERTIES
     FIXTURES_REQUIRED record_js TIMEOUT 120 RUN_SERIAL ON LABELS "integration;dds;record"
-    ENVIRONMENT "TROCARD=$<TARGET_FILE:trocard>;TROCARCTL=$<TARGET_FILE:trocarctl>;TROCAR_RECORD=$<TARGET_FILE:trocar-record>;JS_DIR=${_js};SIM_CONFIG=${PROJECT_SOURCE_DIR}/daemon/app/config/trocard-sim.yaml;ARM_CONFIG=${PROJECT_SOURCE_DIR}/daemon/app/config/trocard-sim-arm.yaml;CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/tools/config/cyclonedds-loopback.xml")
+    ENVIRONMENT "TROCARD=$<TARGET_FILE:trocard>;TROCARCTL=$<TARGET_FILE:trocarctl>;TROCAR_RECORD=$<TARGET_FILE:trocar-record>;TROCAR_ROS_TAP=$<TARGET_FILE:trocar-ros-tap>;JS_DIR=${_js};SIM_CONFIG=${PROJECT_SOURCE_DIR}/daemon/app/config/trocard-sim.yaml;ARM_CONFIG=${PROJECT_SOURCE_DIR}/daemon/app/config/trocard-sim-arm.yaml;CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/tools/config/cyclonedds-loopback.xml")
   math(EXPR _domain "${_domain} + 1")
 endforeach()

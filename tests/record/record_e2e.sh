@@ -3,9 +3,11 @@
 # MCAP, and every file checked by an independent reader (js/check_mcap.mjs on npm @mcap/core).
 #
 #   record_e2e.sh CASE DOMAIN
-#   CASE: lossless | under_load | sigkill_recover | bad_input | trocarctl_mcap | stalled_recorder
+#   CASE: lossless | under_load | sigkill_recover | bad_input | trocarctl_mcap | stalled_recorder |
+#         ros2_channels | no_daemon_info
 #
-# Environment: TROCARD, TROCAR_RECORD, TROCARCTL (binaries), JS_DIR (the reader's folder, npm ci'd),
+# Environment: TROCARD, TROCAR_RECORD, TROCARCTL, TROCAR_ROS_TAP (binaries), JS_DIR (the reader's
+# folder, npm ci'd),
 # SIM_CONFIG (2 joints), ARM_CONFIG (the 11-joint arm).
 set -euo pipefail
 case_name=$1
@@ -61,7 +63,7 @@ json_field() { node -e "const r=JSON.parse(process.argv[1]); console.log(eval('r
 # One recording of a whole daemon run: the recorder before trocard, stopped after it.
 record_run() {
   local config=$1 seconds=$2 out=$3
-  start_recorder "$out" --daemon-config "$config"
+  start_recorder "$out"
   start_trocard "$config" "$seconds"
   wait "$trocard_pid" || fail "trocard failed"
   sleep 0.5
@@ -85,7 +87,9 @@ expect_every_tick() {
 case $case_name in
   lossless)
     record_run "$SIM_CONFIG" 4 "$work/run.mcap"
-    r=$(check "$work/run.mcap" --config "$SIM_CONFIG" --expect-lossless --min-ticks 3000) ||
+    # The daemon stopped before the recorder: the last WeightsDigest is the final one.
+    r=$(check "$work/run.mcap" --config "$SIM_CONFIG" --expect-lossless --min-ticks 3000 \
+      --ros-ns "/$arm" --expect-ros --expect-weights-final) ||
       fail "reader: $r"
     echo "$r"
     expect_every_tick "$r"
@@ -93,13 +97,14 @@ case $case_name in
   under_load)
     hogs
     record_run "$ARM_CONFIG" 5 "$work/run.mcap"
-    r=$(check "$work/run.mcap" --config "$ARM_CONFIG" --expect-lossless --min-ticks 4000) ||
+    r=$(check "$work/run.mcap" --config "$ARM_CONFIG" --expect-lossless --min-ticks 4000 \
+      --ros-ns "/$arm" --expect-ros --expect-weights-final) ||
       fail "reader: $r"
     echo "$r"
     expect_every_tick "$r"
     ;;
   sigkill_recover)
-    start_recorder "$work/cut.mcap" --daemon-config "$SIM_CONFIG" --chunk-period 0.25
+    start_recorder "$work/cut.mcap" --chunk-period 0.25
     start_trocard "$SIM_CONFIG" 6
     sleep 3
     kill -KILL "$rec_pid"
@@ -131,7 +136,7 @@ case $case_name in
     mount -t tmpfs -o size=384k tmpfs "$work/full" || fail "cannot mount a tmpfs (needs root)"
     mounted="$work/full"
     start_trocard "$ARM_CONFIG" 8
-    start_recorder "$work/full/run.mcap" --daemon-config "$ARM_CONFIG" --chunk-period 0.2
+    start_recorder "$work/full/run.mcap" --chunk-period 0.2
     for _ in $(seq 300); do
       grep -q "No space left on device" "$work/record.log" && break
       sleep 0.05
@@ -202,9 +207,11 @@ case $case_name in
     # The ad-hoc form: trocarctl record --mcap, same recorder, same checks.
     start_trocard "$SIM_CONFIG" 5
     "$TROCARCTL" --domain "$domain" --arm "$arm" record --duration 2.5 --mcap "$work/ctl.mcap" \
-      --daemon-config "$SIM_CONFIG" >"$work/record.log" 2>&1 || fail "trocarctl record --mcap failed"
+      >"$work/record.log" 2>&1 || fail "trocarctl record --mcap failed"
     cat "$work/record.log"
-    r=$(check "$work/ctl.mcap" --config "$SIM_CONFIG" --expect-lossless --min-ticks 2000) ||
+    # Started after trocard: DaemonInfo (transient-local) still comes.
+    r=$(check "$work/ctl.mcap" --config "$SIM_CONFIG" --expect-lossless --min-ticks 2000 \
+      --ros-ns "/$arm") ||
       fail "reader: $r"
     echo "$r"
     ;;
@@ -232,6 +239,56 @@ case $case_name in
     [[ $want -gt 0 && $missing -eq $want ]] ||
       fail "stalled recorder: metadata says $missing ticks missing, the file misses $want"
     echo "stalled recorder: $missing ticks missing, counted and in the metadata"
+    ;;
+  ros2_channels)
+    # The ROS 2 / CRTK profile's topics, out and in: one message per tick on each per-tick topic,
+    # the latched state, and the state commands a ROS client sent, each decoded from its ros2msg
+    # schema by Foxglove's ROS 2 packages.
+    start_recorder "$work/ros.mcap"
+    start_trocard "$SIM_CONFIG" 4
+    cmds="unhome,frobnicate,resume"
+    node -e '
+      const { parse } = require(process.argv[1] + "/node_modules/@foxglove/rosmsg");
+      const { MessageWriter } = require(process.argv[1] + "/node_modules/@foxglove/rosmsg2-serialization");
+      const sep = "=".repeat(80);
+      const w = new MessageWriter(parse(`std_msgs/Header header\nstring string\n${sep}\nMSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n${sep}\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n`, { ros2: true }));
+      process.argv[2].split(",").forEach((s, i) => {
+        const b = w.writeMessage({ header: { stamp: { sec: 0, nanosec: 0 }, frame_id: "" }, string: s });
+        console.log(`${1000000000 + i * 20000000} ${Buffer.from(b).toString("hex")}`);
+      });' "$JS_DIR" "$cmds" >"$work/commands.txt" || fail "encoding the state commands"
+    sleep 1.5
+    # Two readers: the daemon's and the recorder's.
+    "$TROCAR_ROS_TAP" write --domain "$domain" --topic "rt/$arm/state_command" \
+      --type crtk_msgs/msg/StringStamped --in "$work/commands.txt" --readers 2 \
+      >"$work/tap.log" 2>&1 || fail "trocar-ros-tap write: $(cat "$work/tap.log")"
+    wait "$trocard_pid" || fail "trocard failed"
+    sleep 0.5
+    kill -TERM "$rec_pid"
+    rc=0
+    wait "$rec_pid" || rc=$?
+    cat "$work/record.log"
+    [[ $rc -eq 0 ]] || fail "trocar-record exited $rc (0: nothing lost)"
+    r=$(check "$work/ros.mcap" --expect-lossless --ros-ns "/$arm" --expect-ros \
+      --expect-state-commands "$cmds") || fail "reader: $r"
+    echo "$r"
+    expect_every_tick "$r"
+    ;;
+  no_daemon_info)
+    # No daemon at all: the recording is still complete and lossless, without trocar.daemon; a
+    # warning and the stop summary say so; exit 0.
+    start_recorder "$work/empty.mcap"
+    sleep 1
+    kill -TERM "$rec_pid"
+    rc=0
+    wait "$rec_pid" || rc=$?
+    cat "$work/record.log"
+    [[ $rc -eq 0 ]] || fail "no daemon: trocar-record exited $rc, want 0"
+    grep -q "no DaemonInfo from arm '$arm' came before the stop" "$work/record.log" ||
+      fail "no daemon: no warning"
+    grep -q "^no DaemonInfo came from the daemon: the file has no trocar.daemon metadata" \
+      "$work/record.log" || fail "no daemon: the summary does not say so"
+    r=$(check "$work/empty.mcap" --expect-lossless --expect-no-daemon-info) || fail "reader: $r"
+    echo "$r"
     ;;
   *)
     fail "unknown case $case_name"

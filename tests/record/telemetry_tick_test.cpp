@@ -39,3 +39,35 @@ TEST(TelemetryTick, RefusesWhatIsNotATelemetrySample) {
 
 }  // namespace
 }  // namespace trocar::record
+
+namespace trocar::record {
+namespace {
+
+TEST(TelemetryStamp, ReadsTheStampBehindTheTickAndTheTimeDheader) {
+  // As above (arm "rectest", tick 701), then Time's DHEADER (8) and sec 1765970000, nanosec 5.
+  std::vector<std::uint8_t> b{0x00, 0x09, 0x00, 0x00, 0x60, 0x01, 0x00, 0x00, 0x08, 0x00,
+                              0x00, 0x00, 'r',  'e',  'c',  't',  'e',  's',  't',  0x00,
+                              0xbd, 0x02, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00};
+  const std::vector<std::uint8_t> time{0x08, 0x00, 0x00, 0x00, 0x50, 0x90,
+                                       0x42, 0x69, 0x05, 0x00, 0x00, 0x00};
+  b.insert(b.end(), time.begin(), time.end());
+  EXPECT_EQ(telemetry_stamp(b), 1765970000ULL * 1'000'000'000ULL + 5U);
+  b.resize(b.size() - 1);
+  EXPECT_EQ(telemetry_stamp(b), std::nullopt);
+}
+
+TEST(RosHeaderStamp, ReadsHeaderStampOfAnXcdr1Message) {
+  const std::vector<std::uint8_t> b{0x00, 0x01, 0x00, 0x00, 0x50, 0x90, 0x42, 0x69,
+                                    0x15, 0xcd, 0x5b, 0x07, 0x01, 0x00, 0x00, 0x00};
+  EXPECT_EQ(ros_header_stamp(b), 1765970000ULL * 1'000'000'000ULL + 123456789U);
+  // XCDR2 or a nanosec of 1e9 or more is not a ROS header.
+  std::vector<std::uint8_t> x2 = b;
+  x2[1] = 0x09;
+  EXPECT_EQ(ros_header_stamp(x2), std::nullopt);
+  std::vector<std::uint8_t> big = b;
+  big[11] = 0xff;
+  EXPECT_EQ(ros_header_stamp(big), std::nullopt);
+}
+
+}  // namespace
+}  // namespace trocar::record

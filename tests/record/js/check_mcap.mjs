@@ -4,10 +4,21 @@
 //
 //   node check_mcap.mjs FILE [--indexed | --stream] [--config YAML] [--min-ticks N]
 //        [--first-tick-at-most N] [--expect-lossless] [--print-metadata NAME KEY]
+//        [--ros-ns NS --expect-ros] [--expect-state-commands A,B,...] [--expect-no-daemon-info]
+//        [--expect-weights-final]
 //
 // --indexed (default): the summary and index are read and cross-checked with the messages.
 // --stream: the file is read front to back (a cut file: what a reader's recovery sees).
+// --config YAML: the trocar.daemon metadata (from the daemon's DaemonInfo) holds YAML whole.
+// --expect-ros: the ROS 2 profile's per-tick channels (NS/measured_js, setpoint_js, measured_cp)
+//   hold one message per telemetry tick, measured_js's header.stamp the telemetry's stamps.
+// Every ROS channel (ros2msg schema) is decoded with Foxglove's ROS 2 packages (@foxglove/rosmsg
+// parses the schema, @foxglove/rosmsg2-serialization reads the CDR), and its schema's definitions
+// are compared with @foxglove/rosmsg-msgs-common's ROS 2 Humble ones.
 import { McapIndexedReader, McapStreamReader } from "@mcap/core";
+import { parse as parseMsg } from "@foxglove/rosmsg";
+import { ros2humble } from "@foxglove/rosmsg-msgs-common";
+import { MessageReader } from "@foxglove/rosmsg2-serialization";
 import { decompress } from "fzstd";
 import fs from "node:fs/promises";
 
@@ -68,6 +79,37 @@ const telemetryTick = (data) => {
   c.string(); // arm_id
   return c.u64();
 };
+const telemetryStamp = (data) => {
+  const c = new Cdr(data);
+  c.u32(); // DHEADER
+  c.string(); // arm_id
+  c.u64(); // tick
+  c.u32(); // stamp's DHEADER (Time is @appendable)
+  const sec = c.u32();
+  const nanosec = c.u32();
+  return `${sec}.${String(nanosec).padStart(9, "0")}`;
+};
+// The ros2msg channels: the schema parsed and checked, every message decoded.
+const rosReaders = new Map(); // schema id -> MessageReader
+const rosDecoded = new Map(); // topic -> decoded messages
+const fieldsOf = (def) => def.definitions.map((f) => `${f.type}${f.isArray ? "[]" : ""} ${f.name}${f.isConstant ? "=" + f.valueText : ""}`).join("; ");
+const rosReaderFor = (schema, topic) => {
+  if (rosReaders.has(schema.id)) return rosReaders.get(schema.id);
+  check(/^[a-z_]+\/msg\/[A-Z][A-Za-z0-9]*$/.test(schema.name), `${topic}: ros2msg schema name ${schema.name} is <package>/msg/<Name>`);
+  const text = new TextDecoder().decode(schema.data);
+  const defs = parseMsg(text, { ros2: true });
+  const [pkg, , name] = schema.name.split("/");
+  const names = [`${pkg}/${name}`, ...defs.slice(1).map((d) => d.name)];
+  for (let i = 0; i < defs.length; i++) {
+    const want = ros2humble[names[i]];
+    if (names[i].startsWith("crtk_msgs/")) continue; // not a common message
+    check(want !== undefined && fieldsOf(want) === fieldsOf(defs[i]),
+      `${topic}: schema ${names[i]} is ROS 2 Humble's (${fieldsOf(defs[i])} vs ${want && fieldsOf(want)})`);
+  }
+  const reader = new MessageReader(defs);
+  rosReaders.set(schema.id, reader);
+  return reader;
+};
 const armCounters = (data) => {
   const c = new Cdr(data);
   c.u32(); // DHEADER
@@ -104,12 +146,21 @@ try {
     const r = await McapIndexedReader.Initialize({ readable, decompressHandlers });
     const stats = r.statistics;
     check(stats !== undefined, "the summary has a Statistics record");
-    check(r.chunkIndexes.length > 0, "the summary indexes at least one chunk");
+    check(r.chunkIndexes.length > 0 || stats?.messageCount === 0n, "the summary indexes at least one chunk (or the file has no message)");
     let inChunks = 0n;
     const perChannel = new Map();
     for await (const m of r.readMessages({ validateCrcs: true })) {
       const ch = r.channelsById.get(m.channelId);
       onMessage(ch.topic, m.data, m.logTime);
+      const schema = r.schemasById.get(ch.schemaId);
+      if (schema?.encoding === "ros2msg") {
+        if (!rosDecoded.has(ch.topic)) rosDecoded.set(ch.topic, []);
+        try {
+          rosDecoded.get(ch.topic).push(rosReaderFor(schema, ch.topic).readMessage(m.data));
+        } catch (e) {
+          check(false, `${ch.topic}: message ${m.sequence} does not decode: ${e.message}`);
+        }
+      }
       perChannel.set(m.channelId, (perChannel.get(m.channelId) ?? 0n) + 1n);
       const inside = r.chunkIndexes.some(
         (ci) => m.logTime >= ci.messageStartTime && m.logTime <= ci.messageEndTime,
@@ -128,7 +179,13 @@ try {
     for (const ch of r.channelsById.values()) {
       const s = r.schemasById.get(ch.schemaId);
       check(ch.messageEncoding === "cdr", `${ch.topic}: message encoding cdr`);
-      check(s && s.encoding === "omgidl" && s.name.startsWith("trocar::v1::"), `${ch.topic}: omgidl schema trocar::v1::*`);
+      if (ch.topic.startsWith("/")) {
+        check(s && s.encoding === "ros2msg", `${ch.topic}: a ROS topic has a ros2msg schema`);
+        check(!ch.topic.startsWith("/rt/") && ch.topic.split("/").length === 3, `${ch.topic}: the ROS name /<ns>/<name>`);
+        check(ch.metadata.get("offered_qos_profiles")?.includes("reliability: 1"), `${ch.topic}: offered_qos_profiles`);
+      } else {
+        check(s && s.encoding === "omgidl" && s.name.startsWith("trocar::v1::"), `${ch.topic}: omgidl schema trocar::v1::*`);
+      }
     }
     for await (const m of r.readMetadata()) metadata.set(m.name, m.metadata);
     result.chunks = r.chunkIndexes.length;
@@ -154,8 +211,27 @@ try {
   const cfg = opt("--config");
   if (cfg !== undefined) {
     const want = await fs.readFile(cfg, "utf8");
-    const got = metadata.get("trocar.config");
-    check(got !== undefined && got.get("yaml") === want, `metadata trocar.config holds ${cfg} whole`);
+    const got = metadata.get("trocar.daemon");
+    check(got !== undefined && got.get("config_yaml") === want, `metadata trocar.daemon holds ${cfg} whole (config_yaml)`);
+    check(got !== undefined && /^[0-9a-f]{16}$/.test(got.get("weights_hash_start") ?? ""), `trocar.daemon weights_hash_start is 16 hex digits (${got?.get("weights_hash_start")})`);
+    check(got !== undefined && /^[0-9]+\.[0-9]{9}$/.test(got.get("started") ?? ""), `trocar.daemon started is sec.nanosec (${got?.get("started")})`);
+    if (got) result.daemon = Object.fromEntries([...got].filter(([k]) => !k.endsWith("_yaml")));
+  }
+  if (args.includes("--expect-no-daemon-info"))
+    check(!metadata.has("trocar.daemon"), "no trocar.daemon metadata (no DaemonInfo came)");
+  if (args.includes("--expect-weights-final")) {
+    const ws = metadata.get("trocar.weights.start");
+    const we = metadata.get("trocar.weights.end");
+    check(ws !== undefined && we !== undefined, "metadata trocar.weights.start and .end");
+    if (ws && we) {
+      result.weights = { start: Object.fromEntries(ws), end: Object.fromEntries(we) };
+      check(/^[0-9a-f]{16}$/.test(ws.get("hash")) && /^[0-9a-f]{16}$/.test(we.get("hash")), "weights hashes are 16 hex digits");
+      check(BigInt(we.get("tick")) > BigInt(ws.get("tick")), `weights end tick ${we.get("tick")} > start tick ${ws.get("tick")}`);
+      check(we.get("final") === "true", `the last WeightsDigest is the final one (final=${we.get("final")})`);
+      const d = metadata.get("trocar.daemon");
+      check(d === undefined || d.get("weights_hash_start") === ws.get("hash") || BigInt(ws.get("tick")) > 0n,
+        `trocar.daemon weights_hash_start ${d?.get("weights_hash_start")} is the first digest's hash ${ws.get("hash")} when that one is from before the first tick`);
+    }
   }
   const rec = metadata.get("trocar.recorder");
   check(rec !== undefined && rec.get("recorder_version") !== undefined, "metadata trocar.recorder with the version");
@@ -184,6 +260,33 @@ try {
     // Every tick trocard says it ran by its last status (from the first one recorded) is there.
     check(ticks[ticks.length - 1] >= last.ticks - 1n, `telemetry reaches the last ArmStatus's tick count ${last.ticks} (last tick ${ticks[ticks.length - 1]})`);
     check(last.telemetry_dropped === 0n, `trocard dropped no telemetry (${last.telemetry_dropped})`);
+  }
+  const ns = opt("--ros-ns");
+  if (ns !== undefined) {
+    result.ros = {};
+    for (const [topic, msgs] of rosDecoded) result.ros[topic] = msgs.length;
+    const stateOf = rosDecoded.get(`${ns}/operating_state`) ?? [];
+    check(stateOf.length >= 1 && stateOf.every((m) => ["DISABLED", "ENABLED", "PAUSED", "FAULT"].includes(m.state)),
+      `${ns}/operating_state: at least one CRTK state (${stateOf.map((m) => m.state)})`);
+    if (args.includes("--expect-ros")) {
+      const stamps = tel.map((m) => telemetryStamp(m.data));
+      for (const name of ["measured_js", "setpoint_js", "measured_cp"]) {
+        const msgs = rosDecoded.get(`${ns}/${name}`) ?? [];
+        check(msgs.length === ticks.length, `${ns}/${name}: ${msgs.length} messages, one per telemetry tick (${ticks.length})`);
+        const got = msgs.map((m) => `${m.header.stamp.sec}.${String(m.header.stamp.nanosec).padStart(9, "0")}`);
+        const mismatch = got.findIndex((st, i) => st !== stamps[i]);
+        check(mismatch < 0, `${ns}/${name}: header.stamp of every message is its tick's (first mismatch at ${mismatch}: ${got[mismatch]} vs ${stamps[mismatch]})`);
+      }
+      const js = rosDecoded.get(`${ns}/measured_js`) ?? [];
+      check(js.length > 0 && js[0].name.length > 0 && js[0].position.length === js[0].name.length,
+        `${ns}/measured_js decodes with joint names and positions`);
+    }
+    const cmds = opt("--expect-state-commands");
+    if (cmds !== undefined) {
+      const got = (rosDecoded.get(`${ns}/state_command`) ?? []).map((m) => m.string);
+      result.state_commands = got;
+      check(got.join(",") === cmds, `${ns}/state_command: ${got.join(",")} (want ${cmds})`);
+    }
   }
   if (args.includes("--expect-lossless")) {
     const end = metadata.get("trocar.recorder.end");
