@@ -6,7 +6,7 @@
 #   cpack --config build/CPackConfig.cmake       trocar_<version>_<arch>.deb (+ trocar-tools)
 #
 # Two components, two packages:
-#   daemon → `trocar`:       trocard, trocarctl, units, sysusers/tmpfiles, /etc/trocar/arm0.yaml
+#   daemon → `trocar`:       trocard, trocarctl, trocar-record, units, sysusers/tmpfiles, /etc/trocar/arm0.yaml
 #                            (a conffile), examples, IDL files, docs. What the cart runs.
 #   tools  → `trocar-tools`: trocar-bench, trocar-demo, trocar-sim-drive. Development and
 #                            commissioning tools, kept out of the cart's package on purpose: a drive
@@ -20,7 +20,7 @@ include(GNUInstallDirs)
 set(CMAKE_SKIP_INSTALL_ALL_DEPENDENCY ON)
 
 # Executables: whichever are part of this build (folders can be left out, TROCAR_SKIP_DIRS).
-set(_trocar_daemon_programs trocard trocarctl)
+set(_trocar_daemon_programs trocard trocarctl trocar-record)
 set(_trocar_tools_programs trocar-bench trocar-demo trocar-sim-drive trocar-perf trocar-dds-bench)
 set(_trocar_components daemon)  # units, configs and docs even without an executable
 foreach(_component daemon tools)

@@ -96,6 +96,7 @@ expected=(
   usr/bin/trocard
   usr/lib/systemd/system/trocard.service
   usr/lib/systemd/system/trocard@.service
+  usr/lib/systemd/system/trocar-record@.service
   usr/lib/sysusers.d/trocar.conf
   usr/lib/tmpfiles.d/trocar.conf
   etc/trocar/arm0.yaml
@@ -105,6 +106,7 @@ expected=(
   usr/share/doc/trocar/examples/80-can0.network
 )
 [ -x "$bin/bin/trocarctl" ] && expected+=(usr/bin/trocarctl)
+[ -x "$bin/bin/trocar-record" ] && expected+=(usr/bin/trocar-record)
 for idl in "$src"/idl/*.idl; do
   [ -f "$idl" ] && expected+=("usr/share/trocar/idl/$(basename "$idl")")
 done

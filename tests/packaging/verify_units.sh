@@ -14,7 +14,7 @@
 set -uo pipefail
 root=${1:?usage: verify_units.sh ROOT [MAX_EXPOSURE]}
 max_exposure=${2:-4.5}
-units=(trocard.service trocard@arm0.service)
+units=(trocard.service trocard@arm0.service trocar-record@arm0.service)
 unitdir="$root/usr/lib/systemd/system"
 
 die() { echo "FAIL: $*"; exit 1; }
@@ -24,6 +24,10 @@ echo "using $(systemd-analyze --version | head -1)"
 [ -f "$unitdir/trocard.service" ] && [ -f "$unitdir/trocard@.service" ] ||
   die "the units are not installed in $unitdir"
 [ -x "$root/usr/bin/trocard" ] || die "$root/usr/bin/trocard is not installed"
+[ -f "$unitdir/trocar-record@.service" ] || die "trocar-record@.service is not installed in $unitdir"
+[ -x "$root/usr/bin/trocar-record" ] || die "$root/usr/bin/trocar-record is not installed"
+grep -q '^ExecStart=/usr/bin/trocar-record --arm %i ' "$unitdir/trocar-record@.service" ||
+  die "installed trocar-record@.service: ExecStart= is not the installed /usr/bin/trocar-record"
 
 host_unitdir=""
 for d in /usr/lib/systemd/system /lib/systemd/system; do
@@ -33,7 +37,7 @@ done
   die "no sysinit.target on this host: verify needs the base units of Debian's 'systemd' package"
 for f in "$host_unitdir"/*; do
   b=$(basename "$f")
-  case "$b" in trocard*) continue ;; esac
+  case "$b" in trocard* | trocar-record*) continue ;; esac
   [ -e "$unitdir/$b" ] || cp -a "$f" "$unitdir/"
 done
 
@@ -45,7 +49,7 @@ run_verify() {
   rc=$?
   # Diagnostics name the unit or its file; other units' chatter is shown but not judged.
   local ours
-  ours=$(printf '%s\n' "$out" | grep -E 'trocard' || true)
+  ours=$(printf '%s\n' "$out" | grep -E 'trocard|trocar-record' || true)
   [ -n "$out" ] && printf '%s\n' "$out" | sed 's/^/  | /'
   [ $rc -eq 0 ] && [ -z "$ours" ]
 }
