@@ -23,7 +23,7 @@ for _ in 1 2; do
   pids+=("$!")
 done
 "$build/bin/trocar-record" --domain "$domain" --arm bench -o "$work/run.mcap" \
-  --daemon-config "$config" >"$work/record.log" 2>&1 &
+  >"$work/record.log" 2>&1 &
 rec=$!
 pids+=("$rec")
 sleep 1
