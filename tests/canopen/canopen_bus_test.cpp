@@ -401,6 +401,26 @@ TEST_F(CanopenBusTest, ConfigureNamesTheNodeAndStepWhenADriveDoesNotAnswer) {
   }
 }
 
+TEST_F(CanopenBusTest, ConfigureRefusesAnEncoderWhereADriveIsConfiguredAtTheIdentifyStep) {
+  // Both nodes answer as CiA 406 encoders: a node-id or wiring mix-up on the cart.
+  hub = std::make_shared<LoopbackHub>();
+  sim_drive::DriveEmulatorConfig encoder;
+  encoder.encoder = true;
+  drives = std::make_unique<EmulatedDrives>(hub, std::vector<std::uint8_t>{1, 2}, nullptr, encoder);
+  auto endpoint = std::make_unique<LoopbackEndpoint>(hub);
+  bus = std::make_unique<CanopenBus>(testing::two_drive_config(), std::move(endpoint));
+  try {
+    bus->configure();
+    FAIL() << "configure() did not throw";
+  } catch (const SdoError& e) {
+    FAIL() << "an SDO error instead of the profile check: " << e.what();
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(),
+                HasSubstr("drive 'j10' (node 1) at step 'identify (0x1000 device type)'"));
+    EXPECT_THAT(e.what(), HasSubstr("is not a CiA 402 drive"));
+  }
+}
+
 TEST_F(CanopenBusTest, RtCallsBeforeActivateAndWithWrongSizesDoNothing) {
   make(testing::two_drive_config());
   EXPECT_EQ(bus->read(fb), HalStatus::kNotActive);

@@ -301,70 +301,61 @@ void CanopenBus::configure() {
   if (active_) throw std::logic_error("canopen: configure() while active");
   open_transport();
   drain_during_lifecycle();
+  send_nmt_to_all(NmtCommand::kEnterPreOperational, "NMT pre-operational");
+  SdoClient sdo(*transport_, config_.sdo_timeout);
   for (const Joint& j : joints_) {
-    if (transport_->send(encode_nmt(NmtCommand::kEnterPreOperational, j.cfg.node_id)) !=
-        IoStatus::kOk) {
-      throw std::runtime_error("canopen: " + bus_.interface + ": cannot send NMT pre-operational");
-    }
+    const std::string who =
+        "canopen: drive '" + j.cfg.name + "' (node " + std::to_string(j.cfg.node_id) + ")";
+    configure_node(sdo, j.cfg.node_id, who, od::kDeviceProfile402, "a CiA 402 drive", j.steps,
+                   true);
   }
   for (const Encoder& e : encoders_) {
-    if (transport_->send(encode_nmt(NmtCommand::kEnterPreOperational, e.cfg.node_id)) !=
-        IoStatus::kOk) {
-      throw std::runtime_error("canopen: " + bus_.interface + ": cannot send NMT pre-operational");
-    }
+    const std::string who =
+        "canopen: encoder '" + e.cfg.joint + "' (node " + std::to_string(e.cfg.node_id) + ")";
+    configure_node(sdo, e.cfg.node_id, who, od::kDeviceProfile406, "a CiA 406 encoder", e.steps,
+                   false);
   }
-  SdoClient sdo(*transport_, config_.sdo_timeout);
-  for (const Joint& j : joints_) configure_drive(sdo, j);
-  for (const Encoder& e : encoders_) configure_encoder(sdo, e);
   configured_ = true;
 }
 
-void CanopenBus::configure_encoder(SdoClient& sdo, const Encoder& encoder) {
-  const std::uint8_t n = encoder.cfg.node_id;
-  const std::string who =
-      "canopen: encoder '" + encoder.cfg.joint + "' (node " + std::to_string(n) + ")";
-  const char* step = "identify (0x1000 device type)";
-  try {
-    const std::uint32_t device_type = sdo.upload(n, od::kDeviceType, 0);
-    if ((device_type & 0xFFFF) != od::kDeviceProfile406) {
-      char buf[16];
-      std::snprintf(buf, sizeof buf, "0x%08X", device_type);
-      throw std::runtime_error(who + " at step '" + step + "': device type " + buf +
-                               " is not a CiA 406 encoder");
+void CanopenBus::send_nmt_to_all(NmtCommand command, const char* what) {
+  const auto send = [&](std::uint8_t node) {
+    if (transport_->send(encode_nmt(command, node)) != IoStatus::kOk) {
+      throw std::runtime_error("canopen: " + bus_.interface + ": cannot send " + what);
     }
-    for (const ConfigStep& w : encoder.steps) {
-      step = w.step;
-      sdo.download(n, w.index, w.sub, w.value, w.size);
-    }
-  } catch (const SdoError& e) {
-    throw SdoError(who + " at step '" + step + "': " + e.what(), e.node(), e.index(), e.subindex(),
-                   e.abort_code());
-  }
+  };
+  for (const Joint& j : joints_) send(j.cfg.node_id);
+  for (const Encoder& e : encoders_) send(e.cfg.node_id);
 }
 
-void CanopenBus::configure_drive(SdoClient& sdo, const Joint& joint) {
-  const std::uint8_t n = joint.cfg.node_id;
-  const std::string who =
-      "canopen: drive '" + joint.cfg.name + "' (node " + std::to_string(n) + ")";
+void CanopenBus::configure_node(SdoClient& sdo, std::uint8_t node, const std::string& who,
+                                std::uint16_t profile, const char* profile_name,
+                                const std::vector<ConfigStep>& steps, bool verify_mode) {
   const char* step = "identify (0x1000 device type)";
   try {
-    const std::uint32_t device_type = sdo.upload(n, od::kDeviceType, 0);
-    if ((device_type & 0xFFFF) != od::kDeviceProfile402) {
+    // The device type's low 16 bits name the CiA profile: a drive where an encoder is configured
+    // (or the reverse) is a wiring or node-id error, refused before anything is written to it.
+    const std::uint32_t device_type = sdo.upload(node, od::kDeviceType, 0);
+    if ((device_type & 0xFFFF) != profile) {
       char buf[16];
       std::snprintf(buf, sizeof buf, "0x%08X", device_type);
-      throw std::runtime_error(who + " at step '" + step + "': device type " + buf +
-                               " is not a CiA 402 drive");
+      throw std::runtime_error(who + " at step '" + step + "': device type " + buf + " is not " +
+                               profile_name);
     }
-    for (const ConfigStep& w : joint.steps) {
+    for (const ConfigStep& w : steps) {
       step = w.step;
-      sdo.download(n, w.index, w.sub, w.value, w.size);
+      sdo.download(node, w.index, w.sub, w.value, w.size);
     }
-    step = "verify mode of operation";
-    const std::uint32_t mode = sdo.upload(n, od::kModesOfOperation, 0);
-    if (static_cast<std::int8_t>(mode) != static_cast<std::int8_t>(config_.mode)) {
-      throw std::runtime_error(who + " at step '" + step + "': 0x6060 reads " +
-                               std::to_string(mode) + ", expected " +
-                               std::to_string(static_cast<int>(config_.mode)));
+    if (verify_mode) {
+      // A drive may accept 0x6060 and still run another mode (an unsupported one is ignored by
+      // some firmware): read back what it runs.
+      step = "verify mode of operation";
+      const std::uint32_t mode = sdo.upload(node, od::kModesOfOperation, 0);
+      if (static_cast<std::int8_t>(mode) != static_cast<std::int8_t>(config_.mode)) {
+        throw std::runtime_error(who + " at step '" + step + "': 0x6060 reads " +
+                                 std::to_string(mode) + ", expected " +
+                                 std::to_string(static_cast<int>(config_.mode)));
+      }
     }
   } catch (const SdoError& e) {
     throw SdoError(who + " at step '" + step + "': " + e.what(), e.node(), e.index(), e.subindex(),
@@ -452,16 +443,7 @@ void CanopenBus::activate() {
     e.tpdo_cycle = 0;
   }
   drain_during_lifecycle();
-  for (const Joint& j : joints_) {
-    if (transport_->send(encode_nmt(NmtCommand::kStart, j.cfg.node_id)) != IoStatus::kOk) {
-      throw std::runtime_error("canopen: " + bus_.interface + ": cannot send NMT start");
-    }
-  }
-  for (const Encoder& e : encoders_) {
-    if (transport_->send(encode_nmt(NmtCommand::kStart, e.cfg.node_id)) != IoStatus::kOk) {
-      throw std::runtime_error("canopen: " + bus_.interface + ": cannot send NMT start");
-    }
-  }
+  send_nmt_to_all(NmtCommand::kStart, "NMT start");
   const auto deadline = std::chrono::steady_clock::now() + config_.boot_timeout;
   for (;;) {
     drain_during_lifecycle();

@@ -287,8 +287,15 @@ class CanopenBus final : public hal::JointBus {
   };
 
   void open_transport();
-  void configure_drive(SdoClient& sdo, const Joint& joint);
-  void configure_encoder(SdoClient& sdo, const Encoder& encoder);
+  /// Sends an NMT command to every node of the bus (drives, then encoders). @throws on a send
+  /// failure, naming the bus and `what`.
+  void send_nmt_to_all(NmtCommand command, const char* what);
+  /// Checks a node's device type against `profile`, writes its configuration and, with
+  /// `verify_mode`, reads back the drive's mode of operation. @throws SdoError /
+  /// std::runtime_error prefixed with `who` and the step that failed.
+  void configure_node(SdoClient& sdo, std::uint8_t node, const std::string& who,
+                      std::uint16_t profile, const char* profile_name,
+                      const std::vector<ConfigStep>& steps, bool verify_mode);
   /// Encoder TPDOs, heartbeats and faults of this read(); returns the code that faults every
   /// drive of the bus (0: none). RT-safe.
   std::uint16_t update_encoders() noexcept;
