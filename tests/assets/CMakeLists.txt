@@ -6,5 +6,6 @@
 trocar_add_gtest(test_alloc_test SOURCES test/allocation_counter_test.cpp DEPS trocar::test_alloc
   TIMEOUT 60)
 add_subdirectory(canopen)
+add_subdirectory(process)
 add_subdirectory(control)
 add_subdirectory(runtime)

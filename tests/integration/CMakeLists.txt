@@ -13,7 +13,8 @@ set(TROCAR_IT_LOOPBACK_CONFIG ${PROJECT_SOURCE_DIR}/tools/config/cyclonedds-loop
 function(trocar_add_integration_test exe)
   cmake_parse_arguments(IT "" "TIMEOUT;NAME" "SOURCES;DEPS;CASES" ${ARGN})
   add_executable(${exe} ${IT_SOURCES})
-  target_link_libraries(${exe} PRIVATE trocar::warnings GTest::gtest GTest::gtest_main ${IT_DEPS})
+  target_link_libraries(${exe} PRIVATE trocar::warnings GTest::gtest GTest::gtest_main
+                        trocar::test_process ${IT_DEPS})
   add_dependencies(${exe} trocard trocarctl)
   target_compile_definitions(${exe} PRIVATE
     TROCAR_IT_TROCARD="$<TARGET_FILE:trocard>"

@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "trocar/dds/loopback_config.hpp"
+#include "trocar/testing/child_process.hpp"
 
 extern char** environ;
 
@@ -85,74 +86,8 @@ inline std::string scratch_dir() {
   return dir.string();
 }
 
-/// A child process with stdout+stderr in a file.
-class Process {
- public:
-  Process(std::vector<std::string> argv, std::string log) : log_(std::move(log)) {
-    std::vector<char*> args;
-    for (auto& a : argv) args.push_back(a.data());
-    args.push_back(nullptr);
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
-                                     0644);
-    posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-    posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-    // Children start with the signals unblocked and default dispositions.
-    posix_spawnattr_t attr;
-    posix_spawnattr_init(&attr);
-    sigset_t none, all;
-    sigemptyset(&none);
-    sigfillset(&all);
-    posix_spawnattr_setsigmask(&attr, &none);
-    posix_spawnattr_setsigdefault(&attr, &all);
-    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
-    const int rc = posix_spawn(&pid_, args[0], &fa, &attr, args.data(), environ);
-    posix_spawn_file_actions_destroy(&fa);
-    posix_spawnattr_destroy(&attr);
-    if (rc != 0) pid_ = -1;
-    cmd_ = argv.empty() ? "" : argv[0];
-    for (std::size_t i = 1; i < argv.size(); ++i) cmd_ += " " + argv[i];
-  }
-  ~Process() {
-    if (running()) {
-      ::kill(pid_, SIGKILL);
-      (void)wait_exit(5000);
-    }
-  }
-  Process(const Process&) = delete;
-  Process& operator=(const Process&) = delete;
-
-  [[nodiscard]] bool running() const { return pid_ > 0 && !status_; }
-  [[nodiscard]] pid_t pid() const { return pid_; }
-  void kill(int sig) const {
-    if (running()) ::kill(pid_, sig);
-  }
-  /// Waits for the exit. @return the exit code, 128 + signal, or nullopt on timeout.
-  std::optional<int> wait_exit(std::int64_t timeout_ms) {
-    if (status_) return status_;
-    if (pid_ <= 0) return -1;
-    const std::int64_t end = now_ms() + timeout_ms;
-    for (;;) {
-      int st = 0;
-      const pid_t r = waitpid(pid_, &st, WNOHANG);
-      if (r == pid_) {
-        status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-        return status_;
-      }
-      if (now_ms() > end) return std::nullopt;
-      std::this_thread::sleep_for(5ms);
-    }
-  }
-  [[nodiscard]] std::string output() const { return read_file(log_); }
-  [[nodiscard]] const std::string& command() const { return cmd_; }
-
- private:
-  pid_t pid_ = -1;
-  std::optional<int> status_;
-  std::string log_;
-  std::string cmd_;
-};
+/// A child process with stdout+stderr in a file (trocar::test_process).
+using Process = trocar::testing::ChildProcess;
 
 struct CtlRun {
   int code = -1;

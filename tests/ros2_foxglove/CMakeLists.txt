@@ -20,9 +20,9 @@ set_tests_properties(ros2_foxglove.npm_ci PROPERTIES FIXTURES_SETUP ros2_node LA
 
 add_executable(ros2_foxglove_test ros2_foxglove_test.cpp)
 target_link_libraries(ros2_foxglove_test PRIVATE trocar::warnings GTest::gtest GTest::gtest_main
-  trocar::dds trocar::ros_tap trocar::plant trocar::bridge nlohmann_json::nlohmann_json)
-target_include_directories(ros2_foxglove_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/ros_tap
-  ${PROJECT_SOURCE_DIR}/tests/integration)
+  trocar::dds trocar::ros_tap trocar::plant trocar::bridge nlohmann_json::nlohmann_json
+  trocar::test_process)
+target_include_directories(ros2_foxglove_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/integration)
 add_dependencies(ros2_foxglove_test trocard trocarctl trocar-ros-tap)
 target_compile_definitions(ros2_foxglove_test PRIVATE
   TROCAR_IT_TROCARD="$<TARGET_FILE:trocard>"

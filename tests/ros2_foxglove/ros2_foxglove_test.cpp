@@ -12,7 +12,6 @@
 #include <nlohmann/json.hpp>
 
 #include "harness.hpp"
-#include "tap_process.hpp"
 #include "trocar/bridge/dds_bridge.hpp"
 #include "trocar/dds/endpoint.hpp"
 #include "trocar/dds/participant.hpp"
@@ -20,12 +19,13 @@
 #include "trocar/dds/topics.hpp"
 #include "trocar/plant/config.hpp"
 #include "trocar/plant/tool_tip.hpp"
+#include "trocar/testing/child_process.hpp"
 
 namespace trocar::integration {
 namespace {
 
 using json = nlohmann::json;
-namespace rt = trocar::ros_tap::testing;
+namespace rt = trocar::testing;
 
 const std::string kTap = TROCAR_ROS_TAP;
 const std::string kNode = TROCAR_ROS2_NODE;
@@ -283,7 +283,7 @@ TEST_F(Ros2ProfileTest, EveryPublishedTopicDecodesWithFoxgloveToTheNativeTelemet
   struct Capture {
     std::string name, type;
     std::vector<std::string> extra;
-    std::unique_ptr<rt::Child> child;
+    std::unique_ptr<rt::ChildProcess> child;
     std::string file;
   };
   std::vector<Capture> caps;
@@ -304,8 +304,8 @@ TEST_F(Ros2ProfileTest, EveryPublishedTopicDecodesWithFoxgloveToTheNativeTelemet
     c.file = h.dir() + "/" + c.name + ".txt";
     std::vector<std::string> extra{"--out", c.file, "--duration-s", "30", "--first-s", "20"};
     extra.insert(extra.end(), c.extra.begin(), c.extra.end());
-    c.child = std::make_unique<rt::Child>(tap_args(h, "capture", topic(arm, c.name), c.type, extra),
-                                          c.file + ".log");
+    c.child = std::make_unique<rt::ChildProcess>(
+        tap_args(h, "capture", topic(arm, c.name), c.type, extra), c.file + ".log");
   }
   // The native side meanwhile, until every capture ended (and a little after, for the last ticks).
   const auto end = std::chrono::steady_clock::now() + 40s;
@@ -313,11 +313,11 @@ TEST_F(Ros2ProfileTest, EveryPublishedTopicDecodesWithFoxgloveToTheNativeTelemet
   while (!all_done && std::chrono::steady_clock::now() < end) {
     native.poll_for(20ms);
     all_done = true;
-    for (Capture& c : caps) all_done = all_done && c.child->wait(0ms).has_value();
+    for (Capture& c : caps) all_done = all_done && c.child->wait_exit(0).has_value();
   }
   native.poll_for(300ms);
   for (Capture& c : caps) {
-    ASSERT_EQ(c.child->wait(1000ms), 0) << c.name << ": " << c.child->output();
+    ASSERT_EQ(c.child->wait_exit(1000), 0) << c.name << ": " << c.child->output();
   }
 
   // Nearest native tick within a quarter period (the stamps are the same tick's CLOCK_REALTIME).

@@ -7,7 +7,7 @@ endif()
 set(TROCAR_ROS_TAP_LOOPBACK_CONFIG ${PROJECT_SOURCE_DIR}/tools/config/cyclonedds-loopback.xml)
 trocar_add_gtest(ros_tap_test
   SOURCES sample_file_test.cpp tap_loopback_test.cpp
-  DEPS trocar::ros_tap
+  DEPS trocar::ros_tap trocar::test_process
   LABELS "dds;ros2"
   TIMEOUT 120)
 add_dependencies(ros_tap_test trocar-ros-tap)

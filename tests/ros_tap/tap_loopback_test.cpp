@@ -10,18 +10,18 @@
 #include <fstream>
 
 #include "ros2.h"
-#include "tap_process.hpp"
 #include "trocar/dds/entity.hpp"
 #include "trocar/dds/malformed_samples.hpp"
 #include "trocar/dds/participant.hpp"
 #include "trocar/dds/qos.hpp"
 #include "trocar/ros_tap/sample_file.hpp"
+#include "trocar/testing/child_process.hpp"
 
 namespace trocar::ros_tap {
 namespace {
 
 using namespace std::chrono_literals;
-using testing::run;
+using trocar::testing::run;
 
 constexpr int kDomain = 220;
 const std::string kTap = TROCAR_ROS_TAP;
@@ -159,9 +159,10 @@ TEST_F(TapLoopbackTest, WritePutsTheFileBytesOnTheWireUnchangedMalformedOnesIncl
 TEST_F(TapLoopbackTest, CaptureRecordsTheWireBytesAndSourceTimestampOfEverySample) {
   const std::string topic = "rt/tap_test/state_command";
   const std::string out = path("cap.txt");
-  testing::Child cap(tap("capture", topic, "crtk_msgs/msg/StringStamped",
-                         {"--out", out, "--count", "2", "--duration-s", "30", "--first-s", "30"}),
-                     path("cap.log"));
+  trocar::testing::ChildProcess cap(
+      tap("capture", topic, "crtk_msgs/msg/StringStamped",
+          {"--out", out, "--count", "2", "--duration-s", "30", "--first-s", "30"}),
+      path("cap.log"));
 
   dds::Participant p = participant();
   dds::Entity t(dds_create_topic(p.get(), &crtk_msgs_msg_dds__StringStamped__desc, topic.c_str(),
@@ -186,7 +187,7 @@ TEST_F(TapLoopbackTest, CaptureRecordsTheWireBytesAndSourceTimestampOfEverySampl
   b.string = const_cast<char*>("home");
   ASSERT_EQ(dds_write_ts(w.get(), &a, 1'700'000'000'000'000'001), DDS_RETCODE_OK);
   ASSERT_EQ(dds_write_ts(w.get(), &b, 1'700'000'000'000'000'002), DDS_RETCODE_OK);
-  const auto code = cap.wait(30s);
+  const auto code = cap.wait_exit(30000);
   ASSERT_EQ(code, 0) << cap.output();
 
   const auto got = read_sample_file(out);

@@ -12,7 +12,8 @@ set(_soak_loopback ${PROJECT_SOURCE_DIR}/tools/config/cyclonedds-loopback.xml)
 add_executable(soak_test soak_test.cpp)
 # harness.hpp (Process, Harness, loopback assertion) is shared with the integration tests.
 target_include_directories(soak_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/integration)
-target_link_libraries(soak_test PRIVATE trocar::warnings GTest::gtest trocar::ctl trocar::dds)
+target_link_libraries(soak_test PRIVATE trocar::warnings GTest::gtest trocar::ctl trocar::dds
+                      trocar::test_process)
 # The daemon is trocard-fault-hooks (tests/assets/runtime): the shipped main plus the one loop
 # stall the soak arms from the command line.
 add_dependencies(soak_test trocard-fault-hooks trocarctl)
