@@ -66,6 +66,7 @@ trocar_add_integration_test(delivery_test
     StalledReaderTest.AReaderThatAcknowledgesNothingDoesNotHoldTheRepliesOfOthers
     BurstTest.EveryTrajectoryOfABurstGetsAStatus
     DiscoveryTest.ReplyReachesAReaderTheDaemonDiscoversAfterItTookTheRequest
+    DiscoveryTest.CtlWaitsForTheDaemonNotForARecordersReaderAndAnUnrelatedReplyWriter
     ClientLostTest.LiveClientIsNotDeclaredLostWhileAKilledOneIsWithinItsLease)
 add_dependencies(delivery_test reply_reader_client)
 target_compile_definitions(delivery_test PRIVATE

@@ -367,6 +367,44 @@ TEST(DiscoveryTest, ReplyReachesAReaderTheDaemonDiscoversAfterItTookTheRequest) 
   stop(*d);
 }
 
+TEST(DiscoveryTest, CtlWaitsForTheDaemonNotForARecordersReaderAndAnUnrelatedReplyWriter) {
+  // A recorder takes the arm's commands too, and another participant writes replies: matched
+  // counts alone would let trocarctl write its request at once, to the recorder only, and the
+  // request would never be answered. It must wait for the daemon itself.
+  assert_loopback_only();
+  Harness h(46);
+  const std::string arm = arm_for();
+  dds::Participant listener(
+      dds::ParticipantOptions{static_cast<dds_domainid_t>(h.domain()), kLoopbackConfig});
+  const dds::Topic<dds::CommandSample> command_topic(listener);
+  dds::Reader<dds::CommandSample> recorder(listener, command_topic, dds::reply_qos(arm));
+  dds::Participant answerer(
+      dds::ParticipantOptions{static_cast<dds_domainid_t>(h.domain()), kLoopbackConfig});
+  const dds::Topic<dds::CommandReplySample> reply_topic(answerer);
+  const dds::Writer<dds::CommandReplySample> replies(answerer, reply_topic,
+                                                     dds::reply_writer_qos(arm));
+  std::size_t taken = 0;
+  const auto take = [&] {
+    (void)recorder.take([&](const dds::CommandSample&, const dds_sample_info_t&) { ++taken; });
+  };
+
+  auto enable = h.ctl_background(arm, {"enable"}, 30.0);
+  ASSERT_TRUE(RawClient::wait_matched(recorder, 10000)) << enable->output();
+  ASSERT_TRUE(RawClient::wait_matched(replies, 10000)) << enable->output();
+  std::this_thread::sleep_for(1000ms);  // both matched long ago: a count-only wait has written
+  take();
+  EXPECT_EQ(taken, 0u) << "trocarctl wrote its request with no daemon to answer it";
+  ASSERT_TRUE(enable->running()) << enable->output();
+
+  auto d = h.start_daemon(arm);
+  const auto code = enable->wait_exit(30000);
+  ASSERT_TRUE(code.has_value()) << enable->output();
+  EXPECT_EQ(*code, 0) << enable->output();
+  take();
+  EXPECT_EQ(taken, 1u) << "the recorder sees the one request the daemon answered";
+  stop(*d);
+}
+
 TEST(ClientLostTest, LiveClientIsNotDeclaredLostWhileAKilledOneIsWithinItsLease) {
   assert_loopback_only();
   Harness h(43);

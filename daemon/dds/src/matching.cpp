@@ -44,6 +44,36 @@ std::vector<ParticipantKey> matched_participants(dds_entity_t writer) {
   return out;
 }
 
+std::vector<ParticipantKey> matched_writer_participants(dds_entity_t reader) {
+  std::vector<dds_instance_handle_t> handles(16);
+  for (;;) {
+    const dds_return_t n = dds_get_matched_publications(reader, handles.data(), handles.size());
+    if (n < 0) return {};
+    if (static_cast<std::size_t>(n) <= handles.size()) {
+      handles.resize(static_cast<std::size_t>(n));
+      break;
+    }
+    handles.resize(static_cast<std::size_t>(n));  // more writers than room: ask again
+  }
+  std::vector<ParticipantKey> out;
+  out.reserve(handles.size());
+  for (const dds_instance_handle_t h : handles) {
+    if (auto p = publication_participant(reader, h)) out.push_back(*p);
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+bool request_peer_matched(dds_entity_t writer, dds_entity_t reader) {
+  const std::vector<ParticipantKey> takers = matched_participants(writer);
+  if (takers.empty()) return false;
+  const std::vector<ParticipantKey> answerers = matched_writer_participants(reader);
+  return std::any_of(answerers.begin(), answerers.end(), [&](const ParticipantKey& p) {
+    return std::binary_search(takers.begin(), takers.end(), p);
+  });
+}
+
 void MatchedParticipants::refresh() {
   dds_publication_matched_status_t s{};
   if (dds_get_publication_matched_status(writer_, &s) < 0) return;

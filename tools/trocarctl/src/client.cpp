@@ -8,6 +8,7 @@
 #include "trocar/base/clock.hpp"
 #include "trocar/dds/liveliness_keeper.hpp"
 #include "trocar/dds/loopback_config.hpp"
+#include "trocar/dds/matching.hpp"
 #include "trocar/dds/qos.hpp"
 #include "trocar/text/printable.hpp"
 
@@ -115,6 +116,18 @@ dds::ArmState Client::wait_status(double timeout_s) {
   return *s;
 }
 
+void Client::wait_for_daemon(dds_entity_t writer, dds_entity_t reader,
+                             const std::function<std::string()>& what) {
+  // Matched counts are not enough: a recorder's reader matches the request writer too, and a
+  // request written before the daemon's own reader is matched reaches only the recorder and is
+  // never answered. Wait for one participant that both takes the requests and answers them.
+  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
+  while (!dds::request_peer_matched(writer, reader)) {
+    if (monotonic_ns() > end) throw CtlError(kExitNoDaemon, what());
+    sleep_ms(2);
+  }
+}
+
 void Client::wait_matched_commands() {
   if (!command_writer_) {
     if (!keeper_) {
@@ -126,14 +139,8 @@ void Client::wait_matched_commands() {
     reply_reader_ = std::make_unique<dds::Reader<dds::CommandReplySample>>(
         participant_, reply_topic(), dds::reply_qos(options_.arm));
   }
-  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
-  while (command_writer_->publication_matched().current_count == 0 ||
-         reply_reader_->subscription_matched().current_count == 0) {
-    if (monotonic_ns() > end) {
-      throw CtlError(kExitNoDaemon, no_daemon(options_, "no Command reader / CommandReply writer"));
-    }
-    sleep_ms(2);
-  }
+  wait_for_daemon(command_writer_->get(), reply_reader_->get(),
+                  [&] { return no_daemon(options_, "no Command reader / CommandReply writer"); });
 }
 
 void Client::wait_matched_moves() {
@@ -150,15 +157,9 @@ void Client::wait_matched_moves() {
           participant_, status_topic(), dds::reply_qos(options_.arm));
     }
   }
-  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
-  while (move_writer_->publication_matched().current_count == 0 ||
-         status_reader_->subscription_matched().current_count == 0) {
-    if (monotonic_ns() > end) {
-      throw CtlError(kExitNoDaemon,
-                     no_daemon(options_, "no JointMove reader / TrajectoryStatus writer"));
-    }
-    sleep_ms(2);
-  }
+  wait_for_daemon(move_writer_->get(), status_reader_->get(), [&] {
+    return no_daemon(options_, "no JointMove reader / TrajectoryStatus writer");
+  });
 }
 
 void Client::wait_matched_trajectories() {
@@ -175,15 +176,9 @@ void Client::wait_matched_trajectories() {
           participant_, status_topic(), dds::reply_qos(options_.arm));
     }
   }
-  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
-  while (trajectory_writer_->publication_matched().current_count == 0 ||
-         status_reader_->subscription_matched().current_count == 0) {
-    if (monotonic_ns() > end) {
-      throw CtlError(kExitNoDaemon,
-                     no_daemon(options_, "no JointTrajectory reader / TrajectoryStatus writer"));
-    }
-    sleep_ms(2);
-  }
+  wait_for_daemon(trajectory_writer_->get(), status_reader_->get(), [&] {
+    return no_daemon(options_, "no JointTrajectory reader / TrajectoryStatus writer");
+  });
 }
 
 dds::Reply Client::command(dds::CommandKind kind, control::ControlMode mode) {

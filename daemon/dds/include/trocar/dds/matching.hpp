@@ -38,6 +38,15 @@ struct ParticipantKey {
 /// The participants of every reader `writer` has matched now.
 [[nodiscard]] std::vector<ParticipantKey> matched_participants(dds_entity_t writer);
 
+/// The participants of every writer `reader` has matched now.
+[[nodiscard]] std::vector<ParticipantKey> matched_writer_participants(dds_entity_t reader);
+
+/// Whether one participant has both a reader matched by `writer` and a writer matched by
+/// `reader`: a peer that takes what `writer` sends and answers on `reader` (a daemon), as opposed
+/// to one that only listens (a recorder) or only answers. A request written before that is true
+/// may reach only the listeners and never be answered.
+[[nodiscard]] bool request_peer_matched(dds_entity_t writer, dds_entity_t reader);
+
 /// The participants one writer has matched, re-read only when its publication-matched status
 /// changed. Owns the reading of that status (do not read it elsewhere).
 class MatchedParticipants {

@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -127,7 +128,12 @@ class Client {
   /// The telemetry reader (created on first use: deep history, requested deadline).
   dds::Reader<dds::JointTelemetrySample>& telemetry(bool reliable = false);
 
-  /// Waits until the command writer and reply reader matched the daemon.
+  /// Waits until the command writer and reply reader matched the daemon (one participant that
+  /// takes the requests and answers them, not only a recorder's reader).
+  /// Waits until dds::request_peer_matched(writer, reader). @throws CtlError(kExitNoDaemon,
+  /// what()) after the client's timeout.
+  void wait_for_daemon(dds_entity_t writer, dds_entity_t reader,
+                       const std::function<std::string()>& what);
   void wait_matched_commands();
   void wait_matched_trajectories();
   void wait_matched_moves();
