@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "arm.hpp"
+#include "replay.hpp"
 #include "report.hpp"
 #include "scenario.hpp"
 #include "trocar/control/config.hpp"
@@ -130,6 +131,39 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 3.0));
   arm->add_flag("--gains", arm_options.gains,
                 "print each joint's home-pose inertia and the gains derived from it, and exit");
+  CLI::App* replay = app.add_subcommand(
+      "replay",
+      "a trocar-record MCAP file replayed into the simulated arm (the real trocard, on a fresh "
+      "loopback DDS domain) and compared with the recording; exit 0 same, 1 differs, 2 bad input");
+  bench::ReplayOptions replay_options;
+  replay->add_option("file", replay_options.file, "the recording (read only)")->required();
+  replay
+      ->add_option("--config", replay_options.config_file,
+                   "daemon config replacing the recorded one (same commands, changed controller)")
+      ->check(CLI::ExistingFile);
+  replay->add_flag("--sim", replay_options.sim,
+                   "replace a hardware backend (canopen) of the recorded config with sim");
+  replay->add_option("--out", replay_options.out_csv, "per-tick comparison CSV");
+  replay
+      ->add_option("--tolerance", replay_options.tolerance,
+                   "allowed |RMS error replayed - recorded| per joint, relative to the recorded")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
+  replay
+      ->add_option("--floor", replay_options.floor,
+                   "allowed difference at least this fraction of the joint's RMS motion")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  replay
+      ->add_option("--domain", replay_options.domain, "DDS domain of the replay (not the recorded)")
+      ->check(CLI::Range(0, 232));
+  replay->add_option("--arm-id", replay_options.arm_id, "arm id of the replay (default: recorded)");
+  replay->add_option("--trocard", replay_options.trocard,
+                     "the daemon (default: beside trocar-bench)");
+  replay
+      ->add_option("--margin-ticks", replay_options.margin_ticks,
+                   "ticks the replay runs past the recording's last one")
+      ->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -139,6 +173,7 @@ int main(int argc, char** argv) {
     return kUsageError;
   }
   if (arm->parsed()) return bench::run_arm_bench(arm_options);
+  if (replay->parsed()) return bench::run_replay(replay_options);
   if (duration > 0.0 && duration < 2.0 * period) {
     std::cerr << "trocar-bench: --duration " << duration
               << " must cover the two steady-state periods (>= " << 2.0 * period << " s)\n";
