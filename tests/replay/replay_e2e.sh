@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # trocar-bench replay end to end: a run recorded from a real trocard (simulated arm, loopback DDS)
-# by the real trocar-record while trocarctl commands it, then replayed.
+# by the real trocar-record while a client (replay_client) commands it, then replayed.
 #
 #   replay_e2e.sh CASE RECORD_DOMAIN REPLAY_DOMAIN
 #   CASE: match | worse_gains | bad_input
 #
-# Environment: TROCARD, TROCARCTL, TROCAR_RECORD, TROCAR_BENCH (binaries), SIM_CONFIG (2 joints).
+# Environment: TROCARD, REPLAY_CLIENT, TROCAR_RECORD, TROCAR_BENCH (binaries), SIM_CONFIG (2 joints).
 # Budgets are in ticks (the recording's span, the bench's margin), never in wall-clock speed; the
 # cases pass beside two CPU hogs (HOGS=2, the default).
 set -euo pipefail
@@ -26,7 +26,6 @@ fail() {
   for f in "$work"/*.log; do [[ -f $f ]] && { echo "--- $f" >&2; tail -30 "$f" >&2; }; done
   exit 1
 }
-ctl() { "$TROCARCTL" --arm "$arm" --domain "$domain" --timeout 10 "$@"; }
 hogs() {
   for _ in $(seq "${HOGS:-2}"); do
     sh -c 'while :; do :; done' &
@@ -35,8 +34,8 @@ hogs() {
 }
 
 # The recording: trocar-record first (it gets every tick from 1), then trocard for a fixed number
-# of seconds; trocarctl enables, sends a smoothed square on both joints and waits for its outcome,
-# moves joint_10, sends a trajectory naming a joint the arm does not have (rejected) and holds.
+# of seconds; replay_client enables, sends a sine on both joints, moves joint_10, sends a
+# trajectory naming a joint the arm does not have (rejected) and holds, each after the last's outcome.
 record() {
   local out=$1 seconds=$2
   "$TROCAR_RECORD" --domain "$domain" --arm "$arm" -o "$out" --daemon-config "$SIM_CONFIG" \
@@ -52,12 +51,7 @@ record() {
     --dds-reliable-telemetry --duration "$seconds" >"$work/trocard.log" 2>&1 &
   trocard_pid=$!
   pids+=("$trocard_pid")
-  ctl enable >"$work/ctl.log" 2>&1 || fail "enable"
-  ctl send --reference square --smoothed --amplitude 0.2 --period 1 --duration 2 --wait \
-    >>"$work/ctl.log" 2>&1 || fail "send"
-  ctl move --max-duration 5 joint_10=0.1 >>"$work/ctl.log" 2>&1 || fail "move"
-  ctl send --reference sine --joints joint_10,joint_99 --duration 1 >>"$work/ctl.log" 2>&1 || true
-  ctl hold >>"$work/ctl.log" 2>&1 || fail "hold"
+  "$REPLAY_CLIENT" "$domain" "$arm" >"$work/ctl.log" 2>&1 || fail "the client"
   wait "$trocard_pid" || fail "trocard failed"
   sleep 0.5
   kill -TERM "$rec_pid"

@@ -29,6 +29,7 @@
 #include <set>
 #include <sstream>
 #include <thread>
+#include <type_traits>
 
 #include "recording.hpp"
 #include "trocar/dds/endpoint.hpp"
@@ -128,6 +129,8 @@ void apply_override(YAML::Node& root, const std::string& line, std::size_t line_
 struct PreparedConfig {
   fs::path path;
   double period_s = 0.001;
+  /// dds.client_lease_s: the longest liveliness lease the daemon's readers accept.
+  double client_lease_s = 0.5;
   std::string backend_note;  ///< "" or what --sim replaced
   std::string source;        ///< where the config came from, for the report
 };
@@ -195,6 +198,7 @@ PreparedConfig prepare_config(const Recording& rec, const ReplayOptions& o, cons
   root["dds"]["domain_id"] = domain;
   root["dds"]["config"] = dds_xml.string();
   if (root["period_s"]) pc.period_s = root["period_s"].as<double>();
+  if (root["dds"]["client_lease_s"]) pc.client_lease_s = root["dds"]["client_lease_s"].as<double>();
   pc.path = dir / "trocard.yaml";
   YAML::Emitter out;
   out << root;
@@ -248,7 +252,9 @@ int reap(pid_t pid, std::chrono::milliseconds limit) {
 /// The replay's client side: the commanding writers with the daemon's readers' QoS (as trocarctl
 /// makes them) and the readers of what the daemon answers.
 struct ReplayClient {
-  ReplayClient(int domain, const std::string& arm)
+  /// @param lease the writers' liveliness lease (at most the daemon's dds.client_lease_s, else
+  ///   its readers do not match them).
+  ReplayClient(int domain, const std::string& arm, std::chrono::nanoseconds lease)
       : participant(dds::ParticipantOptions{static_cast<dds_domainid_t>(domain),
                                             dds::loopback_config_xml()}),
         command_topic(participant),
@@ -260,11 +266,11 @@ struct ReplayClient {
         status_topic(participant),
         reply_topic(participant),
         stream_status_topic(participant),
-        command(participant, command_topic, dds::command_qos(arm)),
-        trajectory(participant, trajectory_topic, dds::trajectory_qos(arm)),
-        move(participant, move_topic, dds::trajectory_qos(arm)),
-        servo(participant, servo_topic, dds::servo_qos(arm)),
-        interpolate(participant, interpolate_topic, dds::servo_qos(arm)),
+        command(participant, command_topic, dds::command_qos(arm, lease)),
+        trajectory(participant, trajectory_topic, dds::trajectory_qos(arm, lease)),
+        move(participant, move_topic, dds::trajectory_qos(arm, lease)),
+        servo(participant, servo_topic, dds::servo_qos(arm, lease)),
+        interpolate(participant, interpolate_topic, dds::servo_qos(arm, lease)),
         // As trocar-record reads it: reliable, deep, a deadline no daemon misses.
         telemetry(participant, telemetry_topic,
                   std::move(dds::stream_qos(arm, seconds(3600)).keep_last(8192).reliable())),
@@ -332,22 +338,47 @@ struct Replayed {
   }
 };
 
+/// The requests the recorded daemon answered (any answer, at any time).
+using Answered = std::set<std::pair<std::string, std::string>>;
+
+/// What send() did with one message.
+enum class Sent { kWritten, kUnanswered, kFailed };
+
 /// Decodes one recorded commanding message, points it at the replay's arm and time, writes it.
-/// @return "" or what went wrong.
-std::string send(ReplayClient& c, const CommandMessage& m, const std::string& arm,
-                 std::int64_t offset_ns) {
-  const auto bad = [&](const char* what) {
-    return m.topic + " message at publish_time " + std::to_string(m.publish_time_ns) + ": " + what;
+/// A command, trajectory or move the recorded daemon never answered is not written: it never
+/// reached that daemon (a client that wrote before the daemon's reader had matched it, e.g. when
+/// only the recorder's reader had), so the replayed daemon must not get it either.
+/// @return what happened; `error` says what went wrong or the unanswered id.
+Sent send(ReplayClient& c, const CommandMessage& m, const std::string& arm, std::int64_t offset_ns,
+          const Answered& answered, std::string& error) {
+  const auto bad = [&](const std::string& what) {
+    error = m.topic + " message at publish_time " + std::to_string(m.publish_time_ns) + ": " + what;
+    return Sent::kFailed;
   };
-  const auto write = [&]<class T>(dds::Writer<T>& w, auto&& rewrite) -> std::string {
+  const auto write = [&]<class T>(dds::Writer<T>& w, auto&& rewrite) -> Sent {
     dds::Sample<T> s;
     if (!decode_cdr(m.cdr, dds::TopicTraits<T>::descriptor(), &*s)) {
       return bad("does not decode as its IDL type");
     }
+    std::string kind, id;
+    if constexpr (std::is_same_v<T, dds::CommandSample>) {
+      kind = "command";
+      id = s->request_id;
+    } else if constexpr (std::is_same_v<T, dds::JointTrajectorySample>) {
+      kind = "trajectory";
+      id = s->trajectory_id;
+    } else if constexpr (std::is_same_v<T, dds::JointMoveSample>) {
+      kind = "trajectory";
+      id = s->move_id;
+    }
+    if (!kind.empty() && !answered.contains({kind, id})) {
+      error = kind + " " + id;
+      return Sent::kUnanswered;
+    }
     if (!dds::set_string(s->arm_id, arm)) return bad("arm id does not fit");
     rewrite(*s);
     const dds_return_t rc = w.write(*s);
-    return rc == DDS_RETCODE_OK ? std::string() : bad(dds::retcode_text(rc));
+    return rc == DDS_RETCODE_OK ? Sent::kWritten : bad(dds::retcode_text(rc));
   };
   const auto none = [](auto&) {};
   if (m.topic == "trocar/v1/command") return write(c.command, none);
@@ -480,7 +511,9 @@ int run_replay(const ReplayOptions& o) {
   const std::uint64_t rec_span = rec_last.tick - rec_first.tick;
   std::unique_ptr<ReplayClient> client;
   try {
-    client = std::make_unique<ReplayClient>(domain, arm);
+    // Half the daemon's lease, as trocarctl does: a writer's lease must not exceed the reader's.
+    client = std::make_unique<ReplayClient>(
+        domain, arm, std::chrono::nanoseconds(std::llround(pc.client_lease_s * 0.5e9)));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "trocar-bench replay: DDS: %s\n", e.what());
     return kExitBadInput;
@@ -534,7 +567,9 @@ int run_replay(const ReplayOptions& o) {
   }
   const std::int64_t offset_ns = rep_tick1_stamp - rec_first.stamp_ns;
 
-  std::vector<std::string> send_errors;
+  Answered answered;
+  for (const auto& a : rec.answers) answered.insert({a.kind, a.id});
+  std::vector<std::string> send_errors, unanswered;
   std::size_t sent = 0, late = 0;
   double worst_late_ms = 0;
   for (const CommandMessage& m : rec.commands) {
@@ -546,11 +581,17 @@ int run_replay(const ReplayOptions& o) {
       worst_late_ms = std::max(worst_late_ms, late_ms);
     }
     if (daemon_exited()) break;
-    const std::string err = send(*client, m, arm, offset_ns);
-    if (err.empty()) {
-      ++sent;
-    } else {
-      send_errors.push_back(err);
+    std::string err;
+    switch (send(*client, m, arm, offset_ns, answered, err)) {
+      case Sent::kWritten:
+        ++sent;
+        break;
+      case Sent::kUnanswered:
+        unanswered.push_back(err);
+        break;
+      case Sent::kFailed:
+        send_errors.push_back(err);
+        break;
     }
   }
   const std::uint64_t stop_tick = 1 + rec_span + o.margin_ticks;
@@ -649,6 +690,13 @@ int run_replay(const ReplayOptions& o) {
             << rep_first_tick << "), " << common << " ticks compared; " << sent << " of "
             << rec.commands.size() << " messages sent, " << late << " more than 5 ms late (worst "
             << fmt(worst_late_ms) << " ms)\n";
+  if (!unanswered.empty()) {
+    std::cout << "- not sent (the recorded daemon never answered them, so never got them): ";
+    for (std::size_t i = 0; i < unanswered.size(); ++i) {
+      std::cout << (i == 0 ? "" : ", ") << unanswered[i];
+    }
+    std::cout << "\n";
+  }
   if (rec.config && !rec.config->weights_status.empty()) {
     std::cout << "- recorded weights: " << rec.config->weights_status
               << "; the replay starts from the config's initial weights (state_directory \"\")\n";
