@@ -91,9 +91,12 @@ case $case_name in
   worse_gains)
     record "$work/run.mcap" 6
     hogs
-    # The same commands against a controller with 10x lower kp on every joint.
-    awk '/^ *kp:/ { sub(/kp: .*/, "kp: " $2 / 10) } { print }' "$SIM_CONFIG" >"$work/soft.yaml"
-    grep -q "kp: 12$" "$work/soft.yaml" || fail "soft config: kp not scaled"
+    # The same commands against a controller with 10x lower gains and no network (PD): the
+    # recorded run's adaptive law would learn most of a gain drop back within the run.
+    awk '/^ *k[pd]:/ { sub(/k[pd]: .*/, substr($1, 1, 2) ": " $2 / 10) }
+         /^mode:/ { $0 = "mode: pd" } { print }' "$SIM_CONFIG" >"$work/soft.yaml"
+    grep -q "kp: 12$" "$work/soft.yaml" && grep -q "^mode: pd$" "$work/soft.yaml" ||
+      fail "soft config: gains not scaled"
     replay "$work/run.mcap" --config "$work/soft.yaml"
     [[ $rc -eq 1 ]] || fail "replay with kp/10: exit $rc, want 1"
     grep -q "joint joint_10: RMS position error" "$work/replay.err" ||
