@@ -124,15 +124,28 @@ case $case_name in
     head -c $((size - 10)) "$work/run.mcap" >"$work/cut_summary.mcap"
     expect_bad "cut in the summary" "$work/cut_summary.mcap" \
       "cut_summary.mcap: truncated at offset .*no Footer.*trocar-record --recover"
-    # One byte flipped inside the second chunk's records (its offset from trocar-record's log of
-    # the file is not needed: the first chunk starts after the Header, Schemas, Channels and
-    # Metadata; a byte at 60 % of the file lies in a chunk's compressed records).
+    # One byte flipped in the middle of the second chunk's compressed records: the records are
+    # walked from the Header (opcode 1 byte, length 8 bytes little-endian) to that Chunk.
     cp "$work/run.mcap" "$work/flip.mcap"
-    at=$((size * 6 / 10))
+    u64() { od -An -tu8 -j "$1" -N8 "$work/run.mcap" | tr -d ' '; }
+    pos=8 chunks=0 at=0
+    while [[ $pos -lt $size ]]; do
+      op=$(od -An -tu1 -j "$pos" -N1 "$work/run.mcap" | tr -d ' ')
+      len=$(u64 $((pos + 1)))
+      if [[ $op -eq 6 ]] && ((++chunks == 2)); then
+        # Chunk: 3 u64 times/sizes, u32 CRC, "zstd" (u32 length + 4), u64 records length.
+        at=$((pos + 9 + 8 * 3 + 4 + 8 + 8 + len / 2))
+        break
+      fi
+      pos=$((pos + 9 + len))
+    done
+    [[ $at -gt 0 ]] || fail "the recording has fewer than 2 chunks"
     orig=$(od -An -tu1 -j "$at" -N1 "$work/flip.mcap" | tr -d ' ')
     printf "\\$(printf '%03o' $(((orig + 1) % 256)))" |
       dd of="$work/flip.mcap" bs=1 seek="$at" conv=notrunc status=none
-    expect_bad "one byte flipped" "$work/flip.mcap" "flip.mcap: record at offset [0-9]+ .*(CRC mismatch|does not decompress)"
+    cmp -s "$work/run.mcap" "$work/flip.mcap" && fail "no byte flipped"
+    expect_bad "one byte flipped" "$work/flip.mcap" \
+      "flip.mcap: record at offset $pos \\(opcode 0x06\\): .*(CRC mismatch|does not decompress)"
     echo "tick,position" >"$work/not.mcap"
     expect_bad "not MCAP" "$work/not.mcap" "not.mcap: not an MCAP file"
     # A whole, valid MCAP file without the daemon's config: recorded without --daemon-config.
