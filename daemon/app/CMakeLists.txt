@@ -13,3 +13,5 @@ trocar_add_library(app
   SOURCES src/daemon_config.cpp src/backends.cpp ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp
   PUBLIC_DEPS trocar::runtime trocar::bridge trocar::sim_bus trocar::canopen trocar::config
     trocar::plant)
+# The version trocard reports (DaemonInfo.version), as the recorder does.
+target_compile_definitions(trocar_app PRIVATE TROCAR_VERSION="${PROJECT_VERSION}")

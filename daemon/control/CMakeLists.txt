@@ -2,4 +2,5 @@
 # baseline (eqs 2–3). No I/O beyond weight files; depends only on Eigen.
 trocar_add_library(control
   SOURCES src/config.cpp src/drnn.cpp src/controller.cpp src/weights_io.cpp
+    src/weights_digest.cpp
   PUBLIC_DEPS trocar::base Eigen3::Eigen)

@@ -17,10 +17,44 @@
 #include <thread>
 
 #include "trocar/app/daemon_config.hpp"
+#include "trocar/base/clock.hpp"
 #include "trocar/bridge/dds_bridge.hpp"
 #include "trocar/process/logging.hpp"
 #include "trocar/runtime/service.hpp"
 #include "trocar/text/printable.hpp"
+
+namespace {
+
+// A value as YAML reads it back: plain when it is a plain scalar, else double-quoted.
+std::string yaml_scalar(const std::string& v) {
+  bool plain = !v.empty();
+  for (const char c : v) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                    c == '_' || c == '-' || c == '.' || c == '/' || c == '+' || c == '@';
+    if (!ok) plain = false;
+  }
+  if (plain && v.front() != '-') return v;
+  std::string q = "\"";
+  for (const char c : v) {
+    if (static_cast<unsigned char>(c) < 0x20) {
+      char esc[8];
+      std::snprintf(esc, sizeof esc, "\\x%02x", static_cast<unsigned>(c));
+      q += esc;
+      continue;
+    }
+    if (c == '"' || c == '\\') q += '\\';
+    q += c;
+  }
+  return q + "\"";
+}
+
+// One "key.path: value" line per override, in the order they are applied.
+void add_override(std::string& text, const char* key, const std::string& value) {
+  if (!text.empty()) text += '\n';
+  text += std::string(key) + ": " + value;
+}
+
+}  // namespace
 
 #ifdef TROCARD_FAULT_HOOKS
 // The test build (tests/assets/runtime): the shipped main plus a loop stall the watchdog and soak
@@ -92,17 +126,42 @@ int main(int argc, char** argv) {
     }
   }
 
+  const std::int64_t started_realtime_ns = base::clock_ns(CLOCK_REALTIME);
   app::DaemonConfig config;
+  bridge::DaemonInfo info;
   try {
-    config = config_path.empty()
-                 ? app::parse_daemon_config(app::default_config_yaml(), "<default config>")
-                 : app::load_daemon_config(config_path);
-    if (!log_level.empty()) config.log_level = log_level;
-    if (!arm_id.empty()) config.arm_id = arm_id;
-    if (dds_domain >= 0) config.dds.domain_id = dds_domain;
-    if (!dds_config.empty()) config.dds.config = dds_config;
-    if (no_dds) config.dds.enabled = false;
+    // Read once: the bytes parsed are the bytes DaemonInfo reports.
+    const std::string source = config_path.empty() ? bridge::kDefaultConfigSource : config_path;
+    std::string yaml =
+        config_path.empty() ? app::default_config_yaml() : app::read_config_text(config_path);
+    config = app::parse_daemon_config(yaml, source);
+    std::string overrides;
+    if (!log_level.empty()) {
+      config.log_level = log_level;
+      add_override(overrides, "log_level", yaml_scalar(log_level));
+    }
+    if (!arm_id.empty()) {
+      config.arm_id = arm_id;
+      add_override(overrides, "arm_id", yaml_scalar(arm_id));
+    }
+    if (dds_domain >= 0) {
+      config.dds.domain_id = dds_domain;
+      add_override(overrides, "dds.domain_id", std::to_string(dds_domain));
+    }
+    if (!dds_config.empty()) {
+      config.dds.config = dds_config;
+      add_override(overrides, "dds.config", yaml_scalar(dds_config));
+    }
+    if (no_dds) {
+      config.dds.enabled = false;
+      add_override(overrides, "dds.enabled", "false");
+    }
+    if (reliable_telemetry) add_override(overrides, "dds.reliable_telemetry", "true");
     app::validate(config);
+    info = app::daemon_info(config, source, std::move(yaml), std::move(overrides));
+    info.started_realtime_ns = started_realtime_ns;
+    // Whole or not at all: a recording of a cut config could not be replayed.
+    if (config.dds.enabled) bridge::validate(info);
     process::setup_logging(config.log_level);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "trocard: %s\n", text::printable(e.what()).c_str());
@@ -123,6 +182,10 @@ int main(int argc, char** argv) {
     if (config.dds.enabled) {
       bridge::BridgeOptions bo;
       bo.reliable_telemetry = reliable_telemetry;
+      info.weights_status = svc->weights_status();
+      info.weights_hash_start = svc->weights_hash_start();
+      info.weight_count = static_cast<std::uint32_t>(svc->weight_count());
+      bo.daemon_info = std::move(info);
       if (config.ros2.enabled) bo.tool_pose = app::make_tool_pose(config);
       dds_bridge = std::make_unique<bridge::DdsBridge>(app::bridge_config(config), bo);
       svc->add_client(dds_bridge.get());

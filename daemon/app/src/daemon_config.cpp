@@ -361,11 +361,33 @@ DaemonConfig parse_daemon_config(const std::string& yaml_text, const std::string
 }
 
 DaemonConfig load_daemon_config(const std::string& path) {
-  std::ifstream in(path);
+  return parse_daemon_config(read_config_text(path), path);
+}
+
+std::string read_config_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw base::ConfigError(path + ": cannot open");
   std::stringstream ss;
   ss << in.rdbuf();
-  return parse_daemon_config(ss.str(), path);
+  if (in.bad()) throw base::ConfigError(path + ": cannot read");
+  return ss.str();
+}
+
+std::string version() { return TROCAR_VERSION; }
+
+bridge::DaemonInfo daemon_info(const DaemonConfig& config, std::string config_source,
+                               std::string config_yaml, std::string overrides) {
+  bridge::DaemonInfo info;
+  info.version = version();
+  info.config_source = std::move(config_source);
+  info.config_yaml = std::move(config_yaml);
+  info.overrides = std::move(overrides);
+  if (config.backend == "sim") {
+    info.plant_source =
+        config.sim.plant_file.empty() ? bridge::kBuiltInPlantSource : config.sim.plant_file;
+    info.plant_yaml = config.sim.plant_yaml;
+  }
+  return info;
 }
 
 std::string weights_path(const DaemonConfig& config) {

@@ -10,6 +10,7 @@
 
 #include "reply_gate.hpp"
 #include "trocar/base/clock.hpp"
+#include "trocar/control/weights_digest.hpp"
 #include "trocar/dds/loopback_config.hpp"
 #include "trocar/dds/qos.hpp"
 #include "trocar/text/printable.hpp"
@@ -205,7 +206,16 @@ DdsBridge::DdsBridge(const BridgeConfig& config, const BridgeOptions& options)
       move_reader_(participant_, move_topic_,
                    dds::trajectory_qos(config.arm_id, seconds(config.dds.client_lease_s))),
       move_writers_(move_reader_.get()),
-      streams_(std::make_unique<StreamPort>(participant_, config)) {
+      streams_(std::make_unique<StreamPort>(participant_, config)),
+      info_topic_(participant_),
+      info_writer_(participant_, info_topic_, dds::arm_status_qos(config.arm_id)),
+      digest_topic_(participant_),
+      digest_writer_(participant_, digest_topic_, dds::arm_status_qos(config.arm_id)) {
+  if (options.daemon_info) validate(*options.daemon_info);
+  if (!dds::set_string(digest_sample_->arm_id, config.arm_id)) {
+    throw std::invalid_argument("DDS: arm id " + text::quoted(config.arm_id) +
+                                " does not fit a WeightsDigest");
+  }
   if (options.reliable_telemetry) {
     reliable_topic_ = std::make_unique<dds::Topic<dds::JointTelemetrySample>>(
         participant_, kReliableTelemetryTopic);
@@ -224,6 +234,16 @@ DdsBridge::DdsBridge(const BridgeConfig& config, const BridgeOptions& options)
                 t.pd_torque, t.nn_torque, t.learning_rate_input, t.learning_rate_feedback,
                 t.learning_rate_output, t.drive_state, t.link_position, t.link_source,
                 t.max_abs_output_weight);
+    // The set points likewise, on their own topic with the same QoS.
+    reliable_setpoint_topic_ = std::make_unique<dds::Topic<dds::JointSetpointSample>>(
+        participant_, kReliableSetpointTopic);
+    reliable_setpoint_writer_ = std::make_unique<dds::Writer<dds::JointSetpointSample>>(
+        participant_, *reliable_setpoint_topic_, q);
+    dds::JointSetpointSample& s = *reliable_setpoint_;
+    (void)dds::set_string(s.arm_id, config.arm_id);
+    dds::resize_sequence(s.name, n);
+    for (std::uint32_t j = 0; j < n; ++j) (void)dds::set_string(s.name._buffer[j], names[j]);
+    preallocate(n, s.position, s.velocity, s.acceleration);
   }
   if (config.ros2.enabled) {
     ros2::validate(config.ros2);
@@ -285,6 +305,18 @@ void DdsBridge::on_input(runtime::ControlLoop& loop) {
 void DdsBridge::on_start(runtime::ControlLoop& loop) {
   last_status_ = Clock::now();
   last_progress_ = Clock::now();
+  if (options_.daemon_info) {
+    try {
+      // Once: transient-local keeps it for every reader that joins later.
+      auto info = std::make_unique<dds::Sample<dds::DaemonInfoSample>>();  // 130 KiB: heap
+      to_sample(config_.arm_id, *options_.daemon_info, **info);
+      const dds_return_t rc = info_writer_.write(**info);
+      if (rc < 0) spdlog::warn("DDS: DaemonInfo not sent: {}", dds::retcode_text(rc));
+    } catch (const std::exception& e) {
+      spdlog::error("DDS: DaemonInfo not sent: {}", text::printable(e.what()));
+    }
+  }
+  publish_digest(loop);
   publish_status(loop, true);
   streams_->on_start(loop);
   publish_ros2_state(loop, true);
@@ -313,6 +345,7 @@ bool DdsBridge::poll(runtime::ControlLoop& loop) {
   status_gate_->flush(now_ns);
   publish_status(loop, false);
   publish_ros2_state(loop, false);
+  publish_digest(loop);
   return true;
 }
 
@@ -717,7 +750,11 @@ void DdsBridge::on_telemetry(const runtime::TelemetryRecord& rec) {
       rec.tick % std::max<std::uint32_t>(1, config_.dds.telemetry_decimation) == 0) {
     dds::fill_telemetry(rec, realtime_offset_ns_, *reliable_sample_);
     (void)reliable_writer_->write(*reliable_sample_);
+    dds::fill_setpoint(rec, realtime_offset_ns_, *reliable_setpoint_);
+    (void)reliable_setpoint_writer_->write(*reliable_setpoint_);
   }
+  last_record_tick_ = rec.tick;
+  last_record_ns_ = rec.time_ns;
   if (ros2_ && rec.tick % std::max<std::uint32_t>(1, config_.dds.telemetry_decimation) == 0) {
     ros2_->publish_tick(rec, realtime_offset_ns_);
   }
@@ -873,6 +910,43 @@ void DdsBridge::on_stop(runtime::ControlLoop& loop) {
   status_gate_->finish(kReplyFinishWait);
   publish_status(loop, true);
   publish_ros2_state(loop, true);
+  // The weights the service saves next (the loop has stopped: nothing changes them any more).
+  // Stamped with the last tick's time when the service drained that tick's record.
+  const std::uint64_t tick = loop.ticks();
+  const std::int64_t stamp = tick == last_record_tick_ && last_record_ns_ != 0
+                                 ? last_record_ns_ + realtime_offset_ns_
+                                 : clock_ns(CLOCK_REALTIME);
+  write_digest(tick, stamp, control::weights_digest(loop.controller()),
+               control::weight_count(loop.controller()), true);
+  // The process leaves the domain right after: every matched reader gets it first (bounded).
+  const dds_return_t rc = dds_wait_for_acks(digest_writer_.get(), kFinalDigestAckWait.count());
+  if (rc != DDS_RETCODE_OK) {
+    spdlog::warn(
+        "DDS: the final WeightsDigest was not acknowledged by every reader within {} ms: {}",
+        std::chrono::duration_cast<std::chrono::milliseconds>(kFinalDigestAckWait).count(),
+        dds::retcode_text(rc));
+  }
+}
+
+void DdsBridge::publish_digest(runtime::ControlLoop& loop) {
+  const runtime::WeightsSnapshot& w = loop.weights_snapshot();
+  if (w.count == 0 || (digest_tick_ && *digest_tick_ == w.tick)) return;
+  const std::span<const double> weights(w.weights.data(), w.count);
+  write_digest(w.tick, w.time_ns + realtime_offset_ns_, control::weights_digest(weights), w.count,
+               false);
+}
+
+void DdsBridge::write_digest(std::uint64_t tick, std::int64_t stamp_realtime_ns, std::uint64_t hash,
+                             std::size_t count, bool final_digest) {
+  dds::WeightsDigestSample& d = *digest_sample_;
+  d.stamp = dds::to_time(stamp_realtime_ns);
+  d.tick = tick;
+  d.hash = hash;
+  d.weight_count = static_cast<std::uint32_t>(count);
+  d.final_digest = final_digest;
+  const dds_return_t rc = digest_writer_.write(d);
+  if (rc < 0) spdlog::warn("DDS: WeightsDigest not sent: {}", dds::retcode_text(rc));
+  digest_tick_ = tick;
 }
 
 }  // namespace trocar::bridge

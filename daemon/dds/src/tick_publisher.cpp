@@ -102,6 +102,21 @@ void fill_telemetry(const tick::TickRecord& record, std::int64_t realtime_minus_
   }
 }
 
+void fill_setpoint(const tick::TickRecord& record, std::int64_t realtime_minus_monotonic_ns,
+                   JointSetpointSample& s) noexcept {
+  s.tick = record.tick;
+  s.stamp = to_time(record.time_ns + realtime_minus_monotonic_ns);
+  s.monotonic_ns = record.time_ns;
+  const std::uint32_t n = std::min(
+      {record.joint_count, s.position._length, s.velocity._length, s.acceleration._length});
+  for (std::uint32_t j = 0; j < n; ++j) {
+    const tick::JointTick& in = record.joints[j];
+    s.position._buffer[j] = in.desired_position;
+    s.velocity._buffer[j] = in.desired_velocity;
+    s.acceleration._buffer[j] = in.desired_acceleration;
+  }
+}
+
 dds_return_t TickPublisher::publish(const tick::TickRecord& record,
                                     std::int64_t realtime_minus_monotonic_ns) noexcept {
   if (record.joint_count != joint_count_) {
@@ -112,17 +127,8 @@ dds_return_t TickPublisher::publish(const tick::TickRecord& record,
   dds_return_t rc = DDS_RETCODE_OK;
 
   if (options_.setpoints) {
-    JointSetpointSample& s = *setpoint_;
-    s.tick = record.tick;
-    s.stamp = to_time(record.time_ns + realtime_minus_monotonic_ns);
-    s.monotonic_ns = record.time_ns;
-    for (std::uint32_t j = 0; j < joint_count_; ++j) {
-      const tick::JointTick& in = record.joints[j];
-      s.position._buffer[j] = in.desired_position;
-      s.velocity._buffer[j] = in.desired_velocity;
-      s.acceleration._buffer[j] = in.desired_acceleration;
-    }
-    rc = setpoint_writer_.write(s);
+    fill_setpoint(record, realtime_minus_monotonic_ns, *setpoint_);
+    rc = setpoint_writer_.write(*setpoint_);
     if (rc < 0) ++write_failures_;
   }
 

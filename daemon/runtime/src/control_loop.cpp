@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "trocar/base/clock.hpp"
+#include "trocar/control/weights_digest.hpp"
 #include "trocar/control/weights_io.hpp"
 
 namespace trocar::runtime {
@@ -23,6 +24,13 @@ bool torque_on(safety::State s) noexcept {
 
 // Status is published every this many ticks (and on every state change).
 constexpr std::uint64_t kStatusEvery = 10;
+
+// A snapshot buffer sized for every weight of the controller, nothing copied yet.
+WeightsSnapshot empty_weights(const control::Controller& controller) {
+  WeightsSnapshot w;
+  w.weights.assign(control::weight_count(controller), 0.0);
+  return w;
+}
 
 // An acceleration change of the trajectory above this fraction of max_acceleration in one tick is
 // a step, not a jerk (see sample_reference()).
@@ -45,6 +53,7 @@ ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
       commands_(kCommandRingDepth),
       replies_(2 * kCommandRingDepth),
       telemetry_(config.telemetry_ring),
+      weights_(empty_weights(controller_)),
       window_length_ns_(std::llround(config.stats_window_s * 1e9)) {
   validate(config_);
   if (n_ > tick::kMaxJoints) {
@@ -137,6 +146,11 @@ const StatusSnapshot& ControlLoop::status() {
   return status_.front();
 }
 
+const WeightsSnapshot& ControlLoop::weights_snapshot() {
+  weights_.refresh();
+  return weights_.front();
+}
+
 void ControlLoop::save_weights(const std::string& path) const {
   control::save_arm_file(controller_, path);
 }
@@ -175,6 +189,16 @@ void ControlLoop::publish_status() noexcept {
   s.stream_sequence = stream_.applied_sequence();
   s.stream_events_dropped = stream_.events_dropped();
   status_.publish();
+}
+
+void ControlLoop::publish_weights(std::int64_t now_ns) noexcept {
+  // A copy, not a digest: a memcpy of the weights (a few KB) once per window costs the tick
+  // little, hashing them is the service thread's work.
+  WeightsSnapshot& w = weights_.back();
+  w.tick = tick_count_;
+  w.time_ns = now_ns;
+  w.count = control::copy_weights(controller_, w.weights);
+  weights_.publish();
 }
 
 bool ControlLoop::roll_window_if_due(std::int64_t now_ns) noexcept {
@@ -240,6 +264,8 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   if (tick_count_ % kStatusEvery == 0 || window_rolled || supervisor_.state() != state_before) {
     publish_status();
   }
+  // After this tick's learning, so the copy holds the weights the next tick starts from.
+  if (window_rolled) publish_weights(now_ns);
   ticks_.store(tick_count_, std::memory_order_relaxed);
 }
 
@@ -449,6 +475,7 @@ void ControlLoop::run() noexcept {
   rt_setup_done_.store(true);
   window_started_ = false;  // a restarted loop does not count the time it was stopped
   publish_status();
+  publish_weights(monotonic_ns());  // what the loop starts from (tick 0 on a first start)
   std::int64_t next = monotonic_ns() + period_ns_;
   bool overrun = false;
   while (!stop_requested_.load(std::memory_order_relaxed)) {

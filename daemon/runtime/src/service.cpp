@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "trocar/base/clock.hpp"
+#include "trocar/control/weights_digest.hpp"
 #include "trocar/process/notify.hpp"
 #include "trocar/rt/rt_thread.hpp"
 #include "trocar/text/printable.hpp"
@@ -109,6 +110,8 @@ Service::Service(const LoopConfig& loop, ServiceConfig service, const BusFactory
       spdlog::info("{}", weights_status_);
     }
   }
+  weights_hash_start_ = control::weights_digest(loop_->controller());
+  weight_count_ = control::weight_count(loop_->controller());
 }
 
 Service::~Service() = default;

@@ -1,6 +1,8 @@
 #include "trocar/sim_bus/config_reader.hpp"
 
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -79,7 +81,14 @@ void read_config(config::YamlReader sim, SimBusConfig& c) {
     }
   }
   sim.finish();
-  if (!c.plant_file.empty()) c.plant = plant::load_plant_config(c.plant_file);
+  if (!c.plant_file.empty()) {
+    std::ifstream in(c.plant_file);
+    if (!in) throw plant::PlantConfigError(c.plant_file + ": cannot open the plant configuration");
+    std::stringstream text;
+    text << in.rdbuf();
+    c.plant_yaml = text.str();
+    c.plant = plant::parse_plant_config(c.plant_yaml, c.plant_file);
+  }
   // The overrides apply to the plant file's (or the built-in arm's) scenario: the shipped
   // whole-arm config drives the built-in arm without a file path of its own.
   if (has_tracked) {

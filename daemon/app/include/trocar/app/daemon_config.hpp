@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "trocar/bridge/daemon_info.hpp"
 #include "trocar/bridge/dds_config.hpp"
 #include "trocar/canopen/canopen_bus.hpp"
 #include "trocar/plant/config.hpp"
@@ -63,6 +64,16 @@ struct DaemonConfig : runtime::LoopConfig {
 DaemonConfig parse_daemon_config(const std::string& yaml_text, const std::string& source);
 /// Reads a file and parses it.
 DaemonConfig load_daemon_config(const std::string& path);
+/// A config file's text, whole (what load_daemon_config() parses; read once, so the daemon can
+/// parse and report the same bytes). @throws base::ConfigError if it cannot be read.
+std::string read_config_text(const std::string& path);
+/// trocard's version (TROCAR_VERSION: the project version of the build).
+std::string version();
+/// What this daemon runs, for trocar/v1/daemon_info: the version, the config's source and text
+/// as given, the command line's overrides, and the sim plant's file and text (the built-in arm:
+/// its name and no text; hardware: neither). The weights fields stay for the service to fill.
+bridge::DaemonInfo daemon_info(const DaemonConfig& config, std::string config_source,
+                               std::string config_yaml, std::string overrides);
 /// Cross-section consistency and every section's validate(). @throws on the first problem.
 void validate(const DaemonConfig& config);
 /// The documented default configuration as YAML (what --print-default-config prints): the sim

@@ -31,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "trocar/bridge/daemon_info.hpp"
 #include "trocar/bridge/dds_config.hpp"
 #include "trocar/bridge/stream_port.hpp"
 #include "trocar/dds/convert.hpp"
@@ -60,8 +61,12 @@ enum class BridgeReason : std::uint16_t {
 struct BridgeOptions {
   /// Cyclone config (path, URI or inline XML); empty: the built-in loopback config.
   std::string cyclone_config;
-  /// Also publish JointTelemetry reliably on kReliableTelemetryTopic (for loss-free recording).
+  /// Also publish JointTelemetry and JointSetpoint reliably on kReliableTelemetryTopic and
+  /// kReliableSetpointTopic (for loss-free recording).
   bool reliable_telemetry = false;
+  /// What the daemon runs, published once on trocar/v1/daemon_info at start (none: not
+  /// published). Checked by the constructor (validate(DaemonInfo)).
+  std::optional<DaemonInfo> daemon_info;
   /// The tool tip's pose for the ROS 2 profile's measured_cp (empty: no measured_cp).
   ros2::ToolPoseFn tool_pose;
 };
@@ -73,6 +78,10 @@ inline constexpr std::chrono::nanoseconds kRos2ReplyMaxWait = std::chrono::milli
 
 /// Topic of the optional reliable telemetry stream (same type as JointTelemetry).
 inline constexpr const char* kReliableTelemetryTopic = "trocar/v1/joint_telemetry_reliable";
+/// Topic of the optional reliable setpoint stream (same type and QoS as the reliable telemetry).
+inline constexpr const char* kReliableSetpointTopic = "trocar/v1/joint_setpoint_reliable";
+/// On stop, longest the final WeightsDigest waits for its matched readers' acknowledgements.
+inline constexpr std::chrono::nanoseconds kFinalDigestAckWait = std::chrono::seconds(2);
 /// History of the reliable telemetry writer (samples kept for a slow reader; 2 s at 1 kHz).
 inline constexpr std::int32_t kReliableTelemetryDepth = 2000;
 
@@ -154,6 +163,10 @@ class DdsBridge : public runtime::ServiceClient {
   void on_publisher_lost(runtime::ControlLoop& loop, Track& track);
   void publish_progress(std::int64_t now_mono_ns);
   void publish_status(runtime::ControlLoop& loop, bool force);
+  /// A WeightsDigest of the loop's latest weights snapshot when its tick is new.
+  void publish_digest(runtime::ControlLoop& loop);
+  void write_digest(std::uint64_t tick, std::int64_t stamp_realtime_ns, std::uint64_t hash,
+                    std::size_t count, bool final_digest);
   void send_reply(const dds::Reply& reply, const std::optional<dds::ParticipantKey>& requester);
   void send_status(const dds::Reply& reply, const std::optional<dds::ParticipantKey>& requester);
   [[nodiscard]] dds::IncomingOptions incoming() const;
@@ -225,6 +238,19 @@ class DdsBridge : public runtime::ServiceClient {
   dds::Sample<dds::JointMoveSample> ros2_move_;    // a ROS move_jp, mapped
   bool ros2_paused_ = false;  // a CRTK pause succeeded and nothing has moved the arm since
   std::set<dds::ParticipantKey> ros2_requesters_;
+  // What the daemon runs (written once, at start) and what it has learned (every status window,
+  // and once more after the loop stopped): reliable, transient-local, keep-last 1.
+  dds::Topic<dds::DaemonInfoSample> info_topic_;
+  dds::Writer<dds::DaemonInfoSample> info_writer_;
+  dds::Topic<dds::WeightsDigestSample> digest_topic_;
+  dds::Writer<dds::WeightsDigestSample> digest_writer_;
+  dds::Sample<dds::WeightsDigestSample> digest_sample_;
+  std::optional<std::uint64_t> digest_tick_;  // tick of the last WeightsDigest written
+  std::uint64_t last_record_tick_ = 0;        // the last telemetry record's tick and time
+  std::int64_t last_record_ns_ = 0;
+  std::unique_ptr<dds::Topic<dds::JointSetpointSample>> reliable_setpoint_topic_;
+  std::unique_ptr<dds::Writer<dds::JointSetpointSample>> reliable_setpoint_writer_;
+  dds::Sample<dds::JointSetpointSample> reliable_setpoint_;
 };
 
 }  // namespace trocar::bridge

@@ -35,6 +35,12 @@ static_assert(kMaxJoints == tick::kMaxJoints,
 void fill_telemetry(const tick::TickRecord& record, std::int64_t realtime_minus_monotonic_ns,
                     JointTelemetrySample& sample) noexcept;
 
+/// Writes one record's desired positions, velocities, accelerations and stamps into a
+/// JointSetpoint sample whose arm id, names and sequences are already set (as fill_telemetry()
+/// does for telemetry). Allocates nothing.
+void fill_setpoint(const tick::TickRecord& record, std::int64_t realtime_minus_monotonic_ns,
+                   JointSetpointSample& sample) noexcept;
+
 struct TickPublisherOptions {
   std::chrono::nanoseconds deadline = kDefaultStreamDeadline;  ///< offered deadline.
   std::uint32_t decimation = 1;  ///< publish ticks with tick % decimation == 0 (≥ 1).

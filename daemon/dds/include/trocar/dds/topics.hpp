@@ -22,6 +22,8 @@ inline constexpr unsigned kMaxArmIdLength = trocar_v1_kMaxArmIdLength;
 inline constexpr unsigned kMaxIdLength = trocar_v1_kMaxIdLength;
 inline constexpr unsigned kMaxNameLength = trocar_v1_kMaxNameLength;
 inline constexpr unsigned kMaxTextLength = trocar_v1_kMaxTextLength;
+inline constexpr unsigned kMaxConfigTextLength = trocar_v1_kMaxConfigTextLength;
+inline constexpr unsigned kMaxVersionLength = trocar_v1_kMaxVersionLength;
 
 using JointTrajectorySample = trocar_v1_JointTrajectory;
 using CommandSample = trocar_v1_Command;
@@ -33,6 +35,8 @@ using ArmStatusSample = trocar_v1_ArmStatus;
 using JointServoSample = trocar_v1_JointServo;
 using JointMoveSample = trocar_v1_JointMove;
 using StreamStatusSample = trocar_v1_StreamStatus;
+using DaemonInfoSample = trocar_v1_DaemonInfo;
+using WeightsDigestSample = trocar_v1_WeightsDigest;
 
 /// Descriptor and default topic name of a sample type. Specialised for every topic type.
 template <class T>
@@ -55,6 +59,8 @@ TROCAR_DDS_TOPIC(JointTelemetry, "trocar/v1/joint_telemetry")
 TROCAR_DDS_TOPIC(ArmStatus, "trocar/v1/arm_status")
 TROCAR_DDS_TOPIC(JointMove, "trocar/v1/move_jp")
 TROCAR_DDS_TOPIC(StreamStatus, "trocar/v1/stream_status")
+TROCAR_DDS_TOPIC(DaemonInfo, "trocar/v1/daemon_info")
+TROCAR_DDS_TOPIC(WeightsDigest, "trocar/v1/weights_digest")
 #undef TROCAR_DDS_TOPIC
 
 /// JointServo has two topics (CRTK's servo_jp and interpolate_jp); its default is servo_jp.

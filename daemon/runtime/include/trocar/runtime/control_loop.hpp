@@ -80,6 +80,16 @@ struct StatusSnapshot {
   std::uint64_t stream_events_dropped = 0;
 };
 
+/// Every joint's network weights as the RT thread copied them (control::copy_weights() order: per
+/// joint ω(1) column-major, ω(2), ω(3)), for the non-RT side to hash (control::weights_digest()).
+/// Copied as the loop starts (tick 0) and then at the end of each status window's first tick.
+struct WeightsSnapshot {
+  std::uint64_t tick = 0;    ///< the tick after whose learning the weights were copied
+  std::int64_t time_ns = 0;  ///< that tick's CLOCK_MONOTONIC (its deadline); the start for tick 0
+  std::size_t count = 0;     ///< weights copied; 0: no copy yet
+  std::vector<double> weights;  ///< sized once (control::weight_count()), never resized
+};
+
 /// The dynamics models of one arm's controller, built and owned by the composition root (the
 /// runtime knows no plant): `model` for computed torque (Controller::set_model), `link_model` for
 /// deflection shaping (Controller::set_link_model); nullptr where there is none. A Service keeps
@@ -149,6 +159,8 @@ class ControlLoop {
   }
   /// The latest status published by the RT thread.
   const StatusSnapshot& status();
+  /// The weights the RT thread copied last (count 0 until the loop ran). Service thread only.
+  const WeightsSnapshot& weights_snapshot();
   /// Ticks completed (any thread): the watchdog pings only while this grows.
   [[nodiscard]] std::uint64_t ticks() const noexcept {
     return ticks_.load(std::memory_order_relaxed);
@@ -158,6 +170,9 @@ class ControlLoop {
   void save_weights(const std::string& path) const;
   /// Loads learned weights (call before start()). @throws WeightsFileError
   void load_weights(const std::string& path);
+  /// The controller, to read its weights while the loop is stopped (the RT thread owns it
+  /// while the loop runs).
+  [[nodiscard]] const control::Controller& controller() const noexcept { return controller_; }
 
   // ---------------- RT ----------------
   /// One control period at CLOCK_MONOTONIC `now_ns`, woken `wake_latency_ns` after its deadline
@@ -185,6 +200,7 @@ class ControlLoop {
   void compute_torque(bool torque_on) noexcept;
   void record_telemetry(std::int64_t now_ns, std::int64_t wake_latency_ns) noexcept;
   void roll_window(std::int64_t now_ns) noexcept;
+  void publish_weights(std::int64_t now_ns) noexcept;
 
   LoopConfig config_;
   hal::JointBus& bus_;
@@ -203,6 +219,7 @@ class ControlLoop {
   rt::SpscRing<safety::CommandReply> replies_;
   rt::SpscRing<TelemetryRecord> telemetry_;
   rt::TripleBuffer<StatusSnapshot> status_;
+  rt::TripleBuffer<WeightsSnapshot> weights_;  // after controller_: sized from it
   std::uint64_t next_sequence_ = 1;
 
   // RT workspace (preallocated).

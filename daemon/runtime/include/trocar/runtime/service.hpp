@@ -99,6 +99,10 @@ class Service {
   [[nodiscard]] const std::string& weights_path() const noexcept { return service_.weights_path; }
   /// What happened to the learned weights at start: "loaded from …", "starting fresh: …".
   [[nodiscard]] const std::string& weights_status() const noexcept { return weights_status_; }
+  /// control::weights_digest() of the weights the loop starts from (after load_weights, or the
+  /// fresh ones), and how many weights it covers.
+  [[nodiscard]] std::uint64_t weights_hash_start() const noexcept { return weights_hash_start_; }
+  [[nodiscard]] std::size_t weight_count() const noexcept { return weight_count_; }
 
  private:
   void drain();
@@ -110,6 +114,8 @@ class Service {
   std::unique_ptr<ControlLoop> loop_;
   std::vector<ServiceClient*> clients_;
   std::string weights_status_ = "no state directory configured";
+  std::uint64_t weights_hash_start_ = 0;
+  std::size_t weight_count_ = 0;
   std::uint64_t overruns_unlogged_ = 0;
   std::chrono::steady_clock::time_point last_overrun_log_{};
 };

@@ -35,6 +35,9 @@ struct SimBusConfig {
   /// Plant config file (YAML) the plant was read from (read_config reads it); empty: the
   /// documented default arm. Informational: SimBus uses `plant`.
   std::string plant_file;
+  /// The text of plant_file exactly as read_config read it (empty without a file): what the
+  /// daemon says it simulates (DaemonInfo.plant_yaml).
+  std::string plant_yaml;
   /// The plant itself.
   plant::PlantConfig plant;
   /// Names of the tracked joints, in the plant's tracked order; empty: "joint_<n>" (Table 1 n).
