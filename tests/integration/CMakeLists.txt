@@ -137,3 +137,15 @@ set_tests_properties(
 set_tests_properties(
   integration.Ros2ProfileTest.ServoJpDrivesTheArmMoveJpArrivesAndBadSamplesAreRefusedChangingNothing
   PROPERTIES RUN_SERIAL TRUE)
+
+# What trocard says it runs (DaemonInfo), what it has learned (WeightsDigest, the final one the
+# saved weights), and the reliable set points.
+trocar_add_integration_test(daemon_info_test
+  SOURCES daemon_info_test.cpp
+  DEPS trocar::app trocar::bridge trocar::dds trocar::control
+  TIMEOUT 120
+  CASES
+    DaemonInfoTest.ALateReaderGetsTheConfigFileAsReadTheOverridesAndTheStartingWeights
+    DaemonInfoTest.AConfigTooLongForTheSampleIsRefusedAtStartNamingTheFileAndItsLength
+    WeightsDigestTest.ArrivesEachStatusPeriodChangesWhileLearningAndTheFinalOneIsTheSavedFile
+    ReliableSetpointTest.EveryTickArrivesOnceAndInOrderOverSeconds)

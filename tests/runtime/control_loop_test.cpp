@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "trocar/app/daemon_config.hpp"
+#include "trocar/control/weights_digest.hpp"
 #include "trocar/ideal_bus/ideal_bus.hpp"
 #include "trocar/plant/plant.hpp"
 #include "trocar/runtime/service.hpp"
@@ -482,9 +483,43 @@ TEST_F(ControlLoopTest, TickAllocatesNothingWhileTracking) {
   run_ticks(20);
   ASSERT_TRUE(loop_.submit(move_to(0.3, 0.3, 1.0)).accepted);
   run_ticks(10);
-  testing::ScopedAllocationCounter counter;
-  run_ticks(3000);
-  EXPECT_EQ(counter.count(), 0u);
+  const std::uint64_t copied_before = loop_.weights_snapshot().tick;
+  {
+    testing::ScopedAllocationCounter counter;
+    run_ticks(3000);
+    EXPECT_EQ(counter.count(), 0u);
+  }
+  // The counted ticks include those that copied the weights for the digest (one per status
+  // window of 100 ticks, the first window from tick 1): of ticks 36..3035, the last to copy them
+  // was tick 3001.
+  const WeightsSnapshot& w = loop_.weights_snapshot();
+  EXPECT_EQ(copied_before, 0u);
+  EXPECT_EQ(w.tick, 3001u);
+  EXPECT_EQ(w.time_ns, 1'000'000'000 + 3000 * loop_.period_ns());
+  ASSERT_EQ(w.count, control::weight_count(loop_.controller()));
+  EXPECT_EQ(w.count, 2u * (4 * 10 + 10 + 10));
+}
+
+// The copy the service hashes is the weights of the tick that made it, in the digest's order:
+// equal to the controller's own digest while nothing has learned since, different once the
+// adaptive law learned on.
+TEST_F(ControlLoopTest, WeightsSnapshotIsTheControllersWeightsAtItsTick) {
+  run_ticks(5);
+  loop_.send_command(safety::Command::kEnable);
+  run_ticks(20);
+  ASSERT_TRUE(loop_.submit(move_to(0.3, 0.3, 1.0)).accepted);
+  run_ticks(176);  // tick 201: a window rolled at tick 201 (windows start at 1, 101, 201)
+  const WeightsSnapshot& w = loop_.weights_snapshot();
+  ASSERT_EQ(w.tick, 201u);
+  const std::span<const double> copied(w.weights.data(), w.count);
+  const std::uint64_t at_201 = control::weights_digest(copied);
+  EXPECT_EQ(at_201, control::weights_digest(loop_.controller()));
+  run_ticks(100);
+  const WeightsSnapshot& later = loop_.weights_snapshot();
+  ASSERT_EQ(later.tick, 301u);
+  EXPECT_NE(control::weights_digest(std::span<const double>(later.weights.data(), later.count)),
+            at_201)
+      << "the adaptive law learned nothing while tracking";
 }
 
 // The shipped config with `n` copies of its first joint (joint_1 .. joint_n).
