@@ -13,7 +13,8 @@ set(TROCAR_IT_LOOPBACK_CONFIG ${PROJECT_SOURCE_DIR}/tools/config/cyclonedds-loop
 function(trocar_add_integration_test exe)
   cmake_parse_arguments(IT "" "TIMEOUT;NAME" "SOURCES;DEPS;CASES" ${ARGN})
   add_executable(${exe} ${IT_SOURCES})
-  target_link_libraries(${exe} PRIVATE trocar::warnings GTest::gtest GTest::gtest_main ${IT_DEPS})
+  target_link_libraries(${exe} PRIVATE trocar::warnings GTest::gtest GTest::gtest_main
+                        trocar::test_process ${IT_DEPS})
   add_dependencies(${exe} trocard trocarctl)
   target_compile_definitions(${exe} PRIVATE
     TROCAR_IT_TROCARD="$<TARGET_FILE:trocard>"
@@ -65,6 +66,7 @@ trocar_add_integration_test(delivery_test
     StalledReaderTest.AReaderThatAcknowledgesNothingDoesNotHoldTheRepliesOfOthers
     BurstTest.EveryTrajectoryOfABurstGetsAStatus
     DiscoveryTest.ReplyReachesAReaderTheDaemonDiscoversAfterItTookTheRequest
+    DiscoveryTest.CtlWaitsForTheDaemonNotForARecordersReaderAndAnUnrelatedReplyWriter
     ClientLostTest.LiveClientIsNotDeclaredLostWhileAKilledOneIsWithinItsLease)
 add_dependencies(delivery_test reply_reader_client)
 target_compile_definitions(delivery_test PRIVATE
@@ -137,3 +139,15 @@ set_tests_properties(
 set_tests_properties(
   integration.Ros2ProfileTest.ServoJpDrivesTheArmMoveJpArrivesAndBadSamplesAreRefusedChangingNothing
   PROPERTIES RUN_SERIAL TRUE)
+
+# What trocard says it runs (DaemonInfo), what it has learned (WeightsDigest, the final one the
+# saved weights), and the reliable set points.
+trocar_add_integration_test(daemon_info_test
+  SOURCES daemon_info_test.cpp
+  DEPS trocar::app trocar::bridge trocar::dds trocar::control
+  TIMEOUT 120
+  CASES
+    DaemonInfoTest.ALateReaderGetsTheConfigFileAsReadTheOverridesAndTheStartingWeights
+    DaemonInfoTest.AConfigTooLongForTheSampleIsRefusedAtStartNamingTheFileAndItsLength
+    WeightsDigestTest.ArrivesEachStatusPeriodChangesWhileLearningAndTheFinalOneIsTheSavedFile
+    ReliableSetpointTest.EveryTickArrivesOnceAndInOrderOverSeconds)
