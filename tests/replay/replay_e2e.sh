@@ -38,7 +38,7 @@ hogs() {
 # trajectory naming a joint the arm does not have (rejected) and holds, each after the last's outcome.
 record() {
   local out=$1 seconds=$2
-  "$TROCAR_RECORD" --domain "$domain" --arm "$arm" -o "$out" --daemon-config "$SIM_CONFIG" \
+  "$TROCAR_RECORD" --domain "$domain" --arm "$arm" -o "$out" \
     >"$work/record.log" 2>&1 &
   rec_pid=$!
   pids+=("$rec_pid")
@@ -148,7 +148,7 @@ case $case_name in
       "flip.mcap: record at offset $pos \\(opcode 0x06\\): .*(CRC mismatch|does not decompress)"
     echo "tick,position" >"$work/not.mcap"
     expect_bad "not MCAP" "$work/not.mcap" "not.mcap: not an MCAP file"
-    # A whole, valid MCAP file without the daemon's config: recorded without --daemon-config.
+    # A whole, valid MCAP file without the daemon's config: recorded with no daemon running.
     "$TROCAR_RECORD" --domain "$domain" --arm "$arm" -o "$work/noconf.mcap" --duration 1 \
       >"$work/record2.log" 2>&1 || true
     [[ -s $work/noconf.mcap ]] || fail "no config-less recording"

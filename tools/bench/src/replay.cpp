@@ -439,7 +439,7 @@ int run_replay(const ReplayOptions& o) {
   if (!rec.config && o.config_file.empty()) {
     return fail_input(o.file +
                       ": no daemon config in the recording (no trocar.daemon or trocar.config "
-                      "metadata record: record with trocar-record --daemon-config, or give "
+                      "metadata record: the recorder never heard the daemon's DaemonInfo; give "
                       "--config)");
   }
   if (rec.telemetry.empty()) {
