@@ -30,6 +30,20 @@ if(TROCAR_BUILD_TESTS)
   enable_testing()
 endif()
 
+# trocar::version: "trocar_version.hpp" with TROCAR_VERSION, the project version and the commit
+# (refreshed at every build, see cmake/TrocarVersion.cmake).
+set(TROCAR_VERSION_HEADER ${PROJECT_BINARY_DIR}/generated/version/trocar_version.hpp)
+add_custom_target(trocar_version_header
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${TROCAR_VERSION_HEADER}
+          -DBASE=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/cmake/TrocarVersion.cmake
+  BYPRODUCTS ${TROCAR_VERSION_HEADER}
+  COMMENT "trocar version header")
+add_library(trocar_version INTERFACE)
+add_library(trocar::version ALIAS trocar_version)
+target_include_directories(trocar_version INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated/version>)
+add_dependencies(trocar_version trocar_version_header)
+
 # Components. Each folder adds its own libraries (trocar::<name>) and executables.
 add_subdirectory(daemon)
 add_subdirectory(drivers)

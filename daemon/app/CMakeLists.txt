@@ -14,4 +14,4 @@ trocar_add_library(app
   PUBLIC_DEPS trocar::runtime trocar::bridge trocar::sim_bus trocar::canopen trocar::config
     trocar::plant)
 # The version trocard reports (DaemonInfo.version), as the recorder does.
-target_compile_definitions(trocar_app PRIVATE TROCAR_VERSION="${PROJECT_VERSION}")
+target_link_libraries(trocar_app PRIVATE trocar::version)

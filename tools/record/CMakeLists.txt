@@ -41,6 +41,6 @@ endforeach()
 file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/ros2_msg_text.inc @ONLY
      CONTENT "${_msg_inc}")
 target_include_directories(trocar_record PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_compile_definitions(trocar_record PRIVATE TROCAR_VERSION="${PROJECT_VERSION}")
+target_link_libraries(trocar_record PRIVATE trocar::version)
 
 trocar_add_executable(trocar-record SOURCES src/main.cpp DEPS trocar::record CLI11::CLI11)

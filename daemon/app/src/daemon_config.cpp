@@ -11,6 +11,7 @@
 #include "trocar/config/yaml_reader.hpp"
 #include "trocar/plant/model_adapter.hpp"
 #include "trocar/plant/tool_tip.hpp"
+#include "trocar_version.hpp"
 
 namespace trocar::app {
 namespace {

@@ -23,6 +23,7 @@
 #include "trocar/record/schemas.hpp"
 #include "trocar/ros2/ros2_config.hpp"
 #include "trocar/ros2/ros2_topics.hpp"
+#include "trocar_version.hpp"
 
 namespace trocar::record {
 namespace {
