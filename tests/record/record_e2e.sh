@@ -133,7 +133,9 @@ case $case_name in
     # A full disk: the recorder stops writing with a clear error, counts what it could not
     # write, and the file stays readable up to its last complete chunk.
     mkdir "$work/full"
-    mount -t tmpfs -o size=384k tmpfs "$work/full" || fail "cannot mount a tmpfs (needs root)"
+    # 1 MiB: the schemas, channels and the daemon's config before the first chunk take ~230 KB,
+    # and the recovered file must still hold at least two chunks (the corrupt case below).
+    mount -t tmpfs -o size=1m tmpfs "$work/full" || fail "cannot mount a tmpfs (needs root)"
     mounted="$work/full"
     start_trocard "$ARM_CONFIG" 8
     start_recorder "$work/full/run.mcap" --chunk-period 0.2
