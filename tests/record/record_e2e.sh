@@ -60,17 +60,22 @@ hogs() {
 }
 json_field() { node -e "const r=JSON.parse(process.argv[1]); console.log(eval('r.'+process.argv[2]))" "$1" "$2"; }
 
+# Waits for trocard's end, then stops the recorder (SIGTERM) and prints its log; its exit code
+# is left in rc.
+stop_recorder_after_trocard() {
+  wait "$trocard_pid" || fail "trocard failed"
+  sleep 0.5
+  kill -TERM "$rec_pid"
+  rc=0
+  wait "$rec_pid" || rc=$?
+  cat "$work/record.log"
+}
 # One recording of a whole daemon run: the recorder before trocard, stopped after it.
 record_run() {
   local config=$1 seconds=$2 out=$3
   start_recorder "$out"
   start_trocard "$config" "$seconds"
-  wait "$trocard_pid" || fail "trocard failed"
-  sleep 0.5
-  kill -TERM "$rec_pid"
-  local rc=0
-  wait "$rec_pid" || rc=$?
-  cat "$work/record.log"
+  stop_recorder_after_trocard
   [[ $rc -eq 0 ]] || fail "trocar-record exited $rc (0: nothing lost)"
 }
 # Every tick trocard ran ("stopped after N ticks") is in the file, from tick 1 to N.
@@ -227,12 +232,7 @@ case $case_name in
     kill -STOP "$rec_pid"
     sleep 4
     kill -CONT "$rec_pid"
-    wait "$trocard_pid" || fail "trocard failed"
-    sleep 0.5
-    kill -TERM "$rec_pid"
-    rc=0
-    wait "$rec_pid" || rc=$?
-    cat "$work/record.log"
+    stop_recorder_after_trocard
     [[ $rc -eq 1 ]] || fail "stalled recorder: exit $rc, want 1 (ticks missing)"
     grep -q "never arrived" "$work/record.log" || fail "stalled recorder: the gap is not logged"
     r=$(check "$work/stall.mcap") && fail "the reader finds no gap in a stalled recording: $r"
@@ -263,12 +263,7 @@ case $case_name in
     "$TROCAR_ROS_TAP" write --domain "$domain" --topic "rt/$arm/state_command" \
       --type crtk_msgs/msg/StringStamped --in "$work/commands.txt" --readers 2 \
       >"$work/tap.log" 2>&1 || fail "trocar-ros-tap write: $(cat "$work/tap.log")"
-    wait "$trocard_pid" || fail "trocard failed"
-    sleep 0.5
-    kill -TERM "$rec_pid"
-    rc=0
-    wait "$rec_pid" || rc=$?
-    cat "$work/record.log"
+    stop_recorder_after_trocard
     [[ $rc -eq 0 ]] || fail "trocar-record exited $rc (0: nothing lost)"
     r=$(check "$work/ros.mcap" --expect-lossless --ros-ns "/$arm" --expect-ros \
       --expect-state-commands "$cmds") || fail "reader: $r"

@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -54,6 +55,7 @@ constexpr int kMeasuredTicks = 2;
 constexpr int kMaxReported = 100;
 constexpr int kNotTracking = 201;
 constexpr int kSetupFailed = 202;
+constexpr int kNoWindowRoll = 203;
 
 // The child: an arm of `joints` joints enabled and tracking a move of every joint, then
 // kMeasuredTicks ticks, each between two SIGSTOPs its tracer counts the instructions between.
@@ -104,6 +106,23 @@ constexpr int kSetupFailed = 202;
       allocations += counter.count();
       raise(SIGSTOP);
     }
+    // Then the next tick that ends a statistics window: it also rolls the window's statistics and
+    // copies every network's weights for the service thread (the rarer, heavier tick).
+    const auto window_ticks =
+        static_cast<std::uint64_t>(std::llround(c.stats_window_s / c.period_s));
+    // The first window starts at tick 1, so tick k ends one when (k - 1) % window_ticks == 0.
+    while (loop.ticks() % window_ticks != 0) {
+      tick();
+      drain();
+    }
+    {
+      raise(SIGSTOP);
+      const testing::ScopedAllocationCounter counter;
+      tick();
+      allocations += counter.count();
+      raise(SIGSTOP);
+    }
+    if (loop.weights_snapshot().tick != loop.ticks()) _exit(kNoWindowRoll);
     raise(SIGSTOP);
     raise(SIGSTOP);
     code = static_cast<int>(std::min<std::uint64_t>(allocations, kMaxReported));
@@ -115,6 +134,7 @@ constexpr int kSetupFailed = 202;
 
 struct TickCount {
   std::vector<long> per_tick;  // instructions of each measured tick, the markers' own removed
+  long window_roll_tick = -1;  // the same for the tick that ended a statistics window
   int exit_code = -1;
   std::string error;
 };
@@ -140,6 +160,25 @@ long count_to_next_stop(pid_t child, std::string& error) {
   }
 }
 
+// Lets the child run (not stepped) to its next SIGSTOP. @return false (error set) if it ended.
+bool run_to_next_stop(pid_t child, std::string& error) {
+  int sig = 0;
+  for (;;) {
+    if (ptrace(PTRACE_CONT, child, nullptr, reinterpret_cast<void*>(static_cast<long>(sig))) != 0) {
+      error = std::string("PTRACE_CONT: ") + std::strerror(errno);
+      return false;
+    }
+    int status = 0;
+    if (waitpid(child, &status, 0) != child || !WIFSTOPPED(status)) {
+      error = "the child ended while running to its next marker (status " + std::to_string(status) +
+              ")";
+      return false;
+    }
+    if (WSTOPSIG(status) == SIGSTOP) return true;
+    sig = WSTOPSIG(status);
+  }
+}
+
 TickCount count_tick_instructions(std::size_t joints) {
   TickCount r;
   const pid_t child = fork();
@@ -157,9 +196,19 @@ TickCount count_tick_instructions(std::size_t joints) {
   }
   std::vector<long> raw;
   for (int i = 0; i < kMeasuredTicks && r.error.empty(); ++i) {
-    raw.push_back(count_to_next_stop(child, r.error));              // the tick
-    if (r.error.empty()) (void)count_to_next_stop(child, r.error);  // to the next region
+    raw.push_back(count_to_next_stop(child, r.error));  // the tick
+    if (!r.error.empty()) break;
+    if (i + 1 < kMeasuredTicks) {
+      (void)count_to_next_stop(child, r.error);  // to the next region
+    } else {
+      // The ticks up to the one that ends a window run unstepped (stepping them would take
+      // minutes): nothing there is counted.
+      (void)run_to_next_stop(child, r.error);
+    }
   }
+  long roll = -1;
+  if (r.error.empty()) roll = count_to_next_stop(child, r.error);  // the tick ending a window
+  if (r.error.empty()) (void)count_to_next_stop(child, r.error);   // to the empty region
   long markers = r.error.empty() ? count_to_next_stop(child, r.error) : -1;
   if (!r.error.empty()) {
     kill(child, SIGKILL);
@@ -170,6 +219,7 @@ TickCount count_tick_instructions(std::size_t joints) {
   waitpid(child, &status, 0);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   for (const long n : raw) r.per_tick.push_back(n - markers);
+  r.window_roll_tick = roll - markers;
   return r;
 }
 
@@ -193,7 +243,7 @@ TEST(TickCostTest, InstructionsPerTickAreLinearInJointsAndTheTickAllocatesNothin
     ASSERT_TRUE(t.error.empty()) << n << " joints: " << t.error;
     ASSERT_EQ(t.exit_code, 0) << n << " joints: " << kMeasuredTicks
                               << " ticks allocated (or the child failed: 201 not tracking, 202 "
-                                 "setup failed)";
+                                 "setup failed, 203 no window roll where expected)";
     ASSERT_EQ(t.per_tick.size(), static_cast<std::size_t>(kMeasuredTicks));
     const long least = *std::min_element(t.per_tick.begin(), t.per_tick.end());
     const long most = *std::max_element(t.per_tick.begin(), t.per_tick.end());
@@ -201,7 +251,13 @@ TEST(TickCostTest, InstructionsPerTickAreLinearInJointsAndTheTickAllocatesNothin
     EXPECT_LE(static_cast<double>(most - least), 0.02 * static_cast<double>(least))
         << n << " joints: " << least << " to " << most << " instructions per tick";
     instructions.push_back(static_cast<double>(least));
-    std::printf("%zu joints: %ld instructions per tick\n", n, least);
+    // The window's roll and the weights copy (a few hundred bytes per joint) stay small beside
+    // the tick's own work: a tick that rolls costs at most half as much again.
+    EXPECT_LE(static_cast<double>(t.window_roll_tick), 1.5 * static_cast<double>(least))
+        << n << " joints: the tick ending a window costs " << t.window_roll_tick << " against "
+        << least;
+    std::printf("%zu joints: %ld instructions per tick, %ld for the tick ending a window\n", n,
+                least, t.window_roll_tick);
   }
   // Marginal instructions per joint between successive counts: 2→4, 4→8, 8→16.
   std::vector<double> per_joint;

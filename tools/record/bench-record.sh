@@ -3,11 +3,12 @@
 # both cores busy (two shell loops), recorded for SECONDS; prints samples lost, the recorder's
 # CPU (% of one core, from /proc/<pid>/stat over the recording) and the file size per hour.
 #
-#   tools/record/bench-record.sh BUILD_DIR [SECONDS=60] [DOMAIN=219]
+#   tools/record/bench-record.sh BUILD_DIR [SECONDS=60] [DOMAIN=219] [trocar-record options...]
 set -euo pipefail
 build=$1
 seconds=${2:-60}
 domain=${3:-219}
+shift $(($# < 3 ? $# : 3))
 here=$(cd "$(dirname "$0")/../.." && pwd)
 config=$here/daemon/app/config/trocard-sim-arm.yaml
 work=$(mktemp -d)
@@ -22,7 +23,7 @@ for _ in 1 2; do
   sh -c 'while :; do :; done' &
   pids+=("$!")
 done
-"$build/bin/trocar-record" --domain "$domain" --arm bench -o "$work/run.mcap" \
+"$build/bin/trocar-record" --domain "$domain" --arm bench -o "$work/run.mcap" "$@" \
   >"$work/record.log" 2>&1 &
 rec=$!
 pids+=("$rec")

@@ -182,6 +182,9 @@ struct Recorder::Subscription {
   std::deque<std::uint64_t> pending_stamps;
   std::uint32_t sequence = 0;  // writer thread only
   std::uint64_t in_chunk = 0;  // written to the open chunk (writer thread only)
+  // kSetpoint: its reader's QoS and waitset slot, to create it again (see take_loop()).
+  dds::Qos reader_qos;
+  dds_attach_t attach = 0;
 };
 
 Recorder::Recorder(RecorderOptions options) : options_(std::move(options)) {
@@ -334,8 +337,9 @@ Recorder::Recorder(RecorderOptions options) : options_(std::move(options)) {
         dds::Entity(dds_create_reader(p.get(), sub->topic_entity.get(), s.qos.get(), nullptr),
                     "dds_create_reader", s.dds_topic);
     (void)dds_set_status_mask(sub->reader.get(), DDS_DATA_AVAILABLE_STATUS);
-    (void)dds_waitset_attach(dds_->waitset.get(), sub->reader.get(),
-                             static_cast<dds_attach_t>(subs_.size()));
+    sub->attach = static_cast<dds_attach_t>(subs_.size());
+    (void)dds_waitset_attach(dds_->waitset.get(), sub->reader.get(), sub->attach);
+    sub->reader_qos = s.qos.copy();
     if (s.kind == Kind::kTelemetry) telemetry_ = sub.get();
     if (s.kind == Kind::kSetpoint) setpoint_ = sub.get();
     if (s.kind == Kind::kSetpointReliable) setpoint_reliable_ = sub.get();
@@ -359,6 +363,31 @@ void Recorder::start() {
   take_thread_ = std::thread([this] { take_loop(); });
 }
 
+void Recorder::follow_setpoint_source(bool reliable_matched) {
+  Subscription& sub = *setpoint_;
+  const bool reading = sub.reader.get() != 0;
+  if (reliable_matched && reading) {
+    (void)dds_waitset_detach(dds_->waitset.get(), sub.reader.get());
+    sub.reader = dds::Entity();
+    spdlog::info("trocar-record: the daemon offers reliable setpoints: recording those ({})",
+                 setpoint_reliable_->topic);
+  } else if (!reliable_matched && !reading) {
+    try {
+      sub.reader = dds::Entity(dds_create_reader(dds_->participant.get(), sub.topic_entity.get(),
+                                                 sub.reader_qos.get(), nullptr),
+                               "dds_create_reader", sub.topic);
+    } catch (const std::exception& e) {
+      // Tried again on the next take; the loss shows as setpoint ticks missing.
+      spdlog::error("trocar-record: cannot read {} again: {}", sub.topic, e.what());
+      return;
+    }
+    (void)dds_set_status_mask(sub.reader.get(), DDS_DATA_AVAILABLE_STATUS);
+    (void)dds_waitset_attach(dds_->waitset.get(), sub.reader.get(), sub.attach);
+    spdlog::info("trocar-record: no reliable setpoint writer any more: recording {} again",
+                 sub.topic);
+  }
+}
+
 void Recorder::take_loop() {
   ddsi_serdata* bufs[kTakeBatch];
   dds_sample_info_t infos[kTakeBatch];
@@ -368,14 +397,18 @@ void Recorder::take_loop() {
     dds_attach_t triggered[16];
     (void)dds_waitset_wait(dds_->waitset.get(), triggered, 16, DDS_MSECS(100));
     // The daemon offers the reliable setpoints (--dds-reliable-telemetry): they are the
-    // recorded ones; the best-effort copies of the same samples are taken and dropped.
+    // recorded ones. The best-effort copies of the same samples are not read meanwhile (each
+    // sample a reader receives costs the recorder CPU): the reader is deleted while the reliable
+    // writer is matched, and created again if it goes (what is taken until then is dropped).
     dds_subscription_matched_status_t matched{};
     const bool reliable_setpoints =
         setpoint_reliable_ != nullptr &&
         dds_get_subscription_matched_status(setpoint_reliable_->reader.get(), &matched) ==
             DDS_RETCODE_OK &&
         matched.current_count > 0;
+    if (setpoint_ != nullptr) follow_setpoint_source(reliable_setpoints);
     for (auto& sub : subs_) {
+      if (sub->reader.get() == 0) continue;
       const bool drop = sub.get() == setpoint_ && reliable_setpoints;
       while (true) {
         const dds_return_t n = dds_takecdr(sub->reader.get(), bufs, kTakeBatch, infos, 0);

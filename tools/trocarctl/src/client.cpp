@@ -349,18 +349,15 @@ dds::Writer<dds::JointServoSample>& Client::servo_writer(bool interpolate) {
           std::make_unique<dds::LivelinessKeeper>(participant_.get(), seconds(options_.lease_s));
     }
   }
-  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(options_.timeout_s * 1e9);
-  while (servo_writer_->publication_matched().current_count == 0) {
-    if (monotonic_ns() > end) {
-      throw CtlError(
-          kExitNoDaemon,
-          no_daemon(options_, std::string("no reader of ") +
-                                  (interpolate ? dds::kInterpolateTopic
-                                               : dds::TopicTraits<dds::JointServoSample>::kName) +
-                                  " (does this trocard take streams?)"));
-    }
-    sleep_ms(2);
-  }
+  // The daemon reads the stream and reports on stream_status: the first samples must not go to a
+  // recorder's reader alone.
+  wait_for_daemon(servo_writer_->get(), stream_status().get(), [&] {
+    return no_daemon(options_, std::string("no reader of ") +
+                                   (interpolate ? dds::kInterpolateTopic
+                                                : dds::TopicTraits<dds::JointServoSample>::kName) +
+                                   " that reports on trocar/v1/stream_status (does this trocard "
+                                   "take streams?)");
+  });
   return *servo_writer_;
 }
 

@@ -134,6 +134,9 @@ class Recorder {
   struct Subscription;
 
   void take_loop();
+  /// Deletes the best-effort setpoint reader while the reliable setpoint writer is matched and
+  /// creates it again when that writer goes (take thread).
+  void follow_setpoint_source(bool reliable_matched);
   void write_loop();
   void write_batch(std::deque<Item>& batch);
   void close_file();
