@@ -4,12 +4,13 @@
 # thread) and trocar-record.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+find_package(ZLIB REQUIRED)  # its crc32_z is the CRC-32 of MCAP's records
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
 trocar_add_library(mcap
   SOURCES src/records.cpp src/writer.cpp src/reader.cpp
-  PRIVATE_DEPS PkgConfig::ZSTD)
+  PRIVATE_DEPS PkgConfig::ZSTD ZLIB::ZLIB)
 
 trocar_add_library(record
   SOURCES src/recorder.cpp src/schemas.cpp

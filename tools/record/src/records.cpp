@@ -1,5 +1,7 @@
 #include "trocar/mcap/records.hpp"
 
+#include <zlib.h>
+
 #include <cstring>
 
 namespace trocar::mcap {
@@ -296,18 +298,10 @@ Metadata decode_metadata(std::span<const std::uint8_t> content) {
 }
 
 std::uint32_t crc32(std::span<const std::uint8_t> data, std::uint32_t crc) {
-  static const std::array<std::uint32_t, 256> kTable = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1U) ? 0xEDB88320U ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  crc = ~crc;
-  for (const std::uint8_t b : data) crc = kTable[(crc ^ b) & 0xFFU] ^ (crc >> 8);
-  return ~crc;
+  // zlib's CRC-32 is MCAP's (IEEE 802.3, reflected, initial and final XOR 0xFFFFFFFF) and runs
+  // several bytes per step: a byte-at-a-time table was 8 % of the recorder's CPU at 1 kHz.
+  return static_cast<std::uint32_t>(
+      ::crc32_z(crc, reinterpret_cast<const Bytef*>(data.data()), data.size()));
 }
 
 }  // namespace trocar::mcap
