@@ -81,12 +81,16 @@ case $case_name in
     done
     n=$(grep -c "| match |" "$work/replay.out")
     [[ $n -ge 5 ]] || fail "$n requests matched, want >= 5 (enable, 2 trajectories, move, hold)"
-    # Both joints were compared over (nearly) the whole recording: 6 s at 1 kHz.
+    # Both joints were compared over every tick the recorded daemon ran (counted in ticks, not
+    # seconds: a loaded machine makes the loop skip periods after an overrun).
+    ran=$(grep -o "stopped after [0-9]* ticks" "$work/trocard.log" | grep -o "[0-9]*")
+    [[ -n $ran && $ran -gt 1000 ]] || fail "the recorded trocard ran '$ran' ticks"
     for j in joint_10 joint_11; do
       t=$(grep "^| $j |" "$work/replay.out" | awk -F'|' '{gsub(/ /,"",$3); print $3}')
-      [[ $t -ge 5900 ]] || fail "$j compared over $t ticks, want >= 5900"
+      [[ $t -eq $ran ]] || fail "$j compared over $t ticks, the recording has $ran"
     done
-    [[ $(wc -l <"$work/ticks.csv") -ge 5900 ]] || fail "the CSV has $(wc -l <"$work/ticks.csv") lines"
+    lines=$(wc -l <"$work/ticks.csv")
+    [[ $lines -ge $ran ]] || fail "the CSV has $lines lines for $ran ticks"
     ;;
   worse_gains)
     record "$work/run.mcap" 6
