@@ -270,12 +270,22 @@ try {
       `${ns}/operating_state: at least one CRTK state (${stateOf.map((m) => m.state)})`);
     if (args.includes("--expect-ros")) {
       const stamps = tel.map((m) => telemetryStamp(m.data));
+      // Each ROS writer matches the recorder's reader on its own, so a channel may start a few
+      // ticks after the telemetry (its samples of those ticks were written before it matched,
+      // volatile): from its first message on, one per telemetry tick, none missing.
+      const kMaxLateStartTicks = 500;
+      result.ros_first_tick_offset = {};
       for (const name of ["measured_js", "setpoint_js", "measured_cp"]) {
         const msgs = rosDecoded.get(`${ns}/${name}`) ?? [];
-        check(msgs.length === ticks.length, `${ns}/${name}: ${msgs.length} messages, one per telemetry tick (${ticks.length})`);
         const got = msgs.map((m) => `${m.header.stamp.sec}.${String(m.header.stamp.nanosec).padStart(9, "0")}`);
-        const mismatch = got.findIndex((st, i) => st !== stamps[i]);
-        check(mismatch < 0, `${ns}/${name}: header.stamp of every message is its tick's (first mismatch at ${mismatch}: ${got[mismatch]} vs ${stamps[mismatch]})`);
+        const k = got.length > 0 ? stamps.indexOf(got[0]) : -1;
+        result.ros_first_tick_offset[name] = k;
+        check(k >= 0 && k <= kMaxLateStartTicks,
+          `${ns}/${name}: its first message is one of the first ${kMaxLateStartTicks + 1} telemetry ticks (offset ${k})`);
+        check(k >= 0 && msgs.length === ticks.length - k,
+          `${ns}/${name}: ${msgs.length} messages, one per telemetry tick from its first (${ticks.length} - ${k})`);
+        const mismatch = k < 0 ? 0 : got.findIndex((st, i) => st !== stamps[k + i]);
+        check(mismatch < 0, `${ns}/${name}: header.stamp of every message is its tick's (first mismatch at ${mismatch}: ${got[mismatch]} vs ${stamps[k + mismatch]})`);
       }
       const js = rosDecoded.get(`${ns}/measured_js`) ?? [];
       check(js.length > 0 && js[0].name.length > 0 && js[0].position.length === js[0].name.length,
