@@ -1697,9 +1697,15 @@ TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOver
   ASSERT_EQ(trocard.error(), "");
   const int enable = trocard.enable();
   ASSERT_EQ(enable, 0) << read_file(ShippedTrocard::kEnableLog) << ShippedTrocard::log();
-  const int send = trocard.ctl({"send", "--reference", "sawtooth", "--smoothed", "--duration", "4",
-                                "--joints", "joint_10,joint_11", "--wait"},
-                               "/tmp/trocar-hil-send.log");
+  // The shipped path's plumbing (DDS in, CAN out, the outcome back), not its tracking figures
+  // (the in-process cases above take those on the sawtooth): a gentle sine, at most 0.63 rad/s,
+  // so a stall of the TCG guest (tens of ms on a busy host: the daemon then sends no SYNC) stays
+  // far inside the 0.2 rad path tolerance. On the sawtooth's ramps one such stall cost 0.208 rad
+  // and aborted the trajectory (CI, once).
+  const int send =
+      trocard.ctl({"send", "--reference", "sine", "--amplitude", "0.2", "--period", "2",
+                   "--smoothed", "--duration", "4", "--joints", "joint_10,joint_11", "--wait"},
+                  "/tmp/trocar-hil-send.log");
   const std::string send_out = read_file("/tmp/trocar-hil-send.log");
   EXPECT_EQ(send, 0) << send_out << ShippedTrocard::log();
   EXPECT_NE(send_out.find("succeeded"), std::string::npos) << send_out;
@@ -1710,7 +1716,7 @@ TEST_F(HilDaemonTest, TrocardBinaryBootsTheDrivesAndTracksWhatTrocarctlSendsOver
   const int exit_code = trocard.terminate();
   EXPECT_EQ(exit_code, 0) << ShippedTrocard::log();
   std::printf(
-      "HIL trocard: enable -> %d, send (4 s sawtooth) -> %d, status -> %d, SIGTERM -> exit "
+      "HIL trocard: enable -> %d, send (4 s sine) -> %d, status -> %d, SIGTERM -> exit "
       "%d\n%s",
       enable, send, status, exit_code, send_out.c_str());
   const std::vector<WireFrame> wire = finish();
