@@ -251,11 +251,15 @@ TEST(TickCostTest, InstructionsPerTickAreLinearInJointsAndTheTickAllocatesNothin
     EXPECT_LE(static_cast<double>(most - least), 0.02 * static_cast<double>(least))
         << n << " joints: " << least << " to " << most << " instructions per tick";
     instructions.push_back(static_cast<double>(least));
+    EXPECT_GT(t.window_roll_tick, least) << n << " joints: the tick ending a window was counted";
+#if defined(TROCAR_TICK_INSTRUCTION_BUDGET)
     // The window's roll and the weights copy (a few hundred bytes per joint) stay small beside
-    // the tick's own work: a tick that rolls costs at most half as much again.
+    // the tick's own work: a tick that rolls costs at most half as much again (in the build the
+    // budgets are measured on; a sanitizer's checks weigh the two differently).
     EXPECT_LE(static_cast<double>(t.window_roll_tick), 1.5 * static_cast<double>(least))
         << n << " joints: the tick ending a window costs " << t.window_roll_tick << " against "
         << least;
+#endif
     std::printf("%zu joints: %ld instructions per tick, %ld for the tick ending a window\n", n,
                 least, t.window_roll_tick);
   }
