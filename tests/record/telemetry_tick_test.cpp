@@ -52,7 +52,9 @@ TEST(TelemetryStamp, ReadsTheStampBehindTheTickAndTheTimeDheader) {
                                        0x42, 0x69, 0x05, 0x00, 0x00, 0x00};
   b.insert(b.end(), time.begin(), time.end());
   EXPECT_EQ(telemetry_stamp(b), 1765970000ULL * 1'000'000'000ULL + 5U);
-  b.resize(b.size() - 1);
+  // One byte short. (Not resize(size - 1): GCC 12 under ASan reports a -Warray-bounds false
+  // positive in the inlined memset and -Werror fails the build.)
+  b.pop_back();
   EXPECT_EQ(telemetry_stamp(b), std::nullopt);
 }
 
