@@ -73,7 +73,8 @@ stop_recorder_after_trocard() {
 # One recording of a whole daemon run: the recorder before trocard, stopped after it.
 record_run() {
   local config=$1 seconds=$2 out=$3
-  start_recorder "$out"
+  shift 3
+  start_recorder "$out" "$@"
   start_trocard "$config" "$seconds"
   stop_recorder_after_trocard
   [[ $rc -eq 0 ]] || fail "trocar-record exited $rc (0: nothing lost)"
@@ -91,7 +92,7 @@ expect_every_tick() {
 
 case $case_name in
   lossless)
-    record_run "$SIM_CONFIG" 4 "$work/run.mcap"
+    record_run "$SIM_CONFIG" 4 "$work/run.mcap" --ros2-telemetry
     # The daemon stopped before the recorder: the last WeightsDigest is the final one.
     r=$(check "$work/run.mcap" --config "$SIM_CONFIG" --expect-lossless --min-ticks 3000 \
       --ros-ns "/$arm" --expect-ros --expect-weights-final) ||
@@ -101,7 +102,7 @@ case $case_name in
     ;;
   under_load)
     hogs
-    record_run "$ARM_CONFIG" 5 "$work/run.mcap"
+    record_run "$ARM_CONFIG" 5 "$work/run.mcap" --ros2-telemetry
     r=$(check "$work/run.mcap" --config "$ARM_CONFIG" --expect-lossless --min-ticks 4000 \
       --ros-ns "/$arm" --expect-ros --expect-weights-final) ||
       fail "reader: $r"
@@ -216,9 +217,10 @@ case $case_name in
     "$TROCARCTL" --domain "$domain" --arm "$arm" record --duration 2.5 --mcap "$work/ctl.mcap" \
       >"$work/record.log" 2>&1 || fail "trocarctl record --mcap failed"
     cat "$work/record.log"
-    # Started after trocard: DaemonInfo (transient-local) still comes.
+    # Started after trocard: DaemonInfo (transient-local) still comes. Without --ros2-telemetry
+    # the ROS topics are recorded but not their per-tick mirrors of the telemetry.
     r=$(check "$work/ctl.mcap" --config "$SIM_CONFIG" --expect-lossless --min-ticks 2000 \
-      --ros-ns "/$arm") ||
+      --ros-ns "/$arm" --expect-no-ros-telemetry) ||
       fail "reader: $r"
     echo "$r"
     ;;
@@ -246,7 +248,7 @@ case $case_name in
     # The ROS 2 / CRTK profile's topics, out and in: one message per tick on each per-tick topic,
     # the latched state, and the state commands a ROS client sent, each decoded from its ros2msg
     # schema by Foxglove's ROS 2 packages.
-    start_recorder "$work/ros.mcap"
+    start_recorder "$work/ros.mcap" --ros2-telemetry
     start_trocard "$SIM_CONFIG" 4
     cmds="unhome,frobnicate,resume"
     node -e '

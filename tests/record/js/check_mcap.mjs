@@ -4,7 +4,7 @@
 //
 //   node check_mcap.mjs FILE [--indexed | --stream] [--config YAML] [--min-ticks N]
 //        [--first-tick-at-most N] [--expect-lossless] [--print-metadata NAME KEY]
-//        [--ros-ns NS --expect-ros] [--expect-state-commands A,B,...] [--expect-no-daemon-info]
+//        [--ros-ns NS --expect-ros | --expect-no-ros-telemetry] [--expect-state-commands A,B,...] [--expect-no-daemon-info]
 //        [--expect-weights-final]
 //
 // --indexed (default): the summary and index are read and cross-checked with the messages.
@@ -12,6 +12,8 @@
 // --config YAML: the trocar.daemon metadata (from the daemon's DaemonInfo) holds YAML whole.
 // --expect-ros: the ROS 2 profile's per-tick channels (NS/measured_js, setpoint_js, measured_cp)
 //   hold one message per telemetry tick, measured_js's header.stamp the telemetry's stamps.
+// --expect-no-ros-telemetry: no channel of those per-tick topics (recorded without
+//   --ros2-telemetry).
 // Every ROS channel (ros2msg schema) is decoded with Foxglove's ROS 2 packages (@foxglove/rosmsg
 // parses the schema, @foxglove/rosmsg2-serialization reads the CDR), and its schema's definitions
 // are compared with @foxglove/rosmsg-msgs-common's ROS 2 Humble ones.
@@ -127,6 +129,7 @@ const armCounters = (data) => {
 };
 
 const result = { file, mode, channels: {}, messages: 0 };
+const channelTopics = new Set(); // every channel's topic, with messages or not
 const byTopic = new Map();
 const onMessage = (topic, data, logTime) => {
   result.messages++;
@@ -177,6 +180,7 @@ try {
       check(stats.metadataCount === r.metadataIndexes.length, "Statistics.metadata_count = metadata indexes");
     }
     for (const ch of r.channelsById.values()) {
+      channelTopics.add(ch.topic);
       const s = r.schemasById.get(ch.schemaId);
       check(ch.messageEncoding === "cdr", `${ch.topic}: message encoding cdr`);
       if (ch.topic.startsWith("/")) {
@@ -195,7 +199,10 @@ try {
     s.append(bytes);
     const channels = new Map();
     for (let rec; (rec = s.nextRecord()) !== undefined; ) {
-      if (rec.type === "Channel") channels.set(rec.id, rec);
+      if (rec.type === "Channel") {
+        channels.set(rec.id, rec);
+        channelTopics.add(rec.topic);
+      }
       if (rec.type === "Message") onMessage(channels.get(rec.channelId).topic, rec.data, rec.logTime);
       if (rec.type === "Metadata") metadata.set(rec.name, rec.metadata);
     }
@@ -290,6 +297,12 @@ try {
       const js = rosDecoded.get(`${ns}/measured_js`) ?? [];
       check(js.length > 0 && js[0].name.length > 0 && js[0].position.length === js[0].name.length,
         `${ns}/measured_js decodes with joint names and positions`);
+    }
+    if (args.includes("--expect-no-ros-telemetry")) {
+      for (const name of ["measured_js", "setpoint_js", "measured_cp"]) {
+        check(!rosDecoded.has(`${ns}/${name}`) && !channelTopics.has(`${ns}/${name}`),
+          `${ns}/${name}: not recorded without --ros2-telemetry`);
+      }
     }
     const cmds = opt("--expect-state-commands");
     if (cmds !== undefined) {

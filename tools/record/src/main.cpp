@@ -58,7 +58,12 @@ int main(int argc, char** argv) {
                  "the ROS 2 namespace of the daemon's ROS 2 / CRTK profile (default: trocard's, "
                  "/<arm>)");
   bool no_ros2 = false;
-  app.add_flag("--no-ros2", no_ros2, "do not record the ROS 2 / CRTK profile's topics");
+  auto* no_ros2_flag =
+      app.add_flag("--no-ros2", no_ros2, "do not record the ROS 2 / CRTK profile's topics");
+  app.add_flag("--ros2-telemetry", o.ros2_telemetry,
+               "also record the profile's per-tick mirrors of the telemetry (measured_js, "
+               "setpoint_js, measured_cp: about 0.7 % of a core each at 1 kHz)")
+      ->excludes(no_ros2_flag);
   app.add_option("--queue", o.queue_capacity, "samples queued for the writer thread")
       ->check(CLI::Range(16, 1 << 24));
   app.add_option("--chunk-period", o.chunk_period_s,

@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -82,6 +83,14 @@ constexpr std::chrono::nanoseconds kAnyLease = std::chrono::hours(24);
 
 /// Samples one dds_takecdr call takes.
 constexpr std::uint32_t kTakeBatch = 256;
+
+/// How long the take thread sleeps between takes. Each wake-up costs the recorder CPU whatever it
+/// takes (measured: at 5 ms, about a third of the recorder's CPU with 11 joints at 1 kHz), so it
+/// takes in batches; 20 ms of the per-tick topics is 20 samples of readers 8192 deep.
+constexpr auto kTakePeriod = std::chrono::milliseconds(20);
+
+/// Readers a waitset reports at most per wait (more than the recorder has).
+constexpr std::size_t kMaxSubscriptions = 64;
 
 }  // namespace
 
@@ -208,12 +217,14 @@ Recorder::Recorder(RecorderOptions options) : options_(std::move(options)) {
   wo.library = std::string("trocar-record ") + TROCAR_VERSION;
   writer_ = std::make_unique<mcap::Writer>(options_.output, wo);
 
-  mcap::StringMap rec{{"recorder_version", TROCAR_VERSION},
-                      {"arm_id", options_.arm},
-                      {"domain_id", std::to_string(options_.domain)},
-                      {"started_realtime_ns", std::to_string(realtime_ns())},
-                      {"queue_capacity", std::to_string(options_.queue_capacity)},
-                      {"ros2_namespace", options_.ros2 ? ros_ns : std::string()}};
+  mcap::StringMap rec{
+      {"recorder_version", TROCAR_VERSION},
+      {"arm_id", options_.arm},
+      {"domain_id", std::to_string(options_.domain)},
+      {"started_realtime_ns", std::to_string(realtime_ns())},
+      {"queue_capacity", std::to_string(options_.queue_capacity)},
+      {"ros2_namespace", options_.ros2 ? ros_ns : std::string()},
+      {"ros2_telemetry", options_.ros2 && options_.ros2_telemetry ? "true" : "false"}};
   writer_->add_metadata("trocar.recorder", rec);
 
   dds_ = std::make_unique<Dds>(options_);
@@ -290,12 +301,14 @@ Recorder::Recorder(RecorderOptions options) : options_(std::move(options)) {
       specs.push_back({desc, ros2::dds_topic_name(ros_ns, name), ros_ns + "/" + name, type,
                        std::move(q), kind, true, latched_topic});
     };
-    ros(&sensor_msgs_msg_dds__JointState__desc, ros2::kMeasuredJs, "sensor_msgs/msg/JointState",
-        Kind::kRosTick);
-    ros(&sensor_msgs_msg_dds__JointState__desc, ros2::kSetpointJs, "sensor_msgs/msg/JointState",
-        Kind::kRosTick);
-    ros(&geometry_msgs_msg_dds__PoseStamped__desc, ros2::kMeasuredCp,
-        "geometry_msgs/msg/PoseStamped");
+    if (options_.ros2_telemetry) {
+      ros(&sensor_msgs_msg_dds__JointState__desc, ros2::kMeasuredJs, "sensor_msgs/msg/JointState",
+          Kind::kRosTick);
+      ros(&sensor_msgs_msg_dds__JointState__desc, ros2::kSetpointJs, "sensor_msgs/msg/JointState",
+          Kind::kRosTick);
+      ros(&geometry_msgs_msg_dds__PoseStamped__desc, ros2::kMeasuredCp,
+          "geometry_msgs/msg/PoseStamped");
+    }
     ros(&crtk_msgs_msg_dds__OperatingState__desc, ros2::kOperatingState,
         "crtk_msgs/msg/OperatingState", Kind::kPlain, true);
     ros(&crtk_msgs_msg_dds__StringStamped__desc, ros2::kStateCommand,
@@ -305,6 +318,11 @@ Recorder::Recorder(RecorderOptions options) : options_(std::move(options)) {
     ros(&sensor_msgs_msg_dds__JointState__desc, ros2::kMoveJp, "sensor_msgs/msg/JointState");
   }
 
+  if (specs.size() > kMaxSubscriptions) {
+    throw std::logic_error("trocar-record: " + std::to_string(specs.size()) +
+                           " topics, more than one waitset wait reports (" +
+                           std::to_string(kMaxSubscriptions) + ")");
+  }
   const mcap::Bytes idl(trocar_idl_text().begin(), trocar_idl_text().end());
   std::map<std::string, std::uint16_t> schema_ids;
   dds_->waitset = dds::Entity(dds_create_waitset(p.get()), "dds_create_waitset");
@@ -393,9 +411,12 @@ void Recorder::take_loop() {
   dds_sample_info_t infos[kTakeBatch];
   std::deque<Item> local;
   std::uint64_t warned_at = 0;
+  std::array<dds_attach_t, kMaxSubscriptions> triggered{};
   while (taking_.load()) {
-    dds_attach_t triggered[16];
-    (void)dds_waitset_wait(dds_->waitset.get(), triggered, 16, DDS_MSECS(100));
+    // Only the readers that have data are taken from: a take on an empty reader is not free, and
+    // most topics are quiet most of the time.
+    const dds_return_t n_triggered =
+        dds_waitset_wait(dds_->waitset.get(), triggered.data(), triggered.size(), DDS_MSECS(100));
     // The daemon offers the reliable setpoints (--dds-reliable-telemetry): they are the
     // recorded ones. The best-effort copies of the same samples are not read meanwhile (each
     // sample a reader receives costs the recorder CPU): the reader is deleted while the reliable
@@ -407,7 +428,12 @@ void Recorder::take_loop() {
             DDS_RETCODE_OK &&
         matched.current_count > 0;
     if (setpoint_ != nullptr) follow_setpoint_source(reliable_setpoints);
-    for (auto& sub : subs_) {
+    const std::size_t n_ready =
+        n_triggered > 0 ? std::min(static_cast<std::size_t>(n_triggered), triggered.size()) : 0;
+    for (std::size_t t = 0; t < n_ready; ++t) {
+      const auto index = static_cast<std::size_t>(triggered[t]);
+      if (index >= subs_.size()) continue;
+      const std::unique_ptr<Subscription>& sub = subs_[index];
       if (sub->reader.get() == 0) continue;
       const bool drop = sub.get() == setpoint_ && reliable_setpoints;
       while (true) {
@@ -459,7 +485,11 @@ void Recorder::take_loop() {
       }
     }
     check_ros_gaps();
-    if (local.empty()) continue;
+    if (local.empty()) {
+      // Nothing to queue (a quiet wait, or superseded samples only): the period still holds.
+      if (n_triggered > 0) std::this_thread::sleep_for(kTakePeriod);
+      continue;
+    }
     std::uint64_t dropped = 0;
     {
       std::lock_guard lock(mutex_);
@@ -484,9 +514,7 @@ void Recorder::take_loop() {
         warned_at = total;
       }
     }
-    // Take in batches of a few ms: one wake-up per telemetry tick would cost far more CPU than
-    // the reader's history (8192 samples) needs.
-    std::this_thread::sleep_for(milliseconds(5));
+    std::this_thread::sleep_for(kTakePeriod);
   }
 }
 

@@ -377,6 +377,8 @@ struct RecordOptions {
   std::string ros2_namespace;
   /// With mcap: leave the ROS 2 / CRTK profile's topics out.
   bool no_ros2 = false;
+  /// With mcap: also the profile's per-tick mirrors of the telemetry.
+  bool ros2_telemetry = false;
 };
 
 /// `trocarctl record --mcap`: trocar-record's recorder for a fixed duration. Exit 1 when a
@@ -389,6 +391,7 @@ int record_mcap(const ClientOptions& c, const RecordOptions& o) {
   ro.output = o.mcap;
   ro.ros2 = !o.no_ros2;
   ro.ros2_namespace = o.ros2_namespace;
+  ro.ros2_telemetry = o.ros2_telemetry;
   std::unique_ptr<trocar::record::Recorder> rec;
   try {
     rec = std::make_unique<trocar::record::Recorder>(ro);
@@ -569,8 +572,15 @@ int main(int argc, char** argv) {
       ->add_option("--ros2-namespace", rec.ros2_namespace,
                    "with --mcap: the daemon's ROS 2 namespace (default: trocard's, /<arm>)")
       ->needs(rec_mcap);
-  rec_cmd->add_flag("--no-ros2", rec.no_ros2, "with --mcap: leave out the ROS 2 topics")
-      ->needs(rec_mcap);
+  auto* rec_no_ros2 =
+      rec_cmd->add_flag("--no-ros2", rec.no_ros2, "with --mcap: leave out the ROS 2 topics")
+          ->needs(rec_mcap);
+  rec_cmd
+      ->add_flag("--ros2-telemetry", rec.ros2_telemetry,
+                 "with --mcap: also the ROS 2 per-tick mirrors of the telemetry (measured_js, "
+                 "setpoint_js, measured_cp)")
+      ->needs(rec_mcap)
+      ->excludes(rec_no_ros2);
   bool rec_reliable_flag = false;  // the default; the flag is kept for existing scripts
   auto* rec_reliable =
       rec_cmd->add_flag("--reliable", rec_reliable_flag, "the reliable stream (the default)");

@@ -40,6 +40,11 @@ struct RecorderOptions {
   std::uint64_t chunk_bytes = 1U << 20;
   /// Record the daemon's ROS 2 / CRTK profile's topics too (trocard's `ros2.enabled`).
   bool ros2 = true;
+  /// Also record the profile's per-tick mirrors of the telemetry (measured_js, setpoint_js,
+  /// measured_cp). Off by default: what they carry is in the native telemetry and setpoints of
+  /// the same ticks, and each costs the recorder about 0.7 % of a core at 1 kHz (every sample
+  /// DDS delivers is a packet to receive; docs/BENCHMARKS.md).
+  bool ros2_telemetry = false;
   /// Their ROS 2 namespace (trocard's `ros2.namespace`); empty: trocard's default, "/<arm>"
   /// (trocar::ros2::default_namespace).
   std::string ros2_namespace;
