@@ -126,8 +126,12 @@ class Console {
     clock_gettime(CLOCK_MONOTONIC, &next);
     const auto n = static_cast<std::uint64_t>(std::llround(seconds / kPeriodS));
     const std::int64_t t0 = t0_ns != 0 ? t0_ns : realtime_ns();
+    max_send_gap_ns_ = 0;
+    std::int64_t last_send = 0;
     for (std::uint64_t k = 0; k < n; ++k) {
       const std::int64_t now = realtime_ns();
+      if (last_send != 0) max_send_gap_ns_ = std::max(max_send_gap_ns_, now - last_send);
+      last_send = now;
       const double t = static_cast<double>(now - t0) * 1e-9;
       EXPECT_GE(send(first_seq + k, {hand(origin[0], t, 1.0), hand(origin[1], t, -1.0)},
                      stream::StreamKind::kServo, now),
@@ -243,6 +247,11 @@ class Console {
   }
 
   [[nodiscard]] const std::vector<double>& last_origin() const { return last_origin_; }
+  /// The longest time between two samples of the last stream_hand() [s]: this process's own
+  /// scheduling stalls (an ordinary process on a busy machine).
+  [[nodiscard]] double max_send_gap_s() const {
+    return static_cast<double>(max_send_gap_ns_) * 1e-9;
+  }
 
  private:
   std::string arm_;
@@ -268,15 +277,17 @@ class Console {
   std::vector<dds::Reply> replies_;
   std::vector<Tick> ticks_;
   std::vector<double> last_origin_;
+  std::int64_t max_send_gap_ns_ = 0;
 };
 
 /// An enabled daemon (with the reliable telemetry) and a matched console.
 struct StreamSetup {
-  explicit StreamSetup(int index, const std::string& console = "console-a")
+  explicit StreamSetup(int index, const std::string& console = "console-a",
+                       double deadline_s = kDeadlineS)
       : h(index),
         arm(arm_for()),
         daemon(h.start_daemon(
-            arm, {"--dds-reliable-telemetry", "--config", h.stream_config(kDeadlineS)})) {
+            arm, {"--dds-reliable-telemetry", "--config", h.stream_config(deadline_s)})) {
     const CtlRun r = h.ctl(arm, {"enable"}, 5.0);
     EXPECT_EQ(r.code, 0) << r.output;
     c = std::make_unique<Console>(h.domain(), arm, console);
@@ -306,10 +317,20 @@ std::pair<double, double> largest_steps(const std::vector<Console::Tick>& ticks)
 
 TEST(StreamTest, ServoStreamIsFollowedThenTheArmHoldsWithinTheDeadlineAfterItStops) {
   assert_loopback_only();
-  StreamSetup s(65);
+  // 2 s of streaming from an ordinary process: its longest scheduling stall must stay below the
+  // deadline, or the stream ends (as it must) and the test cannot judge what it checks; a stall
+  // past 150 ms was once seen under load. 0.25 s, not more: the gate refuses a moving sample whose
+  // coasting for the deadline could leave the soft limits (±1.2 rad), about 3.3 rad/s · deadline
+  // here.
+  constexpr double kLongDeadlineS = 0.25;
+  StreamSetup s(65, "console-a", kLongDeadlineS);
   const std::vector<double> origin = s.c->setpoint();
   ASSERT_EQ(origin.size(), 2u);
   const std::uint64_t sent = s.c->stream_hand(origin, 2.0, 1) - 1;
+  ASSERT_LT(s.c->max_send_gap_s(), kLongDeadlineS)
+      << "the console's sender (this test process) stalled " << s.c->max_send_gap_s() * 1e3
+      << " ms between two samples, past the stream's deadline: this machine was too busy to "
+         "judge the stream";
   const dds::StreamState st = s.c->settled(sent, 5000);
   EXPECT_EQ(st.received, sent);
   EXPECT_GE(st.accepted, sent * 95 / 100) << st.reason_text;
@@ -319,8 +340,8 @@ TEST(StreamTest, ServoStreamIsFollowedThenTheArmHoldsWithinTheDeadlineAfterItSto
   EXPECT_FALSE(st.active);
   EXPECT_TRUE(st.owner.empty());
   // The daemon's own figure: the hold began within the deadline + one period of the last sample.
-  EXPECT_GT(st.last_hold_delay_ns, std::llround(kDeadlineS * 1e9));
-  EXPECT_LE(st.last_hold_delay_ns, std::llround((kDeadlineS + kPeriodS) * 1e9));
+  EXPECT_GT(st.last_hold_delay_ns, std::llround(kLongDeadlineS * 1e9));
+  EXPECT_LE(st.last_hold_delay_ns, std::llround((kLongDeadlineS + kPeriodS) * 1e9));
   EXPECT_EQ(s.h.state(s.arm), "enabled");
   // The telemetry: the ticks followed the stream's samples, then none (the hold).
   std::vector<Console::Tick>& ticks = s.c->ticks();
