@@ -59,8 +59,10 @@ configure_and_build() {
   [ "${1:-}" = "--" ] && shift
   note "$what: configure $dir"
   mkdir -p "$dir"
+  # -g1: function names and line tables, all a sanitizer report or a fuzzer's crash needs; the
+  # full -g made the builds (CI's longest part) ≈ 30 % slower and their objects 4x bigger.
   if ! cmake -S "$here" -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g" \
+      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" \
       -DTROCAR_BUILD_BENCHMARKS=OFF -DTROCAR_WERROR=ON -DTROCAR_SKIP_DIRS="$skip_dirs" \
       "$@" > "$dir/sanitize-configure.log" 2>&1; then
     tail -30 "$dir/sanitize-configure.log"
@@ -123,16 +125,30 @@ stage_asan() {
   echo "    which is timing, not memory; they run in the plain build and trocard runs under TSan"
   echo "  rt_test: run below without RtThreadTest.PrefaultsHeap/ApplyReports… (ASan's allocator"
   echo "    has no mallopt(), so heap prefault reports 'not permitted' by design)"
-  run_ctest "$dir" asan -LE "hil|qemu|packaging|integration" -E "^(security_e2e_test|rt_test)$"
-  note "asan: rt_test without the heap-prefault cases"
-  if "$dir/bin/rt_test" --gtest_color=no \
-      --gtest_filter=-RtThreadTest.PrefaultsHeap:RtThreadTest.ApplyReportsEachSettingAndDescribesRefusals \
-      > "$dir/sanitize-rt_test.log" 2>&1; then
-    pass asan
-    echo "rt_test (filtered): passed"
+  echo "  plant_tests: run below without the two 10-simulated-second energy-drift cases (numerics:"
+  echo "    the same step code the other cases run under ASan, 10^5 times over; > 90 % of the"
+  echo "    suite's ASan time, ≈ 500 s)"
+  echo "  tick_cost_test: it counts the tick's instructions by single-stepping it, and under ASan"
+  echo "    it would count ASan's instrumentation (and time out, ≈ 240 s); the plain build runs it"
+  run_ctest "$dir" asan -LE "hil|qemu|packaging|integration" \
+    -E "^(security_e2e_test|rt_test|plant_tests|tick_cost_test)$"
+  filtered_gtest asan "$dir" rt_test \
+    -RtThreadTest.PrefaultsHeap:RtThreadTest.ApplyReportsEachSettingAndDescribesRefusals
+  filtered_gtest asan "$dir" plant_tests \
+    -PlantEnergyTest.EnergyDriftsLessThan1e6OverTenSecondsForAllElevenBodies:PlantEnergyTest.EnergyDriftsLessThan1e6OverTenSecondsForTheEightActiveJoints
+}
+
+# One GoogleTest binary of a sanitizer build with a --gtest_filter (the reasons are printed above).
+filtered_gtest() {
+  local stage=$1 dir=$2 name=$3 filter=$4
+  note "$stage: $name --gtest_filter=$filter"
+  if "$dir/bin/$name" --gtest_color=no --gtest_filter="$filter" \
+      > "$dir/sanitize-$name.log" 2>&1; then
+    pass "$stage"
+    echo "$name (filtered): $(grep -E '^\[  PASSED  \]' "$dir/sanitize-$name.log")"
   else
-    tail -30 "$dir/sanitize-rt_test.log"
-    fail "asan: rt_test (filtered; log $dir/sanitize-rt_test.log)"
+    tail -30 "$dir/sanitize-$name.log"
+    fail "$stage: $name (filtered; log $dir/sanitize-$name.log)"
   fi
 }
 
