@@ -91,6 +91,11 @@ struct Track {
   int late_accepted = 0;    ///< ACCEPTED statuses after the final one (must stay 0).
   int duplicates_sent = 0;  ///< samples that reused this id while it was in flight.
   int duplicate_refusals = 0;
+  /// Samples sent as duplicates that reached the daemon after the trajectory under this id had
+  /// ended (a slow, sanitized daemon can abort one before its 0.3 s are up): an id whose
+  /// trajectory has ended may be reused, so the daemon rightly took each as a trajectory of its
+  /// own, with its own outcome. Told apart by its ACCEPTED coming after the id's last final.
+  int reuses = 0;
 };
 
 struct PendingCommand {
@@ -247,7 +252,7 @@ class SoakRun {
     const int dups = t.duplicates_sent;
     return pump_until(
         [&] {
-          if (dups > 0) return t.duplicate_refusals >= dups;
+          if (dups > 0) return t.duplicate_refusals + t.reuses >= dups;
           return t.accepted > 0 || !t.finals.empty();
         },
         timeout_ms);
@@ -262,7 +267,9 @@ class SoakRun {
   [[nodiscard]] std::vector<std::string> in_flight() const {
     std::vector<std::string> v;
     for (const auto& [id, t] : tracks_) {
-      if (t.accepted > 0 && t.finals.empty()) v.push_back(id);
+      if (t.accepted > 0 && t.finals.size() <= static_cast<std::size_t>(t.reuses)) {
+        v.push_back(id);
+      }
     }
     return v;
   }
@@ -294,14 +301,25 @@ class SoakRun {
   void on_status(dds::Reply r) {
     Track& t = tracks_[r.id];
     if (t.klass.empty()) t.klass = "external";
-    if (ctl::is_duplicate_refusal(r) && t.duplicates_sent > t.duplicate_refusals) {
+    if (ctl::is_duplicate_refusal(r) && t.duplicates_sent > t.duplicate_refusals + t.reuses) {
       ++t.duplicate_refusals;  // about the sample that reused the id, not the trajectory
       return;
     }
     if (r.outcome == dds::Outcome::kAccepted) {
-      if (!t.finals.empty()) ++t.late_accepted;
+      if (t.finals.size() > static_cast<std::size_t>(t.reuses)) {  // the id's trajectory ended
+        if (t.duplicates_sent > t.duplicate_refusals + t.reuses) {
+          ++t.reuses;
+        } else {
+          ++t.late_accepted;
+        }
+      }
       ++t.accepted;
       return;
+    }
+    // A reuse refused outright (the arm off, the slots full) has no ACCEPTED before its final.
+    if (t.finals.size() > static_cast<std::size_t>(t.reuses) &&
+        t.duplicates_sent > t.duplicate_refusals + t.reuses) {
+      ++t.reuses;
     }
     t.finals.push_back(std::move(r));
   }
@@ -718,65 +736,67 @@ TEST(SoakTest, RandomTrafficLeavesTheDaemonAliveFlatInMemoryWithEveryRequestAnsw
   int refused_valid = 0, refused_stitch = 0, dup_refusals = 0;
   for (const auto& [id, t] : run.tracks_) {
     if (t.klass == "external") ++external;
-    EXPECT_EQ(t.finals.size(), 1u)
-        << id << " (" << t.klass << ") got " << t.finals.size() << " outcomes";
+    EXPECT_EQ(t.finals.size(), 1u + static_cast<std::size_t>(t.reuses))
+        << id << " (" << t.klass << ") got " << t.finals.size() << " outcomes, " << t.reuses
+        << " reuse(s) of the id after it had ended";
     EXPECT_EQ(t.late_accepted, 0) << id << ": ACCEPTED after its outcome";
-    EXPECT_EQ(t.duplicate_refusals, t.duplicates_sent) << id;
+    EXPECT_EQ(t.duplicate_refusals + t.reuses, t.duplicates_sent) << id;
     dup_refusals += t.duplicate_refusals;
-    if (t.finals.empty()) continue;
-    const dds::Reply& f = t.finals.front();
-    switch (f.outcome) {
-      case dds::Outcome::kSucceeded:
-        ++succeeded;
-        break;
-      case dds::Outcome::kAborted:
-        ++aborted;
-        break;
-      case dds::Outcome::kReplaced:
-        ++replaced;
-        break;
-      case dds::Outcome::kCancelled:
-        ++cancelled;
-        break;
-      case dds::Outcome::kRejected:
-        ++rejected;
-        break;
-      case dds::Outcome::kAccepted:
-        break;
-    }
-    if (f.outcome == dds::Outcome::kRejected) {
-      EXPECT_NE(f.reason_code, 0) << id << ": " << f.reason_text;
-      EXPECT_NE(f.reason_text.find(": "), std::string::npos) << id << ": " << f.reason_text;
-    }
-    if (!t.expect.empty() && t.klass != "dup") {
-      // An invalid one is never accepted; a semantic class may meet the arm off first (stopped)
-      // or every submission slot in flight (busy); the wire classes never depend on the state.
-      EXPECT_EQ(f.outcome, dds::Outcome::kRejected) << id << " (" << t.klass << ")";
-      EXPECT_EQ(t.accepted, 0) << id << " (" << t.klass << ") was accepted";
-      if (starts_with(f.reason_text, t.expect + ":")) {
-        ++totals.exact_reason[t.klass];
-      } else {
-        EXPECT_FALSE(t.wire) << id << " (" << t.klass << "): " << f.reason_text;
+    // Each outcome: the trajectory's, and one per reuse of its id.
+    for (const dds::Reply& f : t.finals) {
+      switch (f.outcome) {
+        case dds::Outcome::kSucceeded:
+          ++succeeded;
+          break;
+        case dds::Outcome::kAborted:
+          ++aborted;
+          break;
+        case dds::Outcome::kReplaced:
+          ++replaced;
+          break;
+        case dds::Outcome::kCancelled:
+          ++cancelled;
+          break;
+        case dds::Outcome::kRejected:
+          ++rejected;
+          break;
+        case dds::Outcome::kAccepted:
+          break;
+      }
+      if (f.outcome == dds::Outcome::kRejected) {
+        EXPECT_NE(f.reason_code, 0) << id << ": " << f.reason_text;
+        EXPECT_NE(f.reason_text.find(": "), std::string::npos) << id << ": " << f.reason_text;
+      }
+      if (!t.expect.empty() && t.klass != "dup") {
+        // An invalid one is never accepted; a semantic class may meet the arm off first (stopped)
+        // or every submission slot in flight (busy); the wire classes never depend on the state.
+        EXPECT_EQ(f.outcome, dds::Outcome::kRejected) << id << " (" << t.klass << ")";
+        EXPECT_EQ(t.accepted, 0) << id << " (" << t.klass << ") was accepted";
+        if (starts_with(f.reason_text, t.expect + ":")) {
+          ++totals.exact_reason[t.klass];
+        } else {
+          EXPECT_FALSE(t.wire) << id << " (" << t.klass << "): " << f.reason_text;
+          EXPECT_TRUE(starts_with(f.reason_text, "stopped:") || starts_with(f.reason_text, "busy:"))
+              << id << " (" << t.klass << "): " << f.reason_text;
+        }
+      }
+      if (t.klass == "valid" && f.outcome == dds::Outcome::kRejected) {
+        // A valid trajectory is refused only for the arm being off or the slots being full. One
+        // sent while a hold ramp decelerates starts from the ramp's rest, so its stitch never
+        // inherits the braking (K1, README.md); the summary still counts refusals on the stitch.
+        if (f.reason_text.find("on the way from the current desired state") != std::string::npos) {
+          ++refused_stitch;
+        } else {
+          ++refused_valid;
+        }
         EXPECT_TRUE(starts_with(f.reason_text, "stopped:") || starts_with(f.reason_text, "busy:"))
-            << id << " (" << t.klass << "): " << f.reason_text;
+            << id << ": " << f.reason_text;
       }
-    }
-    if (t.klass == "valid" && f.outcome == dds::Outcome::kRejected) {
-      // A valid trajectory is refused only for the arm being off or the slots being full. One
-      // sent while a hold ramp decelerates starts from the ramp's rest, so its stitch never
-      // inherits the braking (K1, README.md); the summary still counts refusals on the stitch.
-      if (f.reason_text.find("on the way from the current desired state") != std::string::npos) {
-        ++refused_stitch;
-      } else {
-        ++refused_valid;
+      if (t.klass == "external") {
+        // trocarctl's trajectory, killed mid-move: aborted for the lost publisher.
+        EXPECT_EQ(f.outcome, dds::Outcome::kAborted) << id << ": " << f.reason_text;
+        EXPECT_EQ(f.reason_code, 106) << id << ": " << f.reason_text;
       }
-      EXPECT_TRUE(starts_with(f.reason_text, "stopped:") || starts_with(f.reason_text, "busy:"))
-          << id << ": " << f.reason_text;
-    }
-    if (t.klass == "external") {
-      // trocarctl's trajectory, killed mid-move: aborted for the lost publisher.
-      EXPECT_EQ(f.outcome, dds::Outcome::kAborted) << id << ": " << f.reason_text;
-      EXPECT_EQ(f.reason_code, 106) << id << ": " << f.reason_text;
     }
   }
   for (const auto& [klass, n] : totals.sent_class) {
