@@ -412,11 +412,15 @@ void Recorder::take_loop() {
   std::deque<Item> local;
   std::uint64_t warned_at = 0;
   std::array<dds_attach_t, kMaxSubscriptions> triggered{};
-  while (taking_.load()) {
+  bool last_round = false;
+  while (!last_round) {
+    // Once stop() is called, one more round without waiting: what DDS delivered before the stop
+    // (up to a take period of it) is written too.
+    last_round = !taking_.load();
     // Only the readers that have data are taken from: a take on an empty reader is not free, and
     // most topics are quiet most of the time.
-    const dds_return_t n_triggered =
-        dds_waitset_wait(dds_->waitset.get(), triggered.data(), triggered.size(), DDS_MSECS(100));
+    const dds_return_t n_triggered = dds_waitset_wait(
+        dds_->waitset.get(), triggered.data(), triggered.size(), last_round ? 0 : DDS_MSECS(100));
     // The daemon offers the reliable setpoints (--dds-reliable-telemetry): they are the
     // recorded ones. The best-effort copies of the same samples are not read meanwhile (each
     // sample a reader receives costs the recorder CPU): the reader is deleted while the reliable
@@ -487,7 +491,7 @@ void Recorder::take_loop() {
     check_ros_gaps();
     if (local.empty()) {
       // Nothing to queue (a quiet wait, or superseded samples only): the period still holds.
-      if (n_triggered > 0) std::this_thread::sleep_for(kTakePeriod);
+      if (n_triggered > 0 && !last_round) std::this_thread::sleep_for(kTakePeriod);
       continue;
     }
     std::uint64_t dropped = 0;
@@ -514,7 +518,7 @@ void Recorder::take_loop() {
         warned_at = total;
       }
     }
-    std::this_thread::sleep_for(kTakePeriod);
+    if (!last_round) std::this_thread::sleep_for(kTakePeriod);
   }
 }
 
