@@ -660,7 +660,18 @@ TEST(SoakTest, RandomTrafficLeavesTheDaemonAliveFlatInMemoryWithEveryRequestAnsw
         recover(run);
       } else {
         // A client killed mid-trajectory: the daemon must hold and say why. trocarctl's send is
-        // accepted even while a hold ramp still decelerates (it starts from the ramp's rest).
+        // accepted even while a hold ramp still decelerates (it starts from the ramp's rest), but
+        // one that replaces a running trajectory is stitched from that one's desired position
+        // and velocity, and from a fast one near a limit the stitch leaves the soft limits (the
+        // daemon rightly refuses it, position_limit; CI saw it once). So end what runs first.
+        (void)run.command(dds::CommandKind::kCancel);
+        EXPECT_TRUE(run.pump_until(
+            [&] {
+              return run.in_flight().empty() && run.status() &&
+                     run.status()->active_trajectory_id.empty();
+            },
+            3000))
+            << "the running trajectory did not end after cancel";
         auto p = h.ctl_background(arm, {"send", "--file", slow_csv, "--wait"});
         const auto tracked = [&] {
           for (const auto& id : run.in_flight()) {
