@@ -116,6 +116,33 @@ class Console {
     return interpolate_->write(*s);
   }
 
+  /// Starts a stream as a console should: samples at `origin` (the set point), at rest, at 1 kHz
+  /// until the daemon reports this console's stream active, numbering from `first_seq`; returns
+  /// the next sequence number. The daemon's reader may match this writer after this writer
+  /// matched it (discovery is not symmetric) and a volatile reader does not get what was sent
+  /// before: a hand that moved at once would then begin, for the daemon, mid-motion and away
+  /// from the set point (refused: capture). Fails the test after `timeout_ms`.
+  std::uint64_t start_stream(const std::vector<double>& origin, std::uint64_t first_seq,
+                             std::int64_t timeout_ms = 3000) {
+    const std::int64_t end = now_ms() + timeout_ms;
+    std::uint64_t seq = first_seq;
+    for (;;) {
+      EXPECT_GE(send(seq++, origin), 0);
+      primed_ = seq - first_seq;
+      if (primed_ % 5 == 0) {
+        for (const dds::StreamState& st : statuses()) {
+          if (st.active && st.owner == id_ && st.applied_sequence >= first_seq) return seq;
+        }
+      }
+      if (now_ms() >= end) {
+        ADD_FAILURE() << id_ << ": the daemon did not take up the stream within " << timeout_ms
+                      << " ms of samples at the set point";
+        return seq;
+      }
+      std::this_thread::sleep_for(1ms);
+    }
+  }
+
   /// Streams the hand from `origin` at 1 kHz for `seconds`, numbering from `first_seq`; returns
   /// the next sequence number. Paced by absolute sleeps (each sample stamped when sent).
   /// `t0_ns` (CLOCK_REALTIME): the hand's time 0; 0 = now (a chunk that continues an earlier
@@ -131,6 +158,7 @@ class Console {
     for (std::uint64_t k = 0; k < n; ++k) {
       const std::int64_t now = realtime_ns();
       if (last_send != 0) max_send_gap_ns_ = std::max(max_send_gap_ns_, now - last_send);
+      longest_send_gap_ns_ = std::max(longest_send_gap_ns_, max_send_gap_ns_);
       last_send = now;
       const double t = static_cast<double>(now - t0) * 1e-9;
       EXPECT_GE(send(first_seq + k, {hand(origin[0], t, 1.0), hand(origin[1], t, -1.0)},
@@ -160,6 +188,8 @@ class Console {
         4096);
     return statuses_;
   }
+  /// What statuses() has collected, without taking more.
+  [[nodiscard]] const std::vector<dds::StreamState>& statuses_so_far() const { return statuses_; }
   /// The last StreamStatus after waiting `ms` for the daemon to report.
   /// The newest StreamStatus once it counts at least `received` samples and no stream is active
   /// (the stream's end was published), or the newest one after `timeout_ms`: waits for what
@@ -252,6 +282,12 @@ class Console {
   [[nodiscard]] double max_send_gap_s() const {
     return static_cast<double>(max_send_gap_ns_) * 1e-9;
   }
+  /// Samples the last start_stream() sent at the set point.
+  [[nodiscard]] std::uint64_t primed() const { return primed_; }
+  /// The same over every stream_hand() so far.
+  [[nodiscard]] double longest_send_gap_s() const {
+    return static_cast<double>(longest_send_gap_ns_) * 1e-9;
+  }
 
  private:
   std::string arm_;
@@ -278,7 +314,42 @@ class Console {
   std::vector<Tick> ticks_;
   std::vector<double> last_origin_;
   std::int64_t max_send_gap_ns_ = 0;
+  std::int64_t longest_send_gap_ns_ = 0;
+  std::uint64_t primed_ = 0;
 };
+
+// Why a stream that should have run as one ended early (st.started counts the daemon's streams):
+// if the console sent every sample within the deadline of the one before, the daemon took them
+// later than that (its DDS intake is an ordinary thread, here beside whatever loads the machine)
+// and held the arm, rightly. The test then cannot judge what it checks, and says so.
+// What the daemon told console `c` so far, in order, each reason once.
+std::string reasons(const Console& c) {
+  std::string text;
+  std::set<std::uint16_t> said;
+  for (const dds::StreamState& x : c.statuses_so_far()) {
+    if (x.reason_code != 0 && said.insert(x.reason_code).second) {
+      text += "[" + std::to_string(x.reason_code) + "] " + x.reason_text + "; ";
+    }
+  }
+  return text;
+}
+
+std::string why_the_stream_ended(const dds::StreamState& st, const Console& c, double deadline_s) {
+  std::string text = "the daemon started " + std::to_string(st.started) +
+                     " streams and held at the deadline " + std::to_string(st.deadline_holds) +
+                     " times; what it reported, in order (each reason once): " + reasons(c);
+  if (c.longest_send_gap_s() < deadline_s) {
+    text += "The console sent every sample within " + std::to_string(c.longest_send_gap_s() * 1e3) +
+            " ms of the one before (deadline " + std::to_string(deadline_s * 1e3) +
+            " ms), so the daemon received them late: this machine was too busy to judge the "
+            "stream";
+  } else {
+    text += "The console itself stalled " + std::to_string(c.longest_send_gap_s() * 1e3) +
+            " ms between two samples, past the deadline: this machine was too busy to judge the "
+            "stream";
+  }
+  return text;
+}
 
 /// An enabled daemon (with the reliable telemetry) and a matched console.
 struct StreamSetup {
@@ -326,16 +397,24 @@ TEST(StreamTest, ServoStreamIsFollowedThenTheArmHoldsWithinTheDeadlineAfterItSto
   StreamSetup s(65, "console-a", kLongDeadlineS);
   const std::vector<double> origin = s.c->setpoint();
   ASSERT_EQ(origin.size(), 2u);
-  const std::uint64_t sent = s.c->stream_hand(origin, 2.0, 1) - 1;
+  const std::uint64_t sent = s.c->stream_hand(origin, 2.0, s.c->start_stream(origin, 1)) - 1;
   ASSERT_LT(s.c->max_send_gap_s(), kLongDeadlineS)
       << "the console's sender (this test process) stalled " << s.c->max_send_gap_s() * 1e3
       << " ms between two samples, past the stream's deadline: this machine was too busy to "
          "judge the stream";
   const dds::StreamState st = s.c->settled(sent, 5000);
-  EXPECT_EQ(st.received, sent);
+  ASSERT_TRUE(st.started == 1 && st.refused == 0) << why_the_stream_ended(st, *s.c, kLongDeadlineS);
+  // Every sample from the first the daemon took on is received or counted as skipped: a daemon
+  // whose service thread was stalled past kServoDepth samples (32 ms; seen beside two CPU hogs)
+  // keeps the newest, and the sequence numbers show the overwritten ones (the last sample is
+  // never among them: it is the newest). Before it, only some of the samples at rest that
+  // start_stream() sent until the daemon took the stream up may be missing (sent before the
+  // daemon's reader matched this writer).
+  EXPECT_LE(st.received + st.skipped, sent);
+  EXPECT_GE(st.received + st.skipped + s.c->primed() - 1, sent);
+  EXPECT_LE(st.skipped, sent / 100);
   EXPECT_GE(st.accepted, sent * 95 / 100) << st.reason_text;
   EXPECT_EQ(st.refused, 0u) << st.reason_text;
-  EXPECT_EQ(st.started, 1u);
   EXPECT_EQ(st.deadline_holds, 1u);
   EXPECT_FALSE(st.active);
   EXPECT_TRUE(st.owner.empty());
@@ -361,8 +440,9 @@ TEST(StreamTest, EveryUnsafeOrMalformedSampleIsRefusedWithItsReasonAndTheStreamG
   StreamSetup s(66);
   const std::vector<double> origin = s.c->setpoint();
   ASSERT_EQ(origin.size(), 2u);
+  std::uint64_t seq = s.c->start_stream(origin, 1);
   const std::int64_t t0 = realtime_ns();  // one hand motion through every good chunk
-  std::uint64_t seq = s.c->stream_hand(origin, 0.3, 1, t0);
+  seq = s.c->stream_hand(origin, 0.3, seq, t0);
   const std::vector<double> here = s.c->last_origin();
   const double nan = std::numeric_limits<double>::quiet_NaN();
   struct Bad {
@@ -392,9 +472,10 @@ TEST(StreamTest, EveryUnsafeOrMalformedSampleIsRefusedWithItsReasonAndTheStreamG
     }
   }
   const dds::StreamState st = s.c->latest(500);
+  ASSERT_EQ(st.started, 1u) << "the stream must not end while the bad samples come: "
+                            << why_the_stream_ended(st, *s.c, kDeadlineS);
   for (const Bad& b : bad) EXPECT_TRUE(seen.count(b.code)) << b.what << " was not reported";
   EXPECT_EQ(st.refused, bad.size());
-  EXPECT_EQ(st.started, 1u) << "the stream never ended while the bad samples came";
   EXPECT_EQ(st.deadline_holds, 1u);  // it ends when the console stops
   stop_daemon(*s.daemon);
 }
@@ -405,9 +486,13 @@ TEST(StreamTest, ASecondConsoleIsRefusedAndBothSeeWhyUntilTheFirstStreamEnds) {
   Console b(s.h.domain(), s.arm, "console-b");
   ASSERT_TRUE(b.wait_matched());
   const std::vector<double> origin = s.c->setpoint();
-  std::uint64_t seq = s.c->stream_hand(origin, 0.2, 1);
+  std::uint64_t seq = s.c->start_stream(origin, 1);
+  // One hand motion through both chunks: a hand that stopped dead between them would be refused
+  // (acceleration_step) once the daemon skipped samples across the stop on a busy machine.
+  const std::int64_t t0 = realtime_ns();
+  seq = s.c->stream_hand(origin, 0.2, seq, t0);
   for (int k = 0; k < 5; ++k) ASSERT_GE(b.send(static_cast<std::uint64_t>(k + 1), origin), 0);
-  seq = s.c->stream_hand(s.c->last_origin(), 0.2, seq);
+  seq = s.c->stream_hand(origin, 0.2, seq, t0);
   auto told = [](Console& c) {
     for (const dds::StreamState& st : c.statuses()) {
       if (st.reason_code == 120 && st.last_console == "console-b" && st.owner == "console-a") {
@@ -417,18 +502,21 @@ TEST(StreamTest, ASecondConsoleIsRefusedAndBothSeeWhyUntilTheFirstStreamEnds) {
     return false;
   };
   std::this_thread::sleep_for(200ms);
-  EXPECT_TRUE(told(*s.c)) << "the owner was not told";
-  EXPECT_TRUE(told(b)) << "the refused console was not told";
+  const dds::StreamState first = s.c->latest(0);
+  ASSERT_EQ(first.started, 1u) << "console-a's stream must run while console-b tries: "
+                               << why_the_stream_ended(first, *s.c, kDeadlineS);
+  EXPECT_TRUE(told(*s.c)) << "the owner was not told; it was told: " << reasons(*s.c);
+  EXPECT_TRUE(told(b)) << "the refused console was not told; it was told: " << reasons(b);
   // After the owner's stream ended (quiet past its deadline), the other console may start —
   // from the set point.
   const std::vector<double> held = s.c->setpoint();
   std::this_thread::sleep_for(400ms);
   const std::vector<double> rest = b.setpoint();
-  (void)b.stream_hand(rest, 0.2, 100);
+  (void)b.stream_hand(rest, 0.2, b.start_stream(rest, 100));
   const dds::StreamState st = b.latest(500);
   EXPECT_EQ(st.started, 2u) << st.reason_text;
   EXPECT_EQ(st.deadline_holds, 2u);
-  EXPECT_EQ(st.refused, 5u);
+  EXPECT_EQ(st.refused, 5u) << reasons(b);
   (void)held;
   stop_daemon(*s.daemon);
 }
@@ -439,7 +527,7 @@ TEST(StreamTest, StreamTrajectoryMoveAndStreamAgainFollowEachOtherWithoutAStep) 
   const std::vector<double> origin = s.c->setpoint();
   // The trajectory follows the stream at once: it takes over from the stream's state (or, if it
   // came later than the stream's deadline, from the hold).
-  std::uint64_t seq = s.c->stream_hand(origin, 0.4, 1);
+  std::uint64_t seq = s.c->stream_hand(origin, 0.4, s.c->start_stream(origin, 1));
   ASSERT_GE(s.c->trajectory("traj-1", {0.1, -0.1}, 0.8), 0);
   const auto t = s.c->final_outcome("traj-1", 5000);
   ASSERT_TRUE(t.has_value());
@@ -452,7 +540,7 @@ TEST(StreamTest, StreamTrajectoryMoveAndStreamAgainFollowEachOtherWithoutAStep) 
   const std::vector<double> rest = s.c->setpoint();
   EXPECT_NEAR(rest[0], 0.0, 1e-6);
   EXPECT_NEAR(rest[1], 0.05, 1e-6);
-  (void)s.c->stream_hand(rest, 0.3, seq + 10);
+  (void)s.c->stream_hand(rest, 0.3, s.c->start_stream(rest, seq + 10));
   const dds::StreamState st = s.c->latest(500);
   EXPECT_EQ(st.started, 2u) << st.reason_text;
   EXPECT_EQ(st.ended, 2u);
