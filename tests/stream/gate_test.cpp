@@ -159,6 +159,37 @@ TEST_F(StreamGateTest, RefusesEveryoneButTheOwnerUntilItsStreamEnds) {
   EXPECT_EQ(out_.stream, 2u);  // a new stream, which the RT side starts only at the set point
 }
 
+// The RT side's ring was full for a stream's first sample: that stream never existed for it, so
+// it will never end it either. Had the gate kept the owner, every other console would be refused
+// (not_owner) for good.
+TEST_F(StreamGateTest, AnUnacceptedFirstSampleReleasesTheStreamItBegan) {
+  ASSERT_TRUE(check(input("a", 1, t0_, {0.0, 0.0})).ok());
+  gate_.unaccept();
+  EXPECT_TRUE(gate_.owner().empty());
+  EXPECT_EQ(gate_.stream(), 0u);
+  EXPECT_EQ(gate_.counters().accepted, 0u);
+  EXPECT_EQ(gate_.counters().refused, 1u);
+  const Verdict v = check(input("b", 1, t0_ + kPeriodNs, {0.0, 0.0}));
+  ASSERT_TRUE(v.ok()) << v.text;
+  EXPECT_EQ(gate_.owner(), "b");
+}
+
+TEST_F(StreamGateTest, AnUnacceptedSwitchToInterpolateKeepsTheRunningServoStream) {
+  ASSERT_TRUE(check(input("a", 1, t0_, {0.0, 0.0})).ok());
+  ASSERT_TRUE(check(input("a", 2, t0_ + kPeriodNs, {0.0, 0.0})).ok());
+  const std::uint32_t servo = gate_.stream();
+  ASSERT_TRUE(check(input("a", 3, t0_ + 2 * kPeriodNs, {0.0, 0.0}, StreamKind::kInterpolate)).ok());
+  ASSERT_NE(gate_.stream(), servo);
+  gate_.unaccept();
+  EXPECT_EQ(gate_.owner(), "a");
+  EXPECT_EQ(gate_.stream(), servo);
+  // The servo stream goes on, its next step judged against its own last sample.
+  const Verdict v = check(input("a", 4, t0_ + 3 * kPeriodNs, {0.0, 0.0}));
+  ASSERT_TRUE(v.ok()) << v.text;
+  EXPECT_EQ(out_.stream, servo);
+  EXPECT_EQ(out_.kind, StreamKind::kServo);
+}
+
 TEST_F(StreamGateTest, SwitchingServoToInterpolateStartsANewStream) {
   ASSERT_TRUE(check(input("a", 1, t0_, {0.0, 0.0})).ok());
   ASSERT_TRUE(check(input("a", 2, t0_ + kPeriodNs, {0.0, 0.0}, StreamKind::kInterpolate)).ok());

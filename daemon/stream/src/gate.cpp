@@ -301,7 +301,17 @@ Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& o
   }
 
   // Accepted.
+  before_.began_stream = new_stream;
+  before_.last_step_s = last_step_s_;
   if (new_stream) {
+    before_.owner = owner_;
+    before_.stream = stream_;
+    before_.kind = kind_;
+    before_.have_last = have_last_;
+    before_.last = last_;
+    before_.before_last = before_last_;
+    before_.have_before_last = have_before_last_;
+    before_.spacing_s = spacing_s_;
     // A first sample, or the owner switching servo ↔ interpolate: a new stream, which the RT
     // side starts only within the capture tolerance.
     owner_ = in.console_id;
@@ -332,9 +342,22 @@ Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& o
 
 void StreamGate::unaccept() {
   if (!have_last_) return;
-  last_ = before_last_;
-  have_last_ = have_before_last_;
-  have_before_last_ = false;
+  if (before_.began_stream) {
+    owner_ = before_.owner;
+    stream_ = before_.stream;
+    kind_ = before_.kind;
+    have_last_ = before_.have_last;
+    last_ = before_.last;
+    before_last_ = before_.before_last;
+    have_before_last_ = before_.have_before_last;
+    spacing_s_ = before_.spacing_s;
+    before_.began_stream = false;
+  } else {
+    last_ = before_last_;
+    have_last_ = have_before_last_;
+    have_before_last_ = false;
+  }
+  last_step_s_ = before_.last_step_s;
   --counters_.accepted;
   ++counters_.refused;
 }

@@ -55,8 +55,11 @@ class StreamGate {
   /// Checks `in`; accepted: fills `out` (joints in the loop's order, the stream's number) for the
   /// RT side. `torque_on`: the arm's state now (a disabled arm refuses with not_enabled).
   Verdict check(const StreamInput& in, bool torque_on, StreamSample& out);
-  /// The RT side could not take an accepted sample (its ring was full): the sample does not
-  /// count as the stream's last (the next step is checked against the one before).
+  /// The RT side could not take the sample check() accepted last (its ring was full): the sample
+  /// does not count as the stream's last (the next step is checked against the one before). If
+  /// it began a stream, that stream never existed for the RT side: the owner and stream before it
+  /// come back (none, or the owner's stream of the other kind), so no console keeps a stream the
+  /// RT side will never start or end. Call at most once per accepted sample.
   void unaccept();
   /// The RT side ended stream `stream` (or refused its first sample): its owner is released.
   void ended(std::uint32_t stream);
@@ -95,6 +98,20 @@ class StreamGate {
   // Last sequence number accepted per console (bounded: the oldest entries go first).
   std::map<std::string, std::uint64_t> last_sequence_;
   GateCounters counters_;
+  // What unaccept() restores: the stream state before the last accepted sample.
+  struct Before {
+    bool began_stream = false;  // the sample began a stream: everything below comes back
+    std::string owner;
+    std::uint32_t stream = 0;
+    StreamKind kind = StreamKind::kServo;
+    bool have_last = false;
+    StreamSample last;
+    StreamSample before_last;
+    bool have_before_last = false;
+    double last_step_s = 0.0;
+    double spacing_s = 0.0;
+  };
+  Before before_;
 };
 
 }  // namespace trocar::stream
