@@ -441,6 +441,46 @@ TEST(SimArmConfigTest, ShippedArmConfigDrivesEveryActiveJointAndBrakesThePassive
       << describe_models(c);
 }
 
+TEST(SimArmConfigTest, TheShippedCanLayoutsDriveExactlyTheWholeArmConfigsJoints) {
+  // One numbering (Table 1's η column) on both sides: the whole-arm config's joints on the
+  // canopen backend of each shipped layout, whose drives must be exactly those joints (backends
+  // checks canopen::validate_for_joints) and whose encoders are the passive 4-6. Deflection
+  // shaping on 10-11 needs a model on canopen: the plant tracking the same joints.
+  std::string plant = read_text(TROCAR_PLANT_CONFIG_PATH);
+  replace_once(plant, "  tracked: [10, 11]\n", "  tracked: [1, 2, 3, 7, 8, 9, 10, 11]\n");
+  const std::string model = ::testing::TempDir() + "whole_arm_plant.yaml";
+  {
+    std::ofstream out(model);
+    out << plant;
+  }
+  for (const std::string file : {"arm-fd-2bus.layout.yaml", "arm-classic-3bus.layout.yaml"}) {
+    const std::string layout = read_text(std::string(TROCAR_CANOPEN_CONFIG_DIR) + "/" + file);
+    const auto period = layout.find("\nperiod_s: ");
+    const auto hal = layout.find("\nhal:\n");
+    ASSERT_NE(period, std::string::npos) << file;
+    ASSERT_NE(hal, std::string::npos) << file;
+    std::string s = sim_arm_config_yaml();
+    const auto from = s.find("\nhal:\n");
+    const auto to = s.find("\ntrajectory:\n");
+    ASSERT_NE(from, std::string::npos);
+    ASSERT_NE(to, std::string::npos);
+    s.replace(from, to - from, layout.substr(hal, layout.size() - 1 - hal));
+    replace_once(s, "\nperiod_s: 0.001\n", layout.substr(period, hal + 1 - period));
+    replace_once(s, "model:\n  file: \"\"\n", "model:\n  file: " + model + "\n");
+    const DaemonConfig c = parse_daemon_config(s, file);
+    EXPECT_EQ(c.backend, "canopen") << file;
+    EXPECT_EQ(c.joint_names(),
+              (std::vector<std::string>{"joint_1", "joint_2", "joint_3", "joint_7", "joint_8",
+                                        "joint_9", "joint_10", "joint_11"}))
+        << file;
+    std::vector<std::string> encoders;
+    for (const canopen::CanBusConfig& b : c.canopen.buses) {
+      for (const canopen::EncoderNodeConfig& e : b.encoders) encoders.push_back(e.joint);
+    }
+    EXPECT_EQ(encoders, (std::vector<std::string>{"joint_4", "joint_5", "joint_6"})) << file;
+  }
+}
+
 TEST(SimArmConfigTest, RefusesSimTrackedJointsThatAreNotActiveTable1JointsNamingTheValue) {
   EXPECT_EQ(error_of(arm_edit("tracked: [1, 2, 3, 7,", "tracked: [1, 2, 4, 7,")),
             "test.yaml: hal.sim.tracked: 4 (element 2) is a passive joint (η = 0 in Table 1): "

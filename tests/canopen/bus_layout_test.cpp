@@ -79,16 +79,17 @@ std::vector<DriveConfig> cst_drives(std::size_t n) {
   return d;
 }
 
-// The whole arm on two FD buses at 1 kHz, as in drivers/canopen/config/arm-fd-2bus.layout.yaml:
-// the split with the lowest highest load (one end-effector drive on each bus).
+// The whole arm on two FD buses at 1 kHz, as in drivers/canopen/config/arm-fd-2bus.layout.yaml
+// (Table 1's η column: drives on the active joints 1-3, 7-11, encoders on the passive 4-6): the
+// split with the lowest highest load (one end-effector drive on each bus).
 CanopenBusConfig whole_arm_fd() {
   CanopenBusConfig c;
   c.buses = {fd_bus("bus_a", "can0",
                     {drive("joint_1", 1), drive("joint_2", 2), drive("joint_3", 3),
-                     drive("joint_4", 4), drive("joint_10", 10, true)}),
+                     drive("joint_7", 7), drive("joint_10", 10, true)}),
              fd_bus("bus_b", "can1",
-                    {drive("joint_5", 5), drive("joint_6", 6), drive("joint_11", 11, true)},
-                    {encoder("joint_7", 7), encoder("joint_8", 8), encoder("joint_9", 9)})};
+                    {drive("joint_8", 8), drive("joint_9", 9), drive("joint_11", 11, true)},
+                    {encoder("joint_4", 4), encoder("joint_5", 5), encoder("joint_6", 6)})};
   return c;
 }
 
@@ -277,10 +278,10 @@ TEST(FdPdoTest, GivesAnFdDriveItsSliceItsTpdoAndDisablesTpdo2) {
 
 TEST(FdPdoTest, GivesAnEncoderItsPositionTpdo) {
   CanopenBusConfig c;
-  const BusPdoLayout l = pdo_layout(fd_bus("a", "can0", {}, {encoder("joint_7", 7)}), c.mode, 127);
+  const BusPdoLayout l = pdo_layout(fd_bus("a", "can0", {}, {encoder("joint_4", 4)}), c.mode, 127);
   const std::vector<SdoWrite> expected = {
-      {"", 0x1800, 1, 0x80000187, 4}, {"", 0x1A00, 0, 0, 1}, {"", 0x1A00, 1, 0x60040020, 4},
-      {"", 0x1A00, 0, 1, 1},          {"", 0x1800, 2, 1, 1}, {"", 0x1800, 1, 0x187, 4}};
+      {"", 0x1800, 1, 0x80000184, 4}, {"", 0x1A00, 0, 0, 1}, {"", 0x1A00, 1, 0x60040020, 4},
+      {"", 0x1A00, 0, 1, 1},          {"", 0x1800, 2, 1, 1}, {"", 0x1800, 1, 0x184, 4}};
   EXPECT_EQ(encoder_pdo_writes(l, 0), expected);
   EXPECT_TRUE(l.encoders[0].tpdo.fd);
 }
@@ -357,10 +358,10 @@ TEST(BusLoadTest, TheSingleBusFormIsOneClassicBusWithTheSameBudget) {
 }
 
 TEST(BusLoadTest, WholeArmOnTwoFdBusesAt1kHz) {
-  // bus_a, drives 1-4 and 10 (link): SYNC 55 + RPDO 20 B (34 + 238) + 4 × (34 + 153) + (34 + 193)
-  //   = 259 nominal + 1043 data bits: 259 µs + 208.6 µs = 467.6 µs; heartbeats (100 + 5 × 50)
-  //   × 65 bit/s = 2.275 %.
-  // bus_b, drives 5, 6, 11 (link) and encoders 7-9: 55 + RPDO 12 B (34 + 153) + 2 × (34 + 153)
+  // bus_a, drives 1-3, 7 and 10 (link): SYNC 55 + RPDO 20 B (34 + 238) + 4 × (34 + 153)
+  //   + (34 + 193) = 259 nominal + 1043 data bits: 259 µs + 208.6 µs = 467.6 µs; heartbeats
+  //   (100 + 5 × 50) × 65 bit/s = 2.275 %.
+  // bus_b, drives 8, 9, 11 (link) and encoders 4-6: 55 + RPDO 12 B (34 + 153) + 2 × (34 + 153)
   //   + (34 + 193) + 3 × (34 + 73) = 293 + 871 bits: 293 µs + 174.2 µs = 467.2 µs; heartbeats
   //   (100 + 6 × 50) × 65 bit/s = 2.6 %.
   const std::vector<BusLoad> l = layout_loads(whole_arm_fd());
@@ -373,17 +374,17 @@ TEST(BusLoadTest, WholeArmOnTwoFdBusesAt1kHz) {
   EXPECT_NEAR(l[1].load, 0.4672 + 0.026, 1e-9);
   EXPECT_NO_THROW(validate_layout(whole_arm_fd()));
 
-  // Both end-effector drives on one bus (drives 1-5 | 6, 10, 11 and the encoders): the second
-  // bus goes over 50 %. SYNC 55 + (34 + 238) + 5 × (34 + 153) = 259 + 1003 bits → 459.6 µs;
+  // Both end-effector drives on one bus (drives 1-3, 7, 8 | 9, 10, 11 and the encoders): the
+  // second bus goes over 50 %. SYNC 55 + (34 + 238) + 5 × (34 + 153) = 259 + 1003 bits → 459.6 µs;
   // 55 + (34 + 153) + (34 + 153) + 2 × (34 + 193) + 3 × (34 + 73) = 293 + 911 bits → 475.2 µs.
   CanopenBusConfig together;
   together.buses = {
       fd_bus("proximal", "can0",
-             {drive("joint_1", 1), drive("joint_2", 2), drive("joint_3", 3), drive("joint_4", 4),
-              drive("joint_5", 5)}),
+             {drive("joint_1", 1), drive("joint_2", 2), drive("joint_3", 3), drive("joint_7", 7),
+              drive("joint_8", 8)}),
       fd_bus("distal", "can1",
-             {drive("joint_6", 6), drive("joint_10", 10, true), drive("joint_11", 11, true)},
-             {encoder("joint_7", 7), encoder("joint_8", 8), encoder("joint_9", 9)})};
+             {drive("joint_9", 9), drive("joint_10", 10, true), drive("joint_11", 11, true)},
+             {encoder("joint_4", 4), encoder("joint_5", 5), encoder("joint_6", 6)})};
   const std::vector<BusLoad> t = layout_loads(together);
   ASSERT_EQ(t.size(), 2U);
   EXPECT_EQ(t[0].bits_per_cycle, (FrameBits{259, 1003}));
@@ -424,9 +425,9 @@ TEST(BusLoadTest, WholeArmOnThreeClassicBusesAt500Hz) {
   c.period_s = 0.002;
   c.buses = {
       classic_bus("base", "can0", {drive("joint_1", 1), drive("joint_2", 2), drive("joint_3", 3)}),
-      classic_bus("arm", "can1", {drive("joint_4", 4), drive("joint_5", 5), drive("joint_6", 6)}),
+      classic_bus("arm", "can1", {drive("joint_7", 7), drive("joint_8", 8), drive("joint_9", 9)}),
       classic_bus("tool", "can2", {drive("joint_10", 10, true), drive("joint_11", 11, true)},
-                  {encoder("joint_7", 7), encoder("joint_8", 8), encoder("joint_9", 9)})};
+                  {encoder("joint_4", 4), encoder("joint_5", 5), encoder("joint_6", 6)})};
   const std::vector<BusLoad> l = layout_loads(c);
   ASSERT_EQ(l.size(), 3U);
   EXPECT_EQ(l[0].bits_per_cycle.nominal, 55U + 3U * (95U + 135U + 95U));
@@ -453,7 +454,7 @@ TEST(BusLoadTest, PrintsEachBusWithItsFramesAndLoad) {
 
 TEST(BusLayoutTest, RefusesADriveOnTwoBuses) {
   CanopenBusConfig c = whole_arm_fd();
-  c.buses[1].drives[0] = drive("joint_3", 5);
+  c.buses[1].drives[0] = drive("joint_3", 8);
   expect_refused(c,
                  "hal.canopen.buses[1].drives[0].joint: 'joint_3' is also on bus 'bus_a' "
                  "(buses[0].drives[2]): a drive is on one bus");
@@ -575,11 +576,11 @@ TEST(BusLayoutTest, RefusesBadBusAndDriveFields) {
 
 TEST(BusLayoutTest, MatchesTheControllersJointsByName) {
   const CanopenBusConfig c = whole_arm_fd();
-  const std::vector<std::string> joints = {"joint_1", "joint_2", "joint_3",  "joint_4",
-                                           "joint_5", "joint_6", "joint_10", "joint_11"};
+  const std::vector<std::string> joints = {"joint_1", "joint_2", "joint_3",  "joint_7",
+                                           "joint_8", "joint_9", "joint_10", "joint_11"};
   EXPECT_NO_THROW(validate_layout_joints(c, joints));
   try {
-    validate_layout_joints(c, {"joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6",
+    validate_layout_joints(c, {"joint_1", "joint_2", "joint_3", "joint_7", "joint_8", "joint_9",
                                "joint_10", "joint_11", "joint_12"});
     ADD_FAILURE() << "joint_12 without a drive accepted";
   } catch (const base::ConfigError& e) {
@@ -597,7 +598,7 @@ TEST(BusLayoutTest, MatchesTheControllersJointsByName) {
 TEST(BusLayoutTest, TheDaemonTakesAMultiBusLayoutAndChecksItsLinkEncodersByJoint) {
   const CanopenBusConfig c = whole_arm_fd();
   const std::vector<std::string> joints = {"joint_10", "joint_11", "joint_1", "joint_2",
-                                           "joint_3",  "joint_4",  "joint_5", "joint_6"};
+                                           "joint_3",  "joint_7",  "joint_8", "joint_9"};
   EXPECT_NO_THROW(validate_for_joints(c, joints));
   std::vector<bool> flexible = {true, true, false, false, false, false, false, false};
   EXPECT_NO_THROW(validate_link_encoders(c, flexible, joints));
@@ -655,7 +656,7 @@ buses:
     drives:
       - {joint: joint_10, node_id: 10, link_encoder: {counts_per_unit: 166886.05}}
     encoders:
-      - {joint: joint_7, node_id: 7, counts_per_unit: 1000, offset: -0.5}
+      - {joint: joint_4, node_id: 4, counts_per_unit: 1000, offset: -0.5}
 )");
   EXPECT_TRUE(c.drives.empty());
   ASSERT_EQ(c.buses.size(), 2U);
@@ -669,8 +670,8 @@ buses:
   ASSERT_EQ(c.buses[1].drives.size(), 1U);
   EXPECT_TRUE(c.buses[1].drives[0].link_encoder.enabled);
   ASSERT_EQ(c.buses[1].encoders.size(), 1U);
-  EXPECT_EQ(c.buses[1].encoders[0].joint, "joint_7");
-  EXPECT_EQ(c.buses[1].encoders[0].node_id, 7);
+  EXPECT_EQ(c.buses[1].encoders[0].joint, "joint_4");
+  EXPECT_EQ(c.buses[1].encoders[0].node_id, 4);
   EXPECT_DOUBLE_EQ(c.buses[1].encoders[0].counts_per_unit, 1000.0);
   EXPECT_DOUBLE_EQ(c.buses[1].encoders[0].offset, -0.5);
   EXPECT_NO_THROW(validate_layout(c));
@@ -727,6 +728,53 @@ TEST(BusLayoutReaderTest, TheShippedWholeArmLayoutsGiveTheDocumentedLoads) {
   EXPECT_NEAR(c[0].load, 0.5313, 0.0001);
   EXPECT_NEAR(c[1].load, 0.5313, 0.0001);
   EXPECT_NEAR(c[2].load, 0.5578, 0.0001);
+}
+
+/// "bus: drive joint/node, ...; encoder joint/node, ..." of every bus, in the layout's order.
+std::vector<std::string> nodes_by_bus(const CanopenBusConfig& c) {
+  std::vector<std::string> out;
+  for (const CanBusConfig& b : c.buses) {
+    std::string s = b.name + ":";
+    for (const DriveConfig& d : b.drives) {
+      s += " drive " + d.name + "/" + std::to_string(d.node_id);
+    }
+    for (const EncoderNodeConfig& e : b.encoders) {
+      s += " encoder " + e.joint + "/" + std::to_string(e.node_id);
+    }
+    out.push_back(s);
+  }
+  return out;
+}
+
+TEST(BusLayoutReaderTest, TheShippedWholeArmLayoutsFollowTable1sActiveAndPassiveJoints) {
+  // η = 1 on joints 1-3 and 7-11: CiA 402 drives; η = 0 on 4-6 (the set-up wrist): CiA 406
+  // encoders; node id = joint number, as the plant (sim/plant/config/laparoscopic_arm.yaml).
+  const CanopenBusConfig fd =
+      read_layout_file(TROCAR_CANOPEN_CONFIG_DIR "/arm-fd-2bus.layout.yaml");
+  EXPECT_EQ(nodes_by_bus(fd), nodes_by_bus(whole_arm_fd()));
+  EXPECT_THAT(nodes_by_bus(fd),
+              ElementsAre("bus_a: drive joint_1/1 drive joint_2/2 drive joint_3/3 drive joint_7/7 "
+                          "drive joint_10/10",
+                          "bus_b: drive joint_8/8 drive joint_9/9 drive joint_11/11 encoder "
+                          "joint_4/4 encoder joint_5/5 encoder joint_6/6"));
+  const CanopenBusConfig classic =
+      read_layout_file(TROCAR_CANOPEN_CONFIG_DIR "/arm-classic-3bus.layout.yaml");
+  EXPECT_THAT(nodes_by_bus(classic),
+              ElementsAre("base: drive joint_1/1 drive joint_2/2 drive joint_3/3",
+                          "arm: drive joint_7/7 drive joint_8/8 drive joint_9/9",
+                          "tool: drive joint_10/10 drive joint_11/11 encoder joint_4/4 encoder "
+                          "joint_5/5 encoder joint_6/6"));
+  // The orienting wrist's drives: 1000 per mille is the plant's 10 N·m gearhead peak (j7-j9).
+  for (const CanopenBusConfig* c : {&fd, &classic}) {
+    for (const CanBusConfig& b : c->buses) {
+      for (const DriveConfig& d : b.drives) {
+        if (d.name == "joint_7" || d.name == "joint_8" || d.name == "joint_9") {
+          EXPECT_DOUBLE_EQ(d.rated_torque, 10.0) << b.name << " " << d.name;
+          EXPECT_EQ(d.max_torque_permille, 1000) << b.name << " " << d.name;
+        }
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
-# The whole arm's CAN layout on three classic CAN buses at 500 Hz (1 Mbit/s): the eight actuated
-# joints 1-6, 10, 11 as CiA 402 drives (link-side encoders on 10 and 11) and the passive joints
-# 7-9 as CiA 406 encoder nodes, beside the CAN FD layout (arm-fd-2bus.layout.yaml). Only
+# The whole arm's CAN layout on three classic CAN buses at 500 Hz (1 Mbit/s), numbered as the
+# η column of the paper's Table 1 (as the plant and arm-fd-2bus.layout.yaml, beside which it
+# stands): the eight actuated joints 1-3, 7-11 as CiA 402 drives (7-9 the orienting wrist;
+# link-side encoders on 10 and 11, the end effector) and the passive joints 4-6 (η = 0, the braked
+# set-up wrist) as CiA 406 encoder nodes. Node ids are the joint numbers. Only
 # `period_s` and `hal.canopen`: check it and print each bus's load with
 #   ./build/bin/trocar-can-layout drivers/canopen/config/arm-classic-3bus.layout.yaml
 # (trocard serves it as hal.canopen.buses: canopen::CanopenLayoutBus, one SocketCAN channel per
@@ -36,11 +38,13 @@ hal:
         bit_rate: 1000000
         max_bus_load: 0.6
         drives:
-          - {joint: joint_4, node_id: 4, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
-             rated_torque: 20.0, position_range: 3.2, max_velocity: 5.0}
-          - {joint: joint_5, node_id: 5, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+          # Joints 7-9, the orienting wrist, rated as in arm-fd-2bus.layout.yaml (the plant's
+          # 10 N·m gearheads and trocard-sim-arm.yaml's limits).
+          - {joint: joint_7, node_id: 7, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
              rated_torque: 10.0, position_range: 3.2, max_velocity: 10.0}
-          - {joint: joint_6, node_id: 6, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+          - {joint: joint_8, node_id: 8, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
+             rated_torque: 10.0, position_range: 3.2, max_velocity: 10.0}
+          - {joint: joint_9, node_id: 9, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
              rated_torque: 10.0, position_range: 3.2, max_velocity: 10.0}
       - name: tool
         interface: can2
@@ -67,7 +71,9 @@ hal:
             max_velocity: 20.0
             link_encoder: {counts_per_unit: 166886.05, subindex: 1}
         encoders:
-          # CiA 406 0x6004 position value; e.g. a 2^20-count absolute single-turn encoder.
-          - {joint: joint_7, node_id: 7, counts_per_unit: 166886.05}
-          - {joint: joint_8, node_id: 8, counts_per_unit: 166886.05}
-          - {joint: joint_9, node_id: 9, counts_per_unit: 166886.05}
+          # The passive set-up wrist, joints 4-6 (η = 0), read joint-side: CiA 406 0x6004 position
+          # value; e.g. a 2^20-count absolute single-turn encoder (the plant's
+          # passive_counts_per_rev).
+          - {joint: joint_4, node_id: 4, counts_per_unit: 166886.05}
+          - {joint: joint_5, node_id: 5, counts_per_unit: 166886.05}
+          - {joint: joint_6, node_id: 6, counts_per_unit: 166886.05}
