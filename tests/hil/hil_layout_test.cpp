@@ -4,8 +4,9 @@
 // at 4 ms and budgets are stated in cycles. The bus figures are measured on the wire per cycle
 // (frames, their bits by phase) and stated at 1 kHz: bits per cycle do not depend on the rate.
 //
-// Layout (drivers/canopen/config/arm-fd-2bus.layout.yaml): vcan0 drives 1-4 and 10 (link
-// encoder), vcan1 drives 5, 6 and 11 (link encoder) and the CiA 406 encoders 7-9.
+// Layout (drivers/canopen/config/arm-fd-2bus.layout.yaml, Table 1's numbering): vcan0 drives
+// 1-3, 7 and 10 (link encoder), vcan1 drives 8, 9 and 11 (link encoder) and the CiA 406 encoders
+// of the passive joints 4-6.
 
 #include <fcntl.h>
 #include <gmock/gmock.h>
@@ -86,11 +87,11 @@ CanopenBusConfig arm_layout() {
   c.sdo_timeout = std::chrono::milliseconds(200);
   c.boot_timeout = std::chrono::milliseconds(3000);
   CanBusConfig a = fd_bus("bus_a", "vcan0");
-  a.drives = {drive("joint_1", 1), drive("joint_2", 2), drive("joint_3", 3), drive("joint_4", 4),
+  a.drives = {drive("joint_1", 1), drive("joint_2", 2), drive("joint_3", 3), drive("joint_7", 7),
               drive("joint_10", 10, true)};
   CanBusConfig b = fd_bus("bus_b", "vcan1");
-  b.drives = {drive("joint_5", 5), drive("joint_6", 6), drive("joint_11", 11, true)};
-  for (std::uint8_t n = 7; n <= 9; ++n) {
+  b.drives = {drive("joint_8", 8), drive("joint_9", 9), drive("joint_11", 11, true)};
+  for (std::uint8_t n = 4; n <= 6; ++n) {
     EncoderNodeConfig e;
     e.joint = "joint_" + std::to_string(n);
     e.node_id = n;
@@ -276,15 +277,15 @@ class HilLayoutTest : public ::testing::Test {
       GTEST_SKIP() << "no vcan0/vcan1: run through tests/hil/run-in-qemu.sh";
     }
     a_ = spawn("vcan0",
-               {"--node", "1", "--node", "2", "--node", "3", "--node", "4", "--node", "10"}, "a");
+               {"--node", "1", "--node", "2", "--node", "3", "--node", "7", "--node", "10"}, "a");
     b_ = spawn("vcan1",
-               {"--node", "5", "--node", "6", "--node", "11", "--encoder", "7", "--encoder", "8",
-                "--encoder", "9"},
+               {"--node", "8", "--node", "9", "--node", "11", "--encoder", "4", "--encoder", "5",
+                "--encoder", "6"},
                "b");
     ASSERT_GT(a_.pid, 0);
     ASSERT_GT(b_.pid, 0);
     ASSERT_TRUE(answers("vcan0", 10, 0x00020192U)) << "the vcan0 emulator did not answer";
-    ASSERT_TRUE(answers("vcan1", 9, od::kDeviceProfile406)) << "the vcan1 emulator did not answer";
+    ASSERT_TRUE(answers("vcan1", 6, od::kDeviceProfile406)) << "the vcan1 emulator did not answer";
   }
   void TearDown() override {
     stop(a_);
@@ -407,13 +408,17 @@ TEST_F(HilLayoutTest, WholeArmOverTwoFdBusesBootsTracksAndStopsEveryBusOnAFaultO
   // Under TCG many TPDOs arrive a cycle late (the emulators share the guest's one vCPU); the
   // stale-fault limit is the hard bound, this only catches a loop that is mostly stale.
   EXPECT_GT(fresh, n * kTrackCycles / 4) << "fewer than a quarter of the samples fresh";
-  EXPECT_TRUE(fb[6].has_link_position || fb[7].has_link_position);
+  // The end effector's link encoders (joints 10 and 11) and no other drive's.
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool link = arm.joint_names()[i] == "joint_10" || arm.joint_names()[i] == "joint_11";
+    EXPECT_EQ(fb[i].has_link_position, link) << arm.joint_names()[i];
+  }
   const CanopenBus& bus_b = arm.bus(1);
   ASSERT_EQ(bus_b.encoder_count(), 3U);
   for (std::size_t i = 0; i < 3; ++i) EXPECT_LT(bus_b.encoder_age(i), 25U);
 
-  const WireFigures wa = judge_wire(logs[0], {1, 2, 3, 4, 10}, track_s);
-  const WireFigures wb = judge_wire(logs[1], {5, 6, 11, 7, 8, 9}, track_s);
+  const WireFigures wa = judge_wire(logs[0], {1, 2, 3, 7, 10}, track_s);
+  const WireFigures wb = judge_wire(logs[1], {8, 9, 11, 4, 5, 6}, track_s);
   // The layout's own budget of the same buses at 1 kHz (heartbeats as configured here).
   CanopenBusConfig at_1khz = arm_layout();
   at_1khz.period_s = 0.001;
@@ -461,15 +466,15 @@ TEST_F(HilLayoutTest, WholeArmOverTwoFdBusesBootsTracksAndStopsEveryBusOnAFaultO
   const int reenable_cycles = enable();
   ASSERT_TRUE(all(DriveState::kEnabled)) << "not re-enabled after the bus-off reset";
 
-  // Fault 2: drive 6's heartbeat stops on bus_b: after heartbeat_timeout_ms (250 cycles) the
+  // Fault 2: drive 9's heartbeat stops on bus_b: after heartbeat_timeout_ms (250 cycles) the
   // layout trips and bus_a's drives are quick-stopped too.
-  control(b_, "heartbeat 6 off");
+  control(b_, "heartbeat 9 off");
   int hb = 0;
   for (; hb < 500 && arm.tripped_bus() != 1; ++hb) cycle();
   ASSERT_EQ(arm.tripped_bus(), 1) << "heartbeat loss on bus_b did not trip the layout";
   for (int k = 0; k < 50; ++k) cycle();
   for (std::size_t i = 0; i < n; ++i) {
-    if (arm.joint_names()[i] == "joint_6") {
+    if (arm.joint_names()[i] == "joint_9") {
       EXPECT_EQ(fb[i].fault_code, kEmcyHeartbeat);
     }
     EXPECT_NE(fb[i].state, DriveState::kEnabled) << arm.joint_names()[i];
