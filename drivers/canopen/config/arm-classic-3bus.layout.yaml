@@ -26,12 +26,14 @@ hal:
         bit_rate: 1000000
         max_bus_load: 0.6
         drives:
+          # Rated 600 N (joint 1, prismatic, in metres) and 60 N·m on joints 2-3: the plant's and
+          # the whole-arm config's max_torque, so the drives' clamp is not below the controller's.
           - {joint: joint_1, node_id: 1, counts_per_unit: 819200.0, velocity_counts_per_unit: 819200.0,
-             rated_torque: 200.0, position_range: 0.5, max_velocity: 0.5}
+             rated_torque: 600.0, position_range: 0.5, max_velocity: 0.5}
           - {joint: joint_2, node_id: 2, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
-             rated_torque: 40.0, position_range: 3.2, max_velocity: 5.0}
+             rated_torque: 60.0, position_range: 3.2, max_velocity: 5.0}
           - {joint: joint_3, node_id: 3, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
-             rated_torque: 40.0, position_range: 3.2, max_velocity: 5.0}
+             rated_torque: 60.0, position_range: 3.2, max_velocity: 5.0}
       - name: arm
         interface: can1
         fd: false

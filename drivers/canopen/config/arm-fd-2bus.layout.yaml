@@ -33,12 +33,14 @@ hal:
         max_bus_load: 0.6
         drives:
           # joint 1 is prismatic: its units are metres (counts per m, N per 1000 per mille).
+          # Rated 600 N and 60 N·m on joints 2-3: the plant's and the whole-arm config's
+          # max_torque, so the drives' clamp (1000 per mille) is not below the controller's.
           - {joint: joint_1, node_id: 1, counts_per_unit: 819200.0, velocity_counts_per_unit: 819200.0,
-             rated_torque: 200.0, position_range: 0.5, max_velocity: 0.5}
+             rated_torque: 600.0, position_range: 0.5, max_velocity: 0.5}
           - {joint: joint_2, node_id: 2, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
-             rated_torque: 40.0, position_range: 3.2, max_velocity: 5.0}
+             rated_torque: 60.0, position_range: 3.2, max_velocity: 5.0}
           - {joint: joint_3, node_id: 3, counts_per_unit: 65189.86, velocity_counts_per_unit: 954.93,
-             rated_torque: 40.0, position_range: 3.2, max_velocity: 5.0}
+             rated_torque: 60.0, position_range: 3.2, max_velocity: 5.0}
           # Joints 7-9, the orienting wrist, sized to the plant's (laparoscopic_arm.yaml j7-j9:
           # 100:1 gearheads, 10 N·m peak) and trocard-sim-arm.yaml's limits (max_torque 10 N·m,
           # max_velocity 3 rad/s, hard limits ±1.7 rad): rated_torque 10 N·m with the default
