@@ -267,7 +267,9 @@ void DriveEmulator::handle_sdo(const Frame& frame, Transport& tx) {
   std::uint32_t abort = kNoAbort;
   if (m.kind == SdoKind::kDownloadRequest) {
     const State before = machine_.state();
-    abort = write_object(m.index, m.subindex, m.value, m.size);
+    abort = refused_sdo_index_ != 0 && m.index == refused_sdo_index_
+                ? sdo_abort::kGeneral
+                : write_object(m.index, m.subindex, m.value, m.size);
     if (abort == kNoAbort) {
       if (m.index == od::kControlword) {
         static_cast<void>(machine_.apply_controlword(controlword_));

@@ -101,6 +101,9 @@ class DriveEmulator {
   void set_silent(bool silent) noexcept { silent_ = silent; }
   /// Stops/starts the heartbeat producer only.
   void set_heartbeat_enabled(bool enabled) noexcept { heartbeat_enabled_ = enabled; }
+  /// Answers every SDO download to object `index` with abort 0x08000000 (general error) from
+  /// now on, as a node whose object dictionary is damaged; 0: none refused.
+  void refuse_sdo_writes(std::uint16_t index) noexcept { refused_sdo_index_ = index; }
   /// Acts on an NMT command as if only this drive had received it (the master does not see it).
   void nmt(canopen::NmtCommand command, Nanos now, Transport& tx);
 
@@ -183,6 +186,7 @@ class DriveEmulator {
   double sync_period_s_ = 0.001;
   bool silent_ = false;
   bool heartbeat_enabled_ = true;
+  std::uint16_t refused_sdo_index_ = 0;
   EmulatorCounters counters_;
 };
 

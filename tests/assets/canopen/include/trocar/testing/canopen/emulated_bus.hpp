@@ -40,6 +40,18 @@ class EmulatedDrives {
     now_ += dt;
     group_.tick(now_, endpoint_);
   }
+  /// Adds a CiA 406 encoder node `node` (drive(size() - 1)), powered on now (its boot-up
+  /// message is on the bus), reading its joint in `counts_per_unit` counts per rad.
+  sim_drive::DriveEmulator& add_encoder(std::uint8_t node,
+                                        double counts_per_unit = 4096.0 / 6.283185307179586) {
+    sim_drive::DriveEmulatorConfig c;
+    c.node_id = node;
+    c.counts_per_unit = counts_per_unit;
+    c.encoder = true;
+    sim_drive::DriveEmulator& e = group_.add_encoder(c);
+    e.power_on(now_, endpoint_);
+    return e;
+  }
   sim_drive::DriveEmulator& drive(std::size_t i) { return group_.drive(i); }
   /// Hands `frame` to drive i alone, as if only it had received it (the master does not see it).
   void deliver(std::size_t i, const Frame& frame) {
