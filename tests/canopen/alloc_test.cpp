@@ -9,6 +9,7 @@
 #include "trocar/canopen/codec.hpp"
 #include "trocar/canopen/drive_pdo.hpp"
 #include "trocar/canopen/fd_pdo.hpp"
+#include "trocar/sim_drive/drive_emulator.hpp"
 #include "trocar/testing/allocation_counter.hpp"
 #include "trocar/testing/canopen/emulated_bus.hpp"
 #include "trocar/testing/canopen/layout_rig.hpp"
@@ -67,6 +68,54 @@ TEST(CanopenAllocationTest, FaultsAndTheReconfigurationOfARebootedDriveAllocateN
   }
   EXPECT_EQ(allocations, 0U);
   EXPECT_EQ(bus.diagnostics(0).reconfigurations, 1U);
+  EXPECT_EQ(fb[0].fault_code, 0);
+}
+
+TEST(CanopenAllocationTest, TheReconfigurationOfARebootedOrRefusingEncoderAllocatesNothing) {
+  auto hub = std::make_shared<testing::LoopbackHub>();
+  testing::EmulatedDrives nodes(hub, {1, 2});
+  sim_drive::DriveEmulator& encoder = nodes.add_encoder(6);
+  CanopenBusConfig c = testing::two_drive_config();
+  c.boot_timeout = std::chrono::milliseconds(50);
+  CanBusConfig b;
+  b.name = "bus";
+  b.interface = "loopback";
+  b.max_bus_load = 0.9;
+  b.drives = c.drives;
+  EncoderNodeConfig p1;
+  p1.joint = "p1";
+  p1.node_id = 6;
+  b.encoders = {p1};
+  c.drives.clear();
+  c.buses = {b};
+  CanopenBus bus(c, std::make_unique<testing::LoopbackEndpoint>(hub));
+  bus.configure();
+  bus.activate();
+  std::vector<hal::JointFeedback> fb(2);
+  std::vector<hal::JointCommand> cmd(2, {0.0, hal::DriveRequest::kDisable});
+  std::uint64_t allocations = 0;
+  for (int i = 0; i < 400; ++i) {
+    if (i == 20) {  // refused: an attempt fails and is retried 50 cycles later
+      encoder.refuse_sdo_writes(od::kTpdoMapping);
+      nodes.deliver(2, encode_nmt(NmtCommand::kResetNode, 6));
+    }
+    if (i == 100) encoder.refuse_sdo_writes(0);
+    if (i == 200) nodes.deliver(2, encode_nmt(NmtCommand::kResetNode, 6));
+    if (i == 300) {
+      for (auto& command : cmd) command.request = hal::DriveRequest::kFaultReset;
+    }
+    {
+      const ScopedAllocationCounter counter;
+      static_cast<void>(bus.read(fb));
+      static_cast<void>(bus.write(cmd));
+      allocations += counter.count();
+    }
+    nodes.advance(std::chrono::milliseconds(1));  // the emulator may allocate: outside.
+  }
+  EXPECT_EQ(allocations, 0U);
+  EXPECT_GE(bus.encoder_diagnostics(0).reconfiguration_failures, 1U);
+  EXPECT_EQ(bus.encoder_diagnostics(0).reconfigurations, 2U);
+  EXPECT_EQ(bus.encoder_age(0), 0U);
   EXPECT_EQ(fb[0].fault_code, 0);
 }
 

@@ -6,9 +6,11 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "trocar/canopen/bus_load.hpp"
+#include "trocar/canopen/fd_pdo.hpp"
 #include "trocar/canopen/sdo_client.hpp"
 #include "trocar/testing/canopen/emulated_bus.hpp"
 
@@ -291,6 +293,250 @@ TEST_F(CanopenBusTest, ARefusedReconfigurationIsCountedAndRetried) {
   EXPECT_GE(bus->diagnostics(0).reconfiguration_failures, 1U);
   EXPECT_EQ(bus->diagnostics(0).reconfigurations, 1U);
   EXPECT_EQ(drives->drive(0).nmt_state(), NmtState::kOperational);
+}
+
+/// One classic bus: drives j10 (node 1) and j11 (node 2) and the CiA 406 encoder node of the
+/// passive joint p1 (node 6), emulated, with a listener that sees every frame on the wire.
+class CanopenEncoderRecoveryTest : public ::testing::Test {
+ protected:
+  static constexpr std::uint8_t kEncoderNode = 6;
+  static constexpr std::size_t kEncoder = 2;  ///< the encoder's emulator in the group.
+
+  void make(std::chrono::milliseconds boot_timeout = std::chrono::milliseconds(2000)) {
+    CanopenBusConfig c = testing::two_drive_config();
+    c.boot_timeout = boot_timeout;
+    CanBusConfig b;
+    b.name = "bus";
+    b.interface = "loopback";
+    b.max_bus_load = 0.9;  // two classic drives and an encoder at 1 kHz: 81.6 %
+    b.drives = c.drives;
+    EncoderNodeConfig p1;
+    p1.joint = "p1";
+    p1.node_id = kEncoderNode;
+    b.encoders = {p1};
+    c.drives.clear();
+    c.buses = {b};
+    nodes = std::make_unique<EmulatedDrives>(hub, std::vector<std::uint8_t>{1, 2});
+    nodes->add_encoder(kEncoderNode).jump_encoder(0.5);  // p1 stands at 0.5 rad
+    auto endpoint = std::make_unique<LoopbackEndpoint>(hub);
+    bus = std::make_unique<CanopenBus>(std::move(c), std::move(endpoint));
+    fb.assign(bus->joint_names().size(), {});
+    cmd.assign(bus->joint_names().size(), {});
+    bus->configure();
+    bus->activate();
+    wire.clear();
+    listener = std::make_unique<LoopbackEndpoint>(hub);
+    for (int i = 0; i < 20; ++i) cycle();
+    ASSERT_EQ(bus->encoder_age(0), 0U);
+    ASSERT_NEAR(bus->encoder_position(0), 0.5, 1.0 / 651.9);
+  }
+  /// One control cycle: read, write, then the nodes run for one period; the wire is recorded.
+  void cycle() {
+    static_cast<void>(bus->read(fb));
+    static_cast<void>(bus->write(cmd));
+    nodes->advance(std::chrono::milliseconds(1));
+    ++cycles;
+    Frame f;
+    while (listener->receive(f) != IoStatus::kEmpty) wire.push_back({cycles, f});
+  }
+  sim_drive::DriveEmulator& encoder() { return nodes->drive(kEncoder); }
+  /// Hands an NMT command to the encoder alone (the master sees only its reaction).
+  void nmt(NmtCommand command) { nodes->deliver(kEncoder, encode_nmt(command, kEncoderNode)); }
+  /// Cycles at which the master sent the encoder `command` (NMT).
+  [[nodiscard]] std::vector<int> nmt_sent(NmtCommand command) const {
+    std::vector<int> at;
+    for (const auto& [k, f] : wire) {
+      if (f.id == kNmtCobId && f.length == 2 && f.data[0] == static_cast<std::uint8_t>(command) &&
+          f.data[1] == kEncoderNode) {
+        at.push_back(k);
+      }
+    }
+    return at;
+  }
+  /// SDO downloads the master sent the encoder to `index` (any sub-index).
+  [[nodiscard]] int sdo_writes_to(std::uint16_t index) const {
+    int n = 0;
+    for (const auto& [k, f] : wire) {
+      if (f.id != kSdoRxBase + kEncoderNode) continue;
+      const SdoMessage m = decode_sdo(f, true);
+      if (m.kind == SdoKind::kDownloadRequest && m.index == index) ++n;
+    }
+    return n;
+  }
+  /// The encoder's objects as it holds them now, read through an independent SDO client.
+  [[nodiscard]] std::uint32_t upload(std::uint16_t index, std::uint8_t sub) {
+    LoopbackEndpoint probe(hub);
+    SdoClient sdo(probe, std::chrono::milliseconds(50));
+    return sdo.upload(kEncoderNode, index, sub);
+  }
+  /// Runs cycles until the encoder's re-configuration completed (at most `limit`), checking that
+  /// its reading is stale in each; returns the cycles run (-1: not within the limit).
+  int cycles_until_reconfigured(int limit) {
+    const std::uint64_t before = bus->encoder_diagnostics(0).reconfigurations;
+    for (int i = 1; i <= limit; ++i) {
+      cycle();
+      if (bus->encoder_diagnostics(0).reconfigurations > before) return i;
+      EXPECT_GT(bus->encoder_age(0), 0U) << "a reading taken before the encoder was configured";
+    }
+    return -1;
+  }
+
+  std::shared_ptr<LoopbackHub> hub = std::make_shared<LoopbackHub>();
+  std::unique_ptr<EmulatedDrives> nodes;
+  std::unique_ptr<CanopenBus> bus;
+  std::unique_ptr<LoopbackEndpoint> listener;
+  std::vector<hal::JointFeedback> fb;
+  std::vector<hal::JointCommand> cmd;
+  std::vector<std::pair<int, Frame>> wire;
+  int cycles = 0;
+};
+
+TEST_F(CanopenEncoderRecoveryTest, AnEncoderThatRebootsIsConfiguredAgainAndIsStaleUntilThen) {
+  ASSERT_NO_FATAL_FAILURE(make());
+  nmt(NmtCommand::kResetNode);   // a power glitch: boot-up, pre-operational, default mapping.
+  encoder().jump_encoder(0.25);  // the passive joint moves meanwhile: 0.75 rad
+  ASSERT_EQ(encoder().nmt_state(), NmtState::kPreOperational);
+  cycle();  // takes the TPDO sent before the reboot, then the boot-up.
+  EXPECT_EQ(fb[0].fault_code, kEmcyNmtState | 0x00);  // every drive of the bus: at once.
+  EXPECT_EQ(fb[1].state, DriveState::kFault);
+  const int n = cycles_until_reconfigured(100);
+  ASSERT_GT(n, 0) << "the rebooted encoder was never configured again";
+  // At once (its boot-up is its presence): NMT pre-op, 7 SDO writes one cycle each, NMT start.
+  EXPECT_LE(n, 12);
+  // Configured as configure() did: heartbeat and the TPDO1 mapping written again, then started.
+  EXPECT_EQ(nmt_sent(NmtCommand::kEnterPreOperational).size(), 1U);
+  EXPECT_EQ(nmt_sent(NmtCommand::kStart).size(), 1U);
+  EXPECT_EQ(sdo_writes_to(od::kProducerHeartbeatTime), 1);
+  EXPECT_EQ(sdo_writes_to(od::kTpdoMapping), 3);        // clear, the 0x6004 entry, count
+  EXPECT_EQ(sdo_writes_to(od::kTpdoCommunication), 3);  // disable, transmission type, enable
+  EXPECT_EQ(encoder().nmt_state(), NmtState::kOperational);
+  const EncoderDiagnostics& d = bus->encoder_diagnostics(0);
+  EXPECT_EQ(d.reconfigurations, 1U);
+  EXPECT_EQ(d.reconfiguration_failures, 0U);
+  // Fresh again, and where the joint now is.
+  cycle();
+  cycle();
+  EXPECT_FALSE(d.recovering);  // as a drive's, updated by read()
+  EXPECT_EQ(bus->encoder_age(0), 0U);
+  EXPECT_NEAR(bus->encoder_position(0), 0.75, 1.0 / 651.9);
+  EXPECT_EQ(upload(od::kTpdoMapping, 1), 0x60040020U);
+  EXPECT_EQ(upload(od::kProducerHeartbeatTime, 0), 20U);
+  // The drives' fault stays latched until a reset, which then clears it.
+  EXPECT_EQ(fb[0].fault_code, kEmcyNmtState | 0x00);
+  EXPECT_TRUE(bus->communication_fault());
+  for (auto& c : cmd) c.request = DriveRequest::kFaultReset;
+  cycle();
+  cycle();
+  EXPECT_EQ(fb[0].fault_code, 0);
+  EXPECT_EQ(fb[1].fault_code, 0);
+  EXPECT_FALSE(bus->communication_fault());
+  EXPECT_EQ(bus->encoder_diagnostics(0).fault_code, 0);
+}
+
+TEST_F(CanopenEncoderRecoveryTest, AFaultResetWhileTheEncoderIsNotConfiguredYetClearsNothing) {
+  ASSERT_NO_FATAL_FAILURE(make());
+  nmt(NmtCommand::kResetNode);
+  cycle();
+  for (auto& c : cmd) c.request = DriveRequest::kFaultReset;
+  for (int i = 0; i < 4; ++i) cycle();  // NMT pre-op and the first SDO writes
+  ASSERT_TRUE(bus->encoder_diagnostics(0).recovering);
+  EXPECT_EQ(fb[0].fault_code, kEmcyNmtState | 0x00);
+  EXPECT_TRUE(bus->communication_fault());
+}
+
+TEST_F(CanopenEncoderRecoveryTest,
+       AnEncoderThatKeepsRefusingItsConfigurationIsRetriedAndStaysStale) {
+  ASSERT_NO_FATAL_FAILURE(make(std::chrono::milliseconds(50)));
+  encoder().refuse_sdo_writes(od::kTpdoMapping);
+  nmt(NmtCommand::kResetNode);
+  for (int i = 0; i < 300; ++i) {
+    cycle();
+    if (i > 0) {
+      ASSERT_GT(bus->encoder_age(0), 0U) << i;
+    }
+  }
+  const EncoderDiagnostics& d = bus->encoder_diagnostics(0);
+  EXPECT_EQ(d.reconfigurations, 0U);
+  EXPECT_EQ(d.last_failure_abort, sdo_abort::kGeneral);
+  EXPECT_EQ(d.last_failure_index, od::kTpdoMapping);
+  EXPECT_EQ(fb[0].fault_code, kEmcyNmtState | 0x00);         // first cause, still latched
+  EXPECT_NE(encoder().nmt_state(), NmtState::kOperational);  // never started half-configured
+  // Each attempt begins with NMT pre-op, boot_timeout (50 cycles) after the last one failed.
+  const std::vector<int> attempts = nmt_sent(NmtCommand::kEnterPreOperational);
+  ASSERT_GE(attempts.size(), 4U);
+  EXPECT_LE(attempts.size(), 6U);
+  EXPECT_EQ(d.reconfiguration_failures + (d.recovering ? 1U : 0U), attempts.size());
+  for (std::size_t i = 1; i < attempts.size(); ++i) {
+    EXPECT_GE(attempts[i] - attempts[i - 1], 50) << "attempt " << i;
+  }
+  EXPECT_TRUE(nmt_sent(NmtCommand::kStart).empty());
+  // Repaired: the next attempt completes and the readings are fresh again.
+  encoder().refuse_sdo_writes(0);
+  ASSERT_GT(cycles_until_reconfigured(100), 0);
+  cycle();
+  cycle();
+  EXPECT_EQ(bus->encoder_age(0), 0U);
+  EXPECT_EQ(bus->encoder_diagnostics(0).reconfigurations, 1U);
+}
+
+TEST_F(CanopenEncoderRecoveryTest, AnEncoderStoppedOrSentToPreOperationalIsConfiguredAgain) {
+  ASSERT_NO_FATAL_FAILURE(make());
+  std::uint64_t done = 0;
+  for (const NmtCommand c :
+       {NmtCommand::kStop, NmtCommand::kEnterPreOperational, NmtCommand::kResetCommunication}) {
+    const int k = static_cast<int>(c);
+    nmt(c);
+    cycle();
+    EXPECT_NE(fb[0].fault_code, 0) << k;
+    EXPECT_GT(cycles_until_reconfigured(100), 0) << k;
+    EXPECT_EQ(bus->encoder_diagnostics(0).reconfigurations, ++done) << k;
+    EXPECT_EQ(encoder().nmt_state(), NmtState::kOperational) << k;
+    cycle();
+    cycle();
+    EXPECT_EQ(bus->encoder_age(0), 0U) << k;
+  }
+  EXPECT_EQ(bus->encoder_diagnostics(0).reconfiguration_failures, 0U);
+}
+
+TEST_F(CanopenEncoderRecoveryTest, AnEncoderWhoseHeartbeatWasLostIsConfiguredAgainOnceItIsBack) {
+  ASSERT_NO_FATAL_FAILURE(make());
+  encoder().set_silent(true);
+  for (int i = 0; i < 150; ++i) cycle();
+  EXPECT_EQ(bus->encoder_diagnostics(0).fault_code, kEmcyHeartbeat);
+  EXPECT_EQ(fb[0].fault_code, kEmcyRpdoTimeout);                // its TPDOs went stale first
+  EXPECT_EQ(bus->encoder_diagnostics(0).reconfigurations, 0U);  // not while it is silent
+  EXPECT_TRUE(nmt_sent(NmtCommand::kEnterPreOperational).empty());
+  // Back: whatever happened while it was silent, it is configured again before it counts.
+  encoder().set_silent(false);
+  const int n = cycles_until_reconfigured(100);
+  EXPECT_GT(n, 0);
+  EXPECT_LE(n, 20 + 12);  // its next heartbeat (20 ms), then the re-configuration.
+  // It was operational all along: its TPDOs until then were not taken, only counted.
+  EXPECT_GT(bus->encoder_diagnostics(0).tpdos_not_taken, 0U);
+  cycle();
+  cycle();
+  EXPECT_EQ(bus->encoder_age(0), 0U);
+  for (auto& c : cmd) c.request = DriveRequest::kFaultReset;
+  cycle();
+  cycle();
+  EXPECT_EQ(fb[0].fault_code, 0);
+}
+
+TEST_F(CanopenEncoderRecoveryTest, AnEncoderThatRebootsDuringItsReconfigurationIsConfiguredAfresh) {
+  ASSERT_NO_FATAL_FAILURE(make());
+  nmt(NmtCommand::kResetNode);
+  for (int i = 0; i < 5; ++i) cycle();  // NMT pre-op, heartbeat and the first PDO writes
+  ASSERT_TRUE(bus->encoder_diagnostics(0).recovering);
+  nmt(NmtCommand::kResetNode);  // loses what the attempt had written
+  EXPECT_GT(cycles_until_reconfigured(100), 0);
+  EXPECT_EQ(nmt_sent(NmtCommand::kEnterPreOperational).size(), 2U);
+  EXPECT_EQ(sdo_writes_to(od::kProducerHeartbeatTime), 2);
+  cycle();
+  cycle();
+  EXPECT_EQ(bus->encoder_age(0), 0U);
+  EXPECT_EQ(upload(od::kProducerHeartbeatTime, 0), 20U);
+  EXPECT_EQ(upload(od::kTpdoMapping, 1), 0x60040020U);
+  EXPECT_EQ(bus->encoder_diagnostics(0).reconfigurations, 1U);
 }
 
 TEST_F(CanopenBusTest, ReportsStaleFeedbackAgeAndThenRpdoTimeoutFault) {

@@ -422,6 +422,7 @@ void CanopenBus::activate() {
     j.reset_pending = false;
     j.recovery = Recovery::kIdle;
     j.awaiting = false;
+    j.retry_cycle = 0;  // cycle_ starts at 0 again: an old retry time would delay a recovery.
     j.sequencer.reset();
     j.diag = DriveDiagnostics{};
     j.fb1 = DriveFeedback1{};
@@ -436,6 +437,10 @@ void CanopenBus::activate() {
   }
   encoder_fault_ = 0;
   for (Encoder& e : encoders_) {
+    e.needs_config = false;
+    e.recovery = Recovery::kIdle;
+    e.awaiting = false;
+    e.retry_cycle = 0;
     e.diag = EncoderDiagnostics{};
     e.heartbeat_last_cycle = 0;
     e.counts = 0;
@@ -611,23 +616,13 @@ void CanopenBus::handle(const Frame& f) noexcept {
         // a fault at once, naming the state, rather than stale TPDOs stale_fault_cycles later.
         if (active_ && hb->state != NmtState::kOperational) {
           latch(j, static_cast<std::uint16_t>(kEmcyNmtState | static_cast<unsigned>(hb->state)));
-          if (j.recovery == Recovery::kIdle) j.needs_config = true;
+          on_nmt_state(j, hb->state);
         }
         return;
       }
       break;
     case kSdoTxBase:
-      if (j.recovery == Recovery::kSdo && j.awaiting && j.step < j.steps.size()) {
-        const SdoMessage m = decode_sdo(f, false);
-        const ConfigStep& s = j.steps[j.step];
-        if (m.index == s.index && m.subindex == s.sub) {
-          j.answered = true;
-          j.abort_code = m.kind == SdoKind::kDownloadResponse ? 0
-                         : m.kind == SdoKind::kAbort          ? m.value
-                                                              : sdo_abort::kInvalidCommand;
-        }
-        return;
-      }
+      if (on_sdo_response(j, f)) return;
       break;
     case kEmcyBase:
       if (const auto e = decode_emcy(f, nullptr)) {
@@ -647,6 +642,12 @@ void CanopenBus::handle_encoder(Encoder& e, const Frame& f) noexcept {
   switch (f.id & 0x780) {
     case kTpdo1Base:
       if (const auto counts = decode_encoder_tpdo(f, bus_.fd)) {
+        // A node that rebooted sends its default mapping (or another object on the same
+        // COB-ID): until the master's mapping is written again, no frame is its position.
+        if (!configured(e)) {
+          ++e.diag.tpdos_not_taken;
+          return;
+        }
         e.counts = *counts;
         e.tpdo_seen = true;
         e.tpdo_cycle = cycle_;
@@ -659,16 +660,22 @@ void CanopenBus::handle_encoder(Encoder& e, const Frame& f) noexcept {
         e.diag.nmt_state = hb->state;
         e.diag.heartbeat_seen = true;
         e.heartbeat_last_cycle = cycle_;
-        if (active_ && hb->state != NmtState::kOperational && e.diag.fault_code == 0) {
-          e.diag.fault_code =
-              static_cast<std::uint16_t>(kEmcyNmtState | static_cast<unsigned>(hb->state));
+        if (active_ && hb->state != NmtState::kOperational) {
+          if (e.diag.fault_code == 0) {
+            e.diag.fault_code =
+                static_cast<std::uint16_t>(kEmcyNmtState | static_cast<unsigned>(hb->state));
+          }
+          on_nmt_state(e, hb->state);
         }
         return;
       }
       break;
-    case kEmcyBase:
     case kSdoTxBase:
-      return;  // an encoder's EMCY (its own diagnostics) and late SDO answers: nothing to do.
+      // The answer to the re-configuration's request in flight, or a late one: nothing to do.
+      static_cast<void>(on_sdo_response(e, f));
+      return;
+    case kEmcyBase:
+      return;  // an encoder's EMCY (its own diagnostics): nothing to do.
     default:
       break;
   }
@@ -679,12 +686,14 @@ std::uint16_t CanopenBus::update_encoders() noexcept {
   for (Encoder& e : encoders_) {
     if (e.diag.heartbeat_seen && cycle_ - e.heartbeat_last_cycle > heartbeat_timeout_cycles_) {
       e.diag.fault_code = kEmcyHeartbeat;
+      on_heartbeat_lost(e);
     }
     if (e.tpdo_seen && cycle_ - e.tpdo_cycle > config_.stale_fault_cycles &&
         e.diag.fault_code == 0) {
       e.diag.fault_code = kEmcyRpdoTimeout;
     }
     if (encoder_fault_ == 0 && e.diag.fault_code != 0) encoder_fault_ = e.diag.fault_code;
+    e.diag.recovering = e.recovery != Recovery::kIdle;
   }
   return encoder_fault_;
 }
@@ -695,7 +704,8 @@ bool CanopenBus::encoders_ok() const noexcept {
         !e.diag.heartbeat_seen || cycle_ - e.heartbeat_last_cycle <= heartbeat_timeout_cycles_;
     const bool nmt_ok = !e.diag.heartbeat_seen || e.diag.nmt_state == NmtState::kOperational;
     const bool tpdo_ok = e.tpdo_seen && cycle_ - e.tpdo_cycle <= config_.stale_fault_cycles;
-    if (!heartbeat_ok || !nmt_ok || !tpdo_ok) return false;
+    const bool config_ok = !e.needs_config && e.recovery == Recovery::kIdle;
+    if (!heartbeat_ok || !nmt_ok || !tpdo_ok || !config_ok) return false;
   }
   return true;
 }
@@ -757,10 +767,7 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
     stale = stale || age > 0;
     if (j.diag.heartbeat_seen && cycle_ - j.diag.heartbeat_last_cycle > heartbeat_timeout_cycles_) {
       j.comm_fault = kEmcyHeartbeat;
-      // Whatever happened while it was silent (a reboot, a stop), configure it again once back.
-      j.needs_config = true;
-      j.recovery = Recovery::kIdle;
-      j.awaiting = false;
+      on_heartbeat_lost(j);
     }
     // Only a drive that has been producing TPDOs can miss them: before its first one (boot,
     // a slow start) the age says "no feedback" and the supervisor refuses to enable.
@@ -838,67 +845,118 @@ bool CanopenBus::communication_ok(const Joint& j) const noexcept {
   return heartbeat_ok && tpdo_ok && nmt_ok && !j.needs_config && j.recovery == Recovery::kIdle;
 }
 
-void CanopenBus::step_recovery(Joint& j, bool& ok) noexcept {
-  const std::uint8_t n = j.cfg.node_id;
+void CanopenBus::on_nmt_state(NodeRecovery& r, NmtState state) noexcept {
+  if (state == NmtState::kOperational) return;
+  if (state == NmtState::kBootUp) {
+    // Rebooted during an attempt: what it had written is gone, so the attempt starts over.
+    r.recovery = Recovery::kIdle;
+    r.awaiting = false;
+  }
+  if (r.recovery == Recovery::kIdle) r.needs_config = true;
+}
+
+void CanopenBus::on_heartbeat_lost(NodeRecovery& r) noexcept {
+  // Whatever happened while it was silent (a reboot, a stop), configure it again once back.
+  r.needs_config = true;
+  r.recovery = Recovery::kIdle;
+  r.awaiting = false;
+}
+
+bool CanopenBus::on_sdo_response(NodeRecovery& r, const Frame& f) noexcept {
+  if (r.recovery != Recovery::kSdo || !r.awaiting || r.step >= r.steps.size()) return false;
+  const SdoMessage m = decode_sdo(f, false);
+  const ConfigStep& s = r.steps[r.step];
+  if (m.index == s.index && m.subindex == s.sub) {
+    r.answered = true;
+    r.abort_code = m.kind == SdoKind::kDownloadResponse ? 0
+                   : m.kind == SdoKind::kAbort          ? m.value
+                                                        : sdo_abort::kInvalidCommand;
+  }
+  return true;
+}
+
+bool CanopenBus::configured(const Encoder& e) noexcept {
+  return !e.needs_config && e.recovery != Recovery::kSdo;
+}
+
+template <class Node>
+bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& ok) noexcept {
   const auto fail = [&](std::uint32_t abort) {
-    ++j.diag.reconfiguration_failures;
-    j.diag.last_failure_abort = abort;
-    j.diag.last_failure_index = j.step < j.steps.size() ? j.steps[j.step].index : 0;
-    j.recovery = Recovery::kIdle;
-    j.awaiting = false;
-    j.needs_config = true;
-    j.retry_cycle = cycle_ + boot_timeout_cycles_;
+    ++r.diag.reconfiguration_failures;
+    r.diag.last_failure_abort = abort;
+    r.diag.last_failure_index = r.step < r.steps.size() ? r.steps[r.step].index : 0;
+    r.recovery = Recovery::kIdle;
+    r.awaiting = false;
+    r.needs_config = true;
+    r.retry_cycle = cycle_ + boot_timeout_cycles_;
   };
-  switch (j.recovery) {
-    case Recovery::kIdle: {
-      // Back on the bus: its heartbeat is fresh again.
-      const bool present = j.diag.heartbeat_seen &&
-                           cycle_ - j.diag.heartbeat_last_cycle <= heartbeat_timeout_cycles_;
-      if (!j.needs_config || !present || cycle_ < j.retry_cycle) return;
+  switch (r.recovery) {
+    case Recovery::kIdle:
+      if (!r.needs_config || !present || cycle_ < r.retry_cycle) return false;
       // Pre-operational first: a stopped node does not serve SDO, and PDOs stay off while the
       // mapping changes.
       send_counted(encode_nmt(NmtCommand::kEnterPreOperational, n), ok);
-      j.needs_config = false;
-      j.recovery = Recovery::kSdo;
-      j.step = 0;
-      j.awaiting = false;
-      return;
-    }
+      r.needs_config = false;
+      r.recovery = Recovery::kSdo;
+      r.step = 0;
+      r.awaiting = false;
+      return false;
     case Recovery::kSdo:
-      if (j.awaiting) {
-        if (j.answered) {
-          j.awaiting = false;
-          if (j.abort_code != 0) return fail(j.abort_code);
-          ++j.step;
-        } else if (cycle_ > j.deadline_cycle) {
-          return fail(0);
+      if (r.awaiting) {
+        if (r.answered) {
+          r.awaiting = false;
+          if (r.abort_code != 0) {
+            fail(r.abort_code);
+            return false;
+          }
+          ++r.step;
+        } else if (cycle_ > r.deadline_cycle) {
+          fail(0);
+          return false;
         } else {
-          return;
+          return false;
         }
       }
-      if (j.step < j.steps.size()) {
-        const ConfigStep& s = j.steps[j.step];
+      if (r.step < r.steps.size()) {
+        const ConfigStep& s = r.steps[r.step];
         send_counted(encode_sdo_download(n, s.index, s.sub, s.value, s.size), ok);
-        j.awaiting = true;
-        j.answered = false;
-        j.deadline_cycle = cycle_ + sdo_timeout_cycles_;
-        return;
+        r.awaiting = true;
+        r.answered = false;
+        r.deadline_cycle = cycle_ + sdo_timeout_cycles_;
+        return false;
       }
       send_counted(encode_nmt(NmtCommand::kStart, n), ok);
-      j.recovery = Recovery::kStarting;
-      j.deadline_cycle = cycle_ + boot_timeout_cycles_;
-      return;
+      r.recovery = Recovery::kStarting;
+      r.deadline_cycle = cycle_ + boot_timeout_cycles_;
+      return false;
     case Recovery::kStarting:
-      if (j.diag.nmt_state == NmtState::kOperational) {
-        j.recovery = Recovery::kIdle;
-        j.sequencer.reset();
-        j.tpdo_credit = counters_.syncs_sent;  // it answered none while it was away.
-        ++j.diag.reconfigurations;
-      } else if (cycle_ > j.deadline_cycle) {
-        fail(0);
+      if (r.diag.nmt_state == NmtState::kOperational) {
+        r.recovery = Recovery::kIdle;
+        ++r.diag.reconfigurations;
+        return true;
       }
-      return;
+      if (cycle_ > r.deadline_cycle) fail(0);
+      return false;
   }
+  return false;
+}
+
+void CanopenBus::step_recovery(Joint& j, bool& ok) noexcept {
+  // Back on the bus: its heartbeat is fresh again.
+  const bool present =
+      j.diag.heartbeat_seen && cycle_ - j.diag.heartbeat_last_cycle <= heartbeat_timeout_cycles_;
+  if (advance_recovery(j, j.cfg.node_id, present, ok)) {
+    j.sequencer.reset();
+    j.tpdo_credit = counters_.syncs_sent;  // it answered none while it was away.
+  }
+}
+
+void CanopenBus::step_recovery(Encoder& e, bool& ok) noexcept {
+  const bool present =
+      e.diag.heartbeat_seen && cycle_ - e.heartbeat_last_cycle <= heartbeat_timeout_cycles_;
+  // Complete: its next TPDO is a reading again (configured()); the latched fault waits for a
+  // kFaultReset, as a drive's does.
+  static_cast<void>(advance_recovery(e, e.cfg.node_id, present, ok));
 }
 
 void CanopenBus::send_counted(const Frame& frame, bool& ok) noexcept {
@@ -966,6 +1024,7 @@ hal::HalStatus CanopenBus::write(std::span<const hal::JointCommand> command) noe
     }
     step_recovery(j, ok);
   }
+  for (Encoder& e : encoders_) step_recovery(e, ok);
   if (bus_.fd) send_counted(encode_master_rpdo(master_rpdo_cob_id_, config_.mode, commands_), ok);
   bool sync_ok = true;
   send_counted(encode_sync(), sync_ok);

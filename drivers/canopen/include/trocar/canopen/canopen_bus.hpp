@@ -8,8 +8,10 @@
 ///   slice behind dummy entries, and one FD TPDO1 per drive (fd_pdo.hpp), configured by SDO.
 /// CiA 406 encoder nodes (the bus's `encoders`, passive joints) are identified (0x1000 profile
 ///   406), given their heartbeat and TPDO1 (0x6004) by SDO, started with the drives, and read
-///   each cycle (encoder_position()); a lost encoder heartbeat or stale encoder TPDO faults every
-///   drive of the bus (the kinematics need every joint).
+///   each cycle (encoder_position(), encoder_age()); a lost encoder heartbeat, stale encoder TPDO
+///   or an encoder heartbeat saying boot-up, stopped or pre-operational faults every drive of the
+///   bus (the kinematics need every joint: a passive joint produces no torque, but a wrong or old
+///   angle of it is a wrong model for the torques of all the others).
 ///
 /// configure(): validates the config, opens the transport, identifies every drive (0x1000) and
 ///   configures it by SDO (mode, max torque, quick-stop and abort-connection options, heartbeat
@@ -36,14 +38,19 @@
 /// CSP: while enabled, the target position is JointCommand::position (the trajectory's desired
 ///   position); otherwise the position latched while not enabled.
 ///
-/// Recovery without a restart: a drive that stopped, dropped to pre-operational, rebooted
-///   (boot-up) or lost its heartbeat is re-configured by the master as soon as its heartbeat is
-///   back: NMT enter pre-operational, the SDO configuration and PDO mapping of configure() (one
-///   expedited transfer in flight at a time, driven by write()/read(), so RT-safe), then NMT
-///   start. A transfer that aborts or times out (sdo_timeout) ends the attempt; the next starts
-///   boot_timeout later. The fault stays latched until a kFaultReset; one requested while the
-///   drive is not back yet is remembered and clears the fault once heartbeat, NMT state and
-///   TPDOs are good again.
+/// Recovery without a restart: a drive or encoder node that stopped, dropped to
+///   pre-operational, rebooted (boot-up) or lost its heartbeat is re-configured by the master as
+///   soon as its heartbeat is back: NMT enter pre-operational, the SDO configuration and PDO
+///   mapping of configure() (one expedited transfer in flight at a time, driven by
+///   write()/read(), so RT-safe), then NMT start. A transfer that aborts or times out
+///   (sdo_timeout) ends the attempt; the next starts boot_timeout later. A boot-up during an
+///   attempt starts it again (what it had written is gone). Attempts, completions and failures
+///   are counted (DriveDiagnostics, EncoderDiagnostics). The fault stays latched until a
+///   kFaultReset; one requested while a drive is not back yet is remembered and clears the
+///   drive's fault once heartbeat, NMT state and TPDOs are good again (an encoder's fault clears
+///   at a kFaultReset once every encoder is back). While an encoder is not configured again its
+///   TPDOs are not taken (a rebooted node's default mapping is not the master's), so its
+///   encoder_age() grows and its position is the last one it sent configured.
 /// One cycle is read() ... write(); TPDOs answering the SYNC of cycle k's write() are consumed by
 /// the read() of cycle k+1 and reported with age 0.
 
@@ -186,7 +193,15 @@ struct EncoderDiagnostics {
   NmtState nmt_state = NmtState::kBootUp;
   bool heartbeat_seen = false;
   std::uint64_t tpdo_count = 0;
+  /// TPDOs on its COB-ID while it was not configured (stopped, pre-operational, rebooted or
+  /// silent since, until its re-configuration's SDO writes are done): not taken as readings.
+  std::uint64_t tpdos_not_taken = 0;
   std::uint16_t fault_code = 0;  ///< latched: kEmcyHeartbeat, kEmcyRpdoTimeout, kEmcyNmtState|s.
+  bool recovering = false;       ///< a re-configuration is in progress.
+  std::uint64_t reconfigurations = 0;  ///< completed re-configurations (NMT start answered).
+  std::uint64_t reconfiguration_failures = 0;  ///< attempts ended by an SDO abort or timeout.
+  std::uint32_t last_failure_abort = 0;        ///< SDO abort code of the last failure (0: timeout).
+  std::uint16_t last_failure_index = 0;        ///< object of the last failure.
 };
 
 class CanopenBus final : public hal::JointBus {
@@ -220,10 +235,12 @@ class CanopenBus final : public hal::JointBus {
   [[nodiscard]] const CanBusConfig& bus() const noexcept { return bus_; }
   /// Encoder nodes of the bus, in `encoders` order.
   [[nodiscard]] std::size_t encoder_count() const noexcept { return encoders_.size(); }
-  /// Position of encoder `i` [rad or m] (offset + counts / counts_per_unit; 0x6004 is unsigned).
-  /// RT-safe.
+  /// Position of encoder `i` [rad or m] (offset + counts / counts_per_unit; 0x6004 is unsigned)
+  /// from its last TPDO taken: valid for this cycle only if encoder_age(i) is 0. RT-safe.
   [[nodiscard]] double encoder_position(std::size_t i) const noexcept;
-  /// Cycles since encoder `i`'s last TPDO (never seen: cycles since activate()). RT-safe.
+  /// Cycles since encoder `i`'s last TPDO taken (never seen: cycles since activate()). TPDOs of
+  /// an encoder that is not configured (rebooted, stopped, pre-operational or silent, until its
+  /// re-configuration) are not taken, so the age grows until it is configured again. RT-safe.
   [[nodiscard]] std::uint64_t encoder_age(std::size_t i) const noexcept;
   [[nodiscard]] const EncoderDiagnostics& encoder_diagnostics(std::size_t i) const noexcept {
     return encoders_[i].diag;
@@ -246,7 +263,20 @@ class CanopenBus final : public hal::JointBus {
     std::uint8_t size;
   };
   enum class Recovery : std::uint8_t { kIdle, kSdo, kStarting };
-  struct Joint {
+  /// The re-configuration state of one node, drive or encoder (see "Recovery" above): detected in
+  /// read() (heartbeat state, heartbeat loss), driven one frame at a time by write().
+  struct NodeRecovery {
+    std::vector<ConfigStep> steps;  ///< the configuration, built once (configure() and recovery).
+    bool needs_config = false;      ///< stopped / pre-op / rebooted / heartbeat lost since.
+    Recovery recovery = Recovery::kIdle;
+    std::size_t step = 0;              ///< next ConfigStep.
+    bool awaiting = false;             ///< an SDO request of `step` is in flight.
+    bool answered = false;             ///< its response arrived (ok or abort).
+    std::uint32_t abort_code = 0;      ///< the response's abort code (0: ok).
+    std::uint64_t deadline_cycle = 0;  ///< SDO / NMT start timeout.
+    std::uint64_t retry_cycle = 0;     ///< earliest next attempt.
+  };
+  struct Joint : NodeRecovery {
     DriveConfig cfg;
     Sequencer sequencer;
     DriveDiagnostics diag;
@@ -264,26 +294,16 @@ class CanopenBus final : public hal::JointBus {
     /// TPDO1s received (plus drops forgiven, see read()): above syncs_sent, the drive answered
     /// SYNCs the master did not send.
     std::uint64_t tpdo_credit = 0;
-    std::vector<ConfigStep> steps;  ///< the configuration, built once (configure() and recovery).
-    bool needs_config = false;      ///< stopped / pre-op / rebooted / heartbeat lost since.
-    bool reset_pending = false;     ///< a fault reset waits for the drive to be back.
-    Recovery recovery = Recovery::kIdle;
-    std::size_t step = 0;              ///< next ConfigStep.
-    bool awaiting = false;             ///< an SDO request of `step` is in flight.
-    bool answered = false;             ///< its response arrived (ok or abort).
-    std::uint32_t abort_code = 0;      ///< the response's abort code (0: ok).
-    std::uint64_t deadline_cycle = 0;  ///< SDO / NMT start timeout.
-    std::uint64_t retry_cycle = 0;     ///< earliest next attempt.
+    bool reset_pending = false;  ///< a fault reset waits for the drive to be back.
   };
 
-  struct Encoder {
+  struct Encoder : NodeRecovery {
     EncoderNodeConfig cfg;
     EncoderDiagnostics diag;
     std::uint64_t heartbeat_last_cycle = 0;
     std::uint32_t counts = 0;
     bool tpdo_seen = false;
     std::uint64_t tpdo_cycle = 0;
-    std::vector<ConfigStep> steps;
   };
 
   void open_transport();
@@ -296,15 +316,36 @@ class CanopenBus final : public hal::JointBus {
   void configure_node(SdoClient& sdo, std::uint8_t node, const std::string& who,
                       std::uint16_t profile, const char* profile_name,
                       const std::vector<ConfigStep>& steps, bool verify_mode);
-  /// Encoder TPDOs, heartbeats and faults of this read(); returns the code that faults every
-  /// drive of the bus (0: none). RT-safe.
+  /// Encoder heartbeat losses (each asks for the encoder's re-configuration) and stale TPDOs of
+  /// this read(); returns the code that faults every drive of the bus (0: none). RT-safe.
   std::uint16_t update_encoders() noexcept;
   void handle_encoder(Encoder& encoder, const Frame& frame) noexcept;
-  /// Every encoder's heartbeat, NMT state and TPDO allow a latched encoder fault to clear.
+  /// Every encoder's heartbeat, NMT state and TPDO allow a latched encoder fault to clear, and
+  /// none is due for or in a re-configuration.
   [[nodiscard]] bool encoders_ok() const noexcept;
   [[nodiscard]] std::vector<ConfigStep> config_steps(const DriveConfig& drive) const;
-  /// Sends at most one frame of the drive's re-configuration (RT-safe).
+  /// Sends at most one frame of the drive's re-configuration. RT-safe.
   void step_recovery(Joint& joint, bool& ok) noexcept;
+  /// Sends at most one frame of the encoder's re-configuration. RT-safe.
+  void step_recovery(Encoder& encoder, bool& ok) noexcept;
+  /// The re-configuration of either kind of node, one frame at most (`present`: its heartbeat is
+  /// fresh); counts failures and completions in node.diag. True once the node answered its NMT
+  /// start (the attempt is complete). RT-safe.
+  template <class Node>
+  bool advance_recovery(Node& node, std::uint8_t node_id, bool present, bool& ok) noexcept;
+  /// A heartbeat's state seen while active: anything but operational asks for a
+  /// re-configuration, a boot-up also ends one in progress (the node lost what it had written).
+  /// RT-safe.
+  static void on_nmt_state(NodeRecovery& node, NmtState state) noexcept;
+  /// The node's heartbeat is lost: whatever happens while it is silent, configure it once back.
+  /// RT-safe.
+  static void on_heartbeat_lost(NodeRecovery& node) noexcept;
+  /// An SDO response on the node's SDO tx COB-ID: the answer to the request in flight, if it is
+  /// one (true: consumed). RT-safe.
+  static bool on_sdo_response(NodeRecovery& node, const Frame& frame) noexcept;
+  /// The encoder's SDO configuration is complete (no re-configuration due, none writing): only
+  /// then is a TPDO on its COB-ID a reading of the master's mapping.
+  [[nodiscard]] static bool configured(const Encoder& encoder) noexcept;
   /// Cycles since the joint's feedback was complete: its TPDO1, and with a link encoder the older
   /// of TPDO1 and TPDO2 (never seen: cycle_).
   [[nodiscard]] std::uint64_t feedback_age(const Joint& joint) const noexcept;
