@@ -461,6 +461,28 @@ TEST_F(HilLayoutTest, WholeArmOverTwoFdBusesBootsTracksAndStopsEveryBusOnAFaultO
   const int reenable_cycles = enable();
   ASSERT_TRUE(all(DriveState::kEnabled)) << "not re-enabled after the bus-off reset";
 
+  // Encoder 7 (bus_b) reboots: it comes back pre-operational with its default mapping. The
+  // layout trips (the kinematics need it), the master configures it again (no TPDO of it taken
+  // until then), and a reset then clears the trip.
+  control(b_, "nmt 7 reset");
+  int encoder_trip = 0;
+  for (; encoder_trip < 200 && arm.tripped_bus() != 1; ++encoder_trip) cycle();
+  ASSERT_EQ(arm.tripped_bus(), 1) << "the encoder's boot-up did not trip the layout";
+  int reconfigured = 0;
+  for (; reconfigured < 500 && arm.bus(1).encoder_diagnostics(0).reconfigurations == 0;
+       ++reconfigured) {
+    cycle();
+  }
+  ASSERT_EQ(arm.bus(1).encoder_diagnostics(0).reconfigurations, 1U)
+      << "the rebooted encoder was not configured again";
+  for (int k = 0; k < 25; ++k) cycle();
+  EXPECT_LT(arm.bus(1).encoder_age(0), 25U);
+  for (auto& c : cmd) c.request = DriveRequest::kFaultReset;
+  for (int k = 0; k < 10; ++k) cycle();
+  EXPECT_EQ(arm.tripped_bus(), -1);
+  enable();
+  ASSERT_TRUE(all(DriveState::kEnabled)) << "not re-enabled after the encoder's reboot";
+
   // Fault 2: drive 6's heartbeat stops on bus_b: after heartbeat_timeout_ms (250 cycles) the
   // layout trips and bus_a's drives are quick-stopped too.
   control(b_, "heartbeat 6 off");
@@ -481,10 +503,11 @@ TEST_F(HilLayoutTest, WholeArmOverTwoFdBusesBootsTracksAndStopsEveryBusOnAFaultO
   EXPECT_THAT(sa, HasSubstr("node 1: state='switch on disabled'"));
   std::printf(
       "HIL layout: boot %.0f ms; enable %d cycles; tracking RMSE %.4f rad over %zu joints, "
-      "%zu/%zu samples fresh; bus-off -> trip in %d cycles, re-enable %d cycles; heartbeat loss "
-      "-> trip in %d cycles\n%s%s",
-      boot_ms, enable_cycles, rmse, n, fresh, n * kTrackCycles, trip, reenable_cycles, hb,
-      sa.c_str(), sb.c_str());
+      "%zu/%zu samples fresh; bus-off -> trip in %d cycles, re-enable %d cycles; encoder reboot "
+      "-> trip in %d cycles, re-configured %d cycles later; heartbeat loss -> trip in %d "
+      "cycles\n%s%s",
+      boot_ms, enable_cycles, rmse, n, fresh, n * kTrackCycles, trip, reenable_cycles, encoder_trip,
+      reconfigured, hb, sa.c_str(), sb.c_str());
 }
 
 }  // namespace
