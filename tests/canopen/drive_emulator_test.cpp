@@ -223,6 +223,44 @@ TEST_F(EmulatedDriveOnBusTest, ResetNodeAnnouncesBootUpAndComesUpPoweredOffAndUn
   EXPECT_EQ(drives.drive(1).joint().velocity(), 0.0);  // braked
 }
 
+// The whole qemu guest froze for 200 ms (master and emulator alike): the master sent nothing,
+// and neither did the emulator run. Its consumer timer resumes where it stood, so the master's
+// next heartbeat in time keeps the connection; a master that stays silent afterwards is lost
+// after the rest of the consumer time, as without the stall.
+TEST_F(DriveEmulatorTest, TheEmulatorsOwnStallDoesNotCountAgainstTheMastersHeartbeat) {
+  ASSERT_EQ(abort_of(od::kAbortConnectionOption, 0, 1, 2), 0U);
+  ASSERT_EQ(abort_of(od::kConsumerHeartbeatTime, 1, (127U << 16) | 20U, 4), 0U);
+  send(canopen::encode_nmt(canopen::NmtCommand::kStart, 3));
+  send(canopen::encode_heartbeat(127, NmtState::kOperational));
+  for (int i = 0; i < 5; ++i) drives.advance(std::chrono::milliseconds(1));
+  drives.advance(std::chrono::milliseconds(200));  // the freeze: one tick 200 ms after the last
+  EXPECT_FALSE(drives.drive(0).master_heartbeat_lost());
+  EXPECT_EQ(drives.drive(0).counters().own_stalls, 1U);
+  // The master wakes up and goes on.
+  send(canopen::encode_heartbeat(127, NmtState::kOperational));
+  for (int i = 0; i < 10; ++i) drives.advance(std::chrono::milliseconds(1));
+  EXPECT_FALSE(drives.drive(0).master_heartbeat_lost());
+  // Then it falls silent: lost after the consumer time (20 ms), not later.
+  for (int i = 0; i < 9; ++i) drives.advance(std::chrono::milliseconds(1));
+  EXPECT_FALSE(drives.drive(0).master_heartbeat_lost());
+  drives.advance(std::chrono::milliseconds(2));
+  EXPECT_TRUE(drives.drive(0).master_heartbeat_lost());
+  EXPECT_EQ(drives.drive(0).counters().master_heartbeat_losses, 1U);
+}
+
+TEST_F(DriveEmulatorTest, AMasterSilentThroughTheEmulatorsStallIsLostAfterTheRestOfItsTime) {
+  ASSERT_EQ(abort_of(od::kConsumerHeartbeatTime, 1, (127U << 16) | 20U, 4), 0U);
+  send(canopen::encode_nmt(canopen::NmtCommand::kStart, 3));
+  send(canopen::encode_heartbeat(127, NmtState::kOperational));
+  for (int i = 0; i < 15; ++i) drives.advance(std::chrono::milliseconds(1));
+  drives.advance(std::chrono::milliseconds(100));  // stall: 15 ms of the 20 had passed
+  EXPECT_FALSE(drives.drive(0).master_heartbeat_lost());
+  for (int i = 0; i < 4; ++i) drives.advance(std::chrono::milliseconds(1));
+  EXPECT_FALSE(drives.drive(0).master_heartbeat_lost());
+  drives.advance(std::chrono::milliseconds(2));
+  EXPECT_TRUE(drives.drive(0).master_heartbeat_lost());
+}
+
 TEST_F(DriveEmulatorTest, NoMasterHeartbeatEventBeforeTheFirstMasterHeartbeat) {
   ASSERT_EQ(abort_of(od::kConsumerHeartbeatTime, 1, (127U << 16) | 20U, 4), 0U);
   for (int i = 0; i < 100; ++i) drives.advance(std::chrono::milliseconds(1));

@@ -524,6 +524,19 @@ void DriveEmulator::handle(const Frame& frame, Nanos now, Transport& tx) {
 }
 
 void DriveEmulator::tick(Nanos now, Transport& tx) {
+  // A drive's firmware runs without pause; this process does not. When the whole qemu guest froze
+  // (TCG, seconds at times) the master was frozen too and sent no heartbeat, and the emulator,
+  // first to run after the freeze, timed the master out for a silence it never was awake to see
+  // (a false loss the master cannot avoid). Time the emulator did not run is not counted against
+  // the master: the consumer timer resumes where it stood. A master that stays silent after the
+  // stall still times out after the full consumer time.
+  if (last_tick_ != Nanos{0} && now - last_tick_ > kOwnStall) {
+    ++counters_.own_stalls;
+    if (master_armed_ && last_master_heartbeat_ < last_tick_) {
+      last_master_heartbeat_ = std::min(now, last_master_heartbeat_ + (now - last_tick_));
+    }
+  }
+  last_tick_ = now;
   while (!delayed_.empty() && delayed_.front().first <= now) {
     send(delayed_.front().second, tx);
     delayed_.pop_front();

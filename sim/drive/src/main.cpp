@@ -513,13 +513,15 @@ void print_summary(DriveGroup& group, trocar::canopen::SocketcanTransport& bus) 
     const auto& c = d.counters();
     std::printf(
         "node %u: state='%s' syncs=%llu rpdos=%llu tpdos=%llu sdo=%llu emcy=%llu "
-        "quick_stops=%llu master_heartbeat_losses=%llu tpdos_delayed=%llu position=%.6f\n",
+        "quick_stops=%llu master_heartbeat_losses=%llu tpdos_delayed=%llu own_stalls=%llu "
+        "position=%.6f\n",
         d.node_id(), trocar::canopen::to_string(d.state()),
         static_cast<unsigned long long>(c.syncs), static_cast<unsigned long long>(c.rpdos),
         static_cast<unsigned long long>(c.tpdos), static_cast<unsigned long long>(c.sdo_requests),
         static_cast<unsigned long long>(c.emcys), static_cast<unsigned long long>(c.quick_stops),
         static_cast<unsigned long long>(c.master_heartbeat_losses),
-        static_cast<unsigned long long>(c.tpdos_delayed), d.joint().position());
+        static_cast<unsigned long long>(c.tpdos_delayed),
+        static_cast<unsigned long long>(c.own_stalls), d.joint().position());
   }
   // The channel's own counters: a frame the kernel refused (queue full) never reached the
   // master, which then sees a late heartbeat or a missing TPDO.

@@ -59,6 +59,9 @@ struct EmulatorCounters {
   std::uint64_t master_heartbeat_losses = 0;
   std::uint64_t quick_stops = 0;    ///< entries into quick stop active.
   std::uint64_t tpdos_delayed = 0;  ///< TPDOs sent late by delay_tpdos().
+  /// tick() calls more than kOwnStall apart: the emulator itself did not run (a frozen TCG
+  /// guest, a starved process), which a drive's firmware never does; see tick().
+  std::uint64_t own_stalls = 0;
 };
 
 class DriveEmulator {
@@ -70,7 +73,11 @@ class DriveEmulator {
   /// Processes one received frame.
   void handle(const Frame& frame, Nanos now, Transport& tx);
   /// Time-driven work: heartbeat producer, master-heartbeat consumer. Call every millisecond or so.
+  /// A call more than kOwnStall after the previous one is the emulator's own stall: the time it
+  /// did not run does not count against the master's heartbeat (counted in own_stalls).
   void tick(Nanos now, Transport& tx);
+  /// A gap between tick() calls above which the emulator, not the master, was not running.
+  static constexpr Nanos kOwnStall = std::chrono::milliseconds(10);
 
   /// Deferred SYNC (drives sharing one coupled plant, see DriveGroup): handle() of a SYNC then
   /// only applies the RPDOs, runs the state machine and posts this drive's torque to its joint;
@@ -174,6 +181,7 @@ class DriveEmulator {
   bool sync_seen_ = false;
   Nanos last_heartbeat_sent_{0};
   Nanos last_master_heartbeat_{0};
+  Nanos last_tick_{0};
   bool master_armed_ = false;
   bool master_lost_ = false;
   std::uint32_t drop_tpdos_ = 0;
