@@ -11,6 +11,7 @@
 #include <cmath>
 #include <functional>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -140,6 +141,89 @@ TEST(CanopenLayoutBusTest, ReadsThePassiveJointFromItsCia406Encoder) {
   EXPECT_EQ(rig.fb[3].state, DriveState::kFault);
   EXPECT_EQ(rig.fb[3].fault_code, kEmcyRpdoTimeout);
   EXPECT_EQ(rig.arm->tripped_bus(), 1);
+}
+
+/// One cycle of the loop: read(), then the passive channel, then write(); the nodes move on.
+hal::HalStatus cycle_with_passive(Rig& rig, std::span<hal::PassiveFeedback> passive) {
+  static_cast<void>(rig.arm->read(rig.fb));
+  const hal::HalStatus s = rig.arm->read_passive(passive);
+  static_cast<void>(rig.arm->write(rig.cmd));
+  for (auto& b : rig.buses) b->advance(testing::kPeriod);
+  return s;
+}
+
+TEST(CanopenLayoutBusTest, ThePassiveChannelReadsEveryBussEncodersFreshAndAgesASilentOne) {
+  CanopenBusConfig c = two_bus_layout();
+  EncoderNodeConfig p0;  // a second passive joint, on the other bus, listed first by bus order
+  p0.joint = "p0";
+  p0.node_id = 7;
+  c.buses[0].encoders = {p0};
+  Rig rig(c);
+  rig.node(0, 3).jump_encoder(0.25);
+  rig.node(1, 2).jump_encoder(0.5);
+  ASSERT_EQ(rig.arm->passive_joint_names(), (std::vector<std::string>{"p0", "p1"}));
+  std::vector<hal::PassiveFeedback> p(2);
+  EXPECT_EQ(rig.arm->read_passive(p), HalStatus::kNotActive);
+  rig.boot();
+  std::vector<hal::PassiveFeedback> wrong(1);
+  EXPECT_EQ(rig.arm->read_passive(wrong), HalStatus::kSizeMismatch);
+  for (int k = 0; k < 5; ++k) cycle_with_passive(rig, p);
+  // A fresh TPDO each cycle: the position it carries, age 0.
+  ASSERT_EQ(cycle_with_passive(rig, p), HalStatus::kOk);
+  EXPECT_NEAR(p[0].position, 0.25, 1.0 / 651.9);
+  EXPECT_NEAR(p[1].position, 0.5, 1.0 / 651.9);
+  EXPECT_EQ(p[0].age_cycles, 0U);
+  EXPECT_EQ(p[1].age_cycles, 0U);
+  // p1's node goes silent: the TPDO already on the wire is the last one, then k cycles without.
+  rig.node(1, 2).set_silent(true);
+  ASSERT_EQ(cycle_with_passive(rig, p), HalStatus::kOk);
+  const double last = p[1].position;
+  for (std::uint32_t k = 1; k <= 5; ++k) {
+    ASSERT_EQ(cycle_with_passive(rig, p), HalStatus::kStale);
+    EXPECT_EQ(p[1].age_cycles, k);
+    EXPECT_EQ(p[1].position, last) << "the last reading, judged by its age";
+    EXPECT_EQ(p[0].age_cycles, 0U) << "the other bus's encoder is fresh";
+  }
+}
+
+TEST(CanopenBusPassiveTest, ThePassiveChannelOfOneBusGivesItsEncoderFreshThenItsAgeInCycles) {
+  CanopenBusConfig c = two_bus_layout();
+  c.buses = {c.buses[1]};  // bus_b: j4, j5 and the encoder of p1
+  testing::BusRig r(c.buses[0]);
+  r.hub->pump = [&r] { r.advance(std::chrono::microseconds(200)); };
+  r.group.drive(2).jump_encoder(0.5);
+  auto endpoint = std::make_unique<LoopbackEndpoint>(r.hub);
+  {
+    CanopenBus bus(c, std::move(endpoint));
+    hal::JointBus& hal_bus = bus;
+    ASSERT_EQ(hal_bus.passive_joint_names(), (std::vector<std::string>{"p1"}));
+    hal_bus.configure();
+    hal_bus.activate();
+    std::vector<hal::JointFeedback> fb(2);
+    std::vector<hal::JointCommand> cmd(2);
+    std::vector<hal::PassiveFeedback> p(1);
+    auto cycle = [&] {
+      static_cast<void>(hal_bus.read(fb));
+      const HalStatus s = hal_bus.read_passive(p);
+      static_cast<void>(hal_bus.write(cmd));
+      r.advance(testing::kPeriod);
+      return s;
+    };
+    for (int k = 0; k < 5; ++k) cycle();
+    ASSERT_EQ(cycle(), HalStatus::kOk);
+    EXPECT_NEAR(p[0].position, 0.5, 1.0 / 651.9);
+    EXPECT_EQ(p[0].position, bus.encoder_position(0));
+    EXPECT_EQ(p[0].age_cycles, 0U);
+    r.group.drive(2).set_silent(true);
+    ASSERT_EQ(cycle(), HalStatus::kOk);  // the TPDO already on the wire
+    for (std::uint32_t k = 1; k <= 4; ++k) {
+      ASSERT_EQ(cycle(), HalStatus::kStale);
+      EXPECT_EQ(p[0].age_cycles, k);
+      EXPECT_EQ(p[0].age_cycles, bus.encoder_age(0));
+    }
+    hal_bus.deactivate();
+  }
+  r.hub->pump = nullptr;
 }
 
 /// Enables every drive, injects `fault` on bus `faulted`, runs the commands on (still kEnable),

@@ -152,6 +152,44 @@ TEST(SimBusTest, ReadsThePassiveJointsEncodersWhenThePlantSimulatesThem) {
   EXPECT_NEAR(q[0], 0.3 - 1.98e-4, 2 * count);
 }
 
+TEST(SimBusTest, ThePassiveChannelOfTheHalGivesTheBrakedPlantsEncodersFreshAndALockedPlantNone) {
+  SimBus locked_bus{SimBusConfig{}};
+  hal::JointBus& locked = locked_bus;
+  locked.configure();
+  locked.activate();
+  EXPECT_EQ(locked.passive_joint_count(), 0);
+  EXPECT_EQ(locked.read_passive({}), hal::HalStatus::kOk);
+
+  SimBusConfig c = whole_arm();
+  c.brakes.assign(8, BrakeModel{2.0e5, 4.0e3, 1000.0});
+  SimBus sim(c);
+  hal::JointBus& bus = sim;  // only through the HAL, as the loop sees it
+  std::vector<hal::PassiveFeedback> p(3);
+  EXPECT_EQ(bus.read_passive(p), hal::HalStatus::kNotActive);
+  bus.configure();
+  bus.activate();
+  ASSERT_EQ(bus.passive_joint_names(), (std::vector<std::string>{"joint_4", "joint_5", "joint_6"}));
+  std::vector<hal::PassiveFeedback> wrong(2);
+  EXPECT_EQ(bus.read_passive(wrong), hal::HalStatus::kSizeMismatch);
+  std::vector<hal::JointFeedback> fb(8);
+  std::vector<hal::JointCommand> cmd(8);
+  std::vector<double> q(3);
+  for (int tick = 0; tick < 50; ++tick) {
+    ASSERT_EQ(bus.read(fb), hal::HalStatus::kOk);
+    ASSERT_EQ(bus.read_passive(p), hal::HalStatus::kOk);
+    ASSERT_TRUE(sim.read_passive(q));
+    for (std::size_t k = 0; k < 3; ++k) {
+      // Exactly the plant's encoder reading, fresh every cycle.
+      EXPECT_EQ(p[k].position, q[k]) << "joint_" << k + 4 << " tick " << tick;
+      EXPECT_EQ(p[k].position, sim.plant().passive_measured_position(static_cast<int>(k)));
+      EXPECT_EQ(p[k].age_cycles, 0u);
+    }
+    ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
+  }
+  // Joint 4 sits below its hold (0.3 rad) by the deflection of its brake under the arm's weight.
+  EXPECT_NEAR(p[0].position, 0.3 - 1.98e-4, 2 * plant::encoder_resolution(c.plant, 4));
+}
+
 TEST(SimBusTest, PerJointBrakesHoldTheColumnWhileTheDrivesAreDisabled) {
   // The column carries the arm's 139 N: one brake model for all joints (5 N·m) lets it drop,
   // one per joint (hal.sim.brakes) holds it within the brake's sag.

@@ -228,6 +228,7 @@ CanopenBus::CanopenBus(CanopenBusConfig config, std::unique_ptr<Transport> trans
     encoders_.push_back(e);
     node_to_encoder_[e.cfg.node_id] = static_cast<std::int16_t>(i);
   }
+  for (const EncoderNodeConfig& e : bus_.encoders) passive_names_.push_back(e.joint);
   if (bus_.fd) master_rpdo_cob_id_ = master_rpdo_cob_id(config_.master_node_id);
   commands_.resize(joints_.size());
   heartbeat_every_cycles_ = cycles_for(config_.master_heartbeat_ms, config_.period_s);
@@ -975,6 +976,21 @@ hal::HalStatus CanopenBus::write(std::span<const hal::JointCommand> command) noe
     send_counted(encode_heartbeat(config_.master_node_id, NmtState::kOperational), ok);
   }
   return ok ? hal::HalStatus::kOk : hal::HalStatus::kBusError;
+}
+
+// --- the passive channel (hal::JointBus::read_passive) ---
+// Kept apart from update_encoders() and the recovery: it only reports what read() consumed.
+hal::HalStatus CanopenBus::read_passive(std::span<hal::PassiveFeedback> feedback) noexcept {
+  if (!active_) return hal::HalStatus::kNotActive;
+  if (feedback.size() != encoders_.size()) return hal::HalStatus::kSizeMismatch;
+  bool stale = false;
+  for (std::size_t i = 0; i < encoders_.size(); ++i) {
+    const std::uint64_t age = encoder_age(i);
+    feedback[i].position = encoder_position(i);
+    feedback[i].age_cycles = static_cast<std::uint32_t>(std::min<std::uint64_t>(age, 0xFFFFFFFFU));
+    stale = stale || age > 0;
+  }
+  return stale ? hal::HalStatus::kStale : hal::HalStatus::kOk;
 }
 
 }  // namespace trocar::canopen

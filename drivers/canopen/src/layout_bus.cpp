@@ -54,6 +54,10 @@ CanopenLayoutBus::CanopenLayoutBus(CanopenBusConfig config, std::vector<std::str
     feedback_.emplace_back(config_.buses[b].drives.size());
     commands_.emplace_back(config_.buses[b].drives.size());
   }
+  for (const auto& bus : buses_) {
+    const std::vector<std::string>& p = bus->passive_joint_names();
+    passive_names_.insert(passive_names_.end(), p.begin(), p.end());
+  }
   if (joints.empty()) joints = bus_order;
   validate_layout_joints(config_, joints);
   names_ = std::move(joints);
@@ -120,6 +124,19 @@ hal::HalStatus CanopenLayoutBus::read(std::span<hal::JointFeedback> feedback) no
     tripped_bus_ = -1;
   }
   reset_requested_ = false;
+  return status;
+}
+
+hal::HalStatus CanopenLayoutBus::read_passive(std::span<hal::PassiveFeedback> feedback) noexcept {
+  if (feedback.size() != passive_names_.size()) return hal::HalStatus::kSizeMismatch;
+  // passive_names_ concatenates the buses' lists, so each bus reads straight into its slice.
+  hal::HalStatus status = hal::HalStatus::kOk;
+  std::size_t first = 0;
+  for (const auto& bus : buses_) {
+    const std::size_t count = bus->passive_joint_names().size();
+    status = worse(status, bus->read_passive(feedback.subspan(first, count)));
+    first += count;
+  }
   return status;
 }
 

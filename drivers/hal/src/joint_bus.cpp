@@ -1,6 +1,21 @@
 #include "trocar/hal/joint_bus.hpp"
 
 namespace trocar::hal {
+namespace {
+
+// A bus without passive joints: one empty list for every such bus (an empty vector holds no
+// memory, so constructing it at load time allocates nothing).
+const std::vector<std::string> kNoPassiveJoints;
+
+}  // namespace
+
+const std::vector<std::string>& JointBus::passive_joint_names() const noexcept {
+  return kNoPassiveJoints;
+}
+
+HalStatus JointBus::read_passive(std::span<PassiveFeedback> feedback) noexcept {
+  return feedback.empty() ? HalStatus::kOk : HalStatus::kSizeMismatch;
+}
 
 const char* to_string(DriveState state) noexcept {
   switch (state) {

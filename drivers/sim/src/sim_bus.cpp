@@ -217,6 +217,16 @@ bool SimBus::read_passive(std::span<double> positions) const noexcept {
   return true;
 }
 
+HalStatus SimBus::read_passive(std::span<hal::PassiveFeedback> feedback) noexcept {
+  if (!active_) return HalStatus::kNotActive;
+  if (feedback.size() != passive_names_.size()) return HalStatus::kSizeMismatch;
+  for (std::size_t k = 0; k < feedback.size(); ++k) {
+    // The plant steps in write(): its encoders are as fresh as the tracked joints' feedback.
+    feedback[k] = {plant_->passive_measured_position(static_cast<int>(k)), 0};
+  }
+  return HalStatus::kOk;
+}
+
 void SimBus::inject_drive_fault(int joint, std::uint16_t code) noexcept {
   if (joint >= 0 && static_cast<std::size_t>(joint) < drives_.size()) {
     inject_[static_cast<std::size_t>(joint)].fault.store(code == 0 ? 0xFF00 : code);

@@ -210,6 +210,14 @@ class CanopenBus final : public hal::JointBus {
   hal::HalStatus read(std::span<hal::JointFeedback> feedback) noexcept override;
   /// RT-safe.
   hal::HalStatus write(std::span<const hal::JointCommand> command) noexcept override;
+  /// The encoder nodes' joints (EncoderNodeConfig::joint), in `encoders` order.
+  [[nodiscard]] const std::vector<std::string>& passive_joint_names() const noexcept override {
+    return passive_names_;
+  }
+  /// Every encoder's encoder_position() and encoder_age() as of this cycle's read() (call it
+  /// after read(), which consumes the TPDOs); kStale if any age is above 0. An encoder's fault
+  /// shows in the drives' feedback (it faults the bus), its staleness here. RT-safe.
+  hal::HalStatus read_passive(std::span<hal::PassiveFeedback> feedback) noexcept override;
 
   [[nodiscard]] const DriveDiagnostics& diagnostics(int joint) const noexcept {
     return joints_[static_cast<std::size_t>(joint)].diag;
@@ -322,6 +330,7 @@ class CanopenBus final : public hal::JointBus {
   /// FD bus: the master RPDO's COB-ID (0x200 + master node id); 0 on a classic bus.
   std::uint32_t master_rpdo_cob_id_ = 0;
   std::vector<Encoder> encoders_;
+  std::vector<std::string> passive_names_;  ///< encoders_[i].cfg.joint
   std::array<std::int16_t, 128> node_to_encoder_{};
   std::vector<DriveCommand> commands_;  ///< FD: this cycle's commands, packed into one frame.
   std::uint16_t encoder_fault_ = 0;     ///< latched: faults every drive of the bus.

@@ -49,6 +49,14 @@ class CanopenLayoutBus final : public hal::JointBus {
   /// kEnable is sent as kQuickStop. RT-safe.
   hal::HalStatus write(std::span<const hal::JointCommand> command) noexcept override;
 
+  /// Every bus's encoder joints, buses in `buses` order, each bus's in its `encoders` order.
+  [[nodiscard]] const std::vector<std::string>& passive_joint_names() const noexcept override {
+    return passive_names_;
+  }
+  /// Every bus's CanopenBus::read_passive() into its slice of `feedback` (passive_joint_names()
+  /// order); the status is the worst of the buses'. Call after read(). RT-safe.
+  hal::HalStatus read_passive(std::span<hal::PassiveFeedback> feedback) noexcept override;
+
   [[nodiscard]] std::size_t bus_count() const noexcept { return buses_.size(); }
   [[nodiscard]] const CanopenBus& bus(std::size_t b) const noexcept { return *buses_[b]; }
   /// Cycles since bus `b`'s oldest feedback (drives and encoders) was fresh. RT-safe.
@@ -68,6 +76,7 @@ class CanopenLayoutBus final : public hal::JointBus {
   CanopenBusConfig config_;
   std::vector<std::unique_ptr<CanopenBus>> buses_;
   std::vector<std::string> names_;
+  std::vector<std::string> passive_names_;
   std::vector<Slot> slots_;
   std::vector<std::vector<hal::JointFeedback>> feedback_;  ///< per bus, preallocated.
   std::vector<std::vector<hal::JointCommand>> commands_;   ///< per bus, preallocated.

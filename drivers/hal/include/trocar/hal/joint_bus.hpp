@@ -45,6 +45,16 @@ struct JointFeedback {
   double link_position = 0.0;  ///< link-side joint position [rad], when has_link_position.
 };
 
+/// Feedback of one passive joint (η = 0 in Table 1: no motor, a brake and a joint-side encoder)
+/// for this cycle. The loop does not drive it; it needs its angle for the kinematics of the whole
+/// chain (the tool tip), and so must see how old that angle is.
+struct PassiveFeedback {
+  double position = 0.0;  ///< joint-side encoder reading [rad] (or [m] for a prismatic joint).
+  /// Cycles since this reading was produced (0: fresh this cycle; never produced: cycles since
+  /// activate()). The position is the last one received, however old: judge it by this age.
+  std::uint32_t age_cycles = 0;
+};
+
 /// Command to one joint for this cycle.
 struct JointCommand {
   double torque = 0.0;  ///< target torque [N·m] (force [N] for a prismatic joint).
@@ -57,10 +67,11 @@ struct JointCommand {
 /// Result of an RT call.
 enum class HalStatus : std::uint8_t {
   kOk = 0,
-  kStale,         ///< at least one joint's feedback is not fresh (see age_cycles).
-  kNotActive,     ///< read/write before activate() or after deactivate().
-  kBusError,      ///< transport problem (bus-off, send queue full, ...); counted by the backend.
-  kSizeMismatch,  ///< span sizes differ from joint_count(); nothing done.
+  kStale,      ///< at least one joint's feedback is not fresh (see age_cycles).
+  kNotActive,  ///< read/write before activate() or after deactivate().
+  kBusError,   ///< transport problem (bus-off, send queue full, ...); counted by the backend.
+  /// Span sizes differ from joint_count() (read_passive(): passive_joint_count()); nothing done.
+  kSizeMismatch,
 };
 
 const char* to_string(DriveState state) noexcept;
@@ -88,11 +99,23 @@ class JointBus {
   [[nodiscard]] virtual const std::vector<std::string>& joint_names() const noexcept = 0;
   [[nodiscard]] int joint_count() const noexcept { return static_cast<int>(joint_names().size()); }
 
+  /// Names of the passive joints the bus measures (encoders only: no command, not in the spans of
+  /// read()/write()), in the order of read_passive()'s span. Default: none.
+  [[nodiscard]] virtual const std::vector<std::string>& passive_joint_names() const noexcept;
+  [[nodiscard]] int passive_joint_count() const noexcept {
+    return static_cast<int>(passive_joint_names().size());
+  }
+
   // --- RT (never allocate, lock, log, throw or block) ---
   /// Reads this cycle's feedback of every joint. RT-safe.
   virtual HalStatus read(std::span<JointFeedback> feedback) noexcept = 0;
   /// Sends this cycle's command to every joint. RT-safe.
   virtual HalStatus write(std::span<const JointCommand> command) noexcept = 0;
+  /// Reads this cycle's passive-joint feedback, after read() of the same cycle (a backend may
+  /// count its cycles in read()). kOk: every reading fresh; kStale: at least one is not (see
+  /// age_cycles); kSizeMismatch: feedback.size() ≠ passive_joint_count(), nothing written;
+  /// kNotActive as read(). Default (no passive joints): kOk for an empty span. RT-safe.
+  virtual HalStatus read_passive(std::span<PassiveFeedback> feedback) noexcept;
 };
 
 }  // namespace trocar::hal

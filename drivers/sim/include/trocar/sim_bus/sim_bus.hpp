@@ -102,15 +102,18 @@ class SimBus final : public hal::JointBus {
   /// Adds `offset` to joint j's reported position from now on (an encoder jump).
   void inject_encoder_offset(int joint, double offset) noexcept;
 
-  // --- passive joints (not on the hal::JointBus: the loop drives the tracked joints only) ---
+  // --- passive joints (measured, never driven: hal::JointBus's passive channel) ---
   /// "joint_<n>" of each passive joint the plant simulates as a free body (plant scenario
   /// `passive: braked`; empty when they are locked), in Table 1 order.
-  [[nodiscard]] const std::vector<std::string>& passive_joint_names() const noexcept {
+  [[nodiscard]] const std::vector<std::string>& passive_joint_names() const noexcept override {
     return passive_names_;
   }
   /// Their joint-side encoder readings [rad], as of the last write(). Returns false (and writes
   /// nothing) unless positions has passive_joint_names().size() entries. RT-safe.
   bool read_passive(std::span<double> positions) const noexcept;
+  /// The same readings through the HAL: each as of the last write() (the plant's state read()
+  /// reports too), so always age 0 while active. RT-safe.
+  hal::HalStatus read_passive(std::span<hal::PassiveFeedback> feedback) noexcept override;
 
  private:
   struct Drive {
