@@ -84,7 +84,7 @@ TEST_F(ControlLoopTest, EnableThenTrajectoryReachesGoalAndReportsSuccess) {
   ASSERT_TRUE(reply_accepted(seq));
   ASSERT_EQ(loop_.status().state, safety::State::kEnabled);
   const auto r = loop_.submit(move_to(0.3, -0.2, 1.0));
-  ASSERT_TRUE(r.accepted) << r.text;
+  ASSERT_TRUE(r.accepted) << r.text << " reason " << static_cast<int>(r.violation.reason);
   run_ticks(200);
   EXPECT_EQ(loop_.status().state, safety::State::kTracking);
   run_ticks(1500);
@@ -716,7 +716,7 @@ TEST_F(ControlLoopTest, TracksSmoothedSawtoothCloseToTheOfflineBenchmarkInSimula
   tr.start_time_ns = now_ + 10'000'000;
   const std::int64_t t0 = *tr.start_time_ns;
   const auto r = loop_.submit(tr);
-  ASSERT_TRUE(r.accepted) << r.text;
+  ASSERT_TRUE(r.accepted) << r.text << " reason " << static_cast<int>(r.violation.reason);
   const double end = spec.approach_s + spec.periods * spec.reference.period;
   const double steady_from = end - 2 * spec.reference.period;
   double sum[2] = {0, 0}, pd_sum = 0.0;
@@ -1049,6 +1049,67 @@ TEST(InstrumentSideLawTest, AHoldRampsAccelerationStepDoesNotSpikeTheShapedTarge
   // Measured 17.1 N·m with the step rule (the paper's law: 19.4), 150 with Δa/T as jerk.
   EXPECT_LT(max_pd, 30.0);
   std::printf("hold from %.2f rad/s: max |pd torque| %.3f N·m\n", max_v, max_pd);
+}
+
+// The whole arm (shipped trocard-sim-arm.yaml, passive: braked): the loop reads the passive
+// set-up joints' encoders each tick, right after the drives, and every record carries them.
+TEST(ControlLoopPassiveTest, EveryTicksRecordCarriesThePassiveEncodersAndTheTickAllocatesNothing) {
+  app::DaemonConfig c = app::parse_daemon_config(app::sim_arm_config_yaml(), "sim-arm");
+  c.sim.real_time = false;
+  c.rt.heap_prefault_bytes = 1 << 20;
+  sim_bus::SimBus bus(c.sim);
+  const auto models = app::make_models(c);
+  ControlLoop loop(c, bus, models ? models->model : nullptr, models ? models->link_model : nullptr);
+  const std::vector<std::string> passive{"joint_4", "joint_5", "joint_6"};
+  ASSERT_EQ(loop.passive_joint_names(), passive);
+  EXPECT_EQ(app::passive_joint_names(c), passive) << "the bridge's names are the bus's";
+  bus.configure();
+  bus.activate();
+  std::int64_t now = 1'000'000'000;
+  std::vector<double> before(3);
+  std::uint64_t allocations = 0;
+  std::uint64_t records = 0;
+  double min4 = 1e9;
+  double max4 = -1e9;
+  auto step = [&](int n) {
+    for (int k = 0; k < n; ++k) {
+      ASSERT_TRUE(bus.read_passive(before));  // what this tick's read_passive() will see
+      {
+        testing::ScopedAllocationCounter counter;
+        loop.tick(now, 0, false);
+        allocations += counter.count();
+      }
+      now += loop.period_ns();
+      TelemetryRecord rec;
+      ASSERT_TRUE(loop.poll_telemetry(rec));
+      ++records;
+      ASSERT_EQ(rec.passive_count, 3u);
+      for (std::size_t p = 0; p < 3; ++p) {
+        ASSERT_EQ(rec.passive[p].position, before[p]) << passive[p] << " tick " << rec.tick;
+        ASSERT_EQ(rec.passive[p].age_cycles, 0u);
+      }
+      min4 = std::min(min4, rec.passive[0].position);
+      max4 = std::max(max4, rec.passive[0].position);
+    }
+  };
+  step(5);
+  (void)loop.send_command(safety::Command::kEnable);
+  step(100);
+  ASSERT_EQ(loop.status().state, safety::State::kEnabled);
+  // The column rises 1 cm: the set-up joints move with the reactions on their brakes.
+  trajectory::JointTrajectory tr;
+  tr.joint_names = {loop.joint_names()[0]};
+  trajectory::TrajectoryPoint pt;
+  pt.positions = {c.sim.plant.joints[0].hold.position + 0.01};
+  pt.time_from_start = 1.0;
+  tr.points.push_back(pt);
+  const trajectory::SubmitResult r = loop.submit(tr);
+  ASSERT_TRUE(r.accepted) << r.text << " reason " << static_cast<int>(r.violation.reason);
+  step(1000);
+  EXPECT_EQ(allocations, 0u) << "over " << records << " ticks";
+  EXPECT_GT(max4 - min4, 0.0) << "joint 4's reading moved";
+  std::printf("joint_4 read over %llu ticks: [%.6f, %.6f] rad\n",
+              static_cast<unsigned long long>(records), min4, max4);
 }
 
 }  // namespace trocar::runtime

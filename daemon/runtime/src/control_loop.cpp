@@ -43,6 +43,7 @@ ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
     : config_(config),
       bus_(bus),
       names_(config.joint_names()),
+      passive_names_(bus.passive_joint_names()),
       n_(names_.size()),
       period_ns_(std::llround(config.period_s * 1e9)),
       controller_(config.controller),
@@ -60,6 +61,11 @@ ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
     throw std::runtime_error("joints: " + std::to_string(n_) + " joints, at most " +
                              std::to_string(tick::kMaxJoints) + " per loop");
   }
+  if (passive_names_.size() > tick::kMaxPassiveJoints) {
+    throw std::runtime_error("passive joints: the HAL measures " +
+                             std::to_string(passive_names_.size()) + ", at most " +
+                             std::to_string(tick::kMaxPassiveJoints) + " per loop");
+  }
   if (bus_.joint_names() != names_) {
     std::string have;
     for (const auto& s : bus_.joint_names()) have += (have.empty() ? "" : ", ") + s;
@@ -71,6 +77,7 @@ ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
   if (link_model != nullptr) controller_.set_link_model(link_model);
   controller_.set_mode(supervisor_.mode());
   feedback_.resize(n_);
+  passive_.resize(passive_names_.size());
   hal_command_.resize(n_);
   measured_position_.assign(n_, 0.0);
   desired_.resize(n_);
@@ -232,6 +239,7 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   const hal::HalStatus hs = bus_.read(feedback_);
   if (hs == hal::HalStatus::kBusError || hs == hal::HalStatus::kSizeMismatch) ++hal_errors_;
   for (std::size_t j = 0; j < n_; ++j) measured_position_[j] = feedback_[j].position;
+  read_passive();
 
   safety::CycleInput in;
   in.feedback = feedback_;
@@ -287,6 +295,19 @@ void ControlLoop::execute_commands() noexcept {
   };
   while (replies_.size() < replies_.capacity() && estops_.try_pop(rec)) execute(rec);
   while (replies_.size() < replies_.capacity() && commands_.try_pop(rec)) execute(rec);
+}
+
+void ControlLoop::read_passive() noexcept {
+  // Right after read(): the same cycle's encoders (a CAN backend consumes their TPDOs in read()).
+  // The control law does not use them; the telemetry carries them to the kinematics of the whole
+  // chain (the tool pose), which judges their age.
+  if (passive_.empty()) return;
+  const hal::HalStatus hs = bus_.read_passive(passive_);
+  if (hs == hal::HalStatus::kOk || hs == hal::HalStatus::kStale) return;
+  if (hs == hal::HalStatus::kBusError || hs == hal::HalStatus::kSizeMismatch) ++hal_errors_;
+  // Nothing read this tick: the buffer holds an older tick's readings with that tick's ages, so
+  // mark every one as of unknown age rather than pass them on as fresh.
+  for (hal::PassiveFeedback& p : passive_) p.age_cycles = std::numeric_limits<std::uint32_t>::max();
 }
 
 void ControlLoop::follow_stream(std::int64_t now_ns, bool on) noexcept {
@@ -466,6 +487,10 @@ void ControlLoop::record_telemetry(std::int64_t now_ns, std::int64_t wake_latenc
       }
       // max |ω(3)| after this tick's learning, as compute_torque() found it for the supervisor.
       jt.max_abs_output_weight = output_weight_[j];
+    }
+    t.passive_count = static_cast<std::uint32_t>(passive_.size());
+    for (std::size_t k = 0; k < passive_.size(); ++k) {
+      t.passive[k] = {passive_[k].position, passive_[k].age_cycles};
     }
   });
 }

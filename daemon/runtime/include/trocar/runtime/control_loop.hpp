@@ -185,6 +185,11 @@ class ControlLoop {
   void set_fault_injector(FaultInjector* injector) noexcept { injector_ = injector; }
 
   [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept { return names_; }
+  /// The bus's passive joints (hal::JointBus::passive_joint_names()), in the order of
+  /// TelemetryRecord::passive.
+  [[nodiscard]] const std::vector<std::string>& passive_joint_names() const noexcept {
+    return passive_names_;
+  }
   [[nodiscard]] const LoopConfig& config() const noexcept { return config_; }
   [[nodiscard]] std::int64_t period_ns() const noexcept { return period_ns_; }
 
@@ -194,6 +199,7 @@ class ControlLoop {
   bool roll_window_if_due(std::int64_t now_ns) noexcept;
   // The steps of tick(), in order. RT-safe.
   void execute_commands() noexcept;
+  void read_passive() noexcept;
   void apply(std::uint32_t supervisor_actions) noexcept;
   void follow_stream(std::int64_t now_ns, bool torque_on) noexcept;
   void sample_reference(std::int64_t now_ns) noexcept;
@@ -205,6 +211,7 @@ class ControlLoop {
   LoopConfig config_;
   hal::JointBus& bus_;
   std::vector<std::string> names_;
+  std::vector<std::string> passive_names_;
   std::size_t n_;
   std::int64_t period_ns_;
 
@@ -224,6 +231,7 @@ class ControlLoop {
 
   // RT workspace (preallocated).
   std::vector<hal::JointFeedback> feedback_;
+  std::vector<hal::PassiveFeedback> passive_;  // sized once to passive_names_
   std::vector<hal::JointCommand> hal_command_;
   std::vector<double> measured_position_;
   std::vector<trajectory::JointState> desired_;

@@ -24,6 +24,10 @@ namespace trocar::tick {
 /// of the DDS interface is bounded by it (the Table 1 arm has 11).
 inline constexpr std::size_t kMaxJoints = 16;
 
+/// Most passive joints (measured only, hal::JointBus::passive_joint_names()) of one arm: one
+/// control loop reads at most this many (the Table 1 arm has 3, joints 4-6).
+inline constexpr std::size_t kMaxPassiveJoints = 8;
+
 /// Where JointTick::link_position comes from.
 enum class LinkSource : std::uint8_t {
   kNone = 0,      ///< no link-side position this tick: link_position is 0 and meaningless
@@ -57,6 +61,15 @@ struct JointTick {
   double max_abs_output_weight = 0.0;
 };
 
+/// One passive joint at one tick: its encoder reading as the loop read it right after the
+/// drives' feedback (hal::JointBus::read_passive()).
+struct PassiveTick {
+  double position = 0.0;  ///< joint-side θ [rad] (or [m]); the last reading, however old
+  /// Cycles since the reading was produced (hal::PassiveFeedback::age_cycles); UINT32_MAX when
+  /// this tick's read failed (no reading to judge: treat as stale).
+  std::uint32_t age_cycles = 0;
+};
+
 /// One tick of one arm (plain data, fixed size: RT → non-RT through a ring).
 struct TickRecord {
   std::uint64_t tick = 0;
@@ -70,6 +83,10 @@ struct TickRecord {
   std::uint64_t stream_sequence = 0;
   std::uint32_t joint_count = 0;  ///< joints used in `joints` (≤ kMaxJoints)
   std::array<JointTick, kMaxJoints> joints{};
+  /// Passive joints used in `passive` (the loop's passive_joint_names(), in that order; 0 when
+  /// the bus measures none).
+  std::uint32_t passive_count = 0;
+  std::array<PassiveTick, kMaxPassiveJoints> passive{};
 };
 static_assert(std::is_trivially_copyable_v<TickRecord>, "TickRecord travels through an SpscRing");
 
