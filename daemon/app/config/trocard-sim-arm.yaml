@@ -3,9 +3,10 @@
 # (the orienting wrist) as the arm's positioning joints and 10-11 the end effector with the
 # instrument-side law of the shipped trocard-sim.yaml. The passive joints (η = 0 in Table 1:
 # joints 4-6, the braked set-up wrist) are not controlled: the plant simulates them as free
-# bodies of the coupled eq (1) dynamics held by their brakes' compliance, and the sim backend
-# reads their joint-side encoders (sim_bus::SimBus::read_passive; the loop's HAL carries the
-# actuated joints only).
+# bodies of the coupled eq (1) dynamics held by their brakes' compliance, and the loop reads
+# their joint-side encoders every tick (the HAL's passive channel, hal::JointBus::read_passive):
+# the telemetry records carry them, and the ROS 2 profile's measured_js lists them after the
+# actuated joints and measured_cp computes the tool tip from their measured angles.
 #
 # Gains: kp = J·ωn², kd = 2·ζ·J·ωn with ωn = 60 rad/s (the bandwidth of the paper's joint-10
 # gains, √(120/0.03) = 63 rad/s) and ζ = 1, J the joint's motor-side inertia at the home pose

@@ -1,6 +1,9 @@
 #include "trocar/app/daemon_config.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -396,10 +399,30 @@ std::string weights_path(const DaemonConfig& config) {
   return (std::filesystem::path(config.state_directory) / (config.arm_id + ".weights")).string();
 }
 
+std::vector<std::string> passive_joint_names(const DaemonConfig& config) {
+  std::vector<std::string> names;
+  if (config.backend == "sim") {
+    // As plant::Plant finds them: the passive rows of Table 1, free bodies only when braked.
+    if (config.sim.plant.scenario.passive != plant::PassiveMode::kBraked) return names;
+    for (int n = 1; n <= plant::kTable1Joints; ++n) {
+      if (!plant::kTable1[static_cast<std::size_t>(n - 1)].active) {
+        names.push_back(model_joint_name(n));
+      }
+    }
+  } else if (config.backend == "canopen") {
+    for (const canopen::CanBusConfig& bus : config.canopen.buses) {
+      for (const canopen::EncoderNodeConfig& e : bus.encoders) names.push_back(e.joint);
+    }
+  }
+  return names;
+}
+
 bridge::BridgeConfig bridge_config(const DaemonConfig& config) {
   bridge::BridgeConfig b;
   b.arm_id = config.arm_id;
   b.joint_names = config.joint_names();
+  b.passive_joint_names = passive_joint_names(config);
+  b.max_passive_age_cycles = config.safety.max_feedback_age_cycles;
   b.dds = config.dds;
   b.ros2 = config.ros2;
   return b;
@@ -408,11 +431,38 @@ bridge::BridgeConfig bridge_config(const DaemonConfig& config) {
 ros2::ToolPoseFn make_tool_pose(const DaemonConfig& config) {
   const ResolvedModel m = resolve_model(config);
   if (m.plant == nullptr || !m.error.empty()) return {};
-  plant::PlantConfig p = *m.plant;
-  p.scenario.tracked = m.tracked;  // the loop's joints, in the loop's order
-  auto tip = std::make_shared<plant::ToolTip>(p);
-  return [tip](std::span<const double> q, ros2::Pose& out) {
-    const Eigen::Isometry3d t = tip->pose(q);
+  // The chain's free joints: the loop's, in the loop's order, then each passive joint of the
+  // model the bus reads (q's entry `from[i]` feeds the chain's joint i).
+  std::vector<int> joints = m.tracked;
+  std::vector<std::size_t> from(m.tracked.size());
+  for (std::size_t i = 0; i < from.size(); ++i) from[i] = i;
+  const std::vector<std::string> passive = passive_joint_names(config);
+  for (std::size_t k = 0; k < passive.size(); ++k) {
+    int found = 0;
+    for (int n = 1; n <= plant::kTable1Joints; ++n) {
+      if (!plant::kTable1[static_cast<std::size_t>(n - 1)].active &&
+          passive[k] == model_joint_name(n)) {
+        found = n;
+      }
+    }
+    if (found == 0 || std::find(joints.begin(), joints.end(), found) != joints.end()) {
+      spdlog::warn(
+          "measured_cp: passive joint '{}' is not a passive joint of {} (or twice): the "
+          "tool pose holds it at the model's hold position",
+          passive[k], m.origin);
+      continue;
+    }
+    joints.push_back(found);
+    from.push_back(m.tracked.size() + k);
+  }
+  const std::size_t expected = m.tracked.size() + passive.size();
+  auto tip = std::make_shared<plant::ToolTip>(*m.plant, std::move(joints));
+  std::vector<double> chain(tip->tracked_joints().size(), 0.0);  // preallocated
+  return [tip, from = std::move(from), chain = std::move(chain), expected](
+             std::span<const double> q, ros2::Pose& out) mutable {
+    if (q.size() != expected) return false;
+    for (std::size_t i = 0; i < chain.size(); ++i) chain[i] = q[from[i]];
+    const Eigen::Isometry3d t = tip->pose(chain);
     if (!t.translation().allFinite()) return false;
     const Eigen::Quaterniond r = Eigen::Quaterniond(t.rotation()).normalized();
     out = ros2::Pose{

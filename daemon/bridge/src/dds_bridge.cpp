@@ -247,8 +247,9 @@ DdsBridge::DdsBridge(const BridgeConfig& config, const BridgeOptions& options)
   }
   if (config.ros2.enabled) {
     ros2::validate(config.ros2);
-    ros2_ = std::make_unique<ros2::Ros2Profile>(participant_, config.ros2, config.arm_id,
-                                                config.joint_names, options.tool_pose);
+    ros2_ = std::make_unique<ros2::Ros2Profile>(
+        participant_, config.ros2, config.arm_id, config.joint_names, options.tool_pose,
+        ros2::PassiveJoints{config.passive_joint_names, config.max_passive_age_cycles});
     streams_->wake_on(ros2_->servo_reader());
     streams_->wake_on(ros2_->interpolate_reader());
   }

@@ -3,6 +3,7 @@
 #include <array>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 
 #include "trocar/base/enum_table.hpp"
 #include "trocar/text/printable.hpp"
@@ -223,6 +224,25 @@ void fill_joint_state(const tick::TickRecord& record, std::int64_t realtime_minu
       out.effort._buffer[j] = in.torque;
     }
   }
+}
+
+bool fill_passive_state(const tick::TickRecord& record, std::uint32_t max_age_cycles,
+                        JointStateSample& out) noexcept {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  const std::size_t count = std::min<std::size_t>(record.passive_count, tick::kMaxPassiveJoints);
+  bool fresh = true;
+  for (std::size_t k = 0; k < count; ++k) {
+    const std::size_t i = record.joint_count + k;
+    if (i >= out.position._length) return false;  // not prepared for them: nothing to judge by
+    const tick::PassiveTick& p = record.passive[k];
+    const bool ok = p.age_cycles <= max_age_cycles;
+    fresh = fresh && ok;
+    // JointState has no per-joint age: a reading too old to use is no reading.
+    out.position._buffer[i] = ok ? p.position : kNaN;
+    out.velocity._buffer[i] = kNaN;
+    out.effort._buffer[i] = kNaN;
+  }
+  return fresh;
 }
 
 void tool_joint_positions(const tick::TickRecord& record, std::span<double> q) noexcept {

@@ -38,7 +38,7 @@ Ros2Profile::JointReader::JointReader(const dds::Participant& p, const std::stri
 
 Ros2Profile::Ros2Profile(const dds::Participant& participant, const Ros2Config& config,
                          std::string arm_id, const std::vector<std::string>& joint_names,
-                         ToolPoseFn tool_pose)
+                         ToolPoseFn tool_pose, PassiveJoints passive)
     : arm_id_(std::move(arm_id)),
       namespace_(resolved_namespace(config, arm_id_)),
       frame_(resolved_base_frame(config, arm_id_)),
@@ -58,15 +58,24 @@ Ros2Profile::Ros2Profile(const dds::Participant& participant, const Ros2Config& 
       interpolate_(participant, dds_topic_name(namespace_, kInterpolateJp),
                    default_qos(kWriteMaxBlocking)),
       move_(participant, dds_topic_name(namespace_, kMoveJp), default_qos(kWriteMaxBlocking)),
-      q_(joint_names.size(), 0.0) {
-  prepare_joint_state(*measured_js_, frame_, joint_names);
+      joint_count_(joint_names.size()),
+      passive_(std::move(passive)),
+      q_(joint_names.size() + passive_.names.size(), 0.0) {
+  std::vector<std::string> measured_names = joint_names;
+  measured_names.insert(measured_names.end(), passive_.names.begin(), passive_.names.end());
+  prepare_joint_state(*measured_js_, frame_, measured_names);
   prepare_joint_state(*setpoint_js_, frame_, joint_names);
   measured_cp_->header.frame_id = dds_string_dup(frame_.c_str());
   operating_state_->header.frame_id = dds_string_dup("");
   operating_state_->state = dds_string_dup(to_string(CrtkState::kDisabled));
   spdlog::info(
-      "ROS 2 / CRTK profile: namespace {} (DDS topics rt{}/...), frame {}, default partition{}",
-      namespace_, namespace_, frame_, tool_pose_ ? "" : "; no tool model: no measured_cp");
+      "ROS 2 / CRTK profile: namespace {} (DDS topics rt{}/...), frame {}, default partition{}{}",
+      namespace_, namespace_, frame_, tool_pose_ ? "" : "; no tool model: no measured_cp",
+      passive_.names.empty() ? std::string()
+                             : "; " + std::to_string(passive_.names.size()) +
+                                   " passive joints in measured_js and measured_cp (readings "
+                                   "older than " +
+                                   std::to_string(passive_.max_age_cycles) + " cycles not used)");
 }
 
 Ros2Profile::JointReader& Ros2Profile::reader(JointInput input) noexcept {
@@ -91,13 +100,22 @@ void Ros2Profile::count(dds_return_t rc) noexcept {
 
 void Ros2Profile::publish_tick(const tick::TickRecord& record,
                                std::int64_t realtime_minus_monotonic_ns) {
-  if (record.joint_count != measured_js_->position._length) return;  // not this loop's record
+  // Not this loop's record.
+  if (record.joint_count != joint_count_ || record.passive_count != passive_.names.size()) return;
   fill_joint_state(record, realtime_minus_monotonic_ns, JointStateKind::kMeasured, *measured_js_);
+  const bool passive_fresh = fill_passive_state(record, passive_.max_age_cycles, *measured_js_);
   count(measured_js_writer_.write(*measured_js_));
   fill_joint_state(record, realtime_minus_monotonic_ns, JointStateKind::kSetpoint, *setpoint_js_);
   count(setpoint_js_writer_.write(*setpoint_js_));
   if (!tool_pose_) return;
+  if (!passive_fresh) {
+    ++measured_cp_stale_;
+    return;
+  }
   tool_joint_positions(record, q_);
+  for (std::size_t k = 0; k < passive_.names.size(); ++k) {
+    q_[joint_count_ + k] = record.passive[k].position;
+  }
   Pose p;
   if (!tool_pose_(q_, p)) return;
   PoseStampedSample& s = *measured_cp_;

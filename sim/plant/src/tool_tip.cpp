@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <limits>
+#include <string>
+#include <utility>
 
 namespace trocar::plant {
 namespace {
@@ -12,22 +14,30 @@ const PlantConfig& checked(const PlantConfig& c) {
   return c;
 }
 
-// Only the tracked joints move; the chain fixes every other one at its hold position.
-std::array<bool, kTable1Joints> tracked_mask(const PlantConfig& c) {
+// Only the given joints move; the chain fixes every other one at its hold position.
+std::array<bool, kTable1Joints> free_mask(const std::vector<int>& joints) {
   std::array<bool, kTable1Joints> free{};
-  for (const int jn : c.scenario.tracked) {
-    if (jn >= 1 && jn <= kTable1Joints) free[static_cast<std::size_t>(jn - 1)] = true;
+  for (std::size_t i = 0; i < joints.size(); ++i) {
+    const int jn = joints[i];
+    if (jn < 1 || jn > kTable1Joints || free[static_cast<std::size_t>(jn - 1)]) {
+      throw PlantConfigError("tool tip joints[" + std::to_string(i) + "]: " + std::to_string(jn) +
+                             (jn < 1 || jn > kTable1Joints ? " is not a joint of Table 1 (1..11)"
+                                                           : " is listed twice"));
+    }
+    free[static_cast<std::size_t>(jn - 1)] = true;
   }
   return free;
 }
 
 }  // namespace
 
-ToolTip::ToolTip(const PlantConfig& config)
-    : model_(table1_chain(checked(config), tracked_mask(config))),
+ToolTip::ToolTip(const PlantConfig& config) : ToolTip(config, config.scenario.tracked) {}
+
+ToolTip::ToolTip(const PlantConfig& config, std::vector<int> joints)
+    : model_(table1_chain(checked(config), free_mask(joints))),
       data_(model_.make_data()),
       q_(Eigen::VectorXd::Zero(model_.dof())),
-      tracked_(config.scenario.tracked),
+      tracked_(std::move(joints)),
       instrument_length_(config.lengths.b3) {
   for (const int jn : tracked_) index_.push_back(model_.joint_index_of_link(jn - 1));
 }

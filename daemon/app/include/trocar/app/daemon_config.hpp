@@ -86,11 +86,20 @@ std::string sim_arm_config_yaml();
 
 /// The learned-weight file of the config ("" without a state directory).
 std::string weights_path(const DaemonConfig& config);
-/// What the DDS bridge of this arm needs.
+/// The passive joints the config's backend measures, in the order its bus reports them
+/// (hal::JointBus::passive_joint_names()): sim, the plant's free passive joints "joint_<n>"
+/// (scenario `passive: braked`; none when locked); canopen, every bus's `encoders` joints in
+/// `buses` order. Known from the config, so the bridge can be built before the bus exists.
+std::vector<std::string> passive_joint_names(const DaemonConfig& config);
+/// What the DDS bridge of this arm needs (passive joints: passive_joint_names(), their bound the
+/// supervisor's safety.max_feedback_age_cycles).
 bridge::BridgeConfig bridge_config(const DaemonConfig& config);
 /// The tool tip's pose from the Table 1 forward kinematics of this arm's model (the plant
 /// make_models() uses, its tracked joints = the loop's), for the ROS 2 profile's measured_cp;
-/// empty when the config has no model. @throws std::runtime_error if the model cannot be built.
+/// empty when the config has no model. Its `q` is the loop's joints, then passive_joint_names():
+/// each passive joint named "joint_<n>" of a passive joint of the model is set from its reading;
+/// any other stays at the model's hold position (as every passive joint did before the loop read
+/// them), which the log says. @throws std::runtime_error if the model cannot be built.
 ros2::ToolPoseFn make_tool_pose(const DaemonConfig& config);
 /// The dynamics models of this arm (computed torque's rigid model and deflection shaping's
 /// link-side model, mapped to the loop's joints), or nullptr when the config has none: no

@@ -40,6 +40,11 @@ struct DdsConfig {
 struct BridgeConfig {
   std::string arm_id = "arm0";           ///< the DDS partition
   std::vector<std::string> joint_names;  ///< the loop's joints, in its order
+  /// The bus's passive joints (the loop's passive_joint_names()), in the order of the records'
+  /// `passive`: the ROS 2 profile's measured_js and measured_cp use them.
+  std::vector<std::string> passive_joint_names;
+  /// A passive reading older than this many cycles is not used (ros2::PassiveJoints).
+  std::uint32_t max_passive_age_cycles = 0;
   DdsConfig dds;
   ros2::Ros2Config ros2;  ///< the ROS 2 / CRTK profile beside the native topics
 };

@@ -114,6 +114,12 @@ void prepare_joint_state(JointStateSample& out, std::string_view frame,
 /// stamp), values of `kind`. Precondition: prepared for record.joint_count joints. No allocation.
 void fill_joint_state(const tick::TickRecord& record, std::int64_t realtime_minus_monotonic_ns,
                       JointStateKind kind, JointStateSample& out) noexcept;
+/// The passive joints of a tick into a measured JointState prepared for record.joint_count +
+/// record.passive_count names, after the loop's joints: position = the reading, NaN when its age
+/// is above `max_age_cycles`; velocity and effort NaN (an encoder measures neither).
+/// @return true when every reading is within max_age_cycles (none: true). No allocation.
+bool fill_passive_state(const tick::TickRecord& record, std::uint32_t max_age_cycles,
+                        JointStateSample& out) noexcept;
 /// The joint positions the tool tip is computed from: the link side where the tick has it
 /// (link_source ≠ none), else the motor side. `q` must hold record.joint_count values.
 void tool_joint_positions(const tick::TickRecord& record, std::span<double> q) noexcept;

@@ -24,10 +24,21 @@
 
 namespace trocar::ros2 {
 
-/// The tool tip's pose for the loop's joint positions `q` (loop order; link side where known), in
-/// the base frame. @return false when there is none. Called on the service thread once per
-/// published tick: it must not block and should not allocate.
+/// The tool tip's pose for the joint positions `q`, in the base frame: the loop's joints (loop
+/// order; link side where known), then the bus's passive joints (PassiveJoints::names order; their
+/// encoder readings) when the profile has any. @return false when there is none. Called on the
+/// service thread once per published tick: it must not block and should not allocate.
 using ToolPoseFn = std::function<bool(std::span<const double> q, Pose& out)>;
+
+/// The passive joints (measured only: hal::JointBus::passive_joint_names()) the loop's records
+/// carry (tick::TickRecord::passive), and how old a reading may be.
+struct PassiveJoints {
+  std::vector<std::string> names;  ///< the loop's passive_joint_names(); empty: none
+  /// A reading older than this many cycles is not used: measured_js gives NaN as its position and
+  /// measured_cp is not published for that tick (counted: measured_cp_stale()). The daemon uses
+  /// the supervisor's bound on the drives' feedback (safety.max_feedback_age_cycles).
+  std::uint32_t max_age_cycles = 0;
+};
 
 /// The JointState inputs.
 enum class JointInput : std::uint8_t { kServo, kInterpolate, kMove };
@@ -50,10 +61,12 @@ struct StateCommandIn {
 
 class Ros2Profile {
  public:
-  /// Creates every topic, reader and writer. `tool_pose` empty: no measured_cp.
+  /// Creates every topic, reader and writer. `tool_pose` empty: no measured_cp. `passive`: the
+  /// passive joints measured_js lists after the loop's joints and measured_cp's `q` ends with.
   /// @throws trocar::dds::Error
   Ros2Profile(const dds::Participant& participant, const Ros2Config& config, std::string arm_id,
-              const std::vector<std::string>& joint_names, ToolPoseFn tool_pose);
+              const std::vector<std::string>& joint_names, ToolPoseFn tool_pose,
+              PassiveJoints passive = {});
   Ros2Profile(const Ros2Profile&) = delete;
   Ros2Profile& operator=(const Ros2Profile&) = delete;
 
@@ -61,7 +74,15 @@ class Ros2Profile {
   [[nodiscard]] const std::string& base_frame() const noexcept { return frame_; }
 
   /// Publishes one tick's measured_js, setpoint_js and (with a tool pose) measured_cp. Never
-  /// throws; a failed write is counted.
+  /// throws; a failed write is counted. A record of another joint or passive-joint count than
+  /// this profile's is not this loop's: nothing is published.
+  ///
+  /// measured_js: the loop's joints, then the passive joints (names in that order). Every array
+  /// has one entry per name, as sensor_msgs/JointState asks when a field is given at all: a
+  /// passive joint's velocity and effort are NaN (an encoder only, no drive), its position NaN
+  /// too when its reading is older than PassiveJoints::max_age_cycles. setpoint_js: the loop's
+  /// joints only (nothing drives a passive joint). measured_cp: from every joint's measured
+  /// angle; not published while a passive reading is too old (measured_cp_stale()).
   void publish_tick(const tick::TickRecord& record, std::int64_t realtime_minus_monotonic_ns);
   /// Publishes operating_state if it differs from the last one published (or `force`).
   void publish_state(const OperatingState& state, std::int64_t stamp_realtime_ns, bool force);
@@ -102,6 +123,9 @@ class Ros2Profile {
 
   [[nodiscard]] std::uint64_t published() const noexcept { return published_; }
   [[nodiscard]] std::uint64_t write_failures() const noexcept { return write_failures_; }
+  /// Ticks whose measured_cp was not published because a passive joint's reading was older than
+  /// PassiveJoints::max_age_cycles (a pose from an old set-up angle would be silently wrong).
+  [[nodiscard]] std::uint64_t measured_cp_stale() const noexcept { return measured_cp_stale_; }
 
   /// The topic name (ROS 2 form, "/arm0/measured_js") of `name`.
   [[nodiscard]] std::string ros_topic(const char* name) const { return namespace_ + "/" + name; }
@@ -139,12 +163,15 @@ class Ros2Profile {
   dds::Sample<JointStateSample> setpoint_js_;
   dds::Sample<PoseStampedSample> measured_cp_;
   dds::Sample<OperatingStateSample> operating_state_;
-  std::vector<double> q_;  // the tool tip's joint positions, preallocated
+  std::size_t joint_count_ = 0;  // the loop's joints
+  PassiveJoints passive_;
+  std::vector<double> q_;  // the tool tip's joint positions (loop's, then passive), preallocated
   std::optional<OperatingState> last_state_;
   std::map<std::pair<JointInput, dds::ParticipantKey>, std::uint64_t> sequences_;
   std::map<std::string, std::uint64_t> requests_;
   std::uint64_t published_ = 0;
   std::uint64_t write_failures_ = 0;
+  std::uint64_t measured_cp_stale_ = 0;
 };
 
 }  // namespace trocar::ros2

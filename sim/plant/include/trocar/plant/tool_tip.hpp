@@ -21,9 +21,15 @@ class ToolTip {
  public:
   /// @throws PlantConfigError if the configuration is invalid.
   explicit ToolTip(const PlantConfig& config);
+  /// The tip as a function of `joints` (Table 1 numbers, distinct, in the order position() takes
+  /// them), active or passive: a passive joint's measured angle (its joint-side encoder) puts the
+  /// chain where the set-up joints really are instead of at their hold positions.
+  /// @throws PlantConfigError if the configuration is invalid or a number is not a Table 1 joint
+  ///         or is listed twice.
+  ToolTip(const PlantConfig& config, std::vector<int> joints);
 
   /// Table 1 numbers of the joints position() takes, in the order it takes them
-  /// (config.scenario.tracked).
+  /// (config.scenario.tracked, or the constructor's `joints`).
   [[nodiscard]] const std::vector<int>& tracked_joints() const noexcept { return tracked_; }
   /// The instrument length B3 [m] the chain ends with.
   [[nodiscard]] double instrument_length() const noexcept { return instrument_length_; }
