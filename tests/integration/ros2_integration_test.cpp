@@ -170,6 +170,17 @@ class RosClient {
     return p;
   }
 
+  /// Whether the newest StreamStatus so far says a stream drives the arm (takes what waits).
+  bool stream_active() {
+    (void)stream_status_.take(
+        [&](const dds::StreamStatusSample& s, const dds_sample_info_t&) {
+          const auto r = dds::from_sample(s);
+          if (r) active_ = r.value().active;
+        },
+        1000);
+    return active_;
+  }
+
   /// The last StreamStatus's reason code and text.
   std::pair<std::uint16_t, std::string> stream_refusal() {
     std::pair<std::uint16_t, std::string> last;
@@ -227,6 +238,7 @@ class RosClient {
   dds::Reader<dds::CommandReplySample> replies_;
   dds::Reader<dds::TrajectoryStatusSample> traj_status_;
   dds::Reader<dds::StreamStatusSample> stream_status_;
+  bool active_ = false;
   dds::Sample<JointStateSample> servo_sample_, move_sample_;
   std::vector<dds::Reply> replies_seen_, statuses_seen_;
 
@@ -375,6 +387,14 @@ TEST(Ros2ProfileTest, ServoJpDrivesTheArmMoveJpArrivesAndBadSamplesAreRefusedCha
   const std::vector<double> origin = ros.setpoint();
   ASSERT_EQ(origin.size(), 2u);
   std::vector<double> last;
+  // At rest at the set point until the daemon takes the stream up: its reader may match this
+  // writer after this writer matched it, and a volatile reader gets nothing sent before, so a
+  // hand that moved at once would begin, for the daemon, mid-motion (refused: capture).
+  for (int k = 0; !ros.stream_active(); ++k) {
+    ASSERT_LT(k, 3000) << "the daemon did not take up a stream of samples at the set point";
+    ASSERT_EQ(ros.servo(kJoints, origin, {0.0, 0.0}, realtime_ns()), DDS_RETCODE_OK);
+    std::this_thread::sleep_for(1ms);
+  }
   const auto t0 = std::chrono::steady_clock::now();
   const std::int64_t rt0 = realtime_ns();
   for (int k = 1; k <= 600; ++k) {  // 0.6 s

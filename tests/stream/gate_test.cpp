@@ -79,6 +79,13 @@ TEST_F(StreamGateTest, RefusesEveryMalformedSampleWithItsReasonAndKeepsTheStream
     in.received_ns = in.stamp_ns + 60'000'000;  // 60 ms old when taken
     cases.push_back({in, 121, "stale: stamp: the sample is 60 ms old"});
   }
+  {
+    // Late and malformed: refused for its shape (the console learns what to fix first).
+    StreamInput in = input("c", 2, t0_ + kPeriodNs, {0.0, 0.0});
+    in.received_ns = in.stamp_ns + 60'000'000;
+    in.velocity = {0.0};
+    cases.push_back({in, 6, "size_mismatch: velocity: 1 values for 2 names"});
+  }
   cases.push_back({input("other", 1, t0_ + kPeriodNs, {0.0, 0.0}), 120,
                    "not_owner: console_id: 'other' — console 'c' owns"});
   for (const Case& c : cases) {

@@ -107,9 +107,13 @@ void Ros2Profile::publish_tick(const tick::TickRecord& record,
   count(measured_js_writer_.write(*measured_js_));
   fill_joint_state(record, realtime_minus_monotonic_ns, JointStateKind::kSetpoint, *setpoint_js_);
   count(setpoint_js_writer_.write(*setpoint_js_));
-  if (!tool_pose_) return;
+  if (!tool_pose_) {
+    log_drops(record);
+    return;
+  }
   if (!passive_fresh) {
     ++measured_cp_stale_;
+    log_drops(record);
     return;
   }
   tool_joint_positions(record, q_);
@@ -128,6 +132,39 @@ void Ros2Profile::publish_tick(const tick::TickRecord& record,
   s.pose.orientation.z = p.qz;
   s.pose.orientation.w = p.qw;
   count(measured_cp_writer_.write(s));
+  log_drops(record);
+}
+
+void Ros2Profile::log_drops(const tick::TickRecord& record) {
+  if (write_failures_ == write_failures_logged_ &&
+      measured_cp_stale_ == measured_cp_stale_logged_) {
+    return;
+  }
+  const auto now = std::chrono::steady_clock::now();
+  const bool first = write_failures_logged_ == 0 && measured_cp_stale_logged_ == 0;
+  if (!first && now - last_drop_log_ < std::chrono::seconds(1)) return;
+  last_drop_log_ = now;
+  if (measured_cp_stale_ != measured_cp_stale_logged_) {
+    std::string oldest;
+    std::uint32_t age = 0;
+    for (std::size_t k = 0; k < passive_.names.size(); ++k) {
+      if (record.passive[k].age_cycles >= age) {
+        age = record.passive[k].age_cycles;
+        oldest = passive_.names[k];
+      }
+    }
+    spdlog::warn(
+        "ROS 2: measured_cp not published for {} tick(s) since the last line ({} in all): a "
+        "passive joint's reading is older than {} cycles (now: '{}' {} cycles)",
+        measured_cp_stale_ - measured_cp_stale_logged_, measured_cp_stale_, passive_.max_age_cycles,
+        oldest, age);
+    measured_cp_stale_logged_ = measured_cp_stale_;
+  }
+  if (write_failures_ != write_failures_logged_) {
+    spdlog::warn("ROS 2: {} per-tick write(s) failed since the last line ({} in all)",
+                 write_failures_ - write_failures_logged_, write_failures_);
+    write_failures_logged_ = write_failures_;
+  }
 }
 
 void Ros2Profile::publish_state(const OperatingState& state, std::int64_t stamp_realtime_ns,

@@ -237,8 +237,17 @@ Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& o
                       " is not above the console's last accepted " +
                       std::to_string(last_seq->second));
   }
-  // The difference in double: of two arbitrary int64 times it can overflow int64 (undefined, and
-  // wrapped it makes a stamp 2^64 ns old look a few ms ahead).
+  if (Verdict v = check_joints(in); !v.ok()) return v;
+  StreamSample s;
+  s.kind = in.kind;
+  s.sequence = in.sequence;
+  s.stamp_ns = in.stamp_ns;
+  s.received_ns = in.received_ns;
+  if (Verdict v = check_values(in, s); !v.ok()) return v;
+  // After the sample's shape and values: a malformed sample is refused for what is wrong with it
+  // however late it came (the console learns that first). The difference in double: of two
+  // arbitrary int64 times it can overflow int64 (undefined, and wrapped it makes a stamp 2^64 ns
+  // old look a few ms ahead).
   const double age_s =
       (static_cast<double>(in.received_ns) - static_cast<double>(in.stamp_ns)) * 1e-9;
   // Never older than the deadline either: servo extrapolates a sample from its stamp for at
@@ -251,13 +260,6 @@ Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& o
                       " ms old when taken (allowed: " + ms(-config_.max_lead_s) + " to " +
                       ms(max_age_s) + " ms; the console and the daemon need one clock)");
   }
-  if (Verdict v = check_joints(in); !v.ok()) return v;
-  StreamSample s;
-  s.kind = in.kind;
-  s.sequence = in.sequence;
-  s.stamp_ns = in.stamp_ns;
-  s.received_ns = in.received_ns;
-  if (Verdict v = check_values(in, s); !v.ok()) return v;
 
   const bool new_stream = owner_.empty() || in.kind != kind_;
   const bool given_velocity = s.has_velocity;

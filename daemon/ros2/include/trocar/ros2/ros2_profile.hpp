@@ -6,6 +6,7 @@
 /// drives it from its service thread: it publishes what on_telemetry() gets and routes what is
 /// taken here through the native command, stream and move paths. Non-RT.
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -139,6 +140,8 @@ class Ros2Profile {
   };
   JointReader& reader(JointInput input) noexcept;
   void count(dds_return_t rc) noexcept;
+  /// Journals new write failures and suppressed measured_cp ticks (rate-limited). Non-RT.
+  void log_drops(const tick::TickRecord& record);
 
   std::string arm_id_;
   std::string namespace_;
@@ -172,6 +175,11 @@ class Ros2Profile {
   std::uint64_t published_ = 0;
   std::uint64_t write_failures_ = 0;
   std::uint64_t measured_cp_stale_ = 0;
+  // The journal's view of the two counters: one line at the first, then at most one a second
+  // with what happened since (a stale encoder at 1 kHz must not flood it).
+  std::uint64_t write_failures_logged_ = 0;
+  std::uint64_t measured_cp_stale_logged_ = 0;
+  std::chrono::steady_clock::time_point last_drop_log_{};
 };
 
 }  // namespace trocar::ros2
