@@ -18,15 +18,6 @@ endif()
 if(TROCAR_SANITIZE)
   add_compile_options(-fsanitize=${TROCAR_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${TROCAR_SANITIZE})
-  # UBSan without three checks that cost most of its compile time (GCC 12: a test file at -O1 took
-  # 21 s with all of -fsanitize=undefined, 7.6 s without these, ASan unchanged): null and
-  # object-size are what ASan finds anyway (a null dereference faults and is reported, an access
-  # past an object hits a redzone), and vptr checks polymorphic downcasts, of which trocar has
-  # one, in a test. Signed overflow, shifts, bounds, division, enums, bools, alignment and the
-  # rest stay.
-  if(TROCAR_SANITIZE MATCHES "undefined")
-    add_compile_options(-fno-sanitize=vptr,null,object-size)
-  endif()
   # Tests that assert real-time accuracy (wall clock, 1 kHz) know the instrumented build cannot
   # keep the period; they still run and assert everything else.
   add_compile_definitions(TROCAR_SANITIZED=1)
