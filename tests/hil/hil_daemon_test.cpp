@@ -1748,24 +1748,45 @@ struct TrocardFaultRow {
   std::uint8_t other_node;
   int at_least;
   int budget;
+  /// A fault the emulator shows in its next TPDO1 (fault bit, a jumped position): the faulted
+  /// node, whose first TPDO1 after the command is the evidence the master acts on; 0 for a fault
+  /// whose evidence is the command itself (an error frame) or an absence (heartbeat, TPDOs).
+  std::uint8_t evidence_node = 0;
+  /// The statusword bits that evidence TPDO1 must show (0: any TPDO1 of `evidence_node`).
+  std::uint16_t evidence_status = 0;
 };
 
-// Budgets in SYNCs (4 ms) from the emulator taking the command: the next SYNC's frames carry it,
-// the next read latches the fault and that cycle's write disables (2), + 3 for an emulator that
-// a loaded guest runs a SYNC or two late (measured: 3 beside a CPU hog), as the in-process rows'
-// budget of 5 cycles. Drive heartbeat: the consumer timeout (100 ms = 25 SYNCs) after the last
-// heartbeat, which came up to 5 SYNCs (20 ms) before the command, + 10 of slack as in the
-// in-process case; at least 10 (a master that faulted on the first missing heartbeat would be
-// at 5 at most). Stale TPDOs: the 7th cycle without one trips (max_feedback_age_cycles 6), + 3;
-// no lower bound: TPDOs an emulator answered late before the command count towards the age
-// (measured: 4 beside a CPU hog); the exact count is the unit tests' (canopen_bus_test).
+// Budgets in SYNCs (4 ms). EMCY and encoder jump: from the wire evidence the master acts on, the
+// faulted drive's first TPDO1 after the command (its fault bit, its jumped position): the next
+// read latches it and that cycle's write disables, ahead of the next SYNC (0), + 1 for a TPDO1
+// that lands just after a read, + 1 of slack. Counted from the command instead, the figure adds
+// the emulator's own lag, which a loaded guest makes several SYNCs (CI measured 7 of which 5
+// were the emulator's); it is printed beside. Bus-off: from the command (its error frame goes
+// out at once): 2 as above + 3 for a loaded guest, as the in-process rows' 5. Drive heartbeat: the
+// consumer timeout (100 ms = 25 SYNCs) after the last heartbeat, which came up to 5 SYNCs (20 ms)
+// before the command, + 10 of slack as in the in-process case; at least 10 (a master that faulted
+// on the first missing heartbeat would be at 5 at most). Stale TPDOs: the 7th cycle without one
+// trips (max_feedback_age_cycles 6), + 3; no lower bound: TPDOs an emulator answered late before
+// the command count towards the age (measured: 4 beside a CPU hog); the exact count is the unit
+// tests' (canopen_bus_test).
 const TrocardFaultRow kTrocardFaultRows[] = {
-    {"emcy", "fault 11 0x2310", "0x2310", "joint_11", kNode10, 0, 5},
+    {"emcy", "fault 11 0x2310", "0x2310", "joint_11", kNode10, 0, 2, kNode11, 0x0008},
     {"drive_heartbeat_lost", "heartbeat 10 off", "0x8130", "joint_10", kNode11, 10, 25 + 10},
     {"bus_off", "error-frame busoff", "0x8140", "joint_10", kNode11, 0, 5},
     {"stale_tpdos", "drop-tpdos 10 20", "stale_feedback", "joint_10", kNode11, 0, 7 + 3},
-    {"encoder_jump", "jump 10 2.0", "hard_limit", "joint_10", kNode11, 0, 5},
+    {"encoder_jump", "jump 10 2.0", "hard_limit", "joint_10", kNode11, 0, 2, kNode10},
 };
+
+/// The instant (CLOCK_REALTIME s) of the first TPDO1 of `node` after `t0` whose statusword has
+/// every bit of `status`; -1 if none.
+double first_tpdo1_after(const std::vector<WireFrame>& wire, double t0, std::uint8_t node,
+                         std::uint16_t status) {
+  for (const WireFrame& f : wire) {
+    if (f.t <= t0 || f.id != 0x180U + node || f.data.size() < 2) continue;
+    if ((f.u16(0) & status) == status) return f.t;
+  }
+  return -1.0;
+}
 
 /// SYNCs on the wire after `t0` (CLOCK_REALTIME s) up to the first RPDO1 to `node` whose
 /// controlword turns its power stage off; -1 if none.
@@ -1812,11 +1833,27 @@ TEST_P(HilTrocardFaultTest, ReportsTheFaultOverDdsAndDisablesTheOtherDriveWithin
   EXPECT_NE(status_out.find(row.joint), std::string::npos) << status_out;
   EXPECT_EQ(trocard.terminate(), 0) << ShippedTrocard::log();
   const std::vector<WireFrame> wire = finish();
-  const int syncs = syncs_until_disable(wire, taken_wall, row.other_node);
+  const int after_command = syncs_until_disable(wire, taken_wall, row.other_node);
+  int syncs = after_command;
+  std::string from = "the command";
+  if (row.evidence_node != 0) {
+    const double evidence =
+        first_tpdo1_after(wire, taken_wall, row.evidence_node, row.evidence_status);
+    ASSERT_GT(evidence, 0.0) << "no TPDO1 of node " << unsigned{row.evidence_node}
+                             << " showed the fault after '" << row.inject << "'";
+    syncs = syncs_until_disable(wire, evidence, row.other_node);
+    char buf[128];
+    std::snprintf(buf, sizeof buf,
+                  "node %u's first TPDO1 showing it (%.1f ms after the command; %d SYNCs from "
+                  "the command)",
+                  unsigned{row.evidence_node}, (evidence - taken_wall) * 1e3, after_command);
+    from = buf;
+  }
   std::printf(
-      "HIL trocard %s: '%s' taken; node %u disabled by trocard %d SYNCs later (budget %d..%d); "
+      "HIL trocard %s: '%s' taken; node %u disabled by trocard %d SYNCs after %s (budget %d..%d); "
       "status:\n%s",
-      row.name, row.inject, row.other_node, syncs, row.at_least, row.budget, status_out.c_str());
+      row.name, row.inject, row.other_node, syncs, from.c_str(), row.at_least, row.budget,
+      status_out.c_str());
   EXPECT_GE(syncs, row.at_least);
   EXPECT_LE(syncs, row.budget);
 }
