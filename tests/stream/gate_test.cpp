@@ -212,5 +212,37 @@ TEST_F(StreamGateTest, RefusesWhileTheArmIsDisabledAndCountsSkippedSequenceNumbe
   EXPECT_EQ(gate_.counters().skipped, 2u);
 }
 
+TEST_F(StreamGateTest, ARefusedSampleArrivedAndIsNotCountedAsSkipped) {
+  ASSERT_TRUE(check(input("a", 1, t0_, {0.0, 0.0})).ok());
+  ASSERT_TRUE(check(input("a", 2, t0_ + kPeriodNs, {0.0, 0.0})).ok());
+  // 3 rad/s: refused for its step, but it arrived.
+  EXPECT_EQ(check(input("a", 3, t0_ + 2 * kPeriodNs, {0.003, 0.0})).code, 123);
+  ASSERT_TRUE(check(input("a", 4, t0_ + 3 * kPeriodNs, {0.0, 0.0})).ok());
+  EXPECT_EQ(gate_.counters().skipped, 0u);
+  // 5 and 6 never came.
+  ASSERT_TRUE(check(input("a", 7, t0_ + 6 * kPeriodNs, {0.0, 0.0})).ok());
+  EXPECT_EQ(gate_.counters().skipped, 2u);
+  EXPECT_EQ(gate_.counters().received, 5u);
+  EXPECT_EQ(gate_.counters().accepted, 4u);
+  EXPECT_EQ(gate_.counters().refused, 1u);
+}
+
+TEST_F(StreamGateTest, AnUnacceptedSampleMaySendItsNumberAgainAndItsGapCountsOnce) {
+  ASSERT_TRUE(check(input("a", 1, t0_, {0.0, 0.0})).ok());
+  ASSERT_TRUE(check(input("a", 2, t0_ + kPeriodNs, {0.0, 0.0})).ok());
+  ASSERT_TRUE(check(input("a", 5, t0_ + 4 * kPeriodNs, {0.0, 0.0})).ok());
+  EXPECT_EQ(gate_.counters().skipped, 2u);
+  gate_.unaccept();  // the RT side's ring was full: 5 was refused (queue_full)
+  // The console sends 5 again: above the last accepted (2), taken; 3 and 4 are not counted twice.
+  const Verdict again = check(input("a", 5, t0_ + 5 * kPeriodNs, {0.0, 0.0}));
+  ASSERT_TRUE(again.ok()) << again.text;
+  ASSERT_TRUE(check(input("a", 6, t0_ + 6 * kPeriodNs, {0.0, 0.0})).ok());
+  EXPECT_EQ(gate_.counters().skipped, 2u);
+  EXPECT_EQ(gate_.counters().accepted, 4u);
+  EXPECT_EQ(gate_.counters().refused, 1u);
+  // And what was accepted last is the order's reference again.
+  EXPECT_EQ(check(input("a", 6, t0_ + 7 * kPeriodNs, {0.0, 0.0})).code, 122);
+}
+
 }  // namespace
 }  // namespace trocar::stream

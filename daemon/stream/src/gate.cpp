@@ -230,13 +230,29 @@ Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& o
     return refuse(reason_code(StreamReason::kOutOfSequence),
                   "out_of_sequence: sequence_number: 0 (numbers start at 1)");
   }
-  const auto last_seq = last_sequence_.find(in.console_id);
-  if (last_seq != last_sequence_.end() && in.sequence <= last_seq->second) {
+  auto last_seq = last_sequence_.find(in.console_id);
+  if (last_seq != last_sequence_.end() && in.sequence <= last_seq->second.accepted) {
     return refuse(reason_code(StreamReason::kOutOfSequence),
                   "out_of_sequence: sequence_number: " + std::to_string(in.sequence) +
                       " is not above the console's last accepted " +
-                      std::to_string(last_seq->second));
+                      std::to_string(last_seq->second.accepted));
   }
+  if (last_seq == last_sequence_.end()) {
+    if (last_sequence_.size() >= kRememberedConsoles) {
+      // Never the owner's entry: its stream's order must hold.
+      auto victim = last_sequence_.begin();
+      if (victim->first == owner_) ++victim;
+      last_sequence_.erase(victim);
+    }
+    last_seq = last_sequence_.emplace(in.console_id, ConsoleSequence{}).first;
+  }
+  // Received in order: numbers between the owner's last received and this one never came.
+  ConsoleSequence& sequence = last_seq->second;
+  if (have_last_ && in.console_id == owner_ && sequence.received != 0 &&
+      in.sequence > sequence.received + 1) {
+    counters_.skipped += in.sequence - sequence.received - 1;
+  }
+  sequence.received = std::max(sequence.received, in.sequence);
   if (Verdict v = check_joints(in); !v.ok()) return v;
   StreamSample s;
   s.kind = in.kind;
@@ -323,9 +339,6 @@ Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& o
     have_before_last_ = false;
     spacing_s_ = 0.0;
   }
-  if (counters_.accepted > 0 && have_last_ && in.sequence > last_.sequence + 1) {
-    counters_.skipped += in.sequence - last_.sequence - 1;
-  }
   s.stream = stream_;
   last_step_s_ =
       have_last_ && !new_stream ? static_cast<double>(s.stamp_ns - last_.stamp_ns) * 1e-9 : 0.0;
@@ -333,10 +346,9 @@ Verdict StreamGate::check(const StreamInput& in, bool torque_on, StreamSample& o
   have_before_last_ = have_last_;
   last_ = s;
   have_last_ = true;
-  if (last_sequence_.size() >= kRememberedConsoles && last_seq == last_sequence_.end()) {
-    last_sequence_.erase(last_sequence_.begin());
-  }
-  last_sequence_[in.console_id] = in.sequence;
+  before_.console = in.console_id;
+  before_.accepted_sequence = sequence.accepted;
+  sequence.accepted = in.sequence;
   ++counters_.accepted;
   out = s;
   return {};
@@ -360,6 +372,11 @@ void StreamGate::unaccept() {
     have_before_last_ = false;
   }
   last_step_s_ = before_.last_step_s;
+  // The console may send the same number again (it was refused); it stays received, so a gap
+  // before it is not counted twice.
+  if (const auto it = last_sequence_.find(before_.console); it != last_sequence_.end()) {
+    it->second.accepted = before_.accepted_sequence;
+  }
   --counters_.accepted;
   ++counters_.refused;
 }

@@ -95,8 +95,15 @@ class StreamGate {
   bool have_before_last_ = false;
   double last_step_s_ = 0.0;  // the stamps' spacing of the owner's last accepted step (0: none)
   double spacing_s_ = 0.0;    // of the stream's first two samples received (0: not yet)
-  // Last sequence number accepted per console (bounded: the oldest entries go first).
-  std::map<std::string, std::uint64_t> last_sequence_;
+  // Per console: the last sequence number accepted, which the next sample must exceed, and the
+  // highest one received in order (accepted, or refused after the order check), from which a gap
+  // is counted as skipped (a refused sample arrived: it is not skipped). Bounded: beyond
+  // kRememberedConsoles, an entry other than the owner's goes.
+  struct ConsoleSequence {
+    std::uint64_t accepted = 0;  // 0: none yet (numbers start at 1)
+    std::uint64_t received = 0;
+  };
+  std::map<std::string, ConsoleSequence> last_sequence_;
   GateCounters counters_;
   // What unaccept() restores: the stream state before the last accepted sample.
   struct Before {
@@ -110,6 +117,8 @@ class StreamGate {
     bool have_before_last = false;
     double last_step_s = 0.0;
     double spacing_s = 0.0;
+    std::string console;                  // the sample's console
+    std::uint64_t accepted_sequence = 0;  // that console's last accepted number before it
   };
   Before before_;
 };
