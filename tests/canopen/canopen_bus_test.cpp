@@ -479,6 +479,56 @@ TEST_F(CanopenEncoderRecoveryTest,
   EXPECT_EQ(bus->encoder_diagnostics(0).reconfigurations, 1U);
 }
 
+// After a reset its producer heartbeat is 0 and its first step writes it: refused, the encoder
+// sends no heartbeat, and only its SDO abort says it is there. It is retried all the same.
+TEST_F(CanopenEncoderRecoveryTest,
+       AnEncoderThatRefusesItsProducerHeartbeatIsRetriedWithoutAHeartbeat) {
+  ASSERT_NO_FATAL_FAILURE(make(std::chrono::milliseconds(50)));
+  encoder().refuse_sdo_writes(od::kProducerHeartbeatTime);
+  nmt(NmtCommand::kResetNode);
+  for (int i = 0; i < 300; ++i) cycle();
+  const EncoderDiagnostics& d = bus->encoder_diagnostics(0);
+  EXPECT_EQ(d.reconfigurations, 0U);
+  EXPECT_EQ(d.last_failure_abort, sdo_abort::kGeneral);
+  EXPECT_EQ(d.last_failure_index, od::kProducerHeartbeatTime);
+  const std::vector<int> attempts = nmt_sent(NmtCommand::kEnterPreOperational);
+  ASSERT_GE(attempts.size(), 4U);  // one every boot_timeout (50 cycles), not the first alone
+  EXPECT_LE(attempts.size(), 6U);
+  for (std::size_t i = 1; i < attempts.size(); ++i) {
+    EXPECT_GE(attempts[i] - attempts[i - 1], 50) << "attempt " << i;
+  }
+  EXPECT_TRUE(nmt_sent(NmtCommand::kStart).empty());
+  encoder().refuse_sdo_writes(0);
+  ASSERT_GT(cycles_until_reconfigured(100), 0);
+  cycle();
+  cycle();
+  EXPECT_EQ(bus->encoder_age(0), 0U);
+  EXPECT_EQ(bus->encoder_diagnostics(0).reconfigurations, 1U);
+}
+
+// The same encoder goes silent (no heartbeat, no SDO answer): its next attempt times out, and
+// the one after waits until the node is heard again rather than polling a node that is gone.
+TEST_F(CanopenEncoderRecoveryTest, ARetryThatIsNotAnsweredWaitsUntilTheEncoderIsHeardAgain) {
+  ASSERT_NO_FATAL_FAILURE(make(std::chrono::milliseconds(50)));
+  encoder().refuse_sdo_writes(od::kProducerHeartbeatTime);
+  nmt(NmtCommand::kResetNode);
+  for (int i = 0; i < 120; ++i) cycle();
+  ASSERT_GE(nmt_sent(NmtCommand::kEnterPreOperational).size(), 2U);
+  encoder().set_silent(true);
+  // The attempt under way (or the next, 50 cycles on) times out (sdo_timeout, 100 cycles).
+  for (int i = 0; i < 200; ++i) cycle();
+  const std::size_t attempts = nmt_sent(NmtCommand::kEnterPreOperational).size();
+  EXPECT_EQ(bus->encoder_diagnostics(0).last_failure_abort, 0U);  // a timeout, not an abort
+  for (int i = 0; i < 300; ++i) cycle();
+  EXPECT_EQ(nmt_sent(NmtCommand::kEnterPreOperational).size(), attempts);
+  // Back and rebooted: its boot-up is heard, it is configured.
+  encoder().set_silent(false);
+  encoder().refuse_sdo_writes(0);
+  nmt(NmtCommand::kResetNode);
+  ASSERT_GT(cycles_until_reconfigured(200), 0);
+  EXPECT_EQ(bus->encoder_diagnostics(0).reconfigurations, 1U);
+}
+
 TEST_F(CanopenEncoderRecoveryTest, AnEncoderStoppedOrSentToPreOperationalIsConfiguredAgain) {
   ASSERT_NO_FATAL_FAILURE(make());
   std::uint64_t done = 0;

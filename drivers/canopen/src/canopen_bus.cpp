@@ -424,6 +424,8 @@ void CanopenBus::activate() {
     j.recovery = Recovery::kIdle;
     j.awaiting = false;
     j.retry_cycle = 0;  // cycle_ starts at 0 again: an old retry time would delay a recovery.
+    j.heartbeat_lost = false;
+    j.answers_sdo = false;
     j.sequencer.reset();
     j.diag = DriveDiagnostics{};
     j.fb1 = DriveFeedback1{};
@@ -442,6 +444,8 @@ void CanopenBus::activate() {
     e.recovery = Recovery::kIdle;
     e.awaiting = false;
     e.retry_cycle = 0;
+    e.heartbeat_lost = false;
+    e.answers_sdo = false;
     e.diag = EncoderDiagnostics{};
     e.heartbeat_last_cycle = 0;
     e.counts = 0;
@@ -613,6 +617,7 @@ void CanopenBus::handle(const Frame& f) noexcept {
         j.diag.nmt_state = hb->state;
         j.diag.heartbeat_seen = true;
         j.diag.heartbeat_last_cycle = cycle_;
+        j.heartbeat_lost = false;
         // A node that stops, drops to pre-operational or reboots no longer applies our RPDOs:
         // a fault at once, naming the state, rather than stale TPDOs stale_fault_cycles later.
         if (active_ && hb->state != NmtState::kOperational) {
@@ -661,6 +666,7 @@ void CanopenBus::handle_encoder(Encoder& e, const Frame& f) noexcept {
         e.diag.nmt_state = hb->state;
         e.diag.heartbeat_seen = true;
         e.heartbeat_last_cycle = cycle_;
+        e.heartbeat_lost = false;
         if (active_ && hb->state != NmtState::kOperational) {
           if (e.diag.fault_code == 0) {
             e.diag.fault_code =
@@ -687,7 +693,7 @@ std::uint16_t CanopenBus::update_encoders() noexcept {
   for (Encoder& e : encoders_) {
     if (e.diag.heartbeat_seen && cycle_ - e.heartbeat_last_cycle > heartbeat_timeout_cycles_) {
       e.diag.fault_code = kEmcyHeartbeat;
-      on_heartbeat_lost(e);
+      if (!e.heartbeat_lost) on_heartbeat_lost(e);
     }
     if (e.tpdo_seen && cycle_ - e.tpdo_cycle > config_.stale_fault_cycles &&
         e.diag.fault_code == 0) {
@@ -768,7 +774,7 @@ hal::HalStatus CanopenBus::read(std::span<hal::JointFeedback> feedback) noexcept
     stale = stale || age > 0;
     if (j.diag.heartbeat_seen && cycle_ - j.diag.heartbeat_last_cycle > heartbeat_timeout_cycles_) {
       j.comm_fault = kEmcyHeartbeat;
-      on_heartbeat_lost(j);
+      if (!j.heartbeat_lost) on_heartbeat_lost(j);
     }
     // Only a drive that has been producing TPDOs can miss them: before its first one (boot,
     // a slow start) the age says "no feedback" and the supervisor refuses to enable.
@@ -858,6 +864,8 @@ void CanopenBus::on_nmt_state(NodeRecovery& r, NmtState state) noexcept {
 
 void CanopenBus::on_heartbeat_lost(NodeRecovery& r) noexcept {
   // Whatever happened while it was silent (a reboot, a stop), configure it again once back.
+  // Once per loss: an attempt on a node that answers SDO without a heartbeat goes on.
+  r.heartbeat_lost = true;
   r.needs_config = true;
   r.recovery = Recovery::kIdle;
   r.awaiting = false;
@@ -890,6 +898,8 @@ bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& o
     r.awaiting = false;
     r.needs_config = true;
     r.retry_cycle = cycle_ + boot_timeout_cycles_;
+    // An abort is an answer: the node is there, heartbeat or not (a timeout proves nothing).
+    r.answers_sdo = abort != 0;
   };
   switch (r.recovery) {
     case Recovery::kIdle:
@@ -933,6 +943,7 @@ bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& o
     case Recovery::kStarting:
       if (r.diag.nmt_state == NmtState::kOperational) {
         r.recovery = Recovery::kIdle;
+        r.answers_sdo = false;
         ++r.diag.reconfigurations;
         return true;
       }
@@ -944,8 +955,9 @@ bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& o
 
 void CanopenBus::step_recovery(Joint& j, bool& ok) noexcept {
   // Back on the bus: its heartbeat is fresh again.
-  const bool present =
-      j.diag.heartbeat_seen && cycle_ - j.diag.heartbeat_last_cycle <= heartbeat_timeout_cycles_;
+  const bool present = (j.diag.heartbeat_seen &&
+                        cycle_ - j.diag.heartbeat_last_cycle <= heartbeat_timeout_cycles_) ||
+                       j.answers_sdo;
   if (advance_recovery(j, j.cfg.node_id, present, ok)) {
     j.sequencer.reset();
     j.tpdo_credit = counters_.syncs_sent;  // it answered none while it was away.
@@ -954,7 +966,8 @@ void CanopenBus::step_recovery(Joint& j, bool& ok) noexcept {
 
 void CanopenBus::step_recovery(Encoder& e, bool& ok) noexcept {
   const bool present =
-      e.diag.heartbeat_seen && cycle_ - e.heartbeat_last_cycle <= heartbeat_timeout_cycles_;
+      (e.diag.heartbeat_seen && cycle_ - e.heartbeat_last_cycle <= heartbeat_timeout_cycles_) ||
+      e.answers_sdo;
   // Complete: its next TPDO is a reading again (configured()); the latched fault waits for a
   // kFaultReset, as a drive's does.
   static_cast<void>(advance_recovery(e, e.cfg.node_id, present, ok));

@@ -283,6 +283,12 @@ class CanopenBus final : public hal::JointBus {
     std::uint32_t abort_code = 0;      ///< the response's abort code (0: ok).
     std::uint64_t deadline_cycle = 0;  ///< SDO / NMT start timeout.
     std::uint64_t retry_cycle = 0;     ///< earliest next attempt.
+    /// Its heartbeat timed out and none came since (on_heartbeat_lost() acts once per loss).
+    bool heartbeat_lost = false;
+    /// The last attempt failed on an SDO abort: the node is there and serves SDO even without a
+    /// heartbeat (one whose producer-heartbeat write was refused never sends one), so the next
+    /// attempt need not wait for one.
+    bool answers_sdo = false;
   };
   struct Joint : NodeRecovery {
     DriveConfig cfg;
