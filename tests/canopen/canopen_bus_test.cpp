@@ -369,6 +369,29 @@ class CanopenEncoderRecoveryTest : public ::testing::Test {
     SdoClient sdo(probe, std::chrono::milliseconds(50));
     return sdo.upload(kEncoderNode, index, sub);
   }
+  /// 300 cycles after a reset of an encoder that refuses every write to `index`: it was never
+  /// configured nor started, its last failure names the abort and the object, and an attempt
+  /// (NMT pre-op first) came every boot_timeout (50 cycles) after the last one failed. Repaired,
+  /// the next attempt completes and its readings are fresh again.
+  void expect_retried_then_repaired(std::uint16_t index) {
+    const EncoderDiagnostics& d = bus->encoder_diagnostics(0);
+    EXPECT_EQ(d.reconfigurations, 0U);
+    EXPECT_EQ(d.last_failure_abort, sdo_abort::kGeneral);
+    EXPECT_EQ(d.last_failure_index, index);
+    const std::vector<int> attempts = nmt_sent(NmtCommand::kEnterPreOperational);
+    ASSERT_GE(attempts.size(), 4U);
+    EXPECT_LE(attempts.size(), 6U);
+    for (std::size_t i = 1; i < attempts.size(); ++i) {
+      EXPECT_GE(attempts[i] - attempts[i - 1], 50) << "attempt " << i;
+    }
+    EXPECT_TRUE(nmt_sent(NmtCommand::kStart).empty());
+    encoder().refuse_sdo_writes(0);
+    ASSERT_GT(cycles_until_reconfigured(100), 0);
+    cycle();
+    cycle();
+    EXPECT_EQ(bus->encoder_age(0), 0U);
+    EXPECT_EQ(bus->encoder_diagnostics(0).reconfigurations, 1U);
+  }
   /// Runs cycles until the encoder's re-configuration completed (at most `limit`), checking that
   /// its reading is stale in each; returns the cycles run (-1: not within the limit).
   int cycles_until_reconfigured(int limit) {
@@ -456,27 +479,11 @@ TEST_F(CanopenEncoderRecoveryTest,
     }
   }
   const EncoderDiagnostics& d = bus->encoder_diagnostics(0);
-  EXPECT_EQ(d.reconfigurations, 0U);
-  EXPECT_EQ(d.last_failure_abort, sdo_abort::kGeneral);
-  EXPECT_EQ(d.last_failure_index, od::kTpdoMapping);
   EXPECT_EQ(fb[0].fault_code, kEmcyNmtState | 0x00);         // first cause, still latched
   EXPECT_NE(encoder().nmt_state(), NmtState::kOperational);  // never started half-configured
-  // Each attempt begins with NMT pre-op, boot_timeout (50 cycles) after the last one failed.
-  const std::vector<int> attempts = nmt_sent(NmtCommand::kEnterPreOperational);
-  ASSERT_GE(attempts.size(), 4U);
-  EXPECT_LE(attempts.size(), 6U);
-  EXPECT_EQ(d.reconfiguration_failures + (d.recovering ? 1U : 0U), attempts.size());
-  for (std::size_t i = 1; i < attempts.size(); ++i) {
-    EXPECT_GE(attempts[i] - attempts[i - 1], 50) << "attempt " << i;
-  }
-  EXPECT_TRUE(nmt_sent(NmtCommand::kStart).empty());
-  // Repaired: the next attempt completes and the readings are fresh again.
-  encoder().refuse_sdo_writes(0);
-  ASSERT_GT(cycles_until_reconfigured(100), 0);
-  cycle();
-  cycle();
-  EXPECT_EQ(bus->encoder_age(0), 0U);
-  EXPECT_EQ(bus->encoder_diagnostics(0).reconfigurations, 1U);
+  EXPECT_EQ(d.reconfiguration_failures + (d.recovering ? 1U : 0U),
+            nmt_sent(NmtCommand::kEnterPreOperational).size());
+  expect_retried_then_repaired(od::kTpdoMapping);
 }
 
 // After a reset its producer heartbeat is 0 and its first step writes it: refused, the encoder
@@ -487,23 +494,7 @@ TEST_F(CanopenEncoderRecoveryTest,
   encoder().refuse_sdo_writes(od::kProducerHeartbeatTime);
   nmt(NmtCommand::kResetNode);
   for (int i = 0; i < 300; ++i) cycle();
-  const EncoderDiagnostics& d = bus->encoder_diagnostics(0);
-  EXPECT_EQ(d.reconfigurations, 0U);
-  EXPECT_EQ(d.last_failure_abort, sdo_abort::kGeneral);
-  EXPECT_EQ(d.last_failure_index, od::kProducerHeartbeatTime);
-  const std::vector<int> attempts = nmt_sent(NmtCommand::kEnterPreOperational);
-  ASSERT_GE(attempts.size(), 4U);  // one every boot_timeout (50 cycles), not the first alone
-  EXPECT_LE(attempts.size(), 6U);
-  for (std::size_t i = 1; i < attempts.size(); ++i) {
-    EXPECT_GE(attempts[i] - attempts[i - 1], 50) << "attempt " << i;
-  }
-  EXPECT_TRUE(nmt_sent(NmtCommand::kStart).empty());
-  encoder().refuse_sdo_writes(0);
-  ASSERT_GT(cycles_until_reconfigured(100), 0);
-  cycle();
-  cycle();
-  EXPECT_EQ(bus->encoder_age(0), 0U);
-  EXPECT_EQ(bus->encoder_diagnostics(0).reconfigurations, 1U);
+  expect_retried_then_repaired(od::kProducerHeartbeatTime);  // not the first attempt alone
 }
 
 // The same encoder goes silent (no heartbeat, no SDO answer): its next attempt times out, and
