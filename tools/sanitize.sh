@@ -255,7 +255,6 @@ wait_for_build() {
   local stage=$1 verdict t0
   verdict=$(verdict_file "$stage")
   t0=$(date +%s)
-  [ -s "$verdict" ] || note "$stage: waiting for its build (in the background)"
   while [ ! -s "$verdict" ]; do
     if [ -z "${TROCAR_SANITIZE_BUILDER_PID:-}" ] || ! kill -0 "$TROCAR_SANITIZE_BUILDER_PID" 2>/dev/null; then
       sleep 1  # a verdict written as the builder exits

@@ -22,10 +22,9 @@ if [ "$stages" != "none" ]; then
   # The sanitizer builds (CPU-bound, ≈ half of this script's time when they ran after the main
   # suites) start now in the background, in the idle scheduling class (SCHED_IDLE, idle I/O):
   # they take only the CPU the main suites leave unused (most of their time is waiting: DDS
-  # discovery, serial timing tests, the qemu guest's one vCPU busy) and a waking test preempts
-  # them: far less than the CPU hogs the timing tests are run beside. Once the main suites end
-  # they have the machine; each stage's tests start when its build is done. Measured on a clean
-  # clone (2 vCPUs): CI 2707 s against 3049 s with the builds after the main suites.
+  # discovery, serial timing tests, the qemu guest's one vCPU busy) and a waking test always
+  # preempts them, so no test sees a busier machine than one beside an idle-class job. Once the
+  # main suites end they have the machine; each stage's tests start when its build is done.
   idle=(nice -n 19)
   if chrt -i 0 true 2>/dev/null; then idle=(chrt -i 0); fi
   if command -v ionice >/dev/null && ionice -c 3 true 2>/dev/null; then
