@@ -12,13 +12,6 @@
 #
 # Usage: tools/sanitize.sh [asan] [tsan] [fuzz]      (default: all three)
 # Environment:
-#   TROCAR_SANITIZE_MODE  all (default): each stage builds, then tests; build: build each stage
-#                         only and leave its verdict in build-<stage>/.sanitize-built ("ok" or
-#                         "failed"); test: test each stage once that verdict is there (tools/test.sh
-#                         runs the builds in the background, in the idle scheduling class, while
-#                         the main suites run, then the tests)
-#   TROCAR_SANITIZE_BUILDER_PID  test mode: the background build's process; a verdict that is
-#                         missing once it has ended fails the stage (without it: at once)
 #   TROCAR_FUZZ_SECONDS   seconds per fuzz target (default 60; CI may use less)
 #   TROCAR_JOBS           parallel build jobs and concurrent fuzzers (default: nproc, at most 2)
 #   TROCAR_BUILD_ROOT     where build-asan/ build-tsan/ build-fuzz/ go (default: the repo's parent)
@@ -114,15 +107,15 @@ run_ctest() {
 }
 
 # ---------------------------------------------------------------------------------------------
-build_asan() {
+stage_asan() {
+  local dir="$root/build-asan"
   # GCC 12 reports -Wmaybe-uninitialized false positives inside libstdc++ (<regex>,
   # std::function) once -fsanitize=address changes inlining; they are not in trocar's code.
-  configure_and_build "$root/build-asan" "asan" -- -DTROCAR_SANITIZE=address,undefined \
-    -DCMAKE_CXX_FLAGS="-Wno-maybe-uninitialized"
-}
-
-test_asan() {
-  local dir="$root/build-asan"
+  if ! configure_and_build "$dir" "asan" -- -DTROCAR_SANITIZE=address,undefined \
+      -DCMAKE_CXX_FLAGS="-Wno-maybe-uninitialized"; then
+    fail "asan: build"
+    return
+  fi
   note "asan: ctest, excluded (each with its reason):"
   echo "  label hil/qemu: the qemu HIL guest runs the plain build's binaries, not instrumented ones"
   echo "  label packaging: .deb checks, not code tests"
@@ -159,43 +152,41 @@ filtered_gtest() {
   fi
 }
 
-# The tests whose code runs several threads: wait-free rings and triple buffer under two-thread
-# stress (rt_concurrency_test), the RT thread (rt_test), the control loop on its RT thread with
-# the non-RT side draining telemetry and handing over trajectories (runtime_loop_test), Cyclone
-# DDS's threads and the conversions around them (dds_test), and the whole trocard process with
-# its RT thread, DDS and sd_notify (trocard_process_test, trocard itself built with TSan).
-tsan_tests=(rt_concurrency_test rt_test runtime_loop_test dds_test trocard_process_test)
-
-build_tsan() {
-  configure_and_build "$root/build-tsan" "tsan" "${tsan_tests[@]}" trocard dds_test_peer -- \
-    -DTROCAR_SANITIZE=thread -DCMAKE_CXX_FLAGS="-Wno-maybe-uninitialized"
-}
-
-test_tsan() {
-  local regex
-  regex="^($(IFS='|'; echo "${tsan_tests[*]}"))\$"
-  note "tsan: ctest -R '$regex'"
-  run_ctest "$root/build-tsan" tsan -R "$regex"
-}
-
-fuzz_targets=()
-for d in "$here"/tests/fuzz/corpus/*/; do fuzz_targets+=("$(basename "$d")"); done
-
-build_fuzz() {
-  if ! command -v clang++ > /dev/null; then
-    echo "fuzz: clang++ not found (apt-get install clang)"
-    return 1
+stage_tsan() {
+  local dir="$root/build-tsan"
+  # The tests whose code runs several threads: wait-free rings and triple buffer under two-thread
+  # stress (rt_concurrency_test), the RT thread (rt_test), the control loop on its RT thread with
+  # the non-RT side draining telemetry and handing over trajectories (runtime_loop_test), Cyclone
+  # DDS's threads and the conversions around them (dds_test), and the whole trocard process with
+  # its RT thread, DDS and sd_notify (trocard_process_test, trocard itself built with TSan).
+  local tests=(rt_concurrency_test rt_test runtime_loop_test dds_test trocard_process_test)
+  if ! configure_and_build "$dir" "tsan" "${tests[@]}" trocard dds_test_peer -- \
+      -DTROCAR_SANITIZE=thread -DCMAKE_CXX_FLAGS="-Wno-maybe-uninitialized"; then
+    fail "tsan: build"
+    return
   fi
-  local bins=()
-  for t in "${fuzz_targets[@]}"; do bins+=("fuzz_$t"); done
-  # -fsanitize=fuzzer-no-link: the libraries get coverage instrumentation too.
-  CC=clang CXX=clang++ configure_and_build "$root/build-fuzz" "fuzz" "${bins[@]}" -- \
-    -DTROCAR_SANITIZE=address,undefined,fuzzer-no-link -DTROCAR_FUZZ=ON
+  local regex
+  regex="^($(IFS='|'; echo "${tests[*]}"))\$"
+  note "tsan: ctest -R '$regex'"
+  run_ctest "$dir" tsan -R "$regex"
 }
 
-test_fuzz() {
+stage_fuzz() {
   local dir="$root/build-fuzz"
-  local targets=("${fuzz_targets[@]}")
+  if ! command -v clang++ > /dev/null; then
+    fail "fuzz: clang++ not found (apt-get install clang)"
+    return
+  fi
+  local targets=()
+  for d in "$here"/tests/fuzz/corpus/*/; do targets+=("$(basename "$d")"); done
+  local bins=()
+  for t in "${targets[@]}"; do bins+=("fuzz_$t"); done
+  # -fsanitize=fuzzer-no-link: the libraries get coverage instrumentation too.
+  if ! CC=clang CXX=clang++ configure_and_build "$dir" "fuzz" "${bins[@]}" -- \
+      -DTROCAR_SANITIZE=address,undefined,fuzzer-no-link -DTROCAR_FUZZ=ON; then
+    fail "fuzz: build"
+    return
+  fi
   local allow=${TROCAR_FUZZ_ALLOW-$(grep -vE '^\s*(#|$)' "$here/tests/fuzz/findings/OPEN" 2>/dev/null |
                                      awk '{print $1}' | paste -sd, -)}
   export TROCAR_FUZZ_ALLOW="$allow"
@@ -246,61 +237,12 @@ wait_fuzzer() {
   fi
 }
 
-# The verdict of a stage's build (test mode waits for it).
-verdict_file() { echo "$root/build-$1/.sanitize-built"; }
-
-# wait_for_build <stage>: 0 once its build's verdict is "ok"; 1 if it failed, or if there is no
-# verdict and no background build that could still write one.
-wait_for_build() {
-  local stage=$1 verdict t0
-  verdict=$(verdict_file "$stage")
-  t0=$(date +%s)
-  while [ ! -s "$verdict" ]; do
-    if [ -z "${TROCAR_SANITIZE_BUILDER_PID:-}" ] || ! kill -0 "$TROCAR_SANITIZE_BUILDER_PID" 2>/dev/null; then
-      sleep 1  # a verdict written as the builder exits
-      [ -s "$verdict" ] && break
-      echo "sanitize: $stage: no build verdict in $verdict and no background build running"
-      return 1
-    fi
-    sleep 2
-  done
-  note "$stage: its build (in the background) is $(cat "$verdict"); waited $(( $(date +%s) - t0 )) s for it"
-  if [ "$(cat "$verdict")" != ok ]; then
-    # What the builder printed for this stage (its log stays with the build folder).
-    sed 's/^/    /' "$root/build-$stage/sanitize-stage-build.out" 2>/dev/null | tail -60
-    return 1
-  fi
-}
-
-mode=${TROCAR_SANITIZE_MODE:-all}
-case "$mode" in
-  all|build|test) ;;
-  *) echo "tools/sanitize.sh: TROCAR_SANITIZE_MODE '$mode' is none of all, build, test" >&2; exit 2 ;;
-esac
 for s in "${stages[@]}"; do
   case "$s" in
-    asan|tsan|fuzz) ;;
+    asan) t0=$(date +%s); stage_asan; echo "asan stage: $(( $(date +%s) - t0 )) s" ;;
+    tsan) t0=$(date +%s); stage_tsan; echo "tsan stage: $(( $(date +%s) - t0 )) s" ;;
+    fuzz) t0=$(date +%s); stage_fuzz; echo "fuzz stage: $(( $(date +%s) - t0 )) s" ;;
     *) echo "usage: tools/sanitize.sh [asan] [tsan] [fuzz]" >&2; exit 2 ;;
-  esac
-  t0=$(date +%s)
-  case "$mode" in
-    all)
-      if "build_$s"; then "test_$s"; else fail "$s: build"; fi
-      echo "$s stage: $(( $(date +%s) - t0 )) s" ;;
-    build)
-      mkdir -p "$root/build-$s"
-      rm -f "$(verdict_file "$s")"
-      if "build_$s" 2>&1 | tee "$root/build-$s/sanitize-stage-build.out"; [ "${PIPESTATUS[0]}" -eq 0 ]; then
-        pass "$s"
-        echo ok > "$(verdict_file "$s")"
-      else
-        fail "$s: build"
-        echo failed > "$(verdict_file "$s")"
-      fi
-      echo "$s build: $(( $(date +%s) - t0 )) s" ;;
-    test)
-      if wait_for_build "$s"; then "test_$s"; else fail "$s: build"; fi
-      echo "$s tests: $(( $(date +%s) - t0 )) s" ;;
   esac
 done
 
