@@ -165,5 +165,38 @@ TEST(WeightsIoTest, SingleNetworkRoundTrip) {
   EXPECT_EQ(a.forward(x.data()), b.forward(x.data()));
 }
 
+// The network stores ω(1) and β row-major (one input over all units); the file keeps the format it
+// always had, column-major (a unit's inputs together), so files written before still load.
+TEST(WeightsIoTest, FileListsOmega1AndBetaColumnMajorWhateverTheNetworksStorage) {
+  DrnnConfig c;
+  c.hidden = 2;
+  c.delta3 = 0.5;
+  Drnn a(c);
+  ASSERT_EQ(a.inputs(), 4);
+  DrnnState s = a.state();
+  for (Eigen::Index col = 0; col < 2; ++col) {
+    for (Eigen::Index row = 0; row < 4; ++row) {
+      s.w1(row, col) = static_cast<double>(col * 4 + row) * 0.25;  // column-major: 0, 0.25, …
+      s.beta(row, col) = -s.w1(row, col);
+    }
+  }
+  a.set_state(s);
+  std::stringstream file;
+  save_network(a, "wrist", file);
+  const std::string text = file.str();
+  EXPECT_NE(text.find("\nw1 0x0p+0 0x1p-2 0x1p-1 0x1.8p-1 0x1p+0 0x1.4p+0 0x1.8p+0 0x1.cp+0\n"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("\nbeta -0x0p+0 -0x1p-2 -0x1p-1 -0x1.8p-1 -0x1p+0 -0x1.4p+0 -0x1.8p+0 "
+                      "-0x1.cp+0\n"),
+            std::string::npos)
+      << text;
+  Drnn b(c);
+  std::stringstream again(text);
+  load_network(b, "wrist", again);
+  EXPECT_TRUE(b.state().w1 == s.w1);
+  EXPECT_TRUE(b.state().beta == s.beta);
+}
+
 }  // namespace
 }  // namespace trocar::control

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <type_traits>
 
 namespace trocar::control {
 namespace {
@@ -34,6 +35,45 @@ bool all_finite(const DrnnState& s) noexcept {
   return s.w1.allFinite() && s.w2.allFinite() && s.w3.allFinite() && s.h_prev.allFinite() &&
          s.alpha.allFinite() && s.beta.allFinite();
 }
+
+// A run of W adjacent hidden units (W = 2: one SSE2/NEON register). Every operation on it is
+// elementwise, so each unit gets exactly the operations of the one-unit-at-a-time form.
+template <int W>
+using Lanes = Eigen::Array<double, W, 1>;
+
+template <int W>
+Eigen::Map<Lanes<W>> at(double* p) noexcept {
+  return Eigen::Map<Lanes<W>>(p);
+}
+template <int W>
+Eigen::Map<const Lanes<W>> at(const double* p) noexcept {
+  return Eigen::Map<const Lanes<W>>(p);
+}
+
+// Calls f(lanes, j) for units j, j + 1 (lanes = integral_constant<int, 2>) and, when h is odd,
+// once for the last unit alone (integral_constant<int, 1>).
+template <class F>
+inline void across_units(int h, F&& f) noexcept {
+  int j = 0;
+  for (; j + 2 <= h; j += 2) f(std::integral_constant<int, 2>{}, j);
+  if (j < h) f(std::integral_constant<int, 1>{}, j);
+}
+
+// A sum taken only to see whether every value was finite: its order does not matter (it could
+// only for finite values near overflow, 1e308), so it runs in two lanes plus one.
+struct FiniteCheck {
+  Lanes<2> pair = Lanes<2>::Zero();
+  double single = 0.0;
+  template <int W>
+  void add(const Lanes<W>& v) noexcept {
+    if constexpr (W == 2) {
+      pair += v;
+    } else {
+      single += v(0);
+    }
+  }
+  [[nodiscard]] double sum() const noexcept { return pair.sum() + single; }
+};
 
 }  // namespace
 
@@ -91,55 +131,51 @@ double Drnn::forward_fixed(const double* x) noexcept {
   }
   x_norm_ = std::sqrt(norm2);
 
+  const int h = hidden_;
   double* alpha = state_.alpha.data();
-  double* beta = state_.beta.data();
-  const double* w1 = state_.w1.data();
+  double* beta = state_.beta.data();    // row m: β_m· over the units
+  const double* w1 = state_.w1.data();  // row m: ω(1)_m· over the units
   const double* w2 = state_.w2.data();
   const double* w3 = state_.w3.data();
   double* h_prev = state_.h_prev.data();
   double* u = dfdu_.data();  // holds u_j(k) until F'(u_j) replaces it below
-  for (int j = 0; j < hidden_; ++j) {
-    const double* w1j = w1 + static_cast<std::ptrdiff_t>(j) * m_count;
-    // eq 24: u_j(k) = ω(2)_j·H_j(k−1) + Σ_m ω(1)_mj·x_m(k)
-    double uj = w2[j] * h_prev[j];
-    for (int m = 0; m < m_count; ++m) uj += w1j[m] * xk[m];
-    u[j] = uj;
-  }
+  across_units(h, [&](auto lanes, int j) {
+    constexpr int W = decltype(lanes)::value;
+    // eq 24: u_j(k) = ω(2)_j·H_j(k−1) + Σ_m ω(1)_mj·x_m(k), summed over m in order.
+    Lanes<W> uj = at<W>(w2 + j) * at<W>(h_prev + j);
+    for (int m = 0; m < m_count; ++m) uj += at<W>(w1 + m * h + j) * xk[m];
+    at<W>(u + j) = uj;
+  });
   // eq 24: H_j(k) = F(u_j(k)), the logistic sigmoid; Eigen's vectorised exp over all units.
   h_.array() = (1.0 + (-dfdu_.array()).exp()).inverse();
   dfdu_.array() = h_.array() * (1.0 - h_.array());  // F'(u) = F(u)·(1 − F(u))
 
   const double* hk = h_.data();
   const double* dk = dfdu_.data();
-  // A unit's M inputs are contiguous in β and ω(1) (inputs × hidden, column-major): fixed-size
-  // maps let Eigen do eq 30 for two inputs per instruction, each element by the same operations
-  // as one at a time.
-  using Inputs = Eigen::Matrix<double, M, 1>;
-  const Eigen::Map<const Inputs> xv(xk);
-  double out = 0.0;
-  // The finite-check of the sensitivities sums each input's β and the α in their own
-  // accumulators: one running sum over all h·(m+1) values is a chain of dependent adds that
-  // set the pace of the whole pass; m+1 chains of h adds run side by side.
-  Inputs beta_check = Inputs::Zero();
-  double alpha_check = 0.0;
-  for (int j = 0; j < hidden_; ++j) {
-    Eigen::Map<Inputs> betaj(beta + static_cast<std::ptrdiff_t>(j) * m_count);
-    const double d = dk[j];
-    const double w2j = w2[j];
+  FiniteCheck sens;
+  across_units(h, [&](auto lanes, int j) {
+    constexpr int W = decltype(lanes)::value;
+    const Lanes<W> d = at<W>(dk + j);
+    const Lanes<W> w2j = at<W>(w2 + j);
     // eq 29: α_j(k) = F'(u_j(k))·[H_j(k−1) + ω(2)_j·α_j(k−1)].
-    alpha[j] = d * (h_prev[j] + w2j * alpha[j]);
-    // eq 30: β_mj(k) = F'(u_j(k))·[x_m(k) + ω(2)_j·β_mj(k−1)].
-    betaj = d * (xv + w2j * betaj);
-    beta_check += betaj;
-    alpha_check += alpha[j];
-    out += w3[j] * hk[j];  // eq 25: O(k) = Σ_j ω(3)_j·H_j(k).
-  }
-  const double sens = beta_check.sum() + alpha_check;
-  if (!std::isfinite(out) || !std::isfinite(sens)) {
+    const Lanes<W> a = d * (at<W>(h_prev + j) + w2j * at<W>(alpha + j));
+    at<W>(alpha + j) = a;
+    sens.add(a);
+    for (int m = 0; m < m_count; ++m) {
+      // eq 30: β_mj(k) = F'(u_j(k))·[x_m(k) + ω(2)_j·β_mj(k−1)].
+      auto betam = at<W>(beta + m * h + j);
+      const Lanes<W> b = d * (xk[m] + w2j * betam);
+      betam = b;
+      sens.add(b);
+    }
+  });
+  double out = 0.0;
+  for (int j = 0; j < h; ++j) out += w3[j] * hk[j];  // eq 25: O(k) = Σ_j ω(3)_j·H_j(k), in order.
+  if (!std::isfinite(out) || !std::isfinite(sens.sum())) {
     trip();
     return 0.0;
   }
-  for (int j = 0; j < hidden_; ++j) h_prev[j] = hk[j];  // H(k) becomes H(k−1) of the next step
+  for (int j = 0; j < h; ++j) h_prev[j] = hk[j];  // H(k) becomes H(k−1) of the next step
   raw_output_ = out;
   have_forward_ = true;
   return std::clamp(out, -config_.output_limit, config_.output_limit);
@@ -164,6 +200,7 @@ void Drnn::learn(double epsilon) noexcept {
 template <int M>
 void Drnn::learn_fixed(double epsilon) noexcept {
   constexpr int m_count = M;
+  const int h = hidden_;
   double* w1 = state_.w1.data();
   double* w2 = state_.w2.data();
   double* w3 = state_.w3.data();
@@ -175,10 +212,20 @@ void Drnn::learn_fixed(double epsilon) noexcept {
   // ∂O/∂ω(1)_mj = ω(3)_j·β_mj. With |α|, |β/x| bounded as in the proof of Theorem 1 this gives
   // δ2 < (2/h)·(1/|ω3|max)² and δ1 < (2/h)·(1/(|ω3|max·‖x‖))² (the paper's eqs 40–41 drop
   // factors; this is the form that follows from its own Lemma). Applied every step.
+  // (A maximum is exact in any order: two units per instruction.)
+  Lanes<2> w3max2 = Lanes<2>::Zero();
   double w3max = 0.0;
-  for (int j = 0; j < hidden_; ++j) w3max = std::max(w3max, std::abs(w3[j]));
+  across_units(h, [&](auto lanes, int j) {
+    constexpr int W = decltype(lanes)::value;
+    if constexpr (W == 2) {
+      w3max2 = w3max2.max(at<2>(w3 + j).abs());
+    } else {
+      w3max = std::max(w3max, std::abs(w3[j]));
+    }
+  });
+  w3max = std::max(w3max, w3max2.maxCoeff());
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  const double two_over_h = 2.0 / hidden_;
+  const double two_over_h = 2.0 / h;
   rates_.bound2 = w3max > 0.0 ? two_over_h / (w3max * w3max) : kInf;
   const double wx = w3max * x_norm_;
   rates_.bound1 = wx > 0.0 ? two_over_h / (wx * wx) : kInf;
@@ -199,25 +246,27 @@ void Drnn::learn_fixed(double epsilon) noexcept {
   // δ·ε·ω(3)_j is evaluated left to right, so the products common to a unit (δ1·g, δ2·g) and to
   // every unit (δ3·ε) are the same values computed once.
   const double d3e = delta3 * epsilon;
-  // The finite-check sums each input's ω(1) and the ω(2) + ω(3) in their own accumulators (one
-  // running sum over every weight would be a chain of dependent adds that sets the step's pace).
-  // Fixed-size maps over a unit's M contiguous ω(1) and β: two inputs per instruction, each
-  // element by the same operations as one at a time.
-  using Inputs = Eigen::Matrix<double, M, 1>;
-  Inputs w1_check = Inputs::Zero();
-  double check = 0.0;
-  for (int j = 0; j < hidden_; ++j) {
-    const double w3j = w3[j];
-    const double g = epsilon * w3j;
-    Eigen::Map<Inputs> w1j(w1 + static_cast<std::ptrdiff_t>(j) * m_count);
-    const Eigen::Map<const Inputs> betaj(beta + static_cast<std::ptrdiff_t>(j) * m_count);
-    w1j += (delta1 * g) * betaj;  // eq 28
-    w1_check += w1j;
-    w2[j] += delta2 * g * alpha[j];                              // eq 27
-    w3[j] = std::clamp(w3j + d3e * hk[j], -w3_limit, w3_limit);  // eq 26
-    check += w2[j] + w3[j];
-  }
-  if (!std::isfinite(w1_check.sum() + check)) trip();
+  FiniteCheck check;
+  across_units(h, [&](auto lanes, int j) {
+    constexpr int W = decltype(lanes)::value;
+    const Lanes<W> w3j = at<W>(w3 + j);
+    const Lanes<W> g = epsilon * w3j;
+    const Lanes<W> c1 = delta1 * g;
+    for (int m = 0; m < m_count; ++m) {
+      auto w1m = at<W>(w1 + m * h + j);
+      w1m += c1 * at<W>(beta + m * h + j);  // eq 28
+      check.add(Lanes<W>(w1m));
+    }
+    auto w2j = at<W>(w2 + j);
+    w2j += (delta2 * g) * at<W>(alpha + j);  // eq 27
+    // eq 26, then the box. v is never NaN (ω(3), δ3·ε and H are finite here, so the sum is finite
+    // or ±inf), and a maximum and minimum give std::clamp's value for every other input.
+    const Lanes<W> v = w3j + d3e * at<W>(hk + j);
+    const Lanes<W> w3n = v.max(-w3_limit).min(w3_limit);
+    at<W>(w3 + j) = w3n;
+    check.add(Lanes<W>(w2j + w3n));
+  });
+  if (!std::isfinite(check.sum())) trip();
 }
 
 void Drnn::reset() noexcept {

@@ -25,6 +25,15 @@ std::uint64_t fnv1a(std::uint64_t h, const double* v, Eigen::Index n) noexcept {
   return h;
 }
 
+// ω(1) in column-major order (a unit's inputs together), as weights files store it: the network
+// keeps it row-major (InputMatrix), so this walks it by index.
+template <class Fn>
+void for_each_column_major(const InputMatrix& m, Fn&& fn) noexcept {
+  for (Eigen::Index j = 0; j < m.cols(); ++j) {
+    for (Eigen::Index i = 0; i < m.rows(); ++i) fn(m(i, j));
+  }
+}
+
 }  // namespace
 
 std::size_t weight_count(const Drnn& network) noexcept {
@@ -47,7 +56,7 @@ std::size_t copy_weights(const Controller& controller, std::span<double> out) no
   };
   for (int j = 0; j < controller.joint_count(); ++j) {
     const DrnnState& s = controller.network(j).state();
-    put(s.w1.data(), s.w1.size());  // Eigen's default storage is column-major
+    for_each_column_major(s.w1, [&at](double v) noexcept { *at++ = v; });
     put(s.w2.data(), s.w2.size());
     put(s.w3.data(), s.w3.size());
   }
@@ -64,7 +73,7 @@ std::uint64_t weights_digest(const Controller& controller) noexcept {
   std::uint64_t h = kFnv1a64Offset;
   for (int j = 0; j < controller.joint_count(); ++j) {
     const DrnnState& s = controller.network(j).state();
-    h = fnv1a(h, s.w1.data(), s.w1.size());
+    for_each_column_major(s.w1, [&h](double v) noexcept { h = fnv1a_double(h, v); });
     h = fnv1a(h, s.w2.data(), s.w2.size());
     h = fnv1a(h, s.w3.data(), s.w3.size());
   }

@@ -30,12 +30,16 @@ void write_values(std::ostream& out, const char* key, const double* v, Eigen::In
 void write_network(std::ostream& out, const Drnn& net, const std::string& name) {
   const DrnnState& s = net.state();
   out << "joint " << name << " hidden " << net.hidden() << " inputs " << net.inputs() << '\n';
-  write_values(out, "w1", s.w1.data(), s.w1.size());
+  // The file keeps ω(1) and β column-major (a unit's inputs together), whatever the network's own
+  // storage order: converting to Eigen's default layout is the transposition.
+  const Eigen::MatrixXd w1 = s.w1;
+  const Eigen::MatrixXd beta = s.beta;
+  write_values(out, "w1", w1.data(), w1.size());
   write_values(out, "w2", s.w2.data(), s.w2.size());
   write_values(out, "w3", s.w3.data(), s.w3.size());
   write_values(out, "h_prev", s.h_prev.data(), s.h_prev.size());
   write_values(out, "alpha", s.alpha.data(), s.alpha.size());
-  write_values(out, "beta", s.beta.data(), s.beta.size());
+  write_values(out, "beta", beta.data(), beta.size());
 }
 
 /// Line-oriented strict reader that names the source and line in every error.
@@ -124,13 +128,17 @@ class Reader {
            std::to_string(m) + ") but the configured network has (hidden " +
            std::to_string(net.hidden()) + ", inputs " + std::to_string(net.inputs()) + ")");
     }
-    state = net.state();  // right shapes
-    read_values("w1", state.w1.data(), state.w1.size());
+    state = net.state();            // right shapes
+    Eigen::MatrixXd w1 = state.w1;  // the file's column-major order (see write_network)
+    Eigen::MatrixXd beta = state.beta;
+    read_values("w1", w1.data(), w1.size());
     read_values("w2", state.w2.data(), state.w2.size());
     read_values("w3", state.w3.data(), state.w3.size());
     read_values("h_prev", state.h_prev.data(), state.h_prev.size());
     read_values("alpha", state.alpha.data(), state.alpha.size());
-    read_values("beta", state.beta.data(), state.beta.size());
+    read_values("beta", beta.data(), beta.size());
+    state.w1 = w1;
+    state.beta = beta;
   }
 
   void read_end() {

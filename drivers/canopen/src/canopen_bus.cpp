@@ -419,13 +419,8 @@ void CanopenBus::activate() {
   counters_.syncs_sent = 0;
   for (Joint& j : joints_) {
     j.tpdo_credit = 0;
-    j.needs_config = false;
+    j.reset_recovery();
     j.reset_pending = false;
-    j.recovery = Recovery::kIdle;
-    j.awaiting = false;
-    j.retry_cycle = 0;  // cycle_ starts at 0 again: an old retry time would delay a recovery.
-    j.heartbeat_lost = false;
-    j.answers_sdo = false;
     j.sequencer.reset();
     j.diag = DriveDiagnostics{};
     j.fb1 = DriveFeedback1{};
@@ -440,12 +435,7 @@ void CanopenBus::activate() {
   }
   encoder_fault_ = 0;
   for (Encoder& e : encoders_) {
-    e.needs_config = false;
-    e.recovery = Recovery::kIdle;
-    e.awaiting = false;
-    e.retry_cycle = 0;
-    e.heartbeat_lost = false;
-    e.answers_sdo = false;
+    e.reset_recovery();
     e.diag = EncoderDiagnostics{};
     e.heartbeat_last_cycle = 0;
     e.counts = 0;

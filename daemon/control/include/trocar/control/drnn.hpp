@@ -22,14 +22,20 @@ struct EffectiveRates {
   double bound2 = 0.0;  ///< the Lemma 1 bound on δ2 this step (+inf when ω(3) = 0).
 };
 
+/// ω(1) and β: inputs × hidden, stored row-major, so one input's entries over all hidden units are
+/// contiguous. Eqs 24, 28 and 30 then run across units, two per instruction, each unit's value
+/// computed by exactly the operations (and in the order) of the one-unit-at-a-time form. Files,
+/// digests and copy_weights() keep the column-major order (a unit's inputs together).
+using InputMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
 /// Weights and recurrent state of one network. Plain data, so it can be saved and compared.
 struct DrnnState {
-  Eigen::MatrixXd w1;      ///< ω(1), inputs × hidden (eq 24).
+  InputMatrix w1;          ///< ω(1), inputs × hidden (eq 24).
   Eigen::VectorXd w2;      ///< ω(2), self-feedback of each hidden unit (eq 24).
   Eigen::VectorXd w3;      ///< ω(3), hidden → output (eq 25).
   Eigen::VectorXd h_prev;  ///< H(k−1).
   Eigen::VectorXd alpha;   ///< α_j(k−1) = ∂H_j/∂ω(2)_j (eq 29).
-  Eigen::MatrixXd beta;    ///< β_mj(k−1) = ∂H_j/∂ω(1)_mj (eq 30), inputs × hidden.
+  InputMatrix beta;        ///< β_mj(k−1) = ∂H_j/∂ω(1)_mj (eq 30), inputs × hidden.
 };
 
 /// One joint's DRNN with its exact recursive sensitivities and guarded online learning.

@@ -289,6 +289,16 @@ class CanopenBus final : public hal::JointBus {
     /// heartbeat (one whose producer-heartbeat write was refused never sends one), so the next
     /// attempt need not wait for one.
     bool answers_sdo = false;
+    /// Back to "configured, nothing pending" (activate()): `steps` is kept, a new attempt sets
+    /// `step`, `answered`, `abort_code` and `deadline_cycle` as it starts.
+    void reset_recovery() noexcept {
+      needs_config = false;
+      recovery = Recovery::kIdle;
+      awaiting = false;
+      retry_cycle = 0;  // cycle_ starts at 0 again: an old retry time would delay a recovery.
+      heartbeat_lost = false;
+      answers_sdo = false;
+    }
   };
   struct Joint : NodeRecovery {
     DriveConfig cfg;
