@@ -138,20 +138,28 @@ double Drnn::forward_fixed(const double* x) noexcept {
   const double* w2 = state_.w2.data();
   const double* w3 = state_.w3.data();
   double* h_prev = state_.h_prev.data();
-  double* u = dfdu_.data();  // holds u_j(k) until F'(u_j) replaces it below
+  double* hk = h_.data();
+  double* dk = dfdu_.data();
+  // The recurrence is diagonal: unit j's eqs 24, 29 and 30 need only unit j's own values, so each
+  // pass runs across units, two at a time. The sigmoids have a pass of their own: their exps are
+  // long dependency chains, and only side by side do they overlap one another (in one fused pass
+  // per pair, the same instructions took 15 % longer).
   across_units(h, [&](auto lanes, int j) {
     constexpr int W = decltype(lanes)::value;
     // eq 24: u_j(k) = ω(2)_j·H_j(k−1) + Σ_m ω(1)_mj·x_m(k), summed over m in order.
     Lanes<W> uj = at<W>(w2 + j) * at<W>(h_prev + j);
     for (int m = 0; m < m_count; ++m) uj += at<W>(w1 + m * h + j) * xk[m];
-    at<W>(u + j) = uj;
+    at<W>(hk + j) = uj;  // u_j(k) until F(u_j(k)) replaces it below
   });
-  // eq 24: H_j(k) = F(u_j(k)), the logistic sigmoid; Eigen's vectorised exp over all units.
-  h_.array() = (1.0 + (-dfdu_.array()).exp()).inverse();
-  dfdu_.array() = h_.array() * (1.0 - h_.array());  // F'(u) = F(u)·(1 − F(u))
-
-  const double* hk = h_.data();
-  const double* dk = dfdu_.data();
+  across_units(h, [&](auto lanes, int j) {
+    constexpr int W = decltype(lanes)::value;
+    // eq 24: H_j(k) = F(u_j(k)), the logistic sigmoid, and F'(u_j(k)).
+    Lanes<W> f;
+    Lanes<W> d;
+    sigmoid_units<W>(at<W>(hk + j), f, d);
+    at<W>(hk + j) = f;
+    at<W>(dk + j) = d;
+  });
   FiniteCheck sens;
   across_units(h, [&](auto lanes, int j) {
     constexpr int W = decltype(lanes)::value;
@@ -168,6 +176,8 @@ double Drnn::forward_fixed(const double* x) noexcept {
       betam = b;
       sens.add(b);
     }
+    // H(k) becomes H(k−1) of the next step (a trip below zeroes it again).
+    at<W>(h_prev + j) = at<W>(hk + j);
   });
   double out = 0.0;
   for (int j = 0; j < h; ++j) out += w3[j] * hk[j];  // eq 25: O(k) = Σ_j ω(3)_j·H_j(k), in order.
@@ -175,7 +185,6 @@ double Drnn::forward_fixed(const double* x) noexcept {
     trip();
     return 0.0;
   }
-  for (int j = 0; j < h; ++j) h_prev[j] = hk[j];  // H(k) becomes H(k−1) of the next step
   raw_output_ = out;
   have_forward_ = true;
   return std::clamp(out, -config_.output_limit, config_.output_limit);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "trocar/control/controller.hpp"
+#include "trocar/control/drnn.hpp"
 #include "trocar/testing/allocation_counter.hpp"
 
 // The scalar kernel must stay scalar even at -O3 (the vector kernel is the vectorised one): an
@@ -17,6 +18,15 @@
 #define TROCAR_PERF_SCALAR_BARRIER(a, b, c, d) asm("" : "+x"(a), "+x"(b), "+x"(c), "+x"(d))
 #else
 #define TROCAR_PERF_SCALAR_BARRIER(a, b, c, d) ((void)0)
+#endif
+
+// Every round's sigmoids must be stored as the network stores them: without this the compiler
+// keeps the rounds' results in registers and overlaps the rounds, which doubled the measured rate
+// (313 against 162 M/s) beyond anything Drnn::forward() can reach.
+#if defined(__GNUC__)
+#define TROCAR_PERF_MEMORY_BARRIER(p, q) asm volatile("" : : "r"(p), "r"(q) : "memory")
+#else
+#define TROCAR_PERF_MEMORY_BARRIER(p, q) ((void)(p), (void)(q))
 #endif
 
 namespace trocar::perf {
@@ -120,19 +130,51 @@ MachineRates measure_rates(double seconds) {
                              kScalarFlopsPerIteration, seconds, 20000);
   r.vector_flops = best_rate([&](long n) { return vector_kernel(n, a, b); },
                              kVectorFlopsPerIteration, seconds, 10000);
-  // eq 24's exact expression over one network's hidden units (10), inputs nudged every round.
-  Eigen::VectorXd u = Eigen::VectorXd::LinSpaced(10, -2.0, 2.0);
-  Eigen::VectorXd hv(10), d(10);
-  r.sigmoid_per_s = best_rate(
+  // eq 24's sigmoids over one network's hidden units (10), inputs nudged every round, two ways:
+  // two units at a time as Drnn::forward() evaluates them (control::sigmoid_units), and as one
+  // Eigen expression over all ten. The bound takes the faster: a lower bound must not charge the
+  // sigmoids more than the best way of computing them costs.
+  alignas(16) double u[10];
+  alignas(16) double hv[10];
+  alignas(16) double d[10];
+  for (int j = 0; j < 10; ++j) u[j] = -2.0 + 0.4 * j;
+  using Pair = Eigen::Array2d;
+  const double pairwise = best_rate(
       [&](long n) {
         for (long i = 0; i < n; ++i) {
-          u.array() += 1e-12;
-          hv.array() = (1.0 + (-u.array()).exp()).inverse();
-          d.array() = hv.array() * (1.0 - hv.array());
+          for (int j = 0; j < 10; j += 2) {
+            Eigen::Map<Pair> uj(u + j);
+            uj += 1e-12;
+            Pair f;
+            Pair df;
+            control::sigmoid_units<2>(uj, f, df);
+            Eigen::Map<Pair>(hv + j) = f;
+            Eigen::Map<Pair>(d + j) = df;
+          }
+          TROCAR_PERF_MEMORY_BARRIER(hv, d);
         }
-        return d.sum();
+        double sum = 0.0;
+        for (int j = 0; j < 10; ++j) sum += d[j] + hv[j];
+        return sum;
       },
       10.0, seconds, 2000);
+  Eigen::VectorXd uv = Eigen::VectorXd::LinSpaced(10, -2.0, 2.0);
+  Eigen::VectorXd hvv(10);
+  Eigen::VectorXd dv(10);
+  const double whole = best_rate(
+      [&](long n) {
+        for (long i = 0; i < n; ++i) {
+          uv.array() += 1e-12;
+          hvv.array() = (1.0 + (-uv.array()).exp()).inverse();
+          dv.array() = hvv.array() * (1.0 - hvv.array());
+          TROCAR_PERF_MEMORY_BARRIER(hvv.data(), dv.data());
+        }
+        return dv.sum();
+      },
+      10.0, seconds, 2000);
+  r.sigmoid_per_s = std::max(pairwise, whole);
+  r.sigmoid_pairwise_per_s = pairwise;
+  r.sigmoid_whole_per_s = whole;
 #if defined(__AVX512F__)
   r.isa = "AVX-512";
 #elif defined(__AVX2__)

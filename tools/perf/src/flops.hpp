@@ -32,7 +32,9 @@ FlopCount count_flops(const control::DrnnConfig& drnn);
 struct MachineRates {
   double scalar_flops = 0;   ///< [FLOP/s] independent scalar multiply-add chains, not vectorised
   double vector_flops = 0;   ///< [FLOP/s] the same, vectorised at the build's ISA
-  double sigmoid_per_s = 0;  ///< [1/s] F and F' per unit with Eigen's vectorised exp (as eq 24)
+  double sigmoid_per_s = 0;  ///< [1/s] F and F' per unit: the faster of the two below
+  double sigmoid_pairwise_per_s = 0;  ///< two units at a time, as Drnn::forward (sigmoid_units)
+  double sigmoid_whole_per_s = 0;     ///< one Eigen expression over the 10 units
   const char* isa = "";
 };
 

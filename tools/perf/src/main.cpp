@@ -528,10 +528,17 @@ FlopBound machine_limits_table(Run& run, const control::JointControllerConfig& j
   run.add(v);
   Row e = s;
   e.id = "rate_sigmoid";
-  e.metric = "sigmoid F and F' per hidden unit (eq 24's Eigen expression, 10 units)";
+  e.metric = "sigmoid F and F' per hidden unit (eq 24, 10 units)";
   e.figure = rates.sigmoid_per_s * 1e-6;
   e.unit = "M/s";
-  e.note = "Eigen's vectorised exp";
+  {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "Eigen's vectorised exp; the faster of two units at a time as Drnn::forward "
+                  "(%.0f M/s) and one expression over the 10 (%.0f M/s)",
+                  rates.sigmoid_pairwise_per_s * 1e-6, rates.sigmoid_whole_per_s * 1e-6);
+    e.note = buf;
+  }
   run.add(e);
   Row f;
   f.id = "flops_per_joint";

@@ -119,4 +119,14 @@ class Drnn {
 /// The logistic sigmoid F(u) = 1/(1+e^−u) of eq 24.
 double sigmoid(double u) noexcept;
 
+/// F(u) and F'(u) = F(u)·(1 − F(u)) of eq 24 for W adjacent hidden units (W = 2: one SSE2/NEON
+/// register, Eigen's vectorised exp; W = 1: std::exp), exactly as Drnn::forward() evaluates
+/// them. Public so that `trocar-perf` times this very code for its bound. RT-safe.
+template <int W>
+inline void sigmoid_units(const Eigen::Array<double, W, 1>& u, Eigen::Array<double, W, 1>& f,
+                          Eigen::Array<double, W, 1>& df) noexcept {
+  f = (1.0 + (-u).exp()).inverse();
+  df = f * (1.0 - f);
+}
+
 }  // namespace trocar::control
