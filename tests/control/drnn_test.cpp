@@ -207,6 +207,28 @@ TEST_F(DrnnTest, OutputWeightLimitKeepsAbsW3WithinTheBoundOnline) {
   }
 }
 
+// One unit with δ3 > 1: a finite training signal near the largest double makes δ3·ε overflow to ∞,
+// and where the unit's H is exactly 0 (u below −745) eq 26's step is ∞·0, a NaN. The ω(3) box
+// must not clamp that NaN back to a finite weight: the network trips and resets.
+TEST_F(DrnnTest, ANaNStepOfTheOutputWeightTripsTheNetworkEvenInsideTheBox) {
+  DrnnConfig c = test_config(1);
+  c.delta3 = 1.5;  // < 2/h = 2
+  c.init_output_weight = 0.5;
+  c.output_weight_limit = 1.0;
+  Drnn net(c);
+  // x1 large with the sign that drives u far negative: H = F(u) is exactly 0.
+  const double w1 = net.state().w1(0, 0);
+  ASSERT_NE(w1, 0.0);
+  const std::vector<double> x = {w1 > 0.0 ? -1e4 : 1e4, 0.0, 0.0, 1.0};
+  net.forward(x.data());
+  ASSERT_FALSE(net.tripped());
+  ASSERT_EQ(net.raw_output(), 0.0) << "H must be exactly 0 for the step to be ∞·0";
+  net.learn(std::numeric_limits<double>::max());
+  EXPECT_TRUE(net.tripped());
+  EXPECT_TRUE(net.state().w3.allFinite());
+  EXPECT_TRUE(net.state().w3 == Drnn(c).state().w3) << "reset to the initial weights";
+}
+
 TEST_F(DrnnTest, RefusesNegativeOutputWeightLimitOrOneBelowTheInitialWeights) {
   DrnnConfig c = test_config();
   c.output_weight_limit = -1.0;

@@ -268,10 +268,11 @@ void Drnn::learn_fixed(double epsilon) noexcept {
     }
     auto w2j = at<W>(w2 + j);
     w2j += (delta2 * g) * at<W>(alpha + j);  // eq 27
-    // eq 26, then the box. v is never NaN (ω(3), δ3·ε and H are finite here, so the sum is finite
-    // or ±inf), and a maximum and minimum give std::clamp's value for every other input.
+    // eq 26, then the box by std::clamp's own comparisons, so a NaN stays a NaN for the check
+    // below (δ3·ε overflowing to ∞ times an H of exactly 0 makes one; Eigen leaves what max/min
+    // give a NaN undefined).
     const Lanes<W> v = w3j + d3e * at<W>(hk + j);
-    const Lanes<W> w3n = v.max(-w3_limit).min(w3_limit);
+    const Lanes<W> w3n = (v < -w3_limit).select(-w3_limit, (w3_limit < v).select(w3_limit, v));
     at<W>(w3 + j) = w3n;
     check.add(Lanes<W>(w2j + w3n));
   });
