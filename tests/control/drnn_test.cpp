@@ -229,6 +229,52 @@ TEST_F(DrnnTest, ANaNStepOfTheOutputWeightTripsTheNetworkEvenInsideTheBox) {
   EXPECT_TRUE(net.state().w3 == Drnn(c).state().w3) << "reset to the initial weights";
 }
 
+// The supervisor's Theorem 1 check and Lemma 1's rates read max |ω(3)| from the network, which
+// keeps it rather than scanning the weights each tick: it must follow every change of ω(3) (learn,
+// the box, a trip, reset, set_state, a test's direct write). An odd h covers the last lone unit.
+TEST_F(DrnnTest, MaxAbsOutputWeightFollowsEveryChangeOfTheOutputWeights) {
+  DrnnConfig c = test_config(7);
+  c.delta3 = 0.2;
+  c.output_weight_limit = 1.5;
+  Drnn net(c);
+  const auto scanned = [&net] { return net.state().w3.cwiseAbs().maxCoeff(); };
+  ASSERT_GT(scanned(), 0.0);
+  EXPECT_EQ(net.max_abs_output_weight(), scanned()) << "initial weights";
+  const double initial = scanned();
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  std::vector<double> x(static_cast<std::size_t>(net.inputs()), 1.0);
+  bool moved = false;
+  for (int k = 0; k < 2000; ++k) {
+    for (std::size_t m = 0; m + 1 < x.size(); ++m) x[m] = u(rng);
+    net.forward(x.data());
+    net.learn(40.0 * u(rng));
+    ASSERT_FALSE(net.tripped());
+    ASSERT_EQ(net.max_abs_output_weight(), scanned()) << "after learn, step " << k;
+    moved = moved || scanned() != initial;
+  }
+  EXPECT_TRUE(moved) << "learning never changed max |w3|: the test proves nothing";
+  EXPECT_EQ(net.max_abs_output_weight(), 1.5) << "a training signal this large reaches the box";
+
+  // The last unit alone (h odd) holds the largest weight.
+  DrnnState s = net.state();
+  s.w3.setConstant(0.1);
+  s.w3[6] = -0.7;
+  net.set_state(s);
+  EXPECT_EQ(net.max_abs_output_weight(), 0.7) << "after set_state";
+  test_access::DrnnAccess::state(net).w3[3] = 1.25;
+  EXPECT_EQ(net.max_abs_output_weight(), 1.25) << "after a direct write";
+  net.forward(x.data());
+  net.learn(0.0);  // ε = 0: the weights stay, the kept maximum is rebuilt from them
+  EXPECT_EQ(net.max_abs_output_weight(), 1.25);
+  net.reset();
+  EXPECT_EQ(net.max_abs_output_weight(), initial) << "after reset";
+  test_access::DrnnAccess::state(net).w3[0] = std::numeric_limits<double>::quiet_NaN();
+  net.forward(x.data());  // trips and resets
+  ASSERT_TRUE(net.tripped());
+  EXPECT_EQ(net.max_abs_output_weight(), initial) << "after a trip";
+}
+
 TEST_F(DrnnTest, RefusesNegativeOutputWeightLimitOrOneBelowTheInitialWeights) {
   DrnnConfig c = test_config();
   c.output_weight_limit = -1.0;

@@ -280,11 +280,12 @@ TEST(TickCostTest, InstructionsPerTickAreLinearInJointsAndTheTickAllocatesNothin
               instructions[0] - per_joint.back() * static_cast<double>(counts[0]));
 #if defined(TROCAR_TICK_INSTRUCTION_BUDGET)
   // The per-joint budget of the optimised build this figure is measured on (GCC, Release, the
-  // x86-64 baseline ISA; CMake defines the macro only there): 2308 instructions per joint-tick
+  // x86-64 baseline ISA; CMake defines the macro only there): 2240 instructions per joint-tick
   // for the 621 FLOP and 10 sigmoids of a joint's PD + DRNN step (tools/perf) and the loop's own
-  // per-joint work (2528 before eqs 24, 26–30 ran across hidden units). A change that costs more
-  // per joint fails here.
-  EXPECT_LE(per_joint.back(), 2400.0) << "instructions per joint-tick";
+  // per-joint work (2528 before eqs 24, 26–30 ran across hidden units; 2308 before the network
+  // kept its max |ω(3)| and the input scales became reciprocals). A change that costs more per
+  // joint fails here.
+  EXPECT_LE(per_joint.back(), 2300.0) << "instructions per joint-tick";
 #endif
 }
 

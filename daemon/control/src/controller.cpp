@@ -37,6 +37,11 @@ Controller::Controller(const ControllerConfig& config)
     filter_gain_.push_back(
         1.0 - std::exp(-2.0 * std::numbers::pi * j.drnn.acceleration_filter_hz * config_.period_s));
   }
+  for (const auto& j : joints_) {
+    input_gain_.push_back({1.0 / j.drnn.position_scale, 1.0 / j.drnn.velocity_scale,
+                           1.0 / j.drnn.acceleration_scale});
+  }
+  inverse_period_ = 1.0 / config_.period_s;
   inputs_.assign(max_inputs, 0.0);
   training_gain_.assign(joints_.size(), 1.0);
   q_.assign(joints_.size(), 0.0);
@@ -171,8 +176,6 @@ StepStatus Controller::step(std::span<const JointReference> reference,
   }
   StepStatus status = StepStatus::kOk;
   shape(reference);
-  // First-order low-pass on the differentiated velocity (measured inputs only).
-  const double dt = config_.period_s;
 
   for (std::size_t i = 0; i < n; ++i) {
     const JointControllerConfig& jc = joints_[i];
@@ -193,7 +196,7 @@ StepStatus Controller::step(std::span<const JointReference> reference,
 
     // Measured θ̈ (paper's literal input x3): differentiated θ̇, first-order filtered.
     if (hist.primed) {
-      const double raw = (y.velocity - hist.last_velocity) / dt;
+      const double raw = (y.velocity - hist.last_velocity) * inverse_period_;
       hist.acceleration += filter_gain_[i] * (raw - hist.acceleration);
     } else {
       hist.acceleration = 0.0;
@@ -220,15 +223,16 @@ StepStatus Controller::step(std::span<const JointReference> reference,
     if (mode_ == ControlMode::kAdaptive) {
       const DrnnConfig& dc = jc.drnn;
       double* x = inputs_.data();
+      const std::array<double, 3>& g = input_gain_[i];  // 1/scale
       if (dc.inputs == NetworkInputs::kDesired) {
         // The motor's desired trajectory (with shaping, the one the motor must follow).
-        x[0] = c.target_position / dc.position_scale;
-        x[1] = c.target_velocity / dc.velocity_scale;
-        x[2] = c.target_acceleration / dc.acceleration_scale;
+        x[0] = c.target_position * g[0];
+        x[1] = c.target_velocity * g[1];
+        x[2] = c.target_acceleration * g[2];
       } else {
-        x[0] = y.position / dc.position_scale;  // eq 23: [x1, x2, x3] = [θ, θ̇, θ̈]
-        x[1] = y.velocity / dc.velocity_scale;
-        x[2] = hist.acceleration / dc.acceleration_scale;
+        x[0] = y.position * g[0];  // eq 23: [x1, x2, x3] = [θ, θ̇, θ̈]
+        x[1] = y.velocity * g[1];
+        x[2] = hist.acceleration * g[2];
       }
       if (dc.bias_input) x[3] = 1.0;
       double nn = net.forward(x);

@@ -97,6 +97,8 @@ Drnn::Drnn(const DrnnConfig& config)
   initial_.alpha = Eigen::VectorXd::Zero(h);
   initial_.beta = Eigen::MatrixXd::Zero(m, h);
   state_ = initial_;
+  w3_max_ = output_weight_max();
+  w3_max_valid_ = true;
   x_ = Eigen::VectorXd::Zero(m);
   h_ = Eigen::VectorXd::Zero(h);
   dfdu_ = Eigen::VectorXd::Zero(h);
@@ -221,18 +223,8 @@ void Drnn::learn_fixed(double epsilon) noexcept {
   // ∂O/∂ω(1)_mj = ω(3)_j·β_mj. With |α|, |β/x| bounded as in the proof of Theorem 1 this gives
   // δ2 < (2/h)·(1/|ω3|max)² and δ1 < (2/h)·(1/(|ω3|max·‖x‖))² (the paper's eqs 40–41 drop
   // factors; this is the form that follows from its own Lemma). Applied every step.
-  // (A maximum is exact in any order: two units per instruction.)
-  Lanes<2> w3max2 = Lanes<2>::Zero();
-  double w3max = 0.0;
-  across_units(h, [&](auto lanes, int j) {
-    constexpr int W = decltype(lanes)::value;
-    if constexpr (W == 2) {
-      w3max2 = w3max2.max(at<2>(w3 + j).abs());
-    } else {
-      w3max = std::max(w3max, std::abs(w3[j]));
-    }
-  });
-  w3max = std::max(w3max, w3max2.maxCoeff());
+  // (The maximum of the weights the last step left, kept since: max_abs_output_weight().)
+  const double w3max = max_abs_output_weight();
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const double two_over_h = 2.0 / h;
   rates_.bound2 = w3max > 0.0 ? two_over_h / (w3max * w3max) : kInf;
@@ -256,6 +248,9 @@ void Drnn::learn_fixed(double epsilon) noexcept {
   // every unit (δ3·ε) are the same values computed once.
   const double d3e = delta3 * epsilon;
   FiniteCheck check;
+  // max |ω(3)(k+1)| from the values just stored (exact in any order: two units per instruction).
+  Lanes<2> w3max_pair = Lanes<2>::Zero();
+  double w3max_single = 0.0;
   across_units(h, [&](auto lanes, int j) {
     constexpr int W = decltype(lanes)::value;
     const Lanes<W> w3j = at<W>(w3 + j);
@@ -275,8 +270,31 @@ void Drnn::learn_fixed(double epsilon) noexcept {
     const Lanes<W> w3n = (v < -w3_limit).select(-w3_limit, (w3_limit < v).select(w3_limit, v));
     at<W>(w3 + j) = w3n;
     check.add(Lanes<W>(w2j + w3n));
+    if constexpr (W == 2) {
+      w3max_pair = w3max_pair.max(w3n.abs());
+    } else {
+      w3max_single = std::max(w3max_single, std::abs(w3n(0)));
+    }
   });
+  // A NaN anywhere trips (and reset() sets the maximum of the initial weights).
+  w3_max_ = std::max(w3max_single, w3max_pair.maxCoeff());
+  w3_max_valid_ = true;
   if (!std::isfinite(check.sum())) trip();
+}
+
+double Drnn::output_weight_max() const noexcept {
+  const double* w3 = state_.w3.data();
+  Lanes<2> pair = Lanes<2>::Zero();
+  double single = 0.0;
+  across_units(hidden_, [&](auto lanes, int j) {
+    constexpr int W = decltype(lanes)::value;
+    if constexpr (W == 2) {
+      pair = pair.max(at<2>(w3 + j).abs());
+    } else {
+      single = std::max(single, std::abs(w3[j]));
+    }
+  });
+  return std::max(single, pair.maxCoeff());
 }
 
 void Drnn::reset() noexcept {
@@ -287,6 +305,8 @@ void Drnn::reset() noexcept {
   state_.h_prev.setZero();
   state_.alpha.setZero();
   state_.beta.setZero();
+  w3_max_ = output_weight_max();
+  w3_max_valid_ = true;
   h_.setZero();
   dfdu_.setZero();
   raw_output_ = 0.0;
@@ -309,6 +329,8 @@ void Drnn::set_state(const DrnnState& state) {
   }
   if (!all_finite(state)) throw base::ConfigError("network state: contains a non-finite value");
   state_ = state;
+  w3_max_ = output_weight_max();
+  w3_max_valid_ = true;
   for (int j = 0; j < hidden_; ++j) h_[j] = state_.h_prev[j];
   have_forward_ = false;
   tripped_ = false;

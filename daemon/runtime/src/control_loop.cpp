@@ -367,7 +367,10 @@ void ControlLoop::sample_reference(std::int64_t now_ns) noexcept {
   const std::int64_t elapsed_ns = now_ns - previous_tick_ns_;
   const bool sampled = config_.reference_timing == ReferenceTiming::kSampled &&
                        have_previous_desired_ && elapsed_ns > 0;
-  const double inv_period = sampled ? 1e9 / static_cast<double>(elapsed_ns) : 0.0;
+  const bool differenced = have_previous_desired_ && elapsed_ns > 0;
+  // 1/T and T of the tick that elapsed, computed once here rather than divided per joint.
+  const double inv_period = differenced ? 1e9 / static_cast<double>(elapsed_ns) : 0.0;
+  const double period = differenced ? static_cast<double>(elapsed_ns) * 1e-9 : 0.0;
   for (std::size_t j = 0; j < n_; ++j) {
     const trajectory::JointState& d = desired_[j];
     reference_[j] = {d.position, d.velocity, d.acceleration};
@@ -388,14 +391,13 @@ void ControlLoop::sample_reference(std::int64_t now_ns) noexcept {
     // 500 rad/s² ramp) and the shaped target would jump with it. A step above kAccelerationStep of
     // max_acceleration in one tick (10 rad/s² per ms shipped, 4× the smoothed square's peak jerk
     // of 2.6e3 rad/s³) gives 0 for this tick, and snap is bounded by the same rule.
-    if (have_previous_desired_ && elapsed_ns > 0) {
-      const double inv = 1e9 / static_cast<double>(elapsed_ns);
+    if (differenced) {
       const double step = kAccelerationStep * config_.trajectory.joints[j].max_acceleration;
       const double da = d.acceleration - previous_desired_[j].acceleration;
-      const double jerk = std::abs(da) <= step ? da * inv : 0.0;
-      const double djerk = (jerk - previous_jerk_[j]) / inv;  // Δjerk·T, in acceleration units
+      const double jerk = std::abs(da) <= step ? da * inv_period : 0.0;
+      const double djerk = (jerk - previous_jerk_[j]) * period;  // Δjerk·T, in acceleration units
       reference_[j].jerk = jerk;
-      reference_[j].snap = std::abs(djerk) <= step ? djerk * inv * inv : 0.0;
+      reference_[j].snap = std::abs(djerk) <= step ? djerk * inv_period * inv_period : 0.0;
       previous_jerk_[j] = jerk;
     } else {
       previous_jerk_[j] = 0.0;
@@ -435,7 +437,7 @@ void ControlLoop::compute_torque(bool on) noexcept {
     }
   }
   for (std::size_t j = 0; j < n_; ++j) {
-    output_weight_[j] = controller_.network(static_cast<int>(j)).state().w3.cwiseAbs().maxCoeff();
+    output_weight_[j] = controller_.network(static_cast<int>(j)).max_abs_output_weight();
   }
 }
 

@@ -245,8 +245,8 @@ ScenarioResult run_scenario(const plant::PlantConfig& pc, const ScenarioSpec& sp
       if ((cmd[i].flags & control::kFlagNnClamped) != 0) ++clamped[i];
       if ((cmd[i].flags & control::kFlagLearningHeld) != 0) ++held[i];
       if (cc.mode == control::ControlMode::kAdaptive) {
-        w3max[i] = std::max(
-            w3max[i], controller.network(static_cast<int>(i)).state().w3.cwiseAbs().maxCoeff());
+        w3max[i] =
+            std::max(w3max[i], controller.network(static_cast<int>(i)).max_abs_output_weight());
       }
     }
     if (plant.step(u) == plant::PlantStatus::kSaturated) ++res.saturated_ticks;

@@ -3,6 +3,7 @@
 /// The joint controller of trocar: per joint PD (eq 14 without N), PD + DRNN (eq 14) or computed
 /// torque (eqs 2–3), built once from its configuration and stepped allocation-free.
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -144,7 +145,11 @@ class Controller {
   std::vector<JointControllerConfig> joints_;
   std::vector<Drnn> networks_;
   std::vector<JointState> history_;
-  std::vector<double> filter_gain_;    // per joint, of the measured-θ̈ low-pass
+  std::vector<double> filter_gain_;  // per joint, of the measured-θ̈ low-pass
+  // Per joint, 1/scale of the network's position, velocity and acceleration inputs, and 1/T:
+  // the step multiplies by them instead of dividing (the results differ by at most one rounding).
+  std::vector<std::array<double, 3>> input_gain_;
+  double inverse_period_ = 0.0;
   std::vector<double> inputs_;         // inputs_ scratch, max inputs of any joint
   std::vector<double> training_gain_;  // 1 per joint; ≠ 1 only under ControllerAccess
   DynamicsModel* model_ = nullptr;

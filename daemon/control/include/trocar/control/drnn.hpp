@@ -82,6 +82,12 @@ class Drnn {
 
   /// Current weights and recurrent state (α, β, H are those of the last forward()).
   [[nodiscard]] const DrnnState& state() const noexcept { return state_; }
+  /// max_j |ω(3)_j| of the current weights: what Theorem 1 bounds and Lemma 1's rates divide
+  /// by. Kept by every call that changes ω(3) (learn() finds it in the pass that updates the
+  /// weights), so reading it costs a load. RT-safe.
+  [[nodiscard]] double max_abs_output_weight() const noexcept {
+    return w3_max_valid_ ? w3_max_ : output_weight_max();
+  }
   /// Replaces weights and state (e.g. loaded learned weights).
   /// @throws base::ConfigError if a shape differs from this network's or a value is non-finite.
   void set_state(const DrnnState& state);
@@ -94,6 +100,8 @@ class Drnn {
   friend struct test_access::DrnnAccess;
 
   void trip() noexcept;
+  // max_j |ω(3)_j| computed from the weights (two units per instruction). RT-safe.
+  [[nodiscard]] double output_weight_max() const noexcept;
   template <int M>
   double forward_fixed(const double* x) noexcept;
   template <int M>
@@ -110,6 +118,10 @@ class Drnn {
   Eigen::VectorXd dfdu_;  // F'(u_j(k))
   double raw_output_ = 0.0;
   double x_norm_ = 0.0;
+  // max_j |ω(3)_j| of state_.w3 while valid; DrnnAccess, which writes the weights directly,
+  // clears the flag.
+  double w3_max_ = 0.0;
+  bool w3_max_valid_ = false;
   EffectiveRates rates_;
   bool tripped_ = false;
   bool learning_ = true;

@@ -10,8 +10,12 @@
 namespace trocar::control::test_access {
 
 struct DrnnAccess {
-  /// The network's weights and state, writable. RT-safe.
-  static DrnnState& state(Drnn& network) noexcept { return network.state_; }
+  /// The network's weights and state, writable: the network's cached max |ω(3)| is dropped, so
+  /// whatever the caller writes is what the next step sees. RT-safe.
+  static DrnnState& state(Drnn& network) noexcept {
+    network.w3_max_valid_ = false;
+    return network.state_;
+  }
 };
 
 struct ControllerAccess {
