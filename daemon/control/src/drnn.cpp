@@ -75,6 +75,21 @@ struct FiniteCheck {
   [[nodiscard]] double sum() const noexcept { return pair.sum() + single; }
 };
 
+// The largest |value| over units: exact in any order, so it too runs in two lanes plus one.
+struct MaxAbs {
+  Lanes<2> pair = Lanes<2>::Zero();
+  double single = 0.0;
+  template <int W>
+  void add(const Lanes<W>& v) noexcept {
+    if constexpr (W == 2) {
+      pair = pair.max(v.abs());
+    } else {
+      single = std::max(single, std::abs(v(0)));
+    }
+  }
+  [[nodiscard]] double value() const noexcept { return std::max(single, pair.maxCoeff()); }
+};
+
 }  // namespace
 
 double sigmoid(double u) noexcept { return 1.0 / (1.0 + std::exp(-u)); }
@@ -97,8 +112,7 @@ Drnn::Drnn(const DrnnConfig& config)
   initial_.alpha = Eigen::VectorXd::Zero(h);
   initial_.beta = Eigen::MatrixXd::Zero(m, h);
   state_ = initial_;
-  w3_max_ = output_weight_max();
-  w3_max_valid_ = true;
+  keep_output_weight_max();
   x_ = Eigen::VectorXd::Zero(m);
   h_ = Eigen::VectorXd::Zero(h);
   dfdu_ = Eigen::VectorXd::Zero(h);
@@ -248,9 +262,7 @@ void Drnn::learn_fixed(double epsilon) noexcept {
   // every unit (δ3·ε) are the same values computed once.
   const double d3e = delta3 * epsilon;
   FiniteCheck check;
-  // max |ω(3)(k+1)| from the values just stored (exact in any order: two units per instruction).
-  Lanes<2> w3max_pair = Lanes<2>::Zero();
-  double w3max_single = 0.0;
+  MaxAbs w3max_next;  // max |ω(3)(k+1)|, from the values just stored
   across_units(h, [&](auto lanes, int j) {
     constexpr int W = decltype(lanes)::value;
     const Lanes<W> w3j = at<W>(w3 + j);
@@ -270,31 +282,27 @@ void Drnn::learn_fixed(double epsilon) noexcept {
     const Lanes<W> w3n = (v < -w3_limit).select(-w3_limit, (w3_limit < v).select(w3_limit, v));
     at<W>(w3 + j) = w3n;
     check.add(Lanes<W>(w2j + w3n));
-    if constexpr (W == 2) {
-      w3max_pair = w3max_pair.max(w3n.abs());
-    } else {
-      w3max_single = std::max(w3max_single, std::abs(w3n(0)));
-    }
+    w3max_next.add(w3n);
   });
   // A NaN anywhere trips (and reset() sets the maximum of the initial weights).
-  w3_max_ = std::max(w3max_single, w3max_pair.maxCoeff());
+  w3_max_ = w3max_next.value();
   w3_max_valid_ = true;
   if (!std::isfinite(check.sum())) trip();
 }
 
 double Drnn::output_weight_max() const noexcept {
   const double* w3 = state_.w3.data();
-  Lanes<2> pair = Lanes<2>::Zero();
-  double single = 0.0;
+  MaxAbs m;
   across_units(hidden_, [&](auto lanes, int j) {
     constexpr int W = decltype(lanes)::value;
-    if constexpr (W == 2) {
-      pair = pair.max(at<2>(w3 + j).abs());
-    } else {
-      single = std::max(single, std::abs(w3[j]));
-    }
+    m.add(Lanes<W>(at<W>(w3 + j)));
   });
-  return std::max(single, pair.maxCoeff());
+  return m.value();
+}
+
+void Drnn::keep_output_weight_max() noexcept {
+  w3_max_ = output_weight_max();
+  w3_max_valid_ = true;
 }
 
 void Drnn::reset() noexcept {
@@ -305,8 +313,7 @@ void Drnn::reset() noexcept {
   state_.h_prev.setZero();
   state_.alpha.setZero();
   state_.beta.setZero();
-  w3_max_ = output_weight_max();
-  w3_max_valid_ = true;
+  keep_output_weight_max();
   h_.setZero();
   dfdu_.setZero();
   raw_output_ = 0.0;
@@ -329,8 +336,7 @@ void Drnn::set_state(const DrnnState& state) {
   }
   if (!all_finite(state)) throw base::ConfigError("network state: contains a non-finite value");
   state_ = state;
-  w3_max_ = output_weight_max();
-  w3_max_valid_ = true;
+  keep_output_weight_max();
   for (int j = 0; j < hidden_; ++j) h_[j] = state_.h_prev[j];
   have_forward_ = false;
   tripped_ = false;

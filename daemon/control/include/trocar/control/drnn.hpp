@@ -102,6 +102,8 @@ class Drnn {
   void trip() noexcept;
   // max_j |ω(3)_j| computed from the weights (two units per instruction). RT-safe.
   [[nodiscard]] double output_weight_max() const noexcept;
+  // Sets the kept maximum from the weights, after a change of them other than learn(). RT-safe.
+  void keep_output_weight_max() noexcept;
   template <int M>
   double forward_fixed(const double* x) noexcept;
   template <int M>
