@@ -5,6 +5,7 @@
 #include <atomic>
 #include <optional>
 #include <thread>
+#include <vector>
 
 #include "dds_test_support.hpp"
 #include "trocar/dds/convert.hpp"
@@ -55,6 +56,40 @@ TEST_F(QosTest, LateJoiningArmStatusReaderGetsTheLastSampleAtOnce) {
   std::this_thread::sleep_for(100ms);
   EXPECT_EQ(late.take([](const ArmStatusSample&, const dds_sample_info_t&) {}), 0)
       << "keep-last 1: older states must not be replayed";
+}
+
+TEST_F(QosTest, LateJoiningReaderGetsTheLastKeptSamplesOfATransientLocalWriterInOrder) {
+  // What the reliable recording streams rely on (bridge::kReliableTelemetryDepth): the writer
+  // keeps its last `kept` samples, not Cyclone's default of one, for a reader that matches
+  // after they were written.
+  constexpr int kKept = 64;
+  constexpr int kWritten = 40;
+  Topic<ArmStatusSample> topic(daemon_);
+  Qos offered = arm_status_qos(arm_);
+  offered.keep_last(kKept).transient_local(kKept);
+  Writer<ArmStatusSample> writer(daemon_, topic, offered);
+  Sample<ArmStatusSample> sample;
+  ArmState state;
+  for (int i = 1; i <= kWritten; ++i) {
+    state.overruns = static_cast<std::uint64_t>(i);
+    to_sample(arm_, state, *sample);
+    ASSERT_EQ(writer.write(*sample), DDS_RETCODE_OK);
+  }
+
+  Topic<ArmStatusSample> late_topic(client_);
+  Qos requested = arm_status_qos(arm_);
+  requested.keep_last(kKept);
+  Reader<ArmStatusSample> late(client_, late_topic, requested);
+  std::vector<std::uint64_t> seen;
+  take_within(
+      late,
+      [&](const ArmStatusSample& s, const dds_sample_info_t&) {
+        seen.push_back(s.timing.overruns);
+      },
+      kWritten);
+  std::vector<std::uint64_t> want;
+  for (int i = 1; i <= kWritten; ++i) want.push_back(static_cast<std::uint64_t>(i));
+  EXPECT_EQ(seen, want) << "the late reader must get every kept sample, oldest first";
 }
 
 TEST_F(QosTest, ArmStatusReaderOfAnotherArmSeesNothing) {

@@ -4,7 +4,7 @@
 #
 #   record_e2e.sh CASE DOMAIN
 #   CASE: lossless | under_load | sigkill_recover | bad_input | trocarctl_mcap | stalled_recorder |
-#         ros2_channels | no_daemon_info
+#         ros2_channels | no_daemon_info | late_recorder
 #
 # Environment: TROCARD, TROCAR_RECORD, TROCARCTL, TROCAR_ROS_TAP (binaries), JS_DIR (the reader's
 # folder, npm ci'd),
@@ -288,6 +288,20 @@ case $case_name in
       "$work/record.log" || fail "no daemon: the summary does not say so"
     r=$(check "$work/empty.mcap" --expect-lossless --expect-no-daemon-info) || fail "reader: $r"
     echo "$r"
+    ;;
+  late_recorder)
+    # A recorder that joins a second after trocard (its reader matched after ~1000 ticks were
+    # written; under load, discovery alone can take tens of ticks) still gets every tick from
+    # 1: the reliable writers are transient-local and keep the last 2000.
+    start_trocard "$SIM_CONFIG" 4
+    sleep 1
+    start_recorder "$work/late.mcap"
+    stop_recorder_after_trocard
+    [[ $rc -eq 0 ]] || fail "trocar-record exited $rc (0: nothing lost)"
+    r=$(check "$work/late.mcap" --config "$SIM_CONFIG" --expect-lossless --min-ticks 3000) ||
+      fail "reader: $r"
+    echo "$r"
+    expect_every_tick "$r"
     ;;
   *)
     fail "unknown case $case_name"

@@ -3,11 +3,11 @@
 # both cores busy (two shell loops), recorded for SECONDS; prints samples lost, the recorder's
 # CPU (% of one core, from /proc/<pid>/stat over the recording) and the file size per hour.
 #
-#   tools/record/bench-record.sh BUILD_DIR [SECONDS=60] [DOMAIN=219] [trocar-record options...]
+#   tools/record/bench-record.sh BUILD_DIR [SECONDS=60] [DOMAIN=227] [trocar-record options...]
 set -euo pipefail
 build=$1
 seconds=${2:-60}
-domain=${3:-219}
+domain=${3:-227}
 shift $(($# < 3 ? $# : 3))
 here=$(cd "$(dirname "$0")/../.." && pwd)
 config=$here/daemon/app/config/trocard-sim-arm.yaml

@@ -221,7 +221,12 @@ DdsBridge::DdsBridge(const BridgeConfig& config, const BridgeOptions& options)
         participant_, kReliableTelemetryTopic);
     dds::Qos q = dds::stream_qos(config.arm_id, seconds(config.dds.stream_deadline_s));
     // Never block the service thread for long: a reader that falls 2 s behind loses samples.
-    q.reliable(std::chrono::milliseconds(1)).keep_last(kReliableTelemetryDepth);
+    // Transient-local: a recorder started before the daemon is matched only after discovery,
+    // which can take longer than the daemon's first ticks; the ticks written before the match
+    // are handed to it then (a volatile writer would drop them for that reader).
+    q.reliable(std::chrono::milliseconds(1))
+        .keep_last(kReliableTelemetryDepth)
+        .transient_local(kReliableTelemetryDepth);
     reliable_writer_ =
         std::make_unique<dds::Writer<dds::JointTelemetrySample>>(participant_, *reliable_topic_, q);
     dds::JointTelemetrySample& t = *reliable_sample_;

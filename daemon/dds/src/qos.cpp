@@ -51,8 +51,10 @@ Qos& Qos::volatile_durability() {
   dds_qset_durability(qos_, DDS_DURABILITY_VOLATILE);
   return *this;
 }
-Qos& Qos::transient_local() {
+Qos& Qos::transient_local(std::int32_t kept) {
   dds_qset_durability(qos_, DDS_DURABILITY_TRANSIENT_LOCAL);
+  dds_qset_durability_service(qos_, 0, DDS_HISTORY_KEEP_LAST, kept, DDS_LENGTH_UNLIMITED,
+                              DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
   return *this;
 }
 Qos& Qos::deadline(std::chrono::nanoseconds period) {

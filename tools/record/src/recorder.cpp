@@ -191,9 +191,11 @@ struct Recorder::Subscription {
   std::deque<std::uint64_t> pending_stamps;
   std::uint32_t sequence = 0;  // writer thread only
   std::uint64_t in_chunk = 0;  // written to the open chunk (writer thread only)
-  // kSetpoint: its reader's QoS and waitset slot, to create it again (see take_loop()).
+  // kSetpoint: its reader's QoS and waitset slot, to create it again (see take_loop()); the
+  // reliable streams' too, to read them volatile (see follow_durability()).
   dds::Qos reader_qos;
   dds_attach_t attach = 0;
+  bool read_volatile = false;  // take thread only
 };
 
 Recorder::Recorder(RecorderOptions options) : options_(std::move(options)) {
@@ -256,12 +258,15 @@ Recorder::Recorder(RecorderOptions options) : options_(std::move(options)) {
     q.reliable().transient_local().keep_last(256).partition(arm);
     return q;
   };
+  // The reliable streams: transient-local, so the ticks trocard wrote before discovery matched
+  // this reader (its writers keep the last kReliableTelemetryDepth) are in the file too.
+  const auto reliable_stream = [&] { return std::move(stream().reliable().transient_local()); };
   native(&trocar_v1_JointTelemetry_desc, "trocar/v1/joint_telemetry_reliable",
-         "trocar::v1::JointTelemetry", std::move(stream().reliable()), Kind::kTelemetry);
+         "trocar::v1::JointTelemetry", reliable_stream(), Kind::kTelemetry);
   native(&trocar_v1_JointSetpoint_desc, "trocar/v1/joint_setpoint", "trocar::v1::JointSetpoint",
          stream(), Kind::kSetpoint);
   native(&trocar_v1_JointSetpoint_desc, "trocar/v1/joint_setpoint_reliable",
-         "trocar::v1::JointSetpoint", std::move(stream().reliable()), Kind::kSetpointReliable);
+         "trocar::v1::JointSetpoint", reliable_stream(), Kind::kSetpointReliable);
   native(&trocar_v1_ArmStatus_desc, "trocar/v1/arm_status", "trocar::v1::ArmStatus",
          std::move(dds::arm_status_qos(arm).keep_last(256)));
   native(&trocar_v1_CommandReply_desc, "trocar/v1/command_reply", "trocar::v1::CommandReply",
@@ -406,6 +411,37 @@ void Recorder::follow_setpoint_source(bool reliable_matched) {
   }
 }
 
+void Recorder::follow_durability(Subscription& sub) {
+  if (sub.read_volatile || sub.reader.get() == 0) return;
+  dds_requested_incompatible_qos_status_t status{};
+  if (dds_get_requested_incompatible_qos_status(sub.reader.get(), &status) != DDS_RETCODE_OK ||
+      status.total_count == 0 || status.last_policy_id != DDS_DURABILITY_QOS_POLICY_ID) {
+    return;
+  }
+  // A trocard from before its reliable writers became transient-local offers them volatile,
+  // which a transient-local reader does not match: read them volatile instead (that still
+  // matches a transient-local writer), losing only the ticks written before the match.
+  sub.read_volatile = true;
+  (void)dds_waitset_detach(dds_->waitset.get(), sub.reader.get());
+  sub.reader = dds::Entity();
+  sub.reader_qos.volatile_durability();
+  try {
+    sub.reader = dds::Entity(dds_create_reader(dds_->participant.get(), sub.topic_entity.get(),
+                                               sub.reader_qos.get(), nullptr),
+                             "dds_create_reader", sub.topic);
+  } catch (const std::exception& e) {
+    spdlog::error("trocar-record: cannot read {} at all: {}", sub.topic, e.what());
+    return;
+  }
+  (void)dds_set_status_mask(sub.reader.get(), DDS_DATA_AVAILABLE_STATUS);
+  (void)dds_waitset_attach(dds_->waitset.get(), sub.reader.get(), sub.attach);
+  spdlog::warn(
+      "trocar-record: {}: the daemon's writer is volatile (a trocard older than this recorder), "
+      "which this transient-local reader cannot match; reading it volatile: the ticks it wrote "
+      "before the match are not in the file",
+      sub.topic);
+}
+
 void Recorder::take_loop() {
   ddsi_serdata* bufs[kTakeBatch];
   dds_sample_info_t infos[kTakeBatch];
@@ -432,6 +468,8 @@ void Recorder::take_loop() {
             DDS_RETCODE_OK &&
         matched.current_count > 0;
     if (setpoint_ != nullptr) follow_setpoint_source(reliable_setpoints);
+    if (telemetry_ != nullptr) follow_durability(*telemetry_);
+    if (setpoint_reliable_ != nullptr) follow_durability(*setpoint_reliable_);
     const std::size_t n_ready =
         n_triggered > 0 ? std::min(static_cast<std::size_t>(n_triggered), triggered.size()) : 0;
     for (std::size_t t = 0; t < n_ready; ++t) {

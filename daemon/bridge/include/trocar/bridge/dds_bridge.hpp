@@ -82,7 +82,10 @@ inline constexpr const char* kReliableTelemetryTopic = "trocar/v1/joint_telemetr
 inline constexpr const char* kReliableSetpointTopic = "trocar/v1/joint_setpoint_reliable";
 /// On stop, longest the final WeightsDigest waits for its matched readers' acknowledgements.
 inline constexpr std::chrono::nanoseconds kFinalDigestAckWait = std::chrono::seconds(2);
-/// History of the reliable telemetry writer (samples kept for a slow reader; 2 s at 1 kHz).
+/// History of the reliable telemetry and setpoint writers (samples kept for a slow reader; 2 s
+/// at 1 kHz). Both are transient-local with the same depth: a recorder whose reader matches
+/// within this many ticks of the daemon's first (discovery takes tens of ms on a loaded
+/// machine) still gets every tick from 1.
 inline constexpr std::int32_t kReliableTelemetryDepth = 2000;
 
 /// Commands the bridge holds for the loop at most (beyond: refused with kQueueFull).

@@ -33,8 +33,11 @@ class Qos {
   /// — back-pressure — instead of anything being overwritten).
   Qos& resource_limits(std::int32_t max_samples);
   Qos& volatile_durability();
-  /// The writer keeps its last samples (per the history) for readers that join later.
-  Qos& transient_local();
+  /// A writer keeps its last `kept` samples per instance for readers that join later (and a
+  /// reader asks for them). Cyclone's writer history keeps, after every reader acknowledged them,
+  /// as many as the durability service's history says, not the writer's history: this sets both
+  /// the durability and that depth (a reader ignores the depth).
+  Qos& transient_local(std::int32_t kept = 1);
   /// Offered (writer) or requested (reader) maximum time between samples of an instance.
   Qos& deadline(std::chrono::nanoseconds period);
   /// Liveliness asserted by the participant itself (a crashed or unplugged writer is noticed

@@ -142,6 +142,9 @@ class Recorder {
   /// Deletes the best-effort setpoint reader while the reliable setpoint writer is matched and
   /// creates it again when that writer goes (take thread).
   void follow_setpoint_source(bool reliable_matched);
+  /// Reads a reliable stream volatile once a volatile writer (an older trocard) was refused for
+  /// the reader's transient-local durability, and says so (take thread).
+  void follow_durability(Subscription& sub);
   void write_loop();
   void write_batch(std::deque<Item>& batch);
   void close_file();
