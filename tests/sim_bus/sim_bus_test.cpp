@@ -1,7 +1,6 @@
 #include "trocar/sim_bus/sim_bus.hpp"
 
 #include <gtest/gtest.h>
-#include <time.h>
 
 #include <cmath>
 #include <cstdio>
@@ -9,7 +8,6 @@
 #include <string>
 #include <vector>
 
-#include "trocar/base/clock.hpp"
 #include "trocar/plant/plant.hpp"
 
 namespace trocar::sim_bus {
@@ -78,48 +76,87 @@ TEST(SimBusTest, RefusesNegativeOrNonFiniteLinkEncoderResolutionNamingKeyAndValu
   }
 }
 
-// real_time: the plant steps as many periods as the wall clock really advanced, whatever the
-// pattern of the writes. Writes alternately 1.7 and 0.3 periods apart (a late tick, then the
-// on-time one after it) once stepped 2 + 1 periods per 2 elapsed. Judged against the elapsed time
-// this test measures itself, so a loaded host that stretches the sleeps changes nothing.
-TEST(SimBusTest, RealTimePlantStepsThePeriodsThatReallyElapsedAcrossLateWrites) {
+// real_time: the periods between two cycles that the loop missed are stepped before the later
+// cycle reads the plant, under the torque the drives held: exactly the physics of a loop that
+// had written that torque again every missed period. No wall clock: the cycles' grid times
+// alone decide, so however late a write comes, the plant stays on the loop's grid.
+TEST(SimBusTest, RealTimePlantStepsTheMissedPeriodsUnderTheHeldTorqueBeforeTheNextRead) {
+  SimBusConfig c;
+  c.real_time = true;
+  SimBus bus(c);
+  SimBusConfig every_period = c;
+  every_period.real_time = false;
+  SimBus reference(every_period);  // written every period, missed ones included
+  for (SimBus* b : {&bus, &reference}) {
+    b->configure();
+    b->activate();
+  }
+  const auto period_ns = static_cast<std::int64_t>(bus.period() * 1e9);
+  const std::size_t n = bus.joint_names().size();
+  std::vector<hal::JointCommand> cmd(n, {0.0, hal::DriveRequest::kEnable});
+  // Cycles on the grid with 0, 1, 2, 0, 5 and 3 periods missed before them (none before the
+  // first: there is nothing to catch up before a bus's first cycle).
+  const std::vector<std::int64_t> missed = {0, 0, 1, 2, 0, 5, 3, 0};
+  std::int64_t cycle = 1'000'000'000;
+  std::uint64_t expected_catch_up = 0;
+  for (std::size_t k = 0; k < missed.size(); ++k) {
+    cycle += (missed[k] + 1) * period_ns;
+    for (std::int64_t m = 0; m < missed[k]; ++m) {
+      ASSERT_EQ(reference.write(cmd), hal::HalStatus::kOk);  // the torque held over it
+    }
+    expected_catch_up += static_cast<std::uint64_t>(missed[k]);
+    bus.begin_cycle(cycle);
+    const std::vector<hal::JointFeedback> got = read_once(bus);
+    const std::vector<hal::JointFeedback> want = read_once(reference);
+    for (std::size_t j = 0; j < n; ++j) {
+      EXPECT_EQ(got[j].position, want[j].position) << "cycle " << k << ", joint " << j;
+      EXPECT_EQ(got[j].velocity, want[j].velocity) << "cycle " << k << ", joint " << j;
+    }
+    EXPECT_EQ(bus.plant().time(), reference.plant().time()) << "cycle " << k;
+    // A different torque every cycle: the held one is the last written, not a later one.
+    for (std::size_t j = 0; j < n; ++j) cmd[j].torque = 0.01 * static_cast<double>(k + j);
+    ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
+    ASSERT_EQ(reference.write(cmd), hal::HalStatus::kOk);
+  }
+  EXPECT_EQ(bus.catch_up_steps(), expected_catch_up);
+  EXPECT_EQ(bus.dropped_periods(), 0u);
+}
+
+TEST(SimBusTest, RealTimeStepsAtMostTheCapPerCycleAndCountsTheMissedPeriodsBeyond) {
   SimBusConfig c;
   c.real_time = true;
   SimBus bus(c);
   bus.configure();
   bus.activate();
-  const double period = bus.period();
-  const auto period_ns = static_cast<std::int64_t>(period * 1e9);
+  const auto period_ns = static_cast<std::int64_t>(bus.period() * 1e9);
   std::vector<hal::JointCommand> cmd(bus.joint_names().size(), {0.0, hal::DriveRequest::kEnable});
-  const auto sleep_ns = [](std::int64_t ns) {
-    const timespec ts{static_cast<time_t>(ns / 1'000'000'000),
-                      static_cast<long>(ns % 1'000'000'000)};
-    nanosleep(&ts, nullptr);
-  };
-  // The bus reads the clock as a write begins; so does this test, just before each write: a
-  // write's own duration (6 ms each under ASan) falls between two such readings, not after them.
-  const std::int64_t first = base::monotonic_ns();
+  bus.begin_cycle(period_ns);
   ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
   const double t0 = bus.plant().time();
-  std::int64_t last = first;
-  for (int k = 0; k < 40; ++k) {
-    sleep_ns(period_ns * 17 / 10);
-    last = base::monotonic_ns();
-    ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
-    sleep_ns(period_ns * 3 / 10);
-    last = base::monotonic_ns();
+  // A 100-period stall: 99 missed, 19 stepped (20 with the write), 80 dropped.
+  bus.begin_cycle(101 * period_ns);
+  EXPECT_EQ(bus.catch_up_steps(), static_cast<std::uint64_t>(SimBus::kMaxCatchUpPeriods - 1));
+  EXPECT_EQ(bus.dropped_periods(), 99u - (SimBus::kMaxCatchUpPeriods - 1));
+  EXPECT_NEAR((bus.plant().time() - t0) / bus.period(), 19.0, 1e-9);
+  // A cycle given twice, or out of order, steps nothing.
+  bus.begin_cycle(101 * period_ns);
+  bus.begin_cycle(50 * period_ns);
+  EXPECT_NEAR((bus.plant().time() - t0) / bus.period(), 19.0, 1e-9);
+}
+
+TEST(SimBusTest, SimulatedTimeStepsOnePeriodPerWriteWhateverTheCycles) {
+  SimBus bus(SimBusConfig{});  // real_time off
+  bus.configure();
+  bus.activate();
+  const auto period_ns = static_cast<std::int64_t>(bus.period() * 1e9);
+  std::vector<hal::JointCommand> cmd(bus.joint_names().size(), {0.0, hal::DriveRequest::kEnable});
+  const double t0 = bus.plant().time();
+  for (std::int64_t k = 1; k <= 4; ++k) {
+    bus.begin_cycle(k * 10 * period_ns);  // nine periods missed before each
     ASSERT_EQ(bus.write(cmd), hal::HalStatus::kOk);
   }
-  // The first write stepped one period; the rest, the periods from the first write to the last.
-  const double elapsed = static_cast<double>(last - first) * 1e-9 + period;
-  // A gap beyond SimBus::kMaxCatchUpPeriods (a stalled host) is dropped, and counted.
-  const double dropped = static_cast<double>(bus.dropped_periods()) * period;
-  const double stepped = bus.plant().time() - t0 + period;
-  std::printf(
-      "80 writes over %.1f periods of wall clock: the plant stepped %.1f periods, %.0f dropped\n",
-      elapsed / period, stepped / period, dropped / period);
-  // Within a period and a half: the rounding at either end.
-  EXPECT_NEAR((stepped + dropped) / period, elapsed / period, 1.5);
+  EXPECT_NEAR((bus.plant().time() - t0) / bus.period(), 4.0, 1e-9);
+  EXPECT_EQ(bus.catch_up_steps(), 0u);
 }
 
 /// The whole arm's plant: every active joint tracked, the passive joints 4–6 on their brakes.

@@ -235,6 +235,8 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   const bool window_rolled = roll_window_if_due(now_ns);
   wake_stats_.record(wake_latency_ns);
 
+  // The bus first: the simulated plant steps over the periods an overrun missed before it is read.
+  bus_.begin_cycle(now_ns);
   execute_commands();
   const hal::HalStatus hs = bus_.read(feedback_);
   if (hs == hal::HalStatus::kBusError || hs == hal::HalStatus::kSizeMismatch) ++hal_errors_;

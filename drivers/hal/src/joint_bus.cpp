@@ -13,6 +13,8 @@ const std::vector<std::string>& JointBus::passive_joint_names() const noexcept {
   return kNoPassiveJoints;
 }
 
+void JointBus::begin_cycle(std::int64_t /*cycle_ns*/) noexcept {}
+
 HalStatus JointBus::read_passive(std::span<PassiveFeedback> feedback) noexcept {
   return feedback.empty() ? HalStatus::kOk : HalStatus::kSizeMismatch;
 }

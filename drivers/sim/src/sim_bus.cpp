@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include "trocar/base/clock.hpp"
 #include "trocar/plant/plant.hpp"
 
 namespace trocar::sim_bus {
@@ -80,7 +79,8 @@ void SimBus::configure() {
 
 void SimBus::activate() {
   if (!configured_) throw std::runtime_error("sim bus: activate() before configure()");
-  last_write_ns_ = 0;
+  last_cycle_ns_ = 0;
+  plant_fault_ = false;
   active_ = true;
 }
 
@@ -163,50 +163,58 @@ HalStatus SimBus::write(std::span<const hal::JointCommand> command) noexcept {
         break;
     }
     d.last_request = c.request;
-    const double q = plant_->link_position(j);
-    const double v = plant_->link_velocity(j);
     if (d.state == DriveState::kEnabled) {
       d.brake_latched = false;
       torque_[i] = std::isfinite(c.torque) ? c.torque : 0.0;
     } else {
       // Brake (disabled, quick stop, fault): engage where the joint is now.
       if (!d.brake_latched) {
-        d.brake_position = q;
+        d.brake_position = plant_->link_position(j);
         d.brake_latched = true;
       }
-      const BrakeModel& b = brakes_[i];
-      const double t = b.stiffness * (d.brake_position - q) - b.damping * v;
-      torque_[i] = std::clamp(t, -b.torque_limit, b.torque_limit);
+      torque_[i] = brake_torque(i);
     }
   }
-  int steps = 1;
-  if (config_.real_time) {
-    // The plant keeps its own clock (last_write_ns_: the write time it has been stepped for) and
-    // steps the whole periods the wall clock is ahead of it, at least one per write: over any
-    // stretch it steps the periods that really elapsed, at most about a period ahead of a loop
-    // that keeps its period.
-    // Rounding each write's own gap instead stepped a late write twice and the on-time one after
-    // it once again, a period of physics too many per late tick without bound: on a host with a
-    // wake-up p99 of 2.6 ms that cost the daemon's sawtooth 5x its RMSE.
-    const std::int64_t now = base::monotonic_ns();
-    const auto period_ns = static_cast<std::int64_t>(plant_->control_period() * 1e9);
-    if (last_write_ns_ != 0 && period_ns > 0) {
-      const std::int64_t owed = (now - last_write_ns_ + period_ns / 2) / period_ns;
-      steps = static_cast<int>(std::clamp<std::int64_t>(owed, 1, kMaxCatchUpPeriods));
-      // A gap beyond the cap (a stalled host): the periods beyond it are dropped, and counted;
-      // the clock moves on by all of them, so it stays on its grid.
-      if (owed > kMaxCatchUpPeriods) dropped_periods_ += static_cast<std::uint64_t>(owed - steps);
-      last_write_ns_ += std::max<std::int64_t>(owed, steps) * period_ns;
-    } else {
-      last_write_ns_ = now;
+  // One period per write, on the loop's grid: the periods it missed were stepped by
+  // begin_cycle(), under the torque held over them.
+  const bool fault = plant_fault_ || plant_->step(torque_) == plant::PlantStatus::kNumericalFault;
+  plant_fault_ = false;
+  return fault ? HalStatus::kBusError : HalStatus::kOk;
+}
+
+void SimBus::begin_cycle(std::int64_t cycle_ns) noexcept {
+  if (!active_ || !config_.real_time) return;
+  const auto period_ns = static_cast<std::int64_t>(plant_->control_period() * 1e9);
+  const std::int64_t last = last_cycle_ns_;
+  last_cycle_ns_ = cycle_ns;
+  if (last == 0 || period_ns <= 0 || cycle_ns <= last) return;
+  // The last cycle's write stepped the plant to the end of its period; every further period to
+  // this cycle was missed, and the drives held their torque over it. Stepped here, before this
+  // cycle reads the plant: its feedback is then the state at its own grid time, as its telemetry
+  // stamp says. (The plant stepped by the wall clock at each write instead: a tick late by more
+  // than half a period stepped two periods under one stamp, which the stiffness fit read as
+  // physics, and the plant ran a period ahead of the loop from then on.)
+  const std::int64_t missed = (cycle_ns - last + period_ns / 2) / period_ns - 1;
+  if (missed <= 0) return;
+  const std::int64_t held = std::min<std::int64_t>(missed, kMaxCatchUpPeriods - 1);
+  // A gap beyond the cap (a stalled host): the periods beyond it are dropped, and counted.
+  dropped_periods_ += static_cast<std::uint64_t>(missed - held);
+  catch_up_steps_ += static_cast<std::uint64_t>(held);
+  for (std::int64_t k = 0; k < held && !plant_fault_; ++k) {
+    for (std::size_t i = 0; i < drives_.size(); ++i) {
+      // An enabled drive holds its last torque; a brake acts on where the joint has moved to.
+      if (drives_[i].state != DriveState::kEnabled) torque_[i] = brake_torque(i);
     }
+    plant_fault_ = plant_->step(torque_) == plant::PlantStatus::kNumericalFault;
   }
-  catch_up_steps_ += static_cast<std::uint64_t>(steps - 1);
-  plant::PlantStatus s = plant::PlantStatus::kOk;
-  for (int k = 0; k < steps && s != plant::PlantStatus::kNumericalFault; ++k) {
-    s = plant_->step(torque_);
-  }
-  return s == plant::PlantStatus::kNumericalFault ? HalStatus::kBusError : HalStatus::kOk;
+}
+
+double SimBus::brake_torque(std::size_t i) const noexcept {
+  const int j = static_cast<int>(i);
+  const BrakeModel& b = brakes_[i];
+  const double t = b.stiffness * (drives_[i].brake_position - plant_->link_position(j)) -
+                   b.damping * plant_->link_velocity(j);
+  return std::clamp(t, -b.torque_limit, b.torque_limit);
 }
 
 bool SimBus::read_passive(std::span<double> positions) const noexcept {

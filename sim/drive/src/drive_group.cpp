@@ -63,9 +63,10 @@ void DriveGroup::handle(const Frame& frame, Nanos now, Transport& tx) {
   // Real drives move in wall-clock time: a SYNC that comes late finds the joint where the torque
   // of the previous SYNC took it over the whole gap. The plant keeps its own clock (plant_clock_:
   // the SYNC time it has been stepped for) and steps the whole periods the wall clock is ahead of
-  // it, at least one per SYNC: over any stretch it steps the periods that really elapsed, as the
-  // sim backend's real_time mode does, so that a stretched period is the same plant for the
-  // daemon on either backend. At most kMaxCatchUpPeriods before the drives answer (a longer gap
+  // it, at least one per SYNC: over any stretch it steps the periods that really elapsed. (The
+  // sim backend is told the loop's grid time of each cycle and steps exactly the missed periods;
+  // a drive on a bus knows only when SYNC came, as a real one does.) At most kMaxCatchUpPeriods
+  // before the drives answer (a longer gap
   // is a stall of the emulator's own host: the rest is dropped and counted, and the clock
   // restarts at this SYNC).
   // Rounding each SYNC's own gap instead stepped a late SYNC twice and the on-time one after it

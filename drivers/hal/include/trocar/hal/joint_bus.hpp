@@ -107,6 +107,14 @@ class JointBus {
   }
 
   // --- RT (never allocate, lock, log, throw or block) ---
+  /// Says which cycle the read() and write() that follow belong to: its time on the loop's
+  /// period grid [ns, CLOCK_MONOTONIC] (the deadline it was scheduled for, not when it woke),
+  /// a whole number of periods after the previous cycle's; more than one period means the loop
+  /// missed the periods between (an overrun). The loop calls it first in every tick. Drives on a
+  /// real bus keep their own time (they act on SYNC) and need nothing of it; the simulated bus
+  /// steps its plant over the missed periods here, under the torque the drives held. Default:
+  /// nothing. RT-safe.
+  virtual void begin_cycle(std::int64_t cycle_ns) noexcept;
   /// Reads this cycle's feedback of every joint. RT-safe.
   virtual HalStatus read(std::span<JointFeedback> feedback) noexcept = 0;
   /// Sends this cycle's command to every joint. RT-safe.

@@ -52,8 +52,11 @@ struct SimBusConfig {
   /// Initial link positions of the tracked joints (static equilibrium); empty: the hold pose.
   std::vector<double> initial_positions;
   /// Real-time physics: when the control loop misses periods (an overrun), the plant advances
-  /// by the periods that really elapsed under the held torque, as real hardware would (at most
-  /// 20 per write). Off: exactly one period per write (deterministic, for simulated-time tests).
+  /// over them under the torque the drives held, as real hardware would, before the next cycle
+  /// reads it (begin_cycle(): at most 19 such periods, kMaxCatchUpPeriods with the write's own).
+  /// Every write steps one period in either mode, so the plant runs on the loop's period grid,
+  /// the grid its telemetry is stamped on. Off: missed periods are not stepped (deterministic,
+  /// for simulated-time tests).
   bool real_time = false;
   /// Count size [rad] of a link-side encoder on every flexible tracked joint (quantised like the
   /// motor encoder, independent of it: an injected motor-encoder offset does not move it); 0: no
@@ -64,7 +67,8 @@ struct SimBusConfig {
 /// The simulated joint bus.
 class SimBus final : public hal::JointBus {
  public:
-  /// real_time: at most this many plant periods stepped by one write; a longer gap is dropped.
+  /// real_time: at most this many plant periods stepped per cycle (the missed ones and the
+  /// write's own); the missed periods beyond are dropped, and counted.
   static constexpr std::int64_t kMaxCatchUpPeriods = 20;
 
   /// @throws std::runtime_error (PlantConfigError) if the plant config is invalid.
@@ -81,12 +85,15 @@ class SimBus final : public hal::JointBus {
   }
 
   // RT
+  /// real_time: steps the plant over the periods since the last cycle's write that the loop
+  /// missed, under the torque each enabled drive held (a braked joint's brake acts on). RT-safe.
+  void begin_cycle(std::int64_t cycle_ns) noexcept override;
   hal::HalStatus read(std::span<hal::JointFeedback> feedback) noexcept override;
   hal::HalStatus write(std::span<const hal::JointCommand> command) noexcept override;
 
-  /// Extra plant periods stepped to catch up with missed control periods (real_time only).
+  /// Plant periods stepped over missed control periods (real_time only).
   [[nodiscard]] std::uint64_t catch_up_steps() const noexcept { return catch_up_steps_; }
-  /// real_time: elapsed plant periods not stepped because a gap exceeded kMaxCatchUpPeriods.
+  /// real_time: missed periods not stepped because a gap exceeded kMaxCatchUpPeriods.
   [[nodiscard]] std::uint64_t dropped_periods() const noexcept { return dropped_periods_; }
   /// Control period the plant was built for [s].
   [[nodiscard]] double period() const noexcept;
@@ -139,7 +146,11 @@ class SimBus final : public hal::JointBus {
   std::unique_ptr<Injection[]> inject_;
   std::vector<double> torque_;
   std::vector<char> link_encoder_;  // per tracked joint: flexible and a link encoder configured
-  std::int64_t last_write_ns_ = 0;  ///< real_time: the plant's clock (how far it has been stepped)
+  // Tracked joint i's brake torque where the joint is now (its drive not enabled). RT-safe.
+  [[nodiscard]] double brake_torque(std::size_t i) const noexcept;
+
+  std::int64_t last_cycle_ns_ = 0;  ///< real_time: the last cycle's time (0: none yet)
+  bool plant_fault_ = false;        ///< a step in begin_cycle() faulted (the next write says so)
   std::uint64_t catch_up_steps_ = 0;
   std::uint64_t dropped_periods_ = 0;
   bool active_ = false;
