@@ -390,29 +390,22 @@ void Recorder::follow_setpoint_source(bool reliable_matched) {
   Subscription& sub = *setpoint_;
   const bool reading = sub.reader.get() != 0;
   if (reliable_matched && reading) {
-    (void)dds_waitset_detach(dds_->waitset.get(), sub.reader.get());
-    sub.reader = dds::Entity();
+    close_reader(sub);
     spdlog::info("trocar-record: the daemon offers reliable setpoints: recording those ({})",
                  setpoint_reliable_->topic);
   } else if (!reliable_matched && !reading) {
-    try {
-      sub.reader = dds::Entity(dds_create_reader(dds_->participant.get(), sub.topic_entity.get(),
-                                                 sub.reader_qos.get(), nullptr),
-                               "dds_create_reader", sub.topic);
-    } catch (const std::exception& e) {
-      // Tried again on the next take; the loss shows as setpoint ticks missing.
-      spdlog::error("trocar-record: cannot read {} again: {}", sub.topic, e.what());
-      return;
-    }
-    (void)dds_set_status_mask(sub.reader.get(), DDS_DATA_AVAILABLE_STATUS);
-    (void)dds_waitset_attach(dds_->waitset.get(), sub.reader.get(), sub.attach);
+    if (!open_reader(sub)) return;
     spdlog::info("trocar-record: no reliable setpoint writer any more: recording {} again",
                  sub.topic);
   }
 }
 
 void Recorder::follow_durability(Subscription& sub) {
-  if (sub.read_volatile || sub.reader.get() == 0) return;
+  if (sub.read_volatile) {
+    if (sub.reader.get() == 0) (void)open_reader(sub);  // it could not be created last time
+    return;
+  }
+  if (sub.reader.get() == 0) return;
   dds_requested_incompatible_qos_status_t status{};
   if (dds_get_requested_incompatible_qos_status(sub.reader.get(), &status) != DDS_RETCODE_OK ||
       status.total_count == 0 || status.last_policy_id != DDS_DURABILITY_QOS_POLICY_ID) {
@@ -422,24 +415,34 @@ void Recorder::follow_durability(Subscription& sub) {
   // which a transient-local reader does not match: read them volatile instead (that still
   // matches a transient-local writer), losing only the ticks written before the match.
   sub.read_volatile = true;
-  (void)dds_waitset_detach(dds_->waitset.get(), sub.reader.get());
-  sub.reader = dds::Entity();
+  close_reader(sub);
   sub.reader_qos.volatile_durability();
-  try {
-    sub.reader = dds::Entity(dds_create_reader(dds_->participant.get(), sub.topic_entity.get(),
-                                               sub.reader_qos.get(), nullptr),
-                             "dds_create_reader", sub.topic);
-  } catch (const std::exception& e) {
-    spdlog::error("trocar-record: cannot read {} at all: {}", sub.topic, e.what());
-    return;
-  }
-  (void)dds_set_status_mask(sub.reader.get(), DDS_DATA_AVAILABLE_STATUS);
-  (void)dds_waitset_attach(dds_->waitset.get(), sub.reader.get(), sub.attach);
   spdlog::warn(
       "trocar-record: {}: the daemon's writer is volatile (a trocard older than this recorder), "
       "which this transient-local reader cannot match; reading it volatile: the ticks it wrote "
       "before the match are not in the file",
       sub.topic);
+  (void)open_reader(sub);
+}
+
+void Recorder::close_reader(Subscription& sub) noexcept {
+  (void)dds_waitset_detach(dds_->waitset.get(), sub.reader.get());
+  sub.reader = dds::Entity();
+}
+
+bool Recorder::open_reader(Subscription& sub) {
+  try {
+    sub.reader = dds::Entity(dds_create_reader(dds_->participant.get(), sub.topic_entity.get(),
+                                               sub.reader_qos.get(), nullptr),
+                             "dds_create_reader", sub.topic);
+  } catch (const std::exception& e) {
+    // Tried again on the next take; what is lost meanwhile shows as ticks missing.
+    spdlog::error("trocar-record: cannot read {} again: {}", sub.topic, e.what());
+    return false;
+  }
+  (void)dds_set_status_mask(sub.reader.get(), DDS_DATA_AVAILABLE_STATUS);
+  (void)dds_waitset_attach(dds_->waitset.get(), sub.reader.get(), sub.attach);
+  return true;
 }
 
 void Recorder::take_loop() {

@@ -145,6 +145,11 @@ class Recorder {
   /// Reads a reliable stream volatile once a volatile writer (an older trocard) was refused for
   /// the reader's transient-local durability, and says so (take thread).
   void follow_durability(Subscription& sub);
+  /// Deletes sub's reader (take thread).
+  void close_reader(Subscription& sub) noexcept;
+  /// Creates sub's reader from its QoS, in its waitset slot; false (logged) if DDS refused
+  /// (take thread).
+  bool open_reader(Subscription& sub);
   void write_loop();
   void write_batch(std::deque<Item>& batch);
   void close_file();
