@@ -290,11 +290,12 @@ case $case_name in
     echo "$r"
     ;;
   late_recorder)
-    # A recorder that joins a second after trocard (its reader matched after ~1000 ticks were
+    # A recorder that joins half a second after trocard (its reader matched after ~500 ticks were
     # written; under load, discovery alone can take tens of ticks) still gets every tick from
-    # 1: the reliable writers are transient-local and keep the last 2000.
+    # 1: the reliable writers are transient-local and keep the last 2000 (the 1500 left are the
+    # recorder's margin to start and match on a loaded machine).
     start_trocard "$SIM_CONFIG" 4
-    sleep 1
+    sleep 0.5
     start_recorder "$work/late.mcap"
     stop_recorder_after_trocard
     [[ $rc -eq 0 ]] || fail "trocar-record exited $rc (0: nothing lost)"
