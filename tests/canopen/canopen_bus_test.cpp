@@ -272,6 +272,49 @@ TEST_F(CanopenBusTest, RebootedDriveGetsItsConfigurationBackAndAnEarlyResetIsHon
   EXPECT_NEAR(fb[1].position, at, 0.01);
 }
 
+TEST_F(CanopenBusTest, ADriveThatRebootsAsAnotherKindOfDeviceGetsNothingWrittenAndStaysFaulted) {
+  auto c = testing::two_drive_config();
+  c.boot_timeout = std::chrono::milliseconds(50);
+  make(c);
+  boot();
+  request(DriveRequest::kEnable);
+  ASSERT_GT(cycles_until(DriveState::kEnabled, 20), 0);
+  // Node 2 comes back as a CiA 406 encoder (a replacement set to the drive's node id).
+  drives->drive(1).set_device_type_after_reboot(od::kDeviceProfile406);
+  drives->deliver(1, encode_nmt(NmtCommand::kResetNode, 2));
+  request(DriveRequest::kFaultReset);  // at once: remembered, but no wrong device is "back"
+  for (int i = 0; i < 200; ++i) cycle();
+  const DriveDiagnostics& d = bus->diagnostics(1);
+  EXPECT_EQ(d.reconfigurations, 0U);
+  EXPECT_GE(d.reconfiguration_failures, 3U);  // identified again every boot_timeout (50 cycles)
+  EXPECT_LE(d.reconfiguration_failures, 5U);
+  EXPECT_EQ(d.wrong_device_type, od::kDeviceProfile406);
+  EXPECT_EQ(d.last_failure_index, od::kDeviceType);
+  EXPECT_EQ(d.last_failure_abort, 0U);
+  // Nothing of the drive's configuration was written to it, and it was never started.
+  EXPECT_EQ(drives->drive(1).mode(), 0);
+  EXPECT_EQ(drives->drive(1).cycle_period_us(), 0U);
+  EXPECT_EQ(drives->drive(1).nmt_state(), NmtState::kPreOperational);
+  EXPECT_NE(fb[1].fault_code, 0);
+  EXPECT_EQ(fb[1].state, DriveState::kFault);
+  // The drive back in its place: the next attempt configures it, and the reset clears it.
+  drives->drive(1).set_device_type_after_reboot(0);
+  drives->deliver(1, encode_nmt(NmtCommand::kResetNode, 2));
+  int n = 0;
+  while (d.reconfigurations == 0 && n < 200) {
+    cycle();
+    ++n;
+  }
+  EXPECT_EQ(d.reconfigurations, 1U);
+  EXPECT_EQ(d.wrong_device_type, 0U);
+  EXPECT_EQ(drives->drive(1).mode(), 10);
+  EXPECT_EQ(drives->drive(1).cycle_period_us(), 1000U);
+  request(DriveRequest::kDisable);
+  for (int i = 0; i < 10; ++i) cycle();
+  EXPECT_EQ(fb[1].fault_code, 0);
+  EXPECT_EQ(bus->diagnostics(0).reconfigurations, 0U);
+}
+
 TEST_F(CanopenBusTest, ARefusedReconfigurationIsCountedAndRetried) {
   auto c = testing::two_drive_config();
   c.boot_timeout = std::chrono::milliseconds(50);
@@ -424,7 +467,8 @@ TEST_F(CanopenEncoderRecoveryTest, AnEncoderThatRebootsIsConfiguredAgainAndIsSta
   EXPECT_EQ(fb[1].state, DriveState::kFault);
   const int n = cycles_until_reconfigured(100);
   ASSERT_GT(n, 0) << "the rebooted encoder was never configured again";
-  // At once (its boot-up is its presence): NMT pre-op, 7 SDO writes one cycle each, NMT start.
+  // At once (its boot-up is its presence): NMT pre-op, the identify and 7 SDO writes one cycle
+  // each, NMT start.
   EXPECT_LE(n, 12);
   // Configured as configure() did: heartbeat and the TPDO1 mapping written again, then started.
   EXPECT_EQ(nmt_sent(NmtCommand::kEnterPreOperational).size(), 1U);
@@ -454,6 +498,35 @@ TEST_F(CanopenEncoderRecoveryTest, AnEncoderThatRebootsIsConfiguredAgainAndIsSta
   EXPECT_EQ(fb[1].fault_code, 0);
   EXPECT_FALSE(bus->communication_fault());
   EXPECT_EQ(bus->encoder_diagnostics(0).fault_code, 0);
+}
+
+TEST_F(CanopenEncoderRecoveryTest, AnEncoderThatRebootsAsADriveGetsNothingWrittenUntilItIsBack) {
+  ASSERT_NO_FATAL_FAILURE(make(std::chrono::milliseconds(50)));
+  encoder().set_device_type_after_reboot(0x00020000U | od::kDeviceProfile402);
+  nmt(NmtCommand::kResetNode);
+  for (int i = 0; i < 300; ++i) cycle();
+  const EncoderDiagnostics& d = bus->encoder_diagnostics(0);
+  EXPECT_EQ(d.reconfigurations, 0U);
+  EXPECT_GE(d.reconfiguration_failures, 4U);
+  EXPECT_EQ(d.wrong_device_type, 0x00020192U);
+  EXPECT_EQ(d.last_failure_index, od::kDeviceType);
+  // Identified each time and refused: not one write, never started, no reading taken.
+  EXPECT_GE(nmt_sent(NmtCommand::kEnterPreOperational).size(), 4U);
+  EXPECT_EQ(sdo_writes_to(od::kProducerHeartbeatTime), 0);
+  EXPECT_EQ(sdo_writes_to(od::kTpdoMapping), 0);
+  EXPECT_EQ(sdo_writes_to(od::kTpdoCommunication), 0);
+  EXPECT_TRUE(nmt_sent(NmtCommand::kStart).empty());
+  EXPECT_GT(bus->encoder_age(0), 250U);
+  EXPECT_TRUE(bus->communication_fault());
+  // The encoder back in its place: configured at the next attempt, its readings fresh again.
+  encoder().set_device_type_after_reboot(0);
+  nmt(NmtCommand::kResetNode);
+  ASSERT_GT(cycles_until_reconfigured(100), 0);
+  EXPECT_EQ(d.wrong_device_type, 0U);
+  EXPECT_EQ(sdo_writes_to(od::kProducerHeartbeatTime), 1);
+  cycle();
+  cycle();
+  EXPECT_EQ(bus->encoder_age(0), 0U);
 }
 
 TEST_F(CanopenEncoderRecoveryTest, AFaultResetWhileTheEncoderIsNotConfiguredYetClearsNothing) {

@@ -239,7 +239,7 @@ CanopenBus::CanopenBus(CanopenBusConfig config, std::unique_ptr<Transport> trans
       cycles_for(static_cast<double>(config_.boot_timeout.count()), config_.period_s);
   const BusPdoLayout layout = pdo_layout(bus_, config_.mode, config_.master_node_id);
   for (std::size_t i = 0; i < joints_.size(); ++i) {
-    joints_[i].steps = config_steps(joints_[i].cfg);
+    joints_[i].steps = config_steps(joints_[i].cfg);  // identify_step() first
     if (bus_.fd) {
       // The FD layout replaces the classic PDO part (which begins at the first PDO write).
       std::vector<ConfigStep>& st = joints_[i].steps;
@@ -254,6 +254,7 @@ CanopenBus::CanopenBus(CanopenBusConfig config, std::unique_ptr<Transport> trans
   }
   for (std::size_t i = 0; i < encoders_.size(); ++i) {
     std::vector<ConfigStep>& st = encoders_[i].steps;
+    st.push_back(identify_step(od::kDeviceProfile406));
     st.push_back(
         {"producer heartbeat", od::kProducerHeartbeatTime, 0, config_.drive_heartbeat_ms, 2});
     for (const SdoWrite& w : encoder_pdo_writes(layout, i)) {
@@ -307,14 +308,12 @@ void CanopenBus::configure() {
   for (const Joint& j : joints_) {
     const std::string who =
         "canopen: drive '" + j.cfg.name + "' (node " + std::to_string(j.cfg.node_id) + ")";
-    configure_node(sdo, j.cfg.node_id, who, od::kDeviceProfile402, "a CiA 402 drive", j.steps,
-                   true);
+    configure_node(sdo, j.cfg.node_id, who, "a CiA 402 drive", j.steps, true);
   }
   for (const Encoder& e : encoders_) {
     const std::string who =
         "canopen: encoder '" + e.cfg.joint + "' (node " + std::to_string(e.cfg.node_id) + ")";
-    configure_node(sdo, e.cfg.node_id, who, od::kDeviceProfile406, "a CiA 406 encoder", e.steps,
-                   false);
+    configure_node(sdo, e.cfg.node_id, who, "a CiA 406 encoder", e.steps, false);
   }
   configured_ = true;
 }
@@ -330,22 +329,26 @@ void CanopenBus::send_nmt_to_all(NmtCommand command, const char* what) {
 }
 
 void CanopenBus::configure_node(SdoClient& sdo, std::uint8_t node, const std::string& who,
-                                std::uint16_t profile, const char* profile_name,
-                                const std::vector<ConfigStep>& steps, bool verify_mode) {
-  const char* step = "identify (0x1000 device type)";
+                                const char* profile_name, const std::vector<ConfigStep>& steps,
+                                bool verify_mode) {
+  const char* step = "";
   try {
-    // The device type's low 16 bits name the CiA profile: a drive where an encoder is configured
-    // (or the reverse) is a wiring or node-id error, refused before anything is written to it.
-    const std::uint32_t device_type = sdo.upload(node, od::kDeviceType, 0);
-    if ((device_type & 0xFFFF) != profile) {
-      char buf[16];
-      std::snprintf(buf, sizeof buf, "0x%08X", device_type);
-      throw std::runtime_error(who + " at step '" + step + "': device type " + buf + " is not " +
-                               profile_name);
-    }
     for (const ConfigStep& w : steps) {
       step = w.step;
-      sdo.download(node, w.index, w.sub, w.value, w.size);
+      if (!w.check_profile) {
+        sdo.download(node, w.index, w.sub, w.value, w.size);
+        continue;
+      }
+      // The device type's low 16 bits name the CiA profile: a drive where an encoder is
+      // configured (or the reverse) is a wiring or node-id error, refused before anything is
+      // written to it (identify_step() is first).
+      const std::uint32_t device_type = sdo.upload(node, w.index, w.sub);
+      if ((device_type & 0xFFFF) != w.value) {
+        char buf[16];
+        std::snprintf(buf, sizeof buf, "0x%08X", device_type);
+        throw std::runtime_error(who + " at step '" + step + "': device type " + buf + " is not " +
+                                 profile_name);
+      }
     }
     if (verify_mode) {
       // A drive may accept 0x6060 and still run another mode (an unsupported one is ignored by
@@ -370,6 +373,7 @@ std::vector<CanopenBus::ConfigStep> CanopenBus::config_steps(const DriveConfig& 
     return static_cast<std::uint32_t>(static_cast<std::uint16_t>(v));
   };
   std::vector<CanopenBus::ConfigStep> writes = {
+      identify_step(od::kDeviceProfile402),
       {"mode of operation", od::kModesOfOperation, 0,
        static_cast<std::uint8_t>(static_cast<std::int8_t>(config_.mode)), 1},
       {"max torque", od::kMaxTorque, 0, drive.max_torque_permille, 2},
@@ -866,10 +870,13 @@ bool CanopenBus::on_sdo_response(NodeRecovery& r, const Frame& f) noexcept {
   const SdoMessage m = decode_sdo(f, false);
   const ConfigStep& s = r.steps[r.step];
   if (m.index == s.index && m.subindex == s.sub) {
+    const SdoKind expected =
+        s.check_profile ? SdoKind::kUploadResponse : SdoKind::kDownloadResponse;
     r.answered = true;
-    r.abort_code = m.kind == SdoKind::kDownloadResponse ? 0
-                   : m.kind == SdoKind::kAbort          ? m.value
-                                                        : sdo_abort::kInvalidCommand;
+    r.abort_code = m.kind == expected          ? 0
+                   : m.kind == SdoKind::kAbort ? m.value
+                                               : sdo_abort::kInvalidCommand;
+    r.device_type = m.kind == expected ? m.value : 0;
   }
   return true;
 }
@@ -880,7 +887,9 @@ bool CanopenBus::configured(const Encoder& e) noexcept {
 
 template <class Node>
 bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& ok) noexcept {
-  const auto fail = [&](std::uint32_t abort) {
+  // `answered`: an abort or a wrong device is an answer, the node is there, heartbeat or not (a
+  // timeout proves nothing).
+  const auto fail = [&](std::uint32_t abort, bool answered) {
     ++r.diag.reconfiguration_failures;
     r.diag.last_failure_abort = abort;
     r.diag.last_failure_index = r.step < r.steps.size() ? r.steps[r.step].index : 0;
@@ -888,8 +897,7 @@ bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& o
     r.awaiting = false;
     r.needs_config = true;
     r.retry_cycle = cycle_ + boot_timeout_cycles_;
-    // An abort is an answer: the node is there, heartbeat or not (a timeout proves nothing).
-    r.answers_sdo = abort != 0;
+    r.answers_sdo = answered;
   };
   switch (r.recovery) {
     case Recovery::kIdle:
@@ -907,12 +915,22 @@ bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& o
         if (r.answered) {
           r.awaiting = false;
           if (r.abort_code != 0) {
-            fail(r.abort_code);
+            fail(r.abort_code, true);
             return false;
+          }
+          const ConfigStep& s = r.steps[r.step];
+          if (s.check_profile) {
+            // Another kind of device where this one was: nothing of this one's is written to it.
+            if ((r.device_type & 0xFFFF) != s.value) {
+              r.diag.wrong_device_type = r.device_type;
+              fail(0, true);
+              return false;
+            }
+            r.diag.wrong_device_type = 0;
           }
           ++r.step;
         } else if (cycle_ > r.deadline_cycle) {
-          fail(0);
+          fail(0, false);
           return false;
         } else {
           return false;
@@ -920,7 +938,9 @@ bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& o
       }
       if (r.step < r.steps.size()) {
         const ConfigStep& s = r.steps[r.step];
-        send_counted(encode_sdo_download(n, s.index, s.sub, s.value, s.size), ok);
+        send_counted(s.check_profile ? encode_sdo_upload_request(n, s.index, s.sub)
+                                     : encode_sdo_download(n, s.index, s.sub, s.value, s.size),
+                     ok);
         r.awaiting = true;
         r.answered = false;
         r.deadline_cycle = cycle_ + sdo_timeout_cycles_;
@@ -937,7 +957,7 @@ bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& o
         ++r.diag.reconfigurations;
         return true;
       }
-      if (cycle_ > r.deadline_cycle) fail(0);
+      if (cycle_ > r.deadline_cycle) fail(0, false);
       return false;
   }
   return false;

@@ -43,8 +43,9 @@ void DriveEmulator::reset_communication() {
                           bool w, bool m = false) {
     od_[key(i, s)] = Entry{v, size, w, m};
   };
-  put(od::kDeviceType, 0,
-      cfg_.encoder ? od::kDeviceProfile406 : 0x00020000U | od::kDeviceProfile402, 4, false);
+  const std::uint32_t own_type =
+      cfg_.encoder ? od::kDeviceProfile406 : 0x00020000U | od::kDeviceProfile402;
+  put(od::kDeviceType, 0, device_type_override_ != 0 ? device_type_override_ : own_type, 4, false);
   // CiA 301 dummy entries (UNSIGNED8/16/32): an RPDO maps them over bytes meant for other nodes.
   put(0x0005, 0, 0, 1, true, true);
   put(0x0006, 0, 0, 2, true, true);

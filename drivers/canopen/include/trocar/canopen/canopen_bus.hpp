@@ -40,10 +40,13 @@
 ///
 /// Recovery without a restart: a drive or encoder node that stopped, dropped to
 ///   pre-operational, rebooted (boot-up) or lost its heartbeat is re-configured by the master as
-///   soon as its heartbeat is back: NMT enter pre-operational, the SDO configuration and PDO
-///   mapping of configure() (one expedited transfer in flight at a time, driven by
-///   write()/read(), so RT-safe), then NMT start. A transfer that aborts or times out
-///   (sdo_timeout) ends the attempt; the next starts boot_timeout later. A boot-up during an
+///   soon as its heartbeat is back: NMT enter pre-operational, the identify step and the SDO
+///   configuration and PDO mapping of configure() (one expedited transfer in flight at a time,
+///   driven by write()/read(), so RT-safe), then NMT start. The identify step reads 0x1000 again:
+///   a node that comes back as another kind of device (a drive swapped for an encoder, a node id
+///   set wrong on a replacement) gets nothing written and stays faulted, its device type in
+///   wrong_device_type. A transfer that aborts or times out (sdo_timeout), or a wrong device, ends
+///   the attempt; the next starts boot_timeout later. A boot-up during an
 ///   attempt starts it again (what it had written is gone). Attempts, completions and failures
 ///   are counted (DriveDiagnostics, EncoderDiagnostics). The fault stays latched until a
 ///   kFaultReset; one requested while a drive is not back yet is remembered and clears the
@@ -171,9 +174,14 @@ struct DriveDiagnostics {
   std::uint16_t foreign_cob_id = 0;    ///< last foreign frame that faulted this drive (0: none).
   bool recovering = false;             ///< a re-configuration is in progress.
   std::uint64_t reconfigurations = 0;  ///< completed re-configurations (NMT start answered).
-  std::uint64_t reconfiguration_failures = 0;  ///< attempts ended by an SDO abort or timeout.
-  std::uint32_t last_failure_abort = 0;        ///< SDO abort code of the last failure (0: timeout).
-  std::uint16_t last_failure_index = 0;        ///< object of the last failure.
+  /// Attempts ended by an SDO abort, a timeout or a wrong device type.
+  std::uint64_t reconfiguration_failures = 0;
+  /// SDO abort code of the last failure (0: a timeout, or a wrong device: wrong_device_type).
+  std::uint32_t last_failure_abort = 0;
+  std::uint16_t last_failure_index = 0;  ///< object of the last failure (0x1000: identify).
+  /// The device type (0x1000) the node answered at the last identify whose profile was not the
+  /// configured one; 0 once an identify matched.
+  std::uint32_t wrong_device_type = 0;
 };
 
 /// Counters of the bus (RT-side, read them from the RT thread or after deactivate()).
@@ -199,9 +207,14 @@ struct EncoderDiagnostics {
   std::uint16_t fault_code = 0;  ///< latched: kEmcyHeartbeat, kEmcyRpdoTimeout, kEmcyNmtState|s.
   bool recovering = false;       ///< a re-configuration is in progress.
   std::uint64_t reconfigurations = 0;  ///< completed re-configurations (NMT start answered).
-  std::uint64_t reconfiguration_failures = 0;  ///< attempts ended by an SDO abort or timeout.
-  std::uint32_t last_failure_abort = 0;        ///< SDO abort code of the last failure (0: timeout).
-  std::uint16_t last_failure_index = 0;        ///< object of the last failure.
+  /// Attempts ended by an SDO abort, a timeout or a wrong device type.
+  std::uint64_t reconfiguration_failures = 0;
+  /// SDO abort code of the last failure (0: a timeout, or a wrong device: wrong_device_type).
+  std::uint32_t last_failure_abort = 0;
+  std::uint16_t last_failure_index = 0;  ///< object of the last failure (0x1000: identify).
+  /// The device type (0x1000) the node answered at the last identify whose profile was not the
+  /// configured one; 0 once an identify matched.
+  std::uint32_t wrong_device_type = 0;
 };
 
 class CanopenBus final : public hal::JointBus {
@@ -263,13 +276,20 @@ class CanopenBus final : public hal::JointBus {
 
  private:
   /// One expedited SDO write of the drive configuration.
+  /// One SDO transfer of a node's configuration: a download of `value` (`size` bytes), or, with
+  /// `check_profile`, an upload whose low 16 bits must equal `value` (0x1000's CiA profile).
   struct ConfigStep {
     const char* step;
     std::uint16_t index;
     std::uint8_t sub;
     std::uint32_t value;
     std::uint8_t size;
+    bool check_profile = false;
   };
+  /// The first step of every node's configuration: is it the kind of device configured?
+  static ConfigStep identify_step(std::uint32_t profile) noexcept {
+    return {"identify (0x1000 device type)", 0x1000, 0, profile, 4, true};
+  }
   enum class Recovery : std::uint8_t { kIdle, kSdo, kStarting };
   /// The re-configuration state of one node, drive or encoder (see "Recovery" above): detected in
   /// read() (heartbeat state, heartbeat loss), driven one frame at a time by write().
@@ -281,6 +301,7 @@ class CanopenBus final : public hal::JointBus {
     bool awaiting = false;             ///< an SDO request of `step` is in flight.
     bool answered = false;             ///< its response arrived (ok or abort).
     std::uint32_t abort_code = 0;      ///< the response's abort code (0: ok).
+    std::uint32_t device_type = 0;     ///< an identify step's answer.
     std::uint64_t deadline_cycle = 0;  ///< SDO / NMT start timeout.
     std::uint64_t retry_cycle = 0;     ///< earliest next attempt.
     /// Its heartbeat timed out and none came since (on_heartbeat_lost() acts once per loss).
@@ -334,12 +355,12 @@ class CanopenBus final : public hal::JointBus {
   /// Sends an NMT command to every node of the bus (drives, then encoders). @throws on a send
   /// failure, naming the bus and `what`.
   void send_nmt_to_all(NmtCommand command, const char* what);
-  /// Checks a node's device type against `profile`, writes its configuration and, with
-  /// `verify_mode`, reads back the drive's mode of operation. @throws SdoError /
-  /// std::runtime_error prefixed with `who` and the step that failed.
+  /// Runs a node's configuration steps (the first checks its device type: `profile_name` names
+  /// the profile in the error) and, with `verify_mode`, reads back the drive's mode of operation.
+  /// @throws SdoError / std::runtime_error prefixed with `who` and the step that failed.
   void configure_node(SdoClient& sdo, std::uint8_t node, const std::string& who,
-                      std::uint16_t profile, const char* profile_name,
-                      const std::vector<ConfigStep>& steps, bool verify_mode);
+                      const char* profile_name, const std::vector<ConfigStep>& steps,
+                      bool verify_mode);
   /// Encoder heartbeat losses (each asks for the encoder's re-configuration) and stale TPDOs of
   /// this read(); returns the code that faults every drive of the bus (0: none). RT-safe.
   std::uint16_t update_encoders() noexcept;

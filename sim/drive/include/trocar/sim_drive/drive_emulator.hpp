@@ -111,6 +111,11 @@ class DriveEmulator {
   /// Answers every SDO download to object `index` with abort 0x08000000 (general error) from
   /// now on, as a node whose object dictionary is damaged; 0: none refused.
   void refuse_sdo_writes(std::uint16_t index) noexcept { refused_sdo_index_ = index; }
+  /// Answers 0x1000 with `device_type` from its next reboot (NMT reset node or communication) on,
+  /// as another device put in its place (0: its own type again).
+  void set_device_type_after_reboot(std::uint32_t device_type) noexcept {
+    device_type_override_ = device_type;
+  }
   /// Acts on an NMT command as if only this drive had received it (the master does not see it).
   void nmt(canopen::NmtCommand command, Nanos now, Transport& tx);
 
@@ -195,6 +200,7 @@ class DriveEmulator {
   bool silent_ = false;
   bool heartbeat_enabled_ = true;
   std::uint16_t refused_sdo_index_ = 0;
+  std::uint32_t device_type_override_ = 0;  ///< 0x1000 after the next reboot (0: its own).
   EmulatorCounters counters_;
 };
 
