@@ -1143,6 +1143,7 @@ class RecordingBus final : public hal::JointBus {
   void activate() override { inner_->activate(); }
   void deactivate() override { inner_->deactivate(); }
   void shutdown() override { inner_->shutdown(); }
+  void begin_cycle(std::int64_t cycle_ns) noexcept override { inner_->begin_cycle(cycle_ns); }
   [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept override {
     return inner_->joint_names();
   }
