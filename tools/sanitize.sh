@@ -17,7 +17,15 @@
 #   TROCAR_BUILD_ROOT     where build-asan/ build-tsan/ build-fuzz/ go (default: the repo's parent)
 #   TROCAR_SANITIZE_SKIP_DIRS  component folders left out of the builds (default below)
 #   TROCAR_FUZZ_ALLOW     open findings to tolerate (default: tests/fuzz/findings/OPEN)
+#   TROCAR_SANITIZE_PHASE all (default): each stage builds, then runs its tests. build: only the
+#                         builds, each ending in <dir>/sanitize-build.status (ok or failed). test:
+#                         only the tests, each stage first waiting (at most TROCAR_SANITIZE_WAIT s,
+#                         default 3600) for the status a concurrent build phase writes. tools/test.sh
+#                         runs the build phase beside the main suites and the test phase after.
 set -uo pipefail
+phase=${TROCAR_SANITIZE_PHASE:-all}
+case "$phase" in all | build | test) ;; *) echo "TROCAR_SANITIZE_PHASE: '$phase' is not all, build or test" >&2; exit 2 ;; esac
+wait_limit=${TROCAR_SANITIZE_WAIT:-3600}
 here=$(cd "$(dirname "$0")/.." && pwd)
 cd "$here" || exit 2
 
@@ -77,6 +85,48 @@ configure_and_build() {
   fi
 }
 
+# build_stage <dir> <what> <targets...> -- <cmake args...>: the stage's build as the phase says.
+# all: configure and build. build: the same, then <dir>/sanitize-build.status says ok or failed.
+# test: waits for that status (a build phase running beside this one writes it). 0: built.
+build_stage() {
+  local dir=$1 what=$2
+  local status="$dir/sanitize-build.status"
+  case "$phase" in
+    all)
+      configure_and_build "$@"
+      ;;
+    build)
+      rm -f "$status"
+      if configure_and_build "$@"; then
+        echo ok > "$status"
+      else
+        echo failed > "$status"
+        return 1
+      fi
+      ;;
+    test)
+      note "$what: waiting for the build phase's $status"
+      local waited=0
+      while [ ! -s "$status" ] && [ $waited -lt "$wait_limit" ]; do
+        sleep 5
+        waited=$((waited + 5))
+      done
+      if [ "$(cat "$status" 2> /dev/null)" = ok ]; then
+        echo "$what: built by the build phase (waited $waited s)"
+        return 0
+      fi
+      if [ -s "$status" ]; then
+        echo "$what: the build phase failed; its errors:"
+        tail -30 "$dir/sanitize-configure.log" 2> /dev/null
+        grep -E "error|Error" -A3 "$dir/sanitize-build.log" 2> /dev/null | head -60
+      else
+        echo "$what: no build status after $waited s (the build phase did not finish)"
+      fi
+      return 1
+      ;;
+  esac
+}
+
 # run_ctest <dir> <stage> <ctest args...>: counts the tests that passed and failed.
 run_ctest() {
   local dir=$1 stage=$2
@@ -111,11 +161,12 @@ stage_asan() {
   local dir="$root/build-asan"
   # GCC 12 reports -Wmaybe-uninitialized false positives inside libstdc++ (<regex>,
   # std::function) once -fsanitize=address changes inlining; they are not in trocar's code.
-  if ! configure_and_build "$dir" "asan" -- -DTROCAR_SANITIZE=address,undefined \
+  if ! build_stage "$dir" "asan" -- -DTROCAR_SANITIZE=address,undefined \
       -DCMAKE_CXX_FLAGS="-Wno-maybe-uninitialized"; then
     fail "asan: build"
     return
   fi
+  [ "$phase" = build ] && return
   note "asan: ctest, excluded (each with its reason):"
   echo "  label hil/qemu: the qemu HIL guest runs the plain build's binaries, not instrumented ones"
   echo "  label packaging: .deb checks, not code tests"
@@ -160,11 +211,12 @@ stage_tsan() {
   # DDS's threads and the conversions around them (dds_test), and the whole trocard process with
   # its RT thread, DDS and sd_notify (trocard_process_test, trocard itself built with TSan).
   local tests=(rt_concurrency_test rt_test runtime_loop_test dds_test trocard_process_test)
-  if ! configure_and_build "$dir" "tsan" "${tests[@]}" trocard dds_test_peer -- \
+  if ! build_stage "$dir" "tsan" "${tests[@]}" trocard dds_test_peer -- \
       -DTROCAR_SANITIZE=thread -DCMAKE_CXX_FLAGS="-Wno-maybe-uninitialized"; then
     fail "tsan: build"
     return
   fi
+  [ "$phase" = build ] && return
   local regex
   regex="^($(IFS='|'; echo "${tests[*]}"))\$"
   note "tsan: ctest -R '$regex'"
@@ -182,11 +234,12 @@ stage_fuzz() {
   local bins=()
   for t in "${targets[@]}"; do bins+=("fuzz_$t"); done
   # -fsanitize=fuzzer-no-link: the libraries get coverage instrumentation too.
-  if ! CC=clang CXX=clang++ configure_and_build "$dir" "fuzz" "${bins[@]}" -- \
+  if ! CC=clang CXX=clang++ build_stage "$dir" "fuzz" "${bins[@]}" -- \
       -DTROCAR_SANITIZE=address,undefined,fuzzer-no-link -DTROCAR_FUZZ=ON; then
     fail "fuzz: build"
     return
   fi
+  [ "$phase" = build ] && return
   local allow=${TROCAR_FUZZ_ALLOW-$(grep -vE '^\s*(#|$)' "$here/tests/fuzz/findings/OPEN" 2>/dev/null |
                                      awk '{print $1}' | paste -sd, -)}
   export TROCAR_FUZZ_ALLOW="$allow"

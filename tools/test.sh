@@ -14,6 +14,23 @@ jobs=${TROCAR_JOBS:-$(nproc)}
 start=$(date +%s)
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DTROCAR_WERROR=ON >/dev/null
 cmake --build "$build" -j"$jobs"
+stages=${TROCAR_SANITIZE_STAGES:-asan tsan fuzz}
+prebuild_pid=""
+if [ "$stages" != "none" ]; then
+  # The sanitizer builds need nothing of the main suites, which leave about two thirds of the CPU
+  # idle (their daemons' 1 kHz loops mostly wait): the builds run beside them under SCHED_IDLE,
+  # which gets only the CPU time no test wants, and go on at full speed once the suites are done.
+  # The test phase below waits for each build's status.
+  for s in $stages; do rm -f "$here/build-$s/sanitize-build.status"; done
+  prebuild_log="$build/sanitize-build-phase.log"
+  # shellcheck disable=SC2086  # the stages are words
+  TROCAR_SANITIZE_PHASE=build TROCAR_BUILD_ROOT="$here" TROCAR_JOBS="$jobs" \
+    setsid chrt --idle 0 bash tools/sanitize.sh $stages > "$prebuild_log" 2>&1 &
+  prebuild_pid=$!
+  # setsid made it a process group of its own: stopped with everything it started if this exits.
+  trap '[ -n "$prebuild_pid" ] && kill -TERM -- -"$prebuild_pid" 2> /dev/null' EXIT
+  echo "test.sh: sanitizer builds ($stages) started beside the main suites (SCHED_IDLE), log $prebuild_log"
+fi
 log="$build/ctest-main.log"
 set +e
 # shellcheck disable=SC2086  # TROCAR_CTEST_ARGS are words
@@ -31,10 +48,20 @@ if [ "$rc" -ne 0 ]; then
 fi
 echo "test.sh: main suites done in $(( $(date +%s) - start )) s"
 
-stages=${TROCAR_SANITIZE_STAGES:-asan tsan fuzz}
 if [ "$stages" != "none" ]; then
+  set +e
   # shellcheck disable=SC2086  # the stages are words
-  TROCAR_FUZZ_SECONDS=${TROCAR_FUZZ_SECONDS:-20} TROCAR_BUILD_ROOT="$here" TROCAR_JOBS="$jobs" \
-    bash tools/sanitize.sh $stages
+  TROCAR_SANITIZE_PHASE=test TROCAR_FUZZ_SECONDS=${TROCAR_FUZZ_SECONDS:-20} \
+    TROCAR_BUILD_ROOT="$here" TROCAR_JOBS="$jobs" bash tools/sanitize.sh $stages
+  rc=$?
+  wait "$prebuild_pid"
+  build_rc=$?
+  prebuild_pid=""
+  set -e
+  if [ "$build_rc" -ne 0 ]; then
+    echo "test.sh: the sanitizer build phase failed (exit $build_rc); its end:"
+    tail -40 "$prebuild_log" | sed 's/^/    /'
+  fi
+  [ "$rc" -eq 0 ] && [ "$build_rc" -eq 0 ] || exit 1
 fi
 echo "test.sh: everything done in $(( $(date +%s) - start )) s"
