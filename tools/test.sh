@@ -29,6 +29,10 @@ if [ "$stages" != "none" ]; then
   prebuild_pid=$!
   # setsid made it a process group of its own: stopped with everything it started if this exits.
   trap '[ -n "$prebuild_pid" ] && kill -TERM -- -"$prebuild_pid" 2> /dev/null' EXIT
+  # The qemu HIL guest needs both cores (TCG; beside this build its daemon's 4 ms SYNC stretched
+  # to 4.7 ms on average and the suite took 295 s instead of 123): tests/hil/run-in-qemu.sh stops
+  # the group while the guest runs.
+  export TROCAR_PAUSE_PGID=$prebuild_pid
   echo "test.sh: sanitizer builds ($stages) started beside the main suites (SCHED_IDLE), log $prebuild_log"
 fi
 log="$build/ctest-main.log"
@@ -36,6 +40,8 @@ set +e
 # shellcheck disable=SC2086  # TROCAR_CTEST_ARGS are words
 ctest --test-dir "$build" --output-on-failure -j"$jobs" ${TROCAR_CTEST_ARGS:-} 2>&1 | tee "$log"
 rc=${PIPESTATUS[0]}
+# A HIL runner killed on its timeout could not continue the build phase: continue it here.
+[ -n "$prebuild_pid" ] && kill -CONT -- -"$prebuild_pid" 2> /dev/null
 set -e
 if [ "$rc" -ne 0 ]; then
   # A CI machine is gone afterwards and shows only the end of this output: repeat here what each

@@ -14,6 +14,10 @@
 # /bin on PATH and prints a marker line "TROCAR_HIL_EXIT=<rc>" that this script parses; the exit
 # code of the first failing command (or 0) becomes this script's exit code. No network device,
 # no host file system: the guest sees only what is in the initramfs.
+#
+# The guest's timing needs both host cores (TCG), also the one a background job idles on: with
+# TROCAR_PAUSE_PGID set (tools/test.sh sets it to its sanitizer build phase), that process group
+# is stopped while the guest runs and continued when this script ends.
 set -eu
 
 timeout_s=240
@@ -25,11 +29,16 @@ bins=""
 files=""
 runs_file=$(mktemp)
 work=$(mktemp -d)
+pause_pgid=${TROCAR_PAUSE_PGID:-}  # signalled as "-PGID" (dash's kill reads "--" as a pid)
 cleanup() {
   rm -f "$runs_file"
   if [ "$keep" -eq 0 ]; then rm -rf "$work"; else echo "run-in-qemu: kept $work" >&2; fi
+  if [ -n "$pause_pgid" ]; then kill -CONT "-$pause_pgid" 2>/dev/null || true; fi
 }
 trap cleanup EXIT INT TERM
+if [ -n "$pause_pgid" ] && kill -STOP "-$pause_pgid" 2>/dev/null; then
+  echo "run-in-qemu: stopped process group $pause_pgid (background work) while the guest runs" >&2
+fi
 
 while [ $# -gt 0 ]; do
   case "$1" in
