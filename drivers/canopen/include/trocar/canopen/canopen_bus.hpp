@@ -275,7 +275,6 @@ class CanopenBus final : public hal::JointBus {
   [[nodiscard]] static std::string fault_text(std::uint16_t code);
 
  private:
-  /// One expedited SDO write of the drive configuration.
   /// One SDO transfer of a node's configuration: a download of `value` (`size` bytes), or, with
   /// `check_profile`, an upload whose low 16 bits must equal `value` (0x1000's CiA profile).
   struct ConfigStep {
@@ -288,7 +287,7 @@ class CanopenBus final : public hal::JointBus {
   };
   /// The first step of every node's configuration: is it the kind of device configured?
   static ConfigStep identify_step(std::uint32_t profile) noexcept {
-    return {"identify (0x1000 device type)", 0x1000, 0, profile, 4, true};
+    return {"identify (0x1000 device type)", od::kDeviceType, 0, profile, 4, true};
   }
   enum class Recovery : std::uint8_t { kIdle, kSdo, kStarting };
   /// The re-configuration state of one node, drive or encoder (see "Recovery" above): detected in
