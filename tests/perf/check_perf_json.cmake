@@ -13,6 +13,7 @@ set(required
   compute_joint_2j compute_joint_11j compute_joint_44j compute_linearity
   loop_tick_2j_fake loop_tick_11j_fake loop_tick_2j_sim
   loop_tick_11j_bound loop_tick_arm_fake loop_tick_arm_sim allocs_tick_arm
+  network_tick_11j loop_rest_11j allocs_networks_11j
   rss_trocard_2j rss_trocard_2j_dds rss_arm_2j rss_arm_11j
   mem11_total mem11_preallocated mem11_heap_prefault mem11_thread_stacks mem11_code mem11_small_heap
   memdds_total memdds_code memdds_thread_stacks memdds_anonymous memdds_small_heap
@@ -24,7 +25,7 @@ set(required
   can_sync_tpdo_rpdo can_tpdo_rpdo can_frames_per_cycle can_bus_load_classic can_bus_load_fd)
 # Rows that must be measured (they need nothing beyond this build) and whose figure must be 0.
 set(must_be_zero allocs_rt_2j allocs_rt_11j allocs_tick_2j allocs_tick_11j allocs_tick_arm
-  allocs_controller_44j)
+  allocs_controller_44j allocs_networks_11j)
 # Rows that, when measured, must stand beside a numeric limit from the same run (the DDS rows:
 # ddsperf's median and the tick rate; the memory parts: what the config sizes).
 set(needs_limit dds_trajectory_to_tick dds_trajectory_to_tick_p99 dds_telemetry_throughput

@@ -96,6 +96,32 @@ double best_rate(Fn fn, double work_per_iteration, double seconds, long chunk) {
   return best;
 }
 
+// Times `run(steps)` (one call per batch of steps, each a whole n-joint step) for about
+// `seconds`: a warm-up, then batches of ≈ 40000 joint-steps, best and median batch per step, the
+// heap allocations of every timed batch counted.
+template <class Run>
+StepTiming time_steps(int joints, double seconds, Run& run) {
+  run(2000);  // warm-up: caches, branch predictors, the networks past their first steps
+  const long per_batch = std::max(100L, 40000L / joints);
+  std::vector<double> batch_ns;
+  batch_ns.reserve(1024);
+  StepTiming t;
+  t.joints = joints;
+  const testing::ScopedAllocationCounter allocations;
+  const auto start = Clock::now();
+  while ((seconds_since(start) < seconds || batch_ns.size() < 5) && batch_ns.size() < 1024) {
+    const auto t0 = Clock::now();
+    run(per_batch);
+    batch_ns.push_back(seconds_since(t0) * 1e9 / static_cast<double>(per_batch));
+    t.steps += static_cast<std::uint64_t>(per_batch);
+  }
+  t.allocations = allocations.count();
+  std::sort(batch_ns.begin(), batch_ns.end());
+  t.median_ns = batch_ns[batch_ns.size() / 2];
+  t.min_ns = batch_ns.front();
+  return t;
+}
+
 }  // namespace
 
 FlopCount count_flops(const control::DrnnConfig& drnn) {
@@ -229,24 +255,51 @@ StepTiming time_controller_step(const control::JointControllerConfig& joint, int
     }
     g_sink = g_sink + cmd[0].torque;
   };
-  run(2000);  // warm-up: caches, branch predictors, the networks past their first steps
-  const long per_batch = std::max(100L, 40000L / joints);
-  std::vector<double> batch_ns;
-  batch_ns.reserve(1024);
-  StepTiming t;
-  t.joints = joints;
-  const testing::ScopedAllocationCounter allocations;
-  const auto start = Clock::now();
-  while ((seconds_since(start) < seconds || batch_ns.size() < 5) && batch_ns.size() < 1024) {
-    const auto t0 = Clock::now();
-    run(per_batch);
-    batch_ns.push_back(seconds_since(t0) * 1e9 / static_cast<double>(per_batch));
-    t.steps += static_cast<std::uint64_t>(per_batch);
+  return time_steps(joints, seconds, run);
+}
+
+StepTiming time_networks(const control::DrnnConfig& drnn, int joints, double seconds) {
+  using control::Drnn;
+  std::vector<Drnn> nets;
+  nets.reserve(static_cast<std::size_t>(joints));
+  for (int i = 0; i < joints; ++i) {
+    control::DrnnConfig c = drnn;
+    c.seed = static_cast<std::uint64_t>(i + 1);
+    nets.emplace_back(c);
   }
-  t.allocations = allocations.count();
-  std::sort(batch_ns.begin(), batch_ns.end());
-  t.median_ns = batch_ns[batch_ns.size() / 2];
-  t.min_ns = batch_ns.front();
+  // Precomputed inputs and training signals of the size Controller::step gives them (scaled
+  // inputs of order 1, ε a PD torque of order 0.1 N·m), so the figure is the networks alone.
+  constexpr std::size_t kFrames = 1024;
+  constexpr std::size_t kStride = 4;
+  const auto nj = static_cast<std::size_t>(joints);
+  std::vector<double> x(kFrames * nj * kStride);
+  std::vector<double> eps(kFrames * nj);
+  for (std::size_t f = 0; f < kFrames; ++f) {
+    const double t = static_cast<double>(f) * 1e-3;
+    for (std::size_t i = 0; i < nj; ++i) {
+      const double p = 3.0 * t + static_cast<double>(i);
+      double* xi = x.data() + (f * nj + i) * kStride;
+      xi[0] = 0.3 * std::sin(p);
+      xi[1] = 0.9 * std::cos(p);
+      xi[2] = -0.27 * std::sin(p);
+      xi[3] = 1.0;  // the bias input, when the config has one
+      eps[f * nj + i] = 0.05 * std::sin(p + 0.3);
+    }
+  }
+  std::size_t f = 0;
+  double out = 0.0;
+  auto run = [&](long steps) {
+    for (long s = 0; s < steps; ++s) {
+      for (std::size_t i = 0; i < nj; ++i) {
+        out += nets[i].forward(x.data() + (f * nj + i) * kStride);
+        nets[i].learn(eps[f * nj + i]);
+      }
+      f = (f + 1) % kFrames;
+    }
+    g_sink = g_sink + out;
+  };
+  StepTiming t = time_steps(joints, seconds, run);
+  for (const Drnn& n : nets) t.tripped += n.tripped() ? 1 : 0;
   return t;
 }
 

@@ -48,9 +48,15 @@ struct StepTiming {
   double min_ns = 0;
   std::uint64_t steps = 0;
   std::uint64_t allocations = 0;  ///< heap allocations counted during all timed steps
+  int tripped = 0;                ///< networks tripped by the end (time_networks(); must be 0)
 };
 
 StepTiming time_controller_step(const control::JointControllerConfig& joint, int joints,
                                 double seconds);
+
+/// Measured Drnn::forward() then learn() of `joints` networks of config `drnn`, on precomputed
+/// inputs and training signals: the networks alone, without the PD law, the controller's own
+/// bookkeeping or the loop around it.
+StepTiming time_networks(const control::DrnnConfig& drnn, int joints, double seconds);
 
 }  // namespace trocar::perf

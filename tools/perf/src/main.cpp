@@ -575,6 +575,7 @@ struct Compute {
   SteppedResult st11;               ///< ControlLoop::tick, 11 joints, fake HAL
   SteppedResult arm_fake;           ///< ControlLoop::tick, the whole-arm config, fake HAL
   SteppedResult arm_sim;            ///< the same on its sim backend (the 11-body plant)
+  StepTiming networks11;            ///< the 11 networks alone (forward + learn)
 };
 
 /// The group of the compute table's rows.
@@ -643,6 +644,53 @@ ArmOptions arm_options(int joints, const char* bus) {
   return o;
 }
 
+/// Rows network_tick_11j and loop_rest_11j: the 11 networks alone (Drnn::forward then learn on
+/// precomputed inputs) against the FLOP bound, and what the rest of the whole tick costs beside
+/// the room 1.5× the bound leaves it. The bound charges the networks' arithmetic and sigmoids
+/// only, so these two rows say how far item 4's goal is from the networks' own cost.
+void network_rows(Run& run, Compute& c, const FlopBound& bound, const control::DrnnConfig& drnn) {
+  c.networks11 = time_networks(drnn, 11, run.plan.controller_s);
+  Row r;
+  r.id = "network_tick_11j";
+  r.group = kComputeGroup;
+  r.metric = "11 networks alone (Drnn::forward + learn, precomputed inputs): time per tick";
+  if (c.networks11.tripped == 0)
+    r.figure = c.networks11.min_ns;
+  else
+    r.not_measured =
+        std::to_string(c.networks11.tripped) + " networks tripped: the figure would not be theirs";
+  r.unit = "ns";
+  r.limit = bound.per_joint_ns * 11.0;
+  r.limit_text = "FLOP bound";
+  r.ratio = ratio(r.figure, r.limit);
+  r.note = "best batch (median " + fmt(c.networks11.median_ns) + " ns), " +
+           std::to_string(c.networks11.steps) + " steps, " + std::to_string(c.networks11.tripped) +
+           " networks tripped, " + std::to_string(c.networks11.allocations) +
+           " allocations; the bound also counts the " + fmt(bound.flops.pd) +
+           " FLOP of PD per joint";
+  run.add(r);
+  Row rest;
+  rest.id = "loop_rest_11j";
+  rest.group = kComputeGroup;
+  rest.metric =
+      "the whole tick less the networks (PD, supervisor, trajectory, reference, telemetry, HAL)";
+  rest.unit = "ns";
+  if (!c.st11.error.empty())
+    rest.not_measured = c.st11.error;
+  else if (!r.figure)
+    rest.not_measured = "no figure for network_tick_11j";
+  else
+    rest.figure = c.st11.ns_per_tick - c.networks11.min_ns;
+  rest.limit = 1.5 * bound.per_joint_ns * 11.0 - c.networks11.min_ns;
+  rest.limit_text = "what 1.5 × FLOP bound leaves beside the networks";
+  rest.ratio = ratio(rest.figure, rest.limit);
+  rest.target = "≤ 1 for item 4";
+  rest.note = "loop_tick_11j_bound less network_tick_11j; per joint " +
+              fmt(rest.figure.value_or(0.0) / 11.0) + " ns against " + fmt(*rest.limit / 11.0) +
+              " ns";
+  run.add(rest);
+}
+
 /// Table "Compute per tick", second part: the whole ControlLoop::tick stepped on this thread (HAL
 /// read, supervisor, trajectory sample, controller, limits, HAL write, telemetry push), with the
 /// allocation counter running, beside Controller::step alone.
@@ -707,6 +755,7 @@ Compute compute_table(Run& run, const control::JointControllerConfig& joint,
   Compute c;
   c.timings = controller_step_rows(run, joint, bound);
   loop_tick_rows(run, c, bound);
+  network_rows(run, c, bound, joint.drnn);
   return c;
 }
 
@@ -859,6 +908,10 @@ void stepped_allocation_rows(Run& run, const Compute& c) {
   alloc_row("allocs_controller_44j", "allocations per Controller::step, 44 joints",
             static_cast<double>(c.timings[2].allocations) / static_cast<double>(c.timings[2].steps),
             "", std::to_string(c.timings[2].steps) + " steps");
+  alloc_row("allocs_networks_11j", "allocations per forward + learn of 11 networks",
+            static_cast<double>(c.networks11.allocations) /
+                static_cast<double>(std::max<std::uint64_t>(1, c.networks11.steps)),
+            "", std::to_string(c.networks11.steps) + " steps (row network_tick_11j)");
 }
 
 /// Rows allocs_*: heap allocations per tick of the arm processes, the stepped ticks and the
