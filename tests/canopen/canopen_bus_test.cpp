@@ -345,7 +345,8 @@ class CanopenEncoderRecoveryTest : public ::testing::Test {
   static constexpr std::uint8_t kEncoderNode = 6;
   static constexpr std::size_t kEncoder = 2;  ///< the encoder's emulator in the group.
 
-  void make(std::chrono::milliseconds boot_timeout = std::chrono::milliseconds(2000)) {
+  void make(std::chrono::milliseconds boot_timeout = std::chrono::milliseconds(2000),
+            const NodeIdentity& encoder_identity = {}) {
     CanopenBusConfig c = testing::two_drive_config();
     c.boot_timeout = boot_timeout;
     CanBusConfig b;
@@ -356,6 +357,7 @@ class CanopenEncoderRecoveryTest : public ::testing::Test {
     EncoderNodeConfig p1;
     p1.joint = "p1";
     p1.node_id = kEncoderNode;
+    p1.identity = encoder_identity;
     b.encoders = {p1};
     c.drives.clear();
     c.buses = {b};
@@ -523,6 +525,42 @@ TEST_F(CanopenEncoderRecoveryTest, AnEncoderThatRebootsAsADriveGetsNothingWritte
   nmt(NmtCommand::kResetNode);
   ASSERT_GT(cycles_until_reconfigured(100), 0);
   EXPECT_EQ(d.wrong_device_type, 0U);
+  EXPECT_EQ(sdo_writes_to(od::kProducerHeartbeatTime), 1);
+  cycle();
+  cycle();
+  EXPECT_EQ(bus->encoder_age(0), 0U);
+}
+
+TEST_F(CanopenEncoderRecoveryTest,
+       AnEncoderThatRebootsAsAnotherVendorsGetsNothingWrittenUntilBack) {
+  NodeIdentity identity;
+  identity.vendor_id = sim_drive::kEmulatorVendorId;
+  identity.product_code = 0x406;
+  ASSERT_NO_FATAL_FAILURE(make(std::chrono::milliseconds(50), identity));
+  // A CiA 406 encoder still, of another vendor: the profile check alone would take it.
+  encoder().set_identity_after_reboot(0x0000009A, 0x406);
+  nmt(NmtCommand::kResetNode);
+  for (int i = 0; i < 300; ++i) cycle();
+  const EncoderDiagnostics& d = bus->encoder_diagnostics(0);
+  EXPECT_EQ(d.reconfigurations, 0U);
+  EXPECT_GE(d.reconfiguration_failures, 4U);
+  EXPECT_EQ(d.wrong_device_type, 0U);
+  EXPECT_EQ(d.wrong_identity, 0x0000009AU);
+  EXPECT_EQ(d.wrong_identity_subindex, 1U);
+  EXPECT_EQ(d.last_failure_index, od::kIdentity);
+  EXPECT_EQ(d.last_failure_abort, 0U);
+  EXPECT_GE(nmt_sent(NmtCommand::kEnterPreOperational).size(), 4U);
+  EXPECT_EQ(sdo_writes_to(od::kProducerHeartbeatTime), 0);
+  EXPECT_EQ(sdo_writes_to(od::kTpdoMapping), 0);
+  EXPECT_TRUE(nmt_sent(NmtCommand::kStart).empty());
+  EXPECT_GT(bus->encoder_age(0), 250U);
+  EXPECT_TRUE(bus->communication_fault());
+  // Its own make back in its place: configured at the next attempt, fresh again.
+  encoder().set_identity_after_reboot(0, 0);
+  nmt(NmtCommand::kResetNode);
+  ASSERT_GT(cycles_until_reconfigured(100), 0);
+  EXPECT_EQ(d.wrong_identity, 0U);
+  EXPECT_EQ(d.wrong_identity_subindex, 0U);
   EXPECT_EQ(sdo_writes_to(od::kProducerHeartbeatTime), 1);
   cycle();
   cycle();

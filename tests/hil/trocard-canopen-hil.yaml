@@ -60,6 +60,9 @@ hal:
         max_torque_permille: 5000
         position_range: 3.2
         max_velocity: 20.0
+        # trocar-sim-drive's 0x1018 (vendor "trsd", product 0x402 for a drive): read after 0x1000
+        # at configure and at every re-configuration, so the HIL runs the identity check.
+        identity: {vendor_id: 0x74727364, product_code: 0x402}
       - joint: joint_11
         node_id: 11
         counts_per_unit: 65189.86
@@ -68,6 +71,7 @@ hal:
         max_torque_permille: 5000
         position_range: 3.2
         max_velocity: 20.0
+        identity: {vendor_id: 0x74727364, product_code: 0x402}
 trajectory:
   max_points: 4096
   goal_time_tolerance: 0.5

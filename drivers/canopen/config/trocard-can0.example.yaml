@@ -77,6 +77,14 @@ hal:
         #   offset: 0.0                  # link angle at 0 counts [rad]
         #   subindex: 1                  # 0x60E4 sub 1: the first additional position
         #   tpdo: 2
+        # The make and model that must answer at this node id (0x1018:01 vendor id, :02 product
+        # code), read after the device type at configure and at every re-configuration: another
+        # vendor's or model's device here (a spare of another type, another joint's drive) gets
+        # nothing written and stays faulted. Revision and serial number are not checked, so a
+        # firmware update or a spare of the same product is accepted. CHECK both against the
+        # drive itself: `candump can0,58A:7FF &`, then `cansend can0 60A#4018100100000000` (SDO
+        # upload of 0x1018:01 from node 10) and `cansend can0 60A#4018100200000000` (:02).
+        # identity: {vendor_id: 0x........, product_code: 0x........}
       - joint: joint_11
         node_id: 11
         counts_per_unit: 65189.86

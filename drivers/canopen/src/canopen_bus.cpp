@@ -239,7 +239,7 @@ CanopenBus::CanopenBus(CanopenBusConfig config, std::unique_ptr<Transport> trans
       cycles_for(static_cast<double>(config_.boot_timeout.count()), config_.period_s);
   const BusPdoLayout layout = pdo_layout(bus_, config_.mode, config_.master_node_id);
   for (std::size_t i = 0; i < joints_.size(); ++i) {
-    joints_[i].steps = config_steps(joints_[i].cfg);  // identify_step() first
+    joints_[i].steps = config_steps(joints_[i].cfg);  // the identify steps first
     if (bus_.fd) {
       // The FD layout replaces the classic PDO part (which begins at the first PDO write).
       std::vector<ConfigStep>& st = joints_[i].steps;
@@ -254,7 +254,7 @@ CanopenBus::CanopenBus(CanopenBusConfig config, std::unique_ptr<Transport> trans
   }
   for (std::size_t i = 0; i < encoders_.size(); ++i) {
     std::vector<ConfigStep>& st = encoders_[i].steps;
-    st.push_back(identify_step(od::kDeviceProfile406));
+    add_identify_steps(st, od::kDeviceProfile406, encoders_[i].cfg.identity);
     st.push_back(
         {"producer heartbeat", od::kProducerHeartbeatTime, 0, config_.drive_heartbeat_ms, 2});
     for (const SdoWrite& w : encoder_pdo_writes(layout, i)) {
@@ -335,19 +335,26 @@ void CanopenBus::configure_node(SdoClient& sdo, std::uint8_t node, const std::st
   try {
     for (const ConfigStep& w : steps) {
       step = w.step;
-      if (!w.check_profile) {
+      if (!w.is_check()) {
         sdo.download(node, w.index, w.sub, w.value, w.size);
         continue;
       }
       // The device type's low 16 bits name the CiA profile: a drive where an encoder is
-      // configured (or the reverse) is a wiring or node-id error, refused before anything is
-      // written to it (identify_step() is first).
-      const std::uint32_t device_type = sdo.upload(node, w.index, w.sub);
-      if ((device_type & 0xFFFF) != w.value) {
-        char buf[16];
-        std::snprintf(buf, sizeof buf, "0x%08X", device_type);
-        throw std::runtime_error(who + " at step '" + step + "': device type " + buf + " is not " +
-                                 profile_name);
+      // configured (or the reverse) is a wiring or node-id error; 0x1018 names the make and model.
+      // Either is refused before anything is written to the node (the identify steps are first).
+      const std::uint32_t answer = sdo.upload(node, w.index, w.sub);
+      if ((answer & w.check_mask) != w.value) {
+        char got[16];
+        std::snprintf(got, sizeof got, "0x%08X", answer);
+        if (w.index == od::kDeviceType) {
+          throw std::runtime_error(who + " at step '" + step + "': device type " + got +
+                                   " is not " + profile_name);
+        }
+        char want[16];
+        std::snprintf(want, sizeof want, "0x%08X", w.value);
+        throw std::runtime_error(who + " at step '" + step + "': reads " + got +
+                                 ", the config's identity is " + want +
+                                 ": another make or model of device at this node id");
       }
     }
     if (verify_mode) {
@@ -367,25 +374,41 @@ void CanopenBus::configure_node(SdoClient& sdo, std::uint8_t node, const std::st
   }
 }
 
+void CanopenBus::add_identify_steps(std::vector<ConfigStep>& steps, std::uint32_t profile,
+                                    const NodeIdentity& identity) {
+  steps.push_back({"identify (0x1000 device type)", od::kDeviceType, 0, profile, 4, 0xFFFF});
+  if (identity.vendor_id) {
+    steps.push_back(
+        {"identify (0x1018:01 vendor id)", od::kIdentity, 1, *identity.vendor_id, 4, 0xFFFFFFFF});
+  }
+  if (identity.product_code) {
+    steps.push_back({"identify (0x1018:02 product code)", od::kIdentity, 2, *identity.product_code,
+                     4, 0xFFFFFFFF});
+  }
+}
+
 std::vector<CanopenBus::ConfigStep> CanopenBus::config_steps(const DriveConfig& drive) const {
   const std::uint8_t n = drive.node_id;
   const auto u16 = [](std::int16_t v) {
     return static_cast<std::uint32_t>(static_cast<std::uint16_t>(v));
   };
-  std::vector<CanopenBus::ConfigStep> writes = {
-      identify_step(od::kDeviceProfile402),
-      {"mode of operation", od::kModesOfOperation, 0,
-       static_cast<std::uint8_t>(static_cast<std::int8_t>(config_.mode)), 1},
-      {"max torque", od::kMaxTorque, 0, drive.max_torque_permille, 2},
-      {"quick stop option", od::kQuickStopOption, 0, u16(config_.quick_stop_option), 2},
-      {"abort connection option", od::kAbortConnectionOption, 0,
-       u16(config_.abort_connection_option), 2},
-      {"communication cycle period", od::kCommunicationCyclePeriod, 0,
-       static_cast<std::uint32_t>(std::lround(config_.period_s * 1e6)), 4},
-      {"consumer heartbeat (master)", od::kConsumerHeartbeatTime, 1,
-       (std::uint32_t{config_.master_node_id} << 16) | config_.drive_consumer_timeout_ms, 4},
-      {"producer heartbeat", od::kProducerHeartbeatTime, 0, config_.drive_heartbeat_ms, 2},
-  };
+  std::vector<CanopenBus::ConfigStep> writes;
+  add_identify_steps(writes, od::kDeviceProfile402, drive.identity);
+  writes.insert(
+      writes.end(),
+      {
+          {"mode of operation", od::kModesOfOperation, 0,
+           static_cast<std::uint8_t>(static_cast<std::int8_t>(config_.mode)), 1},
+          {"max torque", od::kMaxTorque, 0, drive.max_torque_permille, 2},
+          {"quick stop option", od::kQuickStopOption, 0, u16(config_.quick_stop_option), 2},
+          {"abort connection option", od::kAbortConnectionOption, 0,
+           u16(config_.abort_connection_option), 2},
+          {"communication cycle period", od::kCommunicationCyclePeriod, 0,
+           static_cast<std::uint32_t>(std::lround(config_.period_s * 1e6)), 4},
+          {"consumer heartbeat (master)", od::kConsumerHeartbeatTime, 1,
+           (std::uint32_t{config_.master_node_id} << 16) | config_.drive_consumer_timeout_ms, 4},
+          {"producer heartbeat", od::kProducerHeartbeatTime, 0, config_.drive_heartbeat_ms, 2},
+      });
   struct Pdo {
     std::uint16_t comm;
     std::uint16_t map;
@@ -870,13 +893,12 @@ bool CanopenBus::on_sdo_response(NodeRecovery& r, const Frame& f) noexcept {
   const SdoMessage m = decode_sdo(f, false);
   const ConfigStep& s = r.steps[r.step];
   if (m.index == s.index && m.subindex == s.sub) {
-    const SdoKind expected =
-        s.check_profile ? SdoKind::kUploadResponse : SdoKind::kDownloadResponse;
+    const SdoKind expected = s.is_check() ? SdoKind::kUploadResponse : SdoKind::kDownloadResponse;
     r.answered = true;
     r.abort_code = m.kind == expected          ? 0
                    : m.kind == SdoKind::kAbort ? m.value
                                                : sdo_abort::kInvalidCommand;
-    r.device_type = m.kind == expected ? m.value : 0;
+    r.uploaded = m.kind == expected ? m.value : 0;
   }
   return true;
 }
@@ -919,14 +941,23 @@ bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& o
             return false;
           }
           const ConfigStep& s = r.steps[r.step];
-          if (s.check_profile) {
-            // Another kind of device where this one was: nothing of this one's is written to it.
-            if ((r.device_type & 0xFFFF) != s.value) {
-              r.diag.wrong_device_type = r.device_type;
+          if (s.is_check()) {
+            // Another kind, make or model of device where this one was: nothing of this one's is
+            // written to it. Each answer says which check it failed; the last identify step
+            // passed clears them.
+            const bool profile = s.index == od::kDeviceType;
+            if ((r.uploaded & s.check_mask) != s.value) {
+              r.diag.wrong_device_type = profile ? r.uploaded : 0;
+              r.diag.wrong_identity = profile ? 0 : r.uploaded;
+              r.diag.wrong_identity_subindex = profile ? 0 : s.sub;
               fail(0, true);
               return false;
             }
-            r.diag.wrong_device_type = 0;
+            if (r.step + 1 == r.steps.size() || !r.steps[r.step + 1].is_check()) {
+              r.diag.wrong_device_type = 0;
+              r.diag.wrong_identity = 0;
+              r.diag.wrong_identity_subindex = 0;
+            }
           }
           ++r.step;
         } else if (cycle_ > r.deadline_cycle) {
@@ -938,8 +969,8 @@ bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& o
       }
       if (r.step < r.steps.size()) {
         const ConfigStep& s = r.steps[r.step];
-        send_counted(s.check_profile ? encode_sdo_upload_request(n, s.index, s.sub)
-                                     : encode_sdo_download(n, s.index, s.sub, s.value, s.size),
+        send_counted(s.is_check() ? encode_sdo_upload_request(n, s.index, s.sub)
+                                  : encode_sdo_download(n, s.index, s.sub, s.value, s.size),
                      ok);
         r.awaiting = true;
         r.answered = false;

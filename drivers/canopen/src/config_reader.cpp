@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <string>
 
 #include "trocar/canopen/bus_layout.hpp"
 
@@ -30,6 +31,35 @@ void read_small(YamlReader& r, const char* key, T& out, std::uint32_t max) {
   out = static_cast<T>(v);
 }
 
+// A 32-bit CANopen value as written in a device's documentation: 0x-prefixed hexadecimal (vendor
+// ids are assigned that way) or decimal.
+std::uint32_t read_u32_hex(YamlReader& r, const char* key) {
+  std::string text;
+  r.read(key, text);
+  const bool hex = text.size() > 2 && text[0] == '0' && (text[1] == 'x' || text[1] == 'X');
+  const std::string digits = hex ? text.substr(2) : text;
+  const char* ok = hex ? "0123456789abcdefABCDEF" : "0123456789";
+  if (digits.empty() || digits.find_first_not_of(ok) != std::string::npos ||
+      digits.size() > (hex ? 8U : 10U)) {
+    r.fail(key, "'" + text + "' is not a 32-bit value (0x0 to 0xFFFFFFFF, or decimal)");
+  }
+  const unsigned long long v = std::stoull(digits, nullptr, hex ? 16 : 10);
+  if (v > 0xFFFFFFFFULL) r.fail(key, "'" + text + "' is more than 0xFFFFFFFF");
+  return static_cast<std::uint32_t>(v);
+}
+
+// `identity: {vendor_id, product_code}`: what 0x1018 must answer (NodeIdentity).
+void read_identity(YamlReader& node, NodeIdentity& out) {
+  if (!node.has("identity")) return;
+  YamlReader i = node.child("identity");
+  if (!i.has("vendor_id") && !i.has("product_code")) {
+    node.fail("identity", "names neither vendor_id nor product_code: nothing to check");
+  }
+  if (i.has("vendor_id")) out.vendor_id = read_u32_hex(i, "vendor_id");
+  if (i.has("product_code")) out.product_code = read_u32_hex(i, "product_code");
+  i.finish();
+}
+
 DriveConfig read_drive(YamlReader& d) {
   DriveConfig dc;
   d.require("joint");
@@ -52,6 +82,7 @@ DriveConfig read_drive(YamlReader& d) {
     read_small(l, "tpdo", dc.link_encoder.tpdo, 255);
     l.finish();
   }
+  read_identity(d, dc.identity);
   d.finish();
   return dc;
 }
@@ -64,6 +95,7 @@ EncoderNodeConfig read_encoder(YamlReader& e) {
   read_small(e, "node_id", ec.node_id, 127);
   e.read("counts_per_unit", ec.counts_per_unit);
   e.read("offset", ec.offset);
+  read_identity(e, ec.identity);
   e.finish();
   return ec;
 }

@@ -46,6 +46,14 @@ void DriveEmulator::reset_communication() {
   const std::uint32_t own_type =
       cfg_.encoder ? od::kDeviceProfile406 : 0x00020000U | od::kDeviceProfile402;
   put(od::kDeviceType, 0, device_type_override_ != 0 ? device_type_override_ : own_type, 4, false);
+  const bool other = identity_override_ != std::array<std::uint32_t, 2>{};
+  const std::uint32_t product =
+      cfg_.product_code != 0 ? cfg_.product_code : (cfg_.encoder ? 0x406U : 0x402U);
+  put(od::kIdentity, 0, 4, 1, false);
+  put(od::kIdentity, 1, other ? identity_override_[0] : cfg_.vendor_id, 4, false);
+  put(od::kIdentity, 2, other ? identity_override_[1] : product, 4, false);
+  put(od::kIdentity, 3, cfg_.revision, 4, false);
+  put(od::kIdentity, 4, cfg_.serial_number != 0 ? cfg_.serial_number : n, 4, false);
   // CiA 301 dummy entries (UNSIGNED8/16/32): an RPDO maps them over bytes meant for other nodes.
   put(0x0005, 0, 0, 1, true, true);
   put(0x0006, 0, 0, 2, true, true);

@@ -13,9 +13,10 @@
 ///   bus (the kinematics need every joint: a passive joint produces no torque, but a wrong or old
 ///   angle of it is a wrong model for the torques of all the others).
 ///
-/// configure(): validates the config, opens the transport, identifies every drive (0x1000) and
-///   configures it by SDO (mode, max torque, quick-stop and abort-connection options, heartbeat
-///   producer/consumer, PDO mapping), all in pre-operational.
+/// configure(): validates the config, opens the transport, identifies every drive (0x1000, and
+///   0x1018's vendor id and product code where the config names them) and configures it by SDO
+///   (mode, max torque, quick-stop and abort-connection options, heartbeat producer/consumer, PDO
+///   mapping), all in pre-operational.
 /// activate(): NMT start, waits for every drive to report operational.
 /// write() (RT): per drive one RPDO (controlword from the CiA 402 sequencer + target), then SYNC,
 ///   then the master heartbeat every master_heartbeat_ms.
@@ -42,10 +43,11 @@
 ///   pre-operational, rebooted (boot-up) or lost its heartbeat is re-configured by the master as
 ///   soon as its heartbeat is back: NMT enter pre-operational, the identify step and the SDO
 ///   configuration and PDO mapping of configure() (one expedited transfer in flight at a time,
-///   driven by write()/read(), so RT-safe), then NMT start. The identify step reads 0x1000 again:
-///   a node that comes back as another kind of device (a drive swapped for an encoder, a node id
-///   set wrong on a replacement) gets nothing written and stays faulted, its device type in
-///   wrong_device_type. A transfer that aborts or times out (sdo_timeout), or a wrong device, ends
+///   driven by write()/read(), so RT-safe), then NMT start. The identify steps read 0x1000 (and
+///   the configured 0x1018 identity) again: a node that comes back as another kind of device (a
+///   drive swapped for an encoder, a node id set wrong on a replacement) or another make or model
+///   gets nothing written and stays faulted, what it answered in wrong_device_type or
+///   wrong_identity. A transfer that aborts or times out (sdo_timeout), or a wrong device, ends
 ///   the attempt; the next starts boot_timeout later. A boot-up during an
 ///   attempt starts it again (what it had written is gone). Attempts, completions and failures
 ///   are counted (DriveDiagnostics, EncoderDiagnostics). The fault stays latched until a
@@ -61,6 +63,7 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -85,6 +88,17 @@ struct LinkEncoderConfig {
   std::uint8_t tpdo = 2;
 };
 
+/// What a node must answer in its identity object 0x1018 (CiA 301), read by SDO after its
+/// device type at configure() and at every re-configuration: the make and model of the device
+/// configured at this node id. A drive or encoder of another vendor or product (a spare of
+/// another model, another joint's drive on this node id) gets nothing written and is never
+/// started. Unset: not read. The revision and serial number are not checked: a firmware update
+/// or a replacement unit of the same product stays accepted.
+struct NodeIdentity {
+  std::optional<std::uint32_t> vendor_id;     ///< 0x1018:01
+  std::optional<std::uint32_t> product_code;  ///< 0x1018:02
+};
+
 /// One CiA 402 drive (one joint).
 struct DriveConfig {
   std::string name = "joint";
@@ -96,6 +110,7 @@ struct DriveConfig {
   double position_range = 1000.0;            ///< |position| the 32-bit counts must represent [rad].
   double max_velocity = 100.0;     ///< |velocity| the 32-bit 0x606C must represent [rad/s].
   LinkEncoderConfig link_encoder;  ///< optional: JointFeedback::has_link_position when enabled.
+  NodeIdentity identity;           ///< optional: checked after the device type.
 };
 
 /// A passive joint read by a CiA 406 encoder node: its position value 0x6004 (UNSIGNED32,
@@ -104,7 +119,8 @@ struct EncoderNodeConfig {
   std::string joint = "joint";
   std::uint8_t node_id = 1;
   double counts_per_unit = 4096.0 / 6.283185307179586;  ///< 0x6004 counts per rad (or m).
-  double offset = 0.0;  ///< joint position at 0 counts: position = offset + counts / scale.
+  double offset = 0.0;    ///< joint position at 0 counts: position = offset + counts / scale.
+  NodeIdentity identity;  ///< optional: checked after the device type.
 };
 
 /// One CAN bus of the multi-bus layout (`hal.canopen.buses[i]`, bus_layout.hpp): its interface,
@@ -174,14 +190,20 @@ struct DriveDiagnostics {
   std::uint16_t foreign_cob_id = 0;    ///< last foreign frame that faulted this drive (0: none).
   bool recovering = false;             ///< a re-configuration is in progress.
   std::uint64_t reconfigurations = 0;  ///< completed re-configurations (NMT start answered).
-  /// Attempts ended by an SDO abort, a timeout or a wrong device type.
+  /// Attempts ended by an SDO abort, a timeout, a wrong device type or a wrong identity.
   std::uint64_t reconfiguration_failures = 0;
-  /// SDO abort code of the last failure (0: a timeout, or a wrong device: wrong_device_type).
+  /// SDO abort code of the last failure (0: a timeout, or a wrong device: wrong_device_type,
+  /// wrong_identity).
   std::uint32_t last_failure_abort = 0;
-  std::uint16_t last_failure_index = 0;  ///< object of the last failure (0x1000: identify).
+  std::uint16_t last_failure_index = 0;  ///< object of the last failure (0x1000, 0x1018: identify).
   /// The device type (0x1000) the node answered at the last identify whose profile was not the
   /// configured one; 0 once an identify matched.
   std::uint32_t wrong_device_type = 0;
+  /// What 0x1018:wrong_identity_subindex (1 vendor id, 2 product code) answered at the last
+  /// identify that found another make or model than the configured identity; both 0 once an
+  /// identify matched.
+  std::uint32_t wrong_identity = 0;
+  std::uint8_t wrong_identity_subindex = 0;
 };
 
 /// Counters of the bus (RT-side, read them from the RT thread or after deactivate()).
@@ -207,14 +229,20 @@ struct EncoderDiagnostics {
   std::uint16_t fault_code = 0;  ///< latched: kEmcyHeartbeat, kEmcyRpdoTimeout, kEmcyNmtState|s.
   bool recovering = false;       ///< a re-configuration is in progress.
   std::uint64_t reconfigurations = 0;  ///< completed re-configurations (NMT start answered).
-  /// Attempts ended by an SDO abort, a timeout or a wrong device type.
+  /// Attempts ended by an SDO abort, a timeout, a wrong device type or a wrong identity.
   std::uint64_t reconfiguration_failures = 0;
-  /// SDO abort code of the last failure (0: a timeout, or a wrong device: wrong_device_type).
+  /// SDO abort code of the last failure (0: a timeout, or a wrong device: wrong_device_type,
+  /// wrong_identity).
   std::uint32_t last_failure_abort = 0;
-  std::uint16_t last_failure_index = 0;  ///< object of the last failure (0x1000: identify).
+  std::uint16_t last_failure_index = 0;  ///< object of the last failure (0x1000, 0x1018: identify).
   /// The device type (0x1000) the node answered at the last identify whose profile was not the
   /// configured one; 0 once an identify matched.
   std::uint32_t wrong_device_type = 0;
+  /// What 0x1018:wrong_identity_subindex (1 vendor id, 2 product code) answered at the last
+  /// identify that found another make or model than the configured identity; both 0 once an
+  /// identify matched.
+  std::uint32_t wrong_identity = 0;
+  std::uint8_t wrong_identity_subindex = 0;
 };
 
 class CanopenBus final : public hal::JointBus {
@@ -276,19 +304,21 @@ class CanopenBus final : public hal::JointBus {
 
  private:
   /// One SDO transfer of a node's configuration: a download of `value` (`size` bytes), or, with
-  /// `check_profile`, an upload whose low 16 bits must equal `value` (0x1000's CiA profile).
+  /// a `check_mask`, an upload whose bits under the mask must equal `value` (the identify steps:
+  /// 0x1000's CiA profile in its low 16 bits, 0x1018's vendor id and product code whole).
   struct ConfigStep {
     const char* step;
     std::uint16_t index;
     std::uint8_t sub;
     std::uint32_t value;
     std::uint8_t size;
-    bool check_profile = false;
+    std::uint32_t check_mask = 0;  ///< 0: a download.
+    [[nodiscard]] bool is_check() const noexcept { return check_mask != 0; }
   };
-  /// The first step of every node's configuration: is it the kind of device configured?
-  static ConfigStep identify_step(std::uint32_t profile) noexcept {
-    return {"identify (0x1000 device type)", od::kDeviceType, 0, profile, 4, true};
-  }
+  /// The first steps of every node's configuration: is it the kind of device configured
+  /// (0x1000), and, where the config names one, of the make and model configured (0x1018)?
+  static void add_identify_steps(std::vector<ConfigStep>& steps, std::uint32_t profile,
+                                 const NodeIdentity& identity);
   enum class Recovery : std::uint8_t { kIdle, kSdo, kStarting };
   /// The re-configuration state of one node, drive or encoder (see "Recovery" above): detected in
   /// read() (heartbeat state, heartbeat loss), driven one frame at a time by write().
@@ -300,7 +330,7 @@ class CanopenBus final : public hal::JointBus {
     bool awaiting = false;             ///< an SDO request of `step` is in flight.
     bool answered = false;             ///< its response arrived (ok or abort).
     std::uint32_t abort_code = 0;      ///< the response's abort code (0: ok).
-    std::uint32_t device_type = 0;     ///< an identify step's answer.
+    std::uint32_t uploaded = 0;        ///< an identify step's answer.
     std::uint64_t deadline_cycle = 0;  ///< SDO / NMT start timeout.
     std::uint64_t retry_cycle = 0;     ///< earliest next attempt.
     /// Its heartbeat timed out and none came since (on_heartbeat_lost() acts once per loss).
@@ -354,8 +384,9 @@ class CanopenBus final : public hal::JointBus {
   /// Sends an NMT command to every node of the bus (drives, then encoders). @throws on a send
   /// failure, naming the bus and `what`.
   void send_nmt_to_all(NmtCommand command, const char* what);
-  /// Runs a node's configuration steps (the first checks its device type: `profile_name` names
-  /// the profile in the error) and, with `verify_mode`, reads back the drive's mode of operation.
+  /// Runs a node's configuration steps (the first check its device type, `profile_name` naming
+  /// the profile in the error, and its identity) and, with `verify_mode`, reads back the drive's
+  /// mode of operation.
   /// @throws SdoError / std::runtime_error prefixed with `who` and the step that failed.
   void configure_node(SdoClient& sdo, std::uint8_t node, const std::string& who,
                       const char* profile_name, const std::vector<ConfigStep>& steps,

@@ -17,6 +17,8 @@ inline constexpr std::uint16_t kErrorRegister = 0x1001;
 inline constexpr std::uint16_t kCommunicationCyclePeriod = 0x1006;
 inline constexpr std::uint16_t kConsumerHeartbeatTime = 0x1016;
 inline constexpr std::uint16_t kProducerHeartbeatTime = 0x1017;
+/// Identity object (CiA 301): sub 1 vendor id, 2 product code, 3 revision, 4 serial number.
+inline constexpr std::uint16_t kIdentity = 0x1018;
 inline constexpr std::uint16_t kRpdoCommunication = 0x1400;  ///< + PDO number - 1.
 inline constexpr std::uint16_t kRpdoMapping = 0x1600;
 inline constexpr std::uint16_t kTpdoCommunication = 0x1800;

@@ -6,6 +6,7 @@
 /// EMCY producer, and a JointModel stepped on every SYNC. Time is passed in (monotonic ns), so
 /// the emulator is deterministic under test.
 
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <deque>
@@ -25,6 +26,9 @@ using canopen::NmtState;
 using canopen::State;
 using canopen::Transport;
 using Nanos = std::chrono::nanoseconds;
+
+/// 0x1018:01 of every emulated node unless configured otherwise ("trsd": trocar sim drive).
+inline constexpr std::uint32_t kEmulatorVendorId = 0x74727364;
 
 struct DriveEmulatorConfig {
   std::uint8_t node_id = 1;
@@ -46,6 +50,12 @@ struct DriveEmulatorConfig {
   /// (position value, UNSIGNED32, TPDO-mappable) reads the joint's position in counts_per_unit
   /// counts, and a SYNC only sends the TPDOs: the joint is moved by others (a passive joint).
   bool encoder = false;
+  /// 0x1018 identity (CiA 301). The vendor id is not one CiA assigned: the emulator is nobody's
+  /// product. Product code 0: 0x402 for a drive, 0x406 for an encoder.
+  std::uint32_t vendor_id = kEmulatorVendorId;
+  std::uint32_t product_code = 0;
+  std::uint32_t revision = 0x00010000;  ///< major 1, minor 0
+  std::uint32_t serial_number = 0;      ///< 0: the node id
 };
 
 /// Counters, for tests and the emulator's exit summary.
@@ -115,6 +125,11 @@ class DriveEmulator {
   /// as another device put in its place (0: its own type again).
   void set_device_type_after_reboot(std::uint32_t device_type) noexcept {
     device_type_override_ = device_type;
+  }
+  /// Answers 0x1018:01 and :02 with `vendor_id` and `product_code` from its next reboot on, as
+  /// another make or model put in its place (0, 0: its own again).
+  void set_identity_after_reboot(std::uint32_t vendor_id, std::uint32_t product_code) noexcept {
+    identity_override_ = {vendor_id, product_code};
   }
   /// Acts on an NMT command as if only this drive had received it (the master does not see it).
   void nmt(canopen::NmtCommand command, Nanos now, Transport& tx);
@@ -201,6 +216,8 @@ class DriveEmulator {
   bool heartbeat_enabled_ = true;
   std::uint16_t refused_sdo_index_ = 0;
   std::uint32_t device_type_override_ = 0;  ///< 0x1000 after the next reboot (0: its own).
+  /// 0x1018:01, :02 after the next reboot (0, 0: the config's).
+  std::array<std::uint32_t, 2> identity_override_{};
   EmulatorCounters counters_;
 };
 
