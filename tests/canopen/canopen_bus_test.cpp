@@ -555,6 +555,15 @@ TEST_F(CanopenEncoderRecoveryTest,
   EXPECT_TRUE(nmt_sent(NmtCommand::kStart).empty());
   EXPECT_GT(bus->encoder_age(0), 250U);
   EXPECT_TRUE(bus->communication_fault());
+  hal::BusEvent e;
+  ASSERT_TRUE(bus->poll_event(e));
+  EXPECT_EQ(e.kind, hal::BusEvent::Kind::kNodeRefused);
+  EXPECT_TRUE(e.passive);
+  EXPECT_EQ(e.joint, 0);
+  EXPECT_EQ(e.node_id, kEncoderNode);
+  EXPECT_EQ(e.value, 0x9AU);
+  EXPECT_EQ(e.expected, sim_drive::kEmulatorVendorId);
+  EXPECT_FALSE(bus->poll_event(e)) << "the same refusal again is counted, not reported again";
   // Its own make back in its place: configured at the next attempt, fresh again.
   encoder().set_identity_after_reboot(0, 0);
   nmt(NmtCommand::kResetNode);

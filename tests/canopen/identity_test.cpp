@@ -175,6 +175,19 @@ TEST_F(IdentityTest, ADriveThatRebootsAsAnotherModelGetsNothingWrittenAndStaysFa
   EXPECT_EQ(drives->drive(1).nmt_state(), NmtState::kPreOperational);
   EXPECT_EQ(fb[1].state, DriveState::kFault);
   EXPECT_NE(fb[1].fault_code, 0);
+  // Reported once for the journal, not once per attempt.
+  std::vector<hal::BusEvent> events;
+  for (hal::BusEvent e; bus->poll_event(e);) events.push_back(e);
+  ASSERT_EQ(events.size(), 1U);
+  EXPECT_EQ(events[0].kind, hal::BusEvent::Kind::kNodeRefused);
+  EXPECT_FALSE(events[0].passive);
+  EXPECT_EQ(events[0].joint, 1);
+  EXPECT_EQ(events[0].node_id, 2);
+  EXPECT_EQ(events[0].object, od::kIdentity);
+  EXPECT_EQ(events[0].subindex, 2);
+  EXPECT_EQ(events[0].value, 0x999U);
+  EXPECT_EQ(events[0].expected, 0x402U);
+  EXPECT_EQ(events[0].dropped_before, 0U);
   // Its own model back: configured at the next attempt, and the remembered reset clears it.
   drives->drive(1).set_identity_after_reboot(0, 0);
   drives->deliver(1, encode_nmt(NmtCommand::kResetNode, 2));
@@ -183,6 +196,12 @@ TEST_F(IdentityTest, ADriveThatRebootsAsAnotherModelGetsNothingWrittenAndStaysFa
   EXPECT_EQ(d.wrong_identity, 0U);
   EXPECT_EQ(d.wrong_identity_subindex, 0U);
   EXPECT_EQ(drives->drive(1).mode(), 10);
+  events.clear();
+  for (hal::BusEvent e; bus->poll_event(e);) events.push_back(e);
+  ASSERT_EQ(events.size(), 1U);
+  EXPECT_EQ(events[0].kind, hal::BusEvent::Kind::kNodeReconfigured);
+  EXPECT_EQ(events[0].joint, 1);
+  EXPECT_EQ(events[0].failures, d.reconfiguration_failures);
   for (auto& c : cmd) c.request = DriveRequest::kDisable;
   for (int i = 0; i < 10; ++i) cycle();
   EXPECT_EQ(fb[1].fault_code, 0);

@@ -315,6 +315,37 @@ TEST(CanopenLayoutBusTest, ServesAClassicBusBesideAnFdBus) {
   EXPECT_EQ(rig.arm->bus(1).encoder_age(0), 0U);
 }
 
+TEST(CanopenLayoutBusTest, ANodesReconfigurationIsReportedUnderItsLayoutIndex) {
+  Rig rig(two_bus_layout());
+  rig.boot();
+  rig.enable(0.0);
+  hal::BusEvent e;
+  ASSERT_FALSE(rig.arm->poll_event(e));
+  // j5, the second drive of bus_b (joint 4 of the layout), and p1, bus_b's encoder, reboot.
+  rig.node(1, 1).nmt(NmtCommand::kResetNode, rig.buses[1]->now, rig.buses[1]->nodes);
+  rig.node(1, 2).nmt(NmtCommand::kResetNode, rig.buses[1]->now, rig.buses[1]->nodes);
+  std::vector<hal::BusEvent> events;
+  for (int k = 0; k < 200 && events.size() < 2; ++k) {
+    rig.cycle();
+    while (rig.arm->poll_event(e)) events.push_back(e);
+  }
+  ASSERT_EQ(events.size(), 2U);
+  for (const hal::BusEvent& ev : events) {
+    EXPECT_EQ(ev.kind, hal::BusEvent::Kind::kNodeReconfigured);
+    EXPECT_EQ(ev.failures, 0U);
+    if (ev.passive) {
+      EXPECT_EQ(ev.joint, 0);
+      EXPECT_EQ(rig.arm->passive_joint_names()[0], "p1");
+      EXPECT_EQ(ev.node_id, 6);
+    } else {
+      EXPECT_EQ(ev.joint, 4);
+      EXPECT_EQ(rig.arm->joint_names()[4], "j5");
+      EXPECT_EQ(ev.node_id, 5);
+    }
+  }
+  EXPECT_NE(events[0].passive, events[1].passive);
+}
+
 TEST(CanopenLayoutBusTest, OrdersTheJointsAsTheController) {
   const CanopenBusConfig c = two_bus_layout();
   std::vector<std::unique_ptr<Transport>> t;

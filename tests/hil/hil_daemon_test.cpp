@@ -1147,6 +1147,7 @@ class RecordingBus final : public hal::JointBus {
   [[nodiscard]] const std::vector<std::string>& joint_names() const noexcept override {
     return inner_->joint_names();
   }
+  bool poll_event(hal::BusEvent& out) noexcept override { return inner_->poll_event(out); }
   hal::HalStatus read(std::span<hal::JointFeedback> feedback) noexcept override {
     const hal::HalStatus status = inner_->read(feedback);
     if (full() || feedback.size() != record_.n) return status;

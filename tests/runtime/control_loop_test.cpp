@@ -573,6 +573,112 @@ TEST(ControlLoopJointsTest, ServesAsManyJointsAsTheInterfaceCarriesAndRefusesOne
   }
 }
 
+/// An IdealBus that also reports the HAL events a test queues, as a CANopen backend reports a
+/// node's re-configuration.
+class EventingBus final : public hal::JointBus {
+ public:
+  explicit EventingBus(ideal_bus::IdealBus& inner) : inner_(inner) {}
+  const std::vector<std::string>& joint_names() const noexcept override {
+    return inner_.joint_names();
+  }
+  void configure() override { inner_.configure(); }
+  void activate() override { inner_.activate(); }
+  void deactivate() override { inner_.deactivate(); }
+  void shutdown() override { inner_.shutdown(); }
+  void begin_cycle(std::int64_t cycle_ns) noexcept override { inner_.begin_cycle(cycle_ns); }
+  hal::HalStatus read(std::span<hal::JointFeedback> f) noexcept override { return inner_.read(f); }
+  hal::HalStatus write(std::span<const hal::JointCommand> c) noexcept override {
+    return inner_.write(c);
+  }
+  bool poll_event(hal::BusEvent& out) noexcept override {
+    if (next_ == queued.size()) return false;
+    out = queued[next_++];
+    return true;
+  }
+  std::vector<hal::BusEvent> queued;  ///< filled before the ticks that hand them on
+
+ private:
+  ideal_bus::IdealBus& inner_;
+  std::size_t next_ = 0;
+};
+
+// What the HAL reports on its own (a node refused at its re-configuration, a node back) reaches
+// the service's journal with the joint's name; what the loop's ring has no room for is counted in
+// the next event that gets through, not lost silently.
+TEST(ControlLoopBusEventTest, HalEventsReachTheServiceNamedAndOverflowIsCounted) {
+  const DaemonConfig c = with_joints(2);
+  ideal_bus::IdealBus ideal(c.joint_names(), c.period_s);
+  EventingBus bus(ideal);
+  ControlLoop loop(c, bus);
+  bus.configure();
+  bus.activate();
+  hal::BusEvent refused;
+  refused.kind = hal::BusEvent::Kind::kNodeRefused;
+  refused.joint = 1;
+  refused.node_id = 11;
+  refused.object = 0x1018;
+  refused.subindex = 2;
+  refused.value = 0x999;
+  refused.expected = 0x402;
+  bus.queued.push_back(refused);
+  std::int64_t now = 1'000'000'000;
+  loop.tick(now, 0, false);
+  hal::BusEvent got;
+  ASSERT_TRUE(loop.poll_bus_event(got));
+  const hal::BusEvent first = got;
+  EXPECT_FALSE(loop.poll_bus_event(got)) << "one event, handed on once";
+  EXPECT_EQ(first.kind, hal::BusEvent::Kind::kNodeRefused);
+  EXPECT_EQ(first.joint, 1);
+  EXPECT_EQ(first.dropped_before, 0u);
+  EXPECT_EQ(loop.describe(first),
+            "hal: joint '" + c.joint_names()[1] +
+                "' (node 11): re-configuration refused at 0x1018:02: the node answers "
+                "0x00000999, the config asks for 0x00000402 (another kind, make or model of "
+                "device); nothing written, the joint stays faulted, tried again every boot "
+                "timeout");
+  // More than the ring holds in one tick: the last ones are counted, and the next event that
+  // gets through says how many were not kept.
+  hal::BusEvent back;
+  back.kind = hal::BusEvent::Kind::kNodeReconfigured;
+  back.joint = 0;
+  back.node_id = 10;
+  back.failures = 3;
+  for (std::size_t k = 0; k < kBusEventRingDepth + 5; ++k) bus.queued.push_back(back);
+  loop.tick(now += loop.period_ns(), 0, false);
+  std::size_t n = 0;
+  while (loop.poll_bus_event(got)) {
+    EXPECT_EQ(got.dropped_before, 0u);
+    ++n;
+  }
+  EXPECT_EQ(n, kBusEventRingDepth);
+  bus.queued.push_back(back);
+  loop.tick(now += loop.period_ns(), 0, false);
+  ASSERT_TRUE(loop.poll_bus_event(got));
+  EXPECT_EQ(got.dropped_before, 5u);
+  EXPECT_EQ(loop.describe(got), "hal: joint '" + c.joint_names()[0] +
+                                    "' (node 10): configured and started again after 3 failed "
+                                    "attempt(s); its fault clears at a reset (5 earlier bus "
+                                    "event(s) not kept)");
+  // A failed attempt names the SDO abort, or says nothing answered (NMT start: no object).
+  hal::BusEvent failed;
+  failed.kind = hal::BusEvent::Kind::kNodeReconfigurationFailed;
+  failed.passive = true;
+  failed.joint = 7;  // no such passive joint here: named '?', not read out of bounds
+  failed.node_id = 6;
+  failed.object = 0x1A00;
+  failed.subindex = 1;
+  failed.abort_code = 0x08000000;
+  EXPECT_EQ(loop.describe(failed),
+            "hal: passive joint '?' (node 6): re-configuration failed at 0x1A00:01: SDO abort "
+            "0x08000000; the joint stays faulted, tried again every boot timeout");
+  failed.object = 0;
+  failed.subindex = 0;
+  failed.abort_code = 0;
+  EXPECT_EQ(loop.describe(failed),
+            "hal: passive joint '?' (node 6): re-configuration failed at NMT start: no answer in "
+            "time; the joint stays faulted, tried again once it is heard");
+}
+
 // The loop on its real RT thread with the real clock: zero allocations in the whole process
 // while it tracks (the test thread only sleeps; no service thread runs).
 TEST(ControlLoopThreadTest, RunningLoopAllocatesNothing) {

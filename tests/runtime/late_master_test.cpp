@@ -54,6 +54,7 @@ class LateMasterBus final : public hal::JointBus {
   void deactivate() noexcept override { inner_.deactivate(); }
   void shutdown() noexcept override { inner_.shutdown(); }
   void begin_cycle(std::int64_t cycle_ns) noexcept override { inner_.begin_cycle(cycle_ns); }
+  bool poll_event(hal::BusEvent& out) noexcept override { return inner_.poll_event(out); }
 
   /// Periods the coming tick is late by (0, 1 or 2); drawn once per tick by the test.
   int draw_lateness() {

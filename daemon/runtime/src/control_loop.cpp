@@ -54,6 +54,7 @@ ControlLoop::ControlLoop(const LoopConfig& config, hal::JointBus& bus,
       commands_(kCommandRingDepth),
       replies_(2 * kCommandRingDepth),
       telemetry_(config.telemetry_ring),
+      bus_events_(kBusEventRingDepth),
       weights_(empty_weights(controller_)),
       window_length_ns_(std::llround(config.stats_window_s * 1e9)) {
   validate(config_);
@@ -242,6 +243,7 @@ void ControlLoop::tick(std::int64_t now_ns, std::int64_t wake_latency_ns, bool o
   if (hs == hal::HalStatus::kBusError || hs == hal::HalStatus::kSizeMismatch) ++hal_errors_;
   for (std::size_t j = 0; j < n_; ++j) measured_position_[j] = feedback_[j].position;
   read_passive();
+  take_bus_events();
 
   safety::CycleInput in;
   in.feedback = feedback_;
@@ -310,6 +312,24 @@ void ControlLoop::read_passive() noexcept {
   // Nothing read this tick: the buffer holds an older tick's readings with that tick's ages, so
   // mark every one as of unknown age rather than pass them on as fresh.
   for (hal::PassiveFeedback& p : passive_) p.age_cycles = std::numeric_limits<std::uint32_t>::max();
+}
+
+void ControlLoop::take_bus_events() noexcept {
+  hal::BusEvent e;
+  while (bus_.poll_event(e)) {
+    e.dropped_before += bus_events_dropped_;
+    if (bus_events_.try_push(e)) {
+      bus_events_dropped_ = 0;
+    } else {
+      bus_events_dropped_ = e.dropped_before + 1;
+    }
+  }
+}
+
+std::string ControlLoop::describe(const hal::BusEvent& e) const {
+  const std::vector<std::string>& names = e.passive ? passive_names_ : names_;
+  const bool known = e.joint >= 0 && static_cast<std::size_t>(e.joint) < names.size();
+  return "hal: " + hal::describe(e, known ? names[static_cast<std::size_t>(e.joint)] : "?");
 }
 
 void ControlLoop::follow_stream(std::int64_t now_ns, bool on) noexcept {

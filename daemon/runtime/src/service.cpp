@@ -137,6 +137,16 @@ void Service::drain() {
       spdlog::info("{}", line);
     }
   }
+  hal::BusEvent bus_event;
+  while (loop.poll_bus_event(bus_event)) {
+    // Joint names come from the config: escaped as the supervisor's texts are.
+    const std::string line = text::printable(loop.describe(bus_event));
+    if (bus_event.kind == hal::BusEvent::Kind::kNodeReconfigured) {
+      spdlog::info("{}", line);
+    } else {
+      spdlog::error("{}", line);
+    }
+  }
   const auto now = std::chrono::steady_clock::now();
   if (overruns_unlogged_ > 0 && now - last_overrun_log_ >= std::chrono::seconds(1)) {
     spdlog::warn("{} control period overrun(s) since the last report (total {})",

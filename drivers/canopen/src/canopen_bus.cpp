@@ -6,6 +6,7 @@
 #include <limits>
 #include <stdexcept>
 #include <thread>
+#include <type_traits>
 #include <utility>
 
 #include "trocar/canopen/bus_layout.hpp"
@@ -911,7 +912,12 @@ template <class Node>
 bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& ok) noexcept {
   // `answered`: an abort or a wrong device is an answer, the node is there, heartbeat or not (a
   // timeout proves nothing).
-  const auto fail = [&](std::uint32_t abort, bool answered) {
+  // `refused`: a wrong device, already reported as such.
+  const auto fail = [&](std::uint32_t abort, bool answered, bool refused = false) {
+    if (!refused) {
+      report_failure(r, r.step < r.steps.size() ? &r.steps[r.step] : nullptr,
+                     hal::BusEvent::Kind::kNodeReconfigurationFailed, abort, 0);
+    }
     ++r.diag.reconfiguration_failures;
     r.diag.last_failure_abort = abort;
     r.diag.last_failure_index = r.step < r.steps.size() ? r.steps[r.step].index : 0;
@@ -950,7 +956,9 @@ bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& o
               r.diag.wrong_device_type = profile ? r.uploaded : 0;
               r.diag.wrong_identity = profile ? 0 : r.uploaded;
               r.diag.wrong_identity_subindex = profile ? 0 : s.sub;
-              fail(0, true);
+              report_failure(r, &s, hal::BusEvent::Kind::kNodeRefused, 0,
+                             r.uploaded & s.check_mask);
+              fail(0, true, true);
               return false;
             }
             if (r.step + 1 == r.steps.size() || !r.steps[r.step + 1].is_check()) {
@@ -986,12 +994,75 @@ bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& o
         r.recovery = Recovery::kIdle;
         r.answers_sdo = false;
         ++r.diag.reconfigurations;
+        hal::BusEvent e;
+        e.kind = hal::BusEvent::Kind::kNodeReconfigured;
+        e.node_id = n;
+        e.failures = r.failures_since_done;
+        if constexpr (std::is_same_v<Node, Encoder>) {
+          e.passive = true;
+          e.joint = static_cast<int>(&r - encoders_.data());
+        } else {
+          e.joint = static_cast<int>(&r - joints_.data());
+        }
+        push_event(e);
+        r.failures_since_done = 0;
+        r.reported_failure = 0;
         return true;
       }
       if (cycle_ > r.deadline_cycle) fail(0, false);
       return false;
   }
   return false;
+}
+
+template <class Node>
+void CanopenBus::report_failure(Node& r, const ConfigStep* step, hal::BusEvent::Kind kind,
+                                std::uint32_t abort, std::uint32_t value) noexcept {
+  ++r.failures_since_done;
+  hal::BusEvent e;
+  e.kind = kind;
+  e.node_id = r.cfg.node_id;
+  if constexpr (std::is_same_v<Node, Encoder>) {
+    e.passive = true;
+    e.joint = static_cast<int>(&r - encoders_.data());
+  } else {
+    e.joint = static_cast<int>(&r - joints_.data());
+  }
+  if (step != nullptr) {
+    e.object = step->index;
+    e.subindex = step->sub;
+    e.expected = step->value;
+  }
+  e.abort_code = abort;
+  e.value = value;
+  // What tells this failure from the last one reported: object, sub-index, kind, abort or value.
+  const std::uint64_t signature =
+      (std::uint64_t{e.object} << 48) | (std::uint64_t{e.subindex} << 40) |
+      (std::uint64_t{static_cast<std::uint8_t>(kind)} << 32) | (abort != 0 ? abort : value);
+  const std::uint64_t mark = signature | (1ULL << 63);  // never 0: 0 is "none reported"
+  if (r.reported_failure == mark) return;
+  r.reported_failure = mark;
+  push_event(e);
+}
+
+void CanopenBus::push_event(const hal::BusEvent& event) noexcept {
+  if (event_count_ == events_.size()) {
+    ++events_dropped_;
+    return;
+  }
+  hal::BusEvent& slot = events_[(event_head_ + event_count_) % events_.size()];
+  slot = event;
+  slot.dropped_before = events_dropped_;
+  events_dropped_ = 0;
+  ++event_count_;
+}
+
+bool CanopenBus::poll_event(hal::BusEvent& out) noexcept {
+  if (event_count_ == 0) return false;
+  out = events_[event_head_];
+  event_head_ = (event_head_ + 1) % events_.size();
+  --event_count_;
+  return true;
 }
 
 void CanopenBus::step_recovery(Joint& j, bool& ok) noexcept {

@@ -55,17 +55,22 @@ CanopenLayoutBus::CanopenLayoutBus(CanopenBusConfig config, std::vector<std::str
     commands_.emplace_back(config_.buses[b].drives.size());
   }
   for (const auto& bus : buses_) {
+    passive_offset_.push_back(static_cast<int>(passive_names_.size()));
     const std::vector<std::string>& p = bus->passive_joint_names();
     passive_names_.insert(passive_names_.end(), p.begin(), p.end());
   }
   if (joints.empty()) joints = bus_order;
   validate_layout_joints(config_, joints);
   names_ = std::move(joints);
+  for (std::size_t b = 0; b < config_.buses.size(); ++b) {
+    joint_of_slot_.emplace_back(config_.buses[b].drives.size(), -1);
+  }
   for (const std::string& name : names_) {
     for (std::size_t b = 0; b < config_.buses.size(); ++b) {
       const std::vector<DriveConfig>& d = config_.buses[b].drives;
       for (std::size_t i = 0; i < d.size(); ++i) {
         if (d[i].name == name) {
+          joint_of_slot_[b][i] = static_cast<int>(slots_.size());
           slots_.push_back({static_cast<std::uint16_t>(b), static_cast<std::uint16_t>(i)});
         }
       }
@@ -156,6 +161,20 @@ hal::HalStatus CanopenLayoutBus::write(std::span<const hal::JointCommand> comman
     status = worse(status, buses_[b]->write(commands_[b]));
   }
   return status;
+}
+
+bool CanopenLayoutBus::poll_event(hal::BusEvent& out) noexcept {
+  // Bus by bus, each bus's events in order; the indices become the layout's.
+  for (std::size_t b = 0; b < buses_.size(); ++b) {
+    if (!buses_[b]->poll_event(out)) continue;
+    if (out.passive) {
+      out.joint += passive_offset_[b];
+    } else if (out.joint >= 0 && static_cast<std::size_t>(out.joint) < joint_of_slot_[b].size()) {
+      out.joint = joint_of_slot_[b][static_cast<std::size_t>(out.joint)];
+    }
+    return true;
+  }
+  return false;
 }
 
 }  // namespace trocar::canopen

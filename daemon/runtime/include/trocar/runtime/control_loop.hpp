@@ -38,6 +38,8 @@ inline constexpr std::size_t kEstopRingDepth = 8;
 // The reply ring (2 × kCommandRingDepth, a power of two) holds a reply for every command of both
 // rings, so the RT thread holds commands back only while the service thread is late.
 static_assert(kEstopRingDepth <= kCommandRingDepth);
+/// HAL events in flight to the journal (a node's re-configuration: a few per outage).
+inline constexpr std::size_t kBusEventRingDepth = 64;
 
 /// One tick's record, RT → non-RT through a ring: what the service thread's clients receive and
 /// the DDS publisher writes out (the one type of a tick; at most tick::kMaxJoints joints a loop).
@@ -151,6 +153,12 @@ class ControlLoop {
   bool poll_reply(safety::CommandReply& out) { return replies_.try_pop(out); }
   bool poll_telemetry(TelemetryRecord& out) { return telemetry_.try_pop(out); }
   bool poll_event(safety::SupervisorEvent& out) { return supervisor_.poll_event(out); }
+  /// Next event of the HAL backend (hal::BusEvent: a node's re-configuration refused, failed or
+  /// done), taken by the RT thread after each read(). Those the ring had no room for are counted
+  /// in the next one's `dropped_before`.
+  bool poll_bus_event(hal::BusEvent& out) noexcept { return bus_events_.try_pop(out); }
+  /// The journal line of `e`, naming its joint.
+  [[nodiscard]] std::string describe(const hal::BusEvent& e) const;
   [[nodiscard]] std::string describe(const safety::SupervisorEvent& e) const {
     return supervisor_.describe(e);
   }
@@ -200,6 +208,8 @@ class ControlLoop {
   // The steps of tick(), in order. RT-safe.
   void execute_commands() noexcept;
   void read_passive() noexcept;
+  // The HAL's events into bus_events_ (after read()). RT-safe.
+  void take_bus_events() noexcept;
   void apply(std::uint32_t supervisor_actions) noexcept;
   void follow_stream(std::int64_t now_ns, bool torque_on) noexcept;
   void sample_reference(std::int64_t now_ns) noexcept;
@@ -225,6 +235,8 @@ class ControlLoop {
   rt::SpscRing<safety::CommandRecord> commands_;
   rt::SpscRing<safety::CommandReply> replies_;
   rt::SpscRing<TelemetryRecord> telemetry_;
+  rt::SpscRing<hal::BusEvent> bus_events_;
+  std::uint32_t bus_events_dropped_ = 0;  // taken from the HAL, no room: told in the next one
   rt::TripleBuffer<StatusSnapshot> status_;
   rt::TripleBuffer<WeightsSnapshot> weights_;  // after controller_: sized from it
   std::uint64_t next_sequence_ = 1;

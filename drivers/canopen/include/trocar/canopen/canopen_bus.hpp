@@ -50,7 +50,8 @@
 ///   wrong_identity. A transfer that aborts or times out (sdo_timeout), or a wrong device, ends
 ///   the attempt; the next starts boot_timeout later. A boot-up during an
 ///   attempt starts it again (what it had written is gone). Attempts, completions and failures
-///   are counted (DriveDiagnostics, EncoderDiagnostics). The fault stays latched until a
+///   are counted (DriveDiagnostics, EncoderDiagnostics) and reported (poll_event(): the first
+///   failure of an outage, each one that differs, the completion). The fault stays latched until a
 ///   kFaultReset; one requested while a drive is not back yet is remembered and clears the
 ///   drive's fault once heartbeat, NMT state and TPDOs are good again (an encoder's fault clears
 ///   at a kFaultReset once every encoder is back). While an encoder is not configured again its
@@ -301,6 +302,11 @@ class CanopenBus final : public hal::JointBus {
   [[nodiscard]] bool communication_fault() const noexcept;
   /// Text of a fault code as reported in JointFeedback::fault_code.
   [[nodiscard]] static std::string fault_text(std::uint16_t code);
+  /// A re-configuration's news, oldest first (hal::BusEvent): the first refusal or failure of an
+  /// outage and each one that differs from the last, not every retry (those are counted in the
+  /// diagnostics), and its completion. Indices are joint_names() / passive_joint_names()'s.
+  /// RT-safe.
+  bool poll_event(hal::BusEvent& out) noexcept override;
 
  private:
   /// One SDO transfer of a node's configuration: a download of `value` (`size` bytes), or, with
@@ -335,6 +341,11 @@ class CanopenBus final : public hal::JointBus {
     std::uint64_t retry_cycle = 0;     ///< earliest next attempt.
     /// Its heartbeat timed out and none came since (on_heartbeat_lost() acts once per loss).
     bool heartbeat_lost = false;
+    /// Failed attempts since the node last completed one, and what the last reported failure was
+    /// (object, sub-index, abort or answered value): a retry that fails the same way again is
+    /// not reported again.
+    std::uint64_t failures_since_done = 0;
+    std::uint64_t reported_failure = 0;
     /// The last attempt failed on an SDO abort: the node is there and serves SDO even without a
     /// heartbeat (one whose producer-heartbeat write was refused never sends one), so the next
     /// attempt need not wait for one.
@@ -432,6 +443,12 @@ class CanopenBus final : public hal::JointBus {
   void latch(Joint& joint, std::uint16_t code) noexcept;
   void drain_during_lifecycle();
   void send_counted(const Frame& frame, bool& ok) noexcept;
+  /// Keeps `event` for poll_event(), or counts it if the ring is full. RT-safe.
+  void push_event(const hal::BusEvent& event) noexcept;
+  /// The event of a node's failed attempt at `step`, if it is news (see poll_event()). RT-safe.
+  template <class Node>
+  void report_failure(Node& node, const ConfigStep* step, hal::BusEvent::Kind kind,
+                      std::uint32_t abort, std::uint32_t value) noexcept;
 
   CanopenBusConfig config_;
   CanBusConfig bus_;
@@ -457,6 +474,10 @@ class CanopenBus final : public hal::JointBus {
   std::uint16_t bus_fault_ = 0;
   std::uint16_t foreign_fault_ = 0;  ///< foreign SYNC / master heartbeat: every joint.
   BusCounters counters_;
+  std::array<hal::BusEvent, 16> events_{};  ///< poll_event()'s ring
+  std::size_t event_head_ = 0;              ///< oldest kept
+  std::size_t event_count_ = 0;
+  std::uint32_t events_dropped_ = 0;  ///< not kept since the last one kept
 };
 
 }  // namespace trocar::canopen

@@ -56,6 +56,9 @@ class CanopenLayoutBus final : public hal::JointBus {
   /// Every bus's CanopenBus::read_passive() into its slice of `feedback` (passive_joint_names()
   /// order); the status is the worst of the buses'. Call after read(). RT-safe.
   hal::HalStatus read_passive(std::span<hal::PassiveFeedback> feedback) noexcept override;
+  /// Every bus's CanopenBus::poll_event(), buses in order, its indices those of joint_names() and
+  /// passive_joint_names(). RT-safe.
+  bool poll_event(hal::BusEvent& out) noexcept override;
 
   [[nodiscard]] std::size_t bus_count() const noexcept { return buses_.size(); }
   [[nodiscard]] const CanopenBus& bus(std::size_t b) const noexcept { return *buses_[b]; }
@@ -78,6 +81,8 @@ class CanopenLayoutBus final : public hal::JointBus {
   std::vector<std::string> names_;
   std::vector<std::string> passive_names_;
   std::vector<Slot> slots_;
+  std::vector<std::vector<int>> joint_of_slot_;  ///< [bus][index within it] → joint_names() index
+  std::vector<int> passive_offset_;              ///< per bus: its first passive joint's index
   std::vector<std::vector<hal::JointFeedback>> feedback_;  ///< per bus, preallocated.
   std::vector<std::vector<hal::JointCommand>> commands_;   ///< per bus, preallocated.
   int tripped_bus_ = -1;

@@ -74,8 +74,35 @@ enum class HalStatus : std::uint8_t {
   kSizeMismatch,
 };
 
+/// Something a backend did on its own that the operator must hear of, handed by the RT thread to
+/// the service's journal (ControlLoop::poll_bus_event()): a CANopen node's re-configuration after
+/// it rebooted, stopped or went silent, refused (the wrong kind, make or model of device answered)
+/// or failed (an SDO abort or timeout), and its completion. A backend keeps a few in a fixed ring;
+/// what it could not keep is counted in the next one's `dropped_before`, never lost silently.
+struct BusEvent {
+  enum class Kind : std::uint8_t {
+    kNodeRefused,  ///< the node answered `value` at `object`: not the device configured.
+    kNodeReconfigurationFailed,  ///< an SDO abort (`abort_code`) or a timeout (0) at `object`.
+    kNodeReconfigured,           ///< configured and started again, after `failures` failed tries.
+  };
+  Kind kind = Kind::kNodeReconfigured;
+  bool passive = false;  ///< `joint` indexes passive_joint_names(), else joint_names().
+  int joint = -1;
+  std::uint8_t node_id = 0;
+  std::uint16_t object = 0;          ///< object index of the step that failed (CiA 301).
+  std::uint8_t subindex = 0;         ///< its sub-index.
+  std::uint32_t abort_code = 0;      ///< kNodeReconfigurationFailed: 0 = no answer in time.
+  std::uint32_t value = 0;           ///< kNodeRefused: what the node answered (masked).
+  std::uint32_t expected = 0;        ///< kNodeRefused: what the config asks for.
+  std::uint64_t failures = 0;        ///< kNodeReconfigured: attempts that failed before it.
+  std::uint32_t dropped_before = 0;  ///< events the backend could not keep before this one.
+};
+
 const char* to_string(DriveState state) noexcept;
 const char* to_string(HalStatus status) noexcept;
+/// One journal line for `event` (not RT: builds a string). `joint` is the name of the joint it
+/// names.
+std::string describe(const BusEvent& event, const std::string& joint);
 
 /// A bus of joints. One instance serves one arm; called from one RT thread.
 class JointBus {
@@ -124,6 +151,9 @@ class JointBus {
   /// age_cycles); kSizeMismatch: feedback.size() ≠ passive_joint_count(), nothing written;
   /// kNotActive as read(). Default (no passive joints): kOk for an empty span. RT-safe.
   virtual HalStatus read_passive(std::span<PassiveFeedback> feedback) noexcept;
+  /// The oldest event not yet taken, into `out` (false: none). The loop takes every one after
+  /// read(). Default: a backend that has none. RT-safe.
+  virtual bool poll_event(BusEvent& out) noexcept;
 };
 
 }  // namespace trocar::hal
