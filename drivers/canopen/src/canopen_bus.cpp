@@ -994,19 +994,11 @@ bool CanopenBus::advance_recovery(Node& r, std::uint8_t n, bool present, bool& o
         r.recovery = Recovery::kIdle;
         r.answers_sdo = false;
         ++r.diag.reconfigurations;
-        hal::BusEvent e;
-        e.kind = hal::BusEvent::Kind::kNodeReconfigured;
-        e.node_id = n;
+        hal::BusEvent e = node_event(r, hal::BusEvent::Kind::kNodeReconfigured);
         e.failures = r.failures_since_done;
-        if constexpr (std::is_same_v<Node, Encoder>) {
-          e.passive = true;
-          e.joint = static_cast<int>(&r - encoders_.data());
-        } else {
-          e.joint = static_cast<int>(&r - joints_.data());
-        }
         push_event(e);
         r.failures_since_done = 0;
-        r.reported_failure = 0;
+        r.failure_reported = false;
         return true;
       }
       if (cycle_ > r.deadline_cycle) fail(0, false);
@@ -1019,15 +1011,7 @@ template <class Node>
 void CanopenBus::report_failure(Node& r, const ConfigStep* step, hal::BusEvent::Kind kind,
                                 std::uint32_t abort, std::uint32_t value) noexcept {
   ++r.failures_since_done;
-  hal::BusEvent e;
-  e.kind = kind;
-  e.node_id = r.cfg.node_id;
-  if constexpr (std::is_same_v<Node, Encoder>) {
-    e.passive = true;
-    e.joint = static_cast<int>(&r - encoders_.data());
-  } else {
-    e.joint = static_cast<int>(&r - joints_.data());
-  }
+  hal::BusEvent e = node_event(r, kind);
   if (step != nullptr) {
     e.object = step->index;
     e.subindex = step->sub;
@@ -1039,10 +1023,24 @@ void CanopenBus::report_failure(Node& r, const ConfigStep* step, hal::BusEvent::
   const std::uint64_t signature =
       (std::uint64_t{e.object} << 48) | (std::uint64_t{e.subindex} << 40) |
       (std::uint64_t{static_cast<std::uint8_t>(kind)} << 32) | (abort != 0 ? abort : value);
-  const std::uint64_t mark = signature | (1ULL << 63);  // never 0: 0 is "none reported"
-  if (r.reported_failure == mark) return;
-  r.reported_failure = mark;
+  if (r.failure_reported && r.reported_failure == signature) return;
+  r.failure_reported = true;
+  r.reported_failure = signature;
   push_event(e);
+}
+
+template <class Node>
+hal::BusEvent CanopenBus::node_event(const Node& r, hal::BusEvent::Kind kind) const noexcept {
+  hal::BusEvent e;
+  e.kind = kind;
+  e.node_id = r.cfg.node_id;
+  if constexpr (std::is_same_v<Node, Encoder>) {
+    e.passive = true;
+    e.joint = static_cast<int>(&r - encoders_.data());
+  } else {
+    e.joint = static_cast<int>(&r - joints_.data());
+  }
+  return e;
 }
 
 void CanopenBus::push_event(const hal::BusEvent& event) noexcept {

@@ -176,19 +176,8 @@ void validate_master(const CanopenBusConfig& config);
 /// node id and name; `key` prefixes the key in the message (e.g. "drives[1].").
 void validate_drive(const DriveConfig& drive, const std::string& key);
 
-/// Diagnostics of one drive (non-RT view, e.g. for the supervisor's fault text).
-struct DriveDiagnostics {
-  State state = State::kInvalid;
-  std::uint16_t statusword = 0;
-  std::uint16_t controlword = 0;
-  NmtState nmt_state = NmtState::kBootUp;
-  bool heartbeat_seen = false;
-  std::uint64_t heartbeat_last_cycle = 0;
-  std::uint16_t fault_code = 0;  ///< latched code reported in JointFeedback.
-  Emergency last_emcy;
-  std::uint64_t emcy_count = 0;
-  std::uint64_t tpdo_count = 0;
-  std::uint16_t foreign_cob_id = 0;    ///< last foreign frame that faulted this drive (0: none).
+/// A node's re-configurations (see "Recovery" above), drive or encoder alike.
+struct RecoveryDiagnostics {
   bool recovering = false;             ///< a re-configuration is in progress.
   std::uint64_t reconfigurations = 0;  ///< completed re-configurations (NMT start answered).
   /// Attempts ended by an SDO abort, a timeout, a wrong device type or a wrong identity.
@@ -207,6 +196,21 @@ struct DriveDiagnostics {
   std::uint8_t wrong_identity_subindex = 0;
 };
 
+/// Diagnostics of one drive (non-RT view, e.g. for the supervisor's fault text).
+struct DriveDiagnostics : RecoveryDiagnostics {
+  State state = State::kInvalid;
+  std::uint16_t statusword = 0;
+  std::uint16_t controlword = 0;
+  NmtState nmt_state = NmtState::kBootUp;
+  bool heartbeat_seen = false;
+  std::uint64_t heartbeat_last_cycle = 0;
+  std::uint16_t fault_code = 0;  ///< latched code reported in JointFeedback.
+  Emergency last_emcy;
+  std::uint64_t emcy_count = 0;
+  std::uint64_t tpdo_count = 0;
+  std::uint16_t foreign_cob_id = 0;  ///< last foreign frame that faulted this drive (0: none).
+};
+
 /// Counters of the bus (RT-side, read them from the RT thread or after deactivate()).
 struct BusCounters {
   std::uint64_t cycles = 0;
@@ -220,7 +224,7 @@ struct BusCounters {
 };
 
 /// One CiA 406 encoder node as the master sees it (non-RT view).
-struct EncoderDiagnostics {
+struct EncoderDiagnostics : RecoveryDiagnostics {
   NmtState nmt_state = NmtState::kBootUp;
   bool heartbeat_seen = false;
   std::uint64_t tpdo_count = 0;
@@ -228,22 +232,6 @@ struct EncoderDiagnostics {
   /// silent since, until its re-configuration's SDO writes are done): not taken as readings.
   std::uint64_t tpdos_not_taken = 0;
   std::uint16_t fault_code = 0;  ///< latched: kEmcyHeartbeat, kEmcyRpdoTimeout, kEmcyNmtState|s.
-  bool recovering = false;       ///< a re-configuration is in progress.
-  std::uint64_t reconfigurations = 0;  ///< completed re-configurations (NMT start answered).
-  /// Attempts ended by an SDO abort, a timeout, a wrong device type or a wrong identity.
-  std::uint64_t reconfiguration_failures = 0;
-  /// SDO abort code of the last failure (0: a timeout, or a wrong device: wrong_device_type,
-  /// wrong_identity).
-  std::uint32_t last_failure_abort = 0;
-  std::uint16_t last_failure_index = 0;  ///< object of the last failure (0x1000, 0x1018: identify).
-  /// The device type (0x1000) the node answered at the last identify whose profile was not the
-  /// configured one; 0 once an identify matched.
-  std::uint32_t wrong_device_type = 0;
-  /// What 0x1018:wrong_identity_subindex (1 vendor id, 2 product code) answered at the last
-  /// identify that found another make or model than the configured identity; both 0 once an
-  /// identify matched.
-  std::uint32_t wrong_identity = 0;
-  std::uint8_t wrong_identity_subindex = 0;
 };
 
 class CanopenBus final : public hal::JointBus {
@@ -345,6 +333,7 @@ class CanopenBus final : public hal::JointBus {
     /// (object, sub-index, abort or answered value): a retry that fails the same way again is
     /// not reported again.
     std::uint64_t failures_since_done = 0;
+    bool failure_reported = false;
     std::uint64_t reported_failure = 0;
     /// The last attempt failed on an SDO abort: the node is there and serves SDO even without a
     /// heartbeat (one whose producer-heartbeat write was refused never sends one), so the next
@@ -359,6 +348,8 @@ class CanopenBus final : public hal::JointBus {
       retry_cycle = 0;  // cycle_ starts at 0 again: an old retry time would delay a recovery.
       heartbeat_lost = false;
       answers_sdo = false;
+      failures_since_done = 0;
+      failure_reported = false;
     }
   };
   struct Joint : NodeRecovery {
@@ -449,6 +440,9 @@ class CanopenBus final : public hal::JointBus {
   template <class Node>
   void report_failure(Node& node, const ConfigStep* step, hal::BusEvent::Kind kind,
                       std::uint32_t abort, std::uint32_t value) noexcept;
+  /// An event of `kind` naming the node and its joint (drive or passive). RT-safe.
+  template <class Node>
+  [[nodiscard]] hal::BusEvent node_event(const Node& node, hal::BusEvent::Kind kind) const noexcept;
 
   CanopenBusConfig config_;
   CanBusConfig bus_;
