@@ -71,11 +71,18 @@ endfunction()
 # trocar_add_gtest(<name> SOURCES ... [DEPS ...] [LABELS ...] [TIMEOUT s])
 # One GoogleTest executable, registered with CTest as one test.
 function(trocar_add_gtest name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  # PAUSE_BACKGROUND: the test keeps a loop on the real clock; it runs through
+  # tests/with-background-paused.sh, which stops tools/test.sh's background build meanwhile.
+  cmake_parse_arguments(ARG "PAUSE_BACKGROUND" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE trocar::warnings GTest::gtest GTest::gmock GTest::gtest_main
                         ${ARG_DEPS})
-  add_test(NAME ${name} COMMAND ${name} --gtest_color=no)
+  if(ARG_PAUSE_BACKGROUND)
+    add_test(NAME ${name} COMMAND ${PROJECT_SOURCE_DIR}/tests/with-background-paused.sh
+                                  $<TARGET_FILE:${name}> --gtest_color=no)
+  else()
+    add_test(NAME ${name} COMMAND ${name} --gtest_color=no)
+  endif()
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()

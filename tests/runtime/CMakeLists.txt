@@ -1,9 +1,11 @@
 # The loop in simulated time (tick() driven by the test) and on its real RT thread.
-trocar_add_gtest(runtime_loop_test
+trocar_add_gtest(runtime_loop_test PAUSE_BACKGROUND
   SOURCES control_loop_test.cpp
   DEPS trocar::app trocar::ideal_bus trocar::scenario trocar::plant trocar::test_alloc
   TIMEOUT 240)
-# Timing-sensitive (real clock, RT thread): run alone so a parallel test cannot steal its CPU.
+# Timing-sensitive (real clock, RT thread): run alone so a parallel test cannot steal its CPU, and
+# with tools/test.sh's background sanitizer build stopped (PAUSE_BACKGROUND): beside it the daemon
+# case once woke 102 ms late and its steady RMSE was 3.5e-3 rad against 1e-4 without it.
 set_tests_properties(runtime_loop_test PROPERTIES RUN_SERIAL TRUE)
 
 # The whole tick's cost in instructions (single-stepped in a child with ptrace, never timed):
